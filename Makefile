@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 # Each test run gets its own DDS domain and log directory (see test/conftest.py).
 PYTEST_ARGS ?=
 
-.PHONY: run test bench clean .venv
+.PHONY: run test lint bench clean .venv
 
 .venv: $(STAMP)
 
@@ -24,8 +24,14 @@ run: $(STAMP)
 	rm -rf out/paper
 	$(BIN)/quadfloat paper --out out/paper
 
-test: $(STAMP)
+test: lint
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+# Lint and format check (ruff, ruff.toml) and types (mypy, setup.cfg [mypy]); part of make test.
+lint: $(STAMP)
+	$(BIN)/ruff check --quiet .
+	$(BIN)/ruff format --check --quiet .
+	# $(BIN)/mypy  (on once clean)
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench_model.py

@@ -1,5 +1,5 @@
-import sys
 from glob import glob
+import sys
 
 from setuptools import find_packages, setup
 
@@ -41,12 +41,18 @@ setup(
     zip_safe=True,
     maintainer='Quad-float developers',
     maintainer_email='quadfloat-dev@example.com',
-    description='ROS 2 stack of the Quad-float amphibious quad-rotor: plant, drivers, PI control, mixer.',
+    description=(
+        'ROS 2 stack of the Quad-float amphibious quad-rotor: plant, drivers, PI control, mixer.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'quadfloat = quadfloat_ros.cli:main',
-        ] + ([f'{name} = {target}' for name, target in NODE_EXECUTABLES.items()]
-             if SETUPTOOLS_INSTALL else []),
+            'quadfloat = quadfloat_ros.cli.main:main',
+        ]
+        + (
+            [f'{name} = {target}' for name, target in NODE_EXECUTABLES.items()]
+            if SETUPTOOLS_INSTALL
+            else []
+        ),
     },
 )

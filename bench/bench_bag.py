@@ -22,26 +22,32 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
-from typing import Any, Dict, List, Tuple
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from quadfloat_ros.domains import claim_domain  # noqa: E402
+from quadfloat_ros.ros.domains import claim_domain  # noqa: E402
 
 NS = '/bench'
 #: (relative topic, normal rate Hz) of the graph; types and QoS come from the recorder's
 #: table of graph topics, so the benchmark publishes what the graph publishes.
-RATES: Dict[str, float] = {
-    'imu/raw': 100.0, 'imu/data': 100.0, 'sim/ground_truth': 100.0, 'cmd_wrench': 100.0,
-    'mixer/achieved_wrench': 100.0, 'motors/thrust_cmd': 100.0,
-    'lidar/front/range': 33.0, 'lidar/left/range': 33.0, 'lidar/pose': 33.0,
+RATES: dict[str, float] = {
+    'imu/raw': 100.0,
+    'imu/data': 100.0,
+    'sim/ground_truth': 100.0,
+    'cmd_wrench': 100.0,
+    'mixer/achieved_wrench': 100.0,
+    'motors/thrust_cmd': 100.0,
+    'lidar/front/range': 33.0,
+    'lidar/left/range': 33.0,
+    'lidar/pose': 33.0,
 }
 CLOCK_HZ = 100.0
 
@@ -50,12 +56,21 @@ def _sample(topic: str) -> Any:
     """A message of the topic's type with realistic content (as the nodes send)."""
     import numpy as np
 
-    from quadfloat_ros import messages
-    from quadfloat_ros.core.geometry import quaternion_from_euler
+    from quadfloat_ros.model.geometry import quaternion_from_euler
+    from quadfloat_ros.ros import messages
+
     q = quaternion_from_euler(0.01, -0.02, 0.3)
     if topic.startswith('imu/'):
-        return messages.imu_msg(0, 'imu_link', q, (0.01, 0.02, 0.03), (0.1, 0.2, 9.8),
-                                (1e-6,) * 3, (1e-6,) * 3, (1e-4,) * 3)
+        return messages.imu_msg(
+            0,
+            'imu_link',
+            q,
+            (0.01, 0.02, 0.03),
+            (0.1, 0.2, 9.8),
+            (1e-6,) * 3,
+            (1e-6,) * 3,
+            (1e-4,) * 3,
+        )
     if topic.endswith('/range'):
         return messages.range_msg(0, 'lidar_front', 0.7, 0.44, 0.03, 2.0)
     if topic == 'lidar/pose':
@@ -74,18 +89,26 @@ def blast(duration_s: float, factor: float) -> int:
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
 
-    from quadfloat_ros import messages, qos
     from quadfloat_ros.nodes.recorder import GRAPH_TOPICS, import_message_type
+    from quadfloat_ros.ros import messages, qos
+
     rclpy.init()
     node = Node('bench_publisher', namespace=NS)
-    pubs: List[Tuple[str, Any, Any, float]] = []
+    pubs: list[tuple[str, Any, Any, float]] = []
     for topic, rate in RATES.items():
         msgtype, profile = GRAPH_TOPICS[topic]
-        pubs.append((topic, node.create_publisher(import_message_type(msgtype), topic, profile),
-                     _sample(topic), rate * factor))
+        pubs.append(
+            (
+                topic,
+                node.create_publisher(import_message_type(msgtype), topic, profile),
+                _sample(topic),
+                rate * factor,
+            )
+        )
     clock_pub = node.create_publisher(Clock, '/clock', qos.CLOCK)
-    setpoints = node.create_publisher(import_message_type(GRAPH_TOPICS['setpoint'][0]),
-                                      'setpoint', GRAPH_TOPICS['setpoint'][1])
+    setpoints = node.create_publisher(
+        import_message_type(GRAPH_TOPICS['setpoint'][0]), 'setpoint', GRAPH_TOPICS['setpoint'][1]
+    )
     every = [clock_pub] + [p for _, p, _, _ in pubs]
     deadline = time.monotonic() + 30.0
     while min(p.get_subscription_count() for p in every + [setpoints]) < 1:
@@ -96,7 +119,7 @@ def blast(duration_s: float, factor: float) -> int:
     time.sleep(0.5)  # let every reliable writer finish matching its reader
     for k in range(3):
         setpoints.publish(messages.setpoint_msg(k * 1_000_000_000, 0.0, 0.1 * k, 0.0))
-    sent = {topic: 0 for topic in RATES}
+    sent = dict.fromkeys(RATES, 0)
     sent['/clock'] = 0
     periods = [1.0 / r for *_, r in pubs]
     clock_period = 1.0 / (CLOCK_HZ * factor)
@@ -133,7 +156,7 @@ def blast(duration_s: float, factor: float) -> int:
     return 0
 
 
-def _wait(proc: subprocess.Popen, timeout_s: float) -> Tuple[int, float]:
+def _wait(proc: subprocess.Popen, timeout_s: float) -> tuple[int, float]:
     """Wait for a child; return (exit code, its CPU seconds)."""
     deadline = time.monotonic() + timeout_s
     while True:
@@ -147,10 +170,12 @@ def _wait(proc: subprocess.Popen, timeout_s: float) -> Tuple[int, float]:
         time.sleep(0.05)
 
 
-def run(duration_s: float, factor: float, storage: str, compression: str,
-        keep: Any = None) -> Dict[str, Any]:
+def run(
+    duration_s: float, factor: float, storage: str, compression: str, keep: Any = None
+) -> dict[str, Any]:
     """One benchmark run; return the figures (``keep``: leave the bag in this directory)."""
     from quadfloat_ros.bag import open_bag
+
     domain, lock = claim_domain()
     with tempfile.TemporaryDirectory() as tmp_dir:
         tmp = str(keep) if keep is not None else tmp_dir
@@ -158,26 +183,55 @@ def run(duration_s: float, factor: float, storage: str, compression: str,
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOG_DIR=f'{tmp}/log')
         bag, summary = Path(tmp) / 'bag', Path(tmp) / 'summary.json'
         recorder = subprocess.Popen(
-            [sys.executable, '-m', 'quadfloat_ros.nodes.recorder', '--ros-args', '-r',
-             f'__ns:={NS}', '-p', f'output:={bag}', '-p', f'storage:={storage}',
-             '-p', f'compression:="{compression}"', '-p', f'summary_path:={summary}'],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        blaster = subprocess.run([sys.executable, __file__, '--blast', '--duration',
-                                  str(duration_s), '--factor', str(factor)],
-                                 env=env, capture_output=True, text=True,
-                                 timeout=duration_s + 120)
+            [
+                sys.executable,
+                '-m',
+                'quadfloat_ros.nodes.recorder',
+                '--ros-args',
+                '-r',
+                f'__ns:={NS}',
+                '-p',
+                f'output:={bag}',
+                '-p',
+                f'storage:={storage}',
+                '-p',
+                f'compression:="{compression}"',
+                '-p',
+                f'summary_path:={summary}',
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        blaster = subprocess.run(
+            [
+                sys.executable,
+                __file__,
+                '--blast',
+                '--duration',
+                str(duration_s),
+                '--factor',
+                str(factor),
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=duration_s + 120,
+        )
         recorder.send_signal(signal.SIGINT)
         code, cpu_s = _wait(recorder, 60.0)
         lock.close()
         lines = [line for line in blaster.stdout.splitlines() if line.startswith('{')]
         if blaster.returncode != 0 or not lines:
-            raise SystemExit(f'publisher failed: {blaster.stdout[-2000:]} '
-                             f'{blaster.stderr[-2000:]}')
+            raise SystemExit(
+                f'publisher failed: {blaster.stdout[-2000:]} {blaster.stderr[-2000:]}'
+            )
         pub = json.loads(lines[-1])
         if code != 0 or not summary.exists():
             raise SystemExit(f'recorder failed ({code}): {recorder.stderr.read()[-2000:]}')
         rep = json.loads(summary.read_text())
-        recorded: Dict[str, int] = {}
+        recorded: dict[str, int] = {}
         with open_bag(bag) as b:
             for name, info in b.topics.items():
                 recorded[name] = info.message_count
@@ -186,42 +240,67 @@ def run(duration_s: float, factor: float, storage: str, compression: str,
     for topic, n in pub['sent'].items():
         full = topic if topic.startswith('/') else f'{NS}/{topic}'
         rate = (CLOCK_HZ if topic == '/clock' else RATES[topic]) * factor
-        rows.append({'topic': full, 'rate_hz': rate, 'sent': n, 'recorded': recorded.get(full, 0),
-                     'missing': n - recorded.get(full, 0),
-                     'drops_counted': rep['drops'].get(full, 0)})
+        rows.append(
+            {
+                'topic': full,
+                'rate_hz': rate,
+                'sent': n,
+                'recorded': recorded.get(full, 0),
+                'missing': n - recorded.get(full, 0),
+                'drops_counted': rep['drops'].get(full, 0),
+            }
+        )
     total_sent = sum(r['sent'] for r in rows) + pub['setpoints']
     total_rec = sum(r['recorded'] for r in rows) + recorded.get(f'{NS}/setpoint', 0)
-    return {'storage': storage, 'compression': compression or None, 'factor': factor,
-            'duration_s': duration_s, 'publish_wall_s': pub['wall_s'], 'rows': rows,
-            'setpoints': (pub['setpoints'], recorded.get(f'{NS}/setpoint', 0)),
-            'total_sent': total_sent, 'total_recorded': total_rec,
-            'recorder_drops_counted': rep['total_drops'],
-            'offered_rate_msgs_per_s': total_sent / pub['wall_s'],
-            'write_rate_msgs_per_s': rep['write_rate_msgs_per_s'],
-            'write_rate_mb_per_s': rep['write_rate_mb_per_s'],
-            'recorder_wall_s': rep['wall_time_s'], 'recorder_cpu_s': cpu_s,
-            'bag_bytes': size}
+    return {
+        'storage': storage,
+        'compression': compression or None,
+        'factor': factor,
+        'duration_s': duration_s,
+        'publish_wall_s': pub['wall_s'],
+        'rows': rows,
+        'setpoints': (pub['setpoints'], recorded.get(f'{NS}/setpoint', 0)),
+        'total_sent': total_sent,
+        'total_recorded': total_rec,
+        'recorder_drops_counted': rep['total_drops'],
+        'offered_rate_msgs_per_s': total_sent / pub['wall_s'],
+        'write_rate_msgs_per_s': rep['write_rate_msgs_per_s'],
+        'write_rate_mb_per_s': rep['write_rate_mb_per_s'],
+        'recorder_wall_s': rep['wall_time_s'],
+        'recorder_cpu_s': cpu_s,
+        'bag_bytes': size,
+    }
 
 
-def report(r: Dict[str, Any]) -> str:
+def report(r: dict[str, Any]) -> str:
     """Return the figures as markdown."""
-    lines = [f'Recorder, {r["storage"]}{" + " + r["compression"] if r["compression"] else ""}, '
-             f'graph topics at {r["factor"]:g}x their rates for {r["duration_s"]:g} s '
-             f'({r["offered_rate_msgs_per_s"]:.0f} msg/s offered):', '',
-             '| topic | rate Hz | sent | recorded | missing | drops counted |',
-             '|---|---:|---:|---:|---:|---:|']
+    lines = [
+        f'Recorder, {r["storage"]}{" + " + r["compression"] if r["compression"] else ""}, '
+        f'graph topics at {r["factor"]:g}x their rates for {r["duration_s"]:g} s '
+        f'({r["offered_rate_msgs_per_s"]:.0f} msg/s offered):',
+        '',
+        '| topic | rate Hz | sent | recorded | missing | drops counted |',
+        '|---|---:|---:|---:|---:|---:|',
+    ]
     for row in r['rows']:
-        lines.append(f'| {row["topic"]} | {row["rate_hz"]:g} | {row["sent"]} | '
-                     f'{row["recorded"]} | {row["missing"]} | {row["drops_counted"]} |')
+        lines.append(
+            f'| {row["topic"]} | {row["rate_hz"]:g} | {row["sent"]} | '
+            f'{row["recorded"]} | {row["missing"]} | {row["drops_counted"]} |'
+        )
     sp_sent, sp_rec = r['setpoints']
-    lines.append(f'| {NS}/setpoint (transient local) | once | {sp_sent} | {sp_rec} | '
-                 f'{sp_sent - sp_rec} | 0 |')
+    lines.append(
+        f'| {NS}/setpoint (transient local) | once | {sp_sent} | {sp_rec} | '
+        f'{sp_sent - sp_rec} | 0 |'
+    )
     cpu = 100.0 * r['recorder_cpu_s'] / r['recorder_wall_s']
-    lines += ['', f'Total: {r["total_sent"]} sent, {r["total_recorded"]} recorded, '
-              f'{r["total_sent"] - r["total_recorded"]} missing; recorder write rate '
-              f'{r["write_rate_msgs_per_s"]:.0f} msg/s, {r["write_rate_mb_per_s"]:.2f} MB/s '
-              f'(averaged over its whole life, start-up included); recorder CPU '
-              f'{cpu:.0f} % of one core; bag {r["bag_bytes"] / 1e6:.1f} MB.']
+    lines += [
+        '',
+        f'Total: {r["total_sent"]} sent, {r["total_recorded"]} recorded, '
+        f'{r["total_sent"] - r["total_recorded"]} missing; recorder write rate '
+        f'{r["write_rate_msgs_per_s"]:.0f} msg/s, {r["write_rate_mb_per_s"]:.2f} MB/s '
+        f'(averaged over its whole life, start-up included); recorder CPU '
+        f'{cpu:.0f} % of one core; bag {r["bag_bytes"] / 1e6:.1f} MB.',
+    ]
     return '\n'.join(lines)
 
 
@@ -229,12 +308,17 @@ def main() -> int:
     """Parse the options, run, print."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--duration', type=float, default=10.0, help='seconds of publishing')
-    p.add_argument('--factor', type=float, default=10.0, help='times the graph\'s rates')
+    p.add_argument('--factor', type=float, default=10.0, help="times the graph's rates")
     p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     p.add_argument('--compression', default='', help="'' , zstd or lz4")
     p.add_argument('--json', type=Path, default=None, help='also write the figures here')
-    p.add_argument('--keep', type=Path, default=None, metavar='DIR',
-                   help='keep the bag and logs in DIR (must not hold a bag already)')
+    p.add_argument(
+        '--keep',
+        type=Path,
+        default=None,
+        metavar='DIR',
+        help='keep the bag and logs in DIR (must not hold a bag already)',
+    )
     p.add_argument('--blast', action='store_true', help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.blast:

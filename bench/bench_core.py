@@ -29,17 +29,18 @@ on (:func:`block_draws_match`).
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable, Sequence
+from io import BytesIO
 import json
 import math
+from pathlib import Path
 import statistics
 import subprocess
 import sys
 import tarfile
 import tempfile
 import time
-from io import BytesIO
-from pathlib import Path
-from typing import Any, Callable, Dict, List, Sequence, Tuple
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 N_INPUTS = 200
@@ -69,7 +70,8 @@ ROWS = [
 # Worker: runs inside a subprocess whose sys.path starts with the tree under test.
 # --------------------------------------------------------------------------------------
 
-def _flatten(value: Any, out: List[Any]) -> None:
+
+def _flatten(value: Any, out: list[Any]) -> None:
     """Append every number, flag and string inside ``value`` to ``out`` in order."""
     if isinstance(value, (bool, str)) or value is None:
         out.append(value)
@@ -85,9 +87,10 @@ def _flatten(value: Any, out: List[Any]) -> None:
             _flatten(item, out)
 
 
-def _inputs(n: int) -> List[Dict[str, Any]]:
+def _inputs(n: int) -> list[dict[str, Any]]:
     """A seeded tick sequence: states, forces, rates, wrenches, setpoints."""
     import numpy as np
+
     rng = np.random.default_rng(20260101)
     ticks = []
     for _ in range(n):
@@ -97,16 +100,21 @@ def _inputs(n: int) -> List[Dict[str, Any]]:
         state[3:5] = rng.uniform(-0.1, 0.1, 2)
         state[5] = rng.uniform(-math.pi, math.pi)
         state[6:12] = rng.normal(0.0, 0.05, 6)
-        ticks.append({
-            'state': state,
-            'f_b': np.array([0.0, 0.0, 9.81]) + rng.normal(0.0, 0.3, 3),
-            'omega': tuple(float(v) for v in rng.normal(0.0, 0.2, 3)),
-            'wrench': (float(rng.uniform(-1.0, 12.0)),) + tuple(
-                float(v) for v in rng.normal(0.0, 0.3, 3)),
-            'thrusts': tuple(float(v) for v in rng.uniform(0.0, 3.0, 4)),
-            'setpoint': (float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-0.3, 0.3)),
-                         float(rng.uniform(-math.pi, math.pi))),
-        })
+        ticks.append(
+            {
+                'state': state,
+                'f_b': np.array([0.0, 0.0, 9.81]) + rng.normal(0.0, 0.3, 3),
+                'omega': tuple(float(v) for v in rng.normal(0.0, 0.2, 3)),
+                'wrench': (float(rng.uniform(-1.0, 12.0)),)
+                + tuple(float(v) for v in rng.normal(0.0, 0.3, 3)),
+                'thrusts': tuple(float(v) for v in rng.uniform(0.0, 3.0, 4)),
+                'setpoint': (
+                    float(rng.uniform(-0.3, 0.3)),
+                    float(rng.uniform(-0.3, 0.3)),
+                    float(rng.uniform(-math.pi, math.pi)),
+                ),
+            }
+        )
     return ticks
 
 
@@ -119,21 +127,26 @@ def make_inputs(path: str) -> None:
     :param path: pickle file to write.
     """
     import pickle
-    from quadfloat_ros.core.environment import Environment
-    from quadfloat_ros.core.sensors import ImuModel, LidarModel
+
+    from quadfloat_ros.model.environment import Environment
+    from quadfloat_ros.model.sensors import ImuModel, LidarModel
+
     config = _config()
     ticks = _inputs(N_INPUTS)
     env = Environment(config.environment)
-    exact = LidarModel(dataclasses_replace(config.lidar, noise_std_m=0.0, quantum_m=0.0),
-                       env, seed=1)
+    exact = LidarModel(
+        dataclasses_replace(config.lidar, noise_std_m=0.0, quantum_m=0.0), env, seed=1
+    )
     raw_model = ImuModel(config.imu, seed=3)
     for t in ticks:
         s = t['state']
         t['ranges'] = tuple(float(r) for r in exact.sample(s))
         raw = raw_model.sample(s, t['f_b'], t['omega'])
         # What messages.imu_arrays hands the driver: tuples of Python floats.
-        t['raw'] = tuple(tuple(float(v) for v in a) for a in
-                         (raw.orientation, raw.angular_velocity, raw.linear_acceleration))
+        t['raw'] = tuple(
+            tuple(float(v) for v in a)
+            for a in (raw.orientation, raw.angular_velocity, raw.linear_acceleration)
+        )
         t['quat'] = t['raw'][0]
         t['achieved'] = t['wrench']
     with open(path, 'wb') as f:
@@ -145,96 +158,118 @@ def _config() -> Any:
 
     Both sides use the same values, so a difference in results is the code's.
     """
-    from quadfloat_ros.core.config import load_config
+    from quadfloat_ros.params.schema import load_config
+
     return load_config(ROOT / 'config' / 'quadfloat.yaml')
 
 
-def _cases(config: Any
-           ) -> Dict[str, Callable[[], Callable[[Dict[str, Any]], Any]]]:
+def _cases(config: Any) -> dict[str, Callable[[], Callable[[dict[str, Any]], Any]]]:
     """Per row: a factory of a fresh callable (fresh noise streams and controller state)."""
-    from quadfloat_ros.core import geometry
-    from quadfloat_ros.core.environment import Environment
-    from quadfloat_ros.core.estimation import estimate_planar_position
-    from quadfloat_ros.core.sensors import correct_imu, ImuModel, LidarModel
+    from quadfloat_ros.control.estimation import estimate_planar_position
+    from quadfloat_ros.model import geometry
+    from quadfloat_ros.model.environment import Environment
+    from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu
 
     env = Environment(config.environment)
-    lidar, imu, vehicle, ctl_params = config.lidar, config.imu, config.vehicle, \
-        config.controller
+    lidar, imu, vehicle, ctl_params = config.lidar, config.imu, config.vehicle, config.controller
 
-    def imu_sample() -> Callable[[Dict[str, Any]], Any]:
+    def imu_sample() -> Callable[[dict[str, Any]], Any]:
         model = ImuModel(imu, seed=1)
         return lambda t: model.sample(t['state'], t['f_b'], t['omega'])
 
-    def lidar_sample() -> Callable[[Dict[str, Any]], Any]:
+    def lidar_sample() -> Callable[[dict[str, Any]], Any]:
         model = LidarModel(lidar, env, seed=2)
         return lambda t: model.sample(t['state'])
 
-    def estimate() -> Callable[[Dict[str, Any]], Any]:
+    def estimate() -> Callable[[dict[str, Any]], Any]:
         return lambda t: estimate_planar_position(
-            t['ranges'][0], t['ranges'][1], float(t['state'][3]), float(t['state'][4]),
-            float(t['state'][5]), env, lidar, prior_xy=(0.0, 0.0))
+            t['ranges'][0],
+            t['ranges'][1],
+            float(t['state'][3]),
+            float(t['state'][4]),
+            float(t['state'][5]),
+            env,
+            lidar,
+            prior_xy=(0.0, 0.0),
+        )
 
-    def mixer(method: str) -> Callable[[], Callable[[Dict[str, Any]], Any]]:
-        def make() -> Callable[[Dict[str, Any]], Any]:
-            from quadfloat_ros.core.mixer import Mixer
+    def mixer(method: str) -> Callable[[], Callable[[dict[str, Any]], Any]]:
+        def make() -> Callable[[dict[str, Any]], Any]:
+            from quadfloat_ros.model.mixer import Mixer
+
             m = Mixer(vehicle, config.mixer.saturation_policy)
             if method == 'allocate':
                 return lambda t: m.allocate(t['wrench'])
             return lambda t: m.forward(t['thrusts'])
+
         return make
 
-    def pose_update() -> Callable[[Dict[str, Any]], Any]:
-        from quadfloat_ros.core.control import PoseController
-        ctl = PoseController(ctl_params)
-        return lambda t: ctl.update(t['setpoint'], (float(t['state'][0]),
-                                                    float(t['state'][1]),
-                                                    float(t['state'][5])),
-                                    0.01, t['achieved'])
+    def pose_update() -> Callable[[dict[str, Any]], Any]:
+        from quadfloat_ros.control.controllers import PoseController
 
-    def control_step() -> Callable[[Dict[str, Any]], Any]:
+        ctl = PoseController(ctl_params)
+        return lambda t: ctl.update(
+            t['setpoint'],
+            (float(t['state'][0]), float(t['state'][1]), float(t['state'][5])),
+            0.01,
+            t['achieved'],
+        )
+
+    def control_step() -> Callable[[dict[str, Any]], Any]:
         # One controller answer: a LiDAR position and a setpoint lookup each tick.
-        from quadfloat_ros.core.control import ControlLoop
+        from quadfloat_ros.control.controllers import ControlLoop
+
         loop = ControlLoop(ctl_params)
         loop.add_setpoint(0, (0.1, 0.2, 0.3))
         tick = [0]
 
-        def step(t: Dict[str, Any]) -> Any:
+        def step(t: dict[str, Any]) -> Any:
             tick[0] += 10_000_000
             loop.add_pose(tick[0], float(t['state'][0]), float(t['state'][1]))
             return loop.step(tick[0], float(t['state'][5]), t['achieved'])
+
         return step
 
-    def plant_tick() -> Callable[[Dict[str, Any]], Any]:
+    def plant_tick() -> Callable[[dict[str, Any]], Any]:
         # One plant tick (10 RK4 steps at the default rates) with a new command each.
-        from quadfloat_ros.core.dynamics import PlantModel
-        from quadfloat_ros.core.mixer import Mixer
-        from quadfloat_ros.core.simulator import Simulator
+        from quadfloat_ros.model.dynamics import PlantModel
+        from quadfloat_ros.model.mixer import Mixer
+        from quadfloat_ros.sim.simulator import Simulator
+
         p = config.plant
         model = PlantModel(vehicle, config.environment)
-        sim = Simulator(model, Mixer(vehicle), model.initial_state(),
-                        control_rate_hz=p.control_rate_hz, physics_rate_hz=p.physics_rate_hz,
-                        command_timeout_s=p.command_timeout_s)
+        sim = Simulator(
+            model,
+            Mixer(vehicle),
+            model.initial_state(),
+            control_rate_hz=p.control_rate_hz,
+            physics_rate_hz=p.physics_rate_hz,
+            command_timeout_s=p.command_timeout_s,
+        )
 
-        def tick(t: Dict[str, Any]) -> Any:
+        def tick(t: dict[str, Any]) -> Any:
             sim.command(t['thrusts'], sim.t_ns)
             sim.advance()
             return sim.state
+
         return tick
 
     wrench0 = (vehicle.mass_kg * vehicle.gravity_m_s2, 0.0, 0.0, 0.0)
 
-    def plant(method: str) -> Callable[[], Callable[[Dict[str, Any]], Any]]:
-        def make() -> Callable[[Dict[str, Any]], Any]:
-            from quadfloat_ros.core.dynamics import PlantModel
+    def plant(method: str) -> Callable[[], Callable[[dict[str, Any]], Any]]:
+        def make() -> Callable[[dict[str, Any]], Any]:
+            from quadfloat_ros.model.dynamics import PlantModel
+
             model = PlantModel(vehicle)
             if method == 'specific_force_body':
                 return lambda t: model.specific_force_body(t['state'], wrench0)
             return lambda t: model.body_rates(t['state'])
+
         return make
 
     return {
         'imu_sample': imu_sample,
-        'correct_imu': lambda: (lambda t: correct_imu(t['raw'], imu)),
+        'correct_imu': lambda: lambda t: correct_imu(t['raw'], imu),
         'lidar_sample': lidar_sample,
         'estimate': estimate,
         'allocate': mixer('allocate'),
@@ -244,38 +279,43 @@ def _cases(config: Any
         'pose_update': pose_update,
         'control_step': control_step,
         'plant_tick': plant_tick,
-        'rotation_matrix': lambda: (lambda t: geometry.rotation_matrix(
-            *(float(v) for v in t['state'][3:6]))),
-        'quat_from_euler': lambda: (lambda t: geometry.quaternion_from_euler(
-            *(float(v) for v in t['state'][3:6]))),
-        'euler_from_quat': lambda: (lambda t: geometry.euler_from_quaternion(t['quat'])),
+        'rotation_matrix': lambda: (
+            lambda t: geometry.rotation_matrix(*(float(v) for v in t['state'][3:6]))
+        ),
+        'quat_from_euler': lambda: (
+            lambda t: geometry.quaternion_from_euler(*(float(v) for v in t['state'][3:6]))
+        ),
+        'euler_from_quat': lambda: lambda t: geometry.euler_from_quaternion(t['quat']),
     }
 
 
 def dataclasses_replace(obj: Any, **changes: Any) -> Any:
     """``dataclasses.replace`` (imported lazily, like everything the worker uses)."""
     import dataclasses
+
     return dataclasses.replace(obj, **changes)
 
 
-def worker(repeats: int, inputs: str) -> Dict[str, Any]:
+def worker(repeats: int, inputs: str) -> dict[str, Any]:
     """Time every case and record its outputs; return {key: {'us': .., 'out': [..]}}.
 
     :param repeats: passes over the inputs per function.
     :param inputs: pickle written by :func:`make_inputs`.
     """
     import pickle
+
     import quadfloat_ros
+
     with open(inputs, 'rb') as f:
         ticks = pickle.load(f)
-    result: Dict[str, Any] = {'_package': quadfloat_ros.__file__}
+    result: dict[str, Any] = {'_package': quadfloat_ros.__file__}
     for key, make in _cases(_config()).items():
         try:
             fn = make()
-        except ImportError as exc:   # a module the baseline does not have yet
+        except ImportError as exc:  # a module the baseline does not have yet
             result[key] = {'error': str(exc)}
             continue
-        out: List[Any] = []
+        out: list[Any] = []
         for t in ticks:
             _flatten(fn(t), out)
         fn = make()
@@ -285,13 +325,16 @@ def worker(repeats: int, inputs: str) -> Dict[str, Any]:
             # Short batches: on a shared machine a preempted batch is an outlier the
             # median discards, instead of a slice of every long loop.
             for i in range(0, len(ticks), BATCH):
-                batch = ticks[i:i + BATCH]
+                batch = ticks[i : i + BATCH]
                 start = clock()
                 for t in batch:
                     fn(t)
                 times.append((clock() - start) / len(batch))
-        result[key] = {'us': 1e6 * statistics.median(times), 'us_min': 1e6 * min(times),
-                       'out': out}
+        result[key] = {
+            'us': 1e6 * statistics.median(times),
+            'us_min': 1e6 * min(times),
+            'out': out,
+        }
     return result
 
 
@@ -299,10 +342,12 @@ def worker(repeats: int, inputs: str) -> Dict[str, Any]:
 # Driver
 # --------------------------------------------------------------------------------------
 
+
 def _extract(rev: str, into: Path) -> Path:
     """Write ``quadfloat_ros`` at git revision ``rev`` under ``into``; return ``into``."""
-    data = subprocess.run(['git', 'archive', rev, 'quadfloat_ros'], cwd=ROOT, check=True,
-                          capture_output=True).stdout
+    data = subprocess.run(
+        ['git', 'archive', rev, 'quadfloat_ros'], cwd=ROOT, check=True, capture_output=True
+    ).stdout
     with tarfile.open(fileobj=BytesIO(data)) as tar:
         tar.extractall(into, filter='data')
     return into
@@ -311,23 +356,31 @@ def _extract(rev: str, into: Path) -> Path:
 def _python(tree: Path, statement: str, *args: str) -> str:
     """Run ``statement`` in a fresh interpreter that imports ``quadfloat_ros`` from ``tree``."""
     code = f'import sys; sys.path[0:0] = sys.argv[1:3]; import bench_core; {statement}'
-    proc = subprocess.run([sys.executable, '-c', code, str(tree),
-                           str(Path(__file__).resolve().parent), *args],
-                          check=True, capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run(
+        [sys.executable, '-c', code, str(tree), str(Path(__file__).resolve().parent), *args],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     return proc.stdout
 
 
-def _run(tree: Path, repeats: int, inputs: Path) -> Dict[str, Any]:
-    out = _python(tree, 'import json; print(json.dumps(bench_core.worker('
-                  'int(sys.argv[3]), sys.argv[4])))', str(repeats), str(inputs))
-    result: Dict[str, Any] = json.loads(out)
+def _run(tree: Path, repeats: int, inputs: Path) -> dict[str, Any]:
+    out = _python(
+        tree,
+        'import json; print(json.dumps(bench_core.worker(int(sys.argv[3]), sys.argv[4])))',
+        str(repeats),
+        str(inputs),
+    )
+    result: dict[str, Any] = json.loads(out)
     # An installed quadfloat_ros must not shadow the tree under test.
     if not Path(result['_package']).resolve().is_relative_to(Path(tree).resolve()):
         raise RuntimeError(f'{tree}: imported {result["_package"]} instead')
     return result
 
 
-def _max_diff(a: Sequence[Any], b: Sequence[Any]) -> Tuple[float, bool, int]:
+def _max_diff(a: Sequence[Any], b: Sequence[Any]) -> tuple[float, bool, int]:
     """Compare two output lists.
 
     :return: largest |a - b| over the finite numbers, whether every flag, string,
@@ -349,8 +402,9 @@ def _max_diff(a: Sequence[Any], b: Sequence[Any]) -> Tuple[float, bool, int]:
     return worst, same, differ
 
 
-def block_draws_match(seeds: Sequence[int] = tuple(range(8)),
-                      calls: Sequence[int] = (1, 2, 63, 64, 65, 1000)) -> bool:
+def block_draws_match(
+    seeds: Sequence[int] = tuple(range(8)), calls: Sequence[int] = (1, 2, 63, 64, 65, 1000)
+) -> bool:
     """Whether ``standard_normal(n * k)`` is ``k`` successive ``standard_normal(n)``.
 
     What lets the sensor models draw their normals in blocks: checked for the IMU's
@@ -358,17 +412,21 @@ def block_draws_match(seeds: Sequence[int] = tuple(range(8)),
     spawn key), and the generator's state after both ways of drawing.
     """
     import numpy as np
+
     for n, stream in ((9, 1), (2, 2)):
         for seed in seeds:
             for k in calls:
-                def fresh() -> Any:
-                    return np.random.default_rng(np.random.SeedSequence(seed,
-                                                                        spawn_key=(stream,)))
+
+                def fresh(seed: Any = seed, stream: Any = stream) -> Any:
+                    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(stream,)))
+
                 block, single = fresh(), fresh()
                 drawn = block.standard_normal(n * k)
                 one_by_one = np.concatenate([single.standard_normal(n) for _ in range(k)])
-                if drawn.tobytes() != one_by_one.tobytes() or \
-                        block.bit_generator.state != single.bit_generator.state:
+                if (
+                    drawn.tobytes() != one_by_one.tobytes()
+                    or block.bit_generator.state != single.bit_generator.state
+                ):
                     return False
     return True
 
@@ -382,23 +440,27 @@ def main(argv: Sequence[str] = ()) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--baseline', help='git revision or directory to compare with')
     parser.add_argument('--rounds', type=int, default=5)
-    parser.add_argument('--repeats', type=int, default=5,
-                        help='passes over the inputs per round')
-    parser.add_argument('--stat', choices=('median', 'min'), default='median',
-                        help='per round: the median batch (default) or the fastest one '
-                        '(less sensitive to a loaded machine)')
+    parser.add_argument('--repeats', type=int, default=5, help='passes over the inputs per round')
+    parser.add_argument(
+        '--stat',
+        choices=('median', 'min'),
+        default='median',
+        help='per round: the median batch (default) or the fastest one '
+        '(less sensitive to a loaded machine)',
+    )
     args = parser.parse_args(list(argv))
     with tempfile.TemporaryDirectory() as tmp:
         sides = {'after': ROOT}
         if args.baseline:
             base = Path(args.baseline)
-            sides['before'] = base if (base / 'quadfloat_ros').is_dir() else \
-                _extract(args.baseline, Path(tmp))
+            sides['before'] = (
+                base if (base / 'quadfloat_ros').is_dir() else _extract(args.baseline, Path(tmp))
+            )
         inputs = Path(tmp) / 'inputs.pickle'
         _python(ROOT, 'bench_core.make_inputs(sys.argv[3])', str(inputs))
-        runs: Dict[str, List[Dict[str, Any]]] = {name: [] for name in sides}
+        runs: dict[str, list[dict[str, Any]]] = {name: [] for name in sides}
         for _ in range(args.rounds):
-            for name in sorted(sides, reverse=True):   # 'before' first in each round
+            for name in sorted(sides, reverse=True):  # 'before' first in each round
                 runs[name].append(_run(sides[name], args.repeats, inputs))
 
     field = 'us' if args.stat == 'median' else 'us_min'
@@ -409,9 +471,11 @@ def main(argv: Sequence[str] = ()) -> int:
 
     lines = []
     if args.baseline:
-        lines += [f'| function | before (us, {args.stat}) | after (us, {args.stat}) | speed-up '
-                  '| same results (max abs diff; outputs not bit-identical) |',
-                  '|---|---:|---:|---:|---|']
+        lines += [
+            f'| function | before (us, {args.stat}) | after (us, {args.stat}) | speed-up '
+            '| same results (max abs diff; outputs not bit-identical) |',
+            '|---|---:|---:|---:|---|',
+        ]
     else:
         lines += [f'| function | us per call ({args.stat}) |', '|---|---:|']
     all_same = True
@@ -433,8 +497,11 @@ def main(argv: Sequence[str] = ()) -> int:
         speed = before / after if math.isfinite(before) and math.isfinite(after) else math.nan
         lines.append(f'| {label} | {before:.1f} | {after:.1f} | {speed:.1f}x | {verdict} |')
     blocks = block_draws_match()
-    lines += ['', 'Generator.standard_normal(n * k) equals k successive standard_normal(n) '
-              f'(n = 9, 2; k up to 1000; 8 seeds; same final state): {"yes" if blocks else "NO"}']
+    lines += [
+        '',
+        'Generator.standard_normal(n * k) equals k successive standard_normal(n) '
+        f'(n = 9, 2; k up to 1000; 8 seeds; same final state): {"yes" if blocks else "NO"}',
+    ]
     print('\n'.join(lines))
     return 0 if all_same and blocks else 1
 

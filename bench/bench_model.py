@@ -29,23 +29,23 @@ table is printed and written into the ``## Plant model`` section of
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import dataclasses
 import os
+from pathlib import Path
 import platform
 import re
 import statistics
 import sys
 import time
-from pathlib import Path
-from typing import Callable, Dict, List, Tuple
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from quadfloat_ros.core.config import load_config  # noqa: E402
-from quadfloat_ros.core.dynamics import PlantModel  # noqa: E402
+from quadfloat_ros.model.dynamics import PlantModel  # noqa: E402
+from quadfloat_ros.params.schema import load_config  # noqa: E402
 
 COMMAND = '.venv/bin/python bench/bench_model.py'
 SECTION = '## Plant model'
@@ -56,7 +56,7 @@ PVS_OTTER = {5_000: 6_700.0, 20_000: 2_300.0}
 SAILING_WRENCH = np.array([2.0, 0.01, 0.02, 0.002])
 
 
-def _single_steps(model: PlantModel, n: int, dt: float) -> Tuple[float, float]:
+def _single_steps(model: PlantModel, n: int, dt: float) -> tuple[float, float]:
     """Wall and CPU seconds for ``n`` calls of ``model.step`` feeding the state back."""
     state = model.initial_state()
     wrench = SAILING_WRENCH.copy()
@@ -69,7 +69,7 @@ def _single_steps(model: PlantModel, n: int, dt: float) -> Tuple[float, float]:
     return elapsed
 
 
-def _simulate(model: PlantModel, n: int, dt: float) -> Tuple[float, float]:
+def _simulate(model: PlantModel, n: int, dt: float) -> tuple[float, float]:
     """Wall and CPU seconds for one ``simulate`` call of ``n`` steps."""
     start, cpu = time.perf_counter(), time.process_time()
     traj = model.simulate(model.initial_state(), SAILING_WRENCH, dt, n)
@@ -78,8 +78,7 @@ def _simulate(model: PlantModel, n: int, dt: float) -> Tuple[float, float]:
     return elapsed
 
 
-def _batch(model: PlantModel, n_vehicles: int, n_steps: int,
-           dt: float) -> Tuple[float, float]:
+def _batch(model: PlantModel, n_vehicles: int, n_steps: int, dt: float) -> tuple[float, float]:
     """Wall and CPU seconds for ``n_steps`` calls of ``step_batch`` on ``n_vehicles`` vehicles."""
     rng = np.random.default_rng(1)
     states = np.zeros((n_vehicles, 12))
@@ -88,7 +87,7 @@ def _batch(model: PlantModel, n_vehicles: int, n_steps: int,
     states[:, 5] = rng.uniform(-np.pi, np.pi, n_vehicles)
     wrenches = np.tile(SAILING_WRENCH, (n_vehicles, 1))
     wrenches[:, 1:] += rng.normal(0.0, 0.01, (n_vehicles, 3))
-    model.step_batch(states, wrenches, dt)        # allocate the workspace first
+    model.step_batch(states, wrenches, dt)  # allocate the workspace first
     start, cpu = time.perf_counter(), time.process_time()
     for _ in range(n_steps):
         states = model.step_batch(states, wrenches, dt)
@@ -97,14 +96,16 @@ def _batch(model: PlantModel, n_vehicles: int, n_steps: int,
     return elapsed
 
 
-Stats = Tuple[float, float, float, float]
+Stats = tuple[float, float, float, float]
 
 
 def _busy_cores(interval: float = 0.3) -> float:
     """Cores' worth of CPU used by anything over ``interval`` s (Linux; 0 elsewhere)."""
-    def sample() -> Tuple[int, int]:
+
+    def sample() -> tuple[int, int]:
         fields = [int(v) for v in Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:]]
-        return sum(fields), fields[3] + fields[4]          # total, idle + iowait
+        return sum(fields), fields[3] + fields[4]  # total, idle + iowait
+
     try:
         t0, i0 = sample()
         time.sleep(interval)
@@ -125,7 +126,7 @@ def wait_until_quiet(max_wait_s: float, busy_limit: float = 0.15) -> bool:
             return False
 
 
-def measure(rounds: int, quiet_wait_s: float = 0.0) -> Tuple[Dict[str, Stats], int, int]:
+def measure(rounds: int, quiet_wait_s: float = 0.0) -> tuple[dict[str, Stats], int, int]:
     """Return ({case: (median, min, max, median by CPU time)}, runs, runs not quiet)."""
     cfg = load_config()
     model = PlantModel(cfg.vehicle)
@@ -133,7 +134,7 @@ def measure(rounds: int, quiet_wait_s: float = 0.0) -> Tuple[Dict[str, Stats], i
     far = PlantModel(cfg.vehicle, dataclasses.replace(cfg.environment, pool_diameter_m=100.0))
     dt = 1.0 / cfg.plant.physics_rate_hz
     # (case, work units per run, runner); units are steps or vehicle-steps.
-    cases: List[Tuple[str, float, Callable[[], Tuple[float, float]]]] = [
+    cases: list[tuple[str, float, Callable[[], tuple[float, float]]]] = [
         ('step_5000', 5_000, lambda: _single_steps(model, 5_000, dt)),
         ('step_20000', 20_000, lambda: _single_steps(model, 20_000, dt)),
         ('simulate_5000', 5_000, lambda: _simulate(model, 5_000, dt)),
@@ -144,22 +145,24 @@ def measure(rounds: int, quiet_wait_s: float = 0.0) -> Tuple[Dict[str, Stats], i
         ('step_20000_wall', 20_000, lambda: _single_steps(walled, 20_000, dt)),
         ('batch_1000_wall', 1_000 * 100, lambda: _batch(walled, 1_000, 100, dt)),
     ]
-    for _, _, run in cases:                       # warm-up: imports, caches
+    for _, _, run in cases:  # warm-up: imports, caches
         run()
-    rates: Dict[str, List[float]] = {name: [] for name, _, _ in cases}
-    cpu_rates: Dict[str, List[float]] = {name: [] for name, _, _ in cases}
+    rates: dict[str, list[float]] = {name: [] for name, _, _ in cases}
+    cpu_rates: dict[str, list[float]] = {name: [] for name, _, _ in cases}
     runs = noisy = 0
     for r in range(rounds):
         # Rotate the order each round so no case always runs first or last.
-        for name, units, run in cases[r % len(cases):] + cases[:r % len(cases)]:
+        for name, units, run in cases[r % len(cases) :] + cases[: r % len(cases)]:
             if quiet_wait_s > 0 and not wait_until_quiet(quiet_wait_s):
                 noisy += 1
             runs += 1
             wall, cpu = run()
             rates[name].append(units / wall)
             cpu_rates[name].append(units / max(cpu, 1e-9))
-    stats = {k: (statistics.median(v), min(v), max(v), statistics.median(cpu_rates[k]))
-             for k, v in rates.items()}
+    stats = {
+        k: (statistics.median(v), min(v), max(v), statistics.median(cpu_rates[k]))
+        for k, v in rates.items()
+    }
     return stats, runs, noisy
 
 
@@ -173,8 +176,10 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return (f'{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}, '
-            f'CPython {platform.python_version()}, numpy {np.__version__}')
+    return (
+        f'{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}, '
+        f'CPython {platform.python_version()}, numpy {np.__version__}'
+    )
 
 
 def _fmt(rate: Stats) -> str:
@@ -186,8 +191,7 @@ def _cpu(rate: Stats) -> str:
     return f'{rate[3]:,.0f}'
 
 
-def table(res: Dict[str, Stats], rounds: int, load: Tuple[float, float],
-          quiet: str) -> str:
+def table(res: dict[str, Stats], rounds: int, load: tuple[float, float], quiet: str) -> str:
     """The markdown section (heading, command, machine, table, verdicts)."""
     single_ok = min(res['step_5000'][0], res['step_20000'][0]) >= TARGET_SINGLE
     batch_ok = res['batch_1000'][0] >= TARGET_BATCH
@@ -264,22 +268,29 @@ def write_section(path: Path, section: str) -> None:
     path.write_text(text.rstrip('\n') + '\n')
 
 
-def main(argv: List[str] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """Measure, print the table and write it into docs/benchmarks.md."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--rounds', type=int, default=7, help='interleaved rounds')
-    parser.add_argument('--quiet-wait', type=float, default=120.0,
-                        help='seconds to wait for idle cores before each run (0: never)')
-    parser.add_argument('--no-write', action='store_true',
-                        help='print only; leave docs/benchmarks.md alone')
+    parser.add_argument(
+        '--quiet-wait',
+        type=float,
+        default=120.0,
+        help='seconds to wait for idle cores before each run (0: never)',
+    )
+    parser.add_argument(
+        '--no-write', action='store_true', help='print only; leave docs/benchmarks.md alone'
+    )
     args = parser.parse_args(argv)
     if args.rounds < 1:
         parser.error('--rounds must be >= 1')
     before = os.getloadavg()[0]
     res, runs, noisy = measure(args.rounds, args.quiet_wait)
     if args.quiet_wait > 0:
-        quiet = (f'Each run waited for idle cores (other processes using < 0.15 core, up to '
-                 f'{args.quiet_wait:.0f} s): {runs - noisy} of {runs} runs started quiet.')
+        quiet = (
+            f'Each run waited for idle cores (other processes using < 0.15 core, up to '
+            f'{args.quiet_wait:.0f} s): {runs - noisy} of {runs} runs started quiet.'
+        )
     else:
         quiet = 'Runs did not wait for idle cores.'
     section = table(res, args.rounds, (before, os.getloadavg()[0]), quiet)

@@ -21,29 +21,33 @@ their ground truth (what the real vehicle records) and compares with case
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 import re
 import sys
 import time
-from pathlib import Path
-from typing import Any, Dict, List, Mapping, Sequence, Tuple
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'test'))
 
-from quadfloat_ros.bag import open_bag  # noqa: E402
-from quadfloat_ros.core.config import Config, default_config_path, load_config  # noqa: E402
-from quadfloat_ros.core.identify import (IdentificationResult, experiment_from_series,  # noqa
-                                         identify)
-from quadfloat_ros.core.replay import read_series  # noqa: E402
+from test_identify import ALL_SEVEN, IMPULSES, PRBS, experiments, perturbed, true_value
 
-from test_identify import ALL_SEVEN, IMPULSES, PRBS, experiments, perturbed, true_value  # noqa
+from quadfloat_ros.analysis.replay import read_series
+from quadfloat_ros.bag import open_bag
+from quadfloat_ros.control.identify import IdentificationResult, experiment_from_series, identify
+from quadfloat_ros.params.schema import Config, default_config_path, load_config
 
 CFG = load_config()
 #: name -> (factors on the defaults, runs): test_identify's parametrisation.
-CASES: Mapping[str, Tuple[Dict[str, float], Sequence[Tuple[str, float]]]] = {
-    'impulses-a': ({'D_K': 1.4, 'GM_T': 0.7, 'D_N': 1.5, 'D_M': 0.8, 'GM_L': 1.3,
-                    'D_X': 1.3, 'D_Y': 0.7}, IMPULSES),
-    'impulses-b': ({'D_K': 0.5, 'GM_T': 1.5, 'D_N': 0.7, 'D_M': 1.5, 'GM_L': 0.6,
-                    'D_Y': 1.5}, IMPULSES),
+CASES: Mapping[str, tuple[dict[str, float], Sequence[tuple[str, float]]]] = {
+    'impulses-a': (
+        {'D_K': 1.4, 'GM_T': 0.7, 'D_N': 1.5, 'D_M': 0.8, 'GM_L': 1.3, 'D_X': 1.3, 'D_Y': 0.7},
+        IMPULSES,
+    ),
+    'impulses-b': (
+        {'D_K': 0.5, 'GM_T': 1.5, 'D_N': 0.7, 'D_M': 1.5, 'GM_L': 0.6, 'D_Y': 1.5},
+        IMPULSES,
+    ),
     'prbs': ({'D_K': 0.7, 'GM_T': 1.2, 'D_N': 1.3, 'D_M': 1.25, 'GM_L': 0.75}, PRBS),
     # test_surge_damping_and_yaw_are_not_identifiable_from_a_roll_impulse, all seven asked.
     'roll-impulse only': ({'D_K': 1.4, 'GM_T': 0.7, 'D_X': 1.5, 'D_N': 1.5}, IMPULSES[:1]),
@@ -51,30 +55,38 @@ CASES: Mapping[str, Tuple[Dict[str, float], Sequence[Tuple[str, float]]]] = {
 
 
 def table(case: str, true: Config, result: IdentificationResult, seconds: float) -> str:
-    lines = [f'**{case}** ({seconds:.1f} s, {result.evaluations} model evaluations, '
-             f'condition number {result.condition_number:.2f})', '',
-             '| parameter | default | true | identified | +-95 % | error % | status |',
-             '|---|---|---|---|---|---|---|']
+    lines = [
+        f'**{case}** ({seconds:.1f} s, {result.evaluations} model evaluations, '
+        f'condition number {result.condition_number:.2f})',
+        '',
+        '| parameter | default | true | identified | +-95 % | error % | status |',
+        '|---|---|---|---|---|---|---|',
+    ]
     for p in result.estimates:
         t = true_value(true, p.name)
         ci = f'{p.ci95:.3g}' if p.ci95 == p.ci95 else '-'
-        lines.append(f'| {p.name} | {p.initial:.5g} | {t:.5g} | {p.value:.5g} | {ci} | '
-                     f'{100 * (p.value / t - 1):+.2f} | {p.status} |')
+        lines.append(
+            f'| {p.name} | {p.initial:.5g} | {t:.5g} | {p.value:.5g} | {ci} | '
+            f'{100 * (p.value / t - 1):+.2f} | {p.status} |'
+        )
     return '\n'.join(lines)
 
 
 def write_config(path: Path, true: Config) -> None:
     text = default_config_path().read_text()
     v = true.vehicle
-    text = re.sub(r'damping_linear: \[[^\]]*\]', 'damping_linear: ['
-                  + ', '.join(f'{d:.6g}' for d in v.damping_linear) + ']', text)
+    text = re.sub(
+        r'damping_linear: \[[^\]]*\]',
+        'damping_linear: [' + ', '.join(f'{d:.6g}' for d in v.damping_linear) + ']',
+        text,
+    )
     for key in ('metacentric_height_transverse_m', 'metacentric_height_longitudinal_m'):
         text = re.sub(rf'{key}: [0-9.]+', f'{key}: {getattr(v, key):.6g}', text)
     path.write_text(text)
-    load_config(path)   # valid
+    load_config(path)  # valid
 
 
-def main(argv: List[str]) -> int:
+def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--write-config', type=Path, default=None)
     ap.add_argument('--sensors', type=Path, nargs='+', default=None, metavar='BAG')
@@ -85,20 +97,27 @@ def main(argv: List[str]) -> int:
         print(f'wrote {args.write_config}')
         return 0
     if args.sensors is not None:
-        runs: List[Any] = []
+        runs: list[Any] = []
         for bag in args.sensors:
             with open_bag(bag) as reader:
-                names = {t.rsplit('/', 2)[-2] + '/' + t.rsplit('/', 1)[-1]: t
-                         for t in reader.topics}
-                s = read_series(reader, [names['motors/thrust_cmd'], names['imu/data'],
-                                         names['lidar/pose']])
-            runs.append(experiment_from_series(CFG, s[names['motors/thrust_cmd']],
-                                               imu=s[names['imu/data']],
-                                               pose=s[names['lidar/pose']], name=str(bag)))
+                names = {
+                    t.rsplit('/', 2)[-2] + '/' + t.rsplit('/', 1)[-1]: t for t in reader.topics
+                }
+                s = read_series(
+                    reader, [names['motors/thrust_cmd'], names['imu/data'], names['lidar/pose']]
+                )
+            runs.append(
+                experiment_from_series(
+                    CFG,
+                    s[names['motors/thrust_cmd']],
+                    imu=s[names['imu/data']],
+                    pose=s[names['lidar/pose']],
+                    name=str(bag),
+                )
+            )
         t0 = time.perf_counter()
         result = identify(CFG, runs, ALL_SEVEN)
-        print(table('sensors (imu/data + lidar/pose)', true_a, result,
-                    time.perf_counter() - t0))
+        print(table('sensors (imu/data + lidar/pose)', true_a, result, time.perf_counter() - t0))
         print()
         print(result.table())
         return 0

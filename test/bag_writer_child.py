@@ -25,13 +25,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from pathlib import Path
 import resource
 import signal
 import sqlite3
 import sys
 import time
-from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +43,7 @@ TYPE_WRENCH = 'geometry_msgs/msg/WrenchStamped'
 
 def _store() -> Any:
     from quadfloat_ros.bag import kilted_typestore
+
     return kilted_typestore()
 
 
@@ -50,7 +51,8 @@ def _header(ts: Any, stamp_ns: int, frame_id: str) -> Any:
     time_t = ts.types['builtin_interfaces/msg/Time']
     return ts.types['std_msgs/msg/Header'](
         stamp=time_t(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000),
-        frame_id=frame_id)
+        frame_id=frame_id,
+    )
 
 
 def imu_msg(ts: Any, seq: int, stamp_ns: int) -> Any:
@@ -66,12 +68,14 @@ def imu_msg(ts: Any, seq: int, stamp_ns: int) -> Any:
     return ts.types[TYPE_IMU](
         header=_header(ts, stamp_ns, f'imu_link {seq}'),
         orientation=ts.types['geometry_msgs/msg/Quaternion'](
-            x=0.0, y=0.0, z=math.sin(half), w=math.cos(half)),
+            x=0.0, y=0.0, z=math.sin(half), w=math.cos(half)
+        ),
         orientation_covariance=np.diag([1e-4, 1e-4, 4e-4]).ravel(),
         angular_velocity=vec(x=seq * 1e-3, y=-seq * 2e-3, z=0.25),
         angular_velocity_covariance=np.full(9, 1e-6) + seq * 1e-9,
         linear_acceleration=vec(x=0.1, y=-0.2, z=9.81 + seq * 1e-6),
-        linear_acceleration_covariance=np.arange(9, dtype=np.float64) * 1e-3)
+        linear_acceleration_covariance=np.arange(9, dtype=np.float64) * 1e-3,
+    )
 
 
 def wrench_msg(ts: Any, seq: int, stamp_ns: int) -> Any:
@@ -86,7 +90,9 @@ def wrench_msg(ts: Any, seq: int, stamp_ns: int) -> Any:
     return ts.types[TYPE_WRENCH](
         header=_header(ts, stamp_ns, f'base_link {seq}'),
         wrench=ts.types['geometry_msgs/msg/Wrench'](
-            force=vec(x=seq * 0.5, y=1.0, z=-2.0), torque=vec(x=0.01 * seq, y=0.0, z=-0.5)))
+            force=vec(x=seq * 0.5, y=1.0, z=-2.0), torque=vec(x=0.01 * seq, y=0.0, z=-0.5)
+        ),
+    )
 
 
 def message_for(ts: Any, topic: str, seq: int, stamp_ns: int) -> Any:
@@ -103,6 +109,7 @@ def message_for(ts: Any, topic: str, seq: int, stamp_ns: int) -> Any:
 
 def _record(args: argparse.Namespace) -> int:
     from quadfloat_ros.bag import BagWriter, make_qos_yaml
+
     ts = _store()
     writer = BagWriter(args.bag, args.storage, args.compression)
     writer.add_topic(TOPIC_IMU, TYPE_IMU, make_qos_yaml(reliability='best_effort', depth=5))
@@ -116,8 +123,12 @@ def _record(args: argparse.Namespace) -> int:
         stamp = time.time_ns()
         topics = [TOPIC_IMU] + ([TOPIC_WRENCH] if seq % 2 == 0 else [])
         for topic in topics:
-            cdr = bytes(ts.serialize_cdr(message_for(ts, topic, seq, stamp),
-                                         TYPE_IMU if topic == TOPIC_IMU else TYPE_WRENCH))
+            cdr = bytes(
+                ts.serialize_cdr(
+                    message_for(ts, topic, seq, stamp),
+                    TYPE_IMU if topic == TOPIC_IMU else TYPE_WRENCH,
+                )
+            )
             writer.write(topic, stamp, cdr)
             print(f'ack {seq} {topic} {stamp}', flush=True)
         seq += 1
@@ -132,21 +143,29 @@ def _record(args: argparse.Namespace) -> int:
 
 def _fill(args: argparse.Namespace) -> int:
     from quadfloat_ros.bag import BagError, BagWriter
+
     ts = _store()
     # Without SIG_IGN the kernel kills the process at the limit; ignored, write()
     # fails with EFBIG like it fails with ENOSPC on a full disk.
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     resource.setrlimit(resource.RLIMIT_FSIZE, (args.limit_bytes, args.limit_bytes))
     # Flush every few ms so the limit is hit after some flushes, not before the first.
-    writer = BagWriter(args.bag, args.storage, None, chunk_size=16 * 1024,
-                       flush_period_s=0.002, background_flush=False)
+    writer = BagWriter(
+        args.bag,
+        args.storage,
+        None,
+        chunk_size=16 * 1024,
+        flush_period_s=0.002,
+        background_flush=False,
+    )
     writer.add_topic(TOPIC_IMU, TYPE_IMU)
     seq = 0
     try:
         while seq < 10_000_000:
             stamp = 1_000_000_000 + seq * 5_000_000
-            writer.write(TOPIC_IMU, stamp, bytes(ts.serialize_cdr(imu_msg(ts, seq, stamp),
-                                                                  TYPE_IMU)))
+            writer.write(
+                TOPIC_IMU, stamp, bytes(ts.serialize_cdr(imu_msg(ts, seq, stamp), TYPE_IMU))
+            )
             seq += 1
     except BagError as exc:
         print(f'error {type(exc).__name__} {exc}', flush=True)
@@ -164,19 +183,22 @@ def _hot_journal(args: argparse.Namespace) -> int:
     db.execute('PRAGMA journal_mode=DELETE')
     db.execute('PRAGMA cache_size=1')  # one page: changes spill into the file at once
     db.execute('BEGIN')
-    db.execute("UPDATE messages SET data = zeroblob(length(data))")
+    db.execute('UPDATE messages SET data = zeroblob(length(data))')
     journal = Path(args.db + '-journal')
-    print(f'journal {journal.exists()} {journal.stat().st_size if journal.exists() else 0}',
-          flush=True)
+    print(
+        f'journal {journal.exists()} {journal.stat().st_size if journal.exists() else 0}',
+        flush=True,
+    )
     os.kill(os.getpid(), signal.SIGKILL)
     return 1  # not reached
 
 
 def _bench(args: argparse.Namespace) -> int:
     from quadfloat_ros.bag import BagWriter
+
     ts = _store()
     cdr = bytes(ts.serialize_cdr(imu_msg(ts, 1, 1_000_000_000), TYPE_IMU))
-    results: List[Dict[str, Any]] = []
+    results: list[dict[str, Any]] = []
     for storage in args.storage:
         bag = Path(args.bag) / f'bench_{storage}_{args.compression or "none"}'
         with BagWriter(bag, storage, args.compression) as writer:
@@ -184,16 +206,24 @@ def _bench(args: argparse.Namespace) -> int:
             for i in range(args.count):
                 writer.write(TOPIC_IMU, 1_000_000_000 + i * 5_000_000, cdr)
         s = writer.close()
-        results.append({'storage': storage, 'rate': s.write_rate_msgs_per_s,
-                        'mb': s.write_rate_mb_per_s, 'size': s.bytes_written})
-        print(f'{storage:8s} compression={args.compression or "none":5s} {args.count} Imu '
-              f'({len(cdr)} B CDR): {s.write_rate_msgs_per_s:9.0f} msg/s, '
-              f'{s.write_rate_mb_per_s:6.1f} MB/s CDR, {s.bytes_written} bytes on disk',
-              flush=True)
+        results.append(
+            {
+                'storage': storage,
+                'rate': s.write_rate_msgs_per_s,
+                'mb': s.write_rate_mb_per_s,
+                'size': s.bytes_written,
+            }
+        )
+        print(
+            f'{storage:8s} compression={args.compression or "none":5s} {args.count} Imu '
+            f'({len(cdr)} B CDR): {s.write_rate_msgs_per_s:9.0f} msg/s, '
+            f'{s.write_rate_mb_per_s:6.1f} MB/s CDR, {s.bytes_written} bytes on disk',
+            flush=True,
+        )
     return 0
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """Run one mode; see the module docstring.
 
     :param argv: command line (default ``sys.argv[1:]``).
@@ -221,11 +251,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     if args.mode == 'bench' and args.bag is None:
         import tempfile
+
         with tempfile.TemporaryDirectory() as tmp:
             args.bag = tmp
             return _bench(args)
-    return {'record': _record, 'fill': _fill, 'hot-journal': _hot_journal,
-            'bench': _bench}[args.mode](args)
+    return {'record': _record, 'fill': _fill, 'hot-journal': _hot_journal, 'bench': _bench}[
+        args.mode
+    ](args)
 
 
 if __name__ == '__main__':

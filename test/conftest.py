@@ -8,7 +8,7 @@ import tempfile
 
 import pytest
 
-from quadfloat_ros.domains import claim_domain
+from quadfloat_ros.ros.domains import claim_domain
 
 # Claimed at import, before any test (or rclpy) reads the environment.
 _SESSION_DOMAIN, _SESSION_LOCK = claim_domain()
@@ -43,6 +43,7 @@ def ros_env(domain_id, tmp_path):
 def ros(domain_id):
     """A RosHarness (own rclpy context on this test's domain), closed after the test."""
     from rosprobe import RosHarness
+
     harness = RosHarness(domain_id)
     try:
         yield harness

@@ -8,7 +8,7 @@ import math
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from sensor_msgs.msg import Imu, Range
 
-from quadfloat_ros import messages, qos
+from quadfloat_ros.ros import messages, qos
 
 LEVEL = (0.0, 0.0, 0.0, 1.0)
 # Ranges both rangers read at the pool centre (finite: the pre-arm check passes).
@@ -32,8 +32,13 @@ class SupervisorInputs:
         self.left = ros.publisher(Range, 'lidar/left/range', qos.PUBLISHER)
         self.pose = ros.publisher(PoseWithCovarianceStamped, 'lidar/pose', qos.PUBLISHER)
         self.setpoint_pub = ros.publisher(PoseStamped, 'setpoint', qos.SETPOINT)
-        for topic in ('imu/data', 'lidar/front/range', 'lidar/left/range', 'lidar/pose',
-                      'setpoint'):
+        for topic in (
+            'imu/data',
+            'lidar/front/range',
+            'lidar/left/range',
+            'lidar/pose',
+            'setpoint',
+        ):
             ros.wait_for_subscribers(topic)
 
     def setpoint(self, ns=0, x=0.0, y=0.0, yaw=0.0):
@@ -41,13 +46,24 @@ class SupervisorInputs:
 
     def tick(self, ns, quat=LEVEL, x=0.0, y=0.0, range_m=RANGE_M, pose_valid=True):
         """One sample of each sensor stream, stamped ``ns``."""
-        self.imu.publish(messages.imu_msg(ns, 'base_link', quat, (0.0, 0.0, 0.0),
-                                          (0.0, 0.0, 9.81), (1e-4,) * 3, (1e-4,) * 3,
-                                          (1e-2,) * 3))
+        self.imu.publish(
+            messages.imu_msg(
+                ns,
+                'base_link',
+                quat,
+                (0.0, 0.0, 0.0),
+                (0.0, 0.0, 9.81),
+                (1e-4,) * 3,
+                (1e-4,) * 3,
+                (1e-2,) * 3,
+            )
+        )
         for pub, frame in ((self.front, 'lidar_front'), (self.left, 'lidar_left')):
             pub.publish(messages.range_msg(ns, frame, range_m, 0.44, 0.03, 2.0))
         var = MEASURED_VARIANCE_M2 if pose_valid else messages.UNOBSERVED_VARIANCE_M2
         self.pose.publish(messages.planar_pose_msg(ns, x, y, quat, var, var))
-        assert self.ros.spin_until(lambda: all(self.node.received(stream, ns) for stream in
-                                               ('imu', 'front', 'left', 'pose'))), \
-            f'the mixer did not receive the inputs stamped {ns}'
+        assert self.ros.spin_until(
+            lambda: all(
+                self.node.received(stream, ns) for stream in ('imu', 'front', 'left', 'pose')
+            )
+        ), f'the mixer did not receive the inputs stamped {ns}'

@@ -15,6 +15,8 @@ random (``numgen random mod 100 < P``) or entirely, and count what they drop.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 import itertools
 import json
 import os
@@ -22,8 +24,6 @@ import re
 import shutil
 import subprocess
 import time
-from dataclasses import dataclass
-from typing import List, Optional, Sequence
 
 PREFIX = 'qf2h'
 TABLE = 'qf2h_fault'
@@ -36,16 +36,15 @@ class LinkUnavailable(RuntimeError):
     """The machine cannot make the link (the message says why: a test skips with it)."""
 
 
-def tool(name: str) -> Optional[str]:
+def tool(name: str) -> str | None:
     """Path of ``name`` on PATH or in the sbin directories (root's tools), or None."""
     return shutil.which(name) or shutil.which(name, path=_SBIN)
 
 
-def missing_requirement(need_nft: bool) -> Optional[str]:
+def missing_requirement(need_nft: bool) -> str | None:
     """Why this machine cannot run the two-namespace tests, or None when it can."""
     if os.geteuid() != 0:
-        return 'network namespaces and veth pairs need root (running as uid ' \
-               f'{os.geteuid()})'
+        return f'network namespaces and veth pairs need root (running as uid {os.geteuid()})'
     if tool('ip') is None:
         return '`ip` (iproute2) is not installed'
     if need_nft and tool('nft') is None:
@@ -54,8 +53,14 @@ def missing_requirement(need_nft: bool) -> Optional[str]:
 
 
 def _run(argv: Sequence[str], check: bool = True) -> subprocess.CompletedProcess:
-    return subprocess.run(list(argv), capture_output=True, text=True, check=check,
-                          stdin=subprocess.DEVNULL, timeout=30)
+    return subprocess.run(
+        list(argv),
+        capture_output=True,
+        text=True,
+        check=check,
+        stdin=subprocess.DEVNULL,
+        timeout=30,
+    )
 
 
 @dataclass(frozen=True)
@@ -66,14 +71,15 @@ class Side:
     dev: str
     ip: str
 
-    def exec_argv(self, argv: Sequence[str]) -> List[str]:
+    def exec_argv(self, argv: Sequence[str]) -> list[str]:
         """``argv`` run inside this namespace (``ip netns exec`` execs it: same pid)."""
         return [tool('ip') or 'ip', 'netns', 'exec', self.netns, *argv]
 
     def running(self) -> bool:
         """Whether this end is operationally up (IFF_RUNNING)."""
-        out = _run([tool('ip') or 'ip', '-n', self.netns, '-j', 'link', 'show', 'dev',
-                    self.dev]).stdout
+        out = _run(
+            [tool('ip') or 'ip', '-n', self.netns, '-j', 'link', 'show', 'dev', self.dev]
+        ).stdout
         return json.loads(out)[0].get('operstate') == 'UP'
 
     def socket_owners(self) -> dict:
@@ -95,11 +101,16 @@ class Side:
 
     def counters(self) -> dict:
         """rx/tx bytes and packets of this side's veth end."""
-        out = _run([tool('ip') or 'ip', '-n', self.netns, '-j', '-s', 'link', 'show',
-                    'dev', self.dev]).stdout
+        out = _run(
+            [tool('ip') or 'ip', '-n', self.netns, '-j', '-s', 'link', 'show', 'dev', self.dev]
+        ).stdout
         stats = json.loads(out)[0]['stats64']
-        return {'rx_bytes': stats['rx']['bytes'], 'tx_bytes': stats['tx']['bytes'],
-                'rx_packets': stats['rx']['packets'], 'tx_packets': stats['tx']['packets']}
+        return {
+            'rx_bytes': stats['rx']['bytes'],
+            'tx_bytes': stats['tx']['bytes'],
+            'rx_packets': stats['rx']['packets'],
+            'tx_packets': stats['tx']['packets'],
+        }
 
 
 class VethLink:
@@ -114,15 +125,16 @@ class VethLink:
         self.name = f'{PREFIX}-{pid}-{n}'
         self.plant = Side(f'{self.name}-plant', f'qf{pid}x{n}p', f'10.213.{subnet}.1')
         self.graph = Side(f'{self.name}-graph', f'qf{pid}x{n}g', f'10.213.{subnet}.2')
-        self._made: List[str] = []
+        self._made: list[str] = []
         self._ip = tool('ip') or 'ip'
         try:
             self._create()
         except (subprocess.CalledProcessError, subprocess.TimeoutExpired, OSError) as exc:
             detail = getattr(exc, 'stderr', '') or str(exc)
             self.close()
-            raise LinkUnavailable(f'cannot create the network namespaces / veth pair: '
-                                  f'{str(detail).strip()}') from None
+            raise LinkUnavailable(
+                f'cannot create the network namespaces / veth pair: {str(detail).strip()}'
+            ) from None
 
     def _create(self) -> None:
         ip = self._ip
@@ -131,8 +143,23 @@ class VethLink:
             self._made.append(side.netns)
         # Created in the plant's namespace, the peer moved to the graph's: no interface
         # of the pair ever exists in the machine's own namespace.
-        _run([ip, '-n', self.plant.netns, 'link', 'add', self.plant.dev, 'type', 'veth',
-              'peer', 'name', self.graph.dev, 'netns', self.graph.netns])
+        _run(
+            [
+                ip,
+                '-n',
+                self.plant.netns,
+                'link',
+                'add',
+                self.plant.dev,
+                'type',
+                'veth',
+                'peer',
+                'name',
+                self.graph.dev,
+                'netns',
+                self.graph.netns,
+            ]
+        )
         for side in (self.plant, self.graph):
             _run([ip, '-n', side.netns, 'addr', 'add', f'{side.ip}/24', 'dev', side.dev])
             _run([ip, '-n', side.netns, 'link', 'set', 'lo', 'up'])
@@ -142,8 +169,7 @@ class VethLink:
         deadline = time.monotonic() + RUNNING_TIMEOUT_S
         while not all(side.running() for side in (self.plant, self.graph)):
             if time.monotonic() > deadline:
-                raise LinkUnavailable(f'the veth pair is not running after '
-                                      f'{RUNNING_TIMEOUT_S} s')
+                raise LinkUnavailable(f'the veth pair is not running after {RUNNING_TIMEOUT_S} s')
             time.sleep(0.01)
 
     def close(self) -> None:
@@ -158,8 +184,13 @@ class VethLink:
     # ------------------------------------------------------------------ faults
     def _nft_script(self, script: str) -> None:
         nft = tool('nft') or 'nft'
-        proc = subprocess.run([self._ip, 'netns', 'exec', self.plant.netns, nft, '-f', '-'],
-                              input=script, capture_output=True, text=True, timeout=30)
+        proc = subprocess.run(
+            [self._ip, 'netns', 'exec', self.plant.netns, nft, '-f', '-'],
+            input=script,
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
         if proc.returncode != 0:
             raise LinkUnavailable(f'nft failed in {self.plant.netns}: {proc.stderr.strip()}')
 
@@ -184,14 +215,29 @@ class VethLink:
             f'add rule inet {TABLE} in iifname "{dev}" meta l4proto udp {match}'
             f'counter drop\n'
             f'add rule inet {TABLE} out oifname "{dev}" meta l4proto udp {match}'
-            f'counter drop\n')
+            f'counter drop\n'
+        )
 
     def dropped_packets(self) -> int:
         """Packets the fault table has dropped so far (both ways); 0 without a table."""
         nft = tool('nft') or 'nft'
-        proc = subprocess.run([self._ip, 'netns', 'exec', self.plant.netns, nft, '-j',
-                               'list', 'table', 'inet', TABLE],
-                              capture_output=True, text=True, timeout=30)
+        proc = subprocess.run(
+            [
+                self._ip,
+                'netns',
+                'exec',
+                self.plant.netns,
+                nft,
+                '-j',
+                'list',
+                'table',
+                'inet',
+                TABLE,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
         if proc.returncode != 0:
             return 0
         total = 0
@@ -204,5 +250,9 @@ class VethLink:
     def clear(self) -> None:
         """Remove the fault table (the link is whole again)."""
         nft = tool('nft') or 'nft'
-        subprocess.run([self._ip, 'netns', 'exec', self.plant.netns, nft, 'delete',
-                        'table', 'inet', TABLE], capture_output=True, text=True, timeout=30)
+        subprocess.run(
+            [self._ip, 'netns', 'exec', self.plant.netns, nft, 'delete', 'table', 'inet', TABLE],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )

@@ -10,12 +10,13 @@ a condition holds or a deadline passes (never a bare sleep).
 from __future__ import annotations
 
 import collections
+from collections.abc import Callable, Sequence
 import os
+from pathlib import Path
 import subprocess
 import sys
 import time
-from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence
+from typing import Any
 
 import rclpy
 from rclpy.context import Context
@@ -23,7 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from quadfloat_ros.core.config import default_config_path
+from quadfloat_ros.params.schema import default_config_path
 
 
 class RosHarness:
@@ -33,10 +34,10 @@ class RosHarness:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes: List[Node] = []
+        self.nodes: list[Node] = []
         self.probe = self.add(Node('probe', context=self.context))
-        self.received: Dict[str, List[Any]] = collections.defaultdict(list)
-        self.publishers: Dict[str, Any] = {}
+        self.received: dict[str, list[Any]] = collections.defaultdict(list)
+        self.publishers: dict[str, Any] = {}
 
     def add(self, node: Node) -> Node:
         """Put a node on the harness executor."""
@@ -44,21 +45,31 @@ class RosHarness:
         self.executor.add_node(node)
         return node
 
-    def node(self, cls: type, params: Optional[Dict[str, Any]] = None,
-             namespace: Optional[str] = None, sim_time: bool = True) -> Node:
+    def node(
+        self,
+        cls: type,
+        params: dict[str, Any] | None = None,
+        namespace: str | None = None,
+        sim_time: bool = True,
+    ) -> Node:
         """Build a node of ``cls`` with the default config file and ``params``."""
         cli = ['--ros-args', '--params-file', str(default_config_path())]
         overrides = [Parameter(k, value=v) for k, v in (params or {}).items()]
         if sim_time:
             overrides.append(Parameter('use_sim_time', value=True))
-        node = cls(context=self.context, cli_args=cli, parameter_overrides=overrides,
-                   **({'namespace': namespace} if namespace else {}))
+        node = cls(
+            context=self.context,
+            cli_args=cli,
+            parameter_overrides=overrides,
+            **({'namespace': namespace} if namespace else {}),
+        )
         return self.add(node)
 
-    def listen(self, msg_type: type, topic: str, qos: Any) -> List[Any]:
+    def listen(self, msg_type: type, topic: str, qos: Any) -> list[Any]:
         """Record every message on ``topic``; return the (live) list."""
-        self.probe.create_subscription(msg_type, topic,
-                                       lambda m: self.received[topic].append(m), qos)
+        self.probe.create_subscription(
+            msg_type, topic, lambda m: self.received[topic].append(m), qos
+        )
         return self.received[topic]
 
     def publisher(self, msg_type: type, topic: str, qos: Any) -> Any:
@@ -79,8 +90,9 @@ class RosHarness:
     def wait_for_subscribers(self, topic: str, count: int = 1, timeout_s: float = 10.0) -> None:
         """Spin until the probe publisher on ``topic`` sees ``count`` subscribers."""
         pub = self.publishers[topic]
-        assert self.spin_until(lambda: pub.get_subscription_count() >= count, timeout_s), \
+        assert self.spin_until(lambda: pub.get_subscription_count() >= count, timeout_s), (
             f'no subscriber on {topic} within {timeout_s} s'
+        )
 
     def close(self) -> None:
         """Destroy every node and shut the context down."""
@@ -91,11 +103,18 @@ class RosHarness:
 
 
 # What a clean end never prints (a run's nodes write to its stdout/stderr).
-UNCLEAN = ('Traceback', 'FATAL', "publisher's context is invalid", 'Exception in',
-           'terminate called', 'Segmentation fault', 'Failed to publish log message')
+UNCLEAN = (
+    'Traceback',
+    'FATAL',
+    "publisher's context is invalid",
+    'Exception in',
+    'terminate called',
+    'Segmentation fault',
+    'Failed to publish log message',
+)
 
 
-def unclean_markers(text: str) -> List[str]:
+def unclean_markers(text: str) -> list[str]:
     """The markers of an unclean end found in ``text`` (empty: a clean end)."""
     return [marker for marker in UNCLEAN if marker in text]
 
@@ -110,14 +129,20 @@ def thrust_cdr(t_ns: int, thrusts: Sequence[float]) -> bytes:
     import numpy as np
 
     from quadfloat_ros.bag import kilted_typestore
+
     ts = kilted_typestore()
     t = ts.types
     ns_per_s = 1_000_000_000
     msg = t['sensor_msgs/msg/JointState'](
-        header=t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
-            sec=t_ns // ns_per_s, nanosec=t_ns % ns_per_s), frame_id=''),
-        name=['motor_1', 'motor_2', 'motor_3', 'motor_4'], position=np.zeros(0),
-        velocity=np.zeros(0), effort=np.asarray(thrusts, dtype=np.float64))
+        header=t['std_msgs/msg/Header'](
+            stamp=t['builtin_interfaces/msg/Time'](sec=t_ns // ns_per_s, nanosec=t_ns % ns_per_s),
+            frame_id='',
+        ),
+        name=['motor_1', 'motor_2', 'motor_3', 'motor_4'],
+        position=np.zeros(0),
+        velocity=np.zeros(0),
+        effort=np.asarray(thrusts, dtype=np.float64),
+    )
     return bytes(ts.serialize_cdr(msg, 'sensor_msgs/msg/JointState'))
 
 
@@ -127,14 +152,29 @@ def record_sim(directory: Path, *args: str) -> Path:
     The run gets a domain and a log directory of its own; a failed run fails the test
     with the end of its stderr.
     """
-    from quadfloat_ros.domains import claim_domain
+    from quadfloat_ros.ros.domains import claim_domain
+
     domain, lock = claim_domain()
     try:
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOG_DIR=str(directory / 'log'))
-        done = subprocess.run([sys.executable, '-m', 'quadfloat_ros.cli', 'sim', *args,
-                               '--single-process', '--record', str(directory / 'bag'),
-                               '--timeout', '150'],
-                              env=env, capture_output=True, text=True, timeout=200)
+        done = subprocess.run(
+            [
+                sys.executable,
+                '-m',
+                'quadfloat_ros.cli.main',
+                'sim',
+                *args,
+                '--single-process',
+                '--record',
+                str(directory / 'bag'),
+                '--timeout',
+                '150',
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=200,
+        )
     finally:
         lock.close()
     assert done.returncode == 0, done.stderr[-3000:]

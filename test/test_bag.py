@@ -16,6 +16,7 @@ import dataclasses
 import hashlib
 import importlib.util
 import os
+from pathlib import Path
 import queue
 import shutil
 import signal
@@ -24,21 +25,34 @@ import subprocess
 import sys
 import threading
 import time
+from typing import Any
 import warnings
-from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple
 
+from mcap.records import Message as MessageRecord
 import numpy as np
 import pytest
 import yaml
 
-from mcap.records import Message as MessageRecord
-from quadfloat_ros.bag import (BagArgumentError, BagExistsError, BagNotFoundError,
-                               BagPathError, BagWriteError, BagWriter, CorruptBagError,
-                               ForeignBagError, ForeignBagWarning, IncompleteBagWarning,
-                               InsufficientSpaceError, MissingTopicError, NotABagError,
-                               UnknownMessageTypeError, kilted_typestore, make_qos_yaml,
-                               open_bag, repair_bag)
+from quadfloat_ros.bag import (
+    BagArgumentError,
+    BagExistsError,
+    BagNotFoundError,
+    BagPathError,
+    BagWriteError,
+    BagWriter,
+    CorruptBagError,
+    ForeignBagError,
+    ForeignBagWarning,
+    IncompleteBagWarning,
+    InsufficientSpaceError,
+    MissingTopicError,
+    NotABagError,
+    UnknownMessageTypeError,
+    kilted_typestore,
+    make_qos_yaml,
+    open_bag,
+    repair_bag,
+)
 from quadfloat_ros.bag import writer as bag_module
 from quadfloat_ros.bag.repair import McapScanner
 
@@ -57,16 +71,24 @@ T_JOINTS = 'sensor_msgs/msg/JointState'
 T_CLOCK = 'rosgraph_msgs/msg/Clock'
 QOS_IMU = make_qos_yaml(reliability='best_effort', durability='volatile', depth=5)
 QOS_CLOCK = make_qos_yaml(reliability='reliable', durability='transient_local', depth=1)
-STORAGES = [('mcap', None), ('mcap', 'zstd'), ('mcap', 'lz4'), ('sqlite3', None),
-            ('sqlite3', 'zstd')]
+STORAGES = [
+    ('mcap', None),
+    ('mcap', 'zstd'),
+    ('mcap', 'lz4'),
+    ('sqlite3', None),
+    ('sqlite3', 'zstd'),
+]
 T0 = 1_700_000_000_000_000_000
 
 
 def plain(obj: Any) -> Any:
     """Convert a decoded message (rosbags or mcap_ros2) into comparable python values."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                if not f.name.startswith('__')}
+        return {
+            f.name: plain(getattr(obj, f.name))
+            for f in dataclasses.fields(obj)
+            if not f.name.startswith('__')
+        }
     if hasattr(obj, '__slots__') and not isinstance(obj, (str, bytes)):
         return {k: plain(getattr(obj, k)) for k in obj.__slots__}
     if isinstance(obj, (np.ndarray, list, tuple, array.array)):
@@ -83,16 +105,20 @@ def joints_msg(seq: int, stamp_ns: int) -> Any:
         name=['rotor_1', 'rotor_2', 'rotor_3', 'rotor_4'],
         position=np.array([0.1, 0.2, 0.3, 0.4]) * seq,
         velocity=np.array([900.0, -900.0, 905.5, -905.5]) + seq,
-        effort=np.array([], dtype=np.float64))
+        effort=np.array([], dtype=np.float64),
+    )
 
 
 def clock_msg(stamp_ns: int) -> Any:
     """A /clock message."""
-    return TS.types[T_CLOCK](clock=TS.types['builtin_interfaces/msg/Time'](
-        sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9))
+    return TS.types[T_CLOCK](
+        clock=TS.types['builtin_interfaces/msg/Time'](
+            sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9
+        )
+    )
 
 
-def sample_messages(n: int = 60) -> List[Tuple[str, str, int, Any]]:
+def sample_messages(n: int = 60) -> list[tuple[str, str, int, Any]]:
     """(topic, type, stamp, message) in write order; /wrench lags a little, so the
     write order is not the time order (the reader must sort)."""
     out = []
@@ -108,17 +134,24 @@ def sample_messages(n: int = 60) -> List[Tuple[str, str, int, Any]]:
     return out
 
 
-TOPICS = [('/imu', T_IMU, QOS_IMU), ('/wrench', T_WRENCH, ''),
-          ('/joint_states', T_JOINTS, make_qos_yaml()), ('/clock', T_CLOCK, QOS_CLOCK)]
+TOPICS = [
+    ('/imu', T_IMU, QOS_IMU),
+    ('/wrench', T_WRENCH, ''),
+    ('/joint_states', T_JOINTS, make_qos_yaml()),
+    ('/clock', T_CLOCK, QOS_CLOCK),
+]
 
 
-def write_bag(path: Path, storage: str = 'mcap', compression: Optional[str] = None,
-              messages: Optional[List[Tuple[str, str, int, Any]]] = None,
-              **kwargs: Any) -> Any:
+def write_bag(
+    path: Path,
+    storage: str = 'mcap',
+    compression: str | None = None,
+    messages: list[tuple[str, str, int, Any]] | None = None,
+    **kwargs: Any,
+) -> Any:
     """Write ``messages`` (default :func:`sample_messages`) and return the summary."""
     messages = sample_messages() if messages is None else messages
-    with BagWriter(path, storage, compression, custom_data={'vehicle': 'qf1'},
-                   **kwargs) as w:
+    with BagWriter(path, storage, compression, custom_data={'vehicle': 'qf1'}, **kwargs) as w:
         for topic, msgtype, qos in TOPICS:
             w.add_topic(topic, msgtype, qos)
         for topic, msgtype, t, msg in messages:
@@ -126,36 +159,40 @@ def write_bag(path: Path, storage: str = 'mcap', compression: Optional[str] = No
     return w.close()
 
 
-def read_all(path: Path, **kwargs: Any) -> List[Tuple[str, str, int, Any]]:
+def read_all(path: Path, **kwargs: Any) -> list[tuple[str, str, int, Any]]:
     """Every message of a bag, decoded, in the reader's order."""
     with open_bag(path) as bag:
-        return [(m.topic, m.msgtype, m.timestamp_ns, plain(bag.deserialize(m.data, m.msgtype)))
-                for m in bag.messages(**kwargs)]
+        return [
+            (m.topic, m.msgtype, m.timestamp_ns, plain(bag.deserialize(m.data, m.msgtype)))
+            for m in bag.messages(**kwargs)
+        ]
 
 
-def expected(messages: List[Tuple[str, str, int, Any]]) -> List[Tuple[str, str, int, Any]]:
+def expected(messages: list[tuple[str, str, int, Any]]) -> list[tuple[str, str, int, Any]]:
     """The messages as the reader must return them: time order (stable for ties)."""
     return sorted(((tp, ty, t, plain(m)) for tp, ty, t, m in messages), key=lambda x: x[2])
 
 
-def same_multiset(a: List[Tuple[str, str, int, Any]],
-                  b: List[Tuple[str, str, int, Any]]) -> bool:
+def same_multiset(a: list[tuple[str, str, int, Any]], b: list[tuple[str, str, int, Any]]) -> bool:
     """Equal up to the order of messages with equal timestamps."""
     key = repr
     return sorted(map(key, a)) == sorted(map(key, b))
 
 
-def file_digests(path: Path) -> Dict[str, Tuple[str, int]]:
-    return {p.name: (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
-            for p in sorted(path.iterdir())}
+def file_digests(path: Path) -> dict[str, tuple[str, int]]:
+    return {
+        p.name: (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
+        for p in sorted(path.iterdir())
+    }
 
 
 # -- round trips -----------------------------------------------------------------------
 
 
 @pytest.mark.parametrize('storage,compression', STORAGES)
-def test_round_trip_values_times_counts_and_metadata(tmp_path: Path, storage: str,
-                                                     compression: Optional[str]) -> None:
+def test_round_trip_values_times_counts_and_metadata(
+    tmp_path: Path, storage: str, compression: str | None
+) -> None:
     msgs = sample_messages()
     path = tmp_path / 'bag'
     summary = write_bag(path, storage, compression)
@@ -173,7 +210,8 @@ def test_round_trip_values_times_counts_and_metadata(tmp_path: Path, storage: st
     assert summary.bytes_written == sum(p.stat().st_size for p in path.iterdir())
     assert summary.write_rate_msgs_per_s > 0 and summary.write_rate_mb_per_s > 0
     assert sorted(p.name for p in path.iterdir()) == sorted(
-        ['metadata.yaml', f'bag_0.{"mcap" if storage == "mcap" else "db3"}'])
+        ['metadata.yaml', f'bag_0.{"mcap" if storage == "mcap" else "db3"}']
+    )
 
     info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert info['version'] == 9
@@ -182,10 +220,14 @@ def test_round_trip_values_times_counts_and_metadata(tmp_path: Path, storage: st
     assert info['message_count'] == 116
     assert info['starting_time'] == {'nanoseconds_since_epoch': t_first}
     assert info['duration'] == {'nanoseconds': t_last - t_first}
-    assert info['files'] == [{'path': info['relative_file_paths'][0],
-                              'starting_time': {'nanoseconds_since_epoch': t_first},
-                              'duration': {'nanoseconds': t_last - t_first},
-                              'message_count': 116}]
+    assert info['files'] == [
+        {
+            'path': info['relative_file_paths'][0],
+            'starting_time': {'nanoseconds_since_epoch': t_first},
+            'duration': {'nanoseconds': t_last - t_first},
+            'message_count': 116,
+        }
+    ]
     sqlite_zstd = storage == 'sqlite3' and compression == 'zstd'
     assert info['compression_format'] == ('zstd' if sqlite_zstd else '')
     assert info['compression_mode'] == ('message' if sqlite_zstd else '')
@@ -203,34 +245,45 @@ def test_round_trip_values_times_counts_and_metadata(tmp_path: Path, storage: st
         assert bag.storage == storage and bag.compression == compression
         assert bag.message_count == 116
         assert {k: (v.msgtype, v.message_count) for k, v in bag.topics.items()} == {
-            t: (ty, counts[t]) for t, ty, _ in TOPICS}
+            t: (ty, counts[t]) for t, ty, _ in TOPICS
+        }
         assert bag.topics['/clock'].offered_qos_profiles[0]['durability'] == 'transient_local'
         assert (bag.start_time_ns, bag.end_time_ns) == (t_first, t_last)
         # Topic filter and half-open time window [start, stop).
         lo, hi = T0 + 50_000_000, T0 + 150_000_000
         window = [(m.topic, m.timestamp_ns) for m in bag.messages(['/imu', '/clock'], lo, hi)]
-    assert sorted(window) == sorted((tp, t) for tp, _, t, _ in want
-                                    if tp in ('/imu', '/clock') and lo <= t < hi)
+    assert sorted(window) == sorted(
+        (tp, t) for tp, _, t, _ in want if tp in ('/imu', '/clock') and lo <= t < hi
+    )
     assert [t for _, t in window] == sorted(t for _, t in window)
     assert len(window) == 20 + 2  # /imu at i = 10..29, /clock at i = 10, 20
 
 
 @pytest.mark.parametrize('storage,compression', STORAGES)
-def test_rosbags_anyreader_reads_the_bag(tmp_path: Path, storage: str,
-                                         compression: Optional[str]) -> None:
+def test_rosbags_anyreader_reads_the_bag(
+    tmp_path: Path, storage: str, compression: str | None
+) -> None:
     from rosbags.highlevel import AnyReader
+
     msgs = sample_messages(30)
     write_bag(tmp_path / 'bag', storage, compression, messages=msgs)
     with AnyReader([tmp_path / 'bag']) as reader:  # embedded definitions, hashes checked
-        got = [(c.topic, c.msgtype, t, plain(reader.deserialize(raw, c.msgtype)))
-               for c, t, raw in reader.messages()]
+        got = [
+            (c.topic, c.msgtype, t, plain(reader.deserialize(raw, c.msgtype)))
+            for c, t, raw in reader.messages()
+        ]
         assert {k: v.msgcount for k, v in reader.topics.items()} == {
-            '/imu': 30, '/wrench': 15, '/joint_states': 10, '/clock': 3}
+            '/imu': 30,
+            '/wrench': 15,
+            '/joint_states': 10,
+            '/clock': 3,
+        }
     assert same_multiset(got, expected(msgs))
 
 
 def test_empty_bag_is_valid_and_readable(tmp_path: Path) -> None:
     from rosbags.highlevel import AnyReader
+
     for storage in ('mcap', 'sqlite3'):
         path = tmp_path / storage
         summary = write_bag(path, storage, messages=[])
@@ -244,11 +297,11 @@ def test_empty_bag_is_valid_and_readable(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize('compression', [None, 'zstd', 'lz4'])
-def test_mcap_decoded_by_independent_mcap_reader(tmp_path: Path,
-                                                 compression: Optional[str]) -> None:
+def test_mcap_decoded_by_independent_mcap_reader(tmp_path: Path, compression: str | None) -> None:
     from mcap.reader import make_reader
     from mcap.stream_reader import StreamReader
     from mcap_ros2.decoder import DecoderFactory
+
     msgs = sample_messages(40)
     write_bag(tmp_path / 'bag', 'mcap', compression, messages=msgs, chunk_size=4096)
     file = tmp_path / 'bag' / 'bag_0.mcap'
@@ -262,13 +315,16 @@ def test_mcap_decoded_by_independent_mcap_reader(tmp_path: Path,
         assert {c.compression for c in summary.chunk_indexes} == {compression or ''}
         channels = {c.topic: c for c in summary.channels.values()}
         assert {t: summary.schemas[c.schema_id].name for t, c in channels.items()} == {
-            t: ty for t, ty, _ in TOPICS}
-        assert all(summary.schemas[c.schema_id].encoding == 'ros2msg'
-                   for c in channels.values())
-        assert yaml.safe_load(channels['/imu'].metadata['offered_qos_profiles']) == \
-            yaml.safe_load(QOS_IMU)
-        got = [(ch.topic, sc.name, m.log_time, plain(dec))
-               for sc, ch, m, dec in reader.iter_decoded_messages(log_time_order=True)]
+            t: ty for t, ty, _ in TOPICS
+        }
+        assert all(summary.schemas[c.schema_id].encoding == 'ros2msg' for c in channels.values())
+        assert yaml.safe_load(channels['/imu'].metadata['offered_qos_profiles']) == yaml.safe_load(
+            QOS_IMU
+        )
+        got = [
+            (ch.topic, sc.name, m.log_time, plain(dec))
+            for sc, ch, m, dec in reader.iter_decoded_messages(log_time_order=True)
+        ]
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     assert same_multiset(got, expected(msgs))
     assert [g[2] for g in got] == sorted(g[2] for g in got)
@@ -276,8 +332,9 @@ def test_mcap_decoded_by_independent_mcap_reader(tmp_path: Path,
     assert stored['message_count'] == len(msgs) and stored['storage_identifier'] == 'mcap'
     # Sequential read validating every chunk CRC and the data section.
     with open(file, 'rb') as f:
-        n = sum(1 for r in StreamReader(f, validate_crcs=True).records
-                if type(r).__name__ == 'Message')
+        n = sum(
+            1 for r in StreamReader(f, validate_crcs=True).records if type(r).__name__ == 'Message'
+        )
     assert n == len(msgs)
 
 
@@ -288,7 +345,7 @@ class _Lines:
     """Read a child's stdout in a thread so the test can wait with a deadline."""
 
     def __init__(self, proc: subprocess.Popen) -> None:
-        self.q: 'queue.Queue[Optional[str]]' = queue.Queue()
+        self.q: queue.Queue[str | None] = queue.Queue()
         self.thread = threading.Thread(target=self._pump, args=(proc,), daemon=True)
         self.thread.start()
 
@@ -298,33 +355,50 @@ class _Lines:
             self.q.put(line)
         self.q.put(None)
 
-    def next(self, deadline: float) -> Optional[str]:
+    def next(self, deadline: float) -> str | None:
         try:
             return self.q.get(timeout=max(0.0, deadline - time.monotonic()))
         except queue.Empty:
             return None
 
 
-def _child_env() -> Dict[str, str]:
+def _child_env() -> dict[str, str]:
     env = dict(os.environ)
     env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
 
-@pytest.mark.parametrize('storage,compression', [('mcap', None), ('mcap', 'zstd'),
-                                                 ('sqlite3', None)])
-def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, storage: str,
-                                               compression: Optional[str]) -> None:
+@pytest.mark.parametrize(
+    'storage,compression', [('mcap', None), ('mcap', 'zstd'), ('sqlite3', None)]
+)
+def test_sigkill_loses_at_most_the_last_second(
+    tmp_path: Path, storage: str, compression: str | None
+) -> None:
     path = tmp_path / 'crash'
-    cmd = [sys.executable, str(CHILD), 'record', '--bag', str(path), '--storage', storage,
-           '--rate-hz', '200']
+    cmd = [
+        sys.executable,
+        str(CHILD),
+        'record',
+        '--bag',
+        str(path),
+        '--storage',
+        storage,
+        '--rate-hz',
+        '200',
+    ]
     if compression:
         cmd += ['--compression', compression]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=_child_env(), cwd=tmp_path)
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_child_env(),
+        cwd=tmp_path,
+    )
     lines = _Lines(proc)
-    acks: List[Tuple[int, str, int]] = []
+    acks: list[tuple[int, str, int]] = []
     deadline = time.monotonic() + 20.0
     try:
         # Kill once the child has acknowledged 2 s worth of messages (its own stamps).
@@ -351,8 +425,10 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, storage: str,
     provisional = yaml.safe_load((path / 'metadata.yaml').read_text())
     provisional = provisional['rosbag2_bagfile_information']
     assert provisional['custom_data'] == {'quadfloat.bag_state': 'recording'}
-    assert {t['topic_metadata']['name'] for t in provisional['topics_with_message_count']} \
-        == {'/imu', '/wrench'}
+    assert {t['topic_metadata']['name'] for t in provisional['topics_with_message_count']} == {
+        '/imu',
+        '/wrench',
+    }
 
     report = repair_bag(path)
     assert not report.was_healthy and report.changed
@@ -366,8 +442,10 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, storage: str,
         warnings.simplefilter('error')  # the repaired bag reads without any warning
         with open_bag(path) as bag:
             assert set(bag.topics) == {'/imu', '/wrench'}
-            stored = [(m.topic, m.timestamp_ns, plain(bag.deserialize(m.data, m.msgtype)))
-                      for m in bag.messages()]
+            stored = [
+                (m.topic, m.timestamp_ns, plain(bag.deserialize(m.data, m.msgtype)))
+                for m in bag.messages()
+            ]
     by_key = {(tp, t): msg for tp, t, msg in stored}
     assert len(by_key) == len(stored)
     acked = {(tp, t): seq for seq, tp, t in acks}
@@ -381,16 +459,20 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, storage: str,
     assert must_have <= set(by_key), f'lost {len(must_have - set(by_key))} old messages'
     assert report.total_messages == len(stored)
     from rosbags.highlevel import AnyReader
+
     with AnyReader([path]) as reader:  # rosbags' own reader agrees with ours
         assert sorted((c.topic, t) for c, t, _ in reader.messages()) == sorted(by_key)
     assert report.messages_per_topic == {
         '/imu': sum(1 for k in by_key if k[0] == '/imu'),
-        '/wrench': sum(1 for k in by_key if k[0] == '/wrench')}
+        '/wrench': sum(1 for k in by_key if k[0] == '/wrench'),
+    }
     assert info['message_count'] == len(stored)
-    assert {t['topic_metadata']['name']: t['message_count']
-            for t in info['topics_with_message_count']} == dict(report.messages_per_topic)
-    assert info['topics_with_message_count'][0]['topic_metadata']['offered_qos_profiles'] \
-        == yaml.safe_load(make_qos_yaml(reliability='best_effort', depth=5))
+    assert {
+        t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']
+    } == dict(report.messages_per_topic)
+    assert info['topics_with_message_count'][0]['topic_metadata'][
+        'offered_qos_profiles'
+    ] == yaml.safe_load(make_qos_yaml(reliability='best_effort', depth=5))
     # Repair is idempotent: the second run finds a healthy bag and changes nothing.
     before = file_digests(path)
     again = repair_bag(path)
@@ -398,13 +480,23 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, storage: str,
     assert file_digests(path) == before
 
 
-def metadata_complete(info: Dict[str, Any]) -> bool:
+def metadata_complete(info: dict[str, Any]) -> bool:
     """A complete (not provisional) metadata mapping with every rosbag2 v9 key."""
-    keys = {'version', 'storage_identifier', 'relative_file_paths', 'duration',
-            'starting_time', 'message_count', 'topics_with_message_count',
-            'compression_format', 'compression_mode', 'files', 'custom_data', 'ros_distro'}
-    return keys <= set(info) and not (info.get('custom_data') or {}).get(
-        'quadfloat.bag_state')
+    keys = {
+        'version',
+        'storage_identifier',
+        'relative_file_paths',
+        'duration',
+        'starting_time',
+        'message_count',
+        'topics_with_message_count',
+        'compression_format',
+        'compression_mode',
+        'files',
+        'custom_data',
+        'ros_distro',
+    }
+    return keys <= set(info) and not (info.get('custom_data') or {}).get('quadfloat.bag_state')
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
@@ -452,9 +544,10 @@ def test_repair_of_a_healthy_bag_is_a_no_op(tmp_path: Path, storage: str) -> Non
     assert file_digests(path) == before
 
 
-def _chunk_spans(file: Path) -> List[Tuple[int, int, int]]:
+def _chunk_spans(file: Path) -> list[tuple[int, int, int]]:
     """(start offset, end offset, message count) of each chunk, via the mcap library."""
     from mcap.reader import make_reader
+
     with open(file, 'rb') as f:
         summary = make_reader(f).get_summary()
         assert summary is not None
@@ -467,8 +560,9 @@ def _chunk_spans(file: Path) -> List[Tuple[int, int, int]]:
 
 @pytest.mark.parametrize('compression', [None, 'zstd'])
 @pytest.mark.parametrize('where', ['mid_chunk', 'mid_summary', 'after_header'])
-def test_truncated_mcap_is_read_with_warning_and_repaired(tmp_path: Path, where: str,
-                                                          compression: Optional[str]) -> None:
+def test_truncated_mcap_is_read_with_warning_and_repaired(
+    tmp_path: Path, where: str, compression: str | None
+) -> None:
     msgs = sample_messages(60)
     path = tmp_path / 'cut'
     write_bag(path, 'mcap', compression, messages=msgs, chunk_size=4096)
@@ -507,13 +601,22 @@ def test_truncated_mcap_is_read_with_warning_and_repaired(tmp_path: Path, where:
     assert report.total_messages == n
     from mcap.reader import make_reader
     from mcap.stream_reader import StreamReader
+
     with open(file, 'rb') as f:  # the rebuilt file passes mcap's CRC checks
-        assert sum(1 for r in StreamReader(f, validate_crcs=True).records
-                   if type(r).__name__ == 'Message') == n
+        assert (
+            sum(
+                1
+                for r in StreamReader(f, validate_crcs=True).records
+                if type(r).__name__ == 'Message'
+            )
+            == n
+        )
     with open(file, 'rb') as f:  # and carries the rebuilt rosbag2 metadata inside
         (inner,) = [m.metadata for m in make_reader(f).iter_metadata() if m.name == 'rosbag2']
-    assert yaml.safe_load(inner['serialized_metadata']) == yaml.safe_load(
-        (path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert (
+        yaml.safe_load(inner['serialized_metadata'])
+        == yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    )
     assert sorted(p.name for p in path.iterdir()) == ['cut_0.mcap', 'metadata.yaml']
     with open_bag(path) as bag:  # topics known even when no message survived
         assert sorted(bag.topics) == sorted(t for t, _, _ in TOPICS)
@@ -567,8 +670,13 @@ def test_sqlite_hot_journal_is_rolled_back(tmp_path: Path) -> None:
     msgs = sample_messages(40)
     write_bag(path, 'sqlite3', messages=msgs)
     db = path / 'hot_0.db3'
-    out = subprocess.run([sys.executable, str(CHILD), 'hot-journal', '--db', str(db)],
-                         capture_output=True, text=True, env=_child_env(), timeout=60)
+    out = subprocess.run(
+        [sys.executable, str(CHILD), 'hot-journal', '--db', str(db)],
+        capture_output=True,
+        text=True,
+        env=_child_env(),
+        timeout=60,
+    )
     assert out.returncode == -signal.SIGKILL, out.stderr
     assert out.stdout.startswith('journal True')
     assert (path / 'hot_0.db3-journal').stat().st_size > 0
@@ -582,15 +690,16 @@ def test_sqlite_hot_journal_is_rolled_back(tmp_path: Path) -> None:
 
 
 def test_damaged_sqlite_keeps_readable_rows_and_never_destroys_data(tmp_path: Path) -> None:
-    msgs = [('/imu', T_IMU, T0 + i * 1000, child.imu_msg(TS, i, T0 + i * 1000))
-            for i in range(3000)]
+    msgs = [
+        ('/imu', T_IMU, T0 + i * 1000, child.imu_msg(TS, i, T0 + i * 1000)) for i in range(3000)
+    ]
     path = tmp_path / 'bad'
     write_bag(path, 'sqlite3', messages=msgs)
     db = path / 'bad_0.db3'
     data = bytearray(db.read_bytes())
     page = 4096
     middle = (len(data) // page // 2) * page
-    data[middle:middle + page] = b'\x55' * page  # one page of garbage inside the table
+    data[middle : middle + page] = b'\x55' * page  # one page of garbage inside the table
     db.write_bytes(bytes(data))
     with pytest.warns(IncompleteBagWarning, match='malformed'):
         early = read_all(path)
@@ -615,16 +724,32 @@ def test_damaged_sqlite_keeps_readable_rows_and_never_destroys_data(tmp_path: Pa
 def test_write_error_names_the_bag_and_the_bag_is_repairable(tmp_path: Path) -> None:
     for storage in ('mcap', 'sqlite3'):
         path = tmp_path / f'full_{storage}'
-        out = subprocess.run([sys.executable, str(CHILD), 'fill', '--bag', str(path),
-                              '--storage', storage, '--limit-bytes', str(200_000)],
-                             capture_output=True, text=True, env=_child_env(), timeout=60)
+        out = subprocess.run(
+            [
+                sys.executable,
+                str(CHILD),
+                'fill',
+                '--bag',
+                str(path),
+                '--storage',
+                storage,
+                '--limit-bytes',
+                str(200_000),
+            ],
+            capture_output=True,
+            text=True,
+            env=_child_env(),
+            timeout=60,
+        )
         assert out.returncode == 0, out.stderr
         lines = out.stdout.splitlines()
         error = next(x for x in lines if x.startswith('error '))
         assert error.startswith('error BagWriteError') and str(path) in error
         assert ('File too large' if storage == 'mcap' else 'SQLITE_') in error
-        assert any(x.startswith('close-error BagWriteError') and 'quadfloat bag repair' in x
-                   for x in lines)
+        assert any(
+            x.startswith('close-error BagWriteError') and 'quadfloat bag repair' in x
+            for x in lines
+        )
         report = repair_bag(path)
         assert report.total_messages > 100
         got = read_all(path)
@@ -670,12 +795,18 @@ def test_random_bytes_and_empty_directories_are_not_bags(tmp_path: Path) -> None
 def test_ros1_bag_is_named_foreign(tmp_path: Path) -> None:
     from rosbags.rosbag1 import Writer as Ros1Writer
     from rosbags.typesys import Stores, get_typestore
+
     ros1 = get_typestore(Stores.ROS1_NOETIC)
     bag1 = tmp_path / 'old.bag'
     with Ros1Writer(bag1) as w:
         conn = w.add_connection('/chatter', 'std_msgs/msg/String', typestore=ros1)
-        w.write(conn, 42, ros1.serialize_ros1(ros1.types['std_msgs/msg/String'](data='hi'),
-                                              'std_msgs/msg/String'))
+        w.write(
+            conn,
+            42,
+            ros1.serialize_ros1(
+                ros1.types['std_msgs/msg/String'](data='hi'), 'std_msgs/msg/String'
+            ),
+        )
     with pytest.raises(ForeignBagError, match=r'ROS 1 bag.*rosbags-convert'):
         open_bag(bag1)
     with pytest.raises(ForeignBagError, match='ROS 1'):
@@ -704,13 +835,22 @@ def test_unknown_message_type(tmp_path: Path) -> None:
             w.add_topic('/thing', 'qf_msgs/msg/Thing')
     # A custom type the bag defines is read with the bag's own definition ...
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
     store = get_typestore(Stores.ROS2_KILTED)
     store.register(get_types_from_msg('float64 depth_m\nstring note', 'qf_msgs/msg/Thing'))
     path = tmp_path / 'custom'
     with BagWriter(path, 'sqlite3', typestore=store) as w:
         w.add_topic('/thing', 'qf_msgs/msg/Thing')
-        w.write('/thing', T0, bytes(store.serialize_cdr(
-            store.types['qf_msgs/msg/Thing'](depth_m=0.35, note='pipe'), 'qf_msgs/msg/Thing')))
+        w.write(
+            '/thing',
+            T0,
+            bytes(
+                store.serialize_cdr(
+                    store.types['qf_msgs/msg/Thing'](depth_m=0.35, note='pipe'),
+                    'qf_msgs/msg/Thing',
+                )
+            ),
+        )
     with open_bag(path) as bag:
         (m,) = list(bag.messages())
         decoded = bag.deserialize(m.data, m.msgtype)
@@ -750,8 +890,9 @@ def test_unwritable_directory(tmp_path: Path) -> None:
     locked.chmod(0o555)
     immutable = False
     if os.geteuid() == 0:  # root ignores permissions; make the directory immutable
-        immutable = subprocess.run(['chattr', '+i', str(locked)],
-                                   capture_output=True).returncode == 0
+        immutable = (
+            subprocess.run(['chattr', '+i', str(locked)], capture_output=True).returncode == 0
+        )
         if not immutable:
             locked.chmod(0o755)
             pytest.skip('running as root without chattr: no way to lock a directory')
@@ -787,13 +928,17 @@ def test_too_little_free_space(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     assert len(read_all(tmp_path / 'c')) == 1
 
 
-@pytest.mark.parametrize('storage,compression,match', [
-    ('sqlite3', 'lz4', "'lz4' is not available for storage 'sqlite3'"),
-    ('mcap', 'gzip', "'gzip' is not available for storage 'mcap'"),
-    ('rosbag1', None, "storage 'rosbag1' is not supported"),
-])
-def test_unsupported_storage_or_compression(tmp_path: Path, storage: str,
-                                            compression: str, match: str) -> None:
+@pytest.mark.parametrize(
+    'storage,compression,match',
+    [
+        ('sqlite3', 'lz4', "'lz4' is not available for storage 'sqlite3'"),
+        ('mcap', 'gzip', "'gzip' is not available for storage 'mcap'"),
+        ('rosbag1', None, "storage 'rosbag1' is not supported"),
+    ],
+)
+def test_unsupported_storage_or_compression(
+    tmp_path: Path, storage: str, compression: str, match: str
+) -> None:
     with pytest.raises(BagArgumentError, match=match):
         BagWriter(tmp_path / 'b', storage, compression)
     assert not (tmp_path / 'b').exists()

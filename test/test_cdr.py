@@ -10,15 +10,15 @@ what rclpy serialises, whatever the frame string's length (the alignment after i
 import math
 import struct
 
-import numpy as np
-import pytest
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, Range
 
-from quadfloat_ros import cdr, messages
+from quadfloat_ros.ros import cdr, messages
 
 FRAMES = ['', 'a', 'ab', 'abc', 'odom', 'imu_link', 'lidar_front', 'base_link_x']
 STAMPS = [0, 1, 10_000_000, 1_999_999_999, 123_456_789_012]
@@ -54,8 +54,10 @@ def test_imu_writer_gives_the_message_rclpy_would(frame):
 def test_writers_take_numpy_floats_and_write_non_finite_values():
     writer = messages.imu_writer('imu_link', (1.0,) * 3, (2.0,) * 3, (3.0,) * 3)
     q = np.array([0.0, 0.0, math.sin(0.1), math.cos(0.1)])
-    got = deserialize_message(writer.write(5, q, np.array([math.nan, math.inf, -math.inf]),
-                                           [np.float64(1.5), 2, 3.0]), Imu)
+    got = deserialize_message(
+        writer.write(5, q, np.array([math.nan, math.inf, -math.inf]), [np.float64(1.5), 2, 3.0]),
+        Imu,
+    )
     assert (got.orientation.z, got.orientation.w) == (q[2], q[3])
     assert math.isnan(got.angular_velocity.x) and got.angular_velocity.y == math.inf
     assert got.linear_acceleration.y == 2.0
@@ -77,8 +79,9 @@ def test_odometry_writer_gives_the_message_rclpy_would():
         state = _floats(rng, 12)
         omega, v_body = _floats(rng, 3), _floats(rng, 3)
         quat = messages.quaternion_from_euler(*state[3:6])
-        got = deserialize_message(messages.write_odometry(writer, ns, state, quat, omega,
-                                                          v_body), Odometry)
+        got = deserialize_message(
+            messages.write_odometry(writer, ns, state, quat, omega, v_body), Odometry
+        )
         _same(got, messages.odometry_msg(ns, state, omega, v_body))
 
 
@@ -88,8 +91,9 @@ def test_planar_pose_writer_gives_the_message_rclpy_would():
     for ns in STAMPS:
         x, y, var_x, var_y, var_xy = _floats(rng, 5)
         q = _floats(rng, 4)
-        got = deserialize_message(writer.write(ns, x, y, q, var_x, var_y, var_xy),
-                                  PoseWithCovarianceStamped)
+        got = deserialize_message(
+            writer.write(ns, x, y, q, var_x, var_y, var_xy), PoseWithCovarianceStamped
+        )
         _same(got, messages.planar_pose_msg(ns, x, y, q, var_x, var_y, var_xy))
 
 
@@ -98,10 +102,8 @@ def test_wrench_and_thrust_writers_give_the_messages_rclpy_would():
     wrench, thrust = messages.wrench_writer(), messages.thrust_cmd_writer()
     for ns in STAMPS:
         w, t = _floats(rng, 4), _floats(rng, 4)
-        _same(deserialize_message(wrench.write(ns, w), WrenchStamped),
-              messages.wrench_msg(ns, w))
-        _same(deserialize_message(thrust.write(ns, t), JointState),
-              messages.thrust_cmd_msg(ns, t))
+        _same(deserialize_message(wrench.write(ns, w), WrenchStamped), messages.wrench_msg(ns, w))
+        _same(deserialize_message(thrust.write(ns, t), JointState), messages.thrust_cmd_msg(ns, t))
 
 
 def test_clock_writer():
@@ -120,20 +122,32 @@ def test_readers_return_exactly_what_rclpy_serialised(frame):
         imu = messages.imu_msg(ns, frame, q, w, a, *cov)
         got_ns, values = cdr.read_imu(serialize_message(imu))
         assert got_ns == ns
-        assert values == (q + tuple(imu.orientation_covariance) + w
-                          + tuple(imu.angular_velocity_covariance) + a
-                          + tuple(imu.linear_acceleration_covariance))
+        assert values == (
+            q
+            + tuple(imu.orientation_covariance)
+            + w
+            + tuple(imu.angular_velocity_covariance)
+            + a
+            + tuple(imu.linear_acceleration_covariance)
+        )
 
         r = float(np.float32(rng.normal()))
-        assert cdr.read_range(serialize_message(
-            messages.range_msg(ns, frame, r, 0.44, 0.03, 2.0))) == (ns, r)
+        assert cdr.read_range(
+            serialize_message(messages.range_msg(ns, frame, r, 0.44, 0.03, 2.0))
+        ) == (ns, r)
 
         wrench = WrenchStamped()
         wrench.header.stamp = messages.ns_to_stamp(ns)
         wrench.header.frame_id = frame
         six = _floats(rng, 6)
-        (wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z,
-         wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z) = six
+        (
+            wrench.wrench.force.x,
+            wrench.wrench.force.y,
+            wrench.wrench.force.z,
+            wrench.wrench.torque.x,
+            wrench.wrench.torque.y,
+            wrench.wrench.torque.z,
+        ) = six
         assert cdr.read_wrench(serialize_message(wrench)) == (ns, six)
 
         pose = messages.planar_pose_msg(ns, *_floats(rng, 2), q, *_floats(rng, 3))
@@ -147,15 +161,19 @@ def test_readers_return_exactly_what_rclpy_serialised(frame):
         assert cdr.read_clock(serialize_message(messages.clock_msg(ns))) == ns
 
 
-@pytest.mark.parametrize('names,position,velocity,effort', [
-    (['motor_1', 'motor_2', 'motor_3', 'motor_4'], [], [], [1.0, 2.0, 3.0, 4.0]),
-    ([], [], [], []),
-    (['a', 'bc', 'def', '', 'motör_5'], [0.5], [1.5, 2.5], [math.nan, math.inf, -1.0]),
-    (['x' * 17], [1.0, 2.0, 3.0], [], [7.0]),
-])
+@pytest.mark.parametrize(
+    'names,position,velocity,effort',
+    [
+        (['motor_1', 'motor_2', 'motor_3', 'motor_4'], [], [], [1.0, 2.0, 3.0, 4.0]),
+        ([], [], [], []),
+        (['a', 'bc', 'def', '', 'motör_5'], [0.5], [1.5, 2.5], [math.nan, math.inf, -1.0]),
+        (['x' * 17], [1.0, 2.0, 3.0], [], [7.0]),
+    ],
+)
 @pytest.mark.parametrize('frame', ['', 'abc', 'base_link'])
-def test_joint_state_reader_returns_names_and_every_array(frame, names, position,
-                                                          velocity, effort):
+def test_joint_state_reader_returns_names_and_every_array(
+    frame, names, position, velocity, effort
+):
     msg = JointState()
     msg.header.stamp = messages.ns_to_stamp(1_500_000_000)
     msg.header.frame_id = frame
@@ -176,13 +194,18 @@ def _big_endian_wrench(ns, frame, six):
 
 def test_big_endian_payloads_are_read():
     six = (0.0, 0.0, 2.0, 0.1, -0.2, 0.3)
-    assert cdr.read_wrench(_big_endian_wrench(7_000_000_123, 'base_link', six)) == \
-        (7_000_000_123, six)
+    assert cdr.read_wrench(_big_endian_wrench(7_000_000_123, 'base_link', six)) == (
+        7_000_000_123,
+        six,
+    )
 
 
 def test_other_encapsulations_and_damaged_payloads_are_refused():
-    good = serialize_message(messages.imu_msg(5, 'imu_link', (0, 0, 0, 1), (0, 0, 0),
-                                              (0, 0, 9.8), (1,) * 3, (1,) * 3, (1,) * 3))
+    good = serialize_message(
+        messages.imu_msg(
+            5, 'imu_link', (0, 0, 0, 1), (0, 0, 0), (0, 0, 9.8), (1,) * 3, (1,) * 3, (1,) * 3
+        )
+    )
     for header in (b'\x00\x07\x00\x00', b'\x00\x03\x00\x00', b'\x01\x01\x00\x00'):
         with pytest.raises(cdr.CdrUnsupported):
             cdr.read_imu(header + good[4:])
@@ -199,13 +222,22 @@ def test_other_encapsulations_and_damaged_payloads_are_refused():
 
 # ------------------------------------------------------------------------------ messages
 def test_message_readers_fall_back_to_rclpy_for_other_encapsulations(monkeypatch):
-    imu = messages.imu_msg(42, 'imu_link', (0.0, 0.0, 0.0, 1.0), (0.1, 0.2, 0.3),
-                           (0.0, 0.0, 9.81), (1e-6,) * 3, (1e-6,) * 3, (1e-4,) * 3)
+    imu = messages.imu_msg(
+        42,
+        'imu_link',
+        (0.0, 0.0, 0.0, 1.0),
+        (0.1, 0.2, 0.3),
+        (0.0, 0.0, 9.81),
+        (1e-6,) * 3,
+        (1e-6,) * 3,
+        (1e-4,) * 3,
+    )
     data = serialize_message(imu)
     direct = messages.imu_from_cdr(data)
 
     def unsupported(_data):
         raise cdr.CdrUnsupported('test')
+
     monkeypatch.setattr(cdr, 'read_imu', unsupported)
     assert messages.imu_from_cdr(data) == direct
 
@@ -213,9 +245,18 @@ def test_message_readers_fall_back_to_rclpy_for_other_encapsulations(monkeypatch
 def test_message_readers_name_what_is_wrong():
     with pytest.raises(messages.MessageError, match='Imu'):
         messages.imu_from_cdr(b'\x00\x01\x00\x00\x00')
-    nan_imu = serialize_message(messages.imu_msg(
-        42, 'imu_link', (0.0, 0.0, 0.0, 1.0), (math.nan, 0.2, 0.3), (0.0, 0.0, 9.81),
-        (1e-6,) * 3, (1e-6,) * 3, (1e-4,) * 3))
+    nan_imu = serialize_message(
+        messages.imu_msg(
+            42,
+            'imu_link',
+            (0.0, 0.0, 0.0, 1.0),
+            (math.nan, 0.2, 0.3),
+            (0.0, 0.0, 9.81),
+            (1e-6,) * 3,
+            (1e-6,) * 3,
+            (1e-4,) * 3,
+        )
+    )
     with pytest.raises(messages.MessageError, match='angular_velocity.x'):
         messages.imu_sample_from_cdr(nan_imu)
     lateral = WrenchStamped()

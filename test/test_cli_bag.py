@@ -9,18 +9,18 @@ their old flags, after a one-line notice.
 
 import json
 from pathlib import Path
-from typing import Dict, List
 
 import pytest
 import yaml
 
-from quadfloat_ros.cli import build_parser, main as cli_main
+from quadfloat_ros.cli.main import build_parser
+from quadfloat_ros.cli.main import main as cli_main
 
 
-def _node_parameters(argv: List[str]) -> Dict[str, object]:
+def _node_parameters(argv: list[str]) -> dict[str, object]:
     """``{name: value}`` of the ``-p NAME:=YAML`` of a node's argv, and its remaps."""
-    rest = argv[argv.index('--ros-args') + 1:]
-    out: Dict[str, object] = {}
+    rest = argv[argv.index('--ros-args') + 1 :]
+    out: dict[str, object] = {}
     for flag, value in zip(rest[0::2], rest[1::2]):
         key, text = value.split(':=', 1)
         out[('-r ' if flag == '-r' else '') + key] = yaml.safe_load(text)
@@ -30,8 +30,9 @@ def _node_parameters(argv: List[str]) -> Dict[str, object]:
 @pytest.fixture
 def captured(monkeypatch):
     """The argv each node's main() got instead of running it."""
-    calls: Dict[str, List[str]] = {}
+    calls: dict[str, list[str]] = {}
     from quadfloat_ros.nodes import player, recorder
+
     monkeypatch.setattr(recorder, 'main', lambda argv: calls.setdefault('recorder', argv) and 0)
     monkeypatch.setattr(player, 'main', lambda argv: calls.setdefault('player', argv) and 0)
     return calls
@@ -43,6 +44,7 @@ def bag(tmp_path):
     from std_msgs.msg import String
 
     from quadfloat_ros.bag import BagWriter
+
     with BagWriter(tmp_path / 'in', 'mcap') as w:
         w.add_topic('/chatter', 'std_msgs/msg/String', '')
         w.write('/chatter', 0, serialize_message(String(data='hi')))
@@ -51,23 +53,66 @@ def bag(tmp_path):
 
 def test_bag_record_flags_are_ros2_bags(captured, tmp_path, capsys):
     out = tmp_path / 'rec'
-    assert cli_main(['bag', 'record', '-o', str(out), '-s', 'sqlite3', '--topics', '/a', '/b',
-                     '--exclude-topics', '/c', '--max-recording-duration', '2.5',
-                     '--use-sim-time', '--namespace', '/qf1', '--compression', 'zstd']) == 0
+    assert (
+        cli_main(
+            [
+                'bag',
+                'record',
+                '-o',
+                str(out),
+                '-s',
+                'sqlite3',
+                '--topics',
+                '/a',
+                '/b',
+                '--exclude-topics',
+                '/c',
+                '--max-recording-duration',
+                '2.5',
+                '--use-sim-time',
+                '--namespace',
+                '/qf1',
+                '--compression',
+                'zstd',
+            ]
+        )
+        == 0
+    )
     params = _node_parameters(captured['recorder'])
-    assert params == {'output': str(out), 'storage': 'sqlite3', 'topics': ['/a', '/b'],
-                      'exclude': ['/c'], 'max_duration_s': 2.5, 'compression': 'zstd',
-                      'min_free_mb': 64.0, 'use_sim_time': True, '-r __ns': '/qf1'}
+    assert params == {
+        'output': str(out),
+        'storage': 'sqlite3',
+        'topics': ['/a', '/b'],
+        'exclude': ['/c'],
+        'max_duration_s': 2.5,
+        'compression': 'zstd',
+        'min_free_mb': 64.0,
+        'use_sim_time': True,
+        '-r __ns': '/qf1',
+    }
     assert capsys.readouterr().err == ''  # no notice on the current verb
 
 
 def test_bag_record_tf_flags_reach_the_recorder(captured, tmp_path):
     config = tmp_path / 'vehicle.yaml'
-    assert cli_main(['bag', 'record', '--frame-prefix', 'qf1/', '--tf-source', 'estimate',
-                     '--config', str(config)]) == 0
+    assert (
+        cli_main(
+            [
+                'bag',
+                'record',
+                '--frame-prefix',
+                'qf1/',
+                '--tf-source',
+                'estimate',
+                '--config',
+                str(config),
+            ]
+        )
+        == 0
+    )
     argv = captured['recorder']
     assert argv[argv.index('--params-file') + 1] == str(config.resolve())
-    del argv[argv.index('--params-file'):argv.index('--params-file') + 2]
+    del argv[argv.index('--params-file') : argv.index('--params-file') + 2]
     params = _node_parameters(argv)
     assert (params['frame_prefix'], params['tf_source']) == ('qf1/', 'estimate')
 
@@ -90,18 +135,59 @@ def test_record_duration_has_one_meaning(capsys):
 
 
 def test_bag_play_flags_are_ros2_bags(captured, bag, capsys):
-    assert cli_main(['bag', 'play', str(bag), '-r', '2', '-l', '--topics', '/chatter',
-                     '-m', '/chatter:=/talk', '-d', '0.1', '--start-offset', '0.5',
-                     '--clock']) == 0
+    assert (
+        cli_main(
+            [
+                'bag',
+                'play',
+                str(bag),
+                '-r',
+                '2',
+                '-l',
+                '--topics',
+                '/chatter',
+                '-m',
+                '/chatter:=/talk',
+                '-d',
+                '0.1',
+                '--start-offset',
+                '0.5',
+                '--clock',
+            ]
+        )
+        == 0
+    )
     assert _node_parameters(captured['player']) == {
-        'bag': str(bag), 'rate': 2.0, 'loop': True, 'clock': True, 'delay_s': 0.1,
-        'start_offset_s': 0.5, 'topics': ['/chatter'], 'remap': ['/chatter:=/talk']}
+        'bag': str(bag),
+        'rate': 2.0,
+        'loop': True,
+        'clock': True,
+        'delay_s': 0.1,
+        'start_offset_s': 0.5,
+        'topics': ['/chatter'],
+        'remap': ['/chatter:=/talk'],
+    }
     assert capsys.readouterr().err == ''
 
 
 def test_long_forms_mean_the_same(captured, bag):
-    assert cli_main(['bag', 'play', str(bag), '--rate', '2', '--loop', '--remap', '/a:=/b',
-                     '--delay', '0.1']) == 0
+    assert (
+        cli_main(
+            [
+                'bag',
+                'play',
+                str(bag),
+                '--rate',
+                '2',
+                '--loop',
+                '--remap',
+                '/a:=/b',
+                '--delay',
+                '0.1',
+            ]
+        )
+        == 0
+    )
     params = _node_parameters(captured['player'])
     assert params['rate'] == 2.0 and params['loop'] is True and params['delay_s'] == 0.1
     assert params['remap'] == ['/a:=/b']
@@ -114,8 +200,7 @@ def test_deprecated_verbs_still_work_after_a_one_line_notice(captured, bag, tmp_
     params = _node_parameters(captured['recorder'])
     assert params['exclude'] == ['/c'] and params['max_duration_s'] == 3.0
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ['quadfloat record: deprecated, use `quadfloat bag record` '
-                   "(ros2 bag's flags)"]
+    assert err == ["quadfloat record: deprecated, use `quadfloat bag record` (ros2 bag's flags)"]
     assert cli_main(['play', str(bag), '--rate', '3']) == 0
     assert _node_parameters(captured['player'])['rate'] == 3.0
     err = capsys.readouterr().err.strip().splitlines()

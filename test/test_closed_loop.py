@@ -17,13 +17,12 @@ import math
 import numpy as np
 import pytest
 
-from quadfloat_ros.core import tuning
-from quadfloat_ros.core.closed_loop import (ClosedLoopError, lidar_tick_indices,
-                                            simulate)
-from quadfloat_ros.core.config import ConfigError, load_config
-from quadfloat_ros.core.dynamics import PlantModel
-from quadfloat_ros.core.mixer import Mixer
-from quadfloat_ros.core.scenario import build_scenario, waypoints
+from quadfloat_ros.control import tuning
+from quadfloat_ros.model.dynamics import PlantModel
+from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.sim.closed_loop import ClosedLoopError, lidar_tick_indices, simulate
+from quadfloat_ros.sim.scenario import build_scenario, waypoints
 
 CFG = load_config()
 
@@ -36,15 +35,24 @@ def _fast_settling_config(start_yaw_rad=0.0):
     """
     cfg = CFG.replace('vehicle', damping_linear=[1.5, 1.5, 6.0, 0.15, 0.15, 0.03])
     cfg = cfg.replace('environment', start_yaw_rad=start_yaw_rad)
-    design = tuning.design_controller(cfg.vehicle, cfg.controller, tuning.DesignTargets(
-        response_time_xy_s=5.0, response_time_yaw_s=1.0, phase_margin_xy_deg=60.0,
-        phase_margin_yaw_deg=45.0, on_infeasible='lower_crossover'))
+    design = tuning.design_controller(
+        cfg.vehicle,
+        cfg.controller,
+        tuning.DesignTargets(
+            response_time_xy_s=5.0,
+            response_time_yaw_s=1.0,
+            phase_margin_xy_deg=60.0,
+            phase_margin_yaw_deg=45.0,
+            on_infeasible='lower_crossover',
+        ),
+    )
     return dataclasses.replace(cfg, controller=design.params)
 
 
 # --------------------------------------------------------------------------------------
 # Open loop: the same as the plain plant model
 # --------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize('name', ['roll-impulse', 'pitch-impulse', 'yaw-impulse'])
 def test_impulse_scenario_is_the_plant_model_with_the_held_wrench(name):
@@ -95,13 +103,15 @@ def test_open_loop_impulse_stops_at_the_pool_wall(name, axis):
     # drifts off the wall, slowed by the hull damping only.
     rebound = traj.states[hit + 10, 6 + axis] * np.sign(traj.states[hit, axis])
     assert -rebound == pytest.approx(v0 * math.exp(-2.0), rel=0.1)
-    assert np.all(r[hit + 10:] < free)
+    assert np.all(r[hit + 10 :] < free)
 
 
 def test_zero_wrench_keeps_the_vehicle_at_rest():
-    from quadfloat_ros.core.scenario import Scenario
-    still = Scenario(name='still', duration_s=1.0, kind='wrench',
-                     breakpoints=((0.0, 0.0, 0.0, 0.0, 0.0),))
+    from quadfloat_ros.sim.scenario import Scenario
+
+    still = Scenario(
+        name='still', duration_s=1.0, kind='wrench', breakpoints=((0.0, 0.0, 0.0, 0.0, 0.0),)
+    )
     traj = simulate(CFG, still)
     np.testing.assert_allclose(traj.states, 0.0, atol=1e-15)
 
@@ -109,6 +119,7 @@ def test_zero_wrench_keeps_the_vehicle_at_rest():
 # --------------------------------------------------------------------------------------
 # Timing: LiDAR instants and the one-tick delay
 # --------------------------------------------------------------------------------------
+
 
 def test_lidar_ticks_are_the_plants_sampling_instants():
     ticks = lidar_tick_indices(100.0, 33.0, 1000)
@@ -123,7 +134,7 @@ def test_lidar_ticks_are_the_plants_sampling_instants():
     assert ticks == tuple(expected)
     gaps = set(np.diff(ticks).tolist())
     assert gaps == {3, 4}
-    assert len(ticks) == 330   # ticks 0 .. 9.99 s: samples due at 0, 30.3 ms, ... 9.97 s
+    assert len(ticks) == 330  # ticks 0 .. 9.99 s: samples due at 0, 30.3 ms, ... 9.97 s
 
 
 def test_controller_uses_the_lidar_position_one_tick_late():
@@ -131,10 +142,10 @@ def test_controller_uses_the_lidar_position_one_tick_late():
     lidar = np.array(traj.lidar_ticks)
     measured_y = traj.measured[:, 1]
     true_y = traj.states[:, 1]
-    assert math.isnan(measured_y[0])             # tick 0: no position stamped before it
-    assert traj.wrench_commanded[0, 1] == 0.0    # ... so no roll torque
+    assert math.isnan(measured_y[0])  # tick 0: no position stamped before it
+    assert traj.wrench_commanded[0, 1] == 0.0  # ... so no roll torque
     for k in range(1, len(traj.t_s)):
-        source = lidar[lidar < k].max()          # newest pair stamped strictly before t_k
+        source = lidar[lidar < k].max()  # newest pair stamped strictly before t_k
         assert measured_y[k] == true_y[source], k
     # At a LiDAR tick the controller still has the previous pair; one tick later the new.
     k = int(lidar[lidar > 500][0])
@@ -160,13 +171,17 @@ def test_lost_lidar_zeroes_the_roll_and_pitch_torque():
 # Signs: the loops converge
 # --------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('start_yaw, target', [
-    (0.0, (0.08, 0.0, 0.0)),
-    (0.0, (0.0, 0.08, 0.0)),
-    (0.0, (0.0, -0.08, 0.0)),
-    (0.0, (0.0, 0.0, 0.5)),
-    (1.0, (0.05, 0.05, 1.0)),     # yawed: the position error is rotated into the body
-])
+
+@pytest.mark.parametrize(
+    'start_yaw, target',
+    [
+        (0.0, (0.08, 0.0, 0.0)),
+        (0.0, (0.0, 0.08, 0.0)),
+        (0.0, (0.0, -0.08, 0.0)),
+        (0.0, (0.0, 0.0, 0.5)),
+        (1.0, (0.05, 0.05, 1.0)),  # yawed: the position error is rotated into the body
+    ],
+)
 def test_loops_converge_with_the_documented_signs(start_yaw, target):
     cfg = _fast_settling_config(start_yaw)
     scenario = waypoints([(0.0, 0.0, 0.0, start_yaw), (1.0,) + target], duration_s=60.0)
@@ -185,6 +200,7 @@ def test_loops_converge_with_the_documented_signs(start_yaw, target):
 # --------------------------------------------------------------------------------------
 # Mixer in the loop
 # --------------------------------------------------------------------------------------
+
 
 def test_saturated_mixer_reports_the_achieved_wrench():
     # 2.1 N motors (4 x 2.1 N just lifts the 8 N vehicle) and a y gain asking for 0.5 N m:
@@ -207,6 +223,7 @@ def test_saturated_mixer_reports_the_achieved_wrench():
 # Sensor models and arguments
 # --------------------------------------------------------------------------------------
 
+
 def test_sensor_models_are_reproducible_by_seed():
     scenario = build_scenario('y-step', CFG.scenario)
     a = simulate(CFG, scenario, duration_s=6.0, sensors='models', seed=3)
@@ -220,13 +237,16 @@ def test_sensor_models_are_reproducible_by_seed():
     assert 0.0 < np.std(err) < 0.01
 
 
-@pytest.mark.parametrize('kwargs, match', [
-    ({'sensors': 'perfect'}, 'sensors'),
-    ({'duration_s': 0.0}, 'duration_s'),
-    ({'duration_s': math.nan}, 'duration_s'),
-    ({'seed': -1}, 'seed'),
-    ({'initial_state': [0.0] * 11}, 'initial_state'),
-])
+@pytest.mark.parametrize(
+    'kwargs, match',
+    [
+        ({'sensors': 'perfect'}, 'sensors'),
+        ({'duration_s': 0.0}, 'duration_s'),
+        ({'duration_s': math.nan}, 'duration_s'),
+        ({'seed': -1}, 'seed'),
+        ({'initial_state': [0.0] * 11}, 'initial_state'),
+    ],
+)
 def test_bad_arguments_are_named(kwargs, match):
     with pytest.raises(ClosedLoopError, match=match):
         simulate(CFG, build_scenario('hold', CFG.scenario), **kwargs)

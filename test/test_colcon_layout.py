@@ -3,10 +3,10 @@
 """The package is a real ament_python package: colcon builds it as ROS would."""
 
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -15,8 +15,15 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
-PACKAGE_PARTS = ['package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'launch',
-                 'quadfloat_ros']
+PACKAGE_PARTS = [
+    'package.xml',
+    'setup.py',
+    'setup.cfg',
+    'resource',
+    'config',
+    'launch',
+    'quadfloat_ros',
+]
 
 
 @pytest.fixture(scope='module')
@@ -28,17 +35,24 @@ def workspace(tmp_path_factory):
     for part in PACKAGE_PARTS:
         origin = ROOT / part
         if origin.is_dir():
-            shutil.copytree(origin, src / part,
-                            ignore=shutil.ignore_patterns('__pycache__', '*.egg-info'))
+            shutil.copytree(
+                origin, src / part, ignore=shutil.ignore_patterns('__pycache__', '*.egg-info')
+            )
         else:
             shutil.copy2(origin, src / part)
     env = dict(os.environ, PATH=f'{BIN}{os.pathsep}{os.environ["PATH"]}')
-    listing = subprocess.run([str(BIN / 'colcon'), 'list'], cwd=ws, env=env,
-                             capture_output=True, text=True, timeout=120)
+    listing = subprocess.run(
+        [str(BIN / 'colcon'), 'list'], cwd=ws, env=env, capture_output=True, text=True, timeout=120
+    )
     assert listing.returncode == 0, listing.stderr
     build = subprocess.run(
         [str(BIN / 'colcon'), 'build', '--event-handlers', 'console_direct-'],
-        cwd=ws, env=env, capture_output=True, text=True, timeout=300)
+        cwd=ws,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert build.returncode == 0, build.stdout + build.stderr
     return ws, listing.stdout, env
 
@@ -63,16 +77,33 @@ def test_installed_launch_file_describes_the_graph(workspace):
     """``ros2 launch quadfloat_ros quadfloat.launch.py`` reads the installed file, which
     imports the installed package; run here against the launch stand-ins."""
     ws, _, env = workspace
-    launch_file = ws / 'install' / 'quadfloat_ros' / 'share' / 'quadfloat_ros' / 'launch' / \
-        'quadfloat.launch.py'
-    script = ('import sys; sys.path.insert(0, sys.argv[1]); '
-              'import launch_stubs, quadfloat_ros.graph as g; from pathlib import Path; '
-              'nodes = launch_stubs.launch_nodes(Path(sys.argv[2]), {"namespace": "/qf2"}); '
-              'print(g.__file__); print(" ".join(n.executable for n in nodes)); '
-              'print(nodes[0].parameters[0])')
-    out = subprocess.run(_sourced(ws, f'cd / && "{sys.executable}" -c \'{script}\' '
-                                      f'"{Path(__file__).parent}" "{launch_file}"'),
-                         env=env, capture_output=True, text=True, timeout=60)
+    launch_file = (
+        ws
+        / 'install'
+        / 'quadfloat_ros'
+        / 'share'
+        / 'quadfloat_ros'
+        / 'launch'
+        / 'quadfloat.launch.py'
+    )
+    script = (
+        'import sys; sys.path.insert(0, sys.argv[1]); '
+        'import launch_stubs, quadfloat_ros.graph.description as g; from pathlib import Path; '
+        'nodes = launch_stubs.launch_nodes(Path(sys.argv[2]), {"namespace": "/qf2"}); '
+        'print(g.__file__); print(" ".join(n.executable for n in nodes)); '
+        'print(nodes[0].parameters[0])'
+    )
+    out = subprocess.run(
+        _sourced(
+            ws,
+            f'cd / && "{sys.executable}" -c \'{script}\' '
+            f'"{Path(__file__).parent}" "{launch_file}"',
+        ),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     module, executables, params_file = out.stdout.split('\n')[:3]
     assert module.startswith(str(ws / 'install')), module
@@ -88,9 +119,17 @@ def _sourced(ws, command):
 def test_ament_index_finds_the_package(workspace):
     ws, _, env = workspace
     out = subprocess.run(
-        _sourced(ws, f'"{sys.executable}" -c "from ament_index_python.packages import '
-                     f'get_package_prefix; print(get_package_prefix(\'quadfloat_ros\'))"'),
-        env=env, capture_output=True, text=True, timeout=60, cwd=ws)
+        _sourced(
+            ws,
+            f'"{sys.executable}" -c "from ament_index_python.packages import '
+            f"get_package_prefix; print(get_package_prefix('quadfloat_ros'))\"",
+        ),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ws,
+    )
     assert out.returncode == 0, out.stderr
     assert Path(out.stdout.strip()) == ws / 'install' / 'quadfloat_ros'
 
@@ -100,12 +139,18 @@ def test_every_executable_starts(workspace):
     lib = ws / 'install' / 'quadfloat_ros' / 'lib' / 'quadfloat_ros'
     executables = sorted(p for p in lib.iterdir() if os.access(p, os.X_OK))
     from quadfloat_ros.nodes import NODES
+
     assert {'quadfloat', *NODES} <= {p.name for p in executables}
     for exe in executables:
         # `ros2 run` executes exactly this file; the installed package must import from
         # the install tree, not from the source checkout.
-        out = subprocess.run(_sourced(ws, f'cd / && "{exe}" --help'), env=env,
-                             capture_output=True, text=True, timeout=60)
+        out = subprocess.run(
+            _sourced(ws, f'cd / && "{exe}" --help'),
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert out.returncode == 0, f'{exe.name}: {out.stdout}{out.stderr}'
         assert 'usage' in out.stdout.lower(), f'{exe.name}: {out.stdout}'
 
@@ -120,24 +165,32 @@ def test_pip_puts_only_quadfloat_on_path(tmp_path):
     entry points (``dist_info`` converts them) without needing the wheel package.
     """
     import configparser
+
     src = tmp_path / 'src'
     src.mkdir()
     for part in ('setup.py', 'setup.cfg', 'package.xml', 'resource', 'config'):
         (shutil.copytree if (ROOT / part).is_dir() else shutil.copy2)(ROOT / part, src / part)
-    shutil.copytree(ROOT / 'quadfloat_ros', src / 'quadfloat_ros',
-                    ignore=shutil.ignore_patterns('__pycache__'))
-    out = subprocess.run([sys.executable, 'setup.py', '-q', 'egg_info', '--egg-base',
-                          str(tmp_path)], cwd=src, capture_output=True, text=True, timeout=120)
+    shutil.copytree(
+        ROOT / 'quadfloat_ros', src / 'quadfloat_ros', ignore=shutil.ignore_patterns('__pycache__')
+    )
+    out = subprocess.run(
+        [sys.executable, 'setup.py', '-q', 'egg_info', '--egg-base', str(tmp_path)],
+        cwd=src,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     entry_points = configparser.ConfigParser()
     entry_points.read(tmp_path / 'quadfloat_ros.egg-info' / 'entry_points.txt')
-    assert dict(entry_points['console_scripts']) == {'quadfloat': 'quadfloat_ros.cli:main'}
+    assert dict(entry_points['console_scripts']) == {'quadfloat': 'quadfloat_ros.cli.main:main'}
 
 
 def test_setup_py_lists_every_node():
     import re
 
     from quadfloat_ros.nodes import NODES
+
     text = (ROOT / 'setup.py').read_text()
     listed = dict(re.findall(r"'(\w+)': 'quadfloat_ros\.nodes\.(\w+):main'", text))
     assert listed == {name: module.rsplit('.', 1)[1] for name, (module, _) in NODES.items()}
@@ -149,18 +202,24 @@ def test_installed_node_starts_on_the_installed_defaults(workspace, ros_env):
     and runs."""
     import signal
     import time
+
     ws, _, env = workspace
     share = ws / 'install' / 'quadfloat_ros' / 'share' / 'quadfloat_ros'
     exe = ws / 'install' / 'quadfloat_ros' / 'lib' / 'quadfloat_ros' / 'mixer'
     log = ws / 'mixer.log'
     with open(log, 'w') as out:
-        proc = subprocess.Popen(_sourced(ws, f'cd / && exec "{exe}"'),
-                                env=dict(ros_env, PATH=env['PATH']), stdout=out,
-                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            _sourced(ws, f'cd / && exec "{exe}"'),
+            env=dict(ros_env, PATH=env['PATH']),
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+        )
         expected = f'default parameters: {share}/config/quadfloat.yaml'
         deadline = time.monotonic() + 60.0
-        while expected not in log.read_text() and proc.poll() is None \
-                and time.monotonic() < deadline:
+        while (
+            expected not in log.read_text() and proc.poll() is None and time.monotonic() < deadline
+        ):
             time.sleep(0.05)
         running = proc.poll() is None
         proc.send_signal(signal.SIGINT)

@@ -12,8 +12,13 @@ import math
 import pytest
 import yaml
 
-from quadfloat_ros.core.config import (
-    Config, ConfigError, default_config_path, load_config, load_yaml_parameters)
+from quadfloat_ros.params.schema import (
+    Config,
+    ConfigError,
+    default_config_path,
+    load_config,
+    load_yaml_parameters,
+)
 
 
 @pytest.fixture(scope='module')
@@ -86,21 +91,41 @@ INVALID_VALUES = [
     ('environment', 'start_x_m', 0.65, 'would start 0.100 m from the pool wall'),
     # sqrt(k / m) = 347 rad/s, or 9.9 sqrt(k / m) overdamped, or c_t / m = 601 1/s: each
     # times the 5 ms step is above 1.
-    ('environment', 'wall_stiffness_n_m', 1e5, "fastest rate 346.7 1/s times the RK4 step "
-                                               "is 1.73: must be <= 1.0"),
+    (
+        'environment',
+        'wall_stiffness_n_m',
+        1e5,
+        'fastest rate 346.7 1/s times the RK4 step is 1.73: must be <= 1.0',
+    ),
     ('environment', 'wall_damping_ratio', 5.0, 'times the RK4 step is 2.43'),
     ('environment', 'wall_friction_viscous_n_s_m', 500.0, 'times the RK4 step is 3.01'),
     # wrong list length or elements
-    ('vehicle', 'damping_linear', [1.5, 1.5, 6.0, 0.12, 0.12],
-     '[1.5, 1.5, 6.0, 0.12, 0.12]: must have 6 elements'),
+    (
+        'vehicle',
+        'damping_linear',
+        [1.5, 1.5, 6.0, 0.12, 0.12],
+        '[1.5, 1.5, 6.0, 0.12, 0.12]: must have 6 elements',
+    ),
     ('vehicle', 'damping_linear', [1.5] * 7, 'must have 6 elements'),
     ('imu', 'mounting_rpy_rad', [0.0, 0.0], '[0.0, 0.0]: must have 3 elements'),
-    ('vehicle', 'damping_quadratic', [0.0, 0.0, -1.0, 0.0, 0.0, 0.0],
-     'vehicle.damping_quadratic[2] = -1.0: must be >= 0.0'),
-    ('vehicle', 'damping_linear', [1.5, 1.5, math.nan, 0.12, 0.12, 0.012],
-     'vehicle.damping_linear[2] = nan: must be finite'),
-    ('vehicle', 'damping_linear', [1.5, 'x', 6.0, 0.12, 0.12, 0.012],
-     "vehicle.damping_linear[1] = 'x': must be a number"),
+    (
+        'vehicle',
+        'damping_quadratic',
+        [0.0, 0.0, -1.0, 0.0, 0.0, 0.0],
+        'vehicle.damping_quadratic[2] = -1.0: must be >= 0.0',
+    ),
+    (
+        'vehicle',
+        'damping_linear',
+        [1.5, 1.5, math.nan, 0.12, 0.12, 0.012],
+        'vehicle.damping_linear[2] = nan: must be finite',
+    ),
+    (
+        'vehicle',
+        'damping_linear',
+        [1.5, 'x', 6.0, 0.12, 0.12, 0.012],
+        "vehicle.damping_linear[1] = 'x': must be a number",
+    ),
     # wrong type
     ('vehicle', 'mass_kg', 'heavy', "'heavy': must be a number in kg"),
     ('vehicle', 'mass_kg', True, 'True: must be a number'),
@@ -111,17 +136,25 @@ INVALID_VALUES = [
     ('environment', 'water_surface_reflects', 'yes', "'yes': must be true or false"),
     # bad choice
     ('vehicle', 'restoring_model', 'cubic', "'cubic': must be one of nonlinear, linear"),
-    ('mixer', 'saturation_policy', 'greedy',
-     "'greedy': must be one of prioritise_attitude, scale_all"),
+    (
+        'mixer',
+        'saturation_policy',
+        'greedy',
+        "'greedy': must be one of prioritise_attitude, scale_all",
+    ),
     ('environment', 'geometry', 'lake', "'lake': must be one of pool, pipe"),
     ('plant', 'mode', 'fast', "'fast': must be one of lockstep, realtime"),
 ]
 
 
-@pytest.mark.parametrize('section, key, value, text', INVALID_VALUES,
-                         ids=[f'{s}.{k}={v!r}' for s, k, v, _ in INVALID_VALUES])
-def test_invalid_value_is_rejected_naming_key_and_value(tmp_path, default_raw, section, key,
-                                                        value, text):
+@pytest.mark.parametrize(
+    'section, key, value, text',
+    INVALID_VALUES,
+    ids=[f'{s}.{k}={v!r}' for s, k, v, _ in INVALID_VALUES],
+)
+def test_invalid_value_is_rejected_naming_key_and_value(
+    tmp_path, default_raw, section, key, value, text
+):
     with pytest.raises(ConfigError) as info:
         load_changed(tmp_path, default_raw, section, key, value)
     message = str(info.value)
@@ -155,8 +188,11 @@ def test_missing_section_with_required_keys_names_the_first_key(tmp_path, defaul
 
 
 def test_unknown_key_is_named(tmp_path, default_raw):
-    with pytest.raises(ConfigError, match=r'vehicle\.mass_lb: unknown key \(known keys: '
-                                          r'mass_kg, '):
+    with pytest.raises(
+        ConfigError,
+        match=r'vehicle\.mass_lb: unknown key \(known keys: '
+        r'mass_kg, ',
+    ):
         load_changed(tmp_path, default_raw, 'vehicle', 'mass_lb', 2.1)
 
 
@@ -182,13 +218,16 @@ def test_unreadable_file_names_the_path(tmp_path):
         load_config(tmp_path)
 
 
-@pytest.mark.parametrize('text, match', [
-    ('/**:\n  ros__parameters:\n    vehicle: [unclosed\n', 'not valid YAML'),
-    ('vehicle: {mass_kg: 0.95\n', 'not valid YAML'),
-    ('- 1\n- 2\n', 'must be a mapping'),
-    ('just text\n', 'must be a mapping'),
-    ('/**:\n  parameters: {}\n', '"/\\*\\*" must hold "ros__parameters"'),
-])
+@pytest.mark.parametrize(
+    'text, match',
+    [
+        ('/**:\n  ros__parameters:\n    vehicle: [unclosed\n', 'not valid YAML'),
+        ('vehicle: {mass_kg: 0.95\n', 'not valid YAML'),
+        ('- 1\n- 2\n', 'must be a mapping'),
+        ('just text\n', 'must be a mapping'),
+        ('/**:\n  parameters: {}\n', '"/\\*\\*" must hold "ros__parameters"'),
+    ],
+)
 def test_invalid_yaml_names_the_file(tmp_path, text, match):
     path = tmp_path / 'bad.yaml'
     path.write_text(text)

@@ -12,17 +12,36 @@ import math
 
 import pytest
 
-from quadfloat_ros.core import tuning
-from quadfloat_ros.core.config import ConfigError, ControllerParams, VehicleParams
-from quadfloat_ros.core.control import (
-    ControlError, PI, PIGains, PIState, PoseController, PoseControllerState, pi_reset,
-    pi_retune, pi_step, tracking_errors, wrap_angle)
+from quadfloat_ros.control import tuning
+from quadfloat_ros.control.controllers import (
+    PI,
+    ControlError,
+    PIGains,
+    PIState,
+    PoseController,
+    PoseControllerState,
+    pi_reset,
+    pi_retune,
+    pi_step,
+    tracking_errors,
+    wrap_angle,
+)
+from quadfloat_ros.params.schema import ConfigError, ControllerParams, VehicleParams
 
 VEHICLE = VehicleParams(
-    mass_kg=0.95, inertia_xx_kg_m2=0.012, inertia_yy_kg_m2=0.012, inertia_zz_kg_m2=0.022,
-    arm_lx_m=0.16, arm_ly_m=0.16, yaw_torque_per_thrust_m=0.016, motor_thrust_max_n=8.0,
-    damping_linear=(1.5, 1.5, 6.0, 0.12, 0.12, 0.012), waterplane_area_m2=0.066,
-    metacentric_height_transverse_m=0.2, metacentric_height_longitudinal_m=0.2)
+    mass_kg=0.95,
+    inertia_xx_kg_m2=0.012,
+    inertia_yy_kg_m2=0.012,
+    inertia_zz_kg_m2=0.022,
+    arm_lx_m=0.16,
+    arm_ly_m=0.16,
+    yaw_torque_per_thrust_m=0.016,
+    motor_thrust_max_n=8.0,
+    damping_linear=(1.5, 1.5, 6.0, 0.12, 0.12, 0.012),
+    waterplane_area_m2=0.066,
+    metacentric_height_transverse_m=0.2,
+    metacentric_height_longitudinal_m=0.2,
+)
 BASE = ControllerParams(base_thrust_n=2.0)
 DESIGNED = tuning.design_controller(VEHICLE, BASE).params
 
@@ -31,12 +50,16 @@ DESIGNED = tuning.design_controller(VEHICLE, BASE).params
 # pi_step
 # --------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('kwargs, match', [
-    ({'kp': -1.0, 'ki': 0.0, 'limit': 1.0}, 'kp'),
-    ({'kp': 1.0, 'ki': math.nan, 'limit': 1.0}, 'ki'),
-    ({'kp': 1.0, 'ki': 0.0, 'limit': 0.0}, 'limit'),
-    ({'kp': 1.0, 'ki': 0.0, 'limit': math.inf}, 'limit'),
-])
+
+@pytest.mark.parametrize(
+    'kwargs, match',
+    [
+        ({'kp': -1.0, 'ki': 0.0, 'limit': 1.0}, 'kp'),
+        ({'kp': 1.0, 'ki': math.nan, 'limit': 1.0}, 'ki'),
+        ({'kp': 1.0, 'ki': 0.0, 'limit': 0.0}, 'limit'),
+        ({'kp': 1.0, 'ki': 0.0, 'limit': math.inf}, 'limit'),
+    ],
+)
 def test_gains_are_validated(kwargs, match):
     with pytest.raises(ControlError, match=match):
         PIGains(**kwargs)
@@ -61,7 +84,7 @@ def test_own_saturation_stops_the_integral_growing_but_lets_it_shrink():
     state = PIState()
     trace = []
     for _ in range(200):  # 2 s of a large error: the request hits the limit quickly
-        out, state = pi_step(gains, state, 2.0, 0.01)
+        _out, state = pi_step(gains, state, 2.0, 0.01)
         trace.append(state.integral)
     # Frozen as soon as kp e + I > limit: I stops at the first value past 0.3.
     assert trace[-1] == trace[-50]
@@ -70,11 +93,14 @@ def test_own_saturation_stops_the_integral_growing_but_lets_it_shrink():
     assert shrunk.integral == pytest.approx(state.integral - 0.005)
 
 
-@pytest.mark.parametrize('error, achieved_fraction, grows', [
-    (1.0, 0.5, False),   # mixer delivered less than asked (positive): no growth up
-    (-1.0, 0.5, False),  # delivered less negative than asked: no growth down
-    (1.0, 1.0, True),    # delivered what was asked: integrate normally
-])
+@pytest.mark.parametrize(
+    'error, achieved_fraction, grows',
+    [
+        (1.0, 0.5, False),  # mixer delivered less than asked (positive): no growth up
+        (-1.0, 0.5, False),  # delivered less negative than asked: no growth down
+        (1.0, 1.0, True),  # delivered what was asked: integrate normally
+    ],
+)
 def test_achieved_output_drives_the_anti_windup(error, achieved_fraction, grows):
     gains = PIGains(kp=0.1, ki=1.0, limit=10.0)  # the loop itself never saturates
     state = PIState()
@@ -125,7 +151,7 @@ def _simulate_saturated_loop(anti_windup: bool) -> tuple:
 def test_anti_windup_recovers_faster_than_a_naive_pi():
     overshoot_aw, settle_aw = _simulate_saturated_loop(anti_windup=True)
     overshoot_naive, settle_naive = _simulate_saturated_loop(anti_windup=False)
-    assert overshoot_naive > 0.01          # the wound-up integral overshoots
+    assert overshoot_naive > 0.01  # the wound-up integral overshoots
     assert overshoot_aw < 0.25 * overshoot_naive
     assert settle_aw < 0.7 * settle_naive
 
@@ -138,10 +164,15 @@ def test_integral_is_clamped_to_the_limit():
     assert state.integral == 0.2
 
 
-@pytest.mark.parametrize('args, match', [
-    ((math.nan, 0.01), 'error'), ((0.1, 0.0), 'dt'), ((0.1, -0.01), 'dt'),
-    ((0.1, math.inf), 'dt'),
-])
+@pytest.mark.parametrize(
+    'args, match',
+    [
+        ((math.nan, 0.01), 'error'),
+        ((0.1, 0.0), 'dt'),
+        ((0.1, -0.01), 'dt'),
+        ((0.1, math.inf), 'dt'),
+    ],
+)
 def test_pi_step_rejects_bad_input(args, match):
     with pytest.raises(ControlError, match=match):
         pi_step(PIGains(1.0, 1.0, 1.0), PIState(), *args)
@@ -158,19 +189,20 @@ def test_reset_zero_or_hold():
     assert pi_reset(gains, output_to_hold=2.0).integral == 0.5  # clipped to the limit
 
 
-@pytest.mark.parametrize('new', [PIGains(3.0, 0.7, 1.0), PIGains(0.5, 0.1, 1.0),
-                                 PIGains(1.0, 2.0, 1.0)])
+@pytest.mark.parametrize(
+    'new', [PIGains(3.0, 0.7, 1.0), PIGains(0.5, 0.1, 1.0), PIGains(1.0, 2.0, 1.0)]
+)
 def test_gain_change_is_bumpless(new):
     old = PIGains(kp=1.0, ki=0.4, limit=1.0)
     state = PIState()
     error = 0.2
     for _ in range(50):
         _, state = pi_step(old, state, error, 0.01)
-    expected, _ = pi_step(old, state, error, 0.01)        # what the old loop would do
+    expected, _ = pi_step(old, state, error, 0.01)  # what the old loop would do
     carried = pi_retune(old, new, state, error)
     got, _ = pi_step(new, carried, error, 0.01)
     assert got == pytest.approx(expected, abs=1e-12)
-    naive, _ = pi_step(new, state, error, 0.01)           # no carry-over: a jump
+    naive, _ = pi_step(new, state, error, 0.01)  # no carry-over: a jump
     if new.kp != old.kp:
         assert abs(naive - expected) == pytest.approx(abs(new.kp - old.kp) * error)
     # The PI wrapper does the same.
@@ -179,8 +211,9 @@ def test_gain_change_is_bumpless(new):
 
 
 def test_retune_to_ki_zero_drops_the_integral():
-    carried = pi_retune(PIGains(1.0, 1.0, 1.0), PIGains(1.0, 0.0, 1.0),
-                        PIState(integral=0.3, last_output=0.5), 0.2)
+    carried = pi_retune(
+        PIGains(1.0, 1.0, 1.0), PIGains(1.0, 0.0, 1.0), PIState(integral=0.3, last_output=0.5), 0.2
+    )
     assert carried.integral == 0.0
 
 
@@ -188,30 +221,45 @@ def test_retune_to_ki_zero_drops_the_integral():
 # Frames and signs
 # --------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('angle, wrapped', [
-    (0.5, 0.5), (math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi, math.pi),
-    (-3.5, -3.5 + 2 * math.pi), (2 * math.pi + 0.1, 0.1), (-0.1, -0.1),
-])
+
+@pytest.mark.parametrize(
+    'angle, wrapped',
+    [
+        (0.5, 0.5),
+        (math.pi, math.pi),
+        (-math.pi, math.pi),
+        (3 * math.pi, math.pi),
+        (-3.5, -3.5 + 2 * math.pi),
+        (2 * math.pi + 0.1, 0.1),
+        (-0.1, -0.1),
+    ],
+)
 def test_wrap_angle(angle, wrapped):
     assert wrap_angle(angle) == pytest.approx(wrapped, abs=1e-12)
 
 
-@pytest.mark.parametrize('setpoint, pose, expected', [
-    ((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
-    ((0.0, 1.0, 0.0), (0.0, 0.0, math.pi / 2), (1.0, 0.0, -math.pi / 2)),  # ahead
-    ((1.0, 0.0, 0.0), (0.0, 0.0, math.pi / 2), (0.0, -1.0, -math.pi / 2)),  # to the right
-    ((0.0, 0.0, 3.0), (0.0, 0.0, -3.0), (0.0, 0.0, 6.0 - 2 * math.pi)),     # short way
-])
+@pytest.mark.parametrize(
+    'setpoint, pose, expected',
+    [
+        ((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
+        ((0.0, 1.0, 0.0), (0.0, 0.0, math.pi / 2), (1.0, 0.0, -math.pi / 2)),  # ahead
+        ((1.0, 0.0, 0.0), (0.0, 0.0, math.pi / 2), (0.0, -1.0, -math.pi / 2)),  # to the right
+        ((0.0, 0.0, 3.0), (0.0, 0.0, -3.0), (0.0, 0.0, 6.0 - 2 * math.pi)),  # short way
+    ],
+)
 def test_tracking_errors_are_in_the_body_frame(setpoint, pose, expected):
     assert tracking_errors(setpoint, pose) == pytest.approx(expected, abs=1e-12)
 
 
-@pytest.mark.parametrize('setpoint, pose, sign', [
-    ((0.1, 0.0, 0.0), (0.0, 0.0, 0.0), (0, +1, 0)),      # target ahead: pitch nose down
-    ((0.0, 0.1, 0.0), (0.0, 0.0, 0.0), (-1, 0, 0)),      # target left: negative roll
-    ((0.0, 0.0, 0.2), (0.0, 0.0, 0.0), (0, 0, +1)),      # turn left: positive yaw torque
-    ((0.0, 0.1, math.pi / 2), (0.0, 0.0, math.pi / 2), (0, +1, 0)),  # yawed: +y is ahead
-])
+@pytest.mark.parametrize(
+    'setpoint, pose, sign',
+    [
+        ((0.1, 0.0, 0.0), (0.0, 0.0, 0.0), (0, +1, 0)),  # target ahead: pitch nose down
+        ((0.0, 0.1, 0.0), (0.0, 0.0, 0.0), (-1, 0, 0)),  # target left: negative roll
+        ((0.0, 0.0, 0.2), (0.0, 0.0, 0.0), (0, 0, +1)),  # turn left: positive yaw torque
+        ((0.0, 0.1, math.pi / 2), (0.0, 0.0, math.pi / 2), (0, +1, 0)),  # yawed: +y is ahead
+    ],
+)
 def test_pose_controller_signs(setpoint, pose, sign):
     ctrl = PoseController(DESIGNED)
     w = ctrl.update(setpoint, pose, 0.01)
@@ -227,22 +275,31 @@ def test_pose_controller_signs(setpoint, pose, sign):
 # Closed loop on the paper's model
 # --------------------------------------------------------------------------------------
 
+
 def _derivatives(s, wrench, v=VEHICLE):
-    x, y, psi, vx, vy, r, phi, theta, p, q = s
+    _x, _y, psi, vx, vy, r, phi, theta, p, q = s
     thrust, tau_phi, tau_theta, tau_psi = wrench
     d = v.damping_linear
     k = v.water_density_kg_m3 * v.gravity_m_s2 * v.displaced_volume
     # eq. nonlinforce (world frame); D_X = D_Y, so damping in the world frame is exact.
-    fx = thrust * (math.sin(phi) * math.sin(psi)
-                   + math.cos(phi) * math.cos(psi) * math.sin(theta))
-    fy = -thrust * (math.cos(psi) * math.sin(phi)
-                    - math.cos(phi) * math.sin(psi) * math.sin(theta))
-    return (vx, vy, r, (fx - d[0] * vx) / v.mass_kg, (fy - d[1] * vy) / v.mass_kg,
-            (tau_psi - d[5] * r) / v.inertia_zz_kg_m2, p, q,
-            (tau_phi - d[3] * p - k * v.metacentric_height_transverse_m * math.sin(phi))
-            / v.inertia_xx_kg_m2,
-            (tau_theta - d[4] * q - k * v.metacentric_height_longitudinal_m
-             * math.sin(theta)) / v.inertia_yy_kg_m2)
+    fx = thrust * (math.sin(phi) * math.sin(psi) + math.cos(phi) * math.cos(psi) * math.sin(theta))
+    fy = -thrust * (
+        math.cos(psi) * math.sin(phi) - math.cos(phi) * math.sin(psi) * math.sin(theta)
+    )
+    return (
+        vx,
+        vy,
+        r,
+        (fx - d[0] * vx) / v.mass_kg,
+        (fy - d[1] * vy) / v.mass_kg,
+        (tau_psi - d[5] * r) / v.inertia_zz_kg_m2,
+        p,
+        q,
+        (tau_phi - d[3] * p - k * v.metacentric_height_transverse_m * math.sin(phi))
+        / v.inertia_xx_kg_m2,
+        (tau_theta - d[4] * q - k * v.metacentric_height_longitudinal_m * math.sin(theta))
+        / v.inertia_yy_kg_m2,
+    )
 
 
 def _rk4(s, wrench, h):
@@ -250,8 +307,9 @@ def _rk4(s, wrench, h):
     k2 = _derivatives([a + h / 2 * b for a, b in zip(s, k1)], wrench)
     k3 = _derivatives([a + h / 2 * b for a, b in zip(s, k2)], wrench)
     k4 = _derivatives([a + h * b for a, b in zip(s, k3)], wrench)
-    return [a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
-            for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+    return [
+        a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)
+    ]
 
 
 def _fly(setpoint, start=(0.0, 0.0, 0.0), seconds=60.0, flip_roll=False):
@@ -268,18 +326,21 @@ def _fly(setpoint, start=(0.0, 0.0, 0.0), seconds=60.0, flip_roll=False):
     return s, max_tilt
 
 
-@pytest.mark.parametrize('setpoint, start', [
-    ((0.0, 0.1, 0.0), (0.0, 0.0, 0.0)),          # the paper's y step
-    ((0.1, 0.0, 0.0), (0.0, 0.0, 0.0)),
-    ((0.0, 0.0, 0.1745), (0.0, 0.0, 0.0)),       # one stair of the psi staircase
-    ((0.0, 0.1, 1.0), (0.0, 0.0, 1.0)),          # y step while yawed by 1 rad
-    ((-0.05, 0.08, -2.5), (0.0, 0.0, 2.9)),      # all three, yaw across +-pi
-])
+@pytest.mark.parametrize(
+    'setpoint, start',
+    [
+        ((0.0, 0.1, 0.0), (0.0, 0.0, 0.0)),  # the paper's y step
+        ((0.1, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        ((0.0, 0.0, 0.1745), (0.0, 0.0, 0.0)),  # one stair of the psi staircase
+        ((0.0, 0.1, 1.0), (0.0, 0.0, 1.0)),  # y step while yawed by 1 rad
+        ((-0.05, 0.08, -2.5), (0.0, 0.0, 2.9)),  # all three, yaw across +-pi
+    ],
+)
 def test_pose_controller_converges_on_the_paper_model(setpoint, start):
     s, max_tilt = _fly(setpoint, start)
     assert math.hypot(s[0] - setpoint[0], s[1] - setpoint[1]) < 0.003
     assert abs(wrap_angle(s[2] - setpoint[2])) < 0.01
-    assert max_tilt < 0.1   # the paper's tuning rule: phi, theta < 0.1 rad for 0.1 m
+    assert max_tilt < 0.1  # the paper's tuning rule: phi, theta < 0.1 rad for 0.1 m
 
 
 def test_flipped_roll_sign_diverges():
@@ -291,6 +352,7 @@ def test_flipped_roll_sign_diverges():
 # --------------------------------------------------------------------------------------
 # PoseController bookkeeping
 # --------------------------------------------------------------------------------------
+
 
 def test_achieved_wrench_freezes_only_the_limited_loop():
     ctrl = PoseController(DESIGNED)
@@ -322,11 +384,11 @@ def test_with_params_is_bumpless_and_leaves_the_old_controller():
     for _ in range(100):
         ctrl.update((0.1, 0.1, 0.2), (0.02, 0.01, 0.05), 0.01)
     state = ctrl.state
-    faster = ctrl.with_params({'kp_y': 2 * DESIGNED.kp_y, 'ki_x': 3 * DESIGNED.ki_x,
-                               'kp_yaw': 0.5 * DESIGNED.kp_yaw})
+    faster = ctrl.with_params(
+        {'kp_y': 2 * DESIGNED.kp_y, 'ki_x': 3 * DESIGNED.ki_x, 'kp_yaw': 0.5 * DESIGNED.kp_yaw}
+    )
     assert ctrl.state == state and ctrl.params == DESIGNED
-    expected = PoseController(DESIGNED, state).update((0.1, 0.1, 0.2), (0.02, 0.01, 0.05),
-                                                      0.01)
+    expected = PoseController(DESIGNED, state).update((0.1, 0.1, 0.2), (0.02, 0.01, 0.05), 0.01)
     got = faster.update((0.1, 0.1, 0.2), (0.02, 0.01, 0.05), 0.01)
     assert got == pytest.approx(expected, abs=1e-12)
     assert faster.params.kp_y == 2 * DESIGNED.kp_y
@@ -334,27 +396,39 @@ def test_with_params_is_bumpless_and_leaves_the_old_controller():
     assert full.params.base_thrust_n == 2.5
 
 
-@pytest.mark.parametrize('changes, match', [
-    ({'kp_y': -1.0}, 'controller.kp_y'), ({'kp_z': 1.0}, 'controller.kp_z'),
-    ({'torque_limit_yaw_n_m': 0.0}, 'controller.torque_limit_yaw_n_m'),
-])
+@pytest.mark.parametrize(
+    'changes, match',
+    [
+        ({'kp_y': -1.0}, 'controller.kp_y'),
+        ({'kp_z': 1.0}, 'controller.kp_z'),
+        ({'torque_limit_yaw_n_m': 0.0}, 'controller.torque_limit_yaw_n_m'),
+    ],
+)
 def test_with_params_validates(changes, match):
     with pytest.raises(ConfigError, match=match):
         PoseController(DESIGNED).with_params(changes)
 
 
-@pytest.mark.parametrize('setpoint, pose, dt, achieved, match', [
-    ((0.0, math.nan, 0.0), (0.0, 0.0, 0.0), 0.01, None, 'setpoint.y_m'),
-    ((0.0, 0.0, 0.0), (0.0, 0.0, math.inf), 0.01, None, 'pose.psi_rad'),
-    ((0.0, 0.0), (0.0, 0.0, 0.0), 0.01, None, 'setpoint'),
-    (('0.1', 0.0, 0.0), (0.0, 0.0, 0.0), 0.01, None, 'setpoint.x_m'),
-    ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, None, 'dt'),
-    ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01, (2.0, math.nan, 0.0, 0.0),
-     'achieved_wrench.tau_phi_n_m'),
-    ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01, (2.0, 0.0), 'achieved_wrench'),
-])
+@pytest.mark.parametrize(
+    'setpoint, pose, dt, achieved, match',
+    [
+        ((0.0, math.nan, 0.0), (0.0, 0.0, 0.0), 0.01, None, 'setpoint.y_m'),
+        ((0.0, 0.0, 0.0), (0.0, 0.0, math.inf), 0.01, None, 'pose.psi_rad'),
+        ((0.0, 0.0), (0.0, 0.0, 0.0), 0.01, None, 'setpoint'),
+        (('0.1', 0.0, 0.0), (0.0, 0.0, 0.0), 0.01, None, 'setpoint.x_m'),
+        ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, None, 'dt'),
+        (
+            (0.0, 0.0, 0.0),
+            (0.0, 0.0, 0.0),
+            0.01,
+            (2.0, math.nan, 0.0, 0.0),
+            'achieved_wrench.tau_phi_n_m',
+        ),
+        ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01, (2.0, 0.0), 'achieved_wrench'),
+    ],
+)
 def test_update_rejects_bad_input(setpoint, pose, dt, achieved, match):
     ctrl = PoseController(DESIGNED)
     with pytest.raises(ValueError, match=match):
         ctrl.update(setpoint, pose, dt, achieved)
-    assert ctrl.state == PoseControllerState()   # nothing half-applied
+    assert ctrl.state == PoseControllerState()  # nothing half-applied

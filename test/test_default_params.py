@@ -10,28 +10,28 @@ file in their log; a ``--params-file`` and ``-p`` still override the defaults, `
 over the file.
 """
 
+from pathlib import Path
 import signal
 import subprocess
 import sys
-from pathlib import Path
-from typing import Dict, List
 
-import pytest
-import yaml
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
+import pytest
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
+import yaml
 
-from quadfloat_ros.core.config import default_config_path, load_yaml_parameters
-from quadfloat_ros.launcher import GRAPH_NODES
+from quadfloat_ros.graph.launcher import GRAPH_NODES
+from quadfloat_ros.params.schema import default_config_path, load_yaml_parameters
 
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 DEFAULTS = load_yaml_parameters(default_config_path())
 # Matches every publisher of the graph (reliable, transient local) and gets what was
 # published before the probe was matched (the setpoints are sent once, at start).
-LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 # What each node of the graph publishes once the graph runs.
 OUTPUT = {
@@ -47,14 +47,19 @@ OUTPUT = {
 class NodeProcess:
     """``quadfloat node NAME ARGS`` in a subprocess, its log in a file."""
 
-    def __init__(self, name: str, args: List[str], env: Dict[str, str], tmp: Path) -> None:
+    def __init__(self, name: str, args: list[str], env: dict[str, str], tmp: Path) -> None:
         self.name = name
         self.log_path = tmp / f'{name}.log'
         self._log = open(self.log_path, 'w')
         # cwd outside the source tree: the default file is found by the package itself.
-        self.proc = subprocess.Popen([str(QUADFLOAT), 'node', name, *args], cwd=tmp,
-                                     env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL)
+        self.proc = subprocess.Popen(
+            [str(QUADFLOAT), 'node', name, *args],
+            cwd=tmp,
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+        )
 
     def log(self) -> str:
         return self.log_path.read_text()
@@ -71,14 +76,16 @@ class NodeProcess:
         return rc
 
 
-def _parameters(ros, node_name: str, names: List[str], timeout_s: float = 30.0):
+def _parameters(ros, node_name: str, names: list[str], timeout_s: float = 30.0):
     """``{name: value}`` of a running node, through its get_parameters service."""
     client = AsyncParameterClient(ros.probe, node_name)
-    assert ros.spin_until(lambda: client.services_are_ready(), timeout_s), \
+    assert ros.spin_until(lambda: client.services_are_ready(), timeout_s), (
         f'{node_name}: parameter services not up within {timeout_s} s'
+    )
     future = client.get_parameters(names)
     assert ros.spin_until(future.done, timeout_s), f'{node_name}: get_parameters timed out'
     from rclpy.parameter import parameter_value_to_python
+
     return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
 
 
@@ -90,24 +97,31 @@ def _same(value, default) -> bool:
     return value == default
 
 
-def _sections(node_name: str) -> List[str]:
+def _sections(node_name: str) -> list[str]:
     from quadfloat_ros.nodes.interface import describe_node, node_class
+
     info = describe_node(node_name, node_class(node_name))
     return sorted({p.name.split('.', 1)[0] for p in info.parameters if '.' in p.name})
 
 
 @pytest.mark.slow
 def test_every_graph_node_starts_without_arguments_and_publishes(ros, ros_env, tmp_path):
-    received = {name: ros.listen(msg_type, topic, LATCHED)
-                for name, (topic, msg_type) in OUTPUT.items()}
+    received = {
+        name: ros.listen(msg_type, topic, LATCHED) for name, (topic, msg_type) in OUTPUT.items()
+    }
     procs = {name: NodeProcess(name, [], ros_env, tmp_path) for name in GRAPH_NODES}
     try:
         # Each publishes: the whole graph runs on the defaults alone.
-        assert ros.spin_until(lambda: all(received.values()) or any(
-            p.proc.poll() is not None for p in procs.values()), 90.0)
+        assert ros.spin_until(
+            lambda: (
+                all(received.values()) or any(p.proc.poll() is not None for p in procs.values())
+            ),
+            90.0,
+        )
         dead = {n: p.proc.returncode for n, p in procs.items() if p.proc.poll() is not None}
         assert not dead, f'nodes died: {dead}\n' + '\n'.join(
-            f'--- {n}\n{procs[n].log()}' for n in dead)
+            f'--- {n}\n{procs[n].log()}' for n in dead
+        )
         silent = [n for n, msgs in received.items() if not msgs]
         assert not silent, f'published nothing: {silent}'
         # Each declares the default file's values, for every key of its sections.
@@ -115,14 +129,16 @@ def test_every_graph_node_starts_without_arguments_and_publishes(ros, ros_env, t
             keys = [f'{s}.{k}' for s in _sections(name) for k in DEFAULTS[s]]
             assert keys, name
             values = _parameters(ros, f'/{name}', keys)
-            wrong = {k: (v, DEFAULTS[k.split('.')[0]][k.split('.', 1)[1]])
-                     for k, v in values.items()
-                     if not _same(v, DEFAULTS[k.split('.')[0]][k.split('.', 1)[1]])}
+            wrong = {
+                k: (v, DEFAULTS[k.split('.')[0]][k.split('.', 1)[1]])
+                for k, v in values.items()
+                if not _same(v, DEFAULTS[k.split('.')[0]][k.split('.', 1)[1]])
+            }
             assert not wrong, f'{name}: not the default value: {wrong}'
     finally:
         codes = {name: p.stop() for name, p in procs.items()}
     # Each says which file it loaded; nothing overrode it.
-    for name, p in procs.items():
+    for p in procs.values():
         assert f'default parameters: {default_config_path()}\n' in p.log(), p.log()
     assert all(rc in (0, 130) for rc in codes.values()), codes
 
@@ -130,19 +146,48 @@ def test_every_graph_node_starts_without_arguments_and_publishes(ros, ros_env, t
 @pytest.mark.slow
 def test_params_file_and_p_override_the_defaults(ros, ros_env, tmp_path):
     params = tmp_path / 'mine.yaml'
-    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
-        'vehicle': {'mass_kg': 0.9, 'motor_thrust_max_n': 7.5},
-        'mixer': {'saturation_policy': 'scale_all'}}}}))
-    node = NodeProcess('mixer', ['--ros-args', '--params-file', str(params),
-                                 '-p', 'vehicle.motor_thrust_max_n:=6.5',
-                                 '-p', 'plant.mode:=realtime'], ros_env, tmp_path)
+    params.write_text(
+        yaml.safe_dump(
+            {
+                '/**': {
+                    'ros__parameters': {
+                        'vehicle': {'mass_kg': 0.9, 'motor_thrust_max_n': 7.5},
+                        'mixer': {'saturation_policy': 'scale_all'},
+                    }
+                }
+            }
+        )
+    )
+    node = NodeProcess(
+        'mixer',
+        [
+            '--ros-args',
+            '--params-file',
+            str(params),
+            '-p',
+            'vehicle.motor_thrust_max_n:=6.5',
+            '-p',
+            'plant.mode:=realtime',
+        ],
+        ros_env,
+        tmp_path,
+    )
     try:
-        values = _parameters(ros, '/mixer', ['vehicle.mass_kg', 'vehicle.motor_thrust_max_n',
-                                             'mixer.saturation_policy', 'plant.mode',
-                                             'vehicle.arm_lx_m', 'plant.seed'])
+        values = _parameters(
+            ros,
+            '/mixer',
+            [
+                'vehicle.mass_kg',
+                'vehicle.motor_thrust_max_n',
+                'mixer.saturation_policy',
+                'plant.mode',
+                'vehicle.arm_lx_m',
+                'plant.seed',
+            ],
+        )
     finally:
         rc = node.stop()
-    assert values['vehicle.mass_kg'] == pytest.approx(0.9)            # the params file
+    assert values['vehicle.mass_kg'] == pytest.approx(0.9)  # the params file
     assert values['vehicle.motor_thrust_max_n'] == pytest.approx(6.5)  # -p over the file
     assert values['mixer.saturation_policy'] == 'scale_all'
     assert values['plant.mode'] == 'realtime'
@@ -151,14 +196,17 @@ def test_params_file_and_p_override_the_defaults(ros, ros_env, tmp_path):
     assert values['plant.seed'] == DEFAULTS['plant']['seed']
     log = node.log()
     assert rc in (0, 130), log
-    assert (f'default parameters: {default_config_path()}; set otherwise: '
-            f'vehicle.mass_kg, vehicle.motor_thrust_max_n, mixer.saturation_policy, '
-            f'plant.mode') in log, log
+    assert (
+        f'default parameters: {default_config_path()}; set otherwise: '
+        f'vehicle.mass_kg, vehicle.motor_thrust_max_n, mixer.saturation_policy, '
+        f'plant.mode'
+    ) in log, log
 
 
 def test_no_arguments_in_process_take_the_default_file(ros):
     # The same for a node built in code with no parameters at all.
     from quadfloat_ros.nodes.controller import ControllerNode
+
     node = ros.add(ControllerNode(context=ros.context))
     for section in ('controller', 'lidar', 'plant'):
         for key, default in DEFAULTS[section].items():

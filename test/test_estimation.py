@@ -8,11 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from quadfloat_ros.core.config import EnvironmentParams, LidarParams, load_config
-from quadfloat_ros.core.environment import Environment
-from quadfloat_ros.core.estimation import (
-    estimate_planar_position, EstimationInputError, naive_planar_position)
-from quadfloat_ros.core.sensors import LidarModel
+from quadfloat_ros.control.estimation import (
+    EstimationInputError,
+    estimate_planar_position,
+    naive_planar_position,
+)
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.sensors import LidarModel
+from quadfloat_ros.params.schema import EnvironmentParams, LidarParams, load_config
 
 RADIUS = 0.75
 POOL = EnvironmentParams()
@@ -34,13 +37,15 @@ def random_pool_poses(n, seed, max_radius=0.6, max_tilt=0.15):
         r = max_radius * math.sqrt(rng.uniform())
         a = rng.uniform(-math.pi, math.pi)
         roll, pitch = rng.uniform(-max_tilt, max_tilt, 2)
-        yield state(r * math.cos(a), r * math.sin(a), 0.0, roll, pitch,
-                    rng.uniform(-math.pi, math.pi))
+        yield state(
+            r * math.cos(a), r * math.sin(a), 0.0, roll, pitch, rng.uniform(-math.pi, math.pi)
+        )
 
 
 def estimate(ranges, s, env, lidar_params, **kwargs):
-    return estimate_planar_position(ranges[0], ranges[1], s[3], s[4], s[5], env,
-                                    lidar_params, z_m=s[2], **kwargs)
+    return estimate_planar_position(
+        ranges[0], ranges[1], s[3], s[4], s[5], env, lidar_params, z_m=s[2], **kwargs
+    )
 
 
 @pytest.mark.parametrize('env_params', [POOL, DRY_POOL], ids=['water', 'dry'])
@@ -52,8 +57,9 @@ def test_pool_round_trip_recovers_position_within_1_mm(env_params):
         hits = lidar.true_hits(s)
         ranges = lidar.sample(s)
         est = estimate(ranges, s, env, EXACT)
-        on_wall = all(h.surface == 'wall' and math.isfinite(r) and r > 0
-                      for h, r in zip(hits, ranges))
+        on_wall = all(
+            h.surface == 'wall' and math.isfinite(r) and r > 0 for h, r in zip(hits, ranges)
+        )
         if on_wall:
             assert est.valid, (s, ranges, est.reason)
             assert math.hypot(est.x_m - s[0], est.y_m - s[1]) < 1e-3
@@ -84,7 +90,7 @@ def test_pool_round_trip_with_1_mm_quantisation_within_3_mm():
 def test_water_surface_readings_are_rejected_with_a_reason():
     env = Environment(POOL)
     lidar = LidarModel(EXACT, env, seed=1)
-    s = state(0.1, 0.1, pitch=0.12)                    # nose down: front sees water
+    s = state(0.1, 0.1, pitch=0.12)  # nose down: front sees water
     assert lidar.true_hits(s)[0].surface == 'water'
     est = estimate(lidar.sample(s), s, env, EXACT)
     assert not est.valid
@@ -104,7 +110,7 @@ def test_tilt_ignored_estimate_is_off_by_the_computed_amount():
     front = (RADIUS - origin_x) / math.cos(theta)
     assert ranges[0] == pytest.approx(front, abs=1e-12)
     # Ignoring the tilt, the front wall seems a_x + front away instead of RADIUS.
-    expected_dx = RADIUS - a_x - front                   # -6.77 mm
+    expected_dx = RADIUS - a_x - front  # -6.77 mm
     assert expected_dx == pytest.approx(-6.77e-3, abs=1e-5)
     tilt_ignored = estimate_planar_position(*ranges, 0.0, 0.0, 0.0, env, EXACT)
     assert tilt_ignored.x_m == pytest.approx(expected_dx, abs=5e-5)
@@ -115,7 +121,7 @@ def test_tilt_ignored_estimate_is_off_by_the_computed_amount():
 def test_tilt_ignored_error_at_0_1_rad_in_roll_and_pitch():
     env = Environment(POOL)
     lidar = LidarModel(EXACT, env, seed=1)
-    s = state(0.2, -0.15, roll=0.1, pitch=-0.1, yaw=0.6)   # both beams rise
+    s = state(0.2, -0.15, roll=0.1, pitch=-0.1, yaw=0.6)  # both beams rise
     ranges = lidar.sample(s)
     ignored = estimate_planar_position(*ranges, 0.0, 0.0, s[5], env, EXACT)
     full = estimate(ranges, s, env, EXACT)
@@ -135,9 +141,9 @@ def test_papers_naive_reading_is_off_by_centimetres_after_a_yaw():
     c, sn = math.cos(yaw), math.sin(yaw)
     o = np.array([x0 + 0.1 * c, y0 + 0.1 * sn])
     d = np.array([c, sn])
-    t = -o @ d + math.sqrt((o @ d) ** 2 - o @ o + RADIUS ** 2)
+    t = -o @ d + math.sqrt((o @ d) ** 2 - o @ o + RADIUS**2)
     assert front == pytest.approx(t, abs=1e-12)
-    naive_x, naive_y = naive_planar_position(front, left, env, EXACT)
+    naive_x, _naive_y = naive_planar_position(front, left, env, EXACT)
     assert naive_x == pytest.approx(RADIUS - 0.1 - t, abs=1e-12)
     assert abs(naive_x - x0) > 0.02
     full = estimate((front, left), s, env, EXACT)
@@ -159,19 +165,24 @@ def test_pool_covariance_matches_monte_carlo():
     reported = estimate(LidarModel(EXACT, env, seed=1).sample(s), s, env, params).covariance
     # Linearisation at 3 mm noise is exact to far better than the 3000-sample spread.
     np.testing.assert_allclose(np.diag(sample_cov), np.diag(reported), rtol=0.08)
-    np.testing.assert_allclose(sample_cov[0, 1], reported[0, 1],
-                               atol=0.08 * math.sqrt(reported[0, 0] * reported[1, 1]))
-    np.testing.assert_allclose(np.mean(estimates, axis=0), s[:2],
-                               atol=4 * math.sqrt(max(np.diag(reported)) / 3000))
+    np.testing.assert_allclose(
+        sample_cov[0, 1], reported[0, 1], atol=0.08 * math.sqrt(reported[0, 0] * reported[1, 1])
+    )
+    np.testing.assert_allclose(
+        np.mean(estimates, axis=0), s[:2], atol=4 * math.sqrt(max(np.diag(reported)) / 3000)
+    )
 
 
-@pytest.mark.parametrize('front,left,needle', [
-    (math.nan, 0.6, 'front range is NaN'),
-    (math.inf, 0.6, 'front: no return'),
-    (0.6, -math.inf, 'left: closer than'),
-    (0.6, 5.0, 'left range 5.0 m outside'),
-    (math.inf, math.inf, 'left: no return'),
-])
+@pytest.mark.parametrize(
+    'front,left,needle',
+    [
+        (math.nan, 0.6, 'front range is NaN'),
+        (math.inf, 0.6, 'front: no return'),
+        (0.6, -math.inf, 'left: closer than'),
+        (0.6, 5.0, 'left range 5.0 m outside'),
+        (math.inf, math.inf, 'left: no return'),
+    ],
+)
 def test_unusable_ranges_give_invalid_with_reason(front, left, needle):
     est = estimate_planar_position(front, left, 0.0, 0.0, 0.0, Environment(POOL), EXACT)
     assert not est.valid
@@ -205,8 +216,10 @@ def test_estimate_is_immutable():
 # Pipe along odom x
 # --------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('y0,roll,pitch', [(0.0, 0.1, 0.05), (0.08, 0.12, -0.1),
-                                           (-0.1, 0.05, 0.1), (0.05, 0.0, 0.0)])
+
+@pytest.mark.parametrize(
+    'y0,roll,pitch', [(0.0, 0.1, 0.05), (0.08, 0.12, -0.1), (-0.1, 0.05, 0.1), (0.05, 0.0, 0.0)]
+)
 def test_pipe_y_from_the_left_range_with_tilt_and_x_unobservable(y0, roll, pitch):
     env = Environment(PIPE)
     lidar = LidarModel(EXACT, env, seed=1)
@@ -232,7 +245,7 @@ def test_pipe_level_closed_form_and_tilt_matters():
     # Level at y0: left beam at z = 0.03 hits y = sqrt(R^2 - (0.03 - zc)^2).
     y0 = 0.05
     _, left = lidar.sample(state(0.0, y0))
-    half_chord = math.sqrt(0.3 ** 2 - (0.03 - 0.1) ** 2)
+    half_chord = math.sqrt(0.3**2 - (0.03 - 0.1) ** 2)
     assert left == pytest.approx(half_chord - y0 - 0.1, abs=1e-12)
     # Rolled 0.12 rad: ignoring the roll misplaces y by millimetres.
     s = state(0.0, y0, roll=0.12)
@@ -245,7 +258,7 @@ def test_pipe_level_closed_form_and_tilt_matters():
 def test_pipe_fuses_front_and_left_when_yawed_and_falls_back_to_one():
     env = Environment(PIPE)
     lidar = LidarModel(EXACT, env, seed=1)
-    s = state(0.0, 0.03, roll=0.05, pitch=-0.05, yaw=0.4)   # front meets the left wall
+    s = state(0.0, 0.03, roll=0.05, pitch=-0.05, yaw=0.4)  # front meets the left wall
     front, left = lidar.sample(s)
     assert math.isfinite(front) and math.isfinite(left)
     est = estimate((front, left), s, env, MM)
@@ -255,8 +268,7 @@ def test_pipe_fuses_front_and_left_when_yawed_and_falls_back_to_one():
     assert 'left range is NaN' in only_front.reason
     # Two ranges give a smaller variance than either alone.
     only_left = estimate((math.inf, left), s, env, MM)
-    assert est.covariance[1, 1] < min(only_front.covariance[1, 1],
-                                      only_left.covariance[1, 1])
+    assert est.covariance[1, 1] < min(only_front.covariance[1, 1], only_left.covariance[1, 1])
 
 
 def test_pipe_with_both_sensors_on_the_water_is_invalid():
@@ -274,8 +286,13 @@ def test_pipe_round_trip_random_poses():
     rng = np.random.default_rng(11)
     recovered = 0
     for _ in range(300):
-        s = state(rng.uniform(-5, 5), rng.uniform(-0.15, 0.15), 0.0,
-                  *rng.uniform(-0.15, 0.15, 2), rng.uniform(-0.5, 0.5))
+        s = state(
+            rng.uniform(-5, 5),
+            rng.uniform(-0.15, 0.15),
+            0.0,
+            *rng.uniform(-0.15, 0.15, 2),
+            rng.uniform(-0.5, 0.5),
+        )
         hits = lidar.true_hits(s)
         ranges = lidar.sample(s)
         est = estimate(ranges, s, env, MM)
@@ -283,8 +300,9 @@ def test_pipe_round_trip_random_poses():
             assert est.y_m == pytest.approx(s[1], abs=3e-3)
             recovered += 1
         else:
-            assert not any(h.surface == 'wall' and math.isfinite(r)
-                           for h, r in zip(hits, ranges)), est.reason
+            assert not any(
+                h.surface == 'wall' and math.isfinite(r) for h, r in zip(hits, ranges)
+            ), est.reason
     assert recovered >= 200
 
 
@@ -292,11 +310,11 @@ def test_pipe_round_trip_random_poses():
 # beam_model cone_min: the estimator inverts the nearest hit over the cone
 # --------------------------------------------------------------------------------------
 
-CONFIGURED = load_config().lidar                       # sensors 7 cm above base_link
+CONFIGURED = load_config().lidar  # sensors 7 cm above base_link
 HALF_CONE = 0.5 * CONFIGURED.field_of_view_rad
 CONE = dataclasses.replace(CONFIGURED, beam_model='cone_min', noise_std_m=0.0, quantum_m=0.0)
 CONE_MM = dataclasses.replace(CONE, quantum_m=0.001)
-CONE_LOW = dataclasses.replace(EXACT, beam_model='cone_min')   # schema default: 3 cm
+CONE_LOW = dataclasses.replace(EXACT, beam_model='cone_min')  # schema default: 3 cm
 # Tolerances stated for cone_min (docs: estimation module): exact ranges give the exact
 # position, or one of several that fit within 5 mm of each other; 1 mm rounding adds
 # its propagated error, at most 1 cm over these sweeps (the wall is close and oblique).
@@ -320,7 +338,7 @@ def test_cone_min_at_the_pool_centre_is_refused_not_inverted_as_a_wall():
     # x = y = (sqrt(2 R^2 - a^2) - a) / 2, 0.39 m off, valid and without a word.
     central = estimate(ranges, s, env, dataclasses.replace(CONE, beam_model='central'))
     a = CONFIGURED.front_offset_m[0] + water
-    expected = 0.5 * (math.sqrt(2.0 * RADIUS ** 2 - a * a) - a)
+    expected = 0.5 * (math.sqrt(2.0 * RADIUS**2 - a * a) - a)
     assert central.valid and not central.reason
     assert (central.x_m, central.y_m) == pytest.approx((expected, expected), abs=1e-9)
     assert math.hypot(central.x_m, central.y_m) == pytest.approx(0.391, abs=1e-3)
@@ -328,8 +346,10 @@ def test_cone_min_at_the_pool_centre_is_refused_not_inverted_as_a_wall():
     est = estimate(ranges, s, env, CONE)
     assert not est.valid and math.isnan(est.x_m) and math.isnan(est.y_m)
     for name in ('front', 'left'):
-        assert (f'{name} looks down at the water surface with the lower edge of its cone '
-                f'({water:.3f} m away along it') in est.reason
+        assert (
+            f'{name} looks down at the water surface with the lower edge of its cone '
+            f'({water:.3f} m away along it'
+        ) in est.reason
     assert 'cone_min' in est.reason
     # With the configured noise and rounding too: never a position, whatever the draw.
     noisy = dataclasses.replace(CONFIGURED, beam_model='cone_min')
@@ -346,8 +366,7 @@ def _pool_sweep(lidar_params, env_params, seed, n=400, prior_std_m=0.002):
     for s in random_pool_poses(n, seed=seed):
         prior = None if prior_std_m is None else tuple(s[:2] + rng.normal(0, prior_std_m, 2))
         ranges = lidar.sample(s)
-        yield s, lidar.true_hits(s), ranges, estimate(ranges, s, env, lidar_params,
-                                                      prior_xy=prior)
+        yield s, lidar.true_hits(s), ranges, estimate(ranges, s, env, lidar_params, prior_xy=prior)
 
 
 @pytest.mark.parametrize('lidar_params', [CONE, CONE_LOW], ids=['7cm', '3cm'])
@@ -355,8 +374,9 @@ def _pool_sweep(lidar_params, env_params, seed, n=400, prior_std_m=0.002):
 def test_cone_min_pool_sweep_is_exact_or_refused(lidar_params, env_params):
     recovered = exact = on_wall = 0
     for s, hits, ranges, est in _pool_sweep(lidar_params, env_params, seed=42):
-        wall = all(h.surface == 'wall' and math.isfinite(r) and r > 0
-                   for h, r in zip(hits, ranges))
+        wall = all(
+            h.surface == 'wall' and math.isfinite(r) and r > 0 for h, r in zip(hits, ranges)
+        )
         on_wall += wall
         if est.valid:
             # Only wall readings are ever inverted, and to the truth.
@@ -369,15 +389,14 @@ def test_cone_min_pool_sweep_is_exact_or_refused(lidar_params, env_params):
             assert est.reason
     # The nearest hit is on the water (or over the wall) unless the wall is close: few
     # wall readings with the water reflecting, and all but a handful are recovered.
-    assert recovered >= 0.9 * on_wall and exact >= 0.9 * recovered, (on_wall, recovered,
-                                                                      exact)
+    assert recovered >= 0.9 * on_wall and exact >= 0.9 * recovered, (on_wall, recovered, exact)
     assert on_wall >= (10 if env_params is POOL else 100)
 
 
 @pytest.mark.parametrize('env_params', [POOL, DRY_POOL], ids=['water', 'dry'])
 def test_cone_min_pool_sweep_with_1_mm_rounding_within_1_cm(env_params):
     errors = []
-    for s, hits, ranges, est in _pool_sweep(CONE_MM, env_params, seed=7):
+    for s, hits, _ranges, est in _pool_sweep(CONE_MM, env_params, seed=7):
         if est.valid:
             assert all(h.surface == 'wall' for h in hits), (s, hits, est)
             errors.append(math.hypot(est.x_m - s[0], est.y_m - s[1]))
@@ -393,11 +412,11 @@ def test_cone_min_inverts_the_edge_ray_that_returned_the_range():
     # edge rays leaning towards each other reach it first (0.120 m; the axes: 0.134 m).
     env = Environment(POOL)
     s = state(0.4, 0.4)
-    axis_front = math.sqrt(RADIUS ** 2 - 0.4 ** 2) - 0.5
+    axis_front = math.sqrt(RADIUS**2 - 0.4**2) - 0.5
     central = LidarModel(dataclasses.replace(CONE, beam_model='central'), env, seed=1)
     assert central.sample(s)[0] == pytest.approx(axis_front, abs=1e-12)
     ranges = LidarModel(CONE, env, seed=1).sample(s)
-    assert ranges[0] == pytest.approx(ranges[1], abs=1e-12)     # symmetric about x = y
+    assert ranges[0] == pytest.approx(ranges[1], abs=1e-12)  # symmetric about x = y
     assert ranges[0] < axis_front - 0.01
     est = estimate(ranges, s, env, CONE)
     assert est.valid and not est.reason
@@ -414,8 +433,9 @@ def test_cone_min_inverts_the_edge_ray_that_returned_the_range():
     sample_cov = np.cov(np.array(samples).T)
     # 1000 samples: a variance is estimated to 4.5 % (1 sigma).
     np.testing.assert_allclose(np.diag(sample_cov), np.diag(reported), rtol=0.15)
-    np.testing.assert_allclose(sample_cov[0, 1], reported[0, 1],
-                               atol=0.15 * math.sqrt(reported[0, 0] * reported[1, 1]))
+    np.testing.assert_allclose(
+        sample_cov[0, 1], reported[0, 1], atol=0.15 * math.sqrt(reported[0, 0] * reported[1, 1])
+    )
 
 
 def test_cone_min_ambiguity_needs_a_prior_that_decides():
@@ -447,11 +467,17 @@ def test_cone_min_pipe_sweep_is_exact_or_refused(lidar_params):
     tolerance = CONE_EXACT_TOL_M if lidar_params is CONE else CONE_MM_TOL_M
     recovered = 0
     for _ in range(300):
-        s = state(rng.uniform(-5, 5), rng.uniform(-0.15, 0.15), 0.0,
-                  *rng.uniform(-0.15, 0.15, 2), rng.uniform(-0.5, 0.5))
+        s = state(
+            rng.uniform(-5, 5),
+            rng.uniform(-0.15, 0.15),
+            0.0,
+            *rng.uniform(-0.15, 0.15, 2),
+            rng.uniform(-0.5, 0.5),
+        )
         hits = lidar.true_hits(s)
-        est = estimate(lidar.sample(s), s, env, lidar_params,
-                       prior_xy=(0.0, s[1] + rng.normal(0.0, 0.002)))
+        est = estimate(
+            lidar.sample(s), s, env, lidar_params, prior_xy=(0.0, s[1] + rng.normal(0.0, 0.002))
+        )
         if est.valid:
             assert any(h.surface == 'wall' for h in hits), (s, hits, est)
             assert abs(est.y_m - s[1]) < tolerance, (s, est)

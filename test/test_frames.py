@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The frame tree (:mod:`quadfloat_ros.core.frames`) against closed forms and the sensor
+"""The frame tree (:mod:`quadfloat_ros.model.frames`) against closed forms and the sensor
 models."""
 
 import math
@@ -8,13 +8,24 @@ import math
 import numpy as np
 import pytest
 
-from quadfloat_ros.core.config import ImuParams, LidarParams
-from quadfloat_ros.core.frames import (BASE_LINK, IMU_POSITION_M, LIDAR_FRONT, LIDAR_LEFT,
-                                       ODOM, FrameError, Transform, check_prefix, compose,
-                                       frame_id, odom_to_base, odom_to_base_from_state,
-                                       static_transforms)
-from quadfloat_ros.core.geometry import rotation_matrix_from_quaternion
-from quadfloat_ros.core.sensors import ImuModel, lidar_rays
+from quadfloat_ros.model.frames import (
+    BASE_LINK,
+    IMU_POSITION_M,
+    LIDAR_FRONT,
+    LIDAR_LEFT,
+    ODOM,
+    FrameError,
+    Transform,
+    check_prefix,
+    compose,
+    frame_id,
+    odom_to_base,
+    odom_to_base_from_state,
+    static_transforms,
+)
+from quadfloat_ros.model.geometry import rotation_matrix_from_quaternion
+from quadfloat_ros.model.sensors import ImuModel, lidar_rays
+from quadfloat_ros.params.schema import ImuParams, LidarParams
 
 
 def _state(x=0.0, y=0.0, z=0.0, phi=0.0, theta=0.0, psi=0.0):
@@ -29,15 +40,22 @@ def test_known_yaw_gives_the_known_quaternion(psi):
     tf = odom_to_base_from_state(_state(1.0, -2.0, 0.01, psi=psi))
     assert tf.parent == ODOM and tf.child == BASE_LINK
     assert tf.translation == (1.0, -2.0, 0.01)
-    np.testing.assert_allclose(tf.rotation, [0.0, 0.0, math.sin(psi / 2), math.cos(psi / 2)],
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        tf.rotation, [0.0, 0.0, math.sin(psi / 2), math.cos(psi / 2)], atol=1e-15
+    )
 
 
 def test_known_roll_and_pitch_give_the_known_quaternions():
-    np.testing.assert_allclose(odom_to_base_from_state(_state(phi=0.2)).rotation,
-                               [math.sin(0.1), 0.0, 0.0, math.cos(0.1)], atol=1e-15)
-    np.testing.assert_allclose(odom_to_base_from_state(_state(theta=-0.4)).rotation,
-                               [0.0, math.sin(-0.2), 0.0, math.cos(0.2)], atol=1e-15)
+    np.testing.assert_allclose(
+        odom_to_base_from_state(_state(phi=0.2)).rotation,
+        [math.sin(0.1), 0.0, 0.0, math.cos(0.1)],
+        atol=1e-15,
+    )
+    np.testing.assert_allclose(
+        odom_to_base_from_state(_state(theta=-0.4)).rotation,
+        [0.0, math.sin(-0.2), 0.0, math.cos(0.2)],
+        atol=1e-15,
+    )
 
 
 def test_a_pose_is_taken_as_given():
@@ -59,8 +77,14 @@ def test_static_mounts_carry_the_config_offsets():
     np.testing.assert_allclose(mounts[LIDAR_LEFT].rotation, [0.0, 0.0, s, s], atol=1e-15)
 
 
-@pytest.mark.parametrize('pose', [dict(), dict(x=0.3, y=-0.1, z=0.02, psi=0.7),
-                                  dict(x=-0.2, y=0.4, z=-0.01, phi=0.1, theta=-0.05, psi=-2.5)])
+@pytest.mark.parametrize(
+    'pose',
+    [
+        dict(),
+        dict(x=0.3, y=-0.1, z=0.02, psi=0.7),
+        dict(x=-0.2, y=0.4, z=-0.01, phi=0.1, theta=-0.05, psi=-2.5),
+    ],
+)
 def test_chained_mounts_put_each_sensor_where_the_sensor_model_does(pose):
     state = _state(**pose)
     base = odom_to_base_from_state(state)
@@ -75,24 +99,32 @@ def test_chained_mounts_put_each_sensor_where_the_sensor_model_does(pose):
 
 
 def test_chained_imu_mount_gives_the_imu_models_orientation():
-    params = ImuParams(mounting_rpy_rad=[0.05, -0.1, 0.3], orientation_noise_std_rad=0.0,
-                       orientation_quantum_rad=0.0)
+    params = ImuParams(
+        mounting_rpy_rad=[0.05, -0.1, 0.3],
+        orientation_noise_std_rad=0.0,
+        orientation_quantum_rad=0.0,
+    )
     state = _state(0.1, 0.2, 0.0, 0.1, -0.2, 1.1)
     sample = ImuModel(params, seed=1).sample(state, [0.0, 0.0, 9.81], [0.0, 0.0, 0.0])
     imu_tf = next(t for t in static_transforms(params, LIDAR) if t.child == 'imu_link')
     chained = compose(odom_to_base_from_state(state), imu_tf)
     q = np.array(chained.rotation)
     # q and -q are one rotation.
-    assert min(np.abs(q - sample.orientation).max(), np.abs(q + sample.orientation).max()) \
-        < 1e-9
+    assert min(np.abs(q - sample.orientation).max(), np.abs(q + sample.orientation).max()) < 1e-9
 
 
 def test_the_prefix_applies_to_every_frame():
-    frames = static_transforms(ImuParams(), LIDAR, 'qf2/') + \
-        [odom_to_base_from_state(_state(), 'qf2/')]
+    frames = static_transforms(ImuParams(), LIDAR, 'qf2/') + [
+        odom_to_base_from_state(_state(), 'qf2/')
+    ]
     ids = {f for t in frames for f in (t.parent, t.child)}
-    assert ids == {'qf2/odom', 'qf2/base_link', 'qf2/imu_link', 'qf2/lidar_front',
-                   'qf2/lidar_left'}
+    assert ids == {
+        'qf2/odom',
+        'qf2/base_link',
+        'qf2/imu_link',
+        'qf2/lidar_front',
+        'qf2/lidar_left',
+    }
     assert frame_id('odom') == 'odom'
     assert frame_id('odom', 'a/b_1/') == 'a/b_1/odom'
 

@@ -9,32 +9,30 @@ the ``quadfloat sim`` process (they run in their own sessions) and check in /pro
 none is left afterwards.
 """
 
+from dataclasses import dataclass
 import json
 import math
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Dict, List, Optional
 
 import numpy as np
 import pytest
-import yaml
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState, Range
-
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.config import default_config_path, load_config
-from quadfloat_ros.core.geometry import quaternion_from_euler
-from quadfloat_ros.core.schedule import LidarSchedule
-from quadfloat_ros.domains import claim_domain
-from quadfloat_ros.launcher import GRAPH_NODES, die_with_parent
-from quadfloat_ros.nodes import NODES
-
 from rosprobe import RosHarness, unclean_markers
+from sensor_msgs.msg import Imu, JointState, Range
+import yaml
+
+from quadfloat_ros.graph.launcher import GRAPH_NODES, die_with_parent
+from quadfloat_ros.model.geometry import quaternion_from_euler
+from quadfloat_ros.nodes import NODES
+from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.domains import claim_domain
+from quadfloat_ros.sim.schedule import LidarSchedule
 
 CFG = load_config()
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
@@ -54,7 +52,7 @@ pytestmark = pytest.mark.slow
 
 
 # ----------------------------------------------------------------------------- helpers
-def write_config(path: Path, changes: Dict[str, object]) -> Path:
+def write_config(path: Path, changes: dict[str, object]) -> Path:
     """The default parameters file with ``{'section.key': value}`` changed."""
     doc = yaml.safe_load(default_config_path().read_text())
     params = doc['/**']['ros__parameters']
@@ -72,12 +70,14 @@ class SimResult:
     rc: int
     out: str
     err: str
-    stats: Optional[dict]
+    stats: dict | None
     wall_s: float
 
     def describe(self) -> str:
-        return f'rc {self.rc} after {self.wall_s:.1f} s\nstdout:\n{self.out[-3000:]}\n' \
-               f'stderr:\n{self.err[-3000:]}'
+        return (
+            f'rc {self.rc} after {self.wall_s:.1f} s\nstdout:\n{self.out[-3000:]}\n'
+            f'stderr:\n{self.err[-3000:]}'
+        )
 
 
 class Sim:
@@ -85,9 +85,15 @@ class Sim:
 
     count = 0
 
-    def __init__(self, env: Dict[str, str], tmp: Path, args: List[str],
-                 timeout_s: float, config: Optional[Path] = None,
-                 stats: bool = True) -> None:
+    def __init__(
+        self,
+        env: dict[str, str],
+        tmp: Path,
+        args: list[str],
+        timeout_s: float,
+        config: Path | None = None,
+        stats: bool = True,
+    ) -> None:
         Sim.count += 1
         tag = f'sim{Sim.count}'
         self.stats_path = tmp / f'{tag}_stats.json'
@@ -103,8 +109,9 @@ class Sim:
         self._out = open(self.out_path, 'w')
         self._err = open(self.err_path, 'w')
         self.t0 = time.monotonic()
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._out, stderr=self._err,
-                                     stdin=subprocess.DEVNULL)
+        self.proc = subprocess.Popen(
+            cmd, env=env, stdout=self._out, stderr=self._err, stdin=subprocess.DEVNULL
+        )
 
     @property
     def pid(self) -> int:
@@ -123,11 +130,12 @@ class Sim:
             time.sleep(0.05)
         raise AssertionError(f'{text!r} not printed within {timeout_s} s:\n{self.output()}')
 
-    def finish(self, timeout_s: Optional[float] = None) -> SimResult:
+    def finish(self, timeout_s: float | None = None) -> SimResult:
         """Wait for the exit (killing it past the deadline); return what it left."""
         try:
-            rc = self.proc.wait(timeout=timeout_s if timeout_s is not None
-                                else self.timeout_s + 20.0)
+            rc = self.proc.wait(
+                timeout=timeout_s if timeout_s is not None else self.timeout_s + 20.0
+            )
         except subprocess.TimeoutExpired:
             self.proc.kill()  # the nodes die with it (PR_SET_PDEATHSIG)
             self.proc.wait()
@@ -136,14 +144,18 @@ class Sim:
             self._out.close()
             self._err.close()
         stats = json.loads(self.stats_path.read_text()) if self.stats_path.exists() else None
-        result = SimResult(rc=rc, out=self.out_path.read_text(),
-                           err=self.err_path.read_text(), stats=stats,
-                           wall_s=time.monotonic() - self.t0)
+        result = SimResult(
+            rc=rc,
+            out=self.out_path.read_text(),
+            err=self.err_path.read_text(),
+            stats=stats,
+            wall_s=time.monotonic() - self.t0,
+        )
         assert rc is not None, f'quadfloat sim did not exit in time\n{result.describe()}'
         return result
 
 
-def proc_children(pid: int) -> Dict[int, str]:
+def proc_children(pid: int) -> dict[int, str]:
     """Live processes whose parent is ``pid``: {pid: command line}."""
     out = {}
     for entry in os.listdir('/proc'):
@@ -170,10 +182,10 @@ def alive(pid: int) -> bool:
     return stat.rsplit(')', 1)[1].split()[0] != 'Z'
 
 
-def node_children(sim: Sim, names=GRAPH_NODES, timeout_s: float = 60.0) -> Dict[str, int]:
+def node_children(sim: Sim, names=GRAPH_NODES, timeout_s: float = 60.0) -> dict[str, int]:
     """Wait until every node of ``names`` runs as a child of ``sim``; {name: pid}."""
     deadline = time.monotonic() + timeout_s
-    found: Dict[str, int] = {}
+    found: dict[str, int] = {}
     while time.monotonic() < deadline:
         for pid, cmd in proc_children(sim.pid).items():
             for name in names:
@@ -206,10 +218,14 @@ def graph(tmp_path_factory):
     """
     domain, lock = claim_domain()
     tmp = tmp_path_factory.mktemp('graph')
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOG_DIR=str(tmp / 'ros_log'),
-               PYTHONUNBUFFERED='1')
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        ROS_LOG_DIR=str(tmp / 'ros_log'),
+        PYTHONUNBUFFERED='1',
+    )
     step_config = write_config(tmp / 'step_at_1s.yaml', STEP_AT_1S)
-    cache: Dict[tuple, SimResult] = {}
+    cache: dict[tuple, SimResult] = {}
 
     class Graph:
         def __init__(self):
@@ -248,11 +264,13 @@ def _ok(result: SimResult) -> dict:
 @pytest.fixture(scope='module')
 def y_step_reference(graph):
     """The pure closed-loop reference of the same run (same config, seed, sensors)."""
-    from quadfloat_ros.core.closed_loop import simulate
-    from quadfloat_ros.core.scenario import build_scenario
+    from quadfloat_ros.sim.closed_loop import simulate
+    from quadfloat_ros.sim.scenario import build_scenario
+
     cfg = load_config(graph.step_config)
-    return simulate(cfg, build_scenario('y-step', cfg.scenario), duration_s=CLOSED_LOOP_S,
-                    sensors='models')
+    return simulate(
+        cfg, build_scenario('y-step', cfg.scenario), duration_s=CLOSED_LOOP_S, sensors='models'
+    )
 
 
 @pytest.mark.parametrize('mode', list(MODES))
@@ -261,29 +279,32 @@ def test_closed_loop_y_step_matches_the_reference_level(graph, mode, y_step_refe
     # run on the graph.  So the graph's run is checked against the pure closed-loop
     # reference (core.closed_loop, whose convergence and Table 1 figures are
     # test_paper_targets.py's), state by state, and for the paper's tilt limit.
-    res = graph.run('--scenario', 'y-step', '--duration', str(CLOSED_LOOP_S), *MODES[mode],
-                    timeout_s=90.0)
+    res = graph.run(
+        '--scenario', 'y-step', '--duration', str(CLOSED_LOOP_S), *MODES[mode], timeout_s=90.0
+    )
     stats = _ok(res)
     ref = y_step_reference
     assert ref.t_s[-1] == pytest.approx(CLOSED_LOOP_S)
     np.testing.assert_allclose(stats['final_state'], ref.states[-1], rtol=0, atol=1e-9)
     y = stats['final_state'][1]
     # On its way: 1 s step, 19 s later the vehicle has crossed a good part of the 0.1 m.
-    assert 0.03 < y < 0.2, stats["final_state"]
+    assert 0.03 < y < 0.2, stats['final_state']
     # |phi|, |theta| < 0.1 rad throughout (the plant's running maxima).
     assert stats['max_abs_roll_rad'] < 0.1 and stats['max_abs_pitch_rad'] < 0.1
     assert stats['max_abs_roll_rad'] == pytest.approx(
-        float(np.max(np.abs(ref.states[:, 3]))), abs=1e-9)
+        float(np.max(np.abs(ref.states[:, 3]))), abs=1e-9
+    )
     assert stats['deadline_misses'] == 0
     assert stats['rejected_commands'] == 0
     assert stats['ticks'] == round(CLOSED_LOOP_S * CFG.plant.control_rate_hz)
     assert stats['mode'] == 'lockstep'
 
 
-def recorded_yaw(bag: Path) -> Dict[int, float]:
+def recorded_yaw(bag: Path) -> dict[int, float]:
     """Ground-truth yaw of a recorded run, by stamp."""
+    from quadfloat_ros.analysis.replay import read_series
     from quadfloat_ros.bag import open_bag
-    from quadfloat_ros.core.replay import read_series
+
     with open_bag(bag) as reader:
         truth = read_series(reader, ['/sim/ground_truth'])['/sim/ground_truth']
     column = truth.columns.index('yaw')
@@ -302,8 +323,17 @@ def test_psi_staircase_is_tracked(graph):
     duration = (n_stairs + 2) * period
     config = write_config(graph.tmp / 'two_stairs.yaml', {'scenario.psi_n_stairs': n_stairs})
     bag = graph.tmp / 'psi_staircase_bag'
-    sim = graph.start('--scenario', 'psi-staircase', '--duration', str(duration),
-                      '--single-process', '--record', str(bag), timeout_s=60.0, config=config)
+    sim = graph.start(
+        '--scenario',
+        'psi-staircase',
+        '--duration',
+        str(duration),
+        '--single-process',
+        '--record',
+        str(bag),
+        timeout_s=60.0,
+        config=config,
+    )
     stats = _ok(sim.finish())
     yaw = recorded_yaw(bag)
     assert min(yaw) == 0 and max(yaw) == int(round(duration * 1e9)), 'bag not complete'
@@ -334,8 +364,7 @@ SINGLE_PROCESS_EVERY = 4  # every 4th run with all nodes in one process
 def cpu_hog():
     """A process spinning on one core for the duration of the test."""
     # Dies with the test process even if that is killed: no hog outlives the run.
-    proc = subprocess.Popen([sys.executable, '-c', 'while True: pass'],
-                            preexec_fn=die_with_parent)
+    proc = subprocess.Popen([sys.executable, '-c', 'while True: pass'], preexec_fn=die_with_parent)
     try:
         yield proc
     finally:
@@ -348,15 +377,22 @@ def test_lockstep_is_bit_identical_back_to_back_under_load_in_both_modes(graph, 
     args = ['--scenario', 'y-step', '--duration', str(SHORT_S), '--seed', '1']
     runs = []
     for k in range(DETERMINISM_RUNS):
-        mode = ['--single-process'] if k % SINGLE_PROCESS_EVERY == SINGLE_PROCESS_EVERY - 1 \
-            else []
+        mode = ['--single-process'] if k % SINGLE_PROCESS_EVERY == SINGLE_PROCESS_EVERY - 1 else []
         stats = _ok(Sim(graph.env, graph.tmp, args + mode, 60.0, graph.step_config).finish())
-        runs.append(('single' if mode else 'multi', stats['ticks'],
-                     tuple(stats['final_state']), stats['max_abs_roll_rad']))
+        runs.append(
+            (
+                'single' if mode else 'multi',
+                stats['ticks'],
+                tuple(stats['final_state']),
+                stats['max_abs_roll_rad'],
+            )
+        )
     assert cpu_hog.poll() is None, 'the CPU hog died: the runs were not under load'
     outcomes = {run[1:] for run in runs}
     first = np.array(runs[0][2])
-    gaps = [f'{m}: {t} ticks, {np.max(np.abs(np.array(f) - first)):.3g} off' for m, t, f, _ in runs]
+    gaps = [
+        f'{m}: {t} ticks, {np.max(np.abs(np.array(f) - first)):.3g} off' for m, t, f, _ in runs
+    ]
     assert len(outcomes) == 1, f'{len(outcomes)} distinct outcomes: {gaps}'
     assert runs[0][1] == int(round(SHORT_S * 1e9 / TICK_NS))
 
@@ -380,8 +416,9 @@ def _shared_topics(node, namespaces):
     for topic, _ in node.get_topic_names_and_types():
         if topic in ROS_INFRASTRUCTURE:
             continue
-        infos = node.get_publishers_info_by_topic(topic) + \
-            node.get_subscriptions_info_by_topic(topic)
+        infos = node.get_publishers_info_by_topic(topic) + node.get_subscriptions_info_by_topic(
+            topic
+        )
         users = {i.node_namespace for i in infos} & set(namespaces)
         if len(users) > 1:
             shared.add(topic)
@@ -392,8 +429,15 @@ def test_two_namespaced_graphs_in_one_domain_do_not_cross_talk(graph):
     runs = {'/qf1': 'y-step', '/qf2': 'hold'}
 
     def args(ns, scenario):
-        return ['--scenario', scenario, '--duration', str(SHORT_S), '--single-process',
-                '--seed', '1'] + (['--namespace', ns] if ns else [])
+        return [
+            '--scenario',
+            scenario,
+            '--duration',
+            str(SHORT_S),
+            '--single-process',
+            '--seed',
+            '1',
+        ] + (['--namespace', ns] if ns else [])
 
     ros = RosHarness(int(graph.env['ROS_DOMAIN_ID']))
     shared = set()
@@ -417,8 +461,13 @@ def test_two_namespaced_graphs_in_one_domain_do_not_cross_talk(graph):
         shared_run = _ok(results[ns])
         alone = _ok(graph.run(*args('', scenario)))
         assert shared_run['ticks'] == alone['ticks'], (ns, shared_run['ticks'], alone['ticks'])
-        np.testing.assert_allclose(shared_run['final_state'], alone['final_state'], rtol=0,
-                                   atol=1e-12, err_msg=f'{ns} ({scenario})')
+        np.testing.assert_allclose(
+            shared_run['final_state'],
+            alone['final_state'],
+            rtol=0,
+            atol=1e-12,
+            err_msg=f'{ns} ({scenario})',
+        )
         assert shared_run['rejected_commands'] == 0, ns
     # And the two scenarios really differ (y-step moves, hold stays), so crossed wires
     # between the vehicles would show in the final states.
@@ -431,29 +480,45 @@ def test_two_namespaced_graphs_in_one_domain_do_not_cross_talk(graph):
 def test_without_plant_a_probe_closes_the_loop_as_a_bridge(ros_env, domain_id, tmp_path):
     ns = '/bridge'
     ros = RosHarness(domain_id)
-    cmds: List[JointState] = []
+    cmds: list[JointState] = []
     try:
-        ros.probe.create_subscription(JointState, f'{ns}/motors/thrust_cmd', cmds.append,
-                                      qos.COMMAND)
-        clocks = [ros.publisher(Clock, '/clock', qos.CLOCK),
-                  ros.probe.create_publisher(Clock, f'{ns}/clock', qos.CLOCK)]
+        ros.probe.create_subscription(
+            JointState, f'{ns}/motors/thrust_cmd', cmds.append, qos.COMMAND
+        )
+        clocks = [
+            ros.publisher(Clock, '/clock', qos.CLOCK),
+            ros.probe.create_publisher(Clock, f'{ns}/clock', qos.CLOCK),
+        ]
         imu = ros.publisher(Imu, f'{ns}/imu/raw', qos.SENSOR_PUB)
         front = ros.publisher(Range, f'{ns}/lidar/front/range', qos.SENSOR_PUB)
         left = ros.publisher(Range, f'{ns}/lidar/left/range', qos.SENSOR_PUB)
         n_ticks = 5
         end_s = n_ticks * TICK_NS / 1e9
-        sim = Sim(ros_env, tmp_path, ['--scenario', 'y-step', '--duration', str(end_s),
-                                      '--no-plant', '--namespace', ns, '--single-process'],
-                  timeout_s=60.0, stats=False)
+        sim = Sim(
+            ros_env,
+            tmp_path,
+            [
+                '--scenario',
+                'y-step',
+                '--duration',
+                str(end_s),
+                '--no-plant',
+                '--namespace',
+                ns,
+                '--single-process',
+            ],
+            timeout_s=60.0,
+            stats=False,
+        )
         try:
             # The graph is up when its drivers and the scenario listen to our topics
             # and its mixer publishes the command a bridge would receive.
-            for topic in (f'{ns}/imu/raw', f'{ns}/lidar/front/range',
-                          f'{ns}/lidar/left/range'):
+            for topic in (f'{ns}/imu/raw', f'{ns}/lidar/front/range', f'{ns}/lidar/left/range'):
                 ros.wait_for_subscribers(topic, timeout_s=60.0)
             assert ros.spin_until(lambda: any(p.get_subscription_count() for p in clocks))
             assert ros.spin_until(
-                lambda: ros.probe.count_publishers(f'{ns}/motors/thrust_cmd') >= 1, 30.0)
+                lambda: ros.probe.count_publishers(f'{ns}/motors/thrust_cmd') >= 1, 30.0
+            )
             # Nobody plays the plant yet: the graph waits, commanding nothing.
             assert not ros.spin_until(lambda: cmds, timeout_s=0.5)
             assert sim.proc.poll() is None
@@ -472,14 +537,31 @@ def test_without_plant_a_probe_closes_the_loop_as_a_bridge(ros_env, domain_id, t
                 # waits for the ranges and the pose of every scheduled LiDAR tick.
                 if schedule.is_sample(t):
                     for pub, frame in ((front, 'lidar_front'), (left, 'lidar_left')):
-                        pub.publish(messages.range_msg(t, frame, centre, lp.field_of_view_rad,
-                                                       lp.min_range_m, lp.max_range_m))
-                imu.publish(messages.imu_msg(t, CFG.imu.frame_id, q0, (0.0, 0.0, 0.0),
-                                             (0.0, 0.0, CFG.vehicle.gravity_m_s2),
-                                             (1e-6,) * 3, (1e-6,) * 3, (1e-4,) * 3))
-                assert ros.spin_until(lambda: any(messages.stamp_to_ns(c.header.stamp) == t
-                                                  for c in cmds), 20.0), \
-                    f'no motors/thrust_cmd answering t = {t / 1e9:.2f} s\n{sim.output()}'
+                        pub.publish(
+                            messages.range_msg(
+                                t,
+                                frame,
+                                centre,
+                                lp.field_of_view_rad,
+                                lp.min_range_m,
+                                lp.max_range_m,
+                            )
+                        )
+                imu.publish(
+                    messages.imu_msg(
+                        t,
+                        CFG.imu.frame_id,
+                        q0,
+                        (0.0, 0.0, 0.0),
+                        (0.0, 0.0, CFG.vehicle.gravity_m_s2),
+                        (1e-6,) * 3,
+                        (1e-6,) * 3,
+                        (1e-4,) * 3,
+                    )
+                )
+                assert ros.spin_until(
+                    lambda t=t: any(messages.stamp_to_ns(c.header.stamp) == t for c in cmds), 20.0
+                ), f'no motors/thrust_cmd answering t = {t / 1e9:.2f} s\n{sim.output()}'
             # Every command answers one sample, once, in order.
             stamps = [messages.stamp_to_ns(c.header.stamp) for c in cmds]
             assert stamps == [k * TICK_NS for k in range(n_ticks)]
@@ -487,8 +569,9 @@ def test_without_plant_a_probe_closes_the_loop_as_a_bridge(ros_env, domain_id, t
                 assert list(c.name) == MOTORS
                 # At rest on the setpoint (y_d = 0 before the step): no torque, the
                 # controller's base thrust shared equally.
-                np.testing.assert_allclose(c.effort, [CFG.controller.base_thrust_n / 4] * 4,
-                                           atol=1e-6)
+                np.testing.assert_allclose(
+                    c.effort, [CFG.controller.base_thrust_n / 4] * 4, atol=1e-6
+                )
             # The bridge's clock reaches the end: the scenario ends the run.
             for pub in clocks:
                 pub.publish(messages.clock_msg(n_ticks * TICK_NS))
@@ -507,8 +590,13 @@ def test_without_plant_a_probe_closes_the_loop_as_a_bridge(ros_env, domain_id, t
 
 # ----------------------------------------------------------------------------- processes
 def test_killed_node_stops_the_graph_non_zero_and_leaves_nothing(ros_env, tmp_path):
-    sim = Sim(ros_env, tmp_path, ['--scenario', 'hold', '--duration', '200'],
-              timeout_s=120.0, config=None)
+    sim = Sim(
+        ros_env,
+        tmp_path,
+        ['--scenario', 'hold', '--duration', '200'],
+        timeout_s=120.0,
+        config=None,
+    )
     try:
         children = node_children(sim)
         sim.wait_for_output('plant up')
@@ -525,8 +613,13 @@ def test_killed_node_stops_the_graph_non_zero_and_leaves_nothing(ros_env, tmp_pa
 
 @pytest.mark.parametrize('mode', list(MODES))
 def test_ctrl_c_stops_everything_with_130(ros_env, domain_id, tmp_path, mode):
-    sim = Sim(ros_env, tmp_path, ['--scenario', 'hold', '--duration', '200', *MODES[mode]],
-              timeout_s=120.0, config=None)
+    sim = Sim(
+        ros_env,
+        tmp_path,
+        ['--scenario', 'hold', '--duration', '200', *MODES[mode]],
+        timeout_s=120.0,
+        config=None,
+    )
     try:
         if mode == 'multi':
             pids = list(node_children(sim).values())
@@ -550,8 +643,9 @@ def test_ctrl_c_stops_everything_with_130(ros_env, domain_id, tmp_path, mode):
     assert_clean(result)
     assert_all_gone(pids)
     # Forwarded, not escalated: the plant shut down cleanly and wrote its counters.
-    assert result.stats is not None, 'the plant did not close cleanly on Ctrl-C\n' + \
-        result.describe()
+    assert result.stats is not None, (
+        'the plant did not close cleanly on Ctrl-C\n' + result.describe()
+    )
     assert result.stats['ticks'] > 0
 
 
@@ -559,11 +653,19 @@ def test_every_node_prints_usage(ros_env):
     procs = {}
     for name in NODES:
         procs[(name, 'quadfloat node')] = subprocess.Popen(
-            [str(QUADFLOAT), 'node', name, '--help'], env=ros_env, stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, text=True)
+            [str(QUADFLOAT), 'node', name, '--help'],
+            env=ros_env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         procs[(name, 'python -m')] = subprocess.Popen(
-            [sys.executable, '-m', f'quadfloat_ros.nodes.{name}', '--help'], env=ros_env,
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            [sys.executable, '-m', f'quadfloat_ros.nodes.{name}', '--help'],
+            env=ros_env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
     failures = []
     for (name, how), proc in procs.items():
         try:
@@ -579,15 +681,19 @@ def test_every_node_prints_usage(ros_env):
     assert set(GRAPH_NODES) <= set(NODES)
 
 
-@pytest.mark.parametrize('key,value', [
-    ('vehicle.mass_kg', -1.0),             # the schema rejects it
-    ('plant.physics_rate_hz', 150.0),      # not a multiple of the 100 Hz control rate
-    ('environment.start_x_m', 5.0),        # outside the 1.5 m pool
-])
+@pytest.mark.parametrize(
+    'key,value',
+    [
+        ('vehicle.mass_kg', -1.0),  # the schema rejects it
+        ('plant.physics_rate_hz', 150.0),  # not a multiple of the 100 Hz control rate
+        ('environment.start_x_m', 5.0),  # outside the 1.5 m pool
+    ],
+)
 def test_bad_parameter_in_config_exits_2_naming_it(ros_env, tmp_path, key, value):
     config = write_config(tmp_path / 'bad.yaml', {key: value})
-    sim = Sim(ros_env, tmp_path, ['--scenario', 'hold', '--duration', '1'], timeout_s=60.0,
-              config=config)
+    sim = Sim(
+        ros_env, tmp_path, ['--scenario', 'hold', '--duration', '1'], timeout_s=60.0, config=config
+    )
     result = sim.finish(timeout_s=80.0)
     assert result.rc == 2, result.describe()
     assert key in result.err, result.describe()

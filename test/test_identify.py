@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""System identification (core/identify.py, ``quadfloat identify``): synthetic truth.
+"""System identification (control/identify.py, ``quadfloat identify``): synthetic truth.
 
 Runs of the pure closed loop on a plant whose parameters were perturbed by up to
 +-50 % from the defaults are the recordings; identification starts from the defaults
@@ -11,42 +11,50 @@ truth, check the recovered value).  One run goes through a real bag and the CLI.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Sequence, Tuple
+from typing import Any
 
 import numpy as np
 import pytest
-import yaml
 from rclpy.serialization import serialize_message
-
-from quadfloat_ros import messages
-from quadfloat_ros.bag import BagWriter
-from quadfloat_ros.cli import main as cli_main
-from quadfloat_ros.core import closed_loop
-from quadfloat_ros.core import scenario as sc
-from quadfloat_ros.core.config import Config, load_config
-from quadfloat_ros.core.geometry import (body_rates_from_euler_rates, quaternion_from_euler,
-                                         rotation_matrix)
-from quadfloat_ros.core.identify import (PARAMETERS, Experiment, IdentifyError,
-                                         experiment_from_series, identify,
-                                         trajectory_series)
-from quadfloat_ros.core.replay import Series
-
 from rosprobe import thrust_cdr
+import yaml
+
+from quadfloat_ros.analysis.replay import Series
+from quadfloat_ros.bag import BagWriter
+from quadfloat_ros.cli.main import main as cli_main
+from quadfloat_ros.control.identify import (
+    PARAMETERS,
+    Experiment,
+    IdentifyError,
+    experiment_from_series,
+    identify,
+    trajectory_series,
+)
+from quadfloat_ros.model.geometry import (
+    body_rates_from_euler_rates,
+    quaternion_from_euler,
+    rotation_matrix,
+)
+from quadfloat_ros.params.schema import Config, load_config
+from quadfloat_ros.ros import messages
+from quadfloat_ros.sim import closed_loop
+from quadfloat_ros.sim import scenario as sc
 
 CFG = load_config()
 NS = 1_000_000_000
 #: Recording noise on positions (m) and angles (rad) of the ground truth: below the
 #: 1e-4 floor of a compared signal, so a signal that does not move stays out.
 NOISE = 1e-5
-RUN_S = 4.0   # impulses: 1 s rest, 1.5 s pulse, 1.5 s of decay (short runs: a loaded CI)
+RUN_S = 4.0  # impulses: 1 s rest, 1.5 s pulse, 1.5 s of decay (short runs: a loaded CI)
 
 
 def perturbed(factors: Mapping[str, float]) -> Config:
     """The default vehicle with some parameters multiplied by a factor."""
     v = CFG.vehicle
     damping = list(v.damping_linear)
-    changes: Dict[str, Any] = {}
+    changes: dict[str, Any] = {}
     for name, f in factors.items():
         key, index, _ = PARAMETERS[name]
         if key == 'damping_linear':
@@ -63,18 +71,20 @@ def true_value(cfg: Config, name: str) -> float:
     return float(value[index] if index is not None else value)
 
 
-def recorded(true: Config, name: str, duration_s: float = RUN_S,
-             seed: int = 0) -> Tuple[Series, Series]:
+def recorded(
+    true: Config, name: str, duration_s: float = RUN_S, seed: int = 0
+) -> tuple[Series, Series]:
     """(thrust commands, noisy ground truth) of one open-loop scenario on ``true``."""
-    traj = closed_loop.simulate(true, sc.build_scenario(name, true.scenario),
-                                duration_s=duration_s)
+    traj = closed_loop.simulate(
+        true, sc.build_scenario(name, true.scenario), duration_s=duration_s
+    )
     thrust, truth = trajectory_series(traj.t_s, traj.states, traj.thrusts_n)
     values = truth.values.copy()
     values[:, :6] += NOISE * np.random.default_rng(seed).standard_normal((len(truth), 6))
     return thrust, Series(truth.topic, truth.columns, truth.t_ns, values)
 
 
-def experiments(true: Config, names: Sequence[Tuple[str, float]]) -> List[Experiment]:
+def experiments(true: Config, names: Sequence[tuple[str, float]]) -> list[Experiment]:
     out = []
     for i, (name, duration) in enumerate(names):
         thrust, truth = recorded(true, name, duration, seed=i)
@@ -87,18 +97,24 @@ PRBS = (('roll-prbs', 5.0), ('pitch-prbs', 5.0), ('yaw-prbs', 6.0))
 ALL_SEVEN = ('D_X', 'D_Y', 'D_K', 'D_M', 'D_N', 'GM_T', 'GM_L')
 
 
-@pytest.mark.parametrize('factors,runs', [
-    ({'D_K': 1.4, 'GM_T': 0.7, 'D_N': 1.5, 'D_M': 0.8, 'GM_L': 1.3, 'D_X': 1.3,
-      'D_Y': 0.7}, IMPULSES),
-    ({'D_K': 0.5, 'GM_T': 1.5, 'D_N': 0.7, 'D_M': 1.5, 'GM_L': 0.6, 'D_Y': 1.5}, IMPULSES),
-    ({'D_K': 0.7, 'GM_T': 1.2, 'D_N': 1.3, 'D_M': 1.25, 'GM_L': 0.75}, PRBS),
-], ids=['impulses-a', 'impulses-b', 'prbs'])
+@pytest.mark.parametrize(
+    'factors,runs',
+    [
+        (
+            {'D_K': 1.4, 'GM_T': 0.7, 'D_N': 1.5, 'D_M': 0.8, 'GM_L': 1.3, 'D_X': 1.3, 'D_Y': 0.7},
+            IMPULSES,
+        ),
+        ({'D_K': 0.5, 'GM_T': 1.5, 'D_N': 0.7, 'D_M': 1.5, 'GM_L': 0.6, 'D_Y': 1.5}, IMPULSES),
+        ({'D_K': 0.7, 'GM_T': 1.2, 'D_N': 1.3, 'D_M': 1.25, 'GM_L': 0.75}, PRBS),
+    ],
+    ids=['impulses-a', 'impulses-b', 'prbs'],
+)
 def test_recovers_every_identifiable_parameter_within_10_percent(factors, runs):
     true = perturbed(factors)
     result = identify(CFG, experiments(true, runs), ALL_SEVEN)
     rot = ('D_K', 'D_M', 'D_N', 'GM_T', 'GM_L')
     for p in result.estimates:
-        if p.name in rot:   # the torques excite every rotational axis
+        if p.name in rot:  # the torques excite every rotational axis
             assert p.identifiable, result.table()
         if p.identifiable:
             err = abs(p.value / true_value(true, p.name) - 1.0)
@@ -114,7 +130,7 @@ def test_recovers_every_identifiable_parameter_within_10_percent(factors, runs):
 def test_surge_damping_and_yaw_are_not_identifiable_from_a_roll_impulse():
     true = perturbed({'D_K': 1.4, 'GM_T': 0.7, 'D_X': 1.5, 'D_N': 1.5})
     result = identify(CFG, experiments(true, IMPULSES[:1]), ('D_X', 'D_K', 'GM_T', 'D_N'))
-    for name in ('D_X', 'D_N'):   # a pure roll never moves x or yaw
+    for name in ('D_X', 'D_N'):  # a pure roll never moves x or yaw
         p = result.estimate(name)
         assert p.status == 'not excited' and p.value == p.initial, result.table()
         assert p.sensitivity < 1e-6
@@ -123,8 +139,8 @@ def test_surge_damping_and_yaw_are_not_identifiable_from_a_roll_impulse():
         assert p.identifiable
         assert abs(p.value / true_value(true, name) - 1.0) < 0.10, result.table()
     section = result.vehicle_section()
-    assert section['damping_linear'][0] == CFG.vehicle.damping_linear[0]   # D_X kept
-    assert section['damping_linear'][5] == CFG.vehicle.damping_linear[5]   # D_N kept
+    assert section['damping_linear'][0] == CFG.vehicle.damping_linear[0]  # D_X kept
+    assert section['damping_linear'][5] == CFG.vehicle.damping_linear[5]  # D_N kept
     assert 'x: varies by' in ' '.join(result.skipped)
 
 
@@ -134,8 +150,12 @@ def test_inertia_and_thrust_gain_are_correlated_from_the_roll_attitude_alone():
     true = perturbed({'D_K': 1.3})
     thrust, truth = recorded(true, 'roll-impulse')
     v = truth.values
-    imu = Series('/imu/data', ('roll', 'pitch', 'yaw', 'p', 'q', 'r', 'ax', 'ay', 'az'),
-                 truth.t_ns, np.column_stack([v[:, 3:6], v[:, 9:12], np.zeros((len(v), 3))]))
+    imu = Series(
+        '/imu/data',
+        ('roll', 'pitch', 'yaw', 'p', 'q', 'r', 'ax', 'ay', 'az'),
+        truth.t_ns,
+        np.column_stack([v[:, 3:6], v[:, 9:12], np.zeros((len(v), 3))]),
+    )
     names = ('D_K', 'GM_T', 'I_xx', 'thrust_gain')
     alone = identify(CFG, [experiment_from_series(CFG, thrust, imu=imu)], names)
     assert {p.status for p in alone.estimates} == {'correlated'}, alone.table()
@@ -167,8 +187,9 @@ def test_bad_parameter_requests_are_refused():
 # ----------------------------------------------------------------------------- bag + CLI
 def _bag(path: Path, true: Config, with_thrust: bool = True) -> Path:
     """A roll-impulse run: ground truth, thrust commands and an ideal imu/data."""
-    traj = closed_loop.simulate(true, sc.build_scenario('roll-impulse', true.scenario),
-                                duration_s=RUN_S)
+    traj = closed_loop.simulate(
+        true, sc.build_scenario('roll-impulse', true.scenario), duration_s=RUN_S
+    )
     t_ns = np.round(traj.t_s * NS).astype(np.int64)
     with BagWriter(path, 'mcap') as w:
         w.add_topic('/sim/ground_truth', 'nav_msgs/msg/Odometry', '')
@@ -178,17 +199,33 @@ def _bag(path: Path, true: Config, with_thrust: bool = True) -> Path:
         for t, s, thr in zip(t_ns.tolist(), traj.states, traj.thrusts_n):
             v_body = rotation_matrix(*s[3:6]).T @ s[6:9]
             omega = body_rates_from_euler_rates(s[3:6], s[9:12])
-            w.write('/sim/ground_truth', t,
-                    serialize_message(messages.odometry_msg(t, s, omega, v_body)))
-            w.write('/imu/data', t, serialize_message(messages.imu_msg(
-                t, 'base_link', quaternion_from_euler(*s[3:6]), omega, (0.0, 0.0, 9.81),
-                (0.0,) * 3, (0.0,) * 3, (0.0,) * 3)))
+            w.write(
+                '/sim/ground_truth',
+                t,
+                serialize_message(messages.odometry_msg(t, s, omega, v_body)),
+            )
+            w.write(
+                '/imu/data',
+                t,
+                serialize_message(
+                    messages.imu_msg(
+                        t,
+                        'base_link',
+                        quaternion_from_euler(*s[3:6]),
+                        omega,
+                        (0.0, 0.0, 9.81),
+                        (0.0,) * 3,
+                        (0.0,) * 3,
+                        (0.0,) * 3,
+                    )
+                ),
+            )
             if with_thrust:
                 w.write('/motors/thrust_cmd', t, thrust_cdr(t, thr))
     return path
 
 
-def _cli(capsys: Any, *args: Any) -> Tuple[int, str, List[str]]:
+def _cli(capsys: Any, *args: Any) -> tuple[int, str, list[str]]:
     code = cli_main([str(a) for a in args])
     cap = capsys.readouterr()
     assert 'Traceback' not in cap.err
@@ -198,8 +235,9 @@ def _cli(capsys: Any, *args: Any) -> Tuple[int, str, List[str]]:
 def test_cli_identifies_from_a_bag_and_writes_a_mergeable_vehicle_section(tmp_path, capsys):
     true = perturbed({'D_K': 1.4, 'GM_T': 0.7})
     bag = _bag(tmp_path / 'roll', true)
-    code, out, err = _cli(capsys, 'identify', bag, '--out', tmp_path / 'id', '--params',
-                          'D_X', 'D_K', 'GM_T')
+    code, out, err = _cli(
+        capsys, 'identify', bag, '--out', tmp_path / 'id', '--params', 'D_X', 'D_K', 'GM_T'
+    )
     assert code == 0, err
     assert 'not excited' in out and 'identified' in out and 'fit % after' in out
     text = (tmp_path / 'id' / 'identified.yaml').read_text()
@@ -211,11 +249,12 @@ def test_cli_identifies_from_a_bag_and_writes_a_mergeable_vehicle_section(tmp_pa
     assert vehicle['damping_linear'][0] == CFG.vehicle.damping_linear[0]
     gm = true.vehicle.metacentric_height_transverse_m
     assert abs(vehicle['metacentric_height_transverse_m'] / gm - 1) < 0.10
-    merged = CFG.replace('vehicle', **vehicle)   # the config's own keys and units
+    merged = CFG.replace('vehicle', **vehicle)  # the config's own keys and units
     assert merged.vehicle.mass_kg == CFG.vehicle.mass_kg
     # The real vehicle's path: the IMU attitude, although the bag has the ground truth.
-    code, out, err = _cli(capsys, 'identify', bag, '--sensors', '--out', tmp_path / 'imu',
-                          '--params', 'D_K', 'GM_T')
+    code, out, err = _cli(
+        capsys, 'identify', bag, '--sensors', '--out', tmp_path / 'imu', '--params', 'D_K', 'GM_T'
+    )
     assert code == 0 and 'imu/data' in out, err
     text = (tmp_path / 'imu' / 'identified.yaml').read_text()
     vehicle = yaml.safe_load(text)['/**']['ros__parameters']['vehicle']

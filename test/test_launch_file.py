@@ -11,26 +11,26 @@ of options.
 """
 
 from pathlib import Path
-from typing import Any, Dict, List, Tuple
+from typing import Any
 
+from launch_stubs import declared_arguments, launch_nodes
 import pytest
 import yaml
 
-from quadfloat_ros import cli, launcher
-from quadfloat_ros.core.config import ConfigError, default_config_path
+from quadfloat_ros.cli import main as cli
+from quadfloat_ros.graph import launcher
 from quadfloat_ros.nodes import NODES
-
-from launch_stubs import declared_arguments, launch_nodes
+from quadfloat_ros.params.schema import ConfigError, default_config_path
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / 'launch' / 'quadfloat.launch.py'
-Started = Tuple[str, str, Tuple[Tuple[str, str], ...], Tuple[str, ...], Dict[str, Any]]
+Started = tuple[str, str, tuple[tuple[str, str], ...], tuple[str, ...], dict[str, Any]]
 
 
-def _from_command(argv: List[str]) -> Started:
+def _from_command(argv: list[str]) -> Started:
     """What a ``quadfloat sim`` child gets from its command line."""
     assert argv[1:3] == ['-m', argv[2]] and argv[2].startswith('quadfloat_ros.nodes.'), argv
     executable = argv[2].rsplit('.', 1)[1]
-    rest = argv[argv.index('--ros-args') + 1:]
+    rest = argv[argv.index('--ros-args') + 1 :]
     namespace, remaps, files, params = '', [], [], {}
     for flag, value in zip(rest[0::2], rest[1::2]):
         if flag == '--params-file':
@@ -66,36 +66,50 @@ def _from_launch(node: Any) -> Started:
         else:
             files.append(str(source))
     exits = node.kwargs.get('on_exit') or []
-    assert any(type(a).__name__ == 'EmitEvent' and type(a.event).__name__ == 'Shutdown'
-               for a in exits), f'{node.executable}: its exit does not end the launch'
-    return (node.executable, node.namespace or '', tuple(tuple(r) for r in node.remappings),
-            tuple(files), params)
+    assert any(
+        type(a).__name__ == 'EmitEvent' and type(a.event).__name__ == 'Shutdown' for a in exits
+    ), f'{node.executable}: its exit does not end the launch'
+    return (
+        node.executable,
+        node.namespace or '',
+        tuple(tuple(r) for r in node.remappings),
+        tuple(files),
+        params,
+    )
 
 
-def _sim_processes(argv: List[str], monkeypatch) -> List[Started]:
+def _sim_processes(argv: list[str], monkeypatch) -> list[Started]:
     """The processes ``quadfloat sim ARGV`` starts, captured at its supervisor."""
-    started: List[List[str]] = []
-    monkeypatch.setattr(launcher.Supervisor, 'start',
-                        lambda self, name, command, env=None: started.append(list(command)))
+    started: list[list[str]] = []
+    monkeypatch.setattr(
+        launcher.Supervisor,
+        'start',
+        lambda self, name, command, env=None: started.append(list(command)),
+    )
     monkeypatch.setattr(launcher.Supervisor, 'wait', lambda self, finisher, timeout_s=None: 0)
 
     def recorded(nodes, config, namespace, timeout_s):
         # cli_bag.run_recorded_processes: the recorder, then the rest, same command lines.
         for n in nodes:
-            started.append(launcher.node_command(n.name)
-                           + launcher.ros_args(config, namespace, n.overrides))
+            started.append(
+                launcher.node_command(n.name) + launcher.ros_args(config, namespace, n.overrides)
+            )
         return 0
-    import quadfloat_ros.cli_bag
-    monkeypatch.setattr(quadfloat_ros.cli_bag, 'run_recorded_processes', recorded)
+
+    import quadfloat_ros.cli.bag
+
+    monkeypatch.setattr(quadfloat_ros.cli.bag, 'run_recorded_processes', recorded)
     assert cli.main(['sim', *argv]) == 0
     return [_from_command(c) for c in started]
 
 
 def _waypoints(tmp_path: Path) -> Path:
     path = tmp_path / 'square.yaml'
-    path.write_text('duration_s: 8\ninterpolation: hold\nwaypoints:\n'
-                    '  - {t_s: 0, x_m: 0, y_m: 0, psi_rad: 0}\n'
-                    '  - {t_s: 2, x_m: 0.05, y_m: 0, psi_rad: 0}\n')
+    path.write_text(
+        'duration_s: 8\ninterpolation: hold\nwaypoints:\n'
+        '  - {t_s: 0, x_m: 0, y_m: 0, psi_rad: 0}\n'
+        '  - {t_s: 2, x_m: 0.05, y_m: 0, psi_rad: 0}\n'
+    )
     return path
 
 
@@ -111,18 +125,47 @@ def _params_file(tmp_path: Path) -> Path:
 CASES = {
     'defaults': ([], {}),
     'namespace-realtime': (
-        ['--scenario', 'psi-staircase', '--duration', '12.5', '--mode', 'realtime',
-         '--namespace', '/qf1', '--seed', '7'],
-        {'scenario': 'psi-staircase', 'duration': '12.5', 'mode': 'realtime',
-         'namespace': '/qf1', 'seed': '7'}),
+        [
+            '--scenario',
+            'psi-staircase',
+            '--duration',
+            '12.5',
+            '--mode',
+            'realtime',
+            '--namespace',
+            '/qf1',
+            '--seed',
+            '7',
+        ],
+        {
+            'scenario': 'psi-staircase',
+            'duration': '12.5',
+            'mode': 'realtime',
+            'namespace': '/qf1',
+            'seed': '7',
+        },
+    ),
     'open-loop-no-plant-params-file': (
-        ['--scenario', 'roll-impulse', '--no-plant', '--config', '{tmp}/mine.yaml',
-         '--stats', '{tmp}/stats.json'],
-        {'scenario': 'roll-impulse', 'use_plant': 'false', 'params_file': '{tmp}/mine.yaml',
-         'stats': '{tmp}/stats.json'}),
+        [
+            '--scenario',
+            'roll-impulse',
+            '--no-plant',
+            '--config',
+            '{tmp}/mine.yaml',
+            '--stats',
+            '{tmp}/stats.json',
+        ],
+        {
+            'scenario': 'roll-impulse',
+            'use_plant': 'false',
+            'params_file': '{tmp}/mine.yaml',
+            'stats': '{tmp}/stats.json',
+        },
+    ),
     'waypoints-record': (
         ['--waypoints', '{tmp}/square.yaml', '--record', '{tmp}/bag', '--duration', '3'],
-        {'waypoints': '{tmp}/square.yaml', 'record': '{tmp}/bag', 'duration': '3'}),
+        {'waypoints': '{tmp}/square.yaml', 'record': '{tmp}/bag', 'duration': '3'},
+    ),
 }
 
 
@@ -153,8 +196,11 @@ def test_launch_file_starts_what_quadfloat_sim_starts(case, tmp_path, monkeypatc
         assert plant[4]['wait_for_topics'] == ['sim/ground_truth']
         assert names[0] == 'recorder'
     files = {s[3] for s in started}
-    expected = str(tmp_path / 'mine.yaml') if 'params_file' in launch_args else \
-        str(default_config_path().resolve())
+    expected = (
+        str(tmp_path / 'mine.yaml')
+        if 'params_file' in launch_args
+        else str(default_config_path().resolve())
+    )
     assert files == {(expected,)}
 
 
@@ -162,20 +208,37 @@ def test_launch_arguments_are_quadfloat_sim_options_with_its_defaults():
     declared = declared_arguments(LAUNCH_FILE)
     sim = cli.build_parser().parse_args(['sim'])
     expected = {
-        'scenario': sim.scenario, 'mode': sim.mode, 'namespace': sim.namespace,
-        'use_plant': 'false' if sim.no_plant else 'true', 'duration': '', 'params_file': '',
-        'waypoints': '', 'seed': '', 'stats': '', 'record': ''}
+        'scenario': sim.scenario,
+        'mode': sim.mode,
+        'namespace': sim.namespace,
+        'use_plant': 'false' if sim.no_plant else 'true',
+        'duration': '',
+        'params_file': '',
+        'waypoints': '',
+        'seed': '',
+        'stats': '',
+        'record': '',
+    }
     assert declared == expected
-    assert sim.duration is None and sim.config is None and sim.waypoints is None \
-        and sim.seed is None and sim.stats is None and sim.record is None
+    assert (
+        sim.duration is None
+        and sim.config is None
+        and sim.waypoints is None
+        and sim.seed is None
+        and sim.stats is None
+        and sim.record is None
+    )
 
 
-@pytest.mark.parametrize('arguments,named', [
-    ({'mode': 'fast'}, 'mode:=fast'),
-    ({'use_plant': 'maybe'}, 'use_plant:=maybe'),
-    ({'duration': 'long'}, 'duration:=long'),
-    ({'seed': '1.5'}, 'seed:=1.5'),
-])
+@pytest.mark.parametrize(
+    'arguments,named',
+    [
+        ({'mode': 'fast'}, 'mode:=fast'),
+        ({'use_plant': 'maybe'}, 'use_plant:=maybe'),
+        ({'duration': 'long'}, 'duration:=long'),
+        ({'seed': '1.5'}, 'seed:=1.5'),
+    ],
+)
 def test_bad_launch_argument_is_named(arguments, named):
     with pytest.raises(ConfigError, match=named):
         launch_nodes(LAUNCH_FILE, arguments)
@@ -183,5 +246,6 @@ def test_bad_launch_argument_is_named(arguments, named):
 
 def test_stubs_leave_no_launch_module_behind():
     import sys
+
     launch_nodes(LAUNCH_FILE, {})
     assert 'launch' not in sys.modules and 'launch_ros.actions' not in sys.modules

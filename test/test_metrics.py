@@ -3,14 +3,21 @@
 """Tests of the step-metric library against closed forms, python-control and Table 1."""
 
 import math
+
 import control
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from quadfloat_ros.core.metrics import (
-    deviation_pct, estimate_noise_std, segment_steps, smooth_signal, staircase_metrics,
-    step_metrics, StepMetricsError)
+from quadfloat_ros.analysis.metrics import (
+    StepMetricsError,
+    deviation_pct,
+    estimate_noise_std,
+    segment_steps,
+    smooth_signal,
+    staircase_metrics,
+    step_metrics,
+)
 
 BAND = 0.02
 PSI_STAIR_RAD = 0.1745  # eq. psi_step: 0.1745 rad every 5 s
@@ -21,17 +28,20 @@ def second_order(t, zeta: float, wn: float, delay: float = 0.0):
     """Unit step response of wn^2 / (s^2 + 2 zeta wn s + wn^2), zero before ``delay``."""
     tau = np.maximum(np.asarray(t, dtype=float) - delay, 0.0)
     wd = wn * math.sqrt(1.0 - zeta * zeta)
-    y = 1.0 - np.exp(-zeta * wn * tau) * (np.cos(wd * tau)
-                                          + zeta / math.sqrt(1.0 - zeta * zeta)
-                                          * np.sin(wd * tau))
+    y = 1.0 - np.exp(-zeta * wn * tau) * (
+        np.cos(wd * tau) + zeta / math.sqrt(1.0 - zeta * zeta) * np.sin(wd * tau)
+    )
     return np.where(np.asarray(t) >= delay, y, 0.0)
 
 
 def closed_forms(zeta: float, wn: float):
     """0-100 % rise time, peak time and overshoot (%) of the underdamped second order."""
     wd = wn * math.sqrt(1.0 - zeta * zeta)
-    return ((math.pi - math.acos(zeta)) / wd, math.pi / wd,
-            100.0 * math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta * zeta)))
+    return (
+        (math.pi - math.acos(zeta)) / wd,
+        math.pi / wd,
+        100.0 * math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta * zeta)),
+    )
 
 
 def exact_settling(zeta: float, wn: float, band: float = BAND) -> float:
@@ -41,8 +51,14 @@ def exact_settling(zeta: float, wn: float, band: float = BAND) -> float:
     t = np.linspace(0.0, t_env + 1.0 / wn, 400_001)
     err = np.abs(second_order(t, zeta, wn) - 1.0) - band
     j = int(np.flatnonzero(err > 0.0)[-1])
-    return float(brentq(lambda x: abs(float(second_order(x, zeta, wn)) - 1.0) - band,
-                        t[j], t[j + 1], xtol=1e-12))
+    return float(
+        brentq(
+            lambda x: abs(float(second_order(x, zeta, wn)) - 1.0) - band,
+            t[j],
+            t[j + 1],
+            xtol=1e-12,
+        )
+    )
 
 
 def settling_record(zeta: float, wn: float, dt: float):
@@ -269,8 +285,10 @@ def psi_record(dt: float = 0.01, n_stairs: int = 4, zeta: float = 0.2214, wn: fl
     t = dt * np.arange(n)
     stair = np.arange(n) // int(round(PSI_STAIR_S / dt))  # integer maths: exact stairs
     reference = PSI_STAIR_RAD * stair
-    y = sum(PSI_STAIR_RAD * second_order(t, zeta, wn, delay=k * PSI_STAIR_S)
-            for k in range(1, n_stairs + 1))
+    y = sum(
+        PSI_STAIR_RAD * second_order(t, zeta, wn, delay=k * PSI_STAIR_S)
+        for k in range(1, n_stairs + 1)
+    )
     return t, reference, y
 
 
@@ -325,11 +343,13 @@ def test_psi_staircase_metrics_reproduce_the_simulated_psi_row():
     assert first.peak == pytest.approx(0.26, abs=0.001)
     assert first.peak_time_s == pytest.approx(0.68, abs=0.005)
     assert first.rise_time_s == pytest.approx(0.38, abs=0.01)
-    assert stairs[1].peak == pytest.approx(PSI_STAIR_RAD * (1.0 + os_pct / 100.0)
-                                           + PSI_STAIR_RAD, abs=0.002)
+    assert stairs[1].peak == pytest.approx(
+        PSI_STAIR_RAD * (1.0 + os_pct / 100.0) + PSI_STAIR_RAD, abs=0.002
+    )
     from_ref = staircase_metrics(t, y, reference, initial_from_reference=True)
     assert [m.initial_value for m in from_ref] == pytest.approx(
-        [k * PSI_STAIR_RAD for k in range(4)])
+        [k * PSI_STAIR_RAD for k in range(4)]
+    )
 
 
 def test_oscillating_stair_prints_the_stair_length_in_parentheses():
@@ -347,7 +367,7 @@ def test_oscillating_stair_prints_the_stair_length_in_parentheses():
 
 def delayed_second_order_for(rise_s: float, peak_time_s: float, overshoot: float):
     """zeta, wd and dead time of the delayed second order with these three figures."""
-    zeta = -math.log(overshoot) / math.sqrt(math.pi ** 2 + math.log(overshoot) ** 2)
+    zeta = -math.log(overshoot) / math.sqrt(math.pi**2 + math.log(overshoot) ** 2)
     wd = math.acos(zeta) / (peak_time_s - rise_s)  # peak - rise = arccos(zeta) / wd
     delay = peak_time_s - math.pi / wd
     return zeta, wd / math.sqrt(1.0 - zeta * zeta), delay
@@ -358,8 +378,9 @@ def test_table1_y_rows_read_back():
     # y_sim: rise 5.38 s, peak 0.16 m at 8.9 s for the 0.1 m step of eq. y_step.
     zeta, wn, delay = delayed_second_order_for(5.38, 8.9, 0.6)
     t = np.arange(-10.0, 150.0, dt)
-    sim = step_metrics(t, step_m * second_order(t, zeta, wn, delay), step_time_s=0.0,
-                       target=step_m)
+    sim = step_metrics(
+        t, step_m * second_order(t, zeta, wn, delay), step_time_s=0.0, target=step_m
+    )
     assert sim.rise_time_s == pytest.approx(5.38, abs=dt)
     assert sim.peak_time_s == pytest.approx(8.9, abs=dt)
     assert sim.peak == pytest.approx(0.16, abs=1e-4)
@@ -369,8 +390,9 @@ def test_table1_y_rows_read_back():
     zeta, wn, delay = delayed_second_order_for(5.1313, 10.1373, 0.5)
     t = np.arange(-10.0, 71.35 + dt / 2, dt)
     waves = 0.004 * np.sin(2.0 * np.pi * (t - 20.0) / 3.0) * (t > 20.0)
-    exp = step_metrics(t, step_m * second_order(t, zeta, wn, delay) + waves,
-                       step_time_s=0.0, target=step_m)
+    exp = step_metrics(
+        t, step_m * second_order(t, zeta, wn, delay) + waves, step_time_s=0.0, target=step_m
+    )
     assert exp.rise_time_s == pytest.approx(5.1313, abs=dt)
     assert exp.peak_time_s == pytest.approx(10.1373, abs=dt)
     assert exp.peak == pytest.approx(0.15, abs=1e-4)
@@ -441,8 +463,9 @@ INVALID = [
 ]
 
 
-@pytest.mark.parametrize('name,kwargs', INVALID, ids=[f'{n}-{i}' for i, (n, _) in
-                                                       enumerate(INVALID)])
+@pytest.mark.parametrize(
+    'name,kwargs', INVALID, ids=[f'{n}-{i}' for i, (n, _) in enumerate(INVALID)]
+)
 def test_invalid_input_names_the_argument(name, kwargs):
     args = dict(t=T_OK, y=Y_OK)
     args.update(kwargs)
@@ -452,13 +475,16 @@ def test_invalid_input_names_the_argument(name, kwargs):
     assert isinstance(info.value, StepMetricsError)
 
 
-@pytest.mark.parametrize('name,call', [
-    ('reference', lambda: segment_steps(T_OK, Y_OK[:5])),
-    ('atol', lambda: segment_steps(T_OK, Y_OK, atol=-1.0)),
-    ('target', lambda: staircase_metrics(T_OK, Y_OK, Y_OK, target=1.0)),
-    ('window_s', lambda: smooth_signal(T_OK, Y_OK, -0.1)),
-    ('reference', lambda: deviation_pct(0.0, 1.0)),
-])
+@pytest.mark.parametrize(
+    'name,call',
+    [
+        ('reference', lambda: segment_steps(T_OK, Y_OK[:5])),
+        ('atol', lambda: segment_steps(T_OK, Y_OK, atol=-1.0)),
+        ('target', lambda: staircase_metrics(T_OK, Y_OK, Y_OK, target=1.0)),
+        ('window_s', lambda: smooth_signal(T_OK, Y_OK, -0.1)),
+        ('reference', lambda: deviation_pct(0.0, 1.0)),
+    ],
+)
 def test_invalid_input_of_the_helpers(name, call):
     with pytest.raises(StepMetricsError, match=rf'^{name}\b'):
         call()

@@ -8,9 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from quadfloat_ros.core.config import load_config
-from quadfloat_ros.core.mixer import (
-    MOTOR_NAMES, POLICIES, SPIN_DIRECTIONS, Mixer, MixerError, MixResult)
+from quadfloat_ros.model.mixer import (
+    MOTOR_NAMES,
+    POLICIES,
+    SPIN_DIRECTIONS,
+    Mixer,
+    MixerError,
+    MixResult,
+)
+from quadfloat_ros.params.schema import load_config
 
 
 @pytest.fixture(scope='module')
@@ -26,8 +32,11 @@ def mixer(request, vehicle):
 def envelope(vehicle):
     """Largest roll, pitch and yaw torque (two motors at the limit, two at zero)."""
     tmax = vehicle.motor_thrust_max_n
-    return (2 * tmax * vehicle.arm_lx_m / 2, 2 * tmax * vehicle.arm_ly_m / 2,
-            2 * tmax * vehicle.yaw_torque_per_thrust_m)
+    return (
+        2 * tmax * vehicle.arm_lx_m / 2,
+        2 * tmax * vehicle.arm_ly_m / 2,
+        2 * tmax * vehicle.yaw_torque_per_thrust_m,
+    )
 
 
 def test_roll_and_pitch_rows_are_the_papers_and_the_matrix_is_invertible(vehicle):
@@ -43,7 +52,7 @@ def test_roll_and_pitch_rows_are_the_papers_and_the_matrix_is_invertible(vehicle
     printed[3] = [k, -k, k, -k]
     assert np.linalg.matrix_rank(printed) == 3
     with pytest.raises(ValueError):
-        m.allocation_matrix[0, 0] = 2.0          # read-only
+        m.allocation_matrix[0, 0] = 2.0  # read-only
 
 
 def test_motor_positions_and_spins_reproduce_the_rows_from_first_principles(vehicle):
@@ -60,8 +69,9 @@ def test_motor_positions_and_spins_reproduce_the_rows_from_first_principles(vehi
         # A propeller turning clockwise seen from above is dragged back counter-clockwise
         # by the air; its motor pushes the body the other way: +z (counter-clockwise).
         reaction = k if spin == 'cw' else -k
-        np.testing.assert_allclose(m.forward(thrusts), [1.0, torque[0], torque[1], reaction],
-                                   atol=1e-15)
+        np.testing.assert_allclose(
+            m.forward(thrusts), [1.0, torque[0], torque[1], reaction], atol=1e-15
+        )
     assert abs(positions[1][1] - positions[0][1]) == pytest.approx(vehicle.arm_lx_m)
     assert abs(positions[2][0] - positions[0][0]) == pytest.approx(vehicle.arm_ly_m)
 
@@ -137,7 +147,8 @@ def test_yaw_is_given_up_before_roll_and_pitch(vehicle):
     assert min(res.thrusts_n) == pytest.approx(0.0, abs=1e-12)
     # scale_all instead gives up part of every torque, by one factor.
     s = Mixer(vehicle, 'scale_all').allocate(
-        [vehicle.hover_thrust_n, 0.6 * roll_max, 0.1, 0.9 * yaw_max])
+        [vehicle.hover_thrust_n, 0.6 * roll_max, 0.1, 0.9 * yaw_max]
+    )
     gamma = s.achieved[1] / (0.6 * roll_max)
     assert 0.0 < gamma < 1.0
     assert s.achieved[2:] == pytest.approx((gamma * 0.1, gamma * 0.9 * yaw_max), rel=1e-12)
@@ -166,8 +177,9 @@ def test_negative_total_thrust_is_treated_as_zero(mixer):
     assert res.requested == (-3.0, 0.0, 0.0, 0.0)
 
 
-@pytest.mark.parametrize('index, name', list(enumerate(('T_tot', 'tau_phi', 'tau_theta',
-                                                        'tau_psi'))))
+@pytest.mark.parametrize(
+    'index, name', list(enumerate(('T_tot', 'tau_phi', 'tau_theta', 'tau_psi')))
+)
 @pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf])
 def test_non_finite_wrench_raises_naming_the_element(mixer, index, name, bad):
     wrench = [2.0, 0.0, 0.0, 0.0]
@@ -178,13 +190,16 @@ def test_non_finite_wrench_raises_naming_the_element(mixer, index, name, bad):
         mixer.allocate_batch(np.array([[2.0, 0.0, 0.0, 0.0], wrench]))
 
 
-@pytest.mark.parametrize('call, match', [
-    (lambda m: m.allocate([1.0, 2.0, 3.0]), r'wrench has shape \(3,\)'),
-    (lambda m: m.allocate('abcd'), 'wrench'),
-    (lambda m: m.forward([1.0, 2.0]), r'thrusts has shape \(2,\)'),
-    (lambda m: m.forward([1.0, math.nan, 0.0, 0.0]), r'thrusts\[1\] \(motor_2\) = nan'),
-    (lambda m: m.allocate_batch(np.zeros(4)), r'wrenches has shape \(4,\)'),
-])
+@pytest.mark.parametrize(
+    'call, match',
+    [
+        (lambda m: m.allocate([1.0, 2.0, 3.0]), r'wrench has shape \(3,\)'),
+        (lambda m: m.allocate('abcd'), 'wrench'),
+        (lambda m: m.forward([1.0, 2.0]), r'thrusts has shape \(2,\)'),
+        (lambda m: m.forward([1.0, math.nan, 0.0, 0.0]), r'thrusts\[1\] \(motor_2\) = nan'),
+        (lambda m: m.allocate_batch(np.zeros(4)), r'wrenches has shape \(4,\)'),
+    ],
+)
 def test_bad_shapes_raise(mixer, call, match):
     with pytest.raises(MixerError, match=match):
         call(mixer)
@@ -200,8 +215,14 @@ def test_randomised_sweep_never_leaves_the_motor_range(mixer):
     rng = np.random.default_rng(12345)
     tmax = mixer.thrust_max_n
     n = 3000
-    wrenches = np.column_stack([rng.uniform(-10, 50, n), rng.normal(0, 1.5, n),
-                                rng.normal(0, 1.5, n), rng.normal(0, 0.3, n)])
+    wrenches = np.column_stack(
+        [
+            rng.uniform(-10, 50, n),
+            rng.normal(0, 1.5, n),
+            rng.normal(0, 1.5, n),
+            rng.normal(0, 0.3, n),
+        ]
+    )
     # Some inside the envelope too.
     wrenches[:500] = np.array([mixer.forward(t) for t in rng.uniform(0, tmax, (500, 4))])
     thrusts, achieved, saturated = mixer.allocate_batch(wrenches)
@@ -224,8 +245,9 @@ def test_prioritise_attitude_keeps_roll_and_pitch_whenever_they_fit(vehicle):
     a, b = vehicle.arm_lx_m / 2, vehicle.arm_ly_m / 2
     tmax = vehicle.motor_thrust_max_n
     for _ in range(500):
-        w = np.array([rng.uniform(-5, 40), rng.normal(0, 0.5), rng.normal(0, 0.5),
-                      rng.normal(0, 0.2)])
+        w = np.array(
+            [rng.uniform(-5, 40), rng.normal(0, 0.5), rng.normal(0, 0.5), rng.normal(0, 0.2)]
+        )
         spread = 2 * (abs(w[1]) / (4 * a) + abs(w[2]) / (4 * b))
         res = m.allocate(w)
         if spread <= tmax:

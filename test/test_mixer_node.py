@@ -11,16 +11,15 @@ passes every command (test_supervisor_node.py covers the rest).
 
 import math
 
+from geometry_msgs.msg import WrenchStamped
+from mixer_probe import SupervisorInputs
 import numpy as np
 import pytest
-from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.config import ConfigError, load_config
-from quadfloat_ros.core.mixer import POLICIES, Mixer
-from mixer_probe import SupervisorInputs
-
+from quadfloat_ros.model.mixer import POLICIES, Mixer
+from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.ros import messages, qos
 
 CFG = load_config()
 VEHICLE = CFG.vehicle
@@ -34,6 +33,7 @@ class MixerIO:
 
     def __init__(self, ros, policy=None):
         from quadfloat_ros.nodes.mixer import MixerNode
+
         params = {'mixer.saturation_policy': policy} if policy else None
         self.ros = ros
         self.node = ros.node(MixerNode, params)
@@ -45,8 +45,12 @@ class MixerIO:
         self.inputs = SupervisorInputs(ros, self.node)
         self.inputs.setpoint(0)
         # Our listeners must be matched too, or the first answers are lost.
-        assert ros.spin_until(lambda: self.node.count_subscribers('motors/thrust_cmd') >= 1
-                              and self.node.count_subscribers('mixer/achieved_wrench') >= 1)
+        assert ros.spin_until(
+            lambda: (
+                self.node.count_subscribers('motors/thrust_cmd') >= 1
+                and self.node.count_subscribers('mixer/achieved_wrench') >= 1
+            )
+        )
 
     def send(self, ns, wrench=None, msg=None):
         """Publish one request; return (thrust_cmd, achieved_wrench) answering it."""
@@ -55,8 +59,9 @@ class MixerIO:
         n = len(self.cmd)
         self.inputs.tick(ns)
         self.pub.publish(msg)
-        assert self.ros.spin_until(lambda: len(self.cmd) > n and len(self.achieved) > n), \
+        assert self.ros.spin_until(lambda: len(self.cmd) > n and len(self.achieved) > n), (
             f'no answer to cmd_wrench stamped {ns}'
+        )
         assert len(self.cmd) == n + 1 and len(self.achieved) == n + 1
         return self.cmd[-1], self.achieved[-1]
 
@@ -71,13 +76,13 @@ def test_thrusts_and_achieved_wrench_match_the_library(ros, policy):
     io = MixerIO(ros, policy)
     reference = Mixer(VEHICLE, policy)
     requests = [
-        (4 * 2.33, 0.0, 0.0, 0.0),            # hover-like, no torque
-        (8.0, 0.05, -0.03, 0.004),           # small torques: inside the limits
-        (2.0, -0.2, 0.1, -0.02),             # controller-sized torques at base thrust
-        (40.0, 0.0, 0.0, 0.0),               # collective above 4 x max: saturates
-        (8.0, 2.0, 0.0, 0.0),                # roll beyond the motors' differential
-        (8.0, 0.0, 0.0, 0.5),                # yaw beyond what fits
-        (-3.0, 0.01, 0.0, 0.0),              # negative collective: rotors do not reverse
+        (4 * 2.33, 0.0, 0.0, 0.0),  # hover-like, no torque
+        (8.0, 0.05, -0.03, 0.004),  # small torques: inside the limits
+        (2.0, -0.2, 0.1, -0.02),  # controller-sized torques at base thrust
+        (40.0, 0.0, 0.0, 0.0),  # collective above 4 x max: saturates
+        (8.0, 2.0, 0.0, 0.0),  # roll beyond the motors' differential
+        (8.0, 0.0, 0.0, 0.5),  # yaw beyond what fits
+        (-3.0, 0.01, 0.0, 0.0),  # negative collective: rotors do not reverse
     ]
     for k, w in enumerate(requests):
         ns = 1_000_000_000 * k + 10_000_000 * (k + 1) + 7
@@ -183,12 +188,14 @@ def test_thrust_stays_within_limits_over_a_random_sweep(ros, policy):
 
 def test_bad_policy_at_start_names_the_parameter(ros):
     from quadfloat_ros.nodes.mixer import MixerNode
+
     with pytest.raises(ConfigError, match='mixer.saturation_policy'):
         ros.node(MixerNode, {'mixer.saturation_policy': 'clip_everything'})
 
 
 def test_bad_vehicle_parameter_at_start_names_it(ros):
     from quadfloat_ros.nodes.mixer import MixerNode
+
     with pytest.raises(ConfigError, match='vehicle.motor_thrust_max_n'):
         ros.node(MixerNode, {'vehicle.motor_thrust_max_n': 0.0})
 

@@ -12,7 +12,7 @@ import re
 
 import pytest
 
-from quadfloat_ros.cli import main as cli_main
+from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.nodes import NODES
 
 # Topics and parameters every rclpy node has; not the node's own.
@@ -66,10 +66,18 @@ def _help_parameters(out):
     return set(re.findall(r'^  ([a-z_][\w.]*)(?: = | \[| \()', out, re.M))
 
 
-@pytest.mark.parametrize('name,params', [
-    ('plant', {}), ('imu_driver', {}), ('lidar_driver', {}), ('controller', {}),
-    ('mixer', {}), ('scenario', {}), ('scenario', {'name': 'roll-impulse'}),
-])
+@pytest.mark.parametrize(
+    'name,params',
+    [
+        ('plant', {}),
+        ('imu_driver', {}),
+        ('lidar_driver', {}),
+        ('controller', {}),
+        ('mixer', {}),
+        ('scenario', {}),
+        ('scenario', {'name': 'roll-impulse'}),
+    ],
+)
 def test_help_holds_every_topic_and_parameter_of_the_live_node(name, params, ros, capsys):
     out = _node_help(name, capsys)
     node = ros.node(importlib.import_module(NODES[name][0]).__dict__[NODES[name][1]], params)
@@ -86,6 +94,7 @@ def test_help_holds_every_topic_and_parameter_of_the_live_node(name, params, ros
 
 def test_recorder_help_holds_its_parameters(ros, tmp_path, capsys):
     from quadfloat_ros.nodes.recorder import RecorderNode
+
     out = _node_help('recorder', capsys)
     node = ros.node(RecorderNode, {'output': str(tmp_path / 'bag')})
     try:
@@ -97,10 +106,12 @@ def test_recorder_help_holds_its_parameters(ros, tmp_path, capsys):
 
 
 def test_player_help_holds_its_parameters(ros, tmp_path, capsys):
-    from quadfloat_ros.bag import BagWriter
-    from quadfloat_ros.nodes.player import PlayerNode
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
+
+    from quadfloat_ros.bag import BagWriter
+    from quadfloat_ros.nodes.player import PlayerNode
+
     with BagWriter(tmp_path / 'bag', 'mcap') as w:
         w.add_topic('/chatter', 'std_msgs/msg/String', '')
         w.write('/chatter', 0, serialize_message(String(data='hi')))

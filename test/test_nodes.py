@@ -4,32 +4,31 @@
 
 import math
 
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import Imu, JointState, Range
+from sensor_msgs.msg import Imu, Range
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.config import ConfigError, load_config
-from quadfloat_ros.core.control import PoseController
-from quadfloat_ros.core.environment import Environment
-from quadfloat_ros.core.estimation import estimate_planar_position
-from quadfloat_ros.core.geometry import euler_from_quaternion, quaternion_from_euler
-from quadfloat_ros.core.sensors import LidarModel, correct_imu
-
+from quadfloat_ros.control.controllers import PoseController
+from quadfloat_ros.control.estimation import estimate_planar_position
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler
+from quadfloat_ros.model.sensors import LidarModel, correct_imu
+from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.ros import messages, qos
 
 CFG = load_config()
 
 
 def _imu(ns, quat, omega=(0.0, 0.0, 0.0), accel=(0.0, 0.0, 9.81), frame='imu_link'):
-    return messages.imu_msg(ns, frame, quat, omega, accel, (1e-6,) * 3, (1e-6,) * 3,
-                            (1e-4,) * 3)
+    return messages.imu_msg(ns, frame, quat, omega, accel, (1e-6,) * 3, (1e-6,) * 3, (1e-4,) * 3)
 
 
 # ----------------------------------------------------------------------------- imu_driver
 def test_imu_driver_corrects_mounting_and_bias(ros):
     from quadfloat_ros.nodes.imu_driver import ImuDriverNode
+
     mount = [0.0, 0.0, math.pi / 2]
     bias = [0.01, -0.02, 0.005]
     ros.node(ImuDriverNode, {'imu.mounting_rpy_rad': mount, 'imu.gyro_bias_rad_s': bias})
@@ -40,23 +39,30 @@ def test_imu_driver_corrects_mounting_and_bias(ros):
     raw = (q, (0.1, 0.2, 0.3), (0.5, -0.4, 9.7))
     pub.publish(_imu(123_000_000, *raw))
     assert ros.spin_until(lambda: len(out) == 1)
-    expected = correct_imu(raw, CFG.imu.__class__(**{**CFG.imu.__dict__,
-                                                    'mounting_rpy_rad': tuple(mount),
-                                                    'gyro_bias_rad_s': tuple(bias)}))
+    expected = correct_imu(
+        raw,
+        CFG.imu.__class__(
+            **{
+                **CFG.imu.__dict__,
+                'mounting_rpy_rad': tuple(mount),
+                'gyro_bias_rad_s': tuple(bias),
+            }
+        ),
+    )
     got = out[0]
     assert messages.stamp_to_ns(got.header.stamp) == 123_000_000
     assert got.header.frame_id == 'base_link'
-    np.testing.assert_allclose(messages.imu_arrays(got)[1], expected.angular_velocity,
-                               atol=1e-12)
-    np.testing.assert_allclose(messages.imu_arrays(got)[2], expected.specific_force,
-                               atol=1e-12)
+    np.testing.assert_allclose(messages.imu_arrays(got)[1], expected.angular_velocity, atol=1e-12)
+    np.testing.assert_allclose(messages.imu_arrays(got)[2], expected.specific_force, atol=1e-12)
     # Mounting yawed by +90 degrees: the body rates are the IMU's rotated back.
-    np.testing.assert_allclose(expected.angular_velocity, [-(0.2 + 0.02), 0.1 - 0.01,
-                                                           0.3 - 0.005], atol=1e-12)
+    np.testing.assert_allclose(
+        expected.angular_velocity, [-(0.2 + 0.02), 0.1 - 0.01, 0.3 - 0.005], atol=1e-12
+    )
 
 
 def test_imu_driver_drops_non_finite_samples(ros):
     from quadfloat_ros.nodes.imu_driver import ImuDriverNode
+
     node = ros.node(ImuDriverNode)
     out = ros.listen(Imu, 'imu/data', qos.SENSOR_SUB)
     pub = ros.publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
@@ -73,6 +79,7 @@ def test_imu_driver_drops_non_finite_samples(ros):
 # ----------------------------------------------------------------------------- lidar_driver
 def test_lidar_driver_recovers_position_with_tilt_and_yaw(ros):
     from quadfloat_ros.nodes.lidar_driver import LidarDriverNode
+
     ros.node(LidarDriverNode, {'lidar.noise_std_m': 0.0, 'lidar.quantum_m': 0.0})
     out = ros.listen(PoseWithCovarianceStamped, 'lidar/pose', qos.SENSOR_SUB)
     front = ros.publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)
@@ -80,8 +87,7 @@ def test_lidar_driver_recovers_position_with_tilt_and_yaw(ros):
     imu = ros.publisher(Imu, 'imu/data', qos.SENSOR_PUB)
     for topic in ('lidar/front/range', 'lidar/left/range', 'imu/data'):
         ros.wait_for_subscribers(topic)
-    lidar_p = CFG.lidar.__class__(**{**CFG.lidar.__dict__, 'noise_std_m': 0.0,
-                                     'quantum_m': 0.0})
+    lidar_p = CFG.lidar.__class__(**{**CFG.lidar.__dict__, 'noise_std_m': 0.0, 'quantum_m': 0.0})
     env = Environment(CFG.environment)
     model = LidarModel(lidar_p, env, seed=1)
     truth = (0.12, -0.08, 0.0, 0.04, -0.03, 0.6)
@@ -99,18 +105,24 @@ def test_lidar_driver_recovers_position_with_tilt_and_yaw(ros):
     assert messages.stamp_to_ns(out[0].header.stamp) == ns
     assert got.position.x == pytest.approx(truth[0], abs=1e-6)
     assert got.position.y == pytest.approx(truth[1], abs=1e-6)
-    assert euler_from_quaternion((got.orientation.x, got.orientation.y, got.orientation.z,
-                                  got.orientation.w))[2] == pytest.approx(truth[5], abs=1e-9)
+    assert euler_from_quaternion(
+        (got.orientation.x, got.orientation.y, got.orientation.z, got.orientation.w)
+    )[2] == pytest.approx(truth[5], abs=1e-9)
     # sensor_msgs/Range carries float32: the node sees the ranges rounded to it.
-    expected = estimate_planar_position(float(np.float32(reading.front_range_m)),
-                                        float(np.float32(reading.left_range_m)),
-                                        *truth[3:6], env, lidar_p)
+    expected = estimate_planar_position(
+        float(np.float32(reading.front_range_m)),
+        float(np.float32(reading.left_range_m)),
+        *truth[3:6],
+        env,
+        lidar_p,
+    )
     assert got.position.x == pytest.approx(expected.x_m, abs=1e-12)
 
 
 # ----------------------------------------------------------------------------- controller
 def _controller_io(ros, params=None):
     from quadfloat_ros.nodes.controller import ControllerNode
+
     # Real time unless asked: samples are answered as they come (lockstep: see below).
     node = ros.node(ControllerNode, {'plant.mode': 'realtime', **(params or {})})
     out = ros.listen(WrenchStamped, 'cmd_wrench', qos.COMMAND)
@@ -136,7 +148,7 @@ def test_controller_matches_core_and_waits_for_a_setpoint(ros):
     for k in range(1, 4):
         ns = k * 10_000_000
         imu.publish(_imu(ns, q0, frame='base_link'))
-        assert ros.spin_until(lambda: len(out) == k)
+        assert ros.spin_until(lambda k=k: len(out) == k)
         w = reference.update((0.0, 0.1, 0.2), (0.01, -0.02, 0.1), 0.01)
         expected.append(w)
         got = out[-1]
@@ -171,7 +183,7 @@ def test_lockstep_controller_answers_a_sample_once_its_scheduled_inputs_are_in(r
 
 
 def test_controller_rejects_a_setpoint_in_another_frame_naming_it(ros):
-    node, out, sp, pose, imu = _controller_io(ros)
+    node, out, sp, _pose, imu = _controller_io(ros)
     wrong = messages.setpoint_msg(0, 0.5, 0.5, 0.0)
     wrong.header.frame_id = 'base_link'
     sp.publish(wrong)
@@ -187,7 +199,7 @@ def test_controller_rejects_a_setpoint_in_another_frame_naming_it(ros):
 
 
 def test_controller_zero_tilt_torque_without_pose(ros):
-    _, out, sp, pose, imu = _controller_io(ros)
+    _, out, sp, _pose, imu = _controller_io(ros)
     sp.publish(messages.setpoint_msg(0, 0.5, 0.5, 0.0))
     q0 = quaternion_from_euler(0.0, 0.0, 0.0)
     imu.publish(_imu(10_000_000, q0, frame='base_link'))
@@ -208,5 +220,6 @@ def test_controller_rejects_invalid_gain_at_run_time(ros):
 
 def test_bad_parameter_at_start_names_it(ros):
     from quadfloat_ros.nodes.controller import ControllerNode
+
     with pytest.raises(ConfigError, match='controller.torque_limit_yaw_n_m'):
         ros.node(ControllerNode, {'controller.torque_limit_yaw_n_m': -0.1})

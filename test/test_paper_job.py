@@ -3,16 +3,15 @@
 """A shortened end-to-end ``quadfloat paper`` run on the node graph."""
 
 import csv
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
-
-from quadfloat_ros.core import paper
-from quadfloat_ros.bag import open_bag
-
 from rosprobe import unclean_markers
+
+from quadfloat_ros.analysis import paper
+from quadfloat_ros.bag import open_bag
 
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 #: Wall seconds the shortened paper job may take before its subprocess is killed.
@@ -30,34 +29,54 @@ pytestmark = [pytest.mark.timeout(PAPER_RUN_TIMEOUT_S + SETUP_MARGIN_S), pytest.
 @pytest.fixture(scope='module')
 def short_run(tmp_path_factory):
     """40 s of y step and 12 s of psi staircase: too short for y to settle (~125 s)."""
-    from quadfloat_ros.domains import claim_domain
     import os
+
+    from quadfloat_ros.ros.domains import claim_domain
+
     domain, lock = claim_domain()
     out = tmp_path_factory.mktemp('paper')
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOG_DIR=str(out / 'log'))
     try:
-        proc = subprocess.run([str(QUADFLOAT), 'paper', '--out', str(out / 'job'),
-                               '--y-duration', '40', '--psi-duration', '12',
-                               '--single-process'],
-                              env=env, capture_output=True, text=True,
-                              timeout=PAPER_RUN_TIMEOUT_S)
+        proc = subprocess.run(
+            [
+                str(QUADFLOAT),
+                'paper',
+                '--out',
+                str(out / 'job'),
+                '--y-duration',
+                '40',
+                '--psi-duration',
+                '12',
+                '--single-process',
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=PAPER_RUN_TIMEOUT_S,
+        )
     finally:
         lock.close()
     return proc, out / 'job'
 
 
 def test_writes_table1_csv_with_every_metric(short_run):
-    proc, out = short_run
+    _proc, out = short_run
     with open(out / 'table1.csv') as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ['signal', 'metric', 'paper_sim', 'paper_exp', 'ours',
-                             'deviation_pct']
-    assert [(r['signal'], r['metric']) for r in rows] == \
-        [(r.signal, r.metric) for r in paper.TABLE_1]
+    assert list(rows[0]) == ['signal', 'metric', 'paper_sim', 'paper_exp', 'ours', 'deviation_pct']
+    assert [(r['signal'], r['metric']) for r in rows] == [
+        (r.signal, r.metric) for r in paper.TABLE_1
+    ]
     by_key = {(r['signal'], r['metric']): r for r in rows}
     # The fast metrics are already right on a short run (the paper's simulation column).
-    for key in (('y', 'rise_time_0_100_s'), ('y', 'peak_time_s'), ('y', 'peak'),
-                ('psi', 'rise_time_0_100_s'), ('psi', 'peak_time_s'), ('psi', 'peak')):
+    for key in (
+        ('y', 'rise_time_0_100_s'),
+        ('y', 'peak_time_s'),
+        ('y', 'peak'),
+        ('psi', 'rise_time_0_100_s'),
+        ('psi', 'peak_time_s'),
+        ('psi', 'peak'),
+    ):
         assert abs(float(by_key[key]['deviation_pct'])) <= 20.0, by_key[key]
     # The paper's parentheses: the experiment's y never settled.
     assert by_key[('y', 'settling_time_2pct_s')]['paper_exp'] == '(71.35)'
@@ -96,8 +115,9 @@ def test_plots_and_bags_of_every_run(short_run):
 
 def test_refuses_to_overwrite_an_earlier_run(short_run):
     _, out = short_run
-    proc = subprocess.run([str(QUADFLOAT), 'paper', '--out', str(out)], capture_output=True,
-                          text=True, timeout=60)
+    proc = subprocess.run(
+        [str(QUADFLOAT), 'paper', '--out', str(out)], capture_output=True, text=True, timeout=60
+    )
     assert proc.returncode == 2 and 'earlier run' in proc.stderr
 
 
@@ -106,5 +126,6 @@ def test_time_limits_are_consistent(request):
     marker = request.node.get_closest_marker('timeout')
     limit = float(marker.args[0]) if marker else float(request.config.getini('timeout'))
     # 30 s at least for the rest of the set-up (domain claim, reading the results).
-    assert limit >= PAPER_RUN_TIMEOUT_S + 30, \
-        f'pytest-timeout {limit} s leaves the job\'s {PAPER_RUN_TIMEOUT_S} s no time to fire'
+    assert limit >= PAPER_RUN_TIMEOUT_S + 30, (
+        f"pytest-timeout {limit} s leaves the job's {PAPER_RUN_TIMEOUT_S} s no time to fire"
+    )

@@ -14,11 +14,12 @@ import math
 
 import pytest
 
-from quadfloat_ros.core import paper, tuning
-from quadfloat_ros.core.closed_loop import simulate
-from quadfloat_ros.core.config import load_config
-from quadfloat_ros.core.metrics import deviation_pct
-from quadfloat_ros.core.scenario import build_scenario
+from quadfloat_ros.analysis import paper
+from quadfloat_ros.analysis.metrics import deviation_pct
+from quadfloat_ros.control import tuning
+from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.sim.closed_loop import simulate
+from quadfloat_ros.sim.scenario import build_scenario
 
 CFG = load_config()
 
@@ -44,7 +45,8 @@ def test_metric_within_20_percent_of_the_paper_simulation(comparison, row):
     assert ours.ours_settled, f'{row.signal} never settled in the run'
     assert ours.deviation_pct <= paper.TOLERANCE_PCT, (
         f'{row.signal} {row.metric}: ours {ours.ours:.4g} vs paper {row.paper_sim} '
-        f'({ours.deviation_pct:.1f} %)')
+        f'({ours.deviation_pct:.1f} %)'
+    )
     assert ours.passed
 
 
@@ -56,16 +58,18 @@ def test_tilt_stays_below_the_tuning_rule(comparison):
 
 
 def test_configured_gains_are_the_documented_design():
-    design = tuning.design_controller(CFG.vehicle, CFG.controller,
-                                      paper.PAPER_DESIGN_TARGETS)
+    design = tuning.design_controller(CFG.vehicle, CFG.controller, paper.PAPER_DESIGN_TARGETS)
     for key in ('kp_x', 'ki_x', 'kp_y', 'ki_y', 'kp_yaw', 'ki_yaw'):
         assert getattr(CFG.controller, key) == pytest.approx(
-            getattr(design.params, key), rel=1e-9), key
+            getattr(design.params, key), rel=1e-9
+        ), key
     # The design met its own targets on the linear model (0-100 % rise times) ...
     assert design.y.step.rise_time_100_s == pytest.approx(
-        paper.PAPER_DESIGN_TARGETS.response_time_xy_s, rel=1e-4)
+        paper.PAPER_DESIGN_TARGETS.response_time_xy_s, rel=1e-4
+    )
     assert design.yaw.step.rise_time_100_s == pytest.approx(
-        paper.PAPER_DESIGN_TARGETS.response_time_yaw_s, rel=1e-4)
+        paper.PAPER_DESIGN_TARGETS.response_time_yaw_s, rel=1e-4
+    )
     # ... and kept the margin floor of docs/calibration.md.
     assert min(design.x.phase_margin_deg, design.y.phase_margin_deg) >= 10.3
     assert all(d.stable for d in (design.x, design.y, design.yaw))
@@ -73,10 +77,10 @@ def test_configured_gains_are_the_documented_design():
 
 def test_documented_targets_are_the_papers_where_it_gives_them():
     t = paper.PAPER_DESIGN_TARGETS
-    assert t.definition == '0-100'                     # Table 1's rise-time definition
-    assert t.response_time_xy_s == 5.0                 # "reduced to 5 s"
-    assert t.phase_margin_xy_deg == t.phase_margin_yaw_deg == 60.0   # pidtune default
-    assert t.on_infeasible == 'lower_margin'           # pidtune keeps the speed
+    assert t.definition == '0-100'  # Table 1's rise-time definition
+    assert t.response_time_xy_s == 5.0  # "reduced to 5 s"
+    assert t.phase_margin_xy_deg == t.phase_margin_yaw_deg == 60.0  # pidtune default
+    assert t.on_infeasible == 'lower_margin'  # pidtune keeps the speed
     # The yaw target is calibrated (docs/calibration.md): faster than the paper's 1 s.
     assert t.response_time_yaw_s < 1.0
 
@@ -86,10 +90,12 @@ def test_table_data_reproduce_the_papers_deviation_column(row):
     # The paper divides |exp - sim| by sim; its psi rows round the experiment to two
     # digits first (0.4452 -> 0.45 gives its 18.42 %), hence the 1.3 point tolerance.
     assert deviation_pct(row.paper_sim, row.paper_exp) == pytest.approx(
-        row.paper_deviation_pct, abs=1.3)
+        row.paper_deviation_pct, abs=1.3
+    )
     if row.signal == 'y':
         assert deviation_pct(row.paper_sim, row.paper_exp) == pytest.approx(
-            row.paper_deviation_pct, abs=0.01)
+            row.paper_deviation_pct, abs=0.01
+        )
 
 
 def test_compare_fails_what_is_out_of_tolerance(comparison):
@@ -99,8 +105,9 @@ def test_compare_fails_what_is_out_of_tolerance(comparison):
         assert tight[key].passed == (row.deviation_pct <= 1.0)
     assert not all(r.passed for r in tight.values())
     # An unsettled run fails even inside the tolerance.
-    unsettled = dataclasses.replace(metrics.y, settling_time_s=None, settled=False,
-                                    end_time_s=metrics.y.step_time_s + 148.0)
+    unsettled = dataclasses.replace(
+        metrics.y, settling_time_s=None, settled=False, end_time_s=metrics.y.step_time_s + 148.0
+    )
     rows_u = paper.compare(dataclasses.replace(metrics, y=unsettled))
     settling = [r for r in rows_u if r.signal == 'y' and r.metric == 'settling_time_2pct_s']
     assert settling[0].deviation_pct == pytest.approx(0.0, abs=1e-9)
@@ -124,5 +131,5 @@ def test_psi_stair_metrics_are_those_of_the_first_stair(runs):
     assert m.target == pytest.approx(0.1745, rel=1e-6)
     assert m.end_time_s == pytest.approx(10.0)
     with pytest.raises(paper.PaperError, match='stair'):
-        paper.psi_stair_metrics(psi, 1)   # starts at the run's last sample
+        paper.psi_stair_metrics(psi, 1)  # starts at the run's last sample
     assert not math.isnan(m.peak)

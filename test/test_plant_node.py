@@ -13,20 +13,19 @@ import dataclasses
 import math
 import time
 
+from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
-from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, Range
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.config import ConfigError, load_config
-from quadfloat_ros.core.dynamics import PlantModel, euler_rate_matrix, rotation_matrix
-from quadfloat_ros.core.environment import Environment
-from quadfloat_ros.core.geometry import euler_from_quaternion
-from quadfloat_ros.core.mixer import Mixer
-from quadfloat_ros.core.sensors import ImuModel, LidarModel
-
+from quadfloat_ros.model.dynamics import PlantModel, euler_rate_matrix, rotation_matrix
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.geometry import euler_from_quaternion
+from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.model.sensors import ImuModel, LidarModel
+from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.ros import messages, qos
 
 CFG = load_config()
 MOTORS = ['motor_1', 'motor_2', 'motor_3', 'motor_4']
@@ -38,8 +37,11 @@ TMAX = CFG.vehicle.motor_thrust_max_n
 def _with(section, params, name):
     """``section`` with the ``name.*`` entries of ``params`` applied."""
     prefix = name + '.'
-    changes = {k[len(prefix):]: (tuple(v) if isinstance(v, list) else v)
-               for k, v in params.items() if k.startswith(prefix)}
+    changes = {
+        k[len(prefix) :]: (tuple(v) if isinstance(v, list) else v)
+        for k, v in params.items()
+        if k.startswith(prefix)
+    }
     return dataclasses.replace(section, **changes)
 
 
@@ -57,8 +59,7 @@ class Reference:
         self.substeps = int(round(self.plant.physics_rate_hz / self.plant.control_rate_hz))
         self.dt = TICK_NS / 1e9 / self.substeps
         start = Environment(self.env_p).start_pose()
-        self.state0 = self.model.initial_state(x_m=start.x_m, y_m=start.y_m,
-                                               yaw_rad=start.yaw_rad)
+        self.state0 = self.model.initial_state(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad)
 
     def tick(self, state, thrusts):
         """One control period with ``thrusts`` held."""
@@ -77,15 +78,17 @@ class Reference:
 def state_from_odometry(msg):
     """The 12-element plant state that a ground-truth message encodes."""
     p = msg.pose.pose
-    phi, theta, psi = euler_from_quaternion((p.orientation.x, p.orientation.y,
-                                             p.orientation.z, p.orientation.w))
+    phi, theta, psi = euler_from_quaternion(
+        (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+    )
     t = msg.twist.twist
-    v_world = rotation_matrix(phi, theta, psi) @ np.array([t.linear.x, t.linear.y,
-                                                            t.linear.z])
-    eta_dot = np.linalg.solve(euler_rate_matrix(phi, theta),
-                              np.array([t.angular.x, t.angular.y, t.angular.z]))
-    return np.array([p.position.x, p.position.y, p.position.z, phi, theta, psi,
-                     *v_world, *eta_dot])
+    v_world = rotation_matrix(phi, theta, psi) @ np.array([t.linear.x, t.linear.y, t.linear.z])
+    eta_dot = np.linalg.solve(
+        euler_rate_matrix(phi, theta), np.array([t.angular.x, t.angular.y, t.angular.z])
+    )
+    return np.array(
+        [p.position.x, p.position.y, p.position.z, phi, theta, psi, *v_world, *eta_dot]
+    )
 
 
 class PlantIO:
@@ -93,6 +96,7 @@ class PlantIO:
 
     def __init__(self, ros, params=None):
         from quadfloat_ros.nodes.plant import PlantNode
+
         self.ros = ros
         self.params = dict(params or {})
         self.ref = Reference(self.params)
@@ -103,8 +107,7 @@ class PlantIO:
         self.left = ros.listen(Range, 'lidar/left/range', qos.SENSOR_SUB)
         self.truth = []
         self.arrival = {}  # stamp -> wall time of its first arrival
-        ros.probe.create_subscription(Odometry, 'sim/ground_truth', self._on_truth,
-                                      qos.STATE)
+        ros.probe.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, qos.STATE)
         self.pub = ros.publisher(JointState, 'motors/thrust_cmd', qos.PUBLISHER)
         self.node = ros.node(PlantNode, self.params)
         ros.wait_for_subscribers('motors/thrust_cmd')
@@ -120,13 +123,13 @@ class PlantIO:
         return None
 
     def imu_at(self, ns):
-        return next((m for m in self.imu if messages.stamp_to_ns(m.header.stamp) == ns),
-                    None)
+        return next((m for m in self.imu if messages.stamp_to_ns(m.header.stamp) == ns), None)
 
     def wait_sample(self, ns, timeout_s=10.0):
         """Spin until the ground truth and the IMU sample of ``ns`` are in."""
-        ok = self.ros.spin_until(lambda: self.truth_at(ns) is not None
-                                 and self.imu_at(ns) is not None, timeout_s)
+        ok = self.ros.spin_until(
+            lambda: self.truth_at(ns) is not None and self.imu_at(ns) is not None, timeout_s
+        )
         assert ok, f'no sample at t = {ns / 1e9:.3f} s (plant at {self.node.ticks} ticks)'
 
     def command(self, ns, efforts, names=None):
@@ -141,8 +144,9 @@ class PlantIO:
         self.wait_sample(ns)
         ticks = self.node.ticks
         self.command(ns, efforts, names)
-        assert self.ros.spin_until(lambda: self.node.ticks > ticks), \
+        assert self.ros.spin_until(lambda: self.node.ticks > ticks), (
             f'plant did not advance after the answer to t = {ns / 1e9:.3f} s'
+        )
 
     def state_at(self, ns):
         self.wait_sample(ns)
@@ -160,8 +164,10 @@ def test_publishes_every_boundary_topic_at_t0_and_waits(ros):
     ros.spin_until(lambda: False, timeout_s=0.6)
     assert io.node.ticks == 0 and io.node.deadline_misses == 0
     for topic in (io.clock, io.imu, io.front, io.left, io.truth):
-        stamps = {messages.stamp_to_ns(m.clock if isinstance(m, Clock) else m.header.stamp)
-                  for m in topic}
+        stamps = {
+            messages.stamp_to_ns(m.clock if isinstance(m, Clock) else m.header.stamp)
+            for m in topic
+        }
         assert stamps == {0}
     # Ground truth: at rest at the start pose (the centre of the pool, heading +x).
     odom = io.truth_at(0)
@@ -171,7 +177,8 @@ def test_publishes_every_boundary_topic_at_t0_and_waits(ros):
     state0 = ref.state0
     f_b = ref.model.specific_force_body(state0, ref.mixer.forward(ZERO))
     expected = ImuModel(ref.imu_p, seed=ref.plant.seed).sample(
-        state0, f_b, ref.model.body_rates(state0))
+        state0, f_b, ref.model.body_rates(state0)
+    )
     imu = io.imu_at(0)
     assert imu.header.frame_id == ref.imu_p.frame_id
     q = imu.orientation
@@ -181,8 +188,9 @@ def test_publishes_every_boundary_topic_at_t0_and_waits(ros):
     np.testing.assert_allclose((a.x, a.y, a.z), expected.linear_acceleration, atol=1e-12)
     assert a.z == pytest.approx(CFG.vehicle.gravity_m_s2, abs=0.1)  # floating at rest
     # Ranges: the LiDAR model's first reading (float32 on the wire), in the pool.
-    reading = LidarModel(ref.lidar_p, Environment(ref.env_p),
-                         seed=ref.plant.seed + 1).sample(state0)
+    reading = LidarModel(ref.lidar_p, Environment(ref.env_p), seed=ref.plant.seed + 1).sample(
+        state0
+    )
     front, left = io.front[0], io.left[0]
     assert front.range == pytest.approx(float(np.float32(reading.front_range_m)), abs=0)
     assert left.range == pytest.approx(float(np.float32(reading.left_range_m)), abs=0)
@@ -218,8 +226,12 @@ def test_each_answer_advances_one_period_and_matches_the_model(ros):
     assert ros.spin_until(lambda: messages.stamp_to_ns(io.clock[-1].clock) == n * TICK_NS)
     assert sorted(set(clock_seen)) == [k * TICK_NS for k in range(n)]
     stats = io.node.stats()
-    assert (stats['ticks'], stats['deadline_misses'], stats['rejected_commands'],
-            stats['clamped_commands']) == (n, 0, 0, 0)
+    assert (
+        stats['ticks'],
+        stats['deadline_misses'],
+        stats['rejected_commands'],
+        stats['clamped_commands'],
+    ) == (n, 0, 0, 0)
 
 
 def test_clock_comes_at_its_own_rate_and_at_the_stop(ros):
@@ -243,8 +255,9 @@ def test_pipe_front_range_is_plus_inf_beyond_max_range(ros):
     assert ros.spin_until(lambda: io.front and io.left)
     assert io.front[0].range == math.inf
     # The left ray meets the pipe wall: finite, what the model says.
-    reading = LidarModel(io.ref.lidar_p, Environment(io.ref.env_p),
-                         seed=io.ref.plant.seed + 1).sample(io.ref.state0)
+    reading = LidarModel(
+        io.ref.lidar_p, Environment(io.ref.env_p), seed=io.ref.plant.seed + 1
+    ).sample(io.ref.state0)
     assert math.isfinite(io.left[0].range)
     assert io.left[0].range == float(np.float32(reading.left_range_m))
 
@@ -256,9 +269,10 @@ def test_pool_start_pose_beyond_max_range_gives_plus_inf(ros):
     io.wait_sample(0)
     assert ros.spin_until(lambda: io.front and io.left)
     assert io.front[0].range == math.inf
-    assert io.left[0].range == pytest.approx(math.sqrt(2.5 ** 2 - 2.0 ** 2) - 0.1, abs=0.02)
-    np.testing.assert_allclose(state_from_odometry(io.truth_at(0))[:3], [-2.0, 0.0, 0.0],
-                               atol=1e-15)
+    assert io.left[0].range == pytest.approx(math.sqrt(2.5**2 - 2.0**2) - 0.1, abs=0.02)
+    np.testing.assert_allclose(
+        state_from_odometry(io.truth_at(0))[:3], [-2.0, 0.0, 0.0], atol=1e-15
+    )
 
 
 GOOD = (3.0, 2.0, 2.5, 1.5)
@@ -301,18 +315,24 @@ def test_malformed_commands_are_rejected_and_give_zero_thrust(ros):
 def test_out_of_range_thrusts_are_clamped_never_applied_beyond(ros):
     io = PlantIO(ros)
     sent = [
-        (MOTORS, [9.5, -1.0, 4.0, 2.0]),                    # above the limit and negative
-        (MOTORS, [100.0, 100.0, 100.0, 100.0]),             # far above on every motor
-        (MOTORS, [-0.5, -0.5, -0.5, -0.5]),                 # negative on every motor
+        (MOTORS, [9.5, -1.0, 4.0, 2.0]),  # above the limit and negative
+        (MOTORS, [100.0, 100.0, 100.0, 100.0]),  # far above on every motor
+        (MOTORS, [-0.5, -0.5, -0.5, -0.5]),  # negative on every motor
         (['motor_3', 'motor_1', 'motor_4', 'motor_2'], [1.0, 2.0, 3.0, 4.0]),  # any order
-        (MOTORS, [TMAX, 0.0, TMAX, 0.0]),                   # on the limits: not clamped
+        (MOTORS, [TMAX, 0.0, TMAX, 0.0]),  # on the limits: not clamped
     ]
-    applied = [(TMAX, 0.0, 4.0, 2.0), (TMAX,) * 4, ZERO, (2.0, 4.0, 1.0, 3.0),
-               (TMAX, 0.0, TMAX, 0.0)]
+    applied = [
+        (TMAX, 0.0, 4.0, 2.0),
+        (TMAX,) * 4,
+        ZERO,
+        (2.0, 4.0, 1.0, 3.0),
+        (TMAX, 0.0, TMAX, 0.0),
+    ]
     for k, (names, efforts) in enumerate(sent):
         io.answer(k * TICK_NS, efforts, names)
-    np.testing.assert_allclose(io.state_at(len(sent) * TICK_NS), io.ref.run(applied),
-                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        io.state_at(len(sent) * TICK_NS), io.ref.run(applied), rtol=0, atol=1e-9
+    )
     assert io.node.clamped_commands == 3
     assert io.node.rejected_commands == 0
 
@@ -343,8 +363,11 @@ def test_lockstep_never_advances_without_the_answer_and_fails_after_the_timeout(
     io = PlantIO(ros, {'plant.lockstep_timeout_s': timeout_s})
     io.answer(0, GOOD)
     io.wait_sample(TICK_NS)
-    with pytest.raises(RuntimeError, match=r'lockstep broken: no motors/thrust_cmd stamped '
-                                           r'0\.010 s'):
+    with pytest.raises(
+        RuntimeError,
+        match=r'lockstep broken: no motors/thrust_cmd stamped '
+        r'0\.010 s',
+    ):
         ros.spin_until(lambda: False, timeout_s=10 * timeout_s)
     assert io.node.ticks == 1 and io.node.deadline_misses == 0
     # A command stamped for another tick is not the answer: ignored, counted.
@@ -366,8 +389,11 @@ def _applied_per_tick(io, candidates):
         nxt = by_ns.get(ns + TICK_NS)
         if nxt is None:
             continue
-        fits = [i for i, c in enumerate(candidates)
-                if np.allclose(io.ref.tick(state, c), nxt, rtol=0, atol=1e-9)]
+        fits = [
+            i
+            for i, c in enumerate(candidates)
+            if np.allclose(io.ref.tick(state, c), nxt, rtol=0, atol=1e-9)
+        ]
         out[ns] = fits[0] if fits else None
     return out
 
@@ -395,7 +421,7 @@ def test_realtime_command_older_than_timeout_gives_zero_thrust(ros):
     assert applied, 'no consecutive ground-truth samples'
     assert None not in applied.values(), f'a tick fits no candidate: {applied}'
     used = sorted(ns for ns, i in applied.items() if i == 1)
-    assert used, "the fresh command was never applied"
+    assert used, 'the fresh command was never applied'
     # Zero-order hold while fresh, never once older than the timeout.
     assert all(t_cmd <= ns <= t_cmd + int(timeout_s * 1e9) for ns in used), used
     assert used == list(range(used[0], used[-1] + TICK_NS, TICK_NS))
@@ -423,8 +449,8 @@ def test_realtime_tick_without_its_answer_is_a_counted_deadline_miss(ros):
 
 # ------------------------------------------------------------------------- parameters
 BAD_PARAMETERS = [
-    ('plant.physics_rate_hz', 150.0),          # not a whole multiple of 100 Hz
-    ('plant.control_rate_hz', 300.0),          # 200 Hz physics is not a multiple of it
+    ('plant.physics_rate_hz', 150.0),  # not a whole multiple of 100 Hz
+    ('plant.control_rate_hz', 300.0),  # 200 Hz physics is not a multiple of it
     ('vehicle.mass_kg', 0.0),
     ('vehicle.mass_kg', -1.0),
     ('vehicle.mass_kg', 'heavy'),
@@ -435,14 +461,15 @@ BAD_PARAMETERS = [
     ('vehicle.damping_linear', [1.0, 2.0]),
     # Rejected by the core rather than the schema: must still be a ConfigError (exit
     # code 2 of run_node) that names the parameter.
-    ('vehicle.waterplane_area_m2', 0.01),      # rest draft 0.095 m > 0.05 m hull
-    ('environment.start_x_m', 5.0),            # outside the 1.5 m pool
+    ('vehicle.waterplane_area_m2', 0.01),  # rest draft 0.095 m > 0.05 m hull
+    ('environment.start_x_m', 5.0),  # outside the 1.5 m pool
 ]
 
 
 @pytest.mark.parametrize('name,value', BAD_PARAMETERS)
 def test_bad_parameter_at_start_raises_config_error_naming_it(ros, name, value):
     from quadfloat_ros.nodes.plant import PlantNode
+
     with pytest.raises(ConfigError) as info:
         ros.node(PlantNode, {name: value})
     if name == 'vehicle.waterplane_area_m2':

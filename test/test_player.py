@@ -9,26 +9,26 @@ the publishers' QoS) and the command line's answer to every kind of bad bag.
 
 from __future__ import annotations
 
-import time
+import itertools
 from pathlib import Path
-from typing import Any, List, Tuple
+import time
+from typing import Any
 
-import pytest
 from geometry_msgs.msg import PoseStamped
+import pytest
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu
-
-from quadfloat_ros import messages
-from quadfloat_ros.cli import main as cli_main
-from quadfloat_ros.bag import make_qos_yaml
-from quadfloat_ros.core.config import ConfigError
-from quadfloat_ros.core.geometry import quaternion_from_euler
-from quadfloat_ros.nodes.player import PlayerNode, playback_qos
-
 from rosprobe import RosHarness
+from sensor_msgs.msg import Imu
 from test_replay import humble_range_bag, write_bag
+
+from quadfloat_ros.bag import make_qos_yaml
+from quadfloat_ros.cli.main import main as cli_main
+from quadfloat_ros.model.geometry import quaternion_from_euler
+from quadfloat_ros.nodes.player import PlayerNode, playback_qos
+from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.ros import messages
 
 N = 20
 SPACING_NS = 50_000_000
@@ -38,21 +38,44 @@ LATCHED = make_qos_yaml(durability='transient_local', depth=1)
 
 
 def _imu(k: int) -> Imu:
-    return messages.imu_msg(k * 10_000_000, 'imu_link', quaternion_from_euler(0.0, 0.0, 0.1 * k),
-                            (k, 0.0, 0.0), (0.0, 0.0, 9.81), (0.0,) * 3, (0.0,) * 3, (0.0,) * 3)
+    return messages.imu_msg(
+        k * 10_000_000,
+        'imu_link',
+        quaternion_from_euler(0.0, 0.0, 0.1 * k),
+        (k, 0.0, 0.0),
+        (0.0, 0.0, 9.81),
+        (0.0,) * 3,
+        (0.0,) * 3,
+        (0.0,) * 3,
+    )
 
 
 @pytest.fixture
 def bag(tmp_path: Path) -> Path:
     path = tmp_path / 'in'
-    write_bag(path, [
-        ('/p/imu', 'sensor_msgs/msg/Imu', BE,
-         [(T0_NS + k * SPACING_NS, _imu(k)) for k in range(N)]),
-        ('/p/latched', 'geometry_msgs/msg/PoseStamped', LATCHED,
-         [(T0_NS, messages.setpoint_msg(0, 0.5, 0.25, 0.0))]),
-        ('/clock', 'rosgraph_msgs/msg/Clock', make_qos_yaml(),
-         [(T0_NS + k * SPACING_NS, messages.clock_msg(k)) for k in range(N)]),
-    ])
+    write_bag(
+        path,
+        [
+            (
+                '/p/imu',
+                'sensor_msgs/msg/Imu',
+                BE,
+                [(T0_NS + k * SPACING_NS, _imu(k)) for k in range(N)],
+            ),
+            (
+                '/p/latched',
+                'geometry_msgs/msg/PoseStamped',
+                LATCHED,
+                [(T0_NS, messages.setpoint_msg(0, 0.5, 0.25, 0.0))],
+            ),
+            (
+                '/clock',
+                'rosgraph_msgs/msg/Clock',
+                make_qos_yaml(),
+                [(T0_NS + k * SPACING_NS, messages.clock_msg(k)) for k in range(N)],
+            ),
+        ],
+    )
     return path
 
 
@@ -62,11 +85,13 @@ def _player(ros: RosHarness, bag: Path, **params: Any) -> PlayerNode:
     return ros.add(PlayerNode(context=ros.context, parameter_overrides=overrides))
 
 
-def _timed(ros: RosHarness, msg_type: type, topic: str,
-           qos: QoSProfile) -> List[Tuple[float, Any]]:
-    out: List[Tuple[float, Any]] = []
-    ros.probe.create_subscription(msg_type, topic, lambda m: out.append((time.monotonic(), m)),
-                                  qos)
+def _timed(
+    ros: RosHarness, msg_type: type, topic: str, qos: QoSProfile
+) -> list[tuple[float, Any]]:
+    out: list[tuple[float, Any]] = []
+    ros.probe.create_subscription(
+        msg_type, topic, lambda m: out.append((time.monotonic(), m)), qos
+    )
     return out
 
 
@@ -86,7 +111,7 @@ def test_plays_values_with_the_recorded_timing_scaled_by_rate(ros, bag):
     # Log times 50 ms apart, played twice as fast: 19 * 25 ms from first to last.
     span = imu[-1][0] - imu[0][0]
     assert 0.40 < span < 0.75, span
-    gaps = [b[0] - a[0] for a, b in zip(imu, imu[1:])]
+    gaps = [b[0] - a[0] for a, b in itertools.pairwise(imu)]
     assert sorted(gaps)[len(gaps) // 2] == pytest.approx(0.025, abs=0.012)
 
 
@@ -98,8 +123,9 @@ def test_qos_per_topic_comes_from_the_bag(ros, bag):
     assert imu.reliability == ReliabilityPolicy.BEST_EFFORT
     assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL
     # A subscriber that comes after playback still gets the latched message.
-    late = ros.listen(PoseStamped, '/p/latched', QoSProfile(
-        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    late = ros.listen(
+        PoseStamped, '/p/latched', QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    )
     assert ros.spin_until(lambda: len(late) == 1, 5.0)
     assert late[0].pose.position.x == 0.5
     assert playback_qos([]).reliability == ReliabilityPolicy.RELIABLE
@@ -109,15 +135,17 @@ def test_clock_from_bag_time_filter_and_remap(ros, bag):
     clock = _timed(ros, Clock, '/clock', RELIABLE)
     moved = _timed(ros, Imu, '/q/imu', BEST_EFFORT)
     original = _timed(ros, Imu, '/p/imu', BEST_EFFORT)
-    player = _player(ros, bag, rate=4.0, clock=True, topics=['/p/imu', '/clock'],
-                     remap=['/p/imu:=/q/imu'])
+    player = _player(
+        ros, bag, rate=4.0, clock=True, topics=['/p/imu', '/clock'], remap=['/p/imu:=/q/imu']
+    )
     assert player.topic_map == {'/p/imu': '/q/imu'}  # the recorded /clock is not played
     assert ros.spin_until(lambda: player.finished.done(), 20.0)
     assert ros.spin_until(lambda: len(moved) == N and len(clock) == N, 5.0)
     assert not original
     # /clock carries the bag's time, one tick before each message that advances it.
-    assert [messages.stamp_to_ns(m.clock) for _, m in clock] == \
-        [T0_NS + k * SPACING_NS for k in range(N)]
+    assert [messages.stamp_to_ns(m.clock) for _, m in clock] == [
+        T0_NS + k * SPACING_NS for k in range(N)
+    ]
 
 
 def test_loop_starts_again(ros, bag):
@@ -125,22 +153,31 @@ def test_loop_starts_again(ros, bag):
     player = _player(ros, bag, rate=20.0, loop=True, topics=['/p/imu'])
     assert ros.spin_until(lambda: len(imu) >= 2 * N + 1, 20.0)
     assert not player.finished.done() and player.passes >= 2
-    stamps = [messages.stamp_to_ns(m.header.stamp) for _, m in imu[:2 * N]]
+    stamps = [messages.stamp_to_ns(m.header.stamp) for _, m in imu[: 2 * N]]
     assert stamps[:N] == stamps[N:]
     player.close()
 
 
 def test_type_not_installed_and_foreign_definition_are_skipped_by_name(ros, tmp_path, bag):
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
     custom = tmp_path / 'custom'
     ts = get_typestore(Stores.ROS2_KILTED)
     ts.register(get_types_from_msg('float64 level', 'quadfloat_test_msgs/msg/Level'))
     level = ts.types['quadfloat_test_msgs/msg/Level']
-    write_bag(custom, [
-        ('/c/level', 'quadfloat_test_msgs/msg/Level', '',
-         [(T0_NS, ts.serialize_cdr(level(level=1.5), 'quadfloat_test_msgs/msg/Level'))]),
-        ('/c/imu', 'sensor_msgs/msg/Imu', BE, [(T0_NS, _imu(3))]),
-    ], typestore=ts)
+    write_bag(
+        custom,
+        [
+            (
+                '/c/level',
+                'quadfloat_test_msgs/msg/Level',
+                '',
+                [(T0_NS, ts.serialize_cdr(level(level=1.5), 'quadfloat_test_msgs/msg/Level'))],
+            ),
+            ('/c/imu', 'sensor_msgs/msg/Imu', BE, [(T0_NS, _imu(3))]),
+        ],
+        typestore=ts,
+    )
     imu = ros.listen(Imu, '/c/imu', BEST_EFFORT)
     player = _player(ros, custom)
     assert 'not installed' in player.skipped['/c/level']
@@ -161,7 +198,7 @@ def test_missing_topic_and_bad_parameters_name_themselves(ros, bag):
         _player(ros, bag, remap=['/p/imu'])
 
 
-def _cli(capsys: Any, *args: str) -> Tuple[int, List[str]]:
+def _cli(capsys: Any, *args: str) -> tuple[int, list[str]]:
     code = cli_main(list(args))
     err = capsys.readouterr().err
     assert 'Traceback' not in err
@@ -174,10 +211,12 @@ def test_cli_bad_bags_exit_2_with_one_line(capsys, tmp_path):
     (tmp_path / 'junk' / 'junk_0.mcap').write_bytes(b'\x89MCAP0\r\n' + b'\x00garbage' * 20)
     (tmp_path / 'random').mkdir()
     (tmp_path / 'random' / 'notes.txt').write_text('not a bag')
-    cases = [(tmp_path / 'missing', 'does not exist'),
-             (tmp_path / 'ros1.bag', 'ROS 1'),
-             (tmp_path / 'random', 'not'),
-             (tmp_path / 'junk', str(tmp_path / 'junk'))]
+    cases = [
+        (tmp_path / 'missing', 'does not exist'),
+        (tmp_path / 'ros1.bag', 'ROS 1'),
+        (tmp_path / 'random', 'not'),
+        (tmp_path / 'junk', str(tmp_path / 'junk')),
+    ]
     for path, text in cases:
         code, lines = _cli(capsys, 'bag', 'play', str(path))
         errors = [line for line in lines if 'error:' in line]

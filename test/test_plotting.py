@@ -2,16 +2,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """Tests of the shared figure module on synthetic runs with known steps."""
 
+import itertools
 import math
-import struct
 from pathlib import Path
+import struct
 
 import numpy as np
 import pytest
 
-from quadfloat_ros import plotting
-from quadfloat_ros.core import paper
-from quadfloat_ros.core.closed_loop import Trajectory
+from quadfloat_ros.analysis import paper, plotting
+from quadfloat_ros.sim.closed_loop import Trajectory
 
 STAIR_RAD = 0.1745
 PERIOD_S = 5.0
@@ -20,20 +20,29 @@ DT_S = 0.01
 
 def _second_order(t: np.ndarray, wn: float = 6.0, zeta: float = 0.35) -> np.ndarray:
     """Unit step response of a damped second-order system (0 for t < 0)."""
-    wd = wn * math.sqrt(1.0 - zeta ** 2)
+    wd = wn * math.sqrt(1.0 - zeta**2)
     tt = np.clip(t, 0.0, None)
-    y = 1.0 - np.exp(-zeta * wn * tt) * (np.cos(wd * tt)
-                                          + zeta / math.sqrt(1 - zeta ** 2) * np.sin(wd * tt))
+    y = 1.0 - np.exp(-zeta * wn * tt) * (
+        np.cos(wd * tt) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * tt)
+    )
     return np.where(t >= 0.0, y, 0.0)
 
 
-def _trajectory(t: np.ndarray, states: np.ndarray, setpoints: np.ndarray,
-                name: str) -> Trajectory:
+def _trajectory(t: np.ndarray, states: np.ndarray, setpoints: np.ndarray, name: str) -> Trajectory:
     nan4 = np.full((len(t), 4), math.nan)
-    return Trajectory(t_s=t, states=states, setpoints=setpoints,
-                      measured=np.full((len(t), 3), math.nan), wrench_commanded=nan4,
-                      wrench_achieved=nan4, thrusts_n=nan4, lidar_ticks=(),
-                      scenario_name=name, sensors='models', physics_dt_s=DT_S)
+    return Trajectory(
+        t_s=t,
+        states=states,
+        setpoints=setpoints,
+        measured=np.full((len(t), 3), math.nan),
+        wrench_commanded=nan4,
+        wrench_achieved=nan4,
+        thrusts_n=nan4,
+        lidar_ticks=(),
+        scenario_name=name,
+        sensors='models',
+        physics_dt_s=DT_S,
+    )
 
 
 def _staircase(n_stairs: int) -> Trajectory:
@@ -87,7 +96,7 @@ def test_staircase_marks_every_stair(n_stairs):
         extents = [ann.get_window_extent() for ann in drawn.marks['stair']]
         for ext, ann in zip(extents, drawn.marks['stair']):
             assert box.x0 - 1 <= ext.x0 and ext.x1 <= box.x1 + 1, ann.get_text()
-        for left, right in zip(extents, extents[1:]):  # no box covers the next one
+        for left, right in itertools.pairwise(extents):  # no box covers the next one
             assert left.x1 <= right.x0 + 1
         # ... nor the curves' legend.
         legend = ax.get_legend().get_window_extent()
@@ -128,11 +137,13 @@ def test_impulse_angles_in_order_and_the_wall_drawn_when_near():
     try:
         ax1, ax2 = drawn.figure.axes
         assert [line.get_label() for line in ax1.get_lines()] == ['φ', 'θ', 'ψ']
-        assert [line.get_color() for line in ax1.get_lines()] == \
-            [plotting.COLOURS[a] for a in plotting.ANGLE_ORDER]
+        assert [line.get_color() for line in ax1.get_lines()] == [
+            plotting.COLOURS[a] for a in plotting.ANGLE_ORDER
+        ]
         assert 'φ, θ, ψ (rad)' in ax1.get_ylabel() and '(m)' in ax2.get_ylabel()
-        assert sorted(line.get_ydata()[0] for line in drawn.marks['wall']) == \
-            pytest.approx([-wall, wall])
+        assert sorted(line.get_ydata()[0] for line in drawn.marks['wall']) == pytest.approx(
+            [-wall, wall]
+        )
     finally:
         plotting.pyplot().close(drawn.figure)
     states[:, 1] = 0.01  # far from the wall: none drawn
@@ -169,6 +180,7 @@ def test_axis_label_symbols_and_units():
 
 def test_style_does_not_leak_into_global_rcparams():
     import matplotlib
+
     before = dict(matplotlib.rcParams)
     with plotting.styled():
         assert matplotlib.rcParams['axes.grid']
@@ -177,21 +189,29 @@ def test_style_does_not_leak_into_global_rcparams():
 
 def test_validation_orders_angles_first_and_draws_the_wall_on_positions():
     from types import SimpleNamespace
+
     t = np.arange(0.0, 5.0, DT_S)
     near = 0.56 * np.clip(t / 4.0, 0.0, 1.0)
 
     def fit(name, unit, values):
-        return SimpleNamespace(name=name, unit=unit, t_s=t, measured=values,
-                               predicted=values, fit_pct=99.0)
-    fits = (fit('x', 'm', near), fit('yaw', 'rad', 0 * t), fit('roll', 'rad', 0.01 * t),
-            fit('y', 'm', 0 * t), fit('pitch', 'rad', 0 * t), fit('z', 'm', 0 * t))
+        return SimpleNamespace(
+            name=name, unit=unit, t_s=t, measured=values, predicted=values, fit_pct=99.0
+        )
+
+    fits = (
+        fit('x', 'm', near),
+        fit('yaw', 'rad', 0 * t),
+        fit('roll', 'rad', 0.01 * t),
+        fit('y', 'm', 0 * t),
+        fit('pitch', 'rad', 0 * t),
+        fit('z', 'm', 0 * t),
+    )
     result = SimpleNamespace(fits=fits, source='ground_truth')
     drawn = plotting.draw_validation(result, 'bag', wall_m=0.573)
     try:
         left = [ax.get_ylabel() for ax in drawn.figure.axes[0::2]]
         assert left == ['φ (rad)', 'θ (rad)', 'ψ (rad)']
-        assert [ax.get_ylabel() for ax in drawn.figure.axes[1::2]] == \
-            ['x (m)', 'y (m)', 'z (m)']
+        assert [ax.get_ylabel() for ax in drawn.figure.axes[1::2]] == ['x (m)', 'y (m)', 'z (m)']
         assert len(drawn.marks['wall']) == 2  # on x only: y stays far from the wall
     finally:
         plotting.pyplot().close(drawn.figure)

@@ -11,58 +11,68 @@ real recorder process and compare the repaired bag with what was published.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
+from typing import Any
 import warnings
-from pathlib import Path
-from typing import Any, Dict, List, Tuple
 
-import pytest
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from rosprobe import RosHarness, record_sim
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
-from quadfloat_ros import messages
-from quadfloat_ros import qos as graph_qos
 from quadfloat_ros.bag import BagWarning, open_bag, repair_bag
-from quadfloat_ros.core.config import ConfigError
-from quadfloat_ros.core.geometry import quaternion_from_euler
+from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.nodes import recorder as recorder_module
 from quadfloat_ros.nodes.recorder import RecorderNode
-
-from rosprobe import RosHarness, record_sim
+from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.ros import messages
+from quadfloat_ros.ros import qos as graph_qos
 
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 N = 40
 
 
 def _imu(k: int) -> Imu:
     q = quaternion_from_euler(0.01 * k, -0.02 * k, 0.03 * k)
-    return messages.imu_msg(k * 1_000_000, 'imu_link', q, (k, -k, 0.5 * k),
-                            (0.1 * k, 0.2, 9.81), (1e-6,) * 3, (2e-6,) * 3, (3e-6,) * 3)
+    return messages.imu_msg(
+        k * 1_000_000,
+        'imu_link',
+        q,
+        (k, -k, 0.5 * k),
+        (0.1 * k, 0.2, 9.81),
+        (1e-6,) * 3,
+        (2e-6,) * 3,
+        (3e-6,) * 3,
+    )
 
 
 def _joints(k: int) -> JointState:
     return messages.thrust_cmd_msg(k * 1_000_000, (k, k + 0.25, k + 0.5, k + 0.75))
 
 
-def _recorder(ros: RosHarness, tmp_path: Path, sim_time: bool = False,
-              namespace: str = '/rt', **params: Any) -> RecorderNode:
-    values: Dict[str, Any] = {'output': str(tmp_path / 'bag'), 'flush_period_s': 0.2}
+def _recorder(
+    ros: RosHarness, tmp_path: Path, sim_time: bool = False, namespace: str = '/rt', **params: Any
+) -> RecorderNode:
+    values: dict[str, Any] = {'output': str(tmp_path / 'bag'), 'flush_period_s': 0.2}
     values.update(params)
     return ros.node(RecorderNode, values, namespace=namespace, sim_time=sim_time)
 
 
-def _record_probe_topics(ros: RosHarness, tmp_path: Path, **params: Any
-                         ) -> Tuple[RecorderNode, int, int]:
+def _record_probe_topics(
+    ros: RosHarness, tmp_path: Path, **params: Any
+) -> tuple[RecorderNode, int, int]:
     """Latched pose before the recorder starts, then N Imu and N JointState."""
     latched = ros.publisher(PoseStamped, '/rt/latched', LATCHED)
     latched.publish(messages.setpoint_msg(7, 1.25, -0.5, 0.3))
@@ -77,10 +87,14 @@ def _record_probe_topics(ros: RosHarness, tmp_path: Path, **params: Any
         imu.publish(_imu(k))
         joints.publish(_joints(k))
         other.publish(_imu(k))
-    assert ros.spin_until(lambda: rec.stats.counts.get('/rt/imu', 0) == N
-                          and rec.stats.counts.get('/rt/joints', 0) == N
-                          and rec.stats.counts.get('/rt/latched', 0) == 1, 10.0), \
-        rec.stats.counts
+    assert ros.spin_until(
+        lambda: (
+            rec.stats.counts.get('/rt/imu', 0) == N
+            and rec.stats.counts.get('/rt/joints', 0) == N
+            and rec.stats.counts.get('/rt/latched', 0) == 1
+        ),
+        10.0,
+    ), rec.stats.counts
     t1 = time.time_ns()
     rec.close()
     return rec, t0, t1
@@ -88,8 +102,10 @@ def _record_probe_topics(ros: RosHarness, tmp_path: Path, **params: Any
 
 def _check_imu(got: Any, k: int) -> None:
     want = _imu(k)
-    assert (got.header.stamp.sec, got.header.stamp.nanosec) == \
-        (want.header.stamp.sec, want.header.stamp.nanosec)
+    assert (got.header.stamp.sec, got.header.stamp.nanosec) == (
+        want.header.stamp.sec,
+        want.header.stamp.nanosec,
+    )
     assert got.header.frame_id == 'imu_link'
     for field in ('orientation', 'angular_velocity', 'linear_acceleration'):
         g, w = getattr(got, field), getattr(want, field)
@@ -98,25 +114,34 @@ def _check_imu(got: Any, k: int) -> None:
     assert list(got.angular_velocity_covariance) == list(want.angular_velocity_covariance)
 
 
-@pytest.mark.parametrize('storage,compression', [('mcap', ''), ('mcap', 'zstd'),
-                                                 ('sqlite3', ''), ('sqlite3', 'zstd')])
+@pytest.mark.parametrize(
+    'storage,compression', [('mcap', ''), ('mcap', 'zstd'), ('sqlite3', ''), ('sqlite3', 'zstd')]
+)
 def test_round_trip_decoded_values_qos_and_report(ros, tmp_path, storage, compression):
-    rec, t0, t1 = _record_probe_topics(ros, tmp_path, storage=storage,
-                                       compression=compression, summary_path=str(
-                                           tmp_path / 'summary.json'))
+    _rec, t0, t1 = _record_probe_topics(
+        ros,
+        tmp_path,
+        storage=storage,
+        compression=compression,
+        summary_path=str(tmp_path / 'summary.json'),
+    )
     with warnings.catch_warnings():
         warnings.simplefilter('error', BagWarning)  # a closed bag needs no repair
         bag = open_bag(tmp_path / 'bag')
     with bag:
         assert bag.storage == storage
         assert set(bag.topics) == {'/rt/imu', '/rt/joints', '/rt/latched', '/tf_static'}
-        qos = {t: (i.offered_qos_profiles[0]['reliability'],
-                   i.offered_qos_profiles[0]['durability']) for t, i in bag.topics.items()}
-        assert qos == {'/rt/imu': ('best_effort', 'volatile'),
-                       '/rt/joints': ('reliable', 'volatile'),
-                       '/rt/latched': ('reliable', 'transient_local'),
-                       '/tf_static': ('reliable', 'transient_local')}
-        seen: Dict[str, List[Any]] = {t: [] for t in bag.topics}
+        qos = {
+            t: (i.offered_qos_profiles[0]['reliability'], i.offered_qos_profiles[0]['durability'])
+            for t, i in bag.topics.items()
+        }
+        assert qos == {
+            '/rt/imu': ('best_effort', 'volatile'),
+            '/rt/joints': ('reliable', 'volatile'),
+            '/rt/latched': ('reliable', 'transient_local'),
+            '/tf_static': ('reliable', 'transient_local'),
+        }
+        seen: dict[str, list[Any]] = {t: [] for t in bag.topics}
         for m in bag.messages():
             assert t0 - 5_000_000_000 <= m.timestamp_ns <= t1  # wall receive time
             seen[m.topic].append(bag.deserialize(m.data, m.msgtype))
@@ -129,8 +154,7 @@ def test_round_trip_decoded_values_qos_and_report(ros, tmp_path, storage, compre
     pose = seen['/rt/latched'][0].pose
     assert (pose.position.x, pose.position.y) == (1.25, -0.5)
     report = json.loads((tmp_path / 'summary.json').read_text())
-    assert report['messages'] == {'/rt/imu': N, '/rt/joints': N, '/rt/latched': 1,
-                                  '/tf_static': 1}
+    assert report['messages'] == {'/rt/imu': N, '/rt/joints': N, '/rt/latched': 1, '/tf_static': 1}
     assert report['total_drops'] == 0 and report['error'] is None
     assert report['write_rate_msgs_per_s'] > 0
 
@@ -138,10 +162,11 @@ def test_round_trip_decoded_values_qos_and_report(ros, tmp_path, storage, compre
 def test_mcap_read_by_the_independent_mcap_reader(ros, tmp_path):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
+
     _record_probe_topics(ros, tmp_path, storage='mcap', compression='lz4')
     files = list((tmp_path / 'bag').glob('*.mcap'))
     assert len(files) == 1
-    got: Dict[str, List[Any]] = {}
+    got: dict[str, list[Any]] = {}
     with open(files[0], 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         assert reader.get_summary() is not None  # a finished file: summary and footer
@@ -161,16 +186,20 @@ def test_sim_time_log_times_follow_clock(ros, tmp_path):
         ros.wait_for_subscribers(topic)
     for k, sim_ns in enumerate((1_500_000_000, 2_500_000_000)):
         clock.publish(messages.clock_msg(sim_ns))
-        assert ros.spin_until(lambda: rec.stats.counts.get('/clock', 0) == k + 1)
+        assert ros.spin_until(lambda k=k: rec.stats.counts.get('/clock', 0) == k + 1)
         imu.publish(_imu(k))
-        assert ros.spin_until(lambda: rec.stats.counts.get('/st/imu', 0) == k + 1)
+        assert ros.spin_until(lambda k=k: rec.stats.counts.get('/st/imu', 0) == k + 1)
     rec.close()
     with open_bag(tmp_path / 'bag') as bag:
         times = [(m.topic, m.timestamp_ns) for m in bag.messages()]
     # /tf_static (the sensor mounts) once, before the first message, at its log time.
-    assert times == [('/tf_static', 1_500_000_000),
-                     ('/clock', 1_500_000_000), ('/st/imu', 1_500_000_000),
-                     ('/clock', 2_500_000_000), ('/st/imu', 2_500_000_000)]
+    assert times == [
+        ('/tf_static', 1_500_000_000),
+        ('/clock', 1_500_000_000),
+        ('/st/imu', 1_500_000_000),
+        ('/clock', 2_500_000_000),
+        ('/st/imu', 2_500_000_000),
+    ]
 
 
 def test_best_effort_publisher_on_a_graph_topic_is_matched(ros, tmp_path):
@@ -195,9 +224,11 @@ def test_type_not_installed_here_is_skipped_with_its_topic_named(ros, tmp_path, 
 
     def without_std_msgs(name: str) -> type:
         if name.startswith('std_msgs/'):
-            raise recorder_module.MessageTypeImportError(f'message type {name!r} is not '
-                                                         f'installed in this Python')
+            raise recorder_module.MessageTypeImportError(
+                f'message type {name!r} is not installed in this Python'
+            )
         return real(name)
+
     monkeypatch.setattr(recorder_module, 'import_message_type', without_std_msgs)
     text = ros.publisher(String, '/rt/text', RELIABLE)
     imu = ros.publisher(Imu, '/rt/imu', RELIABLE)
@@ -213,44 +244,62 @@ def test_type_not_installed_here_is_skipped_with_its_topic_named(ros, tmp_path, 
         assert sorted(bag.topics) == ['/rt/imu', '/tf_static']
 
 
-@pytest.mark.parametrize('params,match', [
-    ({'storage': 'tape'}, 'storage'),
-    ({'compression': 'lz4', 'storage': 'sqlite3'}, 'compression'),
-    ({'queue_depth': 0}, 'queue_depth'),
-    ({'min_free_mb': 1e12}, 'free'),
-    ({'frame_prefix': 'qf1'}, 'frame_prefix'),
-    ({'tf_source': 'gps'}, 'tf_source'),
-])
+@pytest.mark.parametrize(
+    'params,match',
+    [
+        ({'storage': 'tape'}, 'storage'),
+        ({'compression': 'lz4', 'storage': 'sqlite3'}, 'compression'),
+        ({'queue_depth': 0}, 'queue_depth'),
+        ({'min_free_mb': 1e12}, 'free'),
+        ({'frame_prefix': 'qf1'}, 'frame_prefix'),
+        ({'tf_source': 'gps'}, 'tf_source'),
+    ],
+)
 def test_bad_parameters_stop_the_node_at_start(ros, tmp_path, params, match):
     with pytest.raises(ConfigError, match=match):
         _recorder(ros, tmp_path, **params)
     assert not (tmp_path / 'bag').exists()
 
 
-def _start_recorder(env: Dict[str, str], log: Path, *params: str) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, '-m', 'quadfloat_ros.nodes.recorder',
-                             '--ros-args', *[a for p in params for a in ('-p', p)]],
-                            env=env, stdout=subprocess.DEVNULL, stderr=open(log, 'wb'))
+def _start_recorder(env: dict[str, str], log: Path, *params: str) -> subprocess.Popen:
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'quadfloat_ros.nodes.recorder',
+            '--ros-args',
+            *[a for p in params for a in ('-p', p)],
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=open(log, 'wb'),
+    )
     return proc
 
 
-def _one_line_errors(stderr: str, prefix: str) -> List[str]:
+def _one_line_errors(stderr: str, prefix: str) -> list[str]:
     assert 'Traceback' not in stderr, stderr
     return [line for line in stderr.splitlines() if line.startswith(prefix)]
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_sigkill_loses_at_most_the_last_second_and_repair_completes_it(
-        ros, ros_env, tmp_path, storage):
-    from quadfloat_ros.cli import main as cli_main
+    ros, ros_env, tmp_path, storage
+):
+    from quadfloat_ros.cli.main import main as cli_main
+
     bag = tmp_path / 'bag'
-    proc = _start_recorder(ros_env, tmp_path / 'recorder.err', f'output:={bag}',
-                           f'storage:={storage}',
-                           'topics:=[/k/imu]')
+    proc = _start_recorder(
+        ros_env,
+        tmp_path / 'recorder.err',
+        f'output:={bag}',
+        f'storage:={storage}',
+        'topics:=[/k/imu]',
+    )
     try:
         pub = ros.publisher(Imu, '/k/imu', RELIABLE)
         ros.wait_for_subscribers('/k/imu', timeout_s=30.0)
-        sent: List[float] = []
+        sent: list[float] = []
         start = time.monotonic()
         while time.monotonic() - start < 2.5:  # 200 Hz for 2.5 s
             pub.publish(_imu(len(sent)))
@@ -266,8 +315,11 @@ def test_sigkill_loses_at_most_the_last_second_and_repair_completes_it(
     with warnings.catch_warnings():
         warnings.simplefilter('error', BagWarning)  # repaired: complete and valid
         with open_bag(bag) as b:
-            ks = [messages.stamp_to_ns(b.deserialize(m.data, m.msgtype).header.stamp)
-                  // 1_000_000 for m in b.messages() if m.topic != '/tf_static']
+            ks = [
+                messages.stamp_to_ns(b.deserialize(m.data, m.msgtype).header.stamp) // 1_000_000
+                for m in b.messages()
+                if m.topic != '/tf_static'
+            ]
     assert ks == list(range(len(ks))), 'a gap inside the recording'
     must_have = sum(1 for t in sent if t <= killed - 1.0)
     assert len(ks) >= must_have > 100
@@ -277,14 +329,16 @@ def test_sigkill_loses_at_most_the_last_second_and_repair_completes_it(
 def test_signal_closes_the_bag_with_counts_and_exit_0(ros, ros_env, tmp_path, sig):
     bag, summary = tmp_path / 'bag', tmp_path / 'summary.json'
     log = tmp_path / 'recorder.err'
-    proc = _start_recorder(ros_env, log, f'output:={bag}', 'topics:=[/s/imu]',
-                                f'summary_path:={summary}')
+    proc = _start_recorder(
+        ros_env, log, f'output:={bag}', 'topics:=[/s/imu]', f'summary_path:={summary}'
+    )
     try:
         pub = ros.publisher(Imu, '/s/imu', RELIABLE)
         ros.wait_for_subscribers('/s/imu', timeout_s=30.0)
         for k in range(50):
             pub.publish(_imu(k))
         from rclpy.duration import Duration
+
         assert pub.wait_for_all_acked(Duration(seconds=10))
         proc.send_signal(sig)
         assert proc.wait(timeout=20) == 0, log.read_text()
@@ -304,13 +358,28 @@ def test_unwritable_path_is_one_line_and_exit_2(ros_env, tmp_path):
     (tmp_path / 'file').write_text('a file where a directory should be')
     env = dict(ros_env, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
     target = tmp_path / 'file' / 'bag'
-    done = subprocess.run([sys.executable, '-m', 'quadfloat_ros.cli', 'bag', 'record', '-o',
-                           str(target), '--max-recording-duration', '1'],
-                          env=env, capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'quadfloat_ros.cli.main',
+            'bag',
+            'record',
+            '-o',
+            str(target),
+            '--max-recording-duration',
+            '1',
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 2, done.stderr
     lines = _one_line_errors(done.stderr, 'recorder:')
-    assert len(lines) == 1 and 'cannot be created' in lines[0] and str(target) in lines[0], \
+    assert len(lines) == 1 and 'cannot be created' in lines[0] and str(target) in lines[0], (
         done.stderr
+    )
 
 
 def test_disk_full_while_recording_is_logged_and_the_bag_stays_usable(ros, ros_env, tmp_path):
@@ -318,12 +387,26 @@ def test_disk_full_while_recording_is_logged_and_the_bag_stays_usable(ros, ros_e
 
     def small_disk() -> None:  # in the child: files may not grow beyond 256 kB
         resource.setrlimit(resource.RLIMIT_FSIZE, (256 * 1024, 256 * 1024))
+
     bag, log = tmp_path / 'bag', tmp_path / 'recorder.err'
-    proc = subprocess.Popen([sys.executable, '-m', 'quadfloat_ros.nodes.recorder',
-                             '--ros-args', '-p', f'output:={bag}', '-p', 'topics:=[/f/imu]',
-                             '-p', 'flush_period_s:=0.1'],
-                            env=ros_env, stdout=subprocess.DEVNULL, stderr=open(log, 'wb'),
-                            preexec_fn=small_disk)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'quadfloat_ros.nodes.recorder',
+            '--ros-args',
+            '-p',
+            f'output:={bag}',
+            '-p',
+            'topics:=[/f/imu]',
+            '-p',
+            'flush_period_s:=0.1',
+        ],
+        env=ros_env,
+        stdout=subprocess.DEVNULL,
+        stderr=open(log, 'wb'),
+        preexec_fn=small_disk,
+    )
     try:
         pub = ros.publisher(Imu, '/f/imu', RELIABLE)
         ros.wait_for_subscribers('/f/imu', timeout_s=30.0)
@@ -342,15 +425,19 @@ def test_disk_full_while_recording_is_logged_and_the_bag_stays_usable(ros, ros_e
     assert 'Traceback' not in err and 'recording stopped' in err and str(bag) in err, err
     repair_bag(bag)
     with open_bag(bag) as b:
-        ks = [messages.stamp_to_ns(b.deserialize(m.data, m.msgtype).header.stamp) // 1_000_000
-              for m in b.messages() if m.topic != '/tf_static']
+        ks = [
+            messages.stamp_to_ns(b.deserialize(m.data, m.msgtype).header.stamp) // 1_000_000
+            for m in b.messages()
+            if m.topic != '/tf_static'
+        ]
     assert len(ks) > 100 and ks == list(range(len(ks)))
 
 
 # ------------------------------------------------------------------ TF in the bag
-def _tf_of(bag: Any) -> Tuple[List[Tuple[int, int, Any]], List[Tuple[int, Any]]]:
+def _tf_of(bag: Any) -> tuple[list[tuple[int, int, Any]], list[tuple[int, Any]]]:
     """``([(log time, stamp, transform)] of /tf, [(stamp, transform)] of /tf_static)``."""
     from quadfloat_ros.bag.tf import decode_tf_message
+
     dynamic, static = [], []
     for m in bag.messages(topics=['/tf', '/tf_static']):
         for stamp, tf in decode_tf_message(m.data):
@@ -364,8 +451,9 @@ def _tf_of(bag: Any) -> Tuple[List[Tuple[int, int, Any]], List[Tuple[int, Any]]]
 def _check_tree(transforms: Any, prefix: str = '') -> None:
     """Every child's parent exists and odom is the only root; the mounts are the config's."""
     parents = {tf.child: tf.parent for tf in transforms}
-    assert set(parents) == {prefix + f for f in ('base_link', 'imu_link', 'lidar_front',
-                                                 'lidar_left')}, parents
+    assert set(parents) == {
+        prefix + f for f in ('base_link', 'imu_link', 'lidar_front', 'lidar_left')
+    }, parents
     roots = set(parents.values()) - set(parents)
     assert roots == {prefix + 'odom'}, roots
     for child in parents:
@@ -385,15 +473,18 @@ def y_step_bag(tmp_path_factory) -> Path:
 
 
 def test_sim_bag_has_tf_at_the_ground_truths_rate_and_values(y_step_bag):
-    from quadfloat_ros.core.config import load_config
+    from quadfloat_ros.params.schema import load_config
+
     cfg = load_config(None)
     with open_bag(y_step_bag) as bag:
         info = bag.topics
         assert info['/tf'].msgtype == info['/tf_static'].msgtype == 'tf2_msgs/msg/TFMessage'
         assert info['/tf_static'].offered_qos_profiles[0]['durability'] == 'transient_local'
         dynamic, static = _tf_of(bag)
-        truth = [(m.timestamp_ns, bag.deserialize(m.data, m.msgtype))
-                 for m in bag.messages(topics=['/sim/ground_truth'])]
+        truth = [
+            (m.timestamp_ns, bag.deserialize(m.data, m.msgtype))
+            for m in bag.messages(topics=['/sim/ground_truth'])
+        ]
     assert len(static) == 3
     _check_tree([tf for _, _, tf in dynamic] + [tf for _, tf in static])
     # One /tf per ground truth message, at its log time, with its stamp and its pose.
@@ -403,10 +494,15 @@ def test_sim_bag_has_tf_at_the_ground_truths_rate_and_values(y_step_bag):
         assert (log_ns, stamp) == (truth_log_ns, messages.stamp_to_ns(odom.header.stamp))
         assert (tf.parent, tf.child) == ('odom', 'base_link')
         assert tf.translation == (pose.position.x, pose.position.y, pose.position.z)
-        assert tf.rotation == (pose.orientation.x, pose.orientation.y, pose.orientation.z,
-                               pose.orientation.w)
-    assert {b - a for a, b in zip([s for _, s, _ in dynamic], [s for _, s, _ in dynamic[1:]])} \
-        == {10_000_000}  # the control rate, as the ground truth
+        assert tf.rotation == (
+            pose.orientation.x,
+            pose.orientation.y,
+            pose.orientation.z,
+            pose.orientation.w,
+        )
+    assert {b - a for a, b in zip([s for _, s, _ in dynamic], [s for _, s, _ in dynamic[1:]])} == {
+        10_000_000
+    }  # the control rate, as the ground truth
     assert len({tf.translation for _, _, tf in dynamic}) > 250  # the vehicle moves
     mounts = {tf.child: tf for _, tf in static}
     assert mounts['lidar_front'].translation == tuple(cfg.lidar.front_offset_m)
@@ -417,6 +513,7 @@ def test_sim_bag_has_tf_at_the_ground_truths_rate_and_values(y_step_bag):
 
 def _odometry(k: int, x: float, y: float, psi: float) -> Any:
     from nav_msgs.msg import Odometry
+
     msg = Odometry()
     msg.header.stamp = messages.ns_to_stamp(k * 10_000_000)
     msg.header.frame_id, msg.child_frame_id = 'odom', 'base_link'
@@ -445,10 +542,10 @@ def test_frame_prefix_applies_to_every_frame_id(ros, tmp_path):
 
 def test_without_ground_truth_tf_is_the_lidar_pose_with_the_imu_attitude(ros, tmp_path):
     from geometry_msgs.msg import PoseWithCovarianceStamped
+
     rec = _recorder(ros, tmp_path)
     imu = ros.publisher(Imu, '/rt/imu/data', graph_qos.SENSOR_PUB)
-    pose = ros.publisher(PoseWithCovarianceStamped, '/rt/lidar/pose',
-                          graph_qos.SENSOR_PUB)
+    pose = ros.publisher(PoseWithCovarianceStamped, '/rt/lidar/pose', graph_qos.SENSOR_PUB)
     for topic in ('/rt/imu/data', '/rt/lidar/pose'):
         ros.wait_for_subscribers(topic)
     q_imu = quaternion_from_euler(0.02, -0.01, 0.5)
@@ -462,15 +559,17 @@ def test_without_ground_truth_tf_is_the_lidar_pose_with_the_imu_attitude(ros, tm
         msg.header.frame_id = 'odom'
         msg.pose.pose.position.x, msg.pose.pose.position.y = 0.5 + k, -0.25
         msg.pose.pose.orientation.w = 1.0  # not the attitude /tf takes
-        assert ros.spin_until(lambda: rec.stats.counts.get('/rt/imu/data', 0) == k + 1)
+        assert ros.spin_until(lambda k=k: rec.stats.counts.get('/rt/imu/data', 0) == k + 1)
         pose.publish(msg)
-        assert ros.spin_until(lambda: rec.stats.counts.get('/tf', 0) == k + 1)
+        assert ros.spin_until(lambda k=k: rec.stats.counts.get('/tf', 0) == k + 1)
     rec.close()
     assert rec.report()['tf']['source'] == 'estimate'
     with open_bag(tmp_path / 'bag') as bag:
         dynamic, _ = _tf_of(bag)
-        stamps = [messages.stamp_to_ns(bag.deserialize(m.data, m.msgtype).header.stamp)
-                  for m in bag.messages(topics=['/rt/lidar/pose'])]
+        stamps = [
+            messages.stamp_to_ns(bag.deserialize(m.data, m.msgtype).header.stamp)
+            for m in bag.messages(topics=['/rt/lidar/pose'])
+        ]
     assert [s for _, s, _ in dynamic] == stamps
     for k, (_, _, tf) in enumerate(dynamic):
         assert tf.translation == (0.5 + k, -0.25, 0.0)  # z: lidar/pose's, 0 (at rest)
@@ -492,6 +591,7 @@ def test_topics_without_the_sources_give_no_tf_logged_once(ros, tmp_path, capfd)
 
 def test_live_tf_only_where_tf2_msgs_imports(ros, tmp_path, monkeypatch, capfd):
     from quadfloat_ros.bag.tf import decode_tf_message
+
     # Here (PyPI stack) tf2_msgs cannot be imported: no live publisher, the reason logged.
     rec = _recorder(ros, tmp_path / 'a')
     assert rec._live == {} and not [p for p in rec.publishers if 'tf' in p.topic_name]
@@ -500,15 +600,23 @@ def test_live_tf_only_where_tf2_msgs_imports(ros, tmp_path, monkeypatch, capfd):
     # With a stand-in TFMessage class (the bytes are the typestore's TFMessage CDR all the
     # same), the recorder publishes what it writes into the bag.
     real = recorder_module.import_message_type
-    monkeypatch.setattr(recorder_module, 'import_message_type', lambda name: String if
-                        name == 'tf2_msgs/msg/TFMessage' else real(name))
-    got: Dict[str, List[bytes]] = {'/tf': [], '/tf_static': []}
-    for topic, durability in (('/tf', DurabilityPolicy.VOLATILE),
-                              ('/tf_static', DurabilityPolicy.TRANSIENT_LOCAL)):
+    monkeypatch.setattr(
+        recorder_module,
+        'import_message_type',
+        lambda name: String if name == 'tf2_msgs/msg/TFMessage' else real(name),
+    )
+    got: dict[str, list[bytes]] = {'/tf': [], '/tf_static': []}
+    for topic, durability in (
+        ('/tf', DurabilityPolicy.VOLATILE),
+        ('/tf_static', DurabilityPolicy.TRANSIENT_LOCAL),
+    ):
         ros.probe.create_subscription(
-            String, topic, lambda data, t=topic: got[t].append(data),
-            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=durability), raw=True)
+            String,
+            topic,
+            lambda data, t=topic: got[t].append(data),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=durability),
+            raw=True,
+        )
     rec = _recorder(ros, tmp_path / 'b', frame_prefix='qf2/')
     pub = ros.publisher(Odometry, '/rt/sim/ground_truth', graph_qos.STATE)
     ros.wait_for_subscribers('/rt/sim/ground_truth')
@@ -518,8 +626,11 @@ def test_live_tf_only_where_tf2_msgs_imports(ros, tmp_path, monkeypatch, capfd):
     assert ros.spin_until(lambda: len(got['/tf']) == 3 and len(got['/tf_static']) == 1), got
     rec.close()
     assert [decode_tf_message(d)[0][1].translation[1] for d in got['/tf']] == [0.0, 0.1, 0.2]
-    assert {tf.child for _, tf in decode_tf_message(got['/tf_static'][0])} == \
-        {'qf2/imu_link', 'qf2/lidar_front', 'qf2/lidar_left'}
+    assert {tf.child for _, tf in decode_tf_message(got['/tf_static'][0])} == {
+        'qf2/imu_link',
+        'qf2/lidar_front',
+        'qf2/lidar_left',
+    }
 
 
 def test_tf_source_none_writes_no_tf_topics(ros, tmp_path):

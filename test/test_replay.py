@@ -13,40 +13,64 @@ model alone (model validation).
 from __future__ import annotations
 
 import collections
+from collections.abc import Sequence
 import json
 import math
+from pathlib import Path
 import shutil
 import time
-from pathlib import Path
-from typing import Any, Dict, List, Sequence, Tuple
+from typing import Any
 
 import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
-
-from quadfloat_ros import messages
-from quadfloat_ros.cli import main as cli_main
-from quadfloat_ros.bag import BagWriter, MissingTopicError, make_qos_yaml, open_bag
-from quadfloat_ros.core.config import load_config
-from quadfloat_ros.core.dynamics import PlantModel
-from quadfloat_ros.core.geometry import body_rates_from_euler_rates, quaternion_from_euler
-from quadfloat_ros.core.mixer import Mixer
-from quadfloat_ros.core.replay import (ReplayError, Series, analyze_bag, find_namespace,
-                                       fit_percent, match_by_stamp, nrmse, read_series,
-                                       simulate_commands, validate_bag, zero_order_hold)
-
 from rosprobe import record_sim, thrust_cdr
+
+from quadfloat_ros.analysis.replay import (
+    ReplayError,
+    Series,
+    analyze_bag,
+    find_namespace,
+    fit_percent,
+    match_by_stamp,
+    nrmse,
+    read_series,
+    simulate_commands,
+    validate_bag,
+    zero_order_hold,
+)
+from quadfloat_ros.bag import BagWriter, MissingTopicError, make_qos_yaml, open_bag
+from quadfloat_ros.cli.main import main as cli_main
+from quadfloat_ros.model.dynamics import PlantModel
+from quadfloat_ros.model.geometry import body_rates_from_euler_rates, quaternion_from_euler
+from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.ros import messages
 
 CFG = load_config()
 NS = 1_000_000_000
-GRAPH_TOPICS = ['/clock', '/imu/raw', '/imu/data', '/lidar/front/range', '/lidar/left/range',
-                '/lidar/pose', '/sim/ground_truth', '/setpoint', '/cmd_wrench',
-                '/mixer/achieved_wrench', '/motors/thrust_cmd']
+GRAPH_TOPICS = [
+    '/clock',
+    '/imu/raw',
+    '/imu/data',
+    '/lidar/front/range',
+    '/lidar/left/range',
+    '/lidar/pose',
+    '/sim/ground_truth',
+    '/setpoint',
+    '/cmd_wrench',
+    '/mixer/achieved_wrench',
+    '/motors/thrust_cmd',
+]
 
 
 # ----------------------------------------------------------------------------- helpers
-def write_bag(path: Path, topics: Sequence[Tuple[str, str, str, Sequence[Tuple[int, Any]]]],
-              storage: str = 'mcap', typestore: Any = None) -> Path:
+def write_bag(
+    path: Path,
+    topics: Sequence[tuple[str, str, str, Sequence[tuple[int, Any]]]],
+    storage: str = 'mcap',
+    typestore: Any = None,
+) -> Path:
     """Write ``[(topic, type, qos yaml, [(log ns, rclpy message or CDR bytes)])]``."""
     with BagWriter(path, storage, typestore=typestore) as w:
         rows = []
@@ -61,19 +85,52 @@ def write_bag(path: Path, topics: Sequence[Tuple[str, str, str, Sequence[Tuple[i
 def humble_range_bag(path: Path) -> Path:
     """A bag as ROS 2 Humble writes it: its sensor_msgs/Range has no ``variance``."""
     from rosbags.typesys import Stores, get_typestore
+
     humble = get_typestore(Stores.ROS2_HUMBLE)
     rng = humble.types['sensor_msgs/msg/Range']
     hdr = humble.types['std_msgs/msg/Header']
     stamp = humble.types['builtin_interfaces/msg/Time']
-    data = [(k * 30_000_000, humble.serialize_cdr(rng(
-        header=hdr(stamp=stamp(sec=0, nanosec=k * 30_000_000), frame_id='lidar_front'),
-        radiation_type=1, field_of_view=0.44, min_range=0.03, max_range=2.0,
-        range=0.5 + 0.01 * k), 'sensor_msgs/msg/Range')) for k in range(5)]
-    imu = [(k * 10_000_000, messages.imu_msg(k * 10_000_000, 'imu_link', (0.0, 0.0, 0.0, 1.0),
-                                             (0.0,) * 3, (0.0, 0.0, 9.81), (0.0,) * 3,
-                                             (0.0,) * 3, (0.0,) * 3)) for k in range(5)]
-    write_bag(path, [('/h/range', 'sensor_msgs/msg/Range', '', data),
-                     ('/h/imu', 'sensor_msgs/msg/Imu', '', imu)], typestore=humble)
+    data = [
+        (
+            k * 30_000_000,
+            humble.serialize_cdr(
+                rng(
+                    header=hdr(stamp=stamp(sec=0, nanosec=k * 30_000_000), frame_id='lidar_front'),
+                    radiation_type=1,
+                    field_of_view=0.44,
+                    min_range=0.03,
+                    max_range=2.0,
+                    range=0.5 + 0.01 * k,
+                ),
+                'sensor_msgs/msg/Range',
+            ),
+        )
+        for k in range(5)
+    ]
+    imu = [
+        (
+            k * 10_000_000,
+            messages.imu_msg(
+                k * 10_000_000,
+                'imu_link',
+                (0.0, 0.0, 0.0, 1.0),
+                (0.0,) * 3,
+                (0.0, 0.0, 9.81),
+                (0.0,) * 3,
+                (0.0,) * 3,
+                (0.0,) * 3,
+            ),
+        )
+        for k in range(5)
+    ]
+    write_bag(
+        path,
+        [
+            ('/h/range', 'sensor_msgs/msg/Range', '', data),
+            ('/h/imu', 'sensor_msgs/msg/Imu', '', imu),
+        ],
+        typestore=humble,
+    )
     meta = path / 'metadata.yaml'
     meta.write_text(meta.read_text().replace('ros_distro: kilted', 'ros_distro: humble'))
     return path
@@ -81,13 +138,14 @@ def humble_range_bag(path: Path) -> Path:
 
 def _odometry(t_ns: int, state: Sequence[float]) -> Any:
     eta = state[3:6]
-    from quadfloat_ros.core.geometry import rotation_matrix
+    from quadfloat_ros.model.geometry import rotation_matrix
+
     v_body = rotation_matrix(*eta).T @ np.asarray(state[6:9])
     omega = body_rates_from_euler_rates(eta, state[9:12])
     return messages.odometry_msg(t_ns, state, omega, v_body)
 
 
-def _cli(capsys: Any, *args: str) -> Tuple[int, str, List[str]]:
+def _cli(capsys: Any, *args: str) -> tuple[int, str, list[str]]:
     code = cli_main([str(a) for a in args])
     cap = capsys.readouterr()
     assert 'Traceback' not in cap.err
@@ -99,32 +157,39 @@ _T = np.linspace(0.0, 2.0, 400, endpoint=False)
 _Y = np.sin(2 * math.pi * _T)  # two whole periods: mean 0, ||y|| = sqrt(n / 2)
 
 
-@pytest.mark.parametrize('predicted,expected', [
-    (_Y, 0.0),
-    (np.zeros_like(_Y), 1.0),
-    (_Y + 0.05, 0.05 * math.sqrt(2.0)),
-    (0.5 * _Y, 0.5),
-    (-_Y, 2.0),
-])
+@pytest.mark.parametrize(
+    'predicted,expected',
+    [
+        (_Y, 0.0),
+        (np.zeros_like(_Y), 1.0),
+        (_Y + 0.05, 0.05 * math.sqrt(2.0)),
+        (0.5 * _Y, 0.5),
+        (-_Y, 2.0),
+    ],
+)
 def test_nrmse_closed_forms(predicted, expected):
     assert nrmse(_Y, predicted) == pytest.approx(expected, abs=1e-12)
     assert fit_percent(nrmse(_Y, predicted)) == pytest.approx(100 * (1 - expected), abs=1e-9)
 
 
-@pytest.mark.parametrize('measured,predicted,match', [
-    (np.ones(10), np.ones(10), 'constant'),
-    (_Y, _Y[:-1], 'equal length'),
-    (np.array([1.0, math.nan, 2.0]), np.zeros(3), 'finite'),
-    (np.array([1.0]), np.array([1.0]), 'at least 2'),
-])
+@pytest.mark.parametrize(
+    'measured,predicted,match',
+    [
+        (np.ones(10), np.ones(10), 'constant'),
+        (_Y, _Y[:-1], 'equal length'),
+        (np.array([1.0, math.nan, 2.0]), np.zeros(3), 'finite'),
+        (np.array([1.0]), np.array([1.0]), 'at least 2'),
+    ],
+)
 def test_nrmse_rejects_what_it_cannot_score(measured, predicted, match):
     with pytest.raises(ReplayError, match=match):
         nrmse(measured, predicted)
 
 
 def test_zero_order_hold_and_match_by_stamp():
-    np.testing.assert_array_equal(zero_order_hold([0, 10, 20], [1.0, 2.0, 3.0],
-                                                  [-5, 0, 5, 10, 25]), [1, 1, 1, 2, 3])
+    np.testing.assert_array_equal(
+        zero_order_hold([0, 10, 20], [1.0, 2.0, 3.0], [-5, 0, 5, 10, 25]), [1, 1, 1, 2, 3]
+    )
     a = Series('a', ('v',), np.array([0, 10, 20, 30]), np.array([[0.0], [1.0], [2.0], [3.0]]))
     b = Series('b', ('v',), np.array([10, 20, 40]), np.array([[1.0], [2.5], [9.0]]))
     m = match_by_stamp(a, b)
@@ -137,8 +202,10 @@ def test_zero_order_hold_and_match_by_stamp():
 def test_find_namespace():
     assert find_namespace(['/qf1/motors/thrust_cmd', '/clock']) == '/qf1'
     assert find_namespace(['/motors/thrust_cmd']) == ''
-    assert find_namespace(['/qf1/motors/thrust_cmd', '/qf2/motors/thrust_cmd'], namespace='qf2') \
+    assert (
+        find_namespace(['/qf1/motors/thrust_cmd', '/qf2/motors/thrust_cmd'], namespace='qf2')
         == '/qf2'
+    )
     with pytest.raises(ReplayError, match='/qf1, /qf2'):
         find_namespace(['/qf1/motors/thrust_cmd', '/qf2/motors/thrust_cmd'])
     with pytest.raises(MissingTopicError, match='motors/thrust_cmd'):
@@ -154,32 +221,72 @@ ZETA, WN, T_STEP, STEP = 0.5, 4.0, 1.0, 0.1
 def _second_order(t: np.ndarray) -> np.ndarray:
     """Unit-gain second-order step response, zeta = 0.5, wn = 4 rad/s, step at 1 s."""
     tau = np.clip(t - T_STEP, 0.0, None)
-    wd = WN * math.sqrt(1 - ZETA ** 2)
-    return STEP * (1 - np.exp(-ZETA * WN * tau) * (np.cos(wd * tau)
-                                                   + ZETA / math.sqrt(1 - ZETA ** 2)
-                                                   * np.sin(wd * tau)))
+    wd = WN * math.sqrt(1 - ZETA**2)
+    return STEP * (
+        1
+        - np.exp(-ZETA * WN * tau)
+        * (np.cos(wd * tau) + ZETA / math.sqrt(1 - ZETA**2) * np.sin(wd * tau))
+    )
 
 
 def _step_bag(path: Path, sensors: bool = False) -> Path:
-    sp = [(0, messages.setpoint_msg(0, 0.0, 0.0, 0.0)),
-          (0, messages.setpoint_msg(int(T_STEP * NS), 0.0, STEP, 0.0))]
-    topics = [('/qf1/setpoint', 'geometry_msgs/msg/PoseStamped',
-               make_qos_yaml(durability='transient_local'), sp)]
+    sp = [
+        (0, messages.setpoint_msg(0, 0.0, 0.0, 0.0)),
+        (0, messages.setpoint_msg(int(T_STEP * NS), 0.0, STEP, 0.0)),
+    ]
+    topics = [
+        (
+            '/qf1/setpoint',
+            'geometry_msgs/msg/PoseStamped',
+            make_qos_yaml(durability='transient_local'),
+            sp,
+        )
+    ]
     t = np.arange(0, 601) * 10_000_000
     y = _second_order(t / NS)
     if sensors:
         q = quaternion_from_euler(0.0, 0.0, 0.0)
-        topics += [('/qf1/lidar/pose', 'geometry_msgs/msg/PoseWithCovarianceStamped', '',
-                    [(int(k), messages.planar_pose_msg(int(k), 0.0, float(v), q, 1e-6, 1e-6))
-                     for k, v in zip(t[::3], y[::3])]),
-                   ('/qf1/imu/data', 'sensor_msgs/msg/Imu', '',
-                    [(int(k), messages.imu_msg(int(k), 'base_link', q, (0.0,) * 3,
-                                               (0.0, 0.0, 9.81), (0.0,) * 3, (0.0,) * 3,
-                                               (0.0,) * 3)) for k in t])]
+        topics += [
+            (
+                '/qf1/lidar/pose',
+                'geometry_msgs/msg/PoseWithCovarianceStamped',
+                '',
+                [
+                    (int(k), messages.planar_pose_msg(int(k), 0.0, float(v), q, 1e-6, 1e-6))
+                    for k, v in zip(t[::3], y[::3])
+                ],
+            ),
+            (
+                '/qf1/imu/data',
+                'sensor_msgs/msg/Imu',
+                '',
+                [
+                    (
+                        int(k),
+                        messages.imu_msg(
+                            int(k),
+                            'base_link',
+                            q,
+                            (0.0,) * 3,
+                            (0.0, 0.0, 9.81),
+                            (0.0,) * 3,
+                            (0.0,) * 3,
+                            (0.0,) * 3,
+                        ),
+                    )
+                    for k in t
+                ],
+            ),
+        ]
     else:
-        topics.append(('/qf1/sim/ground_truth', 'nav_msgs/msg/Odometry', '',
-                       [(int(k), _odometry(int(k), [0.0, float(v)] + [0.0] * 10))
-                        for k, v in zip(t, y)]))
+        topics.append(
+            (
+                '/qf1/sim/ground_truth',
+                'nav_msgs/msg/Odometry',
+                '',
+                [(int(k), _odometry(int(k), [0.0, float(v)] + [0.0] * 10)) for k, v in zip(t, y)],
+            )
+        )
     return write_bag(path, topics)
 
 
@@ -189,13 +296,14 @@ def test_step_metrics_of_a_second_order_response_match_closed_forms(tmp_path, se
     assert analysis.source == ('sensors' if sensors else 'ground_truth')
     assert [r.signal for r in analysis.rows] == ['y']
     m = analysis.rows[0].metrics
-    wd = WN * math.sqrt(1 - ZETA ** 2)
+    wd = WN * math.sqrt(1 - ZETA**2)
     assert m.step_time_s == pytest.approx(T_STEP, abs=tol)
     assert m.target == STEP
     assert m.rise_time_s == pytest.approx((math.pi - math.acos(ZETA)) / wd, abs=tol)
     assert m.peak_time_s == pytest.approx(math.pi / wd, abs=tol)
     assert m.overshoot_pct == pytest.approx(
-        100 * math.exp(-math.pi * ZETA / math.sqrt(1 - ZETA ** 2)), abs=0.3)
+        100 * math.exp(-math.pi * ZETA / math.sqrt(1 - ZETA**2)), abs=0.3
+    )
     assert m.settled and m.settling_time_s < 4.0 / (ZETA * WN) * 1.05
 
 
@@ -204,27 +312,63 @@ def _model_bag(path: Path, zero_commands: bool = False) -> Path:
     """A 'real vehicle' bag generated by the model: thrust, IMU attitude, LiDAR x/y."""
     model, mixer = PlantModel(CFG.vehicle), Mixer(CFG.vehicle, CFG.mixer.saturation_policy)
     t = np.arange(0, 301) * 10_000_000
-    wrench = [(2.0, 0.1 if 0.5 <= k / 100 < 2.0 else 0.0, 0.05 if k / 100 >= 1.0 else 0.0,
-               0.005) for k in range(t.size)]
+    wrench = [
+        (2.0, 0.1 if 0.5 <= k / 100 < 2.0 else 0.0, 0.05 if k / 100 >= 1.0 else 0.0, 0.005)
+        for k in range(t.size)
+    ]
     thrusts = np.array([mixer.allocate(w).thrusts_n for w in wrench])
     x0 = model.initial_state()
-    states = np.vstack([x0, simulate_commands(
-        model, mixer, t, thrusts, x0, 0, t[1:], physics_rate_hz=CFG.plant.physics_rate_hz,
-        command_timeout_s=CFG.plant.command_timeout_s)])
+    states = np.vstack(
+        [
+            x0,
+            simulate_commands(
+                model,
+                mixer,
+                t,
+                thrusts,
+                x0,
+                0,
+                t[1:],
+                physics_rate_hz=CFG.plant.physics_rate_hz,
+                command_timeout_s=CFG.plant.command_timeout_s,
+            ),
+        ]
+    )
     recorded = np.zeros_like(thrusts) if zero_commands else thrusts
     imu, pose = [], []
     for k, (tk, s) in enumerate(zip(t, states)):
         q = quaternion_from_euler(*s[3:6])
         omega = body_rates_from_euler_rates(s[3:6], s[9:12])
-        imu.append((int(tk), messages.imu_msg(int(tk), 'base_link', q, omega, (0.0, 0.0, 9.81),
-                                              (0.0,) * 3, (0.0,) * 3, (0.0,) * 3)))
+        imu.append(
+            (
+                int(tk),
+                messages.imu_msg(
+                    int(tk),
+                    'base_link',
+                    q,
+                    omega,
+                    (0.0, 0.0, 9.81),
+                    (0.0,) * 3,
+                    (0.0,) * 3,
+                    (0.0,) * 3,
+                ),
+            )
+        )
         if k % 3 == 0:
             pose.append((int(tk), messages.planar_pose_msg(int(tk), s[0], s[1], q, 1e-6, 1e-6)))
-    return write_bag(path, [
-        ('/motors/thrust_cmd', 'sensor_msgs/msg/JointState', '',
-         [(int(tk), thrust_cdr(int(tk), r)) for tk, r in zip(t, recorded)]),
-        ('/imu/data', 'sensor_msgs/msg/Imu', '', imu),
-        ('/lidar/pose', 'geometry_msgs/msg/PoseWithCovarianceStamped', '', pose)])
+    return write_bag(
+        path,
+        [
+            (
+                '/motors/thrust_cmd',
+                'sensor_msgs/msg/JointState',
+                '',
+                [(int(tk), thrust_cdr(int(tk), r)) for tk, r in zip(t, recorded)],
+            ),
+            ('/imu/data', 'sensor_msgs/msg/Imu', '', imu),
+            ('/lidar/pose', 'geometry_msgs/msg/PoseWithCovarianceStamped', '', pose),
+        ],
+    )
 
 
 def test_validation_from_imu_and_lidar_as_on_the_real_vehicle(tmp_path):
@@ -238,7 +382,7 @@ def test_validation_from_imu_and_lidar_as_on_the_real_vehicle(tmp_path):
     assert bad.fit('roll').fit_pct < 50.0 and bad.fit('yaw').fit_pct < 50.0
 
 
-def _still_yaw_bag(path: Path) -> Tuple[Path, float]:
+def _still_yaw_bag(path: Path) -> tuple[Path, float]:
     """Ground truth of an outside plant whose yaw stays within 1e-9 rad.
 
     The thrusts carry a small yaw torque, so the model's yaw drifts (~1e-5 rad) while
@@ -249,22 +393,51 @@ def _still_yaw_bag(path: Path) -> Tuple[Path, float]:
     """
     model, mixer = PlantModel(CFG.vehicle), Mixer(CFG.vehicle, CFG.mixer.saturation_policy)
     t = np.arange(0, 201) * 10_000_000
-    thrusts = np.array([mixer.allocate((2.0, 0.1 if 0.5 <= k / 100 < 1.5 else 0.0, 0.0,
-                                        1e-5)).thrusts_n for k in range(t.size)])
+    thrusts = np.array(
+        [
+            mixer.allocate((2.0, 0.1 if 0.5 <= k / 100 < 1.5 else 0.0, 0.0, 1e-5)).thrusts_n
+            for k in range(t.size)
+        ]
+    )
     x0 = model.initial_state()
-    states = np.vstack([x0, simulate_commands(
-        model, mixer, t, thrusts, x0, 0, t[1:], physics_rate_hz=CFG.plant.physics_rate_hz,
-        command_timeout_s=CFG.plant.command_timeout_s)])
+    states = np.vstack(
+        [
+            x0,
+            simulate_commands(
+                model,
+                mixer,
+                t,
+                thrusts,
+                x0,
+                0,
+                t[1:],
+                physics_rate_hz=CFG.plant.physics_rate_hz,
+                command_timeout_s=CFG.plant.command_timeout_s,
+            ),
+        ]
+    )
     model_yaw = states[1:, 5].copy()
     recorded = states.copy()
     recorded[:, 5] = 1e-9 * (np.arange(t.size) % 2)  # the outside plant's yaw
     recorded[:, 11] = 0.0
     assert np.ptp(model_yaw) > 1e-6
-    bag = write_bag(path, [
-        ('/motors/thrust_cmd', 'sensor_msgs/msg/JointState', '',
-         [(int(tk), thrust_cdr(int(tk), r)) for tk, r in zip(t, thrusts)]),
-        ('/sim/ground_truth', 'nav_msgs/msg/Odometry', '',
-         [(int(tk), _odometry(int(tk), s)) for tk, s in zip(t, recorded)])])
+    bag = write_bag(
+        path,
+        [
+            (
+                '/motors/thrust_cmd',
+                'sensor_msgs/msg/JointState',
+                '',
+                [(int(tk), thrust_cdr(int(tk), r)) for tk, r in zip(t, thrusts)],
+            ),
+            (
+                '/sim/ground_truth',
+                'nav_msgs/msg/Odometry',
+                '',
+                [(int(tk), _odometry(int(tk), s)) for tk, s in zip(t, recorded)],
+            ),
+        ],
+    )
     return bag, float(np.max(np.abs(recorded[1:, 5] - model_yaw)))
 
 
@@ -279,14 +452,19 @@ def test_hardly_moving_signal_is_not_assessable(tmp_path):
     assert result.fit('roll').assessable and result.fit('roll').fit_pct > 99.9
     table = result.table()
     assert 'yaw' in table and 'not assessable' in table
-    assert all(abs(float(word)) < 1e3 for line in table.splitlines()[1:]
-               for word in line.split()[1:3] if word.replace('.', '').lstrip('-').isdigit())
+    assert all(
+        abs(float(word)) < 1e3
+        for line in table.splitlines()[1:]
+        for word in line.split()[1:3]
+        if word.replace('.', '').lstrip('-').isdigit()
+    )
 
 
 def test_cli_reports_a_hardly_moving_signal_with_its_max_error(tmp_path, capsys):
     bag, yaw_error = _still_yaw_bag(tmp_path / 'still')
-    code, out, _ = _cli(capsys, 'validate', bag, '--no-plots', '--json', tmp_path / 'f.json',
-                        '--min-fit', '95')
+    code, out, _ = _cli(
+        capsys, 'validate', bag, '--no-plots', '--json', tmp_path / 'f.json', '--min-fit', '95'
+    )
     assert code == 0, out  # not assessable is not a bad fit
     yaw_line = next(line for line in out.splitlines() if line.startswith('yaw'))
     assert 'not assessable' in yaw_line and f'{yaw_error:.3g}' in yaw_line, yaw_line
@@ -297,13 +475,13 @@ def test_cli_reports_a_hardly_moving_signal_with_its_max_error(tmp_path, capsys)
     assert fits['roll']['assessable'] is True and fits['roll']['reason'] is None
 
 
-@pytest.mark.parametrize('command,figure', [('validate', 'validation.png'),
-                                            ('analyze', 'steps.png')])
+@pytest.mark.parametrize(
+    'command,figure', [('validate', 'validation.png'), ('analyze', 'steps.png')]
+)
 def test_figures_go_beside_the_bag_or_to_out(tmp_path, capsys, monkeypatch, command, figure):
     bags = tmp_path / 'bags'
     bags.mkdir()
-    bag = _still_yaw_bag(bags / 'run1')[0] if command == 'validate' else \
-        _step_bag(bags / 'run1')
+    bag = _still_yaw_bag(bags / 'run1')[0] if command == 'validate' else _step_bag(bags / 'run1')
     elsewhere = tmp_path / 'cwd'
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)
@@ -354,8 +532,17 @@ def test_sim_record_has_every_graph_topic_from_the_first_tick(sim_bag):
 
 
 def test_validate_sim_bag_fits_and_plots(sim_bag, tmp_path, capsys):
-    code, out, _ = _cli(capsys, 'validate', sim_bag, '--plots', tmp_path / 'plots', '--json',
-                        tmp_path / 'fit.json', '--min-fit', '95')
+    code, out, _ = _cli(
+        capsys,
+        'validate',
+        sim_bag,
+        '--plots',
+        tmp_path / 'plots',
+        '--json',
+        tmp_path / 'fit.json',
+        '--min-fit',
+        '95',
+    )
     assert code == 0, out
     fits = json.loads((tmp_path / 'fit.json').read_text())['fits']
     for name in ('x', 'y', 'roll', 'pitch', 'yaw'):
@@ -366,12 +553,21 @@ def test_validate_sim_bag_fits_and_plots(sim_bag, tmp_path, capsys):
 
 
 def test_analyze_sim_bag_steps_and_plots(sim_bag, tmp_path, capsys):
-    code, out, _ = _cli(capsys, 'analyze', sim_bag, '--plots', tmp_path / 'plots', '--json',
-                        tmp_path / 'steps.json')
+    code, out, _ = _cli(
+        capsys,
+        'analyze',
+        sim_bag,
+        '--plots',
+        tmp_path / 'plots',
+        '--json',
+        tmp_path / 'steps.json',
+    )
     assert code == 0, out
     steps = json.loads((tmp_path / 'steps.json').read_text())['steps']
-    assert [(s['signal'], s['step_time_s'], s['target']) for s in steps] == \
-        [('y', 0.5, 0.1), ('yaw', 1.5, pytest.approx(0.3))]
+    assert [(s['signal'], s['step_time_s'], s['target']) for s in steps] == [
+        ('y', 0.5, 0.1),
+        ('yaw', 1.5, pytest.approx(0.3)),
+    ]
     assert (tmp_path / 'plots' / 'steps.png').stat().st_size > 10_000
     assert b'<svg' in (tmp_path / 'plots' / 'steps.svg').read_bytes()[:1000]
 
@@ -380,19 +576,20 @@ def test_open_loop_replay_reproduces_the_recorded_commands(sim_bag, domain_id):
     """Recorded imu/raw, LiDAR ranges and setpoints into imu_driver, lidar_driver,
     controller and mixer: cmd_wrench and motors/thrust_cmd equal the recorded ones."""
     from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
+    from rosprobe import RosHarness
     from sensor_msgs.msg import Imu, JointState, Range
 
-    from quadfloat_ros import qos
     from quadfloat_ros.nodes.controller import ControllerNode
     from quadfloat_ros.nodes.imu_driver import ImuDriverNode
     from quadfloat_ros.nodes.lidar_driver import LidarDriverNode
     from quadfloat_ros.nodes.mixer import MixerNode
-    from rosprobe import RosHarness
+    from quadfloat_ros.ros import qos
 
-    inputs: Dict[str, List[Tuple[int, bytes]]] = collections.defaultdict(list)
+    inputs: dict[str, list[tuple[int, bytes]]] = collections.defaultdict(list)
     with open_bag(sim_bag) as bag:
-        for m in bag.messages(['/imu/raw', '/lidar/front/range', '/lidar/left/range',
-                               '/setpoint']):
+        for m in bag.messages(
+            ['/imu/raw', '/lidar/front/range', '/lidar/left/range', '/setpoint']
+        ):
             stamp = messages.stamp_to_ns(bag.deserialize(m.data, m.msgtype).header.stamp)
             inputs[m.topic].append((stamp, m.data))
         recorded = read_series(bag, ['/cmd_wrench', '/motors/thrust_cmd', '/lidar/pose'])
@@ -401,26 +598,31 @@ def test_open_loop_replay_reproduces_the_recorded_commands(sim_bag, domain_id):
     try:
         for cls in (ImuDriverNode, LidarDriverNode, ControllerNode, MixerNode):
             ros.node(cls)
-        got: Dict[str, Dict[int, Any]] = {'cmd': {}, 'thrust': {}, 'pose': {}}
+        got: dict[str, dict[int, Any]] = {'cmd': {}, 'thrust': {}, 'pose': {}}
 
         def keep(key: str, value: Any) -> Any:
-            return lambda m: got[key].__setitem__(messages.stamp_to_ns(m.header.stamp),
-                                                  value(m))
-        ros.probe.create_subscription(WrenchStamped, 'cmd_wrench',
-                                      keep('cmd', messages.wrench_from_msg), qos.COMMAND)
-        ros.probe.create_subscription(JointState, 'motors/thrust_cmd',
-                                      keep('thrust', lambda m: list(m.effort)), qos.COMMAND)
-        ros.probe.create_subscription(PoseWithCovarianceStamped, 'lidar/pose',
-                                      keep('pose', lambda m: m), qos.SENSOR_SUB)
-        pubs = {'/imu/raw': ros.publisher(Imu, 'imu/raw', qos.SENSOR_PUB),
-                '/lidar/front/range': ros.publisher(Range, 'lidar/front/range', qos.SENSOR_PUB),
-                '/lidar/left/range': ros.publisher(Range, 'lidar/left/range', qos.SENSOR_PUB),
-                '/setpoint': ros.publisher(PoseStamped, 'setpoint', qos.SETPOINT)}
+            return lambda m: got[key].__setitem__(messages.stamp_to_ns(m.header.stamp), value(m))
+
+        ros.probe.create_subscription(
+            WrenchStamped, 'cmd_wrench', keep('cmd', messages.wrench_from_msg), qos.COMMAND
+        )
+        ros.probe.create_subscription(
+            JointState, 'motors/thrust_cmd', keep('thrust', lambda m: list(m.effort)), qos.COMMAND
+        )
+        ros.probe.create_subscription(
+            PoseWithCovarianceStamped, 'lidar/pose', keep('pose', lambda m: m), qos.SENSOR_SUB
+        )
+        pubs = {
+            '/imu/raw': ros.publisher(Imu, 'imu/raw', qos.SENSOR_PUB),
+            '/lidar/front/range': ros.publisher(Range, 'lidar/front/range', qos.SENSOR_PUB),
+            '/lidar/left/range': ros.publisher(Range, 'lidar/left/range', qos.SENSOR_PUB),
+            '/setpoint': ros.publisher(PoseStamped, 'setpoint', qos.SETPOINT),
+        }
         for topic in pubs:
             ros.wait_for_subscribers(topic.lstrip('/'))
         for _, data in inputs['/setpoint']:
             pubs['/setpoint'].publish(data)  # the recorded CDR, as recorded
-        ranges: Dict[int, List[Tuple[Any, bytes]]] = collections.defaultdict(list)
+        ranges: dict[int, list[tuple[Any, bytes]]] = collections.defaultdict(list)
         for topic in ('/lidar/front/range', '/lidar/left/range'):
             for stamp, data in inputs[topic]:
                 ranges[stamp].append((pubs[topic], data))
@@ -436,16 +638,22 @@ def test_open_loop_replay_reproduces_the_recorded_commands(sim_bag, domain_id):
             pubs['/imu/raw'].publish(imu[t])
 
             def answered(t: int = t) -> bool:
-                return t in got['thrust'] and t in got['cmd'] and \
-                    (t not in posed or t in got['pose'])
+                return (
+                    t in got['thrust'] and t in got['cmd'] and (t not in posed or t in got['pose'])
+                )
+
             while not ros.spin_until(answered, 0.2):
                 assert k == 0 and time.monotonic() < deadline, f'no answer to t = {t} ns'
                 pubs['/imu/raw'].publish(imu[t])
         assert posed <= set(got['pose'])
         for key, topic in (('cmd', '/cmd_wrench'), ('thrust', '/motors/thrust_cmd')):
             stamps = sorted(got[key])
-            replayed = Series(key, recorded[topic].columns, np.array(stamps, dtype=np.int64),
-                              np.array([got[key][s] for s in stamps], dtype=np.float64))
+            replayed = Series(
+                key,
+                recorded[topic].columns,
+                np.array(stamps, dtype=np.int64),
+                np.array([got[key][s] for s in stamps], dtype=np.float64),
+            )
             match = match_by_stamp(recorded[topic], replayed)
             assert match.only_a.size == 0, f'{topic}: recorded stamps not reproduced'
             assert match.t_ns.size >= 300
@@ -461,7 +669,7 @@ def test_truncated_bag_warns_and_its_readable_part_is_used(sim_bag, tmp_path, ca
     (bag / 'metadata.yaml').unlink()
     mcap = next(bag.glob('*.mcap'))
     data = mcap.read_bytes()
-    mcap.write_bytes(data[:int(len(data) * 0.6)])  # as a SIGKILL mid-chunk leaves it
+    mcap.write_bytes(data[: int(len(data) * 0.6)])  # as a SIGKILL mid-chunk leaves it
     code, out, err = _cli(capsys, 'validate', bag, '--no-plots')
     assert code == 0 and any('warning:' in line and 'incomplete' in line for line in err), err
     assert 'roll' in out
@@ -470,41 +678,57 @@ def test_truncated_bag_warns_and_its_readable_part_is_used(sim_bag, tmp_path, ca
 
 
 def test_missing_topics_and_wrong_types_are_named(tmp_path, capsys):
-    truth_only = write_bag(tmp_path / 'truth', [
-        ('/sim/ground_truth', 'nav_msgs/msg/Odometry', '',
-         [(0, _odometry(0, [0.0] * 12))])])
+    truth_only = write_bag(
+        tmp_path / 'truth',
+        [('/sim/ground_truth', 'nav_msgs/msg/Odometry', '', [(0, _odometry(0, [0.0] * 12))])],
+    )
     code, _, err = _cli(capsys, 'validate', truth_only, '--no-plots')
     assert code == 2 and len(err) == 1 and 'motors/thrust_cmd' in err[0]
     code, _, err = _cli(capsys, 'analyze', truth_only, '--no-plots')
     assert code == 2 and len(err) == 1 and 'setpoint' in err[0]
     from geometry_msgs.msg import PointStamped
-    wrong = write_bag(tmp_path / 'wrong', [
-        ('/setpoint', 'geometry_msgs/msg/PointStamped', '', [(0, PointStamped())]),
-        ('/sim/ground_truth', 'nav_msgs/msg/Odometry', '', [(0, _odometry(0, [0.0] * 12))])])
+
+    wrong = write_bag(
+        tmp_path / 'wrong',
+        [
+            ('/setpoint', 'geometry_msgs/msg/PointStamped', '', [(0, PointStamped())]),
+            ('/sim/ground_truth', 'nav_msgs/msg/Odometry', '', [(0, _odometry(0, [0.0] * 12))]),
+        ],
+    )
     code, _, err = _cli(capsys, 'analyze', wrong, '--no-plots')
     assert code == 2 and len(err) == 1 and '/setpoint' in err[0] and 'PointStamped' in err[0]
 
 
 def test_bag_from_another_distro_warns_naming_the_topic(tmp_path, capsys):
     bag = humble_range_bag(tmp_path / 'humble')
-    code, out, err = _cli(capsys, 'bag', 'info', bag)
+    code, _out, err = _cli(capsys, 'bag', 'info', bag)
     assert code == 0 and any("'humble'" in line for line in err)
     from quadfloat_ros.bag import ForeignBagWarning
+
     with pytest.warns(ForeignBagWarning, match="'humble'"):
         reader = open_bag(bag)
     with reader, pytest.warns(ForeignBagWarning, match="'/h/range'"):
         s = read_series(reader, ['/h/range'])
-    np.testing.assert_allclose(s['/h/range'].column('range'), 0.5 + 0.01 * np.arange(5),
-                               rtol=1e-6)  # float32
+    np.testing.assert_allclose(
+        s['/h/range'].column('range'), 0.5 + 0.01 * np.arange(5), rtol=1e-6
+    )  # float32
 
 
-@pytest.mark.parametrize('command', ['validate', 'analyze', 'bag info', 'bag reindex',
-                                     'bag repair'])
+@pytest.mark.parametrize(
+    'command', ['validate', 'analyze', 'bag info', 'bag reindex', 'bag repair']
+)
 def test_cli_bad_bags_exit_2_with_one_line(tmp_path, capsys, command):
     (tmp_path / 'ros1.bag').write_bytes(b'#ROSBAG V2.0\n' + bytes(100))
     (tmp_path / 'empty').mkdir()
-    for path, text in ((tmp_path / 'missing', 'does not exist'), (tmp_path / 'ros1.bag', 'ROS 1'),
-                       (tmp_path / 'empty', 'not')):
-        code, _, err = _cli(capsys, *command.split(), path, *(['--no-plots'] if command in (
-            'validate', 'analyze') else []))
+    for path, text in (
+        (tmp_path / 'missing', 'does not exist'),
+        (tmp_path / 'ros1.bag', 'ROS 1'),
+        (tmp_path / 'empty', 'not'),
+    ):
+        code, _, err = _cli(
+            capsys,
+            *command.split(),
+            path,
+            *(['--no-plots'] if command in ('validate', 'analyze') else []),
+        )
         assert code == 2 and len(err) == 1 and text in err[0], (command, path, err)

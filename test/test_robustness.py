@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Robustness report and robust design (core/robustness.py, ``quadfloat tune``).
+"""Robustness report and robust design (control/robustness.py, ``quadfloat tune``).
 
 References: closed-form margins of textbook loops, and python-control 0.10.2
 (``stability_margins``, ``disk_margins``, ``pade``) on the same transfer functions.
@@ -14,11 +14,11 @@ import control as ct
 import numpy as np
 import pytest
 
-from quadfloat_ros.cli import main as cli_main
-from quadfloat_ros.core import robustness, tuning
-from quadfloat_ros.core.config import load_config
-from quadfloat_ros.core.robustness import RobustTarget
-from quadfloat_ros.core.tuning import ActuatorModel, DesignError
+from quadfloat_ros.cli.main import main as cli_main
+from quadfloat_ros.control import robustness, tuning
+from quadfloat_ros.control.robustness import RobustTarget
+from quadfloat_ros.control.tuning import ActuatorModel, DesignError
+from quadfloat_ros.params.schema import load_config
 
 CFG = load_config()
 ACTUATORS = robustness.paper_actuators()
@@ -31,6 +31,7 @@ def _plant(axis):
 # --------------------------------------------------------------------------------------
 # Textbook loops with closed-form margins
 # --------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize('k,tau', [(1.0, 0.2), (0.5, 0.5), (2.0, 0.1)])
 def test_integrator_with_delay_closed_form(k, tau):
@@ -87,18 +88,19 @@ def test_balanced_disk_margin_is_two_over_s_minus_t():
     """alpha = 1 / max|S - 1/2| = 2 / max|S - T| (Seiler et al. 2020), and the disk's
     phase margin is 2 atan(alpha / 2)."""
     w = robustness.FREQUENCY_GRID_RAD_S
-    resp = robustness.loop_response(_plant('yaw'), CFG.controller.kp_yaw,
-                                    CFG.controller.ki_yaw)
+    resp = robustness.loop_response(_plant('yaw'), CFG.controller.kp_yaw, CFG.controller.ki_yaw)
     s = 1.0 / (1.0 + resp(w))
     m = robustness.frequency_margins(resp)
     assert m.disk_margin == pytest.approx(2.0 / np.max(np.abs(s - (1.0 - s))), rel=1e-4)
     assert m.disk_phase_margin_deg == pytest.approx(
-        math.degrees(2.0 * math.atan(m.disk_margin / 2.0)))
+        math.degrees(2.0 * math.atan(m.disk_margin / 2.0))
+    )
 
 
 # --------------------------------------------------------------------------------------
 # The actuator model
 # --------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize('order', [2, 4, 6, 10])
 def test_pade_matches_python_control(order):
@@ -117,14 +119,14 @@ def test_actuator_rejects_bad_values():
 
 
 def test_paper_delays_per_loop():
-    assert {a: m.delay_s for a, m in ACTUATORS.items()} == {'x': 0.19, 'y': 0.18,
-                                                              'yaw': 0.19}
+    assert {a: m.delay_s for a, m in ACTUATORS.items()} == {'x': 0.19, 'y': 0.18, 'yaw': 0.19}
     assert robustness.paper_actuators(delay_s=0.1)['yaw'].delay_s == 0.1
 
 
 # --------------------------------------------------------------------------------------
 # The configured loops, against python-control on the same transfer function
 # --------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize('axis', tuning.LOOP_AXES)
 @pytest.mark.parametrize('with_actuator', [False, True])
@@ -136,8 +138,9 @@ def test_configured_loops_match_python_control(axis, with_actuator):
     act = ACTUATORS[axis] if with_actuator else None
     rational = tuning.with_actuator(plant, act)
     ours = robustness.loop_margins(rational, kp, ki)
-    loop = ct.tf(list(np.polymul([kp, ki], rational.num)),
-                 list(np.polymul([1.0, 0.0], rational.den)))
+    loop = ct.tf(
+        list(np.polymul([kp, ki], rational.num)), list(np.polymul([1.0, 0.0], rational.den))
+    )
     gm, pm, sm, wpc, wgc, _ = ct.stability_margins(loop)
     assert ours.phase_margin_deg == pytest.approx(pm, abs=1e-6)
     assert ours.gain_crossover_rad_s == pytest.approx(wgc, rel=1e-6)
@@ -149,8 +152,16 @@ def test_configured_loops_match_python_control(axis, with_actuator):
     assert ours.max_sensitivity == pytest.approx(1.0 / sm, rel=1e-6)
     # python-control reads the disk margin on the grid it is given: a dense grid around
     # the resonance (ours refines the peak between samples, so it is at most theirs)
-    w = np.sort(np.concatenate([robustness.FREQUENCY_GRID_RAD_S, np.linspace(
-        0.8 * ours.max_sensitivity_rad_s, 1.25 * ours.max_sensitivity_rad_s, 40001)]))
+    w = np.sort(
+        np.concatenate(
+            [
+                robustness.FREQUENCY_GRID_RAD_S,
+                np.linspace(
+                    0.8 * ours.max_sensitivity_rad_s, 1.25 * ours.max_sensitivity_rad_s, 40001
+                ),
+            ]
+        )
+    )
     alpha, _, _ = ct.disk_margins(loop, w, skew=0.0)
     assert ours.disk_margin == pytest.approx(alpha, rel=1e-6)
     assert ours.disk_margin <= alpha * (1 + 1e-12)
@@ -164,8 +175,9 @@ def test_configured_loops_match_python_control(axis, with_actuator):
 def test_the_delay_breaks_the_configured_gains():
     """Issue 12: with the paper's delay the y loop keeps ~7 deg and GM ~2.7; yaw is
     unstable."""
-    report = {r.axis: r for r in robustness.robustness_report(CFG.vehicle, CFG.controller,
-                                                               ACTUATORS)}
+    report = {
+        r.axis: r for r in robustness.robustness_report(CFG.vehicle, CFG.controller, ACTUATORS)
+    }
     y = report['y'].with_actuator
     assert y.stable and 6.5 < y.phase_margin_deg < 7.5 and 2.6 < y.gain_margin < 2.8
     assert report['y'].ideal.phase_margin_deg == pytest.approx(10.57, abs=0.01)
@@ -178,6 +190,7 @@ def test_the_delay_breaks_the_configured_gains():
 # --------------------------------------------------------------------------------------
 # Robust design
 # --------------------------------------------------------------------------------------
+
 
 @pytest.fixture(scope='module')
 def robust():
@@ -205,8 +218,11 @@ def test_robust_design_is_the_fastest_on_the_grid(robust, axis):
     assert feasible
     assert d.step.rise_time_100_s <= min(c.rise_time_s for c in feasible) * (1 + 1e-3)
     # and faster designs on the grid all miss the target
-    faster = [c for c in d.candidates
-              if c.rise_time_s and c.rise_time_s < d.step.rise_time_100_s * (1 - 1e-3)]
+    faster = [
+        c
+        for c in d.candidates
+        if c.rise_time_s and c.rise_time_s < d.step.rise_time_100_s * (1 - 1e-3)
+    ]
     assert faster and not any(d.target.met_by(c.margins) for c in faster)
 
 
@@ -220,8 +236,14 @@ def test_robust_design_is_slower_than_table_1(robust):
 def test_unreachable_target_raises():
     plant = _plant('yaw')
     with pytest.raises(DesignError, match='no PI on the grid'):
-        robustness.robust_design('yaw', plant, ACTUATORS['yaw'], RobustTarget(89.0, 1.01),
-                                 crossovers_rad_s=(0.5, 1.0), ratios=(0.1,))
+        robustness.robust_design(
+            'yaw',
+            plant,
+            ACTUATORS['yaw'],
+            RobustTarget(89.0, 1.01),
+            crossovers_rad_s=(0.5, 1.0),
+            ratios=(0.1,),
+        )
 
 
 @pytest.mark.parametrize('pm,ms', [(0.0, 2.0), (90.0, 2.0), (math.nan, 2.0), (45.0, 1.0)])
@@ -234,9 +256,14 @@ def test_bad_target_rejected(pm, ms):
 # quadfloat tune
 # --------------------------------------------------------------------------------------
 
+
 def test_cli_prints_the_tables_and_writes_the_plots(tmp_path):
-    proc = subprocess.run([sys.executable, '-m', 'quadfloat_ros.cli', 'tune', '--out',
-                           str(tmp_path)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, '-m', 'quadfloat_ros.cli.main', 'tune', '--out', str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert '| gains | loop | actuator | closed loop | GM | PM deg |' in out
@@ -251,9 +278,14 @@ def test_cli_prints_the_tables_and_writes_the_plots(tmp_path):
         assert b'<svg' in (tmp_path / name).with_suffix('.svg').read_bytes()[:1000], name
 
 
-@pytest.mark.parametrize('argv,word', [(['--pm', '120'], 'phase margin'),
-                                       (['--ms', '0.9'], 'Ms target'),
-                                       (['--delay', '-1'], 'delay_s')])
+@pytest.mark.parametrize(
+    'argv,word',
+    [
+        (['--pm', '120'], 'phase margin'),
+        (['--ms', '0.9'], 'Ms target'),
+        (['--delay', '-1'], 'delay_s'),
+    ],
+)
 def test_cli_refuses_a_bad_target(argv, word, capsys, tmp_path):
     assert cli_main(['tune', '--out', str(tmp_path)] + argv) == 2
     err = capsys.readouterr().err
@@ -275,13 +307,16 @@ def test_delay_margin_is_the_delay_that_zeroes_the_phase_margin():
 def test_predictions_without_actuator_are_the_design_steps():
     """No motor model: the Table 1 predictions are the configured design's own linear steps
     (0-100 % rise 5 s for y and 0.4 s for psi, docs/control.md), scaled to the step."""
-    y = robustness.predict_table1(_plant('y'), CFG.controller.kp_y, CFG.controller.ki_y,
-                                  None, robustness.Y_STEP_M)
-    psi = robustness.predict_table1(_plant('yaw'), CFG.controller.kp_yaw,
-                                    CFG.controller.ki_yaw, None, robustness.PSI_STAIR_RAD)
+    y = robustness.predict_table1(
+        _plant('y'), CFG.controller.kp_y, CFG.controller.ki_y, None, robustness.Y_STEP_M
+    )
+    psi = robustness.predict_table1(
+        _plant('yaw'), CFG.controller.kp_yaw, CFG.controller.ki_yaw, None, robustness.PSI_STAIR_RAD
+    )
     assert y.rise_time_0_100_s == pytest.approx(5.0, rel=2e-3)
     assert y.peak == pytest.approx(0.1752, abs=2e-4)
     assert psi.rise_time_0_100_s == pytest.approx(0.4, rel=2e-3)
-    unstable = robustness.predict_table1(_plant('yaw'), CFG.controller.kp_yaw,
-                                         CFG.controller.ki_yaw, ACTUATORS['yaw'], 1.0)
+    unstable = robustness.predict_table1(
+        _plant('yaw'), CFG.controller.kp_yaw, CFG.controller.ki_yaw, ACTUATORS['yaw'], 1.0
+    )
     assert unstable.peak is None and unstable.rise_time_0_100_s is None

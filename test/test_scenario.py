@@ -7,12 +7,13 @@ import math
 
 import pytest
 
-from quadfloat_ros.core import scenario as sc
-from quadfloat_ros.core.config import ConfigError, ScenarioParams, build_section, load_config
+from quadfloat_ros.params.schema import ConfigError, ScenarioParams, build_section, load_config
+from quadfloat_ros.sim import scenario as sc
 
 
-@pytest.mark.parametrize('t, y_d', [(0.0, 0.0), (4.999, 0.0), (5.0, 0.1), (5.001, 0.1),
-                                    (199.0, 0.1), (-1.0, 0.0)])
+@pytest.mark.parametrize(
+    't, y_d', [(0.0, 0.0), (4.999, 0.0), (5.0, 0.1), (5.001, 0.1), (199.0, 0.1), (-1.0, 0.0)]
+)
 def test_y_step_is_eq_y_step(t, y_d):
     s = sc.y_step(step_time_s=5.0, size_m=0.1)
     assert s.setpoint_at(t) == (0.0, y_d, 0.0)
@@ -26,8 +27,10 @@ def test_y_step_change_times_and_duration():
     assert not s.is_open_loop
 
 
-@pytest.mark.parametrize('t, stairs', [(0.0, 0), (2.5, 0), (5.0, 1), (7.5, 1), (10.0, 2),
-                                       (14.99, 2), (22.0, 4), (100.0, 4)])
+@pytest.mark.parametrize(
+    't, stairs',
+    [(0.0, 0), (2.5, 0), (5.0, 1), (7.5, 1), (10.0, 2), (14.99, 2), (22.0, 4), (100.0, 4)],
+)
 def test_psi_staircase_is_eq_psi_step(t, stairs):
     s = sc.psi_staircase(stair_rad=0.1745, period_s=5.0, n_stairs=4)
     assert s.setpoint_at(t) == pytest.approx((0.0, 0.0, stairs * 0.1745), abs=1e-15)
@@ -64,8 +67,12 @@ def test_impulse_at_time_zero():
 def test_paper_torques():
     assert dict(sc.PAPER_IMPULSE_TORQUE_N_M) == {'roll': 0.1, 'pitch': 0.1, 'yaw': 0.005}
     p = ScenarioParams()
-    assert (p.impulse_roll_torque_n_m, p.impulse_pitch_torque_n_m,
-            p.impulse_yaw_torque_n_m, p.impulse_duration_s) == (0.1, 0.1, 0.005, 1.5)
+    assert (
+        p.impulse_roll_torque_n_m,
+        p.impulse_pitch_torque_n_m,
+        p.impulse_yaw_torque_n_m,
+        p.impulse_duration_s,
+    ) == (0.1, 0.1, 0.005, 1.5)
     assert (p.y_step_size_m, p.psi_stair_rad, p.psi_stair_period_s) == (0.1, 0.1745, 5.0)
 
 
@@ -74,21 +81,24 @@ def test_closed_loop_scenario_has_no_wrench():
         sc.hold().wrench_at(0.0)
 
 
-@pytest.mark.parametrize('call, match', [
-    (lambda: sc.y_step(step_time_s=0.0), 'y_step.step_time_s'),
-    (lambda: sc.y_step(size_m=math.nan), 'y_step.size_m'),
-    (lambda: sc.y_step(step_time_s=10.0, duration_s=5.0), 'y_step.duration_s'),
-    (lambda: sc.psi_staircase(n_stairs=0), 'n_stairs'),
-    (lambda: sc.psi_staircase(n_stairs=2.5), 'n_stairs'),
-    (lambda: sc.psi_staircase(period_s=-5.0), 'period_s'),
-    (lambda: sc.impulse('heave', 0.1), 'impulse.axis'),
-    (lambda: sc.impulse('roll', math.inf), 'impulse.torque_n_m'),
-    (lambda: sc.impulse('roll', 0.1, start_s=-1.0), 'impulse.start_s'),
-    (lambda: sc.impulse('roll', 0.1, thrust_n=-1.0), 'impulse.thrust_n'),
-    (lambda: sc.impulse('roll', 0.1, start_s=9.0, run_duration_s=10.0), 'run_duration_s'),
-    (lambda: sc.hold(duration_s=0.0), 'hold.duration_s'),
-    (lambda: sc.y_step().setpoint_at(math.nan), 't'),
-])
+@pytest.mark.parametrize(
+    'call, match',
+    [
+        (lambda: sc.y_step(step_time_s=0.0), 'y_step.step_time_s'),
+        (lambda: sc.y_step(size_m=math.nan), 'y_step.size_m'),
+        (lambda: sc.y_step(step_time_s=10.0, duration_s=5.0), 'y_step.duration_s'),
+        (lambda: sc.psi_staircase(n_stairs=0), 'n_stairs'),
+        (lambda: sc.psi_staircase(n_stairs=2.5), 'n_stairs'),
+        (lambda: sc.psi_staircase(period_s=-5.0), 'period_s'),
+        (lambda: sc.impulse('heave', 0.1), 'impulse.axis'),
+        (lambda: sc.impulse('roll', math.inf), 'impulse.torque_n_m'),
+        (lambda: sc.impulse('roll', 0.1, start_s=-1.0), 'impulse.start_s'),
+        (lambda: sc.impulse('roll', 0.1, thrust_n=-1.0), 'impulse.thrust_n'),
+        (lambda: sc.impulse('roll', 0.1, start_s=9.0, run_duration_s=10.0), 'run_duration_s'),
+        (lambda: sc.hold(duration_s=0.0), 'hold.duration_s'),
+        (lambda: sc.y_step().setpoint_at(math.nan), 't'),
+    ],
+)
 def test_factories_validate(call, match):
     with pytest.raises(sc.ScenarioError, match=match):
         call()
@@ -107,15 +117,18 @@ def test_waypoints_hold_and_linear():
     assert ramp.setpoint_at(29.0) == (0.2, 0.1, 0.5)
 
 
-@pytest.mark.parametrize('table, duration, match', [
-    ([(0.0, 0, 0, 0), (5.0, 0, 0, 0), (5.0, 1, 0, 0)], 10.0, r'waypoints\[2\]\.t_s'),
-    ([(0.0, 0, 0, 0), (5.0, 0, math.nan, 0)], 10.0, r'waypoints\[1\]\.y_m'),
-    ([(1.0, 0, 0, 0)], 10.0, r'waypoints\[0\]\.t_s .*0 s'),
-    ([(0.0, 0, 0)], 10.0, r'waypoints\[0\]'),
-    ([], 10.0, 'at least one'),
-    ([(0.0, 0, 0, 0), (20.0, 0, 0, 0)], 10.0, 'duration_s'),
-    ([(0.0, 0, 0, 'a')], 10.0, r'waypoints\[0\]\.psi_rad'),
-])
+@pytest.mark.parametrize(
+    'table, duration, match',
+    [
+        ([(0.0, 0, 0, 0), (5.0, 0, 0, 0), (5.0, 1, 0, 0)], 10.0, r'waypoints\[2\]\.t_s'),
+        ([(0.0, 0, 0, 0), (5.0, 0, math.nan, 0)], 10.0, r'waypoints\[1\]\.y_m'),
+        ([(1.0, 0, 0, 0)], 10.0, r'waypoints\[0\]\.t_s .*0 s'),
+        ([(0.0, 0, 0)], 10.0, r'waypoints\[0\]'),
+        ([], 10.0, 'at least one'),
+        ([(0.0, 0, 0, 0), (20.0, 0, 0, 0)], 10.0, 'duration_s'),
+        ([(0.0, 0, 0, 'a')], 10.0, r'waypoints\[0\]\.psi_rad'),
+    ],
+)
 def test_waypoints_validate(table, duration, match):
     with pytest.raises(sc.ScenarioError, match=match):
         sc.waypoints(table, duration)
@@ -123,29 +136,36 @@ def test_waypoints_validate(table, duration, match):
 
 def test_waypoints_yaml_round_trip(tmp_path):
     path = tmp_path / 'box.yaml'
-    path.write_text('duration_s: 40.0\n'
-                    'interpolation: linear\n'
-                    'waypoints:\n'
-                    '  - [0.0, 0.0, 0.0, 0.0]\n'
-                    '  - {t_s: 10.0, x_m: 0.1, y_m: 0.0, psi_rad: 0.0}\n'
-                    '  - [20, 0.1, 0.1, 1.5708]\n')
+    path.write_text(
+        'duration_s: 40.0\n'
+        'interpolation: linear\n'
+        'waypoints:\n'
+        '  - [0.0, 0.0, 0.0, 0.0]\n'
+        '  - {t_s: 10.0, x_m: 0.1, y_m: 0.0, psi_rad: 0.0}\n'
+        '  - [20, 0.1, 0.1, 1.5708]\n'
+    )
     s = sc.load_waypoints_yaml(path)
     assert s.name == 'box' and s.duration_s == 40.0 and s.interpolation == 'linear'
-    assert s.breakpoints == ((0.0, 0.0, 0.0, 0.0), (10.0, 0.1, 0.0, 0.0),
-                             (20.0, 0.1, 0.1, 1.5708))
+    assert s.breakpoints == ((0.0, 0.0, 0.0, 0.0), (10.0, 0.1, 0.0, 0.0), (20.0, 0.1, 0.1, 1.5708))
     assert s.setpoint_at(15.0) == pytest.approx((0.1, 0.05, 0.7854))
 
 
-@pytest.mark.parametrize('text, match', [
-    ('waypoints: [[0, 0, 0, 0]]\n', 'duration_s: missing'),
-    ('duration_s: 5\nwaypoints: [[0, 0, 0, 0]]\nspeed: 2\n', 'speed: unknown key'),
-    ('duration_s: 5\nwaypoints: [{t_s: 0, x_m: 0, y_m: 0}]\n', r'waypoints\[0\]: missing '
-                                                               'psi_rad'),
-    ('duration_s: 5\nwaypoints: [[0, 0, 0, 0], [0, 1, 0, 0]]\n', r'waypoints\[1\]\.t_s'),
-    ('duration_s: 5\nwaypoints: {a: 1}\n', 'must be a list'),
-    ('duration_s: [5\n', 'not valid YAML'),
-    ('- 1\n', 'must be a mapping'),
-])
+@pytest.mark.parametrize(
+    'text, match',
+    [
+        ('waypoints: [[0, 0, 0, 0]]\n', 'duration_s: missing'),
+        ('duration_s: 5\nwaypoints: [[0, 0, 0, 0]]\nspeed: 2\n', 'speed: unknown key'),
+        (
+            'duration_s: 5\nwaypoints: [{t_s: 0, x_m: 0, y_m: 0}]\n',
+            r'waypoints\[0\]: missing '
+            'psi_rad',
+        ),
+        ('duration_s: 5\nwaypoints: [[0, 0, 0, 0], [0, 1, 0, 0]]\n', r'waypoints\[1\]\.t_s'),
+        ('duration_s: 5\nwaypoints: {a: 1}\n', 'must be a list'),
+        ('duration_s: [5\n', 'not valid YAML'),
+        ('- 1\n', 'must be a mapping'),
+    ],
+)
 def test_waypoints_yaml_errors_name_the_file_and_key(tmp_path, text, match):
     path = tmp_path / 'bad.yaml'
     path.write_text(text)
@@ -160,9 +180,17 @@ def test_missing_waypoints_file(tmp_path):
 
 
 def test_registry_builds_every_named_scenario_from_the_config():
-    assert set(sc.SCENARIOS) == {'y-step', 'psi-staircase', 'roll-impulse', 'pitch-impulse',
-                                 'yaw-impulse', 'hold', 'roll-prbs', 'pitch-prbs',
-                                 'yaw-prbs'}
+    assert set(sc.SCENARIOS) == {
+        'y-step',
+        'psi-staircase',
+        'roll-impulse',
+        'pitch-impulse',
+        'yaw-impulse',
+        'hold',
+        'roll-prbs',
+        'pitch-prbs',
+        'yaw-prbs',
+    }
     params = load_config().scenario
     for name in sc.SCENARIOS:
         s = sc.build_scenario(name, params)
@@ -197,14 +225,18 @@ def test_scenarios_are_frozen_values():
     assert s == sc.y_step()
 
 
-@pytest.mark.parametrize('kwargs, match', [
-    ({'kind': 'torque'}, 'kind'), ({'interpolation': 'cubic'}, 'interpolation'),
-    ({'breakpoints': ()}, 'at least one'), ({'duration_s': -1.0}, 'duration_s'),
-    ({'breakpoints': ((0.0, 1.0),)}, r'breakpoints\[0\]'),
-])
+@pytest.mark.parametrize(
+    'kwargs, match',
+    [
+        ({'kind': 'torque'}, 'kind'),
+        ({'interpolation': 'cubic'}, 'interpolation'),
+        ({'breakpoints': ()}, 'at least one'),
+        ({'duration_s': -1.0}, 'duration_s'),
+        ({'breakpoints': ((0.0, 1.0),)}, r'breakpoints\[0\]'),
+    ],
+)
 def test_scenario_table_is_validated(kwargs, match):
-    base = dict(name='t', duration_s=10.0, kind='setpoint',
-                breakpoints=((0.0, 0.0, 0.0, 0.0),))
+    base = dict(name='t', duration_s=10.0, kind='setpoint', breakpoints=((0.0, 0.0, 0.0, 0.0),))
     base.update(kwargs)
     with pytest.raises(sc.ScenarioError, match=match):
         sc.Scenario(**base)

@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The LiDAR schedule shared by the plant and the controller."""
 
-from quadfloat_ros.core.closed_loop import lidar_tick_indices
-from quadfloat_ros.core.schedule import LidarSchedule
+from quadfloat_ros.sim.closed_loop import lidar_tick_indices
+from quadfloat_ros.sim.schedule import LidarSchedule
 
 
 def test_33_hz_on_100_hz_samples_33_times_a_second():
@@ -15,8 +15,9 @@ def test_33_hz_on_100_hz_samples_33_times_a_second():
 
 def test_same_ticks_as_the_closed_loop_reference():
     s = LidarSchedule(100.0, 33.0)
-    assert tuple(k for k in range(3000) if s.is_sample(k * 10_000_000)) == \
-        lidar_tick_indices(100.0, 33.0, 3000)
+    assert tuple(k for k in range(3000) if s.is_sample(k * 10_000_000)) == lidar_tick_indices(
+        100.0, 33.0, 3000
+    )
 
 
 def test_latest_before_is_strict():

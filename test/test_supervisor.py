@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The supervisor (core/supervisor.py) against closed-form trip times.
+"""The supervisor (safety/supervisor.py) against closed-form trip times.
 
 * arming: every pre-arm check refuses with its own reason; disarm always accepted;
 * disarmed, e-stopped or failed safe: every command comes out as zero thrust;
@@ -10,7 +10,7 @@
   counted;
 * e-stop latches through re-arm attempts until reset; failsafes latch until disarm;
 * auto-arm arms once; non-finite and stale commands give zero thrust;
-* the pure closed loop (core/closed_loop.py) recorded and replayed through the
+* the pure closed loop (sim/closed_loop.py) recorded and replayed through the
   supervisor: the paper's y step never trips it, a large roll impulse trips the tilt
   failsafe on the tick of the crossing.
 """
@@ -20,24 +20,32 @@ import math
 import numpy as np
 import pytest
 
-from quadfloat_ros.core import supervisor as sv
-from quadfloat_ros.core.closed_loop import simulate
-from quadfloat_ros.core.config import ConfigError, load_config
-from quadfloat_ros.core.environment import Environment
-from quadfloat_ros.core.estimation import estimate_planar_position
-from quadfloat_ros.core.geometry import quaternion_from_euler
-from quadfloat_ros.core.scenario import build_scenario
-from quadfloat_ros.core.schedule import LidarSchedule
-from quadfloat_ros.core.sensors import LidarModel
-from quadfloat_ros.core.supervisor import (
-    ARMED, DISARMED, ESTOP, FAILSAFE, Bounds, Supervisor, SupervisorError, tilt_from_quaternion,
-    tilt_rad)
+from quadfloat_ros.control.estimation import estimate_planar_position
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.geometry import quaternion_from_euler
+from quadfloat_ros.model.sensors import LidarModel
+from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.safety import supervisor as sv
+from quadfloat_ros.safety.supervisor import (
+    ARMED,
+    DISARMED,
+    ESTOP,
+    FAILSAFE,
+    Bounds,
+    Supervisor,
+    SupervisorError,
+    tilt_from_quaternion,
+    tilt_rad,
+)
+from quadfloat_ros.sim.closed_loop import simulate
+from quadfloat_ros.sim.scenario import build_scenario
+from quadfloat_ros.sim.schedule import LidarSchedule
 
 CFG = load_config()
 NS = 1_000_000_000
-TICK = int(round(NS / CFG.plant.control_rate_hz))       # 10 ms
+TICK = int(round(NS / CFG.plant.control_rate_hz))  # 10 ms
 HOVER = (0.6, 0.6, 0.6, 0.6)
-RANGE_M = 0.75                                           # pool radius: wall ahead and left
+RANGE_M = 0.75  # pool radius: wall ahead and left
 ZERO = (0.0, 0.0, 0.0, 0.0)
 
 
@@ -89,10 +97,11 @@ def first_tick_after(stamp_ns, timeout_s):
 # Configuration and geometry
 # --------------------------------------------------------------------------------------
 
+
 def test_supervisor_section_defaults_and_rules():
     p = CFG.supervisor
-    assert p.max_tilt_rad == 0.3        # the paper's limit
-    assert p.auto_arm is True           # the sim bringup arms by itself
+    assert p.max_tilt_rad == 0.3  # the paper's limit
+    assert p.auto_arm is True  # the sim bringup arms by itself
     assert p.lidar_motors_off_timeout_s > p.lidar_timeout_s
     assert p.lidar_timeout_s == CFG.controller.sensor_timeout_s
     with pytest.raises(ConfigError, match='supervisor.arm_max_tilt_rad.*must not exceed'):
@@ -105,17 +114,19 @@ def test_supervisor_section_defaults_and_rules():
         CFG.replace('supervisor', auto_arm='yes')
 
 
-@pytest.mark.parametrize('roll, pitch', [(0.0, 0.0), (0.2, 0.0), (0.0, -0.25), (0.2, 0.1),
-                                         (-0.3, 0.3), (1.0, -0.5)])
+@pytest.mark.parametrize(
+    'roll, pitch', [(0.0, 0.0), (0.2, 0.0), (0.0, -0.25), (0.2, 0.1), (-0.3, 0.3), (1.0, -0.5)]
+)
 def test_tilt_is_the_angle_of_body_z_from_vertical(roll, pitch):
     expected = math.acos(math.cos(roll) * math.cos(pitch))
     assert tilt_rad(roll, pitch) == pytest.approx(expected, abs=1e-12)
     for yaw in (0.0, 1.0, -2.5):
         x, y, z, w = quaternion_from_euler(roll, pitch, yaw)
         assert tilt_from_quaternion(x, y, z, w) == pytest.approx(expected, abs=1e-12)
-        assert tilt_from_quaternion(3 * x, 3 * y, 3 * z, 3 * w) == pytest.approx(expected,
-                                                                             abs=1e-12)
-    assert tilt_rad(roll, 0.0) == pytest.approx(abs(roll), abs=1e-15)   # exact near 0
+        assert tilt_from_quaternion(3 * x, 3 * y, 3 * z, 3 * w) == pytest.approx(
+            expected, abs=1e-12
+        )
+    assert tilt_rad(roll, 0.0) == pytest.approx(abs(roll), abs=1e-15)  # exact near 0
 
 
 def test_bounds_keep_the_whole_hull_inside_the_pool_and_the_pipe():
@@ -132,7 +143,7 @@ def test_bounds_keep_the_whole_hull_inside_the_pool_and_the_pipe():
     half = Environment(pipe_cfg.environment).water_half_width_m
     r, d = 0.5 * pipe_cfg.environment.pipe_diameter_m, pipe_cfg.environment.pipe_water_depth_m
     assert half == pytest.approx(math.sqrt(r * r - (r - d) ** 2))
-    for x in (0.0, 100.0, -1e4):          # endless along odom x
+    for x in (0.0, 100.0, -1e4):  # endless along odom x
         assert pipe.clearance_m(x, 0.0) == pytest.approx(half - hull)
         assert pipe.clearance_m(x, -(half - hull)) == pytest.approx(0.0, abs=1e-15)
     with pytest.raises(SupervisorError, match='hull_radius_m'):
@@ -143,6 +154,7 @@ def test_bounds_keep_the_whole_hull_inside_the_pool_and_the_pipe():
 # Arming
 # --------------------------------------------------------------------------------------
 
+
 def test_arming_is_accepted_when_every_check_passes():
     sup = ready(make())
     assert sup.prearm_failure(0) is None
@@ -152,7 +164,7 @@ def test_arming_is_accepted_when_every_check_passes():
     assert tuple(sup.request_arm(TICK)) == (True, 'already armed')
     events = sup.pop_events()
     assert [(e.kind, e.stamp_ns) for e in events] == [('armed', 0)]
-    assert sup.pop_events() == ()          # each event is handed out once
+    assert sup.pop_events() == ()  # each event is handed out once
 
 
 def _trip_tilt(sup):
@@ -165,29 +177,74 @@ REFUSALS = [
     ('estop latched', lambda s: s.estop(0), 0, 'estop', 'e-stop latched'),
     ('failsafe latched', _trip_tilt, TICK, 'failsafe', 'failsafe(tilt) latched: disarm'),
     ('no IMU', lambda s: None, 0, 'imu', 'IMU: no sample yet'),
-    ('IMU not finite', lambda s: s.imu_sample(0, math.nan, 0.0), 0, 'imu',
-     'IMU: the newest sample is not finite'),
-    ('IMU message not finite', lambda s: s.imu_sample(0, 0.0, 0.0, finite=False), 0, 'imu',
-     'not finite'),
+    (
+        'IMU not finite',
+        lambda s: s.imu_sample(0, math.nan, 0.0),
+        0,
+        'imu',
+        'IMU: the newest sample is not finite',
+    ),
+    (
+        'IMU message not finite',
+        lambda s: s.imu_sample(0, 0.0, 0.0, finite=False),
+        0,
+        'imu',
+        'not finite',
+    ),
     ('IMU stale', lambda s: None, ns(0.1) + 1, 'imu', 'IMU: no sample for 0.100 s'),
-    ('tilted', lambda s: s.imu_sample(0, 0.08, 0.08), 0, 'attitude',
-     'attitude: tilt 0.1131 rad > supervisor.arm_max_tilt_rad = 0.1 rad'),
+    (
+        'tilted',
+        lambda s: s.imu_sample(0, 0.08, 0.08),
+        0,
+        'attitude',
+        'attitude: tilt 0.1131 rad > supervisor.arm_max_tilt_rad = 0.1 rad',
+    ),
     ('no front range', lambda s: None, 0, 'lidar_front', 'LiDAR front: no range yet'),
-    ('front beyond range', lambda s: s.lidar_range('front', 0, math.inf), 0, 'lidar_front',
-     'LiDAR front: range inf is not finite'),
-    ('left below range', lambda s: s.lidar_range('left', 0, -math.inf), 0, 'lidar_left',
-     'LiDAR left: range -inf is not finite'),
+    (
+        'front beyond range',
+        lambda s: s.lidar_range('front', 0, math.inf),
+        0,
+        'lidar_front',
+        'LiDAR front: range inf is not finite',
+    ),
+    (
+        'left below range',
+        lambda s: s.lidar_range('left', 0, -math.inf),
+        0,
+        'lidar_left',
+        'LiDAR left: range -inf is not finite',
+    ),
     ('no left range', lambda s: None, 0, 'lidar_left', 'LiDAR left: no range yet'),
     ('no position', lambda s: None, 0, 'position', 'position: no LiDAR position yet'),
-    ('position not valid', lambda s: s.position_sample(0, 0.0, 0.0, False), 0, 'position',
-     'position: the newest LiDAR position is not valid'),
-    ('hull past the wall', lambda s: s.position_sample(0, 0.6, 0.0, True), 0, 'bounds',
-     'bounds: at (0.600, 0.000) m the hull reaches 0.027 m past the pool wall'),
+    (
+        'position not valid',
+        lambda s: s.position_sample(0, 0.0, 0.0, False),
+        0,
+        'position',
+        'position: the newest LiDAR position is not valid',
+    ),
+    (
+        'hull past the wall',
+        lambda s: s.position_sample(0, 0.6, 0.0, True),
+        0,
+        'bounds',
+        'bounds: at (0.600, 0.000) m the hull reaches 0.027 m past the pool wall',
+    ),
     ('no setpoint', lambda s: None, 0, 'setpoint', 'setpoint: none yet'),
-    ('setpoint only later', lambda s: s.setpoint_sample(ns(5.0)), 0, 'setpoint',
-     'setpoint: none yet'),
-    ('boundary not ready', lambda s: s.set_boundary_ready(False), 0, 'boundary',
-     'boundary: the plant or bridge has not reported ready'),
+    (
+        'setpoint only later',
+        lambda s: s.setpoint_sample(ns(5.0)),
+        0,
+        'setpoint',
+        'setpoint: none yet',
+    ),
+    (
+        'boundary not ready',
+        lambda s: s.set_boundary_ready(False),
+        0,
+        'boundary',
+        'boundary: the plant or bridge has not reported ready',
+    ),
 ]
 
 
@@ -205,7 +262,7 @@ def _spoiled(name, spoil):
     if name not in ('no setpoint', 'setpoint only later'):
         sup.setpoint_sample(0)
     sup.set_boundary_ready(True)
-    if name == 'IMU stale':      # everything else fresh at the later time
+    if name == 'IMU stale':  # everything else fresh at the later time
         t = ns(0.1) + 1
         sup.lidar_range('front', t, RANGE_M)
         sup.lidar_range('left', t, RANGE_M)
@@ -214,10 +271,10 @@ def _spoiled(name, spoil):
     return sup
 
 
-@pytest.mark.parametrize('name, spoil, now, check, text', REFUSALS,
-                         ids=[case[0] for case in REFUSALS])
-def test_each_failed_prearm_check_refuses_arming_with_its_reason(name, spoil, now, check,
-                                                                 text):
+@pytest.mark.parametrize(
+    'name, spoil, now, check, text', REFUSALS, ids=[case[0] for case in REFUSALS]
+)
+def test_each_failed_prearm_check_refuses_arming_with_its_reason(name, spoil, now, check, text):
     sup = _spoiled(name, spoil)
     sup.pop_events()
     before = sup.status().arm_refusals
@@ -242,10 +299,12 @@ def test_a_stale_lidar_refuses_arming(sensor):
     sup.lidar_range(other, t, RANGE_M)
     result = sup.request_arm(t)
     assert not result.accepted and result.check == f'lidar_{sensor}'
-    assert f'LiDAR {sensor}: no range for 0.200 s (supervisor.lidar_timeout_s = 0.2 s)' \
+    assert (
+        f'LiDAR {sensor}: no range for 0.200 s (supervisor.lidar_timeout_s = 0.2 s)'
         in result.reason
+    )
     sup.lidar_range(sensor, t, RANGE_M)
-    sup.position_sample(0, 0.0, 0.0, True)      # older than the one held: ignored
+    sup.position_sample(0, 0.0, 0.0, True)  # older than the one held: ignored
     assert sup.request_arm(t).accepted
 
 
@@ -255,10 +314,10 @@ def test_a_stale_position_refuses_arming():
     sup.imu_sample(t, 0.0, 0.0)
     sup.lidar_range('front', t, RANGE_M)
     sup.lidar_range('left', t, RANGE_M)
-    sup.position_sample(t, 0.0, 0.0, False)      # a sample, but not a valid one
+    sup.position_sample(t, 0.0, 0.0, False)  # a sample, but not a valid one
     result = sup.request_arm(t)
     assert result.check == 'position' and 'not valid' in result.reason
-    sup.position_sample(t - 1, 0.0, 0.0, True)   # older than the newest: stays invalid
+    sup.position_sample(t - 1, 0.0, 0.0, True)  # older than the newest: stays invalid
     assert sup.request_arm(t).check == 'position'
 
 
@@ -283,12 +342,17 @@ def test_disarm_is_always_accepted():
 # Nothing reaches the motors unless armed
 # --------------------------------------------------------------------------------------
 
-COMMANDS = [HOVER, (8.0, 8.0, 8.0, 8.0), (0.0, 8.0, 0.0, 8.0), (-1.0, 20.0, 3.0, 0.5),
-            (1e-9, 0.0, 0.0, 0.0)]
+COMMANDS = [
+    HOVER,
+    (8.0, 8.0, 8.0, 8.0),
+    (0.0, 8.0, 0.0, 8.0),
+    (-1.0, 20.0, 3.0, 0.5),
+    (1e-9, 0.0, 0.0, 0.0),
+]
 
 
 def test_disarmed_every_command_is_zero_whatever_is_asked():
-    sup = ready(make())                    # every check passes, but nobody armed it
+    sup = ready(make())  # every check passes, but nobody armed it
     for k in range(200):
         t = k * TICK
         feed(sup, t)
@@ -307,7 +371,7 @@ def test_armed_commands_pass_unchanged():
         feed(sup, t)
         for cmd in COMMANDS:
             out = sup.filter_thrust(t, t, cmd)
-            assert out.thrusts_n == tuple(float(v) for v in cmd)   # the boundary clamps
+            assert out.thrusts_n == tuple(float(v) for v in cmd)  # the boundary clamps
             assert out.motors_enabled and out.position_loop_enabled and out.rejected is None
     assert sup.status().commands_passed == 49 * len(COMMANDS)
     assert sup.pop_events() == ()
@@ -316,6 +380,7 @@ def test_armed_commands_pass_unchanged():
 # --------------------------------------------------------------------------------------
 # Failsafes
 # --------------------------------------------------------------------------------------
+
 
 def test_a_tilt_beyond_the_limit_turns_the_motors_off_on_that_very_sample():
     sup = armed()
@@ -326,16 +391,15 @@ def test_a_tilt_beyond_the_limit_turns_the_motors_off_on_that_very_sample():
         t = k * TICK
         feed(sup, t, roll=roll)
         outputs.append(sup.filter_thrust(t, t, HOVER))
-    crossing = 4                           # the first sample beyond 0.3 rad
-    assert [o.thrusts_n for o in outputs[:crossing - 1]] == [HOVER] * (crossing - 1)
-    assert all(o.thrusts_n == ZERO for o in outputs[crossing - 1:])
+    crossing = 4  # the first sample beyond 0.3 rad
+    assert [o.thrusts_n for o in outputs[: crossing - 1]] == [HOVER] * (crossing - 1)
+    assert all(o.thrusts_n == ZERO for o in outputs[crossing - 1 :])
     assert (outputs[crossing - 1].state, outputs[crossing - 1].cause) == (FAILSAFE, 'tilt')
     events = sup.pop_events()
     assert len(trips(events)) == 1
     trip = trips(events)[0]
     assert (trip.cause, trip.stamp_ns) == ('tilt', crossing * TICK)
-    assert 'motors off' in trip.message and '0.3000 rad > supervisor.max_tilt_rad' in \
-        trip.message
+    assert 'motors off' in trip.message and '0.3000 rad > supervisor.max_tilt_rad' in trip.message
     status = sup.status()
     assert status.trips['tilt'] == 1 and status.label == 'failsafe(tilt)'
     assert status.last_trip.cause == 'tilt' and status.last_trip.stamp_ns == crossing * TICK
@@ -352,14 +416,14 @@ def test_a_tilt_beyond_the_limit_turns_the_motors_off_on_that_very_sample():
 def test_the_tilt_trips_on_the_sample_even_between_evaluations():
     """The IMU runs faster than the commands: the one sample beyond the limit counts."""
     sup = armed()
-    sup.imu_sample(TICK // 2, 0.35, 0.0)       # between two ticks
+    sup.imu_sample(TICK // 2, 0.35, 0.0)  # between two ticks
     sup.imu_sample(TICK, 0.0, 0.0)
     assert sup.filter_thrust(TICK, TICK, HOVER).thrusts_n == ZERO
     assert sup.status().last_trip.stamp_ns == TICK // 2
 
 
 def test_a_pitch_tilt_and_a_combined_tilt_trip_too():
-    for roll, pitch in ((0.0, -0.31), (0.22, 0.22)):   # 0.22, 0.22: tilt 0.3099 rad
+    for roll, pitch in ((0.0, -0.31), (0.22, 0.22)):  # 0.22, 0.22: tilt 0.3099 rad
         sup = armed()
         feed(sup, TICK, roll=roll, pitch=pitch)
         assert sup.filter_thrust(TICK, TICK, HOVER).thrusts_n == ZERO
@@ -384,8 +448,9 @@ def test_imu_stopped_trips_at_the_first_evaluation_past_the_timeout(stop_s):
     assert all(o.thrusts_n == ZERO for t, o in outputs.items() if t >= expected)
     events = trips(sup.pop_events())
     assert [(e.cause, e.stamp_ns) for e in events] == [('imu_stale', expected)]
-    assert 'no finite IMU sample for 0.110 s (supervisor.imu_timeout_s = 0.1 s)' in \
-        events[0].message
+    assert (
+        'no finite IMU sample for 0.110 s (supervisor.imu_timeout_s = 0.1 s)' in events[0].message
+    )
     assert sup.status().trips['imu_stale'] == 1
 
 
@@ -432,8 +497,7 @@ def _lidar_run(sup, stop_s, restart_s=None, end_s=4.0, invalid=False):
                 sup.position_sample(t, 0.0, 0.0, on)
             if on and t <= ns(stop_s):
                 last_valid = t
-        outputs[t] = (sup.filter_thrust(t, t, HOVER),
-                      sup.gate_wrench(t, (2.0, 0.1, -0.2, 0.03)))
+        outputs[t] = (sup.filter_thrust(t, t, HOVER), sup.gate_wrench(t, (2.0, 0.1, -0.2, 0.03)))
     return last_valid, outputs
 
 
@@ -453,14 +517,16 @@ def test_lidar_lost_turns_the_position_loop_off_then_the_motors(invalid):
         assert (out.state, out.cause) == (FAILSAFE, 'lidar_lost')
         assert out.thrusts_n == HOVER and out.motors_enabled
         assert not out.position_loop_enabled
-        assert wrench == (2.0, 0.0, 0.0, 0.03)          # thrust and yaw kept
+        assert wrench == (2.0, 0.0, 0.0, 0.03)  # thrust and yaw kept
     # stage 2: motors off, latched
     for t in range(second, max(outputs) + TICK, TICK):
         out, _ = outputs[t]
         assert (out.state, out.cause, out.thrusts_n) == (FAILSAFE, 'lidar_lost_motors_off', ZERO)
     events = trips(sup.pop_events())
     assert [(e.cause, e.stamp_ns) for e in events] == [
-        ('lidar_lost', first), ('lidar_lost_motors_off', second)]
+        ('lidar_lost', first),
+        ('lidar_lost_motors_off', second),
+    ]
     assert 'position loop off' in events[0].message and 'motors off' in events[1].message
     assert sup.status().trips['lidar_lost'] == 1
     assert sup.status().trips['lidar_lost_motors_off'] == 1
@@ -470,8 +536,9 @@ def test_lidar_back_before_the_second_timeout_restores_the_position_loop():
     sup = armed()
     last, outputs = _lidar_run(sup, stop_s=1.0, restart_s=1.5, end_s=3.0)
     first = first_tick_after(last, CFG.supervisor.lidar_timeout_s)
-    back = min(t for t in outputs if t >= ns(1.5)
-               and LidarSchedule(100.0, CFG.lidar.rate_hz).is_sample(t))
+    back = min(
+        t for t in outputs if t >= ns(1.5) and LidarSchedule(100.0, CFG.lidar.rate_hz).is_sample(t)
+    )
     assert outputs[first][0].cause == 'lidar_lost'
     assert outputs[back - TICK][0].cause == 'lidar_lost'
     out, wrench = outputs[back]
@@ -480,7 +547,9 @@ def test_lidar_back_before_the_second_timeout_restores_the_position_loop():
     assert all(outputs[t][0].state == ARMED for t in outputs if t >= back)
     events = sup.pop_events()
     assert [(e.kind, e.cause, e.stamp_ns) for e in events] == [
-        ('trip', 'lidar_lost', first), ('recovered', 'lidar_lost', back)]
+        ('trip', 'lidar_lost', first),
+        ('recovered', 'lidar_lost', back),
+    ]
     # a second loss is a second trip
     t0 = max(outputs)
     for k in range(1, 40):
@@ -556,7 +625,7 @@ def test_a_zero_bounds_timeout_trips_on_the_first_sample_outside():
 
 def test_failsafes_are_only_evaluated_while_armed():
     sup = ready(make())
-    for k in range(1, 400):                 # IMU and LiDAR gone, tilted, outside
+    for k in range(1, 400):  # IMU and LiDAR gone, tilted, outside
         sup.step(k * TICK)
     sup.imu_sample(400 * TICK, 0.5, 0.0)
     sup.position_sample(400 * TICK, 0.7, 0.0, True)
@@ -570,7 +639,7 @@ def test_a_second_motors_off_cause_is_counted_but_the_first_names_the_state():
     sup = armed()
     feed(sup, TICK, roll=0.4)
     for k in range(2, 30):
-        sup.step(k * TICK)                  # then the IMU stops as well
+        sup.step(k * TICK)  # then the IMU stops as well
     assert sup.status().label == 'failsafe(tilt)'
     assert [e.cause for e in trips(sup.pop_events())] == ['tilt', 'imu_stale', 'lidar_lost']
     assert sup.status().last_trip.cause == 'lidar_lost'
@@ -582,14 +651,17 @@ def test_a_second_motors_off_cause_is_counted_but_the_first_names_the_state():
 # E-stop and auto-arm
 # --------------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize('auto_arm', [False, True])
 def test_estop_latches_through_rearm_attempts_until_reset(auto_arm):
     sup = armed(auto_arm=auto_arm)
     feed(sup, TICK)
     assert sup.filter_thrust(TICK, TICK, HOVER).thrusts_n == HOVER
-    assert tuple(sup.estop(TICK)) == (True, 'e-stop: motors off; latched until reset_estop '
-                                            'and a re-arm')
-    assert sup.filter_thrust(TICK, TICK, HOVER).thrusts_n == ZERO   # at once
+    assert tuple(sup.estop(TICK)) == (
+        True,
+        'e-stop: motors off; latched until reset_estop and a re-arm',
+    )
+    assert sup.filter_thrust(TICK, TICK, HOVER).thrusts_n == ZERO  # at once
     for k in range(2, 20):
         t = k * TICK
         feed(sup, t)
@@ -598,13 +670,13 @@ def test_estop_latches_through_rearm_attempts_until_reset(auto_arm):
         sup.disarm(t)
         assert sup.filter_thrust(t, t, HOVER).thrusts_n == ZERO
         assert sup.state == ESTOP
-    sup.estop(20 * TICK)                    # again: still one trip
+    sup.estop(20 * TICK)  # again: still one trip
     assert sup.status().trips['estop'] == 1
     assert sup.status().last_trip.cause == 'estop'
     assert sup.status().state_trip == sup.status().last_trip
     assert tuple(sup.reset_estop(20 * TICK)) == (True, 'e-stop reset: disarmed; arm to run')
     assert sup.state == DISARMED and sup.status().state_trip is None
-    for k in range(21, 30):                 # no auto-arm after an e-stop
+    for k in range(21, 30):  # no auto-arm after an e-stop
         t = k * TICK
         feed(sup, t)
         assert sup.filter_thrust(t, t, HOVER).thrusts_n == ZERO
@@ -628,15 +700,15 @@ def test_auto_arm_arms_on_the_first_tick_the_checks_pass_and_only_once():
     sup.set_boundary_ready(True)
     sup.setpoint_sample(0)
     outputs = []
-    for k in range(0, 10):
+    for k in range(10):
         t = k * TICK
-        feed(sup, t, imu=True, lidar=k >= 3)        # the LiDAR comes up at tick 3
+        feed(sup, t, imu=True, lidar=k >= 3)  # the LiDAR comes up at tick 3
         outputs.append(sup.filter_thrust(t, t, HOVER))
     assert [o.thrusts_n for o in outputs] == [ZERO] * 3 + [HOVER] * 7
     events = sup.pop_events()
     assert [(e.kind, e.stamp_ns) for e in events] == [('armed', 3 * TICK)]
     assert 'auto-arm' in events[0].message
-    assert sup.status().arm_refusals == 0          # waiting is not refusing
+    assert sup.status().arm_refusals == 0  # waiting is not refusing
     sup.disarm(10 * TICK)
     for k in range(11, 30):
         feed(sup, k * TICK)
@@ -672,10 +744,20 @@ def test_without_auto_arm_nothing_arms_by_itself():
 # Commands
 # --------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('command', [
-    (math.nan, 0.5, 0.5, 0.5), (0.5, math.inf, 0.5, 0.5), (0.5, 0.5, 0.5, -math.inf),
-    (0.5, 0.5, 0.5), (0.5,) * 5, ('a', 0.5, 0.5, 0.5), None],
-    ids=['nan', 'inf', '-inf', 'three', 'five', 'text', 'none'])
+
+@pytest.mark.parametrize(
+    'command',
+    [
+        (math.nan, 0.5, 0.5, 0.5),
+        (0.5, math.inf, 0.5, 0.5),
+        (0.5, 0.5, 0.5, -math.inf),
+        (0.5, 0.5, 0.5),
+        (0.5,) * 5,
+        ('a', 0.5, 0.5, 0.5),
+        None,
+    ],
+    ids=['nan', 'inf', '-inf', 'three', 'five', 'text', 'none'],
+)
 def test_invalid_commands_give_zero_thrust_without_a_latch(command):
     sup = armed()
     outs = []
@@ -684,14 +766,14 @@ def test_invalid_commands_give_zero_thrust_without_a_latch(command):
         feed(sup, t)
         outs.append(sup.filter_thrust(t, t, command if k in (2, 3) else HOVER))
     assert [o.thrusts_n for o in outs] == [HOVER, ZERO, ZERO, HOVER, HOVER]
-    assert [o.rejected for o in outs] == [None, 'command_invalid', 'command_invalid', None,
-                                          None]
+    assert [o.rejected for o in outs] == [None, 'command_invalid', 'command_invalid', None, None]
     assert sup.state == ARMED
     status = sup.status()
     assert status.commands_rejected['command_invalid'] == 2
     events = sup.pop_events()
     assert [(e.kind, e.cause, e.stamp_ns) for e in events] == [
-        ('command_rejected', 'command_invalid', 2 * TICK)]    # a run is reported once
+        ('command_rejected', 'command_invalid', 2 * TICK)
+    ]  # a run is reported once
 
 
 def test_stale_commands_give_zero_thrust():
@@ -699,10 +781,10 @@ def test_stale_commands_give_zero_thrust():
     timeout = ns(CFG.supervisor.command_timeout_s)
     t = ns(1.0)
     feed(sup, t)
-    assert sup.filter_thrust(t, t - timeout, HOVER).thrusts_n == HOVER     # just fresh
+    assert sup.filter_thrust(t, t - timeout, HOVER).thrusts_n == HOVER  # just fresh
     out = sup.filter_thrust(t, t - timeout - 1, HOVER)
     assert out.thrusts_n == ZERO and out.rejected == 'command_stale'
-    assert sup.filter_thrust(t, t + TICK, HOVER).thrusts_n == HOVER        # ahead of now
+    assert sup.filter_thrust(t, t + TICK, HOVER).thrusts_n == HOVER  # ahead of now
     assert sup.status().commands_rejected['command_stale'] == 1
     assert sup.state == ARMED
 
@@ -710,6 +792,7 @@ def test_stale_commands_give_zero_thrust():
 # --------------------------------------------------------------------------------------
 # Inputs, time and status
 # --------------------------------------------------------------------------------------
+
 
 def test_bad_inputs_raise_and_time_never_runs_backwards():
     sup = make()
@@ -723,7 +806,7 @@ def test_bad_inputs_raise_and_time_never_runs_backwards():
     sup = armed()
     feed(sup, ns(0.05))
     sup.step(ns(0.05))
-    assert sup.step(ns(0.01)) == ns(0.05)       # taken as the newest time seen
+    assert sup.step(ns(0.01)) == ns(0.05)  # taken as the newest time seen
     assert sup.status().time_regressions == 1
     assert sup.status().stamp_ns == ns(0.05)
 
@@ -743,12 +826,12 @@ def test_status_snapshot():
     sup.request_arm(0)
     assert sup.status().armed_since_ns == 0
     with pytest.raises(TypeError):
-        sup.status().trips['tilt'] = 3          # read-only
+        sup.status().trips['tilt'] = 3  # read-only
 
 
 def test_the_event_list_is_bounded():
     sup = armed()
-    for k in range(2 * sv.MAX_EVENTS + 20):      # every other command starts a run
+    for k in range(2 * sv.MAX_EVENTS + 20):  # every other command starts a run
         t = (k + 1) * TICK
         feed(sup, t)
         sup.filter_thrust(t, t, (math.nan,) * 4 if k % 2 else HOVER)
@@ -759,6 +842,7 @@ def test_the_event_list_is_bounded():
 # --------------------------------------------------------------------------------------
 # The pure closed loop, recorded and replayed through the supervisor
 # --------------------------------------------------------------------------------------
+
 
 def _replay(config, trajectory, setpoint_stamps=(0,)):
     """Drive a supervisor (auto-arm) with a recorded closed-loop run, tick by tick.
@@ -786,8 +870,9 @@ def _replay(config, trajectory, setpoint_stamps=(0,)):
             front, left = (float(np.float32(r)) for r in lidar.sample(state))
             sup.lidar_range('front', t, front)
             sup.lidar_range('left', t, left)
-            est = estimate_planar_position(front, left, roll, pitch, yaw, env, config.lidar,
-                                           prior_xy=prior)
+            est = estimate_planar_position(
+                front, left, roll, pitch, yaw, env, config.lidar, prior_xy=prior
+            )
             if est.valid:
                 x = est.x_m if est.x_observable else (prior[0] if prior else 0.0)
                 y = est.y_m if est.y_observable else (prior[1] if prior else 0.0)
@@ -799,18 +884,18 @@ def _replay(config, trajectory, setpoint_stamps=(0,)):
     return sup, outputs
 
 
-@pytest.mark.parametrize('name', ['y-step', 'psi-staircase', 'roll-impulse', 'pitch-impulse',
-                                  'yaw-impulse'])
+@pytest.mark.parametrize(
+    'name', ['y-step', 'psi-staircase', 'roll-impulse', 'pitch-impulse', 'yaw-impulse']
+)
 def test_the_paper_experiments_never_trip_the_supervisor(name):
     """Auto-armed on tick 0, every command of the paper's runs passes unchanged."""
     scenario = build_scenario(name, CFG.scenario)
     trajectory = simulate(CFG, scenario)
     if name == 'y-step':
-        assert trajectory.states[:, 1].max() > 0.15      # the step really overshoots
-    stamps = (0,) if not scenario.is_open_loop else [k * TICK for k in
-                                                      range(len(trajectory.t_s))]
+        assert trajectory.states[:, 1].max() > 0.15  # the step really overshoots
+    stamps = (0,) if not scenario.is_open_loop else [k * TICK for k in range(len(trajectory.t_s))]
     sup, outputs = _replay(CFG, trajectory, setpoint_stamps=stamps)
-    assert outputs[0].state == ARMED                     # auto-armed on tick 0
+    assert outputs[0].state == ARMED  # auto-armed on tick 0
     for k, out in enumerate(outputs):
         assert out.thrusts_n == tuple(trajectory.thrusts_n[k]), k
     events = sup.pop_events()
@@ -826,11 +911,11 @@ def test_a_large_roll_impulse_trips_the_tilt_failsafe_on_the_tick_of_the_crossin
     crossing = next(k for k, tilt in enumerate(tilts) if tilt > 0.3)
     assert trajectory.t_s[crossing] > config.scenario.impulse_start_s
     # open loop: the scenario's wrench stream is the reference (setpoint present)
-    sup, outputs = _replay(config, trajectory,
-                           setpoint_stamps=[k * TICK for k in range(len(trajectory.t_s))])
+    sup, outputs = _replay(
+        config, trajectory, setpoint_stamps=[k * TICK for k in range(len(trajectory.t_s))]
+    )
     assert outputs[0].state == ARMED
-    assert all(outputs[k].thrusts_n == tuple(trajectory.thrusts_n[k])
-               for k in range(crossing))
+    assert all(outputs[k].thrusts_n == tuple(trajectory.thrusts_n[k]) for k in range(crossing))
     assert outputs[crossing].thrusts_n == ZERO
     assert (outputs[crossing].state, outputs[crossing].cause) == (FAILSAFE, 'tilt')
     assert all(o.thrusts_n == ZERO for o in outputs[crossing:])

@@ -11,20 +11,23 @@ spin until a condition, with a deadline.
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
+from mixer_probe import LEVEL, SupervisorInputs, roll_quaternion
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
-
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.diagnostics import ERROR, OK, WARN
-from quadfloat_ros.core.schedule import period_ns
-
-from mixer_probe import LEVEL, SupervisorInputs, roll_quaternion
 from test_mixer_node import CFG, ZERO
+
+from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.safety.diagnostics import ERROR, OK, WARN
+from quadfloat_ros.sim.schedule import period_ns
 
 TICK_NS = period_ns(CFG.plant.control_rate_hz)
 # What the controller might ask: hover-like collective with some torque.
-WRENCHES = [(8.0, 0.0, 0.0, 0.0), (9.3, 0.05, -0.03, 0.004), (40.0, 2.0, 0.0, 0.5),
-            (2.0, -0.2, 0.1, -0.02)]
+WRENCHES = [
+    (8.0, 0.0, 0.0, 0.0),
+    (9.3, 0.05, -0.03, 0.004),
+    (40.0, 2.0, 0.0, 0.5),
+    (2.0, -0.2, 0.1, -0.02),
+]
 
 
 class SupervisedMixer:
@@ -32,6 +35,7 @@ class SupervisedMixer:
 
     def __init__(self, ros, auto_arm=True):
         from quadfloat_ros.nodes.mixer import MixerNode
+
         self.ros = ros
         self.node = ros.node(MixerNode, {'supervisor.auto_arm': auto_arm})
         self.cmd = ros.listen(JointState, 'motors/thrust_cmd', qos.COMMAND)
@@ -40,12 +44,18 @@ class SupervisedMixer:
         self.pub = ros.publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
         ros.wait_for_subscribers('cmd_wrench')
         self.inputs = SupervisorInputs(ros, self.node)
-        assert ros.spin_until(lambda: self.node.count_subscribers('motors/thrust_cmd') >= 1
-                              and self.node.count_subscribers('mixer/achieved_wrench') >= 1
-                              and self.node.count_subscribers('supervisor/state') >= 1)
-        self.clients = {'arm': ros.probe.create_client(SetBool, 'arm'),
-                        'estop': ros.probe.create_client(Trigger, 'estop'),
-                        'reset_estop': ros.probe.create_client(Trigger, 'reset_estop')}
+        assert ros.spin_until(
+            lambda: (
+                self.node.count_subscribers('motors/thrust_cmd') >= 1
+                and self.node.count_subscribers('mixer/achieved_wrench') >= 1
+                and self.node.count_subscribers('supervisor/state') >= 1
+            )
+        )
+        self.clients = {
+            'arm': ros.probe.create_client(SetBool, 'arm'),
+            'estop': ros.probe.create_client(Trigger, 'estop'),
+            'reset_estop': ros.probe.create_client(Trigger, 'reset_estop'),
+        }
         for name, client in self.clients.items():
             assert ros.spin_until(client.service_is_ready), f'no {name} service'
         # The latched state is there for a late joiner from the start.
@@ -57,8 +67,9 @@ class SupervisedMixer:
         self.inputs.tick(ns, quat=quat)
         n = len(self.cmd)
         self.pub.publish(messages.wrench_msg(ns, wrench))
-        assert self.ros.spin_until(lambda: len(self.cmd) > n and len(self.achieved) > n), \
+        assert self.ros.spin_until(lambda: len(self.cmd) > n and len(self.achieved) > n), (
             f'no answer to cmd_wrench stamped {ns}'
+        )
         cmd = self.cmd[-1]
         assert messages.stamp_to_ns(cmd.header.stamp) == ns
         return cmd
@@ -74,8 +85,9 @@ class SupervisedMixer:
 
     def latest_state(self, predicate=lambda s: True):
         """Spin until the newest supervisor/state satisfies ``predicate``; return it."""
-        assert self.ros.spin_until(lambda: self.state and predicate(self.state[-1])), \
+        assert self.ros.spin_until(lambda: self.state and predicate(self.state[-1])), (
             f'supervisor/state never matched; last: {self.state[-1] if self.state else None}'
+        )
         return self.state[-1]
 
 
@@ -120,7 +132,9 @@ def test_arming_refused_with_the_reason_then_accepted(ros):
     io.inputs.setpoint(0)
     io.inputs.tick(1 * TICK_NS, quat=roll_quaternion(0.2))
     response = io.call('arm', True)
-    assert not response.success and response.message.startswith('arming refused: attitude: tilt 0.2000 rad')
+    assert not response.success and response.message.startswith(
+        'arming refused: attitude: tilt 0.2000 rad'
+    )
     # Level again, with a setpoint: armed, and the request passes unchanged.
     cmd = io.tick(2)
     assert list(cmd.effort) == ZERO
@@ -180,5 +194,4 @@ def test_estop_latches_through_re_arm_until_reset(ros):
     io.latest_state(lambda s: _values(s)['state'] == 'disarmed')
     assert io.call('arm', True).success
     assert list(io.tick(5).effort) == [2.0] * 4
-    assert _values(io.latest_state(lambda s: _values(s)['state'] == 'armed'))[
-        'trips.estop'] == '1'
+    assert _values(io.latest_state(lambda s: _values(s)['state'] == 'armed'))['trips.estop'] == '1'

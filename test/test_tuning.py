@@ -12,18 +12,27 @@ import control as ct
 import numpy as np
 import pytest
 
-from quadfloat_ros.core import tuning
-from quadfloat_ros.core.config import ControllerParams, VehicleParams, load_config
+from quadfloat_ros.control import tuning
+from quadfloat_ros.params.schema import ControllerParams, VehicleParams, load_config
 
 # A fixed vehicle (the default values of the skeleton) so that these tests do not move
 # when the configuration file is recalibrated.
 VEHICLE = VehicleParams(
-    mass_kg=0.95, inertia_xx_kg_m2=0.012, inertia_yy_kg_m2=0.013, inertia_zz_kg_m2=0.022,
-    arm_lx_m=0.16, arm_ly_m=0.16, yaw_torque_per_thrust_m=0.016, motor_thrust_max_n=8.0,
-    damping_linear=(1.5, 1.6, 6.0, 0.12, 0.11, 0.012), waterplane_area_m2=0.066,
-    metacentric_height_transverse_m=0.2, metacentric_height_longitudinal_m=0.25)
+    mass_kg=0.95,
+    inertia_xx_kg_m2=0.012,
+    inertia_yy_kg_m2=0.013,
+    inertia_zz_kg_m2=0.022,
+    arm_lx_m=0.16,
+    arm_ly_m=0.16,
+    yaw_torque_per_thrust_m=0.016,
+    motor_thrust_max_n=8.0,
+    damping_linear=(1.5, 1.6, 6.0, 0.12, 0.11, 0.012),
+    waterplane_area_m2=0.066,
+    metacentric_height_transverse_m=0.2,
+    metacentric_height_longitudinal_m=0.25,
+)
 T0 = 2.0
-RHO_G_NABLA = 1000.0 * 9.81 * (0.95 / 1000.0)   # = m g (weight/buoyancy balance)
+RHO_G_NABLA = 1000.0 * 9.81 * (0.95 / 1000.0)  # = m g (weight/buoyancy balance)
 
 
 def _tf(plant):
@@ -38,13 +47,17 @@ def _loop(plant, design):
 # Plants
 # --------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize('build, num, den', [
-    (lambda: tuning.yaw_plant(VEHICLE), [1.0], [0.022, 0.012, 0.0]),
-    (lambda: tuning.roll_plant(VEHICLE), [1.0], [0.012, 0.12, RHO_G_NABLA * 0.2]),
-    (lambda: tuning.pitch_plant(VEHICLE), [1.0], [0.013, 0.11, RHO_G_NABLA * 0.25]),
-    (lambda: tuning.y_from_roll_plant(VEHICLE, T0), [-T0], [0.95, 1.6, 0.0]),
-    (lambda: tuning.x_from_pitch_plant(VEHICLE, T0), [T0], [0.95, 1.5, 0.0]),
-])
+
+@pytest.mark.parametrize(
+    'build, num, den',
+    [
+        (lambda: tuning.yaw_plant(VEHICLE), [1.0], [0.022, 0.012, 0.0]),
+        (lambda: tuning.roll_plant(VEHICLE), [1.0], [0.012, 0.12, RHO_G_NABLA * 0.2]),
+        (lambda: tuning.pitch_plant(VEHICLE), [1.0], [0.013, 0.11, RHO_G_NABLA * 0.25]),
+        (lambda: tuning.y_from_roll_plant(VEHICLE, T0), [-T0], [0.95, 1.6, 0.0]),
+        (lambda: tuning.x_from_pitch_plant(VEHICLE, T0), [T0], [0.95, 1.5, 0.0]),
+    ],
+)
 def test_plant_coefficients_are_the_linearised_model(build, num, den):
     plant = build()
     np.testing.assert_allclose(plant.num, num, rtol=1e-12)
@@ -57,11 +70,14 @@ def test_roll_plant_dc_gain_is_the_hydrostatic_stiffness():
     assert g0.real == pytest.approx(1.0 / (1000.0 * 9.81 * 0.00095 * 0.2), rel=1e-6)
 
 
-@pytest.mark.parametrize('axis, reference', [
-    ('x', lambda: ct.tf([T0], [0.95, 1.5, 0]) * ct.tf([1], [0.013, 0.11, RHO_G_NABLA * .25])),
-    ('y', lambda: ct.tf([T0], [0.95, 1.6, 0]) * ct.tf([1], [0.012, 0.12, RHO_G_NABLA * .2])),
-    ('yaw', lambda: ct.tf([1], [0.022, 0.012, 0])),
-])
+@pytest.mark.parametrize(
+    'axis, reference',
+    [
+        ('x', lambda: ct.tf([T0], [0.95, 1.5, 0]) * ct.tf([1], [0.013, 0.11, RHO_G_NABLA * 0.25])),
+        ('y', lambda: ct.tf([T0], [0.95, 1.6, 0]) * ct.tf([1], [0.012, 0.12, RHO_G_NABLA * 0.2])),
+        ('yaw', lambda: ct.tf([1], [0.022, 0.012, 0])),
+    ],
+)
 def test_loop_plants_match_python_control_series(axis, reference):
     plant = tuning.loop_plant(axis, VEHICLE, T0)
     w = np.logspace(-2, 2, 50)
@@ -143,8 +159,13 @@ def test_max_crossover_closed_form():
 
 
 DESIGN_CASES = [
-    ('x', 5.0, 60.0), ('y', 5.0, 60.0), ('y', 2.5, 45.0), ('y', 10.0, 70.0),
-    ('yaw', 10.0, 60.0), ('yaw', 1.0, 10.0), ('yaw', 4.0, 30.0),
+    ('x', 5.0, 60.0),
+    ('y', 5.0, 60.0),
+    ('y', 2.5, 45.0),
+    ('y', 10.0, 70.0),
+    ('yaw', 10.0, 60.0),
+    ('yaw', 1.0, 10.0),
+    ('yaw', 4.0, 30.0),
 ]
 
 
@@ -170,8 +191,9 @@ def test_closed_loop_poles_and_step_metrics_per_python_control(axis, response_ti
     d = tuning.design_pi_for_response_time(plant, response_time_s, pm)
     closed = ct.feedback(_loop(plant, d), 1)
     ref_poles = np.sort_complex(ct.poles(closed))
-    np.testing.assert_allclose(np.sort_complex(np.array(d.closed_loop_poles)), ref_poles,
-                               rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(
+        np.sort_complex(np.array(d.closed_loop_poles)), ref_poles, rtol=1e-6, atol=1e-9
+    )
     assert d.stable and np.all(ref_poles.real < 0.0)
     t, _ = tuning.closed_loop_step(plant, d.kp, d.ki)
     dt = t[1] - t[0]
@@ -193,14 +215,16 @@ def test_own_step_response_matches_python_control_samples():
     np.testing.assert_allclose(y, y_ref, atol=1e-9)
 
 
-@pytest.mark.parametrize('target, definition', [(5.0, '10-90'), (5.38, '0-100'),
-                                                (8.0, '10-90')])
+@pytest.mark.parametrize('target, definition', [(5.0, '10-90'), (5.38, '0-100'), (8.0, '10-90')])
 def test_rise_time_search_hits_target(target, definition):
     plant = tuning.loop_plant('y', VEHICLE, T0)
     d = tuning.design_pi_for_rise_time(plant, target, 60.0, definition=definition)
-    t, y = tuning.closed_loop_step(plant, d.kp, d.ki)
-    info = ct.step_info(ct.feedback(_loop(plant, d), 1), T=t,
-                        RiseTimeLimits=(0.1, 0.9) if definition == '10-90' else (0.0, 1.0))
+    t, _y = tuning.closed_loop_step(plant, d.kp, d.ki)
+    info = ct.step_info(
+        ct.feedback(_loop(plant, d), 1),
+        T=t,
+        RiseTimeLimits=(0.1, 0.9) if definition == '10-90' else (0.0, 1.0),
+    )
     # python-control's 0-100 rise time starts at the first sample >= 0, i.e. t = 0.
     assert info['RiseTime'] == pytest.approx(target, abs=2 * (t[1] - t[0]))
 
@@ -217,19 +241,26 @@ def test_yaw_one_second_target_needs_lower_margin():
         tuning.design_pi_for_response_time(plant, 1.0, 60.0)
     d = tuning.design_pi_for_response_time(plant, 1.0, 60.0, on_infeasible='lower_margin')
     # 180 - 90 - atan(wc I_zz / D_N) - atan(ratio): what is left for the margin.
-    expected = 90.0 - math.degrees(math.atan(2.0 * 0.022 / 0.012)) - math.degrees(
-        math.atan(tuning.FALLBACK_INTEGRAL_RATIO))
+    expected = (
+        90.0
+        - math.degrees(math.atan(2.0 * 0.022 / 0.012))
+        - math.degrees(math.atan(tuning.FALLBACK_INTEGRAL_RATIO))
+    )
     assert d.phase_margin_deg == pytest.approx(expected, abs=1e-6)
     assert d.stable
 
 
-@pytest.mark.parametrize('kwargs, match', [
-    ({'wc': 0.0}, 'wc'), ({'wc': math.nan}, 'wc'),
-    ({'wc': 0.4, 'phase_margin_deg': 0.0}, 'phase_margin_deg'),
-    ({'wc': 0.4, 'phase_margin_deg': 180.0}, 'phase_margin_deg'),
-    ({'wc': 0.4, 'on_infeasible': 'ignore'}, 'on_infeasible'),
-    ({'wc': 0.4, 'fallback_integral_ratio': 0.0}, 'fallback_integral_ratio'),
-])
+@pytest.mark.parametrize(
+    'kwargs, match',
+    [
+        ({'wc': 0.0}, 'wc'),
+        ({'wc': math.nan}, 'wc'),
+        ({'wc': 0.4, 'phase_margin_deg': 0.0}, 'phase_margin_deg'),
+        ({'wc': 0.4, 'phase_margin_deg': 180.0}, 'phase_margin_deg'),
+        ({'wc': 0.4, 'on_infeasible': 'ignore'}, 'on_infeasible'),
+        ({'wc': 0.4, 'fallback_integral_ratio': 0.0}, 'fallback_integral_ratio'),
+    ],
+)
 def test_invalid_design_targets_are_named(kwargs, match):
     with pytest.raises(tuning.DesignError, match=match):
         tuning.design_pi(tuning.loop_plant('x', VEHICLE, T0), **kwargs)
@@ -241,10 +272,15 @@ def test_plant_needing_more_lag_than_a_pi_is_refused():
         tuning.design_pi(tuning.LinearPlant('1/(s+1)', (1.0,), (1.0, 1.0)), 0.1, 60.0)
 
 
-@pytest.mark.parametrize('num, den, match', [
-    ((0.0,), (1.0, 1.0), 'zero gain'), ((1.0,), (0.0, 1.0), 'leading'),
-    ((1.0, 0.0, 0.0), (1.0, 1.0), 'improper'), ((math.inf,), (1.0, 1.0), 'finite'),
-])
+@pytest.mark.parametrize(
+    'num, den, match',
+    [
+        ((0.0,), (1.0, 1.0), 'zero gain'),
+        ((1.0,), (0.0, 1.0), 'leading'),
+        ((1.0, 0.0, 0.0), (1.0, 1.0), 'improper'),
+        ((math.inf,), (1.0, 1.0), 'finite'),
+    ],
+)
 def test_invalid_plants_are_refused(num, den, match):
     with pytest.raises(tuning.DesignError, match=match):
         tuning.LinearPlant('p', num, den)
@@ -253,6 +289,7 @@ def test_invalid_plants_are_refused(num, den, match):
 # --------------------------------------------------------------------------------------
 # Step metrics against closed forms
 # --------------------------------------------------------------------------------------
+
 
 def test_step_metrics_first_order_closed_form():
     tau = 2.0
@@ -264,16 +301,16 @@ def test_step_metrics_first_order_closed_form():
     assert m.overshoot_pct == 0.0
 
 
-@pytest.mark.parametrize('zeta, wn, gain', [(0.3, 2.0, 1.0), (0.5, 1.0, -0.1),
-                                            (0.15, 5.0, 0.1745)])
+@pytest.mark.parametrize(
+    'zeta, wn, gain', [(0.3, 2.0, 1.0), (0.5, 1.0, -0.1), (0.15, 5.0, 0.1745)]
+)
 def test_step_metrics_second_order_closed_form(zeta, wn, gain):
     t = np.linspace(0.0, 60.0 / (zeta * wn), 200001)
-    wd = wn * math.sqrt(1.0 - zeta ** 2)
-    y = gain * (1.0 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd
-                                                 * np.sin(wd * t)))
+    wd = wn * math.sqrt(1.0 - zeta**2)
+    y = gain * (1.0 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t)))
     m = tuning.step_metrics(t, y, final_value=gain)
     dt = t[1] - t[0]
-    overshoot = math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta ** 2))
+    overshoot = math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta**2))
     assert m.overshoot_pct == pytest.approx(100.0 * overshoot, abs=1e-3)
     assert m.peak == pytest.approx(gain * (1.0 + overshoot), rel=1e-6)
     assert m.peak_time_s == pytest.approx(math.pi / wd, abs=dt)
@@ -293,6 +330,7 @@ def test_step_metrics_rejects_bad_input():
 # The controller section
 # --------------------------------------------------------------------------------------
 
+
 def test_design_controller_fills_the_section():
     controller = ControllerParams(base_thrust_n=T0)
     design = tuning.design_controller(VEHICLE, controller, tuning.DesignTargets())
@@ -310,8 +348,11 @@ def test_design_controller_fills_the_section():
 def test_configured_gains_give_stable_loops_on_configured_vehicle():
     config = load_config()
     c = config.controller
-    for axis, kp, ki in (('x', c.kp_x, c.ki_x), ('y', c.kp_y, c.ki_y),
-                         ('yaw', c.kp_yaw, c.ki_yaw)):
+    for axis, kp, ki in (
+        ('x', c.kp_x, c.ki_x),
+        ('y', c.kp_y, c.ki_y),
+        ('yaw', c.kp_yaw, c.ki_yaw),
+    ):
         plant = tuning.loop_plant(axis, config.vehicle, c.base_thrust_n)
         closed = ct.feedback(ct.tf([kp, ki], [1.0, 0.0]) * _tf(plant), 1)
         assert np.all(ct.poles(closed).real < 0.0), axis

@@ -24,20 +24,23 @@ SIGINT/SIGTERM with exit code 0.
 import sys
 import time
 
+from nav_msgs.msg import Odometry
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 # Reliable and volatile: matches every publisher of these topics, and never replays a
 # history from before the probe's own start.
-PROBE_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+PROBE_QOS = QoSProfile(
+    depth=100,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 
 # One topic published by each node of the graph's side: scenario, controller,
@@ -50,8 +53,12 @@ def _ns(stamp) -> int:
 
 
 def _at_rest(m: Odometry) -> bool:
-    p, q, v, w = (m.pose.pose.position, m.pose.pose.orientation, m.twist.twist.linear,
-                  m.twist.twist.angular)
+    p, q, v, w = (
+        m.pose.pose.position,
+        m.pose.pose.orientation,
+        m.twist.twist.linear,
+        m.twist.twist.angular,
+    )
     return not any((p.x, p.y, p.z, q.x, q.y, q.z, v.x, v.y, v.z, w.x, w.y, w.z))
 
 
@@ -64,17 +71,21 @@ def main(argv) -> int:
     out = open(argv[1], 'w', buffering=1)  # line-buffered: each line is flushed
     node = Node('link_probe')
     node.create_subscription(
-        JointState, 'motors/thrust_cmd',
-        lambda m: out.write(f'cmd {_ns(m.header.stamp)} {time.time_ns()}\n'), PROBE_QOS)
+        JointState,
+        'motors/thrust_cmd',
+        lambda m: out.write(f'cmd {_ns(m.header.stamp)} {time.time_ns()}\n'),
+        PROBE_QOS,
+    )
     node.create_subscription(
-        Clock, '/clock', lambda m: out.write(f'clock {_ns(m.clock)} {time.time_ns()}\n'),
-        PROBE_QOS)
+        Clock, '/clock', lambda m: out.write(f'clock {_ns(m.clock)} {time.time_ns()}\n'), PROBE_QOS
+    )
     moved = []
 
     def on_truth(m: Odometry) -> None:
         if not moved and not _at_rest(m):
             moved.append(True)
             out.write(f'moved {_ns(m.header.stamp)} {time.time_ns()}\n')
+
     node.create_subscription(Odometry, 'sim/ground_truth', on_truth, PROBE_QOS)
     executor = SingleThreadedExecutor()
     executor.add_node(node)

@@ -15,20 +15,54 @@ Built on ``mcap`` (``mcap.Writer`` with its ``flush()``, ``StreamReader``,
 No module of this package imports rclpy.
 """
 
-from .errors import (BagArgumentError, BagError, BagExistsError, BagNotFoundError, BagPathError,
-                     BagWarning, BagWriteError, CorruptBagError, ForeignBagError,
-                     ForeignBagWarning, IncompleteBagWarning, InsufficientSpaceError,
-                     MissingTopicError, NotABagError, UnknownMessageTypeError)
+from .errors import (
+    BagArgumentError,
+    BagError,
+    BagExistsError,
+    BagNotFoundError,
+    BagPathError,
+    BagWarning,
+    BagWriteError,
+    CorruptBagError,
+    ForeignBagError,
+    ForeignBagWarning,
+    IncompleteBagWarning,
+    InsufficientSpaceError,
+    MissingTopicError,
+    NotABagError,
+    UnknownMessageTypeError,
+)
 from .metadata import check_compression, kilted_typestore, make_qos_yaml
 from .reader import BagMessage, BagReader, TopicInfo, open_bag
 from .repair import RepairReport, repair_bag
 from .writer import DEFAULT_MIN_FREE_BYTES, BagSummary, BagWriter
 
 __all__ = [
-    'BagWriter', 'BagSummary', 'BagReader', 'BagMessage', 'TopicInfo', 'open_bag',
-    'repair_bag', 'RepairReport', 'make_qos_yaml', 'check_compression', 'kilted_typestore',
-    'DEFAULT_MIN_FREE_BYTES', 'BagError', 'BagNotFoundError', 'NotABagError',
-    'ForeignBagError', 'CorruptBagError', 'UnknownMessageTypeError', 'MissingTopicError',
-    'BagExistsError', 'BagPathError', 'InsufficientSpaceError', 'BagWriteError',
-    'BagArgumentError', 'BagWarning', 'ForeignBagWarning', 'IncompleteBagWarning',
+    'BagWriter',
+    'BagSummary',
+    'BagReader',
+    'BagMessage',
+    'TopicInfo',
+    'open_bag',
+    'repair_bag',
+    'RepairReport',
+    'make_qos_yaml',
+    'check_compression',
+    'kilted_typestore',
+    'DEFAULT_MIN_FREE_BYTES',
+    'BagError',
+    'BagNotFoundError',
+    'NotABagError',
+    'ForeignBagError',
+    'CorruptBagError',
+    'UnknownMessageTypeError',
+    'MissingTopicError',
+    'BagExistsError',
+    'BagPathError',
+    'InsufficientSpaceError',
+    'BagWriteError',
+    'BagArgumentError',
+    'BagWarning',
+    'ForeignBagWarning',
+    'IncompleteBagWarning',
 ]

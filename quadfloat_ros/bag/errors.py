@@ -11,18 +11,30 @@ library's exception is kept as ``__cause__``.  No rclpy import.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence, Union
 
 __all__ = [
-    'BagError', 'BagNotFoundError', 'NotABagError', 'ForeignBagError', 'CorruptBagError',
-    'UnknownMessageTypeError', 'MissingTopicError', 'BagExistsError', 'BagPathError',
-    'InsufficientSpaceError', 'BagWriteError', 'BagArgumentError',
-    'BagWarning', 'ForeignBagWarning', 'IncompleteBagWarning', 'repair_hint',
+    'BagError',
+    'BagNotFoundError',
+    'NotABagError',
+    'ForeignBagError',
+    'CorruptBagError',
+    'UnknownMessageTypeError',
+    'MissingTopicError',
+    'BagExistsError',
+    'BagPathError',
+    'InsufficientSpaceError',
+    'BagWriteError',
+    'BagArgumentError',
+    'BagWarning',
+    'ForeignBagWarning',
+    'IncompleteBagWarning',
+    'repair_hint',
 ]
 
 
-def repair_hint(path: Union[str, Path]) -> str:
+def repair_hint(path: str | Path) -> str:
     """Return the sentence telling how to repair the bag at ``path``."""
     return f'run `quadfloat bag repair {path}` to rebuild it in place'
 
@@ -30,10 +42,10 @@ def repair_hint(path: Union[str, Path]) -> str:
 class BagError(ValueError):
     """Any failure of the bag layer; ``path`` is the bag concerned (or ``None``)."""
 
-    def __init__(self, message: str, *, path: Optional[Union[str, Path]] = None) -> None:
+    def __init__(self, message: str, *, path: str | Path | None = None) -> None:
         """Create the error: one sentence naming the bag and what is wrong."""
         super().__init__(message)
-        self.path: Optional[Path] = Path(path) if path is not None else None
+        self.path: Path | None = Path(path) if path is not None else None
 
 
 class BagNotFoundError(BagError):
@@ -55,8 +67,14 @@ class CorruptBagError(BagError):
 class UnknownMessageTypeError(BagError):
     """A message type (``msgtype``, on ``topic``) neither the typestore nor the bag defines."""
 
-    def __init__(self, message: str, *, path: Optional[Union[str, Path]] = None,
-                 topic: Optional[str] = None, msgtype: str = '') -> None:
+    def __init__(
+        self,
+        message: str,
+        *,
+        path: str | Path | None = None,
+        topic: str | None = None,
+        msgtype: str = '',
+    ) -> None:
         """Create the error; ``message`` names the topic and the type."""
         super().__init__(message, path=path)
         self.topic, self.msgtype = topic, msgtype
@@ -65,8 +83,9 @@ class UnknownMessageTypeError(BagError):
 class MissingTopicError(BagError):
     """Topics were requested (``topics``) that the bag does not contain."""
 
-    def __init__(self, message: str, *, path: Optional[Union[str, Path]] = None,
-                 topics: Sequence[str] = ()) -> None:
+    def __init__(
+        self, message: str, *, path: str | Path | None = None, topics: Sequence[str] = ()
+    ) -> None:
         """Create the error; ``message`` names the missing topics and those present."""
         super().__init__(message, path=path)
         self.topics = tuple(topics)

@@ -15,11 +15,12 @@ opens, and repair rebuilds one from what the storage holds); and a stricter QoS 
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 import functools
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, NamedTuple
 
 import yaml
 
@@ -35,10 +36,21 @@ STORAGE_SUFFIX = {'mcap': '.mcap', 'sqlite3': '.db3'}
 #: message with zstd (rosbag2 ``compression_mode: message``, its only compressor).  No
 #: file mode: it compresses at close, so a crash would leave a file the metadata
 #: calls compressed.
-STORAGE_COMPRESSIONS: Mapping[str, Tuple[Optional[str], ...]] = {
-    'mcap': (None, 'zstd', 'lz4'), 'sqlite3': (None, 'zstd')}
-_QOS_KEYS = ('history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan',
-             'liveliness', 'liveliness_lease_duration', 'avoid_ros_namespace_conventions')
+STORAGE_COMPRESSIONS: Mapping[str, tuple[str | None, ...]] = {
+    'mcap': (None, 'zstd', 'lz4'),
+    'sqlite3': (None, 'zstd'),
+}
+_QOS_KEYS = (
+    'history',
+    'depth',
+    'reliability',
+    'durability',
+    'deadline',
+    'lifespan',
+    'liveliness',
+    'liveliness_lease_duration',
+    'avoid_ros_namespace_conventions',
+)
 
 
 @dataclass
@@ -48,7 +60,7 @@ class TopicRecord:
     name: str
     msgtype: str
     serialization_format: str = 'cdr'
-    qos: List[Dict[str, Any]] = field(default_factory=list)
+    qos: list[dict[str, Any]] = field(default_factory=list)
     type_hash: str = ''
     message_count: int = 0
 
@@ -66,15 +78,17 @@ class FileRecord(NamedTuple):
 def kilted_typestore() -> Any:
     """Return the (cached) ``rosbags`` typestore of ROS 2 Kilted (``Stores.ROS2_KILTED``)."""
     from rosbags.typesys import Stores, get_typestore
+
     return get_typestore(Stores.ROS2_KILTED)
 
 
-def type_definition(typestore: Any, msgtype: str, topic: str) -> Tuple[str, str, str]:
+def type_definition(typestore: Any, msgtype: str, topic: str) -> tuple[str, str, str]:
     """Return ``(text, 'ros2msg' or 'ros2idl', rihs01)`` a bag embeds for ``msgtype``.
 
     :raises UnknownMessageTypeError: the typestore does not define it (named with ``topic``).
     """
     from rosbags.typesys import TypesysError
+
     try:
         text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
         rihs01 = typestore.hash_rihs01(msgtype)
@@ -82,11 +96,14 @@ def type_definition(typestore: Any, msgtype: str, topic: str) -> Tuple[str, str,
         raise UnknownMessageTypeError(
             f'topic {topic!r}: message type {msgtype!r} is unknown to the typestore (ROS 2 '
             f'{ROS_DISTRO} unless another was given); register its definition in the '
-            f'typestore passed to BagWriter', topic=topic, msgtype=msgtype) from exc
+            f'typestore passed to BagWriter',
+            topic=topic,
+            msgtype=msgtype,
+        ) from exc
     return text, 'ros2idl' if text.startswith('=' * 80 + '\nIDL: ') else 'ros2msg', rihs01
 
 
-def normalize_qos(qos_profiles: Any, topic: str) -> Tuple[List[Dict[str, Any]], str]:
+def normalize_qos(qos_profiles: Any, topic: str) -> tuple[list[dict[str, Any]], str]:
     """Validate offered-QoS profiles and return them in rosbag2 version-9 form.
 
     :param qos_profiles: ``''`` (unknown), a YAML list of profiles (names or the
@@ -97,6 +114,7 @@ def normalize_qos(qos_profiles: Any, topic: str) -> Tuple[List[Dict[str, Any]], 
     :raises BagArgumentError: not YAML, not a list, a missing key or unknown policy.
     """
     from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
+
     if qos_profiles is None or qos_profiles == '' or qos_profiles == []:
         return [], ''
     try:
@@ -107,69 +125,115 @@ def normalize_qos(qos_profiles: Any, topic: str) -> Tuple[List[Dict[str, Any]], 
             raise ValueError(f'lacks key(s) {", ".join(sorted(missing))}')
         profiles = [dict(p) for p in dump_qos_v9(parse_qos(loaded))]
     except (yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise BagArgumentError(f'topic {topic!r}: invalid offered QoS profiles '
-                               f'{qos_profiles!r}: {exc}') from exc
+        raise BagArgumentError(
+            f'topic {topic!r}: invalid offered QoS profiles {qos_profiles!r}: {exc}'
+        ) from exc
     for given, norm in zip(loaded, profiles):
         for key in ('history', 'reliability', 'durability', 'liveliness'):
             if norm[key] == 'unknown' and str(given[key]).lower() not in ('unknown', '3'):
-                raise BagArgumentError(f'topic {topic!r}: offered QoS {key} {given[key]!r} '
-                                       f'is not a ROS 2 policy')
+                raise BagArgumentError(
+                    f'topic {topic!r}: offered QoS {key} {given[key]!r} is not a ROS 2 policy'
+                )
     return profiles, yaml.safe_dump(profiles, default_flow_style=False, sort_keys=False).strip()
 
 
-def make_qos_yaml(*, reliability: str = 'reliable', durability: str = 'volatile',
-                  history: str = 'keep_last', depth: int = 10) -> str:
+def make_qos_yaml(
+    *,
+    reliability: str = 'reliable',
+    durability: str = 'volatile',
+    history: str = 'keep_last',
+    depth: int = 10,
+) -> str:
     """Return the offered-QoS YAML of one publisher (infinite times, automatic
     liveliness, as rclpy's defaults), as ``BagWriter.add_topic`` takes it."""
     zero = {'sec': 0, 'nsec': 0}
-    return yaml.safe_dump([{
-        'history': history, 'depth': int(depth), 'reliability': reliability,
-        'durability': durability, 'deadline': dict(zero), 'lifespan': dict(zero),
-        'liveliness': 'automatic', 'liveliness_lease_duration': dict(zero),
-        'avoid_ros_namespace_conventions': False}], default_flow_style=False,
-        sort_keys=False).strip()
+    return yaml.safe_dump(
+        [
+            {
+                'history': history,
+                'depth': int(depth),
+                'reliability': reliability,
+                'durability': durability,
+                'deadline': dict(zero),
+                'lifespan': dict(zero),
+                'liveliness': 'automatic',
+                'liveliness_lease_duration': dict(zero),
+                'avoid_ros_namespace_conventions': False,
+            }
+        ],
+        default_flow_style=False,
+        sort_keys=False,
+    ).strip()
 
 
-def check_compression(storage: str, compression: Optional[str]) -> Optional[str]:
+def check_compression(storage: str, compression: str | None) -> str | None:
     """Return ``compression`` (``None`` for none) if ``storage`` can do it.
 
     :raises BagArgumentError: an unknown storage, or a compression it cannot do.
     """
     if storage not in STORAGE_COMPRESSIONS:
-        raise BagArgumentError(f'storage {storage!r} is not supported; choose one of '
-                               f'{sorted(STORAGE_COMPRESSIONS)}')
-    if (compression := None if compression in ('', 'none') else compression) \
-            not in STORAGE_COMPRESSIONS[storage]:
-        raise BagArgumentError(f'compression {compression!r} is not available for storage '
-                               f'{storage!r}; choose one of {list(STORAGE_COMPRESSIONS[storage])}')
+        raise BagArgumentError(
+            f'storage {storage!r} is not supported; choose one of {sorted(STORAGE_COMPRESSIONS)}'
+        )
+    if (
+        compression := None if compression in ('', 'none') else compression
+    ) not in STORAGE_COMPRESSIONS[storage]:
+        raise BagArgumentError(
+            f'compression {compression!r} is not available for storage '
+            f'{storage!r}; choose one of {list(STORAGE_COMPRESSIONS[storage])}'
+        )
     return compression
 
 
-def build_metadata(*, storage: str, files: Sequence[FileRecord], topics: Sequence[TopicRecord],
-                   compression_format: str = '', compression_mode: str = '',
-                   custom_data: Optional[Mapping[str, str]] = None,
-                   ros_distro: str = ROS_DISTRO) -> Dict[str, Any]:
+def build_metadata(
+    *,
+    storage: str,
+    files: Sequence[FileRecord],
+    topics: Sequence[TopicRecord],
+    compression_format: str = '',
+    compression_mode: str = '',
+    custom_data: Mapping[str, str] | None = None,
+    ros_distro: str = ROS_DISTRO,
+) -> dict[str, Any]:
     """Return ``rosbag2_bagfile_information``: version 9, the keys rosbags' writer
     emits; start = earliest message, duration = latest - earliest (0, 0 when empty)."""
     counted = [f for f in files if f.message_count]
     start = min((f.start_ns for f in counted), default=0)
     end = max((f.start_ns + f.duration_ns for f in counted), default=0)
     return {
-        'version': BAG_FORMAT_VERSION, 'storage_identifier': storage,
-        'relative_file_paths': [f.name for f in files], 'duration': {'nanoseconds': end - start},
+        'version': BAG_FORMAT_VERSION,
+        'storage_identifier': storage,
+        'relative_file_paths': [f.name for f in files],
+        'duration': {'nanoseconds': end - start},
         'starting_time': {'nanoseconds_since_epoch': start},
         'message_count': sum(f.message_count for f in files),
         'topics_with_message_count': [
-            {'topic_metadata': {'name': t.name, 'type': t.msgtype,
-                                'serialization_format': t.serialization_format,
-                                'offered_qos_profiles': [dict(q) for q in t.qos],
-                                'type_description_hash': t.type_hash},
-             'message_count': t.message_count} for t in topics],
-        'compression_format': compression_format, 'compression_mode': compression_mode,
-        'files': [{'path': f.name, 'starting_time': {'nanoseconds_since_epoch': f.start_ns},
-                   'duration': {'nanoseconds': f.duration_ns},
-                   'message_count': f.message_count} for f in files],
-        'custom_data': dict(custom_data) if custom_data else None, 'ros_distro': ros_distro}
+            {
+                'topic_metadata': {
+                    'name': t.name,
+                    'type': t.msgtype,
+                    'serialization_format': t.serialization_format,
+                    'offered_qos_profiles': [dict(q) for q in t.qos],
+                    'type_description_hash': t.type_hash,
+                },
+                'message_count': t.message_count,
+            }
+            for t in topics
+        ],
+        'compression_format': compression_format,
+        'compression_mode': compression_mode,
+        'files': [
+            {
+                'path': f.name,
+                'starting_time': {'nanoseconds_since_epoch': f.start_ns},
+                'duration': {'nanoseconds': f.duration_ns},
+                'message_count': f.message_count,
+            }
+            for f in files
+        ],
+        'custom_data': dict(custom_data) if custom_data else None,
+        'ros_distro': ros_distro,
+    }
 
 
 def serialized_metadata(info: Mapping[str, Any]) -> str:
@@ -186,8 +250,12 @@ def write_metadata_file(bag_dir: Path, info: Mapping[str, Any], *, durable: bool
     """
     tmp = bag_dir / (METADATA_FILE + '.tmp')
     with open(tmp, 'w', encoding='utf-8') as out:
-        yaml.safe_dump({'rosbag2_bagfile_information': dict(info)}, out,
-                       default_flow_style=False, sort_keys=False)
+        yaml.safe_dump(
+            {'rosbag2_bagfile_information': dict(info)},
+            out,
+            default_flow_style=False,
+            sort_keys=False,
+        )
         if durable:
             out.flush()
             os.fsync(out.fileno())
@@ -200,7 +268,7 @@ def write_metadata_file(bag_dir: Path, info: Mapping[str, Any], *, durable: bool
             os.close(fd)
 
 
-def read_metadata_file(bag_dir: Path) -> Tuple[Optional[Dict[str, Any]], str]:
+def read_metadata_file(bag_dir: Path) -> tuple[dict[str, Any] | None, str]:
     """Return ``(inner mapping, '')`` of ``bag_dir/metadata.yaml``, or ``(None, why not)``."""
     if not (path := bag_dir / METADATA_FILE).is_file():
         return None, 'metadata.yaml is missing'
@@ -209,14 +277,17 @@ def read_metadata_file(bag_dir: Path) -> Tuple[Optional[Dict[str, Any]], str]:
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         return None, f'metadata.yaml is unreadable ({exc.__class__.__name__}: {exc})'
     info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
-    return (info, '') if isinstance(info, dict) else (
-        None, 'metadata.yaml has no rosbag2_bagfile_information mapping')
+    return (
+        (info, '')
+        if isinstance(info, dict)
+        else (None, 'metadata.yaml has no rosbag2_bagfile_information mapping')
+    )
 
 
-def topics_from_metadata(info: Mapping[str, Any]) -> List[TopicRecord]:
+def topics_from_metadata(info: Mapping[str, Any]) -> list[TopicRecord]:
     """Return the topics a (possibly provisional or foreign) metadata mapping lists,
     skipping entries without a name or type (this recovers, it does not validate)."""
-    topics: List[TopicRecord] = []
+    topics: list[TopicRecord] = []
     entries = info.get('topics_with_message_count')
     for entry in entries if isinstance(entries, list) else []:
         meta = entry.get('topic_metadata') if isinstance(entry, dict) else None
@@ -226,8 +297,14 @@ def topics_from_metadata(info: Mapping[str, Any]) -> List[TopicRecord]:
             qos = normalize_qos(meta.get('offered_qos_profiles') or '', str(meta['name']))[0]
         except BagArgumentError:
             qos = []
-        topics.append(TopicRecord(
-            str(meta['name']), str(meta['type']), str(meta.get('serialization_format') or 'cdr'),
-            qos, str(meta.get('type_description_hash') or ''),
-            int(entry.get('message_count') or 0)))
+        topics.append(
+            TopicRecord(
+                str(meta['name']),
+                str(meta['type']),
+                str(meta.get('serialization_format') or 'cdr'),
+                qos,
+                str(meta.get('type_description_hash') or ''),
+                int(entry.get('message_count') or 0),
+            )
+        )
     return topics

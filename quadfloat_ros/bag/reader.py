@@ -18,21 +18,28 @@ naming it.  No rclpy import.
 
 from __future__ import annotations
 
-import tempfile
-import warnings
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+import tempfile
 from types import MappingProxyType, TracebackType
-from typing import Any, Dict, Iterable, Iterator, List, Mapping, NamedTuple, Optional, Tuple
-from typing import Type, Union
+from typing import Any, NamedTuple
+import warnings
 
-from .errors import (BagArgumentError, BagError, CorruptBagError, ForeignBagWarning,
-                     IncompleteBagWarning, MissingTopicError, UnknownMessageTypeError,
-                     repair_hint)
+from .errors import (
+    BagArgumentError,
+    BagError,
+    CorruptBagError,
+    ForeignBagWarning,
+    IncompleteBagWarning,
+    MissingTopicError,
+    UnknownMessageTypeError,
+    repair_hint,
+)
 from .metadata import KNOWN_DISTROS, ROS_DISTRO, kilted_typestore
 from .repair import RepairReport, inspect_bag_dir, mcap_summary, repair_bag
 
-PathLike = Union[str, Path]
+PathLike = str | Path
 
 
 class BagMessage(NamedTuple):
@@ -52,11 +59,11 @@ class TopicInfo:
     msgtype: str
     message_count: int
     serialization_format: str
-    offered_qos_profiles: Tuple[Mapping[str, Any], ...]
+    offered_qos_profiles: tuple[Mapping[str, Any], ...]
     type_hash: str
 
 
-def open_bag(path: PathLike, *, typestore: Any = None) -> 'BagReader':
+def open_bag(path: PathLike, *, typestore: Any = None) -> BagReader:
     """Open a bag for reading (use the result as a context manager).
 
     :param path: a rosbag2 bag directory.
@@ -85,32 +92,38 @@ class BagReader:
         self.source = self.path = Path(path)
         self._typestore = typestore if typestore is not None else kilted_typestore()
         self._reader: Any = None
-        self._tmp: Optional[tempfile.TemporaryDirectory[str]] = None
-        self._stores: Dict[str, Any] = {}
-        self.repaired: Optional[RepairReport] = None
-        self.ros_distro: Optional[str] = None
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        self._stores: dict[str, Any] = {}
+        self.repaired: RepairReport | None = None
+        self.ros_distro: str | None = None
         self.storage = ''
-        self.compression: Optional[str] = None
+        self.compression: str | None = None
 
     def open(self) -> None:
         """Open the bag (see :func:`open_bag`)."""
         if self._reader is not None:
             return
         from rosbags.highlevel import AnyReader
+
         target = self._prepare(self.source)
         try:
             reader = AnyReader([target], default_typestore=self._typestore)
             reader.open()
-        except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds; wrap them all
+        except Exception as exc:
             self._cleanup()
-            raise CorruptBagError(f'bag {self.source} cannot be read: {exc}; '
-                                  f'{repair_hint(self.source)}', path=self.source) from exc
+            raise CorruptBagError(
+                f'bag {self.source} cannot be read: {exc}; {repair_hint(self.source)}',
+                path=self.source,
+            ) from exc
         self._reader, self.path = reader, target
         if self.storage == 'mcap':
             files = sorted(target.glob('*.mcap'))
             summary = mcap_summary(files[0])[0] if files else None
-            self.compression = (summary.chunk_indexes[0].compression or None
-                                if summary is not None and summary.chunk_indexes else None)
+            self.compression = (
+                summary.chunk_indexes[0].compression or None
+                if summary is not None and summary.chunk_indexes
+                else None
+            )
         else:
             self.compression = reader.readers[0].compression_format or None
         self.ros_distro = self.ros_distro or reader.readers[0].ros_distro or None
@@ -122,27 +135,41 @@ class BagReader:
             distro = state.info.get('ros_distro')
             self.ros_distro = str(distro) if distro else None
             if distro not in KNOWN_DISTROS:
-                which = f'ROS 2 {distro!r}' if distro else (
-                    f'an older rosbag2 (metadata version {state.info.get("version")!r}, '
-                    f'no ros_distro)')
-                warnings.warn(ForeignBagWarning(
-                    f'bag {src} was written by {which}, not {ROS_DISTRO}: message types '
-                    f'whose definition differs are decoded with the bag\'s own '
-                    f'definitions'), stacklevel=4)
+                which = (
+                    f'ROS 2 {distro!r}'
+                    if distro
+                    else (
+                        f'an older rosbag2 (metadata version {state.info.get("version")!r}, '
+                        f'no ros_distro)'
+                    )
+                )
+                warnings.warn(
+                    ForeignBagWarning(
+                        f'bag {src} was written by {which}, not {ROS_DISTRO}: message types '
+                        f"whose definition differs are decoded with the bag's own "
+                        f'definitions'
+                    ),
+                    stacklevel=4,
+                )
         if state.healthy:
             return src
         self._tmp = tempfile.TemporaryDirectory(prefix='quadfloat_bag_')
         try:
-            self.repaired = report = repair_bag(src, Path(self._tmp.name) / src.name,
-                                                typestore=self._typestore)
+            self.repaired = report = repair_bag(
+                src, Path(self._tmp.name) / src.name, typestore=self._typestore
+            )
         except BaseException:
             self._cleanup()
             raise
         dropped = f'; dropped: {"; ".join(report.dropped)}' if report.dropped else ''
-        warnings.warn(IncompleteBagWarning(
-            f'bag {src} is incomplete ({"; ".join(state.problems)}); reading its '
-            f'{report.total_messages} intact messages from a repaired temporary copy'
-            f'{dropped}. {repair_hint(src)}'), stacklevel=4)
+        warnings.warn(
+            IncompleteBagWarning(
+                f'bag {src} is incomplete ({"; ".join(state.problems)}); reading its '
+                f'{report.total_messages} intact messages from a repaired temporary copy'
+                f'{dropped}. {repair_hint(src)}'
+            ),
+            stacklevel=4,
+        )
         return report.path
 
     def close(self) -> None:
@@ -151,7 +178,7 @@ class BagReader:
         try:
             if reader is not None:
                 reader.close()
-        except Exception:  # noqa: BLE001 - closing must not mask the caller's error
+        except Exception:
             pass
         self._cleanup()
 
@@ -160,13 +187,17 @@ class BagReader:
             self._tmp.cleanup()
             self._tmp = None
 
-    def __enter__(self) -> 'BagReader':
+    def __enter__(self) -> BagReader:
         """Open (if needed) and return the reader."""
         self.open()
         return self
 
-    def __exit__(self, exc_type: Optional[Type[BaseException]],
-                 exc: Optional[BaseException], tb: Optional[TracebackType]) -> bool:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> bool:
         """Close the reader; exceptions propagate."""
         self.close()
         return False
@@ -181,13 +212,22 @@ class BagReader:
     def topics(self) -> Mapping[str, TopicInfo]:
         """Topics by name, with type, count and offered QoS."""
         from rosbags.rosbag2.metadata import dump_qos_v9
-        out: Dict[str, TopicInfo] = {}
+
+        out: dict[str, TopicInfo] = {}
         for c in self._open_reader.connections:
-            qos = tuple(MappingProxyType(dict(q)) for q in dump_qos_v9(
-                list(getattr(c.ext, 'offered_qos_profiles', []))))
+            qos = tuple(
+                MappingProxyType(dict(q))
+                for q in dump_qos_v9(list(getattr(c.ext, 'offered_qos_profiles', [])))
+            )
             count = c.msgcount + (out[c.topic].message_count if c.topic in out else 0)
-            out[c.topic] = TopicInfo(c.topic, c.msgtype, count,
-                                     getattr(c.ext, 'serialization_format', 'cdr'), qos, c.digest)
+            out[c.topic] = TopicInfo(
+                c.topic,
+                c.msgtype,
+                count,
+                getattr(c.ext, 'serialization_format', 'cdr'),
+                qos,
+                c.digest,
+            )
         return MappingProxyType(out)
 
     @property
@@ -210,8 +250,12 @@ class BagReader:
         """Last minus first message time, ns."""
         return self.end_time_ns - self.start_time_ns
 
-    def messages(self, topics: Optional[Iterable[str]] = None, start_ns: Optional[int] = None,
-                 stop_ns: Optional[int] = None) -> Iterator[BagMessage]:
+    def messages(
+        self,
+        topics: Iterable[str] | None = None,
+        start_ns: int | None = None,
+        stop_ns: int | None = None,
+    ) -> Iterator[BagMessage]:
         """Iterate messages in time order.
 
         :param topics: only these topics (default all).
@@ -230,26 +274,35 @@ class BagReader:
                 raise MissingTopicError(
                     f'bag {self.source} has no topic {", ".join(map(repr, missing))}; it '
                     f'has {", ".join(sorted(present)) or "no topics"}',
-                    path=self.source, topics=missing)
+                    path=self.source,
+                    topics=missing,
+                )
             conns = [c for c in conns if c.topic in set(wanted)]
         if any(v is not None and type(v) is not int for v in (start_ns, stop_ns)) or (
-                start_ns is not None and stop_ns is not None and stop_ns < start_ns):
-            raise BagArgumentError(f'time window start_ns = {start_ns!r}, stop_ns = '
-                                   f'{stop_ns!r}: must be integers ns, stop >= start')
+            start_ns is not None and stop_ns is not None and stop_ns < start_ns
+        ):
+            raise BagArgumentError(
+                f'time window start_ns = {start_ns!r}, stop_ns = '
+                f'{stop_ns!r}: must be integers ns, stop >= start'
+            )
         return self._iterate(conns, start_ns, stop_ns) if conns else iter(())
 
-    def _iterate(self, conns: List[Any], start: Optional[int],
-                 stop: Optional[int]) -> Iterator[BagMessage]:
+    def _iterate(
+        self, conns: list[Any], start: int | None, stop: int | None
+    ) -> Iterator[BagMessage]:
         gen = self._open_reader.messages(connections=conns, start=start, stop=stop)
         while True:
             try:
                 conn, timestamp, data = next(gen)
             except StopIteration:
                 return
-            except Exception as exc:  # noqa: BLE001 - damage surfaces as many error types
-                raise CorruptBagError(f'bag {self.source} is damaged: reading failed with '
-                                      f'{exc.__class__.__name__}: {exc}; '
-                                      f'{repair_hint(self.source)}', path=self.source) from exc
+            except Exception as exc:
+                raise CorruptBagError(
+                    f'bag {self.source} is damaged: reading failed with '
+                    f'{exc.__class__.__name__}: {exc}; '
+                    f'{repair_hint(self.source)}',
+                    path=self.source,
+                ) from exc
             yield BagMessage(conn.topic, conn.msgtype, timestamp, bytes(data))
 
     def deserialize(self, data: bytes, msgtype: str) -> Any:
@@ -264,15 +317,20 @@ class BagReader:
         store = self._stores.get(msgtype) or self._resolve(msgtype)
         try:
             return store.deserialize_cdr(data, msgtype)
-        except Exception as exc:  # noqa: BLE001 - generated decoders raise many kinds
-            raise CorruptBagError(f'bag {self.source}: a {msgtype} message does not decode '
-                                  f'({exc.__class__.__name__}: {exc})', path=self.source) from exc
+        except Exception as exc:
+            raise CorruptBagError(
+                f'bag {self.source}: a {msgtype} message does not decode '
+                f'({exc.__class__.__name__}: {exc})',
+                path=self.source,
+            ) from exc
 
     def _resolve(self, msgtype: str) -> Any:
         """AnyReader's typestore, or ours for a type only it knows; warn or fail once."""
         conns = [c for c in self._open_reader.connections if c.msgtype == msgtype]
-        topic, digest = (conns[0].topic if conns else None), next(
-            (c.digest for c in conns if c.digest), '')
+        topic, digest = (
+            (conns[0].topic if conns else None),
+            next((c.digest for c in conns if c.digest), ''),
+        )
         ours, store = self._typestore, self._open_reader.typestore
         if msgtype not in store.fielddefs:
             if msgtype not in ours.fielddefs:
@@ -280,13 +338,25 @@ class BagReader:
                     f'bag {self.source}: {f"topic {topic!r}" if topic else "no topic of the bag"}'
                     f' has message type {msgtype!r}, which the typestore does not know and the '
                     f'bag does not define; register its definition in a typestore passed to '
-                    f'open_bag', path=self.source, topic=topic, msgtype=msgtype)
+                    f'open_bag',
+                    path=self.source,
+                    topic=topic,
+                    msgtype=msgtype,
+                )
             store = ours
-        elif store is not ours and msgtype in ours.fielddefs and digest \
-                and ours.hash_rihs01(msgtype) != digest:
-            warnings.warn(ForeignBagWarning(
-                f'bag {self.source}: topic {topic!r} type {msgtype} differs from the '
-                f'{ROS_DISTRO} definition (hash {digest}); decoding with the definition '
-                f'stored in the bag'), stacklevel=3)
+        elif (
+            store is not ours
+            and msgtype in ours.fielddefs
+            and digest
+            and ours.hash_rihs01(msgtype) != digest
+        ):
+            warnings.warn(
+                ForeignBagWarning(
+                    f'bag {self.source}: topic {topic!r} type {msgtype} differs from the '
+                    f'{ROS_DISTRO} definition (hash {digest}); decoding with the definition '
+                    f'stored in the bag'
+                ),
+                stacklevel=3,
+            )
         self._stores[msgtype] = store
         return store

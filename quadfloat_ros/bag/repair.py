@@ -23,31 +23,54 @@ untouched.  No rclpy import.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
 import io
+from pathlib import Path, PurePath
 import shutil
 import sqlite3
 import struct
-from dataclasses import dataclass, field
-from pathlib import Path, PurePath
 from types import MappingProxyType
-from typing import Any, Dict, Iterator, List, Mapping, Optional, Set, Tuple, Union
+from typing import Any
 
-import yaml
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, DataEnd, Header, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+import yaml
 
-from .errors import (BagArgumentError, BagExistsError, BagNotFoundError, BagPathError,
-                     BagWriteError, CorruptBagError, ForeignBagError, NotABagError,
-                     UnknownMessageTypeError)
-from .metadata import (BAG_FORMAT_VERSION, METADATA_FILE, ROS_DISTRO, STATE_KEY,
-                       STATE_RECORDING, STORAGE_SUFFIX, FileRecord, TopicRecord, build_metadata,
-                       kilted_typestore, normalize_qos, read_metadata_file, serialized_metadata,
-                       topics_from_metadata, type_definition, write_metadata_file)
+from .errors import (
+    BagArgumentError,
+    BagExistsError,
+    BagNotFoundError,
+    BagPathError,
+    BagWriteError,
+    CorruptBagError,
+    ForeignBagError,
+    NotABagError,
+    UnknownMessageTypeError,
+)
+from .metadata import (
+    BAG_FORMAT_VERSION,
+    METADATA_FILE,
+    ROS_DISTRO,
+    STATE_KEY,
+    STATE_RECORDING,
+    STORAGE_SUFFIX,
+    FileRecord,
+    TopicRecord,
+    build_metadata,
+    kilted_typestore,
+    normalize_qos,
+    read_metadata_file,
+    serialized_metadata,
+    topics_from_metadata,
+    type_definition,
+    write_metadata_file,
+)
 from .writer import McapStorage
 
-PathLike = Union[str, Path]
+PathLike = str | Path
 _MAGICS = {b'\x89MCAP0\r\n': 'mcap', b'SQLite format 3\x00': 'sqlite3', b'#ROSBAG V': 'ros1'}
 _TMP = '.repair-tmp'
 
@@ -74,8 +97,8 @@ class McapScanner:
     def __init__(self, path: PathLike) -> None:
         """Remember the ``.mcap`` file to scan."""
         self.path, self.profile, self.compression = Path(path), '', None
-        self.problems: List[str] = []
-        self.dropped: List[str] = []
+        self.problems: list[str] = []
+        self.dropped: list[str] = []
 
     def _drop(self, what: str) -> None:
         self.problems.append(what)
@@ -104,48 +127,59 @@ class McapScanner:
                         channels.update([rec.id] if isinstance(rec, Channel) else [])
                         yield rec
                     good = f.tell()
-            except Exception as exc:  # noqa: BLE001 - a torn or garbage end, of any kind
+            except Exception as exc:
                 if good == 0:
-                    return self._drop(f'{self.path.name} does not start with an MCAP magic '
-                                      f'and header ({exc.__class__.__name__}: {exc})')
+                    return self._drop(
+                        f'{self.path.name} does not start with an MCAP magic '
+                        f'and header ({exc.__class__.__name__}: {exc})'
+                    )
             if good == size:
-                self.problems.append(f'file ends at byte {size} without a summary or footer '
-                                     f'(the writer did not close it)')
+                self.problems.append(
+                    f'file ends at byte {size} without a summary or footer '
+                    f'(the writer did not close it)'
+                )
                 return
             f.seek(good)
             yield from self._torn(f.read(), good, channels)
 
-    def _chunk(self, chunk: Chunk, pos: int, channels: Set[int]) -> Iterator[McapRecord]:
+    def _chunk(self, chunk: Chunk, pos: int, channels: set[int]) -> Iterator[McapRecord]:
         self.compression = chunk.compression if self.compression is None else self.compression
         try:
             records = breakup_chunk(chunk, validate_crc=True)
-        except Exception as exc:  # noqa: BLE001 - CRC, decoder or layout: data damage
-            return self._drop(f'chunk at byte {pos} fails its CRC check or does not '
-                              f'decompress ({exc}); its messages were dropped')
+        except Exception as exc:
+            return self._drop(
+                f'chunk at byte {pos} fails its CRC check or does not '
+                f'decompress ({exc}); its messages were dropped'
+            )
         channels.update(r.id for r in records if isinstance(r, Channel))
         yield from records
 
-    def _torn(self, tail: bytes, pos: int, channels: Set[int]) -> Iterator[McapRecord]:
-        kept: List[McapRecord] = []
+    def _torn(self, tail: bytes, pos: int, channels: set[int]) -> Iterator[McapRecord]:
+        kept: list[McapRecord] = []
         if tail[:1] == bytes([Opcode.CHUNK]):
             try:  # mcap's parser returns what there is of the data
                 chunk = Chunk.read(ReadDataStream(io.BytesIO(tail[9:])))
                 raw = _decompress_prefix(chunk.compression, chunk.data)
                 end = 0  # whole records only
-                while end + 9 <= len(raw) and (n := end + 9 + struct.unpack_from(
-                        '<Q', raw, end + 1)[0]) <= len(raw):
+                while end + 9 <= len(raw) and (
+                    n := end + 9 + struct.unpack_from('<Q', raw, end + 1)[0]
+                ) <= len(raw):
                     end = n
                 for r in breakup_chunk(Chunk('', raw[:end], 0, 0, 0, end)):
                     channels.update([r.id] if isinstance(r, Channel) else [])
-                    if isinstance(r, Message) and (r.channel_id not in channels or not (
-                            chunk.message_start_time <= r.log_time <= chunk.message_end_time)):
+                    if isinstance(r, Message) and (
+                        r.channel_id not in channels
+                        or not (chunk.message_start_time <= r.log_time <= chunk.message_end_time)
+                    ):
                         break  # implausible: stop at the first such record
                     kept.append(r)
-            except Exception:  # noqa: BLE001 - nothing of the chunk is readable
+            except Exception:
                 kept = []
-        self._drop(f'torn final record at byte {pos} ({len(tail)} bytes; '
-                   f'{sum(isinstance(r, Message) for r in kept)} messages of its readable '
-                   f'prefix kept)')
+        self._drop(
+            f'torn final record at byte {pos} ({len(tail)} bytes; '
+            f'{sum(isinstance(r, Message) for r in kept)} messages of its readable '
+            f'prefix kept)'
+        )
         yield from kept
 
 
@@ -154,18 +188,21 @@ def _decompress_prefix(compression: str, data: bytes) -> bytes:
     try:
         if compression == 'zstd':
             from .writer import zstd
+
             return bytes(zstd.ZstdDecompressor().decompress(data))
         if compression == 'lz4':
             import lz4.frame
+
             return bytes(lz4.frame.LZ4FrameDecompressor().decompress(data))
-    except Exception:  # noqa: BLE001 - any decoder failure means "nothing usable"
+    except Exception:
         return b''
     return b'' if compression else data
 
 
-def mcap_summary(path: Path) -> Tuple[Any, str]:
+def mcap_summary(path: Path) -> tuple[Any, str]:
     """``(summary, '')`` of a closed MCAP file (``make_reader``), or ``(None, why not)``."""
     from mcap.reader import make_reader
+
     try:
         with open(path, 'rb') as f:
             f.seek(-8, io.SEEK_END)
@@ -173,52 +210,72 @@ def mcap_summary(path: Path) -> Tuple[Any, str]:
                 return None, 'no closing magic (the writer did not finish the file)'
             f.seek(0)
             summary = make_reader(f).get_summary()
-    except Exception as exc:  # noqa: BLE001 - a broken footer or summary, of any kind
+    except Exception as exc:
         return None, f'the footer or summary is unreadable ({exc.__class__.__name__}: {exc})'
     ok = summary is not None and summary.statistics is not None
     return (summary, '') if ok else (None, 'the file has no summary with statistics')
 
 
-def _mcap_summary_counts(path: Path) -> Tuple[Optional[Dict[str, int]], str]:
+def _mcap_summary_counts(path: Path) -> tuple[dict[str, int] | None, str]:
     summary, problem = mcap_summary(path)
-    counts: Dict[str, int] = {}
-    for cid, n in (summary.statistics.channel_message_counts.items() if summary else ()):
+    counts: dict[str, int] = {}
+    for cid, n in summary.statistics.channel_message_counts.items() if summary else ():
         topic = summary.channels[cid].topic if cid in summary.channels else f'#{cid}'
         counts[topic] = counts.get(topic, 0) + n
     return (counts if summary else None), problem
 
 
 # ----------------------------------------------------------------------------- SQLite
-def _side_files(db: Path) -> Dict[str, int]:
+def _side_files(db: Path) -> dict[str, int]:
     """Non-empty ``-wal`` / ``-journal`` beside ``db``: it was not closed."""
     sides = {s: db.with_name(db.name + s) for s in ('-wal', '-journal')}
     return {s: p.stat().st_size for s, p in sides.items() if p.exists() and p.stat().st_size}
 
 
-def _read_sqlite(db: Path, r: '_FileResult') -> None:
+def _read_sqlite(db: Path, r: _FileResult) -> None:
     """Topics with counts, time span and embedded metadata of a consistent file, read
     by rosbags' storage reader (it opens the file ``immutable``)."""
     from rosbags.rosbag2.metadata import dump_qos_v9
     from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
+
     reader = Sqlite3Reader(db)
     reader.open()
     try:
-        r.topics += [TopicRecord(c.topic, c.msgtype, c.ext.serialization_format,
-                                 [dict(q) for q in dump_qos_v9(c.ext.offered_qos_profiles)],
-                                 c.digest, c.msgcount) for c in reader.connections]
+        r.topics += [
+            TopicRecord(
+                c.topic,
+                c.msgtype,
+                c.ext.serialization_format,
+                [dict(q) for q in dump_qos_v9(c.ext.offered_qos_profiles)],
+                c.digest,
+                c.msgcount,
+            )
+            for c in reader.connections
+        ]
         m = reader.metadata
         r.count, r.start, r.end = m.message_count, m.start_time, m.end_time - 1
-        if 'metadata' in {t for t, in reader.dbconn.execute(
-                "SELECT name FROM sqlite_master WHERE type='table'")}:
-            r.embedded = _parse_yaml(next(iter(reader.dbconn.execute(
-                'SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1')), (None,))[0])
+        if 'metadata' in {
+            t
+            for (t,) in reader.dbconn.execute("SELECT name FROM sqlite_master WHERE type='table'")
+        }:
+            r.embedded = _parse_yaml(
+                next(
+                    iter(
+                        reader.dbconn.execute(
+                            'SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1'
+                        )
+                    ),
+                    (None,),
+                )[0]
+            )
     finally:
         reader.close()
 
 
-def _salvage_sqlite(db: Path, r: '_FileResult') -> None:
+def _salvage_sqlite(db: Path, r: _FileResult) -> None:
     """Copy every readable row of a damaged database into a fresh file, then swap."""
     from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+
     fresh = db.with_name(db.name + '.salvage')
     fresh.unlink(missing_ok=True)
     src = sqlite3.connect(f'file:{db}?mode=ro', uri=True, isolation_level=None)
@@ -233,8 +290,10 @@ def _salvage_sqlite(db: Path, r: '_FileResult') -> None:
                 r.problems.append(f'table {table} unreadable ({exc}); dropped')
                 continue
             dst.executemany(f'INSERT INTO {table} VALUES ({", ".join("?" * cols)})', rows)
-        query = 'SELECT id, topic_id, timestamp, data FROM messages WHERE id > ? ORDER BY id ' \
-                'LIMIT 1000'
+        query = (
+            'SELECT id, topic_id, timestamp, data FROM messages WHERE id > ? ORDER BY id '
+            'LIMIT 1000'
+        )
         while True:
             try:
                 rows = src.execute(query, (last,)).fetchall()
@@ -244,12 +303,16 @@ def _salvage_sqlite(db: Path, r: '_FileResult') -> None:
                         rows = src.execute(query, (last + gap,)).fetchall()
                     except sqlite3.DatabaseError:
                         continue
-                    r.problems.append(f'messages with row ids {last + 1} to {last + gap} '
-                                      f'skipped: unreadable ({exc})')
+                    r.problems.append(
+                        f'messages with row ids {last + 1} to {last + gap} '
+                        f'skipped: unreadable ({exc})'
+                    )
                     break
                 else:
-                    r.problems.append(f'messages after row id {last} unreadable ({exc}); the '
-                                      f'rest of the table was dropped')
+                    r.problems.append(
+                        f'messages after row id {last} unreadable ({exc}); the '
+                        f'rest of the table was dropped'
+                    )
                     break
             if not rows:
                 break
@@ -262,24 +325,36 @@ def _salvage_sqlite(db: Path, r: '_FileResult') -> None:
         dst.close()
     if not copied and not topics:
         fresh.unlink()
-        raise sqlite3.DatabaseError(f'no row is readable ({"; ".join(r.problems)}); the file '
-                                    f'was left untouched')
+        raise sqlite3.DatabaseError(
+            f'no row is readable ({"; ".join(r.problems)}); the file was left untouched'
+        )
     damaged = db.with_name(db.name + '.damaged')  # kept: sqlite3's .recover may get more
     db.replace(damaged)
     fresh.replace(db)
     for suffix in ('-wal', '-shm', '-journal'):
         db.with_name(db.name + suffix).unlink(missing_ok=True)
-    r.actions.append(f'copied {copied} readable messages into a fresh database; the damaged '
-                     f'original is kept as {damaged.name}')
+    r.actions.append(
+        f'copied {copied} readable messages into a fresh database; the damaged '
+        f'original is kept as {damaged.name}'
+    )
 
 
-def _recover_sqlite(db: Path, r: '_FileResult') -> None:
+def _recover_sqlite(db: Path, r: _FileResult) -> None:
     """Bring a crashed SQLite file into a consistent one-file state in place."""
     side = _side_files(db)
-    r.actions += [f'replayed the write-ahead log ({side["-wal"]} bytes); an uncommitted '
-                  f'tail, if any, was discarded by SQLite'] if '-wal' in side else []
-    r.actions += [f'rolled back the hot journal ({side["-journal"]} bytes) of an interrupted '
-                  f'transaction'] if '-journal' in side else []
+    r.actions += (
+        [
+            f'replayed the write-ahead log ({side["-wal"]} bytes); an uncommitted '
+            f'tail, if any, was discarded by SQLite'
+        ]
+        if '-wal' in side
+        else []
+    )
+    r.actions += (
+        [f'rolled back the hot journal ({side["-journal"]} bytes) of an interrupted transaction']
+        if '-journal' in side
+        else []
+    )
     if sniff_file(db) != 'sqlite3':
         raise sqlite3.DatabaseError('file is not a database')
     conn = sqlite3.connect(str(db), isolation_level=None)
@@ -310,9 +385,9 @@ class BagDirState:
 
     path: Path
     storage: str
-    files: List[Path]
-    info: Optional[Dict[str, Any]]
-    problems: List[str] = field(default_factory=list)
+    files: list[Path]
+    info: dict[str, Any] | None
+    problems: list[str] = field(default_factory=list)
     file_compressed: bool = False
 
     @property
@@ -333,21 +408,33 @@ def inspect_bag_dir(path: Path) -> BagDirState:
         raise BagNotFoundError(f'bag {path} does not exist', path=path)
     if not path.is_dir():
         if sniff_file(path) == 'ros1':
-            raise ForeignBagError(f'{path} is a ROS 1 bag (ROS 1 serialisation and message '
-                                  f'definitions), not a ROS 2 bag; convert it with '
-                                  f'`rosbags-convert --src {path} --dst <new dir>`', path=path)
-        raise NotABagError(f'{path} is not a bag: a rosbag2 bag is a directory with '
-                           f'metadata.yaml and storage files', path=path)
+            raise ForeignBagError(
+                f'{path} is a ROS 1 bag (ROS 1 serialisation and message '
+                f'definitions), not a ROS 2 bag; convert it with '
+                f'`rosbags-convert --src {path} --dst <new dir>`',
+                path=path,
+            )
+        raise NotABagError(
+            f'{path} is not a bag: a rosbag2 bag is a directory with '
+            f'metadata.yaml and storage files',
+            path=path,
+        )
     info, meta_problem = read_metadata_file(path)
     state = BagDirState(path, '', [], info, [meta_problem] if meta_problem else [])
     if info is not None:
         version, state.storage = info.get('version'), str(info.get('storage_identifier') or '')
         if isinstance(version, int) and version > BAG_FORMAT_VERSION:
-            raise ForeignBagError(f'bag {path}: metadata version {version} is newer than '
-                                  f'this reader supports ({BAG_FORMAT_VERSION})', path=path)
+            raise ForeignBagError(
+                f'bag {path}: metadata version {version} is newer than '
+                f'this reader supports ({BAG_FORMAT_VERSION})',
+                path=path,
+            )
         if state.storage and state.storage not in STORAGE_SUFFIX:
-            raise ForeignBagError(f'bag {path}: storage plugin {state.storage!r} is not '
-                                  f'supported (only mcap and sqlite3)', path=path)
+            raise ForeignBagError(
+                f'bag {path}: storage plugin {state.storage!r} is not '
+                f'supported (only mcap and sqlite3)',
+                path=path,
+            )
         if isinstance(names := info.get('relative_file_paths'), list) and names:
             files = [path / PurePath(str(n)).name for n in names]
             state.file_compressed = str(info.get('compression_mode') or '').lower() == 'file'
@@ -355,24 +442,35 @@ def inspect_bag_dir(path: Path) -> BagDirState:
                 state.problems.append(f'metadata.yaml lists missing storage file(s) {missing}')
             state.files = [f for f in files if f.is_file()]
         if (info.get('custom_data') or {}).get(STATE_KEY) == STATE_RECORDING:
-            state.problems.append('metadata.yaml is provisional: the recording was never '
-                                  'closed (the writer crashed or was killed)')
+            state.problems.append(
+                'metadata.yaml is provisional: the recording was never '
+                'closed (the writer crashed or was killed)'
+            )
     if not state.files:
-        mcaps, dbs = (sorted(p for p in path.glob(f'*{s}') if p.is_file())
-                      for s in ('.mcap', '.db3'))
+        mcaps, dbs = (
+            sorted(p for p in path.glob(f'*{s}') if p.is_file()) for s in ('.mcap', '.db3')
+        )
         if mcaps and dbs:
-            raise CorruptBagError(f'bag {path} mixes MCAP and SQLite files and has no '
-                                  f'metadata.yaml that says which to use', path=path)
+            raise CorruptBagError(
+                f'bag {path} mixes MCAP and SQLite files and has no '
+                f'metadata.yaml that says which to use',
+                path=path,
+            )
         state.files = mcaps or dbs
         state.storage = state.storage or ('mcap' if mcaps else 'sqlite3' if dbs else '')
     if not state.files:
         if ros1 := [p.name for p in sorted(path.glob('*.bag')) if sniff_file(p) == 'ros1']:
-            raise ForeignBagError(f'{path} holds ROS 1 bag file(s) {ros1}, not a ROS 2 bag; '
-                                  f'convert with `rosbags-convert --src {path / ros1[0]} '
-                                  f'--dst <new dir>`', path=path)
+            raise ForeignBagError(
+                f'{path} holds ROS 1 bag file(s) {ros1}, not a ROS 2 bag; '
+                f'convert with `rosbags-convert --src {path / ros1[0]} '
+                f'--dst <new dir>`',
+                path=path,
+            )
         if info is None:
-            raise NotABagError(f'{path} is not a rosbag2 bag: no metadata.yaml and no '
-                               f'.mcap or .db3 storage file', path=path)
+            raise NotABagError(
+                f'{path} is not a rosbag2 bag: no metadata.yaml and no .mcap or .db3 storage file',
+                path=path,
+            )
         state.problems.append('no storage file is present')
     state.storage = state.storage or 'sqlite3'
     if not state.file_compressed:
@@ -382,22 +480,25 @@ def inspect_bag_dir(path: Path) -> BagDirState:
 
 def _check_storage(state: BagDirState) -> None:
     """Cheap storage checks: footers, side files, counts against metadata."""
-    counts: Dict[str, int] = {}
+    counts: dict[str, int] = {}
     for f in state.files:
-        per: Optional[Dict[str, int]] = None
+        per: dict[str, int] | None = None
         if (kind := sniff_file(f)) != state.storage:
             problem = f'not a {state.storage} file (its first bytes say {kind})'
         elif state.storage == 'mcap':
             per, problem = _mcap_summary_counts(f)
         elif side := _side_files(f):
-            problem = 'it has a ' + ' and a '.join(f'{k[1:]} of {v} bytes' for k, v in
-                                                   side.items()) + ' (the writer did not close it)'
+            problem = (
+                'it has a '
+                + ' and a '.join(f'{k[1:]} of {v} bytes' for k, v in side.items())
+                + ' (the writer did not close it)'
+            )
         else:
             r = _FileResult(f.name)
             try:
                 _read_sqlite(f, r)
                 per, problem = {t.name: t.message_count for t in r.topics}, ''
-            except Exception as exc:  # noqa: BLE001 - rosbags wraps apsw's errors, or not
+            except Exception as exc:
                 problem = f'it is unreadable: {exc}'
         if per is None:
             state.problems.append(f'{f.name}: {problem}')
@@ -405,12 +506,19 @@ def _check_storage(state: BagDirState) -> None:
         for topic, n in per.items():
             counts[topic] = counts.get(topic, 0) + n
     listed = {t.name: t.message_count for t in topics_from_metadata(state.info or {})}
-    if state.info is not None and not state.problems and (
+    if (
+        state.info is not None
+        and not state.problems
+        and (
             state.info.get('message_count') != sum(counts.values())
-            or any(listed.get(t, 0) != n for t, n in counts.items())):
-        state.problems.append(f'metadata.yaml is stale: it counts '
-                              f'{state.info.get("message_count")} messages, the storage holds '
-                              f'{sum(counts.values())} ({counts})')
+            or any(listed.get(t, 0) != n for t, n in counts.items())
+        )
+    ):
+        state.problems.append(
+            f'metadata.yaml is stale: it counts '
+            f'{state.info.get("message_count")} messages, the storage holds '
+            f'{sum(counts.values())} ({counts})'
+        )
 
 
 # ----------------------------------------------------------------------------- repair
@@ -425,38 +533,44 @@ class RepairReport:
     changed: bool
     messages_per_topic: Mapping[str, int]
     total_messages: int
-    problems: Tuple[str, ...]
-    actions: Tuple[str, ...]
-    dropped: Tuple[str, ...]
+    problems: tuple[str, ...]
+    actions: tuple[str, ...]
+    dropped: tuple[str, ...]
 
     def text(self) -> str:
         """Return the report for ``quadfloat bag repair``."""
-        head = (f'{self.source}: healthy, nothing to do' if self.was_healthy and not self.changed
-                else f'{self.source}: repaired in place' if self.path == self.source
-                else f'{self.source}: repaired into {self.path}')
+        head = (
+            f'{self.source}: healthy, nothing to do'
+            if self.was_healthy and not self.changed
+            else f'{self.source}: repaired in place'
+            if self.path == self.source
+            else f'{self.source}: repaired into {self.path}'
+        )
         return '\n'.join(
             [head, f'  storage {self.storage}, {self.total_messages} messages']
             + [f'  {topic}: {n}' for topic, n in sorted(self.messages_per_topic.items())]
-            + [f'  problem: {p}' for p in self.problems] + [f'  done: {a}' for a in self.actions]
-            + [f'  dropped: {d}' for d in self.dropped])
+            + [f'  problem: {p}' for p in self.problems]
+            + [f'  done: {a}' for a in self.actions]
+            + [f'  dropped: {d}' for d in self.dropped]
+        )
 
 
 @dataclass
 class _FileResult:
     name: str
-    topics: List[TopicRecord] = field(default_factory=list)
+    topics: list[TopicRecord] = field(default_factory=list)
     start: int = 0
     end: int = 0
     count: int = 0
-    problems: List[str] = field(default_factory=list)
-    actions: List[str] = field(default_factory=list)
-    dropped: List[str] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+    actions: list[str] = field(default_factory=list)
+    dropped: list[str] = field(default_factory=list)
     changed: bool = False
-    embedded: Optional[Dict[str, Any]] = None
+    embedded: dict[str, Any] | None = None
     compression: str = ''
 
 
-def _parse_yaml(text: Optional[str]) -> Optional[Dict[str, Any]]:
+def _parse_yaml(text: str | None) -> dict[str, Any] | None:
     try:
         info = yaml.safe_load(text) if text else None
     except yaml.YAMLError:
@@ -464,32 +578,40 @@ def _parse_yaml(text: Optional[str]) -> Optional[Dict[str, Any]]:
     return info if isinstance(info, dict) else None
 
 
-def _qos(text: Any, topic: str) -> List[Dict[str, Any]]:
+def _qos(text: Any, topic: str) -> list[dict[str, Any]]:
     try:
         return normalize_qos(text or '', topic)[0]
     except BagArgumentError:
         return []
 
 
-def _scan_mcap(src: Path, sink: Optional[McapStorage] = None) -> _FileResult:
+def _scan_mcap(src: Path, sink: McapStorage | None = None) -> _FileResult:
     """Scan one MCAP file; with ``sink``, copy every intact record into it."""
     r, scanner = _FileResult(src.name), McapScanner(src)
-    schemas: Dict[int, Schema] = {}
-    topics: Dict[int, TopicRecord] = {}
-    new_id: Dict[int, int] = {}
-    orphans: Dict[int, int] = {}
+    schemas: dict[int, Schema] = {}
+    topics: dict[int, TopicRecord] = {}
+    new_id: dict[int, int] = {}
+    orphans: dict[int, int] = {}
     for item in scanner.records():
         if isinstance(item, Message):
             if (topic := topics.get(item.channel_id)) is None:
                 orphans[item.channel_id] = orphans.get(item.channel_id, 0) + 1
                 continue
             topic.message_count += 1
-            r.start, r.end = (min(r.start, item.log_time), max(r.end, item.log_time)) \
-                if r.count else (item.log_time, item.log_time)
+            r.start, r.end = (
+                (min(r.start, item.log_time), max(r.end, item.log_time))
+                if r.count
+                else (item.log_time, item.log_time)
+            )
             r.count += 1
             if sink is not None:
-                sink.write(new_id[item.channel_id], item.log_time, item.data,
-                           item.publish_time, item.sequence)
+                sink.write(
+                    new_id[item.channel_id],
+                    item.log_time,
+                    item.data,
+                    item.publish_time,
+                    item.sequence,
+                )
         elif isinstance(item, Schema):
             schemas.setdefault(item.id, item)
         elif isinstance(item, Metadata) and item.name == 'rosbag2':
@@ -499,30 +621,42 @@ def _scan_mcap(src: Path, sink: Optional[McapStorage] = None) -> _FileResult:
                 r.problems.append(f'channel {item.topic!r} has no schema, so its type is unknown')
                 continue
             topics[item.id] = TopicRecord(
-                item.topic, schema.name, item.message_encoding or 'cdr',
+                item.topic,
+                schema.name,
+                item.message_encoding or 'cdr',
                 _qos(item.metadata.get('offered_qos_profiles'), item.topic),
-                item.metadata.get('topic_type_hash', ''))
+                item.metadata.get('topic_type_hash', ''),
+            )
             r.topics.append(topics[item.id])
             if sink is not None:
                 new_id[item.id] = sink.add_channel(
-                    item.topic, sink.add_schema(schema.name, schema.encoding, schema.data),
-                    item.message_encoding, dict(item.metadata))
+                    item.topic,
+                    sink.add_schema(schema.name, schema.encoding, schema.data),
+                    item.message_encoding,
+                    dict(item.metadata),
+                )
     if scanner.dropped and not scanner.profile and not r.topics:
-        raise CorruptBagError(f'{src}: no MCAP data can be recovered '
-                              f'({"; ".join(scanner.problems)})', path=src.parent)
-    r.dropped += [f'{n} messages of channel id {cid}, whose channel record is missing, in '
-                  f'{src.name}' for cid, n in orphans.items()] + scanner.dropped
+        raise CorruptBagError(
+            f'{src}: no MCAP data can be recovered ({"; ".join(scanner.problems)})',
+            path=src.parent,
+        )
+    r.dropped += [
+        f'{n} messages of channel id {cid}, whose channel record is missing, in {src.name}'
+        for cid, n in orphans.items()
+    ] + scanner.dropped
     r.problems += scanner.problems
     r.compression = scanner.compression or ''
     return r
 
 
-def _prepare_output(src: Path, output: Optional[PathLike]) -> Path:
+def _prepare_output(src: Path, output: PathLike | None) -> Path:
     if output is None:
         return src
     if (out := Path(output)).exists() or out.is_symlink():
-        raise BagExistsError(f'repair output {out} exists already; bags are never '
-                             f'overwritten: choose a new path', path=out)
+        raise BagExistsError(
+            f'repair output {out} exists already; bags are never overwritten: choose a new path',
+            path=out,
+        )
     try:
         out.mkdir(parents=True)
     except OSError as exc:
@@ -530,8 +664,9 @@ def _prepare_output(src: Path, output: Optional[PathLike]) -> Path:
     return out
 
 
-def repair_bag(path: PathLike, output: Optional[PathLike] = None, *,
-               typestore: Any = None) -> RepairReport:
+def repair_bag(
+    path: PathLike, output: PathLike | None = None, *, typestore: Any = None
+) -> RepairReport:
     """Turn a crashed or damaged bag into a complete, valid rosbag2 bag.
 
     :param path: the bag directory.
@@ -545,26 +680,33 @@ def repair_bag(path: PathLike, output: Optional[PathLike] = None, *,
     """
     state = inspect_bag_dir(src := Path(path))
     if state.file_compressed and state.problems:
-        raise CorruptBagError(f'bag {src} is file-compressed and damaged '
-                              f'({"; ".join(state.problems)}); it cannot be repaired '
-                              f'automatically', path=src)
+        raise CorruptBagError(
+            f'bag {src} is file-compressed and damaged '
+            f'({"; ".join(state.problems)}); it cannot be repaired '
+            f'automatically',
+            path=src,
+        )
     target = _prepare_output(src, output)
     try:
-        return _repair(src, target, state, typestore if typestore is not None
-                       else kilted_typestore())
+        return _repair(
+            src, target, state, typestore if typestore is not None else kilted_typestore()
+        )
     except OSError as exc:
         raise BagWriteError(f'repairing bag {src} failed: {exc}', path=target) from exc
     finally:
-        for stale in [*target.glob('.*' + _TMP), target / (METADATA_FILE + '.tmp'),
-                      *target.glob('*.db3-shm'), *(p for p in target.glob('*.db3-journal')
-                                                   if not p.stat().st_size)]:
+        for stale in [
+            *target.glob('.*' + _TMP),
+            target / (METADATA_FILE + '.tmp'),
+            *target.glob('*.db3-shm'),
+            *(p for p in target.glob('*.db3-journal') if not p.stat().st_size),
+        ]:
             stale.unlink(missing_ok=True)
         if target != src and not (target / METADATA_FILE).exists():
             shutil.rmtree(target, ignore_errors=True)  # never leave half a new bag behind
 
 
 def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairReport:
-    results: List[_FileResult] = []
+    results: list[_FileResult] = []
     for f in [] if state.file_compressed else state.files:
         if state.storage == 'mcap':
             results.append(r := _scan_mcap(f))
@@ -582,9 +724,11 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
         try:
             _recover_sqlite(db, r)
             _read_sqlite(db, r)
-        except Exception as exc:  # noqa: BLE001 - sqlite3's, rosbags' and apsw's errors
-            raise CorruptBagError(f'{f}: SQLite cannot read it ({exc}); nothing can be '
-                                  f'recovered automatically', path=src) from exc
+        except Exception as exc:
+            raise CorruptBagError(
+                f'{f}: SQLite cannot read it ({exc}); nothing can be recovered automatically',
+                path=src,
+            ) from exc
     # Topics only the provisional metadata knows (no message reached the disk) go with
     # the first file; without metadata.yaml, the copy a closed storage file keeps inside
     # still knows custom data, distro and compression.
@@ -593,26 +737,42 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
     for t in extra if results else []:
         t.message_count = 0
         results[0].topics.append(t)
-        results[0].actions.append(f'kept topic {t.name!r} from the provisional metadata (no '
-                                  f'message of it had reached the disk)')
+        results[0].actions.append(
+            f'kept topic {t.name!r} from the provisional metadata (no '
+            f'message of it had reached the disk)'
+        )
         results[0].changed = True
     info = state.info or next((r.embedded for r in results if r.embedded), None) or {}
-    merged: Dict[Tuple[str, str], TopicRecord] = {}
+    merged: dict[tuple[str, str], TopicRecord] = {}
     for t in (t for r in results for t in r.topics):
         if (t.name, t.msgtype) in merged:
             merged[t.name, t.msgtype].message_count += t.message_count
         else:
-            merged[t.name, t.msgtype] = TopicRecord(t.name, t.msgtype, t.serialization_format,
-                                                    list(t.qos), t.type_hash, t.message_count)
+            merged[t.name, t.msgtype] = TopicRecord(
+                t.name,
+                t.msgtype,
+                t.serialization_format,
+                list(t.qos),
+                t.type_hash,
+                t.message_count,
+            )
     new_info = build_metadata(
-        storage=state.storage, topics=list(merged.values()),
-        files=[FileRecord(r.name, r.start if r.count else 0, r.end - r.start if r.count else 0,
-                          r.count) for r in results],
+        storage=state.storage,
+        topics=list(merged.values()),
+        files=[
+            FileRecord(
+                r.name, r.start if r.count else 0, r.end - r.start if r.count else 0, r.count
+            )
+            for r in results
+        ],
         compression_format=str(info.get('compression_format') or ''),
         compression_mode=str(info.get('compression_mode') or ''),
-        custom_data={str(k): str(v) for k, v in (info.get('custom_data') or {}).items()
-                     if k != STATE_KEY} or None,
-        ros_distro=str(info.get('ros_distro') or ROS_DISTRO))
+        custom_data={
+            str(k): str(v) for k, v in (info.get('custom_data') or {}).items() if k != STATE_KEY
+        }
+        or None,
+        ros_distro=str(info.get('ros_distro') or ROS_DISTRO),
+    )
     for i, (f, r) in enumerate(zip(state.files, results)):
         if state.storage == 'mcap' and r.changed:  # the same scan again, into a fresh file
             (tmp := target / f'.{f.name}{_TMP}').unlink(missing_ok=True)
@@ -624,31 +784,42 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
                         definition = type_definition(store, t.msgtype, t.name)
                     except UnknownMessageTypeError:
                         definition = ('', '', t.type_hash)
-                    sink.add_topic(t.name, t.msgtype, t.serialization_format,
-                                   normalize_qos(t.qos, t.name)[1], definition)
+                    sink.add_topic(
+                        t.name,
+                        t.msgtype,
+                        t.serialization_format,
+                        normalize_qos(t.qos, t.name)[1],
+                        definition,
+                    )
                 sink.close(BAG_FORMAT_VERSION, serialized_metadata(new_info))
             except BaseException:
                 sink.abort()
                 raise
             tmp.replace(target / f.name)
-            r.actions.append(f'rewrote {f.name} with the {r.count} intact messages, a fresh '
-                             f'index and summary')
+            r.actions.append(
+                f'rewrote {f.name} with the {r.count} intact messages, a fresh index and summary'
+            )
         elif state.storage == 'mcap' and target != src:
             shutil.copy2(f, target / f.name)
     for f in state.files if state.file_compressed and target != src else []:
         shutil.copy2(f, target / f.name)
-    problems = list(state.problems) + [p for r in results for p in r.problems
-                                       if p not in state.problems]
+    problems = list(state.problems) + [
+        p for r in results for p in r.problems if p not in state.problems
+    ]
     changed = any(r.changed for r in results)
     actions = [a for r in results for a in r.actions]
     if changed or problems:
         for r in results if state.storage == 'sqlite3' else []:
             conn = sqlite3.connect(str(target / r.name), isolation_level=None)
-            conn.executescript('BEGIN; CREATE TABLE IF NOT EXISTS metadata(id INTEGER PRIMARY '
-                               'KEY, metadata_version INTEGER NOT NULL, metadata TEXT NOT '
-                               'NULL); DELETE FROM metadata;')
-            conn.execute('INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)',
-                         (BAG_FORMAT_VERSION, serialized_metadata(new_info)))
+            conn.executescript(
+                'BEGIN; CREATE TABLE IF NOT EXISTS metadata(id INTEGER PRIMARY '
+                'KEY, metadata_version INTEGER NOT NULL, metadata TEXT NOT '
+                'NULL); DELETE FROM metadata;'
+            )
+            conn.execute(
+                'INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)',
+                (BAG_FORMAT_VERSION, serialized_metadata(new_info)),
+            )
             conn.execute('COMMIT')
             conn.close()
         write_metadata_file(target, new_info, durable=True)
@@ -656,13 +827,18 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
         changed = True
     elif target != src:
         shutil.copy2(src / METADATA_FILE, target / METADATA_FILE)
-    per_topic: Dict[str, int] = {}
-    for t in topics_from_metadata(state.info or {}) if state.file_compressed \
-            else merged.values():
+    per_topic: dict[str, int] = {}
+    for t in topics_from_metadata(state.info or {}) if state.file_compressed else merged.values():
         per_topic[t.name] = per_topic.get(t.name, 0) + t.message_count
     return RepairReport(
-        source=src, path=target, storage=state.storage, was_healthy=not problems and not changed,
-        changed=changed, messages_per_topic=MappingProxyType(per_topic),
-        total_messages=sum(per_topic.values()), problems=tuple(problems),
-        actions=tuple(actions), dropped=tuple(d for r in results for d in r.dropped))
-
+        source=src,
+        path=target,
+        storage=state.storage,
+        was_healthy=not problems and not changed,
+        changed=changed,
+        messages_per_topic=MappingProxyType(per_topic),
+        total_messages=sum(per_topic.values()),
+        problems=tuple(problems),
+        actions=tuple(actions),
+        dropped=tuple(d for r in results for d in r.dropped),
+    )

@@ -5,7 +5,7 @@
 rclpy cannot import ``tf2_msgs`` on the PyPI stack, so ``tf2_msgs/msg/TFMessage`` is
 serialised with rosbags' Kilted typestore (:func:`~.metadata.kilted_typestore`), the
 same one whose definitions the bag embeds.  The transforms themselves come from
-:mod:`quadfloat_ros.core.frames`.
+:mod:`quadfloat_ros.model.frames`.
 
 :class:`TfDeriver` reads the pose sources as the recorder receives them:
 
@@ -16,7 +16,7 @@ same one whose definitions the bag embeds.  The transforms themselves come from
   the attitude of the ``imu/data`` sample of the same stamp (the newest one before it
   if that one is not there; the pose's own orientation, also the IMU's, if none came
   yet), one ``/tf`` per ``lidar/pose``, with its stamp.  ``imu/data`` and
-  ``lidar/pose`` are read with :mod:`quadfloat_ros.cdr`'s readers.
+  ``lidar/pose`` are read with :mod:`quadfloat_ros.ros.cdr`'s readers.
 
 ``source='auto'`` takes the estimate until the first ground truth message arrives,
 then the ground truth for good (in a simulation recorded from its start, the plant's
@@ -28,15 +28,25 @@ No module of this package imports rclpy.
 from __future__ import annotations
 
 from collections import OrderedDict
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from collections.abc import Mapping, Sequence
+from typing import Any
 
-from quadfloat_ros.cdr import CdrError, read_imu, read_pose_with_covariance
-from quadfloat_ros.core.frames import FrameError, Transform, odom_to_base
+from quadfloat_ros.model.frames import FrameError, Transform, odom_to_base
+from quadfloat_ros.ros.cdr import CdrError, read_imu, read_pose_with_covariance
 
 from .metadata import kilted_typestore
 
-__all__ = ['TF_TOPIC', 'TF_STATIC_TOPIC', 'TF_TYPE', 'TF_QOS', 'TF_STATIC_QOS', 'TF_SOURCES',
-           'encode_tf_message', 'decode_tf_message', 'TfDeriver']
+__all__ = [
+    'TF_TOPIC',
+    'TF_STATIC_TOPIC',
+    'TF_TYPE',
+    'TF_QOS',
+    'TF_STATIC_QOS',
+    'TF_SOURCES',
+    'encode_tf_message',
+    'decode_tf_message',
+    'TfDeriver',
+]
 
 TF_TOPIC = '/tf'
 TF_STATIC_TOPIC = '/tf_static'
@@ -45,13 +55,20 @@ TF_SOURCES = ('auto', 'ground_truth', 'estimate')
 _NS = 1_000_000_000
 
 
-def _qos(depth: int, durability: str) -> Dict[str, Any]:
+def _qos(depth: int, durability: str) -> dict[str, Any]:
     never = 2**63 - 1  # RMW_DURATION_INFINITE, as rosbag2 writes it
     infinite = {'sec': never // _NS, 'nsec': never % _NS}
-    return {'history': 'keep_last', 'depth': depth, 'reliability': 'reliable',
-            'durability': durability, 'deadline': infinite, 'lifespan': infinite,
-            'liveliness': 'automatic', 'liveliness_lease_duration': infinite,
-            'avoid_ros_namespace_conventions': False}
+    return {
+        'history': 'keep_last',
+        'depth': depth,
+        'reliability': 'reliable',
+        'durability': durability,
+        'deadline': infinite,
+        'lifespan': infinite,
+        'liveliness': 'automatic',
+        'liveliness_lease_duration': infinite,
+        'avoid_ros_namespace_conventions': False,
+    }
 
 
 #: Offered QoS written into the metadata: tf2_ros' ``DynamicBroadcasterQoS`` (reliable,
@@ -63,38 +80,50 @@ TF_STATIC_QOS = [_qos(1, 'transient_local')]
 _IMU_KEPT = 64  # imu/data attitudes kept for pairing (0.64 s at 100 Hz)
 
 
-def encode_tf_message(transforms: Sequence[Transform], stamp_ns: int,
-                      typestore: Any = None) -> bytes:
+def encode_tf_message(
+    transforms: Sequence[Transform], stamp_ns: int, typestore: Any = None
+) -> bytes:
     """Serialise ``transforms`` (all stamped ``stamp_ns``) as a TFMessage (CDR).
 
-    :param transforms: from :mod:`quadfloat_ros.core.frames`.
+    :param transforms: from :mod:`quadfloat_ros.model.frames`.
     :param stamp_ns: header stamp of every transform, ns.
     :param typestore: rosbags typestore (default: ROS 2 Kilted).
     """
     ts = typestore if typestore is not None else kilted_typestore()
     t = ts.types
-    stamp = t['builtin_interfaces/msg/Time'](sec=int(stamp_ns // _NS),
-                                             nanosec=int(stamp_ns % _NS))
-    stamped = [t['geometry_msgs/msg/TransformStamped'](
-        header=t['std_msgs/msg/Header'](stamp=stamp, frame_id=tr.parent),
-        child_frame_id=tr.child,
-        transform=t['geometry_msgs/msg/Transform'](
-            translation=t['geometry_msgs/msg/Vector3'](*tr.translation),
-            rotation=t['geometry_msgs/msg/Quaternion'](*tr.rotation)))
-        for tr in transforms]
+    stamp = t['builtin_interfaces/msg/Time'](sec=int(stamp_ns // _NS), nanosec=int(stamp_ns % _NS))
+    stamped = [
+        t['geometry_msgs/msg/TransformStamped'](
+            header=t['std_msgs/msg/Header'](stamp=stamp, frame_id=tr.parent),
+            child_frame_id=tr.child,
+            transform=t['geometry_msgs/msg/Transform'](
+                translation=t['geometry_msgs/msg/Vector3'](*tr.translation),
+                rotation=t['geometry_msgs/msg/Quaternion'](*tr.rotation),
+            ),
+        )
+        for tr in transforms
+    ]
     return bytes(ts.serialize_cdr(t[TF_TYPE](transforms=stamped), TF_TYPE))
 
 
-def decode_tf_message(data: bytes, typestore: Any = None) -> List[Tuple[int, Transform]]:
+def decode_tf_message(data: bytes, typestore: Any = None) -> list[tuple[int, Transform]]:
     """Return ``(stamp ns, transform)`` of each TransformStamped of a TFMessage's CDR."""
     ts = typestore if typestore is not None else kilted_typestore()
     msg = ts.deserialize_cdr(data, TF_TYPE)
     out = []
     for s in msg.transforms:
         tr, rot = s.transform.translation, s.transform.rotation
-        out.append((s.header.stamp.sec * _NS + s.header.stamp.nanosec,
-                    Transform(s.header.frame_id, s.child_frame_id, (tr.x, tr.y, tr.z),
-                              (rot.x, rot.y, rot.z, rot.w))))
+        out.append(
+            (
+                s.header.stamp.sec * _NS + s.header.stamp.nanosec,
+                Transform(
+                    s.header.frame_id,
+                    s.child_frame_id,
+                    (tr.x, tr.y, tr.z),
+                    (rot.x, rot.y, rot.z, rot.w),
+                ),
+            )
+        )
     return out
 
 
@@ -104,26 +133,32 @@ class TfDeriver:
     :param ground_truth: fully qualified topic of the ground truth (nav_msgs/Odometry).
     :param pose: topic of the estimated position (PoseWithCovarianceStamped).
     :param imu: topic of the corrected IMU (sensor_msgs/Imu in base_link).
-    :param prefix: frame prefix (checked by :func:`~quadfloat_ros.core.frames.frame_id`).
+    :param prefix: frame prefix (checked by :func:`~quadfloat_ros.model.frames.frame_id`).
     :param source: one of :data:`TF_SOURCES`.
     :raises ValueError: an unknown source, or a bad prefix (FrameError).
     """
 
-    def __init__(self, ground_truth: str, pose: str, imu: str, prefix: str = '',
-                 source: str = 'auto', typestore: Any = None) -> None:
+    def __init__(
+        self,
+        ground_truth: str,
+        pose: str,
+        imu: str,
+        prefix: str = '',
+        source: str = 'auto',
+        typestore: Any = None,
+    ) -> None:
         if source not in TF_SOURCES:
             raise ValueError(f'tf source {source!r}: must be one of {", ".join(TF_SOURCES)}')
         odom_to_base((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), prefix)  # checks the prefix
         self.prefix, self.source = prefix, source
-        self.topics: Mapping[str, str] = {ground_truth: 'ground_truth', pose: 'pose',
-                                          imu: 'imu'}
+        self.topics: Mapping[str, str] = {ground_truth: 'ground_truth', pose: 'pose', imu: 'imu'}
         self._ts = typestore if typestore is not None else kilted_typestore()
-        self._attitudes: 'OrderedDict[int, Tuple[float, ...]]' = OrderedDict()
+        self._attitudes: OrderedDict[int, tuple[float, ...]] = OrderedDict()
         #: Which source the /tf came from so far (None before the first one).
-        self.using: Optional[str] = None
+        self.using: str | None = None
         self.skipped = 0  # source messages that gave no transform (undecodable, non-finite)
 
-    def feed(self, topic: str, data: bytes) -> Optional[Tuple[int, bytes]]:
+    def feed(self, topic: str, data: bytes) -> tuple[int, bytes] | None:
         """Take one recorded message; return ``(stamp ns, TFMessage CDR)`` or None.
 
         :param topic: its fully qualified topic (others are ignored at once).
@@ -160,7 +195,7 @@ class TfDeriver:
             return None
         return stamp, encode_tf_message([tf], stamp, self._ts)
 
-    def _attitude(self, stamp: int) -> Optional[Tuple[float, ...]]:
+    def _attitude(self, stamp: int) -> tuple[float, ...] | None:
         exact = self._attitudes.get(stamp)
         if exact is not None:
             return exact

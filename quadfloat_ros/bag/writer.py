@@ -22,41 +22,66 @@ free-space checks; errors naming the bag.  No rclpy import.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 import contextlib
+from dataclasses import dataclass
 import math
 import operator
 import os
+from pathlib import Path
 import shutil
 import sqlite3
 import sys
 import threading
 import time
-from dataclasses import dataclass
-from pathlib import Path
 from types import MappingProxyType, TracebackType
-from typing import Any, Dict, List, Mapping, Optional, Tuple, Type, Union
+from typing import Any
 
 from mcap.data_stream import RecordBuilder
-from mcap.records import Channel as McapChannel, Schema
-from mcap.writer import CompressionType, Writer as McapWriter
-from rosbags.interfaces import (Connection, ConnectionExtRosbag2, MessageDefinition,
-                                MessageDefinitionFormat)
+from mcap.records import Channel as McapChannel
+from mcap.records import Schema
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
+from rosbags.interfaces import (
+    Connection,
+    ConnectionExtRosbag2,
+    MessageDefinition,
+    MessageDefinitionFormat,
+)
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
-from .errors import (BagArgumentError, BagError, BagExistsError, BagPathError, BagWriteError,
-                     InsufficientSpaceError, repair_hint)
-from .metadata import (BAG_FORMAT_VERSION, STATE_KEY, STATE_RECORDING,
-                       STORAGE_SUFFIX, FileRecord, TopicRecord, build_metadata,
-                       check_compression, kilted_typestore, normalize_qos, serialized_metadata,
-                       type_definition, write_metadata_file)
+from .errors import (
+    BagArgumentError,
+    BagError,
+    BagExistsError,
+    BagPathError,
+    BagWriteError,
+    InsufficientSpaceError,
+    repair_hint,
+)
+from .metadata import (
+    BAG_FORMAT_VERSION,
+    STATE_KEY,
+    STATE_RECORDING,
+    STORAGE_SUFFIX,
+    FileRecord,
+    TopicRecord,
+    build_metadata,
+    check_compression,
+    kilted_typestore,
+    normalize_qos,
+    serialized_metadata,
+    type_definition,
+    write_metadata_file,
+)
 
 if sys.version_info >= (3, 14):  # pragma: no cover
     from compression import zstd
 else:
     from backports import zstd
 
-PathLike = Union[str, Path]
-Data = Union[bytes, bytearray, memoryview]
+PathLike = str | Path
+Data = bytes | bytearray | memoryview
 #: Free space below which a bag is not started and recording stops, bytes: room for a
 #: few seconds of a busy recording plus the summary written at close.
 DEFAULT_MIN_FREE_BYTES = 64 * 2**20
@@ -64,8 +89,12 @@ DEFAULT_MIN_FREE_BYTES = 64 * 2**20
 #: closed earlier anyway, every flush period.
 DEFAULT_CHUNK_SIZE = 2**20
 _MAX_TIMESTAMP_NS = 2**63 - 1
-_MCAP_COMPRESSION = {None: CompressionType.NONE, '': CompressionType.NONE,
-                     'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4}
+_MCAP_COMPRESSION = {
+    None: CompressionType.NONE,
+    '': CompressionType.NONE,
+    'zstd': CompressionType.ZSTD,
+    'lz4': CompressionType.LZ4,
+}
 
 
 def _free_bytes(path: Path) -> int:
@@ -83,15 +112,21 @@ class McapStorage:
     no wrapper on the hot path).
     """
 
-    def __init__(self, path: Path, compression: Optional[str] = None,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE, library: str = 'quadfloat_ros') -> None:
+    def __init__(
+        self,
+        path: Path,
+        compression: str | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        library: str = 'quadfloat_ros',
+    ) -> None:
         """Create ``path`` (it must not exist; ``OSError``), write magic and header."""
         self._file = open(path, 'xb')
-        self._mcap = McapWriter(self._file, chunk_size=chunk_size,
-                                compression=_MCAP_COMPRESSION[compression])
+        self._mcap = McapWriter(
+            self._file, chunk_size=chunk_size, compression=_MCAP_COMPRESSION[compression]
+        )
         self._mcap.start(profile='ros2', library=library)
         self._file.flush()
-        self._schemas: Dict[Tuple[str, str, bytes], int] = {}
+        self._schemas: dict[tuple[str, str, bytes], int] = {}
         self.write = self._mcap.add_message
         self.flush = self._mcap.flush
 
@@ -107,24 +142,35 @@ class McapStorage:
         """Register a schema (once per definition), write it ahead, return its id."""
         if (name, encoding, data) not in self._schemas:
             sid = self._schemas[name, encoding, data] = self._mcap.register_schema(
-                name, encoding, data)
+                name, encoding, data
+            )
             self._ahead(Schema(id=sid, data=data, encoding=encoding, name=name))
         return self._schemas[name, encoding, data]
 
-    def add_channel(self, topic: str, schema_id: int, encoding: str,
-                    metadata: Dict[str, str]) -> int:
+    def add_channel(
+        self, topic: str, schema_id: int, encoding: str, metadata: dict[str, str]
+    ) -> int:
         """Register a channel, write it ahead, return its id."""
         cid = self._mcap.register_channel(topic, encoding, schema_id, metadata)
-        self._ahead(McapChannel(id=cid, topic=topic, message_encoding=encoding,
-                                metadata=metadata, schema_id=schema_id))
+        self._ahead(
+            McapChannel(
+                id=cid,
+                topic=topic,
+                message_encoding=encoding,
+                metadata=metadata,
+                schema_id=schema_id,
+            )
+        )
         return cid
 
-    def add_topic(self, topic: str, msgtype: str, fmt: str, qos_text: str,
-                  definition: Tuple[str, str, str]) -> int:
+    def add_topic(
+        self, topic: str, msgtype: str, fmt: str, qos_text: str, definition: tuple[str, str, str]
+    ) -> int:
         """Add a rosbag2 topic: schema, channel with its QoS and type hash."""
         sid = self.add_schema(msgtype, definition[1], definition[0].encode())
-        return self.add_channel(topic, sid, fmt, {'offered_qos_profiles': qos_text,
-                                                  'topic_type_hash': definition[2]})
+        return self.add_channel(
+            topic, sid, fmt, {'offered_qos_profiles': qos_text, 'topic_type_hash': definition[2]}
+        )
 
     def close(self, version: int, metadata: str) -> None:
         """Write the rosbag2 metadata record and the summary, fsync, close (the
@@ -156,17 +202,29 @@ class SqliteStorage(Sqlite3Writer):
         self.conn = sqlite3.connect(str(path), check_same_thread=False)  # flush thread
         self.conn.executescript(self.SQLITE_SCHEMA)
         self.cursor = self.conn.cursor()
-        self._types: List[str] = []
+        self._types: list[str] = []
         self._n_topics = 0
 
-    def add_topic(self, topic: str, msgtype: str, fmt: str, qos_text: str,
-                  definition: Tuple[str, str, str]) -> Connection:
+    def add_topic(
+        self, topic: str, msgtype: str, fmt: str, qos_text: str, definition: tuple[str, str, str]
+    ) -> Connection:
         """Store the topic (and its type's definition) and commit at once."""
         self._n_topics += 1
-        conn = Connection(self._n_topics, topic, msgtype, MessageDefinition(
-            MessageDefinitionFormat.IDL if definition[1] == 'ros2idl' else
-            MessageDefinitionFormat.MSG, definition[0]), definition[2], 0,
-            ConnectionExtRosbag2(fmt, []), None)
+        conn = Connection(
+            self._n_topics,
+            topic,
+            msgtype,
+            MessageDefinition(
+                MessageDefinitionFormat.IDL
+                if definition[1] == 'ros2idl'
+                else MessageDefinitionFormat.MSG,
+                definition[0],
+            ),
+            definition[2],
+            0,
+            ConnectionExtRosbag2(fmt, []),
+            None,
+        )
         if msgtype not in self._types:
             self._types.append(msgtype)
             self.add_msgtype(conn)
@@ -186,7 +244,7 @@ class BagSummary:
 
     path: Path
     storage: str
-    compression: Optional[str]
+    compression: str | None
     message_counts: Mapping[str, int]
     total_messages: int
     start_time_ns: int
@@ -210,12 +268,19 @@ class BagWriter:
     :meth:`close`.  ``write`` may be called from any one thread at a time.
     """
 
-    def __init__(self, path: PathLike, storage: str = 'mcap',
-                 compression: Optional[str] = None, *, flush_period_s: float = 0.5,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE,
-                 min_free_bytes: int = DEFAULT_MIN_FREE_BYTES, typestore: Any = None,
-                 custom_data: Optional[Mapping[str, str]] = None,
-                 background_flush: bool = True) -> None:
+    def __init__(
+        self,
+        path: PathLike,
+        storage: str = 'mcap',
+        compression: str | None = None,
+        *,
+        flush_period_s: float = 0.5,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        min_free_bytes: int = DEFAULT_MIN_FREE_BYTES,
+        typestore: Any = None,
+        custom_data: Mapping[str, str] | None = None,
+        background_flush: bool = True,
+    ) -> None:
         """Check the target, create the bag directory, storage file and metadata.
 
         :param path: the bag directory to create (it must not exist).
@@ -233,80 +298,104 @@ class BagWriter:
         """
         self._compression = check_compression(storage, compression)
         self._custom = dict(custom_data or {})
-        for name, bad in (('flush_period_s', not isinstance(flush_period_s, (int, float))
-                           or not math.isfinite(flush_period_s) or flush_period_s <= 0),
-                          ('chunk_size', type(chunk_size) is not int or chunk_size < 1),
-                          ('min_free_bytes', type(min_free_bytes) is not int
-                           or min_free_bytes < 0),
-                          ('custom_data', any(type(x) is not str for kv in self._custom.items()
-                                              for x in kv))):
+        for name, bad in (
+            (
+                'flush_period_s',
+                not isinstance(flush_period_s, (int, float))
+                or not math.isfinite(flush_period_s)
+                or flush_period_s <= 0,
+            ),
+            ('chunk_size', type(chunk_size) is not int or chunk_size < 1),
+            ('min_free_bytes', type(min_free_bytes) is not int or min_free_bytes < 0),
+            ('custom_data', any(type(x) is not str for kv in self._custom.items() for x in kv)),
+        ):
             if bad:
-                raise BagArgumentError(f'{name} = {locals()[name]!r} is invalid (flush_period_s: '
-                                       f's > 0; chunk_size, min_free_bytes: integer bytes >= 1, '
-                                       f'>= 0; custom_data: str: str)')
+                raise BagArgumentError(
+                    f'{name} = {locals()[name]!r} is invalid (flush_period_s: '
+                    f's > 0; chunk_size, min_free_bytes: integer bytes >= 1, '
+                    f'>= 0; custom_data: str: str)'
+                )
         self.path, self.storage = Path(path), storage
         self.flush_period_s, self.min_free_bytes = float(flush_period_s), min_free_bytes
         self._typestore = typestore if typestore is not None else kilted_typestore()
-        self._topics: Dict[str, Tuple[Any, TopicRecord]] = {}  # storage handle, record
+        self._topics: dict[str, tuple[Any, TopicRecord]] = {}  # storage handle, record
         self._start_ns, self._end_ns, self._total, self._payload = _MAX_TIMESTAMP_NS, 0, 0, 0
         self._flushed_total, self._blocked = 0, False  # blocked: closed, failed or refused
-        self._failure: Optional[BagError] = None
-        self._refusal: Optional[InsufficientSpaceError] = None
-        self._summary: Optional[BagSummary] = None
+        self._failure: BagError | None = None
+        self._refusal: InsufficientSpaceError | None = None
+        self._summary: BagSummary | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._t0 = time.monotonic()
         self._flush_due = self._t0 + self.flush_period_s
         self._file_name = f'{self.path.name}_0{STORAGE_SUFFIX[storage]}'
         self._create(chunk_size)
-        self._thread = threading.Thread(target=self._flush_loop, daemon=True,
-                                        name=f'bag-flush {self.path.name}')
+        self._thread = threading.Thread(
+            target=self._flush_loop, daemon=True, name=f'bag-flush {self.path.name}'
+        )
         if background_flush:
             self._thread.start()
 
     def _create(self, chunk_size: int) -> None:
         if self.path.exists() or self.path.is_symlink():
-            raise BagExistsError(f'bag {self.path} exists already; rosbag2 bags are never '
-                                 f'overwritten: choose a new path or remove the old bag',
-                                 path=self.path)
+            raise BagExistsError(
+                f'bag {self.path} exists already; rosbag2 bags are never '
+                f'overwritten: choose a new path or remove the old bag',
+                path=self.path,
+            )
         anchor = self.path.parent
         while not anchor.exists():
             anchor = anchor.parent
         if not anchor.is_dir():
-            raise BagPathError(f'bag {self.path} cannot be created: {anchor} is not a '
-                               f'directory', path=self.path)
+            raise BagPathError(
+                f'bag {self.path} cannot be created: {anchor} is not a directory', path=self.path
+            )
         if (free := shutil.disk_usage(anchor).free) < self.min_free_bytes:
             raise InsufficientSpaceError(
                 f'bag {self.path}: only {free / 2**20:.1f} MiB free on {anchor}, '
                 f'{self.min_free_bytes / 2**20:.1f} MiB required (min_free_bytes)',
-                path=self.path)
+                path=self.path,
+            )
         try:
             self.path.mkdir(parents=True)
         except OSError as exc:
-            raise BagPathError(f'bag {self.path} cannot be created: {exc.strerror or exc}',
-                               path=self.path) from exc
+            raise BagPathError(
+                f'bag {self.path} cannot be created: {exc.strerror or exc}', path=self.path
+            ) from exc
         file = self.path / self._file_name
         try:
-            self._storage: Union[McapStorage, SqliteStorage] = \
-                McapStorage(file, self._compression, chunk_size, 'quadfloat_ros bag writer') \
-                if self.storage == 'mcap' else SqliteStorage(file)
+            self._storage: McapStorage | SqliteStorage = (
+                McapStorage(file, self._compression, chunk_size, 'quadfloat_ros bag writer')
+                if self.storage == 'mcap'
+                else SqliteStorage(file)
+            )
             self._mcap, self._put = isinstance(self._storage, McapStorage), self._storage.write
             self._metadata(provisional=True)
         except (OSError, sqlite3.Error) as exc:
             shutil.rmtree(self.path, ignore_errors=True)
-            raise BagPathError(f'bag {self.path} cannot be written: {exc}',
-                               path=self.path) from exc
+            raise BagPathError(
+                f'bag {self.path} cannot be written: {exc}', path=self.path
+            ) from exc
 
-    def _metadata(self, provisional: bool) -> Dict[str, Any]:  # a provisional one goes to disk
+    def _metadata(self, provisional: bool) -> dict[str, Any]:  # a provisional one goes to disk
         n, msg_zstd = self._total, self.storage == 'sqlite3' and self._compression == 'zstd'
         info = build_metadata(
-            storage=self.storage, topics=[t for _, t in self._topics.values()],
-            files=[FileRecord(self._file_name, self._start_ns if n else 0,
-                              self._end_ns - self._start_ns if n else 0, n)],
+            storage=self.storage,
+            topics=[t for _, t in self._topics.values()],
+            files=[
+                FileRecord(
+                    self._file_name,
+                    self._start_ns if n else 0,
+                    self._end_ns - self._start_ns if n else 0,
+                    n,
+                )
+            ],
             compression_format='zstd' if msg_zstd else '',
             compression_mode='message' if msg_zstd else '',
-            custom_data={**self._custom, STATE_KEY: STATE_RECORDING} if provisional
-            else self._custom or None)
+            custom_data={**self._custom, STATE_KEY: STATE_RECORDING}
+            if provisional
+            else self._custom or None,
+        )
         if provisional:
             write_metadata_file(self.path, info, durable=False)
         return info
@@ -315,8 +404,10 @@ class BagWriter:
         if self._summary is not None:
             raise BagWriteError(f'bag {self.path} is closed', path=self.path)
         if self._failure is not None:
-            raise BagWriteError(f'bag {self.path} stopped after an earlier write error: '
-                                f'{self._failure}', path=self.path) from self._failure
+            raise BagWriteError(
+                f'bag {self.path} stopped after an earlier write error: {self._failure}',
+                path=self.path,
+            ) from self._failure
         if self._refusal is not None:
             raise self._refusal
 
@@ -325,12 +416,14 @@ class BagWriter:
         self._failure = err = BagWriteError(
             f'bag {self.path}: {doing} failed: {exc}{f" ({name})" if name else ""}; the '
             f'messages flushed before are on disk: free space, then {repair_hint(self.path)}',
-            path=self.path)
+            path=self.path,
+        )
         err.__cause__ = exc
         return err
 
-    def add_topic(self, topic: str, msgtype: str, qos_profiles: Any = '',
-                  serialization_format: str = 'cdr') -> None:
+    def add_topic(
+        self, topic: str, msgtype: str, qos_profiles: Any = '', serialization_format: str = 'cdr'
+    ) -> None:
         """Declare a topic before writing to it; again with the same type is a no-op.
 
         :param topic: fully qualified topic name, e.g. ``'/qf1/imu/data'``.
@@ -343,22 +436,29 @@ class BagWriter:
         :raises BagWriteError: the bag is closed or the disk write failed.
         """
         if not isinstance(topic, str) or not topic.strip() or serialization_format != 'cdr':
-            raise BagArgumentError(f'topic {topic!r} ({serialization_format}): must be a '
-                                   f'non-empty name, serialised as cdr (what rosbags reads)')
+            raise BagArgumentError(
+                f'topic {topic!r} ({serialization_format}): must be a '
+                f'non-empty name, serialised as cdr (what rosbags reads)'
+            )
         with self._lock:
             self._check_writable()
             if topic in self._topics:
                 if (known := self._topics[topic][1].msgtype) != msgtype:
-                    raise BagArgumentError(f'topic {topic!r} was added with type {known!r}; '
-                                           f'it cannot also carry {msgtype!r}')
+                    raise BagArgumentError(
+                        f'topic {topic!r} was added with type {known!r}; '
+                        f'it cannot also carry {msgtype!r}'
+                    )
                 return
             qos, qos_text = normalize_qos(qos_profiles, topic)
             definition = type_definition(self._typestore, msgtype, topic)
             try:
-                sid = self._storage.add_topic(topic, msgtype, serialization_format, qos_text,
-                                              definition)
-                self._topics[topic] = (sid, TopicRecord(topic, msgtype, serialization_format,
-                                                        qos, definition[2]))
+                sid = self._storage.add_topic(
+                    topic, msgtype, serialization_format, qos_text, definition
+                )
+                self._topics[topic] = (
+                    sid,
+                    TopicRecord(topic, msgtype, serialization_format, qos, definition[2]),
+                )
                 self._metadata(provisional=True)
             except (OSError, sqlite3.Error) as exc:
                 raise self._fail(exc, f'adding topic {topic!r}') from exc
@@ -375,14 +475,18 @@ class BagWriter:
             try:
                 timestamp_ns = operator.index(timestamp_ns)
             except TypeError:
-                raise BagArgumentError(f'topic {topic!r}: timestamp_ns = {timestamp_ns!r} '
-                                       f'must be an integer number of ns') from None
+                raise BagArgumentError(
+                    f'topic {topic!r}: timestamp_ns = {timestamp_ns!r} '
+                    f'must be an integer number of ns'
+                ) from None
         if not 0 <= timestamp_ns <= _MAX_TIMESTAMP_NS:
-            raise BagArgumentError(f'topic {topic!r}: timestamp_ns = {timestamp_ns} is '
-                                   f'outside 0..2**63-1')
+            raise BagArgumentError(
+                f'topic {topic!r}: timestamp_ns = {timestamp_ns} is outside 0..2**63-1'
+            )
         if not isinstance(data, (bytes, bytearray, memoryview)):
-            raise BagArgumentError(f'topic {topic!r}: data must be bytes (serialised CDR), '
-                                   f'got {type(data).__name__}')
+            raise BagArgumentError(
+                f'topic {topic!r}: data must be bytes (serialised CDR), got {type(data).__name__}'
+            )
         size = len(data)
         if self._compression and not self._mcap:
             data = zstd.compress(data)
@@ -391,8 +495,10 @@ class BagWriter:
                 self._check_writable()
             entry = self._topics.get(topic)
             if entry is None:
-                raise BagArgumentError(f'bag {self.path}: topic {topic!r} was not added; call '
-                                       f'add_topic({topic!r}, msgtype) first')
+                raise BagArgumentError(
+                    f'bag {self.path}: topic {topic!r} was not added; call '
+                    f'add_topic({topic!r}, msgtype) first'
+                )
             try:
                 if self._mcap:  # mcap.Writer.add_message
                     self._put(entry[0], timestamp_ns, data, timestamp_ns)
@@ -432,7 +538,9 @@ class BagWriter:
                 self._refusal = InsufficientSpaceError(
                     f'bag {self.path}: free space fell to {free / 2**20:.1f} MiB, below '
                     f'min_free_bytes ({self.min_free_bytes / 2**20:.1f} MiB); recording '
-                    f'stopped so the bag can still be closed properly', path=self.path)
+                    f'stopped so the bag can still be closed properly',
+                    path=self.path,
+                )
 
     def _flush_loop(self) -> None:
         while not self._stop.wait(max(self._flush_due - time.monotonic(), 0.01)):
@@ -469,10 +577,12 @@ class BagWriter:
                 return self._summary
             if self._failure is not None:
                 self._storage.abort()
-                raise BagWriteError(f'bag {self.path} is incomplete after a write error '
-                                    f'({self._failure.__cause__}); free space, then '
-                                    f'{repair_hint(self.path)}', path=self.path) \
-                    from self._failure
+                raise BagWriteError(
+                    f'bag {self.path} is incomplete after a write error '
+                    f'({self._failure.__cause__}); free space, then '
+                    f'{repair_hint(self.path)}',
+                    path=self.path,
+                ) from self._failure
             info = self._metadata(provisional=False)
             try:
                 self._storage.close(BAG_FORMAT_VERSION, serialized_metadata(info))
@@ -480,25 +590,37 @@ class BagWriter:
             except (OSError, sqlite3.Error) as exc:
                 self._fail(exc, 'closing')
                 self._storage.abort()
-                raise BagWriteError(f'bag {self.path}: closing failed ({exc}); '
-                                    f'{repair_hint(self.path)}', path=self.path) from exc
+                raise BagWriteError(
+                    f'bag {self.path}: closing failed ({exc}); {repair_hint(self.path)}',
+                    path=self.path,
+                ) from exc
             wall, n, self._blocked = max(time.monotonic() - self._t0, 1e-9), self._total, True
             self._summary = BagSummary(
-                path=self.path, storage=self.storage, compression=self._compression,
-                message_counts=self.message_counts, total_messages=n,
+                path=self.path,
+                storage=self.storage,
+                compression=self._compression,
+                message_counts=self.message_counts,
+                total_messages=n,
                 start_time_ns=self._start_ns if n else 0,
                 duration_ns=self._end_ns - self._start_ns if n else 0,
                 bytes_written=sum(p.stat().st_size for p in self.path.iterdir() if p.is_file()),
-                payload_bytes=self._payload, wall_time_s=wall,
-                write_rate_msgs_per_s=n / wall, write_rate_mb_per_s=self._payload / wall / 1e6)
+                payload_bytes=self._payload,
+                wall_time_s=wall,
+                write_rate_msgs_per_s=n / wall,
+                write_rate_mb_per_s=self._payload / wall / 1e6,
+            )
             return self._summary
 
-    def __enter__(self) -> 'BagWriter':
+    def __enter__(self) -> BagWriter:
         """Return the open writer."""
         return self
 
-    def __exit__(self, exc_type: Optional[Type[BaseException]],
-                 exc: Optional[BaseException], tb: Optional[TracebackType]) -> bool:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> bool:
         """Close the bag; when the body raised, close it anyway and let that propagate."""
         try:
             self.close()

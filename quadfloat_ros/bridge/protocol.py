@@ -14,26 +14,25 @@ Pure Python (``struct``, ``binascii``): no rclpy, no pyserial.
 from __future__ import annotations
 
 import binascii
+from dataclasses import dataclass
 import enum
 import math
 import struct
-from dataclasses import dataclass
-from typing import Dict, List, Optional, Tuple, Type, Union
 
 PROTOCOL_VERSION = 1
 DELIMITER = 0x00
-HEADER_SIZE = 3          # type u8, seq u16
+HEADER_SIZE = 3  # type u8, seq u16
 CRC_SIZE = 2
-MAX_PAYLOAD = 64         # bytes; the largest v1 payload (IMU) is 25
-MAX_RAW_FRAME = HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE               # 69
-MAX_ENCODED_FRAME = MAX_RAW_FRAME + (MAX_RAW_FRAME + 253) // 254   # 70, delimiters excluded
+MAX_PAYLOAD = 64  # bytes; the largest v1 payload (IMU) is 25
+MAX_RAW_FRAME = HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE  # 69
+MAX_ENCODED_FRAME = MAX_RAW_FRAME + (MAX_RAW_FRAME + 253) // 254  # 70, delimiters excluded
 SEQ_MODULO = 1 << 16
 
 # Scaling (wire LSB per SI unit), the BNO055's own output units.
-QUAT_LSB = 16384.0                     # Q14: 1.0 = 2^14 LSB (BNO055 datasheet 3.6.5.5)
-GYRO_LSB_PER_DPS = 16.0                # 1 dps = 16 LSB (BNO055 datasheet table 3-22)
+QUAT_LSB = 16384.0  # Q14: 1.0 = 2^14 LSB (BNO055 datasheet 3.6.5.5)
+GYRO_LSB_PER_DPS = 16.0  # 1 dps = 16 LSB (BNO055 datasheet table 3-22)
 RAD_TO_DEG = 180.0 / math.pi
-ACCEL_LSB_PER_MPS2 = 100.0             # 1 m/s^2 = 100 LSB (BNO055 datasheet table 3-17)
+ACCEL_LSB_PER_MPS2 = 100.0  # 1 m/s^2 = 100 LSB (BNO055 datasheet table 3-17)
 MM_PER_M = 1000.0
 MN_PER_N = 1000.0
 
@@ -45,12 +44,12 @@ UINT32_MAX = 0xFFFFFFFF
 class MsgType(enum.IntEnum):
     """The type byte of each frame (``docs/teensy_protocol.md``, message types)."""
 
-    HELLO = 0x01          # both directions
-    HEARTBEAT = 0x02      # both directions
-    IMU = 0x10            # Teensy -> host
-    LIDAR = 0x11          # Teensy -> host
-    ARMING_STATE = 0x12   # Teensy -> host
-    FAULT = 0x13          # Teensy -> host
+    HELLO = 0x01  # both directions
+    HEARTBEAT = 0x02  # both directions
+    IMU = 0x10  # Teensy -> host
+    LIDAR = 0x11  # Teensy -> host
+    ARMING_STATE = 0x12  # Teensy -> host
+    FAULT = 0x13  # Teensy -> host
     MOTOR_COMMAND = 0x20  # host -> Teensy
 
 
@@ -61,7 +60,7 @@ class RangeStatus(enum.IntEnum):
     SIGMA_FAIL = 1
     SIGNAL_FAIL = 2
     MIN_RANGE_FAIL = 3
-    PHASE_FAIL = 4        # out of range
+    PHASE_FAIL = 4  # out of range
     HARDWARE_FAIL = 5
     NO_UPDATE = 255
 
@@ -106,6 +105,7 @@ class ProtocolError(ValueError):
 
 # --- rounding and saturation -------------------------------------------------------------
 
+
 def quantise(value: float, lsb_per_unit: float, lo: int, hi: int) -> int:
     """``value * lsb_per_unit`` rounded half away from zero and clamped to ``[lo, hi]``.
 
@@ -123,12 +123,13 @@ def quantise(value: float, lsb_per_unit: float, lo: int, hi: int) -> int:
         return lo
     magnitude = abs(scaled)
     whole = math.floor(magnitude)
-    if magnitude - whole >= 0.5:   # exact: no ``+ 0.5`` rounding error at 0.49999...
+    if magnitude - whole >= 0.5:  # exact: no ``+ 0.5`` rounding error at 0.49999...
         whole += 1
     return int(whole) if scaled >= 0 else -int(whole)
 
 
 # --- messages ----------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Hello:
@@ -138,17 +139,22 @@ class Hello:
     firmware_major: int = 0
     firmware_minor: int = 0
     firmware_patch: int = 0
-    firmware_id: int = 0          # build id, e.g. the first 8 hex digits of the git hash
+    firmware_id: int = 0  # build id, e.g. the first 8 hex digits of the git hash
 
     TYPE = MsgType.HELLO
     FORMAT = '<BBBBI'
 
-    def to_fields(self) -> Tuple[int, ...]:
-        return (self.protocol_version, self.firmware_major, self.firmware_minor,
-                self.firmware_patch, self.firmware_id)
+    def to_fields(self) -> tuple[int, ...]:
+        return (
+            self.protocol_version,
+            self.firmware_major,
+            self.firmware_minor,
+            self.firmware_patch,
+            self.firmware_id,
+        )
 
     @classmethod
-    def from_fields(cls, f: Tuple[int, ...]) -> 'Hello':
+    def from_fields(cls, f: tuple[int, ...]) -> Hello:
         return cls(*f)
 
 
@@ -161,11 +167,11 @@ class Heartbeat:
     TYPE = MsgType.HEARTBEAT
     FORMAT = '<I'
 
-    def to_fields(self) -> Tuple[int, ...]:
+    def to_fields(self) -> tuple[int, ...]:
         return (self.stamp_us & UINT32_MAX,)
 
     @classmethod
-    def from_fields(cls, f: Tuple[int, ...]) -> 'Heartbeat':
+    def from_fields(cls, f: tuple[int, ...]) -> Heartbeat:
         return cls(*f)
 
 
@@ -177,35 +183,39 @@ class ImuSample:
     """
 
     stamp_us: int
-    quaternion_wxyz: Tuple[float, float, float, float]
-    gyro_rad_s: Tuple[float, float, float]
-    accel_mps2: Tuple[float, float, float]
+    quaternion_wxyz: tuple[float, float, float, float]
+    gyro_rad_s: tuple[float, float, float]
+    accel_mps2: tuple[float, float, float]
     calibration: int = 0
 
     TYPE = MsgType.IMU
     FORMAT = '<I4h3h3hB'
 
-    def to_fields(self) -> Tuple[int, ...]:
+    def to_fields(self) -> tuple[int, ...]:
         q = tuple(quantise(v, QUAT_LSB, INT16_MIN, INT16_MAX) for v in self.quaternion_wxyz)
-        g = tuple(quantise(v * RAD_TO_DEG, GYRO_LSB_PER_DPS, INT16_MIN, INT16_MAX)
-                  for v in self.gyro_rad_s)
-        a = tuple(quantise(v, ACCEL_LSB_PER_MPS2, INT16_MIN, INT16_MAX)
-                  for v in self.accel_mps2)
+        g = tuple(
+            quantise(v * RAD_TO_DEG, GYRO_LSB_PER_DPS, INT16_MIN, INT16_MAX)
+            for v in self.gyro_rad_s
+        )
+        a = tuple(quantise(v, ACCEL_LSB_PER_MPS2, INT16_MIN, INT16_MAX) for v in self.accel_mps2)
         return (self.stamp_us & UINT32_MAX,) + q + g + a + (self.calibration,)
 
     @classmethod
-    def from_fields(cls, f: Tuple[int, ...]) -> 'ImuSample':
+    def from_fields(cls, f: tuple[int, ...]) -> ImuSample:
         def gyro(raw: int) -> float:
             return raw / GYRO_LSB_PER_DPS / RAD_TO_DEG
 
         return cls(
             stamp_us=f[0],
-            quaternion_wxyz=(f[1] / QUAT_LSB, f[2] / QUAT_LSB, f[3] / QUAT_LSB,
-                             f[4] / QUAT_LSB),
+            quaternion_wxyz=(f[1] / QUAT_LSB, f[2] / QUAT_LSB, f[3] / QUAT_LSB, f[4] / QUAT_LSB),
             gyro_rad_s=(gyro(f[5]), gyro(f[6]), gyro(f[7])),
-            accel_mps2=(f[8] / ACCEL_LSB_PER_MPS2, f[9] / ACCEL_LSB_PER_MPS2,
-                        f[10] / ACCEL_LSB_PER_MPS2),
-            calibration=f[11])
+            accel_mps2=(
+                f[8] / ACCEL_LSB_PER_MPS2,
+                f[9] / ACCEL_LSB_PER_MPS2,
+                f[10] / ACCEL_LSB_PER_MPS2,
+            ),
+            calibration=f[11],
+        )
 
 
 @dataclass(frozen=True)
@@ -221,13 +231,17 @@ class LidarRanges:
     TYPE = MsgType.LIDAR
     FORMAT = '<IHBHB'
 
-    def to_fields(self) -> Tuple[int, ...]:
-        return (self.stamp_us & UINT32_MAX,
-                quantise(self.front_m, MM_PER_M, 0, UINT16_MAX), self.front_status,
-                quantise(self.left_m, MM_PER_M, 0, UINT16_MAX), self.left_status)
+    def to_fields(self) -> tuple[int, ...]:
+        return (
+            self.stamp_us & UINT32_MAX,
+            quantise(self.front_m, MM_PER_M, 0, UINT16_MAX),
+            self.front_status,
+            quantise(self.left_m, MM_PER_M, 0, UINT16_MAX),
+            self.left_status,
+        )
 
     @classmethod
-    def from_fields(cls, f: Tuple[int, ...]) -> 'LidarRanges':
+    def from_fields(cls, f: tuple[int, ...]) -> LidarRanges:
         return cls(f[0], f[1] / MM_PER_M, f[2], f[3] / MM_PER_M, f[4])
 
 
@@ -240,24 +254,26 @@ class MotorCommand:
     (0 when there is none), so the firmware can measure the loop latency.
     """
 
-    thrusts_n: Tuple[float, float, float, float]
+    thrusts_n: tuple[float, float, float, float]
     armed: bool
     sample_stamp_us: int = 0
 
     TYPE = MsgType.MOTOR_COMMAND
     FORMAT = '<I4HB'
 
-    def to_fields(self) -> Tuple[int, ...]:
+    def to_fields(self) -> tuple[int, ...]:
         t = tuple(quantise(v, MN_PER_N, 0, UINT16_MAX) for v in self.thrusts_n)
         return (self.sample_stamp_us & UINT32_MAX,) + t + (1 if self.armed else 0,)
 
     @classmethod
-    def from_fields(cls, f: Tuple[int, ...]) -> 'MotorCommand':
+    def from_fields(cls, f: tuple[int, ...]) -> MotorCommand:
         if f[5] not in (0, 1):
             raise ProtocolError('bad_fields', f'arming flag {f[5]} is neither 0 nor 1')
-        return cls(thrusts_n=(f[1] / MN_PER_N, f[2] / MN_PER_N, f[3] / MN_PER_N,
-                              f[4] / MN_PER_N),
-                   armed=bool(f[5]), sample_stamp_us=f[0])
+        return cls(
+            thrusts_n=(f[1] / MN_PER_N, f[2] / MN_PER_N, f[3] / MN_PER_N, f[4] / MN_PER_N),
+            armed=bool(f[5]),
+            sample_stamp_us=f[0],
+        )
 
 
 @dataclass(frozen=True)
@@ -271,11 +287,11 @@ class ArmingState:
     TYPE = MsgType.ARMING_STATE
     FORMAT = '<IBB'
 
-    def to_fields(self) -> Tuple[int, ...]:
+    def to_fields(self) -> tuple[int, ...]:
         return (self.stamp_us & UINT32_MAX, self.state, self.reason)
 
     @classmethod
-    def from_fields(cls, f: Tuple[int, ...]) -> 'ArmingState':
+    def from_fields(cls, f: tuple[int, ...]) -> ArmingState:
         return cls(*f)
 
 
@@ -291,24 +307,29 @@ class Fault:
     TYPE = MsgType.FAULT
     FORMAT = '<IIHH'
 
-    def to_fields(self) -> Tuple[int, ...]:
-        return (self.stamp_us & UINT32_MAX, self.flags & UINT32_MAX,
-                min(self.rx_crc_errors, UINT16_MAX), min(self.rx_bad_frames, UINT16_MAX))
+    def to_fields(self) -> tuple[int, ...]:
+        return (
+            self.stamp_us & UINT32_MAX,
+            self.flags & UINT32_MAX,
+            min(self.rx_crc_errors, UINT16_MAX),
+            min(self.rx_bad_frames, UINT16_MAX),
+        )
 
     @classmethod
-    def from_fields(cls, f: Tuple[int, ...]) -> 'Fault':
+    def from_fields(cls, f: tuple[int, ...]) -> Fault:
         return cls(*f)
 
 
-Message = Union[Hello, Heartbeat, ImuSample, LidarRanges, MotorCommand, ArmingState, Fault]
-MESSAGE_CLASSES: Dict[int, Type[Message]] = {
-    int(c.TYPE): c for c in (Hello, Heartbeat, ImuSample, LidarRanges, MotorCommand,
-                             ArmingState, Fault)}
-PAYLOAD_SIZES: Dict[int, int] = {t: struct.calcsize(c.FORMAT)
-                                 for t, c in MESSAGE_CLASSES.items()}
+Message = Hello | Heartbeat | ImuSample | LidarRanges | MotorCommand | ArmingState | Fault
+MESSAGE_CLASSES: dict[int, type[Message]] = {
+    int(c.TYPE): c
+    for c in (Hello, Heartbeat, ImuSample, LidarRanges, MotorCommand, ArmingState, Fault)
+}
+PAYLOAD_SIZES: dict[int, int] = {t: struct.calcsize(c.FORMAT) for t, c in MESSAGE_CLASSES.items()}
 
 
 # --- CRC and COBS ------------------------------------------------------------------------
+
 
 def crc16_ccitt_false(data: bytes) -> int:
     """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, no reflection, no final xor.
@@ -323,7 +344,7 @@ def cobs_encode(data: bytes) -> bytes:
     """Consistent Overhead Byte Stuffing (Cheshire and Baker 1999): no 0x00 in the output."""
     out = bytearray()
     block = bytearray()
-    full = False          # the last byte completed a 254-byte block (code 0xFF)
+    full = False  # the last byte completed a 254-byte block (code 0xFF)
     for byte in data:
         full = False
         if byte == 0:
@@ -337,7 +358,7 @@ def cobs_encode(data: bytes) -> bytes:
                 out += block
                 block.clear()
                 full = True
-    if not full:          # canonical: no empty block after a final 0xFF block
+    if not full:  # canonical: no empty block after a final 0xFF block
         out.append(len(block) + 1)
         out += block
     return bytes(out)
@@ -357,7 +378,7 @@ def cobs_decode(data: bytes) -> bytes:
         end = i + code
         if end > n:
             raise ProtocolError('cobs_errors', f'COBS code {code} at {i} runs past the end')
-        block = data[i + 1:end]
+        block = data[i + 1 : end]
         if 0 in block:
             raise ProtocolError('cobs_errors', '0x00 inside a COBS block')
         out += block
@@ -368,6 +389,7 @@ def cobs_decode(data: bytes) -> bytes:
 
 
 # --- frames ------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Frame:
@@ -411,8 +433,9 @@ def decode_raw(raw: bytes) -> Frame:
         ``length_errors`` or ``bad_fields``.
     """
     if len(raw) < HEADER_SIZE + CRC_SIZE:
-        raise ProtocolError('short_frames', f'frame of {len(raw)} bytes is shorter than '
-                            f'{HEADER_SIZE + CRC_SIZE}')
+        raise ProtocolError(
+            'short_frames', f'frame of {len(raw)} bytes is shorter than {HEADER_SIZE + CRC_SIZE}'
+        )
     body, (crc,) = raw[:-CRC_SIZE], struct.unpack('<H', raw[-CRC_SIZE:])
     if crc16_ccitt_false(body) != crc:
         raise ProtocolError('crc_errors', f'CRC 0x{crc:04X} != 0x{crc16_ccitt_false(body):04X}')
@@ -423,11 +446,13 @@ def decode_raw(raw: bytes) -> Frame:
     payload = body[HEADER_SIZE:]
     size = PAYLOAD_SIZES[msg_type]
     if len(payload) < size:
-        raise ProtocolError('short_frames', f'{cls.__name__} payload of {len(payload)} '
-                            f'bytes, {size} expected')
+        raise ProtocolError(
+            'short_frames', f'{cls.__name__} payload of {len(payload)} bytes, {size} expected'
+        )
     if len(payload) > size:
-        raise ProtocolError('length_errors', f'{cls.__name__} payload of {len(payload)} '
-                            f'bytes, {size} expected')
+        raise ProtocolError(
+            'length_errors', f'{cls.__name__} payload of {len(payload)} bytes, {size} expected'
+        )
     return Frame(seq, cls.from_fields(struct.unpack(cls.FORMAT, payload)))
 
 
@@ -438,8 +463,15 @@ def decode(wire: bytes) -> Frame:
 
 # --- streaming decoder -------------------------------------------------------------------
 
-ERROR_KINDS = ('cobs_errors', 'short_frames', 'crc_errors', 'unknown_types',
-               'length_errors', 'bad_fields', 'overlong_frames')
+ERROR_KINDS = (
+    'cobs_errors',
+    'short_frames',
+    'crc_errors',
+    'unknown_types',
+    'length_errors',
+    'bad_fields',
+    'overlong_frames',
+)
 
 
 @dataclass(frozen=True)
@@ -489,7 +521,7 @@ class FrameDecoder:
     def __init__(self) -> None:
         self.stats = DecoderStats()
         self._buf = bytearray()
-        self._hunting = False    # discarding an overlong candidate until the next 0x00
+        self._hunting = False  # discarding an overlong candidate until the next 0x00
         self._hunted = 0
 
     @property
@@ -497,15 +529,15 @@ class FrameDecoder:
         """Bytes of an unfinished candidate held (at most :data:`MAX_ENCODED_FRAME`)."""
         return len(self._buf)
 
-    def feed(self, chunk: bytes) -> List[Union[Frame, FrameError]]:
+    def feed(self, chunk: bytes) -> list[Frame | FrameError]:
         """Consume ``chunk``; return the frames and errors it completed, in order."""
-        out: List[Union[Frame, FrameError]] = []
+        out: list[Frame | FrameError] = []
         self.stats.bytes_in += len(chunk)
         start = 0
         n = len(chunk)
         while start < n:
             end = chunk.find(b'\x00', start)
-            piece = chunk[start:n if end < 0 else end]
+            piece = chunk[start : n if end < 0 else end]
             if self._hunting:
                 self._hunted += len(piece)
             else:
@@ -518,8 +550,13 @@ class FrameDecoder:
                 break
             start = end + 1
             if self._hunting:
-                out.append(self._error('overlong_frames', self._hunted,
-                                       f'{self._hunted} bytes without a delimiter'))
+                out.append(
+                    self._error(
+                        'overlong_frames',
+                        self._hunted,
+                        f'{self._hunted} bytes without a delimiter',
+                    )
+                )
                 self._hunting = False
                 self._hunted = 0
             elif self._buf:
@@ -543,13 +580,14 @@ class FrameDecoder:
 
 # --- sequence tracking -------------------------------------------------------------------
 
+
 class SeqEvent(enum.Enum):
     """What one received sequence number means."""
 
-    FIRST = 'first'          # the first frame seen from this peer
+    FIRST = 'first'  # the first frame seen from this peer
     IN_ORDER = 'in_order'
-    GAP = 'gap'              # frames were lost (``lost`` of them)
-    RESTART = 'restart'      # the peer restarted (a HELLO, or the sequence went back)
+    GAP = 'gap'  # frames were lost (``lost`` of them)
+    RESTART = 'restart'  # the peer restarted (a HELLO, or the sequence went back)
 
 
 @dataclass
@@ -562,7 +600,7 @@ class SequenceTracker:
     except after a reset whose HELLO was lost, so it also counts as a restart.
     """
 
-    expected: Optional[int] = None
+    expected: int | None = None
     received: int = 0
     lost: int = 0
     gaps: int = 0

@@ -16,7 +16,7 @@ it answers.
   before t (the VL53L0X answer comes one tick late, as on the vehicle).  With no pose
   for ``controller.sensor_timeout_s`` the roll and pitch torques are zero.
 - In lockstep (``plant.mode``) sample t is answered only once the ``lidar/pose`` of the
-  newest LiDAR sample before t (``core/schedule.py``, the plant's schedule) and the
+  newest LiDAR sample before t (``sim/schedule.py``, the plant's schedule) and the
   mixer's achieved wrench for the previous answer are in: the answer never depends on
   arrival order.  It waits for them as long as it takes (saying so in the log); the
   plant fails the run if the graph stops answering.
@@ -27,20 +27,19 @@ it answers.
 from __future__ import annotations
 
 import time
-from typing import Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.control import ControlError, ControlLoop
-from quadfloat_ros.core.geometry import euler_from_quaternion
-from quadfloat_ros.core.schedule import LidarSchedule
-from quadfloat_ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.control.controllers import ControlError, ControlLoop
+from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
-from quadfloat_ros.ros_params import declare_config, on_section_change
+from quadfloat_ros.params.ros import declare_config, on_section_change
+from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.sim.schedule import LidarSchedule
 
 # Lockstep: log what an answer waits for after this long (wall).
 SYNC_LOG_S = 1.0
@@ -56,31 +55,42 @@ class ControllerNode(Node):
         lockstep = cfg['plant'].mode == 'lockstep'
         # In lockstep, the LiDAR schedule tells which pose must be in before a sample
         # may be answered: the answer then never depends on message arrival order.
-        self._lidar_schedule = LidarSchedule(cfg['plant'].control_rate_hz,
-                                             cfg['lidar'].rate_hz) if lockstep else None
+        self._lidar_schedule = (
+            LidarSchedule(cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz) if lockstep else None
+        )
         # The sample waiting for its inputs (lockstep): stamp, quaternion, since (wall).
-        self._deferred: Optional[Tuple[int, Tuple[float, ...], float]] = None
+        self._deferred: tuple[int, tuple[float, ...], float] | None = None
         # Setpoints, poses, the PI loops and the last answer: the closed loop's step.
         self._ctl = ControlLoop(params)
         on_section_change(self, 'controller', lambda: self._ctl.params, self._retune)
         self._setpoints = self._ctl.setpoints  # the loop's, read here
         self._poses = self._ctl.poses
-        self._achieved: Dict[int, Tuple[float, float, float, float]] = {}
+        self._achieved: dict[int, tuple[float, float, float, float]] = {}
         self.updates = 0
         self.rejected_setpoints = 0
         self._out = messages.wrench_writer()
         self._pub = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
         self.create_subscription(PoseStamped, 'setpoint', self._on_setpoint, qos.SETPOINT)
         # The per-tick inputs are read from their bytes (raw subscriptions).
-        self.create_subscription(PoseWithCovarianceStamped, 'lidar/pose', self._on_pose,
-                                 qos.sensor_sub(lockstep), raw=True)
-        self.create_subscription(WrenchStamped, 'mixer/achieved_wrench', self._on_achieved,
-                                 qos.command_sub(lockstep), raw=True)
-        self.create_subscription(Imu, 'imu/data', self._on_imu, qos.sensor_sub(lockstep),
-                                 raw=True)
+        self.create_subscription(
+            PoseWithCovarianceStamped,
+            'lidar/pose',
+            self._on_pose,
+            qos.sensor_sub(lockstep),
+            raw=True,
+        )
+        self.create_subscription(
+            WrenchStamped,
+            'mixer/achieved_wrench',
+            self._on_achieved,
+            qos.command_sub(lockstep),
+            raw=True,
+        )
+        self.create_subscription(Imu, 'imu/data', self._on_imu, qos.sensor_sub(lockstep), raw=True)
         if self._lidar_schedule is not None:
-            self.create_timer(0.05, self._on_sync_watchdog,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(
+                0.05, self._on_sync_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
 
     def _retune(self, params) -> None:
         self._ctl.retune(params)
@@ -90,9 +100,10 @@ class ControllerNode(Node):
             sp = messages.setpoint_from_msg(msg)
         except messages.MessageError as exc:
             self.rejected_setpoints += 1
-            self.get_logger().warning(f'setpoint rejected: {exc} (rejected so far: '
-                                      f'{self.rejected_setpoints})',
-                                      throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'setpoint rejected: {exc} (rejected so far: {self.rejected_setpoints})',
+                throttle_duration_sec=1.0,
+            )
             return
         if self._ctl.add_setpoint(messages.stamp_to_ns(msg.header.stamp), sp):
             self.get_logger().info('new setpoint sequence: loops reset')
@@ -119,7 +130,7 @@ class ControllerNode(Node):
             (t, q, _), self._deferred = self._deferred, None
             self._answer(t, q)
 
-    def _missing_inputs(self, t: int) -> List[str]:
+    def _missing_inputs(self, t: int) -> list[str]:
         """Lockstep: the inputs the answer to sample ``t`` still waits for (none: ready).
 
         Those are a setpoint, the pose of the newest LiDAR sample before ``t`` and the
@@ -141,7 +152,9 @@ class ControllerNode(Node):
             t = self._deferred[0]
             self.get_logger().warning(
                 f'lockstep: the answer to t = {t / 1e9:.3f} s waits for '
-                f'{" and ".join(self._missing_inputs(t))}', throttle_duration_sec=1.0)
+                f'{" and ".join(self._missing_inputs(t))}',
+                throttle_duration_sec=1.0,
+            )
 
     def _on_achieved(self, data: bytes) -> None:
         try:
@@ -161,7 +174,7 @@ class ControllerNode(Node):
             return
         self._answer(t, q)
 
-    def _answer(self, t: int, q: Tuple[float, ...]) -> None:
+    def _answer(self, t: int, q: tuple[float, ...]) -> None:
         """Answer IMU sample ``t`` (attitude ``q``) once its inputs are in."""
         last_t = self._ctl.last_t_ns
         if last_t is not None and t <= last_t:
@@ -182,8 +195,9 @@ class ControllerNode(Node):
             return
         if out.stale and self.updates > 0 and out.pose_stamp_ns is not None:
             self.get_logger().warning(
-                f'no lidar/pose for {(t - out.pose_stamp_ns) / 1e9:.3f} s: roll/pitch '
-                f'torque 0', throttle_duration_sec=1.0)
+                f'no lidar/pose for {(t - out.pose_stamp_ns) / 1e9:.3f} s: roll/pitch torque 0',
+                throttle_duration_sec=1.0,
+            )
         self.updates += 1
         self._pub.publish(self._out.write(t, out.command))
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.sensors import correct_imu
+from quadfloat_ros.model.sensors import correct_imu
 from quadfloat_ros.nodes.runner import run_node
-from quadfloat_ros.ros_params import declare_config
+from quadfloat_ros.params.ros import declare_config
+from quadfloat_ros.ros import messages, qos
 
 
 class ImuDriverNode(Node):
@@ -29,24 +29,32 @@ class ImuDriverNode(Node):
         self._out = None  # CDR writer of imu/data, built from the first sample
         self._pub = self.create_publisher(Imu, 'imu/data', qos.SENSOR_PUB)
         # Raw: the sample's bytes are read directly (no message object per sample).
-        self.create_subscription(Imu, 'imu/raw', self._on_imu_raw,
-                                 qos.sensor_sub(cfg['plant'].mode == 'lockstep'), raw=True)
+        self.create_subscription(
+            Imu,
+            'imu/raw',
+            self._on_imu_raw,
+            qos.sensor_sub(cfg['plant'].mode == 'lockstep'),
+            raw=True,
+        )
 
     def _on_imu_raw(self, data: bytes) -> None:
         try:
             ns, q, w, a, covariances = messages.imu_sample_from_cdr(data)
         except messages.MessageError as exc:
             self.rejected += 1
-            self.get_logger().warning(f'imu/raw sample dropped: {exc} (dropped so far: '
-                                      f'{self.rejected})', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'imu/raw sample dropped: {exc} (dropped so far: {self.rejected})',
+                throttle_duration_sec=1.0,
+            )
             return
         fixed = correct_imu((q, w, a), self._imu)
         if self._out is None:
             # Diagonal covariances are kept as the sensor states them (they are equal
             # on all axes for the BNO055 model, so the mounting rotation leaves them).
             self._out = messages.imu_writer('base_link', *covariances)
-        self._pub.publish(self._out.write(ns, fixed.orientation, fixed.angular_velocity,
-                                          fixed.specific_force))
+        self._pub.publish(
+            self._out.write(ns, fixed.orientation, fixed.angular_velocity, fixed.specific_force)
+        )
 
 
 def main(args=None) -> int:

@@ -11,7 +11,7 @@ drift from the node:
   against the module's own names (``Imu``, ``CLOCK_TOPIC``); a topic chosen at run time
   (the player's, the recorder's) is said to be so;
 * parameters come from the node's ``declare_config`` sections, described by the schema
-  of :mod:`quadfloat_ros.core.config` (unit, default, range, meaning, run-time), and from
+  of :mod:`quadfloat_ros.params.schema` (unit, default, range, meaning, run-time), and from
   its own ``declare_parameter`` calls with their ``ParameterDescriptor`` description
   (also through a helper method of the class that declares the parameter it is given).
 
@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import ast
 import builtins
+from collections.abc import Iterator, Mapping, Sequence
 import dataclasses
+from dataclasses import dataclass
 import importlib
 import importlib.util
 import inspect
@@ -31,14 +33,21 @@ import re
 import sys
 import textwrap
 import tokenize
-from dataclasses import dataclass
-from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple
+from typing import Any
 
-from quadfloat_ros.core.config import Config, ConfigError, default_parameters, section_specs
-from quadfloat_ros.params_doc import range_text
+from quadfloat_ros.params.doc import range_text
+from quadfloat_ros.params.schema import Config, ConfigError, default_parameters, section_specs
 
-__all__ = ['Topic', 'NodeParameter', 'NodeInterface', 'describe_node', 'node_class',
-           'node_help', 'node_list', 'plain_text']
+__all__ = [
+    'Topic',
+    'NodeParameter',
+    'NodeInterface',
+    'describe_node',
+    'node_class',
+    'node_help',
+    'node_list',
+    'plain_text',
+]
 
 #: Width of the help text.
 WIDTH = 99
@@ -56,8 +65,8 @@ class Topic:
     """
 
     direction: str
-    name: Optional[str]
-    msg_type: Optional[str]
+    name: str | None
+    msg_type: str | None
     conditional: bool = False
 
 
@@ -74,7 +83,7 @@ class NodeParameter:
     """
 
     name: str
-    default: Optional[str]
+    default: str | None
     unit: str
     range: str
     run_time: bool
@@ -87,8 +96,8 @@ class NodeInterface:
 
     name: str
     summary: str
-    topics: Tuple[Topic, ...]
-    parameters: Tuple[NodeParameter, ...]
+    topics: tuple[Topic, ...]
+    parameters: tuple[NodeParameter, ...]
 
 
 # ----------------------------------------------------------------------------- text
@@ -104,9 +113,11 @@ def plain_text(rst: str) -> str:
     :param rst: a docstring line.
     :return: the text a terminal should show.
     """
-    def role(m: 're.Match[str]') -> str:
+
+    def role(m: re.Match[str]) -> str:
         target = m.group(1)
         return target.rsplit('.', 1)[-1] if m.group(0).count('~') else target
+
     text = _ROLES.sub(role, rst)
     return text.replace('``', '').replace('`', '')
 
@@ -123,7 +134,7 @@ def _value_text(v: Any) -> str:
     return str(v)
 
 
-def _msg_type_name(cls: Any) -> Optional[str]:
+def _msg_type_name(cls: Any) -> str | None:
     module = getattr(cls, '__module__', '')
     if not isinstance(cls, type) or '.msg' not in module:
         return None
@@ -148,19 +159,24 @@ def _evaluate(expr: ast.expr, names: Mapping[str, Any]) -> Any:
             raise _Unknown(sub.id)
         if isinstance(sub, ast.Call):
             func = sub.func
-            if not ((isinstance(func, ast.Name) and func.id in _SAFE_CALLS)
-                    or (isinstance(func, ast.Attribute) and func.attr == 'join')):
+            if not (
+                (isinstance(func, ast.Name) and func.id in _SAFE_CALLS)
+                or (isinstance(func, ast.Attribute) and func.attr == 'join')
+            ):
                 raise _Unknown(ast.unparse(func))
         if isinstance(sub, (ast.Lambda, ast.NamedExpr, ast.Await, ast.Yield)):
             raise _Unknown(type(sub).__name__)
     try:
-        return eval(compile(ast.Expression(expr), '<node source>', 'eval'),  # noqa: S307
-                    {'__builtins__': builtins}, dict(names))
-    except Exception as exc:  # noqa: BLE001 - whatever fails is simply not known
+        return eval(
+            compile(ast.Expression(expr), '<node source>', 'eval'),
+            {'__builtins__': builtins},
+            dict(names),
+        )
+    except Exception as exc:
         raise _Unknown(str(exc)) from None
 
 
-def _argument(call: ast.Call, index: int, keyword: str) -> Optional[ast.expr]:
+def _argument(call: ast.Call, index: int, keyword: str) -> ast.expr | None:
     if len(call.args) > index:
         return call.args[index]
     return next((k.value for k in call.keywords if k.arg == keyword), None)
@@ -174,24 +190,30 @@ def _on_self(func: ast.expr) -> bool:
     return isinstance(value, ast.Name) and value.id == 'self'
 
 
-def _calls(function: ast.FunctionDef) -> Iterator[Tuple[ast.Call, bool]]:
+def _calls(function: ast.FunctionDef) -> Iterator[tuple[ast.Call, bool]]:
     """Every call in a method, with whether it sits under an ``if``."""
-    def walk(node: ast.AST, conditional: bool) -> Iterator[Tuple[ast.Call, bool]]:
+
+    def walk(node: ast.AST, conditional: bool) -> Iterator[tuple[ast.Call, bool]]:
         for child in ast.iter_child_nodes(node):
-            under = conditional or isinstance(node, (ast.If, ast.IfExp)) and \
-                child is not getattr(node, 'test', None)
+            under = conditional or (
+                isinstance(node, (ast.If, ast.IfExp)) and child is not getattr(node, 'test', None)
+            )
             if isinstance(child, ast.Call):
                 yield child, under
             yield from walk(child, under)
+
     yield from walk(function, False)
 
 
-def _locals(function: ast.FunctionDef) -> Dict[str, ast.expr]:
+def _locals(function: ast.FunctionDef) -> dict[str, ast.expr]:
     """Plain ``name = expression`` assignments of a method (the last one wins)."""
-    out: Dict[str, ast.expr] = {}
+    out: dict[str, ast.expr] = {}
     for sub in ast.walk(function):
-        if isinstance(sub, ast.Assign) and len(sub.targets) == 1 and \
-                isinstance(sub.targets[0], ast.Name):
+        if (
+            isinstance(sub, ast.Assign)
+            and len(sub.targets) == 1
+            and isinstance(sub.targets[0], ast.Name)
+        ):
             out[sub.targets[0].id] = sub.value
     return out
 
@@ -200,13 +222,18 @@ def _declaration(call: ast.Call) -> int:
     """Where the name argument of a parameter declaration is, or -1 for another call.
 
     ``self.declare_parameter(name, value, descriptor)`` (0) or
-    ``declare_typed(self, name, default, descriptor)`` of ``quadfloat_ros.ros_params`` (1).
+    ``declare_typed(self, name, default, descriptor)`` of ``quadfloat_ros.params.ros`` (1).
     """
     f = call.func
     if isinstance(f, ast.Attribute) and f.attr == 'declare_parameter' and _on_self(f):
         return 0
-    if isinstance(f, ast.Name) and f.id == 'declare_typed' and call.args and \
-            isinstance(call.args[0], ast.Name) and call.args[0].id == 'self':
+    if (
+        isinstance(f, ast.Name)
+        and f.id == 'declare_typed'
+        and call.args
+        and isinstance(call.args[0], ast.Name)
+        and call.args[0].id == 'self'
+    ):
         return 1
     return -1
 
@@ -217,15 +244,19 @@ class _NodeSource:
     def __init__(self, node_class: type) -> None:
         module = sys.modules[node_class.__module__]
         tree = ast.parse(inspect.getsource(module))
-        found = [n for n in ast.walk(tree)
-                 if isinstance(n, ast.ClassDef) and n.name == node_class.__name__]
+        found = [
+            n
+            for n in ast.walk(tree)
+            if isinstance(n, ast.ClassDef) and n.name == node_class.__name__
+        ]
         if not found:
             raise LookupError(f'{node_class.__name__} not found in {module.__name__}')
-        self.names: Dict[str, Any] = dict(vars(module))
+        self.names: dict[str, Any] = dict(vars(module))
         self.methods = {f.name: f for f in found[0].body if isinstance(f, ast.FunctionDef)}
 
-    def evaluate(self, expr: Optional[ast.expr], function: ast.FunctionDef,
-                 bound: Mapping[str, Any]) -> Any:
+    def evaluate(
+        self, expr: ast.expr | None, function: ast.FunctionDef, bound: Mapping[str, Any]
+    ) -> Any:
         """Evaluate ``expr`` with the module's names, ``bound`` and the method's locals."""
         expr = self._resolve(expr, function, bound)
         if expr is None:
@@ -233,19 +264,25 @@ class _NodeSource:
         return _evaluate(expr, {**self.names, **bound})
 
     @staticmethod
-    def _resolve(expr: Optional[ast.expr], function: ast.FunctionDef,
-                 bound: Mapping[str, Any]) -> Optional[ast.expr]:
+    def _resolve(
+        expr: ast.expr | None, function: ast.FunctionDef, bound: Mapping[str, Any]
+    ) -> ast.expr | None:
         """Follow ``name = expression`` assignments of the method (not the bound names)."""
         local = _locals(function)
         seen = set()
-        while isinstance(expr, ast.Name) and expr.id not in bound and expr.id in local \
-                and expr.id not in seen:
+        while (
+            isinstance(expr, ast.Name)
+            and expr.id not in bound
+            and expr.id in local
+            and expr.id not in seen
+        ):
             seen.add(expr.id)
             expr = local[expr.id]
         return expr
 
-    def descriptor(self, expr: Optional[ast.expr], function: ast.FunctionDef,
-                   bound: Mapping[str, Any]) -> Tuple[str, bool]:
+    def descriptor(
+        self, expr: ast.expr | None, function: ast.FunctionDef, bound: Mapping[str, Any]
+    ) -> tuple[str, bool]:
         """Description and read-only flag of a ``ParameterDescriptor(...)`` argument.
 
         Only an explicit ``read_only=False`` makes a node parameter run-time.
@@ -267,7 +304,7 @@ class _NodeSource:
         return text, read_only
 
 
-def _schema_parameters(sections: Sequence[str]) -> List[NodeParameter]:
+def _schema_parameters(sections: Sequence[str]) -> list[NodeParameter]:
     classes = Config.sections()
     try:  # what a node starts with: the default configuration file's values
         _, from_file = default_parameters()
@@ -281,16 +318,23 @@ def _schema_parameters(sections: Sequence[str]) -> List[NodeParameter]:
         for name, (_, spec) in section_specs(cls).items():
             f = defaults[name]
             if given.get(name) is not None:
-                default: Optional[str] = _value_text(given[name])
+                default: str | None = _value_text(given[name])
             elif f.default is not dataclasses.MISSING:
                 default = _value_text(f.default)
             elif f.default_factory is not dataclasses.MISSING:
                 default = _value_text(f.default_factory())
             else:
                 default = None
-            out.append(NodeParameter(f'{section}.{name}', default,
-                                     '' if spec.unit == '-' else spec.unit, range_text(spec),
-                                     not spec.read_only, spec.doc))
+            out.append(
+                NodeParameter(
+                    f'{section}.{name}',
+                    default,
+                    '' if spec.unit == '-' else spec.unit,
+                    range_text(spec),
+                    not spec.read_only,
+                    spec.doc,
+                )
+            )
     return out
 
 
@@ -306,52 +350,60 @@ def describe_node(name: str, node_class: type, summary: str = '') -> NodeInterfa
     source = _NodeSource(node_class)
     if not summary:
         summary = (sys.modules[node_class.__module__].__doc__ or '').strip().splitlines()[0]
-    topics: List[Topic] = []
-    sections: List[str] = []
-    own: List[NodeParameter] = []
+    topics: list[Topic] = []
+    sections: list[str] = []
+    own: list[NodeParameter] = []
 
-    def declared(call: ast.Call, function: ast.FunctionDef,
-                 bound: Mapping[str, Any]) -> Optional[NodeParameter]:
+    def declared(
+        call: ast.Call, function: ast.FunctionDef, bound: Mapping[str, Any]
+    ) -> NodeParameter | None:
         at = _declaration(call)
         try:
             pname = source.evaluate(_argument(call, at, 'name'), function, bound)
         except _Unknown:
             return None
         try:
-            default: Optional[str] = _value_text(
-                source.evaluate(_argument(call, at + 1, 'value' if at == 0 else 'default'),
-                                function, bound))
+            default: str | None = _value_text(
+                source.evaluate(
+                    _argument(call, at + 1, 'value' if at == 0 else 'default'), function, bound
+                )
+            )
         except _Unknown:
             default = '(set at start)'
-        text, read_only = source.descriptor(_argument(call, at + 2, 'descriptor'), function,
-                                            bound)
+        text, read_only = source.descriptor(_argument(call, at + 2, 'descriptor'), function, bound)
         return NodeParameter(str(pname), default, '', '', not read_only, text)
 
     # Helper methods that declare the parameter named by one of their arguments.
-    helpers: Dict[str, ast.FunctionDef] = {}
+    helpers: dict[str, ast.FunctionDef] = {}
     for method in source.methods.values():
         arguments = [a.arg for a in method.args.args]
         for call, _ in _calls(method):
             at = _declaration(call)
-            if at >= 0 and isinstance(_argument(call, at, 'name'), ast.Name) and \
-                    _argument(call, at, 'name').id in arguments:  # type: ignore[union-attr]
+            if (
+                at >= 0
+                and isinstance(_argument(call, at, 'name'), ast.Name)
+                and _argument(call, at, 'name').id in arguments
+            ):  # type: ignore[union-attr]
                 helpers[method.name] = method
 
     for method in source.methods.values():
         for call, conditional in _calls(method):
             f = call.func
-            attr = f.attr if isinstance(f, ast.Attribute) else \
-                f.id if isinstance(f, ast.Name) else ''
+            attr = (
+                f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else ''
+            )
             if attr in ('create_publisher', 'create_subscription') and _on_self(f):
                 direction = 'publishes' if attr == 'create_publisher' else 'subscribes'
                 try:
-                    topic: Optional[str] = str(source.evaluate(
-                        _argument(call, 1, 'topic'), method, {}))
+                    topic: str | None = str(
+                        source.evaluate(_argument(call, 1, 'topic'), method, {})
+                    )
                 except _Unknown:
                     topic = None
                 try:
-                    msg_type = _msg_type_name(source.evaluate(
-                        _argument(call, 0, 'msg_type'), method, {}))
+                    msg_type = _msg_type_name(
+                        source.evaluate(_argument(call, 0, 'msg_type'), method, {})
+                    )
                 except _Unknown:
                     msg_type = None
                 entry = Topic(direction, topic, msg_type, conditional)
@@ -359,8 +411,11 @@ def describe_node(name: str, node_class: type, summary: str = '') -> NodeInterfa
                     topics.append(entry)
             elif attr == 'declare_config':
                 try:
-                    sections += [s for s in source.evaluate(_argument(call, 1, 'sections'),
-                                                            method, {}) if s not in sections]
+                    sections += [
+                        s
+                        for s in source.evaluate(_argument(call, 1, 'sections'), method, {})
+                        if s not in sections
+                    ]
                 except _Unknown:
                     pass
             elif _declaration(call) >= 0 and method.name not in helpers:
@@ -379,14 +434,14 @@ def describe_node(name: str, node_class: type, summary: str = '') -> NodeInterfa
                         p = declared(inner, helper, bound)
                         if p is not None:
                             own.append(p)
-    return NodeInterface(name, summary, tuple(topics),
-                         tuple(_schema_parameters(sections) + own))
+    return NodeInterface(name, summary, tuple(topics), tuple(_schema_parameters(sections) + own))
 
 
 # ----------------------------------------------------------------------------- help
-def _wrapped(head: str, text: str, indent: int = 6) -> List[str]:
-    return textwrap.wrap(f'{head}{text}', WIDTH, subsequent_indent=' ' * indent,
-                         break_on_hyphens=False) or [head]
+def _wrapped(head: str, text: str, indent: int = 6) -> list[str]:
+    return textwrap.wrap(
+        f'{head}{text}', WIDTH, subsequent_indent=' ' * indent, break_on_hyphens=False
+    ) or [head]
 
 
 def node_class(name: str) -> type:
@@ -397,6 +452,7 @@ def node_class(name: str) -> type:
     :raises KeyError: no such node.
     """
     from quadfloat_ros.nodes import NODES
+
     module, cls = NODES[name]
     found: type = getattr(importlib.import_module(module), cls)
     return found
@@ -409,28 +465,39 @@ def node_help(name: str, summary: str = '') -> str:
     :param summary: its one line (default: the module docstring's first line).
     :return: plain text (no final newline).
     """
-    usage_line = (f'usage: {name} [--ros-args --params-file FILE -p NAME:=VALUE '
-                  f'-r __ns:=/NS ...]')
+    usage_line = f'usage: {name} [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NS ...]'
     try:
         info = describe_node(name, node_class(name), summary)
     except (OSError, TypeError, LookupError, SyntaxError) as exc:
         # An install without sources (.pyc only): the summary at least.
-        return '\n'.join([usage_line, '', plain_text(summary), '',
-                          f'(topics and parameters: the source of {name} is not '
-                          f'readable here: {exc})'])
-    lines = [usage_line, '', *_wrapped('', plain_text(info.summary), 0), '',
-             'Topics (relative names follow the namespace, -r __ns:=/NS):']
+        return '\n'.join(
+            [
+                usage_line,
+                '',
+                plain_text(summary),
+                '',
+                f'(topics and parameters: the source of {name} is not readable here: {exc})',
+            ]
+        )
+    lines = [
+        usage_line,
+        '',
+        *_wrapped('', plain_text(info.summary), 0),
+        '',
+        'Topics (relative names follow the namespace, -r __ns:=/NS):',
+    ]
     width = max([len(t.name or '') for t in info.topics] + [10])
     for t in info.topics:
         if t.name is None:
-            lines.append(f'  {t.direction:<10}  (topics chosen at run time, see the '
-                         f'parameters)')
+            lines.append(f'  {t.direction:<10}  (topics chosen at run time, see the parameters)')
             continue
         note = '  (in some configurations)' if t.conditional else ''
-        lines.append(f'  {t.direction:<10}  {t.name:<{width}}  {t.msg_type or "any type"}'
-                     f'{note}')
-    lines += ['', 'Parameters (defaults: the package\'s config/quadfloat.yaml; override with '
-                  '-p or --params-file):']
+        lines.append(f'  {t.direction:<10}  {t.name:<{width}}  {t.msg_type or "any type"}{note}')
+    lines += [
+        '',
+        "Parameters (defaults: the package's config/quadfloat.yaml; override with "
+        '-p or --params-file):',
+    ]
     for p in info.parameters:
         rules = [r for r in (p.range, 'changeable at run time' if p.run_time else '') if r]
         if p.default is None:
@@ -453,13 +520,17 @@ def _docstring_summary(module: str) -> str:
             if token.type == tokenize.STRING:
                 doc = str(ast.literal_eval(token.string)).strip()
                 return doc.splitlines()[0] if doc else ''
-            if token.type not in (tokenize.COMMENT, tokenize.NL, tokenize.NEWLINE,
-                                  tokenize.ENCODING):
+            if token.type not in (
+                tokenize.COMMENT,
+                tokenize.NL,
+                tokenize.NEWLINE,
+                tokenize.ENCODING,
+            ):
                 return ''
     return ''
 
 
-def node_list(nodes: Mapping[str, Tuple[str, str]]) -> str:
+def node_list(nodes: Mapping[str, tuple[str, str]]) -> str:
     """Return one line per node executable: its name and what it does.
 
     Read from the modules' docstrings without importing them (no rclpy for ``--help``).
@@ -472,7 +543,6 @@ def node_list(nodes: Mapping[str, Tuple[str, str]]) -> str:
     for name, (module, _) in nodes.items():
         summary = plain_text(_docstring_summary(module))
         if summary.startswith(f'{name}:'):
-            summary = summary[len(name) + 1:].strip()
+            summary = summary[len(name) + 1 :].strip()
         lines += _wrapped(f'  {name:<{width}}  ', summary, width + 4)
     return '\n'.join(lines)
-

@@ -11,7 +11,7 @@ Unlike the paper's prototype, whose readings were offset by yaw and never correc
 tilt, each range is a ray from the sensor's real position along its real axis (full
 roll, pitch and yaw from the IMU) to the known wall geometry, and the position is the
 one where both rays hit the wall at the measured distances
-(``quadfloat_ros.core.estimation``).  A range pair is matched with the IMU sample of
+(``quadfloat_ros.control.estimation``).  A range pair is matched with the IMU sample of
 the greatest stamp not after it, chosen once an IMU sample at or after that stamp has
 arrived, so the choice does not depend on arrival order.
 """
@@ -20,19 +20,18 @@ from __future__ import annotations
 
 import collections
 import math
-from typing import Deque, Dict, Optional, Tuple
 
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, Range
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.environment import Environment
-from quadfloat_ros.core.estimation import estimate_planar_position
-from quadfloat_ros.core.geometry import euler_from_quaternion
-from quadfloat_ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.control.estimation import estimate_planar_position
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
-from quadfloat_ros.ros_params import declare_config
+from quadfloat_ros.params.ros import declare_config
+from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 
 IMU_HISTORY = 200
 
@@ -47,34 +46,35 @@ class LidarDriverNode(Node):
         self._lidar = cfg['lidar']
         self._env = Environment(cfg['environment'])
         self._pair_tolerance_ns = int(0.5e9 / self._lidar.rate_hz)
-        self._front: Optional[Tuple[int, float]] = None
-        self._left: Optional[Tuple[int, float]] = None
-        self._pending: Deque[Tuple[int, float, float]] = collections.deque(maxlen=50)
-        self._imu: Deque[Tuple[int, Tuple[float, ...]]] = collections.deque(maxlen=IMU_HISTORY)
-        self._last_xy: Optional[Tuple[float, float]] = None
+        self._front: tuple[int, float] | None = None
+        self._left: tuple[int, float] | None = None
+        self._pending: collections.deque[tuple[int, float, float]] = collections.deque(maxlen=50)
+        self._imu: collections.deque[tuple[int, tuple[float, ...]]] = collections.deque(
+            maxlen=IMU_HISTORY
+        )
+        self._last_xy: tuple[float, float] | None = None
         self._lockstep = lockstep
         self.invalid = 0
         self.unmatched_attitudes = 0
         self.dropped = 0
         self._out = messages.planar_pose_writer()
-        self._pub = self.create_publisher(PoseWithCovarianceStamped, 'lidar/pose',
-                                          qos.SENSOR_PUB)
+        self._pub = self.create_publisher(PoseWithCovarianceStamped, 'lidar/pose', qos.SENSOR_PUB)
         # Ranges are subscribed first: when a range and an IMU sample are ready together
         # the executor takes the range first.  Raw: inputs are read from their bytes.
         sub_qos = qos.sensor_sub(lockstep)
-        self.create_subscription(Range, 'lidar/front/range', self._on_front, sub_qos,
-                                 raw=True)
-        self.create_subscription(Range, 'lidar/left/range', self._on_left, sub_qos,
-                                 raw=True)
+        self.create_subscription(Range, 'lidar/front/range', self._on_front, sub_qos, raw=True)
+        self.create_subscription(Range, 'lidar/left/range', self._on_left, sub_qos, raw=True)
         self.create_subscription(Imu, 'imu/data', self._on_imu, sub_qos, raw=True)
 
-    def _range(self, topic: str, data: bytes) -> Optional[Tuple[int, float]]:
+    def _range(self, topic: str, data: bytes) -> tuple[int, float] | None:
         try:
             return messages.range_from_cdr(data)
         except messages.MessageError as exc:
             self.dropped += 1
-            self.get_logger().warning(f'{topic} sample dropped: {exc} (dropped so far: '
-                                      f'{self.dropped})', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'{topic} sample dropped: {exc} (dropped so far: {self.dropped})',
+                throttle_duration_sec=1.0,
+            )
             return None
 
     def _on_front(self, data: bytes) -> None:
@@ -103,7 +103,7 @@ class LidarDriverNode(Node):
         self._imu.append((ns, q))
         self._process()
 
-    def _attitude_for(self, stamp: int) -> Optional[Tuple[float, ...]]:
+    def _attitude_for(self, stamp: int) -> tuple[float, ...] | None:
         """IMU orientation of the greatest stamp <= ``stamp``, once one >= it exists.
 
         In lockstep the plant samples the IMU at every tick, so that is the sample of
@@ -124,7 +124,8 @@ class LidarDriverNode(Node):
                 f'lockstep: no imu/data stamped {stamp / 1e9:.3f} s for the ranges of that '
                 f'stamp (unmatched so far: {self.unmatched_attitudes}); using '
                 f'{"the oldest held" if best_t is None else f"{best_t / 1e9:.3f} s"}',
-                throttle_duration_sec=1.0)
+                throttle_duration_sec=1.0,
+            )
         return best if best is not None else self._imu[0][1]
 
     def _process(self) -> None:
@@ -136,19 +137,25 @@ class LidarDriverNode(Node):
             self._pending.popleft()
             self._publish(stamp, front, left, q)
 
-    def _publish(self, stamp: int, front: float, left: float, q: Tuple[float, ...]) -> None:
+    def _publish(self, stamp: int, front: float, left: float, q: tuple[float, ...]) -> None:
         roll, pitch, yaw = euler_from_quaternion(q)
-        est = estimate_planar_position(front, left, roll, pitch, yaw, self._env,
-                                       self._lidar, prior_xy=self._last_xy)
+        est = estimate_planar_position(
+            front, left, roll, pitch, yaw, self._env, self._lidar, prior_xy=self._last_xy
+        )
         if not est.valid:
             self.invalid += 1
-            self.get_logger().warning(f'no position from the LiDAR at t = {stamp / 1e9:.3f}'
-                                      f' s: {est.reason}', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'no position from the LiDAR at t = {stamp / 1e9:.3f} s: {est.reason}',
+                throttle_duration_sec=1.0,
+            )
             # Still one pose per sample (consumers can tell the sample was taken), with
             # the 'not measured' variance on both axes.
             x, y = self._last_xy if self._last_xy else (0.0, 0.0)
-            self._pub.publish(self._out.write(stamp, x, y, q, UNOBSERVED_VARIANCE_M2,
-                                              UNOBSERVED_VARIANCE_M2, 0.0))
+            self._pub.publish(
+                self._out.write(
+                    stamp, x, y, q, UNOBSERVED_VARIANCE_M2, UNOBSERVED_VARIANCE_M2, 0.0
+                )
+            )
             return
         cov = est.covariance
         x, var_x = est.x_m, float(cov[0][0])
@@ -161,9 +168,17 @@ class LidarDriverNode(Node):
             var_y = UNOBSERVED_VARIANCE_M2
         var_xy = float(cov[0][1]) if est.x_observable and est.y_observable else 0.0
         self._last_xy = (x, y)
-        self._pub.publish(self._out.write(
-            stamp, x, y, q, min(var_x, UNOBSERVED_VARIANCE_M2),
-            min(var_y, UNOBSERVED_VARIANCE_M2), var_xy))
+        self._pub.publish(
+            self._out.write(
+                stamp,
+                x,
+                y,
+                q,
+                min(var_x, UNOBSERVED_VARIANCE_M2),
+                min(var_y, UNOBSERVED_VARIANCE_M2),
+                var_xy,
+            )
+        )
 
 
 def main(args=None) -> int:

@@ -10,7 +10,7 @@ the stamp of the request, so the plant can match the command to its sample.  A
 non-finite or malformed request sends zero thrust (and is logged): a NaN never reaches
 a motor.
 
-The supervisor (``quadfloat_ros.core.supervisor``, ``docs/supervisor.md``) sits in this
+The supervisor (``quadfloat_ros.safety.supervisor``, ``docs/supervisor.md``) sits in this
 node: the wrench is gated (position loop off while no valid position is fresh), the
 thrusts are filtered (zero unless armed) before ``motors/thrust_cmd``, and the achieved
 wrench is that of the filtered thrusts.  It is fed ``imu/data``, both ranges,
@@ -30,7 +30,6 @@ change of state, trip or failing pre-arm check.
 from __future__ import annotations
 
 import time
-from typing import Dict, Optional, Set, Tuple
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
@@ -40,17 +39,17 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState, Range
 from std_srvs.srv import SetBool, Trigger
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.diagnostics import supervisor_status
-from quadfloat_ros.core.environment import Environment
-from quadfloat_ros.core.geometry import euler_from_quaternion
-from quadfloat_ros.core.mixer import Mixer
-from quadfloat_ros.core.safety import CommandRejected, ZERO_THRUST, check_wrench
-from quadfloat_ros.core.schedule import LidarSchedule, period_ns
-from quadfloat_ros.core.supervisor import Bounds, Supervisor
-from quadfloat_ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.geometry import euler_from_quaternion
+from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.runner import run_node
-from quadfloat_ros.ros_params import declare_config
+from quadfloat_ros.params.ros import declare_config
+from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.safety.diagnostics import supervisor_status
+from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
+from quadfloat_ros.safety.supervisor import Bounds, Supervisor
+from quadfloat_ros.sim.schedule import LidarSchedule, period_ns
 
 # Lockstep: log what an answer waits for after this long (wall).
 SYNC_LOG_S = 1.0
@@ -63,29 +62,43 @@ class MixerNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('mixer', **kwargs)
-        cfg = declare_config(self, ['vehicle', 'mixer', 'plant', 'supervisor',
-                                    'environment', 'lidar'])
+        cfg = declare_config(
+            self, ['vehicle', 'mixer', 'plant', 'supervisor', 'environment', 'lidar']
+        )
         self._mixer = Mixer(cfg['vehicle'], cfg['mixer'].saturation_policy)
         self.rejected = 0
-        self._sup = Supervisor(cfg['supervisor'], Bounds(Environment(cfg['environment']),
-                                                         cfg['vehicle'].hull_radius_m))
-        self._wrench_is_setpoint = bool(self.declare_parameter(
-            'setpoint_from_wrench', False, ParameterDescriptor(
-                description='open loop (the scenario node sends cmd_wrench): each '
-                            'request counts as the setpoint for the supervisor\'s '
-                            'pre-arm check', read_only=True)).value)
+        self._sup = Supervisor(
+            cfg['supervisor'],
+            Bounds(Environment(cfg['environment']), cfg['vehicle'].hull_radius_m),
+        )
+        self._wrench_is_setpoint = bool(
+            self.declare_parameter(
+                'setpoint_from_wrench',
+                False,
+                ParameterDescriptor(
+                    description='open loop (the scenario node sends cmd_wrench): each '
+                    "request counts as the setpoint for the supervisor's "
+                    'pre-arm check',
+                    read_only=True,
+                ),
+            ).value
+        )
         lockstep = cfg['plant'].mode == 'lockstep'
-        self._lidar_schedule = LidarSchedule(cfg['plant'].control_rate_hz,
-                                             cfg['lidar'].rate_hz) if lockstep else None
+        self._lidar_schedule = (
+            LidarSchedule(cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz) if lockstep else None
+        )
         # Lockstep: the stamps of the inputs in hand, and the requests waiting for theirs.
-        self._seen: Dict[str, Set[int]] = {'imu': set(), 'pose': set(), 'front': set(),
-                                           'left': set()}
-        self._setpoint_ns: Optional[int] = None
-        self._pending: Dict[int, Tuple[bytes, float]] = {}
+        self._seen: dict[str, set[int]] = {
+            'imu': set(),
+            'pose': set(),
+            'front': set(),
+            'left': set(),
+        }
+        self._setpoint_ns: int | None = None
+        self._pending: dict[int, tuple[bytes, float]] = {}
         self._last_now = -1
-        self._state_key: Optional[Tuple[str, Optional[str], Optional[str]]] = None
-        self._pub_state = self.create_publisher(DiagnosticStatus, 'supervisor/state',
-                                                qos.LATCHED)
+        self._state_key: tuple[str, str | None, str | None] | None = None
+        self._pub_state = self.create_publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
         self.create_service(SetBool, 'arm', self._on_arm)
         self.create_service(Trigger, 'estop', self._on_estop)
         self.create_service(Trigger, 'reset_estop', self._on_reset_estop)
@@ -95,27 +108,38 @@ class MixerNode(Node):
         self._cmd_out = messages.thrust_cmd_writer()
         self._achieved_out = messages.wrench_writer()
         self._pub_cmd = self.create_publisher(JointState, 'motors/thrust_cmd', qos.PUBLISHER)
-        self._pub_achieved = self.create_publisher(WrenchStamped, 'mixer/achieved_wrench',
-                                                   qos.PUBLISHER)
-        self.create_subscription(WrenchStamped, 'cmd_wrench', self._on_cmd_wrench,
-                                 qos.command_sub(lockstep), raw=True)
+        self._pub_achieved = self.create_publisher(
+            WrenchStamped, 'mixer/achieved_wrench', qos.PUBLISHER
+        )
+        self.create_subscription(
+            WrenchStamped, 'cmd_wrench', self._on_cmd_wrench, qos.command_sub(lockstep), raw=True
+        )
         # The supervisor's inputs.
         sensor = qos.sensor_sub(lockstep)
         self.create_subscription(Imu, 'imu/data', self._on_imu, sensor, raw=True)
-        self.create_subscription(Range, 'lidar/front/range',
-                                 lambda data: self._on_range('front', data), sensor, raw=True)
-        self.create_subscription(Range, 'lidar/left/range',
-                                 lambda data: self._on_range('left', data), sensor, raw=True)
-        self.create_subscription(PoseWithCovarianceStamped, 'lidar/pose', self._on_pose,
-                                 sensor, raw=True)
+        self.create_subscription(
+            Range,
+            'lidar/front/range',
+            lambda data: self._on_range('front', data),
+            sensor,
+            raw=True,
+        )
+        self.create_subscription(
+            Range, 'lidar/left/range', lambda data: self._on_range('left', data), sensor, raw=True
+        )
+        self.create_subscription(
+            PoseWithCovarianceStamped, 'lidar/pose', self._on_pose, sensor, raw=True
+        )
         self.create_subscription(PoseStamped, 'setpoint', self._on_setpoint, qos.SETPOINT)
         if lockstep:
-            self.create_timer(0.05, self._on_sync_watchdog,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(
+                0.05, self._on_sync_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
         else:
             # Real time: timeouts trip even when no command comes (sim time).
-            self.create_timer(period_ns(cfg['plant'].control_rate_hz) / messages.NS_PER_S,
-                              self._on_step)
+            self.create_timer(
+                period_ns(cfg['plant'].control_rate_hz) / messages.NS_PER_S, self._on_step
+            )
 
     @property
     def supervisor(self) -> Supervisor:
@@ -182,12 +206,14 @@ class MixerNode(Node):
         missing = []
         if t not in self._seen['imu']:
             missing.append(f'imu/data stamped {t / 1e9:.3f} s')
-        if not self._wrench_is_setpoint and (self._setpoint_ns is None
-                                             or self._setpoint_ns > t):
+        if not self._wrench_is_setpoint and (self._setpoint_ns is None or self._setpoint_ns > t):
             missing.append('a setpoint')
         if self._lidar_schedule.is_sample(t):
-            for stream, topic in (('pose', 'lidar/pose'), ('front', 'lidar/front/range'),
-                                  ('left', 'lidar/left/range')):
+            for stream, topic in (
+                ('pose', 'lidar/pose'),
+                ('front', 'lidar/front/range'),
+                ('left', 'lidar/left/range'),
+            ):
                 if t not in self._seen[stream]:
                     missing.append(f'{topic} stamped {t / 1e9:.3f} s')
         return ' and '.join(missing)
@@ -205,8 +231,9 @@ class MixerNode(Node):
             t = min(self._pending)
             if time.monotonic() - self._pending[t][1] > SYNC_LOG_S:
                 self.get_logger().warning(
-                    f'lockstep: the answer to t = {t / 1e9:.3f} s waits for '
-                    f'{self._missing(t)}', throttle_duration_sec=1.0)
+                    f'lockstep: the answer to t = {t / 1e9:.3f} s waits for {self._missing(t)}',
+                    throttle_duration_sec=1.0,
+                )
 
     def _now(self, t: int) -> int:
         """Sim time of the answer to ``t``: the tick itself in lockstep (the clock may
@@ -230,34 +257,39 @@ class MixerNode(Node):
             now = max(now, self.get_clock().now().nanoseconds)
         return now
 
-    def _on_arm(self, request: SetBool.Request, response: SetBool.Response
-                ) -> SetBool.Response:
+    def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         now = self._request_now()
         result = self._sup.request_arm(now) if request.data else self._sup.disarm(now)
         response.success, response.message = result
         self._log_events(force=True)
         return response
 
-    def _on_estop(self, request: Trigger.Request, response: Trigger.Response
-                  ) -> Trigger.Response:
+    def _on_estop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         response.success, response.message = self._sup.estop(self._request_now())
         self._log_events(force=True)
         return response
 
-    def _on_reset_estop(self, request: Trigger.Request, response: Trigger.Response
-                        ) -> Trigger.Response:
+    def _on_reset_estop(
+        self, request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
         response.success, response.message = self._sup.reset_estop(self._request_now())
         self._log_events(force=True)
         return response
 
     def _publish_state(self) -> None:
         status = self._sup.status()
-        entry = supervisor_status(status, name=f'{self.get_fully_qualified_name()}: '
-                                               'supervisor',
-                                  hardware_id=self.get_namespace())
-        msg = DiagnosticStatus(level=bytes([entry.level]), name=entry.name,
-                               message=entry.message, hardware_id=entry.hardware_id,
-                               values=[KeyValue(key=k, value=v) for k, v in entry.values])
+        entry = supervisor_status(
+            status,
+            name=f'{self.get_fully_qualified_name()}: supervisor',
+            hardware_id=self.get_namespace(),
+        )
+        msg = DiagnosticStatus(
+            level=bytes([entry.level]),
+            name=entry.name,
+            message=entry.message,
+            hardware_id=entry.hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in entry.values],
+        )
         self._pub_state.publish(msg)
 
     def _log_events(self, force: bool = False) -> None:

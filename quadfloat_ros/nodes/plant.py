@@ -13,7 +13,7 @@ Two modes (``plant.mode``):
   advance one control period.  The plant never advances without that command: while it
   waits it logs what it waits for, and after ``plant.lockstep_timeout_s`` of wall time
   the run fails (exit 1) instead of diverging.  Every edge of the graph is reliable and
-  transient local in this mode (``quadfloat_ros.qos``), so same seed and configuration
+  transient local in this mode (``quadfloat_ros.ros.qos``), so same seed and configuration
   give bit-identical ground truth run after run, under any load.
 - ``realtime``: advance one control period per period of the wall clock, with a
   zero-order hold of the latest command, as hardware would see it.
@@ -26,31 +26,30 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+import time
 
+from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
-from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState, Range
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.config import ConfigError, check_wall_contact
-from quadfloat_ros.core.dynamics import PlantModel
-from quadfloat_ros.core.environment import Environment
-from quadfloat_ros.core.geometry import quaternion_from_euler, rotation_matrix
-from quadfloat_ros.core.mixer import Mixer
-from quadfloat_ros.core.schedule import LidarSchedule
-from quadfloat_ros.core.safety import CommandRejected, ZERO_THRUST, check_thrust_command
-from quadfloat_ros.core.sensors import ImuModel, LidarModel
-from quadfloat_ros.core.simulator import Simulator
+from quadfloat_ros.model.dynamics import PlantModel
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.geometry import quaternion_from_euler, rotation_matrix
+from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.model.sensors import ImuModel, LidarModel
 from quadfloat_ros.nodes.runner import run_node
-from quadfloat_ros.ros_params import declare_config
+from quadfloat_ros.params.ros import declare_config
+from quadfloat_ros.params.schema import ConfigError, check_wall_contact
+from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
+from quadfloat_ros.sim.schedule import LidarSchedule
+from quadfloat_ros.sim.simulator import Simulator
 
 # Wall time the graph may take to answer the very first sample (processes starting).
 STARTUP_TIMEOUT_S = 60.0
@@ -68,19 +67,36 @@ class PlantNode(Node):
         super().__init__('plant', **kwargs)
         self.set_parameters([Parameter('use_sim_time', value=False)])
         cfg = declare_config(self, ['vehicle', 'environment', 'imu', 'lidar', 'plant'])
-        self._stats_path = self.declare_parameter('stats_path', '', ParameterDescriptor(
-            description='write the run\'s counters and latencies (JSON) here at the end',
-            read_only=True)).value
-        stop_at_s = self.declare_parameter('stop_at_s', 0.0, ParameterDescriptor(
-            description='sim time [s] at which the plant stops advancing (0 = never), so '
-                        'a run ends on exactly that state', read_only=True)).value
-        self._wait_for_topics = list(self.declare_parameter(
-            'wait_for_topics', [''], ParameterDescriptor(
-                description='published topics (relative names: imu/raw, '
-                            'lidar/front/range, lidar/left/range, sim/ground_truth) that '
-                            'must have a subscriber before the first sample is sent (a '
-                            'recorder, so that its bag starts at t = 0); [""] = none',
-                read_only=True)).value)
+        self._stats_path = self.declare_parameter(
+            'stats_path',
+            '',
+            ParameterDescriptor(
+                description="write the run's counters and latencies (JSON) here at the end",
+                read_only=True,
+            ),
+        ).value
+        stop_at_s = self.declare_parameter(
+            'stop_at_s',
+            0.0,
+            ParameterDescriptor(
+                description='sim time [s] at which the plant stops advancing (0 = never), so '
+                'a run ends on exactly that state',
+                read_only=True,
+            ),
+        ).value
+        self._wait_for_topics = list(
+            self.declare_parameter(
+                'wait_for_topics',
+                [''],
+                ParameterDescriptor(
+                    description='published topics (relative names: imu/raw, '
+                    'lidar/front/range, lidar/left/range, sim/ground_truth) that '
+                    'must have a subscriber before the first sample is sent (a '
+                    'recorder, so that its bag starts at t = 0); [""] = none',
+                    read_only=True,
+                ),
+            ).value
+        )
         if stop_at_s < 0:
             raise ConfigError(f'stop_at_s = {stop_at_s}: must be >= 0')
         self._stop_at_ns = int(round(stop_at_s * 1e9)) if stop_at_s > 0 else None
@@ -99,31 +115,39 @@ class PlantNode(Node):
         start = self._env.start_pose()
         # The tick (held command, stale -> zero thrust, RK4 substeps) is the core's.
         self._sim = Simulator(
-            self._model, self._mixer, self._model.initial_state(
-                x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad),
-            control_rate_hz=self._p.control_rate_hz, physics_rate_hz=self._p.physics_rate_hz,
-            command_timeout_s=self._p.command_timeout_s)
+            self._model,
+            self._mixer,
+            self._model.initial_state(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad),
+            control_rate_hz=self._p.control_rate_hz,
+            physics_rate_hz=self._p.physics_rate_hz,
+            command_timeout_s=self._p.command_timeout_s,
+        )
         self._tick_ns = self._sim.tick_ns
         self._lidar_schedule = LidarSchedule(self._p.control_rate_hz, self._lidar_p.rate_hz)
         lp = self._lidar_p
-        sample0 = self._imu.sample(self._state, (0.0, 0.0, self._vehicle.gravity_m_s2),
-                                   (0.0, 0.0, 0.0))
+        sample0 = self._imu.sample(
+            self._state, (0.0, 0.0, self._vehicle.gravity_m_s2), (0.0, 0.0, 0.0)
+        )
         self._imu = ImuModel(self._imu_p, seed=self._p.seed)  # restart the noise stream
         # Every output as CDR bytes built once (frames, covariances, limits); each tick
         # writes stamps and values into them and publishes the bytes.
         self._out_clock = messages.clock_writer()
         self._out_truth = messages.odometry_writer()
-        self._out_front = messages.range_writer('lidar_front', lp.field_of_view_rad,
-                                                lp.min_range_m, lp.max_range_m)
-        self._out_left = messages.range_writer('lidar_left', lp.field_of_view_rad,
-                                               lp.min_range_m, lp.max_range_m)
-        self._out_imu = messages.imu_writer(self._imu_p.frame_id,
-                                            sample0.orientation_covariance_diag,
-                                            sample0.angular_velocity_covariance_diag,
-                                            sample0.linear_acceleration_covariance_diag)
+        self._out_front = messages.range_writer(
+            'lidar_front', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+        )
+        self._out_left = messages.range_writer(
+            'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+        )
+        self._out_imu = messages.imu_writer(
+            self._imu_p.frame_id,
+            sample0.orientation_covariance_diag,
+            sample0.angular_velocity_covariance_diag,
+            sample0.linear_acceleration_covariance_diag,
+        )
         self._last_clock = self._out_clock.write(0)
         self._clock_period_ns = int(round(messages.NS_PER_S / self._p.clock_rate_hz))
-        self._clock_bin: Optional[int] = None
+        self._clock_bin: int | None = None
 
         # Counters reported at the end (and in stats_path).
         self.ticks = 0
@@ -132,9 +156,9 @@ class PlantNode(Node):
         self.clamped_commands = 0
         self.stale_commands = 0
         self.stale_holds = 0  # held commands that aged past the timeout: zero thrust
-        self._latencies_s: List[float] = []
+        self._latencies_s: list[float] = []
         self._max_tilt = [0.0, 0.0]
-        self._sent_wall: Dict[int, float] = {}
+        self._sent_wall: dict[int, float] = {}
 
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
         self._pub_imu = self.create_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
@@ -143,14 +167,25 @@ class PlantNode(Node):
         self._pub_truth = self.create_publisher(Odometry, 'sim/ground_truth', qos.STATE)
         self._lockstep = self._p.mode == 'lockstep'
         # Raw: the command is read from its bytes (no message object per tick).
-        self.create_subscription(JointState, 'motors/thrust_cmd', self._on_thrust_cmd,
-                                 qos.command_sub(self._lockstep), raw=True)
-        by_topic = {'imu/raw': self._pub_imu, 'lidar/front/range': self._pub_front,
-                    'lidar/left/range': self._pub_left, 'sim/ground_truth': self._pub_truth}
+        self.create_subscription(
+            JointState,
+            'motors/thrust_cmd',
+            self._on_thrust_cmd,
+            qos.command_sub(self._lockstep),
+            raw=True,
+        )
+        by_topic = {
+            'imu/raw': self._pub_imu,
+            'lidar/front/range': self._pub_front,
+            'lidar/left/range': self._pub_left,
+            'sim/ground_truth': self._pub_truth,
+        }
         unknown = [t for t in self._wait_for_topics if t and t not in by_topic]
         if unknown:
-            raise ConfigError(f'wait_for_topics: {unknown[0]!r} is not published by the '
-                              f'plant (one of {", ".join(by_topic)})')
+            raise ConfigError(
+                f'wait_for_topics: {unknown[0]!r} is not published by the '
+                f'plant (one of {", ".join(by_topic)})'
+            )
         # The first sample goes out once every awaited topic has a reader (the writer
         # side of the match: reliable delivery then brings it to them).  The rest of the
         # graph needs no such wait: its late readers get the sample from the history.
@@ -161,7 +196,7 @@ class PlantNode(Node):
         self._wall_start = time.monotonic()  # lockstep: reset at the first answer
         self._cpu_start = time.process_time()
         # Wall and process CPU time when the run reached stop_at_s (None until then).
-        self._stop_times: Optional[Tuple[float, float]] = None
+        self._stop_times: tuple[float, float] | None = None
         self._waiting_since = time.monotonic()
         self._wait_logged = 0
         self._startup_since = time.monotonic()
@@ -169,12 +204,14 @@ class PlantNode(Node):
         if self._lockstep:
             self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog, clock=steady)
         else:
-            self.create_timer(self._tick_ns / messages.NS_PER_S, self._on_realtime_tick,
-                              clock=steady)
+            self.create_timer(
+                self._tick_ns / messages.NS_PER_S, self._on_realtime_tick, clock=steady
+            )
         self.get_logger().info(
             f'plant up: {self._p.mode}, control {self._p.control_rate_hz} Hz, physics '
             f'{self._p.physics_rate_hz} Hz, seed {self._p.seed}, geometry '
-            f'{cfg["environment"].geometry}')
+            f'{cfg["environment"].geometry}'
+        )
 
     # The simulator's time, state and acting wrench.
     @property
@@ -201,7 +238,7 @@ class PlantNode(Node):
         """
         ns = self._t_ns
         state = self._state
-        out: List[Tuple[object, bytes]] = []
+        out: list[tuple[object, bytes]] = []
         # /clock on the first tick of each of its periods, and at the stop (the scenario
         # ends the run on it): every node works on stamps, none needs a finer sim time.
         clock_bin = ns // self._clock_period_ns
@@ -212,17 +249,31 @@ class PlantNode(Node):
         omega_b = self._model.body_rates(state)
         f_b = self._model.specific_force_body(state, self._wrench)
         s = self._imu.sample(state, f_b, omega_b)
-        out.append((self._pub_imu, self._out_imu.write(ns, s.orientation, s.angular_velocity,
-                                                       s.linear_acceleration)))
+        out.append(
+            (
+                self._pub_imu,
+                self._out_imu.write(ns, s.orientation, s.angular_velocity, s.linear_acceleration),
+            )
+        )
         if self._lidar_schedule.is_sample(ns):
             front, left = self._lidar.sample(state)
             out.append((self._pub_front, self._out_front.write(ns, front)))
             out.append((self._pub_left, self._out_left.write(ns, left)))
         roll, pitch, yaw = float(state[3]), float(state[4]), float(state[5])
         v_body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(state[6:9])
-        out.append((self._pub_truth, messages.write_odometry(
-            self._out_truth, ns, state, quaternion_from_euler(roll, pitch, yaw), omega_b,
-            v_body)))
+        out.append(
+            (
+                self._pub_truth,
+                messages.write_odometry(
+                    self._out_truth,
+                    ns,
+                    state,
+                    quaternion_from_euler(roll, pitch, yaw),
+                    omega_b,
+                    v_body,
+                ),
+            )
+        )
         self._sent_wall[self._t_ns] = time.perf_counter()
         for pub, data in out:
             pub.publish(data)
@@ -231,8 +282,7 @@ class PlantNode(Node):
 
     def _send_first_when_ready(self) -> bool:
         """Publish the first sample once every awaited reader is there; True once sent."""
-        if not self._first_sent and all(p.get_subscription_count() > 0
-                                        for p in self._awaited):
+        if not self._first_sent and all(p.get_subscription_count() > 0 for p in self._awaited):
             self._first_sent = True
             self._publish_samples()
         return self._first_sent
@@ -246,10 +296,13 @@ class PlantNode(Node):
             self.stale_holds += 1
             self.get_logger().warning(
                 f'command is {timed_out_s:.3f} s old (plant.command_timeout_s = '
-                f'{self._p.command_timeout_s}): motors to zero thrust')
+                f'{self._p.command_timeout_s}): motors to zero thrust'
+            )
         state = self._state
-        self._max_tilt = [max(self._max_tilt[0], abs(float(state[3]))),
-                          max(self._max_tilt[1], abs(float(state[4])))]
+        self._max_tilt = [
+            max(self._max_tilt[0], abs(float(state[3]))),
+            max(self._max_tilt[1], abs(float(state[4]))),
+        ]
         self.ticks += 1
         self._sent_wall.pop(self._t_ns - 2 * self._tick_ns, None)
         if self._stopped():
@@ -267,8 +320,9 @@ class PlantNode(Node):
             stamp_ns, names, effort, damage = messages.stamp_from_cdr(data), [], [], exc
             if stamp_ns is None:
                 self.rejected_commands += 1
-                self.get_logger().error(f'motors/thrust_cmd rejected: {exc}; motors to '
-                                        f'zero thrust')
+                self.get_logger().error(
+                    f'motors/thrust_cmd rejected: {exc}; motors to zero thrust'
+                )
                 self._sim.zero_thrust()
                 return
         if not self._first_sent:
@@ -279,7 +333,9 @@ class PlantNode(Node):
             self.stale_commands += 1
             self.get_logger().warning(
                 f'motors/thrust_cmd stamped {stamp_ns / 1e9:.3f} s while waiting for '
-                f'{self._t_ns / 1e9:.3f} s: ignored', throttle_duration_sec=1.0)
+                f'{self._t_ns / 1e9:.3f} s: ignored',
+                throttle_duration_sec=1.0,
+            )
             return
         sent = self._sent_wall.get(stamp_ns)
         if sent is not None:
@@ -288,12 +344,12 @@ class PlantNode(Node):
         try:
             if damage is not None:
                 raise CommandRejected(str(damage))
-            checked = check_thrust_command(names, effort, self._vehicle.motor_thrust_max_n,
-                                           age_s, self._p.command_timeout_s)
+            checked = check_thrust_command(
+                names, effort, self._vehicle.motor_thrust_max_n, age_s, self._p.command_timeout_s
+            )
         except CommandRejected as exc:
             self.rejected_commands += 1
-            self.get_logger().error(f'motors/thrust_cmd rejected: {exc}; motors to zero '
-                                    f'thrust')
+            self.get_logger().error(f'motors/thrust_cmd rejected: {exc}; motors to zero thrust')
             self._sim.command(ZERO_THRUST, stamp_ns)
         else:
             if checked.clamped:
@@ -301,7 +357,8 @@ class PlantNode(Node):
                 self.get_logger().warning(
                     f'motors/thrust_cmd {effort} outside [0, '
                     f'{self._vehicle.motor_thrust_max_n}] N: clamped',
-                    throttle_duration_sec=1.0)
+                    throttle_duration_sec=1.0,
+                )
             self._sim.command(checked.thrusts_n, stamp_ns)
         if not self._started:
             self._started = True
@@ -335,20 +392,24 @@ class PlantNode(Node):
         now = time.monotonic()
         if not self._started:
             if now - self._startup_since > STARTUP_TIMEOUT_S:
-                raise RuntimeError(f'no motors/thrust_cmd for the first sample within '
-                                   f'{STARTUP_TIMEOUT_S} s of start: is the mixer running?')
+                raise RuntimeError(
+                    f'no motors/thrust_cmd for the first sample within '
+                    f'{STARTUP_TIMEOUT_S} s of start: is the mixer running?'
+                )
             return
         waited = now - self._waiting_since
         if waited > self._p.lockstep_timeout_s:
             raise RuntimeError(
                 f'lockstep broken: no motors/thrust_cmd stamped {self._t_ns / 1e9:.3f} s '
                 f'within plant.lockstep_timeout_s = {self._p.lockstep_timeout_s} s; the '
-                f'plant never advances without it (a node of the graph stopped answering)')
+                f'plant never advances without it (a node of the graph stopped answering)'
+            )
         if waited > (self._wait_logged + 1) * WAIT_LOG_PERIOD_S:
             self._wait_logged += 1
             self.get_logger().warning(
                 f'waiting {waited:.1f} s for motors/thrust_cmd stamped '
-                f'{self._t_ns / 1e9:.3f} s (lockstep: the plant does not advance without it)')
+                f'{self._t_ns / 1e9:.3f} s (lockstep: the plant does not advance without it)'
+            )
 
     def _on_realtime_tick(self) -> None:
         if self._stopped():
@@ -364,7 +425,8 @@ class PlantNode(Node):
                 self.get_logger().warning(
                     f'no motors/thrust_cmd for t = {self._t_ns / 1e9:.3f} s by its tick '
                     f'(deadline misses: {self.deadline_misses}); holding the last command',
-                    throttle_duration_sec=1.0)
+                    throttle_duration_sec=1.0,
+                )
         self._advance()
 
     # ---------------------------------------------------------------- end
@@ -373,10 +435,13 @@ class PlantNode(Node):
         lat = sorted(self._latencies_s)
         end_wall, end_cpu = self._stop_times or (time.monotonic(), time.process_time())
 
-        def pct(q: float) -> Optional[float]:
+        def pct(q: float) -> float | None:
             return lat[min(len(lat) - 1, int(math.ceil(q * len(lat))) - 1)] if lat else None
+
         return {
-            'mode': self._p.mode, 'ticks': self.ticks, 'sim_time_s': self._t_ns / 1e9,
+            'mode': self._p.mode,
+            'ticks': self.ticks,
+            'sim_time_s': self._t_ns / 1e9,
             # Wall time from the first answered sample (lockstep) or the start (realtime)
             # to the stop (stop_at_s), or to now if it was not reached; the CPU time of
             # this process (every thread: the whole graph when it runs in one process)
@@ -388,10 +453,12 @@ class PlantNode(Node):
             'clamped_commands': self.clamped_commands,
             'stale_commands': self.stale_commands,
             'stale_holds': self.stale_holds,
-            'latency_median_s': pct(0.5), 'latency_p99_s': pct(0.99),
+            'latency_median_s': pct(0.5),
+            'latency_p99_s': pct(0.99),
             'latency_samples': len(lat),
             'final_state': [float(v) for v in self._state],
-            'max_abs_roll_rad': self._max_tilt[0], 'max_abs_pitch_rad': self._max_tilt[1],
+            'max_abs_roll_rad': self._max_tilt[0],
+            'max_abs_pitch_rad': self._max_tilt[1],
         }
 
     def close(self) -> None:

@@ -28,26 +28,27 @@ the first seconds of the bag).
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 import threading
 import time
+from typing import Any
 import warnings
-from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.clock import Clock as RosClock, ClockType
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
-from quadfloat_ros import messages
 from quadfloat_ros.bag import BagError, BagReader, TopicInfo, kilted_typestore, open_bag
-from quadfloat_ros.core.config import ConfigError
+from quadfloat_ros.nodes.recorder import CLOCK_TOPIC, MessageTypeImportError, import_message_type
 from quadfloat_ros.nodes.runner import run_node
-from quadfloat_ros.nodes.recorder import (CLOCK_TOPIC, MessageTypeImportError,
-                                          import_message_type)
-from quadfloat_ros.ros_params import declare_typed
+from quadfloat_ros.params.ros import declare_typed
+from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.ros import messages
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -63,16 +64,19 @@ def playback_qos(profiles: Sequence[Mapping[str, Any]]) -> QoSProfile:
         if any was; keep last, depth the largest recorded depth (at least 10).
     """
     best_effort = bool(profiles) and all(
-        str(p.get('reliability', '')).lower() == 'best_effort' for p in profiles)
+        str(p.get('reliability', '')).lower() == 'best_effort' for p in profiles
+    )
     latched = any(str(p.get('durability', '')).lower() == 'transient_local' for p in profiles)
     depth = max([_MIN_DEPTH] + [int(p.get('depth') or 0) for p in profiles])
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
-def parse_remaps(rules: Sequence[str]) -> Dict[str, str]:
+def parse_remaps(rules: Sequence[str]) -> dict[str, str]:
     """Parse ``from:=to`` rules into a mapping of absolute topic names.
 
     :param rules: e.g. ``['/imu/raw:=/replay/imu/raw']`` (a missing leading ``/`` is
@@ -80,7 +84,7 @@ def parse_remaps(rules: Sequence[str]) -> Dict[str, str]:
     :return: ``{from: to}``.
     :raises ConfigError: a rule without ``:=`` or with an empty side.
     """
-    out: Dict[str, str] = {}
+    out: dict[str, str] = {}
     for rule in rules:
         src, sep, dst = rule.partition(':=')
         if not sep or not src.strip() or not dst.strip():
@@ -105,50 +109,106 @@ class PlayerNode(Node):
         """
         super().__init__(node_name, **kwargs)
         strings = ParameterType.PARAMETER_STRING_ARRAY
-        bag = declare_typed(self, 'bag', '', ParameterDescriptor(
-            description='the bag directory to play (required)', read_only=True))
-        self.rate = declare_typed(self, 'rate', 1.0, ParameterDescriptor(
-            description='time factor (> 0): 2 plays twice as fast', read_only=True))
-        self.loop = declare_typed(self, 'loop', False, ParameterDescriptor(
-            description='start again at the end', read_only=True))
-        topics = declare_typed(self, 'topics', [], ParameterDescriptor(
-            description='play only these topics; empty: all', type=strings,
-            read_only=True)) or []
-        remap = declare_typed(self, 'remap', [], ParameterDescriptor(
-            description='FROM:=TO: publish topic FROM under the name TO', type=strings,
-            read_only=True)) or []
-        self.publish_clock = declare_typed(self, 'clock', False, ParameterDescriptor(
-            description='publish /clock from the bag time (the recorded /clock is then '
-                        'not played)', read_only=True))
-        self.delay_s = declare_typed(self, 'delay_s', 0.0, ParameterDescriptor(
-            description='wall s between start-up and the first message (>= 0)',
-            read_only=True))
-        offset = declare_typed(self, 'start_offset_s', 0.0, ParameterDescriptor(
-            description='skip the first s of the bag (>= 0)', read_only=True))
-        if not isinstance(bag, (str, int, float)) or bag in ('', None) or \
-                isinstance(bag, bool):
+        bag = declare_typed(
+            self,
+            'bag',
+            '',
+            ParameterDescriptor(
+                description='the bag directory to play (required)', read_only=True
+            ),
+        )
+        self.rate = declare_typed(
+            self,
+            'rate',
+            1.0,
+            ParameterDescriptor(
+                description='time factor (> 0): 2 plays twice as fast', read_only=True
+            ),
+        )
+        self.loop = declare_typed(
+            self,
+            'loop',
+            False,
+            ParameterDescriptor(description='start again at the end', read_only=True),
+        )
+        topics = (
+            declare_typed(
+                self,
+                'topics',
+                [],
+                ParameterDescriptor(
+                    description='play only these topics; empty: all', type=strings, read_only=True
+                ),
+            )
+            or []
+        )
+        remap = (
+            declare_typed(
+                self,
+                'remap',
+                [],
+                ParameterDescriptor(
+                    description='FROM:=TO: publish topic FROM under the name TO',
+                    type=strings,
+                    read_only=True,
+                ),
+            )
+            or []
+        )
+        self.publish_clock = declare_typed(
+            self,
+            'clock',
+            False,
+            ParameterDescriptor(
+                description='publish /clock from the bag time (the recorded /clock is then '
+                'not played)',
+                read_only=True,
+            ),
+        )
+        self.delay_s = declare_typed(
+            self,
+            'delay_s',
+            0.0,
+            ParameterDescriptor(
+                description='wall s between start-up and the first message (>= 0)', read_only=True
+            ),
+        )
+        offset = declare_typed(
+            self,
+            'start_offset_s',
+            0.0,
+            ParameterDescriptor(description='skip the first s of the bag (>= 0)', read_only=True),
+        )
+        if not isinstance(bag, (str, int, float)) or bag in ('', None) or isinstance(bag, bool):
             raise ConfigError('bag: required, the bag directory to play')
-        for name, value, strict in (('rate', self.rate, True), ('delay_s', self.delay_s, False),
-                                    ('start_offset_s', offset, False)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                    not (value > 0 if strict else value >= 0) or value != value:
-                raise ConfigError(f'{name} = {value!r}: must be a number '
-                                  f'{"> 0" if strict else ">= 0"}')
+        for name, value, strict in (
+            ('rate', self.rate, True),
+            ('delay_s', self.delay_s, False),
+            ('start_offset_s', offset, False),
+        ):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not (value > 0 if strict else value >= 0)
+                or value != value
+            ):
+                raise ConfigError(
+                    f'{name} = {value!r}: must be a number {"> 0" if strict else ">= 0"}'
+                )
         for name, value in (('loop', self.loop), ('clock', self.publish_clock)):
             if not isinstance(value, bool):
                 raise ConfigError(f'{name} = {value!r}: must be true or false')
         topics = [topics] if isinstance(topics, str) else topics
         remap = [remap] if isinstance(remap, str) else remap
         for name, value in (('topics', topics), ('remap', remap)):
-            if not isinstance(value, (list, tuple)) or \
-                    not all(isinstance(v, str) for v in value):
+            if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
                 raise ConfigError(f'{name} = {value!r}: must be a list of strings')
         self._remap = parse_remaps([r for r in remap if r])
-        self.counts: Dict[str, int] = {}
+        self.counts: dict[str, int] = {}
         #: Topics of the bag left out, with why (type not installed, other definition).
-        self.skipped: Dict[str, str] = {}
+        self.skipped: dict[str, str] = {}
         self.passes = 0
-        self.error: Optional[str] = None
+        self.error: str | None = None
         self.finished: Future = Future()
         self._stop = threading.Event()
         self._closed = False
@@ -159,17 +219,20 @@ class PlayerNode(Node):
             self._reader.close()
             raise
         self._start_ns = self._reader.start_time_ns + int(round(offset * 1e9))
-        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10) \
-            if self.publish_clock else None
+        self._clock_pub = (
+            self.create_publisher(Clock, CLOCK_TOPIC, 10) if self.publish_clock else None
+        )
         self._thread = threading.Thread(target=self._play, name='player', daemon=True)
         self._thread.start()
-        self.create_timer(_STATUS_PERIOD_S, self._on_status,
-                          clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(
+            _STATUS_PERIOD_S, self._on_status, clock=RosClock(clock_type=ClockType.STEADY_TIME)
+        )
         self.get_logger().info(
             f'playing {self._reader.source} ({self._reader.duration_ns / 1e9:.3f} s, '
             f'{len(self._pubs)} topics) at rate {self.rate}'
             f'{", looped" if self.loop else ""}'
-            f'{", publishing /clock" if self.publish_clock else ""}')
+            f'{", publishing /clock" if self.publish_clock else ""}'
+        )
 
     # ---------------------------------------------------------------- set-up
     def _open(self, bag: str) -> BagReader:
@@ -183,23 +246,28 @@ class PlayerNode(Node):
             self.get_logger().warning(str(w.message))
         return reader
 
-    def _make_publishers(self, wanted: List[str]) -> Dict[str, Tuple[str, Any]]:
+    def _make_publishers(self, wanted: list[str]) -> dict[str, tuple[str, Any]]:
         """Create one publisher per played topic: ``{bag topic: (out topic, pub)}``."""
         info: Mapping[str, TopicInfo] = self._reader.topics
         if missing := [t for t in wanted if t not in info]:
-            raise ConfigError(f'topics: bag {self._reader.source} has no topic '
-                              f'{", ".join(map(repr, missing))}; it has '
-                              f'{", ".join(sorted(info)) or "no topics"}')
+            raise ConfigError(
+                f'topics: bag {self._reader.source} has no topic '
+                f'{", ".join(map(repr, missing))}; it has '
+                f'{", ".join(sorted(info)) or "no topics"}'
+            )
         if unknown := [t for t in self._remap if t not in info]:
-            raise ConfigError(f'remap: bag {self._reader.source} has no topic '
-                              f'{", ".join(map(repr, unknown))}')
+            raise ConfigError(
+                f'remap: bag {self._reader.source} has no topic {", ".join(map(repr, unknown))}'
+            )
         store = kilted_typestore()
-        pubs: Dict[str, Tuple[str, Any]] = {}
+        pubs: dict[str, tuple[str, Any]] = {}
         for topic in wanted or sorted(info):
             t = info[topic]
             if self.publish_clock and topic == CLOCK_TOPIC:
-                self.get_logger().info('the recorded /clock is not played: clock is set, '
-                                       '/clock comes from the bag time')
+                self.get_logger().info(
+                    'the recorded /clock is not played: clock is set, '
+                    '/clock comes from the bag time'
+                )
                 continue
             try:
                 cls = import_message_type(t.msgtype)
@@ -208,16 +276,21 @@ class PlayerNode(Node):
                 continue
             try:
                 local = store.hash_rihs01(t.msgtype)
-            except Exception:  # noqa: BLE001 - no typestore entry: nothing to compare
+            except Exception:
                 local = ''
             if t.type_hash and local and t.type_hash != local:
-                self._skip(topic, f'its type {t.msgtype} was recorded with another '
-                                  f'definition (hash {t.type_hash}, here {local}), e.g. by '
-                                  f'another ROS distribution; its bytes would not decode here')
+                self._skip(
+                    topic,
+                    f'its type {t.msgtype} was recorded with another '
+                    f'definition (hash {t.type_hash}, here {local}), e.g. by '
+                    f'another ROS distribution; its bytes would not decode here',
+                )
                 continue
             out = self._remap.get(topic, topic)
-            pubs[topic] = (out, self.create_publisher(cls, out,
-                                                      playback_qos(t.offered_qos_profiles)))
+            pubs[topic] = (
+                out,
+                self.create_publisher(cls, out, playback_qos(t.offered_qos_profiles)),
+            )
         if not pubs:
             raise ConfigError(f'bag = {str(self._reader.source)!r}: no topic left to play')
         return pubs
@@ -245,7 +318,7 @@ class PlayerNode(Node):
             self.error = str(exc)
 
     def _one_pass(self) -> None:
-        wall0: Optional[float] = None
+        wall0: float | None = None
         t0 = 0
         last_clock = -1
         for msg in self._reader.messages(list(self._pubs), start_ns=self._start_ns):
@@ -263,8 +336,10 @@ class PlayerNode(Node):
             self._pubs[msg.topic][1].publish(msg.data)
             self.counts[msg.topic] = self.counts.get(msg.topic, 0) + 1
         if wall0 is None:
-            raise BagError(f'bag {self._reader.source}: no message to play (after '
-                           f'start_offset_s)', path=self._reader.source)
+            raise BagError(
+                f'bag {self._reader.source}: no message to play (after start_offset_s)',
+                path=self._reader.source,
+            )
 
     def _on_status(self) -> None:
         if self.finished.done() or self._thread.is_alive():
@@ -275,7 +350,8 @@ class PlayerNode(Node):
             return
         self.get_logger().info(
             f'played {sum(self.counts.values())} messages on {len(self.counts)} topics'
-            f'{f" ({self.passes} passes)" if self.passes > 1 else ""}')
+            f'{f" ({self.passes} passes)" if self.passes > 1 else ""}'
+        )
         self.finished.set_result(EXIT_OK)
 
     def destroy_node(self) -> None:
@@ -293,14 +369,20 @@ class PlayerNode(Node):
         self._reader.close()
 
 
-def main(args: Optional[Sequence[str]] = None) -> int:
+def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run quadfloat_ros player``; return the exit code.
 
     :param args: argv (default ``sys.argv``).
     :return: 0 when played (or stopped by SIGINT / SIGTERM), 2 on bad input.
     """
-    return run_node('player', __doc__.splitlines()[0], PlayerNode, args,
-                    signal_exit_code=0, executor_kind='single')
+    return run_node(
+        'player',
+        __doc__.splitlines()[0],
+        PlayerNode,
+        args,
+        signal_exit_code=0,
+        executor_kind='single',
+    )
 
 
 if __name__ == '__main__':

@@ -15,12 +15,12 @@ stays up until the nodes are closed and destroyed.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 import os
 import signal
 import sys
 import time
 from types import FrameType
-from typing import Callable, Dict, List, Optional, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -28,7 +28,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from quadfloat_ros.core.config import ConfigError
+from quadfloat_ros.params.schema import ConfigError
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -36,7 +36,7 @@ EXIT_BAD_PARAMETER = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT; SIGTERM gives 143
 
 
-def make_executor(kind: Optional[str] = None, context=None):
+def make_executor(kind: str | None = None, context=None):
     """Return the executor named by ``kind`` or ``$QUADFLOAT_EXECUTOR`` (default: events).
 
     The EventsExecutor cuts the per-callback overhead about tenfold
@@ -45,6 +45,7 @@ def make_executor(kind: Optional[str] = None, context=None):
     kind = kind or os.environ.get('QUADFLOAT_EXECUTOR', 'events')
     if kind == 'events':
         from rclpy.experimental.events_executor import EventsExecutor
+
         return EventsExecutor(context=context)
     if kind == 'single':
         return SingleThreadedExecutor(context=context)
@@ -62,11 +63,11 @@ class SignalStop:
     """
 
     def __init__(self) -> None:
-        self.signum: Optional[int] = None
-        self.callbacks: List[Callable[[], None]] = []
-        self._previous: Dict[int, object] = {}
+        self.signum: int | None = None
+        self.callbacks: list[Callable[[], None]] = []
+        self._previous: dict[int, object] = {}
 
-    def __enter__(self) -> 'SignalStop':
+    def __enter__(self) -> SignalStop:
         for sig in (signal.SIGINT, signal.SIGTERM):
             self._previous[sig] = signal.signal(sig, self._handle)
         return self
@@ -75,7 +76,7 @@ class SignalStop:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)  # type: ignore[arg-type]
 
-    def _handle(self, signum: int, _frame: Optional[FrameType]) -> None:
+    def _handle(self, signum: int, _frame: FrameType | None) -> None:
         self.signum = signum
         for callback in self.callbacks:
             callback()
@@ -101,9 +102,13 @@ def tear_down(executor, nodes: Sequence[Node]) -> None:
     rclpy.try_shutdown()
 
 
-def spin_until_finished(executor, finished: Optional[Future], context,
-                        timeout_s: Optional[float] = None,
-                        stop: Optional[SignalStop] = None) -> Optional[int]:
+def spin_until_finished(
+    executor,
+    finished: Future | None,
+    context,
+    timeout_s: float | None = None,
+    stop: SignalStop | None = None,
+) -> int | None:
     """Spin until ``finished`` is done, a signal (``stop``), a shutdown or the timeout.
 
     Spins in slices: the EventsExecutor's untimed ``spin()`` neither fires timers nor
@@ -125,6 +130,7 @@ def spin_until_finished(executor, finished: Optional[Future], context,
         wake = getattr(executor, 'wake', None)
         if wake is not None:
             wake()
+
     finished.add_done_callback(end_spin)
     if stop is not None:
         stop.callbacks.append(end_spin)
@@ -155,13 +161,20 @@ def usage(name: str, summary: str) -> str:
         :mod:`quadfloat_ros.nodes.interface`).
     """
     from quadfloat_ros.nodes.interface import node_help
+
     return node_help(name, summary)
 
 
-def run_node(name: str, summary: str, factory: Callable[..., Node],
-             argv: Optional[Sequence[str]] = None, *, done_attr: str = 'finished',
-             signal_exit_code: Optional[int] = None,
-             executor_kind: Optional[str] = None) -> int:
+def run_node(
+    name: str,
+    summary: str,
+    factory: Callable[..., Node],
+    argv: Sequence[str] | None = None,
+    *,
+    done_attr: str = 'finished',
+    signal_exit_code: int | None = None,
+    executor_kind: str | None = None,
+) -> int:
     """Run one node until it is finished or a signal comes; return the exit code.
 
     :param done_attr: name of the node's :class:`rclpy.task.Future` whose result is the
@@ -172,12 +185,12 @@ def run_node(name: str, summary: str, factory: Callable[..., Node],
         when the node reports one in its ``error`` attribute after closing); 2 on a bad
         parameter.
     """
-    args: List[str] = list(sys.argv if argv is None else argv)
-    user_args = args[1:args.index('--ros-args')] if '--ros-args' in args else args[1:]
+    args: list[str] = list(sys.argv if argv is None else argv)
+    user_args = args[1 : args.index('--ros-args')] if '--ros-args' in args else args[1:]
     if '-h' in user_args or '--help' in user_args:
         print(usage(name, summary))
         return EXIT_OK
-    node: Optional[Node] = None
+    node: Node | None = None
     executor = None
     code = EXIT_OK
     with SignalStop() as stop:
@@ -190,15 +203,18 @@ def run_node(name: str, summary: str, factory: Callable[..., Node],
                 return EXIT_BAD_PARAMETER
             executor = make_executor(executor_kind)
             executor.add_node(node)
-            code = spin_until_finished(executor, getattr(node, done_attr, None),
-                                       node.context, stop=stop) or EXIT_OK
+            code = (
+                spin_until_finished(
+                    executor, getattr(node, done_attr, None), node.context, stop=stop
+                )
+                or EXIT_OK
+            )
             if stop.signum is not None and signal_exit_code is not None:
                 code = signal_exit_code
         except (KeyboardInterrupt, ExternalShutdownException):
             code = EXIT_INTERRUPTED
-        except Exception as exc:  # noqa: BLE001 - a node's fault ends the process, loudly
-            print(f'{name}: stopped by an error: {type(exc).__name__}: {exc}',
-                  file=sys.stderr)
+        except Exception as exc:
+            print(f'{name}: stopped by an error: {type(exc).__name__}: {exc}', file=sys.stderr)
             code = EXIT_FAILED
         finally:
             tear_down(executor, [node] if node is not None else [])

@@ -22,12 +22,16 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from quadfloat_ros import messages, qos
-from quadfloat_ros.core.config import ConfigError
-from quadfloat_ros.core.scenario import SCENARIOS, ScenarioError, build_scenario, \
-    load_waypoints_yaml
 from quadfloat_ros.nodes.runner import run_node
-from quadfloat_ros.ros_params import declare_config
+from quadfloat_ros.params.ros import declare_config
+from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.sim.scenario import (
+    SCENARIOS,
+    ScenarioError,
+    build_scenario,
+    load_waypoints_yaml,
+)
 
 # Linear ramps are sent as holds this far apart.
 RAMP_SAMPLE_S = 0.05
@@ -41,16 +45,31 @@ class ScenarioNode(Node):
         cfg = declare_config(self, ['scenario', 'plant'])
         section = cfg['scenario']
         lockstep = cfg['plant'].mode == 'lockstep'
-        name = self.declare_parameter('name', 'y-step', ParameterDescriptor(
-            description='registered scenario: ' + ', '.join(SCENARIOS),
-            read_only=True)).value
-        file = self.declare_parameter('waypoints_file', '', ParameterDescriptor(
-            description='YAML waypoint file; overrides name when set', read_only=True)).value
-        duration = self.declare_parameter('duration_s', 0.0, ParameterDescriptor(
-            description='run length in s; 0 = the scenario\'s own', read_only=True)).value
+        name = self.declare_parameter(
+            'name',
+            'y-step',
+            ParameterDescriptor(
+                description='registered scenario: ' + ', '.join(SCENARIOS), read_only=True
+            ),
+        ).value
+        file = self.declare_parameter(
+            'waypoints_file',
+            '',
+            ParameterDescriptor(
+                description='YAML waypoint file; overrides name when set', read_only=True
+            ),
+        ).value
+        duration = self.declare_parameter(
+            'duration_s',
+            0.0,
+            ParameterDescriptor(
+                description="run length in s; 0 = the scenario's own", read_only=True
+            ),
+        ).value
         try:
-            self.scenario = load_waypoints_yaml(Path(file)) if file else \
-                build_scenario(name, section)
+            self.scenario = (
+                load_waypoints_yaml(Path(file)) if file else build_scenario(name, section)
+            )
         except ScenarioError as exc:
             raise ConfigError(f'scenario: {exc}') from None
         if duration < 0:
@@ -63,10 +82,10 @@ class ScenarioNode(Node):
         self.create_subscription(Clock, '/clock', self._on_clock, qos.CLOCK, raw=True)
         if self.scenario.is_open_loop:
             self._wrench_out = messages.wrench_writer()
-            self._pub_wrench = self.create_publisher(WrenchStamped, 'cmd_wrench',
-                                                     qos.PUBLISHER)
-            self.create_subscription(Imu, 'imu/data', self._on_imu, qos.sensor_sub(lockstep),
-                                     raw=True)
+            self._pub_wrench = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
+            self.create_subscription(
+                Imu, 'imu/data', self._on_imu, qos.sensor_sub(lockstep), raw=True
+            )
         else:
             schedule = self._setpoint_schedule()
             if len(schedule) > qos.SETPOINT_DEPTH:
@@ -74,12 +93,14 @@ class ScenarioNode(Node):
                     f'scenario {self.scenario.name!r}: {len(schedule)} setpoints over '
                     f'{self.duration_s} s (ramps sampled every {RAMP_SAMPLE_S} s) exceed '
                     f'the {qos.SETPOINT_DEPTH} a late controller is sure to receive; '
-                    f'shorten duration_s or use hold interpolation')
+                    f'shorten duration_s or use hold interpolation'
+                )
             self._pub_sp = self.create_publisher(PoseStamped, 'setpoint', qos.SETPOINT)
             for t_s, sp in schedule:
                 self._pub_sp.publish(messages.setpoint_msg(int(round(t_s * 1e9)), *sp))
-        self.get_logger().info(f'scenario {self.scenario.name!r} for {self.duration_s} s '
-                               f'(sim time)')
+        self.get_logger().info(
+            f'scenario {self.scenario.name!r} for {self.duration_s} s (sim time)'
+        )
 
     def _setpoint_schedule(self):
         s = self.scenario

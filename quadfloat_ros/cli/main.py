@@ -1,0 +1,438 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The ``quadfloat`` command line: one entry point for every job of the stack."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import sys
+
+
+def _cmd_check_config(args: argparse.Namespace) -> int:
+    from quadfloat_ros.params.schema import load_config
+
+    cfg = load_config(args.config)
+    v = cfg.vehicle
+    print(f'{args.config or "default configuration"}: valid')
+    print(
+        f'  mass {v.mass_kg} kg, displaced volume {v.displaced_volume * 1e6:.1f} cm^3, '
+        f'hover thrust {v.hover_thrust_n:.3f} N'
+    )
+    return 0
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from quadfloat_ros.cli.paper import run_paper
+
+    try:
+        return run_paper(
+            args.out,
+            config=args.config,
+            y_duration_s=args.y_duration,
+            psi_duration_s=args.psi_duration,
+            validation=not args.no_validation,
+            single_process=args.single_process,
+            tolerance_pct=args.tolerance,
+        )
+    except (FileExistsError, RuntimeError) as exc:
+        print(f'quadfloat paper: {exc}', file=sys.stderr)
+        return 2
+
+
+def _cmd_params(args: argparse.Namespace) -> int:
+    from quadfloat_ros.params.doc import parameter_tables
+
+    print(parameter_tables())
+    return 0
+
+
+def _cmd_node(args: argparse.Namespace) -> int:
+    import importlib
+
+    from quadfloat_ros.nodes import NODES
+
+    if args.name not in NODES:
+        print(
+            f'quadfloat node: unknown node {args.name!r} (known: {", ".join(NODES)})',
+            file=sys.stderr,
+        )
+        return 2
+    module = importlib.import_module(NODES[args.name][0])
+    return int(module.main([args.name] + list(args.ros_args)))
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from quadfloat_ros.control.identify import DEFAULT_PARAMETERS, identify_bags
+    from quadfloat_ros.params.schema import load_config
+
+    config = load_config(args.config)
+    params = args.params or list(DEFAULT_PARAMETERS)
+    result = identify_bags(
+        args.bags, config, params, namespace=args.namespace, sensors=args.sensors
+    )
+    source = 'imu/data + lidar/pose' if args.sensors else 'sim/ground_truth where present'
+    print(
+        f'quadfloat identify: {len(args.bags)} bag(s), parameters {", ".join(params)}, '
+        f'motion from {source}'
+    )
+    print(result.table())
+    args.out.mkdir(parents=True, exist_ok=True)
+    out = args.out / 'identified.yaml'
+    out.write_text(result.yaml_text())
+    print(f'wrote {out}')
+    return 0
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from quadfloat_ros.cli.tune import run_tune
+    from quadfloat_ros.control.robustness import RobustTarget, paper_actuators
+    from quadfloat_ros.control.tuning import DesignError
+    from quadfloat_ros.params.schema import load_config
+
+    try:
+        target = RobustTarget(args.pm, args.ms)
+        actuators = paper_actuators(args.lag, args.delay, args.pade_order)
+        config = load_config(args.config)
+        return run_tune(
+            config, actuators, target, args.out, str(args.config or 'config/quadfloat.yaml')
+        )
+    except DesignError as exc:
+        print(f'quadfloat tune: error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _graph_options(args: argparse.Namespace):
+    """The options of ``quadfloat sim`` as the graph description takes them."""
+    from quadfloat_ros.graph.description import GraphOptions
+
+    return GraphOptions(
+        scenario=args.scenario,
+        duration_s=args.duration,
+        mode=args.mode,
+        namespace=args.namespace,
+        use_plant=not args.no_plant,
+        params_file=args.config,
+        waypoints=args.waypoints,
+        seed=args.seed,
+        stats=args.stats,
+        record=getattr(args, 'record', None),
+    )
+
+
+def _graph(args: argparse.Namespace):
+    """The node list of ``quadfloat sim`` for these options, and its scenario.
+
+    The same description (:func:`quadfloat_ros.graph.description.describe_graph`) as the launch
+    file's ``ros2 launch quadfloat_ros quadfloat.launch.py``.
+    """
+    from quadfloat_ros.graph.description import describe_graph
+
+    graph = describe_graph(_graph_options(args))
+    return list(graph.nodes), graph.scenario
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from quadfloat_ros.graph.description import describe_graph
+    from quadfloat_ros.graph.launcher import run_graph_in_process, run_graph_processes
+
+    graph = describe_graph(_graph_options(args))
+    nodes, config = list(graph.nodes), graph.params_file
+    print(
+        f'quadfloat sim: scenario {graph.scenario.name!r}, {graph.duration_s} s sim time, '
+        f'{args.mode}, namespace {args.namespace or "/"}, '
+        f'{"one process" if args.single_process else "one process per node"}: '
+        f'{", ".join(n.name for n in nodes)}',
+        flush=True,
+    )
+    if args.single_process:
+        return run_graph_in_process(nodes, config, args.namespace, timeout_s=args.timeout)
+    if getattr(args, 'record', None) is not None:
+        from quadfloat_ros.cli.bag import run_recorded_processes
+
+        return run_recorded_processes(nodes, config, args.namespace, args.timeout)
+    return run_graph_processes(nodes, config, args.namespace, timeout_s=args.timeout)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the parser of every subcommand (each has its own ``--help``)."""
+    parser = argparse.ArgumentParser(
+        prog='quadfloat',
+        description='Quad-float amphibious quad-rotor: simulation, control, bags.',
+    )
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub.required = True
+
+    p = sub.add_parser(
+        'check-config',
+        help='load and validate a configuration file',
+        description='Load a configuration file and report the first error.',
+    )
+    p.add_argument(
+        '--config', type=Path, default=None, help='YAML file (default: config/quadfloat.yaml)'
+    )
+    p.set_defaults(func=_cmd_check_config)
+
+    p = sub.add_parser(
+        'paper',
+        help='reproduce the paper on the node graph (the main job)',
+        description='Run the y step, the psi staircase and the three '
+        'open-loop impulses on the node graph in lockstep, '
+        'recording a bag of each; compute Table 1 from the bags; '
+        'write DIR/table1.csv and PNG plots; exit 1 if a metric '
+        'is out of tolerance.',
+    )
+    p.add_argument('--out', type=Path, default=Path('out/paper'), help='output directory')
+    p.add_argument('--config', type=Path, default=None, help='configuration file')
+    p.add_argument(
+        '--y-duration',
+        type=float,
+        default=None,
+        help="sim seconds of the y step (default: the scenario's, 200 s)",
+    )
+    p.add_argument(
+        '--psi-duration',
+        type=float,
+        default=None,
+        help="sim seconds of the psi staircase (default: the scenario's)",
+    )
+    p.add_argument(
+        '--no-validation', action='store_true', help='skip the three open-loop impulse runs'
+    )
+    p.add_argument(
+        '--single-process', action='store_true', help='run each graph in one process (faster)'
+    )
+    p.add_argument(
+        '--tolerance',
+        type=float,
+        default=20.0,
+        help="allowed deviation from the paper's simulation, %% (default 20)",
+    )
+    p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser(
+        'params',
+        help='print every parameter (markdown tables)',
+        description='Print the parameter tables of the README, generated '
+        'from the schema and config/quadfloat.yaml.',
+    )
+    p.set_defaults(func=_cmd_params)
+
+    from quadfloat_ros.nodes import NODES
+    from quadfloat_ros.nodes.interface import node_list
+
+    p = sub.add_parser(
+        'node',
+        help='run one node (as ros2 run quadfloat_ros NAME)',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='Run one node of the graph; arguments after NAME\n'
+        '(e.g. --ros-args --params-file FILE) go to the node;\n'
+        'quadfloat node NAME --help prints its topics and '
+        'parameters.',
+        epilog='nodes:\n' + node_list(NODES),
+    )
+    p.add_argument('name', help='the node to run: ' + ', '.join(NODES))
+    p.add_argument('ros_args', nargs=argparse.REMAINDER, help='--ros-args ... passed to the node')
+    p.set_defaults(func=_cmd_node)
+
+    p = sub.add_parser(
+        'sim',
+        help='run the whole node graph on simulated time',
+        description='Start the graph (scenario, mixer, controller, drivers, '
+        'plant) from one configuration file, run one scenario, '
+        'stop everything when it ends.',
+    )
+    p.add_argument(
+        '--scenario',
+        default='y-step',
+        help='y-step, psi-staircase, hold, roll-impulse, pitch-impulse, '
+        'yaw-impulse, roll-prbs, pitch-prbs, yaw-prbs (default: y-step)',
+    )
+    p.add_argument(
+        '--waypoints',
+        type=Path,
+        default=None,
+        help='YAML waypoint file instead of a named scenario',
+    )
+    p.add_argument(
+        '--duration', type=float, default=None, help="sim seconds to run (default: the scenario's)"
+    )
+    p.add_argument(
+        '--mode',
+        choices=('lockstep', 'realtime'),
+        default='lockstep',
+        help='lockstep: as fast as the graph answers (default); realtime: paced by the wall clock',
+    )
+    p.add_argument('--namespace', default='', help='namespace of every node, e.g. /qf1')
+    p.add_argument(
+        '--no-plant',
+        action='store_true',
+        help='leave the plant out: a bridge or another simulator provides the boundary topics',
+    )
+    p.add_argument(
+        '--single-process', action='store_true', help='all nodes in one process on one executor'
+    )
+    p.add_argument(
+        '--config',
+        type=Path,
+        default=None,
+        help='configuration file (default: config/quadfloat.yaml)',
+    )
+    p.add_argument('--seed', type=int, default=None, help='override plant.seed')
+    p.add_argument(
+        '--stats',
+        type=Path,
+        default=None,
+        help="write the plant's counters and latencies (JSON) here",
+    )
+    p.add_argument(
+        '--timeout',
+        type=float,
+        default=None,
+        help='wall seconds after which the run is stopped as failed',
+    )
+    p.add_argument(
+        '--record',
+        type=Path,
+        default=None,
+        metavar='DIR',
+        help='record every topic of the run into the bag DIR (MCAP; see quadfloat bag record)',
+    )
+    p.set_defaults(func=_cmd_sim)
+
+    from quadfloat_ros.cli.bag import _guarded
+
+    p = sub.add_parser(
+        'identify',
+        help='fit damping, restoring, inertia, thrust gain to recorded bags',
+        description='System identification (docs/identification.md): the recorded '
+        'motors/thrust_cmd of each bag drive the plant model; least squares '
+        'fits the parameters to the recorded motion (sim/ground_truth, or IMU '
+        'attitude and LiDAR position). Prints estimates with 95 % intervals, '
+        'which parameters the runs do not identify, and the fit per signal; '
+        'writes DIR/identified.yaml (a vehicle: section to merge).',
+    )
+    p.add_argument('bags', type=Path, nargs='+', metavar='BAG', help='bag directories')
+    p.add_argument(
+        '--out',
+        type=Path,
+        default=Path('out/identify'),
+        metavar='DIR',
+        help='output directory (default out/identify)',
+    )
+    p.add_argument(
+        '--config',
+        type=Path,
+        default=None,
+        help='starting values (default: config/quadfloat.yaml)',
+    )
+    # Names checked by the core (an unknown one: one line, exit 2), so that building
+    # the parser does not import scipy and the bag layer.
+    p.add_argument(
+        '--params',
+        nargs='+',
+        default=None,
+        metavar='NAME',
+        help='parameters to fit (default: D_X D_Y D_K D_M D_N GM_T GM_L; also '
+        'D_Z I_xx I_yy I_zz thrust_gain)',
+    )
+    p.add_argument(
+        '--namespace',
+        default=None,
+        help="the vehicle's namespace in the bags (default: the only one)",
+    )
+    p.add_argument(
+        '--sensors',
+        action='store_true',
+        help='fit to imu/data and lidar/pose even where a bag has '
+        'sim/ground_truth (as on the real vehicle)',
+    )
+    p.set_defaults(func=_guarded('identify', _cmd_identify))
+
+    p = sub.add_parser(
+        'tune',
+        help='margins of the PI loops with the motor delay; robust gains',
+        description='Robustness report (docs/control.md): gain, phase, delay and disk '
+        'margins and the peak sensitivity Ms of the x, y and psi loops for the '
+        "configured gains, without and with the motor model (the paper's "
+        'measured 0.18-0.19 s delay, linear loop models only); then the PI '
+        'gains with the fastest rise time that meet the target with the motor '
+        'model, their Table 1 predictions, and plots in DIR.',
+    )
+    p.add_argument(
+        '--config',
+        type=Path,
+        default=None,
+        help='configuration file (default: config/quadfloat.yaml)',
+    )
+    p.add_argument(
+        '--pm',
+        type=float,
+        default=45.0,
+        metavar='DEG',
+        help='target phase margin with the motor model (default 45)',
+    )
+    p.add_argument(
+        '--ms',
+        type=float,
+        default=2.0,
+        metavar='MS',
+        help='target peak sensitivity with the motor model (default 2)',
+    )
+    p.add_argument(
+        '--delay',
+        type=float,
+        default=None,
+        metavar='S',
+        help="motor delay of every loop (default: the paper's, x 0.19 s, y 0.18 s, psi 0.19 s)",
+    )
+    p.add_argument(
+        '--lag',
+        type=float,
+        default=0.0,
+        metavar='S',
+        help='motor first-order lag time constant (default 0)',
+    )
+    p.add_argument(
+        '--pade-order',
+        type=int,
+        default=6,
+        metavar='N',
+        help='Pade order of the delay for poles and steps (even, default 6)',
+    )
+    p.add_argument(
+        '--out',
+        type=Path,
+        default=Path('out/tune'),
+        metavar='DIR',
+        help='where the plots go (default out/tune)',
+    )
+    p.set_defaults(func=_cmd_tune)
+
+    from quadfloat_ros.cli.bag import add_bag_commands
+
+    add_bag_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``quadfloat`` command line; return the exit code."""
+    from quadfloat_ros.params.schema import ConfigError
+    from quadfloat_ros.sim.scenario import ScenarioError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ScenarioError as exc:
+        print(f'quadfloat {args.command}: scenario error: {exc}', file=sys.stderr)
+        return 2
+    except ConfigError as exc:
+        print(f'quadfloat {args.command}: configuration error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,260 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""``quadfloat paper``: the paper's experiments on the real node graph, compared with it.
+
+1. Runs the two control scenarios (0.1 m y step, psi staircase) and the three open-loop
+   model-validation impulses on the node graph in lockstep, recording a bag of each.
+2. Reads the bags back (not in-memory state) and computes the Table 1 metrics with the
+   paper's definitions (``quadfloat_ros.analysis.paper``).
+3. Writes ``DIR/table1.csv`` (signal, metric, paper_sim, paper_exp, ours,
+   deviation_pct), prints the same table, saves the figures like the paper's
+   (PNG and SVG, :mod:`quadfloat_ros.analysis.plotting`).
+4. Exits 1 when a metric is out of tolerance (naming it), 0 otherwise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import csv
+from dataclasses import dataclass
+import math
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from quadfloat_ros.analysis import paper
+from quadfloat_ros.analysis.metrics import StepMetrics, StepMetricsError, segment_steps
+from quadfloat_ros.analysis.replay import read_series
+from quadfloat_ros.bag import open_bag
+from quadfloat_ros.params.schema import Config, load_config
+from quadfloat_ros.sim.closed_loop import Trajectory
+
+CONTROL_RUNS = ('y-step', 'psi-staircase')
+VALIDATION_RUNS = ('roll-impulse', 'pitch-impulse', 'yaw-impulse')
+# A recorded run must begin with the plant's first sample (t = 0).
+START_TOLERANCE_NS = 20_000_000
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One scenario run: its bag and how long it took."""
+
+    scenario: str
+    bag: Path
+    wall_s: float
+
+
+def _progress(text: str) -> None:
+    print(text, flush=True)
+
+
+def run_scenario(
+    scenario: str,
+    bag: Path,
+    *,
+    duration_s: float | None,
+    config: Path | None,
+    single_process: bool,
+    timeout_s: float,
+) -> RunResult:
+    """Run one scenario with ``quadfloat sim --record``; raise on failure."""
+    cmd = [
+        sys.executable,
+        '-m',
+        'quadfloat_ros.cli.main',
+        'sim',
+        '--scenario',
+        scenario,
+        '--record',
+        str(bag),
+        '--mode',
+        'lockstep',
+        '--timeout',
+        str(timeout_s),
+    ]
+    if duration_s is not None:
+        cmd += ['--duration', str(duration_s)]
+    if config is not None:
+        cmd += ['--config', str(config)]
+    if single_process:
+        cmd.append('--single-process')
+    log = bag.with_suffix('.log')
+    t0 = time.monotonic()
+    with open(log, 'w') as out:
+        code = subprocess.run(
+            cmd, stdout=out, stderr=subprocess.STDOUT, timeout=timeout_s + 60
+        ).returncode
+    if code != 0:
+        tail = log.read_text().splitlines()[-15:]
+        raise RuntimeError(
+            f'scenario {scenario} failed (exit {code}); log {log}:\n  ' + '\n  '.join(tail)
+        )
+    return RunResult(scenario, bag, time.monotonic() - t0)
+
+
+def trajectory_from_bag(bag: Path, scenario: str) -> Trajectory:
+    """Ground truth and setpoints of a recorded run, as a closed-loop Trajectory.
+
+    States come from ``sim/ground_truth`` (pose columns; velocities are left NaN, they
+    are not needed by the metrics); setpoints are held from each ``setpoint`` stamp.
+    """
+    with open_bag(bag) as reader:
+        topics = [t for t in ('/sim/ground_truth', '/setpoint') if t in reader.topics]
+        series = read_series(reader, topics)
+    truth = series['/sim/ground_truth']
+    t_ns = truth.t_ns
+    if len(t_ns) == 0 or t_ns[0] > START_TOLERANCE_NS:
+        first = f'{t_ns[0] / 1e9:.3f} s' if len(t_ns) else 'never'
+        raise RuntimeError(
+            f'{bag}: /sim/ground_truth starts at {first}, not at 0: the '
+            f'recording missed the start of the run'
+        )
+    states = np.full((len(t_ns), 12), math.nan)
+    states[:, 0:6] = truth.values[:, 0:6]
+    setpoints = np.full((len(t_ns), 3), math.nan)
+    if '/setpoint' in series and len(series['/setpoint']):
+        sp = series['/setpoint']
+        idx = np.searchsorted(sp.t_ns, t_ns, side='right') - 1
+        ok = idx >= 0
+        setpoints[ok] = sp.values[idx[ok]][:, 0:3]
+    nan4 = np.full((len(t_ns), 4), math.nan)
+    return Trajectory(
+        t_s=t_ns / 1e9,
+        states=states,
+        setpoints=setpoints,
+        measured=np.full((len(t_ns), 3), math.nan),
+        wrench_commanded=nan4,
+        wrench_achieved=nan4,
+        thrusts_n=nan4,
+        lidar_ticks=(),
+        scenario_name=scenario,
+        sensors='models',
+        physics_dt_s=math.nan,
+    )
+
+
+def write_csv(rows: Sequence[paper.ComparisonRow], path: Path) -> None:
+    """``signal,metric,paper_sim,paper_exp,ours,deviation_pct`` one row per metric."""
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(['signal', 'metric', 'paper_sim', 'paper_exp', 'ours', 'deviation_pct'])
+        for r in rows:
+            exp = f'{r.paper_exp}' if r.paper_exp_settled else f'({r.paper_exp})'
+            ours = f'{r.ours:.4f}' if r.ours_settled else f'({r.ours:.4f})'
+            dev = f'{r.deviation_pct:.2f}' if math.isfinite(r.deviation_pct) else 'nan'
+            w.writerow([r.signal, r.metric, r.paper_sim, exp, ours, dev])
+
+
+def _stair_metrics(traj: Trajectory) -> list[StepMetrics]:
+    """Our metrics of every stair of the psi staircase that can be analysed."""
+    stairs = []
+    for k in range(len(segment_steps(traj.t_s, traj.setpoints[:, 2]))):
+        try:
+            stairs.append(paper.psi_stair_metrics(traj, k))
+        except (paper.PaperError, StepMetricsError):
+            break  # the last stair of a cut run may be too short to measure
+    return stairs
+
+
+def _plots(
+    out: Path, trajs: dict[str, Trajectory], metrics: paper.Table1Metrics, config: Config
+) -> list[Path]:
+    """Draw every figure of the job (PNG and SVG twin each); return the PNG paths."""
+    from quadfloat_ros.analysis import plotting
+
+    rows = {s: [r for r in paper.TABLE_1 if r.signal == s] for s in paper.SIGNALS}
+    figures = [
+        (
+            'y_step',
+            plotting.draw_y_step(
+                trajs['y-step'], metrics.y, rows['y'], tilt_limit_rad=paper.TILT_LIMIT_RAD
+            ),
+        )
+    ]
+    p = trajs['psi-staircase']
+    figures.append(
+        ('psi_staircase', plotting.draw_psi_staircase(p, _stair_metrics(p), rows['psi']))
+    )
+    wall = plotting.wall_limit_m(config.environment.pool_diameter_m, config.vehicle.hull_radius_m)
+    for name in VALIDATION_RUNS:
+        if name in trajs:
+            figures.append((name, plotting.draw_impulse(trajs[name], name, wall_m=wall)))
+    return [plotting.save(drawn, out / f'{name}.png')[0] for name, drawn in figures]
+
+
+def run_paper(
+    out: Path,
+    *,
+    config: Path | None = None,
+    y_duration_s: float | None = None,
+    psi_duration_s: float | None = None,
+    validation: bool = True,
+    single_process: bool = False,
+    tolerance_pct: float = paper.TOLERANCE_PCT,
+    timeout_s: float = 900.0,
+) -> int:
+    """The whole job; return the exit code (0: every metric within tolerance)."""
+    out = Path(out)
+    bags = out / 'bags'
+    if bags.exists() and any(bags.iterdir()):
+        raise FileExistsError(
+            f'{bags} holds bags of an earlier run; choose another --out '
+            f'or remove it (bags are never overwritten)'
+        )
+    bags.mkdir(parents=True, exist_ok=True)
+    runs = list(CONTROL_RUNS) + (list(VALIDATION_RUNS) if validation else [])
+    durations = {'y-step': y_duration_s, 'psi-staircase': psi_duration_s}
+    trajs: dict[str, Trajectory] = {}
+    t_start = time.monotonic()
+    for i, name in enumerate(runs, 1):
+        _progress(f'[{i}/{len(runs)}] {name}: running the node graph (lockstep) ...')
+        res = run_scenario(
+            name,
+            bags / name,
+            duration_s=durations.get(name),
+            config=config,
+            single_process=single_process,
+            timeout_s=timeout_s,
+        )
+        trajs[name] = trajectory_from_bag(res.bag, name)
+        sim_s = trajs[name].t_s[-1]
+        _progress(
+            f'      {sim_s:.0f} s simulated in {res.wall_s:.1f} s wall '
+            f'({sim_s / res.wall_s:.1f}x real time); bag {res.bag}'
+        )
+    metrics = paper.table1_metrics(trajs['y-step'], trajs['psi-staircase'])
+    rows = paper.compare(metrics, tolerance_pct)
+    write_csv(rows, out / 'table1.csv')
+    print()
+    print(paper.format_table(rows))
+    tilt = metrics.max_tilt_y_step_rad
+    print(
+        f'\nlargest |phi|, |theta| during the y step: {tilt:.4f} rad '
+        f'(design limit {paper.TILT_LIMIT_RAD} rad)'
+    )
+    plots = _plots(out, trajs, metrics, load_config(config))
+    print(
+        f'\nwrote {out / "table1.csv"} and {len(plots)} plots in {out} '
+        f'({time.monotonic() - t_start:.0f} s in all)'
+    )
+    failed = [
+        f'{r.signal} {r.metric}: ours {r.ours:.4g}, paper {r.paper_sim} '
+        f'({r.deviation_pct:.1f} % off)'
+        for r in rows
+        if not r.passed
+    ]
+    if tilt >= paper.TILT_LIMIT_RAD:
+        failed.append(f'tilt {tilt:.4f} rad >= {paper.TILT_LIMIT_RAD} rad during the y step')
+    if failed:
+        print(
+            f"\nout of tolerance (+-{tolerance_pct:g} % of the paper's simulation):",
+            file=sys.stderr,
+        )
+        for f in failed:
+            print(f'  {f}', file=sys.stderr)
+        return 1
+    print(f"\nevery metric within +-{tolerance_pct:g} % of the paper's simulation column")
+    return 0

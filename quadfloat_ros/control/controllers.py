@@ -1,0 +1,605 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""PI loops for sailing: x, y and yaw (eq. control_eta with K_* a PI controller).
+
+Two layers:
+
+* :func:`pi_step` is one explicit step of a saturated PI with anti-windup.  The state
+  (:class:`PIState`) goes in and comes out; nothing is hidden.  :class:`PI` bundles a set
+  of gains with the same functions for convenience.
+* :class:`PoseController` runs the three loops of the paper on a pose: the x error makes
+  a pitch torque, the y error a roll torque, the yaw error a yaw torque, and the collective
+  thrust stays at ``base_thrust_n`` (tilting it gives F_x and F_y, eq. nonlinforce).
+* :class:`ControlLoop` is one answer of the ``controller`` node to an IMU sample, which
+  the pure closed loop (:mod:`~quadfloat_ros.sim.closed_loop`) runs too: the setpoint
+  in force at the sample's stamp, the newest LiDAR position stamped before it (with none
+  for ``sensor_timeout_s`` the roll and pitch torques are zero), ``dt`` from the
+  previous answer and the achieved wrench of the previous command for the anti-windup.
+
+Signs (REP 103: x forward, y left, z up; eq. rotation_matrix).  For small angles, eq.
+nonlinforce resolved in the body frame is ``F_bx = T sin(theta)`` and
+``F_by = -T sin(phi)``.  So a positive x error (target ahead) needs a positive pitch,
+i.e. a positive ``tau_theta``; a positive y error (target to the left) needs a NEGATIVE
+roll, i.e. a negative ``tau_phi``.  The x and y errors are rotated into the body frame
+by -psi, so the loops stay right at any heading.
+
+Anti-windup policy: conditional integration, per direction (as PX4's rate controller and
+ArduPilot's ``AC_PID`` do).  The loop is "limited high" when its own request exceeds
+``+limit`` or when the output actually achieved by the mixer was below what was asked;
+"limited low" symmetrically.  While limited in a direction, the integral does not move
+in that direction: it may only shrink.  The integral itself is clamped to +-limit.
+
+See ``docs/control.md`` for the block diagram, the reset policy and the tuning method.
+"""
+
+from __future__ import annotations
+
+import bisect
+import collections
+from collections.abc import Mapping, Sequence
+import dataclasses
+from dataclasses import dataclass
+import math
+from typing import Any, NamedTuple
+
+from quadfloat_ros.model.geometry import wrap_angle
+from quadfloat_ros.params.schema import ControllerParams, build_section
+from quadfloat_ros.sim.schedule import NS_PER_S
+
+__all__ = [
+    'ControlError',
+    'PIGains',
+    'PIState',
+    'PI',
+    'pi_step',
+    'pi_reset',
+    'pi_retune',
+    'Wrench',
+    'PoseControllerState',
+    'PoseController',
+    'wrap_angle',
+    'tracking_errors',
+    'ControlOutput',
+    'ControlLoop',
+    'ACHIEVED_TOLERANCE_FRACTION',
+    'POSE_HISTORY',
+]
+
+#: An achieved output counts as "limited" when it differs from the request by more than
+#: this fraction of the loop's limit: far above float rounding in the mixer, far below
+#: any saturation that matters.
+ACHIEVED_TOLERANCE_FRACTION = 1e-6
+#: LiDAR positions a :class:`ControlLoop` keeps (unmeasured ones included): 3 s at 33 Hz,
+#: far beyond any ``sensor_timeout_s`` that flies.
+POSE_HISTORY = 100
+
+
+class ControlError(ValueError):
+    """A gain, an input or a time step the controller cannot use; the message names it."""
+
+
+def _finite(name: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise :class:`ControlError` naming ``name``."""
+    if isinstance(value, (str, bytes)):  # float('1') would quietly accept text
+        raise ControlError(f'{name} = {value!r}: must be a number')
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ControlError(f'{name} = {value!r}: must be a number') from None
+    if not math.isfinite(v):
+        raise ControlError(f'{name} = {value!r}: must be finite')
+    return v
+
+
+def _clip(value: float, limit: float) -> float:
+    return min(max(value, -limit), limit)
+
+
+# --------------------------------------------------------------------------------------
+# One PI loop
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PIGains:
+    """Gains of one PI loop: output = kp e + ki integral(e dt), saturated to +-limit.
+
+    :param kp: proportional gain (>= 0), output unit per error unit.
+    :param ki: integral gain (>= 0), output unit per (error unit s).
+    :param limit: output saturation (> 0), output unit.
+    :raises ControlError: on a negative, zero (limit) or non-finite value.
+    """
+
+    kp: float
+    ki: float
+    limit: float
+
+    def __post_init__(self) -> None:
+        for name in ('kp', 'ki', 'limit'):
+            value = _finite(f'PIGains.{name}', getattr(self, name))
+            # Signs are the controller's business (see PoseController); a negative gain
+            # here would silently flip a loop.
+            if value < 0.0 or (name == 'limit' and value == 0.0):
+                rule = '> 0' if name == 'limit' else '>= 0'
+                raise ControlError(f'PIGains.{name} = {value!r}: must be {rule}')
+
+
+@dataclass(frozen=True)
+class PIState:
+    """State of one PI loop.
+
+    :param integral: the integral TERM, ``ki * integral(e dt)``, in output units.  Keeping
+        the term (not the bare integral of the error) makes a change of ``ki`` bumpless:
+        it is the re-scaling ``integral(e) * ki_old / ki_new`` done once and for all, and
+        it stays defined when ``ki`` passes through 0.
+    :param last_output: the (saturated) output of the previous step, which the achieved
+        output of the mixer is compared with.
+    """
+
+    integral: float = 0.0
+    last_output: float = 0.0
+
+
+def pi_step(
+    gains: PIGains, state: PIState, error: float, dt: float, achieved: float | None = None
+) -> tuple[float, PIState]:
+    """Advance one PI loop by one sample.
+
+    ``output = clip(kp * error + integral, +-limit)``; then the integral integrates
+    ``ki * error * dt`` (forward Euler) unless the loop is limited in that direction:
+
+    * limited high: ``kp * error + integral > limit``, or ``achieved`` is below the
+      previous output (the mixer delivered less than asked);
+    * limited low: the mirror image.
+
+    :param gains: the loop's gains.
+    :param state: state after the previous step (not modified).
+    :param error: setpoint minus measurement, finite.
+    :param dt: time since the previous step in s, finite and > 0.
+    :param achieved: what the mixer actually delivered for the previous output
+        (``state.last_output``), or None when not known (then only the loop's own
+        saturation drives the anti-windup).
+    :return: ``(output, new_state)``.
+    :raises ControlError: on a non-finite error/achieved or a non-positive dt.
+    """
+    e = _finite('error', error)
+    step = _finite('dt', dt)
+    if step <= 0.0:
+        raise ControlError(f'dt = {dt!r}: must be > 0 s')
+    request = gains.kp * e + state.integral
+    output = _clip(request, gains.limit)
+    limited_high = request > gains.limit
+    limited_low = request < -gains.limit
+    if achieved is not None:
+        got = _finite('achieved', achieved)
+        tolerance = ACHIEVED_TOLERANCE_FRACTION * gains.limit
+        limited_high = limited_high or got < state.last_output - tolerance
+        limited_low = limited_low or got > state.last_output + tolerance
+    increment = gains.ki * e * step
+    if (increment > 0.0 and limited_high) or (increment < 0.0 and limited_low):
+        increment = 0.0  # the integral may only shrink while the output is limited
+    integral = _clip(state.integral + increment, gains.limit)
+    return output, PIState(integral=integral, last_output=output)
+
+
+def pi_reset(gains: PIGains, output_to_hold: float | None = None) -> PIState:
+    """Return a fresh state.
+
+    :param gains: the loop's gains (for the limit).
+    :param output_to_hold: None: integral 0 (the output then starts at ``kp * e``).
+        A value: the integral is set to it (clipped to the limit), so that at zero error
+        the output continues at that value; pass the last output for a bumpless reset.
+    :return: the new state.
+    :raises ControlError: on a non-finite ``output_to_hold``.
+    """
+    if output_to_hold is None:
+        return PIState()
+    held = _clip(_finite('output_to_hold', output_to_hold), gains.limit)
+    return PIState(integral=held, last_output=held)
+
+
+def pi_retune(old: PIGains, new: PIGains, state: PIState, error: float) -> PIState:
+    """Carry a state over a gain change so that the output does not jump.
+
+    At the last error ``e`` the output was ``kp_old e + I``; the new integral is chosen so
+    that ``kp_new e + I_new`` is the same value.  A change of ``ki`` alone needs nothing
+    (the state holds the integral term).  Two cases cannot be bumpless and say so: with
+    ``new.ki == 0`` the integral is dropped (a P loop must not keep a frozen offset), and
+    an output beyond a reduced ``new.limit`` is clipped to it.
+
+    :param old: gains in use until now.
+    :param new: gains to use from now on.
+    :param state: state produced with ``old``.
+    :param error: the error of the last step.
+    :return: the state to use with ``new``.
+    :raises ControlError: on a non-finite error.
+    """
+    e = _finite('error', error)
+    if new.ki == 0.0:
+        return PIState(integral=0.0, last_output=_clip(state.last_output, new.limit))
+    integral = _clip(old.kp * e + state.integral - new.kp * e, new.limit)
+    return PIState(integral=integral, last_output=_clip(state.last_output, new.limit))
+
+
+@dataclass(frozen=True)
+class PI:
+    """A PI loop's gains with its step functions as methods (state stays outside).
+
+    :param gains: the loop's gains.
+    """
+
+    gains: PIGains
+
+    def step(
+        self, state: PIState, error: float, dt: float, achieved: float | None = None
+    ) -> tuple[float, PIState]:
+        """Run :func:`pi_step` with these gains.
+
+        :return: ``(output, new_state)``.
+        """
+        return pi_step(self.gains, state, error, dt, achieved)
+
+    def reset(self, output_to_hold: float | None = None) -> PIState:
+        """Run :func:`pi_reset` with these gains.
+
+        :return: the fresh state.
+        """
+        return pi_reset(self.gains, output_to_hold)
+
+    def retune(self, new: PIGains, state: PIState, error: float) -> tuple[PI, PIState]:
+        """Switch to new gains bumplessly (:func:`pi_retune`).
+
+        :return: ``(PI with the new gains, carried state)``.
+        """
+        return PI(new), pi_retune(self.gains, new, state, error)
+
+
+# --------------------------------------------------------------------------------------
+# The three loops of the paper
+# --------------------------------------------------------------------------------------
+
+
+class Wrench(NamedTuple):
+    """(T_tot, tau_phi, tau_theta, tau_psi) of eq. motor_total, in N and N m."""
+
+    thrust_n: float
+    tau_phi_n_m: float
+    tau_theta_n_m: float
+    tau_psi_n_m: float
+
+
+@dataclass(frozen=True)
+class PoseControllerState:
+    """States of the x, y and yaw loops and the errors of the last step.
+
+    ``last_error`` is (body x error m, body y error m, yaw error rad); it is what a gain
+    change is made bumpless against.
+    """
+
+    x: PIState = PIState()
+    y: PIState = PIState()
+    yaw: PIState = PIState()
+    last_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def _triple(
+    name: str, fields: tuple[str, str, str], values: Sequence[float]
+) -> tuple[float, float, float]:
+    if len(values) != 3:
+        raise ControlError(f'{name} = {values!r}: must have 3 elements ({", ".join(fields)})')
+    return (
+        _finite(f'{name}.{fields[0]}', values[0]),
+        _finite(f'{name}.{fields[1]}', values[1]),
+        _finite(f'{name}.{fields[2]}', values[2]),
+    )
+
+
+def tracking_errors(
+    setpoint: Sequence[float], pose: Sequence[float]
+) -> tuple[float, float, float]:
+    """Errors of eq. control_eta, with the position error in the body frame.
+
+    :param setpoint: (x_d m, y_d m, psi_d rad) in the world frame (odom).
+    :param pose: (x m, y m, psi rad) in the world frame.
+    :return: (e_x body m, e_y body m, e_psi rad in (-pi, pi]).
+    :raises ControlError: naming a non-finite or missing field.
+    """
+    x_d, y_d, psi_d = _triple('setpoint', ('x_m', 'y_m', 'psi_rad'), setpoint)
+    x, y, psi = _triple('pose', ('x_m', 'y_m', 'psi_rad'), pose)
+    ex_w, ey_w = x_d - x, y_d - y
+    c, s = math.cos(psi), math.sin(psi)
+    # Rotation by -psi: world -> body (roll and pitch are small; the loops keep them so).
+    return c * ex_w + s * ey_w, -s * ex_w + c * ey_w, wrap_angle(psi_d - psi)
+
+
+def _gains(params: ControllerParams) -> tuple[PIGains, PIGains, PIGains]:
+    tilt = params.torque_limit_roll_pitch_n_m
+    return (
+        PIGains(params.kp_x, params.ki_x, tilt),
+        PIGains(params.kp_y, params.ki_y, tilt),
+        PIGains(params.kp_yaw, params.ki_yaw, params.torque_limit_yaw_n_m),
+    )
+
+
+class PoseController:
+    """x -> tau_theta, y -> -tau_phi and yaw -> tau_psi PI loops at constant T_tot.
+
+    The object holds the loops' state between calls (:attr:`state`, a frozen value); the
+    arithmetic is :func:`pi_step`.
+
+    :param params: validated controller section.
+    :param state: start state (default: all zero).
+    """
+
+    def __init__(self, params: ControllerParams, state: PoseControllerState | None = None) -> None:
+        if not isinstance(params, ControllerParams):
+            raise ControlError(f'params = {params!r}: must be a ControllerParams')
+        self._params = params
+        self._gains = _gains(params)
+        self._state = state if state is not None else PoseControllerState()
+
+    @property
+    def params(self) -> ControllerParams:
+        """The controller section in use."""
+        return self._params
+
+    @property
+    def gains(self) -> tuple[PIGains, PIGains, PIGains]:
+        """Gains of the (x, y, yaw) loops."""
+        return self._gains
+
+    @property
+    def state(self) -> PoseControllerState:
+        """State after the last :meth:`update`."""
+        return self._state
+
+    def update(
+        self,
+        setpoint: Sequence[float],
+        pose: Sequence[float],
+        dt: float,
+        achieved_wrench: Sequence[float] | None = None,
+    ) -> Wrench:
+        """Run the three loops once.
+
+        :param setpoint: (x_d m, y_d m, psi_d rad) in odom.
+        :param pose: measured (x m, y m, psi rad) in odom.
+        :param dt: time since the previous update in s (> 0).
+        :param achieved_wrench: (T_tot, tau_phi, tau_theta, tau_psi) the mixer actually
+            delivered for the previous command, or None.  T_tot is not used (it is not
+            a loop output).
+        :return: the commanded wrench.
+        :raises ControlError: naming a non-finite setpoint/pose/achieved field or a bad dt.
+        """
+        ex, ey, epsi = tracking_errors(setpoint, pose)
+        got_x = got_y = got_yaw = None
+        if achieved_wrench is not None:
+            _, tau_phi, tau_theta, tau_psi = (
+                _finite('achieved_wrench.' + n, v)
+                for n, v in zip(
+                    ('thrust_n', 'tau_phi_n_m', 'tau_theta_n_m', 'tau_psi_n_m'),
+                    _four(achieved_wrench),
+                )
+            )
+            # Back into loop coordinates: the y loop's output is -tau_phi.
+            got_x, got_y, got_yaw = tau_theta, -tau_phi, tau_psi
+        gx, gy, gyaw = self._gains
+        ux, sx = pi_step(gx, self._state.x, ex, dt, got_x)
+        uy, sy = pi_step(gy, self._state.y, ey, dt, got_y)
+        upsi, spsi = pi_step(gyaw, self._state.yaw, epsi, dt, got_yaw)
+        self._state = PoseControllerState(x=sx, y=sy, yaw=spsi, last_error=(ex, ey, epsi))
+        # y error > 0 (target on the left) needs a negative roll: F_by = -T sin(phi).
+        return Wrench(self._params.base_thrust_n, -uy, ux, upsi)
+
+    def reset(self, hold_output: bool = False) -> None:
+        """Start a new setpoint sequence.
+
+        :param hold_output: False (default): integrals and last outputs to zero, the
+            state of a vehicle at rest (what the paper's runs start from).  True: each
+            integral takes its loop's last output, so at zero error the command continues
+            where it was (bumpless hand-over between sequences mid-run).
+        """
+        if not hold_output:
+            self._state = PoseControllerState()
+            return
+        gx, gy, gyaw = self._gains
+        s = self._state
+        self._state = PoseControllerState(
+            x=pi_reset(gx, s.x.last_output),
+            y=pi_reset(gy, s.y.last_output),
+            yaw=pi_reset(gyaw, s.yaw.last_output),
+        )
+
+    def with_params(self, params: ControllerParams | Mapping[str, Any]) -> PoseController:
+        """Return a controller with new parameters and the state carried bumplessly.
+
+        :param params: a full :class:`ControllerParams`, or a mapping of changed keys
+            that is merged with the current values and validated by
+            :func:`quadfloat_ros.params.schema.build_section`.
+        :return: a new controller; this one is unchanged.
+        :raises quadfloat_ros.params.schema.ConfigError: on an invalid key or value.
+        """
+        if isinstance(params, ControllerParams):
+            new_params = build_section(ControllerParams, dataclasses.asdict(params), 'controller')
+        else:
+            merged = dataclasses.asdict(self._params)
+            merged.update(params)
+            new_params = build_section(ControllerParams, merged, 'controller')
+        new_gains = _gains(new_params)
+        s = self._state
+        ex, ey, epsi = s.last_error
+        carried = PoseControllerState(
+            x=pi_retune(self._gains[0], new_gains[0], s.x, ex),
+            y=pi_retune(self._gains[1], new_gains[1], s.y, ey),
+            yaw=pi_retune(self._gains[2], new_gains[2], s.yaw, epsi),
+            last_error=s.last_error,
+        )
+        return PoseController(new_params, carried)
+
+
+def _four(values: Sequence[float]) -> Sequence[float]:
+    if len(values) != 4:
+        raise ControlError(
+            f'achieved_wrench = {values!r}: must have 4 elements '
+            '(thrust_n, tau_phi_n_m, tau_theta_n_m, tau_psi_n_m)'
+        )
+    return values
+
+
+# --------------------------------------------------------------------------------------
+# One answer of the controller
+# --------------------------------------------------------------------------------------
+
+Setpoint = tuple[float, float, float]
+#: (stamp ns, x m, y m, measured): a LiDAR position; ``measured`` False marks a sample
+#: the driver could not turn into a position (it only says the sample was taken).
+PoseEntry = tuple[int, float, float, bool]
+
+
+class ControlOutput(NamedTuple):
+    """One answer of :meth:`ControlLoop.step`.
+
+    :ivar command: (T_tot, tau_phi, tau_theta, tau_psi) for the mixer.
+    :ivar setpoint: (x_d, y_d, psi_d) in force at the sample.
+    :ivar position: the (x, y) the loops used, None when the position was stale.
+    :ivar pose_stamp_ns: stamp of the newest measured position before the sample (None
+        if there is none).
+    :ivar stale: no position for ``sensor_timeout_s``: roll and pitch torques are zero.
+    """
+
+    command: tuple[float, float, float, float]
+    setpoint: Setpoint
+    position: tuple[float, float] | None
+    pose_stamp_ns: int | None
+    stale: bool
+
+
+class ControlLoop:
+    """What the controller does with each IMU sample, in the node and the closed loop.
+
+    Holds the setpoints by stamp (each holds from its stamp on), the recent LiDAR
+    positions, the PI loops (:class:`PoseController`) and the stamp of the last answer.
+
+    :param params: validated controller section.
+    :param pose_history: LiDAR positions kept.
+    """
+
+    def __init__(self, params: ControllerParams, pose_history: int = POSE_HISTORY) -> None:
+        self._pi = PoseController(params)
+        self._stamps: list[int] = []
+        #: (stamp ns, setpoint), by stamp; read-only outside (use :meth:`add_setpoint`).
+        self.setpoints: list[tuple[int, Setpoint]] = []
+        #: The newest LiDAR positions, in arrival order; read-only outside.
+        self.poses: collections.deque[PoseEntry] = collections.deque(maxlen=pose_history)
+        self._last_added_ns: int | None = None
+        self._last_t_ns: int | None = None
+
+    @property
+    def params(self) -> ControllerParams:
+        """The controller section in use."""
+        return self._pi.params
+
+    @property
+    def last_t_ns(self) -> int | None:
+        """Stamp of the last sample answered (None before the first)."""
+        return self._last_t_ns
+
+    def retune(self, params: ControllerParams | Mapping[str, Any]) -> None:
+        """Change gains and limits bumplessly (:meth:`PoseController.with_params`).
+
+        :param params: a full section or the changed keys.
+        :raises quadfloat_ros.params.schema.ConfigError: on an invalid key or value.
+        """
+        self._pi = self._pi.with_params(params)
+
+    def add_setpoint(self, stamp_ns: int, setpoint: Setpoint) -> bool:
+        """Add a setpoint holding from ``stamp_ns`` (replacing one of the same stamp).
+
+        A setpoint stamped before the last one added starts a new sequence: the older
+        ones are dropped and the loops reset bumplessly.
+
+        :param stamp_ns: its stamp.
+        :param setpoint: (x_d m, y_d m, psi_d rad) in odom.
+        :return: True when it started a new sequence.
+        """
+        restart = self._last_added_ns is not None and stamp_ns < self._last_added_ns
+        if restart:
+            self._stamps.clear()
+            self.setpoints.clear()
+            self._pi.reset(hold_output=True)
+        self._last_added_ns = stamp_ns
+        i = bisect.bisect_left(self._stamps, stamp_ns)
+        if i < len(self._stamps) and self._stamps[i] == stamp_ns:
+            self.setpoints[i] = (stamp_ns, setpoint)
+        else:
+            self._stamps.insert(i, stamp_ns)
+            self.setpoints.insert(i, (stamp_ns, setpoint))
+        return restart
+
+    def setpoint_at(self, t_ns: int) -> Setpoint | None:
+        """Return the setpoint in force at ``t_ns`` (the newest stamped at or before it).
+
+        :param t_ns: the sample's stamp.
+        :return: the setpoint, or None before the first.
+        """
+        i = bisect.bisect_right(self._stamps, t_ns)
+        return self.setpoints[i - 1][1] if i > 0 else None
+
+    def add_pose(self, stamp_ns: int, x_m: float, y_m: float, measured: bool = True) -> None:
+        """Add a LiDAR position.
+
+        :param stamp_ns: the LiDAR sample's stamp.
+        :param x_m: x in odom.
+        :param y_m: y in odom.
+        :param measured: False for a sample with no position (it counts as taken).
+        """
+        self.poses.append((stamp_ns, x_m, y_m, measured))
+
+    def pose_before(self, t_ns: int) -> PoseEntry | None:
+        """Return the newest measured position stamped strictly before ``t_ns``.
+
+        The VL53L0X answer comes one tick late on the vehicle, so a pair sampled with
+        the IMU sample ``t_ns`` is not used for it.
+
+        :param t_ns: the sample's stamp.
+        :return: the entry, or None.
+        """
+        for entry in reversed(self.poses):
+            if entry[0] < t_ns and entry[3]:
+                return entry
+        return None
+
+    def step(
+        self, t_ns: int, yaw_rad: float, achieved: Sequence[float] | None = None
+    ) -> ControlOutput:
+        """Answer the IMU sample stamped ``t_ns``.
+
+        :param t_ns: the sample's stamp, after the last answered one.
+        :param yaw_rad: the yaw of the sample.
+        :param achieved: the mixer's achieved wrench for the previous answer, or None.
+        :return: the command and what it was made from.
+        :raises ControlError: no setpoint at ``t_ns``, a non-finite input or a ``t_ns``
+            not after the last answer; nothing changes then.
+        """
+        setpoint = self.setpoint_at(t_ns)
+        if setpoint is None:
+            raise ControlError(f'no setpoint at t = {t_ns / NS_PER_S:.3f} s')
+        params = self._pi.params
+        last = self._last_t_ns
+        # The first dt: one controller period.
+        dt_ns = t_ns - last if last is not None else int(NS_PER_S / params.rate_hz)
+        pose = self.pose_before(t_ns)
+        stale = pose is None or (t_ns - pose[0]) / NS_PER_S > params.sensor_timeout_s
+        position = None if stale else (pose[1], pose[2])
+        xy = (setpoint[0], setpoint[1]) if position is None else position
+        w = self._pi.update(setpoint, (xy[0], xy[1], yaw_rad), dt_ns / NS_PER_S, achieved)
+        # No position: hold the attitude level rather than steer on a guess.
+        command = (
+            (w.thrust_n, 0.0, 0.0, w.tau_psi_n_m)
+            if stale
+            else (w.thrust_n, w.tau_phi_n_m, w.tau_theta_n_m, w.tau_psi_n_m)
+        )
+        self._last_t_ns = t_ns
+        return ControlOutput(
+            command, setpoint, position, pose[0] if pose is not None else None, stale
+        )

@@ -1,0 +1,196 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The plant's tick: hold the command, zero thrust when stale, mixer forward, RK4.
+
+One :class:`Simulator` is what the ``plant`` node, the pure closed loop
+(:func:`quadfloat_ros.sim.closed_loop.simulate`) and the replay of recorded commands
+(:func:`quadfloat_ros.analysis.replay.simulate_commands`) all drive, so the three cannot
+integrate differently:
+
+1. :meth:`Simulator.command` holds a (checked) thrust command from its stamp on
+   (zero-order hold, as the motors see it; zero thrust before the first one).
+2. :meth:`Simulator.advance` integrates one control tick (or up to a given time): a
+   command older than ``command_timeout_s`` at the start of the span is replaced by
+   zero thrust, the held thrusts become the wrench through
+   :meth:`~quadfloat_ros.model.mixer.Mixer.forward`, and RK4 steps of at most
+   ``1 / physics_rate_hz`` advance :class:`~quadfloat_ros.model.dynamics.PlantModel`.
+   A state that is no longer finite stops the run (:class:`NonFiniteStateError`).
+
+Validating the command (names, limits, age at reception: :mod:`~quadfloat_ros.safety.limits`)
+is the caller's job: the plant node logs and counts what it rejects.
+
+This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from quadfloat_ros.model.dynamics import PlantModel
+from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.safety.limits import ZERO_THRUST
+from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
+
+__all__ = ['Simulator', 'SimulatorError', 'NonFiniteStateError']
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class SimulatorError(ValueError):
+    """An argument of the simulator is invalid; the message names it."""
+
+
+class NonFiniteStateError(RuntimeError):
+    """The plant state became non-finite: the run cannot go on."""
+
+
+class Simulator:
+    """The plant model integrated tick by tick with a held thrust command.
+
+    :param model: the plant model.
+    :param mixer: its forward map (thrusts -> wrench).
+    :param state: the state at ``t_ns`` (12,).
+    :param physics_rate_hz: RK4 rate: each span is cut into ``round(span * rate)``
+        equal steps (at least one).
+    :param command_timeout_s: a held command older than this gives zero thrust.
+    :param control_rate_hz: the tick of :meth:`advance` without a time (None: only
+        :meth:`advance` to a given time).
+    :param t_ns: sim time of ``state``.
+    :raises SimulatorError: on a rate that is not > 0 or a negative timeout.
+    """
+
+    def __init__(
+        self,
+        model: PlantModel,
+        mixer: Mixer,
+        state: Sequence[float],
+        *,
+        physics_rate_hz: float,
+        command_timeout_s: float,
+        control_rate_hz: float | None = None,
+        t_ns: int = 0,
+    ) -> None:
+        if not (physics_rate_hz > 0 and math.isfinite(physics_rate_hz)):
+            raise SimulatorError(f'physics_rate_hz = {physics_rate_hz!r}: must be > 0')
+        if not command_timeout_s >= 0:
+            raise SimulatorError(f'command_timeout_s = {command_timeout_s!r}: must be >= 0')
+        if control_rate_hz is not None and not control_rate_hz > 0:
+            raise SimulatorError(f'control_rate_hz = {control_rate_hz!r}: must be > 0')
+        self._model = model
+        self._mixer = mixer
+        self._physics_rate_hz = float(physics_rate_hz)
+        self._timeout_s = float(command_timeout_s)
+        self._tick_ns = period_ns(control_rate_hz) if control_rate_hz is not None else None
+        # The tick's RK4 steps, cut once (the hot path).
+        self._tick_steps = self.substeps(self._tick_ns) if self._tick_ns is not None else None
+        self._state: FloatArray = np.array(state, dtype=np.float64)
+        self._t_ns = int(t_ns)
+        self._thrusts: tuple[float, ...] = ZERO_THRUST
+        self._stamp_ns: int | None = None
+        self._wrench: FloatArray = mixer.forward(ZERO_THRUST)
+
+    # ------------------------------------------------------------------ what it holds
+    @property
+    def t_ns(self) -> int:
+        """Sim time of :attr:`state`, ns."""
+        return self._t_ns
+
+    @property
+    def state(self) -> FloatArray:
+        """The plant state at :attr:`t_ns` (a new array after each :meth:`advance`)."""
+        return self._state
+
+    @property
+    def wrench(self) -> FloatArray:
+        """The wrench that acted over the last span (zero before the first): what an
+        accelerometer feels at :attr:`t_ns`."""
+        return self._wrench
+
+    @property
+    def thrusts_n(self) -> tuple[float, ...]:
+        """The thrusts held now (motor_1 .. motor_4)."""
+        return self._thrusts
+
+    @property
+    def command_stamp_ns(self) -> int | None:
+        """Stamp of the held command (None before the first)."""
+        return self._stamp_ns
+
+    @property
+    def tick_ns(self) -> int:
+        """The control tick, ns.
+
+        :raises SimulatorError: when built without ``control_rate_hz``.
+        """
+        if self._tick_ns is None:
+            raise SimulatorError('no control_rate_hz: the simulator has no tick')
+        return self._tick_ns
+
+    def substeps(self, span_ns: int) -> tuple[int, float]:
+        """Return the RK4 steps a span is cut into: ``(count, step in s)``.
+
+        :param span_ns: the span, ns (> 0).
+        :return: ``round(span * physics_rate_hz)`` (at least 1) and the span / count.
+        """
+        span_s = span_ns / NS_PER_S
+        n = max(1, int(round(span_s * self._physics_rate_hz)))
+        return n, span_s / n
+
+    def age_s(self, stamp_ns: int) -> float:
+        """Return how old a stamp is at :attr:`t_ns`, s."""
+        return (self._t_ns - stamp_ns) / NS_PER_S
+
+    # ------------------------------------------------------------------ the tick
+    def command(self, thrusts_n: Sequence[float], stamp_ns: int) -> None:
+        """Hold checked thrusts from ``stamp_ns`` on (zero-order hold).
+
+        :param thrusts_n: motor_1 .. motor_4 in N, already checked and clamped.
+        :param stamp_ns: the command's stamp.
+        """
+        self._thrusts = tuple(thrusts_n)
+        self._stamp_ns = int(stamp_ns)
+
+    def zero_thrust(self) -> None:
+        """Set the motors to zero thrust now (a command rejected before its stamp is known)."""
+        self._thrusts = ZERO_THRUST
+
+    def advance(self, until_ns: int | None = None) -> float | None:
+        """Integrate the held command over one tick, or up to ``until_ns``.
+
+        :param until_ns: end of the span (> :attr:`t_ns`); default one control tick on.
+        :return: the age in s of the held command when it timed out at this span's
+            start and was replaced by zero thrust (for the caller to log), else None.
+        :raises SimulatorError: on an end not after :attr:`t_ns`, or no tick.
+        :raises NonFiniteStateError: when the state is no longer finite at the end.
+        """
+        if until_ns is None:
+            end_ns = self._t_ns + self.tick_ns  # raises without a tick
+            n, dt_s = self._tick_steps or self.substeps(self.tick_ns)
+        else:
+            end_ns = int(until_ns)
+            if end_ns <= self._t_ns:
+                raise SimulatorError(f'until_ns = {until_ns!r}: must be after t_ns = {self._t_ns}')
+            n, dt_s = self.substeps(end_ns - self._t_ns)
+        timed_out: float | None = None
+        if self._stamp_ns is not None and self._thrusts != ZERO_THRUST:
+            age_s = self.age_s(self._stamp_ns)
+            if age_s > self._timeout_s:
+                timed_out, self._thrusts = age_s, ZERO_THRUST
+        wrench = self._wrench = self._mixer.forward(self._thrusts)
+        state = self._state
+        step = self._model.step
+        for _ in range(n):
+            state = step(state, wrench, dt_s)
+        # A finite sum means every component is finite (only an overflow, which the
+        # full check settles, gives a false alarm): cheaper than isfinite on each.
+        if not math.isfinite(state.sum()) and not np.all(np.isfinite(state)):
+            raise NonFiniteStateError(
+                f'plant state became non-finite at t = {end_ns / NS_PER_S:.3f} s: {state}'
+            )
+        self._state = state
+        self._t_ns = end_ns
+        return timed_out
