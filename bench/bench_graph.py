@@ -168,7 +168,7 @@ def _chain(raw: bool, names):
             self.create_subscription(JointState, 'chain/cmd', self.on_cmd, qos, raw=raw)
             self.k = 0
             self.ticks = CHAIN_TICKS
-            self.done = Future()
+            self.done: Future = Future()
             self.t0 = self.c0 = 0.0
 
         def send(self) -> None:
@@ -213,7 +213,7 @@ def work_chain_hop(raw: bool, name: str) -> dict[str, Any]:
     nodes = _chain(raw, [name])
     executor = EventsExecutor()
     executor.add_node(nodes[0])
-    never = Future()
+    never: Future = Future()
     try:
         while rclpy.ok():
             executor.spin_until_future_complete(never, timeout_sec=0.5)
@@ -345,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (base / 'quadfloat_ros' / 'graph.py').is_file():
             base = _extract(args.baseline, Path(tmp.name))
         sides = {'before': base, 'after': ROOT}
-    runs: dict[str, dict[str, list[Any]]] = {
+    runs: dict[str, dict[str, Any]] = {
         side: {'proc': [], 'one': [], 'rt': [], 'cpu': []} for side in sides
     }
     chain: dict[str, list[dict[str, float]]] = {'msg': [], 'raw': [], 'raw_proc': []}

@@ -20,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -51,7 +52,7 @@ def main() -> int:
             [sys.executable, '-c', 'while True: pass'], preexec_fn=die_with_parent
         )
     )
-    outcomes = {}
+    outcomes: dict[tuple[Any, ...], list[int]] = {}
     t0 = time.monotonic()
     try:
         for k in range(args.runs):

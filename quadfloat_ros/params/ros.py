@@ -215,7 +215,7 @@ def declare_section(
         f.name: f.default
         if f.default is not dataclasses.MISSING
         else (f.default_factory() if f.default_factory is not dataclasses.MISSING else None)
-        for f in dataclasses.fields(section_cls)
+        for f in dataclasses.fields(section_cls)  # type: ignore[arg-type]
     }
     given = defaults if isinstance(defaults, Mapping) else {}
     raw: dict[str, Any] = {}
@@ -227,13 +227,11 @@ def declare_section(
             # The default file's own value must be of the schema's type, or nothing could
             # be declared with that type.
             default = check_value(section_cls, section, name, as_ros_type(default, kind))
-        value = declare_typed(
-            node,
-            full,
-            default,
-            _descriptor(spec, kind),
-            check=lambda v, n=name: check_value(section_cls, section, n, v),
-        )
+
+        def check(v: Any, n: str = name) -> Any:
+            return check_value(section_cls, section, n, v)
+
+        value = declare_typed(node, full, default, _descriptor(spec, kind), check=check)
         if value is None:
             continue  # reported as missing by build_section
         raw[name] = (

@@ -312,7 +312,7 @@ class JointStateWriter(_Writer):
 
 
 # ------------------------------------------------------------------------------ reading
-_FORMATS = {}
+_FORMATS: dict[str, struct.Struct] = {}
 
 
 def _struct(order: str, fmt: str) -> struct.Struct:
