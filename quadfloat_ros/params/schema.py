@@ -951,7 +951,7 @@ def check_wall_contact(
         )
         where = f'the pool wall (radius {room:.3f} m)'
         start_key = 'environment.start_x_m/start_y_m'
-        start = (environment.start_x_m, environment.start_y_m)
+        start: object = (environment.start_x_m, environment.start_y_m)
     else:
         radius = 0.5 * environment.pipe_diameter_m
         room = math.sqrt(max(0.0, radius**2 - (radius - environment.pipe_water_depth_m) ** 2))
@@ -1040,7 +1040,7 @@ class Config:
             raise ConfigError(
                 f'{source}: unknown section {unknown[0]!r} (known: {", ".join(_SECTIONS)})'
             )
-        built = {}
+        built: dict[str, Any] = {}
         for name, section_cls in _SECTIONS.items():
             built[name] = build_section(section_cls, raw.get(name) or {}, name)
         return cls(**built)
@@ -1049,7 +1049,7 @@ class Config:
         """Return a copy with some keys of one section changed, validated again."""
         current = dataclasses.asdict(getattr(self, section))
         current.update(changes)
-        new_section = build_section(_SECTIONS[section], current, section)
+        new_section: Any = build_section(_SECTIONS[section], current, section)
         return dataclasses.replace(self, **{section: new_section})
 
 
