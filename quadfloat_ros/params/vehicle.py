@@ -1,0 +1,538 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""Configuration sections of the vehicle, its world and its sensors, and their joint checks.
+
+``vehicle``, ``environment``, ``imu``, ``lidar`` and ``plant``: see
+:mod:`quadfloat_ros.params.spec` for how a field is declared and checked.
+
+This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+from quadfloat_ros.params.spec import _rule, param
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleParams:
+    """Rigid body, rotors and hull of the Quad-float (floating mode of the paper).
+
+    Frames follow REP 103: ``base_link`` x forward, y left, z up; the world frame
+    ``odom`` is z up with the calm water surface at z = 0 when the vehicle floats at
+    rest.  See ``docs/model.md`` for the motor numbering and every assumption.
+    """
+
+    mass_kg: float = param(
+        unit='kg',
+        min=0.0,
+        min_exclusive=True,
+        doc='total mass: frame, 4 motors, ESC, Teensy, battery, pontoon',
+    )
+    inertia_xx_kg_m2: float = param(
+        unit='kg m^2',
+        min=0.0,
+        min_exclusive=True,
+        doc='I_xx of eq. inertia_symetric (diagonal inertia)',
+    )
+    inertia_yy_kg_m2: float = param(
+        unit='kg m^2', min=0.0, min_exclusive=True, doc='I_yy of eq. inertia_symetric'
+    )
+    inertia_zz_kg_m2: float = param(
+        unit='kg m^2', min=0.0, min_exclusive=True, doc='I_zz of eq. inertia_symetric'
+    )
+    arm_lx_m: float = param(
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='l_x of eq. motor_total: left-right rotor spacing; roll lever l_x/2',
+    )
+    arm_ly_m: float = param(
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='l_y of eq. motor_total: front-rear rotor spacing; pitch lever l_y/2',
+    )
+    yaw_torque_per_thrust_m: float = param(
+        unit='m', min=0.0, min_exclusive=True, doc='rotor drag torque / thrust (tau_mi = k T_i)'
+    )
+    motor_thrust_max_n: float = param(
+        unit='N',
+        min=0.0,
+        min_exclusive=True,
+        doc='static thrust limit of one RS2205 + 5 inch prop',
+    )
+    damping_linear: tuple[float, ...] = param(
+        unit='N s/m (x,y,z), N m s/rad (roll,pitch,yaw)',
+        min=0.0,
+        length=6,
+        doc='D = diag[D_X, D_Y, D_Z, D_K, D_M, D_N] of eq. daming_final',
+    )
+    damping_quadratic: tuple[float, ...] = param(
+        [0.0] * 6,
+        unit='N s^2/m^2 (x,y,z), N m s^2/rad^2 (roll,pitch,yaw)',
+        min=0.0,
+        length=6,
+        doc="optional quadratic damping |v| v per axis (0 = the paper's model)",
+    )
+    waterplane_area_m2: float = param(
+        unit='m^2',
+        min=0.0,
+        min_exclusive=True,
+        doc='A_wp of eq. restoring_forces: pontoon footprint',
+    )
+    displaced_volume_m3: float = param(
+        0.0,
+        unit='m^3',
+        min=0.0,
+        doc='nabla; 0 = from the weight/buoyancy balance m g = rho g nabla',
+    )
+    metacentric_height_transverse_m: float = param(
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='GM_T of eq. restoring_forces (> 0, or the hull capsizes)',
+    )
+    metacentric_height_longitudinal_m: float = param(
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='GM_L of eq. restoring_forces (> 0, or the hull capsizes)',
+    )
+    water_density_kg_m3: float = param(
+        1000.0, unit='kg/m^3', min=0.0, min_exclusive=True, doc='rho: fresh water of the test pool'
+    )
+    gravity_m_s2: float = param(9.81, unit='m/s^2', min=0.0, min_exclusive=True, doc='g')
+    restoring_model: str = param(
+        'nonlinear',
+        unit='-',
+        choices=('nonlinear', 'linear'),
+        doc="restoring moments: sin form (nonlinear) or the paper's linear G eta",
+    )
+    hull_height_m: float = param(
+        0.05,
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='pontoon thickness: must exceed the rest draft '
+        'm / (rho A_wp); buoyancy stops growing once the '
+        'deck is under water',
+    )
+    water_fade_band_m: float = param(
+        0.005,
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='restoring moments and damping fade out linearly over this last part of the '
+        'draft before the keel leaves the water (take-off); at most the rest draft',
+    )
+    hull_radius_m: float = param(
+        0.177,
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='radius of the circle about base_link that bounds the vehicle seen from above '
+        '(wall contact): 5 inch rotor tips at 0.08 sqrt(2) + 0.0635 = 0.177 m; the '
+        'pontoon bar corners reach 0.175 m',
+    )
+
+    def __post_init__(self) -> None:
+        hover = self.mass_kg * self.gravity_m_s2
+        _rule(
+            4.0 * self.motor_thrust_max_n > hover,
+            'vehicle.motor_thrust_max_n',
+            self.motor_thrust_max_n,
+            f'4 motors must lift the weight ({hover:.3f} N): needs > {hover / 4:.3f} N',
+        )
+        if self.displaced_volume_m3 > 0.0:
+            _rule(
+                self.displaced_volume_m3 * self.water_density_kg_m3 >= self.mass_kg * 0.5,
+                'vehicle.displaced_volume_m3',
+                self.displaced_volume_m3,
+                'buoyancy below half the weight: the hull would sink',
+            )
+        _rule(
+            self.hull_height_m > self.draft_m,
+            'vehicle.hull_height_m',
+            self.hull_height_m,
+            f'must exceed the rest draft m / (rho A_wp) = {self.draft_m:.4f} m '
+            '(the deck would be under water at rest)',
+        )
+        _rule(
+            self.water_fade_band_m <= self.draft_m,
+            'vehicle.water_fade_band_m',
+            self.water_fade_band_m,
+            f'must not exceed the rest draft m / (rho A_wp) = {self.draft_m:.4f} m',
+        )
+
+    @property
+    def displaced_volume(self) -> float:
+        """Displaced volume nabla in m^3 (given, or m / rho)."""
+        if self.displaced_volume_m3 > 0.0:
+            return self.displaced_volume_m3
+        return self.mass_kg / self.water_density_kg_m3
+
+    @property
+    def hover_thrust_n(self) -> float:
+        """Total thrust that balances the weight, in N."""
+        return self.mass_kg * self.gravity_m_s2
+
+    @property
+    def draft_m(self) -> float:
+        """Rest draft of the wall-sided pontoon, m / (rho A_wp), in m."""
+        return self.mass_kg / (self.water_density_kg_m3 * self.waterplane_area_m2)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnvironmentParams:
+    """Where the vehicle floats: the paper's round pool or a straight pipe."""
+
+    geometry: str = param(
+        'pool',
+        unit='-',
+        choices=('pool', 'pipe'),
+        doc='pool: vertical round wall; pipe: straight circular pipe '
+        'along odom x, partly filled with water',
+    )
+    pool_diameter_m: float = param(
+        1.5,
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='inner diameter of the test pool (paper: 1.5 m)',
+    )
+    pool_centre_x_m: float = param(0.0, unit='m', doc='pool centre in odom')
+    pool_centre_y_m: float = param(0.0, unit='m', doc='pool centre in odom')
+    pipe_diameter_m: float = param(
+        0.6, unit='m', min=0.0, min_exclusive=True, doc='inner diameter of the pipe'
+    )
+    pipe_water_depth_m: float = param(
+        0.2, unit='m', min=0.0, min_exclusive=True, doc='water depth at the pipe invert'
+    )
+    pipe_centre_y_m: float = param(
+        0.0, unit='m', doc='pipe axis y in odom (axis runs along odom x)'
+    )
+    start_x_m: float = param(0.0, unit='m', doc='start position in odom')
+    start_y_m: float = param(0.0, unit='m', doc='start position in odom')
+    start_yaw_rad: float = param(0.0, unit='rad', doc='start heading in odom')
+    pool_wall_height_m: float = param(
+        0.3,
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='pool wall height above the pool floor (paper: 0.3 m); rays above it see no wall',
+    )
+    pool_water_depth_m: float = param(
+        0.08,
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='water depth in the pool (paper: 0.08 m); the floor is at z = -depth',
+    )
+    water_surface_reflects: bool = param(
+        True,
+        unit='-',
+        doc='a downward ray from above the water returns the distance to the surface',
+    )
+    wall_contact: bool = param(
+        True,
+        unit='-',
+        doc='the hull (vehicle.hull_radius_m) cannot pass the pool '
+        'or pipe wall: penalty contact with friction '
+        '(docs/model.md); false: the walls exist only for the '
+        'sensors',
+    )
+    wall_stiffness_n_m: float = param(
+        2000.0,
+        unit='N/m',
+        min=0.0,
+        min_exclusive=True,
+        doc='normal contact stiffness k: 1 mm into the wall pushes back 2 N',
+    )
+    wall_damping_ratio: float = param(
+        1.0,
+        unit='-',
+        min=0.0,
+        doc='normal contact damping c = 2 ratio sqrt(k m) '
+        '(the force never pulls); 1 = critical: a '
+        'head-on hit rebounds at e^-2 = 0.135 of its speed',
+    )
+    wall_friction_coefficient: float = param(
+        0.5,
+        unit='-',
+        min=0.0,
+        doc='Coulomb coefficient mu of the hull '
+        'sliding along the wall (wet foam and '
+        'plastic on the pool liner, estimate)',
+    )
+    wall_friction_viscous_n_s_m: float = param(
+        20.0,
+        unit='N s/m',
+        min=0.0,
+        doc='tangential friction -c_t v_t below the '
+        'Coulomb limit mu F_n: regularised '
+        'Coulomb friction that RK4 integrates '
+        'smoothly; 0 = frictionless wall',
+    )
+
+    def __post_init__(self) -> None:
+        _rule(
+            self.pipe_water_depth_m < self.pipe_diameter_m,
+            'environment.pipe_water_depth_m',
+            self.pipe_water_depth_m,
+            'must be below the pipe diameter',
+        )
+        _rule(
+            self.pool_water_depth_m < self.pool_wall_height_m,
+            'environment.pool_water_depth_m',
+            self.pool_water_depth_m,
+            f'must be below environment.pool_wall_height_m = {self.pool_wall_height_m}',
+        )
+        if self.geometry == 'pool':
+            r = math.hypot(
+                self.start_x_m - self.pool_centre_x_m, self.start_y_m - self.pool_centre_y_m
+            )
+            _rule(
+                r < 0.5 * self.pool_diameter_m,
+                'environment.start_x_m/start_y_m',
+                (self.start_x_m, self.start_y_m),
+                f'the start is {r:.3f} m from the pool centre: outside the '
+                f'{self.pool_diameter_m} m pool',
+            )
+        else:
+            # Half-width of the water surface of a partly filled circular pipe.
+            radius = 0.5 * self.pipe_diameter_m
+            half = math.sqrt(max(0.0, radius**2 - (radius - self.pipe_water_depth_m) ** 2))
+            _rule(
+                abs(self.start_y_m - self.pipe_centre_y_m) < half,
+                'environment.start_y_m',
+                self.start_y_m,
+                f'outside the {2 * half:.3f} m wide water surface of the pipe',
+            )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ImuParams:
+    """BNO055-like IMU (output of its fusion: orientation, rate, acceleration)."""
+
+    rate_hz: float = param(
+        100.0, unit='Hz', min=1.0, max=1000.0, doc='BNO055 fusion output rate (100 Hz)'
+    )
+    frame_id: str = param('imu_link', unit='-', doc='frame of imu/raw')
+    mounting_rpy_rad: tuple[float, ...] = param(
+        [0.0, 0.0, 0.0],
+        unit='rad',
+        length=3,
+        doc='imu_link orientation in base_link (roll, pitch, yaw)',
+    )
+    gyro_noise_std_rad_s: float = param(
+        0.002,
+        unit='rad/s',
+        min=0.0,
+        doc='white noise per sample (BNO055 datasheet noise density x sqrt(bandwidth))',
+    )
+    gyro_bias_rad_s: tuple[float, ...] = param(
+        [0.0, 0.0, 0.0], unit='rad/s', length=3, doc='constant gyro bias'
+    )
+    accel_noise_std_m_s2: float = param(0.02, unit='m/s^2', min=0.0, doc='white noise per sample')
+    accel_bias_m_s2: tuple[float, ...] = param(
+        [0.0, 0.0, 0.0], unit='m/s^2', length=3, doc='constant accelerometer bias'
+    )
+    orientation_noise_std_rad: float = param(
+        0.002, unit='rad', min=0.0, doc='noise of the fused Euler angles'
+    )
+    orientation_quantum_rad: float = param(
+        1.0 / 16.0 * math.pi / 180.0, unit='rad', min=0.0, doc='BNO055 Euler LSB: 1/16 degree'
+    )
+    gyro_quantum_rad_s: float = param(
+        1.0 / 16.0 * math.pi / 180.0, unit='rad/s', min=0.0, doc='BNO055 gyro LSB: 1/16 dps'
+    )
+    accel_quantum_m_s2: float = param(
+        0.01, unit='m/s^2', min=0.0, doc='BNO055 accelerometer LSB: 1 mg ~ 0.01 m/s^2'
+    )
+    gyro_range_rad_s: float = param(
+        2000.0 * math.pi / 180.0,
+        unit='rad/s',
+        min=0.0,
+        min_exclusive=True,
+        doc='gyro full scale (BNO055 fusion modes: 2000 dps)',
+    )
+    accel_range_m_s2: float = param(
+        4.0 * 9.80665,
+        unit='m/s^2',
+        min=0.0,
+        min_exclusive=True,
+        doc='accelerometer full scale (BNO055 fusion modes: 4 g)',
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class LidarParams:
+    """Two VL53L0X time-of-flight rangers looking along body +x and +y."""
+
+    rate_hz: float = param(
+        33.0, unit='Hz', min=1.0, max=200.0, doc='VL53L0X ranging rate (30 ms timing budget)'
+    )
+    field_of_view_rad: float = param(
+        0.44, unit='rad', min=0.0, min_exclusive=True, doc='VL53L0X cone: 25 degrees'
+    )
+    min_range_m: float = param(0.03, unit='m', min=0.0, doc='closest valid range')
+    max_range_m: float = param(
+        2.0, unit='m', min=0.0, min_exclusive=True, doc='farthest valid range (long-range mode)'
+    )
+    noise_std_m: float = param(0.003, unit='m', min=0.0, doc='range noise per sample')
+    quantum_m: float = param(0.001, unit='m', min=0.0, doc='1 mm resolution')
+    front_offset_m: tuple[float, ...] = param(
+        [0.1, 0.0, 0.03], unit='m', length=3, doc='front sensor origin in base_link'
+    )
+    left_offset_m: tuple[float, ...] = param(
+        [0.0, 0.1, 0.03], unit='m', length=3, doc='left sensor origin in base_link'
+    )
+    beam_model: str = param(
+        'central',
+        unit='-',
+        choices=('central', 'cone_min'),
+        doc='central: one ray on the axis; cone_min: nearest of the '
+        'axis and cone_rays rays on the cone edge',
+    )
+    cone_rays: int = param(
+        8, unit='-', min=1, max=64, doc='rays on the cone edge for beam_model cone_min'
+    )
+
+    def __post_init__(self) -> None:
+        _rule(
+            self.max_range_m > self.min_range_m,
+            'lidar.max_range_m',
+            self.max_range_m,
+            f'must exceed lidar.min_range_m = {self.min_range_m}',
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantParams:
+    """Simulated plant: integration, time, command safety."""
+
+    physics_rate_hz: float = param(
+        1000.0, unit='Hz', min=10.0, max=100000.0, doc='RK4 step rate of the rigid-body model'
+    )
+    control_rate_hz: float = param(
+        100.0,
+        unit='Hz',
+        min=1.0,
+        max=1000.0,
+        doc='sample/command rate of the loop (lockstep tick)',
+    )
+    mode: str = param(
+        'lockstep',
+        unit='-',
+        choices=('lockstep', 'realtime'),
+        doc='lockstep: every node answers every sample, reliable and '
+        'transient-local QoS on every edge, exact and deterministic; '
+        'realtime: wall clock, best-effort sensors (every node reads it)',
+    )
+    seed: int = param(1, unit='-', min=0, doc='seed of all sensor noise')
+    clock_rate_hz: float = param(
+        10.0,
+        unit='Hz',
+        min=0.0,
+        min_exclusive=True,
+        doc='/clock rate (at most the control rate: on the first '
+        'tick of each period, and at the stop); the nodes work '
+        'on stamps; a recorder logs by /clock, so quadfloat sim '
+        '--record sets the control rate',
+    )
+    lockstep_timeout_s: float = param(
+        10.0,
+        unit='s',
+        min=0.0,
+        min_exclusive=True,
+        doc='lockstep: wall time to wait for the command '
+        'answering a sample before the run fails (it '
+        'never advances without it)',
+    )
+    command_timeout_s: float = param(
+        0.1,
+        unit='s',
+        min=0.0,
+        min_exclusive=True,
+        doc='sim time after which a held command is stale and the motors go to zero thrust',
+    )
+
+    def __post_init__(self) -> None:
+        ratio = self.physics_rate_hz / self.control_rate_hz
+        _rule(
+            abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1,
+            'plant.physics_rate_hz',
+            self.physics_rate_hz,
+            f'must be a whole multiple of plant.control_rate_hz = {self.control_rate_hz}',
+        )
+
+
+WALL_CONTACT_MAX_RATE_DT = 1.0
+
+
+def check_wall_contact(
+    vehicle: VehicleParams, environment: EnvironmentParams, plant: PlantParams
+) -> None:
+    """Check the rules of the wall contact that span sections.
+
+    With ``environment.wall_contact`` the hull must fit inside the walls and start clear
+    of them, and the contact's fastest rate (the larger of the normal spring-damper's
+    eigenvalue magnitude and the tangential ``c_t / m``) times the physics step must not
+    exceed :data:`WALL_CONTACT_MAX_RATE_DT`.
+
+    :param vehicle: mass and hull radius.
+    :param environment: geometry, start pose and contact parameters.
+    :param plant: physics rate.
+    :raises ConfigError: naming the parameters.
+    """
+    if not environment.wall_contact:
+        return
+    m, hull = vehicle.mass_kg, vehicle.hull_radius_m
+    if environment.geometry == 'pool':
+        room = 0.5 * environment.pool_diameter_m
+        clear = room - math.hypot(
+            environment.start_x_m - environment.pool_centre_x_m,
+            environment.start_y_m - environment.pool_centre_y_m,
+        )
+        where = f'the pool wall (radius {room:.3f} m)'
+        start_key = 'environment.start_x_m/start_y_m'
+        start: object = (environment.start_x_m, environment.start_y_m)
+    else:
+        radius = 0.5 * environment.pipe_diameter_m
+        room = math.sqrt(max(0.0, radius**2 - (radius - environment.pipe_water_depth_m) ** 2))
+        clear = room - abs(environment.start_y_m - environment.pipe_centre_y_m)
+        where = f'the pipe wall at the waterline ({room:.3f} m from the axis)'
+        start_key, start = 'environment.start_y_m', environment.start_y_m
+    _rule(
+        hull < room,
+        'vehicle.hull_radius_m',
+        hull,
+        f'the hull does not fit inside {where} (environment.wall_contact is on)',
+    )
+    _rule(
+        clear >= hull,
+        start_key,
+        start,
+        f'the hull (vehicle.hull_radius_m = {hull}) would start {clear:.3f} m from '
+        f'{where}: it must start clear of it (environment.wall_contact is on)',
+    )
+    k, zeta = environment.wall_stiffness_n_m, environment.wall_damping_ratio
+    omega = math.sqrt(k / m)
+    # Eigenvalues of m s^2 + c s + k: |s| = omega (zeta <= 1), else the faster real root.
+    normal = omega if zeta <= 1.0 else omega * (zeta + math.sqrt(zeta * zeta - 1.0))
+    rate = max(normal, environment.wall_friction_viscous_n_s_m / m)
+    rate_dt = rate / plant.physics_rate_hz
+    _rule(
+        rate_dt <= WALL_CONTACT_MAX_RATE_DT,
+        'environment.wall_stiffness_n_m',
+        k,
+        f'with environment.wall_damping_ratio = {zeta}, '
+        f'environment.wall_friction_viscous_n_s_m = '
+        f'{environment.wall_friction_viscous_n_s_m}, vehicle.mass_kg = {m} and '
+        f"plant.physics_rate_hz = {plant.physics_rate_hz} the contact's fastest rate "
+        f'{rate:.1f} 1/s times the RK4 step is {rate_dt:.2f}: must be <= '
+        f'{WALL_CONTACT_MAX_RATE_DT} (soften the wall or raise the physics rate)',
+    )
