@@ -1,0 +1,417 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The host side of the Teensy link: handshake, liveness, restarts, samples to publish.
+
+``docs/teensy_protocol.md`` section 4 is the contract; :class:`Link` implements it
+without any I/O: the shell (``nodes/teensy_bridge.py``, the bench, the tests) hands it
+the bytes read and the time, writes the bytes it returns, and publishes the samples it
+releases.  States (:class:`LinkState`):
+
+``closed``
+    no port (unplugged, not yet opened).
+``waiting``
+    the port is open, the host's HELLO is out (repeated at ``hello_period_s``), the
+    Teensy's has not come: frames are counted, nothing is published.
+``up``
+    the Teensy's HELLO had our protocol version: samples are released with their
+    sample times (:class:`~.clock.ClockMap`), commands are encoded.
+``version_mismatch``
+    its HELLO had another version: nothing published, no command sent (logged once).
+``down``
+    up before, but no valid frame for ``link_timeout_s``: nothing published; the next
+    valid frame of the same Teensy session brings the link up again.
+
+A Teensy restart (a HELLO starting a new session, or the sequence going back) resets the
+clock estimate (the stamps restart near 0) and is answered with a HELLO.  Each kind of
+event is logged once (:meth:`Link.pop_events`) and counted (:meth:`Link.stats`).
+
+Pure Python; no rclpy, no pyserial.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+import enum
+import math
+
+from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.clock import NS_PER_S, NS_PER_US, ClockMap
+
+__all__ = [
+    'LinkState',
+    'LinkParams',
+    'ImuOut',
+    'LidarOut',
+    'LinkEvent',
+    'Link',
+    'range_value',
+]
+
+
+class LinkState(enum.StrEnum):
+    """Where the link is (section 4 of the protocol document)."""
+
+    CLOSED = 'closed'
+    WAITING = 'waiting'
+    UP = 'up'
+    VERSION_MISMATCH = 'version_mismatch'
+    DOWN = 'down'
+
+
+@dataclass(frozen=True)
+class LinkParams:
+    """Timing of the link (``teensy`` section of the YAML, see ``params/schema.py``)."""
+
+    hello_period_s: float = 1.0
+    heartbeat_period_s: float = 0.1
+    link_timeout_s: float = 0.3
+    clock_window_s: float = 20.0
+    clock_bin_s: float = 0.5
+    host_version: tuple[int, int, int] = (0, 1, 0)
+    host_id: int = 0
+
+
+@dataclass(frozen=True)
+class ImuOut:
+    """An IMU sample to publish, stamped with its sample time (host ns)."""
+
+    stamp_ns: int
+    sample: p.ImuSample
+    arrival_ns: int
+
+
+@dataclass(frozen=True)
+class LidarOut:
+    """A LiDAR pair to publish, stamped with its sample time (host ns)."""
+
+    stamp_ns: int
+    ranges: p.LidarRanges
+    arrival_ns: int
+
+
+@dataclass(frozen=True)
+class LinkEvent:
+    """Something to log: ``level`` is ``info``, ``warning`` or ``error``."""
+
+    level: str
+    kind: str
+    message: str
+
+
+def range_value(status: int, range_m: float) -> float | None:
+    """The ``sensor_msgs/Range.range`` of a VL53L0X reading, or None: not to publish.
+
+    Status 0: the range; 4 (phase fail, beyond the maximum): +inf; 3 (below the
+    minimum): -inf (REP 117); anything else (sigma/signal/hardware fail, no update):
+    nothing.
+    """
+    if status == p.RangeStatus.VALID:
+        return range_m
+    if status == p.RangeStatus.PHASE_FAIL:
+        return math.inf
+    if status == p.RangeStatus.MIN_RANGE_FAIL:
+        return -math.inf
+    return None
+
+
+LAG_WINDOW = 500  # samples of the transport lag kept for its median
+
+
+class Link:
+    """The link state machine and the Teensy session's counters.
+
+    :param params: timing and the host's identity.
+    """
+
+    def __init__(self, params: LinkParams | None = None) -> None:
+        self.params = params or LinkParams()
+        self.state = LinkState.CLOSED
+        self.clock = ClockMap(self.params.clock_window_s, self.params.clock_bin_s)
+        self.decoder = p.FrameDecoder()
+        self.rx_seq = p.SequenceTracker()
+        self._tx_seq = 0
+        self._events: list[LinkEvent] = []
+        self._logged: set[str] = set()
+        self._last_valid_ns: int | None = None
+        self._next_hello_ns = 0
+        self._next_heartbeat_ns = 0
+        self._lags_ns: deque[int] = deque(maxlen=LAG_WINDOW)
+        self.teensy_hello: p.Hello | None = None
+        self.teensy_arming: p.ArmingState | None = None
+        self.teensy_fault: p.Fault | None = None
+        self.counters: dict[str, int] = dict.fromkeys(
+            (
+                'opens',
+                'closes',
+                'teensy_hellos',
+                'teensy_restarts',
+                'version_mismatches',
+                'link_timeouts',
+                'recoveries',
+                'imu_published',
+                'lidar_published',
+                'unpublished_not_up',
+                'ranges_not_published',
+                'commands_sent',
+                'commands_not_sent',
+                'decoder_errors_seen',
+            ),
+            0,
+        )
+
+    # ------------------------------------------------------------------ port
+    def open(self, now_ns: int) -> bytes:
+        """The port was (re)opened: new decoder, sequence 0, HELLO out.
+
+        :return: the bytes to write (the host's HELLO).
+        """
+        self.counters['opens'] += 1
+        self.decoder = p.FrameDecoder()
+        self.rx_seq = p.SequenceTracker()
+        self.clock.reset()
+        self._tx_seq = 0
+        self.teensy_hello = None
+        self._last_valid_ns = None
+        self._set_state(LinkState.WAITING, 'info', 'port open: HELLO sent, waiting for the Teensy')
+        self._next_heartbeat_ns = now_ns
+        return self._hello(now_ns)
+
+    def close(self, now_ns: int) -> None:
+        """The port is gone (unplugged, an I/O error): nothing is published until it is
+        open again and the Teensy has said HELLO."""
+        if self.state is LinkState.CLOSED:
+            return
+        self.counters['closes'] += 1
+        self._set_state(LinkState.CLOSED, 'error', 'port closed: link lost')
+
+    # ------------------------------------------------------------------ in
+    def receive(self, chunk: bytes, now_ns: int) -> list[ImuOut | LidarOut]:
+        """Decode ``chunk`` (read at ``now_ns``); return the samples to publish."""
+        out: list[ImuOut | LidarOut] = []
+        for item in self.decoder.feed(chunk):
+            if isinstance(item, p.FrameError):
+                self.counters['decoder_errors_seen'] += 1
+                self._event('warning', item.kind, f'frame dropped ({item.kind}): {item.message}')
+                continue
+            released = self._on_frame(item, now_ns)
+            if released is not None:
+                out.append(released)
+        return out
+
+    def _on_frame(self, frame: p.Frame, now_ns: int) -> ImuOut | LidarOut | None:
+        msg = frame.message
+        is_hello = isinstance(msg, p.Hello)
+        event = self.rx_seq.observe(frame.seq, is_hello=is_hello)
+        if event is p.SeqEvent.RESTART:
+            self.counters['teensy_restarts'] += 1
+            self.clock.reset()
+            self._event(
+                'error',
+                'teensy_restart',
+                f'Teensy restarted (sequence {frame.seq}): clock estimate reset',
+                once=False,
+            )
+            if self.state is LinkState.UP and not is_hello:
+                # A reset whose HELLO was lost: its version is unknown until the next one.
+                self._set_state(LinkState.WAITING, 'warning', 'waiting for the HELLO')
+        elif event is p.SeqEvent.GAP:
+            self._event('warning', 'sequence_gap', f'{self.rx_seq.last_lost} frame(s) lost')
+        self._last_valid_ns = now_ns
+        if is_hello:
+            assert isinstance(msg, p.Hello)
+            self._on_hello(msg, event)
+            return None
+        if self.state is LinkState.DOWN:
+            self.counters['recoveries'] += 1
+            self._set_state(LinkState.UP, 'info', 'link up again (frames resumed)')
+        if isinstance(msg, p.ArmingState):
+            self._on_arming(msg)
+        elif isinstance(msg, p.Fault):
+            self._on_fault(msg)
+        elif isinstance(msg, (p.ImuSample, p.LidarRanges)):
+            if self.state is not LinkState.UP:
+                self.counters['unpublished_not_up'] += 1
+                return None
+            t_us = self.clock.observe(msg.stamp_us, now_ns)
+            stamp_ns = self.clock.to_host_ns(t_us)
+            self._lags_ns.append(now_ns - stamp_ns)
+            if isinstance(msg, p.ImuSample):
+                self.counters['imu_published'] += 1
+                return ImuOut(stamp_ns, msg, now_ns)
+            self.counters['lidar_published'] += 1
+            return LidarOut(stamp_ns, msg, now_ns)
+        return None
+
+    def _on_hello(self, msg: p.Hello, event: p.SeqEvent) -> None:
+        self.counters['teensy_hellos'] += 1
+        self.teensy_hello = msg
+        fw = (
+            f'firmware {msg.firmware_major}.{msg.firmware_minor}.{msg.firmware_patch} '
+            f'id {msg.firmware_id:08x}'
+        )
+        if msg.protocol_version != p.PROTOCOL_VERSION:
+            self.counters['version_mismatches'] += 1
+            self._set_state(
+                LinkState.VERSION_MISMATCH,
+                'error',
+                f'Teensy speaks protocol version {msg.protocol_version}, this bridge '
+                f'{p.PROTOCOL_VERSION} ({fw}): nothing published, no command sent',
+            )
+        elif self.state is not LinkState.UP:
+            self._set_state(LinkState.UP, 'info', f'link up: protocol {p.PROTOCOL_VERSION}, {fw}')
+        if event in (p.SeqEvent.FIRST, p.SeqEvent.RESTART):
+            self._pending_reply = True  # a new session: it waits for our HELLO
+
+    def _on_arming(self, msg: p.ArmingState) -> None:
+        old = self.teensy_arming
+        self.teensy_arming = msg
+        if old is None or old.state != msg.state:
+            reason = p.ArmReason(msg.reason).name.lower() if msg.reason <= 3 else str(msg.reason)
+            state = 'armed' if msg.state == p.ArmState.ARMED else 'disarmed'
+            self._event('info', 'arming', f'Teensy {state} ({reason})', once=False)
+
+    def _on_fault(self, msg: p.Fault) -> None:
+        old = 0 if self.teensy_fault is None else self.teensy_fault.flags
+        self.teensy_fault = msg
+        if msg.flags != old:
+            names = [f.name or '' for f in p.FaultFlag if msg.flags & f] or ['none']
+            self._event(
+                'warning' if msg.flags else 'info',
+                'fault',
+                f'Teensy fault flags: {", ".join(n.lower() for n in names)}',
+                once=False,
+            )
+
+    # ------------------------------------------------------------------ out
+    _pending_reply = False
+
+    def poll(self, now_ns: int) -> bytes:
+        """Timers: the link timeout, HELLO while waiting (or in answer), heartbeats.
+
+        :return: the bytes to write now (possibly none).
+        """
+        if self.state is LinkState.CLOSED:
+            return b''
+        out = b''
+        if (
+            self.state is LinkState.UP
+            and self._last_valid_ns is not None
+            and now_ns - self._last_valid_ns > self.params.link_timeout_s * NS_PER_S
+        ):
+            self.counters['link_timeouts'] += 1
+            self._set_state(
+                LinkState.DOWN,
+                'error',
+                f'no valid frame for {self.params.link_timeout_s} s: link down, nothing published',
+            )
+        if self._pending_reply or (
+            self.state is LinkState.WAITING and now_ns >= self._next_hello_ns
+        ):
+            self._pending_reply = False
+            out += self._hello(now_ns)
+        if now_ns >= self._next_heartbeat_ns:
+            self._next_heartbeat_ns = now_ns + int(self.params.heartbeat_period_s * NS_PER_S)
+            out += self._send(p.Heartbeat((now_ns // NS_PER_US) & p.UINT32_MAX))
+        return out
+
+    def command(self, thrusts_n: tuple[float, ...], armed: bool, stamp_ns: int | None) -> bytes:
+        """The MOTOR_COMMAND frame of checked thrusts, or nothing while not up.
+
+        :param thrusts_n: motor_1 .. motor_4 (N), finite, already checked and clamped.
+        :param armed: the supervisor's arming state, forwarded.
+        :param stamp_ns: the command's stamp: sent back as the Teensy stamp it answers.
+        """
+        if self.state is not LinkState.UP:
+            self.counters['commands_not_sent'] += 1
+            return b''
+        sample_us = 0
+        if stamp_ns is not None and self.clock.estimate is not None:
+            sample_us = self.clock.to_teensy_us(stamp_ns)
+        t = tuple(float(v) for v in thrusts_n)
+        self.counters['commands_sent'] += 1
+        return self._send(p.MotorCommand((t[0], t[1], t[2], t[3]), bool(armed), sample_us))
+
+    def _hello(self, now_ns: int) -> bytes:
+        self._next_hello_ns = now_ns + int(self.params.hello_period_s * NS_PER_S)
+        major, minor, patch = self.params.host_version
+        return self._send(p.Hello(p.PROTOCOL_VERSION, major, minor, patch, self.params.host_id))
+
+    def _send(self, message: p.Message) -> bytes:
+        data = p.encode(message, self._tx_seq)
+        self._tx_seq = (self._tx_seq + 1) % p.SEQ_MODULO
+        return data
+
+    # ------------------------------------------------------------------ reporting
+    def _set_state(self, state: LinkState, level: str, message: str) -> None:
+        if state is not self.state:
+            self.state = state
+            self._events.append(LinkEvent(level, f'state_{state.value}', message))
+
+    def _event(self, level: str, kind: str, message: str, once: bool = True) -> None:
+        if once and kind in self._logged:
+            return
+        self._logged.add(kind)
+        suffix = ' (first of its kind; the rest are counted in /diagnostics)' if once else ''
+        self._events.append(LinkEvent(level, kind, message + suffix))
+
+    def pop_events(self) -> list[LinkEvent]:
+        """The events since the last call (state changes, restarts, first errors)."""
+        events, self._events = self._events, []
+        return events
+
+    @property
+    def up(self) -> bool:
+        """Whether samples are published and commands sent."""
+        return self.state is LinkState.UP
+
+    def count(self, name: str) -> int:
+        """One counter of :meth:`stats` by name (link, decoder, sequence or clock).
+
+        :raises KeyError: naming an unknown counter.
+        """
+        value = self.stats()[name]
+        if not isinstance(value, int):
+            raise KeyError(f'{name!r} is not a counter')
+        return value
+
+    def stats(self) -> dict[str, float | int | str | None]:
+        """Every counter, the decoder's, the sequence's, the clock estimate and lag."""
+        d = self.decoder.stats
+        est = self.clock.estimate
+        lags = sorted(self._lags_ns)
+        out: dict[str, float | int | str | None] = {'state': self.state.value}
+        out.update(self.counters)
+        out.update(
+            {
+                'frames': d.frames,
+                'bytes_in': d.bytes_in,
+                'errors': d.errors(),
+                'resyncs': d.resyncs,
+                'bytes_discarded': d.bytes_discarded,
+            }
+        )
+        out.update({k: getattr(d, k) for k in p.ERROR_KINDS})
+        out.update(
+            {
+                'frames_lost': self.rx_seq.lost,
+                'sequence_gaps': self.rx_seq.gaps,
+                'clock_offset_s': None if est is None else est.offset_ns / NS_PER_S,
+                'clock_drift_ppm': None if est is None else est.drift_ppm,
+                'clock_resets': self.clock.resets,
+                'lag_median_ms': lags[len(lags) // 2] / 1e6 if lags else None,
+                'teensy_armed': None
+                if self.teensy_arming is None
+                else bool(self.teensy_arming.state),
+                'teensy_fault_flags': None
+                if self.teensy_fault is None
+                else self.teensy_fault.flags,
+                'teensy_rx_crc_errors': None
+                if self.teensy_fault is None
+                else self.teensy_fault.rx_crc_errors,
+                'teensy_rx_bad_frames': None
+                if self.teensy_fault is None
+                else self.teensy_fault.rx_bad_frames,
+            }
+        )
+        return out

@@ -1,0 +1,211 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The bridge's pure core: the clock map and the link state machine (no I/O, no ROS).
+
+The clock map is checked against a simulated Teensy clock with a known offset, drift and
+a delay with a floor and a long tail; the link against a scripted Teensy built from the
+protocol's own encoder: handshake, version mismatch, restart, timeout and recovery,
+garbage, CRC errors and short frames, and that nothing is released while not up.
+"""
+
+import math
+import random
+
+import pytest
+
+from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.clock import ClockMap, StampUnwrapper
+from quadfloat_ros.bridge.link import Link, LinkParams, LinkState, range_value
+
+S = 1_000_000_000
+MS = 1_000_000
+
+
+# ----------------------------------------------------------------------------- clock
+def test_unwrap_counts_through_the_wrap_and_keeps_small_steps_back():
+    u = StampUnwrapper()
+    assert u.unwrap(2**32 - 10) == 2**32 - 10
+    assert u.unwrap(5) == 2**32 + 5
+    assert u.unwrap(2**32 - 3) == 2**32 - 3  # a late one from before the wrap
+    assert u.unwrap(20) == 2**32 + 20
+
+
+@pytest.mark.parametrize('drift_ppm', [-100.0, 0.0, 35.0, 100.0])
+def test_clock_map_recovers_sample_times_of_a_drifting_clock(drift_ppm):
+    """Offset 1.7e18 ns (a wall clock), the Teensy's stamps near the u32 wrap, delay 0.4
+    ms + exponential jitter (mean 1 ms) and 2 % of samples 20 ms late: after the first
+    few seconds every mapped stamp is within 0.2 ms of true sample time + 0.4 ms."""
+    rng = random.Random(7)
+    clock = ClockMap(window_s=20.0, bin_s=0.5)
+    offset_ns = 1_700_000_000_123_456_789
+    floor_ns = 400_000
+    start_us = 2**32 - 30_000_000  # wraps after 30 s
+    worst_after_5s = 0.0
+    for i in range(6000):  # 60 s at 100 Hz
+        true_ns = offset_ns + i * 10 * MS
+        teensy_us = int(start_us + (i * 10_000) / (1 + drift_ppm * 1e-6)) % 2**32
+        delay = floor_ns + int(rng.expovariate(1 / 1e6))
+        if rng.random() < 0.02:
+            delay += 20 * MS
+        t_us = clock.observe(teensy_us, true_ns + delay)
+        err = abs(clock.to_host_ns(t_us) - (true_ns + floor_ns))
+        if i >= 500:
+            worst_after_5s = max(worst_after_5s, err)
+    assert worst_after_5s < 0.2 * MS, worst_after_5s
+    est = clock.estimate
+    assert est is not None
+    # The Teensy clock slow by d ppm: host time per Teensy µs is 1 + d ppm.
+    assert est.drift_ppm == pytest.approx(drift_ppm, abs=3.0)
+
+
+def test_clock_map_inverse_and_reset():
+    clock = ClockMap()
+    with pytest.raises(RuntimeError, match='no clock estimate'):
+        clock.to_host_ns(0)
+    t = clock.observe(1000, 5 * S)
+    assert clock.to_host_ns(t) == 5 * S
+    assert clock.to_teensy_us(5 * S) == 1000
+    clock.reset()
+    assert clock.estimate is None and clock.resets == 1
+
+
+def test_mapped_stamp_is_never_after_the_newest_arrival():
+    clock = ClockMap()
+    clock.observe(0, 10 * S)
+    t = clock.observe(1_000_000, 10 * S + 100)  # arrived "early": jitter on the first one
+    assert clock.to_host_ns(t) <= 10 * S + 100
+
+
+# ----------------------------------------------------------------------------- link
+class FakeTeensy:
+    """A Teensy session as frames from the protocol encoder, with its own sequence."""
+
+    def __init__(self, version: int = p.PROTOCOL_VERSION) -> None:
+        self.seq = 0
+        self.version = version
+
+    def frame(self, msg: p.Message) -> bytes:
+        data = p.encode(msg, self.seq)
+        self.seq += 1
+        return data
+
+    def hello(self) -> bytes:
+        return self.frame(p.Hello(self.version, 1, 0, 0, 0xABCD))
+
+    def imu(self, stamp_us: int) -> bytes:
+        return self.frame(p.ImuSample(stamp_us, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0, 0, 9.81)))
+
+    def lidar(self, stamp_us: int, status: int = 0) -> bytes:
+        return self.frame(p.LidarRanges(stamp_us, 0.5, status, 0.7, 0))
+
+
+def up_link() -> tuple[Link, FakeTeensy]:
+    link = Link(LinkParams(link_timeout_s=0.3))
+    hello = link.open(0)
+    assert p.decode(hello).message == p.Hello(p.PROTOCOL_VERSION, 0, 1, 0, 0)
+    teensy = FakeTeensy()
+    assert link.receive(teensy.imu(0), 1 * MS) == []  # before its HELLO: not published
+    link.receive(teensy.hello(), 2 * MS)
+    assert link.state is LinkState.UP
+    return link, teensy
+
+
+def test_handshake_then_samples_with_sample_times():
+    link, teensy = up_link()
+    out = link.receive(teensy.imu(10_000) + teensy.lidar(10_000), 12 * MS)
+    assert [type(o).__name__ for o in out] == ['ImuOut', 'LidarOut']
+    assert out[0].stamp_ns == 12 * MS  # the first sample defines the offset
+    out = link.receive(teensy.imu(20_000), 25 * MS)  # 3 ms late: stamped at the sample time
+    assert out[0].stamp_ns == 22 * MS
+    assert link.count('unpublished_not_up') == 1
+    assert link.command((1.0, 2.0, 3.0, 4.0), True, 22 * MS)
+    cmd = p.decode(link.command((1.0, 2.0, 3.0, 4.0), True, 22 * MS)).message
+    assert cmd == p.MotorCommand((1.0, 2.0, 3.0, 4.0), True, 20_000)
+
+
+def test_host_answers_a_new_session_hello_once():
+    link = Link()
+    link.open(0)
+    teensy = FakeTeensy()
+    link.receive(teensy.hello(), 1 * MS)
+    replies = [p.decode(b'\x00' + f) for f in link.poll(2 * MS).split(b'\x00') if f]
+    assert any(isinstance(f.message, p.Hello) for f in replies)
+    link.receive(teensy.hello(), 3 * MS)  # the Teensy's answer: in order, not a session
+    replies = [p.decode(b'\x00' + f) for f in link.poll(4 * MS).split(b'\x00') if f]
+    assert not any(isinstance(f.message, p.Hello) for f in replies)
+
+
+def test_version_mismatch_publishes_nothing_and_sends_no_command():
+    link = Link()
+    link.open(0)
+    teensy = FakeTeensy(version=2)
+    link.receive(teensy.hello(), 1 * MS)
+    assert link.state is LinkState.VERSION_MISMATCH
+    assert link.receive(teensy.imu(1000), 2 * MS) == []
+    assert link.command((1.0,) * 4, True, 2 * MS) == b''
+    events = link.pop_events()
+    assert any('protocol version 2' in e.message for e in events)
+    assert link.count('version_mismatches') == 1
+
+
+def test_teensy_restart_resets_the_clock_and_is_counted():
+    link, teensy = up_link()
+    link.receive(teensy.imu(5_000_000), 10 * S)
+    rebooted = FakeTeensy()
+    link.receive(rebooted.hello(), 11 * S)
+    out = link.receive(rebooted.imu(1000), 11 * S + 2 * MS)
+    assert link.count('teensy_restarts') == 1
+    assert link.count('clock_resets') >= 2
+    assert out[0].stamp_ns == 11 * S + 2 * MS  # mapped from the new session, not the old
+    # A restart whose HELLO was lost: the sequence goes back; wait for the HELLO.
+    back = FakeTeensy()
+    back.seq = 0
+    assert link.receive(back.imu(10), 12 * S) == []
+    assert link.state is LinkState.WAITING
+    assert link.count('teensy_restarts') == 2
+
+
+def test_timeout_takes_the_link_down_and_frames_bring_it_back():
+    link, teensy = up_link()
+    link.receive(teensy.imu(0), 10 * MS)
+    link.poll(200 * MS)
+    assert link.state is LinkState.UP
+    link.poll(400 * MS)
+    assert link.state is LinkState.DOWN
+    assert link.command((1.0,) * 4, True, None) == b''
+    out = link.receive(teensy.imu(400_000), 401 * MS)  # fresh: published at its time
+    assert link.state is LinkState.UP and out[0].stamp_ns == 401 * MS
+    counts = [link.count(k) for k in ('link_timeouts', 'recoveries', 'commands_not_sent')]
+    assert counts == [1, 1, 1]
+
+
+def test_garbage_crc_and_short_frames_are_counted_and_logged_once():
+    link, teensy = up_link()
+    good = teensy.imu(1000)
+    bad_crc = bytearray(teensy.imu(2000))
+    bad_crc[10] ^= 0x01
+    stream = b'\x00\x13\x37garbage\x00' + bytes(bad_crc) + b'\x00\x02\x05\x00' + good
+    out = link.receive(stream + bytes(bad_crc), 5 * MS)
+    assert len(out) == 1  # only the good frame
+    assert link.count('crc_errors') == 2 and link.count('short_frames') == 1
+    assert link.count('errors') >= 4
+    kinds = [e.kind for e in link.pop_events()]
+    assert kinds.count('crc_errors') == 1  # logged once, counted twice
+
+
+def test_close_publishes_nothing_until_reopened_and_hello():
+    link, teensy = up_link()
+    link.close(1 * S)
+    assert link.state is LinkState.CLOSED and link.poll(2 * S) == b''
+    link.open(3 * S)
+    assert link.receive(teensy.imu(10), 3 * S) == []
+    link.receive(teensy.hello(), 3 * S + MS)
+    assert link.up and link.receive(teensy.imu(20), 3 * S + 2 * MS)
+
+
+def test_range_status_mapping():
+    assert range_value(0, 0.5) == 0.5
+    assert range_value(4, 0.0) == math.inf
+    assert range_value(3, 0.0) == -math.inf
+    for status in (1, 2, 5, 255):
+        assert range_value(status, 0.5) is None
