@@ -64,6 +64,22 @@ class VehicleParams:
         min_exclusive=True,
         doc='static thrust limit of one RS2205 + 5 inch prop',
     )
+    motor_time_constant_s: float = param(
+        0.0,
+        unit='s',
+        min=0.0,
+        max=2.0,
+        doc='first-order lag of each motor thrust (0: none, the paper model); '
+        'docs/model.md, Actuator dynamics',
+    )
+    motor_delay_s: float = param(
+        0.0,
+        unit='s',
+        min=0.0,
+        max=2.0,
+        doc='transport delay of each motor thrust (0: none); with the lag it makes the '
+        "paper's measured 0.18-0.19 s thrust build-up",
+    )
     damping_linear: tuple[float, ...] = param(
         unit='N s/m (x,y,z), N m s/rad (roll,pitch,yaw)',
         min=0.0,

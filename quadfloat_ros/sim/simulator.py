@@ -15,6 +15,12 @@ integrate differently:
    :meth:`~quadfloat_ros.model.mixer.Mixer.forward`, and RK4 steps of at most
    ``1 / physics_rate_hz`` advance :class:`~quadfloat_ros.model.dynamics.PlantModel`.
    A state that is no longer finite stops the run (:class:`NonFiniteStateError`).
+3. With actuator dynamics in the vehicle (``vehicle.motor_time_constant_s``,
+   ``vehicle.motor_delay_s``), every change of the held thrusts (a command, a timeout,
+   :meth:`Simulator.zero_thrust`) enters :class:`~quadfloat_ros.model.actuator.MotorDynamics`
+   at the current sim time, and each RK4 step holds the wrench of the motors' mean
+   thrust over that step.  Without them the held thrusts act at once, the same
+   arithmetic as before the motor model.
 
 Validating the command (names, limits, age at reception: :mod:`~quadfloat_ros.safety.limits`)
 is the caller's job: the plant node logs and counts what it rejects.
@@ -30,6 +36,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from quadfloat_ros.model.actuator import MotorDynamics
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.safety.limits import ZERO_THRUST
@@ -92,6 +99,9 @@ class Simulator:
         self._thrusts: tuple[float, ...] = ZERO_THRUST
         self._stamp_ns: int | None = None
         self._wrench: FloatArray = mixer.forward(ZERO_THRUST)
+        v = model.vehicle
+        motors = MotorDynamics(v.motor_time_constant_s, v.motor_delay_s, ZERO_THRUST)
+        self._motors: MotorDynamics | None = None if motors.is_ideal else motors
 
     # ------------------------------------------------------------------ what it holds
     @property
@@ -114,6 +124,17 @@ class Simulator:
     def thrusts_n(self) -> tuple[float, ...]:
         """The thrusts held now (motor_1 .. motor_4)."""
         return self._thrusts
+
+    @property
+    def motor_thrusts_n(self) -> tuple[float, ...]:
+        """The thrusts the motors make now (after their delay and lag; without actuator
+        dynamics the held ones)."""
+        return self._thrusts if self._motors is None else self._motors.thrusts_n
+
+    @property
+    def motors(self) -> MotorDynamics | None:
+        """The motor model (None without actuator dynamics)."""
+        return self._motors
 
     @property
     def command_stamp_ns(self) -> int | None:
@@ -153,10 +174,14 @@ class Simulator:
         """
         self._thrusts = tuple(thrusts_n)
         self._stamp_ns = int(stamp_ns)
+        if self._motors is not None:
+            self._motors.command(self._thrusts, self._t_ns)
 
     def zero_thrust(self) -> None:
         """Set the motors to zero thrust now (a command rejected before its stamp is known)."""
         self._thrusts = ZERO_THRUST
+        if self._motors is not None:
+            self._motors.command(ZERO_THRUST, self._t_ns)
 
     def advance(self, until_ns: int | None = None) -> float | None:
         """Integrate the held command over one tick, or up to ``until_ns``.
@@ -180,11 +205,21 @@ class Simulator:
             age_s = self.age_s(self._stamp_ns)
             if age_s > self._timeout_s:
                 timed_out, self._thrusts = age_s, ZERO_THRUST
-        wrench = self._wrench = self._mixer.forward(self._thrusts)
+                if self._motors is not None:
+                    self._motors.command(ZERO_THRUST, self._t_ns)
         state = self._state
         step = self._model.step
-        for _ in range(n):
-            state = step(state, wrench, dt_s)
+        motors = self._motors
+        if motors is None:
+            wrench = self._wrench = self._mixer.forward(self._thrusts)
+            for _ in range(n):
+                state = step(state, wrench, dt_s)
+        else:
+            forward = self._mixer.forward
+            t0, span_ns = self._t_ns, end_ns - self._t_ns
+            for i in range(n):
+                state = step(state, forward(motors.step(t0 + i * span_ns // n, dt_s)), dt_s)
+            self._wrench = forward(motors.thrusts_n)
         # A finite sum means every component is finite (only an overflow, which the
         # full check settles, gives a false alarm): cheaper than isfinite on each.
         if not math.isfinite(state.sum()) and not np.all(np.isfinite(state)):
