@@ -15,8 +15,6 @@
       arm_ly_m: 0.16                    # rotor spacing front-rear
       yaw_torque_per_thrust_m: 0.016    # 5" prop drag torque / thrust
       motor_thrust_max_n: 8.0           # RS2205-2600KV, 5" prop, 4S static thrust
-      motor_time_constant_s: 0.0        # first-order thrust lag (docs/model.md, Actuator dynamics)
-      motor_delay_s: 0.0                # transport delay of the thrust
       damping_linear: [0.06, 0.06, 6.0, 0.07423, 0.07804, 0.01036]   # D_X D_Y D_Z D_K D_M D_N (docs/calibration.md)
       damping_quadratic: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
       waterplane_area_m2: 0.04797       # 50 mm Styrofoam X: two 340 x 80 mm bars, diagonals
@@ -124,3 +122,10 @@
       bounds_margin_m: 0.02             # hull past the wall in the estimate (~7 sigma of the LiDAR)
       bounds_timeout_s: 0.1             # ~3 LiDAR samples outside -> motors off
       command_timeout_s: 0.1            # = plant.command_timeout_s
+    diagnostics:                        # /diagnostics of every node (docs/supervisor.md)
+      period_s: 1.0                     # wall time: 1 Hz for a person, whatever the sim speed
+      window_s: 1.0                     # sim time over which rates are measured
+      rate_warn_fraction: 0.9           # a topic at <= 90 % of its rate: WARN
+      rate_error_fraction: 0.5          # <= 50 %: ERROR
+      fault_warn_per_s: 1.0             # one fault in the window: WARN
+      fault_error_per_s: 10.0           # 10 % of the 100 Hz ticks: ERROR

@@ -379,11 +379,8 @@ def describe_node(name: str, node_class: type, summary: str = '') -> NodeInterfa
         arguments = [a.arg for a in method.args.args]
         for call, _ in _calls(method):
             at = _declaration(call)
-            if (
-                at >= 0
-                and isinstance(_argument(call, at, 'name'), ast.Name)
-                and _argument(call, at, 'name').id in arguments
-            ):  # type: ignore[union-attr]
+            name_arg = _argument(call, at, 'name') if at >= 0 else None
+            if isinstance(name_arg, ast.Name) and name_arg.id in arguments:
                 helpers[method.name] = method
 
     for method in source.methods.values():
@@ -407,6 +404,25 @@ def describe_node(name: str, node_class: type, summary: str = '') -> NodeInterfa
                 except _Unknown:
                     msg_type = None
                 entry = Topic(direction, topic, msg_type, conditional)
+                if entry not in topics:
+                    topics.append(entry)
+            elif (
+                attr == 'NodeDiagnostics'
+                and call.args
+                and isinstance(call.args[0], ast.Name)
+                and call.args[0].id == 'self'
+            ):
+                # The shared helper creates the node's /diagnostics publisher.
+                from diagnostic_msgs.msg import DiagnosticArray
+
+                from quadfloat_ros.ros.diagnostics_pub import DIAGNOSTICS_TOPIC
+
+                entry = Topic(
+                    'publishes',
+                    DIAGNOSTICS_TOPIC,
+                    _msg_type_name(DiagnosticArray),
+                    conditional,
+                )
                 if entry not in topics:
                     topics.append(entry)
             elif attr == 'declare_config':

@@ -70,6 +70,7 @@ __all__ = [
     'WALL_CONTACT_MAX_RATE_DT',
     'default_parameters',
     'SupervisorParams',
+    'DiagnosticsParams',
 ]
 
 
@@ -318,6 +319,70 @@ class SupervisorParams:
         )
 
 
+@dataclass(frozen=True, kw_only=True)
+class DiagnosticsParams:
+    """What every node publishes on ``/diagnostics`` and when its entry turns WARN or ERROR.
+
+    ``quadfloat_ros.safety.health`` applies them; ``docs/supervisor.md`` lists the keys.
+    """
+
+    period_s: float = param(
+        1.0,
+        unit='s',
+        min=0.05,
+        doc='wall time between two DiagnosticArray messages of a node (not sim time: '
+        'a lockstep run is faster than real time)',
+    )
+    window_s: float = param(
+        1.0,
+        unit='s',
+        min=0.0,
+        min_exclusive=True,
+        doc='sim time over which rates and fault rates are measured',
+    )
+    rate_warn_fraction: float = param(
+        0.9,
+        unit='-',
+        min=0.0,
+        max=1.0,
+        doc='a topic at or below this fraction of its expected rate: WARN',
+    )
+    rate_error_fraction: float = param(
+        0.5,
+        unit='-',
+        min=0.0,
+        max=1.0,
+        doc='a topic at or below this fraction of its expected rate: ERROR',
+    )
+    fault_warn_per_s: float = param(
+        1.0,
+        unit='1/s',
+        min=0.0,
+        doc='faults (deadline misses, rejected or clamped commands, estimator '
+        'rejections) at or above this rate over the window: WARN',
+    )
+    fault_error_per_s: float = param(
+        10.0,
+        unit='1/s',
+        min=0.0,
+        doc='faults at or above this rate over the window: ERROR',
+    )
+
+    def __post_init__(self) -> None:
+        _rule(
+            self.rate_error_fraction <= self.rate_warn_fraction,
+            'diagnostics.rate_error_fraction',
+            self.rate_error_fraction,
+            f'must not exceed diagnostics.rate_warn_fraction = {self.rate_warn_fraction}',
+        )
+        _rule(
+            self.fault_error_per_s >= self.fault_warn_per_s,
+            'diagnostics.fault_error_per_s',
+            self.fault_error_per_s,
+            f'must not be below diagnostics.fault_warn_per_s = {self.fault_warn_per_s}',
+        )
+
+
 #: Largest (fastest contact rate) x (RK4 step) that :func:`check_wall_contact` accepts:
 #: RK4 is stable to about 2.8, and at 1 its error per step is still small.
 _SECTIONS = {
@@ -330,6 +395,7 @@ _SECTIONS = {
     'mixer': MixerParams,
     'scenario': ScenarioParams,
     'supervisor': SupervisorParams,
+    'diagnostics': DiagnosticsParams,
 }
 
 
@@ -346,6 +412,7 @@ class Config:
     mixer: MixerParams
     scenario: ScenarioParams
     supervisor: SupervisorParams
+    diagnostics: DiagnosticsParams = dataclasses.field(default_factory=DiagnosticsParams)
 
     def __post_init__(self) -> None:
         # Rules that span sections.

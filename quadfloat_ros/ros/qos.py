@@ -73,6 +73,16 @@ LATCHED = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
+#: ``/diagnostics`` (DiagnosticArray, 1 Hz of wall time): reliable and volatile, depth
+#: 10, as ROS's diagnostic_updater publishes and the aggregator subscribes; a late
+#: reader waits for the next second instead of replaying old health.
+DIAGNOSTICS = QoSProfile(
+    depth=10,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 # Names kept for the publishers' roles (all the same profile).
 SENSOR_PUB = PUBLISHER
 STATE = PUBLISHER
@@ -97,4 +107,5 @@ DESCRIPTIONS = {
     'SETPOINT': f'reliable, transient local, keep last {SETPOINT_DEPTH}',
     'CLOCK': 'reliable, volatile, keep last 10',
     'LATCHED': 'reliable, transient local, keep last 1',
+    'DIAGNOSTICS': 'reliable, volatile, keep last 10',
 }

@@ -287,6 +287,11 @@ class RateMeter:
             return
         self.total += int(count)
         self._events.append((t, int(count)))
+        # Bounded memory whoever reads the rate, and how seldom: an event two windows
+        # older than the newest can count for no ``now`` at or after that one.
+        horizon = t - 2 * self._window_ns
+        while self._events[0][0] <= horizon:
+            self._events.popleft()
 
     def count(self, now_ns: int) -> int:
         """Events in the window ending at ``now_ns``."""
