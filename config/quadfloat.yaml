@@ -15,6 +15,8 @@
       arm_ly_m: 0.16                    # rotor spacing front-rear
       yaw_torque_per_thrust_m: 0.016    # 5" prop drag torque / thrust
       motor_thrust_max_n: 8.0           # RS2205-2600KV, 5" prop, 4S static thrust
+      motor_time_constant_s: 0.0        # first-order thrust lag (docs/model.md, Actuator dynamics)
+      motor_delay_s: 0.0                # transport delay of the thrust
       damping_linear: [0.06, 0.06, 6.0, 0.07423, 0.07804, 0.01036]   # D_X D_Y D_Z D_K D_M D_N (docs/calibration.md)
       damping_quadratic: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
       waterplane_area_m2: 0.04797       # 50 mm Styrofoam X: two 340 x 80 mm bars, diagonals
