@@ -383,6 +383,31 @@ class DiagnosticsParams:
         )
 
 
+@dataclass(frozen=True, kw_only=True)
+class ViewParams:
+    """The live Foxglove view (``quadfloat view``, docs/view.md)."""
+
+    host: str = param(
+        '127.0.0.1',
+        unit='-',
+        doc='address the WebSocket server listens on (127.0.0.1: this machine only; '
+        '0.0.0.0: every interface)',
+    )
+    port: int = param(
+        8765, unit='-', min=0, max=65535, doc='TCP port of the server (0: any free port)'
+    )
+    scene_rate_hz: float = param(
+        20.0,
+        unit='Hz',
+        min=0.0,
+        min_exclusive=True,
+        doc='wall-clock rate of the 3D scene and transforms sent to a client',
+    )
+    thrust_arrow_m_per_n: float = param(
+        0.1, unit='m/N', min=0.0, min_exclusive=True, doc='length of a thrust arrow per N'
+    )
+
+
 #: Largest (fastest contact rate) x (RK4 step) that :func:`check_wall_contact` accepts:
 #: RK4 is stable to about 2.8, and at 1 its error per step is still small.
 _SECTIONS = {
@@ -396,6 +421,7 @@ _SECTIONS = {
     'scenario': ScenarioParams,
     'supervisor': SupervisorParams,
     'diagnostics': DiagnosticsParams,
+    'view': ViewParams,
 }
 
 
@@ -413,6 +439,7 @@ class Config:
     scenario: ScenarioParams
     supervisor: SupervisorParams
     diagnostics: DiagnosticsParams = dataclasses.field(default_factory=DiagnosticsParams)
+    view: ViewParams = dataclasses.field(default_factory=ViewParams)
 
     def __post_init__(self) -> None:
         # Rules that span sections.

@@ -1,0 +1,402 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The 3D scene of the live view, as plain data: what is drawn, where, in which frame.
+
+One :class:`Scene` per vehicle (the geometry of the pool or pipe and of the
+vehicle); :meth:`Scene.entities` turns one :class:`SceneState` (the newest values of
+the graph's topics) into :class:`Entity` objects, each a set of primitives in one frame
+of the TF tree (:mod:`quadfloat_ros.model.frames`).  :mod:`quadfloat_ros.view.channels`
+converts them to Foxglove ``SceneUpdate`` messages for the live view, and
+:mod:`quadfloat_ros.view.render` draws the same entities with matplotlib (the README's
+picture), so the two cannot differ.
+
+What is drawn (REP 103: odom x forward, y left, z up, water surface at z = 0):
+
+* ``environment`` (in ``odom``): the water as a translucent body from the floor to the
+  surface (a cylinder of the pool's diameter, or a slab across the pipe's wetted
+  width, :data:`PIPE_DRAWN_LENGTH_M` long around the vehicle); the pool wall as circles at
+  the floor and at the wall top joined by :data:`WALL_SEGMENTS` verticals, or the pipe
+  as rings every :data:`PIPE_RING_SPACING_M` joined by lines along its axis.
+* ``hull`` (in ``base_link``): the pontoon (a box ``arm_ly_m`` x ``arm_lx_m`` x
+  ``hull_height_m``, its keel at the rest draft below ``base_link``), the arms and the
+  four rotor discs at the motor positions of the mixer's allocation matrix
+  (:attr:`~quadfloat_ros.model.mixer.Mixer.allocation_matrix`: roll row = y, pitch row
+  = -x), of radius ``hull_radius_m`` minus the arm's half diagonal (the rotor tips
+  bound the vehicle seen from above).
+* ``thrust`` (in ``base_link``): one arrow up from each rotor, its length the motor's
+  command times ``view.thrust_arrow_m_per_n``.
+* ``lidar`` (in ``lidar_front`` and ``lidar_left``): each beam along its frame's +x to
+  the range it measures (a ``sensor_msgs/Range`` axis) and a sphere at the hit point;
+  a beam without a finite range is not drawn.
+* ``setpoint`` (in ``odom``): a sphere at the setpoint on the water and an arrow along
+  its heading.
+
+Distances come either from the ranges the LiDAR drivers publish or, from a state
+alone, from :func:`beam_ranges` (the noise-free hits of
+:meth:`~quadfloat_ros.model.sensors.LidarModel.true_hits`).  This module imports
+neither rclpy nor foxglove.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+import math
+
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.frames import (
+    BASE_LINK,
+    LIDAR_FRONT,
+    LIDAR_LEFT,
+    ODOM,
+    Transform,
+    frame_id,
+    odom_to_base,
+    odom_to_base_from_state,
+    static_transforms,
+)
+from quadfloat_ros.model.geometry import _quaternion_from_euler_flat
+from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.model.sensors import LidarModel
+from quadfloat_ros.params.schema import (
+    Config,
+    EnvironmentParams,
+    ImuParams,
+    LidarParams,
+    VehicleParams,
+    ViewParams,
+)
+
+__all__ = [
+    'PIPE_DRAWN_LENGTH_M',
+    'PIPE_RING_SPACING_M',
+    'WALL_SEGMENTS',
+    'Color',
+    'Pose',
+    'Primitive',
+    'Entity',
+    'SceneState',
+    'Scene',
+    'beam_ranges',
+]
+
+#: Length of pipe drawn around the vehicle (the pipe is endless), m.
+PIPE_DRAWN_LENGTH_M = 4.0
+#: Distance between the pipe's drawn rings, m.
+PIPE_RING_SPACING_M = 0.5
+#: Verticals drawn on the pool wall (and lines along the pipe).
+WALL_SEGMENTS = 24
+#: Points of a drawn circle.
+CIRCLE_POINTS = 72
+#: Thickness of the pontoon's arms and rotor discs, m (drawing only).
+_DISC_M = 0.004
+_ARM_WIDTH_M = 0.012
+_SPHERE_M = 0.03
+# +x of an arrow turned onto +z: -90 degrees about y.
+_X_TO_Z = (0.0, -math.sqrt(0.5), 0.0, math.sqrt(0.5))
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+Vector3 = tuple[float, float, float]
+Color = tuple[float, float, float, float]  # r, g, b, a in [0, 1]
+
+WATER: Color = (0.2, 0.5, 0.9, 0.35)
+WALL: Color = (0.45, 0.45, 0.5, 1.0)
+HULL: Color = (0.95, 0.6, 0.1, 1.0)
+ARM: Color = (0.25, 0.25, 0.25, 1.0)
+ROTOR_CW: Color = (0.2, 0.7, 0.3, 0.8)
+ROTOR_CCW: Color = (0.8, 0.2, 0.2, 0.8)
+THRUST: Color = (0.9, 0.1, 0.6, 1.0)
+BEAM: Color = (1.0, 0.1, 0.1, 1.0)
+SETPOINT: Color = (0.1, 0.8, 0.1, 0.9)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A position and orientation (unit quaternion x, y, z, w) in an entity's frame."""
+
+    position: Vector3 = (0.0, 0.0, 0.0)
+    orientation: tuple[float, float, float, float] = _IDENTITY
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """One drawn shape, as Foxglove's primitives define them.
+
+    :ivar kind: ``cube``, ``cylinder`` (axis along the pose's z), ``sphere``, ``arrow``
+        (along the pose's +x, ``size[0]`` long, ``size[1]`` shaft diameter) or
+        ``line`` (a polyline through ``points``; ``size[0]`` is its width).
+    :ivar pose: centre (cube, cylinder, sphere) or tail (arrow) in the entity's frame.
+    :ivar size: extent along the pose's x, y, z, m.
+    :ivar points: the polyline's points in the entity's frame (``line`` only).
+    """
+
+    kind: str
+    pose: Pose
+    size: Vector3
+    color: Color
+    points: tuple[Vector3, ...] = ()
+
+
+@dataclass(frozen=True)
+class Entity:
+    """A named group of primitives in one frame (a Foxglove ``SceneEntity``)."""
+
+    id: str
+    frame_id: str
+    primitives: tuple[Primitive, ...]
+
+    def of_kind(self, kind: str) -> list[Primitive]:
+        """The primitives of one kind, in drawing order."""
+        return [p for p in self.primitives if p.kind == kind]
+
+
+@dataclass(frozen=True)
+class SceneState:
+    """The newest values the scene is drawn from (None: not received yet).
+
+    :ivar position: ``base_link`` in odom, m (``sim/ground_truth``).
+    :ivar orientation: ``base_link`` in odom, quaternion x, y, z, w.
+    :ivar thrusts_n: the four motor commands (``motors/thrust_cmd`` efforts), N.
+    :ivar ranges_m: (front, left) ranges (``lidar/front/range``, ``lidar/left/range``).
+    :ivar setpoint: (x, y, psi) of ``setpoint``.
+    """
+
+    position: Vector3 | None = None
+    orientation: tuple[float, float, float, float] | None = None
+    thrusts_n: tuple[float, ...] | None = None
+    ranges_m: tuple[float | None, float | None] = (None, None)
+    setpoint: tuple[float, float, float] | None = None
+
+    @classmethod
+    def from_plant_state(
+        cls,
+        state: Sequence[float],
+        thrusts_n: Sequence[float] | None = None,
+        ranges_m: tuple[float | None, float | None] = (None, None),
+        setpoint: tuple[float, float, float] | None = None,
+    ) -> SceneState:
+        """The state of a plant state vector ``[x, y, z, phi, theta, psi, ...]``."""
+        tf = odom_to_base_from_state(state)
+        return cls(
+            tf.translation,
+            tf.rotation,
+            tuple(float(t) for t in thrusts_n) if thrusts_n is not None else None,
+            ranges_m,
+            setpoint,
+        )
+
+
+def beam_ranges(state: Sequence[float], lidar: LidarModel) -> tuple[float, float]:
+    """Noise-free (front, left) ranges of a plant state: the beams' first hits, m."""
+    front, left = lidar.true_hits(state)
+    return front.distance_m, left.distance_m
+
+
+def _circle(
+    centre: Vector3, radius: float, axis: str = 'z', count: int = CIRCLE_POINTS
+) -> tuple[Vector3, ...]:
+    """A closed polyline: a circle about ``centre`` in the plane normal to ``axis``."""
+    cx, cy, cz = centre
+    out = []
+    for k in range(count + 1):
+        a = 2.0 * math.pi * k / count
+        u, v = radius * math.cos(a), radius * math.sin(a)
+        out.append((cx + u, cy + v, cz) if axis == 'z' else (cx, cy + u, cz + v))
+    return tuple(out)
+
+
+class Scene:
+    """The scene of one vehicle in its pool or pipe; see the module docstring.
+
+    :param vehicle: the ``vehicle`` section (rotor spacing, hull, thrust limit).
+    :param environment: the ``environment`` section (pool or pipe).
+    :param imu: the ``imu`` section (its mount, for the static transforms).
+    :param lidar: the ``lidar`` section (sensor offsets).
+    :param prefix: frame prefix of every frame id (``frame_prefix``, e.g. ``qf1/``).
+    :param arrow_m_per_n: length of a thrust arrow per N (``view.thrust_arrow_m_per_n``).
+    :raises FrameError: a bad prefix.
+    """
+
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        environment: EnvironmentParams,
+        imu: ImuParams,
+        lidar: LidarParams,
+        *,
+        prefix: str = '',
+        arrow_m_per_n: float = ViewParams().thrust_arrow_m_per_n,
+    ) -> None:
+        self.vehicle = vehicle
+        self.prefix = prefix
+        self.arrow_m_per_n = float(arrow_m_per_n)
+        self.environment = Environment(environment)
+        self.lidar = LidarModel(lidar, self.environment, seed=0)
+        v = vehicle
+        a = Mixer(v).allocation_matrix
+        #: Motor positions (x, y) in base_link, from the allocation's roll and pitch rows.
+        self.motor_xy: tuple[tuple[float, float], ...] = tuple(
+            (-float(a[2, i]), float(a[1, i])) for i in range(4)
+        )
+        self.thrust_max_n = float(v.motor_thrust_max_n)
+        self.deck_z_m = v.hull_height_m - v.draft_m
+        self.keel_z_m = -v.draft_m
+        arm = math.hypot(0.5 * v.arm_lx_m, 0.5 * v.arm_ly_m)
+        self.rotor_radius_m = max(v.hull_radius_m - arm, 0.01)
+        self.static = static_transforms(imu, lidar, prefix)
+        self._odom = frame_id(ODOM, prefix)
+        self._base = frame_id(BASE_LINK, prefix)
+        self._environment = self._environment_entity()
+        self._hull = self._hull_entity()
+
+    @classmethod
+    def from_config(cls, config: Config, prefix: str = '') -> Scene:
+        """The scene of a loaded configuration (its ``view`` section included)."""
+        return cls(
+            config.vehicle,
+            config.environment,
+            config.imu,
+            config.lidar,
+            prefix=prefix,
+            arrow_m_per_n=config.view.thrust_arrow_m_per_n,
+        )
+
+    # ------------------------------------------------------------ transforms
+    def transforms(self, state: SceneState) -> list[Transform]:
+        """``odom -> base_link`` of the state (none before the first pose)."""
+        if state.position is None or state.orientation is None:
+            return []
+        return [odom_to_base(state.position, state.orientation, self.prefix)]
+
+    # ------------------------------------------------------------ entities
+    def entities(self, state: SceneState) -> list[Entity]:
+        """Every entity of the scene for ``state`` (the static ones included)."""
+        out = [self._environment, self._hull, self.thrust_entity(state.thrusts_n)]
+        out += self.beam_entities(state.ranges_m)
+        if state.setpoint is not None:
+            out.append(self.setpoint_entity(*state.setpoint))
+        return out
+
+    def _environment_entity(self) -> Entity:
+        env, p = self.environment, self.environment.params
+        floor, top = env.floor_z_m, env.wall_top_z_m
+        prims: list[Primitive] = []
+        if env.geometry == 'pool':
+            cx, cy, r = env.centre_x_m, env.centre_y_m, env.radius_m
+            prims.append(
+                Primitive('cylinder', Pose((cx, cy, 0.5 * floor)), (2 * r, 2 * r, -floor), WATER)
+            )
+            prims.append(
+                Primitive('line', Pose(), (0.005, 0, 0), WALL, _circle((cx, cy, floor), r))
+            )
+            prims.append(Primitive('line', Pose(), (0.005, 0, 0), WALL, _circle((cx, cy, top), r)))
+            for k in range(WALL_SEGMENTS):
+                a = 2.0 * math.pi * k / WALL_SEGMENTS
+                x, y = cx + r * math.cos(a), cy + r * math.sin(a)
+                prims.append(
+                    Primitive('line', Pose(), (0.003, 0, 0), WALL, ((x, y, floor), (x, y, top)))
+                )
+        else:
+            cy, r, zc = env.centre_y_m, env.radius_m, env.axis_z_m
+            half = 0.5 * PIPE_DRAWN_LENGTH_M
+            start = p.start_x_m
+            width = 2.0 * env.water_half_width_m
+            prims.append(
+                Primitive(
+                    'cube',
+                    Pose((start, cy, 0.5 * floor)),
+                    (PIPE_DRAWN_LENGTH_M, width, -floor),
+                    WATER,
+                )
+            )
+            rings = int(round(PIPE_DRAWN_LENGTH_M / PIPE_RING_SPACING_M))
+            for k in range(rings + 1):
+                x = start - half + k * PIPE_RING_SPACING_M
+                prims.append(
+                    Primitive('line', Pose(), (0.004, 0, 0), WALL, _circle((x, cy, zc), r, 'x'))
+                )
+            for k in range(WALL_SEGMENTS):
+                a = 2.0 * math.pi * k / WALL_SEGMENTS
+                y, z = cy + r * math.cos(a), zc + r * math.sin(a)
+                prims.append(
+                    Primitive(
+                        'line',
+                        Pose(),
+                        (0.002, 0, 0),
+                        WALL,
+                        ((start - half, y, z), (start + half, y, z)),
+                    )
+                )
+        return Entity('environment', self._odom, tuple(prims))
+
+    def _hull_entity(self) -> Entity:
+        v = self.vehicle
+        height = v.hull_height_m
+        prims = [
+            Primitive(
+                'cube',
+                Pose((0.0, 0.0, self.keel_z_m + 0.5 * height)),
+                (v.arm_ly_m, v.arm_lx_m, height),
+                HULL,
+            )
+        ]
+        deck = self.deck_z_m
+        for i, (x, y) in enumerate(self.motor_xy):
+            prims.append(
+                Primitive(
+                    'line', Pose(), (_ARM_WIDTH_M, 0, 0), ARM, ((0.0, 0.0, deck), (x, y, deck))
+                )
+            )
+            d = 2.0 * self.rotor_radius_m
+            color = ROTOR_CW if i in (0, 3) else ROTOR_CCW
+            prims.append(Primitive('cylinder', Pose((x, y, deck)), (d, d, _DISC_M), color))
+        return Entity('hull', self._base, tuple(prims))
+
+    def thrust_entity(self, thrusts_n: Sequence[float] | None) -> Entity:
+        """One arrow up from each rotor, ``arrow_m_per_n`` long per N of its command.
+
+        A command is clipped to [0, ``motor_thrust_max_n``] for drawing; no commands
+        yet: no arrows.
+        """
+        prims = []
+        for (x, y), t in zip(self.motor_xy, thrusts_n or ()):
+            length = self.arrow_m_per_n * min(max(float(t), 0.0), self.thrust_max_n)
+            if not length > 0.0:
+                continue
+            prims.append(
+                Primitive(
+                    'arrow',
+                    Pose((x, y, self.deck_z_m), _X_TO_Z),
+                    (length, 0.008, 0.008),
+                    THRUST,
+                )
+            )
+        return Entity('thrust', self._base, tuple(prims))
+
+    def beam_entities(self, ranges_m: tuple[float | None, float | None]) -> list[Entity]:
+        """Each LiDAR beam along its frame's +x to its range, a sphere at the hit."""
+        out = []
+        for name, distance in zip((LIDAR_FRONT, LIDAR_LEFT), ranges_m):
+            prims: tuple[Primitive, ...] = ()
+            if distance is not None and math.isfinite(distance) and distance > 0.0:
+                d = float(distance)
+                prims = (
+                    Primitive(
+                        'line', Pose(), (0.004, 0, 0), BEAM, ((0.0, 0.0, 0.0), (d, 0.0, 0.0))
+                    ),
+                    Primitive('sphere', Pose((d, 0.0, 0.0)), (_SPHERE_M,) * 3, BEAM),
+                )
+            out.append(Entity(f'beam_{name}', frame_id(name, self.prefix), prims))
+        return out
+
+    def setpoint_entity(self, x_m: float, y_m: float, psi_rad: float) -> Entity:
+        """A sphere at the setpoint on the water and an arrow along its heading."""
+        q = _quaternion_from_euler_flat(0.0, 0.0, psi_rad)
+        return Entity(
+            'setpoint',
+            self._odom,
+            (
+                Primitive('sphere', Pose((x_m, y_m, 0.0)), (_SPHERE_M,) * 3, SETPOINT),
+                Primitive('arrow', Pose((x_m, y_m, 0.0), q), (0.15, 0.006, 0.006), SETPOINT),
+            ),
+        )
