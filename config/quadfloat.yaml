@@ -131,3 +131,8 @@
       rate_error_fraction: 0.5          # <= 50 %: ERROR
       fault_warn_per_s: 1.0             # one fault in the window: WARN
       fault_error_per_s: 10.0           # 10 % of the 100 Hz ticks: ERROR
+    view:                               # live Foxglove view: quadfloat view (docs/view.md)
+      host: 127.0.0.1                   # this machine only; 0.0.0.0 for every interface
+      port: 8765                        # Foxglove's default WebSocket port
+      scene_rate_hz: 20.0               # wall clock: smooth to the eye, ~2 % of a core
+      thrust_arrow_m_per_n: 0.1         # 0.5 N per motor (the paper's 2 N) -> 5 cm arrows
