@@ -136,3 +136,12 @@
       port: 8765                        # Foxglove's default WebSocket port
       scene_rate_hz: 20.0               # wall clock: smooth to the eye, ~2 % of a core
       thrust_arrow_m_per_n: 0.1         # 0.5 N per motor (the paper's 2 N) -> 5 cm arrows
+    teensy:                             # the serial bridge to the vehicle (docs/teensy_protocol.md)
+      port: /dev/ttyACM0                # better: /dev/serial/by-id/usb-Teensyduino_USB_Serial_...
+      baud: 115200                      # ignored by the Teensy's USB serial
+      link_timeout_s: 0.3               # 30 IMU samples missing -> link down
+      heartbeat_period_s: 0.1           # 10 Hz each way
+      hello_period_s: 1.0
+      reconnect_period_s: 0.5           # unplugged: retry the port twice a second
+      clock_window_s: 20.0              # clock fit: 20 s of Teensy time
+      clock_bin_s: 0.5                  # least-delayed sample of each 0.5 s

@@ -408,6 +408,52 @@ class ViewParams:
     )
 
 
+@dataclass(frozen=True, kw_only=True)
+class TeensyParams:
+    """The Teensy serial bridge (``teensy_bridge``, docs/teensy_protocol.md)."""
+
+    port: str = param(
+        '/dev/ttyACM0',
+        unit='-',
+        doc="the Teensy's serial device (a stable /dev/serial/by-id/... path is best)",
+    )
+    baud: int = param(
+        115200,
+        unit='baud',
+        min=1200,
+        max=4000000,
+        doc="line rate (the Teensy 3.6's USB serial ignores it; a UART would not)",
+    )
+    link_timeout_s: float = param(
+        0.3,
+        unit='s',
+        min=0.0,
+        min_exclusive=True,
+        doc='no valid frame for this long: link down, nothing published',
+    )
+    heartbeat_period_s: float = param(
+        0.1, unit='s', min=0.0, min_exclusive=True, doc="period of the host's HEARTBEAT"
+    )
+    hello_period_s: float = param(
+        1.0, unit='s', min=0.0, min_exclusive=True, doc='HELLO repeat while waiting for the Teensy'
+    )
+    reconnect_period_s: float = param(
+        0.5, unit='s', min=0.0, min_exclusive=True, doc='retry of a port that is gone'
+    )
+    clock_window_s: float = param(
+        20.0,
+        unit='s',
+        min=1.0,
+        doc='Teensy time the clock offset/drift fit looks back over',
+    )
+    clock_bin_s: float = param(
+        0.5,
+        unit='s',
+        min=0.01,
+        doc='bin of which the least-delayed sample enters the clock fit',
+    )
+
+
 #: Largest (fastest contact rate) x (RK4 step) that :func:`check_wall_contact` accepts:
 #: RK4 is stable to about 2.8, and at 1 its error per step is still small.
 _SECTIONS = {
@@ -422,6 +468,7 @@ _SECTIONS = {
     'supervisor': SupervisorParams,
     'diagnostics': DiagnosticsParams,
     'view': ViewParams,
+    'teensy': TeensyParams,
 }
 
 
@@ -440,6 +487,7 @@ class Config:
     supervisor: SupervisorParams
     diagnostics: DiagnosticsParams = dataclasses.field(default_factory=DiagnosticsParams)
     view: ViewParams = dataclasses.field(default_factory=ViewParams)
+    teensy: TeensyParams = dataclasses.field(default_factory=TeensyParams)
 
     def __post_init__(self) -> None:
         # Rules that span sections.
