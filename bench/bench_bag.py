@@ -89,8 +89,8 @@ def blast(duration_s: float, factor: float) -> int:
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
 
-    from quadfloat_ros.nodes.recorder import GRAPH_TOPICS, import_message_type
     from quadfloat_ros.ros import messages, qos
+    from quadfloat_ros.ros.types import GRAPH_TOPICS, import_message_type
 
     rclpy.init()
     node = Node('bench_publisher', namespace=NS)

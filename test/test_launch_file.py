@@ -88,17 +88,15 @@ def _sim_processes(argv: list[str], monkeypatch) -> list[Started]:
     )
     monkeypatch.setattr(launcher.Supervisor, 'wait', lambda self, finisher, timeout_s=None: 0)
 
-    def recorded(nodes, config, namespace, timeout_s):
-        # cli_bag.run_recorded_processes: the recorder, then the rest, same command lines.
+    def recorded(nodes, config, namespace, timeout_s, log=None):
+        # launcher.run_recorded_processes: the recorder, then the rest, same command lines.
         for n in nodes:
             started.append(
                 launcher.node_command(n.name) + launcher.ros_args(config, namespace, n.overrides)
             )
         return 0
 
-    import quadfloat_ros.cli.bag
-
-    monkeypatch.setattr(quadfloat_ros.cli.bag, 'run_recorded_processes', recorded)
+    monkeypatch.setattr(launcher, 'run_recorded_processes', recorded)
     assert cli.main(['sim', *argv]) == 0
     return [_from_command(c) for c in started]
 

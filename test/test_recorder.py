@@ -436,7 +436,7 @@ def test_disk_full_while_recording_is_logged_and_the_bag_stays_usable(ros, ros_e
 # ------------------------------------------------------------------ TF in the bag
 def _tf_of(bag: Any) -> tuple[list[tuple[int, int, Any]], list[tuple[int, Any]]]:
     """``([(log time, stamp, transform)] of /tf, [(stamp, transform)] of /tf_static)``."""
-    from quadfloat_ros.bag.tf import decode_tf_message
+    from quadfloat_ros.ros.tf import decode_tf_message
 
     dynamic, static = [], []
     for m in bag.messages(topics=['/tf', '/tf_static']):
@@ -590,7 +590,7 @@ def test_topics_without_the_sources_give_no_tf_logged_once(ros, tmp_path, capfd)
 
 
 def test_live_tf_only_where_tf2_msgs_imports(ros, tmp_path, monkeypatch, capfd):
-    from quadfloat_ros.bag.tf import decode_tf_message
+    from quadfloat_ros.ros.tf import decode_tf_message
 
     # Here (PyPI stack) tf2_msgs cannot be imported: no live publisher, the reason logged.
     rec = _recorder(ros, tmp_path / 'a')

@@ -134,24 +134,17 @@ def _graph(args: argparse.Namespace):
 
 def _cmd_sim(args: argparse.Namespace) -> int:
     from quadfloat_ros.graph.description import describe_graph
-    from quadfloat_ros.graph.launcher import run_graph_in_process, run_graph_processes
+    from quadfloat_ros.graph.launcher import run_graph
 
     graph = describe_graph(_graph_options(args))
-    nodes, config = list(graph.nodes), graph.params_file
     print(
         f'quadfloat sim: scenario {graph.scenario.name!r}, {graph.duration_s} s sim time, '
         f'{args.mode}, namespace {args.namespace or "/"}, '
         f'{"one process" if args.single_process else "one process per node"}: '
-        f'{", ".join(n.name for n in nodes)}',
+        f'{", ".join(n.name for n in graph.nodes)}',
         flush=True,
     )
-    if args.single_process:
-        return run_graph_in_process(nodes, config, args.namespace, timeout_s=args.timeout)
-    if getattr(args, 'record', None) is not None:
-        from quadfloat_ros.cli.bag import run_recorded_processes
-
-        return run_recorded_processes(nodes, config, args.namespace, args.timeout)
-    return run_graph_processes(nodes, config, args.namespace, timeout_s=args.timeout)
+    return run_graph(graph, single_process=args.single_process, timeout_s=args.timeout)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -11,12 +11,16 @@ its own process (default) or all in one process with one executor.  The supervis
 - exits non-zero, naming the node, as soon as any node dies, and stops the others;
 - forwards Ctrl-C / SIGTERM to the nodes, escalating to SIGKILL after a grace period;
 - leaves no orphan: children run in their own session, are killed by the kernel if the
-  supervisor itself dies (PR_SET_PDEATHSIG), and are reaped before it returns.
+  supervisor itself dies (PR_SET_PDEATHSIG), and are reaped before it returns;
+- with a recorder in the graph (``quadfloat sim --record``), starts it first and the
+  rest once its bag is open (:func:`run_recorded_processes`).
+
+:func:`run_graph` is the API ``quadfloat sim`` and ``quadfloat paper`` call.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 import ctypes
 import os
 from pathlib import Path
@@ -27,7 +31,7 @@ import time
 
 # The graph's one description (also the launch file's): which nodes, in which order, with
 # which parameters and remaps.
-from quadfloat_ros.graph.description import GRAPH_NODES, NodeLaunch, ros_args
+from quadfloat_ros.graph.description import GRAPH_NODES, Graph, NodeLaunch, ros_args
 
 __all__ = [
     'GRAPH_NODES',
@@ -35,12 +39,20 @@ __all__ = [
     'Supervisor',
     'ros_args',
     'node_command',
+    'run_graph',
     'run_graph_processes',
     'run_graph_in_process',
+    'run_recorded_processes',
 ]
 
 GRACE_S = 5.0
 POLL_S = 0.05
+#: Wall seconds the recorder may take to open its bag before a recorded run gives up.
+RECORDER_START_TIMEOUT_S = 60.0
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
 
 
 def die_with_parent() -> None:
@@ -111,15 +123,15 @@ class Supervisor:
                 signal.signal(s, handler)
         return code
 
-    def stop_all(self) -> None:
-        """SIGINT every child still running, then SIGKILL after the grace period."""
+    def stop_all(self, grace_s: float = GRACE_S) -> None:
+        """SIGINT every child still running, then SIGKILL after ``grace_s``."""
         alive = [p for p in self._procs.values() if p.poll() is None]
         for p in alive:
             try:
                 os.killpg(p.pid, signal.SIGINT)
             except ProcessLookupError:
                 pass
-        deadline = time.monotonic() + GRACE_S
+        deadline = time.monotonic() + grace_s
         for p in alive:
             try:
                 p.wait(timeout=max(0.0, deadline - time.monotonic()))
@@ -132,6 +144,11 @@ class Supervisor:
                 except ProcessLookupError:
                     pass
                 p.wait()
+
+    @property
+    def procs(self) -> dict[str, subprocess.Popen]:
+        """The child process of each name."""
+        return dict(self._procs)
 
     @property
     def pids(self) -> dict[str, int]:
@@ -166,6 +183,90 @@ def run_graph_processes(
         raise
     finisher = 'scenario' if any(n.name == 'scenario' for n in nodes) else None
     return sup.wait(finisher, timeout_s)
+
+
+def run_recorded_processes(
+    nodes: Sequence[NodeLaunch],
+    config: Path,
+    namespace: str,
+    timeout_s: float | None,
+    log: Callable[[str], None] = _stderr,
+) -> int:
+    """Run the graph with a process per node, the recorder first.
+
+    All the graph's processes start at once, and a lockstep plant runs as soon as the
+    chain answers it, so a recorder started alongside would miss the first samples.
+    Here the recorder starts alone; the graph starts once its bag is open (its topics
+    subscribed); when the graph has stopped, the recorder gets SIGINT, closes the bag
+    and reports.
+
+    :param nodes: the graph's node list, the recorder among them.
+    :param config: the parameters file.
+    :param namespace: the graph's namespace.
+    :param timeout_s: the graph's timeout.
+    :param log: where the supervisor's own lines go.
+    :return: the graph's exit code (1 if the recorder did not start or failed).
+    """
+    rec = next(n for n in nodes if n.name == 'recorder')
+    bag = Path(rec.overrides['output'])
+    recorder = Supervisor(log=log)
+    recorder.start(
+        'recorder', node_command('recorder') + ros_args(config, namespace, rec.overrides)
+    )
+    proc = recorder.procs['recorder']
+    code = 1
+    try:
+        deadline = time.monotonic() + RECORDER_START_TIMEOUT_S
+        while not (bag / 'metadata.yaml').exists():
+            if proc.poll() is not None:
+                log(
+                    f'quadfloat sim: the recorder stopped at start (exit code '
+                    f'{proc.returncode}): not running the graph'
+                )
+                return proc.returncode or 1
+            if time.monotonic() > deadline:
+                log(
+                    f'quadfloat sim: the recorder did not open {bag} within '
+                    f'{RECORDER_START_TIMEOUT_S:.0f} s'
+                )
+                return 1
+            time.sleep(POLL_S)
+        rest = [n for n in nodes if n.name != 'recorder']
+        code = run_graph_processes(rest, config, namespace, timeout_s=timeout_s, log=log)
+    finally:
+        recorder.stop_all(grace_s=2 * GRACE_S)  # closing a long bag takes a while
+    if proc.returncode != 0:
+        log(
+            f'quadfloat sim: the recorder exited with code {proc.returncode}; '
+            f'{bag} may need `quadfloat bag repair`'
+        )
+        return code or 1
+    return code
+
+
+def run_graph(
+    graph: Graph,
+    *,
+    single_process: bool = False,
+    timeout_s: float | None = None,
+    log: Callable[[str], None] = print,
+) -> int:
+    """Run a described graph until its scenario ends; return the exit code.
+
+    :param graph: from :func:`quadfloat_ros.graph.description.describe_graph`.
+    :param single_process: every node in this process, on one executor; otherwise a
+        process per node (and the recorder, if any, first: :func:`run_recorded_processes`).
+    :param timeout_s: stop (exit code 1) when the graph has not finished by then.
+    :param log: where the supervisor's own lines go.
+    :return: 0 when the scenario finished, 1 on a failure or the timeout, 2 on a bad
+        parameter, 128 + the signal after SIGINT / SIGTERM.
+    """
+    nodes, config, ns = list(graph.nodes), graph.params_file, graph.namespace
+    if single_process:
+        return run_graph_in_process(nodes, config, ns, timeout_s=timeout_s, log=log)
+    if any(n.name == 'recorder' for n in nodes):
+        return run_recorded_processes(nodes, config, ns, timeout_s, log=log)
+    return run_graph_processes(nodes, config, ns, timeout_s=timeout_s, log=log)
 
 
 def run_graph_in_process(

@@ -39,41 +39,22 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from quadfloat_ros.bag import BagError, BagReader, TopicInfo, kilted_typestore, open_bag
-from quadfloat_ros.nodes.recorder import CLOCK_TOPIC, MessageTypeImportError, import_message_type
-from quadfloat_ros.nodes.runner import run_node
+from quadfloat_ros.nodes.runner import check_numbers, run_node
 from quadfloat_ros.params.ros import declare_typed
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages
+from quadfloat_ros.ros.qos import playback_qos
+from quadfloat_ros.ros.types import CLOCK_TOPIC, MessageTypeImportError, import_message_type
+
+__all__ = ['PlayerNode', 'parse_remaps', 'playback_qos', 'main']
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 _STATUS_PERIOD_S = 0.05
-_MIN_DEPTH = 10
-
-
-def playback_qos(profiles: Sequence[Mapping[str, Any]]) -> QoSProfile:
-    """Return the publisher QoS for a topic recorded with ``profiles``.
-
-    :param profiles: offered QoS profiles from the bag's metadata (may be empty).
-    :return: reliable unless every recorded publisher was best effort; transient local
-        if any was; keep last, depth the largest recorded depth (at least 10).
-    """
-    best_effort = bool(profiles) and all(
-        str(p.get('reliability', '')).lower() == 'best_effort' for p in profiles
-    )
-    latched = any(str(p.get('durability', '')).lower() == 'transient_local' for p in profiles)
-    depth = max([_MIN_DEPTH] + [int(p.get('depth') or 0) for p in profiles])
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
 
 
 def parse_remaps(rules: Sequence[str]) -> dict[str, str]:
@@ -181,20 +162,11 @@ class PlayerNode(Node):
         )
         if not isinstance(bag, (str, int, float)) or bag in ('', None) or isinstance(bag, bool):
             raise ConfigError('bag: required, the bag directory to play')
-        for name, value, strict in (
-            ('rate', self.rate, True),
-            ('delay_s', self.delay_s, False),
-            ('start_offset_s', offset, False),
-        ):
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not (value > 0 if strict else value >= 0)
-                or value != value
-            ):
-                raise ConfigError(
-                    f'{name} = {value!r}: must be a number {"> 0" if strict else ">= 0"}'
-                )
+        check_numbers(
+            ('rate', self.rate, '> 0'),
+            ('delay_s', self.delay_s, '>= 0'),
+            ('start_offset_s', offset, '>= 0'),
+        )
         for name, value in (('loop', self.loop), ('clock', self.publish_clock)):
             if not isinstance(value, bool):
                 raise ConfigError(f'{name} = {value!r}: must be true or false')

@@ -16,6 +16,7 @@ stays up until the nodes are closed and destroyed.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+import math
 import os
 import signal
 import sys
@@ -150,6 +151,25 @@ def spin_until_finished(
     if stop is not None and stop.signum is not None:
         return stop.exit_code
     return EXIT_INTERRUPTED
+
+
+def check_numbers(*rules: tuple[str, object, str]) -> None:
+    """Check node parameters that must be finite numbers with a bound.
+
+    :param rules: ``(name, value, bound)``, the bound one of ``'> 0'``, ``'>= 0'``,
+        ``'>= 1'``.
+    :raises ConfigError: the first that is not, named with its value and its rule.
+    """
+    for name, value, bound in rules:
+        low = 1.0 if bound == '>= 1' else 0.0
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+            or value < low
+            or (bound == '> 0' and value == 0)
+        ):
+            raise ConfigError(f'{name} = {value!r}: must be a number {bound}')
 
 
 def usage(name: str, summary: str) -> str:

@@ -21,7 +21,18 @@ Subscriptions depend on the plant's mode (``plant.mode``), which every node read
 
 Setpoints are transient local with a deep history, so a controller that starts late
 still receives the whole sequence; ``/clock`` is reliable and volatile.
+
+For bags: :func:`adapted_qos` and :func:`qos_compatible` choose a recorder's
+subscription from the offered profiles (as rosbag2's recorder does),
+:func:`qos_profile_dict` writes an offered profile in rosbag2's metadata form, and
+:func:`playback_qos` chooses a player's publisher from the recorded ones.  ``TF`` and
+``TF_STATIC`` are tf2_ros' broadcaster profiles.
 """
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -73,6 +84,16 @@ LATCHED = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
+#: tf2_ros' ``DynamicBroadcasterQoS`` and ``StaticBroadcasterQoS`` (a late subscriber,
+#: or ``ros2 bag play``, still gets the static transforms).
+TF = QoSProfile(
+    depth=100,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+TF_STATIC = LATCHED
+
 #: ``/diagnostics`` (DiagnosticArray, 1 Hz of wall time): reliable and volatile, depth
 #: 10, as ROS's diagnostic_updater publishes and the aggregator subscribes; a late
 #: reader waits for the next second instead of replaying old health.
@@ -96,6 +117,104 @@ def sensor_sub(lockstep: bool) -> QoSProfile:
 def command_sub(lockstep: bool) -> QoSProfile:
     """QoS of a subscription to wrenches or thrust commands in the given mode."""
     return LOCKSTEP_SUB if lockstep else COMMAND
+
+
+#: rosbag2's encoding of an infinite duration (RMW_DURATION_INFINITE) in metadata.
+_INFINITE_NS = 2**63 - 1
+#: Smallest history of a player's publisher.
+_MIN_PLAYBACK_DEPTH = 10
+
+
+def _duration_dict(ns: int) -> dict[str, int]:
+    ns = _INFINITE_NS if ns >= _INFINITE_NS or ns < 0 else int(ns)
+    return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+
+
+def qos_profile_dict(profile: QoSProfile) -> dict[str, Any]:
+    """Return one offered QoS profile in the rosbag2 (version 9) metadata form.
+
+    :param profile: a publisher's QoS from ``get_publishers_info_by_topic`` (history
+        and depth are not propagated by DDS: they come back as unknown and 0).
+    :return: mapping with the nine rosbag2 keys.
+    """
+
+    def name(policy: Any) -> str:
+        return str(policy.name if hasattr(policy, 'name') else policy).lower()
+
+    return {
+        'history': name(profile.history),
+        'depth': int(profile.depth),
+        'reliability': name(profile.reliability),
+        'durability': name(profile.durability),
+        'deadline': _duration_dict(profile.deadline.nanoseconds),
+        'lifespan': _duration_dict(profile.lifespan.nanoseconds),
+        'liveliness': name(profile.liveliness),
+        'liveliness_lease_duration': _duration_dict(profile.liveliness_lease_duration.nanoseconds),
+        'avoid_ros_namespace_conventions': bool(profile.avoid_ros_namespace_conventions),
+    }
+
+
+def adapted_qos(
+    offered: Sequence[QoSProfile], depth: int, default: QoSProfile | None = None
+) -> QoSProfile:
+    """Return the subscription QoS that matches every offered profile (as rosbag2 does).
+
+    :param offered: the publishers' QoS; empty when none is known yet.
+    :param depth: history depth of the subscription (keep last).
+    :param default: QoS to use when nothing is offered (default reliable, volatile).
+    :return: reliable only if every publisher is reliable, transient local only if
+        every publisher is (so a late start still gets a latched history).
+    """
+    if not offered:
+        base = default or QoSProfile(depth=depth)
+        reliability, durability = base.reliability, base.durability
+    else:
+        reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+        latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+        reliability = ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT
+        durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=reliability,
+        durability=durability,
+    )
+
+
+def qos_compatible(sub: QoSProfile, offered: Sequence[QoSProfile]) -> bool:
+    """Say whether a subscription with ``sub`` matches every offered profile.
+
+    :param sub: the subscription's QoS.
+    :param offered: the publishers' QoS.
+    :return: False if any publisher is best effort while ``sub`` is reliable, or
+        volatile while ``sub`` is transient local (DDS would not connect them).
+    """
+    reliable = sub.reliability == ReliabilityPolicy.RELIABLE
+    latched = sub.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    return not any(
+        (reliable and p.reliability == ReliabilityPolicy.BEST_EFFORT)
+        or (latched and p.durability == DurabilityPolicy.VOLATILE)
+        for p in offered
+    )
+
+
+def playback_qos(profiles: Sequence[Mapping[str, Any]]) -> QoSProfile:
+    """Return the publisher QoS for a topic recorded with ``profiles``.
+
+    :param profiles: offered QoS profiles from the bag's metadata (may be empty).
+    :return: reliable unless every recorded publisher was best effort; transient local
+        if any was; keep last, depth the largest recorded depth (at least 10).
+    """
+    best_effort = bool(profiles) and all(
+        str(p.get('reliability', '')).lower() == 'best_effort' for p in profiles
+    )
+    latched = any(str(p.get('durability', '')).lower() == 'transient_local' for p in profiles)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max([_MIN_PLAYBACK_DEPTH] + [int(p.get('depth') or 0) for p in profiles]),
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 # For the README's topic table: profile name -> one-line description.

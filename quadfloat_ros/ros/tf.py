@@ -3,9 +3,10 @@
 """``/tf`` and ``/tf_static`` for a bag, derived from the recorded messages' CDR bytes.
 
 rclpy cannot import ``tf2_msgs`` on the PyPI stack, so ``tf2_msgs/msg/TFMessage`` is
-serialised with rosbags' Kilted typestore (:func:`~.metadata.kilted_typestore`), the
-same one whose definitions the bag embeds.  The transforms themselves come from
-:mod:`quadfloat_ros.model.frames`.
+serialised with rosbags' Kilted typestore (:func:`quadfloat_ros.bag.kilted_typestore`),
+the same one whose definitions the bag embeds.  The recorder writes what this module
+derives (tf2_ros' QoS: ``quadfloat_ros.ros.qos.TF``, ``TF_STATIC``).  The transforms
+themselves come from :mod:`quadfloat_ros.model.frames`.
 
 :class:`TfDeriver` reads the pose sources as the recorder receives them:
 
@@ -31,17 +32,14 @@ from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from quadfloat_ros.bag import kilted_typestore
 from quadfloat_ros.model.frames import FrameError, Transform, odom_to_base
 from quadfloat_ros.ros.cdr import CdrError, read_imu, read_pose_with_covariance
-
-from .metadata import kilted_typestore
 
 __all__ = [
     'TF_TOPIC',
     'TF_STATIC_TOPIC',
     'TF_TYPE',
-    'TF_QOS',
-    'TF_STATIC_QOS',
     'TF_SOURCES',
     'encode_tf_message',
     'decode_tf_message',
@@ -54,28 +52,6 @@ TF_TYPE = 'tf2_msgs/msg/TFMessage'
 TF_SOURCES = ('auto', 'ground_truth', 'estimate')
 _NS = 1_000_000_000
 
-
-def _qos(depth: int, durability: str) -> dict[str, Any]:
-    never = 2**63 - 1  # RMW_DURATION_INFINITE, as rosbag2 writes it
-    infinite = {'sec': never // _NS, 'nsec': never % _NS}
-    return {
-        'history': 'keep_last',
-        'depth': depth,
-        'reliability': 'reliable',
-        'durability': durability,
-        'deadline': infinite,
-        'lifespan': infinite,
-        'liveliness': 'automatic',
-        'liveliness_lease_duration': infinite,
-        'avoid_ros_namespace_conventions': False,
-    }
-
-
-#: Offered QoS written into the metadata: tf2_ros' ``DynamicBroadcasterQoS`` (reliable,
-#: volatile, keep last 100) and ``StaticBroadcasterQoS`` (reliable, transient local,
-#: keep last 1: a late subscriber, or ``ros2 bag play``, still gets the mounts).
-TF_QOS = [_qos(100, 'volatile')]
-TF_STATIC_QOS = [_qos(1, 'transient_local')]
 
 _IMU_KEPT = 64  # imu/data attitudes kept for pairing (0.64 s at 100 Hz)
 

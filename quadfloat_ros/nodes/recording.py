@@ -1,0 +1,175 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The recorder's bookkeeping, without ROS: what goes into the bag, and the report.
+
+:class:`Recording` takes every message the recorder node receives (CDR bytes with the
+middleware's message info), gives it its log time (the latest ``/clock`` received with
+``use_sim_time``, else the receive time), counts it and the gaps in each publisher's
+sequence numbers (a gap is a dropped message), writes ``/tf_static`` before the first
+message and a derived ``/tf`` after each pose source (:class:`~quadfloat_ros.ros.tf.TfDeriver`),
+and builds the end-of-recording report.  The storage is :class:`~quadfloat_ros.bag.BagWriter`.
+The ROS side (parameters, subscriptions, discovery, the io thread, live ``/tf``) is
+:mod:`quadfloat_ros.nodes.recorder`.  No rclpy import.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+import time
+from typing import Any
+
+from quadfloat_ros.bag import BagError, BagSummary, BagWriter
+from quadfloat_ros.model.frames import Transform
+from quadfloat_ros.ros.cdr import CdrError, read_clock
+from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE, TfDeriver, encode_tf_message
+from quadfloat_ros.ros.types import CLOCK_TOPIC
+
+
+@dataclass
+class RecordingStats:
+    """Counters of one recording (messages written, drops, skipped topics)."""
+
+    counts: dict[str, int] = field(default_factory=dict)
+    drops: dict[str, int] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+    unwritten: int = 0
+
+
+class Recording:
+    """Log times, counts, drops and derived TF of the messages written into ``writer``.
+
+    :param writer: the open bag.
+    :param sim_time: log times from ``/clock`` (else the receive time).
+    :param tf: the ``/tf`` deriver, or ``None`` (no derived ``/tf``).
+    :param mounts: the sensor mounts written once as ``/tf_static``.
+    :param derived: the TF topics this recording writes itself, with their offered QoS
+        (rosbag2 metadata form).
+    :param publish: called with ``(topic, CDR bytes)`` of every derived message (to
+        publish it live), or ``None``.
+    """
+
+    def __init__(
+        self,
+        writer: BagWriter,
+        *,
+        sim_time: bool,
+        tf: TfDeriver | None,
+        mounts: Sequence[Transform],
+        derived: Mapping[str, list[dict[str, Any]]],
+        publish: Callable[[str, bytes], None] | None = None,
+    ) -> None:
+        """Start counting; nothing is written before the first message."""
+        self.writer, self.tf, self.derived = writer, tf, derived
+        self.sim_time, self.mounts, self._publish = sim_time, mounts, publish
+        self.stats = RecordingStats()
+        self.clock_ns: int | None = None
+        self._seq: dict[tuple[str, bytes], int] = {}
+        self._static_written = TF_STATIC_TOPIC not in derived
+
+    def log_time(self, topic: str, data: bytes, received_ns: int, now_ns: int) -> int:
+        """Return the log time of a message received at ``received_ns``.
+
+        :param now_ns: the node's clock, the log time under sim time before any ``/clock``
+            was received.
+        """
+        if topic == CLOCK_TOPIC:
+            try:
+                clock = read_clock(data)
+            except CdrError:
+                clock = -1
+            if clock >= 0:
+                self.clock_ns = clock
+        if self.sim_time:
+            return self.clock_ns if self.clock_ns is not None else now_ns
+        return received_ns or time.time_ns()
+
+    def count_sequence(self, topic: str, info: Mapping[str, Any]) -> None:
+        """Count the messages a publisher's sequence numbers say were lost before this one."""
+        gid, seq = info.get('publisher_gid'), info.get('publication_sequence_number')
+        if gid is None or seq is None:
+            return
+        key = (topic, bytes(gid.get('data', b'')))
+        last = self._seq.get(key)
+        if last is not None and seq > last + 1:
+            self.stats.drops[topic] = self.stats.drops.get(topic, 0) + seq - last - 1
+        if last is None or seq > last:
+            self._seq[key] = seq
+
+    def write(self, topic: str, stamp: int, data: bytes) -> None:
+        """Write one received message (and ``/tf_static`` first, ``/tf`` after it).
+
+        :raises BagError: the write failed (counted as unwritten).
+        """
+        if not self._static_written:
+            self._static_written = True
+            self._derive(TF_STATIC_TOPIC, stamp, encode_tf_message(self.mounts, stamp))
+        self._write(topic, stamp, data)
+        derived = self.tf.feed(topic, data) if self.tf is not None else None
+        if derived is not None:
+            self._derive(TF_TOPIC, stamp, derived[1])
+
+    def _write(self, topic: str, stamp: int, data: bytes) -> None:
+        try:
+            self.writer.write(topic, stamp, data)
+        except BagError:
+            self.stats.unwritten += 1
+            raise
+        self.stats.counts[topic] = self.stats.counts.get(topic, 0) + 1
+
+    def _derive(self, topic: str, stamp: int, data: bytes) -> None:
+        if topic not in self.stats.counts:
+            self.writer.add_topic(topic, TF_TYPE, self.derived[topic])
+        self._write(topic, stamp, data)
+        if self._publish is not None:
+            self._publish(topic, data)
+
+    def report(self, summary: BagSummary | None, error: str | None, prefix: str) -> dict[str, Any]:
+        """Return the end-of-recording report (what ``summary_path`` receives).
+
+        :param summary: the closed bag's summary (``None``: closing failed).
+        :param error: what stopped the recording, if anything.
+        :param prefix: the frame prefix of the TF.
+        :return: bag, storage, per-topic counts and drops, rates, skipped topics, error.
+        """
+        s, drops = summary, dict(sorted(self.stats.drops.items()))
+        return {
+            'bag': str(self.writer.path),
+            'storage': self.writer.storage,
+            'compression': s.compression if s else None,
+            'messages': dict(sorted(self.stats.counts.items())),
+            'total_messages': sum(self.stats.counts.values()),
+            'drops': drops,
+            'total_drops': sum(drops.values()) + self.stats.unwritten,
+            'unwritten': self.stats.unwritten,
+            'skipped_topics': dict(self.stats.skipped),
+            'tf': {
+                'source': self.tf.using if self.tf else None,
+                'frame_prefix': prefix,
+                'skipped_source_messages': self.tf.skipped if self.tf else 0,
+            },
+            'duration_s': s.duration_s if s else None,
+            'wall_time_s': s.wall_time_s if s else None,
+            'bytes_written': s.bytes_written if s else None,
+            'write_rate_msgs_per_s': s.write_rate_msgs_per_s if s else None,
+            'write_rate_mb_per_s': s.write_rate_mb_per_s if s else None,
+            'error': error,
+        }
+
+
+def report_text(r: Mapping[str, Any]) -> str:
+    """The one log line of a report: totals, rates, counts (and drops) per topic."""
+    rate = (
+        f'{r["write_rate_msgs_per_s"]:.0f} msg/s, {r["write_rate_mb_per_s"]:.2f} MB/s'
+        if r['write_rate_msgs_per_s'] is not None
+        else 'bag not closed'
+    )
+    per_topic = ', '.join(
+        f'{t} {n}' + (f' (-{r["drops"][t]})' if t in r['drops'] else '')
+        for t, n in r['messages'].items()
+    )
+    return (
+        f'recorded {r["total_messages"]} messages on {len(r["messages"])} topics '
+        f'into {r["bag"]} ({rate}), {r["total_drops"]} dropped'
+        f'{": " + per_topic if per_topic else ""}'
+    )

@@ -1,0 +1,68 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""Message types by name, as the graph reports them, and the topics of the Quad-float graph.
+
+The recorder subscribes a topic it discovers and the player publishes a topic of a bag
+by its type's name (``pkg/msg/Name``): :func:`import_message_type` turns that name into
+the generated rclpy class (what ``rosidl_runtime_py.utilities.get_message`` does on a
+full ROS 2 install; that package is not on PyPI).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+import importlib
+
+from rclpy.qos import QoSProfile
+
+from quadfloat_ros.ros import qos
+
+__all__ = [
+    'CLOCK_TOPIC',
+    'CLOCK_TYPE',
+    'GRAPH_TOPICS',
+    'MessageTypeImportError',
+    'import_message_type',
+]
+
+CLOCK_TOPIC = '/clock'
+CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+#: Topics of the Quad-float graph (relative names) with their type and the QoS their
+#: publishers offer (the recorder subscribes them before discovery, so that a run's
+#: first samples are kept).
+GRAPH_TOPICS: Mapping[str, tuple[str, QoSProfile]] = {
+    'imu/raw': ('sensor_msgs/msg/Imu', qos.SENSOR_PUB),
+    'imu/data': ('sensor_msgs/msg/Imu', qos.SENSOR_PUB),
+    'lidar/front/range': ('sensor_msgs/msg/Range', qos.SENSOR_PUB),
+    'lidar/left/range': ('sensor_msgs/msg/Range', qos.SENSOR_PUB),
+    'lidar/pose': ('geometry_msgs/msg/PoseWithCovarianceStamped', qos.SENSOR_PUB),
+    'sim/ground_truth': ('nav_msgs/msg/Odometry', qos.STATE),
+    'setpoint': ('geometry_msgs/msg/PoseStamped', qos.SETPOINT),
+    'cmd_wrench': ('geometry_msgs/msg/WrenchStamped', qos.COMMAND),
+    'mixer/achieved_wrench': ('geometry_msgs/msg/WrenchStamped', qos.COMMAND),
+    'motors/thrust_cmd': ('sensor_msgs/msg/JointState', qos.COMMAND),
+    'supervisor/state': ('diagnostic_msgs/msg/DiagnosticStatus', qos.LATCHED),
+}
+
+
+class MessageTypeImportError(ValueError):
+    """A topic's type cannot be imported in this Python (package not installed)."""
+
+
+def import_message_type(type_name: str) -> type:
+    """Return the rclpy message class of ``type_name`` (``pkg/msg/Name``).
+
+    :param type_name: the ROS 2 type name as the graph reports it.
+    :return: the generated message class.
+    :raises MessageTypeImportError: not a message type, or its package is missing.
+    """
+    parts = type_name.split('/')
+    if len(parts) != 3 or parts[1] != 'msg' or not all(parts):
+        raise MessageTypeImportError(f'{type_name!r} is not a message type (pkg/msg/Name)')
+    try:
+        cls: type = getattr(importlib.import_module(f'{parts[0]}.msg'), parts[2])
+    except (ImportError, AttributeError) as exc:
+        raise MessageTypeImportError(
+            f'message type {type_name!r} is not installed in this Python ({exc})'
+        ) from None
+    return cls
