@@ -7,6 +7,7 @@ import math
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from sensor_msgs.msg import Imu, Range
+from std_msgs.msg import Bool
 
 from quadfloat_ros.ros import messages, qos
 
@@ -24,9 +25,10 @@ def roll_quaternion(roll_rad):
 class SupervisorInputs:
     """Publishes what the mixer's supervisor reads; ``tick(ns)`` sends one sample of each."""
 
-    def __init__(self, ros, node):
+    def __init__(self, ros, node, boundary_ready=True):
         self.ros = ros
         self.node = node
+        self.boundary = ros.publisher(Bool, 'boundary/ready', qos.LATCHED)
         self.imu = ros.publisher(Imu, 'imu/data', qos.PUBLISHER)
         self.front = ros.publisher(Range, 'lidar/front/range', qos.PUBLISHER)
         self.left = ros.publisher(Range, 'lidar/left/range', qos.PUBLISHER)
@@ -38,8 +40,18 @@ class SupervisorInputs:
             'lidar/left/range',
             'lidar/pose',
             'setpoint',
+            'boundary/ready',
         ):
             ros.wait_for_subscribers(topic)
+        if boundary_ready is not None:
+            self.ready(boundary_ready)
+
+    def ready(self, value=True):
+        """Publish ``boundary/ready`` (latched) and wait until the mixer holds it."""
+        self.boundary.publish(Bool(data=value))
+        assert self.ros.spin_until(
+            lambda: self.node.supervisor.boundary_ready == value and self.node.boundary_known
+        ), 'the mixer did not receive boundary/ready'
 
     def setpoint(self, ns=0, x=0.0, y=0.0, yaw=0.0):
         self.setpoint_pub.publish(messages.setpoint_msg(ns, x, y, yaw))

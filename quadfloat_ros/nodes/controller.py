@@ -38,6 +38,7 @@ from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config, on_section_change
 from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 from quadfloat_ros.sim.schedule import LidarSchedule
 
@@ -50,7 +51,7 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
-        cfg = declare_config(self, ['controller', 'lidar', 'plant'])
+        cfg = declare_config(self, ['controller', 'lidar', 'plant', 'diagnostics'])
         params = cfg['controller']
         lockstep = cfg['plant'].mode == 'lockstep'
         # In lockstep, the LiDAR schedule tells which pose must be in before a sample
@@ -70,6 +71,23 @@ class ControllerNode(Node):
         self.rejected_setpoints = 0
         self._out = messages.wrench_writer()
         self._pub = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
+        self._diag = NodeDiagnostics(
+            self,
+            cfg['diagnostics'],
+            values=lambda: [
+                ('updates_total', self.updates),
+                ('setpoints_rejected_total', self.rejected_setpoints),
+            ],
+        )
+        health = self._diag.health
+        control_hz = cfg['plant'].control_rate_hz
+        health.add_input('imu/data', control_hz)
+        health.add_input('lidar/pose', cfg['lidar'].rate_hz)
+        health.add_input('mixer/achieved_wrench', control_hz)
+        health.add_input('setpoint')
+        health.add_output('cmd_wrench', control_hz)
+        health.add_fault('pose_stale')
+        self._health = health
         self.create_subscription(PoseStamped, 'setpoint', self._on_setpoint, qos.SETPOINT)
         # The per-tick inputs are read from their bytes (raw subscriptions).
         self.create_subscription(
@@ -105,6 +123,7 @@ class ControllerNode(Node):
                 throttle_duration_sec=1.0,
             )
             return
+        self._health.seen_in('setpoint', messages.stamp_to_ns(msg.header.stamp))
         if self._ctl.add_setpoint(messages.stamp_to_ns(msg.header.stamp), sp):
             self.get_logger().info('new setpoint sequence: loops reset')
         self._retry_deferred()
@@ -118,6 +137,7 @@ class ControllerNode(Node):
         # The driver sends a pose for every LiDAR sample; one it could not measure
         # carries the 'unobserved' variance and only marks the sample as done.
         valid = var_x < UNOBSERVED_VARIANCE_M2 or var_y < UNOBSERVED_VARIANCE_M2
+        self._health.seen_in('lidar/pose', ns)
         self._ctl.add_pose(ns, x, y, valid)
         self._retry_deferred()
 
@@ -162,6 +182,7 @@ class ControllerNode(Node):
         except messages.MessageError:
             return
         self._achieved[ns] = achieved
+        self._health.seen_in('mixer/achieved_wrench', ns)
         if len(self._achieved) > 10:
             self._achieved.pop(min(self._achieved))
         self._retry_deferred()
@@ -172,6 +193,7 @@ class ControllerNode(Node):
         except messages.MessageError as exc:
             self.get_logger().warning(f'imu/data ignored: {exc}', throttle_duration_sec=1.0)
             return
+        self._health.seen_in('imu/data', t)
         self._answer(t, q)
 
     def _answer(self, t: int, q: tuple[float, ...]) -> None:
@@ -193,6 +215,8 @@ class ControllerNode(Node):
         except ControlError as exc:
             self.get_logger().error(f'controller update failed: {exc}')
             return
+        if out.stale:
+            self._health.fault('pose_stale', t)
         if out.stale and self.updates > 0 and out.pose_stamp_ns is not None:
             self.get_logger().warning(
                 f'no lidar/pose for {(t - out.pose_stamp_ns) / 1e9:.3f} s: roll/pitch torque 0',
@@ -200,6 +224,7 @@ class ControllerNode(Node):
             )
         self.updates += 1
         self._pub.publish(self._out.write(t, out.command))
+        self._health.seen_out('cmd_wrench', t)
 
 
 def main(args=None) -> int:

@@ -16,6 +16,7 @@ from quadfloat_ros.model.sensors import correct_imu
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 
 
 class ImuDriverNode(Node):
@@ -23,11 +24,17 @@ class ImuDriverNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('imu_driver', **kwargs)
-        cfg = declare_config(self, ['imu', 'plant'])
+        cfg = declare_config(self, ['imu', 'plant', 'diagnostics'])
         self._imu = cfg['imu']
         self.rejected = 0
         self._out = None  # CDR writer of imu/data, built from the first sample
         self._pub = self.create_publisher(Imu, 'imu/data', qos.SENSOR_PUB)
+        self._diag = NodeDiagnostics(self, cfg['diagnostics'])
+        self._health = self._diag.health
+        rate_hz = cfg['plant'].control_rate_hz  # the plant samples the IMU every tick
+        self._health.add_input('imu/raw', rate_hz)
+        self._health.add_output('imu/data', rate_hz)
+        self._health.add_fault('dropped_nonfinite')
         # Raw: the sample's bytes are read directly (no message object per sample).
         self.create_subscription(
             Imu,
@@ -38,10 +45,15 @@ class ImuDriverNode(Node):
         )
 
     def _on_imu_raw(self, data: bytes) -> None:
+        stamp = messages.stamp_from_cdr(data)
+        if stamp is not None:
+            self._health.seen_in('imu/raw', stamp)
         try:
             ns, q, w, a, covariances = messages.imu_sample_from_cdr(data)
         except messages.MessageError as exc:
             self.rejected += 1
+            if stamp is not None:
+                self._health.fault('dropped_nonfinite', stamp)
             self.get_logger().warning(
                 f'imu/raw sample dropped: {exc} (dropped so far: {self.rejected})',
                 throttle_duration_sec=1.0,
@@ -55,6 +67,7 @@ class ImuDriverNode(Node):
         self._pub.publish(
             self._out.write(ns, fixed.orientation, fixed.angular_velocity, fixed.specific_force)
         )
+        self._health.seen_out('imu/data', ns)
 
 
 def main(args=None) -> int:

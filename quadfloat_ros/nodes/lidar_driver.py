@@ -31,6 +31,7 @@ from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 
 IMU_HISTORY = 200
@@ -41,7 +42,7 @@ class LidarDriverNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('lidar_driver', **kwargs)
-        cfg = declare_config(self, ['lidar', 'environment', 'plant'])
+        cfg = declare_config(self, ['lidar', 'environment', 'plant', 'diagnostics'])
         lockstep = cfg['plant'].mode == 'lockstep'
         self._lidar = cfg['lidar']
         self._env = Environment(cfg['environment'])
@@ -59,6 +60,22 @@ class LidarDriverNode(Node):
         self.dropped = 0
         self._out = messages.planar_pose_writer()
         self._pub = self.create_publisher(PoseWithCovarianceStamped, 'lidar/pose', qos.SENSOR_PUB)
+        self._diag = NodeDiagnostics(
+            self,
+            cfg['diagnostics'],
+            values=lambda: [
+                ('unmatched_attitudes_total', self.unmatched_attitudes),
+                ('dropped_total', self.dropped),
+            ],
+        )
+        health = self._diag.health
+        lidar_hz = self._lidar.rate_hz
+        health.add_input('lidar/front/range', lidar_hz)
+        health.add_input('lidar/left/range', lidar_hz)
+        health.add_input('imu/data', cfg['plant'].control_rate_hz)
+        health.add_output('lidar/pose', lidar_hz)
+        health.add_fault('estimates_invalid')
+        self._health = health
         # Ranges are subscribed first: when a range and an IMU sample are ready together
         # the executor takes the range first.  Raw: inputs are read from their bytes.
         sub_qos = qos.sensor_sub(lockstep)
@@ -78,11 +95,17 @@ class LidarDriverNode(Node):
             return None
 
     def _on_front(self, data: bytes) -> None:
-        self._front = self._range('lidar/front/range', data) or self._front
+        sample = self._range('lidar/front/range', data)
+        if sample is not None:
+            self._health.seen_in('lidar/front/range', sample[0])
+        self._front = sample or self._front
         self._pair()
 
     def _on_left(self, data: bytes) -> None:
-        self._left = self._range('lidar/left/range', data) or self._left
+        sample = self._range('lidar/left/range', data)
+        if sample is not None:
+            self._health.seen_in('lidar/left/range', sample[0])
+        self._left = sample or self._left
         self._pair()
 
     def _pair(self) -> None:
@@ -101,6 +124,7 @@ class LidarDriverNode(Node):
         except messages.MessageError:
             return  # the imu_driver already dropped and reported such samples
         self._imu.append((ns, q))
+        self._health.seen_in('imu/data', ns)
         self._process()
 
     def _attitude_for(self, stamp: int) -> tuple[float, ...] | None:
@@ -142,8 +166,10 @@ class LidarDriverNode(Node):
         est = estimate_planar_position(
             front, left, roll, pitch, yaw, self._env, self._lidar, prior_xy=self._last_xy
         )
+        self._health.seen_out('lidar/pose', stamp)
         if not est.valid:
             self.invalid += 1
+            self._health.fault('estimates_invalid', stamp)
             self.get_logger().warning(
                 f'no position from the LiDAR at t = {stamp / 1e9:.3f} s: {est.reason}',
                 throttle_duration_sec=1.0,

@@ -15,11 +15,12 @@ node: the wrench is gated (position loop off while no valid position is fresh), 
 thrusts are filtered (zero unless armed) before ``motors/thrust_cmd``, and the achieved
 wrench is that of the filtered thrusts.  It is fed ``imu/data``, both ranges,
 ``lidar/pose`` and ``setpoint`` (open loop, ``setpoint_from_wrench``: the request's
-stamp); the boundary counts as ready from the first ``imu/data`` (the plant's first
-sample).  In lockstep (``plant.mode``) the request stamped t is answered only once
-``imu/data`` t, a setpoint stamped at or before t and, at a LiDAR tick (the plant's
-schedule), ``lidar/pose`` t and both ranges t are in: the answer never depends on
-arrival order.
+stamp) and ``boundary/ready`` (std_msgs/Bool, latched: the plant or a bridge says it
+takes commands; a pre-arm check).  In lockstep (``plant.mode``) the request stamped t
+is answered only once ``boundary/ready``, ``imu/data`` t, a setpoint stamped at or
+before t and, at a LiDAR tick (the plant's schedule), ``lidar/pose`` t and both ranges t
+are in: the answer never depends on arrival order.  Its rates, rejected wrenches and
+commands and the supervisor's entry go to ``/diagnostics`` (``ros/diagnostics_pub.py``).
 
 Services ``arm`` (std_srvs/SetBool: true arms if the pre-arm checks pass, false
 disarms), ``estop`` and ``reset_estop`` (std_srvs/Trigger); the supervisor's state is
@@ -31,12 +32,13 @@ from __future__ import annotations
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState, Range
+from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 from quadfloat_ros.model.environment import Environment
@@ -45,8 +47,9 @@ from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics, entry_to_msg
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
-from quadfloat_ros.safety.diagnostics import supervisor_status
+from quadfloat_ros.safety.diagnostics import DiagnosticEntry, supervisor_status
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
 from quadfloat_ros.safety.supervisor import Bounds, Supervisor
 from quadfloat_ros.sim.schedule import LidarSchedule, period_ns
@@ -63,7 +66,8 @@ class MixerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('mixer', **kwargs)
         cfg = declare_config(
-            self, ['vehicle', 'mixer', 'plant', 'supervisor', 'environment', 'lidar']
+            self,
+            ['vehicle', 'mixer', 'plant', 'supervisor', 'environment', 'lidar', 'diagnostics'],
         )
         self._mixer = Mixer(cfg['vehicle'], cfg['mixer'].saturation_policy)
         self.rejected = 0
@@ -95,6 +99,7 @@ class MixerNode(Node):
             'left': set(),
         }
         self._setpoint_ns: int | None = None
+        self._boundary_known = False
         self._pending: dict[int, tuple[bytes, float]] = {}
         self._last_now = -1
         self._state_key: tuple[str, str | None, str | None] | None = None
@@ -103,6 +108,30 @@ class MixerNode(Node):
         self.create_service(Trigger, 'estop', self._on_estop)
         self.create_service(Trigger, 'reset_estop', self._on_reset_estop)
         self._publish_state()
+        # /diagnostics: rates, faults and the supervisor's entry (1 Hz of wall time).
+        self._diag = NodeDiagnostics(
+            self,
+            cfg['diagnostics'],
+            values=lambda: [('wrenches_saturated_total', self.saturated)],
+            extra=lambda now: [self._supervisor_entry()],
+        )
+        health = self._diag.health
+        control_hz, lidar_hz = cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz
+        for topic, hz in (
+            ('cmd_wrench', control_hz),
+            ('imu/data', control_hz),
+            ('lidar/front/range', lidar_hz),
+            ('lidar/left/range', lidar_hz),
+            ('lidar/pose', lidar_hz),
+            ('setpoint', None),
+        ):
+            health.add_input(topic, hz)
+        health.add_output('motors/thrust_cmd', control_hz)
+        health.add_output('mixer/achieved_wrench', control_hz)
+        health.add_fault('wrenches_rejected')
+        health.add_fault('commands_rejected')
+        self._health = health
+        self.saturated = 0
         # Outputs written in place as CDR bytes, the input read from its bytes (a raw
         # subscription): no message objects on the per-tick path.
         self._cmd_out = messages.thrust_cmd_writer()
@@ -131,6 +160,7 @@ class MixerNode(Node):
             PoseWithCovarianceStamped, 'lidar/pose', self._on_pose, sensor, raw=True
         )
         self.create_subscription(PoseStamped, 'setpoint', self._on_setpoint, qos.SETPOINT)
+        self.create_subscription(Bool, 'boundary/ready', self._on_boundary_ready, qos.LATCHED)
         if lockstep:
             self.create_timer(
                 0.05, self._on_sync_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
@@ -145,6 +175,11 @@ class MixerNode(Node):
     def supervisor(self) -> Supervisor:
         """The supervisor of this node (read by tests and diagnostics)."""
         return self._sup
+
+    @property
+    def boundary_known(self) -> bool:
+        """Whether a ``boundary/ready`` message came in."""
+        return self._boundary_known
 
     def received(self, stream: str, ns: int) -> bool:
         """Whether a sample stamped ``ns`` of ``stream`` ('imu', 'pose', 'front',
@@ -162,14 +197,13 @@ class MixerNode(Node):
         ns = messages.stamp_from_cdr(data)
         if ns is None:
             return
+        self._health.seen_in('imu/data', ns)
         try:
             _, q, _, _, _ = messages.imu_sample_from_cdr(data)
             roll, pitch, _ = euler_from_quaternion(q)
             self._sup.imu_sample(ns, roll, pitch)
         except messages.MessageError:
             self._sup.imu_sample(ns, float('nan'), float('nan'), finite=False)
-        # The plant's (or the bridge's) first sample: the boundary takes commands.
-        self._sup.set_boundary_ready(True)
         self._mark('imu', ns)
 
     def _on_range(self, sensor: str, data: bytes) -> None:
@@ -178,6 +212,7 @@ class MixerNode(Node):
         except messages.MessageError:
             return
         self._sup.lidar_range(sensor, ns, range_m)
+        self._health.seen_in(f'lidar/{sensor}/range', ns)
         self._mark(sensor, ns)
 
     def _on_pose(self, data: bytes) -> None:
@@ -188,10 +223,21 @@ class MixerNode(Node):
         # The controller's rule: the 'unobserved' variance on both axes = not measured.
         valid = var_x < UNOBSERVED_VARIANCE_M2 or var_y < UNOBSERVED_VARIANCE_M2
         self._sup.position_sample(ns, x, y, valid)
+        self._health.seen_in('lidar/pose', ns)
         self._mark('pose', ns)
 
+    def _on_boundary_ready(self, msg: Bool) -> None:
+        # The plant (once it steps) or the bridge (while its link is up) says whether
+        # the boundary takes commands: a pre-arm check.
+        self._sup.set_boundary_ready(bool(msg.data))
+        self._boundary_known = True
+        self._retry_pending()
+        self._log_events(force=True)
+
     def _on_setpoint(self, msg: PoseStamped) -> None:
-        self._note_setpoint(messages.stamp_to_ns(msg.header.stamp))
+        ns = messages.stamp_to_ns(msg.header.stamp)
+        self._health.seen_in('setpoint', ns)
+        self._note_setpoint(ns)
         self._retry_pending()
 
     def _note_setpoint(self, ns: int) -> None:
@@ -208,6 +254,8 @@ class MixerNode(Node):
             missing.append(f'imu/data stamped {t / 1e9:.3f} s')
         if not self._wrench_is_setpoint and (self._setpoint_ns is None or self._setpoint_ns > t):
             missing.append('a setpoint')
+        if not self._boundary_known:
+            missing.append('boundary/ready')
         if self._lidar_schedule.is_sample(t):
             for stream, topic in (
                 ('pose', 'lidar/pose'),
@@ -276,21 +324,15 @@ class MixerNode(Node):
         self._log_events(force=True)
         return response
 
-    def _publish_state(self) -> None:
-        status = self._sup.status()
-        entry = supervisor_status(
-            status,
+    def _supervisor_entry(self) -> DiagnosticEntry:
+        return supervisor_status(
+            self._sup.status(),
             name=f'{self.get_fully_qualified_name()}: supervisor',
             hardware_id=self.get_namespace(),
         )
-        msg = DiagnosticStatus(
-            level=bytes([entry.level]),
-            name=entry.name,
-            message=entry.message,
-            hardware_id=entry.hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in entry.values],
-        )
-        self._pub_state.publish(msg)
+
+    def _publish_state(self) -> None:
+        self._pub_state.publish(entry_to_msg(self._supervisor_entry()))
 
     def _log_events(self, force: bool = False) -> None:
         """Log the supervisor's events; publish its state when it changed."""
@@ -306,9 +348,9 @@ class MixerNode(Node):
                 log.info(f'supervisor: {event.message}')
         # Disarmed, the failing pre-arm check may change without an event.
         check = None
-        if self._sup.state == 'disarmed' and self._last_now >= 0:
-            failure = self._sup.prearm_failure(self._last_now)
-            check = None if failure is None else failure.check
+        if self._sup.state == 'disarmed':
+            status = self._sup.status()
+            check = None if status.prearm is None else status.prearm.check
         key = (self._sup.state, self._sup.cause, check)
         if changed or key != self._state_key:
             self._state_key = key
@@ -316,6 +358,8 @@ class MixerNode(Node):
 
     def _on_cmd_wrench(self, data: bytes) -> None:
         ns = messages.stamp_from_cdr(data)
+        if ns is not None:
+            self._health.seen_in('cmd_wrench', ns)
         if ns is not None and self._wrench_is_setpoint:
             self._note_setpoint(ns)
         if ns is not None and self._lidar_schedule is not None:
@@ -329,7 +373,10 @@ class MixerNode(Node):
             ns, requested = messages.wrench_from_cdr(data)
             now = self._now(ns)
             wrench = self._sup.gate_wrench(now, check_wrench(requested))
-            thrusts = self._mixer.allocate(wrench).thrusts_n
+            mix = self._mixer.allocate(wrench)
+            thrusts = mix.thrusts_n
+            if any(mix.saturated):
+                self.saturated += 1
         except (CommandRejected, messages.MessageError) as exc:
             self.rejected += 1
             ns = messages.stamp_from_cdr(data)
@@ -339,7 +386,11 @@ class MixerNode(Node):
             self.get_logger().error(f'cmd_wrench rejected: {exc}; motors to zero thrust')
             thrusts = ZERO_THRUST
             now = self._now(ns)
-        thrusts = self._sup.filter_thrust(now, ns, thrusts).thrusts_n
+            self._health.fault('wrenches_rejected', now)
+        out = self._sup.filter_thrust(now, ns, thrusts)
+        thrusts = out.thrusts_n
+        if out.rejected is not None:
+            self._health.fault('commands_rejected', now)
         self._last_now = max(self._last_now, now)
         self._log_events()
         # The command first: the plant waits for it.  The achieved wrench still reaches
@@ -347,6 +398,8 @@ class MixerNode(Node):
         # in lockstep the controller answers the next sample only once it holds it.
         self._pub_cmd.publish(self._cmd_out.write(ns, thrusts))
         self._pub_achieved.publish(self._achieved_out.write(ns, self._mixer.forward(thrusts)))
+        self._health.seen_out('motors/thrust_cmd', ns)
+        self._health.seen_out('mixer/achieved_wrench', ns)
 
 
 def main(args=None) -> int:

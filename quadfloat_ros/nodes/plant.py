@@ -37,6 +37,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, Range
+from std_msgs.msg import Bool
 
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
@@ -47,6 +48,7 @@ from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError, check_wall_contact
 from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
 from quadfloat_ros.sim.schedule import LidarSchedule
 from quadfloat_ros.sim.simulator import Simulator
@@ -66,7 +68,9 @@ class PlantNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('plant', **kwargs)
         self.set_parameters([Parameter('use_sim_time', value=False)])
-        cfg = declare_config(self, ['vehicle', 'environment', 'imu', 'lidar', 'plant'])
+        cfg = declare_config(
+            self, ['vehicle', 'environment', 'imu', 'lidar', 'plant', 'diagnostics']
+        )
         self._stats_path = self.declare_parameter(
             'stats_path',
             '',
@@ -99,6 +103,11 @@ class PlantNode(Node):
         )
         if stop_at_s < 0:
             raise ConfigError(f'stop_at_s = {stop_at_s}: must be >= 0')
+        # Fault injection (tests, drills): a sensor stream that stops at a sim time.
+        self._fault_stop_ns = {
+            'imu': self._declare_fault_stop('fault_imu_stop_at_s'),
+            'lidar': self._declare_fault_stop('fault_lidar_stop_at_s'),
+        }
         self._stop_at_ns = int(round(stop_at_s * 1e9)) if stop_at_s > 0 else None
         self._vehicle = cfg['vehicle']
         self._p = cfg['plant']
@@ -165,6 +174,29 @@ class PlantNode(Node):
         self._pub_front = self.create_publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)
         self._pub_left = self.create_publisher(Range, 'lidar/left/range', qos.SENSOR_PUB)
         self._pub_truth = self.create_publisher(Odometry, 'sim/ground_truth', qos.STATE)
+        # The boundary takes commands from now on (the supervisor's pre-arm check; a
+        # bridge publishes the same while its link is up).
+        self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
+        self._pub_ready.publish(Bool(data=True))
+        self._diag = NodeDiagnostics(
+            self,
+            cfg['diagnostics'],
+            now_ns=lambda: self._t_ns,
+            values=lambda: [('mode', self._p.mode), ('ticks', self.ticks)],
+        )
+        health = self._diag.health
+        control_hz, lidar_hz = self._p.control_rate_hz, self._lidar_p.rate_hz
+        health.add_input('motors/thrust_cmd', control_hz)
+        for topic, hz in (
+            ('imu/raw', control_hz),
+            ('lidar/front/range', lidar_hz),
+            ('lidar/left/range', lidar_hz),
+            ('sim/ground_truth', control_hz),
+        ):
+            health.add_output(topic, hz)
+        for fault in ('deadline_misses', 'commands_rejected', 'commands_clamped', 'stale_holds'):
+            health.add_fault(fault)
+        self._health = health
         self._lockstep = self._p.mode == 'lockstep'
         # Raw: the command is read from its bytes (no message object per tick).
         self.create_subscription(
@@ -213,6 +245,25 @@ class PlantNode(Node):
             f'{cfg["environment"].geometry}'
         )
 
+    def _declare_fault_stop(self, name: str) -> int | None:
+        at_s = self.declare_parameter(
+            name,
+            0.0,
+            ParameterDescriptor(
+                description='fault injection: the sensor (imu/raw; both lidar ranges) sends '
+                'nothing from this sim time [s] on (0 = never); in lockstep the graph '
+                'then waits for it, so use plant.mode realtime',
+                read_only=True,
+            ),
+        ).value
+        if at_s < 0:
+            raise ConfigError(f'{name} = {at_s}: must be >= 0')
+        return int(round(at_s * 1e9)) if at_s > 0 else None
+
+    def _faulted(self, stream: str, ns: int) -> bool:
+        at = self._fault_stop_ns[stream]
+        return at is not None and ns >= at
+
     # The simulator's time, state and acting wrench.
     @property
     def _t_ns(self) -> int:
@@ -249,16 +300,24 @@ class PlantNode(Node):
         omega_b = self._model.body_rates(state)
         f_b = self._model.specific_force_body(state, self._wrench)
         s = self._imu.sample(state, f_b, omega_b)
-        out.append(
-            (
-                self._pub_imu,
-                self._out_imu.write(ns, s.orientation, s.angular_velocity, s.linear_acceleration),
+        health = self._health
+        if not self._faulted('imu', ns):
+            out.append(
+                (
+                    self._pub_imu,
+                    self._out_imu.write(
+                        ns, s.orientation, s.angular_velocity, s.linear_acceleration
+                    ),
+                )
             )
-        )
+            health.seen_out('imu/raw', ns)
         if self._lidar_schedule.is_sample(ns):
             front, left = self._lidar.sample(state)
-            out.append((self._pub_front, self._out_front.write(ns, front)))
-            out.append((self._pub_left, self._out_left.write(ns, left)))
+            if not self._faulted('lidar', ns):
+                out.append((self._pub_front, self._out_front.write(ns, front)))
+                out.append((self._pub_left, self._out_left.write(ns, left)))
+                health.seen_out('lidar/front/range', ns)
+                health.seen_out('lidar/left/range', ns)
         roll, pitch, yaw = float(state[3]), float(state[4]), float(state[5])
         v_body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(state[6:9])
         out.append(
@@ -274,6 +333,7 @@ class PlantNode(Node):
                 ),
             )
         )
+        health.seen_out('sim/ground_truth', ns)
         self._sent_wall[self._t_ns] = time.perf_counter()
         for pub, data in out:
             pub.publish(data)
@@ -294,6 +354,7 @@ class PlantNode(Node):
         timed_out_s = self._sim.advance()
         if timed_out_s is not None:
             self.stale_holds += 1
+            self._health.fault('stale_holds', self._t_ns)
             self.get_logger().warning(
                 f'command is {timed_out_s:.3f} s old (plant.command_timeout_s = '
                 f'{self._p.command_timeout_s}): motors to zero thrust'
@@ -337,6 +398,7 @@ class PlantNode(Node):
                 throttle_duration_sec=1.0,
             )
             return
+        self._health.seen_in('motors/thrust_cmd', stamp_ns)
         sent = self._sent_wall.get(stamp_ns)
         if sent is not None:
             self._latencies_s.append(time.perf_counter() - sent)
@@ -349,11 +411,13 @@ class PlantNode(Node):
             )
         except CommandRejected as exc:
             self.rejected_commands += 1
+            self._health.fault('commands_rejected', self._t_ns)
             self.get_logger().error(f'motors/thrust_cmd rejected: {exc}; motors to zero thrust')
             self._sim.command(ZERO_THRUST, stamp_ns)
         else:
             if checked.clamped:
                 self.clamped_commands += 1
+                self._health.fault('commands_clamped', self._t_ns)
                 self.get_logger().warning(
                     f'motors/thrust_cmd {effort} outside [0, '
                     f'{self._vehicle.motor_thrust_max_n}] N: clamped',
@@ -422,6 +486,7 @@ class PlantNode(Node):
             # Real time goes on without the answer: a counted, logged event.
             if self._started:
                 self.deadline_misses += 1
+                self._health.fault('deadline_misses', self._t_ns)
                 self.get_logger().warning(
                     f'no motors/thrust_cmd for t = {self._t_ns / 1e9:.3f} s by its tick '
                     f'(deadline misses: {self.deadline_misses}); holding the last command',

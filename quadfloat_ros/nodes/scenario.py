@@ -26,6 +26,7 @@ from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.sim.scenario import (
     SCENARIOS,
     ScenarioError,
@@ -42,7 +43,7 @@ class ScenarioNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('scenario', **kwargs)
-        cfg = declare_config(self, ['scenario', 'plant'])
+        cfg = declare_config(self, ['scenario', 'plant', 'diagnostics'])
         section = cfg['scenario']
         lockstep = cfg['plant'].mode == 'lockstep'
         name = self.declare_parameter(
@@ -78,11 +79,25 @@ class ScenarioNode(Node):
         self.finished = Future()
         self._last_t = None
         self._end_ns = int(round(self.duration_s * 1e9))
+        self._diag = NodeDiagnostics(
+            self,
+            cfg['diagnostics'],
+            values=lambda: [
+                ('scenario', self.scenario.name),
+                ('duration_s', self.duration_s),
+                ('finished', self.finished.done()),
+            ],
+        )
+        self._health = self._diag.health
+        self._health.add_input('/clock')
         # Raw subscriptions: the stamps are read from the bytes.
         self.create_subscription(Clock, '/clock', self._on_clock, qos.CLOCK, raw=True)
         if self.scenario.is_open_loop:
             self._wrench_out = messages.wrench_writer()
             self._pub_wrench = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
+            control_hz = cfg['plant'].control_rate_hz
+            self._health.add_input('imu/data', control_hz)
+            self._health.add_output('cmd_wrench', control_hz)
             self.create_subscription(
                 Imu, 'imu/data', self._on_imu, qos.sensor_sub(lockstep), raw=True
             )
@@ -117,13 +132,16 @@ class ScenarioNode(Node):
         if self._last_t is not None and t <= self._last_t:
             return  # answered already
         self._last_t = t
+        self._health.seen_in('imu/data', t)
         self._pub_wrench.publish(self._wrench_out.write(t, self.scenario.wrench_at(t / 1e9)))
+        self._health.seen_out('cmd_wrench', t)
 
     def _on_clock(self, data: bytes) -> None:
         try:
             t = messages.clock_from_cdr(data)
         except messages.MessageError:
             return
+        self._health.seen_in('/clock', t)
         if not self.finished.done() and t >= self._end_ns:
             self.get_logger().info(f'scenario {self.scenario.name!r} complete')
             self.finished.set_result(0)

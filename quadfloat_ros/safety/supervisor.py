@@ -755,6 +755,11 @@ class Supervisor:
         """Thrust may flow: armed, or in ``failsafe(lidar_lost)``."""
         return self._motors_enabled()
 
+    @property
+    def boundary_ready(self) -> bool:
+        """What the plant or the bridge last said on ``boundary/ready``."""
+        return self._boundary_ready
+
     def prearm_failure(self, now_ns: int) -> PrearmFailure | None:
         """The first failing pre-arm check at ``now_ns`` (:data:`PREARM_CHECKS` order).
 
