@@ -3,7 +3,9 @@
 """``quadfloat paper``: the paper's experiments on the real node graph, compared with it.
 
 1. Runs the two control scenarios (0.1 m y step, psi staircase) and the three open-loop
-   model-validation impulses on the node graph in lockstep, recording a bag of each.
+   model-validation impulses on the node graph in lockstep, recording a bag of each
+   (the graph ``quadfloat sim --record`` starts, through the launcher's API; each run's
+   log is the ``.log`` file beside its bag).
 2. Reads the bags back (not in-memory state) and computes the Table 1 metrics with the
    paper's definitions (``quadfloat_ros.analysis.paper``).
 3. Writes ``DIR/table1.csv`` (signal, metric, paper_sim, paper_exp, ours,
@@ -14,12 +16,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+import contextlib
 import csv
 from dataclasses import dataclass
 import math
+import os
 from pathlib import Path
-import subprocess
 import sys
 import time
 
@@ -29,6 +32,8 @@ from quadfloat_ros.analysis import paper
 from quadfloat_ros.analysis.metrics import StepMetrics, StepMetricsError, segment_steps
 from quadfloat_ros.analysis.replay import read_series
 from quadfloat_ros.bag import open_bag
+from quadfloat_ros.graph.description import GraphOptions, describe_graph
+from quadfloat_ros.graph.launcher import run_graph
 from quadfloat_ros.params.schema import Config, load_config
 from quadfloat_ros.sim.closed_loop import Trajectory
 
@@ -51,6 +56,26 @@ def _progress(text: str) -> None:
     print(text, flush=True)
 
 
+@contextlib.contextmanager
+def _output_to(log: Path) -> Iterator[None]:
+    """Send this process's stdout and stderr (file descriptors 1 and 2, which the
+    graph's processes inherit and rclpy's logging writes to) into ``log``."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(log, 'w') as out:
+            os.dup2(out.fileno(), 1)
+            os.dup2(out.fileno(), 2)
+            yield
+            sys.stdout.flush()
+            sys.stderr.flush()
+    finally:
+        for fd, copy in zip((1, 2), saved):
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
 def run_scenario(
     scenario: str,
     bag: Path,
@@ -60,33 +85,25 @@ def run_scenario(
     single_process: bool,
     timeout_s: float,
 ) -> RunResult:
-    """Run one scenario with ``quadfloat sim --record``; raise on failure."""
-    cmd = [
-        sys.executable,
-        '-m',
-        'quadfloat_ros.cli.main',
-        'sim',
-        '--scenario',
-        scenario,
-        '--record',
-        str(bag),
-        '--mode',
-        'lockstep',
-        '--timeout',
-        str(timeout_s),
-    ]
-    if duration_s is not None:
-        cmd += ['--duration', str(duration_s)]
-    if config is not None:
-        cmd += ['--config', str(config)]
-    if single_process:
-        cmd.append('--single-process')
+    """Run one scenario on the node graph in lockstep, recording ``bag``; raise on failure.
+
+    The graph is the one ``quadfloat sim --scenario S --record BAG`` starts
+    (:func:`~quadfloat_ros.graph.description.describe_graph`, run by
+    :func:`~quadfloat_ros.graph.launcher.run_graph`); its log goes to ``BAG.log``.
+    """
+    graph = describe_graph(
+        GraphOptions(
+            scenario=scenario,
+            duration_s=duration_s,
+            mode='lockstep',
+            params_file=config,
+            record=bag,
+        )
+    )
     log = bag.with_suffix('.log')
     t0 = time.monotonic()
-    with open(log, 'w') as out:
-        code = subprocess.run(
-            cmd, stdout=out, stderr=subprocess.STDOUT, timeout=timeout_s + 60
-        ).returncode
+    with _output_to(log):
+        code = run_graph(graph, single_process=single_process, timeout_s=timeout_s)
     if code != 0:
         tail = log.read_text().splitlines()[-15:]
         raise RuntimeError(
