@@ -1,0 +1,137 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""``quadfloat teensy``: the Teensy without hardware (``emulate``) and firmware builds.
+
+``quadfloat teensy emulate`` builds the host firmware (``firmware/teensy/``, g++), runs
+it on a pseudo-terminal wired to the plant model (:class:`~quadfloat_ros.bridge.
+emulator.Emulator`), prints the device path for ``teensy.port`` (or ``quadfloat sim
+--bridge DEVICE``), and at the end (Ctrl-C, SIGTERM or ``--duration``) writes the
+ground truth and both sides' counters as JSON (``--stats FILE``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+import signal
+import sys
+import threading
+
+
+def _cmd_emulate(args: argparse.Namespace) -> int:
+    from quadfloat_ros.bridge.emulator import Emulator, FirmwareBuildError, build_firmware
+    from quadfloat_ros.params.schema import load_config
+
+    config = load_config(args.config)
+    try:
+        exe = build_firmware()
+    except FirmwareBuildError as exc:
+        print(f'quadfloat teensy emulate: {exc}', file=sys.stderr)
+        return 2
+    emulator = Emulator(
+        config,
+        exe,
+        command_timeout_s=args.command_timeout,
+        clock_drift_ppm=args.clock_drift_ppm,
+    )
+    link = args.link
+    if link is not None:
+        if link.is_symlink() or link.exists():
+            if not link.is_symlink():
+                print(f'quadfloat teensy emulate: --link {link}: exists and is not a symlink')
+                return 2
+            link.unlink()
+        link.symlink_to(emulator.device)
+    done = threading.Event()
+
+    def stop(_signum: int, _frame: object) -> None:
+        done.set()
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    emulator.start()
+    print(f'teensy emulator on {link or emulator.device}', flush=True)
+    try:
+        done.wait(args.duration)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        stats = emulator.stop()
+        if link is not None and link.is_symlink():
+            link.unlink()
+    text = json.dumps(stats, indent=2)
+    if args.stats is not None:
+        tmp = args.stats.with_suffix(args.stats.suffix + f'.{os.getpid()}')
+        tmp.write_text(text)
+        tmp.replace(args.stats)
+    print(
+        f'teensy emulator: {stats["sim_time_s"]:.1f} s, {stats["ticks"]} ticks, '
+        f'{stats["boots"]} boot(s), {stats["esc_events"]} ESC changes',
+        flush=True,
+    )
+    return 0
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from quadfloat_ros.bridge.emulator import FirmwareBuildError, build_firmware
+
+    try:
+        print(build_firmware(args.out))
+    except FirmwareBuildError as exc:
+        print(f'quadfloat teensy build: {exc}', file=sys.stderr)
+        return 2
+    return 0
+
+
+def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
+    """Add ``quadfloat teensy emulate|build`` to the ``quadfloat`` parser."""
+    p = sub.add_parser(
+        'teensy',
+        help='the Teensy without hardware: emulate, build the host firmware',
+        description='The Teensy 3.6 side of the serial bridge (docs/teensy_protocol.md).',
+    )
+    verbs = p.add_subparsers(dest='verb', metavar='VERB')
+    verbs.required = True
+    e = verbs.add_parser(
+        'emulate',
+        help='the host-compiled firmware on a pty, wired to the plant model',
+        description='Build and run the firmware logic (g++) on a pseudo-terminal whose path '
+        'it prints, its sensors and ESCs closed through the plant model in real time; at '
+        'the end write the ground truth and the counters (JSON).',
+    )
+    e.add_argument('--config', type=Path, default=None, help='configuration file')
+    e.add_argument('--stats', type=Path, default=None, metavar='FILE', help='JSON written here')
+    e.add_argument(
+        '--link',
+        type=Path,
+        default=None,
+        metavar='PATH',
+        help='also make PATH a symlink to the pty (a stable device path)',
+    )
+    e.add_argument(
+        '--duration',
+        type=float,
+        default=None,
+        help='wall seconds to run (default: until a signal)',
+    )
+    e.add_argument(
+        '--command-timeout',
+        type=float,
+        default=0.1,
+        metavar='S',
+        help="the firmware's command watchdog (default 0.1 s)",
+    )
+    e.add_argument(
+        '--clock-drift-ppm',
+        type=float,
+        default=0.0,
+        metavar='PPM',
+        help="the emulated crystal's error (default 0)",
+    )
+    e.set_defaults(func=_cmd_emulate)
+    b = verbs.add_parser(
+        'build', help='compile the host firmware (g++) and print its path', description=''
+    )
+    b.add_argument('--out', type=Path, default=None, metavar='DIR', help='output directory')
+    b.set_defaults(func=_cmd_build)
