@@ -405,6 +405,9 @@ def build_parser() -> argparse.ArgumentParser:
     from quadfloat_ros.cli.bag import add_bag_commands
 
     add_bag_commands(sub)
+    from quadfloat_ros.cli.status import add_status_command
+
+    add_status_command(sub)
     return parser
 
 
