@@ -16,6 +16,7 @@ NODE_EXECUTABLES = {
     'scenario': 'quadfloat_ros.nodes.scenario:main',
     'recorder': 'quadfloat_ros.nodes.recorder:main',
     'player': 'quadfloat_ros.nodes.player:main',
+    'teensy_bridge': 'quadfloat_ros.nodes.teensy_bridge:main',
 }
 
 # Where the node executables go.  colcon installs with `setup.py install` (or `develop`

@@ -109,7 +109,8 @@ def _graph_options(args: argparse.Namespace):
     return GraphOptions(
         scenario=args.scenario,
         duration_s=args.duration,
-        mode=args.mode,
+        # The vehicle runs in real time: --bridge implies --mode realtime.
+        mode='realtime' if getattr(args, 'bridge', None) else args.mode,
         namespace=args.namespace,
         use_plant=not args.no_plant,
         params_file=args.config,
@@ -117,6 +118,7 @@ def _graph_options(args: argparse.Namespace):
         seed=args.seed,
         stats=args.stats,
         record=getattr(args, 'record', None),
+        bridge=getattr(args, 'bridge', None),
     )
 
 
@@ -139,7 +141,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     graph = describe_graph(_graph_options(args))
     print(
         f'quadfloat sim: scenario {graph.scenario.name!r}, {graph.duration_s} s sim time, '
-        f'{args.mode}, namespace {args.namespace or "/"}, '
+        f'{"realtime" if getattr(args, "bridge", None) else args.mode}, '
+        f'namespace {args.namespace or "/"}, '
         f'{"one process" if args.single_process else "one process per node"}: '
         f'{", ".join(n.name for n in graph.nodes)}',
         flush=True,
@@ -291,6 +294,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar='DIR',
         help='record every topic of the run into the bag DIR (MCAP; see quadfloat bag record)',
     )
+    p.add_argument(
+        '--bridge',
+        default=None,
+        metavar='DEVICE',
+        help="the Teensy's serial device (or quadfloat teensy emulate's pty): teensy_bridge "
+        'replaces the plant, every node on the wall clock; implies --mode realtime',
+    )
     p.set_defaults(func=_cmd_sim)
 
     from quadfloat_ros.cli.bag import _guarded
@@ -405,6 +415,9 @@ def build_parser() -> argparse.ArgumentParser:
     from quadfloat_ros.cli.bag import add_bag_commands
 
     add_bag_commands(sub)
+    from quadfloat_ros.cli.teensy import add_teensy_commands
+
+    add_teensy_commands(sub)
     from quadfloat_ros.cli.status import add_status_command
 
     add_status_command(sub)

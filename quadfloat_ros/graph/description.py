@@ -88,6 +88,8 @@ class GraphOptions:
     :ivar seed: overrides ``plant.seed``.
     :ivar stats: the plant writes its counters (JSON) here.
     :ivar record: record every topic into this new bag directory.
+    :ivar bridge: the Teensy's serial device: ``teensy_bridge`` replaces the plant and
+        every node runs on the wall clock (no ``/clock``; ``realtime`` only).
     """
 
     scenario: str = 'y-step'
@@ -100,6 +102,7 @@ class GraphOptions:
     seed: int | None = None
     stats: Path | None = None
     record: Path | None = None
+    bridge: str | None = None
 
 
 @dataclass(frozen=True)
@@ -131,6 +134,10 @@ def describe_graph(options: GraphOptions) -> Graph:
     """
     if options.mode not in MODES:
         raise ConfigError(f'mode {options.mode!r}: must be one of {", ".join(MODES)}')
+    if options.bridge is not None and options.mode != 'realtime':
+        raise ConfigError(
+            f'bridge {options.bridge}: the vehicle runs in real time, not in {options.mode}'
+        )
     params_file = Path(options.params_file or default_config_path()).resolve()
     cfg = load_config(params_file)  # validate before anything starts
     if options.waypoints is not None:
@@ -152,7 +159,7 @@ def describe_graph(options: GraphOptions) -> Graph:
     names = [
         n
         for n in GRAPH_NODES
-        if not (n == 'plant' and not options.use_plant)
+        if not (n == 'plant' and (not options.use_plant or options.bridge is not None))
         and not (n == 'controller' and scenario.is_open_loop)
     ]
     if scenario.is_open_loop and 'mixer' in names:
@@ -161,6 +168,13 @@ def describe_graph(options: GraphOptions) -> Graph:
     # Every node reads plant.mode: it sets the lockstep rules and the QoS of each edge.
     for name in names:
         overrides.setdefault(name, {})['plant.mode'] = options.mode
+    if options.bridge is not None:
+        # The vehicle in place of the plant (last, as the plant): its bridge owns the
+        # boundary topics, and with no /clock every node runs on the wall clock.
+        names.append('teensy_bridge')
+        overrides['teensy_bridge'] = {'teensy.port': str(options.bridge)}
+        for name in names:
+            overrides.setdefault(name, {})['use_sim_time'] = False
     waited = []
     if options.record is not None:
         record = Path(options.record)
@@ -238,6 +252,11 @@ LAUNCH_ARGUMENTS: tuple[tuple[str, str, str], ...] = (
     ('seed', '', "overrides plant.seed; empty: the file's (--seed)"),
     ('stats', '', 'the plant writes its counters (JSON) here (--stats)'),
     ('record', '', 'record every topic into this new bag directory (--record)'),
+    (
+        'bridge',
+        '',
+        "the Teensy's serial device: teensy_bridge replaces the plant, realtime (--bridge)",
+    ),
 )
 
 
@@ -289,4 +308,5 @@ def launch_options(values: Mapping[str, str]) -> GraphOptions:
         seed=number('seed', int),
         stats=path('stats'),
         record=path('record'),
+        bridge=text['bridge'] or None,
     )

@@ -15,4 +15,5 @@ NODES = {
     'scenario': ('quadfloat_ros.nodes.scenario', 'ScenarioNode'),
     'recorder': ('quadfloat_ros.nodes.recorder', 'RecorderNode'),
     'player': ('quadfloat_ros.nodes.player', 'PlayerNode'),
+    'teensy_bridge': ('quadfloat_ros.nodes.teensy_bridge', 'TeensyBridgeNode'),
 }
