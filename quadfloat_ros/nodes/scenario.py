@@ -8,7 +8,9 @@ odom, each stamped with the sim time from which it holds; transient local, so a 
 controller still gets it).  Open-loop scenarios (``roll-impulse``, ``pitch-impulse``,
 ``yaw-impulse``: the paper's model validation) answer every ``imu/data`` sample with
 the scheduled ``cmd_wrench`` instead of a controller.  The node exits 0 when ``/clock``
-reaches the scenario's duration.
+reaches the scenario's duration.  Without sim time (``use_sim_time`` false: the real
+vehicle, ``quadfloat sim --bridge``) the scenario's times count from the node's start on
+the wall clock, and a wall-clock timer ends the run.
 """
 
 from __future__ import annotations
@@ -78,7 +80,12 @@ class ScenarioNode(Node):
         self.duration_s = duration or self.scenario.duration_s
         self.finished = Future()
         self._last_t = None
-        self._end_ns = int(round(self.duration_s * 1e9))
+        # The scenario's t = 0: sim time 0, or the start on the wall clock (no /clock).
+        wall = not self.get_parameter('use_sim_time').value
+        self._origin_ns = self.get_clock().now().nanoseconds if wall else 0
+        self._end_ns = self._origin_ns + int(round(self.duration_s * 1e9))
+        if wall:
+            self.create_timer(0.05, lambda: self._at_time(self.get_clock().now().nanoseconds))
         self._diag = NodeDiagnostics(
             self,
             cfg['diagnostics'],
@@ -112,7 +119,9 @@ class ScenarioNode(Node):
                 )
             self._pub_sp = self.create_publisher(PoseStamped, 'setpoint', qos.SETPOINT)
             for t_s, sp in schedule:
-                self._pub_sp.publish(messages.setpoint_msg(int(round(t_s * 1e9)), *sp))
+                self._pub_sp.publish(
+                    messages.setpoint_msg(self._origin_ns + int(round(t_s * 1e9)), *sp)
+                )
         self.get_logger().info(
             f'scenario {self.scenario.name!r} for {self.duration_s} s (sim time)'
         )
@@ -133,7 +142,8 @@ class ScenarioNode(Node):
             return  # answered already
         self._last_t = t
         self._health.seen_in('imu/data', t)
-        self._pub_wrench.publish(self._wrench_out.write(t, self.scenario.wrench_at(t / 1e9)))
+        wrench = self.scenario.wrench_at((t - self._origin_ns) / 1e9)
+        self._pub_wrench.publish(self._wrench_out.write(t, wrench))
         self._health.seen_out('cmd_wrench', t)
 
     def _on_clock(self, data: bytes) -> None:
@@ -142,6 +152,9 @@ class ScenarioNode(Node):
         except messages.MessageError:
             return
         self._health.seen_in('/clock', t)
+        self._at_time(t)
+
+    def _at_time(self, t: int) -> None:
         if not self.finished.done() and t >= self._end_ns:
             self.get_logger().info(f'scenario {self.scenario.name!r} complete')
             self.finished.set_result(0)
