@@ -56,24 +56,52 @@ class SupervisorInputs:
     def setpoint(self, ns=0, x=0.0, y=0.0, yaw=0.0):
         self.setpoint_pub.publish(messages.setpoint_msg(ns, x, y, yaw))
 
+    def imu_sample(self, ns, quat=LEVEL, wait=True):
+        """One ``imu/data`` sample (a NaN in ``quat`` makes it non-finite)."""
+        msg = messages.imu_msg(
+            ns,
+            'base_link',
+            LEVEL,
+            (0.0, 0.0, 0.0),
+            (0.0, 0.0, 9.81),
+            (1e-4,) * 3,
+            (1e-4,) * 3,
+            (1e-2,) * 3,
+        )
+        o = msg.orientation
+        o.x, o.y, o.z, o.w = quat
+        self.imu.publish(msg)
+        if wait:
+            self._wait('imu', ns)
+
+    def ranges(self, ns, front=RANGE_M, left=RANGE_M, wait=True):
+        """Both ranges stamped ``ns``."""
+        for pub, frame, value in (
+            (self.front, 'lidar_front', front),
+            (self.left, 'lidar_left', left),
+        ):
+            pub.publish(messages.range_msg(ns, frame, value, 0.44, 0.03, 2.0))
+        if wait:
+            self._wait('front', ns)
+            self._wait('left', ns)
+
+    def pose_sample(self, ns, x=0.0, y=0.0, valid=True, quat=LEVEL, wait=True):
+        """One ``lidar/pose``; ``valid=False`` carries the 'not measured' variance."""
+        var = MEASURED_VARIANCE_M2 if valid else messages.UNOBSERVED_VARIANCE_M2
+        self.pose.publish(messages.planar_pose_msg(ns, x, y, quat, var, var))
+        if wait:
+            self._wait('pose', ns)
+
+    def _wait(self, stream, ns):
+        assert self.ros.spin_until(lambda: self.node.received(stream, ns)), (
+            f'the mixer did not receive {stream} stamped {ns}'
+        )
+
     def tick(self, ns, quat=LEVEL, x=0.0, y=0.0, range_m=RANGE_M, pose_valid=True):
         """One sample of each sensor stream, stamped ``ns``."""
-        self.imu.publish(
-            messages.imu_msg(
-                ns,
-                'base_link',
-                quat,
-                (0.0, 0.0, 0.0),
-                (0.0, 0.0, 9.81),
-                (1e-4,) * 3,
-                (1e-4,) * 3,
-                (1e-2,) * 3,
-            )
-        )
-        for pub, frame in ((self.front, 'lidar_front'), (self.left, 'lidar_left')):
-            pub.publish(messages.range_msg(ns, frame, range_m, 0.44, 0.03, 2.0))
-        var = MEASURED_VARIANCE_M2 if pose_valid else messages.UNOBSERVED_VARIANCE_M2
-        self.pose.publish(messages.planar_pose_msg(ns, x, y, quat, var, var))
+        self.imu_sample(ns, quat, wait=False)
+        self.ranges(ns, range_m, range_m, wait=False)
+        self.pose_sample(ns, x, y, pose_valid, quat, wait=False)
         assert self.ros.spin_until(
             lambda: all(
                 self.node.received(stream, ns) for stream in ('imu', 'front', 'left', 'pose')

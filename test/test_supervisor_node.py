@@ -195,3 +195,52 @@ def test_estop_latches_through_re_arm_until_reset(ros):
     assert io.call('arm', True).success
     assert list(io.tick(5).effort) == [2.0] * 4
     assert _values(io.latest_state(lambda s: _values(s)['state'] == 'armed'))['trips.estop'] == '1'
+
+
+def test_arming_refused_naming_each_failed_pre_arm_check_in_turn(ros):
+    """Each pre-arm check fails in turn (docs/supervisor.md, Arming), the order the
+    supervisor runs them in; the reason reaches the service caller and the state."""
+    from quadfloat_ros.nodes.mixer import MixerNode
+
+    node = ros.node(MixerNode, {'supervisor.auto_arm': False})
+    state = ros.listen(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
+    inputs = SupervisorInputs(ros, node, boundary_ready=None)
+    client = ros.probe.create_client(SetBool, 'arm')
+    assert ros.spin_until(client.service_is_ready)
+
+    def refused(prefix):
+        future = client.call_async(SetBool.Request(data=True))
+        assert ros.spin_until(future.done)
+        response = future.result()
+        assert not response.success, response.message
+        assert response.message.startswith('arming refused: ' + prefix), response.message
+        return response.message
+
+    nan = float('nan')
+    refused('IMU: no sample yet')
+    inputs.imu_sample(0, (nan, 0.0, 0.0, nan))
+    refused('IMU: the newest sample is not finite')
+    inputs.imu_sample(0, roll_quaternion(0.2))
+    refused('attitude: tilt 0.2000 rad > supervisor.arm_max_tilt_rad = 0.1 rad')
+    inputs.imu_sample(0)
+    refused('LiDAR front: no range yet')
+    inputs.ranges(0, left=float('inf'))
+    refused('LiDAR left: range inf is not finite')
+    inputs.ranges(0)
+    refused('position: no LiDAR position yet')
+    inputs.pose_sample(0, valid=False)
+    refused('position: the newest LiDAR position is not valid')
+    inputs.pose_sample(0, x=0.7)
+    message = refused('bounds: at (0.700, 0.000) m the hull reaches')
+    assert 'past the pool wall' in message
+    inputs.pose_sample(0)
+    refused('setpoint: none yet')
+    inputs.setpoint(0)
+    refused('boundary: the plant or bridge has not reported ready')
+    inputs.ready(False)
+    refused('boundary: the plant or bridge has not reported ready')
+    inputs.ready(True)
+    future = client.call_async(SetBool.Request(data=True))
+    assert ros.spin_until(future.done) and future.result().success
+    assert ros.spin_until(lambda: state and _values(state[-1])['state'] == 'armed')
+    assert _values(state[-1])['arm_refusals'] == '11'
