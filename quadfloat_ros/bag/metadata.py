@@ -137,6 +137,14 @@ def normalize_qos(qos_profiles: Any, topic: str) -> tuple[list[dict[str, Any]], 
     return profiles, yaml.safe_dump(profiles, default_flow_style=False, sort_keys=False).strip()
 
 
+def qos_or_empty(qos_profiles: Any, topic: str) -> list[dict[str, Any]]:
+    """:func:`normalize_qos`'s profiles, or none when they are invalid (this recovers)."""
+    try:
+        return normalize_qos(qos_profiles or '', topic)[0]
+    except BagArgumentError:
+        return []
+
+
 def make_qos_yaml(
     *,
     reliability: str = 'reliable',
@@ -293,10 +301,7 @@ def topics_from_metadata(info: Mapping[str, Any]) -> list[TopicRecord]:
         meta = entry.get('topic_metadata') if isinstance(entry, dict) else None
         if not isinstance(meta, dict) or not meta.get('name') or not meta.get('type'):
             continue
-        try:
-            qos = normalize_qos(meta.get('offered_qos_profiles') or '', str(meta['name']))[0]
-        except BagArgumentError:
-            qos = []
+        qos = qos_or_empty(meta.get('offered_qos_profiles'), str(meta['name']))
         topics.append(
             TopicRecord(
                 str(meta['name']),

@@ -36,8 +36,9 @@ from .errors import (
     UnknownMessageTypeError,
     repair_hint,
 )
+from .inspect import inspect_bag_dir, mcap_summary
 from .metadata import KNOWN_DISTROS, ROS_DISTRO, kilted_typestore
-from .repair import RepairReport, inspect_bag_dir, mcap_summary, repair_bag
+from .repair import RepairReport, repair_bag
 
 PathLike = str | Path
 

@@ -38,42 +38,16 @@ from types import MappingProxyType, TracebackType
 from typing import Any
 
 from mcap.data_stream import RecordBuilder
-from mcap.records import Channel as McapChannel
-from mcap.records import Schema
+from mcap.records import Channel, McapRecord, Schema
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
-from rosbags.interfaces import (
-    Connection,
-    ConnectionExtRosbag2,
-    MessageDefinition,
-    MessageDefinitionFormat,
-)
+from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition
+from rosbags.interfaces import MessageDefinitionFormat as DefFormat
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
-from .errors import (
-    BagArgumentError,
-    BagError,
-    BagExistsError,
-    BagPathError,
-    BagWriteError,
-    InsufficientSpaceError,
-    repair_hint,
-)
-from .metadata import (
-    BAG_FORMAT_VERSION,
-    STATE_KEY,
-    STATE_RECORDING,
-    STORAGE_SUFFIX,
-    FileRecord,
-    TopicRecord,
-    build_metadata,
-    check_compression,
-    kilted_typestore,
-    normalize_qos,
-    serialized_metadata,
-    type_definition,
-    write_metadata_file,
-)
+from . import errors as err
+from . import metadata as md
+from .errors import BagArgumentError, BagError, BagWriteError, repair_hint
 
 if sys.version_info >= (3, 14):  # pragma: no cover
     from compression import zstd
@@ -89,12 +63,7 @@ DEFAULT_MIN_FREE_BYTES = 64 * 2**20
 #: closed earlier anyway, every flush period.
 DEFAULT_CHUNK_SIZE = 2**20
 _MAX_TIMESTAMP_NS = 2**63 - 1
-_MCAP_COMPRESSION = {
-    None: CompressionType.NONE,
-    '': CompressionType.NONE,
-    'zstd': CompressionType.ZSTD,
-    'lz4': CompressionType.LZ4,
-}
+_STORAGE_ERRORS = (OSError, sqlite3.Error)
 
 
 def _free_bytes(path: Path) -> int:
@@ -121,16 +90,15 @@ class McapStorage:
     ) -> None:
         """Create ``path`` (it must not exist; ``OSError``), write magic and header."""
         self._file = open(path, 'xb')
-        self._mcap = McapWriter(
-            self._file, chunk_size=chunk_size, compression=_MCAP_COMPRESSION[compression]
-        )
+        kind = CompressionType[(compression or 'none').upper()]
+        self._mcap = McapWriter(self._file, chunk_size=chunk_size, compression=kind)
         self._mcap.start(profile='ros2', library=library)
         self._file.flush()
         self._schemas: dict[tuple[str, str, bytes], int] = {}
         self.write = self._mcap.add_message
         self.flush = self._mcap.flush
 
-    def _ahead(self, record: Any) -> None:
+    def _ahead(self, record: McapRecord) -> None:
         """Write ``record`` now, between chunks (after closing the open one)."""
         self._mcap.flush()
         builder = RecordBuilder()
@@ -140,27 +108,15 @@ class McapStorage:
 
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
         """Register a schema (once per definition), write it ahead, return its id."""
-        if (name, encoding, data) not in self._schemas:
-            sid = self._schemas[name, encoding, data] = self._mcap.register_schema(
-                name, encoding, data
-            )
+        if (key := (name, encoding, data)) not in self._schemas:
+            sid = self._schemas[key] = self._mcap.register_schema(name, encoding, data)
             self._ahead(Schema(id=sid, data=data, encoding=encoding, name=name))
-        return self._schemas[name, encoding, data]
+        return self._schemas[key]
 
-    def add_channel(
-        self, topic: str, schema_id: int, encoding: str, metadata: dict[str, str]
-    ) -> int:
+    def add_channel(self, topic: str, schema_id: int, encoding: str, meta: dict[str, str]) -> int:
         """Register a channel, write it ahead, return its id."""
-        cid = self._mcap.register_channel(topic, encoding, schema_id, metadata)
-        self._ahead(
-            McapChannel(
-                id=cid,
-                topic=topic,
-                message_encoding=encoding,
-                metadata=metadata,
-                schema_id=schema_id,
-            )
-        )
+        cid = self._mcap.register_channel(topic, encoding, schema_id, meta)
+        self._ahead(Channel(cid, topic, encoding, meta, schema_id))
         return cid
 
     def add_topic(
@@ -168,9 +124,8 @@ class McapStorage:
     ) -> int:
         """Add a rosbag2 topic: schema, channel with its QoS and type hash."""
         sid = self.add_schema(msgtype, definition[1], definition[0].encode())
-        return self.add_channel(
-            topic, sid, fmt, {'offered_qos_profiles': qos_text, 'topic_type_hash': definition[2]}
-        )
+        meta = {'offered_qos_profiles': qos_text, 'topic_type_hash': definition[2]}
+        return self.add_channel(topic, sid, fmt, meta)
 
     def close(self, version: int, metadata: str) -> None:
         """Write the rosbag2 metadata record and the summary, fsync, close (the
@@ -202,7 +157,7 @@ class SqliteStorage(Sqlite3Writer):
         self.conn = sqlite3.connect(str(path), check_same_thread=False)  # flush thread
         self.conn.executescript(self.SQLITE_SCHEMA)
         self.cursor = self.conn.cursor()
-        self._types: list[str] = []
+        self._types: set[str] = set()
         self._n_topics = 0
 
     def add_topic(
@@ -210,23 +165,11 @@ class SqliteStorage(Sqlite3Writer):
     ) -> Connection:
         """Store the topic (and its type's definition) and commit at once."""
         self._n_topics += 1
-        conn = Connection(
-            self._n_topics,
-            topic,
-            msgtype,
-            MessageDefinition(
-                MessageDefinitionFormat.IDL
-                if definition[1] == 'ros2idl'
-                else MessageDefinitionFormat.MSG,
-                definition[0],
-            ),
-            definition[2],
-            0,
-            ConnectionExtRosbag2(fmt, []),
-            None,
-        )
+        kind = DefFormat.IDL if definition[1] == 'ros2idl' else DefFormat.MSG
+        msgdef, ext = MessageDefinition(kind, definition[0]), ConnectionExtRosbag2(fmt, [])
+        conn = Connection(self._n_topics, topic, msgtype, msgdef, definition[2], 0, ext, None)
         if msgtype not in self._types:
-            self._types.append(msgtype)
+            self._types.add(msgtype)
             self.add_msgtype(conn)
         self.add_connection(conn, qos_text)
         self.flush()
@@ -296,39 +239,34 @@ class BagWriter:
         :raises BagError: bad arguments, an existing path (bags are never
             overwritten), a path that cannot be created, too little free space.
         """
-        self._compression = check_compression(storage, compression)
+        self._compression = md.check_compression(storage, compression)
         self._custom = dict(custom_data or {})
+        period_ok = isinstance(flush_period_s, (int, float)) and math.isfinite(flush_period_s)
         for name, bad in (
-            (
-                'flush_period_s',
-                not isinstance(flush_period_s, (int, float))
-                or not math.isfinite(flush_period_s)
-                or flush_period_s <= 0,
-            ),
+            ('flush_period_s', not period_ok or flush_period_s <= 0),
             ('chunk_size', type(chunk_size) is not int or chunk_size < 1),
             ('min_free_bytes', type(min_free_bytes) is not int or min_free_bytes < 0),
             ('custom_data', any(type(x) is not str for kv in self._custom.items() for x in kv)),
         ):
             if bad:
                 raise BagArgumentError(
-                    f'{name} = {locals()[name]!r} is invalid (flush_period_s: '
-                    f's > 0; chunk_size, min_free_bytes: integer bytes >= 1, '
-                    f'>= 0; custom_data: str: str)'
+                    f'{name} = {locals()[name]!r} is invalid (flush_period_s: s > 0; '
+                    f'chunk_size, min_free_bytes: integer bytes >= 1, >= 0; custom_data: '
+                    f'str: str)'
                 )
         self.path, self.storage = Path(path), storage
         self.flush_period_s, self.min_free_bytes = float(flush_period_s), min_free_bytes
-        self._typestore = typestore if typestore is not None else kilted_typestore()
-        self._topics: dict[str, tuple[Any, TopicRecord]] = {}  # storage handle, record
+        self._typestore = typestore if typestore is not None else md.kilted_typestore()
+        self._topics: dict[str, tuple[Any, md.TopicRecord]] = {}  # storage handle, record
         self._start_ns, self._end_ns, self._total, self._payload = _MAX_TIMESTAMP_NS, 0, 0, 0
         self._flushed_total, self._blocked = 0, False  # blocked: closed, failed or refused
         self._failure: BagError | None = None
-        self._refusal: InsufficientSpaceError | None = None
+        self._refusal: err.InsufficientSpaceError | None = None
         self._summary: BagSummary | None = None
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
+        self._lock, self._stop = threading.Lock(), threading.Event()
         self._t0 = time.monotonic()
         self._flush_due = self._t0 + self.flush_period_s
-        self._file_name = f'{self.path.name}_0{STORAGE_SUFFIX[storage]}'
+        self._file_name = f'{self.path.name}_0{md.STORAGE_SUFFIX[storage]}'
         self._create(chunk_size)
         self._thread = threading.Thread(
             target=self._flush_loop, daemon=True, name=f'bag-flush {self.path.name}'
@@ -337,32 +275,33 @@ class BagWriter:
             self._thread.start()
 
     def _create(self, chunk_size: int) -> None:
-        if self.path.exists() or self.path.is_symlink():
-            raise BagExistsError(
-                f'bag {self.path} exists already; rosbag2 bags are never '
-                f'overwritten: choose a new path or remove the old bag',
-                path=self.path,
+        path = self.path
+        if path.exists() or path.is_symlink():
+            raise err.BagExistsError(
+                f'bag {path} exists already; rosbag2 bags are never overwritten: choose a '
+                f'new path or remove the old bag',
+                path=path,
             )
-        anchor = self.path.parent
+        anchor = path.parent
         while not anchor.exists():
             anchor = anchor.parent
         if not anchor.is_dir():
-            raise BagPathError(
-                f'bag {self.path} cannot be created: {anchor} is not a directory', path=self.path
+            raise err.BagPathError(
+                f'bag {path} cannot be created: {anchor} is not a directory', path=path
             )
-        if (free := shutil.disk_usage(anchor).free) < self.min_free_bytes:
-            raise InsufficientSpaceError(
-                f'bag {self.path}: only {free / 2**20:.1f} MiB free on {anchor}, '
+        if (free := _free_bytes(anchor)) < self.min_free_bytes:
+            raise err.InsufficientSpaceError(
+                f'bag {path}: only {free / 2**20:.1f} MiB free on {anchor}, '
                 f'{self.min_free_bytes / 2**20:.1f} MiB required (min_free_bytes)',
-                path=self.path,
+                path=path,
             )
         try:
-            self.path.mkdir(parents=True)
+            path.mkdir(parents=True)
         except OSError as exc:
-            raise BagPathError(
-                f'bag {self.path} cannot be created: {exc.strerror or exc}', path=self.path
+            raise err.BagPathError(
+                f'bag {path} cannot be created: {exc.strerror or exc}', path=path
             ) from exc
-        file = self.path / self._file_name
+        file = path / self._file_name
         try:
             self._storage: McapStorage | SqliteStorage = (
                 McapStorage(file, self._compression, chunk_size, 'quadfloat_ros bag writer')
@@ -371,33 +310,24 @@ class BagWriter:
             )
             self._mcap, self._put = isinstance(self._storage, McapStorage), self._storage.write
             self._metadata(provisional=True)
-        except (OSError, sqlite3.Error) as exc:
-            shutil.rmtree(self.path, ignore_errors=True)
-            raise BagPathError(
-                f'bag {self.path} cannot be written: {exc}', path=self.path
-            ) from exc
+        except _STORAGE_ERRORS as exc:
+            shutil.rmtree(path, ignore_errors=True)
+            raise err.BagPathError(f'bag {path} cannot be written: {exc}', path=path) from exc
 
     def _metadata(self, provisional: bool) -> dict[str, Any]:  # a provisional one goes to disk
         n, msg_zstd = self._total, self.storage == 'sqlite3' and self._compression == 'zstd'
-        info = build_metadata(
+        start, duration = (self._start_ns, self._end_ns - self._start_ns) if n else (0, 0)
+        custom = {**self._custom, md.STATE_KEY: md.STATE_RECORDING} if provisional else None
+        info = md.build_metadata(
             storage=self.storage,
             topics=[t for _, t in self._topics.values()],
-            files=[
-                FileRecord(
-                    self._file_name,
-                    self._start_ns if n else 0,
-                    self._end_ns - self._start_ns if n else 0,
-                    n,
-                )
-            ],
+            files=[md.FileRecord(self._file_name, start, duration, n)],
             compression_format='zstd' if msg_zstd else '',
             compression_mode='message' if msg_zstd else '',
-            custom_data={**self._custom, STATE_KEY: STATE_RECORDING}
-            if provisional
-            else self._custom or None,
+            custom_data=custom or self._custom or None,
         )
         if provisional:
-            write_metadata_file(self.path, info, durable=False)
+            md.write_metadata_file(self.path, info, durable=False)
         return info
 
     def _check_writable(self) -> None:
@@ -413,13 +343,13 @@ class BagWriter:
 
     def _fail(self, exc: BaseException, doing: str) -> BagWriteError:
         name, self._blocked = getattr(exc, 'sqlite_errorname', ''), True
-        self._failure = err = BagWriteError(
+        self._failure = failure = BagWriteError(
             f'bag {self.path}: {doing} failed: {exc}{f" ({name})" if name else ""}; the '
             f'messages flushed before are on disk: free space, then {repair_hint(self.path)}',
             path=self.path,
         )
-        err.__cause__ = exc
-        return err
+        failure.__cause__ = exc
+        return failure
 
     def add_topic(
         self, topic: str, msgtype: str, qos_profiles: Any = '', serialization_format: str = 'cdr'
@@ -437,30 +367,28 @@ class BagWriter:
         """
         if not isinstance(topic, str) or not topic.strip() or serialization_format != 'cdr':
             raise BagArgumentError(
-                f'topic {topic!r} ({serialization_format}): must be a '
-                f'non-empty name, serialised as cdr (what rosbags reads)'
+                f'topic {topic!r} ({serialization_format}): must be a non-empty name, '
+                f'serialised as cdr (what rosbags reads)'
             )
         with self._lock:
             self._check_writable()
             if topic in self._topics:
                 if (known := self._topics[topic][1].msgtype) != msgtype:
                     raise BagArgumentError(
-                        f'topic {topic!r} was added with type {known!r}; '
-                        f'it cannot also carry {msgtype!r}'
+                        f'topic {topic!r} was added with type {known!r}; it cannot also '
+                        f'carry {msgtype!r}'
                     )
                 return
-            qos, qos_text = normalize_qos(qos_profiles, topic)
-            definition = type_definition(self._typestore, msgtype, topic)
+            qos, qos_text = md.normalize_qos(qos_profiles, topic)
+            definition = md.type_definition(self._typestore, msgtype, topic)
+            record = md.TopicRecord(topic, msgtype, serialization_format, qos, definition[2])
             try:
-                sid = self._storage.add_topic(
+                handle = self._storage.add_topic(
                     topic, msgtype, serialization_format, qos_text, definition
                 )
-                self._topics[topic] = (
-                    sid,
-                    TopicRecord(topic, msgtype, serialization_format, qos, definition[2]),
-                )
+                self._topics[topic] = (handle, record)
                 self._metadata(provisional=True)
-            except (OSError, sqlite3.Error) as exc:
+            except _STORAGE_ERRORS as exc:
                 raise self._fail(exc, f'adding topic {topic!r}') from exc
 
     def write(self, topic: str, timestamp_ns: int, data: Data) -> None:
@@ -476,8 +404,8 @@ class BagWriter:
                 timestamp_ns = operator.index(timestamp_ns)
             except TypeError:
                 raise BagArgumentError(
-                    f'topic {topic!r}: timestamp_ns = {timestamp_ns!r} '
-                    f'must be an integer number of ns'
+                    f'topic {topic!r}: timestamp_ns = {timestamp_ns!r} must be an integer '
+                    f'number of ns'
                 ) from None
         if not 0 <= timestamp_ns <= _MAX_TIMESTAMP_NS:
             raise BagArgumentError(
@@ -493,26 +421,22 @@ class BagWriter:
         with self._lock:
             if self._blocked:
                 self._check_writable()
-            entry = self._topics.get(topic)
-            if entry is None:
+            if (entry := self._topics.get(topic)) is None:
                 raise BagArgumentError(
                     f'bag {self.path}: topic {topic!r} was not added; call '
                     f'add_topic({topic!r}, msgtype) first'
                 )
-            try:
-                if self._mcap:  # mcap.Writer.add_message
-                    self._put(entry[0], timestamp_ns, data, timestamp_ns)
-                else:
-                    self._put(entry[0], timestamp_ns, data)
-            except (OSError, sqlite3.Error) as exc:
+            try:  # mcap.Writer.add_message (log and publish time) or rosbags' write
+                args = (timestamp_ns, data, timestamp_ns) if self._mcap else (timestamp_ns, data)
+                self._put(entry[0], *args)
+            except _STORAGE_ERRORS as exc:
                 raise self._fail(exc, 'writing') from exc
             entry[1].message_count += 1
-            if timestamp_ns < self._start_ns:
-                self._start_ns = timestamp_ns
-            if timestamp_ns > self._end_ns:
-                self._end_ns = timestamp_ns
-            self._total += 1
-            self._payload += size
+            self._start_ns, self._end_ns = (
+                min(self._start_ns, timestamp_ns),
+                max(self._end_ns, timestamp_ns),
+            )
+            self._total, self._payload = self._total + 1, self._payload + size
             if time.monotonic() >= self._flush_due:
                 self._flush_locked()
 
@@ -529,13 +453,13 @@ class BagWriter:
     def _flush_locked(self) -> None:
         try:
             self._storage.flush()
-        except (OSError, sqlite3.Error) as exc:
+        except _STORAGE_ERRORS as exc:
             raise self._fail(exc, 'flushing') from exc
         self._flushed_total, self._flush_due = self._total, time.monotonic() + self.flush_period_s
         with contextlib.suppress(OSError):
             if (free := _free_bytes(self.path)) < self.min_free_bytes and not self._refusal:
                 self._blocked = True
-                self._refusal = InsufficientSpaceError(
+                self._refusal = err.InsufficientSpaceError(
                     f'bag {self.path}: free space fell to {free / 2**20:.1f} MiB, below '
                     f'min_free_bytes ({self.min_free_bytes / 2**20:.1f} MiB); recording '
                     f'stopped so the bag can still be closed properly',
@@ -579,15 +503,14 @@ class BagWriter:
                 self._storage.abort()
                 raise BagWriteError(
                     f'bag {self.path} is incomplete after a write error '
-                    f'({self._failure.__cause__}); free space, then '
-                    f'{repair_hint(self.path)}',
+                    f'({self._failure.__cause__}); free space, then {repair_hint(self.path)}',
                     path=self.path,
                 ) from self._failure
             info = self._metadata(provisional=False)
             try:
-                self._storage.close(BAG_FORMAT_VERSION, serialized_metadata(info))
-                write_metadata_file(self.path, info, durable=True)
-            except (OSError, sqlite3.Error) as exc:
+                self._storage.close(md.BAG_FORMAT_VERSION, md.serialized_metadata(info))
+                md.write_metadata_file(self.path, info, durable=True)
+            except _STORAGE_ERRORS as exc:
                 self._fail(exc, 'closing')
                 self._storage.abort()
                 raise BagWriteError(
@@ -620,11 +543,10 @@ class BagWriter:
         exc_type: type[BaseException] | None,
         exc: BaseException | None,
         tb: TracebackType | None,
-    ) -> bool:
+    ) -> None:
         """Close the bag; when the body raised, close it anyway and let that propagate."""
         try:
             self.close()
         except BagError:
             if exc_type is None:
                 raise
-        return False
