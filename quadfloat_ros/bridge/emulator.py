@@ -169,7 +169,8 @@ class Emulator:
         self._t0 = 0.0
         self.ticks = 0
         self.late_ticks = 0
-        self.trajectory: list[tuple[float, float, float, float]] = []  # t, x, y, yaw
+        # Ground truth at each tick: t, x, y, yaw, roll, pitch.
+        self.trajectory: list[tuple[float, ...]] = []
 
     # ------------------------------------------------------------------ life cycle
     def start(self) -> Emulator:
@@ -336,7 +337,14 @@ class Emulator:
                 lines = self._samples()
                 st = self._sim.state
                 self.trajectory.append(
-                    (self._sim.t_ns / 1e9, float(st[0]), float(st[1]), float(st[5]))
+                    (
+                        self._sim.t_ns / 1e9,
+                        float(st[0]),
+                        float(st[1]),
+                        float(st[5]),
+                        float(st[3]),
+                        float(st[4]),
+                    )
                 )
                 self.ticks += 1
             self._write(lines)

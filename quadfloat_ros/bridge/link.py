@@ -305,9 +305,10 @@ class Link:
                 'error',
                 f'no valid frame for {self.params.link_timeout_s} s: link down, nothing published',
             )
-        if self._pending_reply or (
-            self.state is LinkState.WAITING and now_ns >= self._next_hello_ns
-        ):
+        # HELLO again while waiting, and while the version is wrong (a reflashed Teensy
+        # answers with the right one).
+        waiting = self.state in (LinkState.WAITING, LinkState.VERSION_MISMATCH)
+        if self._pending_reply or (waiting and now_ns >= self._next_hello_ns):
             self._pending_reply = False
             out += self._hello(now_ns)
         if now_ns >= self._next_heartbeat_ns:

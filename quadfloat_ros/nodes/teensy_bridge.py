@@ -201,7 +201,14 @@ class TeensyBridgeNode(Node):
                 self._health.fault('frame_errors', time.time_ns())
             if event.kind == 'state_down':
                 self._health.fault('link_down', time.time_ns())
-            getattr(log, event.level)(f'teensy link: {event.message}')
+            text = f'teensy link: {event.message}'
+            # One call site per severity: rclpy refuses a site that changes it.
+            if event.level == 'error':
+                log.error(text)
+            elif event.level == 'warning':
+                log.warning(text)
+            else:
+                log.info(text)
         up = self._link.up
         if up != self._was_up:
             self._was_up = up

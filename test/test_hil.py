@@ -1,0 +1,350 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""Hardware in the loop without hardware: the bridge against the host-built firmware.
+
+The firmware's own logic (``firmware/teensy/core``, compiled with g++ into the test's
+tmp dir) runs on a pseudo-terminal wired to the plant model (``bridge/emulator.py``);
+the ``teensy_bridge`` node opens it as it would open the Teensy.  Checked here: samples
+arrive on the plant's topics stamped with their sample times, a thrust command reaches
+the ESCs (and only while the supervisor enables the motors), every link fault injected
+by the relay (CRC error, garbage, short frame, wrong version, Teensy reset, unplug and
+replug) is detected, counted and recovered from with nothing stale published, the
+firmware's watchdog stops the motors when the bridge is killed, and the y step closed
+through bridge and emulator settles like the simulated plant.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from rosprobe import thrust_cdr, unclean_markers
+from sensor_msgs.msg import Imu, JointState, Range
+
+from quadfloat_ros.bridge.emulator import Emulator, build_firmware
+from quadfloat_ros.bridge.relay import FaultRelay
+from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.ros import messages, qos
+
+CFG = load_config()
+QUADFLOAT = Path(sys.executable).with_name('quadfloat')
+MS = 1_000_000
+
+pytestmark = pytest.mark.skipif(shutil.which('g++') is None, reason='g++ not installed')
+
+
+@pytest.fixture(scope='module')
+def firmware(tmp_path_factory):
+    """The host firmware, built once for this module."""
+    return build_firmware(tmp_path_factory.mktemp('firmware'))
+
+
+@pytest.fixture
+def emulator(firmware):
+    emu = Emulator(CFG, firmware).start()
+    try:
+        yield emu
+    finally:
+        emu.stop()
+
+
+@pytest.fixture
+def relay(emulator, tmp_path):
+    r = FaultRelay(emulator.slave, tmp_path / 'ttyTEENSY').start()
+    try:
+        yield r
+    finally:
+        r.stop()
+
+
+def supervisor_state(enabled: bool) -> DiagnosticStatus:
+    return DiagnosticStatus(
+        name='mixer: supervisor',
+        values=[KeyValue(key='motors_enabled', value='true' if enabled else 'false')],
+    )
+
+
+class Bridge:
+    """The bridge node in the harness, and what the probe receives from it."""
+
+    def __init__(self, ros, port: str) -> None:
+        from quadfloat_ros.nodes.teensy_bridge import TeensyBridgeNode
+
+        self.ros = ros
+        self.node = ros.add(
+            TeensyBridgeNode(
+                context=ros.context,
+                cli_args=['--ros-args', '--params-file', str(default_config_path())],
+                parameter_overrides=[
+                    Parameter('teensy.port', value=port),
+                    Parameter('teensy.reconnect_period_s', value=0.1),
+                ],
+            )
+        )
+        self.imu: list[tuple[int, int]] = []  # (stamp ns, received ns)
+        self.front: list[float] = []
+        ros.probe.create_subscription(
+            Imu,
+            'imu/raw',
+            lambda m: self.imu.append((messages.stamp_to_ns(m.header.stamp), time.time_ns())),
+            qos.SENSOR_SUB,
+        )
+        ros.probe.create_subscription(
+            Range, 'lidar/front/range', lambda m: self.front.append(m.range), qos.SENSOR_SUB
+        )
+        self.cmd = ros.publisher(JointState, 'motors/thrust_cmd', qos.COMMAND)
+        self.state = ros.publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
+
+    def stat(self, key: str):
+        return self.node.link_stats()[key]
+
+    def up(self) -> bool:
+        return self.stat('state') == 'up'
+
+    def wait_samples(self, n: int, timeout_s: float = 10.0) -> None:
+        start = len(self.imu)
+        assert self.ros.spin_until(lambda: len(self.imu) >= start + n, timeout_s), (
+            f'{len(self.imu) - start} of {n} IMU samples; link {self.node.link_stats()}'
+        )
+
+    def close(self) -> None:
+        self.node.close()
+
+
+@pytest.fixture
+def bridge(ros, relay):
+    b = Bridge(ros, str(relay.link))
+    try:
+        assert ros.spin_until(b.up, 10.0), b.node.link_stats()
+        yield b
+    finally:
+        b.close()
+
+
+def test_samples_arrive_stamped_with_their_sample_times(bridge, emulator):
+    bridge.wait_samples(200)
+    stamps = np.array([s for s, _ in bridge.imu[-200:]])
+    received = np.array([r for _, r in bridge.imu[-200:]])
+    # Sample times: never after arrival, and spaced by the firmware's 10 ms (the
+    # emulated plant's tick), not by the arrival jitter.
+    assert np.all(stamps <= received)
+    spacing = np.diff(stamps) / MS
+    assert np.median(spacing) == pytest.approx(10.0, abs=0.5)
+    assert bridge.front and all(0.0 < r < 2.0 for r in bridge.front)
+    assert bridge.stat('errors') == 0 and bridge.stat('frames_lost') == 0
+
+
+def test_thrust_reaches_the_escs_only_while_the_supervisor_enables_the_motors(
+    ros, bridge, emulator
+):
+    thrusts = (0.5, 1.0, 1.5, 2.0)
+
+    def command_for(duration_s: float) -> None:
+        end = time.monotonic() + duration_s
+        while time.monotonic() < end:
+            bridge.cmd.publish(thrust_cdr(time.time_ns(), thrusts))
+            ros.spin_until(lambda: False, 0.01)
+
+    bridge.state.publish(supervisor_state(False))
+    command_for(0.5)
+    assert emulator.thrusts_n == (0.0, 0.0, 0.0, 0.0)  # disarmed: the firmware refuses
+    bridge.state.publish(supervisor_state(True))
+    command_for(0.5)
+    # Through the firmware's thrust curve and back: within one 1 us pulse step.
+    assert emulator.thrusts_n == pytest.approx(thrusts, abs=0.03)
+    bridge.state.publish(supervisor_state(False))
+    command_for(0.3)
+    assert emulator.thrusts_n == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_a_non_finite_command_is_zero_thrust(ros, bridge, emulator):
+    bridge.state.publish(supervisor_state(True))
+    for _ in range(30):
+        bridge.cmd.publish(thrust_cdr(time.time_ns(), (1.0, 1.0, 1.0, 1.0)))
+        ros.spin_until(lambda: False, 0.01)
+    assert ros.spin_until(lambda: emulator.thrusts_n[0] > 0.9, 2.0)
+    for _ in range(30):
+        bridge.cmd.publish(thrust_cdr(time.time_ns(), (float('nan'), 1.0, 1.0, 1.0)))
+        ros.spin_until(lambda: False, 0.01)
+    assert emulator.thrusts_n == (0.0, 0.0, 0.0, 0.0)
+
+
+FAULTS = {
+    # fault: (counter that must grow, link state afterwards)
+    'crc': 'crc_errors',
+    'garbage': 'cobs_errors',
+    'short': 'short_frames',
+    'version': 'version_mismatches',
+}
+
+
+@pytest.mark.parametrize('fault', list(FAULTS))
+def test_each_injected_fault_is_detected_counted_and_recovered(ros, bridge, relay, fault):
+    bridge.wait_samples(20)
+    before = bridge.stat(FAULTS[fault])
+    relay.inject(fault)
+    assert ros.spin_until(lambda: bridge.stat(FAULTS[fault]) > before, 5.0), (
+        bridge.node.link_stats()
+    )
+    assert relay.injected[fault] == 1
+    # Recovered: up again (the version fault: after the firmware's next HELLO, which the
+    # bridge's repeated HELLO brings) and publishing.
+    assert ros.spin_until(bridge.up, 5.0), bridge.node.link_stats()
+    bridge.wait_samples(20)
+    assert bridge.stat(FAULTS[fault]) == before + 1
+
+
+def test_teensy_reset_mid_run_is_a_counted_restart_with_a_new_clock(ros, bridge, emulator):
+    bridge.wait_samples(50)
+    resets = bridge.stat('clock_resets')
+    emulator.reset_firmware()
+    assert ros.spin_until(lambda: bridge.stat('teensy_restarts') == 1, 5.0)
+    assert bridge.stat('clock_resets') == resets + 1
+    n = len(bridge.imu)
+    bridge.wait_samples(50)
+    # Stamps after the reset still increase and stay at their sample times (the Teensy's
+    # clock restarted near 0; the old mapping would put them in 1970).
+    after = [s for s, _ in bridge.imu[n:]]
+    assert bool(np.all(np.diff(after) > 0))
+    assert abs(after[-1] - time.time_ns()) < 1_000 * MS
+    assert len(emulator.boots) == 2
+
+
+def test_unplug_and_replug_is_detected_and_recovered(ros, bridge, relay):
+    bridge.wait_samples(20)
+    relay.unplug()
+    assert ros.spin_until(lambda: bridge.stat('state') == 'closed', 5.0)
+    n = len(bridge.imu)
+    ros.spin_until(lambda: False, 0.5)
+    assert len(bridge.imu) == n  # nothing published while unplugged
+    relay.replug()
+    assert ros.spin_until(bridge.up, 5.0), bridge.node.link_stats()
+    bridge.wait_samples(20)
+    assert bridge.stat('opens') == 2 and bridge.stat('closes') == 1
+
+
+def test_link_timeout_marks_down_and_publishes_nothing_stale(ros, bridge, emulator, relay):
+    bridge.wait_samples(20)
+    # The Teensy goes silent without the port closing: pause the relay's upstream by
+    # unplugging only the data (stop the emulator's firmware output).
+    os.kill(emulator._proc.pid, signal.SIGSTOP)
+    try:
+        assert ros.spin_until(lambda: bridge.stat('state') == 'down', 5.0)
+        n = len(bridge.imu)
+        ros.spin_until(lambda: False, 0.3)
+        assert len(bridge.imu) == n
+    finally:
+        os.kill(emulator._proc.pid, signal.SIGCONT)
+    assert ros.spin_until(bridge.up, 5.0)
+    assert bridge.stat('link_timeouts') == 1 and bridge.stat('recoveries') == 1
+
+
+# ----------------------------------------------------------------------------- processes
+def test_firmware_watchdog_stops_the_motors_when_the_bridge_is_killed(
+    ros, ros_env, emulator, tmp_path
+):
+    proc = subprocess.Popen(
+        [str(QUADFLOAT), 'node', 'teensy_bridge', '--ros-args', '-p',
+         f'teensy.port:={emulator.device}'],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        state = ros.publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
+        cmd = ros.publisher(JointState, 'motors/thrust_cmd', qos.COMMAND)
+        state.publish(supervisor_state(True))
+        deadline = time.monotonic() + 20.0
+        while emulator.thrusts_n[0] < 0.9 and time.monotonic() < deadline:
+            cmd.publish(thrust_cdr(time.time_ns(), (1.0, 1.0, 1.0, 1.0)))
+            ros.spin_until(lambda: False, 0.01)
+        assert emulator.thrusts_n[0] > 0.9, 'the command never reached the ESCs'
+        for _ in range(20):  # still commanding when it dies
+            cmd.publish(thrust_cdr(time.time_ns(), (1.0, 1.0, 1.0, 1.0)))
+            ros.spin_until(lambda: False, 0.01)
+        os.killpg(proc.pid, signal.SIGKILL)
+        killed = time.monotonic()
+        proc.wait(10)
+        assert ros.spin_until(lambda: emulator.thrusts_n == (0.0, 0.0, 0.0, 0.0), 5.0)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+    stats = emulator.stop()
+    fw = stats['firmware']
+    assert fw['watchdog_trips'] == 1, fw
+    last = stats['last_esc']
+    assert last['pulse_us'] == [1000, 1000, 1000, 1000] and last['armed'] is False
+    # The stop came from the watchdog: not before its 100 ms after the kill.
+    stop_t = emulator.esc_events[-1][0] + emulator._t0
+    assert stop_t - killed > 0.05
+
+
+@pytest.mark.slow
+def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant(
+    ros_env, firmware, tmp_path
+):
+    """``quadfloat sim --scenario y-step --bridge DEVICE`` against the emulator, 20 s of
+    real time with the step at 1 s, checked as test_graph checks the simulated plant's
+    run: y on its way to 0.1 m within [0.03, 0.2] m at the end, |roll|, |pitch| < 0.1
+    rad; and against the pure closed-loop reference from the moment the supervisor armed
+    (auto-arm, when the pre-arm checks pass)."""
+    import yaml
+
+    from quadfloat_ros.sim.closed_loop import simulate
+    from quadfloat_ros.sim.scenario import build_scenario
+
+    doc = yaml.safe_load(default_config_path().read_text())
+    doc['/**']['ros__parameters']['scenario']['y_step_time_s'] = 1.0
+    config = tmp_path / 'step.yaml'
+    config.write_text(yaml.safe_dump(doc))
+    cfg = load_config(config)
+    duration_s = 20.0
+    emu = Emulator(cfg, firmware).start()
+    link = tmp_path / 'ttyTEENSY'
+    link.symlink_to(emu.device)
+    try:
+        res = subprocess.run(
+            [str(QUADFLOAT), 'sim', '--scenario', 'y-step', '--bridge', str(link),
+             '--duration', str(duration_s), '--config', str(config), '--timeout', '50'],
+            env=ros_env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )  # fmt: skip
+    finally:
+        stats = emu.stop()
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out[-4000:]
+    assert not unclean_markers(out), out[-4000:]
+    armed = [e[0] for e in emu.esc_events if e[3]]
+    assert armed, f'never armed: {json.dumps(stats)[:2000]}'
+    traj = np.array(emu.trajectory)  # t, x, y, yaw, roll, pitch (plant time = wall)
+    t_arm = armed[0]
+    # The graph's run ends duration_s after the scenario's start; the motors stop a
+    # watchdog period later.  Its last armed moment is the end of the run.
+    t_end = [e[0] for e in emu.esc_events if e[3]][-1]
+    y_end = float(np.interp(t_end, traj[:, 0], traj[:, 2]))
+    assert 0.03 < y_end < 0.2, (y_end, t_arm, t_end)
+    # The reference: the same configuration in the pure closed loop, its step at 1 s; the
+    # emulated vehicle sees the step from its arming on (the setpoint is past by then).
+    ref = simulate(
+        cfg, build_scenario('y-step', cfg.scenario), duration_s=duration_s, sensors='models'
+    )
+    span = t_end - t_arm
+    y_ref = float(np.interp(1.0 + span, ref.t_s, ref.states[:, 1]))
+    assert y_end == pytest.approx(y_ref, abs=0.02), (y_end, y_ref, span)
+    assert np.max(np.abs(traj[:, 4:6])) < 0.1
+    assert stats['firmware']['commands_valid'] > 0.8 * span * CFG.plant.control_rate_hz
