@@ -17,6 +17,7 @@ NODE_EXECUTABLES = {
     'recorder': 'quadfloat_ros.nodes.recorder:main',
     'player': 'quadfloat_ros.nodes.player:main',
     'teensy_bridge': 'quadfloat_ros.nodes.teensy_bridge:main',
+    'view': 'quadfloat_ros.nodes.view:main',
 }
 
 # Where the node executables go.  colcon installs with `setup.py install` (or `develop`

@@ -159,3 +159,230 @@ def test_frames_carry_the_prefix():
         ('qf1/base_link', 'qf1/lidar_front'),
         ('qf1/base_link', 'qf1/lidar_left'),
     }
+
+
+# ---------------------------------------------------------------- live: server and client
+GRAPH_TOPICS_SERVED = [
+    '/sim/ground_truth',
+    '/motors/thrust_cmd',
+    '/lidar/front/range',
+    '/lidar/left/range',
+    '/setpoint',
+    '/supervisor/state',
+    '/imu/data',
+    '/clock',
+]
+SCENE_TOPICS = ['/view/scene', '/view/transforms']
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return int(s.getsockname()[1])
+
+
+def _quadfloat(*args: str) -> list[str]:
+    import sys
+
+    return [sys.executable, '-m', 'quadfloat_ros.cli.main', *args]
+
+
+def _stop(proc) -> int:
+    import signal
+    import subprocess
+
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return int(proc.returncode)
+
+
+def _collect(client, until, timeout_s: float) -> list:
+    """Every message until ``until()`` holds (then 1 s more) or the deadline."""
+    import time
+
+    out, deadline, tail = [], time.monotonic() + timeout_s, None
+    while time.monotonic() < deadline:
+        msg = client.poll()
+        if msg is not None:
+            out.append(msg)
+        if client.closed:
+            break
+        if tail is None and until():
+            tail = time.monotonic() + 1.0
+        if tail is not None and time.monotonic() > tail:
+            break
+    return out
+
+
+def test_a_client_gets_the_graph_and_its_ground_truth_is_the_bags(ros_env, tmp_path):
+    """quadfloat view serves a run: the topics, the scene, the transforms, as recorded."""
+    import subprocess
+
+    from quadfloat_ros.bag.metadata import kilted_typestore
+    from quadfloat_ros.bag.reader import open_bag
+    from quadfloat_ros.view.channels import SUBPROTOCOL
+    from quadfloat_ros.view.client import FoxgloveClient, protobuf_class
+
+    port = _free_port()
+    view = subprocess.Popen(
+        _quadfloat('view', '--port', str(port)),
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    sim = None
+    client = None
+    try:
+        client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout_s=60)
+        assert client.subprotocol == SUBPROTOCOL
+        # The graph's topics are advertised before the graph runs (the view subscribes
+        # them at start), with the scene and transforms.
+        client.wait_for_topics(GRAPH_TOPICS_SERVED + SCENE_TOPICS, timeout_s=30)
+        assert client.server_info is not None and 'time' in client.server_info['capabilities']
+        topics = client.topics()
+        gt_channel = topics['/sim/ground_truth']
+        assert (gt_channel['encoding'], gt_channel['schemaName']) == (
+            'cdr',
+            'nav_msgs/msg/Odometry',
+        )
+        assert gt_channel['schemaEncoding'] == 'ros2msg'
+        assert topics['/view/scene']['schemaName'] == 'foxglove.SceneUpdate'
+        assert topics['/view/transforms']['schemaName'] == 'foxglove.FrameTransforms'
+        client.subscribe()
+        bag = tmp_path / 'bag'
+        sim = subprocess.Popen(
+            # Paced by the wall clock: the view (another process) discovers the graph's
+            # publishers while the run goes on; a lockstep run can end before that.
+            _quadfloat(
+                'sim',
+                '--mode',
+                'realtime',
+                '--duration',
+                '6',
+                '--single-process',
+                '--record',
+                str(bag),
+            ),
+            env=ros_env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        received = _collect(client, lambda: sim.poll() is not None, timeout_s=180)
+        _, err = sim.communicate(timeout=60)
+        assert sim.returncode == 0, err[-3000:]
+    finally:
+        if client is not None:
+            client.close()
+        if sim is not None and sim.poll() is None:
+            sim.kill()
+        code = _stop(view)
+    assert code == 0, view.stdout.read()[-3000:] if view.stdout else ''
+
+    ts = kilted_typestore()
+    with open_bag(bag) as reader:
+        truth = {}
+        for m in reader.messages(['/sim/ground_truth']):
+            msg = reader.deserialize(m.data, m.msgtype)
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            p = msg.pose.pose.position
+            q = msg.pose.pose.orientation
+            truth[stamp] = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    by_topic: dict[str, list] = {}
+    for m in received:
+        by_topic.setdefault(m.topic, []).append(m)
+    # Ground truth forwarded as CDR: each one is the bag's sample of the same stamp.
+    counts = {t: len(v) for t, v in by_topic.items()}
+    gts = by_topic.get('/sim/ground_truth', [])
+    assert len(gts) > 50, counts
+    for m in gts:
+        msg = ts.deserialize_cdr(m.data, 'nav_msgs/msg/Odometry')
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        assert (p.x, p.y, p.z, q.x, q.y, q.z, q.w) == truth[stamp]
+    # odom -> base_link of each ground truth: the bag's pose at that stamp.
+    transforms = protobuf_class(topics['/view/transforms'])
+    poses = 0
+    static = set()
+    for m in by_topic['/view/transforms']:
+        for t in transforms.FromString(m.data).transforms:
+            if (t.parent_frame_id, t.child_frame_id) != ('odom', 'base_link'):
+                static.add((t.parent_frame_id, t.child_frame_id))
+                continue
+            stamp = t.timestamp.seconds * 10**9 + t.timestamp.nanos
+            if stamp in truth:
+                tr, r = t.translation, t.rotation
+                assert (tr.x, tr.y, tr.z, r.x, r.y, r.z, r.w) == truth[stamp]
+                poses += 1
+    assert poses > 50
+    assert static == {
+        ('base_link', 'imu_link'),
+        ('base_link', 'lidar_front'),
+        ('base_link', 'lidar_left'),
+    }
+    # The scene: every entity, thrust arrows as the commands, beams drawn.
+    scene = protobuf_class(topics['/view/scene'])
+    updates = [scene.FromString(m.data) for m in by_topic['/view/scene']]
+    last = {e.id: e for u in updates for e in u.entities}
+    assert set(last) == {
+        'environment',
+        'hull',
+        'thrust',
+        'beam_lidar_front',
+        'beam_lidar_left',
+        'setpoint',
+    }
+    assert last['environment'].cylinders[0].size.x == pytest.approx(
+        CONFIG.environment.pool_diameter_m
+    )
+    arrows = last['thrust'].arrows
+    assert len(arrows) == 4
+    lengths = [a.shaft_length + a.head_length for a in arrows]
+    assert all(0.0 < length <= 0.1 * CONFIG.vehicle.motor_thrust_max_n for length in lengths)
+    assert len(last['beam_lidar_front'].lines) == 1
+    # The other topics came through too.
+    for topic in ('/motors/thrust_cmd', '/lidar/front/range', '/clock', '/setpoint'):
+        assert by_topic.get(topic), f'nothing received on {topic}'
+
+
+def test_sim_view_option_serves_the_run(ros_env):
+    """quadfloat sim --view PORT starts the view beside the graph (realtime: time to look)."""
+    import subprocess
+
+    from quadfloat_ros.bag.metadata import kilted_typestore
+    from quadfloat_ros.view.client import FoxgloveClient
+
+    port = _free_port()
+    sim = subprocess.Popen(
+        _quadfloat('sim', '--mode', 'realtime', '--duration', '8', '--view', str(port)),
+        env=ros_env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout_s=60)
+        try:
+            client.wait_for_topics(['/sim/ground_truth', '/view/scene'], timeout_s=30)
+            client.subscribe(['/sim/ground_truth', '/view/scene'])
+            received = _collect(client, lambda: sim.poll() is not None, timeout_s=60)
+        finally:
+            client.close()
+        _, err = sim.communicate(timeout=60)
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+    assert sim.returncode == 0, err[-3000:]
+    gts = [m for m in received if m.topic == '/sim/ground_truth']
+    assert gts and any(m.topic == '/view/scene' for m in received)
+    msg = kilted_typestore().deserialize_cdr(gts[-1].data, 'nav_msgs/msg/Odometry')
+    # The y step drove the vehicle towards y = 0.1 m.
+    assert msg.pose.pose.position.y > 0.0

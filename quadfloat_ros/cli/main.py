@@ -118,6 +118,7 @@ def _graph_options(args: argparse.Namespace):
         seed=args.seed,
         stats=args.stats,
         record=getattr(args, 'record', None),
+        view=getattr(args, 'view', None),
         bridge=getattr(args, 'bridge', None),
     )
 
@@ -294,6 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar='DIR',
         help='record every topic of the run into the bag DIR (MCAP; see quadfloat bag record)',
     )
+    from quadfloat_ros.cli.view import add_view_command, add_view_option
+
+    add_view_option(p, 'the run')
     p.add_argument(
         '--bridge',
         default=None,
@@ -415,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     from quadfloat_ros.cli.bag import add_bag_commands
 
     add_bag_commands(sub)
+    add_view_command(sub)
     from quadfloat_ros.cli.teensy import add_teensy_commands
 
     add_teensy_commands(sub)

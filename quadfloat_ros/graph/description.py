@@ -90,6 +90,8 @@ class GraphOptions:
     :ivar record: record every topic into this new bag directory.
     :ivar bridge: the Teensy's serial device: ``teensy_bridge`` replaces the plant and
         every node runs on the wall clock (no ``/clock``; ``realtime`` only).
+    :ivar view: serve the graph to Foxglove on this port (the ``view`` node, started
+        first; 0: any free port); ``None``: no view.
     """
 
     scenario: str = 'y-step'
@@ -103,6 +105,7 @@ class GraphOptions:
     stats: Path | None = None
     record: Path | None = None
     bridge: str | None = None
+    view: int | None = None
 
 
 @dataclass(frozen=True)
@@ -175,6 +178,10 @@ def describe_graph(options: GraphOptions) -> Graph:
         overrides['teensy_bridge'] = {'teensy.port': str(options.bridge)}
         for name in names:
             overrides.setdefault(name, {})['use_sim_time'] = False
+    if options.view is not None:
+        # A light observer (quadfloat_ros.nodes.view): it does not hold the plant back.
+        names.insert(0, 'view')
+        overrides['view'] = {'view.port': int(options.view)}
     waited = []
     if options.record is not None:
         record = Path(options.record)

@@ -16,4 +16,5 @@ NODES = {
     'recorder': ('quadfloat_ros.nodes.recorder', 'RecorderNode'),
     'player': ('quadfloat_ros.nodes.player', 'PlayerNode'),
     'teensy_bridge': ('quadfloat_ros.nodes.teensy_bridge', 'TeensyBridgeNode'),
+    'view': ('quadfloat_ros.nodes.view', 'ViewNode'),
 }

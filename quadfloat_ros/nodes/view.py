@@ -1,0 +1,273 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""``view``: the graph live in Foxglove (every topic, a 3D scene, the TF tree).
+
+A foxglove-sdk WebSocket server (:class:`~quadfloat_ros.view.channels.ViewServer`,
+``view.host``:``view.port``) that the Foxglove app opens as ``ws://HOST:PORT``:
+
+- every topic of the node's namespace and ``/clock`` (the graph's topics at start, the
+  others as discovery finds them, every ``_DISCOVERY_S``), forwarded as their CDR bytes
+  (generic ``raw`` subscriptions: nothing is deserialised to forward it), logged at the
+  latest ``/clock`` (sim time; wall time before the first), which is also broadcast as
+  the server's time;
+- ``view/transforms`` (``foxglove.FrameTransforms``): ``odom -> base_link`` from each
+  ``sim/ground_truth`` message, with its stamp, and the static sensor mounts at
+  ``view.scene_rate_hz`` (Foxglove channels keep no latched message);
+- ``view/scene`` (``foxglove.SceneUpdate``) at ``view.scene_rate_hz`` of wall time: the
+  entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
+  commands, ranges and the setpoint of the current sim time.
+
+It must not slow the graph, so it subscribes like a light observer: best effort and
+volatile (compatible with every publisher, never asking for resends), keep last 10;
+only the setpoints (the scenario publishes the whole schedule at start) and
+``supervisor/state`` (latched) are read reliable and transient local, as their
+publishers offer them.  Nothing is decoded or built while no client is connected.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Sequence
+import time
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from quadfloat_ros.bag.errors import UnknownMessageTypeError
+from quadfloat_ros.bag.metadata import kilted_typestore
+from quadfloat_ros.model.frames import FrameError
+from quadfloat_ros.model.geometry import euler_from_quaternion
+from quadfloat_ros.nodes.runner import run_node
+from quadfloat_ros.params.ros import declare_config, declare_typed
+from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.ros import qos as graph_qos
+from quadfloat_ros.ros.cdr import CdrError, read_clock, read_joint_state, read_range
+from quadfloat_ros.ros.types import (
+    CLOCK_TOPIC,
+    CLOCK_TYPE,
+    GRAPH_TOPICS,
+    MessageTypeImportError,
+    import_message_type,
+)
+from quadfloat_ros.view.channels import ViewServer
+from quadfloat_ros.view.scene import Scene, SceneState
+
+_DISCOVERY_S = 1.0
+#: Infrastructure topics every node has: not served.
+EXCLUDE = ('/rosout', '/parameter_events')
+#: What the view reads every topic with (see the module docstring).
+OBSERVER = QoSProfile(
+    depth=10,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+#: Topics read as their publishers offer them (relative names).
+_AS_OFFERED = {'setpoint': graph_qos.SETPOINT, 'supervisor/state': graph_qos.LATCHED}
+_NS = 1_000_000_000
+
+
+class ViewNode(Node):
+    """Serves the graph to Foxglove; see the module docstring."""
+
+    def __init__(self, node_name: str = 'view', **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        cfg = declare_config(self, ['vehicle', 'environment', 'imu', 'lidar', 'view'])
+        prefix = declare_typed(
+            self,
+            'frame_prefix',
+            '',
+            ParameterDescriptor(
+                description="prefix of every frame id of the scene and transforms (e.g. 'qf1/')",
+                read_only=True,
+            ),
+        )
+        view = cfg['view']
+        try:
+            self.scene = Scene(
+                cfg['vehicle'],
+                cfg['environment'],
+                cfg['imu'],
+                cfg['lidar'],
+                prefix=str(prefix),
+                arrow_m_per_n=view.thrust_arrow_m_per_n,
+            )
+        except FrameError as exc:
+            raise ConfigError(f'frame_prefix = {prefix!r}: {exc}') from None
+        self._namespace = self.get_namespace()
+        try:
+            self.server = ViewServer(view.host, view.port, self._namespace)
+        except Exception as exc:  # foxglove raises its own error for a port in use
+            raise ConfigError(f'view.port = {view.port}: cannot serve ({exc})') from None
+        self._typestore = kilted_typestore()
+        self._topic = {rel: self.resolve_topic_name(rel) for rel in GRAPH_TOPICS}
+        self._subs: dict[str, Any] = {}
+        self._skipped: set[str] = set()
+        self._clock_ns: int | None = None
+        self._latest: dict[str, bytes] = {}
+        self._setpoints: list[tuple[int, tuple[float, float, float]]] = []
+        self._pose: tuple[tuple[float, float, float], tuple[float, float, float, float]] | None
+        self._pose = None
+        self.forwarded = 0
+        # /clock as the graph remaps it (into the namespace, graph.description.remappings).
+        self._clock_topic = self.resolve_topic_name(CLOCK_TOPIC)
+        self._gt_data: bytes | None = None  # the newest ground truth not decoded yet
+        known = {self._topic[rel]: spec for rel, spec in GRAPH_TOPICS.items()}
+        known[self._clock_topic] = (CLOCK_TYPE, graph_qos.CLOCK)
+        for topic, (msgtype, _offered) in known.items():
+            self._subscribe(topic, msgtype)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0 / view.scene_rate_hz, self._on_scene_tick, clock=steady)
+        self.create_timer(_DISCOVERY_S, self._discover, clock=steady)
+        self.get_logger().info(
+            f'Foxglove view on ws://{view.host}:{self.server.port} (protocol '
+            f'foxglove.sdk.v1): every topic under {self._namespace or "/"}, '
+            f'{self.server.scene_topic}, {self.server.transforms_topic}'
+        )
+
+    # ---------------------------------------------------------------- topics
+    def _wanted(self, topic: str) -> bool:
+        if topic in EXCLUDE or any(p.startswith('_') for p in topic.split('/')):
+            return False
+        ns = self._namespace.rstrip('/')
+        return topic == self._clock_topic or not ns or topic.startswith(ns + '/')
+
+    def _subscribe(self, topic: str, msgtype: str) -> None:
+        if topic in self._subs or topic in self._skipped:
+            return
+        try:
+            cls = import_message_type(msgtype)
+            self.server.add_ros_topic(topic, msgtype)
+        except (MessageTypeImportError, UnknownMessageTypeError) as exc:
+            self._skipped.add(topic)
+            self.get_logger().warning(f'topic {topic} not served: {exc}')
+            return
+        rel = next((r for r, t in self._topic.items() if t == topic), None)
+        profile = _AS_OFFERED.get(rel or '', OBSERVER)
+        self._subs[topic] = self.create_subscription(
+            cls, topic, lambda data, t=topic: self._on_message(t, data), profile, raw=True
+        )
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._skipped or not self._wanted(topic):
+                continue
+            if len(types) == 1 and self.count_publishers(topic) > 0:
+                self._subscribe(topic, types[0])
+
+    # ---------------------------------------------------------------- messages
+    def _log_time(self) -> int:
+        return self._clock_ns if self._clock_ns is not None else time.time_ns()
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self.forwarded += 1
+        if topic == self._clock_topic:
+            try:
+                self._clock_ns = read_clock(data)
+            except CdrError:
+                pass
+        self.server.log_ros(topic, data, self._log_time())
+        if topic == self._topic['sim/ground_truth']:
+            self._on_ground_truth(data)
+        elif topic == self._topic['setpoint']:
+            self._on_setpoint(data)
+        else:
+            self._latest[topic] = data
+
+    def _on_ground_truth(self, data: bytes) -> None:
+        self._gt_data = data
+        if not self.server.has_client():
+            return  # decoded only when drawn
+        stamp = self._decode_pose()
+        if stamp is None or self._pose is None:
+            return
+        state = SceneState(position=self._pose[0], orientation=self._pose[1])
+        try:
+            self.server.log_transforms(self.scene.transforms(state), stamp)
+        except FrameError:
+            pass
+
+    def _decode_pose(self) -> int | None:
+        """Decode the newest ground truth into ``_pose``; return its stamp (None: none)."""
+        data, self._gt_data = self._gt_data, None
+        if data is None:
+            return None
+        try:
+            msg = self._typestore.deserialize_cdr(data, 'nav_msgs/msg/Odometry')
+        except Exception:  # a malformed sample is skipped, as the recorder's TF does
+            return None
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        self._pose = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+        return int(msg.header.stamp.sec * _NS + msg.header.stamp.nanosec)
+
+    def _on_setpoint(self, data: bytes) -> None:
+        try:
+            msg = self._typestore.deserialize_cdr(data, 'geometry_msgs/msg/PoseStamped')
+        except Exception:
+            return
+        q = msg.pose.orientation
+        _, _, psi = euler_from_quaternion([q.x, q.y, q.z, q.w])
+        stamp = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
+        bisect.insort(self._setpoints, (stamp, (msg.pose.position.x, msg.pose.position.y, psi)))
+
+    def _setpoint_at(self, now_ns: int) -> tuple[float, float, float] | None:
+        i = bisect.bisect_right(self._setpoints, (now_ns, (float('inf'),) * 3))
+        return self._setpoints[i - 1][1] if i > 0 else None
+
+    def _range(self, rel: str) -> float | None:
+        data = self._latest.get(self._topic[rel])
+        if data is None:
+            return None
+        try:
+            return read_range(data)[1]
+        except CdrError:
+            return None
+
+    def state(self) -> SceneState:
+        """The newest values as the scene takes them."""
+        thrusts = None
+        data = self._latest.get(self._topic['motors/thrust_cmd'])
+        if data is not None:
+            try:
+                thrusts = read_joint_state(data)[4]
+            except CdrError:
+                thrusts = None
+        self._decode_pose()
+        pose = self._pose
+        now = self._clock_ns
+        return SceneState(
+            position=pose[0] if pose else None,
+            orientation=pose[1] if pose else None,
+            thrusts_n=tuple(thrusts) if thrusts else None,
+            ranges_m=(self._range('lidar/front/range'), self._range('lidar/left/range')),
+            setpoint=self._setpoint_at(now) if now is not None else None,
+        )
+
+    def _on_scene_tick(self) -> None:
+        now = self._log_time()
+        if self._clock_ns is not None:
+            self.server.broadcast_time(self._clock_ns)
+        if not self.server.has_client():
+            return
+        # The mounts again for a client that joined late (odom -> base_link goes out with
+        # each ground truth, at its own stamp).
+        self.server.log_transforms(self.scene.static, now)
+        self.server.log_scene(self.scene.entities(self.state()), now)
+
+    def close(self) -> None:
+        """Stop the server (runner.tear_down calls this before destroying the node)."""
+        self.server.stop()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``ros2 run quadfloat_ros view``; return the exit code."""
+    return run_node('view', (__doc__ or '').splitlines()[0], ViewNode, args, signal_exit_code=0)
+
+
+if __name__ == '__main__':
+    import sys
+
+    sys.exit(main())
