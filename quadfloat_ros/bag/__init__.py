@@ -10,11 +10,13 @@ in ns, CDR bytes)``; the player and the analysis read with :func:`open_bag`;
 
 Built on ``mcap`` (``mcap.Writer`` with its ``flush()``, ``StreamReader``,
 ``make_reader``) and ``rosbags`` (typestore, QoS and metadata format, SQLite schema,
-``rosbags.rosbag2.Reader``); what is ours and why is in each module's docstring:
-:mod:`.writer`, :mod:`.reader`, :mod:`.repair`, :mod:`.metadata`, :mod:`.errors`.
-No module of this package imports rclpy.
+``rosbags.rosbag2`` storage reader and writer, ``AnyReader``); what is ours and why is
+in each module's docstring: :mod:`.writer`, :mod:`.reader`, :mod:`.inspect`,
+:mod:`.repair`, :mod:`.metadata`, :mod:`.errors`.  No module of this package imports
+rclpy.  Everything public is re-exported here.
 """
 
+# ruff: noqa: F401 (the package's public names, re-exported)
 from .errors import (
     BagArgumentError,
     BagError,
@@ -36,33 +38,3 @@ from .metadata import check_compression, kilted_typestore, make_qos_yaml
 from .reader import BagMessage, BagReader, TopicInfo, open_bag
 from .repair import RepairReport, repair_bag
 from .writer import DEFAULT_MIN_FREE_BYTES, BagSummary, BagWriter
-
-__all__ = [
-    'BagWriter',
-    'BagSummary',
-    'BagReader',
-    'BagMessage',
-    'TopicInfo',
-    'open_bag',
-    'repair_bag',
-    'RepairReport',
-    'make_qos_yaml',
-    'check_compression',
-    'kilted_typestore',
-    'DEFAULT_MIN_FREE_BYTES',
-    'BagError',
-    'BagNotFoundError',
-    'NotABagError',
-    'ForeignBagError',
-    'CorruptBagError',
-    'UnknownMessageTypeError',
-    'MissingTopicError',
-    'BagExistsError',
-    'BagPathError',
-    'InsufficientSpaceError',
-    'BagWriteError',
-    'BagArgumentError',
-    'BagWarning',
-    'ForeignBagWarning',
-    'IncompleteBagWarning',
-]

@@ -11,27 +11,8 @@ library's exception is kept as ``__cause__``.  No rclpy import.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
-
-__all__ = [
-    'BagError',
-    'BagNotFoundError',
-    'NotABagError',
-    'ForeignBagError',
-    'CorruptBagError',
-    'UnknownMessageTypeError',
-    'MissingTopicError',
-    'BagExistsError',
-    'BagPathError',
-    'InsufficientSpaceError',
-    'BagWriteError',
-    'BagArgumentError',
-    'BagWarning',
-    'ForeignBagWarning',
-    'IncompleteBagWarning',
-    'repair_hint',
-]
+from typing import Any
 
 
 def repair_hint(path: str | Path) -> str:
@@ -40,12 +21,16 @@ def repair_hint(path: str | Path) -> str:
 
 
 class BagError(ValueError):
-    """Any failure of the bag layer; ``path`` is the bag concerned (or ``None``)."""
+    """Any failure of the bag layer; ``path`` is the bag concerned (or ``None``).
 
-    def __init__(self, message: str, *, path: str | Path | None = None) -> None:
+    Keyword details (``topic``, ``msgtype``, ``topics``) become attributes.
+    """
+
+    def __init__(self, message: str, *, path: str | Path | None = None, **details: Any) -> None:
         """Create the error: one sentence naming the bag and what is wrong."""
         super().__init__(message)
         self.path: Path | None = Path(path) if path is not None else None
+        self.__dict__.update(details)
 
 
 class BagNotFoundError(BagError):
@@ -67,28 +52,14 @@ class CorruptBagError(BagError):
 class UnknownMessageTypeError(BagError):
     """A message type (``msgtype``, on ``topic``) neither the typestore nor the bag defines."""
 
-    def __init__(
-        self,
-        message: str,
-        *,
-        path: str | Path | None = None,
-        topic: str | None = None,
-        msgtype: str = '',
-    ) -> None:
-        """Create the error; ``message`` names the topic and the type."""
-        super().__init__(message, path=path)
-        self.topic, self.msgtype = topic, msgtype
+    topic: str | None = None
+    msgtype: str = ''
 
 
 class MissingTopicError(BagError):
     """Topics were requested (``topics``) that the bag does not contain."""
 
-    def __init__(
-        self, message: str, *, path: str | Path | None = None, topics: Sequence[str] = ()
-    ) -> None:
-        """Create the error; ``message`` names the missing topics and those present."""
-        super().__init__(message, path=path)
-        self.topics = tuple(topics)
+    topics: tuple[str, ...] = ()
 
 
 class BagExistsError(BagError):

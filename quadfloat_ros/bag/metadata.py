@@ -40,17 +40,11 @@ STORAGE_COMPRESSIONS: Mapping[str, tuple[str | None, ...]] = {
     'mcap': (None, 'zstd', 'lz4'),
     'sqlite3': (None, 'zstd'),
 }
-_QOS_KEYS = (
-    'history',
-    'depth',
-    'reliability',
-    'durability',
-    'deadline',
-    'lifespan',
-    'liveliness',
-    'liveliness_lease_duration',
-    'avoid_ros_namespace_conventions',
-)
+
+
+def dump_yaml(value: Any) -> str:
+    """YAML as rosbag2 writes it (block style, keys in order, no trailing newline)."""
+    return yaml.safe_dump(value, default_flow_style=False, sort_keys=False).strip()
 
 
 @dataclass
@@ -113,6 +107,7 @@ def normalize_qos(qos_profiles: Any, topic: str) -> tuple[list[dict[str, Any]], 
         storage file (rosbags matches topics between the two by it).
     :raises BagArgumentError: not YAML, not a list, a missing key or unknown policy.
     """
+    from rosbags.interfaces import Qos
     from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 
     if qos_profiles is None or qos_profiles == '' or qos_profiles == []:
@@ -121,7 +116,7 @@ def normalize_qos(qos_profiles: Any, topic: str) -> tuple[list[dict[str, Any]], 
         loaded = yaml.safe_load(qos_profiles) if isinstance(qos_profiles, str) else qos_profiles
         if not isinstance(loaded, list) or not all(isinstance(x, dict) for x in loaded):
             raise ValueError('not a list of mappings')
-        if missing := {k for x in loaded for k in _QOS_KEYS if k not in x}:
+        if missing := {k for x in loaded for k in Qos._fields if k not in x}:
             raise ValueError(f'lacks key(s) {", ".join(sorted(missing))}')
         profiles = [dict(p) for p in dump_qos_v9(parse_qos(loaded))]
     except (yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as exc:
@@ -134,7 +129,7 @@ def normalize_qos(qos_profiles: Any, topic: str) -> tuple[list[dict[str, Any]], 
                 raise BagArgumentError(
                     f'topic {topic!r}: offered QoS {key} {given[key]!r} is not a ROS 2 policy'
                 )
-    return profiles, yaml.safe_dump(profiles, default_flow_style=False, sort_keys=False).strip()
+    return profiles, dump_yaml(profiles)
 
 
 def qos_or_empty(qos_profiles: Any, topic: str) -> list[dict[str, Any]]:
@@ -154,24 +149,29 @@ def make_qos_yaml(
 ) -> str:
     """Return the offered-QoS YAML of one publisher (infinite times, automatic
     liveliness, as rclpy's defaults), as ``BagWriter.add_topic`` takes it."""
-    zero = {'sec': 0, 'nsec': 0}
-    return yaml.safe_dump(
-        [
-            {
-                'history': history,
-                'depth': int(depth),
-                'reliability': reliability,
-                'durability': durability,
-                'deadline': dict(zero),
-                'lifespan': dict(zero),
-                'liveliness': 'automatic',
-                'liveliness_lease_duration': dict(zero),
-                'avoid_ros_namespace_conventions': False,
-            }
-        ],
-        default_flow_style=False,
-        sort_keys=False,
-    ).strip()
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+    from rosbags.rosbag2.metadata import dump_qos_v9
+
+    never = QosTime(0, 0)
+    qos = Qos(
+        QosHistory[history.upper()],
+        int(depth),
+        QosReliability[reliability.upper()],
+        QosDurability[durability.upper()],
+        never,
+        never,
+        QosLiveliness.AUTOMATIC,
+        never,
+        False,
+    )
+    return dump_yaml(dump_qos_v9([qos]))
 
 
 def check_compression(storage: str, compression: str | None) -> str | None:
@@ -208,6 +208,13 @@ def build_metadata(
     counted = [f for f in files if f.message_count]
     start = min((f.start_ns for f in counted), default=0)
     end = max((f.start_ns + f.duration_ns for f in counted), default=0)
+
+    def span(start: int, duration: int) -> dict[str, Any]:
+        return {
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'duration': {'nanoseconds': duration},
+        }
+
     return {
         'version': BAG_FORMAT_VERSION,
         'storage_identifier': storage,
@@ -231,12 +238,7 @@ def build_metadata(
         'compression_format': compression_format,
         'compression_mode': compression_mode,
         'files': [
-            {
-                'path': f.name,
-                'starting_time': {'nanoseconds_since_epoch': f.start_ns},
-                'duration': {'nanoseconds': f.duration_ns},
-                'message_count': f.message_count,
-            }
+            {'path': f.name, **span(f.start_ns, f.duration_ns), 'message_count': f.message_count}
             for f in files
         ],
         'custom_data': dict(custom_data) if custom_data else None,
@@ -246,7 +248,7 @@ def build_metadata(
 
 def serialized_metadata(info: Mapping[str, Any]) -> str:
     """Return ``info`` as rosbag2 stores it inside MCAP and SQLite files (no top key)."""
-    return yaml.safe_dump(dict(info), default_flow_style=False, sort_keys=False).strip()
+    return dump_yaml(dict(info))
 
 
 def write_metadata_file(bag_dir: Path, info: Mapping[str, Any], *, durable: bool) -> None:
@@ -258,12 +260,7 @@ def write_metadata_file(bag_dir: Path, info: Mapping[str, Any], *, durable: bool
     """
     tmp = bag_dir / (METADATA_FILE + '.tmp')
     with open(tmp, 'w', encoding='utf-8') as out:
-        yaml.safe_dump(
-            {'rosbag2_bagfile_information': dict(info)},
-            out,
-            default_flow_style=False,
-            sort_keys=False,
-        )
+        out.write(dump_yaml({'rosbag2_bagfile_information': dict(info)}) + '\n')
         if durable:
             out.flush()
             os.fsync(out.fileno())
@@ -285,11 +282,9 @@ def read_metadata_file(bag_dir: Path) -> tuple[dict[str, Any] | None, str]:
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         return None, f'metadata.yaml is unreadable ({exc.__class__.__name__}: {exc})'
     info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
-    return (
-        (info, '')
-        if isinstance(info, dict)
-        else (None, 'metadata.yaml has no rosbag2_bagfile_information mapping')
-    )
+    if not isinstance(info, dict):
+        return None, 'metadata.yaml has no rosbag2_bagfile_information mapping'
+    return info, ''
 
 
 def topics_from_metadata(info: Mapping[str, Any]) -> list[TopicRecord]:
@@ -301,15 +296,8 @@ def topics_from_metadata(info: Mapping[str, Any]) -> list[TopicRecord]:
         meta = entry.get('topic_metadata') if isinstance(entry, dict) else None
         if not isinstance(meta, dict) or not meta.get('name') or not meta.get('type'):
             continue
-        qos = qos_or_empty(meta.get('offered_qos_profiles'), str(meta['name']))
-        topics.append(
-            TopicRecord(
-                str(meta['name']),
-                str(meta['type']),
-                str(meta.get('serialization_format') or 'cdr'),
-                qos,
-                str(meta.get('type_description_hash') or ''),
-                int(entry.get('message_count') or 0),
-            )
-        )
+        name, fmt = str(meta['name']), str(meta.get('serialization_format') or 'cdr')
+        qos = qos_or_empty(meta.get('offered_qos_profiles'), name)
+        digest, count = str(meta.get('type_description_hash') or ''), entry.get('message_count')
+        topics.append(TopicRecord(name, str(meta['type']), fmt, qos, digest, int(count or 0)))
     return topics

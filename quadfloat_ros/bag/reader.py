@@ -276,7 +276,7 @@ class BagReader:
                     f'bag {self.source} has no topic {", ".join(map(repr, missing))}; it '
                     f'has {", ".join(sorted(present)) or "no topics"}',
                     path=self.source,
-                    topics=missing,
+                    topics=tuple(missing),
                 )
             conns = [c for c in conns if c.topic in set(wanted)]
         if any(v is not None and type(v) is not int for v in (start_ns, stop_ns)) or (
