@@ -386,3 +386,51 @@ def test_sim_view_option_serves_the_run(ros_env):
     msg = kilted_typestore().deserialize_cdr(gts[-1].data, 'nav_msgs/msg/Odometry')
     # The y step drove the vehicle towards y = 0.1 m.
     assert msg.pose.pose.position.y > 0.0
+
+
+def test_bag_play_view_option_serves_the_bag(ros_env, tmp_path):
+    """quadfloat bag play --view PORT: the played ground truth reaches the client as recorded."""
+    import subprocess
+
+    from rosprobe import record_sim
+
+    from quadfloat_ros.bag.metadata import kilted_typestore
+    from quadfloat_ros.bag.reader import open_bag
+    from quadfloat_ros.view.client import FoxgloveClient
+
+    bag = record_sim(tmp_path, '--duration', '3')
+    ts = kilted_typestore()
+
+    def pose(data: bytes) -> tuple[int, float, float, float, float]:
+        msg = ts.deserialize_cdr(data, 'nav_msgs/msg/Odometry')
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        return (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec, p.x, p.y, q.z, q.w)
+
+    with open_bag(bag) as reader:
+        recorded = {pose(m.data) for m in reader.messages(['/sim/ground_truth'])}
+    port = _free_port()
+    play = subprocess.Popen(
+        # The delay gives the client time to connect before the first message.
+        _quadfloat('bag', 'play', str(bag), '--delay', '3', '--view', str(port)),
+        env=ros_env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout_s=60)
+        try:
+            client.wait_for_topics(['/sim/ground_truth'], timeout_s=30)
+            client.subscribe(['/sim/ground_truth'])
+            received = _collect(client, lambda: play.poll() is not None, timeout_s=90)
+        finally:
+            client.close()
+        _, err = play.communicate(timeout=60)
+    finally:
+        if play.poll() is None:
+            play.kill()
+    assert play.returncode == 0, err[-3000:]
+    gts = [m.data for m in received if m.topic == '/sim/ground_truth']
+    assert len(gts) > 20
+    # Each played sample reaches the client as the bag holds it (stamp and pose).
+    assert {pose(d) for d in gts} <= recorded

@@ -147,7 +147,15 @@ def _cmd_play(args: argparse.Namespace) -> int:
     argv = ['player', '--ros-args']
     for key, value in params.items():
         argv += ['-p', f'{key}:={_yaml(value)}']
-    return player.main(argv)
+    if getattr(args, 'view', None) is None:
+        return player.main(argv)
+    from quadfloat_ros.cli.view import start_view_process, stop_view_process
+
+    view = start_view_process(args.view)  # the played topics, live in Foxglove
+    try:
+        return player.main(argv)
+    finally:
+        stop_view_process(view)
 
 
 # ----------------------------------------------------------------------------- bag
@@ -519,6 +527,9 @@ def add_bag_commands(subparsers: Any) -> None:
     q.set_defaults(func=_guarded('bag record', _cmd_record))
     q = bag_sub.add_parser('play', help=PLAY_HELP, description=PLAY_DESCRIPTION)
     _play_options(q)
+    from quadfloat_ros.cli.view import add_view_option
+
+    add_view_option(q, 'the played topics')
     q.set_defaults(func=_guarded('bag play', _cmd_play))
     q = bag_sub.add_parser(
         'info',

@@ -15,7 +15,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-__all__ = ['DEFAULT_PORT', 'add_view_command', 'view_argv', 'add_view_option']
+__all__ = [
+    'DEFAULT_PORT',
+    'add_view_command',
+    'view_argv',
+    'add_view_option',
+    'start_view_process',
+    'stop_view_process',
+]
 
 #: Foxglove's default WebSocket port.
 DEFAULT_PORT = 8765
@@ -107,3 +114,32 @@ def add_view_command(sub: Any) -> None:
         help="prefix of the frame ids, as the recorder's frame_prefix (e.g. qf1/)",
     )
     p.set_defaults(func=_cmd_view)
+
+
+def start_view_process(port: int, namespace: str = '') -> Any:
+    """Start the view node as a child process (dies with this one); return its Popen."""
+    import subprocess
+    import sys
+
+    from quadfloat_ros.graph.launcher import die_with_parent
+
+    return subprocess.Popen(
+        [sys.executable, '-m', 'quadfloat_ros.nodes.view'] + view_argv(port, namespace),
+        preexec_fn=die_with_parent,
+        stdin=subprocess.DEVNULL,
+    )
+
+
+def stop_view_process(proc: Any) -> None:
+    """Stop a view started by :func:`start_view_process` (SIGINT, then SIGKILL)."""
+    import signal
+    import subprocess
+
+    if proc is None or proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
