@@ -9,13 +9,16 @@ non-finite field or a non-unit orientation, so nothing downstream sees a NaN.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import cast
+
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
 from quadfloat_ros.model.sensors import correct_imu
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
-from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros import cdr, messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 
 
@@ -27,7 +30,7 @@ class ImuDriverNode(Node):
         cfg = declare_config(self, ['imu', 'plant', 'diagnostics'])
         self._imu = cfg['imu']
         self.rejected = 0
-        self._out = None  # CDR writer of imu/data, built from the first sample
+        self._out: cdr.ImuWriter | None = None  # imu/data's CDR writer, from the first sample
         self._pub = self.create_publisher(Imu, 'imu/data', qos.SENSOR_PUB)
         self._diag = NodeDiagnostics(self, cfg['diagnostics'])
         self._health = self._diag.health
@@ -64,9 +67,12 @@ class ImuDriverNode(Node):
             # Diagonal covariances are kept as the sensor states them (they are equal
             # on all axes for the BNO055 model, so the mounting rotation leaves them).
             self._out = messages.imu_writer('base_link', *covariances)
-        self._pub.publish(
-            self._out.write(ns, fixed.orientation, fixed.angular_velocity, fixed.specific_force)
+        # (numpy arrays, read by the writer as sequences of floats)
+        q_out, w_out, f_out = (
+            cast('Sequence[float]', v)
+            for v in (fixed.orientation, fixed.angular_velocity, fixed.specific_force)
         )
+        self._pub.publish(self._out.write(ns, q_out, w_out, f_out))
         self._health.seen_out('imu/data', ns)
 
 

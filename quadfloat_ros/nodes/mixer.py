@@ -30,7 +30,9 @@ change of state, trip or failing pre-arm check.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import time
+from typing import cast
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
@@ -379,10 +381,11 @@ class MixerNode(Node):
                 self.saturated += 1
         except (CommandRejected, messages.MessageError) as exc:
             self.rejected += 1
-            ns = messages.stamp_from_cdr(data)
-            if ns is None:
+            stamp = messages.stamp_from_cdr(data)
+            if stamp is None:
                 self.get_logger().error(f'cmd_wrench dropped: {exc}; no stamp to answer')
                 return
+            ns = stamp
             self.get_logger().error(f'cmd_wrench rejected: {exc}; motors to zero thrust')
             thrusts = ZERO_THRUST
             now = self._now(ns)
@@ -397,7 +400,8 @@ class MixerNode(Node):
         # the controller before the next sample does in real time (a period later), and
         # in lockstep the controller answers the next sample only once it holds it.
         self._pub_cmd.publish(self._cmd_out.write(ns, thrusts))
-        self._pub_achieved.publish(self._achieved_out.write(ns, self._mixer.forward(thrusts)))
+        achieved = self._mixer.forward(thrusts)
+        self._pub_achieved.publish(self._achieved_out.write(ns, cast('Sequence[float]', achieved)))
         self._health.seen_out('motors/thrust_cmd', ns)
         self._health.seen_out('mixer/achieved_wrench', ns)
 

@@ -24,10 +24,12 @@ the steady wall clock).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import json
 import math
 from pathlib import Path
 import time
+from typing import cast
 
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -35,6 +37,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import Bool
@@ -62,6 +65,12 @@ WAIT_LOG_PERIOD_S = 1.0
 RESEND_PERIOD_S = 0.2
 
 
+def _floats(values: object) -> Sequence[float]:
+    """A numpy array as the ``Sequence[float]`` the writers and the model take (typing
+    only: no copy on the per-tick path)."""
+    return cast('Sequence[float]', values)
+
+
 class PlantNode(Node):
     """Simulated plant: rigid-body model, IMU and LiDAR models, /clock."""
 
@@ -71,7 +80,7 @@ class PlantNode(Node):
         cfg = declare_config(
             self, ['vehicle', 'environment', 'imu', 'lidar', 'plant', 'diagnostics']
         )
-        self._stats_path = self.declare_parameter(
+        self._stats_path: str = self.declare_parameter(
             'stats_path',
             '',
             ParameterDescriptor(
@@ -79,7 +88,7 @@ class PlantNode(Node):
                 read_only=True,
             ),
         ).value
-        stop_at_s = self.declare_parameter(
+        stop_at_s: float = self.declare_parameter(
             'stop_at_s',
             0.0,
             ParameterDescriptor(
@@ -88,7 +97,7 @@ class PlantNode(Node):
                 read_only=True,
             ),
         ).value
-        self._wait_for_topics = list(
+        self._wait_for_topics: list[str] = list(
             self.declare_parameter(
                 'wait_for_topics',
                 [''],
@@ -126,7 +135,9 @@ class PlantNode(Node):
         self._sim = Simulator(
             self._model,
             self._mixer,
-            self._model.initial_state(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad),
+            _floats(
+                self._model.initial_state(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad)
+            ),
             control_rate_hz=self._p.control_rate_hz,
             physics_rate_hz=self._p.physics_rate_hz,
             command_timeout_s=self._p.command_timeout_s,
@@ -150,9 +161,9 @@ class PlantNode(Node):
         )
         self._out_imu = messages.imu_writer(
             self._imu_p.frame_id,
-            sample0.orientation_covariance_diag,
-            sample0.angular_velocity_covariance_diag,
-            sample0.linear_acceleration_covariance_diag,
+            _floats(sample0.orientation_covariance_diag),
+            _floats(sample0.angular_velocity_covariance_diag),
+            _floats(sample0.linear_acceleration_covariance_diag),
         )
         self._last_clock = self._out_clock.write(0)
         self._clock_period_ns = int(round(messages.NS_PER_S / self._p.clock_rate_hz))
@@ -246,7 +257,7 @@ class PlantNode(Node):
         )
 
     def _declare_fault_stop(self, name: str) -> int | None:
-        at_s = self.declare_parameter(
+        at_s: float = self.declare_parameter(
             name,
             0.0,
             ParameterDescriptor(
@@ -270,12 +281,12 @@ class PlantNode(Node):
         return self._sim.t_ns
 
     @property
-    def _state(self) -> np.ndarray:
-        return self._sim.state
+    def _state(self) -> Sequence[float]:
+        return _floats(self._sim.state)
 
     @property
-    def _wrench(self) -> np.ndarray:
-        return self._sim.wrench
+    def _wrench(self) -> Sequence[float]:
+        return _floats(self._sim.wrench)
 
     # ---------------------------------------------------------------- samples
     def _publish_samples(self) -> None:
@@ -289,7 +300,7 @@ class PlantNode(Node):
         """
         ns = self._t_ns
         state = self._state
-        out: list[tuple[object, bytes]] = []
+        out: list[tuple[Publisher, bytes]] = []
         # /clock on the first tick of each of its periods, and at the stop (the scenario
         # ends the run on it): every node works on stamps, none needs a finer sim time.
         clock_bin = ns // self._clock_period_ns
@@ -306,7 +317,10 @@ class PlantNode(Node):
                 (
                     self._pub_imu,
                     self._out_imu.write(
-                        ns, s.orientation, s.angular_velocity, s.linear_acceleration
+                        ns,
+                        _floats(s.orientation),
+                        _floats(s.angular_velocity),
+                        _floats(s.linear_acceleration),
                     ),
                 )
             )
@@ -327,9 +341,9 @@ class PlantNode(Node):
                     self._out_truth,
                     ns,
                     state,
-                    quaternion_from_euler(roll, pitch, yaw),
+                    _floats(quaternion_from_euler(roll, pitch, yaw)),
                     omega_b,
-                    v_body,
+                    _floats(v_body),
                 ),
             )
         )
@@ -374,18 +388,19 @@ class PlantNode(Node):
     def _on_thrust_cmd(self, data: bytes) -> None:
         try:
             stamp_ns, names, effort = messages.thrust_cmd_from_cdr(data)
-            damage = None
+            damage: messages.MessageError | None = None
         except messages.MessageError as exc:
             # Damaged bytes: rejected as a malformed command would be, once its stamp
             # says which sample it answers.
-            stamp_ns, names, effort, damage = messages.stamp_from_cdr(data), [], [], exc
-            if stamp_ns is None:
+            stamp, names, effort, damage = messages.stamp_from_cdr(data), [], [], exc
+            if stamp is None:
                 self.rejected_commands += 1
                 self.get_logger().error(
                     f'motors/thrust_cmd rejected: {exc}; motors to zero thrust'
                 )
                 self._sim.zero_thrust()
                 return
+            stamp_ns = stamp
         if not self._first_sent:
             self.stale_commands += 1
             return  # nothing sent yet: this answers no sample of this run

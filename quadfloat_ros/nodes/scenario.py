@@ -48,21 +48,21 @@ class ScenarioNode(Node):
         cfg = declare_config(self, ['scenario', 'plant', 'diagnostics'])
         section = cfg['scenario']
         lockstep = cfg['plant'].mode == 'lockstep'
-        name = self.declare_parameter(
+        name: str = self.declare_parameter(
             'name',
             'y-step',
             ParameterDescriptor(
                 description='registered scenario: ' + ', '.join(SCENARIOS), read_only=True
             ),
         ).value
-        file = self.declare_parameter(
+        file: str = self.declare_parameter(
             'waypoints_file',
             '',
             ParameterDescriptor(
                 description='YAML waypoint file; overrides name when set', read_only=True
             ),
         ).value
-        duration = self.declare_parameter(
+        duration: float = self.declare_parameter(
             'duration_s',
             0.0,
             ParameterDescriptor(
@@ -78,8 +78,8 @@ class ScenarioNode(Node):
         if duration < 0:
             raise ConfigError(f'duration_s = {duration}: must be >= 0')
         self.duration_s = duration or self.scenario.duration_s
-        self.finished = Future()
-        self._last_t = None
+        self.finished: Future = Future()
+        self._last_t: int | None = None
         # The scenario's t = 0: sim time 0, or the start on the wall clock (no /clock).
         wall = not self.get_parameter('use_sim_time').value
         self._origin_ns = self.get_clock().now().nanoseconds if wall else 0
