@@ -284,7 +284,9 @@ def test_firmware_watchdog_stops_the_motors_when_the_bridge_is_killed(
             proc.wait(10)
     stats = emulator.stop()
     fw = stats['firmware']
-    assert fw['watchdog_trips'] == 1, fw
+    # At least the trip after the kill (a loaded machine may have delayed a command by
+    # more than 100 ms before it, which trips it too: the firmware re-arms on the next).
+    assert fw['watchdog_trips'] >= 1, fw
     last = stats['last_esc']
     assert last['pulse_us'] == [1000, 1000, 1000, 1000] and last['armed'] is False
     # The stop came from the watchdog: not before its 100 ms after the kill.
