@@ -23,6 +23,7 @@ import statistics
 import subprocess
 import sys
 import time
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
@@ -194,7 +195,7 @@ class _Live:
             ),
             qos.DIAGNOSTICS,
         )
-        self.clients = {
+        self.clients: dict[str, Any] = {
             'arm': ros.probe.create_client(SetBool, 'arm'),
             'estop': ros.probe.create_client(Trigger, 'estop'),
             'reset_estop': ros.probe.create_client(Trigger, 'reset_estop'),
@@ -304,7 +305,7 @@ def test_sensor_faults_in_real_time_trip_show_in_diagnostics_and_latch(
             'arming refused: IMU: no sample for'
         ), response.message
         assert ros.spin_until(lambda: status.poll() is not None, 40)
-        screen = status.stdout.read()
+        screen, _ = status.communicate()
         assert status.returncode == 1, screen
         # (when it printed depends on the load: the trips and the dead sensors show)
         assert 'ERROR  /imu_driver: health: rate_in_hz.imu/raw = 0 Hz' in screen, screen
