@@ -22,13 +22,16 @@ are the node's ``/diagnostics`` values.
 
 from __future__ import annotations
 
+import json
 import math
 import os
+from pathlib import Path
 import select
 import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState, Range
@@ -58,6 +61,14 @@ class TeensyBridgeNode(Node):
         self.set_parameters([Parameter('use_sim_time', value=False)])
         cfg = declare_config(self, ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'diagnostics'])
         self._t = t = cfg['teensy']
+        self._stats_path: str = self.declare_parameter(
+            'stats_path',
+            '',
+            ParameterDescriptor(
+                description="write the link's counters and latencies (JSON) here at the end",
+                read_only=True,
+            ),
+        ).value
         self._vehicle = cfg['vehicle']
         self._command_timeout_s = cfg['plant'].command_timeout_s
         self._link = Link(
@@ -290,8 +301,30 @@ class TeensyBridgeNode(Node):
         with self._lock:
             return self._link.stats()
 
+    def stats(self) -> dict[str, object]:
+        """The link's counters and the bridge's own latencies (ms: median, p99)."""
+
+        def pct(values: list[int], q: float) -> float | None:
+            if not values:
+                return None
+            ordered = sorted(values)
+            return ordered[min(len(ordered) - 1, int(math.ceil(q * len(ordered))) - 1)] / 1e6
+
+        out: dict[str, object] = dict(self.link_stats())
+        for name, values in (
+            ('publish', list(self.latencies_ns)),
+            ('command', list(self.command_latencies_ns)),
+        ):
+            out[f'{name}_latency_median_ms'] = pct(values, 0.5)
+            out[f'{name}_latency_p99_ms'] = pct(values, 0.99)
+            out[f'{name}_latency_samples'] = len(values)
+        return out
+
     def close(self) -> None:
-        """Stop the reader and close the port; log the link's counters."""
+        """Disarm the Teensy, stop the reader, close the port; log (and write) the stats."""
+        with self._lock:
+            # A clean stop tells the firmware at once (its watchdog would in 100 ms).
+            self._write_locked(self._link.command(ZERO_THRUST, False, None))
         self._stop.set()
         self._reader.join(2.0)
         if self._port is not None:
@@ -299,7 +332,10 @@ class TeensyBridgeNode(Node):
                 self._port.close()
             except (serial.SerialException, OSError):
                 pass
-        self.get_logger().info(f'teensy link stats: {self._link.stats()}')
+        stats = self.stats()
+        self.get_logger().info(f'teensy link stats: {json.dumps(stats)}')
+        if self._stats_path:
+            Path(self._stats_path).write_text(json.dumps(stats, indent=2))
 
 
 def main(args=None) -> int:
