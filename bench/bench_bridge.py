@@ -60,8 +60,8 @@ def pct(values: list[float], q: float) -> float:
 
 
 def run(duration_s: float, warmup_s: float) -> dict[str, float | int | str]:
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import Imu, JointState
 
