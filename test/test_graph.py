@@ -24,6 +24,7 @@ import pytest
 from rosgraph_msgs.msg import Clock
 from rosprobe import RosHarness, unclean_markers
 from sensor_msgs.msg import Imu, JointState, Range
+from std_msgs.msg import Bool
 import yaml
 
 from quadfloat_ros.graph.launcher import GRAPH_NODES, die_with_parent
@@ -492,6 +493,9 @@ def test_without_plant_a_probe_closes_the_loop_as_a_bridge(ros_env, domain_id, t
         imu = ros.publisher(Imu, f'{ns}/imu/raw', qos.SENSOR_PUB)
         front = ros.publisher(Range, f'{ns}/lidar/front/range', qos.SENSOR_PUB)
         left = ros.publisher(Range, f'{ns}/lidar/left/range', qos.SENSOR_PUB)
+        # A bridge says its link is up (latched): the supervisor's pre-arm check.
+        ready = ros.publisher(Bool, f'{ns}/boundary/ready', qos.LATCHED)
+        ready.publish(Bool(data=True))
         n_ticks = 5
         end_s = n_ticks * TICK_NS / 1e9
         sim = Sim(
