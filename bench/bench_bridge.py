@@ -70,9 +70,6 @@ def run(duration_s: float, warmup_s: float) -> dict[str, float | int | str]:
     from quadfloat_ros.ros import messages, qos
     from quadfloat_ros.ros.domains import claim_domain
 
-    sys.path.insert(0, str(ROOT / 'test'))
-    from rosprobe import thrust_cdr
-
     domain, lock = claim_domain()
     tmp = Path(tempfile.mkdtemp(prefix='bench_bridge_'))
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOG_DIR=str(tmp / 'log'))
@@ -103,6 +100,7 @@ def run(duration_s: float, warmup_s: float) -> dict[str, float | int | str]:
 
     node.create_subscription(Imu, 'imu/raw', on_imu, qos.SENSOR_SUB, raw=True)
     cmd = node.create_publisher(JointState, 'motors/thrust_cmd', qos.COMMAND)
+    cmd_out = messages.thrust_cmd_writer()  # the mixer's own encoder
     state = node.create_publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
     state.publish(
         DiagnosticStatus(values=[KeyValue(key='motors_enabled', value='true')], name='bench')
@@ -116,7 +114,7 @@ def run(duration_s: float, warmup_s: float) -> dict[str, float | int | str]:
             if cpu0 is None and time.monotonic() - start >= warmup_s:
                 cpu0, wall0 = cpu_s(proc.pid), time.monotonic()
                 measuring[0] = True
-            cmd.publish(thrust_cdr(time.time_ns(), (0.5, 0.5, 0.5, 0.5)))
+            cmd.publish(cmd_out.write(time.time_ns(), (0.5, 0.5, 0.5, 0.5)))
             next_t += period
             while True:
                 left = next_t - time.monotonic()
