@@ -17,11 +17,15 @@ A foxglove-sdk WebSocket server (:class:`~quadfloat_ros.view.channels.ViewServer
   entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
   commands, ranges and the setpoint of the current sim time.
 
-It must not slow the graph, so it subscribes like a light observer: best effort and
-volatile (compatible with every publisher, never asking for resends), keep last 10;
-only the setpoints (the scenario publishes the whole schedule at start) and
-``supervisor/state`` (latched) are read reliable and transient local, as their
-publishers offer them.  Nothing is decoded or built while no client is connected.
+It must not slow the graph, so it reads only what somebody looks at: every topic is
+advertised at once, but subscribed only while a client subscribes its channel (the
+scene's inputs, ground truth, motor commands and ranges, while the scene or the
+transforms are; ``/clock`` and the setpoints always), matched every ``_RECONCILE_S``.
+It reads like a light observer: best effort and volatile (compatible with every
+publisher, never asking for resends), keep last 10; only the setpoints (the scenario
+publishes the whole schedule at start) and ``supervisor/state`` (latched) are read
+reliable and transient local, as their publishers offer them.  Nothing is decoded or
+built while no client is connected.  Cost measured in ``bench/bench_view.py``.
 """
 
 from __future__ import annotations
@@ -56,6 +60,8 @@ from quadfloat_ros.view.channels import ViewServer
 from quadfloat_ros.view.scene import Scene, SceneState
 
 _DISCOVERY_S = 1.0
+#: Wall seconds between matching the subscriptions to what the clients subscribe.
+_RECONCILE_S = 0.2
 #: Infrastructure topics every node has: not served.
 EXCLUDE = ('/rosout', '/parameter_events')
 #: What the view reads every topic with (see the module docstring).
@@ -117,11 +123,22 @@ class ViewNode(Node):
         self._gt_data: bytes | None = None  # the newest ground truth not decoded yet
         known = {self._topic[rel]: spec for rel, spec in GRAPH_TOPICS.items()}
         known[self._clock_topic] = (CLOCK_TYPE, graph_qos.CLOCK)
+        self._types: dict[str, str] = {}  # advertised ROS topic -> its type
         for topic, (msgtype, _offered) in known.items():
-            self._subscribe(topic, msgtype)
+            self._advertise(topic, msgtype)
+        # Read whoever looks: /clock (the time of everything) and the setpoints (a
+        # schedule sent once) always; the scene's inputs while the scene or the
+        # transforms are subscribed; any other topic while a client subscribes it.
+        self._always = {self._clock_topic, self._topic['setpoint']}
+        self._scene_inputs = {
+            self._topic[rel]
+            for rel in ('sim/ground_truth', 'motors/thrust_cmd', 'lidar/front/range')
+        } | {self._topic['lidar/left/range']}
+        self._reconcile()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / view.scene_rate_hz, self._on_scene_tick, clock=steady)
         self.create_timer(_DISCOVERY_S, self._discover, clock=steady)
+        self.create_timer(_RECONCILE_S, self._reconcile, clock=steady)
         self.get_logger().info(
             f'Foxglove view on ws://{view.host}:{self.server.port} (protocol '
             f'foxglove.sdk.v1): every topic under {self._namespace or "/"}, '
@@ -135,16 +152,33 @@ class ViewNode(Node):
         ns = self._namespace.rstrip('/')
         return topic == self._clock_topic or not ns or topic.startswith(ns + '/')
 
-    def _subscribe(self, topic: str, msgtype: str) -> None:
-        if topic in self._subs or topic in self._skipped:
+    def _advertise(self, topic: str, msgtype: str) -> None:
+        """Offer ``topic`` to the clients (read only once one subscribes it)."""
+        if topic in self._types or topic in self._skipped:
             return
         try:
-            cls = import_message_type(msgtype)
+            import_message_type(msgtype)
             self.server.add_ros_topic(topic, msgtype)
         except (MessageTypeImportError, UnknownMessageTypeError) as exc:
             self._skipped.add(topic)
             self.get_logger().warning(f'topic {topic} not served: {exc}')
             return
+        self._types[topic] = msgtype
+
+    def _reconcile(self) -> None:
+        """Subscribe the topics somebody looks at, drop the others (in the spin thread)."""
+        wanted = self.server.wanted()
+        needed = set(self._always) | (wanted & set(self._types))
+        if {self.server.scene_topic, self.server.transforms_topic} & wanted:
+            needed |= self._scene_inputs
+        for topic in needed & set(self._types):
+            if topic not in self._subs:
+                self._subscribe(topic, self._types[topic])
+        for topic in set(self._subs) - needed:
+            self.destroy_subscription(self._subs.pop(topic))
+
+    def _subscribe(self, topic: str, msgtype: str) -> None:
+        cls = import_message_type(msgtype)
         rel = next((r for r, t in self._topic.items() if t == topic), None)
         profile = _AS_OFFERED.get(rel or '', OBSERVER)
         self._subs[topic] = self.create_subscription(
@@ -153,10 +187,10 @@ class ViewNode(Node):
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or topic in self._skipped or not self._wanted(topic):
+            if topic in self._types or topic in self._skipped or not self._wanted(topic):
                 continue
             if len(types) == 1 and self.count_publishers(topic) > 0:
-                self._subscribe(topic, types[0])
+                self._advertise(topic, types[0])
 
     # ---------------------------------------------------------------- messages
     def _log_time(self) -> int:

@@ -16,19 +16,23 @@ Its channels:
 * ``<namespace>/view/transforms`` (``foxglove.FrameTransforms``): the TF tree of
   :mod:`quadfloat_ros.model.frames`.
 
-Logging to a channel nobody subscribes costs almost nothing (the SDK drops it in Rust);
-:meth:`ViewServer.has_client` lets the caller skip building messages nobody reads.
+Every channel is advertised at once; :meth:`ViewServer.wanted` says which ones some
+client subscribes now (a ``ServerListener`` counts them), so that the caller reads
+only the ROS topics somebody looks at, and :meth:`ViewServer.has_client` lets it skip
+building messages nobody reads.
 This module does not import rclpy.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+import threading
 from typing import Any
 
 import foxglove
 from foxglove import channels as fc
 from foxglove import messages as fm
+from foxglove.websocket import ChannelView, Client, ServerListener
 
 from quadfloat_ros.bag.metadata import kilted_typestore, type_definition
 from quadfloat_ros.model.frames import Transform
@@ -154,6 +158,33 @@ def frame_transforms(transforms: Sequence[Transform], stamp_ns: int) -> fm.Frame
     )
 
 
+class _Demand(ServerListener):
+    """A foxglove-sdk ``ServerListener``: how many clients subscribe each topic.
+
+    Its callbacks run on the server's own thread, hence the lock.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._count: dict[str, int] = {}
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        with self._lock:
+            self._count[channel.topic] = self._count.get(channel.topic, 0) + 1
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        with self._lock:
+            left = self._count.get(channel.topic, 0) - 1
+            if left > 0:
+                self._count[channel.topic] = left
+            else:
+                self._count.pop(channel.topic, None)
+
+    def topics(self) -> set[str]:
+        with self._lock:
+            return set(self._count)
+
+
 class ViewServer:
     """A foxglove-sdk WebSocket server with the view's channels; see the module.
 
@@ -172,11 +203,13 @@ class ViewServer:
         self._scene = fc.SceneUpdateChannel(self.scene_topic, context=self.context)
         self._transforms = fc.FrameTransformsChannel(self.transforms_topic, context=self.context)
         self._ros: dict[str, foxglove.Channel] = {}
+        self._demand = _Demand()
         self.server = foxglove.start_server(
             name=name,
             host=host,
             port=port,
             capabilities=[foxglove.Capability.Time],
+            server_listener=self._demand,
             context=self.context,
         )
         #: The port the server listens on.
@@ -205,6 +238,10 @@ class ViewServer:
         channel = self._ros.get(topic)
         if channel is not None:
             channel.log(data, log_time=log_time_ns)
+
+    def wanted(self) -> set[str]:
+        """The topics some client subscribes now (ROS topics, scene, transforms)."""
+        return self._demand.topics()
 
     def has_client(self, topic: str | None = None) -> bool:
         """Whether a client subscribes the scene and transforms (or ``topic``)."""
