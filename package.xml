@@ -32,6 +32,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- teensy_bridge: the Teensy's USB serial port -->
+  <exec_depend>python3-serial</exec_depend>
   <!-- local: the bag reader, typestore, QoS format and SQLite writer (PyPI only) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- local: the bags' MCAP writer (mcap.Writer) and crash salvage (StreamReader) -->
