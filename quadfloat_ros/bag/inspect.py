@@ -3,8 +3,8 @@
 """What a bag directory is, and whether it needs repair (cheap checks, nothing written).
 
 From the libraries: ``mcap.reader.make_reader`` reads a closed MCAP file's summary and
-statistics; ``rosbags``' ``Sqlite3Reader`` reads a consistent SQLite file's topics,
-counts and embedded metadata.  Ours: telling a rosbag2 bag from a ROS 1 bag, random
+statistics; ``rosbags``' ``Sqlite3Reader`` (:func:`.sqlite.read_sqlite`) a consistent
+SQLite file's topics and counts.  Ours: telling a rosbag2 bag from a ROS 1 bag, random
 bytes or a newer format with one line each; and the checks that say a bag was not
 closed (provisional or stale metadata, no MCAP footer, SQLite side files), so the
 reader knows when to read through a repaired copy (:mod:`.repair`).  No rclpy import.
@@ -17,12 +17,11 @@ import io
 from pathlib import Path, PurePath
 from typing import Any
 
-import yaml
-
 from . import errors as err
 from . import metadata as md
+from .sqlite import MAGIC, read_sqlite, side_files
 
-_MAGICS = {b'\x89MCAP0\r\n': 'mcap', b'SQLite format 3\x00': 'sqlite3', b'#ROSBAG V': 'ros1'}
+_MAGICS = {b'\x89MCAP0\r\n': 'mcap', MAGIC: 'sqlite3', b'#ROSBAG V': 'ros1'}
 
 
 def sniff_file(path: Path) -> str:
@@ -33,12 +32,6 @@ def sniff_file(path: Path) -> str:
     except OSError:
         return 'unknown'
     return next((kind for magic, kind in _MAGICS.items() if head.startswith(magic)), 'unknown')
-
-
-def side_files(db: Path) -> dict[str, int]:
-    """Non-empty ``-wal`` / ``-journal`` beside ``db``: it was not closed."""
-    sides = {s: db.with_name(db.name + s) for s in ('-wal', '-journal')}
-    return {s: p.stat().st_size for s, p in sides.items() if p.exists() and p.stat().st_size}
 
 
 def mcap_summary(path: Path) -> tuple[Any, str]:
@@ -68,58 +61,6 @@ def mcap_counts(path: Path) -> tuple[dict[str, int] | None, str]:
         topic = summary.channels[cid].topic if cid in summary.channels else f'#{cid}'
         counts[topic] = counts.get(topic, 0) + n
     return counts, ''
-
-
-@dataclass
-class SqliteContent:
-    """What a consistent SQLite file holds (:func:`read_sqlite`)."""
-
-    topics: list[md.TopicRecord] = field(default_factory=list)
-    count: int = 0
-    start: int = 0
-    end: int = 0
-    embedded: dict[str, Any] | None = None
-
-
-def parse_yaml(text: str | None) -> dict[str, Any] | None:
-    """A YAML mapping, or ``None`` for anything else."""
-    try:
-        info = yaml.safe_load(text) if text else None
-    except yaml.YAMLError:
-        return None
-    return info if isinstance(info, dict) else None
-
-
-def read_sqlite(db: Path) -> SqliteContent:
-    """Topics with counts, time span and embedded metadata of a consistent file, read by
-    rosbags' storage reader (it opens the file ``immutable``)."""
-    from rosbags.interfaces import ConnectionExtRosbag2
-    from rosbags.rosbag2.metadata import dump_qos_v9
-    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
-
-    reader = Sqlite3Reader(db)
-    reader.open()
-    try:
-        out = SqliteContent()
-        for c in reader.connections:
-            assert isinstance(c.ext, ConnectionExtRosbag2)
-            qos = [dict(q) for q in dump_qos_v9(c.ext.offered_qos_profiles)]
-            out.topics.append(
-                md.TopicRecord(
-                    c.topic, c.msgtype, c.ext.serialization_format, qos, c.digest, c.msgcount
-                )
-            )
-        m = reader.metadata
-        out.count, out.start, out.end = m.message_count, m.start_time, m.end_time - 1
-        conn = reader.dbconn
-        assert conn is not None
-        tables = {t for (t,) in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        if 'metadata' in tables:
-            row = conn.execute('SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1').fetchone()
-            out.embedded = parse_yaml(row[0] if row else None)
-        return out
-    finally:
-        reader.close()
 
 
 @dataclass

@@ -22,7 +22,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 import tempfile
-from types import MappingProxyType, TracebackType
+from types import MappingProxyType
 from typing import Any, NamedTuple
 import warnings
 
@@ -116,18 +116,15 @@ class BagReader:
                 f'bag {self.source} cannot be read: {exc}; {repair_hint(self.source)}',
                 path=self.source,
             ) from exc
-        self._reader, self.path = reader, target
+        self._reader, self.path, storage = reader, target, reader.readers[0]
         if self.storage == 'mcap':
             files = sorted(target.glob('*.mcap'))
             summary = mcap_summary(files[0])[0] if files else None
-            self.compression = (
-                summary.chunk_indexes[0].compression or None
-                if summary is not None and summary.chunk_indexes
-                else None
-            )
+            chunks = summary.chunk_indexes if summary is not None else []
+            self.compression = chunks[0].compression or None if chunks else None
         else:
-            self.compression = reader.readers[0].compression_format or None
-        self.ros_distro = self.ros_distro or reader.readers[0].ros_distro or None
+            self.compression = getattr(storage, 'compression_format', None) or None
+        self.ros_distro = self.ros_distro or getattr(storage, 'ros_distro', None) or None
 
     def _prepare(self, src: Path) -> Path:
         state = inspect_bag_dir(src)
@@ -140,15 +137,14 @@ class BagReader:
                     f'ROS 2 {distro!r}'
                     if distro
                     else (
-                        f'an older rosbag2 (metadata version {state.info.get("version")!r}, '
-                        f'no ros_distro)'
+                        f'an older rosbag2 (metadata version {state.info.get("version")!r}, no '
+                        f'ros_distro)'
                     )
                 )
                 warnings.warn(
                     ForeignBagWarning(
                         f'bag {src} was written by {which}, not {ROS_DISTRO}: message types '
-                        f"whose definition differs are decoded with the bag's own "
-                        f'definitions'
+                        f"whose definition differs are decoded with the bag's own definitions"
                     ),
                     stacklevel=4,
                 )
@@ -156,9 +152,8 @@ class BagReader:
             return src
         self._tmp = tempfile.TemporaryDirectory(prefix='quadfloat_bag_')
         try:
-            self.repaired = report = repair_bag(
-                src, Path(self._tmp.name) / src.name, typestore=self._typestore
-            )
+            copy = Path(self._tmp.name) / src.name
+            self.repaired = report = repair_bag(src, copy, typestore=self._typestore)
         except BaseException:
             self._cleanup()
             raise
@@ -193,15 +188,9 @@ class BagReader:
         self.open()
         return self
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> bool:
+    def __exit__(self, *exc: object) -> None:
         """Close the reader; exceptions propagate."""
         self.close()
-        return False
 
     @property
     def _open_reader(self) -> Any:
@@ -216,19 +205,11 @@ class BagReader:
 
         out: dict[str, TopicInfo] = {}
         for c in self._open_reader.connections:
-            qos = tuple(
-                MappingProxyType(dict(q))
-                for q in dump_qos_v9(list(getattr(c.ext, 'offered_qos_profiles', [])))
-            )
+            qos = dump_qos_v9(list(getattr(c.ext, 'offered_qos_profiles', [])))
             count = c.msgcount + (out[c.topic].message_count if c.topic in out else 0)
-            out[c.topic] = TopicInfo(
-                c.topic,
-                c.msgtype,
-                count,
-                getattr(c.ext, 'serialization_format', 'cdr'),
-                qos,
-                c.digest,
-            )
+            fmt = getattr(c.ext, 'serialization_format', 'cdr')
+            profiles = tuple(MappingProxyType(dict(q)) for q in qos)
+            out[c.topic] = TopicInfo(c.topic, c.msgtype, count, fmt, profiles, c.digest)
         return MappingProxyType(out)
 
     @property
@@ -283,8 +264,8 @@ class BagReader:
             start_ns is not None and stop_ns is not None and stop_ns < start_ns
         ):
             raise BagArgumentError(
-                f'time window start_ns = {start_ns!r}, stop_ns = '
-                f'{stop_ns!r}: must be integers ns, stop >= start'
+                f'time window start_ns = {start_ns!r}, stop_ns = {stop_ns!r}: must be '
+                f'integers ns, stop >= start'
             )
         return self._iterate(conns, start_ns, stop_ns) if conns else iter(())
 
@@ -300,8 +281,7 @@ class BagReader:
             except Exception as exc:
                 raise CorruptBagError(
                     f'bag {self.source} is damaged: reading failed with '
-                    f'{exc.__class__.__name__}: {exc}; '
-                    f'{repair_hint(self.source)}',
+                    f'{exc.__class__.__name__}: {exc}; {repair_hint(self.source)}',
                     path=self.source,
                 ) from exc
             yield BagMessage(conn.topic, conn.msgtype, timestamp, bytes(data))
@@ -328,10 +308,8 @@ class BagReader:
     def _resolve(self, msgtype: str) -> Any:
         """AnyReader's typestore, or ours for a type only it knows; warn or fail once."""
         conns = [c for c in self._open_reader.connections if c.msgtype == msgtype]
-        topic, digest = (
-            (conns[0].topic if conns else None),
-            next((c.digest for c in conns if c.digest), ''),
-        )
+        topic = conns[0].topic if conns else None
+        digest = next((c.digest for c in conns if c.digest), '')
         ours, store = self._typestore, self._open_reader.typestore
         if msgtype not in store.fielddefs:
             if msgtype not in ours.fielddefs:
@@ -345,19 +323,15 @@ class BagReader:
                     msgtype=msgtype,
                 )
             store = ours
-        elif (
-            store is not ours
-            and msgtype in ours.fielddefs
-            and digest
-            and ours.hash_rihs01(msgtype) != digest
-        ):
-            warnings.warn(
-                ForeignBagWarning(
-                    f'bag {self.source}: topic {topic!r} type {msgtype} differs from the '
-                    f'{ROS_DISTRO} definition (hash {digest}); decoding with the definition '
-                    f'stored in the bag'
-                ),
-                stacklevel=3,
-            )
+        elif store is not ours and msgtype in ours.fielddefs and digest:
+            if ours.hash_rihs01(msgtype) != digest:
+                warnings.warn(
+                    ForeignBagWarning(
+                        f'bag {self.source}: topic {topic!r} type {msgtype} differs from the '
+                        f'{ROS_DISTRO} definition (hash {digest}); decoding with the '
+                        f'definition stored in the bag'
+                    ),
+                    stacklevel=3,
+                )
         self._stores[msgtype] = store
         return store

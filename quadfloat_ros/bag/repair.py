@@ -4,18 +4,16 @@
 
 From the libraries: ``mcap``'s ``StreamReader`` reads an MCAP file front to back
 without its summary and ``breakup_chunk`` decompresses a chunk and checks its CRC;
-``mcap.Writer`` (through :class:`~.writer.McapStorage`) writes the rebuilt file; SQLite
-itself replays a write-ahead log or rolls back a hot journal when a crashed file is
-opened read-write; the checks are :mod:`.inspect`'s.
+``mcap.Writer`` (through :class:`~.writer.McapStorage`) writes the rebuilt file; the
+checks are :mod:`.inspect`'s, the SQLite recovery :mod:`.sqlite`'s.
 
 Ours, because no library does it (``ros2 bag reindex`` rebuilds only metadata.yaml):
 :class:`McapScanner`, which goes on past a chunk that fails its CRC (dropping that
 chunk alone; ``StreamReader`` stops at the first error) and salvages the readable start
-of a torn final chunk; copying the readable rows out of a damaged SQLite file (the
-original is kept); and :func:`repair_bag`, which rebuilds the storage when anything is
-wrong and metadata.yaml (and the copy inside the storage) from what the storage holds,
-keeping topics only the provisional metadata knew with a count of 0.  A healthy bag is
-left untouched.  No rclpy import.
+of a torn final chunk; and :func:`repair_bag`, which rebuilds the storage when anything
+is wrong and metadata.yaml (and the copy inside the storage) from what the storage
+holds, keeping topics only the provisional metadata knew with a count of 0.  A healthy
+bag is left untouched.  No rclpy import.
 """
 
 from __future__ import annotations
@@ -25,7 +23,6 @@ from dataclasses import dataclass, field
 import io
 from pathlib import Path
 import shutil
-import sqlite3
 import struct
 from types import MappingProxyType
 from typing import Any
@@ -37,15 +34,9 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from . import errors as err
 from . import metadata as md
-from .inspect import (
-    BagDirState,
-    inspect_bag_dir,
-    mcap_counts,
-    parse_yaml,
-    read_sqlite,
-    side_files,
-    sniff_file,
-)
+from . import sqlite
+from .inspect import BagDirState, inspect_bag_dir, mcap_counts
+from .sqlite import parse_yaml, read_sqlite
 from .writer import McapStorage
 
 PathLike = str | Path
@@ -225,123 +216,6 @@ class _FileResult:
         )
 
 
-# ----------------------------------------------------------------------------- SQLite
-def _salvage_sqlite(db: Path, r: _FileResult) -> None:
-    """Copy every readable row of a damaged database into a fresh file, then swap."""
-    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
-
-    fresh = db.with_name(db.name + '.salvage')
-    fresh.unlink(missing_ok=True)
-    src = sqlite3.connect(f'file:{db}?mode=ro', uri=True, isolation_level=None)
-    dst = sqlite3.connect(str(fresh), isolation_level=None)
-    copied = last = 0
-    query = (
-        'SELECT id, topic_id, timestamp, data FROM messages WHERE id > ? ORDER BY id LIMIT 1000'
-    )
-    try:
-        dst.executescript(f'BEGIN; {Sqlite3Writer.SQLITE_SCHEMA}; DELETE FROM schema;')
-        for table, cols in (('schema', 2), ('topics', 6), ('message_definitions', 5)):
-            try:
-                rows = [row[:cols] for row in src.execute(f'SELECT * FROM {table}')]
-            except sqlite3.DatabaseError as exc:
-                r.problems.append(f'table {table} unreadable ({exc}); dropped')
-                continue
-            dst.executemany(f'INSERT INTO {table} VALUES ({", ".join("?" * cols)})', rows)
-        while True:
-            try:
-                rows = src.execute(query, (last,)).fetchall()
-            except sqlite3.DatabaseError as exc:
-                for gap in (16, 256, 4096, 65536, 2**20, 2**24):  # jump over damaged pages
-                    try:
-                        rows = src.execute(query, (last + gap,)).fetchall()
-                    except sqlite3.DatabaseError:
-                        continue
-                    r.problems.append(
-                        f'messages with row ids {last + 1} to {last + gap} skipped: '
-                        f'unreadable ({exc})'
-                    )
-                    break
-                else:
-                    r.problems.append(
-                        f'messages after row id {last} unreadable ({exc}); the rest of the '
-                        f'table was dropped'
-                    )
-                    break
-            if not rows:
-                break
-            dst.executemany('INSERT INTO messages VALUES (?, ?, ?, ?)', rows)
-            copied, last = copied + len(rows), rows[-1][0]
-        dst.execute('COMMIT')
-        topics = dst.execute('SELECT COUNT(*) FROM topics').fetchone()[0]
-    finally:
-        src.close()
-        dst.close()
-    if not copied and not topics:
-        fresh.unlink()
-        raise sqlite3.DatabaseError(
-            f'no row is readable ({"; ".join(r.problems)}); the file was left untouched'
-        )
-    damaged = db.with_name(db.name + '.damaged')  # kept: sqlite3's .recover may get more
-    db.replace(damaged)
-    fresh.replace(db)
-    for suffix in ('-wal', '-shm', '-journal'):
-        db.with_name(db.name + suffix).unlink(missing_ok=True)
-    r.actions.append(
-        f'copied {copied} readable messages into a fresh database; the damaged original is '
-        f'kept as {damaged.name}'
-    )
-
-
-def _recover_sqlite(db: Path, r: _FileResult) -> None:
-    """Bring a crashed SQLite file into a consistent one-file state in place."""
-    side = side_files(db)
-    if '-wal' in side:
-        r.actions.append(
-            f'replayed the write-ahead log ({side["-wal"]} bytes); an uncommitted tail, if '
-            f'any, was discarded by SQLite'
-        )
-    if '-journal' in side:
-        r.actions.append(
-            f'rolled back the hot journal ({side["-journal"]} bytes) of an interrupted transaction'
-        )
-    if sniff_file(db) != 'sqlite3':
-        raise sqlite3.DatabaseError('file is not a database')
-    conn = sqlite3.connect(str(db), isolation_level=None)
-    try:  # the first read runs SQLite's own recovery (WAL replay / journal rollback)
-        try:
-            rows = conn.execute('PRAGMA integrity_check').fetchall()
-            bad = [] if rows == [('ok',)] else [str(row[0]) for row in rows[:5]]
-        except sqlite3.DatabaseError as exc:  # e.g. a truncated file: "malformed"
-            bad = [str(exc)]
-        if not bad and (side or conn.execute('PRAGMA journal_mode').fetchone()[0] != 'delete'):
-            conn.executescript('PRAGMA wal_checkpoint(TRUNCATE); PRAGMA journal_mode=DELETE;')
-            r.changed = True
-    finally:
-        conn.close()
-    r.changed = r.changed or bool(side)
-    if bad:
-        r.problems.append(f'database integrity check failed: {"; ".join(bad)}')
-        _salvage_sqlite(db, r)
-        r.changed = True
-    r.dropped += r.problems
-
-
-def _write_sqlite_metadata(db: Path, text: str) -> None:
-    conn = sqlite3.connect(str(db), isolation_level=None)
-    try:
-        conn.executescript(
-            'BEGIN; CREATE TABLE IF NOT EXISTS metadata(id INTEGER PRIMARY KEY, '
-            'metadata_version INTEGER NOT NULL, metadata TEXT NOT NULL); DELETE FROM metadata;'
-        )
-        conn.execute(
-            'INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)',
-            (md.BAG_FORMAT_VERSION, text),
-        )
-        conn.execute('COMMIT')
-    finally:
-        conn.close()
-
-
 # ----------------------------------------------------------------------------- repair
 def _scan_mcap(src: Path, sink: McapStorage | None = None) -> _FileResult:
     """Scan one MCAP file; with ``sink``, copy every intact record into it."""
@@ -464,7 +338,7 @@ def _scan(f: Path, src: Path, target: Path, storage: str) -> _FileResult:
         if (side := f.with_name(f.name + suffix)).exists():
             shutil.copy2(side, db.with_name(db.name + suffix))
     try:
-        _recover_sqlite(db, r)
+        sqlite.recover(db, r)
         content = read_sqlite(db)
     except Exception as exc:
         raise err.CorruptBagError(
@@ -549,7 +423,7 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
     actions = [a for r in results for a in r.actions]
     if changed or problems:
         for r in results if state.storage == 'sqlite3' else []:
-            _write_sqlite_metadata(target / r.name, text)
+            sqlite.write_metadata(target / r.name, text)
         md.write_metadata_file(target, new_info, durable=True)
         actions.append('wrote a complete metadata.yaml')
         changed = True

@@ -15,9 +15,9 @@ time, from ``write`` or, when messages stop, from a thread); schema and channel
 records also written between chunks when a topic is added (``mcap.Writer`` puts them
 only into the next chunk, written once it holds a message), so the topic list is on
 disk at once; a provisional ``metadata.yaml`` from the start (rosbags writes it at
-close); a commit every flush period for SQLite (:class:`SqliteStorage` is ``rosbags``'
-writer, which commits only at close, so a SIGKILL would lose the whole bag);
-free-space checks; errors naming the bag.  No rclpy import.
+close); a commit every flush period for SQLite (:class:`.sqlite.SqliteStorage`; rosbags'
+writer commits only at close, so a SIGKILL would lose the whole bag); free-space
+checks; errors naming the bag.  No rclpy import.
 """
 
 from __future__ import annotations
@@ -34,20 +34,18 @@ import sqlite3
 import sys
 import threading
 import time
-from types import MappingProxyType, TracebackType
+from types import MappingProxyType
 from typing import Any
 
 from mcap.data_stream import RecordBuilder
 from mcap.records import Channel, McapRecord, Schema
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
-from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition
-from rosbags.interfaces import MessageDefinitionFormat as DefFormat
-from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from . import errors as err
 from . import metadata as md
 from .errors import BagArgumentError, BagError, BagWriteError, repair_hint
+from .sqlite import SqliteStorage
 
 if sys.version_info >= (3, 14):  # pragma: no cover
     from compression import zstd
@@ -141,43 +139,6 @@ class McapStorage:
         """Close the file as it is (what a crash leaves); never raises."""
         with contextlib.suppress(OSError):
             self._file.close()
-
-
-class SqliteStorage(Sqlite3Writer):
-    """``rosbags``' SQLite writer (schema, inserts, metadata at close) that commits on
-    every :meth:`flush`; rosbags commits only at close and names the file after the
-    bag directory, so only the opening is ours (same attributes: ``path``, ``conn``,
-    ``cursor``)."""
-
-    def __init__(self, path: Path) -> None:
-        """Create ``path`` (it must not exist) with the rosbags schema."""
-        if path.exists():
-            raise FileExistsError(f'{path} exists')
-        self.path = path
-        self.conn = sqlite3.connect(str(path), check_same_thread=False)  # flush thread
-        self.conn.executescript(self.SQLITE_SCHEMA)
-        self.cursor = self.conn.cursor()
-        self._types: set[str] = set()
-        self._n_topics = 0
-
-    def add_topic(
-        self, topic: str, msgtype: str, fmt: str, qos_text: str, definition: tuple[str, str, str]
-    ) -> Connection:
-        """Store the topic (and its type's definition) and commit at once."""
-        self._n_topics += 1
-        kind = DefFormat.IDL if definition[1] == 'ros2idl' else DefFormat.MSG
-        msgdef, ext = MessageDefinition(kind, definition[0]), ConnectionExtRosbag2(fmt, [])
-        conn = Connection(self._n_topics, topic, msgtype, msgdef, definition[2], 0, ext, None)
-        if msgtype not in self._types:
-            self._types.add(msgtype)
-            self.add_msgtype(conn)
-        self.add_connection(conn, qos_text)
-        self.flush()
-        return conn
-
-    def flush(self) -> None:
-        """Commit: what is written survives a crash from now on."""
-        self.conn.commit()
 
 
 @dataclass(frozen=True)
@@ -538,12 +499,7 @@ class BagWriter:
         """Return the open writer."""
         return self
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
         """Close the bag; when the body raised, close it anyway and let that propagate."""
         try:
             self.close()

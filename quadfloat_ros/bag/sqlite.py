@@ -1,0 +1,250 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The SQLite storage of a rosbag2 bag: a writer that commits, reading, recovery.
+
+From the libraries: ``rosbags``' ``Sqlite3Writer`` (rosbag2's schema, inserts, the
+metadata copy at close) and ``Sqlite3Reader`` (topics, counts, the embedded metadata of
+a consistent file, opened ``immutable``); SQLite itself replays a write-ahead log or
+rolls back a hot journal when a crashed file is opened read-write.
+
+Ours, because no library does it: :class:`SqliteStorage` commits on every flush
+(rosbags commits only at close, so a SIGKILL would lose the whole bag); and
+:func:`salvage`, which copies the readable rows of a damaged file into a fresh one,
+jumping over unreadable pages, and keeps the damaged original.  No rclpy import.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+import sqlite3
+from typing import Any, Protocol
+
+from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition
+from rosbags.interfaces import MessageDefinitionFormat as DefFormat
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+import yaml
+
+from . import metadata as md
+
+MAGIC = b'SQLite format 3\x00'
+
+
+class Notes(Protocol):
+    """Where recovery says what it found, did and dropped."""
+
+    problems: list[str]
+    actions: list[str]
+    dropped: list[str]
+    changed: bool
+
+
+class SqliteStorage(Sqlite3Writer):
+    """``rosbags``' SQLite writer (schema, inserts, metadata at close) that commits on
+    every :meth:`flush`; rosbags commits only at close and names the file after the
+    bag directory, so only the opening is ours (same attributes: ``path``, ``conn``,
+    ``cursor``)."""
+
+    def __init__(self, path: Path) -> None:
+        """Create ``path`` (it must not exist) with the rosbags schema."""
+        if path.exists():
+            raise FileExistsError(f'{path} exists')
+        self.path = path
+        self.conn = sqlite3.connect(str(path), check_same_thread=False)  # flush thread
+        self.conn.executescript(self.SQLITE_SCHEMA)
+        self.cursor = self.conn.cursor()
+        self._types: set[str] = set()
+        self._n_topics = 0
+
+    def add_topic(
+        self, topic: str, msgtype: str, fmt: str, qos_text: str, definition: tuple[str, str, str]
+    ) -> Connection:
+        """Store the topic (and its type's definition) and commit at once."""
+        self._n_topics += 1
+        kind = DefFormat.IDL if definition[1] == 'ros2idl' else DefFormat.MSG
+        msgdef, ext = MessageDefinition(kind, definition[0]), ConnectionExtRosbag2(fmt, [])
+        conn = Connection(self._n_topics, topic, msgtype, msgdef, definition[2], 0, ext, None)
+        if msgtype not in self._types:
+            self._types.add(msgtype)
+            self.add_msgtype(conn)
+        self.add_connection(conn, qos_text)
+        self.flush()
+        return conn
+
+    def flush(self) -> None:
+        """Commit: what is written survives a crash from now on."""
+        self.conn.commit()
+
+
+def side_files(db: Path) -> dict[str, int]:
+    """Non-empty ``-wal`` / ``-journal`` beside ``db``: it was not closed."""
+    sides = {s: db.with_name(db.name + s) for s in ('-wal', '-journal')}
+    return {s: p.stat().st_size for s, p in sides.items() if p.exists() and p.stat().st_size}
+
+
+@dataclass
+class SqliteContent:
+    """What a consistent SQLite file holds (:func:`read_sqlite`)."""
+
+    topics: list[md.TopicRecord] = field(default_factory=list)
+    count: int = 0
+    start: int = 0
+    end: int = 0
+    embedded: dict[str, Any] | None = None
+
+
+def parse_yaml(text: str | None) -> dict[str, Any] | None:
+    """A YAML mapping, or ``None`` for anything else."""
+    try:
+        info = yaml.safe_load(text) if text else None
+    except yaml.YAMLError:
+        return None
+    return info if isinstance(info, dict) else None
+
+
+def read_sqlite(db: Path) -> SqliteContent:
+    """Topics with counts, time span and embedded metadata of a consistent file, read by
+    rosbags' storage reader (it opens the file ``immutable``)."""
+    from rosbags.interfaces import ConnectionExtRosbag2
+    from rosbags.rosbag2.metadata import dump_qos_v9
+    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
+
+    reader = Sqlite3Reader(db)
+    reader.open()
+    try:
+        out = SqliteContent()
+        for c in reader.connections:
+            assert isinstance(c.ext, ConnectionExtRosbag2)
+            qos = [dict(q) for q in dump_qos_v9(c.ext.offered_qos_profiles)]
+            out.topics.append(
+                md.TopicRecord(
+                    c.topic, c.msgtype, c.ext.serialization_format, qos, c.digest, c.msgcount
+                )
+            )
+        m = reader.metadata
+        out.count, out.start, out.end = m.message_count, m.start_time, m.end_time - 1
+        conn = reader.dbconn
+        assert conn is not None
+        tables = {t for (t,) in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        if 'metadata' in tables:
+            row = conn.execute('SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1').fetchone()
+            out.embedded = parse_yaml(row[0] if row else None)
+        return out
+    finally:
+        reader.close()
+
+
+def salvage(db: Path, r: Notes) -> None:
+    """Copy every readable row of a damaged database into a fresh file, then swap."""
+    fresh = db.with_name(db.name + '.salvage')
+    fresh.unlink(missing_ok=True)
+    src = sqlite3.connect(f'file:{db}?mode=ro', uri=True, isolation_level=None)
+    dst = sqlite3.connect(str(fresh), isolation_level=None)
+    copied = last = 0
+    query = (
+        'SELECT id, topic_id, timestamp, data FROM messages WHERE id > ? ORDER BY id LIMIT 1000'
+    )
+    try:
+        dst.executescript(f'BEGIN; {Sqlite3Writer.SQLITE_SCHEMA}; DELETE FROM schema;')
+        for table, cols in (('schema', 2), ('topics', 6), ('message_definitions', 5)):
+            try:
+                rows = [row[:cols] for row in src.execute(f'SELECT * FROM {table}')]
+            except sqlite3.DatabaseError as exc:
+                r.problems.append(f'table {table} unreadable ({exc}); dropped')
+                continue
+            dst.executemany(f'INSERT INTO {table} VALUES ({", ".join("?" * cols)})', rows)
+        while True:
+            try:
+                rows = src.execute(query, (last,)).fetchall()
+            except sqlite3.DatabaseError as exc:
+                for gap in (16, 256, 4096, 65536, 2**20, 2**24):  # jump over damaged pages
+                    try:
+                        rows = src.execute(query, (last + gap,)).fetchall()
+                    except sqlite3.DatabaseError:
+                        continue
+                    r.problems.append(
+                        f'messages with row ids {last + 1} to {last + gap} skipped: '
+                        f'unreadable ({exc})'
+                    )
+                    break
+                else:
+                    r.problems.append(
+                        f'messages after row id {last} unreadable ({exc}); the rest of the '
+                        f'table was dropped'
+                    )
+                    break
+            if not rows:
+                break
+            dst.executemany('INSERT INTO messages VALUES (?, ?, ?, ?)', rows)
+            copied, last = copied + len(rows), rows[-1][0]
+        dst.execute('COMMIT')
+        topics = dst.execute('SELECT COUNT(*) FROM topics').fetchone()[0]
+    finally:
+        src.close()
+        dst.close()
+    if not copied and not topics:
+        fresh.unlink()
+        raise sqlite3.DatabaseError(
+            f'no row is readable ({"; ".join(r.problems)}); the file was left untouched'
+        )
+    damaged = db.with_name(db.name + '.damaged')  # kept: sqlite3's .recover may get more
+    db.replace(damaged)
+    fresh.replace(db)
+    for suffix in ('-wal', '-shm', '-journal'):
+        db.with_name(db.name + suffix).unlink(missing_ok=True)
+    r.actions.append(
+        f'copied {copied} readable messages into a fresh database; the damaged original is '
+        f'kept as {damaged.name}'
+    )
+
+
+def recover(db: Path, r: Notes) -> None:
+    """Bring a crashed SQLite file into a consistent one-file state in place."""
+    side = side_files(db)
+    if '-wal' in side:
+        r.actions.append(
+            f'replayed the write-ahead log ({side["-wal"]} bytes); an uncommitted tail, if '
+            f'any, was discarded by SQLite'
+        )
+    if '-journal' in side:
+        r.actions.append(
+            f'rolled back the hot journal ({side["-journal"]} bytes) of an interrupted transaction'
+        )
+    with open(db, 'rb') as f:
+        if f.read(len(MAGIC)) != MAGIC:
+            raise sqlite3.DatabaseError('file is not a database')
+    conn = sqlite3.connect(str(db), isolation_level=None)
+    try:  # the first read runs SQLite's own recovery (WAL replay / journal rollback)
+        try:
+            rows = conn.execute('PRAGMA integrity_check').fetchall()
+            bad = [] if rows == [('ok',)] else [str(row[0]) for row in rows[:5]]
+        except sqlite3.DatabaseError as exc:  # e.g. a truncated file: "malformed"
+            bad = [str(exc)]
+        if not bad and (side or conn.execute('PRAGMA journal_mode').fetchone()[0] != 'delete'):
+            conn.executescript('PRAGMA wal_checkpoint(TRUNCATE); PRAGMA journal_mode=DELETE;')
+            r.changed = True
+    finally:
+        conn.close()
+    r.changed = r.changed or bool(side)
+    if bad:
+        r.problems.append(f'database integrity check failed: {"; ".join(bad)}')
+        salvage(db, r)
+        r.changed = True
+    r.dropped += r.problems
+
+
+def write_metadata(db: Path, text: str) -> None:
+    """Replace the metadata copy a SQLite file keeps inside (table ``metadata``)."""
+    conn = sqlite3.connect(str(db), isolation_level=None)
+    try:
+        conn.executescript(
+            'BEGIN; CREATE TABLE IF NOT EXISTS metadata(id INTEGER PRIMARY KEY, '
+            'metadata_version INTEGER NOT NULL, metadata TEXT NOT NULL); DELETE FROM metadata;'
+        )
+        conn.execute(
+            'INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)',
+            (md.BAG_FORMAT_VERSION, text),
+        )
+        conn.execute('COMMIT')
+    finally:
+        conn.close()
