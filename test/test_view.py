@@ -434,3 +434,34 @@ def test_bag_play_view_option_serves_the_bag(ros_env, tmp_path):
     assert len(gts) > 20
     # Each played sample reaches the client as the bag holds it (stamp and pose).
     assert {pose(d) for d in gts} <= recorded
+
+
+def test_the_layout_reads_topics_the_view_serves():
+    """foxglove/quadfloat.json: every panel's topic is one the view advertises."""
+    import json
+    from pathlib import Path
+    import re
+
+    from quadfloat_ros.ros.types import GRAPH_TOPICS
+
+    layout = json.loads(
+        (Path(__file__).resolve().parent.parent / 'foxglove' / 'quadfloat.json').read_text()
+    )
+    served = {'/' + t for t in GRAPH_TOPICS} | set(SCENE_TOPICS) | {'/clock'}
+    panels = layout['configById']
+    used = set()
+    for config in panels.values():
+        for path in config.get('paths', []):
+            used.add(re.match(r'(/[^.]+)', path['value']).group(1))
+        used |= set(config.get('topics', {}))
+        if 'topicPath' in config:
+            used.add(config['topicPath'])
+    assert used and used <= served, used - served
+    kinds = {name.split('!')[0] for name in panels}
+    assert {'3D', 'Plot', 'StateTransitions'} <= kinds
+    assert panels['3D!quadfloat']['topics']['/view/scene']['visible']
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node['first']) + leaves(node['second'])
+
+    assert sorted(leaves(layout['layout'])) == sorted(panels)
