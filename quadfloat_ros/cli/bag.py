@@ -164,7 +164,7 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
 
     with open_bag(args.bag) as bag:
         topics = bag.topics
-        info = {
+        info: dict[str, Any] = {
             'bag': str(args.bag),
             'storage': bag.storage,
             'compression': bag.compression,

@@ -22,6 +22,7 @@ import signal
 import sys
 import time
 from types import FrameType
+from typing import cast
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -123,7 +124,7 @@ def spin_until_finished(
     # What the spin waits on: the node's future, or a signal.  A signal completes it and
     # wakes the executor: seen here, setting a flag alone did not end the EventsExecutor's
     # spin of a busy in-process graph.
-    target = Future()
+    target: Future = Future()
 
     def end_spin(*_args: object) -> None:
         if not target.done():
@@ -147,7 +148,7 @@ def spin_until_finished(
             if context.ok():
                 raise
     if finished.done():
-        return int(finished.result())
+        return int(cast(int, finished.result()))
     if stop is not None and stop.signum is not None:
         return stop.exit_code
     return EXIT_INTERRUPTED
