@@ -216,6 +216,7 @@ def test_launch_arguments_are_quadfloat_sim_options_with_its_defaults():
         'seed': '',
         'stats': '',
         'record': '',
+        'bridge': '',
     }
     assert declared == expected
     assert (
@@ -225,6 +226,7 @@ def test_launch_arguments_are_quadfloat_sim_options_with_its_defaults():
         and sim.seed is None
         and sim.stats is None
         and sim.record is None
+        and sim.bridge is None
     )
 
 

@@ -176,6 +176,7 @@ def describe_graph(options: GraphOptions) -> Graph:
         # boundary topics, and with no /clock every node runs on the wall clock.
         names.append('teensy_bridge')
         overrides['teensy_bridge'] = {'teensy.port': str(options.bridge)}
+        overrides['scenario']['wall_clock'] = True
         for name in names:
             overrides.setdefault(name, {})['use_sim_time'] = False
     if options.view is not None:

@@ -8,9 +8,9 @@ odom, each stamped with the sim time from which it holds; transient local, so a 
 controller still gets it).  Open-loop scenarios (``roll-impulse``, ``pitch-impulse``,
 ``yaw-impulse``: the paper's model validation) answer every ``imu/data`` sample with
 the scheduled ``cmd_wrench`` instead of a controller.  The node exits 0 when ``/clock``
-reaches the scenario's duration.  Without sim time (``use_sim_time`` false: the real
-vehicle, ``quadfloat sim --bridge``) the scenario's times count from the node's start on
-the wall clock, and a wall-clock timer ends the run.
+reaches the scenario's duration.  With ``wall_clock`` (the real vehicle: ``quadfloat sim
+--bridge`` sets it, and ``use_sim_time`` false) the scenario's times count from the
+node's start on its clock, and a timer ends the run: there is no ``/clock``.
 """
 
 from __future__ import annotations
@@ -80,8 +80,16 @@ class ScenarioNode(Node):
         self.duration_s = duration or self.scenario.duration_s
         self.finished: Future = Future()
         self._last_t: int | None = None
-        # The scenario's t = 0: sim time 0, or the start on the wall clock (no /clock).
-        wall = not self.get_parameter('use_sim_time').value
+        wall = self.declare_parameter(
+            'wall_clock',
+            False,
+            ParameterDescriptor(
+                description="the scenario's t = 0 is the node's start on its clock, and a "
+                'timer ends the run (the real vehicle, no /clock: quadfloat sim --bridge)',
+                read_only=True,
+            ),
+        ).value
+        # The scenario's t = 0: sim time 0, or the node's start (no /clock).
         self._origin_ns = self.get_clock().now().nanoseconds if wall else 0
         self._end_ns = self._origin_ns + int(round(self.duration_s * 1e9))
         if wall:
