@@ -277,21 +277,28 @@ class RateMeter:
             raise DiagnosticsError(f'window_s = {self.window_s!r}: must be a time > 0 s')
         self.start_ns = _ns('start_ns', self.start_ns)
         self._window_ns = int(round(self.window_s * NS_PER_S))
+        self._keep_ns = 2 * self._window_ns
 
     def record(self, t_ns: int, count: int = 1) -> None:
         """``count`` events at ``t_ns``."""
-        t = _ns('t_ns', t_ns)
-        if isinstance(count, bool) or not isinstance(count, numbers.Integral) or count < 0:
-            raise DiagnosticsError(f'count = {count!r}: must be an integer >= 0')
-        if count == 0:
-            return
-        self.total += int(count)
-        self._events.append((t, int(count)))
+        # On every node's per-message path: the common case (one event, an int stamp)
+        # skips the checks.
+        if type(t_ns) is int and count == 1:
+            t = t_ns
+        else:
+            t = _ns('t_ns', t_ns)
+            if isinstance(count, bool) or not isinstance(count, numbers.Integral) or count < 0:
+                raise DiagnosticsError(f'count = {count!r}: must be an integer >= 0')
+            if count == 0:
+                return
+        self.total += count
+        events = self._events
+        events.append((t, count))
         # Bounded memory whoever reads the rate, and how seldom: an event two windows
         # older than the newest can count for no ``now`` at or after that one.
-        horizon = t - 2 * self._window_ns
-        while self._events[0][0] <= horizon:
-            self._events.popleft()
+        horizon = t - self._keep_ns
+        while events[0][0] <= horizon:
+            events.popleft()
 
     def count(self, now_ns: int) -> int:
         """Events in the window ending at ``now_ns``."""

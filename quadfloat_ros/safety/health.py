@@ -102,13 +102,12 @@ class NodeHealth:
         self._faults[name] = self._meter()
 
     def _seen(self, table: dict[str, tuple[RateMeter, float | None]], key: str, t: int) -> None:
-        try:
-            meter = table[key][0]
-        except KeyError:
+        entry = table.get(key)
+        if entry is None:
             raise DiagnosticsError(
                 f'{key!r} is not a topic of {self.name!r} (topics: {", ".join(table)})'
-            ) from None
-        meter.record(t)
+            )
+        entry[0].record(t)
         if t > self.newest_ns:
             self.newest_ns = t
 
