@@ -463,6 +463,8 @@ BAD_PARAMETERS = [
     # code 2 of run_node) that names the parameter.
     ('vehicle.waterplane_area_m2', 0.01),  # rest draft 0.095 m > 0.05 m hull
     ('environment.start_x_m', 5.0),  # outside the 1.5 m pool
+    ('fault_imu_stop_at_s', -1.0),  # fault injection: a sim time >= 0
+    ('fault_lidar_stop_at_s', -0.5),
 ]
 
 
@@ -476,3 +478,36 @@ def test_bad_parameter_at_start_raises_config_error_naming_it(ros, name, value):
         assert 'vehicle.' in str(info.value)
     else:
         assert name in str(info.value)
+
+
+def test_fault_injection_stops_the_imu_or_the_lidar_at_its_time_and_ready_is_latched(ros):
+    """fault_*_stop_at_s: the sensor sends nothing from that sim time on (real time, so
+    the plant keeps ticking without answers); boundary/ready is true from the start."""
+    from std_msgs.msg import Bool
+
+    from quadfloat_ros.nodes.plant import PlantNode
+
+    stop_imu_s, stop_lidar_s = 1.0, 1.5
+    node = ros.node(
+        PlantNode,
+        {
+            'plant.mode': 'realtime',
+            'fault_imu_stop_at_s': stop_imu_s,
+            'fault_lidar_stop_at_s': stop_lidar_s,
+        },
+    )
+    ready = ros.listen(Bool, 'boundary/ready', qos.LATCHED)
+    imu = ros.listen(Imu, 'imu/raw', qos.SENSOR_SUB)
+    front = ros.listen(Range, 'lidar/front/range', qos.SENSOR_SUB)
+    assert ros.spin_until(lambda: ready and [m.data for m in ready] == [True])
+    # Past both stops by more than the 1 s rate window (sim time: the plant's ticks).
+    assert ros.spin_until(lambda: node.ticks * 0.01 > stop_lidar_s + 1.1, 20.0)
+    stamps = [messages.stamp_to_ns(m.header.stamp) for m in imu]
+    assert stamps and max(stamps) < stop_imu_s * 1e9
+    ranges = [messages.stamp_to_ns(m.header.stamp) for m in front]
+    assert ranges and max(ranges) < stop_lidar_s * 1e9
+    # Its /diagnostics entry says so.
+    health = node._diag.entries()[0]
+    assert health.name == '/plant: health' and health.level == 2  # ERROR
+    assert 'rate_out_hz.imu/raw = 0 Hz' in health.message
+    assert 'rate_out_hz.lidar/front/range = 0 Hz' in health.message
