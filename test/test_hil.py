@@ -67,6 +67,57 @@ def relay(emulator, tmp_path):
         r.stop()
 
 
+def test_thrust_curve_is_monotonic_clamped_and_a_nan_stops(firmware):
+    """The firmware's curve (N -> ESC pulse, ``core/firmware.cpp``), asked through the
+    host program: 0 N, negatives and NaN give the stop pulse, >= 8 N full throttle,
+    monotonic in between, and its forward map returns the thrust within a pulse step."""
+    master, slave = os.openpty()
+    values = [i * 0.05 for i in range(181)] + [-1.0, float('nan'), float('inf')]
+    try:
+        out = subprocess.run(
+            [str(firmware), '--fd', str(master)],
+            input=''.join(f'curve {v!r}\n' for v in values) + 'quit\n',
+            capture_output=True,
+            text=True,
+            timeout=10,
+            pass_fds=(master,),
+        ).stdout
+    finally:
+        os.close(master)
+        os.close(slave)
+    rows = [line.split() for line in out.splitlines() if line.startswith('curve')]
+    assert len(rows) == len(values)
+    pulses = [int(r[2]) for r in rows]
+    back = [float(r[3]) for r in rows]
+    ramp = pulses[:181]
+    assert ramp[0] == 1000 and all(b >= a for a, b in zip(ramp, ramp[1:]))  # noqa: RUF007
+    assert all(p == 2000 for p, v in zip(ramp, values) if v >= 8.0)
+    assert pulses[181:] == [1000, 1000, 2000]  # -1 N, NaN: stop; +inf: the clamp
+    for v, t, pulse in zip(values[:161], back[:161], ramp[:161]):
+        # One pulse step of the curve at that thrust: dT/du = 2 * 8 N * x / 1000 us.
+        step = 16.0 * (pulse - 1000) / 1000.0 / 1000.0 + 1e-3
+        assert abs(t - v) <= step, (v, t, pulse)
+
+
+def test_emulate_prints_the_device_and_writes_ground_truth(ros_env, tmp_path):
+    stats = tmp_path / 'emu.json'
+    link = tmp_path / 'ttyTEENSY'
+    out = subprocess.run(
+        [str(QUADFLOAT), 'teensy', 'emulate', '--duration', '1.5', '--stats', str(stats),
+         '--link', str(link)],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert f'teensy emulator on {link}' in out.stdout
+    data = json.loads(stats.read_text())
+    assert data['boots'] == 1 and data['ticks'] > 50 and len(data['final_state']) == 12
+    assert data['firmware']['imu_samples'] > 50 and data['firmware']['watchdog_trips'] == 0
+    assert not link.exists()  # the symlink goes with the emulator
+
+
 def supervisor_state(enabled: bool) -> DiagnosticStatus:
     return DiagnosticStatus(
         name='mixer: supervisor',

@@ -209,3 +209,18 @@ def test_range_status_mapping():
     assert range_value(3, 0.0) == -math.inf
     for status in (1, 2, 5, 255):
         assert range_value(status, 0.5) is None
+
+
+# ----------------------------------------------------------------------------- graph
+def test_graph_with_a_bridge_has_no_plant_and_runs_on_the_wall_clock():
+    from quadfloat_ros.graph.description import GraphOptions, describe_graph
+    from quadfloat_ros.params.schema import ConfigError
+
+    graph = describe_graph(GraphOptions(mode='realtime', bridge='/dev/ttyACM0'))
+    names = [n.name for n in graph.nodes]
+    assert 'plant' not in names and names[-1] == 'teensy_bridge'
+    assert graph.node('teensy_bridge').overrides['teensy.port'] == '/dev/ttyACM0'
+    assert graph.node('scenario').overrides['wall_clock'] is True
+    assert all(n.overrides['use_sim_time'] is False for n in graph.nodes)
+    with pytest.raises(ConfigError, match='real time, not in lockstep'):
+        describe_graph(GraphOptions(mode='lockstep', bridge='/dev/ttyACM0'))

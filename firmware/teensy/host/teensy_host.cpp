@@ -11,9 +11,11 @@
 //           lidar FRONT_M FRONT_STATUS LEFT_M LEFT_STATUS
 //           imu_fail                                (the BNO055 stops answering)
 //           reset                                   (a reboot: sequence 0, clock near 0)
+//           curve THRUST_N                          (prints the thrust curve's pulse for it)
 //           quit
 //   stdout: boot T_US
 //           esc T_US US1 US2 US3 US4 N1 N2 N3 N4 ARMED   (on every change of the outputs)
+//           curve THRUST_N PULSE_US THRUST_BACK_N
 //           stats KEY=VALUE ...                          (at exit)
 //
 // Options: --fd N (required), --command-timeout-ms MS (default 100), --clock-drift-ppm D
@@ -118,7 +120,8 @@ uint16_t mm(double m) {
 }
 
 // One stdin line; false on quit.
-bool handle_line(const std::string& line, HostHardware& hw, bool* reset) {
+bool handle_line(const std::string& line, HostHardware& hw, const qf::fw::ThrustCurve& curve,
+                 bool* reset) {
   std::istringstream in(line);
   std::string cmd;
   in >> cmd;
@@ -148,6 +151,12 @@ bool handle_line(const std::string& line, HostHardware& hw, bool* reset) {
     left.mm = mm(l);
     left.status = static_cast<uint8_t>(ls);
     hw.set_ranges(front, left);
+  } else if (cmd == "curve") {
+    std::string text;
+    in >> text;
+    const float t = std::strtof(text.c_str(), nullptr);  // also "nan", "inf"
+    const uint16_t pulse = curve.pulse_for(t);
+    std::printf("curve %s %u %.6f\n", text.c_str(), pulse, curve.thrust_for(pulse));
   } else if (cmd == "reset") {
     *reset = true;
   } else if (cmd == "quit") {
@@ -205,7 +214,7 @@ int main(int argc, char** argv) {
     if (n == 0) running = false;  // the plant side went away
     size_t nl;
     while ((nl = pending.find('\n')) != std::string::npos) {
-      if (!handle_line(pending.substr(0, nl), hw, &reset)) running = false;
+      if (!handle_line(pending.substr(0, nl), hw, config.curve, &reset)) running = false;
       pending.erase(0, nl + 1);
     }
     if (reset) {
