@@ -230,6 +230,37 @@ def test_a_non_finite_command_is_zero_thrust(ros, bridge, emulator):
     assert emulator.thrusts_n == (0.0, 0.0, 0.0, 0.0)
 
 
+def test_link_statistics_are_on_diagnostics(ros, bridge, relay):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    arrays = ros.listen(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+    relay.inject('crc')
+
+    def link_entry():
+        for array in arrays:
+            for status in array.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name.endswith('teensy link') and values.get('crc_errors') == '1':
+                    return values
+        return None
+
+    assert ros.spin_until(lambda: link_entry() is not None, 10.0), arrays[-1:]
+    values = link_entry()
+    assert values is not None
+    assert values['state'] == 'up' and values['port'] == str(relay.link)
+    for key in (
+        'frames',
+        'resyncs',
+        'frames_lost',
+        'teensy_restarts',
+        'clock_offset_s',
+        'clock_drift_ppm',
+        'lag_median_ms',
+        'rate_out_hz.imu/raw',
+    ):
+        assert key in values, (key, sorted(values))
+
+
 FAULTS = {
     # fault: (counter that must grow, link state afterwards)
     'crc': 'crc_errors',
