@@ -38,26 +38,52 @@ x/y and 1 s for psi).  This module documents and reproduces that method in the o
    metrics of the closed-loop linear step response (:class:`PIDesign`).
 
 Only numpy and scipy are used here; the tests check the results with python-control.
+Steps 1 and 4 live in :mod:`~quadfloat_ros.control.plants` and
+:mod:`~quadfloat_ros.control.loop_analysis`; every name is importable from here too.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 import dataclasses
 from dataclasses import dataclass
-import functools
 import math
 
 import numpy as np
-from scipy import optimize, signal
+from scipy import optimize
 
-from quadfloat_ros.analysis import metrics as core_metrics
-from quadfloat_ros.analysis.metrics import StepMetrics, StepMetricsError
+from quadfloat_ros.control.loop_analysis import (
+    SETTLING_BAND,
+    DesignStep,
+    _loop_polys,
+    closed_loop_step,
+    loop_margins,
+    step_metrics,
+)
+from quadfloat_ros.control.plants import (
+    LOOP_AXES,
+    PAPER_MOTOR_DELAY_S,
+    ActuatorModel,
+    DesignError,
+    LinearPlant,
+    actuator_plant,
+    loop_plant,
+    pade_coefficients,
+    pitch_plant,
+    roll_plant,
+    vehicle_actuator,
+    with_actuator,
+    x_from_pitch_plant,
+    x_plant,
+    y_from_roll_plant,
+    y_plant,
+    yaw_plant,
+)
 from quadfloat_ros.params.schema import ControllerParams, VehicleParams, build_section
 
 __all__ = [
     'DesignError',
     'LinearPlant',
+    'vehicle_actuator',
     'DesignStep',
     'PIDesign',
     'DesignTargets',
@@ -100,522 +126,8 @@ RESPONSE_TIME_CROSSOVER_PRODUCT = 2.0
 #: reproduces MathWorks' published pidtune(1/(s+1)^3, 'PI', 1.0) (Kp 2.83, Ki 0.0495,
 #: PM 44.0 deg); it is a fit to that one example, not pidtune's general rule.
 FALLBACK_INTEGRAL_RATIO = 0.0175
-#: Settling band of the step metrics (the paper's Table 1 uses 2 %).
-SETTLING_BAND = 0.02
-#: Axes of the PoseController, in its order.
-LOOP_AXES = ('x', 'y', 'yaw')
 
 _ON_INFEASIBLE = ('raise', 'lower_margin', 'lower_crossover')
-_MIN_STEP_SAMPLES = 2001
-_MAX_STEP_SAMPLES = 100001
-
-
-class DesignError(ValueError):
-    """A design target that cannot be met, or a plant that cannot be designed for."""
-
-
-# --------------------------------------------------------------------------------------
-# Plants
-# --------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LinearPlant:
-    """A SISO transfer function ``num(s) / den(s)`` (coefficients, highest power first).
-
-    :param name: what it maps, e.g. ``'y/tau_phi'``.
-    :param num: numerator coefficients.
-    :param den: denominator coefficients (leading one non-zero).
-    :raises DesignError: on non-finite coefficients, a zero leading denominator
-        coefficient, or an improper plant.
-    """
-
-    name: str
-    num: tuple[float, ...]
-    den: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        num = np.trim_zeros(np.asarray(self.num, dtype=float), 'f')
-        den = np.asarray(self.den, dtype=float)
-        if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
-            raise DesignError(f'plant {self.name}: coefficients must be finite')
-        if den.size == 0 or den[0] == 0.0:
-            raise DesignError(
-                f'plant {self.name}: den = {self.den!r}: leading coefficient must be non-zero'
-            )
-        if num.size == 0:
-            raise DesignError(
-                f'plant {self.name}: num = {self.num!r}: the plant has zero '
-                'gain (is base_thrust_n 0?)'
-            )
-        if num.size > den.size:
-            raise DesignError(f'plant {self.name}: improper (more zeros than poles)')
-        object.__setattr__(self, 'num', tuple(float(c) for c in num))
-        object.__setattr__(self, 'den', tuple(float(c) for c in den))
-
-    def response(self, w: np.ndarray) -> np.ndarray:
-        """Frequency response G(j w).
-
-        :param w: angular frequencies in rad/s.
-        :return: complex response, same shape as ``w``.
-        """
-        s = 1j * np.asarray(w, dtype=float)
-        return np.polyval(self.num, s) / np.polyval(self.den, s)
-
-    def phase(self, w: float) -> float:
-        """Unwrapped phase of G(j w) in rad, continuous in w (sum of root angles).
-
-        :param w: angular frequency in rad/s (> 0).
-        :return: the phase; a pole at the origin contributes -pi/2.
-        """
-        s = 1j * float(w)
-        angle = sum(np.angle(s - z) for z in np.roots(self.num))
-        angle -= sum(np.angle(s - p) for p in np.roots(self.den))
-        if self.num[0] / self.den[0] < 0.0:
-            angle += math.pi
-        return float(angle)
-
-    def negated(self, name: str | None = None) -> LinearPlant:
-        """Return ``-G`` (the loop plant after a sign flip in the controller)."""
-        return LinearPlant(name or f'-({self.name})', tuple(-c for c in self.num), self.den)
-
-
-#: The paper's measured motor delay per loop (s), section Discussion, "Model Discussion",
-#: subsection phi, theta: in the open-loop roll and pitch impulse validation the
-#: experiment lags the model by "~0.18 s and ~0.19 s ... for the two angles
-#: respectively, ... caused by the initial build-up of thrust from the propeller".  The
-#: y loop acts through roll (0.18 s), the x loop through pitch (0.19 s); the paper gives
-#: no yaw figure, and the same four motors make the yaw torque, so yaw takes the larger
-#: 0.19 s.  Linear tuning models only (issue 12 item 1 puts it into the plant).
-PAPER_MOTOR_DELAY_S = {'x': 0.19, 'y': 0.18, 'yaw': 0.19}
-
-
-@dataclass(frozen=True)
-class ActuatorModel:
-    """Motor response between the controller's torque and the torque on the hull.
-
-    ``A(s) = exp(-delay_s s) / (lag_s s + 1)``: a transport delay in series with a
-    first-order lag, for the *linear* loop models only.  :meth:`response` is exact;
-    :func:`actuator_plant` is the rational model (the delay as a Pade approximant of
-    ``pade_order``, kept even so that the leading coefficients stay positive).
-
-    :param lag_s: time constant of the first-order lag (0: none).
-    :param delay_s: transport delay (0: none).
-    :param pade_order: order of the Pade approximant of the delay (even, 2..10).
-    :raises DesignError: on negative or non-finite times or a bad order.
-    """
-
-    lag_s: float = 0.0
-    delay_s: float = 0.0
-    pade_order: int = 6
-
-    def __post_init__(self) -> None:
-        for name in ('lag_s', 'delay_s'):
-            v = float(getattr(self, name))
-            if not math.isfinite(v) or v < 0.0:
-                raise DesignError(
-                    f'actuator {name} = {getattr(self, name)!r}: must be finite and >= 0'
-                )
-        if (
-            not isinstance(self.pade_order, int)
-            or self.pade_order % 2
-            or not 2 <= self.pade_order <= 10
-        ):
-            raise DesignError(
-                f'actuator pade_order = {self.pade_order!r}: must be an even integer in 2..10'
-            )
-
-    @property
-    def is_ideal(self) -> bool:
-        """True when the motors act at once (no lag, no delay)."""
-        return self.lag_s == 0.0 and self.delay_s == 0.0
-
-    def response(self, w: np.ndarray) -> np.ndarray:
-        """Exact frequency response ``exp(-j w delay) / (1 + j w lag)``."""
-        w = np.asarray(w, dtype=float)
-        return np.exp(-1j * w * self.delay_s) / (1.0 + 1j * w * self.lag_s)
-
-    def describe(self) -> str:
-        """E.g. ``'delay 0.18 s'``, ``'lag 0.1 s + delay 0.18 s'`` or ``'none'``."""
-        parts = []
-        if self.lag_s:
-            parts.append(f'lag {self.lag_s:g} s')
-        if self.delay_s:
-            parts.append(f'delay {self.delay_s:g} s')
-        return ' + '.join(parts) or 'none'
-
-
-def pade_coefficients(delay_s: float, order: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Pade approximant of ``exp(-delay_s s)``: ``(num, den)``, highest power first.
-
-    ``den_k = (2n - k)! n! / ((2n)! k! (n - k)!) (delay s)^k`` and ``num_k`` the same with
-    ``(-delay s)^k`` (the classical diagonal approximant; python-control's ``pade``).
-
-    :param delay_s: the delay (>= 0; 0 gives ``1 / 1``).
-    :param order: numerator and denominator degree (>= 1).
-    """
-    if delay_s == 0.0:
-        return (1.0,), (1.0,)
-    n = int(order)
-    c = [
-        math.factorial(2 * n - k)
-        * math.factorial(n)
-        / (math.factorial(2 * n) * math.factorial(k) * math.factorial(n - k))
-        * delay_s**k
-        for k in range(n + 1)
-    ]
-    num = tuple(ck * (-1.0) ** k for k, ck in enumerate(c))[::-1]
-    den = tuple(c)[::-1]
-    return num, den
-
-
-def actuator_plant(actuator: ActuatorModel) -> LinearPlant:
-    """The rational actuator model ``Pade(delay) / (lag s + 1)`` as a :class:`LinearPlant`."""
-    num, den = pade_coefficients(actuator.delay_s, actuator.pade_order)
-    return LinearPlant('actuator', num, tuple(np.polymul(den, [actuator.lag_s, 1.0])))
-
-
-def with_actuator(plant: LinearPlant, actuator: ActuatorModel | None) -> LinearPlant:
-    """``plant`` in series with the rational actuator model (unchanged if ideal or None)."""
-    if actuator is None or actuator.is_ideal:
-        return plant
-    return _series(f'{plant.name}*A', plant, actuator_plant(actuator))
-
-
-def _damping(vehicle: VehicleParams, index: int) -> float:
-    return float(vehicle.damping_linear[index])
-
-
-def _restoring_roll(vehicle: VehicleParams) -> float:
-    return (
-        vehicle.water_density_kg_m3
-        * vehicle.gravity_m_s2
-        * vehicle.displaced_volume
-        * vehicle.metacentric_height_transverse_m
-    )
-
-
-def _restoring_pitch(vehicle: VehicleParams) -> float:
-    return (
-        vehicle.water_density_kg_m3
-        * vehicle.gravity_m_s2
-        * vehicle.displaced_volume
-        * vehicle.metacentric_height_longitudinal_m
-    )
-
-
-def yaw_plant(vehicle: VehicleParams) -> LinearPlant:
-    """psi / tau_psi = 1 / (I_zz s^2 + D_N s): no restoring moment in yaw."""
-    return LinearPlant(
-        'psi/tau_psi', (1.0,), (vehicle.inertia_zz_kg_m2, _damping(vehicle, 5), 0.0)
-    )
-
-
-def roll_plant(vehicle: VehicleParams) -> LinearPlant:
-    """phi / tau_phi = 1 / (I_xx s^2 + D_K s + rho g nabla GM_T)."""
-    return LinearPlant(
-        'phi/tau_phi',
-        (1.0,),
-        (vehicle.inertia_xx_kg_m2, _damping(vehicle, 3), _restoring_roll(vehicle)),
-    )
-
-
-def pitch_plant(vehicle: VehicleParams) -> LinearPlant:
-    """theta / tau_theta = 1 / (I_yy s^2 + D_M s + rho g nabla GM_L)."""
-    return LinearPlant(
-        'theta/tau_theta',
-        (1.0,),
-        (vehicle.inertia_yy_kg_m2, _damping(vehicle, 4), _restoring_pitch(vehicle)),
-    )
-
-
-def _thrust(base_thrust_n: float) -> float:
-    t = float(base_thrust_n)
-    if not math.isfinite(t) or t <= 0.0:
-        raise DesignError(
-            f'base_thrust_n = {base_thrust_n!r}: must be > 0, or tilting '
-            'gives no horizontal force and x/y cannot be controlled'
-        )
-    return t
-
-
-def y_from_roll_plant(vehicle: VehicleParams, base_thrust_n: float) -> LinearPlant:
-    """y / phi = -T0 / (m s^2 + D_Y s)  (F_y = -T sin(phi), eq. nonlinforce at psi = 0)."""
-    return LinearPlant(
-        'y/phi', (-_thrust(base_thrust_n),), (vehicle.mass_kg, _damping(vehicle, 1), 0.0)
-    )
-
-
-def x_from_pitch_plant(vehicle: VehicleParams, base_thrust_n: float) -> LinearPlant:
-    """x / theta = +T0 / (m s^2 + D_X s)  (F_x = T sin(theta), eq. nonlinforce at psi = 0)."""
-    return LinearPlant(
-        'x/theta', (_thrust(base_thrust_n),), (vehicle.mass_kg, _damping(vehicle, 0), 0.0)
-    )
-
-
-def _series(name: str, a: LinearPlant, b: LinearPlant) -> LinearPlant:
-    return LinearPlant(name, tuple(np.polymul(a.num, b.num)), tuple(np.polymul(a.den, b.den)))
-
-
-def y_plant(vehicle: VehicleParams, base_thrust_n: float) -> LinearPlant:
-    """y / tau_phi: roll dynamics in series with y / phi (negative gain)."""
-    return _series('y/tau_phi', y_from_roll_plant(vehicle, base_thrust_n), roll_plant(vehicle))
-
-
-def x_plant(vehicle: VehicleParams, base_thrust_n: float) -> LinearPlant:
-    """x / tau_theta: pitch dynamics in series with x / theta."""
-    return _series('x/tau_theta', x_from_pitch_plant(vehicle, base_thrust_n), pitch_plant(vehicle))
-
-
-def loop_plant(axis: str, vehicle: VehicleParams, base_thrust_n: float) -> LinearPlant:
-    """The plant one PI loop of the PoseController sees, its sign convention included.
-
-    The y loop commands ``tau_phi = -u_y``, so its loop plant is ``-(y/tau_phi)``, with
-    positive gain like the x and yaw loops.
-
-    :param axis: 'x', 'y' or 'yaw'.
-    :raises DesignError: on an unknown axis or a zero base thrust (x, y).
-    """
-    if axis == 'x':
-        return x_plant(vehicle, base_thrust_n)
-    if axis == 'y':
-        return y_plant(vehicle, base_thrust_n).negated('-y/tau_phi')
-    if axis == 'yaw':
-        return yaw_plant(vehicle)
-    raise DesignError(f'axis = {axis!r}: must be one of {", ".join(LOOP_AXES)}')
-
-
-# --------------------------------------------------------------------------------------
-# Analysis of a PI loop
-# --------------------------------------------------------------------------------------
-
-
-def _loop_polys(plant: LinearPlant, kp: float, ki: float) -> tuple[np.ndarray, np.ndarray]:
-    """L(s) = A(s) / B(s) with A = (kp s + ki) num, B = s den."""
-    a = np.polymul([kp, ki], plant.num)
-    b = np.polymul([1.0, 0.0], plant.den)
-    return np.trim_zeros(a, 'f'), b
-
-
-def _mirror(p: np.ndarray) -> np.ndarray:
-    """Coefficients of p(-s)."""
-    n = len(p) - 1
-    return np.array([c * (-1.0) ** (n - i) for i, c in enumerate(p)])
-
-
-def _positive_real_roots_in_w(poly_s: np.ndarray, part: str) -> np.ndarray:
-    """Positive real w solving Re/Im of poly_s(j w) = 0 (part = 'real' or 'imag')."""
-    n = len(poly_s) - 1
-    coeffs = np.array([c * (1j ** (n - i)) for i, c in enumerate(poly_s)])
-    real_poly = coeffs.real if part == 'real' else coeffs.imag
-    real_poly = np.trim_zeros(real_poly, 'f')
-    if real_poly.size <= 1:
-        return np.array([])
-    scale = np.max(np.abs(real_poly))
-    roots = np.roots(real_poly / scale)
-    keep = [r.real for r in roots if abs(r.imag) <= 1e-7 * max(1.0, abs(r)) and r.real > 1e-9]
-    return np.array(sorted(keep))
-
-
-def loop_margins(
-    plant: LinearPlant, kp: float, ki: float
-) -> tuple[float, float, float, float, tuple[float, ...]]:
-    """Margins of ``L = (kp + ki/s) G``, from exact polynomial roots.
-
-    :return: ``(gain_margin, phase_margin_deg, phase_crossover_rad_s, gain_crossover_rad_s,
-        all_gain_crossovers)``.  The phase margin is the smallest over all 0 dB
-        crossings, reported with its crossover; the gain margin is the smallest factor
-        over the -180 deg crossings (inf and nan when there is none).
-    """
-    a, b = _loop_polys(plant, kp, ki)
-    # |A(jw)|^2 = |B(jw)|^2  <=>  A(s)A(-s) - B(s)B(-s) = 0 at s = jw (even in w).
-    energy = np.polysub(np.polymul(a, _mirror(a)), np.polymul(b, _mirror(b)))
-    crossings = _positive_real_roots_in_w(energy, 'real')
-    pm, wgc = math.inf, math.nan
-    for w in crossings:
-        value = np.polyval(a, 1j * w) / np.polyval(b, 1j * w)
-        margin = math.degrees(np.angle(value)) + 180.0
-        margin = margin - 360.0 if margin > 180.0 else margin
-        if margin < pm:
-            pm, wgc = margin, float(w)
-    # L(jw) real  <=>  Im(A(jw) B(-jw)) = 0.
-    product = np.polymul(a, _mirror(b))
-    gm, wpc = math.inf, math.nan
-    for w in _positive_real_roots_in_w(product, 'imag'):
-        value = np.polyval(a, 1j * w) / np.polyval(b, 1j * w)
-        if value.real < 0.0 and 1.0 / abs(value) < gm:
-            gm, wpc = 1.0 / abs(value), float(w)
-    return float(gm), float(pm), float(wpc), float(wgc), tuple(float(w) for w in crossings)
-
-
-class DesignStep:
-    """The closed-loop unit step of a design, measured by :mod:`~quadfloat_ros.analysis.metrics`.
-
-    The definitions are Table 1's (:func:`quadfloat_ros.analysis.metrics.step_metrics`:
-    interpolated crossings and band entry, the peak refined between samples); two rise
-    times are kept: Table 1's 0-100 % and the 10-90 % of MATLAB's ``stepinfo`` and
-    python-control.  Each is measured when first asked for (the rise-time search of
-    :func:`design_pi_for_rise_time` reads one of them per trial design).
-
-    :param t: sample times in s, from the step.
-    :param y: the response (the step is from 0 to ``final_value``).
-    :param final_value: the steady-state value.
-    :param settling_band: settling tolerance as a fraction of ``|final_value|``.
-    """
-
-    def __init__(
-        self, t: np.ndarray, y: np.ndarray, final_value: float, settling_band: float
-    ) -> None:
-        self._record = (t, y)
-        self._final = final_value
-        self._band = settling_band
-
-    def _measure(self, rise: tuple[float, float]) -> StepMetrics:
-        # A computed response is noise-free: no smoothing, and settled means inside the
-        # band at the end of the record.
-        try:
-            return core_metrics.step_metrics(
-                *self._record,
-                initial=0.0,
-                target=self._final,
-                rise=rise,
-                settling_band=self._band,
-                smoothing=None,
-                min_hold_s=0.0,
-            )
-        except StepMetricsError as exc:
-            raise DesignError(f'step_metrics: {exc}') from exc
-
-    @functools.cached_property
-    def table1(self) -> StepMetrics:
-        """The metrics with Table 1's 0-100 % rise."""
-        return self._measure((0.0, 1.0))
-
-    @functools.cached_property
-    def rise_10_90(self) -> StepMetrics:
-        """The metrics with the 10-90 % rise."""
-        return self._measure((0.1, 0.9))
-
-    @property
-    def final_value(self) -> float:
-        """The value the response settles to (the step's target)."""
-        return self._final
-
-    @property
-    def rise_time_s(self) -> float | None:
-        """10 % to 90 % of the final value; None if 90 % is never reached."""
-        return self.rise_10_90.rise_time_s
-
-    @property
-    def rise_time_100_s(self) -> float | None:
-        """First time at the final value (Table 1's "rise-time [0-100 %]"), or None."""
-        return self.table1.rise_time_s
-
-    @property
-    def peak(self) -> float:
-        """The response at its extreme in the direction of the step (signed)."""
-        return self.table1.peak_value
-
-    @property
-    def peak_time_s(self) -> float:
-        """When the peak occurs, from the step."""
-        return self.table1.peak_time_s
-
-    @property
-    def overshoot_pct(self) -> float:
-        """(peak - final) / final in percent, >= 0."""
-        return self.table1.overshoot_pct
-
-    @property
-    def settling_time_s(self) -> float | None:
-        """From then on within the band of the final value; None if outside at the end."""
-        return self.table1.settling_time_s
-
-
-def step_metrics(
-    t: Sequence[float],
-    y: Sequence[float],
-    final_value: float | None = None,
-    settling_band: float = SETTLING_BAND,
-) -> DesignStep:
-    """Rise, peak and settling figures of a step response starting at t[0], y = 0.
-
-    :param t: increasing sample times in s.
-    :param y: response samples (the step is from 0 to ``final_value``).
-    :param final_value: the steady-state value; default the last sample.
-    :param settling_band: settling tolerance as a fraction of ``|final_value|``.
-    :return: the metrics.
-    :raises DesignError: on mismatched lengths, too few samples or a zero final value
-        (and, when a figure is read, on what :func:`quadfloat_ros.analysis.metrics.step_metrics`
-        rejects).
-    """
-    tt = np.asarray(t, dtype=float)
-    yy = np.asarray(y, dtype=float)
-    if tt.shape != yy.shape or tt.ndim != 1 or tt.size < 2:
-        raise DesignError(
-            f'step_metrics: t and y must be 1-D of equal length >= 2 '
-            f'(got {tt.shape} and {yy.shape})'
-        )
-    final = float(yy[-1] if final_value is None else final_value)
-    if final == 0.0 or not math.isfinite(final):
-        raise DesignError(f'step_metrics: final_value = {final!r}: must be finite, non-zero')
-    return DesignStep(tt, yy, final, settling_band)
-
-
-def closed_loop_step(
-    plant: LinearPlant,
-    kp: float,
-    ki: float,
-    t_end_s: float | None = None,
-    samples: int | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Unit-step response of the unity-feedback loop ``T = CG / (1 + CG)``.
-
-    :param t_end_s: record length; default 10 time constants of the slowest closed-loop
-        pole, so that the 2 % settling time is inside the record.
-    :param samples: number of samples; default 20 per time constant of the fastest pole
-        (within [2001, 100001]).
-    :return: ``(t, y)``.
-    :raises DesignError: when the closed loop is unstable.
-    """
-    a, b = _loop_polys(plant, kp, ki)
-    den = np.polyadd(a, b)
-    poles = np.roots(den)
-    if np.any(poles.real >= 0.0):
-        raise DesignError(
-            f'closed loop with kp={kp}, ki={ki} on {plant.name} is unstable '
-            f'(poles {np.round(poles, 4).tolist()})'
-        )
-    if t_end_s is None:
-        t_end_s = 10.0 / float(np.min(-poles.real))
-    if samples is None:
-        per_second = 20.0 * float(np.max(np.abs(poles)))
-        samples = int(np.clip(t_end_s * per_second + 1, _MIN_STEP_SAMPLES, _MAX_STEP_SAMPLES))
-    t = np.linspace(0.0, t_end_s, samples)
-    return t, _step_response(a, den, poles, t)
-
-
-def _step_response(
-    num: np.ndarray, den: np.ndarray, poles: np.ndarray, t: np.ndarray
-) -> np.ndarray:
-    """Step response of num/den on t, by partial fractions when the poles are simple.
-
-    y(t) = num(0)/den(0) + sum_i Re(r_i exp(p_i t)), r_i = num(p_i) / (p_i den'(p_i)):
-    exact, and a hundred times faster than stepping a state-space model sample by
-    sample, which matters inside the rise-time search.  Near-repeated poles make the
-    residues ill-conditioned; then the state-space simulation is used.
-    """
-    scale = max(1.0, float(np.max(np.abs(poles))))
-    gaps = [abs(p - q) for i, p in enumerate(poles) for q in poles[i + 1 :]]
-    if min(gaps, default=math.inf) < 1e-4 * scale:
-        _, y = signal.step((num, den), T=t)
-        return np.asarray(y)
-    dden = np.polyder(den)
-    residues = np.polyval(num, poles) / (poles * np.polyval(dden, poles))
-    y = np.full(t.shape, np.polyval(num, 0.0) / np.polyval(den, 0.0), dtype=complex)
-    for r, p in zip(residues, poles):
-        y += r * np.exp(p * t)
-    return y.real
 
 
 @dataclass(frozen=True)
@@ -953,19 +465,26 @@ class ControllerDesign:
 
 
 def design_controller(
-    vehicle: VehicleParams, controller: ControllerParams, targets: DesignTargets = DesignTargets()
+    vehicle: VehicleParams,
+    controller: ControllerParams,
+    targets: DesignTargets = DesignTargets(),
+    *,
+    actuator: ActuatorModel | None = None,
 ) -> ControllerDesign:
     """Design the x, y and yaw PI loops and return the controller section with the gains.
 
     :param vehicle: the vehicle to linearise.
     :param controller: current section (base thrust, limits are kept).
     :param targets: response times and margins.
+    :param actuator: the motor model to design with (in series with each loop plant, the
+        delay as Pade); None: ideal motors, the paper's design model.  Pass
+        :func:`vehicle_actuator` to design for the vehicle's own motors.
     :return: the new section (validated) and the three designs.
     :raises DesignError: when a target cannot be met under ``targets.on_infeasible``.
     """
     designs = {}
     for axis in LOOP_AXES:
-        plant = loop_plant(axis, vehicle, controller.base_thrust_n)
+        plant = with_actuator(loop_plant(axis, vehicle, controller.base_thrust_n), actuator)
         yaw = axis == 'yaw'
         time_s = targets.response_time_yaw_s if yaw else targets.response_time_xy_s
         margin = targets.phase_margin_yaw_deg if yaw else targets.phase_margin_xy_deg
