@@ -465,3 +465,19 @@ def test_the_layout_reads_topics_the_view_serves():
         return [node] if isinstance(node, str) else leaves(node['first']) + leaves(node['second'])
 
     assert sorted(leaves(layout['layout'])) == sorted(panels)
+
+
+def test_the_rendering_draws_every_entity(tmp_path):
+    """view/render.py draws the live view's entities (the README's picture) and saves both."""
+    from quadfloat_ros.analysis.plotting import save
+    from quadfloat_ros.view.render import draw_scene
+
+    scene = Scene.from_config(CONFIG)
+    state = [0.1, 0.2, 0.0, 0.0, 0.0, 0.5] + [0.0] * 6
+    st = SceneState.from_plant_state(
+        state, thrusts_n=[0.5] * 4, ranges_m=beam_ranges(state, scene.lidar), setpoint=(0, 0, 0)
+    )
+    drawn = draw_scene(scene, st, path_xy=[(0.0, 0.0), (0.1, 0.2)], title='test')
+    assert sorted(set(drawn.marks['entity'])) == sorted(e.id for e in scene.entities(st))
+    png, svg = save(drawn, tmp_path / 'scene.png')
+    assert png.stat().st_size > 10_000 and svg.stat().st_size > 10_000

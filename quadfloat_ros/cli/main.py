@@ -148,7 +148,14 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         f'{", ".join(n.name for n in graph.nodes)}',
         flush=True,
     )
-    return run_graph(graph, single_process=args.single_process, timeout_s=args.timeout)
+    from quadfloat_ros.cli.progress import start_sim_progress
+
+    # Sim time, real-time factor and ETA from the graph's /clock, on stderr.
+    stop_progress = start_sim_progress(graph.duration_s, args.namespace, sys.stderr)
+    try:
+        return run_graph(graph, single_process=args.single_process, timeout_s=args.timeout)
+    finally:
+        stop_progress()
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -58,11 +58,24 @@ def view_argv(
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    if args.render is not None:
+        return _render(args)
     from quadfloat_ros.nodes.view import main
 
     return main(
         ['view'] + view_argv(args.port, args.namespace, args.config, args.host, args.frame_prefix)
     )
+
+
+def _render(args: argparse.Namespace) -> int:
+    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.view.render import render_bag
+    from quadfloat_ros.view.scene import Scene
+
+    scene = Scene.from_config(load_config(args.config), args.frame_prefix)
+    for path in render_bag(args.render, args.out, scene, args.at, args.namespace):
+        print(f'wrote {path}')
+    return 0
 
 
 def add_view_option(parser: argparse.ArgumentParser, what: str) -> None:
@@ -112,6 +125,27 @@ def add_view_command(sub: Any) -> None:
         '--frame-prefix',
         default='',
         help="prefix of the frame ids, as the recorder's frame_prefix (e.g. qf1/)",
+    )
+    p.add_argument(
+        '--render',
+        type=Path,
+        default=None,
+        metavar='BAG',
+        help='instead of serving: draw the scene of a recorded run (matplotlib) into --out',
+    )
+    p.add_argument(
+        '--at',
+        type=float,
+        default=None,
+        metavar='S',
+        help='with --render: sim seconds after the first ground truth (default: the end)',
+    )
+    p.add_argument(
+        '--out',
+        type=Path,
+        default=Path('out/view/scene.png'),
+        metavar='PNG',
+        help='with --render: the PNG (an SVG twin is written beside it)',
     )
     p.set_defaults(func=_cmd_view)
 

@@ -244,8 +244,8 @@ class Scene:
         arm = math.hypot(0.5 * v.arm_lx_m, 0.5 * v.arm_ly_m)
         self.rotor_radius_m = max(v.hull_radius_m - arm, 0.01)
         self.static = static_transforms(imu, lidar, prefix)
-        self._odom = frame_id(ODOM, prefix)
-        self._base = frame_id(BASE_LINK, prefix)
+        self.odom_frame = frame_id(ODOM, prefix)
+        self.base_frame = frame_id(BASE_LINK, prefix)
         self._environment = self._environment_entity()
         self._hull = self._hull_entity()
 
@@ -327,7 +327,7 @@ class Scene:
                         ((start - half, y, z), (start + half, y, z)),
                     )
                 )
-        return Entity('environment', self._odom, tuple(prims))
+        return Entity('environment', self.odom_frame, tuple(prims))
 
     def _hull_entity(self) -> Entity:
         v = self.vehicle
@@ -350,7 +350,7 @@ class Scene:
             d = 2.0 * self.rotor_radius_m
             color = ROTOR_CW if i in (0, 3) else ROTOR_CCW
             prims.append(Primitive('cylinder', Pose((x, y, deck)), (d, d, _DISC_M), color))
-        return Entity('hull', self._base, tuple(prims))
+        return Entity('hull', self.base_frame, tuple(prims))
 
     def thrust_entity(self, thrusts_n: Sequence[float] | None) -> Entity:
         """One arrow up from each rotor, ``arrow_m_per_n`` long per N of its command.
@@ -371,7 +371,7 @@ class Scene:
                     THRUST,
                 )
             )
-        return Entity('thrust', self._base, tuple(prims))
+        return Entity('thrust', self.base_frame, tuple(prims))
 
     def beam_entities(self, ranges_m: tuple[float | None, float | None]) -> list[Entity]:
         """Each LiDAR beam along its frame's +x to its range, a sphere at the hit."""
@@ -394,7 +394,7 @@ class Scene:
         q = _quaternion_from_euler_flat(0.0, 0.0, psi_rad)
         return Entity(
             'setpoint',
-            self._odom,
+            self.odom_frame,
             (
                 Primitive('sphere', Pose((x_m, y_m, 0.0)), (_SPHERE_M,) * 3, SETPOINT),
                 Primitive('arrow', Pose((x_m, y_m, 0.0), q), (0.15, 0.006, 0.006), SETPOINT),

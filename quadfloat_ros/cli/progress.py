@@ -1,0 +1,200 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""Progress of a long ``quadfloat sim``: sim time, real-time factor, ETA.
+
+:func:`progress_line` formats one report and :class:`Progress` decides when to write
+one: on a terminal, one line rewritten in place (``\\r``) at most every
+:data:`TTY_PERIOD_S`; otherwise (a log file, CI) plain lines, one each
+:data:`PLAIN_STEP` of the run or :data:`PLAIN_PERIOD_S` of wall time, whichever comes
+first.  Both are pure (the caller passes the times in).
+
+:func:`watch_clock` feeds a :class:`Progress` from the graph's ``/clock`` in a thread of
+its own (its own rclpy context, one best-effort subscription), so it works the same
+whether the graph runs in this process or in one process per node.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import math
+import threading
+from typing import Any, TextIO
+
+__all__ = [
+    'TTY_PERIOD_S',
+    'PLAIN_PERIOD_S',
+    'PLAIN_STEP',
+    'progress_line',
+    'Progress',
+    'watch_clock',
+    'start_sim_progress',
+]
+
+#: Wall seconds between two rewrites of the line on a terminal.
+TTY_PERIOD_S = 0.5
+#: Wall seconds after which a plain line is written even without PLAIN_STEP progress.
+PLAIN_PERIOD_S = 10.0
+#: Fraction of the run between two plain lines.
+PLAIN_STEP = 0.1
+
+
+def _clock(seconds: float) -> str:
+    """``'1:02:03'``, ``'2:03'`` or ``'3 s'``."""
+    s = int(round(seconds))
+    h, rest = divmod(s, 3600)
+    m, sec = divmod(rest, 60)
+    if h:
+        return f'{h}:{m:02d}:{sec:02d}'
+    if m:
+        return f'{m}:{sec:02d}'
+    return f'{sec} s'
+
+
+def progress_line(sim_s: float, total_s: float, wall_s: float) -> str:
+    """One report: ``'sim 12.0 / 200.0 s (6 %), 8.1x real time, ETA 23 s'``.
+
+    :param sim_s: sim time reached, s (clipped to [0, total_s]).
+    :param total_s: sim time of the whole run, s (> 0).
+    :param wall_s: wall time since the sim clock started, s.
+    :return: the text (no newline); the real-time factor and ETA read ``-`` until both
+        times have advanced.
+    """
+    total = max(float(total_s), 1e-9)
+    sim = min(max(float(sim_s), 0.0), total)
+    pct = 100.0 * sim / total
+    text = f'sim {sim:.1f} / {total:.1f} s ({pct:.0f} %)'
+    if wall_s > 0.0 and sim > 0.0:
+        rtf = sim / wall_s
+        eta = (total - sim) / rtf
+        return f'{text}, {rtf:.1f}x real time, ETA {_clock(eta)}'
+    return f'{text}, -x real time, ETA -'
+
+
+class Progress:
+    """Writes :func:`progress_line` reports to ``out`` when they are due.
+
+    :param total_s: sim seconds of the run.
+    :param out: the stream (its ``isatty()`` chooses the form).
+    :param prefix: put before each report.
+    """
+
+    def __init__(self, total_s: float, out: TextIO, prefix: str = 'quadfloat sim: ') -> None:
+        self.total_s = float(total_s)
+        self.out = out
+        self.prefix = prefix
+        self.tty = bool(getattr(out, 'isatty', lambda: False)())
+        self._last_wall = -math.inf
+        self._last_step = 0
+        self._width = 0
+        self._wrote = False
+
+    def update(self, sim_s: float, wall_s: float) -> bool:
+        """Report the time reached if a report is due; return whether one was written."""
+        step = int(min(sim_s, self.total_s) / (PLAIN_STEP * self.total_s)) if self.total_s else 0
+        if self.tty:
+            due = wall_s - self._last_wall >= TTY_PERIOD_S
+        else:
+            due = step > self._last_step or wall_s - self._last_wall >= PLAIN_PERIOD_S
+        if not due:
+            return False
+        self._last_wall, self._last_step = wall_s, max(step, self._last_step)
+        text = self.prefix + progress_line(sim_s, self.total_s, wall_s)
+        if self.tty:
+            # Rewrite in place; pad over what a longer previous line left.
+            self.out.write('\r' + text.ljust(self._width))
+            self._width = len(text)
+        else:
+            self.out.write(text + '\n')
+        self.out.flush()
+        self._wrote = True
+        return True
+
+    def finish(self) -> None:
+        """End the refreshing line (a newline on a terminal after a report)."""
+        if self.tty and self._wrote:
+            self.out.write('\n')
+            self.out.flush()
+
+
+def watch_clock(
+    topic: str,
+    on_time: Callable[[float], None],
+    stop: threading.Event,
+    domain_id: int | None = None,
+) -> threading.Thread:
+    """Call ``on_time(sim s)`` on each ``/clock`` of ``topic`` until ``stop`` is set.
+
+    Runs in a daemon thread with its own rclpy context (so it neither needs nor
+    disturbs the caller's); the subscription is best effort, keep last 1: it never holds
+    the graph back.
+    """
+
+    def run() -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+
+        from quadfloat_ros.ros.cdr import CdrError, read_clock
+
+        context = rclpy.Context()
+        kwargs: dict[str, Any] = {} if domain_id is None else {'domain_id': domain_id}
+        rclpy.init(context=context, **kwargs)
+        try:
+            node = rclpy.create_node(
+                'quadfloat_sim_progress',
+                context=context,
+                start_parameter_services=False,
+                enable_rosout=False,
+            )
+            qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+            def on_clock(data: bytes) -> None:
+                try:
+                    on_time(read_clock(data) / 1e9)
+                except CdrError:
+                    pass
+
+            node.create_subscription(Clock, topic, on_clock, qos, raw=True)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            while not stop.is_set() and context.ok():
+                executor.spin_once(timeout_sec=0.2)
+            executor.shutdown()
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
+
+    thread = threading.Thread(target=run, name='sim progress', daemon=True)
+    thread.start()
+    return thread
+
+
+def start_sim_progress(total_s: float, namespace: str, out: TextIO) -> Callable[[], None]:
+    """Report a ``quadfloat sim`` run's progress on ``out``; return the function that stops it.
+
+    :param total_s: the run's sim seconds.
+    :param namespace: the graph's namespace (its ``/clock`` is remapped into it).
+    """
+    import time
+
+    progress = Progress(total_s, out)
+    stop = threading.Event()
+    first: list[float] = []
+
+    def on_time(sim_s: float) -> None:
+        now = time.monotonic()
+        if not first:
+            first.append(now)
+        if not stop.is_set():
+            progress.update(sim_s, now - first[0])
+
+    topic = f'{namespace.rstrip("/")}/clock' if namespace else '/clock'
+    thread = watch_clock(topic, on_time, stop)
+
+    def finish() -> None:
+        stop.set()
+        thread.join(timeout=5.0)
+        progress.finish()
+
+    return finish
