@@ -133,13 +133,15 @@ def watch_clock(
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
 
         from quadfloat_ros.ros.cdr import CdrError, read_clock
 
         context = rclpy.Context()
         kwargs: dict[str, Any] = {} if domain_id is None else {'domain_id': domain_id}
-        rclpy.init(context=context, **kwargs)
+        # No signal handlers of rclpy's: Ctrl-C stays the graph supervisor's.
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO, **kwargs)
         try:
             node = rclpy.create_node(
                 'quadfloat_sim_progress',
