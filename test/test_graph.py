@@ -408,7 +408,9 @@ def test_another_seed_gives_another_trajectory(graph):
 
 
 # ----------------------------------------------------------------------------- namespaces
-ROS_INFRASTRUCTURE = {'/rosout', '/parameter_events'}
+# Shared by every vehicle of a domain by design: ROS's own topics, and /diagnostics (ROS
+# convention: one absolute topic, each entry named by its node and hardware_id).
+ROS_INFRASTRUCTURE = {'/rosout', '/parameter_events', '/diagnostics'}
 
 
 def _shared_topics(node, namespaces):
