@@ -102,11 +102,6 @@ _WAIT_S = 0.05
 _TF_PROFILES = {TF_TOPIC: graph_qos.TF, TF_STATIC_TOPIC: graph_qos.TF_STATIC}
 
 
-def _fixed(description: str) -> ParameterDescriptor:
-    """The descriptor of a parameter read once, at start."""
-    return ParameterDescriptor(description=description, read_only=True)
-
-
 @dataclass
 class _Sub:
     topic: str
@@ -137,77 +132,46 @@ class RecorderNode(Node):
         exclude = self._string_list(
             'exclude', list(DEFAULT_EXCLUDE), 'topics never recorded unless listed in topics'
         )
-        output = declare_typed(
-            self, 'output', '', _fixed(description='bag directory to create (must not exist)')
+        output = self._fixed('output', '', 'bag directory to create (must not exist)')
+        storage = self._fixed('storage', 'mcap', 'mcap or sqlite3')
+        compression = self._fixed(
+            'compression', '', "'' (none), zstd or lz4 (MCAP chunks), zstd (SQLite messages)"
         )
-        storage = declare_typed(self, 'storage', 'mcap', _fixed(description='mcap or sqlite3'))
-        compression = declare_typed(
-            self,
-            'compression',
-            '',
-            _fixed(description="'' (none), zstd or lz4 (MCAP chunks), zstd (SQLite messages)"),
-        )
-        depth = declare_typed(
-            self,
+        depth = self._fixed(
             'queue_depth',
             10000,
-            _fixed(
-                description='messages each subscription may queue before the writer takes '
-                'them (>= 1)'
-            ),
+            'messages each subscription may queue before the writer takes them (>= 1)',
         )
-        discovery = declare_typed(
-            self,
-            'discovery_period_s',
-            0.2,
-            _fixed(description='s between looks for new topics (> 0)'),
-        )
-        flush = declare_typed(
-            self,
+        discovery = self._fixed('discovery_period_s', 0.2, 's between looks for new topics (> 0)')
+        flush = self._fixed(
             'flush_period_s',
             0.5,
-            _fixed(
-                description='s between flushes to disk: at most this much is lost on a crash (> 0)'
-            ),
+            's between flushes to disk: at most this much is lost on a crash (> 0)',
         )
-        min_free_mb = declare_typed(
-            self,
+        min_free_mb = self._fixed(
             'min_free_mb',
             DEFAULT_MIN_FREE_BYTES / 2**20,
-            _fixed(description='MiB of free space below which it does not start, and stops'),
+            'MiB of free space below which it does not start, and stops',
         )
-        self.max_duration_s = declare_typed(
-            self,
+        self.max_duration_s = self._fixed(
             'max_duration_s',
             0.0,
-            _fixed(
-                description='s of recording (wall clock) after which it stops; 0 = until stopped'
-            ),
+            's of recording (wall clock) after which it stops; 0 = until stopped',
         )
-        self.summary_path = declare_typed(
-            self,
-            'summary_path',
-            '',
-            _fixed(description='write the end-of-recording report (JSON) here'),
+        self.summary_path = self._fixed(
+            'summary_path', '', 'write the end-of-recording report (JSON) here'
         )
-        self.frame_prefix = declare_typed(
-            self,
+        self.frame_prefix = self._fixed(
             'frame_prefix',
             '',
-            _fixed(
-                description="prefix of every frame id in /tf and /tf_static (e.g. 'qf1/'), so "
-                'that two vehicles never share a frame id'
-            ),
+            "prefix of every frame id in /tf and /tf_static (e.g. 'qf1/'), so that two "
+            'vehicles never share a frame id',
         )
-        tf_source = declare_typed(
-            self,
+        tf_source = self._fixed(
             'tf_source',
             'auto',
-            _fixed(
-                description='odom -> base_link in /tf from: auto (sim/ground_truth once one '
-                'arrives, else lidar/pose + imu/data), ground_truth, estimate, or '
-                'none (no /tf, no /tf_static)'
-            ),
+            'odom -> base_link in /tf from: auto (sim/ground_truth once one arrives, else '
+            'lidar/pose + imu/data), ground_truth, estimate, or none (no /tf, no /tf_static)',
         )
         cfg = declare_config(self, ['imu', 'lidar'])
         if tf_source not in TF_SOURCES + ('none',):
@@ -306,43 +270,17 @@ class RecorderNode(Node):
             f'{", " + compression if compression else ""}), log time '
             f'{"/clock (sim time)" if self.recording.sim_time else "wall clock"}'
         )
-        self._tf_expected = self._log_tf_plan()
+        # Said once: what TF the bag gets, and why not when a source is not recorded.
+        self._tf_expected, plan, warn = self.recording.tf_plan(
+            self._wanted, self.tf_source, self.frame_prefix
+        )
+        log = self.get_logger()
+        (log.warning if warn else log.info)(plan)
 
     @property
     def stats(self) -> RecordingStats:
         """Counters of the recording so far."""
         return self.recording.stats
-
-    def _log_tf_plan(self) -> bool:
-        """Say once what TF the bag gets (and why not); return whether a /tf is expected."""
-        if not self._derived:
-            self.get_logger().info(
-                f'no /tf, /tf_static derived (tf_source = '
-                f'{self.tf_source!r}, or both listed in topics)'
-            )
-            return False
-        tf = self.recording.tf
-        if tf is None:
-            return False
-        kinds = {kind: topic for topic, kind in tf.topics.items()}
-        wanted = {kind: self._wanted(topic) for kind, topic in kinds.items()}
-        usable = (wanted['ground_truth'] and self.tf_source != 'estimate') or (
-            wanted['pose'] and self.tf_source != 'ground_truth'
-        )
-        if not usable:
-            self.get_logger().warning(
-                f'no /tf in this bag: its source ({kinds["ground_truth"]} or '
-                f'{kinds["pose"]}, tf_source = {self.tf_source!r}) is not recorded; '
-                f'/tf_static is'
-            )
-        else:
-            self.get_logger().info(
-                f'/tf (odom -> base_link, frame prefix {self.frame_prefix!r}) from '
-                f'{kinds["ground_truth"]} or else {kinds["pose"]} + {kinds["imu"]} '
-                f'(tf_source = {self.tf_source!r}), /tf_static: '
-                f'{", ".join(m.child for m in self.recording.mounts)}'
-            )
-        return usable
 
     def _live_tf_publishers(self) -> dict[str, Any]:
         """Publishers of the derived TF topics where tf2_msgs exists, else none (logged)."""
@@ -367,6 +305,12 @@ class RecorderNode(Node):
                 live.publish(data)
 
     # ---------------------------------------------------------------- parameters
+    def _fixed(self, name: str, default: Any, doc: str) -> Any:
+        """Declare a parameter read once, at start; return its value."""
+        return declare_typed(
+            self, name, default, ParameterDescriptor(description=doc, read_only=True)
+        )
+
     def _string_list(self, name: str, default: list[str], doc: str) -> list[str]:
         value = declare_typed(
             self,

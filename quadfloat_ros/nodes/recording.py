@@ -124,6 +124,37 @@ class Recording:
         if self._publish is not None:
             self._publish(topic, data)
 
+    def tf_plan(
+        self, wanted: Callable[[str], bool], source: str, prefix: str
+    ) -> tuple[bool, str, bool]:
+        """Say what TF the bag gets: ``(a /tf is expected, the log line, a warning)``.
+
+        :param wanted: whether the recorder records a topic.
+        :param source: the ``tf_source`` parameter.
+        :param prefix: the ``frame_prefix`` parameter.
+        """
+        if not self.derived:
+            why = f'tf_source = {source!r}, or both listed in topics'
+            return False, f'no /tf, /tf_static derived ({why})', False
+        if self.tf is None:
+            return False, '/tf is recorded as the graph publishes it (listed in topics)', False
+        kinds = {kind: topic for topic, kind in self.tf.topics.items()}
+        usable = (wanted(kinds['ground_truth']) and source != 'estimate') or (
+            wanted(kinds['pose']) and source != 'ground_truth'
+        )
+        if not usable:
+            text = (
+                f'no /tf in this bag: its source ({kinds["ground_truth"]} or {kinds["pose"]}, '
+                f'tf_source = {source!r}) is not recorded; /tf_static is'
+            )
+            return False, text, True
+        text = (
+            f'/tf (odom -> base_link, frame prefix {prefix!r}) from {kinds["ground_truth"]} or '
+            f'else {kinds["pose"]} + {kinds["imu"]} (tf_source = {source!r}), /tf_static: '
+            f'{", ".join(m.child for m in self.mounts)}'
+        )
+        return True, text, False
+
     def report(self, summary: BagSummary | None, error: str | None, prefix: str) -> dict[str, Any]:
         """Return the end-of-recording report (what ``summary_path`` receives).
 
