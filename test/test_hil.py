@@ -3,7 +3,9 @@
 """Hardware in the loop without hardware: the bridge against the host-built firmware.
 
 The firmware's own logic (``firmware/teensy/core``, compiled with g++ into the test's
-tmp dir) runs on a pseudo-terminal wired to the plant model (``bridge/emulator.py``);
+tmp dir; and its Python twin ``bridge/pyfirmware.py``, the emulator's fallback without
+g++: the link tests run against both) runs on a pseudo-terminal wired to the plant model
+(``bridge/emulator.py``);
 the ``teensy_bridge`` node opens it as it would open the Teensy.  Checked here: samples
 arrive on the plant's topics stamped with their sample times, a thrust command reaches
 the ESCs (and only while the supervisor enables the motors), every link fault injected
@@ -31,7 +33,7 @@ from rclpy.parameter import Parameter
 from rosprobe import thrust_cdr, unclean_markers
 from sensor_msgs.msg import Imu, JointState, Range
 
-from quadfloat_ros.bridge.emulator import Emulator, build_firmware
+from quadfloat_ros.bridge.emulator import PYTHON_FIRMWARE, Emulator, build_firmware
 from quadfloat_ros.bridge.relay import FaultRelay
 from quadfloat_ros.params.schema import default_config_path, load_config
 from quadfloat_ros.ros import messages, qos
@@ -40,13 +42,22 @@ CFG = load_config()
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 MS = 1_000_000
 
-pytestmark = pytest.mark.skipif(shutil.which('g++') is None, reason='g++ not installed')
-
 
 @pytest.fixture(scope='module')
-def firmware(tmp_path_factory):
-    """The host firmware, built once for this module."""
+def cpp_firmware(tmp_path_factory):
+    """The host build of the C++ firmware, built once for this module."""
+    if shutil.which('g++') is None:
+        pytest.skip('g++ not installed: the C++ firmware cannot be built')
     return build_firmware(tmp_path_factory.mktemp('firmware'))
+
+
+@pytest.fixture(scope='module', params=['cpp', 'python'])
+def firmware(request):
+    """The Teensy stand-in: the C++ firmware built with g++, or the Python one (the
+    emulator's fallback without g++); the link tests run against both."""
+    if request.param == 'python':
+        return list(PYTHON_FIRMWARE)
+    return [str(request.getfixturevalue('cpp_firmware'))]
 
 
 @pytest.fixture
@@ -75,7 +86,7 @@ def test_thrust_curve_is_monotonic_clamped_and_a_nan_stops(firmware):
     values = [i * 0.05 for i in range(181)] + [-1.0, float('nan'), float('inf')]
     try:
         out = subprocess.run(
-            [str(firmware), '--fd', str(master)],
+            [*firmware, '--fd', str(master)],
             input=''.join(f'curve {v!r}\n' for v in values) + 'quit\n',
             capture_output=True,
             text=True,
@@ -183,14 +194,18 @@ def bridge(ros, relay):
 
 
 def test_samples_arrive_stamped_with_their_sample_times(bridge, emulator):
-    bridge.wait_samples(200)
+    bridge.wait_samples(300)  # the last 200: the clock estimate has two bins by then
     stamps = np.array([s for s, _ in bridge.imu[-200:]])
     received = np.array([r for _, r in bridge.imu[-200:]])
-    # Sample times: never after arrival, and spaced by the firmware's 10 ms (the
-    # emulated plant's tick), not by the arrival jitter.
-    assert np.all(stamps <= received)
-    spacing = np.diff(stamps) / MS
-    assert np.median(spacing) == pytest.approx(10.0, abs=0.5)
+    # Each stamp is the sample's time: the moment the emulated BNO055 sample went to the
+    # firmware (the nearest one), mapped back from the Teensy's clock; never after the
+    # message arrived, and in order.
+    written = np.array(emulator.imu_written_ns)
+    nearest = written[np.clip(np.searchsorted(written, stamps), 1, len(written) - 1) - 1]
+    later = written[np.clip(np.searchsorted(written, stamps), 0, len(written) - 1)]
+    error = np.minimum(np.abs(stamps - nearest), np.abs(stamps - later))
+    assert np.median(error) < 3 * MS, np.median(error) / MS
+    assert np.all(stamps <= received) and np.all(np.diff(stamps) > 0)
     assert bridge.front and all(0.0 < r < 2.0 for r in bridge.front)
     assert bridge.stat('errors') == 0 and bridge.stat('frames_lost') == 0
 
@@ -306,13 +321,14 @@ def test_unplug_and_replug_is_detected_and_recovered(ros, bridge, relay):
     bridge.wait_samples(20)
     relay.unplug()
     assert ros.spin_until(lambda: bridge.stat('state') == 'closed', 5.0)
-    n = len(bridge.imu)
+    closed_ns, n = time.time_ns(), len(bridge.imu)
     ros.spin_until(lambda: False, 0.5)
-    assert len(bridge.imu) == n  # nothing published while unplugged
+    # Nothing published while unplugged (what arrives now was on its way before).
+    assert all(stamp < closed_ns for stamp, _ in bridge.imu[n:])
     relay.replug()
     assert ros.spin_until(bridge.up, 5.0), bridge.node.link_stats()
     bridge.wait_samples(20)
-    assert bridge.stat('opens') == 2 and bridge.stat('closes') == 1
+    assert (bridge.stat('opens'), bridge.stat('closes')) == (2, 1), bridge.node.link_stats()
 
 
 def test_link_timeout_marks_down_and_publishes_nothing_stale(ros, bridge, emulator, relay):
@@ -322,9 +338,9 @@ def test_link_timeout_marks_down_and_publishes_nothing_stale(ros, bridge, emulat
     os.kill(emulator._proc.pid, signal.SIGSTOP)
     try:
         assert ros.spin_until(lambda: bridge.stat('state') == 'down', 5.0)
-        n = len(bridge.imu)
+        down_ns, n = time.time_ns(), len(bridge.imu)
         ros.spin_until(lambda: False, 0.3)
-        assert len(bridge.imu) == n
+        assert all(stamp < down_ns for stamp, _ in bridge.imu[n:])
     finally:
         os.kill(emulator._proc.pid, signal.SIGCONT)
     assert ros.spin_until(bridge.up, 5.0)
@@ -378,7 +394,7 @@ def test_firmware_watchdog_stops_the_motors_when_the_bridge_is_killed(
 
 @pytest.mark.slow
 def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant(
-    ros_env, firmware, tmp_path
+    ros_env, cpp_firmware, tmp_path
 ):
     """``quadfloat sim --scenario y-step --bridge DEVICE`` against the emulator, 20 s of
     real time with the step at 1 s, checked as test_graph checks the simulated plant's
@@ -396,7 +412,7 @@ def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant
     config.write_text(yaml.safe_dump(doc))
     cfg = load_config(config)
     duration_s = 20.0
-    emu = Emulator(cfg, firmware).start()
+    emu = Emulator(cfg, cpp_firmware).start()
     link = tmp_path / 'ttyTEENSY'
     link.symlink_to(emu.device)
     try:

@@ -11,8 +11,9 @@ stamp``; :class:`ClockMap` estimates it as in NTP-style one-way synchronisation:
 1. the stamps are unwrapped (``uint32`` µs wraps every 71.6 min) into a 64-bit count;
 2. the samples are cut into bins of ``bin_s`` of Teensy time and only each bin's
    smallest ``arrival - stamp`` is kept (the sample that waited least);
-3. a least-squares line through the minima of the last ``window_s`` gives offset and
-   drift (one bin: offset only, drift 0).
+3. a least-squares line through the minima of the last ``window_s`` gives the drift,
+   and the offset puts it under every minimum (the lower envelope; until two bins are
+   complete: the least lag so far, drift 0).
 
 :meth:`ClockMap.to_host_ns` maps a stamp with that line, and never later than the
 newest arrival seen (a sample cannot be stamped after it arrived).  The constant part of
@@ -156,8 +157,13 @@ class ClockMap:
         my = sum(ys) / n
         sxx = sum((x - mx) ** 2 for x in xs)
         slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else 0.0
-        # lag(t) = y0 + my + slope * (t - t0 - mx); host(t) = t + lag(t).
-        offset = y0 + int(round(my - slope * (mx + t0 * NS_PER_US)))
+        # The drift is the fit's slope; the offset puts the line under every minimum (the
+        # lower envelope), not through their middle: a minimum is an upper bound of the
+        # floor, so a bin whose samples all waited (a stalled sender or reader) lifts a
+        # least-squares line above the floor, and samples at the floor would then map
+        # later than they arrived.  host(t) = t + y0 + low + slope * (t - t0).
+        low = min(y - slope * x for x, y in zip(xs, ys))
+        offset = y0 + int(round(low - slope * t0 * NS_PER_US))
         self._estimate = ClockEstimate(offset, slope, n)
 
     def to_host_ns(self, t_us: int) -> int:

@@ -25,6 +25,7 @@ import os
 from pathlib import Path
 import shutil
 import subprocess
+import sys
 import threading
 import time
 import tty
@@ -41,7 +42,14 @@ from quadfloat_ros.params.schema import Config
 from quadfloat_ros.sim.schedule import LidarSchedule
 from quadfloat_ros.sim.simulator import Simulator
 
-__all__ = ['FirmwareBuildError', 'build_firmware', 'open_pty', 'Emulator', 'EscEvent']
+__all__ = [
+    'FirmwareBuildError',
+    'build_firmware',
+    'firmware_command',
+    'PYTHON_FIRMWARE',
+    'open_pty',
+    'Emulator',
+]
 
 FIRMWARE_DIR = Path(__file__).resolve().parent.parent.parent / 'firmware' / 'teensy'
 SOURCES = ('host/teensy_host.cpp', 'core/firmware.cpp', 'protocol/protocol.cpp')
@@ -98,6 +106,27 @@ def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path
     return exe
 
 
+#: The firmware's logic in Python (:mod:`.pyfirmware`): same options and lines.
+PYTHON_FIRMWARE = (sys.executable, '-m', 'quadfloat_ros.bridge.pyfirmware')
+
+
+def firmware_command(python: bool = False) -> tuple[list[str], str]:
+    """The command of the emulated Teensy and what it is.
+
+    :param python: the Python firmware even where g++ is installed.
+    :return: ``(argv, description)``: the host-compiled firmware, or the Python one
+        where it cannot be built (no g++).
+    """
+    if not python:
+        try:
+            return [str(build_firmware())], 'the firmware logic built with g++'
+        except FirmwareBuildError as exc:
+            why = f' ({exc})'
+    else:
+        why = ''
+    return list(PYTHON_FIRMWARE), f'the Python firmware (quadfloat_ros.bridge.pyfirmware){why}'
+
+
 def open_pty() -> tuple[int, int, str]:
     """A raw pseudo-terminal: ``(master fd, slave fd, slave path)``.
 
@@ -108,15 +137,11 @@ def open_pty() -> tuple[int, int, str]:
     return master, slave, os.ttyname(slave)
 
 
-class EscEvent(tuple):
-    """``(wall time s since start, pulses µs, thrusts N, armed)`` of one ESC change."""
-
-
 class Emulator:
     """The host firmware on a pty, its sensors and ESCs closed through the plant model.
 
     :param config: the validated configuration (vehicle, environment, sensors, plant).
-    :param executable: the host firmware (default: :func:`build_firmware`).
+    :param executable: the host firmware, or a command (default: :func:`firmware_command`).
     :param command_timeout_s: the firmware's command watchdog.
     :param clock_drift_ppm: the emulated crystal's error (the bridge's clock map sees it).
     :param clock_start_us: ``micros()`` at boot (e.g. near the 2^32 wrap).
@@ -125,14 +150,19 @@ class Emulator:
     def __init__(
         self,
         config: Config,
-        executable: Path | None = None,
+        executable: Path | Sequence[str] | None = None,
         *,
         command_timeout_s: float = 0.1,
         clock_drift_ppm: float = 0.0,
         clock_start_us: int = 0,
     ) -> None:
         self.config = config
-        self._exe = executable or build_firmware()
+        if executable is None:
+            self._cmd = firmware_command()[0]
+        elif isinstance(executable, (str, Path)):
+            self._cmd = [str(executable)]
+        else:
+            self._cmd = list(executable)
         self._fw_args = [
             '--command-timeout-ms',
             f'{command_timeout_s * 1000.0:g}',
@@ -161,6 +191,7 @@ class Emulator:
         self._proc: subprocess.Popen[str] | None = None
         self._lock = threading.Lock()
         self._thrusts: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+        # (wall s since start, pulses µs, thrusts N, armed) of each ESC change.
         self.esc_events: list[tuple[float, tuple[int, ...], tuple[float, ...], bool]] = []
         self.boots: list[float] = []
         self._fw_stats: dict[str, int] = {}
@@ -169,6 +200,8 @@ class Emulator:
         self._t0 = 0.0
         self.ticks = 0
         self.late_ticks = 0
+        # Wall time (ns) at which each IMU sample went to the firmware: its sample time.
+        self.imu_written_ns: list[int] = []
         # Ground truth at each tick: t, x, y, yaw, roll, pitch.
         self.trajectory: list[tuple[float, ...]] = []
 
@@ -176,7 +209,7 @@ class Emulator:
     def start(self) -> Emulator:
         """Start the firmware and the plant thread (returns at once)."""
         self._proc = subprocess.Popen(
-            [str(self._exe), '--fd', str(self.master), *self._fw_args],
+            [*self._cmd, '--fd', str(self.master), *self._fw_args],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             text=True,
@@ -348,6 +381,9 @@ class Emulator:
                 )
                 self.ticks += 1
             self._write(lines)
+            self.imu_written_ns.append(time.time_ns())
+            if len(self.imu_written_ns) > 100000:
+                del self.imu_written_ns[:50000]
             next_t += tick_s
             delay = next_t - time.monotonic()
             if delay > 0:

@@ -155,6 +155,7 @@ class Link:
                 'ranges_not_published',
                 'commands_sent',
                 'commands_not_sent',
+                'write_timeouts',
                 'decoder_errors_seen',
             ),
             0,

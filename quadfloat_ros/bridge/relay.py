@@ -35,6 +35,7 @@ class FaultRelay:
 
     def __init__(self, upstream_fd: int, link: Path) -> None:
         self._up = upstream_fd
+        os.set_blocking(upstream_fd, False)  # never stall on a Teensy that does not read
         self.link = Path(link)
         self._lock = threading.Lock()
         self._down: int | None = None

@@ -2,8 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """``quadfloat teensy``: the Teensy without hardware (``emulate``) and firmware builds.
 
-``quadfloat teensy emulate`` builds the host firmware (``firmware/teensy/``, g++), runs
-it on a pseudo-terminal wired to the plant model (:class:`~quadfloat_ros.bridge.
+``quadfloat teensy emulate`` builds the host firmware (``firmware/teensy/``, g++; without
+g++ the Python firmware of :mod:`quadfloat_ros.bridge.pyfirmware`), runs it on a
+pseudo-terminal wired to the plant model (:class:`~quadfloat_ros.bridge.
 emulator.Emulator`), prints the device path for ``teensy.port`` (or ``quadfloat sim
 --bridge DEVICE``), and at the end (Ctrl-C, SIGTERM or ``--duration``) writes the
 ground truth and both sides' counters as JSON (``--stats FILE``).
@@ -21,18 +22,15 @@ import threading
 
 
 def _cmd_emulate(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bridge.emulator import Emulator, FirmwareBuildError, build_firmware
+    from quadfloat_ros.bridge.emulator import Emulator, firmware_command
     from quadfloat_ros.params.schema import load_config
 
     config = load_config(args.config)
-    try:
-        exe = build_firmware()
-    except FirmwareBuildError as exc:
-        print(f'quadfloat teensy emulate: {exc}', file=sys.stderr)
-        return 2
+    command, what = firmware_command(python=args.python)
+    print(f'teensy emulator: {what}', flush=True)
     emulator = Emulator(
         config,
-        exe,
+        command,
         command_timeout_s=args.command_timeout,
         clock_drift_ppm=args.clock_drift_ppm,
     )
@@ -128,6 +126,12 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
         default=0.0,
         metavar='PPM',
         help="the emulated crystal's error (default 0)",
+    )
+    e.add_argument(
+        '--python',
+        action='store_true',
+        help='run the Python firmware (quadfloat_ros.bridge.pyfirmware) even where g++ '
+        'can build the C++ one (without g++ it is the fallback)',
     )
     e.set_defaults(func=_cmd_emulate)
     b = verbs.add_parser(

@@ -27,6 +27,7 @@ import math
 import os
 from pathlib import Path
 import select
+from termios import error as termios_error
 import threading
 import time
 
@@ -50,6 +51,8 @@ from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thru
 # How long the reader waits for bytes before running the link's timers.
 READ_WAIT_S = 0.01
 READ_CHUNK = 4096
+# Longest a write may block the command callback (a Teensy that does not read).
+WRITE_TIMEOUT_S = 0.02
 
 
 class TeensyBridgeNode(Node):
@@ -140,7 +143,9 @@ class TeensyBridgeNode(Node):
             return
         self._next_open = now + self._t.reconnect_period_s
         try:
-            port = serial.Serial(self._t.port, self._t.baud, timeout=0, write_timeout=0.05)
+            port = serial.Serial(
+                self._t.port, self._t.baud, timeout=0, write_timeout=WRITE_TIMEOUT_S
+            )
         except (serial.SerialException, OSError, ValueError) as exc:
             self._open_errors += 1
             if self._open_errors == 1:
@@ -149,6 +154,12 @@ class TeensyBridgeNode(Node):
                     f'{self._t.reconnect_period_s} s'
                 )
             return
+        try:
+            # What the Teensy sent while nobody read waits in the buffers: stale, so never
+            # published (its stamps would map to its arrival).
+            port.reset_input_buffer()
+        except (serial.SerialException, OSError, termios_error):
+            pass
         with self._lock:
             self._port = port
             self._write_locked(self._link.open(time.time_ns()))
@@ -170,6 +181,10 @@ class TeensyBridgeNode(Node):
         if data and self._port is not None:
             try:
                 self._port.write(data)
+            except serial.SerialTimeoutException:
+                # The Teensy is not reading (its buffer full): this frame is lost and
+                # counted; the next command comes in one control period.
+                self._link.counters['write_timeouts'] += 1
             except (serial.SerialException, OSError) as exc:
                 self._write_error = str(exc)
 
