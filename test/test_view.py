@@ -221,6 +221,7 @@ def _collect(client, until, timeout_s: float) -> list:
     return out
 
 
+@pytest.mark.slow
 def test_a_client_gets_the_graph_and_its_ground_truth_is_the_bags(ros_env, tmp_path):
     """quadfloat view serves a run: the topics, the scene, the transforms, as recorded."""
     import subprocess
@@ -353,6 +354,7 @@ def test_a_client_gets_the_graph_and_its_ground_truth_is_the_bags(ros_env, tmp_p
         assert by_topic.get(topic), f'nothing received on {topic}'
 
 
+@pytest.mark.slow
 def test_sim_view_option_serves_the_run(ros_env):
     """quadfloat sim --view PORT starts the view beside the graph (realtime: time to look)."""
     import subprocess
@@ -388,6 +390,7 @@ def test_sim_view_option_serves_the_run(ros_env):
     assert msg.pose.pose.position.y > 0.0
 
 
+@pytest.mark.slow
 def test_bag_play_view_option_serves_the_bag(ros_env, tmp_path):
     """quadfloat bag play --view PORT: the played ground truth reaches the client as recorded."""
     import subprocess
