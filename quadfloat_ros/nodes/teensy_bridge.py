@@ -51,6 +51,17 @@ from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thru
 # How long the reader waits for bytes before running the link's timers.
 READ_WAIT_S = 0.01
 READ_CHUNK = 4096
+# Error totals logged at most this often (and only when they changed).
+SUMMARY_PERIOD_S = 10.0
+SUMMARY_KEYS = (
+    *p.ERROR_KINDS,
+    'frames_lost',
+    'teensy_restarts',
+    'version_mismatches',
+    'link_timeouts',
+    'closes',
+    'write_timeouts',
+)
 # Longest a write may block the command callback (a Teensy that does not read).
 WRITE_TIMEOUT_S = 0.02
 
@@ -89,6 +100,8 @@ class TeensyBridgeNode(Node):
         self._armed = False
         self._was_up = False
         self._open_errors = 0
+        self._next_summary = 0.0
+        self._last_summary: dict[str, float | int | str | None] = {}
         self.latencies_ns: list[int] = []  # frame complete -> published (bench)
         self.command_latencies_ns: list[int] = []  # command received -> frame written
 
@@ -235,10 +248,27 @@ class TeensyBridgeNode(Node):
                 log.warning(text)
             else:
                 log.info(text)
+        self._log_summary()
         up = self._link.up
         if up != self._was_up:
             self._was_up = up
             self._pub_ready.publish(Bool(data=up))
+
+    def _log_summary(self) -> None:
+        """Every SUMMARY_PERIOD_S, one line of the error totals if they changed (the
+        first error of each kind was logged when it came)."""
+        now = time.monotonic()
+        if now < self._next_summary:
+            return
+        self._next_summary = now + SUMMARY_PERIOD_S
+        with self._lock:
+            stats = self._link.stats()
+        totals = {k: stats[k] for k in SUMMARY_KEYS if stats.get(k)}
+        if totals != self._last_summary:
+            self._last_summary = totals
+            self.get_logger().warning(
+                'teensy link totals: ' + ', '.join(f'{k} {v}' for k, v in totals.items())
+            )
 
     def _publish(self, item: ImuOut | LidarOut) -> None:
         if isinstance(item, ImuOut):
