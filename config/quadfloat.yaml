@@ -15,9 +15,11 @@
       arm_ly_m: 0.16                    # rotor spacing front-rear
       yaw_torque_per_thrust_m: 0.016    # 5" prop drag torque / thrust
       motor_thrust_max_n: 8.0           # RS2205-2600KV, 5" prop, 4S static thrust
-      motor_time_constant_s: 0.0        # first-order thrust lag (docs/model.md, Actuator dynamics)
-      motor_delay_s: 0.0                # transport delay of the thrust
-      damping_linear: [0.06, 0.06, 6.0, 0.07423, 0.07804, 0.01036]   # D_X D_Y D_Z D_K D_M D_N (docs/calibration.md)
+      motor_time_constant_s: 0.05       # thrust lag + delay = the paper's measured 0.185 s
+      motor_delay_s: 0.135              # (docs/model.md, Actuator dynamics)
+      # D_X D_Y D_Z D_K D_M D_N: D_Y = D_X and D_N fitted to Table 1's experiment with the
+      # motors on (bench/calibrate_experiment.py); the simulation's are in paper-sim.yaml
+      damping_linear: [0.12, 0.12, 6.0, 0.07423, 0.07804, 0.0712]
       damping_quadratic: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
       waterplane_area_m2: 0.04797       # 50 mm Styrofoam X: two 340 x 80 mm bars, diagonals
       displaced_volume_m3: 0.0          # 0 = from m g = rho g nabla
@@ -84,16 +86,16 @@
     controller:
       rate_hz: 100.0
       base_thrust_n: 2.0
-      # Gains = tuning.design_controller(vehicle, controller, paper.PAPER_DESIGN_TARGETS)
-      # (docs/calibration.md; test_paper_targets checks it): 0-100 % rise 5 s (x/y) and
-      # 0.4 s (yaw) on the linear model, pidtune's PM 60 given up where unreachable:
-      # x/y PM 10.5 deg at 0.333 rad/s, yaw PM 29.1 deg at 4.41 rad/s.
-      kp_x: 0.100013531407              # N m/m
-      ki_x: 0.000582068895745           # N m/(m s)
-      kp_y: 0.0999855906725
-      ki_y: 0.000581821006698
-      kp_yaw: 0.0911280685205           # N m/rad
-      ki_yaw: 0.00703733827363          # N m/(rad s)
+      # Gains = tuning.design_controller(vehicle, controller, paper.EXPERIMENT_DESIGN_TARGETS,
+      # actuator=tuning.vehicle_actuator(vehicle)) (docs/calibration.md; test_paper_targets
+      # checks it): designed with the motors, response times 6 s (x/y, PM 60 given up:
+      # 18.2 deg at 0.333 rad/s) and 0.516 s (yaw, PM 36.7 deg at 3.87 rad/s).
+      kp_x: 0.107007773569              # N m/m
+      ki_x: 0.000624212012486           # N m/(m s)
+      kp_y: 0.107008537173
+      ki_y: 0.000624216466844
+      kp_yaw: 0.287670203679            # N m/rad
+      ki_yaw: 4.13591088281e-05         # N m/(rad s)
       torque_limit_roll_pitch_n_m: 0.3
       torque_limit_yaw_n_m: 0.05
       sensor_timeout_s: 0.2

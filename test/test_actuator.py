@@ -73,6 +73,10 @@ def test_yaw_rate_under_a_lagged_torque_matches_the_closed_form(config):
     # I r' + D r = tau0 (1 - exp(-t / T)) from rest:
     # r = tau0 / D (1 - e^{-ct}) - tau0 / I (e^{-t/T} - e^{-ct}) / (c - 1/T),  c = D / I
     tau_lag = 0.05
+    # a yaw time constant I / D_N of 0.39 s (the paper-sim calibration), not the fit's
+    d = list(config.vehicle.damping_linear)
+    d[5] = 0.01036
+    config = config.replace('vehicle', damping_linear=d)
     sim = make_sim(config, tau_lag, 0.0)
     v = config.vehicle
     mixer = sim._mixer
@@ -200,3 +204,32 @@ def test_config_rejects_a_negative_motor_lag(config):
     raw['vehicle']['motor_time_constant_s'] = -0.01
     with pytest.raises(ConfigError, match='vehicle.motor_time_constant_s'):
         Config.from_mapping(raw)
+
+
+@pytest.mark.parametrize('axis', ['x', 'y', 'yaw'])
+def test_margins_with_the_vehicle_motors_agree_with_python_control(config, axis):
+    import control
+
+    from quadfloat_ros.control import robustness, tuning
+
+    v, c = config.vehicle, config.controller
+    act = tuning.vehicle_actuator(v)
+    assert (act.lag_s, act.delay_s) == (v.motor_time_constant_s, v.motor_delay_s)
+    plant = tuning.loop_plant(axis, v, c.base_thrust_n)
+    kp, ki = robustness.configured_gains(c)[axis]
+    ours = robustness.loop_margins(plant, kp, ki, act)  # the exact delay
+    # python-control, built independently: its own Pade approximant of the delay
+    num, den = control.pade(v.motor_delay_s, 6)
+    loop = (
+        control.tf(list(plant.num), list(plant.den))
+        * control.tf(num, den)
+        * control.tf([1.0], [v.motor_time_constant_s, 1.0])
+        * control.tf([kp, ki], [1.0, 0.0])
+    )
+    gm, pm, _, _, wgc, _ = control.stability_margins(loop)
+    assert ours.phase_margin_deg == pytest.approx(pm, abs=0.1)
+    assert ours.gain_crossover_rad_s == pytest.approx(wgc, rel=1e-3)
+    if math.isfinite(ours.gain_margin):
+        assert ours.gain_margin == pytest.approx(gm, rel=1e-3)
+    # The motors cost margin: the loop without them has more.
+    assert robustness.loop_margins(plant, kp, ki, None).phase_margin_deg > ours.phase_margin_deg

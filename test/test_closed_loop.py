@@ -17,14 +17,17 @@ import math
 import numpy as np
 import pytest
 
+from quadfloat_ros.analysis import paper
 from quadfloat_ros.control import tuning
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.sim.closed_loop import ClosedLoopError, lidar_tick_indices, simulate
 from quadfloat_ros.sim.scenario import build_scenario, waypoints
 
-CFG = load_config()
+# The tick-by-tick comparisons with the bare plant below need the motors off: the
+# paper-sim configuration (the motors' own tests: test_actuator.py).
+CFG = paper.paper_sim_config()
 
 
 def _fast_settling_config(start_yaw_rad=0.0):

@@ -63,7 +63,16 @@ def test_writes_table1_csv_with_every_metric(short_run):
     _proc, out = short_run
     with open(out / 'table1.csv') as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ['signal', 'metric', 'paper_sim', 'paper_exp', 'ours', 'deviation_pct']
+    assert list(rows[0]) == [
+        'signal',
+        'metric',
+        'paper_sim',
+        'paper_exp',
+        'ours',
+        'deviation_pct',
+        'ours_exp',
+        'deviation_exp_pct',
+    ]
     assert [(r['signal'], r['metric']) for r in rows] == [
         (r.signal, r.metric) for r in paper.TABLE_1
     ]
@@ -91,11 +100,12 @@ def test_fails_naming_the_metric_out_of_tolerance(short_run):
 
 
 def test_ends_cleanly(short_run):
-    # Five graph runs, each ended by its scenario: no traceback, no fatal log, no use
+    # Seven graph runs (five on paper-sim, the two control runs again on the default
+    # configuration), each ended by its scenario: no traceback, no fatal log, no use
     # of a dead ROS context in anything the job or its nodes printed.
     proc, out = short_run
     logs = sorted((out / 'bags').glob('*.log'))  # each run's own output
-    assert len(logs) == 5, logs
+    assert len(logs) == 7, logs
     for text in [proc.stdout + proc.stderr] + [log.read_text() for log in logs]:
         assert not unclean_markers(text), text
 

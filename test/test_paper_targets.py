@@ -1,12 +1,15 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The default configuration reproduces the paper's Table 1 (simulation column).
+"""The two calibrations reproduce the paper's Table 1 (docs/calibration.md).
 
-Issue 4 of the project: every Table 1 metric of the y step and of a psi stair within
-+-20 % of the paper's simulation, |phi|, |theta| < 0.1 rad during the y step (the
-paper's tuning rule), and gains that are exactly what the documented design method
-returns (docs/calibration.md).  The runs are the pure-Python closed loop with ideal
-sensors, as the paper's simulation.
+Issue 4 of the project: the paper-sim configuration (``config/paper-sim.yaml`` over the
+default file: no motor dynamics) has every Table 1 metric of the y step and of a psi
+stair within +-20 % of the paper's simulation, |phi|, |theta| < 0.1 rad during the y
+step (the paper's tuning rule), and gains that are exactly what the documented design
+method returns.  Issue 12: the default configuration (motors on, the second
+calibration) has rise, peak time and peak within +-20 % of the paper's experiment, and
+gains designed with its motor model.  The runs are the pure-Python closed loop with
+ideal sensors, as the paper's simulation.
 """
 
 import dataclasses
@@ -17,11 +20,12 @@ import pytest
 from quadfloat_ros.analysis import paper
 from quadfloat_ros.analysis.metrics import deviation_pct
 from quadfloat_ros.control import tuning
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params.schema import ConfigError, load_config
 from quadfloat_ros.sim.closed_loop import simulate
 from quadfloat_ros.sim.scenario import build_scenario
 
-CFG = load_config()
+CFG = paper.paper_sim_config()
+VEHICLE_CFG = load_config()
 
 
 @pytest.fixture(scope='module')
@@ -119,6 +123,7 @@ def test_format_table_prints_every_row(comparison):
     text = paper.format_table(list(rows.values()))
     lines = text.splitlines()
     assert lines[0] == 'signal,metric,paper_sim,paper_exp,ours,deviation_pct,pass'
+    assert 'ours_exp' not in text  # without the second calibration's figures
     assert len(lines) == 1 + len(paper.TABLE_1)
     assert '(71.35)' in text and '(5.06)' in text
     assert all(line.endswith(',pass') for line in lines[1:])
@@ -133,3 +138,88 @@ def test_psi_stair_metrics_are_those_of_the_first_stair(runs):
     with pytest.raises(paper.PaperError, match='stair'):
         paper.psi_stair_metrics(psi, 1)  # starts at the run's last sample
     assert not math.isnan(m.peak)
+
+
+# --------------------------------------------------------------------------------------
+# The second calibration: the default configuration, motors on, the experimental column
+# --------------------------------------------------------------------------------------
+
+FITTED_TO_EXPERIMENT = ('rise_time_0_100_s', 'peak_time_s', 'peak')
+
+
+@pytest.fixture(scope='module')
+def experiment_rows():
+    """The y step and psi stair of the default configuration against both columns."""
+    y = simulate(VEHICLE_CFG, build_scenario('y-step', VEHICLE_CFG.scenario))
+    psi = simulate(
+        VEHICLE_CFG, build_scenario('psi-staircase', VEHICLE_CFG.scenario), duration_s=10.0
+    )
+    exp = paper.table1_metrics(y, psi)
+    return exp, {(r.signal, r.metric): r for r in paper.compare(exp, experiment=exp)}
+
+
+def test_default_configuration_has_the_papers_motor_delay():
+    v = VEHICLE_CFG.vehicle
+    # The paper measured 0.18 s (roll) and 0.19 s (pitch) of thrust build-up.
+    assert 0.18 <= v.motor_time_constant_s + v.motor_delay_s <= 0.19
+    assert v.motor_time_constant_s > 0.0 and v.motor_delay_s > 0.0
+    sim = CFG.vehicle
+    assert sim.motor_time_constant_s == sim.motor_delay_s == 0.0
+
+
+@pytest.mark.parametrize('metric', FITTED_TO_EXPERIMENT)
+@pytest.mark.parametrize('signal', paper.SIGNALS)
+def test_default_configuration_within_20_percent_of_the_experiment(
+    experiment_rows, signal, metric
+):
+    _, rows = experiment_rows
+    r = rows[(signal, metric)]
+    assert r.deviation_exp_pct <= paper.TOLERANCE_PCT, (
+        f'{signal} {metric}: ours {r.ours_exp:.4g} vs experiment {r.paper_exp}'
+    )
+
+
+def test_default_gains_are_the_experiment_design_with_the_motors():
+    act = tuning.vehicle_actuator(VEHICLE_CFG.vehicle)
+    design = tuning.design_controller(
+        VEHICLE_CFG.vehicle,
+        VEHICLE_CFG.controller,
+        paper.EXPERIMENT_DESIGN_TARGETS,
+        actuator=act,
+    )
+    for key in ('kp_x', 'ki_x', 'kp_y', 'ki_y', 'kp_yaw', 'ki_yaw'):
+        assert getattr(VEHICLE_CFG.controller, key) == pytest.approx(
+            getattr(design.params, key), rel=1e-9
+        ), key
+    assert all(d.stable for d in (design.x, design.y, design.yaw))
+
+
+def test_the_csv_has_both_calibrations_side_by_side(experiment_rows):
+    _, rows = experiment_rows
+    table = paper.csv_rows(list(rows.values()))
+    assert table[0] == [
+        'signal',
+        'metric',
+        'paper_sim',
+        'paper_exp',
+        'ours',
+        'deviation_pct',
+        'ours_exp',
+        'deviation_exp_pct',
+    ]
+    assert len(table) == 1 + len(paper.TABLE_1)
+    assert (
+        paper.format_table(list(rows.values()))
+        .splitlines()[0]
+        .endswith(',ours_exp,deviation_exp_pct')
+    )
+
+
+def test_the_overlay_only_changes_keys_the_default_file_has(tmp_path):
+    base = tmp_path / 'quadfloat.yaml'
+    base.write_text('vehicle: {mass_kg: 1.0}\ncontroller: {kp_x: 0.1}\n')
+    (tmp_path / paper.PAPER_SIM_OVERLAY).write_text('vehicle: {mass_kgg: 2.0}\n')
+    with pytest.raises(ConfigError, match='vehicle.mass_kgg is not in'):
+        paper.merged_parameters(base, tmp_path / paper.PAPER_SIM_OVERLAY)
+    written = paper.paper_sim_config_file(tmp_path / 'out')
+    assert load_config(written) == CFG

@@ -20,14 +20,23 @@ This module does not import rclpy.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 import math
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
 from quadfloat_ros.analysis.metrics import StepMetrics, deviation_pct, segment_steps, step_metrics
 from quadfloat_ros.control.tuning import PIDTUNE_DEFAULT_PHASE_MARGIN_DEG, DesignTargets
+from quadfloat_ros.params.schema import (
+    Config,
+    ConfigError,
+    default_config_path,
+    load_yaml_parameters,
+)
 from quadfloat_ros.sim.closed_loop import Trajectory
 
 __all__ = [
@@ -48,6 +57,14 @@ __all__ = [
     'TILT_LIMIT_RAD',
     'as_dict',
     'PAPER_DESIGN_TARGETS',
+    'EXPERIMENT_DESIGN_TARGETS',
+    'PAPER_SIM_OVERLAY',
+    'paper_sim_overlay_path',
+    'merged_parameters',
+    'write_parameters',
+    'paper_sim_config_file',
+    'paper_sim_config',
+    'csv_rows',
 ]
 
 #: Tolerance of the project's targets: every metric within +-20 % of the paper's
@@ -74,6 +91,25 @@ PAPER_DESIGN_TARGETS = DesignTargets(
     on_infeasible='lower_margin',
     definition='0-100',
 )
+
+
+#: The design targets of the second calibration (``bench/calibrate_experiment.py``),
+#: the gains of ``config/quadfloat.yaml``: fitted to Table 1's *experimental* column with
+#: the motor dynamics on, and designed with them
+#: (``design_controller(..., actuator=tuning.vehicle_actuator(vehicle))``).
+#: Fitted: the yaw response time and margin (with D_N); the x/y response time (with D_Y)
+#: on a grid of 5, 6, 7 s.  Read as PID Tuner response times (wc = 2 / t).
+EXPERIMENT_DESIGN_TARGETS = DesignTargets(
+    response_time_xy_s=6.0,
+    response_time_yaw_s=0.5163,
+    phase_margin_xy_deg=PIDTUNE_DEFAULT_PHASE_MARGIN_DEG,
+    phase_margin_yaw_deg=36.65,
+    on_infeasible='lower_margin',
+    definition='response_time',
+)
+#: The overlay (next to ``quadfloat.yaml``) that turns the default configuration into
+#: the paper's simulation: no motor dynamics, the first calibration's damping and gains.
+PAPER_SIM_OVERLAY = 'paper-sim.yaml'
 
 
 class PaperError(ValueError):
@@ -174,6 +210,11 @@ class ComparisonRow:
     ours_settled: bool
     deviation_pct: float
     passed: bool
+    #: The second calibration (motors on, fitted to the experiment), when measured.
+    ours_exp: float = math.nan
+    ours_exp_settled: bool = True
+    #: ``100 |ours_exp - paper_exp| / paper_exp``.
+    deviation_exp_pct: float = math.nan
 
 
 def _check_trajectory(traj: Trajectory, name: str) -> None:
@@ -272,12 +313,17 @@ def table1_metrics(y_traj: Trajectory, psi_traj: Trajectory, *, stair: int = 0) 
 
 
 def compare(
-    metrics: Table1Metrics, tolerance_pct: float = TOLERANCE_PCT
+    metrics: Table1Metrics,
+    tolerance_pct: float = TOLERANCE_PCT,
+    experiment: Table1Metrics | None = None,
 ) -> tuple[ComparisonRow, ...]:
-    """Compare our figures with Table 1's simulation column.
+    """Compare our figures with Table 1's simulation column (and the experiment's).
 
-    :param metrics: from :func:`table1_metrics`.
-    :param tolerance_pct: allowed deviation in percent (> 0).
+    :param metrics: from :func:`table1_metrics`, of the paper-sim configuration.
+    :param tolerance_pct: allowed deviation in percent (> 0); pass/fail is against the
+        simulation column only.
+    :param experiment: metrics of the second calibration (motors on), compared with the
+        experimental column into ``ours_exp`` and ``deviation_exp_pct``.
     :return: one row per Table 1 row, in its order.
     :raises PaperError: on a non-positive tolerance.
     """
@@ -293,6 +339,11 @@ def compare(
         dev = deviation_pct(row.paper_sim, ours) if math.isfinite(ours) else math.nan
         # The paper's simulation settled, so an unsettled run of ours cannot match it.
         passed = math.isfinite(dev) and dev <= tolerance_pct and settled
+        exp, exp_settled, exp_dev = math.nan, True, math.nan
+        if experiment is not None:
+            exp, exp_settled = experiment.value(row.signal, row.metric)
+            if math.isfinite(exp):
+                exp_dev = deviation_pct(row.paper_exp, exp)
         rows.append(
             ComparisonRow(
                 signal=row.signal,
@@ -305,6 +356,9 @@ def compare(
                 ours_settled=settled,
                 deviation_pct=dev,
                 passed=passed,
+                ours_exp=exp,
+                ours_exp_settled=exp_settled,
+                deviation_exp_pct=exp_dev,
             )
         )
     return tuple(rows)
@@ -323,21 +377,22 @@ def format_table(rows: Sequence[ComparisonRow], digits: int = 4) -> str:
     :param digits: decimals of the figures.
     :return: the text, one header line and one line per row.
     """
-    lines = ['signal,metric,paper_sim,paper_exp,ours,deviation_pct,pass']
+    both = any(math.isfinite(r.ours_exp) for r in rows)
+    head = 'signal,metric,paper_sim,paper_exp,ours,deviation_pct,pass'
+    lines = [head + (',ours_exp,deviation_exp_pct' if both else '')]
     for r in rows:
-        lines.append(
-            ','.join(
-                (
-                    r.signal,
-                    r.metric,
-                    f'{r.paper_sim:g}',
-                    f'{r.paper_exp:g}' if r.paper_exp_settled else f'({r.paper_exp:g})',
-                    _cell(r.ours, r.ours_settled, digits),
-                    f'{r.deviation_pct:.2f}',
-                    'pass' if r.passed else 'FAIL',
-                )
-            )
-        )
+        cells = [
+            r.signal,
+            r.metric,
+            f'{r.paper_sim:g}',
+            f'{r.paper_exp:g}' if r.paper_exp_settled else f'({r.paper_exp:g})',
+            _cell(r.ours, r.ours_settled, digits),
+            f'{r.deviation_pct:.2f}',
+            'pass' if r.passed else 'FAIL',
+        ]
+        if both:
+            cells += [_cell(r.ours_exp, r.ours_exp_settled, digits), f'{r.deviation_exp_pct:.2f}']
+        lines.append(','.join(cells))
     return '\n'.join(lines)
 
 
@@ -350,4 +405,115 @@ def as_dict(rows: Sequence[ComparisonRow]) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for r in rows:
         out.setdefault(r.signal, {})[r.metric] = r.ours
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# The two configurations: the paper's simulation (an overlay) and the vehicle (default)
+# --------------------------------------------------------------------------------------
+
+
+def paper_sim_overlay_path(base: Path | None = None) -> Path:
+    """``paper-sim.yaml`` beside the base configuration (default ``quadfloat.yaml``)."""
+    base = Path(base) if base is not None else default_config_path()
+    return base.parent / PAPER_SIM_OVERLAY
+
+
+def merged_parameters(base: Path, overlay: Path) -> dict[str, dict[str, Any]]:
+    """``{section: {key: value}}`` of ``base`` with the keys of ``overlay`` replaced.
+
+    :raises ConfigError: on an overlay section or key the base file does not have
+        (a misspelt key would silently change nothing).
+    """
+    raw = {k: dict(v or {}) for k, v in load_yaml_parameters(base).items()}
+    for section, keys in load_yaml_parameters(overlay).items():
+        if section not in raw or not isinstance(keys, Mapping):
+            raise ConfigError(f'{overlay}: section {section!r} is not in {base}')
+        for key, value in keys.items():
+            if key not in raw[section]:
+                raise ConfigError(f'{overlay}: {section}.{key} is not in {base}')
+            raw[section][key] = value
+    return raw
+
+
+def write_parameters(raw: Mapping[str, Mapping[str, Any]], path: Path, header: str) -> Path:
+    """Write ``{section: {key: value}}`` as a ROS 2 parameters file (``/**:``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    body = yaml.safe_dump(
+        {'/**': {'ros__parameters': {s: dict(k) for s, k in raw.items()}}},
+        sort_keys=False,
+        default_flow_style=None,
+    )
+    path.write_text(''.join(f'# {line}\n' for line in header.splitlines()) + body)
+    return path
+
+
+def paper_sim_config_file(out_dir: Path, base: Path | None = None) -> Path:
+    """Write ``DIR/paper-sim.yaml``: the base file with the paper-sim overlay applied.
+
+    A complete parameters file, so that every node of the graph reads it with
+    ``--params-file`` like any other.
+    """
+    base = Path(base) if base is not None else default_config_path()
+    overlay = paper_sim_overlay_path(base)
+    raw = merged_parameters(base, overlay)
+    Config.from_mapping(raw, source=str(overlay))  # validated before a node sees it
+    return write_parameters(
+        raw,
+        Path(out_dir) / PAPER_SIM_OVERLAY,
+        f'Generated by quadfloat paper: {base.name} with {overlay.name} applied.',
+    )
+
+
+def paper_sim_config(base: Path | None = None) -> Config:
+    """The validated paper-sim configuration (no file written)."""
+    base = Path(base) if base is not None else default_config_path()
+    overlay = paper_sim_overlay_path(base)
+    return Config.from_mapping(merged_parameters(base, overlay), source=str(overlay))
+
+
+def csv_rows(rows: Sequence[ComparisonRow]) -> list[list[str]]:
+    """``table1.csv``: header and one row per metric, both calibrations side by side.
+
+    Columns ``signal, metric, paper_sim, paper_exp, ours, deviation_pct, ours_exp,
+    deviation_exp_pct``: ``ours`` is the paper-sim configuration (no motor dynamics)
+    against ``paper_sim``, ``ours_exp`` the default one (motors on, fitted to the
+    experiment) against ``paper_exp``.  Figures of runs that never settled are in
+    parentheses; ``nan`` where a figure was not measured.
+    """
+
+    def cell(value: float, settled: bool) -> str:
+        if not math.isfinite(value):
+            return 'nan'
+        return f'{value:.4f}' if settled else f'({value:.4f})'
+
+    def dev(value: float) -> str:
+        return f'{value:.2f}' if math.isfinite(value) else 'nan'
+
+    out = [
+        [
+            'signal',
+            'metric',
+            'paper_sim',
+            'paper_exp',
+            'ours',
+            'deviation_pct',
+            'ours_exp',
+            'deviation_exp_pct',
+        ]
+    ]
+    for r in rows:
+        out.append(
+            [
+                r.signal,
+                r.metric,
+                f'{r.paper_sim}',
+                f'{r.paper_exp}' if r.paper_exp_settled else f'({r.paper_exp})',
+                cell(r.ours, r.ours_settled),
+                dev(r.deviation_pct),
+                cell(r.ours_exp, r.ours_exp_settled),
+                dev(r.deviation_exp_pct),
+            ]
+        )
     return out

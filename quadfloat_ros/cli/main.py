@@ -92,8 +92,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
     try:
         target = RobustTarget(args.pm, args.ms)
-        actuators = paper_actuators(args.lag, args.delay, args.pade_order)
         config = load_config(args.config)
+        actuators = paper_actuators(args.lag, args.delay, args.pade_order, config.vehicle)
         return run_tune(
             config, actuators, target, args.out, str(args.config or 'config/quadfloat.yaml')
         )
@@ -398,7 +398,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         metavar='S',
-        help="motor delay of every loop (default: the paper's, x 0.19 s, y 0.18 s, psi 0.19 s)",
+        help="motor delay of every loop (default: the configured vehicle's motors, or "
+        "without them the paper's, x 0.19 s, y 0.18 s, psi 0.19 s)",
     )
     p.add_argument(
         '--lag',

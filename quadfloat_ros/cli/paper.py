@@ -8,9 +8,12 @@
    log is the ``.log`` file beside its bag).
 2. Reads the bags back (not in-memory state) and computes the Table 1 metrics with the
    paper's definitions (``quadfloat_ros.analysis.paper``).
-3. Writes ``DIR/table1.csv`` (signal, metric, paper_sim, paper_exp, ours,
-   deviation_pct), prints the same table, saves the figures like the paper's
-   (PNG and SVG, :mod:`quadfloat_ros.analysis.plotting`).
+3. Writes ``DIR/table1.csv`` (signal, metric, paper_sim, paper_exp, ours, deviation_pct,
+   and the second calibration's ours_exp, deviation_exp_pct), prints the same table,
+   saves the figures like the paper's (PNG and SVG, :mod:`quadfloat_ros.analysis.plotting`).
+   Without ``--config`` the runs use ``DIR/paper-sim.yaml`` (the default file with
+   ``config/paper-sim.yaml`` applied: no motor dynamics) and the two control runs are
+   repeated on the default file (motors on) for the experimental column.
 4. Exits 1 when a metric is out of tolerance (naming it), 0 otherwise.
 """
 
@@ -39,6 +42,8 @@ from quadfloat_ros.sim.closed_loop import Trajectory
 
 CONTROL_RUNS = ('y-step', 'psi-staircase')
 VALIDATION_RUNS = ('roll-impulse', 'pitch-impulse', 'yaw-impulse')
+# Runs of the default configuration (motors on) against the experimental column.
+EXP_PREFIX = 'exp-'
 # A recorded run must begin with the plant's first sample (t = 0).
 START_TOLERANCE_NS = 20_000_000
 
@@ -154,15 +159,9 @@ def trajectory_from_bag(bag: Path, scenario: str) -> Trajectory:
 
 
 def write_csv(rows: Sequence[paper.ComparisonRow], path: Path) -> None:
-    """``signal,metric,paper_sim,paper_exp,ours,deviation_pct`` one row per metric."""
+    """Both calibrations beside both columns, one row per metric (:func:`paper.csv_rows`)."""
     with open(path, 'w', newline='') as f:
-        w = csv.writer(f)
-        w.writerow(['signal', 'metric', 'paper_sim', 'paper_exp', 'ours', 'deviation_pct'])
-        for r in rows:
-            exp = f'{r.paper_exp}' if r.paper_exp_settled else f'({r.paper_exp})'
-            ours = f'{r.ours:.4f}' if r.ours_settled else f'({r.ours:.4f})'
-            dev = f'{r.deviation_pct:.2f}' if math.isfinite(r.deviation_pct) else 'nan'
-            w.writerow([r.signal, r.metric, r.paper_sim, exp, ours, dev])
+        csv.writer(f).writerows(paper.csv_rows(rows))
 
 
 def _stair_metrics(traj: Trajectory) -> list[StepMetrics]:
@@ -222,28 +221,39 @@ def run_paper(
             f'or remove it (bags are never overwritten)'
         )
     bags.mkdir(parents=True, exist_ok=True)
+    # The simulation column is run on the paper-sim overlay of the default file (motors
+    # off), the experimental one on the default file itself (docs/calibration.md).
+    experiment = config is None
+    config = paper.paper_sim_config_file(out) if config is None else config
     runs = list(CONTROL_RUNS) + (list(VALIDATION_RUNS) if validation else [])
+    runs += [f'{EXP_PREFIX}{name}' for name in CONTROL_RUNS] if experiment else []
     durations = {'y-step': y_duration_s, 'psi-staircase': psi_duration_s}
     trajs: dict[str, Trajectory] = {}
     t_start = time.monotonic()
     for i, name in enumerate(runs, 1):
         _progress(f'[{i}/{len(runs)}] {name}: running the node graph (lockstep) ...')
+        scenario = name.removeprefix(EXP_PREFIX)
         res = run_scenario(
-            name,
+            scenario,
             bags / name,
-            duration_s=durations.get(name),
-            config=config,
+            duration_s=durations.get(scenario),
+            config=None if name.startswith(EXP_PREFIX) else config,
             single_process=single_process,
             timeout_s=timeout_s,
         )
-        trajs[name] = trajectory_from_bag(res.bag, name)
+        trajs[name] = trajectory_from_bag(res.bag, scenario)
         sim_s = trajs[name].t_s[-1]
         _progress(
             f'      {sim_s:.0f} s simulated in {res.wall_s:.1f} s wall '
             f'({sim_s / res.wall_s:.1f}x real time); bag {res.bag}'
         )
     metrics = paper.table1_metrics(trajs['y-step'], trajs['psi-staircase'])
-    rows = paper.compare(metrics, tolerance_pct)
+    exp_metrics = None
+    if experiment:
+        exp_metrics = paper.table1_metrics(
+            trajs[f'{EXP_PREFIX}y-step'], trajs[f'{EXP_PREFIX}psi-staircase']
+        )
+    rows = paper.compare(metrics, tolerance_pct, experiment=exp_metrics)
     write_csv(rows, out / 'table1.csv')
     print()
     print(paper.format_table(rows))

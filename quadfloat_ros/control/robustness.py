@@ -322,14 +322,24 @@ def python_control_margins(
 
 
 def paper_actuators(
-    lag_s: float = 0.0, delay_s: float | None = None, pade_order: int = 6
+    lag_s: float = 0.0,
+    delay_s: float | None = None,
+    pade_order: int = 6,
+    vehicle: VehicleParams | None = None,
 ) -> dict[str, ActuatorModel]:
-    """Actuator model per loop: the paper's measured delay, or ``delay_s`` for all.
+    """Actuator model per loop: the vehicle's, the paper's measured delay, or ``delay_s``.
 
     :param lag_s: first-order lag time constant for every loop.
     :param delay_s: delay for every loop; None: :data:`tuning.PAPER_MOTOR_DELAY_S`.
     :param pade_order: Pade order of the rational model.
+    :param vehicle: with ``lag_s == 0`` and ``delay_s`` None, a vehicle with motor
+        dynamics (``motor_time_constant_s``, ``motor_delay_s``) gives its own model for
+        every loop (:func:`tuning.vehicle_actuator`: what the simulated plant has).
     """
+    if vehicle is not None and lag_s == 0.0 and delay_s is None:
+        own = tuning.vehicle_actuator(vehicle, pade_order)
+        if not own.is_ideal:
+            return {axis: own for axis in tuning.LOOP_AXES}
     return {
         axis: ActuatorModel(
             lag_s=lag_s,
