@@ -18,6 +18,7 @@ import random
 import shutil
 import struct
 import subprocess
+from typing import Any
 
 import pytest
 
@@ -112,8 +113,9 @@ SAMPLES: list[p.Message] = [
 ]
 
 
-def quantised(msg: p.Message) -> p.Message:
-    """What ``msg`` reads as after the wire (the host's own quantisation)."""
+def quantised(msg: p.Message) -> Any:
+    """What ``msg`` reads as after the wire (the host's own quantisation); typed Any: the
+    tests read the fields of the type they sent."""
     return type(msg).from_fields(struct.unpack(msg.FORMAT, p.encode_payload(msg)))
 
 
@@ -153,6 +155,7 @@ def test_hand_computed_imu_frame():
     frame = p.decode(IMU_WIRE)
     assert frame.seq == 7 and frame.type == 0x10
     m = frame.message
+    assert isinstance(m, p.ImuSample)
     assert m.stamp_us == 123456 and m.calibration == 0xFF
     assert m.quaternion_wxyz == (1.0, 0.0, 0.0, 0.0)
     assert m.gyro_rad_s == tuple(v / 16.0 / p.RAD_TO_DEG for v in (92, -183, 275))
@@ -180,6 +183,7 @@ def test_round_trip_every_type(msg):
 
 def test_quantisation_error_is_half_an_lsb():
     msg = SAMPLES[3]
+    assert isinstance(msg, p.ImuSample)
     back = quantised(msg)
     for sent, got in zip(msg.quaternion_wxyz, back.quaternion_wxyz):
         assert abs(sent - got) <= 0.5 / p.QUAT_LSB
@@ -234,8 +238,10 @@ def test_non_finite_values_are_refused(bad):
 
 def test_stamp_and_sequence_wrap():
     late = p.decode(p.encode(p.Heartbeat(stamp_us=2**32 + 5), 65536 + 9))
+    assert isinstance(late.message, p.Heartbeat)
     assert late.message.stamp_us == 5 and late.seq == 9
-    assert p.decode(p.encode(p.Heartbeat(stamp_us=2**32 - 1), 65535)).message.stamp_us == 2**32 - 1
+    last = p.decode(p.encode(p.Heartbeat(stamp_us=2**32 - 1), 65535)).message
+    assert isinstance(last, p.Heartbeat) and last.stamp_us == 2**32 - 1
     tracker = p.SequenceTracker()
     events = [tracker.observe(s) for s in (65534, 65535, 0, 1)]
     assert events == [p.SeqEvent.FIRST] + [p.SeqEvent.IN_ORDER] * 3
@@ -474,8 +480,8 @@ def cpp_fields(frame: p.Frame) -> dict[str, str]:
             d[f't{k + 1}'], d[f't{k + 1}_si'] = f[1 + k], m.thrusts_n[k]
         d['armed'] = f[5]
     else:
-        d.update({k: int(v) for k, v in asdict(m).items()})
-    return {k: (repr(v) if isinstance(v, float) else str(int(v))) for k, v in d.items()}
+        d.update({k: int(v) for k, v in asdict(m).items()})  # all integer fields
+    return {k: (repr(v) if isinstance(v, float) else str(v)) for k, v in d.items()}
 
 
 def parse_cpp_frame(line: str) -> tuple[dict[str, str], bytes]:
@@ -549,13 +555,19 @@ def random_messages(rng: random.Random, n: int) -> list[p.Message]:
         elif kind == 2:
             out.append(
                 p.MotorCommand(
-                    tuple(rng.uniform(-1, 70) for _ in range(4)),
+                    (
+                        rng.uniform(-1, 70),
+                        rng.uniform(-1, 70),
+                        rng.uniform(-1, 70),
+                        rng.uniform(-1, 70),
+                    ),
                     rng.random() < 0.5,
                     rng.getrandbits(32),
                 )
             )
         elif kind == 3:
-            out.append(p.Hello(*(rng.getrandbits(8) for _ in range(4)), rng.getrandbits(32)))
+            v = [rng.getrandbits(8) for _ in range(4)]
+            out.append(p.Hello(v[0], v[1], v[2], v[3], rng.getrandbits(32)))
         elif kind == 4:
             out.append(p.Heartbeat(rng.getrandbits(32)))
         elif kind == 5:
