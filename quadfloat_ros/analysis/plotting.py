@@ -42,6 +42,7 @@ __all__ = [
     'draw_validation',
     'draw_steps',
     'wall_limit_m',
+    'draw_montecarlo',
 ]
 
 #: Raster resolution: print quality (a 3.5 in column at 300 dpi).
@@ -670,4 +671,70 @@ def draw_steps(analysis: Any, title: str, *, wall_m: float | None = None) -> Dra
             ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         axes[-1][0].set_xlabel('time t (s)')
         fig.suptitle(f'Step responses: {title} ({analysis.source.replace("_", " ")})')
+    return drawn
+
+
+#: Panel titles of the Monte-Carlo histograms (Table 1's metrics).
+_METRIC_TITLES: Mapping[str, tuple[str, str]] = {
+    'rise_time_0_100_s': ('rise time 0-100 %', 's'),
+    'peak_time_s': ('peak time', 's'),
+    'peak': ('peak', ''),
+    'settling_time_2pct_s': ('settling time 2 %', 's'),
+}
+
+
+def draw_montecarlo(
+    values: Mapping[str, Any],
+    paper: Mapping[str, float],
+    fraction_within: Mapping[str, float],
+    *,
+    signal: str,
+    tolerance_pct: float,
+    title: str,
+) -> Drawn:
+    """Histograms of Table 1's metrics over a Monte-Carlo fleet, one panel per metric.
+
+    Each panel shades the paper's simulation figure +-``tolerance_pct`` and says which
+    fraction of the fleet lies in it (:mod:`~quadfloat_ros.analysis.montecarlo`).
+
+    :param values: metric -> the fleet's figures (NaN: undefined, not drawn).
+    :param paper: metric -> the paper's simulation figure.
+    :param fraction_within: metric -> fraction of the fleet that passes.
+    :param signal: 'y' or 'psi' (the unit of the peak).
+    :param tolerance_pct: the band's half-width, percent.
+    :param title: the figure's title.
+    :return: the figure; marks ``'band'`` (one per panel) and ``'paper'``.
+    """
+    with styled() as plt:
+        from matplotlib.ticker import MaxNLocator
+
+        fig, axes = plt.subplots(2, 2, figsize=(7.0, 6.0))
+        drawn = Drawn(fig)
+        colour = COLOURS.get(signal, COLOURS['y'])
+        handles: list[Any] = []
+        for ax, metric in zip(axes.flat, values):
+            v = np.asarray(values[metric], dtype=float)
+            v = v[np.isfinite(v)]
+            ref = float(paper[metric])
+            lo, hi = ref * (1.0 - tolerance_pct / 100.0), ref * (1.0 + tolerance_pct / 100.0)
+            band = ax.axvspan(lo, hi, color='#009E73', alpha=0.15, lw=0)
+            band.set_label(f"paper's simulation ±{tolerance_pct:g} %")
+            line = ax.axvline(ref, color='k', ls='--', lw=1.1, label="paper's simulation")
+            drawn.mark('band', band)
+            drawn.mark('paper', line)
+            # One bin width for the band and the fleet, so both read on one scale.
+            low = min(lo, float(v.min())) if v.size else lo
+            high = max(hi, float(v.max())) if v.size else hi
+            bars = ax.hist(v, bins=np.linspace(low, high, 41), color=colour)[2]
+            if not handles and len(bars):
+                bars[0].set_label(f'ours ({v.size} vehicles)')
+                handles = [bars[0], line, band]
+            name, unit = _METRIC_TITLES.get(metric, (metric, ''))
+            unit = unit or ('m' if signal == 'y' else 'rad')
+            ax.set_title(f'{name}: {fraction_within[metric]:.1%} within')
+            ax.set_xlabel(f'{SYMBOLS.get(signal, signal)} {name} ({unit})')
+            ax.set_ylabel('vehicles')
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        fig.legend(handles=handles, loc='outside lower center', ncol=3)
+        fig.suptitle(title)
     return drawn

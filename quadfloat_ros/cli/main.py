@@ -425,6 +425,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_tune)
 
     from quadfloat_ros.cli.bag import add_bag_commands
+    from quadfloat_ros.cli.montecarlo import add_montecarlo_command
 
     add_bag_commands(sub)
     add_view_command(sub)
@@ -434,6 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
     from quadfloat_ros.cli.status import add_status_command
 
     add_status_command(sub)
+    add_montecarlo_command(sub)
     return parser
 
 

@@ -1,0 +1,421 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""Monte-Carlo of Table 1: N vehicles with parameters drawn within +-PCT, one batch run.
+
+:func:`run_montecarlo` draws N vehicle sections around the configured one, each
+parameter of :data:`PERTURBED` scaled by its own factor ``1 + PCT/100 u`` with ``u``
+uniform in [-1, 1] (one seeded generator, so a seed gives the same fleet), gives each
+vehicle its own sensor-noise seed, runs the scenario on the whole fleet at once
+(:func:`~quadfloat_ros.sim.batch.simulate_batch`, the BNO055 and VL53L0X models on)
+and measures each vehicle with Table 1's own definitions
+(:func:`~quadfloat_ros.analysis.paper.y_step_metrics` or
+:func:`~quadfloat_ros.analysis.paper.psi_stair_metrics`) and pass rule
+(:func:`~quadfloat_ros.analysis.paper.compare`: within +-20 % of the paper's
+simulation column, settled where the paper settled).
+
+What is drawn (docs/montecarlo.md says why): the mass (the waterplane area with it,
+so the draft, which only heave sees, stays; the batch shares it), the three inertias,
+the linear damping of surge, sway, roll, pitch and yaw, the two metacentric heights
+(the roll and pitch restoring), and the motor lag and delay (zero unless configured).
+Not drawn: heave damping (no Table 1 metric sees heave), the mixer geometry and the
+motor thrust limit (one allocation for the fleet), and a thrust gain (the vehicle
+section has none: the mixer's forward map is exact).  A vehicle whose hull reaches the
+pool wall, or whose state stops being finite, has no metrics and fails.
+
+Ours: the draws, the bookkeeping and the files; the simulation, the metrics and the
+pass rule are the modules named above.  This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import csv
+import dataclasses
+from dataclasses import dataclass
+import json
+import math
+from pathlib import Path
+import time
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from quadfloat_ros.analysis.metrics import StepMetrics
+from quadfloat_ros.analysis.paper import (
+    METRICS,
+    TABLE_1,
+    TOLERANCE_PCT,
+    Table1Metrics,
+    compare,
+    psi_stair_metrics,
+    y_step_metrics,
+)
+from quadfloat_ros.params.schema import Config, VehicleParams, build_section
+from quadfloat_ros.sim.batch import BatchRun, simulate_batch
+from quadfloat_ros.sim.scenario import build_scenario
+
+__all__ = [
+    'MonteCarloError',
+    'MonteCarloResult',
+    'PERTURBED',
+    'SCENARIO_SIGNALS',
+    'draw_vehicles',
+    'run_montecarlo',
+    'write_outputs',
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: The scenarios a Monte-Carlo runs, and the Table 1 signal each measures.
+SCENARIO_SIGNALS = {'y-step': 'y', 'psi-staircase': 'psi'}
+#: Perturbed parameters: name -> (vehicle key, index in a tuple-valued key or None).
+PERTURBED: dict[str, tuple[str, int | None]] = {
+    'mass_kg': ('mass_kg', None),
+    'inertia_xx_kg_m2': ('inertia_xx_kg_m2', None),
+    'inertia_yy_kg_m2': ('inertia_yy_kg_m2', None),
+    'inertia_zz_kg_m2': ('inertia_zz_kg_m2', None),
+    'damping_x': ('damping_linear', 0),
+    'damping_y': ('damping_linear', 1),
+    'damping_roll': ('damping_linear', 3),
+    'damping_pitch': ('damping_linear', 4),
+    'damping_yaw': ('damping_linear', 5),
+    'metacentric_height_transverse_m': ('metacentric_height_transverse_m', None),
+    'metacentric_height_longitudinal_m': ('metacentric_height_longitudinal_m', None),
+    'motor_time_constant_s': ('motor_time_constant_s', None),
+    'motor_delay_s': ('motor_delay_s', None),
+}
+#: How many worst vehicles are written out.
+WORST_COUNT = 10
+
+
+class MonteCarloError(ValueError):
+    """An argument of the Monte-Carlo is invalid; the message names it."""
+
+
+def _perturbed(vehicle: VehicleParams) -> list[str]:
+    """The names of :data:`PERTURBED` this vehicle section has."""
+    return [name for name, (key, _) in PERTURBED.items() if hasattr(vehicle, key)]
+
+
+def draw_vehicles(
+    vehicle: VehicleParams, n: int, spread_pct: float, rng: np.random.Generator
+) -> tuple[list[VehicleParams], FloatArray]:
+    """N vehicle sections with each parameter of :data:`PERTURBED` scaled at random.
+
+    :param vehicle: the nominal section.
+    :param n: number of vehicles (>= 1).
+    :param spread_pct: half-width of the uniform factor, percent (0 <= PCT < 100).
+    :param rng: the generator (the same state gives the same fleet).
+    :return: the validated sections and the factors (n, len(PERTURBED)) (NaN for a
+        parameter the section lacks).
+    :raises MonteCarloError: on a bad count or spread, or a drawn vehicle the schema
+        rejects (naming its parameter).
+    """
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise MonteCarloError(f'n = {n!r}: must be an integer >= 1')
+    if not (math.isfinite(spread_pct) and 0.0 <= spread_pct < 100.0):
+        raise MonteCarloError(f'spread = {spread_pct!r} %: must be in [0, 100)')
+    names = list(PERTURBED)
+    present = set(_perturbed(vehicle))
+    factors = 1.0 + spread_pct / 100.0 * rng.uniform(-1.0, 1.0, size=(n, len(names)))
+    nominal = dataclasses.asdict(vehicle)
+    out = []
+    for i in range(n):
+        values = dict(nominal)
+        for j, name in enumerate(names):
+            key, index = PERTURBED[name]
+            if (
+                name not in present
+                or (nominal[key] if index is None else nominal[key][index]) == 0
+            ):
+                factors[i, j] = math.nan  # absent, or zero (a factor leaves it zero)
+                continue
+            if index is None:
+                values[key] = nominal[key] * factors[i, j]
+            else:
+                row = list(values[key])
+                row[index] = nominal[key][index] * factors[i, j]
+                values[key] = row
+        # The draft m / (rho A_wp) stays: the waterplane area scales with the mass.
+        j_mass = names.index('mass_kg')
+        values['waterplane_area_m2'] = nominal['waterplane_area_m2'] * factors[i, j_mass]
+        try:
+            out.append(build_section(VehicleParams, values, 'vehicle'))
+        except ValueError as exc:
+            raise MonteCarloError(f'vehicle {i} of the draw: {exc}') from None
+    return out, factors
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """The fleet, its run and its Table 1 metrics.
+
+    :ivar scenario: the scenario name.
+    :ivar signal: Table 1's signal it measures ('y' or 'psi').
+    :ivar spread_pct: the draws' half-width.
+    :ivar tolerance_pct: the pass band around the paper's simulation column.
+    :ivar seed: the generator's seed.
+    :ivar names: the perturbed parameters (columns of ``factors``).
+    :ivar factors: (N, P) factor of each parameter on each vehicle.
+    :ivar vehicles: the drawn sections.
+    :ivar sensor_seeds: (N,) each vehicle's sensor seed.
+    :ivar status: per vehicle 'ok', 'wall' or 'diverged' (:class:`BatchRun`).
+    :ivar values: metric -> (N,) our figure (NaN where undefined or failed).
+    :ivar settled: (N,) whether the settling time is a settled one.
+    :ivar deviation_pct: metric -> (N,) deviation from the paper's simulation column.
+    :ivar passed: metric -> (N,) within tolerance (compare()'s rule).
+    :ivar max_tilt_rad: (N,) largest |phi|, |theta| after the step.
+    :ivar run_time_s: wall time of the batch simulation.
+    :ivar metrics_time_s: wall time of measuring the N runs.
+    """
+
+    scenario: str
+    signal: str
+    spread_pct: float
+    tolerance_pct: float
+    seed: int
+    names: tuple[str, ...]
+    factors: FloatArray
+    vehicles: tuple[VehicleParams, ...]
+    sensor_seeds: tuple[int, ...]
+    status: tuple[str, ...]
+    values: dict[str, FloatArray]
+    settled: npt.NDArray[np.bool_]
+    deviation_pct: dict[str, FloatArray]
+    passed: dict[str, npt.NDArray[np.bool_]]
+    max_tilt_rad: FloatArray
+    run_time_s: float
+    metrics_time_s: float
+
+    @property
+    def n(self) -> int:
+        """Number of vehicles."""
+        return len(self.status)
+
+    @property
+    def all_passed(self) -> npt.NDArray[np.bool_]:
+        """(N,) every metric within tolerance."""
+        return np.logical_and.reduce([self.passed[m] for m in METRICS])
+
+    def paper_value(self, metric: str) -> float:
+        """The paper's simulation figure of one metric of this signal."""
+        return next(r.paper_sim for r in TABLE_1 if r.signal == self.signal and r.metric == metric)
+
+    def worst(self, count: int = WORST_COUNT) -> list[int]:
+        """Indices of the ``count`` worst vehicles: failures first, then by the largest
+        deviation over the metrics (an undefined metric counts as infinite)."""
+        dev = np.column_stack([self.deviation_pct[m] for m in METRICS])
+        dev = np.where(np.isnan(dev), math.inf, dev)
+        key = dev.max(axis=1)
+        failed = np.array([s != 'ok' for s in self.status])
+        order = np.lexsort((-key, ~failed))
+        return [int(i) for i in order[:count]]
+
+
+def _measure(run: BatchRun, i: int, signal: str) -> StepMetrics:
+    traj = run.trajectory(i)
+    return y_step_metrics(traj) if signal == 'y' else psi_stair_metrics(traj)
+
+
+def run_montecarlo(
+    config: Config,
+    n: int,
+    spread_pct: float,
+    *,
+    seed: int = 0,
+    scenario: str = 'y-step',
+    duration_s: float | None = None,
+    tolerance_pct: float = TOLERANCE_PCT,
+) -> MonteCarloResult:
+    """Draw N vehicles, run the scenario on all of them at once and measure each.
+
+    :param config: the configuration (its vehicle section is the nominal one).
+    :param n: number of vehicles.
+    :param spread_pct: parameters drawn within +-spread_pct % of the nominal.
+    :param seed: seed of the draws and of the sensor seeds.
+    :param scenario: a key of :data:`SCENARIO_SIGNALS`.
+    :param duration_s: run length (default the scenario's: 200 s for the y step).
+    :param tolerance_pct: the pass band around the paper's simulation column.
+    :return: the result.
+    :raises MonteCarloError: on a bad argument.
+    """
+    if scenario not in SCENARIO_SIGNALS:
+        raise MonteCarloError(
+            f'scenario = {scenario!r}: must be one of {", ".join(SCENARIO_SIGNALS)}'
+        )
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise MonteCarloError(f'seed = {seed!r}: must be an integer >= 0')
+    signal = SCENARIO_SIGNALS[scenario]
+    rng = np.random.default_rng(seed)
+    vehicles, factors = draw_vehicles(config.vehicle, n, spread_pct, rng)
+    sensor_seeds = tuple(int(s) for s in rng.integers(0, 2**31 - 2, size=n))
+    sc = build_scenario(scenario, config.scenario)
+    step_s = sc.change_times_s[0] if sc.change_times_s else 0.0
+    t0 = time.perf_counter()
+    run = simulate_batch(
+        config,
+        vehicles,
+        sc,
+        duration_s=duration_s,
+        sensors='models',
+        seeds=sensor_seeds,
+        record=(signal,),
+        tilt_from_s=step_s,
+    )
+    run_time = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    values = {m: np.full(n, math.nan) for m in METRICS}
+    deviation = {m: np.full(n, math.nan) for m in METRICS}
+    passed = {m: np.zeros(n, dtype=bool) for m in METRICS}
+    settled = np.zeros(n, dtype=bool)
+    for i in range(n):
+        if run.status[i] != 'ok':
+            continue
+        m = _measure(run, i, signal)
+        # Table 1's reading and pass rule; the other signal's cells are not used.
+        rows = compare(Table1Metrics(y=m, psi=m, max_tilt_y_step_rad=math.nan), tolerance_pct)
+        for row in rows:
+            if row.signal != signal:
+                continue
+            values[row.metric][i] = row.ours
+            deviation[row.metric][i] = row.deviation_pct
+            passed[row.metric][i] = row.passed
+        settled[i] = m.settled
+    metrics_time = time.perf_counter() - t0
+    return MonteCarloResult(
+        scenario=scenario,
+        signal=signal,
+        spread_pct=float(spread_pct),
+        tolerance_pct=float(tolerance_pct),
+        seed=seed,
+        names=tuple(PERTURBED),
+        factors=factors,
+        vehicles=tuple(vehicles),
+        sensor_seeds=sensor_seeds,
+        status=run.status,
+        values=values,
+        settled=settled,
+        deviation_pct=deviation,
+        passed=passed,
+        max_tilt_rad=np.array(run.max_tilt_rad),
+        run_time_s=run_time,
+        metrics_time_s=metrics_time,
+    )
+
+
+def _vehicle_row(result: MonteCarloResult, i: int) -> dict[str, Any]:
+    row: dict[str, Any] = {
+        'vehicle': i,
+        'sensor_seed': result.sensor_seeds[i],
+        'status': result.status[i],
+    }
+    for j, name in enumerate(result.names):
+        key, index = PERTURBED[name]
+        v = result.vehicles[i]
+        if not math.isnan(result.factors[i, j]):
+            value = getattr(v, key)
+            row[f'{name}_factor'] = round(float(result.factors[i, j]), 6)
+            row[name] = float(value if index is None else value[index])
+    for m in METRICS:
+        row[m] = float(result.values[m][i])
+        row[f'{m}_deviation_pct'] = float(result.deviation_pct[m][i])
+        row[f'{m}_pass'] = bool(result.passed[m][i])
+    row['settled'] = bool(result.settled[i])
+    row['all_pass'] = bool(result.all_passed[i])
+    row['max_tilt_rad'] = float(result.max_tilt_rad[i])
+    return row
+
+
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    with path.open('w', newline='') as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def summary_rows(result: MonteCarloResult) -> list[dict[str, Any]]:
+    """Per metric: the paper's figure, the distribution and the fraction within tolerance.
+
+    :param result: a Monte-Carlo result.
+    :return: one row per metric, then one for all metrics together.
+    """
+    rows = []
+    for m in METRICS:
+        v = result.values[m]
+        ok = v[np.isfinite(v)]
+        q = np.percentile(ok, [5, 50, 95]) if ok.size else [math.nan] * 3
+        rows.append(
+            {
+                'signal': result.signal,
+                'metric': m,
+                'paper_sim': result.paper_value(m),
+                'n': result.n,
+                'defined': int(ok.size),
+                'min': float(ok.min()) if ok.size else math.nan,
+                'p5': float(q[0]),
+                'median': float(q[1]),
+                'p95': float(q[2]),
+                'max': float(ok.max()) if ok.size else math.nan,
+                'fraction_within': float(result.passed[m].mean()),
+            }
+        )
+    rows.append(
+        {
+            'signal': result.signal,
+            'metric': 'all',
+            'paper_sim': math.nan,
+            'n': result.n,
+            'defined': int(sum(s == 'ok' for s in result.status)),
+            'min': math.nan,
+            'p5': math.nan,
+            'median': math.nan,
+            'p95': math.nan,
+            'max': math.nan,
+            'fraction_within': float(result.all_passed.mean()),
+        }
+    )
+    return rows
+
+
+def write_outputs(result: MonteCarloResult, out: Path) -> list[Path]:
+    """Write ``vehicles.csv``, ``summary.csv``, ``worst.csv``, ``worst.json`` and the
+    histogram figure (``histograms.png`` and its SVG twin) into ``out``.
+
+    :param result: a Monte-Carlo result.
+    :param out: the directory (created).
+    :return: the files written.
+    """
+    from quadfloat_ros.analysis.plotting import draw_montecarlo, save
+
+    out.mkdir(parents=True, exist_ok=True)
+    rows = [_vehicle_row(result, i) for i in range(result.n)]
+    files = [out / 'vehicles.csv', out / 'summary.csv', out / 'worst.csv', out / 'worst.json']
+    _write_csv(files[0], rows)
+    _write_csv(files[1], summary_rows(result))
+    worst = [rows[i] for i in result.worst()]
+    _write_csv(files[2], worst)
+    meta = {
+        'scenario': result.scenario,
+        'n': result.n,
+        'spread_pct': result.spread_pct,
+        'tolerance_pct': result.tolerance_pct,
+        'seed': result.seed,
+        'run_time_s': result.run_time_s,
+        'worst': worst,
+    }
+    files[3].write_text(json.dumps(meta, indent=2, allow_nan=True) + '\n')
+    drawn = draw_montecarlo(
+        {m: result.values[m] for m in METRICS},
+        {m: result.paper_value(m) for m in METRICS},
+        {m: float(result.passed[m].mean()) for m in METRICS},
+        signal=result.signal,
+        tolerance_pct=result.tolerance_pct,
+        title=(
+            f'Monte-Carlo {result.scenario}: {result.n} vehicles, parameters within '
+            f'±{result.spread_pct:g} %\n{result.all_passed.mean():.1%} of them within '
+            f'±{result.tolerance_pct:g} % of the paper on every metric'
+        ),
+    )
+    files += save(drawn, out / 'histograms.png')
+    return files

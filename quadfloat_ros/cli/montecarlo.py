@@ -1,0 +1,141 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""``quadfloat montecarlo``: Table 1's metrics over N vehicles drawn within +-PCT.
+
+The verb only parses, prints and writes; the computation is
+:func:`quadfloat_ros.analysis.montecarlo.run_montecarlo` on the batched closed loop
+(:mod:`quadfloat_ros.sim.batch`).  See ``docs/montecarlo.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+import sys
+from typing import Any
+
+__all__ = ['add_montecarlo_command', 'run_montecarlo_command', 'format_summary']
+
+
+def format_summary(result: Any) -> str:
+    """The printed summary: the distribution per metric, the pass fractions, the worst.
+
+    :param result: a :class:`~quadfloat_ros.analysis.montecarlo.MonteCarloResult`.
+    :return: the text.
+    """
+    from quadfloat_ros.analysis.montecarlo import summary_rows
+
+    rows = summary_rows(result)
+    ok = sum(s == 'ok' for s in result.status)
+    lines = [
+        f'{result.scenario}: {result.n} vehicles, parameters within ±{result.spread_pct:g} % '
+        f'(seed {result.seed}); simulated in {result.run_time_s:.1f} s, '
+        f'measured in {result.metrics_time_s:.1f} s; {ok} ran to the end',
+        f'{"metric":<22} {"paper":>8} {"p5":>9} {"median":>9} {"p95":>9} '
+        f'{"within ±" + format(result.tolerance_pct, "g") + " %":>12}',
+    ]
+    for row in rows[:-1]:
+        lines.append(
+            f'{row["metric"]:<22} {row["paper_sim"]:>8.4g} {row["p5"]:>9.4g} '
+            f'{row["median"]:>9.4g} {row["p95"]:>9.4g} {row["fraction_within"]:>12.1%}'
+        )
+    lines.append(f'{"every metric":<22} {"":>39} {rows[-1]["fraction_within"]:>12.1%}')
+    lines.append('worst vehicles (largest deviation from the paper):')
+    for i in result.worst(5):
+        devs = ', '.join(
+            f'{m} {result.values[m][i]:.4g}'
+            + (
+                ''
+                if math.isnan(result.deviation_pct[m][i])
+                else f' ({result.deviation_pct[m][i]:.0f} % off)'
+            )
+            for m in result.values
+        )
+        # The four parameters drawn farthest from nominal (all are in worst.csv).
+        drawn = [(n, f) for n, f in zip(result.names, result.factors[i]) if not math.isnan(f)]
+        drawn.sort(key=lambda nf: -abs(nf[1] - 1.0))
+        factors = ', '.join(f'{name} x{f:.3f}' for name, f in drawn[:4])
+        lines.append(f'  #{i} [{result.status[i]}] {devs}; {factors}')
+    return '\n'.join(lines)
+
+
+def run_montecarlo_command(args: argparse.Namespace) -> int:
+    """Run the verb; return the exit code (2 on a bad argument)."""
+    from quadfloat_ros.analysis.montecarlo import MonteCarloError, run_montecarlo, write_outputs
+    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.sim.batch_sensors import BatchSensorError
+    from quadfloat_ros.sim.closed_loop import ClosedLoopError
+
+    try:
+        config = load_config(args.config)
+        result = run_montecarlo(
+            config,
+            args.n,
+            args.spread,
+            seed=args.seed,
+            scenario=args.scenario,
+            duration_s=args.duration,
+            tolerance_pct=args.tolerance,
+        )
+    except (MonteCarloError, BatchSensorError, ClosedLoopError) as exc:
+        print(f'quadfloat montecarlo: error: {exc}', file=sys.stderr)
+        return 2
+    print(format_summary(result))
+    for path in write_outputs(result, args.out):
+        print(f'wrote {path}')
+    return 0
+
+
+def add_montecarlo_command(sub: Any) -> None:
+    """Add ``montecarlo`` to the ``quadfloat`` subcommands.
+
+    :param sub: the parser's subparsers object.
+    """
+    p = sub.add_parser(
+        'montecarlo',
+        help="Table 1's metrics over N vehicles with parameters drawn within ±PCT",
+        description='Draw N vehicles around the configured one (mass, inertias, damping, '
+        'restoring, motor lag and delay, each within ±PCT), give each its own sensor '
+        'noise seed, run the scenario on all of them at once (the batched closed loop), '
+        "and write the distribution of Table 1's metrics (DIR/vehicles.csv, "
+        'summary.csv, histograms.png), the fraction within the tolerance of the '
+        "paper's simulation column, and the worst vehicles with their parameters "
+        '(worst.csv, worst.json). docs/montecarlo.md.',
+    )
+    p.add_argument('--n', type=int, default=1000, metavar='N', help='vehicles (default 1000)')
+    p.add_argument(
+        '--spread',
+        type=float,
+        default=10.0,
+        metavar='PCT',
+        help='half-width of the uniform draw of each parameter, %% (default 10)',
+    )
+    p.add_argument(
+        '--seed', type=int, default=0, metavar='S', help='seed of the draws (default 0)'
+    )
+    p.add_argument(
+        '--scenario',
+        default='y-step',
+        choices=('y-step', 'psi-staircase'),
+        help='the Table 1 experiment (default y-step)',
+    )
+    p.add_argument(
+        '--duration',
+        type=float,
+        default=None,
+        metavar='S',
+        help="sim seconds (default: the scenario's, 200 s for the y step)",
+    )
+    p.add_argument(
+        '--tolerance',
+        type=float,
+        default=20.0,
+        metavar='PCT',
+        help="pass band around the paper's simulation column, %% (default 20)",
+    )
+    p.add_argument('--config', type=Path, default=None, help='configuration file')
+    p.add_argument(
+        '--out', type=Path, default=Path('out/montecarlo'), metavar='DIR', help='output directory'
+    )
+    p.set_defaults(func=run_montecarlo_command)

@@ -1,0 +1,387 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The closed loop of :mod:`~quadfloat_ros.sim.closed_loop` for N vehicles at once.
+
+:func:`simulate_batch` runs one scenario on a fleet whose vehicles differ in their
+``vehicle`` parameters and their sensor-noise seeds, tick by tick as
+:func:`~quadfloat_ros.sim.closed_loop.simulate` does, every step a numpy operation
+over the fleet:
+
+1. at tick ``k`` each vehicle's IMU attitude (:mod:`~quadfloat_ros.sim.batch_sensors`)
+   and, on the LiDAR schedule of :class:`~quadfloat_ros.sim.schedule.LidarSchedule`,
+   its LiDAR position (used from tick ``k + 1``);
+2. the controller (:class:`~quadfloat_ros.control.batch.BatchControlLoop`, the
+   scenario's setpoints) or the open-loop wrench of the scenario;
+3. :meth:`~quadfloat_ros.model.mixer.Mixer.allocate_batch`; the achieved wrench goes back
+   to the controller;
+4. ``physics_rate_hz / control_rate_hz`` RK4 steps of the plant with the held thrusts
+   (through :class:`~quadfloat_ros.model.actuator.BatchMotorDynamics` when a vehicle has
+   a motor lag or delay).
+
+The plant is :class:`FleetPlant`: the batch kernel of
+:class:`~quadfloat_ros.model.dynamics.PlantModel` with per-vehicle constants.  That
+kernel already holds its constants as one column per vehicle; :class:`FleetPlant` fills
+the columns from each vehicle's own coefficients (a wrapper over the kernel's private
+workspace, the only part of this module that knows it; ``PlantModel`` itself builds a
+fleet of one vehicle only).  The vehicles must share the draft (heave constants), the
+restoring model and the mixer geometry; see :func:`check_fleet`.
+
+No wall contact in the batch: a vehicle whose hull reaches the pool wall (or whose
+state stops being finite) is stopped there, its state frozen, and reported in
+:attr:`BatchRun.status` (``'wall'``, ``'diverged'``); until then the scalar plant's wall
+model exerts no force, so the two agree.  The test (``test/test_montecarlo.py``)
+checks vehicle by vehicle against the scalar closed loop.  Ours: the fleet loop; every
+rule is the scalar modules'.  This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+import dataclasses
+from dataclasses import dataclass
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from quadfloat_ros.control.batch import BatchControlLoop
+from quadfloat_ros.model.batch_kernel import _BatchKernel, _Workspace
+from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE
+from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.model.plant_constants import _coefficients
+from quadfloat_ros.params.schema import Config, VehicleParams
+from quadfloat_ros.safety.limits import check_wrench
+from quadfloat_ros.sim.batch_sensors import BatchSensors
+from quadfloat_ros.sim.closed_loop import (
+    ClosedLoopError,
+    Trajectory,
+    _check_args,
+    _setpoint_schedule,
+)
+from quadfloat_ros.sim.scenario import Scenario
+from quadfloat_ros.sim.schedule import NS_PER_S, LidarSchedule, period_ns
+
+__all__ = ['BatchRun', 'FleetPlant', 'check_fleet', 'simulate_batch', 'STATUSES']
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Values of :attr:`BatchRun.status`.
+STATUSES = ('ok', 'wall', 'diverged')
+# Constants of the heave equation the fleet shares (relative agreement required).
+_SHARED_REL = 1e-12
+_MIXER_KEYS = ('arm_lx_m', 'arm_ly_m', 'yaw_torque_per_thrust_m', 'motor_thrust_max_n')
+
+
+def check_fleet(vehicles: Sequence[VehicleParams]) -> None:
+    """Raise :class:`ClosedLoopError` unless the vehicles can share one batch.
+
+    They must agree on the mixer geometry (one allocation for the fleet), the restoring
+    model, whether any damping is quadratic, and the draft ``m / (rho A_wp)``, the fade
+    band and the hull height (the batch kernel's heave constants are shared: perturb the
+    waterplane area with the mass).
+
+    :param vehicles: at least one.
+    :raises ClosedLoopError: naming the first parameter that differs.
+    """
+    if not vehicles or not all(isinstance(v, VehicleParams) for v in vehicles):
+        raise ClosedLoopError('vehicles: must be one or more VehicleParams')
+    v0 = vehicles[0]
+    for i, v in enumerate(vehicles[1:], start=1):
+        for key in _MIXER_KEYS + ('restoring_model',):
+            if getattr(v, key) != getattr(v0, key):
+                raise ClosedLoopError(
+                    f'vehicles[{i}].{key} = {getattr(v, key)!r}: the fleet shares one '
+                    f'value ({getattr(v0, key)!r})'
+                )
+        if any(q != 0.0 for q in v.damping_quadratic) != any(
+            q != 0.0 for q in v0.damping_quadratic
+        ):
+            raise ClosedLoopError(
+                f'vehicles[{i}].damping_quadratic: quadratic damping on some vehicles only'
+            )
+        for key in ('draft_m', 'water_fade_band_m', 'hull_height_m'):
+            a, b = float(getattr(v, key)), float(getattr(v0, key))
+            if abs(a - b) > _SHARED_REL * abs(b):
+                raise ClosedLoopError(
+                    f'vehicles[{i}].{key} = {a!r}: the fleet shares one value ({b!r}); '
+                    'scale waterplane_area_m2 with mass_kg'
+                )
+
+
+class FleetPlant:
+    """RK4 steps of N different vehicles (the batch kernel, per-vehicle constants).
+
+    :param vehicles: one :class:`VehicleParams` per vehicle (:func:`check_fleet`).
+    :raises ClosedLoopError: if they cannot share a batch.
+    """
+
+    def __init__(self, vehicles: Sequence[VehicleParams]) -> None:
+        check_fleet(vehicles)
+        cs = [_coefficients(v) for v in vehicles]
+        c0 = cs[0]
+        self._n = n = len(cs)
+
+        def column(values: Sequence[float]) -> FloatArray:
+            return np.array(values, dtype=np.float64)
+
+        def rows(get: Any) -> FloatArray:
+            return np.array([get(c) for c in cs], dtype=np.float64).T.copy()
+
+        isotropic = all(c.isotropic for c in cs)
+        per_vehicle: Mapping[str, Any] = {
+            'inv_m': column([c.inv_m for c in cs]),
+            'damp_m': tuple(column([c.damp_m[j] for c in cs]) for j in range(3)),
+            'damp_q_m': tuple(column([c.damp_q_m[j] for c in cs]) for j in range(3)),
+            'isotropic': isotropic,
+        }
+        fleet = dataclasses.replace(c0, **per_vehicle)
+        self._kernel = _BatchKernel(fleet, None)
+        ws = _Workspace(c0, n, None)
+        ws.damp[...] = rows(lambda c: (c.damp_m[0], c.damp_m[0], c.damp_m[2]))
+        ws.damp_rot[...] = rows(lambda c: c.damp_rot)
+        ws.damp_rot_q[...] = rows(lambda c: c.damp_rot_q)
+        ws.stiff[...] = rows(lambda c: (c.kt, c.kl, 0.0))
+        ws.ninv[...] = rows(lambda c: [-i for i in c.inv_inertia])
+        ws.inv[...] = rows(lambda c: c.inv_inertia)
+        ws.gyro_coef[...] = rows(lambda c: c.gyro_i)
+        self._ws = ws
+
+    @property
+    def n(self) -> int:
+        """Number of vehicles."""
+        return self._n
+
+    def step(self, states: FloatArray, wrenches: FloatArray, dt_s: float) -> FloatArray:
+        """One RK4 step of every vehicle, the wrench held (no input checks: the loop's).
+
+        :param states: (N, 12).
+        :param wrenches: (N, 4).
+        :param dt_s: step, s.
+        :return: new (N, 12) array.
+        """
+        return self._kernel._step(self._ws, states, wrenches, dt_s)
+
+
+@dataclass(frozen=True)
+class BatchRun:
+    """One scenario run by a fleet, sampled at the control ticks.
+
+    :ivar t_s: (T,) tick times.
+    :ivar setpoints: (T, 3) the scenario's (x_d, y_d, psi_d) (NaN when open loop).
+    :ivar states: state name -> (T, N) of the recorded state variables.
+    :ivar max_tilt_rad: (N,) largest |phi| or |theta| from ``tilt_from_s`` on.
+    :ivar status: per vehicle 'ok', 'wall' (the hull reached the pool wall) or
+        'diverged' (the state stopped being finite); stopped vehicles are frozen.
+    :ivar stop_time_s: (N,) when a vehicle was stopped (NaN if 'ok').
+    :ivar lidar_ticks: ticks at which the LiDAR pairs were sampled.
+    :ivar scenario_name: the scenario.
+    :ivar sensors: 'ideal' or 'models'.
+    """
+
+    t_s: FloatArray
+    setpoints: FloatArray
+    states: Mapping[str, FloatArray]
+    max_tilt_rad: FloatArray
+    status: tuple[str, ...]
+    stop_time_s: FloatArray
+    lidar_ticks: tuple[int, ...]
+    scenario_name: str
+    sensors: str
+
+    @property
+    def n(self) -> int:
+        """Number of vehicles."""
+        return len(self.status)
+
+    def trajectory(self, i: int) -> Trajectory:
+        """Vehicle ``i`` as a :class:`~quadfloat_ros.sim.closed_loop.Trajectory`.
+
+        State variables that were not recorded, and the measured, commanded and thrust
+        columns, are NaN; the metrics of :mod:`~quadfloat_ros.analysis.paper` read only
+        the time, the setpoints and the recorded states.
+
+        :param i: vehicle index.
+        :return: a read-only trajectory.
+        """
+        if not 0 <= i < self.n:
+            raise ClosedLoopError(f'vehicle {i}: the run has {self.n} vehicles')
+        t = self.t_s.size
+        states = np.full((t, STATE_SIZE), math.nan)
+        for name, values in self.states.items():
+            states[:, STATE_NAMES.index(name)] = values[:, i]
+        nan3, nan4 = np.full((t, 3), math.nan), np.full((t, 4), math.nan)
+        for arr in (states, nan3, nan4):
+            arr.setflags(write=False)
+        return Trajectory(
+            t_s=self.t_s,
+            states=states,
+            setpoints=self.setpoints,
+            measured=nan3,
+            wrench_commanded=nan4,
+            wrench_achieved=nan4,
+            thrusts_n=nan4,
+            lidar_ticks=self.lidar_ticks,
+            scenario_name=self.scenario_name,
+            sensors=self.sensors,
+            physics_dt_s=math.nan,
+        )
+
+
+def _forward(mixer: Mixer, thrusts: FloatArray) -> FloatArray:
+    """Mixer.forward of each row, in its order (allocate_batch writes it out the same)."""
+    m = mixer.allocation_matrix  # rows 1-3 of motor 1: -a, b, k (exact)
+    a, b, k = -m[1, 0], m[2, 0], m[3, 0]
+    t1, t2, t3, t4 = thrusts.T
+    return np.column_stack(
+        [
+            t1 + t2 + t3 + t4,
+            (t2 + t4 - t1 - t3) * a,
+            (t1 + t2 - t3 - t4) * b,
+            (t1 + t4 - t2 - t3) * k,
+        ]
+    )
+
+
+def _motors(vehicles: Sequence[VehicleParams], n: int, dt_s: float) -> Any:
+    """The fleet's motor model, or None when every motor is ideal."""
+    taus = [float(getattr(v, 'motor_time_constant_s', 0.0)) for v in vehicles]
+    delays = [float(getattr(v, 'motor_delay_s', 0.0)) for v in vehicles]
+    if not any(taus) and not any(delays):
+        return None
+    from quadfloat_ros.model.actuator import BatchMotorDynamics
+
+    return BatchMotorDynamics(n, dt_s, np.array(taus), np.array(delays))
+
+
+def simulate_batch(
+    config: Config,
+    vehicles: Sequence[VehicleParams],
+    scenario: Scenario,
+    *,
+    duration_s: float | None = None,
+    sensors: str = 'ideal',
+    seeds: Sequence[int] | None = None,
+    record: Sequence[str] = STATE_NAMES,
+    tilt_from_s: float = 0.0,
+) -> BatchRun:
+    """Run one scenario on N vehicles, as N runs of the scalar closed loop would.
+
+    :param config: everything but the vehicle section (controller, mixer policy, rates,
+        sensors, environment).
+    :param vehicles: one vehicle section per vehicle (:func:`check_fleet`).
+    :param scenario: closed loop (setpoints) or open loop (wrench).
+    :param duration_s: run length (default the scenario's).
+    :param sensors: 'ideal' or 'models' (:mod:`~quadfloat_ros.sim.batch_sensors`).
+    :param seeds: each vehicle's sensor seed (default ``config.plant.seed`` for all).
+    :param record: state variables kept for every tick.
+    :param tilt_from_s: :attr:`BatchRun.max_tilt_rad` counts from this time.
+    :return: the run.
+    :raises ClosedLoopError: on an invalid argument.
+    """
+    duration, n_ticks = _check_args(config, scenario, duration_s, sensors)
+    n = len(vehicles)
+    plant = FleetPlant(vehicles)
+    if seeds is None:
+        seeds = [config.plant.seed] * n
+    if len(seeds) != n or any(int(s) < 0 for s in seeds):
+        raise ClosedLoopError(f'seeds: must be {n} integers >= 0')
+    unknown = [name for name in record if name not in STATE_NAMES]
+    if unknown:
+        raise ClosedLoopError(f'record: unknown state variables {unknown}')
+    p = config.plant
+    mixer = Mixer(vehicles[0], config.mixer.saturation_policy)
+    sense = BatchSensors(config, list(seeds) if sensors == 'models' else None)
+    env = Environment(config.environment)
+    start = env.start_pose()
+    states = np.zeros((n, STATE_SIZE))
+    states[:, 0], states[:, 1], states[:, 5] = start.x_m, start.y_m, start.yaw_rad
+    tick_ns = period_ns(p.control_rate_hz)
+    span_s = tick_ns / NS_PER_S
+    substeps = max(1, int(round(span_s * p.physics_rate_hz)))
+    dt_s = span_s / substeps
+    motors = _motors(vehicles, n, dt_s)
+    lidar = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
+    open_loop = scenario.is_open_loop
+    control = BatchControlLoop(config.controller, n)
+    sp_stamps: list[int] = []
+    sp_values: list[tuple[float, float, float]] = []
+    if not open_loop:
+        sp_stamps, sp_values = _setpoint_schedule(scenario, duration)
+    # Room of the hull centre: the water's radius (pipe: half-width) less the hull's.
+    free = np.array([env.water_half_width_m - v.hull_radius_m for v in vehicles])
+    pool = env.geometry == 'pool'
+
+    columns = [STATE_NAMES.index(name) for name in record]
+    rec = np.empty((n_ticks + 1, n, len(columns)))
+    setpoints = np.full((n_ticks + 1, 3), math.nan)
+    tilt = np.zeros(n)
+    status = np.zeros(n, dtype=np.int64)
+    stop_time = np.full(n, math.nan)
+    lidar_ticks: list[int] = []
+    achieved: FloatArray | None = None
+    i_sp = -1
+    for k in range(n_ticks + 1):
+        t_ns = k * tick_ns
+        attitude = sense.attitude(states)
+        if lidar.is_sample(t_ns):
+            lidar_ticks.append(k)
+            xy = sense.position(states, attitude)
+        else:
+            xy = None
+        if open_loop:
+            command = np.broadcast_to(
+                np.array(check_wrench(scenario.wrench_at(t_ns / NS_PER_S))), (n, 4)
+            )
+        else:
+            while i_sp + 1 < len(sp_stamps) and sp_stamps[i_sp + 1] <= t_ns:
+                i_sp += 1
+            if i_sp < 0:
+                raise ClosedLoopError(f'no setpoint at t = {t_ns / NS_PER_S:.3f} s')
+            setpoints[k] = sp_values[i_sp]
+            command, _ = control.step(t_ns, sp_values[i_sp], attitude[2], achieved)
+        if xy is not None:  # stamped t_k: the controller uses it from t_{k+1} on
+            control.add_poses(t_ns, *xy)
+        thrusts, achieved, _ = mixer.allocate_batch(command)
+        rec[k] = states[:, columns]
+        if t_ns / NS_PER_S >= tilt_from_s:
+            np.maximum(tilt, np.abs(states[:, 3:5]).max(axis=1), out=tilt)
+        if k == n_ticks:
+            break
+        before = states
+        if motors is None:
+            for _ in range(substeps):
+                states = plant.step(states, achieved, dt_s)
+        else:
+            for _ in range(substeps):
+                states = plant.step(states, _forward(mixer, motors.step(thrusts)), dt_s)
+        # Vehicles at the wall or no longer finite stop where they were.
+        finite = np.isfinite(states.sum(axis=1))  # an overflowing sum is divergence too
+        if pool:
+            dist = np.hypot(states[:, 0] - env.centre_x_m, states[:, 1] - env.centre_y_m)
+        else:
+            dist = np.abs(states[:, 1] - env.centre_y_m)
+        with np.errstate(invalid='ignore'):
+            stop = (status == 0) & (~finite | (dist > free))
+        if stop.any():
+            status[stop] = np.where(finite[stop], 1, 2)
+            stop_time[stop] = (t_ns + tick_ns) / NS_PER_S
+        frozen = status != 0
+        if frozen.any():
+            states[frozen] = before[frozen]
+    t = np.arange(n_ticks + 1, dtype=np.float64) * span_s
+    recorded = {name: rec[:, :, j] for j, name in enumerate(record)}
+    for arr in (t, setpoints, tilt, stop_time, *recorded.values()):
+        arr.setflags(write=False)
+    return BatchRun(
+        t_s=t,
+        setpoints=setpoints,
+        states=recorded,
+        max_tilt_rad=tilt,
+        status=tuple(STATUSES[s] for s in status),
+        stop_time_s=stop_time,
+        lidar_ticks=tuple(lidar_ticks),
+        scenario_name=scenario.name,
+        sensors=sensors,
+    )
