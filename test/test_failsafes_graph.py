@@ -117,12 +117,16 @@ def test_roll_impulse_trips_tilt_on_the_crossing_sample(tmp_path):
     # command answering the very sample past 0.3 rad is already zero, as every later one.
     assert commands[0][0] == 0 and all(sum(e) > 0 for e in before), before[:3]
     assert after and all(e == [0.0] * 4 for e in after)
-    final = run['/supervisor/state'][-1]
-    values = _values(final)
-    assert final.level == ERROR
-    assert values['state'] == 'failsafe(tilt)' and values['trips.tilt'] == '1'
+    tripped = next(s for s in run['/supervisor/state'] if _values(s)['trips.tilt'] != '0')
+    values = _values(tripped)
+    assert tripped.level == ERROR
+    assert values['state'] == 'failsafe(tilt)' and values['last_trip_cause'] == 'tilt'
     assert int(round(float(values['last_trip_time_s']) * 1e9)) == crossing
-    assert f'> supervisor.max_tilt_rad = {SUP.max_tilt_rad} rad' in final.message
+    assert f'> supervisor.max_tilt_rad = {SUP.max_tilt_rad} rad' in tripped.message
+    # Latched: later trips (the tumbling hull loses the LiDAR) are counted, the state
+    # keeps naming the tilt.
+    final = _values(run['/supervisor/state'][-1])
+    assert final['state'] == 'failsafe(tilt)' and final['trips.tilt'] == '1'
     # The boundary said it was ready before anything else happened.
     assert [m.data for m in run['/boundary/ready']] == [True]
 
@@ -233,7 +237,9 @@ class _Live:
 def test_sensor_faults_in_real_time_trip_show_in_diagnostics_and_latch(
     domain_id, ros_env, tmp_path
 ):
-    lidar_stop_s, imu_stop_s, duration_s = 2.0, 4.5, 8.0
+    # Far enough apart that the probe (matched late on a loaded machine: the latched
+    # state then shows only the newest) and the 1 Hz arrays see each phase.
+    lidar_stop_s, imu_stop_s, duration_s = 3.0, 7.5, 12.0
     cfg = _config(
         tmp_path / 'cfg.yaml',
         {},
@@ -259,8 +265,10 @@ def test_sensor_faults_in_real_time_trip_show_in_diagnostics_and_latch(
     log = open(tmp_path / 'sim.out', 'w')
     sim = subprocess.Popen(cmd, env=ros_env, stdout=log, stderr=subprocess.STDOUT)
     try:
-        armed = live.state('armed')
-        assert _level(armed) == OK
+        # Auto-armed (seen in the first state the probe gets, or a later one).
+        assert ros.spin_until(
+            lambda: any(_values(s)['armed_since_s'] != 'none' for s in live.states), 60.0
+        ), [_values(s)['state'] for s in live.states]
         # LiDAR stopped: position loop off after lidar_timeout_s (WARN), motors off after
         # lidar_motors_off_timeout_s (ERROR).  The supervisor steps on sim time, which
         # other nodes see at /clock's rate: a trip may come one /clock period late.
@@ -275,13 +283,20 @@ def test_sensor_faults_in_real_time_trip_show_in_diagnostics_and_latch(
         assert off - last_range <= SUP.lidar_motors_off_timeout_s + late + 0.04
         motors_off = live.state('failsafe(lidar_lost_motors_off)')
         assert _level(motors_off) == ERROR
-        # quadfloat status against the running graph: ERROR, naming the cause.
+        # quadfloat status against the running graph: ERROR, naming the cause (the
+        # e-stop below comes only after it printed).
         status = subprocess.Popen(
             [str(QUADFLOAT), 'status', '--once', '--timeout', '20'],
             env=ros_env,
             stdout=subprocess.PIPE,
             text=True,
         )
+        assert ros.spin_until(lambda: status.poll() is not None, 40)
+        screen, _ = status.communicate()
+        assert status.returncode == 1, screen
+        assert 'ERROR  /mixer: supervisor: failsafe(lidar_lost_motors_off)' in screen, screen
+        assert 'ERROR  /lidar_driver: health: rate_in_hz.lidar/front/range = 0 Hz' in screen
+        assert 'lidar_lost_motors_off 1' in screen, screen
         # IMU stopped: imu_stale after imu_timeout_s (counted; the state keeps the
         # first motors-off cause).
         stale = live.trip('imu_stale')
@@ -304,13 +319,6 @@ def test_sensor_faults_in_real_time_trip_show_in_diagnostics_and_latch(
         assert not response.success and response.message.startswith(
             'arming refused: IMU: no sample for'
         ), response.message
-        assert ros.spin_until(lambda: status.poll() is not None, 40)
-        screen, _ = status.communicate()
-        assert status.returncode == 1, screen
-        # (when it printed depends on the load: the trips and the dead sensors show)
-        assert 'ERROR  /imu_driver: health: rate_in_hz.imu/raw = 0 Hz' in screen, screen
-        assert 'ERROR  /lidar_driver: health: rate_in_hz.lidar/front/range = 0 Hz' in screen
-        assert 'lidar_lost_motors_off 1' in screen, screen
         assert ros.spin_until(lambda: sim.poll() is not None, 60)
     finally:
         if sim.poll() is None:
