@@ -273,6 +273,15 @@ def write_metadata_file(bag_dir: Path, info: Mapping[str, Any], *, durable: bool
             os.close(fd)
 
 
+def parse_yaml(text: str | None) -> dict[str, Any] | None:
+    """A YAML mapping, or ``None`` for anything else."""
+    try:
+        info = yaml.safe_load(text) if text else None
+    except yaml.YAMLError:
+        return None
+    return info if isinstance(info, dict) else None
+
+
 def read_metadata_file(bag_dir: Path) -> tuple[dict[str, Any] | None, str]:
     """Return ``(inner mapping, '')`` of ``bag_dir/metadata.yaml``, or ``(None, why not)``."""
     if not (path := bag_dir / METADATA_FILE).is_file():

@@ -36,7 +36,7 @@ from . import errors as err
 from . import metadata as md
 from . import sqlite
 from .inspect import BagDirState, inspect_bag_dir, mcap_counts
-from .sqlite import parse_yaml, read_sqlite
+from .sqlite import read_sqlite
 from .writer import McapStorage
 
 PathLike = str | Path
@@ -238,7 +238,7 @@ def _scan_mcap(src: Path, sink: McapStorage | None = None) -> _FileResult:
         elif isinstance(item, Schema):
             schemas.setdefault(item.id, item)
         elif isinstance(item, Metadata) and item.name == 'rosbag2':
-            r.embedded = parse_yaml(item.metadata.get('serialized_metadata'))
+            r.embedded = md.parse_yaml(item.metadata.get('serialized_metadata'))
         elif isinstance(item, Channel) and item.id not in topics:
             if (schema := schemas.get(item.schema_id)) is None or not schema.name:
                 r.problems.append(f'channel {item.topic!r} has no schema, so its type is unknown')

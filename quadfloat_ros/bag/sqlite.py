@@ -23,7 +23,6 @@ from typing import Any, Protocol
 from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition
 from rosbags.interfaces import MessageDefinitionFormat as DefFormat
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
-import yaml
 
 from . import metadata as md
 
@@ -93,19 +92,9 @@ class SqliteContent:
     embedded: dict[str, Any] | None = None
 
 
-def parse_yaml(text: str | None) -> dict[str, Any] | None:
-    """A YAML mapping, or ``None`` for anything else."""
-    try:
-        info = yaml.safe_load(text) if text else None
-    except yaml.YAMLError:
-        return None
-    return info if isinstance(info, dict) else None
-
-
 def read_sqlite(db: Path) -> SqliteContent:
     """Topics with counts, time span and embedded metadata of a consistent file, read by
     rosbags' storage reader (it opens the file ``immutable``)."""
-    from rosbags.interfaces import ConnectionExtRosbag2
     from rosbags.rosbag2.metadata import dump_qos_v9
     from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 
@@ -128,7 +117,7 @@ def read_sqlite(db: Path) -> SqliteContent:
         tables = {t for (t,) in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         if 'metadata' in tables:
             row = conn.execute('SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1').fetchone()
-            out.embedded = parse_yaml(row[0] if row else None)
+            out.embedded = md.parse_yaml(row[0] if row else None)
         return out
     finally:
         reader.close()
