@@ -2,12 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """``recorder``: the graph's topics into a crash-safe rosbag2 bag (MCAP or SQLite).
 
-Parameters: ``topics`` (default: every topic in the node's namespace, plus ``/clock``,
-discovered at start and every ``discovery_period_s``), ``exclude``, ``output`` (the
-bag directory, must not exist; default ``quadfloat_<date>_<time>``), ``storage``
-(``mcap`` or ``sqlite3``), ``compression`` (``''``, ``zstd``, ``lz4`` for MCAP),
-``queue_depth``, ``flush_period_s``, ``min_free_mb``, ``max_duration_s`` (wall time,
-0 = until stopped), ``summary_path`` (a JSON report written at the end).
+Parameters: ``recorder --help`` (read from the declarations below).  By default every
+topic in the node's namespace and ``/clock`` is recorded, discovered at start and every
+``discovery_period_s``, into a new bag ``quadfloat_<date>_<time>``.
 
 How it records:
 
@@ -35,20 +32,15 @@ How it records:
 - On SIGINT / SIGTERM (or ``max_duration_s``) the queues are drained, the bag is
   closed and counts, drops and write rate are logged (and written to
   ``summary_path``); exit code 0.
-- TF (``tf_source``, ``frame_prefix``): the bag also gets ``/tf_static`` (the sensor
-  mounts of the ``imu`` and ``lidar`` sections, from
-  :func:`quadfloat_ros.model.frames.static_transforms`), written once before the first
-  message with tf2_ros' static QoS (transient local), and ``/tf`` (``odom -> base_link``),
-  one per ``sim/ground_truth`` message or, without it, per ``lidar/pose`` (with the
-  ``imu/data`` attitude), stamped with its stamp and logged at its log time
-  (:class:`~quadfloat_ros.ros.tf.TfDeriver`, in the io thread, from the CDR bytes just
-  recorded; the bookkeeping is :class:`~quadfloat_ros.nodes.recording.Recording`).  A
-  source that is not recorded (``topics`` leaving it out) gives no ``/tf``, which is
-  logged once.  The graph's own ``/tf`` and ``/tf_static`` are then recorded only when
-  listed in ``topics``, and a listed one is not derived.  Where ``tf2_msgs`` can be
-  imported (a full ROS 2 install) the same bytes are also published live on ``/tf`` and
-  ``/tf_static`` (tf2_ros' QoS) while recording; on the PyPI stack it cannot, and the
-  log says so once.
+- TF (``tf_source``, ``frame_prefix``; docs/bags.md): the bag also gets ``/tf_static``
+  (the sensor mounts, :func:`quadfloat_ros.model.frames.static_transforms`) once before
+  the first message, and ``/tf`` (``odom -> base_link``) per ``sim/ground_truth`` or,
+  without it, per ``lidar/pose`` with the ``imu/data`` attitude
+  (:class:`~quadfloat_ros.ros.tf.TfDeriver`, from the CDR bytes just recorded; the
+  bookkeeping is :class:`~quadfloat_ros.nodes.recording.Recording`).  An unrecorded
+  source gives no ``/tf`` (logged once); a TF topic listed in ``topics`` is recorded as
+  the graph publishes it, not derived.  Where ``tf2_msgs`` imports (a full ROS 2
+  install) the derived bytes are also published live (tf2_ros' QoS).
 """
 
 from __future__ import annotations
