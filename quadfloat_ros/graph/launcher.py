@@ -28,10 +28,15 @@ import signal
 import subprocess
 import sys
 import time
+from types import FrameType
+from typing import TYPE_CHECKING
 
 # The graph's one description (also the launch file's): which nodes, in which order, with
 # which parameters and remaps.
 from quadfloat_ros.graph.description import GRAPH_NODES, Graph, NodeLaunch, ros_args
+
+if TYPE_CHECKING:
+    from quadfloat_ros.nodes.runner import SignalStop
 
 __all__ = [
     'GRAPH_NODES',
@@ -47,6 +52,8 @@ __all__ = [
 
 GRACE_S = 5.0
 POLL_S = 0.05
+#: Where the supervisor's own lines go.
+Log = Callable[[str], None]
 #: Wall seconds the recorder may take to open its bag before a recorded run gives up.
 RECORDER_START_TIMEOUT_S = 60.0
 
@@ -68,7 +75,7 @@ def die_with_parent() -> None:
 class Supervisor:
     """Start processes, watch them, stop them all."""
 
-    def __init__(self, log=print) -> None:
+    def __init__(self, log: Log = print) -> None:
         self._procs: dict[str, subprocess.Popen] = {}
         self._log = log
         self._stop_requested: int | None = None
@@ -83,7 +90,7 @@ class Supervisor:
             stdin=subprocess.DEVNULL,
         )
 
-    def _on_signal(self, signum, _frame) -> None:
+    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
         self._stop_requested = signum
 
     def wait(self, finisher: str | None, timeout_s: float | None = None) -> int:
@@ -167,7 +174,7 @@ def run_graph_processes(
     namespace: str,
     timeout_s: float | None = None,
     env: dict[str, str] | None = None,
-    log=print,
+    log: Log = print,
 ) -> int:
     """Run the graph with each node in its own process; return the exit code."""
     sup = Supervisor(log=log)
@@ -190,7 +197,7 @@ def run_recorded_processes(
     config: Path,
     namespace: str,
     timeout_s: float | None,
-    log: Callable[[str], None] = _stderr,
+    log: Log = _stderr,
 ) -> int:
     """Run the graph with a process per node, the recorder first.
 
@@ -249,7 +256,7 @@ def run_graph(
     *,
     single_process: bool = False,
     timeout_s: float | None = None,
-    log: Callable[[str], None] = print,
+    log: Log = print,
 ) -> int:
     """Run a described graph until its scenario ends; return the exit code.
 
@@ -274,7 +281,7 @@ def run_graph_in_process(
     config: Path,
     namespace: str,
     timeout_s: float | None = None,
-    log=print,
+    log: Log = print,
 ) -> int:
     """Run the graph with every node in this process on one executor."""
     import rclpy
@@ -289,7 +296,12 @@ def run_graph_in_process(
 
 
 def _run_in_process(
-    nodes: Sequence[NodeLaunch], config: Path, namespace: str, timeout_s: float | None, log, stop
+    nodes: Sequence[NodeLaunch],
+    config: Path,
+    namespace: str,
+    timeout_s: float | None,
+    log: Log,
+    stop: SignalStop,
 ) -> int:
     import importlib
 
