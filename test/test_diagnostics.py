@@ -79,7 +79,7 @@ def test_rate_meter_window_edges_and_batches():
     with pytest.raises(DiagnosticsError, match='window_s'):
         RateMeter(window_s=0.0)
     with pytest.raises(DiagnosticsError, match='integer time in ns'):
-        meter.record(1.5)
+        meter.record(1.5)  # type: ignore[arg-type]
     with pytest.raises(DiagnosticsError, match='count'):
         meter.record(0, count=-1)
 

@@ -180,7 +180,8 @@ def test_thrust_stays_within_limits_over_a_random_sweep(ros, policy):
         assert np.all(effort >= 0.0) and np.all(effort <= TMAX), (w, effort)
         expected = reference.allocate(w)
         np.testing.assert_allclose(effort, expected.thrusts_n, atol=1e-12)
-        np.testing.assert_allclose(_achieved(ach)[2:], reference.forward(effort), atol=1e-12)
+        forward = reference.forward(effort.tolist())
+        np.testing.assert_allclose(_achieved(ach)[2:], forward, atol=1e-12)
         saturated += expected.any_saturated
     # The sweep must exercise the saturation branches, not only the linear region.
     assert 20 < saturated < len(requests)

@@ -141,7 +141,7 @@ def test_controller_matches_core_and_waits_for_a_setpoint(ros):
     # No setpoint yet: nothing may be commanded.
     assert not ros.spin_until(lambda: len(out) > 0, timeout_s=0.5)
     sp.publish(messages.setpoint_msg(0, 0.0, 0.1, 0.2))
-    pose.publish(messages.planar_pose_msg(5_000_000, 0.01, -0.02, q0, 1e-6, 1e-6))
+    pose.publish(messages.planar_pose_msg(5_000_000, 0.01, -0.02, list(q0), 1e-6, 1e-6))
     assert ros.spin_until(lambda: node._setpoints and node._poses)
     reference = PoseController(CFG.controller)
     expected = []
@@ -174,7 +174,7 @@ def test_lockstep_controller_answers_a_sample_once_its_scheduled_inputs_are_in(r
     assert not ros.spin_until(lambda: len(out) > 1, timeout_s=0.3)  # pose of 0, achieved 0
     achieved.publish(messages.wrench_msg(0, messages.wrench_from_msg(out[0])))
     assert not ros.spin_until(lambda: len(out) > 1, timeout_s=0.3)  # still the pose of 0
-    pose.publish(messages.planar_pose_msg(0, 0.01, 0.0, q0, 1e-6, 1e-6))
+    pose.publish(messages.planar_pose_msg(0, 0.01, 0.0, list(q0), 1e-6, 1e-6))
     assert ros.spin_until(lambda: len(out) == 2)
     assert messages.stamp_to_ns(out[1].header.stamp) == 10_000_000
     imu.publish(_imu(10_000_000, q0, frame='base_link'))  # a repeat: not answered again

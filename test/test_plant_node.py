@@ -9,9 +9,11 @@ that may reach the motors), so every safety rule shows up as a known trajectory:
 rejected command is a tick of zero thrust, a clamped one a tick of clamped thrust.
 """
 
+from collections.abc import Sequence
 import dataclasses
 import math
 import time
+from typing import cast
 
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -27,11 +29,21 @@ from quadfloat_ros.model.sensors import ImuModel, LidarModel
 from quadfloat_ros.params.schema import ConfigError, load_config
 from quadfloat_ros.ros import messages, qos
 
+
+def _seq(values: object) -> Sequence[float]:
+    """A numpy array where a signature says Sequence[float] (typing only)."""
+    return cast('Sequence[float]', values)
+
+
 CFG = load_config()
 MOTORS = ['motor_1', 'motor_2', 'motor_3', 'motor_4']
 ZERO = (0.0, 0.0, 0.0, 0.0)
 TICK_NS = int(round(1e9 / CFG.plant.control_rate_hz))
 TMAX = CFG.vehicle.motor_thrust_max_n
+# The reference below is the paper's rigid-body model with the thrust applied at once;
+# the motor lag and delay (vehicle.motor_*, on by default) are the core's, tested with
+# the simulator (test_actuator), so these node tests turn them off.
+IDEAL_MOTORS = {'vehicle.motor_time_constant_s': 0.0, 'vehicle.motor_delay_s': 0.0}
 
 
 def _with(section, params, name):
@@ -65,7 +77,7 @@ class Reference:
         """One control period with ``thrusts`` held."""
         wrench = self.mixer.forward(thrusts)
         for _ in range(self.substeps):
-            state = self.model.step(state, wrench, self.dt)
+            state = self.model.step(state, _seq(wrench), self.dt)
         return state
 
     def run(self, thrust_per_tick):
@@ -98,7 +110,7 @@ class PlantIO:
         from quadfloat_ros.nodes.plant import PlantNode
 
         self.ros = ros
-        self.params = dict(params or {})
+        self.params = {**IDEAL_MOTORS, **(params or {})}
         self.ref = Reference(self.params)
         # Listeners before the plant: its first samples go out from its constructor.
         self.clock = ros.listen(Clock, '/clock', qos.CLOCK)
@@ -175,9 +187,9 @@ def test_publishes_every_boundary_topic_at_t0_and_waits(ros):
     np.testing.assert_allclose(state_from_odometry(odom), ref.state0, atol=1e-15)
     # IMU: the sensor model's first sample of this seed at rest.
     state0 = ref.state0
-    f_b = ref.model.specific_force_body(state0, ref.mixer.forward(ZERO))
+    f_b = ref.model.specific_force_body(_seq(state0), _seq(ref.mixer.forward(ZERO)))
     expected = ImuModel(ref.imu_p, seed=ref.plant.seed).sample(
-        state0, f_b, ref.model.body_rates(state0)
+        state0, f_b, ref.model.body_rates(_seq(state0))
     )
     imu = io.imu_at(0)
     assert imu.header.frame_id == ref.imu_p.frame_id

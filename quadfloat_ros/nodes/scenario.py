@@ -80,7 +80,7 @@ class ScenarioNode(Node):
         self.duration_s = duration or self.scenario.duration_s
         self.finished: Future = Future()
         self._last_t: int | None = None
-        wall = self.declare_parameter(
+        wall: bool = self.declare_parameter(
             'wall_clock',
             False,
             ParameterDescriptor(
