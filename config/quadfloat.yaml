@@ -138,6 +138,7 @@
       port: 8765                        # Foxglove's default WebSocket port
       scene_rate_hz: 20.0               # wall clock: smooth to the eye, ~2 % of a core
       thrust_arrow_m_per_n: 0.1         # 0.5 N per motor (the paper's 2 N) -> 5 cm arrows
+      max_rate_hz: 50.0                 # per topic, wall clock: smooth plots, light on the graph
     teensy:                             # the serial bridge to the vehicle (docs/teensy_protocol.md)
       port: /dev/ttyACM0                # better: /dev/serial/by-id/usb-Teensyduino_USB_Serial_...
       baud: 115200                      # ignored by the Teensy's USB serial

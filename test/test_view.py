@@ -364,7 +364,7 @@ def test_sim_view_option_serves_the_run(ros_env):
 
     port = _free_port()
     sim = subprocess.Popen(
-        _quadfloat('sim', '--mode', 'realtime', '--duration', '8', '--view', str(port)),
+        _quadfloat('sim', '--mode', 'realtime', '--duration', '15', '--view', str(port)),
         env=ros_env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
@@ -414,7 +414,7 @@ def test_bag_play_view_option_serves_the_bag(ros_env, tmp_path):
     port = _free_port()
     play = subprocess.Popen(
         # The delay gives the client time to connect before the first message.
-        _quadfloat('bag', 'play', str(bag), '--delay', '3', '--view', str(port)),
+        _quadfloat('bag', 'play', str(bag), '--delay', '5', '--view', str(port)),
         env=ros_env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,

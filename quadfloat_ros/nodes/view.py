@@ -9,9 +9,11 @@ A foxglove-sdk WebSocket server (:class:`~quadfloat_ros.view.channels.ViewServer
   others as discovery finds them, every ``_DISCOVERY_S``), forwarded as their CDR bytes
   (generic ``raw`` subscriptions: nothing is deserialised to forward it), logged at the
   latest ``/clock`` (sim time; wall time before the first), which is also broadcast as
-  the server's time;
+  the server's time; at most ``view.max_rate_hz`` messages a second (wall clock) of
+  each topic (a lockstep graph runs several times faster than real time; a recorder has
+  them all), and every setpoint;
 - ``view/transforms`` (``foxglove.FrameTransforms``): ``odom -> base_link`` from each
-  ``sim/ground_truth`` message, with its stamp, and the static sensor mounts at
+  forwarded ``sim/ground_truth`` message, with its stamp, and the static sensor mounts at
   ``view.scene_rate_hz`` (Foxglove channels keep no latched message);
 - ``view/scene`` (``foxglove.SceneUpdate``) at ``view.scene_rate_hz`` of wall time: the
   entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import bisect
 from collections.abc import Sequence
+import math
 import time
 from typing import Any
 
@@ -117,7 +120,10 @@ class ViewNode(Node):
         self._setpoints: list[tuple[int, tuple[float, float, float]]] = []
         self._pose: tuple[tuple[float, float, float], tuple[float, float, float, float]] | None
         self._pose = None
+        #: Messages forwarded to the clients (at most view.max_rate_hz per topic).
         self.forwarded = 0
+        self._min_period_s = 1.0 / view.max_rate_hz if view.max_rate_hz > 0 else 0.0
+        self._last_sent: dict[str, float] = {}
         # /clock as the graph remaps it (into the namespace, graph.description.remappings).
         self._clock_topic = self.resolve_topic_name(CLOCK_TOPIC)
         self._gt_data: bytes | None = None  # the newest ground truth not decoded yet
@@ -196,25 +202,38 @@ class ViewNode(Node):
     def _log_time(self) -> int:
         return self._clock_ns if self._clock_ns is not None else time.time_ns()
 
+    def _due(self, topic: str) -> bool:
+        """Whether ``topic`` may be forwarded now (``view.max_rate_hz`` of wall time)."""
+        if self._min_period_s <= 0.0:
+            return True
+        now = time.monotonic()
+        if now - self._last_sent.get(topic, -math.inf) < self._min_period_s:
+            return False
+        self._last_sent[topic] = now
+        return True
+
     def _on_message(self, topic: str, data: bytes) -> None:
-        self.forwarded += 1
         if topic == self._clock_topic:
             try:
                 self._clock_ns = read_clock(data)
             except CdrError:
                 pass
-        self.server.log_ros(topic, data, self._log_time())
+        # The setpoints are a schedule sent once: every one is forwarded.
+        due = topic == self._topic['setpoint'] or self._due(topic)
+        if due:
+            self.forwarded += 1
+            self.server.log_ros(topic, data, self._log_time())
         if topic == self._topic['sim/ground_truth']:
-            self._on_ground_truth(data)
+            self._on_ground_truth(data, due)
         elif topic == self._topic['setpoint']:
             self._on_setpoint(data)
         else:
             self._latest[topic] = data
 
-    def _on_ground_truth(self, data: bytes) -> None:
+    def _on_ground_truth(self, data: bytes, due: bool = True) -> None:
         self._gt_data = data
-        if not self.server.has_client():
-            return  # decoded only when drawn
+        if not due or not self.server.has_client():
+            return  # decoded only when drawn or sent
         stamp = self._decode_pose()
         if stamp is None or self._pose is None:
             return

@@ -406,6 +406,14 @@ class ViewParams:
     thrust_arrow_m_per_n: float = param(
         0.1, unit='m/N', min=0.0, min_exclusive=True, doc='length of a thrust arrow per N'
     )
+    max_rate_hz: float = param(
+        50.0,
+        unit='Hz',
+        min=0.0,
+        doc='wall-clock rate above which a topic\'s messages are not all forwarded to the '
+        'clients (a lockstep graph runs several times faster than real time; the bag has '
+        'them all); 0: forward every message',
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
