@@ -137,9 +137,8 @@ class ViewNode(Node):
         # transforms are subscribed; any other topic while a client subscribes it.
         self._always = {self._clock_topic, self._topic['setpoint']}
         self._scene_inputs = {
-            self._topic[rel]
-            for rel in ('sim/ground_truth', 'motors/thrust_cmd', 'lidar/front/range')
-        } | {self._topic['lidar/left/range']}
+            self._topic[rel] for rel in ('sim/ground_truth', 'motors/thrust_cmd')
+        } | {self._topic[rel] for rel in ('lidar/front/range', 'lidar/left/range')}
         self._reconcile()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / view.scene_rate_hz, self._on_scene_tick, clock=steady)
