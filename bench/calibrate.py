@@ -266,9 +266,9 @@ def _part_points(part: Part) -> tuple[np.ndarray, float]:
         ]
         return np.concatenate(pts), part.mass_kg
     if part.kind == 'pontoon':
-        pts, volume = _pontoon_points(PONTOON, part.z)
+        pontoon_pts, volume = _pontoon_points(PONTOON, part.z)
         mass = part.mass_kg if part.mass_kg > 0.0 else volume * PONTOON.density_kg_m3
-        return pts, mass
+        return pontoon_pts, mass
     raise ValueError(f'part {part.name!r}: kind = {part.kind!r}: unknown')
 
 

@@ -30,7 +30,14 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'test'))
 
-from test_identify import ALL_SEVEN, IMPULSES, PRBS, experiments, perturbed, true_value
+from test_identify import (  # type: ignore[import-not-found]
+    ALL_SEVEN,
+    IMPULSES,
+    PRBS,
+    experiments,
+    perturbed,
+    true_value,
+)
 
 from quadfloat_ros.analysis.replay import read_series
 from quadfloat_ros.bag import open_bag

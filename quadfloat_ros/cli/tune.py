@@ -313,7 +313,11 @@ def _draw_tradeoff(result: TuneResult, plt: Any) -> Any:
             (
                 p,
                 min(
-                    (c.rise_time_s for c in ok if c.margins.phase_margin_deg >= p),
+                    (
+                        c.rise_time_s
+                        for c in ok
+                        if c.rise_time_s is not None and c.margins.phase_margin_deg >= p
+                    ),
                     default=math.nan,
                 ),
             )
@@ -354,17 +358,17 @@ def _draw_tradeoff(result: TuneResult, plt: Any) -> Any:
         )
         mc = result.margins('configured', axis, True)
         if mc.stable:
-            rise = robustness.predict_table1(
+            rise_c = robustness.predict_table1(
                 result.plants[axis], *result.configured[axis], result.actuators[axis], 1.0
             ).rise_time_0_100_s
             ax.plot(
                 [mc.phase_margin_deg],
-                [rise],
+                [rise_c],
                 'X',
                 ms=11,
                 color='tab:red',
                 mec='k',
-                label=f'configured gains: PM {mc.phase_margin_deg:.1f} deg, rise {_f(rise)} s',
+                label=f'configured gains: PM {mc.phase_margin_deg:.1f} deg, rise {_f(rise_c)} s',
             )
         else:
             ax.plot(

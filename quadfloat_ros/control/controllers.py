@@ -590,7 +590,7 @@ class ControlLoop:
         dt_ns = t_ns - last if last is not None else int(NS_PER_S / params.rate_hz)
         pose = self.pose_before(t_ns)
         stale = pose is None or (t_ns - pose[0]) / NS_PER_S > params.sensor_timeout_s
-        position = None if stale else (pose[1], pose[2])
+        position = None if stale or pose is None else (pose[1], pose[2])
         xy = (setpoint[0], setpoint[1]) if position is None else position
         w = self._pi.update(setpoint, (xy[0], xy[1], yaw_rad), dt_ns / NS_PER_S, achieved)
         # No position: hold the attitude level rather than steer on a guess.

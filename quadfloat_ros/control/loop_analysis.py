@@ -70,7 +70,7 @@ def loop_margins(
     """
     a, b = _loop_polys(plant, kp, ki)
     # |A(jw)|^2 = |B(jw)|^2  <=>  A(s)A(-s) - B(s)B(-s) = 0 at s = jw (even in w).
-    energy = np.polysub(np.polymul(a, _mirror(a)), np.polymul(b, _mirror(b)))
+    energy: np.ndarray = np.polysub(np.polymul(a, _mirror(a)), np.polymul(b, _mirror(b)))
     crossings = _positive_real_roots_in_w(energy, 'real')
     pm, wgc = math.inf, math.nan
     for w in crossings:
@@ -174,8 +174,8 @@ class DesignStep:
 
 
 def step_metrics(
-    t: Sequence[float],
-    y: Sequence[float],
+    t: Sequence[float] | np.ndarray,
+    y: Sequence[float] | np.ndarray,
     final_value: float | None = None,
     settling_band: float = SETTLING_BAND,
 ) -> DesignStep:

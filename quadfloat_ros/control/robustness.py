@@ -339,7 +339,7 @@ def paper_actuators(
     if vehicle is not None and lag_s == 0.0 and delay_s is None:
         own = tuning.vehicle_actuator(vehicle, pade_order)
         if not own.is_ideal:
-            return {axis: own for axis in tuning.LOOP_AXES}
+            return dict.fromkeys(tuning.LOOP_AXES, own)
     return {
         axis: ActuatorModel(
             lag_s=lag_s,
@@ -542,7 +542,7 @@ def robust_design(
             f'{target.max_sensitivity:g} with actuator '
             f'{actuator.describe()} (best PM on the grid {best:.1f} deg)'
         )
-    chosen = min(feasible, key=lambda c: c.rise_time_s)
+    chosen = min(feasible, key=lambda c: math.inf if c.rise_time_s is None else c.rise_time_s)
     faster = [w for w in crossovers_rad_s if w > chosen.wc_rad_s]
     if faster:
         lo, hi = chosen.wc_rad_s, min(faster)
@@ -551,7 +551,7 @@ def robust_design(
             c = _candidate(plant, rational, actuator, mid, chosen.ratio)
             if target.met_by(c.margins) and c.rise_time_s:
                 lo = mid
-                if c.rise_time_s < chosen.rise_time_s:
+                if chosen.rise_time_s is None or c.rise_time_s < chosen.rise_time_s:
                     chosen = c
             else:
                 hi = mid

@@ -47,6 +47,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 import math
+from typing import Any
 
 import numpy as np
 from scipy import optimize
@@ -339,7 +340,7 @@ def design_pi_for_response_time(
     plant: LinearPlant,
     response_time_s: float,
     phase_margin_deg: float = PIDTUNE_DEFAULT_PHASE_MARGIN_DEG,
-    **kwargs: object,
+    **kwargs: Any,
 ) -> PIDesign:
     """:func:`design_pi` at ``wc = 2 / response_time_s`` (the PID Tuner's slider).
 
@@ -347,8 +348,11 @@ def design_pi_for_response_time(
     :return: the design.
     """
     return design_pi(
-        plant, crossover_from_response_time(response_time_s), phase_margin_deg, **kwargs
-    )  # type: ignore[arg-type]
+        plant,
+        crossover_from_response_time(response_time_s),
+        phase_margin_deg,
+        **kwargs,
+    )
 
 
 def design_pi_for_rise_time(

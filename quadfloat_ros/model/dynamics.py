@@ -61,7 +61,6 @@ vehicle) and :mod:`~quadfloat_ros.model.batch_kernel` (N vehicles).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 import math
 from typing import Any
 
@@ -91,6 +90,7 @@ from quadfloat_ros.model.plant_constants import (
     WRENCH_SIZE,
     FloatArray,
     ModelInputError,
+    Vector,
     WrenchInput,
     _check_dt,
     _check_finite,
@@ -241,7 +241,7 @@ class PlantModel:
         ix, iy, iz = self._c.inv_inertia
         return [t * self._c.inv_m, tx * ix, ty * iy, tz * iz]
 
-    def derivative(self, state: Sequence[float], wrench: Sequence[float]) -> FloatArray:
+    def derivative(self, state: Vector, wrench: Vector) -> FloatArray:
         """Return the state derivative f(state, wrench).
 
         :param state: shape (12,), see the module docstring.
@@ -255,7 +255,7 @@ class PlantModel:
             acc[0], acc[1] = self._push(s[IX], s[IY], s[IVX], s[IVY], acc[0], acc[1])
         return np.array(s[IVX:] + acc)
 
-    def step(self, state: Sequence[float], wrench: Sequence[float], dt_s: float) -> FloatArray:
+    def step(self, state: Vector, wrench: Vector, dt_s: float) -> FloatArray:
         """Advance one vehicle by one fixed RK4 step, the wrench held constant.
 
         :param state: shape (12,).
@@ -274,7 +274,7 @@ class PlantModel:
         return np.array(self._rk4(*s, *w, dt_s))
 
     def simulate(
-        self, state: Sequence[float], wrench: WrenchInput, dt_s: float, n_steps: int
+        self, state: Vector, wrench: WrenchInput, dt_s: float, n_steps: int
     ) -> FloatArray:
         """Integrate ``n_steps`` RK4 steps and return the whole trajectory.
 
@@ -319,7 +319,7 @@ class PlantModel:
                 )
         return np.array(rows)
 
-    def body_rates(self, state: Sequence[float]) -> tuple[float, float, float]:
+    def body_rates(self, state: Vector) -> tuple[float, float, float]:
         """Return the body angular velocity (p, q, r) = W(eta) eta_dot in rad/s.
 
         :param state: shape (12,).
@@ -336,7 +336,7 @@ class PlantModel:
             cphi * cth * dpsi - sphi * dtheta,
         )
 
-    def specific_force_body(self, state: Sequence[float], wrench: Sequence[float]) -> FloatArray:
+    def specific_force_body(self, state: Vector, wrench: Vector) -> FloatArray:
         """Return what an accelerometer at base_link reads: R^T (p_ddot + g e_z).
 
         :param state: shape (12,).

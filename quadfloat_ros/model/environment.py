@@ -90,9 +90,9 @@ def _three(value: ArrayLike) -> list[float] | None:
     kind = type(value)
     if kind is np.ndarray:
         if value.dtype is _F64 and value.shape == (3,):  # type: ignore[union-attr]
-            return value.tolist()  # type: ignore[union-attr, no-any-return]
+            return value.tolist()  # type: ignore[union-attr]
     elif (kind is tuple or kind is list) and len(value) == 3:  # type: ignore[arg-type]
-        x, y, z = value  # type: ignore[misc]
+        x, y, z = value  # type: ignore[misc, str-unpack]
         if type(x) is float and type(y) is float and type(z) is float:
             return [x, y, z]
     return None

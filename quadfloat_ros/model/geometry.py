@@ -208,8 +208,8 @@ def _transpose_flat(a: Sequence[float]) -> tuple[float, ...]:
 
 def _rotation_flat_checked(matrix: ArrayLike, name: str) -> tuple[float, ...]:
     """Return ``matrix`` row-major as 9 floats after checking it is a rotation."""
-    if type(matrix) is np.ndarray and matrix.dtype is _F64 and matrix.shape == (3, 3):  # type: ignore[union-attr]
-        rows = matrix.tolist()  # type: ignore[union-attr]
+    if type(matrix) is np.ndarray and matrix.dtype is _F64 and matrix.shape == (3, 3):
+        rows = matrix.tolist()
     else:
         m = np.array(matrix, dtype=float)
         if m.shape != (3, 3):

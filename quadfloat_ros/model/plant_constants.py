@@ -22,6 +22,8 @@ import numpy.typing as npt
 from quadfloat_ros.params.schema import EnvironmentParams, VehicleParams
 
 FloatArray = npt.NDArray[np.float64]
+#: A state or a wrench: a sequence of floats or a float64 array.
+Vector = Sequence[float] | FloatArray
 WrenchInput = Sequence[float] | FloatArray | Callable[[float, FloatArray], Sequence[float]]
 
 STATE_SIZE = 12

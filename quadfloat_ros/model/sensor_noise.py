@@ -113,14 +113,15 @@ def _quantise_all(
     (the same for every float, NaN included); one call does a vector.
     """
     clip = limit is not None
-    low = -limit if limit is not None else 0.0
+    high = limit if limit is not None else 0.0
+    low = -high
     rounding = quantum > 0.0
     copysign = math.copysign
     out = []
     for value in values:
         if clip:
-            if value > limit:
-                value = limit
+            if value > high:
+                value = high
             elif value < low:
                 value = low
         if rounding:

@@ -131,7 +131,7 @@ class Trajectory:
         return self.states[:, STATE_NAMES.index(name)]
 
 
-def _frozen(rows: Sequence[Sequence[float]], width: int) -> FloatArray:
+def _frozen(rows: Sequence[Sequence[float]] | Sequence[FloatArray], width: int) -> FloatArray:
     arr = np.array(rows, dtype=np.float64).reshape(-1, width)
     arr.setflags(write=False)
     return arr
@@ -169,7 +169,9 @@ class _Sensors:
             self._imu = ImuModel(config.imu, seed=seed)
             self._lidar = LidarModel(config.lidar, self._env, seed=seed + 1)
 
-    def imu(self, state: FloatArray, wrench: Sequence[float]) -> tuple[float, float, float]:
+    def imu(
+        self, state: FloatArray, wrench: Sequence[float] | FloatArray
+    ) -> tuple[float, float, float]:
         """(roll, pitch, yaw) of base_link from the IMU sample of this tick."""
         if self._mode == 'ideal':
             return (float(state[3]), float(state[4]), wrap_angle(float(state[5])))

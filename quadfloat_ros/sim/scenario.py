@@ -345,7 +345,7 @@ def impulse(
     on = [thrust, 0.0, 0.0, 0.0]
     on[IMPULSE_AXES[axis]] = torque
     rest = (thrust, 0.0, 0.0, 0.0)
-    rows = [(0.0,) + rest] if start > 0.0 else []
+    rows: list[tuple[float, ...]] = [(0.0,) + rest] if start > 0.0 else []
     rows += [(start,) + tuple(on), (start + length,) + rest]
     return Scenario(
         name=f'{axis}-impulse',
@@ -416,7 +416,7 @@ def prbs(
     if isinstance(n_bits, bool) or not isinstance(n_bits, int) or not 1 <= n_bits <= 127:
         raise ScenarioError(f'prbs.n_bits = {n_bits!r}: must be an integer in 1 .. 127')
     rest = (thrust, 0.0, 0.0, 0.0)
-    rows = [(0.0,) + rest] if start > 0.0 else []
+    rows: list[tuple[float, ...]] = [(0.0,) + rest] if start > 0.0 else []
     for k, b in enumerate(prbs7_bits()[:n_bits]):
         for half, sign in enumerate((1.0, -1.0) if b else (-1.0, 1.0)):
             on = [thrust, 0.0, 0.0, 0.0]

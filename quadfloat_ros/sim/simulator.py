@@ -74,7 +74,7 @@ class Simulator:
         self,
         model: PlantModel,
         mixer: Mixer,
-        state: Sequence[float],
+        state: Sequence[float] | FloatArray,
         *,
         physics_rate_hz: float,
         command_timeout_s: float,
