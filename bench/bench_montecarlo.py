@@ -2,14 +2,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """Monte-Carlo run time: N vehicles x the 200 s y step, batched (target: 1,000 in < 2 min).
 
-Run: ``.venv/bin/python bench/bench_montecarlo.py [--n 1000] [--repeats 3] [--spread 10]``.
+Run: ``.venv/bin/python bench/bench_montecarlo.py [--n 1000] [--repeats 3] [--spread 10]
+[--jobs 1]``.
 
 Each repeat is one whole :func:`quadfloat_ros.analysis.montecarlo.run_montecarlo` (the
 draws, the batched closed loop with the sensor models, the Table 1 metrics of every
 vehicle), the same seed each time.  Printed (markdown): per repeat the simulation, the
 metrics and the total wall time, then the medians and the load average, and the time
-per tick and vehicle.  One process, one thread of numpy (OpenBLAS is not used by the
-loop); on a shared machine the load average says how shared it was.
+per tick and vehicle.  ``--jobs J`` splits the fleet over J processes (the loop itself
+uses one thread: OpenBLAS is not called); on a shared machine the load average says how
+shared it was.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from quadfloat_ros.analysis.montecarlo import run_montecarlo  # noqa: E402
+from quadfloat_ros.analysis.paper import paper_sim_config  # noqa: E402
 from quadfloat_ros.params.schema import load_config  # noqa: E402
 
 TARGET_S = 120.0
@@ -36,15 +39,31 @@ def main() -> int:
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--spread', type=float, default=10.0)
     parser.add_argument('--duration', type=float, default=None, help='default: 200 s')
+    parser.add_argument('--column', choices=('sim', 'exp'), default='sim')
+    parser.add_argument(
+        '--jobs', type=int, default=1, help='processes (quadfloat montecarlo --jobs)'
+    )
     args = parser.parse_args()
-    config = load_config()
+    # As quadfloat montecarlo: the paper-sim configuration for the simulation column.
+    config = paper_sim_config() if args.column == 'sim' else load_config()
     rows = []
-    print(f'N = {args.n}, spread ±{args.spread:g} %, y step, sensors on\n')
+    print(
+        f'N = {args.n}, spread ±{args.spread:g} %, y step, sensors on, '
+        f'column {args.column}, jobs {args.jobs}\n'
+    )
     print('| repeat | simulation s | metrics s | total s | load average (1 min) |')
     print('|---|---|---|---|---|')
     for k in range(args.repeats):
         t0 = time.perf_counter()
-        result = run_montecarlo(config, args.n, args.spread, seed=0, duration_s=args.duration)
+        result = run_montecarlo(
+            config,
+            args.n,
+            args.spread,
+            seed=0,
+            duration_s=args.duration,
+            jobs=args.jobs,
+            column=args.column,
+        )
         total = time.perf_counter() - t0
         load = os.getloadavg()[0]
         rows.append((result.run_time_s, result.metrics_time_s, total, load))

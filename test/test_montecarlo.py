@@ -212,6 +212,17 @@ def test_montecarlo_metrics_are_those_of_the_scalar_runs(config: Config, tmp_pat
     assert [w['vehicle'] for w in worst] == result.worst()
 
 
+def test_the_split_over_processes_changes_nothing(config: Config) -> None:
+    one = run_montecarlo(config, 4, 20.0, seed=2, duration_s=15.0)
+    two = run_montecarlo(config, 4, 20.0, seed=2, duration_s=15.0, jobs=2)
+    for m in one.values:
+        np.testing.assert_array_equal(one.values[m], two.values[m])
+    np.testing.assert_array_equal(one.max_tilt_rad, two.max_tilt_rad)
+    assert one.status == two.status
+    with pytest.raises(MonteCarloError, match='jobs = 0'):
+        run_montecarlo(config, 4, 20.0, jobs=0)
+
+
 def test_cli_runs_and_refuses_bad_input(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

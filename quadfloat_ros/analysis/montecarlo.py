@@ -29,9 +29,11 @@ pass rule are the modules named above.  This module does not import rclpy.
 from __future__ import annotations
 
 from collections.abc import Sequence
+import concurrent.futures
 import csv
 import dataclasses
 from dataclasses import dataclass
+import itertools
 import json
 import math
 from pathlib import Path
@@ -85,6 +87,11 @@ PERTURBED: dict[str, tuple[str, int | None]] = {
     'motor_time_constant_s': ('motor_time_constant_s', None),
     'motor_delay_s': ('motor_delay_s', None),
 }
+#: Table 1's columns a fleet is compared with, and the configuration each one is for:
+#: 'sim' the paper's simulation (``paper.paper_sim_config``: motors off, the first
+#: calibration), 'exp' its experiment (the configuration as loaded: the vehicle's).
+COLUMNS = ('sim', 'exp')
+_COLUMN_NAMES = {'sim': "paper's simulation", 'exp': "paper's experiment"}
 #: How many worst vehicles are written out.
 WORST_COUNT = 10
 
@@ -154,7 +161,8 @@ class MonteCarloResult:
     :ivar scenario: the scenario name.
     :ivar signal: Table 1's signal it measures ('y' or 'psi').
     :ivar spread_pct: the draws' half-width.
-    :ivar tolerance_pct: the pass band around the paper's simulation column.
+    :ivar tolerance_pct: the pass band around the paper's column.
+    :ivar column: the column compared with, 'sim' or 'exp' (:data:`COLUMNS`).
     :ivar seed: the generator's seed.
     :ivar names: the perturbed parameters (columns of ``factors``).
     :ivar factors: (N, P) factor of each parameter on each vehicle.
@@ -166,14 +174,16 @@ class MonteCarloResult:
     :ivar deviation_pct: metric -> (N,) deviation from the paper's simulation column.
     :ivar passed: metric -> (N,) within tolerance (compare()'s rule).
     :ivar max_tilt_rad: (N,) largest |phi|, |theta| after the step.
-    :ivar run_time_s: wall time of the batch simulation.
-    :ivar metrics_time_s: wall time of measuring the N runs.
+    :ivar run_time_s: wall time of the batch simulation (with several jobs: of the
+        slowest chunk).
+    :ivar metrics_time_s: wall time of measuring the runs (likewise).
     """
 
     scenario: str
     signal: str
     spread_pct: float
     tolerance_pct: float
+    column: str
     seed: int
     names: tuple[str, ...]
     factors: FloatArray
@@ -199,8 +209,9 @@ class MonteCarloResult:
         return np.logical_and.reduce([self.passed[m] for m in METRICS])
 
     def paper_value(self, metric: str) -> float:
-        """The paper's simulation figure of one metric of this signal."""
-        return next(r.paper_sim for r in TABLE_1 if r.signal == self.signal and r.metric == metric)
+        """The paper's figure of one metric of this signal, in the column compared with."""
+        row = next(r for r in TABLE_1 if r.signal == self.signal and r.metric == metric)
+        return row.paper_sim if self.column == 'sim' else row.paper_exp
 
     def worst(self, count: int = WORST_COUNT) -> list[int]:
         """Indices of the ``count`` worst vehicles: failures first, then by the largest
@@ -218,48 +229,41 @@ def _measure(run: BatchRun, i: int, signal: str) -> StepMetrics:
     return y_step_metrics(traj) if signal == 'y' else psi_stair_metrics(traj)
 
 
-def run_montecarlo(
-    config: Config,
-    n: int,
-    spread_pct: float,
-    *,
-    seed: int = 0,
-    scenario: str = 'y-step',
-    duration_s: float | None = None,
-    tolerance_pct: float = TOLERANCE_PCT,
-) -> MonteCarloResult:
-    """Draw N vehicles, run the scenario on all of them at once and measure each.
+@dataclass(frozen=True)
+class _Part:
+    """The metrics of one chunk of the fleet (what a worker process sends back)."""
 
-    :param config: the configuration (its vehicle section is the nominal one).
-    :param n: number of vehicles.
-    :param spread_pct: parameters drawn within +-spread_pct % of the nominal.
-    :param seed: seed of the draws and of the sensor seeds.
-    :param scenario: a key of :data:`SCENARIO_SIGNALS`.
-    :param duration_s: run length (default the scenario's: 200 s for the y step).
-    :param tolerance_pct: the pass band around the paper's simulation column.
-    :return: the result.
-    :raises MonteCarloError: on a bad argument.
-    """
-    if scenario not in SCENARIO_SIGNALS:
-        raise MonteCarloError(
-            f'scenario = {scenario!r}: must be one of {", ".join(SCENARIO_SIGNALS)}'
-        )
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise MonteCarloError(f'seed = {seed!r}: must be an integer >= 0')
+    status: tuple[str, ...]
+    values: dict[str, FloatArray]
+    deviation: dict[str, FloatArray]
+    passed: dict[str, npt.NDArray[np.bool_]]
+    settled: npt.NDArray[np.bool_]
+    max_tilt_rad: FloatArray
+    run_time_s: float
+    metrics_time_s: float
+
+
+def _run_chunk(
+    config: Config,
+    vehicles: Sequence[VehicleParams],
+    seeds: Sequence[int],
+    scenario: str,
+    duration_s: float | None,
+    step_s: float,
+    tolerance_pct: float,
+    column: str,
+) -> _Part:
+    """Run and measure one chunk of the fleet (in this process or a worker)."""
     signal = SCENARIO_SIGNALS[scenario]
-    rng = np.random.default_rng(seed)
-    vehicles, factors = draw_vehicles(config.vehicle, n, spread_pct, rng)
-    sensor_seeds = tuple(int(s) for s in rng.integers(0, 2**31 - 2, size=n))
-    sc = build_scenario(scenario, config.scenario)
-    step_s = sc.change_times_s[0] if sc.change_times_s else 0.0
+    n = len(vehicles)
     t0 = time.perf_counter()
     run = simulate_batch(
         config,
         vehicles,
-        sc,
+        build_scenario(scenario, config.scenario),
         duration_s=duration_s,
         sensors='models',
-        seeds=sensor_seeds,
+        seeds=seeds,
         record=(signal,),
         tilt_from_s=step_s,
     )
@@ -273,32 +277,125 @@ def run_montecarlo(
         if run.status[i] != 'ok':
             continue
         m = _measure(run, i, signal)
-        # Table 1's reading and pass rule; the other signal's cells are not used.
-        rows = compare(Table1Metrics(y=m, psi=m, max_tilt_y_step_rad=math.nan), tolerance_pct)
-        for row in rows:
+        # Table 1's reading and deviations; the other signal's cells are not used.
+        cells = Table1Metrics(y=m, psi=m, max_tilt_y_step_rad=math.nan)
+        for row in compare(cells, tolerance_pct, experiment=cells):
             if row.signal != signal:
                 continue
             values[row.metric][i] = row.ours
-            deviation[row.metric][i] = row.deviation_pct
-            passed[row.metric][i] = row.passed
+            if column == 'sim':  # compare()'s own pass rule
+                deviation[row.metric][i] = row.deviation_pct
+                passed[row.metric][i] = row.passed
+            else:  # the same against the experiment, whose settling never settled
+                dev = row.deviation_exp_pct
+                deviation[row.metric][i] = dev
+                passed[row.metric][i] = bool(
+                    math.isfinite(dev)
+                    and dev <= tolerance_pct
+                    and (row.ours_settled or not row.paper_exp_settled)
+                )
         settled[i] = m.settled
-    metrics_time = time.perf_counter() - t0
+    return _Part(
+        run.status,
+        values,
+        deviation,
+        passed,
+        settled,
+        np.array(run.max_tilt_rad),
+        run_time,
+        time.perf_counter() - t0,
+    )
+
+
+def run_montecarlo(
+    config: Config,
+    n: int,
+    spread_pct: float,
+    *,
+    seed: int = 0,
+    scenario: str = 'y-step',
+    duration_s: float | None = None,
+    tolerance_pct: float = TOLERANCE_PCT,
+    jobs: int = 1,
+    column: str = 'sim',
+) -> MonteCarloResult:
+    """Draw N vehicles, run the scenario on all of them at once and measure each.
+
+    :param config: the configuration (its vehicle section is the nominal one).
+    :param n: number of vehicles.
+    :param spread_pct: parameters drawn within +-spread_pct % of the nominal.
+    :param seed: seed of the draws and of the sensor seeds.
+    :param scenario: a key of :data:`SCENARIO_SIGNALS`.
+    :param duration_s: run length (default the scenario's: 200 s for the y step).
+    :param tolerance_pct: the pass band around the paper's column.
+    :param column: 'sim' or 'exp': the column of Table 1 compared with (pass the
+        configuration that goes with it, see :data:`COLUMNS`).
+    :param jobs: processes the fleet is split over (the same result for any count).
+    :return: the result.
+    :raises MonteCarloError: on a bad argument.
+    """
+    if column not in COLUMNS:
+        raise MonteCarloError(f'column = {column!r}: must be one of {", ".join(COLUMNS)}')
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise MonteCarloError(f'jobs = {jobs!r}: must be an integer >= 1')
+    if scenario not in SCENARIO_SIGNALS:
+        raise MonteCarloError(
+            f'scenario = {scenario!r}: must be one of {", ".join(SCENARIO_SIGNALS)}'
+        )
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise MonteCarloError(f'seed = {seed!r}: must be an integer >= 0')
+    signal = SCENARIO_SIGNALS[scenario]
+    rng = np.random.default_rng(seed)
+    vehicles, factors = draw_vehicles(config.vehicle, n, spread_pct, rng)
+    sensor_seeds = tuple(int(s) for s in rng.integers(0, 2**31 - 2, size=n))
+    sc = build_scenario(scenario, config.scenario)
+    step_s = sc.change_times_s[0] if sc.change_times_s else 0.0
+    bounds = np.linspace(0, n, min(jobs, n) + 1).astype(int)
+    chunks = [
+        (
+            config,
+            vehicles[a:b],
+            sensor_seeds[a:b],
+            scenario,
+            duration_s,
+            step_s,
+            tolerance_pct,
+            column,
+        )
+        for a, b in itertools.pairwise(bounds)
+    ]
+    if len(chunks) == 1:
+        parts = [_run_chunk(*chunks[0])]
+    else:
+        # Each vehicle's run depends on its own parameters and seeds only, so the
+        # chunks' results are those of one batch, whatever the split.
+        with concurrent.futures.ProcessPoolExecutor(len(chunks)) as pool:
+            parts = list(pool.map(_run_chunk, *zip(*chunks)))
+    values = {m: np.concatenate([p.values[m] for p in parts]) for m in METRICS}
+    deviation = {m: np.concatenate([p.deviation[m] for p in parts]) for m in METRICS}
+    passed = {m: np.concatenate([p.passed[m] for p in parts]) for m in METRICS}
+    settled = np.concatenate([p.settled for p in parts])
+    status = tuple(s for p in parts for s in p.status)
+    tilt = np.concatenate([p.max_tilt_rad for p in parts])
+    run_time = max(p.run_time_s for p in parts)
+    metrics_time = max(p.metrics_time_s for p in parts)
     return MonteCarloResult(
         scenario=scenario,
         signal=signal,
         spread_pct=float(spread_pct),
         tolerance_pct=float(tolerance_pct),
+        column=column,
         seed=seed,
         names=tuple(PERTURBED),
         factors=factors,
         vehicles=tuple(vehicles),
         sensor_seeds=sensor_seeds,
-        status=run.status,
+        status=status,
         values=values,
         settled=settled,
         deviation_pct=deviation,
         passed=passed,
-        max_tilt_rad=np.array(run.max_tilt_rad),
+        max_tilt_rad=tilt,
         run_time_s=run_time,
         metrics_time_s=metrics_time,
     )
@@ -349,7 +446,8 @@ def summary_rows(result: MonteCarloResult) -> list[dict[str, Any]]:
             {
                 'signal': result.signal,
                 'metric': m,
-                'paper_sim': result.paper_value(m),
+                'paper': result.paper_value(m),
+                'column': result.column,
                 'n': result.n,
                 'defined': int(ok.size),
                 'min': float(ok.min()) if ok.size else math.nan,
@@ -364,7 +462,8 @@ def summary_rows(result: MonteCarloResult) -> list[dict[str, Any]]:
         {
             'signal': result.signal,
             'metric': 'all',
-            'paper_sim': math.nan,
+            'paper': math.nan,
+            'column': result.column,
             'n': result.n,
             'defined': int(sum(s == 'ok' for s in result.status)),
             'min': math.nan,
@@ -400,6 +499,7 @@ def write_outputs(result: MonteCarloResult, out: Path) -> list[Path]:
         'n': result.n,
         'spread_pct': result.spread_pct,
         'tolerance_pct': result.tolerance_pct,
+        'column': result.column,
         'seed': result.seed,
         'run_time_s': result.run_time_s,
         'worst': worst,
@@ -411,10 +511,11 @@ def write_outputs(result: MonteCarloResult, out: Path) -> list[Path]:
         {m: float(result.passed[m].mean()) for m in METRICS},
         signal=result.signal,
         tolerance_pct=result.tolerance_pct,
+        reference=_COLUMN_NAMES[result.column],
         title=(
             f'Monte-Carlo {result.scenario}: {result.n} vehicles, parameters within '
             f'±{result.spread_pct:g} %\n{result.all_passed.mean():.1%} of them within '
-            f'±{result.tolerance_pct:g} % of the paper on every metric'
+            f'±{result.tolerance_pct:g} % of the {_COLUMN_NAMES[result.column]} on every metric'
         ),
     )
     files += save(drawn, out / 'histograms.png')

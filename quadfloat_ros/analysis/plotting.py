@@ -691,6 +691,7 @@ def draw_montecarlo(
     signal: str,
     tolerance_pct: float,
     title: str,
+    reference: str = "paper's simulation",
 ) -> Drawn:
     """Histograms of Table 1's metrics over a Monte-Carlo fleet, one panel per metric.
 
@@ -698,11 +699,12 @@ def draw_montecarlo(
     fraction of the fleet lies in it (:mod:`~quadfloat_ros.analysis.montecarlo`).
 
     :param values: metric -> the fleet's figures (NaN: undefined, not drawn).
-    :param paper: metric -> the paper's simulation figure.
+    :param paper: metric -> the paper's figure (the column named by ``reference``).
     :param fraction_within: metric -> fraction of the fleet that passes.
     :param signal: 'y' or 'psi' (the unit of the peak).
     :param tolerance_pct: the band's half-width, percent.
     :param title: the figure's title.
+    :param reference: what ``paper`` is, for the legend.
     :return: the figure; marks ``'band'`` (one per panel) and ``'paper'``.
     """
     with styled() as plt:
@@ -718,8 +720,8 @@ def draw_montecarlo(
             ref = float(paper[metric])
             lo, hi = ref * (1.0 - tolerance_pct / 100.0), ref * (1.0 + tolerance_pct / 100.0)
             band = ax.axvspan(lo, hi, color='#009E73', alpha=0.15, lw=0)
-            band.set_label(f"paper's simulation ±{tolerance_pct:g} %")
-            line = ax.axvline(ref, color='k', ls='--', lw=1.1, label="paper's simulation")
+            band.set_label(f'{reference} ±{tolerance_pct:g} %')
+            line = ax.axvline(ref, color='k', ls='--', lw=1.1, label=reference)
             drawn.mark('band', band)
             drawn.mark('paper', line)
             # One bin width for the band and the fleet, so both read on one scale.

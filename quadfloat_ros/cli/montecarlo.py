@@ -32,16 +32,16 @@ def format_summary(result: Any) -> str:
         f'{result.scenario}: {result.n} vehicles, parameters within ±{result.spread_pct:g} % '
         f'(seed {result.seed}); simulated in {result.run_time_s:.1f} s, '
         f'measured in {result.metrics_time_s:.1f} s; {ok} ran to the end',
-        f'{"metric":<22} {"paper":>8} {"p5":>9} {"median":>9} {"p95":>9} '
+        f'{"metric":<22} {"paper " + result.column:>9} {"p5":>9} {"median":>9} {"p95":>9} '
         f'{"within ±" + format(result.tolerance_pct, "g") + " %":>12}',
     ]
     for row in rows[:-1]:
         lines.append(
-            f'{row["metric"]:<22} {row["paper_sim"]:>8.4g} {row["p5"]:>9.4g} '
+            f'{row["metric"]:<22} {row["paper"]:>9.4g} {row["p5"]:>9.4g} '
             f'{row["median"]:>9.4g} {row["p95"]:>9.4g} {row["fraction_within"]:>12.1%}'
         )
-    lines.append(f'{"every metric":<22} {"":>39} {rows[-1]["fraction_within"]:>12.1%}')
-    lines.append('worst vehicles (largest deviation from the paper):')
+    lines.append(f'{"every metric":<22} {"":>40} {rows[-1]["fraction_within"]:>12.1%}')
+    lines.append(f"worst vehicles (largest deviation from the paper's {result.column} column):")
     for i in result.worst(5):
         devs = ', '.join(
             f'{m} {result.values[m][i]:.4g}'
@@ -63,12 +63,16 @@ def format_summary(result: Any) -> str:
 def run_montecarlo_command(args: argparse.Namespace) -> int:
     """Run the verb; return the exit code (2 on a bad argument)."""
     from quadfloat_ros.analysis.montecarlo import MonteCarloError, run_montecarlo, write_outputs
+    from quadfloat_ros.analysis.paper import paper_sim_config
     from quadfloat_ros.params.schema import load_config
     from quadfloat_ros.sim.batch_sensors import BatchSensorError
     from quadfloat_ros.sim.closed_loop import ClosedLoopError
 
     try:
-        config = load_config(args.config)
+        # The column's configuration: the paper-sim overlay for the simulation column.
+        config = (
+            paper_sim_config(args.config) if args.column == 'sim' else load_config(args.config)
+        )
         result = run_montecarlo(
             config,
             args.n,
@@ -77,6 +81,8 @@ def run_montecarlo_command(args: argparse.Namespace) -> int:
             scenario=args.scenario,
             duration_s=args.duration,
             tolerance_pct=args.tolerance,
+            jobs=args.jobs,
+            column=args.column,
         )
     except (MonteCarloError, BatchSensorError, ClosedLoopError) as exc:
         print(f'quadfloat montecarlo: error: {exc}', file=sys.stderr)
@@ -133,6 +139,20 @@ def add_montecarlo_command(sub: Any) -> None:
         default=20.0,
         metavar='PCT',
         help="pass band around the paper's simulation column, %% (default 20)",
+    )
+    p.add_argument(
+        '--jobs',
+        type=int,
+        default=1,
+        metavar='J',
+        help='processes to split the fleet over (same result for any J; default 1)',
+    )
+    p.add_argument(
+        '--column',
+        default='sim',
+        choices=('sim', 'exp'),
+        help="Table 1's column: sim (default; the paper-sim overlay applied to the "
+        "configuration: motors off) or exp (the configuration as is: the vehicle's)",
     )
     p.add_argument('--config', type=Path, default=None, help='configuration file')
     p.add_argument(

@@ -252,7 +252,12 @@ def _motors(vehicles: Sequence[VehicleParams], n: int, dt_s: float) -> Any:
         return None
     from quadfloat_ros.model.actuator import BatchMotorDynamics
 
-    return BatchMotorDynamics(n, dt_s, np.array(taus), np.array(delays))
+    # MotorDynamics (the scalar plant) makes a command due ``delay`` after it was given
+    # act from the first step starting at or after that: ceil(delay / step) steps.
+    # BatchMotorDynamics rounds delay / step, so it gets the whole steps.
+    step_ns = int(round(dt_s * NS_PER_S))
+    steps = [-(-int(round(d * NS_PER_S)) // step_ns) for d in delays]
+    return BatchMotorDynamics(n, dt_s, np.array(taus), np.array(steps, dtype=np.float64) * dt_s)
 
 
 def simulate_batch(
