@@ -33,14 +33,15 @@ def test_unwrap_counts_through_the_wrap_and_keeps_small_steps_back():
 @pytest.mark.parametrize('drift_ppm', [-100.0, 0.0, 35.0, 100.0])
 def test_clock_map_recovers_sample_times_of_a_drifting_clock(drift_ppm):
     """Offset 1.7e18 ns (a wall clock), the Teensy's stamps near the u32 wrap, delay 0.4
-    ms + exponential jitter (mean 1 ms) and 2 % of samples 20 ms late: after the first
-    few seconds every mapped stamp is within 0.2 ms of true sample time + 0.4 ms."""
+    ms + exponential jitter (mean 1 ms) and 2 % of samples 20 ms late: from 8 s on (the
+    drift is fitted from 5 s of minima) every mapped stamp is within 0.2 ms of true
+    sample time + 0.4 ms, and before within 0.6 ms."""
     rng = random.Random(7)
     clock = ClockMap(window_s=20.0, bin_s=0.5)
     offset_ns = 1_700_000_000_123_456_789
     floor_ns = 400_000
     start_us = 2**32 - 30_000_000  # wraps after 30 s
-    worst_after_5s = 0.0
+    worst_after_8s = worst_before = 0.0
     for i in range(6000):  # 60 s at 100 Hz
         true_ns = offset_ns + i * 10 * MS
         teensy_us = int(start_us + (i * 10_000) / (1 + drift_ppm * 1e-6)) % 2**32
@@ -49,9 +50,12 @@ def test_clock_map_recovers_sample_times_of_a_drifting_clock(drift_ppm):
             delay += 20 * MS
         t_us = clock.observe(teensy_us, true_ns + delay)
         err = abs(clock.to_host_ns(t_us) - (true_ns + floor_ns))
-        if i >= 500:
-            worst_after_5s = max(worst_after_5s, err)
-    assert worst_after_5s < 0.2 * MS, worst_after_5s
+        if i >= 800:
+            worst_after_8s = max(worst_after_8s, err)
+        elif i >= 100:
+            worst_before = max(worst_before, err)
+    assert worst_after_8s < 0.2 * MS, worst_after_8s
+    assert worst_before < 0.6 * MS, worst_before
     est = clock.estimate
     assert est is not None
     # The Teensy clock slow by d ppm: host time per Teensy µs is 1 + d ppm.

@@ -11,16 +11,18 @@ stamp``; :class:`ClockMap` estimates it as in NTP-style one-way synchronisation:
 1. the stamps are unwrapped (``uint32`` µs wraps every 71.6 min) into a 64-bit count;
 2. the samples are cut into bins of ``bin_s`` of Teensy time and only each bin's
    smallest ``arrival - stamp`` is kept (the sample that waited least);
-3. a least-squares line through the minima of the last ``window_s`` gives the drift,
-   and the offset puts it under every minimum (the lower envelope; until two bins are
-   complete: the least lag so far, drift 0).
+3. a least-squares line through the minima of the last ``window_s`` gives the drift
+   (once the minima span :data:`MIN_DRIFT_BASELINE_US`, 5 s: before, drift 0; bounded
+   by :data:`MAX_DRIFT`), and the offset puts the line under every minimum (the lower
+   envelope).
 
 :meth:`ClockMap.to_host_ns` maps a stamp with that line, and never later than the
 newest arrival seen (a sample cannot be stamped after it arrived).  The constant part of
 the delay, ``d0``, is not observable one way, so mapped stamps are late by it (USB full
 speed: well under 1 ms); everything else (offset, drift, jitter) is removed.  Tested with
-a simulated drifting clock (``test/test_teensy_bridge.py``): within 0.2 ms of the true
-sample time plus ``d0`` at 100 ppm drift and millisecond jitter.
+a simulated drifting clock (``test/test_teensy_bridge.py``): from 8 s on within 0.2 ms of
+the true sample time plus ``d0`` at 100 ppm drift and millisecond jitter (before the
+drift is fitted, 100 ppm costs up to 0.5 ms).
 
 Pure Python; no rclpy.
 """
@@ -33,6 +35,10 @@ from dataclasses import dataclass
 US_MODULO = 1 << 32
 NS_PER_US = 1000
 NS_PER_S = 1_000_000_000
+#: Teensy time the closed bins must span before a drift is fitted (offset only before).
+MIN_DRIFT_BASELINE_US = 5_000_000
+#: Largest drift believed (a crystal is within ~50 ppm; this bounds a bad fit).
+MAX_DRIFT = 500e-6
 
 
 class StampUnwrapper:
@@ -144,7 +150,9 @@ class ClockMap:
         # baseline tilts the line far.  Until two bins are closed: the least lag so far,
         # no drift (100 ppm is 0.1 ms a second).
         pts = list(self._bins)[:-1]
-        if len(pts) < 2:
+        if len(pts) < 2 or (pts[-1][1] - pts[0][1]) < MIN_DRIFT_BASELINE_US:
+            # Too short a baseline for a slope: a few bins whose minima scatter by a
+            # millisecond (a loaded host) would give hundreds of ppm.  Offset only.
             lowest = min(self._bins, key=lambda q: q[2])
             self._estimate = ClockEstimate(lowest[2], 0.0, len(self._bins))
             return
@@ -157,6 +165,7 @@ class ClockMap:
         my = sum(ys) / n
         sxx = sum((x - mx) ** 2 for x in xs)
         slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else 0.0
+        slope = max(-MAX_DRIFT, min(MAX_DRIFT, slope))  # beyond any crystal: a bad fit
         # The drift is the fit's slope; the offset puts the line under every minimum (the
         # lower envelope), not through their middle: a minimum is an upper bound of the
         # floor, so a bin whose samples all waited (a stalled sender or reader) lifts a

@@ -136,6 +136,7 @@ class Link:
         self._last_valid_ns: int | None = None
         self._next_hello_ns = 0
         self._next_heartbeat_ns = 0
+        self._pending_reply = False  # a Teensy HELLO that starts a session waits for ours
         self._lags_ns: deque[int] = deque(maxlen=LAG_WINDOW)
         self.teensy_hello: p.Hello | None = None
         self.teensy_arming: p.ArmingState | None = None
@@ -285,8 +286,6 @@ class Link:
             )
 
     # ------------------------------------------------------------------ out
-    _pending_reply = False
-
     def poll(self, now_ns: int) -> bytes:
         """Timers: the link timeout, HELLO while waiting (or in answer), heartbeats.
 

@@ -22,6 +22,7 @@ are the node's ``/diagnostics`` values.
 
 from __future__ import annotations
 
+from collections import deque
 import json
 import math
 import os
@@ -144,6 +145,9 @@ class TeensyBridgeNode(Node):
         for fault in ('frame_errors', 'commands_rejected', 'link_down'):
             health.add_fault(fault)
         self._health = health
+        # The reader thread's health events, applied on the executor's thread (the
+        # health's meters are not thread-safe; deque appends and pops are).
+        self._health_later: deque[tuple[str, str, int]] = deque(maxlen=10000)
         self._stop = threading.Event()
         self._reader = threading.Thread(target=self._run, name='teensy-reader', daemon=True)
         self._reader.start()
@@ -237,9 +241,9 @@ class TeensyBridgeNode(Node):
         log = self.get_logger()
         for event in self._link.pop_events():
             if event.kind in p.ERROR_KINDS:
-                self._health.fault('frame_errors', time.time_ns())
+                self._health_later.append(('fault', 'frame_errors', time.time_ns()))
             if event.kind == 'state_down':
-                self._health.fault('link_down', time.time_ns())
+                self._health_later.append(('fault', 'link_down', time.time_ns()))
             text = f'teensy link: {event.message}'
             # One call site per severity: rclpy refuses a site that changes it.
             if event.level == 'error':
@@ -277,7 +281,7 @@ class TeensyBridgeNode(Node):
             self._pub_imu.publish(
                 self._out_imu.write(item.stamp_ns, (x, y, z, w), s.gyro_rad_s, s.accel_mps2)
             )
-            self._health.seen_out('imu/raw', item.stamp_ns)
+            self._health_later.append(('out', 'imu/raw', item.stamp_ns))
         else:
             r = item.ranges
             for pub, out, topic, status, value in (
@@ -290,7 +294,7 @@ class TeensyBridgeNode(Node):
                         self._link.counters['ranges_not_published'] += 1
                     continue
                 pub.publish(out.write(item.stamp_ns, v))
-                self._health.seen_out(topic, item.stamp_ns)
+                self._health_later.append(('out', topic, item.stamp_ns))
         self.latencies_ns.append(time.time_ns() - item.arrival_ns)
         if len(self.latencies_ns) > 100000:
             del self.latencies_ns[:50000]
@@ -334,7 +338,17 @@ class TeensyBridgeNode(Node):
                 del self.command_latencies_ns[:50000]
 
     # ------------------------------------------------------------------ reporting
+    def _apply_health_events(self) -> None:
+        while self._health_later:
+            kind, name, ns = self._health_later.popleft()
+            if kind == 'out':
+                self._health.seen_out(name, ns)
+            else:
+                self._health.fault(name, ns)
+
     def _link_values(self) -> list[tuple[str, str | bool | int | float | None]]:
+        # Called by the diagnostics timer just before it reads the health.
+        self._apply_health_events()
         with self._lock:
             stats = self._link.stats()
         stats['port'] = self._t.port
