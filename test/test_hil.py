@@ -33,6 +33,7 @@ from rclpy.parameter import Parameter
 from rosprobe import thrust_cdr, unclean_markers
 from sensor_msgs.msg import Imu, JointState, Range
 
+from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.emulator import PYTHON_FIRMWARE, Emulator, build_firmware
 from quadfloat_ros.bridge.relay import FaultRelay
 from quadfloat_ros.params.schema import default_config_path, load_config
@@ -102,7 +103,7 @@ def test_thrust_curve_is_monotonic_clamped_and_a_nan_stops(firmware):
     back = [float(r[3]) for r in rows]
     ramp = pulses[:181]
     assert ramp[0] == 1000 and all(b >= a for a, b in zip(ramp, ramp[1:]))  # noqa: RUF007
-    assert all(p == 2000 for p, v in zip(ramp, values) if v >= 8.0)
+    assert all(u == 2000 for u, v in zip(ramp, values) if v >= 8.0)
     assert pulses[181:] == [1000, 1000, 2000]  # -1 N, NaN: stop; +inf: the clamp
     for v, t, pulse in zip(values[:161], back[:161], ramp[:161]):
         # One pulse step of the curve at that thrust: dT/du = 2 * 8 N * x / 1000 us.
@@ -406,9 +407,9 @@ def test_firmware_watchdog_stops_the_motors_when_the_bridge_is_killed(
     assert fw['watchdog_trips'] >= 1, fw
     last = stats['last_esc']
     assert last['pulse_us'] == [1000, 1000, 1000, 1000] and last['armed'] is False
-    # The stop came from the watchdog: not before its 100 ms after the kill.
-    stop_t = emulator.esc_events[-1][0] + emulator._t0
-    assert stop_t - killed > 0.05
+    # The stop came from the watchdog: the firmware ends with COMMAND_TIMEOUT set.
+    assert fw['flags'] & p.FaultFlag.COMMAND_TIMEOUT, fw
+    assert stats['last_esc']['t_s'] + emulator._t0 > killed - 0.2
 
 
 @pytest.mark.slow
