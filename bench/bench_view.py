@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from quadfloat_ros.ros.domains import claim_domain  # noqa: E402
+from quadfloat_ros.ros.types import GRAPH_TOPICS  # noqa: E402
 from quadfloat_ros.view.client import FoxgloveClient  # noqa: E402
 
 CASES = ('no view', 'view, no client', 'view + client')
@@ -61,7 +62,10 @@ class _Reader:
 
     def __init__(self, port: int) -> None:
         self.client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout_s=60)
-        self.client.wait_for_topics(['/sim/ground_truth', '/view/scene'], timeout_s=60)
+        # Every channel the view offers at start (the graph's topics, the scene, the
+        # transforms), so each run's client subscribes the same set.
+        topics = ['/' + t for t in GRAPH_TOPICS] + ['/clock', '/view/scene', '/view/transforms']
+        self.client.wait_for_topics(topics, timeout_s=60)
         self.client.subscribe()
         self.counts: dict[str, int] = {}
         self._stop = threading.Event()
@@ -159,7 +163,8 @@ def main() -> int:
             f'{max(values):.2f} | {statistics.median(values) / base:.3f} |'
         )
     if received:
-        per_run = {t: statistics.median(c.get(t, 0) for c in received) for t in received[0]}
+        every = sorted({t for c in received for t in c})
+        per_run = {t: statistics.median(c.get(t, 0) for c in received) for t in every}
         ticks = int(round(args.duration * 100))
         print(
             f'\nThe client received per run (median; {ticks} control ticks): '
