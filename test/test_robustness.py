@@ -14,13 +14,17 @@ import control as ct
 import numpy as np
 import pytest
 
+from quadfloat_ros.analysis import paper
 from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.control import robustness, tuning
 from quadfloat_ros.control.robustness import RobustTarget
 from quadfloat_ros.control.tuning import ActuatorModel, DesignError
 from quadfloat_ros.params.schema import load_config
 
-CFG = load_config()
+# The 'configured gains' of these tests are the paper-sim ones (first calibration, no
+# motor model); the default file's are the second calibration, designed with the motors.
+CFG = paper.paper_sim_config()
+VEHICLE_CFG = load_config()
 ACTUATORS = robustness.paper_actuators()
 
 
@@ -267,8 +271,9 @@ def test_cli_prints_the_tables_and_writes_the_plots(tmp_path):
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert '| gains | loop | actuator | closed loop | GM | PM deg |' in out
-    assert '| configured | psi | delay 0.19 s | UNSTABLE |' in out
-    assert '| robust | y | delay 0.18 s | stable |' in out
+    # the default file: its own motors, and gains designed with them
+    assert '| configured | psi | lag 0.05 s + delay 0.135 s | stable |' in out
+    assert '| robust | y | lag 0.05 s + delay 0.135 s | stable |' in out
     assert '| signal | metric | paper sim | paper exp |' in out
     assert '| y | rise time 0-100 % | 5.38 s | 5.1313 s |' in out
     assert 'python-control' in out
@@ -320,3 +325,19 @@ def test_predictions_without_actuator_are_the_design_steps():
         _plant('yaw'), CFG.controller.kp_yaw, CFG.controller.ki_yaw, ACTUATORS['yaw'], 1.0
     )
     assert unstable.peak is None and unstable.rise_time_0_100_s is None
+
+
+def test_the_default_gains_survive_their_own_motors():
+    """The second calibration's gains with the vehicle's motor model (docs/control.md)."""
+    acts = robustness.paper_actuators(vehicle=VEHICLE_CFG.vehicle)
+    assert {a.describe() for a in acts.values()} == {'lag 0.05 s + delay 0.135 s'}
+    report = {
+        r.axis: r
+        for r in robustness.robustness_report(VEHICLE_CFG.vehicle, VEHICLE_CFG.controller, acts)
+    }
+    y, psi = report['y'].with_actuator, report['yaw'].with_actuator
+    assert y.stable and 17.5 < y.phase_margin_deg < 19.0 and 5.0 < y.gain_margin < 5.5
+    assert psi.stable and 36.0 < psi.phase_margin_deg < 37.5 and 1.7 < psi.gain_margin < 2.0
+    # without the motors the same gains have more margin in every loop
+    for r in report.values():
+        assert r.ideal.phase_margin_deg > r.with_actuator.phase_margin_deg

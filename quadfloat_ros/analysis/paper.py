@@ -342,7 +342,8 @@ def compare(
         exp, exp_settled, exp_dev = math.nan, True, math.nan
         if experiment is not None:
             exp, exp_settled = experiment.value(row.signal, row.metric)
-            if math.isfinite(exp):
+            # A figure in the paper's parentheses is no settling time: not compared.
+            if math.isfinite(exp) and row.paper_exp_settled:
                 exp_dev = deviation_pct(row.paper_exp, exp)
         rows.append(
             ComparisonRow(

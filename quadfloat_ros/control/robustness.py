@@ -39,19 +39,29 @@ crossover ``wc`` (``|C G A| = 1`` there fixes kp) times the integral corner rati
 model (default PM >= 45 deg and Ms <= 2), and picks the one with the fastest 0-100 %
 rise time (Table 1's definition) of the rational closed loop.
 
-This module does not import rclpy.
+The margins of one loop are in :mod:`~quadfloat_ros.control.margins` (every name
+importable from here).  This module does not import rclpy.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 import math
 
 import numpy as np
-from scipy import optimize
 
 from quadfloat_ros.control import tuning
+from quadfloat_ros.control.margins import (
+    FREQUENCY_GRID_RAD_S,
+    LoopMargins,
+    _loop_polys,
+    closed_loop_stable,
+    frequency_margins,
+    loop_margins,
+    loop_response,
+    python_control_margins,
+)
 from quadfloat_ros.control.tuning import ActuatorModel, DesignError, LinearPlant
 from quadfloat_ros.params.schema import ControllerParams, VehicleParams, build_section
 
@@ -86,9 +96,6 @@ __all__ = [
 DEFAULT_PHASE_MARGIN_DEG = 45.0
 #: ... and Ms <= 2 (6 dB), with the actuator model in the loop.
 DEFAULT_MAX_SENSITIVITY = 2.0
-#: Frequencies the margins are searched over (rad/s): below the slowest PI corner of the
-#: design grid, above the roll/pitch modes (~28 rad/s) by 1.5 decades.
-FREQUENCY_GRID_RAD_S = np.logspace(-5.0, 3.0, 8001)
 #: Crossovers of the robust design search (rad/s), log-spaced.
 DEFAULT_CROSSOVER_GRID_RAD_S = tuple(float(w) for w in np.logspace(-2.5, 1.0, 49))
 #: Integral corner ratios ki / (kp wc) of the search; 0.0175 is the configured design's.
@@ -100,220 +107,6 @@ _RISE_SAMPLES = 4001
 #: Table 1's y step (eq. y_step, m) and psi stair (eq. psi_step, rad).
 Y_STEP_M = 0.1
 PSI_STAIR_RAD = 0.1745
-
-Response = Callable[[np.ndarray], np.ndarray]
-
-
-@dataclass(frozen=True)
-class LoopMargins:
-    """Classical, disk and sensitivity margins of one loop.
-
-    :ivar gain_margin: smallest ``1/|L|`` at a -180 deg crossing (inf: none).
-    :ivar phase_crossover_rad_s: where it is read (nan: none).
-    :ivar phase_margin_deg: smallest ``180 + angle L`` over the 0 dB crossings.
-    :ivar gain_crossover_rad_s: where it is read.
-    :ivar delay_margin_s: extra delay that destabilises the loop (nan if unstable).
-    :ivar disk_margin: balanced disk margin alpha (sigma = 0).
-    :ivar disk_gain_margin: upper real-axis end of the disk, ``(1 + a/2)/(1 - a/2)``.
-    :ivar disk_phase_margin_deg: ``2 atan(alpha/2)`` in deg.
-    :ivar max_sensitivity: Ms.
-    :ivar max_sensitivity_rad_s: where |S| peaks.
-    :ivar stable: the closed loop is stable (rational model, Pade delay).  GM and PM of
-        an unstable loop say how far it is from stability (GM < 1 or PM < 0); the delay,
-        disk and Ms figures mean something only for a stable loop.
-    """
-
-    gain_margin: float
-    phase_crossover_rad_s: float
-    phase_margin_deg: float
-    gain_crossover_rad_s: float
-    delay_margin_s: float
-    disk_margin: float
-    disk_gain_margin: float
-    disk_phase_margin_deg: float
-    max_sensitivity: float
-    max_sensitivity_rad_s: float
-    stable: bool
-
-
-def _refine_peak(
-    f: Callable[[float], float], w: np.ndarray, values: np.ndarray
-) -> tuple[float, float]:
-    """Maximum of f near the grid's largest value: ``(value, w)``."""
-    i = int(np.argmax(values))
-    lo, hi = math.log(w[max(i - 1, 0)]), math.log(w[min(i + 1, len(w) - 1)])
-    if hi <= lo:
-        return float(values[i]), float(w[i])
-    res = optimize.minimize_scalar(
-        lambda g: -f(math.exp(g)), bounds=(lo, hi), method='bounded', options={'xatol': 1e-10}
-    )
-    if -res.fun >= values[i]:
-        return float(-res.fun), float(math.exp(res.x))
-    return float(values[i]), float(w[i])
-
-
-def _sign_changes(values: np.ndarray) -> np.ndarray:
-    """Indices i where values[i] and values[i + 1] lie on different sides of 0 (0 counts
-    as positive, so a sample exactly at a crossing is found once)."""
-    side = values >= 0.0
-    return np.nonzero(side[1:] != side[:-1])[0]
-
-
-def _root(f: Callable[[float], float], lo: float, hi: float) -> float:
-    """exp of the root of f in the log-frequency bracket [lo, hi]."""
-    f_lo, f_hi = f(lo), f(hi)
-    if f_lo == 0.0 or f_hi == 0.0 or f_lo * f_hi > 0.0:
-        # a sample on the crossing (or a rounding tie at the edge): take the nearer end
-        return math.exp(lo if abs(f_lo) <= abs(f_hi) else hi)
-    return math.exp(optimize.brentq(f, lo, hi, xtol=1e-13))
-
-
-def frequency_margins(
-    response: Response, w: np.ndarray | None = None, stable: bool = True
-) -> LoopMargins:
-    """Margins of a loop given by its frequency response ``L(j w)``.
-
-    :param response: maps an array of w (rad/s) to complex ``L(j w)``; may contain exact
-        delays.
-    :param w: increasing grid (rad/s) that brackets every crossing; default
-        :data:`FREQUENCY_GRID_RAD_S`.
-    :param stable: the closed-loop verdict (from poles; frequency data cannot tell).
-    :return: the margins (delay margin nan when ``stable`` is False).
-    """
-    w = FREQUENCY_GRID_RAD_S if w is None else np.asarray(w, dtype=float)
-    lw = np.log(w)
-    values = response(w)
-
-    def at(logw: float) -> complex:
-        return complex(response(np.array([math.exp(logw)]))[0])
-
-    # 0 dB crossings: sign changes of log|L|.
-    mag = np.log(np.abs(values))
-    gains = [_root(lambda g: math.log(abs(at(g))), lw[i], lw[i + 1]) for i in _sign_changes(mag)]
-    # -180 deg crossings: Im L changes sign where Re L < 0.
-    phases = [
-        _root(lambda g: at(g).imag, lw[i], lw[i + 1])
-        for i in _sign_changes(values.imag)
-        if values[i].real < 0.0 and values[i + 1].real < 0.0
-    ]
-    pm, wgc, dm = math.inf, math.nan, math.inf
-    for wc in gains:
-        margin = float(np.remainder(math.degrees(np.angle(at(math.log(wc)))), 360.0)) - 180.0
-        if margin < pm:
-            pm, wgc = margin, wc
-        dm = min(dm, math.radians(margin % 360.0) / wc)
-    gm, wpc = math.inf, math.nan
-    for wp in phases:
-        g = 1.0 / abs(at(math.log(wp)))
-        if g < gm:
-            gm, wpc = g, wp
-    s = 1.0 / (1.0 + values)
-    ms, wms = _refine_peak(lambda x: abs(1.0 / (1.0 + at(math.log(x)))), w, np.abs(s))
-    peak, _ = _refine_peak(lambda x: abs(1.0 / (1.0 + at(math.log(x))) - 0.5), w, np.abs(s - 0.5))
-    alpha = 1.0 / peak
-    half = alpha / 2.0
-    dgm = math.inf if half >= 1.0 else (1.0 + half) / (1.0 - half)
-    return LoopMargins(
-        gain_margin=gm,
-        phase_crossover_rad_s=wpc,
-        phase_margin_deg=pm,
-        gain_crossover_rad_s=wgc,
-        delay_margin_s=dm if stable else math.nan,
-        disk_margin=alpha,
-        disk_gain_margin=dgm,
-        disk_phase_margin_deg=math.degrees(2.0 * math.atan(half)),
-        max_sensitivity=ms,
-        max_sensitivity_rad_s=wms,
-        stable=stable,
-    )
-
-
-def loop_response(
-    plant: LinearPlant, kp: float, ki: float, actuator: ActuatorModel | None = None
-) -> Response:
-    """``L(j w) = (kp + ki/(j w)) G(j w) A(j w)``, the actuator exact (not Pade)."""
-
-    def response(w: np.ndarray) -> np.ndarray:
-        w = np.asarray(w, dtype=float)
-        value = (kp + ki / (1j * w)) * plant.response(w)
-        if actuator is not None and not actuator.is_ideal:
-            value = value * actuator.response(w)
-        return value
-
-    return response
-
-
-def _loop_polys(plant: LinearPlant, kp: float, ki: float) -> tuple[np.ndarray, np.ndarray]:
-    return np.polymul([kp, ki], plant.num), np.polymul([1.0, 0.0], plant.den)
-
-
-def closed_loop_stable(
-    plant: LinearPlant, kp: float, ki: float, actuator: ActuatorModel | None = None
-) -> bool:
-    """Roots of ``den + num`` of the rational loop (delay as Pade) all in Re < 0."""
-    a, b = _loop_polys(tuning.with_actuator(plant, actuator), kp, ki)
-    return bool(np.all(np.roots(np.polyadd(a, b)).real < 0.0))
-
-
-def loop_margins(
-    plant: LinearPlant,
-    kp: float,
-    ki: float,
-    actuator: ActuatorModel | None = None,
-    w: np.ndarray | None = None,
-) -> LoopMargins:
-    """Margins of the PI loop on ``plant`` with the (exact) actuator model.
-
-    :param plant: the loop plant (:func:`quadfloat_ros.control.tuning.loop_plant`).
-    :param kp: proportional gain.
-    :param ki: integral gain.
-    :param actuator: motor model (None or ideal: none).
-    :param w: frequency grid, default :data:`FREQUENCY_GRID_RAD_S`.
-    """
-    return frequency_margins(
-        loop_response(plant, kp, ki, actuator),
-        w,
-        stable=closed_loop_stable(plant, kp, ki, actuator),
-    )
-
-
-def python_control_margins(
-    plant: LinearPlant,
-    kp: float,
-    ki: float,
-    actuator: ActuatorModel | None = None,
-    w: np.ndarray | None = None,
-) -> dict[str, float]:
-    """python-control's figures for the rational loop (the delay as a Pade approximant).
-
-    :return: ``gain_margin``, ``phase_margin_deg``, ``gain_crossover_rad_s``,
-        ``phase_crossover_rad_s`` (``stability_margins(returnall=True)``: smallest
-        GM and PM as in :func:`frequency_margins`), ``delay_margin_s`` (from the same
-        crossings), ``max_sensitivity`` (``1 / sm``), ``disk_margin`` and
-        ``disk_phase_margin_deg`` (``disk_margins(skew=0)``).
-    """
-    import control  # only here: the rest of the module is numpy / scipy
-
-    w = FREQUENCY_GRID_RAD_S if w is None else np.asarray(w, dtype=float)
-    a, b = _loop_polys(tuning.with_actuator(plant, actuator), kp, ki)
-    loop = control.tf(a, b)
-    gms, pms, sms, wpcs, wgcs, _ = control.stability_margins(loop, returnall=True)
-    gms, pms = np.atleast_1d(gms), np.atleast_1d(pms)
-    wpcs, wgcs = np.atleast_1d(wpcs), np.atleast_1d(wgcs)
-    i_g = int(np.argmin(gms)) if gms.size else -1
-    i_p = int(np.argmin(pms)) if pms.size else -1
-    dm = min(math.radians(p % 360.0) / wc for p, wc in zip(pms, wgcs)) if pms.size else math.inf
-    alpha, _, dpm = control.disk_margins(loop, w, skew=0.0)
-    return {
-        'gain_margin': float(gms[i_g]) if i_g >= 0 else math.inf,
-        'phase_crossover_rad_s': float(wpcs[i_g]) if i_g >= 0 else math.nan,
-        'phase_margin_deg': float(pms[i_p]) if i_p >= 0 else math.inf,
-        'gain_crossover_rad_s': float(wgcs[i_p]) if i_p >= 0 else math.nan,
-        'delay_margin_s': float(dm),
-        'max_sensitivity': float(1.0 / np.min(np.atleast_1d(sms))),
-        'disk_margin': float(alpha),
-        'disk_phase_margin_deg': float(dpm),
-    }
 
 
 # --------------------------------------------------------------------------------------
