@@ -622,6 +622,12 @@ def test_open_loop_replay_reproduces_the_recorded_commands(sim_bag, domain_id):
             ros.wait_for_subscribers(topic.lstrip('/'))
         for _, data in inputs['/setpoint']:
             pubs['/setpoint'].publish(data)  # the recorded CDR, as recorded
+        # The boundary says it takes commands (latched), as the plant did: the
+        # supervisor's pre-arm check, which the mixer waits for in lockstep.
+        from std_msgs.msg import Bool
+
+        ready = ros.publisher(Bool, 'boundary/ready', qos.LATCHED)
+        ready.publish(Bool(data=True))
         ranges: dict[int, list[tuple[Any, bytes]]] = collections.defaultdict(list)
         for topic in ('/lidar/front/range', '/lidar/left/range'):
             for stamp, data in inputs[topic]:
