@@ -62,14 +62,51 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
+#: The environment variable that tells a node which process started it (see
+#: :func:`die_with_parent_if_asked`).
+PARENT_PID_ENV = 'QUADFLOAT_PARENT_PID'
+_PR_SET_PDEATHSIG = 1
+_prctl: Callable[..., int] | None
+try:
+    # Loaded once here, in the parent: a child between fork and exec must do no more
+    # than one foreign call.
+    _prctl = ctypes.CDLL('libc.so.6', use_errno=True).prctl
+except (OSError, AttributeError):
+    _prctl = None
+
+
 def die_with_parent() -> None:
-    # Runs in the child between fork and exec: ask the kernel for SIGKILL when the
-    # supervisor dies, so even a SIGKILLed supervisor leaves nothing running.
-    try:
-        libc = ctypes.CDLL('libc.so.6', use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
+    """Ask the kernel for SIGKILL when the parent of this process dies.
+
+    Usable as ``preexec_fn`` only by a process without threads (Python's ``preexec_fn``
+    is unsafe with threads: a lock held by another thread at the fork stays held in the
+    child).  The launcher's children call it themselves instead, at their start
+    (:func:`die_with_parent_if_asked`).
+    """
+    if _prctl is not None:
+        _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def child_env(env: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of a child that must die with this process (this pid in it)."""
+    out = dict(os.environ if env is None else env)
+    out[PARENT_PID_ENV] = str(os.getpid())
+    return out
+
+
+def die_with_parent_if_asked() -> None:
+    """In a child started with :func:`child_env`: die with that parent, even by SIGKILL.
+
+    Set at the child's start rather than between fork and exec (``quadfloat sim`` has a
+    progress reader thread when it starts the nodes); a parent that died before this
+    call is seen by the parent pid having changed, and the child exits at once.
+    """
+    parent = os.environ.get(PARENT_PID_ENV)
+    if not parent:
+        return
+    die_with_parent()
+    if os.getppid() != int(parent):
+        os._exit(1)
 
 
 class Supervisor:
@@ -82,11 +119,11 @@ class Supervisor:
 
     def start(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None) -> None:
         """Start one child process under the name ``name``."""
+        # No preexec_fn (unsafe with threads): the child sets its own death signal.
         self._procs[name] = subprocess.Popen(
             list(argv),
-            env=env,
+            env=child_env(env),
             start_new_session=True,
-            preexec_fn=die_with_parent,
             stdin=subprocess.DEVNULL,
         )
 

@@ -30,6 +30,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from quadfloat_ros.graph.launcher import die_with_parent_if_asked
 from quadfloat_ros.params.schema import ConfigError
 
 EXIT_OK = 0
@@ -206,6 +207,7 @@ def run_node(
         when the node reports one in its ``error`` attribute after closing); 2 on a bad
         parameter.
     """
+    die_with_parent_if_asked()
     args: list[str] = list(sys.argv if argv is None else argv)
     user_args = args[1 : args.index('--ros-args')] if '--ros-args' in args else args[1:]
     if '-h' in user_args or '--help' in user_args:
