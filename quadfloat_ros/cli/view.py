@@ -155,11 +155,12 @@ def start_view_process(port: int, namespace: str = '') -> Any:
     import subprocess
     import sys
 
-    from quadfloat_ros.graph.launcher import die_with_parent
+    from quadfloat_ros.graph.launcher import child_env
 
+    # The child sets its own death signal at start (no preexec_fn: unsafe with threads).
     return subprocess.Popen(
         [sys.executable, '-m', 'quadfloat_ros.nodes.view'] + view_argv(port, namespace),
-        preexec_fn=die_with_parent,
+        env=child_env(),
         stdin=subprocess.DEVNULL,
     )
 
