@@ -233,3 +233,13 @@ def test_margins_with_the_vehicle_motors_agree_with_python_control(config, axis)
         assert ours.gain_margin == pytest.approx(gm, rel=1e-3)
     # The motors cost margin: the loop without them has more.
     assert robustness.loop_margins(plant, kp, ki, None).phase_margin_deg > ours.phase_margin_deg
+
+
+def test_batch_motors_of_a_fleet_take_each_vehicles_values(config):
+    fleet = [
+        dataclasses.replace(config.vehicle, motor_time_constant_s=t, motor_delay_s=d)
+        for t, d in ((0.0, 0.0), (0.05, 0.135), (0.1, 0.01))
+    ]
+    b = BatchMotorDynamics.from_vehicles(fleet, 0.005)
+    assert b.delay_steps.tolist() == [0, 27, 2]
+    assert b.thrusts_n.shape == (3, 4) and not b.thrusts_n.any()

@@ -43,6 +43,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from quadfloat_ros.params.schema import VehicleParams
+
 __all__ = ['ActuatorError', 'MotorDynamics', 'BatchMotorDynamics', 'N_MOTORS']
 
 FloatArray = npt.NDArray[np.float64]
@@ -189,6 +191,17 @@ class BatchMotorDynamics:
         self._ring: FloatArray = np.repeat(thrust[None, :, :], depth, axis=0)
         self._k = 0
         self._rows = np.arange(self._n)
+
+    @classmethod
+    def from_vehicles(cls, vehicles: Sequence[VehicleParams], dt_s: float) -> BatchMotorDynamics:
+        """The motors of a fleet: each vehicle's ``motor_time_constant_s`` and
+        ``motor_delay_s``, at rest (zero thrust)."""
+        return cls(
+            len(vehicles),
+            dt_s,
+            [v.motor_time_constant_s for v in vehicles],
+            [v.motor_delay_s for v in vehicles],
+        )
 
     def _per_vehicle(self, name: str, value: float | npt.ArrayLike) -> FloatArray:
         arr = np.asarray(value, dtype=np.float64)
