@@ -194,6 +194,15 @@ def _plots(
     figures.append(
         ('psi_staircase', plotting.draw_psi_staircase(p, _stair_metrics(p), rows['psi']))
     )
+    y_exp, p_exp = trajs.get(f'{EXP_PREFIX}y-step'), trajs.get(f'{EXP_PREFIX}psi-staircase')
+    if y_exp is not None and p_exp is not None:  # the default file, motors on
+        m_exp = paper.table1_metrics(y_exp, p_exp).y
+        y_fig = plotting.draw_y_step(y_exp, m_exp, rows['y'], tilt_limit_rad=paper.TILT_LIMIT_RAD)
+        y_fig.figure.suptitle('0.1 m y step, default configuration (motors on), with Table 1')
+        figures.append((f'{EXP_PREFIX}y_step', y_fig))
+        p_fig = plotting.draw_psi_staircase(p_exp, _stair_metrics(p_exp), rows['psi'])
+        p_fig.figure.suptitle('ψ staircase, default configuration (motors on), with Table 1')
+        figures.append((f'{EXP_PREFIX}psi_staircase', p_fig))
     wall = plotting.wall_limit_m(config.environment.pool_diameter_m, config.vehicle.hull_radius_m)
     for name in VALIDATION_RUNS:
         if name in trajs:
