@@ -243,3 +243,15 @@ def test_batch_motors_of_a_fleet_take_each_vehicles_values(config):
     b = BatchMotorDynamics.from_vehicles(fleet, 0.005)
     assert b.delay_steps.tolist() == [0, 27, 2]
     assert b.thrusts_n.shape == (3, 4) and not b.thrusts_n.any()
+
+
+def test_batch_delay_that_is_not_whole_steps_acts_as_the_scalar_one():
+    # 0.0123 s at 5 ms: the command acts from the 3rd step (ceil), in both forms
+    h = 0.005
+    batch = BatchMotorDynamics(1, h, 0.0, 0.0123)
+    scalar = MotorDynamics(0.0, 0.0123)
+    assert batch.delay_steps.tolist() == [3]
+    for k in range(8):
+        cmd = np.full((1, 4), float(k + 1))
+        scalar.command(cmd[0], k * 5_000_000)
+        assert batch.step(cmd)[0].tolist() == scalar.step(k * 5_000_000, h)

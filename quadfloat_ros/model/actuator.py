@@ -152,7 +152,7 @@ class BatchMotorDynamics:
 
     Call :meth:`step` once per step with the commands held over it; it returns the mean
     thrusts acting over the step.  The delay of vehicle ``i`` is
-    ``round(delay_s[i] / dt_s)`` steps: with delays that are whole steps this is
+    ``ceil(delay_s[i] / dt_s)`` steps (in whole ns), as the scalar model acts it: this is
     :class:`MotorDynamics` bit for bit.
 
     :param n: number of vehicles.
@@ -178,7 +178,11 @@ class BatchMotorDynamics:
         self._n = int(n)
         tau = self._per_vehicle('motor_time_constant_s', time_constant_s)
         delay = self._per_vehicle('motor_delay_s', delay_s)
-        self._delay_steps: IntArray = np.rint(delay / dt_s).astype(np.int64)
+        # As MotorDynamics acts it: the delay in whole ns, the command due from the first
+        # step that starts at or after it (ceil, in integer ns: 0.135 s at 5 ms is 27).
+        delay_ns = np.rint(delay * _NS_PER_S).astype(np.int64)
+        dt_ns = int(round(dt_s * _NS_PER_S))
+        self._delay_steps: IntArray = -(-delay_ns // dt_ns)
         # math.exp, as the scalar model, so that the two agree bit for bit
         factors = np.array([_lag_factors(float(t), float(dt_s)) for t in tau]).reshape(-1, 2)
         self._a = factors[:, 0:1].copy()
