@@ -54,12 +54,11 @@ CLOCK_HZ = 100.0
 
 def _sample(topic: str) -> Any:
     """A message of the topic's type with realistic content (as the nodes send)."""
-    import numpy as np
 
     from quadfloat_ros.model.geometry import quaternion_from_euler
     from quadfloat_ros.ros import messages
 
-    q = quaternion_from_euler(0.01, -0.02, 0.3)
+    q = tuple(float(v) for v in quaternion_from_euler(0.01, -0.02, 0.3))
     if topic.startswith('imu/'):
         return messages.imu_msg(
             0,
@@ -76,7 +75,9 @@ def _sample(topic: str) -> Any:
     if topic == 'lidar/pose':
         return messages.planar_pose_msg(0, 0.01, 0.1, q, 1e-6, 1e-6)
     if topic == 'sim/ground_truth':
-        return messages.odometry_msg(0, np.arange(12) * 0.01, (0.1, 0.2, 0.3), (0.0, 0.1, 0.0))
+        return messages.odometry_msg(
+            0, [0.01 * k for k in range(12)], (0.1, 0.2, 0.3), (0.0, 0.1, 0.0)
+        )
     if topic == 'motors/thrust_cmd':
         return messages.thrust_cmd_msg(0, (0.5, 0.5, 0.5, 0.5))
     return messages.wrench_msg(0, (2.0, 0.01, -0.01, 0.001))
@@ -106,7 +107,7 @@ def blast(duration_s: float, factor: float) -> int:
             )
         )
     clock_pub = node.create_publisher(Clock, '/clock', qos.CLOCK)
-    setpoints = node.create_publisher(
+    setpoints: Any = node.create_publisher(
         import_message_type(GRAPH_TOPICS['setpoint'][0]), 'setpoint', GRAPH_TOPICS['setpoint'][1]
     )
     every = [clock_pub] + [p for _, p, _, _ in pubs]
@@ -229,7 +230,8 @@ def run(
             )
         pub = json.loads(lines[-1])
         if code != 0 or not summary.exists():
-            raise SystemExit(f'recorder failed ({code}): {recorder.stderr.read()[-2000:]}')
+            err = recorder.stderr.read()[-2000:] if recorder.stderr else ''
+            raise SystemExit(f'recorder failed ({code}): {err}')
         rep = json.loads(summary.read_text())
         recorded: dict[str, int] = {}
         with open_bag(bag) as b:

@@ -410,7 +410,7 @@ class ViewParams:
         50.0,
         unit='Hz',
         min=0.0,
-        doc='wall-clock rate above which a topic\'s messages are not all forwarded to the '
+        doc="wall-clock rate above which a topic's messages are not all forwarded to the "
         'clients (a lockstep graph runs several times faster than real time; the bag has '
         'them all); 0: forward every message',
     )
