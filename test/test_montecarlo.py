@@ -24,8 +24,8 @@ from quadfloat_ros.analysis.montecarlo import (
     MonteCarloError,
     draw_vehicles,
     run_montecarlo,
-    write_outputs,
 )
+from quadfloat_ros.analysis.montecarlo_report import write_outputs
 from quadfloat_ros.analysis.paper import y_step_metrics
 from quadfloat_ros.cli.main import main
 from quadfloat_ros.model.dynamics import PlantModel

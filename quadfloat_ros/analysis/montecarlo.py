@@ -22,7 +22,8 @@ motor thrust limit (one allocation for the fleet), and a thrust gain (the vehicl
 section has none: the mixer's forward map is exact).  A vehicle whose hull reaches the
 pool wall, or whose state stops being finite, has no metrics and fails.
 
-Ours: the draws, the bookkeeping and the files; the simulation, the metrics and the
+Ours: the draws and the bookkeeping (the files:
+:mod:`~quadfloat_ros.analysis.montecarlo_report`); the simulation, the metrics and the
 pass rule are the modules named above.  This module does not import rclpy.
 """
 
@@ -30,15 +31,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import concurrent.futures
-import csv
 import dataclasses
 from dataclasses import dataclass
 import itertools
-import json
 import math
-from pathlib import Path
 import time
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -64,7 +61,9 @@ __all__ = [
     'SCENARIO_SIGNALS',
     'draw_vehicles',
     'run_montecarlo',
-    'write_outputs',
+    'COLUMNS',
+    'COLUMN_NAMES',
+    'WORST_COUNT',
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -91,7 +90,8 @@ PERTURBED: dict[str, tuple[str, int | None]] = {
 #: 'sim' the paper's simulation (``paper.paper_sim_config``: motors off, the first
 #: calibration), 'exp' its experiment (the configuration as loaded: the vehicle's).
 COLUMNS = ('sim', 'exp')
-_COLUMN_NAMES = {'sim': "paper's simulation", 'exp': "paper's experiment"}
+#: How the figures and files name each column.
+COLUMN_NAMES = {'sim': "paper's simulation", 'exp': "paper's experiment"}
 #: How many worst vehicles are written out.
 WORST_COUNT = 10
 
@@ -399,124 +399,3 @@ def run_montecarlo(
         run_time_s=run_time,
         metrics_time_s=metrics_time,
     )
-
-
-def _vehicle_row(result: MonteCarloResult, i: int) -> dict[str, Any]:
-    row: dict[str, Any] = {
-        'vehicle': i,
-        'sensor_seed': result.sensor_seeds[i],
-        'status': result.status[i],
-    }
-    for j, name in enumerate(result.names):
-        key, index = PERTURBED[name]
-        v = result.vehicles[i]
-        if not math.isnan(result.factors[i, j]):
-            value = getattr(v, key)
-            row[f'{name}_factor'] = round(float(result.factors[i, j]), 6)
-            row[name] = float(value if index is None else value[index])
-    for m in METRICS:
-        row[m] = float(result.values[m][i])
-        row[f'{m}_deviation_pct'] = float(result.deviation_pct[m][i])
-        row[f'{m}_pass'] = bool(result.passed[m][i])
-    row['settled'] = bool(result.settled[i])
-    row['all_pass'] = bool(result.all_passed[i])
-    row['max_tilt_rad'] = float(result.max_tilt_rad[i])
-    return row
-
-
-def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
-    with path.open('w', newline='') as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-
-
-def summary_rows(result: MonteCarloResult) -> list[dict[str, Any]]:
-    """Per metric: the paper's figure, the distribution and the fraction within tolerance.
-
-    :param result: a Monte-Carlo result.
-    :return: one row per metric, then one for all metrics together.
-    """
-    rows = []
-    for m in METRICS:
-        v = result.values[m]
-        ok = v[np.isfinite(v)]
-        q = np.percentile(ok, [5, 50, 95]) if ok.size else [math.nan] * 3
-        rows.append(
-            {
-                'signal': result.signal,
-                'metric': m,
-                'paper': result.paper_value(m),
-                'column': result.column,
-                'n': result.n,
-                'defined': int(ok.size),
-                'min': float(ok.min()) if ok.size else math.nan,
-                'p5': float(q[0]),
-                'median': float(q[1]),
-                'p95': float(q[2]),
-                'max': float(ok.max()) if ok.size else math.nan,
-                'fraction_within': float(result.passed[m].mean()),
-            }
-        )
-    rows.append(
-        {
-            'signal': result.signal,
-            'metric': 'all',
-            'paper': math.nan,
-            'column': result.column,
-            'n': result.n,
-            'defined': int(sum(s == 'ok' for s in result.status)),
-            'min': math.nan,
-            'p5': math.nan,
-            'median': math.nan,
-            'p95': math.nan,
-            'max': math.nan,
-            'fraction_within': float(result.all_passed.mean()),
-        }
-    )
-    return rows
-
-
-def write_outputs(result: MonteCarloResult, out: Path) -> list[Path]:
-    """Write ``vehicles.csv``, ``summary.csv``, ``worst.csv``, ``worst.json`` and the
-    histogram figure (``histograms.png`` and its SVG twin) into ``out``.
-
-    :param result: a Monte-Carlo result.
-    :param out: the directory (created).
-    :return: the files written.
-    """
-    from quadfloat_ros.analysis.plotting import draw_montecarlo, save
-
-    out.mkdir(parents=True, exist_ok=True)
-    rows = [_vehicle_row(result, i) for i in range(result.n)]
-    files = [out / 'vehicles.csv', out / 'summary.csv', out / 'worst.csv', out / 'worst.json']
-    _write_csv(files[0], rows)
-    _write_csv(files[1], summary_rows(result))
-    worst = [rows[i] for i in result.worst()]
-    _write_csv(files[2], worst)
-    meta = {
-        'scenario': result.scenario,
-        'n': result.n,
-        'spread_pct': result.spread_pct,
-        'tolerance_pct': result.tolerance_pct,
-        'column': result.column,
-        'seed': result.seed,
-        'run_time_s': result.run_time_s,
-        'worst': worst,
-    }
-    files[3].write_text(json.dumps(meta, indent=2, allow_nan=True) + '\n')
-    drawn = draw_montecarlo(
-        {m: result.values[m] for m in METRICS},
-        {m: result.paper_value(m) for m in METRICS},
-        {m: float(result.passed[m].mean()) for m in METRICS},
-        signal=result.signal,
-        tolerance_pct=result.tolerance_pct,
-        reference=_COLUMN_NAMES[result.column],
-        title=(
-            f'Monte-Carlo {result.scenario}: {result.n} vehicles, parameters within '
-            f'±{result.spread_pct:g} %\n{result.all_passed.mean():.1%} of them within '
-            f'±{result.tolerance_pct:g} % of the {_COLUMN_NAMES[result.column]} on every metric'
-        ),
-    )
-    files += save(drawn, out / 'histograms.png')
-    return files

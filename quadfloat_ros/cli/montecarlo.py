@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """``quadfloat montecarlo``: Table 1's metrics over N vehicles drawn within +-PCT.
 
-The verb only parses, prints and writes; the computation is
+The verb only parses and prints; the files are
+:func:`quadfloat_ros.analysis.montecarlo_report.write_outputs`, the computation
 :func:`quadfloat_ros.analysis.montecarlo.run_montecarlo` on the batched closed loop
 (:mod:`quadfloat_ros.sim.batch`).  See ``docs/montecarlo.md``.
 """
@@ -24,7 +25,7 @@ def format_summary(result: Any) -> str:
     :param result: a :class:`~quadfloat_ros.analysis.montecarlo.MonteCarloResult`.
     :return: the text.
     """
-    from quadfloat_ros.analysis.montecarlo import summary_rows
+    from quadfloat_ros.analysis.montecarlo_report import summary_rows
 
     rows = summary_rows(result)
     ok = sum(s == 'ok' for s in result.status)
@@ -62,7 +63,8 @@ def format_summary(result: Any) -> str:
 
 def run_montecarlo_command(args: argparse.Namespace) -> int:
     """Run the verb; return the exit code (2 on a bad argument)."""
-    from quadfloat_ros.analysis.montecarlo import MonteCarloError, run_montecarlo, write_outputs
+    from quadfloat_ros.analysis.montecarlo import MonteCarloError, run_montecarlo
+    from quadfloat_ros.analysis.montecarlo_report import write_outputs
     from quadfloat_ros.analysis.paper import paper_sim_config
     from quadfloat_ros.params.schema import load_config
     from quadfloat_ros.sim.batch_sensors import BatchSensorError
