@@ -547,7 +547,7 @@ def draw_impulse(traj: Any, name: str, *, wall_m: float | None) -> Drawn:
                 ls=LINESTYLES[axis],
                 label=axis,
             )
-        if _wall(drawn, ax2, traj.states[:, 0:2], wall_m):
+        if wall_m is not None and _wall(drawn, ax2, traj.states[:, 0:2], wall_m):
             # Room under the lower wall for the legend, which then covers no curve.
             ax2.set_ylim(-1.45 * wall_m, 1.1 * wall_m)
         ax2.set_ylabel('position x, y (m)')
