@@ -29,8 +29,8 @@ test: lint
 
 # Lint and format check (ruff, ruff.toml) and types (mypy, setup.cfg [mypy]); part of make test.
 lint: $(STAMP)
-	$(BIN)/ruff check --quiet .
-	$(BIN)/ruff format --check --quiet .
+	$(BIN)/ruff check --quiet --no-cache .
+	$(BIN)/ruff format --check --quiet --no-cache .
 	$(BIN)/mypy
 
 bench: $(STAMP)
