@@ -34,6 +34,12 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- teensy_bridge: the Teensy's USB serial port -->
   <exec_depend>python3-serial</exec_depend>
+  <!-- local: quadfloat view's Foxglove WebSocket server and schemas (PyPI only) -->
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <!-- local: the view's client (view/client.py: what the Foxglove app does first) and the
+       protobuf decoding of the scene it receives (PyPI wheels, pinned) -->
+  <exec_depend>python3-websockets-pip</exec_depend>
+  <exec_depend>python3-protobuf-pip</exec_depend>
   <!-- local: the bag reader, typestore, QoS format and SQLite writer (PyPI only) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- local: the bags' MCAP writer (mcap.Writer) and crash salvage (StreamReader) -->

@@ -48,3 +48,24 @@ python3-rosbags-pip:
   ubuntu:
     pip:
       packages: [rosbags]
+python3-foxglove-sdk-pip:
+  debian:
+    pip:
+      packages: [foxglove-sdk]
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk]
+python3-protobuf-pip:
+  debian:
+    pip:
+      packages: [protobuf]
+  ubuntu:
+    pip:
+      packages: [protobuf]
+python3-websockets-pip:
+  debian:
+    pip:
+      packages: [websockets]
+  ubuntu:
+    pip:
+      packages: [websockets]

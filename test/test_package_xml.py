@@ -29,6 +29,11 @@ KEY_OF_MODULE = {
     'scipy': 'python3-scipy',
     'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib',
+    'mpl_toolkits': 'python3-matplotlib',  # matplotlib's 3D axes (the view's rendering)
+    'serial': 'python3-serial',
+    'foxglove': 'python3-foxglove-sdk-pip',
+    'websockets': 'python3-websockets-pip',
+    'google': 'python3-protobuf-pip',  # google.protobuf
     'rosbags': 'python3-rosbags-pip',
     'lz4': 'python3-lz4',
     'backports': 'python3-backports-zstd-pip',
@@ -62,6 +67,7 @@ ROSDISTRO_KEYS = ROS_PACKAGES | {
     'python3-pytest',
     'python3-pytest-timeout',
     'python3-catkin-pkg',
+    'python3-serial',
 }
 # `compression` is the standard library's from Python 3.14 (compression.zstd).
 STDLIB = set(sys.stdlib_module_names) | {'compression'}

@@ -44,9 +44,10 @@ from rosgraph_msgs.msg import Clock
 
 from quadfloat_ros.bag import BagError, BagReader, TopicInfo, kilted_typestore, open_bag
 from quadfloat_ros.nodes.runner import check_numbers, run_node
-from quadfloat_ros.params.ros import declare_typed
+from quadfloat_ros.params.ros import declare_config, declare_typed
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos import playback_qos
 from quadfloat_ros.ros.types import CLOCK_TOPIC, MessageTypeImportError, import_message_type
 
@@ -177,6 +178,7 @@ class PlayerNode(Node):
                 raise ConfigError(f'{name} = {value!r}: must be a list of strings')
         self._remap = parse_remaps([r for r in remap if r])
         self.counts: dict[str, int] = {}
+        diagnostics = declare_config(self, ['diagnostics'])['diagnostics']
         #: Topics of the bag left out, with why (type not installed, other definition).
         self.skipped: dict[str, str] = {}
         self.passes = 0
@@ -196,6 +198,16 @@ class PlayerNode(Node):
         )
         self._thread = threading.Thread(target=self._play, name='player', daemon=True)
         self._thread.start()
+        # Its counters on /diagnostics at 1 Hz, like every node (made last: a node that
+        # stopped at a bad parameter holds nothing that keeps it alive).
+        self._diag = NodeDiagnostics(
+            self,
+            diagnostics,
+            values=lambda: [
+                ('messages', sum(self.counts.values())),
+                ('topics', len(self.counts)),
+            ],
+        )
         self.create_timer(
             _STATUS_PERIOD_S, self._on_status, clock=RosClock(clock_type=ClockType.STEADY_TIME)
         )

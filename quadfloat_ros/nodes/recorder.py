@@ -76,6 +76,7 @@ from quadfloat_ros.nodes.runner import EXIT_FAILED, EXIT_OK, check_numbers, run_
 from quadfloat_ros.params.ros import declare_config, declare_typed
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import qos as graph_qos
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos import adapted_qos, qos_compatible, qos_profile_dict
 from quadfloat_ros.ros.taker import RawTaker
 from quadfloat_ros.ros.tf import TF_SOURCES, TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE, TfDeriver
@@ -86,6 +87,7 @@ from quadfloat_ros.ros.types import (
     MessageTypeImportError,
     import_message_type,
 )
+from quadfloat_ros.safety.diagnostics import Value
 
 #: Infrastructure topics every node has; recorded only when listed in ``topics``.
 DEFAULT_EXCLUDE = ('/rosout', '/parameter_events')
@@ -165,7 +167,7 @@ class RecorderNode(Node):
             'odom -> base_link in /tf from: auto (sim/ground_truth once one arrives, else '
             'lidar/pose + imu/data), ground_truth, estimate, or none (no /tf, no /tf_static)',
         )
-        cfg = declare_config(self, ['imu', 'lidar'])
+        cfg = declare_config(self, ['imu', 'lidar', 'diagnostics'])
         if tf_source not in TF_SOURCES + ('none',):
             raise ConfigError(
                 f'tf_source = {tf_source!r}: must be one of {", ".join(TF_SOURCES + ("none",))}'
@@ -241,6 +243,9 @@ class RecorderNode(Node):
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._closed = False
+        # Its counters on /diagnostics at 1 Hz, like every node (made once the bag is
+        # open: a node that stopped at a bad parameter holds nothing that keeps it alive).
+        self._diag = NodeDiagnostics(self, cfg['diagnostics'], values=self._diagnostic_values)
         self._taker = RawTaker(f'{self.get_name()}_io', self._namespace, self.context)
         self._io = self._taker.node
         self._presubscribe()
@@ -268,6 +273,20 @@ class RecorderNode(Node):
         )
         log = self.get_logger()
         (log.warning if warn else log.info)(plan)
+
+    def _diagnostic_values(self) -> list[tuple[str, Value]]:
+        recording = getattr(self, 'recording', None)
+        if recording is None:
+            return [('recording', False)]
+        s = recording.stats
+        return [
+            ('recording', True),
+            ('messages', sum(s.counts.values())),
+            ('topics', len(s.counts)),
+            ('dropped', sum(s.drops.values())),
+            ('skipped_topics', len(s.skipped)),
+            ('unwritten', s.unwritten),
+        ]
 
     @property
     def stats(self) -> RecordingStats:
@@ -472,6 +491,8 @@ class RecorderNode(Node):
 
         :return: the bag summary (``None`` if closing failed; the error is logged).
         """
+        if not hasattr(self, '_closed'):
+            return None  # stopped by a bad parameter before the bag was opened
         if self._closed:
             return self.summary
         self._closed = True
