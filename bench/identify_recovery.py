@@ -5,6 +5,7 @@
 Run from the repository root::
 
     .venv/bin/python bench/identify_recovery.py                 # the synthetic cases
+    .venv/bin/python bench/identify_recovery.py --motors        # only the motor cases
     .venv/bin/python bench/identify_recovery.py --write-config perturbed.yaml
     .venv/bin/python bench/identify_recovery.py --sensors BAG...  # IMU + LiDAR only
 
@@ -37,6 +38,7 @@ from test_identify import (  # type: ignore[import-not-found]
     experiments,
     perturbed,
     true_value,
+    with_motors,
 )
 
 from quadfloat_ros.analysis.replay import read_series
@@ -58,6 +60,34 @@ CASES: Mapping[str, tuple[dict[str, float], Sequence[tuple[str, float]]]] = {
     'prbs': ({'D_K': 0.7, 'GM_T': 1.2, 'D_N': 1.3, 'D_M': 1.25, 'GM_L': 0.75}, PRBS),
     # test_surge_damping_and_yaw_are_not_identifiable_from_a_roll_impulse, all seven asked.
     'roll-impulse only': ({'D_K': 1.4, 'GM_T': 0.7, 'D_X': 1.5, 'D_N': 1.5}, IMPULSES[:1]),
+}
+MOTORS = ('motor_tau', 'motor_delay')
+#: name -> (lag s, delay s, factors, runs, parameters): the motor lag and delay
+#: (test_recovers_the_motor_lag_and_the_delay_in_whole_steps, then +-50 % on all nine).
+MOTOR_CASES: Mapping[
+    str, tuple[float, float, dict[str, float], Sequence[tuple[str, float]], tuple[str, ...]]
+] = {
+    'motors 0.05 s / 0.13 s, roll impulse': (
+        0.05,
+        0.13,
+        {'D_K': 1.3, 'GM_T': 0.8},
+        IMPULSES[:1],
+        ('D_K', 'GM_T') + MOTORS,
+    ),
+    'motors 0.075 s / 0.10 s, roll PRBS': (
+        0.075,
+        0.10,
+        {'D_K': 0.7, 'GM_T': 1.2},
+        PRBS[:1],
+        ('D_K', 'GM_T') + MOTORS,
+    ),
+    'motors 0.025 s / 0.2 s, the three PRBS, all nine': (
+        0.025,
+        0.2,
+        {'D_K': 0.7, 'GM_T': 1.2, 'D_N': 1.3, 'D_M': 1.25, 'GM_L': 0.75},
+        PRBS,
+        ALL_SEVEN + MOTORS,
+    ),
 }
 
 
@@ -97,6 +127,7 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--write-config', type=Path, default=None)
     ap.add_argument('--sensors', type=Path, nargs='+', default=None, metavar='BAG')
+    ap.add_argument('--motors', action='store_true', help='only the motor lag / delay cases')
     args = ap.parse_args(argv)
     true_a = perturbed(CASES['impulses-a'][0])
     if args.write_config is not None:
@@ -128,10 +159,16 @@ def main(argv: list[str]) -> int:
         print()
         print(result.table())
         return 0
-    for case, (factors, scenario_runs) in CASES.items():
+    for case, (factors, scenario_runs) in ({} if args.motors else CASES).items():
         true = perturbed(factors)
         t0 = time.perf_counter()
         result = identify(CFG, experiments(true, scenario_runs), ALL_SEVEN)
+        print(table(case, true, result, time.perf_counter() - t0))
+        print()
+    for case, (tau, delay, factors, scenario_runs, fit) in MOTOR_CASES.items():
+        true = with_motors(perturbed(factors), tau, delay)
+        t0 = time.perf_counter()
+        result = identify(CFG, experiments(true, scenario_runs), fit)
         print(table(case, true, result, time.perf_counter() - t0))
         print()
     return 0

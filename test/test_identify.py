@@ -272,3 +272,57 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     code, _, err = _cli(capsys, 'identify', bag, '--params', 'D_Q', '--out', tmp_path / 'o')
     assert code == 2 and len(err) == 1 and 'unknown parameter' in err[0]
     assert not (tmp_path / 'o').exists()
+
+
+# ----------------------------------------------------------------------------- actuator
+def with_motors(cfg: Config, tau_s: float, delay_s: float) -> Config:
+    return cfg.replace('vehicle', motor_time_constant_s=tau_s, motor_delay_s=delay_s)
+
+
+@pytest.mark.parametrize(
+    'tau_s,delay_s,factors,runs',
+    [
+        (0.05, 0.13, {'D_K': 1.3, 'GM_T': 0.8}, IMPULSES[:1]),
+        (0.075, 0.10, {'D_K': 0.7, 'GM_T': 1.2}, PRBS[:1]),
+    ],
+    ids=['0.05s-0.13s-impulse', '0.075s-0.10s-prbs'],
+)
+def test_recovers_the_motor_lag_and_the_delay_in_whole_steps(tau_s, delay_s, factors, runs):
+    """Started from the configured 0.05 s lag and 0.135 s delay."""
+    true = with_motors(perturbed(factors), tau_s, delay_s)
+    names = ('D_K', 'GM_T', 'motor_tau', 'motor_delay')
+    result = identify(CFG, experiments(true, runs), names)
+    for p in result.estimates:
+        assert p.identifiable, result.table()
+        t = true_value(true, p.name)
+        assert abs(p.value / t - 1.0) < 0.10, f'{p.name}: {p.value} vs {t}\n{result.table()}'
+        assert abs(p.value - t) <= p.ci95, result.table()
+    # A whole number of plant steps (and here of control ticks): exactly.
+    assert result.estimate('motor_delay').value == pytest.approx(delay_s, abs=1e-12)
+    assert result.estimate('motor_delay').ci95 == pytest.approx(0.0025)  # half a step
+    section = result.vehicle_section()
+    assert section['motor_delay_s'] == pytest.approx(delay_s, abs=1e-12)
+    assert abs(section['motor_time_constant_s'] / tau_s - 1.0) < 0.10
+    merged = CFG.replace('vehicle', **section)  # the config's own keys and units
+    assert merged.vehicle.motor_delay_s == pytest.approx(delay_s)
+
+
+def test_lag_and_delay_are_correlated_from_a_noisy_yaw_attitude_alone():
+    """The yaw impulse seen by an IMU (0.002 rad noise): the slow yaw (I_zz / D_N) and
+    the noise leave only the lag + delay sum; neither is written."""
+    true = with_motors(CFG, 0.075, 0.10)
+    thrust, truth = recorded(true, 'yaw-impulse')
+    v = truth.values
+    att = v[:, 3:6] + 0.002 * np.random.default_rng(1).standard_normal((len(v), 3))
+    imu = Series(
+        '/imu/data',
+        ('roll', 'pitch', 'yaw', 'p', 'q', 'r', 'ax', 'ay', 'az'),
+        truth.t_ns,
+        np.column_stack([att, v[:, 9:12], np.zeros((len(v), 3))]),
+    )
+    result = identify(
+        CFG, [experiment_from_series(CFG, thrust, imu=imu)], ('motor_tau', 'motor_delay')
+    )
+    assert {p.status for p in result.estimates} == {'correlated'}, result.table()
+    assert result.vehicle_section() == {}
+    assert 'motor_delay_s' not in result.yaml_text().split('vehicle:')[1]

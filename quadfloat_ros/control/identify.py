@@ -11,6 +11,13 @@ by its recorded range so that metres and radians weigh alike.
 :func:`scipy.optimize.least_squares` adjusts the parameters (as factors on the
 configuration's values, bounded to [:data:`FACTOR_MIN`, :data:`FACTOR_MAX`]).
 
+The motors' lag ``motor_tau`` (``vehicle.motor_time_constant_s``) is a factor like the
+others; their transport delay ``motor_delay`` (``vehicle.motor_delay_s``) acts in whole
+plant steps (the simulator's ``MotorDynamics``), so it is found by a profile search over
+those steps, the other parameters refitted at each (:func:`_profile_delay`); its
+Jacobian column is a central difference over one step, and its interval is at least
+half a step (the resolution).
+
 Uncertainty: ``cov = s^2 (J^T J)^-1`` from the Jacobian ``J`` at the solution,
 ``s^2 = SSR / (N - p)``; the 95 % interval is ``+-1.96 sigma``.
 
@@ -59,6 +66,8 @@ from quadfloat_ros.control.experiment import (
 )
 from quadfloat_ros.control.identify_result import (
     DEFAULT_PARAMETERS,
+    DELAY,
+    DELAY_MAX_S,
     DIFF_STEP,
     FACTOR_MAX,
     FACTOR_MIN,
@@ -81,6 +90,7 @@ from quadfloat_ros.control.identify_result import (
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.params.schema import Config
+from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
 from quadfloat_ros.sim.simulator import NonFiniteStateError
 
 __all__ = [
@@ -152,6 +162,11 @@ def _residuals(
 
 
 # ----------------------------------------------------------------------------- the fit
+def _delay_step_s(config: Config) -> float:
+    """The delay's resolution: one plant (RK4) step, as the simulator acts a delay."""
+    return period_ns(config.plant.physics_rate_hz) / NS_PER_S
+
+
 def _log_jacobian(
     config: Config,
     names: Sequence[str],
@@ -159,13 +174,114 @@ def _log_jacobian(
     experiments: Sequence[Experiment],
     r0: FloatArray,
 ) -> FloatArray:
-    """d residual / d ln(p) by forward differences (relative step DIFF_STEP)."""
+    """d residual / d ln(p) by forward differences (relative step DIFF_STEP).
+
+    The delay acts in whole plant steps ``h``: its column is the central difference over
+    one step each way (forward at zero), times ``max(delay, h)``.
+    """
     cols = []
     for n in names:
+        if n == DELAY:
+            h, d = _delay_step_s(config), values[n]
+            up, down = dict(values), dict(values)
+            up[n] = d + h
+            r_up = _residuals(config, up, experiments)
+            if d >= h:
+                down[n] = d - h
+                col = (r_up - _residuals(config, down, experiments)) / (2.0 * h)
+            else:
+                col = (r_up - r0) / h
+            cols.append(col * max(d, h))
+            continue
         v = dict(values)
         v[n] = values[n] * (1.0 + DIFF_STEP)
         cols.append((_residuals(config, v, experiments) - r0) / math.log1p(DIFF_STEP))
     return np.column_stack(cols) if cols else np.zeros((r0.size, 0))
+
+
+def _solve(
+    config: Config,
+    start: Mapping[str, float],
+    values: Mapping[str, float],
+    fitted: Sequence[str],
+    experiments: Sequence[Experiment],
+    max_nfev: int,
+) -> tuple[dict[str, float], int]:
+    """Least squares on the factors ``fitted / start`` from ``values`` (the rest held)."""
+    from scipy.optimize import least_squares
+
+    if not fitted:
+        return dict(values), 0
+
+    def fun(factors: FloatArray) -> FloatArray:
+        v = dict(values)
+        v.update({n: start[n] * float(f) for n, f in zip(fitted, factors)})
+        return _residuals(config, v, experiments)
+
+    x0 = np.clip([values[n] / start[n] for n in fitted], FACTOR_MIN, FACTOR_MAX)
+    sol = least_squares(
+        fun,
+        x0,
+        bounds=(FACTOR_MIN, FACTOR_MAX),
+        method='trf',
+        x_scale=1.0,
+        diff_step=DIFF_STEP,
+        max_nfev=max_nfev,
+        xtol=1e-10,
+        ftol=1e-10,
+        gtol=1e-10,
+    )
+    out = dict(values)
+    out.update({n: start[n] * float(f) for n, f in zip(fitted, sol.x)})
+    return out, int(sol.nfev)
+
+
+def _profile_delay(
+    config: Config,
+    start: Mapping[str, float],
+    values: Mapping[str, float],
+    fitted: Sequence[str],
+    experiments: Sequence[Experiment],
+    max_nfev: int,
+) -> tuple[dict[str, float], int]:
+    """The delay in whole plant steps minimising the residual, the rest refitted.
+
+    A profile search: ``fitted`` are fitted at the configured delay (as the simulator
+    acts it, rounded up to a step), then the delay walks one step at a time, towards
+    the lower neighbour, while the sum of squares falls, ``fitted`` refitted at each
+    delay tried (warm start from the neighbour): the chosen delay is a local minimum of
+    the profile on the step grid within ``[0, DELAY_MAX_S]``.  (A scan with the other
+    parameters held does not work: fitted at a wrong delay, the lag absorbs it.)
+    """
+    h_ns = period_ns(config.plant.physics_rate_hz)
+    k_max = -(-int(DELAY_MAX_S * NS_PER_S) // h_ns)
+    tried: dict[int, tuple[float, dict[str, float]]] = {}
+    nfev = 0
+
+    def ssr(v: Mapping[str, float]) -> float:
+        r = _residuals(config, v, experiments)
+        return float(r @ r)
+
+    def at(k: int, warm: Mapping[str, float]) -> None:
+        nonlocal nfev
+        v = dict(warm)
+        v[DELAY] = k * h_ns / NS_PER_S
+        v, n = _solve(config, start, v, fitted, experiments, max_nfev)
+        nfev += n + 1
+        tried[k] = (ssr(v), v)
+
+    k = min(-(-int(round(values[DELAY] * NS_PER_S)) // h_ns), k_max)
+    at(k, values)
+    moved = True
+    while moved:
+        moved = False
+        for kk in (k - 1, k + 1):
+            if 0 <= kk <= k_max and kk not in tried:
+                at(kk, tried[k][1])
+            if kk in tried and tried[kk][0] < tried[k][0]:
+                k, moved = kk, True
+                break
+    return tried[k][1], nfev
 
 
 def _fits(
@@ -208,9 +324,6 @@ def identify(
     :return: estimates with intervals and status, fit per signal.
     :raises IdentifyError: no runs, or an unknown or repeated parameter.
     """
-    # scipy is imported here so that the CLI's parser (which lists PARAMETERS) stays fast.
-    from scipy.optimize import least_squares
-
     if not experiments:
         raise IdentifyError('no run to identify from')
     names = list(parameters)
@@ -219,7 +332,7 @@ def identify(
     if len(set(names)) != len(names) or not names:
         raise IdentifyError(f'parameters {names}: need at least one, each once')
     start = {n: _value(config, n) for n in names}
-    if zero := [n for n in names if not start[n] > 0.0]:
+    if zero := [n for n in names if not (start[n] > 0.0 or (n == DELAY and start[n] == 0.0))]:
         raise IdentifyError(
             f'{zero[0]} is configured as {start[zero[0]]}: a fit needs a '
             f'value > 0 to start from (its scale)'
@@ -227,29 +340,13 @@ def identify(
     r0 = _residuals(config, start, experiments)
     sens0 = np.sqrt(np.mean(_log_jacobian(config, names, start, experiments, r0) ** 2, axis=0))
     fitted = [n for n, s in zip(names, sens0) if s >= MIN_SENSITIVITY]
-    values = dict(start)
+    continuous = [n for n in fitted if n != DELAY]
     nfev = 1 + len(names)
-    if fitted:
-
-        def fun(factors: FloatArray) -> FloatArray:
-            v = dict(start)
-            v.update({n: start[n] * float(f) for n, f in zip(fitted, factors)})
-            return _residuals(config, v, experiments)
-
-        sol = least_squares(
-            fun,
-            np.ones(len(fitted)),
-            bounds=(FACTOR_MIN, FACTOR_MAX),
-            method='trf',
-            x_scale=1.0,
-            diff_step=DIFF_STEP,
-            max_nfev=max_nfev,
-            xtol=1e-10,
-            ftol=1e-10,
-            gtol=1e-10,
-        )
-        values.update({n: start[n] * float(f) for n, f in zip(fitted, sol.x)})
-        nfev += int(sol.nfev)
+    if DELAY in fitted:
+        values, used = _profile_delay(config, start, start, continuous, experiments, max_nfev)
+    else:
+        values, used = _solve(config, start, start, continuous, experiments, max_nfev)
+    nfev += used
     r = _residuals(config, values, experiments)
     jac = _log_jacobian(config, names, values, experiments, r)
     sens = np.sqrt(np.mean(jac**2, axis=0))
@@ -287,8 +384,10 @@ def identify(
             )
             continue
         k = fitted.index(n)
-        # sigma of ln p -> sigma of p (first order).
+        # sigma of ln p -> sigma of p (first order); the delay's resolution is one step.
         ci = Z95 * float(sigma_log[k]) * values[n]
+        if n == DELAY:
+            ci = max(ci, 0.5 * _delay_step_s(config))
         others = [(abs(float(corr[k, j])), fitted[j]) for j in range(len(fitted)) if j != k]
         worst = max(others) if others else (0.0, '')
         if n in null_partners:

@@ -59,7 +59,14 @@ PARAMETERS: Mapping[str, tuple[str | None, int | None, str]] = {
     'I_yy': ('inertia_yy_kg_m2', None, 'kg m^2'),
     'I_zz': ('inertia_zz_kg_m2', None, 'kg m^2'),
     'thrust_gain': (None, None, '-'),
+    'motor_tau': ('motor_time_constant_s', None, 's'),
+    'motor_delay': ('motor_delay_s', None, 's'),
 }
+#: The transport delay: fitted by a profile search over whole plant steps
+#: (:func:`quadfloat_ros.control.identify.identify`), the rest refitted at each.
+DELAY = 'motor_delay'
+#: Longest delay the profile search tries, s.
+DELAY_MAX_S = 0.5
 #: Fitted unless asked otherwise: damping of the axes the impulses excite, restoring.
 DEFAULT_PARAMETERS: tuple[str, ...] = ('D_X', 'D_Y', 'D_K', 'D_M', 'D_N', 'GM_T', 'GM_L')
 
