@@ -35,6 +35,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
@@ -359,6 +360,17 @@ class PlantNode(Node):
         if not self._first_sent and all(p.get_subscription_count() > 0 for p in self._awaited):
             self._first_sent = True
             self._publish_samples()
+            # A subscriber counted here is matched on the writer's side only: its reader
+            # may not know this writer yet, and the history (qos.HISTORY_DEPTH) would
+            # roll over before it does (a bag starting at 0.16 s under load).  Wait until
+            # every awaited reader has acknowledged the first sample.
+            for p in self._awaited:
+                if not p.wait_for_all_acked(Duration(seconds=self._p.lockstep_timeout_s)):
+                    self.get_logger().warning(
+                        f'{p.topic_name}: the first sample is not acknowledged within '
+                        f'plant.lockstep_timeout_s = {self._p.lockstep_timeout_s} s; a '
+                        'recording may miss the start'
+                    )
         return self._first_sent
 
     def _advance(self) -> None:

@@ -64,7 +64,9 @@ class Recording:
         self.sim_time, self.mounts, self._publish = sim_time, mounts, publish
         self.stats = RecordingStats()
         self.clock_ns: int | None = None
-        self._seq: dict[tuple[str, bytes], int] = {}
+        # Per publisher: [first sequence number seen, highest, messages received].
+        self._seq: dict[tuple[str, bytes], list[int]] = {}
+        self._gaps: dict[str, dict[bytes, int]] = {}
         self._static_written = TF_STATIC_TOPIC not in derived
 
     def log_time(self, topic: str, data: bytes, received_ns: int, now_ns: int) -> int:
@@ -85,16 +87,23 @@ class Recording:
         return received_ns or time.time_ns()
 
     def count_sequence(self, topic: str, info: Mapping[str, Any]) -> None:
-        """Count the messages a publisher's sequence numbers say were lost before this one."""
+        """Count the messages a publisher's sequence numbers say are lost so far.
+
+        A gap counts only while it stays open: a transient-local history delivered
+        after the first live samples (a reader matched late) fills the gaps it left,
+        and those messages were not lost.
+        """
         gid, seq = info.get('publisher_gid'), info.get('publication_sequence_number')
         if gid is None or seq is None:
             return
-        key = (topic, bytes(gid.get('data', b'')))
-        last = self._seq.get(key)
-        if last is not None and seq > last + 1:
-            self.stats.drops[topic] = self.stats.drops.get(topic, 0) + seq - last - 1
-        if last is None or seq > last:
-            self._seq[key] = seq
+        writer = bytes(gid.get('data', b''))
+        seen = self._seq.setdefault((topic, writer), [seq, seq, 0])
+        seen[0], seen[1], seen[2] = min(seen[0], seq), max(seen[1], seq), seen[2] + 1
+        gaps = self._gaps.setdefault(topic, {})
+        gaps[writer] = max(0, seen[1] - seen[0] + 1 - seen[2])
+        total = sum(gaps.values())
+        if total or topic in self.stats.drops:
+            self.stats.drops[topic] = total
 
     def write(self, topic: str, stamp: int, data: bytes) -> None:
         """Write one received message (and ``/tf_static`` first, ``/tf`` after it).

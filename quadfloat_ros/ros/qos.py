@@ -37,8 +37,10 @@ from typing import Any
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: History of every data publisher and lockstep subscription: more samples than a
-#: lockstep graph ever has in flight (one a tick, the plant waits for each answer).
-HISTORY_DEPTH = 100
+#: lockstep graph ever has in flight (one a tick, the plant waits for each answer), and
+#: 10 s of samples at the 100 Hz tick for a reader whose side of the match completes
+#: late (a recorder on a loaded machine: what it matched late, it still gets from t = 0).
+HISTORY_DEPTH = 1000
 #: Longest setpoint sequence a scenario may publish (the scenario node checks).
 SETPOINT_DEPTH = 10000
 
