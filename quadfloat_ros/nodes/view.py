@@ -52,6 +52,7 @@ from quadfloat_ros.params.ros import declare_config, declare_typed
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.cdr import CdrError, read_clock, read_joint_state, read_range
+from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.types import (
     CLOCK_TOPIC,
     CLOCK_TYPE,
@@ -84,7 +85,9 @@ class ViewNode(Node):
 
     def __init__(self, node_name: str = 'view', **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        cfg = declare_config(self, ['vehicle', 'environment', 'imu', 'lidar', 'view'])
+        cfg = declare_config(
+            self, ['vehicle', 'environment', 'imu', 'lidar', 'view', 'diagnostics']
+        )
         prefix = declare_typed(
             self,
             'frame_prefix',
@@ -144,6 +147,12 @@ class ViewNode(Node):
         self.create_timer(1.0 / view.scene_rate_hz, self._on_scene_tick, clock=steady)
         self.create_timer(_DISCOVERY_S, self._discover, clock=steady)
         self.create_timer(_RECONCILE_S, self._reconcile, clock=steady)
+        # Its counters on /diagnostics at 1 Hz, like every node.
+        self._diag = NodeDiagnostics(
+            self,
+            cfg['diagnostics'],
+            values=lambda: [('forwarded', self.forwarded), ('topics', len(self._types))],
+        )
         self.get_logger().info(
             f'Foxglove view on ws://{view.host}:{self.server.port} (protocol '
             f'foxglove.sdk.v1): every topic under {self._namespace or "/"}, '
