@@ -102,8 +102,10 @@ class Recording:
         gaps = self._gaps.setdefault(topic, {})
         gaps[writer] = max(0, seen[1] - seen[0] + 1 - seen[2])
         total = sum(gaps.values())
-        if total or topic in self.stats.drops:
+        if total:
             self.stats.drops[topic] = total
+        else:
+            self.stats.drops.pop(topic, None)  # every gap filled: nothing lost
 
     def write(self, topic: str, stamp: int, data: bytes) -> None:
         """Write one received message (and ``/tf_static`` first, ``/tf`` after it).
