@@ -629,41 +629,17 @@ def draw_steps(analysis: Any, title: str, *, wall_m: float | None = None) -> Dra
                     continue
                 m = row.metrics
                 drawn.mark('step', ax.axvline(m.step_time_s, color='0.6', lw=0.7, ls=':'))
-                if m.rise_time_s is not None:
-                    drawn.mark(
-                        'rise',
-                        _marker(
-                            ax,
-                            m.step_time_s + m.rise_time_s,
-                            m.target,
-                            'rise',
-                            'ours',
-                            'rise' if first else None,
-                        ),
-                    )
-                drawn.mark(
-                    'peak',
-                    _marker(
-                        ax,
-                        m.step_time_s + m.peak_time_s,
-                        m.peak_value,
-                        'peak',
-                        'ours',
-                        'peak' if first else None,
-                    ),
+                marks = (
+                    ('rise', m.rise_time_s, m.target, 'rise'),
+                    ('peak', m.peak_time_s, m.peak_value, 'peak'),
+                    ('settling', m.settling_time_s, m.target, '2 % settling'),
                 )
-                if m.settling_time_s is not None:
-                    drawn.mark(
-                        'settling',
-                        _marker(
-                            ax,
-                            m.step_time_s + m.settling_time_s,
-                            m.target,
-                            'settling',
-                            'ours',
-                            '2 % settling' if first else None,
-                        ),
-                    )
+                for metric, after_s, value, label in marks:
+                    if after_s is None:
+                        continue  # not reached in the window
+                    at_s = m.step_time_s + after_s
+                    marker = _marker(ax, at_s, value, metric, 'ours', label if first else None)
+                    drawn.mark(metric, marker)
                 first = False
             ax.set_ylabel(axis_label(signal, _UNITS.get(signal)))
             if signal in ('x', 'y'):

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -41,6 +42,7 @@ __all__ = [
     'rot_y',
     'rot_z',
     'rotation_matrix',
+    'rotation_entries',
     'euler_from_rotation_matrix',
     'quaternion_from_euler',
     'euler_from_quaternion',
@@ -168,9 +170,14 @@ def rotation_matrix(phi: float, theta: float, psi: float) -> FloatArray:
 
 def _rotation_flat(phi: float, theta: float, psi: float) -> tuple[float, ...]:
     """Entries of :func:`rotation_matrix`, row-major, as 9 Python floats."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    return rotation_entries(cf, sf, ct, st, math.cos(psi), math.sin(psi))
+
+
+def rotation_entries(cf: Any, sf: Any, ct: Any, st: Any, cp: Any, sp: Any) -> tuple[Any, ...]:
+    """The 9 entries of ``Rz(psi) Ry(theta) Rx(phi)``, row-major, from the angles' cosines
+    and sines: floats for one vehicle, or arrays (one element a vehicle) for a batch, the
+    same products in the same order either way."""
     return (
         cp * ct,
         cp * sf * st - cf * sp,

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import math
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -43,7 +44,7 @@ from quadfloat_ros.control.estimation import (
     _WATER_SIGMAS,
 )
 from quadfloat_ros.model.environment import _PARALLEL_EPS, _T_MIN_M, Environment
-from quadfloat_ros.model.geometry import _rotation_flat
+from quadfloat_ros.model.geometry import _rotation_flat, rotation_entries
 from quadfloat_ros.model.sensors import _IMU_STREAM, _LIDAR_STREAM, _rng, lidar_beams
 from quadfloat_ros.params.schema import Config
 
@@ -65,19 +66,11 @@ class BatchSensorError(ValueError):
 
 def rotation_rows(phi: FloatArray, theta: FloatArray, psi: FloatArray) -> Rows:
     """The 9 entries of R = Rz Ry Rx (row-major) for each vehicle, as arrays (N,)."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
-    return (
-        cp * ct,
-        cp * sf * st - cf * sp,
-        sf * sp + cf * cp * st,
-        ct * sp,
-        cf * cp + sf * sp * st,
-        cf * sp * st - cp * sf,
-        -st,
-        ct * sf,
-        cf * ct,
+    return cast(
+        Rows,
+        rotation_entries(
+            np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+        ),
     )
 
 
