@@ -3,8 +3,10 @@
 """``quadfloat status``: the pure board and screen, then the command against live nodes."""
 
 from pathlib import Path
+import signal
 import subprocess
 import sys
+import threading
 
 from diagnostic_msgs.msg import DiagnosticArray
 
@@ -126,15 +128,39 @@ def test_status_of_a_live_mixer(ros, ros_env):
     # No ticks flow: the rates are ERROR and the message names them.
     assert health.level == ERROR and 'rate_in_hz.cmd_wrench = 0 Hz' in health.message
     once = _run(ros_env, '--once', '--timeout', '20')
-    live = _run(ros_env, '--timeout', '3.5')
-    assert ros.spin_until(lambda: once.poll() is not None and live.poll() is not None, 60)
+    assert ros.spin_until(lambda: once.poll() is not None, 40)
     out = once.stdout.read()
     assert once.returncode == 1, out + once.stderr.read()
     assert out.startswith('quadfloat status: ERROR (2 entries')
     assert 'ERROR  /mixer: health: rate_in_hz.cmd_wrench = 0 Hz' in out
     assert '/mixer: supervisor [' in out and '  state ' in out
-    blocks = live.stdout.read().split('--- ')[1:]
-    assert live.returncode == 1
-    assert len(blocks) >= 3, blocks
-    assert 'ERROR  /mixer: health' in blocks[-1]
-    assert '\x1b[' not in ''.join(blocks)  # not a terminal: no screen control
+    # Live: a plain block a second until Ctrl-C.  The first blocks may come before
+    # discovery (no /diagnostics yet); wait for one with the mixer in it, then stop.
+    live = _run(ros_env, '--timeout', '120')
+    lines: list[str] = []
+
+    def read():
+        for line in live.stdout:
+            lines.append(line)
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+
+    def blocks():
+        return ''.join(lines).split('--- ')[1:]
+
+    def mixer_seen():
+        done = blocks()[:-1]  # the newest may still be arriving
+        return len(done) >= 3 and any('ERROR  /mixer: health' in b for b in done)
+
+    assert ros.spin_until(mixer_seen, 60), blocks()
+    live.send_signal(signal.SIGINT)
+    assert ros.spin_until(lambda: live.poll() is not None, 20)
+    reader.join(10)
+    err = live.stderr.read()
+    assert live.returncode == 0 and 'Traceback' not in err, err  # Ctrl-C is a normal stop
+    shown = blocks()
+    first = next(i for i, b in enumerate(shown) if 'ERROR  /mixer: health' in b)
+    # Once seen, every later block shows it (a period of 0.2 s is far from stale).
+    assert all('ERROR  /mixer: health' in b for b in shown[first:-1]), shown
+    assert '\x1b[' not in ''.join(shown)  # not a terminal: no screen control
