@@ -34,8 +34,10 @@ import math
 from types import MappingProxyType
 
 from quadfloat_ros.params.schema import Config, SupervisorParams
+from quadfloat_ros.safety import supervisor_types
 from quadfloat_ros.safety.limits import ZERO_THRUST
 from quadfloat_ros.safety.supervisor_inputs import SupervisorInputs
+from quadfloat_ros.safety.supervisor_types import *  # noqa: F403 (re-exported: __all__)
 from quadfloat_ros.safety.supervisor_types import (
     ARMED,
     COMMAND_INVALID,
@@ -43,26 +45,18 @@ from quadfloat_ros.safety.supervisor_types import (
     DISARMED,
     ESTOP,
     ESTOP_CAUSE,
-    EVENT_KINDS,
     FAILSAFE,
-    FAILSAFE_CAUSES,
     IMU_STALE,
     LIDAR_LOST,
     LIDAR_LOST_MOTORS_OFF,
-    LIDAR_SENSORS,
     MAX_EVENTS,
     MOTORS_OFF_CAUSES,
-    NS_PER_S,
     OUT_OF_BOUNDS,
-    PREARM_CHECKS,
     REJECTIONS,
-    STATES,
-    TILT,
     TRIP_CAUSES,
     ArmResult,
     Bounds,
     PrearmFailure,
-    SupervisorError,
     SupervisorEvent,
     SupervisorOutput,
     SupervisorStatus,
@@ -71,45 +65,9 @@ from quadfloat_ros.safety.supervisor_types import (
     _s,
     _stamp,
     age_text,
-    tilt_from_quaternion,
-    tilt_rad,
 )
 
-__all__ = [
-    'Supervisor',
-    'SupervisorError',
-    'Bounds',
-    'ArmResult',
-    'PrearmFailure',
-    'Trip',
-    'SupervisorEvent',
-    'SupervisorOutput',
-    'SupervisorStatus',
-    'tilt_rad',
-    'tilt_from_quaternion',
-    'DISARMED',
-    'ARMED',
-    'FAILSAFE',
-    'ESTOP',
-    'STATES',
-    'TILT',
-    'IMU_STALE',
-    'LIDAR_LOST',
-    'LIDAR_LOST_MOTORS_OFF',
-    'OUT_OF_BOUNDS',
-    'ESTOP_CAUSE',
-    'FAILSAFE_CAUSES',
-    'MOTORS_OFF_CAUSES',
-    'TRIP_CAUSES',
-    'COMMAND_INVALID',
-    'COMMAND_STALE',
-    'REJECTIONS',
-    'LIDAR_SENSORS',
-    'PREARM_CHECKS',
-    'EVENT_KINDS',
-    'MAX_EVENTS',
-    'NS_PER_S',
-]
+__all__ = ['Supervisor', *supervisor_types.__all__]
 
 
 class Supervisor(SupervisorInputs):
