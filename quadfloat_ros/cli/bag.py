@@ -1,6 +1,7 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The bag subcommands of ``quadfloat``: ``bag record|play|info|reindex``, validate, analyze.
+"""The bag verbs of ``quadfloat``: ``bag record|play|info|reindex`` (``validate`` and
+``analyze`` are in :mod:`quadfloat_ros.cli.bag_analysis`).
 
 ``quadfloat bag`` follows ``ros2 bag``: the same verbs (``repair`` is also the name of
 ``reindex``) and ros2 bag's flag names and short forms where they mean the same thing
@@ -16,70 +17,20 @@ a bag, which this recorder does not do).  The old top-level ``quadfloat record``
 process (the same code ``ros2 run quadfloat_ros recorder`` runs); the others work on bag
 files alone, without ROS.  Bad input (a missing, corrupt or foreign bag, a missing
 topic) ends with one line on stderr and exit code 2, never a traceback; warnings about
-a damaged or foreign bag are printed as one line each and the readable part is used.
+a damaged or foreign bag are printed as one line each and the readable part is used
+(:func:`~quadfloat_ros.cli.guarded.guarded`).
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Iterator
-import contextlib
+from collections.abc import Callable
 import json
 from pathlib import Path
 import sys
 from typing import Any
-import warnings
 
-from quadfloat_ros.analysis import plotting
-
-EXIT_BAD_INPUT = 2
-
-
-@contextlib.contextmanager
-def _reported(command: str) -> Iterator[None]:
-    """Print the bag layer's warnings as one line each (``quadfloat X: warning: ...``)."""
-    from quadfloat_ros.analysis.replay import ReplayWarning
-    from quadfloat_ros.bag import BagWarning
-
-    ours = (BagWarning, ReplayWarning)
-    with warnings.catch_warnings(record=True) as caught:
-        for category in ours:
-            warnings.simplefilter('always', category)
-        try:
-            yield
-        finally:
-            seen = set()
-            for w in caught:
-                text = str(w.message)
-                if not issubclass(w.category, ours):
-                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
-                elif text not in seen:
-                    seen.add(text)
-                    print(f'quadfloat {command}: warning: {text}', file=sys.stderr)
-
-
-def _guarded(
-    command: str, func: Callable[[argparse.Namespace], int]
-) -> Callable[[argparse.Namespace], int]:
-    """Wrap a subcommand: bad input becomes one line and exit code 2."""
-
-    def run(args: argparse.Namespace) -> int:
-        from quadfloat_ros.analysis.metrics import StepMetricsError
-        from quadfloat_ros.analysis.replay import ReplayError
-        from quadfloat_ros.bag import BagError
-        from quadfloat_ros.params.schema import ConfigError
-
-        try:
-            with _reported(command):
-                return func(args)
-        except (BagError, ReplayError, StepMetricsError, ConfigError) as exc:
-            print(f'quadfloat {command}: error: {exc}', file=sys.stderr)
-            return EXIT_BAD_INPUT
-        except OSError as exc:
-            print(f'quadfloat {command}: error: {exc}', file=sys.stderr)
-            return EXIT_BAD_INPUT
-
-    return run
+from quadfloat_ros.cli.guarded import guarded
 
 
 def _yaml(value: Any) -> str:
@@ -213,134 +164,7 @@ def _cmd_bag_repair(args: argparse.Namespace) -> int:
     return 0
 
 
-# ----------------------------------------------------------------------------- plots
-def _plots_dir(args: argparse.Namespace) -> Path | None:
-    """``--out DIR``, else ``<bag>_plots`` beside the bag (never the current directory)."""
-    if args.no_plots:
-        return None
-    if args.plots is not None:
-        return args.plots
-    bag = Path(args.bag)
-    if bag.name in ('', '..'):  # '.', '..': the directory's own name
-        bag = bag.resolve()
-    return bag.with_name(f'{bag.name}_plots')
-
-
-# ----------------------------------------------------------------------------- validate
-def _cmd_validate(args: argparse.Namespace) -> int:
-    from quadfloat_ros.analysis.replay import validate_bag
-    from quadfloat_ros.params.schema import load_config
-
-    config = load_config(args.config)
-    result = validate_bag(args.bag, config, namespace=args.namespace)
-    src = 'sim/ground_truth' if result.source == 'ground_truth' else 'imu/data + lidar/pose'
-    print(
-        f'{args.bag}: plant model driven by {result.commands} recorded motors/thrust_cmd '
-        f'({result.rejected_commands} rejected), {result.start_s:.2f} .. '
-        f'{result.end_s:.2f} s, compared with {src}'
-    )
-    print(result.table())
-    plots = _plots_dir(args)
-    if plots is not None:
-        wall = plotting.wall_limit_m(
-            config.environment.pool_diameter_m, config.vehicle.hull_radius_m
-        )
-        out = plotting.save(
-            plotting.draw_validation(result, Path(args.bag).name, wall_m=wall),
-            plots / 'validation.png',
-        )[0]
-        print(f'plot: {out}')
-    if args.json is not None:
-        args.json.write_text(
-            json.dumps(
-                {
-                    'bag': str(args.bag),
-                    'source': result.source,
-                    'commands': result.commands,
-                    'fits': {
-                        f.name: {
-                            'nrmse': f.nrmse,
-                            'fit_pct': f.fit_pct,
-                            'max_abs_error': f.max_abs_error,
-                            'unit': f.unit,
-                            'assessable': f.assessable,
-                            'reason': f.reason,
-                        }
-                        for f in result.fits
-                    },
-                },
-                indent=2,
-            )
-        )
-    if args.min_fit is not None:
-        low = [f.name for f in result.fits if f.fit_pct is not None and f.fit_pct < args.min_fit]
-        if low:
-            print(f'fit below {args.min_fit} %: {", ".join(low)}', file=sys.stderr)
-            return 1
-    return 0
-
-
-# ----------------------------------------------------------------------------- analyze
-def _cmd_analyze(args: argparse.Namespace) -> int:
-    from quadfloat_ros.analysis.replay import analyze_bag
-
-    kwargs = {'settling_band': args.settling_band, 'rise': tuple(args.rise)}
-    analysis = analyze_bag(args.bag, namespace=args.namespace, **kwargs)
-    print(
-        f'{args.bag}: {len(analysis.rows)} setpoint steps, response from '
-        f'{analysis.source.replace("_", " ")}; rise {args.rise[0]:g}-{args.rise[1]:g}, '
-        f'settling band {100 * args.settling_band:g} % (parentheses: never settled, '
-        f'time to the end of the step)'
-    )
-    print(analysis.table())
-    plots = _plots_dir(args)
-    if plots is not None and analysis.traces:
-        out = plotting.save(
-            plotting.draw_steps(analysis, Path(args.bag).name), plots / 'steps.png'
-        )[0]
-        print(f'plot: {out}')
-    if args.json is not None:
-        args.json.write_text(
-            json.dumps(
-                {
-                    'bag': str(args.bag),
-                    'source': analysis.source,
-                    'skipped': list(analysis.skipped),
-                    'steps': [
-                        {'signal': r.signal, 'unit': r.unit, **r.metrics.as_dict()}
-                        for r in analysis.rows
-                    ],
-                },
-                indent=2,
-            )
-        )
-    return 0
-
-
 # ----------------------------------------------------------------------------- parser
-def _plot_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        '--namespace',
-        default=None,
-        help="the vehicle's namespace in the bag (default: the only one)",
-    )
-    p.add_argument(
-        '--out',
-        '--plots',
-        dest='plots',
-        type=Path,
-        default=None,
-        metavar='DIR',
-        help='directory for the PNG figures (default: <bag>_plots beside the '
-        'bag, e.g. runs/ystep_plots for runs/ystep); the path written is '
-        'printed',
-    )
-    p.add_argument('--no-plots', action='store_true', help='print the table only')
-    p.add_argument(
-        '--json', type=Path, default=None, metavar='FILE', help='also write the figures as JSON'
-    )
-
-
 def _deprecated(
     old: str, new: str, func: Callable[[argparse.Namespace], int]
 ) -> Callable[[argparse.Namespace], int]:
@@ -507,7 +331,7 @@ PLAY_DESCRIPTION = (
 
 
 def add_bag_commands(subparsers: Any) -> None:
-    """Add ``bag`` (record, play, info, reindex), ``validate`` and ``analyze`` to ``quadfloat``.
+    """Add ``bag`` (record, play, info, reindex) to ``quadfloat``.
 
     ``record`` and ``play`` stay as deprecated top-level aliases of ``bag record`` and
     ``bag play``.
@@ -524,13 +348,13 @@ def add_bag_commands(subparsers: Any) -> None:
     bag_sub.required = True
     q = bag_sub.add_parser('record', help=RECORD_HELP, description=RECORD_DESCRIPTION)
     _record_options(q)
-    q.set_defaults(func=_guarded('bag record', _cmd_record))
+    q.set_defaults(func=guarded('bag record', _cmd_record))
     q = bag_sub.add_parser('play', help=PLAY_HELP, description=PLAY_DESCRIPTION)
     _play_options(q)
     from quadfloat_ros.cli.view import add_view_option
 
     add_view_option(q, 'the played topics')
-    q.set_defaults(func=_guarded('bag play', _cmd_play))
+    q.set_defaults(func=guarded('bag play', _cmd_play))
     q = bag_sub.add_parser(
         'info',
         help='storage, duration, topics, counts and QoS',
@@ -538,7 +362,7 @@ def add_bag_commands(subparsers: Any) -> None:
     )
     q.add_argument('bag', type=Path, help='the bag directory')
     q.add_argument('--json', action='store_true', help='print JSON')
-    q.set_defaults(func=_guarded('bag info', _cmd_bag_info))
+    q.set_defaults(func=guarded('bag info', _cmd_bag_info))
     q = bag_sub.add_parser(
         'reindex',
         aliases=['repair'],
@@ -557,7 +381,7 @@ def add_bag_commands(subparsers: Any) -> None:
         metavar='DIR',
         help='write the repaired bag here instead of repairing in place',
     )
-    q.set_defaults(func=_guarded('bag reindex', _cmd_bag_repair))
+    q.set_defaults(func=guarded('bag reindex', _cmd_bag_repair))
 
     # Deprecated: the verbs before they moved under `quadfloat bag`.
     p = subparsers.add_parser(
@@ -566,69 +390,14 @@ def add_bag_commands(subparsers: Any) -> None:
         description=RECORD_DESCRIPTION + ' Deprecated: use quadfloat bag record.',
     )
     _record_options(p, legacy=True)
-    p.set_defaults(func=_deprecated('record', 'bag record', _guarded('record', _cmd_record)))
+    p.set_defaults(func=_deprecated('record', 'bag record', guarded('record', _cmd_record)))
     p = subparsers.add_parser(
         'play',
         help='deprecated: quadfloat bag play',
         description=PLAY_DESCRIPTION + ' Deprecated: use quadfloat bag play.',
     )
     _play_options(p)
-    p.set_defaults(func=_deprecated('play', 'bag play', _guarded('play', _cmd_play)))
-
-    p = subparsers.add_parser(
-        'validate',
-        help="drive the plant model with a bag's thrust commands; fit per signal",
-        description='Model validation (the paper\'s section "Experimental Model '
-        'Validation"): the recorded motors/thrust_cmd drive the plant model '
-        'alone, from the recorded initial state; the result is compared with '
-        'the recorded motion (sim/ground_truth, or for a real vehicle the IMU '
-        'attitude and LiDAR position). Prints NRMSE and fit = 100 (1 - NRMSE) '
-        'per signal and saves the figure. A signal that hardly moves in the '
-        "recording (by less than a tenth of the sensors' resolution) is "
-        'reported as not assessable, with its max error, instead of an NRMSE.',
-    )
-    p.add_argument('bag', type=Path, help='the bag directory')
-    p.add_argument(
-        '--config',
-        type=Path,
-        default=None,
-        help='vehicle configuration of the model (default: config/quadfloat.yaml)',
-    )
-    p.add_argument(
-        '--min-fit',
-        type=float,
-        default=None,
-        metavar='PCT',
-        help='exit 1 if any assessable signal fits worse than PCT %%',
-    )
-    _plot_options(p)
-    p.set_defaults(func=_guarded('validate', _cmd_validate))
-
-    p = subparsers.add_parser(
-        'analyze',
-        help='step metrics of the setpoint steps in a bag',
-        description="Rise time, peak and settling time (the paper's Table 1) of every "
-        'setpoint step (x, y, yaw) against the recorded response '
-        '(sim/ground_truth, or lidar/pose and imu/data yaw on the real '
-        'vehicle); prints a table and saves the figure.',
-    )
-    p.add_argument('bag', type=Path, help='the bag directory')
-    p.add_argument(
-        '--settling-band',
-        type=float,
-        default=0.02,
-        help='settling band as a fraction of the step (default 0.02)',
-    )
-    p.add_argument(
-        '--rise',
-        type=float,
-        nargs=2,
-        default=(0.0, 1.0),
-        metavar=('LO', 'HI'),
-        help="rise-time levels as fractions of the step (default 0 1: the paper's 0-100 %%)",
-    )
-    _plot_options(p)
-    p.set_defaults(func=_guarded('analyze', _cmd_analyze))
+    p.set_defaults(func=_deprecated('play', 'bag play', guarded('play', _cmd_play)))
 
 
 __all__: list[str] = ['add_bag_commands']

@@ -314,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_sim)
 
-    from quadfloat_ros.cli.bag import _guarded
+    from quadfloat_ros.cli.guarded import guarded
 
     p = sub.add_parser(
         'identify',
@@ -361,7 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
         help='fit to imu/data and lidar/pose even where a bag has '
         'sim/ground_truth (as on the real vehicle)',
     )
-    p.set_defaults(func=_guarded('identify', _cmd_identify))
+    p.set_defaults(func=guarded('identify', _cmd_identify))
 
     p = sub.add_parser(
         'tune',
@@ -425,9 +425,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_tune)
 
     from quadfloat_ros.cli.bag import add_bag_commands
+    from quadfloat_ros.cli.bag_analysis import add_analysis_commands
     from quadfloat_ros.cli.montecarlo import add_montecarlo_command
 
     add_bag_commands(sub)
+    add_analysis_commands(sub)
     add_view_command(sub)
     from quadfloat_ros.cli.teensy import add_teensy_commands
 
