@@ -2,9 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The Teensy wire protocol's byte layer: CRC-16, COBS and sequence numbers.
 
-``docs/teensy_protocol.md`` (sections 1 and 5) specifies them; :mod:`.protocol` builds the
-frames and messages on top and re-exports everything here.  Pure Python (``binascii``):
-no rclpy, no pyserial.
+``docs/teensy_protocol.md`` (sections 1 and 5) specifies them; :mod:`.messages` and
+:mod:`.protocol` build the messages and frames on top; protocol re-exports everything
+here.  Pure Python (``binascii``): no rclpy, no pyserial.
 """
 
 from __future__ import annotations
