@@ -7,14 +7,13 @@ Nodes call these and nothing else touches message fields, so the hardware bounda
 carried as integer nanoseconds so that a command can be matched to the exact sample it
 answers.
 
-Two forms: message objects (``*_msg`` builders, ``set_*`` updates, ``*_from_msg``
-readers), and, for the per-tick path of the graph's nodes, the serialized bytes of the
-same standard messages (``*_writer`` and ``*_from_cdr``, built on
-:mod:`quadfloat_ros.ros.cdr`): a node subscribes with ``raw=True`` and publishes
-``bytes``, which skips rclpy's conversion between Python objects and C for every
-message (docs/benchmarks.md).  The bytes are what rclpy would send; a payload in an
-encapsulation :mod:`quadfloat_ros.ros.cdr` does not read is handed to rclpy's
-deserialiser instead.
+Two forms: message objects (``*_msg`` builders, ``*_from_msg`` readers), and, for the
+per-tick path of the graph's nodes, the serialized bytes of the same standard messages
+(``*_writer`` and ``*_from_cdr``, built on :mod:`quadfloat_ros.ros.cdr`): a node
+subscribes with ``raw=True`` and publishes ``bytes``, which skips rclpy's conversion
+between Python objects and C for every message (docs/benchmarks.md).  The bytes are what
+rclpy would send; a payload in an encapsulation :mod:`quadfloat_ros.ros.cdr` does not
+read is handed to rclpy's deserialiser instead.
 """
 
 from __future__ import annotations
@@ -194,15 +193,6 @@ def odometry_msg(
     return msg
 
 
-def pose_from_odometry(msg: Odometry) -> tuple[float, float, float, float, float, float]:
-    """Odometry -> (x, y, z, roll, pitch, yaw)."""
-    p = msg.pose.pose
-    roll, pitch, yaw = euler_from_quaternion(
-        (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
-    )
-    return (p.position.x, p.position.y, p.position.z, roll, pitch, yaw)
-
-
 def setpoint_msg(ns: int, x_m: float, y_m: float, yaw_rad: float) -> PoseStamped:
     """A setpoint (x_d, y_d, psi_d) in odom, effective from ``ns``."""
     msg = PoseStamped()
@@ -279,104 +269,6 @@ def planar_pose_msg(
     # 'unknown' only for some consumers, so a large variance says it plainly.
     cov[14] = cov[21] = cov[28] = cov[35] = UNOBSERVED_VARIANCE_M2
     msg.pose.covariance = cov
-    return msg
-
-
-# ------------------------------------------------------------------------------------
-# In-place updates for the per-tick hot path: a node builds each outgoing message once
-# (frame, covariances, names) and only rewrites what changes.  rclpy serialises inside
-# publish(), so reusing the object is safe.
-# ------------------------------------------------------------------------------------
-
-
-def set_stamp(header, ns: int) -> None:
-    """Write ``ns`` into ``header.stamp`` without building a Time object."""
-    stamp = header.stamp
-    stamp.sec = ns // NS_PER_S
-    stamp.nanosec = ns % NS_PER_S
-
-
-def set_clock(msg: Clock, ns: int) -> Clock:
-    """Update a /clock message in place."""
-    msg.clock.sec = ns // NS_PER_S
-    msg.clock.nanosec = ns % NS_PER_S
-    return msg
-
-
-def set_imu_sample(
-    msg: Imu, ns: int, quat_xyzw: Sequence[float], omega: Sequence[float], accel: Sequence[float]
-) -> Imu:
-    """Update stamp, orientation, rate and acceleration of an Imu built by imu_msg."""
-    set_stamp(msg.header, ns)
-    o = msg.orientation
-    o.x, o.y, o.z, o.w = (
-        float(quat_xyzw[0]),
-        float(quat_xyzw[1]),
-        float(quat_xyzw[2]),
-        float(quat_xyzw[3]),
-    )
-    v = msg.angular_velocity
-    v.x, v.y, v.z = float(omega[0]), float(omega[1]), float(omega[2])
-    a = msg.linear_acceleration
-    a.x, a.y, a.z = float(accel[0]), float(accel[1]), float(accel[2])
-    return msg
-
-
-def set_range(msg: Range, ns: int, distance_m: float) -> Range:
-    """Update stamp and distance of a Range built by range_msg."""
-    set_stamp(msg.header, ns)
-    msg.range = float(distance_m)
-    return msg
-
-
-def set_wrench(msg: WrenchStamped, ns: int, wrench: Sequence[float]) -> WrenchStamped:
-    """Update stamp and (T_tot, tau) of a WrenchStamped built by wrench_msg."""
-    set_stamp(msg.header, ns)
-    msg.wrench.force.z = float(wrench[0])
-    t = msg.wrench.torque
-    t.x, t.y, t.z = float(wrench[1]), float(wrench[2]), float(wrench[3])
-    return msg
-
-
-def set_thrusts(msg: JointState, ns: int, thrusts_n: Sequence[float]) -> JointState:
-    """Update stamp and efforts of a JointState built by thrust_cmd_msg."""
-    set_stamp(msg.header, ns)
-    msg.effort = [
-        float(thrusts_n[0]),
-        float(thrusts_n[1]),
-        float(thrusts_n[2]),
-        float(thrusts_n[3]),
-    ]
-    return msg
-
-
-def set_odometry(
-    msg: Odometry,
-    ns: int,
-    state: Sequence[float],
-    quat_xyzw: Sequence[float],
-    omega_b: Sequence[float],
-    v_body: Sequence[float],
-) -> Odometry:
-    """Update an Odometry built by odometry_msg (pose in odom, twist in base_link)."""
-    set_stamp(msg.header, ns)
-    p = msg.pose.pose
-    pos = p.position
-    pos.x, pos.y, pos.z = float(state[0]), float(state[1]), float(state[2])
-    o = p.orientation
-    o.x, o.y, o.z, o.w = (
-        float(quat_xyzw[0]),
-        float(quat_xyzw[1]),
-        float(quat_xyzw[2]),
-        float(quat_xyzw[3]),
-    )
-    t = msg.twist.twist
-    t.linear.x, t.linear.y, t.linear.z = float(v_body[0]), float(v_body[1]), float(v_body[2])
-    t.angular.x, t.angular.y, t.angular.z = (
-        float(omega_b[0]),
-        float(omega_b[1]),
-        float(omega_b[2]),
-    )
     return msg
 
 
