@@ -223,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_params)
 
     from quadfloat_ros.nodes import NODES
-    from quadfloat_ros.nodes.interface import node_list
+    from quadfloat_ros.nodes.node_help import node_list
 
     p = sub.add_parser(
         'node',

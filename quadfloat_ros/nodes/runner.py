@@ -182,7 +182,7 @@ def usage(name: str, summary: str) -> str:
     :return: plain text; the topics and parameters are read from the node's code (see
         :mod:`quadfloat_ros.nodes.interface`).
     """
-    from quadfloat_ros.nodes.interface import node_help
+    from quadfloat_ros.nodes.node_help import node_help
 
     return node_help(name, summary)
 
