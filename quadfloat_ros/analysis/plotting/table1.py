@@ -1,220 +1,37 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The figures of ``quadfloat paper``, ``analyze``, ``validate`` and ``tune`` in one style.
+"""Table 1's figures: its two step responses with the paper's marks, and its metrics
+over a Monte-Carlo fleet.
 
-One place decides how a figure looks: the fonts (legible at a printed column width),
-grids, Greek symbols and units in every axis label (``φ (rad)``), roll / pitch / yaw in
-that order with the same colour and line style everywhere, Table 1's values marked on the
-curves, and how a figure is saved (PNG at :data:`PNG_DPI` plus an SVG twin).
-
-Each ``draw_*`` function returns a :class:`Drawn` (the figure and the artists it marked,
-for tests); :func:`save` writes and closes it.  matplotlib runs on the Agg backend.
-This module does not import rclpy.
+``quadfloat paper`` draws :func:`draw_y_step` and :func:`draw_psi_staircase`,
+``quadfloat montecarlo`` :func:`draw_montecarlo`; all in the style of
+:mod:`~quadfloat_ros.analysis.plotting.style`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
-import contextlib
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = [
-    'PNG_DPI',
-    'VECTOR_FORMAT',
-    'STYLE',
-    'SYMBOLS',
-    'COLOURS',
-    'LINESTYLES',
-    'ANGLE_ORDER',
-    'Drawn',
-    'pyplot',
-    'styled',
-    'axis_label',
-    'save',
-    'draw_y_step',
-    'draw_psi_staircase',
-    'draw_impulse',
-    'draw_validation',
-    'draw_steps',
-    'wall_limit_m',
-    'draw_montecarlo',
-]
+from quadfloat_ros.analysis.plotting.style import (
+    COLOURS,
+    LINESTYLES,
+    METRIC_COLOURS,
+    REFERENCE_STYLE,
+    SOURCE_MARKERS,
+    STATE_COLUMN,
+    STYLE,
+    SYMBOLS,
+    Drawn,
+    axis_label,
+    metric_marker,
+    styled,
+)
 
-#: Raster resolution: print quality (a 3.5 in column at 300 dpi).
-PNG_DPI = 300
-#: The vector twin written beside every PNG.
-VECTOR_FORMAT = 'svg'
-
-#: rcParams of every figure: fonts legible when a 7 in wide figure is printed.
-STYLE: Mapping[str, Any] = {
-    'font.size': 10.0,
-    'axes.titlesize': 10.5,
-    'axes.labelsize': 10.0,
-    'legend.fontsize': 8.5,
-    'xtick.labelsize': 9.0,
-    'ytick.labelsize': 9.0,
-    'figure.titlesize': 11.5,
-    'axes.grid': True,
-    'axes.grid.which': 'major',
-    'grid.alpha': 0.35,
-    'grid.linewidth': 0.6,
-    'lines.linewidth': 1.5,
-    'legend.framealpha': 0.9,
-    'figure.constrained_layout.use': True,
-    'svg.fonttype': 'path',
-    'savefig.dpi': PNG_DPI,
-}
-
-#: Signal names as the figures print them.
-SYMBOLS: Mapping[str, str] = {
-    'x': 'x',
-    'y': 'y',
-    'z': 'z',
-    'roll': 'φ',
-    'pitch': 'θ',
-    'yaw': 'ψ',
-    'phi': 'φ',
-    'theta': 'θ',
-    'psi': 'ψ',
-}
-#: One colour per signal (Okabe-Ito, safe for colour-blind readers and in grey print).
-COLOURS: Mapping[str, str] = {
-    'x': '#0072B2',
-    'y': '#D55E00',
-    'z': '#999999',
-    'roll': '#0072B2',
-    'pitch': '#E69F00',
-    'yaw': '#009E73',
-    'phi': '#0072B2',
-    'theta': '#E69F00',
-    'psi': '#009E73',
-}
-#: One line style per signal, so curves on top of each other (an axis at rest) stay
-#: distinguishable, in grey print too.
-LINESTYLES: Mapping[str, Any] = {
-    'x': '-',
-    'y': (0, (5, 2)),
-    'z': ':',
-    'roll': '-',
-    'pitch': (0, (5, 2)),
-    'yaw': (0, (6, 2, 1.5, 2)),
-    'phi': '-',
-    'theta': (0, (5, 2)),
-    'psi': (0, (6, 2, 1.5, 2)),
-}
-#: Attitude angles in the order every figure draws them.
-ANGLE_ORDER = ('roll', 'pitch', 'yaw')
-#: Line style of a reference (setpoint) and of a model prediction.
-REFERENCE_STYLE: Mapping[str, Any] = {'color': 'k', 'ls': '--', 'lw': 1.1}
-MODEL_STYLE: Mapping[str, Any] = {'color': '#CC79A7', 'ls': '--', 'lw': 1.3}
-#: Table 1 marks: one colour per metric, one marker per source.
-METRIC_COLOURS: Mapping[str, str] = {'rise': '#009E73', 'peak': '#D55E00', 'settling': '#CC79A7'}
-SOURCE_MARKERS: Mapping[str, tuple[str, bool]] = {
-    'ours': ('o', True),
-    'sim.': ('D', False),
-    'exp.': ('s', False),
-}
-_STATE_COLUMN = {'x': 0, 'y': 1, 'z': 2, 'roll': 3, 'pitch': 4, 'yaw': 5}
-_UNITS = {'x': 'm', 'y': 'm', 'z': 'm', 'roll': 'rad', 'pitch': 'rad', 'yaw': 'rad'}
-
-
-@dataclass
-class Drawn:
-    """A drawn figure and what it marked.
-
-    :ivar figure: the matplotlib figure.
-    :ivar marks: ``{kind: [artist, ...]}``, e.g. ``'stair'`` holds one annotation per
-        marked stair of the psi staircase.
-    """
-
-    figure: Any
-    marks: dict[str, list[Any]] = field(default_factory=dict)
-
-    def mark(self, kind: str, artist: Any) -> Any:
-        """Record ``artist`` under ``kind`` and return it."""
-        self.marks.setdefault(kind, []).append(artist)
-        return artist
-
-
-def pyplot() -> Any:
-    """Return ``matplotlib.pyplot`` on the Agg backend (no display needed)."""
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-@contextlib.contextmanager
-def styled() -> Iterator[Any]:
-    """Draw inside this context to get the shared style; yields ``pyplot``."""
-    plt = pyplot()
-    with plt.rc_context(dict(STYLE)):
-        yield plt
-
-
-def axis_label(signal: str, unit: str | None = None) -> str:
-    """``'φ (rad)'`` for ``('roll', 'rad')``: the symbol, then the unit in parentheses.
-
-    :param signal: a key of :data:`SYMBOLS` or any text.
-    :param unit: the unit; default the signal's own (m for positions, rad for angles).
-    :return: the label.
-    """
-    unit = unit if unit is not None else _UNITS.get(signal, '')
-    name = SYMBOLS.get(signal, signal)
-    return f'{name} ({unit})' if unit else name
-
-
-def save(drawn: Any, path: Path) -> list[Path]:
-    """Write a figure as PNG (:data:`PNG_DPI`) and its vector twin; close it.
-
-    :param drawn: a :class:`Drawn` or a matplotlib figure.
-    :param path: the PNG file; the twin gets the same name with :data:`VECTOR_FORMAT`.
-    :return: ``[png, vector]``.
-    """
-    fig = drawn.figure if isinstance(drawn, Drawn) else drawn
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    twin = path.with_suffix(f'.{VECTOR_FORMAT}')
-    fig.savefig(path, dpi=PNG_DPI)
-    fig.savefig(twin)
-    pyplot().close(fig)
-    return [path, twin]
-
-
-def wall_limit_m(pool_diameter_m: float, hull_radius_m: float) -> float:
-    """How far the hull's centre can go from the pool's centre: pool radius - hull radius.
-
-    :param pool_diameter_m: ``environment.pool_diameter_m``.
-    :param hull_radius_m: ``vehicle.hull_radius_m``.
-    :return: the limit in m.
-    """
-    return 0.5 * pool_diameter_m - hull_radius_m
-
-
-def _marker(ax: Any, t: float, v: float, metric: str, source: str, label: str | None) -> Any:
-    shape, filled = SOURCE_MARKERS[source]
-    colour = METRIC_COLOURS[metric]
-    # clip_on=False: a mark at the edge of the axes is drawn whole, not cut in half.
-    return ax.plot(
-        [t],
-        [v],
-        shape,
-        ms=7 if filled else 8,
-        color=colour,
-        mfc=colour if filled else 'none',
-        mew=1.5,
-        clip_on=False,
-        zorder=5,
-        ls='none',
-        label=label,
-    )[0]
+__all__ = ['draw_y_step', 'draw_psi_staircase', 'draw_montecarlo']
 
 
 def _table1_marks(
@@ -314,7 +131,7 @@ def _table1_marks(
                     label=label,
                 )[0]
             else:
-                art = _marker(ax, t0 + t_rel, level, metric, source, label)
+                art = metric_marker(ax, t0 + t_rel, level, metric, source, label)
             handles.append(drawn.mark(metric, art))
     return handles
 
@@ -356,7 +173,7 @@ def draw_y_step(traj: Any, metrics: Any, rows: Sequence[Any], *, tilt_limit_rad:
         for name in ('roll', 'pitch'):
             ax2.plot(
                 traj.t_s,
-                traj.states[:, _STATE_COLUMN[name]],
+                traj.states[:, STATE_COLUMN[name]],
                 color=COLOURS[name],
                 ls=LINESTYLES[name],
                 label=SYMBOLS[name],
@@ -446,16 +263,20 @@ def draw_psi_staircase(traj: Any, stairs: Sequence[Any], rows: Sequence[Any]) ->
                 if m.rise_time_s is not None:
                     drawn.mark(
                         'rise',
-                        _marker(ax, m.step_time_s + m.rise_time_s, m.target, 'rise', 'ours', None),
+                        metric_marker(
+                            ax, m.step_time_s + m.rise_time_s, m.target, 'rise', 'ours', None
+                        ),
                     )
                 drawn.mark(
                     'peak',
-                    _marker(ax, m.step_time_s + m.peak_time_s, m.peak_value, 'peak', 'ours', None),
+                    metric_marker(
+                        ax, m.step_time_s + m.peak_time_s, m.peak_value, 'peak', 'ours', None
+                    ),
                 )
                 if m.settling_time_s is not None:
                     drawn.mark(
                         'settling',
-                        _marker(
+                        metric_marker(
                             ax,
                             m.step_time_s + m.settling_time_s,
                             m.target,
@@ -490,163 +311,6 @@ def draw_psi_staircase(traj: Any, stairs: Sequence[Any], rows: Sequence[Any]) ->
         # Centre left: before the first stair psi rests at 0, under the legend's height.
         ax.legend(handles=[h for h in curves if h not in marks], loc='center left')
         _table1_legend(fig, marks)
-    return drawn
-
-
-def _wall(drawn: Drawn, ax: Any, positions: Any, wall_m: float | None) -> bool:
-    """Draw the pool wall at ±``wall_m`` on a position axis when the vehicle comes within
-    half of it; return whether it was drawn."""
-    values = np.asarray(positions, dtype=float)
-    reach = float(np.nanmax(np.abs(values))) if values.size else 0.0
-    if wall_m is None or not reach >= 0.5 * wall_m:
-        return False
-    for sign in (1.0, -1.0):
-        drawn.mark(
-            'wall',
-            ax.axhline(
-                sign * wall_m,
-                color='0.25',
-                lw=1.6,
-                ls='-.',
-                label=f'pool wall: ±{wall_m:.3g} m (pool radius − hull radius)'
-                if sign > 0
-                else None,
-            ),
-        )
-    return True
-
-
-def draw_impulse(traj: Any, name: str, *, wall_m: float | None) -> Drawn:
-    """An open-loop torque impulse (the paper's model validation): φ, θ, ψ and x, y.
-
-    :param traj: the impulse run's Trajectory.
-    :param name: the scenario name (``roll-impulse``...).
-    :param wall_m: :func:`wall_limit_m`, drawn as ±wall on the position axes when the
-        vehicle comes within half of it; ``None`` draws no wall.
-    :return: the figure; marks ``'wall'`` holds the wall lines.
-    """
-    with styled() as plt:
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.0, 5.6), sharex=True)
-        drawn = Drawn(fig)
-        for angle in ANGLE_ORDER:
-            ax1.plot(
-                traj.t_s,
-                traj.states[:, _STATE_COLUMN[angle]],
-                color=COLOURS[angle],
-                ls=LINESTYLES[angle],
-                label=SYMBOLS[angle],
-            )
-        ax1.set_ylabel('attitude φ, θ, ψ (rad)')
-        fig.suptitle(f"{name}: 1.5 s torque impulse, open loop (cf. the paper's model validation)")
-        ax1.legend(loc='best')
-        for axis in ('x', 'y'):
-            ax2.plot(
-                traj.t_s,
-                traj.states[:, _STATE_COLUMN[axis]],
-                color=COLOURS[axis],
-                ls=LINESTYLES[axis],
-                label=axis,
-            )
-        if wall_m is not None and _wall(drawn, ax2, traj.states[:, 0:2], wall_m):
-            # Room under the lower wall for the legend, which then covers no curve.
-            ax2.set_ylim(-1.45 * wall_m, 1.1 * wall_m)
-        ax2.set_ylabel('position x, y (m)')
-        ax2.set_xlabel('time t (s)')
-        ax2.set_xlim(float(traj.t_s[0]), float(traj.t_s[-1]))
-        ax2.legend(loc='lower center', ncol=3)
-    return drawn
-
-
-def _signal_order(name: str) -> tuple[int, int]:
-    order = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
-    return (0 if _UNITS.get(name) == 'rad' else 1, order.index(name) if name in order else 9)
-
-
-def draw_validation(result: Any, title: str, *, wall_m: float | None = None) -> Drawn:
-    """Model validation: each recorded signal against the plant model's prediction.
-
-    :param result: a :class:`~quadfloat_ros.analysis.replay.ValidationResult`.
-    :param title: the figure title (the bag name).
-    :param wall_m: :func:`wall_limit_m`, drawn on the x and y panels when the vehicle
-        comes near it; ``None`` draws no wall.
-    :return: the figure; marks ``'wall'`` holds the wall lines.
-    """
-    fits = sorted(result.fits, key=lambda f: _signal_order(f.name))
-    rows = max(1, (len(fits) + 1) // 2)
-    with styled() as plt:
-        fig, axes = plt.subplots(
-            rows, 2, figsize=(9.0, 2.3 * rows + 0.6), sharex=True, squeeze=False
-        )
-        drawn = Drawn(fig)
-        for k, f in enumerate(fits):
-            ax = axes[k % rows][k // rows]
-            ax.plot(f.t_s, f.measured, color=COLOURS.get(f.name, 'C0'), label='recorded')
-            ax.plot(f.t_s, f.predicted, **MODEL_STYLE, label='model')
-            fit = f'fit {f.fit_pct:.1f} %' if f.fit_pct is not None else 'not assessable'
-            sym = SYMBOLS.get(f.name, f.name)
-            ax.set_title(f'{sym} ({f.name}): {fit}' if sym != f.name else f'{sym}: {fit}')
-            ax.set_ylabel(axis_label(f.name, f.unit))
-            if f.name in ('x', 'y'):
-                _wall(drawn, ax, np.concatenate([f.measured, f.predicted]), wall_m)
-        for k in range(len(fits), rows * 2):
-            axes[k % rows][k // rows].set_visible(False)
-        for ax in axes[-1]:
-            ax.set_xlabel('time t (s)')
-        axes[0][0].legend(loc='best')
-        if 'wall' in drawn.marks:
-            fig.legend(handles=drawn.marks['wall'][:1], loc='outside lower center')
-        src = 'ground truth' if result.source == 'ground_truth' else 'IMU and LiDAR'
-        fig.suptitle(
-            f'Model validation: {title}\nrecorded {src} against the plant model '
-            f'driven by motors/thrust_cmd'
-        )
-    return drawn
-
-
-def draw_steps(analysis: Any, title: str, *, wall_m: float | None = None) -> Drawn:
-    """Step responses of a recorded run: every step's rise, peak and settling marked.
-
-    :param analysis: a :class:`~quadfloat_ros.analysis.replay.StepAnalysis`.
-    :param title: the figure title (the bag name).
-    :param wall_m: :func:`wall_limit_m`, drawn on the x and y panels when the vehicle
-        comes near it; ``None`` draws no wall.
-    :return: the figure; marks ``'step'`` holds one line per analysed step.
-    """
-    # x, y, then ψ: the paper's order, positions before the heading.
-    order = {'x': 0, 'y': 1, 'yaw': 2}
-    traces = sorted(dict(analysis.traces).items(), key=lambda kv: order.get(kv[0], 9))
-    n = max(1, len(traces))
-    with styled() as plt:
-        fig, axes = plt.subplots(n, 1, figsize=(7.0, 2.4 * n + 0.8), sharex=True, squeeze=False)
-        drawn = Drawn(fig)
-        for ax, (signal, (t, ref, y)) in zip(axes[:, 0], traces):
-            sym = SYMBOLS.get(signal, signal)
-            ax.plot(t, ref, **REFERENCE_STYLE, drawstyle='steps-post', label=f'setpoint {sym}$_d$')
-            ax.plot(t, y, color=COLOURS.get(signal, 'C0'), label=f'{sym} response')
-            first = True
-            for row in analysis.rows:
-                if row.signal != signal:
-                    continue
-                m = row.metrics
-                drawn.mark('step', ax.axvline(m.step_time_s, color='0.6', lw=0.7, ls=':'))
-                marks = (
-                    ('rise', m.rise_time_s, m.target, 'rise'),
-                    ('peak', m.peak_time_s, m.peak_value, 'peak'),
-                    ('settling', m.settling_time_s, m.target, '2 % settling'),
-                )
-                for metric, after_s, value, label in marks:
-                    if after_s is None:
-                        continue  # not reached in the window
-                    at_s = m.step_time_s + after_s
-                    marker = _marker(ax, at_s, value, metric, 'ours', label if first else None)
-                    drawn.mark(metric, marker)
-                first = False
-            ax.set_ylabel(axis_label(signal, _UNITS.get(signal)))
-            if signal in ('x', 'y'):
-                _wall(drawn, ax, y, wall_m)
-            ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-        axes[-1][0].set_xlabel('time t (s)')
-        fig.suptitle(f'Step responses: {title} ({analysis.source.replace("_", " ")})')
     return drawn
 
 
