@@ -44,6 +44,7 @@ from test_identify import (  # type: ignore[import-not-found]
 from quadfloat_ros.analysis.replay import read_series
 from quadfloat_ros.bag import open_bag
 from quadfloat_ros.control.identify import IdentificationResult, experiment_from_series, identify
+from quadfloat_ros.control.identify_result import yaml_double
 from quadfloat_ros.params.schema import Config, default_config_path, load_config
 
 CFG = load_config()
@@ -114,11 +115,11 @@ def write_config(path: Path, true: Config) -> None:
     v = true.vehicle
     text = re.sub(
         r'damping_linear: \[[^\]]*\]',
-        'damping_linear: [' + ', '.join(f'{d:.6g}' for d in v.damping_linear) + ']',
+        'damping_linear: [' + ', '.join(yaml_double(d) for d in v.damping_linear) + ']',
         text,
     )
     for key in ('metacentric_height_transverse_m', 'metacentric_height_longitudinal_m'):
-        text = re.sub(rf'{key}: [0-9.]+', f'{key}: {getattr(v, key):.6g}', text)
+        text = re.sub(rf'{key}: [0-9.]+', f'{key}: {yaml_double(getattr(v, key))}', text)
     path.write_text(text)
     load_config(path)  # valid
 

@@ -98,7 +98,7 @@ def _apply(config: Config, values: Mapping[str, float]) -> tuple[Config, float]:
     return cfg, float(values.get('thrust_gain', 1.0))
 
 
-def _yaml_double(value: float) -> str:
+def yaml_double(value: float) -> str:
     """Six significant digits that YAML and ROS 2 read as a double (``6.0``, not ``6``:
     a ROS parameter array must not mix integers and doubles)."""
     text = f'{value:.6g}'
@@ -227,9 +227,9 @@ class IdentificationResult:
             lines[-1] += ' {}'
         for key, v in section.items():
             text = (
-                ('[' + ', '.join(_yaml_double(x) for x in v) + ']')
+                ('[' + ', '.join(yaml_double(x) for x in v) + ']')
                 if isinstance(v, list)
-                else _yaml_double(v)
+                else yaml_double(v)
             )
             lines.append(f'      {key}: {text}')
         return '\n'.join(lines) + '\n'
