@@ -23,7 +23,8 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.sim.closed_loop import ClosedLoopError, lidar_tick_indices, simulate
-from quadfloat_ros.sim.scenario import build_scenario, waypoints
+from quadfloat_ros.sim.scenario import build_scenario
+from quadfloat_ros.sim.waypoints import waypoints
 
 # The tick-by-tick comparisons with the bare plant below need the motors off: the
 # paper-sim configuration (the motors' own tests: test_actuator.py).

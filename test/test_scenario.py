@@ -9,6 +9,7 @@ import pytest
 
 from quadfloat_ros.params.schema import ConfigError, ScenarioParams, build_section, load_config
 from quadfloat_ros.sim import scenario as sc
+from quadfloat_ros.sim import waypoints as wp
 
 
 @pytest.mark.parametrize(
@@ -106,12 +107,12 @@ def test_factories_validate(call, match):
 
 def test_waypoints_hold_and_linear():
     table = [(0.0, 0.0, 0.0, 0.0), (10.0, 0.2, 0.0, 0.5), (20.0, 0.2, 0.1, 0.5)]
-    held = sc.waypoints(table, duration_s=30.0)
+    held = wp.waypoints(table, duration_s=30.0)
     assert held.setpoint_at(9.9) == (0.0, 0.0, 0.0)
     assert held.setpoint_at(10.0) == (0.2, 0.0, 0.5)
     assert held.setpoint_at(25.0) == (0.2, 0.1, 0.5)
     assert held.change_times_s == (10.0, 20.0)
-    ramp = sc.waypoints(table, duration_s=30.0, interpolation='linear')
+    ramp = wp.waypoints(table, duration_s=30.0, interpolation='linear')
     assert ramp.setpoint_at(5.0) == pytest.approx((0.1, 0.0, 0.25))
     assert ramp.setpoint_at(15.0) == pytest.approx((0.2, 0.05, 0.5))
     assert ramp.setpoint_at(29.0) == (0.2, 0.1, 0.5)
@@ -131,7 +132,7 @@ def test_waypoints_hold_and_linear():
 )
 def test_waypoints_validate(table, duration, match):
     with pytest.raises(sc.ScenarioError, match=match):
-        sc.waypoints(table, duration)
+        wp.waypoints(table, duration)
 
 
 def test_waypoints_yaml_round_trip(tmp_path):
@@ -144,7 +145,7 @@ def test_waypoints_yaml_round_trip(tmp_path):
         '  - {t_s: 10.0, x_m: 0.1, y_m: 0.0, psi_rad: 0.0}\n'
         '  - [20, 0.1, 0.1, 1.5708]\n'
     )
-    s = sc.load_waypoints_yaml(path)
+    s = wp.load_waypoints_yaml(path)
     assert s.name == 'box' and s.duration_s == 40.0 and s.interpolation == 'linear'
     assert s.breakpoints == ((0.0, 0.0, 0.0, 0.0), (10.0, 0.1, 0.0, 0.0), (20.0, 0.1, 0.1, 1.5708))
     assert s.setpoint_at(15.0) == pytest.approx((0.1, 0.05, 0.7854))
@@ -170,13 +171,13 @@ def test_waypoints_yaml_errors_name_the_file_and_key(tmp_path, text, match):
     path = tmp_path / 'bad.yaml'
     path.write_text(text)
     with pytest.raises(sc.ScenarioError, match=match) as info:
-        sc.load_waypoints_yaml(path)
+        wp.load_waypoints_yaml(path)
     assert 'bad.yaml' in str(info.value)
 
 
 def test_missing_waypoints_file(tmp_path):
     with pytest.raises(sc.ScenarioError, match='cannot read'):
-        sc.load_waypoints_yaml(tmp_path / 'none.yaml')
+        wp.load_waypoints_yaml(tmp_path / 'none.yaml')
 
 
 def test_registry_builds_every_named_scenario_from_the_config():

@@ -29,12 +29,8 @@ from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
-from quadfloat_ros.sim.scenario import (
-    SCENARIOS,
-    ScenarioError,
-    build_scenario,
-    load_waypoints_yaml,
-)
+from quadfloat_ros.sim.scenario import SCENARIOS, ScenarioError, build_scenario
+from quadfloat_ros.sim.waypoints import load_waypoints_yaml
 
 # Linear ramps are sent as holds this far apart.
 RAMP_SAMPLE_S = 0.05

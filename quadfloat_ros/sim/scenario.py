@@ -3,10 +3,11 @@
 """Reference signals of the paper's experiments, as pure functions of time.
 
 A :class:`Scenario` is a frozen table of breakpoints.  Closed-loop scenarios give a pose
-setpoint ``(x_d, y_d, psi_d)`` (eqs. y_step and psi_step, waypoints, hold); open-loop
-ones give a wrench ``(T_tot, tau_phi, tau_theta, tau_psi)`` (the model-validation torque
-pulses: 0.1 N m roll, 0.1 N m pitch, 0.005 N m yaw, 1.5 s).  Values are right-continuous:
-at a breakpoint time the new value already holds (the paper leaves t = t_step open).
+setpoint ``(x_d, y_d, psi_d)`` (eqs. y_step and psi_step, hold; waypoint tables and files
+are in :mod:`quadfloat_ros.sim.waypoints`); open-loop ones give a wrench ``(T_tot,
+tau_phi, tau_theta, tau_psi)`` (the model-validation torque pulses: 0.1 N m roll, 0.1 N m
+pitch, 0.005 N m yaw, 1.5 s; the identification PRBS).  Values are right-continuous: at a
+breakpoint time the new value already holds (the paper leaves t = t_step open).
 
 :data:`SCENARIOS` maps the names used on the command line to factories that build a
 scenario from :class:`~quadfloat_ros.params.schema.ScenarioParams`.
@@ -15,14 +16,11 @@ scenario from :class:`~quadfloat_ros.params.schema.ScenarioParams`.
 from __future__ import annotations
 
 import bisect
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 import math
-from pathlib import Path
 from types import MappingProxyType
 from typing import Any
-
-import yaml
 
 from quadfloat_ros.params.schema import ScenarioParams
 
@@ -31,7 +29,6 @@ __all__ = [
     'Scenario',
     'y_step',
     'psi_staircase',
-    'waypoints',
     'impulse',
     'hold',
     'prbs',
@@ -40,7 +37,6 @@ __all__ = [
     'PRBS_BITS',
     'SCENARIOS',
     'build_scenario',
-    'load_waypoints_yaml',
     'PAPER_IMPULSE_TORQUE_N_M',
     'IMPULSE_AXES',
 ]
@@ -60,10 +56,6 @@ PRBS_BIT_S: Mapping[str, float] = MappingProxyType({'roll': 0.08, 'pitch': 0.08,
 
 #: Bits of the registered PRBS scenarios (half a PRBS7 period: 13 s roll / pitch, 53 s yaw).
 PRBS_BITS = 63
-
-_SETPOINT_FIELDS = ('x_m', 'y_m', 'psi_rad')
-_WRENCH_FIELDS = ('thrust_n', 'tau_phi_n_m', 'tau_theta_n_m', 'tau_psi_n_m')
-_WAYPOINT_FIELDS = ('t_s',) + _SETPOINT_FIELDS
 
 
 class ScenarioError(ValueError):
@@ -253,61 +245,6 @@ def psi_staircase(
     )
 
 
-def waypoints(
-    points: Sequence[Sequence[float]],
-    duration_s: float,
-    interpolation: str = 'hold',
-    name: str = 'waypoints',
-) -> Scenario:
-    """Setpoints from a table of ``(t_s, x_m, y_m, psi_rad)``.
-
-    :param points: rows with strictly increasing times; the first at 0 s.
-    :param duration_s: run length, not before the last waypoint.
-    :param interpolation: 'hold' (steps, like the paper) or 'linear' (ramps).
-    :param name: scenario name.
-    :raises ScenarioError: naming the offending row and field.
-    """
-    rows = []
-    for i, point in enumerate(points):
-        if isinstance(point, (str, bytes)) or not isinstance(point, Sequence) or len(point) != 4:
-            raise ScenarioError(
-                f'{name}: waypoints[{i}] = {point!r}: must be [t_s, x_m, y_m, psi_rad]'
-            )
-        rows.append(
-            tuple(
-                _finite(f'{name}: waypoints[{i}].{f}', v) for f, v in zip(_WAYPOINT_FIELDS, point)
-            )
-        )
-    if not rows:
-        raise ScenarioError(f'{name}: waypoints: at least one is needed')
-    for i in range(1, len(rows)):
-        if rows[i][0] <= rows[i - 1][0]:
-            raise ScenarioError(
-                f'{name}: waypoints[{i}].t_s = {rows[i][0]!r}: times must '
-                f'increase (previous {rows[i - 1][0]!r})'
-            )
-    if rows[0][0] != 0.0:
-        raise ScenarioError(
-            f'{name}: waypoints[0].t_s = {rows[0][0]!r}: the first waypoint must be at 0 s'
-        )
-    duration = _positive(f'{name}: duration_s', duration_s)
-    if duration < rows[-1][0]:
-        raise ScenarioError(
-            f'{name}: duration_s = {duration_s!r}: ends before the last '
-            f'waypoint at {rows[-1][0]} s'
-        )
-    if interpolation not in ('hold', 'linear'):
-        raise ScenarioError(f'{name}: interpolation = {interpolation!r}: must be hold or linear')
-    return Scenario(
-        name=name,
-        duration_s=duration,
-        kind='setpoint',
-        breakpoints=tuple(rows),
-        interpolation=interpolation,
-        description=f'{len(rows)} waypoints ({interpolation})',
-    )
-
-
 def impulse(
     axis: str,
     torque_n_m: float,
@@ -455,16 +392,19 @@ def hold(
     )
 
 
+def _impulse_torque(p: ScenarioParams, axis: str) -> float:
+    return {
+        'roll': p.impulse_roll_torque_n_m,
+        'pitch': p.impulse_pitch_torque_n_m,
+        'yaw': p.impulse_yaw_torque_n_m,
+    }[axis]
+
+
 def _impulse_factory(axis: str) -> Callable[[ScenarioParams], Scenario]:
     def build(p: ScenarioParams) -> Scenario:
-        torque = {
-            'roll': p.impulse_roll_torque_n_m,
-            'pitch': p.impulse_pitch_torque_n_m,
-            'yaw': p.impulse_yaw_torque_n_m,
-        }[axis]
         return impulse(
             axis,
-            torque,
+            _impulse_torque(p, axis),
             start_s=p.impulse_start_s,
             duration_s=p.impulse_duration_s,
             thrust_n=p.impulse_thrust_n,
@@ -477,13 +417,12 @@ def _impulse_factory(axis: str) -> Callable[[ScenarioParams], Scenario]:
 def _prbs_factory(axis: str) -> Callable[[ScenarioParams], Scenario]:
     # The impulse's torque and thrust: the same safe size, as a +- sequence.
     def build(p: ScenarioParams) -> Scenario:
-        torque = {
-            'roll': p.impulse_roll_torque_n_m,
-            'pitch': p.impulse_pitch_torque_n_m,
-            'yaw': p.impulse_yaw_torque_n_m,
-        }[axis]
         return prbs(
-            axis, torque, PRBS_BIT_S[axis], start_s=p.impulse_start_s, thrust_n=p.impulse_thrust_n
+            axis,
+            _impulse_torque(p, axis),
+            PRBS_BIT_S[axis],
+            start_s=p.impulse_start_s,
+            thrust_n=p.impulse_thrust_n,
         )
 
     return build
@@ -517,62 +456,3 @@ def build_scenario(name: str, params: ScenarioParams | None = None) -> Scenario:
     if name not in SCENARIOS:
         raise ScenarioError(f'scenario {name!r}: unknown (known: {", ".join(SCENARIOS)})')
     return SCENARIOS[name](params if params is not None else ScenarioParams())
-
-
-def load_waypoints_yaml(path: Path) -> Scenario:
-    """Read a waypoint scenario file.
-
-    Format::
-
-        name: box                     # optional, default: the file stem
-        duration_s: 60.0
-        interpolation: hold           # optional: hold (default) or linear
-        waypoints:                    # [t_s, x_m, y_m, psi_rad] or a mapping of those keys
-          - [0.0, 0.0, 0.0, 0.0]
-          - {t_s: 10.0, x_m: 0.1, y_m: 0.0, psi_rad: 0.0}
-
-    :param path: the YAML file.
-    :return: the scenario.
-    :raises ScenarioError: naming the file and the offending key or row.
-    """
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(f'{path}: cannot read ({exc.strerror})') from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f'{path}: not valid YAML ({exc})') from None
-    if not isinstance(data, dict):
-        raise ScenarioError(f'{path}: must be a mapping with duration_s and waypoints')
-    known = {'name', 'duration_s', 'interpolation', 'waypoints'}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ScenarioError(
-            f'{path}: {unknown[0]}: unknown key (known: {", ".join(sorted(known))})'
-        )
-    for key in ('duration_s', 'waypoints'):
-        if key not in data:
-            raise ScenarioError(f'{path}: {key}: missing')
-    raw = data['waypoints']
-    if not isinstance(raw, list):
-        raise ScenarioError(f'{path}: waypoints = {raw!r}: must be a list')
-    rows = []
-    for i, item in enumerate(raw):
-        if isinstance(item, dict):
-            missing = [f for f in _WAYPOINT_FIELDS if f not in item]
-            extra = sorted(set(item) - set(_WAYPOINT_FIELDS))
-            if missing or extra:
-                bad = f'missing {missing[0]}' if missing else f'unknown key {extra[0]}'
-                raise ScenarioError(
-                    f'{path}: waypoints[{i}]: {bad} (keys: {", ".join(_WAYPOINT_FIELDS)})'
-                )
-            rows.append([item[f] for f in _WAYPOINT_FIELDS])
-        else:
-            rows.append(item)
-    name = data.get('name', path.stem)
-    if not isinstance(name, str):
-        raise ScenarioError(f'{path}: name = {name!r}: must be a string')
-    try:
-        return waypoints(rows, data['duration_s'], data.get('interpolation', 'hold'), name)
-    except ScenarioError as exc:
-        raise ScenarioError(f'{path}: {exc}') from None
