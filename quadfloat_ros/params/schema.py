@@ -28,6 +28,7 @@ from typing import Any
 
 import yaml
 
+from quadfloat_ros.params.sensors import ImuParams, LidarParams
 from quadfloat_ros.params.spec import (
     ConfigError,
     ParamSpec,
@@ -40,8 +41,6 @@ from quadfloat_ros.params.spec import (
 from quadfloat_ros.params.vehicle import (
     WALL_CONTACT_MAX_RATE_DT,
     EnvironmentParams,
-    ImuParams,
-    LidarParams,
     PlantParams,
     VehicleParams,
     check_wall_contact,
@@ -462,8 +461,6 @@ class TeensyParams:
     )
 
 
-#: Largest (fastest contact rate) x (RK4 step) that :func:`check_wall_contact` accepts:
-#: RK4 is stable to about 2.8, and at 1 its error per step is still small.
 _SECTIONS = {
     'vehicle': VehicleParams,
     'environment': EnvironmentParams,
