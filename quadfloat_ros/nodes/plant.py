@@ -29,32 +29,27 @@ import json
 import math
 from pathlib import Path
 import time
-from typing import cast
 
 from nav_msgs.msg import Odometry
-import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import Bool
 
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
-from quadfloat_ros.model.geometry import quaternion_from_euler, rotation_matrix
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.model.sensors import ImuModel, LidarModel
+from quadfloat_ros.nodes.plant_outputs import PlantOutputs, floats
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError, check_wall_contact
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
-from quadfloat_ros.sim.schedule import LidarSchedule
 from quadfloat_ros.sim.simulator import Simulator
 
 # Wall time the graph may take to answer the very first sample (processes starting).
@@ -64,12 +59,6 @@ WATCHDOG_PERIOD_S = 0.01
 WAIT_LOG_PERIOD_S = 1.0
 # Period of the last /clock's repeats after the stop.
 RESEND_PERIOD_S = 0.2
-
-
-def _floats(values: object) -> Sequence[float]:
-    """A numpy array as the ``Sequence[float]`` the writers and the model take (typing
-    only: no copy on the per-tick path)."""
-    return cast('Sequence[float]', values)
 
 
 class PlantNode(Node):
@@ -114,61 +103,44 @@ class PlantNode(Node):
         if stop_at_s < 0:
             raise ConfigError(f'stop_at_s = {stop_at_s}: must be >= 0')
         # Fault injection (tests, drills): a sensor stream that stops at a sim time.
-        self._fault_stop_ns = {
+        fault_stop_ns = {
             'imu': self._declare_fault_stop('fault_imu_stop_at_s'),
             'lidar': self._declare_fault_stop('fault_lidar_stop_at_s'),
         }
         self._stop_at_ns = int(round(stop_at_s * 1e9)) if stop_at_s > 0 else None
         self._vehicle = cfg['vehicle']
         self._p = cfg['plant']
-        self._imu_p = cfg['imu']
-        self._lidar_p = cfg['lidar']
         # The hull stops at the wall (environment.wall_contact); the rules spanning
         # sections are checked here as load_config does.
         check_wall_contact(self._vehicle, cfg['environment'], self._p)
         self._model = PlantModel(self._vehicle, cfg['environment'])
         self._mixer = Mixer(self._vehicle)
-        self._env = Environment(cfg['environment'])
-        self._imu = ImuModel(self._imu_p, seed=self._p.seed)
-        self._lidar = LidarModel(self._lidar_p, self._env, seed=self._p.seed + 1)
-        start = self._env.start_pose()
+        env = Environment(cfg['environment'])
+        start = env.start_pose()
         # The tick (held command, stale -> zero thrust, RK4 substeps) is the core's.
         self._sim = Simulator(
             self._model,
             self._mixer,
-            _floats(
-                self._model.initial_state(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad)
-            ),
+            floats(self._model.initial_state(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad)),
             control_rate_hz=self._p.control_rate_hz,
             physics_rate_hz=self._p.physics_rate_hz,
             command_timeout_s=self._p.command_timeout_s,
         )
         self._tick_ns = self._sim.tick_ns
-        self._lidar_schedule = LidarSchedule(self._p.control_rate_hz, self._lidar_p.rate_hz)
-        lp = self._lidar_p
-        sample0 = self._imu.sample(
-            self._state, (0.0, 0.0, self._vehicle.gravity_m_s2), (0.0, 0.0, 0.0)
+        # Every output as CDR bytes built once; each tick writes stamps and values into
+        # them (the sensor models, the LiDAR schedule and the fault injection are there).
+        self._outputs = PlantOutputs(
+            self._model,
+            cfg['imu'],
+            cfg['lidar'],
+            env,
+            seed=self._p.seed,
+            control_rate_hz=self._p.control_rate_hz,
+            clock_rate_hz=self._p.clock_rate_hz,
+            fault_stop_ns=fault_stop_ns,
+            state0=self._state,
+            gravity_m_s2=self._vehicle.gravity_m_s2,
         )
-        self._imu = ImuModel(self._imu_p, seed=self._p.seed)  # restart the noise stream
-        # Every output as CDR bytes built once (frames, covariances, limits); each tick
-        # writes stamps and values into them and publishes the bytes.
-        self._out_clock = messages.clock_writer()
-        self._out_truth = messages.odometry_writer()
-        self._out_front = messages.range_writer(
-            'lidar_front', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
-        )
-        self._out_left = messages.range_writer(
-            'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
-        )
-        self._out_imu = messages.imu_writer(
-            self._imu_p.frame_id,
-            _floats(sample0.orientation_covariance_diag),
-            _floats(sample0.angular_velocity_covariance_diag),
-            _floats(sample0.linear_acceleration_covariance_diag),
-        )
-        self._last_clock = self._out_clock.write(0)
-        self._clock_period_ns = int(round(messages.NS_PER_S / self._p.clock_rate_hz))
-        self._clock_bin: int | None = None
 
         # Counters reported at the end (and in stats_path).
         self.ticks = 0
@@ -197,14 +169,8 @@ class PlantNode(Node):
             values=lambda: [('mode', self._p.mode), ('ticks', self.ticks)],
         )
         health = self._diag.health
-        control_hz, lidar_hz = self._p.control_rate_hz, self._lidar_p.rate_hz
-        health.add_input('motors/thrust_cmd', control_hz)
-        for topic, hz in (
-            ('imu/raw', control_hz),
-            ('lidar/front/range', lidar_hz),
-            ('lidar/left/range', lidar_hz),
-            ('sim/ground_truth', control_hz),
-        ):
+        health.add_input('motors/thrust_cmd', self._p.control_rate_hz)
+        for topic, hz in self._outputs.rates_hz.items():
             health.add_output(topic, hz)
         for fault in ('deadline_misses', 'commands_rejected', 'commands_clamped', 'stale_holds'):
             health.add_fault(fault)
@@ -224,6 +190,7 @@ class PlantNode(Node):
             'lidar/left/range': self._pub_left,
             'sim/ground_truth': self._pub_truth,
         }
+        self._pubs = {'/clock': self._pub_clock, **by_topic}
         unknown = [t for t in self._wait_for_topics if t and t not in by_topic]
         if unknown:
             raise ConfigError(
@@ -272,22 +239,14 @@ class PlantNode(Node):
             raise ConfigError(f'{name} = {at_s}: must be >= 0')
         return int(round(at_s * 1e9)) if at_s > 0 else None
 
-    def _faulted(self, stream: str, ns: int) -> bool:
-        at = self._fault_stop_ns[stream]
-        return at is not None and ns >= at
-
-    # The simulator's time, state and acting wrench.
+    # The simulator's time and state.
     @property
     def _t_ns(self) -> int:
         return self._sim.t_ns
 
     @property
     def _state(self) -> Sequence[float]:
-        return _floats(self._sim.state)
-
-    @property
-    def _wrench(self) -> Sequence[float]:
-        return _floats(self._sim.wrench)
+        return floats(self._sim.state)
 
     # ---------------------------------------------------------------- samples
     def _publish_samples(self) -> None:
@@ -300,58 +259,13 @@ class PlantNode(Node):
         controller needs this tick's pose only for the next tick's answer).
         """
         ns = self._t_ns
-        state = self._state
-        out: list[tuple[Publisher, bytes]] = []
-        # /clock on the first tick of each of its periods, and at the stop (the scenario
-        # ends the run on it): every node works on stamps, none needs a finer sim time.
-        clock_bin = ns // self._clock_period_ns
-        if clock_bin != self._clock_bin or self._stopped():
-            self._clock_bin = clock_bin
-            self._last_clock = self._out_clock.write(ns)
-            out.append((self._pub_clock, self._last_clock))
-        omega_b = self._model.body_rates(state)
-        f_b = self._model.specific_force_body(state, self._wrench)
-        s = self._imu.sample(state, f_b, omega_b)
-        health = self._health
-        if not self._faulted('imu', ns):
-            out.append(
-                (
-                    self._pub_imu,
-                    self._out_imu.write(
-                        ns,
-                        _floats(s.orientation),
-                        _floats(s.angular_velocity),
-                        _floats(s.linear_acceleration),
-                    ),
-                )
-            )
-            health.seen_out('imu/raw', ns)
-        if self._lidar_schedule.is_sample(ns):
-            front, left = self._lidar.sample(state)
-            if not self._faulted('lidar', ns):
-                out.append((self._pub_front, self._out_front.write(ns, front)))
-                out.append((self._pub_left, self._out_left.write(ns, left)))
-                health.seen_out('lidar/front/range', ns)
-                health.seen_out('lidar/left/range', ns)
-        roll, pitch, yaw = float(state[3]), float(state[4]), float(state[5])
-        v_body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(state[6:9])
-        out.append(
-            (
-                self._pub_truth,
-                messages.write_odometry(
-                    self._out_truth,
-                    ns,
-                    state,
-                    _floats(quaternion_from_euler(roll, pitch, yaw)),
-                    omega_b,
-                    _floats(v_body),
-                ),
-            )
-        )
-        health.seen_out('sim/ground_truth', ns)
+        out = self._outputs.tick(ns, self._state, floats(self._sim.wrench), self._stopped())
+        for topic, _ in out:
+            if topic != '/clock':
+                self._health.seen_out(topic, ns)
         self._sent_wall[self._t_ns] = time.perf_counter()
-        for pub, data in out:
-            pub.publish(data)
+        for topic, data in out:
+            self._pubs[topic].publish(data)
         self._waiting_since = time.monotonic()
         self._wait_logged = 0
 
@@ -470,7 +384,7 @@ class PlantNode(Node):
         missed, the run would otherwise never end.
         """
         if time.monotonic() - self._waiting_since > RESEND_PERIOD_S:
-            self._pub_clock.publish(self._last_clock)
+            self._pub_clock.publish(self._outputs.last_clock)
             self._waiting_since = time.monotonic()
 
     def _on_watchdog(self) -> None:
