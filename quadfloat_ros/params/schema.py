@@ -14,6 +14,12 @@ key, the value and the rule that failed.  Nodes declare their ROS parameters fro
 same schema (see ``quadfloat_ros.params.ros``), so a range written here is enforced
 everywhere.
 
+The sections are defined in :mod:`~quadfloat_ros.params.vehicle` (``vehicle``,
+``environment``, ``plant``), :mod:`~quadfloat_ros.params.sensors` (``imu``, ``lidar``),
+:mod:`~quadfloat_ros.params.control` (``controller``, ``mixer``, ``scenario``,
+``supervisor``) and here (``diagnostics``, ``view``, ``teensy``); :class:`Config` holds
+them all, and every one can be imported from here.
+
 This module does not import rclpy.
 """
 
@@ -22,12 +28,17 @@ from __future__ import annotations
 from collections.abc import Mapping
 import dataclasses
 from dataclasses import dataclass
-import math
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from quadfloat_ros.params.control import (
+    ControllerParams,
+    MixerParams,
+    ScenarioParams,
+    SupervisorParams,
+)
 from quadfloat_ros.params.sensors import ImuParams, LidarParams
 from quadfloat_ros.params.spec import (
     ConfigError,
@@ -71,251 +82,6 @@ __all__ = [
     'SupervisorParams',
     'DiagnosticsParams',
 ]
-
-
-@dataclass(frozen=True, kw_only=True)
-class ControllerParams:
-    """x, y, yaw PI loops (eq. control_eta with K_* = PI)."""
-
-    rate_hz: float = param(
-        100.0, unit='Hz', min=1.0, max=1000.0, doc='controller rate when not driven by samples'
-    )
-    base_thrust_n: float = param(
-        2.0,
-        unit='N',
-        min=0.0,
-        read_only=False,
-        doc='T_tot held while sailing; tilting it gives F_x, F_y',
-    )
-    kp_x: float = param(
-        0.0,
-        min=0.0,
-        unit='N m/m',
-        read_only=False,
-        doc='proportional gain, x error -> pitch torque',
-    )
-    ki_x: float = param(
-        0.0,
-        min=0.0,
-        unit='N m/(m s)',
-        read_only=False,
-        doc='integral gain, x error -> pitch torque',
-    )
-    kp_y: float = param(
-        0.0,
-        min=0.0,
-        unit='N m/m',
-        read_only=False,
-        doc='proportional gain, y error -> roll torque',
-    )
-    ki_y: float = param(
-        0.0,
-        min=0.0,
-        unit='N m/(m s)',
-        read_only=False,
-        doc='integral gain, y error -> roll torque',
-    )
-    kp_yaw: float = param(
-        0.0,
-        min=0.0,
-        unit='N m/rad',
-        read_only=False,
-        doc='proportional gain, yaw error -> yaw torque',
-    )
-    ki_yaw: float = param(
-        0.0,
-        min=0.0,
-        unit='N m/(rad s)',
-        read_only=False,
-        doc='integral gain, yaw error -> yaw torque',
-    )
-    torque_limit_roll_pitch_n_m: float = param(
-        0.3,
-        unit='N m',
-        min=0.0,
-        min_exclusive=True,
-        read_only=False,
-        doc='output limit of the x and y loops',
-    )
-    torque_limit_yaw_n_m: float = param(
-        0.05,
-        unit='N m',
-        min=0.0,
-        min_exclusive=True,
-        read_only=False,
-        doc='output limit of the yaw loop',
-    )
-    sensor_timeout_s: float = param(
-        0.2,
-        unit='s',
-        min=0.0,
-        min_exclusive=True,
-        doc='sim time without a pose before the output is zero torque',
-    )
-
-
-@dataclass(frozen=True, kw_only=True)
-class MixerParams:
-    """Allocation of (T_tot, tau) to the four motors."""
-
-    saturation_policy: str = param(
-        'prioritise_attitude',
-        unit='-',
-        choices=('prioritise_attitude', 'scale_all'),
-        doc='what gives way at a motor limit (docs/model.md)',
-    )
-
-
-@dataclass(frozen=True, kw_only=True)
-class ScenarioParams:
-    """Reference signals of the paper's experiments (eqs. y_step, psi_step, validation).
-
-    ``quadfloat_ros.sim.scenario`` builds the named scenarios from these values.
-    """
-
-    y_step_time_s: float = param(5.0, unit='s', min=0.0, doc='t_step of eq. y_step')
-    y_step_size_m: float = param(0.1, unit='m', doc='y_d after t_step (paper: 0.1 m)')
-    y_step_duration_s: float = param(
-        200.0,
-        unit='s',
-        min=0.0,
-        min_exclusive=True,
-        doc='length of the y-step run (paper settles at 148 s)',
-    )
-    psi_stair_rad: float = param(0.1745, unit='rad', doc='stair height of eq. psi_step')
-    psi_stair_period_s: float = param(
-        5.0,
-        unit='s',
-        min=0.0,
-        min_exclusive=True,
-        doc='time on each stair of eq. psi_step (paper: 5 s)',
-    )
-    psi_n_stairs: int = param(
-        4, unit='-', min=1, max=1000, doc='number of stairs climbed after the first 0 rad stair'
-    )
-    impulse_start_s: float = param(
-        1.0, unit='s', min=0.0, doc='start of the open-loop torque pulse'
-    )
-    impulse_duration_s: float = param(
-        1.5, unit='s', min=0.0, min_exclusive=True, doc='length of the torque pulse (paper: 1.5 s)'
-    )
-    impulse_roll_torque_n_m: float = param(
-        0.1, unit='N m', doc='tau_phi pulse of the roll validation (0.1)'
-    )
-    impulse_pitch_torque_n_m: float = param(
-        0.1, unit='N m', doc='tau_theta pulse of the pitch validation (0.1)'
-    )
-    impulse_yaw_torque_n_m: float = param(
-        0.005, unit='N m', doc='tau_psi pulse of the yaw validation (0.005)'
-    )
-    impulse_thrust_n: float = param(
-        2.0,
-        unit='N',
-        min=0.0,
-        doc='T_tot held during the open-loop runs, so the motors can make a torque of either sign',
-    )
-    impulse_run_duration_s: float = param(
-        10.0, unit='s', min=0.0, min_exclusive=True, doc='length of each open-loop validation run'
-    )
-    hold_duration_s: float = param(
-        30.0, unit='s', min=0.0, min_exclusive=True, doc='length of the hold-position run'
-    )
-
-
-@dataclass(frozen=True, kw_only=True)
-class SupervisorParams:
-    """Arming, e-stop and failsafes between the mixer and the motors.
-
-    ``quadfloat_ros.safety.supervisor`` applies them; ``docs/supervisor.md`` has the state
-    diagram, the failsafe table and the arming checks.  Times are sim time.
-    """
-
-    auto_arm: bool = param(
-        True,
-        unit='-',
-        doc='arm once, as soon as the pre-arm checks first pass (the sim '
-        'bringup); never again after a disarm, failsafe or e-stop; '
-        'false: only the arm service arms (the vehicle)',
-    )
-    max_tilt_rad: float = param(
-        0.3,
-        unit='rad',
-        min=0.0,
-        min_exclusive=True,
-        max=0.5 * math.pi,
-        doc='tilt acos(cos roll cos pitch) beyond which the motors go '
-        'off on that very IMU sample (paper: unstable above '
-        '0.3 rad)',
-    )
-    arm_max_tilt_rad: float = param(
-        0.1,
-        unit='rad',
-        min=0.0,
-        min_exclusive=True,
-        max=0.5 * math.pi,
-        doc='pre-arm: largest tilt at which arming is accepted (at most max_tilt_rad)',
-    )
-    imu_timeout_s: float = param(
-        0.1,
-        unit='s',
-        min=0.0,
-        min_exclusive=True,
-        doc='no finite IMU sample for longer than this: motors off; '
-        'also the pre-arm freshness of the IMU',
-    )
-    lidar_timeout_s: float = param(
-        0.2,
-        unit='s',
-        min=0.0,
-        min_exclusive=True,
-        doc='no valid LiDAR position for longer than this: position '
-        'loop off (roll and pitch torque 0, thrust and yaw '
-        'kept); also the pre-arm freshness of both LiDARs '
-        '(= controller.sensor_timeout_s)',
-    )
-    lidar_motors_off_timeout_s: float = param(
-        2.0,
-        unit='s',
-        min=0.0,
-        min_exclusive=True,
-        doc='no valid LiDAR position for longer than this: motors off (> lidar_timeout_s)',
-    )
-    bounds_margin_m: float = param(
-        0.02,
-        unit='m',
-        min=0.0,
-        doc='how far the hull (vehicle.hull_radius_m) may reach past '
-        'the pool or pipe wall in the position estimate before '
-        'it counts as outside (contact, LiDAR noise)',
-    )
-    bounds_timeout_s: float = param(
-        0.1,
-        unit='s',
-        min=0.0,
-        doc='outside the bounds for at least this long: motors off '
-        '(0: on the first position outside)',
-    )
-    command_timeout_s: float = param(
-        0.1,
-        unit='s',
-        min=0.0,
-        min_exclusive=True,
-        doc='a thrust command older than this when it reaches the supervisor gives zero thrust',
-    )
-
-    def __post_init__(self) -> None:
-        _rule(
-            self.arm_max_tilt_rad <= self.max_tilt_rad,
-            'supervisor.arm_max_tilt_rad',
-            self.arm_max_tilt_rad,
-            f'must not exceed supervisor.max_tilt_rad = {self.max_tilt_rad}',
-        )
-        _rule(
-            self.lidar_motors_off_timeout_s > self.lidar_timeout_s,
-            'supervisor.lidar_motors_off_timeout_s',
-            self.lidar_motors_off_timeout_s,
-            f'must exceed supervisor.lidar_timeout_s = {self.lidar_timeout_s}',
-        )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -8,7 +8,8 @@ mapping of raw values against that schema and raises :class:`ConfigError` naming
 key, the value and the rule that failed.  Nodes declare their ROS parameters from the
 same schema (see ``quadfloat_ros.params.ros``), so a range written here is enforced
 everywhere.  The sections themselves are in :mod:`quadfloat_ros.params.vehicle` (the
-vehicle, its world and its simulation), :mod:`quadfloat_ros.params.sensors` and
+vehicle, its world and its simulation), :mod:`quadfloat_ros.params.sensors`,
+:mod:`quadfloat_ros.params.control` (the control chain) and
 :mod:`quadfloat_ros.params.schema` (the rest, the whole file, loading).
 
 This module does not import rclpy.
