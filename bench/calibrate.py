@@ -51,7 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from mass_budget import RHO, G, MassProperties, mass_properties, print_mass_budget
 
-from quadfloat_ros.analysis import paper
+from quadfloat_ros.analysis import paper, paper_sim
 from quadfloat_ros.control import tuning
 from quadfloat_ros.params.schema import Config
 from quadfloat_ros.sim.closed_loop import simulate
@@ -272,7 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     # The paper-sim configuration (no motor dynamics): the first calibration is of the
     # paper's simulation column (config/paper-sim.yaml holds its results).
-    base = paper.paper_sim_config()
+    base = paper_sim.paper_sim_config()
     t0 = time.perf_counter()
     if not args.check:
         mp = mass_properties()

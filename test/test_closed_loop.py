@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 
-from quadfloat_ros.analysis import paper
+from quadfloat_ros.analysis import paper_sim
 from quadfloat_ros.control import tuning
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
@@ -28,7 +28,7 @@ from quadfloat_ros.sim.waypoints import waypoints
 
 # The tick-by-tick comparisons with the bare plant below need the motors off: the
 # paper-sim configuration (the motors' own tests: test_actuator.py).
-CFG = paper.paper_sim_config()
+CFG = paper_sim.paper_sim_config()
 
 
 def _fast_settling_config(start_yaw_rad=0.0):

@@ -17,14 +17,14 @@ import math
 
 import pytest
 
-from quadfloat_ros.analysis import paper
+from quadfloat_ros.analysis import paper, paper_sim
 from quadfloat_ros.analysis.metrics import deviation_pct
 from quadfloat_ros.control import tuning
 from quadfloat_ros.params.schema import ConfigError, load_config
 from quadfloat_ros.sim.closed_loop import simulate
 from quadfloat_ros.sim.scenario import build_scenario
 
-CFG = paper.paper_sim_config()
+CFG = paper_sim.paper_sim_config()
 VEHICLE_CFG = load_config()
 
 
@@ -218,8 +218,8 @@ def test_the_csv_has_both_calibrations_side_by_side(experiment_rows):
 def test_the_overlay_only_changes_keys_the_default_file_has(tmp_path):
     base = tmp_path / 'quadfloat.yaml'
     base.write_text('vehicle: {mass_kg: 1.0}\ncontroller: {kp_x: 0.1}\n')
-    (tmp_path / paper.PAPER_SIM_OVERLAY).write_text('vehicle: {mass_kgg: 2.0}\n')
+    (tmp_path / paper_sim.PAPER_SIM_OVERLAY).write_text('vehicle: {mass_kgg: 2.0}\n')
     with pytest.raises(ConfigError, match='vehicle.mass_kgg is not in'):
-        paper.merged_parameters(base, tmp_path / paper.PAPER_SIM_OVERLAY)
-    written = paper.paper_sim_config_file(tmp_path / 'out')
+        paper_sim.merged_parameters(base, tmp_path / paper_sim.PAPER_SIM_OVERLAY)
+    written = paper_sim.paper_sim_config_file(tmp_path / 'out')
     assert load_config(written) == CFG

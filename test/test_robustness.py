@@ -14,7 +14,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from quadfloat_ros.analysis import paper
+from quadfloat_ros.analysis import paper_sim
 from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.control import robustness, tuning
 from quadfloat_ros.control.robustness import RobustTarget
@@ -23,7 +23,7 @@ from quadfloat_ros.params.schema import load_config
 
 # The 'configured gains' of these tests are the paper-sim ones (first calibration, no
 # motor model); the default file's are the second calibration, designed with the motors.
-CFG = paper.paper_sim_config()
+CFG = paper_sim.paper_sim_config()
 VEHICLE_CFG = load_config()
 ACTUATORS = robustness.paper_actuators()
 

@@ -87,7 +87,7 @@ PERTURBED: dict[str, tuple[str, int | None]] = {
     'motor_delay_s': ('motor_delay_s', None),
 }
 #: Table 1's columns a fleet is compared with, and the configuration each one is for:
-#: 'sim' the paper's simulation (``paper.paper_sim_config``: motors off, the first
+#: 'sim' the paper's simulation (``paper_sim.paper_sim_config``: motors off, the first
 #: calibration), 'exp' its experiment (the configuration as loaded: the vehicle's).
 COLUMNS = ('sim', 'exp')
 #: How the figures and files name each column.

@@ -13,30 +13,23 @@ the step (see :mod:`quadfloat_ros.analysis.metrics`).
 settling band 2 %): the y step from ``t_step`` to the end of the run, and one psi stair
 (by default the first, 0 -> 0.1745 rad, analysed until the next stair, as the paper
 does).  :func:`compare` puts them next to the table and checks each against the
-simulation column with a tolerance (the project's +-20 %).
+simulation column with a tolerance (the project's +-20 %).  The design targets of the
+two calibrations are here too; the paper-sim configuration that the first one runs on is
+:mod:`quadfloat_ros.analysis.paper_sim`.
 
 This module does not import rclpy.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
-from pathlib import Path
-from typing import Any
 
 import numpy as np
-import yaml
 
 from quadfloat_ros.analysis.metrics import StepMetrics, deviation_pct, segment_steps, step_metrics
 from quadfloat_ros.control.tuning import PIDTUNE_DEFAULT_PHASE_MARGIN_DEG, DesignTargets
-from quadfloat_ros.params.schema import (
-    Config,
-    ConfigError,
-    default_config_path,
-    load_yaml_parameters,
-)
 from quadfloat_ros.sim.closed_loop import Trajectory
 
 __all__ = [
@@ -55,15 +48,8 @@ __all__ = [
     'format_table',
     'max_abs_tilt_rad',
     'TILT_LIMIT_RAD',
-    'as_dict',
     'PAPER_DESIGN_TARGETS',
     'EXPERIMENT_DESIGN_TARGETS',
-    'PAPER_SIM_OVERLAY',
-    'paper_sim_overlay_path',
-    'merged_parameters',
-    'write_parameters',
-    'paper_sim_config_file',
-    'paper_sim_config',
     'csv_rows',
 ]
 
@@ -107,9 +93,6 @@ EXPERIMENT_DESIGN_TARGETS = DesignTargets(
     on_infeasible='lower_margin',
     definition='response_time',
 )
-#: The overlay (next to ``quadfloat.yaml``) that turns the default configuration into
-#: the paper's simulation: no motor dynamics, the first calibration's damping and gains.
-PAPER_SIM_OVERLAY = 'paper-sim.yaml'
 
 
 class PaperError(ValueError):
@@ -395,83 +378,6 @@ def format_table(rows: Sequence[ComparisonRow], digits: int = 4) -> str:
             cells += [_cell(r.ours_exp, r.ours_exp_settled, digits), f'{r.deviation_exp_pct:.2f}']
         lines.append(','.join(cells))
     return '\n'.join(lines)
-
-
-def as_dict(rows: Sequence[ComparisonRow]) -> dict[str, dict[str, float]]:
-    """Return ``{signal: {metric: ours}}`` (for logs and JSON).
-
-    :param rows: from :func:`compare`.
-    :return: nested mapping.
-    """
-    out: dict[str, dict[str, float]] = {}
-    for r in rows:
-        out.setdefault(r.signal, {})[r.metric] = r.ours
-    return out
-
-
-# --------------------------------------------------------------------------------------
-# The two configurations: the paper's simulation (an overlay) and the vehicle (default)
-# --------------------------------------------------------------------------------------
-
-
-def paper_sim_overlay_path(base: Path | None = None) -> Path:
-    """``paper-sim.yaml`` beside the base configuration (default ``quadfloat.yaml``)."""
-    base = Path(base) if base is not None else default_config_path()
-    return base.parent / PAPER_SIM_OVERLAY
-
-
-def merged_parameters(base: Path, overlay: Path) -> dict[str, dict[str, Any]]:
-    """``{section: {key: value}}`` of ``base`` with the keys of ``overlay`` replaced.
-
-    :raises ConfigError: on an overlay section or key the base file does not have
-        (a misspelt key would silently change nothing).
-    """
-    raw = {k: dict(v or {}) for k, v in load_yaml_parameters(base).items()}
-    for section, keys in load_yaml_parameters(overlay).items():
-        if section not in raw or not isinstance(keys, Mapping):
-            raise ConfigError(f'{overlay}: section {section!r} is not in {base}')
-        for key, value in keys.items():
-            if key not in raw[section]:
-                raise ConfigError(f'{overlay}: {section}.{key} is not in {base}')
-            raw[section][key] = value
-    return raw
-
-
-def write_parameters(raw: Mapping[str, Mapping[str, Any]], path: Path, header: str) -> Path:
-    """Write ``{section: {key: value}}`` as a ROS 2 parameters file (``/**:``)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    body = yaml.safe_dump(
-        {'/**': {'ros__parameters': {s: dict(k) for s, k in raw.items()}}},
-        sort_keys=False,
-        default_flow_style=None,
-    )
-    path.write_text(''.join(f'# {line}\n' for line in header.splitlines()) + body)
-    return path
-
-
-def paper_sim_config_file(out_dir: Path, base: Path | None = None) -> Path:
-    """Write ``DIR/paper-sim.yaml``: the base file with the paper-sim overlay applied.
-
-    A complete parameters file, so that every node of the graph reads it with
-    ``--params-file`` like any other.
-    """
-    base = Path(base) if base is not None else default_config_path()
-    overlay = paper_sim_overlay_path(base)
-    raw = merged_parameters(base, overlay)
-    Config.from_mapping(raw, source=str(overlay))  # validated before a node sees it
-    return write_parameters(
-        raw,
-        Path(out_dir) / PAPER_SIM_OVERLAY,
-        f'Generated by quadfloat paper: {base.name} with {overlay.name} applied.',
-    )
-
-
-def paper_sim_config(base: Path | None = None) -> Config:
-    """The validated paper-sim configuration (no file written)."""
-    base = Path(base) if base is not None else default_config_path()
-    overlay = paper_sim_overlay_path(base)
-    return Config.from_mapping(merged_parameters(base, overlay), source=str(overlay))
 
 
 def csv_rows(rows: Sequence[ComparisonRow]) -> list[list[str]]:

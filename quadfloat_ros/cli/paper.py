@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from quadfloat_ros.analysis import paper
+from quadfloat_ros.analysis import paper, paper_sim
 from quadfloat_ros.analysis.metrics import StepMetrics, StepMetricsError, segment_steps
 from quadfloat_ros.analysis.replay import read_series
 from quadfloat_ros.bag import open_bag
@@ -233,7 +233,7 @@ def run_paper(
     # The simulation column is run on the paper-sim overlay of the default file (motors
     # off), the experimental one on the default file itself (docs/calibration.md).
     experiment = config is None
-    config = paper.paper_sim_config_file(out) if config is None else config
+    config = paper_sim.paper_sim_config_file(out) if config is None else config
     runs = list(CONTROL_RUNS) + (list(VALIDATION_RUNS) if validation else [])
     runs += [f'{EXP_PREFIX}{name}' for name in CONTROL_RUNS] if experiment else []
     durations = {'y-step': y_duration_s, 'psi-staircase': psi_duration_s}
