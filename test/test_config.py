@@ -126,6 +126,12 @@ INVALID_VALUES = [
         [1.5, 'x', 6.0, 0.12, 0.12, 0.012],
         "vehicle.damping_linear[1] = 'x': must be a number",
     ),
+    (
+        'vehicle',
+        'damping_linear',
+        [0.12, 0.12, 6, 0.07423, 0.07804, 0.0712],
+        '6, 0.07423, 0.07804, 0.0712]: mixes integers and decimals, which ROS 2 refuses',
+    ),
     # wrong type
     ('vehicle', 'mass_kg', 'heavy', "'heavy': must be a number in kg"),
     ('vehicle', 'mass_kg', True, 'True: must be a number'),
@@ -161,6 +167,21 @@ def test_invalid_value_is_rejected_naming_key_and_value(
     assert f'{section}.{key}' in message
     assert text in message
     assert str(tmp_path / 'params.yaml') in message
+
+
+def test_mixed_array_is_what_rcl_refuses_and_whole_numbers_alone_are_fine(tmp_path, default_raw):
+    """The mixed-array rule is rcl's: its parser refuses the file; all-integer is accepted."""
+    import rclpy
+
+    raw = copy.deepcopy(default_raw)
+    raw['vehicle']['damping_quadratic'] = [0, 0, 0, 0, 0, 0]
+    assert load_config(write_params(tmp_path, raw)).vehicle.damping_quadratic == (0.0,) * 6
+    raw['vehicle']['damping_linear'] = [0.12, 0.12, 6, 0.07423, 0.07804, 0.0712]
+    path = write_params(tmp_path, raw)
+    context = rclpy.Context()
+    with pytest.raises(RuntimeError, match='Sequence should be of same type'):
+        rclpy.init(args=['--ros-args', '--params-file', str(path)], context=context)
+    rclpy.try_shutdown(context=context)
 
 
 def test_wall_contact_off_lifts_the_wall_rules(tmp_path, default_raw):

@@ -133,6 +133,13 @@ def _coerce(key: str, value: Any, f: dataclasses.Field, spec: ParamSpec) -> Any:
             raise ConfigError(f'{key} = {value!r}: must be a list of numbers')
         if spec.length is not None and len(value) != spec.length:
             raise ConfigError(f'{key} = {value!r}: must have {spec.length} elements')
+        kinds = {type(v) for v in value}
+        if kinds == {int, float}:
+            # rcl's parameters-file parser refuses a sequence of mixed types.
+            raise ConfigError(
+                f'{key} = {value!r}: mixes integers and decimals, which ROS 2 refuses in a '
+                'parameters file; write every element with a decimal point (6.0, not 6)'
+            )
         return tuple(_check_number(f'{key}[{i}]', v, spec) for i, v in enumerate(value))
     if 'int' in kind and 'float' not in kind:
         if isinstance(value, bool) or not isinstance(value, int):
