@@ -197,8 +197,15 @@ def test_wall_contact_off_lifts_the_wall_rules(tmp_path, default_raw):
 def test_missing_required_key_is_named(tmp_path, default_raw):
     raw = copy.deepcopy(default_raw)
     del raw['vehicle']['mass_kg']
-    with pytest.raises(ConfigError, match=r'vehicle\.mass_kg: missing \(required, kg'):
+    with pytest.raises(ConfigError, match=r'vehicle\.mass_kg: missing \(required, kg') as info:
         load_config(write_params(tmp_path, raw))
+    assert 'a configuration file must be complete: copy quadfloat.yaml' in str(info.value)
+
+
+def test_the_paper_sim_overlay_alone_says_it_is_not_complete():
+    overlay = default_config_path().with_name('paper-sim.yaml')
+    with pytest.raises(ConfigError, match='overlay such as paper-sim.yaml is applied on it'):
+        load_config(overlay)
 
 
 def test_missing_section_with_required_keys_names_the_first_key(tmp_path, default_raw):

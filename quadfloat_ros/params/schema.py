@@ -360,7 +360,15 @@ def load_config(path: Path | None = None) -> Config:
     try:
         return Config.from_mapping(raw, source=str(path))
     except ConfigError as exc:
-        raise ConfigError(f'{path}: {exc}') from None
+        hint = ''
+        if ': missing (required' in str(exc):
+            # A partial file, e.g. the paper-sim overlay given alone.
+            hint = (
+                f'; a configuration file must be complete: copy {default_config_path().name}'
+                ' and change the copy (an overlay such as paper-sim.yaml is applied on it'
+                ' by quadfloat paper)'
+            )
+        raise ConfigError(f'{path}: {exc}{hint}') from None
 
 
 def default_parameters() -> tuple[Path, Mapping[str, Any]]:
