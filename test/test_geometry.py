@@ -8,14 +8,16 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from quadfloat_ros.model.geometry import (
-    GeometryError,
+from quadfloat_ros.model.euler_rates import (
     GimbalLockError,
     body_rates_from_euler_rates,
-    euler_from_quaternion,
-    euler_from_rotation_matrix,
     euler_rate_matrix,
     euler_rates_from_body_rates,
+)
+from quadfloat_ros.model.geometry import (
+    GeometryError,
+    euler_from_quaternion,
+    euler_from_rotation_matrix,
     normalize_quaternion,
     quaternion_conjugate,
     quaternion_from_euler,

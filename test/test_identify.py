@@ -32,11 +32,8 @@ from quadfloat_ros.control.identify import (
     identify,
     trajectory_series,
 )
-from quadfloat_ros.model.geometry import (
-    body_rates_from_euler_rates,
-    quaternion_from_euler,
-    rotation_matrix,
-)
+from quadfloat_ros.model.euler_rates import body_rates_from_euler_rates
+from quadfloat_ros.model.geometry import quaternion_from_euler, rotation_matrix
 from quadfloat_ros.params.schema import Config, load_config
 from quadfloat_ros.ros import messages
 from quadfloat_ros.sim import closed_loop

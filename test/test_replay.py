@@ -42,7 +42,8 @@ from quadfloat_ros.analysis.replay import (
 from quadfloat_ros.bag import BagWriter, MissingTopicError, make_qos_yaml, open_bag
 from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.model.dynamics import PlantModel
-from quadfloat_ros.model.geometry import body_rates_from_euler_rates, quaternion_from_euler
+from quadfloat_ros.model.euler_rates import body_rates_from_euler_rates
+from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.params.schema import load_config
 from quadfloat_ros.ros import messages

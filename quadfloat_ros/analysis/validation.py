@@ -38,7 +38,8 @@ from quadfloat_ros.analysis.series import (
 )
 from quadfloat_ros.bag import BagReader
 from quadfloat_ros.model.dynamics import PlantModel
-from quadfloat_ros.model.geometry import euler_rates_from_body_rates, rotation_matrix
+from quadfloat_ros.model.euler_rates import euler_rates_from_body_rates
+from quadfloat_ros.model.geometry import rotation_matrix
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.params.schema import Config
 from quadfloat_ros.safety.limits import MOTOR_NAMES, CommandRejected, check_thrust_command

@@ -25,7 +25,7 @@ from quadfloat_ros.analysis.replay import (
 )
 from quadfloat_ros.bag import BagReader, open_bag
 from quadfloat_ros.control.identify_result import FloatArray, IdentifyError, PathLike
-from quadfloat_ros.model.geometry import euler_rates_from_body_rates
+from quadfloat_ros.model.euler_rates import euler_rates_from_body_rates
 from quadfloat_ros.params.schema import Config
 from quadfloat_ros.sim.schedule import NS_PER_S
 
@@ -247,7 +247,8 @@ def trajectory_series(
     :param prefix: namespace of the topics.
     :return: the two series.
     """
-    from quadfloat_ros.model.geometry import body_rates_from_euler_rates, rotation_matrix
+    from quadfloat_ros.model.euler_rates import body_rates_from_euler_rates
+    from quadfloat_ros.model.geometry import rotation_matrix
     from quadfloat_ros.safety.limits import MOTOR_NAMES
 
     t_ns = np.round(np.asarray(t_s) * NS_PER_S).astype(np.int64)

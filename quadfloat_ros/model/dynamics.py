@@ -70,7 +70,8 @@ from quadfloat_ros.model.batch_kernel import _BatchKernel
 
 # R (eq. rotation_matrix) and W (eq. transformation_matrix_euler) are the shared ones;
 # re-exported here because the model is written in their terms.
-from quadfloat_ros.model.geometry import euler_rate_matrix, rotation_matrix
+from quadfloat_ros.model.euler_rates import euler_rate_matrix
+from quadfloat_ros.model.geometry import rotation_matrix
 from quadfloat_ros.model.plant_constants import (
     IPHI,
     IPHIDOT,

@@ -10,9 +10,8 @@ Conventions (the paper's, and REP 103):
   ``v_world = R @ v_body``.
 * Quaternions are ``(x, y, z, w)`` as in ``geometry_msgs/Quaternion``, unit norm, and
   returned with ``w >= 0`` so that equal rotations give equal arrays.
-* Body angular velocity and Euler-angle rates: ``omega_b = W(eta) @ eta_dot`` with
-  ``W = [[1, 0, -s_theta], [0, c_phi, c_theta s_phi], [0, -s_phi, c_theta c_phi]]``
-  (eq. transformation_matrix_euler).
+* Body angular velocity and Euler-angle rates (``W(eta)``) are in
+  :mod:`quadfloat_ros.model.euler_rates`.
 
 All functions are pure: they never modify their arguments and return new arrays.
 
@@ -37,7 +36,6 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     'GeometryError',
-    'GimbalLockError',
     'rot_x',
     'rot_y',
     'rot_z',
@@ -51,27 +49,17 @@ __all__ = [
     'quaternion_multiply',
     'quaternion_conjugate',
     'normalize_quaternion',
-    'euler_rate_matrix',
-    'body_rates_from_euler_rates',
-    'euler_rates_from_body_rates',
     'wrap_angle',
 ]
 
 FloatArray = NDArray[np.float64]
 
-# |cos(theta)| below this makes W singular in practice (theta within ~1e-9 rad of
-# +-pi/2): the zyx Euler rates are then undefined, whatever the body rates.
-_GIMBAL_COS_EPS = 1e-9
 # A quaternion whose norm is below this cannot be normalised meaningfully.
 _QUAT_NORM_EPS = 1e-12
 
 
 class GeometryError(ValueError):
     """An input to a rotation helper has the wrong shape or is not a rotation."""
-
-
-class GimbalLockError(GeometryError):
-    """Pitch is at +-pi/2: zyx Euler-angle rates are undefined."""
 
 
 _F64 = np.dtype(np.float64)
@@ -442,56 +430,6 @@ def euler_from_quaternion(q: ArrayLike) -> tuple[float, float, float]:
     return _euler_from_flat(
         _rotation_from_quaternion_flat(*_components(q, 4, 'quaternion (x, y, z, w)'))
     )
-
-
-def euler_rate_matrix(phi: float, theta: float) -> FloatArray:
-    """``W(eta)`` of eq. transformation_matrix_euler: ``omega_b = W @ eta_dot``.
-
-    :param phi: roll in rad.
-    :param theta: pitch in rad.
-    :return: 3x3 matrix (it does not depend on yaw).
-    """
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    return np.array([[1.0, 0.0, -st], [0.0, cf, ct * sf], [0.0, -sf, ct * cf]])
-
-
-def body_rates_from_euler_rates(eta: Sequence[float], eta_dot: ArrayLike) -> FloatArray:
-    """Body angular velocity ``omega_b = W(eta) eta_dot``.
-
-    :param eta: ``(phi, theta, psi)`` in rad.
-    :param eta_dot: ``(phidot, thetadot, psidot)`` in rad/s.
-    :return: ``omega_b`` (3,) in rad/s, resolved in ``base_link``.
-    :raises GeometryError: on wrong shapes.
-    """
-    phi, theta, _ = _components(eta, 3, 'eta')
-    dphi, dtheta, dpsi = _components(eta_dot, 3, 'eta_dot')
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    # W (euler_rate_matrix) times eta_dot, written out.
-    return np.array(
-        [dphi - st * dpsi, cf * dtheta + ct * sf * dpsi, -sf * dtheta + ct * cf * dpsi]
-    )
-
-
-def euler_rates_from_body_rates(eta: Sequence[float], omega_b: ArrayLike) -> FloatArray:
-    """Euler-angle rates ``eta_dot = W(eta)^-1 omega_b`` (eq. generalized_relationship).
-
-    :param eta: ``(phi, theta, psi)`` in rad.
-    :param omega_b: body angular velocity (3,) in rad/s.
-    :return: ``(phidot, thetadot, psidot)`` in rad/s.
-    :raises GimbalLockError: if ``cos(theta)`` is (numerically) zero.
-    :raises GeometryError: on wrong shapes.
-    """
-    phi, theta, _ = _components(eta, 3, 'eta')
-    p, q, r = _components(omega_b, 3, 'omega_b')
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    if abs(ct) < _GIMBAL_COS_EPS:
-        raise GimbalLockError(f'theta = {theta!r} rad: W(eta) is singular at pitch +-pi/2')
-    # Closed-form inverse of W (no matrix solve): the usual zyx kinematic equations.
-    psidot = (sf * q + cf * r) / ct
-    return np.array([p + st * psidot, cf * q - sf * r, psidot])
 
 
 def wrap_angle(angle_rad: float) -> float:
