@@ -1,6 +1,6 @@
 # Overlay on config/quadfloat.yaml: the paper's simulation (Table 1, simulation column).
 # Not a configuration by itself: `quadfloat paper` applies these keys to quadfloat.yaml
-# (quadfloat_ros.analysis.paper.paper_sim_config_file) and runs the graph with the
+# (quadfloat_ros.analysis.paper_sim.paper_sim_config_file) and runs the graph with the
 # result; every key here must exist there. docs/calibration.md, "Two calibrations".
 /**:
   ros__parameters:
