@@ -8,14 +8,15 @@ topic in the node's namespace and ``/clock`` is recorded, discovered at start an
 
 How it records:
 
-- Each topic is subscribed with generic (``raw``) subscriptions, so the CDR bytes go
-  to the bag untouched, with the reliability and durability of its publishers
-  (reliable only if every publisher is; transient local only if every publisher is),
-  and the publishers' offered QoS is stored in the bag's metadata.  The topics of the
-  Quad-float graph are subscribed at start with the graph's QoS (``quadfloat_ros.ros.qos``)
-  so that a run's first samples are not lost to discovery; a publisher that turns out
-  incompatible (e.g. a best-effort micro-ROS publisher) makes the subscription be
-  re-created with matching QoS.
+- Each topic is subscribed with generic (``raw``) subscriptions
+  (:class:`~quadfloat_ros.nodes.recorder_subscriptions.RecorderSubscriptions`), so the
+  CDR bytes go to the bag untouched, with the reliability and durability of its
+  publishers (reliable only if every publisher is; transient local only if every
+  publisher is), and the publishers' offered QoS is stored in the bag's metadata.  The
+  topics of the Quad-float graph are subscribed at start with the graph's QoS
+  (``quadfloat_ros.ros.qos``) so that a run's first samples are not lost to discovery;
+  a publisher that turns out incompatible (e.g. a best-effort micro-ROS publisher) makes
+  the subscription be re-created with matching QoS.
 - The subscriptions belong to a private node (``<name>_io``) with an executor of its
   own, spun by a thread of its own (:class:`~quadfloat_ros.ros.taker.RawTaker`), and
   each batch of messages is written in arrival order.  This keeps the graph's executor
@@ -45,9 +46,8 @@ How it records:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 import contextlib
-from dataclasses import dataclass
 import json
 from pathlib import Path
 import threading
@@ -59,7 +59,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.subscription import Subscription
+from rclpy.subscription import MessageInfo, Subscription
 from rclpy.task import Future
 
 from quadfloat_ros.bag import (
@@ -67,19 +67,24 @@ from quadfloat_ros.bag import (
     BagError,
     BagSummary,
     BagWriter,
-    UnknownMessageTypeError,
-    check_compression,
 )
-from quadfloat_ros.model.frames import FrameError, static_transforms
-from quadfloat_ros.nodes.recording import Recording, RecordingStats, report_text
+from quadfloat_ros.nodes.recorder_subscriptions import RecorderSubscriptions, Subscribed
+from quadfloat_ros.nodes.recording import (
+    Recording,
+    RecordingStats,
+    TopicSelection,
+    check_storage,
+    report_text,
+    tf_mounts,
+)
 from quadfloat_ros.nodes.runner import EXIT_FAILED, EXIT_OK, check_numbers, run_node
 from quadfloat_ros.params.ros import declare_config, declare_typed
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
-from quadfloat_ros.ros.qos import adapted_qos, qos_compatible, qos_profile_dict
+from quadfloat_ros.ros.qos import qos_profile_dict
 from quadfloat_ros.ros.taker import RawTaker
-from quadfloat_ros.ros.tf import TF_SOURCES, TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE, TfDeriver
+from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE, TfDeriver
 from quadfloat_ros.ros.types import (
     CLOCK_TOPIC,
     CLOCK_TYPE,
@@ -94,16 +99,6 @@ DEFAULT_EXCLUDE = ('/rosout', '/parameter_events')
 _STATUS_PERIOD_S = 0.1
 _WAIT_S = 0.05
 _TF_PROFILES = {TF_TOPIC: graph_qos.TF, TF_STATIC_TOPIC: graph_qos.TF_STATIC}
-
-
-@dataclass
-class _Sub:
-    topic: str
-    msgtype: str
-    qos: QoSProfile
-    order: int  # ties of equal receive times: /clock (0) first, then subscription order
-    sub: Subscription[Any] | None = None
-    added: bool = False
 
 
 class RecorderNode(Node):
@@ -168,16 +163,7 @@ class RecorderNode(Node):
             'lidar/pose + imu/data), ground_truth, estimate, or none (no /tf, no /tf_static)',
         )
         cfg = declare_config(self, ['imu', 'lidar', 'diagnostics'])
-        if tf_source not in TF_SOURCES + ('none',):
-            raise ConfigError(
-                f'tf_source = {tf_source!r}: must be one of {", ".join(TF_SOURCES + ("none",))}'
-            )
-        if not isinstance(self.frame_prefix, str):
-            raise ConfigError(f'frame_prefix = {self.frame_prefix!r}: must be a string')
-        try:
-            mounts = static_transforms(cfg['imu'], cfg['lidar'], self.frame_prefix)
-        except FrameError as exc:
-            raise ConfigError(f'frame_prefix = {self.frame_prefix!r}: {exc}') from None
+        mounts = tf_mounts(tf_source, self.frame_prefix, cfg['imu'], cfg['lidar'])
         check_numbers(
             ('queue_depth', depth, '>= 1'),
             ('discovery_period_s', discovery, '> 0'),
@@ -185,18 +171,10 @@ class RecorderNode(Node):
             ('min_free_mb', min_free_mb, '>= 0'),
             ('max_duration_s', self.max_duration_s, '>= 0'),
         )
-        if not all(isinstance(v, str) for v in (output, storage, compression)):
-            raise ConfigError('output, storage and compression must be strings')
-        try:
-            check_compression(storage, compression or None)
-        except BagError as exc:
-            raise ConfigError(
-                f'storage = {storage!r}, compression = {compression!r}: {exc}'
-            ) from None
+        check_storage(output, storage, compression)
         output = output or time.strftime('quadfloat_%Y%m%d_%H%M%S')
         self.depth, self.discovery_period_s = int(depth), float(discovery)
         self._explicit = [self.resolve_topic_name(t) for t in topics]
-        self._exclude = set(exclude) - set(self._explicit)
         self._namespace = self.get_namespace()
         self.tf_source = str(tf_source)
         # What the recorder derives; a TF topic the graph carries and topics lists is
@@ -206,6 +184,10 @@ class RecorderNode(Node):
             for topic, profile in _TF_PROFILES.items()
             if self.tf_source != 'none' and topic not in self._explicit
         }
+        selection = TopicSelection(
+            self._explicit, set(exclude) - set(self._explicit), self._derived, self._namespace
+        )
+        self._wanted = selection.wanted
         tf = None
         if TF_TOPIC in self._derived:
             tf = TfDeriver(
@@ -239,8 +221,6 @@ class RecorderNode(Node):
         self.summary: BagSummary | None = None
         self.error: str | None = None
         self.done: Future = Future()
-        self._subs: dict[str, _Sub] = {}
-        self._lock = threading.Lock()
         self._stop = threading.Event()
         self._closed = False
         # Its counters on /diagnostics at 1 Hz, like every node (made once the bag is
@@ -248,7 +228,18 @@ class RecorderNode(Node):
         self._diag = NodeDiagnostics(self, cfg['diagnostics'], values=self._diagnostic_values)
         self._taker = RawTaker(f'{self.get_name()}_io', self._namespace, self.context)
         self._io = self._taker.node
-        self._presubscribe()
+        self._subs = RecorderSubscriptions(
+            self._taker,
+            writer,
+            self.recording.stats,
+            self._wanted,
+            self.depth,
+            self._create_subscription,
+            self.get_logger(),
+        )
+        known = {self.resolve_topic_name(rel): spec for rel, spec in GRAPH_TOPICS.items()}
+        known[CLOCK_TOPIC] = (CLOCK_TYPE, graph_qos.CLOCK)
+        self._subs.presubscribe(known)
         self._t0 = time.monotonic()
         self._thread = threading.Thread(
             target=self._run, name=f'{self.get_name()} io', daemon=True
@@ -276,17 +267,7 @@ class RecorderNode(Node):
 
     def _diagnostic_values(self) -> list[tuple[str, Value]]:
         recording = getattr(self, 'recording', None)
-        if recording is None:
-            return [('recording', False)]
-        s = recording.stats
-        return [
-            ('recording', True),
-            ('messages', sum(s.counts.values())),
-            ('topics', len(s.counts)),
-            ('dropped', sum(s.drops.values())),
-            ('skipped_topics', len(s.skipped)),
-            ('unwritten', s.unwritten),
-        ]
+        return [('recording', False)] if recording is None else recording.diagnostic_values()
 
     @property
     def stats(self) -> RecordingStats:
@@ -340,96 +321,19 @@ class RecorderNode(Node):
         return [v for v in value if v]
 
     # ---------------------------------------------------------------- topics
-    def _wanted(self, topic: str) -> bool:
-        if self._explicit:
-            return topic in self._explicit
-        if topic in self._derived:
-            return False  # the recorder writes its own (see the module docstring)
-        if topic in self._exclude:
-            return False
-        if topic == CLOCK_TOPIC:
-            return True
-        if any(part.startswith('_') for part in topic.split('/')):
-            return False  # hidden topics, as ros2 bag record --all
-        ns = self._namespace.rstrip('/')
-        return not ns or topic.startswith(ns + '/')
+    def _create_subscription(
+        self,
+        msgtype: str,
+        topic: str,
+        callback: Callable[[bytes, MessageInfo], None],
+        qos: QoSProfile,
+    ) -> Subscription[Any]:
+        """The raw subscription of a recorded topic, on the private node.
 
-    def _presubscribe(self) -> None:
-        known = {self.resolve_topic_name(rel): spec for rel, spec in GRAPH_TOPICS.items()}
-        known[CLOCK_TOPIC] = (CLOCK_TYPE, graph_qos.CLOCK)
-        for topic, (msgtype, profile) in known.items():
-            if self._wanted(topic):
-                self._subscribe(topic, msgtype, adapted_qos([], self.depth, profile))
-
-    def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
-        """Create (or re-create) the raw subscription of ``topic``."""
-        try:
-            cls = import_message_type(msgtype)
-        except MessageTypeImportError as exc:
-            self._skip(topic, str(exc))
-            return
-        old = self._subs.get(topic)
-        entry = _Sub(
-            topic,
-            msgtype,
-            qos,
-            0 if topic == CLOCK_TOPIC else 1 + len(self._subs),
-            added=old.added if old else False,
-        )
-        entry.sub = self._io.create_subscription(
-            cls, topic, self._taker.callback(entry), qos, raw=True
-        )
-        with self._lock:
-            self._subs[topic] = entry
-        if old is not None and old.sub is not None:
-            self._io.destroy_subscription(old.sub)
-
-    def _skip(self, topic: str, reason: str) -> None:
-        if topic not in self.stats.skipped:
-            self.stats.skipped[topic] = reason
-            self.get_logger().warning(f'topic {topic} not recorded: {reason}')
-
-    def _discover(self) -> None:
-        for topic, types in self._io.get_topic_names_and_types():
-            if topic in self.stats.skipped or not self._wanted(topic):
-                continue
-            if len(types) != 1:
-                self._skip(topic, f'it carries several types ({", ".join(types)})')
-                continue
-            offered = [i.qos_profile for i in self._io.get_publishers_info_by_topic(topic)]
-            entry = self._subs.get(topic)
-            if entry is not None and entry.msgtype != types[0]:
-                self._skip(topic, f'its type changed from {entry.msgtype} to {types[0]}')
-                continue
-            if entry is None:
-                if not offered:
-                    continue  # only subscribers so far: nothing to record yet
-                self._subscribe(topic, types[0], adapted_qos(offered, self.depth))
-            elif offered and not qos_compatible(entry.qos, offered):
-                new = adapted_qos(offered, self.depth)
-                self.get_logger().info(
-                    f'topic {topic}: publisher QoS {new.reliability.name.lower()}/'
-                    f'{new.durability.name.lower()}: subscription re-created to match'
-                )
-                self._subscribe(topic, types[0], new)
-            entry = self._subs.get(topic)
-            if entry is not None and not entry.added and offered:
-                self._add_topic(entry, offered)
-
-    def _add_topic(self, entry: _Sub, offered: Sequence[QoSProfile]) -> bool:
-        try:
-            self.writer.add_topic(
-                entry.topic, entry.msgtype, [qos_profile_dict(p) for p in offered]
-            )
-        except UnknownMessageTypeError as exc:
-            with self._lock:
-                self._subs.pop(entry.topic, None)
-            if entry.sub is not None:
-                self._io.destroy_subscription(entry.sub)
-            self._skip(entry.topic, str(exc))
-            return False
-        entry.added = True
-        return True
+        :raises MessageTypeImportError: ``msgtype`` is not installed here.
+        """
+        cls = import_message_type(msgtype)
+        return self._io.create_subscription(cls, topic, callback, qos, raw=True)
 
     # ---------------------------------------------------------------- the io thread
     def _run(self) -> None:
@@ -437,7 +341,7 @@ class RecorderNode(Node):
         try:
             while not self._stop.is_set():
                 if time.monotonic() >= next_discovery:
-                    self._discover()
+                    self._subs.discover()
                     next_discovery = time.monotonic() + self.discovery_period_s
                 self._take(min(_WAIT_S, max(0.0, next_discovery - time.monotonic())))
         except BagError as exc:
@@ -453,21 +357,17 @@ class RecorderNode(Node):
         for received, _, s, data, info in self._taker.take(wait_s):
             self._record(s, data, info, received)
 
-    def _record(self, s: _Sub, data: bytes, info: Mapping[str, Any], received: int) -> None:
+    def _record(self, s: Subscribed, data: bytes, info: Mapping[str, Any], received: int) -> None:
         rec = self.recording
         rec.count_sequence(s.topic, info)
         stamp = rec.log_time(s.topic, data, received, self.get_clock().now().nanoseconds)
-        if not s.added:
-            offered = [i.qos_profile for i in self._io.get_publishers_info_by_topic(s.topic)]
-            if not self._add_topic(s, offered):
-                return
-        rec.write(s.topic, stamp, data)
+        if self._subs.added(s):
+            rec.write(s.topic, stamp, data)
 
     @property
     def subscribed_topics(self) -> list[str]:
         """Topics subscribed so far (discovered or known in advance)."""
-        with self._lock:
-            return sorted(self._subs)
+        return self._subs.topics
 
     # ---------------------------------------------------------------- shell side
     def _on_status(self) -> None:

@@ -2,28 +2,105 @@
 # SPDX-License-Identifier: Apache-2.0
 """The recorder's bookkeeping, without ROS: what goes into the bag, and the report.
 
+:class:`TopicSelection` says which topics are recorded; :func:`tf_mounts` and
+:func:`check_storage` check the recorder's TF and storage parameters.
 :class:`Recording` takes every message the recorder node receives (CDR bytes with the
 middleware's message info), gives it its log time (the latest ``/clock`` received with
 ``use_sim_time``, else the receive time), counts it and the gaps in each publisher's
 sequence numbers (a gap is a dropped message), writes ``/tf_static`` before the first
 message and a derived ``/tf`` after each pose source (:class:`~quadfloat_ros.ros.tf.TfDeriver`),
 and builds the end-of-recording report.  The storage is :class:`~quadfloat_ros.bag.BagWriter`.
-The ROS side (parameters, subscriptions, discovery, the io thread, live ``/tf``) is
-:mod:`quadfloat_ros.nodes.recorder`.  No rclpy import.
+The ROS side (parameters, the io thread, live ``/tf``) is
+:mod:`quadfloat_ros.nodes.recorder`, its subscriptions and their discovery
+:mod:`quadfloat_ros.nodes.recorder_subscriptions`.  No rclpy import.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 import time
 from typing import Any
 
-from quadfloat_ros.bag import BagError, BagSummary, BagWriter
-from quadfloat_ros.model.frames import Transform
+from quadfloat_ros.bag import BagError, BagSummary, BagWriter, check_compression
+from quadfloat_ros.model.frames import FrameError, Transform, static_transforms
+from quadfloat_ros.params.schema import ConfigError, ImuParams, LidarParams
 from quadfloat_ros.ros.cdr import CdrError, read_clock
-from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE, TfDeriver, encode_tf_message
+from quadfloat_ros.ros.tf import (
+    TF_SOURCES,
+    TF_STATIC_TOPIC,
+    TF_TOPIC,
+    TF_TYPE,
+    TfDeriver,
+    encode_tf_message,
+)
 from quadfloat_ros.ros.types import CLOCK_TOPIC
+from quadfloat_ros.safety.diagnostics import Value
+
+
+@dataclass(frozen=True)
+class TopicSelection:
+    """Which topics a recording takes: the ones listed, else (as ``ros2 bag record``) every
+    topic in the namespace and ``/clock`` but the excluded, hidden and derived ones.
+
+    :ivar explicit: the topics listed (resolved names); when any, only these.
+    :ivar exclude: topics never recorded unless listed.
+    :ivar derived: topics the recording writes itself.
+    :ivar namespace: the recorder's namespace.
+    """
+
+    explicit: Sequence[str]
+    exclude: Collection[str]
+    derived: Collection[str]
+    namespace: str
+
+    def wanted(self, topic: str) -> bool:
+        """Whether ``topic`` is recorded."""
+        if self.explicit:
+            return topic in self.explicit
+        if topic in self.derived:
+            return False  # the recorder writes its own (see Recording)
+        if topic in self.exclude:
+            return False
+        if topic == CLOCK_TOPIC:
+            return True
+        if any(part.startswith('_') for part in topic.split('/')):
+            return False  # hidden topics, as ros2 bag record --all
+        ns = self.namespace.rstrip('/')
+        return not ns or topic.startswith(ns + '/')
+
+
+def tf_mounts(
+    tf_source: Any, frame_prefix: Any, imu: ImuParams, lidar: LidarParams
+) -> list[Transform]:
+    """Check the ``tf_source`` and ``frame_prefix`` parameters; return the sensor mounts.
+
+    :return: what ``/tf_static`` gets (:func:`~quadfloat_ros.model.frames.static_transforms`).
+    :raises ConfigError: an unknown source, a prefix that is no string or no frame prefix.
+    """
+    if tf_source not in TF_SOURCES + ('none',):
+        raise ConfigError(
+            f'tf_source = {tf_source!r}: must be one of {", ".join(TF_SOURCES + ("none",))}'
+        )
+    if not isinstance(frame_prefix, str):
+        raise ConfigError(f'frame_prefix = {frame_prefix!r}: must be a string')
+    try:
+        return static_transforms(imu, lidar, frame_prefix)
+    except FrameError as exc:
+        raise ConfigError(f'frame_prefix = {frame_prefix!r}: {exc}') from None
+
+
+def check_storage(output: Any, storage: Any, compression: Any) -> None:
+    """Check the ``output``, ``storage`` and ``compression`` parameters.
+
+    :raises ConfigError: one is no string, or the bag layer refuses the pair.
+    """
+    if not all(isinstance(v, str) for v in (output, storage, compression)):
+        raise ConfigError('output, storage and compression must be strings')
+    try:
+        check_compression(storage, compression or None)
+    except BagError as exc:
+        raise ConfigError(f'storage = {storage!r}, compression = {compression!r}: {exc}') from None
 
 
 @dataclass
@@ -134,6 +211,18 @@ class Recording:
         self._write(topic, stamp, data)
         if self._publish is not None:
             self._publish(topic, data)
+
+    def diagnostic_values(self) -> list[tuple[str, Value]]:
+        """The counters on ``/diagnostics``: messages, topics, drops, skipped, unwritten."""
+        s = self.stats
+        return [
+            ('recording', True),
+            ('messages', sum(s.counts.values())),
+            ('topics', len(s.counts)),
+            ('dropped', sum(s.drops.values())),
+            ('skipped_topics', len(s.skipped)),
+            ('unwritten', s.unwritten),
+        ]
 
     def tf_plan(
         self, wanted: Callable[[str], bool], source: str, prefix: str
