@@ -1,12 +1,10 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Exceptions and warnings of the bag layer (:mod:`quadfloat_ros.bag`).
+"""Exceptions and warnings of the bag layer.
 
-Ours: ``mcap`` raises ``McapError``, ``rosbags`` ``ReaderError`` / ``TypesysError``,
-``sqlite3`` its own, and none names the bag or says what to do.  Every failure of the
-layer is a :class:`BagError` (a :class:`ValueError`), so a node or the command line
-catches one type and prints one line naming the bag (and the topic or type); the
-library's exception is kept as ``__cause__``.  No rclpy import.
+Ours: ``mcap``, ``rosbags`` and ``sqlite3`` raise their own exceptions, none naming the
+bag or saying what to do.  Every failure here is a :class:`BagError` (a ``ValueError``)
+with a one-line message naming the bag; the library's exception is its ``__cause__``.
 """
 
 from __future__ import annotations
@@ -16,18 +14,14 @@ from typing import Any
 
 
 def repair_hint(path: str | Path) -> str:
-    """Return the sentence telling how to repair the bag at ``path``."""
     return f'run `quadfloat bag repair {path}` to rebuild it in place'
 
 
 class BagError(ValueError):
-    """Any failure of the bag layer; ``path`` is the bag concerned (or ``None``).
-
-    Keyword details (``topic``, ``msgtype``, ``topics``) become attributes.
-    """
+    """Any failure of the bag layer; ``path`` is the bag concerned (or ``None``), keyword
+    details (``topic``, ``msgtype``, ``topics``) become attributes."""
 
     def __init__(self, message: str, *, path: str | Path | None = None, **details: Any) -> None:
-        """Create the error: one sentence naming the bag and what is wrong."""
         super().__init__(message)
         self.path: Path | None = Path(path) if path is not None else None
         self.__dict__.update(details)

@@ -2,12 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """What a bag directory is, and whether it needs repair (cheap checks, nothing written).
 
-From the libraries: ``mcap.reader.make_reader`` reads a closed MCAP file's summary and
-statistics; ``rosbags``' ``Sqlite3Reader`` (:func:`.sqlite.read_sqlite`) a consistent
-SQLite file's topics and counts.  Ours: telling a rosbag2 bag from a ROS 1 bag, random
-bytes or a newer format with one line each; and the checks that say a bag was not
-closed (provisional or stale metadata, no MCAP footer, SQLite side files), so the
-reader knows when to read through a repaired copy (:mod:`.repair`).  No rclpy import.
+From the libraries: ``mcap.reader.make_reader`` reads a closed MCAP file's statistics,
+``rosbags``' ``Sqlite3Reader`` (:func:`.sqlite.read_sqlite`) a SQLite file's counts.
+Ours: telling a rosbag2 bag from a ROS 1 bag, random bytes or a newer format, with one
+line each; and the checks that say a bag was not closed (provisional or stale metadata,
+no MCAP footer, SQLite side files), so the reader reads through a repaired copy.
 """
 
 from __future__ import annotations
@@ -21,11 +20,12 @@ from . import errors as err
 from . import metadata as md
 from .sqlite import MAGIC, read_sqlite, side_files
 
-_MAGICS = {b'\x89MCAP0\r\n': 'mcap', MAGIC: 'sqlite3', b'#ROSBAG V': 'ros1'}
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+_MAGICS = {MCAP_MAGIC: 'mcap', MAGIC: 'sqlite3', b'#ROSBAG V': 'ros1'}
 
 
 def sniff_file(path: Path) -> str:
-    """Say what a file is from its first bytes: ``mcap``, ``sqlite3``, ``ros1``, ``unknown``."""
+    """What a file is from its first bytes: ``mcap``, ``sqlite3``, ``ros1``, ``unknown``."""
     try:
         with open(path, 'rb') as f:
             head = f.read(16)
@@ -34,28 +34,21 @@ def sniff_file(path: Path) -> str:
     return next((kind for magic, kind in _MAGICS.items() if head.startswith(magic)), 'unknown')
 
 
-def mcap_summary(path: Path) -> tuple[Any, str]:
-    """``(summary, '')`` of a closed MCAP file (``make_reader``), or ``(None, why not)``."""
+def mcap_counts(path: Path) -> tuple[dict[str, int] | None, str]:
+    """Messages per topic a closed MCAP file's statistics count, or ``(None, why not)``."""
     from mcap.reader import make_reader
 
     try:
         with open(path, 'rb') as f:
             f.seek(-8, io.SEEK_END)
-            if f.read(8) != b'\x89MCAP0\r\n':
+            if f.read(8) != MCAP_MAGIC:
                 return None, 'no closing magic (the writer did not finish the file)'
             f.seek(0)
             summary = make_reader(f).get_summary()
     except Exception as exc:
         return None, f'the footer or summary is unreadable ({exc.__class__.__name__}: {exc})'
-    ok = summary is not None and summary.statistics is not None
-    return (summary, '') if ok else (None, 'the file has no summary with statistics')
-
-
-def mcap_counts(path: Path) -> tuple[dict[str, int] | None, str]:
-    """Messages per topic a closed MCAP file's statistics count, or ``(None, why not)``."""
-    summary, problem = mcap_summary(path)
-    if summary is None:
-        return None, problem
+    if summary is None or summary.statistics is None:
+        return None, 'the file has no summary with statistics'
     counts: dict[str, int] = {}
     for cid, n in summary.statistics.channel_message_counts.items():
         topic = summary.channels[cid].topic if cid in summary.channels else f'#{cid}'
@@ -77,7 +70,6 @@ class BagDirState:
 
     @property
     def healthy(self) -> bool:
-        """True when no problem was found."""
         return not self.problems
 
 
@@ -91,13 +83,10 @@ def _foreign(path: Path, files: list[str]) -> err.ForeignBagError:
 
 
 def inspect_bag_dir(path: Path) -> BagDirState:
-    """Identify a bag directory and list its problems (cheap checks, nothing written).
-
-    :raises BagNotFoundError: ``path`` does not exist.
-    :raises NotABagError: not a directory, or neither metadata nor storage files in it.
-    :raises ForeignBagError: a ROS 1 bag, an unknown storage plugin, a newer version.
-    :raises CorruptBagError: MCAP and SQLite files mixed, with no metadata to choose.
-    """
+    """Identify a bag directory and list its problems; raise
+    :class:`~.errors.BagNotFoundError`, :class:`~.errors.NotABagError`,
+    :class:`~.errors.ForeignBagError` (ROS 1, unknown plugin, newer version) or
+    :class:`~.errors.CorruptBagError` (MCAP and SQLite mixed, no metadata to choose)."""
     if not path.exists():
         raise err.BagNotFoundError(f'bag {path} does not exist', path=path)
     if not path.is_dir():
@@ -188,15 +177,11 @@ def _check_storage(state: BagDirState) -> None:
             continue
         for topic, n in per.items():
             counts[topic] = counts.get(topic, 0) + n
-    listed = {t.name: t.message_count for t in md.topics_from_metadata(state.info or {})}
-    total = state.info.get('message_count') if state.info is not None else None
-    if (
-        state.info is not None
-        and not state.problems
-        and (
-            total != sum(counts.values()) or any(listed.get(t, 0) != n for t, n in counts.items())
-        )
-    ):
+    if state.info is None or state.problems:
+        return
+    listed = {t.name: t.message_count for t in md.topics_from_metadata(state.info)}
+    total = state.info.get('message_count')
+    if total != sum(counts.values()) or any(listed.get(t, 0) != n for t, n in counts.items()):
         state.problems.append(
             f'metadata.yaml is stale: it counts {total} messages, the storage holds '
             f'{sum(counts.values())} ({counts})'

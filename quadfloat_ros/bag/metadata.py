@@ -2,15 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """The rosbag2 directory format: ``metadata.yaml``, offered QoS, message definitions.
 
-From the libraries: ``rosbags`` supplies the typestore (definitions and RIHS01 hashes
-through ``generate_msgdef`` / ``hash_rihs01``, ROS 2 Kilted by default) and the QoS
-format (``rosbags.rosbag2.metadata.parse_qos`` / ``dump_qos_v9``); PyYAML writes.
-
-Ours, because no library offers it as a function: the version-9 metadata mapping
-(rosbags builds it only inside ``Writer.close``, but a *provisional* ``metadata.yaml``,
-flagged by :data:`STATE_KEY` in ``custom_data``, must be on disk as soon as a bag
-opens, and repair rebuilds one from what the storage holds); and a stricter QoS check
-(rosbags maps a misspelt policy to ``unknown`` silently).  No rclpy import.
+From the libraries: ``rosbags``' typestore (definitions, RIHS01 hashes; ROS 2 Kilted by
+default) and QoS format (``parse_qos`` / ``dump_qos_v9``); PyYAML writes.  Ours, because
+no library offers it as a function: the version-9 metadata mapping (rosbags builds it
+only inside ``Writer.close``; we need a *provisional* one, flagged by :data:`STATE_KEY`,
+on disk from the start, and repair rebuilds one from the storage), and a stricter QoS
+check (rosbags maps a misspelt policy to ``unknown`` silently).
 """
 
 from __future__ import annotations
@@ -20,7 +17,7 @@ from dataclasses import dataclass, field
 import functools
 import os
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import yaml
 
@@ -32,10 +29,8 @@ KNOWN_DISTROS = (ROS_DISTRO, 'rosbags')  #: written with this stack's typestore:
 METADATA_FILE = 'metadata.yaml'
 STATE_KEY, STATE_RECORDING = 'quadfloat.bag_state', 'recording'  #: marks a provisional file
 STORAGE_SUFFIX = {'mcap': '.mcap', 'sqlite3': '.db3'}
-#: MCAP compresses whole chunks (zstd or lz4, invisible in metadata.yaml); SQLite each
-#: message with zstd (rosbag2 ``compression_mode: message``, its only compressor).  No
-#: file mode: it compresses at close, so a crash would leave a file the metadata
-#: calls compressed.
+#: MCAP compresses chunks, SQLite each message (rosbag2's ``message`` mode).  No file
+#: mode: it compresses at close, so a crash would leave a file the metadata calls compressed.
 STORAGE_COMPRESSIONS: Mapping[str, tuple[str | None, ...]] = {
     'mcap': (None, 'zstd', 'lz4'),
     'sqlite3': (None, 'zstd'),
@@ -45,6 +40,15 @@ STORAGE_COMPRESSIONS: Mapping[str, tuple[str | None, ...]] = {
 def dump_yaml(value: Any) -> str:
     """YAML as rosbag2 writes it (block style, keys in order, no trailing newline)."""
     return yaml.safe_dump(value, default_flow_style=False, sort_keys=False).strip()
+
+
+def parse_yaml(text: str | None) -> dict[str, Any] | None:
+    """A YAML mapping, or ``None`` for anything else."""
+    try:
+        info = yaml.safe_load(text) if text else None
+    except yaml.YAMLError:
+        return None
+    return info if isinstance(info, dict) else None
 
 
 @dataclass
@@ -59,28 +63,34 @@ class TopicRecord:
     message_count: int = 0
 
 
-class FileRecord(NamedTuple):
-    """One storage file of a bag: name relative to the bag, times (ns) and count."""
+@dataclass
+class StorageFile:
+    """One storage file: its topics, message count, first and last log time (ns), the
+    metadata copy it keeps inside; and what repair found, did and dropped there."""
 
     name: str
-    start_ns: int
-    duration_ns: int
-    message_count: int
+    topics: list[TopicRecord] = field(default_factory=list)
+    start: int = 0
+    end: int = 0
+    count: int = 0
+    embedded: dict[str, Any] | None = None
+    compression: str = ''
+    problems: list[str] = field(default_factory=list)
+    actions: list[str] = field(default_factory=list)
+    dropped: list[str] = field(default_factory=list)
+    changed: bool = False
 
 
 @functools.lru_cache(maxsize=1)
 def kilted_typestore() -> Any:
-    """Return the (cached) ``rosbags`` typestore of ROS 2 Kilted (``Stores.ROS2_KILTED``)."""
+    """The (cached) ``rosbags`` typestore of ROS 2 Kilted."""
     from rosbags.typesys import Stores, get_typestore
 
     return get_typestore(Stores.ROS2_KILTED)
 
 
 def type_definition(typestore: Any, msgtype: str, topic: str) -> tuple[str, str, str]:
-    """Return ``(text, 'ros2msg' or 'ros2idl', rihs01)`` a bag embeds for ``msgtype``.
-
-    :raises UnknownMessageTypeError: the typestore does not define it (named with ``topic``).
-    """
+    """``(text, 'ros2msg' or 'ros2idl', rihs01)`` a bag embeds for ``msgtype``."""
     from rosbags.typesys import TypesysError
 
     try:
@@ -98,15 +108,8 @@ def type_definition(typestore: Any, msgtype: str, topic: str) -> tuple[str, str,
 
 
 def normalize_qos(qos_profiles: Any, topic: str) -> tuple[list[dict[str, Any]], str]:
-    """Validate offered-QoS profiles and return them in rosbag2 version-9 form.
-
-    :param qos_profiles: ``''`` (unknown), a YAML list of profiles (names or the
-        version-8 numbers) or such a list.
-    :param topic: topic the profiles belong to (named in errors).
-    :return: ``(profiles, text)``: the list for metadata.yaml, its YAML text for the
-        storage file (rosbags matches topics between the two by it).
-    :raises BagArgumentError: not YAML, not a list, a missing key or unknown policy.
-    """
+    """Offered-QoS profiles (``''``, YAML text or a list; names or version-8 numbers) in
+    version-9 form: the list for metadata.yaml and its YAML text for the storage file."""
     from rosbags.interfaces import Qos
     from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 
@@ -133,7 +136,7 @@ def normalize_qos(qos_profiles: Any, topic: str) -> tuple[list[dict[str, Any]], 
 
 
 def qos_or_empty(qos_profiles: Any, topic: str) -> list[dict[str, Any]]:
-    """:func:`normalize_qos`'s profiles, or none when they are invalid (this recovers)."""
+    """:func:`normalize_qos`'s profiles, or none when they are invalid (repair recovers)."""
     try:
         return normalize_qos(qos_profiles or '', topic)[0]
     except BagArgumentError:
@@ -147,38 +150,25 @@ def make_qos_yaml(
     history: str = 'keep_last',
     depth: int = 10,
 ) -> str:
-    """Return the offered-QoS YAML of one publisher (infinite times, automatic
-    liveliness, as rclpy's defaults), as ``BagWriter.add_topic`` takes it."""
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
-    from rosbags.rosbag2.metadata import dump_qos_v9
-
-    never = QosTime(0, 0)
-    qos = Qos(
-        QosHistory[history.upper()],
-        int(depth),
-        QosReliability[reliability.upper()],
-        QosDurability[durability.upper()],
-        never,
-        never,
-        QosLiveliness.AUTOMATIC,
-        never,
-        False,
-    )
-    return dump_yaml(dump_qos_v9([qos]))
+    """The offered-QoS YAML of one publisher (infinite times, automatic liveliness, as
+    rclpy's defaults), as ``BagWriter.add_topic`` takes it."""
+    never = {'sec': 0, 'nsec': 0}
+    profile = {
+        'history': history,
+        'depth': int(depth),
+        'reliability': reliability,
+        'durability': durability,
+        'deadline': never,
+        'lifespan': never,
+        'liveliness': 'automatic',
+        'liveliness_lease_duration': never,
+        'avoid_ros_namespace_conventions': False,
+    }
+    return normalize_qos([profile], '')[1]
 
 
 def check_compression(storage: str, compression: str | None) -> str | None:
-    """Return ``compression`` (``None`` for none) if ``storage`` can do it.
-
-    :raises BagArgumentError: an unknown storage, or a compression it cannot do.
-    """
+    """``compression`` (``None`` for none) if ``storage`` can do it."""
     if storage not in STORAGE_COMPRESSIONS:
         raise BagArgumentError(
             f'storage {storage!r} is not supported; choose one of {sorted(STORAGE_COMPRESSIONS)}'
@@ -196,32 +186,25 @@ def check_compression(storage: str, compression: str | None) -> str | None:
 def build_metadata(
     *,
     storage: str,
-    files: Sequence[FileRecord],
+    files: Sequence[StorageFile],
     topics: Sequence[TopicRecord],
     compression_format: str = '',
     compression_mode: str = '',
     custom_data: Mapping[str, str] | None = None,
     ros_distro: str = ROS_DISTRO,
 ) -> dict[str, Any]:
-    """Return ``rosbag2_bagfile_information``: version 9, the keys rosbags' writer
-    emits; start = earliest message, duration = latest - earliest (0, 0 when empty)."""
-    counted = [f for f in files if f.message_count]
-    start = min((f.start_ns for f in counted), default=0)
-    end = max((f.start_ns + f.duration_ns for f in counted), default=0)
-
-    def span(start: int, duration: int) -> dict[str, Any]:
-        return {
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'duration': {'nanoseconds': duration},
-        }
-
+    """``rosbag2_bagfile_information`` with the keys rosbags' writer emits; start = the
+    earliest message, duration = latest - earliest (0, 0 when empty)."""
+    spans = {f.name: (f.start, f.end - f.start) if f.count else (0, 0) for f in files}
+    start = min((f.start for f in files if f.count), default=0)
+    end = max((f.end for f in files if f.count), default=0)
     return {
         'version': BAG_FORMAT_VERSION,
         'storage_identifier': storage,
         'relative_file_paths': [f.name for f in files],
         'duration': {'nanoseconds': end - start},
         'starting_time': {'nanoseconds_since_epoch': start},
-        'message_count': sum(f.message_count for f in files),
+        'message_count': sum(f.count for f in files),
         'topics_with_message_count': [
             {
                 'topic_metadata': {
@@ -238,7 +221,12 @@ def build_metadata(
         'compression_format': compression_format,
         'compression_mode': compression_mode,
         'files': [
-            {'path': f.name, **span(f.start_ns, f.duration_ns), 'message_count': f.message_count}
+            {
+                'path': f.name,
+                'starting_time': {'nanoseconds_since_epoch': spans[f.name][0]},
+                'duration': {'nanoseconds': spans[f.name][1]},
+                'message_count': f.count,
+            }
             for f in files
         ],
         'custom_data': dict(custom_data) if custom_data else None,
@@ -246,18 +234,9 @@ def build_metadata(
     }
 
 
-def serialized_metadata(info: Mapping[str, Any]) -> str:
-    """Return ``info`` as rosbag2 stores it inside MCAP and SQLite files (no top key)."""
-    return dump_yaml(dict(info))
-
-
 def write_metadata_file(bag_dir: Path, info: Mapping[str, Any], *, durable: bool) -> None:
-    """Replace ``bag_dir/metadata.yaml`` atomically (temporary file, rename); with
-    ``durable`` (at close) fsync file and directory: a provisional file need only
-    survive a process crash, not a power cut.
-
-    :raises OSError: from the file system.
-    """
+    """Replace ``bag_dir/metadata.yaml`` atomically; ``durable`` (at close) also fsyncs
+    file and directory (a provisional file need only survive a crash, not a power cut)."""
     tmp = bag_dir / (METADATA_FILE + '.tmp')
     with open(tmp, 'w', encoding='utf-8') as out:
         out.write(dump_yaml({'rosbag2_bagfile_information': dict(info)}) + '\n')
@@ -273,17 +252,8 @@ def write_metadata_file(bag_dir: Path, info: Mapping[str, Any], *, durable: bool
             os.close(fd)
 
 
-def parse_yaml(text: str | None) -> dict[str, Any] | None:
-    """A YAML mapping, or ``None`` for anything else."""
-    try:
-        info = yaml.safe_load(text) if text else None
-    except yaml.YAMLError:
-        return None
-    return info if isinstance(info, dict) else None
-
-
 def read_metadata_file(bag_dir: Path) -> tuple[dict[str, Any] | None, str]:
-    """Return ``(inner mapping, '')`` of ``bag_dir/metadata.yaml``, or ``(None, why not)``."""
+    """``(inner mapping, '')`` of ``bag_dir/metadata.yaml``, or ``(None, why not)``."""
     if not (path := bag_dir / METADATA_FILE).is_file():
         return None, 'metadata.yaml is missing'
     try:
@@ -297,8 +267,8 @@ def read_metadata_file(bag_dir: Path) -> tuple[dict[str, Any] | None, str]:
 
 
 def topics_from_metadata(info: Mapping[str, Any]) -> list[TopicRecord]:
-    """Return the topics a (possibly provisional or foreign) metadata mapping lists,
-    skipping entries without a name or type (this recovers, it does not validate)."""
+    """The topics a (possibly provisional or foreign) metadata mapping lists, skipping
+    entries without a name or type (this recovers, it does not validate)."""
     topics: list[TopicRecord] = []
     entries = info.get('topics_with_message_count')
     for entry in entries if isinstance(entries, list) else []:

@@ -2,24 +2,22 @@
 # SPDX-License-Identifier: Apache-2.0
 """Repair of rosbag2 bags left behind by a crash or a full disk.
 
-From the libraries: ``mcap``'s ``StreamReader`` reads an MCAP file front to back
-without its summary and ``breakup_chunk`` decompresses a chunk and checks its CRC;
-``mcap.Writer`` (through :class:`~.writer.McapStorage`) writes the rebuilt file; the
-checks are :mod:`.inspect`'s, the SQLite recovery :mod:`.sqlite`'s.
-
-Ours, because no library does it (``ros2 bag reindex`` rebuilds only metadata.yaml):
-:class:`McapScanner`, which goes on past a chunk that fails its CRC (dropping that
-chunk alone; ``StreamReader`` stops at the first error) and salvages the readable start
-of a torn final chunk; and :func:`repair_bag`, which rebuilds the storage when anything
-is wrong and metadata.yaml (and the copy inside the storage) from what the storage
-holds, keeping topics only the provisional metadata knew with a count of 0.  A healthy
-bag is left untouched.  No rclpy import.
+From the libraries: ``mcap``'s ``StreamReader`` reads an MCAP file front to back without
+its summary, ``breakup_chunk`` decompresses a chunk and checks its CRC, ``mcap.Writer``
+(:class:`~.writer.McapStorage`) writes the rebuilt file; the checks are :mod:`.inspect`'s,
+the SQLite recovery :mod:`.sqlite`'s.  Ours, because no library does it (``ros2 bag
+reindex`` rebuilds only metadata.yaml): :class:`McapScanner` goes on past a chunk that
+fails its CRC (``StreamReader`` stops there) and keeps the readable start of a torn
+final chunk; :func:`repair_bag` rebuilds the storage when anything is wrong, and
+metadata.yaml (and its copy inside the storage) from what the storage holds, keeping
+topics only the provisional metadata knew with a count of 0.  A healthy bag is left
+untouched.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import io
 from pathlib import Path
 import shutil
@@ -36,24 +34,20 @@ from . import errors as err
 from . import metadata as md
 from . import sqlite
 from .inspect import BagDirState, inspect_bag_dir, mcap_counts
-from .sqlite import read_sqlite
-from .writer import McapStorage
+from .writer import McapStorage, create_bag_dir, zstd
 
-PathLike = str | Path
 _TMP = '.repair-tmp'
 
 
-# ----------------------------------------------------------------------------- MCAP
 class McapScanner:
     """Read an MCAP file front to back, tolerating a missing summary and a torn end.
 
-    Iterate :meth:`records` (``mcap.records`` objects); afterwards ``problems`` lists
-    what is wrong, ``dropped`` the part of it that lost data, ``compression`` is the
-    chunk compression met first.
+    Iterate :meth:`records` (``mcap.records`` objects; damage never raises); then
+    ``problems`` lists what is wrong, ``dropped`` the part of it that lost data,
+    ``compression`` is the chunk compression met first.
     """
 
-    def __init__(self, path: PathLike) -> None:
-        """Remember the ``.mcap`` file to scan."""
+    def __init__(self, path: str | Path) -> None:
         self.path, self.profile, self.compression = Path(path), '', ''
         self.problems: list[str] = []
         self.dropped: list[str] = []
@@ -70,11 +64,7 @@ class McapScanner:
         return rec
 
     def records(self) -> Iterator[McapRecord]:
-        """Yield schemas, channels, messages and metadata in file order; damage never
-        raises (see ``problems``).
-
-        :raises OSError: the file cannot be read.
-        """
+        """Schemas, channels, messages and metadata in file order."""
         size, good = self.path.stat().st_size, 0
         if size == 0:
             self.problems.append(f'{self.path.name} is empty (the writer died at once)')
@@ -148,8 +138,6 @@ def _decompress_prefix(compression: str, data: bytes) -> bytes:
     """As much of a truncated chunk as decodes (a zstd block decodes only whole)."""
     try:
         if compression == 'zstd':
-            from .writer import zstd
-
             return bytes(zstd.ZstdDecompressor().decompress(data))
         if compression == 'lz4':
             import lz4.frame
@@ -160,7 +148,6 @@ def _decompress_prefix(compression: str, data: bytes) -> bytes:
     return b'' if compression else data
 
 
-# ----------------------------------------------------------------------------- results
 @dataclass(frozen=True)
 class RepairReport:
     """Result of :func:`repair_bag`."""
@@ -177,7 +164,7 @@ class RepairReport:
     dropped: tuple[str, ...]
 
     def text(self) -> str:
-        """Return the report for ``quadfloat bag repair``."""
+        """The report ``quadfloat bag repair`` prints."""
         head = (
             'healthy, nothing to do'
             if self.was_healthy and not self.changed
@@ -194,32 +181,9 @@ class RepairReport:
         )
 
 
-@dataclass
-class _FileResult:
-    name: str
-    topics: list[md.TopicRecord] = field(default_factory=list)
-    start: int = 0
-    end: int = 0
-    count: int = 0
-    problems: list[str] = field(default_factory=list)
-    actions: list[str] = field(default_factory=list)
-    dropped: list[str] = field(default_factory=list)
-    changed: bool = False
-    embedded: dict[str, Any] | None = None
-    compression: str = ''
-
-    @property
-    def file(self) -> md.FileRecord:
-        n = self.count
-        return md.FileRecord(
-            self.name, self.start if n else 0, self.end - self.start if n else 0, n
-        )
-
-
-# ----------------------------------------------------------------------------- repair
-def _scan_mcap(src: Path, sink: McapStorage | None = None) -> _FileResult:
+def _scan_mcap(src: Path, sink: McapStorage | None = None) -> md.StorageFile:
     """Scan one MCAP file; with ``sink``, copy every intact record into it."""
-    r, scanner = _FileResult(src.name), McapScanner(src)
+    r, scanner = md.StorageFile(src.name), McapScanner(src)
     schemas: dict[int, Schema] = {}
     topics: dict[int, md.TopicRecord] = {}
     new_id: dict[int, int] = {}
@@ -270,35 +234,14 @@ def _scan_mcap(src: Path, sink: McapStorage | None = None) -> _FileResult:
     return r
 
 
-def _prepare_output(src: Path, output: PathLike | None) -> Path:
-    if output is None:
-        return src
-    if (out := Path(output)).exists() or out.is_symlink():
-        raise err.BagExistsError(
-            f'repair output {out} exists already; bags are never overwritten: choose a new path',
-            path=out,
-        )
-    try:
-        out.mkdir(parents=True)
-    except OSError as exc:
-        raise err.BagPathError(f'repair output {out} cannot be created: {exc}', path=out) from exc
-    return out
-
-
 def repair_bag(
-    path: PathLike, output: PathLike | None = None, *, typestore: Any = None
+    path: str | Path, output: str | Path | None = None, *, typestore: Any = None
 ) -> RepairReport:
-    """Turn a crashed or damaged bag into a complete, valid rosbag2 bag.
-
-    :param path: the bag directory.
-    :param output: a new directory for the repaired bag; ``None`` repairs in place.
-    :param typestore: typestore for topics only the provisional metadata knows
-        (default: ROS 2 Kilted).
-    :return: what was found, done and dropped, and the messages per topic.
-    :raises BagError: a missing path, not a bag, a ROS 1 or unsupported bag, nothing
-        recoverable (:class:`~.errors.CorruptBagError`), an existing ``output``, a
-        failed write (:class:`~.errors.BagWriteError`).
-    """
+    """Turn a crashed or damaged bag into a complete, valid rosbag2 bag, in place or
+    into the new directory ``output``; ``typestore`` (default ROS 2 Kilted) defines
+    topics only the provisional metadata knows.  Raises a :class:`~.errors.BagError`:
+    not a bag, a ROS 1 or unsupported bag, nothing recoverable, an existing ``output``,
+    a failed write (:class:`~.errors.BagWriteError`)."""
     state = inspect_bag_dir(src := Path(path))
     if state.file_compressed and state.problems:
         raise err.CorruptBagError(
@@ -306,7 +249,9 @@ def repair_bag(
             f'cannot be repaired automatically',
             path=src,
         )
-    target = _prepare_output(src, output)
+    target = src if output is None else Path(output)
+    if output is not None:
+        create_bag_dir(target, 'repair output')
     try:
         return _repair(src, target, state, typestore or md.kilted_typestore())
     except OSError as exc:
@@ -323,7 +268,7 @@ def repair_bag(
             shutil.rmtree(target, ignore_errors=True)  # never leave half a new bag behind
 
 
-def _scan(f: Path, src: Path, target: Path, storage: str) -> _FileResult:
+def _scan(f: Path, src: Path, target: Path, storage: str) -> md.StorageFile:
     """What one storage file holds; a crashed SQLite file is first made consistent."""
     if storage == 'mcap':
         r = _scan_mcap(f)
@@ -333,29 +278,25 @@ def _scan(f: Path, src: Path, target: Path, storage: str) -> _FileResult:
         r.problems += [f'{f.name}: {problem}'] if problem and not r.problems else []
         r.changed = bool(r.problems or r.dropped)
         return r
-    db, r = target / f.name, _FileResult(f.name)
+    db = target / f.name
     for suffix in ('', '-wal', '-journal') if target != src else ():
         if (side := f.with_name(f.name + suffix)).exists():
             shutil.copy2(side, db.with_name(db.name + suffix))
     try:
-        sqlite.recover(db, r)
-        content = read_sqlite(db)
+        return sqlite.recover(db)
     except Exception as exc:
         raise err.CorruptBagError(
             f'{f}: SQLite cannot read it ({exc}); nothing can be recovered automatically',
             path=src,
         ) from exc
-    r.topics, r.count, r.start, r.end = content.topics, content.count, content.start, content.end
-    r.embedded = content.embedded
-    return r
 
 
 def _rewrite_mcap(
-    f: Path, r: _FileResult, target: Path, text: str, extra: list[md.TopicRecord], store: Any
+    f: Path, r: md.StorageFile, target: Path, text: str, extra: list[md.TopicRecord], store: Any
 ) -> None:
     """The same scan again, into a fresh file with a new index and summary."""
     (tmp := target / f'.{f.name}{_TMP}').unlink(missing_ok=True)
-    sink = McapStorage(tmp, r.compression or None, library='quadfloat_ros repair')
+    sink = McapStorage(tmp, r.compression or None, 'quadfloat_ros repair')
     try:
         _scan_mcap(f, sink)
         for t in extra:
@@ -394,22 +335,20 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
     info = state.info or next((r.embedded for r in results if r.embedded), None) or {}
     merged: dict[tuple[str, str], md.TopicRecord] = {}
     for t in (t for r in results for t in r.topics):
-        if (t.name, t.msgtype) in merged:
-            merged[t.name, t.msgtype].message_count += t.message_count
-        else:
-            merged[t.name, t.msgtype] = md.TopicRecord(**{**vars(t), 'qos': list(t.qos)})
+        if (first := merged.setdefault((t.name, t.msgtype), t)) is not t:
+            first.message_count += t.message_count
     custom = {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
     custom.pop(md.STATE_KEY, None)
     new_info = md.build_metadata(
         storage=state.storage,
         topics=list(merged.values()),
-        files=[r.file for r in results],
+        files=results,
         compression_format=str(info.get('compression_format') or ''),
         compression_mode=str(info.get('compression_mode') or ''),
-        custom_data=custom or None,
+        custom_data=custom,
         ros_distro=str(info.get('ros_distro') or md.ROS_DISTRO),
     )
-    text = md.serialized_metadata(new_info)
+    text = md.dump_yaml(new_info)
     for i, (f, r) in enumerate(zip(files, results)):
         if state.storage == 'mcap' and r.changed:
             _rewrite_mcap(f, r, target, text, extra if i == 0 else [], store)

@@ -3,22 +3,18 @@
 """The SQLite storage of a rosbag2 bag: a writer that commits, reading, recovery.
 
 From the libraries: ``rosbags``' ``Sqlite3Writer`` (rosbag2's schema, inserts, the
-metadata copy at close) and ``Sqlite3Reader`` (topics, counts, the embedded metadata of
-a consistent file, opened ``immutable``); SQLite itself replays a write-ahead log or
-rolls back a hot journal when a crashed file is opened read-write.
-
-Ours, because no library does it: :class:`SqliteStorage` commits on every flush
-(rosbags commits only at close, so a SIGKILL would lose the whole bag); and
-:func:`salvage`, which copies the readable rows of a damaged file into a fresh one,
-jumping over unreadable pages, and keeps the damaged original.  No rclpy import.
+metadata copy at close) and ``Sqlite3Reader`` (topics, counts, times, opened
+``immutable``); SQLite replays a write-ahead log or rolls back a hot journal when a
+crashed file is opened read-write.  Ours, because no library does it:
+:class:`SqliteStorage` commits on every flush (rosbags only at close, so a SIGKILL would
+lose the whole bag); :func:`salvage` copies the readable rows of a damaged file into a
+fresh one, jumping over unreadable pages, and keeps the damaged original.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 import sqlite3
-from typing import Any, Protocol
 
 from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition
 from rosbags.interfaces import MessageDefinitionFormat as DefFormat
@@ -29,25 +25,11 @@ from . import metadata as md
 MAGIC = b'SQLite format 3\x00'
 
 
-class Notes(Protocol):
-    """Where recovery says what it found, did and dropped."""
-
-    problems: list[str]
-    actions: list[str]
-    dropped: list[str]
-    changed: bool
-
-
 class SqliteStorage(Sqlite3Writer):
-    """``rosbags``' SQLite writer (schema, inserts, metadata at close) that commits on
-    every :meth:`flush`; rosbags commits only at close and names the file after the
-    bag directory, so only the opening is ours (same attributes: ``path``, ``conn``,
-    ``cursor``)."""
+    """``rosbags``' SQLite writer that commits on every :meth:`flush`; the opening is ours
+    (rosbags names the file after the bag directory), the same attributes."""
 
     def __init__(self, path: Path) -> None:
-        """Create ``path`` (it must not exist) with the rosbags schema."""
-        if path.exists():
-            raise FileExistsError(f'{path} exists')
         self.path = path
         self.conn = sqlite3.connect(str(path), check_same_thread=False)  # flush thread
         self.conn.executescript(self.SQLITE_SCHEMA)
@@ -71,45 +53,29 @@ class SqliteStorage(Sqlite3Writer):
         return conn
 
     def flush(self) -> None:
-        """Commit: what is written survives a crash from now on."""
         self.conn.commit()
 
 
 def side_files(db: Path) -> dict[str, int]:
-    """Non-empty ``-wal`` / ``-journal`` beside ``db``: it was not closed."""
+    """Sizes of the non-empty ``-wal`` / ``-journal`` beside ``db``: it was not closed."""
     sides = {s: db.with_name(db.name + s) for s in ('-wal', '-journal')}
     return {s: p.stat().st_size for s, p in sides.items() if p.exists() and p.stat().st_size}
 
 
-@dataclass
-class SqliteContent:
-    """What a consistent SQLite file holds (:func:`read_sqlite`)."""
-
-    topics: list[md.TopicRecord] = field(default_factory=list)
-    count: int = 0
-    start: int = 0
-    end: int = 0
-    embedded: dict[str, Any] | None = None
-
-
-def read_sqlite(db: Path) -> SqliteContent:
-    """Topics with counts, time span and embedded metadata of a consistent file, read by
-    rosbags' storage reader (it opens the file ``immutable``)."""
+def read_sqlite(db: Path, out: md.StorageFile | None = None) -> md.StorageFile:
+    """Topics, counts, times and embedded metadata of a consistent file (into ``out``)."""
     from rosbags.rosbag2.metadata import dump_qos_v9
     from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 
     reader = Sqlite3Reader(db)
     reader.open()
     try:
-        out = SqliteContent()
+        out = out or md.StorageFile(db.name)
         for c in reader.connections:
             assert isinstance(c.ext, ConnectionExtRosbag2)
             qos = [dict(q) for q in dump_qos_v9(c.ext.offered_qos_profiles)]
-            out.topics.append(
-                md.TopicRecord(
-                    c.topic, c.msgtype, c.ext.serialization_format, qos, c.digest, c.msgcount
-                )
-            )
+            fmt = c.ext.serialization_format
+            out.topics.append(md.TopicRecord(c.topic, c.msgtype, fmt, qos, c.digest, c.msgcount))
         m = reader.metadata
         out.count, out.start, out.end = m.message_count, m.start_time, m.end_time - 1
         conn = reader.dbconn
@@ -123,7 +89,7 @@ def read_sqlite(db: Path) -> SqliteContent:
         reader.close()
 
 
-def salvage(db: Path, r: Notes) -> None:
+def salvage(db: Path, r: md.StorageFile) -> None:
     """Copy every readable row of a damaged database into a fresh file, then swap."""
     fresh = db.with_name(db.name + '.salvage')
     fresh.unlink(missing_ok=True)
@@ -187,9 +153,9 @@ def salvage(db: Path, r: Notes) -> None:
     )
 
 
-def recover(db: Path, r: Notes) -> None:
-    """Bring a crashed SQLite file into a consistent one-file state in place."""
-    side = side_files(db)
+def recover(db: Path) -> md.StorageFile:
+    """Bring a crashed SQLite file into a consistent one-file state in place and read it."""
+    side, r = side_files(db), md.StorageFile(db.name)
     if '-wal' in side:
         r.actions.append(
             f'replayed the write-ahead log ({side["-wal"]} bytes); an uncommitted tail, if '
@@ -220,6 +186,7 @@ def recover(db: Path, r: Notes) -> None:
         salvage(db, r)
         r.changed = True
     r.dropped += r.problems
+    return read_sqlite(db, r)
 
 
 def write_metadata(db: Path, text: str) -> None:

@@ -3,21 +3,15 @@
 """Crash-safe rosbag2 writing: a SIGKILL loses at most about one flush period.
 
 From the libraries: ``mcap.Writer`` writes the MCAP file (profile ``ros2``, chunks,
-indexes, statistics, summary, CRCs, the ``rosbag2`` metadata record) and its public
-``flush()`` closes the chunk in progress and flushes the stream, which *is* the crash
-safety (rosbag2's MCAP plugin and ``rosbags``' writer keep a chunk in memory until it
-holds 1 MiB); ``rosbags`` supplies the message definitions and hashes (typestore), the
-QoS format and the SQLite schema, so ``AnyReader``, ``mcap_ros2`` and ``ros2 bag`` read
-the bag.
-
-Ours, because no library does it: the flush *period* (every ``flush_period_s`` of wall
-time, from ``write`` or, when messages stop, from a thread); schema and channel
-records also written between chunks when a topic is added (``mcap.Writer`` puts them
-only into the next chunk, written once it holds a message), so the topic list is on
-disk at once; a provisional ``metadata.yaml`` from the start (rosbags writes it at
-close); a commit every flush period for SQLite (:class:`.sqlite.SqliteStorage`; rosbags'
-writer commits only at close, so a SIGKILL would lose the whole bag); free-space
-checks; errors naming the bag.  No rclpy import.
+indexes, statistics, summary, CRCs, the ``rosbag2`` metadata record), and its public
+``flush()``, which closes the chunk in progress, *is* the crash safety (rosbag2's MCAP
+plugin and ``rosbags`` hold a chunk in memory until it has 1 MiB); ``rosbags`` supplies
+definitions and hashes, the QoS format and the SQLite schema, so ``AnyReader``,
+``mcap_ros2`` and ``ros2 bag`` read the bag.  Ours, because no library does it: a flush
+every ``flush_period_s`` of wall time (from ``write``, or a thread when messages stop);
+schema and channel records written at once when a topic is added (``mcap.Writer`` puts
+them into the next chunk); a provisional ``metadata.yaml`` from the start; a commit
+every flush period for SQLite (:class:`.sqlite.SqliteStorage`); free-space checks.
 """
 
 from __future__ import annotations
@@ -52,41 +46,61 @@ if sys.version_info >= (3, 14):  # pragma: no cover
 else:
     from backports import zstd
 
-PathLike = str | Path
-Data = bytes | bytearray | memoryview
 #: Free space below which a bag is not started and recording stops, bytes: room for a
 #: few seconds of a busy recording plus the summary written at close.
 DEFAULT_MIN_FREE_BYTES = 64 * 2**20
-#: MCAP chunk / SQLite insert batch, bytes (rosbag2 and rosbags use 1 MiB); a chunk is
-#: closed earlier anyway, every flush period.
+#: MCAP chunk size, bytes (rosbag2 and rosbags use 1 MiB); closed earlier at each flush.
 DEFAULT_CHUNK_SIZE = 2**20
 _MAX_TIMESTAMP_NS = 2**63 - 1
 _STORAGE_ERRORS = (OSError, sqlite3.Error)
 
 
 def _free_bytes(path: Path) -> int:
-    """Free bytes on the file system of ``path`` (its nearest existing ancestor)."""
-    while not path.exists():
-        path = path.parent
     return shutil.disk_usage(path).free
 
 
-class McapStorage:
-    """One rosbag2 MCAP file written by ``mcap.Writer``; not thread safe on its own.
+def create_bag_dir(path: Path, what: str, min_free_bytes: int = 0) -> None:
+    """Create the new directory ``path`` (``what`` names it in errors), or raise
+    :class:`~.errors.BagExistsError`, ``BagPathError`` or ``InsufficientSpaceError``."""
+    if path.exists() or path.is_symlink():
+        raise err.BagExistsError(
+            f'{what} {path} exists already; rosbag2 bags are never overwritten: choose a '
+            f'new path or remove the old bag',
+            path=path,
+        )
+    anchor = path.parent
+    while not anchor.exists():
+        anchor = anchor.parent
+    if not anchor.is_dir():
+        raise err.BagPathError(
+            f'{what} {path} cannot be created: {anchor} is not a directory', path=path
+        )
+    if (free := _free_bytes(anchor)) < min_free_bytes:
+        raise err.InsufficientSpaceError(
+            f'{what} {path}: only {free / 2**20:.1f} MiB free on {anchor}, '
+            f'{min_free_bytes / 2**20:.1f} MiB required (min_free_bytes)',
+            path=path,
+        )
+    try:
+        path.mkdir(parents=True)
+    except OSError as exc:
+        raise err.BagPathError(
+            f'{what} {path} cannot be created: {exc.strerror or exc}', path=path
+        ) from exc
 
-    ``write(channel_id, log_time, data, publish_time, sequence=0)`` *is*
-    ``mcap.Writer.add_message`` and ``flush()`` is ``mcap.Writer.flush`` (bound once:
-    no wrapper on the hot path).
-    """
+
+class McapStorage:
+    """One rosbag2 MCAP file written by ``mcap.Writer``, not thread safe on its own;
+    ``write`` *is* ``mcap.Writer.add_message(channel_id, log_time, data, publish_time)``
+    and ``flush`` its ``flush`` (no wrapper on the hot path)."""
 
     def __init__(
         self,
         path: Path,
-        compression: str | None = None,
+        compression: str | None,
+        library: str,
         chunk_size: int = DEFAULT_CHUNK_SIZE,
-        library: str = 'quadfloat_ros',
     ) -> None:
-        """Create ``path`` (it must not exist; ``OSError``), write magic and header."""
         self._file = open(path, 'xb')
         kind = CompressionType[(compression or 'none').upper()]
         self._mcap = McapWriter(self._file, chunk_size=chunk_size, compression=kind)
@@ -161,20 +175,24 @@ class BagSummary:
 
     @property
     def duration_s(self) -> float:
-        """Time from first to last message, s."""
         return self.duration_ns * 1e-9
 
 
 class BagWriter:
     """Write a rosbag2 bag so that a killed process loses at most ~one flush period.
 
-    Use as a context manager (the bag is closed even when the body raises) or call
-    :meth:`close`.  ``write`` may be called from any one thread at a time.
+    ``storage``: ``'mcap'`` or ``'sqlite3'``; ``compression``: ``None``, ``'zstd'`` or
+    ``'lz4'`` chunks (MCAP), ``'zstd'`` messages (SQLite).  Messages are handed to the
+    OS every ``flush_period_s`` of wall time (from a thread, with ``background_flush``,
+    when none comes); below ``min_free_bytes`` free the bag is not started, or takes no
+    more messages.  ``typestore`` gives the definitions (default ROS 2 Kilted),
+    ``custom_data`` string pairs for metadata.yaml.  A context manager (the bag is
+    closed even when the body raises); ``write`` may be called from one thread at a time.
     """
 
     def __init__(
         self,
-        path: PathLike,
+        path: str | Path,
         storage: str = 'mcap',
         compression: str | None = None,
         *,
@@ -185,21 +203,6 @@ class BagWriter:
         custom_data: Mapping[str, str] | None = None,
         background_flush: bool = True,
     ) -> None:
-        """Check the target, create the bag directory, storage file and metadata.
-
-        :param path: the bag directory to create (it must not exist).
-        :param storage: ``'mcap'`` or ``'sqlite3'``.
-        :param compression: ``None``; ``'zstd'`` or ``'lz4'`` chunks (MCAP); ``'zstd'``
-            per message (SQLite).
-        :param flush_period_s: wall time between flushes to the OS, s.
-        :param chunk_size: MCAP chunk / SQLite batch size, bytes (uncompressed).
-        :param min_free_bytes: refuse to start, and stop accepting messages, below this.
-        :param typestore: ``rosbags`` typestore for definitions (default ROS 2 Kilted).
-        :param custom_data: string pairs stored in ``metadata.yaml``.
-        :param background_flush: flush from a thread when no message comes.
-        :raises BagError: bad arguments, an existing path (bags are never
-            overwritten), a path that cannot be created, too little free space.
-        """
         self._compression = md.check_compression(storage, compression)
         self._custom = dict(custom_data or {})
         period_ok = isinstance(flush_period_s, (int, float)) and math.isfinite(flush_period_s)
@@ -228,64 +231,45 @@ class BagWriter:
         self._t0 = time.monotonic()
         self._flush_due = self._t0 + self.flush_period_s
         self._file_name = f'{self.path.name}_0{md.STORAGE_SUFFIX[storage]}'
-        self._create(chunk_size)
+        create_bag_dir(self.path, 'bag', min_free_bytes)
+        try:
+            self._storage: McapStorage | SqliteStorage = (
+                McapStorage(
+                    self.path / self._file_name,
+                    self._compression,
+                    'quadfloat_ros bag writer',
+                    chunk_size,
+                )
+                if storage == 'mcap'
+                else SqliteStorage(self.path / self._file_name)
+            )
+            self._mcap, self._put = isinstance(self._storage, McapStorage), self._storage.write
+            self._metadata(provisional=True)
+        except _STORAGE_ERRORS as exc:
+            shutil.rmtree(self.path, ignore_errors=True)
+            raise err.BagPathError(
+                f'bag {self.path} cannot be written: {exc}', path=self.path
+            ) from exc
         self._thread = threading.Thread(
             target=self._flush_loop, daemon=True, name=f'bag-flush {self.path.name}'
         )
         if background_flush:
             self._thread.start()
 
-    def _create(self, chunk_size: int) -> None:
-        path = self.path
-        if path.exists() or path.is_symlink():
-            raise err.BagExistsError(
-                f'bag {path} exists already; rosbag2 bags are never overwritten: choose a '
-                f'new path or remove the old bag',
-                path=path,
-            )
-        anchor = path.parent
-        while not anchor.exists():
-            anchor = anchor.parent
-        if not anchor.is_dir():
-            raise err.BagPathError(
-                f'bag {path} cannot be created: {anchor} is not a directory', path=path
-            )
-        if (free := _free_bytes(anchor)) < self.min_free_bytes:
-            raise err.InsufficientSpaceError(
-                f'bag {path}: only {free / 2**20:.1f} MiB free on {anchor}, '
-                f'{self.min_free_bytes / 2**20:.1f} MiB required (min_free_bytes)',
-                path=path,
-            )
-        try:
-            path.mkdir(parents=True)
-        except OSError as exc:
-            raise err.BagPathError(
-                f'bag {path} cannot be created: {exc.strerror or exc}', path=path
-            ) from exc
-        file = path / self._file_name
-        try:
-            self._storage: McapStorage | SqliteStorage = (
-                McapStorage(file, self._compression, chunk_size, 'quadfloat_ros bag writer')
-                if self.storage == 'mcap'
-                else SqliteStorage(file)
-            )
-            self._mcap, self._put = isinstance(self._storage, McapStorage), self._storage.write
-            self._metadata(provisional=True)
-        except _STORAGE_ERRORS as exc:
-            shutil.rmtree(path, ignore_errors=True)
-            raise err.BagPathError(f'bag {path} cannot be written: {exc}', path=path) from exc
-
-    def _metadata(self, provisional: bool) -> dict[str, Any]:  # a provisional one goes to disk
-        n, msg_zstd = self._total, self.storage == 'sqlite3' and self._compression == 'zstd'
-        start, duration = (self._start_ns, self._end_ns - self._start_ns) if n else (0, 0)
-        custom = {**self._custom, md.STATE_KEY: md.STATE_RECORDING} if provisional else None
+    def _metadata(self, provisional: bool) -> dict[str, Any]:
+        """The metadata mapping; a provisional one also goes to disk at once."""
+        msg_zstd = self.storage == 'sqlite3' and self._compression == 'zstd'
+        file = md.StorageFile(self._file_name, start=self._start_ns, end=self._end_ns)
+        file.count = self._total
         info = md.build_metadata(
             storage=self.storage,
             topics=[t for _, t in self._topics.values()],
-            files=[md.FileRecord(self._file_name, start, duration, n)],
+            files=[file],
             compression_format='zstd' if msg_zstd else '',
             compression_mode='message' if msg_zstd else '',
-            custom_data=custom or self._custom or None,
+            custom_data={**self._custom, md.STATE_KEY: md.STATE_RECORDING}
+            if provisional
+            else self._custom,
         )
         if provisional:
             md.write_metadata_file(self.path, info, durable=False)
@@ -315,16 +299,11 @@ class BagWriter:
     def add_topic(
         self, topic: str, msgtype: str, qos_profiles: Any = '', serialization_format: str = 'cdr'
     ) -> None:
-        """Declare a topic before writing to it; again with the same type is a no-op.
+        """Declare a topic before writing to it (again with the same type: a no-op).
 
-        :param topic: fully qualified topic name, e.g. ``'/qf1/imu/data'``.
-        :param msgtype: ROS 2 type, e.g. ``'sensor_msgs/msg/Imu'``.
-        :param qos_profiles: the publishers' offered QoS as rosbag2 YAML (see
-            :func:`~.metadata.make_qos_yaml`) or a list of dicts, ``''`` when unknown.
-        :param serialization_format: ``'cdr'`` (the only format rosbags reads).
-        :raises BagArgumentError: bad name, format or QoS, or another type for the topic.
-        :raises UnknownMessageTypeError: the typestore does not define ``msgtype``.
-        :raises BagWriteError: the bag is closed or the disk write failed.
+        ``msgtype``: e.g. ``'sensor_msgs/msg/Imu'``, defined by the typestore;
+        ``qos_profiles``: the publishers' offered QoS as rosbag2 YAML (see
+        :func:`~.metadata.make_qos_yaml`) or a list of dicts, ``''`` when unknown.
         """
         if not isinstance(topic, str) or not topic.strip() or serialization_format != 'cdr':
             raise BagArgumentError(
@@ -352,14 +331,9 @@ class BagWriter:
             except _STORAGE_ERRORS as exc:
                 raise self._fail(exc, f'adding topic {topic!r}') from exc
 
-    def write(self, topic: str, timestamp_ns: int, data: Data) -> None:
-        """Record one message: ``data`` (CDR bytes) on an added ``topic``, received at
-        ``timestamp_ns`` (ns since the epoch, or sim time).
-
-        :raises BagArgumentError: undeclared topic, bad timestamp or data type.
-        :raises InsufficientSpaceError: free space fell below ``min_free_bytes``.
-        :raises BagWriteError: the bag is closed or a disk write failed.
-        """
+    def write(self, topic: str, timestamp_ns: int, data: bytes | bytearray | memoryview) -> None:
+        """Record ``data`` (CDR bytes) on an added ``topic``, received at ``timestamp_ns``
+        (ns since the epoch, or sim time)."""
         if type(timestamp_ns) is not int:
             try:
                 timestamp_ns = operator.index(timestamp_ns)
@@ -393,19 +367,14 @@ class BagWriter:
             except _STORAGE_ERRORS as exc:
                 raise self._fail(exc, 'writing') from exc
             entry[1].message_count += 1
-            self._start_ns, self._end_ns = (
-                min(self._start_ns, timestamp_ns),
-                max(self._end_ns, timestamp_ns),
-            )
+            self._start_ns = min(self._start_ns, timestamp_ns)
+            self._end_ns = max(self._end_ns, timestamp_ns)
             self._total, self._payload = self._total + 1, self._payload + size
             if time.monotonic() >= self._flush_due:
                 self._flush_locked()
 
     def flush(self) -> None:
-        """Hand every message written so far to the operating system now.
-
-        :raises BagWriteError: the write failed, or an earlier one did.
-        """
+        """Hand every message written so far to the operating system now."""
         with self._lock:
             if self._summary is None:
                 self._check_writable()
@@ -448,12 +417,9 @@ class BagWriter:
         return MappingProxyType({k: t.message_count for k, (_, t) in self._topics.items()})
 
     def close(self) -> BagSummary:
-        """Finish the bag (last chunk, summary, metadata) and return its summary;
-        closing twice is a no-op.
-
-        :raises BagWriteError: finishing failed, or an earlier write error left the bag
-            incomplete (it then needs ``quadfloat bag repair``).
-        """
+        """Finish the bag (last chunk, summary, metadata) and return its summary; a
+        second call returns it again.  Raises :class:`~.errors.BagWriteError` when
+        finishing fails or an earlier write error left the bag incomplete."""
         self._stop.set()
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join()
@@ -469,7 +435,7 @@ class BagWriter:
                 ) from self._failure
             info = self._metadata(provisional=False)
             try:
-                self._storage.close(md.BAG_FORMAT_VERSION, md.serialized_metadata(info))
+                self._storage.close(md.BAG_FORMAT_VERSION, md.dump_yaml(info))
                 md.write_metadata_file(self.path, info, durable=True)
             except _STORAGE_ERRORS as exc:
                 self._fail(exc, 'closing')
@@ -496,7 +462,6 @@ class BagWriter:
             return self._summary
 
     def __enter__(self) -> BagWriter:
-        """Return the open writer."""
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
