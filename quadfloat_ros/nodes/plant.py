@@ -12,14 +12,16 @@ Two modes (``plant.mode``):
 - ``lockstep``: publish the samples of tick t, wait for the command stamped t, then
   advance one control period.  The plant never advances without that command: while it
   waits it logs what it waits for, and after ``plant.lockstep_timeout_s`` of wall time
-  the run fails (exit 1) instead of diverging.  Every edge of the graph is reliable and
-  transient local in this mode (``quadfloat_ros.ros.qos``), so same seed and configuration
-  give bit-identical ground truth run after run, under any load.
+  the run fails (exit 1) instead of diverging (:mod:`quadfloat_ros.nodes.plant_wait`).
+  Every edge of the graph is reliable and transient local in this mode
+  (``quadfloat_ros.ros.qos``), so same seed and configuration give bit-identical ground
+  truth run after run, under any load.
 - ``realtime``: advance one control period per period of the wall clock, with a
   zero-order hold of the latest command, as hardware would see it.
 
 The plant is the clock, so it ignores ``use_sim_time`` for its own timers (they run on
-the steady wall clock).
+the steady wall clock).  The samples of a tick (sensor models, fault injection, the
+messages as CDR bytes) are :class:`~quadfloat_ros.nodes.plant_outputs.PlantOutputs`'s.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.plant_outputs import PlantOutputs, floats
+from quadfloat_ros.nodes.plant_wait import AnswerWait
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError, check_wall_contact
@@ -52,11 +55,7 @@ from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
 from quadfloat_ros.sim.simulator import Simulator
 
-# Wall time the graph may take to answer the very first sample (processes starting).
-STARTUP_TIMEOUT_S = 60.0
 WATCHDOG_PERIOD_S = 0.01
-# Lockstep: log what the plant waits for after this long without the answer.
-WAIT_LOG_PERIOD_S = 1.0
 # Period of the last /clock's repeats after the stop.
 RESEND_PERIOD_S = 0.2
 
@@ -208,9 +207,7 @@ class PlantNode(Node):
         self._cpu_start = time.process_time()
         # Wall and process CPU time when the run reached stop_at_s (None until then).
         self._stop_times: tuple[float, float] | None = None
-        self._waiting_since = time.monotonic()
-        self._wait_logged = 0
-        self._startup_since = time.monotonic()
+        self._wait = AnswerWait(self._p.lockstep_timeout_s, time.monotonic())
         self._send_first_when_ready()
         if self._lockstep:
             self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog, clock=steady)
@@ -266,8 +263,7 @@ class PlantNode(Node):
         self._sent_wall[self._t_ns] = time.perf_counter()
         for topic, data in out:
             self._pubs[topic].publish(data)
-        self._waiting_since = time.monotonic()
-        self._wait_logged = 0
+        self._wait.sent(time.monotonic())
 
     def _send_first_when_ready(self) -> bool:
         """Publish the first sample once every awaited reader is there; True once sent."""
@@ -383,9 +379,9 @@ class PlantNode(Node):
         The scenario ends the run when it sees that time; should the one message be
         missed, the run would otherwise never end.
         """
-        if time.monotonic() - self._waiting_since > RESEND_PERIOD_S:
+        if time.monotonic() - self._wait.since > RESEND_PERIOD_S:
             self._pub_clock.publish(self._outputs.last_clock)
-            self._waiting_since = time.monotonic()
+            self._wait.sent(time.monotonic())
 
     def _on_watchdog(self) -> None:
         """Lockstep: never advance without the answer; say what is missing; fail late."""
@@ -394,27 +390,9 @@ class PlantNode(Node):
             return
         if not self._send_first_when_ready():
             return
-        now = time.monotonic()
-        if not self._started:
-            if now - self._startup_since > STARTUP_TIMEOUT_S:
-                raise RuntimeError(
-                    f'no motors/thrust_cmd for the first sample within '
-                    f'{STARTUP_TIMEOUT_S} s of start: is the mixer running?'
-                )
-            return
-        waited = now - self._waiting_since
-        if waited > self._p.lockstep_timeout_s:
-            raise RuntimeError(
-                f'lockstep broken: no motors/thrust_cmd stamped {self._t_ns / 1e9:.3f} s '
-                f'within plant.lockstep_timeout_s = {self._p.lockstep_timeout_s} s; the '
-                f'plant never advances without it (a node of the graph stopped answering)'
-            )
-        if waited > (self._wait_logged + 1) * WAIT_LOG_PERIOD_S:
-            self._wait_logged += 1
-            self.get_logger().warning(
-                f'waiting {waited:.1f} s for motors/thrust_cmd stamped '
-                f'{self._t_ns / 1e9:.3f} s (lockstep: the plant does not advance without it)'
-            )
+        waiting = self._wait.check(time.monotonic(), self._started, self._t_ns)
+        if waiting is not None:
+            self.get_logger().warning(waiting)
 
     def _on_realtime_tick(self) -> None:
         if self._stopped():

@@ -1,0 +1,72 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The plant's wait for the answer to its samples: what it says while it waits, when it fails.
+
+In lockstep (``plant.mode``) the plant node (:mod:`quadfloat_ros.nodes.plant`) publishes
+the samples of tick t and advances only with the command stamped t.  :class:`AnswerWait`
+keeps the wall time since the samples went out; :meth:`AnswerWait.check` gives a line to
+log every :data:`WAIT_LOG_PERIOD_S` and fails the run after ``plant.lockstep_timeout_s``
+(the first answer, while the processes start, after :data:`STARTUP_TIMEOUT_S`).  Wall
+times are passed in (``time.monotonic()``).  No rclpy import.
+"""
+
+from __future__ import annotations
+
+#: Wall time the graph may take to answer the very first sample (processes starting).
+STARTUP_TIMEOUT_S = 60.0
+#: Lockstep: log what the plant waits for after this long without the answer.
+WAIT_LOG_PERIOD_S = 1.0
+
+
+class AnswerWait:
+    """Wall time since the plant's last output, and the lockstep's patience.
+
+    :param timeout_s: ``plant.lockstep_timeout_s``.
+    :param now: the wall time at start.
+    """
+
+    def __init__(self, timeout_s: float, now: float) -> None:
+        """Start waiting (for the first answer) at ``now``."""
+        self.timeout_s = timeout_s
+        #: When the plant last sent something (samples, or the final /clock again).
+        self.since = now
+        self._logged = 0
+        self._startup_since = now
+
+    def sent(self, now: float) -> None:
+        """The plant sent at ``now``: the wait for the answer starts again."""
+        self.since = now
+        self._logged = 0
+
+    def check(self, now: float, started: bool, t_ns: int) -> str | None:
+        """Return the line to log about the wait for the command stamped ``t_ns``, if due.
+
+        :param now: the wall time.
+        :param started: the first answer came.
+        :raises RuntimeError: no first answer within :data:`STARTUP_TIMEOUT_S`, or no
+            answer within ``timeout_s`` (the lockstep is broken).
+        """
+        if not started:
+            if now - self._startup_since > STARTUP_TIMEOUT_S:
+                raise RuntimeError(
+                    f'no motors/thrust_cmd for the first sample within '
+                    f'{STARTUP_TIMEOUT_S} s of start: is the mixer running?'
+                )
+            return None
+        waited = now - self.since
+        if waited > self.timeout_s:
+            raise RuntimeError(
+                f'lockstep broken: no motors/thrust_cmd stamped {t_ns / 1e9:.3f} s '
+                f'within plant.lockstep_timeout_s = {self.timeout_s} s; the '
+                f'plant never advances without it (a node of the graph stopped answering)'
+            )
+        if waited > (self._logged + 1) * WAIT_LOG_PERIOD_S:
+            self._logged += 1
+            return (
+                f'waiting {waited:.1f} s for motors/thrust_cmd stamped '
+                f'{t_ns / 1e9:.3f} s (lockstep: the plant does not advance without it)'
+            )
+        return None
+
+
+__all__ = ['STARTUP_TIMEOUT_S', 'WAIT_LOG_PERIOD_S', 'AnswerWait']
