@@ -3,17 +3,9 @@
 """Bag I/O of the stack: crash-safe rosbag2 writing, checked reading, repair.
 
 Standard rosbag2 directories (metadata version 9, MCAP or SQLite) that ``ros2 bag``,
-``rosbags``' ``AnyReader``, ``mcap``/``mcap_ros2``, Foxglove and PlotJuggler read.
-The recorder hands every message to a :class:`BagWriter` as ``(topic, receive time
-in ns, CDR bytes)``; the player and the analysis read with :func:`open_bag`;
-``quadfloat bag repair`` calls :func:`repair_bag`.
-
-Built on ``mcap`` (``mcap.Writer`` with its ``flush()``, ``StreamReader``,
-``make_reader``) and ``rosbags`` (typestore, QoS and metadata format, SQLite schema,
-``rosbags.rosbag2`` storage reader and writer, ``AnyReader``); what is ours and why is
-in each module's docstring: :mod:`.writer`, :mod:`.reader`, :mod:`.inspect`,
-:mod:`.repair`, :mod:`.metadata`, :mod:`.errors`.  No module of this package imports
-rclpy.  Everything public is re-exported here.
+``rosbags``, ``mcap``, Foxglove and PlotJuggler read: written by :class:`BagWriter`,
+read with :func:`open_bag`, repaired by :func:`repair_bag`.  Built on ``mcap`` and
+``rosbags``; what is ours and why is in each module's docstring.  No rclpy import.
 """
 
 # ruff: noqa: F401 (the package's public names, re-exported)

@@ -2,12 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """The rosbag2 directory format: ``metadata.yaml``, offered QoS, message definitions.
 
-From the libraries: ``rosbags``' typestore (definitions, RIHS01 hashes; ROS 2 Kilted by
-default) and QoS format (``parse_qos`` / ``dump_qos_v9``); PyYAML writes.  Ours, because
-no library offers it as a function: the version-9 metadata mapping (rosbags builds it
-only inside ``Writer.close``; we need a *provisional* one, flagged by :data:`STATE_KEY`,
-on disk from the start, and repair rebuilds one from the storage), and a stricter QoS
-check (rosbags maps a misspelt policy to ``unknown`` silently).
+From the libraries: ``rosbags``' typestore (definitions, RIHS01 hashes) and QoS format;
+PyYAML.  Ours: the version-9 metadata mapping (rosbags builds it only inside
+``Writer.close``; a *provisional* one, flagged by :data:`STATE_KEY`, must be on disk
+from the start, and repair rebuilds one), and a QoS check that names a misspelt policy
+(rosbags reads it as ``unknown``).
 """
 
 from __future__ import annotations
@@ -144,17 +143,13 @@ def qos_or_empty(qos_profiles: Any, topic: str) -> list[dict[str, Any]]:
 
 
 def make_qos_yaml(
-    *,
-    reliability: str = 'reliable',
-    durability: str = 'volatile',
-    history: str = 'keep_last',
-    depth: int = 10,
+    *, reliability: str = 'reliable', durability: str = 'volatile', depth: int = 10
 ) -> str:
-    """The offered-QoS YAML of one publisher (infinite times, automatic liveliness, as
-    rclpy's defaults), as ``BagWriter.add_topic`` takes it."""
+    """The offered-QoS YAML of one keep-last publisher (infinite times, automatic
+    liveliness, as rclpy's defaults), as ``BagWriter.add_topic`` takes it."""
     never = {'sec': 0, 'nsec': 0}
     profile = {
-        'history': history,
+        'history': 'keep_last',
         'depth': int(depth),
         'reliability': reliability,
         'durability': durability,

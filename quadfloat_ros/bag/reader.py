@@ -2,14 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Checked reading of rosbag2 bags.
 
-From the libraries: ``rosbags.highlevel.AnyReader`` reads the bag (metadata, MCAP and
-SQLite storage, time order, topic and time filters, chunk compression) and decodes CDR
-with the definitions the bag carries (hash-checked), or Kilted's when it carries none.
-Ours: bad input ends in one :class:`~.errors.BagError` naming the bag, never a
-traceback; a bag a crash left behind is read through a repaired temporary copy with an
-:class:`~.errors.IncompleteBagWarning`; a type whose definition differs from Kilted's
-gets a :class:`~.errors.ForeignBagWarning`, one nobody defines an
-:class:`~.errors.UnknownMessageTypeError`, both naming the topic.
+From the libraries: ``rosbags``' ``AnyReader`` reads the bag (time order, filters) and
+decodes CDR with the bag's own hash-checked definitions, or Kilted's.  Ours: bad input
+ends in one :class:`~.errors.BagError` naming the bag, never a traceback; a crashed bag
+is read through a repaired temporary copy (:class:`~.errors.IncompleteBagWarning`); a
+type whose definition differs from Kilted's, or that nobody defines, is named.
 """
 
 from __future__ import annotations
@@ -200,19 +197,15 @@ class BagReader:
     def _iterate(
         self, conns: list[Any], start: int | None, stop: int | None
     ) -> Iterator[BagMessage]:
-        gen = self._reader.messages(connections=conns, start=start, stop=stop)
-        while True:
-            try:
-                conn, timestamp, data = next(gen)
-            except StopIteration:
-                return
-            except Exception as exc:
-                raise CorruptBagError(
-                    f'bag {self.source} is damaged: reading failed with '
-                    f'{exc.__class__.__name__}: {exc}; {repair_hint(self.source)}',
-                    path=self.source,
-                ) from exc
-            yield BagMessage(conn.topic, conn.msgtype, timestamp, bytes(data))
+        try:
+            for conn, timestamp, data in self._reader.messages(conns, start, stop):
+                yield BagMessage(conn.topic, conn.msgtype, timestamp, bytes(data))
+        except Exception as exc:
+            raise CorruptBagError(
+                f'bag {self.source} is damaged: reading failed with '
+                f'{exc.__class__.__name__}: {exc}; {repair_hint(self.source)}',
+                path=self.source,
+            ) from exc
 
     def deserialize(self, data: bytes, msgtype: str) -> Any:
         """Decode CDR bytes of ``msgtype`` (from :meth:`messages`) into a ``rosbags``

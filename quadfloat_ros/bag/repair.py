@@ -34,7 +34,7 @@ from . import errors as err
 from . import metadata as md
 from . import sqlite
 from .inspect import BagDirState, inspect_bag_dir, mcap_counts
-from .writer import McapStorage, create_bag_dir, zstd
+from .writer import DEFAULT_CHUNK_SIZE, McapStorage, create_bag_dir, zstd
 
 _TMP = '.repair-tmp'
 
@@ -296,7 +296,7 @@ def _rewrite_mcap(
 ) -> None:
     """The same scan again, into a fresh file with a new index and summary."""
     (tmp := target / f'.{f.name}{_TMP}').unlink(missing_ok=True)
-    sink = McapStorage(tmp, r.compression or None, 'quadfloat_ros repair')
+    sink = McapStorage(tmp, r.compression or None, 'quadfloat_ros repair', DEFAULT_CHUNK_SIZE)
     try:
         _scan_mcap(f, sink)
         for t in extra:

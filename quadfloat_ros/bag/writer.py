@@ -2,16 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """Crash-safe rosbag2 writing: a SIGKILL loses at most about one flush period.
 
-From the libraries: ``mcap.Writer`` writes the MCAP file (profile ``ros2``, chunks,
-indexes, statistics, summary, CRCs, the ``rosbag2`` metadata record), and its public
-``flush()``, which closes the chunk in progress, *is* the crash safety (rosbag2's MCAP
-plugin and ``rosbags`` hold a chunk in memory until it has 1 MiB); ``rosbags`` supplies
-definitions and hashes, the QoS format and the SQLite schema, so ``AnyReader``,
-``mcap_ros2`` and ``ros2 bag`` read the bag.  Ours, because no library does it: a flush
-every ``flush_period_s`` of wall time (from ``write``, or a thread when messages stop);
-schema and channel records written at once when a topic is added (``mcap.Writer`` puts
-them into the next chunk); a provisional ``metadata.yaml`` from the start; a commit
-every flush period for SQLite (:class:`.sqlite.SqliteStorage`); free-space checks.
+From the libraries: ``mcap.Writer`` writes the MCAP file (chunks, indexes, summary,
+CRCs) and its ``flush()``, closing the chunk in progress, *is* the crash safety;
+``rosbags`` gives definitions, hashes, QoS format and SQLite schema.  Ours, because no
+library does it: a flush every ``flush_period_s`` (rosbag2 and rosbags keep 1 MiB in
+memory), schema and channel records on disk as soon as a topic is added, a provisional
+``metadata.yaml`` from the start, SQLite commits per flush, free-space checks.
 """
 
 from __future__ import annotations
@@ -49,7 +45,6 @@ else:
 #: Free space below which a bag is not started and recording stops, bytes: room for a
 #: few seconds of a busy recording plus the summary written at close.
 DEFAULT_MIN_FREE_BYTES = 64 * 2**20
-#: MCAP chunk size, bytes (rosbag2 and rosbags use 1 MiB); closed earlier at each flush.
 DEFAULT_CHUNK_SIZE = 2**20
 _MAX_TIMESTAMP_NS = 2**63 - 1
 _STORAGE_ERRORS = (OSError, sqlite3.Error)
@@ -90,17 +85,10 @@ def create_bag_dir(path: Path, what: str, min_free_bytes: int = 0) -> None:
 
 
 class McapStorage:
-    """One rosbag2 MCAP file written by ``mcap.Writer``, not thread safe on its own;
-    ``write`` *is* ``mcap.Writer.add_message(channel_id, log_time, data, publish_time)``
-    and ``flush`` its ``flush`` (no wrapper on the hot path)."""
+    """One rosbag2 MCAP file written by ``mcap.Writer`` (not thread safe); ``write`` and
+    ``flush`` *are* ``mcap.Writer.add_message`` and ``flush`` (no wrapper on the hot path)."""
 
-    def __init__(
-        self,
-        path: Path,
-        compression: str | None,
-        library: str,
-        chunk_size: int = DEFAULT_CHUNK_SIZE,
-    ) -> None:
+    def __init__(self, path: Path, compression: str | None, library: str, chunk_size: int) -> None:
         self._file = open(path, 'xb')
         kind = CompressionType[(compression or 'none').upper()]
         self._mcap = McapWriter(self._file, chunk_size=chunk_size, compression=kind)
@@ -119,14 +107,13 @@ class McapStorage:
         self._file.flush()
 
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
-        """Register a schema (once per definition), write it ahead, return its id."""
+        """Register a schema once per definition, write it ahead, return its id."""
         if (key := (name, encoding, data)) not in self._schemas:
             sid = self._schemas[key] = self._mcap.register_schema(name, encoding, data)
             self._ahead(Schema(id=sid, data=data, encoding=encoding, name=name))
         return self._schemas[key]
 
     def add_channel(self, topic: str, schema_id: int, encoding: str, meta: dict[str, str]) -> int:
-        """Register a channel, write it ahead, return its id."""
         cid = self._mcap.register_channel(topic, encoding, schema_id, meta)
         self._ahead(Channel(cid, topic, encoding, meta, schema_id))
         return cid
@@ -134,14 +121,13 @@ class McapStorage:
     def add_topic(
         self, topic: str, msgtype: str, fmt: str, qos_text: str, definition: tuple[str, str, str]
     ) -> int:
-        """Add a rosbag2 topic: schema, channel with its QoS and type hash."""
         sid = self.add_schema(msgtype, definition[1], definition[0].encode())
         meta = {'offered_qos_profiles': qos_text, 'topic_type_hash': definition[2]}
         return self.add_channel(topic, sid, fmt, meta)
 
     def close(self, version: int, metadata: str) -> None:
         """Write the rosbag2 metadata record and the summary, fsync, close (the
-        signature of rosbags' storage writers; the version is inside ``metadata``)."""
+        signature of rosbags' storage writers)."""
         self._mcap.flush()
         self._mcap.add_metadata('rosbag2', {'serialized_metadata': metadata})
         self._mcap.finish()
@@ -181,13 +167,10 @@ class BagSummary:
 class BagWriter:
     """Write a rosbag2 bag so that a killed process loses at most ~one flush period.
 
-    ``storage``: ``'mcap'`` or ``'sqlite3'``; ``compression``: ``None``, ``'zstd'`` or
-    ``'lz4'`` chunks (MCAP), ``'zstd'`` messages (SQLite).  Messages are handed to the
-    OS every ``flush_period_s`` of wall time (from a thread, with ``background_flush``,
-    when none comes); below ``min_free_bytes`` free the bag is not started, or takes no
-    more messages.  ``typestore`` gives the definitions (default ROS 2 Kilted),
-    ``custom_data`` string pairs for metadata.yaml.  A context manager (the bag is
-    closed even when the body raises); ``write`` may be called from one thread at a time.
+    ``compression``: ``'zstd'`` or ``'lz4'`` chunks (MCAP), ``'zstd'`` messages (SQLite).
+    Messages go to the OS every ``flush_period_s`` of wall time (from a thread when none
+    comes, with ``background_flush``); below ``min_free_bytes`` free the bag is not
+    started, or takes no more.  A context manager; one thread at a time may ``write``.
     """
 
     def __init__(
@@ -221,29 +204,27 @@ class BagWriter:
         self.path, self.storage = Path(path), storage
         self.flush_period_s, self.min_free_bytes = float(flush_period_s), min_free_bytes
         self._typestore = typestore if typestore is not None else md.kilted_typestore()
+        self._file = md.StorageFile(f'{self.path.name}_0{md.STORAGE_SUFFIX[storage]}')
+        self._file.start, self._payload = _MAX_TIMESTAMP_NS, 0
         self._topics: dict[str, tuple[Any, md.TopicRecord]] = {}  # storage handle, record
-        self._start_ns, self._end_ns, self._total, self._payload = _MAX_TIMESTAMP_NS, 0, 0, 0
-        self._flushed_total, self._blocked = 0, False  # blocked: closed, failed or refused
+        self._blocked = False  # closed, failed or refused: check before writing
         self._failure: BagError | None = None
         self._refusal: err.InsufficientSpaceError | None = None
         self._summary: BagSummary | None = None
         self._lock, self._stop = threading.Lock(), threading.Event()
         self._t0 = time.monotonic()
         self._flush_due = self._t0 + self.flush_period_s
-        self._file_name = f'{self.path.name}_0{md.STORAGE_SUFFIX[storage]}'
         create_bag_dir(self.path, 'bag', min_free_bytes)
+        file, self._mcap = self.path / self._file.name, storage == 'mcap'
         try:
-            self._storage: McapStorage | SqliteStorage = (
-                McapStorage(
-                    self.path / self._file_name,
-                    self._compression,
-                    'quadfloat_ros bag writer',
-                    chunk_size,
+            if self._mcap:
+                library = 'quadfloat_ros bag writer'
+                self._storage: McapStorage | SqliteStorage = McapStorage(
+                    file, self._compression, library, chunk_size
                 )
-                if storage == 'mcap'
-                else SqliteStorage(self.path / self._file_name)
-            )
-            self._mcap, self._put = isinstance(self._storage, McapStorage), self._storage.write
+            else:
+                self._storage = SqliteStorage(file)
+            self._put = self._storage.write
             self._metadata(provisional=True)
         except _STORAGE_ERRORS as exc:
             shutil.rmtree(self.path, ignore_errors=True)
@@ -259,12 +240,10 @@ class BagWriter:
     def _metadata(self, provisional: bool) -> dict[str, Any]:
         """The metadata mapping; a provisional one also goes to disk at once."""
         msg_zstd = self.storage == 'sqlite3' and self._compression == 'zstd'
-        file = md.StorageFile(self._file_name, start=self._start_ns, end=self._end_ns)
-        file.count = self._total
         info = md.build_metadata(
             storage=self.storage,
-            topics=[t for _, t in self._topics.values()],
-            files=[file],
+            topics=self._file.topics,
+            files=[self._file],
             compression_format='zstd' if msg_zstd else '',
             compression_mode='message' if msg_zstd else '',
             custom_data={**self._custom, md.STATE_KEY: md.STATE_RECORDING}
@@ -296,20 +275,15 @@ class BagWriter:
         failure.__cause__ = exc
         return failure
 
-    def add_topic(
-        self, topic: str, msgtype: str, qos_profiles: Any = '', serialization_format: str = 'cdr'
-    ) -> None:
-        """Declare a topic before writing to it (again with the same type: a no-op).
+    def add_topic(self, topic: str, msgtype: str, qos_profiles: Any = '') -> None:
+        """Declare a topic (CDR) before writing to it; again with the same type: a no-op.
 
         ``msgtype``: e.g. ``'sensor_msgs/msg/Imu'``, defined by the typestore;
         ``qos_profiles``: the publishers' offered QoS as rosbag2 YAML (see
         :func:`~.metadata.make_qos_yaml`) or a list of dicts, ``''`` when unknown.
         """
-        if not isinstance(topic, str) or not topic.strip() or serialization_format != 'cdr':
-            raise BagArgumentError(
-                f'topic {topic!r} ({serialization_format}): must be a non-empty name, '
-                f'serialised as cdr (what rosbags reads)'
-            )
+        if not isinstance(topic, str) or not topic.strip():
+            raise BagArgumentError(f'topic {topic!r}: must be a non-empty name')
         with self._lock:
             self._check_writable()
             if topic in self._topics:
@@ -321,12 +295,11 @@ class BagWriter:
                 return
             qos, qos_text = md.normalize_qos(qos_profiles, topic)
             definition = md.type_definition(self._typestore, msgtype, topic)
-            record = md.TopicRecord(topic, msgtype, serialization_format, qos, definition[2])
+            record = md.TopicRecord(topic, msgtype, 'cdr', qos, definition[2])
             try:
-                handle = self._storage.add_topic(
-                    topic, msgtype, serialization_format, qos_text, definition
-                )
+                handle = self._storage.add_topic(topic, msgtype, 'cdr', qos_text, definition)
                 self._topics[topic] = (handle, record)
+                self._file.topics.append(record)
                 self._metadata(provisional=True)
             except _STORAGE_ERRORS as exc:
                 raise self._fail(exc, f'adding topic {topic!r}') from exc
@@ -350,7 +323,7 @@ class BagWriter:
             raise BagArgumentError(
                 f'topic {topic!r}: data must be bytes (serialised CDR), got {type(data).__name__}'
             )
-        size = len(data)
+        size, file = len(data), self._file
         if self._compression and not self._mcap:
             data = zstd.compress(data)
         with self._lock:
@@ -367,9 +340,8 @@ class BagWriter:
             except _STORAGE_ERRORS as exc:
                 raise self._fail(exc, 'writing') from exc
             entry[1].message_count += 1
-            self._start_ns = min(self._start_ns, timestamp_ns)
-            self._end_ns = max(self._end_ns, timestamp_ns)
-            self._total, self._payload = self._total + 1, self._payload + size
+            file.start, file.end = min(file.start, timestamp_ns), max(file.end, timestamp_ns)
+            file.count, self._payload = file.count + 1, self._payload + size
             if time.monotonic() >= self._flush_due:
                 self._flush_locked()
 
@@ -385,7 +357,7 @@ class BagWriter:
             self._storage.flush()
         except _STORAGE_ERRORS as exc:
             raise self._fail(exc, 'flushing') from exc
-        self._flushed_total, self._flush_due = self._total, time.monotonic() + self.flush_period_s
+        self._flush_due = time.monotonic() + self.flush_period_s
         with contextlib.suppress(OSError):
             if (free := _free_bytes(self.path)) < self.min_free_bytes and not self._refusal:
                 self._blocked = True
@@ -401,25 +373,21 @@ class BagWriter:
             with self._lock:
                 if self._summary is not None or self._failure is not None:
                     return
-                if time.monotonic() < self._flush_due:
-                    continue
-                if self._total == self._flushed_total:
-                    self._flush_due = time.monotonic() + self.flush_period_s
-                    continue
-                try:
-                    self._flush_locked()
-                except BagWriteError:
-                    return  # kept in self._failure; the next call raises it
+                if time.monotonic() >= self._flush_due:
+                    try:
+                        self._flush_locked()
+                    except BagWriteError:
+                        return  # kept in self._failure; the next call raises it
 
     @property
     def message_counts(self) -> Mapping[str, int]:
         """Messages written so far per topic."""
-        return MappingProxyType({k: t.message_count for k, (_, t) in self._topics.items()})
+        return MappingProxyType({t.name: t.message_count for t in self._file.topics})
 
     def close(self) -> BagSummary:
-        """Finish the bag (last chunk, summary, metadata) and return its summary; a
-        second call returns it again.  Raises :class:`~.errors.BagWriteError` when
-        finishing fails or an earlier write error left the bag incomplete."""
+        """Finish the bag (last chunk, summary, metadata) and return its summary (again
+        on a second call); a :class:`~.errors.BagWriteError` when that fails or an
+        earlier write error left the bag incomplete."""
         self._stop.set()
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join()
@@ -438,21 +406,17 @@ class BagWriter:
                 self._storage.close(md.BAG_FORMAT_VERSION, md.dump_yaml(info))
                 md.write_metadata_file(self.path, info, durable=True)
             except _STORAGE_ERRORS as exc:
-                self._fail(exc, 'closing')
                 self._storage.abort()
-                raise BagWriteError(
-                    f'bag {self.path}: closing failed ({exc}); {repair_hint(self.path)}',
-                    path=self.path,
-                ) from exc
-            wall, n, self._blocked = max(time.monotonic() - self._t0, 1e-9), self._total, True
+                raise self._fail(exc, 'closing') from exc
+            wall, n, self._blocked = max(time.monotonic() - self._t0, 1e-9), self._file.count, True
             self._summary = BagSummary(
                 path=self.path,
                 storage=self.storage,
                 compression=self._compression,
                 message_counts=self.message_counts,
                 total_messages=n,
-                start_time_ns=self._start_ns if n else 0,
-                duration_ns=self._end_ns - self._start_ns if n else 0,
+                start_time_ns=self._file.start if n else 0,
+                duration_ns=self._file.end - self._file.start if n else 0,
                 bytes_written=sum(p.stat().st_size for p in self.path.iterdir() if p.is_file()),
                 payload_bytes=self._payload,
                 wall_time_s=wall,
