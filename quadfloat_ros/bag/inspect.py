@@ -2,11 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """What a bag directory is, and whether it needs repair (cheap checks, nothing written).
 
-From the libraries: ``mcap.reader.make_reader`` reads a closed MCAP file's statistics,
-``rosbags``' ``Sqlite3Reader`` (:func:`.sqlite.read_sqlite`) a SQLite file's counts.
-Ours: telling a rosbag2 bag from a ROS 1 bag, random bytes or a newer format, with one
-line each; and the checks that say a bag was not closed (provisional or stale metadata,
-no MCAP footer, SQLite side files), so the reader reads through a repaired copy.
+From the libraries: ``mcap``'s ``make_reader`` reads MCAP statistics, ``rosbags``'
+``Sqlite3Reader`` SQLite counts.  Ours: one line that names a ROS 1 bag, random bytes or
+a newer format; the checks that a bag was not closed (provisional or stale metadata, no
+MCAP footer, SQLite side files), so the reader reads through a repaired copy.
 """
 
 from __future__ import annotations
@@ -58,8 +57,7 @@ def mcap_counts(path: Path) -> tuple[dict[str, int] | None, str]:
 
 @dataclass
 class BagDirState:
-    """What :func:`inspect_bag_dir` found; ``healthy``: no problem (as far as cheap
-    checks can tell)."""
+    """What :func:`inspect_bag_dir` found; ``healthy``: no problem cheap checks see."""
 
     path: Path
     storage: str
@@ -83,10 +81,8 @@ def _foreign(path: Path, files: list[str]) -> err.ForeignBagError:
 
 
 def inspect_bag_dir(path: Path) -> BagDirState:
-    """Identify a bag directory and list its problems; raise
-    :class:`~.errors.BagNotFoundError`, :class:`~.errors.NotABagError`,
-    :class:`~.errors.ForeignBagError` (ROS 1, unknown plugin, newer version) or
-    :class:`~.errors.CorruptBagError` (MCAP and SQLite mixed, no metadata to choose)."""
+    """Identify a bag directory and list its problems, or raise the
+    :class:`~.errors.BagError` that says what it is instead."""
     if not path.exists():
         raise err.BagNotFoundError(f'bag {path} does not exist', path=path)
     if not path.is_dir():

@@ -63,12 +63,8 @@ def open_bag(path: str | Path, *, typestore: Any = None) -> BagReader:
 
 
 class BagReader:
-    """An open rosbag2 bag: topics, counts, times (ns), messages in time order, decoding.
-
-    A bag not closed properly (crash, stale metadata, hot SQLite journal) is read
-    through a repaired copy in a temporary directory (``repaired`` is its report);
-    reading never modifies the bag.
-    """
+    """An open rosbag2 bag: topics, counts, times (ns), messages in time order, decoding;
+    one not closed properly is read through a repaired temporary copy (``repaired``)."""
 
     def __init__(self, path: str | Path, *, typestore: Any = None) -> None:
         from rosbags.highlevel import AnyReader

@@ -2,16 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """Repair of rosbag2 bags left behind by a crash or a full disk.
 
-From the libraries: ``mcap``'s ``StreamReader`` reads an MCAP file front to back without
-its summary, ``breakup_chunk`` decompresses a chunk and checks its CRC, ``mcap.Writer``
-(:class:`~.writer.McapStorage`) writes the rebuilt file; the checks are :mod:`.inspect`'s,
-the SQLite recovery :mod:`.sqlite`'s.  Ours, because no library does it (``ros2 bag
+From the libraries: ``mcap``'s ``StreamReader`` reads an MCAP file without its summary,
+``breakup_chunk`` checks a chunk's CRC, ``mcap.Writer`` writes the rebuilt file; the
+SQLite recovery is :mod:`.sqlite`'s.  Ours, because no library does it (``ros2 bag
 reindex`` rebuilds only metadata.yaml): :class:`McapScanner` goes on past a chunk that
-fails its CRC (``StreamReader`` stops there) and keeps the readable start of a torn
-final chunk; :func:`repair_bag` rebuilds the storage when anything is wrong, and
-metadata.yaml (and its copy inside the storage) from what the storage holds, keeping
-topics only the provisional metadata knew with a count of 0.  A healthy bag is left
-untouched.
+fails its CRC and keeps the readable start of a torn final chunk; :func:`repair_bag`
+rebuilds what is damaged, and metadata.yaml from what the storage holds (keeping topics
+only the provisional metadata knew).  A healthy bag is left untouched.
 """
 
 from __future__ import annotations
@@ -40,12 +37,9 @@ _TMP = '.repair-tmp'
 
 
 class McapScanner:
-    """Read an MCAP file front to back, tolerating a missing summary and a torn end.
-
-    Iterate :meth:`records` (``mcap.records`` objects; damage never raises); then
-    ``problems`` lists what is wrong, ``dropped`` the part of it that lost data,
-    ``compression`` is the chunk compression met first.
-    """
+    """Read an MCAP file front to back, tolerating a missing summary and a torn end:
+    after :meth:`records` (damage never raises), ``problems`` lists what is wrong,
+    ``dropped`` what lost data, ``compression`` is the first chunk's."""
 
     def __init__(self, path: str | Path) -> None:
         self.path, self.profile, self.compression = Path(path), '', ''
@@ -237,11 +231,9 @@ def _scan_mcap(src: Path, sink: McapStorage | None = None) -> md.StorageFile:
 def repair_bag(
     path: str | Path, output: str | Path | None = None, *, typestore: Any = None
 ) -> RepairReport:
-    """Turn a crashed or damaged bag into a complete, valid rosbag2 bag, in place or
-    into the new directory ``output``; ``typestore`` (default ROS 2 Kilted) defines
-    topics only the provisional metadata knows.  Raises a :class:`~.errors.BagError`:
-    not a bag, a ROS 1 or unsupported bag, nothing recoverable, an existing ``output``,
-    a failed write (:class:`~.errors.BagWriteError`)."""
+    """Turn a crashed or damaged bag into a complete, valid rosbag2 bag, in place or in
+    the new directory ``output``; ``typestore`` defines topics only the provisional
+    metadata knows (default ROS 2 Kilted)."""
     state = inspect_bag_dir(src := Path(path))
     if state.file_compressed and state.problems:
         raise err.CorruptBagError(

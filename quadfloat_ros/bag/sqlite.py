@@ -2,17 +2,15 @@
 # SPDX-License-Identifier: Apache-2.0
 """The SQLite storage of a rosbag2 bag: a writer that commits, reading, recovery.
 
-From the libraries: ``rosbags``' ``Sqlite3Writer`` (rosbag2's schema, inserts, the
-metadata copy at close) and ``Sqlite3Reader`` (topics, counts, times, opened
-``immutable``); SQLite replays a write-ahead log or rolls back a hot journal when a
-crashed file is opened read-write.  Ours, because no library does it:
-:class:`SqliteStorage` commits on every flush (rosbags only at close, so a SIGKILL would
-lose the whole bag); :func:`salvage` copies the readable rows of a damaged file into a
-fresh one, jumping over unreadable pages, and keeps the damaged original.
+From the libraries: ``rosbags``' ``Sqlite3Writer`` and ``Sqlite3Reader``; SQLite replays
+a write-ahead log or rolls back a hot journal.  Ours: :class:`SqliteStorage` commits on
+every flush (rosbags only at close: a SIGKILL would lose the bag); :func:`salvage`
+copies the readable rows of a damaged file into a fresh one, keeping the original.
 """
 
 from __future__ import annotations
 
+from contextlib import closing
 from pathlib import Path
 import sqlite3
 
@@ -93,13 +91,14 @@ def salvage(db: Path, r: md.StorageFile) -> None:
     """Copy every readable row of a damaged database into a fresh file, then swap."""
     fresh = db.with_name(db.name + '.salvage')
     fresh.unlink(missing_ok=True)
-    src = sqlite3.connect(f'file:{db}?mode=ro', uri=True, isolation_level=None)
-    dst = sqlite3.connect(str(fresh), isolation_level=None)
     copied = last = 0
     query = (
         'SELECT id, topic_id, timestamp, data FROM messages WHERE id > ? ORDER BY id LIMIT 1000'
     )
-    try:
+    with (
+        closing(sqlite3.connect(f'file:{db}?mode=ro', uri=True, isolation_level=None)) as src,
+        closing(sqlite3.connect(str(fresh), isolation_level=None)) as dst,
+    ):
         dst.executescript(f'BEGIN; {Sqlite3Writer.SQLITE_SCHEMA}; DELETE FROM schema;')
         for table, cols in (('schema', 2), ('topics', 6), ('message_definitions', 5)):
             try:
@@ -134,9 +133,6 @@ def salvage(db: Path, r: md.StorageFile) -> None:
             copied, last = copied + len(rows), rows[-1][0]
         dst.execute('COMMIT')
         topics = dst.execute('SELECT COUNT(*) FROM topics').fetchone()[0]
-    finally:
-        src.close()
-        dst.close()
     if not copied and not topics:
         fresh.unlink()
         raise sqlite3.DatabaseError(
@@ -168,8 +164,8 @@ def recover(db: Path) -> md.StorageFile:
     with open(db, 'rb') as f:
         if f.read(len(MAGIC)) != MAGIC:
             raise sqlite3.DatabaseError('file is not a database')
-    conn = sqlite3.connect(str(db), isolation_level=None)
-    try:  # the first read runs SQLite's own recovery (WAL replay / journal rollback)
+    # The first read runs SQLite's own recovery (WAL replay / journal rollback).
+    with closing(sqlite3.connect(str(db), isolation_level=None)) as conn:
         try:
             rows = conn.execute('PRAGMA integrity_check').fetchall()
             bad = [] if rows == [('ok',)] else [str(row[0]) for row in rows[:5]]
@@ -178,8 +174,6 @@ def recover(db: Path) -> md.StorageFile:
         if not bad and (side or conn.execute('PRAGMA journal_mode').fetchone()[0] != 'delete'):
             conn.executescript('PRAGMA wal_checkpoint(TRUNCATE); PRAGMA journal_mode=DELETE;')
             r.changed = True
-    finally:
-        conn.close()
     r.changed = r.changed or bool(side)
     if bad:
         r.problems.append(f'database integrity check failed: {"; ".join(bad)}')
@@ -191,16 +185,13 @@ def recover(db: Path) -> md.StorageFile:
 
 def write_metadata(db: Path, text: str) -> None:
     """Replace the metadata copy a SQLite file keeps inside (table ``metadata``)."""
-    conn = sqlite3.connect(str(db), isolation_level=None)
-    try:
-        conn.executescript(
-            'BEGIN; CREATE TABLE IF NOT EXISTS metadata(id INTEGER PRIMARY KEY, '
-            'metadata_version INTEGER NOT NULL, metadata TEXT NOT NULL); DELETE FROM metadata;'
+    with closing(sqlite3.connect(str(db))) as conn, conn:
+        conn.execute(
+            'CREATE TABLE IF NOT EXISTS metadata(id INTEGER PRIMARY KEY, '
+            'metadata_version INTEGER NOT NULL, metadata TEXT NOT NULL)'
         )
+        conn.execute('DELETE FROM metadata')
         conn.execute(
             'INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)',
             (md.BAG_FORMAT_VERSION, text),
         )
-        conn.execute('COMMIT')
-    finally:
-        conn.close()

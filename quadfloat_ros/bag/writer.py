@@ -2,12 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Crash-safe rosbag2 writing: a SIGKILL loses at most about one flush period.
 
-From the libraries: ``mcap.Writer`` writes the MCAP file (chunks, indexes, summary,
-CRCs) and its ``flush()``, closing the chunk in progress, *is* the crash safety;
-``rosbags`` gives definitions, hashes, QoS format and SQLite schema.  Ours, because no
-library does it: a flush every ``flush_period_s`` (rosbag2 and rosbags keep 1 MiB in
-memory), schema and channel records on disk as soon as a topic is added, a provisional
-``metadata.yaml`` from the start, SQLite commits per flush, free-space checks.
+From the libraries: ``mcap.Writer`` writes the MCAP file, and its ``flush()``, closing
+the chunk in progress, *is* the crash safety; ``rosbags`` gives definitions, hashes, QoS
+format and SQLite schema.  Ours: a flush every ``flush_period_s`` (rosbag2 and rosbags
+hold 1 MiB in memory), schema and channel records on disk as soon as a topic is added,
+a provisional ``metadata.yaml`` from the start, SQLite commits, free-space checks.
 """
 
 from __future__ import annotations
