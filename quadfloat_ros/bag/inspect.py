@@ -11,16 +11,15 @@ MCAP footer, SQLite side files), so the reader reads through a repaired copy.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import io
 from pathlib import Path, PurePath
 from typing import Any
 
+from rosbags.interfaces import ConnectionExtRosbag2
+
 from . import errors as err
 from . import metadata as md
-from .sqlite import MAGIC, read_sqlite, side_files
 
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-_MAGICS = {MCAP_MAGIC: 'mcap', MAGIC: 'sqlite3', b'#ROSBAG V': 'ros1'}
+_MAGICS = {b'\x89MCAP0\r\n': 'mcap', b'SQLite format 3\x00': 'sqlite3', b'#ROSBAG V': 'ros1'}
 
 
 def sniff_file(path: Path) -> str:
@@ -33,26 +32,39 @@ def sniff_file(path: Path) -> str:
     return next((kind for magic, kind in _MAGICS.items() if head.startswith(magic)), 'unknown')
 
 
-def mcap_counts(path: Path) -> tuple[dict[str, int] | None, str]:
-    """Messages per topic a closed MCAP file's statistics count, or ``(None, why not)``."""
-    from mcap.reader import make_reader
+def side_files(db: Path) -> dict[str, int]:
+    """Sizes of the non-empty ``-wal`` / ``-journal`` beside ``db``: it was not closed."""
+    sides = {s: db.with_name(db.name + s) for s in ('-wal', '-journal')}
+    return {s: p.stat().st_size for s, p in sides.items() if p.exists() and p.stat().st_size}
 
+
+def read_storage(f: Path, storage: str, out: md.StorageFile | None = None) -> md.StorageFile:
+    """Topics, counts and times of a closed storage file, read by ``rosbags``' storage
+    reader from the MCAP summary or the SQLite tables, with the metadata copy a SQLite
+    file keeps (into ``out``)."""
+    from rosbags.rosbag2.metadata import dump_qos_v9
+    from rosbags.rosbag2.storage_mcap import McapReader
+    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
+
+    reader = McapReader(f) if storage == 'mcap' else Sqlite3Reader(f)
+    reader.open()
     try:
-        with open(path, 'rb') as f:
-            f.seek(-8, io.SEEK_END)
-            if f.read(8) != MCAP_MAGIC:
-                return None, 'no closing magic (the writer did not finish the file)'
-            f.seek(0)
-            summary = make_reader(f).get_summary()
-    except Exception as exc:
-        return None, f'the footer or summary is unreadable ({exc.__class__.__name__}: {exc})'
-    if summary is None or summary.statistics is None:
-        return None, 'the file has no summary with statistics'
-    counts: dict[str, int] = {}
-    for cid, n in summary.statistics.channel_message_counts.items():
-        topic = summary.channels[cid].topic if cid in summary.channels else f'#{cid}'
-        counts[topic] = counts.get(topic, 0) + n
-    return counts, ''
+        out = out or md.StorageFile(f.name)
+        for c in reader.connections:
+            assert isinstance(c.ext, ConnectionExtRosbag2)
+            qos = [dict(q) for q in dump_qos_v9(c.ext.offered_qos_profiles)]
+            fmt = c.ext.serialization_format
+            out.topics.append(md.TopicRecord(c.topic, c.msgtype, fmt, qos, c.digest, c.msgcount))
+        m = reader.metadata
+        out.count, out.start, out.end = m.message_count, m.start_time, m.end_time - 1
+        if isinstance(reader, Sqlite3Reader) and (conn := reader.dbconn) is not None:
+            query = "SELECT name FROM sqlite_master WHERE type='table' AND name='metadata'"
+            if conn.execute(query).fetchone():
+                row = conn.execute('SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1')
+                out.embedded = md.parse_yaml((row.fetchone() or [None])[0])
+        return out
+    finally:
+        reader.close()
 
 
 @dataclass
@@ -155,8 +167,6 @@ def _check_storage(state: BagDirState) -> None:
         per: dict[str, int] | None = None
         if (kind := sniff_file(f)) != state.storage:
             problem = f'not a {state.storage} file (its first bytes say {kind})'
-        elif state.storage == 'mcap':
-            per, problem = mcap_counts(f)
         elif side := side_files(f):
             problem = (
                 'it has a '
@@ -165,7 +175,8 @@ def _check_storage(state: BagDirState) -> None:
             )
         else:
             try:
-                per, problem = {t.name: t.message_count for t in read_sqlite(f).topics}, ''
+                topics = read_storage(f, state.storage).topics
+                per, problem = {t.name: t.message_count for t in topics}, ''
             except Exception as exc:
                 problem = f'it is unreadable: {exc}'
         if per is None:

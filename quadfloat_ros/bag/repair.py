@@ -30,7 +30,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from . import errors as err
 from . import metadata as md
 from . import sqlite
-from .inspect import BagDirState, inspect_bag_dir, mcap_counts
+from .inspect import BagDirState, inspect_bag_dir, read_storage
 from .writer import DEFAULT_CHUNK_SIZE, McapStorage, create_bag_dir, zstd
 
 _TMP = '.repair-tmp'
@@ -263,10 +263,12 @@ def repair_bag(
 def _scan(f: Path, src: Path, target: Path, storage: str) -> md.StorageFile:
     """What one storage file holds; a crashed SQLite file is first made consistent."""
     if storage == 'mcap':
-        r = _scan_mcap(f)
-        counts, problem = mcap_counts(f)
-        if counts is not None and sum(counts.values()) != r.count:
-            problem = f'summary counts {sum(counts.values())} messages, file {r.count}'
+        r, problem = _scan_mcap(f), ''
+        try:
+            if (summary := read_storage(f, 'mcap').count) != r.count:
+                problem = f'summary counts {summary} messages, file {r.count}'
+        except Exception as exc:
+            problem = f'the footer or summary is unreadable ({exc.__class__.__name__}: {exc})'
         r.problems += [f'{f.name}: {problem}'] if problem and not r.problems else []
         r.changed = bool(r.problems or r.dropped)
         return r

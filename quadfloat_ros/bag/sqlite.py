@@ -19,8 +19,7 @@ from rosbags.interfaces import MessageDefinitionFormat as DefFormat
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from . import metadata as md
-
-MAGIC = b'SQLite format 3\x00'
+from .inspect import read_storage, side_files, sniff_file
 
 
 class SqliteStorage(Sqlite3Writer):
@@ -52,39 +51,6 @@ class SqliteStorage(Sqlite3Writer):
 
     def flush(self) -> None:
         self.conn.commit()
-
-
-def side_files(db: Path) -> dict[str, int]:
-    """Sizes of the non-empty ``-wal`` / ``-journal`` beside ``db``: it was not closed."""
-    sides = {s: db.with_name(db.name + s) for s in ('-wal', '-journal')}
-    return {s: p.stat().st_size for s, p in sides.items() if p.exists() and p.stat().st_size}
-
-
-def read_sqlite(db: Path, out: md.StorageFile | None = None) -> md.StorageFile:
-    """Topics, counts, times and embedded metadata of a consistent file (into ``out``)."""
-    from rosbags.rosbag2.metadata import dump_qos_v9
-    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
-
-    reader = Sqlite3Reader(db)
-    reader.open()
-    try:
-        out = out or md.StorageFile(db.name)
-        for c in reader.connections:
-            assert isinstance(c.ext, ConnectionExtRosbag2)
-            qos = [dict(q) for q in dump_qos_v9(c.ext.offered_qos_profiles)]
-            fmt = c.ext.serialization_format
-            out.topics.append(md.TopicRecord(c.topic, c.msgtype, fmt, qos, c.digest, c.msgcount))
-        m = reader.metadata
-        out.count, out.start, out.end = m.message_count, m.start_time, m.end_time - 1
-        conn = reader.dbconn
-        assert conn is not None
-        tables = {t for (t,) in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        if 'metadata' in tables:
-            row = conn.execute('SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1').fetchone()
-            out.embedded = md.parse_yaml(row[0] if row else None)
-        return out
-    finally:
-        reader.close()
 
 
 def salvage(db: Path, r: md.StorageFile) -> None:
@@ -161,9 +127,8 @@ def recover(db: Path) -> md.StorageFile:
         r.actions.append(
             f'rolled back the hot journal ({side["-journal"]} bytes) of an interrupted transaction'
         )
-    with open(db, 'rb') as f:
-        if f.read(len(MAGIC)) != MAGIC:
-            raise sqlite3.DatabaseError('file is not a database')
+    if sniff_file(db) != 'sqlite3':
+        raise sqlite3.DatabaseError('file is not a database')
     # The first read runs SQLite's own recovery (WAL replay / journal rollback).
     with closing(sqlite3.connect(str(db), isolation_level=None)) as conn:
         try:
@@ -180,7 +145,7 @@ def recover(db: Path) -> md.StorageFile:
         salvage(db, r)
         r.changed = True
     r.dropped += r.problems
-    return read_sqlite(db, r)
+    return read_storage(db, 'sqlite3', r)
 
 
 def write_metadata(db: Path, text: str) -> None:
