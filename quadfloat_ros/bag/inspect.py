@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """What a bag directory is, and whether it needs repair (cheap checks, nothing written).
 
-From the libraries: ``mcap``'s ``make_reader`` reads MCAP statistics, ``rosbags``'
-``Sqlite3Reader`` SQLite counts.  Ours: one line that names a ROS 1 bag, random bytes or
+From the libraries: ``rosbags``' storage readers read a closed MCAP file's summary and
+a SQLite file's tables.  Ours: one line that names a ROS 1 bag, random bytes or
 a newer format; the checks that a bag was not closed (provisional or stale metadata, no
 MCAP footer, SQLite side files), so the reader reads through a repaired copy.
 """

@@ -190,7 +190,6 @@ def build_metadata(
 ) -> dict[str, Any]:
     """``rosbag2_bagfile_information`` with the keys rosbags' writer emits; start = the
     earliest message, duration = latest - earliest (0, 0 when empty)."""
-    spans = {f.name: (f.start, f.end - f.start) if f.count else (0, 0) for f in files}
     start = min((f.start for f in files if f.count), default=0)
     end = max((f.end for f in files if f.count), default=0)
     return {
@@ -218,8 +217,8 @@ def build_metadata(
         'files': [
             {
                 'path': f.name,
-                'starting_time': {'nanoseconds_since_epoch': spans[f.name][0]},
-                'duration': {'nanoseconds': spans[f.name][1]},
+                'starting_time': {'nanoseconds_since_epoch': f.start if f.count else 0},
+                'duration': {'nanoseconds': f.end - f.start if f.count else 0},
                 'message_count': f.count,
             }
             for f in files

@@ -42,11 +42,11 @@ class McapScanner:
     ``dropped`` what lost data, ``compression`` is the first chunk's."""
 
     def __init__(self, path: str | Path) -> None:
-        self.path, self.profile, self.compression = Path(path), '', ''
+        self.path, self.profile = Path(path), ''
+        self.compression: str | None = None
         self.problems: list[str] = []
         self.dropped: list[str] = []
         self._channels: set[int] = set()
-        self._seen_chunk = False
 
     def _drop(self, what: str) -> None:
         self.problems.append(what)
@@ -91,8 +91,8 @@ class McapScanner:
             yield from self._torn(f.read(), good)
 
     def _chunk(self, chunk: Chunk, pos: int) -> list[McapRecord]:
-        if not self._seen_chunk:
-            self._seen_chunk, self.compression = True, chunk.compression
+        if self.compression is None:
+            self.compression = chunk.compression
         try:
             return breakup_chunk(chunk, validate_crc=True)
         except Exception as exc:
@@ -224,7 +224,7 @@ def _scan_mcap(src: Path, sink: McapStorage | None = None) -> md.StorageFile:
         for cid, n in orphans.items()
     ] + scanner.dropped
     r.problems += scanner.problems
-    r.compression = scanner.compression
+    r.compression = scanner.compression or ''
     return r
 
 
