@@ -69,7 +69,8 @@ def read_storage(f: Path, storage: str, out: md.StorageFile | None = None) -> md
 
 @dataclass
 class BagDirState:
-    """What :func:`inspect_bag_dir` found; ``healthy``: no problem cheap checks see."""
+    """What :func:`inspect_bag_dir` found (no ``problems``: healthy, as far as cheap
+    checks can tell)."""
 
     path: Path
     storage: str
@@ -77,10 +78,6 @@ class BagDirState:
     info: dict[str, Any] | None
     problems: list[str] = field(default_factory=list)
     file_compressed: bool = False
-
-    @property
-    def healthy(self) -> bool:
-        return not self.problems
 
 
 def _foreign(path: Path, files: list[str]) -> err.ForeignBagError:

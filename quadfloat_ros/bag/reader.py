@@ -123,7 +123,7 @@ class BagReader:
                     ),
                     stacklevel=4,
                 )
-        if state.healthy:
+        if not state.problems:
             return src
         self._tmp = tempfile.TemporaryDirectory(prefix='quadfloat_bag_')
         try:

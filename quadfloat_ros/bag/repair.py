@@ -22,6 +22,7 @@ import struct
 from types import MappingProxyType
 from typing import Any
 
+import lz4.frame
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, DataEnd, Header, McapRecord, Message, Metadata, Schema
@@ -107,7 +108,13 @@ class McapScanner:
         if tail[:1] == bytes([Opcode.CHUNK]):
             try:  # mcap's parser returns what there is of the data
                 chunk = Chunk.read(ReadDataStream(io.BytesIO(tail[9:])))
-                raw, end = _decompress_prefix(chunk.compression, chunk.data), 0
+                raw, end = chunk.data, 0
+                if chunk.compression == 'zstd':  # as much as decodes (a zstd block only whole)
+                    raw = bytes(zstd.ZstdDecompressor().decompress(raw))
+                elif chunk.compression == 'lz4':
+                    raw = bytes(lz4.frame.LZ4FrameDecompressor().decompress(raw))
+                elif chunk.compression:
+                    raise ValueError(f'unknown compression {chunk.compression!r}')
                 while end + 9 <= len(raw) and (
                     n := end + 9 + struct.unpack_from('<Q', raw, end + 1)[0]
                 ) <= len(raw):
@@ -126,20 +133,6 @@ class McapScanner:
             f'{sum(isinstance(r, Message) for r in kept)} messages of its readable prefix kept)'
         )
         yield from kept
-
-
-def _decompress_prefix(compression: str, data: bytes) -> bytes:
-    """As much of a truncated chunk as decodes (a zstd block decodes only whole)."""
-    try:
-        if compression == 'zstd':
-            return bytes(zstd.ZstdDecompressor().decompress(data))
-        if compression == 'lz4':
-            import lz4.frame
-
-            return bytes(lz4.frame.LZ4FrameDecompressor().decompress(data))
-    except Exception:
-        return b''
-    return b'' if compression else data
 
 
 @dataclass(frozen=True)
@@ -313,14 +306,15 @@ def _rewrite_mcap(
 def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairReport:
     files = [] if state.file_compressed else state.files
     results = [_scan(f, src, target, state.storage) for f in files]
+    listed = md.topics_from_metadata(state.info or {})  # a file-compressed bag is not scanned
+    topics = listed if state.file_compressed else [t for r in results for t in r.topics]
     # Topics only the provisional metadata knows (no message reached the disk) go with
     # the first file; without metadata.yaml, the copy a closed storage file keeps inside
     # still knows custom data, distro and compression.
-    present = {t.name for r in results for t in r.topics}
-    extra = [t for t in md.topics_from_metadata(state.info or {}) if t.name not in present]
-    for t in extra if results else []:
+    extra = [t for t in listed if t.name not in {s.name for s in topics}] if results else []
+    for t in extra:
         t.message_count = 0
-        results[0].topics.append(t)
+        topics.append(t)
         results[0].actions.append(
             f'kept topic {t.name!r} from the provisional metadata (no message of it had '
             f'reached the disk)'
@@ -328,7 +322,7 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
         results[0].changed = True
     info = state.info or next((r.embedded for r in results if r.embedded), None) or {}
     merged: dict[tuple[str, str], md.TopicRecord] = {}
-    for t in (t for r in results for t in r.topics):
+    for t in topics:
         if (first := merged.setdefault((t.name, t.msgtype), t)) is not t:
             first.message_count += t.message_count
     custom = {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
@@ -346,10 +340,9 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
     for i, (f, r) in enumerate(zip(files, results)):
         if state.storage == 'mcap' and r.changed:
             _rewrite_mcap(f, r, target, text, extra if i == 0 else [], store)
-        elif state.storage == 'mcap' and target != src:
+    for f in state.files if target != src else []:
+        if not (target / f.name).exists():  # unchanged (SQLite files were copied to recover)
             shutil.copy2(f, target / f.name)
-    for f in state.files if state.file_compressed and target != src else []:
-        shutil.copy2(f, target / f.name)
     problems = list(state.problems)
     problems += [p for r in results for p in r.problems if p not in state.problems]
     changed = any(r.changed for r in results)
@@ -363,9 +356,7 @@ def _repair(src: Path, target: Path, state: BagDirState, store: Any) -> RepairRe
     elif target != src:
         shutil.copy2(src / md.METADATA_FILE, target / md.METADATA_FILE)
     per_topic: dict[str, int] = {}
-    for t in (
-        md.topics_from_metadata(state.info or {}) if state.file_compressed else merged.values()
-    ):
+    for t in merged.values():
         per_topic[t.name] = per_topic.get(t.name, 0) + t.message_count
     return RepairReport(
         source=src,
