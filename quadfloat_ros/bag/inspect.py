@@ -161,26 +161,19 @@ def _check_storage(state: BagDirState) -> None:
     """Cheap storage checks: footers, side files, counts against metadata."""
     counts: dict[str, int] = {}
     for f in state.files:
-        per: dict[str, int] | None = None
         if (kind := sniff_file(f)) != state.storage:
             problem = f'not a {state.storage} file (its first bytes say {kind})'
         elif side := side_files(f):
-            problem = (
-                'it has a '
-                + ' and a '.join(f'{k[1:]} of {v} bytes' for k, v in side.items())
-                + ' (the writer did not close it)'
-            )
+            sides = ' and a '.join(f'{k[1:]} of {v} bytes' for k, v in side.items())
+            problem = f'it has a {sides} (the writer did not close it)'
         else:
             try:
-                topics = read_storage(f, state.storage).topics
-                per, problem = {t.name: t.message_count for t in topics}, ''
+                for t in read_storage(f, state.storage).topics:
+                    counts[t.name] = counts.get(t.name, 0) + t.message_count
+                continue
             except Exception as exc:
                 problem = f'it is unreadable: {exc}'
-        if per is None:
-            state.problems.append(f'{f.name}: {problem}')
-            continue
-        for topic, n in per.items():
-            counts[topic] = counts.get(topic, 0) + n
+        state.problems.append(f'{f.name}: {problem}')
     if state.info is None or state.problems:
         return
     listed = {t.name: t.message_count for t in md.topics_from_metadata(state.info)}

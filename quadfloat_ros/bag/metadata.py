@@ -168,9 +168,8 @@ def check_compression(storage: str, compression: str | None) -> str | None:
         raise BagArgumentError(
             f'storage {storage!r} is not supported; choose one of {sorted(STORAGE_COMPRESSIONS)}'
         )
-    if (
-        compression := None if compression in ('', 'none') else compression
-    ) not in STORAGE_COMPRESSIONS[storage]:
+    compression = None if compression in ('', 'none') else compression
+    if compression not in STORAGE_COMPRESSIONS[storage]:
         raise BagArgumentError(
             f'compression {compression!r} is not available for storage '
             f'{storage!r}; choose one of {list(STORAGE_COMPRESSIONS[storage])}'
