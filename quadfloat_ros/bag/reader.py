@@ -70,7 +70,7 @@ class BagReader:
         from rosbags.highlevel import AnyReader
         from rosbags.rosbag2.metadata import dump_qos_v9
 
-        self.source = self.path = Path(path)
+        self.source = Path(path)
         self._typestore = typestore if typestore is not None else kilted_typestore()
         self._stores: dict[str, Any] = {}
         self._tmp: tempfile.TemporaryDirectory[str] | None = None

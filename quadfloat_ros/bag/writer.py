@@ -4,9 +4,9 @@
 
 From the libraries: ``mcap.Writer`` writes the MCAP file, and its ``flush()``, closing
 the chunk in progress, *is* the crash safety; ``rosbags`` gives definitions, hashes, QoS
-format and SQLite schema.  Ours: a flush every ``flush_period_s`` (rosbag2 and rosbags
-hold 1 MiB in memory), schema and channel records on disk as soon as a topic is added,
-a provisional ``metadata.yaml`` from the start, SQLite commits, free-space checks.
+format and SQLite schema.  Ours: that flush every ``flush_period_s`` (rosbag2 and rosbags
+keep a chunk in memory until it holds 1 MiB), schema and channel records on disk as soon
+as a topic is added, a provisional ``metadata.yaml``, SQLite commits, free-space checks.
 """
 
 from __future__ import annotations
