@@ -258,6 +258,12 @@ def test_clock_comes_at_its_own_rate_and_at_the_stop(ros):
     assert sorted(set(stamps)) == [0, 10 * TICK_NS, 20 * TICK_NS, 25 * TICK_NS]
     assert stamps[:3] == [0, 10 * TICK_NS, 20 * TICK_NS]  # once each before the stop
     assert io.node.ticks == 25
+    # A reader that asks for what is offered (a recorder), matched only now, still gets
+    # /clock from t = 0.
+    history = []
+    ros.probe.create_subscription(Clock, '/clock', history.append, qos.CLOCK_PUB)
+    assert ros.spin_until(lambda: len(history) >= 4)
+    assert [messages.stamp_to_ns(m.clock) for m in history[:3]] == [0, 10 * TICK_NS, 20 * TICK_NS]
 
 
 def test_pipe_front_range_is_plus_inf_beyond_max_range(ros):

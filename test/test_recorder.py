@@ -202,6 +202,49 @@ def test_sim_time_log_times_follow_clock(ros, tmp_path):
     ]
 
 
+def test_a_late_clock_history_is_logged_at_its_own_time(tmp_path):
+    """A /clock sample older than one already received (its writer's history, delivered
+    after a live sample) goes into the bag at its own time and leaves the current time
+    alone; nothing counts as dropped once the history has filled the gap."""
+    from rclpy.serialization import serialize_message
+
+    from quadfloat_ros.bag import BagWriter
+    from quadfloat_ros.nodes.recording import Recording
+
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    writer.add_topic('/imu', 'sensor_msgs/msg/Imu')
+    rec = Recording(writer, sim_time=True, tf=None, mounts=[], derived={})
+    gid = {'data': b'plant'}
+
+    def receive(topic, seq, data):
+        late = rec.count_sequence(
+            topic, {'publisher_gid': gid, 'publication_sequence_number': seq}
+        )
+        stamp = rec.log_time(topic, data, 0, 0, late)
+        rec.write(topic, stamp, data)
+
+    clock = [serialize_message(messages.clock_msg(k * 10**9)) for k in range(4)]
+    receive('/clock', 4, clock[3])  # live first: the reader matched late
+    receive('/imu', 1, bytes(serialize_message(_imu(1))))
+    for k in range(3):  # then the history of the first three
+        receive('/clock', k + 1, clock[k])
+    receive('/imu', 2, bytes(serialize_message(_imu(2))))
+    assert rec.stats.drops == {}
+    writer.close()
+    with open_bag(tmp_path / 'bag') as bag:
+        times = [(m.topic, m.timestamp_ns) for m in bag.messages()]
+    # Time order: each /clock at its own time, both IMU samples at the newest time.
+    assert times == [
+        ('/clock', 0),
+        ('/clock', 10**9),
+        ('/clock', 2 * 10**9),
+        ('/clock', 3 * 10**9),
+        ('/imu', 3 * 10**9),
+        ('/imu', 3 * 10**9),
+    ]
+
+
 def test_best_effort_publisher_on_a_graph_topic_is_matched(ros, tmp_path):
     # imu/raw is subscribed at start as the graph publishes it (reliable); a best-effort
     # publisher (a micro-ROS bridge) makes the recorder re-subscribe to match it.

@@ -152,7 +152,7 @@ class PlantNode(Node):
         self._max_tilt = [0.0, 0.0]
         self._sent_wall: dict[int, float] = {}
 
-        self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
+        self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_PUB)
         self._pub_imu = self.create_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
         self._pub_front = self.create_publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)
         self._pub_left = self.create_publisher(Range, 'lidar/left/range', qos.SENSOR_PUB)

@@ -238,7 +238,7 @@ class RecorderNode(Node):
             self.get_logger(),
         )
         known = {self.resolve_topic_name(rel): spec for rel, spec in GRAPH_TOPICS.items()}
-        known[CLOCK_TOPIC] = (CLOCK_TYPE, graph_qos.CLOCK)
+        known[CLOCK_TOPIC] = (CLOCK_TYPE, graph_qos.CLOCK_PUB)  # as the plant offers it
         self._subs.presubscribe(known)
         self._t0 = time.monotonic()
         self._thread = threading.Thread(
@@ -359,8 +359,8 @@ class RecorderNode(Node):
 
     def _record(self, s: Subscribed, data: bytes, info: Mapping[str, Any], received: int) -> None:
         rec = self.recording
-        rec.count_sequence(s.topic, info)
-        stamp = rec.log_time(s.topic, data, received, self.get_clock().now().nanoseconds)
+        late = rec.count_sequence(s.topic, info)
+        stamp = rec.log_time(s.topic, data, received, self.get_clock().now().nanoseconds, late)
         if self._subs.added(s):
             rec.write(s.topic, stamp, data)
 

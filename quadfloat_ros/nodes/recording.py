@@ -146,25 +146,33 @@ class Recording:
         self._gaps: dict[str, dict[bytes, int]] = {}
         self._static_written = TF_STATIC_TOPIC not in derived
 
-    def log_time(self, topic: str, data: bytes, received_ns: int, now_ns: int) -> int:
+    def log_time(
+        self, topic: str, data: bytes, received_ns: int, now_ns: int, late: bool = False
+    ) -> int:
         """Return the log time of a message received at ``received_ns``.
 
         :param now_ns: the node's clock, the log time under sim time before any ``/clock``
             was received.
+        :param late: the message is older than one already received from its publisher
+            (its history, delivered after live samples: :meth:`count_sequence`).  A late
+            ``/clock`` is logged at its own time and leaves the current time alone.
         """
         if topic == CLOCK_TOPIC:
             try:
                 clock = read_clock(data)
             except CdrError:
                 clock = -1
-            if clock >= 0:
+            if clock >= 0 and not late:
                 self.clock_ns = clock
+            elif clock >= 0 and self.sim_time:
+                return clock
         if self.sim_time:
             return self.clock_ns if self.clock_ns is not None else now_ns
         return received_ns or time.time_ns()
 
-    def count_sequence(self, topic: str, info: Mapping[str, Any]) -> None:
-        """Count the messages a publisher's sequence numbers say are lost so far.
+    def count_sequence(self, topic: str, info: Mapping[str, Any]) -> bool:
+        """Count the messages a publisher's sequence numbers say are lost so far; return
+        whether this one is late (older than one already received from its publisher).
 
         A gap counts only while it stays open: a transient-local history delivered
         after the first live samples (a reader matched late) fills the gaps it left,
@@ -172,9 +180,10 @@ class Recording:
         """
         gid, seq = info.get('publisher_gid'), info.get('publication_sequence_number')
         if gid is None or seq is None:
-            return
+            return False
         writer = bytes(gid.get('data', b''))
         seen = self._seq.setdefault((topic, writer), [seq, seq, 0])
+        late = seq < seen[1]
         seen[0], seen[1], seen[2] = min(seen[0], seq), max(seen[1], seq), seen[2] + 1
         gaps = self._gaps.setdefault(topic, {})
         gaps[writer] = max(0, seen[1] - seen[0] + 1 - seen[2])
@@ -183,6 +192,7 @@ class Recording:
             self.stats.drops[topic] = total
         else:
             self.stats.drops.pop(topic, None)  # every gap filled: nothing lost
+        return late
 
     def write(self, topic: str, stamp: int, data: bytes) -> None:
         """Write one received message (and ``/tf_static`` first, ``/tf`` after it).

@@ -20,7 +20,9 @@ Subscriptions depend on the plant's mode (``plant.mode``), which every node read
   and volatile (``COMMAND``).  A late or lost sample is a counted event there.
 
 Setpoints are transient local with a deep history, so a controller that starts late
-still receives the whole sequence; ``/clock`` is reliable and volatile.
+still receives the whole sequence.  ``/clock`` is published as data is (``CLOCK_PUB``),
+so a recorder that matches late still records it from t = 0; the nodes read it reliable
+and volatile (``CLOCK``): a node that starts late starts at the newest time.
 
 For bags: :func:`adapted_qos` and :func:`qos_compatible` choose a recorder's
 subscription from the offered profiles (as rosbag2's recorder does),
@@ -70,6 +72,10 @@ SETPOINT = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+#: The plant's ``/clock`` publisher: the data publishers' profile (see the module
+#: docstring); volatile, a recorder matched late lost the first ticks of sim time.
+CLOCK_PUB = PUBLISHER
+#: What the nodes subscribe ``/clock`` with (matches ``CLOCK_PUB`` and a volatile one).
 CLOCK = QoSProfile(
     depth=10,
     history=HistoryPolicy.KEEP_LAST,
@@ -226,6 +232,7 @@ DESCRIPTIONS = {
     'SENSOR_SUB': 'best effort, volatile, keep last 10',
     'COMMAND': 'reliable, volatile, keep last 10',
     'SETPOINT': f'reliable, transient local, keep last {SETPOINT_DEPTH}',
+    'CLOCK_PUB': f'reliable, transient local, keep last {HISTORY_DEPTH}',
     'CLOCK': 'reliable, volatile, keep last 10',
     'LATCHED': 'reliable, transient local, keep last 1',
     'DIAGNOSTICS': 'reliable, volatile, keep last 10',
