@@ -19,7 +19,7 @@ import time
 from typing import Any
 import warnings
 
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -200,6 +200,53 @@ def test_sim_time_log_times_follow_clock(ros, tmp_path):
         ('/clock', 2_500_000_000),
         ('/st/imu', 2_500_000_000),
     ]
+
+
+@pytest.mark.parametrize(
+    'topic, msg_type',
+    [('motors/thrust_cmd', JointState), ('cmd_wrench', WrenchStamped), ('imu/data', Imu)],
+)
+def test_a_recorder_started_after_a_graph_publisher_records_its_history(
+    ros, tmp_path, topic, msg_type
+):
+    """What a graph node published before the recorder matched it is in the bag: the
+    recorder subscribes each graph topic as its publishers offer it (transient local)."""
+    pub = ros.publisher(msg_type, f'/lt/{topic}', graph_qos.PUBLISHER)
+    for k in range(5):
+        msg = msg_type()
+        msg.header.stamp = messages.ns_to_stamp(k * 10_000_000)
+        pub.publish(msg)
+    rec = _recorder(ros, tmp_path, namespace='/lt')
+    assert ros.spin_until(lambda: rec.stats.counts.get(f'/lt/{topic}', 0) == 5)
+    rec.close()
+    with open_bag(tmp_path / 'bag') as bag:
+        stamps = [
+            messages.stamp_to_ns(bag.deserialize(m.data, m.msgtype).header.stamp)
+            for m in bag.messages([f'/lt/{topic}'])
+        ]
+    assert stamps == [k * 10_000_000 for k in range(5)]
+
+
+def test_held_topic_is_subscribed_once_every_awaited_node_is_matched(ros, tmp_path):
+    """hold_topics wait for wait_for_nodes: up, and each of their publishers on a recorded
+    topic matched (quadfloat sim holds the ground truth the plant waits for)."""
+    from rclpy.node import Node
+
+    rec = _recorder(
+        ros, tmp_path, namespace='/h', hold_topics=['sim/ground_truth'], wait_for_nodes=['talker']
+    )
+    assert '/h/imu/data' in rec.subscribed_topics
+    assert '/h/sim/ground_truth' not in rec.subscribed_topics  # no talker yet
+    talker = ros.add(Node('talker', namespace='/h', context=ros.context))
+    pub = talker.create_publisher(Imu, 'imu/data', graph_qos.PUBLISHER)
+    assert ros.spin_until(lambda: '/h/sim/ground_truth' in rec.subscribed_topics, 30)
+    assert pub.get_subscription_count() == 1 or ros.spin_until(
+        lambda: pub.get_subscription_count() == 1
+    )
+    rec.close()
+    with pytest.raises(ConfigError, match="hold_topics: '/h/nope' is not a topic of the graph"):
+        _recorder(ros, tmp_path / 'x', namespace='/h', hold_topics=['nope'])
+    assert not (tmp_path / 'x').exists()  # refused before the bag was created
 
 
 def test_a_late_clock_history_is_logged_at_its_own_time(tmp_path):

@@ -194,6 +194,13 @@ def describe_graph(options: GraphOptions) -> Graph:
         overrides['recorder'] = {'output': str(record.resolve())}
         # The plant sends its first sample once the recorder reads it: a bag from t = 0.
         waited.append('sim/ground_truth')
+        # And the recorder reads it only once it has matched every other node: each
+        # one's first message is then recorded live, not from a history that may have
+        # rolled over when a match completes late (a loaded machine).
+        overrides['recorder']['hold_topics'] = list(waited)
+        overrides['recorder']['wait_for_nodes'] = [
+            n for n in names if n not in ('recorder', 'view')
+        ]
         # The recorder logs each message at the latest /clock: one every tick, so that
         # the bag's log times have the control period's grain.
         overrides['plant']['plant.clock_rate_hz'] = max(

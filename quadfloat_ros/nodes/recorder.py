@@ -98,6 +98,8 @@ from quadfloat_ros.safety.diagnostics import Value
 DEFAULT_EXCLUDE = ('/rosout', '/parameter_events')
 _STATUS_PERIOD_S = 0.1
 _WAIT_S = 0.05
+#: While holding topics: how often the recorder says what it waits for.
+_HOLD_LOG_PERIOD_S = 5.0
 _TF_PROFILES = {TF_TOPIC: graph_qos.TF, TF_STATIC_TOPIC: graph_qos.TF_STATIC}
 
 
@@ -120,6 +122,18 @@ class RecorderNode(Node):
         )
         exclude = self._string_list(
             'exclude', list(DEFAULT_EXCLUDE), 'topics never recorded unless listed in topics'
+        )
+        hold = self._string_list(
+            'hold_topics',
+            [],
+            'graph topics subscribed only once every node of wait_for_nodes is matched '
+            '(quadfloat sim: the one the plant waits for, so the run starts then)',
+        )
+        self._wait_for_nodes = self._string_list(
+            'wait_for_nodes',
+            [],
+            'nodes (in this namespace) whose publishers must be matched before hold_topics '
+            'are subscribed',
         )
         output = self._fixed('output', '', 'bag directory to create (must not exist)')
         storage = self._fixed('storage', 'mcap', 'mcap or sqlite3')
@@ -172,6 +186,10 @@ class RecorderNode(Node):
             ('max_duration_s', self.max_duration_s, '>= 0'),
         )
         check_storage(output, storage, compression)
+        held = {self.resolve_topic_name(t) for t in hold}
+        graph = {self.resolve_topic_name(t) for t in GRAPH_TOPICS}
+        if unknown := sorted(held - graph):
+            raise ConfigError(f'hold_topics: {unknown[0]!r} is not a topic of the graph')
         output = output or time.strftime('quadfloat_%Y%m%d_%H%M%S')
         self.depth, self.discovery_period_s = int(depth), float(discovery)
         self._explicit = [self.resolve_topic_name(t) for t in topics]
@@ -239,6 +257,8 @@ class RecorderNode(Node):
         )
         known = {self.resolve_topic_name(rel): spec for rel, spec in GRAPH_TOPICS.items()}
         known[CLOCK_TOPIC] = (CLOCK_TYPE, graph_qos.CLOCK_PUB)  # as the plant offers it
+        self._subs.hold({t: known[t] for t in held})
+        self._holding = bool(held)
         self._subs.presubscribe(known)
         self._t0 = time.monotonic()
         self._thread = threading.Thread(
@@ -338,11 +358,25 @@ class RecorderNode(Node):
     # ---------------------------------------------------------------- the io thread
     def _run(self) -> None:
         next_discovery = 0.0
+        next_wait_log = time.monotonic() + _HOLD_LOG_PERIOD_S
         try:
             while not self._stop.is_set():
                 if time.monotonic() >= next_discovery:
                     self._subs.discover()
                     next_discovery = time.monotonic() + self.discovery_period_s
+                    if self._holding:
+                        missing = self._subs.release_when_matched(
+                            self._wait_for_nodes, self._namespace
+                        )
+                        if not missing:
+                            self._holding = False
+                            self.get_logger().info(
+                                f'{", ".join(self._wait_for_nodes)} matched: subscribed '
+                                'the held topics (the run starts now)'
+                            )
+                        elif time.monotonic() >= next_wait_log:
+                            next_wait_log = time.monotonic() + _HOLD_LOG_PERIOD_S
+                            self.get_logger().info(f'waiting for {", ".join(missing)}')
                 self._take(min(_WAIT_S, max(0.0, next_discovery - time.monotonic())))
         except BagError as exc:
             self.error = str(exc)

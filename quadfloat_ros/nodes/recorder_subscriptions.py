@@ -12,6 +12,13 @@ publishers' offered QoS once it has one; a topic that cannot be recorded (severa
 a type that changed, a type the bag does not know) is skipped with one warning.  The
 subscriptions themselves are created by the node's ``create`` (so that its ``--help``
 reads them from its code).
+
+Held topics (:meth:`RecorderSubscriptions.hold`) are subscribed only once every node the
+recorder waits for is up and each of its publishers on a recorded topic is matched
+(:meth:`RecorderSubscriptions.release_when_matched`): the plant of a recorded graph sends
+its first sample only once the recorder reads its ground truth, so the recording then
+starts with every node's first message (a match completing late, on a loaded machine,
+would otherwise lose what the publishers' history no longer holds).
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import threading
 from typing import Any
 
 from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.node import NodeNameNonExistentError
 from rclpy.qos import QoSProfile
 from rclpy.subscription import MessageInfo, Subscription
 
@@ -76,6 +84,40 @@ class RecorderSubscriptions:
         self._wanted, self._depth, self._create, self._log = wanted, depth, create, logger
         self._subs: dict[str, Subscribed] = {}
         self._lock = threading.Lock()
+        self._held: dict[str, tuple[str, QoSProfile]] = {}  # topic: type, QoS
+
+    def hold(self, topics: Mapping[str, tuple[str, QoSProfile]]) -> None:
+        """Subscribe these (topic: type, QoS) only when :meth:`release_when_matched` says."""
+        self._held.update(topics)
+
+    def release_when_matched(self, nodes: Sequence[str], namespace: str) -> list[str]:
+        """Subscribe the held topics once ``nodes`` (names in ``namespace``) are up and
+        each of their publishers on a recorded topic is matched; return what is still
+        missing (empty once released)."""
+        if not self._held:
+            return []
+        up = set(self._io.get_node_names_and_namespaces())
+        missing = []
+        for name in nodes:
+            if (name, namespace) not in up:
+                missing.append(f'node {name}')
+                continue
+            try:
+                published = self._io.get_publisher_names_and_types_by_node(name, namespace)
+            except NodeNameNonExistentError:  # gone since it was listed
+                missing.append(f'node {name}')
+                continue
+            for topic, _ in published:
+                entry = self._subs.get(topic)
+                if topic in self._held or entry is None or entry.sub is None:
+                    continue  # not recorded (or held)
+                if entry.sub.get_publisher_count() < self._io.count_publishers(topic):
+                    missing.append(f'{name}: {topic}')
+        if not missing:
+            held, self._held = self._held, {}
+            for topic, (msgtype, profile) in held.items():
+                self.subscribe(topic, msgtype, adapted_qos([], self._depth, profile))
+        return missing
 
     @property
     def topics(self) -> list[str]:
@@ -86,7 +128,7 @@ class RecorderSubscriptions:
     def presubscribe(self, known: Mapping[str, tuple[str, QoSProfile]]) -> None:
         """Subscribe the wanted ones of ``known`` (topic: type, QoS) before discovery."""
         for topic, (msgtype, profile) in known.items():
-            if self._wanted(topic):
+            if self._wanted(topic) and topic not in self._held:
                 self.subscribe(topic, msgtype, adapted_qos([], self._depth, profile))
 
     def subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
@@ -118,7 +160,7 @@ class RecorderSubscriptions:
     def discover(self) -> None:
         """Subscribe new topics, re-create mismatched subscriptions, add topics to the bag."""
         for topic, types in self._io.get_topic_names_and_types():
-            if topic in self._stats.skipped or not self._wanted(topic):
+            if topic in self._stats.skipped or not self._wanted(topic) or topic in self._held:
                 continue
             if len(types) != 1:
                 self.skip(topic, f'it carries several types ({", ".join(types)})')

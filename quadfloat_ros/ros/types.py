@@ -38,9 +38,11 @@ GRAPH_TOPICS: Mapping[str, tuple[str, QoSProfile]] = {
     'lidar/pose': ('geometry_msgs/msg/PoseWithCovarianceStamped', qos.SENSOR_PUB),
     'sim/ground_truth': ('nav_msgs/msg/Odometry', qos.STATE),
     'setpoint': ('geometry_msgs/msg/PoseStamped', qos.SETPOINT),
-    'cmd_wrench': ('geometry_msgs/msg/WrenchStamped', qos.COMMAND),
-    'mixer/achieved_wrench': ('geometry_msgs/msg/WrenchStamped', qos.COMMAND),
-    'motors/thrust_cmd': ('sensor_msgs/msg/JointState', qos.COMMAND),
+    # Offered as every data publisher offers (qos.COMMAND is the real-time subscription):
+    # a volatile recorder matched late would lose the history of these three.
+    'cmd_wrench': ('geometry_msgs/msg/WrenchStamped', qos.PUBLISHER),
+    'mixer/achieved_wrench': ('geometry_msgs/msg/WrenchStamped', qos.PUBLISHER),
+    'motors/thrust_cmd': ('sensor_msgs/msg/JointState', qos.PUBLISHER),
     'supervisor/state': ('diagnostic_msgs/msg/DiagnosticStatus', qos.LATCHED),
 }
 
