@@ -223,3 +223,24 @@ def test_the_overlay_only_changes_keys_the_default_file_has(tmp_path):
         paper_sim.merged_parameters(base, tmp_path / paper_sim.PAPER_SIM_OVERLAY)
     written = paper_sim.paper_sim_config_file(tmp_path / 'out')
     assert load_config(written) == CFG
+
+
+def test_a_bag_short_of_a_per_tick_topic_fails_the_paper_job(tmp_path):
+    """quadfloat paper checks each run's bag: every per-tick topic whole, else it says
+    which topic lost how many (the recorder's drop count cannot see a lost start)."""
+    from quadfloat_ros.bag import BagWriter
+    from quadfloat_ros.cli.paper import check_complete
+
+    def bag(name, commands):
+        with BagWriter(tmp_path / name) as writer:
+            writer.add_topic('/sim/ground_truth', 'nav_msgs/msg/Odometry')
+            writer.add_topic('/motors/thrust_cmd', 'sensor_msgs/msg/JointState')
+            for k in range(5):
+                writer.write('/sim/ground_truth', k, b'\x00\x01\x00\x00')
+            for k in range(commands):
+                writer.write('/motors/thrust_cmd', k, b'\x00\x01\x00\x00')
+        return tmp_path / name
+
+    check_complete(bag('whole', 4))  # every tick answered but the last
+    with pytest.raises(RuntimeError, match=r'/motors/thrust_cmd has 2 messages for the 5 '):
+        check_complete(bag('short', 2))

@@ -46,6 +46,15 @@ VALIDATION_RUNS = ('roll-impulse', 'pitch-impulse', 'yaw-impulse')
 EXP_PREFIX = 'exp-'
 # A recorded run must begin with the plant's first sample (t = 0).
 START_TOLERANCE_NS = 20_000_000
+#: Topics with one message per tick in a lockstep run (the plant's, the drivers', the
+#: controller's or the open-loop scenario's wrench, the mixer's): each must be whole.
+PER_TICK_TOPICS = (
+    '/imu/raw',
+    '/imu/data',
+    '/cmd_wrench',
+    '/mixer/achieved_wrench',
+    '/motors/thrust_cmd',
+)
 
 
 @dataclass(frozen=True)
@@ -114,7 +123,28 @@ def run_scenario(
         raise RuntimeError(
             f'scenario {scenario} failed (exit {code}); log {log}:\n  ' + '\n  '.join(tail)
         )
+    check_complete(bag)
     return RunResult(scenario, bag, time.monotonic() - t0)
+
+
+def check_complete(bag: Path) -> None:
+    """Raise unless every per-tick topic has a message for each tick of the run.
+
+    The ground truth has one per tick (the run's first state to its last); the
+    commands answer every tick but the last.  A bag short of that lost messages (the
+    recorder's drop count sees only gaps between the sequence numbers it received).
+
+    :raises RuntimeError: naming the bag, the topic and how many messages are missing.
+    """
+    with open_bag(bag) as reader:
+        counts = {t: info.message_count for t, info in reader.topics.items()}
+    ticks = counts.get('/sim/ground_truth', 0)
+    for topic in PER_TICK_TOPICS:
+        if topic in counts and counts[topic] < ticks - 1:
+            raise RuntimeError(
+                f'{bag}: {topic} has {counts[topic]} messages for the {ticks} ticks of '
+                f'the run: the recording lost {ticks - 1 - counts[topic]}'
+            )
 
 
 def trajectory_from_bag(bag: Path, scenario: str) -> Trajectory:
