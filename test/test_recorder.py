@@ -224,7 +224,9 @@ def test_a_recorder_started_after_a_graph_publisher_records_its_history(
             messages.stamp_to_ns(bag.deserialize(m.data, m.msgtype).header.stamp)
             for m in bag.messages([f'/lt/{topic}'])
         ]
-    assert stamps == [k * 10_000_000 for k in range(5)]
+    # Every one, once.  In receive order, which for a history is not always the
+    # publication order: Fast DDS may deliver the first sample after the others.
+    assert sorted(stamps) == [k * 10_000_000 for k in range(5)]
 
 
 def test_held_topic_is_subscribed_once_every_awaited_node_is_matched(ros, tmp_path):
