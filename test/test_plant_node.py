@@ -262,8 +262,9 @@ def test_clock_comes_at_its_own_rate_and_at_the_stop(ros):
     # /clock from t = 0.
     history = []
     ros.probe.create_subscription(Clock, '/clock', history.append, qos.CLOCK_PUB)
-    assert ros.spin_until(lambda: len(history) >= 4)
-    assert [messages.stamp_to_ns(m.clock) for m in history[:3]] == [0, 10 * TICK_NS, 20 * TICK_NS]
+    # As a set: a history's first sample may come after the others (Fast DDS).
+    expected = {0, 10 * TICK_NS, 20 * TICK_NS, 25 * TICK_NS}
+    assert ros.spin_until(lambda: {messages.stamp_to_ns(m.clock) for m in history} == expected)
 
 
 def test_pipe_front_range_is_plus_inf_beyond_max_range(ros):
