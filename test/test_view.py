@@ -386,8 +386,10 @@ def test_sim_view_option_serves_the_run(ros_env):
     gts = [m for m in received if m.topic == '/sim/ground_truth']
     assert gts and any(m.topic == '/view/scene' for m in received)
     msg = kilted_typestore().deserialize_cdr(gts[-1].data, 'nav_msgs/msg/Odometry')
-    # The y step drove the vehicle towards y = 0.1 m.
-    assert msg.pose.pose.position.y > 0.0
+    # Served live to the end of the run (15 s of sim time).  Not asserted: that the
+    # vehicle moved; a real-time run on a loaded machine may trip the supervisor (an
+    # IMU sample 0.23 s late is imu_stale: motors off), which is its job.
+    assert msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 >= 14.9
 
 
 @pytest.mark.slow
