@@ -42,6 +42,7 @@ from quadfloat_ros.params.control import (
 from quadfloat_ros.params.sensors import ImuParams, LidarParams
 from quadfloat_ros.params.spec import (
     ConfigError,
+    MissingKeyError,
     ParamSpec,
     _rule,
     build_section,
@@ -361,8 +362,7 @@ def load_config(path: Path | None = None) -> Config:
         return Config.from_mapping(raw, source=str(path))
     except ConfigError as exc:
         hint = ''
-        if ': missing (required' in str(exc):
-            # A partial file, e.g. the paper-sim overlay given alone.
+        if isinstance(exc, MissingKeyError):  # a partial file, e.g. the paper-sim overlay
             hint = (
                 f'; a configuration file must be complete: copy {default_config_path().name}'
                 ' and change the copy (an overlay such as paper-sim.yaml is applied on it'

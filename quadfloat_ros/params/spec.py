@@ -31,6 +31,10 @@ class ConfigError(ValueError):
     """
 
 
+class MissingKeyError(ConfigError):
+    """A required key is absent (a file that is not a complete configuration)."""
+
+
 @dataclass(frozen=True)
 class ParamSpec:
     """Schema of one parameter: unit, description and the rules its value obeys."""
@@ -169,7 +173,7 @@ def build_section(cls: type[S], raw: Mapping[str, Any], section: str) -> S:
         if name in raw:
             values[name] = _coerce(key, raw[name], f, spec)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            raise ConfigError(f'{key}: missing (required, {spec.unit}: {spec.doc})')
+            raise MissingKeyError(f'{key}: missing (required, {spec.unit}: {spec.doc})')
     return cls(**values)
 
 
