@@ -258,7 +258,6 @@ class RecorderNode(Node):
         known = {self.resolve_topic_name(rel): spec for rel, spec in GRAPH_TOPICS.items()}
         known[CLOCK_TOPIC] = (CLOCK_TYPE, graph_qos.CLOCK_PUB)  # as the plant offers it
         self._subs.hold({t: known[t] for t in held})
-        self._holding = bool(held)
         self._subs.presubscribe(known)
         self._t0 = time.monotonic()
         self._thread = threading.Thread(
@@ -364,12 +363,11 @@ class RecorderNode(Node):
                 if time.monotonic() >= next_discovery:
                     self._subs.discover()
                     next_discovery = time.monotonic() + self.discovery_period_s
-                    if self._holding:
+                    if self._subs.holding:
                         missing = self._subs.release_when_matched(
                             self._wait_for_nodes, self._namespace
                         )
                         if not missing:
-                            self._holding = False
                             self.get_logger().info(
                                 f'{", ".join(self._wait_for_nodes)} matched: subscribed '
                                 'the held topics (the run starts now)'

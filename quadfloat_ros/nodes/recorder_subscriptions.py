@@ -86,6 +86,11 @@ class RecorderSubscriptions:
         self._lock = threading.Lock()
         self._held: dict[str, tuple[str, QoSProfile]] = {}  # topic: type, QoS
 
+    @property
+    def holding(self) -> bool:
+        """Whether held topics wait for :meth:`release_when_matched`."""
+        return bool(self._held)
+
     def hold(self, topics: Mapping[str, tuple[str, QoSProfile]]) -> None:
         """Subscribe these (topic: type, QoS) only when :meth:`release_when_matched` says."""
         self._held.update(topics)
