@@ -17,15 +17,14 @@ import numpy as np
 from quadfloat_ros.analysis.plotting.style import (
     ANGLE_ORDER,
     COLOURS,
-    LINESTYLES,
     MODEL_STYLE,
     REFERENCE_STYLE,
-    STATE_COLUMN,
     SYMBOLS,
     UNITS,
     Drawn,
     axis_label,
     metric_marker,
+    plot_states,
     styled,
 )
 
@@ -77,25 +76,11 @@ def draw_impulse(traj: Any, name: str, *, wall_m: float | None) -> Drawn:
     with styled() as plt:
         fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.0, 5.6), sharex=True)
         drawn = Drawn(fig)
-        for angle in ANGLE_ORDER:
-            ax1.plot(
-                traj.t_s,
-                traj.states[:, STATE_COLUMN[angle]],
-                color=COLOURS[angle],
-                ls=LINESTYLES[angle],
-                label=SYMBOLS[angle],
-            )
+        plot_states(ax1, traj, ANGLE_ORDER)
         ax1.set_ylabel('attitude φ, θ, ψ (rad)')
         fig.suptitle(f"{name}: 1.5 s torque impulse, open loop (cf. the paper's model validation)")
         ax1.legend(loc='best')
-        for axis in ('x', 'y'):
-            ax2.plot(
-                traj.t_s,
-                traj.states[:, STATE_COLUMN[axis]],
-                color=COLOURS[axis],
-                ls=LINESTYLES[axis],
-                label=axis,
-            )
+        plot_states(ax2, traj, ('x', 'y'))
         if wall_m is not None and _wall(drawn, ax2, traj.states[:, 0:2], wall_m):
             # Room under the lower wall for the legend, which then covers no curve.
             ax2.set_ylim(-1.45 * wall_m, 1.1 * wall_m)

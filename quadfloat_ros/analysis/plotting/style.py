@@ -10,7 +10,7 @@ one (and ``quadfloat tune``, the view's render) draw with :func:`styled`, label 
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +29,7 @@ __all__ = [
     'METRIC_COLOURS',
     'SOURCE_MARKERS',
     'STATE_COLUMN',
+    'plot_states',
     'UNITS',
     'Drawn',
     'pyplot',
@@ -116,6 +117,19 @@ SOURCE_MARKERS: Mapping[str, tuple[str, bool]] = {
 STATE_COLUMN = {'x': 0, 'y': 1, 'z': 2, 'roll': 3, 'pitch': 4, 'yaw': 5}
 #: Each signal's own unit.
 UNITS = {'x': 'm', 'y': 'm', 'z': 'm', 'roll': 'rad', 'pitch': 'rad', 'yaw': 'rad'}
+
+
+def plot_states(ax: Any, traj: Any, names: Sequence[str]) -> None:
+    """Draw the trajectory's state columns ``names`` (``STATE_COLUMN`` keys) on ``ax``,
+    each in its own colour, line style and symbol."""
+    for name in names:
+        ax.plot(
+            traj.t_s,
+            traj.states[:, STATE_COLUMN[name]],
+            color=COLOURS[name],
+            ls=LINESTYLES[name],
+            label=SYMBOLS[name],
+        )
 
 
 @dataclass

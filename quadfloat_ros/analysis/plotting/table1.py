@@ -18,16 +18,15 @@ import numpy as np
 
 from quadfloat_ros.analysis.plotting.style import (
     COLOURS,
-    LINESTYLES,
     METRIC_COLOURS,
     REFERENCE_STYLE,
     SOURCE_MARKERS,
-    STATE_COLUMN,
     STYLE,
     SYMBOLS,
     Drawn,
     axis_label,
     metric_marker,
+    plot_states,
     styled,
 )
 
@@ -170,14 +169,7 @@ def draw_y_step(traj: Any, metrics: Any, rows: Sequence[Any], *, tilt_limit_rad:
         curves, _ = ax1.get_legend_handles_labels()
         ax1.legend(handles=[h for h in curves if h not in marks], loc='lower right')
         _table1_legend(fig, marks)
-        for name in ('roll', 'pitch'):
-            ax2.plot(
-                traj.t_s,
-                traj.states[:, STATE_COLUMN[name]],
-                color=COLOURS[name],
-                ls=LINESTYLES[name],
-                label=SYMBOLS[name],
-            )
+        plot_states(ax2, traj, ('roll', 'pitch'))
         for sign in (1.0, -1.0):
             ax2.axhline(
                 sign * tilt_limit_rad,
