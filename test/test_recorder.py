@@ -294,6 +294,41 @@ def test_a_late_clock_history_is_logged_at_its_own_time(tmp_path):
     ]
 
 
+def test_log_times_never_go_backwards_when_the_node_clock_ran_ahead(tmp_path):
+    """A message received before this recording's first /clock is logged at the node's
+    clock, which can be ahead (its time source reads /clock on a subscription of its
+    own): the messages after it are not logged earlier, so a latched state reads back in
+    the order it was published (CI once read 'no sim time yet' as the last state)."""
+    from rclpy.serialization import serialize_message
+
+    from quadfloat_ros.bag import BagWriter
+    from quadfloat_ros.nodes.recording import Recording
+
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    writer.add_topic('/imu', 'sensor_msgs/msg/Imu')
+    rec = Recording(writer, sim_time=True, tf=None, mounts=[], derived={})
+    imu = [bytes(serialize_message(_imu(k))) for k in range(3)]
+    clock = [bytes(serialize_message(messages.clock_msg(k * 10_000_000))) for k in range(5)]
+    received = [
+        ('/imu', imu[0], 0),
+        ('/imu', imu[1], 30_000_000),
+        ('/clock', clock[0], 30_000_000),
+    ]
+    received += [('/imu', imu[2], 160_000_000)] + [('/clock', c, 160_000_000) for c in clock[1:]]
+    for topic, data, node_clock_ns in received:
+        rec.write(topic, rec.log_time(topic, data, 0, node_clock_ns), data)
+    writer.close()
+    with open_bag(tmp_path / 'bag') as bag:
+        read = [(m.topic, m.timestamp_ns, m.data) for m in bag.messages()]
+    assert [d for t, _, d in read if t == '/imu'] == imu  # in the order received
+    assert [s for t, s, _ in read if t == '/imu'] == [0, 30_000_000, 30_000_000]
+    # Each /clock at its own time; the IMU after /clock 0 waits for the clock to pass
+    # the newest log time rather than going back to 0.
+    assert [s for t, s, _ in read if t == '/clock'] == [k * 10_000_000 for k in range(5)]
+    assert rec.log_time('/imu', imu[0], 0, 0) == 40_000_000
+
+
 def test_best_effort_publisher_on_a_graph_topic_is_matched(ros, tmp_path):
     # imu/raw is subscribed at start as the graph publishes it (reliable); a best-effort
     # publisher (a micro-ROS bridge) makes the recorder re-subscribe to match it.

@@ -234,7 +234,7 @@ class MixerNode(Node):
         self._sup.set_boundary_ready(bool(msg.data))
         self._boundary_known = True
         self._retry_pending()
-        self._log_events(force=True)
+        self._log_events()
 
     def _on_setpoint(self, msg: PoseStamped) -> None:
         ns = messages.stamp_to_ns(msg.header.stamp)
@@ -334,7 +334,16 @@ class MixerNode(Node):
         )
 
     def _publish_state(self) -> None:
+        self._state_key = self._key()
         self._pub_state.publish(entry_to_msg(self._supervisor_entry()))
+
+    def _key(self) -> tuple[str, str | None, str | None]:
+        """What a new state is published on a change of: state, cause, failing check."""
+        check = None
+        if self._sup.state == 'disarmed':  # the failing check may change without an event
+            prearm = self._sup.status().prearm
+            check = None if prearm is None else prearm.check
+        return (self._sup.state, self._sup.cause, check)
 
     def _log_events(self, force: bool = False) -> None:
         """Log the supervisor's events; publish its state when it changed."""
@@ -348,14 +357,7 @@ class MixerNode(Node):
                 log.warning(f'supervisor: {event.message}')
             else:
                 log.info(f'supervisor: {event.message}')
-        # Disarmed, the failing pre-arm check may change without an event.
-        check = None
-        if self._sup.state == 'disarmed':
-            status = self._sup.status()
-            check = None if status.prearm is None else status.prearm.check
-        key = (self._sup.state, self._sup.cause, check)
-        if changed or key != self._state_key:
-            self._state_key = key
+        if changed or self._key() != self._state_key:
             self._publish_state()
 
     def _on_cmd_wrench(self, data: bytes) -> None:

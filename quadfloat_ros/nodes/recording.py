@@ -141,6 +141,7 @@ class Recording:
         self.sim_time, self.mounts, self._publish = sim_time, mounts, publish
         self.stats = RecordingStats()
         self.clock_ns: int | None = None
+        self._floor_ns = 0  # the newest log time given (log times never go backwards)
         # Per publisher: [first sequence number seen, highest, messages received].
         self._seq: dict[tuple[str, bytes], list[int]] = {}
         self._gaps: dict[str, dict[bytes, int]] = {}
@@ -150,6 +151,12 @@ class Recording:
         self, topic: str, data: bytes, received_ns: int, now_ns: int, late: bool = False
     ) -> int:
         """Return the log time of a message received at ``received_ns``.
+
+        Under sim time a ``/clock`` is logged at its own time.  The other log times
+        never go backwards: the node's clock (its time source reads ``/clock`` on a
+        subscription of its own) can be ahead of the ``/clock`` this recording has
+        received, and a message logged at it must not be followed by a later one of
+        its topic logged earlier (a latched state would read back out of order).
 
         :param now_ns: the node's clock, the log time under sim time before any ``/clock``
             was received.
@@ -164,11 +171,14 @@ class Recording:
                 clock = -1
             if clock >= 0 and not late:
                 self.clock_ns = clock
-            elif clock >= 0 and self.sim_time:
+            if clock >= 0 and self.sim_time:
                 return clock
         if self.sim_time:
-            return self.clock_ns if self.clock_ns is not None else now_ns
-        return received_ns or time.time_ns()
+            stamp = self.clock_ns if self.clock_ns is not None else now_ns
+        else:
+            stamp = received_ns or time.time_ns()
+        self._floor_ns = max(self._floor_ns, stamp)
+        return self._floor_ns
 
     def count_sequence(self, topic: str, info: Mapping[str, Any]) -> bool:
         """Count the messages a publisher's sequence numbers say are lost so far; return
