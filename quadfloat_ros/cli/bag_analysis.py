@@ -12,6 +12,7 @@ and bad input ends with one line (:func:`~quadfloat_ros.cli.guarded.guarded`).
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import json
 from pathlib import Path
 import sys
@@ -34,6 +35,21 @@ def _plots_dir(args: argparse.Namespace) -> Path | None:
     return bag.with_name(f'{bag.name}_plots')
 
 
+def _outputs(
+    args: argparse.Namespace,
+    name: str,
+    draw: Callable[[], Any] | None,
+    figures: Callable[[], dict[str, Any]],
+) -> None:
+    """The figure ``name`` in the plots directory (unless ``--no-plots`` or nothing to
+    draw) and, with ``--json FILE``, the bag's figures as JSON."""
+    plots = _plots_dir(args)
+    if plots is not None and draw is not None:
+        print(f'plot: {plotting.save(draw(), plots / name)[0]}')
+    if args.json is not None:
+        args.json.write_text(json.dumps({'bag': str(args.bag), **figures()}, indent=2))
+
+
 # ----------------------------------------------------------------------------- validate
 def _cmd_validate(args: argparse.Namespace) -> int:
     from quadfloat_ros.analysis.replay import validate_bag
@@ -48,38 +64,27 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         f'{result.end_s:.2f} s, compared with {src}'
     )
     print(result.table())
-    plots = _plots_dir(args)
-    if plots is not None:
-        wall = plotting.wall_limit_m(
-            config.environment.pool_diameter_m, config.vehicle.hull_radius_m
-        )
-        out = plotting.save(
-            plotting.draw_validation(result, Path(args.bag).name, wall_m=wall),
-            plots / 'validation.png',
-        )[0]
-        print(f'plot: {out}')
-    if args.json is not None:
-        args.json.write_text(
-            json.dumps(
-                {
-                    'bag': str(args.bag),
-                    'source': result.source,
-                    'commands': result.commands,
-                    'fits': {
-                        f.name: {
-                            'nrmse': f.nrmse,
-                            'fit_pct': f.fit_pct,
-                            'max_abs_error': f.max_abs_error,
-                            'unit': f.unit,
-                            'assessable': f.assessable,
-                            'reason': f.reason,
-                        }
-                        for f in result.fits
-                    },
-                },
-                indent=2,
-            )
-        )
+    wall = plotting.wall_limit_m(config.environment.pool_diameter_m, config.vehicle.hull_radius_m)
+    _outputs(
+        args,
+        'validation.png',
+        lambda: plotting.draw_validation(result, Path(args.bag).name, wall_m=wall),
+        lambda: {
+            'source': result.source,
+            'commands': result.commands,
+            'fits': {
+                f.name: {
+                    'nrmse': f.nrmse,
+                    'fit_pct': f.fit_pct,
+                    'max_abs_error': f.max_abs_error,
+                    'unit': f.unit,
+                    'assessable': f.assessable,
+                    'reason': f.reason,
+                }
+                for f in result.fits
+            },
+        },
+    )
     if args.min_fit is not None:
         low = [f.name for f in result.fits if f.fit_pct is not None and f.fit_pct < args.min_fit]
         if low:
@@ -101,27 +106,18 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         f'time to the end of the step)'
     )
     print(analysis.table())
-    plots = _plots_dir(args)
-    if plots is not None and analysis.traces:
-        out = plotting.save(
-            plotting.draw_steps(analysis, Path(args.bag).name), plots / 'steps.png'
-        )[0]
-        print(f'plot: {out}')
-    if args.json is not None:
-        args.json.write_text(
-            json.dumps(
-                {
-                    'bag': str(args.bag),
-                    'source': analysis.source,
-                    'skipped': list(analysis.skipped),
-                    'steps': [
-                        {'signal': r.signal, 'unit': r.unit, **r.metrics.as_dict()}
-                        for r in analysis.rows
-                    ],
-                },
-                indent=2,
-            )
-        )
+    _outputs(
+        args,
+        'steps.png',
+        (lambda: plotting.draw_steps(analysis, Path(args.bag).name)) if analysis.traces else None,
+        lambda: {
+            'source': analysis.source,
+            'skipped': list(analysis.skipped),
+            'steps': [
+                {'signal': r.signal, 'unit': r.unit, **r.metrics.as_dict()} for r in analysis.rows
+            ],
+        },
+    )
     return 0
 
 
