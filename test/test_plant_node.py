@@ -18,6 +18,7 @@ from typing import cast
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
+from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, Range
 
@@ -394,6 +395,21 @@ def test_lockstep_never_advances_without_the_answer_and_fails_after_the_timeout(
     io.command(0, GOOD)
     assert ros.spin_until(lambda: io.node.stale_commands == stale + 1)
     assert io.node.ticks == 1
+
+
+def test_a_second_clock_on_the_domain_stops_the_plant_naming_it(ros):
+    # Two simulations on one ROS domain answer each other's samples (seen: a paper run
+    # beside another engineer's sim stalled for 60 s with 'is the mixer running?').
+    io = PlantIO(ros)
+    io.answer(0, GOOD)
+    other = ros.add(Node('plant', namespace='/other', context=ros.context))
+    other.create_publisher(Clock, '/clock', qos.CLOCK_PUB)
+    with pytest.raises(
+        RuntimeError,
+        match=r'another node publishes /clock on ROS domain \d+ \(/other/plant\): two '
+        r'simulations on one domain share every topic; give one of them another ROS_DOMAIN_ID',
+    ):
+        ros.spin_until(lambda: False, timeout_s=15)
 
 
 # ------------------------------------------------------------------------- realtime

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 import sys
 
@@ -24,7 +25,24 @@ def _cmd_check_config(args: argparse.Namespace) -> int:
 
 def _cmd_paper(args: argparse.Namespace) -> int:
     from quadfloat_ros.cli.paper import run_paper
+    from quadfloat_ros.ros.domains import MAX_DOMAIN_ID, claim_domain
 
+    # A batch job on a domain of its own: a simulation or a bag played on the same
+    # domain would share its topics (the plant stops on a second /clock).
+    lock = None
+    if args.domain_id is None:
+        domain, lock = claim_domain()
+        how = 'a free one, claimed for this job'
+    elif not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+        print(
+            f'quadfloat paper: --domain-id {args.domain_id}: must be 0..{MAX_DOMAIN_ID}',
+            file=sys.stderr,
+        )
+        return 2
+    else:
+        domain, how = args.domain_id, '--domain-id'
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    print(f'ROS_DOMAIN_ID={domain} ({how}; watch with ROS_DOMAIN_ID={domain} quadfloat status)')
     try:
         return run_paper(
             args.out,
@@ -38,6 +56,9 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     except (FileExistsError, RuntimeError) as exc:
         print(f'quadfloat paper: {exc}', file=sys.stderr)
         return 2
+    finally:
+        if lock is not None:
+            lock.close()
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
@@ -205,6 +226,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         '--single-process', action='store_true', help='run each graph in one process (faster)'
+    )
+    p.add_argument(
+        '--domain-id',
+        type=int,
+        default=None,
+        metavar='N',
+        help='ROS_DOMAIN_ID of the job (default: a free one, claimed for the job, '
+        'so that nothing else on this machine shares its topics)',
     )
     p.add_argument(
         '--tolerance',

@@ -22,6 +22,8 @@ Two modes (``plant.mode``):
 The plant is the clock, so it ignores ``use_sim_time`` for its own timers (they run on
 the steady wall clock).  The samples of a tick (sensor models, fault injection, the
 messages as CDR bytes) are :class:`~quadfloat_ros.nodes.plant_outputs.PlantOutputs`'s.
+It stops with an error when another node publishes ``/clock``: a second simulation (or
+a bag played with its clock) on the same ROS domain.
 """
 
 from __future__ import annotations
@@ -153,6 +155,7 @@ class PlantNode(Node):
         self._sent_wall: dict[int, float] = {}
 
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_PUB)
+        self._next_alone_check = 0.0  # wall time of the next look for another /clock
         self._pub_imu = self.create_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
         self._pub_front = self.create_publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)
         self._pub_left = self.create_publisher(Range, 'lidar/left/range', qos.SENSOR_PUB)
@@ -383,8 +386,30 @@ class PlantNode(Node):
             self._pub_clock.publish(self._outputs.last_clock)
             self._wait.sent(time.monotonic())
 
+    def _check_alone(self) -> None:
+        """Stop when another node publishes ``/clock``: two simulations on one ROS domain
+        share every topic, and each would answer the other's samples (checked once a
+        second of wall time)."""
+        now = time.monotonic()
+        if now < self._next_alone_check:
+            return
+        self._next_alone_check = now + 1.0
+        me = (self.get_name(), self.get_namespace())
+        others = sorted(
+            f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+            for i in self.get_publishers_info_by_topic('/clock')
+            if (i.node_name, i.node_namespace) != me
+        )
+        if others:
+            raise RuntimeError(
+                f'another node publishes /clock on ROS domain {self.context.get_domain_id()}'
+                f' ({", ".join(others)}): two simulations on one domain share every topic;'
+                ' give one of them another ROS_DOMAIN_ID'
+            )
+
     def _on_watchdog(self) -> None:
         """Lockstep: never advance without the answer; say what is missing; fail late."""
+        self._check_alone()
         if self._stopped():
             self._resend_final_clock()
             return
@@ -395,6 +420,7 @@ class PlantNode(Node):
             self.get_logger().warning(waiting)
 
     def _on_realtime_tick(self) -> None:
+        self._check_alone()
         if self._stopped():
             self._resend_final_clock()
             return

@@ -19,6 +19,8 @@ from typing import IO
 # Linux ephemeral range, so stay within 1..101 (0 is left to interactive use).
 FIRST_DOMAIN_ID = 1
 LAST_DOMAIN_ID = 101
+#: The largest ROS_DOMAIN_ID Fast DDS can map to a port at all (ROS 2's documented limit).
+MAX_DOMAIN_ID = 232
 
 _LOCK_DIR = Path(tempfile.gettempdir()) / 'quadfloat_ros_domains'
 
