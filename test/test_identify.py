@@ -33,7 +33,12 @@ from quadfloat_ros.control.identify import (
     trajectory_series,
 )
 from quadfloat_ros.model.euler_rates import body_rates_from_euler_rates
-from quadfloat_ros.model.geometry import quaternion_from_euler, rotation_matrix
+from quadfloat_ros.model.geometry import (
+    euler_from_quaternion,
+    quaternion_from_euler,
+    rotation_matrix,
+)
+from quadfloat_ros.model.imu import ImuModel
 from quadfloat_ros.params.schema import Config, load_config
 from quadfloat_ros.ros import messages
 from quadfloat_ros.sim import closed_loop
@@ -160,6 +165,37 @@ def test_inertia_and_thrust_gain_are_correlated_from_the_roll_attitude_alone():
     with_z = identify(CFG, [experiment_from_series(CFG, thrust, truth=truth)], names)
     assert all(p.identifiable for p in with_z.estimates), with_z.table()
     assert abs(with_z.estimate('D_K').value / true_value(true, 'D_K') - 1.0) < 0.10
+
+
+def _bno055(true: Config, name: str, duration_s: float, seed: int) -> tuple[Series, Series]:
+    """(thrust commands, imu/data) of one open-loop run, through the BNO055 model."""
+    traj = closed_loop.simulate(
+        true, sc.build_scenario(name, true.scenario), duration_s=duration_s
+    )
+    thrust, _ = trajectory_series(traj.t_s, traj.states, traj.thrusts_n)
+    model, rows = ImuModel(CFG.imu, seed), []
+    for s in traj.states:
+        sample = model.sample(s, (0.0, 0.0, 9.81), body_rates_from_euler_rates(s[3:6], s[9:12]))
+        rows.append([*euler_from_quaternion(sample.orientation), *sample.angular_velocity])
+    columns = ('roll', 'pitch', 'yaw', 'p', 'q', 'r', 'ax', 'ay', 'az')
+    att = np.column_stack([np.array(rows), np.zeros((len(rows), 3))])
+    return thrust, Series('/imu/data', columns, thrust.t_ns, att)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2, 3])
+def test_yaw_damping_from_a_noisy_imu_is_not_biased_by_its_first_sample(seed):
+    """The replay starts at the first IMU sample, whose yaw is off by its noise (here
+    -6.5, -2.2, +2.2, 0 mrad) and which nothing restores: taken as the initial yaw, it
+    offset the whole simulated yaw and D_N came back +60, +15, -12, +1.4 % off, each
+    'identified' with a 2-8 % interval.  Fitted as the run's yaw offset, D_N is within
+    2 % and inside its interval."""
+    true = perturbed({'D_N': 1.5})
+    thrust, imu = _bno055(true, 'yaw-prbs', PRBS[2][1], seed)
+    result = identify(CFG, [experiment_from_series(CFG, thrust, imu=imu)], ('D_N',))
+    p, want = result.estimate('D_N'), true_value(true, 'D_N')
+    assert p.status == 'identified', result.table()
+    assert abs(p.value / want - 1.0) < 0.10, result.table()
+    assert abs(p.value - want) <= p.ci95, result.table()
 
 
 def test_prbs_scenarios_stay_within_0_1_rad_and_near_the_start():

@@ -7,7 +7,9 @@ The recorded ``motors/thrust_cmd`` drive the pure plant model
 ``quadfloat validate`` does) from the recorded initial state; the residual is recorded
 minus simulated motion on every signal the run excites (``sim/ground_truth`` x, y, z,
 roll, pitch, yaw where present, else the IMU attitude and the LiDAR x, y), each divided
-by its recorded range so that metres and radians weigh alike.
+by its recorded range so that metres and radians weigh alike.  From sensors the run's
+initial yaw is fitted too (a constant offset of the yaw, in closed form: the first IMU
+sample's noise would otherwise bias D_N; :func:`_predictions`).
 :func:`scipy.optimize.least_squares` adjusts the parameters (as factors on the
 configuration's values, bounded to [:data:`FACTOR_MIN`, :data:`FACTOR_MAX`]).
 
@@ -132,14 +134,36 @@ def _simulate(config: Config, gain: float, e: Experiment) -> FloatArray:
     )
 
 
+def _free_yaw(e: Experiment) -> bool:
+    """Whether the run's initial yaw is fitted (:func:`_predictions`): from sensors."""
+    return e.source == 'sensors' and any(s.name == 'yaw' for s in e.signals)
+
+
 def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]:
+    """Simulated signals of ``e``.
+
+    From sensors the replay starts at one IMU sample, whose yaw is off by the BNO055's
+    noise (0.002 rad std, 1/16 deg LSB), and nothing restores the yaw: that error
+    offsets the whole simulated yaw.  When the recorded yaw's mean is not zero (the
+    yaw PRBS's first 14 bits hold 3 ones) the fit takes the offset out through D_N:
+    +14 % from a first sample 2.2 mrad off.  The initial yaw is therefore fitted with
+    the parameters, in closed form: the simulated yaw is moved by the mean of recorded
+    minus simulated (one degree of freedom per run, counted in :func:`identify`).  The
+    yaw dynamics do not depend on the yaw (the hull's plan-view bound is a circle);
+    only the world x, y turn with it, by mrad times their span.  Ground truth has the
+    exact start: only whole turns are matched.
+    """
     states = _simulate(config, gain, e)
     out = []
     for s in e.signals:
         pred = states[s.rows, s.column]
         if s.name == 'yaw':
             pred = np.unwrap(pred)
-            pred = pred + 2 * math.pi * np.round((s.measured[0] - pred[0]) / (2 * math.pi))
+            if e.source == 'sensors':
+                pred = pred + float(np.mean(s.measured - pred))
+            else:
+                turns = np.round((s.measured[0] - pred[0]) / (2 * math.pi))
+                pred = pred + 2 * math.pi * turns
         out.append(pred)
     return out
 
@@ -352,7 +376,7 @@ def identify(
     sens = np.sqrt(np.mean(jac**2, axis=0))
     idx = [names.index(n) for n in fitted]
     jf = jac[:, idx]
-    dof = max(r.size - len(fitted), 1)
+    dof = max(r.size - len(fitted) - sum(_free_yaw(e) for e in experiments), 1)
     s2 = float(r @ r) / dof
     cond = math.nan
     sigma_log = np.full(len(fitted), math.nan)
