@@ -8,6 +8,7 @@ Run from the repository root::
     .venv/bin/python bench/identify_recovery.py --motors        # only the motor cases
     .venv/bin/python bench/identify_recovery.py --write-config perturbed.yaml
     .venv/bin/python bench/identify_recovery.py --sensors BAG...  # IMU + LiDAR only
+    .venv/bin/python bench/identify_recovery.py --imu-seeds 10    # D_N from a noisy IMU
 
 The synthetic cases are test/test_identify.py's: the pure closed loop runs the
 open-loop scenarios on a vehicle whose parameters are multiplied by the factors of
@@ -16,7 +17,9 @@ are identified starting from config/quadfloat.yaml.  ``--write-config`` writes c
 ``impulses-a``'s vehicle as a configuration file (for ``quadfloat sim --config``).
 ``--sensors`` identifies from bags' ``imu/data`` and ``lidar/pose`` instead of
 their ground truth (what the real vehicle records) and compares with case
-``impulses-a``'s values.
+``impulses-a``'s values.  ``--imu-seeds N`` identifies D_N from N seeds of the
+BNO055 model on the pure loop's 12 s yaw PRBS of that vehicle (the spread of the
+estimate against its interval).
 """
 
 from __future__ import annotations
@@ -29,12 +32,15 @@ import sys
 import time
 from typing import Any
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'test'))
 
 from test_identify import (  # type: ignore[import-not-found]
     ALL_SEVEN,
     IMPULSES,
     PRBS,
+    bno055_imu,
     experiments,
     perturbed,
     true_value,
@@ -124,13 +130,37 @@ def write_config(path: Path, true: Config) -> None:
     load_config(path)  # valid
 
 
+def imu_seeds(true: Config, n: int, duration_s: float = 12.0) -> None:
+    """D_N from the yaw PRBS seen by the BNO055 model, seeds 0 .. n - 1."""
+    want, errors, covered = true_value(true, 'D_N'), [], 0
+    for seed in range(n):
+        thrust, imu = bno055_imu(true, 'yaw-prbs', duration_s, seed)
+        p = identify(CFG, [experiment_from_series(CFG, thrust, imu=imu)], ('D_N',))
+        est = p.estimate('D_N')
+        errors.append(est.value / want - 1.0)
+        covered += abs(est.value - want) <= est.ci95
+        print(
+            f'seed {seed}: D_N {est.value:.5g} +- {est.ci95:.3g} '
+            f'({100 * est.ci95 / est.value:.2f} %), error {100 * errors[-1]:+.2f} %, {est.status}'
+        )
+    e = np.array(errors)
+    print(
+        f'{n} seeds: error mean {100 * e.mean():+.2f} %, std {100 * e.std(ddof=1):.2f} %, '
+        f'max |error| {100 * np.abs(e).max():.2f} %; the interval holds the truth {covered}/{n}'
+    )
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--write-config', type=Path, default=None)
     ap.add_argument('--sensors', type=Path, nargs='+', default=None, metavar='BAG')
     ap.add_argument('--motors', action='store_true', help='only the motor lag / delay cases')
+    ap.add_argument('--imu-seeds', type=int, default=None, metavar='N')
     args = ap.parse_args(argv)
     true_a = perturbed(CASES['impulses-a'][0])
+    if args.imu_seeds is not None:
+        imu_seeds(true_a, args.imu_seeds)
+        return 0
     if args.write_config is not None:
         write_config(args.write_config, true_a)
         print(f'wrote {args.write_config}')

@@ -167,7 +167,7 @@ def test_inertia_and_thrust_gain_are_correlated_from_the_roll_attitude_alone():
     assert abs(with_z.estimate('D_K').value / true_value(true, 'D_K') - 1.0) < 0.10
 
 
-def _bno055(true: Config, name: str, duration_s: float, seed: int) -> tuple[Series, Series]:
+def bno055_imu(true: Config, name: str, duration_s: float, seed: int) -> tuple[Series, Series]:
     """(thrust commands, imu/data) of one open-loop run, through the BNO055 model."""
     traj = closed_loop.simulate(
         true, sc.build_scenario(name, true.scenario), duration_s=duration_s
@@ -190,7 +190,7 @@ def test_yaw_damping_from_a_noisy_imu_is_not_biased_by_its_first_sample(seed):
     'identified' with a 2-8 % interval.  Fitted as the run's yaw offset, D_N is within
     2 % and inside its interval."""
     true = perturbed({'D_N': 1.5})
-    thrust, imu = _bno055(true, 'yaw-prbs', PRBS[2][1], seed)
+    thrust, imu = bno055_imu(true, 'yaw-prbs', PRBS[2][1], seed)
     result = identify(CFG, [experiment_from_series(CFG, thrust, imu=imu)], ('D_N',))
     p, want = result.estimate('D_N'), true_value(true, 'D_N')
     assert p.status == 'identified', result.table()
