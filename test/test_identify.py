@@ -187,7 +187,7 @@ def test_yaw_damping_from_a_noisy_imu_is_not_biased_by_its_first_sample(seed):
     """The replay starts at the first IMU sample, whose yaw is off by its noise (here
     -6.5, -2.2, +2.2, 0 mrad) and which nothing restores: taken as the initial yaw, it
     offset the whole simulated yaw and D_N came back +60, +15, -12, +1.4 % off, each
-    'identified' with a 2-8 % interval.  Fitted as the run's yaw offset, D_N is within
+    'identified' with a 1.8-8 % interval.  Fitted as the run's yaw offset, D_N is within
     2 % and inside its interval."""
     true = perturbed({'D_N': 1.5})
     thrust, imu = bno055_imu(true, 'yaw-prbs', PRBS[2][1], seed)
