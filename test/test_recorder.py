@@ -224,9 +224,10 @@ def test_a_recorder_started_after_a_graph_publisher_records_its_history(
             messages.stamp_to_ns(bag.deserialize(m.data, m.msgtype).header.stamp)
             for m in bag.messages([f'/lt/{topic}'])
         ]
-    # Every one, once.  In receive order, which for a history is not always the
-    # publication order: Fast DDS may deliver the first sample after the others.
-    assert sorted(stamps) == [k * 10_000_000 for k in range(5)]
+    # Every one, once, in publication order: Fast DDS may deliver a history's first
+    # sample after the others (seen: 70 ms after), and the recorder logs such a late
+    # sample at its publication time (test_a_late_history_reads_back_in_publication_order).
+    assert stamps == [k * 10_000_000 for k in range(5)]
 
 
 def test_held_topic_is_subscribed_once_every_awaited_node_is_matched(ros, tmp_path):
@@ -327,6 +328,52 @@ def test_log_times_never_go_backwards_when_the_node_clock_ran_ahead(tmp_path):
     # the newest log time rather than going back to 0.
     assert [s for t, s, _ in read if t == '/clock'] == [k * 10_000_000 for k in range(5)]
     assert rec.log_time('/imu', imu[0], 0, 0) == 40_000_000
+
+
+@pytest.mark.parametrize('sim_time', [False, True])
+def test_a_late_history_reads_back_in_publication_order(tmp_path, sim_time):
+    """A writer's history delivered after its live samples (sequence numbers lower than
+    one received) is logged at its publication time (the source timestamp; under sim
+    time the /clock current then), never after its publisher's later messages."""
+    from rclpy.serialization import serialize_message
+
+    from quadfloat_ros.bag import BagWriter
+    from quadfloat_ros.nodes.recording import Recording
+
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    writer.add_topic('/imu', 'sensor_msgs/msg/Imu')
+    rec = Recording(writer, sim_time=sim_time, tf=None, mounts=[], derived={})
+    ms = 1_000_000
+    imu = [bytes(serialize_message(_imu(k))) for k in range(6)]
+
+    def receive(topic, gid, seq, data, source_ns, received_ns):
+        info = {
+            'publisher_gid': {'data': gid},
+            'publication_sequence_number': seq,
+            'source_timestamp': source_ns,
+        }
+        rec.write(topic, rec.stamp(topic, data, info, received_ns, 0), data)
+
+    for k in range(4):  # /clock k * 10 ms, published at wall k * 100 ms
+        clock = bytes(serialize_message(messages.clock_msg(k * 10 * ms)))
+        receive('/clock', b'plant', k + 1, clock, k * 100 * ms, k * 100 * ms + 1)
+    # IMU samples 4 and 5 live, then the history 1, 2, 3 (one of them in the same
+    # /clock tick as sample 4), then sample 6.
+    receive('/imu', b'imu', 4, imu[3], 310 * ms, 311 * ms)
+    receive('/imu', b'imu', 5, imu[4], 320 * ms, 321 * ms)
+    for k, source_ms in enumerate((10, 150, 305)):
+        receive('/imu', b'imu', k + 1, imu[k], source_ms * ms, 330 * ms)
+    receive('/imu', b'imu', 6, imu[5], 340 * ms, 341 * ms)
+    writer.close()
+    with open_bag(tmp_path / 'bag') as bag:
+        read = [(m.timestamp_ns, m.data) for m in bag.messages(['/imu'])]
+    assert [d for _, d in read] == imu
+    if sim_time:  # the /clock of each publication time; 1 ns before sample 4's tick
+        assert [t for t, _ in read] == [0, 10 * ms, 30 * ms - 1, 30 * ms, 30 * ms, 30 * ms]
+    else:
+        assert [t for t, _ in read] == [10 * ms, 150 * ms, 305 * ms, 311 * ms, 321 * ms, 341 * ms]
+    assert rec.stats.drops == {}
 
 
 def test_best_effort_publisher_on_a_graph_topic_is_matched(ros, tmp_path):

@@ -391,8 +391,7 @@ class RecorderNode(Node):
 
     def _record(self, s: Subscribed, data: bytes, info: Mapping[str, Any], received: int) -> None:
         rec = self.recording
-        late = rec.count_sequence(s.topic, info)
-        stamp = rec.log_time(s.topic, data, received, self.get_clock().now().nanoseconds, late)
+        stamp = rec.stamp(s.topic, data, info, received, self.get_clock().now().nanoseconds)
         if self._subs.added(s):
             rec.write(s.topic, stamp, data)
 

@@ -17,8 +17,10 @@ The ROS side (parameters, the io thread, live ``/tf``) is
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
+import math
 import time
 from typing import Any
 
@@ -103,6 +105,11 @@ def check_storage(output: Any, storage: Any, compression: Any) -> None:
         raise ConfigError(f'storage = {storage!r}, compression = {compression!r}: {exc}') from None
 
 
+#: /clock samples whose wall times are kept at least (5 min at 100 Hz): a late message
+#: published before them is logged at the oldest one kept.
+CLOCK_WALLS_KEPT = 30_000
+
+
 @dataclass
 class RecordingStats:
     """Counters of one recording (messages written, drops, skipped topics)."""
@@ -142,13 +149,24 @@ class Recording:
         self.stats = RecordingStats()
         self.clock_ns: int | None = None
         self._floor_ns = 0  # the newest log time given (log times never go backwards)
+        # (wall source time, value) of the /clock received, in order (a late message's
+        # sim time; the newest CLOCK_WALLS_KEPT .. twice that), and each publisher's
+        # first log time.
+        self._clock_walls: list[tuple[int, int]] = []
+        self._first_log: dict[tuple[str, bytes], int] = {}
         # Per publisher: [first sequence number seen, highest, messages received].
         self._seq: dict[tuple[str, bytes], list[int]] = {}
         self._gaps: dict[str, dict[bytes, int]] = {}
         self._static_written = TF_STATIC_TOPIC not in derived
 
     def log_time(
-        self, topic: str, data: bytes, received_ns: int, now_ns: int, late: bool = False
+        self,
+        topic: str,
+        data: bytes,
+        received_ns: int,
+        now_ns: int,
+        late: bool = False,
+        source_ns: int = 0,
     ) -> int:
         """Return the log time of a message received at ``received_ns``.
 
@@ -162,7 +180,11 @@ class Recording:
             was received.
         :param late: the message is older than one already received from its publisher
             (its history, delivered after live samples: :meth:`count_sequence`).  A late
-            ``/clock`` is logged at its own time and leaves the current time alone.
+            ``/clock`` is logged at its own time and leaves the current time alone; any
+            other late message at its publication time (``source_ns``, the writer's wall
+            clock; under sim time the ``/clock`` current then, see :meth:`_sim_time_at`),
+            so that it reads back before its publisher's later messages.
+        :param source_ns: the middleware's source timestamp (0: not known).
         """
         if topic == CLOCK_TOPIC:
             try:
@@ -171,14 +193,50 @@ class Recording:
                 clock = -1
             if clock >= 0 and not late:
                 self.clock_ns = clock
+                self._clock_walls.append((source_ns or received_ns, clock))
+                if len(self._clock_walls) > 2 * CLOCK_WALLS_KEPT:
+                    del self._clock_walls[:CLOCK_WALLS_KEPT]
             if clock >= 0 and self.sim_time:
                 return clock
+        if late and source_ns > 0:
+            return min(
+                self._floor_ns,
+                self._sim_time_at(source_ns) if self.sim_time else source_ns,
+            )
         if self.sim_time:
             stamp = self.clock_ns if self.clock_ns is not None else now_ns
         else:
             stamp = received_ns or time.time_ns()
         self._floor_ns = max(self._floor_ns, stamp)
         return self._floor_ns
+
+    def stamp(
+        self, topic: str, data: bytes, info: Mapping[str, Any], received_ns: int, now_ns: int
+    ) -> int:
+        """Count ``data``'s sequence number and return its log time (:meth:`log_time`).
+
+        A late message (its publisher's history, delivered after a live sample) is
+        logged at its publication time, and before the first message received from its
+        publisher at the latest (1 ns before it when they share a ``/clock`` tick), so
+        that every publisher's messages read back in the order they were published.
+        """
+        late = self.count_sequence(topic, info)
+        source = int(info.get('source_timestamp') or 0)
+        t = self.log_time(topic, data, received_ns, now_ns, late, source)
+        gid = info.get('publisher_gid')
+        if gid is None or topic == CLOCK_TOPIC:
+            return t
+        first = self._first_log.setdefault((topic, bytes(gid.get('data', b''))), t)
+        return max(0, min(t, first - 1)) if late else t
+
+    def _sim_time_at(self, wall_ns: int) -> int:
+        """The ``/clock`` received last at or before the wall time ``wall_ns`` (by its
+        source time), or the first one received when ``wall_ns`` is before it."""
+        walls = self._clock_walls
+        if not walls:
+            return self._floor_ns
+        k = bisect.bisect_right(walls, (wall_ns, math.inf)) - 1
+        return walls[max(k, 0)][1]
 
     def count_sequence(self, topic: str, info: Mapping[str, Any]) -> bool:
         """Count the messages a publisher's sequence numbers say are lost so far; return
