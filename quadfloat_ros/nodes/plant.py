@@ -432,9 +432,15 @@ class PlantNode(Node):
             if self._started:
                 self.deadline_misses += 1
                 self._health.fault('deadline_misses', self._t_ns)
+                hint = (
+                    ' (a host too loaded for real time: the supervisor may trip imu_stale; '
+                    'plant.mode lockstep, quadfloat sim --mode lockstep, never misses)'
+                    if self.deadline_misses == 1
+                    else ''
+                )
                 self.get_logger().warning(
                     f'no motors/thrust_cmd for t = {self._t_ns / 1e9:.3f} s by its tick '
-                    f'(deadline misses: {self.deadline_misses}); holding the last command',
+                    f'(deadline misses: {self.deadline_misses}); holding the last command' + hint,
                     throttle_duration_sec=1.0,
                 )
         self._advance()
