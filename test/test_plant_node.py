@@ -397,19 +397,42 @@ def test_lockstep_never_advances_without_the_answer_and_fails_after_the_timeout(
     assert io.node.ticks == 1
 
 
-def test_a_second_clock_on_the_domain_stops_the_plant_naming_it(ros):
+def test_a_second_clock_on_the_domain_stops_the_plant_naming_it(ros, monkeypatch):
     # Two simulations on one ROS domain answer each other's samples (seen: a paper run
-    # beside another engineer's sim stalled for 60 s with 'is the mixer running?').
+    # beside another engineer's sim stalled for 60 s with 'is the mixer running?').  A
+    # plant of the same name counts: only this plant's own publisher is left out.
+    from quadfloat_ros.nodes import plant_wait
+
+    monkeypatch.setattr(plant_wait, 'OTHER_CLOCK_PERSIST_S', 1.5)
     io = PlantIO(ros)
     io.answer(0, GOOD)
-    other = ros.add(Node('plant', namespace='/other', context=ros.context))
+    other = ros.add(Node('plant', context=ros.context))
     other.create_publisher(Clock, '/clock', qos.CLOCK_PUB)
+    started = time.monotonic()
     with pytest.raises(
         RuntimeError,
-        match=r'another node publishes /clock on ROS domain \d+ \(/other/plant\): two '
+        match=r'another node publishes /clock on ROS domain \d+ \(/plant\) for \d+ s: two '
         r'simulations on one domain share every topic; give one of them another ROS_DOMAIN_ID',
     ):
         ros.spin_until(lambda: False, timeout_s=15)
+    assert time.monotonic() - started >= 1.5  # listed for persist_s first
+
+
+def test_other_clocks_stop_only_once_listed_past_a_dead_processs_lease():
+    from quadfloat_ros.nodes.plant_wait import OtherClocks
+
+    watch = OtherClocks(persist_s=25.0)
+    watch.update(['/plant'], 0.0, 7)
+    watch.update(['/plant'], 24.0, 7)
+    assert watch.hint() == (
+        '; note: another node publishes /clock on this domain (/plant): a second '
+        'simulation, or one that died in the last 20 s'
+    )
+    watch.update([], 24.5, 7)  # the lease ran out: gone, and the count starts again
+    assert watch.hint() == ''
+    watch.update(['/b/plant'], 30.0, 7)
+    with pytest.raises(RuntimeError, match=r'ROS domain 7 \(/b/plant\) for 25 s'):
+        watch.update(['/b/plant'], 55.0, 7)
 
 
 # ------------------------------------------------------------------------- realtime

@@ -22,8 +22,9 @@ Two modes (``plant.mode``):
 The plant is the clock, so it ignores ``use_sim_time`` for its own timers (they run on
 the steady wall clock).  The samples of a tick (sensor models, fault injection, the
 messages as CDR bytes) are :class:`~quadfloat_ros.nodes.plant_outputs.PlantOutputs`'s.
-It stops with an error when another node publishes ``/clock``: a second simulation (or
-a bag played with its clock) on the same ROS domain.
+It stops with an error when another node keeps publishing ``/clock``: a second
+simulation (or a bag played with its clock) on the same ROS domain
+(:class:`~quadfloat_ros.nodes.plant_wait.OtherClocks`).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.plant_outputs import PlantOutputs, floats
-from quadfloat_ros.nodes.plant_wait import AnswerWait
+from quadfloat_ros.nodes.plant_wait import AnswerWait, OtherClocks
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError, check_wall_contact
@@ -156,6 +157,7 @@ class PlantNode(Node):
 
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_PUB)
         self._next_alone_check = 0.0  # wall time of the next look for another /clock
+        self._other_clocks = OtherClocks()
         self._pub_imu = self.create_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
         self._pub_front = self.create_publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)
         self._pub_left = self.create_publisher(Range, 'lidar/left/range', qos.SENSOR_PUB)
@@ -387,25 +389,19 @@ class PlantNode(Node):
             self._wait.sent(time.monotonic())
 
     def _check_alone(self) -> None:
-        """Stop when another node publishes ``/clock``: two simulations on one ROS domain
-        share every topic, and each would answer the other's samples (checked once a
-        second of wall time)."""
+        """Look for another ``/clock`` publisher once a second (:class:`OtherClocks`)."""
         now = time.monotonic()
         if now < self._next_alone_check:
             return
         self._next_alone_check = now + 1.0
-        me = (self.get_name(), self.get_namespace())
-        others = sorted(
+        names = [
             f'{i.node_namespace.rstrip("/")}/{i.node_name}'
             for i in self.get_publishers_info_by_topic('/clock')
-            if (i.node_name, i.node_namespace) != me
-        )
-        if others:
-            raise RuntimeError(
-                f'another node publishes /clock on ROS domain {self.context.get_domain_id()}'
-                f' ({", ".join(others)}): two simulations on one domain share every topic;'
-                ' give one of them another ROS_DOMAIN_ID'
-            )
+        ]
+        me = f'{self.get_namespace().rstrip("/")}/{self.get_name()}'
+        if me in names:
+            names.remove(me)  # this plant's own (another of the same name stays)
+        self._other_clocks.update(sorted(names), now, self.context.get_domain_id())
 
     def _on_watchdog(self) -> None:
         """Lockstep: never advance without the answer; say what is missing; fail late."""
@@ -415,7 +411,10 @@ class PlantNode(Node):
             return
         if not self._send_first_when_ready():
             return
-        waiting = self._wait.check(time.monotonic(), self._started, self._t_ns)
+        try:
+            waiting = self._wait.check(time.monotonic(), self._started, self._t_ns)
+        except RuntimeError as exc:
+            raise RuntimeError(f'{exc}{self._other_clocks.hint()}') from None
         if waiting is not None:
             self.get_logger().warning(waiting)
 

@@ -6,7 +6,8 @@ In lockstep (``plant.mode``) the plant node (:mod:`quadfloat_ros.nodes.plant`) p
 the samples of tick t and advances only with the command stamped t.  :class:`AnswerWait`
 keeps the wall time since the samples went out; :meth:`AnswerWait.check` gives a line to
 log every :data:`WAIT_LOG_PERIOD_S` and fails the run after ``plant.lockstep_timeout_s``
-(the first answer, while the processes start, after :data:`STARTUP_TIMEOUT_S`).  Wall
+(the first answer, while the processes start, after :data:`STARTUP_TIMEOUT_S`).
+:class:`OtherClocks` stops a plant that shares its domain with another ``/clock``.  Wall
 times are passed in (``time.monotonic()``).  No rclpy import.
 """
 
@@ -16,6 +17,9 @@ from __future__ import annotations
 STARTUP_TIMEOUT_S = 60.0
 #: Lockstep: log what the plant waits for after this long without the answer.
 WAIT_LOG_PERIOD_S = 1.0
+#: Wall time another /clock publisher must stay listed to stop the plant: beyond the
+#: 20 s DDS lease after which a process that died without saying so is forgotten.
+OTHER_CLOCK_PERSIST_S = 25.0
 
 
 class AnswerWait:
@@ -69,4 +73,55 @@ class AnswerWait:
         return None
 
 
-__all__ = ['STARTUP_TIMEOUT_S', 'WAIT_LOG_PERIOD_S', 'AnswerWait']
+class OtherClocks:
+    """Other publishers of ``/clock`` on the plant's domain: a second simulation, or a bag
+    played with its clock, sharing every topic with this one.
+
+    The graph's list of publishers also holds a process that died without saying so
+    (SIGKILL, a crash) until its DDS lease runs out (Fast DDS: 20 s), so an other
+    publisher stops the plant only once it has been there for ``persist_s``; before
+    that, :meth:`hint` adds it to a lockstep failure's message.
+
+    :param persist_s: how long another publisher must stay listed to stop the plant.
+    """
+
+    def __init__(self, persist_s: float | None = None) -> None:
+        """Nothing seen yet (``persist_s`` default: :data:`OTHER_CLOCK_PERSIST_S`)."""
+        self.persist_s = OTHER_CLOCK_PERSIST_S if persist_s is None else persist_s
+        self.names: list[str] = []
+        self._since: float | None = None
+
+    def update(self, names: list[str], now: float, domain: int) -> None:
+        """Take the other ``/clock`` publishers' node names listed at wall time ``now``.
+
+        :raises RuntimeError: one has been listed for ``persist_s`` without a break.
+        """
+        self.names = names
+        if not names:
+            self._since = None
+            return
+        self._since = now if self._since is None else self._since
+        if now - self._since >= self.persist_s:
+            raise RuntimeError(
+                f'another node publishes /clock on ROS domain {domain} ({", ".join(names)}) '
+                f'for {now - self._since:.0f} s: two simulations on one domain share every '
+                'topic; give one of them another ROS_DOMAIN_ID'
+            )
+
+    def hint(self) -> str:
+        """What a lockstep failure's message adds about them ('' when there is none)."""
+        if not self.names:
+            return ''
+        return (
+            f'; note: another node publishes /clock on this domain ({", ".join(self.names)}):'
+            ' a second simulation, or one that died in the last 20 s'
+        )
+
+
+__all__ = [
+    'OTHER_CLOCK_PERSIST_S',
+    'STARTUP_TIMEOUT_S',
+    'WAIT_LOG_PERIOD_S',
+    'AnswerWait',
+    'OtherClocks',
+]
