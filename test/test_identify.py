@@ -74,22 +74,28 @@ def true_value(cfg: Config, name: str) -> float:
 
 
 def recorded(
-    true: Config, name: str, duration_s: float = RUN_S, seed: int = 0
+    true: Config, name: str, duration_s: float = RUN_S, seed: int = 0, exact_start: bool = False
 ) -> tuple[Series, Series]:
-    """(thrust commands, noisy ground truth) of one open-loop scenario on ``true``."""
+    """(thrust commands, noisy ground truth) of one open-loop scenario on ``true``
+    (``exact_start``: the first sample, the replay's initial state, without noise)."""
     traj = closed_loop.simulate(
         true, sc.build_scenario(name, true.scenario), duration_s=duration_s
     )
     thrust, truth = trajectory_series(traj.t_s, traj.states, traj.thrusts_n)
     values = truth.values.copy()
-    values[:, :6] += NOISE * np.random.default_rng(seed).standard_normal((len(truth), 6))
+    noise = NOISE * np.random.default_rng(seed).standard_normal((len(truth), 6))
+    if exact_start:
+        noise[0] = 0.0
+    values[:, :6] += noise
     return thrust, Series(truth.topic, truth.columns, truth.t_ns, values)
 
 
-def experiments(true: Config, names: Sequence[tuple[str, float]]) -> list[Experiment]:
+def experiments(
+    true: Config, names: Sequence[tuple[str, float]], exact_start: bool = False
+) -> list[Experiment]:
     out = []
     for i, (name, duration) in enumerate(names):
-        thrust, truth = recorded(true, name, duration, seed=i)
+        thrust, truth = recorded(true, name, duration, seed=i, exact_start=exact_start)
         out.append(experiment_from_series(CFG, thrust, truth=truth, name=name))
     return out
 
@@ -196,6 +202,43 @@ def test_yaw_damping_from_a_noisy_imu_is_not_biased_by_its_first_sample(seed):
     assert p.status == 'identified', result.table()
     assert abs(p.value / want - 1.0) < 0.10, result.table()
     assert abs(p.value - want) <= p.ci95, result.table()
+
+
+def _imu_series(truth: Series, noise_rad: float, seed: int) -> Series:
+    """The ground truth's attitude and rates as ``imu/data``, attitude noise added."""
+    v = truth.values
+    att = v[:, 3:6] + noise_rad * np.random.default_rng(seed).standard_normal((len(v), 3))
+    return Series(
+        '/imu/data',
+        ('roll', 'pitch', 'yaw', 'p', 'q', 'r', 'ax', 'ay', 'az'),
+        truth.t_ns,
+        np.column_stack([att, v[:, 9:12], np.zeros((len(v), 3))]),
+    )
+
+
+def test_each_signal_has_its_own_noise_level_in_the_intervals():
+    """A roll run with 1e-5 rad of noise and a yaw run with the BNO055's 0.002 rad,
+    fitted together: each parameter's interval is the one its own run gives alone.
+    With one variance pooled over both signals (before) D_N's interval was 0.71 times
+    its own (too narrow) and D_K's and GM_T's 100 times theirs."""
+    true = perturbed({'D_K': 1.3, 'GM_T': 0.8, 'D_N': 1.5})
+    thrust_r, truth_r = recorded(true, 'roll-impulse', seed=0)
+    thrust_y, truth_y = recorded(true, 'yaw-impulse', seed=1)
+    roll = experiment_from_series(CFG, thrust_r, imu=_imu_series(truth_r, 0.0, 0), name='r')
+    yaw = experiment_from_series(CFG, thrust_y, imu=_imu_series(truth_y, 0.002, 2), name='y')
+    assert [s.name for s in roll.signals] == ['roll'] and [s.name for s in yaw.signals] == ['yaw']
+    both = identify(CFG, [roll, yaw], ('D_K', 'GM_T', 'D_N'))
+    roll_alone = identify(CFG, [roll], ('D_K', 'GM_T'))
+    yaw_alone = identify(CFG, [yaw], ('D_N',))
+    for alone, names in ((roll_alone, ('D_K', 'GM_T')), (yaw_alone, ('D_N',))):
+        for name in names:
+            p, own = both.estimate(name), alone.estimate(name)
+            assert p.status == 'identified', both.table()
+            assert p.ci95 == pytest.approx(own.ci95, rel=0.05), (name, both.table(), alone.table())
+            assert abs(p.value - true_value(true, name)) <= p.ci95, both.table()
+    # Each signal's own residual std (as a fraction of its range): the noise it carries.
+    noise = {f.name: f.noise_std for f in both.fits}
+    assert noise['yaw'] > 100 * noise['roll'], both.table()
 
 
 def test_prbs_scenarios_stay_within_0_1_rad_and_near_the_start():

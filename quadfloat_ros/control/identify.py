@@ -20,8 +20,12 @@ those steps, the other parameters refitted at each (:func:`_profile_delay`); its
 Jacobian column is a central difference over one step, and its interval is at least
 half a step (the resolution).
 
-Uncertainty: ``cov = s^2 (J^T J)^-1`` from the Jacobian ``J`` at the solution,
-``s^2 = SSR / (N - p)``; the 95 % interval is ``+-1.96 sigma``.
+Uncertainty: each run's each signal has its own residual variance ``s_i^2`` (the
+signals' noise, relative to their range, differs: from the IMU 0.020 of the roll's
+range, 0.048 of the yaw's), and the covariance is the sandwich
+``(J^T J)^-1 (sum_i s_i^2 J_i^T J_i) (J^T J)^-1`` of the unweighted fit
+(:mod:`~quadfloat_ros.control.identify_noise`, which says why not a weighted refit);
+the 95 % interval is ``+-1.96 sigma``.
 
 Identifiability rule (``docs/identification.md``), per parameter, on ``J`` taken with
 respect to the parameter's logarithm (a relative change):
@@ -66,6 +70,7 @@ from quadfloat_ros.control.experiment import (
     read_experiment,
     trajectory_series,
 )
+from quadfloat_ros.control.identify_noise import per_signal_covariance
 from quadfloat_ros.control.identify_result import (
     DEFAULT_PARAMETERS,
     DELAY,
@@ -313,10 +318,11 @@ def _fits(
     before: Mapping[str, float],
     after: Mapping[str, float],
     experiments: Sequence[Experiment],
+    sigma: FloatArray,
 ) -> tuple[SignalResidual, ...]:
     cb, gb = _apply(config, before)
     ca, ga = _apply(config, after)
-    out = []
+    out: list[SignalResidual] = []
     for e in experiments:
         for s, pb, pa in zip(e.signals, _predictions(cb, gb, e), _predictions(ca, ga, e)):
             out.append(
@@ -327,6 +333,7 @@ def _fits(
                     s.measured.size,
                     fit_percent(nrmse(s.measured, pb)),
                     fit_percent(nrmse(s.measured, pa)),
+                    float(sigma[len(out)]),
                 )
             )
     return tuple(out)
@@ -376,8 +383,13 @@ def identify(
     sens = np.sqrt(np.mean(jac**2, axis=0))
     idx = [names.index(n) for n in fitted]
     jf = jac[:, idx]
-    dof = max(r.size - len(fitted) - sum(_free_yaw(e) for e in experiments), 1)
-    s2 = float(r @ r) / dof
+    # One noise level per run and signal (identify_noise: the sandwich covariance).
+    blocks = [
+        (s.measured.size, int(s.name == 'yaw' and _free_yaw(e)))
+        for e in experiments
+        for s in e.signals
+    ]
+    noise = per_signal_covariance(jf, r, [b[0] for b in blocks], [b[1] for b in blocks])
     cond = math.nan
     sigma_log = np.full(len(fitted), math.nan)
     corr = np.eye(len(fitted))
@@ -393,10 +405,13 @@ def identify(
             if s_i < sv[0] / MAX_CONDITION and len(members) > 1:
                 for m in members:
                     null_partners[m] = '+'.join(x for x in members if x != m)
-        cov_log = s2 * np.linalg.pinv(jf.T @ jf)
-        sigma_log = np.sqrt(np.clip(np.diag(cov_log), 0.0, None))
-        d = np.where(sigma_log > 0, sigma_log, 1.0)
-        corr = cov_log / np.outer(d, d)
+        # The interval: each signal's own noise.  The correlation (rule 2) is the
+        # design's, (J^T J)^-1 on the range-normalised signals, whatever their noise.
+        sigma_log = np.sqrt(np.clip(np.diag(noise.cov), 0.0, None))
+        design = np.linalg.pinv(jf.T @ jf)
+        d = np.sqrt(np.clip(np.diag(design), 0.0, None))
+        d = np.where(d > 0, d, 1.0)
+        corr = design / np.outer(d, d)
     estimates = []
     for i, n in enumerate(names):
         unit = PARAMETERS[n][2]
@@ -429,10 +444,10 @@ def identify(
     skipped = tuple(f'{e.name}: {s}' for e in experiments for s in e.skipped)
     return IdentificationResult(
         tuple(estimates),
-        _fits(config, start, values, experiments),
+        _fits(config, start, values, experiments, noise.sigma),
         skipped,
         cond,
-        math.sqrt(s2),
+        noise.pooled_sigma,
         nfev,
         config,
     )

@@ -151,6 +151,8 @@ class SignalResidual:
     :ivar samples: compared samples.
     :ivar fit_before_pct: ``100 (1 - NRMSE)`` with the configured parameters.
     :ivar fit_after_pct: with the identified ones.
+    :ivar noise_std: its residual std at the solution, as a fraction of its range, over
+        its own degrees of freedom (:mod:`~quadfloat_ros.control.identify_noise`).
     """
 
     experiment: str
@@ -159,6 +161,7 @@ class SignalResidual:
     samples: int
     fit_before_pct: float
     fit_after_pct: float
+    noise_std: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -169,7 +172,8 @@ class IdentificationResult:
     :ivar fits: one per compared signal and run.
     :ivar skipped: signals left out, ``run: sentence``.
     :ivar condition_number: of the column-normalised Jacobian of the fitted parameters.
-    :ivar residual_std: ``s`` (normalised units), the square root of ``SSR / (N - p)``.
+    :ivar residual_std: ``s`` (normalised units), the square root of ``SSR / (N - p - k)``
+        pooled over the signals (the intervals use each signal's own: ``fits``).
     :ivar evaluations: model evaluations of the fit.
     :ivar base: the configuration the fit started from.
     """
@@ -255,16 +259,17 @@ class IdentificationResult:
             )
         lines.append(
             f'condition number {self.condition_number:.3g}, residual std '
-            f"{self.residual_std:.3g} (fraction of each signal's range), "
+            f"{self.residual_std:.3g} pooled (fraction of each signal's range), "
             f'{self.evaluations} model evaluations'
         )
         lines.append(
-            f'{"run":<30} {"signal":<6} {"samples":>7} {"fit % before":>12} {"fit % after":>11}'
+            f'{"run":<30} {"signal":<6} {"samples":>7} {"fit % before":>12} '
+            f'{"fit % after":>11} {"resid. std":>10}'
         )
         for f in self.fits:
             lines.append(
                 f'{f.experiment[-30:]:<30} {f.name:<6} {f.samples:7d} '
-                f'{f.fit_before_pct:12.2f} {f.fit_after_pct:11.2f}'
+                f'{f.fit_before_pct:12.2f} {f.fit_after_pct:11.2f} {f.noise_std:10.3g}'
             )
         lines += [f'skipped: {s}' for s in self.skipped]
         return '\n'.join(lines)
