@@ -8,7 +8,8 @@ Run from the repository root::
     .venv/bin/python bench/identify_recovery.py --motors        # only the motor cases
     .venv/bin/python bench/identify_recovery.py --write-config perturbed.yaml
     .venv/bin/python bench/identify_recovery.py --sensors BAG...  # IMU + LiDAR only
-    .venv/bin/python bench/identify_recovery.py --imu-seeds 10    # D_N from a noisy IMU
+    .venv/bin/python bench/identify_recovery.py --imu-seeds 10    # coverage, noisy IMU
+    .venv/bin/python bench/identify_recovery.py --exact-start     # first sample noise-free
 
 The synthetic cases are test/test_identify.py's: the pure closed loop runs the
 open-loop scenarios on a vehicle whose parameters are multiplied by the factors of
@@ -19,7 +20,11 @@ are identified starting from config/quadfloat.yaml.  ``--write-config`` writes c
 their ground truth (what the real vehicle records) and compares with case
 ``impulses-a``'s values.  ``--imu-seeds N`` identifies D_N from N seeds of the
 BNO055 model on the pure loop's 12 s yaw PRBS of that vehicle (the spread of the
-estimate against its interval).
+estimate against its interval), then every parameter from the three PRBS runs
+together.  Each synthetic table ends with ``|error| / half-width`` per identified
+parameter (above 1: the interval misses the truth); ``--exact-start`` runs the
+synthetic cases (not the motor ones) with the first ground-truth sample (the replay's
+initial state) noise-free.
 """
 
 from __future__ import annotations
@@ -113,6 +118,12 @@ def table(case: str, true: Config, result: IdentificationResult, seconds: float)
             f'| {p.name} | {p.initial:.5g} | {t:.5g} | {p.value:.5g} | {ci} | '
             f'{100 * (p.value / t - 1):+.2f} | {p.status} |'
         )
+    ratios = [
+        f'{p.name} {abs(p.value - true_value(true, p.name)) / p.ci95:.2f}'
+        for p in result.estimates
+        if p.status == 'identified'
+    ]
+    lines += ['', '|error| / half-width: ' + ', '.join(ratios)]
     return '\n'.join(lines)
 
 
@@ -131,12 +142,13 @@ def write_config(path: Path, true: Config) -> None:
 
 
 def imu_seeds(true: Config, n: int, duration_s: float = 12.0) -> None:
-    """D_N from the yaw PRBS seen by the BNO055 model, seeds 0 .. n - 1."""
+    """D_N from the yaw PRBS seen by the BNO055 model, seeds 0 .. n - 1; then the
+    three PRBS runs of the bags (8, 8, 12 s) together, every parameter's coverage."""
     want, errors, covered = true_value(true, 'D_N'), [], 0
     for seed in range(n):
         thrust, imu = bno055_imu(true, 'yaw-prbs', duration_s, seed)
-        p = identify(CFG, [experiment_from_series(CFG, thrust, imu=imu)], ('D_N',))
-        est = p.estimate('D_N')
+        one = identify(CFG, [experiment_from_series(CFG, thrust, imu=imu)], ('D_N',))
+        est = one.estimate('D_N')
         errors.append(est.value / want - 1.0)
         covered += abs(est.value - want) <= est.ci95
         print(
@@ -148,6 +160,32 @@ def imu_seeds(true: Config, n: int, duration_s: float = 12.0) -> None:
         f'{n} seeds: error mean {100 * e.mean():+.2f} %, std {100 * e.std(ddof=1):.2f} %, '
         f'max |error| {100 * np.abs(e).max():.2f} %; the interval holds the truth {covered}/{n}'
     )
+    runs = (('roll-prbs', 8.0), ('pitch-prbs', 8.0), ('yaw-prbs', duration_s))
+    rel: dict[str, list[tuple[float, float]]] = {}  # name -> (error, half-width), relative
+    for seed in range(n):
+        exps = []
+        for i, (name, dur) in enumerate(runs):
+            thrust, imu = bno055_imu(true, name, dur, 3 * seed + i)
+            exps.append(experiment_from_series(CFG, thrust, imu=imu, name=name))
+        result = identify(CFG, exps, ALL_SEVEN)
+        cells = []
+        for p in result.estimates:
+            if p.status != 'identified':
+                continue
+            want = true_value(true, p.name)
+            rel.setdefault(p.name, []).append((p.value / want - 1.0, p.ci95 / want))
+            cells.append(
+                f'{p.name} {100 * rel[p.name][-1][0]:+.2f} +- {100 * p.ci95 / p.value:.2f}'
+            )
+        print(f'three PRBS, seed {seed}: ' + ', '.join(cells) + ' (% of the truth)')
+    for name, rows in rel.items():
+        a = np.array(rows)
+        held = int(np.sum(np.abs(a[:, 0]) <= a[:, 1]))
+        print(
+            f'{name}: error mean {100 * a[:, 0].mean():+.2f} %, std '
+            f'{100 * a[:, 0].std(ddof=1):.2f} %, interval +-{100 * a[:, 1].mean():.2f} % '
+            f'(1.96 x std {196 * a[:, 0].std(ddof=1):.2f} %); holds the truth {held}/{len(a)}'
+        )
 
 
 def main(argv: list[str]) -> int:
@@ -156,6 +194,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument('--sensors', type=Path, nargs='+', default=None, metavar='BAG')
     ap.add_argument('--motors', action='store_true', help='only the motor lag / delay cases')
     ap.add_argument('--imu-seeds', type=int, default=None, metavar='N')
+    ap.add_argument('--exact-start', action='store_true', help='first sample noise-free')
     args = ap.parse_args(argv)
     true_a = perturbed(CASES['impulses-a'][0])
     if args.imu_seeds is not None:
@@ -193,13 +232,15 @@ def main(argv: list[str]) -> int:
     for case, (factors, scenario_runs) in ({} if args.motors else CASES).items():
         true = perturbed(factors)
         t0 = time.perf_counter()
-        result = identify(CFG, experiments(true, scenario_runs), ALL_SEVEN)
+        result = identify(CFG, experiments(true, scenario_runs, args.exact_start), ALL_SEVEN)
         print(table(case, true, result, time.perf_counter() - t0))
         print()
-    for case, (tau, delay, factors, scenario_runs, fit) in MOTOR_CASES.items():
+    for case, (tau, delay, factors, scenario_runs, fit) in (
+        {} if args.exact_start else MOTOR_CASES
+    ).items():
         true = with_motors(perturbed(factors), tau, delay)
         t0 = time.perf_counter()
-        result = identify(CFG, experiments(true, scenario_runs), fit)
+        result = identify(CFG, experiments(true, scenario_runs, args.exact_start), fit)
         print(table(case, true, result, time.perf_counter() - t0))
         print()
     return 0
