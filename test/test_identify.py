@@ -12,6 +12,8 @@ truth, check the recovered value).  One run goes through a real bag and the CLI.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
@@ -74,19 +76,30 @@ def true_value(cfg: Config, name: str) -> float:
 
 
 def recorded(
-    true: Config, name: str, duration_s: float = RUN_S, seed: int = 0, exact_start: bool = False
+    true: Config,
+    name: str,
+    duration_s: float = RUN_S,
+    seed: int = 0,
+    exact_start: bool = False,
+    yaw0: float | None = None,
+    noise_std: float = NOISE,
 ) -> tuple[Series, Series]:
     """(thrust commands, noisy ground truth) of one open-loop scenario on ``true``
-    (``exact_start``: the first sample, the replay's initial state, without noise)."""
+    (``exact_start``: the first sample, the replay's initial state, without noise;
+    ``yaw0``: started at rest at that yaw, the recorded yaw wrapped to [-pi, pi))."""
+    if yaw0 is not None:
+        true = true.replace('environment', start_yaw_rad=yaw0)
     traj = closed_loop.simulate(
         true, sc.build_scenario(name, true.scenario), duration_s=duration_s
     )
     thrust, truth = trajectory_series(traj.t_s, traj.states, traj.thrusts_n)
     values = truth.values.copy()
-    noise = NOISE * np.random.default_rng(seed).standard_normal((len(truth), 6))
+    noise = noise_std * np.random.default_rng(seed).standard_normal((len(truth), 6))
     if exact_start:
         noise[0] = 0.0
     values[:, :6] += noise
+    if yaw0 is not None:
+        values[:, 5] = (values[:, 5] + math.pi) % (2 * math.pi) - math.pi
     return thrust, Series(truth.topic, truth.columns, truth.t_ns, values)
 
 
@@ -127,8 +140,13 @@ def test_recovers_every_identifiable_parameter_within_10_percent(factors, runs):
         if p.identifiable:
             err = abs(p.value / true_value(true, p.name) - 1.0)
             assert err < 0.10, f'{p.name}: {100 * err:.1f} % off\n{result.table()}'
-            # The 95 % interval is honest here: it holds the truth.
-            assert abs(p.value - true_value(true, p.name)) <= max(p.ci95, 1e-3 * p.value)
+            # The 95 % interval is honest here: it holds the truth.  D_N's strictly:
+            # before every run's initial yaw was fitted, the first ground-truth sample's
+            # 1e-5 rad put it 5-7 half-widths off (within 0.05 %).  The others within
+            # 0.1 % too: the first sample's x, y, which nothing restores either, put
+            # prbs's GM_T, GM_L 1.1, 1.2 half-widths off (docs/identification.md).
+            err = abs(p.value - true_value(true, p.name))
+            assert err <= (p.ci95 if p.name == 'D_N' else max(p.ci95, 1e-3 * p.value))
     # Identified motion fits better than the defaults on every compared signal.
     for f in result.fits:
         if f.name in ('roll', 'pitch', 'yaw'):
@@ -202,6 +220,34 @@ def test_yaw_damping_from_a_noisy_imu_is_not_biased_by_its_first_sample(seed):
     assert p.status == 'identified', result.table()
     assert abs(p.value / want - 1.0) < 0.10, result.table()
     assert abs(p.value - want) <= p.ci95, result.table()
+
+
+def test_the_yaw_offset_is_fitted_across_plus_minus_pi_and_whole_turns():
+    """A yaw PRBS started 3 mrad short of pi (the recorded yaw wraps to -pi and back),
+    and the same run replayed from an initial yaw three turns off: the fitted offset
+    (the mean of recorded minus simulated) takes both, D_N is the same and inside its
+    interval; without noise it is exact."""
+    true = perturbed({'D_N': 1.5})
+    want = true_value(true, 'D_N')
+    for noise_std in (NOISE, 0.0):
+        thrust, truth = recorded(
+            true, 'yaw-prbs', PRBS[2][1], seed=2, yaw0=math.pi - 0.003, noise_std=noise_std
+        )
+        yaw = truth.values[:, 5]
+        assert yaw.max() > 3.1 and yaw.min() < -3.1, (yaw.min(), yaw.max())  # it wraps
+        run = experiment_from_series(CFG, thrust, truth=truth)
+        turned = dataclasses.replace(run, x0=run.x0 + 6 * math.pi * (np.arange(12) == 5))
+        results = [identify(CFG, [e], ('D_N',)) for e in (run, turned)]
+        for result in results:
+            p = result.estimate('D_N')
+            assert p.status == 'identified', result.table()
+            assert abs(p.value - want) <= max(p.ci95, 1e-12 * want), result.table()
+            assert {f.name: f.fit_after_pct for f in result.fits}['yaw'] > 99.0, result.table()
+            if noise_std == 0.0:
+                assert p.value == pytest.approx(want, rel=1e-6), result.table()
+        assert results[1].estimate('D_N').value == pytest.approx(
+            results[0].estimate('D_N').value, rel=1e-9
+        )
 
 
 def _imu_series(truth: Series, noise_rad: float, seed: int) -> Series:

@@ -7,9 +7,9 @@ The recorded ``motors/thrust_cmd`` drive the pure plant model
 ``quadfloat validate`` does) from the recorded initial state; the residual is recorded
 minus simulated motion on every signal the run excites (``sim/ground_truth`` x, y, z,
 roll, pitch, yaw where present, else the IMU attitude and the LiDAR x, y), each divided
-by its recorded range so that metres and radians weigh alike.  From sensors the run's
-initial yaw is fitted too (a constant offset of the yaw, in closed form: the first IMU
-sample's noise would otherwise bias D_N; :func:`_predictions`).
+by its recorded range so that metres and radians weigh alike.  Each run's initial yaw
+is fitted too (a constant offset of the yaw, in closed form: the noise of the first
+sample, IMU or ground truth, would otherwise bias D_N; :func:`_predictions`).
 :func:`scipy.optimize.least_squares` adjusts the parameters (as factors on the
 configuration's values, bounded to [:data:`FACTOR_MIN`, :data:`FACTOR_MAX`]).
 
@@ -139,24 +139,20 @@ def _simulate(config: Config, gain: float, e: Experiment) -> FloatArray:
     )
 
 
-def _free_yaw(e: Experiment) -> bool:
-    """Whether the run's initial yaw is fitted (:func:`_predictions`): from sensors."""
-    return e.source == 'sensors' and any(s.name == 'yaw' for s in e.signals)
-
-
 def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]:
     """Simulated signals of ``e``.
 
-    From sensors the replay starts at one IMU sample, whose yaw is off by the BNO055's
-    noise (0.002 rad std, 1/16 deg LSB), and nothing restores the yaw: that error
-    offsets the whole simulated yaw.  When the recorded yaw's mean is not zero (the
-    yaw PRBS's first 14 bits hold 3 ones) the fit takes the offset out through D_N:
-    +14 % from a first sample 2.2 mrad off.  The initial yaw is therefore fitted with
-    the parameters, in closed form: the simulated yaw is moved by the mean of recorded
-    minus simulated (one degree of freedom per run, counted in :func:`identify`).  The
-    yaw dynamics do not depend on the yaw (the hull's plan-view bound is a circle);
-    only the world x, y turn with it, by mrad times their span.  Ground truth has the
-    exact start: only whole turns are matched.
+    The replay starts at the first recorded sample, whose yaw is off by its noise (the
+    BNO055's 0.002 rad std; the synthetic ground truth's 1e-5 rad), and nothing
+    restores the yaw: that error offsets the whole simulated yaw.  When the recorded
+    yaw's mean is not zero (the yaw PRBS's first 14 bits hold 3 ones) the fit takes the
+    offset out through D_N: +14 % from an IMU sample 2.2 mrad off; 5-7 times its
+    interval from the ground truth's.  The initial yaw of every run is therefore
+    fitted with the parameters, in closed form: the simulated yaw is moved by the mean
+    of recorded minus simulated (one degree of freedom per run, counted in
+    :func:`identify`), whole turns included.  The yaw dynamics do not depend on the
+    yaw (the hull's plan-view bound is a circle); only the world x, y turn with it, by
+    the offset times their span.
     """
     states = _simulate(config, gain, e)
     out = []
@@ -164,11 +160,7 @@ def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]
         pred = states[s.rows, s.column]
         if s.name == 'yaw':
             pred = np.unwrap(pred)
-            if e.source == 'sensors':
-                pred = pred + float(np.mean(s.measured - pred))
-            else:
-                turns = np.round((s.measured[0] - pred[0]) / (2 * math.pi))
-                pred = pred + 2 * math.pi * turns
+            pred = pred + float(np.mean(s.measured - pred))
         out.append(pred)
     return out
 
@@ -383,13 +375,12 @@ def identify(
     sens = np.sqrt(np.mean(jac**2, axis=0))
     idx = [names.index(n) for n in fitted]
     jf = jac[:, idx]
-    # One noise level per run and signal (identify_noise: the sandwich covariance).
-    blocks = [
-        (s.measured.size, int(s.name == 'yaw' and _free_yaw(e)))
-        for e in experiments
-        for s in e.signals
-    ]
-    noise = per_signal_covariance(jf, r, [b[0] for b in blocks], [b[1] for b in blocks])
+    # One noise level per run and signal (identify_noise: the sandwich covariance); a
+    # run's yaw has one degree of freedom more, its fitted offset (_predictions).
+    signals = [s for e in experiments for s in e.signals]
+    noise = per_signal_covariance(
+        jf, r, [s.measured.size for s in signals], [int(s.name == 'yaw') for s in signals]
+    )
     cond = math.nan
     sigma_log = np.full(len(fitted), math.nan)
     corr = np.eye(len(fitted))

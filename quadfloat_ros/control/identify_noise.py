@@ -14,8 +14,8 @@ residual) has its own variance::
 
 ``h_i``, the sum of the leverages (the diagonal of the hat matrix
 ``J (J^T J)^-1 J^T``) over the block, is the share of the ``p`` fitted parameters that
-block used up (they add up to ``p``, the rank of ``J``); ``k_i`` is 1 for a sensor
-run's yaw, whose offset is fitted in closed form, else 0.  The degrees of freedom
+block used up (they add up to ``p``, the rank of ``J``); ``k_i`` is 1 for a run's
+yaw, whose offset (the initial yaw) is fitted in closed form, else 0.  The degrees of freedom
 therefore add up to the pooled ``N - p - k``.  The covariance of the estimate actually
 computed (the unweighted least squares) is then the sandwich, with ``J_i`` the block's
 rows of ``J``::
@@ -71,7 +71,7 @@ def per_signal_covariance(
     :param r: ``(N,)`` residual at the solution.
     :param sizes: rows per block (signal), in order; they sum to ``N``.
     :param extra: degrees of freedom fitted per block besides the parameters (the yaw
-        offset of a sensor run: 1).
+        offset of a run: 1).
     :return: see :class:`NoiseEstimate`.
     """
     n, p = jac.shape
