@@ -376,6 +376,69 @@ def test_a_late_history_reads_back_in_publication_order(tmp_path, sim_time):
     assert rec.stats.drops == {}
 
 
+def _stamped(tmp_path, sim_time, received):
+    """Write ``received`` ((topic, gid, seq, CDR, source ns, receive ns), in arrival
+    order) through a Recording; return the IMU messages read back: (log time, CDR)."""
+    from quadfloat_ros.bag import BagWriter
+    from quadfloat_ros.nodes.recording import Recording
+
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    writer.add_topic('/imu', 'sensor_msgs/msg/Imu')
+    rec = Recording(writer, sim_time=sim_time, tf=None, mounts=[], derived={})
+    for topic, gid, seq, data, source_ns, received_ns in received:
+        info = {
+            'publisher_gid': {'data': gid},
+            'publication_sequence_number': seq,
+            'source_timestamp': source_ns,
+        }
+        rec.write(topic, rec.stamp(topic, data, info, received_ns, 0), data)
+    writer.close()
+    with open_bag(tmp_path / 'bag') as bag:
+        return [(m.timestamp_ns, m.data) for m in bag.messages(['/imu'])]
+
+
+@pytest.mark.parametrize(
+    'sim_time, arrival',
+    [(False, (2, 3, 6, 4, 5, 1)), (False, (6, 2, 3, 4, 5, 1)), (True, (6, 2, 3, 4, 5, 1))],
+)
+def test_a_history_in_any_arrival_order_reads_back_in_publication_order(
+    tmp_path, sim_time, arrival
+):
+    """Samples 1-5 of a history published before the first /clock, 6 live; the first
+    received may itself be a history sample, and late ones may share a log time.  (Not
+    covered, as it cannot be: under sim time, 2, 3 and 6 logged in one /clock tick
+    leave no log time between 3 and 6 for a later 4.)"""
+    from rclpy.serialization import serialize_message
+
+    ms = 1_000_000
+    imu = [bytes(serialize_message(_imu(k))) for k in range(6)]
+    clock = bytes(serialize_message(messages.clock_msg(500 * ms)))
+    received = [('/clock', b'plant', 1, clock, 900 * ms, 901 * ms)]
+    for k, seq in enumerate(arrival):  # published at 10 ms x seq (6: at 1 s)
+        source = 1000 * ms if seq == 6 else seq * 10 * ms
+        received.append(('/imu', b'imu', seq, imu[seq - 1], source, (910 + k) * ms))
+    read = _stamped(tmp_path, sim_time, received)
+    assert [d for _, d in read] == imu, [imu.index(d) + 1 for _, d in read]
+
+
+def test_log_times_start_again_when_the_clock_goes_back(tmp_path):
+    """A replay that loops (quadfloat bag play --clock --loop) sends /clock back to its
+    start: the other topics follow it rather than piling up at the old maximum."""
+    from rclpy.serialization import serialize_message
+
+    s = 1_000_000_000
+    received = []
+    for k, t in enumerate((0, 5, 10, 0, 1, 2)):
+        clock = bytes(serialize_message(messages.clock_msg(t * s)))
+        received.append(('/clock', b'player', k + 1, clock, 0, 0))
+        imu = bytes(serialize_message(_imu(k)))
+        received.append(('/imu', b'player', k + 1, imu, 0, 0))
+    assert [t for t, _ in _stamped(tmp_path, True, received)] == [
+        t * s for t in (0, 0, 1, 2, 5, 10)
+    ]
+
+
 def test_best_effort_publisher_on_a_graph_topic_is_matched(ros, tmp_path):
     # imu/raw is subscribed at start as the graph publishes it (reliable); a best-effort
     # publisher (a micro-ROS bridge) makes the recorder re-subscribe to match it.

@@ -24,7 +24,10 @@ How it records:
   sequence numbers (a gap is a dropped message, counted per topic) and keeps up with
   ~10x the graph's rates.
 - The log time of a message is its receive time: the latest ``/clock`` received
-  before it when ``use_sim_time`` is set, else the middleware's receive time (wall).
+  before it when ``use_sim_time`` is set, else the middleware's receive time (wall);
+  it never goes backwards (until ``/clock`` does), except for a late sample of a
+  publisher's history, logged at its publication time among that publisher's messages
+  (:meth:`~quadfloat_ros.nodes.recording.Recording.stamp`).
 - :class:`~quadfloat_ros.bag.BagWriter` flushes every ``flush_period_s`` (0.5 s),
   so a SIGKILL loses at most that much and ``quadfloat bag repair`` rebuilds the bag.
   An output that cannot be created, or too little free space, stops the node at start

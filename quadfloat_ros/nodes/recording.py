@@ -108,6 +108,9 @@ def check_storage(output: Any, storage: Any, compression: Any) -> None:
 #: /clock samples whose wall times are kept at least (5 min at 100 Hz): a late message
 #: published before them is logged at the oldest one kept.
 CLOCK_WALLS_KEPT = 30_000
+#: Messages per publisher whose log times are kept at least, to place a late one among
+#: them (a publisher's history is at most qos.HISTORY_DEPTH = 1,000 deep).
+PLACED_KEPT = 2_000
 
 
 @dataclass
@@ -150,10 +153,10 @@ class Recording:
         self.clock_ns: int | None = None
         self._floor_ns = 0  # the newest log time given (log times never go backwards)
         # (wall source time, value) of the /clock received, in order (a late message's
-        # sim time; the newest CLOCK_WALLS_KEPT .. twice that), and each publisher's
-        # first log time.
+        # sim time; the newest CLOCK_WALLS_KEPT .. twice that), and per publisher the
+        # (sequence number, log time) of its newest PLACED_KEPT .. twice that messages.
         self._clock_walls: list[tuple[int, int]] = []
-        self._first_log: dict[tuple[str, bytes], int] = {}
+        self._placed: dict[tuple[str, bytes], list[tuple[int, int]]] = {}
         # Per publisher: [first sequence number seen, highest, messages received].
         self._seq: dict[tuple[str, bytes], list[int]] = {}
         self._gaps: dict[str, dict[bytes, int]] = {}
@@ -171,7 +174,8 @@ class Recording:
         """Return the log time of a message received at ``received_ns``.
 
         Under sim time a ``/clock`` is logged at its own time.  The other log times
-        never go backwards: the node's clock (its time source reads ``/clock`` on a
+        never go backwards (until ``/clock`` itself does: a replay that loops starts them
+        again from there): the node's clock (its time source reads ``/clock`` on a
         subscription of its own) can be ahead of the ``/clock`` this recording has
         received, and a message logged at it must not be followed by a later one of
         its topic logged earlier (a latched state would read back out of order).
@@ -192,6 +196,8 @@ class Recording:
             except CdrError:
                 clock = -1
             if clock >= 0 and not late:
+                if self.clock_ns is not None and clock < self.clock_ns:
+                    self._floor_ns = clock  # sim time went back (a replay looped)
                 self.clock_ns = clock
                 self._clock_walls.append((source_ns or received_ns, clock))
                 if len(self._clock_walls) > 2 * CLOCK_WALLS_KEPT:
@@ -215,19 +221,35 @@ class Recording:
     ) -> int:
         """Count ``data``'s sequence number and return its log time (:meth:`log_time`).
 
-        A late message (its publisher's history, delivered after a live sample) is
-        logged at its publication time, and before the first message received from its
-        publisher at the latest (1 ns before it when they share a ``/clock`` tick), so
-        that every publisher's messages read back in the order they were published.
+        A late message (its publisher's history, delivered after a later sample) is
+        logged at its publication time, kept between the log times of the nearest
+        sequence numbers already received from its publisher (1 ns before the next one
+        when they share a ``/clock`` tick), so that every publisher's messages read back
+        in the order they were published.  Where its neighbours share one log time (a
+        ``/clock`` tick; or 0) there is no room between them, and it reads back after
+        both.  A duplicate (a sequence number received before) is logged with the first
+        copy.
         """
         late = self.count_sequence(topic, info)
         source = int(info.get('source_timestamp') or 0)
         t = self.log_time(topic, data, received_ns, now_ns, late, source)
-        gid = info.get('publisher_gid')
-        if gid is None or topic == CLOCK_TOPIC:
+        gid, seq = info.get('publisher_gid'), info.get('publication_sequence_number')
+        if gid is None or seq is None or topic == CLOCK_TOPIC:
             return t
-        first = self._first_log.setdefault((topic, bytes(gid.get('data', b''))), t)
-        return max(0, min(t, first - 1)) if late else t
+        placed = self._placed.setdefault((topic, bytes(gid.get('data', b''))), [])
+        k = bisect.bisect_left(placed, (seq, -1))
+        if k < len(placed) and placed[k][0] == seq:
+            return placed[k][1]
+        if late:
+            if k < len(placed):
+                t = min(t, placed[k][1] - 1)  # before the next one received
+            if k > 0:
+                t = max(t, placed[k - 1][1])  # not before the previous one
+            t = max(t, 0)
+        placed.insert(k, (seq, t))
+        if len(placed) > 2 * PLACED_KEPT:
+            del placed[:PLACED_KEPT]
+        return t
 
     def _sim_time_at(self, wall_ns: int) -> int:
         """The ``/clock`` received last at or before the wall time ``wall_ns`` (by its
