@@ -431,8 +431,9 @@ def test_other_clocks_stop_only_once_listed_past_a_dead_processs_lease():
     watch.update([], 24.5, 7)  # the lease ran out: gone, and the count starts again
     assert watch.hint() == ''
     watch.update(['/b/plant'], 30.0, 7)
+    watch.update(['/b/plant', '/c/plant'], 50.0, 7)  # each counted from its own start
     with pytest.raises(RuntimeError, match=r'ROS domain 7 \(/b/plant\) for 25 s'):
-        watch.update(['/b/plant'], 55.0, 7)
+        watch.update(['/b/plant', '/c/plant'], 55.0, 7)
 
 
 # ------------------------------------------------------------------------- realtime

@@ -30,20 +30,18 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     # A batch job on a domain of its own: a simulation or a bag played on the same
     # domain would share its topics (the plant stops on a second /clock).
     lock = None
-    if args.domain_id is None:
-        domain, lock = claim_domain()
-        how = 'a free one, claimed for this job'
-    elif not 0 <= args.domain_id <= MAX_DOMAIN_ID:
-        print(
-            f'quadfloat paper: --domain-id {args.domain_id}: must be 0..{MAX_DOMAIN_ID}',
-            file=sys.stderr,
-        )
-        return 2
-    else:
-        domain, how = args.domain_id, '--domain-id'
-    os.environ['ROS_DOMAIN_ID'] = str(domain)
-    print(f'ROS_DOMAIN_ID={domain} ({how}; watch with ROS_DOMAIN_ID={domain} quadfloat status)')
     try:
+        if args.domain_id is None:
+            domain, lock = claim_domain()  # RuntimeError when none is free
+            how = 'a free one, claimed for this job'
+        elif not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+            raise RuntimeError(f'--domain-id {args.domain_id}: must be 0..{MAX_DOMAIN_ID}')
+        else:
+            domain, how = args.domain_id, '--domain-id'
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
+        print(
+            f'ROS_DOMAIN_ID={domain} ({how}; watch with ROS_DOMAIN_ID={domain} quadfloat status)'
+        )
         return run_paper(
             args.out,
             config=args.config,

@@ -405,10 +405,10 @@ class PlantNode(Node):
 
     def _on_watchdog(self) -> None:
         """Lockstep: never advance without the answer; say what is missing; fail late."""
-        self._check_alone()
         if self._stopped():
             self._resend_final_clock()
             return
+        self._check_alone()
         if not self._send_first_when_ready():
             return
         try:
@@ -419,10 +419,10 @@ class PlantNode(Node):
             self.get_logger().warning(waiting)
 
     def _on_realtime_tick(self) -> None:
-        self._check_alone()
         if self._stopped():
             self._resend_final_clock()
             return
+        self._check_alone()
         if not self._send_first_when_ready():
             return
         held = self._sim.command_stamp_ns

@@ -89,7 +89,7 @@ class OtherClocks:
         """Nothing seen yet (``persist_s`` default: :data:`OTHER_CLOCK_PERSIST_S`)."""
         self.persist_s = OTHER_CLOCK_PERSIST_S if persist_s is None else persist_s
         self.names: list[str] = []
-        self._since: float | None = None
+        self._since: dict[str, float] = {}  # node name: wall time first listed
 
     def update(self, names: list[str], now: float, domain: int) -> None:
         """Take the other ``/clock`` publishers' node names listed at wall time ``now``.
@@ -97,14 +97,13 @@ class OtherClocks:
         :raises RuntimeError: one has been listed for ``persist_s`` without a break.
         """
         self.names = names
-        if not names:
-            self._since = None
-            return
-        self._since = now if self._since is None else self._since
-        if now - self._since >= self.persist_s:
+        self._since = {n: self._since.get(n, now) for n in names}
+        long = sorted(n for n, t0 in self._since.items() if now - t0 >= self.persist_s)
+        if long:
+            listed_s = now - min(self._since[n] for n in long)
             raise RuntimeError(
-                f'another node publishes /clock on ROS domain {domain} ({", ".join(names)}) '
-                f'for {now - self._since:.0f} s: two simulations on one domain share every '
+                f'another node publishes /clock on ROS domain {domain} ({", ".join(long)}) '
+                f'for {listed_s:.0f} s: two simulations on one domain share every '
                 'topic; give one of them another ROS_DOMAIN_ID'
             )
 
