@@ -61,6 +61,8 @@ from quadfloat_ros.sim.simulator import Simulator
 WATCHDOG_PERIOD_S = 0.01
 # Period of the last /clock's repeats after the stop.
 RESEND_PERIOD_S = 0.2
+# Wall period of the look for another /clock publisher on the domain.
+OTHER_CLOCK_CHECK_PERIOD_S = 1.0
 
 
 class PlantNode(Node):
@@ -156,7 +158,6 @@ class PlantNode(Node):
         self._sent_wall: dict[int, float] = {}
 
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_PUB)
-        self._next_alone_check = 0.0  # wall time of the next look for another /clock
         self._other_clocks = OtherClocks()
         self._pub_imu = self.create_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
         self._pub_front = self.create_publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)
@@ -214,6 +215,7 @@ class PlantNode(Node):
         self._stop_times: tuple[float, float] | None = None
         self._wait = AnswerWait(self._p.lockstep_timeout_s, time.monotonic())
         self._send_first_when_ready()
+        self.create_timer(OTHER_CLOCK_CHECK_PERIOD_S, self._check_alone, clock=steady)
         if self._lockstep:
             self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog, clock=steady)
         else:
@@ -389,11 +391,9 @@ class PlantNode(Node):
             self._wait.sent(time.monotonic())
 
     def _check_alone(self) -> None:
-        """Look for another ``/clock`` publisher once a second (:class:`OtherClocks`)."""
-        now = time.monotonic()
-        if now < self._next_alone_check:
-            return
-        self._next_alone_check = now + 1.0
+        """Look for another ``/clock`` publisher (:class:`OtherClocks`) while running."""
+        if self._stopped():
+            return  # the run is over: its final /clock resends are no conflict
         names = [
             f'{i.node_namespace.rstrip("/")}/{i.node_name}'
             for i in self.get_publishers_info_by_topic('/clock')
@@ -401,14 +401,13 @@ class PlantNode(Node):
         me = f'{self.get_namespace().rstrip("/")}/{self.get_name()}'
         if me in names:
             names.remove(me)  # this plant's own (another of the same name stays)
-        self._other_clocks.update(sorted(names), now, self.context.get_domain_id())
+        self._other_clocks.update(sorted(names), time.monotonic(), self.context.get_domain_id())
 
     def _on_watchdog(self) -> None:
         """Lockstep: never advance without the answer; say what is missing; fail late."""
         if self._stopped():
             self._resend_final_clock()
             return
-        self._check_alone()
         if not self._send_first_when_ready():
             return
         try:
@@ -422,7 +421,6 @@ class PlantNode(Node):
         if self._stopped():
             self._resend_final_clock()
             return
-        self._check_alone()
         if not self._send_first_when_ready():
             return
         held = self._sim.command_stamp_ns
