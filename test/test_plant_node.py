@@ -422,6 +422,7 @@ def test_other_clocks_stop_only_once_listed_past_a_dead_processs_lease():
     from quadfloat_ros.nodes.plant_wait import OtherClocks
 
     watch = OtherClocks(persist_s=25.0)
+    assert watch.hint() == ''
     watch.update(['/plant'], 0.0, 7)
     watch.update(['/plant'], 24.0, 7)
     assert watch.hint() == (
@@ -429,7 +430,10 @@ def test_other_clocks_stop_only_once_listed_past_a_dead_processs_lease():
         'simulation, or one that died in the last 20 s'
     )
     watch.update([], 24.5, 7)  # the lease ran out: gone, and the count starts again
-    assert watch.hint() == ''
+    assert watch.hint() == (
+        '; note: another node published /clock on this domain during this run (/plant): '
+        "a second simulation may have answered this one's samples"
+    )
     watch.update(['/b/plant'], 30.0, 7)
     watch.update(['/b/plant', '/c/plant'], 50.0, 7)  # each counted from its own start
     with pytest.raises(RuntimeError, match=r'ROS domain 7 \(/b/plant\) for 25 s'):

@@ -89,6 +89,7 @@ class OtherClocks:
         """Nothing seen yet (``persist_s`` default: :data:`OTHER_CLOCK_PERSIST_S`)."""
         self.persist_s = OTHER_CLOCK_PERSIST_S if persist_s is None else persist_s
         self.names: list[str] = []
+        self.seen: set[str] = set()  # every one listed during the run
         self._since: dict[str, float] = {}  # node name: wall time first listed
 
     def update(self, names: list[str], now: float, domain: int) -> None:
@@ -97,6 +98,7 @@ class OtherClocks:
         :raises RuntimeError: one has been listed for ``persist_s`` without a break.
         """
         self.names = names
+        self.seen.update(names)
         self._since = {n: self._since.get(n, now) for n in names}
         long = sorted(n for n, t0 in self._since.items() if now - t0 >= self.persist_s)
         if long:
@@ -108,13 +110,24 @@ class OtherClocks:
             )
 
     def hint(self) -> str:
-        """What a lockstep failure's message adds about them ('' when there is none)."""
-        if not self.names:
-            return ''
-        return (
-            f'; note: another node publishes /clock on this domain ({", ".join(self.names)}):'
-            ' a second simulation, or one that died in the last 20 s'
-        )
+        """What a lockstep failure's message adds about them ('' when none was seen).
+
+        One that has gone still counts: the graphs may have answered each other's samples
+        while both ran, and this one may be stuck since.
+        """
+        if self.names:
+            return (
+                f'; note: another node publishes /clock on this domain '
+                f'({", ".join(self.names)}): a second simulation, or one that died in the '
+                'last 20 s'
+            )
+        if self.seen:
+            return (
+                f'; note: another node published /clock on this domain during this run '
+                f'({", ".join(sorted(self.seen))}): a second simulation may have answered '
+                "this one's samples"
+            )
+        return ''
 
 
 __all__ = [
