@@ -3,9 +3,8 @@
 """Hardware in the loop without hardware: the bridge against the host-built firmware.
 
 The firmware's own logic (``firmware/teensy/core``, compiled with g++ into the test's
-tmp dir; and its Python twin ``bridge/pyfirmware.py``, the emulator's fallback without
-g++: the link tests run against both) runs on a pseudo-terminal wired to the plant model
-(``bridge/emulator.py``);
+tmp dir; without g++ every test here skips, saying why: the rules exist only in C++)
+runs on a pseudo-terminal wired to the plant model (``bridge/emulator.py``);
 the ``teensy_bridge`` node opens it as it would open the Teensy.  Checked here: samples
 arrive on the plant's topics stamped with their sample times, a thrust command reaches
 the ESCs (and only while the supervisor enables the motors), every link fault injected
@@ -34,7 +33,7 @@ from rosprobe import thrust_cdr, unclean_markers
 from sensor_msgs.msg import Imu, JointState, Range
 
 from quadfloat_ros.bridge import protocol as p
-from quadfloat_ros.bridge.emulator import PYTHON_FIRMWARE, Emulator, build_firmware
+from quadfloat_ros.bridge.emulator import Emulator, build_firmware
 from quadfloat_ros.bridge.relay import FaultRelay
 from quadfloat_ros.params.schema import default_config_path, load_config
 from quadfloat_ros.ros import messages, qos
@@ -42,6 +41,10 @@ from quadfloat_ros.ros import messages, qos
 CFG = load_config()
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 MS = 1_000_000
+pytestmark = pytest.mark.skipif(
+    shutil.which('g++') is None,
+    reason='g++ not installed: the firmware (C++ only) cannot be built for the host',
+)
 
 
 @pytest.fixture(scope='module')
@@ -52,13 +55,10 @@ def cpp_firmware(tmp_path_factory):
     return build_firmware(tmp_path_factory.mktemp('firmware'))
 
 
-@pytest.fixture(scope='module', params=['cpp', 'python'])
-def firmware(request):
-    """The Teensy stand-in: the C++ firmware built with g++, or the Python one (the
-    emulator's fallback without g++); the link tests run against both."""
-    if request.param == 'python':
-        return list(PYTHON_FIRMWARE)
-    return [str(request.getfixturevalue('cpp_firmware'))]
+@pytest.fixture(scope='module')
+def firmware(cpp_firmware):
+    """The Teensy stand-in: the C++ firmware built with g++ (the only one there is)."""
+    return [str(cpp_firmware)]
 
 
 @pytest.fixture

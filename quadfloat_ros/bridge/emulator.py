@@ -25,7 +25,6 @@ import os
 from pathlib import Path
 import shutil
 import subprocess
-import sys
 import threading
 import time
 import tty
@@ -46,7 +45,6 @@ __all__ = [
     'FirmwareBuildError',
     'build_firmware',
     'firmware_command',
-    'PYTHON_FIRMWARE',
     'open_pty',
     'Emulator',
 ]
@@ -71,7 +69,10 @@ def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path
     """
     cxx = shutil.which(compiler)
     if cxx is None:
-        raise FirmwareBuildError(f'{compiler} not found: cannot build the host firmware')
+        raise FirmwareBuildError(
+            f'{compiler} not found: the firmware logic (firmware/teensy/core, C++ only) '
+            'cannot be built for the host; install it (e.g. apt-get install g++)'
+        )
     files = [FIRMWARE_DIR / f for f in SOURCES + HEADERS]
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
@@ -106,25 +107,16 @@ def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path
     return exe
 
 
-#: The firmware's logic in Python (:mod:`.pyfirmware`): same options and lines.
-PYTHON_FIRMWARE = (sys.executable, '-m', 'quadfloat_ros.bridge.pyfirmware')
-
-
-def firmware_command(python: bool = False) -> tuple[list[str], str]:
+def firmware_command() -> tuple[list[str], str]:
     """The command of the emulated Teensy and what it is.
 
-    :param python: the Python firmware even where g++ is installed.
-    :return: ``(argv, description)``: the host-compiled firmware, or the Python one
-        where it cannot be built (no g++).
+    The firmware's rules live once, in C++ (``firmware/teensy/core``): there is no
+    stand-in without g++.
+
+    :raises FirmwareBuildError: g++ is missing or the build failed (the message says
+        which).
     """
-    if not python:
-        try:
-            return [str(build_firmware())], 'the firmware logic built with g++'
-        except FirmwareBuildError as exc:
-            why = f' ({exc})'
-    else:
-        why = ''
-    return list(PYTHON_FIRMWARE), f'the Python firmware (quadfloat_ros.bridge.pyfirmware){why}'
+    return [str(build_firmware())], 'the firmware logic built with g++'
 
 
 def open_pty() -> tuple[int, int, str]:

@@ -3,7 +3,7 @@
 """``quadfloat teensy``: the Teensy without hardware (``emulate``) and firmware builds.
 
 ``quadfloat teensy emulate`` builds the host firmware (``firmware/teensy/``, g++; without
-g++ the Python firmware of :mod:`quadfloat_ros.bridge.pyfirmware`), runs it on a
+g++ it fails, saying so: the firmware's rules exist only in C++), runs it on a
 pseudo-terminal wired to the plant model (:class:`~quadfloat_ros.bridge.
 emulator.Emulator`), prints the device path for ``teensy.port`` (or ``quadfloat sim
 --bridge DEVICE``), and at the end (Ctrl-C, SIGTERM or ``--duration``) writes the
@@ -22,11 +22,15 @@ import threading
 
 
 def _cmd_emulate(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bridge.emulator import Emulator, firmware_command
+    from quadfloat_ros.bridge.emulator import Emulator, FirmwareBuildError, firmware_command
     from quadfloat_ros.params.schema import load_config
 
     config = load_config(args.config)
-    command, what = firmware_command(python=args.python)
+    try:
+        command, what = firmware_command()
+    except FirmwareBuildError as exc:
+        print(f'quadfloat teensy emulate: {exc}', file=sys.stderr)
+        return 2
     print(f'teensy emulator: {what}', flush=True)
     emulator = Emulator(
         config,
@@ -126,12 +130,6 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
         default=0.0,
         metavar='PPM',
         help="the emulated crystal's error (default 0)",
-    )
-    e.add_argument(
-        '--python',
-        action='store_true',
-        help='run the Python firmware (quadfloat_ros.bridge.pyfirmware) even where g++ '
-        'can build the C++ one (without g++ it is the fallback)',
     )
     e.set_defaults(func=_cmd_emulate)
     b = verbs.add_parser(
