@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 # Each test run gets its own DDS domain and log directory (see test/conftest.py).
 PYTEST_ARGS ?=
 
-.PHONY: run test lint bench clean .venv
+.PHONY: run test lint bench firmware clean .venv
 
 .venv: $(STAMP)
 
@@ -32,6 +32,12 @@ lint: $(STAMP)
 	$(BIN)/ruff check --quiet --no-cache .
 	$(BIN)/ruff format --check --quiet --no-cache .
 	$(BIN)/mypy
+
+# The Teensy 3.6 firmware cross-compiled with Debian's gcc-arm-none-eabi and the pinned core
+# in ../shared/vendor/teensy (or $$QF_TEENSY_VENDOR): flash and RAM use; skips, saying why,
+# where either is missing; a warning in our own firmware files fails it.
+firmware: $(STAMP)
+	$(BIN)/python -m quadfloat_ros.bridge.firmware_build --out build/firmware
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench_model.py

@@ -33,6 +33,7 @@ from typing import IO, Any
 import numpy as np
 
 from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.firmware_build import FIRMWARE_DIR, firmware_id
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
@@ -49,7 +50,6 @@ __all__ = [
     'Emulator',
 ]
 
-FIRMWARE_DIR = Path(__file__).resolve().parent.parent.parent / 'firmware' / 'teensy'
 SOURCES = ('host/teensy_host.cpp', 'core/firmware.cpp', 'protocol/protocol.cpp')
 HEADERS = ('core/firmware.hpp', 'protocol/protocol.hpp')
 # The calibration byte of a fully calibrated BNO055 (sys, gyr, acc, mag all 3).
@@ -77,6 +77,7 @@ def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
         raise FirmwareBuildError(f'firmware source missing: {missing[0]}')
+    fw_id = firmware_id()
     digest = hashlib.sha256(b''.join(f.read_bytes() for f in files)).hexdigest()[:16]
     base = cache_dir or Path(os.environ.get('XDG_CACHE_HOME', Path.home() / '.cache'))
     out_dir = Path(base) / 'quadfloat' if cache_dir is None else Path(cache_dir)
@@ -92,6 +93,7 @@ def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path
         '-Wall',
         '-Wextra',
         '-Werror',
+        f'-DQF_FIRMWARE_ID=0x{fw_id:08x}u',
         '-I',
         str(FIRMWARE_DIR / 'protocol'),
         '-I',

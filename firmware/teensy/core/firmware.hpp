@@ -19,6 +19,13 @@ namespace fw {
 constexpr uint8_t kVersionMajor = 0;
 constexpr uint8_t kVersionMinor = 1;
 constexpr uint8_t kVersionPatch = 0;
+// The build id in HELLO: a hash of the firmware's sources, given by the build
+// (-DQF_FIRMWARE_ID=0x...u: quadfloat_ros/bridge/firmware_build.py computes it for the
+// host build and the cross build alike); 0 = unknown (a build that did not set it).
+#ifndef QF_FIRMWARE_ID
+#define QF_FIRMWARE_ID 0u
+#endif
+constexpr uint32_t kFirmwareId = QF_FIRMWARE_ID;
 
 // One BNO055 sample in its register units (see proto::ImuSample).
 struct ImuReading {
@@ -79,7 +86,7 @@ struct Config {
   uint32_t hello_period_us = 1000000;     // until the host's HELLO
   uint32_t arming_period_us = 100000;     // ARMING_STATE at 10 Hz and on each change
   uint32_t fault_period_us = 1000000;     // FAULT at 1 Hz and on each change
-  uint32_t firmware_id = 0;
+  uint32_t firmware_id = kFirmwareId;
   ThrustCurve curve = default_thrust_curve();
 };
 
