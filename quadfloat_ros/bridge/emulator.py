@@ -25,7 +25,6 @@ import os
 from pathlib import Path
 import shutil
 import subprocess
-import sys
 import threading
 import time
 import tty
@@ -34,6 +33,7 @@ from typing import IO, Any
 import numpy as np
 
 from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.firmware_build import FIRMWARE_DIR, firmware_id
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
@@ -46,12 +46,10 @@ __all__ = [
     'FirmwareBuildError',
     'build_firmware',
     'firmware_command',
-    'PYTHON_FIRMWARE',
     'open_pty',
     'Emulator',
 ]
 
-FIRMWARE_DIR = Path(__file__).resolve().parent.parent.parent / 'firmware' / 'teensy'
 SOURCES = ('host/teensy_host.cpp', 'core/firmware.cpp', 'protocol/protocol.cpp')
 HEADERS = ('core/firmware.hpp', 'protocol/protocol.hpp')
 # The calibration byte of a fully calibrated BNO055 (sys, gyr, acc, mag all 3).
@@ -71,11 +69,15 @@ def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path
     """
     cxx = shutil.which(compiler)
     if cxx is None:
-        raise FirmwareBuildError(f'{compiler} not found: cannot build the host firmware')
+        raise FirmwareBuildError(
+            f'{compiler} not found: the firmware logic (firmware/teensy/core, C++ only) '
+            'cannot be built for the host; install it (e.g. apt-get install g++)'
+        )
     files = [FIRMWARE_DIR / f for f in SOURCES + HEADERS]
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
         raise FirmwareBuildError(f'firmware source missing: {missing[0]}')
+    fw_id = firmware_id()
     digest = hashlib.sha256(b''.join(f.read_bytes() for f in files)).hexdigest()[:16]
     base = cache_dir or Path(os.environ.get('XDG_CACHE_HOME', Path.home() / '.cache'))
     out_dir = Path(base) / 'quadfloat' if cache_dir is None else Path(cache_dir)
@@ -91,6 +93,7 @@ def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path
         '-Wall',
         '-Wextra',
         '-Werror',
+        f'-DQF_FIRMWARE_ID=0x{fw_id:08x}u',
         '-I',
         str(FIRMWARE_DIR / 'protocol'),
         '-I',
@@ -106,25 +109,16 @@ def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path
     return exe
 
 
-#: The firmware's logic in Python (:mod:`.pyfirmware`): same options and lines.
-PYTHON_FIRMWARE = (sys.executable, '-m', 'quadfloat_ros.bridge.pyfirmware')
-
-
-def firmware_command(python: bool = False) -> tuple[list[str], str]:
+def firmware_command() -> tuple[list[str], str]:
     """The command of the emulated Teensy and what it is.
 
-    :param python: the Python firmware even where g++ is installed.
-    :return: ``(argv, description)``: the host-compiled firmware, or the Python one
-        where it cannot be built (no g++).
+    The firmware's rules live once, in C++ (``firmware/teensy/core``): there is no
+    stand-in without g++.
+
+    :raises FirmwareBuildError: g++ is missing or the build failed (the message says
+        which).
     """
-    if not python:
-        try:
-            return [str(build_firmware())], 'the firmware logic built with g++'
-        except FirmwareBuildError as exc:
-            why = f' ({exc})'
-    else:
-        why = ''
-    return list(PYTHON_FIRMWARE), f'the Python firmware (quadfloat_ros.bridge.pyfirmware){why}'
+    return [str(build_firmware())], 'the firmware logic built with g++'
 
 
 def open_pty() -> tuple[int, int, str]:
