@@ -8,7 +8,7 @@ g++: the link tests run against both) runs on a pseudo-terminal wired to the pla
 (``bridge/emulator.py``);
 the ``teensy_bridge`` node opens it as it would open the Teensy.  Checked here: samples
 arrive on the plant's topics stamped with their sample times, a thrust command reaches
-the ESCs (and only while the supervisor enables the motors), every link fault injected
+the ESCs (and only while the mixer's ``motors/armed`` is true), every link fault injected
 by the relay (CRC error, garbage, short frame, wrong version, Teensy reset, unplug and
 replug) is detected, counted and recovered from with nothing stale published, the
 firmware's watchdog stops the motors when the bridge is killed, and the y step closed
@@ -26,12 +26,12 @@ import subprocess
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rosprobe import thrust_cdr, unclean_markers
 from sensor_msgs.msg import Imu, JointState, Range
+from std_msgs.msg import Bool
 
 from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.emulator import PYTHON_FIRMWARE, Emulator, build_firmware
@@ -130,11 +130,9 @@ def test_emulate_prints_the_device_and_writes_ground_truth(ros_env, tmp_path):
     assert not link.exists()  # the symlink goes with the emulator
 
 
-def supervisor_state(enabled: bool) -> DiagnosticStatus:
-    return DiagnosticStatus(
-        name='mixer: supervisor',
-        values=[KeyValue(key='motors_enabled', value='true' if enabled else 'false')],
-    )
+def armed_msg(enabled: bool) -> Bool:
+    """What the mixer publishes latched on ``motors/armed``."""
+    return Bool(data=enabled)
 
 
 class Bridge:
@@ -166,7 +164,7 @@ class Bridge:
             Range, 'lidar/front/range', lambda m: self.front.append(m.range), qos.SENSOR_SUB
         )
         self.cmd = ros.publisher(JointState, 'motors/thrust_cmd', qos.COMMAND)
-        self.state = ros.publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
+        self.armed = ros.publisher(Bool, 'motors/armed', qos.LATCHED)
 
     def stat(self, key: str):
         return self.node.link_stats()[key]
@@ -237,26 +235,24 @@ def command_until(ros, bridge, thrusts, condition, timeout_s=10.0, invariant=Non
 ZERO = (0.0, 0.0, 0.0, 0.0)
 
 
-def test_thrust_reaches_the_escs_only_while_the_supervisor_enables_the_motors(
-    ros, bridge, emulator
-):
+def test_thrust_reaches_the_escs_only_while_motors_armed_is_true(ros, bridge, emulator):
     thrusts = (0.5, 1.0, 1.5, 2.0)
 
     def at_thrust() -> bool:
         # Through the firmware's thrust curve and back: within one 1 us pulse step.
         return all(abs(a - b) <= 0.03 for a, b in zip(emulator.thrusts_n, thrusts))
 
-    bridge.state.publish(supervisor_state(False))
+    bridge.armed.publish(armed_msg(False))
     # Disarmed: the firmware refuses, all along.
     command_until(ros, bridge, thrusts, lambda: False, 0.5, lambda: emulator.thrusts_n == ZERO)
-    bridge.state.publish(supervisor_state(True))
+    bridge.armed.publish(armed_msg(True))
     assert command_until(ros, bridge, thrusts, at_thrust), emulator.thrusts_n
-    bridge.state.publish(supervisor_state(False))
+    bridge.armed.publish(armed_msg(False))
     assert command_until(ros, bridge, thrusts, lambda: emulator.thrusts_n == ZERO)
 
 
 def test_a_non_finite_command_is_zero_thrust(ros, bridge, emulator):
-    bridge.state.publish(supervisor_state(True))
+    bridge.armed.publish(armed_msg(True))
     assert command_until(ros, bridge, (1.0,) * 4, lambda: emulator.thrusts_n[0] > 0.9)
     nan = (float('nan'), 1.0, 1.0, 1.0)
     assert command_until(ros, bridge, nan, lambda: emulator.thrusts_n == ZERO)
@@ -381,9 +377,9 @@ def test_firmware_watchdog_stops_the_motors_when_the_bridge_is_killed(
         start_new_session=True,
     )  # fmt: skip
     try:
-        state = ros.publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
+        armed = ros.publisher(Bool, 'motors/armed', qos.LATCHED)
         cmd = ros.publisher(JointState, 'motors/thrust_cmd', qos.COMMAND)
-        state.publish(supervisor_state(True))
+        armed.publish(armed_msg(True))
         deadline = time.monotonic() + 20.0
         while emulator.thrusts_n[0] < 0.9 and time.monotonic() < deadline:
             cmd.publish(thrust_cdr(time.time_ns(), (1.0, 1.0, 1.0, 1.0)))
@@ -414,13 +410,13 @@ def test_firmware_watchdog_stops_the_motors_when_the_bridge_is_killed(
 
 @pytest.mark.slow
 def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant(
-    ros_env, cpp_firmware, tmp_path
+    ros, ros_env, cpp_firmware, tmp_path
 ):
     """``quadfloat sim --scenario y-step --bridge DEVICE`` against the emulator, 20 s of
     real time with the step at 1 s, checked as test_graph checks the simulated plant's
     run: y on its way to 0.1 m within [0.03, 0.2] m at the end, |roll|, |pitch| < 0.1
     rad; and against the pure closed-loop reference from the moment the supervisor armed
-    (auto-arm, when the pre-arm checks pass)."""
+    (the arm service, called as soon as it accepts: a bridge forces auto-arm off)."""
     import yaml
 
     from quadfloat_ros.sim.closed_loop import simulate
@@ -443,17 +439,39 @@ def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant
     emu = Emulator(cfg, cpp_firmware, command_timeout_s=0.5).start()
     link = tmp_path / 'ttyTEENSY'
     link.symlink_to(emu.device)
+    from std_srvs.srv import SetBool
+
+    log = tmp_path / 'sim.log'
     try:
-        res = subprocess.run(
+        proc = subprocess.Popen(
             [str(QUADFLOAT), 'sim', '--scenario', 'y-step', '--bridge', str(link),
              '--duration', str(duration_s), '--config', str(config), '--timeout', '50'],
             env=ros_env,
-            capture_output=True,
-            text=True,
-            timeout=60,
+            stdout=log.open('w'),
+            stderr=subprocess.STDOUT,
         )  # fmt: skip
+        try:
+            # With a bridge the host never arms by itself: arm as a user would, through
+            # the mixer's service, once its pre-arm checks pass.
+            client = ros.probe.create_client(SetBool, 'arm')
+            accepted, deadline = None, time.monotonic() + 30.0
+            while accepted is None and time.monotonic() < deadline and proc.poll() is None:
+                if ros.spin_until(client.service_is_ready, 0.5):
+                    future = client.call_async(SetBool.Request(data=True))
+                    if ros.spin_until(future.done, 2.0) and future.result().success:
+                        accepted = time.monotonic()
+                    else:
+                        ros.spin_until(lambda: False, 0.2)
+            proc.wait(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(10)
     finally:
         stats = emu.stop()
+    out = log.read_text()
+    assert accepted is not None, 'the arm service never accepted: ' + out[-3000:]
+    res = subprocess.CompletedProcess(proc.args, proc.returncode, out, '')
     out = res.stdout + res.stderr
     assert res.returncode == 0, out[-4000:]
     trips = [line for line in out.splitlines() if 'failsafe' in line or 'stale' in line]

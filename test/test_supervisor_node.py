@@ -244,3 +244,33 @@ def test_arming_refused_naming_each_failed_pre_arm_check_in_turn(ros):
     assert ros.spin_until(future.done) and future.result().success
     assert ros.spin_until(lambda: state and _values(state[-1])['state'] == 'armed')
     assert _values(state[-1])['arm_refusals'] == '11'
+
+
+def test_with_a_bridge_only_the_arm_service_arms_and_motors_armed_follows(ros):
+    """The graph with a bridge forces ``supervisor.auto_arm`` off (the default file has
+    it on): every pre-arm check passes and the mixer still does not arm; the latched
+    ``motors/armed`` (what the bridge forwards to the Teensy) is false from the start,
+    true after the ``arm`` service, false again after a disarm."""
+    from std_msgs.msg import Bool
+
+    from quadfloat_ros.graph.description import GraphOptions, describe_graph
+
+    assert CFG.supervisor.auto_arm is True  # the file's value, for the sim bringup
+    graph = describe_graph(GraphOptions(mode='realtime', bridge='/dev/ttyACM0'))
+    auto_arm = graph.node('mixer').overrides['supervisor.auto_arm']
+    assert auto_arm is False
+    io = SupervisedMixer(ros, auto_arm=auto_arm)
+    armed = ros.listen(Bool, 'motors/armed', qos.LATCHED)
+    assert ros.spin_until(lambda: armed), 'no motors/armed'
+    assert [m.data for m in armed] == [False]
+    io.inputs.setpoint(0)
+    for k in range(5):
+        assert list(io.tick(k).effort) == ZERO
+    assert _values(io.latest_state(lambda s: _values(s)['prearm'] == 'ok'))['state'] == 'disarmed'
+    assert [m.data for m in armed] == [False]
+    assert io.call('arm', True).success
+    assert ros.spin_until(lambda: armed[-1].data), [m.data for m in armed]
+    assert list(io.tick(5).effort) == [2.0] * 4
+    assert io.call('arm', False).success
+    assert ros.spin_until(lambda: not armed[-1].data)
+    assert [m.data for m in armed] == [False, True, False]

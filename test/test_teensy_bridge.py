@@ -226,5 +226,8 @@ def test_graph_with_a_bridge_has_no_plant_and_runs_on_the_wall_clock():
     assert graph.node('teensy_bridge').overrides['teensy.port'] == '/dev/ttyACM0'
     assert graph.node('scenario').overrides['wall_clock'] is True
     assert all(n.overrides['use_sim_time'] is False for n in graph.nodes)
+    # The host never arms a real vehicle by itself (the file's auto-arm is for the sim).
+    assert graph.node('mixer').overrides['supervisor.auto_arm'] is False
+    assert 'supervisor.auto_arm' not in describe_graph(GraphOptions()).node('mixer').overrides
     with pytest.raises(ConfigError, match='real time, not in lockstep'):
         describe_graph(GraphOptions(mode='lockstep', bridge='/dev/ttyACM0'))

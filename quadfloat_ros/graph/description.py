@@ -89,8 +89,9 @@ class GraphOptions:
     :ivar seed: overrides ``plant.seed``.
     :ivar stats: the plant writes its counters (JSON) here.
     :ivar record: record every topic into this new bag directory.
-    :ivar bridge: the Teensy's serial device: ``teensy_bridge`` replaces the plant and
-        every node runs on the wall clock (no ``/clock``; ``realtime`` only).
+    :ivar bridge: the Teensy's serial device: ``teensy_bridge`` replaces the plant,
+        every node runs on the wall clock (no ``/clock``; ``realtime`` only), and
+        ``supervisor.auto_arm`` is forced off: a user arms (the mixer's ``arm`` service).
     :ivar view: serve the graph to Foxglove on this port (the ``view`` node, started
         first; 0: any free port); ``None``: no view.
     """
@@ -177,6 +178,9 @@ def describe_graph(options: GraphOptions) -> Graph:
         # boundary topics, and with no /clock every node runs on the wall clock.
         names.append('teensy_bridge')
         overrides['teensy_bridge'] = {'teensy.port': str(options.bridge)}
+        # A real vehicle is never armed by the host by itself: only the arm service
+        # arms it, whatever the parameters file says (the mixer logs it at its start).
+        overrides['mixer']['supervisor.auto_arm'] = False
         overrides['scenario']['wall_clock'] = True
         for name in names:
             overrides.setdefault(name, {})['use_sim_time'] = False

@@ -25,7 +25,11 @@ commands and the supervisor's entry go to ``/diagnostics`` (``ros/diagnostics_pu
 Services ``arm`` (std_srvs/SetBool: true arms if the pre-arm checks pass, false
 disarms), ``estop`` and ``reset_estop`` (std_srvs/Trigger); the supervisor's state is
 published latched on ``supervisor/state`` (diagnostic_msgs/DiagnosticStatus) at every
-change of state, trip or failing pre-arm check.
+change of state, trip or failing pre-arm check, and whether thrust may flow (the
+supervisor's ``motors_enabled``) latched on ``motors/armed`` (std_msgs/Bool) at every
+change of it: the arming request a bridge forwards to the vehicle.  With
+``supervisor.auto_arm`` false (the graph forces it with a bridge) only the ``arm``
+service arms, which the node says at its start.
 """
 
 from __future__ import annotations
@@ -106,10 +110,22 @@ class MixerNode(Node):
         self._last_now = -1
         self._state_key: tuple[str, str | None, str | None] | None = None
         self._pub_state = self.create_publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
+        # The arming request of the boundary (a bridge forwards it to the Teensy): its own
+        # latched topic, so a late bridge gets the newest value at once.
+        self._pub_armed = self.create_publisher(Bool, 'motors/armed', qos.LATCHED)
+        self._armed_sent: bool | None = None
         self.create_service(SetBool, 'arm', self._on_arm)
         self.create_service(Trigger, 'estop', self._on_estop)
         self.create_service(Trigger, 'reset_estop', self._on_reset_estop)
         self._publish_state()
+        if cfg['supervisor'].auto_arm:
+            self.get_logger().info(
+                'supervisor: auto-arm on: arms once, when the pre-arm checks first pass'
+            )
+        else:
+            self.get_logger().info(
+                'supervisor: auto-arm off: only the arm service (std_srvs/SetBool) arms'
+            )
         # /diagnostics: rates, faults and the supervisor's entry (1 Hz of wall time).
         self._diag = NodeDiagnostics(
             self,
@@ -336,6 +352,10 @@ class MixerNode(Node):
     def _publish_state(self) -> None:
         self._state_key = self._key()
         self._pub_state.publish(entry_to_msg(self._supervisor_entry()))
+        armed = self._sup.motors_enabled
+        if armed != self._armed_sent:
+            self._armed_sent = armed
+            self._pub_armed.publish(Bool(data=armed))
 
     def _key(self) -> tuple[str, str | None, str | None]:
         """What a new state is published on a change of: state, cause, failing check."""

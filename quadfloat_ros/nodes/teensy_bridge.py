@@ -3,11 +3,11 @@
 """``teensy_bridge``: the real vehicle's Teensy 3.6 in place of the simulated plant.
 
 Owns exactly the plant's boundary topics: publishes ``imu/raw`` (sensor_msgs/Imu),
-``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range), same frames, QoS,
-units and covariances as ``plant``, each stamped with its sample time (the Teensy's
-``micros()`` mapped by the link's clock estimate, not the arrival time); subscribes
+``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range), same frames, QoS
+and units as ``plant``, each stamped with its sample time (the Teensy's ``micros()``
+mapped by the link's clock estimate, not the arrival time); subscribes
 ``motors/thrust_cmd`` (sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame
-with the supervisor's arming state (``supervisor/state``, its ``motors_enabled``).
+with the mixer's arming request (``motors/armed``, std_msgs/Bool, latched).
 No ``/clock`` (real time: the nodes of the graph run on the wall clock) and no ground
 truth.  ``boundary/ready`` (std_msgs/Bool, latched) is true while the link is up.
 
@@ -32,7 +32,6 @@ from termios import error as termios_error
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -131,9 +130,7 @@ class TeensyBridgeNode(Node):
         self.create_subscription(
             JointState, 'motors/thrust_cmd', self._on_thrust_cmd, qos.COMMAND, raw=True
         )
-        self.create_subscription(
-            DiagnosticStatus, 'supervisor/state', self._on_supervisor, qos.LATCHED
-        )
+        self.create_subscription(Bool, 'motors/armed', self._on_armed, qos.LATCHED)
         self._diag = NodeDiagnostics(
             self, cfg['diagnostics'], values=self._link_values, suffix='teensy link'
         )
@@ -300,12 +297,11 @@ class TeensyBridgeNode(Node):
             del self.latencies_ns[:50000]
 
     # ------------------------------------------------------------------ commands
-    def _on_supervisor(self, msg: DiagnosticStatus) -> None:
-        values = {kv.key: kv.value for kv in msg.values}
-        armed = values.get('motors_enabled') == 'true'
+    def _on_armed(self, msg: Bool) -> None:
+        armed = bool(msg.data)
         if armed != self._armed:
             self._armed = armed
-            self.get_logger().info(f'supervisor: motors {"enabled" if armed else "disabled"}')
+            self.get_logger().info(f'motors/armed: {"armed" if armed else "disarmed"}')
 
     def _on_thrust_cmd(self, data: bytes) -> None:
         received = time.time_ns()
@@ -352,7 +348,7 @@ class TeensyBridgeNode(Node):
         with self._lock:
             stats = self._link.stats()
         stats['port'] = self._t.port
-        stats['supervisor_motors_enabled'] = self._armed
+        stats['motors_armed'] = self._armed
         return list(stats.items())
 
     def link_stats(self) -> dict[str, float | int | str | None]:
