@@ -218,6 +218,38 @@ def test_samples_arrive_stamped_with_their_sample_times(ros, bridge, emulator):
     assert bridge.stat('errors') == 0 and bridge.stat('frames_lost') == 0
 
 
+def test_imu_covariances_are_the_bno055s_and_follow_its_calibration(ros, bridge, emulator):
+    """``imu/raw`` from the bridge carries the data sheet's covariances for the
+    calibration byte the Teensy sends (bridge/bno055.py), not the simulator's noise
+    model; when the BNO055 reports itself uncalibrated they grow, yaw unknown."""
+    from quadfloat_ros.bridge.bno055 import Calibration, imu_covariances
+    from quadfloat_ros.model.sensors import ImuModel
+
+    msgs = ros.listen(Imu, 'imu/raw', qos.SENSOR_SUB)
+    assert ros.spin_until(lambda: len(msgs) >= 5), 'no imu/raw'
+    cal = imu_covariances(Calibration.from_byte(0xFF))
+    m = msgs[-1]
+    assert [m.angular_velocity_covariance[i] for i in (0, 4, 8)] == pytest.approx(
+        cal.angular_velocity_rad2_s2
+    )
+    assert [m.linear_acceleration_covariance[i] for i in (0, 4, 8)] == pytest.approx(
+        cal.linear_acceleration_m2_s4
+    )
+    assert [m.orientation_covariance[i] for i in (0, 4, 8)] == pytest.approx(cal.orientation_rad2)
+    sim = ImuModel(CFG.imu, seed=0).sample([0.0] * 12, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0))
+    assert m.angular_velocity_covariance[0] != pytest.approx(
+        sim.angular_velocity_covariance_diag[0]
+    )
+    emulator.calibration = 0b00_00_01_00  # sys 0, gyro 0, accel 1, mag 0
+    raw = imu_covariances(Calibration.from_byte(emulator.calibration))
+    assert ros.spin_until(
+        lambda: msgs[-1].orientation_covariance[8] == pytest.approx(raw.orientation_rad2[2])
+    )
+    m = msgs[-1]
+    assert m.angular_velocity_covariance[0] == pytest.approx(raw.angular_velocity_rad2_s2[0])
+    assert m.linear_acceleration_covariance[0] > 1000 * cal.linear_acceleration_m2_s4[0]
+
+
 def command_until(ros, bridge, thrusts, condition, timeout_s=10.0, invariant=None):
     """Publish ``thrusts`` at about 100 Hz until ``condition()`` (or the deadline);
     ``invariant()`` must hold all along.  Return whether the condition came."""

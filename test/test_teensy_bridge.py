@@ -215,6 +215,51 @@ def test_range_status_mapping():
         assert range_value(status, 0.5) is None
 
 
+# ----------------------------------------------------------------------------- BNO055
+def test_calibration_byte_round_trips_and_a_non_byte_is_refused():
+    from quadfloat_ros.bridge.bno055 import Calibration
+
+    assert Calibration.from_byte(0b11_10_01_00) == Calibration(3, 2, 1, 0)
+    assert all(Calibration.from_byte(b).to_byte() == b for b in range(256))
+    assert Calibration.from_byte(0xFF).text() == 'sys 3, gyro 3, accel 3, mag 3'
+    for bad in (-1, 256, 1.0, True):
+        with pytest.raises(ValueError, match='must be a byte'):
+            Calibration.from_byte(bad)
+
+
+def test_bno055_covariances_are_the_data_sheets_and_worse_uncalibrated():
+    """Known answers from the data sheet's figures (bridge/bno055.py): gyro 0.014
+    dps/sqrt(Hz) over 32 Hz plus the 1/16 dps LSB; accelerometer 150 ug/sqrt(Hz) over
+    62.5 Hz plus the 0.01 m/s^2 LSB; roll and pitch the accelerometer's noise over g;
+    uncalibrated: + (1 dps)^2, + (80 mg)^2 and + (0.08 rad)^2, yaw unknown (pi^2 / 3)."""
+    from quadfloat_ros.bridge.bno055 import Calibration, imu_covariances
+
+    g = 9.80665
+    gyro = math.radians(0.014) ** 2 * 32.0 + math.radians(1 / 16) ** 2 / 12
+    accel_noise = (150e-6 * g) ** 2 * 62.5
+    cal = imu_covariances(Calibration(3, 3, 3, 3))
+    assert cal.angular_velocity_rad2_s2 == pytest.approx((gyro,) * 3, rel=1e-12)
+    assert cal.angular_velocity_rad2_s2[0] == pytest.approx(2.0097e-6, rel=1e-4)
+    assert cal.linear_acceleration_m2_s4 == pytest.approx((accel_noise + 1e-4 / 12,) * 3)
+    assert cal.orientation_rad2 == pytest.approx((accel_noise / g**2,) * 3)
+    assert cal.orientation_rad2[0] == pytest.approx(1.406e-6, rel=1e-3)
+    raw = imu_covariances(Calibration(0, 0, 0, 0))
+    assert raw.angular_velocity_rad2_s2[0] == pytest.approx(gyro + math.radians(1.0) ** 2)
+    assert raw.linear_acceleration_m2_s4[0] == pytest.approx(
+        accel_noise + 1e-4 / 12 + (0.08 * g) ** 2
+    )
+    assert raw.orientation_rad2 == pytest.approx(
+        (accel_noise / g**2 + 0.0064, accel_noise / g**2 + 0.0064, math.pi**2 / 3)
+    )
+    # Each sensor's level acts on its own terms only; IMU-only fusion (mag 0): yaw unknown.
+    imu_only = imu_covariances(Calibration(3, 3, 3, 0))
+    assert imu_only.orientation_rad2[:2] == cal.orientation_rad2[:2]
+    assert imu_only.orientation_rad2[2] == pytest.approx(math.pi**2 / 3)
+    assert imu_covariances(Calibration(3, 1, 3, 3)).linear_acceleration_m2_s4 == (
+        cal.linear_acceleration_m2_s4
+    )
+
+
 # ----------------------------------------------------------------------------- graph
 def test_graph_with_a_bridge_has_no_plant_and_runs_on_the_wall_clock():
     from quadfloat_ros.graph.description import GraphOptions, describe_graph

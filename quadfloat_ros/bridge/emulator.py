@@ -200,6 +200,8 @@ class Emulator:
         self._t0 = 0.0
         self.ticks = 0
         self.late_ticks = 0
+        #: The CALIB_STAT byte the emulated BNO055 reports (a test may change it).
+        self.calibration = CALIBRATED
         # Wall time (ns) at which each IMU sample went to the firmware: its sample time.
         self.imu_written_ns: list[int] = []
         # Ground truth at each tick: t, x, y, yaw, roll, pitch.
@@ -352,7 +354,7 @@ class Emulator:
         a = [float(v) for v in s.linear_acceleration]
         lines = (
             f'imu {qw:.9f} {qx:.9f} {qy:.9f} {qz:.9f} {g[0]:.9f} {g[1]:.9f} {g[2]:.9f} '
-            f'{a[0]:.6f} {a[1]:.6f} {a[2]:.6f} {CALIBRATED}\n'
+            f'{a[0]:.6f} {a[1]:.6f} {a[2]:.6f} {self.calibration}\n'
         )
         if self._schedule.is_sample(sim.t_ns):
             front, left = self._lidar.sample(state)

@@ -4,8 +4,10 @@
 
 Owns exactly the plant's boundary topics: publishes ``imu/raw`` (sensor_msgs/Imu),
 ``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range), same frames, QoS
-and units as ``plant``, each stamped with its sample time (the Teensy's ``micros()``
-mapped by the link's clock estimate, not the arrival time); subscribes
+and units as ``plant`` (the IMU's covariances are the real BNO055's, from its data
+sheet and its calibration status: :mod:`quadfloat_ros.bridge.bno055`), each stamped
+with its sample time (the Teensy's ``micros()`` mapped by the link's clock estimate, not
+the arrival time); subscribes
 ``motors/thrust_cmd`` (sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame
 with the mixer's arming request (``motors/armed``, std_msgs/Bool, latched).
 No ``/clock`` (real time: the nodes of the graph run on the wall clock) and no ground
@@ -40,11 +42,12 @@ import serial
 from std_msgs.msg import Bool
 
 from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.bno055 import Calibration, imu_covariances
 from quadfloat_ros.bridge.link import ImuOut, LidarOut, Link, LinkParams, range_value
-from quadfloat_ros.model.sensors import ImuModel
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
+from quadfloat_ros.ros.cdr import ImuWriter
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
 
@@ -106,16 +109,10 @@ class TeensyBridgeNode(Node):
         self.command_latencies_ns: list[int] = []  # command received -> frame written
 
         imu_p, lp = cfg['imu'], cfg['lidar']
-        # The plant's covariances: the same IMU parameters give the same diagonals.
-        s0 = ImuModel(imu_p, seed=0).sample(
-            [0.0] * 12, (0.0, 0.0, self._vehicle.gravity_m_s2), (0.0, 0.0, 0.0)
-        )
-        self._out_imu = messages.imu_writer(
-            imu_p.frame_id,
-            list(s0.orientation_covariance_diag),
-            list(s0.angular_velocity_covariance_diag),
-            list(s0.linear_acceleration_covariance_diag),
-        )
+        # The real BNO055's covariances (data sheet and calibration status, bridge/
+        # bno055.py), not the simulator's noise model: one writer per CALIB_STAT byte.
+        self._imu_frame = imu_p.frame_id
+        self._imu_writers: dict[int, ImuWriter] = {}
         self._out_front = messages.range_writer(
             'lidar_front', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
@@ -276,7 +273,9 @@ class TeensyBridgeNode(Node):
             s = item.sample
             w, x, y, z = s.quaternion_wxyz
             self._pub_imu.publish(
-                self._out_imu.write(item.stamp_ns, (x, y, z, w), s.gyro_rad_s, s.accel_mps2)
+                self._imu_writer(s.calibration).write(
+                    item.stamp_ns, (x, y, z, w), s.gyro_rad_s, s.accel_mps2
+                )
             )
             self._health_later.append(('out', 'imu/raw', item.stamp_ns))
         else:
@@ -295,6 +294,18 @@ class TeensyBridgeNode(Node):
         self.latencies_ns.append(time.time_ns() - item.arrival_ns)
         if len(self.latencies_ns) > 100000:
             del self.latencies_ns[:50000]
+
+    def _imu_writer(self, calibration: int) -> ImuWriter:
+        writer = self._imu_writers.get(calibration)
+        if writer is None:
+            cov = imu_covariances(Calibration.from_byte(calibration))
+            writer = self._imu_writers[calibration] = messages.imu_writer(
+                self._imu_frame,
+                list(cov.orientation_rad2),
+                list(cov.angular_velocity_rad2_s2),
+                list(cov.linear_acceleration_m2_s4),
+            )
+        return writer
 
     # ------------------------------------------------------------------ commands
     def _on_armed(self, msg: Bool) -> None:
