@@ -126,6 +126,17 @@
       bounds_margin_m: 0.02             # hull past the wall in the estimate (~7 sigma of the LiDAR)
       bounds_timeout_s: 0.1             # ~3 LiDAR samples outside -> motors off
       command_timeout_s: 0.1            # = plant.command_timeout_s
+      battery_required: false           # a bridge in the graph sets it (quadfloat sim, launch file)
+      battery_cells: 4                  # 4S LiPo
+      arm_min_cell_voltage_v: 3.7       # pre-arm: LiPo nominal, at rest
+      min_cell_voltage_v: 3.5           # armed: below this for battery_low_hold_s -> motors off
+      battery_low_hold_s: 10.0          # ArduPilot's BATT_LOW_TIMER: thrust-step sag is no flat battery
+      battery_timeout_s: 2.0            # pre-arm freshness of the battery reading
+      imu_calibration_required: false   # a bridge in the graph sets it
+      arm_min_system_calibration: 0     # BNO055 CALIB_STAT levels 0..3 for arming
+      arm_min_gyro_calibration: 3
+      arm_min_accel_calibration: 3      # roll and pitch come from it
+      arm_min_mag_calibration: 0        # a magnetometer next to ESC currents is not trusted
     diagnostics:                        # /diagnostics of every node (docs/supervisor.md)
       period_s: 1.0                     # wall time: 1 Hz for a person, whatever the sim speed
       window_s: 1.0                     # sim time over which rates are measured

@@ -922,3 +922,122 @@ def test_a_large_roll_impulse_trips_the_tilt_failsafe_on_the_tick_of_the_crossin
     first_trip = trips(sup.pop_events())[0]
     assert (first_trip.cause, first_trip.stamp_ns) == ('tilt', crossing * TICK)
     assert sup.status().trips['tilt'] == 1
+
+
+# --------------------------------------------------------------------------------------
+# Battery and IMU calibration (the vehicle's rules; a simulation has neither input)
+# --------------------------------------------------------------------------------------
+
+
+def test_battery_and_calibration_parameters_are_validated():
+    p = CFG.supervisor
+    assert (p.battery_required, p.imu_calibration_required) == (False, False)
+    assert p.battery_cells == 4 and p.min_cell_voltage_v < p.arm_min_cell_voltage_v
+    with pytest.raises(ConfigError, match='supervisor.min_cell_voltage_v.*must be below'):
+        CFG.replace('supervisor', min_cell_voltage_v=3.8)
+    with pytest.raises(ConfigError, match='supervisor.battery_cells'):
+        CFG.replace('supervisor', battery_cells=0)
+    with pytest.raises(ConfigError, match='supervisor.arm_min_gyro_calibration'):
+        CFG.replace('supervisor', arm_min_gyro_calibration=4)
+
+
+def test_without_battery_or_calibration_a_simulated_vehicle_still_arms():
+    sup = ready(make())
+    assert sup.prearm_failure(0) is None
+    assert sup.request_arm(0).accepted
+    status = sup.status()
+    assert status.battery_cell_voltage_v is None and status.imu_calibration is None
+
+
+def test_required_battery_and_calibration_refuse_arming_until_they_come():
+    sup = ready(make(battery_required=True, imu_calibration_required=True))
+    failure = sup.prearm_failure(0)
+    assert failure is not None and failure.check == 'imu_calibration'
+    assert failure.reason == 'IMU calibration: no status yet (supervisor.imu_calibration_required)'
+    sup.imu_calibration(3, 3, 3, 0)
+    result = sup.request_arm(0)
+    assert not result.accepted and result.check == 'battery'
+    assert result.reason == 'arming refused: battery: no reading yet (supervisor.battery_required)'
+    sup.battery_sample(0, 16.0)
+    assert sup.request_arm(0).accepted
+
+
+@pytest.mark.parametrize(
+    'levels,reason',
+    [
+        (
+            (3, 2, 3, 3),
+            'gyro 2 < supervisor.arm_min_gyro_calibration = 3 (sys 3, gyro 2, accel 3, mag 3)',
+        ),
+        (
+            (0, 3, 1, 0),
+            'accel 1 < supervisor.arm_min_accel_calibration = 3 (sys 0, gyro 3, accel 1, mag 0)',
+        ),
+    ],
+)
+def test_an_uncalibrated_imu_refuses_arming_naming_the_sensor(levels, reason):
+    sup = ready(make())
+    sup.imu_calibration(*levels)  # once a status came, the check applies
+    result = sup.request_arm(0)
+    assert not result.accepted and result.check == 'imu_calibration'
+    assert result.reason == 'arming refused: IMU calibration: ' + reason
+    sup.imu_calibration(0, 3, 3, 0)  # the magnetometer and system are not required
+    assert sup.request_arm(0).accepted
+    with pytest.raises(SupervisorError, match='gyro calibration = 4: must be 0..3'):
+        sup.imu_calibration(0, 4, 3, 0)
+
+
+def test_battery_pre_arm_voltage_per_cell_presence_and_freshness():
+    sup = ready(make())
+    sup.battery_sample(0, 14.6)  # 3.65 V per cell over 4 cells
+    result = sup.request_arm(0)
+    assert not result.accepted and result.check == 'battery'
+    assert result.reason == (
+        'arming refused: battery: 3.650 V per cell (14.60 V over 4 cells) < '
+        'supervisor.arm_min_cell_voltage_v = 3.7 V'
+    )
+    sup.battery_sample(0, 16.4, present=False)
+    assert sup.prearm_failure(0).reason == 'battery: ESC power not present'
+    sup.battery_sample(0, float('nan'))  # not a reading: the last one stands
+    assert sup.prearm_failure(0).reason == 'battery: ESC power not present'
+    sup.battery_sample(0, 16.4)
+    assert sup.prearm_failure(0) is None
+    # 2 s (supervisor.battery_timeout_s) without a reading: stale.
+    late = ns(2.5)
+    feed(sup, late)
+    assert sup.prearm_failure(late).reason == (
+        'battery: no reading for 2.500 s (supervisor.battery_timeout_s = 2.0 s)'
+    )
+    assert sup.status().battery_cell_voltage_v == pytest.approx(4.1)
+
+
+def test_battery_low_trips_motors_off_after_the_hold_and_a_recovery_restarts_it():
+    """Below 3.5 V per cell for 10 s (supervisor.battery_low_hold_s): failsafe
+    battery_low, motors off, latched; a reading above in between restarts the hold."""
+    sup = armed()
+    sup.battery_sample(0, 16.0)
+    t, low_from = 0, ns(1.0)
+    for k in range(1, 3000):
+        t = k * TICK
+        feed(sup, t)
+        # Sagging below 14.0 V (3.5 V per cell) from 1 s on, back above once at 5 s.
+        volts = 13.6 if t >= low_from and t != ns(5.0) else 15.0
+        if k % 10 == 0:
+            sup.battery_sample(t, volts)
+        out = sup.filter_thrust(t, t, HOVER)
+        if sup.state == FAILSAFE:
+            break
+    # The run restarted at 5.1 s (the first low reading after 5 s): trips 10 s later.
+    assert t == ns(15.1), t / NS
+    assert sup.cause == 'battery_low' and out.thrusts_n == ZERO
+    (trip,) = trips(sup.pop_events(), 'battery_low')
+    assert trip.message == (
+        'failsafe(battery_low): motors off: battery 3.400 V per cell (13.60 V over 4 cells) < '
+        'supervisor.min_cell_voltage_v = 3.5 V for 10.000 s '
+        '(supervisor.battery_low_hold_s = 10.0 s)'
+    )
+    assert sup.status().trips['battery_low'] == 1
+    # Latched: a full battery does not re-arm; a disarm, then the pre-arm check, does.
+    sup.battery_sample(t, 16.4)
+    assert not sup.request_arm(t).accepted
+    assert sup.disarm(t).accepted and sup.request_arm(t).accepted

@@ -12,6 +12,7 @@ spin until a condition, with a deadline.
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from mixer_probe import LEVEL, SupervisorInputs, roll_quaternion
+import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 from test_mixer_node import CFG, ZERO
@@ -33,11 +34,11 @@ WRENCHES = [
 class SupervisedMixer:
     """The mixer under test, its probe publishers, listeners and service clients."""
 
-    def __init__(self, ros, auto_arm=True):
+    def __init__(self, ros, auto_arm=True, params=None):
         from quadfloat_ros.nodes.mixer import MixerNode
 
         self.ros = ros
-        self.node = ros.node(MixerNode, {'supervisor.auto_arm': auto_arm})
+        self.node = ros.node(MixerNode, {'supervisor.auto_arm': auto_arm, **(params or {})})
         self.cmd = ros.listen(JointState, 'motors/thrust_cmd', qos.COMMAND)
         self.achieved = ros.listen(WrenchStamped, 'mixer/achieved_wrench', qos.COMMAND)
         self.state = ros.listen(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
@@ -274,3 +275,72 @@ def test_with_a_bridge_only_the_arm_service_arms_and_motors_armed_follows(ros):
     assert io.call('arm', False).success
     assert ros.spin_until(lambda: not armed[-1].data)
     assert [m.data for m in armed] == [False, True, False]
+
+
+def test_with_a_bridge_battery_and_calibration_gate_arming_and_a_low_battery_trips(ros):
+    """The mixer with the bridge graph's supervisor overrides: arming waits for the
+    bridge's ``imu/calibration`` and ``battery``, names what is missing or too low, and
+    a low battery while armed trips ``failsafe(battery_low)`` (hold 0 s here) on
+    ``supervisor/state``, motors off."""
+    from sensor_msgs.msg import BatteryState
+    from std_msgs.msg import UInt8
+
+    from quadfloat_ros.graph.description import GraphOptions, describe_graph
+
+    graph = describe_graph(GraphOptions(mode='realtime', bridge='/dev/ttyACM0'))
+    sup_overrides = {
+        k: v for k, v in graph.node('mixer').overrides.items() if k.startswith('supervisor.')
+    }
+    assert sup_overrides == {
+        'supervisor.auto_arm': False,
+        'supervisor.battery_required': True,
+        'supervisor.imu_calibration_required': True,
+    }
+    io = SupervisedMixer(
+        ros,
+        sup_overrides['supervisor.auto_arm'],
+        {**sup_overrides, 'supervisor.battery_low_hold_s': 0.0},
+    )
+    node, state, inputs = io.node, io.state, io.inputs
+    battery = ros.publisher(BatteryState, 'battery', qos.SENSOR_SUB)
+    calibration = ros.publisher(UInt8, 'imu/calibration', qos.LATCHED)
+    ros.wait_for_subscribers('battery')
+    ros.wait_for_subscribers('imu/calibration')
+
+    def arm():
+        return io.call('arm', True)
+
+    def battery_msg(ns, volts):
+        msg = BatteryState(voltage=volts, present=True)
+        msg.header.stamp = messages.ns_to_stamp(ns)
+        return msg
+
+    inputs.setpoint(0)
+    assert list(io.tick(0).effort) == ZERO
+    assert arm().message == (
+        'arming refused: IMU calibration: no status yet (supervisor.imu_calibration_required)'
+    )
+    calibration.publish(UInt8(data=0b00_11_01_00))  # sys 0, gyro 3, accel 1, mag 0
+    assert ros.spin_until(lambda: node.supervisor.status().imu_calibration == (0, 3, 1, 0))
+    assert arm().message == (
+        'arming refused: IMU calibration: accel 1 < supervisor.arm_min_accel_calibration = 3 '
+        '(sys 0, gyro 3, accel 1, mag 0)'
+    )
+    calibration.publish(UInt8(data=0b00_11_11_00))
+    assert ros.spin_until(lambda: node.supervisor.status().imu_calibration == (0, 3, 3, 0))
+    assert arm().message == 'arming refused: battery: no reading yet (supervisor.battery_required)'
+    battery.publish(battery_msg(0, 16.2))
+    assert ros.spin_until(lambda: node.supervisor.status().battery_cell_voltage_v is not None)
+    assert arm().success
+    assert list(io.tick(1).effort) == [2.0] * 4
+    battery.publish(battery_msg(TICK_NS, 13.2))  # 3.3 V per cell < 3.5
+    assert ros.spin_until(
+        lambda: node.supervisor.status().battery_cell_voltage_v == pytest.approx(3.3)
+    )
+    assert list(io.tick(2).effort) == ZERO  # hold 0 s: the next evaluation trips
+    state = io.latest_state(lambda s: _values(s)['state'] == 'failsafe(battery_low)')
+    values = _values(state)
+    assert _level(state) == ERROR and values['cause'] == 'battery_low'
+    assert values['trips.battery_low'] == '1' and values['battery_cell_voltage_v'] == '3.3'
+    assert 'supervisor.min_cell_voltage_v = 3.5 V' in state.message
+    assert not node.supervisor.motors_enabled

@@ -90,8 +90,9 @@ class GraphOptions:
     :ivar stats: the plant writes its counters (JSON) here.
     :ivar record: record every topic into this new bag directory.
     :ivar bridge: the Teensy's serial device: ``teensy_bridge`` replaces the plant,
-        every node runs on the wall clock (no ``/clock``; ``realtime`` only), and
-        ``supervisor.auto_arm`` is forced off: a user arms (the mixer's ``arm`` service).
+        every node runs on the wall clock (no ``/clock``; ``realtime`` only),
+        ``supervisor.auto_arm`` is forced off (a user arms: the mixer's ``arm`` service)
+        and the battery and IMU calibration pre-arm checks are required.
     :ivar view: serve the graph to Foxglove on this port (the ``view`` node, started
         first; 0: any free port); ``None``: no view.
     """
@@ -181,6 +182,10 @@ def describe_graph(options: GraphOptions) -> Graph:
         # A real vehicle is never armed by the host by itself: only the arm service
         # arms it, whatever the parameters file says (the mixer logs it at its start).
         overrides['mixer']['supervisor.auto_arm'] = False
+        # And the vehicle's own pre-arm rules apply from the start: no arming before the
+        # bridge has reported the battery and the BNO055's calibration.
+        overrides['mixer']['supervisor.battery_required'] = True
+        overrides['mixer']['supervisor.imu_calibration_required'] = True
         overrides['scenario']['wall_clock'] = True
         for name in names:
             overrides.setdefault(name, {})['use_sim_time'] = False

@@ -15,11 +15,14 @@ node: the wrench is gated (position loop off while no valid position is fresh), 
 thrusts are filtered (zero unless armed) before ``motors/thrust_cmd``, and the achieved
 wrench is that of the filtered thrusts.  It is fed ``imu/data``, both ranges,
 ``lidar/pose`` and ``setpoint`` (open loop, ``setpoint_from_wrench``: the request's
-stamp) and ``boundary/ready`` (std_msgs/Bool, latched: the plant or a bridge says it
-takes commands; a pre-arm check).  In lockstep (``plant.mode``) the request stamped t
-is answered only once ``boundary/ready``, ``imu/data`` t, a setpoint stamped at or
-before t and, at a LiDAR tick (the plant's schedule), ``lidar/pose`` t and both ranges t
-are in: the answer never depends on arrival order.  Its rates, rejected wrenches and
+stamp), ``boundary/ready`` (std_msgs/Bool, latched: the plant or a bridge says it
+takes commands; a pre-arm check), and from a bridge ``battery`` (sensor_msgs/
+BatteryState: the low-voltage pre-arm check and failsafe) and ``imu/calibration``
+(std_msgs/UInt8, latched: the BNO055's CALIB_STAT byte; a pre-arm check).  In lockstep
+(``plant.mode``) the request stamped t is answered only once ``boundary/ready``,
+``imu/data`` t, a setpoint stamped at or before t and, at a LiDAR tick (the plant's
+schedule), ``lidar/pose`` t and both ranges t are in: the answer never depends on
+arrival order.  Its rates, rejected wrenches and
 commands and the supervisor's entry go to ``/diagnostics`` (``ros/diagnostics_pub.py``).
 
 Services ``arm`` (std_srvs/SetBool: true arms if the pre-arm checks pass, false
@@ -43,10 +46,11 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStam
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import Imu, JointState, Range
-from std_msgs.msg import Bool
+from sensor_msgs.msg import BatteryState, Imu, JointState, Range
+from std_msgs.msg import Bool, UInt8
 from std_srvs.srv import SetBool, Trigger
 
+from quadfloat_ros.bridge.bno055 import Calibration
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.model.mixer import Mixer
@@ -179,6 +183,9 @@ class MixerNode(Node):
         )
         self.create_subscription(PoseStamped, 'setpoint', self._on_setpoint, qos.SETPOINT)
         self.create_subscription(Bool, 'boundary/ready', self._on_boundary_ready, qos.LATCHED)
+        # The vehicle's battery and IMU calibration (a bridge; a simulation has neither).
+        self.create_subscription(BatteryState, 'battery', self._on_battery, qos.SENSOR_SUB)
+        self.create_subscription(UInt8, 'imu/calibration', self._on_calibration, qos.LATCHED)
         if lockstep:
             self.create_timer(
                 0.05, self._on_sync_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
@@ -250,6 +257,17 @@ class MixerNode(Node):
         self._sup.set_boundary_ready(bool(msg.data))
         self._boundary_known = True
         self._retry_pending()
+        self._log_events()
+
+    def _on_battery(self, msg: BatteryState) -> None:
+        self._sup.battery_sample(
+            messages.stamp_to_ns(msg.header.stamp), float(msg.voltage), bool(msg.present)
+        )
+        self._log_events()
+
+    def _on_calibration(self, msg: UInt8) -> None:
+        c = Calibration.from_byte(int(msg.data))
+        self._sup.imu_calibration(c.system, c.gyro, c.accel, c.mag)
         self._log_events()
 
     def _on_setpoint(self, msg: PoseStamped) -> None:

@@ -246,6 +246,74 @@ class SupervisorParams:
         min_exclusive=True,
         doc='a thrust command older than this when it reaches the supervisor gives zero thrust',
     )
+    battery_required: bool = param(
+        False,
+        unit='-',
+        doc='the battery pre-arm check applies before any battery reading came (the '
+        'graph sets it with a bridge); false: the battery rules apply once a reading '
+        'came (a simulation has none and arms without)',
+    )
+    battery_cells: int = param(
+        4, unit='-', min=1, max=14, doc='cells in series of the LiPo battery (4S)'
+    )
+    arm_min_cell_voltage_v: float = param(
+        3.7,
+        unit='V',
+        min=0.0,
+        min_exclusive=True,
+        doc='pre-arm: lowest battery voltage per cell at which arming is accepted '
+        '(LiPo nominal 3.7 V)',
+    )
+    min_cell_voltage_v: float = param(
+        3.5,
+        unit='V',
+        min=0.0,
+        min_exclusive=True,
+        doc='armed: below this per cell for battery_low_hold_s, motors off (failsafe '
+        "battery_low; ArduPilot's default low voltage, 10.5 V for 3S)",
+    )
+    battery_low_hold_s: float = param(
+        10.0,
+        unit='s',
+        min=0.0,
+        doc='how long every battery reading must stay below min_cell_voltage_v before '
+        "the trip (the sag of a thrust step is not a flat battery; ArduPilot's "
+        'BATT_LOW_TIMER default)',
+    )
+    battery_timeout_s: float = param(
+        2.0,
+        unit='s',
+        min=0.0,
+        min_exclusive=True,
+        doc='pre-arm freshness of the battery reading',
+    )
+    imu_calibration_required: bool = param(
+        False,
+        unit='-',
+        doc='the IMU calibration pre-arm check applies before any calibration status came '
+        '(the graph sets it with a bridge); false: it applies once a status came',
+    )
+    arm_min_system_calibration: int = param(
+        0, unit='-', min=0, max=3, doc='pre-arm: lowest BNO055 system calibration level (0..3)'
+    )
+    arm_min_gyro_calibration: int = param(
+        3, unit='-', min=0, max=3, doc='pre-arm: lowest BNO055 gyroscope calibration level'
+    )
+    arm_min_accel_calibration: int = param(
+        3,
+        unit='-',
+        min=0,
+        max=3,
+        doc='pre-arm: lowest BNO055 accelerometer calibration level (roll and pitch)',
+    )
+    arm_min_mag_calibration: int = param(
+        0,
+        unit='-',
+        min=0,
+        max=3,
+        doc='pre-arm: lowest BNO055 magnetometer calibration level (0: a magnetometer next '
+        'to ESC currents in a steel pipe is not trusted)',
+    )
 
     def __post_init__(self) -> None:
         _rule(
@@ -253,6 +321,12 @@ class SupervisorParams:
             'supervisor.arm_max_tilt_rad',
             self.arm_max_tilt_rad,
             f'must not exceed supervisor.max_tilt_rad = {self.max_tilt_rad}',
+        )
+        _rule(
+            self.min_cell_voltage_v < self.arm_min_cell_voltage_v,
+            'supervisor.min_cell_voltage_v',
+            self.min_cell_voltage_v,
+            f'must be below supervisor.arm_min_cell_voltage_v = {self.arm_min_cell_voltage_v}',
         )
         _rule(
             self.lidar_motors_off_timeout_s > self.lidar_timeout_s,

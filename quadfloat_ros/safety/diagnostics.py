@@ -383,19 +383,20 @@ SUPERVISOR_KEYS: Mapping[str, str] = MappingProxyType(
     {
         'state': 'disarmed / armed / failsafe(<cause>) / estop',
         'cause': 'the failsafe cause (tilt, imu_stale, lidar_lost, lidar_lost_motors_off, '
-        'out_of_bounds), else none',
+        'out_of_bounds, battery_low), else none',
         'motors_enabled': 'true when thrust may reach the motors',
         'position_loop_enabled': 'true when a valid LiDAR position is fresh (roll and pitch '
         'torque may be sent)',
         'prearm': 'ok, or the reason of the first failing pre-arm check',
-        'prearm_check': 'none, or the name of that check (clock, estop, failsafe, imu, attitude, '
-        'lidar_front, lidar_left, position, bounds, setpoint, boundary)',
+        'prearm_check': 'none, or the name of that check (clock, estop, failsafe, imu, '
+        'imu_calibration, attitude, lidar_front, lidar_left, position, bounds, setpoint, '
+        'boundary, battery)',
         'armed_since_s': 'sim time of the current arming, else none',
         'last_trip': '<cause> at <t> s: <detail> of the newest trip, else none',
         'last_trip_cause': 'cause of the newest trip, else none',
         'last_trip_time_s': 'sim time of the newest trip, else none',
         'trips.<cause>': 'trips of each cause since the start (tilt, imu_stale, lidar_lost, '
-        'lidar_lost_motors_off, out_of_bounds, estop)',
+        'lidar_lost_motors_off, out_of_bounds, battery_low, estop)',
         'commands_passed': 'thrust commands sent on unchanged',
         'commands_rejected.<reason>': 'commands zeroed as command_invalid (non-finite, wrong '
         'length) or command_stale',
@@ -403,6 +404,9 @@ SUPERVISOR_KEYS: Mapping[str, str] = MappingProxyType(
         'imu_nonfinite': 'IMU samples ignored for a non-finite value',
         'events_dropped': 'events lost because the node did not take them',
         'time_regressions': 'calls whose sim time was older than one seen before',
+        'battery_cell_voltage_v': 'the newest battery reading per cell (V), else none',
+        'imu_calibration': 'the BNO055 calibration levels (sys, gyro, accel, mag: 0..3), '
+        'else none',
     }
 )
 
@@ -470,6 +474,13 @@ def supervisor_status(
         ('imu_nonfinite', status.imu_nonfinite),
         ('events_dropped', status.events_dropped),
         ('time_regressions', status.time_regressions),
+        ('battery_cell_voltage_v', status.battery_cell_voltage_v),
+        (
+            'imu_calibration',
+            None
+            if status.imu_calibration is None
+            else 'sys {}, gyro {}, accel {}, mag {}'.format(*status.imu_calibration),
+        ),
     ]
     return DiagnosticEntry(
         name=name,

@@ -8,9 +8,9 @@ evaluation its ``now`` (sim time, integer nanoseconds), so a run replays exactly
 ``docs/supervisor.md`` has the state diagram, the failsafe table (threshold, reaction,
 reset), the arming checks and the wiring; the failsafes are ``tilt`` (on the very IMU
 sample), ``imu_stale``, ``lidar_lost`` (position loop off, clears by itself),
-``lidar_lost_motors_off`` and ``out_of_bounds``.  Motors-off failsafes latch until a
-disarm; the e-stop until :meth:`Supervisor.reset_estop`.  Invalid or stale commands give
-zero thrust for that command alone.  A ``now`` older than one seen is taken as the
+``lidar_lost_motors_off``, ``out_of_bounds`` and ``battery_low``.  Motors-off failsafes
+latch until a disarm; the e-stop until :meth:`Supervisor.reset_estop`.  Invalid or stale
+commands give zero thrust for that command alone.  A ``now`` older than one seen is taken as the
 newest seen (counted in ``time_regressions``): inputs can only become staler.
 
 States (:data:`STATES`)::
@@ -40,6 +40,7 @@ from quadfloat_ros.safety.supervisor_inputs import SupervisorInputs
 from quadfloat_ros.safety.supervisor_types import *  # noqa: F403 (re-exported: __all__)
 from quadfloat_ros.safety.supervisor_types import (
     ARMED,
+    BATTERY_LOW,
     COMMAND_INVALID,
     COMMAND_STALE,
     DISARMED,
@@ -88,6 +89,7 @@ class Supervisor(SupervisorInputs):
         self._lidar_off_timeout = _ns(params.lidar_motors_off_timeout_s)
         self._bounds_timeout = _ns(params.bounds_timeout_s)
         self._command_timeout = _ns(params.command_timeout_s)
+        self._battery_low_hold = _ns(params.battery_low_hold_s)
 
         self._now: int | None = None
         self._state = DISARMED
@@ -250,6 +252,20 @@ class Supervisor(SupervisorInputs):
                         f'(supervisor.bounds_timeout_s = {p.bounds_timeout_s} s)'
                     ),
                 )
+            low_since = self._battery_low_since
+            if low_since is not None and now - low_since >= self._battery_low_hold:
+                assert self._battery is not None
+                per_cell = self._battery[1]
+                self._trip(
+                    BATTERY_LOW,
+                    now,
+                    (
+                        f'battery {per_cell:.3f} V per cell ({per_cell * p.battery_cells:.2f} V '
+                        f'over {p.battery_cells} cells) < supervisor.min_cell_voltage_v = '
+                        f'{p.min_cell_voltage_v} V for {_s(now - low_since):.3f} s '
+                        f'(supervisor.battery_low_hold_s = {p.battery_low_hold_s} s)'
+                    ),
+                )
         elif (
             self._state == DISARMED and self._auto_arm_pending and self.prearm_failure(now) is None
         ):
@@ -392,6 +408,8 @@ class Supervisor(SupervisorInputs):
             prearm=prearm,
             events_dropped=self._events_dropped,
             time_regressions=self._time_regressions,
+            battery_cell_voltage_v=None if self._battery is None else self._battery[1],
+            imu_calibration=self._calibration,
         )
 
     def pop_events(self) -> tuple[SupervisorEvent, ...]:

@@ -5,8 +5,9 @@ the pre-arm checks on it.
 
 :class:`SupervisorInputs` is the base of :class:`~quadfloat_ros.safety.supervisor.
 Supervisor` (split from it to keep each module short): the inputs (IMU, both ranges,
-the LiDAR position, the setpoint, the boundary's ready flag), the sensor pre-arm checks
-in :data:`PREARM_CHECKS` order from ``imu`` on, and the tilt trip on the very sample.
+the LiDAR position, the setpoint, the boundary's ready flag, the battery and the IMU's
+calibration status), the sensor pre-arm checks in :data:`PREARM_CHECKS` order from
+``imu`` on, the tilt trip on the very sample, and when a low battery began.
 The state machine supplies ``_is_armed`` and ``_trip``.  No ROS, no clock.
 """
 
@@ -54,6 +55,10 @@ class SupervisorInputs:
         self._setpoint_ns: int | None = None
         self._boundary_ready = False
         self._imu_nonfinite = 0
+        self._battery_timeout = _ns(params.battery_timeout_s)
+        self._battery: tuple[int, float, bool] | None = None  # stamp, V per cell, present
+        self._battery_low_since: int | None = None
+        self._calibration: tuple[int, int, int, int] | None = None
 
     def _is_armed(self) -> bool:
         raise NotImplementedError  # the state machine's
@@ -138,6 +143,48 @@ class SupervisorInputs:
         if self._setpoint_ns is None or stamp < self._setpoint_ns:
             self._setpoint_ns = stamp
 
+    def battery_sample(self, stamp_ns: int, voltage_v: float, present: bool = True) -> None:
+        """One battery reading (``battery``, sensor_msgs/BatteryState).
+
+        From then on the battery pre-arm check applies (as it does from the start with
+        ``supervisor.battery_required``); a run of readings below
+        ``min_cell_voltage_v`` per cell is timed from its first for the ``battery_low``
+        failsafe.  A non-finite voltage counts as no reading.
+
+        :param voltage_v: the pack's voltage.
+        :param present: the ESC power is present (``BatteryState.present``).
+        """
+        stamp = _stamp('stamp_ns', stamp_ns)
+        try:
+            volts = float(voltage_v)
+        except (TypeError, ValueError):
+            volts = math.nan
+        if not math.isfinite(volts):
+            return
+        if self._battery is not None and stamp < self._battery[0]:
+            return  # an older reading arriving late says nothing new
+        per_cell = volts / self.params.battery_cells
+        self._battery = (stamp, per_cell, bool(present))
+        if per_cell < self.params.min_cell_voltage_v:
+            if self._battery_low_since is None:
+                self._battery_low_since = stamp
+        else:
+            self._battery_low_since = None
+
+    def imu_calibration(self, system: int, gyro: int, accel: int, mag: int) -> None:
+        """The BNO055's calibration levels (0..3 each; the bridge's ``imu/calibration``).
+
+        From then on the calibration pre-arm check applies (as it does from the start
+        with ``supervisor.imu_calibration_required``).
+
+        :raises SupervisorError: a level that is not an integer 0..3.
+        """
+        levels = (system, gyro, accel, mag)
+        for name, level in zip(('system', 'gyro', 'accel', 'mag'), levels):
+            if isinstance(level, bool) or not isinstance(level, int) or not 0 <= level <= 3:
+                raise SupervisorError(f'{name} calibration = {level!r}: must be 0..3')
+        self._calibration = (int(system), int(gyro), int(accel), int(mag))
+
     def set_boundary_ready(self, ready: bool) -> None:
         """Whether the plant or the bridge reports it takes commands (pre-arm only)."""
         self._boundary_ready = bool(ready)
@@ -161,6 +208,9 @@ class SupervisorInputs:
                 'imu',
                 age_text('IMU: no sample', now - stamp, 'imu_timeout_s', p.imu_timeout_s),
             )
+        calibration = self._calibration_failure()
+        if calibration is not None:
+            return calibration
         if tilt > p.arm_max_tilt_rad:
             return PrearmFailure(
                 'attitude',
@@ -214,5 +264,61 @@ class SupervisorInputs:
         if not self._boundary_ready:
             return PrearmFailure(
                 'boundary', 'boundary: the plant or bridge has not reported ready'
+            )
+        return self._battery_failure(now)
+
+    def _calibration_failure(self) -> PrearmFailure | None:
+        p = self.params
+        if self._calibration is None:
+            if p.imu_calibration_required:
+                return PrearmFailure(
+                    'imu_calibration',
+                    'IMU calibration: no status yet (supervisor.imu_calibration_required)',
+                )
+            return None
+        levels = self._calibration
+        text = 'sys {}, gyro {}, accel {}, mag {}'.format(*levels)
+        for name, key, level in zip(
+            ('system', 'gyro', 'accel', 'mag'),
+            (
+                'arm_min_system_calibration',
+                'arm_min_gyro_calibration',
+                'arm_min_accel_calibration',
+                'arm_min_mag_calibration',
+            ),
+            levels,
+        ):
+            least = getattr(p, key)
+            if level < least:
+                return PrearmFailure(
+                    'imu_calibration',
+                    f'IMU calibration: {name} {level} < supervisor.{key} = {least} ({text})',
+                )
+        return None
+
+    def _battery_failure(self, now: int) -> PrearmFailure | None:
+        p = self.params
+        if self._battery is None:
+            if p.battery_required:
+                return PrearmFailure(
+                    'battery', 'battery: no reading yet (supervisor.battery_required)'
+                )
+            return None
+        stamp, per_cell, present = self._battery
+        if now - stamp > self._battery_timeout:
+            return PrearmFailure(
+                'battery',
+                age_text(
+                    'battery: no reading', now - stamp, 'battery_timeout_s', p.battery_timeout_s
+                ),
+            )
+        if not present:
+            return PrearmFailure('battery', 'battery: ESC power not present')
+        if per_cell < p.arm_min_cell_voltage_v:
+            return PrearmFailure(
+                'battery',
+                f'battery: {per_cell:.3f} V per cell ({per_cell * p.battery_cells:.2f} V over '
+                f'{p.battery_cells} cells) < supervisor.arm_min_cell_voltage_v = '
+                f'{p.arm_min_cell_voltage_v} V',
             )
         return None

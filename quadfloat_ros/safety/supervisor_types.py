@@ -40,6 +40,7 @@ __all__ = [
     'LIDAR_LOST',
     'LIDAR_LOST_MOTORS_OFF',
     'OUT_OF_BOUNDS',
+    'BATTERY_LOW',
     'ESTOP_CAUSE',
     'FAILSAFE_CAUSES',
     'MOTORS_OFF_CAUSES',
@@ -66,12 +67,20 @@ IMU_STALE = 'imu_stale'
 LIDAR_LOST = 'lidar_lost'
 LIDAR_LOST_MOTORS_OFF = 'lidar_lost_motors_off'
 OUT_OF_BOUNDS = 'out_of_bounds'
+BATTERY_LOW = 'battery_low'
 #: The e-stop, as the cause of a trip (counted and reported with the failsafes).
 ESTOP_CAUSE = 'estop'
 #: Causes of ``failsafe(cause)``.
-FAILSAFE_CAUSES = (TILT, IMU_STALE, LIDAR_LOST, LIDAR_LOST_MOTORS_OFF, OUT_OF_BOUNDS)
+FAILSAFE_CAUSES = (
+    TILT,
+    IMU_STALE,
+    LIDAR_LOST,
+    LIDAR_LOST_MOTORS_OFF,
+    OUT_OF_BOUNDS,
+    BATTERY_LOW,
+)
 #: Failsafe causes that turn the motors off (all but ``lidar_lost``); they latch.
-MOTORS_OFF_CAUSES = (TILT, IMU_STALE, LIDAR_LOST_MOTORS_OFF, OUT_OF_BOUNDS)
+MOTORS_OFF_CAUSES = (TILT, IMU_STALE, LIDAR_LOST_MOTORS_OFF, OUT_OF_BOUNDS, BATTERY_LOW)
 #: Keys of the trip counters.
 TRIP_CAUSES = FAILSAFE_CAUSES + (ESTOP_CAUSE,)
 
@@ -89,6 +98,7 @@ PREARM_CHECKS = (
     'estop',
     'failsafe',
     'imu',
+    'imu_calibration',
     'attitude',
     'lidar_front',
     'lidar_left',
@@ -96,6 +106,7 @@ PREARM_CHECKS = (
     'bounds',
     'setpoint',
     'boundary',
+    'battery',
 )
 #: Kinds of :class:`SupervisorEvent`.
 EVENT_KINDS = (
@@ -280,6 +291,9 @@ class SupervisorStatus:
     :ivar prearm: the first failing pre-arm check at ``stamp_ns``, ``None`` when all pass.
     :ivar events_dropped: events lost because nobody took them.
     :ivar time_regressions: calls whose ``now`` was older than one seen before.
+    :ivar battery_cell_voltage_v: the newest battery reading per cell, else ``None``.
+    :ivar imu_calibration: the newest BNO055 calibration levels (system, gyro, accel,
+        mag), else ``None``.
     """
 
     stamp_ns: int | None
@@ -298,6 +312,8 @@ class SupervisorStatus:
     prearm: PrearmFailure | None
     events_dropped: int
     time_regressions: int
+    battery_cell_voltage_v: float | None = None
+    imu_calibration: tuple[int, int, int, int] | None = None
 
     @property
     def label(self) -> str:
