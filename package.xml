@@ -24,6 +24,8 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <!-- teensy_bridge is a managed node; quadfloat sim and the launch file drive it -->
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <!-- launch/quadfloat.launch.py -->
   <exec_depend>launch</exec_depend>

@@ -157,5 +157,6 @@
       heartbeat_period_s: 0.1           # 10 Hz each way
       hello_period_s: 1.0
       reconnect_period_s: 0.5           # unplugged: retry the port twice a second
+      handshake_timeout_s: 3.0          # configure: the Teensy's HELLO within this, or FAILURE
       clock_window_s: 20.0              # clock fit: 20 s of Teensy time
       clock_bin_s: 0.5                  # least-delayed sample of each 0.5 s

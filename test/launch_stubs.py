@@ -94,6 +94,54 @@ class Node:
         self.kwargs = kwargs
 
 
+class LifecycleNode(Node):
+    """launch_ros.actions.LifecycleNode: a Node whose name and namespace are required."""
+
+    def __init__(self, *, name: str, namespace: str, **kwargs: Any) -> None:
+        super().__init__(name=name, namespace=namespace, **kwargs)
+
+
+class RegisterEventHandler:
+    def __init__(self, event_handler: Any, **kwargs: Any) -> None:
+        self.event_handler = event_handler
+
+
+class OnStateTransition:
+    """launch_ros.event_handlers.OnStateTransition: what it waits for, what it emits."""
+
+    def __init__(
+        self,
+        *,
+        entities: Any,
+        target_lifecycle_node: Any = None,
+        transition: str | None = None,
+        start_state: str | None = None,
+        goal_state: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.entities = list(entities)
+        self.target_lifecycle_node = target_lifecycle_node
+        self.transition, self.start_state, self.goal_state = transition, start_state, goal_state
+
+
+class ChangeState:
+    """launch_ros.events.lifecycle.ChangeState."""
+
+    def __init__(self, *, lifecycle_node_matcher: Any, transition_id: int) -> None:
+        self.lifecycle_node_matcher = lifecycle_node_matcher
+        self.transition_id = transition_id
+
+
+def matches_action(target_action: Any) -> Any:
+    """launch.events.matches_action: a matcher; here it keeps its action to compare."""
+
+    def matcher(action: Any) -> bool:
+        return action is target_action
+
+    matcher.target = target_action  # type: ignore[attr-defined]
+    return matcher
+
+
 def _module(name: str, **attrs: Any) -> types.ModuleType:
     module = types.ModuleType(name)
     module.__dict__.update(attrs)
@@ -110,6 +158,9 @@ def installed() -> Iterator[None]:
         'launch.substitutions',
         'launch_ros',
         'launch_ros.actions',
+        'launch_ros.event_handlers',
+        'launch_ros.events',
+        'launch_ros.events.lifecycle',
     )
     saved = {n: sys.modules.get(n) for n in names}
     sys.modules.update(
@@ -122,13 +173,25 @@ def installed() -> Iterator[None]:
                 DeclareLaunchArgument=DeclareLaunchArgument,
                 OpaqueFunction=OpaqueFunction,
                 EmitEvent=EmitEvent,
+                RegisterEventHandler=RegisterEventHandler,
             ),
-            'launch.events': _module('launch.events', Shutdown=Shutdown),
+            'launch.events': _module(
+                'launch.events', Shutdown=Shutdown, matches_action=matches_action
+            ),
             'launch.substitutions': _module(
                 'launch.substitutions', LaunchConfiguration=LaunchConfiguration
             ),
             'launch_ros': _module('launch_ros'),
-            'launch_ros.actions': _module('launch_ros.actions', Node=Node),
+            'launch_ros.actions': _module(
+                'launch_ros.actions', Node=Node, LifecycleNode=LifecycleNode
+            ),
+            'launch_ros.event_handlers': _module(
+                'launch_ros.event_handlers', OnStateTransition=OnStateTransition
+            ),
+            'launch_ros.events': _module('launch_ros.events'),
+            'launch_ros.events.lifecycle': _module(
+                'launch_ros.events.lifecycle', ChangeState=ChangeState
+            ),
         }
     )
     try:
@@ -147,6 +210,40 @@ def launch_nodes(launch_file: Path, arguments: Mapping[str, str]) -> list[Node]:
     :return: the Node actions, in order, its OpaqueFunctions return.
     :raises KeyError: an argument the launch file does not declare.
     """
+    return [a for a in launch_actions(launch_file, arguments) if isinstance(a, Node)]
+
+
+def lifecycle_startup(actions: list[Any], node: Node) -> list[tuple[str | None, int]]:
+    """The transitions the launch drives ``node`` through, as ``(after state, id)``:
+    ``(None, id)`` emitted at once, ``('inactive', id)`` once it reached that state."""
+    out: list[tuple[str | None, int]] = []
+    for a in actions:
+        if isinstance(a, EmitEvent) and isinstance(a.event, ChangeState):
+            if a.event.lifecycle_node_matcher.target is node:
+                out.append((None, a.event.transition_id))
+        elif isinstance(a, RegisterEventHandler):
+            handler = a.event_handler
+            if handler.target_lifecycle_node is node and handler.start_state is None:
+                for e in handler.entities:
+                    if isinstance(e, EmitEvent) and isinstance(e.event, ChangeState):
+                        out.append((handler.goal_state, e.event.transition_id))
+    return out
+
+
+def configure_failure_ends_the_launch(actions: list[Any], node: Node) -> bool:
+    """Whether a configuring -> unconfigured transition of ``node`` emits Shutdown."""
+    return any(
+        isinstance(a, RegisterEventHandler)
+        and a.event_handler.target_lifecycle_node is node
+        and (a.event_handler.start_state, a.event_handler.goal_state)
+        == ('configuring', 'unconfigured')
+        and any(isinstance(e.event, Shutdown) for e in a.event_handler.entities)
+        for a in actions
+    )
+
+
+def launch_actions(launch_file: Path, arguments: Mapping[str, str]) -> list[Any]:
+    """Every action the launch file's OpaqueFunctions return, in order."""
     with installed():
         spec = importlib.util.spec_from_file_location('quadfloat_launch_under_test', launch_file)
         assert spec is not None and spec.loader is not None
@@ -162,11 +259,11 @@ def launch_nodes(launch_file: Path, arguments: Mapping[str, str]) -> list[Node]:
         if unknown:
             raise KeyError(f'not declared by {launch_file.name}: {sorted(unknown)}')
         context = LaunchContext({**declared, **arguments})
-        nodes: list[Node] = []
+        actions: list[Any] = []
         for entity in description.entities:
             if isinstance(entity, OpaqueFunction):
-                nodes += [a for a in entity.function(context) if isinstance(a, Node)]
-        return nodes
+                actions += list(entity.function(context))
+        return actions
 
 
 def declared_arguments(launch_file: Path) -> dict[str, str | None]:

@@ -152,6 +152,12 @@ class Bridge:
                 ],
             )
         )
+        # A managed node: configure (opens the port, handshakes) and activate, as
+        # quadfloat sim and the launch file drive it.
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        assert self.node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        assert self.node.trigger_activate() == TransitionCallbackReturn.SUCCESS
         self.imu: list[tuple[int, int]] = []  # (stamp ns, received ns)
         self.front: list[float] = []
         ros.probe.create_subscription(
@@ -401,7 +407,7 @@ def test_firmware_watchdog_stops_the_motors_when_the_bridge_is_killed(
 ):
     proc = subprocess.Popen(
         [str(QUADFLOAT), 'node', 'teensy_bridge', '--ros-args', '-p',
-         f'teensy.port:={emulator.device}'],
+         f'teensy.port:={emulator.device}', '-p', 'autostart:=true'],
         env=ros_env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

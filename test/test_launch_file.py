@@ -13,7 +13,13 @@ of options.
 from pathlib import Path
 from typing import Any
 
-from launch_stubs import declared_arguments, launch_nodes
+from launch_stubs import (
+    configure_failure_ends_the_launch,
+    declared_arguments,
+    launch_actions,
+    launch_nodes,
+    lifecycle_startup,
+)
 import pytest
 import yaml
 
@@ -78,9 +84,17 @@ def _from_launch(node: Any) -> Started:
     )
 
 
-def _sim_processes(argv: list[str], monkeypatch) -> list[Started]:
-    """The processes ``quadfloat sim ARGV`` starts, captured at its supervisor."""
+def _sim_processes(argv: list[str], monkeypatch, driven=None) -> list[Started]:
+    """The processes ``quadfloat sim ARGV`` starts, captured at its supervisor (and in
+    ``driven`` the lifecycle transitions it drives, per node)."""
     started: list[list[str]] = []
+
+    def drive(nodes, namespace, **kwargs):
+        if driven is not None:
+            driven.extend((n.name, n.transitions) for n in nodes)
+        return True
+
+    monkeypatch.setattr(launcher, 'drive_lifecycle', drive)
     monkeypatch.setattr(
         launcher.Supervisor,
         'start',
@@ -249,3 +263,30 @@ def test_stubs_leave_no_launch_module_behind():
 
     launch_nodes(LAUNCH_FILE, {})
     assert 'launch' not in sys.modules and 'launch_ros.actions' not in sys.modules
+
+
+def test_with_a_bridge_both_drive_a_managed_bridge_and_never_auto_arm(tmp_path, monkeypatch):
+    """``bridge:=`` and ``--bridge`` start the same graph; the bridge is a LifecycleNode
+    the launch drives configure, then activate once inactive (and a failed configure
+    ends the launch), the transitions quadfloat sim drives through its services; the
+    mixer's auto-arm is off both ways."""
+    from lifecycle_msgs.msg import Transition
+
+    device = str(tmp_path / 'ttyACM0')
+    actions = launch_actions(LAUNCH_FILE, {'bridge': device, 'mode': 'realtime'})
+    nodes = [a for a in actions if hasattr(a, 'executable')]
+    driven: list = []
+    started = _sim_processes(['--bridge', device], monkeypatch, driven)
+    assert [_from_launch(n) for n in nodes] == started
+    bridge = next(n for n in nodes if n.executable == 'teensy_bridge')
+    assert type(bridge).__name__ == 'LifecycleNode' and bridge.name == 'teensy_bridge'
+    assert sorted(lifecycle_startup(actions, bridge), key=str) == sorted(
+        [(None, Transition.TRANSITION_CONFIGURE), ('inactive', Transition.TRANSITION_ACTIVATE)],
+        key=str,
+    )
+    assert configure_failure_ends_the_launch(actions, bridge)
+    assert driven == [('teensy_bridge', ('configure', 'activate'))]
+    assert all(type(n).__name__ == 'Node' for n in nodes if n is not bridge)
+    mixer = next(s for s in started if s[0] == 'mixer')
+    assert mixer[4]['supervisor.auto_arm'] is False
+    assert next(s for s in started if s[0] == 'teensy_bridge')[4]['teensy.port'] == device

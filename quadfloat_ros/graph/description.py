@@ -40,6 +40,8 @@ __all__ = [
     'COMMON_PARAMETERS',
     'MODES',
     'NodeLaunch',
+    'LIFECYCLE_STARTUP',
+    'TRANSITION_GOALS',
     'GraphOptions',
     'Graph',
     'describe_graph',
@@ -69,10 +71,22 @@ class NodeLaunch:
     :ivar overrides: ``{name: value}`` given after the parameters file (``-p``).  A
         string is passed as written (YAML text, as ``-p NAME:=TEXT`` takes it); other
         values are typed.
+    :ivar transitions: a managed (lifecycle) node: the transitions to drive once it
+        has started, in order (:data:`LIFECYCLE_STARTUP`); ``()``: a plain node.
     """
 
     name: str
     overrides: dict[str, Any] = field(default_factory=dict)
+    transitions: tuple[str, ...] = ()
+
+
+#: The managed (lifecycle) nodes of the graph and the transitions that bring each up:
+#: ``quadfloat sim`` calls them through the node's ``change_state`` service (in one
+#: process: directly), the launch file emits them as launch_ros ChangeState events,
+#: each once the previous one has reached its goal state (:data:`TRANSITION_GOALS`).
+LIFECYCLE_STARTUP: Mapping[str, tuple[str, ...]] = {'teensy_bridge': ('configure', 'activate')}
+#: The state each startup transition ends in (lifecycle_msgs' labels).
+TRANSITION_GOALS: Mapping[str, str] = {'configure': 'inactive', 'activate': 'active'}
 
 
 @dataclass(frozen=True)
@@ -218,7 +232,9 @@ def describe_graph(options: GraphOptions) -> Graph:
     if waited:
         overrides['plant']['wait_for_topics'] = waited
     return Graph(
-        nodes=tuple(NodeLaunch(n, overrides.get(n, {})) for n in names),
+        nodes=tuple(
+            NodeLaunch(n, overrides.get(n, {}), LIFECYCLE_STARTUP.get(n, ())) for n in names
+        ),
         params_file=params_file,
         namespace=options.namespace,
         scenario=scenario,

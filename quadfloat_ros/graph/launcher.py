@@ -13,7 +13,10 @@ its own process (default) or all in one process with one executor.  The supervis
 - leaves no orphan: children run in their own session, are killed by the kernel if the
   supervisor itself dies (PR_SET_PDEATHSIG), and are reaped before it returns;
 - with a recorder in the graph (``quadfloat sim --record``), starts it first and the
-  rest once its bag is open (:func:`run_recorded_processes`).
+  rest once its bag is open (:func:`run_recorded_processes`);
+- brings the managed (lifecycle) nodes up, the Teensy bridge's configure then activate
+  (:func:`drive_lifecycle`, :mod:`quadfloat_ros.graph.lifecycle`); a failed transition
+  stops the graph (exit 1).
 
 :func:`run_graph` is the API ``quadfloat sim`` and ``quadfloat paper`` call.
 """
@@ -48,6 +51,7 @@ __all__ = [
     'run_graph_processes',
     'run_graph_in_process',
     'run_recorded_processes',
+    'drive_lifecycle',
 ]
 
 GRACE_S = 5.0
@@ -225,8 +229,37 @@ def run_graph_processes(
     except BaseException:
         sup.stop_all()
         raise
+    managed = [n for n in nodes if n.transitions]
+    if managed:
+        procs = sup.procs
+        up = drive_lifecycle(
+            managed,
+            namespace,
+            alive=lambda: all(p.poll() is None for p in procs.values()),
+            log=log,
+        )
+        if not up:
+            sup.stop_all()
+            return 1
     finisher = 'scenario' if any(n.name == 'scenario' for n in nodes) else None
     return sup.wait(finisher, timeout_s)
+
+
+def drive_lifecycle(
+    nodes: Sequence[NodeLaunch],
+    namespace: str,
+    *,
+    alive: Callable[[], bool],
+    log: Log,
+) -> bool:
+    """Drive the managed nodes' startup transitions through their services.
+
+    :return: whether every one succeeded (see :func:`quadfloat_ros.graph.lifecycle.
+        drive_transitions`).
+    """
+    from quadfloat_ros.graph.lifecycle import drive_transitions
+
+    return drive_transitions(nodes, namespace, alive=alive, log=log)
 
 
 def run_recorded_processes(
@@ -344,6 +377,7 @@ def _run_in_process(
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.lifecycle import TransitionCallbackReturn
 
     from quadfloat_ros.nodes import NODES
     from quadfloat_ros.nodes.runner import make_executor, spin_until_finished, tear_down
@@ -359,6 +393,11 @@ def _run_in_process(
             node = node_cls(cli_args=ros_args(config, namespace, spec.overrides))
             built.append(node)
             executor.add_node(node)
+        for spec, node in zip(nodes, built):
+            for label in spec.transitions:  # a managed node: bring it up
+                if getattr(node, f'trigger_{label}')() != TransitionCallbackReturn.SUCCESS:
+                    log(f'{spec.name}: {label} failed (its log says why): stopping the graph')
+                    return 1
         finisher = next((n for n in built if getattr(n, 'finished', None) is not None), None)
         result = spin_until_finished(
             executor,

@@ -2,24 +2,36 @@
 # SPDX-License-Identifier: Apache-2.0
 """``teensy_bridge``: the real vehicle's Teensy 3.6 in place of the simulated plant.
 
-Owns exactly the plant's boundary topics: publishes ``imu/raw`` (sensor_msgs/Imu),
-``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range), same frames, QoS
-and units as ``plant`` (the IMU's covariances are the real BNO055's, from its data
-sheet and its calibration status: :mod:`quadfloat_ros.bridge.bno055`), each stamped
-with its sample time (the Teensy's ``micros()`` mapped by the link's clock estimate, not
-the arrival time); subscribes
-``motors/thrust_cmd`` (sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame
-with the mixer's arming request (``motors/armed``, std_msgs/Bool, latched).
-No ``/clock`` (real time: the nodes of the graph run on the wall clock) and no ground
-truth.  ``boundary/ready`` (std_msgs/Bool, latched) is true while the link is up.
+A managed (lifecycle) node, as ROS drivers are: built, it holds no port; **configure**
+opens ``teensy.port`` and waits for the handshake (the Teensy's HELLO within
+``teensy.handshake_timeout_s``; a missing device, a port that cannot be opened, no
+HELLO or another protocol version: FAILURE, the reason logged); **activate** starts
+publishing and forwarding commands; **deactivate** sends zero thrust disarmed and
+stops both; **cleanup** and **shutdown** close the port (shutdown from active stops the
+motors first); an error closes it too.  ``quadfloat sim --bridge`` and the launch file
+drive configure then activate; ``autostart`` does it in the node itself (a node run
+alone: the pip stack has no ``ros2 lifecycle``).
+
+Active, it owns exactly the plant's boundary topics: publishes ``imu/raw``
+(sensor_msgs/Imu), ``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range),
+same frames, QoS and units as ``plant`` (the IMU's covariances are the real BNO055's,
+from its data sheet and its calibration status: :mod:`quadfloat_ros.bridge.bno055`),
+each stamped with its sample time (the Teensy's ``micros()`` mapped by the link's
+clock estimate, not the arrival time), and ``imu/calibration`` (std_msgs/UInt8, latched:
+the BNO055's CALIB_STAT byte, at each change); subscribes ``motors/thrust_cmd``
+(sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame with the mixer's
+arming request (``motors/armed``, std_msgs/Bool, latched).  No ``/clock`` (real time:
+the nodes of the graph run on the wall clock) and no ground truth.  ``boundary/ready``
+(std_msgs/Bool, latched) is true while the node is active and the link is up.
 
 The serial port (pyserial; ``teensy.port``, ``teensy.baud``) is read by a thread of its
 own, which publishes as soon as a frame is complete; the protocol and every link rule
 are the pure :class:`quadfloat_ros.bridge.link.Link` (docs/teensy_protocol.md).  A port
-that disappears (unplugged) is retried every ``teensy.reconnect_period_s``; while the
-link is not up nothing is published and no command is sent.  Link statistics (frames,
-errors by kind, resyncs, lost frames, restarts, clock offset and drift, transport lag)
-are the node's ``/diagnostics`` values.
+that disappears (unplugged) once configured is retried every
+``teensy.reconnect_period_s``; while the link is not up nothing is published and no
+command is sent.  Link statistics (frames, errors by kind, resyncs, lost frames,
+restarts, clock offset and drift, transport lag) and the lifecycle state are the node's
+``/diagnostics`` values, in every state.
 """
 
 from __future__ import annotations
@@ -35,15 +47,16 @@ import threading
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 from sensor_msgs.msg import Imu, JointState, Range
 import serial
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, UInt8
 
 from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.bno055 import Calibration, imu_covariances
-from quadfloat_ros.bridge.link import ImuOut, LidarOut, Link, LinkParams, range_value
+from quadfloat_ros.bridge.link import ImuOut, LidarOut, Link, LinkParams, LinkState, range_value
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
@@ -67,10 +80,14 @@ SUMMARY_KEYS = (
 )
 # Longest a write may block the command callback (a Teensy that does not read).
 WRITE_TIMEOUT_S = 0.02
+# Longest the reader thread takes to stop (it wakes every READ_WAIT_S).
+READER_JOIN_S = 2.0
+SUCCESS = TransitionCallbackReturn.SUCCESS
+FAILURE = TransitionCallbackReturn.FAILURE
 
 
-class TeensyBridgeNode(Node):
-    """The serial link to the Teensy: boundary topics out, thrust commands in."""
+class TeensyBridgeNode(LifecycleNode):
+    """The serial link to the Teensy, a managed node: boundary topics out, thrust in."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('teensy_bridge', **kwargs)
@@ -86,6 +103,20 @@ class TeensyBridgeNode(Node):
                 read_only=True,
             ),
         ).value
+        self._autostart = bool(
+            self.declare_parameter(
+                'autostart',
+                False,
+                ParameterDescriptor(
+                    description='configure and activate at start, as a lifecycle manager '
+                    'would (a bridge run alone; quadfloat sim and the launch file drive '
+                    'the transitions themselves); a failed transition ends the node (exit 1)',
+                    read_only=True,
+                ),
+            ).value
+        )
+        #: Done (exit code 1) when ``autostart`` could not bring the node up.
+        self.stopped: Future = Future()
         self._vehicle = cfg['vehicle']
         self._command_timeout_s = cfg['plant'].command_timeout_s
         self._link = Link(
@@ -101,7 +132,12 @@ class TeensyBridgeNode(Node):
         self._port: serial.Serial | None = None
         self._next_open = 0.0
         self._armed = False
-        self._was_up = False
+        self._ready: bool | None = None  # boundary/ready as last published
+        self._active = False
+        self._calibration: int | None = None  # the newest CALIB_STAT byte
+        self._handshake = threading.Event()  # the link left 'waiting' (reader thread)
+        self.inactive_commands = 0  # motors/thrust_cmd received while not active
+        self.unpublished_inactive = 0  # samples received while not active
         self._open_errors = 0
         self._next_summary = 0.0
         self._last_summary: dict[str, float | int | str | None] = {}
@@ -119,11 +155,18 @@ class TeensyBridgeNode(Node):
         self._out_left = messages.range_writer(
             'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
-        self._pub_imu = self.create_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
-        self._pub_front = self.create_publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)
-        self._pub_left = self.create_publisher(Range, 'lidar/left/range', qos.SENSOR_PUB)
+        # Lifecycle publishers: silent unless the node is active.
+        self._pub_imu = self.create_lifecycle_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
+        self._pub_front = self.create_lifecycle_publisher(
+            Range, 'lidar/front/range', qos.SENSOR_PUB
+        )
+        self._pub_left = self.create_lifecycle_publisher(Range, 'lidar/left/range', qos.SENSOR_PUB)
+        self._pub_calibration = self.create_lifecycle_publisher(
+            UInt8, 'imu/calibration', qos.LATCHED
+        )
+        # Said in every state: false unless active with the link up.
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
-        self._pub_ready.publish(Bool(data=False))
+        self._publish_ready()
         self.create_subscription(
             JointState, 'motors/thrust_cmd', self._on_thrust_cmd, qos.COMMAND, raw=True
         )
@@ -143,15 +186,146 @@ class TeensyBridgeNode(Node):
         # health's meters are not thread-safe; deque appends and pops are).
         self._health_later: deque[tuple[str, str, int]] = deque(maxlen=10000)
         self._stop = threading.Event()
+        self._reader: threading.Thread | None = None
+        self.get_logger().info(
+            f'teensy_bridge: unconfigured; configure opens teensy.port {t.port} at {t.baud} baud'
+        )
+        if self._autostart:
+            self._autostart_timer = self.create_timer(0.0, self._on_autostart)
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def lifecycle_state(self) -> str:
+        """``unconfigured``, ``inactive``, ``active``, ``finalized`` (or a transition's)."""
+        return str(self._state_machine.current_state[1])
+
+    def _on_autostart(self) -> None:
+        self.destroy_timer(self._autostart_timer)
+        for label, trigger in (
+            ('configure', self.trigger_configure),
+            ('activate', self.trigger_activate),
+        ):
+            if trigger() != SUCCESS:
+                self.get_logger().error(f'autostart: {label} failed: stopping')
+                self.stopped.set_result(1)
+                return
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the port and wait for the Teensy's HELLO (``teensy.handshake_timeout_s``)."""
+        log = self.get_logger()
+        error = self._open(first=True)
+        if error is not None:
+            log.error(f'configure failed: {error}')
+            return FAILURE
+        self._stop.clear()
+        self._handshake.clear()
         self._reader = threading.Thread(target=self._run, name='teensy-reader', daemon=True)
         self._reader.start()
-        self.get_logger().info(f'teensy_bridge: port {t.port} at {t.baud} baud')
+        # The reader thread sets the event when the link leaves 'waiting' (a HELLO came).
+        self._handshake.wait(self._t.handshake_timeout_s)
+        with self._lock:
+            link_state, hello = self._link.state, self._link.teensy_hello
+        if link_state is LinkState.UP:
+            log.info(f'configured: link up on {self._t.port}; activate to publish and command')
+            return SUCCESS
+        if link_state is LinkState.VERSION_MISMATCH and hello is not None:
+            why = (
+                f'the Teensy speaks protocol version {hello.protocol_version}, this bridge '
+                f'{p.PROTOCOL_VERSION} (firmware {hello.firmware_major}.{hello.firmware_minor}.'
+                f'{hello.firmware_patch} id {hello.firmware_id:08x}): flash the matching firmware'
+            )
+        else:
+            why = (
+                f'no HELLO from the Teensy on {self._t.port} within '
+                f'teensy.handshake_timeout_s = {self._t.handshake_timeout_s} s (link '
+                f'{link_state.value}): is the firmware running?'
+            )
+        log.error(f'configure failed: {why}')
+        self._release()
+        return FAILURE
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Publish the samples and forward the commands."""
+        result = super().on_activate(state)  # the lifecycle publishers
+        self._active = True
+        if self._calibration is not None:
+            self._pub_calibration.publish(UInt8(data=self._calibration))
+        self._publish_ready()
+        self.get_logger().info('active: publishing, forwarding motors/thrust_cmd')
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Zero thrust, disarmed, at once; then publish and forward nothing."""
+        self._active = False
+        self._stop_motors()
+        self._publish_ready()
+        self.get_logger().info('inactive: zero thrust sent disarmed; nothing published')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the port."""
+        self._release()
+        self.get_logger().info(f'unconfigured: teensy.port {self._t.port} closed')
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """From any state: the motors stopped if it was active, the port closed."""
+        if self._active:
+            self._active = False
+            self._stop_motors()
+            super().on_deactivate(state)
+        self._release()
+        self._publish_ready()
+        self.get_logger().info('finalized: port closed')
+        return SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A transition raised: stop the motors, close the port, back to unconfigured."""
+        self._active = False
+        self._stop_motors()
+        self._release()
+        self._publish_ready()
+        self.get_logger().error('error in a transition: motors stopped, port closed')
+        return SUCCESS
+
+    def _stop_motors(self) -> None:
+        with self._lock:
+            # The firmware would stop them within its watchdog; this tells it at once.
+            self._write_locked(self._link.command(ZERO_THRUST, False, None))
+
+    def _release(self) -> None:
+        """Stop the reader thread and close the port (the link closed)."""
+        self._stop.set()
+        if self._reader is not None:
+            self._reader.join(READER_JOIN_S)
+            self._reader = None
+        with self._lock:
+            port, self._port = self._port, None
+            self._link.close(time.time_ns())
+        if port is not None:
+            try:
+                port.close()
+            except (serial.SerialException, OSError):
+                pass
+        self._link.pop_events()  # 'port closed: link lost' is not news here
+        self._handshake.clear()
+
+    def _publish_ready(self) -> None:
+        ready = self._active and self._link.up
+        if ready != self._ready:
+            self._ready = ready
+            self._pub_ready.publish(Bool(data=ready))
 
     # ------------------------------------------------------------------ port
-    def _open(self) -> None:
+    def _open(self, first: bool = False) -> str | None:
+        """Open the port and send HELLO; return why it failed (None: open).
+
+        Every ``teensy.reconnect_period_s`` at most (the reader's retries; ``first``: at
+        once, from configure, which reports the failure itself).
+        """
         now = time.monotonic()
-        if now < self._next_open:
-            return
+        if not first and now < self._next_open:
+            return 'retry not due'
         self._next_open = now + self._t.reconnect_period_s
         try:
             port = serial.Serial(
@@ -159,12 +333,10 @@ class TeensyBridgeNode(Node):
             )
         except (serial.SerialException, OSError, ValueError) as exc:
             self._open_errors += 1
-            if self._open_errors == 1:
-                self.get_logger().error(
-                    f'teensy.port {self._t.port}: cannot open ({exc}); retrying every '
-                    f'{self._t.reconnect_period_s} s'
-                )
-            return
+            why = f'teensy.port {self._t.port}: cannot open ({exc})'
+            if self._open_errors == 1 and not first:
+                self.get_logger().error(f'{why}; retrying every {self._t.reconnect_period_s} s')
+            return why
         try:
             # What the Teensy sent while nobody read waits in the buffers: stale, so never
             # published (its stamps would map to its arrival).
@@ -175,6 +347,7 @@ class TeensyBridgeNode(Node):
             self._port = port
             self._write_locked(self._link.open(time.time_ns()))
         self._open_errors = 0
+        return None
 
     def _close(self, why: str) -> None:
         with self._lock:
@@ -232,6 +405,8 @@ class TeensyBridgeNode(Node):
         if self._write_error is not None:
             why, self._write_error = self._write_error, None
             self._close(f'write failed ({why}): link lost; reconnecting')
+        if self._link.state is not LinkState.WAITING and self._port is not None:
+            self._handshake.set()
         log = self.get_logger()
         for event in self._link.pop_events():
             if event.kind in p.ERROR_KINDS:
@@ -247,10 +422,7 @@ class TeensyBridgeNode(Node):
             else:
                 log.info(text)
         self._log_summary()
-        up = self._link.up
-        if up != self._was_up:
-            self._was_up = up
-            self._pub_ready.publish(Bool(data=up))
+        self._publish_ready()
 
     def _log_summary(self) -> None:
         """Every SUMMARY_PERIOD_S, one line of the error totals if they changed (the
@@ -269,8 +441,14 @@ class TeensyBridgeNode(Node):
             )
 
     def _publish(self, item: ImuOut | LidarOut) -> None:
+        if not self._active:
+            self.unpublished_inactive += 1  # the reader thread's own counter
+            return
         if isinstance(item, ImuOut):
             s = item.sample
+            if s.calibration != self._calibration:
+                self._calibration = s.calibration
+                self._pub_calibration.publish(UInt8(data=s.calibration))
             w, x, y, z = s.quaternion_wxyz
             self._pub_imu.publish(
                 self._imu_writer(s.calibration).write(
@@ -316,6 +494,9 @@ class TeensyBridgeNode(Node):
 
     def _on_thrust_cmd(self, data: bytes) -> None:
         received = time.time_ns()
+        if not self._active:
+            self.inactive_commands += 1  # forwarded only while active
+            return
         try:
             stamp_ns, names, effort = messages.thrust_cmd_from_cdr(data)
             self._health.seen_in('motors/thrust_cmd', stamp_ns)
@@ -359,7 +540,13 @@ class TeensyBridgeNode(Node):
         with self._lock:
             stats = self._link.stats()
         stats['port'] = self._t.port
+        stats['lifecycle_state'] = self.lifecycle_state
         stats['motors_armed'] = self._armed
+        stats['commands_while_inactive'] = self.inactive_commands
+        stats['samples_while_inactive'] = self.unpublished_inactive
+        if self._calibration is not None:
+            c = Calibration.from_byte(self._calibration)
+            stats['imu_calibration'] = c.text()
         return list(stats.items())
 
     def link_stats(self) -> dict[str, float | int | str | None]:
@@ -387,17 +574,11 @@ class TeensyBridgeNode(Node):
         return out
 
     def close(self) -> None:
-        """Disarm the Teensy, stop the reader, close the port; log (and write) the stats."""
-        with self._lock:
-            # A clean stop tells the firmware at once (its watchdog would in 100 ms).
-            self._write_locked(self._link.command(ZERO_THRUST, False, None))
-        self._stop.set()
-        self._reader.join(2.0)
-        if self._port is not None:
-            try:
-                self._port.close()
-            except (serial.SerialException, OSError):
-                pass
+        """Stop the motors, stop the reader, close the port; log (and write) the stats."""
+        if self._active:
+            self._active = False
+            self._stop_motors()  # a clean stop tells the firmware at once
+        self._release()
         stats = self.stats()
         self.get_logger().info(f'teensy link stats: {json.dumps(stats)}')
         if self._stats_path:
@@ -406,7 +587,9 @@ class TeensyBridgeNode(Node):
 
 def main(args=None) -> int:
     """Entry point of ``ros2 run quadfloat_ros teensy_bridge``."""
-    return run_node('teensy_bridge', __doc__.splitlines()[0], TeensyBridgeNode, args)
+    return run_node(
+        'teensy_bridge', __doc__.splitlines()[0], TeensyBridgeNode, args, done_attr='stopped'
+    )
 
 
 if __name__ == '__main__':

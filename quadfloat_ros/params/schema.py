@@ -214,6 +214,13 @@ class TeensyParams:
     reconnect_period_s: float = param(
         0.5, unit='s', min=0.0, min_exclusive=True, doc='retry of a port that is gone'
     )
+    handshake_timeout_s: float = param(
+        3.0,
+        unit='s',
+        min=0.0,
+        min_exclusive=True,
+        doc="configure: the Teensy's HELLO must come within this (it repeats it at 1 Hz)",
+    )
     clock_window_s: float = param(
         20.0,
         unit='s',

@@ -1,0 +1,330 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""``teensy_bridge`` is a managed (lifecycle) node (issue 19, item 7).
+
+Walked transition by transition against the host build of the firmware on a pty
+(``bridge/emulator.py``, as test_hil.py does), checking what the ESCs get at each:
+unconfigured, no port; configure opens it and handshakes, nothing published and no
+command forwarded while inactive; activate publishes and forwards; deactivate sends zero
+thrust disarmed at once; cleanup closes the port (no file descriptor of this process on
+the device any more); shutdown from active stops the motors and closes the port.  And
+configure fails, saying why, on a missing device, a Teensy of another protocol version
+and a port where no Teensy answers.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import shutil
+import threading
+import time
+
+import pytest
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from rosprobe import thrust_cdr
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool, UInt8
+
+from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.emulator import Emulator, build_firmware, open_pty
+from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.ros import qos
+
+CFG = load_config()
+SUCCESS = TransitionCallbackReturn.SUCCESS
+FAILURE = TransitionCallbackReturn.FAILURE
+ZERO = (0.0, 0.0, 0.0, 0.0)
+THRUSTS = (0.5, 1.0, 1.5, 2.0)
+
+
+@pytest.fixture(scope='module')
+def cpp_firmware(tmp_path_factory):
+    if shutil.which('g++') is None:
+        pytest.skip('g++ not installed: the host firmware cannot be built')
+    return build_firmware(tmp_path_factory.mktemp('firmware'))
+
+
+@pytest.fixture
+def emulator(cpp_firmware):
+    emu = Emulator(CFG, cpp_firmware).start()
+    try:
+        yield emu
+    finally:
+        emu.stop()
+
+
+def make_bridge(ros, port: str, **params):
+    from quadfloat_ros.nodes.teensy_bridge import TeensyBridgeNode
+
+    overrides = [Parameter('teensy.port', value=port)]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    return ros.add(
+        TeensyBridgeNode(
+            context=ros.context,
+            cli_args=['--ros-args', '--params-file', str(default_config_path())],
+            parameter_overrides=overrides,
+        )
+    )
+
+
+def fds_on(device: str) -> list[str]:
+    """This process's file descriptors open on ``device`` (a pty slave)."""
+    target = os.path.realpath(device)
+    out = []
+    for fd in os.listdir('/proc/self/fd'):
+        try:
+            if os.readlink(f'/proc/self/fd/{fd}') == target:
+                out.append(fd)
+        except OSError:
+            pass
+    return out
+
+
+def test_every_transition_against_the_emulator_and_what_the_escs_get(ros, emulator):
+    imu = ros.listen(Imu, 'imu/raw', qos.SENSOR_SUB)
+    ready = ros.listen(Bool, 'boundary/ready', qos.LATCHED)
+    calibration = ros.listen(UInt8, 'imu/calibration', qos.LATCHED)
+    cmd = ros.publisher(JointState, 'motors/thrust_cmd', qos.COMMAND)
+    armed = ros.publisher(Bool, 'motors/armed', qos.LATCHED)
+    bridge = make_bridge(ros, emulator.device)
+    # The emulator's own descriptors on its pty slave, before the bridge opens it.
+    own = set(fds_on(emulator.device))
+
+    def opened() -> set[str]:
+        return set(fds_on(emulator.device)) - own
+
+    def command_for(seconds: float, thrusts=THRUSTS, until=None) -> bool:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            cmd.publish(thrust_cdr(time.time_ns(), thrusts))
+            ros.spin_until(lambda: False, 0.01)
+            if until is not None and until():
+                return True
+        return until is None
+
+    def at_thrust() -> bool:
+        return all(abs(a - b) <= 0.03 for a, b in zip(emulator.thrusts_n, THRUSTS))
+
+    # Unconfigured: no port, nothing out.
+    assert bridge.lifecycle_state == 'unconfigured'
+    assert not opened() and bridge.link_stats()['state'] == 'closed'
+    assert ros.spin_until(lambda: ready) and not ready[-1].data
+    # Configure: the port open, the handshake done; inactive publishes nothing and
+    # forwards no command, whatever motors/armed says.
+    assert bridge.trigger_configure() == SUCCESS
+    assert bridge.lifecycle_state == 'inactive' and bridge.link_stats()['state'] == 'up'
+    assert len(opened()) == 1
+    armed.publish(Bool(data=True))
+    assert ros.spin_until(lambda: bridge.link_stats()['teensy_armed'] is not None)
+    command_for(0.5)
+    assert emulator.thrusts_n == ZERO and not imu and not ready[-1].data
+    assert bridge.inactive_commands > 0 and bridge.link_stats()['commands_sent'] == 0
+    # Activate: samples out (and the calibration byte, latched), commands forwarded.
+    assert bridge.trigger_activate() == SUCCESS
+    assert bridge.lifecycle_state == 'active'
+    assert ros.spin_until(lambda: len(imu) >= 10), 'no imu/raw while active'
+    assert ros.spin_until(lambda: ready[-1].data) and ros.spin_until(lambda: calibration)
+    assert calibration[-1].data == 0xFF
+    assert command_for(10.0, until=at_thrust), emulator.thrusts_n
+    # Deactivate: zero thrust disarmed at once (the host's request, not the firmware's
+    # 100 ms watchdog), then nothing forwarded and nothing published.
+    assert bridge.trigger_deactivate() == SUCCESS
+    assert bridge.lifecycle_state == 'inactive'
+    assert ros.spin_until(lambda: emulator.thrusts_n == ZERO, 5.0), emulator.thrusts_n
+    assert ros.spin_until(
+        lambda: (a := bridge._link.teensy_arming) is not None and a.state == p.ArmState.DISARMED
+    )
+    assert bridge._link.teensy_arming.reason == p.ArmReason.HOST_REQUEST
+    assert ros.spin_until(lambda: not ready[-1].data)
+    n = len(imu)
+    ros.spin_until(lambda: False, 0.1)  # what was on its way when it deactivated
+    n = len(imu)
+    assert command_for(0.5) and emulator.thrusts_n == ZERO
+    assert len(imu) == n
+    # Active again, then cleanup: the port is closed.
+    assert bridge.trigger_activate() == SUCCESS
+    assert command_for(10.0, until=at_thrust), emulator.thrusts_n
+    assert bridge.trigger_deactivate() == SUCCESS
+    assert bridge.trigger_cleanup() == SUCCESS
+    assert bridge.lifecycle_state == 'unconfigured'
+    assert not opened() and bridge.link_stats()['state'] == 'closed'
+    assert ros.spin_until(lambda: emulator.thrusts_n == ZERO, 5.0)
+    # Configure and activate again (a new session), then shut down from active: the
+    # motors stop and the port closes.
+    assert bridge.trigger_configure() == SUCCESS and len(opened()) == 1
+    assert bridge.trigger_activate() == SUCCESS
+    assert command_for(10.0, until=at_thrust), emulator.thrusts_n
+    assert bridge.trigger_shutdown() == SUCCESS
+    assert bridge.lifecycle_state == 'finalized'
+    assert not opened()
+    assert ros.spin_until(lambda: emulator.thrusts_n == ZERO, 5.0)
+    assert bridge._link.counters['opens'] == 2
+    bridge.close()
+
+
+def test_lifecycle_services_drive_the_bridge(ros, emulator):
+    """The same transitions through the node's lifecycle services (what a launch
+    file's ChangeState events and quadfloat sim call)."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    bridge = make_bridge(ros, emulator.device)
+    change = ros.probe.create_client(ChangeState, 'teensy_bridge/change_state')
+    get = ros.probe.create_client(GetState, 'teensy_bridge/get_state')
+    assert ros.spin_until(lambda: change.service_is_ready() and get.service_is_ready())
+
+    def transition(tid: int) -> bool:
+        future = change.call_async(ChangeState.Request(transition=Transition(id=tid)))
+        assert ros.spin_until(future.done)
+        return future.result().success
+
+    def state() -> str:
+        future = get.call_async(GetState.Request())
+        assert ros.spin_until(future.done)
+        return future.result().current_state.label
+
+    assert state() == 'unconfigured'
+    assert transition(Transition.TRANSITION_CONFIGURE) and state() == 'inactive'
+    assert transition(Transition.TRANSITION_ACTIVATE) and state() == 'active'
+    assert transition(Transition.TRANSITION_DEACTIVATE) and state() == 'inactive'
+    assert transition(Transition.TRANSITION_CLEANUP) and state() == 'unconfigured'
+    bridge.close()
+
+
+def test_configure_fails_on_a_missing_device_saying_so(ros, tmp_path, capfd):
+    bridge = make_bridge(ros, str(tmp_path / 'ttyNONE'))
+    assert bridge.trigger_configure() == FAILURE
+    assert bridge.lifecycle_state == 'unconfigured'
+    err = capfd.readouterr().err
+    assert f'configure failed: teensy.port {tmp_path / "ttyNONE"}: cannot open' in err, err
+    bridge.close()
+
+
+class FakeTeensy:
+    """A pty whose other end says HELLO with ``version`` ten times a second (or never)."""
+
+    def __init__(self, version: int | None) -> None:
+        self.master, self.slave, self.device = open_pty()
+        self._version = version
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        seq = 0
+        while not self._stop.wait(0.1):
+            try:
+                os.read(self.master, 4096) if _readable(self.master) else None
+                if self._version is not None:
+                    os.write(self.master, p.encode(p.Hello(protocol_version=self._version), seq))
+                    seq += 1
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+        for fd in (self.master, self.slave):
+            os.close(fd)
+
+
+def _readable(fd: int) -> bool:
+    import select
+
+    return bool(select.select([fd], [], [], 0)[0])
+
+
+@pytest.mark.parametrize(
+    'version,reason',
+    [
+        (
+            p.PROTOCOL_VERSION + 1,
+            f'configure failed: the Teensy speaks protocol version {p.PROTOCOL_VERSION + 1}, '
+            f'this bridge {p.PROTOCOL_VERSION}',
+        ),
+        (None, 'configure failed: no HELLO from the Teensy on'),
+    ],
+)
+def test_configure_fails_on_another_protocol_version_or_silence(ros, capfd, version, reason):
+    teensy = FakeTeensy(version)
+    try:
+        bridge = make_bridge(ros, teensy.device, **{'teensy.handshake_timeout_s': 1.0})
+        started = time.monotonic()
+        assert bridge.trigger_configure() == FAILURE
+        assert time.monotonic() - started < 3.0
+        assert bridge.lifecycle_state == 'unconfigured'
+        assert not fds_on(teensy.device)[1:]  # only the FakeTeensy's own slave fd is left
+        err = capfd.readouterr().err
+        assert reason in err, err
+        bridge.close()
+    finally:
+        teensy.close()
+
+
+def test_autostart_configures_and_activates_a_bridge_run_alone(ros, emulator):
+    bridge = make_bridge(ros, emulator.device, autostart=True)
+    assert ros.spin_until(lambda: bridge.lifecycle_state == 'active', 10.0)
+    bridge.close()
+    missing = make_bridge(ros, str(Path('/nonexistent') / 'tty'), autostart=True)
+    assert ros.spin_until(missing.stopped.done) and missing.stopped.result() == 1
+    missing.close()
+
+
+QUADFLOAT = Path(__import__('sys').executable).with_name('quadfloat')
+
+
+@pytest.mark.parametrize('single_process', [False, True])
+def test_quadfloat_sim_stops_when_the_bridge_cannot_configure(ros_env, tmp_path, single_process):
+    """``quadfloat sim --bridge`` drives configure (through the bridge's service, or
+    directly in one process); a missing device fails it: the bridge says why and the
+    graph stops with exit code 1, instead of running without a vehicle."""
+    import subprocess
+
+    device = tmp_path / 'ttyNONE'
+    out = subprocess.run(
+        [str(QUADFLOAT), 'sim', '--scenario', 'hold', '--bridge', str(device),
+         '--duration', '30', '--timeout', '60', *(['--single-process'] * single_process)],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )  # fmt: skip
+    text = out.stdout + out.stderr
+    assert out.returncode == 1, text[-3000:]
+    assert f'configure failed: teensy.port {device}: cannot open' in text, text[-3000:]
+    assert 'teensy_bridge: configure failed (its log says why): stopping the graph' in text
+    assert 'Traceback' not in text, text[-3000:]
+
+
+def test_quadfloat_sim_configures_and_activates_the_bridge(ros, ros_env, emulator, tmp_path):
+    """Against the emulator: ``quadfloat sim --bridge`` brings the bridge to active (its
+    boundary/ready true, imu/raw flowing) and the mixer never arms by itself."""
+    import subprocess
+
+    ready = ros.listen(Bool, 'boundary/ready', qos.LATCHED)
+    imu = ros.listen(Imu, 'imu/raw', qos.SENSOR_SUB)
+    armed = ros.listen(Bool, 'motors/armed', qos.LATCHED)
+    log = tmp_path / 'sim.log'
+    proc = subprocess.Popen(
+        [str(QUADFLOAT), 'sim', '--scenario', 'hold', '--bridge', emulator.device,
+         '--duration', '8', '--timeout', '60'],
+        env=ros_env,
+        stdout=log.open('w'),
+        stderr=subprocess.STDOUT,
+    )  # fmt: skip
+    try:
+        assert ros.spin_until(lambda: ready and ready[-1].data, 40.0), log.read_text()[-3000:]
+        assert ros.spin_until(lambda: len(imu) >= 50, 10.0)
+        assert proc.wait(60) == 0, log.read_text()[-3000:]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+    text = log.read_text()
+    assert 'quadfloat sim: teensy_bridge: configure -> inactive' in text, text[-3000:]
+    assert 'quadfloat sim: teensy_bridge: activate -> active' in text
+    assert 'supervisor: auto-arm off' in text
+    assert armed and not any(m.data for m in armed)
+    assert emulator.thrusts_n == ZERO
