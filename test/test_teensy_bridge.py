@@ -276,3 +276,27 @@ def test_graph_with_a_bridge_has_no_plant_and_runs_on_the_wall_clock():
     assert 'supervisor.auto_arm' not in describe_graph(GraphOptions()).node('mixer').overrides
     with pytest.raises(ConfigError, match='real time, not in lockstep'):
         describe_graph(GraphOptions(mode='lockstep', bridge='/dev/ttyACM0'))
+
+
+# ----------------------------------------------------------------------------- battery
+def test_battery_reading_is_a_battery_state_that_says_what_is_not_measured():
+    from sensor_msgs.msg import BatteryState
+
+    from quadfloat_ros.bridge import battery as b
+
+    assert (b.POWER_SUPPLY_STATUS_UNKNOWN, b.POWER_SUPPLY_STATUS_DISCHARGING) == (
+        BatteryState.POWER_SUPPLY_STATUS_UNKNOWN,
+        BatteryState.POWER_SUPPLY_STATUS_DISCHARGING,
+    )
+    assert b.POWER_SUPPLY_HEALTH_UNKNOWN == BatteryState.POWER_SUPPLY_HEALTH_UNKNOWN
+    assert b.POWER_SUPPLY_TECHNOLOGY_LIPO == BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO
+    r = b.battery_reading(14.812, True, 4)
+    assert r.voltage_v == 14.812 and r.present
+    assert len(r.cell_voltage_v) == 4 and all(math.isnan(v) for v in r.cell_voltage_v)
+    assert r.power_supply_status == BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+    off = b.battery_reading(0.2, False, 4)
+    assert not off.present and off.power_supply_status == 0
+    for bad in ({'cells': 0}, {'voltage_v': float('nan')}):
+        args = {'voltage_v': 14.8, 'esc_power_present': True, 'cells': 4, **bad}
+        with pytest.raises(ValueError, match='must be'):
+            b.battery_reading(**args)
