@@ -5,7 +5,8 @@
 Walked transition by transition against the host build of the firmware on a pty
 (``bridge/emulator.py``, as test_hil.py does), checking what the ESCs get at each:
 unconfigured, no port; configure opens it and handshakes, nothing published and no
-command forwarded while inactive; activate publishes and forwards; deactivate sends zero
+command forwarded while inactive; activate publishes and forwards (but never arms: an
+arming request older than it must go false and true again); deactivate sends zero
 thrust disarmed at once; cleanup closes the port (no file descriptor of this process on
 the device any more); shutdown from active stops the motors and closes the port.  And
 configure fails, saying why, on a missing device, a Teensy of another protocol version
@@ -48,7 +49,9 @@ def cpp_firmware(tmp_path_factory):
 
 @pytest.fixture
 def emulator(cpp_firmware):
-    emu = Emulator(CFG, cpp_firmware).start()
+    # A 0.5 s command watchdog: what is tested is the bridge's transitions, and a loaded
+    # test machine can hold a command back for more than the firmware's 0.1 s.
+    emu = Emulator(CFG, cpp_firmware, command_timeout_s=0.5).start()
     try:
         yield emu
     finally:
@@ -121,17 +124,31 @@ def test_every_transition_against_the_emulator_and_what_the_escs_get(ros, emulat
     command_for(0.5)
     assert emulator.thrusts_n == ZERO and not imu and not ready[-1].data
     assert bridge.inactive_commands > 0 and bridge.link_stats()['commands_sent'] == 0
-    # Activate: samples out (and the calibration byte, latched), commands forwarded.
+    # Activate: samples out (and the calibration byte, latched), commands forwarded;
+    # but activation never arms: the request that was already true is not forwarded
+    # until it goes false and true again.
     assert bridge.trigger_activate() == SUCCESS
     assert bridge.lifecycle_state == 'active'
     assert ros.spin_until(lambda: len(imu) >= 10), 'no imu/raw while active'
     assert ros.spin_until(lambda: ready[-1].data) and ros.spin_until(lambda: calibration)
     assert calibration[-1].data == 0xFF
+    assert command_for(0.5) and emulator.thrusts_n == ZERO
+    assert bridge.link_stats()['commands_sent'] > 0
+
+    def rearm() -> None:
+        armed.publish(Bool(data=False))
+        assert ros.spin_until(lambda: not bridge._armed)
+        armed.publish(Bool(data=True))
+        assert ros.spin_until(lambda: bridge._armed)
+
+    rearm()
     assert command_for(10.0, until=at_thrust), emulator.thrusts_n
-    # Deactivate: zero thrust disarmed at once (the host's request, not the firmware's
-    # 100 ms watchdog), then nothing forwarded and nothing published.
+    # Deactivate: one command, zero thrust disarmed, at once (the host's request: the
+    # firmware's watchdog would take 0.5 s here), then nothing forwarded or published.
+    sent = bridge.link_stats()['commands_sent']
     assert bridge.trigger_deactivate() == SUCCESS
     assert bridge.lifecycle_state == 'inactive'
+    assert bridge.link_stats()['commands_sent'] == sent + 1
     assert ros.spin_until(lambda: emulator.thrusts_n == ZERO, 5.0), emulator.thrusts_n
     assert ros.spin_until(
         lambda: (a := bridge._link.teensy_arming) is not None and a.state == p.ArmState.DISARMED
@@ -142,9 +159,11 @@ def test_every_transition_against_the_emulator_and_what_the_escs_get(ros, emulat
     ros.spin_until(lambda: False, 0.1)  # what was on its way when it deactivated
     n = len(imu)
     assert command_for(0.5) and emulator.thrusts_n == ZERO
-    assert len(imu) == n
-    # Active again, then cleanup: the port is closed.
+    assert len(imu) == n and bridge.link_stats()['commands_sent'] == sent + 1
+    # Active again (armed afresh), then cleanup: the port is closed.
     assert bridge.trigger_activate() == SUCCESS
+    assert command_for(0.3) and emulator.thrusts_n == ZERO
+    rearm()
     assert command_for(10.0, until=at_thrust), emulator.thrusts_n
     assert bridge.trigger_deactivate() == SUCCESS
     assert bridge.trigger_cleanup() == SUCCESS
@@ -155,6 +174,7 @@ def test_every_transition_against_the_emulator_and_what_the_escs_get(ros, emulat
     # motors stop and the port closes.
     assert bridge.trigger_configure() == SUCCESS and len(opened()) == 1
     assert bridge.trigger_activate() == SUCCESS
+    rearm()
     assert command_for(10.0, until=at_thrust), emulator.thrusts_n
     assert bridge.trigger_shutdown() == SUCCESS
     assert bridge.lifecycle_state == 'finalized'
@@ -326,5 +346,6 @@ def test_quadfloat_sim_configures_and_activates_the_bridge(ros, ros_env, emulato
     assert 'quadfloat sim: teensy_bridge: configure -> inactive' in text, text[-3000:]
     assert 'quadfloat sim: teensy_bridge: activate -> active' in text
     assert 'supervisor: auto-arm off' in text
+    assert 'quadfloat sim: a real vehicle: supervisor.auto_arm is off' in text
     assert armed and not any(m.data for m in armed)
     assert emulator.thrusts_n == ZERO

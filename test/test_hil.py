@@ -417,6 +417,9 @@ def test_firmware_watchdog_stops_the_motors_when_the_bridge_is_killed(
     try:
         armed = ros.publisher(Bool, 'motors/armed', qos.LATCHED)
         cmd = ros.publisher(JointState, 'motors/thrust_cmd', qos.COMMAND)
+        # Arm once the bridge is active (autostart): activation itself never arms.
+        ready = ros.listen(Bool, 'boundary/ready', qos.LATCHED)
+        assert ros.spin_until(lambda: ready and ready[-1].data, 20.0), 'bridge not active'
         armed.publish(armed_msg(True))
         deadline = time.monotonic() + 20.0
         while emulator.thrusts_n[0] < 0.9 and time.monotonic() < deadline:

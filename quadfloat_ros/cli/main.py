@@ -167,6 +167,14 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         f'{", ".join(n.name for n in graph.nodes)}',
         flush=True,
     )
+    if getattr(args, 'bridge', None):
+        ns = args.namespace.rstrip('/')
+        print(
+            'quadfloat sim: a real vehicle: supervisor.auto_arm is off, and the battery and '
+            'IMU calibration pre-arm checks are required; arm with the '
+            f'{ns}/arm service (std_srvs/SetBool, data: true)',
+            flush=True,
+        )
     from quadfloat_ros.cli.progress import start_sim_progress
 
     # Sim time, real-time factor and ETA from the graph's /clock, on stderr.

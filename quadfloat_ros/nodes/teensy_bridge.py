@@ -20,7 +20,9 @@ each stamped with its sample time (the Teensy's ``micros()`` mapped by the link'
 clock estimate, not the arrival time), and ``imu/calibration`` (std_msgs/UInt8, latched:
 the BNO055's CALIB_STAT byte, at each change); subscribes ``motors/thrust_cmd``
 (sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame with the mixer's
-arming request (``motors/armed``, std_msgs/Bool, latched).  No ``/clock`` (real time:
+arming request (``motors/armed``, std_msgs/Bool, latched; activation never arms: a
+request already true when it activates is forwarded only after it went false and true
+again).  No ``/clock`` (real time:
 the nodes of the graph run on the wall clock) and no ground truth.  ``boundary/ready``
 (std_msgs/Bool, latched) is true while the node is active and the link is up.
 
@@ -132,6 +134,9 @@ class TeensyBridgeNode(LifecycleNode):
         self._port: serial.Serial | None = None
         self._next_open = 0.0
         self._armed = False
+        # Activation never arms: an arming request older than it is not forwarded until
+        # motors/armed goes false and true again (a disarm, then an arm).
+        self._arm_blocked = False
         self._ready: bool | None = None  # boundary/ready as last published
         self._active = False
         self._calibration: int | None = None  # the newest CALIB_STAT byte
@@ -247,6 +252,12 @@ class TeensyBridgeNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Publish the samples and forward the commands."""
         result = super().on_activate(state)  # the lifecycle publishers
+        self._arm_blocked = self._armed
+        if self._arm_blocked:
+            self.get_logger().warning(
+                'motors/armed was already true: the motors stay disarmed until it goes '
+                'false and true again (disarm, then arm)'
+            )
         self._active = True
         if self._calibration is not None:
             self._pub_calibration.publish(UInt8(data=self._calibration))
@@ -488,6 +499,8 @@ class TeensyBridgeNode(LifecycleNode):
     # ------------------------------------------------------------------ commands
     def _on_armed(self, msg: Bool) -> None:
         armed = bool(msg.data)
+        if not armed:
+            self._arm_blocked = False  # a disarm: the next arming request is a fresh one
         if armed != self._armed:
             self._armed = armed
             self.get_logger().info(f'motors/armed: {"armed" if armed else "disarmed"}')
@@ -518,7 +531,8 @@ class TeensyBridgeNode(LifecycleNode):
         if not all(math.isfinite(v) for v in thrusts):
             thrusts = ZERO_THRUST
         with self._lock:
-            self._write_locked(self._link.command(thrusts, self._armed, stamp_ns))
+            armed = self._armed and not self._arm_blocked
+            self._write_locked(self._link.command(thrusts, armed, stamp_ns))
             written = self._link.up
         if written:
             self.command_latencies_ns.append(time.time_ns() - received)
