@@ -40,6 +40,8 @@ __all__ = [
     'COMMON_PARAMETERS',
     'MODES',
     'NodeLaunch',
+    'LIFECYCLE_STARTUP',
+    'TRANSITION_GOALS',
     'GraphOptions',
     'Graph',
     'describe_graph',
@@ -69,10 +71,22 @@ class NodeLaunch:
     :ivar overrides: ``{name: value}`` given after the parameters file (``-p``).  A
         string is passed as written (YAML text, as ``-p NAME:=TEXT`` takes it); other
         values are typed.
+    :ivar transitions: a managed (lifecycle) node: the transitions to drive once it
+        has started, in order (:data:`LIFECYCLE_STARTUP`); ``()``: a plain node.
     """
 
     name: str
     overrides: dict[str, Any] = field(default_factory=dict)
+    transitions: tuple[str, ...] = ()
+
+
+#: The managed (lifecycle) nodes of the graph and the transitions that bring each up:
+#: ``quadfloat sim`` calls them through the node's ``change_state`` service (in one
+#: process: directly), the launch file emits them as launch_ros ChangeState events,
+#: each once the previous one has reached its goal state (:data:`TRANSITION_GOALS`).
+LIFECYCLE_STARTUP: Mapping[str, tuple[str, ...]] = {'teensy_bridge': ('configure', 'activate')}
+#: The state each startup transition ends in (lifecycle_msgs' labels).
+TRANSITION_GOALS: Mapping[str, str] = {'configure': 'inactive', 'activate': 'active'}
 
 
 @dataclass(frozen=True)
@@ -89,8 +103,10 @@ class GraphOptions:
     :ivar seed: overrides ``plant.seed``.
     :ivar stats: the plant writes its counters (JSON) here.
     :ivar record: record every topic into this new bag directory.
-    :ivar bridge: the Teensy's serial device: ``teensy_bridge`` replaces the plant and
-        every node runs on the wall clock (no ``/clock``; ``realtime`` only).
+    :ivar bridge: the Teensy's serial device: ``teensy_bridge`` replaces the plant,
+        every node runs on the wall clock (no ``/clock``; ``realtime`` only),
+        ``supervisor.auto_arm`` is forced off (a user arms: the mixer's ``arm`` service)
+        and the battery and IMU calibration pre-arm checks are required.
     :ivar view: serve the graph to Foxglove on this port (the ``view`` node, started
         first; 0: any free port); ``None``: no view.
     """
@@ -177,6 +193,13 @@ def describe_graph(options: GraphOptions) -> Graph:
         # boundary topics, and with no /clock every node runs on the wall clock.
         names.append('teensy_bridge')
         overrides['teensy_bridge'] = {'teensy.port': str(options.bridge)}
+        # A real vehicle is never armed by the host by itself: only the arm service
+        # arms it, whatever the parameters file says (the mixer logs it at its start).
+        overrides['mixer']['supervisor.auto_arm'] = False
+        # And the vehicle's own pre-arm rules apply from the start: no arming before the
+        # bridge has reported the battery and the BNO055's calibration.
+        overrides['mixer']['supervisor.battery_required'] = True
+        overrides['mixer']['supervisor.imu_calibration_required'] = True
         overrides['scenario']['wall_clock'] = True
         for name in names:
             overrides.setdefault(name, {})['use_sim_time'] = False
@@ -209,7 +232,9 @@ def describe_graph(options: GraphOptions) -> Graph:
     if waited:
         overrides['plant']['wait_for_topics'] = waited
     return Graph(
-        nodes=tuple(NodeLaunch(n, overrides.get(n, {})) for n in names),
+        nodes=tuple(
+            NodeLaunch(n, overrides.get(n, {}), LIFECYCLE_STARTUP.get(n, ())) for n in names
+        ),
         params_file=params_file,
         namespace=options.namespace,
         scenario=scenario,

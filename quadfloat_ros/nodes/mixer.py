@@ -15,17 +15,24 @@ node: the wrench is gated (position loop off while no valid position is fresh), 
 thrusts are filtered (zero unless armed) before ``motors/thrust_cmd``, and the achieved
 wrench is that of the filtered thrusts.  It is fed ``imu/data``, both ranges,
 ``lidar/pose`` and ``setpoint`` (open loop, ``setpoint_from_wrench``: the request's
-stamp) and ``boundary/ready`` (std_msgs/Bool, latched: the plant or a bridge says it
-takes commands; a pre-arm check).  In lockstep (``plant.mode``) the request stamped t
-is answered only once ``boundary/ready``, ``imu/data`` t, a setpoint stamped at or
-before t and, at a LiDAR tick (the plant's schedule), ``lidar/pose`` t and both ranges t
-are in: the answer never depends on arrival order.  Its rates, rejected wrenches and
+stamp), ``boundary/ready`` (std_msgs/Bool, latched: the plant or a bridge says it
+takes commands; a pre-arm check), and from a bridge ``battery`` (sensor_msgs/
+BatteryState: the low-voltage pre-arm check and failsafe) and ``imu/calibration``
+(std_msgs/UInt8, latched: the BNO055's CALIB_STAT byte; a pre-arm check).  In lockstep
+(``plant.mode``) the request stamped t is answered only once ``boundary/ready``,
+``imu/data`` t, a setpoint stamped at or before t and, at a LiDAR tick (the plant's
+schedule), ``lidar/pose`` t and both ranges t are in: the answer never depends on
+arrival order.  Its rates, rejected wrenches and
 commands and the supervisor's entry go to ``/diagnostics`` (``ros/diagnostics_pub.py``).
 
 Services ``arm`` (std_srvs/SetBool: true arms if the pre-arm checks pass, false
 disarms), ``estop`` and ``reset_estop`` (std_srvs/Trigger); the supervisor's state is
 published latched on ``supervisor/state`` (diagnostic_msgs/DiagnosticStatus) at every
-change of state, trip or failing pre-arm check.
+change of state, trip or failing pre-arm check, and whether thrust may flow (the
+supervisor's ``motors_enabled``) latched on ``motors/armed`` (std_msgs/Bool) at every
+change of it: the arming request a bridge forwards to the vehicle.  With
+``supervisor.auto_arm`` false (the graph forces it with a bridge) only the ``arm``
+service arms, which the node says at its start.
 """
 
 from __future__ import annotations
@@ -39,10 +46,11 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStam
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import Imu, JointState, Range
-from std_msgs.msg import Bool
+from sensor_msgs.msg import BatteryState, Imu, JointState, Range
+from std_msgs.msg import Bool, UInt8
 from std_srvs.srv import SetBool, Trigger
 
+from quadfloat_ros.bridge.bno055 import Calibration
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.model.mixer import Mixer
@@ -106,10 +114,22 @@ class MixerNode(Node):
         self._last_now = -1
         self._state_key: tuple[str, str | None, str | None] | None = None
         self._pub_state = self.create_publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
+        # The arming request of the boundary (a bridge forwards it to the Teensy): its own
+        # latched topic, so a late bridge gets the newest value at once.
+        self._pub_armed = self.create_publisher(Bool, 'motors/armed', qos.LATCHED)
+        self._armed_sent: bool | None = None
         self.create_service(SetBool, 'arm', self._on_arm)
         self.create_service(Trigger, 'estop', self._on_estop)
         self.create_service(Trigger, 'reset_estop', self._on_reset_estop)
         self._publish_state()
+        if cfg['supervisor'].auto_arm:
+            self.get_logger().info(
+                'supervisor: auto-arm on: arms once, when the pre-arm checks first pass'
+            )
+        else:
+            self.get_logger().info(
+                'supervisor: auto-arm off: only the arm service (std_srvs/SetBool) arms'
+            )
         # /diagnostics: rates, faults and the supervisor's entry (1 Hz of wall time).
         self._diag = NodeDiagnostics(
             self,
@@ -163,6 +183,9 @@ class MixerNode(Node):
         )
         self.create_subscription(PoseStamped, 'setpoint', self._on_setpoint, qos.SETPOINT)
         self.create_subscription(Bool, 'boundary/ready', self._on_boundary_ready, qos.LATCHED)
+        # The vehicle's battery and IMU calibration (a bridge; a simulation has neither).
+        self.create_subscription(BatteryState, 'battery', self._on_battery, qos.SENSOR_SUB)
+        self.create_subscription(UInt8, 'imu/calibration', self._on_calibration, qos.LATCHED)
         if lockstep:
             self.create_timer(
                 0.05, self._on_sync_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
@@ -234,6 +257,17 @@ class MixerNode(Node):
         self._sup.set_boundary_ready(bool(msg.data))
         self._boundary_known = True
         self._retry_pending()
+        self._log_events()
+
+    def _on_battery(self, msg: BatteryState) -> None:
+        self._sup.battery_sample(
+            messages.stamp_to_ns(msg.header.stamp), float(msg.voltage), bool(msg.present)
+        )
+        self._log_events()
+
+    def _on_calibration(self, msg: UInt8) -> None:
+        c = Calibration.from_byte(int(msg.data))
+        self._sup.imu_calibration(c.system, c.gyro, c.accel, c.mag)
         self._log_events()
 
     def _on_setpoint(self, msg: PoseStamped) -> None:
@@ -336,6 +370,10 @@ class MixerNode(Node):
     def _publish_state(self) -> None:
         self._state_key = self._key()
         self._pub_state.publish(entry_to_msg(self._supervisor_entry()))
+        armed = self._sup.motors_enabled
+        if armed != self._armed_sent:
+            self._armed_sent = armed
+            self._pub_armed.publish(Bool(data=armed))
 
     def _key(self) -> tuple[str, str | None, str | None]:
         """What a new state is published on a change of: state, cause, failing check."""
