@@ -63,7 +63,8 @@ def firmware(cpp_firmware):
 
 @pytest.fixture
 def emulator(firmware):
-    emu = Emulator(CFG, firmware).start()
+    # The ESCs "start" 0.2 s after boot (3 s on the vehicle): the tests need not wait.
+    emu = Emulator(CFG, firmware, esc_arming_s=0.2).start()
     try:
         yield emu
     finally:
@@ -477,7 +478,7 @@ def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant
     config.write_text(yaml.safe_dump(doc))
     cfg = load_config(config)
     duration_s = 20.0
-    emu = Emulator(cfg, cpp_firmware, command_timeout_s=0.5).start()
+    emu = Emulator(cfg, cpp_firmware, command_timeout_s=0.5, esc_arming_s=0.2).start()
     link = tmp_path / 'ttyTEENSY'
     link.symlink_to(emu.device)
     from std_srvs.srv import SetBool

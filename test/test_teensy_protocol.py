@@ -72,11 +72,12 @@ IMU_WIRE = bytes.fromhex('000310070440e2010102400101010101025c0549ff130101010106
 
 SAMPLES: list[p.Message] = [
     p.Hello(
-        protocol_version=1,
+        protocol_version=2,
         firmware_major=0,
         firmware_minor=3,
         firmware_patch=12,
         firmware_id=0xDEADBEEF,
+        reset_cause=p.ResetCause.WATCHDOG,
     ),
     p.Heartbeat(stamp_us=0xFFFFFFFF),
     IMU,
@@ -109,7 +110,13 @@ SAMPLES: list[p.Message] = [
         flags=p.FaultFlag.COMMAND_TIMEOUT | p.FaultFlag.TOF_LEFT_FAIL,
         rx_crc_errors=3,
         rx_bad_frames=70000,
+        tx_dropped=12,
     ),
+    p.Battery(stamp_us=1_000_000, voltage_v=14.8, flags=p.BatteryFlag.ESC_POWER_PRESENT),
+    p.Battery(stamp_us=0, voltage_v=-1.0, flags=0),
+    p.Battery(stamp_us=7, voltage_v=70.0, flags=0),
+    p.Hello(ack_flags=p.AckFlag.ARMING | p.AckFlag.FAULT, ack_arming_seq=65535, ack_fault_seq=7),
+    p.Heartbeat(stamp_us=5, ack_flags=p.AckFlag.FAULT, ack_arming_seq=0, ack_fault_seq=513),
 ]
 
 
@@ -163,9 +170,36 @@ def test_hand_computed_imu_frame():
 
 
 def test_payload_sizes_are_the_documented_ones():
-    assert p.PAYLOAD_SIZES == {0x01: 8, 0x02: 4, 0x10: 25, 0x11: 10, 0x12: 6, 0x13: 12, 0x20: 13}
+    assert p.PAYLOAD_SIZES == {
+        0x01: 14,
+        0x02: 9,
+        0x10: 25,
+        0x11: 10,
+        0x12: 6,
+        0x13: 14,
+        0x14: 7,
+        0x20: 13,
+    }
     assert p.MAX_ENCODED_FRAME == 70
     assert max(len(p.encode(m, 0)) for m in SAMPLES) == 2 + 1 + 3 + 25 + 2  # IMU: 33 bytes
+
+
+def test_battery_payload_is_stamp_millivolts_and_flags():
+    """BATTERY (0x14): stamp_us u32, voltage_mv u16, flags u8 (bit 0: ESC power present),
+    little-endian: 14.8 V at 1 s with the ESCs powered."""
+    msg = p.Battery(stamp_us=1_000_000, voltage_v=14.8, flags=p.BatteryFlag.ESC_POWER_PRESENT)
+    assert p.encode_payload(msg) == bytes.fromhex('40420f00d03901')
+    back = p.decode(p.encode(msg, 3)).message
+    assert isinstance(back, p.Battery) and back.esc_power_present and back.voltage_v == 14.8
+
+
+def test_host_acknowledgement_fields_of_hello_and_heartbeat():
+    """Version 2: HELLO carries the reset cause and, like HEARTBEAT, the host's
+    acknowledgement (flags u8, seq of the last ARMING_STATE u16, of the last FAULT u16)."""
+    hb = p.Heartbeat(7, p.AckFlag.ARMING | p.AckFlag.FAULT, 0x1234, 0xBEEF)
+    assert p.encode_payload(hb) == bytes.fromhex('07000000033412efbe')
+    hello = p.Hello(2, 0, 1, 0, 0xCAFEF00D, p.ResetCause.FAULT, p.AckFlag.FAULT, 0, 9)
+    assert p.encode_payload(hello) == bytes.fromhex('020001000df0feca070200000900')
 
 
 # --- round trips, scaling, saturation ----------------------------------------------------
@@ -479,6 +513,8 @@ def cpp_fields(frame: p.Frame) -> dict[str, str]:
         for k in range(4):
             d[f't{k + 1}'], d[f't{k + 1}_si'] = f[1 + k], m.thrusts_n[k]
         d['armed'] = f[5]
+    elif isinstance(m, p.Battery):
+        d.update(stamp_us=f[0], voltage_mv=f[1], voltage_si=m.voltage_v, flags=f[2])
     else:
         d.update({k: int(v) for k, v in asdict(m).items()})  # all integer fields
     return {k: (repr(v) if isinstance(v, float) else str(v)) for k, v in d.items()}
@@ -497,7 +533,7 @@ def cpp_encode_args(msg: p.Message, seq: int) -> str:
     if isinstance(msg, p.Hello):
         args = ['hello', *map(str, msg.to_fields())]
     elif isinstance(msg, p.Heartbeat):
-        args = ['heartbeat', str(msg.stamp_us & p.UINT32_MAX)]
+        args = ['heartbeat', *map(str, msg.to_fields())]
     elif isinstance(msg, p.ImuSample):
         args = [
             'imu',
@@ -520,6 +556,8 @@ def cpp_encode_args(msg: p.Message, seq: int) -> str:
         args = ['motor', str(msg.sample_stamp_us), *map(repr, msg.thrusts_n), str(int(msg.armed))]
     elif isinstance(msg, p.ArmingState):
         args = ['arming', *map(str, msg.to_fields())]
+    elif isinstance(msg, p.Battery):
+        args = ['battery', str(msg.stamp_us), repr(msg.voltage_v), str(msg.flags)]
     else:
         args = ['fault', *map(str, msg.to_fields())]
     return ' '.join(['encode', args[0], str(seq), *args[1:]])
@@ -531,7 +569,7 @@ def random_messages(rng: random.Random, n: int) -> list[p.Message]:
 
     out: list[p.Message] = []
     for _ in range(n):
-        kind = rng.randrange(7)
+        kind = rng.randrange(8)
         if kind == 0:
             out.append(
                 p.ImuSample(
@@ -566,10 +604,28 @@ def random_messages(rng: random.Random, n: int) -> list[p.Message]:
                 )
             )
         elif kind == 3:
-            v = [rng.getrandbits(8) for _ in range(4)]
-            out.append(p.Hello(v[0], v[1], v[2], v[3], rng.getrandbits(32)))
+            v = [rng.getrandbits(8) for _ in range(6)]
+            out.append(
+                p.Hello(
+                    *v[:4],
+                    rng.getrandbits(32),
+                    v[4],
+                    v[5],
+                    rng.getrandbits(16),
+                    rng.getrandbits(16),
+                )
+            )
         elif kind == 4:
-            out.append(p.Heartbeat(rng.getrandbits(32)))
+            out.append(
+                p.Heartbeat(
+                    rng.getrandbits(32),
+                    rng.getrandbits(8),
+                    rng.getrandbits(16),
+                    rng.getrandbits(16),
+                )
+            )
+        elif kind == 7:
+            out.append(p.Battery(rng.getrandbits(32), rng.uniform(-1, 70), rng.getrandbits(8)))
         elif kind == 5:
             out.append(p.ArmingState(rng.getrandbits(32), rng.randrange(2), rng.randrange(4)))
         else:
@@ -577,6 +633,7 @@ def random_messages(rng: random.Random, n: int) -> list[p.Message]:
                 p.Fault(
                     rng.getrandbits(32),
                     rng.getrandbits(32),
+                    rng.getrandbits(16),
                     rng.getrandbits(16),
                     rng.getrandbits(16),
                 )

@@ -139,6 +139,9 @@ class Emulator:
     :param command_timeout_s: the firmware's command watchdog.
     :param clock_drift_ppm: the emulated crystal's error (the bridge's clock map sees it).
     :param clock_start_us: ``micros()`` at boot (e.g. near the 2^32 wrap).
+    :param esc_arming_s: the ESCs' start-up after their power appeared (the firmware
+        refuses to arm until then; 3 s as the real ESCs, less in tests).
+    :param battery_v: the battery voltage the divider reads at boot.
     """
 
     def __init__(
@@ -149,6 +152,8 @@ class Emulator:
         command_timeout_s: float = 0.1,
         clock_drift_ppm: float = 0.0,
         clock_start_us: int = 0,
+        esc_arming_s: float = 3.0,
+        battery_v: float = 16.0,
     ) -> None:
         self.config = config
         if executable is None:
@@ -164,6 +169,10 @@ class Emulator:
             f'{clock_drift_ppm:g}',
             '--clock-start-us',
             str(int(clock_start_us) % (1 << 32)),
+            '--esc-arming-ms',
+            f'{esc_arming_s * 1000.0:g}',
+            '--battery-v',
+            f'{battery_v:g}',
         ]
         plant = config.plant
         self._model = PlantModel(config.vehicle, config.environment)
@@ -188,6 +197,8 @@ class Emulator:
         # (wall s since start, pulses µs, thrusts N, armed) of each ESC change.
         self.esc_events: list[tuple[float, tuple[int, ...], tuple[float, ...], bool]] = []
         self.boots: list[float] = []
+        # The reset cause (protocol ResetCause) of each boot, in order.
+        self.boot_causes: list[int] = []
         self._fw_stats: dict[str, int] = {}
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -226,6 +237,18 @@ class Emulator:
     def fail_imu(self) -> None:
         """The BNO055 stops answering for one sample."""
         self._write('imu_fail\n')
+
+    def hang(self, ms: float) -> None:
+        """The firmware's next loop pass hangs for ``ms`` (its watchdog fires at 200 ms)."""
+        self._write(f'hang {ms:g}\n')
+
+    def fault(self) -> None:
+        """A HardFault in the next pass: the handler stops the ESCs, the watchdog resets."""
+        self._write('fault\n')
+
+    def set_battery(self, volts: float) -> None:
+        """The battery divider now reads ``volts`` (0: the ESCs lose their power)."""
+        self._write(f'battery {volts:g}\n')
 
     @property
     def alive(self) -> bool:
@@ -327,6 +350,7 @@ class Emulator:
                     self.esc_events.append((now, pulses, thrusts, words[10] == '1'))
             elif words[0] == 'boot':
                 self.boots.append(now)
+                self.boot_causes.append(int(words[2]) if len(words) > 2 else 0)
             elif words[0] == 'stats':
                 self._fw_stats = {
                     k: int(v) for k, v in (w.split('=', 1) for w in words[1:] if '=' in w)

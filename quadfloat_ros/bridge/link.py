@@ -25,6 +25,21 @@ A Teensy restart (a HELLO starting a new session, or the sequence going back) re
 clock estimate (the stamps restart near 0) and is answered with a HELLO.  Each kind of
 event is logged once (:meth:`Link.pop_events`) and counted (:meth:`Link.stats`).
 
+Protocol 2's acknowledgement: every HELLO and HEARTBEAT the host sends carries the seq
+of the last ARMING_STATE and FAULT frames received (the Teensy re-sends a changed one
+until it is acknowledged); a changed one is acknowledged at once by an early heartbeat.
+
+Arming (the firmware's latch, ``docs/teensy_protocol.md``, MOTOR_COMMAND): after a boot,
+a watchdog trip or a fault the Teensy keeps its ESCs at stop until it receives ``armed =
+0`` and then ``armed = 1`` with all thrusts zero.  :meth:`Link.command` does that for a
+*fresh* arming request (the shell's ``armed`` going from false to true, or true at the
+first command after opening the port): ``armed = 0`` once, then ``armed = 1`` at zero
+thrust until the Teensy reports armed, then the thrusts.  When the Teensy disarms by
+itself (timeout, fault, restart) while armed is still requested, the request is no
+longer fresh: the thrusts stay at zero (``armed = 1``, which the latch refuses) until the
+shell's ``armed`` goes false and true again, so the host never re-arms a tripped vehicle
+by itself.
+
 Pure Python; no rclpy, no pyserial.
 """
 
@@ -46,6 +61,7 @@ __all__ = [
     'LinkEvent',
     'Link',
     'range_value',
+    'reset_cause_name',
 ]
 
 
@@ -115,6 +131,14 @@ def range_value(status: int, range_m: float) -> float | None:
     return None
 
 
+def reset_cause_name(cause: int) -> str:
+    """The name of a HELLO's ``reset_cause`` (:class:`~.messages.ResetCause`), lower case."""
+    try:
+        return p.ResetCause(cause).name.lower()
+    except ValueError:
+        return f'cause {cause}'
+
+
 LAG_WINDOW = 500  # samples of the transport lag kept for its median
 
 
@@ -141,6 +165,15 @@ class Link:
         self.teensy_hello: p.Hello | None = None
         self.teensy_arming: p.ArmingState | None = None
         self.teensy_fault: p.Fault | None = None
+        self.teensy_battery: p.Battery | None = None
+        # Acknowledgement: seq of the last ARMING_STATE / FAULT received (None: none yet).
+        self._ack_arming_seq: int | None = None
+        self._ack_fault_seq: int | None = None
+        # Arming (see the module docstring): the last request, whether it is fresh, and
+        # whether its release (armed = 0) has gone out.
+        self._arm_requested = False
+        self._arm_fresh = False
+        self._arm_released = False
         self.counters: dict[str, int] = dict.fromkeys(
             (
                 'opens',
@@ -158,6 +191,8 @@ class Link:
                 'commands_not_sent',
                 'write_timeouts',
                 'decoder_errors_seen',
+                'arming_handshakes',
+                'teensy_self_disarms',
             ),
             0,
         )
@@ -174,6 +209,9 @@ class Link:
         self.clock.reset()
         self._tx_seq = 0
         self.teensy_hello = None
+        self.teensy_arming = None
+        self._ack_arming_seq = self._ack_fault_seq = None
+        self._arm_requested = self._arm_fresh = self._arm_released = False
         self._last_valid_ns = None
         self._set_state(LinkState.WAITING, 'info', 'port open: HELLO sent, waiting for the Teensy')
         self._next_heartbeat_ns = now_ns
@@ -208,6 +246,9 @@ class Link:
         if event is p.SeqEvent.RESTART:
             self.counters['teensy_restarts'] += 1
             self.clock.reset()
+            self._ack_arming_seq = self._ack_fault_seq = None
+            self.teensy_arming = None
+            self._arm_fresh = False  # it rebooted disarmed: re-arming needs a fresh request
             self._event(
                 'error',
                 'teensy_restart',
@@ -228,9 +269,13 @@ class Link:
             self.counters['recoveries'] += 1
             self._set_state(LinkState.UP, 'info', 'link up again (frames resumed)')
         if isinstance(msg, p.ArmingState):
-            self._on_arming(msg)
+            self._ack_arming_seq = frame.seq
+            self._on_arming(msg, now_ns)
         elif isinstance(msg, p.Fault):
-            self._on_fault(msg)
+            self._ack_fault_seq = frame.seq
+            self._on_fault(msg, now_ns)
+        elif isinstance(msg, p.Battery):
+            self.teensy_battery = msg
         elif isinstance(msg, (p.ImuSample, p.LidarRanges)):
             if self.state is not LinkState.UP:
                 self.counters['unpublished_not_up'] += 1
@@ -250,7 +295,7 @@ class Link:
         self.teensy_hello = msg
         fw = (
             f'firmware {msg.firmware_major}.{msg.firmware_minor}.{msg.firmware_patch} '
-            f'id {msg.firmware_id:08x}'
+            f'id {msg.firmware_id:08x}, reset cause {reset_cause_name(msg.reset_cause)}'
         )
         if msg.protocol_version != p.PROTOCOL_VERSION:
             self.counters['version_mismatches'] += 1
@@ -265,18 +310,33 @@ class Link:
         if event in (p.SeqEvent.FIRST, p.SeqEvent.RESTART):
             self._pending_reply = True  # a new session: it waits for our HELLO
 
-    def _on_arming(self, msg: p.ArmingState) -> None:
+    def _on_arming(self, msg: p.ArmingState, now_ns: int) -> None:
         old = self.teensy_arming
         self.teensy_arming = msg
+        if old is None or (old.state, old.reason) != (msg.state, msg.reason):
+            self._next_heartbeat_ns = now_ns  # acknowledge the change at once
         if old is None or old.state != msg.state:
-            reason = p.ArmReason(msg.reason).name.lower() if msg.reason <= 3 else str(msg.reason)
+            try:
+                reason = p.ArmReason(msg.reason).name.lower()
+            except ValueError:
+                reason = str(msg.reason)
             state = 'armed' if msg.state == p.ArmState.ARMED else 'disarmed'
             self._event('info', 'arming', f'Teensy {state} ({reason})', once=False)
+            if (
+                old is not None
+                and old.state == p.ArmState.ARMED
+                and msg.state != p.ArmState.ARMED
+                and msg.reason != p.ArmReason.HOST_REQUEST
+            ):
+                # Disarmed by itself: no thrust until the shell asks afresh.
+                self._arm_fresh = False
+                self.counters['teensy_self_disarms'] += 1
 
-    def _on_fault(self, msg: p.Fault) -> None:
+    def _on_fault(self, msg: p.Fault, now_ns: int) -> None:
         old = 0 if self.teensy_fault is None else self.teensy_fault.flags
         self.teensy_fault = msg
         if msg.flags != old:
+            self._next_heartbeat_ns = now_ns  # acknowledge the change at once
             names = [f.name or '' for f in p.FaultFlag if msg.flags & f] or ['none']
             self._event(
                 'warning' if msg.flags else 'info',
@@ -313,16 +373,30 @@ class Link:
             out += self._hello(now_ns)
         if now_ns >= self._next_heartbeat_ns:
             self._next_heartbeat_ns = now_ns + int(self.params.heartbeat_period_s * NS_PER_S)
-            out += self._send(p.Heartbeat((now_ns // NS_PER_US) & p.UINT32_MAX))
+            out += self._send(p.Heartbeat((now_ns // NS_PER_US) & p.UINT32_MAX, *self._ack()))
         return out
+
+    def _ack(self) -> tuple[int, int, int]:
+        """``ack_flags, ack_arming_seq, ack_fault_seq`` of the next HELLO / HEARTBEAT."""
+        flags = 0
+        if self._ack_arming_seq is not None:
+            flags |= p.AckFlag.ARMING
+        if self._ack_fault_seq is not None:
+            flags |= p.AckFlag.FAULT
+        return int(flags), self._ack_arming_seq or 0, self._ack_fault_seq or 0
 
     def command(self, thrusts_n: tuple[float, ...], armed: bool, stamp_ns: int | None) -> bytes:
         """The MOTOR_COMMAND frame of checked thrusts, or nothing while not up.
 
         :param thrusts_n: motor_1 .. motor_4 (N), finite, already checked and clamped.
-        :param armed: the supervisor's arming state, forwarded.
+        :param armed: the supervisor's arming state (the firmware's latch handshake is
+            done here: see the module docstring).
         :param stamp_ns: the command's stamp: sent back as the Teensy stamp it answers.
         """
+        armed = bool(armed)
+        if armed and not self._arm_requested:
+            self._arm_fresh, self._arm_released = True, False  # a fresh request
+        self._arm_requested = armed
         if self.state is not LinkState.UP:
             self.counters['commands_not_sent'] += 1
             return b''
@@ -330,13 +404,30 @@ class Link:
         if stamp_ns is not None and self.clock.estimate is not None:
             sample_us = self.clock.to_teensy_us(stamp_ns)
         t = tuple(float(v) for v in thrusts_n)
+        thrusts = (t[0], t[1], t[2], t[3])
+        zero = (0.0, 0.0, 0.0, 0.0)
         self.counters['commands_sent'] += 1
-        return self._send(p.MotorCommand((t[0], t[1], t[2], t[3]), bool(armed), sample_us))
+        teensy_armed = (
+            self.teensy_arming is not None and self.teensy_arming.state == p.ArmState.ARMED
+        )
+        if not armed or teensy_armed:
+            return self._send(p.MotorCommand(thrusts, armed, sample_us))
+        out = b''
+        if self._arm_fresh and not self._arm_released:
+            # The latch's release: armed = 0 first (once per fresh request).
+            self._arm_released = True
+            self.counters['arming_handshakes'] += 1
+            out += self._send(p.MotorCommand(zero, False, sample_us))
+        # Armed = 1 at zero thrust until the Teensy reports armed (a request that is not
+        # fresh stays refused by the latch: zero thrust either way).
+        return out + self._send(p.MotorCommand(zero, True, sample_us))
 
     def _hello(self, now_ns: int) -> bytes:
         self._next_hello_ns = now_ns + int(self.params.hello_period_s * NS_PER_S)
         major, minor, patch = self.params.host_version
-        return self._send(p.Hello(p.PROTOCOL_VERSION, major, minor, patch, self.params.host_id))
+        return self._send(
+            p.Hello(p.PROTOCOL_VERSION, major, minor, patch, self.params.host_id, 0, *self._ack())
+        )
 
     def _send(self, message: p.Message) -> bytes:
         data = p.encode(message, self._tx_seq)
@@ -413,6 +504,21 @@ class Link:
                 'teensy_rx_bad_frames': None
                 if self.teensy_fault is None
                 else self.teensy_fault.rx_bad_frames,
+                'teensy_tx_dropped': None
+                if self.teensy_fault is None
+                else self.teensy_fault.tx_dropped,
+                'teensy_firmware_id': None
+                if self.teensy_hello is None
+                else f'{self.teensy_hello.firmware_id:08x}',
+                'teensy_reset_cause': None
+                if self.teensy_hello is None
+                else reset_cause_name(self.teensy_hello.reset_cause),
+                'teensy_battery_v': None
+                if self.teensy_battery is None
+                else self.teensy_battery.voltage_v,
+                'teensy_esc_power': None
+                if self.teensy_battery is None
+                else self.teensy_battery.esc_power_present,
             }
         )
         return out

@@ -19,7 +19,7 @@ import struct
 
 from quadfloat_ros.bridge.framing import ProtocolError
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 
 # Scaling (wire LSB per SI unit), the BNO055's own output units.
 QUAT_LSB = 16384.0  # Q14: 1.0 = 2^14 LSB (BNO055 datasheet 3.6.5.5)
@@ -28,6 +28,7 @@ RAD_TO_DEG = 180.0 / math.pi
 ACCEL_LSB_PER_MPS2 = 100.0  # 1 m/s^2 = 100 LSB (BNO055 datasheet table 3-17)
 MM_PER_M = 1000.0
 MN_PER_N = 1000.0
+MV_PER_V = 1000.0
 
 INT16_MIN, INT16_MAX = -32768, 32767
 UINT16_MAX = 0xFFFF
@@ -43,6 +44,7 @@ class MsgType(enum.IntEnum):
     LIDAR = 0x11  # Teensy -> host
     ARMING_STATE = 0x12  # Teensy -> host
     FAULT = 0x13  # Teensy -> host
+    BATTERY = 0x14  # Teensy -> host
     MOTOR_COMMAND = 0x20  # host -> Teensy
 
 
@@ -72,6 +74,7 @@ class ArmReason(enum.IntEnum):
     HOST_REQUEST = 1
     COMMAND_TIMEOUT = 2
     FAULT = 3
+    ESC_POWER_LOST = 4
 
 
 class FaultFlag(enum.IntFlag):
@@ -86,6 +89,38 @@ class FaultFlag(enum.IntFlag):
     RX_OVERFLOW = 1 << 6
     LOOP_OVERRUN = 1 << 7
     ESC_NOT_READY = 1 << 8
+    # arming and the transmit path (bits 9-15)
+    TX_OVERFLOW = 1 << 9  # a frame could not be queued in the last second
+    ARM_LATCHED = 1 << 10  # stop until armed = 0, then armed = 1 with all thrusts zero
+    NO_HOST = 1 << 11  # no valid host HELLO yet: no output
+    ARM_THRUST_NOT_ZERO = 1 << 12  # armed = 1 refused: a thrust was not zero
+
+
+class ResetCause(enum.IntEnum):
+    """Why the Teensy booted (its reset controller, RCM_SRS0/1), in its HELLO."""
+
+    UNKNOWN = 0
+    POWER_ON = 1
+    PIN = 2  # the reset pin / button (also the Teensy Loader's reboot)
+    WATCHDOG = 3  # the K66 watchdog: the loop stopped completing passes
+    LOW_VOLTAGE = 4  # brown-out
+    LOCKUP = 5  # a fault inside the fault handler
+    SOFTWARE = 6
+    FAULT = 7  # the watchdog, after the fault handler had stopped the ESCs
+    CLOCK_LOSS = 8
+
+
+class AckFlag(enum.IntFlag):
+    """Which acknowledgement fields of a host HELLO / HEARTBEAT hold a seq."""
+
+    ARMING = 1 << 0
+    FAULT = 1 << 1
+
+
+class BatteryFlag(enum.IntFlag):
+    """Bits of :class:`Battery` ``flags``."""
+
+    ESC_POWER_PRESENT = 1 << 0
 
 
 # --- rounding and saturation -------------------------------------------------------------
@@ -118,16 +153,25 @@ def quantise(value: float, lsb_per_unit: float, lo: int, hi: int) -> int:
 
 @dataclass(frozen=True)
 class Hello:
-    """Handshake: the sender's protocol version and software identity."""
+    """Handshake: the sender's protocol version and software identity.
+
+    From the Teensy also why it booted (:class:`ResetCause`); from the host also the
+    acknowledgement of the last ARMING_STATE and FAULT frames received (their seq, valid
+    where ``ack_flags`` (:class:`AckFlag`) says), as in :class:`Heartbeat`.
+    """
 
     protocol_version: int = PROTOCOL_VERSION
     firmware_major: int = 0
     firmware_minor: int = 0
     firmware_patch: int = 0
-    firmware_id: int = 0  # build id, e.g. the first 8 hex digits of the git hash
+    firmware_id: int = 0  # build id: a hash of the firmware sources (0 = unknown)
+    reset_cause: int = 0
+    ack_flags: int = 0
+    ack_arming_seq: int = 0
+    ack_fault_seq: int = 0
 
     TYPE = MsgType.HELLO
-    FORMAT = '<BBBBI'
+    FORMAT = '<BBBBIBBHH'
 
     def to_fields(self) -> tuple[int, ...]:
         return (
@@ -136,6 +180,10 @@ class Hello:
             self.firmware_minor,
             self.firmware_patch,
             self.firmware_id,
+            self.reset_cause,
+            self.ack_flags,
+            self.ack_arming_seq % 65536,
+            self.ack_fault_seq % 65536,
         )
 
     @classmethod
@@ -145,15 +193,27 @@ class Hello:
 
 @dataclass(frozen=True)
 class Heartbeat:
-    """Liveness, both directions; ``stamp_us`` is the sender's microsecond clock (mod 2^32)."""
+    """Liveness, both directions; ``stamp_us`` is the sender's microsecond clock (mod 2^32).
+
+    From the host it also acknowledges the last ARMING_STATE and FAULT frames received
+    (their seq; ``ack_flags``, :class:`AckFlag`, says which are valid); the Teensy sends 0.
+    """
 
     stamp_us: int = 0
+    ack_flags: int = 0
+    ack_arming_seq: int = 0
+    ack_fault_seq: int = 0
 
     TYPE = MsgType.HEARTBEAT
-    FORMAT = '<I'
+    FORMAT = '<IBHH'
 
     def to_fields(self) -> tuple[int, ...]:
-        return (self.stamp_us & UINT32_MAX,)
+        return (
+            self.stamp_us & UINT32_MAX,
+            self.ack_flags,
+            self.ack_arming_seq % 65536,
+            self.ack_fault_seq % 65536,
+        )
 
     @classmethod
     def from_fields(cls, f: tuple[int, ...]) -> Heartbeat:
@@ -282,15 +342,17 @@ class ArmingState:
 
 @dataclass(frozen=True)
 class Fault:
-    """Fault flags (:class:`FaultFlag`) and the firmware's receive error counters."""
+    """Fault flags (:class:`FaultFlag`), the firmware's receive error counters and the
+    frames it could not queue for sending (``tx_dropped``), since boot."""
 
     stamp_us: int
     flags: int
     rx_crc_errors: int = 0
     rx_bad_frames: int = 0
+    tx_dropped: int = 0
 
     TYPE = MsgType.FAULT
-    FORMAT = '<IIHH'
+    FORMAT = '<IIHHH'
 
     def to_fields(self) -> tuple[int, ...]:
         return (
@@ -298,6 +360,7 @@ class Fault:
             self.flags & UINT32_MAX,
             min(self.rx_crc_errors, UINT16_MAX),
             min(self.rx_bad_frames, UINT16_MAX),
+            min(self.tx_dropped, UINT16_MAX),
         )
 
     @classmethod
@@ -305,9 +368,39 @@ class Fault:
         return cls(*f)
 
 
-Message = Hello | Heartbeat | ImuSample | LidarRanges | MotorCommand | ArmingState | Fault
+@dataclass(frozen=True)
+class Battery:
+    """The battery voltage the Teensy measures (V; mV on the wire) and its flags
+    (:class:`BatteryFlag`: bit 0, the ESCs' power is present)."""
+
+    stamp_us: int
+    voltage_v: float
+    flags: int = 0
+
+    TYPE = MsgType.BATTERY
+    FORMAT = '<IHB'
+
+    @property
+    def esc_power_present(self) -> bool:
+        return bool(self.flags & BatteryFlag.ESC_POWER_PRESENT)
+
+    def to_fields(self) -> tuple[int, ...]:
+        return (
+            self.stamp_us & UINT32_MAX,
+            quantise(self.voltage_v, MV_PER_V, 0, UINT16_MAX),
+            self.flags,
+        )
+
+    @classmethod
+    def from_fields(cls, f: tuple[int, ...]) -> Battery:
+        return cls(f[0], f[1] / MV_PER_V, f[2])
+
+
+Message = (
+    Hello | Heartbeat | ImuSample | LidarRanges | MotorCommand | ArmingState | Fault | Battery
+)
 MESSAGE_CLASSES: dict[int, type[Message]] = {
     int(c.TYPE): c
-    for c in (Hello, Heartbeat, ImuSample, LidarRanges, MotorCommand, ArmingState, Fault)
+    for c in (Hello, Heartbeat, ImuSample, LidarRanges, MotorCommand, ArmingState, Fault, Battery)
 }
 PAYLOAD_SIZES: dict[int, int] = {t: struct.calcsize(c.FORMAT) for t, c in MESSAGE_CLASSES.items()}

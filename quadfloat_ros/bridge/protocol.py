@@ -35,15 +35,19 @@ from quadfloat_ros.bridge.messages import (  # noqa: F401
     MESSAGE_CLASSES,
     MM_PER_M,
     MN_PER_N,
+    MV_PER_V,
     PAYLOAD_SIZES,
     PROTOCOL_VERSION,
     QUAT_LSB,
     RAD_TO_DEG,
     UINT16_MAX,
     UINT32_MAX,
+    AckFlag,
     ArmingState,
     ArmReason,
     ArmState,
+    Battery,
+    BatteryFlag,
     Fault,
     FaultFlag,
     Heartbeat,
@@ -54,13 +58,14 @@ from quadfloat_ros.bridge.messages import (  # noqa: F401
     MotorCommand,
     MsgType,
     RangeStatus,
+    ResetCause,
     quantise,
 )
 
 DELIMITER = 0x00
 HEADER_SIZE = 3  # type u8, seq u16
 CRC_SIZE = 2
-MAX_PAYLOAD = 64  # bytes; the largest v1 payload (IMU) is 25
+MAX_PAYLOAD = 64  # bytes; the largest v2 payload (IMU) is 25
 MAX_RAW_FRAME = HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE  # 69
 MAX_ENCODED_FRAME = MAX_RAW_FRAME + (MAX_RAW_FRAME + 253) // 254  # 70, delimiters excluded
 

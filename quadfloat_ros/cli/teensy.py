@@ -37,6 +37,7 @@ def _cmd_emulate(args: argparse.Namespace) -> int:
         command,
         command_timeout_s=args.command_timeout,
         clock_drift_ppm=args.clock_drift_ppm,
+        esc_arming_s=args.esc_arming,
     )
     link = args.link
     if link is not None:
@@ -130,6 +131,14 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
         default=0.0,
         metavar='PPM',
         help="the emulated crystal's error (default 0)",
+    )
+    e.add_argument(
+        '--esc-arming',
+        type=float,
+        default=3.0,
+        metavar='S',
+        help="the ESCs' start-up after battery power; the firmware refuses to arm until "
+        'then (default 3 s)',
     )
     e.set_defaults(func=_cmd_emulate)
     b = verbs.add_parser(

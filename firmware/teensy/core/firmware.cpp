@@ -13,7 +13,77 @@ bool due(uint32_t now, uint32_t deadline) {
   return static_cast<int32_t>(now - deadline) >= 0;
 }
 
+// Whether `seq` lies in [first, last] on the wrapping 16-bit sequence.
+bool seq_in(uint16_t seq, uint16_t first, uint16_t last) {
+  return static_cast<uint16_t>(seq - first) <= static_cast<uint16_t>(last - first);
+}
+
 }  // namespace
+
+// ---- fail-safe rules (H1) ---------------------------------------------------------------
+
+uint8_t reset_cause_from_rcm(uint8_t srs0, uint8_t srs1, bool fault_marker) {
+  // RCM_SRS0: POR 0x80, PIN 0x40, WDOG 0x20, LOL 0x08, LOC 0x04, LVD 0x02;
+  // RCM_SRS1: SW 0x04, LOCKUP 0x02 (K66 reference manual, RCM chapter; kinetis.h).
+  if (srs0 & 0x80) return proto::kResetPowerOn;     // a power-on also sets LVD
+  if (srs0 & 0x02) return proto::kResetLowVoltage;
+  if (srs0 & 0x20) return fault_marker ? proto::kResetFault : proto::kResetWatchdog;
+  if (srs1 & 0x02) return proto::kResetLockup;
+  if (srs1 & 0x04) return fault_marker ? proto::kResetFault : proto::kResetSoftware;
+  if (srs0 & 0x0C) return proto::kResetClockLoss;
+  if (srs0 & 0x40) return proto::kResetPin;
+  return proto::kResetUnknown;
+}
+
+bool TxQueue::push(const uint8_t* data, size_t len) {
+  if (len > kBytes - size_) return false;
+  size_t tail = (head_ + size_) % kBytes;
+  for (size_t i = 0; i < len; ++i) {
+    buf_[tail] = data[i];
+    tail = tail + 1 == kBytes ? 0 : tail + 1;
+  }
+  size_ += len;
+  return true;
+}
+
+size_t TxQueue::peek(const uint8_t** data) const {
+  *data = buf_ + head_;
+  const size_t run = kBytes - head_;
+  return size_ < run ? size_ : run;
+}
+
+void TxQueue::pop(size_t len) {
+  if (len > size_) len = size_;
+  head_ = (head_ + len) % kBytes;
+  size_ -= len;
+}
+
+void EscPower::update(uint16_t mv, uint32_t now, uint16_t on_mv, uint16_t hysteresis_mv,
+                      uint32_t arming_us) {
+  const uint16_t off_mv = on_mv > hysteresis_mv ? static_cast<uint16_t>(on_mv - hysteresis_mv) : 0;
+  if (!present_ && mv >= on_mv) {
+    present_ = true;
+    since_us_ = now;
+  } else if (present_ && mv < off_mv) {
+    present_ = false;
+    ready_ = false;
+  }
+  if (present_ && !ready_ && static_cast<uint32_t>(now - since_us_) >= arming_us) ready_ = true;
+}
+
+void Firmware::Report::sent(uint16_t seq) {
+  if (!have_seq) first_seq = seq;
+  have_seq = true;
+  last_seq = seq;
+}
+
+bool Firmware::Report::ack(uint16_t seq) {
+  if (!pending || !have_seq || !seq_in(seq, first_seq, last_seq)) return false;
+  pending = false;
+  return true;
+}
+
+// ---- the thrust curve -------------------------------------------------------------------
 
 ThrustCurve default_thrust_curve() {
   ThrustCurve c{};
@@ -58,21 +128,59 @@ Firmware::Firmware(Hardware& hw, const Config& config) : hw_(hw), config_(config
 void Firmware::begin() {
   const uint32_t now = hw_.micros();
   hw_.write_esc(esc_us_);
-  set_flag(proto::kEscNotReady, !hw_.esc_ready());
+  set_flag(proto::kEscNotReady, true);   // until the battery says the ESCs have started
+  set_flag(proto::kNoHost, true);
+  set_flag(proto::kArmLatched, latched_);
   send_hello();
+  arming_report_.changed();
+  fault_report_.changed();
   next_heartbeat_ = now;
   next_arming_ = now;
   next_fault_ = now;
+  next_battery_ = now;
+  drain_tx();
 }
 
-void Firmware::send(proto::Frame& frame) {
+bool Firmware::send(proto::Frame& frame, uint16_t* seq) {
   uint8_t wire[proto::kMaxWireFrame];
-  frame.seq = tx_seq_++;
+  frame.seq = tx_seq_;
   const size_t n = proto::encode_frame(frame, wire, sizeof(wire));
-  if (n > 0) {
-    hw_.serial_write(wire, n);
-    ++counters_.frames_sent;
+  if (n == 0) return false;
+  bool queued;
+  if (config_.tx_direct) {
+    // Protocol 1's path: into the current USB packet if it fits, else lost (the seq is
+    // spent either way, as it was).
+    queued = hw_.serial_room() >= n;
+    if (queued) hw_.serial_write(wire, n);
+    ++tx_seq_;
+  } else {
+    queued = txq_.push(wire, n);
+    if (queued) ++tx_seq_;   // a frame never queued takes no seq: the host sees no gap
   }
+  if (queued) {
+    ++counters_.frames_sent;
+    if (seq != nullptr) *seq = frame.seq;
+  } else {
+    ++counters_.tx_dropped;
+    tx_drop_event_ = true;
+  }
+  return queued;
+}
+
+void Firmware::drain_tx() {
+  if (config_.tx_direct) return;   // protocol 1: the core's 5 ms flush timer sends
+  bool wrote = false;
+  const uint8_t* data;
+  size_t run;
+  while ((run = txq_.peek(&data)) > 0) {
+    const size_t room = hw_.serial_room();
+    if (room == 0) break;           // every USB packet is queued for the host: next pass
+    const size_t n = run < room ? run : room;
+    hw_.serial_write(data, n);
+    txq_.pop(n);
+    wrote = true;
+  }
+  if (wrote) hw_.serial_send_now();  // once per pass, and never an empty packet
 }
 
 void Firmware::send_hello() {
@@ -82,6 +190,7 @@ void Firmware::send_hello() {
   f.hello.firmware_minor = kVersionMinor;
   f.hello.firmware_patch = kVersionPatch;
   f.hello.firmware_id = config_.firmware_id;
+  f.hello.reset_cause = hw_.reset_cause();
   send(f);
   next_hello_ = hw_.micros() + config_.hello_period_us;
 }
@@ -92,8 +201,11 @@ void Firmware::send_arming() {
   f.arming.stamp_us = hw_.micros();
   f.arming.state = armed_ ? proto::kArmed : proto::kDisarmed;
   f.arming.reason = arm_reason_;
-  send(f);
+  uint16_t seq;
+  ++counters_.arming_frames;
+  if (send(f, &seq)) arming_report_.sent(seq);
   next_arming_ = f.arming.stamp_us + config_.arming_period_us;
+  arming_report_.next_resend = f.arming.stamp_us + config_.resend_period_us;
 }
 
 void Firmware::send_fault() {
@@ -106,13 +218,38 @@ void Firmware::send_fault() {
                        s.bad_fields + s.overlong_frames;
   f.fault.rx_crc_errors = static_cast<uint16_t>(s.crc_errors > 0xFFFF ? 0xFFFF : s.crc_errors);
   f.fault.rx_bad_frames = static_cast<uint16_t>(bad > 0xFFFF ? 0xFFFF : bad);
-  send(f);
+  const uint32_t dropped = counters_.tx_dropped;
+  f.fault.tx_dropped = static_cast<uint16_t>(dropped > 0xFFFF ? 0xFFFF : dropped);
+  uint16_t seq;
+  ++counters_.fault_frames;
+  if (send(f, &seq)) fault_report_.sent(seq);
   sent_flags_ = flags_;
   next_fault_ = f.fault.stamp_us + config_.fault_period_us;
+  fault_report_.next_resend = f.fault.stamp_us + config_.resend_period_us;
+}
+
+void Firmware::send_battery(uint16_t mv, uint32_t now) {
+  proto::Frame f;
+  f.type = proto::MsgType::kBattery;
+  f.battery.stamp_us = now;
+  f.battery.voltage_mv = mv;
+  f.battery.flags = esc_power_.present() ? proto::kEscPowerPresent : 0;
+  send(f);
 }
 
 void Firmware::set_flag(uint32_t flag, bool on) {
   flags_ = on ? (flags_ | flag) : (flags_ & ~flag);
+}
+
+// A flag raised by an event and held for flag_hold_us after the last one.
+void Firmware::hold_flag(uint32_t flag, bool event, bool* held, uint32_t* since, uint32_t now) {
+  if (event) {
+    *held = true;
+    *since = now;
+  } else if (*held && static_cast<uint32_t>(now - *since) >= config_.flag_hold_us) {
+    *held = false;
+  }
+  set_flag(flag, *held);
 }
 
 void Firmware::set_armed(bool armed, uint8_t reason, uint32_t now) {
@@ -120,20 +257,29 @@ void Firmware::set_armed(bool armed, uint8_t reason, uint32_t now) {
   armed_ = armed;
   arm_reason_ = reason;
   (void)now;
+  arming_report_.changed();
   send_arming();
 }
 
+// Stop and stay stopped until the host sends armed = 0, then armed = 1 with zero thrust.
+void Firmware::disarm_latched(uint8_t reason, uint32_t now) {
+  latched_ = true;
+  set_flag(proto::kArmLatched, true);
+  set_armed(false, reason, now);
+}
+
 void Firmware::on_command(const proto::MotorCommand& cmd, uint32_t now) {
-  if (!version_ok_) {
-    ++counters_.commands_ignored;  // a host of another protocol version: never thrust
+  if (!version_ok_ || !host_seen_) {
+    ++counters_.commands_ignored;  // no valid HELLO yet, or another version: never thrust
     return;
   }
   ++counters_.commands_valid;
   have_command_ = true;
   last_command_us_ = now;
   set_flag(proto::kFaultCommandTimeout, false);
-  bool clamped = false;
+  bool clamped = false, zero = true;
   for (int i = 0; i < 4; ++i) {
+    zero = zero && cmd.thrust_mn[i] == 0;
     float t = static_cast<float>(proto::mn_si(cmd.thrust_mn[i]));
     if (t > config_.curve.max_thrust_n()) {
       t = config_.curve.max_thrust_n();
@@ -143,7 +289,27 @@ void Firmware::on_command(const proto::MotorCommand& cmd, uint32_t now) {
   }
   if (clamped) ++counters_.commands_clamped;
   set_flag(proto::kCommandRejected, clamped);
-  set_armed(cmd.armed == 1, proto::kHostRequest, now);
+  if (cmd.armed == 0) {
+    latched_ = false;                 // the host has seen the stop: it may arm again
+    set_flag(proto::kArmLatched, false);
+    set_flag(proto::kArmThrustNotZero, false);
+    set_armed(false, proto::kHostRequest, now);
+    return;
+  }
+  if (armed_) return;
+  // An arming request: only unlatched, with the ESCs ready, and at zero thrust.
+  const bool ok = !latched_ && esc_power_.ready() && zero;
+  set_flag(proto::kArmThrustNotZero, !zero);
+  if (!ok) {
+    ++counters_.arm_refused;
+    return;
+  }
+  set_armed(true, proto::kHostRequest, now);
+}
+
+void Firmware::on_ack(const proto::Ack& ack) {
+  if ((ack.flags & proto::kAckArming) && arming_report_.ack(ack.arming_seq)) ++counters_.acks;
+  if ((ack.flags & proto::kAckFault) && fault_report_.ack(ack.fault_seq)) ++counters_.acks;
 }
 
 void Firmware::on_frame(const proto::Frame& frame, uint32_t now) {
@@ -155,29 +321,37 @@ void Firmware::on_frame(const proto::Frame& frame, uint32_t now) {
       ++counters_.host_hellos;
       version_ok_ = frame.hello.protocol_version == proto::kProtocolVersion;
       set_flag(proto::kHostVersionMismatch, !version_ok_);
-      if (!version_ok_) set_armed(false, proto::kFaultReason, now);
+      if (!version_ok_) disarm_latched(proto::kFaultReason, now);
       host_seen_ = version_ok_;
+      set_flag(proto::kNoHost, !host_seen_);
+      // A host (re)starting its session gets both reports again, until it acknowledges.
+      arming_report_.changed();
+      fault_report_.changed();
+      on_ack(frame.hello.ack);
       send_hello();  // every host HELLO is answered (the host does not answer this one)
+      break;
+    case proto::MsgType::kHeartbeat:
+      on_ack(frame.heartbeat.ack);  // heartbeats do not feed the command watchdog
       break;
     case proto::MsgType::kMotorCommand:
       on_command(frame.motor, now);
       break;
     default:
-      break;  // heartbeats only say the host is alive: they do not feed the watchdog
+      break;
   }
 }
 
 void Firmware::apply_outputs(uint32_t now) {
-  // The watchdog: no valid command for the timeout -> stop and disarm until a fresh
-  // command with armed = 1.
+  // The command watchdog: no valid command for the timeout -> stop, latched.
   if (have_command_ && static_cast<uint32_t>(now - last_command_us_) > config_.command_timeout_us) {
     have_command_ = false;
     ++counters_.watchdog_trips;
     set_flag(proto::kFaultCommandTimeout, true);
-    set_armed(false, proto::kCommandTimeout, now);
+    disarm_latched(proto::kCommandTimeout, now);
   }
+  if (armed_ && !esc_power_.ready()) disarm_latched(proto::kEscPowerLost, now);
   uint16_t out[4];
-  const bool run = armed_ && have_command_ && version_ok_;
+  const bool run = armed_ && have_command_ && version_ok_ && host_seen_ && esc_power_.ready();
   for (int i = 0; i < 4; ++i) {
     out[i] = run ? config_.curve.pulse_for(thrust_n_[i]) : kEscStopUs;
   }
@@ -190,20 +364,37 @@ void Firmware::apply_outputs(uint32_t now) {
 }
 
 void Firmware::loop() {
-  uint32_t now = hw_.micros();
+  const uint32_t start = hw_.micros();
+  uint32_t now = start;
   uint8_t buf[64];
-  size_t n;
-  while ((n = hw_.serial_read(buf, sizeof(buf))) > 0) {
+  size_t n, budget = config_.rx_bytes_per_pass;
+  bool rx_overflow = false;
+  while (budget > 0 && (n = hw_.serial_read(buf, budget < sizeof(buf) ? budget : sizeof(buf))) > 0) {
+    budget -= n;
     for (size_t i = 0; i < n; ++i) {
       proto::Frame frame;
       proto::DecodeError error;
       size_t nbytes;
-      if (decoder_.push(buf[i], &frame, &error, &nbytes) == proto::FrameDecoder::Result::kFrame) {
+      const auto r = decoder_.push(buf[i], &frame, &error, &nbytes);
+      if (r == proto::FrameDecoder::Result::kFrame) {
         on_frame(frame, now);
+      } else if (r == proto::FrameDecoder::Result::kError && error == proto::DecodeError::kOverlong) {
+        rx_overflow = true;   // the receive buffer (one frame) overflowed: bytes lost
       }
     }
   }
   now = hw_.micros();
+  if (due(now, next_battery_)) {
+    uint16_t mv;
+    if (hw_.read_battery_mv(&mv)) {
+      battery_mv_ = mv;
+      esc_power_.update(mv, now, config_.esc_power_on_mv, config_.esc_power_hysteresis_mv,
+                        config_.esc_arming_us);
+      send_battery(mv, now);
+    }
+    next_battery_ = now + config_.battery_period_us;
+  }
+  set_flag(proto::kEscNotReady, !esc_power_.ready());
   apply_outputs(now);
 
   ImuReading imu;
@@ -236,7 +427,6 @@ void Firmware::loop() {
     send(f);
     ++counters_.lidar_samples;
   }
-  set_flag(proto::kEscNotReady, !hw_.esc_ready());
 
   now = hw_.micros();
   if (!host_seen_ && due(now, next_hello_)) send_hello();
@@ -247,8 +437,32 @@ void Firmware::loop() {
     send(f);
     next_heartbeat_ = now + config_.heartbeat_period_us;
   }
-  if (due(now, next_arming_)) send_arming();
-  if (flags_ != sent_flags_ || due(now, next_fault_)) send_fault();
+  if (due(now, next_arming_)) {
+    send_arming();
+  } else if (arming_report_.pending && due(now, arming_report_.next_resend)) {
+    ++counters_.resends;
+    send_arming();
+  }
+  // The pass's own events, then FAULT if the flags changed (or its period, or a resend).
+  const uint32_t pass_us = static_cast<uint32_t>(now - start);
+  if (pass_us > counters_.max_pass_us) counters_.max_pass_us = pass_us;
+  const bool overrun = pass_us > config_.loop_overrun_us;
+  if (overrun) ++counters_.loop_overruns;
+  hold_flag(proto::kLoopOverrun, overrun, &overrun_held_, &overrun_at_, now);
+  hold_flag(proto::kRxOverflow, rx_overflow, &rx_overflow_held_, &rx_overflow_at_, now);
+  hold_flag(proto::kTxOverflow, tx_drop_event_, &tx_drop_held_, &tx_drop_at_, now);
+  tx_drop_event_ = false;
+  if (flags_ != sent_flags_) {
+    fault_report_.changed();
+    send_fault();
+  } else if (due(now, next_fault_)) {
+    send_fault();
+  } else if (fault_report_.pending && due(now, fault_report_.next_resend)) {
+    ++counters_.resends;
+    send_fault();
+  }
+  drain_tx();
+  hw_.watchdog_feed();   // only here: a pass that completed
 }
 
 }  // namespace fw

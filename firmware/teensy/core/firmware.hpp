@@ -2,7 +2,8 @@
 // SPDX-License-Identifier: Apache-2.0
 //
 // The Teensy's logic behind a small hardware interface: the handshake, sensor frames,
-// the command watchdog, arming and the thrust curve (docs/teensy_protocol.md). Plain
+// the command watchdog, latched arming, ESC readiness from the battery voltage, the
+// transmit queue and the thrust curve (docs/teensy_protocol.md). Plain
 // C++17, no Arduino, no heap: the sketch (quadfloat_teensy/) implements Hardware with
 // the BNO055, VL53L0X and ESC drivers; host/teensy_host.cpp implements it with a pty and
 // simulated sensors, so the same Firmware runs against the Python bridge in the tests.
@@ -53,10 +54,63 @@ class Hardware {
   virtual bool read_ranges(RangeReading* front, RangeReading* left) = 0;
   // ESC pulse widths, µs (kEscStopUs = stop), motor_1 .. motor_4.
   virtual void write_esc(const uint16_t pulse_us[4]) = 0;
-  virtual bool esc_ready() { return true; }
-  // Bytes from the host (at most cap; 0 if none) and to it (all of them or none).
+  // Bytes from the host (at most cap; 0 if none).
   virtual size_t serial_read(uint8_t* buf, size_t cap) = 0;
+
+  // ---- fail-safe, battery and transmit path (H1) -------------------------------------
+  // USB serial out, with Teensy 3's rules (cores/teensy3/usb_serial.c): serial_room() is
+  // Serial.availableForWrite(), the room left in the current 64-byte packet (0 when no
+  // packet can be had: the queue of packets for the host is full); serial_write() takes
+  // at most that many bytes and never blocks; serial_send_now() hands the partial packet
+  // to the USB controller now instead of after the core's 5 ms flush timer.
+  virtual size_t serial_room() = 0;
   virtual void serial_write(const uint8_t* buf, size_t len) = 0;
+  virtual void serial_send_now() {}
+  // The hardware watchdog, fed at the end of every completed loop pass (and only there).
+  virtual void watchdog_feed() {}
+  // Why this boot happened (proto::ResetCause), read once from the reset controller.
+  virtual uint8_t reset_cause() { return proto::kResetUnknown; }
+  // The battery voltage now, mV (the ADC divider; false: no reading).
+  virtual bool read_battery_mv(uint16_t* mv) { (void)mv; return false; }
+  // ---- end of H1 hooks ------------------------------------------------------------------
+};
+
+// The K66's reset controller (RCM_SRS0, RCM_SRS1) -> proto::ResetCause; `fault_marker`:
+// the fault handler left its mark in RAM that survives a reset (it stopped the ESCs,
+// then waited for the watchdog). Power-on wins over the low-voltage bit it also sets.
+uint8_t reset_cause_from_rcm(uint8_t srs0, uint8_t srs1, bool fault_marker);
+constexpr uint32_t kFaultMarker = 0x51F4D00Du;   // in .noinit RAM: "the fault handler ran"
+
+// Frames waiting for the USB packets: a byte ring, all of a frame or none of it.
+class TxQueue {
+ public:
+  static constexpr size_t kBytes = 2048;   // ~0.5 s of telemetry at nominal rates
+  bool push(const uint8_t* data, size_t len);
+  // The longest contiguous run of queued bytes (0: empty) and its start.
+  size_t peek(const uint8_t** data) const;
+  void pop(size_t len);
+  size_t size() const { return size_; }
+
+ private:
+  uint8_t buf_[kBytes];
+  size_t head_ = 0, size_ = 0;
+};
+
+// ESC power and readiness from the battery voltage (the ESCs share the battery): power
+// present above on_mv (and until it falls below on_mv - hysteresis_mv), ready once it has
+// been present for arming_us (the ESCs' start-up tones), latched until the power goes.
+// Elapsed time is a wrap-safe difference and stops being evaluated once ready, so the
+// 2^32 µs wrap of micros() never makes it "not ready" again.
+class EscPower {
+ public:
+  void update(uint16_t mv, uint32_t now, uint16_t on_mv, uint16_t hysteresis_mv,
+              uint32_t arming_us);
+  bool present() const { return present_; }
+  bool ready() const { return ready_; }
+
+ private:
+  bool present_ = false, ready_ = false;
+  uint32_t since_us_ = 0;
 };
 
 // ESC pulse range (PWM/OneShot125 scaled: the Airbot Typhoon 32's BLHeli_32 calibrated
@@ -88,12 +142,31 @@ struct Config {
   uint32_t fault_period_us = 1000000;     // FAULT at 1 Hz and on each change
   uint32_t firmware_id = kFirmwareId;
   ThrustCurve curve = default_thrust_curve();
+  // ---- fail-safe, battery and transmit path (H1) ----
+  uint32_t resend_period_us = 20000;      // a changed ARMING_STATE / FAULT until acknowledged
+  uint32_t battery_period_us = 100000;    // battery read and BATTERY frame at 10 Hz
+  uint16_t esc_power_on_mv = 6000;        // battery above this: the ESCs have power
+  uint16_t esc_power_hysteresis_mv = 500;
+  uint32_t esc_arming_us = 3000000;       // ESC start-up after its power appeared
+  uint32_t loop_overrun_us = 5000;        // a pass longer than this sets LOOP_OVERRUN
+  uint32_t flag_hold_us = 1000000;        // TX_OVERFLOW, RX_OVERFLOW, LOOP_OVERRUN held 1 s
+  size_t rx_bytes_per_pass = 256;         // host bytes decoded per pass, at most
+  // The protocol-1 transmit path (a frame written at once if it fits the current USB
+  // packet, else dropped; no send_now): kept only so the tests measure what it lost.
+  bool tx_direct = false;
 };
 
 struct Counters {
   uint32_t commands_valid = 0, commands_ignored = 0, commands_clamped = 0;
   uint32_t watchdog_trips = 0, host_hellos = 0, frames_sent = 0;
   uint32_t imu_samples = 0, lidar_samples = 0;
+  // ---- H1 ----
+  uint32_t tx_dropped = 0;       // frames that could not be queued (counted apart from sent)
+  uint32_t resends = 0;          // ARMING_STATE / FAULT sent again, not yet acknowledged
+  uint32_t acks = 0;             // acknowledgements that matched an outstanding report
+  uint32_t arm_refused = 0;      // armed = 1 refused (latched, ESC not ready, thrust, host)
+  uint32_t loop_overruns = 0, max_pass_us = 0;
+  uint32_t arming_frames = 0, fault_frames = 0;   // attempted, queued or not
 };
 
 class Firmware {
@@ -105,6 +178,8 @@ class Firmware {
   void loop();
 
   bool armed() const { return armed_; }
+  bool latched() const { return latched_; }
+  bool esc_ready() const { return esc_power_.ready(); }
   uint32_t flags() const { return flags_; }
   const uint16_t* esc_us() const { return esc_us_; }
   const float* thrust_n() const { return thrust_n_; }
@@ -112,14 +187,31 @@ class Firmware {
   const proto::DecoderStats& rx_stats() const { return decoder_.stats(); }
 
  private:
-  void send(proto::Frame& frame);
+  // A report the host must acknowledge (ARMING_STATE, FAULT): the seqs that carried its
+  // current content, re-sent until an ack names one of them.
+  struct Report {
+    bool pending = false;      // changed and not yet acknowledged
+    bool have_seq = false;     // a frame with the current content was queued
+    uint16_t first_seq = 0, last_seq = 0;
+    uint32_t next_resend = 0;
+    void changed() { pending = true; have_seq = false; }
+    void sent(uint16_t seq);
+    bool ack(uint16_t seq);
+  };
+
+  bool send(proto::Frame& frame, uint16_t* seq = nullptr);
+  void drain_tx();
   void send_hello();
   void send_arming();
   void send_fault();
+  void send_battery(uint16_t mv, uint32_t now);
   void on_frame(const proto::Frame& frame, uint32_t now);
+  void on_ack(const proto::Ack& ack);
   void on_command(const proto::MotorCommand& cmd, uint32_t now);
   void set_armed(bool armed, uint8_t reason, uint32_t now);
+  void disarm_latched(uint8_t reason, uint32_t now);
   void set_flag(uint32_t flag, bool on);
+  void hold_flag(uint32_t flag, bool event, bool* held, uint32_t* since, uint32_t now);
   void apply_outputs(uint32_t now);
 
   Hardware& hw_;
@@ -129,8 +221,9 @@ class Firmware {
   Counters counters_;
   uint16_t tx_seq_ = 0;
   bool host_seen_ = false;       // a host HELLO with our version arrived
-  bool version_ok_ = true;
+  bool version_ok_ = false;      // no output before a valid HELLO
   bool armed_ = false;
+  bool latched_ = true;          // boot is a reset: armed = 0 first, then armed = 1 at 0 N
   uint8_t arm_reason_ = proto::kBoot;
   bool have_command_ = false;
   uint32_t last_command_us_ = 0;
@@ -139,6 +232,15 @@ class Firmware {
   uint32_t flags_ = 0;
   uint32_t sent_flags_ = 0;
   uint32_t next_heartbeat_ = 0, next_hello_ = 0, next_arming_ = 0, next_fault_ = 0;
+  // ---- H1 ----
+  TxQueue txq_;
+  Report arming_report_, fault_report_;
+  EscPower esc_power_;
+  uint16_t battery_mv_ = 0;
+  uint32_t next_battery_ = 0;
+  bool tx_drop_held_ = false, rx_overflow_held_ = false, overrun_held_ = false;
+  uint32_t tx_drop_at_ = 0, rx_overflow_at_ = 0, overrun_at_ = 0;
+  bool tx_drop_event_ = false;
 };
 
 }  // namespace fw

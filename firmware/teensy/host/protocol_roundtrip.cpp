@@ -14,9 +14,11 @@
 //   stats                        -> stats frames=.. crc_errors=.. ... (the decoder's counters)
 //   reset                        -> a fresh decoder (ok)
 //   encode TYPE SEQ ARGS...      -> wire HEX | error nonfinite | error usage
-//     hello PV MAJOR MINOR PATCH ID     heartbeat STAMP     arming STAMP STATE REASON
+//     hello PV MAJOR MINOR PATCH ID CAUSE ACKF ACKA ACKF_SEQ
+//     heartbeat STAMP ACKF ACKA ACKF_SEQ      arming STAMP STATE REASON
 //     imu STAMP QW QX QY QZ GX GY GZ AX AY AZ CALIB  (SI: 1, rad/s, m/s^2)
-//     lidar STAMP FRONT_M FRONT_STATUS LEFT_M LEFT_STATUS   fault STAMP FLAGS CRC BAD
+//     lidar STAMP FRONT_M FRONT_STATUS LEFT_M LEFT_STATUS   fault STAMP FLAGS CRC BAD TXD
+//     battery STAMP VOLTAGE_V FLAGS
 //     motor STAMP T1 T2 T3 T4 ARMED      (thrust in N)
 //   seq SEQ IS_HELLO             -> event first|in_order|gap lost=N|restart
 #include <cstdio>
@@ -57,6 +59,21 @@ std::string g17(double v) {
   return b;
 }
 
+std::string ack_fields(const Ack& a) {
+  std::ostringstream o;
+  o << " ack_flags=" << +a.flags << " ack_arming_seq=" << a.arming_seq
+    << " ack_fault_seq=" << a.fault_seq;
+  return o.str();
+}
+
+Ack ack_args(uint32_t flags, uint32_t arming, uint32_t fault) {
+  Ack a;
+  a.flags = static_cast<uint8_t>(flags);
+  a.arming_seq = static_cast<uint16_t>(arming);
+  a.fault_seq = static_cast<uint16_t>(fault);
+  return a;
+}
+
 std::string fields(const Frame& f) {
   std::ostringstream o;
   switch (f.type) {
@@ -64,10 +81,11 @@ std::string fields(const Frame& f) {
       o << "protocol_version=" << +f.hello.protocol_version << " firmware_major="
         << +f.hello.firmware_major << " firmware_minor=" << +f.hello.firmware_minor
         << " firmware_patch=" << +f.hello.firmware_patch << " firmware_id="
-        << f.hello.firmware_id;
+        << f.hello.firmware_id << " reset_cause=" << +f.hello.reset_cause
+        << ack_fields(f.hello.ack);
       break;
     case MsgType::kHeartbeat:
-      o << "stamp_us=" << f.heartbeat.stamp_us;
+      o << "stamp_us=" << f.heartbeat.stamp_us << ack_fields(f.heartbeat.ack);
       break;
     case MsgType::kImu: {
       const char* q[4] = {"qw", "qx", "qy", "qz"};
@@ -98,7 +116,12 @@ std::string fields(const Frame& f) {
     case MsgType::kFault:
       o << "stamp_us=" << f.fault.stamp_us << " flags=" << f.fault.flags
         << " rx_crc_errors=" << f.fault.rx_crc_errors << " rx_bad_frames="
-        << f.fault.rx_bad_frames;
+        << f.fault.rx_bad_frames << " tx_dropped=" << f.fault.tx_dropped;
+      break;
+    case MsgType::kBattery:
+      o << "stamp_us=" << f.battery.stamp_us << " voltage_mv=" << f.battery.voltage_mv
+        << " voltage_si=" << g17(mv_si(f.battery.voltage_mv)) << " flags="
+        << +f.battery.flags;
       break;
     case MsgType::kMotorCommand:
       o << "sample_stamp_us=" << f.motor.sample_stamp_us;
@@ -124,16 +147,19 @@ std::string encode_command(std::istringstream& in) {
   Frame f;
   f.seq = static_cast<uint16_t>(seq);
   bool ok = true;
-  if (type == "hello" && args.size() == 5) {
+  if (type == "hello" && args.size() == 9) {
     f.type = MsgType::kHello;
     f.hello.protocol_version = static_cast<uint8_t>(u(0));
     f.hello.firmware_major = static_cast<uint8_t>(u(1));
     f.hello.firmware_minor = static_cast<uint8_t>(u(2));
     f.hello.firmware_patch = static_cast<uint8_t>(u(3));
     f.hello.firmware_id = u(4);
-  } else if (type == "heartbeat" && args.size() == 1) {
+    f.hello.reset_cause = static_cast<uint8_t>(u(5));
+    f.hello.ack = ack_args(u(6), u(7), u(8));
+  } else if (type == "heartbeat" && args.size() == 4) {
     f.type = MsgType::kHeartbeat;
     f.heartbeat.stamp_us = u(0);
+    f.heartbeat.ack = ack_args(u(1), u(2), u(3));
   } else if (type == "imu" && args.size() == 12) {
     f.type = MsgType::kImu;
     const double q[4] = {d(1), d(2), d(3), d(4)};
@@ -153,12 +179,16 @@ std::string encode_command(std::istringstream& in) {
     f.arming.stamp_us = u(0);
     f.arming.state = static_cast<uint8_t>(u(1));
     f.arming.reason = static_cast<uint8_t>(u(2));
-  } else if (type == "fault" && args.size() == 4) {
+  } else if (type == "battery" && args.size() == 3) {
+    f.type = MsgType::kBattery;
+    ok = battery_from_si(u(0), d(1), static_cast<uint8_t>(u(2)), &f.battery);
+  } else if (type == "fault" && args.size() == 5) {
     f.type = MsgType::kFault;
     f.fault.stamp_us = u(0);
     f.fault.flags = u(1);
     f.fault.rx_crc_errors = static_cast<uint16_t>(u(2));
     f.fault.rx_bad_frames = static_cast<uint16_t>(u(3));
+    f.fault.tx_dropped = static_cast<uint16_t>(u(4));
   } else {
     return "error usage";
   }

@@ -23,6 +23,14 @@ uint32_t get_u32(const uint8_t* p) {
 }
 void put_i16(uint8_t* p, int16_t v) { put_u16(p, static_cast<uint16_t>(v)); }
 int16_t get_i16(const uint8_t* p) { return static_cast<int16_t>(get_u16(p)); }
+void put_ack(uint8_t* p, const Ack& a) {
+  p[0] = a.flags; put_u16(p + 1, a.arming_seq); put_u16(p + 3, a.fault_seq);
+}
+Ack get_ack(const uint8_t* p) {
+  Ack a;
+  a.flags = p[0]; a.arming_seq = get_u16(p + 1); a.fault_seq = get_u16(p + 3);
+  return a;
+}
 
 // Payload of `f` into p (p has kMaxPayload bytes); returns its size.
 size_t encode_payload(const Frame& f, uint8_t* p) {
@@ -31,10 +39,13 @@ size_t encode_payload(const Frame& f, uint8_t* p) {
       p[0] = f.hello.protocol_version; p[1] = f.hello.firmware_major;
       p[2] = f.hello.firmware_minor; p[3] = f.hello.firmware_patch;
       put_u32(p + 4, f.hello.firmware_id);
-      return 8;
+      p[8] = f.hello.reset_cause;
+      put_ack(p + 9, f.hello.ack);
+      return 14;
     case MsgType::kHeartbeat:
       put_u32(p, f.heartbeat.stamp_us);
-      return 4;
+      put_ack(p + 4, f.heartbeat.ack);
+      return 9;
     case MsgType::kImu:
       put_u32(p, f.imu.stamp_us);
       for (int i = 0; i < 4; ++i) put_i16(p + 4 + 2 * i, f.imu.quat_wxyz[i]);
@@ -53,7 +64,12 @@ size_t encode_payload(const Frame& f, uint8_t* p) {
     case MsgType::kFault:
       put_u32(p, f.fault.stamp_us); put_u32(p + 4, f.fault.flags);
       put_u16(p + 8, f.fault.rx_crc_errors); put_u16(p + 10, f.fault.rx_bad_frames);
-      return 12;
+      put_u16(p + 12, f.fault.tx_dropped);
+      return 14;
+    case MsgType::kBattery:
+      put_u32(p, f.battery.stamp_us); put_u16(p + 4, f.battery.voltage_mv);
+      p[6] = f.battery.flags;
+      return 7;
     case MsgType::kMotorCommand:
       put_u32(p, f.motor.sample_stamp_us);
       for (int i = 0; i < 4; ++i) put_u16(p + 4 + 2 * i, f.motor.thrust_mn[i]);
@@ -67,12 +83,13 @@ size_t encode_payload(const Frame& f, uint8_t* p) {
 
 int payload_size(uint8_t type) {
   switch (static_cast<MsgType>(type)) {
-    case MsgType::kHello: return 8;
-    case MsgType::kHeartbeat: return 4;
+    case MsgType::kHello: return 14;
+    case MsgType::kHeartbeat: return 9;
     case MsgType::kImu: return 25;
     case MsgType::kLidar: return 10;
     case MsgType::kArmingState: return 6;
-    case MsgType::kFault: return 12;
+    case MsgType::kFault: return 14;
+    case MsgType::kBattery: return 7;
     case MsgType::kMotorCommand: return 13;
   }
   return -1;
@@ -182,6 +199,16 @@ bool motor_from_si(uint32_t sample_stamp_us, const double thrust_n[4], bool arme
   return ok;
 }
 
+bool battery_from_si(uint32_t stamp_us, double voltage_v, uint8_t flags, Battery* out) {
+  bool ok = true;
+  Battery b;
+  b.stamp_us = stamp_us;
+  b.voltage_mv = static_cast<uint16_t>(quantise(voltage_v, kMvPerV, 0, 0xFFFF, &ok));
+  b.flags = flags;
+  if (ok) *out = b;
+  return ok;
+}
+
 size_t encode_frame(const Frame& frame, uint8_t* out, size_t cap) {
   uint8_t raw[kMaxRawFrame];
   raw[0] = static_cast<uint8_t>(frame.type);
@@ -228,9 +255,12 @@ DecodeError decode_raw(const uint8_t* raw, size_t len, Frame* out) {
       f.hello.protocol_version = p[0]; f.hello.firmware_major = p[1];
       f.hello.firmware_minor = p[2]; f.hello.firmware_patch = p[3];
       f.hello.firmware_id = get_u32(p + 4);
+      f.hello.reset_cause = p[8];
+      f.hello.ack = get_ack(p + 9);
       break;
     case MsgType::kHeartbeat:
       f.heartbeat.stamp_us = get_u32(p);
+      f.heartbeat.ack = get_ack(p + 4);
       break;
     case MsgType::kImu:
       f.imu.stamp_us = get_u32(p);
@@ -250,6 +280,11 @@ DecodeError decode_raw(const uint8_t* raw, size_t len, Frame* out) {
     case MsgType::kFault:
       f.fault.stamp_us = get_u32(p); f.fault.flags = get_u32(p + 4);
       f.fault.rx_crc_errors = get_u16(p + 8); f.fault.rx_bad_frames = get_u16(p + 10);
+      f.fault.tx_dropped = get_u16(p + 12);
+      break;
+    case MsgType::kBattery:
+      f.battery.stamp_us = get_u32(p); f.battery.voltage_mv = get_u16(p + 4);
+      f.battery.flags = p[6];
       break;
     case MsgType::kMotorCommand:
       f.motor.sample_stamp_us = get_u32(p);

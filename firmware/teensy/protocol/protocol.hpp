@@ -17,7 +17,7 @@
 namespace qf {
 namespace proto {
 
-constexpr uint8_t kProtocolVersion = 1;
+constexpr uint8_t kProtocolVersion = 2;
 constexpr size_t kHeaderSize = 3;   // type u8, seq u16
 constexpr size_t kCrcSize = 2;
 constexpr size_t kMaxPayload = 64;
@@ -32,6 +32,7 @@ constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 constexpr double kAccelLsbPerMps2 = 100.0;
 constexpr double kMmPerM = 1000.0;
 constexpr double kMnPerN = 1000.0;
+constexpr double kMvPerV = 1000.0;
 
 enum class MsgType : uint8_t {
   kHello = 0x01,
@@ -40,6 +41,7 @@ enum class MsgType : uint8_t {
   kLidar = 0x11,
   kArmingState = 0x12,
   kFault = 0x13,
+  kBattery = 0x14,
   kMotorCommand = 0x20,
 };
 
@@ -48,19 +50,44 @@ enum RangeStatus : uint8_t {
   kHardwareFail = 5, kNoUpdate = 255,
 };
 enum ArmState : uint8_t { kDisarmed = 0, kArmed = 1 };
-enum ArmReason : uint8_t { kBoot = 0, kHostRequest = 1, kCommandTimeout = 2, kFaultReason = 3 };
+enum ArmReason : uint8_t {
+  kBoot = 0, kHostRequest = 1, kCommandTimeout = 2, kFaultReason = 3, kEscPowerLost = 4,
+};
 enum FaultFlag : uint32_t {
   kImuNotResponding = 1u << 0, kTofFrontFail = 1u << 1, kTofLeftFail = 1u << 2,
   kFaultCommandTimeout = 1u << 3, kCommandRejected = 1u << 4, kHostVersionMismatch = 1u << 5,
   kRxOverflow = 1u << 6, kLoopOverrun = 1u << 7, kEscNotReady = 1u << 8,
+  // ---- arming and transmit path (bits 9-15) ----
+  kTxOverflow = 1u << 9,        // a frame could not be queued in the last second
+  kArmLatched = 1u << 10,       // stop until armed = 0, then armed = 1 with zero thrust
+  kNoHost = 1u << 11,           // no valid host HELLO yet: no output
+  kArmThrustNotZero = 1u << 12, // armed = 1 refused: a thrust was not zero
 };
+// What the Teensy's reset controller (RCM_SRS0/1) says started this boot (HELLO).
+enum ResetCause : uint8_t {
+  kResetUnknown = 0, kResetPowerOn = 1, kResetPin = 2, kResetWatchdog = 3,
+  kResetLowVoltage = 4, kResetLockup = 5, kResetSoftware = 6, kResetFault = 7,
+  kResetClockLoss = 8,
+};
+// Acknowledgement bits of a host HELLO / HEARTBEAT (which ack_*_seq fields hold a seq).
+enum AckFlag : uint8_t { kAckArming = 1u << 0, kAckFault = 1u << 1 };
+// Battery flags.
+enum BatteryFlag : uint8_t { kEscPowerPresent = 1u << 0 };
 
+// The acknowledgement a host HELLO or HEARTBEAT carries: the seq of the last ARMING_STATE
+// and FAULT frames it received (valid where `flags` says). Zero from the Teensy.
+struct Ack {
+  uint8_t flags = 0;
+  uint16_t arming_seq = 0, fault_seq = 0;
+};
 struct Hello {
   uint8_t protocol_version = kProtocolVersion;
   uint8_t firmware_major = 0, firmware_minor = 0, firmware_patch = 0;
   uint32_t firmware_id = 0;
+  uint8_t reset_cause = kResetUnknown;  // Teensy: why it booted (host: 0)
+  Ack ack;
 };
-struct Heartbeat { uint32_t stamp_us = 0; };
+struct Heartbeat { uint32_t stamp_us = 0; Ack ack; };
 struct ImuSample {
   uint32_t stamp_us = 0;
   int16_t quat_wxyz[4] = {0, 0, 0, 0};   // 1/16384
@@ -82,14 +109,16 @@ struct ArmingState { uint32_t stamp_us = 0; uint8_t state = kDisarmed; uint8_t r
 struct Fault {
   uint32_t stamp_us = 0; uint32_t flags = 0;
   uint16_t rx_crc_errors = 0; uint16_t rx_bad_frames = 0;
+  uint16_t tx_dropped = 0;   // frames that could not be queued since boot (saturates)
 };
+struct Battery { uint32_t stamp_us = 0; uint16_t voltage_mv = 0; uint8_t flags = 0; };
 
 // One frame; only the member named by `type` is meaningful.
 struct Frame {
   MsgType type = MsgType::kHeartbeat;
   uint16_t seq = 0;
   Hello hello; Heartbeat heartbeat; ImuSample imu; LidarRanges lidar;
-  MotorCommand motor; ArmingState arming; Fault fault;
+  MotorCommand motor; ArmingState arming; Fault fault; Battery battery;
 };
 
 // Payload size of a type, or -1 if the type is unknown.
@@ -112,12 +141,14 @@ bool lidar_from_si(uint32_t stamp_us, double front_m, uint8_t front_status, doub
                    uint8_t left_status, LidarRanges* out);
 bool motor_from_si(uint32_t sample_stamp_us, const double thrust_n[4], bool armed,
                    MotorCommand* out);
+bool battery_from_si(uint32_t stamp_us, double voltage_v, uint8_t flags, Battery* out);
 // Wire -> SI.
 inline double quat_si(int16_t v) { return v / kQuatLsb; }
 inline double gyro_si(int16_t v) { return v / kGyroLsbPerDps / kRadToDeg; }
 inline double accel_si(int16_t v) { return v / kAccelLsbPerMps2; }
 inline double mm_si(uint16_t v) { return v / kMmPerM; }
 inline double mn_si(uint16_t v) { return v / kMnPerN; }
+inline double mv_si(uint16_t v) { return v / kMvPerV; }
 
 // The wire bytes of `frame` (both delimiters included) into `out`; 0 if cap < needed.
 size_t encode_frame(const Frame& frame, uint8_t* out, size_t cap);
