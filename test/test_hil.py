@@ -34,6 +34,7 @@ from std_msgs.msg import Bool
 
 from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.emulator import Emulator, build_firmware
+from quadfloat_ros.bridge.firmware_build import firmware_id
 from quadfloat_ros.bridge.relay import FaultRelay
 from quadfloat_ros.params.schema import default_config_path, load_config
 from quadfloat_ros.ros import messages, qos
@@ -328,6 +329,11 @@ def test_link_statistics_are_on_diagnostics(ros, bridge, relay):
         'rate_out_hz.imu/raw',
     ):
         assert key in values, (key, sorted(values))
+    # The Teensy's reset cause and build id (a hash of the firmware's sources), and its
+    # battery reading, from its HELLO and BATTERY frames.
+    assert values['teensy_reset_cause'] == 'power_on', values
+    assert values['teensy_firmware_id'] == f'{firmware_id():08x}', values
+    assert float(values['teensy_battery_v']) == pytest.approx(16.0), values
 
 
 FAULTS = {

@@ -106,7 +106,7 @@ class FakeTeensy:
 def up_link() -> tuple[Link, FakeTeensy]:
     link = Link(LinkParams(link_timeout_s=0.3))
     hello = link.open(0)
-    assert p.decode(hello).message == p.Hello(p.PROTOCOL_VERSION, 0, 1, 0, 0)
+    assert p.decode(hello).message == p.Hello(p.PROTOCOL_VERSION, 0, 1, 0, 0)  # no ack yet
     teensy = FakeTeensy()
     assert link.receive(teensy.imu(0), 1 * MS) == []  # before its HELLO: not published
     link.receive(teensy.hello(), 2 * MS)
@@ -122,9 +122,65 @@ def test_handshake_then_samples_with_sample_times():
     out = link.receive(teensy.imu(20_000), 25 * MS)  # 3 ms late: stamped at the sample time
     assert out[0].stamp_ns == 22 * MS
     assert link.count('unpublished_not_up') == 1
-    assert link.command((1.0, 2.0, 3.0, 4.0), True, 22 * MS)
+    link.receive(teensy.frame(p.ArmingState(20_000, p.ArmState.ARMED, 1)), 26 * MS)
     cmd = p.decode(link.command((1.0, 2.0, 3.0, 4.0), True, 22 * MS)).message
     assert cmd == p.MotorCommand((1.0, 2.0, 3.0, 4.0), True, 20_000)
+
+
+def frames(data: bytes) -> list[p.Message]:
+    return [f.message for f in p.FrameDecoder().feed(data) if isinstance(f, p.Frame)]
+
+
+ZERO = (0.0, 0.0, 0.0, 0.0)
+
+
+def test_a_fresh_arming_request_releases_the_latch_then_arms_at_zero_thrust():
+    """Protocol 2's arming: for a fresh request ``armed = 0`` once, then ``armed = 1`` at
+    zero thrust until the Teensy reports armed, then the thrusts."""
+    link, teensy = up_link()
+    first = frames(link.command((1.0,) * 4, True, None))
+    assert first == [p.MotorCommand(ZERO, False), p.MotorCommand(ZERO, True)]
+    assert frames(link.command((1.0,) * 4, True, None)) == [p.MotorCommand(ZERO, True)]
+    link.receive(teensy.frame(p.ArmingState(1, p.ArmState.ARMED, 1)), 5 * MS)
+    assert frames(link.command((1.0,) * 4, True, None)) == [p.MotorCommand((1.0,) * 4, True)]
+    assert link.count('arming_handshakes') == 1
+
+
+def test_after_the_teensy_disarmed_by_itself_the_host_does_not_re_arm_it():
+    link, teensy = up_link()
+    link.command(ZERO, True, None)
+    link.receive(teensy.frame(p.ArmingState(1, p.ArmState.ARMED, 1)), 5 * MS)
+    # The Teensy's command watchdog tripped: disarmed, latched.
+    link.receive(teensy.frame(p.ArmingState(2, p.ArmState.DISARMED, 2)), 6 * MS)
+    assert link.count('teensy_self_disarms') == 1
+    for _ in range(5):  # still asked for thrust: zero thrust, no release of the latch
+        assert frames(link.command((1.0,) * 4, True, None)) == [p.MotorCommand(ZERO, True)]
+    link.command(ZERO, False, None)  # the request afresh
+    assert frames(link.command((1.0,) * 4, True, None))[0] == p.MotorCommand(ZERO, False)
+    # And after a Teensy restart (it boots latched) the same.
+    link.receive(teensy.frame(p.ArmingState(3, p.ArmState.ARMED, 1)), 7 * MS)
+    restarted = FakeTeensy()
+    link.receive(restarted.hello(), 8 * MS)
+    assert frames(link.command((1.0,) * 4, True, None)) == [p.MotorCommand(ZERO, True)]
+
+
+def test_heartbeats_acknowledge_the_last_arming_state_and_fault_at_once():
+    link, teensy = up_link()
+    hb = [m for m in frames(link.poll(3 * MS)) if isinstance(m, p.Heartbeat)]
+    assert hb and hb[0].ack_flags == 0  # nothing to acknowledge yet
+    teensy.frame(p.Heartbeat(0))  # seq 2 (not received: a gap, no matter)
+    seq_arming = teensy.seq
+    link.receive(teensy.frame(p.ArmingState(1, p.ArmState.DISARMED, 0)), 4 * MS)
+    seq_fault = teensy.seq
+    link.receive(teensy.frame(p.Fault(1, p.FaultFlag.ARM_LATCHED)), 4 * MS)
+    # A changed report is acknowledged by the next poll, not 100 ms later.
+    hb = [m for m in frames(link.poll(5 * MS)) if isinstance(m, p.Heartbeat)]
+    assert hb == [p.Heartbeat(5000, p.AckFlag.ARMING | p.AckFlag.FAULT, seq_arming, seq_fault)]
+    assert frames(link.poll(6 * MS)) == []  # unchanged: at the heartbeat period again
+    link.receive(teensy.frame(p.Battery(2, 15.9, p.BatteryFlag.ESC_POWER_PRESENT)), 7 * MS)
+    stats = link.stats()
+    assert stats['teensy_battery_v'] == 15.9 and stats['teensy_esc_power'] is True
+    assert stats['teensy_firmware_id'] == '0000abcd' and stats['teensy_reset_cause'] == 'unknown'
 
 
 def test_host_answers_a_new_session_hello_once():
@@ -142,13 +198,13 @@ def test_host_answers_a_new_session_hello_once():
 def test_version_mismatch_publishes_nothing_and_sends_no_command():
     link = Link()
     link.open(0)
-    teensy = FakeTeensy(version=2)
+    teensy = FakeTeensy(version=3)
     link.receive(teensy.hello(), 1 * MS)
     assert link.state is LinkState.VERSION_MISMATCH
     assert link.receive(teensy.imu(1000), 2 * MS) == []
     assert link.command((1.0,) * 4, True, 2 * MS) == b''
     events = link.pop_events()
-    assert any('protocol version 2' in e.message for e in events)
+    assert any('protocol version 3' in e.message for e in events)
     assert link.count('version_mismatches') == 1
 
 
