@@ -72,10 +72,12 @@ void stop_escs_now() {
 }
 
 [[noreturn]] void fault_halt() {
+  __disable_irq();  // nothing else runs (nothing rewrites the ESC channels)
   stop_escs_now();
   g_fault_marker = qf::fw::kFaultMarker;
   for (;;) {
-  }  // not fed: the watchdog resets the board within 200 ms (reset cause FAULT)
+    __asm__ volatile("nop");  // not fed: the watchdog resets the board within 200 ms
+  }
 }
 
 void watchdog_configure(uint16_t timeout_ms) {
