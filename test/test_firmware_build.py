@@ -10,7 +10,10 @@ files are compiled with ``-Wall -Wextra -Werror``.
 
 from __future__ import annotations
 
+from pathlib import Path
+import shutil
 import subprocess
+import sys
 
 import pytest
 
@@ -18,7 +21,6 @@ from quadfloat_ros.bridge import firmware_build as fb
 
 
 def test_the_build_id_is_a_hash_of_the_firmware_sources(tmp_path):
-    import shutil
 
     copy = tmp_path / 'teensy'
     shutil.copytree(fb.FIRMWARE_DIR, copy)
@@ -45,3 +47,19 @@ def test_cross_build_produces_an_elf_that_fits_the_teensy_36(tmp_path):
         ['arm-none-eabi-objdump', '-d', str(build.elf)], capture_output=True, text=True
     ).stdout
     assert f'{build.firmware_id:08x}' in strings, build.summary()
+
+
+def test_emulate_without_gxx_fails_saying_why(tmp_path):
+    """The firmware's rules exist only in C++: without g++ there is no emulated Teensy,
+    and ``quadfloat teensy emulate`` says so (exit 2) instead of running something else."""
+    quadfloat = Path(sys.executable).with_name('quadfloat')
+    env = {'PATH': str(tmp_path / 'empty'), 'HOME': str(tmp_path), 'XDG_CACHE_HOME': str(tmp_path)}
+    out = subprocess.run(
+        [str(quadfloat), 'teensy', 'emulate', '--duration', '0.1'],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert 'g++ not found' in out.stderr and 'C++ only' in out.stderr, out.stderr

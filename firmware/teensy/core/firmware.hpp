@@ -18,7 +18,7 @@ namespace qf {
 namespace fw {
 
 constexpr uint8_t kVersionMajor = 0;
-constexpr uint8_t kVersionMinor = 1;
+constexpr uint8_t kVersionMinor = 2;
 constexpr uint8_t kVersionPatch = 0;
 // The build id in HELLO: a hash of the firmware's sources, given by the build
 // (-DQF_FIRMWARE_ID=0x...u: quadfloat_ros/bridge/firmware_build.py computes it for the
