@@ -34,6 +34,7 @@ from std_msgs.msg import Bool
 
 from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.emulator import Emulator, build_firmware
+from quadfloat_ros.bridge.firmware_build import firmware_id
 from quadfloat_ros.bridge.relay import FaultRelay
 from quadfloat_ros.params.schema import default_config_path, load_config
 from quadfloat_ros.ros import messages, qos
@@ -63,7 +64,8 @@ def firmware(cpp_firmware):
 
 @pytest.fixture
 def emulator(firmware):
-    emu = Emulator(CFG, firmware).start()
+    # The ESCs "start" 0.2 s after boot (3 s on the vehicle): the tests need not wait.
+    emu = Emulator(CFG, firmware, esc_arming_s=0.2).start()
     try:
         yield emu
     finally:
@@ -327,6 +329,11 @@ def test_link_statistics_are_on_diagnostics(ros, bridge, relay):
         'rate_out_hz.imu/raw',
     ):
         assert key in values, (key, sorted(values))
+    # The Teensy's reset cause and build id (a hash of the firmware's sources), and its
+    # battery reading, from its HELLO and BATTERY frames.
+    assert values['teensy_reset_cause'] == 'power_on', values
+    assert values['teensy_firmware_id'] == f'{firmware_id():08x}', values
+    assert float(values['teensy_battery_v']) == pytest.approx(16.0), values
 
 
 FAULTS = {
@@ -477,7 +484,7 @@ def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant
     config.write_text(yaml.safe_dump(doc))
     cfg = load_config(config)
     duration_s = 20.0
-    emu = Emulator(cfg, cpp_firmware, command_timeout_s=0.5).start()
+    emu = Emulator(cfg, cpp_firmware, command_timeout_s=0.5, esc_arming_s=0.2).start()
     link = tmp_path / 'ttyTEENSY'
     link.symlink_to(emu.device)
     from std_srvs.srv import SetBool
