@@ -337,6 +337,7 @@ def test_quadfloat_sim_configures_and_activates_the_bridge(ros, ros_env, emulato
     try:
         assert ros.spin_until(lambda: ready and ready[-1].data, 40.0), log.read_text()[-3000:]
         assert ros.spin_until(lambda: len(imu) >= 50, 10.0)
+        assert ros.spin_until(lambda: armed, 10.0), 'no motors/armed from the mixer'
         assert proc.wait(60) == 0, log.read_text()[-3000:]
     finally:
         if proc.poll() is None:

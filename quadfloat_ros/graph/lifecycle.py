@@ -27,6 +27,10 @@ SERVICE_TIMEOUT_S = 60.0
 #: Wall seconds one transition may take (configure waits for the Teensy's HELLO).
 TRANSITION_TIMEOUT_S = 30.0
 _SPIN_S = 0.05
+#: Wall seconds an answer to a request may take before the node's state is asked.
+ANSWER_S = 2.0
+#: Times a transition request that the node did not take up is sent again.
+RESENDS = 5
 
 
 def drive_transitions(
@@ -82,10 +86,11 @@ def _drive_one(
     transition_timeout_s: float,
 ) -> bool:
     from lifecycle_msgs.msg import Transition
-    from lifecycle_msgs.srv import ChangeState
+    from lifecycle_msgs.srv import ChangeState, GetState
 
-    service = f'{namespace}/{target.name}/change_state'
-    client = node.create_client(ChangeState, service)
+    base = f'{namespace}/{target.name}'
+    change = node.create_client(ChangeState, f'{base}/change_state')
+    get = node.create_client(GetState, f'{base}/get_state')
 
     def spin_until(condition: Callable[[], bool], timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
@@ -95,20 +100,62 @@ def _drive_one(
             executor.spin_once(timeout_sec=_SPIN_S)
         return True
 
-    if not spin_until(client.service_is_ready, service_timeout_s):
+    def state() -> str | None:
+        """The node's state now, or None: no answer (busy in a transition, or lost)."""
+        future = get.call_async(GetState.Request())
+        if spin_until(future.done, ANSWER_S):
+            return str(future.result().current_state.label)
+        return None
+
+    def answered() -> bool:
+        return state() is not None
+
+    # Ready means answering: a service can be listed by a process that is gone (a
+    # SIGKILLed one stays in the graph for ~20 s) or matched on one side only, and a
+    # request sent then is lost.  A get_state that comes back proves both ways work.
+    ready = lambda: change.service_is_ready() and get.service_is_ready()  # noqa: E731
+    if not (spin_until(ready, service_timeout_s) and spin_until(answered, service_timeout_s)):
         why = 'its process ended' if not alive() else f'not within {service_timeout_s:.0f} s'
-        log(f'quadfloat sim: {target.name}: no lifecycle service {service} ({why})')
+        log(f'quadfloat sim: {target.name}: no lifecycle service {base}/change_state ({why})')
         return False
     for label in target.transitions:
+        goal = TRANSITION_GOALS.get(label, '?')
         request = ChangeState.Request(
             transition=Transition(id=getattr(Transition, f'TRANSITION_{label.upper()}'))
         )
-        future = client.call_async(request)
-        if not spin_until(future.done, transition_timeout_s) or not future.result().success:
-            log(
-                f'quadfloat sim: {target.name}: {label} failed (its log says why): '
-                'stopping the graph'
-            )
+        ok = _transition(change, request, goal, state, spin_until, alive, transition_timeout_s)
+        if not ok:
+            why = 'its log says why' if ok is False else 'no answer'
+            log(f'quadfloat sim: {target.name}: {label} failed ({why}): stopping the graph')
             return False
-        log(f'quadfloat sim: {target.name}: {label} -> {TRANSITION_GOALS.get(label, "?")}')
+        log(f'quadfloat sim: {target.name}: {label} -> {goal}')
     return True
+
+
+def _transition(change, request, goal, state, spin_until, alive, timeout_s) -> bool | None:
+    """Send one transition until it is answered; True when it reached ``goal``, False
+    when refused, None without an answer.
+
+    An answer that does not come (the request or the answer lost; the node busy in the
+    transition: configure waits for the Teensy) is followed by a look at the node's
+    state, and the request is sent again (at most :data:`RESENDS` times); a duplicate
+    that arrives after the first succeeded is refused, so a refusal counts as success
+    when the node is in the goal state.
+    """
+    futures = [change.call_async(request)]
+    deadline = time.monotonic() + timeout_s
+    last = time.monotonic()
+    while time.monotonic() < deadline and alive():
+        spin_until(lambda: any(f.done() for f in futures), _SPIN_S)
+        done = [f for f in futures if f.done()]
+        if any(f.result().success for f in done):
+            return True
+        if done:
+            return state() == goal
+        if time.monotonic() - last >= ANSWER_S:
+            if state() == goal:
+                return True
+            if len(futures) <= RESENDS:
+                futures.append(change.call_async(request))
+            last = time.monotonic()
+    return None
