@@ -1,47 +1,57 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Speed of the node graph against the bare rclpy floor, optionally against a baseline.
+"""Speed of the node graph against the bare rclpy floor, optionally A/B against a revision.
 
 Run: ``.venv/bin/python bench/bench_graph.py [--sim-s 30] [--realtime-s 20] [--repeats 3]
-[--baseline REV]``.  Prints markdown tables: medians of the repeats, every variant run
-side by side (interleaved) in one invocation, on a ROS domain of its own.
+[--baseline REV] [--baseline-python PYTHON]``.  Prints markdown tables: medians of the
+repeats, every variant run side by side (interleaved) in one invocation, on a ROS domain
+of its own.
 
-- Lockstep real-time factor at 100 Hz control (y step): sim seconds per wall second
-  from the plant's first answered sample to the scenario's end (start-up excluded),
-  with each node in its own process and with all nodes in one process.  The graph's
-  cost per tick is the control period over that factor; in one process the plant also
-  reports the process's CPU time per tick (every thread), which a loaded machine
-  disturbs less than the wall clock.
-- The floor: a bare 4-hop rclpy chain in one process on the EventsExecutor (Imu ->
-  Imu -> WrenchStamped -> JointState and back to the source, which sends the next Imu
-  on receipt), with the graph's lockstep QoS and no work in the callbacks: once with
-  rclpy's messages (each hop deserialises its input and publishes a reused message),
-  once with ``raw=True`` subscriptions publishing CDR bytes (each hop copies the stamp
-  into a CDR template), and that raw chain again with each hop in a process of its own
-  (the floor of the graph with a process per node).
-- Real time: latency from the plant's publication of a sample to its receipt of the
-  command answering it (median, p99), every node in its own process; deadline misses.
-- CPU share of each node process at 100 Hz in real time (user + system time over wall
-  time; 100 % = one core).
+Every graph measurement is one run of a side's own command line, ``quadfloat sim
+--scenario y-step --duration S [--single-process | --mode realtime] --stats FILE``
+(the ``quadfloat`` entry point named in that side's ``setup.py``), so any two revisions
+compare whatever their module layout:
 
-``--baseline REV`` runs the same graph measurements on the ``quadfloat_ros`` and
-``config`` of git revision REV (extracted with ``git archive``), or of a directory
-holding them, interleaved with this tree's, and prints both with their ratio (the
-baseline must have ``quadfloat_ros/graph/description.py``).  Each measurement runs in a
-fresh interpreter that imports the side's package (``PYTHONPATH``), node processes included.
+- Lockstep real-time factor at 100 Hz control: sim seconds per wall second from the
+  plant's first answered sample to the scenario's end (start-up excluded), with each
+  node in its own process and with all nodes in one process.  The graph's cost per
+  tick is the control period over that factor; in one process the plant also reports
+  the process's CPU time per tick (every thread), which a loaded machine disturbs less
+  than the wall clock.
+- Real time (a process per node): latency from the plant's publication of a sample to
+  its receipt of the command answering it (median, p99), deadline misses; and the CPU
+  share of each node process (user + system time over wall time; 100 % = one core),
+  read from ``/proc`` in the first repeat.
+- The floor, in this tree's interpreter: a bare 4-hop rclpy chain in one process on the
+  EventsExecutor (Imu -> Imu -> WrenchStamped -> JointState and back to the source,
+  which sends the next Imu on receipt), with the graph's lockstep QoS and no work in
+  the callbacks: once with rclpy's messages (each hop deserialises its input and
+  publishes a reused message), once with ``raw=True`` subscriptions publishing CDR bytes
+  (each hop copies the stamp into a CDR template), and that raw chain again with each
+  hop in a process of its own (the floor of the graph with a process per node).
+
+Every run's outcome is checked, not only its exit code: the stats file is complete
+(every tick of the duration counted and answered) and the vehicle moved (y at the end
+at least :data:`MOVED_FRACTION` of the step).  A run that fails the check is reported
+and left out of the medians.
+
+``--baseline REV`` checks out git revision REV (``git worktree add --detach`` into a
+temporary directory, removed at the end), or takes a directory holding a checkout, and
+runs the same measurements with its command line (``PYTHONPATH`` = the checkout, this
+virtualenv's packages unless ``--baseline-python`` names another interpreter),
+interleaved with this tree's, and prints both with their ratio.
 """
 
 from __future__ import annotations
 
 import argparse
-from io import BytesIO
 import json
 import os
 from pathlib import Path
+import re
 import statistics
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from typing import Any
@@ -51,65 +61,15 @@ TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 CONTROL_PERIOD_US = 10_000.0  # 100 Hz, the configuration's plant.control_rate_hz
 CHAIN_TICKS = 3000
 CHAIN_WARMUP = 200
+#: y-step size [m] (config scenario.y_step_size_m) and the share of it a run must reach.
+Y_STEP_M = 0.1
+MOVED_FRACTION = 0.2
+#: y at the end of a y step of this many sim seconds must be past MOVED_FRACTION.
+MOVED_AFTER_S = 15.0
 
 
-# ------------------------------------------------------------------------------ workers
-# Run in a child interpreter whose sys.path starts with the side's tree.
-
-
-def _cpu_s(pid: int) -> float:
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
-
-
-def _graph(mode: str, sim_s: float, stats: Path):
-    """The nodes ``quadfloat sim --scenario y-step`` starts, and its parameters file."""
-    from quadfloat_ros.graph.description import GraphOptions, describe_graph
-
-    graph = describe_graph(
-        GraphOptions(scenario='y-step', duration_s=sim_s, mode=mode, stats=stats)
-    )
-    return graph.nodes, graph.params_file
-
-
-def work_processes(mode: str, sim_s: float, measure_cpu: bool) -> dict[str, Any]:
-    """One graph run with a process per node: the plant's stats and CPU per node."""
-    from quadfloat_ros.graph.launcher import Supervisor, node_command, ros_args
-
-    with tempfile.TemporaryDirectory() as tmp:
-        stats = Path(tmp) / 'stats.json'
-        nodes, params_file = _graph(mode, sim_s, stats)
-        sup = Supervisor(log=lambda *_: None)
-        for node in nodes:
-            sup.start(
-                node.name, node_command(node.name) + ros_args(params_file, '', node.overrides)
-            )
-        cpu = {}
-        if measure_cpu:
-            time.sleep(3.0)  # past start-up (imports, discovery): measure the steady state
-            t0 = time.monotonic()
-            c0 = {n: _cpu_s(p) for n, p in sup.pids.items()}
-            time.sleep(max(1.0, sim_s - 6.0))
-            c1 = {n: _cpu_s(p) for n, p in sup.pids.items()}
-            wall = time.monotonic() - t0
-            cpu = {n: 100.0 * (c1[n] - c0[n]) / wall for n in c0}
-        code = sup.wait('scenario', timeout_s=600)
-        if code != 0:
-            raise RuntimeError(f'graph run failed ({mode}): exit {code}')
-        return {'stats': json.loads(stats.read_text()), 'cpu': cpu}
-
-
-def work_in_process(sim_s: float) -> dict[str, Any]:
-    """One lockstep graph run with every node in this process: the plant's stats."""
-    from quadfloat_ros.graph.launcher import run_graph_in_process
-
-    with tempfile.TemporaryDirectory() as tmp:
-        stats = Path(tmp) / 'stats.json'
-        nodes, params_file = _graph('lockstep', sim_s, stats)
-        code = run_graph_in_process(nodes, params_file, '', timeout_s=600, log=lambda *_: None)
-        if code != 0:
-            raise RuntimeError(f'in-process graph run failed: exit {code}')
-        return {'stats': json.loads(stats.read_text())}
+# ------------------------------------------------------------------------------ floor
+# Run in a child interpreter of this tree.
 
 
 CHAIN_HOPS = ('chain_imu', 'chain_control', 'chain_mix')
@@ -265,50 +225,156 @@ def work_chain(raw: bool, processes: bool = False) -> dict[str, Any]:
     return {'wall_us': 1e6 * wall / source.ticks, 'cpu_us': 1e6 * cpu / source.ticks}
 
 
-# ------------------------------------------------------------------------------ driver
-def _extract(rev: str, into: Path) -> Path:
-    """Write ``quadfloat_ros`` and ``config`` at git revision ``rev`` under ``into``."""
-    data = subprocess.run(
-        ['git', 'archive', rev, 'quadfloat_ros', 'config'],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-    ).stdout
-    with tarfile.open(fileobj=BytesIO(data)) as tar:
-        tar.extractall(into, filter='data')
-    if not (into / 'quadfloat_ros' / 'graph.py').is_file():
-        raise SystemExit(f'--baseline {rev}: has no quadfloat_ros/graph/description.py')
-    return into
+# ------------------------------------------------------------------------------ sides
+class Side:
+    """One revision under test: its checkout, the interpreter and its ``quadfloat`` argv."""
+
+    def __init__(self, name: str, tree: Path, python: str) -> None:
+        self.name = name
+        self.tree = tree.resolve()
+        self.python = python
+        setup = (self.tree / 'setup.py').read_text()
+        found = re.search(r"['\"]quadfloat\s*=\s*([\w.]+):(\w+)['\"]", setup)
+        if found is None:
+            raise SystemExit(f'{tree}: setup.py names no quadfloat entry point')
+        module, func = found.groups()
+        self.argv = [python, '-c', f'import sys; from {module} import {func}; sys.exit({func}())']
+
+    def env(self, env: dict[str, str]) -> dict[str, str]:
+        """``env`` with this side's checkout first on the import path."""
+        rest = [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]
+        return dict(env, PYTHONPATH=os.pathsep.join([str(self.tree), *rest]))
+
+    def check_import(self, env: dict[str, str]) -> None:
+        """The package this side's interpreter imports must be its checkout's (an
+        installed or editable quadfloat_ros must not shadow it)."""
+        out = subprocess.run(
+            [self.python, '-c', 'import quadfloat_ros; print(quadfloat_ros.__file__)'],
+            env=self.env(env),
+            cwd=self.tree,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        where = Path(out.stdout.strip() or '.').resolve()
+        if out.returncode != 0 or not where.is_relative_to(self.tree):
+            raise SystemExit(
+                f'{self.name} ({self.tree}): imports {where} instead of its checkout'
+                f'{out.stderr[-2000:]}'
+            )
 
 
-def _child(tree: Path, env: dict[str, str], call: str) -> dict[str, Any]:
-    """Run ``bench_graph.<call>`` in a fresh interpreter importing ``tree``'s package."""
+def _children(pid: int) -> list[int]:
+    out = []
+    for task in Path(f'/proc/{pid}/task').glob('*'):
+        try:
+            out += [int(c) for c in (task / 'children').read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
+def _node_pids(pid: int) -> dict[str, int]:
+    """The node processes under ``pid``: ``python -m quadfloat_ros.nodes.NAME``."""
+    found: dict[str, int] = {}
+    todo = _children(pid)
+    while todo:
+        child = todo.pop()
+        try:
+            argv = Path(f'/proc/{child}/cmdline').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        for arg in argv:
+            if arg.startswith(b'quadfloat_ros.nodes.'):
+                found[arg.decode().rsplit('.', 1)[1]] = child
+        todo += _children(child)
+    return found
+
+
+def _cpu_s(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
+
+
+def check_run(stats: dict[str, Any], duration_s: float) -> str | None:
+    """What is wrong with a run's stats (None: complete, and the vehicle moved)."""
+    ticks = int(round(duration_s * 1e9 / (CONTROL_PERIOD_US * 1e3)))
+    if abs(stats.get('sim_time_s', 0.0) - duration_s) > 1e-6:
+        return f'stopped at {stats.get("sim_time_s")} s of {duration_s} s'
+    if stats.get('ticks') != ticks:
+        return f'{stats.get("ticks")} ticks of {ticks}'
+    if stats.get('latency_samples', 0) < ticks - 1 and stats.get('mode') == 'lockstep':
+        return f'{stats.get("latency_samples")} answered samples of {ticks}'
+    y = stats['final_state'][1]
+    if duration_s >= MOVED_AFTER_S and y < MOVED_FRACTION * Y_STEP_M:
+        return f'the vehicle did not move: y = {y:.4f} m at the end of the y step'
+    return None
+
+
+def run_sim(
+    side: Side, env: dict[str, str], how: str, duration_s: float, measure_cpu: bool = False
+) -> dict[str, Any]:
+    """One ``quadfloat sim`` y step of ``side``: ``how`` is ``one`` (lockstep, one
+    process), ``proc`` (lockstep, a process per node) or ``rt`` (real time, a process
+    per node).  Returns the plant's stats (``_error`` set when the run failed its
+    check) and, with ``measure_cpu``, the CPU share of each node."""
+    flags = {'one': ['--single-process'], 'proc': [], 'rt': ['--mode', 'realtime']}[how]
+    with tempfile.TemporaryDirectory() as tmp:
+        stats_path = Path(tmp) / 'stats.json'
+        argv = side.argv + [
+            'sim',
+            '--scenario',
+            'y-step',
+            '--duration',
+            f'{duration_s:g}',
+            *flags,
+            '--stats',
+            str(stats_path),
+        ]
+        log = Path(tmp) / 'log.txt'
+        with log.open('w') as out:
+            proc = subprocess.Popen(
+                argv, env=side.env(env), cwd=side.tree, stdout=out, stderr=subprocess.STDOUT
+            )
+            cpu: dict[str, float] = {}
+            if measure_cpu:
+                time.sleep(3.0)  # past start-up (imports, discovery): the steady state
+                pids = _node_pids(proc.pid)
+                t0 = time.monotonic()
+                c0 = {n: _cpu_s(p) for n, p in pids.items()}
+                time.sleep(max(1.0, duration_s - 6.0))
+                c1 = {n: _cpu_s(p) for n, p in pids.items()}
+                wall = time.monotonic() - t0
+                cpu = {n: 100.0 * (c1[n] - c0[n]) / wall for n in c0}
+            try:
+                code = proc.wait(timeout=900)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                code = proc.wait()
+        if code != 0 or not stats_path.is_file():
+            tail = log.read_text()[-2000:]
+            return {'_error': f'exit {code}, no stats' if code else 'no stats', '_log': tail}
+        stats: dict[str, Any] = json.loads(stats_path.read_text())
+        error = check_run(stats, duration_s)
+        if error is not None:
+            stats['_error'] = error
+            stats['_log'] = log.read_text()[-2000:]
+        stats['_cpu'] = cpu
+        return stats
+
+
+def _chain_child(env: dict[str, str], raw: bool, processes: bool) -> dict[str, Any]:
+    """The bare chain in a fresh interpreter of this tree."""
     code = (
-        f'import json, sys; sys.path[0:0] = [{str(tree)!r}, '
-        f'{str(Path(__file__).resolve().parent)!r}]; import bench_graph, quadfloat_ros; '
-        f'r = bench_graph.{call}; r["_package"] = quadfloat_ros.__file__; '
-        f'print(json.dumps(r))'
-    )
-    env = dict(
-        env,
-        PYTHONPATH=os.pathsep.join(
-            [str(tree)] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]
-        ),
+        f'import json, sys; sys.path[0:0] = [{str(Path(__file__).resolve().parent)!r}]; '
+        f'import bench_graph; print(json.dumps(bench_graph.work_chain({raw}, {processes})))'
     )
     out = subprocess.run(
-        [sys.executable, '-c', code],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=900,
-        cwd=tree,
+        [sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=900
     )
     if out.returncode != 0:
-        raise RuntimeError(f'{call} on {tree} failed:\n{out.stderr[-3000:]}')
+        raise RuntimeError(f'bare chain failed:\n{out.stderr[-3000:]}')
     result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
-    # An installed quadfloat_ros must not shadow the tree under test.
-    if not Path(result['_package']).resolve().is_relative_to(tree.resolve()):
-        raise RuntimeError(f'{tree}: imported {result["_package"]} instead')
     return result
 
 
@@ -317,115 +383,152 @@ def _med(values: list[float]) -> float:
 
 
 def _rtf(stats: dict[str, Any]) -> float:
-    return stats['sim_time_s'] / stats['wall_time_s']
+    return float(stats['sim_time_s'] / stats['wall_time_s'])
+
+
+def _worktree(rev: str, into: Path) -> Path:
+    """A detached checkout of ``rev`` at ``into`` (``git worktree add``)."""
+    subprocess.run(
+        ['git', 'worktree', 'add', '--detach', '--quiet', str(into), rev],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+    )
+    return into
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or '').splitlines()[0])
     parser.add_argument('--sim-s', type=float, default=30.0, help='sim seconds per run')
     parser.add_argument(
         '--realtime-s', type=float, default=20.0, help='seconds of each real-time run'
     )
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument(
-        '--baseline',
-        help='git revision, or directory holding quadfloat_ros and config, to compare with',
+        '--baseline', help='git revision, or directory of a checkout, to compare with'
+    )
+    parser.add_argument(
+        '--baseline-python',
+        default=sys.executable,
+        help="the baseline's interpreter (default: this one; its packages must import)",
+    )
+    parser.add_argument(
+        '--only',
+        default='one,proc,rt',
+        help='comma-separated measurements: one, proc, rt (default: all three)',
     )
     args = parser.parse_args(argv)
+    kinds = [k for k in ('one', 'proc', 'rt') if k in args.only.split(',')]
     sys.path.insert(0, str(ROOT))
     from quadfloat_ros.ros.domains import claim_domain
 
     domain, _lock = claim_domain()
     log_dir = tempfile.mkdtemp(prefix='bench_graph_logs_')
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOG_DIR=log_dir)
-    tmp = tempfile.TemporaryDirectory()
-    sides = {'after': ROOT}
-    if args.baseline:
-        base = Path(args.baseline)
-        if not (base / 'quadfloat_ros' / 'graph.py').is_file():
-            base = _extract(args.baseline, Path(tmp.name))
-        sides = {'before': base, 'after': ROOT}
-    runs: dict[str, dict[str, Any]] = {
-        side: {'proc': [], 'one': [], 'rt': [], 'cpu': []} for side in sides
+    env.pop('PYTHONPATH', None)
+    tmp = tempfile.TemporaryDirectory(prefix='bench_graph_')
+    worktree: Path | None = None
+    sides = [Side('after', ROOT, sys.executable)]
+    try:
+        if args.baseline:
+            base = Path(args.baseline)
+            if not (base / 'setup.py').is_file():
+                worktree = base = _worktree(args.baseline, Path(tmp.name) / 'baseline')
+            sides.insert(0, Side('before', base, args.baseline_python))
+        for side in sides:
+            side.check_import(env)
+        return _measure(args, kinds, sides, env)
+    finally:
+        if worktree is not None:
+            subprocess.run(
+                ['git', 'worktree', 'remove', '--force', str(worktree)],
+                cwd=ROOT,
+                check=False,
+                capture_output=True,
+            )
+        tmp.cleanup()
+
+
+def _measure(
+    args: argparse.Namespace, kinds: list[str], sides: list[Side], env: dict[str, str]
+) -> int:
+    runs: dict[str, dict[str, list[dict[str, Any]]]] = {
+        s.name: {k: [] for k in kinds} for s in sides
     }
+    cpu: dict[str, dict[str, float]] = {s.name: {} for s in sides}
+    failures: list[str] = []
     chain: dict[str, list[dict[str, float]]] = {'msg': [], 'raw': [], 'raw_proc': []}
     load = [os.getloadavg()[0]]
     for k in range(args.repeats):
-        for side, tree in sides.items():
-            r = runs[side]
-            r['proc'].append(
-                _child(tree, env, f'work_processes("lockstep", {args.sim_s}, False)')['stats']
-            )
-            r['one'].append(_child(tree, env, f'work_in_process({args.sim_s})')['stats'])
-            rt = _child(tree, env, f'work_processes("realtime", {args.realtime_s}, {k == 0})')
-            r['rt'].append(rt['stats'])
-            if rt['cpu']:
-                r['cpu'] = rt['cpu']
+        for side in sides:
+            for kind in kinds:
+                seconds = args.realtime_s if kind == 'rt' else args.sim_s
+                stats = run_sim(side, env, kind, seconds, measure_cpu=kind == 'rt' and k == 0)
+                if '_error' in stats:
+                    failures.append(f'{side.name}, {kind}, repeat {k + 1}: {stats["_error"]}')
+                    print(f'FAILED {failures[-1]}\n{stats.get("_log", "")}', file=sys.stderr)
+                    continue
+                runs[side.name][kind].append(stats)
+                if stats['_cpu']:
+                    cpu[side.name] = stats['_cpu']
         for kind in chain:
-            chain[kind].append(
-                _child(ROOT, env, f'work_chain({kind != "msg"}, {kind == "raw_proc"})')
-            )
+            chain[kind].append(_chain_child(env, kind != 'msg', kind == 'raw_proc'))
         load.append(os.getloadavg()[0])
-    tmp.cleanup()
+    _report(args, kinds, sides, runs, cpu, chain, load, failures)
+    return 1 if failures else 0
 
+
+def _report(args, kinds, sides, runs, cpu, chain, load, failures) -> None:
     floor_us = _med([c['wall_us'] for c in chain['msg']])
     floor_cpu_us = _med([c['cpu_us'] for c in chain['msg']])
     raw_us = _med([c['wall_us'] for c in chain['raw']])
     raw_cpu_us = _med([c['cpu_us'] for c in chain['raw']])
     raw_proc_us = _med([c['wall_us'] for c in chain['raw_proc']])
+    nan = float('nan')
     figures: dict[str, dict[str, float]] = {}
-    for side, r in runs.items():
-        one_tick = [1e6 * s['wall_time_s'] / s['ticks'] for s in r['one']]
-        one_cpu = [1e6 * s['cpu_time_s'] / s['ticks'] for s in r['one'] if 'cpu_time_s' in s]
-        figures[side] = {
-            'proc': _med([_rtf(s) for s in r['proc']]),
+    for side in sides:
+        r = {k: runs[side.name].get(k, []) for k in ('one', 'proc', 'rt')}
+        figures[side.name] = {
             'one': _med([_rtf(s) for s in r['one']]),
-            'one_tick_us': _med(one_tick),
-            'one_cpu_us': _med(one_cpu),
+            'one_tick_us': _med([1e6 * s['wall_time_s'] / s['ticks'] for s in r['one']]),
+            'one_cpu_us': _med([1e6 * s['cpu_time_s'] / s['ticks'] for s in r['one']]),
+            'proc': _med([_rtf(s) for s in r['proc']]),
             'proc_tick_us': _med([1e6 * s['wall_time_s'] / s['ticks'] for s in r['proc']]),
             'rt_median_ms': _med([1e3 * s['latency_median_s'] for s in r['rt']]),
             'rt_p99_ms': _med([1e3 * s['latency_p99_s'] for s in r['rt']]),
-            'misses': sum(s['deadline_misses'] for s in r['rt']),
-            'rt_ticks': sum(s['ticks'] for s in r['rt']),
+            'misses': sum(s['deadline_misses'] for s in r['rt']) if r['rt'] else nan,
+            'rt_ticks': sum(s['ticks'] for s in r['rt']) if r['rt'] else nan,
         }
     print(
-        f'Node graph, 100 Hz control, y step: {args.sim_s:.0f} s sim per lockstep run, '
-        f'{args.realtime_s:.0f} s per real-time run; medians of {args.repeats} '
-        f'interleaved repeats; load average {min(load):.1f}-{max(load):.1f}.\n'
+        f'Node graph, 100 Hz control, y step (`quadfloat sim` of each side): {args.sim_s:g} s '
+        f'sim per lockstep run, {args.realtime_s:g} s per real-time run; medians of '
+        f'{args.repeats} interleaved repeats; load average {min(load):.1f}-{max(load):.1f}.\n'
     )
-    names = list(sides)
-    head = ' | '.join(names) + (' | after / before' if args.baseline else '')
+    names = [s.name for s in sides]
+    ab = len(names) == 2
+    head = ' | '.join(names) + (' | after / before' if ab else '')
     print(f'| measure | {head} | target |')
-    print('|---|' + '---|' * (len(names) + (1 if args.baseline else 0)) + '---|')
+    print('|---|' + '---|' * (len(names) + (1 if ab else 0)) + '---|')
 
     def row(label: str, key: str, fmt: str, target: str, higher_better: bool = True) -> None:
         cells = [fmt.format(figures[s][key]) for s in names]
-        if args.baseline:
+        if ab:
             a, b = figures['after'][key], figures['before'][key]
             cells.append(f'{(a / b if higher_better else b / a):.2f}x')
         print(f'| {label} | {" | ".join(cells)} | {target} |')
 
-    row('lockstep real-time factor, all nodes in one process', 'one', '{:.1f}x', '>= 20x')
-    row('lockstep real-time factor, a process per node', 'proc', '{:.1f}x', '>= 10x')
-    row(
-        'real time: sample -> answering command, median',
-        'rt_median_ms',
-        '{:.2f} ms',
-        '<= 1 ms',
-        higher_better=False,
-    )
-    row(
-        'real time: sample -> answering command, p99',
-        'rt_p99_ms',
-        '{:.2f} ms',
-        '<= 3 ms',
-        higher_better=False,
-    )
-    misses = [f'{figures[s]["misses"]} / {figures[s]["rt_ticks"]}' for s in names]
-    print(
-        f'| real time: deadline misses / ticks | {" | ".join(misses)} |'
-        f'{" |" if args.baseline else ""} 0 |'
-    )
+    if 'one' in kinds:
+        row('lockstep real-time factor, all nodes in one process', 'one', '{:.1f}x', '>= 30x')
+    if 'proc' in kinds:
+        row('lockstep real-time factor, a process per node', 'proc', '{:.1f}x', '>= 10x')
+    if 'rt' in kinds:
+        row('real time: sample -> command, median', 'rt_median_ms', '{:.2f} ms', '<= 1 ms', False)
+        row('real time: sample -> command, p99', 'rt_p99_ms', '{:.2f} ms', '<= 3 ms', False)
+        misses = [f'{figures[s]["misses"]:.0f} / {figures[s]["rt_ticks"]:.0f}' for s in names]
+        print(
+            f'| real time: deadline misses / ticks | {" | ".join(misses)} |'
+            f'{" |" if ab else ""} 0 |'
+        )
     print(
         "\nCost per tick against the floor (wall; CPU = the process's CPU time, every thread):\n"
     )
@@ -443,25 +546,30 @@ def main(argv: list[str] | None = None) -> int:
         f'| bare 4-hop chain, raw CDR bytes, a process per hop | {raw_proc_us:.0f} us | | '
         f'{raw_proc_us / floor_us:.2f} |'
     )
-    for side in names:
-        f = figures[side]
-        label = f' ({side})' if args.baseline else ''
-        print(
-            f'| graph, one process{label} | {f["one_tick_us"]:.0f} us | '
-            f'{f["one_cpu_us"]:.0f} us | {f["one_tick_us"] / floor_us:.2f} |'
-        )
-        print(
-            f'| graph, a process per node{label} | {f["proc_tick_us"]:.0f} us | | '
-            f'{f["proc_tick_us"] / floor_us:.2f} |'
-        )
-
-    for side in names:
-        print(f'\nCPU share per node at 100 Hz, real time ({side}; 100 % = one core):\n')
+    for name in names:
+        f = figures[name]
+        label = f' ({name})' if ab else ''
+        if 'one' in kinds:
+            print(
+                f'| graph, one process{label} | {f["one_tick_us"]:.0f} us | '
+                f'{f["one_cpu_us"]:.0f} us | {f["one_tick_us"] / floor_us:.2f} |'
+            )
+        if 'proc' in kinds:
+            print(
+                f'| graph, a process per node{label} | {f["proc_tick_us"]:.0f} us | | '
+                f'{f["proc_tick_us"] / floor_us:.2f} |'
+            )
+    for name in names:
+        if not cpu[name]:
+            continue
+        print(f'\nCPU share per node at 100 Hz, real time ({name}; 100 % = one core):\n')
         print('| node | CPU |')
         print('|---|---|')
-        for name, share in runs[side]['cpu'].items():
-            print(f'| {name} | {share:.1f} % |')
-    return 0
+        for node, share in sorted(cpu[name].items()):
+            print(f'| {node} | {share:.1f} % |')
+    print(f'\nFailed runs (left out of the medians): {len(failures) or "none"}')
+    for failure in failures:
+        print(f'- {failure}')
 
 
 if __name__ == '__main__':
