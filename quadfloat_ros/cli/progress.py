@@ -32,6 +32,8 @@ __all__ = [
 
 #: Wall seconds between two rewrites of the line on a terminal.
 TTY_PERIOD_S = 0.5
+#: How often the progress reader takes the newest /clock (s).
+POLL_S = 0.2
 #: Wall seconds after which a plain line is written even without PLAIN_STEP progress.
 PLAIN_PERIOD_S = 10.0
 #: Fraction of the run between two plain lines.
@@ -160,8 +162,11 @@ def watch_clock(
             node.create_subscription(Clock, topic, on_clock, qos, raw=True)
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
-            while not stop.is_set() and context.ok():
-                executor.spin_once(timeout_sec=0.2)
+            # Polled (the newest /clock, keep last 1) a few times a second, not called
+            # back on each: with /clock at every tick of a lockstep run that was
+            # thousands of callbacks a second in the graph's own process.
+            while not stop.wait(POLL_S) and context.ok():
+                executor.spin_once(timeout_sec=0)
             executor.shutdown()
             node.destroy_node()
         finally:

@@ -348,6 +348,7 @@ def _run_in_process(
     from quadfloat_ros.nodes import NODES
     from quadfloat_ros.nodes.runner import make_executor, spin_until_finished, tear_down
     from quadfloat_ros.params.schema import ConfigError
+    from quadfloat_ros.ros.sim_clock import share_sim_clock
 
     executor = make_executor()
     built = []
@@ -359,6 +360,8 @@ def _run_in_process(
             node = node_cls(cli_args=ros_args(config, namespace, spec.overrides))
             built.append(node)
             executor.add_node(node)
+        # One /clock subscription for the process, not one per node (ros/sim_clock.py).
+        share_sim_clock(built)
         finisher = next((n for n in built if getattr(n, 'finished', None) is not None), None)
         result = spin_until_finished(
             executor,

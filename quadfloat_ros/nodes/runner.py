@@ -32,6 +32,7 @@ from rclpy.task import Future
 
 from quadfloat_ros.graph.launcher import die_with_parent_if_asked
 from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.ros.sim_clock import share_sim_clock
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -224,6 +225,8 @@ def run_node(
             except ConfigError as exc:
                 print(f'{name}: bad parameter: {exc}', file=sys.stderr)
                 return EXIT_BAD_PARAMETER
+            # One raw /clock subscription instead of rclpy's (quadfloat_ros.ros.sim_clock).
+            share_sim_clock([node])
             executor = make_executor(executor_kind)
             executor.add_node(node)
             code = (
