@@ -80,7 +80,7 @@
       control_rate_hz: 100.0
       mode: lockstep
       seed: 1
-      clock_rate_hz: 10.0               # sim time for node clocks; --record: control rate
+      clock_rate_hz: 100.0              # /clock every control tick; 10: the speed lever
       lockstep_timeout_s: 10.0
       command_timeout_s: 0.1
     controller:

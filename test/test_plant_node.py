@@ -218,7 +218,9 @@ def test_publishes_every_boundary_topic_at_t0_and_waits(ros):
 
 # ------------------------------------------------------------------------- lockstep
 def test_each_answer_advances_one_period_and_matches_the_model(ros):
-    io = PlantIO(ros, {'plant.clock_rate_hz': CFG.plant.control_rate_hz})
+    # The default configuration: /clock at every control tick (issue 19).
+    assert CFG.plant.clock_rate_hz == CFG.plant.control_rate_hz
+    io = PlantIO(ros)
     rng = np.random.default_rng(7)
     n = 25
     # Around hover (weight / 4 = 2.33 N) with differential thrust: the vehicle rolls,
@@ -248,10 +250,10 @@ def test_each_answer_advances_one_period_and_matches_the_model(ros):
 
 
 def test_clock_comes_at_its_own_rate_and_at_the_stop(ros):
-    # 10 Hz /clock at a 100 Hz control rate: ticks 0, 10, 20, ... and the stop at 0.25 s,
-    # each before the samples of its tick (a recorder logs them at that time).
-    assert CFG.plant.clock_rate_hz == 10.0 and CFG.plant.control_rate_hz == 100.0
-    io = PlantIO(ros, {'stop_at_s': 0.25})
+    # The speed lever, 10 Hz /clock at a 100 Hz control rate: ticks 0, 10, 20, ... and the
+    # stop at 0.25 s, each before the samples of its tick (a recorder logs them then).
+    assert CFG.plant.control_rate_hz == 100.0
+    io = PlantIO(ros, {'stop_at_s': 0.25, 'plant.clock_rate_hz': 10.0})
     for k in range(25):
         io.answer(k * TICK_NS, (2.0,) * 4)
     assert ros.spin_until(lambda: messages.stamp_to_ns(io.clock[-1].clock) == 25 * TICK_NS)

@@ -354,14 +354,15 @@ class PlantParams:
     )
     seed: int = param(1, unit='-', min=0, doc='seed of all sensor noise')
     clock_rate_hz: float = param(
-        10.0,
+        100.0,
         unit='Hz',
         min=0.0,
         min_exclusive=True,
         doc='/clock rate (at most the control rate: on the first '
-        'tick of each period, and at the stop); the nodes work '
-        'on stamps; a recorder logs by /clock, so quadfloat sim '
-        '--record sets the control rate',
+        'tick of each period, and at the stop); the control rate '
+        'gives a sim-time node now() at every tick; lower is a speed '
+        'lever (our nodes work on stamps; a recorder logs by /clock, '
+        'so quadfloat sim --record keeps the control rate)',
     )
     lockstep_timeout_s: float = param(
         10.0,
