@@ -191,9 +191,13 @@ class MixerNode(Node):
     def _mark(self, stream: str, ns: int) -> None:
         seen = self._seen[stream]
         seen.add(ns)
-        if len(seen) > _KEEP:
-            seen.discard(min(seen))
-        self._retry_pending()
+        if len(seen) > 2 * _KEEP:
+            # Trimmed in batches (a min() over the set at every sample cost more than
+            # the sample's own work): the newest _KEEP stay.
+            for old in sorted(seen)[:-_KEEP]:
+                seen.discard(old)
+        if self._pending:
+            self._retry_pending()
 
     def _on_imu(self, data: bytes) -> None:
         ns = messages.stamp_from_cdr(data)
@@ -268,10 +272,23 @@ class MixerNode(Node):
                     missing.append(f'{topic} stamped {t / 1e9:.3f} s')
         return ' and '.join(missing)
 
+    def _ready(self, t: int) -> bool:
+        """Lockstep: whether the answer to the request stamped ``t`` has every input
+        (:meth:`_missing` says which are not, for the log)."""
+        seen = self._seen
+        if t not in seen['imu'] or not self._boundary_known:
+            return False
+        if not self._wrench_is_setpoint and (self._setpoint_ns is None or self._setpoint_ns > t):
+            return False
+        assert self._lidar_schedule is not None
+        if self._lidar_schedule.is_sample(t):
+            return t in seen['pose'] and t in seen['front'] and t in seen['left']
+        return True
+
     def _retry_pending(self) -> None:
         while self._pending:
             t = min(self._pending)
-            if self._missing(t):
+            if not self._ready(t):
                 return
             data, _ = self._pending.pop(t)
             self._answer(data)

@@ -306,6 +306,9 @@ class SupervisorStatus:
 
 
 def _stamp(name: str, value: object) -> int:
+    # On every input and command (several calls a tick): a plain int skips the ABC check.
+    if type(value) is int:
+        return value
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise SupervisorError(f'{name} = {value!r}: must be an integer time in ns')
     return int(value)
