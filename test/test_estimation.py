@@ -486,3 +486,53 @@ def test_cone_min_pipe_sweep_is_exact_or_refused(lidar_params):
         else:
             assert est.reason
     assert recovered >= 150
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_lidar_pairing_gives_every_pair_whatever_the_arrival_order(seed):
+    """Ranges and attitudes in a random order (each writer's own in stamp order, as DDS
+    delivers them): every pair comes out once, with the attitude of its own stamp."""
+    from quadfloat_ros.control.lidar_pairing import LidarPairing
+
+    rng = np.random.default_rng(seed)
+    stamps = [k * 30_000_000 for k in range(60)]
+    streams = {
+        'front': [('front', t, 1.0 + k) for k, t in enumerate(stamps)],
+        'left': [('left', t, 2.0 + k) for k, t in enumerate(stamps)],
+        'imu': [('imu', t, (0.0, 0.0, 0.0, float(k))) for k, t in enumerate(stamps)],
+    }
+    pairing = LidarPairing(capacity=100)
+    out = []
+    while any(streams.values()):
+        name = rng.choice([n for n, s in streams.items() if s])
+        kind, t, value = streams[name].pop(0)
+        if kind == 'imu':
+            pairing.add_attitude(t, value)
+        else:
+            pairing.add_range(kind, t, value)
+        out += list(pairing.ready())
+    assert sorted(p.stamp_ns for p in out) == stamps
+    for p in out:
+        k = stamps.index(p.stamp_ns)
+        assert (p.front_m, p.left_m, p.attitude[3]) == (1.0 + k, 2.0 + k, float(k))
+        assert p.exact
+    assert pairing.waiting == 0 and pairing.held('front') == pairing.held('left') == 0
+
+
+def test_lidar_pairing_is_bounded_and_counts_what_it_drops():
+    from quadfloat_ros.control.lidar_pairing import LidarPairing
+
+    pairing = LidarPairing(capacity=3)
+    for k in range(5):
+        pairing.add_range('front', k, 1.0)
+    assert pairing.held('front') == 3 and pairing.evicted == 2
+    pairing.add_range('left', 0, 2.0)  # its partner was dropped
+    assert pairing.held('left') == 1
+    pairing.add_range('left', 4, 2.0)
+    pairing.add_attitude(3, (0.0, 0.0, 0.0, 1.0))
+    assert list(pairing.ready()) == []  # no attitude at or after 4 yet
+    pairing.add_attitude(5, (0.0, 0.0, 0.0, 1.0))
+    (pair,) = pairing.ready()
+    assert (pair.stamp_ns, pair.attitude_stamp_ns, pair.exact) == (4, 3, False)
+    with pytest.raises(ValueError, match='capacity'):
+        LidarPairing(0)

@@ -119,6 +119,47 @@ def test_lidar_driver_recovers_position_with_tilt_and_yaw(ros):
     assert got.position.x == pytest.approx(expected.x_m, abs=1e-12)
 
 
+def test_lidar_driver_pairs_histories_delivered_topic_by_topic(ros):
+    """All front ranges, then all left ranges (as two transient-local histories reach a
+    reader that matched late): every pair still gives its pose, in stamp order."""
+    from quadfloat_ros.nodes.lidar_driver import LidarDriverNode
+
+    node = ros.node(LidarDriverNode, {'lidar.noise_std_m': 0.0, 'lidar.quantum_m': 0.0})
+    out = ros.listen(PoseWithCovarianceStamped, 'lidar/pose', qos.LOCKSTEP_SUB)
+    pubs = {
+        topic: ros.publisher(cls, topic, qos.SENSOR_PUB)
+        for topic, cls in (
+            ('imu/data', Imu),
+            ('lidar/front/range', Range),
+            ('lidar/left/range', Range),
+        )
+    }
+    for topic in pubs:
+        ros.wait_for_subscribers(topic)
+    lidar_p = CFG.lidar.__class__(**{**CFG.lidar.__dict__, 'noise_std_m': 0.0, 'quantum_m': 0.0})
+    model = LidarModel(lidar_p, Environment(CFG.environment), seed=1)
+    period_ns = 30_000_000
+    stamps = [k * period_ns for k in range(40)]
+    truth = [(0.1 + 0.002 * k, -0.05 + 0.001 * k, 0.0, 0.0, 0.0, 0.01 * k) for k in range(40)]
+    readings = [model.sample(np.array(list(t) + [0.0] * 6)) for t in truth]
+    for ns, t in zip(stamps, truth):
+        pubs['imu/data'].publish(_imu(ns, quaternion_from_euler(*t[3:6]), frame='base_link'))
+    assert ros.spin_until(lambda: node.received['imu/data'] == len(stamps))
+    for side in ('front', 'left'):
+        topic = f'lidar/{side}/range'
+        for ns, r in zip(stamps, readings):
+            value = r.front_range_m if side == 'front' else r.left_range_m
+            pubs[topic].publish(messages.range_msg(ns, 'x', value, 0.44, 0.03, 2.0))
+        # The whole history of this topic is in before the other's first sample.
+        assert ros.spin_until(lambda t=topic: node.received[t] == len(stamps))
+    assert ros.spin_until(lambda: len(out) == len(stamps))
+    assert [messages.stamp_to_ns(m.header.stamp) for m in out] == stamps
+    for msg, t in zip(out, truth):
+        assert msg.pose.pose.position.x == pytest.approx(t[0], abs=1e-5)
+        assert msg.pose.pose.position.y == pytest.approx(t[1], abs=1e-5)
+    assert node.unmatched_attitudes == 0
+
+
 # ----------------------------------------------------------------------------- controller
 def _controller_io(ros, params=None):
     from quadfloat_ros.nodes.controller import ControllerNode

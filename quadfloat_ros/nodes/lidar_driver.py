@@ -11,9 +11,11 @@ Unlike the paper's prototype, whose readings were offset by yaw and never correc
 tilt, each range is a ray from the sensor's real position along its real axis (full
 roll, pitch and yaw from the IMU) to the known wall geometry, and the position is the
 one where both rays hit the wall at the measured distances
-(``quadfloat_ros.control.estimation``).  A range pair is matched with the IMU sample of
-the greatest stamp not after it, chosen once an IMU sample at or after that stamp has
-arrived, so the choice does not depend on arrival order.
+(``quadfloat_ros.control.estimation``).  The front and left ranges are paired by equal
+stamp from bounded buffers, and a pair is matched with the IMU sample of the greatest
+stamp not after it, chosen once an IMU sample at or after that stamp has arrived
+(``quadfloat_ros.control.lidar_pairing``): any arrival order, a transient-local history
+delivered topic by topic included, gives every pose.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, Range
 
 from quadfloat_ros.control.estimation import estimate_planar_position
+from quadfloat_ros.control.lidar_pairing import LidarPairing
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
@@ -33,8 +36,6 @@ from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
-
-IMU_HISTORY = 200
 
 
 class LidarDriverNode(Node):
@@ -46,18 +47,16 @@ class LidarDriverNode(Node):
         lockstep = cfg['plant'].mode == 'lockstep'
         self._lidar = cfg['lidar']
         self._env = Environment(cfg['environment'])
-        self._pair_tolerance_ns = int(0.5e9 / self._lidar.rate_hz)
-        self._front: tuple[int, float] | None = None
-        self._left: tuple[int, float] | None = None
-        self._pending: collections.deque[tuple[int, float, float]] = collections.deque(maxlen=50)
-        self._imu: collections.deque[tuple[int, tuple[float, ...]]] = collections.deque(
-            maxlen=IMU_HISTORY
-        )
+        # Ranges paired by stamp, attitudes matched, whatever the arrival order: a
+        # buffer as deep as a history a writer can replay at once.
+        self._pairing = LidarPairing(qos.HISTORY_DEPTH)
         self._last_xy: tuple[float, float] | None = None
         self._lockstep = lockstep
         self.invalid = 0
         self.unmatched_attitudes = 0
         self.dropped = 0
+        #: Samples read per input topic (damaged ones included).
+        self.received: collections.Counter[str] = collections.Counter()
         self._out = messages.planar_pose_writer()
         self._pub = self.create_publisher(PoseWithCovarianceStamped, 'lidar/pose', qos.SENSOR_PUB)
         self._diag = NodeDiagnostics(
@@ -95,71 +94,48 @@ class LidarDriverNode(Node):
             return None
 
     def _on_front(self, data: bytes) -> None:
-        sample = self._range('lidar/front/range', data)
-        if sample is not None:
-            self._health.seen_in('lidar/front/range', sample[0])
-        self._front = sample or self._front
-        self._pair()
+        self._on_range('front', data)
 
     def _on_left(self, data: bytes) -> None:
-        sample = self._range('lidar/left/range', data)
-        if sample is not None:
-            self._health.seen_in('lidar/left/range', sample[0])
-        self._left = sample or self._left
-        self._pair()
+        self._on_range('left', data)
 
-    def _pair(self) -> None:
-        if self._front is None or self._left is None:
+    def _on_range(self, side: str, data: bytes) -> None:
+        topic = f'lidar/{side}/range'
+        self.received[topic] += 1
+        sample = self._range(topic, data)
+        if sample is None:
             return
-        if abs(self._front[0] - self._left[0]) > self._pair_tolerance_ns:
-            return
-        stamp = max(self._front[0], self._left[0])
-        self._pending.append((stamp, self._front[1], self._left[1]))
-        self._front = self._left = None
+        self._health.seen_in(topic, sample[0])
+        self._pairing.add_range(side, *sample)
         self._process()
 
     def _on_imu(self, data: bytes) -> None:
+        self.received['imu/data'] += 1
         try:
             ns, q, _, _, _ = messages.imu_sample_from_cdr(data)
         except messages.MessageError:
             return  # the imu_driver already dropped and reported such samples
-        self._imu.append((ns, q))
+        self._pairing.add_attitude(ns, q)
         self._health.seen_in('imu/data', ns)
         self._process()
 
-    def _attitude_for(self, stamp: int) -> tuple[float, ...] | None:
-        """IMU orientation of the greatest stamp <= ``stamp``, once one >= it exists.
-
-        In lockstep the plant samples the IMU at every tick, so that is the sample of
-        the very stamp of the ranges; any other is a lost sample, logged and counted.
-        """
-        if not self._imu or self._imu[-1][0] < stamp:
-            return None
-        best = None
-        best_t = None
-        for t, q in self._imu:
-            if t <= stamp:
-                best, best_t = q, t
-            else:
-                break
-        if self._lockstep and best_t != stamp:
-            self.unmatched_attitudes += 1
-            self.get_logger().error(
-                f'lockstep: no imu/data stamped {stamp / 1e9:.3f} s for the ranges of that '
-                f'stamp (unmatched so far: {self.unmatched_attitudes}); using '
-                f'{"the oldest held" if best_t is None else f"{best_t / 1e9:.3f} s"}',
-                throttle_duration_sec=1.0,
-            )
-        return best if best is not None else self._imu[0][1]
-
     def _process(self) -> None:
-        while self._pending:
-            stamp, front, left = self._pending[0]
-            q = self._attitude_for(stamp)
-            if q is None:
-                return
-            self._pending.popleft()
-            self._publish(stamp, front, left, q)
+        """Publish every pair whose attitude is decided.
+
+        In lockstep the plant samples the IMU at every tick, so the attitude has the
+        very stamp of the ranges; any other is a lost sample, logged and counted.
+        """
+        for pair in self._pairing.ready():
+            if self._lockstep and not pair.exact:
+                self.unmatched_attitudes += 1
+                used = pair.attitude_stamp_ns
+                self.get_logger().error(
+                    f'lockstep: no imu/data stamped {pair.stamp_ns / 1e9:.3f} s for the ranges '
+                    f'of that stamp (unmatched so far: {self.unmatched_attitudes}); using '
+                    f'{"the oldest held" if used is None else f"{used / 1e9:.3f} s"}',
+                    throttle_duration_sec=1.0,
+                )
+            self._publish(pair.stamp_ns, pair.front_m, pair.left_m, pair.attitude)
 
     def _publish(self, stamp: int, front: float, left: float, q: tuple[float, ...]) -> None:
         roll, pitch, yaw = euler_from_quaternion(q)
