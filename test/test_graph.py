@@ -21,6 +21,8 @@ import time
 
 import numpy as np
 import pytest
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from rosprobe import RosHarness, unclean_markers
 from sensor_msgs.msg import Imu, JointState, Range
@@ -592,6 +594,83 @@ def test_without_plant_a_probe_closes_the_loop_as_a_bridge(ros_env, domain_id, t
     assert_clean(result)
     started = result.out.splitlines()[0].rsplit(': ', 1)[1].split(', ')
     assert 'plant' not in started and 'mixer' in started, result.out
+
+
+def test_a_sensor_data_plant_behind_no_plant_is_named_and_stops_the_graph(
+    ros_env, domain_id, tmp_path
+):
+    """An independent lockstep plant that publishes its sensors as REP 2003 asks a driver
+    to (``qos_profile_sensor_data``: best effort, volatile) behind ``--no-plant``: the
+    lockstep drivers cannot take them.  The graph says so, naming the topic, that plant's
+    node, the policy and the contract's profile, and stops non-zero at once instead of
+    crawling until its timeout."""
+
+    ros = RosHarness(domain_id)
+    other = ros.add(Node('sensor_data_plant', context=ros.context))
+    try:
+        imu = other.create_publisher(Imu, 'imu/raw', qos_profile_sensor_data)
+        front = other.create_publisher(Range, 'lidar/front/range', qos_profile_sensor_data)
+        left = other.create_publisher(Range, 'lidar/left/range', qos_profile_sensor_data)
+        timeout_s = 120.0
+        sim = Sim(
+            ros_env,
+            tmp_path,
+            ['--scenario', 'y-step', '--duration', '1', '--no-plant', '--single-process'],
+            timeout_s=timeout_s,
+            stats=False,
+        )
+        try:
+            # The plant's first sample (t = 0), sent as such a plant would, while the
+            # graph comes up.
+            q0 = quaternion_from_euler(0.0, 0.0, 0.0)
+            lp = CFG.lidar
+
+            def send_first() -> bool:
+                imu.publish(
+                    messages.imu_msg(
+                        0,
+                        CFG.imu.frame_id,
+                        q0,
+                        (0.0,) * 3,
+                        (0.0, 0.0, 9.81),
+                        (1e-6,) * 3,
+                        (1e-6,) * 3,
+                        (1e-4,) * 3,
+                    )
+                )
+                for pub, frame in ((front, 'lidar_front'), (left, 'lidar_left')):
+                    pub.publish(
+                        messages.range_msg(
+                            0, frame, 1.0, lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+                        )
+                    )
+                return sim.proc.poll() is not None
+
+            ros.spin_until(send_first, timeout_s=60.0)
+            result = sim.finish(timeout_s=30.0)
+        finally:
+            if sim.proc.poll() is None:
+                sim.proc.kill()
+                sim.proc.wait()
+    finally:
+        ros.close()
+    text = result.out + result.err
+    assert result.rc not in (0, None), result.describe()
+    # Well before the run's own timeout: it stopped because of the QoS, not of time.
+    assert result.wall_s < 60.0, result.describe()
+    topics = ('/imu/raw', '/lidar/front/range', '/lidar/left/range')
+    lines = [m for m in text.splitlines() if any(f'incompatible QoS on {t},' in m for t in topics)]
+    assert lines, result.describe()
+    line = lines[0]
+    assert 'publisher /sensor_data_plant offers best effort, volatile' in line, line
+    assert 'policy RELIABILITY' in line, line
+    assert 'asks for reliable, transient local, depth 1000' in line, line
+    assert 'plant.mode lockstep' in line and 'plant.mode realtime' in line, line
+    assert 'graph stopped by an error: IncompatibleQos' in result.out, result.describe()
+    # One error per topic and node, not one per sample.
+    for t in topics:
+        assert sum('[ERROR]' in m and f'on {t},' in m for m in lines) <= 1, result.describe()
+    assert 'ETA' not in text
 
 
 # ----------------------------------------------------------------------------- processes

@@ -264,3 +264,35 @@ def test_bad_parameter_at_start_names_it(ros):
 
     with pytest.raises(ConfigError, match='controller.torque_limit_yaw_n_m'):
         ros.node(ControllerNode, {'controller.torque_limit_yaw_n_m': -0.1})
+
+
+# ----------------------------------------------------------------------------- QoS events
+def test_incompatible_qos_is_said_once_naming_topic_node_policy_and_contract(ros):
+    from rclpy.duration import Duration
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, qos_profile_sensor_data
+
+    from quadfloat_ros.nodes.imu_driver import ImuDriverNode
+    from quadfloat_ros.ros.qos_events import IncompatibleQos
+
+    node = ros.node(ImuDriverNode, {'plant.mode': 'realtime'})
+    other = ros.add(Node('foreign_reader', context=ros.context))
+    # A reader asking for a deadline this publisher does not offer (publisher side).
+    other.create_subscription(
+        Imu, 'imu/data', lambda _m: None, QoSProfile(depth=5, deadline=Duration(seconds=0.1))
+    )
+    assert ros.spin_until(lambda: len(node.qos_incompatible) == 1)
+    line = node.qos_incompatible[0]
+    assert line.startswith('incompatible QoS on /imu/data, policy DEADLINE: subscription ')
+    assert '/foreign_reader requests' in line and 'receives nothing from /imu_driver' in line
+    # Realtime: imu/raw is best effort here, so a sensor-data driver matches (no event).
+    pub = other.create_publisher(Imu, 'imu/raw', qos_profile_sensor_data)
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 1)
+    assert not ros.spin_until(lambda: len(node.qos_incompatible) > 1, timeout_s=0.5)
+
+    # Lockstep: the same sensor-data publisher can never reach the driver: it stops.
+    lockstep = ros.node(ImuDriverNode, {'plant.mode': 'lockstep'}, namespace='/ls')
+    other.create_publisher(Imu, '/ls/imu/raw', qos_profile_sensor_data)
+    with pytest.raises(IncompatibleQos, match=r'incompatible QoS on /ls/imu/raw, policy '):
+        ros.spin_until(lambda: False, timeout_s=10)
+    assert 'publisher /foreign_reader offers best effort, volatile' in lockstep.qos_incompatible[0]

@@ -574,3 +574,21 @@ def test_fault_injection_stops_the_imu_or_the_lidar_at_its_time_and_ready_is_lat
     assert health.name == '/plant: health' and health.level == 2  # ERROR
     assert 'rate_out_hz.imu/raw = 0 Hz' in health.message
     assert 'rate_out_hz.lidar/front/range = 0 Hz' in health.message
+
+
+def test_a_plant_started_alone_says_whom_it_waits_for(ros, monkeypatch):
+    # It sent its first sample to no one: it says so (and what would answer) instead of
+    # waiting without a word, and fails at the start-up timeout naming them.
+    from quadfloat_ros.nodes import plant_wait
+    from quadfloat_ros.nodes.plant import PlantNode
+
+    monkeypatch.setattr(plant_wait, 'STARTUP_TIMEOUT_S', 1.0)
+    ros.node(PlantNode)
+    with pytest.raises(RuntimeError) as failed:
+        ros.spin_until(lambda: False, timeout_s=10)
+    text = str(failed.value)
+    assert 'no motors/thrust_cmd for the first sample within 1.0 s' in text
+    assert 'imu/raw has no reader (the imu_driver)' in text
+    assert 'lidar/front/range has no reader (the lidar_driver)' in text
+    assert 'motors/thrust_cmd has no publisher (the mixer)' in text
+    assert 'quadfloat sim --no-plant' in text

@@ -40,13 +40,14 @@ from quadfloat_ros.params.ros import declare_config, on_section_change
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.sim.schedule import LidarSchedule
 
 # Lockstep: log what an answer waits for after this long (wall).
 SYNC_LOG_S = 1.0
 
 
-class ControllerNode(Node):
+class ControllerNode(WatchesQos, Node):
     """The three PI loops at constant collective thrust."""
 
     def __init__(self, **kwargs) -> None:

@@ -20,9 +20,10 @@ from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import cdr, messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
+from quadfloat_ros.ros.qos_events import WatchesQos
 
 
-class ImuDriverNode(Node):
+class ImuDriverNode(WatchesQos, Node):
     """Mounting and bias correction of the BNO055 output."""
 
     def __init__(self, **kwargs) -> None:

@@ -36,9 +36,10 @@ from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.ros.qos_events import WatchesQos
 
 
-class LidarDriverNode(Node):
+class LidarDriverNode(WatchesQos, Node):
     """Tilt- and yaw-compensated planar position from two ToF rangers."""
 
     def __init__(self, **kwargs) -> None:

@@ -51,6 +51,7 @@ from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics, entry_to_msg
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.diagnostics import DiagnosticEntry, supervisor_status
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
 from quadfloat_ros.safety.supervisor import Bounds, Supervisor
@@ -62,7 +63,7 @@ SYNC_LOG_S = 1.0
 _KEEP = 64
 
 
-class MixerNode(Node):
+class MixerNode(WatchesQos, Node):
     """Allocation of the controller's wrench to the four motors."""
 
     def __init__(self, **kwargs) -> None:

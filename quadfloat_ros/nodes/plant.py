@@ -55,6 +55,7 @@ from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError, check_wall_contact
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
+from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
 from quadfloat_ros.sim.simulator import Simulator
 
@@ -63,9 +64,16 @@ WATCHDOG_PERIOD_S = 0.01
 RESEND_PERIOD_S = 0.2
 # Wall period of the look for another /clock publisher on the domain.
 OTHER_CLOCK_CHECK_PERIOD_S = 1.0
+# The plant's samples and the node of the graph that reads each (what a plant started
+# alone says it waits for).
+BOUNDARY_READERS = {
+    'imu/raw': 'imu_driver',
+    'lidar/front/range': 'lidar_driver',
+    'lidar/left/range': 'lidar_driver',
+}
 
 
-class PlantNode(Node):
+class PlantNode(WatchesQos, Node):
     """Simulated plant: rigid-body model, IMU and LiDAR models, /clock."""
 
     def __init__(self, **kwargs) -> None:
@@ -403,6 +411,24 @@ class PlantNode(Node):
             names.remove(me)  # this plant's own (another of the same name stays)
         self._other_clocks.update(sorted(names), time.monotonic(), self.context.get_domain_id())
 
+    def _waiting_for(self) -> str:
+        """Whom a plant with no answer yet waits for, read from the ROS graph."""
+        missing = [
+            f'{topic} has no reader (the {reader})'
+            for topic, reader in BOUNDARY_READERS.items()
+            if self._pubs[topic].get_subscription_count() == 0
+        ]
+        if self.count_publishers('motors/thrust_cmd') == 0:
+            missing.append('motors/thrust_cmd has no publisher (the mixer)')
+        if not missing and not self.qos_incompatible:
+            return (
+                'every boundary topic is matched but nothing answered yet (a node still '
+                'starting, or stuck: see its log)'
+            )
+        return '; '.join(missing + self.qos_incompatible) + (
+            ' (the rest of the graph without a plant: quadfloat sim --no-plant)' if missing else ''
+        )
+
     def _on_watchdog(self) -> None:
         """Lockstep: never advance without the answer; say what is missing; fail late."""
         if self._stopped():
@@ -411,7 +437,9 @@ class PlantNode(Node):
         if not self._send_first_when_ready():
             return
         try:
-            waiting = self._wait.check(time.monotonic(), self._started, self._t_ns)
+            waiting = self._wait.check(
+                time.monotonic(), self._started, self._t_ns, self._waiting_for
+            )
         except RuntimeError as exc:
             raise RuntimeError(f'{exc}{self._other_clocks.hint()}') from None
         if waiting is not None:

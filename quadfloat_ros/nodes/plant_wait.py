@@ -13,10 +13,14 @@ times are passed in (``time.monotonic()``).  No rclpy import.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 #: Wall time the graph may take to answer the very first sample (processes starting).
 STARTUP_TIMEOUT_S = 60.0
 #: Lockstep: log what the plant waits for after this long without the answer.
 WAIT_LOG_PERIOD_S = 1.0
+#: Before the first answer: say whom the plant waits for this often (wall seconds).
+STARTUP_LOG_PERIOD_S = 3.0
 #: Wall time another /clock publisher must stay listed to stop the plant: beyond the
 #: 20 s DDS lease after which a process that died without saying so is forgotten.
 OTHER_CLOCK_PERSIST_S = 25.0
@@ -36,25 +40,38 @@ class AnswerWait:
         self.since = now
         self._logged = 0
         self._startup_since = now
+        self._startup_logged = 0
 
     def sent(self, now: float) -> None:
         """The plant sent at ``now``: the wait for the answer starts again."""
         self.since = now
         self._logged = 0
 
-    def check(self, now: float, started: bool, t_ns: int) -> str | None:
+    def check(
+        self, now: float, started: bool, t_ns: int, whom: Callable[[], str] | None = None
+    ) -> str | None:
         """Return the line to log about the wait for the command stamped ``t_ns``, if due.
 
         :param now: the wall time.
         :param started: the first answer came.
+        :param whom: before the first answer, what the plant waits for (which readers
+            and publishers are missing); asked only when a line is due.
         :raises RuntimeError: no first answer within :data:`STARTUP_TIMEOUT_S`, or no
             answer within ``timeout_s`` (the lockstep is broken).
         """
         if not started:
-            if now - self._startup_since > STARTUP_TIMEOUT_S:
+            waited = now - self._startup_since
+            if waited > STARTUP_TIMEOUT_S:
                 raise RuntimeError(
                     f'no motors/thrust_cmd for the first sample within '
-                    f'{STARTUP_TIMEOUT_S} s of start: is the mixer running?'
+                    f'{STARTUP_TIMEOUT_S} s of start: '
+                    + (whom() if whom is not None else 'is the mixer running?')
+                )
+            if whom is not None and waited > (self._startup_logged + 1) * STARTUP_LOG_PERIOD_S:
+                self._startup_logged += 1
+                return (
+                    f'waiting {waited:.0f} s for the first motors/thrust_cmd (the answer to '
+                    f'the sample of {t_ns / 1e9:.3f} s): {whom()}'
                 )
             return None
         waited = now - self.since
@@ -132,6 +149,7 @@ class OtherClocks:
 
 __all__ = [
     'OTHER_CLOCK_PERSIST_S',
+    'STARTUP_LOG_PERIOD_S',
     'STARTUP_TIMEOUT_S',
     'WAIT_LOG_PERIOD_S',
     'AnswerWait',

@@ -49,6 +49,7 @@ from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos import playback_qos
+from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.ros.types import CLOCK_TOPIC, MessageTypeImportError, import_message_type
 
 __all__ = ['PlayerNode', 'parse_remaps', 'playback_qos', 'main']
@@ -79,7 +80,7 @@ def _absolute(topic: str) -> str:
     return topic if topic.startswith('/') else '/' + topic
 
 
-class PlayerNode(Node):
+class PlayerNode(WatchesQos, Node):
     """Publish a bag's topics with their recorded timing; see the module docstring."""
 
     def __init__(self, node_name: str = 'player', **kwargs: Any) -> None:

@@ -29,6 +29,7 @@ from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
+from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.sim.scenario import SCENARIOS, ScenarioError, build_scenario
 from quadfloat_ros.sim.waypoints import load_waypoints_yaml
 
@@ -36,7 +37,7 @@ from quadfloat_ros.sim.waypoints import load_waypoints_yaml
 RAMP_SAMPLE_S = 0.05
 
 
-class ScenarioNode(Node):
+class ScenarioNode(WatchesQos, Node):
     """Publishes a run's reference and ends the run."""
 
     def __init__(self, **kwargs) -> None:

@@ -47,6 +47,7 @@ from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
+from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
 
 # How long the reader waits for bytes before running the link's timers.
@@ -67,7 +68,7 @@ SUMMARY_KEYS = (
 WRITE_TIMEOUT_S = 0.02
 
 
-class TeensyBridgeNode(Node):
+class TeensyBridgeNode(WatchesQos, Node):
     """The serial link to the Teensy: boundary topics out, thrust commands in."""
 
     def __init__(self, **kwargs) -> None:
