@@ -10,6 +10,7 @@ parameters files, parameter values as rcl reads them), and must be equal, for ea
 of options.
 """
 
+import argparse
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,12 @@ import yaml
 
 from quadfloat_ros.cli import main as cli
 from quadfloat_ros.graph import launcher
+from quadfloat_ros.graph.description import (
+    GRAPH_ARGUMENTS,
+    RUN_OPTIONS,
+    launch_options,
+    launch_values,
+)
 from quadfloat_ros.nodes import NODES
 from quadfloat_ros.params.schema import ConfigError, default_config_path
 
@@ -38,6 +45,8 @@ def _from_command(argv: list[str]) -> Started:
         elif flag == '-p':
             key, text = value.split(':=', 1)
             params[key] = yaml.safe_load(text)  # as rcl reads -p NAME:=YAML
+        elif flag == '--log-level':
+            params['--log-level'] = value  # not a parameter: kept beside them to compare
         elif flag == '-r' and value.startswith('__ns:='):
             namespace = value.split(':=', 1)[1]
         elif flag == '-r':
@@ -65,6 +74,10 @@ def _from_launch(node: Any) -> Started:
             params.update({k: _launch_value(v) for k, v in source.items()})
         else:
             files.append(str(source))
+    ros_arguments = list(node.ros_arguments or [])
+    if ros_arguments:
+        assert ros_arguments[0] == '--log-level' and len(ros_arguments) == 2, ros_arguments
+        params['--log-level'] = ros_arguments[1]
     exits = node.kwargs.get('on_exit') or []
     assert any(
         type(a).__name__ == 'EmitEvent' and type(a.event).__name__ == 'Shutdown' for a in exits
@@ -92,7 +105,8 @@ def _sim_processes(argv: list[str], monkeypatch) -> list[Started]:
         # launcher.run_recorded_processes: the recorder, then the rest, same command lines.
         for n in nodes:
             started.append(
-                launcher.node_command(n.name) + launcher.ros_args(config, namespace, n.overrides)
+                launcher.node_command(n.name)
+                + launcher.ros_args(config, namespace, n.overrides, n.log_level)
             )
         return 0
 
@@ -164,6 +178,14 @@ CASES = {
         ['--waypoints', '{tmp}/square.yaml', '--record', '{tmp}/bag', '--duration', '3'],
         {'waypoints': '{tmp}/square.yaml', 'record': '{tmp}/bag', 'duration': '3'},
     ),
+    'view-log-level-realtime-wall-clock': (
+        ['--view', '0', '--log-level', 'warn', '--mode', 'realtime', '--use-sim-time', 'false'],
+        {'view': '0', 'log_level': 'warn', 'mode': 'realtime', 'use_sim_time': 'false'},
+    ),
+    'bridge': (
+        ['--bridge', '/dev/ttyACM0'],
+        {'bridge': '/dev/ttyACM0', 'mode': 'realtime'},
+    ),
 }
 
 
@@ -180,8 +202,15 @@ def test_launch_file_starts_what_quadfloat_sim_starts(case, tmp_path, monkeypatc
     # Known answers, so that agreement is not agreement on nothing.
     names = [s[0] for s in started]
     assert set(names) <= set(NODES) and 'scenario' in names and 'mixer' in names
-    assert all(s[4]['use_sim_time'] is True for s in started)
-    assert ('plant' in names) == ('--no-plant' not in sim_argv)
+    wall_clock = case in ('view-log-level-realtime-wall-clock', 'bridge')
+    assert all(s[4]['use_sim_time'] is not wall_clock for s in started if s[0] != 'plant')
+    assert ('plant' in names) == ('--no-plant' not in sim_argv and case != 'bridge')
+    assert ('teensy_bridge' in names) == (case == 'bridge')
+    assert ('view' in names) == (case == 'view-log-level-realtime-wall-clock')
+    assert all(
+        (s[4].get('--log-level') == 'warn') == (case == 'view-log-level-realtime-wall-clock')
+        for s in started
+    )
     assert ('controller' in names) == (case != 'open-loop-no-plant-params-file')
     assert ('recorder' in names) == (case == 'waypoints-record')
     if case == 'namespace-realtime':
@@ -202,32 +231,45 @@ def test_launch_file_starts_what_quadfloat_sim_starts(case, tmp_path, monkeypatc
     assert files == {(expected,)}
 
 
-def test_launch_arguments_are_quadfloat_sim_options_with_its_defaults():
+def _one_sided(parser: argparse.ArgumentParser, declared: dict[str, str]) -> list[str]:
+    """Options of ``quadfloat sim`` without a launch argument, and the other way round."""
+    flags = {a.option_strings[0] for a in parser._actions if a.option_strings} - {'-h'}
+    table = {a.flag: a.name for a in GRAPH_ARGUMENTS}
+    problems = [f'{f}: no launch argument' for f in sorted(flags - set(table) - set(RUN_OPTIONS))]
+    problems += [f'{table[f]}:=: no quadfloat sim option' for f in sorted(set(table) - flags)]
+    problems += [
+        f'{n}:=: not in GRAPH_ARGUMENTS' for n in sorted(set(declared) - set(table.values()))
+    ]
+    problems += [f'{n}:=: not declared' for n in sorted(set(table.values()) - set(declared))]
+    return problems
+
+
+def _sim_parser() -> argparse.ArgumentParser:
+    sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices['sim']
+
+
+def test_every_graph_option_is_a_launch_argument_and_back_with_its_default():
     declared = declared_arguments(LAUNCH_FILE)
+    parser = _sim_parser()
+    assert _one_sided(parser, declared) == []
+    # The check sees an option on one side only (a new flag, an argument dropped).
+    extra = _sim_parser()
+    extra.add_argument('--wind', type=float)
+    assert _one_sided(extra, declared) == ['--wind: no launch argument']
+    assert _one_sided(parser, {k: v for k, v in declared.items() if k != 'view'}) == [
+        'view:=: not declared'
+    ]
+    # Known answers: the keys of issue 19 among them.
+    assert {'view', 'use_sim_time', 'log_level', 'bridge', 'record'} <= set(declared)
+    assert set(RUN_OPTIONS) == {'--single-process', '--timeout'}
+    # Same defaults: quadfloat sim's parsed defaults read as the launch's defaults.
     sim = cli.build_parser().parse_args(['sim'])
-    expected = {
-        'scenario': sim.scenario,
-        'mode': sim.mode,
-        'namespace': sim.namespace,
-        'use_plant': 'false' if sim.no_plant else 'true',
-        'duration': '',
-        'params_file': '',
-        'waypoints': '',
-        'seed': '',
-        'stats': '',
-        'record': '',
-        'bridge': '',
-    }
-    assert declared == expected
-    assert (
-        sim.duration is None
-        and sim.config is None
-        and sim.waypoints is None
-        and sim.seed is None
-        and sim.stats is None
-        and sim.record is None
-        and sim.bridge is None
-    )
+    assert launch_options(launch_values(vars(sim))) == launch_options(declared)
+    assert launch_options(declared) == launch_options({})
+    assert declared['scenario'] == sim.scenario == 'y-step'
+    assert declared['mode'] == sim.mode == 'lockstep'
+    assert declared['use_plant'] == 'true' and sim.no_plant is False
 
 
 @pytest.mark.parametrize(
@@ -237,6 +279,9 @@ def test_launch_arguments_are_quadfloat_sim_options_with_its_defaults():
         ({'use_plant': 'maybe'}, 'use_plant:=maybe'),
         ({'duration': 'long'}, 'duration:=long'),
         ({'seed': '1.5'}, 'seed:=1.5'),
+        ({'view': 'yes'}, 'view:=yes'),
+        ({'log_level': 'loud'}, 'log_level:=loud'),
+        ({'use_sim_time': 'false'}, 'use_sim_time false in lockstep'),
     ],
 )
 def test_bad_launch_argument_is_named(arguments, named):

@@ -122,24 +122,47 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _graph_options(args: argparse.Namespace):
-    """The options of ``quadfloat sim`` as the graph description takes them."""
-    from quadfloat_ros.graph.description import GraphOptions
+    """The options of ``quadfloat sim`` as the graph description takes them.
 
-    return GraphOptions(
-        scenario=args.scenario,
-        duration_s=args.duration,
-        # The vehicle runs in real time: --bridge implies --mode realtime.
-        mode='realtime' if getattr(args, 'bridge', None) else args.mode,
-        namespace=args.namespace,
-        use_plant=not args.no_plant,
-        params_file=args.config,
-        waypoints=args.waypoints,
-        seed=args.seed,
-        stats=args.stats,
-        record=getattr(args, 'record', None),
-        view=getattr(args, 'view', None),
-        bridge=getattr(args, 'bridge', None),
-    )
+    Read by the launch file's reader (``launch_options``), so both sides agree.
+    """
+    from quadfloat_ros.graph.description import launch_options, launch_values
+
+    values = launch_values(vars(args))
+    if getattr(args, 'bridge', None):
+        values['mode'] = 'realtime'  # the vehicle runs in real time: --bridge implies it
+    return launch_options(values)
+
+
+def add_graph_options(parser: argparse.ArgumentParser) -> None:
+    """Add every option of the graph (``graph.description.GRAPH_ARGUMENTS``) to ``parser``."""
+    from quadfloat_ros.cli.view import add_view_option
+    from quadfloat_ros.graph.description import GRAPH_ARGUMENTS
+
+    types = {'float': float, 'int': int, 'path': Path}
+    for arg in GRAPH_ARGUMENTS:
+        default = arg.default or None
+        if arg.kind == 'port':
+            add_view_option(parser, 'the run')
+        elif arg.kind == 'negated':
+            parser.add_argument(arg.flag, action='store_true', help=arg.help)
+        elif arg.kind == 'bool':
+            parser.add_argument(
+                arg.flag,
+                choices=('true', 'false'),
+                default=None,
+                type=str.lower,
+                help=arg.help,
+            )
+        else:
+            parser.add_argument(
+                arg.flag,
+                default=default,
+                choices=arg.choices or None,
+                type=types.get(arg.kind, str),
+                metavar='DIR' if arg.name == 'record' else None,
+                help=arg.help + (f' (default: {default})' if default else ''),
+            )
 
 
 def _graph(args: argparse.Namespace):
@@ -162,7 +185,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     print(
         f'quadfloat sim: scenario {graph.scenario.name!r}, {graph.duration_s} s sim time, '
         f'{"realtime" if getattr(args, "bridge", None) else args.mode}, '
-        f'namespace {args.namespace or "/"}, '
+        f'namespace {graph.namespace or "/"}, '
         f'{"one process" if args.single_process else "one process per node"}: '
         f'{", ".join(n.name for n in graph.nodes)}',
         flush=True,
@@ -170,7 +193,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     from quadfloat_ros.cli.progress import start_sim_progress
 
     # Sim time, real-time factor and ETA from the graph's /clock, on stderr.
-    stop_progress = start_sim_progress(graph.duration_s, args.namespace, sys.stderr)
+    stop_progress = start_sim_progress(graph.duration_s, graph.namespace, sys.stderr)
     try:
         return run_graph(graph, single_process=args.single_process, timeout_s=args.timeout)
     finally:
@@ -273,71 +296,16 @@ def build_parser() -> argparse.ArgumentParser:
         'plant) from one configuration file, run one scenario, '
         'stop everything when it ends.',
     )
-    p.add_argument(
-        '--scenario',
-        default='y-step',
-        help='y-step, psi-staircase, hold, roll-impulse, pitch-impulse, '
-        'yaw-impulse, roll-prbs, pitch-prbs, yaw-prbs (default: y-step)',
-    )
-    p.add_argument(
-        '--waypoints',
-        type=Path,
-        default=None,
-        help='YAML waypoint file instead of a named scenario',
-    )
-    p.add_argument(
-        '--duration', type=float, default=None, help="sim seconds to run (default: the scenario's)"
-    )
-    p.add_argument(
-        '--mode',
-        choices=('lockstep', 'realtime'),
-        default='lockstep',
-        help='lockstep: as fast as the graph answers (default); realtime: paced by the wall clock',
-    )
-    p.add_argument('--namespace', default='', help='namespace of every node, e.g. /qf1')
-    p.add_argument(
-        '--no-plant',
-        action='store_true',
-        help='leave the plant out: a bridge or another simulator provides the boundary topics',
-    )
+    add_graph_options(p)
+    # How quadfloat sim runs the graph (graph.description.RUN_OPTIONS).
     p.add_argument(
         '--single-process', action='store_true', help='all nodes in one process on one executor'
-    )
-    p.add_argument(
-        '--config',
-        type=Path,
-        default=None,
-        help='configuration file (default: config/quadfloat.yaml)',
-    )
-    p.add_argument('--seed', type=int, default=None, help='override plant.seed')
-    p.add_argument(
-        '--stats',
-        type=Path,
-        default=None,
-        help="write the plant's counters and latencies (JSON) here",
     )
     p.add_argument(
         '--timeout',
         type=float,
         default=None,
         help='wall seconds after which the run is stopped as failed',
-    )
-    p.add_argument(
-        '--record',
-        type=Path,
-        default=None,
-        metavar='DIR',
-        help='record every topic of the run into the bag DIR (MCAP; see quadfloat bag record)',
-    )
-    from quadfloat_ros.cli.view import add_view_command, add_view_option
-
-    add_view_option(p, 'the run')
-    p.add_argument(
-        '--bridge',
-        default=None,
-        metavar='DEVICE',
-        help="the Teensy's serial device (or quadfloat teensy emulate's pty): teensy_bridge "
-        'replaces the plant, every node on the wall clock; implies --mode realtime',
     )
     p.set_defaults(func=_cmd_sim)
 
@@ -454,6 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
     from quadfloat_ros.cli.bag import add_bag_commands
     from quadfloat_ros.cli.bag_analysis import add_analysis_commands
     from quadfloat_ros.cli.montecarlo import add_montecarlo_command
+    from quadfloat_ros.cli.view import add_view_command
 
     add_bag_commands(sub)
     add_analysis_commands(sub)

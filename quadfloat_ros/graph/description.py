@@ -17,9 +17,10 @@ both start what :func:`describe_graph` returns, so they cannot drift apart:
 - the namespace, and the remap of the absolute ``/clock`` into it
   (:func:`remappings`), so that two vehicles keep their own sim time.
 
-The launch file's arguments (:data:`LAUNCH_ARGUMENTS`) are the options of ``quadfloat
-sim``, with the same defaults; :func:`launch_options` reads them.  This module imports
-neither rclpy nor launch.
+The launch file's arguments (:data:`LAUNCH_ARGUMENTS`) and the options of ``quadfloat
+sim`` that change the graph are declared once, in :data:`GRAPH_ARGUMENTS`, with the same
+defaults; :func:`launch_options` reads the launch arguments, and the CLI's options
+through :func:`launch_values`.  This module imports neither rclpy nor launch.
 """
 
 from __future__ import annotations
@@ -46,8 +47,13 @@ __all__ = [
     'remappings',
     'ros_args',
     'parameter_text',
+    'LOG_LEVELS',
+    'GraphArgument',
+    'GRAPH_ARGUMENTS',
+    'RUN_OPTIONS',
     'LAUNCH_ARGUMENTS',
     'launch_options',
+    'launch_values',
 ]
 
 PACKAGE = 'quadfloat_ros'
@@ -60,6 +66,8 @@ GRAPH_NODES = ('scenario', 'mixer', 'controller', 'lidar_driver', 'imu_driver', 
 COMMON_PARAMETERS: Mapping[str, Any] = {'use_sim_time': True}
 
 MODES = ('lockstep', 'realtime')
+#: rcl's ``--log-level`` severities.
+LOG_LEVELS = ('debug', 'info', 'warn', 'error', 'fatal')
 
 
 @dataclass(frozen=True)
@@ -73,6 +81,8 @@ class NodeLaunch:
 
     name: str
     overrides: dict[str, Any] = field(default_factory=dict)
+    #: ``--log-level`` of the node (``None``: rcl's default).
+    log_level: str | None = None
 
 
 @dataclass(frozen=True)
@@ -93,6 +103,10 @@ class GraphOptions:
         every node runs on the wall clock (no ``/clock``; ``realtime`` only).
     :ivar view: serve the graph to Foxglove on this port (the ``view`` node, started
         first; 0: any free port); ``None``: no view.
+    :ivar use_sim_time: of every node; ``None``: true, but false with ``bridge`` (the
+        vehicle has no ``/clock``).  Lockstep needs it true.
+    :ivar log_level: every node's ``--log-level`` (``debug`` ... ``fatal``); ``None``:
+        rcl's default (info).
     """
 
     scenario: str = 'y-step'
@@ -107,6 +121,8 @@ class GraphOptions:
     record: Path | None = None
     bridge: str | None = None
     view: int | None = None
+    use_sim_time: bool | None = None
+    log_level: str | None = None
 
 
 @dataclass(frozen=True)
@@ -141,6 +157,19 @@ def describe_graph(options: GraphOptions) -> Graph:
     if options.bridge is not None and options.mode != 'realtime':
         raise ConfigError(
             f'bridge {options.bridge}: the vehicle runs in real time, not in {options.mode}'
+        )
+    if options.use_sim_time is True and options.bridge is not None:
+        raise ConfigError(
+            f'use_sim_time true with bridge {options.bridge}: the vehicle publishes no /clock'
+        )
+    if options.use_sim_time is False and options.mode == 'lockstep':
+        raise ConfigError(
+            "use_sim_time false in lockstep: the graph's time is the plant's /clock "
+            '(use mode realtime)'
+        )
+    if options.log_level is not None and options.log_level not in LOG_LEVELS:
+        raise ConfigError(
+            f'log level {options.log_level!r}: must be one of {", ".join(LOG_LEVELS)}'
         )
     params_file = Path(options.params_file or default_config_path()).resolve()
     cfg = load_config(params_file)  # validate before anything starts
@@ -208,8 +237,12 @@ def describe_graph(options: GraphOptions) -> Graph:
         )
     if waited:
         overrides['plant']['wait_for_topics'] = waited
+    if options.use_sim_time is False:
+        for name in names:
+            if name != 'plant':  # the plant is the clock: its own timers are steady
+                overrides.setdefault(name, {})['use_sim_time'] = False
     return Graph(
-        nodes=tuple(NodeLaunch(n, overrides.get(n, {})) for n in names),
+        nodes=tuple(NodeLaunch(n, overrides.get(n, {}), options.log_level) for n in names),
         params_file=params_file,
         namespace=options.namespace,
         scenario=scenario,
@@ -231,9 +264,16 @@ def parameter_text(value: Any) -> str:
     return value if isinstance(value, str) else json.dumps(value)
 
 
-def ros_args(params_file: Path, namespace: str, overrides: Mapping[str, Any]) -> list[str]:
+def ros_args(
+    params_file: Path,
+    namespace: str,
+    overrides: Mapping[str, Any],
+    log_level: str | None = None,
+) -> list[str]:
     """Return the ``--ros-args`` part of a node's command line in the graph."""
     args = ['--ros-args', '--params-file', str(params_file)]
+    if log_level is not None:
+        args += ['--log-level', log_level]
     for key, value in COMMON_PARAMETERS.items():
         args += ['-p', f'{key}:={parameter_text(value)}']
     if namespace:
@@ -245,34 +285,116 @@ def ros_args(params_file: Path, namespace: str, overrides: Mapping[str, Any]) ->
     return args
 
 
-#: The launch file's arguments: ``(name, default, description)``; each is the ``quadfloat
-#: sim`` option of the same meaning, with the same default.
-LAUNCH_ARGUMENTS: tuple[tuple[str, str, str], ...] = (
-    (
+@dataclass(frozen=True)
+class GraphArgument:
+    """One choice of the graph: a launch argument and the ``quadfloat sim`` option of the
+    same meaning, declared once.
+
+    :ivar name: the launch argument (``name:=value``).
+    :ivar flag: the ``quadfloat sim`` option.
+    :ivar kind: how the value reads: ``text``, ``float``, ``int``, ``path``, ``choice``
+        (one of ``choices``), ``bool`` (``true`` / ``false``), ``negated`` (a switch
+        whose presence sets the argument to false: ``--no-plant``), ``port`` (an
+        optional port: ``--view [PORT]``).
+    :ivar default: the launch default, as text; ``''``: not set (the option's default
+        is ``None``).
+    :ivar help: what it does (the launch argument's description adds the flag).
+    """
+
+    name: str
+    flag: str
+    kind: str
+    default: str
+    help: str
+    choices: tuple[str, ...] = ()
+
+
+#: Every option of the graph, once: the launch file declares each ``name`` (with
+#: ``default``) and ``quadfloat sim`` has each ``flag`` (``cli.main`` builds them from
+#: here); :func:`launch_options` reads both.
+GRAPH_ARGUMENTS: tuple[GraphArgument, ...] = (
+    GraphArgument(
         'scenario',
+        '--scenario',
+        'text',
         'y-step',
-        'y-step, psi-staircase, hold, roll-impulse, pitch-impulse, '
-        'yaw-impulse, roll-prbs, pitch-prbs or yaw-prbs (quadfloat sim '
-        '--scenario)',
+        'y-step, psi-staircase, hold, roll-impulse, pitch-impulse, yaw-impulse, '
+        'roll-prbs, pitch-prbs or yaw-prbs',
     ),
-    ('duration', '', "sim seconds to run; empty: the scenario's own (--duration)"),
-    ('mode', 'lockstep', 'lockstep or realtime: plant.mode of every node (--mode)'),
-    ('namespace', '', 'namespace of every node, e.g. /qf1 (--namespace)'),
-    (
+    GraphArgument(
+        'duration', '--duration', 'float', '', "sim seconds to run; unset: the scenario's"
+    ),
+    GraphArgument(
+        'mode',
+        '--mode',
+        'choice',
+        'lockstep',
+        'lockstep: as fast as the graph answers; realtime: paced by the wall clock '
+        '(plant.mode of every node)',
+        MODES,
+    ),
+    GraphArgument('namespace', '--namespace', 'text', '', 'namespace of every node, e.g. /qf1'),
+    GraphArgument(
         'use_plant',
+        '--no-plant',
+        'negated',
         'true',
-        'false: leave the plant out, a bridge provides the boundary topics (--no-plant)',
+        'leave the plant out (use_plant false): a bridge or another simulator provides '
+        'the boundary topics',
     ),
-    ('params_file', '', "parameters file; empty: the package's config/quadfloat.yaml (--config)"),
-    ('waypoints', '', 'YAML waypoint file instead of a named scenario (--waypoints)'),
-    ('seed', '', "overrides plant.seed; empty: the file's (--seed)"),
-    ('stats', '', 'the plant writes its counters (JSON) here (--stats)'),
-    ('record', '', 'record every topic into this new bag directory (--record)'),
-    (
+    GraphArgument(
+        'params_file', '--config', 'path', '', 'parameters file; unset: config/quadfloat.yaml'
+    ),
+    GraphArgument(
+        'waypoints', '--waypoints', 'path', '', 'YAML waypoint file instead of a scenario'
+    ),
+    GraphArgument('seed', '--seed', 'int', '', "overrides plant.seed; unset: the file's"),
+    GraphArgument('stats', '--stats', 'path', '', 'the plant writes its counters (JSON) here'),
+    GraphArgument(
+        'record', '--record', 'path', '', 'record every topic into this new bag directory (MCAP)'
+    ),
+    GraphArgument(
         'bridge',
+        '--bridge',
+        'text',
         '',
-        "the Teensy's serial device: teensy_bridge replaces the plant, realtime (--bridge)",
+        "the Teensy's serial device (or quadfloat teensy emulate's pty): teensy_bridge "
+        'replaces the plant, every node on the wall clock; realtime only (quadfloat sim '
+        '--bridge implies --mode realtime)',
     ),
+    GraphArgument(
+        'view',
+        '--view',
+        'port',
+        '',
+        'serve the run to Foxglove on ws://localhost:PORT (the view node; 0: any free '
+        'port); unset: no view',
+    ),
+    GraphArgument(
+        'use_sim_time',
+        '--use-sim-time',
+        'bool',
+        '',
+        'use_sim_time of every node but the plant; unset: true, false with a bridge '
+        '(lockstep needs true)',
+    ),
+    GraphArgument(
+        'log_level',
+        '--log-level',
+        'choice',
+        '',
+        "every node's --log-level; unset: info",
+        LOG_LEVELS,
+    ),
+)
+
+#: ``quadfloat sim`` options about how it runs the graph, not what the graph is:
+#: ``ros2 launch`` has its own ways (no launch argument).
+RUN_OPTIONS = ('--single-process', '--timeout')
+
+#: The launch file's arguments: ``(name, default, description)``.
+LAUNCH_ARGUMENTS: tuple[tuple[str, str, str], ...] = tuple(
+    (a.name, a.default, f'{a.help} (quadfloat sim {a.flag})') for a in GRAPH_ARGUMENTS
 )
 
 
@@ -289,40 +411,68 @@ def launch_options(values: Mapping[str, str]) -> GraphOptions:
             f'launch argument {unknown[0]!r}: unknown (known: {", ".join(sorted(known))})'
         )
     text = {name: str(values.get(name, default)).strip() for name, default, _ in LAUNCH_ARGUMENTS}
-
-    def number(name: str, kind: type) -> Any | None:
-        if not text[name]:
-            return None
-        try:
-            return kind(text[name])
-        except ValueError:
-            raise ConfigError(
-                f'launch argument {name}:={text[name]}: must be '
-                f'{"an integer" if kind is int else "a number"}'
-            ) from None
-
-    def path(name: str) -> Path | None:
-        return Path(text[name]) if text[name] else None
-
-    if text['use_plant'].lower() not in ('true', 'false'):
-        raise ConfigError(f'launch argument use_plant:={text["use_plant"]}: must be true or false')
-    if text['mode'] not in MODES:
-        raise ConfigError(
-            f'launch argument mode:={text["mode"]}: must be one of {", ".join(MODES)}'
-        )
-    duration = number('duration', float)
+    read: dict[str, Any] = {}
+    for arg in GRAPH_ARGUMENTS:
+        value = text[arg.name]
+        if not value:
+            read[arg.name] = None
+            continue
+        said = f'launch argument {arg.name}:={value}'
+        if arg.kind in ('float', 'int', 'port'):
+            try:
+                read[arg.name] = float(value) if arg.kind == 'float' else int(value)
+            except ValueError:
+                raise ConfigError(
+                    f'{said}: must be {"a number" if arg.kind == "float" else "an integer"}'
+                ) from None
+        elif arg.kind in ('bool', 'negated'):
+            if value.lower() not in ('true', 'false'):
+                raise ConfigError(f'{said}: must be true or false')
+            read[arg.name] = value.lower() == 'true'
+        elif arg.kind == 'choice':
+            if value not in arg.choices:
+                raise ConfigError(f'{said}: must be one of {", ".join(arg.choices)}')
+            read[arg.name] = value
+        elif arg.kind == 'path':
+            read[arg.name] = Path(value)
+        else:
+            read[arg.name] = value
+    duration = read['duration']
     if duration is not None and duration < 0:
         raise ConfigError(f'launch argument duration:={text["duration"]}: must be >= 0')
+    if read['view'] is not None and not 0 <= read['view'] <= 65535:
+        raise ConfigError(f'launch argument view:={text["view"]}: must be a port, 0 to 65535')
     return GraphOptions(
-        scenario=text['scenario'],
+        scenario=read['scenario'] or 'y-step',
         duration_s=duration,
-        mode=text['mode'],
-        namespace=text['namespace'],
-        use_plant=text['use_plant'].lower() == 'true',
-        params_file=path('params_file'),
-        waypoints=path('waypoints'),
-        seed=number('seed', int),
-        stats=path('stats'),
-        record=path('record'),
-        bridge=text['bridge'] or None,
+        mode=read['mode'] or 'lockstep',
+        namespace=read['namespace'] or '',
+        use_plant=read['use_plant'] is not False,
+        params_file=read['params_file'],
+        waypoints=read['waypoints'],
+        seed=read['seed'],
+        stats=read['stats'],
+        record=read['record'],
+        bridge=read['bridge'],
+        view=read['view'],
+        use_sim_time=read['use_sim_time'],
+        log_level=read['log_level'],
     )
+
+
+def launch_values(options: Mapping[str, Any]) -> dict[str, str]:
+    """The ``quadfloat sim`` options parsed by argparse, as launch argument text.
+
+    :param options: ``vars()`` of the parsed options, keyed by each flag's argparse
+        destination (``--no-plant``: ``no_plant``).
+    :return: ``{name: text}`` for :func:`launch_options` (unset options left out), so
+        that both sides are read by the one function.
+    """
+    values: dict[str, str] = {}
+    for arg in GRAPH_ARGUMENTS:
+        value = options.get(arg.flag.lstrip('-').replace('-', '_'))
+        if arg.kind == 'negated':
+            values[arg.name] = 'false' if value else 'true'
+        elif value is not None:
+            values[arg.name] = str(value).lower() if isinstance(value, bool) else str(value)
+    return values

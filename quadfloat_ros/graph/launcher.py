@@ -219,7 +219,8 @@ def run_graph_processes(
         for node in nodes:
             sup.start(
                 node.name,
-                node_command(node.name) + ros_args(config, namespace, node.overrides),
+                node_command(node.name)
+                + ros_args(config, namespace, node.overrides, node.log_level),
                 env=env,
             )
     except BaseException:
@@ -255,7 +256,8 @@ def run_recorded_processes(
     bag = Path(rec.overrides['output'])
     recorder = Supervisor(log=log)
     recorder.start(
-        'recorder', node_command('recorder') + ros_args(config, namespace, rec.overrides)
+        'recorder',
+        node_command('recorder') + ros_args(config, namespace, rec.overrides, rec.log_level),
     )
     proc = recorder.procs['recorder']
     code = 1
@@ -328,7 +330,10 @@ def run_graph_in_process(
 
     with SignalStop() as stop:
         # Our handlers, not rclpy's: the context stays up until every node is closed.
-        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        # One process: the graph's log level is the process's (rcl reads it at init).
+        level = next((n.log_level for n in nodes if n.log_level), None)
+        init_args = ['--ros-args', '--log-level', level] if level else []
+        rclpy.init(args=init_args, signal_handler_options=SignalHandlerOptions.NO)
         return _run_in_process(nodes, config, namespace, timeout_s, log, stop)
 
 
