@@ -23,6 +23,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- PyPI has no wheel: make .venv builds it from vendor/tf2_msgs -->
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <!-- launch/quadfloat.launch.py -->

@@ -133,6 +133,8 @@
       rate_error_fraction: 0.5          # <= 50 %: ERROR
       fault_warn_per_s: 1.0             # one fault in the window: WARN
       fault_error_per_s: 10.0           # 10 % of the 100 Hz ticks: ERROR
+    frames:                             # frame ids (README: Frames)
+      prefix: ''                        # e.g. 'qf1/'; quadfloat sim --namespace /qf1 sets qf1/
     view:                               # live Foxglove view: quadfloat view (docs/view.md)
       host: 127.0.0.1                   # this machine only; 0.0.0.0 for every interface
       port: 8765                        # Foxglove's default WebSocket port

@@ -447,6 +447,18 @@ def test_two_namespaced_graphs_in_one_domain_do_not_cross_talk(graph):
     ros = RosHarness(int(graph.env['ROS_DOMAIN_ID']))
     shared = set()
     next_look = [0.0]
+    # /tf and /tf_static are one for all vehicles (tf2's convention); their trees must
+    # not share a frame: every frame id carries its vehicle's prefix.
+    from tf2_msgs.msg import TFMessage
+
+    frames: set[tuple[str, str]] = set()
+    for topic, profile in (('/tf', qos.TF), ('/tf_static', qos.TF_STATIC)):
+        ros.probe.create_subscription(
+            TFMessage,
+            topic,
+            lambda m: frames.update((t.header.frame_id, t.child_frame_id) for t in m.transforms),
+            profile,
+        )
 
     def done():
         # While both run, look at the graph now and then: no topic may join them.
@@ -461,7 +473,9 @@ def test_two_namespaced_graphs_in_one_domain_do_not_cross_talk(graph):
         results = {ns: sim.finish() for ns, sim in together.items()}
     finally:
         ros.close()
-    assert not shared, f'topics used by both vehicles: {sorted(shared)}'
+    assert not shared - {'/tf', '/tf_static'}, f'topics used by both vehicles: {sorted(shared)}'
+    assert {f.split('/', 1)[0] for pair in frames for f in pair} == {'qf1', 'qf2'}, frames
+    assert ('qf1/odom', 'qf1/base_link') in frames and ('qf2/odom', 'qf2/base_link') in frames
     for ns, scenario in runs.items():
         shared_run = _ok(results[ns])
         alone = _ok(graph.run(*args('', scenario)))

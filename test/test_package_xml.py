@@ -57,6 +57,7 @@ ROS_PACKAGES = {
     'launch_ros',
     'std_srvs',
     'diagnostic_msgs',
+    'tf2_msgs',
 }
 # Keys in the ROS rosdep database (rosdistro rosdep/*.yaml, or ROS packages).
 ROSDISTRO_KEYS = ROS_PACKAGES | {

@@ -35,6 +35,7 @@ from quadfloat_ros.nodes.recorder import RecorderNode
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages
 from quadfloat_ros.ros import qos as graph_qos
+from quadfloat_ros.ros.types import MessageTypeImportError
 
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -461,9 +462,7 @@ def test_type_not_installed_here_is_skipped_with_its_topic_named(ros, tmp_path, 
 
     def without_std_msgs(name: str) -> type:
         if name.startswith('std_msgs/'):
-            raise recorder_module.MessageTypeImportError(
-                f'message type {name!r} is not installed in this Python'
-            )
+            raise MessageTypeImportError(f'message type {name!r} is not installed in this Python')
         return real(name)
 
     monkeypatch.setattr(recorder_module, 'import_message_type', without_std_msgs)
@@ -826,48 +825,12 @@ def test_topics_without_the_sources_give_no_tf_logged_once(ros, tmp_path, capfd)
     assert err.count('no /tf in this bag') == 1, err
 
 
-def test_live_tf_only_where_tf2_msgs_imports(ros, tmp_path, monkeypatch, capfd):
-    from quadfloat_ros.ros.tf import decode_tf_message
-
-    # Here (PyPI stack) tf2_msgs cannot be imported: no live publisher, the reason logged.
+def test_derived_tf_goes_into_the_bag_only(ros, tmp_path):
+    # The live /tf is the graph's (lidar_driver); a second broadcaster of odom ->
+    # base_link (here the ground truth) would fight it.
     rec = _recorder(ros, tmp_path / 'a')
-    assert rec._live == {} and not [p for p in rec.publishers if 'tf' in p.topic_name]
+    assert not [p for p in rec.publishers if 'tf' in p.topic_name]
     rec.close()
-    assert '/tf, /tf_static are not published live' in capfd.readouterr().err
-    # With a stand-in TFMessage class (the bytes are the typestore's TFMessage CDR all the
-    # same), the recorder publishes what it writes into the bag.
-    real = recorder_module.import_message_type
-    monkeypatch.setattr(
-        recorder_module,
-        'import_message_type',
-        lambda name: String if name == 'tf2_msgs/msg/TFMessage' else real(name),
-    )
-    got: dict[str, list[bytes]] = {'/tf': [], '/tf_static': []}
-    for topic, durability in (
-        ('/tf', DurabilityPolicy.VOLATILE),
-        ('/tf_static', DurabilityPolicy.TRANSIENT_LOCAL),
-    ):
-        ros.probe.create_subscription(
-            String,
-            topic,
-            lambda data, t=topic: got[t].append(data),
-            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=durability),
-            raw=True,
-        )
-    rec = _recorder(ros, tmp_path / 'b', frame_prefix='qf2/')
-    pub = ros.publisher(Odometry, '/rt/sim/ground_truth', graph_qos.STATE)
-    ros.wait_for_subscribers('/rt/sim/ground_truth')
-    assert ros.spin_until(lambda: rec._live['/tf'].get_subscription_count() == 1)
-    for k in range(3):
-        pub.publish(_odometry(k, 0.0, 0.1 * k, 0.0))
-    assert ros.spin_until(lambda: len(got['/tf']) == 3 and len(got['/tf_static']) == 1), got
-    rec.close()
-    assert [decode_tf_message(d)[0][1].translation[1] for d in got['/tf']] == [0.0, 0.1, 0.2]
-    assert {tf.child for _, tf in decode_tf_message(got['/tf_static'][0])} == {
-        'qf2/imu_link',
-        'qf2/lidar_front',
-        'qf2/lidar_left',
-    }
 
 
 def test_tf_source_none_writes_no_tf_topics(ros, tmp_path):

@@ -107,6 +107,8 @@ class GraphOptions:
         vehicle has no ``/clock``).  Lockstep needs it true.
     :ivar log_level: every node's ``--log-level`` (``debug`` ... ``fatal``); ``None``:
         rcl's default (info).
+    :ivar frame_prefix: of every frame id (``frames.prefix``, the recorder's and view's
+        ``frame_prefix``); ``None``: the namespace's (``/qf1`` -> ``qf1/``; none: '').
     """
 
     scenario: str = 'y-step'
@@ -123,6 +125,7 @@ class GraphOptions:
     view: int | None = None
     use_sim_time: bool | None = None
     log_level: str | None = None
+    frame_prefix: str | None = None
 
 
 @dataclass(frozen=True)
@@ -237,6 +240,11 @@ def describe_graph(options: GraphOptions) -> Graph:
         )
     if waited:
         overrides['plant']['wait_for_topics'] = waited
+    prefix = frame_prefix_of(options)
+    if prefix:
+        for name in names:
+            key = 'frame_prefix' if name in ('recorder', 'view') else 'frames.prefix'
+            overrides.setdefault(name, {})[key] = prefix
     if options.use_sim_time is False:
         for name in names:
             if name != 'plant':  # the plant is the clock: its own timers are steady
@@ -248,6 +256,24 @@ def describe_graph(options: GraphOptions) -> Graph:
         scenario=scenario,
         duration_s=float(options.duration_s or scenario.duration_s),
     )
+
+
+def frame_prefix_of(options: GraphOptions) -> str:
+    """The graph's frame prefix: the option, else the namespace's (``/a/qf1`` -> ``a/qf1/``).
+
+    :raises ConfigError: a prefix that is not one (``model.frames.check_prefix``).
+    """
+    from quadfloat_ros.model.frames import FrameError, check_prefix
+
+    prefix = (
+        options.frame_prefix
+        if options.frame_prefix is not None
+        else ''.join(f'{part}/' for part in options.namespace.split('/') if part)
+    )
+    try:
+        return check_prefix(prefix)
+    except FrameError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def remappings(namespace: str) -> list[tuple[str, str]]:
@@ -379,6 +405,14 @@ GRAPH_ARGUMENTS: tuple[GraphArgument, ...] = (
         '(lockstep needs true)',
     ),
     GraphArgument(
+        'frame_prefix',
+        '--frame-prefix',
+        'text',
+        '',
+        "prefix of every frame id (frames.prefix), e.g. qf1/; unset: the namespace's "
+        '(/qf1: qf1/), none without one',
+    ),
+    GraphArgument(
         'log_level',
         '--log-level',
         'choice',
@@ -457,6 +491,7 @@ def launch_options(values: Mapping[str, str]) -> GraphOptions:
         view=read['view'],
         use_sim_time=read['use_sim_time'],
         log_level=read['log_level'],
+        frame_prefix=read['frame_prefix'],
     )
 
 

@@ -34,6 +34,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
 from quadfloat_ros.control.controllers import ControlError, ControlLoop
+from quadfloat_ros.model.frames import BASE_LINK, ODOM
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config, on_section_change
@@ -52,7 +53,8 @@ class ControllerNode(WatchesQos, Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
-        cfg = declare_config(self, ['controller', 'lidar', 'plant', 'diagnostics'])
+        cfg = declare_config(self, ['controller', 'lidar', 'plant', 'diagnostics', 'frames'])
+        self._prefix = cfg['frames'].prefix
         params = cfg['controller']
         lockstep = cfg['plant'].mode == 'lockstep'
         # In lockstep, the LiDAR schedule tells which pose must be in before a sample
@@ -70,7 +72,7 @@ class ControllerNode(WatchesQos, Node):
         self._achieved: dict[int, tuple[float, float, float, float]] = {}
         self.updates = 0
         self.rejected_setpoints = 0
-        self._out = messages.wrench_writer()
+        self._out = messages.wrench_writer(self._prefix + BASE_LINK)
         self._pub = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
         self._diag = NodeDiagnostics(
             self,
@@ -116,7 +118,7 @@ class ControllerNode(WatchesQos, Node):
 
     def _on_setpoint(self, msg: PoseStamped) -> None:
         try:
-            sp = messages.setpoint_from_msg(msg)
+            sp = messages.setpoint_from_msg(msg, self._prefix + ODOM)
         except messages.MessageError as exc:
             self.rejected_setpoints += 1
             self.get_logger().warning(

@@ -15,6 +15,7 @@ from typing import cast
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
+from quadfloat_ros.model.frames import BASE_LINK, frame_id
 from quadfloat_ros.model.sensors import correct_imu
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
@@ -28,7 +29,8 @@ class ImuDriverNode(WatchesQos, Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('imu_driver', **kwargs)
-        cfg = declare_config(self, ['imu', 'plant', 'diagnostics'])
+        cfg = declare_config(self, ['imu', 'plant', 'diagnostics', 'frames'])
+        self._base_link = frame_id(BASE_LINK, cfg['frames'].prefix)
         self._imu = cfg['imu']
         self.rejected = 0
         self._out: cdr.ImuWriter | None = None  # imu/data's CDR writer, from the first sample
@@ -67,7 +69,7 @@ class ImuDriverNode(WatchesQos, Node):
         if self._out is None:
             # Diagonal covariances are kept as the sensor states them (they are equal
             # on all axes for the BNO055 model, so the mounting rotation leaves them).
-            self._out = messages.imu_writer('base_link', *covariances)
+            self._out = messages.imu_writer(self._base_link, *covariances)
         # (numpy arrays, read by the writer as sequences of floats)
         q_out, w_out, f_out = (
             cast('Sequence[float]', v)

@@ -5,7 +5,9 @@
 Subscribes ``lidar/front/range``, ``lidar/left/range`` (sensor_msgs/Range) and
 ``imu/data`` (sensor_msgs/Imu, base_link); publishes ``lidar/pose``
 (geometry_msgs/PoseWithCovarianceStamped in odom: x, y from the ranges, orientation
-from the IMU, stamp of the ranges).
+from the IMU, stamp of the ranges) and, as the graph's position estimator, the live TF:
+``odom -> base_link`` of every pose on ``/tf`` and the sensor mounts on ``/tf_static``
+(``quadfloat_ros.model.frames``, every frame id with ``frames.prefix``).
 
 Unlike the paper's prototype, whose readings were offset by yaw and never corrected for
 tilt, each range is a ray from the sensor's real position along its real axis (full
@@ -26,10 +28,12 @@ import math
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, Range
+from tf2_msgs.msg import TFMessage
 
 from quadfloat_ros.control.estimation import estimate_planar_position
 from quadfloat_ros.control.lidar_pairing import LidarPairing
 from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.frames import ODOM, odom_to_base, static_transforms
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
@@ -37,6 +41,7 @@ from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 from quadfloat_ros.ros.qos_events import WatchesQos
+from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, encode_tf_message
 
 
 class LidarDriverNode(WatchesQos, Node):
@@ -44,7 +49,10 @@ class LidarDriverNode(WatchesQos, Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('lidar_driver', **kwargs)
-        cfg = declare_config(self, ['lidar', 'environment', 'plant', 'diagnostics'])
+        cfg = declare_config(
+            self, ['lidar', 'environment', 'plant', 'diagnostics', 'imu', 'frames']
+        )
+        self._prefix = cfg['frames'].prefix
         lockstep = cfg['plant'].mode == 'lockstep'
         self._lidar = cfg['lidar']
         self._env = Environment(cfg['environment'])
@@ -58,8 +66,15 @@ class LidarDriverNode(WatchesQos, Node):
         self.dropped = 0
         #: Samples read per input topic (damaged ones included).
         self.received: collections.Counter[str] = collections.Counter()
-        self._out = messages.planar_pose_writer()
+        self._out = messages.planar_pose_writer(self._prefix + ODOM)
         self._pub = self.create_publisher(PoseWithCovarianceStamped, 'lidar/pose', qos.SENSOR_PUB)
+        # Live TF (tf2_ros' broadcaster profiles): odom -> base_link with every pose, the
+        # sensor mounts once, latched; the same transforms a bag gets (model.frames).
+        self._pub_tf = self.create_publisher(TFMessage, TF_TOPIC, qos.TF)
+        self._pub_tf_static = self.create_publisher(TFMessage, TF_STATIC_TOPIC, qos.TF_STATIC)
+        self._pub_tf_static.publish(
+            encode_tf_message(static_transforms(cfg['imu'], self._lidar, self._prefix), 0)
+        )
         self._diag = NodeDiagnostics(
             self,
             cfg['diagnostics'],
@@ -154,6 +169,7 @@ class LidarDriverNode(WatchesQos, Node):
             # Still one pose per sample (consumers can tell the sample was taken), with
             # the 'not measured' variance on both axes.
             x, y = self._last_xy if self._last_xy else (0.0, 0.0)
+            self._send_tf(stamp, x, y, q)
             self._pub.publish(
                 self._out.write(
                     stamp, x, y, q, UNOBSERVED_VARIANCE_M2, UNOBSERVED_VARIANCE_M2, 0.0
@@ -171,6 +187,7 @@ class LidarDriverNode(WatchesQos, Node):
             var_y = UNOBSERVED_VARIANCE_M2
         var_xy = float(cov[0][1]) if est.x_observable and est.y_observable else 0.0
         self._last_xy = (x, y)
+        self._send_tf(stamp, x, y, q)
         self._pub.publish(
             self._out.write(
                 stamp,
@@ -181,6 +198,12 @@ class LidarDriverNode(WatchesQos, Node):
                 min(var_y, UNOBSERVED_VARIANCE_M2),
                 var_xy,
             )
+        )
+
+    def _send_tf(self, stamp: int, x: float, y: float, q: tuple[float, ...]) -> None:
+        """``odom -> base_link`` of this estimate (z = 0, the rest waterline, as the pose)."""
+        self._pub_tf.publish(
+            encode_tf_message([odom_to_base((x, y, 0.0), q, self._prefix)], stamp)
         )
 
 

@@ -44,6 +44,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.frames import BASE_LINK
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.runner import run_node
@@ -70,7 +71,16 @@ class MixerNode(WatchesQos, Node):
         super().__init__('mixer', **kwargs)
         cfg = declare_config(
             self,
-            ['vehicle', 'mixer', 'plant', 'supervisor', 'environment', 'lidar', 'diagnostics'],
+            [
+                'vehicle',
+                'mixer',
+                'plant',
+                'supervisor',
+                'environment',
+                'lidar',
+                'diagnostics',
+                'frames',
+            ],
         )
         self._mixer = Mixer(cfg['vehicle'], cfg['mixer'].saturation_policy)
         self.rejected = 0
@@ -138,7 +148,7 @@ class MixerNode(WatchesQos, Node):
         # Outputs written in place as CDR bytes, the input read from its bytes (a raw
         # subscription): no message objects on the per-tick path.
         self._cmd_out = messages.thrust_cmd_writer()
-        self._achieved_out = messages.wrench_writer()
+        self._achieved_out = messages.wrench_writer(cfg['frames'].prefix + BASE_LINK)
         self._pub_cmd = self.create_publisher(JointState, 'motors/thrust_cmd', qos.PUBLISHER)
         self._pub_achieved = self.create_publisher(
             WrenchStamped, 'mixer/achieved_wrench', qos.PUBLISHER

@@ -80,7 +80,7 @@ class PlantNode(WatchesQos, Node):
         super().__init__('plant', **kwargs)
         self.set_parameters([Parameter('use_sim_time', value=False)])
         cfg = declare_config(
-            self, ['vehicle', 'environment', 'imu', 'lidar', 'plant', 'diagnostics']
+            self, ['vehicle', 'environment', 'imu', 'lidar', 'plant', 'diagnostics', 'frames']
         )
         self._stats_path: str = self.declare_parameter(
             'stats_path',
@@ -152,6 +152,7 @@ class PlantNode(WatchesQos, Node):
             fault_stop_ns=fault_stop_ns,
             state0=self._state,
             gravity_m_s2=self._vehicle.gravity_m_s2,
+            frame_prefix=cfg['frames'].prefix,
         )
 
         # Counters reported at the end (and in stats_path).

@@ -19,6 +19,7 @@ import numpy as np
 
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.frames import LIDAR_FRONT, LIDAR_LEFT
 from quadfloat_ros.model.geometry import quaternion_from_euler, rotation_matrix
 from quadfloat_ros.model.sensors import ImuModel, LidarModel
 from quadfloat_ros.params.schema import ImuParams, LidarParams
@@ -62,6 +63,7 @@ class PlantOutputs:
         fault_stop_ns: Mapping[str, int | None],
         state0: Sequence[float],
         gravity_m_s2: float,
+        frame_prefix: str = '',
     ) -> None:
         """Build the sensor models and the messages; ``last_clock`` is ``/clock`` at 0."""
         self._model = model
@@ -74,15 +76,15 @@ class PlantOutputs:
         self._imu = ImuModel(imu_p, seed=seed)  # the noise stream from its start
         lp = lidar_p
         self._clock = messages.clock_writer()
-        self._truth = messages.odometry_writer()
+        self._truth = messages.odometry_writer(frame_prefix)
         self._front = messages.range_writer(
-            'lidar_front', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+            frame_prefix + LIDAR_FRONT, lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
         self._left = messages.range_writer(
-            'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+            frame_prefix + LIDAR_LEFT, lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
         self._imu_out = messages.imu_writer(
-            imu_p.frame_id,
+            frame_prefix + imu_p.frame_id,
             floats(sample0.orientation_covariance_diag),
             floats(sample0.angular_velocity_covariance_diag),
             floats(sample0.linear_acceleration_covariance_diag),

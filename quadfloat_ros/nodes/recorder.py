@@ -43,14 +43,14 @@ How it records:
   (:class:`~quadfloat_ros.ros.tf.TfDeriver`, from the CDR bytes just recorded; the
   bookkeeping is :class:`~quadfloat_ros.nodes.recording.Recording`).  An unrecorded
   source gives no ``/tf`` (logged once); a TF topic listed in ``topics`` is recorded as
-  the graph publishes it, not derived.  Where ``tf2_msgs`` imports (a full ROS 2
-  install) the derived bytes are also published live (tf2_ros' QoS).
+  the graph publishes it, not derived.  The derived TF goes into the bag only: the
+  live ``/tf`` is the graph's own (the LiDAR driver broadcasts it), and a second
+  broadcaster of ``odom -> base_link`` would fight it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-import contextlib
 import json
 from pathlib import Path
 import threading
@@ -59,7 +59,6 @@ from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.subscription import MessageInfo, Subscription
@@ -87,12 +86,11 @@ from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos import qos_profile_dict
 from quadfloat_ros.ros.taker import RawTaker
-from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE, TfDeriver
+from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, TfDeriver
 from quadfloat_ros.ros.types import (
     CLOCK_TOPIC,
     CLOCK_TYPE,
     GRAPH_TOPICS,
-    MessageTypeImportError,
     import_message_type,
 )
 from quadfloat_ros.safety.diagnostics import Value
@@ -218,7 +216,6 @@ class RecorderNode(Node):
                 self.frame_prefix,
                 self.tf_source,
             )
-        self._live = self._live_tf_publishers()
         try:
             writer = BagWriter(
                 Path(output),
@@ -237,7 +234,6 @@ class RecorderNode(Node):
             tf=tf,
             mounts=mounts,
             derived=self._derived,
-            publish=self._publish_live if self._live else None,
         )
         self.summary: BagSummary | None = None
         self.error: str | None = None
@@ -295,28 +291,6 @@ class RecorderNode(Node):
     def stats(self) -> RecordingStats:
         """Counters of the recording so far."""
         return self.recording.stats
-
-    def _live_tf_publishers(self) -> dict[str, Any]:
-        """Publishers of the derived TF topics where tf2_msgs exists, else none (logged)."""
-        if not self._derived:
-            return {}
-        try:
-            tf_message = import_message_type(TF_TYPE)
-        except MessageTypeImportError as exc:
-            self.get_logger().info(
-                f'/tf, /tf_static are not published live ({exc}); the bag has them'
-            )
-            return {}
-        return {
-            topic: self.create_publisher(tf_message, topic, _TF_PROFILES[topic])
-            for topic in self._derived
-        }
-
-    def _publish_live(self, topic: str, data: bytes) -> None:
-        live = self._live.get(topic)
-        if live is not None:
-            with contextlib.suppress(InvalidHandle):  # destroyed while shutting down
-                live.publish(data)
 
     # ---------------------------------------------------------------- parameters
     def _fixed(self, name: str, default: Any, doc: str) -> Any:

@@ -24,6 +24,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
+from quadfloat_ros.model.frames import BASE_LINK, ODOM
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError
@@ -42,7 +43,8 @@ class ScenarioNode(WatchesQos, Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('scenario', **kwargs)
-        cfg = declare_config(self, ['scenario', 'plant', 'diagnostics'])
+        cfg = declare_config(self, ['scenario', 'plant', 'diagnostics', 'frames'])
+        prefix = cfg['frames'].prefix
         section = cfg['scenario']
         lockstep = cfg['plant'].mode == 'lockstep'
         name: str = self.declare_parameter(
@@ -105,7 +107,7 @@ class ScenarioNode(WatchesQos, Node):
         # Raw subscriptions: the stamps are read from the bytes.
         self.create_subscription(Clock, '/clock', self._on_clock, qos.CLOCK, raw=True)
         if self.scenario.is_open_loop:
-            self._wrench_out = messages.wrench_writer()
+            self._wrench_out = messages.wrench_writer(prefix + BASE_LINK)
             self._pub_wrench = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
             control_hz = cfg['plant'].control_rate_hz
             self._health.add_input('imu/data', control_hz)
@@ -123,9 +125,11 @@ class ScenarioNode(WatchesQos, Node):
                     f'shorten duration_s or use hold interpolation'
                 )
             self._pub_sp = self.create_publisher(PoseStamped, 'setpoint', qos.SETPOINT)
-            for t_s, sp in schedule:
+            for t_s, (x_m, y_m, yaw_rad) in schedule:
                 self._pub_sp.publish(
-                    messages.setpoint_msg(self._origin_ns + int(round(t_s * 1e9)), *sp)
+                    messages.setpoint_msg(
+                        self._origin_ns + int(round(t_s * 1e9)), x_m, y_m, yaw_rad, prefix + ODOM
+                    )
                 )
         self.get_logger().info(
             f'scenario {self.scenario.name!r} for {self.duration_s} s (sim time)'

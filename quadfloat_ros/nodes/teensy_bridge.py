@@ -75,7 +75,10 @@ class TeensyBridgeNode(WatchesQos, Node):
         super().__init__('teensy_bridge', **kwargs)
         # Real time: the Teensy's stamps map to the wall clock, whatever the graph says.
         self.set_parameters([Parameter('use_sim_time', value=False)])
-        cfg = declare_config(self, ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'diagnostics'])
+        cfg = declare_config(
+            self, ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'diagnostics', 'frames']
+        )
+        prefix = cfg['frames'].prefix
         self._t = t = cfg['teensy']
         self._stats_path: str = self.declare_parameter(
             'stats_path',
@@ -113,16 +116,16 @@ class TeensyBridgeNode(WatchesQos, Node):
             [0.0] * 12, (0.0, 0.0, self._vehicle.gravity_m_s2), (0.0, 0.0, 0.0)
         )
         self._out_imu = messages.imu_writer(
-            imu_p.frame_id,
+            prefix + imu_p.frame_id,
             list(s0.orientation_covariance_diag),
             list(s0.angular_velocity_covariance_diag),
             list(s0.linear_acceleration_covariance_diag),
         )
         self._out_front = messages.range_writer(
-            'lidar_front', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+            prefix + 'lidar_front', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
         self._out_left = messages.range_writer(
-            'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+            prefix + 'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
         self._pub_imu = self.create_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
         self._pub_front = self.create_publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)

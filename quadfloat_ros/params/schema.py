@@ -29,6 +29,7 @@ from collections.abc import Mapping
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
+import re
 from typing import Any
 
 import yaml
@@ -228,6 +229,26 @@ class TeensyParams:
     )
 
 
+@dataclass(frozen=True, kw_only=True)
+class FramesParams:
+    """The frame ids of the graph (REP 105 names, ``quadfloat_ros.model.frames``)."""
+
+    prefix: str = param(
+        '',
+        unit='-',
+        doc="prefix of every frame id the node writes and of its transforms (e.g. 'qf1/'; "
+        "quadfloat sim --namespace /qf1 sets 'qf1/'), so two vehicles never share a frame",
+    )
+
+    def __post_init__(self) -> None:
+        # The rule of model.frames.check_prefix (imported there, which imports this).
+        if not re.fullmatch(r'([A-Za-z0-9_]+/)*', self.prefix):
+            raise ConfigError(
+                f'frames.prefix = {self.prefix!r}: must be empty or names of letters, digits '
+                "and '_', each followed by '/' (e.g. 'qf1/'), without a leading '/'"
+            )
+
+
 _SECTIONS = {
     'vehicle': VehicleParams,
     'environment': EnvironmentParams,
@@ -241,6 +262,7 @@ _SECTIONS = {
     'diagnostics': DiagnosticsParams,
     'view': ViewParams,
     'teensy': TeensyParams,
+    'frames': FramesParams,
 }
 
 
@@ -260,6 +282,7 @@ class Config:
     diagnostics: DiagnosticsParams = dataclasses.field(default_factory=DiagnosticsParams)
     view: ViewParams = dataclasses.field(default_factory=ViewParams)
     teensy: TeensyParams = dataclasses.field(default_factory=TeensyParams)
+    frames: FramesParams = dataclasses.field(default_factory=FramesParams)
 
     def __post_init__(self) -> None:
         # Rules that span sections.

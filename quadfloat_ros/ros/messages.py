@@ -193,11 +193,13 @@ def odometry_msg(
     return msg
 
 
-def setpoint_msg(ns: int, x_m: float, y_m: float, yaw_rad: float) -> PoseStamped:
-    """A setpoint (x_d, y_d, psi_d) in odom, effective from ``ns``."""
+def setpoint_msg(
+    ns: int, x_m: float, y_m: float, yaw_rad: float, frame_id: str | None = None
+) -> PoseStamped:
+    """A setpoint (x_d, y_d, psi_d) in odom (``frame_id``: prefixed), effective from ``ns``."""
     msg = PoseStamped()
     msg.header.stamp = ns_to_stamp(ns)
-    msg.header.frame_id = ODOM_FRAME
+    msg.header.frame_id = ODOM_FRAME if frame_id is None else frame_id
     msg.pose.position.x = float(x_m)
     msg.pose.position.y = float(y_m)
     q = quaternion_from_euler(0.0, 0.0, float(yaw_rad))
@@ -214,17 +216,18 @@ def setpoint_msg(ns: int, x_m: float, y_m: float, yaw_rad: float) -> PoseStamped
 ODOM_FRAME = 'odom'
 
 
-def setpoint_from_msg(msg: PoseStamped) -> tuple[float, float, float]:
+def setpoint_from_msg(msg: PoseStamped, odom: str = ODOM_FRAME) -> tuple[float, float, float]:
     """PoseStamped in odom -> (x_d, y_d, psi_d), all finite.
 
+    :param odom: the odom frame id (with the vehicle's frame prefix).
     :raises MessageError: naming a frame other than odom (no transform is applied, so
         a setpoint in another frame would be obeyed as if it were in odom), or the first
         non-finite field.
     """
-    if msg.header.frame_id != ODOM_FRAME:
+    if msg.header.frame_id != odom:
         raise MessageError(
             f'setpoint header.frame_id = {msg.header.frame_id!r}: must be '
-            f'{ODOM_FRAME!r} (setpoints are not transformed)'
+            f'{odom!r} (setpoints are not transformed)'
         )
     p = msg.pose
     values = {
@@ -301,9 +304,9 @@ def range_writer(
     return cdr.RangeWriter(frame_id, Range.INFRARED, field_of_view_rad, min_range_m, max_range_m)
 
 
-def odometry_writer() -> cdr.OdometryWriter:
+def odometry_writer(prefix: str = '') -> cdr.OdometryWriter:
     """Ground truth, ``odom`` -> ``base_link`` (see :func:`write_odometry`)."""
-    return cdr.OdometryWriter('odom', 'base_link')
+    return cdr.OdometryWriter(prefix + ODOM_FRAME, prefix + 'base_link')
 
 
 def write_odometry(
@@ -318,12 +321,12 @@ def write_odometry(
     return writer.write(ns, (state[0], state[1], state[2]), quat_xyzw, v_body, omega_b)
 
 
-def planar_pose_writer() -> cdr.PoseWithCovarianceWriter:
+def planar_pose_writer(frame_id: str = ODOM_FRAME) -> cdr.PoseWithCovarianceWriter:
     """The LiDAR position estimate (as :func:`planar_pose_msg`);
     ``write(ns, x_m, y_m, quat_xyzw, var_x, var_y, var_xy)``."""
     cov = [0.0] * 36
     cov[14] = cov[21] = cov[28] = cov[35] = UNOBSERVED_VARIANCE_M2
-    return cdr.PoseWithCovarianceWriter('odom', cov)
+    return cdr.PoseWithCovarianceWriter(frame_id, cov)
 
 
 def wrench_writer(frame_id: str = 'base_link') -> cdr.WrenchWriter:
