@@ -62,6 +62,8 @@
   <test_depend>python3-catkin-pkg</test_depend>
   <!-- local: mcap_ros2 (independent decoder of the bags) -->
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <!-- the URDF parser ROS's Python tools use (test_urdf.py) -->
+  <test_depend>urdfdom_py</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

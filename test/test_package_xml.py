@@ -42,6 +42,7 @@ KEY_OF_MODULE = {
     'control': 'python3-control-pip',
     'pytest': 'python3-pytest',
     'catkin_pkg': 'python3-catkin-pkg',
+    'urdf_parser_py': 'urdfdom_py',
 }
 ROS_PACKAGES = {
     'rclpy',
@@ -58,6 +59,7 @@ ROS_PACKAGES = {
     'std_srvs',
     'diagnostic_msgs',
     'tf2_msgs',
+    'urdfdom_py',
 }
 # Keys in the ROS rosdep database (rosdistro rosdep/*.yaml, or ROS packages).
 ROSDISTRO_KEYS = ROS_PACKAGES | {

@@ -53,9 +53,13 @@ def test_rotors_sit_at_the_mixer_motor_positions():
     # The rotor tips reach hull_radius_m from base_link.
     tip = math.hypot(a, b) + 0.5 * discs[0].size[0]
     assert tip == pytest.approx(v.hull_radius_m)
-    (box,) = hull.of_kind('cube')
-    # Keel at the rest draft below the waterline.
-    assert box.pose.position[2] - 0.5 * box.size[2] == pytest.approx(-v.draft_m)
+    bars = hull.of_kind('cube')[:2]
+    for box in bars:
+        # Keel at the rest draft below the waterline.
+        assert box.pose.position[2] - 0.5 * box.size[2] == pytest.approx(-v.draft_m)
+    # Two crossing bars: their footprint is the configured waterplane area.
+    length, width = bars[0].size[0], bars[0].size[1]
+    assert 2 * length * width - width**2 == pytest.approx(v.waterplane_area_m2)
 
 
 def test_thrust_arrows_point_up_and_scale_with_each_command():
@@ -257,6 +261,8 @@ def test_a_client_gets_the_graph_and_its_ground_truth_is_the_bags(ros_env, tmp_p
         assert gt_channel['schemaEncoding'] == 'ros2msg'
         assert topics['/view/scene']['schemaName'] == 'foxglove.SceneUpdate'
         assert topics['/view/transforms']['schemaName'] == 'foxglove.FrameTransforms'
+        # The graph's own /tf (the estimate) is not served beside the view's tree.
+        assert '/tf' not in topics and '/tf_static' not in topics, sorted(topics)
         client.subscribe()
         bag = tmp_path / 'bag'
         sim = subprocess.Popen(

@@ -66,6 +66,22 @@ def _cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_urdf(args: argparse.Namespace) -> int:
+    from quadfloat_ros.model.urdf import robot_description_of
+    from quadfloat_ros.params.schema import ConfigError, load_config
+
+    try:
+        text = robot_description_of(load_config(args.config))
+    except ConfigError as exc:
+        print(f'quadfloat urdf: bad configuration: {exc}', file=sys.stderr)
+        return 2
+    if args.output is None:
+        sys.stdout.write(text)
+    else:
+        args.output.write_text(text)
+    return 0
+
+
 def _cmd_node(args: argparse.Namespace) -> int:
     import importlib
 
@@ -271,6 +287,18 @@ def build_parser() -> argparse.ArgumentParser:
         'from the schema and config/quadfloat.yaml.',
     )
     p.set_defaults(func=_cmd_params)
+
+    p = sub.add_parser(
+        'urdf',
+        help="print the vehicle's URDF (robot_description) for a configuration",
+        description='Generate the URDF of the Quad-float (pontoon bars, arms, rotors, '
+        'electronics box, IMU and the two rangers at their mounts) from a configuration; '
+        'the package installs the one of config/quadfloat.yaml as '
+        'share/quadfloat_ros/urdf/quadfloat.urdf.',
+    )
+    p.add_argument('--config', type=Path, default=None, help='configuration file')
+    p.add_argument('-o', '--output', type=Path, default=None, help='write here, not stdout')
+    p.set_defaults(func=_cmd_urdf)
 
     from quadfloat_ros.nodes import NODES
     from quadfloat_ros.nodes.node_help import node_list

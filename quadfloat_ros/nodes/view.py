@@ -66,8 +66,11 @@ from quadfloat_ros.view.scene import Scene, SceneState
 _DISCOVERY_S = 1.0
 #: Wall seconds between matching the subscriptions to what the clients subscribe.
 _RECONCILE_S = 0.2
-#: Infrastructure topics every node has: not served.
-EXCLUDE = ('/rosout', '/parameter_events')
+#: Infrastructure topics every node has: not served.  Nor the graph's /tf and
+#: /tf_static: the view serves its own tree (``view/transforms``, from the ground truth
+#: when there is one), and two sources of ``odom -> base_link`` in one Foxglove scene
+#: would fight.
+EXCLUDE = ('/rosout', '/parameter_events', '/tf', '/tf_static')
 #: What the view reads every topic with (see the module docstring).
 OBSERVER = QoSProfile(
     depth=10,

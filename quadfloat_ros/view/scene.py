@@ -17,12 +17,13 @@ What is drawn (REP 103: odom x forward, y left, z up, water surface at z = 0):
   width, :data:`PIPE_DRAWN_LENGTH_M` long around the vehicle); the pool wall as circles at
   the floor and at the wall top joined by :data:`WALL_SEGMENTS` verticals, or the pipe
   as rings every :data:`PIPE_RING_SPACING_M` joined by lines along its axis.
-* ``hull`` (in ``base_link``): the pontoon (a box ``arm_ly_m`` x ``arm_lx_m`` x
-  ``hull_height_m``, its keel at the rest draft below ``base_link``), the arms and the
-  four rotor discs at the motor positions of the mixer's allocation matrix
-  (:attr:`~quadfloat_ros.model.mixer.Mixer.allocation_matrix`: roll row = y, pitch row
-  = -x), of radius ``hull_radius_m`` minus the arm's half diagonal (the rotor tips
-  bound the vehicle seen from above).
+* ``hull`` (in ``base_link``): the URDF's geometry (:func:`quadfloat_ros.model.urdf.
+  hull_geometry`): the pontoon's two diagonal bars (footprint ``waterplane_area_m2``,
+  thickness ``hull_height_m``, the keel at the rest draft below ``base_link``), the
+  electronics box, the arms and the four rotor discs at the motor positions of the
+  mixer's allocation matrix (roll row = y, pitch row = -x), of radius
+  ``hull_radius_m`` minus the arm's half diagonal (the rotor tips bound the vehicle
+  seen from above).
 * ``thrust`` (in ``base_link``): one arrow up from each rotor, its length the motor's
   command times ``view.thrust_arrow_m_per_n``.
 * ``lidar`` (in ``lidar_front`` and ``lidar_left``): each beam along its frame's +x to
@@ -56,8 +57,8 @@ from quadfloat_ros.model.frames import (
     static_transforms,
 )
 from quadfloat_ros.model.geometry import _quaternion_from_euler_flat
-from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.sensors import LidarModel
+from quadfloat_ros.model.urdf import ELECTRONICS_BOX_M, PONTOON_BAR_WIDTH_M, hull_geometry
 from quadfloat_ros.params.schema import (
     Config,
     EnvironmentParams,
@@ -102,6 +103,7 @@ Color = tuple[float, float, float, float]  # r, g, b, a in [0, 1]
 WATER: Color = (0.2, 0.5, 0.9, 0.35)
 WALL: Color = (0.45, 0.45, 0.5, 1.0)
 HULL: Color = (0.95, 0.6, 0.1, 1.0)
+ELECTRONICS: Color = (0.1, 0.3, 0.6, 1.0)
 ARM: Color = (0.25, 0.25, 0.25, 1.0)
 ROTOR_CW: Color = (0.2, 0.7, 0.3, 0.8)
 ROTOR_CCW: Color = (0.8, 0.2, 0.2, 0.8)
@@ -233,16 +235,14 @@ class Scene:
         self.environment = Environment(environment)
         self.lidar = LidarModel(lidar, self.environment, seed=0)
         v = vehicle
-        a = Mixer(v).allocation_matrix
+        # The URDF's geometry (model.urdf), so the scene and robot_description agree.
+        self.hull = hull_geometry(v)
         #: Motor positions (x, y) in base_link, from the allocation's roll and pitch rows.
-        self.motor_xy: tuple[tuple[float, float], ...] = tuple(
-            (-float(a[2, i]), float(a[1, i])) for i in range(4)
-        )
+        self.motor_xy: tuple[tuple[float, float], ...] = self.hull.motor_xy
         self.thrust_max_n = float(v.motor_thrust_max_n)
-        self.deck_z_m = v.hull_height_m - v.draft_m
-        self.keel_z_m = -v.draft_m
-        arm = math.hypot(0.5 * v.arm_lx_m, 0.5 * v.arm_ly_m)
-        self.rotor_radius_m = max(v.hull_radius_m - arm, 0.01)
+        self.deck_z_m = self.hull.deck_z_m
+        self.keel_z_m = self.hull.keel_z_m
+        self.rotor_radius_m = self.hull.rotor_radius_m
         self.static = static_transforms(imu, lidar, prefix)
         self.odom_frame = frame_id(ODOM, prefix)
         self.base_frame = frame_id(BASE_LINK, prefix)
@@ -330,16 +330,25 @@ class Scene:
         return Entity('environment', self.odom_frame, tuple(prims))
 
     def _hull_entity(self) -> Entity:
-        v = self.vehicle
-        height = v.hull_height_m
+        g = self.hull
+        height = g.height_m
+        # The pontoon's two bars along the diagonals, then the electronics box.
         prims = [
             Primitive(
                 'cube',
-                Pose((0.0, 0.0, self.keel_z_m + 0.5 * height)),
-                (v.arm_ly_m, v.arm_lx_m, height),
+                Pose(
+                    (0.0, 0.0, self.keel_z_m + 0.5 * height),
+                    _quaternion_from_euler_flat(0.0, 0.0, yaw),
+                ),
+                (g.bar_length_m, PONTOON_BAR_WIDTH_M, height),
                 HULL,
             )
+            for yaw in (0.25 * math.pi, -0.25 * math.pi)
         ]
+        box = ELECTRONICS_BOX_M
+        prims.append(
+            Primitive('cube', Pose((0.0, 0.0, self.deck_z_m + 0.5 * box[2])), box, ELECTRONICS)
+        )
         deck = self.deck_z_m
         for i, (x, y) in enumerate(self.motor_xy):
             prims.append(
