@@ -23,6 +23,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- PyPI has no wheel: make .venv builds it from vendor/tf2_msgs -->
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <!-- teensy_bridge is a managed node; quadfloat sim and the launch file drive it -->
   <exec_depend>lifecycle_msgs</exec_depend>
@@ -62,6 +64,8 @@
   <test_depend>python3-catkin-pkg</test_depend>
   <!-- local: mcap_ros2 (independent decoder of the bags) -->
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <!-- the URDF parser ROS's Python tools use (test_urdf.py) -->
+  <test_depend>urdfdom_py</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

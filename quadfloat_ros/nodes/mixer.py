@@ -52,6 +52,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from quadfloat_ros.bridge.bno055 import Calibration
 from quadfloat_ros.model.environment import Environment
+from quadfloat_ros.model.frames import BASE_LINK
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.runner import run_node
@@ -59,6 +60,7 @@ from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics, entry_to_msg
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
+from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.diagnostics import DiagnosticEntry, supervisor_status
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
 from quadfloat_ros.safety.supervisor import Bounds, Supervisor
@@ -70,14 +72,23 @@ SYNC_LOG_S = 1.0
 _KEEP = 64
 
 
-class MixerNode(Node):
+class MixerNode(WatchesQos, Node):
     """Allocation of the controller's wrench to the four motors."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('mixer', **kwargs)
         cfg = declare_config(
             self,
-            ['vehicle', 'mixer', 'plant', 'supervisor', 'environment', 'lidar', 'diagnostics'],
+            [
+                'vehicle',
+                'mixer',
+                'plant',
+                'supervisor',
+                'environment',
+                'lidar',
+                'diagnostics',
+                'frames',
+            ],
         )
         self._mixer = Mixer(cfg['vehicle'], cfg['mixer'].saturation_policy)
         self.rejected = 0
@@ -157,7 +168,7 @@ class MixerNode(Node):
         # Outputs written in place as CDR bytes, the input read from its bytes (a raw
         # subscription): no message objects on the per-tick path.
         self._cmd_out = messages.thrust_cmd_writer()
-        self._achieved_out = messages.wrench_writer()
+        self._achieved_out = messages.wrench_writer(cfg['frames'].prefix + BASE_LINK)
         self._pub_cmd = self.create_publisher(JointState, 'motors/thrust_cmd', qos.PUBLISHER)
         self._pub_achieved = self.create_publisher(
             WrenchStamped, 'mixer/achieved_wrench', qos.PUBLISHER

@@ -64,6 +64,7 @@ from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.cdr import ImuWriter
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
+from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
 
 # How long the reader waits for bytes before running the link's timers.
@@ -88,14 +89,17 @@ SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
 
 
-class TeensyBridgeNode(LifecycleNode):
+class TeensyBridgeNode(WatchesQos, LifecycleNode):
     """The serial link to the Teensy, a managed node: boundary topics out, thrust in."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('teensy_bridge', **kwargs)
         # Real time: the Teensy's stamps map to the wall clock, whatever the graph says.
         self.set_parameters([Parameter('use_sim_time', value=False)])
-        cfg = declare_config(self, ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'diagnostics'])
+        cfg = declare_config(
+            self, ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'diagnostics', 'frames']
+        )
+        prefix = cfg['frames'].prefix
         self._t = t = cfg['teensy']
         self._stats_path: str = self.declare_parameter(
             'stats_path',
@@ -152,13 +156,13 @@ class TeensyBridgeNode(LifecycleNode):
         imu_p, lp = cfg['imu'], cfg['lidar']
         # The real BNO055's covariances (data sheet and calibration status, bridge/
         # bno055.py), not the simulator's noise model: one writer per CALIB_STAT byte.
-        self._imu_frame = imu_p.frame_id
+        self._imu_frame = prefix + imu_p.frame_id
         self._imu_writers: dict[int, ImuWriter] = {}
         self._out_front = messages.range_writer(
-            'lidar_front', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+            prefix + 'lidar_front', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
         self._out_left = messages.range_writer(
-            'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
+            prefix + 'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
         # Lifecycle publishers: silent unless the node is active.
         self._pub_imu = self.create_lifecycle_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
