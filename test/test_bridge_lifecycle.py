@@ -15,6 +15,7 @@ and a port where no Teensy answers.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 import shutil
@@ -350,3 +351,81 @@ def test_quadfloat_sim_configures_and_activates_the_bridge(ros, ros_env, emulato
     assert 'quadfloat sim: a real vehicle: supervisor.auto_arm is off' in text
     assert armed and not any(m.data for m in armed)
     assert emulator.thrusts_n == ZERO
+
+
+def test_battery_is_published_from_the_teensys_battery_frame(ros, emulator):
+    """``battery`` (sensor_msgs/BatteryState, sensor-data QoS) follows the emulated
+    divider: its voltage, ESC power as ``present``, NaN per cell (4) and for every
+    quantity not measured; nothing while inactive."""
+    from sensor_msgs.msg import BatteryState
+
+    msgs = ros.listen(BatteryState, 'battery', qos.BATTERY)
+    bridge = make_bridge(ros, emulator.device)
+    assert bridge.trigger_configure() == SUCCESS
+    ros.spin_until(lambda: False, 0.3)
+    assert not msgs  # inactive: nothing published
+    assert bridge.trigger_activate() == SUCCESS
+    assert ros.spin_until(lambda: len(msgs) >= 3), 'no battery'
+    m = msgs[-1]
+    assert m.voltage == pytest.approx(16.0, abs=0.001) and m.present
+    assert len(m.cell_voltage) == CFG.supervisor.battery_cells == 4
+    assert all(math.isnan(v) for v in m.cell_voltage)
+    assert math.isnan(m.current) and math.isnan(m.percentage)
+    assert m.power_supply_status == BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+    assert m.power_supply_technology == BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO
+    assert m.header.frame_id == 'base_link'
+    stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+    assert abs(stamp - time.time()) < 1.0  # the sample time on the wall clock
+    emulator.set_battery(13.2)
+    assert ros.spin_until(lambda: msgs[-1].voltage == pytest.approx(13.2, abs=0.001))
+    emulator.set_battery(0.0)  # the pack unplugged: no ESC power
+    assert ros.spin_until(lambda: not msgs[-1].present)
+    bridge.close()
+
+
+def test_quadfloat_sim_refuses_to_arm_on_a_low_battery_then_arms_and_drives_the_escs(
+    ros, ros_env, cpp_firmware, tmp_path
+):
+    """End to end through quadfloat sim, the bridge and the host firmware: with the
+    pack at 3.5 V per cell the arm service is refused naming the battery; at 4.1 V it
+    arms, and thrust reaches the ESCs (through the firmware's arming latch)."""
+    import subprocess
+
+    from std_srvs.srv import SetBool
+
+    emu = Emulator(CFG, cpp_firmware, battery_v=14.0).start()
+    log = tmp_path / 'sim.log'
+    proc = subprocess.Popen(
+        [str(QUADFLOAT), 'sim', '--scenario', 'hold', '--bridge', emu.device,
+         '--duration', '20', '--timeout', '60'],
+        env=ros_env,
+        stdout=log.open('w'),
+        stderr=subprocess.STDOUT,
+    )  # fmt: skip
+    client = ros.probe.create_client(SetBool, 'arm')
+
+    def arm():
+        future = client.call_async(SetBool.Request(data=True))
+        assert ros.spin_until(future.done, 5.0), 'no answer from arm'
+        return future.result()
+
+    try:
+        assert ros.spin_until(client.service_is_ready, 30.0), log.read_text()[-3000:]
+        reason = 'arming refused: battery: 3.500 V per cell (14.00 V over 4 cells)'
+        deadline = time.monotonic() + 30.0
+        answer = arm()
+        while not answer.message.startswith(reason) and time.monotonic() < deadline:
+            ros.spin_until(lambda: False, 0.3)  # the other checks pass once data flows
+            answer = arm()
+        assert answer.message.startswith(reason), answer.message
+        emu.set_battery(16.4)
+        deadline = time.monotonic() + 20.0
+        while not (answer := arm()).success and time.monotonic() < deadline:
+            ros.spin_until(lambda: False, 0.3)
+        assert answer.success, answer.message
+        assert ros.spin_until(lambda: max(emu.thrusts_n) > 0.5, 10.0), emu.thrusts_n
+    finally:
+        proc.terminate()
+        proc.wait(30)
+        emu.stop()
+    assert 'Traceback' not in log.read_text()

@@ -127,6 +127,22 @@ def test_handshake_then_samples_with_sample_times():
     assert cmd == p.MotorCommand((1.0, 2.0, 3.0, 4.0), True, 20_000)
 
 
+def test_battery_frames_are_released_with_their_sample_times_only_while_up():
+    """BATTERY (0x14) is published as the samples are: stamped through the clock map
+    (not its arrival), counted, and not while the link waits for the HELLO."""
+    link = Link(LinkParams(link_timeout_s=0.3))
+    link.open(0)
+    teensy = FakeTeensy()
+    battery = p.Battery(5_000, 15.2, p.BatteryFlag.ESC_POWER_PRESENT)
+    assert link.receive(teensy.frame(battery), 1 * MS) == []  # before the HELLO
+    link.receive(teensy.hello(), 2 * MS)
+    link.receive(teensy.imu(10_000), 12 * MS)  # the offset: 2 ms
+    (out,) = link.receive(teensy.frame(p.Battery(20_000, 15.1, 1)), 30 * MS)
+    assert type(out).__name__ == 'BatteryOut' and out.stamp_ns == 22 * MS
+    assert out.battery.voltage_v == 15.1 and out.battery.esc_power_present
+    assert link.count('battery_published') == 1 and link.teensy_battery == out.battery
+
+
 def frames(data: bytes) -> list[p.Message]:
     return [f.message for f in p.FrameDecoder().feed(data) if isinstance(f, p.Frame)]
 

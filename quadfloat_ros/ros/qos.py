@@ -112,6 +112,15 @@ DIAGNOSTICS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+#: The vehicle's ``battery`` (sensor_msgs/BatteryState from the Teensy bridge): rclpy's
+#: sensor-data profile (best effort, volatile, keep last 5), REP 2003 for a driver.
+BATTERY = QoSProfile(
+    depth=5,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 # Names kept for the publishers' roles (all the same profile).
 SENSOR_PUB = PUBLISHER
 STATE = PUBLISHER
