@@ -344,3 +344,19 @@ def test_with_a_bridge_battery_and_calibration_gate_arming_and_a_low_battery_tri
     assert values['trips.battery_low'] == '1' and values['battery_cell_voltage_v'] == '3.3'
     assert 'supervisor.min_cell_voltage_v = 3.5 V' in state.message
     assert not node.supervisor.motors_enabled
+    # The same named cause in the mixer's /diagnostics entry (1 Hz of wall time).
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    arrays = ros.listen(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+
+    def entry():
+        for array in arrays:
+            for status in array.status:
+                if status.name.endswith(': supervisor') and _values(status)['cause'] == (
+                    'battery_low'
+                ):
+                    return status
+        return None
+
+    assert ros.spin_until(lambda: entry() is not None, 5.0), arrays[-1:]
+    assert _level(entry()) == ERROR and _values(entry())['trips.battery_low'] == '1'
