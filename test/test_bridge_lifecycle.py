@@ -383,17 +383,20 @@ def test_battery_is_published_from_the_teensys_battery_frame(ros, emulator):
     bridge.close()
 
 
-def test_quadfloat_sim_refuses_to_arm_on_a_low_battery_then_arms_and_drives_the_escs(
+def test_quadfloat_sim_refuses_to_arm_uncalibrated_or_on_a_low_battery_then_arms(
     ros, ros_env, cpp_firmware, tmp_path
 ):
     """End to end through quadfloat sim, the bridge and the host firmware: with the
-    pack at 3.5 V per cell the arm service is refused naming the battery; at 4.1 V it
-    arms, and thrust reaches the ESCs (through the firmware's arming latch)."""
+    BNO055's accelerometer uncalibrated the arm service is refused naming it; calibrated,
+    with the pack at 3.5 V per cell, refused naming the battery; at 4.1 V it arms, and
+    thrust reaches the ESCs (through the firmware's arming latch)."""
     import subprocess
 
     from std_srvs.srv import SetBool
 
-    emu = Emulator(CFG, cpp_firmware, battery_v=14.0).start()
+    emu = Emulator(CFG, cpp_firmware, battery_v=14.0)
+    emu.calibration = 0b11_11_01_00  # the accelerometer not calibrated yet (level 1)
+    emu.start()
     log = tmp_path / 'sim.log'
     proc = subprocess.Popen(
         [str(QUADFLOAT), 'sim', '--scenario', 'hold', '--bridge', emu.device,
@@ -411,13 +414,20 @@ def test_quadfloat_sim_refuses_to_arm_on_a_low_battery_then_arms_and_drives_the_
 
     try:
         assert ros.spin_until(client.service_is_ready, 30.0), log.read_text()[-3000:]
-        reason = 'arming refused: battery: 3.500 V per cell (14.00 V over 4 cells)'
-        deadline = time.monotonic() + 30.0
-        answer = arm()
-        while not answer.message.startswith(reason) and time.monotonic() < deadline:
-            ros.spin_until(lambda: False, 0.3)  # the other checks pass once data flows
+
+        def refused_with(reason: str) -> str:
+            deadline = time.monotonic() + 30.0
             answer = arm()
-        assert answer.message.startswith(reason), answer.message
+            while not answer.message.startswith(reason) and time.monotonic() < deadline:
+                ros.spin_until(lambda: False, 0.3)  # the other checks pass once data flows
+                answer = arm()
+            return answer.message
+
+        reason = 'arming refused: IMU calibration: accel 1 < supervisor.arm_min_accel_calibration'
+        assert refused_with(reason).startswith(reason)
+        emu.calibration = 0xFF
+        reason = 'arming refused: battery: 3.500 V per cell (14.00 V over 4 cells)'
+        assert refused_with(reason).startswith(reason)
         emu.set_battery(16.4)
         deadline = time.monotonic() + 20.0
         while not (answer := arm()).success and time.monotonic() < deadline:
