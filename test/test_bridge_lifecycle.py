@@ -439,3 +439,17 @@ def test_quadfloat_sim_refuses_to_arm_uncalibrated_or_on_a_low_battery_then_arms
         proc.wait(30)
         emu.stop()
     assert 'Traceback' not in log.read_text()
+
+
+def test_incompatible_qos_on_a_lifecycle_publisher_is_said(ros, tmp_path):
+    """The bridge's lifecycle publishers watch incompatible QoS like every other
+    publisher (ros/qos_events.WatchesQos): a reliable reader of the best-effort
+    ``battery`` is named in one error, in any lifecycle state."""
+    from sensor_msgs.msg import BatteryState
+
+    bridge = make_bridge(ros, str(tmp_path / 'ttyNONE'))
+    ros.probe.create_subscription(BatteryState, 'battery', lambda m: None, qos.COMMAND)
+    assert ros.spin_until(
+        lambda: any('battery' in line for line in bridge.qos_incompatible), 10.0
+    ), bridge.qos_incompatible
+    bridge.close()

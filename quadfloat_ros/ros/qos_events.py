@@ -111,6 +111,21 @@ class WatchesQos:
             msg_type, topic, qos_profile, event_callbacks=event_callbacks, **kwargs
         )
 
+    def create_lifecycle_publisher(
+        self, msg_type, topic, qos_profile, *, event_callbacks=None, **kwargs
+    ):
+        """``LifecycleNode.create_lifecycle_publisher``, with the event watched too (rclpy
+        builds it through ``Node.create_publisher`` directly, past the override above)."""
+        if event_callbacks is None and topic not in _SYSTEM_TOPICS:
+            event_callbacks = PublisherEventCallbacks(
+                incompatible_qos=functools.partial(
+                    self._on_incompatible_qos, 'publisher', topic, _profile(qos_profile)
+                )
+            )
+        return super().create_lifecycle_publisher(  # type: ignore[misc]
+            msg_type, topic, qos_profile, event_callbacks=event_callbacks, **kwargs
+        )
+
     @property
     def qos_incompatible(self) -> list[str]:
         """Every incompatible-QoS error logged so far (one line each)."""
