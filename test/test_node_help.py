@@ -49,7 +49,9 @@ def test_node_help_is_plain_text_with_topics_and_parameters(name, capsys):
 
 
 def _own_interface(node):
+    # A managed node's transition events are rclpy's (lifecycle), not the node's own.
     pubs = {p.topic_name for p in node.publishers} - ROS_OWN_TOPICS
+    pubs = {t for t in pubs if not t.endswith('/transition_event')}
     subs = {s.topic_name for s in node.subscriptions} - ROS_OWN_TOPICS
     if node.get_parameter('use_sim_time').value:
         subs.discard('/clock')  # rclpy's time source subscribes it, not the node
@@ -76,6 +78,7 @@ def _help_parameters(out):
         ('mixer', {}),
         ('scenario', {}),
         ('scenario', {'name': 'roll-impulse'}),
+        ('teensy_bridge', {}),  # its lifecycle publishers too
     ],
 )
 def test_help_holds_every_topic_and_parameter_of_the_live_node(name, params, ros, capsys):
@@ -87,7 +90,7 @@ def test_help_holds_every_topic_and_parameter_of_the_live_node(name, params, ros
     assert declared and declared <= _help_parameters(out), declared - _help_parameters(out)
     # Message types as ROS names them.
     for pub in node.publishers:
-        if pub.topic_name not in ROS_OWN_TOPICS:
+        if pub.topic_name in pubs:
             t = pub.msg_type
             assert f'{t.__module__.split(".")[0]}/msg/{t.__name__}' in out, (t, out)
 

@@ -29,7 +29,8 @@ def test_every_topic_in_the_code_is_documented():
     for source in NODE_DIR.glob('*.py'):
         topics |= set(
             re.findall(
-                r"create_(?:publisher|subscription)\(\s*\w+,\s*'([^']+)'", source.read_text()
+                r"create_(?:lifecycle_publisher|publisher|subscription)\(\s*\w+,\s*'([^']+)'",
+                source.read_text(),
             )
         )
     assert topics, 'no topics found: the pattern no longer matches the nodes'

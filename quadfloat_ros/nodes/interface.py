@@ -5,10 +5,11 @@
 The ``--help`` of every node executable prints it (:mod:`quadfloat_ros.nodes.node_help`).
 Nothing is copied by hand, so the help cannot drift from the node:
 
-* topics and message types come from the ``create_publisher`` /
-  ``create_subscription`` calls in the node class's source, their arguments evaluated
-  against the module's own names (``Imu``, ``CLOCK_TOPIC``); a topic chosen at run time
-  (the player's, the recorder's) is said to be so;
+* topics and message types come from the ``create_publisher`` (or
+  ``create_lifecycle_publisher``) / ``create_subscription`` calls in the node class's
+  source, their arguments evaluated against the module's own names (``Imu``,
+  ``CLOCK_TOPIC``); a topic chosen at run time (the player's, the recorder's) is said to
+  be so;
 * parameters come from the node's ``declare_config`` sections, described by the schema
   of :mod:`quadfloat_ros.params.schema` (unit, default, range, meaning, run-time), and from
   its own ``declare_parameter`` calls with their ``ParameterDescriptor`` description
@@ -356,8 +357,9 @@ def describe_node(name: str, node_class: type, summary: str = '') -> NodeInterfa
             attr = (
                 f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else ''
             )
-            if attr in ('create_publisher', 'create_subscription') and _on_self(f):
-                direction = 'publishes' if attr == 'create_publisher' else 'subscribes'
+            publishers = ('create_publisher', 'create_lifecycle_publisher')  # managed nodes
+            if attr in (*publishers, 'create_subscription') and _on_self(f):
+                direction = 'publishes' if attr in publishers else 'subscribes'
                 try:
                     topic: str | None = str(
                         source.evaluate(_argument(call, 1, 'topic'), method, {})
