@@ -226,6 +226,27 @@ def test_samples_arrive_stamped_with_their_sample_times(ros, bridge, emulator):
     assert bridge.stat('errors') == 0 and bridge.stat('frames_lost') == 0
 
 
+def test_the_teensys_battery_frames_are_published_as_battery_state(ros, bridge, emulator):
+    """BATTERY (0x14, 10 Hz) -> ``battery`` (sensor_msgs/BatteryState): the divider's
+    voltage, ``present`` = ESC power, NaN for what is not measured; a pulled battery
+    plug reads low and not present."""
+    import math
+
+    from sensor_msgs.msg import BatteryState
+
+    msgs = ros.listen(BatteryState, 'battery', qos.SENSOR_SUB)
+    assert ros.spin_until(lambda: len(msgs) >= 5, 5.0), 'no battery'
+    m = msgs[-1]
+    assert m.voltage == pytest.approx(16.0) and m.present
+    assert len(m.cell_voltage) == CFG.supervisor.battery_cells
+    assert all(math.isnan(v) for v in m.cell_voltage) and math.isnan(m.percentage)
+    assert m.power_supply_status == BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+    stamps = [messages.stamp_to_ns(x.header.stamp) for x in msgs]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))  # noqa: RUF007
+    emulator.set_battery(2.0)
+    assert ros.spin_until(lambda: not msgs[-1].present and msgs[-1].voltage < 2.1, 5.0)
+
+
 def test_imu_covariances_are_the_bno055s_and_follow_its_calibration(ros, bridge, emulator):
     """``imu/raw`` from the bridge carries the data sheet's covariances for the
     calibration byte the Teensy sends (bridge/bno055.py), not the simulator's noise

@@ -58,6 +58,7 @@ __all__ = [
     'LinkParams',
     'ImuOut',
     'LidarOut',
+    'BatteryOut',
     'LinkEvent',
     'Link',
     'range_value',
@@ -103,6 +104,15 @@ class LidarOut:
 
     stamp_ns: int
     ranges: p.LidarRanges
+    arrival_ns: int
+
+
+@dataclass(frozen=True)
+class BatteryOut:
+    """A BATTERY reading to publish, stamped with its sample time (host ns)."""
+
+    stamp_ns: int
+    battery: p.Battery
     arrival_ns: int
 
 
@@ -185,6 +195,7 @@ class Link:
                 'recoveries',
                 'imu_published',
                 'lidar_published',
+                'battery_published',
                 'unpublished_not_up',
                 'ranges_not_published',
                 'commands_sent',
@@ -226,9 +237,9 @@ class Link:
         self._set_state(LinkState.CLOSED, 'error', 'port closed: link lost')
 
     # ------------------------------------------------------------------ in
-    def receive(self, chunk: bytes, now_ns: int) -> list[ImuOut | LidarOut]:
+    def receive(self, chunk: bytes, now_ns: int) -> list[ImuOut | LidarOut | BatteryOut]:
         """Decode ``chunk`` (read at ``now_ns``); return the samples to publish."""
-        out: list[ImuOut | LidarOut] = []
+        out: list[ImuOut | LidarOut | BatteryOut] = []
         for item in self.decoder.feed(chunk):
             if isinstance(item, p.FrameError):
                 self.counters['decoder_errors_seen'] += 1
@@ -239,7 +250,7 @@ class Link:
                 out.append(released)
         return out
 
-    def _on_frame(self, frame: p.Frame, now_ns: int) -> ImuOut | LidarOut | None:
+    def _on_frame(self, frame: p.Frame, now_ns: int) -> ImuOut | LidarOut | BatteryOut | None:
         msg = frame.message
         is_hello = isinstance(msg, p.Hello)
         event = self.rx_seq.observe(frame.seq, is_hello=is_hello)
@@ -276,6 +287,12 @@ class Link:
             self._on_fault(msg, now_ns)
         elif isinstance(msg, p.Battery):
             self.teensy_battery = msg
+            if self.state is not LinkState.UP:
+                self.counters['unpublished_not_up'] += 1
+                return None
+            self.counters['battery_published'] += 1
+            stamp_ns = self.clock.to_host_ns(self.clock.observe(msg.stamp_us, now_ns))
+            return BatteryOut(stamp_ns, msg, now_ns)
         elif isinstance(msg, (p.ImuSample, p.LidarRanges)):
             if self.state is not LinkState.UP:
                 self.counters['unpublished_not_up'] += 1

@@ -52,13 +52,22 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.task import Future
-from sensor_msgs.msg import Imu, JointState, Range
+from sensor_msgs.msg import BatteryState, Imu, JointState, Range
 import serial
 from std_msgs.msg import Bool, UInt8
 
 from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.battery import battery_reading
 from quadfloat_ros.bridge.bno055 import Calibration, imu_covariances
-from quadfloat_ros.bridge.link import ImuOut, LidarOut, Link, LinkParams, LinkState, range_value
+from quadfloat_ros.bridge.link import (
+    BatteryOut,
+    ImuOut,
+    LidarOut,
+    Link,
+    LinkParams,
+    LinkState,
+    range_value,
+)
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
@@ -97,7 +106,8 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         # Real time: the Teensy's stamps map to the wall clock, whatever the graph says.
         self.set_parameters([Parameter('use_sim_time', value=False)])
         cfg = declare_config(
-            self, ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'diagnostics', 'frames']
+            self,
+            ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'diagnostics', 'frames', 'supervisor'],
         )
         prefix = cfg['frames'].prefix
         self._t = t = cfg['teensy']
@@ -173,6 +183,12 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         self._pub_calibration = self.create_lifecycle_publisher(
             UInt8, 'imu/calibration', qos.LATCHED
         )
+        # The Teensy's BATTERY frames (10 Hz) as sensor_msgs/BatteryState (bridge/battery.py).
+        self._pub_battery = self.create_lifecycle_publisher(
+            BatteryState, 'battery', qos.SENSOR_PUB
+        )
+        self._battery_cells = cfg['supervisor'].battery_cells
+        self._battery_frame = prefix + 'base_link'  # the pack rides on the vehicle
         # Said in every state: false unless active with the link up.
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
         self._publish_ready()
@@ -455,9 +471,12 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
                 'teensy link totals: ' + ', '.join(f'{k} {v}' for k, v in totals.items())
             )
 
-    def _publish(self, item: ImuOut | LidarOut) -> None:
+    def _publish(self, item: ImuOut | LidarOut | BatteryOut) -> None:
         if not self._active:
             self.unpublished_inactive += 1  # the reader thread's own counter
+            return
+        if isinstance(item, BatteryOut):
+            self._pub_battery.publish(self._battery_msg(item))
             return
         if isinstance(item, ImuOut):
             s = item.sample
@@ -487,6 +506,29 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         self.latencies_ns.append(time.time_ns() - item.arrival_ns)
         if len(self.latencies_ns) > 100000:
             del self.latencies_ns[:50000]
+
+    def _battery_msg(self, item: BatteryOut) -> BatteryState:
+        b = item.battery
+        r = battery_reading(b.voltage_v, b.esc_power_present, self._battery_cells)
+        nan = math.nan
+        msg = BatteryState(
+            voltage=r.voltage_v,
+            temperature=nan,
+            current=nan,
+            charge=nan,
+            capacity=nan,
+            design_capacity=nan,
+            percentage=nan,
+            power_supply_status=r.power_supply_status,
+            power_supply_health=r.power_supply_health,
+            power_supply_technology=r.power_supply_technology,
+            present=r.present,
+            cell_voltage=list(r.cell_voltage_v),
+            cell_temperature=[nan] * len(r.cell_voltage_v),
+        )
+        msg.header.stamp = messages.ns_to_stamp(item.stamp_ns)
+        msg.header.frame_id = self._battery_frame
+        return msg
 
     def _imu_writer(self, calibration: int) -> ImuWriter:
         writer = self._imu_writers.get(calibration)
