@@ -72,6 +72,10 @@ namespace {
 
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
+// SIGSTOP / SIGCONT (a test freezing the Teensy) is not firmware time: the pass it
+// interrupted does not count for the modelled watchdog.
+volatile sig_atomic_t g_continued = 0;
+void on_continue(int) { g_continued = 1; }
 
 using Clock = std::chrono::steady_clock;
 
@@ -350,6 +354,10 @@ class HostHardware : public qf::fw::Hardware {
     fault_ = false;
     hang_ms_ = 0;
     while (Clock::now() < until) {
+      if (g_continued) {
+        g_continued = 0;
+        pass_start_ = Clock::now();
+      }
       const double in_pass_us = seconds_since(pass_start_) * 1e6;
       if (since_feed_us_ + in_pass_us > watchdog_us_) throw WatchdogReset{};
       usb_tick();   // the USB controller runs on while the CPU hangs
@@ -521,6 +529,7 @@ int main(int argc, char** argv) {
   signal(SIGTERM, on_signal);
   signal(SIGINT, on_signal);
   signal(SIGPIPE, SIG_IGN);
+  signal(SIGCONT, on_continue);
 
   HostHardware hw(opt);
   alignas(qf::fw::Firmware) unsigned char storage[sizeof(qf::fw::Firmware)];
@@ -585,7 +594,11 @@ int main(int argc, char** argv) {
       tripped = true;
     }
     print_esc();  // also the fault handler's direct stop
-    const auto pass_us = std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - t0).count();
+    auto pass_us = std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - t0).count();
+    if (g_continued) {  // stopped and continued during the pass: not a hang
+      g_continued = 0;
+      pass_us = 0;
+    }
     if (tripped || hw.pass_ended(static_cast<uint32_t>(pass_us))) {
       const uint8_t srs0 = 0x20;  // RCM_SRS0_WDOG
       reboot(qf::fw::reset_cause_from_rcm(srs0, 0, hw.fault_marker()));
