@@ -35,6 +35,8 @@ Every run's outcome is checked, not only its exit code: the stats file is comple
 at least :data:`MOVED_FRACTION` of the step).  A run that fails the check is reported
 and left out of the medians.
 
+``--config`` / ``--baseline-config`` give a side's ``quadfloat sim --config`` (the same
+tree against itself with one setting changed: ``--baseline HEAD --baseline-config F``).
 ``--baseline REV`` checks out git revision REV (``git worktree add --detach`` into a
 temporary directory, removed at the end), or takes a directory holding a checkout, and
 runs the same measurements with its command line (``PYTHONPATH`` = the checkout, this
@@ -229,8 +231,10 @@ def work_chain(raw: bool, processes: bool = False) -> dict[str, Any]:
 class Side:
     """One revision under test: its checkout, the interpreter and its ``quadfloat`` argv."""
 
-    def __init__(self, name: str, tree: Path, python: str) -> None:
+    def __init__(self, name: str, tree: Path, python: str, config: Path | None = None) -> None:
         self.name = name
+        #: ``quadfloat sim --config`` of this side (None: its default file).
+        self.config = config.resolve() if config is not None else None
         self.tree = tree.resolve()
         self.python = python
         setup = (self.tree / 'setup.py').read_text()
@@ -328,6 +332,7 @@ def run_sim(
             '--duration',
             f'{duration_s:g}',
             *flags,
+            *(['--config', str(side.config)] if side.config is not None else []),
             '--stats',
             str(stats_path),
         ]
@@ -413,6 +418,14 @@ def main(argv: list[str] | None = None) -> int:
         help="the baseline's interpreter (default: this one; its packages must import)",
     )
     parser.add_argument(
+        '--config', type=Path, help="this tree's configuration file (default: its own)"
+    )
+    parser.add_argument(
+        '--baseline-config',
+        type=Path,
+        help="the baseline's configuration file (e.g. this tree with another setting)",
+    )
+    parser.add_argument(
         '--only',
         default='one,proc,rt',
         help='comma-separated measurements: one, proc, rt (default: all three)',
@@ -428,13 +441,13 @@ def main(argv: list[str] | None = None) -> int:
     env.pop('PYTHONPATH', None)
     tmp = tempfile.TemporaryDirectory(prefix='bench_graph_')
     worktree: Path | None = None
-    sides = [Side('after', ROOT, sys.executable)]
+    sides = [Side('after', ROOT, sys.executable, args.config)]
     try:
         if args.baseline:
             base = Path(args.baseline)
             if not (base / 'setup.py').is_file():
                 worktree = base = _worktree(args.baseline, Path(tmp.name) / 'baseline')
-            sides.insert(0, Side('before', base, args.baseline_python))
+            sides.insert(0, Side('before', base, args.baseline_python, args.baseline_config))
         for side in sides:
             side.check_import(env)
         return _measure(args, kinds, sides, env)
