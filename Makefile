@@ -19,10 +19,11 @@ $(STAMP): requirements.lock setup.py setup.cfg package.xml
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps -e .
 	@touch $(STAMP)
 
-# The main job: the paper's experiments on the simulated vehicle (a fresh out/paper each run).
+# The main job: the paper's experiments on the simulated vehicle (a fresh out/paper each run),
+# each run's nodes in one process (the lockstep results are those of a process per node).
 run: $(STAMP)
 	rm -rf out/paper
-	$(BIN)/quadfloat paper --out out/paper
+	$(BIN)/quadfloat paper --out out/paper --single-process
 
 test: lint
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
