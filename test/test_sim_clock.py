@@ -53,3 +53,19 @@ def test_no_sim_time_node_no_subscription(ros):
     node = ros.add(Node('plain', context=ros.context))
     assert share_sim_clock([node]) is None
     assert _clock_subscriptions([node]) == []
+
+
+def test_the_scenario_reads_clock_from_the_shared_subscription(ros):
+    from quadfloat_ros.nodes.scenario import ScenarioNode
+
+    scenario = ros.node(ScenarioNode, {'name': 'hold', 'duration_s': 0.5})
+    assert len(_clock_subscriptions([scenario])) == 2  # its own and rclpy's
+    share_sim_clock([scenario])
+    assert len(_clock_subscriptions([scenario])) == 1
+    pub = ros.publisher(Clock, '/clock', qos.CLOCK_PUB)
+    ros.wait_for_subscribers('/clock')
+    pub.publish(Clock(clock=messages.ns_to_stamp(400_000_000)))
+    assert ros.spin_until(lambda: scenario.get_clock().now().nanoseconds == 400_000_000)
+    assert not scenario.finished.done()
+    pub.publish(Clock(clock=messages.ns_to_stamp(500_000_000)))  # the end: the run is over
+    assert ros.spin_until(scenario.finished.done) and scenario.finished.result() == 0

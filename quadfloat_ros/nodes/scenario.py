@@ -15,11 +15,13 @@ node's start on its clock, and a timer ends the run: there is no ``/clock``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
@@ -102,7 +104,9 @@ class ScenarioNode(Node):
         self._health = self._diag.health
         self._health.add_input('/clock')
         # Raw subscriptions: the stamps are read from the bytes.
-        self.create_subscription(Clock, '/clock', self._on_clock, qos.CLOCK, raw=True)
+        self._clock_sub: Subscription | None = self.create_subscription(
+            Clock, '/clock', self._on_clock, qos.CLOCK, raw=True
+        )
         if self.scenario.is_open_loop:
             self._wrench_out = messages.wrench_writer()
             self._pub_wrench = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
@@ -155,8 +159,22 @@ class ScenarioNode(Node):
             t = messages.clock_from_cdr(data)
         except messages.MessageError:
             return
+        self._on_clock_ns(t)
+
+    def _on_clock_ns(self, t: int) -> None:
         self._health.seen_in('/clock', t)
         self._at_time(t)
+
+    def adopt_shared_clock(self) -> Callable[[int], None]:
+        """Read ``/clock`` from the process's one subscription (``ros/sim_clock.py``)
+        instead of a second one of its own: one callback and one reader a tick fewer.
+
+        :return: what the shared subscription calls with each ``/clock`` (ns).
+        """
+        if self._clock_sub is not None:
+            self.destroy_subscription(self._clock_sub)
+            self._clock_sub = None
+        return self._on_clock_ns
 
     def _at_time(self, t: int) -> None:
         if not self.finished.done() and t >= self._end_ns:

@@ -27,7 +27,7 @@ its own back; the shared one keeps feeding it.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from rclpy.clock import ROSClock
 from rclpy.clock_type import ClockType
@@ -53,6 +53,7 @@ class SharedSimClock:
 
     def __init__(self, node: Node) -> None:
         self._clocks: list[ROSClock] = []
+        self._listeners: list[Callable[[int], None]] = []
         self._last: Time | None = None
         #: ``/clock`` messages received (a damaged one is counted in ``damaged``).
         self.received = 0
@@ -63,6 +64,10 @@ class SharedSimClock:
 
     def attach(self, node: Node) -> bool:
         """Feed ``node``'s clock from here and drop its TimeSource's own subscription.
+
+        A node that reads ``/clock`` itself (the scenario ends its run on it) may offer
+        ``adopt_shared_clock() -> Callable[[int], None]``: it drops its own subscription
+        and the callable is then called with every ``/clock`` (ns) here.
 
         :return: False when the node has no such subscription (``use_sim_time`` false:
             its clock is the system's, nothing to feed).
@@ -80,6 +85,9 @@ class SharedSimClock:
         self._clocks.append(clock)
         if self._last is not None:
             clock.set_ros_time_override(self._last)
+        adopt = getattr(node, 'adopt_shared_clock', None)
+        if callable(adopt):
+            self._listeners.append(adopt())
         return True
 
     def _on_clock(self, data: bytes) -> None:
@@ -93,6 +101,8 @@ class SharedSimClock:
         self._last = now
         for clock in self._clocks:
             clock.set_ros_time_override(now)
+        for listener in self._listeners:
+            listener(ns)
 
 
 def share_sim_clock(nodes: Iterable[Node]) -> SharedSimClock | None:
