@@ -63,7 +63,7 @@ def _help_topics(out, direction):
 
 def _help_parameters(out):
     # '  name = default unit (rules): meaning' or '  name [unit] (required, ...): meaning'
-    return set(re.findall(r'^  ([a-z_][\w.]*)(?: = | \[| \()', out, re.M))
+    return set(re.findall(r'^  ([a-z_][\w./]*)(?: = | \[| \()', out, re.M))
 
 
 @pytest.mark.parametrize(

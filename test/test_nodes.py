@@ -268,7 +268,6 @@ def test_bad_parameter_at_start_names_it(ros):
 
 # ----------------------------------------------------------------------------- QoS events
 def test_incompatible_qos_is_said_once_naming_topic_node_policy_and_contract(ros):
-    from rclpy.duration import Duration
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, qos_profile_sensor_data
 
@@ -277,14 +276,15 @@ def test_incompatible_qos_is_said_once_naming_topic_node_policy_and_contract(ros
 
     node = ros.node(ImuDriverNode, {'plant.mode': 'realtime'})
     other = ros.add(Node('foreign_reader', context=ros.context))
-    # A reader asking for a deadline this publisher does not offer (publisher side).
-    other.create_subscription(
-        Imu, 'imu/data', lambda _m: None, QoSProfile(depth=5, deadline=Duration(seconds=0.1))
-    )
+    # A reliable reader of what real time publishes as sensor data (publisher side).
+    other.create_subscription(Imu, 'imu/data', lambda _m: None, QoSProfile(depth=5))
     assert ros.spin_until(lambda: len(node.qos_incompatible) == 1)
     line = node.qos_incompatible[0]
-    assert line.startswith('incompatible QoS on /imu/data, policy DEADLINE: subscription ')
-    assert '/foreign_reader requests' in line and 'receives nothing from /imu_driver' in line
+    assert line.startswith('incompatible QoS on /imu/data, policy RELIABILITY: subscription ')
+    assert '/foreign_reader requests reliable, volatile' in line
+    assert 'offers best effort, volatile, depth 5' in line
+    assert 'receives nothing from /imu_driver' in line
+    assert 'plant.mode realtime' in line
     # Realtime: imu/raw is best effort here, so a sensor-data driver matches (no event).
     pub = other.create_publisher(Imu, 'imu/raw', qos_profile_sensor_data)
     assert ros.spin_until(lambda: pub.get_subscription_count() == 1)
@@ -296,3 +296,17 @@ def test_incompatible_qos_is_said_once_naming_topic_node_policy_and_contract(ros
     with pytest.raises(IncompatibleQos, match=r'incompatible QoS on /ls/imu/raw, policy '):
         ros.spin_until(lambda: False, timeout_s=10)
     assert 'publisher /foreign_reader offers best effort, volatile' in lockstep.qos_incompatible[0]
+
+
+def test_realtime_commands_are_reliable_and_volatile_with_a_short_history(ros):
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    from quadfloat_ros.nodes.mixer import MixerNode
+
+    node = ros.node(MixerNode, {'plant.mode': 'realtime'})
+    assert ros.spin_until(lambda: ros.probe.count_publishers('/motors/thrust_cmd') == 1)
+    (info,) = ros.probe.get_publishers_info_by_topic('/motors/thrust_cmd')
+    assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+    assert info.qos_profile.durability == DurabilityPolicy.VOLATILE
+    # The boundary publisher's QoS is a parameter a parameters file may set.
+    assert node.get_parameter('qos_overrides./motors/thrust_cmd.publisher.depth').value == 10

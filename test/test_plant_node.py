@@ -19,6 +19,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, Range
 
@@ -120,7 +121,14 @@ class PlantIO:
         self.left = ros.listen(Range, 'lidar/left/range', qos.SENSOR_SUB)
         self.truth = []
         self.arrival = {}  # stamp -> wall time of its first arrival
-        ros.probe.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, qos.STATE)
+        # Reliable and volatile: matches the ground truth of both modes (transient local
+        # in lockstep, volatile in real time); created before the plant, it misses none.
+        truth_qos = QoSProfile(
+            depth=qos.HISTORY_DEPTH,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        ros.probe.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, truth_qos)
         self.pub = ros.publisher(JointState, 'motors/thrust_cmd', qos.PUBLISHER)
         self.node = ros.node(PlantNode, self.params)
         ros.wait_for_subscribers('motors/thrust_cmd')
@@ -594,3 +602,47 @@ def test_a_plant_started_alone_says_whom_it_waits_for(ros, monkeypatch):
     assert 'lidar/front/range has no reader (the lidar_driver)' in text
     assert 'motors/thrust_cmd has no publisher (the mixer)' in text
     assert 'quadfloat sim --no-plant' in text
+
+
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_boundary_qos_per_mode_and_overridable_from_parameters(ros, mode):
+    # Real time (the vehicle's QoS): REP 2003's sensor data for the samples, so a late
+    # joiner gets no stale history; lockstep: the reliable, transient-local history.
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    from quadfloat_ros.nodes.plant import PlantNode
+
+    ros.node(PlantNode, {'plant.mode': mode})
+
+    def offered(topic):
+        infos = ros.probe.get_publishers_info_by_topic(topic)
+        assert len(infos) == 1, (topic, infos)
+        return infos[0].qos_profile.reliability, infos[0].qos_profile.durability
+
+    reliable, latched = ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL
+    best_effort, volatile = ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE
+    assert ros.spin_until(lambda: ros.probe.count_publishers('/imu/raw') == 1)
+    for topic in ('/imu/raw', '/lidar/front/range', '/lidar/left/range'):
+        assert offered(topic) == (
+            (reliable, latched) if mode == 'lockstep' else (best_effort, volatile)
+        )
+    # The simulation's own topics keep their history (a recording starts on them).
+    for topic in ('/sim/ground_truth', '/clock'):
+        assert offered(topic) == (reliable, latched)
+    assert offered('/boundary/ready') == (reliable, latched)  # latched state: both modes
+
+
+def test_a_boundary_publisher_qos_is_changed_from_a_parameter(ros):
+    from rclpy.qos import ReliabilityPolicy
+
+    from quadfloat_ros.nodes.plant import PlantNode
+
+    ros.node(
+        PlantNode,
+        {'plant.mode': 'realtime', 'qos_overrides./imu/raw.publisher.reliability': 'reliable'},
+    )
+    assert ros.spin_until(lambda: ros.probe.count_publishers('/imu/raw') == 1)
+    (info,) = ros.probe.get_publishers_info_by_topic('/imu/raw')
+    assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+    (front,) = ros.probe.get_publishers_info_by_topic('/lidar/front/range')
+    assert front.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT

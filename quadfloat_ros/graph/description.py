@@ -246,7 +246,8 @@ def describe_graph(options: GraphOptions) -> Graph:
             raise ConfigError(f'--record {record}: exists already; bags are never overwritten')
         # First, so that it is subscribed before the plant publishes its first sample.
         names.insert(0, 'recorder')
-        overrides['recorder'] = {'output': str(record.resolve())}
+        # The graph's mode: the recorder asks for the QoS its publishers offer in it.
+        overrides['recorder'] = {'output': str(record.resolve()), 'plant.mode': options.mode}
         # The plant sends its first sample once the recorder reads it: a bag from t = 0.
         waited.append('sim/ground_truth')
         # And the recorder reads it only once it has matched every other node: each

@@ -73,7 +73,7 @@ class ControllerNode(WatchesQos, Node):
         self.updates = 0
         self.rejected_setpoints = 0
         self._out = messages.wrench_writer(self._prefix + BASE_LINK)
-        self._pub = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
+        self._pub = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.command_pub(lockstep))
         self._diag = NodeDiagnostics(
             self,
             cfg['diagnostics'],

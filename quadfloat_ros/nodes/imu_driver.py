@@ -34,7 +34,9 @@ class ImuDriverNode(WatchesQos, Node):
         self._imu = cfg['imu']
         self.rejected = 0
         self._out: cdr.ImuWriter | None = None  # imu/data's CDR writer, from the first sample
-        self._pub = self.create_publisher(Imu, 'imu/data', qos.SENSOR_PUB)
+        self._pub = self.create_publisher(
+            Imu, 'imu/data', qos.sensor_pub(cfg['plant'].mode == 'lockstep')
+        )
         self._diag = NodeDiagnostics(self, cfg['diagnostics'])
         self._health = self._diag.health
         rate_hz = cfg['plant'].control_rate_hz  # the plant samples the IMU every tick

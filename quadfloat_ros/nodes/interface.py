@@ -149,6 +149,28 @@ def _argument(call: ast.Call, index: int, keyword: str) -> ast.expr | None:
     return next((k.value for k in call.keywords if k.arg == keyword), None)
 
 
+#: The policies ``quadfloat_ros.ros.qos.OVERRIDABLE`` lets a parameters file change.
+_OVERRIDABLE_POLICIES = ('history', 'depth', 'reliability', 'durability')
+
+
+def _qos_override_parameters(direction: str, topic: str) -> list[NodeParameter]:
+    """The ``qos_overrides.*`` parameters rclpy declares for ``qos_overriding_options``."""
+    entity = 'publisher' if direction == 'publishes' else 'subscription'
+    name = topic if topic.startswith('/') else f'/{topic}'
+    return [
+        NodeParameter(
+            f'qos_overrides.{name}.{entity}.{policy}',
+            "(the mode's profile)",
+            '',
+            '',
+            False,
+            f'{policy} of the {topic} {entity} (its full name: /NS/{topic.lstrip("/")} in '
+            'a namespace); read at start',
+        )
+        for policy in _OVERRIDABLE_POLICIES
+    ]
+
+
 def _on_self(func: ast.expr) -> bool:
     """``self.x(...)`` or ``self._io.x(...)``: a call on the node or a node it owns."""
     value = func.value if isinstance(func, ast.Attribute) else None
@@ -373,6 +395,8 @@ def describe_node(name: str, node_class: type, summary: str = '') -> NodeInterfa
                 entry = Topic(direction, topic, msg_type, conditional)
                 if entry not in topics:
                     topics.append(entry)
+                if topic is not None and _argument(call, 99, 'qos_overriding_options'):
+                    own.extend(_qos_override_parameters(direction, topic))
             elif (
                 attr == 'NodeDiagnostics'
                 and call.args

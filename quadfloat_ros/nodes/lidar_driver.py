@@ -67,7 +67,9 @@ class LidarDriverNode(WatchesQos, Node):
         #: Samples read per input topic (damaged ones included).
         self.received: collections.Counter[str] = collections.Counter()
         self._out = messages.planar_pose_writer(self._prefix + ODOM)
-        self._pub = self.create_publisher(PoseWithCovarianceStamped, 'lidar/pose', qos.SENSOR_PUB)
+        self._pub = self.create_publisher(
+            PoseWithCovarianceStamped, 'lidar/pose', qos.sensor_pub(lockstep)
+        )
         # Live TF (tf2_ros' broadcaster profiles): odom -> base_link with every pose, the
         # sensor mounts once, latched; the same transforms a bag gets (model.frames).
         self._pub_tf = self.create_publisher(TFMessage, TF_TOPIC, qos.TF)

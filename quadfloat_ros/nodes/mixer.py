@@ -169,9 +169,14 @@ class MixerNode(WatchesQos, Node):
         # subscription): no message objects on the per-tick path.
         self._cmd_out = messages.thrust_cmd_writer()
         self._achieved_out = messages.wrench_writer(cfg['frames'].prefix + BASE_LINK)
-        self._pub_cmd = self.create_publisher(JointState, 'motors/thrust_cmd', qos.PUBLISHER)
+        self._pub_cmd = self.create_publisher(
+            JointState,
+            'motors/thrust_cmd',
+            qos.command_pub(lockstep),
+            qos_overriding_options=qos.OVERRIDABLE,
+        )
         self._pub_achieved = self.create_publisher(
-            WrenchStamped, 'mixer/achieved_wrench', qos.PUBLISHER
+            WrenchStamped, 'mixer/achieved_wrench', qos.command_pub(lockstep)
         )
         self.create_subscription(
             WrenchStamped, 'cmd_wrench', self._on_cmd_wrench, qos.command_sub(lockstep), raw=True

@@ -166,12 +166,30 @@ class PlantNode(WatchesQos, Node):
         self._max_tilt = [0.0, 0.0]
         self._sent_wall: dict[int, float] = {}
 
-        self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_PUB)
+        lockstep = self._p.mode == 'lockstep'
+        self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.state_pub(lockstep))
         self._other_clocks = OtherClocks()
-        self._pub_imu = self.create_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
-        self._pub_front = self.create_publisher(Range, 'lidar/front/range', qos.SENSOR_PUB)
-        self._pub_left = self.create_publisher(Range, 'lidar/left/range', qos.SENSOR_PUB)
-        self._pub_truth = self.create_publisher(Odometry, 'sim/ground_truth', qos.STATE)
+        # The hardware boundary: the Teensy bridge's profiles in real time; a user may
+        # override them from a parameters file (qos.OVERRIDABLE).
+        # (A profile per publisher: rclpy writes the overrides into the one it gets.)
+        self._pub_imu = self.create_publisher(
+            Imu, 'imu/raw', qos.sensor_pub(lockstep), qos_overriding_options=qos.OVERRIDABLE
+        )
+        self._pub_front = self.create_publisher(
+            Range,
+            'lidar/front/range',
+            qos.sensor_pub(lockstep),
+            qos_overriding_options=qos.OVERRIDABLE,
+        )
+        self._pub_left = self.create_publisher(
+            Range,
+            'lidar/left/range',
+            qos.sensor_pub(lockstep),
+            qos_overriding_options=qos.OVERRIDABLE,
+        )
+        self._pub_truth = self.create_publisher(
+            Odometry, 'sim/ground_truth', qos.state_pub(lockstep)
+        )
         # The boundary takes commands from now on (the supervisor's pre-arm check; a
         # bridge publishes the same while its link is up).
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)

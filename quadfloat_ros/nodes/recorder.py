@@ -91,6 +91,7 @@ from quadfloat_ros.ros.types import (
     CLOCK_TOPIC,
     CLOCK_TYPE,
     GRAPH_TOPICS,
+    graph_topics,
     import_message_type,
 )
 from quadfloat_ros.safety.diagnostics import Value
@@ -177,7 +178,10 @@ class RecorderNode(Node):
             'odom -> base_link in /tf from: auto (sim/ground_truth once one arrives, else '
             'lidar/pose + imu/data), ground_truth, estimate, or none (no /tf, no /tf_static)',
         )
-        cfg = declare_config(self, ['imu', 'lidar', 'diagnostics'])
+        cfg = declare_config(self, ['imu', 'lidar', 'diagnostics', 'plant'])
+        # The graph's publishers offer their QoS by plant.mode: the pre-subscriptions
+        # ask for it (quadfloat sim gives the recorder the graph's mode).
+        self._graph_topics = graph_topics(cfg['plant'].mode == 'lockstep')
         mounts = tf_mounts(tf_source, self.frame_prefix, cfg['imu'], cfg['lidar'])
         check_numbers(
             ('queue_depth', depth, '>= 1'),
@@ -254,7 +258,7 @@ class RecorderNode(Node):
             self._create_subscription,
             self.get_logger(),
         )
-        known = {self.resolve_topic_name(rel): spec for rel, spec in GRAPH_TOPICS.items()}
+        known = {self.resolve_topic_name(rel): spec for rel, spec in self._graph_topics.items()}
         known[CLOCK_TOPIC] = (CLOCK_TYPE, graph_qos.CLOCK_PUB)  # as the plant offers it
         self._subs.hold({t: known[t] for t in held})
         self._subs.presubscribe(known)

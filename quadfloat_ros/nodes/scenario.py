@@ -108,7 +108,9 @@ class ScenarioNode(WatchesQos, Node):
         self.create_subscription(Clock, '/clock', self._on_clock, qos.CLOCK, raw=True)
         if self.scenario.is_open_loop:
             self._wrench_out = messages.wrench_writer(prefix + BASE_LINK)
-            self._pub_wrench = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.PUBLISHER)
+            self._pub_wrench = self.create_publisher(
+                WrenchStamped, 'cmd_wrench', qos.command_pub(lockstep)
+            )
             control_hz = cfg['plant'].control_rate_hz
             self._health.add_input('imu/data', control_hz)
             self._health.add_output('cmd_wrench', control_hz)

@@ -164,12 +164,18 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         self._out_left = messages.range_writer(
             prefix + 'lidar_left', lp.field_of_view_rad, lp.min_range_m, lp.max_range_m
         )
-        # Lifecycle publishers: silent unless the node is active.
-        self._pub_imu = self.create_lifecycle_publisher(Imu, 'imu/raw', qos.SENSOR_PUB)
-        self._pub_front = self.create_lifecycle_publisher(
-            Range, 'lidar/front/range', qos.SENSOR_PUB
+        # Lifecycle publishers: silent unless the node is active.  The vehicle runs in
+        # real time: REP 2003's sensor-data QoS (qos.sensor_pub), overridable.
+        sensor, overridable = qos.sensor_pub, qos.OVERRIDABLE
+        self._pub_imu = self.create_lifecycle_publisher(
+            Imu, 'imu/raw', sensor(False), qos_overriding_options=overridable
         )
-        self._pub_left = self.create_lifecycle_publisher(Range, 'lidar/left/range', qos.SENSOR_PUB)
+        self._pub_front = self.create_lifecycle_publisher(
+            Range, 'lidar/front/range', sensor(False), qos_overriding_options=overridable
+        )
+        self._pub_left = self.create_lifecycle_publisher(
+            Range, 'lidar/left/range', sensor(False), qos_overriding_options=overridable
+        )
         self._pub_calibration = self.create_lifecycle_publisher(
             UInt8, 'imu/calibration', qos.LATCHED
         )

@@ -2,9 +2,20 @@
 # SPDX-License-Identifier: Apache-2.0
 """Every QoS profile of the graph, chosen once.
 
-Publishers of data (samples, poses, wrenches, thrust commands, ground truth) are
-RELIABLE and TRANSIENT_LOCAL with a history of ``HISTORY_DEPTH``: any subscriber
-matches them, and a reader that matches late still receives what was sent before.
+Publishers of data (samples, poses, wrenches, thrust commands, ground truth,
+``/clock``) depend on the mode too (:func:`sensor_pub`, :func:`command_pub`,
+:func:`state_pub`): in lockstep they are RELIABLE and TRANSIENT_LOCAL with a history
+of ``HISTORY_DEPTH``, so any subscriber matches them and a reader that matches late
+still receives what was sent before; in real time (the vehicle, and the plant when it
+runs at the wall clock) samples are published as REP 2003 asks a driver to
+(:data:`SENSOR_DATA`: best effort, volatile) and commands reliable and volatile with a
+short history (:data:`COMMAND`), so a late joiner (a recorder, a bridge to Foxglove)
+never gets seconds of stale samples or thrust commands.  The simulation's own
+``sim/ground_truth`` and ``/clock`` keep the history in both modes (:func:`state_pub`).
+Latched state (``LATCHED``), setpoints and the TF topics keep their profiles in both
+modes.  The boundary publishers (``imu/raw``, the ranges,
+``motors/thrust_cmd``) take ``qos_overrides.<topic>.publisher.*`` parameters
+(:data:`OVERRIDABLE`).
 
 Subscriptions depend on the plant's mode (``plant.mode``), which every node reads:
 
@@ -37,6 +48,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions, QoSPolicyKind
 
 #: History of every data publisher and lockstep subscription: more samples than a
 #: lockstep graph ever has in flight (one a tick, the plant waits for each answer), and
@@ -115,6 +127,65 @@ DIAGNOSTICS = QoSProfile(
 # Names kept for the publishers' roles (all the same profile).
 SENSOR_PUB = PUBLISHER
 STATE = PUBLISHER
+
+#: Real time (the vehicle): a sensor's samples as REP 2003 asks a driver to publish
+#: them, rclpy's ``qos_profile_sensor_data`` (best effort, volatile, keep last 5): a late
+#: joiner gets the next sample, never seconds of stale ones.
+SENSOR_DATA = QoSProfile(
+    depth=5,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: What a user may change on a boundary publisher from a parameters file
+#: (``qos_overrides./NS/imu/raw.publisher.reliability: best_effort``...; read at start).
+OVERRIDABLE = QoSOverridingOptions(
+    policy_kinds=(
+        QoSPolicyKind.HISTORY,
+        QoSPolicyKind.DEPTH,
+        QoSPolicyKind.RELIABILITY,
+        QoSPolicyKind.DURABILITY,
+    )
+)
+
+
+def _fresh(profile: QoSProfile) -> QoSProfile:
+    # rclpy writes a publisher's qos_overrides into the profile it is given: every
+    # publisher gets a copy, so that no override reaches another or these constants.
+    return QoSProfile(
+        history=profile.history,
+        depth=profile.depth,
+        reliability=profile.reliability,
+        durability=profile.durability,
+    )
+
+
+def sensor_pub(lockstep: bool) -> QoSProfile:
+    """QoS of a publisher of samples or poses (imu/raw, ranges, imu/data, lidar/pose).
+
+    Lockstep: the data publishers' reliable, transient-local history; real time (the
+    plant at the wall clock, the Teensy bridge): :data:`SENSOR_DATA`.  A new profile
+    each call (one per publisher).
+    """
+    return _fresh(PUBLISHER if lockstep else SENSOR_DATA)
+
+
+def command_pub(lockstep: bool) -> QoSProfile:
+    """QoS of a publisher of wrenches or thrust commands: lockstep's history, or in real
+    time reliable and volatile with a short history (:data:`COMMAND`): a late joiner
+    never gets old thrust commands."""
+    return _fresh(PUBLISHER if lockstep else COMMAND)
+
+
+def state_pub(lockstep: bool) -> QoSProfile:
+    """QoS of ``sim/ground_truth`` and ``/clock``: the data publishers' history in both
+    modes.  Only a simulation has them (the vehicle has neither), and a recording starts
+    on them (the plant waits for the recorder's ``sim/ground_truth``, the bag's log
+    times follow ``/clock``), so a recorder that matched late still gets them from
+    t = 0 in real time too."""
+    del lockstep  # the same in both modes (see above)
+    return _fresh(PUBLISHER)
 
 
 def sensor_sub(lockstep: bool) -> QoSProfile:
@@ -236,4 +307,5 @@ DESCRIPTIONS = {
     'CLOCK': 'reliable, volatile, keep last 10',
     'LATCHED': 'reliable, transient local, keep last 1',
     'DIAGNOSTICS': 'reliable, volatile, keep last 10',
+    'SENSOR_DATA': 'best effort, volatile, keep last 5',
 }

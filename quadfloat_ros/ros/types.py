@@ -22,6 +22,7 @@ __all__ = [
     'CLOCK_TYPE',
     'GRAPH_TOPICS',
     'MessageTypeImportError',
+    'graph_topics',
     'import_message_type',
 ]
 
@@ -45,6 +46,24 @@ GRAPH_TOPICS: Mapping[str, tuple[str, QoSProfile]] = {
     'motors/thrust_cmd': ('sensor_msgs/msg/JointState', qos.PUBLISHER),
     'supervisor/state': ('diagnostic_msgs/msg/DiagnosticStatus', qos.LATCHED),
 }
+
+
+def graph_topics(lockstep: bool) -> Mapping[str, tuple[str, QoSProfile]]:
+    """:data:`GRAPH_TOPICS` with the QoS their publishers offer in that mode (in real
+    time: sensor data for the samples, reliable and volatile for the commands;
+    ``quadfloat_ros.ros.qos.sensor_pub``, ``command_pub``)."""
+    if lockstep:
+        return GRAPH_TOPICS
+    sensors = ('imu/raw', 'imu/data', 'lidar/front/range', 'lidar/left/range', 'lidar/pose')
+    commands = ('cmd_wrench', 'mixer/achieved_wrench', 'motors/thrust_cmd')
+    out: dict[str, tuple[str, QoSProfile]] = {}
+    for topic, (msgtype, profile) in GRAPH_TOPICS.items():
+        if topic in sensors:
+            profile = qos.sensor_pub(False)
+        elif topic in commands:
+            profile = qos.command_pub(False)
+        out[topic] = (msgtype, profile)
+    return out
 
 
 class MessageTypeImportError(ValueError):
