@@ -207,7 +207,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         flush=True,
     )
     if getattr(args, 'bridge', None):
-        ns = args.namespace.rstrip('/')
+        ns = graph.namespace.rstrip('/')
         print(
             'quadfloat sim: a real vehicle: supervisor.auto_arm is off, and the battery and '
             'IMU calibration pre-arm checks are required; arm with the '
