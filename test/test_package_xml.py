@@ -128,7 +128,8 @@ def test_every_runtime_import_is_an_exec_depend():
 
 def test_every_test_import_is_declared():
     test_dir = _tracked('test')
-    own = {p.stem for p in test_dir} | {'quadfloat_ros'}
+    # the tests' own helpers, the package, and the bench scripts a test imports
+    own = {p.stem for p in test_dir | _tracked('bench')} | {'quadfloat_ros'}
     needed = _needed(_imports(test_dir), own)
     assert 'python3-mcap-ros2-support-pip' in needed
     missing = {k: m for k, m in needed.items() if k not in EXEC and k not in TEST}
