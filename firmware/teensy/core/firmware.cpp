@@ -180,7 +180,9 @@ void Firmware::drain_tx() {
     txq_.pop(n);
     wrote = true;
   }
-  if (wrote) hw_.serial_send_now();  // once per pass, and never an empty packet
+  // Once per pass, and only after a write: send_now() with no partial packet sends a
+  // zero-length one (usb_serial_flush_output), so calling it every pass would flood.
+  if (wrote) hw_.serial_send_now();
 }
 
 void Firmware::send_hello() {

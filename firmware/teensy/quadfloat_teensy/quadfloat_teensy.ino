@@ -47,7 +47,8 @@ constexpr float kBatteryDivider = (10.0f + 2.2f) / 2.2f;
 constexpr float kAdcRefV = 3.3f;
 constexpr uint32_t kAdcBits = 12;
 // The K66 watchdog (its 1 kHz LPO clock, +-a few %): 4 s from reset until setup() is
-// done (the core's USB start alone waits 300 ms), then 200 ms, fed at the end of each
+// done (the core's USB start alone waits 300 ms; everything setup() waits for must fit
+// in the rest, or it resets, reason WATCHDOG), then 200 ms, fed at the end of each
 // completed loop pass (qf::fw::Firmware::loop -> watchdog_feed).
 constexpr uint16_t kWatchdogBootMs = 4000;
 constexpr uint16_t kWatchdogMs = 200;
