@@ -47,6 +47,22 @@ def test_cross_build_produces_an_elf_that_fits_the_teensy_36(tmp_path):
         ['arm-none-eabi-objdump', '-d', str(build.elf)], capture_output=True, text=True
     ).stdout
     assert f'{build.firmware_id:08x}' in strings, build.summary()
+    # The sketch's fail-safes replace the core's weak defaults: its fault handlers are
+    # not the core's fault_isr (which spins with the ESCs still pulsing), the watchdog
+    # hook is its own, and the fault mark lives in RAM the startup code does not clear.
+    nm = subprocess.run(
+        ['arm-none-eabi-nm', str(build.elf)], capture_output=True, text=True
+    ).stdout.split('\n')
+    addr = {w[2]: w[0] for w in (line.split() for line in nm) if len(w) == 3}
+    for isr in ('hard_fault_isr', 'usage_fault_isr', 'bus_fault_isr', 'memmanage_fault_isr'):
+        assert addr[isr] != addr['fault_isr'], isr
+    assert 'startup_default_early_hook' not in addr or (
+        addr['startup_early_hook'] != addr['startup_default_early_hook']
+    )
+    sections = subprocess.run(
+        ['arm-none-eabi-objdump', '-t', str(build.elf)], capture_output=True, text=True
+    ).stdout
+    assert any('.noinit' in line and 'g_fault_marker' in line for line in sections.split('\n'))
 
 
 def test_emulate_without_gxx_fails_saying_why(tmp_path):
