@@ -60,10 +60,10 @@ def pct(values: list[float], q: float) -> float:
 
 
 def run(duration_s: float, warmup_s: float, rt_priority: int = 0) -> dict[str, float | int | str]:
-    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Bool
 
     from quadfloat_ros.bridge.emulator import Emulator, build_firmware
     from quadfloat_ros.params.schema import load_config
@@ -80,7 +80,8 @@ def run(duration_s: float, warmup_s: float, rt_priority: int = 0) -> dict[str, f
     rt = ['chrt', '-f', str(rt_priority)] if rt_priority > 0 else []
     proc = subprocess.Popen(
         [*rt, str(quadfloat), 'node', 'teensy_bridge', '--ros-args', '-p',
-         f'teensy.port:={emu.device}', '-p', f'stats_path:={stats_file}'],
+         f'teensy.port:={emu.device}', '-p', f'stats_path:={stats_file}',
+         '-p', 'autostart:=true'],
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -103,10 +104,17 @@ def run(duration_s: float, warmup_s: float, rt_priority: int = 0) -> dict[str, f
     node.create_subscription(Imu, 'imu/raw', on_imu, qos.SENSOR_SUB, raw=True)
     cmd = node.create_publisher(JointState, 'motors/thrust_cmd', qos.COMMAND)
     cmd_out = messages.thrust_cmd_writer()  # the mixer's own encoder
-    state = node.create_publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
-    state.publish(
-        DiagnosticStatus(values=[KeyValue(key='motors_enabled', value='true')], name='bench')
-    )
+    # A managed node (autostart: configure, activate); arm once it is active (activation
+    # itself never arms), as the mixer's latched motors/armed would.
+    ready: list[bool] = []
+    node.create_subscription(Bool, 'boundary/ready', lambda m: ready.append(m.data), qos.LATCHED)
+    armed = node.create_publisher(Bool, 'motors/armed', qos.LATCHED)
+    deadline = time.monotonic() + 30.0
+    while not (ready and ready[-1]) and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+    if not (ready and ready[-1]):
+        raise RuntimeError('the bridge did not become active within 30 s')
+    armed.publish(Bool(data=True))
     try:
         period = 0.01  # 100 Hz commands
         start = time.monotonic()
