@@ -1041,3 +1041,26 @@ def test_battery_low_trips_motors_off_after_the_hold_and_a_recovery_restarts_it(
     sup.battery_sample(t, 16.4)
     assert not sup.request_arm(t).accepted
     assert sup.disarm(t).accepted and sup.request_arm(t).accepted
+
+
+@pytest.mark.parametrize('reading', ['battery', 'calibration'])
+def test_auto_arm_never_arms_a_vehicle_that_reports_its_battery_or_calibration(reading):
+    """A bridge the graph does not know of (another computer, --no-plant): once a
+    battery reading or a calibration status came, auto-arm is off for good; the arm
+    service still arms."""
+    sup = ready(make(auto_arm=True))
+    if reading == 'battery':
+        sup.battery_sample(0, 16.0)
+    else:
+        sup.imu_calibration(3, 3, 3, 3)
+    assert sup.prearm_failure(0) is None
+    for k in range(5):
+        feed(sup, k * TICK)
+        sup.step(k * TICK)
+    assert sup.state == DISARMED
+    (event,) = sup.pop_events()
+    assert (event.kind, event.message) == (
+        'auto_arm_off',
+        'auto-arm off: a vehicle reports its battery or IMU calibration: arm with the arm service',
+    )
+    assert sup.request_arm(5 * TICK).accepted

@@ -424,7 +424,7 @@ class MixerNode(WatchesQos, Node):
         for event in events:
             if event.kind in ('trip', 'command_rejected'):
                 log.error(f'supervisor: {event.message}')
-            elif event.kind == 'arm_refused':
+            elif event.kind in ('arm_refused', 'auto_arm_off'):
                 log.warning(f'supervisor: {event.message}')
             else:
                 log.info(f'supervisor: {event.message}')

@@ -266,10 +266,20 @@ class Supervisor(SupervisorInputs):
                         f'(supervisor.battery_low_hold_s = {p.battery_low_hold_s} s)'
                     ),
                 )
-        elif (
-            self._state == DISARMED and self._auto_arm_pending and self.prearm_failure(now) is None
-        ):
-            self._arm(now, 'auto-arm: the pre-arm checks pass')
+        elif self._state == DISARMED and self._auto_arm_pending:
+            if self._battery is not None or self._calibration is not None:
+                # A real vehicle reports its battery or its IMU's calibration (a bridge
+                # the graph does not know of, e.g. on another computer): never auto-armed.
+                self._auto_arm_pending = False
+                self._event(
+                    now,
+                    'auto_arm_off',
+                    '',
+                    'auto-arm off: a vehicle reports its battery or IMU calibration: '
+                    'arm with the arm service',
+                )
+            elif self.prearm_failure(now) is None:
+                self._arm(now, 'auto-arm: the pre-arm checks pass')
         return now
 
     def gate_wrench(

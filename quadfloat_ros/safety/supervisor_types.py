@@ -117,6 +117,7 @@ EVENT_KINDS = (
     'recovered',
     'estop_reset',
     'command_rejected',
+    'auto_arm_off',
 )
 #: Events kept when nobody takes them (:meth:`Supervisor.pop_events`); older ones are
 #: dropped and counted.
