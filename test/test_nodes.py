@@ -310,3 +310,21 @@ def test_realtime_commands_are_reliable_and_volatile_with_a_short_history(ros):
     assert info.qos_profile.durability == DurabilityPolicy.VOLATILE
     # The boundary publisher's QoS is a parameter a parameters file may set.
     assert node.get_parameter('qos_overrides./motors/thrust_cmd.publisher.depth').value == 10
+
+
+def test_a_stray_incompatible_publisher_beside_the_graphs_own_is_only_logged(ros):
+    from rclpy.node import Node
+    from rclpy.qos import qos_profile_sensor_data
+
+    from quadfloat_ros.nodes.imu_driver import ImuDriverNode
+
+    node = ros.node(ImuDriverNode, {'plant.mode': 'lockstep'})
+    own = ros.publisher(Imu, 'imu/raw', qos.SENSOR_PUB)  # what the graph's plant offers
+    ros.wait_for_subscribers('imu/raw')
+    stray = ros.add(Node('stray', context=ros.context))
+    stray.create_publisher(Imu, 'imu/raw', qos_profile_sensor_data)
+    assert ros.spin_until(lambda: len(node.qos_incompatible) == 1)  # no IncompatibleQos
+    assert 'publisher /stray offers best effort, volatile' in node.qos_incompatible[0]
+    out = ros.listen(Imu, 'imu/data', qos.LOCKSTEP_SUB)
+    own.publish(_imu(5, quaternion_from_euler(0.0, 0.0, 0.0)))
+    assert ros.spin_until(lambda: len(out) == 1)  # the lockstep goes on

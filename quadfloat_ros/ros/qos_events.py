@@ -18,11 +18,13 @@ and subscription it creates, rclpy's incompatible-QoS event
 - ONE error is logged per topic and other node: the topic, that node and what it
   offers (or requests), the policy DDS named, and the profile this node's side of the
   contract asks for (:mod:`quadfloat_ros.ros.qos`);
-- in lockstep (``plant.mode``), a subscription that cannot match means the graph can
-  never make progress: the node stops with :class:`IncompatibleQos` (its process exits
-  1, and ``quadfloat sim`` stops the graph naming it) instead of crawling until a
-  timeout.  A publisher's incompatible reader is that reader's problem (it stops, if it
-  is ours); this side only logs it.
+- in lockstep (``plant.mode``), a subscription that no publisher of its topic can
+  reach means the graph can never make progress: the node stops with
+  :class:`IncompatibleQos` (its process exits 1, and ``quadfloat sim`` stops the graph
+  naming it) instead of crawling until a timeout.  A stray incompatible publisher
+  beside a compatible one (a ``ros2 topic pub`` of a setpoint) is only logged.  A
+  publisher's incompatible reader is that reader's problem (it stops, if it is ours);
+  this side only logs it.
 
 :attr:`WatchesQos.qos_incompatible` keeps the lines, for a node that reports what it
 waits for (the plant).  Ours: the look-up and the wording; the events are rclpy's.
@@ -219,7 +221,20 @@ class WatchesQos:
             )
         self.qos_incompatible.append(line)
         node.get_logger().error(line)
-        if side == 'subscription' and mode == 'lockstep':
+        if (
+            side == 'subscription'
+            and mode == 'lockstep'
+            and not self._compatible_publishers(topic, profile)
+        ):
             raise IncompatibleQos(
                 f'{line}; in lockstep the graph cannot make progress without it: stopping'
             )
+
+    def _compatible_publishers(self, topic: str, profile: QoSProfile) -> int:
+        """Publishers of ``topic`` this subscription matches (a stray one aside, the
+        graph's own may still be there: then the lockstep goes on)."""
+        node: Any = self
+        return sum(
+            qos_check_compatible(info.qos_profile, profile)[0] != QoSCompatibility.ERROR
+            for info in node.get_publishers_info_by_topic(topic)
+        )
