@@ -101,7 +101,9 @@ def _sections(node_name: str) -> list[str]:
     from quadfloat_ros.nodes.interface import describe_node, node_class
 
     info = describe_node(node_name, node_class(node_name))
-    return sorted({p.name.split('.', 1)[0] for p in info.parameters if '.' in p.name})
+    # qos_overrides.* are rclpy's (qos_overriding_options), not sections of the file
+    names = {p.name.split('.', 1)[0] for p in info.parameters if '.' in p.name}
+    return sorted(names - {'qos_overrides'})
 
 
 @pytest.mark.slow
