@@ -300,7 +300,7 @@ def unit(tmp_path_factory):
         ['g++', '-std=c++17', '-O1', '-Wall', '-Wextra', '-Werror',
          '-I', str(FIRMWARE_DIR / 'protocol'), '-I', str(FIRMWARE_DIR / 'core'),
          str(FIRMWARE_DIR / 'host' / 'failsafe_unit.cpp'),
-         str(FIRMWARE_DIR / 'core' / 'firmware.cpp'),
+         *sorted(str(f) for f in (FIRMWARE_DIR / 'core').glob('*.cpp')),  # H2: sensors.cpp
          str(FIRMWARE_DIR / 'protocol' / 'protocol.cpp'), '-o', str(exe)],
         check=True,
         timeout=120,
@@ -421,7 +421,9 @@ def test_no_frame_is_lost_on_a_healthy_link(rig, rangers_failed):
     assert s['usb_frames'] == s['frames_sent'] or s['frames_sent'] - s['usb_frames'] < 10, s
     assert s['usb_imu'] > 250 and s['usb_arming'] > 30 and s['usb_fault'] >= 3, s
     if rangers_failed:
-        assert s['usb_lidar'] > 1000, s  # a LIDAR frame every pass (1 ms here)
+        # H2: failed rangers no longer send a LIDAR frame every pass (1 ms here): the
+        # sensor monitor sends HARDWARE_FAIL at the ranging rate (33 Hz).
+        assert 50 < s['usb_lidar'] < 250, s
     # One send_now() per pass: an IMU frame reaches the host within the pass (the model's
     # passes are 1 ms), not after the 5 ms flush.
     assert s['imu_latency_p50_us'] < 2000, s
@@ -432,12 +434,10 @@ def test_the_protocol_1_transmit_path_loses_frames_in_the_same_model(rig, ranger
     s = run_traffic(rig, 3.0, '--tx-direct', rangers_failed=rangers_failed)
     assert s['tx_dropped'] > 0 and 0 < s['usb_lost'] <= s['tx_dropped'], s
     lost_arming = 1.0 - s['usb_arming'] / s['arming_frames']
-    lost_fault = 1.0 - s['usb_fault'] / s['fault_frames']
-    if rangers_failed:
-        # Most ARMING_STATE and FAULT frames lost (the fault that explains it too).
-        assert lost_arming > 0.5 and lost_fault > 0.5, (lost_arming, lost_fault, s)
-    else:
-        assert lost_arming > 0.05, (lost_arming, s)
+    # H2: with the sensor monitor, failed rangers no longer flood the link with a LIDAR
+    # frame every pass, so the protocol-1 path loses what it loses at nominal rates.
+    assert lost_arming > 0.05, (lost_arming, s)
+    if not rangers_failed:
         assert s['imu_latency_p50_us'] > 3000, s  # the 5 ms flush timer
 
 

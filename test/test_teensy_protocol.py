@@ -117,6 +117,29 @@ SAMPLES: list[p.Message] = [
     p.Battery(stamp_us=7, voltage_v=70.0, flags=0),
     p.Hello(ack_flags=p.AckFlag.ARMING | p.AckFlag.FAULT, ack_arming_seq=65535, ack_fault_seq=7),
     p.Heartbeat(stamp_us=5, ack_flags=p.AckFlag.FAULT, ack_arming_seq=0, ack_fault_seq=513),
+    # ---- H2: sensor health, thrust curve, bring-up ----
+    p.SensorStatus(
+        stamp_us=77,
+        sensors=(
+            p.SensorHealth(p.SensorState.UP, p.SensorCause.NONE, 0, 1),
+            p.SensorHealth(p.SensorState.DOWN, p.SensorCause.STUCK_DATA, 70000, 3),
+            p.SensorHealth(p.SensorState.STARTING, p.SensorCause.I2C_ADDRESS_NACK, 5, 65535),
+        ),
+        i2c_khz=400,
+        loop_max_us=25819,
+        loop_overruns=2,
+        fusion=p.FusionMode.IMUPLUS,
+        calibration=p.CalibrationStore.SAVED,
+    ),
+    p.BringupStatus(123, p.BringupMode.MOTOR_TEST, 2, 1150, 1900, p.BringupResult.RUNNING),
+    p.ThrustCurve(
+        thrust_n=tuple(8.0 * (i / 10) ** 2 for i in range(11)),
+        pulse_us=tuple(1000 + 100 * i for i in range(11)),
+        curve_id=0xC0FFEE,
+    ),
+    p.SensorConfig(p.FusionMode.IMUPLUS),
+    p.MotorTest(3, True, 1500, 2000, 2000, p.BRINGUP_CONFIRM),
+    p.EscCalibration(1, p.BRINGUP_CONFIRM),
 ]
 
 
@@ -179,9 +202,17 @@ def test_payload_sizes_are_the_documented_ones():
         0x13: 14,
         0x14: 7,
         0x20: 13,
+        # H2
+        0x15: 30,
+        0x16: 11,
+        0x21: 48,
+        0x22: 1,
+        0x23: 12,
+        0x24: 5,
     }
     assert p.MAX_ENCODED_FRAME == 70
-    assert max(len(p.encode(m, 0)) for m in SAMPLES) == 2 + 1 + 3 + 25 + 2  # IMU: 33 bytes
+    # THRUST_CURVE (H2): 48 payload bytes, 56 on the wire.
+    assert max(len(p.encode(m, 0)) for m in SAMPLES) == 2 + 1 + 3 + 48 + 2
 
 
 def test_battery_payload_is_stamp_millivolts_and_flags():
@@ -515,6 +546,28 @@ def cpp_fields(frame: p.Frame) -> dict[str, str]:
         d['armed'] = f[5]
     elif isinstance(m, p.Battery):
         d.update(stamp_us=f[0], voltage_mv=f[1], voltage_si=m.voltage_v, flags=f[2])
+    # ---- H2 ----
+    elif isinstance(m, p.SensorStatus):
+        d['stamp_us'] = f[0]
+        for i in range(3):
+            for k, name in enumerate(('state', 'cause', 'errors', 'starts')):
+                d[f's{i}_{name}'] = f[1 + 4 * i + k]
+        for k, name in enumerate(('i2c_khz', 'loop_max_us', 'loop_overruns', 'fusion')):
+            d[name] = f[13 + k]
+        d['calibration'] = f[17]
+    elif isinstance(m, p.ThrustCurve):
+        d['curve_id'] = f[0]
+        for i in range(p.CURVE_POINTS):
+            d[f't{i}'], d[f't{i}_si'], d[f'u{i}'] = f[1 + i], m.thrust_n[i], f[12 + i]
+    elif isinstance(m, (p.BringupStatus, p.SensorConfig, p.MotorTest, p.EscCalibration)):
+        names = {
+            p.BringupStatus: ('stamp_us', 'mode', 'motor', 'pulse_us', 'remaining_ms', 'result'),
+            p.SensorConfig: ('fusion',),
+            p.MotorTest: ('motor', 'by_thrust', 'value', 'duration_ms', 'limit_mn', 'confirm'),
+            p.EscCalibration: ('stage', 'confirm'),
+        }[type(m)]
+        d.update(zip(names, f))
+    # ---- end H2 ----
     else:
         d.update({k: int(v) for k, v in asdict(m).items()})  # all integer fields
     return {k: (repr(v) if isinstance(v, float) else str(v)) for k, v in d.items()}
@@ -558,6 +611,20 @@ def cpp_encode_args(msg: p.Message, seq: int) -> str:
         args = ['arming', *map(str, msg.to_fields())]
     elif isinstance(msg, p.Battery):
         args = ['battery', str(msg.stamp_us), repr(msg.voltage_v), str(msg.flags)]
+    # ---- H2 ----
+    elif isinstance(msg, p.SensorStatus):
+        args = ['sensor_status', *map(str, msg.to_fields())]
+    elif isinstance(msg, p.BringupStatus):
+        args = ['bringup', *map(str, msg.to_fields())]
+    elif isinstance(msg, p.ThrustCurve):
+        args = ['curve', str(msg.curve_id), *map(repr, msg.thrust_n), *map(str, msg.pulse_us)]
+    elif isinstance(msg, p.SensorConfig):
+        args = ['sensor_config', str(msg.fusion)]
+    elif isinstance(msg, p.MotorTest):
+        args = ['motor_test', *map(str, msg.to_fields())]
+    elif isinstance(msg, p.EscCalibration):
+        args = ['esc_cal', *map(str, msg.to_fields())]
+    # ---- end H2 ----
     else:
         args = ['fault', *map(str, msg.to_fields())]
     return ' '.join(['encode', args[0], str(seq), *args[1:]])
@@ -569,7 +636,7 @@ def random_messages(rng: random.Random, n: int) -> list[p.Message]:
 
     out: list[p.Message] = []
     for _ in range(n):
-        kind = rng.randrange(8)
+        kind = rng.randrange(14)
         if kind == 0:
             out.append(
                 p.ImuSample(
@@ -628,7 +695,7 @@ def random_messages(rng: random.Random, n: int) -> list[p.Message]:
             out.append(p.Battery(rng.getrandbits(32), rng.uniform(-1, 70), rng.getrandbits(8)))
         elif kind == 5:
             out.append(p.ArmingState(rng.getrandbits(32), rng.randrange(2), rng.randrange(4)))
-        else:
+        elif kind == 6:
             out.append(
                 p.Fault(
                     rng.getrandbits(32),
@@ -638,6 +705,60 @@ def random_messages(rng: random.Random, n: int) -> list[p.Message]:
                     rng.getrandbits(16),
                 )
             )
+        # ---- H2 ----
+        elif kind == 8:
+            hs = [
+                p.SensorHealth(
+                    rng.randrange(3), rng.randrange(12), rng.getrandbits(16), rng.getrandbits(16)
+                )
+                for _ in range(3)
+            ]
+            out.append(
+                p.SensorStatus(
+                    rng.getrandbits(32),
+                    (hs[0], hs[1], hs[2]),
+                    rng.getrandbits(16),
+                    rng.getrandbits(16),
+                    rng.getrandbits(16),
+                    rng.randrange(2),
+                    rng.randrange(3),
+                )
+            )
+        elif kind == 9:
+            out.append(
+                p.BringupStatus(
+                    rng.getrandbits(32),
+                    rng.randrange(4),
+                    rng.randrange(5),
+                    rng.getrandbits(16),
+                    rng.getrandbits(16),
+                    rng.randrange(9),
+                )
+            )
+        elif kind == 10:
+            out.append(
+                p.ThrustCurve(
+                    tuple(rng.uniform(-1, 70) for _ in range(p.CURVE_POINTS)),
+                    tuple(rng.getrandbits(16) for _ in range(p.CURVE_POINTS)),
+                    rng.getrandbits(32),
+                )
+            )
+        elif kind == 11:
+            out.append(p.SensorConfig(rng.randrange(2)))
+        elif kind == 12:
+            out.append(
+                p.MotorTest(
+                    rng.randrange(5),
+                    rng.random() < 0.5,
+                    rng.getrandbits(16),
+                    rng.getrandbits(16),
+                    rng.getrandbits(16),
+                    rng.getrandbits(32),
+                )
+            )
+        else:
+            out.append(p.EscCalibration(rng.randrange(3), rng.getrandbits(32)))
+        # ---- end H2 ----
     return out
 
 

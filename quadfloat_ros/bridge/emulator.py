@@ -50,8 +50,13 @@ __all__ = [
     'Emulator',
 ]
 
-SOURCES = ('host/teensy_host.cpp', 'core/firmware.cpp', 'protocol/protocol.cpp')
-HEADERS = ('core/firmware.hpp', 'protocol/protocol.hpp')
+SOURCES = (
+    'host/teensy_host.cpp',
+    'core/firmware.cpp',
+    'core/sensors.cpp',  # H2
+    'protocol/protocol.cpp',
+)
+HEADERS = ('core/firmware.hpp', 'core/sensors.hpp', 'protocol/protocol.hpp')
 # The calibration byte of a fully calibrated BNO055 (sys, gyr, acc, mag all 3).
 CALIBRATED = 0xFF
 

@@ -46,6 +46,14 @@ class MsgType(enum.IntEnum):
     FAULT = 0x13  # Teensy -> host
     BATTERY = 0x14  # Teensy -> host
     MOTOR_COMMAND = 0x20  # host -> Teensy
+    # ---- H2: sensor health, thrust curve, bring-up (0x15-0x1F, 0x21-0x2F) ----
+    SENSOR_STATUS = 0x15  # Teensy -> host
+    BRINGUP_STATUS = 0x16  # Teensy -> host
+    THRUST_CURVE = 0x21  # host -> Teensy
+    SENSOR_CONFIG = 0x22  # host -> Teensy
+    MOTOR_TEST = 0x23  # host -> Teensy
+    ESC_CALIBRATION = 0x24  # host -> Teensy
+    # ---- end H2 ----
 
 
 class RangeStatus(enum.IntEnum):
@@ -94,6 +102,14 @@ class FaultFlag(enum.IntFlag):
     ARM_LATCHED = 1 << 10  # stop until armed = 0, then armed = 1 with all thrusts zero
     NO_HOST = 1 << 11  # no valid host HELLO yet: no output
     ARM_THRUST_NOT_ZERO = 1 << 12  # armed = 1 refused: a thrust was not zero
+    # ---- H2: bits 16-23 ----
+    I2C_SLOW = 1 << 16
+    SENSOR_RESTARTING = 1 << 17
+    IMU_UNCALIBRATED = 1 << 18
+    NO_CALIBRATION_STORED = 1 << 19
+    NO_THRUST_CURVE = 1 << 20
+    BRINGUP_ACTIVE = 1 << 21
+    # ---- end H2 ----
 
 
 class ResetCause(enum.IntEnum):
@@ -121,6 +137,74 @@ class BatteryFlag(enum.IntFlag):
     """Bits of :class:`Battery` ``flags``."""
 
     ESC_POWER_PRESENT = 1 << 0
+
+
+# ---- H2: sensor health and bring-up enums ----
+SENSOR_NAMES = ('imu', 'tof_front', 'tof_left')  # SENSOR_STATUS order
+CURVE_POINTS = 11  # THRUST_CURVE table size (qf::proto::kCurvePoints)
+BRINGUP_CONFIRM = 0x50524F50  # b'PROP' little-endian: "the props are off"
+
+
+class SensorState(enum.IntEnum):
+    """A sensor's health in SENSOR_STATUS."""
+
+    UP = 0
+    DOWN = 1  # failed; restarted after a back-off
+    STARTING = 2
+
+
+class SensorCause(enum.IntEnum):
+    """Why a sensor read or start failed (1..4: Wire ``endTransmission`` codes)."""
+
+    NONE = 0
+    I2C_TOO_LONG = 1
+    I2C_ADDRESS_NACK = 2
+    I2C_DATA_NACK = 3
+    I2C_BUS = 4
+    I2C_SHORT_READ = 5
+    CHIP_ID = 6
+    STUCK_DATA = 7
+    BAD_DATA = 8
+    RANGE_TIMEOUT = 9
+    INIT_FAILED = 10
+    START_TIMEOUT = 11
+
+
+class FusionMode(enum.IntEnum):
+    """BNO055 fusion: NDOF (with magnetometer) or IMUPLUS (gyro + accelerometer only)."""
+
+    NDOF = 0
+    IMUPLUS = 1
+
+
+class CalibrationStore(enum.IntEnum):
+    """What happened to the BNO055 offsets in EEPROM this boot."""
+
+    NONE = 0
+    RESTORED = 1
+    SAVED = 2
+
+
+class BringupMode(enum.IntEnum):
+    IDLE = 0
+    MOTOR_TEST = 1
+    ESC_HIGH = 2
+    ESC_LOW = 3
+
+
+class BringupResult(enum.IntEnum):
+    RUNNING = 0
+    DONE = 1
+    REFUSED_ARMED = 2
+    REFUSED_CONFIRM = 3
+    REFUSED_LIMIT = 4
+    STOPPED_LINK_LOSS = 5
+    STOPPED_TIME_LIMIT = 6
+    ABORTED = 7
+    REFUSED_BAD_REQUEST = 8
+
+
+# ---- end H2 ----
 
 
 # --- rounding and saturation -------------------------------------------------------------
@@ -396,11 +480,222 @@ class Battery:
         return cls(f[0], f[1] / MV_PER_V, f[2])
 
 
+# ---- H2: sensor health, thrust curve, bring-up (docs/teensy_protocol.md, 3.x) ----
+
+
+@dataclass(frozen=True)
+class SensorHealth:
+    """One sensor in SENSOR_STATUS: state, last cause, errors and starts since boot."""
+
+    state: int = SensorState.DOWN
+    cause: int = SensorCause.NONE
+    errors: int = 0
+    starts: int = 0
+
+
+@dataclass(frozen=True)
+class SensorStatus:
+    """The sensors' health, the I2C clock and the loop timing (Teensy -> host)."""
+
+    stamp_us: int
+    sensors: tuple[SensorHealth, SensorHealth, SensorHealth]
+    i2c_khz: int = 0
+    loop_max_us: int = 0
+    loop_overruns: int = 0
+    fusion: int = FusionMode.NDOF
+    calibration: int = CalibrationStore.NONE
+
+    TYPE = MsgType.SENSOR_STATUS
+    FORMAT = '<I' + 'BBHH' * 3 + 'HHHBB'
+
+    def to_fields(self) -> tuple[int, ...]:
+        per: tuple[int, ...] = ()
+        for h in self.sensors:
+            per += (h.state, h.cause, min(h.errors, UINT16_MAX), min(h.starts, UINT16_MAX))
+        return (
+            (self.stamp_us & UINT32_MAX,)
+            + per
+            + (
+                self.i2c_khz,
+                min(self.loop_max_us, UINT16_MAX),
+                min(self.loop_overruns, UINT16_MAX),
+                self.fusion,
+                self.calibration,
+            )
+        )
+
+    @classmethod
+    def from_fields(cls, f: tuple[int, ...]) -> SensorStatus:
+        h = [SensorHealth(*f[1 + 4 * i : 5 + 4 * i]) for i in range(3)]
+        return cls(f[0], (h[0], h[1], h[2]), *f[13:18])
+
+
+@dataclass(frozen=True)
+class BringupStatus:
+    """A motor test or ESC calibration: what drives which ESC, for how long more."""
+
+    stamp_us: int
+    mode: int
+    motor: int
+    pulse_us: int
+    remaining_ms: int
+    result: int
+
+    TYPE = MsgType.BRINGUP_STATUS
+    FORMAT = '<IBBHHB'
+
+    def to_fields(self) -> tuple[int, ...]:
+        return (
+            self.stamp_us & UINT32_MAX,
+            self.mode,
+            self.motor,
+            self.pulse_us,
+            self.remaining_ms,
+            self.result,
+        )
+
+    @classmethod
+    def from_fields(cls, f: tuple[int, ...]) -> BringupStatus:
+        return cls(*f)
+
+
+@dataclass(frozen=True)
+class ThrustCurve:
+    """The thrust curve (N at ESC pulse µs), host -> Teensy at the handshake.
+
+    ``thrust_n`` goes as mN on the wire; ``curve_id`` names it (the bridge sends a hash
+    of the table).  The firmware refuses a table that is not strictly increasing from
+    (0 N, 1000 µs) to at most 2000 µs, and refuses to arm until it has a valid one.
+    """
+
+    thrust_n: tuple[float, ...]
+    pulse_us: tuple[int, ...]
+    curve_id: int = 0
+
+    TYPE = MsgType.THRUST_CURVE
+    FORMAT = '<I11H11H'
+
+    def to_fields(self) -> tuple[int, ...]:
+        if len(self.thrust_n) != CURVE_POINTS or len(self.pulse_us) != CURVE_POINTS:
+            raise ValueError(f'a thrust curve has {CURVE_POINTS} points')
+        t = tuple(quantise(v, MN_PER_N, 0, UINT16_MAX) for v in self.thrust_n)
+        return (self.curve_id & UINT32_MAX,) + t + tuple(int(u) for u in self.pulse_us)
+
+    @classmethod
+    def from_fields(cls, f: tuple[int, ...]) -> ThrustCurve:
+        return cls(tuple(v / MN_PER_N for v in f[1:12]), tuple(f[12:23]), curve_id=f[0])
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """The BNO055 fusion mode the host wants (host -> Teensy at the handshake)."""
+
+    fusion: int = FusionMode.NDOF
+
+    TYPE = MsgType.SENSOR_CONFIG
+    FORMAT = '<B'
+
+    def to_fields(self) -> tuple[int, ...]:
+        return (self.fusion,)
+
+    @classmethod
+    def from_fields(cls, f: tuple[int, ...]) -> SensorConfig:
+        if f[0] not in (0, 1):
+            raise ProtocolError('bad_fields', f'fusion mode {f[0]} is neither 0 nor 1')
+        return cls(f[0])
+
+
+@dataclass(frozen=True)
+class MotorTest:
+    """Spin one motor, props off (host -> Teensy; repeated while it runs).
+
+    ``motor`` 1..4 (0 stops any test); ``value`` a pulse in µs, or with ``by_thrust`` a
+    thrust in mN; ``limit_mn`` the props-off limit the firmware checks the request
+    against; ``confirm`` must be :data:`BRINGUP_CONFIRM`.
+    """
+
+    motor: int
+    by_thrust: bool
+    value: int
+    duration_ms: int
+    limit_mn: int
+    confirm: int = 0
+
+    TYPE = MsgType.MOTOR_TEST
+    FORMAT = '<BBHHHI'
+
+    def to_fields(self) -> tuple[int, ...]:
+        return (
+            self.motor,
+            1 if self.by_thrust else 0,
+            self.value,
+            self.duration_ms,
+            self.limit_mn,
+            self.confirm & UINT32_MAX,
+        )
+
+    @classmethod
+    def from_fields(cls, f: tuple[int, ...]) -> MotorTest:
+        if f[0] > 4 or f[1] > 1:
+            raise ProtocolError('bad_fields', f'motor test motor {f[0]} / mode {f[1]}')
+        return cls(f[0], bool(f[1]), f[2], f[3], f[4], f[5])
+
+
+@dataclass(frozen=True)
+class EscCalibration:
+    """ESC throttle-range calibration stage: 0 abort, 1 high (max pulse), 2 low (stop)."""
+
+    stage: int
+    confirm: int = 0
+
+    TYPE = MsgType.ESC_CALIBRATION
+    FORMAT = '<BI'
+
+    def to_fields(self) -> tuple[int, ...]:
+        return (self.stage, self.confirm & UINT32_MAX)
+
+    @classmethod
+    def from_fields(cls, f: tuple[int, ...]) -> EscCalibration:
+        if f[0] > 2:
+            raise ProtocolError('bad_fields', f'ESC calibration stage {f[0]} is not 0, 1 or 2')
+        return cls(f[0], f[1])
+
+
+# ---- end H2 ----
+
 Message = (
-    Hello | Heartbeat | ImuSample | LidarRanges | MotorCommand | ArmingState | Fault | Battery
+    Hello
+    | Heartbeat
+    | ImuSample
+    | LidarRanges
+    | MotorCommand
+    | ArmingState
+    | Fault
+    | Battery
+    | SensorStatus  # H2
+    | BringupStatus  # H2
+    | ThrustCurve  # H2
+    | SensorConfig  # H2
+    | MotorTest  # H2
+    | EscCalibration  # H2
 )
 MESSAGE_CLASSES: dict[int, type[Message]] = {
     int(c.TYPE): c
-    for c in (Hello, Heartbeat, ImuSample, LidarRanges, MotorCommand, ArmingState, Fault, Battery)
+    for c in (
+        Hello,
+        Heartbeat,
+        ImuSample,
+        LidarRanges,
+        MotorCommand,
+        ArmingState,
+        Fault,
+        Battery,
+        SensorStatus,  # H2
+        BringupStatus,  # H2
+        ThrustCurve,  # H2
+        SensorConfig,  # H2
+        MotorTest,  # H2
+        EscCalibration,  # H2
+    )
 }
 PAYLOAD_SIZES: dict[int, int] = {t: struct.calcsize(c.FORMAT) for t, c in MESSAGE_CLASSES.items()}

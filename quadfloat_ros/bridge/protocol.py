@@ -65,9 +65,31 @@ from quadfloat_ros.bridge.messages import (  # noqa: F401
 DELIMITER = 0x00
 HEADER_SIZE = 3  # type u8, seq u16
 CRC_SIZE = 2
-MAX_PAYLOAD = 64  # bytes; the largest v2 payload (IMU) is 25
+MAX_PAYLOAD = 64  # bytes; the largest payload (THRUST_CURVE) is 48
 MAX_RAW_FRAME = HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE  # 69
 MAX_ENCODED_FRAME = MAX_RAW_FRAME + (MAX_RAW_FRAME + 253) // 254  # 70, delimiters excluded
+
+# ---- H2: sensor health, thrust curve, bring-up ----
+from quadfloat_ros.bridge.messages import (  # noqa: E402, F401
+    BRINGUP_CONFIRM,
+    CURVE_POINTS,
+    SENSOR_NAMES,
+    BringupMode,
+    BringupResult,
+    BringupStatus,
+    CalibrationStore,
+    EscCalibration,
+    FusionMode,
+    MotorTest,
+    SensorCause,
+    SensorConfig,
+    SensorHealth,
+    SensorState,
+    SensorStatus,
+    ThrustCurve,
+)
+
+# ---- end H2 ----
 
 # --- frames ------------------------------------------------------------------------------
 

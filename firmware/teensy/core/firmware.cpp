@@ -123,7 +123,8 @@ float ThrustCurve::thrust_for(uint16_t pulse) const {
   return thrust_n[kPoints - 1];
 }
 
-Firmware::Firmware(Hardware& hw, const Config& config) : hw_(hw), config_(config) {}
+Firmware::Firmware(Hardware& hw, const Config& config)
+    : hw_(hw), config_(config), sensors_(hw, config.sensors) {}
 
 void Firmware::begin() {
   const uint32_t now = hw_.micros();
@@ -139,6 +140,8 @@ void Firmware::begin() {
   next_fault_ = now;
   next_battery_ = now;
   drain_tx();
+  sensors_.begin(now);  // H2: schedules the sensor starts; none runs (or waits) here
+  next_sensor_status_ = now;
 }
 
 bool Firmware::send(proto::Frame& frame, uint16_t* seq) {
@@ -336,6 +339,9 @@ void Firmware::on_frame(const proto::Frame& frame, uint32_t now) {
     case proto::MsgType::kMotorCommand:
       on_command(frame.motor, now);
       break;
+    case proto::MsgType::kSensorConfig:  // H2
+      sensors_.set_fusion(frame.sensor_config.fusion, now);
+      break;
     default:
       break;
   }
@@ -397,36 +403,7 @@ void Firmware::loop() {
   set_flag(proto::kEscNotReady, !esc_power_.ready());
   apply_outputs(now);
 
-  ImuReading imu;
-  bool ok = true;
-  if (hw_.read_imu(&imu, &ok)) {
-    set_flag(proto::kImuNotResponding, !ok);
-    if (ok) {
-      proto::Frame f;
-      f.type = proto::MsgType::kImu;
-      f.imu.stamp_us = hw_.micros();
-      for (int i = 0; i < 4; ++i) f.imu.quat_wxyz[i] = imu.quat_wxyz[i];
-      for (int i = 0; i < 3; ++i) f.imu.gyro[i] = imu.gyro[i];
-      for (int i = 0; i < 3; ++i) f.imu.accel[i] = imu.accel[i];
-      f.imu.calibration = imu.calibration;
-      send(f);
-      ++counters_.imu_samples;
-    }
-  }
-  RangeReading front, left;
-  if (hw_.read_ranges(&front, &left)) {
-    set_flag(proto::kTofFrontFail, !front.responding || front.status == proto::kHardwareFail);
-    set_flag(proto::kTofLeftFail, !left.responding || left.status == proto::kHardwareFail);
-    proto::Frame f;
-    f.type = proto::MsgType::kLidar;
-    f.lidar.stamp_us = hw_.micros();
-    f.lidar.front_mm = front.mm;
-    f.lidar.front_status = front.responding ? front.status : static_cast<uint8_t>(proto::kHardwareFail);
-    f.lidar.left_mm = left.mm;
-    f.lidar.left_status = left.responding ? left.status : static_cast<uint8_t>(proto::kHardwareFail);
-    send(f);
-    ++counters_.lidar_samples;
-  }
+  poll_sensors();  // H2
 
   now = hw_.micros();
   if (!host_seen_ && due(now, next_hello_)) send_hello();
@@ -446,6 +423,7 @@ void Firmware::loop() {
   // The pass's own events, then FAULT if the flags changed (or its period, or a resend).
   const uint32_t pass_us = static_cast<uint32_t>(now - start);
   if (pass_us > counters_.max_pass_us) counters_.max_pass_us = pass_us;
+  if (pass_us > window_max_us_) window_max_us_ = pass_us;  // H2: SENSOR_STATUS's window
   const bool overrun = pass_us > config_.loop_overrun_us;
   if (overrun) ++counters_.loop_overruns;
   hold_flag(proto::kLoopOverrun, overrun, &overrun_held_, &overrun_at_, now);
@@ -461,9 +439,58 @@ void Firmware::loop() {
     ++counters_.resends;
     send_fault();
   }
+  // H2: sensor health on every change and at 1 Hz
+  if (sensors_.take_changed() || due(now, next_sensor_status_)) send_sensor_status(now);
   drain_tx();
   hw_.watchdog_feed();   // only here: a pass that completed
 }
+
+// ---- H2: sensors (core/sensors.hpp) and loop timing ----
+void Firmware::poll_sensors() {
+  sensors_.poll(hw_.micros(), armed_);
+  ImuReading imu;
+  uint32_t stamp = 0;
+  if (sensors_.take_imu(&imu, &stamp)) {
+    proto::Frame f;
+    f.type = proto::MsgType::kImu;
+    f.imu.stamp_us = stamp;
+    for (int i = 0; i < 4; ++i) f.imu.quat_wxyz[i] = imu.quat_wxyz[i];
+    for (int i = 0; i < 3; ++i) f.imu.gyro[i] = imu.gyro[i];
+    for (int i = 0; i < 3; ++i) f.imu.accel[i] = imu.accel[i];
+    f.imu.calibration = imu.calibration;
+    send(f);
+    ++counters_.imu_samples;
+  }
+  RangeReading front, left;
+  if (sensors_.take_ranges(&front, &left, &stamp)) {
+    proto::Frame f;
+    f.type = proto::MsgType::kLidar;
+    f.lidar.stamp_us = stamp;
+    f.lidar.front_mm = front.mm;
+    f.lidar.front_status = front.status;
+    f.lidar.left_mm = left.mm;
+    f.lidar.left_status = left.status;
+    send(f);
+    ++counters_.lidar_samples;
+  }
+  flags_ = (flags_ & ~SensorMonitor::kFlags) | sensors_.flags();
+}
+
+void Firmware::send_sensor_status(uint32_t now) {
+  proto::Frame f;
+  f.type = proto::MsgType::kSensorStatus;
+  sensors_.status(&f.sensor_status);
+  f.sensor_status.stamp_us = now;
+  f.sensor_status.loop_max_us =
+      static_cast<uint16_t>(window_max_us_ > 0xFFFF ? 0xFFFF : window_max_us_);
+  f.sensor_status.loop_overruns = static_cast<uint16_t>(
+      counters_.loop_overruns > 0xFFFF ? 0xFFFF : counters_.loop_overruns);
+  send(f);
+  window_max_us_ = 0;
+  next_sensor_status_ = now + config_.sensor_status_period_us;
+}
+
+// ---- end H2 ----
 
 }  // namespace fw
 }  // namespace qf

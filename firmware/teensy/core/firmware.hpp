@@ -13,6 +13,7 @@
 #include <cstdint>
 
 #include "protocol.hpp"
+#include "sensors.hpp"  // H2: ImuReading, RangeReading, SensorMonitor
 
 namespace qf {
 namespace fw {
@@ -28,30 +29,43 @@ constexpr uint8_t kVersionPatch = 0;
 #endif
 constexpr uint32_t kFirmwareId = QF_FIRMWARE_ID;
 
-// One BNO055 sample in its register units (see proto::ImuSample).
-struct ImuReading {
-  int16_t quat_wxyz[4] = {16384, 0, 0, 0};
-  int16_t gyro[3] = {0, 0, 0};
-  int16_t accel[3] = {0, 0, 0};
-  uint8_t calibration = 0;
-};
-
-// One VL53L0X reading: range in mm and the ST API's RangeStatus (proto::RangeStatus).
-struct RangeReading {
-  uint16_t mm = 0;
-  uint8_t status = proto::kNoUpdate;
-  bool responding = true;   // false: the sensor did not answer on I2C
-};
-
 // What the firmware needs of the board. Every call returns at once (no blocking I/O).
 class Hardware {
  public:
   virtual ~Hardware() = default;
   virtual uint32_t micros() = 0;
-  // A new IMU sample when one is due and read (false: none due, or *ok false: no answer).
+  // A new IMU sample when one is due and read (false: none due; *ok false: the read
+  // failed, out->cause says why). Only called while the BNO055 is up.
   virtual bool read_imu(ImuReading* out, bool* ok) = 0;
-  // A new pair of ranges when both measurements completed (false: none yet).
-  virtual bool read_ranges(RangeReading* front, RangeReading* left) = 0;
+  // ---- H2: sensor health hooks (core/sensors.hpp). Each call is bounded by Wire's own
+  // timeouts; none waits for a sensor. ----
+  // A new measurement of one VL53L0X (false: none yet; out->responding false: the read
+  // failed, out->cause says why). Only called while that sensor is up.
+  virtual bool read_range(SensorId id, RangeReading* out) = 0;
+  // One step of starting a sensor from reset (see StartStep); the default: up at once.
+  virtual StartStep sensor_start(SensorId id, uint8_t step, const StartArgs& args) {
+    (void)id; (void)step; (void)args;
+    StartStep s;
+    s.done = true;
+    return s;
+  }
+  // Hold a sensor off (VL53L0X: XSHUT low, so it is quiet at 0x29); the BNO055: nothing.
+  virtual void sensor_off(SensorId id) { (void)id; }
+  // Set the I2C clock, and the clock the bus runs at now (as far as the board can tell).
+  virtual void i2c_set_clock(uint32_t hz) { (void)hz; }
+  virtual uint32_t i2c_clock_hz() { return 400000; }
+  // The BNO055's offsets (switches it to CONFIG mode and back: ~60 ms); false: failed.
+  virtual bool imu_read_offsets(ImuOffsets* out) { (void)out; return false; }
+  // EEPROM (Teensy 3.6: 4096 bytes); false: not there.
+  virtual bool eeprom_read(uint32_t addr, uint8_t* buf, size_t n) {
+    (void)addr; (void)buf; (void)n;
+    return false;
+  }
+  virtual bool eeprom_write(uint32_t addr, const uint8_t* buf, size_t n) {
+    (void)addr; (void)buf; (void)n;
+    return false;
+  }
+  // ---- end H2 ----
   // ESC pulse widths, µs (kEscStopUs = stop), motor_1 .. motor_4.
   virtual void write_esc(const uint16_t pulse_us[4]) = 0;
   // Bytes from the host (at most cap; 0 if none).
@@ -154,6 +168,10 @@ struct Config {
   // The protocol-1 transmit path (a frame written at once if it fits the current USB
   // packet, else dropped; no send_now): kept only so the tests measure what it lost.
   bool tx_direct = false;
+  // ---- H2: sensors and loop timing ----
+  SensorTiming sensors;
+  uint32_t sensor_status_period_us = 1000000;  // SENSOR_STATUS at 1 Hz and on each change
+  // ---- end H2 ----
 };
 
 struct Counters {
@@ -185,6 +203,7 @@ class Firmware {
   const float* thrust_n() const { return thrust_n_; }
   const Counters& counters() const { return counters_; }
   const proto::DecoderStats& rx_stats() const { return decoder_.stats(); }
+  const SensorMonitor& sensors() const { return sensors_; }  // H2
 
  private:
   // A report the host must acknowledge (ARMING_STATE, FAULT): the seqs that carried its
@@ -213,6 +232,10 @@ class Firmware {
   void set_flag(uint32_t flag, bool on);
   void hold_flag(uint32_t flag, bool event, bool* held, uint32_t* since, uint32_t now);
   void apply_outputs(uint32_t now);
+  // ---- H2 ----
+  void poll_sensors();
+  void send_sensor_status(uint32_t now);
+  // ---- end H2 ----
 
   Hardware& hw_;
   Config config_;
@@ -241,6 +264,11 @@ class Firmware {
   bool tx_drop_held_ = false, rx_overflow_held_ = false, overrun_held_ = false;
   uint32_t tx_drop_at_ = 0, rx_overflow_at_ = 0, overrun_at_ = 0;
   bool tx_drop_event_ = false;
+  // ---- H2 ----
+  SensorMonitor sensors_;
+  uint32_t next_sensor_status_ = 0;
+  uint32_t window_max_us_ = 0;      // longest pass since the last SENSOR_STATUS
+  // ---- end H2 ----
 };
 
 }  // namespace fw

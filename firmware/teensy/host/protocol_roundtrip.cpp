@@ -20,6 +20,11 @@
 //     lidar STAMP FRONT_M FRONT_STATUS LEFT_M LEFT_STATUS   fault STAMP FLAGS CRC BAD TXD
 //     battery STAMP VOLTAGE_V FLAGS
 //     motor STAMP T1 T2 T3 T4 ARMED      (thrust in N)
+//     (H2) sensor_status STAMP {STATE CAUSE ERRORS STARTS}x3 KHZ LOOP_MAX OVERRUNS FUSION CAL
+//          bringup STAMP MODE MOTOR PULSE REMAINING RESULT
+//          curve ID T1..T11 (N) U1..U11 (us)   sensor_config FUSION
+//          motor_test MOTOR BY_THRUST VALUE DURATION_MS LIMIT_MN CONFIRM
+//          esc_cal STAGE CONFIRM
 //   seq SEQ IS_HELLO             -> event first|in_order|gap lost=N|restart
 #include <cstdio>
 #include <cstdlib>
@@ -130,6 +135,42 @@ std::string fields(const Frame& f) {
           << g17(mn_si(f.motor.thrust_mn[i]));
       o << " armed=" << +f.motor.armed;
       break;
+    // ---- H2 ----
+    case MsgType::kSensorStatus: {
+      const SensorStatus& s = f.sensor_status;
+      o << "stamp_us=" << s.stamp_us;
+      for (int i = 0; i < kSensorCount; ++i)
+        o << " s" << i << "_state=" << +s.sensor[i].state << " s" << i << "_cause="
+          << +s.sensor[i].cause << " s" << i << "_errors=" << s.sensor[i].errors << " s" << i
+          << "_starts=" << s.sensor[i].starts;
+      o << " i2c_khz=" << s.i2c_khz << " loop_max_us=" << s.loop_max_us
+        << " loop_overruns=" << s.loop_overruns << " fusion=" << +s.fusion
+        << " calibration=" << +s.calibration;
+      break;
+    }
+    case MsgType::kBringupStatus:
+      o << "stamp_us=" << f.bringup.stamp_us << " mode=" << +f.bringup.mode << " motor="
+        << +f.bringup.motor << " pulse_us=" << f.bringup.pulse_us << " remaining_ms="
+        << f.bringup.remaining_ms << " result=" << +f.bringup.result;
+      break;
+    case MsgType::kThrustCurve:
+      o << "curve_id=" << f.curve.curve_id;
+      for (int i = 0; i < kCurvePoints; ++i)
+        o << " t" << i << "=" << f.curve.thrust_mn[i] << " t" << i << "_si="
+          << g17(mn_si(f.curve.thrust_mn[i])) << " u" << i << "=" << f.curve.pulse_us[i];
+      break;
+    case MsgType::kSensorConfig:
+      o << "fusion=" << +f.sensor_config.fusion;
+      break;
+    case MsgType::kMotorTest:
+      o << "motor=" << +f.motor_test.motor << " by_thrust=" << +f.motor_test.by_thrust
+        << " value=" << f.motor_test.value << " duration_ms=" << f.motor_test.duration_ms
+        << " limit_mn=" << f.motor_test.limit_mn << " confirm=" << f.motor_test.confirm;
+      break;
+    case MsgType::kEscCalibration:
+      o << "stage=" << +f.esc_cal.stage << " confirm=" << f.esc_cal.confirm;
+      break;
+    // ---- end H2 ----
   }
   return o.str();
 }
@@ -189,6 +230,56 @@ std::string encode_command(std::istringstream& in) {
     f.fault.rx_crc_errors = static_cast<uint16_t>(u(2));
     f.fault.rx_bad_frames = static_cast<uint16_t>(u(3));
     f.fault.tx_dropped = static_cast<uint16_t>(u(4));
+  // ---- H2 ----
+  } else if (type == "sensor_status" && args.size() == 18) {
+    f.type = MsgType::kSensorStatus;
+    SensorStatus& s = f.sensor_status;
+    s.stamp_us = u(0);
+    for (int i = 0; i < kSensorCount; ++i) {
+      const size_t b = 1 + 4 * static_cast<size_t>(i);
+      s.sensor[i].state = static_cast<uint8_t>(u(b));
+      s.sensor[i].cause = static_cast<uint8_t>(u(b + 1));
+      s.sensor[i].errors = static_cast<uint16_t>(u(b + 2));
+      s.sensor[i].starts = static_cast<uint16_t>(u(b + 3));
+    }
+    s.i2c_khz = static_cast<uint16_t>(u(13));
+    s.loop_max_us = static_cast<uint16_t>(u(14));
+    s.loop_overruns = static_cast<uint16_t>(u(15));
+    s.fusion = static_cast<uint8_t>(u(16));
+    s.calibration = static_cast<uint8_t>(u(17));
+  } else if (type == "bringup" && args.size() == 6) {
+    f.type = MsgType::kBringupStatus;
+    f.bringup.stamp_us = u(0);
+    f.bringup.mode = static_cast<uint8_t>(u(1));
+    f.bringup.motor = static_cast<uint8_t>(u(2));
+    f.bringup.pulse_us = static_cast<uint16_t>(u(3));
+    f.bringup.remaining_ms = static_cast<uint16_t>(u(4));
+    f.bringup.result = static_cast<uint8_t>(u(5));
+  } else if (type == "curve" && args.size() == 1 + 2 * kCurvePoints) {
+    f.type = MsgType::kThrustCurve;
+    double t[kCurvePoints];
+    uint16_t us[kCurvePoints];
+    for (int i = 0; i < kCurvePoints; ++i) {
+      t[i] = d(1 + static_cast<size_t>(i));
+      us[i] = static_cast<uint16_t>(u(1 + kCurvePoints + static_cast<size_t>(i)));
+    }
+    ok = curve_from_si(u(0), t, us, &f.curve);
+  } else if (type == "sensor_config" && args.size() == 1) {
+    f.type = MsgType::kSensorConfig;
+    f.sensor_config.fusion = static_cast<uint8_t>(u(0));
+  } else if (type == "motor_test" && args.size() == 6) {
+    f.type = MsgType::kMotorTest;
+    f.motor_test.motor = static_cast<uint8_t>(u(0));
+    f.motor_test.by_thrust = static_cast<uint8_t>(u(1));
+    f.motor_test.value = static_cast<uint16_t>(u(2));
+    f.motor_test.duration_ms = static_cast<uint16_t>(u(3));
+    f.motor_test.limit_mn = static_cast<uint16_t>(u(4));
+    f.motor_test.confirm = u(5);
+  } else if (type == "esc_cal" && args.size() == 2) {
+    f.type = MsgType::kEscCalibration;
+    f.esc_cal.stage = static_cast<uint8_t>(u(0));
+    f.esc_cal.confirm = u(1);
+  // ---- end H2 ----
   } else {
     return "error usage";
   }

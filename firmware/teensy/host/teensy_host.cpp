@@ -230,7 +230,7 @@ class HostHardware : public qf::fw::Hardware {
     usb_.reset();
     since_feed_us_ = 0;
     next_imu_us_ = 0;
-    next_ranges_us_ = 0;
+    next_range_us_[0] = next_range_us_[1] = 0;
   }
 
   uint32_t micros() override { return raw_micros(); }
@@ -247,24 +247,36 @@ class HostHardware : public qf::fw::Hardware {
     *ok = imu_ok_;
     return true;
   }
-  bool read_ranges(qf::fw::RangeReading* front, qf::fw::RangeReading* left) override {
-    if (ranges_failed_) {  // as the protocol-1 sketch did for a VL53L0X failed at boot
-      front->responding = left->responding = false;
-      front->status = left->status = qf::proto::kHardwareFail;
+  // ---- H2: one VL53L0X at a time (core/sensors.hpp pairs them and takes a failed one
+  // down; its restarts fail too while the rangers are failed) ----
+  qf::fw::StartStep sensor_start(qf::fw::SensorId id, uint8_t step,
+                                 const qf::fw::StartArgs& args) override {
+    (void)step; (void)args;
+    qf::fw::StartStep r;
+    if (ranges_failed_ && id != qf::fw::SensorId::kImu) r.cause = qf::proto::kCauseI2cAddressNack;
+    else r.done = true;
+    return r;
+  }
+  bool read_range(qf::fw::SensorId id, qf::fw::RangeReading* out) override {
+    const int k = id == qf::fw::SensorId::kTofFront ? 0 : 1;
+    if (ranges_failed_) {
+      out->responding = false;
+      out->status = qf::proto::kHardwareFail;
+      out->cause = qf::proto::kCauseI2cAddressNack;
       return true;
     }
-    if (nominal_ && static_cast<int32_t>(raw_micros() - next_ranges_us_) >= 0) {
-      next_ranges_us_ = raw_micros() + 30000;   // 33 Hz
-      front->mm = 500; left->mm = 700;
-      front->status = left->status = qf::proto::kRangeValid;
+    if (nominal_ && static_cast<int32_t>(raw_micros() - next_range_us_[k]) >= 0) {
+      next_range_us_[k] = raw_micros() + 30000;   // 33 Hz
+      out->mm = k == 0 ? 500 : 700;
+      out->status = qf::proto::kRangeValid;
       return true;
     }
-    if (!ranges_new_) return false;
-    ranges_new_ = false;
-    *front = front_;
-    *left = left_;
+    if (!ranges_new_[k]) return false;
+    ranges_new_[k] = false;
+    *out = k == 0 ? front_ : left_;
     return true;
   }
+  // ---- end H2 ----
   void write_esc(const uint16_t pulse_us[4]) override {
     for (int i = 0; i < 4; ++i) esc_[i] = pulse_us[i];
     esc_changed_ = true;
@@ -314,7 +326,7 @@ class HostHardware : public qf::fw::Hardware {
 
   void set_imu(const qf::fw::ImuReading& r, bool ok) { imu_ = r; imu_ok_ = ok; imu_new_ = true; }
   void set_ranges(const qf::fw::RangeReading& f, const qf::fw::RangeReading& l) {
-    front_ = f; left_ = l; ranges_new_ = true;
+    front_ = f; left_ = l; ranges_new_[0] = ranges_new_[1] = true;
   }
   void fail_ranges() { ranges_failed_ = true; }
   void set_battery(double volts) { battery_mv_ = mv_of(volts); }
@@ -378,12 +390,12 @@ class HostHardware : public qf::fw::Hardware {
   bool fed_ = false;
   double hang_ms_ = 0;
   bool fault_ = false, fault_marker_ = false;
-  uint32_t next_imu_us_ = 0, next_ranges_us_ = 0;
+  uint32_t next_imu_us_ = 0, next_range_us_[2] = {0, 0};
   bool ranges_failed_ = false;
   qf::fw::ImuReading imu_;
   bool imu_ok_ = true, imu_new_ = false;
   qf::fw::RangeReading front_, left_;
-  bool ranges_new_ = false;
+  bool ranges_new_[2] = {false, false};
   uint16_t esc_[4] = {qf::fw::kEscStopUs, qf::fw::kEscStopUs, qf::fw::kEscStopUs,
                       qf::fw::kEscStopUs};
   bool esc_changed_ = false;
@@ -492,6 +504,9 @@ void print_stats(const qf::fw::Firmware& fw, HostHardware& hw, uint32_t boots) {
 int main(int argc, char** argv) {
   Options opt;
   qf::fw::Config config;
+  // H2: the plant's lidar lines come at its pace, which a loaded test host can stretch:
+  // no "silent VL53L0X" timeout here (host/board_model.cpp tests it).
+  config.sensors.range_stale_us = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string key = argv[i];
     const bool has_value = i + 1 < argc;

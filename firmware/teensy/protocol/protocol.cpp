@@ -75,6 +75,41 @@ size_t encode_payload(const Frame& f, uint8_t* p) {
       for (int i = 0; i < 4; ++i) put_u16(p + 4 + 2 * i, f.motor.thrust_mn[i]);
       p[12] = f.motor.armed;
       return 13;
+    // ---- H2 ----
+    case MsgType::kSensorStatus: {
+      const SensorStatus& s = f.sensor_status;
+      put_u32(p, s.stamp_us);
+      for (int i = 0; i < kSensorCount; ++i) {
+        uint8_t* q = p + 4 + 6 * i;
+        q[0] = s.sensor[i].state; q[1] = s.sensor[i].cause;
+        put_u16(q + 2, s.sensor[i].errors); put_u16(q + 4, s.sensor[i].starts);
+      }
+      put_u16(p + 22, s.i2c_khz); put_u16(p + 24, s.loop_max_us);
+      put_u16(p + 26, s.loop_overruns); p[28] = s.fusion; p[29] = s.calibration;
+      return 30;
+    }
+    case MsgType::kBringupStatus:
+      put_u32(p, f.bringup.stamp_us); p[4] = f.bringup.mode; p[5] = f.bringup.motor;
+      put_u16(p + 6, f.bringup.pulse_us); put_u16(p + 8, f.bringup.remaining_ms);
+      p[10] = f.bringup.result;
+      return 11;
+    case MsgType::kThrustCurve:
+      put_u32(p, f.curve.curve_id);
+      for (int i = 0; i < kCurvePoints; ++i) put_u16(p + 4 + 2 * i, f.curve.thrust_mn[i]);
+      for (int i = 0; i < kCurvePoints; ++i) put_u16(p + 26 + 2 * i, f.curve.pulse_us[i]);
+      return 48;
+    case MsgType::kSensorConfig:
+      p[0] = f.sensor_config.fusion;
+      return 1;
+    case MsgType::kMotorTest:
+      p[0] = f.motor_test.motor; p[1] = f.motor_test.by_thrust;
+      put_u16(p + 2, f.motor_test.value); put_u16(p + 4, f.motor_test.duration_ms);
+      put_u16(p + 6, f.motor_test.limit_mn); put_u32(p + 8, f.motor_test.confirm);
+      return 12;
+    case MsgType::kEscCalibration:
+      p[0] = f.esc_cal.stage; put_u32(p + 1, f.esc_cal.confirm);
+      return 5;
+    // ---- end H2 ----
   }
   return 0;
 }
@@ -91,6 +126,14 @@ int payload_size(uint8_t type) {
     case MsgType::kFault: return 14;
     case MsgType::kBattery: return 7;
     case MsgType::kMotorCommand: return 13;
+    // ---- H2 ----
+    case MsgType::kSensorStatus: return 30;
+    case MsgType::kBringupStatus: return 11;
+    case MsgType::kThrustCurve: return 48;
+    case MsgType::kSensorConfig: return 1;
+    case MsgType::kMotorTest: return 12;
+    case MsgType::kEscCalibration: return 5;
+    // ---- end H2 ----
   }
   return -1;
 }
@@ -209,6 +252,19 @@ bool battery_from_si(uint32_t stamp_us, double voltage_v, uint8_t flags, Battery
   return ok;
 }
 
+bool curve_from_si(uint32_t curve_id, const double thrust_n[kCurvePoints],
+                   const uint16_t pulse_us[kCurvePoints], ThrustCurveMsg* out) {
+  bool ok = true;
+  ThrustCurveMsg c;
+  c.curve_id = curve_id;
+  for (int i = 0; i < kCurvePoints; ++i) {
+    c.thrust_mn[i] = static_cast<uint16_t>(quantise(thrust_n[i], kMnPerN, 0, 0xFFFF, &ok));
+    c.pulse_us[i] = pulse_us[i];
+  }
+  if (ok) *out = c;
+  return ok;
+}
+
 size_t encode_frame(const Frame& frame, uint8_t* out, size_t cap) {
   uint8_t raw[kMaxRawFrame];
   raw[0] = static_cast<uint8_t>(frame.type);
@@ -292,6 +348,44 @@ DecodeError decode_raw(const uint8_t* raw, size_t len, Frame* out) {
       f.motor.armed = p[12];
       if (f.motor.armed > 1) return DecodeError::kBadFields;
       break;
+    // ---- H2 ----
+    case MsgType::kSensorStatus: {
+      SensorStatus& s = f.sensor_status;
+      s.stamp_us = get_u32(p);
+      for (int i = 0; i < kSensorCount; ++i) {
+        const uint8_t* q = p + 4 + 6 * i;
+        s.sensor[i].state = q[0]; s.sensor[i].cause = q[1];
+        s.sensor[i].errors = get_u16(q + 2); s.sensor[i].starts = get_u16(q + 4);
+      }
+      s.i2c_khz = get_u16(p + 22); s.loop_max_us = get_u16(p + 24);
+      s.loop_overruns = get_u16(p + 26); s.fusion = p[28]; s.calibration = p[29];
+      break;
+    }
+    case MsgType::kBringupStatus:
+      f.bringup.stamp_us = get_u32(p); f.bringup.mode = p[4]; f.bringup.motor = p[5];
+      f.bringup.pulse_us = get_u16(p + 6); f.bringup.remaining_ms = get_u16(p + 8);
+      f.bringup.result = p[10];
+      break;
+    case MsgType::kThrustCurve:
+      f.curve.curve_id = get_u32(p);
+      for (int i = 0; i < kCurvePoints; ++i) f.curve.thrust_mn[i] = get_u16(p + 4 + 2 * i);
+      for (int i = 0; i < kCurvePoints; ++i) f.curve.pulse_us[i] = get_u16(p + 26 + 2 * i);
+      break;
+    case MsgType::kSensorConfig:
+      f.sensor_config.fusion = p[0];
+      if (f.sensor_config.fusion > kFusionImuPlus) return DecodeError::kBadFields;
+      break;
+    case MsgType::kMotorTest:
+      f.motor_test.motor = p[0]; f.motor_test.by_thrust = p[1];
+      f.motor_test.value = get_u16(p + 2); f.motor_test.duration_ms = get_u16(p + 4);
+      f.motor_test.limit_mn = get_u16(p + 6); f.motor_test.confirm = get_u32(p + 8);
+      if (f.motor_test.motor > 4 || f.motor_test.by_thrust > 1) return DecodeError::kBadFields;
+      break;
+    case MsgType::kEscCalibration:
+      f.esc_cal.stage = p[0]; f.esc_cal.confirm = get_u32(p + 1);
+      if (f.esc_cal.stage > 2) return DecodeError::kBadFields;
+      break;
+    // ---- end H2 ----
   }
   *out = f;
   return DecodeError::kNone;

@@ -43,6 +43,15 @@ enum class MsgType : uint8_t {
   kFault = 0x13,
   kBattery = 0x14,
   kMotorCommand = 0x20,
+  // ---- H2 (sensor health, thrust curve, bring-up): 0x15-0x1F Teensy -> host,
+  // 0x21-0x2F host -> Teensy ----
+  kSensorStatus = 0x15,
+  kBringupStatus = 0x16,
+  kThrustCurve = 0x21,
+  kSensorConfig = 0x22,
+  kMotorTest = 0x23,
+  kEscCalibration = 0x24,
+  // ---- end H2 ----
 };
 
 enum RangeStatus : uint8_t {
@@ -62,6 +71,14 @@ enum FaultFlag : uint32_t {
   kArmLatched = 1u << 10,       // stop until armed = 0, then armed = 1 with zero thrust
   kNoHost = 1u << 11,           // no valid host HELLO yet: no output
   kArmThrustNotZero = 1u << 12, // armed = 1 refused: a thrust was not zero
+  // ---- H2: bits 16-23 ----
+  kI2cSlow = 1u << 16,            // the I2C clock is not the configured one (a begin() reset it)
+  kSensorRestarting = 1u << 17,    // a sensor is being (re)started: loop passes may be long
+  kImuUncalibrated = 1u << 18,    // CALIB_STAT below 3 for what the fusion mode uses
+  kNoCalibrationStored = 1u << 19,  // no valid BNO055 offsets in EEPROM (calibrates from scratch)
+  kNoThrustCurve = 1u << 20,      // no valid THRUST_CURVE from the host: arming refused
+  kBringupActive = 1u << 21,      // a motor test or an ESC calibration drives an ESC
+  // ---- end H2 ----
 };
 // What the Teensy's reset controller (RCM_SRS0/1) says started this boot (HELLO).
 enum ResetCause : uint8_t {
@@ -80,6 +97,66 @@ struct Ack {
   uint8_t flags = 0;
   uint16_t arming_seq = 0, fault_seq = 0;
 };
+// ---- H2: sensor health, thrust curve and bring-up frames (docs/teensy_protocol.md 3.x) ----
+constexpr int kSensorCount = 3;  // SENSOR_STATUS order: IMU, front VL53L0X, left VL53L0X
+enum SensorState : uint8_t { kSensorUp = 0, kSensorDown = 1, kSensorStarting = 2 };
+// Why a sensor read or start failed. 1..4 are Wire's endTransmission() codes.
+enum SensorCause : uint8_t {
+  kCauseNone = 0, kCauseI2cTooLong = 1, kCauseI2cAddressNack = 2, kCauseI2cDataNack = 3,
+  kCauseI2cBus = 4, kCauseI2cShortRead = 5, kCauseChipId = 6, kCauseStuckData = 7,
+  kCauseBadData = 8, kCauseRangeTimeout = 9, kCauseInitFailed = 10, kCauseStartTimeout = 11,
+};
+enum FusionMode : uint8_t { kFusionNdof = 0, kFusionImuPlus = 1 };
+enum CalibrationStore : uint8_t { kCalNone = 0, kCalRestored = 1, kCalSaved = 2 };
+enum BringupMode : uint8_t { kBringupIdle = 0, kBringupMotorTest = 1, kBringupEscHigh = 2,
+                             kBringupEscLow = 3 };
+enum BringupResult : uint8_t {
+  kBringupRunning = 0, kBringupDone = 1, kBringupRefusedArmed = 2, kBringupRefusedConfirm = 3,
+  kBringupRefusedLimit = 4, kBringupStoppedLinkLoss = 5, kBringupStoppedTimeLimit = 6,
+  kBringupAborted = 7, kBringupRefusedBadRequest = 8,
+};
+constexpr uint32_t kBringupConfirm = 0x50524F50u;  // "PROP" little-endian: props are off
+constexpr int kCurvePoints = 11;
+
+struct SensorHealth {
+  uint8_t state = kSensorDown, cause = kCauseNone;
+  uint16_t errors = 0, starts = 0;
+};
+struct SensorStatus {
+  uint32_t stamp_us = 0;
+  SensorHealth sensor[kSensorCount];
+  uint16_t i2c_khz = 0;          // the bus clock the firmware checked last
+  uint16_t loop_max_us = 0;      // the longest loop pass since the last SENSOR_STATUS
+  uint16_t loop_overruns = 0;    // passes over the loop budget since boot (saturates)
+  uint8_t fusion = kFusionNdof;
+  uint8_t calibration = kCalNone;
+};
+struct BringupStatus {
+  uint32_t stamp_us = 0;
+  uint8_t mode = kBringupIdle, motor = 0;
+  uint16_t pulse_us = 0, remaining_ms = 0;
+  uint8_t result = kBringupDone;
+};
+struct ThrustCurveMsg {
+  uint32_t curve_id = 0;
+  uint16_t thrust_mn[kCurvePoints] = {};
+  uint16_t pulse_us[kCurvePoints] = {};
+};
+struct SensorConfig { uint8_t fusion = kFusionNdof; };
+struct MotorTest {
+  uint8_t motor = 0;             // 1..4; 0 = stop
+  uint8_t by_thrust = 0;         // 0: value is a pulse (us), 1: a thrust (mN)
+  uint16_t value = 0;
+  uint16_t duration_ms = 0;
+  uint16_t limit_mn = 0;         // props-off thrust limit: refused above it
+  uint32_t confirm = 0;          // kBringupConfirm, or refused
+};
+struct EscCalibration {
+  uint8_t stage = 0;             // 0 abort, 1 high (max pulse), 2 low (stop pulse)
+  uint32_t confirm = 0;
+};
+// ---- end H2 ----
+
 struct Hello {
   uint8_t protocol_version = kProtocolVersion;
   uint8_t firmware_major = 0, firmware_minor = 0, firmware_patch = 0;
@@ -119,6 +196,10 @@ struct Frame {
   uint16_t seq = 0;
   Hello hello; Heartbeat heartbeat; ImuSample imu; LidarRanges lidar;
   MotorCommand motor; ArmingState arming; Fault fault; Battery battery;
+  // ---- H2 ----
+  SensorStatus sensor_status; BringupStatus bringup; ThrustCurveMsg curve;
+  SensorConfig sensor_config; MotorTest motor_test; EscCalibration esc_cal;
+  // ---- end H2 ----
 };
 
 // Payload size of a type, or -1 if the type is unknown.
@@ -142,6 +223,9 @@ bool lidar_from_si(uint32_t stamp_us, double front_m, uint8_t front_status, doub
 bool motor_from_si(uint32_t sample_stamp_us, const double thrust_n[4], bool armed,
                    MotorCommand* out);
 bool battery_from_si(uint32_t stamp_us, double voltage_v, uint8_t flags, Battery* out);
+// H2: a thrust curve in N (quantised to mN as the host does); false if one is not finite.
+bool curve_from_si(uint32_t curve_id, const double thrust_n[kCurvePoints],
+                   const uint16_t pulse_us[kCurvePoints], ThrustCurveMsg* out);
 // Wire -> SI.
 inline double quat_si(int16_t v) { return v / kQuatLsb; }
 inline double gyro_si(int16_t v) { return v / kGyroLsbPerDps / kRadToDeg; }

@@ -10,9 +10,11 @@
 // USB packets, one send_now() a pass), the battery divider, the K66 watchdog, the fault
 // handler and the reset cause.
 //
-// Libraries (Arduino library manager): "Adafruit BNO055" (and its dependency "Adafruit
-// Unified Sensor"), "VL53L0X" by Pololu. Build: see ../README.md (Teensyduino or
-// arduino-cli with --library ../protocol --library ../core).
+// Libraries (Arduino library manager): "Adafruit BNO055" (its register map only: its
+// begin() can wait forever for the chip id and its reads ignore I2C errors, so the
+// BNO055 is started and read here with Wire, every result checked), "VL53L0X" by Pololu.
+// Build: see ../README.md (Teensyduino or arduino-cli with --library ../protocol
+// --library ../core).
 //
 // Cross-compiled in CI (make firmware: the pinned Teensy core, -Wall -Wextra -Werror),
 // NOT RUN on a Teensy yet (no hardware here). Pins, the divider and the I2C wiring below
@@ -20,22 +22,27 @@
 #include <Adafruit_BNO055.h>
 #include <VL53L0X.h>
 #include <Wire.h>
+#include <avr/eeprom.h>  // E2END
 
 #include "firmware.hpp"
 
 namespace {
+
+using qf::fw::SensorId;
+namespace proto = qf::proto;
 
 // ---- wiring (check against the vehicle) ---------------------------------------------
 // motor_1 .. motor_4: pin 2 is FTM3 channel 0, pins 3 and 4 FTM1 channels 0 and 1, pin 5
 // FTM0 channel 7 on the Teensy 3.6 (cores/teensy3/pins_teensy.c); the fault handler
 // writes those channel registers directly (EscChannel below): change both together.
 constexpr uint8_t kEscPins[4] = {2, 3, 4, 5};
-constexpr uint8_t kXshutFront = 6;              // VL53L0X front XSHUT
-constexpr uint8_t kXshutLeft = 7;               // VL53L0X left XSHUT
-constexpr uint8_t kAddrFront = 0x30;            // assigned at boot (default 0x29)
-constexpr uint8_t kAddrLeft = 0x31;
+constexpr uint8_t kXshut[2] = {6, 7};           // VL53L0X front, left XSHUT
+constexpr uint8_t kTofAddr[2] = {0x30, 0x31};   // assigned at each start (0x29 from reset)
+constexpr uint8_t kBnoAddr = 0x28;              // BNO055 with COM3 low
 constexpr uint32_t kImuPeriodUs = 10000;        // 100 Hz (BNO055 fusion output rate)
 constexpr uint32_t kTofBudgetUs = 30000;        // 33 Hz ranging
+constexpr uint16_t kTofIoTimeoutMs = 20;        // the Pololu library's waits inside init()
+constexpr uint32_t kTofPollUs = 2000;           // look at the "ready" bit every 2 ms
 constexpr uint32_t kEscFrequencyHz = 400;
 constexpr uint32_t kPwmBits = 16;
 // ---- H1: battery divider, watchdog -------------------------------------------------
@@ -94,6 +101,32 @@ void watchdog_configure(uint16_t timeout_ms) {
   interrupts();
 }
 
+// ---- H2: I2C with every Wire result kept (SensorCause 1..4 are Wire's codes) ----------
+uint8_t i2c_write(uint8_t addr, const uint8_t* data, size_t n) {
+  Wire.beginTransmission(addr);
+  Wire.write(data, n);
+  return Wire.endTransmission();  // 0 ok, 1 too long, 2 address NACK, 3 data NACK, 4 bus
+}
+uint8_t i2c_write_reg(uint8_t addr, uint8_t reg, uint8_t value) {
+  const uint8_t b[2] = {reg, value};
+  return i2c_write(addr, b, 2);
+}
+uint8_t i2c_read(uint8_t addr, uint8_t reg, uint8_t* out, uint8_t n) {
+  Wire.beginTransmission(addr);
+  Wire.write(reg);
+  const uint8_t e = Wire.endTransmission(false);  // repeated start
+  if (e != 0) return e;
+  if (Wire.requestFrom(addr, n) != n) return proto::kCauseI2cShortRead;
+  for (uint8_t i = 0; i < n; ++i) out[i] = static_cast<uint8_t>(Wire.read());
+  return 0;
+}
+int16_t le16(const uint8_t* p) { return static_cast<int16_t>(p[0] | (p[1] << 8)); }
+
+uint8_t bno_mode(uint8_t fusion) {
+  return fusion == proto::kFusionImuPlus ? OPERATION_MODE_IMUPLUS : OPERATION_MODE_NDOF;
+}
+// ---- end H2 ----
+
 class TeensyHardware : public qf::fw::Hardware {
  public:
   // Before anything else touches the board: why it reset (RCM), and the fault mark.
@@ -114,58 +147,156 @@ class TeensyHardware : public qf::fw::Hardware {
     analogReadResolution(kAdcBits);
     analogReadAveraging(16);
 
+    // ---- H2: the bus and the VL53L0X resets; the sensors start in the loop ----
+    for (uint8_t pin : kXshut) {
+      pinMode(pin, OUTPUT);
+      digitalWrite(pin, LOW);  // both in reset: both answer at 0x29 when raised
+    }
     Wire.begin();
+    f_100k_ = I2C0_F;  // the divider Wire.begin() sets (100 kHz)
     Wire.setClock(400000);
-    imu_ok_ = bno_.begin(OPERATION_MODE_NDOF);
-    if (imu_ok_) bno_.setExtCrystalUse(true);
-
-    // Both VL53L0X answer at 0x29 after reset: wake one at a time and move it.
-    pinMode(kXshutFront, OUTPUT);
-    pinMode(kXshutLeft, OUTPUT);
-    digitalWrite(kXshutFront, LOW);
-    digitalWrite(kXshutLeft, LOW);
-    delay(10);
-    front_ok_ = start_tof(front_, kXshutFront, kAddrFront);
-    left_ok_ = start_tof(left_, kXshutLeft, kAddrLeft);
+    f_400k_ = I2C0_F;
+    // ---- end H2 ----
   }
 
   uint32_t micros() override { return ::micros(); }
 
+  // ---- H2: sensors: only Wire and library results mapped here; the rules are in
+  // core/sensors.cpp ----
   bool read_imu(qf::fw::ImuReading* out, bool* ok) override {
     const uint32_t now = ::micros();
     if (static_cast<uint32_t>(now - last_imu_us_) < kImuPeriodUs) return false;
     last_imu_us_ += kImuPeriodUs;
     if (static_cast<uint32_t>(now - last_imu_us_) > kImuPeriodUs) last_imu_us_ = now;
-    *ok = imu_ok_;
-    if (!imu_ok_) return true;
-    // The library scales the registers (quaternion / 2^14, gyro / 16 dps, accel / 100
-    // m/s^2); scaling back gives the register integers exactly.
-    const imu::Quaternion q = bno_.getQuat();
-    const imu::Vector<3> g = bno_.getVector(Adafruit_BNO055::VECTOR_GYROSCOPE);
-    const imu::Vector<3> a = bno_.getVector(Adafruit_BNO055::VECTOR_ACCELEROMETER);
-    out->quat_wxyz[0] = static_cast<int16_t>(lround(q.w() * 16384.0));
-    out->quat_wxyz[1] = static_cast<int16_t>(lround(q.x() * 16384.0));
-    out->quat_wxyz[2] = static_cast<int16_t>(lround(q.y() * 16384.0));
-    out->quat_wxyz[3] = static_cast<int16_t>(lround(q.z() * 16384.0));
-    for (int i = 0; i < 3; ++i) {
-      out->gyro[i] = static_cast<int16_t>(lround(g[i] * 16.0));
-      out->accel[i] = static_cast<int16_t>(lround(a[i] * 100.0));
+    // The registers as they are (the wire's units): accel, gyro, quaternion, CALIB_STAT.
+    uint8_t acc[6], gyr[6], quat[8], cal = 0;
+    uint8_t e = i2c_read(kBnoAddr, Adafruit_BNO055::BNO055_ACCEL_DATA_X_LSB_ADDR, acc, 6);
+    if (e == 0) e = i2c_read(kBnoAddr, Adafruit_BNO055::BNO055_GYRO_DATA_X_LSB_ADDR, gyr, 6);
+    if (e == 0) {
+      e = i2c_read(kBnoAddr, Adafruit_BNO055::BNO055_QUATERNION_DATA_W_LSB_ADDR, quat, 8);
     }
-    uint8_t sys = 0, gyr = 0, acc = 0, mag = 0;
-    bno_.getCalibration(&sys, &gyr, &acc, &mag);
-    out->calibration = static_cast<uint8_t>(sys << 6 | gyr << 4 | acc << 2 | mag);
+    if (e == 0) e = i2c_read(kBnoAddr, Adafruit_BNO055::BNO055_CALIB_STAT_ADDR, &cal, 1);
+    *ok = e == 0;
+    out->cause = e;
+    if (e != 0) return true;
+    for (int i = 0; i < 4; ++i) out->quat_wxyz[i] = le16(quat + 2 * i);
+    for (int i = 0; i < 3; ++i) {
+      out->gyro[i] = le16(gyr + 2 * i);
+      out->accel[i] = le16(acc + 2 * i);
+    }
+    out->calibration = cal;
     return true;
   }
 
-  bool read_ranges(qf::fw::RangeReading* front, qf::fw::RangeReading* left) override {
-    poll_tof(front_, front_ok_, &front_reading_, &front_new_);
-    poll_tof(left_, left_ok_, &left_reading_, &left_new_);
-    if (!(front_new_ && left_new_)) return false;
-    front_new_ = left_new_ = false;
-    *front = front_reading_;
-    *left = left_reading_;
+  bool read_range(SensorId id, qf::fw::RangeReading* out) override {
+    const int k = id == SensorId::kTofFront ? 0 : 1;
+    VL53L0X& s = tof_[k];
+    const uint32_t now = ::micros();
+    if (static_cast<uint32_t>(now - next_poll_us_[k]) > 0x7FFFFFFFu) return false;
+    next_poll_us_[k] = now + kTofPollUs;
+    const uint8_t ready = s.readReg(VL53L0X::RESULT_INTERRUPT_STATUS);
+    if (s.last_status != 0) {
+      out->responding = false;
+      out->cause = s.last_status;
+      return true;
+    }
+    if ((ready & 0x07) == 0) return false;
+    // A sensor that does not answer reads 0xFF here ("ready") and 0xFFFF below: the
+    // core takes 0xFFFF as no measurement.
+    const uint16_t mm = s.readRangeContinuousMillimeters();
+    if (s.timeoutOccurred()) {
+      out->responding = false;
+      out->cause = proto::kCauseRangeTimeout;
+    } else if (s.last_status != 0) {
+      out->responding = false;
+      out->cause = s.last_status;
+    }
+    out->mm = mm;
+    out->status = mm >= 8190 ? proto::kPhaseFail : proto::kRangeValid;  // 8190: out of range
     return true;
   }
+
+  qf::fw::StartStep sensor_start(SensorId id, uint8_t step,
+                                 const qf::fw::StartArgs& args) override {
+    if (id == SensorId::kImu) return bno_step(step, args);
+    const int k = id == SensorId::kTofFront ? 0 : 1;
+    qf::fw::StartStep r;
+    switch (step) {
+      case 0:
+        digitalWrite(kXshut[k], LOW);  // reset: it comes back at 0x29
+        r.wait_us = 2000;
+        return r;
+      case 1:
+        digitalWrite(kXshut[k], HIGH);  // boots in 1.2 ms (datasheet tBOOT)
+        r.wait_us = 2000;
+        return r;
+      default: {
+        VL53L0X& s = tof_[k];
+        s = VL53L0X();  // the library's idea of its address back to 0x29, as the sensor's
+        s.setTimeout(kTofIoTimeoutMs);
+        if (!s.init()) {
+          r.cause = s.last_status != 0 ? s.last_status : static_cast<uint8_t>(proto::kCauseInitFailed);
+          return r;  // the core puts it back in reset (XSHUT low)
+        }
+        s.setAddress(kTofAddr[k]);
+        if (s.last_status != 0 || s.readReg(VL53L0X::IDENTIFICATION_MODEL_ID) != 0xEE) {
+          r.cause = s.last_status != 0 ? s.last_status : static_cast<uint8_t>(proto::kCauseChipId);
+          return r;
+        }
+        if (!s.setMeasurementTimingBudget(kTofBudgetUs)) {
+          r.cause = proto::kCauseInitFailed;
+          return r;
+        }
+        s.startContinuous();
+        if (s.last_status != 0) {
+          r.cause = s.last_status;
+          return r;
+        }
+        next_poll_us_[k] = ::micros();
+        r.done = true;
+        return r;
+      }
+    }
+  }
+
+  void sensor_off(SensorId id) override {
+    if (id != SensorId::kImu) digitalWrite(kXshut[id == SensorId::kTofFront ? 0 : 1], LOW);
+  }
+
+  void i2c_set_clock(uint32_t hz) override { Wire.setClock(hz); }
+  uint32_t i2c_clock_hz() override {
+    // What the I2C0 divider says, so a Wire.begin() elsewhere (100 kHz) is seen.
+    if (I2C0_F == f_400k_) return 400000;
+    return I2C0_F == f_100k_ ? 100000 : 0;
+  }
+
+  bool imu_read_offsets(qf::fw::ImuOffsets* out) override {
+    // Offsets are readable in CONFIG mode only (datasheet 3.6.4): 19 ms to enter it,
+    // 7 ms back to fusion.
+    if (i2c_write_reg(kBnoAddr, Adafruit_BNO055::BNO055_OPR_MODE_ADDR,
+                      OPERATION_MODE_CONFIG) != 0) {
+      return false;
+    }
+    delay(20);
+    const uint8_t e = i2c_read(kBnoAddr, Adafruit_BNO055::ACCEL_OFFSET_X_LSB_ADDR, out->bytes,
+                               qf::fw::kImuOffsetBytes);
+    const uint8_t back = i2c_write_reg(kBnoAddr, Adafruit_BNO055::BNO055_OPR_MODE_ADDR,
+                                       bno_mode(fusion_));
+    delay(8);
+    return e == 0 && back == 0;
+  }
+
+  bool eeprom_read(uint32_t addr, uint8_t* buf, size_t n) override {
+    if (addr + n > E2END + 1) return false;
+    eeprom_read_block(buf, reinterpret_cast<const void*>(addr), n);
+    return true;
+  }
+  bool eeprom_write(uint32_t addr, const uint8_t* buf, size_t n) override {
+    if (addr + n > E2END + 1) return false;
+    eeprom_write_block(buf, reinterpret_cast<void*>(addr), n);
+    return true;
+  }
+  // ---- end H2 ----
 
   void write_esc(const uint16_t pulse_us[4]) override {
     const uint32_t period_us = 1000000 / kEscFrequencyHz;
@@ -207,51 +338,75 @@ class TeensyHardware : public qf::fw::Hardware {
   }
 
  private:
-  static bool start_tof(VL53L0X& s, uint8_t xshut, uint8_t address) {
-    digitalWrite(xshut, HIGH);
-    delay(10);
-    s.setTimeout(50);
-    if (!s.init()) return false;
-    s.setAddress(address);
-    s.setMeasurementTimingBudget(kTofBudgetUs);
-    s.startContinuous();
-    return true;
-  }
-
-  // A new range when the sensor says one is ready (its interrupt status), without
-  // waiting: readRangeContinuousMillimeters returns at once then.
-  static void poll_tof(VL53L0X& s, bool ok, qf::fw::RangeReading* out, bool* fresh) {
-    if (!ok) {
-      out->responding = false;
-      out->status = qf::proto::kHardwareFail;
-      *fresh = true;
-      return;
+  // ---- H2: the BNO055's start, in steps with no wait inside (the core schedules them) --
+  qf::fw::StartStep bno_step(uint8_t step, const qf::fw::StartArgs& args) {
+    qf::fw::StartStep r;
+    uint8_t e = 0;
+    switch (step) {
+      case 0:  // Wire.begin() (also clears a bus a failed transfer left busy): 100 kHz,
+               // the core sets the clock again; then as case 2
+        Wire.begin();
+        // fall through
+      case 2: {  // CHIP_ID until it answers (power-on or reset boot: 650 ms)
+        uint8_t id = 0;
+        e = i2c_read(kBnoAddr, Adafruit_BNO055::BNO055_CHIP_ID_ADDR, &id, 1);
+        if (e == proto::kCauseI2cAddressNack) {  // still booting: poll again
+          r.again = true;
+          r.wait_us = 10000;
+        } else if (e != 0) {
+          r.cause = e;
+        } else if (id != BNO055_ID) {
+          r.cause = proto::kCauseChipId;
+        }
+        return r;
+      }
+      case 1:  // CONFIG mode, then a reset (SYS_TRIGGER RST_SYS)
+        e = i2c_write_reg(kBnoAddr, Adafruit_BNO055::BNO055_OPR_MODE_ADDR, OPERATION_MODE_CONFIG);
+        if (e == 0) e = i2c_write_reg(kBnoAddr, Adafruit_BNO055::BNO055_SYS_TRIGGER_ADDR, 0x20);
+        r.cause = e;
+        r.wait_us = 20000;
+        return r;
+      case 3:  // normal power, register page 0, external crystal (CLK_SEL)
+        e = i2c_write_reg(kBnoAddr, Adafruit_BNO055::BNO055_PWR_MODE_ADDR,
+                          Adafruit_BNO055::POWER_MODE_NORMAL);
+        if (e == 0) e = i2c_write_reg(kBnoAddr, Adafruit_BNO055::BNO055_PAGE_ID_ADDR, 0);
+        if (e == 0) e = i2c_write_reg(kBnoAddr, Adafruit_BNO055::BNO055_SYS_TRIGGER_ADDR, 0x80);
+        r.cause = e;
+        r.wait_us = 10000;
+        return r;
+      case 4: {  // the stored offsets (one burst, still in CONFIG), then the fusion mode
+        if (args.offsets != nullptr) {
+          uint8_t b[1 + qf::fw::kImuOffsetBytes];
+          b[0] = Adafruit_BNO055::ACCEL_OFFSET_X_LSB_ADDR;
+          memcpy(b + 1, args.offsets->bytes, qf::fw::kImuOffsetBytes);
+          e = i2c_write(kBnoAddr, b, sizeof b);
+        }
+        fusion_ = args.fusion;
+        if (e == 0) {
+          e = i2c_write_reg(kBnoAddr, Adafruit_BNO055::BNO055_OPR_MODE_ADDR, bno_mode(fusion_));
+        }
+        r.cause = e;
+        r.wait_us = 20000;  // config -> fusion: 7 ms, and the first fused output
+        return r;
+      }
+      default:
+        last_imu_us_ = ::micros();
+        r.done = true;
+        return r;
     }
-    if ((s.readReg(VL53L0X::RESULT_INTERRUPT_STATUS) & 0x07) == 0) return;
-    const uint16_t mm = s.readRangeContinuousMillimeters();
-    out->responding = !s.timeoutOccurred();
-    if (!out->responding) {
-      out->status = qf::proto::kHardwareFail;
-    } else if (mm >= 8190) {  // the library's "out of range"
-      out->status = qf::proto::kPhaseFail;
-    } else {
-      out->status = qf::proto::kRangeValid;
-    }
-    out->mm = mm;
-    *fresh = true;
   }
+  // ---- end H2 ----
 
-  Adafruit_BNO055 bno_{55, 0x28, &Wire};
-  VL53L0X front_, left_;
-  bool imu_ok_ = false, front_ok_ = false, left_ok_ = false;
-  qf::fw::RangeReading front_reading_, left_reading_;
-  bool front_new_ = false, left_new_ = false;
+  VL53L0X tof_[2];
+  uint32_t next_poll_us_[2] = {0, 0};
+  uint8_t fusion_ = proto::kFusionNdof;
+  uint8_t f_100k_ = 0, f_400k_ = 0;
   uint32_t last_imu_us_ = 0;
   uint8_t reset_cause_ = qf::proto::kResetUnknown;
 };
 
 TeensyHardware hardware;
-qf::fw::Config config;  // defaults: 100 ms watchdog, the default thrust curve
+qf::fw::Config config;  // defaults: 100 ms watchdog, the default thrust curve, NDOF
 qf::fw::Firmware firmware(hardware, config);
 
 }  // namespace
@@ -275,7 +430,7 @@ extern "C" void usage_fault_isr(void) { fault_halt(); }
 void setup() {
   hardware.capture_reset_cause();
   Serial.begin(115200);  // USB: the rate is ignored
-  hardware.begin();
+  hardware.begin();      // pins and the bus only: no sensor is waited for here
   firmware.begin();
   watchdog_configure(kWatchdogMs);
 }
