@@ -162,3 +162,9 @@
       handshake_timeout_s: 3.0          # configure: the Teensy's HELLO within this, or FAILURE
       clock_window_s: 20.0              # clock fit: 20 s of Teensy time
       clock_bin_s: 0.5                  # least-delayed sample of each 0.5 s
+      # Sent to the Teensy at each handshake (THRUST_CURVE): it refuses to arm until it has
+      # one. A model (T = 8 N x^2), not the motors: replace both lines with the output of
+      # `quadfloat teensy fit-curve STAND.csv --write` (firmware/teensy/README.md).
+      thrust_curve_pulse_us: [1000.0, 1100.0, 1200.0, 1300.0, 1400.0, 1500.0, 1600.0, 1700.0, 1800.0, 1900.0, 2000.0]
+      thrust_curve_thrust_n: [0.0, 0.08, 0.32, 0.72, 1.28, 2.0, 2.88, 3.92, 5.12, 6.48, 8.0]
+      imu_fusion: ndof                  # or imuplus: no magnetometer (SENSOR_CONFIG)

@@ -12,91 +12,20 @@ here with the host's decoder, so every assertion is about what the bridge would 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import itertools
-from pathlib import Path
-import shutil
-import subprocess
 
+from boardsim import MS, S, build_board
 import pytest
 
 from quadfloat_ros.bridge import protocol as p
 
-FIRMWARE = Path(__file__).resolve().parent.parent / 'firmware' / 'teensy'
-SOURCES = (
-    'host/board_model.cpp',
-    'core/firmware.cpp',
-    'core/sensors.cpp',
-    'protocol/protocol.cpp',
-)
 IMU, FRONT, LEFT = 0, 1, 2
 
 
 @pytest.fixture(scope='module')
 def board(tmp_path_factory):
     """The board model, built with g++ into the test's tmp dir."""
-    gxx = shutil.which('g++')
-    if gxx is None:
-        pytest.skip('g++ not found: the firmware cannot be built for the host')
-    exe = tmp_path_factory.mktemp('board_model') / 'board_model'
-    subprocess.run(
-        [gxx, '-std=c++17', '-O2', '-Wall', '-Wextra', '-Werror',
-         '-I', str(FIRMWARE / 'protocol'), '-I', str(FIRMWARE / 'core'),
-         *[str(FIRMWARE / s) for s in SOURCES], '-o', str(exe)],
-        check=True,
-        timeout=180,
-    )  # fmt: skip
-
-    def run(script: list[str], *options: str) -> Run:
-        out = subprocess.run(
-            [str(exe), *options],
-            input='\n'.join(script) + '\n',
-            text=True,
-            capture_output=True,
-            check=True,
-            timeout=120,
-        )
-        return Run.parse(out.stdout)
-
-    return run
-
-
-@dataclass
-class Run:
-    """What the firmware sent (decoded), the ESC changes and the model's counters."""
-
-    frames: list[tuple[int, p.Message]] = field(default_factory=list)
-    stats: list[dict[str, int]] = field(default_factory=list)
-    errors: int = 0
-
-    @classmethod
-    def parse(cls, stdout: str) -> Run:
-        run = cls()
-        dec = p.FrameDecoder()
-        for line in stdout.splitlines():
-            if line.startswith('tx '):
-                _, t, hex_ = line.split()
-                for item in dec.feed(bytes.fromhex(hex_)):
-                    assert isinstance(item, p.Frame), item
-                    run.frames.append((int(t), item.message))
-            elif line.startswith('stats '):
-                run.stats.append({k: int(v) for k, v in (t.split('=') for t in line.split()[1:])})
-            elif line.startswith('error'):
-                raise AssertionError(line)
-        return run
-
-    def of(self, cls: type, after_us: int = 0, before_us: int = 2**63) -> list:
-        return [m for t, m in self.frames if isinstance(m, cls) and after_us <= t < before_us]
-
-    def status(self, after_us: int = 0, before_us: int = 2**63) -> list[p.SensorStatus]:
-        return self.of(p.SensorStatus, after_us, before_us)
-
-    def last_fault(self, before_us: int = 2**63) -> p.Fault:
-        return self.of(p.Fault, 0, before_us)[-1]
-
-
-MS = 1000
-S = 1_000_000
+    return build_board(tmp_path_factory.mktemp('board_model'))
 
 
 def test_every_sensor_starts_and_the_bus_runs_at_400_khz(board):

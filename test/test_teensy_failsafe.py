@@ -31,7 +31,9 @@ import pytest
 from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.emulator import build_firmware, open_pty
 from quadfloat_ros.bridge.firmware_build import FIRMWARE_DIR
-from quadfloat_ros.bridge.link import Link
+from quadfloat_ros.bridge.link import Link, LinkParams
+from quadfloat_ros.bridge.thrust_curve import curve_message, sensor_config_message  # H2
+from quadfloat_ros.params.schema import load_config
 
 pytestmark = pytest.mark.skipif(
     shutil.which('g++') is None,
@@ -45,6 +47,16 @@ STOP = [1000, 1000, 1000, 1000]
 @pytest.fixture(scope='module')
 def exe(tmp_path_factory) -> Path:
     return build_firmware(tmp_path_factory.mktemp('firmware'))
+
+
+def handshake_params() -> LinkParams:
+    """What the bridge sends after its HELLO (H2: the thrust curve the firmware needs
+    before it arms, and the fusion mode), from the default configuration."""
+    t = load_config().teensy
+    return LinkParams(
+        thrust_curve=curve_message(t.thrust_curve_pulse_us, t.thrust_curve_thrust_n),
+        sensor_config=sensor_config_message(t.imu_fusion),
+    )
 
 
 class SilentLink(Link):
@@ -73,7 +85,7 @@ class Rig:
         self._lock = threading.Lock()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
-        self.link = link or Link()
+        self.link = link or Link(handshake_params())
         self.frames: list[p.Message] = []
         self.hello = hello
         self.raw_seq = 0
@@ -443,7 +455,7 @@ def test_the_protocol_1_transmit_path_loses_frames_in_the_same_model(rig, ranger
 
 def test_a_changed_arming_state_is_resent_until_acknowledged(rig):
     acked = run_traffic(rig, 2.0)
-    silent = rig('--nominal-sensors', link=SilentLink())
+    silent = rig('--nominal-sensors', link=SilentLink(handshake_params()))
     assert silent.pump(5.0, lambda: silent.link.up)
     silent.pump(0.3, thrusts=ZERO, armed=False)
     end = time.monotonic() + 2.0

@@ -87,6 +87,10 @@ class LinkParams:
     clock_bin_s: float = 0.5
     host_version: tuple[int, int, int] = (0, 1, 0)
     host_id: int = 0
+    # ---- H2: sent after every host HELLO (the firmware refuses to arm without a curve) ----
+    thrust_curve: p.ThrustCurve | None = None
+    sensor_config: p.SensorConfig | None = None
+    # ---- end H2 ----
 
 
 @dataclass(frozen=True)
@@ -439,9 +443,15 @@ class Link:
     def _hello(self, now_ns: int) -> bytes:
         self._next_hello_ns = now_ns + int(self.params.hello_period_s * NS_PER_S)
         major, minor, patch = self.params.host_version
-        return self._send(
+        out = self._send(
             p.Hello(p.PROTOCOL_VERSION, major, minor, patch, self.params.host_id, 0, *self._ack())
         )
+        # H2: the handshake's configuration follows each HELLO (a Teensy that restarted
+        # gets it again with the HELLO that answers its own).
+        for extra in (self.params.thrust_curve, self.params.sensor_config):
+            if extra is not None:
+                out += self._send(extra)
+        return out
 
     def _send(self, message: p.Message) -> bytes:
         data = p.encode(message, self._tx_seq)

@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""``quadfloat teensy``: the Teensy without hardware (``emulate``) and firmware builds.
+"""``quadfloat teensy``: the Teensy without hardware (``emulate``), builds, bring-up tools.
 
 ``quadfloat teensy emulate`` builds the host firmware (``firmware/teensy/``, g++; without
 g++ it fails, saying so: the firmware's rules exist only in C++), runs it on a
@@ -8,6 +8,9 @@ pseudo-terminal wired to the plant model (:class:`~quadfloat_ros.bridge.
 emulator.Emulator`), prints the device path for ``teensy.port`` (or ``quadfloat sim
 --bridge DEVICE``), and at the end (Ctrl-C, SIGTERM or ``--duration``) writes the
 ground truth and both sides' counters as JSON (``--stats FILE``).
+
+Bring-up (issue 18): ``quadfloat teensy fit-curve STAND.csv [--write CONFIG]`` fits the
+thrust curve (:mod:`quadfloat_ros.bridge.thrust_curve`).
 """
 
 from __future__ import annotations
@@ -87,6 +90,36 @@ def _cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---- H2: bring-up ----
+def _cmd_fit_curve(args: argparse.Namespace) -> int:
+    from quadfloat_ros.bridge.thrust_curve import (
+        CurveError,
+        fit_thrust_curve,
+        read_stand_csv,
+        write_curve,
+    )
+
+    try:
+        fit = fit_thrust_curve(*read_stand_csv(args.csv))
+    except (CurveError, OSError) as exc:
+        print(f'quadfloat teensy fit-curve: {exc}', file=sys.stderr)
+        return 2
+    print(f'{fit.readings} readings, table RMS error {fit.rms_n * 1000:.1f} mN')
+    print('thrust_curve_pulse_us: [' + ', '.join(f'{u:.1f}' for u in fit.pulse_us) + ']')
+    print('thrust_curve_thrust_n: [' + ', '.join(f'{t:.3f}' for t in fit.thrust_n) + ']')
+    if args.write is not None:
+        try:
+            write_curve(args.write, fit)
+        except (CurveError, OSError) as exc:
+            print(f'quadfloat teensy fit-curve: {exc}', file=sys.stderr)
+            return 2
+        print(f'written to {args.write} (teensy section): the bridge sends it at the handshake')
+    return 0
+
+
+# ---- end H2 ----
+
+
 def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
     """Add ``quadfloat teensy emulate|build`` to the ``quadfloat`` parser."""
     p = sub.add_parser(
@@ -146,3 +179,22 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
     )
     b.add_argument('--out', type=Path, default=None, metavar='DIR', help='output directory')
     b.set_defaults(func=_cmd_build)
+    # ---- H2: bring-up ----
+    f = verbs.add_parser(
+        'fit-curve',
+        help='fit the thrust curve to thrust-stand readings (CSV) and write it to a config',
+        description='Fit a monotonic 11-point thrust curve (N at ESC pulse us) to thrust-'
+        'stand readings: a CSV with pulse_us and thrust_n (or thrust_g) columns, one row a '
+        'reading. Prints the table; --write puts it in a configuration file, whose '
+        'teensy_bridge sends it to the Teensy at every handshake.',
+    )
+    f.add_argument('csv', type=Path, help='thrust-stand readings (pulse_us, thrust_n|thrust_g)')
+    f.add_argument(
+        '--write',
+        type=Path,
+        default=None,
+        metavar='CONFIG',
+        help='replace teensy.thrust_curve_* in this YAML file (comments kept; validated)',
+    )
+    f.set_defaults(func=_cmd_fit_curve)
+    # ---- end H2 ----

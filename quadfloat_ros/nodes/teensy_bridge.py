@@ -68,6 +68,7 @@ from quadfloat_ros.bridge.link import (
     LinkState,
     range_value,
 )
+from quadfloat_ros.bridge.thrust_curve import curve_message, sensor_config_message  # H2
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.ros import messages, qos
@@ -143,6 +144,9 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
                 link_timeout_s=t.link_timeout_s,
                 clock_window_s=t.clock_window_s,
                 clock_bin_s=t.clock_bin_s,
+                # H2: the thrust curve and the BNO055 fusion mode, at every handshake
+                thrust_curve=curve_message(t.thrust_curve_pulse_us, t.thrust_curve_thrust_n),
+                sensor_config=sensor_config_message(t.imu_fusion),
             )
         )
         self._lock = threading.Lock()  # the link and the port: reader thread + callbacks

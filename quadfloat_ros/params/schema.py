@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 import dataclasses
 from dataclasses import dataclass
+import itertools
 from pathlib import Path
 import re
 from typing import Any
@@ -234,6 +235,53 @@ class TeensyParams:
         min=0.01,
         doc='bin of which the least-delayed sample enters the clock fit',
     )
+    # ---- H2: sent to the Teensy at the handshake (THRUST_CURVE, SENSOR_CONFIG) ----
+    thrust_curve_pulse_us: tuple[float, ...] = param(
+        [1000.0, 1100.0, 1200.0, 1300.0, 1400.0, 1500.0, 1600.0, 1700.0, 1800.0, 1900.0, 2000.0],
+        unit='us',
+        min=1000.0,
+        max=2000.0,
+        length=11,
+        doc='ESC pulse of each thrust-curve point: whole us, strictly increasing from 1000 '
+        '(stop); from `quadfloat teensy fit-curve` (docs/teensy_protocol.md 3.3)',
+    )
+    thrust_curve_thrust_n: tuple[float, ...] = param(
+        [0.0, 0.08, 0.32, 0.72, 1.28, 2.0, 2.88, 3.92, 5.12, 6.48, 8.0],
+        unit='N',
+        min=0.0,
+        max=65.535,
+        length=11,
+        doc='static thrust of one motor at each pulse above: strictly increasing from 0; '
+        'the default is the model T = 8 N x^2 (x the throttle), not a measurement',
+    )
+    imu_fusion: str = param(
+        'ndof',
+        unit='-',
+        choices=('ndof', 'imuplus'),
+        doc='BNO055 fusion mode the Teensy is told to use: ndof (with the magnetometer) or '
+        'imuplus (gyro + accelerometer: no magnetometer near ESC currents and steel)',
+    )
+
+    def __post_init__(self) -> None:
+        pulses, thrusts = self.thrust_curve_pulse_us, self.thrust_curve_thrust_n
+        key = 'teensy.thrust_curve_pulse_us'
+        _rule(all(u == int(u) for u in pulses), key, pulses, 'must be whole microseconds')
+        _rule(pulses[0] == 1000.0, key, pulses, 'must start at 1000 us (the stop pulse)')
+        _rule(
+            all(b > a for a, b in itertools.pairwise(pulses)),
+            key,
+            pulses,
+            'must increase strictly',
+        )
+        key = 'teensy.thrust_curve_thrust_n'
+        _rule(thrusts[0] == 0.0, key, thrusts, 'must start at 0 N (the stop pulse)')
+        # 1 mN apart at least: the wire's resolution (mN), so the firmware sees them
+        # increase (compared in whole mN, as the firmware does).
+        mn = [round(v * 1000.0) for v in thrusts]
+        rising = all(b > a for a, b in itertools.pairwise(mn))
+        _rule(rising, key, thrusts, 'must increase strictly, by 1 mN at least between points')
+
+    # ---- end H2 ----
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -123,8 +123,24 @@ float ThrustCurve::thrust_for(uint16_t pulse) const {
   return thrust_n[kPoints - 1];
 }
 
+// ---- H2 ----
+bool curve_from_message(const proto::ThrustCurveMsg& m, ThrustCurve* out) {
+  if (m.thrust_mn[0] != 0 || m.pulse_us[0] != kEscStopUs) return false;
+  for (int i = 1; i < ThrustCurve::kPoints; ++i) {
+    if (m.thrust_mn[i] <= m.thrust_mn[i - 1] || m.pulse_us[i] <= m.pulse_us[i - 1]) return false;
+  }
+  if (m.pulse_us[ThrustCurve::kPoints - 1] > kEscMaxUs) return false;
+  for (int i = 0; i < ThrustCurve::kPoints; ++i) {
+    out->thrust_n[i] = static_cast<float>(proto::mn_si(m.thrust_mn[i]));
+    out->pulse_us[i] = m.pulse_us[i];
+  }
+  return true;
+}
+// ---- end H2 ----
+
 Firmware::Firmware(Hardware& hw, const Config& config)
-    : hw_(hw), config_(config), sensors_(hw, config.sensors) {}
+    : hw_(hw), config_(config), sensors_(hw, config.sensors),
+      curve_valid_(!config.require_host_curve) {}
 
 void Firmware::begin() {
   const uint32_t now = hw_.micros();
@@ -301,7 +317,9 @@ void Firmware::on_command(const proto::MotorCommand& cmd, uint32_t now) {
   }
   if (armed_) return;
   // An arming request: only unlatched, with the ESCs ready, and at zero thrust.
-  const bool ok = !latched_ && esc_power_.ready() && zero;
+  // H2: and with a thrust curve from the host (NO_THRUST_CURVE says when there is none).
+  const bool ok = !latched_ && esc_power_.ready() && zero && curve_valid_;
+  if (!curve_valid_) ++counters_.arming_refused_no_curve;
   set_flag(proto::kArmThrustNotZero, !zero);
   if (!ok) {
     ++counters_.arm_refused;
@@ -341,6 +359,9 @@ void Firmware::on_frame(const proto::Frame& frame, uint32_t now) {
       break;
     case proto::MsgType::kSensorConfig:  // H2
       sensors_.set_fusion(frame.sensor_config.fusion, now);
+      break;
+    case proto::MsgType::kThrustCurve:  // H2
+      on_curve(frame.curve);
       break;
     default:
       break;
@@ -474,6 +495,20 @@ void Firmware::poll_sensors() {
     ++counters_.lidar_samples;
   }
   flags_ = (flags_ & ~SensorMonitor::kFlags) | sensors_.flags();
+  set_flag(proto::kNoThrustCurve, !curve_valid_);
+}
+
+void Firmware::on_curve(const proto::ThrustCurveMsg& m) {
+  ThrustCurve c;
+  // Never while armed: the thrust of the pulses being sent would jump.
+  if (armed_ || !curve_from_message(m, &c)) {
+    ++counters_.curves_rejected;
+    return;
+  }
+  config_.curve = c;
+  curve_id_ = m.curve_id;
+  curve_valid_ = true;
+  ++counters_.curves_accepted;
 }
 
 void Firmware::send_sensor_status(uint32_t now) {

@@ -147,6 +147,11 @@ struct ThrustCurve {
   float max_thrust_n() const { return thrust_n[kPoints - 1]; }
 };
 ThrustCurve default_thrust_curve();
+// ---- H2: the curve the host sends at the handshake (THRUST_CURVE) ----
+// `m` as a curve, if it is one: (0 N, kEscStopUs) first, thrust and pulse strictly
+// increasing, the last pulse <= kEscMaxUs. False (and *out untouched) otherwise.
+bool curve_from_message(const proto::ThrustCurveMsg& m, ThrustCurve* out);
+// ---- end H2 ----
 
 struct Config {
   uint32_t command_timeout_us = 100000;   // watchdog: no valid command for this -> stop
@@ -171,6 +176,9 @@ struct Config {
   // ---- H2: sensors and loop timing ----
   SensorTiming sensors;
   uint32_t sensor_status_period_us = 1000000;  // SENSOR_STATUS at 1 Hz and on each change
+  // No arming until the host has sent a valid THRUST_CURVE (the compiled-in `curve` is
+  // the model's, not the motors'): NO_THRUST_CURVE meanwhile.
+  bool require_host_curve = true;
   // ---- end H2 ----
 };
 
@@ -185,6 +193,9 @@ struct Counters {
   uint32_t arm_refused = 0;      // armed = 1 refused (latched, ESC not ready, thrust, host)
   uint32_t loop_overruns = 0, max_pass_us = 0;
   uint32_t arming_frames = 0, fault_frames = 0;   // attempted, queued or not
+  // ---- H2 ----
+  uint32_t curves_accepted = 0, curves_rejected = 0, arming_refused_no_curve = 0;
+  // ---- end H2 ----
 };
 
 class Firmware {
@@ -204,6 +215,9 @@ class Firmware {
   const Counters& counters() const { return counters_; }
   const proto::DecoderStats& rx_stats() const { return decoder_.stats(); }
   const SensorMonitor& sensors() const { return sensors_; }  // H2
+  bool curve_valid() const { return curve_valid_; }           // H2
+  uint32_t curve_id() const { return curve_id_; }             // H2
+  const ThrustCurve& curve() const { return config_.curve; }  // H2
 
  private:
   // A report the host must acknowledge (ARMING_STATE, FAULT): the seqs that carried its
@@ -235,6 +249,7 @@ class Firmware {
   // ---- H2 ----
   void poll_sensors();
   void send_sensor_status(uint32_t now);
+  void on_curve(const proto::ThrustCurveMsg& m);
   // ---- end H2 ----
 
   Hardware& hw_;
@@ -268,6 +283,8 @@ class Firmware {
   SensorMonitor sensors_;
   uint32_t next_sensor_status_ = 0;
   uint32_t window_max_us_ = 0;      // longest pass since the last SENSOR_STATUS
+  bool curve_valid_ = false;
+  uint32_t curve_id_ = 0;
   // ---- end H2 ----
 };
 

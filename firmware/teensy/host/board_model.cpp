@@ -301,6 +301,11 @@ class Board : public qf::fw::Hardware {
     return n;
   }
   size_t serial_room() override { return 4096; }  // the host always reads here
+  // The ESC power (a charged 4S battery from boot): the firmware's ESC readiness.
+  bool read_battery_mv(uint16_t* mv) override {
+    *mv = 16000;
+    return true;
+  }
   void serial_write(const uint8_t* buf, size_t len) override {
     std::printf("tx %u ", micros());
     for (size_t i = 0; i < len; ++i) std::printf("%02x", buf[i]);

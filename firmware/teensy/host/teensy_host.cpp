@@ -488,7 +488,7 @@ void print_stats(const qf::fw::Firmware& fw, HostHardware& hw, uint32_t boots) {
       "arm_refused=%u arming_frames=%u fault_frames=%u loop_overruns=%u max_pass_us=%u flags=%u armed=%d latched=%d "
       "esc_ready=%d reset_cause=%u usb_packets=%u usb_frames=%u usb_lost=%u usb_hello=%u "
       "usb_heartbeat=%u usb_imu=%u usb_lidar=%u usb_arming=%u usb_fault=%u usb_battery=%u "
-      "imu_latency_p50_us=%u imu_latency_p99_us=%u imu_latency_max_us=%u\n",
+      "imu_latency_p50_us=%u imu_latency_p99_us=%u imu_latency_max_us=%u",
       boots, c.commands_valid, c.commands_ignored, c.commands_clamped, c.watchdog_trips,
       c.host_hellos, c.frames_sent, c.imu_samples, c.lidar_samples, s.frames, s.crc_errors,
       s.resyncs, c.tx_dropped, c.resends, c.acks, c.arm_refused, c.arming_frames, c.fault_frames, c.loop_overruns,
@@ -497,6 +497,11 @@ void print_stats(const qf::fw::Firmware& fw, HostHardware& hw, uint32_t boots) {
       n(T::kHello), n(T::kHeartbeat), n(T::kImu), n(T::kLidar), n(T::kArmingState),
       n(T::kFault), n(T::kBattery), percentile(u.imu_latency_us, 0.5),
       percentile(u.imu_latency_us, 0.99), percentile(u.imu_latency_us, 1.0));
+  // H2: the host's thrust curve
+  std::printf(" curve_valid=%d curves_accepted=%u curves_rejected=%u "
+              "arming_refused_no_curve=%u\n",
+              fw.curve_valid() ? 1 : 0, c.curves_accepted, c.curves_rejected,
+              c.arming_refused_no_curve);
 }
 
 }  // namespace
@@ -560,9 +565,9 @@ int main(int argc, char** argv) {
     uint16_t esc[4];
     if (hw.take_esc_change(esc)) {
       std::printf("esc %u %u %u %u %u %.6f %.6f %.6f %.6f %d\n", hw.raw_micros(), esc[0], esc[1],
-                  esc[2], esc[3], config.curve.thrust_for(esc[0]),
-                  config.curve.thrust_for(esc[1]), config.curve.thrust_for(esc[2]),
-                  config.curve.thrust_for(esc[3]), fw->armed() ? 1 : 0);
+                  esc[2], esc[3], fw->curve().thrust_for(esc[0]),  // H2: the host's curve
+                  fw->curve().thrust_for(esc[1]), fw->curve().thrust_for(esc[2]),
+                  fw->curve().thrust_for(esc[3]), fw->armed() ? 1 : 0);
     }
   };
   hw.on_esc_now = [&]() {
@@ -596,7 +601,7 @@ int main(int argc, char** argv) {
     if (n == 0) running = false;  // the plant side went away
     size_t nl;
     while ((nl = pending.find('\n')) != std::string::npos) {
-      if (!handle_line(pending.substr(0, nl), hw, config.curve, &reset, &stats)) running = false;
+      if (!handle_line(pending.substr(0, nl), hw, fw->curve(), &reset, &stats)) running = false;  // H2
       pending.erase(0, nl + 1);
     }
     if (reset) reboot(qf::proto::kResetPin);
