@@ -26,6 +26,7 @@ SOURCES = (
     'host/board_model.cpp',
     'core/firmware.cpp',
     'core/sensors.cpp',
+    'core/bringup.cpp',
     'protocol/protocol.cpp',
 )
 MS = 1000

@@ -54,9 +54,15 @@ SOURCES = (
     'host/teensy_host.cpp',
     'core/firmware.cpp',
     'core/sensors.cpp',  # H2
+    'core/bringup.cpp',  # H2
     'protocol/protocol.cpp',
 )
-HEADERS = ('core/firmware.hpp', 'core/sensors.hpp', 'protocol/protocol.hpp')
+HEADERS = (
+    'core/firmware.hpp',
+    'core/sensors.hpp',  # H2
+    'core/bringup.hpp',  # H2
+    'protocol/protocol.hpp',
+)
 # The calibration byte of a fully calibrated BNO055 (sys, gyr, acc, mag all 3).
 CALIBRATED = 0xFF
 

@@ -188,6 +188,10 @@ class Link:
         self._arm_requested = False
         self._arm_fresh = False
         self._arm_released = False
+        # ---- H2: the Teensy's sensor health and bring-up state (last frame of each) ----
+        self.teensy_sensors: p.SensorStatus | None = None
+        self.teensy_bringup: p.BringupStatus | None = None
+        # ---- end H2 ----
         self.counters: dict[str, int] = dict.fromkeys(
             (
                 'opens',
@@ -289,6 +293,12 @@ class Link:
         elif isinstance(msg, p.Fault):
             self._ack_fault_seq = frame.seq
             self._on_fault(msg, now_ns)
+        # ---- H2 ----
+        elif isinstance(msg, p.SensorStatus):
+            self._on_sensor_status(msg)
+        elif isinstance(msg, p.BringupStatus):
+            self.teensy_bringup = msg
+        # ---- end H2 ----
         elif isinstance(msg, (p.ImuSample, p.LidarRanges, p.Battery)):
             if isinstance(msg, p.Battery):
                 self.teensy_battery = msg
@@ -362,6 +372,28 @@ class Link:
                 f'Teensy fault flags: {", ".join(n.lower() for n in names)}',
                 once=False,
             )
+
+    # ---- H2 ----
+    def _on_sensor_status(self, msg: p.SensorStatus) -> None:
+        old = self.teensy_sensors
+        self.teensy_sensors = msg
+        for name, h, was in zip(
+            p.SENSOR_NAMES, msg.sensors, old.sensors if old else (None,) * 3, strict=True
+        ):
+            if was is not None and (was.state, was.cause) == (h.state, h.cause):
+                continue
+            state = p.SensorState(h.state).name.lower() if h.state <= 2 else str(h.state)
+            cause = p.SensorCause(h.cause).name.lower() if h.cause <= 11 else str(h.cause)
+            if was is None and h.state == p.SensorState.UP:
+                continue  # nothing to say about a sensor that is fine from the start
+            self._event(
+                'info' if h.state == p.SensorState.UP else 'warning',
+                'sensor',
+                f'Teensy {name}: {state}' + ('' if h.cause == 0 else f' ({cause})'),
+                once=False,
+            )
+
+    # ---- end H2 ----
 
     # ------------------------------------------------------------------ out
     def poll(self, now_ns: int) -> bytes:
@@ -452,6 +484,10 @@ class Link:
             if extra is not None:
                 out += self._send(extra)
         return out
+
+    def send(self, message: p.Message) -> bytes:
+        """Any message with the session's next sequence number (H2: bring-up frames)."""
+        return self._send(message)
 
     def _send(self, message: p.Message) -> bytes:
         data = p.encode(message, self._tx_seq)

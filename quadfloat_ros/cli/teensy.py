@@ -10,7 +10,9 @@ emulator.Emulator`), prints the device path for ``teensy.port`` (or ``quadfloat 
 ground truth and both sides' counters as JSON (``--stats FILE``).
 
 Bring-up (issue 18): ``quadfloat teensy fit-curve STAND.csv [--write CONFIG]`` fits the
-thrust curve (:mod:`quadfloat_ros.bridge.thrust_curve`).
+thrust curve (:mod:`quadfloat_ros.bridge.thrust_curve`); ``motor-test`` and
+``esc-calibrate`` run the firmware's guarded bring-up modes over the serial port
+(:mod:`quadfloat_ros.bridge.bringup`; pyserial is the shell).
 """
 
 from __future__ import annotations
@@ -22,6 +24,14 @@ from pathlib import Path
 import signal
 import sys
 import threading
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from quadfloat_ros.bridge import protocol as p
+    from quadfloat_ros.bridge.bringup import BringupSession
+    from quadfloat_ros.bridge.link import Link
 
 
 def _cmd_emulate(args: argparse.Namespace) -> int:
@@ -117,6 +127,174 @@ def _cmd_fit_curve(args: argparse.Namespace) -> int:
     return 0
 
 
+PROPS_OFF = (
+    'this spins a motor: take every propeller off, keep hands and cables clear, then add '
+    '--props-off'
+)
+
+
+def _link_for(config_path: Path | None) -> tuple[Link, str]:
+    """A Link with the configuration's handshake (thrust curve, fusion) and its port."""
+    from quadfloat_ros.bridge.link import Link, LinkParams
+    from quadfloat_ros.bridge.thrust_curve import curve_message, sensor_config_message
+    from quadfloat_ros.params.schema import load_config
+
+    t = load_config(config_path).teensy
+    params = LinkParams(
+        hello_period_s=t.hello_period_s,
+        heartbeat_period_s=t.heartbeat_period_s,
+        link_timeout_s=t.link_timeout_s,
+        thrust_curve=curve_message(t.thrust_curve_pulse_us, t.thrust_curve_thrust_n),
+        sensor_config=sensor_config_message(t.imu_fusion),
+    )
+    return Link(params), t.port
+
+
+def _serve(
+    port_path: str,
+    session: BringupSession,
+    limit_s: float,
+    tick: Callable[[int], None] | None = None,
+) -> None:
+    """Run ``session`` (a BringupSession) on the serial port until it has finished, the
+    time limit, or Ctrl-C; always end with its stop request."""
+    import select
+    import time
+
+    import serial
+
+    port = serial.Serial(port_path, 115200, timeout=0, write_timeout=0.5)
+    try:
+        port.reset_input_buffer()
+        port.write(session.start(time.time_ns()))
+        end = time.monotonic() + limit_s
+        shown = 0
+        try:
+            while not session.finished and time.monotonic() < end:
+                select.select([port.fileno()], [], [], 0.01)  # data, or 10 ms
+                now = time.time_ns()
+                if tick is not None:
+                    tick(now)
+                port.write(session.step(port.read(4096), now))
+                for st in session.statuses[shown:]:
+                    print(f'  teensy: {_describe(st)}', flush=True)
+                shown = len(session.statuses)
+        except KeyboardInterrupt:
+            session.error = 'interrupted (Ctrl-C): stop sent'
+    finally:
+        for _ in range(3):
+            port.write(session.stop())
+        port.flush()
+        port.close()
+
+
+def _describe(st: p.BringupStatus) -> str:
+    from quadfloat_ros.bridge import protocol as p
+
+    mode = p.BringupMode(st.mode).name.lower() if st.mode <= 3 else str(st.mode)
+    result = p.BringupResult(st.result).name.lower() if st.result <= 8 else str(st.result)
+    where = f'motor {st.motor}' if st.motor else 'all ESCs'
+    if st.mode == p.BringupMode.IDLE:
+        return f'idle: {result}'
+    return f'{mode}: {where} at {st.pulse_us} us, {st.remaining_ms / 1000:.1f} s left ({result})'
+
+
+def _cmd_motor_test(args: argparse.Namespace) -> int:
+    from quadfloat_ros.bridge import protocol as p
+    from quadfloat_ros.bridge.bringup import BringupError, BringupSession, motor_test_request
+
+    if not args.props_off:
+        print(f'quadfloat teensy motor-test: {PROPS_OFF}', file=sys.stderr)
+        return 2
+    try:
+        request = motor_test_request(
+            args.motor, args.duration_s, args.limit_n, args.pulse_us, args.thrust_n
+        )
+    except BringupError as exc:
+        print(f'quadfloat teensy motor-test: {exc}', file=sys.stderr)
+        return 2
+    link, port = _link_for(args.config)
+    port = args.port or port
+    what = f'{args.pulse_us} us' if args.pulse_us is not None else f'{args.thrust_n} N'
+    print(f'motor test: motor {args.motor} at {what} for {args.duration_s} s on {port} '
+          f'(props-off limit {args.limit_n} N)', flush=True)  # fmt: skip
+    session = BringupSession(link, request)
+    _serve(port, session, args.duration_s + 5.0)
+    if session.error or session.result != p.BringupResult.DONE:
+        why = session.error or (
+            p.BringupResult(session.result).name.lower()
+            if session.result is not None
+            else 'no answer from the Teensy'
+        )
+        print(f'quadfloat teensy motor-test: not completed: {why}', file=sys.stderr)
+        return 1
+    print('motor test done: motor stopped', flush=True)
+    return 0
+
+
+def _cmd_esc_calibrate(args: argparse.Namespace) -> int:
+    import threading
+
+    from quadfloat_ros.bridge import protocol as p
+    from quadfloat_ros.bridge.bringup import BringupSession, esc_calibration_request
+
+    if not (args.props_off and args.esc_power_off):
+        print(
+            'quadfloat teensy esc-calibrate: every ESC goes to FULL throttle: take every '
+            'propeller off, disconnect the ESC power (battery), then add --props-off '
+            '--esc-power-off',
+            file=sys.stderr,
+        )
+        return 2
+    link, port = _link_for(args.config)
+    port = args.port or port
+    session = BringupSession(link, esc_calibration_request(1))
+    go = threading.Event()
+    if args.auto_s is None:
+        print(
+            'ESC calibration, step 1: every ESC output at 2000 us. Now connect the ESC '
+            'power; when the ESCs have beeped the top of the range, press Enter.',
+            flush=True,
+        )
+
+        def wait_enter() -> None:
+            sys.stdin.readline()
+            go.set()
+
+        threading.Thread(target=wait_enter, daemon=True).start()
+    state = {'stage': 1, 'high_at': 0}
+
+    def tick(now: int) -> None:
+        # Step 2 only once the Teensy says the 2000 us stage runs (the link may take a
+        # moment to come up), and after Enter or --auto-s from then.
+        if state['stage'] != 1:
+            return
+        if not state['high_at']:
+            if any(
+                st.mode == p.BringupMode.ESC_HIGH and st.result == p.BringupResult.RUNNING
+                for st in session.statuses
+            ):
+                state['high_at'] = now
+            return
+        auto = args.auto_s is not None and now - state['high_at'] > args.auto_s * 1e9
+        if go.is_set() or auto:
+            state['stage'] = 2
+            print('ESC calibration, step 2: every ESC output at 1000 us (4 s).', flush=True)
+            session.request(esc_calibration_request(2), now)
+
+    _serve(port, session, 30.0, tick)
+    if session.error or session.result != p.BringupResult.DONE:
+        why = session.error or (
+            p.BringupResult(session.result).name.lower()
+            if session.result is not None
+            else 'no answer from the Teensy'
+        )
+        print(f'quadfloat teensy esc-calibrate: not completed: {why}', file=sys.stderr)
+        return 1
+    print('ESC calibration done: the ESCs store 1000..2000 us (listen for their tones)')
+    return 0
+
+
 # ---- end H2 ----
 
 
@@ -197,4 +375,46 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
         help='replace teensy.thrust_curve_* in this YAML file (comments kept; validated)',
     )
     f.set_defaults(func=_cmd_fit_curve)
+    m = verbs.add_parser(
+        'motor-test',
+        help='spin ONE motor with the props off (a pulse or a thrust, for a few seconds)',
+        description='Props-off motor test: the Teensy drives one ESC at a pulse (us) or a '
+        'thrust (N, through the thrust curve) for a duration, only while disarmed, never '
+        'above the props-off limit (and its own 4 N cap) nor longer than 5 s, and stops '
+        'within 0.3 s if this command stops (Ctrl-C, a lost link).',
+    )
+    m.add_argument('--motor', type=int, required=True, help='1..4 (README numbering)')
+    what = m.add_mutually_exclusive_group(required=True)
+    what.add_argument('--pulse-us', type=int, default=None, help='ESC pulse, 1000..2000 us')
+    what.add_argument('--thrust-n', type=float, default=None, help='thrust (N), via the curve')
+    m.add_argument('--duration-s', type=float, default=2.0, help='how long (<= 5 s; default 2)')
+    m.add_argument(
+        '--limit-n', type=float, default=1.0, help='props-off thrust limit (N, <= 4; default 1)'
+    )
+    m.add_argument('--props-off', action='store_true', help='confirm: every propeller is off')
+    m.add_argument('--port', default=None, help='serial device (default: teensy.port)')
+    m.add_argument('--config', type=Path, default=None, help='configuration file')
+    m.set_defaults(func=_cmd_motor_test)
+    c = verbs.add_parser(
+        'esc-calibrate',
+        help='teach the ESCs the 1000..2000 us range (props off, ESC power off at start)',
+        description='ESC throttle-range calibration: every ESC output at 2000 us; connect '
+        'the ESC power, wait for the tones, press Enter; every output at 1000 us for 4 s. '
+        'The Teensy refuses it while armed, ends the 2000 us stage after 20 s by itself, '
+        'and stops within 0.3 s if this command stops.',
+    )
+    c.add_argument('--props-off', action='store_true', help='confirm: every propeller is off')
+    c.add_argument(
+        '--esc-power-off', action='store_true', help='confirm: the ESC power is disconnected'
+    )
+    c.add_argument(
+        '--auto-s',
+        type=float,
+        default=None,
+        metavar='S',
+        help='go to the 1000 us stage after S seconds instead of waiting for Enter',
+    )
+    c.add_argument('--port', default=None, help='serial device (default: teensy.port)')
+    c.add_argument('--config', type=Path, default=None, help='configuration file')
+    c.set_defaults(func=_cmd_esc_calibrate)
     # ---- end H2 ----

@@ -140,7 +140,7 @@ bool curve_from_message(const proto::ThrustCurveMsg& m, ThrustCurve* out) {
 
 Firmware::Firmware(Hardware& hw, const Config& config)
     : hw_(hw), config_(config), sensors_(hw, config.sensors),
-      curve_valid_(!config.require_host_curve) {}
+      curve_valid_(!config.require_host_curve), bringup_(config.bringup) {}
 
 void Firmware::begin() {
   const uint32_t now = hw_.micros();
@@ -316,6 +316,7 @@ void Firmware::on_command(const proto::MotorCommand& cmd, uint32_t now) {
     return;
   }
   if (armed_) return;
+  bringup_.on_arm_request(now);  // H2: a request to arm ends any bring-up mode
   // An arming request: only unlatched, with the ESCs ready, and at zero thrust.
   // H2: and with a thrust curve from the host (NO_THRUST_CURVE says when there is none).
   const bool ok = !latched_ && esc_power_.ready() && zero && curve_valid_;
@@ -363,6 +364,12 @@ void Firmware::on_frame(const proto::Frame& frame, uint32_t now) {
     case proto::MsgType::kThrustCurve:  // H2
       on_curve(frame.curve);
       break;
+    case proto::MsgType::kMotorTest:  // H2
+      bringup_.on_motor_test(frame.motor_test, armed_, esc_power_.ready(), config_.curve, now);
+      break;
+    case proto::MsgType::kEscCalibration:  // H2
+      bringup_.on_esc_calibration(frame.esc_cal, armed_, now);
+      break;
     default:
       break;
   }
@@ -382,6 +389,8 @@ void Firmware::apply_outputs(uint32_t now) {
   for (int i = 0; i < 4; ++i) {
     out[i] = run ? config_.curve.pulse_for(thrust_n_[i]) : kEscStopUs;
   }
+  // H2: a motor test or an ESC calibration (after a valid HELLO only, as all output)
+  if (!run && host_seen_ && bringup_.poll(now)) bringup_.outputs(out);
   bool changed = false;
   for (int i = 0; i < 4; ++i) changed = changed || out[i] != esc_us_[i];
   if (changed) {
@@ -462,6 +471,14 @@ void Firmware::loop() {
   }
   // H2: sensor health on every change and at 1 Hz
   if (sensors_.take_changed() || due(now, next_sensor_status_)) send_sensor_status(now);
+  // H2: bring-up status
+  set_flag(proto::kBringupActive, bringup_.active());
+  if (bringup_.status_due(now)) {
+    proto::Frame f;
+    f.type = proto::MsgType::kBringupStatus;
+    bringup_.status(&f.bringup, now);
+    send(f);
+  }
   drain_tx();
   hw_.watchdog_feed();   // only here: a pass that completed
 }

@@ -13,6 +13,7 @@
 #include <cstdint>
 
 #include "protocol.hpp"
+#include "bringup.hpp"  // H2: motor test, ESC calibration
 #include "sensors.hpp"  // H2: ImuReading, RangeReading, SensorMonitor
 
 namespace qf {
@@ -179,6 +180,7 @@ struct Config {
   // No arming until the host has sent a valid THRUST_CURVE (the compiled-in `curve` is
   // the model's, not the motors'): NO_THRUST_CURVE meanwhile.
   bool require_host_curve = true;
+  BringupLimits bringup;            // motor test / ESC calibration guards
   // ---- end H2 ----
 };
 
@@ -218,6 +220,7 @@ class Firmware {
   bool curve_valid() const { return curve_valid_; }           // H2
   uint32_t curve_id() const { return curve_id_; }             // H2
   const ThrustCurve& curve() const { return config_.curve; }  // H2
+  const Bringup& bringup() const { return bringup_; }         // H2
 
  private:
   // A report the host must acknowledge (ARMING_STATE, FAULT): the seqs that carried its
@@ -285,6 +288,7 @@ class Firmware {
   uint32_t window_max_us_ = 0;      // longest pass since the last SENSOR_STATUS
   bool curve_valid_ = false;
   uint32_t curve_id_ = 0;
+  Bringup bringup_;
   // ---- end H2 ----
 };
 

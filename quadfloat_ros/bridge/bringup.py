@@ -1,0 +1,165 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""Bring-up sessions on the Teensy link: a props-off motor test, the ESC calibration.
+
+The firmware runs them (``firmware/teensy/core/bringup.cpp``) and guards them itself:
+the confirmation word, disarmed only, its own 4 N props-off cap and 5 s limit, a stop
+when the host's requests stop for 300 ms.  The host side here builds and checks the
+request (a clear error naming what is wrong before anything is sent), repeats it at
+10 Hz over a :class:`~quadfloat_ros.bridge.link.Link` (HELLO, thrust curve, heartbeats),
+and says how it ended from the Teensy's BRINGUP_STATUS.  No I/O: ``quadfloat teensy
+motor-test`` / ``esc-calibrate`` (``cli/teensy.py``) hand it bytes and time, as the
+bridge node does with :class:`Link`.  Pure Python; no rclpy, no pyserial.
+"""
+
+from __future__ import annotations
+
+import math
+
+from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.clock import NS_PER_S
+from quadfloat_ros.bridge.link import Link
+
+__all__ = [
+    'BringupError',
+    'motor_test_request',
+    'esc_calibration_request',
+    'BringupSession',
+    'FIRMWARE_LIMIT_N',
+    'MAX_DURATION_S',
+]
+
+FIRMWARE_LIMIT_N = 4.0  # qf::fw::BringupLimits::motor_test_max_mn
+MAX_DURATION_S = 5.0  # qf::fw::BringupLimits::motor_test_max_us
+REPEAT_S = 0.1  # the request's repeat (the firmware stops 0.3 s after the last)
+START_TIMEOUT_S = 3.0  # link up and the Teensy's answer, or give up
+ESC_READY_TIMEOUT_S = 10.0  # a motor test waits this long for ESC_NOT_READY to clear
+
+
+class BringupError(ValueError):
+    """A bring-up request that is not sent; the message names the value and the rule."""
+
+
+def motor_test_request(
+    motor: int,
+    duration_s: float,
+    limit_n: float,
+    pulse_us: int | None = None,
+    thrust_n: float | None = None,
+) -> p.MotorTest:
+    """A MOTOR_TEST for one motor, checked against the firmware's own rules.
+
+    :raises BringupError: a motor not 1..4, neither or both of pulse and thrust, a pulse
+        outside 1000..2000 µs, a thrust above ``limit_n``, a limit above the firmware's
+        4 N, or a duration not in (0, 5] s.
+    """
+    if motor not in (1, 2, 3, 4):
+        raise BringupError(f'motor {motor}: must be 1, 2, 3 or 4 (README numbering)')
+    if (pulse_us is None) == (thrust_n is None):
+        raise BringupError('give either a pulse (us) or a thrust (N), not both or neither')
+    if not (math.isfinite(duration_s) and 0.0 < duration_s <= MAX_DURATION_S):
+        raise BringupError(f'duration {duration_s} s: must be in (0, {MAX_DURATION_S}] s')
+    if not (math.isfinite(limit_n) and 0.0 < limit_n <= FIRMWARE_LIMIT_N):
+        raise BringupError(
+            f'props-off limit {limit_n} N: must be in (0, {FIRMWARE_LIMIT_N}] N '
+            '(the firmware refuses more)'
+        )
+    limit_mn = round(limit_n * 1000)
+    if thrust_n is not None:
+        if not (math.isfinite(thrust_n) and 0.0 <= thrust_n <= limit_n):
+            raise BringupError(f'thrust {thrust_n} N: must be in [0, {limit_n}] N (the limit)')
+        by_thrust, value = True, round(thrust_n * 1000)
+    else:
+        assert pulse_us is not None
+        if not 1000 <= pulse_us <= 2000:
+            raise BringupError(f'pulse {pulse_us} us: must be in 1000..2000 us')
+        by_thrust, value = False, int(pulse_us)
+    return p.MotorTest(
+        motor, by_thrust, value, round(duration_s * 1000), limit_mn, p.BRINGUP_CONFIRM
+    )
+
+
+def esc_calibration_request(stage: int) -> p.EscCalibration:
+    """Stage 1: every ESC at its maximum pulse; 2: at the stop pulse; 0: abort."""
+    if stage not in (0, 1, 2):
+        raise BringupError(f'ESC calibration stage {stage}: must be 0, 1 or 2')
+    return p.EscCalibration(stage, p.BRINGUP_CONFIRM)
+
+
+class BringupSession:
+    """Drives one request over a link until the Teensy says how it ended.
+
+    Call :meth:`start`, then :meth:`step` with the bytes read and the time until
+    :attr:`finished`; write what each returns.  :meth:`request` changes what is repeated
+    (the ESC calibration's next stage); :meth:`stop` sends the stop request.
+    """
+
+    def __init__(self, link: Link, request: p.MotorTest | p.EscCalibration) -> None:
+        self.link = link
+        self._request: p.MotorTest | p.EscCalibration = request
+        self._next_ns = 0
+        self._started_ns = 0
+        self._seen_running = False
+        self.finished = False
+        self.result: int | None = None
+        self.error: str | None = None
+        self.statuses: list[p.BringupStatus] = []
+
+    def start(self, now_ns: int) -> bytes:
+        self._started_ns = now_ns
+        return self.link.open(now_ns)
+
+    def request(self, request: p.MotorTest | p.EscCalibration, now_ns: int) -> None:
+        """Repeat ``request`` from now on (sent at the next :meth:`step`)."""
+        self._request = request
+        self._seen_running = False
+        self._next_ns = now_ns
+
+    def stop(self) -> bytes:
+        """The stop request (motor 0 / stage 0), to send a few times when quitting."""
+        if isinstance(self._request, p.MotorTest):
+            stop: p.MotorTest | p.EscCalibration = p.MotorTest(0, False, 0, 0, 0, 0)
+        else:
+            stop = p.EscCalibration(0, 0)
+        return self.link.send(stop)
+
+    def step(self, chunk: bytes, now_ns: int) -> bytes:
+        """Feed what was read; return what to write (HELLO, heartbeats, the request)."""
+        self.link.receive(chunk, now_ns)
+        out = self.link.poll(now_ns)
+        status = self.link.teensy_bringup
+        if status is not None and (not self.statuses or status != self.statuses[-1]):
+            self.statuses.append(status)
+            if status.result == p.BringupResult.RUNNING:
+                self._seen_running = True
+            elif self._seen_running or status.result not in (
+                p.BringupResult.DONE,
+                p.BringupResult.RUNNING,
+            ):
+                self._finish(status.result)
+        if self.finished:
+            return out
+        if not self.link.up:
+            if now_ns - self._started_ns > START_TIMEOUT_S * NS_PER_S:
+                self.error = f'no link to the Teensy after {START_TIMEOUT_S} s'
+                self.finished = True
+            return out
+        if isinstance(self._request, p.MotorTest) and not self._esc_ready():
+            # The firmware refuses a motor test until its ESCs have power and finished
+            # their start-up: wait for that (the ESC calibration needs no ready ESC).
+            if now_ns - self._started_ns > ESC_READY_TIMEOUT_S * NS_PER_S:
+                self.error = f'the ESCs are not ready after {ESC_READY_TIMEOUT_S} s (ESC power?)'
+                self.finished = True
+            return out
+        if now_ns >= self._next_ns:
+            self._next_ns = now_ns + int(REPEAT_S * NS_PER_S)
+            out += self.link.send(self._request)
+        return out
+
+    def _esc_ready(self) -> bool:
+        fault = self.link.teensy_fault
+        return fault is not None and not fault.flags & p.FaultFlag.ESC_NOT_READY
+
+    def _finish(self, result: int) -> None:
+        self.result = result
+        self.finished = True
