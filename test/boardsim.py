@@ -27,6 +27,7 @@ SOURCES = (
     'core/firmware.cpp',
     'core/sensors.cpp',
     'core/bringup.cpp',
+    'core/led.cpp',
     'protocol/protocol.cpp',
 )
 MS = 1000

@@ -104,7 +104,8 @@ def test_no_motor_test_while_armed_and_arming_ends_one(board):
     assert run.of(p.ArmingState)[-1].state == p.ArmState.ARMED
     assert run.of(p.BringupStatus)[-1].result == p.BringupResult.REFUSED_ARMED
     assert all(us == STOP for _, us in run.esc)
-    run = board([*BOOT, rx(release, 5), 'run 10', rx(mt(), 10), 'run 100', rx(armed, 11), 'run 10'])
+    script = [*BOOT, rx(release, 5), 'run 10', rx(mt(), 10), 'run 100', rx(armed, 11), 'run 10']
+    run = board(script)
     assert run.of(p.BringupStatus)[-1].result == p.BringupResult.ABORTED
     assert run.esc[-1][1] == STOP
 

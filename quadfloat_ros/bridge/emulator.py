@@ -55,12 +55,14 @@ SOURCES = (
     'core/firmware.cpp',
     'core/sensors.cpp',  # H2
     'core/bringup.cpp',  # H2
+    'core/led.cpp',  # H2
     'protocol/protocol.cpp',
 )
 HEADERS = (
     'core/firmware.hpp',
     'core/sensors.hpp',  # H2
     'core/bringup.hpp',  # H2
+    'core/led.hpp',  # H2
     'protocol/protocol.hpp',
 )
 # The calibration byte of a fully calibrated BNO055 (sys, gyr, acc, mag all 3).

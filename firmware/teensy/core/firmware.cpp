@@ -479,6 +479,17 @@ void Firmware::loop() {
     bringup_.status(&f.bringup, now);
     send(f);
   }
+  // H2: the status LED (core/led.hpp)
+  LedInputs led;
+  led.flags = flags_;
+  led.host_seen = host_seen_;
+  led.armed = armed_;
+  led.bringup = bringup_.active();
+  const bool on = led_on(led, now);
+  if (on != led_) {
+    led_ = on;
+    hw_.status_led(on);
+  }
   drain_tx();
   hw_.watchdog_feed();   // only here: a pass that completed
 }

@@ -14,6 +14,7 @@
 
 #include "protocol.hpp"
 #include "bringup.hpp"  // H2: motor test, ESC calibration
+#include "led.hpp"      // H2: status LED
 #include "sensors.hpp"  // H2: ImuReading, RangeReading, SensorMonitor
 
 namespace qf {
@@ -66,6 +67,8 @@ class Hardware {
     (void)addr; (void)buf; (void)n;
     return false;
   }
+  // The status LED (core/led.hpp), called on every change.
+  virtual void status_led(bool on) { (void)on; }
   // ---- end H2 ----
   // ESC pulse widths, µs (kEscStopUs = stop), motor_1 .. motor_4.
   virtual void write_esc(const uint16_t pulse_us[4]) = 0;
@@ -289,6 +292,7 @@ class Firmware {
   bool curve_valid_ = false;
   uint32_t curve_id_ = 0;
   Bringup bringup_;
+  bool led_ = false;
   // ---- end H2 ----
 };
 

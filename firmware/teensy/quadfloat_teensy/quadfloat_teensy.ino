@@ -45,6 +45,7 @@ constexpr uint16_t kTofIoTimeoutMs = 20;        // the Pololu library's waits in
 constexpr uint32_t kTofPollUs = 2000;           // look at the "ready" bit every 2 ms
 constexpr uint32_t kEscFrequencyHz = 400;
 constexpr uint32_t kPwmBits = 16;
+constexpr uint8_t kLedPin = LED_BUILTIN;        // 13: the status LED (core/led.hpp)
 // ---- H1: battery divider, watchdog -------------------------------------------------
 // Battery voltage: a divider from the battery's + (the ESCs' supply) to kBatteryPin,
 // 10 kOhm over 2.2 kOhm to ground (4S full, 16.8 V -> 3.03 V; keep it under 3.3 V), and
@@ -156,6 +157,8 @@ class TeensyHardware : public qf::fw::Hardware {
     f_100k_ = I2C0_F;  // the divider Wire.begin() sets (100 kHz)
     Wire.setClock(400000);
     f_400k_ = I2C0_F;
+    pinMode(kLedPin, OUTPUT);
+    digitalWrite(kLedPin, HIGH);  // on from reset until the loop runs
     // ---- end H2 ----
   }
 
@@ -296,6 +299,7 @@ class TeensyHardware : public qf::fw::Hardware {
     eeprom_write_block(buf, reinterpret_cast<void*>(addr), n);
     return true;
   }
+  void status_led(bool on) override { digitalWrite(kLedPin, on ? HIGH : LOW); }
   // ---- end H2 ----
 
   void write_esc(const uint16_t pulse_us[4]) override {
