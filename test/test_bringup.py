@@ -195,3 +195,12 @@ def test_esc_calibration_cli(emulator, ros_env):
     assert out.returncode == 0, out.stdout + out.stderr
     pulses = [e[1] for e in emulator.esc_events]
     assert (2000, 2000, 2000, 2000) in pulses and pulses[-1] == STOP
+
+
+def test_monitor_cli_reports_the_sensors(emulator, ros_env):
+    out = cli('monitor', '--port', emulator.device, '--duration-s', '1.5', env=ros_env)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert 'link up' in out.stdout
+    for name in ('imu: up', 'tof_front: up', 'tof_left: up', 'i2c 400 kHz'):
+        assert name in out.stdout, out.stdout
+    assert 'calibration sys 3 gyr 3 acc 3 mag 3' in out.stdout  # the emulator's 0xFF

@@ -27,6 +27,7 @@ __all__ = [
     'BringupSession',
     'FIRMWARE_LIMIT_N',
     'MAX_DURATION_S',
+    'sensor_report',
 ]
 
 FIRMWARE_LIMIT_N = 4.0  # qf::fw::BringupLimits::motor_test_max_mn
@@ -163,3 +164,37 @@ class BringupSession:
     def _finish(self, result: int) -> None:
         self.result = result
         self.finished = True
+
+
+def _calib(byte: int) -> str:
+    return f'sys {(byte >> 6) & 3} gyr {(byte >> 4) & 3} acc {(byte >> 2) & 3} mag {byte & 3}'
+
+
+def sensor_report(
+    status: p.SensorStatus | None, fault: p.Fault | None, calibration: int | None
+) -> list[str]:
+    """Lines saying what the Teensy's last SENSOR_STATUS, FAULT and IMU sample say."""
+    if status is None:
+        return ['no SENSOR_STATUS from the Teensy (firmware without sensor health?)']
+    lines = []
+    for name, h in zip(p.SENSOR_NAMES, status.sensors, strict=True):
+        state = p.SensorState(h.state).name.lower() if h.state <= 2 else str(h.state)
+        cause = p.SensorCause(h.cause).name.lower() if h.cause <= 11 else str(h.cause)
+        extra = '' if h.cause == 0 else f', last cause {cause}'
+        lines.append(f'{name}: {state} ({h.errors} read errors, {h.starts} starts{extra})')
+    fusion = p.FusionMode(status.fusion).name if status.fusion <= 1 else str(status.fusion)
+    store = (
+        p.CalibrationStore(status.calibration).name.lower()
+        if status.calibration <= 2
+        else str(status.calibration)
+    )
+    lines.append(
+        f'i2c {status.i2c_khz} kHz; loop: longest pass {status.loop_max_us} us in the last '
+        f'second, {status.loop_overruns} over budget since boot'
+    )
+    imu = 'no IMU sample' if calibration is None else _calib(calibration)
+    lines.append(f'BNO055 {fusion}: calibration {imu}; offsets in EEPROM: {store}')
+    if fault is not None:
+        names = [f.name.lower() for f in p.FaultFlag if fault.flags & f and f.name] or ['none']
+        lines.append(f'fault flags: {", ".join(names)}')
+    return lines

@@ -232,6 +232,45 @@ def _cmd_motor_test(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_monitor(args: argparse.Namespace) -> int:
+    import select
+    import time
+
+    import serial
+
+    from quadfloat_ros.bridge.bringup import sensor_report
+    from quadfloat_ros.bridge.link import ImuOut
+
+    link, port_path = _link_for(args.config)
+    port_path = args.port or port_path
+    try:
+        port = serial.Serial(port_path, 115200, timeout=0, write_timeout=0.5)
+    except (serial.SerialException, OSError) as exc:
+        print(f'quadfloat teensy monitor: {port_path}: {exc}', file=sys.stderr)
+        return 2
+    calibration = None
+    try:
+        port.reset_input_buffer()
+        port.write(link.open(time.time_ns()))
+        end = time.monotonic() + args.duration_s
+        while time.monotonic() < end:
+            select.select([port.fileno()], [], [], 0.01)
+            now = time.time_ns()
+            for out in link.receive(port.read(4096), now):
+                if isinstance(out, ImuOut):
+                    calibration = out.sample.calibration
+            port.write(link.poll(now))
+            for event in link.pop_events():
+                print(f'  {event.level}: {event.message}', flush=True)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        port.close()
+    for line in sensor_report(link.teensy_sensors, link.teensy_fault, calibration):
+        print(line)
+    return 0 if link.up else 1
+
+
 def _cmd_esc_calibrate(args: argparse.Namespace) -> int:
     import threading
 
@@ -417,4 +456,15 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
     c.add_argument('--port', default=None, help='serial device (default: teensy.port)')
     c.add_argument('--config', type=Path, default=None, help='configuration file')
     c.set_defaults(func=_cmd_esc_calibrate)
+    mon = verbs.add_parser(
+        'monitor',
+        help="the Teensy's link, sensors, I2C clock, loop timing and faults (no ROS)",
+        description='Open the link (HELLO, thrust curve, fusion mode), print its events for '
+        'a while, then what the last SENSOR_STATUS, FAULT and IMU sample say. Exit 1 if the '
+        'link never came up.',
+    )
+    mon.add_argument('--duration-s', type=float, default=3.0, help='how long (default 3 s)')
+    mon.add_argument('--port', default=None, help='serial device (default: teensy.port)')
+    mon.add_argument('--config', type=Path, default=None, help='configuration file')
+    mon.set_defaults(func=_cmd_monitor)
     # ---- end H2 ----
