@@ -227,3 +227,18 @@ def test_loop_worst_pass(board):
     assert slow_steady >= 3000, slow_steady
     print(f'worst pass: steady {steady} us at 400 kHz, {slow_steady} us at 100 kHz; '
           f'VL53L0X restart {restart} us')  # fmt: skip
+
+
+def test_sensor_timing_across_the_micros_wrap(board):
+    """micros() wraps every 71.6 min: boot 1 s before it, with the front VL53L0X missing
+    (its LIDAR frames are paced by a deadline), and run across the wrap."""
+    start = 2**32 - 1_000_000
+    run = board(['fault front nack', 'fault left nack', 'run 3000', 'stats'],
+                '--clock-start-us', str(start))  # fmt: skip
+    st = run.stats[0]
+    assert st['imu_state'] == 0 and st['i2c_hz'] == 400_000
+    stamps = [m.stamp_us for m in run.of(p.ImuSample)]
+    gaps = [(b - a) % 2**32 for a, b in itertools.pairwise(stamps)]
+    assert len(stamps) >= 150 and max(gaps) <= 10_100  # 100 Hz straight through the wrap
+    lidar = [t for t, m in run.frames if isinstance(m, p.LidarRanges)]
+    assert 85 <= len(lidar) <= 95  # 33 Hz from boot, both down

@@ -73,6 +73,7 @@ void Bringup::on_motor_test(const proto::MotorTest& m, bool armed, bool esc_read
   limit_us_ = static_cast<uint32_t>(m.duration_ms) * 1000u;
   result_ = proto::kBringupRunning;
   changed_ = true;
+  next_status_us_ = now;
 }
 
 void Bringup::on_esc_calibration(const proto::EscCalibration& m, bool armed, uint32_t now) {
@@ -102,6 +103,7 @@ void Bringup::on_esc_calibration(const proto::EscCalibration& m, bool armed, uin
   limit_us_ = mode == proto::kBringupEscHigh ? lim_.esc_high_max_us : lim_.esc_low_us;
   result_ = proto::kBringupRunning;
   changed_ = true;
+  next_status_us_ = now;
 }
 
 void Bringup::on_arm_request(uint32_t now) {

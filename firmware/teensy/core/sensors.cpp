@@ -69,6 +69,7 @@ void SensorMonitor::begin(uint32_t now) {
   }
   hw_.i2c_set_clock(t_.i2c_hz);
   check_clock();
+  next_dead_range_us_ = now;  // every deadline from now: micros() may be near its wrap
   changed_ = true;
   update_flags();
 }
