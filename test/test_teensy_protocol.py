@@ -936,3 +936,22 @@ def test_both_sequence_trackers_agree(cpp):
             f'event gap lost={t.last_lost}' if ev is p.SeqEvent.GAP else f'event {ev.value}'
         )
     assert cpp([f'seq {s} {h}' for s, h in seqs]) == expected
+
+
+# ---- H2: the new frames' field rules, both sides ----
+BAD_H2_FIELDS = [
+    (p.MsgType.SENSOR_CONFIG, struct.pack('<B', 2)),  # fusion neither NDOF nor IMUPLUS
+    (p.MsgType.MOTOR_TEST, struct.pack('<BBHHHI', 5, 0, 1100, 1000, 1000, 0)),  # motor 5
+    (p.MsgType.MOTOR_TEST, struct.pack('<BBHHHI', 1, 2, 1100, 1000, 1000, 0)),  # mode 2
+    (p.MsgType.ESC_CALIBRATION, struct.pack('<BI', 3, 0)),  # stage 3
+]
+
+
+@pytest.mark.parametrize('msg_type, payload', BAD_H2_FIELDS)
+def test_h2_frames_with_a_field_out_of_range_are_bad_fields_on_both_sides(cpp, msg_type, payload):
+    wire = p.stuff(p.encode_raw(msg_type, 9, payload))
+    with pytest.raises(p.ProtocolError) as err:
+        p.decode(wire)
+    assert err.value.kind == 'bad_fields'
+    out = cpp(['reset', f'feed {wire.hex()}'])
+    assert out[1] == f'error kind=bad_fields nbytes={len(wire) - 2}'
