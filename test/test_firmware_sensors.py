@@ -242,3 +242,35 @@ def test_sensor_timing_across_the_micros_wrap(board):
     assert len(stamps) >= 150 and max(gaps) <= 10_100  # 100 Hz straight through the wrap
     lidar = [t for t, m in run.frames if isinstance(m, p.LidarRanges)]
     assert 85 <= len(lidar) <= 95  # 33 Hz from boot, both down
+
+
+def test_the_link_reports_the_sensor_status():
+    """The bridge's Link keeps the last SENSOR_STATUS in its statistics (the node's
+    /diagnostics values) and logs each change of a sensor."""
+    from quadfloat_ros.bridge.link import Link
+
+    link = Link()
+    link.open(0)
+    link.receive(p.encode(p.Hello(), 0), 1000)
+    status = p.SensorStatus(
+        5,
+        (
+            p.SensorHealth(p.SensorState.UP, 0, 0, 1),
+            p.SensorHealth(p.SensorState.DOWN, p.SensorCause.STUCK_DATA, 4, 2),
+            p.SensorHealth(p.SensorState.UP, 0, 0, 1),
+        ),
+        i2c_khz=400,
+        loop_max_us=964,
+        fusion=p.FusionMode.IMUPLUS,
+    )
+    link.receive(p.encode(status, 1), 2000)
+    st = link.stats()
+    assert st['teensy_imu'] == 'up' and st['teensy_tof_front'] == 'down (stuck_data)'
+    assert (st['teensy_i2c_khz'], st['teensy_loop_max_us'], st['teensy_imu_fusion']) == (
+        400,
+        964,
+        'imuplus',
+    )
+    assert [e.message for e in link.pop_events() if e.kind == 'sensor'] == [
+        'Teensy tof_front: down (stuck_data)'
+    ]

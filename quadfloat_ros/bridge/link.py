@@ -581,4 +581,27 @@ class Link:
                 else self.teensy_battery.esc_power_present,
             }
         )
+        out.update(self._sensor_stats())  # H2
         return out
+
+    # ---- H2 ----
+    def _sensor_stats(self) -> dict[str, float | int | str | None]:
+        """The Teensy's last SENSOR_STATUS as diagnostics values (None before one)."""
+        st = self.teensy_sensors
+        out: dict[str, float | int | str | None] = {}
+        for i, name in enumerate(p.SENSOR_NAMES):
+            value = None
+            if st is not None:
+                h = st.sensors[i]
+                value = p.SensorState(h.state).name.lower() if h.state <= 2 else str(h.state)
+                if h.cause:
+                    cause = p.SensorCause(h.cause).name.lower() if h.cause <= 11 else h.cause
+                    value += f' ({cause})'
+            out[f'teensy_{name}'] = value
+        out['teensy_i2c_khz'] = None if st is None else st.i2c_khz
+        out['teensy_loop_max_us'] = None if st is None else st.loop_max_us
+        out['teensy_loop_overruns'] = None if st is None else st.loop_overruns
+        out['teensy_imu_fusion'] = None if st is None else p.FusionMode(st.fusion).name.lower()
+        return out
+
+    # ---- end H2 ----
