@@ -204,3 +204,4 @@ def test_monitor_cli_reports_the_sensors(emulator, ros_env):
     for name in ('imu: up', 'tof_front: up', 'tof_left: up', 'i2c 400 kHz'):
         assert name in out.stdout, out.stdout
     assert 'calibration sys 3 gyr 3 acc 3 mag 3' in out.stdout  # the emulator's 0xFF
+    assert 'last ranges: front ' in out.stdout

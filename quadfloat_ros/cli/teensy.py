@@ -238,8 +238,9 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
 
     import serial
 
+    from quadfloat_ros.bridge import protocol as p
     from quadfloat_ros.bridge.bringup import sensor_report
-    from quadfloat_ros.bridge.link import ImuOut
+    from quadfloat_ros.bridge.link import ImuOut, LidarOut
 
     link, port_path = _link_for(args.config)
     port_path = args.port or port_path
@@ -249,6 +250,7 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
         print(f'quadfloat teensy monitor: {port_path}: {exc}', file=sys.stderr)
         return 2
     calibration = None
+    ranges: p.LidarRanges | None = None
     try:
         port.reset_input_buffer()
         port.write(link.open(time.time_ns()))
@@ -259,6 +261,8 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
             for out in link.receive(port.read(4096), now):
                 if isinstance(out, ImuOut):
                     calibration = out.sample.calibration
+                elif isinstance(out, LidarOut):
+                    ranges = out.ranges
             port.write(link.poll(now))
             for event in link.pop_events():
                 print(f'  {event.level}: {event.message}', flush=True)
@@ -268,6 +272,16 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
         port.close()
     for line in sensor_report(link.teensy_sensors, link.teensy_fault, calibration):
         print(line)
+    if ranges is not None:
+
+        def rng(m: float, status: int) -> str:
+            name = p.RangeStatus(status).name.lower() if status in set(p.RangeStatus) else status
+            return f'{m:.3f} m ({name})'
+
+        print(
+            f'last ranges: front {rng(ranges.front_m, ranges.front_status)}, '
+            f'left {rng(ranges.left_m, ranges.left_status)}'
+        )
     return 0 if link.up else 1
 
 
