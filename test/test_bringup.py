@@ -111,18 +111,22 @@ def test_no_motor_test_while_armed_and_arming_ends_one(board):
 
 
 def test_esc_calibration_high_then_low(board):
+    """Started with the ESC power off (the battery divider reads 0); the battery is
+    connected during the 2000 us stage, as the procedure says."""
     high, low = p.EscCalibration(1, p.BRINGUP_CONFIRM), p.EscCalibration(2, p.BRINGUP_CONFIRM)
-    run = board([*BOOT, *repeat(high, 10, 1.0), *repeat(low, 30, 4.0)])
+    boot = ['battery 0', *BOOT]
+    run = board([*boot, *repeat(high, 10, 0.5), 'battery 16', *repeat(high, 15, 0.5)]
+                + repeat(low, 30, 4.0))  # fmt: skip
     assert [us for _, us in run.esc][-3:] == [STOP, (2000, 2000, 2000, 2000), STOP]
     modes = [(s.mode, s.result) for s in run.of(p.BringupStatus)]
     assert (p.BringupMode.ESC_HIGH, p.BringupResult.RUNNING) in modes
     assert (p.BringupMode.ESC_LOW, p.BringupResult.RUNNING) in modes
     assert modes[-1] == (p.BringupMode.IDLE, p.BringupResult.DONE)
     # The low stage alone stores nothing: refused. The high stage alone: 20 s at most.
-    assert board([*BOOT, *repeat(low, 10, 0.3)]).of(p.BringupStatus)[-1].result == (
+    assert board([*boot, *repeat(low, 10, 0.3)]).of(p.BringupStatus)[-1].result == (
         p.BringupResult.REFUSED_BAD_REQUEST
     )
-    long = board([*BOOT, *repeat(high, 10, 22.0)])
+    long = board([*boot, *repeat(high, 10, 22.0)])
     start = next(t for t, us in long.esc if us != STOP)
     stop = next(t for t, us in long.esc if t > start and us == STOP)
     assert abs((stop - start) - 20 * S) <= 2 * MS
@@ -188,6 +192,7 @@ def test_motor_test_cli_spins_one_motor_then_stops(emulator, ros_env):
 
 
 def test_esc_calibration_cli(emulator, ros_env):
+    emulator.set_battery(0.0)  # the procedure starts with the ESC power off
     out = cli('esc-calibrate', '--port', emulator.device, '--props-off', env=ros_env)
     assert out.returncode == 2 and 'FULL throttle' in out.stderr
     out = cli('esc-calibrate', '--port', emulator.device, '--props-off', '--esc-power-off',
@@ -195,6 +200,14 @@ def test_esc_calibration_cli(emulator, ros_env):
     assert out.returncode == 0, out.stdout + out.stderr
     pulses = [e[1] for e in emulator.esc_events]
     assert (2000, 2000, 2000, 2000) in pulses and pulses[-1] == STOP
+
+
+def test_esc_calibration_refused_while_the_escs_have_power(board):
+    """A powered, calibrated ESC takes 2000 us as full throttle: the first stage only
+    starts with the ESC power off."""
+    run = board([*BOOT, *repeat(p.EscCalibration(1, p.BRINGUP_CONFIRM), 10, 0.5)])
+    assert all(us == STOP for _, us in run.esc)
+    assert run.of(p.BringupStatus)[-1].result == p.BringupResult.REFUSED_BAD_REQUEST
 
 
 def test_monitor_cli_reports_the_sensors(emulator, ros_env):

@@ -453,7 +453,8 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
         help='teach the ESCs the 1000..2000 us range (props off, ESC power off at start)',
         description='ESC throttle-range calibration: every ESC output at 2000 us; connect '
         'the ESC power, wait for the tones, press Enter; every output at 1000 us for 4 s. '
-        'The Teensy refuses it while armed, ends the 2000 us stage after 20 s by itself, '
+        'The Teensy refuses it while armed or while it sees ESC power at the start, ends '
+        'the 2000 us stage after 20 s by itself, '
         'and stops within 0.3 s if this command stops.',
     )
     c.add_argument('--props-off', action='store_true', help='confirm: every propeller is off')

@@ -76,7 +76,8 @@ void Bringup::on_motor_test(const proto::MotorTest& m, bool armed, bool esc_read
   next_status_us_ = now;
 }
 
-void Bringup::on_esc_calibration(const proto::EscCalibration& m, bool armed, uint32_t now) {
+void Bringup::on_esc_calibration(const proto::EscCalibration& m, bool armed, bool esc_power,
+                                 uint32_t now) {
   if (m.stage == 0) {
     if (active()) stop(proto::kBringupAborted);
     ended_esc_mode_ = proto::kBringupIdle;
@@ -93,7 +94,8 @@ void Bringup::on_esc_calibration(const proto::EscCalibration& m, bool armed, uin
   if (armed) return refuse(proto::kBringupRefusedArmed);
   // The low stage only follows the high one (it is what stores the range).
   if (mode_ == proto::kBringupMotorTest ||
-      (mode == proto::kBringupEscLow && mode_ != proto::kBringupEscHigh)) {
+      (mode == proto::kBringupEscLow && mode_ != proto::kBringupEscHigh) ||
+      (mode == proto::kBringupEscHigh && esc_power)) {
     return refuse(proto::kBringupRefusedBadRequest);
   }
   mode_ = mode;

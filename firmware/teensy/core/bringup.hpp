@@ -37,7 +37,10 @@ class Bringup {
   // finished their own arming; `curve`: for thrust -> pulse and the limit.
   void on_motor_test(const proto::MotorTest& m, bool armed, bool esc_ready,
                      const ThrustCurve& curve, uint32_t now);
-  void on_esc_calibration(const proto::EscCalibration& m, bool armed, uint32_t now);
+  // `esc_power`: the battery divider sees the ESCs' supply. The 2000 us stage starts only
+  // without it: a powered, calibrated ESC takes 2000 us as full throttle.
+  void on_esc_calibration(const proto::EscCalibration& m, bool armed, bool esc_power,
+                          uint32_t now);
   // The flight path asked to arm: any bring-up mode ends (ABORTED).
   void on_arm_request(uint32_t now);
   // Time: the hard limits and link loss. Returns true while it drives the ESCs.

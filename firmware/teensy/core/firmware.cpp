@@ -368,7 +368,7 @@ void Firmware::on_frame(const proto::Frame& frame, uint32_t now) {
       bringup_.on_motor_test(frame.motor_test, armed_, esc_power_.ready(), config_.curve, now);
       break;
     case proto::MsgType::kEscCalibration:  // H2
-      bringup_.on_esc_calibration(frame.esc_cal, armed_, now);
+      bringup_.on_esc_calibration(frame.esc_cal, armed_, esc_power_.present(), now);
       break;
     default:
       break;

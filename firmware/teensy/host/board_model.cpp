@@ -15,6 +15,8 @@
 //           fault DEV KIND               DEV imu|front|left; KIND ok|nack|zeros|bus|
 //                                        silent|garbage|reset|initfail (see Device)
 //           cal BYTE                     the BNO055's CALIB_STAT from now on
+//           battery V                    the battery divider reads V (default 16; 0: no
+//                                        ESC power)
 //           rx HEX                       bytes from the host (frames)
 //           reboot                       a new Firmware (the EEPROM is kept)
 //           stats                        -> stats KEY=VALUE ...
@@ -303,9 +305,11 @@ class Board : public qf::fw::Hardware {
   size_t serial_room() override { return 4096; }  // the host always reads here
   // The ESC power (a charged 4S battery from boot): the firmware's ESC readiness.
   bool read_battery_mv(uint16_t* mv) override {
-    *mv = 16000;
+    *mv = battery_mv_;
     return true;
   }
+  void set_battery_mv(uint16_t mv) { battery_mv_ = mv; }
+  uint16_t battery_mv_ = 16000;
   void serial_write(const uint8_t* buf, size_t len) override {
     std::printf("tx %u ", micros());
     for (size_t i = 0; i < len; ++i) std::printf("%02x", buf[i]);
@@ -418,6 +422,10 @@ int main(int argc, char** argv) {
       } else {
         board.set_fault(dev, f);
       }
+    } else if (cmd == "battery") {  // the battery divider reads V (0: no ESC power)
+      double v = 0;
+      in >> v;
+      board.set_battery_mv(static_cast<uint16_t>(v * 1000.0));
     } else if (cmd == "cal") {
       int c = 0;
       in >> c;
