@@ -87,6 +87,10 @@ class LinkParams:
     clock_bin_s: float = 0.5
     host_version: tuple[int, int, int] = (0, 1, 0)
     host_id: int = 0
+    # ---- H2: sent after every host HELLO (the firmware refuses to arm without a curve) ----
+    thrust_curve: p.ThrustCurve | None = None
+    sensor_config: p.SensorConfig | None = None
+    # ---- end H2 ----
 
 
 @dataclass(frozen=True)
@@ -184,6 +188,10 @@ class Link:
         self._arm_requested = False
         self._arm_fresh = False
         self._arm_released = False
+        # ---- H2: the Teensy's sensor health and bring-up state (last frame of each) ----
+        self.teensy_sensors: p.SensorStatus | None = None
+        self.teensy_bringup: p.BringupStatus | None = None
+        # ---- end H2 ----
         self.counters: dict[str, int] = dict.fromkeys(
             (
                 'opens',
@@ -285,6 +293,12 @@ class Link:
         elif isinstance(msg, p.Fault):
             self._ack_fault_seq = frame.seq
             self._on_fault(msg, now_ns)
+        # ---- H2 ----
+        elif isinstance(msg, p.SensorStatus):
+            self._on_sensor_status(msg)
+        elif isinstance(msg, p.BringupStatus):
+            self.teensy_bringup = msg
+        # ---- end H2 ----
         elif isinstance(msg, (p.ImuSample, p.LidarRanges, p.Battery)):
             if isinstance(msg, p.Battery):
                 self.teensy_battery = msg
@@ -358,6 +372,28 @@ class Link:
                 f'Teensy fault flags: {", ".join(n.lower() for n in names)}',
                 once=False,
             )
+
+    # ---- H2 ----
+    def _on_sensor_status(self, msg: p.SensorStatus) -> None:
+        old = self.teensy_sensors
+        self.teensy_sensors = msg
+        for name, h, was in zip(
+            p.SENSOR_NAMES, msg.sensors, old.sensors if old else (None,) * 3, strict=True
+        ):
+            if was is not None and (was.state, was.cause) == (h.state, h.cause):
+                continue
+            state = p.SensorState(h.state).name.lower() if h.state <= 2 else str(h.state)
+            cause = p.SensorCause(h.cause).name.lower() if h.cause <= 11 else str(h.cause)
+            if was is None and h.state == p.SensorState.UP:
+                continue  # nothing to say about a sensor that is fine from the start
+            self._event(
+                'info' if h.state == p.SensorState.UP else 'warning',
+                'sensor',
+                f'Teensy {name}: {state}' + ('' if h.cause == 0 else f' ({cause})'),
+                once=False,
+            )
+
+    # ---- end H2 ----
 
     # ------------------------------------------------------------------ out
     def poll(self, now_ns: int) -> bytes:
@@ -439,9 +475,19 @@ class Link:
     def _hello(self, now_ns: int) -> bytes:
         self._next_hello_ns = now_ns + int(self.params.hello_period_s * NS_PER_S)
         major, minor, patch = self.params.host_version
-        return self._send(
+        out = self._send(
             p.Hello(p.PROTOCOL_VERSION, major, minor, patch, self.params.host_id, 0, *self._ack())
         )
+        # H2: the handshake's configuration follows each HELLO (a Teensy that restarted
+        # gets it again with the HELLO that answers its own).
+        for extra in (self.params.thrust_curve, self.params.sensor_config):
+            if extra is not None:
+                out += self._send(extra)
+        return out
+
+    def send(self, message: p.Message) -> bytes:
+        """Any message with the session's next sequence number (H2: bring-up frames)."""
+        return self._send(message)
 
     def _send(self, message: p.Message) -> bytes:
         data = p.encode(message, self._tx_seq)
@@ -535,4 +581,27 @@ class Link:
                 else self.teensy_battery.esc_power_present,
             }
         )
+        out.update(self._sensor_stats())  # H2
         return out
+
+    # ---- H2 ----
+    def _sensor_stats(self) -> dict[str, float | int | str | None]:
+        """The Teensy's last SENSOR_STATUS as diagnostics values (None before one)."""
+        st = self.teensy_sensors
+        out: dict[str, float | int | str | None] = {}
+        for i, name in enumerate(p.SENSOR_NAMES):
+            value = None
+            if st is not None:
+                h = st.sensors[i]
+                value = p.SensorState(h.state).name.lower() if h.state <= 2 else str(h.state)
+                if h.cause:
+                    cause = p.SensorCause(h.cause).name.lower() if h.cause <= 11 else h.cause
+                    value += f' ({cause})'
+            out[f'teensy_{name}'] = value
+        out['teensy_i2c_khz'] = None if st is None else st.i2c_khz
+        out['teensy_loop_max_us'] = None if st is None else st.loop_max_us
+        out['teensy_loop_overruns'] = None if st is None else st.loop_overruns
+        out['teensy_imu_fusion'] = None if st is None else p.FusionMode(st.fusion).name.lower()
+        return out
+
+    # ---- end H2 ----

@@ -230,7 +230,7 @@ class HostHardware : public qf::fw::Hardware {
     usb_.reset();
     since_feed_us_ = 0;
     next_imu_us_ = 0;
-    next_ranges_us_ = 0;
+    next_range_us_[0] = next_range_us_[1] = 0;
   }
 
   uint32_t micros() override { return raw_micros(); }
@@ -247,24 +247,36 @@ class HostHardware : public qf::fw::Hardware {
     *ok = imu_ok_;
     return true;
   }
-  bool read_ranges(qf::fw::RangeReading* front, qf::fw::RangeReading* left) override {
-    if (ranges_failed_) {  // as the protocol-1 sketch did for a VL53L0X failed at boot
-      front->responding = left->responding = false;
-      front->status = left->status = qf::proto::kHardwareFail;
+  // ---- H2: one VL53L0X at a time (core/sensors.hpp pairs them and takes a failed one
+  // down; its restarts fail too while the rangers are failed) ----
+  qf::fw::StartStep sensor_start(qf::fw::SensorId id, uint8_t step,
+                                 const qf::fw::StartArgs& args) override {
+    (void)step; (void)args;
+    qf::fw::StartStep r;
+    if (ranges_failed_ && id != qf::fw::SensorId::kImu) r.cause = qf::proto::kCauseI2cAddressNack;
+    else r.done = true;
+    return r;
+  }
+  bool read_range(qf::fw::SensorId id, qf::fw::RangeReading* out) override {
+    const int k = id == qf::fw::SensorId::kTofFront ? 0 : 1;
+    if (ranges_failed_) {
+      out->responding = false;
+      out->status = qf::proto::kHardwareFail;
+      out->cause = qf::proto::kCauseI2cAddressNack;
       return true;
     }
-    if (nominal_ && static_cast<int32_t>(raw_micros() - next_ranges_us_) >= 0) {
-      next_ranges_us_ = raw_micros() + 30000;   // 33 Hz
-      front->mm = 500; left->mm = 700;
-      front->status = left->status = qf::proto::kRangeValid;
+    if (nominal_ && static_cast<int32_t>(raw_micros() - next_range_us_[k]) >= 0) {
+      next_range_us_[k] = raw_micros() + 30000;   // 33 Hz
+      out->mm = k == 0 ? 500 : 700;
+      out->status = qf::proto::kRangeValid;
       return true;
     }
-    if (!ranges_new_) return false;
-    ranges_new_ = false;
-    *front = front_;
-    *left = left_;
+    if (!ranges_new_[k]) return false;
+    ranges_new_[k] = false;
+    *out = k == 0 ? front_ : left_;
     return true;
   }
+  // ---- end H2 ----
   void write_esc(const uint16_t pulse_us[4]) override {
     for (int i = 0; i < 4; ++i) esc_[i] = pulse_us[i];
     esc_changed_ = true;
@@ -314,7 +326,7 @@ class HostHardware : public qf::fw::Hardware {
 
   void set_imu(const qf::fw::ImuReading& r, bool ok) { imu_ = r; imu_ok_ = ok; imu_new_ = true; }
   void set_ranges(const qf::fw::RangeReading& f, const qf::fw::RangeReading& l) {
-    front_ = f; left_ = l; ranges_new_ = true;
+    front_ = f; left_ = l; ranges_new_[0] = ranges_new_[1] = true;
   }
   void fail_ranges() { ranges_failed_ = true; }
   void set_battery(double volts) { battery_mv_ = mv_of(volts); }
@@ -378,12 +390,12 @@ class HostHardware : public qf::fw::Hardware {
   bool fed_ = false;
   double hang_ms_ = 0;
   bool fault_ = false, fault_marker_ = false;
-  uint32_t next_imu_us_ = 0, next_ranges_us_ = 0;
+  uint32_t next_imu_us_ = 0, next_range_us_[2] = {0, 0};
   bool ranges_failed_ = false;
   qf::fw::ImuReading imu_;
   bool imu_ok_ = true, imu_new_ = false;
   qf::fw::RangeReading front_, left_;
-  bool ranges_new_ = false;
+  bool ranges_new_[2] = {false, false};
   uint16_t esc_[4] = {qf::fw::kEscStopUs, qf::fw::kEscStopUs, qf::fw::kEscStopUs,
                       qf::fw::kEscStopUs};
   bool esc_changed_ = false;
@@ -476,7 +488,7 @@ void print_stats(const qf::fw::Firmware& fw, HostHardware& hw, uint32_t boots) {
       "arm_refused=%u arming_frames=%u fault_frames=%u loop_overruns=%u max_pass_us=%u flags=%u armed=%d latched=%d "
       "esc_ready=%d reset_cause=%u usb_packets=%u usb_frames=%u usb_lost=%u usb_hello=%u "
       "usb_heartbeat=%u usb_imu=%u usb_lidar=%u usb_arming=%u usb_fault=%u usb_battery=%u "
-      "imu_latency_p50_us=%u imu_latency_p99_us=%u imu_latency_max_us=%u\n",
+      "imu_latency_p50_us=%u imu_latency_p99_us=%u imu_latency_max_us=%u",
       boots, c.commands_valid, c.commands_ignored, c.commands_clamped, c.watchdog_trips,
       c.host_hellos, c.frames_sent, c.imu_samples, c.lidar_samples, s.frames, s.crc_errors,
       s.resyncs, c.tx_dropped, c.resends, c.acks, c.arm_refused, c.arming_frames, c.fault_frames, c.loop_overruns,
@@ -485,6 +497,11 @@ void print_stats(const qf::fw::Firmware& fw, HostHardware& hw, uint32_t boots) {
       n(T::kHello), n(T::kHeartbeat), n(T::kImu), n(T::kLidar), n(T::kArmingState),
       n(T::kFault), n(T::kBattery), percentile(u.imu_latency_us, 0.5),
       percentile(u.imu_latency_us, 0.99), percentile(u.imu_latency_us, 1.0));
+  // H2: the host's thrust curve
+  std::printf(" curve_valid=%d curves_accepted=%u curves_rejected=%u "
+              "arming_refused_no_curve=%u\n",
+              fw.curve_valid() ? 1 : 0, c.curves_accepted, c.curves_rejected,
+              c.arming_refused_no_curve);
 }
 
 }  // namespace
@@ -492,6 +509,9 @@ void print_stats(const qf::fw::Firmware& fw, HostHardware& hw, uint32_t boots) {
 int main(int argc, char** argv) {
   Options opt;
   qf::fw::Config config;
+  // H2: the plant's lidar lines come at its pace, which a loaded test host can stretch:
+  // no "silent VL53L0X" timeout here (host/board_model.cpp tests it).
+  config.sensors.range_stale_us = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string key = argv[i];
     const bool has_value = i + 1 < argc;
@@ -545,9 +565,9 @@ int main(int argc, char** argv) {
     uint16_t esc[4];
     if (hw.take_esc_change(esc)) {
       std::printf("esc %u %u %u %u %u %.6f %.6f %.6f %.6f %d\n", hw.raw_micros(), esc[0], esc[1],
-                  esc[2], esc[3], config.curve.thrust_for(esc[0]),
-                  config.curve.thrust_for(esc[1]), config.curve.thrust_for(esc[2]),
-                  config.curve.thrust_for(esc[3]), fw->armed() ? 1 : 0);
+                  esc[2], esc[3], fw->curve().thrust_for(esc[0]),  // H2: the host's curve
+                  fw->curve().thrust_for(esc[1]), fw->curve().thrust_for(esc[2]),
+                  fw->curve().thrust_for(esc[3]), fw->armed() ? 1 : 0);
     }
   };
   hw.on_esc_now = [&]() {
@@ -581,7 +601,7 @@ int main(int argc, char** argv) {
     if (n == 0) running = false;  // the plant side went away
     size_t nl;
     while ((nl = pending.find('\n')) != std::string::npos) {
-      if (!handle_line(pending.substr(0, nl), hw, config.curve, &reset, &stats)) running = false;
+      if (!handle_line(pending.substr(0, nl), hw, fw->curve(), &reset, &stats)) running = false;  // H2
       pending.erase(0, nl + 1);
     }
     if (reset) reboot(qf::proto::kResetPin);
