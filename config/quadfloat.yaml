@@ -50,6 +50,12 @@
       wall_damping_ratio: 1.0           # critical: rebounds at e^-2 = 0.135 of the hit speed
       wall_friction_coefficient: 0.5    # Coulomb mu, wet foam/plastic on the liner (estimate)
       wall_friction_viscous_n_s_m: 20.0 # below mu F_n: -c_t v_t (c_t/m dt = 0.12)
+      current_speed_m_s: 0.0            # still water (the paper's Assumption 4)
+      current_direction_rad: 0.0        # towards odom +x
+      current_gust_std_m_s: 0.0         # no slowly varying part
+      current_time_constant_s: 10.0     # Gauss-Markov correlation time
+      current_seed: 1
+      current_profile_exponent: 7.0     # pipe: 1/7 power law across the surface
     imu:
       rate_hz: 100.0
       frame_id: imu_link

@@ -101,6 +101,11 @@ class _Workspace:
         # Wall contact reach test: scratch rows and the pool centre as a (2, N) block
         # (NaN x for the pipe, whose test uses y only).
         self.wall_tmp = np.empty((2, n))
+        # The water's velocity (rows x, y; z stays 0) and the stage's velocity relative
+        # to it, used only when a current is given.
+        self.current3 = np.zeros((3, n))
+        self.rel = np.empty((3, n))
+        self.has_current = False
         self.wall_centre = block((walls.cx, walls.cy) if walls is not None else (0.0, 0.0))
 
 
@@ -120,8 +125,18 @@ class _BatchKernel:
         self._lock = threading.Lock()
         self._cached: _Workspace | None = None
 
-    def step(self, states: FloatArray, wrenches: FloatArray, dt: float) -> FloatArray:
-        """Return the states (N, 12) one RK4 step after ``states`` (N, 12)."""
+    def step(
+        self,
+        states: FloatArray,
+        wrenches: FloatArray,
+        dt: float,
+        current: FloatArray | None = None,
+    ) -> FloatArray:
+        """Return the states (N, 12) one RK4 step after ``states`` (N, 12).
+
+        ``current`` (N, 2): the water's odom velocity per vehicle, held over the step
+        (None: still water, the arithmetic of before currents, bit for bit).
+        """
         n = states.shape[0]
         # One workspace is reused; a second thread meanwhile gets a fresh one.
         owned = self._lock.acquire(blocking=False)
@@ -131,19 +146,27 @@ class _BatchKernel:
                 ws = _Workspace(self._c, n, self._walls)
                 if owned:
                     self._cached = ws
-            return self._step(ws, states, wrenches, dt)
+            return self._step(ws, states, wrenches, dt, current)
         finally:
             if owned:
                 self._lock.release()
 
     def _step(
-        self, ws: _Workspace, states: FloatArray, wrenches: FloatArray, dt: float
+        self,
+        ws: _Workspace,
+        states: FloatArray,
+        wrenches: FloatArray,
+        dt: float,
+        current: FloatArray | None = None,
     ) -> FloatArray:
         c = self._c
         st = ws.stages
         x = st[0].state
         np.copyto(x, states.T)
         np.copyto(ws.u, wrenches.T)
+        ws.has_current = current is not None
+        if current is not None:
+            np.copyto(ws.current3[0:2], current.T)
         # The wrench is held over the step: thrust / m and tau / I are scaled once.
         np.multiply(ws.thrust_src, c.inv_m, out=ws.thrust3)
         np.multiply(ws.u[1:4], ws.inv, out=ws.tau_i)
@@ -219,15 +242,19 @@ class _BatchKernel:
         mul(cphi, cth, out=az)
         acc *= ws.thrust3
         az -= zc
+        # Damping acts on the velocity relative to the water (Fossen's nu_r).
+        vel = st.vel
+        if ws.has_current:
+            vel = np.subtract(vel, ws.current3, out=ws.rel)
         if c.isotropic and not c.quadratic:
             if floating:
-                damp = mul(ws.damp, st.vel, out=gyro)
+                damp = mul(ws.damp, vel, out=gyro)
             else:
                 damp = mul(ws.damp, wet3, out=gyro)
-                damp *= st.vel
+                damp *= vel
             acc -= damp
         else:
-            self._general_translational_damping(st, 1.0 if floating else wet)
+            self._general_translational_damping(st, vel, 1.0 if floating else wet)
         # Rotation: body rates p, q, r (rows 0-2 of pqr; rows 3-4 repeat p, q so that
         # the gyroscopic products q r, r p, p q are one call).
         p, q, r = w[_W_PQR], w[_W_PQR + 1], w[_W_PQR + 2]
@@ -367,14 +394,19 @@ class _BatchKernel:
         ax[idx] = ax[idx] - fx
         ay[idx] = ay[idx] - fn * ny
 
-    def _general_translational_damping(self, st: _Stage, wet: float | FloatArray) -> None:
-        """Heading-frame and quadratic damping (not the default: plain numpy)."""
+    def _general_translational_damping(
+        self, st: _Stage, vel: FloatArray, wet: float | FloatArray
+    ) -> None:
+        """Heading-frame and quadratic damping (not the default: plain numpy).
+
+        ``vel`` (3, N): the velocity relative to the water.
+        """
         c = self._c
         (dx_m, dy_m, dz_m), (qx_m, qy_m, qz_m) = c.damp_m, c.damp_q_m
         xr = st.rows
         psi = xr[IPSI]
         spsi, cpsi = np.sin(psi), np.cos(psi)
-        vx, vy, vz = xr[IVX], xr[IVY], xr[IVZ]
+        vx, vy, vz = vel[0], vel[1], vel[2]
         ax, ay, az = xr[12], xr[13], xr[14]
         if c.isotropic:
             dw = dx_m * wet

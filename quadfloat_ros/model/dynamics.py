@@ -242,26 +242,42 @@ class PlantModel:
         ix, iy, iz = self._c.inv_inertia
         return [t * self._c.inv_m, tx * ix, ty * iy, tz * iz]
 
-    def derivative(self, state: Vector, wrench: Vector) -> FloatArray:
+    def derivative(
+        self, state: Vector, wrench: Vector, current: tuple[float, float] | None = None
+    ) -> FloatArray:
         """Return the state derivative f(state, wrench).
 
         :param state: shape (12,), see the module docstring.
         :param wrench: ``(T_tot, tau_phi, tau_theta, tau_psi)`` (body torques).
+        :param current: the water's odom velocity ``(v_cx, v_cy)``, m/s (None: still).
         :return: new array of shape (12,).
         :raises ModelInputError: on a wrong shape.
         """
         s = _floats(state, STATE_SIZE, 'state')
-        acc = list(self._accel(*s[IZ:], *self._scaled_wrench(wrench)))
+        rel = s[IZ:]
+        if current is not None:
+            cx, cy = _floats(current, 2, 'current')
+            rel[IVX - IZ] -= cx
+            rel[IVY - IZ] -= cy
+        acc = list(self._accel(*rel, *self._scaled_wrench(wrench)))
         if self._push is not None:
             acc[0], acc[1] = self._push(s[IX], s[IY], s[IVX], s[IVY], acc[0], acc[1])
         return np.array(s[IVX:] + acc)
 
-    def step(self, state: Vector, wrench: Vector, dt_s: float) -> FloatArray:
+    def step(
+        self,
+        state: Vector,
+        wrench: Vector,
+        dt_s: float,
+        current: tuple[float, float] | None = None,
+    ) -> FloatArray:
         """Advance one vehicle by one fixed RK4 step, the wrench held constant.
 
         :param state: shape (12,).
         :param wrench: ``(T_tot, tau_phi, tau_theta, tau_psi)``.
         :param dt_s: step in s (> 0).
+        :param current: the water's odom velocity ``(v_cx, v_cy)`` in m/s, held over the
+            step (:mod:`~quadfloat_ros.model.current`); None: still water.
         :return: the new state, a new array of shape (12,).
         :raises ModelInputError: on a wrong shape, a non-finite element or a bad step.
         """
@@ -272,7 +288,11 @@ class PlantModel:
             _check_dt(dt_s)
             _check_finite(s, STATE_NAMES, 'state')
             _check_finite(w, WRENCH_NAMES, 'wrench')
-        return np.array(self._rk4(*s, *w, dt_s))
+        if current is None:
+            return np.array(self._rk4(*s, *w, dt_s))
+        cx, cy = _floats(current, 2, 'current')
+        _check_finite((cx, cy), ('v_cx', 'v_cy'), 'current')
+        return np.array(self._rk4(*s, *w, dt_s, cx, cy))
 
     def simulate(
         self, state: Vector, wrench: WrenchInput, dt_s: float, n_steps: int
@@ -352,12 +372,20 @@ class PlantModel:
         return rot.T @ np.array([ax, ay, az + self._vehicle.gravity_m_s2])
 
     # ------------------------------------------------------------------ many vehicles
-    def step_batch(self, states: FloatArray, wrenches: FloatArray, dt_s: float) -> FloatArray:
+    def step_batch(
+        self,
+        states: FloatArray,
+        wrenches: FloatArray,
+        dt_s: float,
+        current: FloatArray | None = None,
+    ) -> FloatArray:
         """Advance N vehicles by one RK4 step each (same numbers as :meth:`step`).
 
         :param states: shape (N, 12).
         :param wrenches: shape (N, 4), or (4,) for the same wrench on every vehicle.
         :param dt_s: step in s (> 0).
+        :param current: the water's odom velocity, m/s: (N, 2), or (2,) for every
+            vehicle; None: still water.
         :return: new array of shape (N, 12).
         :raises ModelInputError: on a wrong shape or step.
         """
@@ -377,4 +405,12 @@ class PlantModel:
         if not math.isfinite(float(xs.sum()) + float(us.sum())):
             _check_finite_array(xs, STATE_NAMES, 'states')
             _check_finite_array(us, WRENCH_NAMES, 'wrenches')
-        return self._batch.step(xs, us, dt)
+        cs: FloatArray | None = None
+        if current is not None:
+            cs = np.asarray(current, dtype=np.float64)
+            if cs.shape == (2,):
+                cs = np.broadcast_to(cs, (n, 2))
+            if cs.shape != (n, 2):
+                raise ModelInputError(f'current has shape {cs.shape}: must be ({n}, 2) or (2,)')
+            _check_finite_array(cs, ('v_cx', 'v_cy'), 'current')
+        return self._batch.step(xs, us, dt, cs)

@@ -25,10 +25,11 @@ def _scalar_kernels(c: _Coefficients, walls: _Walls | None = None) -> tuple[Acce
 
     ``accel(z, phi, theta, psi, vx, vy, vz, dphi, dtheta, dpsi, thrust_m, tx_i, ty_i,
     tz_i)`` takes the thrust divided by the mass and the body torques divided by the
-    inertia (constant over a step, so scaled once).  Everything is a local or closure
-    variable: attribute look-ups and small numpy arrays would cost more than the
-    arithmetic.  The order of operations is the batch kernel's, so both agree to
-    rounding of the trigonometric functions.
+    inertia (constant over a step, so scaled once); ``vx, vy`` are relative to the water
+    (they enter only the damping).  ``rk4(..., dt, cx=0.0, cy=0.0)`` takes the current.
+    Everything is a local or closure variable: attribute look-ups and small numpy
+    arrays would cost more than the arithmetic.  The order of operations is the batch
+    kernel's, so both agree to rounding of the trigonometric functions.
     """
     sin, cos = math.sin, math.cos
     inv_band, draft, z_deck, kh_m = c.inv_band, c.draft, c.z_deck, c.kh_m
@@ -155,7 +156,13 @@ def _scalar_kernels(c: _Coefficients, walls: _Walls | None = None) -> tuple[Acce
         ty: float,
         tz: float,
         dt: float,
+        cx: float = 0.0,
+        cy: float = 0.0,
     ) -> tuple[float, ...]:
+        # (cx, cy): the water's odom velocity, held over the step.  The damping acts on
+        # the velocity relative to the water (Fossen's nu_r = nu - nu_c), so ``accel``
+        # gets vx - cx, vy - cy; the wall contact keeps the absolute velocity.  With
+        # cx = cy = 0.0, v - 0.0 is v exactly: the same arithmetic as still water.
         tm = thrust * inv_m
         txi = tx * inv_x
         tyi = ty * inv_y
@@ -180,7 +187,7 @@ def _scalar_kernels(c: _Coefficients, walls: _Walls | None = None) -> tuple[Acce
                 ey = y - wcy
                 near = (ey if ey > 0.0 else -ey) > free - reach
         a1x, a1y, a1z, a1p, a1t, a1s = accel(
-            z, phi, th, psi, vx, vy, vz, wp, wt, ws, tm, txi, tyi, tzi
+            z, phi, th, psi, vx - cx, vy - cy, vz, wp, wt, ws, tm, txi, tyi, tzi
         )
         if near:
             a1x, a1y = push(x, y, vx, vy, a1x, a1y)
@@ -195,8 +202,8 @@ def _scalar_kernels(c: _Coefficients, walls: _Walls | None = None) -> tuple[Acce
             h * wp + phi,
             h * wt + th,
             h * ws + psi,
-            vx2,
-            vy2,
+            vx2 - cx,
+            vy2 - cy,
             vz2,
             wp2,
             wt2,
@@ -219,8 +226,8 @@ def _scalar_kernels(c: _Coefficients, walls: _Walls | None = None) -> tuple[Acce
             h * wp2 + phi,
             h * wt2 + th,
             h * ws2 + psi,
-            vx3,
-            vy3,
+            vx3 - cx,
+            vy3 - cy,
             vz3,
             wp3,
             wt3,
@@ -243,8 +250,8 @@ def _scalar_kernels(c: _Coefficients, walls: _Walls | None = None) -> tuple[Acce
             dt * wp3 + phi,
             dt * wt3 + th,
             dt * ws3 + psi,
-            vx4,
-            vy4,
+            vx4 - cx,
+            vy4 - cy,
             vz4,
             wp4,
             wt4,

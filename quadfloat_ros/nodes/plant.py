@@ -45,6 +45,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import Bool
 
+from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
@@ -137,6 +138,7 @@ class PlantNode(WatchesQos, Node):
             control_rate_hz=self._p.control_rate_hz,
             physics_rate_hz=self._p.physics_rate_hz,
             command_timeout_s=self._p.command_timeout_s,
+            current=water_current(cfg['environment']),
         )
         self._tick_ns = self._sim.tick_ns
         # Every output as CDR bytes built once; each tick writes stamps and values into

@@ -293,6 +293,49 @@ class EnvironmentParams:
         'Coulomb friction that RK4 integrates '
         'smoothly; 0 = frictionless wall',
     )
+    current_speed_m_s: float = param(
+        0.0,
+        unit='m/s',
+        min=0.0,
+        max=2.0,
+        doc='steady water current (odom): uniform in the pool; in the pipe the '
+        'mid-channel surface speed of a power-law profile (docs/model.md, Water current); '
+        '0 = still water (the paper)',
+    )
+    current_direction_rad: float = param(
+        0.0,
+        unit='rad',
+        min=-2.0 * math.pi,
+        max=2.0 * math.pi,
+        doc='direction the water flows towards, from odom +x counter-clockwise '
+        '(pipe: 0 or pi, along its axis)',
+    )
+    current_gust_std_m_s: float = param(
+        0.0,
+        unit='m/s',
+        min=0.0,
+        max=1.0,
+        doc='std of the slowly varying part, each horizontal odom axis: '
+        'first-order Gauss-Markov noise; 0 = steady',
+    )
+    current_time_constant_s: float = param(
+        10.0,
+        unit='s',
+        min=0.1,
+        doc='correlation time of the slowly varying part (its autocorrelation '
+        'is std^2 exp(-lag / time constant))',
+    )
+    current_seed: int = param(
+        1, unit='-', min=0, doc='seed of the slowly varying part of the current'
+    )
+    current_profile_exponent: float = param(
+        7.0,
+        unit='-',
+        min=1.0,
+        max=20.0,
+        doc='pipe only: n of the 1/n power-law profile u = u_mid (wall distance / '
+        'half-width)^(1/n) across the water surface (7: the classic 1/7 law)',
+    )
 
     def __post_init__(self) -> None:
         _rule(

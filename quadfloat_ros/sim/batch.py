@@ -47,6 +47,7 @@ import numpy.typing as npt
 
 from quadfloat_ros.control.batch import BatchControlLoop
 from quadfloat_ros.model.batch_kernel import _BatchKernel, _Workspace
+from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
@@ -286,6 +287,12 @@ def simulate_batch(
     :raises ClosedLoopError: on an invalid argument.
     """
     duration, n_ticks = _check_args(config, scenario, duration_s, sensors)
+    if water_current(config.environment) is not None:
+        # Not silently still water: the fleet's kernel takes a current, this loop not yet.
+        raise ClosedLoopError(
+            'environment.current_speed_m_s / current_gust_std_m_s: the batch runner does '
+            'not take a water current yet (issue 20, item 6); set both to 0'
+        )
     n = len(vehicles)
     plant = FleetPlant(vehicles)
     if seeds is None:

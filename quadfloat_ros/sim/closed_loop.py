@@ -53,6 +53,7 @@ import numpy.typing as npt
 
 from quadfloat_ros.control.controllers import ControlLoop
 from quadfloat_ros.control.estimation import estimate_planar_position
+from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE, PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler, wrap_angle
@@ -287,6 +288,7 @@ def simulate(
         control_rate_hz=p.control_rate_hz,
         physics_rate_hz=p.physics_rate_hz,
         command_timeout_s=p.command_timeout_s,
+        current=water_current(config.environment),
     )
     lidar = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
     open_loop = scenario.is_open_loop

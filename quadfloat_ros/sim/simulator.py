@@ -21,6 +21,12 @@ integrate differently:
    at the current sim time, and each RK4 step holds the wrench of the motors' mean
    thrust over that step.  Without them the held thrusts act at once, the same
    arithmetic as before the motor model.
+4. With a water current (:class:`~quadfloat_ros.model.current.WaterCurrent`, built from
+   the ``environment`` section by :func:`~quadfloat_ros.model.current.water_current`),
+   the current at the vehicle's position at the start of each span is held over the
+   span's RK4 steps (zero-order hold, like the wrench) and is :attr:`Simulator.current_m_s`:
+   the true current, for the ground truth and for checking an estimator.  Without one
+   (still water, the default) the steps are those of before, bit for bit.
 
 Validating the command (names, limits, age at reception: :mod:`~quadfloat_ros.safety.limits`)
 is the caller's job: the plant node logs and counts what it rejects.
@@ -37,6 +43,7 @@ import numpy as np
 import numpy.typing as npt
 
 from quadfloat_ros.model.actuator import MotorDynamics
+from quadfloat_ros.model.current import WaterCurrent
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.safety.limits import ZERO_THRUST
@@ -67,6 +74,7 @@ class Simulator:
     :param control_rate_hz: the tick of :meth:`advance` without a time (None: only
         :meth:`advance` to a given time).
     :param t_ns: sim time of ``state``.
+    :param current: the water current field (None: still water).
     :raises SimulatorError: on a rate that is not > 0 or a negative timeout.
     """
 
@@ -80,6 +88,7 @@ class Simulator:
         command_timeout_s: float,
         control_rate_hz: float | None = None,
         t_ns: int = 0,
+        current: WaterCurrent | None = None,
     ) -> None:
         if not (physics_rate_hz > 0 and math.isfinite(physics_rate_hz)):
             raise SimulatorError(f'physics_rate_hz = {physics_rate_hz!r}: must be > 0')
@@ -102,6 +111,8 @@ class Simulator:
         v = model.vehicle
         motors = MotorDynamics(v.motor_time_constant_s, v.motor_delay_s, ZERO_THRUST)
         self._motors: MotorDynamics | None = None if motors.is_ideal else motors
+        self._current = current
+        self._current_m_s: tuple[float, float] = (0.0, 0.0)
 
     # ------------------------------------------------------------------ what it holds
     @property
@@ -119,6 +130,12 @@ class Simulator:
         """The wrench that acted over the last span (zero before the first): what an
         accelerometer feels at :attr:`t_ns`."""
         return self._wrench
+
+    @property
+    def current_m_s(self) -> tuple[float, float]:
+        """The water's odom velocity ``(v_cx, v_cy)`` that acted over the last span, m/s
+        (the true current; ``(0, 0)`` in still water and before the first span)."""
+        return self._current_m_s
 
     @property
     def thrusts_n(self) -> tuple[float, ...]:
@@ -210,15 +227,20 @@ class Simulator:
         state = self._state
         step = self._model.step
         motors = self._motors
+        cur: tuple[float, float] | None = None
+        if self._current is not None:
+            cur = self._current_m_s = self._current.velocity(
+                self._t_ns / NS_PER_S, float(state[0]), float(state[1])
+            )
         if motors is None:
             wrench = self._wrench = self._mixer.forward(self._thrusts)
             for _ in range(n):
-                state = step(state, wrench, dt_s)
+                state = step(state, wrench, dt_s, cur)
         else:
             forward = self._mixer.forward
             t0, span_ns = self._t_ns, end_ns - self._t_ns
             for i in range(n):
-                state = step(state, forward(motors.step(t0 + i * span_ns // n, dt_s)), dt_s)
+                state = step(state, forward(motors.step(t0 + i * span_ns // n, dt_s)), dt_s, cur)
             self._wrench = forward(motors.thrusts_n)
         # A finite sum means every component is finite (only an overflow, which the
         # full check settles, gives a false alarm): cheaper than isfinite on each.
