@@ -227,3 +227,34 @@ def test_batch_runner_refuses_a_current():
     cfg = dataclasses.replace(CFG, environment=_env(current_speed_m_s=0.05))
     with pytest.raises(ClosedLoopError, match='environment.current_speed_m_s'):
         simulate_batch(cfg, [cfg.vehicle], build_scenario('hold', cfg.scenario), duration_s=0.1)
+
+
+def test_accelerometer_feels_the_current():
+    """At rest in a current the hull is pushed at D v_c / m: the accelerometer reads it."""
+    model = _model()
+    s = model.initial_state(yaw_rad=math.pi / 2)
+    f = model.specific_force_body(s, (0.0, 0.0, 0.0, 0.0), (0.1, 0.0))
+    d_m = model.vehicle.damping_linear[0] / model.vehicle.mass_kg
+    # Heading +y: odom +x is body -y.
+    np.testing.assert_allclose(f[:2], (0.0, -d_m * 0.1), atol=1e-15)
+    still = model.specific_force_body(s, (0.0, 0.0, 0.0, 0.0))
+    assert model.specific_force_body(s, (0.0, 0.0, 0.0, 0.0), (0.0, 0.0)).tobytes() == (
+        still.tobytes()
+    )
+
+
+def test_sim_current_option_reaches_the_plant():
+    from quadfloat_ros.graph.description import GraphOptions, describe_graph, launch_options
+
+    graph = describe_graph(launch_options({'current': '0.1, 1.5'}))
+    plant = graph.node('plant').overrides
+    assert plant['environment.current_speed_m_s'] == 0.1
+    assert plant['environment.current_direction_rad'] == 1.5
+    assert (
+        'environment.current_speed_m_s'
+        not in describe_graph(GraphOptions()).node('plant').overrides
+    )
+    with pytest.raises(ConfigError, match='--current'):
+        describe_graph(GraphOptions(current='0.1'))
+    with pytest.raises(ConfigError, match='environment.current_speed_m_s'):
+        describe_graph(GraphOptions(current='-0.1,0'))

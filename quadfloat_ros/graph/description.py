@@ -52,6 +52,7 @@ __all__ = [
     'LOG_LEVELS',
     'GraphArgument',
     'GRAPH_ARGUMENTS',
+    'parse_current',
     'RUN_OPTIONS',
     'LAUNCH_ARGUMENTS',
     'launch_options',
@@ -125,6 +126,9 @@ class GraphOptions:
         rcl's default (info).
     :ivar frame_prefix: of every frame id (``frames.prefix``, the recorder's and view's
         ``frame_prefix``); ``None``: the namespace's (``/qf1`` -> ``qf1/``; none: '').
+    :ivar current: ``'SPEED,DIRECTION'``: a steady water current (m/s, rad towards),
+        the plant's ``environment.current_speed_m_s`` and ``current_direction_rad``;
+        ``None``: the parameters file's.
     """
 
     scenario: str = 'y-step'
@@ -142,6 +146,24 @@ class GraphOptions:
     use_sim_time: bool | None = None
     log_level: str | None = None
     frame_prefix: str | None = None
+    current: str | None = None
+
+
+def parse_current(text: str) -> tuple[float, float]:
+    """Read ``--current SPEED,DIRECTION`` (m/s, rad the water flows towards).
+
+    :raises ConfigError: naming the option when it is not two numbers.
+    """
+    parts = [p.strip() for p in str(text).split(',')]
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        speed, direction = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ConfigError(
+            f'--current {text!r}: must be SPEED,DIRECTION (m/s, rad), e.g. 0.1,1.5708'
+        ) from None
+    return speed, direction
 
 
 @dataclass(frozen=True)
@@ -192,6 +214,15 @@ def describe_graph(options: GraphOptions) -> Graph:
         )
     params_file = Path(options.params_file or default_config_path()).resolve()
     cfg = load_config(params_file)  # validate before anything starts
+    current_overrides: dict[str, float] = {}
+    if options.current is not None:
+        speed, direction = parse_current(options.current)
+        # The schema's checks (ranges) on the values the plant gets.
+        cfg.replace('environment', current_speed_m_s=speed, current_direction_rad=direction)
+        current_overrides = {
+            'environment.current_speed_m_s': speed,
+            'environment.current_direction_rad': direction,
+        }
     if options.waypoints is not None:
         scenario = load_waypoints_yaml(options.waypoints)
     else:
@@ -206,6 +237,7 @@ def describe_graph(options: GraphOptions) -> Graph:
         overrides['scenario']['waypoints_file'] = str(Path(options.waypoints).resolve())
     if options.seed is not None:
         overrides['plant']['plant.seed'] = int(options.seed)
+    overrides['plant'].update(current_overrides)
     if options.stats is not None:
         overrides['plant']['stats_path'] = str(Path(options.stats).resolve())
     names = [
@@ -445,6 +477,15 @@ GRAPH_ARGUMENTS: tuple[GraphArgument, ...] = (
         '(/qf1: qf1/), none without one',
     ),
     GraphArgument(
+        'current',
+        '--current',
+        'text',
+        '',
+        'SPEED,DIRECTION: a steady water current in m/s towards DIRECTION rad from odom +x '
+        "(the plant's environment.current_speed_m_s, current_direction_rad); unset: the "
+        "file's",
+    ),
+    GraphArgument(
         'log_level',
         '--log-level',
         'choice',
@@ -524,6 +565,7 @@ def launch_options(values: Mapping[str, str]) -> GraphOptions:
         use_sim_time=read['use_sim_time'],
         log_level=read['log_level'],
         frame_prefix=read['frame_prefix'],
+        current=read['current'],
     )
 
 

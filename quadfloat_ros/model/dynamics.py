@@ -22,17 +22,19 @@ the body axes, held constant over a step (zero-order hold).
 Equations as implemented (``m``: mass, ``R``: eq. rotation_matrix, ``W``: eq.
 transformation_matrix_euler, ``I``: eq. inertia_symetric, ``w`` the wetted fraction)::
 
-    m p_ddot = R [0, 0, T_tot]^T - m g e_z + B(z) e_z - w D_p v - w D_pq |v| v
+    m p_ddot = R [0, 0, T_tot]^T - m g e_z + B(z) e_z - w D_p v_r - w D_pq |v_r| v_r
     J(eta) eta_ddot = W^T tau_b - C(eta, eta_dot) - w D_eta eta_dot - w g_eta(eta)
 
 with ``B(z) = rho g A_wp (d - z)`` (wall-sided hull, ``d = m / (rho A_wp)`` the rest
 draft, so ``B - m g = -rho g A_wp z``: eq. restoring_forces), ``J = W^T I W``
 (eq. generalized_inertia), ``C`` of eq. Coriolis_vector, ``g_eta`` the restoring moments
 ``rho g nabla GM_T sin(phi)``, ``rho g nabla GM_L sin(theta)`` (or the linear ``G_eta eta``
-of eq. restoring_final).  The rotational equation is integrated in the equivalent Euler
-form ``I w_dot + w x I w = tau_b + W^-T Q`` (``Q`` the generalised damping and restoring
-moments), ``eta_ddot`` from differentiating ``eta_dot = W^-1 w``; the tests check it
-against a direct evaluation of ``J`` and ``C``.
+of eq. restoring_final), ``v_r = v - v_c`` the velocity relative to the water
+(Fossen's relative-velocity formulation; ``v_c`` the current of
+:mod:`~quadfloat_ros.model.current`, 0 by default).  The rotational equation is
+integrated in the equivalent Euler form ``I w_dot + w x I w = tau_b + W^-T Q`` (``Q``
+the generalised damping and restoring moments), ``eta_ddot`` from differentiating
+``eta_dot = W^-1 w``; the tests check it against a direct evaluation of ``J`` and ``C``.
 
 The buoyancy of the wall-sided pontoon, ``B(z) = rho g A_wp (d - z)``, reaches zero
 at ``z = d`` (keel at the surface) and stops growing at ``z = d - hull_height`` (deck
@@ -357,15 +359,23 @@ class PlantModel:
             cphi * cth * dpsi - sphi * dtheta,
         )
 
-    def specific_force_body(self, state: Vector, wrench: Vector) -> FloatArray:
+    def specific_force_body(
+        self, state: Vector, wrench: Vector, current: tuple[float, float] | None = None
+    ) -> FloatArray:
         """Return what an accelerometer at base_link reads: R^T (p_ddot + g e_z).
 
         :param state: shape (12,).
         :param wrench: the wrench acting now.
+        :param current: the water's odom velocity acting now, m/s (None: still water).
         :return: shape (3,) in m/s^2; ``(0, 0, g)`` at rest.
         """
         s = _floats(state, STATE_SIZE, 'state')
-        ax, ay, az = self._accel(*s[IZ:], *self._scaled_wrench(wrench))[:3]
+        rel = s[IZ:]
+        if current is not None:  # the damping of the velocity relative to the water
+            cx, cy = _floats(current, 2, 'current')
+            rel[IVX - IZ] -= cx
+            rel[IVY - IZ] -= cy
+        ax, ay, az = self._accel(*rel, *self._scaled_wrench(wrench))[:3]
         if self._push is not None:  # the wall's push is felt too
             ax, ay = self._push(s[IX], s[IY], s[IVX], s[IVY], ax, ay)
         rot = rotation_matrix(s[IPHI], s[ITHETA], s[IPSI])

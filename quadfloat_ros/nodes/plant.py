@@ -292,7 +292,9 @@ class PlantNode(WatchesQos, Node):
         controller needs this tick's pose only for the next tick's answer).
         """
         ns = self._t_ns
-        out = self._outputs.tick(ns, self._state, floats(self._sim.wrench), self._stopped())
+        out = self._outputs.tick(
+            ns, self._state, floats(self._sim.wrench), self._stopped(), self._sim.current_m_s
+        )
         for topic, _ in out:
             if topic != '/clock':
                 self._health.seen_out(topic, ns)

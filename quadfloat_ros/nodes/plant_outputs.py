@@ -107,13 +107,20 @@ class PlantOutputs:
         return at is not None and ns >= at
 
     def tick(
-        self, ns: int, state: Sequence[float], wrench: Sequence[float], stopped: bool
+        self,
+        ns: int,
+        state: Sequence[float],
+        wrench: Sequence[float],
+        stopped: bool,
+        current: tuple[float, float] | None = None,
     ) -> list[tuple[str, bytes]]:
         """Return ``(topic, bytes)`` of every output due at ``ns``, in publishing order.
 
         ``/clock`` on the first tick of each of its periods, and at the stop (``stopped``:
         the scenario ends the run on it): every node works on stamps, none needs a finer
         sim time.  Then the IMU sample, the LiDAR ranges when due, the ground truth.
+        ``current``: the water's odom velocity acting now (the accelerometer feels its
+        damping; None: still water).
         """
         out: list[tuple[str, bytes]] = []
         clock_bin = ns // self._clock_period_ns
@@ -122,7 +129,7 @@ class PlantOutputs:
             self.last_clock = self._clock.write(ns)
             out.append(('/clock', self.last_clock))
         omega_b = self._model.body_rates(state)
-        f_b = self._model.specific_force_body(state, wrench)
+        f_b = self._model.specific_force_body(state, wrench, current)
         s = self._imu.sample(state, f_b, omega_b)
         if not self.faulted('imu', ns):
             imu = self._imu_out.write(

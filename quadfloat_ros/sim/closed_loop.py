@@ -171,13 +171,16 @@ class _Sensors:
             self._lidar = LidarModel(config.lidar, self._env, seed=seed + 1)
 
     def imu(
-        self, state: FloatArray, wrench: Sequence[float] | FloatArray
+        self,
+        state: FloatArray,
+        wrench: Sequence[float] | FloatArray,
+        current: tuple[float, float] | None = None,
     ) -> tuple[float, float, float]:
         """(roll, pitch, yaw) of base_link from the IMU sample of this tick."""
         if self._mode == 'ideal':
             return (float(state[3]), float(state[4]), wrap_angle(float(state[5])))
         omega_b = self._model.body_rates(state)
-        f_b = self._model.specific_force_body(state, wrench)
+        f_b = self._model.specific_force_body(state, wrench, current)
         raw = self._imu.sample(state, f_b, omega_b)
         return euler_from_quaternion(correct_imu(raw, self._imu_params).orientation)
 
@@ -309,7 +312,7 @@ def simulate(
 
     for k in range(n_ticks + 1):
         t_ns, state = sim.t_ns, sim.state
-        attitude = sense.imu(state, sim.wrench)
+        attitude = sense.imu(state, sim.wrench, sim.current_m_s)
         if lidar.is_sample(t_ns):
             lidar_ticks.append(k)
             xy = sense.lidar(state, attitude)
