@@ -303,6 +303,34 @@ def test_closed_loop_y_step_matches_the_reference_level(graph, mode, y_step_refe
     assert stats['mode'] == 'lockstep'
 
 
+def test_current_from_the_command_line_matches_the_closed_loop(graph):
+    """quadfloat sim --current reaches the plant: the graph ends on the closed loop's state
+    in the same current (IMU and LiDAR models), and not on the still-water one."""
+    from quadfloat_ros.sim.closed_loop import simulate
+    from quadfloat_ros.sim.scenario import build_scenario
+
+    stats = _ok(
+        graph.run(
+            '--scenario',
+            'hold',
+            '--duration',
+            str(SHORT_S),
+            '--current',
+            '0.1,0.7854',
+            '--single-process',
+        )
+    )
+    cfg = load_config(graph.step_config)
+    moving = cfg.replace('environment', current_speed_m_s=0.1, current_direction_rad=0.7854)
+    runs = [
+        simulate(c, build_scenario('hold', c.scenario), duration_s=SHORT_S, sensors='models')
+        for c in (moving, cfg)
+    ]
+    np.testing.assert_allclose(stats['final_state'], runs[0].states[-1], rtol=0, atol=1e-9)
+    # Pushed towards +x +y: about 2.6 cm in 2 s against the PI (still water: < 0.1 mm).
+    assert np.hypot(*(runs[0].states[-1, :2] - runs[1].states[-1, :2])) > 0.01
+
+
 def recorded_yaw(bag: Path) -> dict[int, float]:
     """Ground-truth yaw of a recorded run, by stamp."""
     from quadfloat_ros.analysis.replay import read_series
