@@ -327,6 +327,10 @@ def test_current_from_the_command_line_matches_the_closed_loop(graph):
         for c in (moving, cfg)
     ]
     np.testing.assert_allclose(stats['final_state'], runs[0].states[-1], rtol=0, atol=1e-9)
+    # The plant reports the true current (a steady uniform one here).
+    np.testing.assert_allclose(
+        stats['final_current_m_s'], (0.1 * np.cos(0.7854), 0.1 * np.sin(0.7854)), atol=1e-15
+    )
     # Pushed towards +x +y: about 2.6 cm in 2 s against the PI (still water: < 0.1 mm).
     assert np.hypot(*(runs[0].states[-1, :2] - runs[1].states[-1, :2])) > 0.01
 

@@ -521,6 +521,8 @@ class PlantNode(WatchesQos, Node):
             'latency_p99_s': pct(0.99),
             'latency_samples': len(lat),
             'final_state': [float(v) for v in self._state],
+            # The true water current (odom, m/s) over the last tick: (0, 0) in still water.
+            'final_current_m_s': list(self._sim.current_m_s),
             'max_abs_roll_rad': self._max_tilt[0],
             'max_abs_pitch_rad': self._max_tilt[1],
         }
