@@ -258,3 +258,11 @@ def test_sim_current_option_reaches_the_plant():
         describe_graph(GraphOptions(current='0.1'))
     with pytest.raises(ConfigError, match='environment.current_speed_m_s'):
         describe_graph(GraphOptions(current='-0.1,0'))
+
+
+def test_pipe_current_must_flow_along_the_axis():
+    cfg = load_config()
+    pipe = cfg.replace('environment', geometry='pipe', current_speed_m_s=0.1)
+    assert pipe.replace('environment', current_direction_rad=math.pi).environment
+    with pytest.raises(ConfigError, match='environment.current_direction_rad'):
+        pipe.replace('environment', current_direction_rad=0.3)

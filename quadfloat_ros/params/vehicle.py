@@ -308,7 +308,7 @@ class EnvironmentParams:
         min=-2.0 * math.pi,
         max=2.0 * math.pi,
         doc='direction the water flows towards, from odom +x counter-clockwise '
-        '(pipe: 0 or pi, along its axis)',
+        '(pipe: 0 or pi, along its axis, checked)',
     )
     current_gust_std_m_s: float = param(
         0.0,
@@ -370,6 +370,13 @@ class EnvironmentParams:
                 'environment.start_y_m',
                 self.start_y_m,
                 f'outside the {2 * half:.3f} m wide water surface of the pipe',
+            )
+            # A pipe's water flows along its axis (odom x): downstream or upstream.
+            _rule(
+                self.current_speed_m_s == 0.0 or abs(math.sin(self.current_direction_rad)) < 1e-6,
+                'environment.current_direction_rad',
+                self.current_direction_rad,
+                'in the pipe the current flows along its axis (odom x): 0 or pi',
             )
 
 
