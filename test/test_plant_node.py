@@ -646,3 +646,42 @@ def test_a_boundary_publisher_qos_is_changed_from_a_parameter(ros):
     assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
     (front,) = ros.probe.get_publishers_info_by_topic('/lidar/front/range')
     assert front.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+
+
+def test_a_current_moves_the_plant_and_is_published_as_the_truth(ros):
+    """With environment.current_*: sim/current carries the true current each tick, and the
+    ground truth drifts as the core's model in that current (relative-velocity damping)."""
+    from geometry_msgs.msg import Vector3Stamped
+
+    from quadfloat_ros.model.current import water_current
+
+    params = {'environment.current_speed_m_s': 0.1, 'environment.current_direction_rad': 0.5}
+    truth_qos = QoSProfile(
+        depth=qos.HISTORY_DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+    seen = ros.listen(Vector3Stamped, 'sim/current', truth_qos)
+    io = PlantIO(ros, params)
+    n = 10
+    for k in range(n):
+        io.answer(k * TICK_NS, ZERO)
+    state = io.state_at(n * TICK_NS)
+    ref, field = io.ref, water_current(io.ref.env_p)
+    assert field is not None
+    expected = ref.state0
+    for _ in range(n):
+        wrench = ref.mixer.forward(ZERO)
+        cur = field.velocity(0.0, 0.0, 0.0)
+        for _ in range(ref.substeps):
+            expected = ref.model.step(expected, _seq(wrench), ref.dt, cur)
+    np.testing.assert_allclose(state, expected, rtol=0, atol=1e-9)
+    assert expected[0] > 1e-5 and expected[1] > 1e-5  # it drifted with the water
+    assert ros.spin_until(
+        lambda: any(messages.stamp_to_ns(m.header.stamp) == n * TICK_NS for m in seen)
+    )
+    last = next(m for m in seen if messages.stamp_to_ns(m.header.stamp) == n * TICK_NS)
+    assert last.header.frame_id == 'odom'
+    assert (last.vector.x, last.vector.y, last.vector.z) == pytest.approx(
+        (0.1 * math.cos(0.5), 0.1 * math.sin(0.5), 0.0), abs=1e-15
+    )

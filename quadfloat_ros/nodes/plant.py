@@ -35,6 +35,7 @@ import math
 from pathlib import Path
 import time
 
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -130,6 +131,8 @@ class PlantNode(WatchesQos, Node):
         self._mixer = Mixer(self._vehicle)
         env = Environment(cfg['environment'])
         start = env.start_pose()
+        # The water current (environment.current_*; None in still water).
+        current = water_current(cfg['environment'])
         # The tick (held command, stale -> zero thrust, RK4 substeps) is the core's.
         self._sim = Simulator(
             self._model,
@@ -138,7 +141,7 @@ class PlantNode(WatchesQos, Node):
             control_rate_hz=self._p.control_rate_hz,
             physics_rate_hz=self._p.physics_rate_hz,
             command_timeout_s=self._p.command_timeout_s,
-            current=water_current(cfg['environment']),
+            current=current,
         )
         self._tick_ns = self._sim.tick_ns
         # Every output as CDR bytes built once; each tick writes stamps and values into
@@ -192,6 +195,14 @@ class PlantNode(WatchesQos, Node):
         self._pub_truth = self.create_publisher(
             Odometry, 'sim/ground_truth', qos.state_pub(lockstep)
         )
+        # The true water current, with a current only (docs/model.md, Water current).
+        self._pub_current = (
+            self.create_publisher(Vector3Stamped, 'sim/current', qos.state_pub(lockstep))
+            if current is not None
+            else None
+        )
+        self._current_msg = Vector3Stamped()
+        self._current_msg.header.frame_id = cfg['frames'].prefix + messages.ODOM_FRAME
         # The boundary takes commands from now on (the supervisor's pre-arm check; a
         # bridge publishes the same while its link is up).
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
@@ -301,6 +312,11 @@ class PlantNode(WatchesQos, Node):
         self._sent_wall[self._t_ns] = time.perf_counter()
         for topic, data in out:
             self._pubs[topic].publish(data)
+        if self._pub_current is not None:
+            msg = self._current_msg
+            msg.header.stamp = messages.ns_to_stamp(ns)
+            msg.vector.x, msg.vector.y = self._sim.current_m_s
+            self._pub_current.publish(msg)
         self._wait.sent(time.monotonic())
 
     def _send_first_when_ready(self) -> bool:
