@@ -266,3 +266,20 @@ def test_pipe_current_must_flow_along_the_axis():
     assert pipe.replace('environment', current_direction_rad=math.pi).environment
     with pytest.raises(ConfigError, match='environment.current_direction_rad'):
         pipe.replace('environment', current_direction_rad=0.3)
+
+
+def test_a_bad_current_is_rejected_naming_it():
+    from quadfloat_ros.model.dynamics import ModelInputError
+
+    model = _model()
+    s = model.initial_state()
+    with pytest.raises(ModelInputError, match='v_cy'):
+        model.step(s, (0.0, 0.0, 0.0, 0.0), 0.01, (0.1, math.nan))
+    with pytest.raises(ModelInputError, match='current'):
+        model.step(s, (0.0, 0.0, 0.0, 0.0), 0.01, (0.1, 0.2, 0.3))
+    with pytest.raises(ModelInputError, match='current'):
+        model.step_batch(s[None, :], np.zeros(4), 0.01, np.zeros((2, 2)))
+    # A list or an array does as well as a tuple.
+    a = model.step(s, (0.0, 0.0, 0.0, 0.0), 0.01, (0.1, 0.2))
+    b = model.step(s, (0.0, 0.0, 0.0, 0.0), 0.01, np.array([0.1, 0.2]))
+    assert a.tobytes() == b.tobytes()

@@ -292,8 +292,15 @@ class PlantModel:
             _check_finite(w, WRENCH_NAMES, 'wrench')
         if current is None:
             return np.array(self._rk4(*s, *w, dt_s))
-        cx, cy = _floats(current, 2, 'current')
-        _check_finite((cx, cy), ('v_cx', 'v_cy'), 'current')
+        # The simulator passes a tuple of two floats each step (no numpy round trip).
+        if type(current) is tuple and len(current) == 2:
+            cx, cy = current
+            if not (type(cx) is float and type(cy) is float):
+                cx, cy = _floats(current, 2, 'current')
+        else:
+            cx, cy = _floats(current, 2, 'current')
+        if not math.isfinite(cx + cy):
+            _check_finite((cx, cy), ('v_cx', 'v_cy'), 'current')
         return np.array(self._rk4(*s, *w, dt_s, cx, cy))
 
     def simulate(
