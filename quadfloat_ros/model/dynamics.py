@@ -22,17 +22,19 @@ the body axes, held constant over a step (zero-order hold).
 Equations as implemented (``m``: mass, ``R``: eq. rotation_matrix, ``W``: eq.
 transformation_matrix_euler, ``I``: eq. inertia_symetric, ``w`` the wetted fraction)::
 
-    m p_ddot = R [0, 0, T_tot]^T - m g e_z + B(z) e_z - w D_p v - w D_pq |v| v
+    m p_ddot = R [0, 0, T_tot]^T - m g e_z + B(z) e_z - w D_p v_r - w D_pq |v_r| v_r
     J(eta) eta_ddot = W^T tau_b - C(eta, eta_dot) - w D_eta eta_dot - w g_eta(eta)
 
 with ``B(z) = rho g A_wp (d - z)`` (wall-sided hull, ``d = m / (rho A_wp)`` the rest
 draft, so ``B - m g = -rho g A_wp z``: eq. restoring_forces), ``J = W^T I W``
 (eq. generalized_inertia), ``C`` of eq. Coriolis_vector, ``g_eta`` the restoring moments
 ``rho g nabla GM_T sin(phi)``, ``rho g nabla GM_L sin(theta)`` (or the linear ``G_eta eta``
-of eq. restoring_final).  The rotational equation is integrated in the equivalent Euler
-form ``I w_dot + w x I w = tau_b + W^-T Q`` (``Q`` the generalised damping and restoring
-moments), ``eta_ddot`` from differentiating ``eta_dot = W^-1 w``; the tests check it
-against a direct evaluation of ``J`` and ``C``.
+of eq. restoring_final), ``v_r = v - v_c`` the velocity relative to the water
+(Fossen's relative-velocity formulation; ``v_c`` the current of
+:mod:`~quadfloat_ros.model.current`, 0 by default).  The rotational equation is
+integrated in the equivalent Euler form ``I w_dot + w x I w = tau_b + W^-T Q`` (``Q``
+the generalised damping and restoring moments), ``eta_ddot`` from differentiating
+``eta_dot = W^-1 w``; the tests check it against a direct evaluation of ``J`` and ``C``.
 
 The buoyancy of the wall-sided pontoon, ``B(z) = rho g A_wp (d - z)``, reaches zero
 at ``z = d`` (keel at the surface) and stops growing at ``z = d - hull_height`` (deck
@@ -242,26 +244,42 @@ class PlantModel:
         ix, iy, iz = self._c.inv_inertia
         return [t * self._c.inv_m, tx * ix, ty * iy, tz * iz]
 
-    def derivative(self, state: Vector, wrench: Vector) -> FloatArray:
+    def derivative(
+        self, state: Vector, wrench: Vector, current: tuple[float, float] | None = None
+    ) -> FloatArray:
         """Return the state derivative f(state, wrench).
 
         :param state: shape (12,), see the module docstring.
         :param wrench: ``(T_tot, tau_phi, tau_theta, tau_psi)`` (body torques).
+        :param current: the water's odom velocity ``(v_cx, v_cy)``, m/s (None: still).
         :return: new array of shape (12,).
         :raises ModelInputError: on a wrong shape.
         """
         s = _floats(state, STATE_SIZE, 'state')
-        acc = list(self._accel(*s[IZ:], *self._scaled_wrench(wrench)))
+        rel = s[IZ:]
+        if current is not None:
+            cx, cy = _floats(current, 2, 'current')
+            rel[IVX - IZ] -= cx
+            rel[IVY - IZ] -= cy
+        acc = list(self._accel(*rel, *self._scaled_wrench(wrench)))
         if self._push is not None:
             acc[0], acc[1] = self._push(s[IX], s[IY], s[IVX], s[IVY], acc[0], acc[1])
         return np.array(s[IVX:] + acc)
 
-    def step(self, state: Vector, wrench: Vector, dt_s: float) -> FloatArray:
+    def step(
+        self,
+        state: Vector,
+        wrench: Vector,
+        dt_s: float,
+        current: tuple[float, float] | None = None,
+    ) -> FloatArray:
         """Advance one vehicle by one fixed RK4 step, the wrench held constant.
 
         :param state: shape (12,).
         :param wrench: ``(T_tot, tau_phi, tau_theta, tau_psi)``.
         :param dt_s: step in s (> 0).
+        :param current: the water's odom velocity ``(v_cx, v_cy)`` in m/s, held over the
+            step (:mod:`~quadfloat_ros.model.current`); None: still water.
         :return: the new state, a new array of shape (12,).
         :raises ModelInputError: on a wrong shape, a non-finite element or a bad step.
         """
@@ -272,7 +290,18 @@ class PlantModel:
             _check_dt(dt_s)
             _check_finite(s, STATE_NAMES, 'state')
             _check_finite(w, WRENCH_NAMES, 'wrench')
-        return np.array(self._rk4(*s, *w, dt_s))
+        if current is None:
+            return np.array(self._rk4(*s, *w, dt_s))
+        # The simulator passes a tuple of two floats each step (no numpy round trip).
+        if type(current) is tuple and len(current) == 2:
+            cx, cy = current
+            if not (type(cx) is float and type(cy) is float):
+                cx, cy = _floats(current, 2, 'current')
+        else:
+            cx, cy = _floats(current, 2, 'current')
+        if not math.isfinite(cx + cy):
+            _check_finite((cx, cy), ('v_cx', 'v_cy'), 'current')
+        return np.array(self._rk4(*s, *w, dt_s, cx, cy))
 
     def simulate(
         self, state: Vector, wrench: WrenchInput, dt_s: float, n_steps: int
@@ -337,27 +366,43 @@ class PlantModel:
             cphi * cth * dpsi - sphi * dtheta,
         )
 
-    def specific_force_body(self, state: Vector, wrench: Vector) -> FloatArray:
+    def specific_force_body(
+        self, state: Vector, wrench: Vector, current: tuple[float, float] | None = None
+    ) -> FloatArray:
         """Return what an accelerometer at base_link reads: R^T (p_ddot + g e_z).
 
         :param state: shape (12,).
         :param wrench: the wrench acting now.
+        :param current: the water's odom velocity acting now, m/s (None: still water).
         :return: shape (3,) in m/s^2; ``(0, 0, g)`` at rest.
         """
         s = _floats(state, STATE_SIZE, 'state')
-        ax, ay, az = self._accel(*s[IZ:], *self._scaled_wrench(wrench))[:3]
+        rel = s[IZ:]
+        if current is not None:  # the damping of the velocity relative to the water
+            cx, cy = _floats(current, 2, 'current')
+            rel[IVX - IZ] -= cx
+            rel[IVY - IZ] -= cy
+        ax, ay, az = self._accel(*rel, *self._scaled_wrench(wrench))[:3]
         if self._push is not None:  # the wall's push is felt too
             ax, ay = self._push(s[IX], s[IY], s[IVX], s[IVY], ax, ay)
         rot = rotation_matrix(s[IPHI], s[ITHETA], s[IPSI])
         return rot.T @ np.array([ax, ay, az + self._vehicle.gravity_m_s2])
 
     # ------------------------------------------------------------------ many vehicles
-    def step_batch(self, states: FloatArray, wrenches: FloatArray, dt_s: float) -> FloatArray:
+    def step_batch(
+        self,
+        states: FloatArray,
+        wrenches: FloatArray,
+        dt_s: float,
+        current: FloatArray | None = None,
+    ) -> FloatArray:
         """Advance N vehicles by one RK4 step each (same numbers as :meth:`step`).
 
         :param states: shape (N, 12).
         :param wrenches: shape (N, 4), or (4,) for the same wrench on every vehicle.
         :param dt_s: step in s (> 0).
+        :param current: the water's odom velocity, m/s: (N, 2), or (2,) for every
+            vehicle; None: still water.
         :return: new array of shape (N, 12).
         :raises ModelInputError: on a wrong shape or step.
         """
@@ -377,4 +422,12 @@ class PlantModel:
         if not math.isfinite(float(xs.sum()) + float(us.sum())):
             _check_finite_array(xs, STATE_NAMES, 'states')
             _check_finite_array(us, WRENCH_NAMES, 'wrenches')
-        return self._batch.step(xs, us, dt)
+        cs: FloatArray | None = None
+        if current is not None:
+            cs = np.asarray(current, dtype=np.float64)
+            if cs.shape == (2,):
+                cs = np.broadcast_to(cs, (n, 2))
+            if cs.shape != (n, 2):
+                raise ModelInputError(f'current has shape {cs.shape}: must be ({n}, 2) or (2,)')
+            _check_finite_array(cs, ('v_cx', 'v_cy'), 'current')
+        return self._batch.step(xs, us, dt, cs)

@@ -35,6 +35,7 @@ import math
 from pathlib import Path
 import time
 
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -45,6 +46,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import Bool
 
+from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
@@ -129,6 +131,8 @@ class PlantNode(WatchesQos, Node):
         self._mixer = Mixer(self._vehicle)
         env = Environment(cfg['environment'])
         start = env.start_pose()
+        # The water current (environment.current_*; None in still water).
+        current = water_current(cfg['environment'])
         # The tick (held command, stale -> zero thrust, RK4 substeps) is the core's.
         self._sim = Simulator(
             self._model,
@@ -137,6 +141,7 @@ class PlantNode(WatchesQos, Node):
             control_rate_hz=self._p.control_rate_hz,
             physics_rate_hz=self._p.physics_rate_hz,
             command_timeout_s=self._p.command_timeout_s,
+            current=current,
         )
         self._tick_ns = self._sim.tick_ns
         # Every output as CDR bytes built once; each tick writes stamps and values into
@@ -190,6 +195,14 @@ class PlantNode(WatchesQos, Node):
         self._pub_truth = self.create_publisher(
             Odometry, 'sim/ground_truth', qos.state_pub(lockstep)
         )
+        # The true water current, with a current only (docs/model.md, Water current).
+        self._pub_current = (
+            self.create_publisher(Vector3Stamped, 'sim/current', qos.state_pub(lockstep))
+            if current is not None
+            else None
+        )
+        self._current_msg = Vector3Stamped()
+        self._current_msg.header.frame_id = cfg['frames'].prefix + messages.ODOM_FRAME
         # The boundary takes commands from now on (the supervisor's pre-arm check; a
         # bridge publishes the same while its link is up).
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
@@ -290,13 +303,20 @@ class PlantNode(WatchesQos, Node):
         controller needs this tick's pose only for the next tick's answer).
         """
         ns = self._t_ns
-        out = self._outputs.tick(ns, self._state, floats(self._sim.wrench), self._stopped())
+        out = self._outputs.tick(
+            ns, self._state, floats(self._sim.wrench), self._stopped(), self._sim.current_m_s
+        )
         for topic, _ in out:
             if topic != '/clock':
                 self._health.seen_out(topic, ns)
         self._sent_wall[self._t_ns] = time.perf_counter()
         for topic, data in out:
             self._pubs[topic].publish(data)
+        if self._pub_current is not None:
+            msg = self._current_msg
+            msg.header.stamp = messages.ns_to_stamp(ns)
+            msg.vector.x, msg.vector.y = self._sim.current_m_s
+            self._pub_current.publish(msg)
         self._wait.sent(time.monotonic())
 
     def _send_first_when_ready(self) -> bool:
@@ -517,6 +537,8 @@ class PlantNode(WatchesQos, Node):
             'latency_p99_s': pct(0.99),
             'latency_samples': len(lat),
             'final_state': [float(v) for v in self._state],
+            # The true water current (odom, m/s) over the last tick: (0, 0) in still water.
+            'final_current_m_s': list(self._sim.current_m_s),
             'max_abs_roll_rad': self._max_tilt[0],
             'max_abs_pitch_rad': self._max_tilt[1],
         }

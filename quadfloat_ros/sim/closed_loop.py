@@ -53,6 +53,7 @@ import numpy.typing as npt
 
 from quadfloat_ros.control.controllers import ControlLoop
 from quadfloat_ros.control.estimation import estimate_planar_position
+from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE, PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler, wrap_angle
@@ -170,13 +171,16 @@ class _Sensors:
             self._lidar = LidarModel(config.lidar, self._env, seed=seed + 1)
 
     def imu(
-        self, state: FloatArray, wrench: Sequence[float] | FloatArray
+        self,
+        state: FloatArray,
+        wrench: Sequence[float] | FloatArray,
+        current: tuple[float, float] | None = None,
     ) -> tuple[float, float, float]:
         """(roll, pitch, yaw) of base_link from the IMU sample of this tick."""
         if self._mode == 'ideal':
             return (float(state[3]), float(state[4]), wrap_angle(float(state[5])))
         omega_b = self._model.body_rates(state)
-        f_b = self._model.specific_force_body(state, wrench)
+        f_b = self._model.specific_force_body(state, wrench, current)
         raw = self._imu.sample(state, f_b, omega_b)
         return euler_from_quaternion(correct_imu(raw, self._imu_params).orientation)
 
@@ -287,6 +291,7 @@ def simulate(
         control_rate_hz=p.control_rate_hz,
         physics_rate_hz=p.physics_rate_hz,
         command_timeout_s=p.command_timeout_s,
+        current=water_current(config.environment),
     )
     lidar = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
     open_loop = scenario.is_open_loop
@@ -307,7 +312,7 @@ def simulate(
 
     for k in range(n_ticks + 1):
         t_ns, state = sim.t_ns, sim.state
-        attitude = sense.imu(state, sim.wrench)
+        attitude = sense.imu(state, sim.wrench, sim.current_m_s)
         if lidar.is_sample(t_ns):
             lidar_ticks.append(k)
             xy = sense.lidar(state, attitude)
