@@ -100,6 +100,12 @@ from quadfloat_ros.safety.diagnostics import Value
 DEFAULT_EXCLUDE = ('/rosout', '/parameter_events')
 _STATUS_PERIOD_S = 0.1
 _WAIT_S = 0.05
+#: After a take that found messages, the io thread lets this much (wall) pass before the
+#: next one, so that each take gets a batch: a wait set rebuilt for every message or two
+#: (rclpy's executor, in Python) cost ~2.5 ms of CPU per control tick of a lockstep run
+#: in one process, 7x the graph's own (docs/benchmarks.md).  The queues
+#: (``queue_depth``) hold far more than arrives meanwhile.
+_BATCH_S = 0.02
 #: While holding topics: how often the recorder says what it waits for.
 _HOLD_LOG_PERIOD_S = 5.0
 _TF_PROFILES = {TF_TOPIC: graph_qos.TF, TF_STATIC_TOPIC: graph_qos.TF_STATIC}
@@ -356,19 +362,23 @@ class RecorderNode(Node):
                         elif time.monotonic() >= next_wait_log:
                             next_wait_log = time.monotonic() + _HOLD_LOG_PERIOD_S
                             self.get_logger().info(f'waiting for {", ".join(missing)}')
-                self._take(min(_WAIT_S, max(0.0, next_discovery - time.monotonic())))
+                if self._take(min(_WAIT_S, max(0.0, next_discovery - time.monotonic()))):
+                    self._stop.wait(_BATCH_S)
         except BagError as exc:
             self.error = str(exc)
         except Exception as exc:
             if self.context.ok() and not self._stop.is_set():
                 self.error = f'{type(exc).__name__}: {exc}'
 
-    def _take(self, wait_s: float) -> None:
-        """Wait up to ``wait_s`` for messages, take every ready one, write them in order."""
+    def _take(self, wait_s: float) -> int:
+        """Wait up to ``wait_s`` for messages, take every ready one, write them in order;
+        return how many."""
         # /clock first among equal receive times (its order is 0): samples published
         # right after a clock tick belong to it.
-        for received, _, s, data, info in self._taker.take(wait_s):
+        batch = self._taker.take(wait_s)
+        for received, _, s, data, info in batch:
             self._record(s, data, info, received)
+        return len(batch)
 
     def _record(self, s: Subscribed, data: bytes, info: Mapping[str, Any], received: int) -> None:
         rec = self.recording
