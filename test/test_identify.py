@@ -448,3 +448,66 @@ def test_lag_and_delay_are_correlated_from_a_noisy_yaw_attitude_alone():
     assert {p.status for p in result.estimates} == {'correlated'}, result.table()
     assert result.vehicle_section() == {}
     assert 'motor_delay_s' not in result.yaml_text().split('vehicle:')[1]
+
+
+# ----------------------------------------------------------------------------- the gate
+#: Issue 23's hull: damping, metacentric heights and a moment of inertia (outside the
+#: default fitted set) 20-60 % off the parts list.
+HULL = {'D_K': 1.6, 'D_M': 1.3, 'D_N': 0.8, 'GM_T': 1.3, 'GM_L': 0.7, 'I_xx': 1.5}
+
+
+def assert_truthful(result: Any, true: Config) -> None:
+    """Every 'identified' value within 10 % of the truth and its interval holding it."""
+    for p in result.estimates:
+        if p.identifiable:
+            t = true_value(true, p.name)
+            assert abs(p.value / t - 1.0) < 0.10, f'{p.name}\n{result.table()}'
+            assert abs(p.value - t) <= max(p.ci95, 1e-3 * abs(t)), f'{p.name}\n{result.table()}'
+        if p.status == 'refused':
+            assert p.cause, result.table()
+
+
+def test_a_parameter_outside_the_fitted_set_is_refused_with_the_cause_named(tmp_path):
+    """I_xx 50 % off and not fitted: the roll cannot be followed (fit 97.6 %, a residual
+    1.1 % of its range, coloured).  Before the gate D_K (1.5 % off), GM_T and D_Y (2.8 %
+    off, +-1.5 %: the interval excluded the truth) were written as identified."""
+    true = perturbed(HULL)
+    result = identify(CFG, experiments(true, IMPULSES))
+    for name in ('D_K', 'GM_T'):
+        p = result.estimate(name)
+        assert p.status == 'refused', result.table()
+        assert 'model mismatch' in p.cause and 'roll-impulse roll' in p.cause, p.cause
+        assert 'residual coloured' in p.cause and 'Ljung-Box' in p.cause, p.cause
+    assert result.estimate('D_Y').status == 'refused'
+    assert 'leans on refused GM_T' in result.estimate('D_Y').cause
+    # The pitch and yaw axes have no hidden error: recovered, honestly.
+    for name in ('D_M', 'GM_L', 'D_N', 'D_X'):
+        assert result.estimate(name).identifiable, result.table()
+    assert_truthful(result, true)
+    # identified.yaml: the verdict per parameter; nothing refused is written.
+    text = result.yaml_text()
+    assert '#   GM_T: ' in text and 'refused (model mismatch' in text
+    vehicle = yaml.safe_load(text)['/**']['ros__parameters']['vehicle']
+    assert 'metacentric_height_transverse_m' not in vehicle
+    assert vehicle['damping_linear'][3] == CFG.vehicle.damping_linear[3]  # D_K kept
+    assert vehicle['damping_linear'][1] == CFG.vehicle.damping_linear[1]  # D_Y kept
+    assert abs(vehicle['metacentric_height_longitudinal_m'] / true_value(true, 'GM_L') - 1) < 0.01
+
+
+def test_the_whiteness_test_and_the_refusal_rules():
+    from quadfloat_ros.control.identify_gate import SignalCheck, ljung_box, refusal
+
+    rng = np.random.default_rng(0)
+    q, limit = ljung_box(rng.standard_normal(400))
+    assert q < limit  # white noise passes
+    q, limit = ljung_box(np.sin(np.arange(400) * 2 * np.pi / 22))  # a 0.22 s ring at 100 Hz
+    assert q > 10 * limit
+    col = np.full(800, 0.01)  # drives both signals
+    good = SignalCheck('a roll', 60.0, 99.9, 1e-4, 10.0, 45.0)
+    worse = SignalCheck('b y', -191.0, -195.0, 0.5, 10.0, 45.0)
+    assert refusal(1.2, col, [400, 400], [good, good]) == ''
+    cause = refusal(1.2, col, [400, 400], [good, worse])
+    assert 'made a signal it drives worse' in cause and 'b y fit -191.0 % -> -195.0 %' in cause
+    # The same worse signal, not driven by this parameter: no refusal.
+    assert refusal(1.2, np.r_[np.full(400, 0.01), np.zeros(400)], [400, 400], [good, worse]) == ''
+    assert 'at the bound' in refusal(10.0, col, [400, 400], [good, good])

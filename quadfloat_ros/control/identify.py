@@ -54,6 +54,7 @@ name is importable from here.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+import dataclasses
 import math
 
 import numpy as np
@@ -69,6 +70,13 @@ from quadfloat_ros.control.experiment import (
     experiment_from_series,
     read_experiment,
     trajectory_series,
+)
+from quadfloat_ros.control.identify_gate import (
+    LEAN_CORRELATION,
+    REFUSED,
+    SignalCheck,
+    ljung_box,
+    refusal,
 )
 from quadfloat_ros.control.identify_noise import per_signal_covariance
 from quadfloat_ros.control.identify_result import (
@@ -317,6 +325,8 @@ def _fits(
     out: list[SignalResidual] = []
     for e in experiments:
         for s, pb, pa in zip(e.signals, _predictions(cb, gb, e), _predictions(ca, ga, e)):
+            resid = (s.measured - pa) / s.scale
+            q, q_limit = ljung_box(resid)
             out.append(
                 SignalResidual(
                     e.name,
@@ -326,9 +336,33 @@ def _fits(
                     fit_percent(nrmse(s.measured, pb)),
                     fit_percent(nrmse(s.measured, pa)),
                     float(sigma[len(out)]),
+                    float(np.sqrt(np.mean(resid**2))),
+                    q,
+                    q_limit,
                 )
             )
     return tuple(out)
+
+
+def _spread_refusals(
+    estimates: list[ParameterEstimate], fitted: Sequence[str], corr: FloatArray
+) -> list[ParameterEstimate]:
+    """Refuse, too, an identified parameter correlated above :data:`LEAN_CORRELATION`
+    with a refused one: its estimate moved with the refused one's error."""
+    refused = {p.name for p in estimates if p.status == REFUSED}
+    out = []
+    for p in estimates:
+        if p.status == 'identified' and refused:
+            k = fitted.index(p.name)
+            lean = max((abs(float(corr[k, fitted.index(r)])), r) for r in refused)
+            if lean[0] > LEAN_CORRELATION:
+                cause = (
+                    f'leans on refused {lean[1]} (correlation {lean[0]:.2f}): '
+                    'its estimate moved with that error'
+                )
+                p = dataclasses.replace(p, status=REFUSED, cause=cause)
+        out.append(p)
+    return out
 
 
 def identify(
@@ -403,6 +437,14 @@ def identify(
         d = np.sqrt(np.clip(np.diag(design), 0.0, None))
         d = np.where(d > 0, d, 1.0)
         corr = design / np.outer(d, d)
+    fits = _fits(config, start, values, experiments, noise.sigma)
+    checks = [
+        SignalCheck(
+            f'{f.experiment} {f.name}', f.fit_before_pct, f.fit_after_pct, f.rms, f.q, f.q_limit
+        )
+        for f in fits
+    ]
+    sizes = [s.measured.size for s in signals]
     estimates = []
     for i, n in enumerate(names):
         unit = PARAMETERS[n][2]
@@ -429,13 +471,21 @@ def identify(
             status = 'uncertain'
         else:
             status = 'identified'
+        # The gate (identify_gate): did the fit find the data's minimum?
+        factor = values[n] / start[n] if start[n] else 1.0
+        cause = refusal(factor, jac[:, i], sizes, checks) if status == 'identified' else ''
+        if cause:
+            status = REFUSED
         estimates.append(
-            ParameterEstimate(n, unit, start[n], values[n], ci, float(sens[i]), worst, status)
+            ParameterEstimate(
+                n, unit, start[n], values[n], ci, float(sens[i]), worst, status, cause
+            )
         )
+    estimates = _spread_refusals(estimates, fitted, corr)
     skipped = tuple(f'{e.name}: {s}' for e in experiments for s in e.skipped)
     return IdentificationResult(
         tuple(estimates),
-        _fits(config, start, values, experiments, noise.sigma),
+        fits,
         skipped,
         cond,
         noise.pooled_sigma,

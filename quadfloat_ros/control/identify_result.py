@@ -118,7 +118,10 @@ class ParameterEstimate:
     :ivar sensitivity: RMS of its log-Jacobian column (rule 1).
     :ivar max_correlation: largest |correlation| with another fitted estimate, and with
         which (rule 2).
-    :ivar status: ``identified``, ``not excited``, ``correlated`` or ``uncertain``.
+    :ivar status: ``identified``, ``not excited``, ``correlated``, ``uncertain`` or
+        ``refused`` (passed those rules, failed the gate:
+        :mod:`~quadfloat_ros.control.identify_gate`).
+    :ivar cause: why it was refused (the signals named), else ``''``.
     """
 
     name: str
@@ -129,6 +132,7 @@ class ParameterEstimate:
     sensitivity: float
     max_correlation: tuple[float, str]
     status: str
+    cause: str = ''
 
     @property
     def identifiable(self) -> bool:
@@ -153,6 +157,10 @@ class SignalResidual:
     :ivar fit_after_pct: with the identified ones.
     :ivar noise_std: its residual std at the solution, as a fraction of its range, over
         its own degrees of freedom (:mod:`~quadfloat_ros.control.identify_noise`).
+    :ivar rms: its residual RMS at the solution, as a fraction of its range.
+    :ivar q: the Ljung-Box statistic of that residual
+        (:func:`~quadfloat_ros.control.identify_gate.ljung_box`).
+    :ivar q_limit: its chi-square limit (white below it).
     """
 
     experiment: str
@@ -162,6 +170,9 @@ class SignalResidual:
     fit_before_pct: float
     fit_after_pct: float
     noise_std: float = math.nan
+    rms: float = math.nan
+    q: float = math.nan
+    q_limit: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -224,7 +235,8 @@ class IdentificationResult:
         ]
         for p in self.estimates:
             ci = f' +- {p.ci95:.4g} (95 %)' if math.isfinite(p.ci95) else ''
-            lines.append(f'#   {p.name}: {p.value:.6g} {p.unit}{ci}: {p.status}')
+            cause = f' ({p.cause})' if p.cause else ''
+            lines.append(f'#   {p.name}: {p.value:.6g} {p.unit}{ci}: {p.status}{cause}')
         lines += ['/**:', '  ros__parameters:', '    vehicle:']
         section = self.vehicle_section()
         if not section:
@@ -257,6 +269,8 @@ class IdentificationResult:
                 f'{p.name:<12} {p.unit:<10} {p.initial:11.5g} {p.value:11.5g} {ci} '
                 f'{rel} {p.sensitivity:9.3g} {corr:>16}  {p.status}'
             )
+            if p.cause:
+                lines.append(f'    {p.name} refused: {p.cause}')
         lines.append(
             f'condition number {self.condition_number:.3g}, residual std '
             f"{self.residual_std:.3g} pooled (fraction of each signal's range), "
@@ -264,12 +278,13 @@ class IdentificationResult:
         )
         lines.append(
             f'{"run":<30} {"signal":<6} {"samples":>7} {"fit % before":>12} '
-            f'{"fit % after":>11} {"resid. std":>10}'
+            f'{"fit % after":>11} {"resid. std":>10} {"Ljung-Box Q":>11} {"limit":>6}'
         )
         for f in self.fits:
             lines.append(
                 f'{f.experiment[-30:]:<30} {f.name:<6} {f.samples:7d} '
-                f'{f.fit_before_pct:12.2f} {f.fit_after_pct:11.2f} {f.noise_std:10.3g}'
+                f'{f.fit_before_pct:12.2f} {f.fit_after_pct:11.2f} {f.noise_std:10.3g} '
+                f'{f.q:11.4g} {f.q_limit:6.3g}'
             )
         lines += [f'skipped: {s}' for s in self.skipped]
         return '\n'.join(lines)

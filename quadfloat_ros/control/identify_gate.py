@@ -1,0 +1,163 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""System identification: the gate a fitted parameter passes before it is "identified".
+
+:func:`~quadfloat_ros.control.identify.identify` fits; the identifiability rules
+(not excited, correlated, uncertain) say whether the data *could* determine a
+parameter.  This gate says whether the fit *did*: a local minimum, or a parameter
+outside the fitted set that differs from its configured value, leaves a fit that the
+rules alone call identified while its value is wrong and its interval excludes the
+truth (issue 23).  A parameter that passed the rules is refused, with the cause named,
+when any signal it drives (its column of the log-Jacobian moves that signal's
+range-normalised residual by at least :data:`MIN_SENSITIVITY` RMS):
+
+1. **fits worse** after the fit than before (by more than :data:`FIT_TOLERANCE_PCT`
+   points of ``100 (1 - NRMSE)``); or
+2. has a **coloured residual**: the Ljung-Box portmanteau statistic of its
+   (demeaned) residual over :data:`WHITE_LAGS` lags exceeds the chi-square
+   ``1 -`` :data:`WHITE_ALPHA` quantile, while the residual's RMS is above
+   :data:`WHITE_FLOOR` of the signal's range.  A coloured residual is what a model
+   that cannot follow the data leaves; the interval (one white noise level per
+   signal, :mod:`~quadfloat_ros.control.identify_noise`) is then not honest either; or
+3. the estimate sits on a bound of the search (:data:`FACTOR_MIN`, :data:`FACTOR_MAX`
+   times the configured value): the minimum was not found inside; or
+4. (in :func:`~quadfloat_ros.control.identify.identify`) its estimate's correlation
+   with a refused parameter exceeds :data:`LEAN_CORRELATION`: it moved with that
+   parameter's error (issue 23's D_Y, 2.8 % off with a 1.5 % interval, beside a
+   refused GM_T).
+
+The Ljung-Box statistic is ``Q = N (N + 2) sum_k rho_k^2 / (N - k)``, the formula of
+Ljung and Box (1978); it is written here (eight lines) rather than taken from
+statsmodels, which the project does not depend on; the quantile is
+:func:`scipy.stats.chi2.ppf`.  This module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import itertools
+import math
+
+import numpy as np
+
+from quadfloat_ros.control.identify_result import (
+    FACTOR_MAX,
+    FACTOR_MIN,
+    MIN_SENSITIVITY,
+    FloatArray,
+)
+
+#: Lags of the whiteness test (at the plant's 100 Hz ground truth: 0.2 s, about one
+#: period of the roll and pitch restoring oscillation, 0.22 s).
+WHITE_LAGS = 20
+#: Level of the whiteness test per signal: small, as every signal of every run is
+#: tested (a white residual on 20 signals is refused with probability about 2 %).
+WHITE_ALPHA = 1e-3
+#: A residual whose RMS is below this fraction of its signal's range is accepted
+#: whatever its colour: the first sample's error, which nothing restores on x and y
+#: and which rings down on roll and pitch, leaves up to 1.2e-4 of coloured residual
+#: on the 1e-5-noise ground truth of a right model (the PRBS runs' roll and pitch:
+#: Q 78, 131 against 45).
+WHITE_FLOOR = 1e-3
+#: A driven signal may fit this many points worse after the fit than before (noise).
+FIT_TOLERANCE_PCT = 0.5
+#: An identified parameter correlated above this with a refused one is refused too.
+LEAN_CORRELATION = 0.5
+#: An estimate within this relative distance of a search bound is "at the bound".
+BOUND_MARGIN = 1e-3
+#: The verdict of a parameter the gate refuses.
+REFUSED = 'refused'
+
+
+def ljung_box(residual: FloatArray, lags: int = WHITE_LAGS) -> tuple[float, float]:
+    """The Ljung-Box statistic of ``residual`` and its chi-square limit.
+
+    :param residual: one signal's residual (its mean is removed here).
+    :param lags: autocorrelation lags summed (fewer when the signal is short).
+    :return: ``(Q, limit)``: white at level :data:`WHITE_ALPHA` when ``Q <= limit``.
+    """
+    from scipy.stats import chi2
+
+    x = np.asarray(residual, dtype=np.float64) - float(np.mean(residual))
+    n = x.size
+    h = max(1, min(lags, n // 5))
+    denom = float(x @ x)
+    if n < 10 or denom == 0.0:
+        return 0.0, math.inf
+    rho = np.array([float(x[:-k] @ x[k:]) / denom for k in range(1, h + 1)])
+    q = float(n * (n + 2) * np.sum(rho**2 / (n - np.arange(1, h + 1))))
+    return q, float(chi2.ppf(1.0 - WHITE_ALPHA, h))
+
+
+@dataclass(frozen=True)
+class SignalCheck:
+    """The gate's view of one run's one signal.
+
+    :ivar label: ``run signal``.
+    :ivar fit_before_pct: fit with the starting values.
+    :ivar fit_after_pct: fit with the estimates.
+    :ivar rms: residual RMS after the fit, as a fraction of the signal's range.
+    :ivar q: its Ljung-Box statistic.
+    :ivar q_limit: the chi-square limit of ``q``.
+    """
+
+    label: str
+    fit_before_pct: float
+    fit_after_pct: float
+    rms: float
+    q: float
+    q_limit: float
+
+    @property
+    def worse(self) -> bool:
+        """Fits worse after than before (beyond the tolerance)."""
+        return self.fit_after_pct < self.fit_before_pct - FIT_TOLERANCE_PCT
+
+    @property
+    def coloured(self) -> bool:
+        """Residual not white, and large enough to matter."""
+        return self.q > self.q_limit and self.rms > WHITE_FLOOR
+
+    def describe(self) -> str:
+        """E.g. ``roll-impulse roll fit 61.2 % -> 97.6 %, residual coloured (...)``."""
+        text = f'{self.label} fit {self.fit_before_pct:.1f} % -> {self.fit_after_pct:.1f} %'
+        if self.coloured:
+            text += (
+                f', residual coloured (Ljung-Box Q {self.q:.3g} > {self.q_limit:.3g}, '
+                f'{WHITE_LAGS} lags; RMS {self.rms:.2g} of its range)'
+            )
+        return text
+
+
+def refusal(
+    value_factor: float, columns: FloatArray, sizes: list[int], checks: list[SignalCheck]
+) -> str:
+    """Why a parameter that passed the identifiability rules is refused ('' if it is not).
+
+    :param value_factor: estimate / configured value.
+    :param columns: the parameter's column of the log-Jacobian at the solution.
+    :param sizes: rows of each signal block in ``columns``, in the order of ``checks``.
+    :param checks: one per signal block.
+    :return: the cause, naming the signals, or ``''``.
+    """
+    if value_factor <= FACTOR_MIN * (1 + BOUND_MARGIN) or value_factor >= FACTOR_MAX * (
+        1 - BOUND_MARGIN
+    ):
+        return (
+            f'at the bound of the search ({value_factor:.3g} x the configured value): '
+            'no minimum inside; start from a better guess'
+        )
+    edges = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    bad = []
+    for (lo, hi), c in zip(itertools.pairwise(edges), checks):
+        driven = float(np.sqrt(np.mean(columns[lo:hi] ** 2))) >= MIN_SENSITIVITY
+        if driven and (c.worse or c.coloured):
+            bad.append(c)
+    if not bad:
+        return ''
+    what = '; '.join(c.describe() for c in bad)
+    if any(c.worse for c in bad):
+        what = 'the fit made a signal it drives worse: ' + what
+    return (
+        f'model mismatch: {what}; a parameter outside the fitted set differs, or a local minimum?'
+    )
