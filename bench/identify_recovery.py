@@ -10,6 +10,7 @@ Run from the repository root::
     .venv/bin/python bench/identify_recovery.py --sensors BAG...  # IMU + LiDAR only
     .venv/bin/python bench/identify_recovery.py --imu-seeds 10    # coverage, noisy IMU
     .venv/bin/python bench/identify_recovery.py --exact-start     # first sample noise-free
+    .venv/bin/python bench/identify_recovery.py --starts [--duration 15] [--runs prbs]
 
 The synthetic cases are test/test_identify.py's: the pure closed loop runs the
 open-loop scenarios on a vehicle whose parameters are multiplied by the factors of
@@ -24,7 +25,9 @@ estimate against its interval), then every parameter from the three PRBS runs
 together.  Each synthetic table ends with ``|error| / half-width`` per identified
 parameter (above 1: the interval misses the truth); ``--exact-start`` runs the
 synthetic cases (not the motor ones) with the first ground-truth sample (the replay's
-initial state) noise-free.
+initial state) noise-free.  ``--starts`` fits case ``impulses-a``'s truth from
+starts half and double it (:data:`START_PATTERNS`), staged and unstaged
+(``identify.STAGES`` emptied), on the impulses (or PRBS) of ``--duration`` s.
 """
 
 from __future__ import annotations
@@ -188,6 +191,43 @@ def imu_seeds(true: Config, n: int, duration_s: float = 12.0) -> None:
         )
 
 
+#: Start / truth per parameter of each ``--starts`` pattern.
+START_PATTERNS: Mapping[str, Mapping[str, float]] = {
+    'all x0.5': dict.fromkeys(ALL_SEVEN, 0.5),
+    'all x2': dict.fromkeys(ALL_SEVEN, 2.0),
+    'GM x2, D x0.5': {n: 2.0 if n.startswith('GM') else 0.5 for n in ALL_SEVEN},
+    'GM x0.5, D x2': {n: 0.5 if n.startswith('GM') else 2.0 for n in ALL_SEVEN},
+}
+
+
+def starts(duration_s: float | None, prbs: bool) -> None:
+    """Recovery of case ``impulses-a`` from starts half and double the truth."""
+    import quadfloat_ros.control.identify as ident
+
+    true = perturbed(CASES['impulses-a'][0])
+    base = PRBS if prbs else IMPULSES
+    runs = experiments(true, [(n, duration_s or d) for n, d in base])
+    stages = ident.STAGES
+    try:
+        for staged in (True, False):
+            ident.STAGES = stages if staged else ()
+            for label, pattern in START_PATTERNS.items():
+                start = perturbed(
+                    {n: f * true_value(true, n) / true_value(CFG, n) for n, f in pattern.items()}
+                )
+                t0 = time.perf_counter()
+                result = identify(start, runs, ALL_SEVEN)
+                dt = time.perf_counter() - t0
+                cells = [
+                    f'{p.name} {100 * (p.value / true_value(true, p.name) - 1):+.2f} % {p.status}'
+                    for p in result.estimates
+                ]
+                kind = 'staged' if staged else 'unstaged'
+                print(f'{kind:<8} {label:<14} {dt:5.1f} s: ' + ', '.join(cells))
+    finally:
+        ident.STAGES = stages
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--write-config', type=Path, default=None)
@@ -195,7 +235,13 @@ def main(argv: list[str]) -> int:
     ap.add_argument('--motors', action='store_true', help='only the motor lag / delay cases')
     ap.add_argument('--imu-seeds', type=int, default=None, metavar='N')
     ap.add_argument('--exact-start', action='store_true', help='first sample noise-free')
+    ap.add_argument('--starts', action='store_true', help='from starts half / double')
+    ap.add_argument('--duration', type=float, default=None, help='--starts: run length, s')
+    ap.add_argument('--runs', choices=('impulses', 'prbs'), default='impulses')
     args = ap.parse_args(argv)
+    if args.starts:
+        starts(args.duration, args.runs == 'prbs')
+        return 0
     true_a = perturbed(CASES['impulses-a'][0])
     if args.imu_seeds is not None:
         imu_seeds(true_a, args.imu_seeds)

@@ -511,3 +511,24 @@ def test_the_whiteness_test_and_the_refusal_rules():
     # The same worse signal, not driven by this parameter: no refusal.
     assert refusal(1.2, np.r_[np.full(400, 0.01), np.zeros(400)], [400, 400], [good, worse]) == ''
     assert 'at the bound' in refusal(10.0, col, [400, 400], [good, good])
+
+
+@pytest.mark.parametrize(
+    'damping,stiffness', [(0.5, 2.0), (2.0, 0.5)], ids=['D/2,GM*2', 'D*2,GM/2']
+)
+def test_converges_from_a_start_half_or_double_the_truth(damping, stiffness):
+    """An 8 s roll impulse (some 30 roll periods), started from damping half or double
+    and the metacentric height double or half the truth.  One least-squares fit on every
+    signal from there ended in a phase-slipped minimum (D_K +74 %, GM_T -40 %, refused
+    by the gate; D_Y -78 %); the staged fit (attitude on the first 4 s, the whole
+    attitude, every signal on 4 s, then all) recovers them."""
+    true = perturbed({'D_K': 1.4, 'GM_T': 0.7, 'D_Y': 0.7})
+    runs = experiments(true, (('roll-impulse', 8.0),))
+    names = ('D_Y', 'D_K', 'GM_T')
+    factors = {'D_Y': damping, 'D_K': damping, 'GM_T': stiffness}
+    start = perturbed(
+        {n: f * true_value(true, n) / true_value(CFG, n) for n, f in factors.items()}
+    )
+    result = identify(start, runs, names)
+    assert all(p.identifiable for p in result.estimates), result.table()
+    assert_truthful(result, true)

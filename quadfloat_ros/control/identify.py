@@ -130,6 +130,18 @@ __all__ = [
 ]
 
 
+#: The attitude signals (compared first: :func:`_staged_start`).
+ATTITUDE = ('roll', 'pitch', 'yaw')
+#: Horizon of the first stage, s after a run's start (see :func:`_staged_start`).
+STAGE_HORIZON_S = 4.0
+#: The stages before the full fit: (horizon, signals compared).
+STAGES: tuple[tuple[float | None, tuple[str, ...]], ...] = (
+    (STAGE_HORIZON_S, ATTITUDE),
+    (None, ATTITUDE),
+    (STAGE_HORIZON_S, ('x', 'y', 'z', *ATTITUDE)),
+)
+
+
 # ----------------------------------------------------------------------------- model
 def _simulate(config: Config, gain: float, e: Experiment) -> FloatArray:
     model = PlantModel(config.vehicle, config.environment)
@@ -313,6 +325,56 @@ def _profile_delay(
     return tried[k][1], nfev
 
 
+def _stage(
+    experiments: Sequence[Experiment], horizon_s: float | None, names: Sequence[str]
+) -> list[Experiment]:
+    """The signals ``names`` of each run, up to ``horizon_s`` after its start (all: None)."""
+    out = []
+    for e in experiments:
+        m = e.grid_ns.size
+        if horizon_s is not None:
+            m = int(np.searchsorted(e.grid_ns, e.t0_ns + int(horizon_s * NS_PER_S), 'right'))
+        signals = []
+        for s in e.signals:
+            keep = s.rows < m
+            if s.name in names and np.count_nonzero(keep) >= 3:
+                signals.append(
+                    dataclasses.replace(s, rows=s.rows[keep], measured=s.measured[keep])
+                )
+        if signals:
+            out.append(dataclasses.replace(e, grid_ns=e.grid_ns[:m], signals=tuple(signals)))
+    return out
+
+
+def _staged_start(
+    config: Config,
+    start: Mapping[str, float],
+    fitted: Sequence[str],
+    experiments: Sequence[Experiment],
+    max_nfev: int,
+) -> tuple[dict[str, float], int]:
+    """A start for the full fit: the attitude first, on a short horizon, then whole.
+
+    Why staged: the attitude of a run is a lightly damped oscillation (roll and pitch
+    0.22 s); with the stiffness (GM) 2x off the simulated phase slips by a whole
+    period within a few seconds, and the sum of squares over a long run then has a
+    minimum at every slip: least squares from the configured values ends in one of
+    them.  On the first :data:`STAGE_HORIZON_S` the phase error stays under half a
+    period from a start up to 2x off, so that fit lands in the true basin; the fit on
+    the whole attitude, then (in :func:`identify`) on every signal, refines it.  The
+    position (x, y) comes last because it integrates every attitude error: it
+    dominates the sum of squares of a long run while the attitude is wrong.
+    """
+    values, nfev = dict(start), 0
+    for horizon, names in STAGES:
+        stage = _stage(experiments, horizon, names)
+        if not stage:
+            continue
+        values, used = _solve(config, start, values, fitted, stage, max_nfev)
+        nfev += used
+    return values, nfev
+
+
 def _fits(
     config: Config,
     before: Mapping[str, float],
@@ -399,10 +461,12 @@ def identify(
     fitted = [n for n, s in zip(names, sens0) if s >= MIN_SENSITIVITY]
     continuous = [n for n in fitted if n != DELAY]
     nfev = 1 + len(names)
+    warm, used = _staged_start(config, start, continuous, experiments, max_nfev)
+    nfev += used
     if DELAY in fitted:
-        values, used = _profile_delay(config, start, start, continuous, experiments, max_nfev)
+        values, used = _profile_delay(config, start, warm, continuous, experiments, max_nfev)
     else:
-        values, used = _solve(config, start, start, continuous, experiments, max_nfev)
+        values, used = _solve(config, start, warm, continuous, experiments, max_nfev)
     nfev += used
     r = _residuals(config, values, experiments)
     jac = _log_jacobian(config, names, values, experiments, r)
