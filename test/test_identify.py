@@ -472,7 +472,7 @@ def test_a_parameter_outside_the_fitted_set_is_refused_with_the_cause_named(tmp_
     1.1 % of its range, coloured).  Before the gate D_K (1.5 % off), GM_T and D_Y (2.8 %
     off, +-1.5 %: the interval excluded the truth) were written as identified."""
     true = perturbed(HULL)
-    result = identify(CFG, experiments(true, IMPULSES))
+    result = identify(CFG, experiments(true, IMPULSES), ALL_SEVEN)
     for name in ('D_K', 'GM_T'):
         p = result.estimate(name)
         assert p.status == 'refused', result.table()
@@ -492,6 +492,18 @@ def test_a_parameter_outside_the_fitted_set_is_refused_with_the_cause_named(tmp_
     assert vehicle['damping_linear'][3] == CFG.vehicle.damping_linear[3]  # D_K kept
     assert vehicle['damping_linear'][1] == CFG.vehicle.damping_linear[1]  # D_Y kept
     assert abs(vehicle['metacentric_height_longitudinal_m'] / true_value(true, 'GM_L') - 1) < 0.01
+
+
+def test_the_default_set_fits_the_inertias_and_recovers_the_hull():
+    """The same hull, I_yy 0.8 and I_zz 1.3 too: the default set (the seven and the
+    three inertias) recovers all ten within 0.1 %, each inside its interval."""
+    true = perturbed(HULL | {'I_yy': 0.8, 'I_zz': 1.3})
+    result = identify(CFG, experiments(true, IMPULSES))
+    assert [p.name for p in result.estimates] == [*ALL_SEVEN, 'I_xx', 'I_yy', 'I_zz']
+    assert all(p.identifiable for p in result.estimates), result.table()
+    assert_truthful(result, true)
+    vehicle = yaml.safe_load(result.yaml_text())['/**']['ros__parameters']['vehicle']
+    assert abs(vehicle['inertia_xx_kg_m2'] / true_value(true, 'I_xx') - 1) < 0.01
 
 
 def test_the_whiteness_test_and_the_refusal_rules():

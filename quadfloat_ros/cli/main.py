@@ -378,8 +378,8 @@ def build_parser() -> argparse.ArgumentParser:
         nargs='+',
         default=None,
         metavar='NAME',
-        help='parameters to fit (default: D_X D_Y D_K D_M D_N GM_T GM_L; also '
-        'D_Z I_xx I_yy I_zz thrust_gain, motor_tau motor_delay)',
+        help='parameters to fit (default: D_X D_Y D_K D_M D_N GM_T GM_L I_xx I_yy I_zz; '
+        'also D_Z thrust_gain, motor_tau motor_delay)',
     )
     p.add_argument(
         '--namespace',

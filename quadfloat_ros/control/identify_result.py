@@ -67,8 +67,25 @@ PARAMETERS: Mapping[str, tuple[str | None, int | None, str]] = {
 DELAY = 'motor_delay'
 #: Longest delay the profile search tries, s.
 DELAY_MAX_S = 0.5
-#: Fitted unless asked otherwise: damping of the axes the impulses excite, restoring.
-DEFAULT_PARAMETERS: tuple[str, ...] = ('D_X', 'D_Y', 'D_K', 'D_M', 'D_N', 'GM_T', 'GM_L')
+#: Fitted unless asked otherwise: damping of the axes the impulses excite, restoring,
+#: and the moments of inertia (what a real hull gets wrong besides; issue 23: an
+#: I_xx 50 % off and not fitted left the roll unfollowable).  With the commanded
+#: thrust taken as the true torque (no ``thrust_gain``) each axis's I, D and GM are
+#: separately determined by its attitude (I phi'' + D phi' + m g GM phi = tau, tau
+#: known); with ``thrust_gain`` fitted too, only their ratios to it are, unless the
+#: heave (ground truth z) separates them.
+DEFAULT_PARAMETERS: tuple[str, ...] = (
+    'D_X',
+    'D_Y',
+    'D_K',
+    'D_M',
+    'D_N',
+    'GM_T',
+    'GM_L',
+    'I_xx',
+    'I_yy',
+    'I_zz',
+)
 
 
 class IdentifyError(ReplayError):
