@@ -544,3 +544,22 @@ def test_converges_from_a_start_half_or_double_the_truth(damping, stiffness):
     result = identify(start, runs, names)
     assert all(p.identifiable for p in result.estimates), result.table()
     assert_truthful(result, true)
+
+
+@pytest.mark.parametrize('scenario,duration_s', [('roll-prbs', 5.0), ('roll-impulse', RUN_S)])
+@pytest.mark.parametrize('hidden', [{}, {'I_xx': 1.5}], ids=['right-model', 'I_xx-hidden'])
+def test_from_a_noisy_imu_recovers_or_refuses_never_a_wrong_identified(
+    scenario, duration_s, hidden
+):
+    """The BNO055 model's roll (0.002 rad noise, 1/16 deg steps), D_K and GM_T fitted:
+    with the rest right, recovered (the residual white: Q 9-10 against 45); with I_xx
+    50 % off and held, refused as coloured (Q 72 and 845: GM_T was 19 % off on the PRBS,
+    D_K 2.6 % off with +-1.9 %, both written as identified before the gate)."""
+    true = perturbed({'D_K': 1.3, 'GM_T': 0.8} | hidden)
+    thrust, imu = bno055_imu(true, scenario, duration_s, 0)
+    result = identify(CFG, [experiment_from_series(CFG, thrust, imu=imu)], ('D_K', 'GM_T'))
+    assert_truthful(result, true)
+    want = 'refused' if hidden else 'identified'
+    assert {p.status for p in result.estimates} == {want}, result.table()
+    if hidden:
+        assert all('residual coloured' in p.cause for p in result.estimates), result.table()
