@@ -11,6 +11,7 @@ Run from the repository root::
     .venv/bin/python bench/identify_recovery.py --imu-seeds 10    # coverage, noisy IMU
     .venv/bin/python bench/identify_recovery.py --exact-start     # first sample noise-free
     .venv/bin/python bench/identify_recovery.py --starts [--duration 15] [--runs prbs]
+    .venv/bin/python bench/identify_recovery.py --hull            # inertia, thrust scale
 
 The synthetic cases are test/test_identify.py's: the pure closed loop runs the
 open-loop scenarios on a vehicle whose parameters are multiplied by the factors of
@@ -28,6 +29,10 @@ synthetic cases (not the motor ones) with the first ground-truth sample (the rep
 initial state) noise-free.  ``--starts`` fits case ``impulses-a``'s truth from
 starts half and double it (:data:`START_PATTERNS`), staged and unstaged
 (``identify.STAGES`` emptied), on the impulses (or PRBS) of ``--duration`` s.
+``--hull`` is issue 23's hull (:data:`HULL`: damping, GM and I_xx off), fitted with
+the seven and with the default set (the inertias too), then with the thrust 20 %
+weaker than commanded (the recorded commands scaled by 1 / 0.8) and ``thrust_gain``
+fitted as well.
 """
 
 from __future__ import annotations
@@ -46,6 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'test'))
 
 from test_identify import (  # type: ignore[import-not-found]
     ALL_SEVEN,
+    HULL,
     IMPULSES,
     PRBS,
     bno055_imu,
@@ -228,6 +234,35 @@ def starts(duration_s: float | None, prbs: bool) -> None:
         ident.STAGES = stages
 
 
+def hull() -> None:
+    """Issue 23's hull: the inertias outside and inside the fit, and the thrust scale."""
+    import dataclasses
+
+    from quadfloat_ros.control.identify import DEFAULT_PARAMETERS
+
+    true = perturbed(HULL | {'I_yy': 0.8, 'I_zz': 1.3})
+    runs = experiments(true, IMPULSES)
+    weak = [dataclasses.replace(e, thrusts=e.thrusts / 0.8) for e in runs]
+    for label, exps, fit in (
+        ('hull, the seven (inertias held)', runs, ALL_SEVEN),
+        ('hull, the default set', runs, DEFAULT_PARAMETERS),
+        ('hull, thrust 0.8 x commanded, default set', weak, DEFAULT_PARAMETERS),
+        (
+            'hull, thrust 0.8 x commanded, + thrust_gain',
+            weak,
+            (*DEFAULT_PARAMETERS, 'thrust_gain'),
+        ),
+    ):
+        t0 = time.perf_counter()
+        result = identify(CFG, exps, fit)
+        dt = time.perf_counter() - t0
+        rows = []
+        for p in result.estimates:
+            t = 0.8 if p.name == 'thrust_gain' else true_value(true, p.name)
+            rows.append(f'{p.name} {100 * (p.value / t - 1):+.2f} % {p.status}')
+        print(f'{label} ({dt:.1f} s): ' + ', '.join(rows))
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--write-config', type=Path, default=None)
@@ -238,7 +273,11 @@ def main(argv: list[str]) -> int:
     ap.add_argument('--starts', action='store_true', help='from starts half / double')
     ap.add_argument('--duration', type=float, default=None, help='--starts: run length, s')
     ap.add_argument('--runs', choices=('impulses', 'prbs'), default='impulses')
+    ap.add_argument('--hull', action='store_true', help="issue 23's hull")
     args = ap.parse_args(argv)
+    if args.hull:
+        hull()
+        return 0
     if args.starts:
         starts(args.duration, args.runs == 'prbs')
         return 0
