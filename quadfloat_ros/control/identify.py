@@ -366,10 +366,18 @@ def _staged_start(
     dominates the sum of squares of a long run while the attitude is wrong.
     """
     values, nfev = dict(start), 0
+
+    def shape(runs: Sequence[Experiment]) -> list[tuple[str, list[tuple[str, int]]]]:
+        return [(e.name, [(s.name, s.measured.size) for s in e.signals]) for e in runs]
+
+    # A stage that compares what the one before it (or the full fit) compares is
+    # skipped: runs no longer than the horizon need none of the short ones.
+    seen = [shape(experiments)]
     for horizon, names in STAGES:
         stage = _stage(experiments, horizon, names)
-        if not stage:
+        if not stage or shape(stage) in seen:
             continue
+        seen.append(shape(stage))
         values, used = _solve(config, start, values, fitted, stage, max_nfev)
         nfev += used
     return values, nfev
