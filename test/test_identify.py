@@ -448,3 +448,118 @@ def test_lag_and_delay_are_correlated_from_a_noisy_yaw_attitude_alone():
     assert {p.status for p in result.estimates} == {'correlated'}, result.table()
     assert result.vehicle_section() == {}
     assert 'motor_delay_s' not in result.yaml_text().split('vehicle:')[1]
+
+
+# ----------------------------------------------------------------------------- the gate
+#: Issue 23's hull: damping, metacentric heights and a moment of inertia (outside the
+#: default fitted set) 20-60 % off the parts list.
+HULL = {'D_K': 1.6, 'D_M': 1.3, 'D_N': 0.8, 'GM_T': 1.3, 'GM_L': 0.7, 'I_xx': 1.5}
+
+
+def assert_truthful(result: Any, true: Config) -> None:
+    """Every 'identified' value within 10 % of the truth and its interval holding it."""
+    for p in result.estimates:
+        if p.identifiable:
+            t = true_value(true, p.name)
+            assert abs(p.value / t - 1.0) < 0.10, f'{p.name}\n{result.table()}'
+            assert abs(p.value - t) <= max(p.ci95, 1e-3 * abs(t)), f'{p.name}\n{result.table()}'
+        if p.status == 'refused':
+            assert p.cause, result.table()
+
+
+def test_a_parameter_outside_the_fitted_set_is_refused_with_the_cause_named(tmp_path):
+    """I_xx 50 % off and not fitted: the roll cannot be followed (fit 97.6 %, a residual
+    1.1 % of its range, coloured).  Before the gate D_K (1.5 % off), GM_T and D_Y (2.8 %
+    off, +-1.5 %: the interval excluded the truth) were written as identified."""
+    true = perturbed(HULL)
+    result = identify(CFG, experiments(true, IMPULSES), ALL_SEVEN)
+    for name in ('D_K', 'GM_T'):
+        p = result.estimate(name)
+        assert p.status == 'refused', result.table()
+        assert 'model mismatch' in p.cause and 'roll-impulse roll' in p.cause, p.cause
+        assert 'residual coloured' in p.cause and 'Ljung-Box' in p.cause, p.cause
+    assert result.estimate('D_Y').status == 'refused'
+    assert 'leans on refused GM_T' in result.estimate('D_Y').cause
+    # The pitch and yaw axes have no hidden error: recovered, honestly.
+    for name in ('D_M', 'GM_L', 'D_N', 'D_X'):
+        assert result.estimate(name).identifiable, result.table()
+    assert_truthful(result, true)
+    # identified.yaml: the verdict per parameter; nothing refused is written.
+    text = result.yaml_text()
+    assert '#   GM_T: ' in text and 'refused (model mismatch' in text
+    vehicle = yaml.safe_load(text)['/**']['ros__parameters']['vehicle']
+    assert 'metacentric_height_transverse_m' not in vehicle
+    assert vehicle['damping_linear'][3] == CFG.vehicle.damping_linear[3]  # D_K kept
+    assert vehicle['damping_linear'][1] == CFG.vehicle.damping_linear[1]  # D_Y kept
+    assert abs(vehicle['metacentric_height_longitudinal_m'] / true_value(true, 'GM_L') - 1) < 0.01
+
+
+def test_the_default_set_fits_the_inertias_and_recovers_the_hull():
+    """The same hull, I_yy 0.8 and I_zz 1.3 too: the default set (the seven and the
+    three inertias) recovers all ten within 0.1 %, each inside its interval."""
+    true = perturbed(HULL | {'I_yy': 0.8, 'I_zz': 1.3})
+    result = identify(CFG, experiments(true, IMPULSES))
+    assert [p.name for p in result.estimates] == [*ALL_SEVEN, 'I_xx', 'I_yy', 'I_zz']
+    assert all(p.identifiable for p in result.estimates), result.table()
+    assert_truthful(result, true)
+    vehicle = yaml.safe_load(result.yaml_text())['/**']['ros__parameters']['vehicle']
+    assert abs(vehicle['inertia_xx_kg_m2'] / true_value(true, 'I_xx') - 1) < 0.01
+
+
+def test_the_whiteness_test_and_the_refusal_rules():
+    from quadfloat_ros.control.identify_gate import SignalCheck, ljung_box, refusal
+
+    rng = np.random.default_rng(0)
+    q, limit = ljung_box(rng.standard_normal(400))
+    assert q < limit  # white noise passes
+    q, limit = ljung_box(np.sin(np.arange(400) * 2 * np.pi / 22))  # a 0.22 s ring at 100 Hz
+    assert q > 10 * limit
+    col = np.full(800, 0.01)  # drives both signals
+    good = SignalCheck('a roll', 60.0, 99.9, 1e-4, 10.0, 45.0)
+    worse = SignalCheck('b y', -191.0, -195.0, 0.5, 10.0, 45.0)
+    assert refusal(1.2, col, [400, 400], [good, good]) == ''
+    cause = refusal(1.2, col, [400, 400], [good, worse])
+    assert 'made a signal it drives worse' in cause and 'b y fit -191.0 % -> -195.0 %' in cause
+    # The same worse signal, not driven by this parameter: no refusal.
+    assert refusal(1.2, np.r_[np.full(400, 0.01), np.zeros(400)], [400, 400], [good, worse]) == ''
+    assert 'at the bound' in refusal(10.0, col, [400, 400], [good, good])
+
+
+@pytest.mark.parametrize(
+    'damping,stiffness', [(0.5, 2.0), (2.0, 0.5)], ids=['D/2,GM*2', 'D*2,GM/2']
+)
+def test_converges_from_a_start_half_or_double_the_truth(damping, stiffness):
+    """An 8 s roll impulse (some 30 roll periods), started from damping half or double
+    and the metacentric height double or half the truth.  One least-squares fit on every
+    signal from there ended in a phase-slipped minimum (D_K +74 %, GM_T -40 %, refused
+    by the gate; D_Y -78 %); the staged fit (attitude on the first 4 s, the whole
+    attitude, every signal on 4 s, then all) recovers them."""
+    true = perturbed({'D_K': 1.4, 'GM_T': 0.7, 'D_Y': 0.7})
+    runs = experiments(true, (('roll-impulse', 8.0),))
+    names = ('D_Y', 'D_K', 'GM_T')
+    factors = {'D_Y': damping, 'D_K': damping, 'GM_T': stiffness}
+    start = perturbed(
+        {n: f * true_value(true, n) / true_value(CFG, n) for n, f in factors.items()}
+    )
+    result = identify(start, runs, names)
+    assert all(p.identifiable for p in result.estimates), result.table()
+    assert_truthful(result, true)
+
+
+@pytest.mark.parametrize('scenario,duration_s', [('roll-prbs', 5.0), ('roll-impulse', RUN_S)])
+@pytest.mark.parametrize('hidden', [{}, {'I_xx': 1.5}], ids=['right-model', 'I_xx-hidden'])
+def test_from_a_noisy_imu_recovers_or_refuses_never_a_wrong_identified(
+    scenario, duration_s, hidden
+):
+    """The BNO055 model's roll (0.002 rad noise, 1/16 deg steps), D_K and GM_T fitted:
+    with the rest right, recovered (the residual white: Q 9-10 against 45); with I_xx
+    50 % off and held, refused as coloured (Q 72 and 845: GM_T was 19 % off on the PRBS,
+    D_K 2.6 % off with +-1.9 %, both written as identified before the gate)."""
+    true = perturbed({'D_K': 1.3, 'GM_T': 0.8} | hidden)
+    thrust, imu = bno055_imu(true, scenario, duration_s, 0)
+    result = identify(CFG, [experiment_from_series(CFG, thrust, imu=imu)], ('D_K', 'GM_T'))
+    assert_truthful(result, true)
+    want = 'refused' if hidden else 'identified'
+    assert {p.status for p in result.estimates} == {want}, result.table()
+    if hidden:
+        assert all('residual coloured' in p.cause for p in result.estimates), result.table()

@@ -54,6 +54,7 @@ name is importable from here.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+import dataclasses
 import math
 
 import numpy as np
@@ -69,6 +70,13 @@ from quadfloat_ros.control.experiment import (
     experiment_from_series,
     read_experiment,
     trajectory_series,
+)
+from quadfloat_ros.control.identify_gate import (
+    LEAN_CORRELATION,
+    REFUSED,
+    SignalCheck,
+    ljung_box,
+    refusal,
 )
 from quadfloat_ros.control.identify_noise import per_signal_covariance
 from quadfloat_ros.control.identify_result import (
@@ -120,6 +128,18 @@ __all__ = [
     'MAX_REL_CI',
     'SENSOR_MIN_RANGE',
 ]
+
+
+#: The attitude signals (compared first: :func:`_staged_start`).
+ATTITUDE = ('roll', 'pitch', 'yaw')
+#: Horizon of the first stage, s after a run's start (see :func:`_staged_start`).
+STAGE_HORIZON_S = 4.0
+#: The stages before the full fit: (horizon, signals compared).
+STAGES: tuple[tuple[float | None, tuple[str, ...]], ...] = (
+    (STAGE_HORIZON_S, ATTITUDE),
+    (None, ATTITUDE),
+    (STAGE_HORIZON_S, ('x', 'y', 'z', *ATTITUDE)),
+)
 
 
 # ----------------------------------------------------------------------------- model
@@ -305,6 +325,64 @@ def _profile_delay(
     return tried[k][1], nfev
 
 
+def _stage(
+    experiments: Sequence[Experiment], horizon_s: float | None, names: Sequence[str]
+) -> list[Experiment]:
+    """The signals ``names`` of each run, up to ``horizon_s`` after its start (all: None)."""
+    out = []
+    for e in experiments:
+        m = e.grid_ns.size
+        if horizon_s is not None:
+            m = int(np.searchsorted(e.grid_ns, e.t0_ns + int(horizon_s * NS_PER_S), 'right'))
+        signals = []
+        for s in e.signals:
+            keep = s.rows < m
+            if s.name in names and np.count_nonzero(keep) >= 3:
+                signals.append(
+                    dataclasses.replace(s, rows=s.rows[keep], measured=s.measured[keep])
+                )
+        if signals:
+            out.append(dataclasses.replace(e, grid_ns=e.grid_ns[:m], signals=tuple(signals)))
+    return out
+
+
+def _staged_start(
+    config: Config,
+    start: Mapping[str, float],
+    fitted: Sequence[str],
+    experiments: Sequence[Experiment],
+    max_nfev: int,
+) -> tuple[dict[str, float], int]:
+    """A start for the full fit: the attitude first, on a short horizon, then whole.
+
+    Why staged: the attitude of a run is a lightly damped oscillation (roll and pitch
+    0.22 s); with the stiffness (GM) 2x off the simulated phase slips by a whole
+    period within a few seconds, and the sum of squares over a long run then has a
+    minimum at every slip: least squares from the configured values ends in one of
+    them.  On the first :data:`STAGE_HORIZON_S` the phase error stays under half a
+    period from a start up to 2x off, so that fit lands in the true basin; the fit on
+    the whole attitude, then (in :func:`identify`) on every signal, refines it.  The
+    position (x, y) comes last because it integrates every attitude error: it
+    dominates the sum of squares of a long run while the attitude is wrong.
+    """
+    values, nfev = dict(start), 0
+
+    def shape(runs: Sequence[Experiment]) -> list[tuple[str, list[tuple[str, int]]]]:
+        return [(e.name, [(s.name, s.measured.size) for s in e.signals]) for e in runs]
+
+    # A stage that compares what the one before it (or the full fit) compares is
+    # skipped: runs no longer than the horizon need none of the short ones.
+    seen = [shape(experiments)]
+    for horizon, names in STAGES:
+        stage = _stage(experiments, horizon, names)
+        if not stage or shape(stage) in seen:
+            continue
+        seen.append(shape(stage))
+        values, used = _solve(config, start, values, fitted, stage, max_nfev)
+        nfev += used
+    return values, nfev
+
+
 def _fits(
     config: Config,
     before: Mapping[str, float],
@@ -317,6 +395,8 @@ def _fits(
     out: list[SignalResidual] = []
     for e in experiments:
         for s, pb, pa in zip(e.signals, _predictions(cb, gb, e), _predictions(ca, ga, e)):
+            resid = (s.measured - pa) / s.scale
+            q, q_limit = ljung_box(resid)
             out.append(
                 SignalResidual(
                     e.name,
@@ -326,9 +406,33 @@ def _fits(
                     fit_percent(nrmse(s.measured, pb)),
                     fit_percent(nrmse(s.measured, pa)),
                     float(sigma[len(out)]),
+                    float(np.sqrt(np.mean(resid**2))),
+                    q,
+                    q_limit,
                 )
             )
     return tuple(out)
+
+
+def _spread_refusals(
+    estimates: list[ParameterEstimate], fitted: Sequence[str], corr: FloatArray
+) -> list[ParameterEstimate]:
+    """Refuse, too, an identified parameter correlated above :data:`LEAN_CORRELATION`
+    with a refused one: its estimate moved with the refused one's error."""
+    refused = {p.name for p in estimates if p.status == REFUSED}
+    out = []
+    for p in estimates:
+        if p.status == 'identified' and refused:
+            k = fitted.index(p.name)
+            lean = max((abs(float(corr[k, fitted.index(r)])), r) for r in refused)
+            if lean[0] > LEAN_CORRELATION:
+                cause = (
+                    f'leans on refused {lean[1]} (correlation {lean[0]:.2f}): '
+                    'its estimate moved with that error'
+                )
+                p = dataclasses.replace(p, status=REFUSED, cause=cause)
+        out.append(p)
+    return out
 
 
 def identify(
@@ -365,10 +469,12 @@ def identify(
     fitted = [n for n, s in zip(names, sens0) if s >= MIN_SENSITIVITY]
     continuous = [n for n in fitted if n != DELAY]
     nfev = 1 + len(names)
+    warm, used = _staged_start(config, start, continuous, experiments, max_nfev)
+    nfev += used
     if DELAY in fitted:
-        values, used = _profile_delay(config, start, start, continuous, experiments, max_nfev)
+        values, used = _profile_delay(config, start, warm, continuous, experiments, max_nfev)
     else:
-        values, used = _solve(config, start, start, continuous, experiments, max_nfev)
+        values, used = _solve(config, start, warm, continuous, experiments, max_nfev)
     nfev += used
     r = _residuals(config, values, experiments)
     jac = _log_jacobian(config, names, values, experiments, r)
@@ -403,6 +509,14 @@ def identify(
         d = np.sqrt(np.clip(np.diag(design), 0.0, None))
         d = np.where(d > 0, d, 1.0)
         corr = design / np.outer(d, d)
+    fits = _fits(config, start, values, experiments, noise.sigma)
+    checks = [
+        SignalCheck(
+            f'{f.experiment} {f.name}', f.fit_before_pct, f.fit_after_pct, f.rms, f.q, f.q_limit
+        )
+        for f in fits
+    ]
+    sizes = [s.measured.size for s in signals]
     estimates = []
     for i, n in enumerate(names):
         unit = PARAMETERS[n][2]
@@ -429,13 +543,21 @@ def identify(
             status = 'uncertain'
         else:
             status = 'identified'
+        # The gate (identify_gate): did the fit find the data's minimum?
+        factor = values[n] / start[n] if start[n] else 1.0
+        cause = refusal(factor, jac[:, i], sizes, checks) if status == 'identified' else ''
+        if cause:
+            status = REFUSED
         estimates.append(
-            ParameterEstimate(n, unit, start[n], values[n], ci, float(sens[i]), worst, status)
+            ParameterEstimate(
+                n, unit, start[n], values[n], ci, float(sens[i]), worst, status, cause
+            )
         )
+    estimates = _spread_refusals(estimates, fitted, corr)
     skipped = tuple(f'{e.name}: {s}' for e in experiments for s in e.skipped)
     return IdentificationResult(
         tuple(estimates),
-        _fits(config, start, values, experiments, noise.sigma),
+        fits,
         skipped,
         cond,
         noise.pooled_sigma,
