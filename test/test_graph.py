@@ -479,18 +479,6 @@ def test_two_namespaced_graphs_in_one_domain_do_not_cross_talk(graph):
     ros = RosHarness(int(graph.env['ROS_DOMAIN_ID']))
     shared = set()
     next_look = [0.0]
-    # /tf and /tf_static are one for all vehicles (tf2's convention); their trees must
-    # not share a frame: every frame id carries its vehicle's prefix.
-    from tf2_msgs.msg import TFMessage
-
-    frames: set[tuple[str, str]] = set()
-    for topic, profile in (('/tf', qos.TF), ('/tf_static', qos.TF_STATIC)):
-        ros.probe.create_subscription(
-            TFMessage,
-            topic,
-            lambda m: frames.update((t.header.frame_id, t.child_frame_id) for t in m.transforms),
-            profile,
-        )
 
     def done():
         # While both run, look at the graph now and then: no topic may join them.
@@ -506,8 +494,6 @@ def test_two_namespaced_graphs_in_one_domain_do_not_cross_talk(graph):
     finally:
         ros.close()
     assert not shared - {'/tf', '/tf_static'}, f'topics used by both vehicles: {sorted(shared)}'
-    assert {f.split('/', 1)[0] for pair in frames for f in pair} == {'qf1', 'qf2'}, frames
-    assert ('qf1/odom', 'qf1/base_link') in frames and ('qf2/odom', 'qf2/base_link') in frames
     for ns, scenario in runs.items():
         shared_run = _ok(results[ns])
         alone = _ok(graph.run(*args('', scenario)))
@@ -525,6 +511,46 @@ def test_two_namespaced_graphs_in_one_domain_do_not_cross_talk(graph):
     y1 = results['/qf1'].stats['final_state'][1]
     y2 = results['/qf2'].stats['final_state'][1]
     assert y1 > 10 * abs(y2)
+
+
+def test_two_namespaced_vehicles_broadcast_two_tf_trees_that_do_not_collide(graph):
+    """/tf and /tf_static are one for all vehicles (tf2's convention): the two trees
+    must share no frame, each frame id carrying its vehicle's prefix. In real time, and
+    stopped once both trees are seen: a 2 s lockstep run can end before a late probe is
+    matched (seen in CI: only qf2's tree arrived)."""
+    from tf2_msgs.msg import TFMessage
+
+    ros = RosHarness(int(graph.env['ROS_DOMAIN_ID']))
+    frames: set[tuple[str, str]] = set()
+    for topic, profile in (('/tf', qos.TF), ('/tf_static', qos.TF_STATIC)):
+        ros.probe.create_subscription(
+            TFMessage,
+            topic,
+            lambda m: frames.update((t.header.frame_id, t.child_frame_id) for t in m.transforms),
+            profile,
+        )
+    wanted = {('qf1/odom', 'qf1/base_link'), ('qf2/odom', 'qf2/base_link')}
+    sims = {}
+    try:
+        for ns in ('/qf1', '/qf2'):
+            sims[ns] = graph.start(
+                *('--scenario', 'hold', '--duration', '60', '--mode', 'realtime'),
+                *('--single-process', '--namespace', ns),
+                timeout_s=90.0,
+            )
+        ros.spin_until(
+            lambda: wanted <= frames or any(s.proc.poll() is not None for s in sims.values()),
+            timeout_s=45.0,
+        )
+    finally:
+        for sim in sims.values():
+            if sim.proc.poll() is None:
+                sim.proc.send_signal(signal.SIGINT)
+        for sim in sims.values():
+            sim.finish(timeout_s=30.0)
+        ros.close()
+    assert wanted <= frames, frames
+    assert {f.split('/', 1)[0] for pair in frames for f in pair} == {'qf1', 'qf2'}, frames
 
 
 # ----------------------------------------------------------------------------- no plant

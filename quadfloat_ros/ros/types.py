@@ -45,6 +45,10 @@ GRAPH_TOPICS: Mapping[str, tuple[str, QoSProfile]] = {
     'mixer/achieved_wrench': ('geometry_msgs/msg/WrenchStamped', qos.PUBLISHER),
     'motors/thrust_cmd': ('sensor_msgs/msg/JointState', qos.PUBLISHER),
     'supervisor/state': ('diagnostic_msgs/msg/DiagnosticStatus', qos.LATCHED),
+    # Latched, published once or at each change: discovered late in a short run, they
+    # were lost (a 2.5 s recorded roll impulse had no boundary/ready).
+    'boundary/ready': ('std_msgs/msg/Bool', qos.LATCHED),
+    'motors/armed': ('std_msgs/msg/Bool', qos.LATCHED),
 }
 
 
