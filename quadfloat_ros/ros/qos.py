@@ -47,7 +47,13 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 from rclpy.qos_overriding_options import QoSOverridingOptions, QoSPolicyKind
 
 #: History of every data publisher and lockstep subscription: more samples than a
@@ -138,14 +144,10 @@ SENSOR_PUB = PUBLISHER
 STATE = PUBLISHER
 
 #: Real time (the vehicle): a sensor's samples as REP 2003 asks a driver to publish
-#: them, rclpy's ``qos_profile_sensor_data`` (best effort, volatile, keep last 5): a late
-#: joiner gets the next sample, never seconds of stale ones.
-SENSOR_DATA = QoSProfile(
-    depth=5,
-    history=HistoryPolicy.KEEP_LAST,
-    reliability=ReliabilityPolicy.BEST_EFFORT,
-    durability=DurabilityPolicy.VOLATILE,
-)
+#: them: rclpy's own ``qos_profile_sensor_data`` (best effort, volatile, keep last 5), a
+#: late joiner gets the next sample, never seconds of stale ones.  Always handed out
+#: through :func:`_fresh` (rclpy writes overrides into the profile it is given).
+SENSOR_DATA = qos_profile_sensor_data
 
 #: What a user may change on a boundary publisher from a parameters file
 #: (``qos_overrides./NS/imu/raw.publisher.reliability: best_effort``...; read at start).
