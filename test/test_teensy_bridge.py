@@ -14,7 +14,7 @@ import random
 import pytest
 
 from quadfloat_ros.bridge import protocol as p
-from quadfloat_ros.bridge.clock import ClockMap, StampUnwrapper
+from quadfloat_ros.bridge.clock import MIN_STAMP_RATE, ClockMap, StampUnwrapper, StreamStamps
 from quadfloat_ros.bridge.link import Link, LinkParams, LinkState, range_value
 
 S = 1_000_000_000
@@ -78,6 +78,45 @@ def test_mapped_stamp_is_never_after_the_newest_arrival():
     clock.observe(0, 10 * S)
     t = clock.observe(1_000_000, 10 * S + 100)  # arrived "early": jitter on the first one
     assert clock.to_host_ns(t) <= 10 * S + 100
+
+
+def test_stamps_stay_in_order_when_the_map_moves_back():
+    """The clock map lowers its offset by 40 ms at once (a lower minimum after a first
+    estimate from delayed samples): mapped alone, the next sample would be stamped 30 ms
+    before the previous one.  Kept in order, each stamp advances by half its spacing
+    until the slew has worked the error off, then follows the map again."""
+    stream = StreamStamps()
+    spacing = 10_000_000
+    published, mapped = [], []
+    for k in range(40):
+        offset = 5 * S + (40_000_000 if k < 10 else 0)
+        mapped.append(offset + k * spacing)
+        published.append(stream.stamp(k * 10_000, mapped[-1], 6 * S + k * spacing))
+    assert mapped[10] < published[9]  # the map alone steps back
+    steps = [b - a for a, b in zip(published, published[1:])]  # noqa: RUF007
+    assert min(steps) == spacing * MIN_STAMP_RATE
+    # 30 ms behind plus the first half step: 35 ms, 5 ms a sample: 7 stamps moved.
+    assert stream.slewed == 7 and published[17:] == mapped[17:]
+
+
+def test_a_backlog_read_in_one_chunk_keeps_its_spacing():
+    """Ten IMU samples 10 ms apart read in one chunk (queued while the host was busy):
+    stamped with the offset of the least-delayed one, 10 ms apart, none after the read,
+    not all at the chunk's arrival."""
+    link, teensy = up_link()
+    read_ns = 50 * S
+    chunk = b''.join(teensy.imu(1_000_000 + k * 10_000) for k in range(10))
+    out = link.receive(chunk, read_ns)
+    stamps = [o.stamp_ns for o in out]
+    assert len(stamps) == 10 and stamps[-1] == read_ns
+    assert [b - a for a, b in zip(stamps, stamps[1:])] == [10_000_000] * 9  # noqa: RUF007
+
+
+def test_stamps_of_a_burst_beyond_its_arrival_stay_in_order():
+    stream = StreamStamps()
+    a = stream.stamp(0, 10 * S, 10 * S)
+    b = stream.stamp(1000, 10 * S - 5, 10 * S)  # the map moved back, read in one chunk
+    assert a < b <= 10 * S + 1
 
 
 # ----------------------------------------------------------------------------- link

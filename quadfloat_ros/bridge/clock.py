@@ -17,14 +17,21 @@ stamp``; :class:`ClockMap` estimates it as in NTP-style one-way synchronisation:
    envelope).
 
 :meth:`ClockMap.to_host_ns` maps a stamp with that line, and never later than the
-newest arrival seen (a sample cannot be stamped after it arrived).  The constant part of
+newest arrival seen (a sample cannot be stamped after it arrived).  The line moves as
+minima come in, and a first estimate made from delayed samples (a burst read at
+start-up on a loaded host) can be 100 ms too late: the next lower minimum would map a
+later sample before an earlier one.  :class:`StreamStamps` keeps each published stream
+in order by slewing, as NTP's ``adjtime`` does: a stamp advances by at least half its
+Teensy spacing over the previous one of its stream (never past its own arrival while
+that allows), so a wrong offset is worked off over twice its size of samples instead of
+being stepped back.  The constant part of
 the delay, ``d0``, is not observable one way, so mapped stamps are late by it (USB full
 speed: well under 1 ms); everything else (offset, drift, jitter) is removed.  Tested with
 a simulated drifting clock (``test/test_teensy_bridge.py``): from 8 s on within 0.2 ms of
 the true sample time plus ``d0`` at 100 ppm drift and millisecond jitter (before the
 drift is fitted, 100 ppm costs up to 0.5 ms).
 
-Pure Python; no rclpy.
+Pure Python; no rclpy.  All of it is ours (no library does one-way clock mapping).
 """
 
 from __future__ import annotations
@@ -39,6 +46,8 @@ NS_PER_S = 1_000_000_000
 MIN_DRIFT_BASELINE_US = 5_000_000
 #: Largest drift believed (a crystal is within ~50 ppm; this bounds a bad fit).
 MAX_DRIFT = 500e-6
+#: Least share of a sample's Teensy spacing its stamp advances by (the slew floor).
+MIN_STAMP_RATE = 0.5
 
 
 class StampUnwrapper:
@@ -196,3 +205,36 @@ class ClockMap:
         if est is None:
             raise RuntimeError('no clock estimate yet: no stamped sample was observed')
         return int(round((host_ns - est.offset_ns) / (1.0 + est.drift) / NS_PER_US)) % US_MODULO
+
+
+class StreamStamps:
+    """Keeps the published stamps of one stream (IMU, LiDAR, battery) in order.
+
+    :meth:`stamp` takes the clock map's stamp and returns it, or, where the map moved
+    back (a lower minimum lowered the offset), the previous stamp of the stream plus
+    :data:`MIN_STAMP_RATE` of the Teensy spacing, but not past the sample's arrival
+    unless the order needs it (then 1 ns after the previous stamp).  ``slewed`` counts
+    the stamps it moved.
+    """
+
+    def __init__(self) -> None:
+        self._last: tuple[int, int] | None = None  # (unwrapped stamp µs, published ns)
+        self.slewed = 0
+
+    def reset(self) -> None:
+        """Forget the previous stamp (a new clock estimate: the Teensy restarted)."""
+        self._last = None
+
+    def stamp(self, t_us: int, mapped_ns: int, arrival_ns: int) -> int:
+        """The stamp to publish for the sample at unwrapped Teensy time ``t_us``."""
+        last = self._last
+        if last is not None and t_us > last[0]:
+            last_us, last_ns = last
+            floor = last_ns + int((t_us - last_us) * NS_PER_US * MIN_STAMP_RATE)
+            floor = min(floor, max(arrival_ns, last_ns + 1))
+            if mapped_ns < floor:
+                mapped_ns = floor
+                self.slewed += 1
+        if last is None or t_us > last[0]:
+            self._last = (t_us, mapped_ns)
+        return mapped_ns

@@ -51,7 +51,7 @@ import enum
 import math
 
 from quadfloat_ros.bridge import protocol as p
-from quadfloat_ros.bridge.clock import NS_PER_S, NS_PER_US, ClockMap
+from quadfloat_ros.bridge.clock import NS_PER_S, NS_PER_US, ClockMap, StreamStamps
 
 __all__ = [
     'LinkState',
@@ -154,6 +154,12 @@ def reset_cause_name(cause: int) -> str:
 
 
 LAG_WINDOW = 500  # samples of the transport lag kept for its median
+#: The stamped samples published, each with the counter of how many were.
+_PUBLISHED_COUNTER = {
+    p.ImuSample: 'imu_published',
+    p.LidarRanges: 'lidar_published',
+    p.Battery: 'battery_published',
+}
 
 
 class Link:
@@ -166,6 +172,9 @@ class Link:
         self.params = params or LinkParams()
         self.state = LinkState.CLOSED
         self.clock = ClockMap(self.params.clock_window_s, self.params.clock_bin_s)
+        self._stamps = {kind: StreamStamps() for kind in _PUBLISHED_COUNTER}
+        self._unmapped: list[tuple[p.ImuSample | p.LidarRanges | p.Battery, int, int]] = []
+        self._released: list[ImuOut | LidarOut | BatteryOut] = []
         self.decoder = p.FrameDecoder()
         self.rx_seq = p.SequenceTracker()
         self._tx_seq = 0
@@ -225,7 +234,7 @@ class Link:
         self.counters['opens'] += 1
         self.decoder = p.FrameDecoder()
         self.rx_seq = p.SequenceTracker()
-        self.clock.reset()
+        self._reset_clock()
         self._tx_seq = 0
         self.teensy_hello = None
         self.teensy_arming = None
@@ -235,6 +244,13 @@ class Link:
         self._set_state(LinkState.WAITING, 'info', 'port open: HELLO sent, waiting for the Teensy')
         self._next_heartbeat_ns = now_ns
         return self._hello(now_ns)
+
+    def _reset_clock(self) -> None:
+        if self._unmapped:
+            self._map_unmapped()  # samples of the old session keep its estimate
+        self.clock.reset()
+        for stream in self._stamps.values():
+            stream.reset()
 
     def close(self, now_ns: int) -> None:
         """The port is gone (unplugged, an I/O error): nothing is published until it is
@@ -246,25 +262,43 @@ class Link:
 
     # ------------------------------------------------------------------ in
     def receive(self, chunk: bytes, now_ns: int) -> list[ImuOut | LidarOut | BatteryOut]:
-        """Decode ``chunk`` (read at ``now_ns``); return the samples to publish."""
-        out: list[ImuOut | LidarOut | BatteryOut] = []
+        """Decode ``chunk`` (read at ``now_ns``); return the samples to publish.
+
+        Every sample of the chunk enters the clock estimate before any is mapped: a
+        backlog read in one go (samples queued while the host was busy or the port
+        closed) is then stamped with the offset its least-delayed sample shows, at its
+        own spacing, instead of each at the chunk's arrival.
+        """
         for item in self.decoder.feed(chunk):
             if isinstance(item, p.FrameError):
                 self.counters['decoder_errors_seen'] += 1
                 self._event('warning', item.kind, f'frame dropped ({item.kind}): {item.message}')
                 continue
-            released = self._on_frame(item, now_ns)
-            if released is not None:
-                out.append(released)
+            self._on_frame(item, now_ns)
+        self._map_unmapped()
+        out, self._released = self._released, []
         return out
 
-    def _on_frame(self, frame: p.Frame, now_ns: int) -> ImuOut | LidarOut | BatteryOut | None:
+    def _map_unmapped(self) -> None:
+        """Stamp the samples observed since the last mapping (each stream in order)."""
+        for msg, t_us, arrival_ns in self._unmapped:
+            stamp_ns = self._stamps[type(msg)].stamp(t_us, self.clock.to_host_ns(t_us), arrival_ns)
+            self._lags_ns.append(arrival_ns - stamp_ns)
+            if isinstance(msg, p.ImuSample):
+                self._released.append(ImuOut(stamp_ns, msg, arrival_ns))
+            elif isinstance(msg, p.Battery):
+                self._released.append(BatteryOut(stamp_ns, msg, arrival_ns))
+            else:
+                self._released.append(LidarOut(stamp_ns, msg, arrival_ns))
+        self._unmapped.clear()
+
+    def _on_frame(self, frame: p.Frame, now_ns: int) -> None:
         msg = frame.message
         is_hello = isinstance(msg, p.Hello)
         event = self.rx_seq.observe(frame.seq, is_hello=is_hello)
         if event is p.SeqEvent.RESTART:
             self.counters['teensy_restarts'] += 1
-            self.clock.reset()
+            self._reset_clock()
             self._ack_arming_seq = self._ack_fault_seq = None
             self.teensy_arming = None
             self._arm_fresh = False  # it rebooted disarmed: re-arming needs a fresh request
@@ -283,7 +317,7 @@ class Link:
         if is_hello:
             assert isinstance(msg, p.Hello)
             self._on_hello(msg, event)
-            return None
+            return
         if self.state is LinkState.DOWN:
             self.counters['recoveries'] += 1
             self._set_state(LinkState.UP, 'info', 'link up again (frames resumed)')
@@ -293,30 +327,18 @@ class Link:
         elif isinstance(msg, p.Fault):
             self._ack_fault_seq = frame.seq
             self._on_fault(msg, now_ns)
-        # ---- H2 ----
         elif isinstance(msg, p.SensorStatus):
             self._on_sensor_status(msg)
         elif isinstance(msg, p.BringupStatus):
             self.teensy_bringup = msg
-        # ---- end H2 ----
         elif isinstance(msg, (p.ImuSample, p.LidarRanges, p.Battery)):
             if isinstance(msg, p.Battery):
                 self.teensy_battery = msg
             if self.state is not LinkState.UP:
                 self.counters['unpublished_not_up'] += 1
-                return None
-            t_us = self.clock.observe(msg.stamp_us, now_ns)
-            stamp_ns = self.clock.to_host_ns(t_us)
-            self._lags_ns.append(now_ns - stamp_ns)
-            if isinstance(msg, p.ImuSample):
-                self.counters['imu_published'] += 1
-                return ImuOut(stamp_ns, msg, now_ns)
-            if isinstance(msg, p.Battery):
-                self.counters['battery_published'] += 1
-                return BatteryOut(stamp_ns, msg, now_ns)
-            self.counters['lidar_published'] += 1
-            return LidarOut(stamp_ns, msg, now_ns)
-        return None
+                return
+            self._unmapped.append((msg, self.clock.observe(msg.stamp_us, now_ns), now_ns))
+            self.counters[_PUBLISHED_COUNTER[type(msg)]] += 1
 
     def _on_hello(self, msg: p.Hello, event: p.SeqEvent) -> None:
         self.counters['teensy_hellos'] += 1
@@ -551,6 +573,7 @@ class Link:
                 'clock_offset_s': None if est is None else est.offset_ns / NS_PER_S,
                 'clock_drift_ppm': None if est is None else est.drift_ppm,
                 'clock_resets': self.clock.resets,
+                'stamps_slewed': sum(stream.slewed for stream in self._stamps.values()),
                 'lag_median_ms': lags[len(lags) // 2] / 1e6 if lags else None,
                 'teensy_armed': None
                 if self.teensy_arming is None
