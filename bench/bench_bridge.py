@@ -21,7 +21,7 @@ supervisor's motors enabled, and reads ``imu/raw``.  Measured:
 * **bridge CPU**: user + system time of the bridge process (``/proc/PID/stat``) over
   the measured window, % of one core.
 
-Targets (issue 11): <= 1 ms median and <= 3 ms p99 for the first two, <= 15 % CPU.
+Targets (the bridge's, docs/bridge.md): <= 1 ms median and <= 3 ms p99 for the first two, <= 15 % CPU.
 Results are printed and written into the ``## Teensy bridge`` section of
 ``docs/benchmarks.md`` (other sections are left as they are).
 """
@@ -76,7 +76,7 @@ def run(duration_s: float, warmup_s: float, rt_priority: int = 0) -> dict[str, f
     emu = Emulator(load_config(), build_firmware()).start()
     stats_file = tmp / 'bridge.json'
     quadfloat = Path(sys.executable).with_name('quadfloat')
-    # SCHED_FIFO (chrt): what the vehicle's bridge should run with (README, bring-up).
+    # SCHED_FIFO (chrt): what the vehicle's bridge should run with (docs/bridge.md).
     rt = ['chrt', '-f', str(rt_priority)] if rt_priority > 0 else []
     proc = subprocess.Popen(
         [*rt, str(quadfloat), 'node', 'teensy_bridge', '--ros-args', '-p',
@@ -210,7 +210,7 @@ def write_section(text: str) -> None:
         + "\n\nUnder default scheduling the p99 is the machine's: on a loaded machine the "
         'bridge waits for a core (runs at a load average of 15 missed the 3 ms p99, by up '
         'to 60 ms); under SCHED_FIFO it does not wait, whatever the load. The vehicle runs '
-        'the bridge under `chrt -f 10` (README, bring-up).\n'
+        'the bridge under `chrt -f 10` ([bridge.md](bridge.md)).\n'
     )
     pattern = re.compile(rf'^{re.escape(SECTION)}\n.*?(?=^## |\Z)', re.S | re.M)
     doc = pattern.sub(body + '\n', doc) if pattern.search(doc) else doc.rstrip() + '\n\n' + body

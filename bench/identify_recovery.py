@@ -29,7 +29,7 @@ synthetic cases (not the motor ones) with the first ground-truth sample (the rep
 initial state) noise-free.  ``--starts`` fits case ``impulses-a``'s truth from
 starts half and double it (:data:`START_PATTERNS`), staged and unstaged
 (``identify.STAGES`` emptied), on the impulses (or PRBS) of ``--duration`` s.
-``--hull`` is issue 23's hull (:data:`HULL`: damping, GM and I_xx off), fitted with
+``--hull`` is a hull far off its parts list (:data:`HULL`: damping, GM and I_xx off), fitted with
 the seven and with the default set (the inertias too), then with the thrust 20 %
 weaker than commanded (the recorded commands scaled by 1 / 0.8) and ``thrust_gain``
 fitted as well.
@@ -235,7 +235,7 @@ def starts(duration_s: float | None, prbs: bool) -> None:
 
 
 def hull() -> None:
-    """Issue 23's hull: the inertias outside and inside the fit, and the thrust scale."""
+    """A hull far off its parts list: the inertias outside and inside the fit, and the thrust scale."""
     import dataclasses
 
     from quadfloat_ros.control.identify import DEFAULT_PARAMETERS
@@ -273,7 +273,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument('--starts', action='store_true', help='from starts half / double')
     ap.add_argument('--duration', type=float, default=None, help='--starts: run length, s')
     ap.add_argument('--runs', choices=('impulses', 'prbs'), default='impulses')
-    ap.add_argument('--hull', action='store_true', help="issue 23's hull")
+    ap.add_argument('--hull', action='store_true', help="a hull far off its parts list (damping, GM, I_xx)")
     args = ap.parse_args(argv)
     if args.hull:
         hull()

@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""``teensy_bridge`` is a managed (lifecycle) node (issue 19, item 7).
+"""``teensy_bridge`` is a managed (lifecycle) node (docs/bridge.md).
 
 Walked transition by transition against the host build of the firmware on a pty
 (``bridge/emulator.py``, as test_hil.py does), checking what the ESCs get at each:

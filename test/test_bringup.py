@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Bring-up tools (issue 18, item 4): the props-off motor test and the ESC calibration.
+"""Bring-up tools: the props-off motor test and the ESC calibration.
 
 The firmware's guards (``core/bringup.cpp``) on the modelled board: the confirmation
 word, disarmed only, the props-off limit and the firmware's own cap, the hard time

@@ -81,7 +81,7 @@ def test_impulse_scenario_is_the_plant_model_with_the_held_wrench(name):
 
 @pytest.mark.parametrize('name, axis', [('roll-impulse', 1), ('pitch-impulse', 0)])
 def test_open_loop_impulse_stops_at_the_pool_wall(name, axis):
-    # The 0.1 N m pulse sails the vehicle 1.05 m in 10 s in open water (issue 12: through
+    # The 0.1 N m pulse sails the vehicle 1.05 m in 10 s in open water (through
     # the 0.75 m wall); with the wall the hull centre gets no farther than
     # wall radius - hull radius plus the deepest penetration of a critically damped
     # head-on hit at the impact speed v0, v0 / (sqrt(k / m) e) (0.96 mm here), within

@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The supervisor's failsafes in the whole graph (issue 10): ``quadfloat sim`` runs.
+"""The supervisor's failsafes in the whole graph (docs/supervisor.md): ``quadfloat sim`` runs.
 
 Few runs, each checking several things:
 

@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Honest sensors (issue 18, item 3): the firmware on a modelled board.
+"""Honest sensors: the firmware on a modelled board.
 
 ``firmware/teensy/host/board_model.cpp`` runs ``core/`` (``Firmware`` and its
 ``SensorMonitor``) on a simulated Teensy 3.6 with a simulated clock: Teensy Wire's I2C

@@ -451,7 +451,7 @@ def test_lag_and_delay_are_correlated_from_a_noisy_yaw_attitude_alone():
 
 
 # ----------------------------------------------------------------------------- the gate
-#: Issue 23's hull: damping, metacentric heights and a moment of inertia (outside the
+#: A hull far off its parts list: damping, metacentric heights and a moment of inertia (outside the
 #: default fitted set) 20-60 % off the parts list.
 HULL = {'D_K': 1.6, 'D_M': 1.3, 'D_N': 0.8, 'GM_T': 1.3, 'GM_L': 0.7, 'I_xx': 1.5}
 

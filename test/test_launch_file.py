@@ -274,7 +274,7 @@ def test_every_graph_option_is_a_launch_argument_and_back_with_its_default():
     assert _one_sided(parser, {k: v for k, v in declared.items() if k != 'view'}) == [
         'view:=: not declared'
     ]
-    # Known answers: the keys of issue 19 among them.
+    # Known answers: the keys added with live TF, sim time and the bridge among them.
     assert {'view', 'use_sim_time', 'log_level', 'bridge', 'record'} <= set(declared)
     assert set(RUN_OPTIONS) == {'--single-process', '--timeout'}
     # Same defaults: quadfloat sim's parsed defaults read as the launch's defaults.

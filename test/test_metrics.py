@@ -94,8 +94,9 @@ def test_second_order_matches_closed_forms(zeta, wn):
 
 
 def test_interpolation_beats_the_sample_grid():
-    # python-control issue #591: results must not snap to samples.  Two unrelated grids,
-    # one 4x coarser and shifted, give the same metrics to far better than a sample.
+    # python-control/python-control#591 on GitHub: results must not snap to samples.
+    # Two unrelated grids, one 4x coarser and shifted, give the same metrics to far
+    # better than a sample.
     zeta, wn = 0.3, 1.0
     t_fine = np.arange(0.0, 40.0, 0.01)
     t_coarse = np.concatenate(([0.0], np.arange(0.013, 40.0, 0.04)))

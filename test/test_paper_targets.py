@@ -2,11 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """The two calibrations reproduce the paper's Table 1 (docs/calibration.md).
 
-Issue 4 of the project: the paper-sim configuration (``config/paper-sim.yaml`` over the
+The paper-sim configuration (``config/paper-sim.yaml`` over the
 default file: no motor dynamics) has every Table 1 metric of the y step and of a psi
 stair within +-20 % of the paper's simulation, |phi|, |theta| < 0.1 rad during the y
 step (the paper's tuning rule), and gains that are exactly what the documented design
-method returns.  Issue 12: the default configuration (motors on, the second
+method returns.  The default configuration (motors on, the second
 calibration) has rise, peak time and peak within +-20 % of the paper's experiment, and
 gains designed with its motor model.  The runs are the pure-Python closed loop with
 ideal sensors, as the paper's simulation.

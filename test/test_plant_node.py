@@ -226,7 +226,7 @@ def test_publishes_every_boundary_topic_at_t0_and_waits(ros):
 
 # ------------------------------------------------------------------------- lockstep
 def test_each_answer_advances_one_period_and_matches_the_model(ros):
-    # The default configuration: /clock at every control tick (issue 19).
+    # The default configuration: /clock at every control tick (docs/lockstep.md).
     assert CFG.plant.clock_rate_hz == CFG.plant.control_rate_hz
     io = PlantIO(ros)
     rng = np.random.default_rng(7)

@@ -177,7 +177,7 @@ def test_configured_loops_match_python_control(axis, with_actuator):
 
 
 def test_the_delay_breaks_the_configured_gains():
-    """Issue 12: with the paper's delay the y loop keeps ~7 deg and GM ~2.7; yaw is
+    """With the paper's delay the y loop keeps ~7 deg and GM ~2.7; yaw is
     unstable."""
     report = {
         r.axis: r for r in robustness.robustness_report(CFG.vehicle, CFG.controller, ACTUATORS)

@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The supervisor inside the mixer node, at topic level (issue 10, docs/supervisor.md).
+"""The supervisor inside the mixer node, at topic level (docs/supervisor.md).
 
 The mixer runs alone (lockstep, the default mode); a probe publishes ``cmd_wrench`` and
 the supervisor's inputs (``imu/data``, both ranges, ``lidar/pose``, ``setpoint``), calls

@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The thrust curve (issue 18, item 4): fitted, configured, sent at the handshake.
+"""The thrust curve: fitted, configured, sent at the handshake.
 
 Readings -> :func:`fit_thrust_curve` (a monotonic table) -> the configuration
 (``teensy.thrust_curve_*``, validated) -> the THRUST_CURVE frame after every host HELLO

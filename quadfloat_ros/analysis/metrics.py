@@ -19,8 +19,8 @@ Definitions used here (all times measured from the step time):
 * The response is normalised as ``s(t) = (y(t) - initial) / (target - initial)``, so positive
   and negative steps and non-zero initial values are handled by one code path.
 * Level crossings (rise) are linearly interpolated between samples, and so is the entry
-  into the settling band, so results do not depend on the time grid (python-control
-  issue #591 is about ``step_info`` snapping to samples).  The peak is refined with a
+  into the settling band, so results do not depend on the time grid (python-controls
+  https://github.com/python-control/python-control/issues/591: ``step_info`` snapping to samples).  The peak is refined with a
   parabola through the three samples around the extreme; of equal peaks (a sustained
   oscillation) the first is reported.
 * ``initial`` defaults to the mean over a window before the step and ``final_value`` is

@@ -7,7 +7,7 @@
 parameter.  This gate says whether the fit *did*: a local minimum, or a parameter
 outside the fitted set that differs from its configured value, leaves a fit that the
 rules alone call identified while its value is wrong and its interval excludes the
-truth (issue 23).  A parameter that passed the rules is refused, with the cause named,
+truth.  A parameter that passed the rules is refused, with the cause named,
 when any signal it drives (its column of the log-Jacobian moves that signal's
 range-normalised residual by at least :data:`MIN_SENSITIVITY` RMS):
 
@@ -23,7 +23,7 @@ range-normalised residual by at least :data:`MIN_SENSITIVITY` RMS):
    times the configured value): the minimum was not found inside; or
 4. (in :func:`~quadfloat_ros.control.identify.identify`) its estimate's correlation
    with a refused parameter exceeds :data:`LEAN_CORRELATION`: it moved with that
-   parameter's error (issue 23's D_Y, 2.8 % off with a 1.5 % interval, beside a
+   parameter's error (a D_Y 2.8 % off with a 1.5 % interval, beside a
    refused GM_T).
 
 The Ljung-Box statistic is ``Q = N (N + 2) sum_k rho_k^2 / (N - k)``, the formula of

@@ -68,7 +68,7 @@ DELAY = 'motor_delay'
 #: Longest delay the profile search tries, s.
 DELAY_MAX_S = 0.5
 #: Fitted unless asked otherwise: damping of the axes the impulses excite, restoring,
-#: and the moments of inertia (what a real hull gets wrong besides; issue 23: an
+#: and the moments of inertia (what a real hull gets wrong besides: an
 #: I_xx 50 % off and not fitted left the roll unfollowable).  With the commanded
 #: thrust taken as the true torque (no ``thrust_gain``) each axis's I, D and GM are
 #: separately determined by its attitude (I phi'' + D phi' + m g GM phi = tau, tau

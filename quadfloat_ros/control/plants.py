@@ -98,7 +98,7 @@ class LinearPlant:
 #: respectively, ... caused by the initial build-up of thrust from the propeller".  The
 #: y loop acts through roll (0.18 s), the x loop through pitch (0.19 s); the paper gives
 #: no yaw figure, and the same four motors make the yaw torque, so yaw takes the larger
-#: 0.19 s.  Linear tuning models only (issue 12 item 1 puts it into the plant).
+#: 0.19 s.  Linear tuning models only (the plant has its own, docs/model.md).
 PAPER_MOTOR_DELAY_S = {'x': 0.19, 'y': 0.18, 'yaw': 0.19}
 
 

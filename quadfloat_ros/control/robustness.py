@@ -92,7 +92,7 @@ __all__ = [
     'DEFAULT_RATIO_GRID',
 ]
 
-#: Default robustness target (issue 12 item 2): PM >= 45 deg ...
+#: Default robustness target (docs/control.md, Robustness): PM >= 45 deg ...
 DEFAULT_PHASE_MARGIN_DEG = 45.0
 #: ... and Ms <= 2 (6 dB), with the actuator model in the loop.
 DEFAULT_MAX_SENSITIVITY = 2.0

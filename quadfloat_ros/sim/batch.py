@@ -291,7 +291,7 @@ def simulate_batch(
         # Not silently still water: the fleet's kernel takes a current, this loop not yet.
         raise ClosedLoopError(
             'environment.current_speed_m_s / current_gust_std_m_s: the batch runner does '
-            'not take a water current yet (issue 20, item 6); set both to 0'
+            'not take a water current yet; set both to 0'
         )
     n = len(vehicles)
     plant = FleetPlant(vehicles)

@@ -1,7 +1,7 @@
 // Copyright 2026 Quad-float developers
 // SPDX-License-Identifier: Apache-2.0
 //
-// Bring-up modes (issue 18, item 4): a props-off motor test and the ESC throttle-range
+// Bring-up modes: a props-off motor test and the ESC throttle-range
 // calibration, driven by the host (MOTOR_TEST, ESC_CALIBRATION) and guarded here so that
 // neither can spin a rotor by accident: a confirmation word ("PROP": the props are off),
 // only while the flight path is disarmed, a thrust limit (the request's and the

@@ -1,7 +1,7 @@
 // Copyright 2026 Quad-float developers
 // SPDX-License-Identifier: Apache-2.0
 //
-// Sensor health (issue 18, item 3): every BNO055 and VL53L0X read is checked (Wire's
+// Sensor health: every BNO055 and VL53L0X read is checked (Wire's
 // result codes, the VL53L0X timeout, data no live sensor gives: an all-zero quaternion,
 // a 0xFFFF range), a failed sensor is reported (FAULT flags, SENSOR_STATUS with the
 // cause) and started again after a back-off (1/4 s doubling to 8 s). Starting a sensor
