@@ -21,7 +21,7 @@ supervisor's motors enabled, and reads ``imu/raw``.  Measured:
 * **bridge CPU**: user + system time of the bridge process (``/proc/PID/stat``) over
   the measured window, % of one core.
 
-Targets (the bridge's, docs/bridge.md): <= 1 ms median and <= 3 ms p99 for the first two, <= 15 % CPU.
+Targets (docs/bridge.md): <= 1 ms median and <= 3 ms p99 for the first two, <= 15 % CPU.
 Results are printed and written into the ``## Teensy bridge`` section of
 ``docs/benchmarks.md`` (other sections are left as they are).
 """

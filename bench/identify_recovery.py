@@ -235,7 +235,7 @@ def starts(duration_s: float | None, prbs: bool) -> None:
 
 
 def hull() -> None:
-    """A hull far off its parts list: the inertias outside and inside the fit, and the thrust scale."""
+    """A hull far off its parts list: the inertias outside and inside the fit, the thrust scale."""
     import dataclasses
 
     from quadfloat_ros.control.identify import DEFAULT_PARAMETERS
@@ -273,7 +273,9 @@ def main(argv: list[str]) -> int:
     ap.add_argument('--starts', action='store_true', help='from starts half / double')
     ap.add_argument('--duration', type=float, default=None, help='--starts: run length, s')
     ap.add_argument('--runs', choices=('impulses', 'prbs'), default='impulses')
-    ap.add_argument('--hull', action='store_true', help="a hull far off its parts list (damping, GM, I_xx)")
+    ap.add_argument(
+        '--hull', action='store_true', help='a hull far off its parts list (damping, GM, I_xx)'
+    )
     args = ap.parse_args(argv)
     if args.hull:
         hull()

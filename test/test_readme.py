@@ -20,7 +20,11 @@ QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 #: The front door stays short: what it is, the commands, the graph, the topics, links.
 README_MAX_LINES = 320
 #: Every page a link of the README or of docs/ may point into.
-PAGES = [README_PATH, *sorted((ROOT / 'docs').glob('*.md')), *sorted((ROOT / 'firmware').rglob('*.md'))]
+PAGES = [
+    README_PATH,
+    *sorted((ROOT / 'docs').glob('*.md')),
+    *sorted((ROOT / 'firmware').rglob('*.md')),
+]
 LINK = re.compile(r'\]\(([^)\s]+)\)')
 
 

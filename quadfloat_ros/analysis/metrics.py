@@ -2,55 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Step-response metrics of a recorded time series, as the paper's Table 1 reports them.
 
-The paper (Table 1, "Control Comparison") reports, per step:
-
-* **rise time 0-100 %**: time from the step to the first crossing of the target;
-* **peak time** and **peak**: time and value of the response's extreme;
-* **settling time 2 %**: time after which the response stays within 2 % of the step size
-  around the target.  When the response never settles (experiment rows), the table prints
-  the run's end time after the step in parentheses instead, and the deviation is computed
-  from that bound: ``(148 - 71.35) / 148 = 51.79 %``.  (The text calls the figure "the
-  final value of y"; its unit, s, and that deviation show it is the run's final time.)
-  :meth:`StepMetrics.format_settling` prints exactly that, and
-  :attr:`StepMetrics.settling_report_s` gives the number.
-
-Definitions used here (all times measured from the step time):
-
-* The response is normalised as ``s(t) = (y(t) - initial) / (target - initial)``, so positive
-  and negative steps and non-zero initial values are handled by one code path.
-* Level crossings (rise) are linearly interpolated between samples, and so is the entry
-  into the settling band, so results do not depend on the time grid (python-controls
-  https://github.com/python-control/python-control/issues/591: ``step_info`` snapping to samples).  The peak is refined with a
-  parabola through the three samples around the extreme; of equal peaks (a sustained
-  oscillation) the first is reported.
-* ``initial`` defaults to the mean over a window before the step and ``final_value`` is
-  the mean over a window at the end, each 10 % of the analysed window long: long
-  enough to average noise and a residual oscillation, short against the response.
-* ``rise=(lo, hi)``: rise starts at the first crossing of ``lo`` (at the step itself when
-  ``lo == 0``, the paper's 0-100 % definition) and ends at the first crossing of ``hi``
-  after that.  A response that never reaches ``hi`` has ``rise_time_s = None``.
-* Settling: the last sample outside ``|y - target| <= settling_band * |target - initial|``
-  is found, and the interpolated entry into the band after it is the settling time.  The
-  response counts as settled only if it then stays inside for at least ``min_hold_s``
-  before the end of the record (default 5 % of the analysed window), because a response
-  that merely passes through the band at the end of a record is not settled.
-
-Noise: with ``smoothing='auto'`` (the default) the noise standard deviation is estimated
-from third differences of the samples (the signal contributes ``y''' dt^3``, negligible on
-any reasonable grid, while white noise contributes ``sqrt(20) sigma``).  If the noise is
-below 5 % of the band half-width the data are used as they are, so clean data give exact
-results.  Otherwise a zero-phase Savitzky-Golay filter (cubic, so peaks and crossings are
-not shifted) is applied, with the shortest window that brings the residual noise to
-1/10 of the band half-width, capped at 2 % of the analysed window so the filter cannot
-blur the dynamics.  All crossings, the peak and the settling decision are taken on this
-signal; the hold time above guards the settling decision against what noise remains.
-Noise larger than the band even after the capped filter (as in the paper's experiment:
-0.01 m measurement accuracy against a 2 mm band) is reported as "never settled", as the
-paper does.  For noisy data whose step is at ``t[0]``, pass ``initial`` or record some
-samples before the step: the filter's edge value there carries about 0.7 sigma of noise.
-
-The input checks, the noise estimate, the filter and the crossings are in
-:mod:`~quadfloat_ros.analysis.signals`.  This module does not import rclpy.
+:func:`step_metrics` and :func:`staircase_metrics`: the 0-100 % rise time, peak time,
+peak and 2 % settling time, interpolated so that no result depends on the time grid, with
+noise handled by an automatic zero-phase filter; the definitions: docs/paper.md, Table 1's
+metrics.  The checks, the filter and the crossings are in
+:mod:`~quadfloat_ros.analysis.signals`.  No rclpy.
 """
 
 from __future__ import annotations

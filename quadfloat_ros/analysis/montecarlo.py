@@ -2,29 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Monte-Carlo of Table 1: N vehicles with parameters drawn within +-PCT, one batch run.
 
-:func:`run_montecarlo` draws N vehicle sections around the configured one, each
-parameter of :data:`PERTURBED` scaled by its own factor ``1 + PCT/100 u`` with ``u``
-uniform in [-1, 1] (one seeded generator, so a seed gives the same fleet), gives each
-vehicle its own sensor-noise seed, runs the scenario on the whole fleet at once
-(:func:`~quadfloat_ros.sim.batch.simulate_batch`, the BNO055 and VL53L0X models on)
-and measures each vehicle with Table 1's own definitions
-(:func:`~quadfloat_ros.analysis.paper.y_step_metrics` or
-:func:`~quadfloat_ros.analysis.paper.psi_stair_metrics`) and pass rule
-(:func:`~quadfloat_ros.analysis.paper.compare`: within +-20 % of the paper's
-simulation column, settled where the paper settled).
-
-What is drawn (docs/montecarlo.md says why): the mass (the waterplane area with it,
-so the draft, which only heave sees, stays; the batch shares it), the three inertias,
-the linear damping of surge, sway, roll, pitch and yaw, the two metacentric heights
-(the roll and pitch restoring), and the motor lag and delay (zero unless configured).
-Not drawn: heave damping (no Table 1 metric sees heave), the mixer geometry and the
-motor thrust limit (one allocation for the fleet), and a thrust gain (the vehicle
-section has none: the mixer's forward map is exact).  A vehicle whose hull reaches the
-pool wall, or whose state stops being finite, has no metrics and fails.
-
-Ours: the draws and the bookkeeping (the files:
-:mod:`~quadfloat_ros.analysis.montecarlo_report`); the simulation, the metrics and the
-pass rule are the modules named above.  This module does not import rclpy.
+:func:`run_montecarlo` draws the fleet (one seeded generator), runs it on
+:func:`~quadfloat_ros.sim.batch.simulate_batch` and measures each vehicle with Table 1's
+definitions and pass rule (:mod:`~quadfloat_ros.analysis.paper`); what is drawn and why:
+docs/montecarlo.md.  Ours: the draws and the bookkeeping (the files:
+:mod:`~quadfloat_ros.analysis.montecarlo_report`).  No rclpy.
 """
 
 from __future__ import annotations

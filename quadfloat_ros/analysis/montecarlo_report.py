@@ -2,11 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The files of a Monte-Carlo (``quadfloat montecarlo``): per vehicle, summary, worst, figure.
 
-:func:`write_outputs` writes ``vehicles.csv``, ``summary.csv``, ``worst.csv``,
-``worst.json`` and ``histograms.png`` (with its SVG twin, through
-:mod:`~quadfloat_ros.analysis.plotting`) of a
-:class:`~quadfloat_ros.analysis.montecarlo.MonteCarloResult`; ``docs/montecarlo.md``
-lists their columns.  This module does not import rclpy.
+:func:`write_outputs` writes them for a
+:class:`~quadfloat_ros.analysis.montecarlo.MonteCarloResult`; docs/montecarlo.md lists
+their columns.  No rclpy.
 """
 
 from __future__ import annotations

@@ -2,22 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """The paper's Table 1 ("Control Comparison") as data, and our runs compared with it.
 
-Table 1 reports, for the y step (eq. y_step, 0.1 m) and for the psi staircase (eq.
-psi_step, 0.1745 rad stairs), the 0-100 % rise time, the peak time, the peak and the
-2 % settling time, from the paper's simulation and from the experiment.  A figure in
-parentheses is a run that never settled: the paper then prints the run's length after
-the step (see :mod:`quadfloat_ros.analysis.metrics`).
-
-:func:`table1_metrics` measures the same figures on our trajectories with
-:func:`quadfloat_ros.analysis.metrics.step_metrics` (paper definitions: rise 0-100 %,
-settling band 2 %): the y step from ``t_step`` to the end of the run, and one psi stair
-(by default the first, 0 -> 0.1745 rad, analysed until the next stair, as the paper
-does).  :func:`compare` puts them next to the table and checks each against the
-simulation column with a tolerance (the project's +-20 %).  The design targets of the
-two calibrations are here too; the paper-sim configuration that the first one runs on is
-:mod:`quadfloat_ros.analysis.paper_sim`.
-
-This module does not import rclpy.
+:func:`table1_metrics` measures the y step and a psi stair with
+:func:`~quadfloat_ros.analysis.metrics.step_metrics`; :func:`compare` checks each figure
+against the simulation column (the project's +-20 %).  The two calibrations' design
+targets are here too; their configuration is :mod:`~quadfloat_ros.analysis.paper_sim`
+(docs/paper.md).  No rclpy.
 """
 
 from __future__ import annotations

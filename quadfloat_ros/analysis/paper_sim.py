@@ -2,15 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The paper's simulation as a configuration: the default file with an overlay laid on it.
 
-``config/paper-sim.yaml`` beside ``quadfloat.yaml`` holds only the keys that differ (no
-motor dynamics, the first calibration's damping and gains); :func:`merged_parameters`
-lays it over the base file and refuses a key the base does not have.
-``quadfloat paper`` writes the result as a complete parameters file for the nodes
-(:func:`paper_sim_config_file`); the tests, the benches and the Monte-Carlo load it as a
-:class:`~quadfloat_ros.params.schema.Config` (:func:`paper_sim_config`).  Table 1 and the
-comparison with it are in :mod:`quadfloat_ros.analysis.paper`.
-
-This module does not import rclpy.
+``config/paper-sim.yaml`` holds only the keys that differ; :func:`merged_parameters` lays
+it over the base file (refusing a key the base lacks), :func:`paper_sim_config_file`
+writes the result for the nodes and :func:`paper_sim_config` loads it (docs/paper.md, Two
+calibrations).  No rclpy.
 """
 
 from __future__ import annotations

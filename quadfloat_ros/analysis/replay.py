@@ -2,36 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """What a bag says about a run: arrays by stamp, model validation, step metrics.
 
-Everything here works on recorded bags without ROS (no rclpy):
-
-* **Extraction** (:func:`read_series`): the messages of a topic become a
-  :class:`Series`, sorted by *header stamp* (the time of the sample a message belongs
-  to, which is what the graph matches commands by), one row per stamp (the last
-  message of a stamp wins: a plant re-sends its first sample while the graph starts).
-  Topics are found under the vehicle's namespace (:func:`find_namespace`).
-* **Comparison** (:func:`match_by_stamp`, :func:`nrmse`, :func:`fit_percent`): the
-  normalised root-mean-square error of a prediction against a measurement and the fit
-  that MATLAB's ``compare`` and the system-identification literature report,
-  ``fit = 100 (1 - NRMSE)`` with ``NRMSE = ||y - y_hat|| / ||y - mean(y)||``.  A
-  signal whose recording varies by less than :data:`MIN_RANGE` is not scored (the
-  normalisation would divide by next to nothing): it is reported as not assessable,
-  with the reason and its largest error.
-* **Model validation** (:func:`validate_model`, the paper's section "Experimental
-  Model Validation"): the recorded ``motors/thrust_cmd`` drive the plant model alone
-  (:class:`~quadfloat_ros.model.dynamics.PlantModel` through the mixer's forward map,
-  each command held from its stamp, motor limits and command timeout applied as the
-  plant node applies them) from the recorded initial state, and the result is compared
-  signal by signal with the recorded motion: ``sim/ground_truth`` when the bag has it,
-  else (a real vehicle) the IMU attitude (``imu/data``) and the LiDAR position
-  (``lidar/pose``).
-* **Step analysis** (:func:`analyze_steps`): every step of the recorded setpoints
-  (x, y, yaw) with the response of the same signal, through
-  :func:`quadfloat_ros.analysis.metrics.staircase_metrics` (the paper's Table 1 metrics).
-
-The extraction and comparison live in :mod:`~quadfloat_ros.analysis.series`, the
-model validation in :mod:`~quadfloat_ros.analysis.validation`, the step analysis here;
-every name is importable from this module as before.  This module does not import
-rclpy.
+The face of :mod:`~quadfloat_ros.analysis.series` (topics as arrays by header stamp, fit
+and NRMSE) and :mod:`~quadfloat_ros.analysis.validation` (the model driven by the
+recorded thrusts), with the step analysis (:func:`analyze_steps`) here; every name is
+importable from this module.  ``quadfloat validate`` and ``analyze``: docs/bags.md.
+No rclpy.
 """
 
 from __future__ import annotations

@@ -2,23 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """What a bag says about a run, as arrays: topics by header stamp, matched and compared.
 
-Part of :mod:`quadfloat_ros.analysis.replay` (which re-exports every name):
-
-* **Extraction** (:func:`read_series`): the messages of a topic become a
-  :class:`Series`, sorted by *header stamp* (the time of the sample a message belongs
-  to, which is what the graph matches commands by), one row per stamp (the last
-  message of a stamp wins: a plant re-sends its first sample while the graph starts).
-  Topics are found under the vehicle's namespace (:func:`find_namespace`);
-  :func:`read_motion` reads the thrust commands and the recorded motion of a run.
-* **Comparison** (:func:`match_by_stamp`, :func:`nrmse`, :func:`fit_percent`): the
-  normalised root-mean-square error of a prediction against a measurement and the fit
-  that MATLAB's ``compare`` and the system-identification literature report,
-  ``fit = 100 (1 - NRMSE)`` with ``NRMSE = ||y - y_hat|| / ||y - mean(y)||``.  A
-  signal whose recording varies by less than :data:`MIN_RANGE` is not scored (the
-  normalisation would divide by next to nothing): it is reported as not assessable,
-  with the reason and its largest error.
-
-This module does not import rclpy.
+:func:`read_series` (one row per header stamp, the last message of a stamp wins),
+:func:`read_motion`, and :func:`match_by_stamp`, :func:`nrmse`, :func:`fit_percent`
+(``fit = 100 (1 - NRMSE)``, as MATLAB's ``compare``); docs/bags.md, Validate.  Part of
+:mod:`~quadfloat_ros.analysis.replay`, which re-exports every name.  No rclpy.
 """
 
 from __future__ import annotations

@@ -2,11 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Signal handling under the step metrics: input checks, noise estimate, filter, crossings.
 
-The definitions (the noise estimate from third differences, the zero-phase cubic
-Savitzky-Golay filter, interpolated crossings, the parabola-refined peak) are explained
-in :mod:`quadfloat_ros.analysis.metrics`, which is the API; this module is its engine.
-scipy's ``savgol_filter`` is the filter; the rest is ours.  This module does not import
-rclpy.
+The engine of :mod:`~quadfloat_ros.analysis.metrics`, which is the API (the definitions:
+docs/paper.md, Table 1's metrics).  scipy's ``savgol_filter`` is the filter; the rest is
+ours.  No rclpy.
 """
 
 from __future__ import annotations

@@ -2,17 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Model validation from a bag: the recorded thrust commands drive the plant model alone.
 
-Part of :mod:`quadfloat_ros.analysis.replay` (which re-exports every name).  The
-paper's section "Experimental Model Validation" (:func:`validate_model`): the recorded
-``motors/thrust_cmd`` drive the plant model alone
-(:class:`~quadfloat_ros.model.dynamics.PlantModel` through the mixer's forward map,
-each command held from its stamp, motor limits and command timeout applied as the
-plant node applies them, :func:`simulate_commands`) from the recorded initial state,
-and the result is compared signal by signal with the recorded motion:
-``sim/ground_truth`` when the bag has it, else (a real vehicle) the IMU attitude
-(``imu/data``) and the LiDAR position (``lidar/pose``).
-
-This module does not import rclpy.
+:func:`validate_model` (the paper's "Experimental Model Validation") and
+:func:`simulate_commands`, the plant's own tick from the recorded initial state, compared
+signal by signal with the recorded motion (docs/bags.md, Validate).  Part of
+:mod:`~quadfloat_ros.analysis.replay`, which re-exports every name.  No rclpy.
 """
 
 from __future__ import annotations

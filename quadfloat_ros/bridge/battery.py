@@ -2,17 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The Teensy's BATTERY frame as the fields of a ``sensor_msgs/BatteryState``.
 
-The Teensy measures the pack's voltage through an ADC divider and whether the ESCs are
-powered (docs/teensy_protocol.md, BATTERY); nothing else about the battery is measured,
-so the message says so the way its definition asks: NaN for the unmeasured quantities
-(current, charge, capacity, percentage, temperature) and one NaN per cell in
-``cell_voltage`` (the cell count known, the cells not measured), ``present`` for the
-ESC power, status discharging while it powers the ESCs (else unknown), health unknown,
-technology LiPo.  The supervisor's battery rules read ``voltage`` and ``present``
-(:meth:`~quadfloat_ros.safety.supervisor_inputs.SupervisorInputs.battery_sample`).
-
-The constants are sensor_msgs/BatteryState's (a test compares them with the message);
-no rclpy, no message import here.
+Only the pack's voltage and the ESC power are measured, so every other quantity is NaN
+as the message definition asks (one NaN per cell in ``cell_voltage``); the supervisor
+reads ``voltage`` and ``present``.  The constants are the message's (a test compares
+them); no rclpy, no message import here.
 """
 
 from __future__ import annotations

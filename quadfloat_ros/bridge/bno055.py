@@ -2,31 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The real BNO055's covariances, from its data sheet and its calibration status.
 
-The simulated IMU's covariances follow the simulator's noise model (``imu.*``); the
-bridge publishes what the sensor on the vehicle is worth instead: the figures of the
-Bosch Sensortec data sheet BST-BNO055-DS000-14 (revision 1.4, June 2016), worse while
-the sensor reports itself uncalibrated (its CALIB_STAT register, the IMU frame's
-``calibration`` byte, docs/teensy_protocol.md).  Ours: the arithmetic below; the figures
-are the data sheet's.
-
-Per axis, variance of one 100 Hz sample:
-
-* angular velocity: ``(noise density x sqrt(bandwidth))^2 + LSB^2 / 12`` (white noise
-  over the fusion mode's gyro bandwidth, brick-wall: a first-order filter's noise
-  bandwidth is pi/2 of its corner, within the data sheet's spread; plus the 1/16 dps
-  quantisation), and while the gyro is not calibrated (level < 3) the typical
-  zero-rate offset squared on top (the offset the fusion has not removed yet);
-* linear acceleration: the same with the accelerometer's figures, and its typical
-  zero-g offset squared while it is not calibrated;
-* orientation, roll and pitch: the fusion references them to gravity through the
-  accelerometer, so the accelerometer's per-sample noise over g, squared (a lower bound
-  the data sheet does not improve on: it gives no accuracy for the fused output); plus
-  ``(zero-g offset / g)^2`` while the accelerometer is not calibrated;
-* yaw: the same as roll and pitch once the magnetometer and the system are calibrated
-  (level 3; a lower bound too), otherwise the heading is unknown: the variance of an
-  angle uniform on the circle, pi^2 / 3 (IMU-only fusion, which ignores the
-  magnetometer, never calibrates it: its yaw is relative to the power-on heading).
-
+What the sensor on the vehicle is worth, per axis and sample, larger while CALIB_STAT
+says uncalibrated: the rules are in docs/bridge.md, IMU covariances.  Ours: the
+arithmetic; the figures are Bosch Sensortec's data sheet BST-BNO055-DS000-14 (rev. 1.4).
 No rclpy; no I/O.
 """
 

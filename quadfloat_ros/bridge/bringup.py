@@ -2,14 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Bring-up sessions on the Teensy link: a props-off motor test, the ESC calibration.
 
-The firmware runs them (``firmware/teensy/core/bringup.cpp``) and guards them itself:
-the confirmation word, disarmed only, its own 4 N props-off cap and 5 s limit, a stop
-when the host's requests stop for 300 ms.  The host side here builds and checks the
-request (a clear error naming what is wrong before anything is sent), repeats it at
-10 Hz over a :class:`~quadfloat_ros.bridge.link.Link` (HELLO, thrust curve, heartbeats),
-and says how it ended from the Teensy's BRINGUP_STATUS.  No I/O: ``quadfloat teensy
-motor-test`` / ``esc-calibrate`` (``cli/teensy.py``) hand it bytes and time, as the
-bridge node does with :class:`Link`.  Pure Python; no rclpy, no pyserial.
+The host side: build and check the request, repeat it at 10 Hz over a
+:class:`~quadfloat_ros.bridge.link.Link`, report how it ended from BRINGUP_STATUS; the
+firmware guards the session itself (``firmware/teensy/core/bringup.cpp``;
+docs/teensy_protocol.md 3.4, 3.5).  No I/O; no rclpy, no pyserial.
 """
 
 from __future__ import annotations

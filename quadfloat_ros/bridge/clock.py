@@ -2,36 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Teensy microseconds to host time: an online offset and drift estimate.
 
-Every Teensy frame carrying a ``stamp_us`` (the sample's ``micros()``) arrives at a host
-time ``arrival = offset + (1 + drift) * stamp + delay`` with a transport ``delay >= d0``
-(USB polling, the host's scheduler: positive, with a long tail).  The lower envelope of
-the points ``(stamp, arrival - stamp)`` is therefore the line ``offset + d0 + drift *
-stamp``; :class:`ClockMap` estimates it as in NTP-style one-way synchronisation:
-
-1. the stamps are unwrapped (``uint32`` µs wraps every 71.6 min) into a 64-bit count;
-2. the samples are cut into bins of ``bin_s`` of Teensy time and only each bin's
-   smallest ``arrival - stamp`` is kept (the sample that waited least);
-3. a least-squares line through the minima of the last ``window_s`` gives the drift
-   (once the minima span :data:`MIN_DRIFT_BASELINE_US`, 5 s: before, drift 0; bounded
-   by :data:`MAX_DRIFT`), and the offset puts the line under every minimum (the lower
-   envelope).
-
-:meth:`ClockMap.to_host_ns` maps a stamp with that line, and never later than the
-newest arrival seen (a sample cannot be stamped after it arrived).  The line moves as
-minima come in, and a first estimate made from delayed samples (a burst read at
-start-up on a loaded host) can be 100 ms too late: the next lower minimum would map a
-later sample before an earlier one.  :class:`StreamStamps` keeps each published stream
-in order by slewing, as NTP's ``adjtime`` does: a stamp advances by at least half its
-Teensy spacing over the previous one of its stream (never past its own arrival while
-that allows), so a wrong offset is worked off over twice its size of samples instead of
-being stepped back.  The constant part of
-the delay, ``d0``, is not observable one way, so mapped stamps are late by it (USB full
-speed: well under 1 ms); everything else (offset, drift, jitter) is removed.  Tested with
-a simulated drifting clock (``test/test_teensy_bridge.py``): from 8 s on within 0.2 ms of
-the true sample time plus ``d0`` at 100 ppm drift and millisecond jitter (before the
-drift is fitted, 100 ppm costs up to 0.5 ms).
-
-Pure Python; no rclpy.  All of it is ours (no library does one-way clock mapping).
+:class:`ClockMap` fits the lower envelope of ``arrival - stamp`` (NTP-style one-way
+synchronisation) and :class:`StreamStamps` keeps each published stream in order by
+slewing: docs/teensy_protocol.md, Time.  All of it is ours (no library does one-way
+clock mapping); no rclpy.
 """
 
 from __future__ import annotations

@@ -2,18 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """A Teensy without hardware: the host-compiled firmware wired to the plant model.
 
-:class:`Emulator` runs ``firmware/teensy/host/teensy_host.cpp`` (the firmware's own
-logic, ``firmware/teensy/core/``, compiled with g++ by :func:`build_firmware`) on the
-master side of a pseudo-terminal; the bridge opens the slave side (:attr:`Emulator.
-device`, optionally behind a stable symlink) exactly as it would open ``/dev/ttyACM0``.
-The firmware's sensors and ESCs are the plant: a thread steps
-:class:`~quadfloat_ros.sim.simulator.Simulator` in real time at the control rate with
-the thrusts the firmware's ESC outputs produce (its thrust curve, forward), and feeds it
-the samples of :mod:`quadfloat_ros.model.sensors` (the same models, seeds and LiDAR
-schedule as the ``plant`` node).  At the end, :meth:`Emulator.stop` returns the ground
-truth (final state, ESC events) and both sides' counters.
-
-Pure Python (``os.openpty``, ``subprocess``, threads); no rclpy, no pyserial.
+:class:`Emulator` runs the firmware's own logic on a pseudo-terminal that the bridge
+opens as it would ``/dev/ttyACM0``, with the plant model (same models and seeds as the
+``plant`` node) as its sensors and ESCs; docs/bridge.md, Hardware in the loop.  Pure
+Python (``os.openpty``, ``subprocess``, threads); no rclpy, no pyserial.
 """
 
 from __future__ import annotations

@@ -2,23 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """The firmware's build id, and its cross build for the Teensy 3.6 (``make firmware``).
 
-:func:`firmware_id` is the build id the firmware reports in its HELLO: the first 32 bits
-of a SHA-256 over the firmware's own sources (``protocol/``, ``core/`` and the sketch,
-each as its path and its bytes), so the host build (:func:`~.emulator.build_firmware`)
-and the cross build of the same tree report the same id, and any edit changes it.
-
-:func:`cross_build` compiles the sketch for the MK66FX1M0 (Cortex-M4F, 180 MHz, USB
-serial) with Debian's ``gcc-arm-none-eabi`` and the pinned Teensy core and libraries
-(``teensy-sdk.tar.gz``), through the vendored ``cross-build.sh`` (the known-good recipe
-beside it; ours is only the id, the warning policy and the size report): our files with
-``-Wall -Wextra -Werror``, the vendored ones as they come.  The vendored copy is looked
-up in ``$QF_TEENSY_VENDOR``, else in ``../shared/vendor/teensy`` beside the repository
-(where CI has it).  Where the toolchain or the vendored core is missing,
-:class:`CrossBuildUnavailable` says which.
-
-Run: ``python -m quadfloat_ros.bridge.firmware_build [--out DIR] [--vendor DIR]``
-(``make firmware``): prints flash and RAM use; exits 0 after a skip (saying why), 1 on a
-failed build.  Standard library only.
+:func:`firmware_id` hashes the firmware's own sources (the id its HELLO reports, the same
+for the host and the cross build); :func:`cross_build` compiles the sketch with Debian's
+``gcc-arm-none-eabi`` and the pinned Teensy core through the vendored ``cross-build.sh``
+(ours: the id, the warning policy, the size report).  ``python -m
+quadfloat_ros.bridge.firmware_build`` runs it (firmware/teensy/README.md).  Standard
+library only.
 """
 
 from __future__ import annotations

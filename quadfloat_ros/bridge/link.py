@@ -2,44 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The host side of the Teensy link: handshake, liveness, restarts, samples to publish.
 
-``docs/teensy_protocol.md`` section 4 is the contract; :class:`Link` implements it
-without any I/O: the shell (``nodes/teensy_bridge.py``, the bench, the tests) hands it
-the bytes read and the time, writes the bytes it returns, and publishes the samples it
-releases.  States (:class:`LinkState`):
-
-``closed``
-    no port (unplugged, not yet opened).
-``waiting``
-    the port is open, the host's HELLO is out (repeated at ``hello_period_s``), the
-    Teensy's has not come: frames are counted, nothing is published.
-``up``
-    the Teensy's HELLO had our protocol version: samples are released with their
-    sample times (:class:`~.clock.ClockMap`), commands are encoded.
-``version_mismatch``
-    its HELLO had another version: nothing published, no command sent (logged once).
-``down``
-    up before, but no valid frame for ``link_timeout_s``: nothing published; the next
-    valid frame of the same Teensy session brings the link up again.
-
-A Teensy restart (a HELLO starting a new session, or the sequence going back) resets the
-clock estimate (the stamps restart near 0) and is answered with a HELLO.  Each kind of
-event is logged once (:meth:`Link.pop_events`) and counted (:meth:`Link.stats`).
-
-Protocol 2's acknowledgement: every HELLO and HEARTBEAT the host sends carries the seq
-of the last ARMING_STATE and FAULT frames received (the Teensy re-sends a changed one
-until it is acknowledged); a changed one is acknowledged at once by an early heartbeat.
-
-Arming (the firmware's latch, ``docs/teensy_protocol.md``, MOTOR_COMMAND): after a boot,
-a watchdog trip or a fault the Teensy keeps its ESCs at stop until it receives ``armed =
-0`` and then ``armed = 1`` with all thrusts zero.  :meth:`Link.command` does that for a
-*fresh* arming request (the shell's ``armed`` going from false to true, or true at the
-first command after opening the port): ``armed = 0`` once, then ``armed = 1`` at zero
-thrust until the Teensy reports armed, then the thrusts.  When the Teensy disarms by
-itself (timeout, fault, restart) while armed is still requested, the request is no
-longer fresh: the thrusts stay at zero (``armed = 1``, which the latch refuses) until the
-shell's ``armed`` goes false and true again, so the host never re-arms a tripped vehicle
-by itself.
-
+:class:`Link` implements docs/teensy_protocol.md section 4 without any I/O: the shell
+hands it the bytes read and the time, writes the bytes it returns and publishes the
+samples it releases.  Its states and the arming latch: docs/bridge.md, The link.
 Pure Python; no rclpy, no pyserial.
 """
 

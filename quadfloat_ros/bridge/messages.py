@@ -2,12 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The Teensy wire protocol's messages: type bytes, enums, scaling and payload layouts.
 
-``docs/teensy_protocol.md`` (message types and payloads) specifies them.  Each message is
-a frozen dataclass in SI units with its type byte (``TYPE``), its ``struct`` layout
-(``FORMAT``) and the conversion to and from the wire integers (``to_fields``,
-``from_fields``): :func:`quantise` rounds half away from zero and saturates to the
-field's range; non-finite values raise :class:`ValueError`.  :mod:`.protocol` frames
-them and re-exports everything here.  Pure Python (``struct``): no rclpy, no pyserial.
+Each message is a frozen dataclass in SI units with its ``TYPE``, its ``struct`` layout
+and its conversion to and from the wire (:func:`quantise`: half away from zero,
+saturated), as docs/teensy_protocol.md specifies.  Pure Python; no rclpy, no pyserial.
 """
 
 from __future__ import annotations

@@ -2,13 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The Teensy wire protocol, host side: frames, their encoding and a streaming decoder.
 
-``docs/teensy_protocol.md`` is the specification; ``firmware/teensy/protocol/`` is the
-same protocol in C++ and ``test/test_teensy_protocol.py`` checks that the two agree.
-A frame on the wire is ``0x00, COBS(type u8, seq u16, payload, crc u16), 0x00``; every
-integer is little-endian; the CRC is CRC-16/CCITT-FALSE over type, seq and payload.
-The messages (dataclasses in SI units, their scaling and payload layouts) are in
-:mod:`.messages`; CRC, COBS and sequence tracking in :mod:`.framing`; both re-exported
-here.  Pure Python (``struct``): no rclpy, no pyserial.
+docs/teensy_protocol.md is the specification and ``firmware/teensy/protocol/`` the same
+protocol in C++ (a test checks they agree); the messages are in :mod:`.messages`, CRC,
+COBS and sequence numbers in :mod:`.framing`, both re-exported here.  Pure Python; no
+rclpy, no pyserial.
 """
 
 from __future__ import annotations

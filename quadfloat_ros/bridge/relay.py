@@ -2,15 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """A fault-injecting serial relay between the (emulated) Teensy and the bridge.
 
-:class:`FaultRelay` forwards bytes both ways between an upstream file descriptor (the
-emulator's pty, where the firmware is) and a pty of its own whose slave the bridge opens
-through a symlink (``link``: a stable device path, like ``/dev/serial/by-id/...``).
-Into the Teensy -> host stream it injects, on request, the link faults of the protocol
-document: a CRC error (one IMU frame with a flipped bit, re-stuffed so that only its CRC
-is wrong), garbage bytes, a short frame, a HELLO of another protocol version; and it
-unplugs (the symlink disappears and the port hangs up) and replugs (a new pty behind the
-same path).  Teensy resets are the emulator's (:meth:`~.emulator.Emulator.
-reset_firmware`).  For tests and drills; pure Python, no rclpy.
+:class:`FaultRelay` forwards bytes both ways and, on request, injects the protocol's
+link faults (a CRC error, garbage, a short frame, another version's HELLO) or unplugs and
+replugs the port behind a stable path.  For tests and drills; pure Python, no rclpy.
 """
 
 from __future__ import annotations

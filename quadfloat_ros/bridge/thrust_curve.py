@@ -2,18 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """The thrust curve: thrust-stand readings -> a monotonic table -> the Teensy.
 
-The firmware maps each motor's commanded thrust (N) to an ESC pulse (µs) with an
-11-point table it receives from the host at every handshake (THRUST_CURVE,
-``docs/teensy_protocol.md`` 3.3) and refuses to arm without one.  The table lives in the
-configuration (``teensy.thrust_curve_pulse_us`` / ``teensy.thrust_curve_thrust_n``,
-validated in :mod:`quadfloat_ros.params.schema`); this module fits it to thrust-stand
-readings (a CSV of pulse and thrust) and writes it there.
-
-The monotonic fit is scipy's ``isotonic_regression`` (pool-adjacent-violators), the
-resampling numpy's ``interp``.  Ours: the CSV columns, the table rules (the firmware's
-``curve_from_message``: (0 N, 1000 µs) first, both columns strictly increasing, at
-least 1 mN apart, the wire's resolution), and the rewrite of the two configuration lines,
-which keeps the file's comments.  Pure Python (numpy, scipy): no rclpy.
+The firmware maps thrust to ESC pulse with an 11-point table sent at every handshake
+(docs/teensy_protocol.md 3.3); this module fits it to a thrust-stand CSV and writes it
+into the configuration, keeping the file's comments.  The fit is scipy's
+``isotonic_regression``, the resampling numpy's ``interp``; ours are the CSV columns and
+the table rules (the firmware's).  No rclpy.
 """
 
 from __future__ import annotations

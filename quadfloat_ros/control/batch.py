@@ -3,23 +3,10 @@
 """The controller's answer to an IMU sample for N vehicles at once (numpy, one row each).
 
 :class:`BatchControlLoop` is :class:`~quadfloat_ros.control.controllers.ControlLoop`
-vectorised for the batched closed loop (:mod:`~quadfloat_ros.sim.batch`), with the
-same arithmetic in the same order, so that vehicle ``i`` of a batch gets, to
-rounding, the command the scalar loop computes:
-
-* the setpoint in force at the stamp is one for the whole fleet (the scenario's);
-* ``dt`` from the previous answer (the first one period of ``controller.rate_hz``);
-* x and y from the newest LiDAR position stamped strictly before the sample, per
-  vehicle; none for ``controller.sensor_timeout_s``: the roll and pitch torques are 0;
-* the errors of :func:`~quadfloat_ros.control.controllers.tracking_errors` (the
-  position error rotated into the body frame by -psi, the yaw error wrapped);
-* three PI loops of :func:`~quadfloat_ros.control.controllers.pi_step` (output
-  saturation, conditional integration per direction against the mixer's achieved
-  wrench, integral clamped to the limit).
-
-The gains are those of ``controller`` (the same for every vehicle).  Ours: the
-vectorisation only; the rules are the scalar module's and are documented there.
-This module does not import rclpy.
+vectorised for :mod:`~quadfloat_ros.sim.batch`, the same arithmetic in the same order, so
+vehicle ``i`` gets, to rounding, the scalar loop's command; one setpoint and one set of
+gains for the fleet.  Ours: the vectorisation only (the rules are the scalar module's).
+No rclpy.
 """
 
 from __future__ import annotations

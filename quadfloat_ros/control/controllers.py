@@ -2,37 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """PI loops for sailing: x, y and yaw (eq. control_eta with K_* a PI controller).
 
-Two layers:
-
-* :func:`pi_step` is one explicit step of a saturated PI with anti-windup.  The state
-  (:class:`PIState`) goes in and comes out; nothing is hidden.  :class:`PI` bundles a set
-  of gains with the same functions for convenience.
-* :class:`PoseController` runs the three loops of the paper on a pose: the x error makes
-  a pitch torque, the y error a roll torque, the yaw error a yaw torque, and the collective
-  thrust stays at ``base_thrust_n`` (tilting it gives F_x and F_y, eq. nonlinforce).
-* :class:`ControlLoop` is one answer of the ``controller`` node to an IMU sample, which
-  the pure closed loop (:mod:`~quadfloat_ros.sim.closed_loop`) runs too: the setpoint
-  in force at the sample's stamp, the newest LiDAR position stamped before it (with none
-  for ``sensor_timeout_s`` the roll and pitch torques are zero), ``dt`` from the
-  previous answer and the achieved wrench of the previous command for the anti-windup.
-
-Signs (REP 103: x forward, y left, z up; eq. rotation_matrix).  For small angles, eq.
-nonlinforce resolved in the body frame is ``F_bx = T sin(theta)`` and
-``F_by = -T sin(phi)``.  So a positive x error (target ahead) needs a positive pitch,
-i.e. a positive ``tau_theta``; a positive y error (target to the left) needs a NEGATIVE
-roll, i.e. a negative ``tau_phi``.  The x and y errors are rotated into the body frame
-by -psi, so the loops stay right at any heading.
-
-Anti-windup policy: conditional integration, per direction (as PX4's rate controller and
-ArduPilot's ``AC_PID`` do).  The loop is "limited high" when its own request exceeds
-``+limit`` or when the output actually achieved by the mixer was below what was asked;
-"limited low" symmetrically.  While limited in a direction, the integral does not move
-in that direction: it may only shrink.  The integral itself is clamped to +-limit.
-
-See ``docs/control.md`` for the block diagram, the reset policy and the tuning method.
-
-One PI loop (gains, state, step, reset, retune) is :mod:`~quadfloat_ros.control.pi`;
-every name is importable from here.
+:func:`pi_step` (one saturated PI step with anti-windup, state in and out; the loop
+itself in :mod:`~quadfloat_ros.control.pi`), :class:`PoseController` (the paper's three
+loops on a pose) and :class:`ControlLoop` (the ``controller`` node's answer to one IMU
+sample, which the pure closed loop runs too).  Signs, anti-windup and the block diagram:
+docs/control.md; what the answer waits for in lockstep: docs/lockstep.md.  No rclpy.
 """
 
 from __future__ import annotations

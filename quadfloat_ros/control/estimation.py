@@ -2,61 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Planar position of ``base_link`` from the two LiDAR ranges and the IMU attitude.
 
-The paper read x and y straight off the two wall distances; its footnote and figure
-captions note that the readings were offset by yaw and never corrected for tilt.
 :func:`estimate_planar_position` inverts the ray model of
-:class:`~quadfloat_ros.model.sensors.LidarModel` instead, compensating roll, pitch and
-yaw, for either ``lidar.beam_model``: the rays are those of
-:func:`~quadfloat_ros.model.sensors.lidar_beams` (``central``: the axis; ``cone_min``:
-the axis and ``cone_rays`` rays on the cone's edge, the range being the nearest hit
-over them).
-
-Pool (vertical round wall): with the attitude known, if ray ``j`` of sensor ``i`` is
-the one that returned the range ``r_i``, it hits the wall at ``p + u_ij``
-(horizontal), where ``u_ij = (R a_i + r_i R e_ij)_xy`` is known (``a_i`` the sensor
-offset, ``e_ij`` the ray's direction).  The range therefore puts the vehicle on a
-circle of the pool's radius centred at ``c - u_ij``; two ranges give two circles whose
-intersection is solved in closed form (no iteration).  ``central`` has one ray per
-sensor, so one pair of circles; ``cone_min`` tries every pair of rays (front ray,
-left ray) that can reach the wall at its range.  Of the intersection points, those
-from which the re-cast beams reproduce both ranges *as the model measures them* (the
-nearest hit over all rays of the beam, on the wall) are kept; if more than one
-survives, the one nearer to ``prior_xy`` (or to the paper's naive estimate) is taken
-and the reason says so.
-
-Pipe along odom x: x is unobservable (every ray sees the same cross-section whatever
-x), so ``x_m`` is NaN and its variance infinite.  Each valid range gives y from the
-known hit height ``z_hit = z + (R a_i)_z + r_i (R e_ij)_z`` of the ray that returned it
-and the circle of the pipe section (every ray of the beam is tried, the re-cast beam
-must reproduce the range); valid front and left values are fused by inverse variance.
-
-Ranges that are +inf (no return), -inf (too close), NaN, or consistent with a ray of
-the beam hitting the water surface (or the pool floor) before any wall are rejected
-with a reason: a ray tilted down meets that plane at a distance that does not depend
-on the position, so such a range says nothing about the wall (with ``cone_min`` the
-lower edge of the cone does this at 0.32 m when the sensor sits 7 cm above the water,
-level, which is why the pool centre gives no estimate with that model).  The
-covariance propagates the range variance (noise plus quantisation) through the
-Jacobian of the solution, taken along the rays that returned the ranges; attitude
-errors are not included.
-
-``cone_min`` makes more measurements ambiguous than the axis does: two positions far
-apart can both see their nearest hits at the two ranges.  Solutions within 5 mm of
-each other count as one; otherwise the estimate is refused unless ``prior_xy`` is at
-most half as far from one solution as from the next (the naive reading never decides
-for this model).  ``test/test_estimation.py`` checks, over random poses in the pool
-and the pipe, that exact ranges give the position to 5 mm (all but a few exactly),
-1 mm rounding to 1 cm, or a refusal with its reason, never a wall position from a
-water reading.
-
-The LiDAR driver solves once per range pair, so everything is scalar :mod:`math` on
-Python floats (the 2x2 linear algebra written out; rays cast with the environment's
-unchecked kernel, since they are rotations of unit vectors); numpy builds only the
-returned covariance.  ``central`` costs about 11 us a call; ``cone_min`` tries up to
-``(cone_rays + 1)^2`` ray pairs, a few hundred microseconds a call near the wall.
-
-The result record, the input checks and the re-casting are in
-:mod:`~quadfloat_ros.control.estimation_core`.
+:class:`~quadfloat_ros.model.sensors.LidarModel` in closed form, compensating roll, pitch
+and yaw, in the pool or the pipe, and refuses a reading it cannot trust with the reason
+(docs/control.md, The position estimate).  The result record, the checks and the
+re-casting are in :mod:`~quadfloat_ros.control.estimation_core`.  Ours; no rclpy.
 """
 
 from __future__ import annotations

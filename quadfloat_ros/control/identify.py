@@ -2,53 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """System identification from recorded runs: the vehicle parameters that fit a bag.
 
-The recorded ``motors/thrust_cmd`` drive the pure plant model
-(:func:`quadfloat_ros.analysis.replay.simulate_commands`, the plant's own tick, as
-``quadfloat validate`` does) from the recorded initial state; the residual is recorded
-minus simulated motion on every signal the run excites (``sim/ground_truth`` x, y, z,
-roll, pitch, yaw where present, else the IMU attitude and the LiDAR x, y), each divided
-by its recorded range so that metres and radians weigh alike.  Each run's initial yaw
-is fitted too (a constant offset of the yaw, in closed form: the noise of the first
-sample, IMU or ground truth, would otherwise bias D_N; :func:`_predictions`).
-:func:`scipy.optimize.least_squares` adjusts the parameters (as factors on the
-configuration's values, bounded to [:data:`FACTOR_MIN`, :data:`FACTOR_MAX`]).
-
-The motors' lag ``motor_tau`` (``vehicle.motor_time_constant_s``) is a factor like the
-others; their transport delay ``motor_delay`` (``vehicle.motor_delay_s``) acts in whole
-plant steps (the simulator's ``MotorDynamics``), so it is found by a profile search over
-those steps, the other parameters refitted at each (:func:`_profile_delay`); its
-Jacobian column is a central difference over one step, and its interval is at least
-half a step (the resolution).
-
-Uncertainty: each run's each signal has its own residual variance ``s_i^2`` (the
-signals' noise, relative to their range, differs: from the IMU 0.020 of the roll's
-range, 0.048 of the yaw's), and the covariance is the sandwich
-``(J^T J)^-1 (sum_i s_i^2 J_i^T J_i) (J^T J)^-1`` of the unweighted fit
-(:mod:`~quadfloat_ros.control.identify_noise`, which says why not a weighted refit);
-the 95 % interval is ``+-1.96 sigma``.
-
-Identifiability rule (``docs/identification.md``), per parameter, on ``J`` taken with
-respect to the parameter's logarithm (a relative change):
-
-1. **not excited** when its sensitivity, the RMS of its column (the RMS change of the
-   normalised residual per 100 % change of the parameter), is below
-   :data:`MIN_SENSITIVITY`; such a parameter is held at its configured value and not
-   fitted;
-2. **correlated** when, among the excited ones, its correlation with another estimate
-   (from ``(J^T J)^-1``) exceeds :data:`MAX_CORRELATION` in magnitude, or it weighs more
-   than :data:`NULL_WEIGHT` in a right singular vector of ``J`` (with at least one
-   other parameter) whose singular value is below ``1 /`` :data:`MAX_CONDITION` of the largest (a
-   near-null direction): only a combination is determined;
-3. **uncertain** when its 95 % interval is wider than :data:`MAX_REL_CI` of the value;
-4. else **identified**.
-
-Only identified values go into :meth:`IdentificationResult.vehicle_section` (the
-``vehicle:`` keys of ``config/quadfloat.yaml``, same units).  This module does not
-import rclpy.
-
-The pieces: :mod:`~quadfloat_ros.control.identify_result` (constants, parameters,
-result records), :mod:`~quadfloat_ros.control.experiment` (the recorded signals); every
-name is importable from here.
+:func:`identify` drives the plant model with the recorded thrusts, fits the parameters
+by :func:`scipy.optimize.least_squares` and judges each by the identifiability rule;
+only identified values go into :meth:`IdentificationResult.vehicle_section`.  Method,
+rule and cases: docs/identification.md.  The pieces are
+:mod:`~quadfloat_ros.control.identify_result` and :mod:`~quadfloat_ros.control.experiment`
+(every name importable from here).  No rclpy.
 """
 
 from __future__ import annotations

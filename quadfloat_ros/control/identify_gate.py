@@ -2,34 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """System identification: the gate a fitted parameter passes before it is "identified".
 
-:func:`~quadfloat_ros.control.identify.identify` fits; the identifiability rules
-(not excited, correlated, uncertain) say whether the data *could* determine a
-parameter.  This gate says whether the fit *did*: a local minimum, or a parameter
-outside the fitted set that differs from its configured value, leaves a fit that the
-rules alone call identified while its value is wrong and its interval excludes the
-truth.  A parameter that passed the rules is refused, with the cause named,
-when any signal it drives (its column of the log-Jacobian moves that signal's
-range-normalised residual by at least :data:`MIN_SENSITIVITY` RMS):
-
-1. **fits worse** after the fit than before (by more than :data:`FIT_TOLERANCE_PCT`
-   points of ``100 (1 - NRMSE)``); or
-2. has a **coloured residual**: the Ljung-Box portmanteau statistic of its
-   (demeaned) residual over :data:`WHITE_LAGS` lags exceeds the chi-square
-   ``1 -`` :data:`WHITE_ALPHA` quantile, while the residual's RMS is above
-   :data:`WHITE_FLOOR` of the signal's range.  A coloured residual is what a model
-   that cannot follow the data leaves; the interval (one white noise level per
-   signal, :mod:`~quadfloat_ros.control.identify_noise`) is then not honest either; or
-3. the estimate sits on a bound of the search (:data:`FACTOR_MIN`, :data:`FACTOR_MAX`
-   times the configured value): the minimum was not found inside; or
-4. (in :func:`~quadfloat_ros.control.identify.identify`) its estimate's correlation
-   with a refused parameter exceeds :data:`LEAN_CORRELATION`: it moved with that
-   parameter's error (a D_Y 2.8 % off with a 1.5 % interval, beside a
-   refused GM_T).
-
-The Ljung-Box statistic is ``Q = N (N + 2) sum_k rho_k^2 / (N - k)``, the formula of
-Ljung and Box (1978); it is written here (eight lines) rather than taken from
-statsmodels, which the project does not depend on; the quantile is
-:func:`scipy.stats.chi2.ppf`.  This module does not import rclpy.
+The identifiability rules say whether the data *could* determine a parameter; this gate
+says whether the fit *did* (fits worse, a coloured residual, an estimate on a bound):
+docs/identification.md, Identifiability rule.  The Ljung-Box statistic (Ljung and Box,
+1978) is written here in eight lines rather than taken from statsmodels; the quantile is
+:func:`scipy.stats.chi2.ppf`.  No rclpy.
 """
 
 from __future__ import annotations

@@ -2,37 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """System identification: the covariance of the estimates with one noise level per signal.
 
-The fit (:mod:`quadfloat_ros.control.identify`) minimises the plain sum of squares of
-the range-normalised residual of every compared signal of every run.  The signals'
-noise, relative to their range, differs (from the IMU the residual is 0.020 of the
-roll's and pitch's range and 0.048 of the yaw's), so one variance pooled over them
-makes the intervals of the parameters the noisier signal determines too narrow and the
-others too wide.  Here each signal ``i`` (one run's one signal: a block of rows of the
-residual) has its own variance::
-
-    s_i^2 = SSR_i / (N_i - h_i - k_i)
-
-``h_i``, the sum of the leverages (the diagonal of the hat matrix
-``J (J^T J)^-1 J^T``) over the block, is the share of the ``p`` fitted parameters that
-block used up (they add up to ``p``, the rank of ``J``); ``k_i`` is 1 for a run's
-yaw, whose offset (the initial yaw) is fitted in closed form, else 0.  The degrees of freedom
-therefore add up to the pooled ``N - p - k``.  The covariance of the estimate actually
-computed (the unweighted least squares) is then the sandwich, with ``J_i`` the block's
-rows of ``J``::
-
-    cov = (J^T J)^-1 (sum_i s_i^2 J_i^T J_i) (J^T J)^-1
-
-Why a sandwich and not a weighted refit (weights ``1 / s_i``, then
-``(J^T W J)^-1``): both are first-order exact for white noise of one level per signal;
-the sandwich keeps the estimate (no second fit, no second walk of the delay's profile,
-the ground-truth results unchanged) and does not feed noisy weights back into the
-estimate.  The weighted fit would be more efficient only where signals of different
-noise share a parameter; on the sensor PRBS runs each parameter is set by one signal
-(D_K, GM_T by roll, D_M, GM_L by pitch, D_N by yaw) and the weighted covariance at the
-same point gives the sandwich's half-widths to three digits (``docs/identification.md``).
-The correlation rule of :func:`~quadfloat_ros.control.identify.identify` stays on the
-design, ``(J^T J)^-1``.  With a single signal the sandwich is ``s^2 (J^T J)^-1``.
-This module does not import rclpy.
+The sandwich ``(J^T J)^-1 (sum_i s_i^2 J_i^T J_i) (J^T J)^-1`` of the unweighted fit, each
+signal's variance from its residual and its leverages, and why not a weighted refit:
+docs/identification.md, Method.  Ours (numpy); no rclpy.
 """
 
 from __future__ import annotations

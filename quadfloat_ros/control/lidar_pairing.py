@@ -2,16 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Front and left ranges paired by equal stamp, each pair with its attitude.
 
-The LiDAR driver (:mod:`quadfloat_ros.nodes.lidar_driver`) hands every range and every
-IMU orientation to a :class:`LidarPairing`; :meth:`LidarPairing.ready` gives back the
-pairs whose attitude is decided.  Nothing depends on arrival order: the plant and the
-Teensy bridge stamp both ranges of one LiDAR sample with that sample's time, so a front
-range waits in a bounded buffer for the left range of the same stamp (and the other way
-round), whether the two topics interleave or a transient-local history brings one topic's
-whole history before the other's.  A pair's attitude is the IMU sample of the greatest
-stamp not after the pair's, chosen once an IMU sample at or after that stamp is held.
-
-Ours: the pairing rules; no rclpy import.
+:class:`LidarPairing` takes every range and IMU orientation the LiDAR driver receives and
+gives back the pairs whose attitude is decided, whatever the arrival order
+(docs/lockstep.md).  Ours: the pairing rules; no rclpy.
 """
 
 from __future__ import annotations

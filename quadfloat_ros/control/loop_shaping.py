@@ -2,12 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """One loop's PI by loop shaping: a crossover and a phase margin there, in closed form.
 
-Steps 2 and 3 of the tuning method (:mod:`quadfloat_ros.control.tuning`): the crossover
-from a response time (:func:`crossover_from_response_time`) or searched for a rise time
-(:func:`design_pi_for_rise_time`), the PI ``kp + ki / s`` that puts ``|C G| = 1`` and
-the requested phase margin there (:func:`design_pi`), what gives way when a PI cannot,
-and the achieved figures of the result (:class:`PIDesign`, from
-:mod:`~quadfloat_ros.control.loop_analysis`).  numpy and scipy only.
+Steps 2 and 3 of the tuning method (docs/control.md, Tuning): :func:`design_pi`,
+:func:`crossover_from_response_time`, :func:`design_pi_for_rise_time`.  numpy and scipy
+only.
 """
 
 from __future__ import annotations

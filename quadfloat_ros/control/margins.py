@@ -2,12 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Margins of one PI loop with the motor model: GM, PM, delay margin, disk margin, Ms.
 
-Computed on the loop's frequency response with the *exact* delay (crossings on a log
-grid refined by brentq); the closed-loop verdict from the poles of the rational loop
-(the delay as a Pade approximant).  python-control evaluates the same rational loops in
-:func:`python_control_margins` (the tests compare them).  The definitions are in
-:mod:`quadfloat_ros.control.robustness` and ``docs/control.md``.  This module does not
-import rclpy.
+On the frequency response with the exact delay; :func:`python_control_margins` computes
+the same with python-control for comparison.  The definitions:
+:mod:`~quadfloat_ros.control.robustness` and docs/control.md.  No rclpy.
 """
 
 from __future__ import annotations

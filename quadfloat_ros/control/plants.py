@@ -2,11 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Linear loop plants of the floating model and the motor model in series with them.
 
-Step 1 of the tuning method (:mod:`quadfloat_ros.control.tuning`): eq. Final_model
-linearised about rest, straight from
-:class:`~quadfloat_ros.params.schema.VehicleParams`, and the actuator model
-``exp(-delay s) / (lag s + 1)`` (the delay as a Pade approximant for the rational
-form).  Only numpy is used; python-control checks it in the tests.
+Step 1 of the tuning method (docs/control.md, Tuning): eq. Final_model linearised about
+rest, and ``exp(-delay s) / (lag s + 1)``.  Only numpy; python-control checks it in the
+tests.
 """
 
 from __future__ import annotations

@@ -2,45 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """Robustness of the x / y / psi PI loops, and a PI design to a robustness target.
 
-For each loop ``L(s) = C(s) G(s) A(s)`` (PI ``C = kp + ki/s``, the linear loop plant ``G``
-of :func:`quadfloat_ros.control.tuning.loop_plant`, the motor model ``A`` of
-:class:`~quadfloat_ros.control.tuning.ActuatorModel`) this module reports:
-
-* **gain margin** GM: ``1 / |L|`` at the -180 deg crossings (smallest factor > 0);
-* **phase margin** PM: ``180 + angle L`` at the 0 dB crossings (smallest);
-* **delay margin** DM: the extra transport delay that first destabilises the loop,
-  ``min_i PM_i / wc_i`` over the 0 dB crossings (PM in rad, wrapped to [0, 2 pi));
-* **disk margin** alpha, the *balanced* (skew sigma = 0) disk margin of Seiler, Packard
-  and Gahinet, "An Introduction to Disk Margins", IEEE Control Systems Magazine 40(5),
-  2020: ``alpha = 1 / max_w |S - 1/2| = 2 / ||S - T||_inf``, with ``S = 1/(1+L)``,
-  ``T = L S``.  The loop stays stable for any simultaneous gain and phase change in the
-  disk; its real-axis ends give the disk gain margin
-  ``[(1 - alpha/2)/(1 + alpha/2), (1 + alpha/2)/(1 - alpha/2)]`` and the disk phase
-  margin ``2 atan(alpha/2)``.  (``1 / Ms`` is the skew sigma = +1 disk, not the balanced
-  one.)  This is python-control's ``disk_margins(L, omega, skew=0.0)``;
-* **peak sensitivity** ``Ms = max_w |S(jw)|`` (``1/Ms`` is the distance of the Nyquist
-  curve from -1, python-control's "stability margin" ``sm``).
-
-What is ours and what python-control does.  Ours (numpy / scipy, this file): the loop's
-frequency response with the *exact* delay ``exp(-j w tau)``, the crossings on a dense
-log-spaced grid refined with brentq, Ms and alpha refined around the grid peak with a
-bounded scalar search, the closed-loop stability verdict (roots of the rational loop
-with the delay as a Pade approximant), the robust design search and the Table 1
-predictions (closed-loop steps of the rational loop by
-:func:`quadfloat_ros.control.tuning.closed_loop_step`).  python-control (pinned in
-``requirements.lock``) is used only in :func:`python_control_margins`, which evaluates
-``control.stability_margins`` and ``control.disk_margins`` on the same rational loop
-as a ``TransferFunction``: ``quadfloat tune`` prints the largest difference and the
-tests compare the two.
-
-The robust design (:func:`robust_design`) searches a grid of PI parameters: the 0 dB
-crossover ``wc`` (``|C G A| = 1`` there fixes kp) times the integral corner ratio
-``r = ki / (kp wc)``, keeps the stable designs that meet the target *with* the actuator
-model (default PM >= 45 deg and Ms <= 2), and picks the one with the fastest 0-100 %
-rise time (Table 1's definition) of the rational closed loop.
-
-The margins of one loop are in :mod:`~quadfloat_ros.control.margins` (every name
-importable from here).  This module does not import rclpy.
+Gain, phase, delay and disk margins and the peak sensitivity of each loop with the motor
+model, and :func:`robust_design`: docs/control.md, Robustness.  Ours (numpy / scipy): the
+exact-delay response, the crossings, the design search; python-control is used only in
+:func:`~quadfloat_ros.control.margins.python_control_margins`, to check them.  The
+margins of one loop are in :mod:`~quadfloat_ros.control.margins` (importable from here).
+No rclpy.
 """
 
 from __future__ import annotations

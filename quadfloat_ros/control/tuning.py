@@ -2,47 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """PI design for the sailing loops: analytic linear plants and loop shaping.
 
-The paper tuned its PI loops with MATLAB's PID Tuner (response-time target about 5 s for
-x/y and 1 s for psi).  This module documents and reproduces that method in the open:
-
-1. Linearise the floating model (eq. Final_model) about rest, straight from
-   :class:`~quadfloat_ros.params.schema.VehicleParams` (no simulator involved):
-
-   * yaw:   psi / tau_psi   = 1 / (I_zz s^2 + D_N s)
-   * roll:  phi / tau_phi   = 1 / (I_xx s^2 + D_K s + K_phi),  K_phi = rho g nabla GM_T
-   * pitch: theta / tau_theta = 1 / (I_yy s^2 + D_M s + K_theta), K_theta = rho g nabla GM_L
-   * sway:  y / phi = -T0 / (m s^2 + D_Y s);  surge: x / theta = +T0 / (m s^2 + D_X s)
-     (eq. nonlinforce for small angles at psi = 0; T0 = base_thrust_n)
-
-   so the loop plants are x/tau_theta and y/tau_phi (fourth order) and psi/tau_psi.
-   Quadratic damping has no slope at rest and drops out.
-
-2. Choose the crossover from the response-time target.  The PID Tuner's "response time"
-   is 2 / (0 dB gain crossover frequency), hence ``wc = 2 / t_response``
-   (:func:`crossover_from_response_time`).  :func:`design_pi_for_rise_time` instead
-   searches the wc whose closed-loop step has a given rise time.
-
-3. Solve for the PI ``C(s) = kp + ki / s`` in closed form so that
-   ``C(j wc) G(j wc) = exp(j (-pi + PM))``, i.e. ``|L| = 1`` and phase margin PM at wc:
-   with ``G(j wc) = |G| exp(j theta)`` and ``phi_c = -pi + PM - theta``,
-
-       kp = cos(phi_c) / |G|,   ki = -wc sin(phi_c) / |G|.
-
-   A PI only lags, so this needs ``-90 deg < phi_c <= 0``.  When the plant already lags
-   more than ``-180 + PM`` at wc, the request is infeasible; pidtune then keeps wc and
-   gives up margin, which ``on_infeasible='lower_margin'`` reproduces (the integral
-   corner goes to ``FALLBACK_INTEGRAL_RATIO * wc``).  ``'lower_crossover'`` keeps the
-   margin and lowers wc instead; ``'raise'`` raises :class:`DesignError`.
-
-4. Report the achieved margins (exact, from polynomial roots), closed-loop poles and the
-   metrics of the closed-loop linear step response (:class:`PIDesign`).
-
-Only numpy and scipy are used here; the tests check the results with python-control.
-Step 1 lives in :mod:`~quadfloat_ros.control.plants`, steps 2 and 3 in
-:mod:`~quadfloat_ros.control.loop_shaping`, step 4 in
-:mod:`~quadfloat_ros.control.loop_analysis`; this module designs the three loops of a
-vehicle (:func:`design_controller`), and every name of the method is importable from here
-too.
+The paper's MATLAB PID Tuner method done in the open, step by step in docs/control.md,
+Tuning: the plants (:mod:`~quadfloat_ros.control.plants`), the crossover and the PI
+(:mod:`~quadfloat_ros.control.loop_shaping`), the achieved figures
+(:mod:`~quadfloat_ros.control.loop_analysis`); :func:`design_controller` designs a
+vehicle's three loops, and every name of the method is importable from here.  numpy and
+scipy; the tests check it with python-control.
 """
 
 from __future__ import annotations

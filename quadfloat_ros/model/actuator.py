@@ -2,36 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Motor dynamics: per-motor transport delay and first-order lag of the thrust.
 
-The paper's model has the thrusts act at once (its Assumption 2), but its validation
-runs lag the model by about 0.18 s (roll) and 0.19 s (pitch), "caused by the initial
-build-up of thrust from the propeller".  Each motor here is
-
-    T_i(t) = L(u_i(t - delay)),      tau dT/dt = u - T      (tau = 0: T = u)
-
-with ``u_i`` the commanded thrust (held between commands), ``delay`` =
-``vehicle.motor_delay_s`` and ``tau`` = ``vehicle.motor_time_constant_s``
-(``docs/model.md``, Actuator dynamics).
-
-Over one integration step of length ``h`` the delayed command ``u`` is constant (it is
-sampled at the step's start: a delay that is not a whole number of steps acts from the
-next step), so the lag is integrated exactly:
-
-    T(t + h) = u + (T(t) - u) a,          a = exp(-h / tau)
-    mean over the step = u + (T(t) - u) tau (1 - a) / h
-
-and the plant's RK4 step holds the *mean* thrust (its impulse is exact; the wrench is
-linear in the thrusts).  With ``tau = delay = 0`` the mean is ``u`` itself, bit for bit.
-
-Two forms, the same arithmetic:
-
-* :class:`MotorDynamics`: one vehicle, commands stamped in integer nanoseconds and a
-  FIFO of them (what :class:`~quadfloat_ros.sim.simulator.Simulator` drives);
-* :class:`BatchMotorDynamics`: N vehicles on a fixed step, the delay a whole number of
-  steps per vehicle (a ring buffer of commands), time constants and delays per vehicle
-  (Monte-Carlo).
-
-Ours: all of it (a dozen lines of numpy); no library models a delayed first-order motor
-on a tick grid.  This module does not import rclpy.
+:class:`MotorDynamics` (one vehicle, stamped commands) and :class:`BatchMotorDynamics`
+(N vehicles on a fixed step) do the same arithmetic; the model and its exact per-step
+integration are in docs/model.md, Actuator dynamics.  Ours: all of it (a dozen lines of
+numpy); no library models a delayed first-order motor on a tick grid.  No rclpy.
 """
 
 from __future__ import annotations

@@ -2,29 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The water's velocity in ``odom``: a steady current, a slowly varying part, a pipe profile.
 
-``v_c(t, y) = f(y) (U [cos(chi), sin(chi)] + g(t))`` (horizontal; the free surface has
-no vertical current), with
-
-* ``U``, ``chi``: ``environment.current_speed_m_s`` and ``current_direction_rad``;
-* ``g(t)``: two independent first-order Gauss-Markov processes (odom x and y), std
-  ``current_gust_std_m_s`` and correlation time ``current_time_constant_s``, sampled
-  exactly on a fixed grid of :data:`GUST_STEP_S` (``g_{k+1} = a g_k + s sqrt(1 - a^2)
-  w_k``, ``a = exp(-step / tau)``; it starts stationary, ``g_0 ~ N(0, s^2)``), held
-  between grid points, seeded by ``current_seed``.  The value at a time depends only on
-  the seed and the time, not on how a caller cuts its steps.
-* ``f(y)``: 1 in the pool (uniform); in the pipe the 1/n power law across the water
-  surface, ``f = (d / b)^(1/n)`` with ``d`` the distance to the nearer wall at the
-  waterline and ``b`` the surface half-width: 1 mid-channel, 0 at the walls (the power
-  law of turbulent open-channel and pipe flow, e.g. H. Chanson, *The Hydraulics of
-  Open Channel Flow*, 2nd ed., 2004, on velocity distributions; ``n = 7`` is Prandtl's
-  1/7 law, H. Schlichting, *Boundary-Layer Theory*).  The pipe's geometry is the
-  ``environment`` section's (``pipe_diameter_m``, ``pipe_water_depth_m``,
-  ``pipe_centre_y_m``).
-
-How it acts on the hull (damping of the velocity relative to the water) is in
-:mod:`quadfloat_ros.model.dynamics`; ``docs/model.md`` (Water current) has the limits.
-The Gauss-Markov recursion and the profile are ours (a few lines); the normal draws are
-numpy's ``Generator``.  This module does not import rclpy.
+The model (a Gauss-Markov gust on a fixed grid, the 1/n power-law profile of the pipe)
+and its limits are in docs/model.md, Water current; how it acts on the hull is in
+:mod:`~quadfloat_ros.model.dynamics`.  The recursion and the profile are ours (a few
+lines); the normal draws are numpy's ``Generator``.  No rclpy.
 """
 
 from __future__ import annotations

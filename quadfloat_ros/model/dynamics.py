@@ -1,64 +1,13 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Rigid-body plant model of the Quad-float floating on calm water.
+"""Rigid-body plant model of the Quad-float floating on calm water (:class:`PlantModel`).
 
-This is the floating mode of the paper (section 'Dynamic Model of the Quad-Float'),
-written so that one vehicle steps at tens of kHz in pure Python and a fleet steps as
-numpy arrays.  ``docs/model.md`` derives every term and lists each deviation from the
-paper with the equation label it concerns.
-
-Frames (REP 103): ``base_link`` has x forward, y left, z up; the world frame ``odom``
-is z up, and z = 0 is the rest waterline, i.e. where ``base_link`` sits when the
-vehicle floats at rest without thrust.
-
-State (numpy float64, shape ``(12,)``)::
-
-    [x, y, z, phi, theta, psi, xdot, ydot, zdot, phidot, thetadot, psidot]
-
-positions in odom (m), zyx Euler angles (rad), their time derivatives.  Input: the
-wrench ``(T_tot [N], tau_phi, tau_theta, tau_psi [N m])`` of the mixer, torques about
-the body axes, held constant over a step (zero-order hold).
-
-Equations as implemented (``m``: mass, ``R``: eq. rotation_matrix, ``W``: eq.
-transformation_matrix_euler, ``I``: eq. inertia_symetric, ``w`` the wetted fraction)::
-
-    m p_ddot = R [0, 0, T_tot]^T - m g e_z + B(z) e_z - w D_p v_r - w D_pq |v_r| v_r
-    J(eta) eta_ddot = W^T tau_b - C(eta, eta_dot) - w D_eta eta_dot - w g_eta(eta)
-
-with ``B(z) = rho g A_wp (d - z)`` (wall-sided hull, ``d = m / (rho A_wp)`` the rest
-draft, so ``B - m g = -rho g A_wp z``: eq. restoring_forces), ``J = W^T I W``
-(eq. generalized_inertia), ``C`` of eq. Coriolis_vector, ``g_eta`` the restoring moments
-``rho g nabla GM_T sin(phi)``, ``rho g nabla GM_L sin(theta)`` (or the linear ``G_eta eta``
-of eq. restoring_final), ``v_r = v - v_c`` the velocity relative to the water
-(Fossen's relative-velocity formulation; ``v_c`` the current of
-:mod:`~quadfloat_ros.model.current`, 0 by default).  The rotational equation is
-integrated in the equivalent Euler form ``I w_dot + w x I w = tau_b + W^-T Q`` (``Q``
-the generalised damping and restoring moments), ``eta_ddot`` from differentiating
-``eta_dot = W^-1 w``; the tests check it against a direct evaluation of ``J`` and ``C``.
-
-The buoyancy of the wall-sided pontoon, ``B(z) = rho g A_wp (d - z)``, reaches zero
-at ``z = d`` (keel at the surface) and stops growing at ``z = d - hull_height`` (deck
-under water).  Restoring moments and damping keep their full value while the keel is
-wet and fade out linearly (``w = clip((d - z) / water_fade_band_m, 0, 1)``) over the
-last ``water_fade_band_m`` of draft, so the model can take off.  Gravity always acts.
-
-Wall contact (built with an ``environment`` section whose ``wall_contact`` is on): the
-hull, a circle of ``vehicle.hull_radius_m`` about base_link seen from above, meets the
-round pool wall (or the pipe wall, taken vertical where it meets the water) when its
-centre is farther than ``wall radius - hull radius`` from the pool centre (the pipe
-axis).  A penetration ``delta`` gives a normal force ``F_n = max(0, k delta + c
-delta_dot)`` (penalty spring-damper that never pulls, ``c = 2 zeta sqrt(k m)``) and a
-tangential friction ``-min(c_t |v_t|, mu F_n) v_t / |v_t|`` (viscous below the Coulomb
-limit, Coulomb above it), both through the centre of gravity and horizontal.  It is a continuous
-force, so the same RK4 step integrates it; ``docs/model.md`` says why that and not a
-velocity projection.  Each step first bounds how far the vehicle can get in one step;
-only if that reaches the wall are the RK4 stages checked for contact, so far from the
-wall the step is the same arithmetic as without walls, bit for bit.
-
-The module is in four parts: this one (:class:`PlantModel`),
-:mod:`~quadfloat_ros.model.plant_constants` (state layout, input checks, the
-equations' constants, the wall contact), :mod:`~quadfloat_ros.model.scalar_kernel` (one
-vehicle) and :mod:`~quadfloat_ros.model.batch_kernel` (N vehicles).
+The paper's floating mode, one vehicle stepping at tens of kHz in pure Python and a fleet
+as numpy arrays.  State, equations, buoyancy, wall contact and every deviation from the
+paper: docs/model.md.  The constants and input checks are in
+:mod:`~quadfloat_ros.model.plant_constants`, the kernels in
+:mod:`~quadfloat_ros.model.scalar_kernel` (one vehicle) and
+:mod:`~quadfloat_ros.model.batch_kernel` (N vehicles).  Ours; no rclpy.
 """
 
 from __future__ import annotations

@@ -2,27 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Where the vehicle floats: the paper's round test pool, or a straight, partly filled pipe.
 
-Both geometries live in ``odom`` (REP 103, z up) with the calm water surface at z = 0.
-
-* ``pool``: a vertical cylindrical wall of diameter ``pool_diameter_m`` around
-  ``(pool_centre_x_m, pool_centre_y_m)``.  The floor is at ``z = -pool_water_depth_m``
-  and the wall top at ``z = pool_wall_height_m - pool_water_depth_m`` (paper: 1.5 m
-  pool, wall 0.3 m, water 0.08 m deep, so the wall rises 0.22 m above the water).
-* ``pipe``: an infinitely long circular pipe whose axis runs along odom x at
-  ``y = pipe_centre_y_m``; with water ``pipe_water_depth_m`` deep at the invert and the
-  surface at z = 0, the axis is at ``z = pipe_diameter_m / 2 - pipe_water_depth_m``.
-
-:meth:`Environment.ray_hit` casts a ray with closed-form ray/circle and ray/plane
-intersections (no marching).  If ``water_surface_reflects`` is set, a ray that starts
-above the water and points down returns the distance to the surface: a LiDAR tilted
-towards the water measures the water, not the wall.  A ray that starts below the
-surface (a submerged sensor) ignores the surface and travels to a wall or the floor;
-refraction is not modelled.
-
-The ray casting is scalar :mod:`math` on Python floats: the LiDAR model and the
-estimator cast several rays every tick, and numpy on 3-vectors would cost more than the
-arithmetic.  :meth:`Environment._cast` is that kernel without the input checks, for
-callers (in this package) whose rays are unit vectors by construction.
+Both geometries in ``odom`` with the calm water at z = 0, and closed-form ray casting
+(:meth:`Environment.ray_hit`) for the LiDAR model and the estimator: docs/model.md,
+Pool, pipe and rays.  Scalar :mod:`math` on floats (numpy costs more on 3-vectors).
 """
 
 from __future__ import annotations

@@ -1,15 +1,10 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Body angular velocity and zyx Euler-angle rates, both ways.
+"""Body angular velocity and zyx Euler-angle rates, both ways (eq. transformation_matrix_euler).
 
-``omega_b = W(eta) @ eta_dot`` with
-``W = [[1, 0, -s_theta], [0, c_phi, c_theta s_phi], [0, -s_phi, c_theta c_phi]]``
-(eq. transformation_matrix_euler), and its closed-form inverse (eq.
-generalized_relationship), which does not exist at pitch +-pi/2 (:class:`GimbalLockError`).
-The angles are those of :mod:`quadfloat_ros.model.geometry` (zyx, REP 103); ``omega_b``
-is resolved in ``base_link``.  Like the rotations, the work is scalar :mod:`math` on
-Python floats, and the inputs are checked as :mod:`~quadfloat_ros.model.geometry` checks
-them.
+``omega_b = W(eta) @ eta_dot`` and its closed-form inverse (eq. generalized_relationship),
+which does not exist at pitch +-pi/2 (:class:`GimbalLockError`); the angles are
+:mod:`~quadfloat_ros.model.geometry`'s, scalar :mod:`math` on floats.
 """
 
 from __future__ import annotations

@@ -2,28 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The vehicle's coordinate frames as transforms (what ``/tf`` and ``/tf_static`` carry).
 
-The tree (REP 105 names, each optionally prefixed, e.g. ``qf1/``, so that two vehicles
-never share a frame id)::
-
-    odom -> base_link -> imu_link       (static: imu.mounting_rpy_rad, at the origin)
-                      -> lidar_front    (static: lidar.front_offset_m, x along body +x)
-                      -> lidar_left     (static: lidar.left_offset_m, x along body +y)
-
-* ``odom -> base_link`` is the vehicle's pose: the plant state ``[x, y, z, phi, theta,
-  psi, ...]`` (zyx Euler angles, :mod:`quadfloat_ros.model.geometry`), or a position and
-  a quaternion as ``sim/ground_truth`` or ``lidar/pose`` + ``imu/data`` give them.
-* ``base_link -> imu_link``: rotation ``R_bi = R(mounting_rpy_rad)``, the rotation
-  :class:`~quadfloat_ros.model.sensors.ImuModel` applies; translation (0, 0, 0), because
-  the IMU model places the sensor at the centre of rotation (no lever-arm terms, see
-  :mod:`quadfloat_ros.model.sensors`) and the configuration has no IMU position.
-* ``base_link -> lidar_front`` / ``lidar_left``: the sensor origins of
-  :func:`~quadfloat_ros.model.sensors.lidar_rays`; a ``sensor_msgs/Range`` measures along
-  its frame's +x (its message definition), so ``lidar_front`` is not rotated (its beam
-  is body +x) and ``lidar_left`` is turned +90 degrees about body z (its beam is body +y).
-
-A transform ``parent -> child`` holds the child's origin and orientation in the parent
-(``p_parent = R q p_child + t``), as ``geometry_msgs/TransformStamped`` does.
-This module imports neither rclpy nor rosbags.
+The tree ``odom -> base_link -> imu_link, lidar_front, lidar_left``, each frame id
+optionally prefixed: docs/frames.md.  A transform ``parent -> child`` holds the child's
+origin and orientation in the parent, as ``geometry_msgs/TransformStamped`` does.
+Imports neither rclpy nor rosbags.
 """
 
 from __future__ import annotations

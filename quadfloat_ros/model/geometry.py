@@ -2,27 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Rotation helpers shared by the whole stack: zyx Euler angles, matrices, quaternions.
 
-Conventions (the paper's, and REP 103):
-
-* Euler angles ``eta = (phi, theta, psi)`` = (roll, pitch, yaw), applied in the z-y-x
-  order: ``R(phi, theta, psi) = Rz(psi) @ Ry(theta) @ Rx(phi)`` (eq. rotation_matrix).
-  ``R`` maps a vector from ``base_link`` to the world frame ``odom``:
-  ``v_world = R @ v_body``.
-* Quaternions are ``(x, y, z, w)`` as in ``geometry_msgs/Quaternion``, unit norm, and
-  returned with ``w >= 0`` so that equal rotations give equal arrays.
-* Body angular velocity and Euler-angle rates (``W(eta)``) are in
-  :mod:`quadfloat_ros.model.euler_rates`.
-
-All functions are pure: they never modify their arguments and return new arrays.
-
-Speed: the sensor models, the estimator and the drivers call these every 10 ms tick, so
-the work is scalar :mod:`math` on Python floats (numpy costs microseconds per call on
-3-vectors); numpy arrays are built only for the public return values.  The private
-``_*_flat`` kernels, shared with :mod:`quadfloat_ros.model.sensors` and
-:mod:`quadfloat_ros.control.estimation`, take and return plain floats (matrices as
-row-major 9-tuples) and validate nothing.  Results equal the numpy formulation to the
-last bit, except where numpy evaluates a dot product or matrix product with fused
-multiply-adds (BLAS): there the two differ by an ulp or so.
+Conventions (the paper's and REP 103): ``R(phi, theta, psi) = Rz(psi) Ry(theta) Rx(phi)``
+maps ``base_link`` to ``odom``; quaternions are ``(x, y, z, w)`` with ``w >= 0``.  Pure
+functions, scalar :mod:`math` on floats for the per-tick callers (docs/model.md, Code
+and speed); Euler-angle rates are in :mod:`~quadfloat_ros.model.euler_rates`.
 """
 
 from __future__ import annotations

@@ -1,49 +1,11 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Allocation of the wrench (T_tot, tau_phi, tau_theta, tau_psi) to the four motors.
+"""Allocation of the wrench (T_tot, tau_phi, tau_theta, tau_psi) to the four motors, and back.
 
-The paper's eq. motor_total keeps its roll and pitch rows and its levers as printed::
-
-    T_tot     = T1 + T2 + T3 + T4
-    tau_phi   = (-T1 + T2 - T3 + T4) l_x / 2
-    tau_theta = ( T1 + T2 - T3 - T4) l_y / 2
-    tau_psi   = k ( T1 - T2 - T3 + T4)          (k = yaw_torque_per_thrust_m)
-
-The printed yaw row ``tau_m1 - tau_m2 + tau_m3 - tau_m4`` is minus the roll row times a
-constant, which makes the allocation matrix singular; the yaw row above pairs the
-diagonal motors instead (see ``docs/model.md``).  In REP 103 (x forward, y left, z up)
-positive roll torque lifts the left side and positive pitch torque pitches the nose
-down, so the rows place motor 1 rear-right, 2 rear-left, 3 front-right, 4 front-left.
-The yaw row makes motors 1 and 4 (one diagonal) push the body counter-clockwise seen
-from above: their propellers turn clockwise seen from above, motors 2 and 3
-counter-clockwise.
-
-Top view (x up the page, y to the left)::
-
-            front (+x)
-      (4) CW        (3) CCW
-           \\        /
-            +------+
-    +y <-   | base |
-            +------+
-           /        \\
-      (2) CCW       (1) CW
-             rear
-
-Saturation (no motor below 0 N or above ``motor_thrust_max_n``):
-
-``prioritise_attitude`` (default)
-    roll and pitch torque are kept first, then yaw torque, then total thrust: the
-    collective is shifted to make the differential thrusts fit; if the roll and pitch
-    differentials alone span more than the thrust range they are scaled down together
-    (direction kept) and the yaw torque is dropped; otherwise the yaw torque is scaled
-    down as far as needed for the roll and pitch differentials plus yaw to fit.
-``scale_all``
-    the collective T_tot / 4 is clipped to the motor range and the whole differential
-    (roll, pitch and yaw together) is scaled by one factor until every motor fits.
-
-A negative T_tot request is treated as 0 (rotors do not reverse); the result still
-reports that axis as saturated, because what is achieved differs from the request.
+The paper's eq. motor_total with its yaw row corrected, the motor numbering and spin,
+and the two saturation policies (``prioritise_attitude``, ``scale_all``): docs/model.md,
+Motors and mixer.  A negative T_tot is treated as 0 (rotors do not reverse) and
+reported as saturated.  Ours; no rclpy.
 """
 
 from __future__ import annotations

@@ -2,11 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """State layout, input checks and the constants of the plant's equations.
 
-Shared by the scalar kernel (:mod:`~quadfloat_ros.model.scalar_kernel`), the batch
-kernel (:mod:`~quadfloat_ros.model.batch_kernel`) and
-:class:`~quadfloat_ros.model.dynamics.PlantModel`; the equations are derived in
-:mod:`quadfloat_ros.model.dynamics` and ``docs/model.md``.  This module does not
-import rclpy.
+Shared by :mod:`~quadfloat_ros.model.scalar_kernel`, :mod:`~quadfloat_ros.model.batch_kernel`
+and :class:`~quadfloat_ros.model.dynamics.PlantModel` (docs/model.md).  No rclpy.
 """
 
 from __future__ import annotations

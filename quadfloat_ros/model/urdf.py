@@ -2,23 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The Quad-float as a URDF robot description, generated from the configuration.
 
-Links (every one in the frames of :mod:`quadfloat_ros.model.frames`, so the URDF,
-``/tf_static`` and the bags' transforms cannot disagree):
-
-* ``base_link``: the body, with the ``vehicle`` section's mass and inertia, and as
-  visuals the pontoon (two Styrofoam bars along the diagonals of the X frame, of the
-  footprint ``vehicle.waterplane_area_m2`` and thickness ``vehicle.hull_height_m``, the
-  keel at the rest draft below ``base_link``), the electronics box on the deck at the
-  centre and the four arms from the centre to the motors;
-* ``rotor_1`` ... ``rotor_4``: the rotor discs at the motor positions of the mixer's
-  allocation matrix (:class:`HullGeometry`, shared with the live view's 3D scene),
-  fixed joints (a spinning rotor is not a pose anyone estimates);
-* ``imu_link`` (``imu.frame_id``), ``lidar_front``, ``lidar_left``: fixed joints at the
-  configured mounts, the transforms of :func:`~quadfloat_ros.model.frames.static_transforms`.
-
-The drawing-only sizes (bar width, electronics box, arm and disc thickness) are named
-constants below; everything the model uses comes from the configuration.  The XML is
-written with :mod:`xml.etree.ElementTree`; ours is the geometry.  No rclpy import.
+Its links are the frames of :mod:`~quadfloat_ros.model.frames` (so the URDF,
+``/tf_static`` and the bags' transforms agree) with the pontoon, box, arms and rotors as
+visuals (:class:`HullGeometry`, shared with the live view).  The XML is written with
+:mod:`xml.etree.ElementTree`; ours is the geometry.  No rclpy.
 """
 
 from __future__ import annotations

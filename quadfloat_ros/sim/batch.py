@@ -2,36 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """The closed loop of :mod:`~quadfloat_ros.sim.closed_loop` for N vehicles at once.
 
-:func:`simulate_batch` runs one scenario on a fleet whose vehicles differ in their
-``vehicle`` parameters and their sensor-noise seeds, tick by tick as
-:func:`~quadfloat_ros.sim.closed_loop.simulate` does, every step a numpy operation
-over the fleet:
-
-1. at tick ``k`` each vehicle's IMU attitude (:mod:`~quadfloat_ros.sim.batch_sensors`)
-   and, on the LiDAR schedule of :class:`~quadfloat_ros.sim.schedule.LidarSchedule`,
-   its LiDAR position (used from tick ``k + 1``);
-2. the controller (:class:`~quadfloat_ros.control.batch.BatchControlLoop`, the
-   scenario's setpoints) or the open-loop wrench of the scenario;
-3. :meth:`~quadfloat_ros.model.mixer.Mixer.allocate_batch`; the achieved wrench goes back
-   to the controller;
-4. ``physics_rate_hz / control_rate_hz`` RK4 steps of the plant with the held thrusts
-   (through :class:`~quadfloat_ros.model.actuator.BatchMotorDynamics` when a vehicle has
-   a motor lag or delay).
-
-The plant is :class:`FleetPlant`: the batch kernel of
-:class:`~quadfloat_ros.model.dynamics.PlantModel` with per-vehicle constants.  That
-kernel already holds its constants as one column per vehicle; :class:`FleetPlant` fills
-the columns from each vehicle's own coefficients (a wrapper over the kernel's private
-workspace, the only part of this module that knows it; ``PlantModel`` itself builds a
-fleet of one vehicle only).  The vehicles must share the draft (heave constants), the
-restoring model and the mixer geometry; see :func:`check_fleet`.
-
-No wall contact in the batch: a vehicle whose hull reaches the pool wall (or whose
-state stops being finite) is stopped there, its state frozen, and reported in
-:attr:`BatchRun.status` (``'wall'``, ``'diverged'``); until then the scalar plant's wall
-model exerts no force, so the two agree.  The test (``test/test_montecarlo.py``)
-checks vehicle by vehicle against the scalar closed loop.  Ours: the fleet loop; every
-rule is the scalar modules'.  This module does not import rclpy.
+:func:`simulate_batch` runs one scenario on a fleet, every step a numpy operation over
+it, on :class:`FleetPlant` (the plant's batch kernel with per-vehicle constants);
+:func:`check_fleet` says what the vehicles must share.  No wall contact: a vehicle that
+reaches the wall is stopped and reported (docs/montecarlo.md, The batched closed loop).
+Ours: the fleet loop; every rule is the scalar modules'.  No rclpy.
 """
 
 from __future__ import annotations

@@ -2,29 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The IMU, LiDAR and position estimate of N vehicles at once, for the batched loop.
 
-What :mod:`~quadfloat_ros.sim.closed_loop` chains per vehicle (``sensors='models'``),
-as numpy over a fleet, with each vehicle's noise from its own seeded streams:
-
-* attitude: :class:`~quadfloat_ros.model.sensors.ImuModel`'s fused Euler angles of
-  ``imu_link`` plus noise, quantised to the Euler LSB, brought back to ``base_link``
-  (:func:`~quadfloat_ros.model.sensors.correct_imu`) and read as roll, pitch, yaw (the
-  quaternion round trips of the messages are the identity to rounding and are skipped);
-* ranges: :class:`~quadfloat_ros.model.sensors.LidarModel`'s beam axes cast into the
-  pool (round wall of finite height, the water surface or the floor), noise, 1 mm LSB,
-  REP 117 limits, float32 as ``sensor_msgs/Range`` carries them;
-* position: :func:`~quadfloat_ros.control.estimation.estimate_planar_position` for the
-  ``central`` beam in the pool: the two position circles intersected in closed form,
-  the ranges re-cast from each solution, the nearer one to the last position (or the
-  naive reading) kept, ill-conditioned and water readings refused.
-
-Noise streams: vehicle ``i`` with seed ``s_i`` draws from the generators the scalar
-models build for ``s_i`` (IMU seed ``s_i``, LiDAR ``s_i + 1``, the spawn keys of
-:mod:`~quadfloat_ros.model.sensors`), 9 normals per IMU sample and 2 per LiDAR sample
-in the same order, in blocks of many samples (the same stream, see that module).  So
-the batch sees the same noise as N scalar runs.
-
-Supported: ``environment.geometry: pool`` with ``lidar.beam_model: central`` (the
-configuration of Table 1); anything else is refused with :class:`BatchSensorError`.
+What :mod:`~quadfloat_ros.sim.closed_loop` chains per vehicle with ``sensors='models'``, as
+numpy over a fleet, each vehicle drawing from the generators its scalar run would build,
+so the batch sees the same noise as N scalar runs.  The pool with ``lidar.beam_model:
+central`` only; anything else raises :class:`BatchSensorError` (docs/montecarlo.md).
 Ours: the vectorisation; the models are the scalar modules'.  No rclpy.
 """
 

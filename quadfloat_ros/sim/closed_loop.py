@@ -2,44 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Closed-loop simulation of the node graph in plain Python (no ROS, no threads).
 
-This is the reference the ROS graph (``plant``, ``imu_driver``, ``lidar_driver``,
-``controller``, ``mixer``, ``scenario``) is compared with, and the fast simulator the
-offline design and calibration run on (``bench/calibrate.py``).  It does, tick by tick,
-what the lockstep graph does:
-
-1. At tick ``k`` (``t_k = k / plant.control_rate_hz``, integer nanoseconds as in the
-   graph) the plant "publishes" the state: a LiDAR pair when one is due (every
-   ``1 / lidar.rate_hz``, on the first tick at or after the due time, the due time
-   advancing by whole periods as in ``PlantNode``) and an IMU sample.
-2. The LiDAR position of a pair stamped ``t_l`` is made from the ranges and the attitude
-   of the IMU sample stamped ``t_l`` (``LidarDriverNode``).
-3. The controller runs on the IMU sample the step the ``controller`` node runs
-   (:class:`~quadfloat_ros.control.controllers.ControlLoop`): yaw from the sample, x and y
-   from the newest LiDAR position stamped strictly before ``t_k`` (so a pair sampled at
-   ``t_k`` is first used at ``t_{k+1}``: one tick late), the setpoint stamped at or
-   before ``t_k``, ``dt`` from the previous sample (the first ``dt`` is
-   ``1 / controller.rate_hz``), and the achieved wrench of the previous command for
-   the anti-windup.  With no position for ``controller.sensor_timeout_s`` the roll and
-   pitch torques are sent as zero.
-4. The mixer allocates the command with its saturation policy; the achieved wrench
-   (``forward`` of the thrusts) goes back to the controller for tick ``k + 1``.
-5. The plant's tick (:class:`~quadfloat_ros.sim.simulator.Simulator`, as in the
-   ``plant`` node) holds the thrusts over ``[t_k, t_{k+1})`` and integrates
-   ``plant.physics_rate_hz / plant.control_rate_hz`` RK4 steps of
-   :class:`~quadfloat_ros.model.dynamics.PlantModel` with ``Mixer.forward(thrusts)``.
-
-Open-loop scenarios (``kind == 'wrench'``, the model-validation pulses) replace the
-controller by the scenario's ``wrench_at(t_k)``, as the ``scenario`` node does.
-
-``sensors='ideal'``: the controller gets the true yaw (wrapped to (-pi, pi], as the
-quaternion of an IMU message would give it) and the true x, y at the LiDAR instants.
-``sensors='models'``: the BNO055 and VL53L0X models of :mod:`~quadfloat_ros.model.sensors`
-with the plant's seeds (IMU ``seed``, LiDAR ``seed + 1``), the driver's mounting/bias
-correction and the tilt- and yaw-compensated position estimator, exactly as the nodes
-chain them.
-
-Nothing is vectorised: each tick is the same scalar arithmetic the nodes do, so a
-difference between this and a recorded graph run points at the graph.
+The reference a recorded graph run is compared with, and the fast simulator the design
+and calibration run on: :func:`simulate` does tick by tick what the lockstep graph does
+(docs/lockstep.md), with ideal sensors or the sensor models and the nodes' seeds.
+Nothing is vectorised (that is :mod:`~quadfloat_ros.sim.batch`), so a difference from a
+graph run points at the graph.
 """
 
 from __future__ import annotations

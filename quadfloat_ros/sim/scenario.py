@@ -2,15 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Reference signals of the paper's experiments, as pure functions of time.
 
-A :class:`Scenario` is a frozen table of breakpoints.  Closed-loop scenarios give a pose
-setpoint ``(x_d, y_d, psi_d)`` (eqs. y_step and psi_step, hold; waypoint tables and files
-are in :mod:`quadfloat_ros.sim.waypoints`); open-loop ones give a wrench ``(T_tot,
-tau_phi, tau_theta, tau_psi)`` (the model-validation torque pulses: 0.1 N m roll, 0.1 N m
-pitch, 0.005 N m yaw, 1.5 s; the identification PRBS).  Values are right-continuous: at a
-breakpoint time the new value already holds (the paper leaves t = t_step open).
-
-:data:`SCENARIOS` maps the names used on the command line to factories that build a
-scenario from :class:`~quadfloat_ros.params.schema.ScenarioParams`.
+A :class:`Scenario` is a frozen, right-continuous table of breakpoints: a pose setpoint
+(eqs. y_step, psi_step, hold; waypoints in :mod:`~quadfloat_ros.sim.waypoints`) or an
+open-loop wrench (the validation pulses, the identification PRBS).  :data:`SCENARIOS`
+maps the command line's names to their factories (docs/control.md, Scenarios).
 """
 
 from __future__ import annotations

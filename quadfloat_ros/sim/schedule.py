@@ -2,15 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The time grid: integer-nanosecond stamps, the control tick and the LiDAR schedule.
 
-Every stamp of the graph is an integer number of nanoseconds (:data:`NS_PER_S` per
-second), so a command is matched to the exact sample it answers.  The control tick is
-``round(1e9 / control_rate_hz)`` ns (:func:`period_ns`).
-
-The plant samples the LiDAR pair at the first control tick at or after each due time;
-due times start at 0 and advance by one LiDAR period (``round(1e9 / rate)`` ns).  In
-lockstep the controller uses the same schedule to know which ``lidar/pose`` it must
-have before it may answer a sample, which makes multi-process runs deterministic; the
-pure closed loop samples on it too.
+Stamps are integer nanoseconds, so a command matches the exact sample it answers;
+:func:`period_ns` is the tick, and the LiDAR pair is sampled at the first tick at or after
+each due time.  The plant, the lockstep controller and the pure closed loop share this
+schedule (docs/lockstep.md).
 """
 
 from __future__ import annotations

@@ -2,36 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The plant's tick: hold the command, zero thrust when stale, mixer forward, RK4.
 
-One :class:`Simulator` is what the ``plant`` node, the pure closed loop
-(:func:`quadfloat_ros.sim.closed_loop.simulate`) and the replay of recorded commands
-(:func:`quadfloat_ros.analysis.replay.simulate_commands`) all drive, so the three cannot
-integrate differently:
-
-1. :meth:`Simulator.command` holds a (checked) thrust command from its stamp on
-   (zero-order hold, as the motors see it; zero thrust before the first one).
-2. :meth:`Simulator.advance` integrates one control tick (or up to a given time): a
-   command older than ``command_timeout_s`` at the start of the span is replaced by
-   zero thrust, the held thrusts become the wrench through
-   :meth:`~quadfloat_ros.model.mixer.Mixer.forward`, and RK4 steps of at most
-   ``1 / physics_rate_hz`` advance :class:`~quadfloat_ros.model.dynamics.PlantModel`.
-   A state that is no longer finite stops the run (:class:`NonFiniteStateError`).
-3. With actuator dynamics in the vehicle (``vehicle.motor_time_constant_s``,
-   ``vehicle.motor_delay_s``), every change of the held thrusts (a command, a timeout,
-   :meth:`Simulator.zero_thrust`) enters :class:`~quadfloat_ros.model.actuator.MotorDynamics`
-   at the current sim time, and each RK4 step holds the wrench of the motors' mean
-   thrust over that step.  Without them the held thrusts act at once, the same
-   arithmetic as before the motor model.
-4. With a water current (:class:`~quadfloat_ros.model.current.WaterCurrent`, built from
-   the ``environment`` section by :func:`~quadfloat_ros.model.current.water_current`),
-   the current at the vehicle's position at the start of each span is held over the
-   span's RK4 steps (zero-order hold, like the wrench) and is :attr:`Simulator.current_m_s`:
-   the true current, for the ground truth and for checking an estimator.  Without one
-   (still water, the default) the steps are those of before, bit for bit.
-
-Validating the command (names, limits, age at reception: :mod:`~quadfloat_ros.safety.limits`)
-is the caller's job: the plant node logs and counts what it rejects.
-
-This module does not import rclpy.
+One :class:`Simulator` is what the ``plant`` node, the pure closed loop and the replay of
+recorded commands all drive, so the three cannot integrate differently; it holds the motor
+dynamics and the water current when the configuration has them.  Checking a command is
+the caller's job (:mod:`~quadfloat_ros.safety.limits`).  No rclpy.
 """
 
 from __future__ import annotations

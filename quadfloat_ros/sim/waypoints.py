@@ -2,11 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Waypoint scenarios: a table of ``(t_s, x_m, y_m, psi_rad)`` setpoints and its YAML file.
 
-:func:`waypoints` checks a table and makes it a setpoint
-:class:`~quadfloat_ros.sim.scenario.Scenario` (held or interpolated);
-:func:`load_waypoints_yaml` reads one from a file (``docs/control.md`` has the format,
-PyYAML parses it).  Every error is a
-:class:`~quadfloat_ros.sim.scenario.ScenarioError` naming the file, row and field.
+:func:`waypoints` checks a table and makes it a :class:`~quadfloat_ros.sim.scenario.Scenario`;
+:func:`load_waypoints_yaml` reads one (format: docs/control.md).  Errors are
+:class:`~quadfloat_ros.sim.scenario.ScenarioError`, naming the file, row and field.
 """
 
 from __future__ import annotations
