@@ -2,11 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Configuration sections of the control chain and its experiments.
 
-``controller`` (the x, y, yaw PI loops), ``mixer`` (allocation to the motors),
-``supervisor`` (arming, e-stop, failsafes) and ``scenario`` (the paper's reference
-signals); see :mod:`quadfloat_ros.params.spec` for how a field is declared and checked.
-
-This module does not import rclpy.
+``controller``, ``mixer``, ``supervisor`` and ``scenario``, declared with
+:mod:`~quadfloat_ros.params.spec`; no rclpy.
 """
 
 from __future__ import annotations

@@ -2,18 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Declare ROS parameters from the configuration schema, and read them back validated.
 
-The schema of :mod:`quadfloat_ros.params.schema` is the single source of truth: a node
-names the sections it uses, every field becomes a ROS parameter ``section.key`` with a
-descriptor (unit, description, range, read-only), and the values come back through
-:func:`quadfloat_ros.params.schema.build_section`, so a node and the pure core reject
-exactly the same values with exactly the same message.
-
-The default of each parameter is its value in the package's default configuration
-(:func:`quadfloat_ros.params.schema.default_parameters`: the installed
-``share/quadfloat_ros/config/quadfloat.yaml``, or the source tree's), so every node
-starts without a parameters file.  Those defaults are what ``declare_parameter`` is
-given, and rclpy lets any override win over them: a ``--params-file`` (the later file
-wins for a key in both), ``-p NAME:=VALUE``, or ``parameter_overrides=`` in code.
+A node names its sections; every field becomes ``section.key`` with a descriptor (unit,
+description, range, read-only) and the default file's value as default, and comes back
+through the schema's checks, so a node and the core reject the same values alike
+(docs/parameters.md).
 """
 
 from __future__ import annotations

@@ -2,25 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """The one place where configuration is defined, loaded and validated.
 
-Every tunable value of the stack lives in a YAML file in ``config/`` that is at the
-same time a ROS 2 parameters file (``/**: ros__parameters: {section: {key: value}}``),
-so ``--ros-args --params-file config/quadfloat.yaml`` feeds the nodes and
-:func:`load_config` feeds the pure-Python core from the very same text.
-
-Each section is a frozen dataclass.  Each field is declared with :func:`param`, which
-records its unit, a one-line description and its range; :func:`build_section` checks a
-mapping of raw values against that schema and raises :class:`ConfigError` naming the
-key, the value and the rule that failed.  Nodes declare their ROS parameters from the
-same schema (see ``quadfloat_ros.params.ros``), so a range written here is enforced
-everywhere.
-
-The sections are defined in :mod:`~quadfloat_ros.params.vehicle` (``vehicle``,
-``environment``, ``plant``), :mod:`~quadfloat_ros.params.sensors` (``imu``, ``lidar``),
-:mod:`~quadfloat_ros.params.control` (``controller``, ``mixer``, ``scenario``,
-``supervisor``) and here (``diagnostics``, ``view``, ``teensy``); :class:`Config` holds
-them all, and every one can be imported from here.
-
-This module does not import rclpy.
+:func:`load_config` reads a YAML file that is at the same time a ROS 2 parameters file,
+into :class:`Config`, one frozen dataclass per section, each field declared with its
+unit, meaning and range (:mod:`~quadfloat_ros.params.spec`) and the sections defined in
+:mod:`~quadfloat_ros.params.vehicle`, :mod:`~quadfloat_ros.params.sensors`,
+:mod:`~quadfloat_ros.params.control` and here; every one importable from here.  The
+reference: docs/parameters.md.  No rclpy.
 """
 
 from __future__ import annotations

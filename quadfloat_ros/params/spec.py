@@ -2,17 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """How a configuration section is declared and checked: :func:`param`, :func:`build_section`.
 
-Each section is a frozen dataclass.  Each field is declared with :func:`param`, which
-records its unit, a one-line description and its range; :func:`build_section` checks a
-mapping of raw values against that schema and raises :class:`ConfigError` naming the
-key, the value and the rule that failed.  Nodes declare their ROS parameters from the
-same schema (see ``quadfloat_ros.params.ros``), so a range written here is enforced
-everywhere.  The sections themselves are in :mod:`quadfloat_ros.params.vehicle` (the
-vehicle, its world and its simulation), :mod:`quadfloat_ros.params.sensors`,
-:mod:`quadfloat_ros.params.control` (the control chain) and
-:mod:`quadfloat_ros.params.schema` (the rest, the whole file, loading).
-
-This module does not import rclpy.
+A field is declared with its unit, one-line meaning and range; :func:`build_section`
+checks raw values against them and raises :class:`ConfigError` naming the key, value and
+rule.  The sections are in :mod:`~quadfloat_ros.params.schema` and its siblings.
 """
 
 from __future__ import annotations

@@ -2,11 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Configuration sections of the vehicle, its world and its simulation, and their joint checks.
 
-``vehicle``, ``environment`` and ``plant``, and :func:`check_wall_contact` (rules that
-span them); the sensors are in :mod:`quadfloat_ros.params.sensors`.  See
-:mod:`quadfloat_ros.params.spec` for how a field is declared and checked.
-
-This module does not import rclpy.
+``vehicle``, ``environment``, ``plant`` and :func:`check_wall_contact`, declared with
+:mod:`~quadfloat_ros.params.spec`; no rclpy.
 """
 
 from __future__ import annotations

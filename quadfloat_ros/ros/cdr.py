@@ -2,32 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """The graph's per-tick messages as CDR bytes, written and read without rclpy.
 
-Every tick, rclpy would build a Python message object for each message received
-(``deserialize``: 25-45 us for an Imu here) and convert each one sent back to C
-(docs/benchmarks.md); a hop of the bare chain costs a third as much when its
-subscriptions are ``raw=True`` and it publishes bytes.  So the nodes' hot paths take
-and publish the serialized form: the very bytes rclpy (rmw_fastrtps) puts on the
-wire, i.e. the standard message types, unchanged, on every topic.
-
-The encoding is XCDR version 1 ("plain CDR", what ROS 2 uses over Fast DDS): a 4-byte
-encapsulation header (``00 01`` little endian, ``00 00`` big endian, then 2 option
-bytes), then the fields in declaration order, each primitive aligned to its size (at
-most 8) counted from the end of that header; a string is a uint32 length (with the
-terminating NUL) and its bytes; a sequence a uint32 count and its elements; a fixed
-array its elements only.
-
-- Writers (``*Writer``) hold one message as a bytearray built once with everything
-  fixed (frames, names, covariances, limits) and write only what changes at each
-  tick into it (stamp and values), at offsets computed once.  ``write`` returns
-  ``bytes``, which ``Publisher.publish`` sends as is.  Values pass through ``struct``,
-  which takes Python and numpy floats alike and rounds to float32 as C does.
-- Readers (``read_*``) take what a node uses from the bytes of any publisher, little or
-  big endian, whatever its frame string length.  Other encapsulations (XCDR2, parameter
-  lists) raise :class:`CdrUnsupported`, so the caller can fall back to rclpy's
-  deserialiser; a truncated or malformed payload raises :class:`CdrError`.
-
-This module does not import rclpy; ``test/test_cdr.py`` checks every writer and reader
-against rclpy's own serialiser, bit for bit on the values.
+Writers (``*Writer``) fill a message built once with what changes each tick; readers
+(``read_*``) take what a node uses from any publisher's bytes.  The bytes are what rclpy
+(rmw_fastrtps) sends, the standard types unchanged; why and the encoding:
+docs/lockstep.md, Per-tick messages as CDR bytes.  Other encapsulations raise
+:class:`CdrUnsupported` (fall back to rclpy), malformed payloads :class:`CdrError`.
+Ours; no rclpy import (``test/test_cdr.py`` checks every one against rclpy's serialiser).
 """
 
 from __future__ import annotations

@@ -2,33 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The one ``/diagnostics`` publisher every node uses.
 
-:class:`NodeDiagnostics` gives a node a :class:`~quadfloat_ros.safety.health.NodeHealth`
-(rates in and out, fault counters) and publishes it, with any entries the node adds,
-as one ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` (absolute: every
-vehicle of a ROS domain shares the topic, as ROS's diagnostic_aggregator expects;
-``hardware_id`` is the node's namespace and each entry's name starts with the node's
-fully qualified name).
-
-* **When**: every ``diagnostics.period_s`` (1 s) of **wall** time, on a steady-clock
-  timer.  A lockstep run is many times faster than real time, so a sim-time timer
-  would flood the topic and load the cores the graph needs; a person at the pool side
-  reads 1 Hz either way.
-* **What time**: the rates are per second of **sim** time, computed at the node's
-  newest sim time (its clock, or the newest stamp it saw, whichever is later), so a
-  healthy lockstep run reads the nominal rates.
-* **Never in the way**: the timer only reads counters and publishes (volatile, so no
-  history is kept); nothing on a node's per-tick path waits for it, so it changes no
-  outcome of a lockstep run.
-
-Usage in a node::
-
-    self._diag = NodeDiagnostics(self, cfg['diagnostics'])
-    self._diag.health.add_input('imu/raw', expected_hz=imu.rate_hz)
-    ...
-    self._diag.health.seen_in('imu/raw', stamp_ns)      # in the callback
-
-The bridge's link statistics use the same class (``values=`` for extra key/values,
-``extra=`` for more entries).
+:class:`NodeDiagnostics` publishes a node's :class:`~quadfloat_ros.safety.health.NodeHealth`
+and any entries it adds, once per ``diagnostics.period_s`` of wall time, with rates per
+second of sim time, never on a tick's path: docs/supervisor.md, Diagnostics of every
+node.  A bridge's link statistics use the same class.
 """
 
 from __future__ import annotations
@@ -86,6 +63,13 @@ class NodeDiagnostics:
         publication.
     :param extra: more entries (the supervisor's), called with the sim time.
     :param suffix: the entry's name is ``<node>: <suffix>``.
+
+    Example, in a node::
+
+        self._diag = NodeDiagnostics(self, cfg['diagnostics'])
+        self._diag.health.add_input('imu/raw', expected_hz=imu.rate_hz)
+        ...
+        self._diag.health.seen_in('imu/raw', stamp_ns)      # in the callback
     """
 
     def __init__(

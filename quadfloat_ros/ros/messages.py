@@ -2,18 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Conversions between the core's plain values and standard ROS messages.
 
-Nodes call these and nothing else touches message fields, so the hardware boundary
-(what a Teensy bridge must publish and accept) is written down once.  Time stamps are
-carried as integer nanoseconds so that a command can be matched to the exact sample it
-answers.
-
-Two forms: message objects (``*_msg`` builders, ``*_from_msg`` readers), and, for the
-per-tick path of the graph's nodes, the serialized bytes of the same standard messages
-(``*_writer`` and ``*_from_cdr``, built on :mod:`quadfloat_ros.ros.cdr`): a node
-subscribes with ``raw=True`` and publishes ``bytes``, which skips rclpy's conversion
-between Python objects and C for every message (docs/benchmarks.md).  The bytes are what
-rclpy would send; a payload in an encapsulation :mod:`quadfloat_ros.ros.cdr` does not
-read is handed to rclpy's deserialiser instead.
+Nodes call these and nothing else touches message fields, so the hardware boundary is
+written down once; stamps are integer nanoseconds.  Message objects (``*_msg``,
+``*_from_msg``) and, for the per-tick path, the same messages as bytes (``*_writer``,
+``*_from_cdr``, on :mod:`~quadfloat_ros.ros.cdr`).
 """
 
 from __future__ import annotations

@@ -2,44 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Every QoS profile of the graph, chosen once.
 
-Publishers of data (samples, poses, wrenches, thrust commands, ground truth,
-``/clock``) depend on the mode too (:func:`sensor_pub`, :func:`command_pub`,
-:func:`state_pub`): in lockstep they are RELIABLE and TRANSIENT_LOCAL with a history
-of ``HISTORY_DEPTH``, so any subscriber matches them and a reader that matches late
-still receives what was sent before; in real time (the vehicle, and the plant when it
-runs at the wall clock) samples are published as REP 2003 asks a driver to
-(:data:`SENSOR_DATA`: best effort, volatile) and commands reliable and volatile with a
-short history (:data:`COMMAND`), so a late joiner (a recorder, a bridge to Foxglove)
-never gets seconds of stale samples or thrust commands.  The simulation's own
-``sim/ground_truth`` and ``/clock`` keep the history in both modes (:func:`state_pub`).
-Latched state (``LATCHED``), setpoints and the TF topics keep their profiles in both
-modes.  The boundary publishers (``imu/raw``, the ranges,
-``motors/thrust_cmd``) take ``qos_overrides.<topic>.publisher.*`` parameters
-(:data:`OVERRIDABLE`).
-
-Subscriptions depend on the plant's mode (``plant.mode``), which every node reads:
-
-- **lockstep**: every subscription is reliable and transient local (``LOCKSTEP_SUB``).
-  A DDS match completes on the two sides at different moments, so a sample published
-  while a reader is still connecting reaches it from the writer's history instead of
-  being dropped, and reliable delivery brings every sample of a writer, in order, to a
-  process that was descheduled.  Each tick's computation therefore sees exactly the
-  values scheduled for it, whatever the load or the start-up order.
-- **realtime** (the vehicle): sensor subscriptions are BEST_EFFORT and volatile
-  (``SENSOR_SUB``), so they also match a best-effort micro-ROS publisher on the Teensy
-  and never see samples older than their own start; command subscriptions are reliable
-  and volatile (``COMMAND``).  A late or lost sample is a counted event there.
-
-Setpoints are transient local with a deep history, so a controller that starts late
-still receives the whole sequence.  ``/clock`` is published as data is (``CLOCK_PUB``),
-so a recorder that matches late still records it from t = 0; the nodes read it reliable
-and volatile (``CLOCK``): a node that starts late starts at the newest time.
-
-For bags: :func:`adapted_qos` and :func:`qos_compatible` choose a recorder's
-subscription from the offered profiles (as rosbag2's recorder does),
-:func:`qos_profile_dict` writes an offered profile in rosbag2's metadata form, and
-:func:`playback_qos` chooses a player's publisher from the recorded ones.  ``TF`` and
-``TF_STATIC`` are tf2_ros' broadcaster profiles.
+Publishers and subscriptions by ``plant.mode`` (lockstep: reliable, transient local;
+real time: REP 2003 sensor data and short-lived commands), the latched, setpoint and TF
+profiles, and the recorder's and player's QoS matching (:func:`adapted_qos`,
+:func:`playback_qos`).  Why each: docs/qos.md; the topics they go on: the README's table.
 """
 
 from __future__ import annotations

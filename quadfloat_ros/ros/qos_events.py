@@ -2,32 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """An incompatible QoS said once, clearly: which topic, which node, what to change.
 
-rclpy's default reaction to a publisher and a subscription that DDS will not connect is
-a warning that names neither the other node nor what the graph expects ("New publisher
-discovered on topic 'imu/raw', offering incompatible QoS ... RELIABILITY"); in lockstep
-the graph then waits for samples that never come.  A node class that lists
-:class:`WatchesQos` before ``Node`` among its bases (one line) gets, on every publisher
-and subscription it creates, rclpy's incompatible-QoS event
-(``SubscriptionEventCallbacks`` / ``PublisherEventCallbacks``) answered by
-:meth:`WatchesQos._on_incompatible_qos`:
-
-- the other side is looked up in the ROS graph (``get_publishers_info_by_topic`` /
-  ``get_subscriptions_info_by_topic``, each endpoint checked with rclpy's
-  ``qos_check_compatible``); discovery may list it a little after the event, so the
-  look-up is repeated on a steady timer for up to :data:`LOOKUP_S`;
-- ONE error is logged per topic and other node: the topic, that node and what it
-  offers (or requests), the policy DDS named, and the profile this node's side of the
-  contract asks for (:mod:`quadfloat_ros.ros.qos`);
-- in lockstep (``plant.mode``), a subscription that no publisher of its topic can
-  reach means the graph can never make progress: the node stops with
-  :class:`IncompatibleQos` (its process exits 1, and ``quadfloat sim`` stops the graph
-  naming it) instead of crawling until a timeout.  A stray incompatible publisher
-  beside a compatible one (a ``ros2 topic pub`` of a setpoint) is only logged.  A
-  publisher's incompatible reader is that reader's problem (it stops, if it is ours);
-  this side only logs it.
-
-:attr:`WatchesQos.qos_incompatible` keeps the lines, for a node that reports what it
-waits for (the plant).  Ours: the look-up and the wording; the events are rclpy's.
+A node class that lists :class:`WatchesQos` before ``Node`` answers rclpy's
+incompatible-QoS events by naming the other node (looked up in the ROS graph), the
+policy and the contract's profile, once per topic and node; in lockstep an unreachable
+subscription stops the node with :class:`IncompatibleQos` (docs/qos.md).  Ours: the
+look-up and the wording; the events are rclpy's.
 """
 
 from __future__ import annotations

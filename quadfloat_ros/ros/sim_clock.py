@@ -2,27 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """One raw ``/clock`` subscription per process sets the sim time of every node in it.
 
-rclpy's :class:`~rclpy.time_source.TimeSource` gives every node with ``use_sim_time`` a
-``/clock`` subscription of its own, whose callback deserialises a rosgraph_msgs/Clock,
-builds a :class:`~rclpy.time.Time` and sets the node's clock.  With ``/clock`` at every
-control tick (``plant.clock_rate_hz`` = the control rate) that is one callback per node
-per tick: in a lockstep graph in one process, six callbacks a tick on the one executor
-thread, about half of the graph's per-tick cost again (docs/benchmarks.md).
-
-:func:`share_sim_clock` keeps rclpy's TimeSource of each node (it still decides whether
-ROS time is active, from ``use_sim_time``, and every clock, timer and ``now()`` of the
-node works as before) but removes its subscription (``TimeSource.detach_node``, public
-API) and feeds the same clocks from **one** ``raw=True`` subscription for the whole
-process: the stamp is read from the CDR bytes (:func:`quadfloat_ros.ros.cdr.read_clock`)
-and one :class:`~rclpy.time.Time` is set on every clock
-(``ROSClock.set_ros_time_override``, what the TimeSource does).  The subscription's QoS is
-the TimeSource's own (best effort, keep last 1), so it matches every ``/clock``
-publisher the TimeSource matched.  What is ours: the finding of each node's TimeSource
-subscription (by its callback) and the raw callback; the rest is rclpy's.
-
-One difference from rclpy's: a node's ``use_sim_time`` changed while it runs switches
-its clock between ROS and system time as before, but the node gets no subscription of
-its own back; the shared one keeps feeding it.
+:func:`share_sim_clock` detaches each node's TimeSource subscription (rclpy's public
+``TimeSource.detach_node``) and feeds every clock from one ``raw=True`` subscription
+with the TimeSource's own QoS: docs/lockstep.md, One /clock subscription per process.
+Ours: finding each TimeSource's subscription and the raw callback; the rest is rclpy's.
 """
 
 from __future__ import annotations

@@ -2,15 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Raw messages taken in batches, in arrival order, by a private node of one's own.
 
-The recorder's way of receiving: a node (``<name>_io``) that belongs to no graph
-executor gets one of its own (rclpy's ``SingleThreadedExecutor``, public API), which the
-caller's thread spins through :meth:`RawTaker.take`.  Subscriptions are created
-``raw=True`` with :meth:`RawTaker.callback` as their callback, which receives the CDR
-bytes with the middleware's message info (receive time, publisher GID and sequence
-number) and then takes every further message its subscription already holds (the
-executor takes one per subscription and wait, so a backlog would cost a wait a
-message).  :meth:`RawTaker.take` returns a batch sorted by receive time, ties broken
-by each subscription's ``order``.
+The recorder's way of receiving: :class:`RawTaker` spins a ``<name>_io`` node on its own
+``SingleThreadedExecutor`` (public rclpy API), takes each subscription's backlog at once,
+and returns batches sorted by receive time (ties by each subscription's ``order``).
 """
 
 from __future__ import annotations

@@ -2,28 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """``/tf`` and ``/tf_static`` for a bag, derived from the recorded messages' CDR bytes.
 
-rclpy cannot import ``tf2_msgs`` on the PyPI stack, so ``tf2_msgs/msg/TFMessage`` is
-serialised with rosbags' Kilted typestore (:func:`quadfloat_ros.bag.kilted_typestore`),
-the same one whose definitions the bag embeds.  The recorder writes what this module
-derives (tf2_ros' QoS: ``quadfloat_ros.ros.qos.TF``, ``TF_STATIC``).  The transforms
-themselves come from :mod:`quadfloat_ros.model.frames`.
-
-:class:`TfDeriver` reads the pose sources as the recorder receives them:
-
-* ``sim/ground_truth`` (nav_msgs/Odometry, decoded with the typestore): its pose is
-  ``odom -> base_link`` as it is, one ``/tf`` per message, with its header stamp;
-* otherwise the estimate: ``lidar/pose`` (x, y, and its z, which the LiDAR driver writes
-  as 0: ``base_link`` at rest on the calm water, the estimator's own ``z_m = 0``) with
-  the attitude of the ``imu/data`` sample of the same stamp (the newest one before it
-  if that one is not there; the pose's own orientation, also the IMU's, if none came
-  yet), one ``/tf`` per ``lidar/pose``, with its stamp.  ``imu/data`` and
-  ``lidar/pose`` are read with :mod:`quadfloat_ros.ros.cdr`'s readers.
-
-``source='auto'`` takes the estimate until the first ground truth message arrives,
-then the ground truth for good (in a simulation recorded from its start, the plant's
-first ground truth comes before the first ``lidar/pose``, so the whole bag is ground
-truth); ``'ground_truth'`` and ``'estimate'`` take only that source.
-No module of this package imports rclpy.
+:class:`TfDeriver` turns ``sim/ground_truth``, or ``lidar/pose`` with the attitude of
+``imu/data``, into ``odom -> base_link`` (the transforms of
+:mod:`~quadfloat_ros.model.frames`), as docs/bags.md, TF, describes; ``tf2_msgs`` is
+serialised with rosbags' Kilted typestore, since rclpy cannot import it on the PyPI
+stack.  No rclpy.
 """
 
 from __future__ import annotations

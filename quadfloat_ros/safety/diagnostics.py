@@ -2,24 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Diagnostic status entries from counters and rates, without ROS.
 
-:class:`DiagnosticEntry` has the shape of ``diagnostic_msgs/DiagnosticStatus`` (level,
-name, message, hardware_id, key/value strings), so a node packs it field by field into
-the ``diagnostic_msgs/DiagnosticArray`` it publishes on ``/diagnostics`` at 1 Hz
-(``level`` as ``bytes([entry.level])``: the message's levels are bytes); this module
-does not import it.
-
-* :class:`RateMeter`: messages per second over a sliding window, driven by explicit
-  timestamps (sim time, integer ns), with the total since the start.
-* :class:`Threshold` and :class:`Metric`: a value with the levels it reaches
-  (OK / WARN / ERROR, the worst one wins); :func:`status_from_metrics` turns metrics
-  into one entry.
-* :func:`supervisor_status`: the supervisor's entry (state, last trip, counters), keys
-  in :data:`SUPERVISOR_KEYS`.
-
-Keys of a node's entry (``docs/supervisor.md`` lists what each node reports):
-``rate_in_hz.<topic>`` and ``rate_out_hz.<topic>`` (a :class:`RateMeter` per topic,
-level by :func:`rate_metric`), and for a counter ``<name>_per_s`` (its rate over the
-window, level by :func:`event_rate_metric`) with ``<name>_total``.
+:class:`DiagnosticEntry` has the shape of ``diagnostic_msgs/DiagnosticStatus`` (a node
+packs it field by field); :class:`RateMeter`, :class:`Threshold` and :class:`Metric` make
+levels from rates and counters, :func:`supervisor_status` the supervisor's entry.  The
+keys and levels: docs/supervisor.md, Diagnostics.  No message import here.
 """
 
 from __future__ import annotations

@@ -2,24 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """One node's health on ``/diagnostics``: rates in and out and fault counters, no ROS.
 
-A :class:`NodeHealth` holds a :class:`~quadfloat_ros.safety.diagnostics.RateMeter` per
-topic the node reads or writes and per fault it counts (deadline misses, rejected or
-clamped commands, estimator rejections).  Events are recorded on sim time (a message's
-stamp), so the rates are per second of sim time and read the nominal rate whatever the
-speed of a lockstep run.  :meth:`NodeHealth.entry` turns them into one
-:class:`~quadfloat_ros.safety.diagnostics.DiagnosticEntry`:
-
-* ``rate_in_hz.<topic>`` / ``rate_out_hz.<topic>``: messages per second over the window;
-  a topic with an expected rate is judged by :func:`rate_metric` (WARN at or below
-  ``rate_warn_fraction`` of it, ERROR at or below ``rate_error_fraction``), one without
-  (event-driven: setpoints) is not judged;
-* ``<fault>_per_s``: the fault's rate over the window, judged by
-  :func:`event_rate_metric` (WARN at ``fault_warn_per_s``, ERROR at
-  ``fault_error_per_s``), with ``<fault>_total`` since the start;
-* ``sim_time_s``: the sim time the entry was computed at.
-
-The thresholds are the ``diagnostics.*`` parameters (:class:`HealthThresholds` has the
-same fields and defaults, for the core without a configuration).
+A :class:`NodeHealth` holds a rate meter per topic and per fault, on sim time (so a
+lockstep run reads the nominal rates), and :meth:`NodeHealth.entry` judges them by the
+``diagnostics.*`` thresholds (:class:`HealthThresholds`, the same defaults) into one
+entry: docs/supervisor.md, Diagnostics of every node.
 """
 
 from __future__ import annotations

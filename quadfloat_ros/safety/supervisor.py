@@ -2,29 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Arming, e-stop and failsafes: what may reach the motors, as a state machine of sim time.
 
-The supervisor sits between the mixer and the hardware boundary (``motors/thrust_cmd``).
-It is deterministic and never reads a clock: every input carries its stamp and every
-evaluation its ``now`` (sim time, integer nanoseconds), so a run replays exactly.
-``docs/supervisor.md`` has the state diagram, the failsafe table (threshold, reaction,
-reset), the arming checks and the wiring; the failsafes are ``tilt`` (on the very IMU
-sample), ``imu_stale``, ``lidar_lost`` (position loop off, clears by itself),
-``lidar_lost_motors_off``, ``out_of_bounds`` and ``battery_low``.  Motors-off failsafes
-latch until a disarm; the e-stop until :meth:`Supervisor.reset_estop`.  Invalid or stale
-commands give zero thrust for that command alone.  A ``now`` older than one seen is taken as the
-newest seen (counted in ``time_regressions``): inputs can only become staler.
-
-States (:data:`STATES`)::
-
-    disarmed --request_arm, pre-arm checks pass (or auto-arm once)--> armed
-    armed --a failsafe trips--> failsafe(cause)
-    failsafe(lidar_lost) --a valid position again--> armed          (position loop back)
-    armed, failsafe(cause) --disarm--> disarmed
-    any --estop--> estop --reset_estop--> disarmed
-
-The module is in three parts: the vocabulary and results
-(:mod:`~quadfloat_ros.safety.supervisor_types`, every name re-exported here), the
-inputs and sensor pre-arm checks (:mod:`~quadfloat_ros.safety.supervisor_inputs`) and
-the state machine (:class:`Supervisor`).
+:class:`Supervisor` never reads a clock: every input carries its stamp and every call its
+``now``, so a run replays exactly.  States, failsafes, arming checks and the wiring in the
+mixer: docs/supervisor.md.  The vocabulary and results are in
+:mod:`~quadfloat_ros.safety.supervisor_types` (re-exported here), the inputs and sensor
+pre-arm checks in :mod:`~quadfloat_ros.safety.supervisor_inputs`.  No ROS.
 """
 
 from __future__ import annotations

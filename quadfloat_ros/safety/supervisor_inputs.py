@@ -1,14 +1,11 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The supervisor's picture of the vehicle: the newest sample of each input stream and
-the pre-arm checks on it.
+"""The supervisor's picture of the vehicle: the newest sample of each input and the pre-arm checks.
 
-:class:`SupervisorInputs` is the base of :class:`~quadfloat_ros.safety.supervisor.
-Supervisor` (split from it to keep each module short): the inputs (IMU, both ranges,
-the LiDAR position, the setpoint, the boundary's ready flag, the battery and the IMU's
-calibration status), the sensor pre-arm checks in :data:`PREARM_CHECKS` order from
-``imu`` on, the tilt trip on the very sample, and when a low battery began.
-The state machine supplies ``_is_armed`` and ``_trip``.  No ROS, no clock.
+:class:`SupervisorInputs` is the base of :class:`~quadfloat_ros.safety.supervisor.Supervisor`:
+the inputs, the sensor pre-arm checks in :data:`PREARM_CHECKS` order, the tilt trip on
+the very sample and when a low battery began; the state machine supplies ``_is_armed``
+and ``_trip``.  No ROS, no clock.
 """
 
 from __future__ import annotations

@@ -2,25 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The Foxglove side of the live view: a foxglove-sdk WebSocket server and its channels.
 
-:class:`ViewServer` owns one ``foxglove.Context`` (so two views in one process never
-share channels) and the server started on it (``foxglove.start_server``; protocol
-``foxglove.sdk.v1``, with the ``Time`` capability so the app's clock follows ``/clock``).
-Its channels:
-
-* every ROS topic as it is: the CDR bytes of the message (``message_encoding='cdr'``)
-  with the type's ``ros2msg`` definition as schema, from rosbags' Kilted typestore
-  (:func:`quadfloat_ros.bag.metadata.type_definition`, the text a bag embeds), which
-  the Foxglove app decodes like a ROS 2 bag's messages;
-* ``<namespace>/view/scene`` (``foxglove.SceneUpdate``): the entities of
-  :mod:`quadfloat_ros.view.scene`;
-* ``<namespace>/view/transforms`` (``foxglove.FrameTransforms``): the TF tree of
-  :mod:`quadfloat_ros.model.frames`.
-
-Every channel is advertised at once; :meth:`ViewServer.wanted` says which ones some
-client subscribes now (a ``ServerListener`` counts them), so that the caller reads
-only the ROS topics somebody looks at, and :meth:`ViewServer.has_client` lets it skip
-building messages nobody reads.
-This module does not import rclpy.
+:class:`ViewServer` owns one ``foxglove.Context`` and its server (``foxglove.sdk.v1``):
+every ROS topic as its CDR bytes with the ``ros2msg`` schema, the scene and the
+transforms (docs/view.md, What is served); :meth:`ViewServer.wanted` says which channels
+a client subscribes now.  Ours: the channels; the server is foxglove-sdk's.  No rclpy.
 """
 
 from __future__ import annotations

@@ -2,13 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """A small client of the Foxglove WebSocket protocol, for the tests and the bench.
 
-It does what the Foxglove app does first, with the ``websockets`` package: connects
-with the subprotocol the server speaks (:data:`~quadfloat_ros.view.channels.SUBPROTOCOL`),
-reads the JSON ``serverInfo`` and ``advertise`` messages, subscribes channels, and
-splits the binary ``messageData`` frames (opcode 1: subscription id, log time,
-payload).  :func:`protobuf_class` builds a decoder from a channel's advertised
-protobuf schema (a ``FileDescriptorSet``), so the scene and transforms are read with
-the schema the server sent, as the app reads them.  Not part of the view itself.
+What the Foxglove app does first, with ``websockets``: connect, read ``serverInfo`` and
+``advertise``, subscribe, split ``messageData`` frames, and decode the scene with the
+protobuf schema the server sent (:func:`protobuf_class`).  Not part of the view itself.
 """
 
 from __future__ import annotations

@@ -2,13 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The live view's 3D scene drawn with matplotlib: a picture of a bag at one instant.
 
-The entities are those of :class:`~quadfloat_ros.view.scene.Scene` (the very ones the
-live view sends to Foxglove), placed in ``odom`` through the same transforms
-(:func:`quadfloat_ros.model.frames.compose`), and drawn in the shared figure style of
-:mod:`quadfloat_ros.analysis.plotting` (PNG at print resolution and an SVG twin).
-:func:`bag_state` reads the newest ground truth, motor commands, ranges and setpoint
-at a time of a recorded run, and the path the vehicle took up to it, which is drawn
-on the water.
+The entities of :class:`~quadfloat_ros.view.scene.Scene` (the very ones the live view
+sends) in the figure style of :mod:`~quadfloat_ros.analysis.plotting`; :func:`bag_state`
+reads a recorded run at a time.
 """
 
 from __future__ import annotations

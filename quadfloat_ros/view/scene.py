@@ -2,40 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """The 3D scene of the live view, as plain data: what is drawn, where, in which frame.
 
-One :class:`Scene` per vehicle (the geometry of the pool or pipe and of the
-vehicle); :meth:`Scene.entities` turns one :class:`SceneState` (the newest values of
-the graph's topics) into :class:`Entity` objects, each a set of primitives in one frame
-of the TF tree (:mod:`quadfloat_ros.model.frames`).  :mod:`quadfloat_ros.view.channels`
-converts them to Foxglove ``SceneUpdate`` messages for the live view, and
-:mod:`quadfloat_ros.view.render` draws the same entities with matplotlib (the README's
-picture), so the two cannot differ.
-
-What is drawn (REP 103: odom x forward, y left, z up, water surface at z = 0):
-
-* ``environment`` (in ``odom``): the water as a translucent body from the floor to the
-  surface (a cylinder of the pool's diameter, or a slab across the pipe's wetted
-  width, :data:`PIPE_DRAWN_LENGTH_M` long around the vehicle); the pool wall as circles at
-  the floor and at the wall top joined by :data:`WALL_SEGMENTS` verticals, or the pipe
-  as rings every :data:`PIPE_RING_SPACING_M` joined by lines along its axis.
-* ``hull`` (in ``base_link``): the URDF's geometry (:func:`quadfloat_ros.model.urdf.
-  hull_geometry`): the pontoon's two diagonal bars (footprint ``waterplane_area_m2``,
-  thickness ``hull_height_m``, the keel at the rest draft below ``base_link``), the
-  electronics box, the arms and the four rotor discs at the motor positions of the
-  mixer's allocation matrix (roll row = y, pitch row = -x), of radius
-  ``hull_radius_m`` minus the arm's half diagonal (the rotor tips bound the vehicle
-  seen from above).
-* ``thrust`` (in ``base_link``): one arrow up from each rotor, its length the motor's
-  command times ``view.thrust_arrow_m_per_n``.
-* ``lidar`` (in ``lidar_front`` and ``lidar_left``): each beam along its frame's +x to
-  the range it measures (a ``sensor_msgs/Range`` axis) and a sphere at the hit point;
-  a beam without a finite range is not drawn.
-* ``setpoint`` (in ``odom``): a sphere at the setpoint on the water and an arrow along
-  its heading.
-
-Distances come either from the ranges the LiDAR drivers publish or, from a state
-alone, from :func:`beam_ranges` (the noise-free hits of
-:meth:`~quadfloat_ros.model.sensors.LidarModel.true_hits`).  This module imports
-neither rclpy nor foxglove.
+:meth:`Scene.entities` turns a :class:`SceneState` into :class:`Entity` objects (water and
+wall or pipe, hull, thrust arrows, LiDAR beams, setpoint; docs/view.md, What is served),
+which :mod:`~quadfloat_ros.view.channels` sends to Foxglove and
+:mod:`~quadfloat_ros.view.render` draws, so the two cannot differ.  Imports neither
+rclpy nor foxglove.
 """
 
 from __future__ import annotations
