@@ -2,12 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The firmware's build id, and its cross build for the Teensy 3.6 (``make firmware``).
 
-:func:`firmware_id` hashes the firmware's own sources (the id its HELLO reports, the same
-for the host and the cross build); :func:`cross_build` compiles the sketch with Debian's
-``gcc-arm-none-eabi`` and the pinned Teensy core through the vendored ``cross-build.sh``
-(ours: the id, the warning policy, the size report).  ``python -m
-quadfloat_ros.bridge.firmware_build`` runs it (firmware/teensy/README.md).  Standard
-library only.
+:func:`firmware_id` hashes the firmware's sources (the id its HELLO reports);
+:func:`cross_build` runs the vendored ``cross-build.sh`` with Debian's
+``gcc-arm-none-eabi`` and the pinned core (ours: the id, the warning policy, the size
+report; firmware/teensy/README.md).  Standard library only.
 """
 
 from __future__ import annotations

@@ -2,12 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """System identification from recorded runs: the vehicle parameters that fit a bag.
 
-:func:`identify` drives the plant model with the recorded thrusts, fits the parameters
-by :func:`scipy.optimize.least_squares` and judges each by the identifiability rule;
-only identified values go into :meth:`IdentificationResult.vehicle_section`.  Method,
-rule and cases: docs/identification.md.  The pieces are
-:mod:`~quadfloat_ros.control.identify_result` and :mod:`~quadfloat_ros.control.experiment`
-(every name importable from here).  No rclpy.
+:func:`identify` fits the plant model driven by the recorded thrusts with
+:func:`scipy.optimize.least_squares` and keeps only identified values (docs/identification.md).
+Its pieces, importable from here: :mod:`~quadfloat_ros.control.identify_result`,
+:mod:`~quadfloat_ros.control.experiment`.  No rclpy.
 """
 
 from __future__ import annotations

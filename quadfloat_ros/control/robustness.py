@@ -2,12 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Robustness of the x / y / psi PI loops, and a PI design to a robustness target.
 
-Gain, phase, delay and disk margins and the peak sensitivity of each loop with the motor
-model, and :func:`robust_design`: docs/control.md, Robustness.  Ours (numpy / scipy): the
-exact-delay response, the crossings, the design search; python-control is used only in
-:func:`~quadfloat_ros.control.margins.python_control_margins`, to check them.  The
-margins of one loop are in :mod:`~quadfloat_ros.control.margins` (importable from here).
-No rclpy.
+Gain, phase, delay and disk margins and Ms with the motor model, and :func:`robust_design`
+(docs/control.md, Robustness); one loop's margins are in
+:mod:`~quadfloat_ros.control.margins`, importable from here.  Ours (numpy / scipy);
+python-control only checks them.  No rclpy.
 """
 
 from __future__ import annotations

@@ -2,12 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """PI design for the sailing loops: analytic linear plants and loop shaping.
 
-The paper's MATLAB PID Tuner method done in the open, step by step in docs/control.md,
-Tuning: the plants (:mod:`~quadfloat_ros.control.plants`), the crossover and the PI
-(:mod:`~quadfloat_ros.control.loop_shaping`), the achieved figures
-(:mod:`~quadfloat_ros.control.loop_analysis`); :func:`design_controller` designs a
-vehicle's three loops, and every name of the method is importable from here.  numpy and
-scipy; the tests check it with python-control.
+The paper's MATLAB PID Tuner method done in the open (docs/control.md, Tuning), from
+:mod:`~quadfloat_ros.control.plants`, :mod:`~quadfloat_ros.control.loop_shaping` and
+:mod:`~quadfloat_ros.control.loop_analysis`, all importable from here;
+:func:`design_controller` designs a vehicle's three loops.  numpy and scipy only.
 """
 
 from __future__ import annotations

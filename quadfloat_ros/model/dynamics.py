@@ -2,12 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Rigid-body plant model of the Quad-float floating on calm water (:class:`PlantModel`).
 
-The paper's floating mode, one vehicle stepping at tens of kHz in pure Python and a fleet
-as numpy arrays.  State, equations, buoyancy, wall contact and every deviation from the
-paper: docs/model.md.  The constants and input checks are in
-:mod:`~quadfloat_ros.model.plant_constants`, the kernels in
-:mod:`~quadfloat_ros.model.scalar_kernel` (one vehicle) and
-:mod:`~quadfloat_ros.model.batch_kernel` (N vehicles).  Ours; no rclpy.
+The paper's floating mode; state, equations, buoyancy, wall contact and every deviation
+from the paper are in docs/model.md.  Constants and checks:
+:mod:`~quadfloat_ros.model.plant_constants`; kernels: :mod:`~quadfloat_ros.model.scalar_kernel`
+(one vehicle) and :mod:`~quadfloat_ros.model.batch_kernel` (a fleet).  Ours; no rclpy.
 """
 
 from __future__ import annotations

@@ -2,11 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The one place where configuration is defined, loaded and validated.
 
-:func:`load_config` reads a YAML file that is at the same time a ROS 2 parameters file,
-into :class:`Config`, one frozen dataclass per section, each field declared with its
-unit, meaning and range (:mod:`~quadfloat_ros.params.spec`) and the sections defined in
-:mod:`~quadfloat_ros.params.vehicle`, :mod:`~quadfloat_ros.params.sensors`,
-:mod:`~quadfloat_ros.params.control` and here; every one importable from here.  The
+:func:`load_config` reads a YAML file that is also a ROS 2 parameters file into
+:class:`Config`: one frozen dataclass per section, each field with its unit, meaning and
+range (:mod:`~quadfloat_ros.params.spec`); every section is importable from here.  The
 reference: docs/parameters.md.  No rclpy.
 """
 

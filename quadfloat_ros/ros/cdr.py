@@ -2,12 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The graph's per-tick messages as CDR bytes, written and read without rclpy.
 
-Writers (``*Writer``) fill a message built once with what changes each tick; readers
-(``read_*``) take what a node uses from any publisher's bytes.  The bytes are what rclpy
-(rmw_fastrtps) sends, the standard types unchanged; why and the encoding:
-docs/lockstep.md, Per-tick messages as CDR bytes.  Other encapsulations raise
-:class:`CdrUnsupported` (fall back to rclpy), malformed payloads :class:`CdrError`.
-Ours; no rclpy import (``test/test_cdr.py`` checks every one against rclpy's serialiser).
+``*Writer`` fills a message built once, ``read_*`` reads any publisher's bytes: what
+rclpy sends, the standard types unchanged (docs/lockstep.md, Per-tick messages as CDR
+bytes).  :class:`CdrUnsupported` means fall back to rclpy, :class:`CdrError` a malformed
+payload.  Ours; ``test/test_cdr.py`` checks each against rclpy's serialiser.
 """
 
 from __future__ import annotations
