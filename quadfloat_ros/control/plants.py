@@ -2,11 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Linear loop plants of the floating model and the motor model in series with them.
 
-Step 1 of the tuning method (:mod:`quadfloat_ros.control.tuning`): eq. Final_model
-linearised about rest, straight from
-:class:`~quadfloat_ros.params.schema.VehicleParams`, and the actuator model
-``exp(-delay s) / (lag s + 1)`` (the delay as a Pade approximant for the rational
-form).  Only numpy is used; python-control checks it in the tests.
+Step 1 of the tuning method (docs/control.md, Tuning): eq. Final_model linearised about
+rest, and ``exp(-delay s) / (lag s + 1)``.  Only numpy; python-control checks it in the
+tests.
 """
 
 from __future__ import annotations
@@ -98,7 +96,7 @@ class LinearPlant:
 #: respectively, ... caused by the initial build-up of thrust from the propeller".  The
 #: y loop acts through roll (0.18 s), the x loop through pitch (0.19 s); the paper gives
 #: no yaw figure, and the same four motors make the yaw torque, so yaw takes the larger
-#: 0.19 s.  Linear tuning models only (issue 12 item 1 puts it into the plant).
+#: 0.19 s.  Linear tuning models only (the plant has its own, docs/model.md).
 PAPER_MOTOR_DELAY_S = {'x': 0.19, 'y': 0.18, 'yaw': 0.19}
 
 
