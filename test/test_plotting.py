@@ -170,6 +170,19 @@ def test_save_writes_print_png_and_svg_twin(tmp_path):
     assert not plt.get_fignums()  # closed
 
 
+def test_the_same_figure_saves_to_the_same_bytes(tmp_path):
+    """PNG and SVG alike (matplotlib's SVG ids are salted at random and the file dated
+    unless fixed): a figure drawn twice is the same file twice."""
+    out = []
+    for name in ('a', 'b'):
+        with plotting.styled() as plt:
+            fig, ax = plt.subplots(figsize=(3.0, 2.0))
+            ax.plot([0, 1, 2], [0, 1, 0], label='φ')
+            ax.legend()
+        out.append([p.read_bytes() for p in plotting.save(fig, tmp_path / f'{name}.png')])
+    assert out[0][0] == out[1][0] and out[0][1] == out[1][1]
+
+
 def test_axis_label_symbols_and_units():
     assert plotting.axis_label('roll') == 'φ (rad)'
     assert plotting.axis_label('pitch') == 'θ (rad)'

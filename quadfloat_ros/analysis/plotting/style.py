@@ -44,6 +44,10 @@ PNG_DPI = 300
 #: The vector twin written beside every PNG.
 VECTOR_FORMAT = 'svg'
 
+#: The SVGs' id salt: matplotlib salts element ids with a random value unless given one,
+#: and dates the file; with both fixed a figure is the same byte for byte, as its PNG.
+SVG_HASH_SALT = 'quadfloat'
+
 #: rcParams of every figure: fonts legible when a 7 in wide figure is printed.
 STYLE: Mapping[str, Any] = {
     'font.size': 10.0,
@@ -191,9 +195,11 @@ def save(drawn: Any, path: Path) -> list[Path]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     twin = path.with_suffix(f'.{VECTOR_FORMAT}')
-    fig.savefig(path, dpi=PNG_DPI)
-    fig.savefig(twin)
-    pyplot().close(fig)
+    plt = pyplot()
+    with plt.rc_context({'svg.hashsalt': SVG_HASH_SALT}):
+        fig.savefig(path, dpi=PNG_DPI)
+        fig.savefig(twin, metadata={'Date': None})
+    plt.close(fig)
     return [path, twin]
 
 
