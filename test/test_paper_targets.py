@@ -229,7 +229,7 @@ def test_a_bag_short_of_a_per_tick_topic_fails_the_paper_job(tmp_path):
     """quadfloat paper checks each run's bag: every per-tick topic whole, else it says
     which topic lost how many (the recorder's drop count cannot see a lost start)."""
     from quadfloat_ros.bag import BagWriter
-    from quadfloat_ros.cli.paper import check_complete
+    from quadfloat_ros.cli.paper_job import check_complete
 
     def bag(name, commands):
         with BagWriter(tmp_path / name) as writer:

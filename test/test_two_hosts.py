@@ -44,7 +44,8 @@ import time
 from netns_link import LinkUnavailable, VethLink, missing_requirement
 import pytest
 
-from quadfloat_ros.cli.main import _graph, build_parser
+from quadfloat_ros.cli.main import build_parser
+from quadfloat_ros.cli.sim import graph_of
 from quadfloat_ros.graph.launcher import die_with_parent, ros_args
 from quadfloat_ros.params.schema import default_config_path, load_config
 
@@ -138,7 +139,7 @@ def plant_argv(mode: str, duration_s: float, stats_path: Path) -> list[str]:
     args = build_parser().parse_args(
         ['sim', *sim_args(mode, duration_s), '--stats', str(stats_path)]
     )
-    nodes, _ = _graph(args)
+    nodes = graph_of(args).nodes
     overrides = dict(next(n for n in nodes if n.name == 'plant').overrides)
     # Start once the drivers on the other host read the samples, and the probe beside the
     # plant its ground truth: the run then starts with the graph connected across the

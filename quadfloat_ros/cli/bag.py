@@ -1,36 +1,27 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The bag verbs of ``quadfloat``: ``bag record|play|info|reindex`` (``validate`` and
-``analyze`` are in :mod:`quadfloat_ros.cli.bag_analysis`).
+"""``quadfloat bag record|play|info|reindex``: the bag verbs, with ros2 bag's names and flags.
 
-``quadfloat bag`` follows ``ros2 bag``: the same verbs (``repair`` is also the name of
-``reindex``) and ros2 bag's flag names and short forms where they mean the same thing
-(``-o/--output``, ``-s/--storage``, ``--topics``, ``--exclude-topics``, ``-a/--all``,
-``--use-sim-time``; ``-r/--rate``, ``-l/--loop``, ``-m/--remap``, ``--clock``,
-``-d/--delay``, ``--start-offset``).  A flag has one meaning: ``--duration`` is only
-``quadfloat sim``'s (sim seconds); a recording stops after ``--max-recording-duration``
-wall seconds (the name rosbag2 proposes for it; its ``-d/--max-bag-duration`` splits
-a bag, which this recorder does not do).  The old top-level ``quadfloat record`` and
-``quadfloat play`` still work, with their old flags, after a one-line notice.
-
-``bag record`` and ``bag play`` run the ``recorder`` and ``player`` nodes in this
-process (the same code ``ros2 run quadfloat_ros recorder`` runs); the others work on bag
-files alone, without ROS.  Bad input (a missing, corrupt or foreign bag, a missing
-topic) ends with one line on stderr and exit code 2, never a traceback; warnings about
-a damaged or foreign bag are printed as one line each and the readable part is used
-(:func:`~quadfloat_ros.cli.guarded.guarded`).
+``record`` and ``play`` run the recorder and player nodes in this process; ``info`` and
+``reindex`` work on the files alone.  Not the analysis of a bag: ``validate`` and
+``analyze`` (:mod:`quadfloat_ros.cli.validate`, :mod:`quadfloat_ros.cli.analyze`).
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
 import json
 from pathlib import Path
 import sys
 from typing import Any
 
-from quadfloat_ros.cli.guarded import guarded
+from quadfloat_ros.bag import BagError, open_bag, repair_bag
+from quadfloat_ros.cli.errors import ExitCode, UsageError
+from quadfloat_ros.cli.options import add_bag_argument, add_config_option, add_view_option
+from quadfloat_ros.cli.verb import Verb, add_verbs
+from quadfloat_ros.cli.view import start_view_process, stop_view_process
+
+__all__ = ['PLAY_VERB', 'RECORD_VERB', 'VERB', 'add_arguments']
 
 
 def _yaml(value: Any) -> str:
@@ -39,12 +30,13 @@ def _yaml(value: Any) -> str:
 
 
 # ----------------------------------------------------------------------------- record
-def _cmd_record(args: argparse.Namespace) -> int:
+def record_main(args: argparse.Namespace) -> int:
+    """Run the recorder node with the flags as its parameters; its exit code."""
+    # Imported here: the node loads rclpy.
     from quadfloat_ros.nodes import recorder
-    from quadfloat_ros.params.schema import ConfigError
 
     if args.all and args.topics:
-        raise ConfigError('-a/--all and --topics: give one of them')
+        raise UsageError('-a/--all and --topics: give one of them')
     params = {
         'storage': args.storage,
         'compression': args.compression or '',
@@ -76,8 +68,9 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 
 # ----------------------------------------------------------------------------- play
-def _cmd_play(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bag import BagError, open_bag
+def play_main(args: argparse.Namespace) -> int:
+    """Run the player node on the bag (beside a view with ``--view``); its exit code."""
+    # Imported here: the node loads rclpy.
     from quadfloat_ros.nodes import player
 
     with open_bag(args.bag) as bag:  # bad input ends here, before ROS starts
@@ -98,10 +91,8 @@ def _cmd_play(args: argparse.Namespace) -> int:
     argv = ['player', '--ros-args']
     for key, value in params.items():
         argv += ['-p', f'{key}:={_yaml(value)}']
-    if getattr(args, 'view', None) is None:
+    if getattr(args, 'view', None) is None:  # the deprecated ``play`` has no --view
         return player.main(argv)
-    from quadfloat_ros.cli.view import start_view_process, stop_view_process
-
     view = start_view_process(args.view)  # the played topics, live in Foxglove
     try:
         return player.main(argv)
@@ -109,10 +100,9 @@ def _cmd_play(args: argparse.Namespace) -> int:
         stop_view_process(view)
 
 
-# ----------------------------------------------------------------------------- bag
-def _cmd_bag_info(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bag import open_bag
-
+# ----------------------------------------------------------------------------- info
+def info_main(args: argparse.Namespace) -> int:
+    """Print what the bag holds (``--json``: as JSON)."""
     with open_bag(args.bag) as bag:
         topics = bag.topics
         info: dict[str, Any] = {
@@ -138,7 +128,7 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
             info['repaired_copy'] = True
     if args.json:
         print(json.dumps(info, indent=2))
-        return 0
+        return ExitCode.OK
     print(f'bag:         {info["bag"]}')
     print(
         f'storage:     {info["storage"]}'
@@ -153,35 +143,25 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
     for name, t in sorted(info['topics'].items()):
         qos = ', '.join(sorted(set(t['qos']))) or 'QoS unknown'
         print(f'  {name:<{width}}  {t["messages"]:>8}  {t["type"]}  [{qos}]')
-    return 0
+    return ExitCode.OK
 
 
-def _cmd_bag_repair(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bag import repair_bag
-
-    report = repair_bag(args.bag, args.output)
-    print(report.text())
-    return 0
-
-
-# ----------------------------------------------------------------------------- parser
-def _deprecated(
-    old: str, new: str, func: Callable[[argparse.Namespace], int]
-) -> Callable[[argparse.Namespace], int]:
-    """``func`` after a one-line notice that ``quadfloat OLD`` is now ``quadfloat NEW``."""
-
-    def run(args: argparse.Namespace) -> int:
-        print(
-            f"quadfloat {old}: deprecated, use `quadfloat {new}` (ros2 bag's flags)",
-            file=sys.stderr,
-        )
-        return func(args)
-
-    return run
+# ----------------------------------------------------------------------------- reindex
+def reindex_main(args: argparse.Namespace) -> int:
+    """Repair the bag (in place, or into ``--output``) and print what was done."""
+    print(repair_bag(args.bag, args.output).text())
+    return ExitCode.OK
 
 
-def _record_options(p: argparse.ArgumentParser, legacy: bool = False) -> None:
-    p.add_argument(
+# ----------------------------------------------------------------------------- parsers
+def add_record_arguments(parser: argparse.ArgumentParser) -> None:
+    """ros2 bag record's flags where they mean the same, and the recorder's own.
+
+    A flag has one meaning: ``--duration`` is only ``quadfloat sim``'s (sim seconds); a
+    recording stops after ``--max-recording-duration`` wall seconds (rosbag2's proposed
+    name; its ``-d/--max-bag-duration`` splits a bag, which this recorder does not do).
+    """
+    parser.add_argument(
         '-o',
         '--output',
         type=Path,
@@ -189,72 +169,72 @@ def _record_options(p: argparse.ArgumentParser, legacy: bool = False) -> None:
         metavar='DIR',
         help='bag directory to create (default: quadfloat_<date>_<time>)',
     )
-    p.add_argument(
+    parser.add_argument(
         '-s',
         '--storage',
         choices=('mcap', 'sqlite3'),
         default='mcap',
         help='storage format (default: mcap)',
     )
-    p.add_argument(
+    parser.add_argument(
         '-a',
         '--all',
         action='store_true',
         help='record every topic (the default: every topic in the namespace and /clock)',
     )
-    p.add_argument(
+    parser.add_argument(
         '--topics',
         nargs='+',
         default=None,
         metavar='TOPIC',
         help='record only these topics (default: all)',
     )
-    p.add_argument(
+    parser.add_argument(
         '--exclude-topics',
         nargs='+',
         default=None,
         metavar='TOPIC',
         help='never record these (default: /rosout /parameter_events)',
     )
-    p.add_argument(
+    parser.add_argument(
         '--compression',
         choices=('zstd', 'lz4'),
         default=None,
         help='MCAP chunk compression (zstd or lz4), SQLite message compression (zstd)',
     )
-    p.add_argument('--namespace', default='', help='record the graph of this namespace')
-    p.add_argument(
+    parser.add_argument('--namespace', default='', help='record the graph of this namespace')
+    parser.add_argument(
         '--use-sim-time',
         action='store_true',
         help='log times from /clock (as in a simulation) instead of the wall clock',
     )
-    p.add_argument(
+    parser.add_argument(
         '--max-recording-duration',
         type=float,
         default=None,
         metavar='S',
         help='stop after this many wall seconds (default: until Ctrl-C)',
     )
-    p.add_argument(
+    parser.add_argument(
         '--summary',
         type=Path,
         default=None,
         metavar='FILE',
         help='write the end-of-recording report (JSON) here',
     )
-    p.add_argument(
+    parser.add_argument(
         '--min-free-mb',
         type=float,
         default=64.0,
         help='refuse to start, and stop, below this free space (default 64)',
     )
-    p.add_argument(
+    parser.add_argument(
         '--frame-prefix',
         default=None,
         metavar='PREFIX',
         help='prefix of every frame id in /tf and /tf_static, e.g. qf1/ (default: none)',
     )
-    p.add_argument(
+    parser.add_argument(
         '--tf-source',
         choices=('auto', 'ground_truth', 'estimate', 'none'),
         default=None,
@@ -262,36 +242,30 @@ def _record_options(p: argparse.ArgumentParser, legacy: bool = False) -> None:
         'the estimate (lidar/pose + imu/data), or no TF '
         '(default auto: ground truth once one arrives)',
     )
-    p.add_argument(
-        '--config',
-        type=Path,
-        default=None,
-        metavar='FILE',
-        help='parameters file whose imu and lidar sections give the sensor '
+    add_config_option(
+        parser,
+        'parameters file whose imu and lidar sections give the sensor '
         "mounts in /tf_static (default: the package's config/quadfloat.yaml)",
+        metavar='FILE',
     )
-    if legacy:  # the old names, same meanings
-        p.add_argument('--exclude', dest='exclude_topics', nargs='+', help=argparse.SUPPRESS)
-        p.add_argument(
-            '--duration', dest='max_recording_duration', type=float, help=argparse.SUPPRESS
-        )
 
 
-def _play_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument('bag', type=Path, help='the bag directory')
-    p.add_argument('-r', '--rate', type=float, default=1.0, help='time factor (default 1)')
-    p.add_argument('-l', '--loop', action='store_true', help='start again at the end')
-    p.add_argument(
+def add_play_arguments(parser: argparse.ArgumentParser) -> None:
+    """The bag, and ros2 bag play's flags where they mean the same."""
+    add_bag_argument(parser)
+    parser.add_argument('-r', '--rate', type=float, default=1.0, help='time factor (default 1)')
+    parser.add_argument('-l', '--loop', action='store_true', help='start again at the end')
+    parser.add_argument(
         '--clock',
         action='store_true',
         help='publish /clock from the bag time before each message that '
         'advances it (for nodes on use_sim_time); the recorded /clock is '
         'then not played',
     )
-    p.add_argument(
+    parser.add_argument(
         '--topics', nargs='+', default=None, metavar='TOPIC', help='play only these topics'
     )
-    p.add_argument(
+    parser.add_argument(
         '-m',
         '--remap',
         nargs='+',
@@ -299,7 +273,7 @@ def _play_options(p: argparse.ArgumentParser) -> None:
         metavar='FROM:=TO',
         help='publish topic FROM under the name TO',
     )
-    p.add_argument(
+    parser.add_argument(
         '-d',
         '--delay',
         type=float,
@@ -308,12 +282,31 @@ def _play_options(p: argparse.ArgumentParser) -> None:
         help='wall seconds between start-up and the first message, for '
         'subscribers to connect (default 0.5)',
     )
-    p.add_argument(
+    parser.add_argument(
         '--start-offset',
         type=float,
         default=0.0,
         metavar='S',
         help='skip the first S seconds of the bag',
+    )
+
+
+def add_info_arguments(parser: argparse.ArgumentParser) -> None:
+    """The bag and ``--json``."""
+    add_bag_argument(parser)
+    parser.add_argument('--json', action='store_true', help='print JSON')
+
+
+def add_reindex_arguments(parser: argparse.ArgumentParser) -> None:
+    """The bag and where the repaired copy goes."""
+    add_bag_argument(parser)
+    parser.add_argument(
+        '-o',
+        '--output',
+        type=Path,
+        default=None,
+        metavar='DIR',
+        help='write the repaired bag here instead of repairing in place',
     )
 
 
@@ -330,74 +323,108 @@ PLAY_DESCRIPTION = (
 )
 
 
-def add_bag_commands(subparsers: Any) -> None:
-    """Add ``bag`` (record, play, info, reindex) to ``quadfloat``.
+def _with_view_option(parser: argparse.ArgumentParser) -> None:
+    add_play_arguments(parser)
+    add_view_option(parser, 'the played topics')
 
-    ``record`` and ``play`` stay as deprecated top-level aliases of ``bag record`` and
-    ``bag play``.
 
-    :param subparsers: the ``add_subparsers()`` object of the main parser.
-    """
-    p = subparsers.add_parser(
-        'bag',
-        help='record, play, inspect or reindex bags (as ros2 bag)',
-        description='Record, play, inspect (info) or rebuild (reindex) '
-        "rosbag2 bags, with ros2 bag's verbs and flags.",
-    )
-    bag_sub = p.add_subparsers(dest='bag_command', metavar='VERB')
-    bag_sub.required = True
-    q = bag_sub.add_parser('record', help=RECORD_HELP, description=RECORD_DESCRIPTION)
-    _record_options(q)
-    q.set_defaults(func=guarded('bag record', _cmd_record))
-    q = bag_sub.add_parser('play', help=PLAY_HELP, description=PLAY_DESCRIPTION)
-    _play_options(q)
-    from quadfloat_ros.cli.view import add_view_option
-
-    add_view_option(q, 'the played topics')
-    q.set_defaults(func=guarded('bag play', _cmd_play))
-    q = bag_sub.add_parser(
+#: The verbs of ``quadfloat bag``, in the order of its help.
+BAG_VERBS = (
+    Verb(
+        'record',
+        help=RECORD_HELP,
+        description=RECORD_DESCRIPTION,
+        add_arguments=add_record_arguments,
+        main=record_main,
+        reads_bags=True,
+    ),
+    Verb(
+        'play',
+        help=PLAY_HELP,
+        description=PLAY_DESCRIPTION,
+        add_arguments=_with_view_option,
+        main=play_main,
+        reads_bags=True,
+    ),
+    Verb(
         'info',
         help='storage, duration, topics, counts and QoS',
         description='Print what a bag holds.',
-    )
-    q.add_argument('bag', type=Path, help='the bag directory')
-    q.add_argument('--json', action='store_true', help='print JSON')
-    q.set_defaults(func=guarded('bag info', _cmd_bag_info))
-    q = bag_sub.add_parser(
+        add_arguments=add_info_arguments,
+        main=info_main,
+        reads_bags=True,
+    ),
+    Verb(
         'reindex',
-        aliases=['repair'],
         help='make a crashed or damaged bag complete and valid (alias: repair)',
         description='Rebuild a bag left behind by a crash (SIGKILL, '
         'power loss, full disk): intact messages are kept, '
         'the metadata is rebuilt (as ros2 bag reindex). A '
         'healthy bag is left as it is.',
-    )
-    q.add_argument('bag', type=Path, help='the bag directory')
-    q.add_argument(
-        '-o',
-        '--output',
-        type=Path,
-        default=None,
-        metavar='DIR',
-        help='write the repaired bag here instead of repairing in place',
-    )
-    q.set_defaults(func=guarded('bag reindex', _cmd_bag_repair))
-
-    # Deprecated: the verbs before they moved under `quadfloat bag`.
-    p = subparsers.add_parser(
-        'record',
-        help='deprecated: quadfloat bag record',
-        description=RECORD_DESCRIPTION + ' Deprecated: use quadfloat bag record.',
-    )
-    _record_options(p, legacy=True)
-    p.set_defaults(func=_deprecated('record', 'bag record', guarded('record', _cmd_record)))
-    p = subparsers.add_parser(
-        'play',
-        help='deprecated: quadfloat bag play',
-        description=PLAY_DESCRIPTION + ' Deprecated: use quadfloat bag play.',
-    )
-    _play_options(p)
-    p.set_defaults(func=_deprecated('play', 'bag play', guarded('play', _cmd_play)))
+        add_arguments=add_reindex_arguments,
+        main=reindex_main,
+        reads_bags=True,
+        parser_options={'aliases': ['repair']},
+    ),
+)
 
 
-__all__: list[str] = ['add_bag_commands']
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The verbs of ``quadfloat bag`` (:data:`BAG_VERBS`)."""
+    add_verbs(parser, BAG_VERBS, dest='bag_command', metavar='VERB', prefix='bag ')
+
+
+VERB = Verb(
+    'bag',
+    help='record, play, inspect or reindex bags (as ros2 bag)',
+    description='Record, play, inspect (info) or rebuild (reindex) '
+    "rosbag2 bags, with ros2 bag's verbs and flags.",
+    add_arguments=add_arguments,
+    main=None,
+)
+
+
+# ----------------------------------------------------------------------------- deprecated
+# The verbs before they moved under ``quadfloat bag``: the same, after a one-line notice.
+def _deprecation_notice(old: str) -> None:
+    print(
+        f"quadfloat {old}: deprecated, use `quadfloat bag {old}` (ros2 bag's flags)",
+        file=sys.stderr,
+    )
+
+
+def _legacy_record_arguments(parser: argparse.ArgumentParser) -> None:
+    add_record_arguments(parser)
+    # The old names, same meanings.
+    parser.add_argument('--exclude', dest='exclude_topics', nargs='+', help=argparse.SUPPRESS)
+    parser.add_argument(
+        '--duration', dest='max_recording_duration', type=float, help=argparse.SUPPRESS
+    )
+
+
+def _legacy_record_main(args: argparse.Namespace) -> int:
+    _deprecation_notice('record')
+    return record_main(args)
+
+
+def _legacy_play_main(args: argparse.Namespace) -> int:
+    _deprecation_notice('play')
+    return play_main(args)
+
+
+RECORD_VERB = Verb(
+    'record',
+    help='deprecated: quadfloat bag record',
+    description=RECORD_DESCRIPTION + ' Deprecated: use quadfloat bag record.',
+    add_arguments=_legacy_record_arguments,
+    main=_legacy_record_main,
+    reads_bags=True,
+)
+PLAY_VERB = Verb(
+    'play',
+    help='deprecated: quadfloat bag play',
+    description=PLAY_DESCRIPTION + ' Deprecated: use quadfloat bag play.',
+    add_arguments=add_play_arguments,
+    main=_legacy_play_main,
+    reads_bags=True,
+)

@@ -2,10 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """``quadfloat montecarlo``: Table 1's metrics over N vehicles drawn within +-PCT.
 
-The verb only parses and prints; the files are
-:func:`quadfloat_ros.analysis.montecarlo_report.write_outputs`, the computation
-:func:`quadfloat_ros.analysis.montecarlo.run_montecarlo` on the batched closed loop
-(:mod:`quadfloat_ros.sim.batch`).  See ``docs/montecarlo.md``.
+The verb parses and prints; the computation is
+:func:`quadfloat_ros.analysis.montecarlo.run_montecarlo`, the files
+:func:`quadfloat_ros.analysis.montecarlo_report.write_outputs` (``docs/montecarlo.md``).
 """
 
 from __future__ import annotations
@@ -13,10 +12,14 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-import sys
 from typing import Any
 
-__all__ = ['add_montecarlo_command', 'run_montecarlo_command', 'format_summary']
+from quadfloat_ros.cli.errors import ExitCode
+from quadfloat_ros.cli.options import add_config_option
+from quadfloat_ros.cli.verb import Verb
+from quadfloat_ros.params.schema import load_config
+
+__all__ = ['VERB', 'add_arguments', 'format_summary', 'main']
 
 
 def format_summary(result: Any) -> str:
@@ -25,6 +28,7 @@ def format_summary(result: Any) -> str:
     :param result: a :class:`~quadfloat_ros.analysis.montecarlo.MonteCarloResult`.
     :return: the text.
     """
+    # Imported here (as in main): the Monte Carlo modules load scipy.
     from quadfloat_ros.analysis.montecarlo_report import summary_rows
 
     rows = summary_rows(result)
@@ -61,56 +65,33 @@ def format_summary(result: Any) -> str:
     return '\n'.join(lines)
 
 
-def run_montecarlo_command(args: argparse.Namespace) -> int:
-    """Run the verb; return the exit code (2 on a bad argument)."""
-    from quadfloat_ros.analysis.montecarlo import MonteCarloError, run_montecarlo
+def main(args: argparse.Namespace) -> int:
+    """Run the fleet, print the summary and write the files."""
+    from quadfloat_ros.analysis.montecarlo import run_montecarlo
     from quadfloat_ros.analysis.montecarlo_report import write_outputs
     from quadfloat_ros.analysis.paper_sim import paper_sim_config
-    from quadfloat_ros.params.schema import load_config
-    from quadfloat_ros.sim.batch_sensors import BatchSensorError
-    from quadfloat_ros.sim.closed_loop import ClosedLoopError
 
-    try:
-        # The column's configuration: the paper-sim overlay for the simulation column.
-        config = (
-            paper_sim_config(args.config) if args.column == 'sim' else load_config(args.config)
-        )
-        result = run_montecarlo(
-            config,
-            args.n,
-            args.spread,
-            seed=args.seed,
-            scenario=args.scenario,
-            duration_s=args.duration,
-            tolerance_pct=args.tolerance,
-            jobs=args.jobs,
-            column=args.column,
-        )
-    except (MonteCarloError, BatchSensorError, ClosedLoopError) as exc:
-        print(f'quadfloat montecarlo: error: {exc}', file=sys.stderr)
-        return 2
+    # The column's configuration: the paper-sim overlay for the simulation column.
+    config = paper_sim_config(args.config) if args.column == 'sim' else load_config(args.config)
+    result = run_montecarlo(
+        config,
+        args.n,
+        args.spread,
+        seed=args.seed,
+        scenario=args.scenario,
+        duration_s=args.duration,
+        tolerance_pct=args.tolerance,
+        jobs=args.jobs,
+        column=args.column,
+    )
     print(format_summary(result))
     for path in write_outputs(result, args.out):
         print(f'wrote {path}')
-    return 0
+    return ExitCode.OK
 
 
-def add_montecarlo_command(sub: Any) -> None:
-    """Add ``montecarlo`` to the ``quadfloat`` subcommands.
-
-    :param sub: the parser's subparsers object.
-    """
-    p = sub.add_parser(
-        'montecarlo',
-        help="Table 1's metrics over N vehicles with parameters drawn within ±PCT",
-        description='Draw N vehicles around the configured one (mass, inertias, damping, '
-        'restoring, motor lag and delay, each within ±PCT), give each its own sensor '
-        'noise seed, run the scenario on all of them at once (the batched closed loop), '
-        "and write the distribution of Table 1's metrics (DIR/vehicles.csv, "
-        'summary.csv, histograms.png), the fraction within the tolerance of the '
-        "paper's simulation column, and the worst vehicles with their parameters "
-        '(worst.csv, worst.json). docs/montecarlo.md.',
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The fleet (size, spread, seed), the experiment, the tolerance and the outputs."""
     p.add_argument('--n', type=int, default=1000, metavar='N', help='vehicles (default 1000)')
     p.add_argument(
         '--spread',
@@ -156,8 +137,22 @@ def add_montecarlo_command(sub: Any) -> None:
         help="Table 1's column: sim (default; the paper-sim overlay applied to the "
         "configuration: motors off) or exp (the configuration as is: the vehicle's)",
     )
-    p.add_argument('--config', type=Path, default=None, help='configuration file')
+    add_config_option(p)
     p.add_argument(
         '--out', type=Path, default=Path('out/montecarlo'), metavar='DIR', help='output directory'
     )
-    p.set_defaults(func=run_montecarlo_command)
+
+
+VERB = Verb(
+    'montecarlo',
+    help="Table 1's metrics over N vehicles with parameters drawn within ±PCT",
+    description='Draw N vehicles around the configured one (mass, inertias, damping, '
+    'restoring, motor lag and delay, each within ±PCT), give each its own sensor '
+    'noise seed, run the scenario on all of them at once (the batched closed loop), '
+    "and write the distribution of Table 1's metrics (DIR/vehicles.csv, "
+    'summary.csv, histograms.png), the fraction within the tolerance of the '
+    "paper's simulation column, and the worst vehicles with their parameters "
+    '(worst.csv, worst.json). docs/montecarlo.md.',
+    add_arguments=add_arguments,
+    main=main,
+)

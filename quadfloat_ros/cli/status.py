@@ -2,14 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """``quadfloat status``: a one-screen summary of a running graph from ``/diagnostics``.
 
-For a person at the pool side: every node's entry (worst first), then the supervisor's
-state, why, and its last trip.  On a terminal the screen is redrawn once a second, like
-``top``; otherwise (a pipe, a log) each refresh is a plain block.  ``--once`` prints
-one snapshot and exits: 0 when every entry is OK or WARN, 1 when one is ERROR or STALE,
-or when nothing came within ``--timeout``.
-
-The core (:class:`StatusBoard`: newest entry per name, STALE after
-:data:`STALE_AFTER_S` without one; :func:`render`) is pure and takes explicit times.
+The board (:class:`StatusBoard`, :func:`render`) is pure and takes explicit times; only
+:func:`run_status` listens (rclpy).  Not the diagnostics themselves:
+:mod:`quadfloat_ros.safety.diagnostics`.
 """
 
 from __future__ import annotations
@@ -22,10 +17,11 @@ import sys
 import time
 from typing import Any, TextIO
 
+from quadfloat_ros.cli.errors import ExitCode, UsageError
+from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.safety.diagnostics import (
     ERROR,
     LEVEL_NAMES,
-    OK,
     STALE,
     DiagnosticEntry,
     summary_lines,
@@ -34,10 +30,12 @@ from quadfloat_ros.safety.diagnostics import (
 __all__ = [
     'STALE_AFTER_S',
     'SUPERVISOR_SHOWN',
+    'VERB',
     'StatusBoard',
-    'render',
+    'add_arguments',
     'exit_code',
-    'add_status_command',
+    'main',
+    'render',
     'run_status',
 ]
 
@@ -116,11 +114,11 @@ def _normalise(ns: str) -> str:
     return ns
 
 
-def exit_code(entries: Sequence[DiagnosticEntry]) -> int:
-    """0 when there are entries and none is ERROR or STALE, else 1."""
-    if not entries:
-        return 1
-    return 1 if any(e.level >= ERROR for e in entries) else 0
+def exit_code(entries: Sequence[DiagnosticEntry]) -> ExitCode:
+    """OK (0) when there are entries and none is ERROR or STALE, else FAILURE (1)."""
+    if not entries or any(e.level >= ERROR for e in entries):
+        return ExitCode.FAILURE
+    return ExitCode.OK
 
 
 def render(
@@ -195,6 +193,9 @@ def run_status(
 ) -> int:
     """Listen to ``/diagnostics`` and print the summary; return the exit code.
 
+    Live, on a terminal the screen is redrawn once a second, like ``top``; otherwise (a
+    pipe, a log) each refresh is a plain block.  Ctrl-C ends a live summary with 0.
+
     :param once: one snapshot (after the first message and :data:`GATHER_S` more), then
         exit with :func:`exit_code`.
     :param timeout_s: ``--once``: how long to wait for a message (default 5 s); live:
@@ -238,36 +239,43 @@ def run_status(
                 out.write(f'--- {stamp}\n' + '\n'.join(lines) + '\n\n')
             out.flush()
         return exit_code(board.entries(time.monotonic()))
-    except KeyboardInterrupt:
-        return OK
+    except KeyboardInterrupt:  # the way to end a live summary: not an error
+        return ExitCode.OK
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 
 
-def add_status_command(sub: Any) -> None:
-    """Register ``quadfloat status`` on the ``quadfloat`` sub-parsers."""
-    p = sub.add_parser(
-        'status',
-        help='live one-screen summary of a running graph from /diagnostics',
-        description=__doc__.split('\n\n')[1].replace('\n', ' '),
-    )
-    p.add_argument('--namespace', metavar='NS', help='only the vehicle NS (e.g. /qf1)')
-    p.add_argument(
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--namespace``, ``--once`` and ``--timeout``."""
+    parser.add_argument('--namespace', metavar='NS', help='only the vehicle NS (e.g. /qf1)')
+    parser.add_argument(
         '--once', action='store_true', help='print one snapshot and exit (0 OK/WARN, 1 otherwise)'
     )
-    p.add_argument(
+    parser.add_argument(
         '--timeout',
         type=float,
         metavar='S',
         help='--once: wait this long for /diagnostics (default 5 s); live: stop after S s',
     )
 
-    def run(args: argparse.Namespace) -> int:
-        if args.timeout is not None and args.timeout <= 0:
-            print(f'quadfloat status: --timeout {args.timeout}: must be > 0', file=sys.stderr)
-            return 2
-        return run_status(args.namespace, args.once, args.timeout)
 
-    p.set_defaults(func=run)
+def main(args: argparse.Namespace) -> int:
+    """:func:`run_status` with the options (a ``--timeout`` not above 0: ``UsageError``)."""
+    if args.timeout is not None and args.timeout <= 0:
+        raise UsageError(f'--timeout {args.timeout}: must be > 0')
+    return run_status(args.namespace, args.once, args.timeout)
+
+
+VERB = Verb(
+    'status',
+    help='live one-screen summary of a running graph from /diagnostics',
+    description="For a person at the pool side: every node's entry (worst first), then the "
+    "supervisor's state, why, and its last trip.  On a terminal the screen is redrawn once "
+    'a second, like ``top``; otherwise (a pipe, a log) each refresh is a plain block.  '
+    '``--once`` prints one snapshot and exits: 0 when every entry is OK or WARN, 1 when one '
+    'is ERROR or STALE, or when nothing came within ``--timeout``.',
+    add_arguments=add_arguments,
+    main=main,
+)

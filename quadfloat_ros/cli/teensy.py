@@ -1,18 +1,10 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""``quadfloat teensy``: the Teensy without hardware (``emulate``), builds, bring-up tools.
+"""``quadfloat teensy``: the Teensy without hardware (``emulate``, ``build``) and the bring-up
+tools (``fit-curve``, ``motor-test``, ``esc-calibrate``, ``monitor``).
 
-``quadfloat teensy emulate`` builds the host firmware (``firmware/teensy/``, g++; without
-g++ it fails, saying so: the firmware's rules exist only in C++), runs it on a
-pseudo-terminal wired to the plant model (:class:`~quadfloat_ros.bridge.
-emulator.Emulator`), prints the device path for ``teensy.port`` (or ``quadfloat sim
---bridge DEVICE``), and at the end (Ctrl-C, SIGTERM or ``--duration``) writes the
-ground truth and both sides' counters as JSON (``--stats FILE``).
-
-Bring-up (issue 18): ``quadfloat teensy fit-curve STAND.csv [--write CONFIG]`` fits the
-thrust curve (:mod:`quadfloat_ros.bridge.thrust_curve`); ``motor-test`` and
-``esc-calibrate`` run the firmware's guarded bring-up modes over the serial port
-(:mod:`quadfloat_ros.bridge.bringup`; pyserial is the shell).
+The rules are the firmware's (``firmware/teensy/``) and :mod:`quadfloat_ros.bridge`'s;
+these verbs parse, talk to the serial port (pyserial) and print.
 """
 
 from __future__ import annotations
@@ -21,29 +13,52 @@ import argparse
 import json
 import os
 from pathlib import Path
+import select
 import signal
 import sys
 import threading
+import time
 from typing import TYPE_CHECKING
+
+import serial
+
+from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.bringup import (
+    BringupSession,
+    esc_calibration_request,
+    motor_test_request,
+    sensor_report,
+)
+from quadfloat_ros.bridge.emulator import Emulator, build_firmware, firmware_command
+from quadfloat_ros.bridge.link import ImuOut, LidarOut, Link, LinkParams
+from quadfloat_ros.cli.errors import ExitCode, UsageError
+from quadfloat_ros.cli.options import add_config_option
+from quadfloat_ros.cli.verb import Verb, add_verbs
+from quadfloat_ros.params.schema import load_config
 
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    from quadfloat_ros.bridge import protocol as p
-    from quadfloat_ros.bridge.bringup import BringupSession
-    from quadfloat_ros.bridge.link import Link
+__all__ = ['TEENSY_VERBS', 'VERB', 'add_arguments']
+
+#: Why ``motor-test`` refuses to start without ``--props-off``.
+PROPS_OFF = (
+    'this spins a motor: take every propeller off, keep hands and cables clear, then add '
+    '--props-off'
+)
+#: Why ``esc-calibrate`` refuses to start without both confirmations.
+ESC_POWER_OFF = (
+    'every ESC goes to FULL throttle: take every propeller off, disconnect the ESC power '
+    '(battery), then add --props-off --esc-power-off'
+)
 
 
-def _cmd_emulate(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bridge.emulator import Emulator, FirmwareBuildError, firmware_command
-    from quadfloat_ros.params.schema import load_config
-
+# ----------------------------------------------------------------------------- emulate, build
+def emulate_main(args: argparse.Namespace) -> int:
+    """Run the host firmware on a pty wired to the plant model until a signal or
+    ``--duration``; then write the ground truth and the counters (``--stats``)."""
     config = load_config(args.config)
-    try:
-        command, what = firmware_command()
-    except FirmwareBuildError as exc:
-        print(f'quadfloat teensy emulate: {exc}', file=sys.stderr)
-        return 2
+    command, what = firmware_command()
     print(f'teensy emulator: {what}', flush=True)
     emulator = Emulator(
         config,
@@ -56,8 +71,7 @@ def _cmd_emulate(args: argparse.Namespace) -> int:
     if link is not None:
         if link.is_symlink() or link.exists():
             if not link.is_symlink():
-                print(f'quadfloat teensy emulate: --link {link}: exists and is not a symlink')
-                return 2
+                raise UsageError(f'--link {link}: exists and is not a symlink')
             link.unlink()
         link.symlink_to(emulator.device)
     done = threading.Event()
@@ -86,58 +100,36 @@ def _cmd_emulate(args: argparse.Namespace) -> int:
         f'{stats["boots"]} boot(s), {stats["esc_events"]} ESC changes',
         flush=True,
     )
-    return 0
+    return ExitCode.OK
 
 
-def _cmd_build(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bridge.emulator import FirmwareBuildError, build_firmware
-
-    try:
-        print(build_firmware(args.out))
-    except FirmwareBuildError as exc:
-        print(f'quadfloat teensy build: {exc}', file=sys.stderr)
-        return 2
-    return 0
+def build_main(args: argparse.Namespace) -> int:
+    """Compile the host firmware and print its path (no g++: ``FirmwareBuildError``)."""
+    print(build_firmware(args.out))
+    return ExitCode.OK
 
 
-# ---- H2: bring-up ----
-def _cmd_fit_curve(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bridge.thrust_curve import (
-        CurveError,
-        fit_thrust_curve,
-        read_stand_csv,
-        write_curve,
-    )
+# ----------------------------------------------------------------------------- fit-curve
+def fit_curve_main(args: argparse.Namespace) -> int:
+    """Fit the thrust curve to the stand's readings, print it, and write it with ``--write``."""
+    # Imported here: the fit loads scipy.
+    from quadfloat_ros.bridge.thrust_curve import fit_thrust_curve, read_stand_csv, write_curve
 
-    try:
-        fit = fit_thrust_curve(*read_stand_csv(args.csv))
-    except (CurveError, OSError) as exc:
-        print(f'quadfloat teensy fit-curve: {exc}', file=sys.stderr)
-        return 2
+    fit = fit_thrust_curve(*read_stand_csv(args.csv))
     print(f'{fit.readings} readings, table RMS error {fit.rms_n * 1000:.1f} mN')
     print('thrust_curve_pulse_us: [' + ', '.join(f'{u:.1f}' for u in fit.pulse_us) + ']')
     print('thrust_curve_thrust_n: [' + ', '.join(f'{t:.3f}' for t in fit.thrust_n) + ']')
     if args.write is not None:
-        try:
-            write_curve(args.write, fit)
-        except (CurveError, OSError) as exc:
-            print(f'quadfloat teensy fit-curve: {exc}', file=sys.stderr)
-            return 2
+        write_curve(args.write, fit)
         print(f'written to {args.write} (teensy section): the bridge sends it at the handshake')
-    return 0
+    return ExitCode.OK
 
 
-PROPS_OFF = (
-    'this spins a motor: take every propeller off, keep hands and cables clear, then add '
-    '--props-off'
-)
-
-
+# ----------------------------------------------------------------------------- the serial link
 def _link_for(config_path: Path | None) -> tuple[Link, str]:
     """A Link with the configuration's handshake (thrust curve, fusion) and its port."""
-    from quadfloat_ros.bridge.link import Link, LinkParams
+    # Imported here: the thrust curve's module loads scipy.
     from quadfloat_ros.bridge.thrust_curve import curve_message, sensor_config_message
-    from quadfloat_ros.params.schema import load_config
 
     t = load_config(config_path).teensy
     params = LinkParams(
@@ -156,13 +148,8 @@ def _serve(
     limit_s: float,
     tick: Callable[[int], None] | None = None,
 ) -> None:
-    """Run ``session`` (a BringupSession) on the serial port until it has finished, the
-    time limit, or Ctrl-C; always end with its stop request."""
-    import select
-    import time
-
-    import serial
-
+    """Run ``session`` on the serial port until it has finished, the time limit, or Ctrl-C;
+    always end with its stop request."""
     port = serial.Serial(port_path, 115200, timeout=0, write_timeout=0.5)
     try:
         port.reset_input_buffer()
@@ -179,7 +166,7 @@ def _serve(
                 for st in session.statuses[shown:]:
                     print(f'  teensy: {_describe(st)}', flush=True)
                 shown = len(session.statuses)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # the motors must stop: the stop request follows
             session.error = 'interrupted (Ctrl-C): stop sent'
     finally:
         for _ in range(3):
@@ -189,8 +176,6 @@ def _serve(
 
 
 def _describe(st: p.BringupStatus) -> str:
-    from quadfloat_ros.bridge import protocol as p
-
     mode = p.BringupMode(st.mode).name.lower() if st.mode <= 3 else str(st.mode)
     result = p.BringupResult(st.result).name.lower() if st.result <= 8 else str(st.result)
     where = f'motor {st.motor}' if st.motor else 'all ESCs'
@@ -199,20 +184,27 @@ def _describe(st: p.BringupStatus) -> str:
     return f'{mode}: {where} at {st.pulse_us} us, {st.remaining_ms / 1000:.1f} s left ({result})'
 
 
-def _cmd_motor_test(args: argparse.Namespace) -> int:
-    from quadfloat_ros.bridge import protocol as p
-    from quadfloat_ros.bridge.bringup import BringupError, BringupSession, motor_test_request
+def _completed(session: BringupSession, command: str) -> bool:
+    """Whether the Teensy reported the procedure done; if not, say why on stderr."""
+    if not session.error and session.result == p.BringupResult.DONE:
+        return True
+    why = session.error or (
+        p.BringupResult(session.result).name.lower()
+        if session.result is not None
+        else 'no answer from the Teensy'
+    )
+    print(f'quadfloat {command}: not completed: {why}', file=sys.stderr)
+    return False
 
+
+# ----------------------------------------------------------------------------- motor-test
+def motor_test_main(args: argparse.Namespace) -> int:
+    """Spin one motor (props off) for a few seconds; 1 if the Teensy did not complete it."""
     if not args.props_off:
-        print(f'quadfloat teensy motor-test: {PROPS_OFF}', file=sys.stderr)
-        return 2
-    try:
-        request = motor_test_request(
-            args.motor, args.duration_s, args.limit_n, args.pulse_us, args.thrust_n
-        )
-    except BringupError as exc:
-        print(f'quadfloat teensy motor-test: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(PROPS_OFF)
+    request = motor_test_request(
+        args.motor, args.duration_s, args.limit_n, args.pulse_us, args.thrust_n
+    )
     link, port = _link_for(args.config)
     port = args.port or port
     what = f'{args.pulse_us} us' if args.pulse_us is not None else f'{args.thrust_n} N'
@@ -220,35 +212,18 @@ def _cmd_motor_test(args: argparse.Namespace) -> int:
           f'(props-off limit {args.limit_n} N)', flush=True)  # fmt: skip
     session = BringupSession(link, request)
     _serve(port, session, args.duration_s + 5.0)
-    if session.error or session.result != p.BringupResult.DONE:
-        why = session.error or (
-            p.BringupResult(session.result).name.lower()
-            if session.result is not None
-            else 'no answer from the Teensy'
-        )
-        print(f'quadfloat teensy motor-test: not completed: {why}', file=sys.stderr)
-        return 1
+    if not _completed(session, args.command):
+        return ExitCode.FAILURE
     print('motor test done: motor stopped', flush=True)
-    return 0
+    return ExitCode.OK
 
 
-def _cmd_monitor(args: argparse.Namespace) -> int:
-    import select
-    import time
-
-    import serial
-
-    from quadfloat_ros.bridge import protocol as p
-    from quadfloat_ros.bridge.bringup import sensor_report
-    from quadfloat_ros.bridge.link import ImuOut, LidarOut
-
+# ----------------------------------------------------------------------------- monitor
+def monitor_main(args: argparse.Namespace) -> int:
+    """Open the link, print its events for ``--duration-s``, then the sensors' report;
+    1 if the link never came up."""
     link, port_path = _link_for(args.config)
-    port_path = args.port or port_path
-    try:
-        port = serial.Serial(port_path, 115200, timeout=0, write_timeout=0.5)
-    except (serial.SerialException, OSError) as exc:
-        print(f'quadfloat teensy monitor: {port_path}: {exc}', file=sys.stderr)
-        return 2
+    port = serial.Serial(args.port or port_path, 115200, timeout=0, write_timeout=0.5)
     calibration = None
     ranges: p.LidarRanges | None = None
     try:
@@ -266,7 +241,7 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
             port.write(link.poll(now))
             for event in link.pop_events():
                 print(f'  {event.level}: {event.message}', flush=True)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C ends the listening early: the report follows
         pass
     finally:
         port.close()
@@ -282,23 +257,15 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
             f'last ranges: front {rng(ranges.front_m, ranges.front_status)}, '
             f'left {rng(ranges.left_m, ranges.left_status)}'
         )
-    return 0 if link.up else 1
+    return ExitCode.OK if link.up else ExitCode.FAILURE
 
 
-def _cmd_esc_calibrate(args: argparse.Namespace) -> int:
-    import threading
-
-    from quadfloat_ros.bridge import protocol as p
-    from quadfloat_ros.bridge.bringup import BringupSession, esc_calibration_request
-
+# ----------------------------------------------------------------------------- esc-calibrate
+def esc_calibrate_main(args: argparse.Namespace) -> int:
+    """Teach the ESCs the 1000..2000 us range (2000 us, then 1000 us after Enter or
+    ``--auto-s``); 1 if the Teensy did not complete it."""
     if not (args.props_off and args.esc_power_off):
-        print(
-            'quadfloat teensy esc-calibrate: every ESC goes to FULL throttle: take every '
-            'propeller off, disconnect the ESC power (battery), then add --props-off '
-            '--esc-power-off',
-            file=sys.stderr,
-        )
-        return 2
+        raise UsageError(ESC_POWER_OFF)
     link, port = _link_for(args.config)
     port = args.port or port
     session = BringupSession(link, esc_calibration_request(1))
@@ -336,67 +303,57 @@ def _cmd_esc_calibrate(args: argparse.Namespace) -> int:
             session.request(esc_calibration_request(2), now)
 
     _serve(port, session, 30.0, tick)
-    if session.error or session.result != p.BringupResult.DONE:
-        why = session.error or (
-            p.BringupResult(session.result).name.lower()
-            if session.result is not None
-            else 'no answer from the Teensy'
-        )
-        print(f'quadfloat teensy esc-calibrate: not completed: {why}', file=sys.stderr)
-        return 1
+    if not _completed(session, args.command):
+        return ExitCode.FAILURE
     print('ESC calibration done: the ESCs store 1000..2000 us (listen for their tones)')
-    return 0
+    return ExitCode.OK
 
 
-# ---- end H2 ----
+# ----------------------------------------------------------------------------- parsers
+def _add_serial_options(parser: argparse.ArgumentParser) -> None:
+    """``--port`` and ``--config`` of the verbs that talk to a real Teensy."""
+    parser.add_argument('--port', default=None, help='serial device (default: teensy.port)')
+    add_config_option(parser)
 
 
-def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
-    """Add ``quadfloat teensy emulate|build`` to the ``quadfloat`` parser."""
-    p = sub.add_parser(
-        'teensy',
-        help='the Teensy without hardware: emulate, build the host firmware',
-        description='The Teensy 3.6 side of the serial bridge (docs/teensy_protocol.md).',
+def _add_props_off_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--props-off', action='store_true', help='confirm: every propeller is off')
+
+
+def add_emulate_arguments(parser: argparse.ArgumentParser) -> None:
+    """The configuration, the outputs, and the emulated firmware's and ESCs' settings."""
+    add_config_option(parser)
+    parser.add_argument(
+        '--stats', type=Path, default=None, metavar='FILE', help='JSON written here'
     )
-    verbs = p.add_subparsers(dest='verb', metavar='VERB')
-    verbs.required = True
-    e = verbs.add_parser(
-        'emulate',
-        help='the host-compiled firmware on a pty, wired to the plant model',
-        description='Build and run the firmware logic (g++) on a pseudo-terminal whose path '
-        'it prints, its sensors and ESCs closed through the plant model in real time; at '
-        'the end write the ground truth and the counters (JSON).',
-    )
-    e.add_argument('--config', type=Path, default=None, help='configuration file')
-    e.add_argument('--stats', type=Path, default=None, metavar='FILE', help='JSON written here')
-    e.add_argument(
+    parser.add_argument(
         '--link',
         type=Path,
         default=None,
         metavar='PATH',
         help='also make PATH a symlink to the pty (a stable device path)',
     )
-    e.add_argument(
+    parser.add_argument(
         '--duration',
         type=float,
         default=None,
         help='wall seconds to run (default: until a signal)',
     )
-    e.add_argument(
+    parser.add_argument(
         '--command-timeout',
         type=float,
         default=0.1,
         metavar='S',
         help="the firmware's command watchdog (default 0.1 s)",
     )
-    e.add_argument(
+    parser.add_argument(
         '--clock-drift-ppm',
         type=float,
         default=0.0,
         metavar='PPM',
         help="the emulated crystal's error (default 0)",
     )
-    e.add_argument(
+    parser.add_argument(
         '--esc-arming',
         type=float,
         default=3.0,
@@ -404,51 +361,104 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
         help="the ESCs' start-up after battery power; the firmware refuses to arm until "
         'then (default 3 s)',
     )
-    e.set_defaults(func=_cmd_emulate)
-    b = verbs.add_parser(
-        'build', help='compile the host firmware (g++) and print its path', description=''
+
+
+def add_build_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--out DIR``."""
+    parser.add_argument('--out', type=Path, default=None, metavar='DIR', help='output directory')
+
+
+def add_fit_curve_arguments(parser: argparse.ArgumentParser) -> None:
+    """The stand's CSV, and the configuration file to write the curve into."""
+    parser.add_argument(
+        'csv', type=Path, help='thrust-stand readings (pulse_us, thrust_n|thrust_g)'
     )
-    b.add_argument('--out', type=Path, default=None, metavar='DIR', help='output directory')
-    b.set_defaults(func=_cmd_build)
-    # ---- H2: bring-up ----
-    f = verbs.add_parser(
-        'fit-curve',
-        help='fit the thrust curve to thrust-stand readings (CSV) and write it to a config',
-        description='Fit a monotonic 11-point thrust curve (N at ESC pulse us) to thrust-'
-        'stand readings: a CSV with pulse_us and thrust_n (or thrust_g) columns, one row a '
-        'reading. Prints the table; --write puts it in a configuration file, whose '
-        'teensy_bridge sends it to the Teensy at every handshake.',
-    )
-    f.add_argument('csv', type=Path, help='thrust-stand readings (pulse_us, thrust_n|thrust_g)')
-    f.add_argument(
+    parser.add_argument(
         '--write',
         type=Path,
         default=None,
         metavar='CONFIG',
         help='replace teensy.thrust_curve_* in this YAML file (comments kept; validated)',
     )
-    f.set_defaults(func=_cmd_fit_curve)
-    m = verbs.add_parser(
+
+
+def add_motor_test_arguments(parser: argparse.ArgumentParser) -> None:
+    """The motor, a pulse or a thrust, how long, the props-off limit and confirmation."""
+    parser.add_argument('--motor', type=int, required=True, help='1..4 (README numbering)')
+    what = parser.add_mutually_exclusive_group(required=True)
+    what.add_argument('--pulse-us', type=int, default=None, help='ESC pulse, 1000..2000 us')
+    what.add_argument('--thrust-n', type=float, default=None, help='thrust (N), via the curve')
+    parser.add_argument(
+        '--duration-s', type=float, default=2.0, help='how long (<= 5 s; default 2)'
+    )
+    parser.add_argument(
+        '--limit-n', type=float, default=1.0, help='props-off thrust limit (N, <= 4; default 1)'
+    )
+    _add_props_off_option(parser)
+    _add_serial_options(parser)
+
+
+def add_esc_calibrate_arguments(parser: argparse.ArgumentParser) -> None:
+    """The two confirmations, ``--auto-s``, and the serial port."""
+    _add_props_off_option(parser)
+    parser.add_argument(
+        '--esc-power-off', action='store_true', help='confirm: the ESC power is disconnected'
+    )
+    parser.add_argument(
+        '--auto-s',
+        type=float,
+        default=None,
+        metavar='S',
+        help='go to the 1000 us stage after S seconds instead of waiting for Enter',
+    )
+    _add_serial_options(parser)
+
+
+def add_monitor_arguments(parser: argparse.ArgumentParser) -> None:
+    """How long to listen, and the serial port."""
+    parser.add_argument('--duration-s', type=float, default=3.0, help='how long (default 3 s)')
+    _add_serial_options(parser)
+
+
+#: The verbs of ``quadfloat teensy``, in the order of its help.
+TEENSY_VERBS = (
+    Verb(
+        'emulate',
+        help='the host-compiled firmware on a pty, wired to the plant model',
+        description='Build and run the firmware logic (g++) on a pseudo-terminal whose path '
+        'it prints, its sensors and ESCs closed through the plant model in real time; at '
+        'the end write the ground truth and the counters (JSON).',
+        add_arguments=add_emulate_arguments,
+        main=emulate_main,
+    ),
+    Verb(
+        'build',
+        help='compile the host firmware (g++) and print its path',
+        description='',
+        add_arguments=add_build_arguments,
+        main=build_main,
+    ),
+    Verb(
+        'fit-curve',
+        help='fit the thrust curve to thrust-stand readings (CSV) and write it to a config',
+        description='Fit a monotonic 11-point thrust curve (N at ESC pulse us) to thrust-'
+        'stand readings: a CSV with pulse_us and thrust_n (or thrust_g) columns, one row a '
+        'reading. Prints the table; --write puts it in a configuration file, whose '
+        'teensy_bridge sends it to the Teensy at every handshake.',
+        add_arguments=add_fit_curve_arguments,
+        main=fit_curve_main,
+    ),
+    Verb(
         'motor-test',
         help='spin ONE motor with the props off (a pulse or a thrust, for a few seconds)',
         description='Props-off motor test: the Teensy drives one ESC at a pulse (us) or a '
         'thrust (N, through the thrust curve) for a duration, only while disarmed, never '
         'above the props-off limit (and its own 4 N cap) nor longer than 5 s, and stops '
         'within 0.3 s if this command stops (Ctrl-C, a lost link).',
-    )
-    m.add_argument('--motor', type=int, required=True, help='1..4 (README numbering)')
-    what = m.add_mutually_exclusive_group(required=True)
-    what.add_argument('--pulse-us', type=int, default=None, help='ESC pulse, 1000..2000 us')
-    what.add_argument('--thrust-n', type=float, default=None, help='thrust (N), via the curve')
-    m.add_argument('--duration-s', type=float, default=2.0, help='how long (<= 5 s; default 2)')
-    m.add_argument(
-        '--limit-n', type=float, default=1.0, help='props-off thrust limit (N, <= 4; default 1)'
-    )
-    m.add_argument('--props-off', action='store_true', help='confirm: every propeller is off')
-    m.add_argument('--port', default=None, help='serial device (default: teensy.port)')
-    m.add_argument('--config', type=Path, default=None, help='configuration file')
-    m.set_defaults(func=_cmd_motor_test)
-    c = verbs.add_parser(
+        add_arguments=add_motor_test_arguments,
+        main=motor_test_main,
+    ),
+    Verb(
         'esc-calibrate',
         help='teach the ESCs the 1000..2000 us range (props off, ESC power off at start)',
         description='ESC throttle-range calibration: every ESC output at 2000 us; connect '
@@ -456,30 +466,30 @@ def add_teensy_commands(sub: argparse._SubParsersAction) -> None:
         'The Teensy refuses it while armed or while it sees ESC power at the start, ends '
         'the 2000 us stage after 20 s by itself, '
         'and stops within 0.3 s if this command stops.',
-    )
-    c.add_argument('--props-off', action='store_true', help='confirm: every propeller is off')
-    c.add_argument(
-        '--esc-power-off', action='store_true', help='confirm: the ESC power is disconnected'
-    )
-    c.add_argument(
-        '--auto-s',
-        type=float,
-        default=None,
-        metavar='S',
-        help='go to the 1000 us stage after S seconds instead of waiting for Enter',
-    )
-    c.add_argument('--port', default=None, help='serial device (default: teensy.port)')
-    c.add_argument('--config', type=Path, default=None, help='configuration file')
-    c.set_defaults(func=_cmd_esc_calibrate)
-    mon = verbs.add_parser(
+        add_arguments=add_esc_calibrate_arguments,
+        main=esc_calibrate_main,
+    ),
+    Verb(
         'monitor',
         help="the Teensy's link, sensors, I2C clock, loop timing and faults (no ROS)",
         description='Open the link (HELLO, thrust curve, fusion mode), print its events for '
         'a while, then what the last SENSOR_STATUS, FAULT and IMU sample say. Exit 1 if the '
         'link never came up.',
-    )
-    mon.add_argument('--duration-s', type=float, default=3.0, help='how long (default 3 s)')
-    mon.add_argument('--port', default=None, help='serial device (default: teensy.port)')
-    mon.add_argument('--config', type=Path, default=None, help='configuration file')
-    mon.set_defaults(func=_cmd_monitor)
-    # ---- end H2 ----
+        add_arguments=add_monitor_arguments,
+        main=monitor_main,
+    ),
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The verbs of ``quadfloat teensy`` (:data:`TEENSY_VERBS`)."""
+    add_verbs(parser, TEENSY_VERBS, dest='teensy_command', metavar='VERB', prefix='teensy ')
+
+
+VERB = Verb(
+    'teensy',
+    help='the Teensy without hardware: emulate, build the host firmware',
+    description='The Teensy 3.6 side of the serial bridge (docs/teensy_protocol.md).',
+    add_arguments=add_arguments,
+    main=None,
+)

@@ -1,0 +1,83 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""``quadfloat analyze``: the step metrics (Table 1's) of every setpoint step in a bag.
+
+The metrics are :func:`quadfloat_ros.analysis.replay.analyze_bag`; this verb parses,
+prints and saves the figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from quadfloat_ros.analysis import plotting
+from quadfloat_ros.cli.bag_figures import add_figure_options, write_figures
+from quadfloat_ros.cli.errors import ExitCode
+from quadfloat_ros.cli.options import add_bag_argument
+from quadfloat_ros.cli.verb import Verb
+
+__all__ = ['VERB', 'add_arguments', 'main']
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The bag, the settling band, the rise levels and the figure options."""
+    add_bag_argument(parser)
+    parser.add_argument(
+        '--settling-band',
+        type=float,
+        default=0.02,
+        help='settling band as a fraction of the step (default 0.02)',
+    )
+    parser.add_argument(
+        '--rise',
+        type=float,
+        nargs=2,
+        default=(0.0, 1.0),
+        metavar=('LO', 'HI'),
+        help="rise-time levels as fractions of the step (default 0 1: the paper's 0-100 %%)",
+    )
+    add_figure_options(parser)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Print the table of step metrics and save the figure."""
+    # Imported here: the metrics load scipy.
+    from quadfloat_ros.analysis.replay import analyze_bag
+
+    analysis = analyze_bag(
+        args.bag, namespace=args.namespace, settling_band=args.settling_band, rise=tuple(args.rise)
+    )
+    print(
+        f'{args.bag}: {len(analysis.rows)} setpoint steps, response from '
+        f'{analysis.source.replace("_", " ")}; rise {args.rise[0]:g}-{args.rise[1]:g}, '
+        f'settling band {100 * args.settling_band:g} % (parentheses: never settled, '
+        f'time to the end of the step)'
+    )
+    print(analysis.table())
+    write_figures(
+        args,
+        'steps.png',
+        (lambda: plotting.draw_steps(analysis, Path(args.bag).name)) if analysis.traces else None,
+        lambda: {
+            'source': analysis.source,
+            'skipped': list(analysis.skipped),
+            'steps': [
+                {'signal': r.signal, 'unit': r.unit, **r.metrics.as_dict()} for r in analysis.rows
+            ],
+        },
+    )
+    return ExitCode.OK
+
+
+VERB = Verb(
+    'analyze',
+    help='step metrics of the setpoint steps in a bag',
+    description="Rise time, peak and settling time (the paper's Table 1) of every "
+    'setpoint step (x, y, yaw) against the recorded response '
+    '(sim/ground_truth, or lidar/pose and imu/data yaw on the real '
+    'vehicle); prints a table and saves the figure.',
+    add_arguments=add_arguments,
+    main=main,
+    reads_bags=True,
+)

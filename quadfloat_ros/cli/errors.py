@@ -1,0 +1,107 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The exit codes of ``quadfloat``, the errors its verbs raise, and which errors are bad input.
+
+Not where errors are caught: that is :func:`quadfloat_ros.cli.main.run`, the one place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+import contextlib
+import enum
+import sys
+import warnings
+
+from quadfloat_ros.errors import QuadfloatError
+
+__all__ = [
+    'BAD_INPUT_ERRORS',
+    'ExitCode',
+    'JobError',
+    'UsageError',
+    'bag_warnings_as_lines',
+    'is_bad_input',
+]
+
+
+class ExitCode(enum.IntEnum):
+    """What ``quadfloat`` exits with."""
+
+    #: The verb did what was asked, and its outcome is good.
+    OK = 0
+    #: The verb ran, but its outcome failed (a metric out of tolerance, no link).
+    FAILURE = 1
+    #: Bad input: an option, a file, a bag (argparse's code for a bad option).
+    USAGE = 2
+    #: Ctrl-C (128 + SIGINT).
+    INTERRUPTED = 130
+
+
+class UsageError(QuadfloatError, ValueError):
+    """Bad input that a verb finds itself (an option argparse cannot check)."""
+
+
+class JobError(QuadfloatError, RuntimeError):
+    """A job could not be done (a scenario's graph failed, a recording is incomplete)."""
+
+
+#: The package's errors that mean bad input, besides :class:`QuadfloatError` and
+#: ``OSError``, by ``module.class`` of the class or one of its bases: named, not
+#: imported, because several are defined beside scipy, which ``--help`` must not load.
+BAD_INPUT_ERRORS = frozenset(
+    {
+        'quadfloat_ros.analysis.montecarlo.MonteCarloError',
+        'quadfloat_ros.analysis.series.ReplayError',
+        'quadfloat_ros.analysis.signals.StepMetricsError',
+        'quadfloat_ros.bag.errors.BagError',
+        'quadfloat_ros.bridge.bringup.BringupError',
+        'quadfloat_ros.bridge.emulator.FirmwareBuildError',
+        'quadfloat_ros.bridge.thrust_curve.CurveError',
+        'quadfloat_ros.control.plants.DesignError',
+        'quadfloat_ros.params.spec.ConfigError',
+        'quadfloat_ros.sim.batch_sensors.BatchSensorError',
+        'quadfloat_ros.sim.closed_loop.ClosedLoopError',
+        'quadfloat_ros.sim.scenario.ScenarioError',
+    }
+)
+
+
+def is_bad_input(exc: BaseException) -> bool:
+    """Whether ``exc`` is the user's input (one line, :attr:`ExitCode.USAGE`), not a bug.
+
+    :param exc: an error a verb let through.
+    :return: True for the package's own errors and for files that cannot be read or
+        written (``OSError``, a serial port's too); False for anything else.
+    """
+    if isinstance(exc, (QuadfloatError, OSError)):
+        return True
+    return any(f'{c.__module__}.{c.__qualname__}' in BAD_INPUT_ERRORS for c in type(exc).__mro__)
+
+
+@contextlib.contextmanager
+def bag_warnings_as_lines(command: str) -> Iterator[None]:
+    """Print the bag layer's warnings (a damaged or foreign bag) as one line each.
+
+    Each distinct warning once, as ``quadfloat COMMAND: warning: TEXT`` on stderr, when
+    the block ends; other warnings are shown as Python shows them.
+    """
+    # Imported here: the replay layer loads scipy, which a verb without bags never needs.
+    from quadfloat_ros.analysis.replay import ReplayWarning
+    from quadfloat_ros.bag import BagWarning
+
+    ours = (BagWarning, ReplayWarning)
+    with warnings.catch_warnings(record=True) as caught:
+        for category in ours:
+            warnings.simplefilter('always', category)
+        try:
+            yield
+        finally:
+            seen = set()
+            for w in caught:
+                text = str(w.message)
+                if not issubclass(w.category, ours):
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+                elif text not in seen:
+                    seen.add(text)
+                    print(f'quadfloat {command}: warning: {text}', file=sys.stderr)

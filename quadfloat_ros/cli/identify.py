@@ -1,0 +1,90 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""``quadfloat identify``: fit the plant model's parameters to recorded bags.
+
+The fit is :mod:`quadfloat_ros.control.identify`; this verb parses, prints and writes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from quadfloat_ros.cli.errors import ExitCode
+from quadfloat_ros.cli.options import add_config_option
+from quadfloat_ros.cli.verb import Verb
+from quadfloat_ros.params.schema import load_config
+
+__all__ = ['VERB', 'add_arguments', 'main']
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The bags, ``--out``, ``--config`` (the starting values) and what to fit."""
+    parser.add_argument('bags', type=Path, nargs='+', metavar='BAG', help='bag directories')
+    parser.add_argument(
+        '--out',
+        type=Path,
+        default=Path('out/identify'),
+        metavar='DIR',
+        help='output directory (default out/identify)',
+    )
+    add_config_option(parser, 'starting values (default: config/quadfloat.yaml)')
+    # Names checked by the fit (an unknown one: one line, exit 2), so that building the
+    # parser does not import scipy and the bag layer.
+    parser.add_argument(
+        '--params',
+        nargs='+',
+        default=None,
+        metavar='NAME',
+        help='parameters to fit (default: D_X D_Y D_K D_M D_N GM_T GM_L I_xx I_yy I_zz; '
+        'also D_Z thrust_gain, motor_tau motor_delay)',
+    )
+    parser.add_argument(
+        '--namespace',
+        default=None,
+        help="the vehicle's namespace in the bags (default: the only one)",
+    )
+    parser.add_argument(
+        '--sensors',
+        action='store_true',
+        help='fit to imu/data and lidar/pose even where a bag has '
+        'sim/ground_truth (as on the real vehicle)',
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    """Fit, print the estimates and write ``DIR/identified.yaml``."""
+    # Imported here: the fit loads scipy.
+    from quadfloat_ros.control.identify import DEFAULT_PARAMETERS, identify_bags
+
+    config = load_config(args.config)
+    params = args.params or list(DEFAULT_PARAMETERS)
+    result = identify_bags(
+        args.bags, config, params, namespace=args.namespace, sensors=args.sensors
+    )
+    source = 'imu/data + lidar/pose' if args.sensors else 'sim/ground_truth where present'
+    print(
+        f'quadfloat identify: {len(args.bags)} bag(s), parameters {", ".join(params)}, '
+        f'motion from {source}'
+    )
+    print(result.table())
+    args.out.mkdir(parents=True, exist_ok=True)
+    out = args.out / 'identified.yaml'
+    out.write_text(result.yaml_text())
+    print(f'wrote {out}')
+    return ExitCode.OK
+
+
+VERB = Verb(
+    'identify',
+    help='fit damping, restoring, inertia, thrust gain to recorded bags',
+    description='System identification (docs/identification.md): the recorded '
+    'motors/thrust_cmd of each bag drive the plant model; least squares '
+    'fits the parameters to the recorded motion (sim/ground_truth, or IMU '
+    'attitude and LiDAR position). Prints estimates with 95 % intervals, '
+    'which parameters the runs do not identify, and the fit per signal; '
+    'writes DIR/identified.yaml (a vehicle: section to merge).',
+    add_arguments=add_arguments,
+    main=main,
+    reads_bags=True,
+)

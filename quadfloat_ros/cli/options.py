@@ -1,0 +1,85 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""Options that several verbs of ``quadfloat`` share, each added by one function.
+
+As ros2bag's ``add_standard_reader_args``: a verb calls the function where the option
+stands in its help.  Options of one verb only stay in that verb's module.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from quadfloat_ros.graph.description import GRAPH_ARGUMENTS
+
+__all__ = [
+    'DEFAULT_CONFIG_HELP',
+    'DEFAULT_VIEW_PORT',
+    'add_bag_argument',
+    'add_config_option',
+    'add_graph_options',
+    'add_view_option',
+]
+
+#: The help of ``--config`` where the verb says no more than this.
+DEFAULT_CONFIG_HELP = 'configuration file'
+#: Foxglove's default WebSocket port.
+DEFAULT_VIEW_PORT = 8765
+
+
+def add_config_option(
+    parser: argparse.ArgumentParser, help: str = DEFAULT_CONFIG_HELP, metavar: str | None = None
+) -> None:
+    """Add ``--config FILE``: the parameters file (``None``: the package's default).
+
+    :param help: what the file is for in this verb.
+    :param metavar: its name in the usage line (default ``CONFIG``).
+    """
+    parser.add_argument('--config', type=Path, default=None, metavar=metavar, help=help)
+
+
+def add_bag_argument(parser: argparse.ArgumentParser) -> None:
+    """Add the positional ``bag``: the bag directory the verb reads."""
+    parser.add_argument('bag', type=Path, help='the bag directory')
+
+
+def add_view_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """Add ``--view [PORT]``: serve ``what`` to Foxglove (``quadfloat sim``, ``bag play``)."""
+    parser.add_argument(
+        '--view',
+        type=int,
+        nargs='?',
+        const=DEFAULT_VIEW_PORT,
+        default=None,
+        metavar='PORT',
+        help=f'serve {what} to Foxglove on ws://localhost:PORT (default {DEFAULT_VIEW_PORT}; '
+        'see quadfloat view)',
+    )
+
+
+def add_graph_options(parser: argparse.ArgumentParser) -> None:
+    """Add every option of the graph (:data:`~quadfloat_ros.graph.description.GRAPH_ARGUMENTS`,
+    the table the launch file's arguments come from too), in its order."""
+    types = {'float': float, 'int': int, 'path': Path}
+    for arg in GRAPH_ARGUMENTS:
+        default = arg.default or None
+        if arg.kind == 'port':
+            add_view_option(parser, 'the run')
+        elif arg.kind == 'negated':
+            parser.add_argument(arg.flag, action='store_true', help=arg.help)
+        elif arg.kind == 'bool':
+            parser.add_argument(
+                arg.flag, choices=('true', 'false'), default=None, type=str.lower, help=arg.help
+            )
+        elif arg.flag == '--config':
+            add_config_option(parser, arg.help)
+        else:
+            parser.add_argument(
+                arg.flag,
+                default=default,
+                choices=arg.choices or None,
+                type=types.get(arg.kind, str),
+                metavar='DIR' if arg.name == 'record' else None,
+                help=arg.help + (f' (default: {default})' if default else ''),
+            )
