@@ -3,18 +3,11 @@
 """Start the Quad-float node graph, as ``quadfloat sim`` does.
 
     ros2 launch quadfloat_ros quadfloat.launch.py scenario:=y-step mode:=lockstep
-    ros2 launch quadfloat_ros quadfloat.launch.py namespace:=/qf1 use_plant:=false \\
-        mode:=realtime params_file:=my.yaml
     ros2 launch quadfloat_ros quadfloat.launch.py --show-args
 
-The nodes, their parameters and remaps come from
-``quadfloat_ros.graph.description.describe_graph``,
-the description ``quadfloat sim`` starts too; the arguments are ``quadfloat sim``'s
-options with the same defaults.  The launch shuts down when the scenario ends (or any
-node exits), as ``quadfloat sim`` stops the graph.  A managed node (the Teensy bridge,
-``bridge:=DEVICE``) is a launch_ros LifecycleNode driven through its startup
-transitions (configure, then activate once it is inactive), as ``quadfloat sim``
-drives them; a configure that fails (the node logs why) shuts the launch down.
+The arguments, nodes, parameters and remaps all come from
+``quadfloat_ros.graph.description`` (``GRAPH_ARGUMENTS``, ``describe_graph``); this file
+only turns them into launch actions.
 """
 
 from itertools import pairwise
@@ -76,6 +69,12 @@ def _startup(action, name, transitions):
 
 
 def _graph_nodes(context, *args, **kwargs):
+    """The graph's node actions for the arguments' values.
+
+    The launch shuts down when the scenario ends (or any node exits), as ``quadfloat sim``
+    stops the graph.  A managed node (the Teensy bridge, ``bridge:=DEVICE``) is a
+    LifecycleNode driven through its startup transitions (:func:`_startup`).
+    """
     values = {name: LaunchConfiguration(name).perform(context) for name, _, _ in LAUNCH_ARGUMENTS}
     graph = describe_graph(launch_options(values))
     actions = []

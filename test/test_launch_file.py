@@ -11,6 +11,7 @@ of options.
 """
 
 import argparse
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,7 @@ from quadfloat_ros.graph import launcher
 from quadfloat_ros.graph.description import (
     GRAPH_ARGUMENTS,
     RUN_OPTIONS,
+    GraphOptions,
     launch_options,
     launch_values,
 )
@@ -274,7 +276,7 @@ def test_every_graph_option_is_a_launch_argument_and_back_with_its_default():
     assert _one_sided(parser, {k: v for k, v in declared.items() if k != 'view'}) == [
         'view:=: not declared'
     ]
-    # Known answers: the keys of issue 19 among them.
+    # Known answers: the view, clock, logging, bridge and recording keys among them.
     assert {'view', 'use_sim_time', 'log_level', 'bridge', 'record'} <= set(declared)
     assert set(RUN_OPTIONS) == {'--single-process', '--timeout'}
     # Same defaults: quadfloat sim's parsed defaults read as the launch's defaults.
@@ -284,6 +286,39 @@ def test_every_graph_option_is_a_launch_argument_and_back_with_its_default():
     assert declared['scenario'] == sim.scenario == 'y-step'
     assert declared['mode'] == sim.mode == 'lockstep'
     assert declared['use_plant'] == 'true' and sim.no_plant is False
+
+
+def test_every_graph_options_field_is_set_by_one_row_of_the_table():
+    fields = [f.name for f in dataclasses.fields(GraphOptions)]
+    set_by = [a.graph_option for a in GRAPH_ARGUMENTS]
+    assert sorted(set_by) == sorted(fields)
+    assert next(a for a in GRAPH_ARGUMENTS if a.name == 'duration').graph_option == 'duration_s'
+
+
+# A value of each kind, as the launch argument's text and as quadfloat sim's option.
+SAMPLE_VALUES = {
+    'text': ('/qf2', ['/qf2']),
+    'float': ('7.5', ['7.5']),
+    'int': ('11', ['11']),
+    'path': ('/tmp/x', ['/tmp/x']),
+    'bool': ('true', ['true']),
+    'negated': ('false', []),
+    'port': ('9001', ['9001']),
+}
+
+
+@pytest.mark.parametrize('arg', GRAPH_ARGUMENTS, ids=lambda a: a.name)
+def test_each_row_means_the_same_as_option_and_as_launch_argument(arg):
+    """For every row of the table: ``quadfloat sim FLAG VALUE`` and ``NAME:=VALUE`` set the
+    same GraphOptions field to the same value, and a value other than the default."""
+    text, sim_values = (
+        (arg.choices[-1], [arg.choices[-1]]) if arg.choices else SAMPLE_VALUES[arg.kind]
+    )
+    sim = cli.build_parser().parse_args(['sim', arg.flag, *sim_values])
+    from_sim = launch_options(launch_values(vars(sim)))
+    from_launch = launch_options({arg.name: text})
+    assert from_sim == from_launch
+    assert getattr(from_launch, arg.graph_option) != getattr(GraphOptions(), arg.graph_option)
 
 
 @pytest.mark.parametrize(

@@ -1,26 +1,11 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The one description of the node graph: which executables, parameters and remaps.
+"""The one description of the node graph: which executables, parameters and remaps, and the
+one table of the options that change it.
 
-``quadfloat sim`` (:mod:`quadfloat_ros.graph.launcher`, through ``cli._graph``) and the launch
-file ``launch/quadfloat.launch.py`` (``ros2 launch quadfloat_ros quadfloat.launch.py``)
-both start what :func:`describe_graph` returns, so they cannot drift apart:
-
-- the nodes, in start order: the recorder (with a bag to record), then ``scenario``,
-  ``mixer``, ``controller`` (closed-loop scenarios only), the drivers and the plant
-  (unless a bridge or another simulator provides the boundary topics);
-- for every node the same parameters, in the same order of precedence: the parameters
-  file, then :data:`COMMON_PARAMETERS` (``use_sim_time``), then the node's own values
-  (:attr:`NodeLaunch.overrides`: ``plant.mode`` for all, the scenario's name and length,
-  the plant's stop time, seed, stats file, the topics it waits for and, with a recorder,
-  its /clock at the control rate);
-- the namespace, and the remap of the absolute ``/clock`` into it
-  (:func:`remappings`), so that two vehicles keep their own sim time.
-
-The launch file's arguments (:data:`LAUNCH_ARGUMENTS`) and the options of ``quadfloat
-sim`` that change the graph are declared once, in :data:`GRAPH_ARGUMENTS`, with the same
-defaults; :func:`launch_options` reads the launch arguments, and the CLI's options
-through :func:`launch_values`.  This module imports neither rclpy nor launch.
+``quadfloat sim`` and ``launch/quadfloat.launch.py`` both start what :func:`describe_graph`
+returns, and both take their options from :data:`GRAPH_ARGUMENTS`.  Not how the graph is
+started (:mod:`quadfloat_ros.graph.launcher`); this module imports neither rclpy nor launch.
 """
 
 from __future__ import annotations
@@ -32,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from quadfloat_ros.params.schema import ConfigError, default_config_path, load_config
-from quadfloat_ros.sim.scenario import Scenario, build_scenario
+from quadfloat_ros.sim.scenario import SCENARIOS, Scenario, build_scenario
 from quadfloat_ros.sim.waypoints import load_waypoints_yaml
 
 __all__ = [
@@ -52,6 +37,7 @@ __all__ = [
     'LOG_LEVELS',
     'GraphArgument',
     'GRAPH_ARGUMENTS',
+    'scenario_names',
     'parse_current',
     'RUN_OPTIONS',
     'LAUNCH_ARGUMENTS',
@@ -189,6 +175,17 @@ class Graph:
 
 def describe_graph(options: GraphOptions) -> Graph:
     """Return the graph that these options start (validating the configuration first).
+
+    - The nodes, in start order: the recorder (with a bag to record), then ``scenario``,
+      ``mixer``, ``controller`` (closed-loop scenarios only), the drivers and the plant
+      (unless a bridge or another simulator provides the boundary topics).
+    - For every node the same parameters, in the same order of precedence: the
+      parameters file, then :data:`COMMON_PARAMETERS` (``use_sim_time``), then the
+      node's own values (:attr:`NodeLaunch.overrides`: ``plant.mode`` for all, the
+      scenario's name and length, the plant's stop time, seed, stats file, the topics it
+      waits for and, with a recorder, its /clock at the control rate).
+    - The namespace, and the remap of the absolute ``/clock`` into it
+      (:func:`remappings`), so that two vehicles keep their own sim time.
 
     :raises ConfigError: a bad parameters file, mode, or a bag that exists already.
     :raises ScenarioError: an unknown scenario or a bad waypoint file.
@@ -389,6 +386,8 @@ class GraphArgument:
     :ivar default: the launch default, as text; ``''``: not set (the option's default
         is ``None``).
     :ivar help: what it does (the launch argument's description adds the flag).
+    :ivar choices: the values a ``choice`` may take.
+    :ivar option: the :class:`GraphOptions` field it sets; ``''``: the same as ``name``.
     """
 
     name: str
@@ -397,22 +396,35 @@ class GraphArgument:
     default: str
     help: str
     choices: tuple[str, ...] = ()
+    option: str = ''
+
+    @property
+    def graph_option(self) -> str:
+        """The :class:`GraphOptions` field this argument sets."""
+        return self.option or self.name
+
+
+def scenario_names() -> str:
+    """The registered scenarios as a sentence, the closed-loop ones first
+    (``'y-step, psi-staircase, ... or yaw-prbs'``)."""
+    closed = [n for n in SCENARIOS if not build_scenario(n).is_open_loop]
+    names = closed + [n for n in SCENARIOS if n not in closed]
+    return ', '.join(names[:-1]) + ' or ' + names[-1]
 
 
 #: Every option of the graph, once: the launch file declares each ``name`` (with
-#: ``default``) and ``quadfloat sim`` has each ``flag`` (``cli.main`` builds them from
-#: here); :func:`launch_options` reads both.
+#: ``default``), ``quadfloat sim`` has each ``flag`` (:func:`quadfloat_ros.cli.options.
+#: add_graph_options`), and :func:`launch_options` reads both into the
+#: :class:`GraphOptions` field each sets.
 GRAPH_ARGUMENTS: tuple[GraphArgument, ...] = (
+    GraphArgument('scenario', '--scenario', 'text', 'y-step', scenario_names()),
     GraphArgument(
-        'scenario',
-        '--scenario',
-        'text',
-        'y-step',
-        'y-step, psi-staircase, hold, roll-impulse, pitch-impulse, yaw-impulse, '
-        'roll-prbs, pitch-prbs or yaw-prbs',
-    ),
-    GraphArgument(
-        'duration', '--duration', 'float', '', "sim seconds to run; unset: the scenario's"
+        'duration',
+        '--duration',
+        'float',
+        '',
+        "sim seconds to run; unset: the scenario's",
+        option='duration_s',
     ),
     GraphArgument(
         'mode',
@@ -549,23 +561,13 @@ def launch_options(values: Mapping[str, str]) -> GraphOptions:
         raise ConfigError(f'launch argument duration:={text["duration"]}: must be >= 0')
     if read['view'] is not None and not 0 <= read['view'] <= 65535:
         raise ConfigError(f'launch argument view:={text["view"]}: must be a port, 0 to 65535')
+    # An argument left unset (or empty) keeps the field's default.
     return GraphOptions(
-        scenario=read['scenario'] or 'y-step',
-        duration_s=duration,
-        mode=read['mode'] or 'lockstep',
-        namespace=read['namespace'] or '',
-        use_plant=read['use_plant'] is not False,
-        params_file=read['params_file'],
-        waypoints=read['waypoints'],
-        seed=read['seed'],
-        stats=read['stats'],
-        record=read['record'],
-        bridge=read['bridge'],
-        view=read['view'],
-        use_sim_time=read['use_sim_time'],
-        log_level=read['log_level'],
-        frame_prefix=read['frame_prefix'],
-        current=read['current'],
+        **{
+            arg.graph_option: read[arg.name]
+            for arg in GRAPH_ARGUMENTS
+            if read[arg.name] is not None
+        }
     )
 
 
