@@ -91,17 +91,20 @@ def bag_warnings_as_lines(command: str) -> Iterator[None]:
     from quadfloat_ros.bag import BagWarning
 
     ours = (BagWarning, ReplayWarning)
-    with warnings.catch_warnings(record=True) as caught:
-        for category in ours:
-            warnings.simplefilter('always', category)
-        try:
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as recorded:
+            caught = recorded
+            for category in ours:
+                warnings.simplefilter('always', category)
             yield
-        finally:
-            seen = set()
-            for w in caught:
-                text = str(w.message)
-                if not issubclass(w.category, ours):
-                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
-                elif text not in seen:
-                    seen.add(text)
-                    print(f'quadfloat {command}: warning: {text}', file=sys.stderr)
+    finally:
+        # Outside the recording: shown there, a warning not ours would be recorded again.
+        seen = set()
+        for w in caught:
+            text = str(w.message)
+            if not issubclass(w.category, ours):
+                warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+            elif text not in seen:
+                seen.add(text)
+                print(f'quadfloat {command}: warning: {text}', file=sys.stderr)
