@@ -17,6 +17,8 @@ from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.cli.options import add_bag_argument
 from quadfloat_ros.cli.verb import Verb
 
+# The replay layer loads scipy: main imports it, so that --help does not.
+
 __all__ = ['VERB', 'add_arguments', 'main']
 
 
@@ -42,7 +44,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Print the table of step metrics and save the figure."""
-    # Imported here: the metrics load scipy.
     from quadfloat_ros.analysis.replay import analyze_bag
 
     analysis = analyze_bag(

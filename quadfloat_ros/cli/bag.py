@@ -21,6 +21,8 @@ from quadfloat_ros.cli.options import add_bag_argument, add_config_option, add_v
 from quadfloat_ros.cli.verb import Verb, add_verbs
 from quadfloat_ros.cli.view import start_view_process, stop_view_process
 
+# The recorder and player nodes load rclpy: the mains import them, so that --help does not.
+
 __all__ = ['PLAY_VERB', 'RECORD_VERB', 'VERB', 'add_arguments']
 
 
@@ -32,7 +34,6 @@ def _yaml(value: Any) -> str:
 # ----------------------------------------------------------------------------- record
 def record_main(args: argparse.Namespace) -> int:
     """Run the recorder node with the flags as its parameters; its exit code."""
-    # Imported here: the node loads rclpy.
     from quadfloat_ros.nodes import recorder
 
     if args.all and args.topics:
@@ -70,7 +71,6 @@ def record_main(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------------- play
 def play_main(args: argparse.Namespace) -> int:
     """Run the player node on the bag (beside a view with ``--view``); its exit code."""
-    # Imported here: the node loads rclpy.
     from quadfloat_ros.nodes import player
 
     with open_bag(args.bag) as bag:  # bad input ends here, before ROS starts

@@ -15,6 +15,8 @@ import warnings
 
 from quadfloat_ros.errors import QuadfloatError
 
+# The replay layer loads scipy: bag_warnings_as_lines imports it, so that --help does not.
+
 __all__ = [
     'BAD_INPUT_ERRORS',
     'ExitCode',
@@ -86,7 +88,6 @@ def bag_warnings_as_lines(command: str) -> Iterator[None]:
     Each distinct warning once, as ``quadfloat COMMAND: warning: TEXT`` on stderr, when
     the block ends; other warnings are shown as Python shows them.
     """
-    # Imported here: the replay layer loads scipy, which a verb without bags never needs.
     from quadfloat_ros.analysis.replay import ReplayWarning
     from quadfloat_ros.bag import BagWarning
 

@@ -15,6 +15,8 @@ from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.params.schema import load_config
 
+# The fit loads scipy: main imports it, so that --help does not.
+
 __all__ = ['VERB', 'add_arguments', 'main']
 
 
@@ -54,7 +56,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Fit, print the estimates and write ``DIR/identified.yaml``."""
-    # Imported here: the fit loads scipy.
     from quadfloat_ros.control.identify import DEFAULT_PARAMETERS, identify_bags
 
     config = load_config(args.config)

@@ -19,6 +19,8 @@ from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.params.schema import load_config
 
+# The Monte Carlo modules load scipy: the functions import them, so that --help does not.
+
 __all__ = ['VERB', 'add_arguments', 'format_summary', 'main']
 
 
@@ -28,7 +30,6 @@ def format_summary(result: Any) -> str:
     :param result: a :class:`~quadfloat_ros.analysis.montecarlo.MonteCarloResult`.
     :return: the text.
     """
-    # Imported here (as in main): the Monte Carlo modules load scipy.
     from quadfloat_ros.analysis.montecarlo_report import summary_rows
 
     rows = summary_rows(result)

@@ -17,6 +17,8 @@ from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.ros.domains import MAX_DOMAIN_ID, claim_domain
 
+# The job loads scipy (the metrics): main imports it, so that --help does not.
+
 __all__ = ['VERB', 'add_arguments', 'main']
 
 
@@ -64,7 +66,6 @@ def main(args: argparse.Namespace) -> int:
     A batch job has a domain of its own: a simulation or a bag played on the same domain
     would share its topics (the plant stops on a second ``/clock``).
     """
-    # Imported here: the job loads scipy (the metrics).
     from quadfloat_ros.cli.paper_job import run_paper
 
     lock = None

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from quadfloat_ros.analysis import paper, paper_sim
+from quadfloat_ros.analysis import paper, paper_sim, plotting
 from quadfloat_ros.analysis.metrics import StepMetrics, StepMetricsError, segment_steps
 from quadfloat_ros.analysis.replay import read_series
 from quadfloat_ros.bag import open_bag
@@ -200,8 +200,6 @@ def _plots(
     out: Path, trajs: dict[str, Trajectory], metrics: paper.Table1Metrics, config: Config
 ) -> list[Path]:
     """Draw every figure of the job (PNG and SVG twin each); return the PNG paths."""
-    from quadfloat_ros.analysis import plotting
-
     rows = {s: [r for r in paper.TABLE_1 if r.signal == s] for s in paper.SIGNALS}
     figures = [
         (

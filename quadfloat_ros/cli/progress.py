@@ -1,16 +1,9 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Progress of a long ``quadfloat sim``: sim time, real-time factor, ETA.
+"""Progress of a long ``quadfloat sim``: sim time, real-time factor, ETA, on stderr.
 
-:func:`progress_line` formats one report and :class:`Progress` decides when to write
-one: on a terminal, one line rewritten in place (``\\r``) at most every
-:data:`TTY_PERIOD_S`; otherwise (a log file, CI) plain lines, one each
-:data:`PLAIN_STEP` of the run or :data:`PLAIN_PERIOD_S` of wall time, whichever comes
-first.  Both are pure (the caller passes the times in).
-
-:func:`watch_clock` feeds a :class:`Progress` from the graph's ``/clock`` in a thread of
-its own (its own rclpy context, one best-effort subscription), so it works the same
-whether the graph runs in this process or in one process per node.
+:func:`progress_line` and :class:`Progress` are pure (the caller passes the times in);
+:func:`watch_clock` feeds them from the graph's ``/clock`` (rclpy, a thread of its own).
 """
 
 from __future__ import annotations
@@ -18,7 +11,10 @@ from __future__ import annotations
 from collections.abc import Callable
 import math
 import threading
+import time
 from typing import Any, TextIO
+
+# rclpy: the thread that listens imports it, so that --help does not.
 
 __all__ = [
     'TTY_PERIOD_S',
@@ -75,6 +71,11 @@ def progress_line(sim_s: float, total_s: float, wall_s: float) -> str:
 class Progress:
     """Writes :func:`progress_line` reports to ``out`` when they are due.
 
+    On a terminal, one line rewritten in place (``\\r``) at most every
+    :data:`TTY_PERIOD_S`; otherwise (a log file, CI) plain lines, one each
+    :data:`PLAIN_STEP` of the run or :data:`PLAIN_PERIOD_S` of wall time, whichever
+    comes first.
+
     :param total_s: sim seconds of the run.
     :param out: the stream (its ``isatty()`` chooses the form).
     :param prefix: put before each report.
@@ -127,8 +128,9 @@ def watch_clock(
     """Call ``on_time(sim s)`` on each ``/clock`` of ``topic`` until ``stop`` is set.
 
     Runs in a daemon thread with its own rclpy context (so it neither needs nor
-    disturbs the caller's); the subscription is best effort, keep last 1: it never holds
-    the graph back.
+    disturbs the caller's, and works the same whether the graph runs in this process or
+    in one process per node); the subscription is best effort, keep last 1: it never
+    holds the graph back.
     """
 
     def run() -> None:
@@ -183,8 +185,6 @@ def start_sim_progress(total_s: float, namespace: str, out: TextIO) -> Callable[
     :param total_s: the run's sim seconds.
     :param namespace: the graph's namespace (its ``/clock`` is remapped into it).
     """
-    import time
-
     progress = Progress(total_s, out)
     stop = threading.Event()
     first: list[float] = []

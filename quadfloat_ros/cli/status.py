@@ -27,6 +27,8 @@ from quadfloat_ros.safety.diagnostics import (
     summary_lines,
 )
 
+# rclpy: the functions that listen import it, so that --help does not.
+
 __all__ = [
     'STALE_AFTER_S',
     'SUPERVISOR_SHOWN',

@@ -39,6 +39,8 @@ from quadfloat_ros.params.schema import load_config
 if TYPE_CHECKING:
     from collections.abc import Callable
 
+# The thrust curve module loads scipy: the functions import it, so that --help does not.
+
 __all__ = ['TEENSY_VERBS', 'VERB', 'add_arguments']
 
 #: Why ``motor-test`` refuses to start without ``--props-off``.
@@ -112,7 +114,6 @@ def build_main(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------------- fit-curve
 def fit_curve_main(args: argparse.Namespace) -> int:
     """Fit the thrust curve to the stand's readings, print it, and write it with ``--write``."""
-    # Imported here: the fit loads scipy.
     from quadfloat_ros.bridge.thrust_curve import fit_thrust_curve, read_stand_csv, write_curve
 
     fit = fit_thrust_curve(*read_stand_csv(args.csv))
@@ -128,7 +129,6 @@ def fit_curve_main(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------------- the serial link
 def _link_for(config_path: Path | None) -> tuple[Link, str]:
     """A Link with the configuration's handshake (thrust curve, fusion) and its port."""
-    # Imported here: the thrust curve's module loads scipy.
     from quadfloat_ros.bridge.thrust_curve import curve_message, sensor_config_message
 
     t = load_config(config_path).teensy

@@ -14,6 +14,8 @@ from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.params.schema import load_config
 
+# The report and the design load scipy: main imports them, so that --help does not.
+
 __all__ = ['VERB', 'add_arguments', 'main']
 
 
@@ -67,7 +69,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Print the report and the design, write the plots (out of reach: ``DesignError``)."""
-    # Imported here: the design loads scipy and python-control, the plots matplotlib.
     from quadfloat_ros.cli.tune_report import run_tune
     from quadfloat_ros.control.robustness import RobustTarget, paper_actuators
 

@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import control
 import numpy as np
 
 from quadfloat_ros.analysis import paper, plotting
@@ -404,8 +405,6 @@ def run_tune(
     config_name: str,
 ) -> int:
     """Print the report, the design and the Table 1 trade-off; write the plots."""
-    import control
-
     result = compute(config, actuators, target)
     acts = ', '.join(f'{AXIS_LABELS[a]} {m.describe()}' for a, m in actuators.items())
     order = next(iter(actuators.values())).pade_order

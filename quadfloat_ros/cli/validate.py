@@ -19,6 +19,8 @@ from quadfloat_ros.cli.options import add_bag_argument, add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.params.schema import load_config
 
+# The replay layer loads scipy: main imports it, so that --help does not.
+
 __all__ = ['VERB', 'add_arguments', 'main']
 
 
@@ -40,7 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Print the fit per signal and save the figure; 1 if a fit is below ``--min-fit``."""
-    # Imported here: the replay loads scipy.
     from quadfloat_ros.analysis.replay import validate_bag
 
     config = load_config(args.config)

@@ -25,6 +25,8 @@ from quadfloat_ros.params.schema import default_config_path, load_config
 from quadfloat_ros.view.render import render_bag
 from quadfloat_ros.view.scene import Scene
 
+# The view node loads rclpy: main imports it, so that --help does not.
+
 __all__ = [
     'VERB',
     'add_arguments',
@@ -68,7 +70,6 @@ def main(args: argparse.Namespace) -> int:
         for path in render_bag(args.render, args.out, scene, args.at, args.namespace):
             print(f'wrote {path}')
         return ExitCode.OK
-    # Imported here: the node loads rclpy.
     from quadfloat_ros.nodes.view import main as view_node_main
 
     return view_node_main(
