@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import json
 from pathlib import Path
 import sys
@@ -23,7 +24,7 @@ from quadfloat_ros.cli.view import start_view_process, stop_view_process
 
 # The recorder and player nodes load rclpy: the mains import them, so that --help does not.
 
-__all__ = ['PLAY_VERB', 'RECORD_VERB', 'VERB', 'add_arguments']
+__all__ = ['BAG_VERBS', 'DEPRECATED_PLAY', 'DEPRECATED_RECORD', 'VERB', 'add_arguments']
 
 
 def _yaml(value: Any) -> str:
@@ -310,63 +311,56 @@ def add_reindex_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-RECORD_HELP = 'record topics into a bag (the recorder node)'
-RECORD_DESCRIPTION = (
-    'Record every topic of the graph (in the namespace, plus /clock) or the '
-    'ones listed into a crash-safe rosbag2 bag; Ctrl-C ends it. Counts, '
-    'drops and write rate are printed at the end.'
-)
-PLAY_HELP = 'publish a bag with its original timing (the player node)'
-PLAY_DESCRIPTION = (
-    'Publish the messages of a bag with their recorded timing, QoS from the '
-    'bag, optionally faster, looped, filtered or remapped.'
-)
-
-
 def _with_view_option(parser: argparse.ArgumentParser) -> None:
     add_play_arguments(parser)
     add_view_option(parser, 'the played topics')
 
 
-#: The verbs of ``quadfloat bag``, in the order of its help.
-BAG_VERBS = (
-    Verb(
-        'record',
-        help=RECORD_HELP,
-        description=RECORD_DESCRIPTION,
-        add_arguments=add_record_arguments,
-        main=record_main,
-        reads_bags=True,
-    ),
-    Verb(
-        'play',
-        help=PLAY_HELP,
-        description=PLAY_DESCRIPTION,
-        add_arguments=_with_view_option,
-        main=play_main,
-        reads_bags=True,
-    ),
-    Verb(
-        'info',
-        help='storage, duration, topics, counts and QoS',
-        description='Print what a bag holds.',
-        add_arguments=add_info_arguments,
-        main=info_main,
-        reads_bags=True,
-    ),
-    Verb(
-        'reindex',
-        help='make a crashed or damaged bag complete and valid (alias: repair)',
-        description='Rebuild a bag left behind by a crash (SIGKILL, '
-        'power loss, full disk): intact messages are kept, '
-        'the metadata is rebuilt (as ros2 bag reindex). A '
-        'healthy bag is left as it is.',
-        add_arguments=add_reindex_arguments,
-        main=reindex_main,
-        reads_bags=True,
-        parser_options={'aliases': ['repair']},
-    ),
+BAG_RECORD = Verb(
+    'record',
+    help='record topics into a bag (the recorder node)',
+    description='Record every topic of the graph (in the namespace, plus /clock) or the '
+    'ones listed into a crash-safe rosbag2 bag; Ctrl-C ends it. Counts, '
+    'drops and write rate are printed at the end.',
+    add_arguments=add_record_arguments,
+    main=record_main,
+    reads_bags=True,
 )
+
+BAG_PLAY = Verb(
+    'play',
+    help='publish a bag with its original timing (the player node)',
+    description='Publish the messages of a bag with their recorded timing, QoS from the '
+    'bag, optionally faster, looped, filtered or remapped.',
+    add_arguments=_with_view_option,
+    main=play_main,
+    reads_bags=True,
+)
+
+BAG_INFO = Verb(
+    'info',
+    help='storage, duration, topics, counts and QoS',
+    description='Print what a bag holds.',
+    add_arguments=add_info_arguments,
+    main=info_main,
+    reads_bags=True,
+)
+
+BAG_REINDEX = Verb(
+    'reindex',
+    help='make a crashed or damaged bag complete and valid (alias: repair)',
+    description='Rebuild a bag left behind by a crash (SIGKILL, '
+    'power loss, full disk): intact messages are kept, '
+    'the metadata is rebuilt (as ros2 bag reindex). A '
+    'healthy bag is left as it is.',
+    add_arguments=add_reindex_arguments,
+    main=reindex_main,
+    reads_bags=True,
+    parser_options={'aliases': ['repair']},
+)
+
+#: The verbs of ``quadfloat bag``, in the order of its help.
+BAG_VERBS = (BAG_RECORD, BAG_PLAY, BAG_INFO, BAG_REINDEX)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -385,11 +379,27 @@ VERB = Verb(
 
 
 # ----------------------------------------------------------------------------- deprecated
-# The verbs before they moved under ``quadfloat bag``: the same, after a one-line notice.
-def _deprecation_notice(old: str) -> None:
-    print(
-        f"quadfloat {old}: deprecated, use `quadfloat bag {old}` (ros2 bag's flags)",
-        file=sys.stderr,
+def _deprecated(verb: Verb, add_arguments: Callable[[argparse.ArgumentParser], None]) -> Verb:
+    """``quadfloat NAME``, the bag verb before it moved under ``quadfloat bag``: the same,
+    after a one-line notice."""
+    assert verb.main is not None
+    run = verb.main
+
+    def main(args: argparse.Namespace) -> int:
+        print(
+            f'quadfloat {verb.name}: deprecated, use `quadfloat bag {verb.name}` '
+            "(ros2 bag's flags)",
+            file=sys.stderr,
+        )
+        return run(args)
+
+    return Verb(
+        verb.name,
+        help=f'deprecated: quadfloat bag {verb.name}',
+        description=f'{verb.description} Deprecated: use quadfloat bag {verb.name}.',
+        add_arguments=add_arguments,
+        main=main,
+        reads_bags=verb.reads_bags,
     )
 
 
@@ -402,29 +412,5 @@ def _legacy_record_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _legacy_record_main(args: argparse.Namespace) -> int:
-    _deprecation_notice('record')
-    return record_main(args)
-
-
-def _legacy_play_main(args: argparse.Namespace) -> int:
-    _deprecation_notice('play')
-    return play_main(args)
-
-
-RECORD_VERB = Verb(
-    'record',
-    help='deprecated: quadfloat bag record',
-    description=RECORD_DESCRIPTION + ' Deprecated: use quadfloat bag record.',
-    add_arguments=_legacy_record_arguments,
-    main=_legacy_record_main,
-    reads_bags=True,
-)
-PLAY_VERB = Verb(
-    'play',
-    help='deprecated: quadfloat bag play',
-    description=PLAY_DESCRIPTION + ' Deprecated: use quadfloat bag play.',
-    add_arguments=add_play_arguments,
-    main=_legacy_play_main,
-    reads_bags=True,
-)
+DEPRECATED_RECORD = _deprecated(BAG_RECORD, _legacy_record_arguments)
+DEPRECATED_PLAY = _deprecated(BAG_PLAY, add_play_arguments)  # without --view
