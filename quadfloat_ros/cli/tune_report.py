@@ -292,97 +292,8 @@ def _draw_tradeoff(result: TuneResult, plt: Any) -> Any:
     rise = {r.signal: r.paper_sim for r in paper.TABLE_1 if r.metric == 'rise_time_0_100_s'}
     paper_rise = {'x': rise['y'], 'y': rise['y'], 'yaw': rise['psi']}  # Table 1, sim.
     for ax, axis in zip(axes, tuning.LOOP_AXES):
-        d = result.designs[axis]
-        cands = [c for c in d.candidates if c.margins.stable and c.rise_time_s]
-        ok = [c for c in cands if c.margins.max_sensitivity <= result.target.max_sensitivity]
-        bad = [c for c in cands if c.margins.max_sensitivity > result.target.max_sensitivity]
-        ax.scatter(
-            [c.margins.phase_margin_deg for c in bad],
-            [c.rise_time_s for c in bad],
-            s=9,
-            color='0.7',
-            label=f'grid PI, Ms > {result.target.max_sensitivity:g}',
-        )
-        ax.scatter(
-            [c.margins.phase_margin_deg for c in ok],
-            [c.rise_time_s for c in ok],
-            s=12,
-            color='tab:cyan',
-            label=f'grid PI, Ms <= {result.target.max_sensitivity:g}',
-        )
-        thresholds = np.arange(5.0, max(80.0, result.target.phase_margin_deg + 5.0), 2.5)
-        front = [
-            (
-                p,
-                min(
-                    (
-                        c.rise_time_s
-                        for c in ok
-                        if c.rise_time_s is not None and c.margins.phase_margin_deg >= p
-                    ),
-                    default=math.nan,
-                ),
-            )
-            for p in thresholds
-        ]
-        ax.plot(
-            [p for p, _ in front],
-            [r for _, r in front],
-            '-',
-            color='tab:blue',
-            lw=1.4,
-            drawstyle='steps-post',
-            label=f'fastest rise with PM >= abscissa, Ms <= {result.target.max_sensitivity:g}',
-        )
-        ax.axvline(
-            result.target.phase_margin_deg,
-            color='k',
-            ls=':',
-            lw=1.0,
-            label=f'target PM {result.target.phase_margin_deg:g} deg',
-        )
-        ax.axhline(
-            paper_rise[axis],
-            color='tab:green',
-            ls='--',
-            lw=1.0,
-            label=f'Table 1 {"ψ" if axis == "yaw" else "y"} rise {paper_rise[axis]} s (paper sim)',
-        )
-        ax.plot(
-            [d.margins.phase_margin_deg],
-            [d.step.rise_time_100_s],
-            '*',
-            ms=15,
-            color='tab:blue',
-            mec='k',
-            label=f'robust design: PM {d.margins.phase_margin_deg:.1f} deg, rise '
-            f'{d.step.rise_time_100_s:.3g} s',
-        )
-        mc = result.margins('configured', axis, True)
-        if mc.stable:
-            rise_c = robustness.predict_table1(
-                result.plants[axis], *result.configured[axis], result.actuators[axis], 1.0
-            ).rise_time_0_100_s
-            ax.plot(
-                [mc.phase_margin_deg],
-                [rise_c],
-                'X',
-                ms=11,
-                color='tab:red',
-                mec='k',
-                label=f'configured gains: PM {mc.phase_margin_deg:.1f} deg, rise {_f(rise_c)} s',
-            )
-        else:
-            ax.plot(
-                [],
-                [],
-                'X',
-                ms=11,
-                color='tab:red',
-                mec='k',
-                label=f'configured gains: unstable with the delay '
-                f'(PM {mc.phase_margin_deg:.0f} deg)',
-            )
+        _draw_grid(ax, result, axis)
+        _draw_designs(ax, result, axis, paper_rise[axis])
         ax.set_yscale('log')
         ax.set_xlim(0.0, max(80.0, result.target.phase_margin_deg + 5.0))
         ax.set_xlabel(f'phase margin with motor {result.actuators[axis].describe()} (°)')
@@ -395,6 +306,105 @@ def _draw_tradeoff(result: TuneResult, plt: Any) -> Any:
         'motor delay in the loop'
     )
     return fig
+
+
+def _draw_grid(ax: Any, result: TuneResult, axis: str) -> None:
+    """The PI grid of one loop, within the target's Ms and not, and its fastest front."""
+    ms = result.target.max_sensitivity
+    cands = [c for c in result.designs[axis].candidates if c.margins.stable and c.rise_time_s]
+    ok = [c for c in cands if c.margins.max_sensitivity <= ms]
+    bad = [c for c in cands if c.margins.max_sensitivity > ms]
+    ax.scatter(
+        [c.margins.phase_margin_deg for c in bad],
+        [c.rise_time_s for c in bad],
+        s=9,
+        color='0.7',
+        label=f'grid PI, Ms > {ms:g}',
+    )
+    ax.scatter(
+        [c.margins.phase_margin_deg for c in ok],
+        [c.rise_time_s for c in ok],
+        s=12,
+        color='tab:cyan',
+        label=f'grid PI, Ms <= {ms:g}',
+    )
+    thresholds = np.arange(5.0, max(80.0, result.target.phase_margin_deg + 5.0), 2.5)
+    front = [
+        (
+            p,
+            min(
+                (
+                    c.rise_time_s
+                    for c in ok
+                    if c.rise_time_s is not None and c.margins.phase_margin_deg >= p
+                ),
+                default=math.nan,
+            ),
+        )
+        for p in thresholds
+    ]
+    ax.plot(
+        [p for p, _ in front],
+        [r for _, r in front],
+        '-',
+        color='tab:blue',
+        lw=1.4,
+        drawstyle='steps-post',
+        label=f'fastest rise with PM >= abscissa, Ms <= {ms:g}',
+    )
+
+
+def _draw_designs(ax: Any, result: TuneResult, axis: str, paper_rise_s: float) -> None:
+    """The target PM, Table 1's rise, the robust design and the configured gains."""
+    d = result.designs[axis]
+    ax.axvline(
+        result.target.phase_margin_deg,
+        color='k',
+        ls=':',
+        lw=1.0,
+        label=f'target PM {result.target.phase_margin_deg:g} deg',
+    )
+    ax.axhline(
+        paper_rise_s,
+        color='tab:green',
+        ls='--',
+        lw=1.0,
+        label=f'Table 1 {"ψ" if axis == "yaw" else "y"} rise {paper_rise_s} s (paper sim)',
+    )
+    ax.plot(
+        [d.margins.phase_margin_deg],
+        [d.step.rise_time_100_s],
+        '*',
+        ms=15,
+        color='tab:blue',
+        mec='k',
+        label=f'robust design: PM {d.margins.phase_margin_deg:.1f} deg, rise '
+        f'{d.step.rise_time_100_s:.3g} s',
+    )
+    mc = result.margins('configured', axis, True)
+    if mc.stable:
+        rise_c = robustness.predict_table1(
+            result.plants[axis], *result.configured[axis], result.actuators[axis], 1.0
+        ).rise_time_0_100_s
+        ax.plot(
+            [mc.phase_margin_deg],
+            [rise_c],
+            'X',
+            ms=11,
+            color='tab:red',
+            mec='k',
+            label=f'configured gains: PM {mc.phase_margin_deg:.1f} deg, rise {_f(rise_c)} s',
+        )
+    else:
+        ax.plot(
+            [],
+            [],
+            'X',
+            ms=11,
+            color='tab:red',
+            mec='k',
+            label=f'configured gains: unstable with the delay (PM {mc.phase_margin_deg:.0f} deg)',
+        )
 
 
 def run_tune(
