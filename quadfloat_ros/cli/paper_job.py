@@ -229,6 +229,51 @@ def _plots(
     return [plotting.save(drawn, out / f'{name}.png')[0] for name, drawn in figures]
 
 
+def _run_all(
+    runs: Sequence[str],
+    bags: Path,
+    durations: dict[str, float | None],
+    *,
+    config: Path,
+    single_process: bool,
+    timeout_s: float,
+) -> dict[str, Trajectory]:
+    """Run each scenario of ``runs`` into ``bags/NAME`` (an ``exp-`` run on the default
+    file), saying how each went; return each run's trajectory, read from its bag."""
+    trajs: dict[str, Trajectory] = {}
+    for i, name in enumerate(runs, 1):
+        _progress(f'[{i}/{len(runs)}] {name}: running the node graph (lockstep) ...')
+        scenario = name.removeprefix(EXP_PREFIX)
+        res = run_scenario(
+            scenario,
+            bags / name,
+            duration_s=durations.get(scenario),
+            config=None if name.startswith(EXP_PREFIX) else config,
+            single_process=single_process,
+            timeout_s=timeout_s,
+        )
+        trajs[name] = trajectory_from_bag(res.bag, scenario)
+        sim_s = trajs[name].t_s[-1]
+        _progress(
+            f'      {sim_s:.0f} s simulated in {res.wall_s:.1f} s wall '
+            f'({sim_s / res.wall_s:.1f}x real time); bag {res.bag}'
+        )
+    return trajs
+
+
+def _out_of_tolerance(rows: Sequence[paper.ComparisonRow], tilt_rad: float) -> list[str]:
+    """One line per metric out of tolerance, and the tilt if it reached the design limit."""
+    failed = [
+        f'{r.signal} {r.metric}: ours {r.ours:.4g}, paper {r.paper_sim} '
+        f'({r.deviation_pct:.1f} % off)'
+        for r in rows
+        if not r.passed
+    ]
+    if tilt_rad >= paper.TILT_LIMIT_RAD:
+        failed.append(f'tilt {tilt_rad:.4f} rad >= {paper.TILT_LIMIT_RAD} rad during the y step')
+    return failed
+
+
 def run_paper(
     out: Path,
     *,
@@ -274,26 +319,15 @@ def run_paper(
     config = paper_sim.paper_sim_config_file(out) if config is None else config
     runs = list(CONTROL_RUNS) + (list(VALIDATION_RUNS) if validation else [])
     runs += [f'{EXP_PREFIX}{name}' for name in CONTROL_RUNS] if experiment else []
-    durations = {'y-step': y_duration_s, 'psi-staircase': psi_duration_s}
-    trajs: dict[str, Trajectory] = {}
     t_start = time.monotonic()
-    for i, name in enumerate(runs, 1):
-        _progress(f'[{i}/{len(runs)}] {name}: running the node graph (lockstep) ...')
-        scenario = name.removeprefix(EXP_PREFIX)
-        res = run_scenario(
-            scenario,
-            bags / name,
-            duration_s=durations.get(scenario),
-            config=None if name.startswith(EXP_PREFIX) else config,
-            single_process=single_process,
-            timeout_s=timeout_s,
-        )
-        trajs[name] = trajectory_from_bag(res.bag, scenario)
-        sim_s = trajs[name].t_s[-1]
-        _progress(
-            f'      {sim_s:.0f} s simulated in {res.wall_s:.1f} s wall '
-            f'({sim_s / res.wall_s:.1f}x real time); bag {res.bag}'
-        )
+    trajs = _run_all(
+        runs,
+        bags,
+        {'y-step': y_duration_s, 'psi-staircase': psi_duration_s},
+        config=config,
+        single_process=single_process,
+        timeout_s=timeout_s,
+    )
     metrics = paper.table1_metrics(trajs['y-step'], trajs['psi-staircase'])
     exp_metrics = None
     if experiment:
@@ -314,14 +348,7 @@ def run_paper(
         f'\nwrote {out / "table1.csv"} and {len(plots)} plots in {out} '
         f'({time.monotonic() - t_start:.0f} s in all)'
     )
-    failed = [
-        f'{r.signal} {r.metric}: ours {r.ours:.4g}, paper {r.paper_sim} '
-        f'({r.deviation_pct:.1f} % off)'
-        for r in rows
-        if not r.passed
-    ]
-    if tilt >= paper.TILT_LIMIT_RAD:
-        failed.append(f'tilt {tilt:.4f} rad >= {paper.TILT_LIMIT_RAD} rad during the y step')
+    failed = _out_of_tolerance(rows, tilt)
     if failed:
         print(
             f"\nout of tolerance (+-{tolerance_pct:g} % of the paper's simulation):",
