@@ -28,7 +28,7 @@ from quadfloat_ros.cli.verb import Verb, add_verbs
 from quadfloat_ros.errors import QuadfloatError
 
 
-def test_exit_codes_are_argparse_s_and_the_shell_s():
+def test_exit_codes_match_argparse_and_the_shell():
     assert [int(c) for c in ExitCode] == [0, 1, 2, 130]
     # argparse exits 2 on a bad option: bad input reads the same whatever found it.
     with pytest.raises(SystemExit) as done:
