@@ -300,7 +300,7 @@ SAMPLE_VALUES = {
     'text': ('/qf2', ['/qf2']),
     'float': ('7.5', ['7.5']),
     'int': ('11', ['11']),
-    'path': ('/tmp/x', ['/tmp/x']),
+    'path': ('runs/x', ['runs/x']),
     'bool': ('true', ['true']),
     'negated': ('false', []),
     'port': ('9001', ['9001']),
