@@ -465,12 +465,12 @@ def test_noise_streams_stay_aligned_over_many_blocks():
     # The models draw their normals in blocks; call by call they must still be exactly
     # the draws of a generator taking 9 (IMU) or 2 (LiDAR) normals per sample, over
     # several blocks, or runs would differ from the documented stream.
-    from quadfloat_ros.model.sensors import _IMU_STREAM, _LIDAR_STREAM
+    from quadfloat_ros.model.sensors import IMU_STREAM, LIDAR_STREAM
 
     std = 1e-3
     params = dataclasses.replace(EXACT_IMU, gyro_noise_std_rad_s=std, gyro_quantum_rad_s=0.0)
     imu = ImuModel(params, seed=5)
-    ref = np.random.default_rng(np.random.SeedSequence(5, spawn_key=(_IMU_STREAM,)))
+    ref = np.random.default_rng(np.random.SeedSequence(5, spawn_key=(IMU_STREAM,)))
     for _ in range(300):
         z = ref.standard_normal(9)
         sample = imu.sample(state(), (0.0, 0.0, G), (0.0, 0.0, 0.0))
@@ -479,7 +479,7 @@ def test_noise_streams_stay_aligned_over_many_blocks():
     env = Environment(EnvironmentParams())
     exact = LidarModel(dataclasses.replace(lidar_p, noise_std_m=0.0), env, seed=7)
     noisy = LidarModel(lidar_p, env, seed=7)
-    ref = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(_LIDAR_STREAM,)))
+    ref = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(LIDAR_STREAM,)))
     for _ in range(300):
         z = ref.standard_normal(2)
         truth, got = exact.sample(state()), noisy.sample(state())

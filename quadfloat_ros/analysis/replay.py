@@ -54,11 +54,11 @@ from quadfloat_ros.analysis.series import (
     ReplayWarning,
     Series,
     StampMatch,
-    _open,
     find_namespace,
     fit_percent,
     match_by_stamp,
     nrmse,
+    open_reader,
     read_motion,
     read_series,
     zero_order_hold,
@@ -216,7 +216,7 @@ def analyze_bag(
     :raises BagError: the bag cannot be read, or lacks the setpoint or every response.
     :raises ReplayError: see :func:`analyze_steps`.
     """
-    reader, owned = _open(bag)
+    reader, owned = open_reader(bag)
     try:
         names = list(reader.topics)
         ns = find_namespace(names, TOPICS['setpoint'], namespace)

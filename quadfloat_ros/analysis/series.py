@@ -397,7 +397,7 @@ def zero_order_hold(
     return np.asarray(values, dtype=np.float64)[np.clip(idx, 0, None)]
 
 
-def _open(path_or_reader: PathLike | BagReader) -> tuple[BagReader, bool]:
+def open_reader(path_or_reader: PathLike | BagReader) -> tuple[BagReader, bool]:
     if isinstance(path_or_reader, BagReader):
         return path_or_reader, False
     return open_bag(Path(path_or_reader)), True

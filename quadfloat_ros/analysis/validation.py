@@ -31,9 +31,9 @@ from quadfloat_ros.analysis.series import (
     PathLike,
     ReplayError,
     Series,
-    _open,
     fit_percent,
     nrmse,
+    open_reader,
     read_motion,
 )
 from quadfloat_ros.bag import BagReader
@@ -389,7 +389,7 @@ def validate_bag(
     :raises BagError: the bag cannot be read, or lacks ``motors/thrust_cmd``.
     :raises ReplayError: see :func:`validate_model`.
     """
-    reader, owned = _open(bag)
+    reader, owned = open_reader(bag)
     try:
         motion = read_motion(reader, namespace=namespace)
         return validate_model(

@@ -29,7 +29,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from quadfloat_ros.control.controllers import ACHIEVED_TOLERANCE_FRACTION, PIGains, _gains
+from quadfloat_ros.control.controllers import ACHIEVED_TOLERANCE_FRACTION, PIGains, pi_gains
 from quadfloat_ros.params.schema import ControllerParams
 from quadfloat_ros.sim.schedule import NS_PER_S
 
@@ -104,7 +104,7 @@ class BatchControlLoop:
 
     def __init__(self, params: ControllerParams, n: int) -> None:
         self._params = params
-        self._gains = _gains(params)
+        self._gains = pi_gains(params)
         self._x, self._y, self._yaw = BatchPIState(n), BatchPIState(n), BatchPIState(n)
         self._last_t_ns: int | None = None
         # The newest measured LiDAR position of each vehicle and its stamp.

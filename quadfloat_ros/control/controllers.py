@@ -51,7 +51,7 @@ from quadfloat_ros.control.pi import (
     ControlError,
     PIGains,
     PIState,
-    _finite,
+    finite_float,
     pi_reset,
     pi_retune,
     pi_step,
@@ -118,9 +118,9 @@ def _triple(
     if len(values) != 3:
         raise ControlError(f'{name} = {values!r}: must have 3 elements ({", ".join(fields)})')
     return (
-        _finite(f'{name}.{fields[0]}', values[0]),
-        _finite(f'{name}.{fields[1]}', values[1]),
-        _finite(f'{name}.{fields[2]}', values[2]),
+        finite_float(f'{name}.{fields[0]}', values[0]),
+        finite_float(f'{name}.{fields[1]}', values[1]),
+        finite_float(f'{name}.{fields[2]}', values[2]),
     )
 
 
@@ -142,7 +142,7 @@ def tracking_errors(
     return c * ex_w + s * ey_w, -s * ex_w + c * ey_w, wrap_angle(psi_d - psi)
 
 
-def _gains(params: ControllerParams) -> tuple[PIGains, PIGains, PIGains]:
+def pi_gains(params: ControllerParams) -> tuple[PIGains, PIGains, PIGains]:
     tilt = params.torque_limit_roll_pitch_n_m
     return (
         PIGains(params.kp_x, params.ki_x, tilt),
@@ -165,7 +165,7 @@ class PoseController:
         if not isinstance(params, ControllerParams):
             raise ControlError(f'params = {params!r}: must be a ControllerParams')
         self._params = params
-        self._gains = _gains(params)
+        self._gains = pi_gains(params)
         self._state = state if state is not None else PoseControllerState()
 
     @property
@@ -205,7 +205,7 @@ class PoseController:
         got_x = got_y = got_yaw = None
         if achieved_wrench is not None:
             _, tau_phi, tau_theta, tau_psi = (
-                _finite('achieved_wrench.' + n, v)
+                finite_float('achieved_wrench.' + n, v)
                 for n, v in zip(
                     ('thrust_n', 'tau_phi_n_m', 'tau_theta_n_m', 'tau_psi_n_m'),
                     _four(achieved_wrench),
@@ -255,7 +255,7 @@ class PoseController:
             merged = dataclasses.asdict(self._params)
             merged.update(params)
             new_params = build_section(ControllerParams, merged, 'controller')
-        new_gains = _gains(new_params)
+        new_gains = pi_gains(new_params)
         s = self._state
         ex, ey, epsi = s.last_error
         carried = PoseControllerState(

@@ -99,8 +99,8 @@ from quadfloat_ros.control.identify_result import (
     ParameterEstimate,
     PathLike,
     SignalResidual,
-    _apply,
-    _value,
+    parameter_value,
+    with_values,
 )
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
@@ -189,7 +189,7 @@ def _residuals(
     config: Config, values: Mapping[str, float], experiments: Sequence[Experiment]
 ) -> FloatArray:
     try:
-        cfg, gain = _apply(config, values)
+        cfg, gain = with_values(config, values)
     except ValueError:  # ConfigError: a value the schema refuses
         return np.full(sum(s.measured.size for e in experiments for s in e.signals), 1e3)
     parts = []
@@ -390,8 +390,8 @@ def _fits(
     experiments: Sequence[Experiment],
     sigma: FloatArray,
 ) -> tuple[SignalResidual, ...]:
-    cb, gb = _apply(config, before)
-    ca, ga = _apply(config, after)
+    cb, gb = with_values(config, before)
+    ca, ga = with_values(config, after)
     out: list[SignalResidual] = []
     for e in experiments:
         for s, pb, pa in zip(e.signals, _predictions(cb, gb, e), _predictions(ca, ga, e)):
@@ -458,7 +458,7 @@ def identify(
         raise IdentifyError(f'unknown parameter {unknown[0]!r} (known: {", ".join(PARAMETERS)})')
     if len(set(names)) != len(names) or not names:
         raise IdentifyError(f'parameters {names}: need at least one, each once')
-    start = {n: _value(config, n) for n in names}
+    start = {n: parameter_value(config, n) for n in names}
     if zero := [n for n in names if not (start[n] > 0.0 or (n == DELAY and start[n] == 0.0))]:
         raise IdentifyError(
             f'{zero[0]} is configured as {start[zero[0]]}: a fit needs a '

@@ -92,7 +92,7 @@ class IdentifyError(ReplayError):
     """The runs cannot identify what was asked (no commands, unknown parameter...)."""
 
 
-def _value(config: Config, name: str) -> float:
+def parameter_value(config: Config, name: str) -> float:
     key, index, _ = PARAMETERS[name]
     if key is None:
         return 1.0
@@ -100,7 +100,7 @@ def _value(config: Config, name: str) -> float:
     return float(v[index] if index is not None else v)
 
 
-def _apply(config: Config, values: Mapping[str, float]) -> tuple[Config, float]:
+def with_values(config: Config, values: Mapping[str, float]) -> tuple[Config, float]:
     """Return the configuration with ``values`` set, and the thrust gain."""
     changes: dict[str, Any] = {}
     damping = list(config.vehicle.damping_linear)
@@ -235,7 +235,7 @@ class IdentificationResult:
             for p in self.estimates
             if p.identifiable and PARAMETERS[p.name][0] is not None
         }
-        cfg, _ = _apply(self.base, values)
+        cfg, _ = with_values(self.base, values)
         out: dict[str, Any] = {}
         for name in values:
             key = PARAMETERS[name][0]

@@ -31,7 +31,7 @@ _MAX_STEP_SAMPLES = 100001
 # --------------------------------------------------------------------------------------
 
 
-def _loop_polys(plant: LinearPlant, kp: float, ki: float) -> tuple[np.ndarray, np.ndarray]:
+def loop_polynomials(plant: LinearPlant, kp: float, ki: float) -> tuple[np.ndarray, np.ndarray]:
     """L(s) = A(s) / B(s) with A = (kp s + ki) num, B = s den."""
     a = np.polymul([kp, ki], plant.num)
     b = np.polymul([1.0, 0.0], plant.den)
@@ -68,7 +68,7 @@ def loop_margins(
         crossings, reported with its crossover; the gain margin is the smallest factor
         over the -180 deg crossings (inf and nan when there is none).
     """
-    a, b = _loop_polys(plant, kp, ki)
+    a, b = loop_polynomials(plant, kp, ki)
     # |A(jw)|^2 = |B(jw)|^2  <=>  A(s)A(-s) - B(s)B(-s) = 0 at s = jw (even in w).
     energy: np.ndarray = np.polysub(np.polymul(a, _mirror(a)), np.polymul(b, _mirror(b)))
     crossings = _positive_real_roots_in_w(energy, 'real')
@@ -219,7 +219,7 @@ def closed_loop_step(
     :return: ``(t, y)``.
     :raises DesignError: when the closed loop is unstable.
     """
-    a, b = _loop_polys(plant, kp, ki)
+    a, b = loop_polynomials(plant, kp, ki)
     den = np.polyadd(a, b)
     poles = np.roots(den)
     if np.any(poles.real >= 0.0):

@@ -21,9 +21,9 @@ from scipy import optimize
 
 from quadfloat_ros.control.loop_analysis import (
     DesignStep,
-    _loop_polys,
     closed_loop_step,
     loop_margins,
+    loop_polynomials,
     step_metrics,
 )
 from quadfloat_ros.control.plants import DesignError, LinearPlant
@@ -233,7 +233,7 @@ def _analyse(
     adjustment: str,
 ) -> PIDesign:
     gm, pm, wpc, wgc, _ = loop_margins(plant, kp, ki)
-    a, b = _loop_polys(plant, kp, ki)
+    a, b = loop_polynomials(plant, kp, ki)
     poles = tuple(complex(p) for p in np.roots(np.polyadd(a, b)))
     stable = all(p.real < 0.0 for p in poles)
     metrics = None

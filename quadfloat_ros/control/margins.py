@@ -20,6 +20,7 @@ import numpy as np
 from scipy import optimize
 
 from quadfloat_ros.control import tuning
+from quadfloat_ros.control.loop_analysis import loop_polynomials
 from quadfloat_ros.control.tuning import ActuatorModel, LinearPlant
 
 #: Frequencies the margins are searched over (rad/s): below the slowest PI corner of the
@@ -168,15 +169,11 @@ def loop_response(
     return response
 
 
-def _loop_polys(plant: LinearPlant, kp: float, ki: float) -> tuple[np.ndarray, np.ndarray]:
-    return np.polymul([kp, ki], plant.num), np.polymul([1.0, 0.0], plant.den)
-
-
 def closed_loop_stable(
     plant: LinearPlant, kp: float, ki: float, actuator: ActuatorModel | None = None
 ) -> bool:
     """Roots of ``den + num`` of the rational loop (delay as Pade) all in Re < 0."""
-    a, b = _loop_polys(tuning.with_actuator(plant, actuator), kp, ki)
+    a, b = loop_polynomials(tuning.with_actuator(plant, actuator), kp, ki)
     return bool(np.all(np.roots(np.polyadd(a, b)).real < 0.0))
 
 
@@ -220,7 +217,7 @@ def python_control_margins(
     import control  # only here: the rest of the module is numpy / scipy
 
     w = FREQUENCY_GRID_RAD_S if w is None else np.asarray(w, dtype=float)
-    a, b = _loop_polys(tuning.with_actuator(plant, actuator), kp, ki)
+    a, b = loop_polynomials(tuning.with_actuator(plant, actuator), kp, ki)
     loop = control.tf(a, b)
     gms, pms, sms, wpcs, wgcs, _ = control.stability_margins(loop, returnall=True)
     gms, pms = np.atleast_1d(gms), np.atleast_1d(pms)

@@ -24,7 +24,7 @@ class ControlError(ValueError):
     """A gain, an input or a time step the controller cannot use; the message names it."""
 
 
-def _finite(name: str, value: Any) -> float:
+def finite_float(name: str, value: Any) -> float:
     """Return ``value`` as a float, or raise :class:`ControlError` naming ``name``."""
     if isinstance(value, (str, bytes)):  # float('1') would quietly accept text
         raise ControlError(f'{name} = {value!r}: must be a number')
@@ -62,7 +62,7 @@ class PIGains:
 
     def __post_init__(self) -> None:
         for name in ('kp', 'ki', 'limit'):
-            value = _finite(f'PIGains.{name}', getattr(self, name))
+            value = finite_float(f'PIGains.{name}', getattr(self, name))
             # Signs are the controller's business (see PoseController); a negative gain
             # here would silently flip a loop.
             if value < 0.0 or (name == 'limit' and value == 0.0):
@@ -108,8 +108,8 @@ def pi_step(
     :return: ``(output, new_state)``.
     :raises ControlError: on a non-finite error/achieved or a non-positive dt.
     """
-    e = _finite('error', error)
-    step = _finite('dt', dt)
+    e = finite_float('error', error)
+    step = finite_float('dt', dt)
     if step <= 0.0:
         raise ControlError(f'dt = {dt!r}: must be > 0 s')
     request = gains.kp * e + state.integral
@@ -117,7 +117,7 @@ def pi_step(
     limited_high = request > gains.limit
     limited_low = request < -gains.limit
     if achieved is not None:
-        got = _finite('achieved', achieved)
+        got = finite_float('achieved', achieved)
         tolerance = ACHIEVED_TOLERANCE_FRACTION * gains.limit
         limited_high = limited_high or got < state.last_output - tolerance
         limited_low = limited_low or got > state.last_output + tolerance
@@ -140,7 +140,7 @@ def pi_reset(gains: PIGains, output_to_hold: float | None = None) -> PIState:
     """
     if output_to_hold is None:
         return PIState()
-    held = _clip(_finite('output_to_hold', output_to_hold), gains.limit)
+    held = _clip(finite_float('output_to_hold', output_to_hold), gains.limit)
     return PIState(integral=held, last_output=held)
 
 
@@ -160,7 +160,7 @@ def pi_retune(old: PIGains, new: PIGains, state: PIState, error: float) -> PISta
     :return: the state to use with ``new``.
     :raises ControlError: on a non-finite error.
     """
-    e = _finite('error', error)
+    e = finite_float('error', error)
     if new.ki == 0.0:
         return PIState(integral=0.0, last_output=_clip(state.last_output, new.limit))
     integral = _clip(old.kp * e + state.integral - new.kp * e, new.limit)

@@ -52,10 +52,10 @@ import math
 import numpy as np
 
 from quadfloat_ros.control import tuning
+from quadfloat_ros.control.loop_analysis import loop_polynomials
 from quadfloat_ros.control.margins import (
     FREQUENCY_GRID_RAD_S,
     LoopMargins,
-    _loop_polys,
     closed_loop_stable,
     frequency_margins,
     loop_margins,
@@ -273,7 +273,7 @@ def _step(
     samples: int | None = None,
 ) -> tuning.DesignStep:
     t, y = tuning.closed_loop_step(plant, kp, ki, t_end_s=t_end_s, samples=samples)
-    a, b = _loop_polys(plant, kp, ki)
+    a, b = loop_polynomials(plant, kp, ki)
     final = float(np.polyval(a, 0.0) / np.polyval(np.polyadd(a, b), 0.0))
     return tuning.step_metrics(t, y, final)
 

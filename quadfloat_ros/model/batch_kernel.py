@@ -29,8 +29,8 @@ from quadfloat_ros.model.plant_constants import (
     STATE_SIZE,
     WRENCH_SIZE,
     FloatArray,
-    _Coefficients,
-    _Walls,
+    PlantCoefficients,
+    WallConstants,
 )
 
 # Rows of the batch scratch array (each a length-N vector).
@@ -59,10 +59,10 @@ class _Stage:
         self.z3 = np.broadcast_to(buf[IZ], (3, n))
 
 
-class _Workspace:
+class BatchWorkspace:
     """Preallocated buffers and views of the batch kernel for N vehicles."""
 
-    def __init__(self, c: _Coefficients, n: int, walls: _Walls | None = None) -> None:
+    def __init__(self, c: PlantCoefficients, n: int, walls: WallConstants | None = None) -> None:
         self.n = n
 
         def block(values: Sequence[float]) -> FloatArray:
@@ -109,7 +109,7 @@ class _Workspace:
         self.wall_centre = block((walls.cx, walls.cy) if walls is not None else (0.0, 0.0))
 
 
-class _BatchKernel:
+class BatchKernel:
     """RK4 over N vehicles at once, one row per state variable.
 
     At N ~ 1000 a numpy call costs about as much in overhead as in arithmetic, so:
@@ -119,11 +119,11 @@ class _BatchKernel:
     The order of operations is the scalar kernel's, so both agree to rounding.
     """
 
-    def __init__(self, c: _Coefficients, walls: _Walls | None = None) -> None:
+    def __init__(self, c: PlantCoefficients, walls: WallConstants | None = None) -> None:
         self._c = c
         self._walls = walls
         self._lock = threading.Lock()
-        self._cached: _Workspace | None = None
+        self._cached: BatchWorkspace | None = None
 
     def step(
         self,
@@ -143,7 +143,7 @@ class _BatchKernel:
         try:
             ws = self._cached if owned else None
             if ws is None or ws.n != n:
-                ws = _Workspace(self._c, n, self._walls)
+                ws = BatchWorkspace(self._c, n, self._walls)
                 if owned:
                     self._cached = ws
             return self._step(ws, states, wrenches, dt, current)
@@ -153,7 +153,7 @@ class _BatchKernel:
 
     def _step(
         self,
-        ws: _Workspace,
+        ws: BatchWorkspace,
         states: FloatArray,
         wrenches: FloatArray,
         dt: float,
@@ -194,7 +194,7 @@ class _BatchKernel:
         acc += x
         return np.ascontiguousarray(acc.T)
 
-    def _stage(self, ws: _Workspace, st: _Stage) -> None:
+    def _stage(self, ws: BatchWorkspace, st: _Stage) -> None:
         """Write the accelerations at the stage state ``st`` into its rows 12-17."""
         c = self._c
         mul = np.multiply
@@ -312,7 +312,7 @@ class _BatchKernel:
         psdd += sd
         psdd *= ic
 
-    def _near_wall(self, ws: _Workspace, x: FloatArray, dt: float) -> bool:
+    def _near_wall(self, ws: BatchWorkspace, x: FloatArray, dt: float) -> bool:
         """Whether any vehicle may touch the wall in this step (a safe over-estimate).
 
         The scalar kernel's reach with ``|vx| + |vy|`` bounded by twice the largest

@@ -68,7 +68,7 @@ from typing import Any
 
 import numpy as np
 
-from quadfloat_ros.model.batch_kernel import _BatchKernel
+from quadfloat_ros.model.batch_kernel import BatchKernel
 
 # R (eq. rotation_matrix) and W (eq. transformation_matrix_euler) are the shared ones;
 # re-exported here because the model is written in their terms.
@@ -95,15 +95,15 @@ from quadfloat_ros.model.plant_constants import (
     ModelInputError,
     Vector,
     WrenchInput,
-    _check_dt,
-    _check_finite,
-    _check_finite_array,
-    _coefficients,
-    _contact_kernel,
-    _floats,
-    _walls,
+    check_dt,
+    check_finite,
+    check_finite_array,
+    contact_kernel,
+    float_list,
+    plant_coefficients,
+    wall_constants,
 )
-from quadfloat_ros.model.scalar_kernel import _scalar_kernels
+from quadfloat_ros.model.scalar_kernel import scalar_kernels
 from quadfloat_ros.params.schema import EnvironmentParams, VehicleParams
 
 __all__ = [
@@ -149,11 +149,11 @@ class PlantModel:
             ``wall_contact`` off): open water, no walls.
         """
         self._vehicle = vehicle
-        self._c = _coefficients(vehicle)
-        self._walls = _walls(vehicle, environment)
-        self._accel, self._rk4 = _scalar_kernels(self._c, self._walls)
-        self._push = _contact_kernel(self._walls) if self._walls is not None else None
-        self._batch = _BatchKernel(self._c, self._walls)
+        self._c = plant_coefficients(vehicle)
+        self._walls = wall_constants(vehicle, environment)
+        self._accel, self._rk4 = scalar_kernels(self._c, self._walls)
+        self._push = contact_kernel(self._walls) if self._walls is not None else None
+        self._batch = BatchKernel(self._c, self._walls)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -240,7 +240,7 @@ class PlantModel:
         return s
 
     def _scaled_wrench(self, wrench: Any) -> list[float]:
-        t, tx, ty, tz = _floats(wrench, WRENCH_SIZE, 'wrench')
+        t, tx, ty, tz = float_list(wrench, WRENCH_SIZE, 'wrench')
         ix, iy, iz = self._c.inv_inertia
         return [t * self._c.inv_m, tx * ix, ty * iy, tz * iz]
 
@@ -255,10 +255,10 @@ class PlantModel:
         :return: new array of shape (12,).
         :raises ModelInputError: on a wrong shape.
         """
-        s = _floats(state, STATE_SIZE, 'state')
+        s = float_list(state, STATE_SIZE, 'state')
         rel = s[IZ:]
         if current is not None:
-            cx, cy = _floats(current, 2, 'current')
+            cx, cy = float_list(current, 2, 'current')
             rel[IVX - IZ] -= cx
             rel[IVY - IZ] -= cy
         acc = list(self._accel(*rel, *self._scaled_wrench(wrench)))
@@ -283,24 +283,24 @@ class PlantModel:
         :return: the new state, a new array of shape (12,).
         :raises ModelInputError: on a wrong shape, a non-finite element or a bad step.
         """
-        s = _floats(state, STATE_SIZE, 'state')
-        w = _floats(wrench, WRENCH_SIZE, 'wrench')
+        s = float_list(state, STATE_SIZE, 'state')
+        w = float_list(wrench, WRENCH_SIZE, 'wrench')
         # One sum is non-finite if any element is (cheaper than testing each).
         if not (0.0 < dt_s < math.inf and math.isfinite(sum(s) + sum(w))):
-            _check_dt(dt_s)
-            _check_finite(s, STATE_NAMES, 'state')
-            _check_finite(w, WRENCH_NAMES, 'wrench')
+            check_dt(dt_s)
+            check_finite(s, STATE_NAMES, 'state')
+            check_finite(w, WRENCH_NAMES, 'wrench')
         if current is None:
             return np.array(self._rk4(*s, *w, dt_s))
         # The simulator passes a tuple of two floats each step (no numpy round trip).
         if type(current) is tuple and len(current) == 2:
             cx, cy = current
             if not (type(cx) is float and type(cy) is float):
-                cx, cy = _floats(current, 2, 'current')
+                cx, cy = float_list(current, 2, 'current')
         else:
-            cx, cy = _floats(current, 2, 'current')
+            cx, cy = float_list(current, 2, 'current')
         if not math.isfinite(cx + cy):
-            _check_finite((cx, cy), ('v_cx', 'v_cy'), 'current')
+            check_finite((cx, cy), ('v_cx', 'v_cy'), 'current')
         return np.array(self._rk4(*s, *w, dt_s, cx, cy))
 
     def simulate(
@@ -316,24 +316,24 @@ class PlantModel:
         :return: array (n_steps + 1, 12); row 0 is the initial state.
         :raises ModelInputError: on a wrong shape, step or count.
         """
-        dt = _check_dt(dt_s)
+        dt = check_dt(dt_s)
         if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
             raise ModelInputError(f'n_steps = {n_steps!r}: must be an integer >= 0')
         n = int(n_steps)
-        s = tuple(_floats(state, STATE_SIZE, 'state'))
-        _check_finite(s, STATE_NAMES, 'state')
+        s = tuple(float_list(state, STATE_SIZE, 'state'))
+        check_finite(s, STATE_NAMES, 'state')
         rows: list[tuple[float, ...]] = [s]
         rk4 = self._rk4
         append = rows.append
         if callable(wrench):
             for k in range(n):
-                w = _floats(wrench(k * dt, np.array(s)), WRENCH_SIZE, 'wrench')
-                _check_finite(w, WRENCH_NAMES, f'wrench at step {k}')
+                w = float_list(wrench(k * dt, np.array(s)), WRENCH_SIZE, 'wrench')
+                check_finite(w, WRENCH_NAMES, f'wrench at step {k}')
                 s = rk4(*s, *w, dt)
                 append(s)
         else:
             arr = np.asarray(wrench, dtype=np.float64)
-            _check_finite_array(arr, WRENCH_NAMES, 'wrench')
+            check_finite_array(arr, WRENCH_NAMES, 'wrench')
             if arr.shape == (WRENCH_SIZE,):
                 w = arr.tolist()
                 for _ in range(n):
@@ -355,7 +355,7 @@ class PlantModel:
         :param state: shape (12,).
         :return: rates about base_link x, y, z (eq. generalized_relationship).
         """
-        s = _floats(state, STATE_SIZE, 'state')
+        s = float_list(state, STATE_SIZE, 'state')
         phi, theta = s[IPHI], s[ITHETA]
         dphi, dtheta, dpsi = s[IPHIDOT:]
         sphi, cphi = math.sin(phi), math.cos(phi)
@@ -376,10 +376,10 @@ class PlantModel:
         :param current: the water's odom velocity acting now, m/s (None: still water).
         :return: shape (3,) in m/s^2; ``(0, 0, g)`` at rest.
         """
-        s = _floats(state, STATE_SIZE, 'state')
+        s = float_list(state, STATE_SIZE, 'state')
         rel = s[IZ:]
         if current is not None:  # the damping of the velocity relative to the water
-            cx, cy = _floats(current, 2, 'current')
+            cx, cy = float_list(current, 2, 'current')
             rel[IVX - IZ] -= cx
             rel[IVY - IZ] -= cy
         ax, ay, az = self._accel(*rel, *self._scaled_wrench(wrench))[:3]
@@ -406,7 +406,7 @@ class PlantModel:
         :return: new array of shape (N, 12).
         :raises ModelInputError: on a wrong shape or step.
         """
-        dt = _check_dt(dt_s)
+        dt = check_dt(dt_s)
         xs = np.asarray(states, dtype=np.float64)
         if xs.ndim != 2 or xs.shape[1] != STATE_SIZE:
             raise ModelInputError(f'states has shape {xs.shape}: must be (N, 12)')
@@ -420,8 +420,8 @@ class PlantModel:
             return np.empty((0, STATE_SIZE))
         # One sum is non-finite if any element is (two calls instead of eight).
         if not math.isfinite(float(xs.sum()) + float(us.sum())):
-            _check_finite_array(xs, STATE_NAMES, 'states')
-            _check_finite_array(us, WRENCH_NAMES, 'wrenches')
+            check_finite_array(xs, STATE_NAMES, 'states')
+            check_finite_array(us, WRENCH_NAMES, 'wrenches')
         cs: FloatArray | None = None
         if current is not None:
             cs = np.asarray(current, dtype=np.float64)
@@ -429,5 +429,5 @@ class PlantModel:
                 cs = np.broadcast_to(cs, (n, 2))
             if cs.shape != (n, 2):
                 raise ModelInputError(f'current has shape {cs.shape}: must be ({n}, 2) or (2,)')
-            _check_finite_array(cs, ('v_cx', 'v_cy'), 'current')
+            check_finite_array(cs, ('v_cx', 'v_cy'), 'current')
         return self._batch.step(xs, us, dt, cs)

@@ -42,10 +42,10 @@ _F64 = np.dtype(np.float64)
 
 # Intersections closer than this along the ray are ignored: a ray that starts exactly
 # on a surface must not hit that surface at t = 0 (1 nm, far below any sensor LSB).
-_T_MIN_M = 1e-9
+T_MIN_M = 1e-9
 # A ray whose component in the plane of a circular section is below this (per unit
 # length) runs parallel to the wall and never meets it.
-_PARALLEL_EPS = 1e-12
+PARALLEL_EPS = 1e-12
 
 #: Names of the surfaces a ray can hit ('none': nothing, distance is inf).
 SURFACES = ('wall', 'water', 'floor', 'none')
@@ -129,7 +129,7 @@ def _circle_roots(p: float, q: float, dp: float, dq: float, radius: float) -> tu
         the circle's axis).
     """
     a = dp * dp + dq * dq
-    if a < _PARALLEL_EPS:
+    if a < PARALLEL_EPS:
         return ()
     half_b = p * dp + q * dq
     c = p * p + q * q - radius * radius
@@ -222,7 +222,7 @@ class Environment:
         else:
             roots = _circle_roots(oy - self.centre_y_m, oz - self.axis_z_m, dy, dz, self.radius_m)
         for t in roots:
-            if t <= _T_MIN_M:
+            if t <= T_MIN_M:
                 continue
             z = oz + t * dz
             # A pool ray above the wall top (or below the floor) passes the wall.
@@ -238,7 +238,7 @@ class Environment:
         if dz >= 0.0 or oz <= z_plane:
             return math.inf
         t = (oz - z_plane) / -dz
-        if t <= _T_MIN_M or not self._on_water(ox + t * dx, oy + t * dy):
+        if t <= T_MIN_M or not self._on_water(ox + t * dx, oy + t * dy):
             return math.inf
         return t
 

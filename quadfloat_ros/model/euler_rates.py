@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from quadfloat_ros.model.geometry import FloatArray, GeometryError, _components
+from quadfloat_ros.model.geometry import FloatArray, GeometryError, finite_components
 
 __all__ = [
     'GimbalLockError',
@@ -58,8 +58,8 @@ def body_rates_from_euler_rates(eta: Sequence[float], eta_dot: ArrayLike) -> Flo
     :return: ``omega_b`` (3,) in rad/s, resolved in ``base_link``.
     :raises GeometryError: on wrong shapes.
     """
-    phi, theta, _ = _components(eta, 3, 'eta')
-    dphi, dtheta, dpsi = _components(eta_dot, 3, 'eta_dot')
+    phi, theta, _ = finite_components(eta, 3, 'eta')
+    dphi, dtheta, dpsi = finite_components(eta_dot, 3, 'eta_dot')
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     # W (euler_rate_matrix) times eta_dot, written out.
@@ -77,8 +77,8 @@ def euler_rates_from_body_rates(eta: Sequence[float], omega_b: ArrayLike) -> Flo
     :raises GimbalLockError: if ``cos(theta)`` is (numerically) zero.
     :raises GeometryError: on wrong shapes.
     """
-    phi, theta, _ = _components(eta, 3, 'eta')
-    p, q, r = _components(omega_b, 3, 'omega_b')
+    phi, theta, _ = finite_components(eta, 3, 'eta')
+    p, q, r = finite_components(omega_b, 3, 'omega_b')
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     if abs(ct) < _GIMBAL_COS_EPS:

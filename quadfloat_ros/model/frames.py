@@ -37,9 +37,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from quadfloat_ros.model.geometry import (
-    _normalized_flat,
-    _quaternion_from_euler_flat,
-    _rotation_from_quaternion_flat,
+    normalized_flat,
+    quaternion_from_euler_flat,
+    rotation_from_quaternion_flat,
 )
 from quadfloat_ros.params.schema import ImuParams, LidarParams
 
@@ -147,7 +147,7 @@ def odom_to_base(
         frame_id(ODOM, prefix),
         frame_id(BASE_LINK, prefix),
         (x, y, z),
-        (q[0], q[1], q[2], q[3]) if unit else _normalized_flat(*q),
+        (q[0], q[1], q[2], q[3]) if unit else normalized_flat(*q),
     )
 
 
@@ -163,7 +163,7 @@ def odom_to_base_from_state(state: ArrayLike, prefix: str = '') -> Transform:
     except (TypeError, ValueError):
         raise FrameError(f'state = {state!r}: must be numbers') from None
     x, y, z, phi, theta, psi = _finite(values, 6, 'state[:6]')
-    return odom_to_base((x, y, z), _quaternion_from_euler_flat(phi, theta, psi), prefix)
+    return odom_to_base((x, y, z), quaternion_from_euler_flat(phi, theta, psi), prefix)
 
 
 def static_transforms(imu: ImuParams, lidar: LidarParams, prefix: str = '') -> list[Transform]:
@@ -180,7 +180,7 @@ def static_transforms(imu: ImuParams, lidar: LidarParams, prefix: str = '') -> l
     half = 0.5 * LIDAR_LEFT_YAW_RAD
     return [
         Transform(
-            base, frame_id(imu.frame_id, prefix), IMU_POSITION_M, _quaternion_from_euler_flat(*rpy)
+            base, frame_id(imu.frame_id, prefix), IMU_POSITION_M, quaternion_from_euler_flat(*rpy)
         ),
         Transform(
             base,
@@ -217,7 +217,7 @@ def compose(first: Transform, second: Transform) -> Transform:
         raise FrameError(
             f'cannot chain {first.parent} -> {first.child} with {second.parent} -> {second.child}'
         )
-    r = _rotation_from_quaternion_flat(*first.rotation)
+    r = rotation_from_quaternion_flat(*first.rotation)
     sx, sy, sz = second.translation
     tx, ty, tz = first.translation
     translation = (
@@ -229,5 +229,5 @@ def compose(first: Transform, second: Transform) -> Transform:
         first.parent,
         second.child,
         translation,
-        _normalized_flat(*_quat_multiply(first.rotation, second.rotation)),
+        normalized_flat(*_quat_multiply(first.rotation, second.rotation)),
     )

@@ -63,7 +63,7 @@ class GeometryError(ValueError):
 
 
 _F64 = np.dtype(np.float64)
-# Element types taken as they are on the fast path of :func:`_components`; anything else
+# Element types taken as they are on the fast path of :func:`finite_components`; anything else
 # (bool, strings, numpy integers, nested sequences) goes through numpy, as it always did.
 _PLAIN_NUMBERS = (float, int, np.float64)
 
@@ -78,7 +78,7 @@ def _vector(value: ArrayLike, length: int, name: str) -> FloatArray:
     return arr
 
 
-def _components(
+def finite_components(
     value: ArrayLike,
     length: int,
     name: str,
@@ -152,11 +152,11 @@ def rotation_matrix(phi: float, theta: float, psi: float) -> FloatArray:
     :param psi: yaw in rad.
     :return: 3x3 rotation matrix; ``v_world = R @ v_body``.
     """
-    r = _rotation_flat(phi, theta, psi)
+    r = rotation_flat(phi, theta, psi)
     return np.array([r[0:3], r[3:6], r[6:9]])
 
 
-def _rotation_flat(phi: float, theta: float, psi: float) -> tuple[float, ...]:
+def rotation_flat(phi: float, theta: float, psi: float) -> tuple[float, ...]:
     """Entries of :func:`rotation_matrix`, row-major, as 9 Python floats."""
     cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
     return rotation_entries(cf, sf, ct, st, math.cos(psi), math.sin(psi))
@@ -179,7 +179,7 @@ def rotation_entries(cf: Any, sf: Any, ct: Any, st: Any, cp: Any, sp: Any) -> tu
     )
 
 
-def _matmul_flat(a: Sequence[float], b: Sequence[float]) -> tuple[float, ...]:
+def matmul_flat(a: Sequence[float], b: Sequence[float]) -> tuple[float, ...]:
     """Product of two row-major 3x3 matrices given as 9-sequences."""
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
     b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
@@ -196,7 +196,7 @@ def _matmul_flat(a: Sequence[float], b: Sequence[float]) -> tuple[float, ...]:
     )
 
 
-def _transpose_flat(a: Sequence[float]) -> tuple[float, ...]:
+def transpose_flat(a: Sequence[float]) -> tuple[float, ...]:
     """Transpose of a row-major 3x3 matrix given as a 9-sequence."""
     return (a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8])
 
@@ -247,12 +247,12 @@ def euler_from_rotation_matrix(
     :raises GeometryError: if ``matrix`` is not a 3x3 rotation.
     """
     if check:
-        return _euler_from_flat(_rotation_flat_checked(matrix, 'rotation matrix'))
+        return euler_from_flat(_rotation_flat_checked(matrix, 'rotation matrix'))
     rows = np.asarray(matrix, dtype=float).tolist()
-    return _euler_from_flat((*rows[0], *rows[1], *rows[2]))
+    return euler_from_flat((*rows[0], *rows[1], *rows[2]))
 
 
-def _euler_from_flat(r: Sequence[float]) -> tuple[float, float, float]:
+def euler_from_flat(r: Sequence[float]) -> tuple[float, float, float]:
     """:func:`euler_from_rotation_matrix` of a row-major 9-sequence (no check)."""
     # R[2,0] = -sin(theta); clip guards against |.| slightly above 1 from rounding
     # (written as comparisons so that NaN passes through, as numpy.clip lets it).
@@ -280,11 +280,11 @@ def normalize_quaternion(q: ArrayLike) -> FloatArray:
     :return: new unit quaternion with a non-negative scalar part.
     :raises GeometryError: on a wrong shape, non-finite values or zero norm.
     """
-    x, y, z, w = _components(q, 4, 'quaternion (x, y, z, w)')
-    return np.array(_normalized_flat(x, y, z, w))
+    x, y, z, w = finite_components(q, 4, 'quaternion (x, y, z, w)')
+    return np.array(normalized_flat(x, y, z, w))
 
 
-def _normalized_flat(x: float, y: float, z: float, w: float) -> tuple[float, float, float, float]:
+def normalized_flat(x: float, y: float, z: float, w: float) -> tuple[float, float, float, float]:
     """:func:`normalize_quaternion` of four finite floats."""
     norm = math.sqrt(x * x + y * y + z * z + w * w)
     if norm < _QUAT_NORM_EPS:
@@ -302,8 +302,8 @@ def quaternion_multiply(a: ArrayLike, b: ArrayLike) -> FloatArray:
     :param b: right quaternion (x, y, z, w).
     :return: product quaternion (x, y, z, w), not re-normalised.
     """
-    ax, ay, az, aw = _components(a, 4, 'quaternion a')
-    bx, by, bz, bw = _components(b, 4, 'quaternion b')
+    ax, ay, az, aw = finite_components(a, 4, 'quaternion a')
+    bx, by, bz, bw = finite_components(b, 4, 'quaternion b')
     return np.array(
         [
             aw * bx + ax * bw + ay * bz - az * by,
@@ -320,7 +320,7 @@ def quaternion_conjugate(q: ArrayLike) -> FloatArray:
     :param q: quaternion (x, y, z, w).
     :return: ``(-x, -y, -z, w)``.
     """
-    x, y, z, w = _components(q, 4, 'quaternion (x, y, z, w)')
+    x, y, z, w = finite_components(q, 4, 'quaternion (x, y, z, w)')
     return np.array([-x, -y, -z, w])
 
 
@@ -332,10 +332,10 @@ def quaternion_from_euler(phi: float, theta: float, psi: float) -> FloatArray:
     :param psi: yaw in rad.
     :return: unit quaternion (x, y, z, w) with ``w >= 0``.
     """
-    return np.array(_quaternion_from_euler_flat(phi, theta, psi))
+    return np.array(quaternion_from_euler_flat(phi, theta, psi))
 
 
-def _quaternion_from_euler_flat(
+def quaternion_from_euler_flat(
     phi: float, theta: float, psi: float
 ) -> tuple[float, float, float, float]:
     """:func:`quaternion_from_euler` as four floats."""
@@ -349,7 +349,7 @@ def _quaternion_from_euler_flat(
     w = cr * cp * cy + sr * sp * sy
     if not math.isfinite(x + y + z + w):
         _vector((x, y, z, w), 4, 'quaternion (x, y, z, w)')  # raises, naming the values
-    return _normalized_flat(x, y, z, w)
+    return normalized_flat(x, y, z, w)
 
 
 def rotation_matrix_from_quaternion(q: ArrayLike) -> FloatArray:
@@ -359,13 +359,13 @@ def rotation_matrix_from_quaternion(q: ArrayLike) -> FloatArray:
     :return: 3x3 rotation matrix (body-to-world if ``q`` is the body orientation).
     :raises GeometryError: on a wrong shape or zero norm.
     """
-    r = _rotation_from_quaternion_flat(*_components(q, 4, 'quaternion (x, y, z, w)'))
+    r = rotation_from_quaternion_flat(*finite_components(q, 4, 'quaternion (x, y, z, w)'))
     return np.array([r[0:3], r[3:6], r[6:9]])
 
 
-def _rotation_from_quaternion_flat(x: float, y: float, z: float, w: float) -> tuple[float, ...]:
+def rotation_from_quaternion_flat(x: float, y: float, z: float, w: float) -> tuple[float, ...]:
     """:func:`rotation_matrix_from_quaternion` of four finite floats, row-major."""
-    x, y, z, w = _normalized_flat(x, y, z, w)
+    x, y, z, w = normalized_flat(x, y, z, w)
     return (
         1.0 - 2.0 * (y * y + z * z),
         2.0 * (x * y - z * w),
@@ -387,11 +387,11 @@ def quaternion_from_rotation_matrix(matrix: ArrayLike) -> FloatArray:
     :raises GeometryError: if ``matrix`` is not a 3x3 rotation.
     """
     return np.array(
-        _quaternion_from_rotation_flat(_rotation_flat_checked(matrix, 'rotation matrix'))
+        quaternion_from_rotation_flat(_rotation_flat_checked(matrix, 'rotation matrix'))
     )
 
 
-def _quaternion_from_rotation_flat(m: Sequence[float]) -> tuple[float, float, float, float]:
+def quaternion_from_rotation_flat(m: Sequence[float]) -> tuple[float, float, float, float]:
     """:func:`quaternion_from_rotation_matrix` of a row-major 9-sequence (no check)."""
     m00, m01, m02, m10, m11, m12, m20, m21, m22 = m
     trace = m00 + m11 + m22
@@ -416,7 +416,7 @@ def _quaternion_from_rotation_flat(m: Sequence[float]) -> tuple[float, float, fl
     else:
         s = 2.0 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
         q = ((m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s)
-    return _normalized_flat(*q)
+    return normalized_flat(*q)
 
 
 def euler_from_quaternion(q: ArrayLike) -> tuple[float, float, float]:
@@ -427,8 +427,8 @@ def euler_from_quaternion(q: ArrayLike) -> tuple[float, float, float]:
     :raises GeometryError: on a wrong shape or zero norm.
     """
     # A matrix built from a normalised quaternion is a rotation: skip the check.
-    return _euler_from_flat(
-        _rotation_from_quaternion_flat(*_components(q, 4, 'quaternion (x, y, z, w)'))
+    return euler_from_flat(
+        rotation_from_quaternion_flat(*finite_components(q, 4, 'quaternion (x, y, z, w)'))
     )
 
 

@@ -17,27 +17,27 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from quadfloat_ros.model.geometry import (
-    _components,
-    _euler_from_flat,
-    _matmul_flat,
-    _quaternion_from_euler_flat,
-    _quaternion_from_rotation_flat,
-    _rotation_flat,
-    _rotation_from_quaternion_flat,
-    _transpose_flat,
+    euler_from_flat,
+    finite_components,
+    matmul_flat,
+    quaternion_from_euler_flat,
+    quaternion_from_rotation_flat,
+    rotation_flat,
+    rotation_from_quaternion_flat,
+    transpose_flat,
 )
 from quadfloat_ros.model.sensor_noise import (
-    _IMU_STREAM,
-    _PACK_IMU,
+    IMU_STREAM,
+    PACK_IMU,
     STATE_SIZE,
+    BlockNormals,
     FloatArray,
     SensorInputError,
-    _frozen,
-    _Normals,
-    _quantise_all,
-    _rng,
-    _variance,
-    _vector,
+    finite_vector,
+    frozen_array,
+    noise_rng,
+    noise_variance,
+    quantise_all,
 )
 from quadfloat_ros.params.schema import ImuParams
 
@@ -82,14 +82,14 @@ class CorrectedImu(NamedTuple):
 _STATE_NAME = 'state [x y z phi theta psi xdot ydot zdot phidot thetadot psidot]'
 
 
-def _state(state: ArrayLike) -> Sequence[float]:
+def state_components(state: ArrayLike) -> Sequence[float]:
     """The 12 state elements as Python floats, or :class:`SensorInputError`."""
-    return _components(state, STATE_SIZE, _STATE_NAME, _vector)
+    return finite_components(state, STATE_SIZE, _STATE_NAME, finite_vector)
 
 
 def _three(value: ArrayLike, name: str) -> Sequence[float]:
     """Three finite Python floats, or :class:`SensorInputError` naming ``name``."""
-    return _components(value, 3, name, _vector)
+    return finite_components(value, 3, name, finite_vector)
 
 
 class _ImuConstants(NamedTuple):
@@ -102,10 +102,10 @@ class _ImuConstants(NamedTuple):
 
 
 def _imu_constants_of(params: ImuParams) -> _ImuConstants:
-    r_bi = _rotation_flat(*(float(v) for v in params.mounting_rpy_rad))
+    r_bi = rotation_flat(*(float(v) for v in params.mounting_rpy_rad))
     gx, gy, gz = (float(v) for v in params.gyro_bias_rad_s)
     ax, ay, az = (float(v) for v in params.accel_bias_m_s2)
-    return _ImuConstants(r_bi, _transpose_flat(r_bi), (gx, gy, gz), (ax, ay, az))
+    return _ImuConstants(r_bi, transpose_flat(r_bi), (gx, gy, gz), (ax, ay, az))
 
 
 # correct_imu gets the same (frozen) ImuParams every call: its constants are kept,
@@ -140,7 +140,7 @@ class ImuModel:
         self._params = params
         # Always 9 normals per sample, in a fixed order, so a zero std never shifts the
         # stream: orientation (3), gyro (3), accel (3).
-        self._normals = _Normals(_rng(seed, _IMU_STREAM), 9)
+        self._normals = BlockNormals(noise_rng(seed, IMU_STREAM), 9)
         self._constants = _imu_constants_of(params)
         self._orientation_noise = (
             float(params.orientation_noise_std_rad),
@@ -156,14 +156,14 @@ class ImuModel:
             float(params.accel_quantum_m_s2),
             float(params.accel_range_m_s2),
         )
-        self._orientation_cov = _frozen(
-            [_variance(params.orientation_noise_std_rad, params.orientation_quantum_rad)] * 3
+        self._orientation_cov = frozen_array(
+            [noise_variance(params.orientation_noise_std_rad, params.orientation_quantum_rad)] * 3
         )
-        self._gyro_cov = _frozen(
-            [_variance(params.gyro_noise_std_rad_s, params.gyro_quantum_rad_s)] * 3
+        self._gyro_cov = frozen_array(
+            [noise_variance(params.gyro_noise_std_rad_s, params.gyro_quantum_rad_s)] * 3
         )
-        self._accel_cov = _frozen(
-            [_variance(params.accel_noise_std_m_s2, params.accel_quantum_m_s2)] * 3
+        self._accel_cov = frozen_array(
+            [noise_variance(params.accel_noise_std_m_s2, params.accel_quantum_m_s2)] * 3
         )
 
     @property
@@ -188,17 +188,17 @@ class ImuModel:
         :return: the sample in ``imu_link``.
         :raises SensorInputError: on wrong shapes or non-finite values.
         """
-        s = _state(state)
+        s = state_components(state)
         fx, fy, fz = _three(specific_force_body, 'specific_force_body')
         wx, wy, wz = _three(omega_body, 'omega_body')
         z0, z1, z2, z3, z4, z5, z6, z7, z8 = self._normals.take()
         c = self._constants
 
         # Orientation of imu_link: R_wb R_bi, its Euler angles, noise, Euler LSB.
-        roll, pitch, yaw = _euler_from_flat(_matmul_flat(_rotation_flat(s[3], s[4], s[5]), c.r_bi))
+        roll, pitch, yaw = euler_from_flat(matmul_flat(rotation_flat(s[3], s[4], s[5]), c.r_bi))
         std, lsb = self._orientation_noise
-        orientation = _quaternion_from_euler_flat(
-            *_quantise_all((roll + std * z0, pitch + std * z1, yaw + std * z2), lsb)
+        orientation = quaternion_from_euler_flat(
+            *quantise_all((roll + std * z0, pitch + std * z1, yaw + std * z2), lsb)
         )
 
         # Rate and specific force in imu_link: R_bi^T v + bias + noise, clipped to the
@@ -206,7 +206,7 @@ class ImuModel:
         t00, t01, t02, t10, t11, t12, t20, t21, t22 = c.r_bi_t
         std, lsb, full = self._gyro_noise
         bx, by, bz = c.gyro_bias
-        gyro = _quantise_all(
+        gyro = quantise_all(
             (
                 t00 * wx + t01 * wy + t02 * wz + bx + std * z3,
                 t10 * wx + t11 * wy + t12 * wz + by + std * z4,
@@ -217,7 +217,7 @@ class ImuModel:
         )
         std, lsb, full = self._accel_noise
         bx, by, bz = c.accel_bias
-        accel = _quantise_all(
+        accel = quantise_all(
             (
                 t00 * fx + t01 * fy + t02 * fz + bx + std * z6,
                 t10 * fx + t11 * fy + t12 * fz + by + std * z7,
@@ -228,7 +228,7 @@ class ImuModel:
         )
         # One read-only buffer (numpy over immutable bytes) for the 10 outputs, sliced:
         # a third of the cost of building and freezing three arrays.
-        out = np.frombuffer(_PACK_IMU(*orientation, *gyro, *accel))
+        out = np.frombuffer(PACK_IMU(*orientation, *gyro, *accel))
         return ImuSample(
             orientation=out[0:4],
             angular_velocity=out[4:7],
@@ -259,21 +259,21 @@ def correct_imu(sample: Any, params: ImuParams) -> CorrectedImu:
                 'sample must be (orientation, angular_velocity, '
                 f'linear_acceleration), got {len(raw)} items'
             )
-    qx, qy, qz, qw = _components(raw[0], 4, 'orientation (x, y, z, w)', _vector)
+    qx, qy, qz, qw = finite_components(raw[0], 4, 'orientation (x, y, z, w)', finite_vector)
     if math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw) < 1e-12:
         raise SensorInputError('orientation quaternion has zero norm')
     gx, gy, gz = _three(raw[1], 'angular_velocity')
     ax, ay, az = _three(raw[2], 'linear_acceleration')
     c = _imu_constants(params)
     # R_wb = R_wi R_bi^T; a product of rotations, so no rotation check is needed.
-    r_wb = _matmul_flat(_rotation_from_quaternion_flat(qx, qy, qz, qw), c.r_bi_t)
+    r_wb = matmul_flat(rotation_from_quaternion_flat(qx, qy, qz, qw), c.r_bi_t)
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = c.r_bi
     bx, by, bz = c.gyro_bias
     gx, gy, gz = gx - bx, gy - by, gz - bz
     bx, by, bz = c.accel_bias
     ax, ay, az = ax - bx, ay - by, az - bz
     return CorrectedImu(
-        orientation=np.array(_quaternion_from_rotation_flat(r_wb)),
+        orientation=np.array(quaternion_from_rotation_flat(r_wb)),
         angular_velocity=np.array(
             [
                 r00 * gx + r01 * gy + r02 * gz,

@@ -18,21 +18,21 @@ from numpy.typing import ArrayLike
 
 from quadfloat_ros.model.environment import Environment, RayHit
 from quadfloat_ros.model.geometry import (
-    _rotation_flat,
+    rotation_flat,
 )
-from quadfloat_ros.model.imu import _state
+from quadfloat_ros.model.imu import state_components
 from quadfloat_ros.model.sensor_noise import (
-    _BODY_X,
-    _BODY_Y,
-    _BODY_Z,
-    _LIDAR_STREAM,
+    BODY_X,
+    BODY_Y,
+    BODY_Z,
+    LIDAR_STREAM,
     RADIATION_TYPE_INFRARED,
+    BlockNormals,
     FloatArray,
-    _frozen,
-    _Normals,
-    _quantise_scalar,
-    _rng,
-    _variance,
+    frozen_array,
+    noise_rng,
+    noise_variance,
+    quantise_scalar,
 )
 from quadfloat_ros.params.schema import LidarParams
 
@@ -61,8 +61,8 @@ def _sensor_axes(
 ) -> tuple[tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
     """((front offset, front axis), (left offset, left axis)) in ``base_link``."""
     return (
-        (np.array(params.front_offset_m, dtype=float), _BODY_X),
-        (np.array(params.left_offset_m, dtype=float), _BODY_Y),
+        (np.array(params.front_offset_m, dtype=float), BODY_X),
+        (np.array(params.left_offset_m, dtype=float), BODY_Y),
     )
 
 
@@ -83,15 +83,15 @@ def lidar_rays(state: ArrayLike, params: LidarParams) -> tuple[LidarRay, LidarRa
     :return: ``(front, left)`` rays.
     :raises SensorInputError: on a wrong state shape.
     """
-    s = _state(state)
-    r_wb = _rotation_flat(s[3], s[4], s[5])
+    s = state_components(state)
+    r_wb = rotation_flat(s[3], s[4], s[5])
     rays = []
     for offset, axis in _sensor_axes(params):
         ox, oy, oz = _rotate(r_wb, *offset.tolist())
         rays.append(
             LidarRay(
-                origin=_frozen([s[0] + ox, s[1] + oy, s[2] + oz]),
-                direction=_frozen(_rotate(r_wb, *axis.tolist())),
+                origin=frozen_array([s[0] + ox, s[1] + oy, s[2] + oz]),
+                direction=frozen_array(_rotate(r_wb, *axis.tolist())),
             )
         )
     return rays[0], rays[1]
@@ -100,7 +100,7 @@ def lidar_rays(state: ArrayLike, params: LidarParams) -> tuple[LidarRay, LidarRa
 def _cone_directions(axis: FloatArray, half_angle_rad: float, count: int) -> FloatArray:
     """``count`` unit vectors on a cone of ``half_angle_rad`` around body ``axis``."""
     # Two unit vectors perpendicular to the (body x or y) axis; body z is one of them.
-    perp1 = _BODY_Z
+    perp1 = BODY_Z
     perp2 = np.cross(axis, perp1)
     angles = 2.0 * math.pi * np.arange(count) / count
     ring = np.cos(angles)[:, None] * perp1 + np.sin(angles)[:, None] * perp2
@@ -171,12 +171,12 @@ class LidarModel:
         self._params = params
         self._environment = environment
         # Two normals every call, even for a missed ray, to keep the stream aligned.
-        self._normals = _Normals(_rng(seed, _LIDAR_STREAM), 2)
+        self._normals = BlockNormals(noise_rng(seed, LIDAR_STREAM), 2)
         self.radiation_type: int = RADIATION_TYPE_INFRARED
         self.field_of_view: float = params.field_of_view_rad
         self.min_range: float = params.min_range_m
         self.max_range: float = params.max_range_m
-        self.variance_m2: float = _variance(params.noise_std_m, params.quantum_m)
+        self.variance_m2: float = noise_variance(params.noise_std_m, params.quantum_m)
         # Per sensor: its offset and its rays' directions in base_link, as Python floats
         # (the axis first; with 'cone_min' also the cone's edge).
         self._sensors: list[BodyBeam] = list(_lidar_beams_of(params))
@@ -204,13 +204,13 @@ class LidarModel:
         :return: ``(front, left)`` hits with distance and surface name.
         :raises SensorInputError: on a wrong state shape.
         """
-        (front, front_surface), (left, left_surface) = self._true_hits(_state(state))
+        (front, front_surface), (left, left_surface) = self._true_hits(state_components(state))
         return RayHit(front, front_surface), RayHit(left, left_surface)
 
     def _true_hits(self, s: Sequence[float]) -> list[tuple[float, str]]:
         """``(distance_m, surface)`` of the front and left beams for a valid state."""
         x, y, z = s[0], s[1], s[2]
-        r = _rotation_flat(s[3], s[4], s[5])
+        r = rotation_flat(s[3], s[4], s[5])
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
         cast = self._environment._cast
         hits = []
@@ -240,7 +240,7 @@ class LidarModel:
         if not math.isfinite(distance_m):
             return math.inf
         std, lsb, lowest, highest = self._range_noise
-        measured = _quantise_scalar(distance_m + std * z, lsb)
+        measured = quantise_scalar(distance_m + std * z, lsb)
         if measured > highest:
             return math.inf
         if measured < lowest:
@@ -254,6 +254,6 @@ class LidarModel:
         :return: ``(front_range_m, left_range_m)``.
         :raises SensorInputError: on a wrong state shape.
         """
-        (front, _), (left, _) = self._true_hits(_state(state))
+        (front, _), (left, _) = self._true_hits(state_components(state))
         z_front, z_left = self._normals.take()
         return LidarReading(self._measure(front, z_front), self._measure(left, z_left))

@@ -53,7 +53,7 @@ class ModelInputError(ValueError):
 _F64 = np.dtype(np.float64)
 
 
-def _floats(values: Any, size: int, name: str) -> list[float]:
+def float_list(values: Any, size: int, name: str) -> list[float]:
     """Return ``values`` as a list of ``size`` Python floats.
 
     :raises ModelInputError: naming ``name`` if the shape or a type is wrong.
@@ -71,13 +71,13 @@ def _floats(values: Any, size: int, name: str) -> list[float]:
     return [float(v) for v in arr.tolist()]
 
 
-def _check_finite(values: Sequence[float], names: Sequence[str], what: str) -> None:
+def check_finite(values: Sequence[float], names: Sequence[str], what: str) -> None:
     for i, v in enumerate(values):
         if not math.isfinite(v):
             raise ModelInputError(f'{what}[{i}] ({names[i]}) = {v!r}: must be finite')
 
 
-def _check_finite_array(arr: FloatArray, names: Sequence[str], what: str) -> None:
+def check_finite_array(arr: FloatArray, names: Sequence[str], what: str) -> None:
     bad = np.argwhere(~np.isfinite(arr))
     if bad.size:
         idx = tuple(int(i) for i in bad[0])
@@ -86,14 +86,14 @@ def _check_finite_array(arr: FloatArray, names: Sequence[str], what: str) -> Non
         )
 
 
-def _check_dt(dt_s: float) -> float:
+def check_dt(dt_s: float) -> float:
     if not dt_s > 0.0 or not math.isfinite(dt_s):
         raise ModelInputError(f'dt_s = {dt_s!r}: must be a finite step > 0 s')
     return float(dt_s)
 
 
 @dataclass(frozen=True)
-class _Coefficients:
+class PlantCoefficients:
     """Constants of the equations, derived once from :class:`VehicleParams`.
 
     Names follow the paper; ``_m`` means divided by the mass, ``_i`` by the inertia.
@@ -119,7 +119,7 @@ class _Coefficients:
     quadratic: bool
 
 
-def _coefficients(v: VehicleParams) -> _Coefficients:
+def plant_coefficients(v: VehicleParams) -> PlantCoefficients:
     rho, g, m = v.water_density_kg_m3, v.gravity_m_s2, v.mass_kg
     # Rest draft of a wall-sided hull whose buoyancy at rest equals the weight
     # (eq. weight_buoyancy_balance): z = 0 is then exactly the rest waterline.
@@ -129,7 +129,7 @@ def _coefficients(v: VehicleParams) -> _Coefficients:
     ixx, iyy, izz = v.inertia_xx_kg_m2, v.inertia_yy_kg_m2, v.inertia_zz_kg_m2
     dl, dq = v.damping_linear, v.damping_quadratic
     inv_m = 1.0 / m
-    return _Coefficients(
+    return PlantCoefficients(
         inv_m=inv_m,
         draft=draft,
         inv_band=1.0 / v.water_fade_band_m,
@@ -155,7 +155,7 @@ def _coefficients(v: VehicleParams) -> _Coefficients:
 
 
 @dataclass(frozen=True)
-class _Walls:
+class WallConstants:
     """Constants of the wall contact, per unit mass (see the module docstring)."""
 
     pool: bool  # round pool wall; else the two walls of the pipe along x
@@ -168,7 +168,7 @@ class _Walls:
     mu: float
 
 
-def _walls(v: VehicleParams, e: EnvironmentParams | None) -> _Walls | None:
+def wall_constants(v: VehicleParams, e: EnvironmentParams | None) -> WallConstants | None:
     if e is None or not e.wall_contact:
         return None
     inv_m = 1.0 / v.mass_kg
@@ -181,7 +181,7 @@ def _walls(v: VehicleParams, e: EnvironmentParams | None) -> _Walls | None:
         cx, cy = math.nan, e.pipe_centre_y_m
     k_m = e.wall_stiffness_n_m * inv_m
     # c = 2 zeta sqrt(k m), per unit mass 2 zeta sqrt(k / m).
-    return _Walls(
+    return WallConstants(
         pool=e.geometry == 'pool',
         cx=cx,
         cy=cy,
@@ -198,7 +198,7 @@ StepFn = Callable[..., tuple[float, ...]]
 PushFn = Callable[[float, float, float, float, float, float], tuple[float, float]]
 
 
-def _contact_kernel(walls: _Walls) -> PushFn:
+def contact_kernel(walls: WallConstants) -> PushFn:
     """Return ``push(x, y, vx, vy, ax, ay) -> (ax, ay)``: the wall's acceleration added.
 
     ``ax, ay`` come back unchanged (the same floats) while the hull is clear of the

@@ -13,14 +13,16 @@ import math
 
 from quadfloat_ros.model.plant_constants import (
     AccelFn,
+    PlantCoefficients,
     StepFn,
-    _Coefficients,
-    _contact_kernel,
-    _Walls,
+    WallConstants,
+    contact_kernel,
 )
 
 
-def _scalar_kernels(c: _Coefficients, walls: _Walls | None = None) -> tuple[AccelFn, StepFn]:
+def scalar_kernels(
+    c: PlantCoefficients, walls: WallConstants | None = None
+) -> tuple[AccelFn, StepFn]:
     """Return ``(accel, rk4)`` closures over plain-float constants (the hot path).
 
     ``accel(z, phi, theta, psi, vx, vy, vz, dphi, dtheta, dpsi, thrust_m, tx_i, ty_i,
@@ -135,7 +137,7 @@ def _scalar_kernels(c: _Coefficients, walls: _Walls | None = None) -> tuple[Acce
     inv_x, inv_y, inv_z = c.inv_inertia
     has_walls = walls is not None
     if walls is not None:
-        push = _contact_kernel(walls)
+        push = contact_kernel(walls)
         pool, wcx, wcy, free = walls.pool, walls.cx, walls.cy, walls.free
 
     def rk4(

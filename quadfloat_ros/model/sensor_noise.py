@@ -23,26 +23,26 @@ STATE_SIZE = 12
 RADIATION_TYPE_INFRARED = 1
 
 # Independent noise streams per model (SeedSequence spawn keys).
-_IMU_STREAM = 1
-_LIDAR_STREAM = 2
+IMU_STREAM = 1
+LIDAR_STREAM = 2
 
-_BODY_X = np.array([1.0, 0.0, 0.0])
-_BODY_Y = np.array([0.0, 1.0, 0.0])
-_BODY_Z = np.array([0.0, 0.0, 1.0])
+BODY_X = np.array([1.0, 0.0, 0.0])
+BODY_Y = np.array([0.0, 1.0, 0.0])
+BODY_Z = np.array([0.0, 0.0, 1.0])
 
 
 class SensorInputError(ValueError):
     """A sensor model input (state, force, rate, seed) has a wrong shape or value."""
 
 
-def _frozen(values: ArrayLike) -> FloatArray:
+def frozen_array(values: ArrayLike) -> FloatArray:
     """Return a new read-only float array (so frozen dataclasses stay immutable)."""
     arr = np.array(values, dtype=float)
     arr.setflags(write=False)
     return arr
 
 
-def _vector(value: ArrayLike, length: int, name: str) -> FloatArray:
+def finite_vector(value: ArrayLike, length: int, name: str) -> FloatArray:
     """Return ``value`` as a new finite float array of shape ``(length,)`` or raise."""
     arr = np.array(value, dtype=float)
     if arr.shape != (length,):
@@ -52,7 +52,7 @@ def _vector(value: ArrayLike, length: int, name: str) -> FloatArray:
     return arr
 
 
-def _rng(seed: int, stream: int) -> np.random.Generator:
+def noise_rng(seed: int, stream: int) -> np.random.Generator:
     """Seeded generator for one model's noise stream."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise SensorInputError(f'seed = {seed!r}: must be a non-negative integer')
@@ -64,7 +64,7 @@ def _rng(seed: int, stream: int) -> np.random.Generator:
 _NORMAL_BLOCK_CALLS = 64
 
 
-class _Normals:
+class BlockNormals:
     """Standard normals of one generator, handed out ``count`` per call, drawn in blocks.
 
     The values, and their order, are those of calling ``rng.standard_normal(count)``
@@ -93,7 +93,7 @@ class _Normals:
 _ALL_INTEGERS = 4503599627370496.0
 
 
-def _quantise_scalar(value: float, quantum: float) -> float:
+def quantise_scalar(value: float, quantum: float) -> float:
     """:func:`quantise` of one float (same rounding: half to even, sign of zero kept)."""
     if quantum <= 0.0:
         return value
@@ -104,10 +104,10 @@ def _quantise_scalar(value: float, quantum: float) -> float:
     return counts * quantum
 
 
-def _quantise_all(
+def quantise_all(
     values: Sequence[float], quantum: float, limit: float | None = None
 ) -> list[float]:
-    """:func:`_quantise_scalar` of each value, first clipped to [-limit, limit] if given.
+    """:func:`quantise_scalar` of each value, first clipped to [-limit, limit] if given.
 
     The clip is numpy.clip's ``min(max(v, -limit), limit)`` written as comparisons
     (the same for every float, NaN included); one call does a vector.
@@ -147,9 +147,9 @@ def quantise(values: ArrayLike, quantum: float) -> FloatArray:
 
 
 # Quaternion, rate and acceleration of one IMU sample as native float64 bytes.
-_PACK_IMU = struct.Struct('=10d').pack
+PACK_IMU = struct.Struct('=10d').pack
 
 
-def _variance(std: float, quantum: float) -> float:
+def noise_variance(std: float, quantum: float) -> float:
     """Variance of Gaussian noise followed by rounding (uniform error of width q)."""
     return std * std + quantum * quantum / 12.0

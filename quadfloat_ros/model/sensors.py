@@ -59,12 +59,12 @@ from __future__ import annotations
 from quadfloat_ros.model.imu import CorrectedImu, ImuModel, ImuSample, correct_imu
 from quadfloat_ros.model.lidar import LidarModel, LidarRay, LidarReading, lidar_beams, lidar_rays
 from quadfloat_ros.model.sensor_noise import (
-    _IMU_STREAM,
-    _LIDAR_STREAM,
+    IMU_STREAM,
+    LIDAR_STREAM,
     RADIATION_TYPE_INFRARED,
     STATE_SIZE,
     SensorInputError,
-    _rng,
+    noise_rng,
     quantise,
 )
 
@@ -85,4 +85,4 @@ __all__ = [
 ]
 
 #: Private names other modules use (the batch sensors draw the same streams).
-_SHARED = (_IMU_STREAM, _LIDAR_STREAM, _rng)
+_SHARED = (IMU_STREAM, LIDAR_STREAM, noise_rng)

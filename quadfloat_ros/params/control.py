@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from quadfloat_ros.params.spec import _rule, param
+from quadfloat_ros.params.spec import param, require
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -316,19 +316,19 @@ class SupervisorParams:
     )
 
     def __post_init__(self) -> None:
-        _rule(
+        require(
             self.arm_max_tilt_rad <= self.max_tilt_rad,
             'supervisor.arm_max_tilt_rad',
             self.arm_max_tilt_rad,
             f'must not exceed supervisor.max_tilt_rad = {self.max_tilt_rad}',
         )
-        _rule(
+        require(
             self.min_cell_voltage_v < self.arm_min_cell_voltage_v,
             'supervisor.min_cell_voltage_v',
             self.min_cell_voltage_v,
             f'must be below supervisor.arm_min_cell_voltage_v = {self.arm_min_cell_voltage_v}',
         )
-        _rule(
+        require(
             self.lidar_motors_off_timeout_s > self.lidar_timeout_s,
             'supervisor.lidar_motors_off_timeout_s',
             self.lidar_motors_off_timeout_s,

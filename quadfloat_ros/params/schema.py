@@ -46,10 +46,10 @@ from quadfloat_ros.params.spec import (
     ConfigError,
     MissingKeyError,
     ParamSpec,
-    _rule,
     build_section,
     check_value,
     param,
+    require,
     section_specs,
 )
 from quadfloat_ros.params.vehicle import (
@@ -137,13 +137,13 @@ class DiagnosticsParams:
     )
 
     def __post_init__(self) -> None:
-        _rule(
+        require(
             self.rate_error_fraction <= self.rate_warn_fraction,
             'diagnostics.rate_error_fraction',
             self.rate_error_fraction,
             f'must not exceed diagnostics.rate_warn_fraction = {self.rate_warn_fraction}',
         )
-        _rule(
+        require(
             self.fault_error_per_s >= self.fault_warn_per_s,
             'diagnostics.fault_error_per_s',
             self.fault_error_per_s,
@@ -265,21 +265,21 @@ class TeensyParams:
     def __post_init__(self) -> None:
         pulses, thrusts = self.thrust_curve_pulse_us, self.thrust_curve_thrust_n
         key = 'teensy.thrust_curve_pulse_us'
-        _rule(all(u == int(u) for u in pulses), key, pulses, 'must be whole microseconds')
-        _rule(pulses[0] == 1000.0, key, pulses, 'must start at 1000 us (the stop pulse)')
-        _rule(
+        require(all(u == int(u) for u in pulses), key, pulses, 'must be whole microseconds')
+        require(pulses[0] == 1000.0, key, pulses, 'must start at 1000 us (the stop pulse)')
+        require(
             all(b > a for a, b in itertools.pairwise(pulses)),
             key,
             pulses,
             'must increase strictly',
         )
         key = 'teensy.thrust_curve_thrust_n'
-        _rule(thrusts[0] == 0.0, key, thrusts, 'must start at 0 N (the stop pulse)')
+        require(thrusts[0] == 0.0, key, thrusts, 'must start at 0 N (the stop pulse)')
         # 1 mN apart at least: the wire's resolution (mN), so the firmware sees them
         # increase (compared in whole mN, as the firmware does).
         mn = [round(v * 1000.0) for v in thrusts]
         rising = all(b > a for a, b in itertools.pairwise(mn))
-        _rule(rising, key, thrusts, 'must increase strictly, by 1 mN at least between points')
+        require(rising, key, thrusts, 'must increase strictly, by 1 mN at least between points')
 
     # ---- end H2 ----
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from quadfloat_ros.params.spec import _rule, param
+from quadfloat_ros.params.spec import param, require
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -105,7 +105,7 @@ class LidarParams:
     )
 
     def __post_init__(self) -> None:
-        _rule(
+        require(
             self.max_range_m > self.min_range_m,
             'lidar.max_range_m',
             self.max_range_m,

@@ -192,7 +192,7 @@ def check_value(cls: type[Any], section: str, name: str, value: Any) -> Any:
     return _coerce(f'{section}.{name}', value, f, spec)
 
 
-def _rule(ok: bool, key: str, value: Any, rule: str) -> None:
+def require(ok: bool, key: str, value: Any, rule: str) -> None:
     if not ok:
         raise ConfigError(f'{key} = {value!r}: {rule}')
 

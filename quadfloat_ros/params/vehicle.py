@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from quadfloat_ros.params.spec import _rule, param
+from quadfloat_ros.params.spec import param, require
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -157,27 +157,27 @@ class VehicleParams:
 
     def __post_init__(self) -> None:
         hover = self.mass_kg * self.gravity_m_s2
-        _rule(
+        require(
             4.0 * self.motor_thrust_max_n > hover,
             'vehicle.motor_thrust_max_n',
             self.motor_thrust_max_n,
             f'4 motors must lift the weight ({hover:.3f} N): needs > {hover / 4:.3f} N',
         )
         if self.displaced_volume_m3 > 0.0:
-            _rule(
+            require(
                 self.displaced_volume_m3 * self.water_density_kg_m3 >= self.mass_kg * 0.5,
                 'vehicle.displaced_volume_m3',
                 self.displaced_volume_m3,
                 'buoyancy below half the weight: the hull would sink',
             )
-        _rule(
+        require(
             self.hull_height_m > self.draft_m,
             'vehicle.hull_height_m',
             self.hull_height_m,
             f'must exceed the rest draft m / (rho A_wp) = {self.draft_m:.4f} m '
             '(the deck would be under water at rest)',
         )
-        _rule(
+        require(
             self.water_fade_band_m <= self.draft_m,
             'vehicle.water_fade_band_m',
             self.water_fade_band_m,
@@ -338,13 +338,13 @@ class EnvironmentParams:
     )
 
     def __post_init__(self) -> None:
-        _rule(
+        require(
             self.pipe_water_depth_m < self.pipe_diameter_m,
             'environment.pipe_water_depth_m',
             self.pipe_water_depth_m,
             'must be below the pipe diameter',
         )
-        _rule(
+        require(
             self.pool_water_depth_m < self.pool_wall_height_m,
             'environment.pool_water_depth_m',
             self.pool_water_depth_m,
@@ -354,7 +354,7 @@ class EnvironmentParams:
             r = math.hypot(
                 self.start_x_m - self.pool_centre_x_m, self.start_y_m - self.pool_centre_y_m
             )
-            _rule(
+            require(
                 r < 0.5 * self.pool_diameter_m,
                 'environment.start_x_m/start_y_m',
                 (self.start_x_m, self.start_y_m),
@@ -365,14 +365,14 @@ class EnvironmentParams:
             # Half-width of the water surface of a partly filled circular pipe.
             radius = 0.5 * self.pipe_diameter_m
             half = math.sqrt(max(0.0, radius**2 - (radius - self.pipe_water_depth_m) ** 2))
-            _rule(
+            require(
                 abs(self.start_y_m - self.pipe_centre_y_m) < half,
                 'environment.start_y_m',
                 self.start_y_m,
                 f'outside the {2 * half:.3f} m wide water surface of the pipe',
             )
             # A pipe's water flows along its axis (odom x): downstream or upstream.
-            _rule(
+            require(
                 self.current_speed_m_s == 0.0 or abs(math.sin(self.current_direction_rad)) < 1e-6,
                 'environment.current_direction_rad',
                 self.current_direction_rad,
@@ -433,7 +433,7 @@ class PlantParams:
 
     def __post_init__(self) -> None:
         ratio = self.physics_rate_hz / self.control_rate_hz
-        _rule(
+        require(
             abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1,
             'plant.physics_rate_hz',
             self.physics_rate_hz,
@@ -479,13 +479,13 @@ def check_wall_contact(
         clear = room - abs(environment.start_y_m - environment.pipe_centre_y_m)
         where = f'the pipe wall at the waterline ({room:.3f} m from the axis)'
         start_key, start = 'environment.start_y_m', environment.start_y_m
-    _rule(
+    require(
         hull < room,
         'vehicle.hull_radius_m',
         hull,
         f'the hull does not fit inside {where} (environment.wall_contact is on)',
     )
-    _rule(
+    require(
         clear >= hull,
         start_key,
         start,
@@ -498,7 +498,7 @@ def check_wall_contact(
     normal = omega if zeta <= 1.0 else omega * (zeta + math.sqrt(zeta * zeta - 1.0))
     rate = max(normal, environment.wall_friction_viscous_n_s_m / m)
     rate_dt = rate / plant.physics_rate_hz
-    _rule(
+    require(
         rate_dt <= WALL_CONTACT_MAX_RATE_DT,
         'environment.wall_stiffness_n_m',
         k,

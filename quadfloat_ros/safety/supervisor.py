@@ -62,10 +62,10 @@ from quadfloat_ros.safety.supervisor_types import (
     SupervisorOutput,
     SupervisorStatus,
     Trip,
-    _ns,
-    _s,
-    _stamp,
     age_text,
+    checked_stamp,
+    ns_to_seconds,
+    seconds_to_ns,
 )
 
 __all__ = ['Supervisor', *supervisor_types.__all__]
@@ -86,10 +86,10 @@ class Supervisor(SupervisorInputs):
 
     def __init__(self, params: SupervisorParams, bounds: Bounds) -> None:
         super().__init__(params, bounds)
-        self._lidar_off_timeout = _ns(params.lidar_motors_off_timeout_s)
-        self._bounds_timeout = _ns(params.bounds_timeout_s)
-        self._command_timeout = _ns(params.command_timeout_s)
-        self._battery_low_hold = _ns(params.battery_low_hold_s)
+        self._lidar_off_timeout = seconds_to_ns(params.lidar_motors_off_timeout_s)
+        self._bounds_timeout = seconds_to_ns(params.bounds_timeout_s)
+        self._command_timeout = seconds_to_ns(params.command_timeout_s)
+        self._battery_low_hold = seconds_to_ns(params.battery_low_hold_s)
 
         self._now: int | None = None
         self._state = DISARMED
@@ -223,7 +223,7 @@ class Supervisor(SupervisorInputs):
                     now,
                     'recovered',
                     LIDAR_LOST,
-                    f'armed: valid LiDAR position again ({_s(pos_age):.3f} s old): '
+                    f'armed: valid LiDAR position again ({ns_to_seconds(pos_age):.3f} s old): '
                     'position loop back on',
                 )
             if pos_age is None or pos_age > self._lidar_off_timeout:
@@ -248,7 +248,8 @@ class Supervisor(SupervisorInputs):
                     (
                         f'the hull reaches {-self._clearance:.3f} m past the '
                         f'{self.bounds.geometry} wall (supervisor.bounds_margin_m = '
-                        f'{p.bounds_margin_m} m) for {_s(now - self._outside_since):.3f} s '
+                        f'{p.bounds_margin_m} m) for '
+                        f'{ns_to_seconds(now - self._outside_since):.3f} s '
                         f'(supervisor.bounds_timeout_s = {p.bounds_timeout_s} s)'
                     ),
                 )
@@ -262,7 +263,7 @@ class Supervisor(SupervisorInputs):
                     (
                         f'battery {per_cell:.3f} V per cell ({per_cell * p.battery_cells:.2f} V '
                         f'over {p.battery_cells} cells) < supervisor.min_cell_voltage_v = '
-                        f'{p.min_cell_voltage_v} V for {_s(now - low_since):.3f} s '
+                        f'{p.min_cell_voltage_v} V for {ns_to_seconds(now - low_since):.3f} s '
                         f'(supervisor.battery_low_hold_s = {p.battery_low_hold_s} s)'
                     ),
                 )
@@ -310,7 +311,7 @@ class Supervisor(SupervisorInputs):
         :param thrusts_n: motor_1 .. motor_4 in N (the boundary clamps the range).
         """
         now = self.step(now_ns)
-        stamp = _stamp('stamp_ns', stamp_ns)
+        stamp = checked_stamp('stamp_ns', stamp_ns)
         rejected: str | None = None
         values: tuple[float, ...] = ()
         try:
@@ -330,7 +331,8 @@ class Supervisor(SupervisorInputs):
                 rejected, detail = (
                     COMMAND_STALE,
                     (
-                        f'command {_s(now - stamp):.3f} s old (supervisor.command_timeout_s = '
+                        f'command {ns_to_seconds(now - stamp):.3f} s old '
+                        '(supervisor.command_timeout_s = '
                         f'{self.params.command_timeout_s} s)'
                     ),
                 )
@@ -387,7 +389,7 @@ class Supervisor(SupervisorInputs):
 
         :return: ``None`` when every check passes.
         """
-        now = _stamp('now_ns', now_ns)
+        now = checked_stamp('now_ns', now_ns)
         if self._state == ESTOP:
             return PrearmFailure('estop', 'e-stop latched: reset it (reset_estop), then arm')
         if self._state == FAILSAFE:
@@ -432,7 +434,7 @@ class Supervisor(SupervisorInputs):
     # ----------------------------------------------------------------------------------
 
     def _advance(self, now_ns: int) -> int:
-        now = _stamp('now_ns', now_ns)
+        now = checked_stamp('now_ns', now_ns)
         if self._now is not None and now < self._now:
             self._time_regressions += 1
             return self._now

@@ -22,9 +22,9 @@ from quadfloat_ros.safety.supervisor_types import (
     Bounds,
     PrearmFailure,
     SupervisorError,
-    _ns,
-    _stamp,
     age_text,
+    checked_stamp,
+    seconds_to_ns,
     tilt_rad,
 )
 
@@ -43,8 +43,8 @@ class SupervisorInputs:
             raise SupervisorError(f'params = {params!r}: must be SupervisorParams')
         self.params = params
         self.bounds = bounds
-        self._imu_timeout = _ns(params.imu_timeout_s)
-        self._lidar_timeout = _ns(params.lidar_timeout_s)
+        self._imu_timeout = seconds_to_ns(params.imu_timeout_s)
+        self._lidar_timeout = seconds_to_ns(params.lidar_timeout_s)
         self._imu: tuple[int, bool, float] | None = None  # stamp, finite, tilt
         self._imu_finite_ns: int | None = None
         self._ranges: dict[str, tuple[int, float]] = {}
@@ -55,7 +55,7 @@ class SupervisorInputs:
         self._setpoint_ns: int | None = None
         self._boundary_ready = False
         self._imu_nonfinite = 0
-        self._battery_timeout = _ns(params.battery_timeout_s)
+        self._battery_timeout = seconds_to_ns(params.battery_timeout_s)
         self._battery: tuple[int, float, bool] | None = None  # stamp, V per cell, present
         self._battery_low_since: int | None = None
         self._calibration: tuple[int, int, int, int] | None = None
@@ -78,7 +78,7 @@ class SupervisorInputs:
             sample (like one with a non-finite angle) is counted and otherwise ignored:
             it neither refreshes the IMU nor trips the tilt.
         """
-        stamp = _stamp('stamp_ns', stamp_ns)
+        stamp = checked_stamp('stamp_ns', stamp_ns)
         ok = bool(finite) and math.isfinite(roll_rad) and math.isfinite(pitch_rad)
         tilt = tilt_rad(roll_rad, pitch_rad) if ok else math.nan
         if not ok:
@@ -109,7 +109,7 @@ class SupervisorInputs:
             raise SupervisorError(
                 f'sensor = {sensor!r}: must be one of {", ".join(LIDAR_SENSORS)}'
             )
-        stamp = _stamp('stamp_ns', stamp_ns)
+        stamp = checked_stamp('stamp_ns', stamp_ns)
         held = self._ranges.get(sensor)
         if held is None or stamp >= held[0]:
             self._ranges[sensor] = (stamp, float(range_m))
@@ -122,7 +122,7 @@ class SupervisorInputs:
             invalid or non-finite position does not refresh the LiDAR and leaves the
             bounds verdict as it was.
         """
-        stamp = _stamp('stamp_ns', stamp_ns)
+        stamp = checked_stamp('stamp_ns', stamp_ns)
         ok = bool(valid) and math.isfinite(x_m) and math.isfinite(y_m)
         if self._pos is None or stamp >= self._pos[0]:
             self._pos = (stamp, ok, float(x_m), float(y_m))
@@ -139,7 +139,7 @@ class SupervisorInputs:
     def setpoint_sample(self, stamp_ns: int) -> None:
         """A setpoint exists from ``stamp_ns`` on (``setpoint``; open loop: ``cmd_wrench``
         of the scenario node, whose wrench is the reference there)."""
-        stamp = _stamp('stamp_ns', stamp_ns)
+        stamp = checked_stamp('stamp_ns', stamp_ns)
         if self._setpoint_ns is None or stamp < self._setpoint_ns:
             self._setpoint_ns = stamp
 
@@ -154,7 +154,7 @@ class SupervisorInputs:
         :param voltage_v: the pack's voltage.
         :param present: the ESC power is present (``BatteryState.present``).
         """
-        stamp = _stamp('stamp_ns', stamp_ns)
+        stamp = checked_stamp('stamp_ns', stamp_ns)
         try:
             volts = float(voltage_v)
         except (TypeError, ValueError):

@@ -322,7 +322,7 @@ class SupervisorStatus:
         return f'{self.state}({self.cause})' if self.state == FAILSAFE else self.state
 
 
-def _stamp(name: str, value: object) -> int:
+def checked_stamp(name: str, value: object) -> int:
     # On every input and command (several calls a tick): a plain int skips the ABC check.
     if type(value) is int:
         return value
@@ -331,11 +331,11 @@ def _stamp(name: str, value: object) -> int:
     return int(value)
 
 
-def _ns(seconds: float) -> int:
+def seconds_to_ns(seconds: float) -> int:
     return int(round(seconds * NS_PER_S))
 
 
-def _s(ns: int) -> float:
+def ns_to_seconds(ns: int) -> float:
     return ns / NS_PER_S
 
 
@@ -343,4 +343,4 @@ def age_text(what: str, age_ns: int | None, key: str, limit_s: float) -> str:
     """``<what> for 0.150 s (supervisor.<key> = 0.1 s)``; ``since arming`` without an age."""
     if age_ns is None:
         return f'{what} since arming (supervisor.{key} = {limit_s} s)'
-    return f'{what} for {_s(age_ns):.3f} s (supervisor.{key} = {limit_s} s)'
+    return f'{what} for {ns_to_seconds(age_ns):.3f} s (supervisor.{key} = {limit_s} s)'

@@ -46,20 +46,20 @@ import numpy as np
 import numpy.typing as npt
 
 from quadfloat_ros.control.batch import BatchControlLoop
-from quadfloat_ros.model.batch_kernel import _BatchKernel, _Workspace
+from quadfloat_ros.model.batch_kernel import BatchKernel, BatchWorkspace
 from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.model.plant_constants import _coefficients
+from quadfloat_ros.model.plant_constants import plant_coefficients
 from quadfloat_ros.params.schema import Config, VehicleParams
 from quadfloat_ros.safety.limits import check_wrench
 from quadfloat_ros.sim.batch_sensors import BatchSensors
 from quadfloat_ros.sim.closed_loop import (
     ClosedLoopError,
     Trajectory,
-    _check_args,
-    _setpoint_schedule,
+    check_run_args,
+    setpoint_schedule,
 )
 from quadfloat_ros.sim.scenario import Scenario
 from quadfloat_ros.sim.schedule import NS_PER_S, LidarSchedule, period_ns
@@ -120,7 +120,7 @@ class FleetPlant:
 
     def __init__(self, vehicles: Sequence[VehicleParams]) -> None:
         check_fleet(vehicles)
-        cs = [_coefficients(v) for v in vehicles]
+        cs = [plant_coefficients(v) for v in vehicles]
         c0 = cs[0]
         self._n = n = len(cs)
 
@@ -138,8 +138,8 @@ class FleetPlant:
             'isotropic': isotropic,
         }
         fleet = dataclasses.replace(c0, **per_vehicle)
-        self._kernel = _BatchKernel(fleet, None)
-        ws = _Workspace(c0, n, None)
+        self._kernel = BatchKernel(fleet, None)
+        ws = BatchWorkspace(c0, n, None)
         ws.damp[...] = rows(lambda c: (c.damp_m[0], c.damp_m[0], c.damp_m[2]))
         ws.damp_rot[...] = rows(lambda c: c.damp_rot)
         ws.damp_rot_q[...] = rows(lambda c: c.damp_rot_q)
@@ -286,7 +286,7 @@ def simulate_batch(
     :return: the run.
     :raises ClosedLoopError: on an invalid argument.
     """
-    duration, n_ticks = _check_args(config, scenario, duration_s, sensors)
+    duration, n_ticks = check_run_args(config, scenario, duration_s, sensors)
     if water_current(config.environment) is not None:
         # Not silently still water: the fleet's kernel takes a current, this loop not yet.
         raise ClosedLoopError(
@@ -320,7 +320,7 @@ def simulate_batch(
     sp_stamps: list[int] = []
     sp_values: list[tuple[float, float, float]] = []
     if not open_loop:
-        sp_stamps, sp_values = _setpoint_schedule(scenario, duration)
+        sp_stamps, sp_values = setpoint_schedule(scenario, duration)
     # Room of the hull centre: the water's radius (pipe: half-width) less the hull's.
     free = np.array([env.water_half_width_m - v.hull_radius_m for v in vehicles])
     pool = env.geometry == 'pool'

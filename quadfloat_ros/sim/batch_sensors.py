@@ -39,13 +39,13 @@ import numpy.typing as npt
 
 from quadfloat_ros.control.batch import wrap_angles
 from quadfloat_ros.control.estimation import (
-    _DEGENERATE_SIN,
-    _RECAST_TOL_M,
-    _WATER_SIGMAS,
+    DEGENERATE_SIN,
+    RECAST_TOL_M,
+    WATER_SIGMAS,
 )
-from quadfloat_ros.model.environment import _PARALLEL_EPS, _T_MIN_M, Environment
-from quadfloat_ros.model.geometry import _rotation_flat, rotation_entries
-from quadfloat_ros.model.sensors import _IMU_STREAM, _LIDAR_STREAM, _rng, lidar_beams
+from quadfloat_ros.model.environment import PARALLEL_EPS, T_MIN_M, Environment
+from quadfloat_ros.model.geometry import rotation_entries, rotation_flat
+from quadfloat_ros.model.sensors import IMU_STREAM, LIDAR_STREAM, lidar_beams, noise_rng
 from quadfloat_ros.params.schema import Config
 
 __all__ = ['BatchSensorError', 'BatchSensors', 'rotation_rows']
@@ -100,7 +100,7 @@ class _Streams:
     """Per-vehicle normals, ``count`` per sample, drawn ``_BLOCK_SAMPLES`` samples at once."""
 
     def __init__(self, seeds: Sequence[int], stream: int, count: int) -> None:
-        self._rngs = [_rng(int(s), stream) for s in seeds]
+        self._rngs = [noise_rng(int(s), stream) for s in seeds]
         self._count = count
         # Row i: vehicle i's next samples' normals, in its generator's order.
         self._block = np.empty((len(seeds), _BLOCK_SAMPLES * count))
@@ -144,12 +144,12 @@ class BatchSensors:
         self._env = Environment(env)
         self._imu = config.imu
         self._lidar = lidar
-        self._r_bi = _rotation_flat(*(float(v) for v in config.imu.mounting_rpy_rad))
+        self._r_bi = rotation_flat(*(float(v) for v in config.imu.mounting_rpy_rad))
         r = self._r_bi
         self._level_mount = r == (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
         self._r_bi_t = (r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8])
-        self._imu_noise = _Streams(seeds, _IMU_STREAM, 9)
-        self._lidar_noise = _Streams([int(s) + 1 for s in seeds], _LIDAR_STREAM, 2)
+        self._imu_noise = _Streams(seeds, IMU_STREAM, 9)
+        self._lidar_noise = _Streams([int(s) + 1 for s in seeds], LIDAR_STREAM, 2)
         (front, _), (left, _) = lidar_beams(lidar)
         self._offsets = (front, left)
         variance = lidar.noise_std_m**2 + lidar.quantum_m**2 / 12.0
@@ -189,7 +189,7 @@ class BatchSensors:
         half_b = p * dx + q * dy
         c = p * p + q * q - env.radius_m * env.radius_m
         disc = half_b * half_b - a * c
-        ok = (a >= _PARALLEL_EPS) & (disc >= 0.0)
+        ok = (a >= PARALLEL_EPS) & (disc >= 0.0)
         with np.errstate(invalid='ignore', divide='ignore'):
             sq = np.sqrt(np.where(ok, disc, 0.0))
             k = np.where(half_b >= 0.0, -(half_b + sq), sq - half_b)
@@ -199,7 +199,7 @@ class BatchSensors:
         wall = np.full(ox.shape, math.inf)
         for t in (hi, lo):  # the nearer root that qualifies wins
             z = oz + t * dz
-            good = ok & (t > _T_MIN_M) & (env.floor_z_m <= z) & (z <= env.wall_top_z_m)
+            good = ok & (t > T_MIN_M) & (env.floor_z_m <= z) & (z <= env.wall_top_z_m)
             wall = np.where(good, t, wall)
         # Above the water (reflecting): the surface; else the floor stops the ray.
         plane_z = np.where((oz > 0.0) & env.water_surface_reflects, 0.0, env.floor_z_m)
@@ -207,7 +207,7 @@ class BatchSensors:
             t = np.where(dz < 0.0, (oz - plane_z) / -np.where(dz < 0.0, dz, -1.0), math.inf)
             hx, hy = ox + t * dx, oy + t * dy
         on_water = np.hypot(hx - env.centre_x_m, hy - env.centre_y_m) <= env.radius_m
-        plane = np.where((dz < 0.0) & (oz > plane_z) & (t > _T_MIN_M) & on_water, t, math.inf)
+        plane = np.where((dz < 0.0) & (oz > plane_z) & (t > T_MIN_M) & on_water, t, math.inf)
         best = np.minimum(wall, plane)
         return best, np.isfinite(best) & (plane >= wall)
 
@@ -275,7 +275,7 @@ class BatchSensors:
             with np.errstate(invalid='ignore', divide='ignore'):
                 t_plane = (oz - plane_z) / -np.where(dz < 0.0, dz, -1.0)
             looks_down = (dz < 0.0) & (oz > plane_z)
-            valid &= ~(looks_down & (rng >= t_plane - _WATER_SIGMAS * self._sigma - _RECAST_TOL_M))
+            valid &= ~(looks_down & (rng >= t_plane - WATER_SIGMAS * self._sigma - RECAST_TOL_M))
         radius, cx, cy = env.radius_m, env.centre_x_m, env.centre_y_m
         u0x, u0y = offs[0][0] + r0 * rays[0][0], offs[0][1] + r0 * rays[0][1]
         u1x, u1y = offs[1][0] + r1 * rays[1][0], offs[1][1] + r1 * rays[1][1]
@@ -310,7 +310,7 @@ class BatchSensors:
         u0x_, u0y_ = px - cx + u0x, py - cy + u0y
         u1x_, u1y_ = px - cx + u1x, py - cy + u1y
         det = u0x_ * u1y_ - u0y_ * u1x_
-        valid &= np.abs(det) / (radius * radius) >= _DEGENERATE_SIN
+        valid &= np.abs(det) / (radius * radius) >= DEGENERATE_SIN
         return np.where(valid, px, np.nan), np.where(valid, py, np.nan), valid
 
     def _ranges_match(
@@ -330,5 +330,5 @@ class BatchSensors:
             ok &= np.hypot(bx - cx, by - cy) < radius
             distance, on_wall = self._cast((bx, by, np.broadcast_to(oz, bx.shape)), d)
             with np.errstate(invalid='ignore'):
-                ok &= on_wall & (np.abs(distance - rng) <= _RECAST_TOL_M)
+                ok &= on_wall & (np.abs(distance - rng) <= RECAST_TOL_M)
         return ok

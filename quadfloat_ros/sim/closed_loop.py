@@ -138,7 +138,7 @@ def _frozen(rows: Sequence[Sequence[float]] | Sequence[FloatArray], width: int) 
     return arr
 
 
-def _setpoint_schedule(
+def setpoint_schedule(
     scenario: Scenario, duration_s: float
 ) -> tuple[list[int], list[tuple[float, float, float]]]:
     """Stamps (ns) and setpoints the scenario node publishes, yaw via a quaternion."""
@@ -213,7 +213,7 @@ class _Sensors:
         return (x, y)
 
 
-def _check_args(
+def check_run_args(
     config: Config, scenario: Scenario, duration_s: float | None, sensors: str
 ) -> tuple[float, int]:
     if not isinstance(config, Config):
@@ -268,7 +268,7 @@ def simulate(
     :raises quadfloat_ros.sim.simulator.NonFiniteStateError: (a RuntimeError) if the
         state becomes non-finite (as in the plant node).
     """
-    duration, n_ticks = _check_args(config, scenario, duration_s, sensors)
+    duration, n_ticks = check_run_args(config, scenario, duration_s, sensors)
     p = config.plant
     model = PlantModel(config.vehicle, config.environment)
     mixer = Mixer(config.vehicle, config.mixer.saturation_policy)
@@ -297,7 +297,7 @@ def simulate(
     open_loop = scenario.is_open_loop
     control = ControlLoop(config.controller)
     if not open_loop:
-        for stamp, value in zip(*_setpoint_schedule(scenario, duration)):
+        for stamp, value in zip(*setpoint_schedule(scenario, duration)):
             control.add_setpoint(stamp, value)
 
     nan3 = (math.nan, math.nan, math.nan)

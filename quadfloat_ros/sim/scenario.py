@@ -62,7 +62,7 @@ class ScenarioError(ValueError):
     """A scenario definition or query that is invalid; the message names the field."""
 
 
-def _finite(name: str, value: Any) -> float:
+def finite_number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f'{name} = {value!r}: must be a number')
     v = float(value)
@@ -71,8 +71,8 @@ def _finite(name: str, value: Any) -> float:
     return v
 
 
-def _positive(name: str, value: Any) -> float:
-    v = _finite(name, value)
+def positive_number(name: str, value: Any) -> float:
+    v = finite_number(name, value)
     if v <= 0.0:
         raise ScenarioError(f'{name} = {value!r}: must be > 0')
     return v
@@ -107,7 +107,7 @@ class Scenario:
             raise ScenarioError(
                 f'{where}: interpolation = {self.interpolation!r}: must be hold or linear'
             )
-        _positive(f'{where}: duration_s', self.duration_s)
+        positive_number(f'{where}: duration_s', self.duration_s)
         if not self.breakpoints:
             raise ScenarioError(f'{where}: breakpoints: at least one is needed')
         width = 1 + (3 if self.kind == 'setpoint' else 4)
@@ -118,7 +118,7 @@ class Scenario:
                     f'{where}: breakpoints[{i}] = {row!r}: must have {width} values (t_s, ...)'
                 )
             for j, v in enumerate(row):
-                _finite(f'{where}: breakpoints[{i}][{j}]', v)
+                finite_number(f'{where}: breakpoints[{i}][{j}]', v)
             if row[0] <= previous:
                 raise ScenarioError(
                     f'{where}: breakpoints[{i}].t_s = {row[0]!r}: times '
@@ -146,7 +146,7 @@ class Scenario:
         return tuple(out)
 
     def _value_at(self, t: float) -> tuple[float, ...]:
-        time = _finite('t', t)
+        time = finite_number('t', t)
         times = [row[0] for row in self.breakpoints]
         # Right-continuous: at a breakpoint the new value holds; before 0 s the first.
         i = max(bisect.bisect_right(times, time) - 1, 0)
@@ -196,9 +196,9 @@ def y_step(step_time_s: float = 5.0, size_m: float = 0.1, duration_s: float = 20
     :param duration_s: run length (> step_time_s).
     :raises ScenarioError: on a bad time or size.
     """
-    t_step = _positive('y_step.step_time_s', step_time_s)
-    size = _finite('y_step.size_m', size_m)
-    duration = _positive('y_step.duration_s', duration_s)
+    t_step = positive_number('y_step.step_time_s', step_time_s)
+    size = finite_number('y_step.size_m', size_m)
+    duration = positive_number('y_step.duration_s', duration_s)
     if duration <= t_step:
         raise ScenarioError(
             f'y_step.duration_s = {duration_s!r}: must exceed step_time_s = {step_time_s!r}'
@@ -226,14 +226,14 @@ def psi_staircase(
     :param duration_s: run length; default ``(n_stairs + 1) * period_s``.
     :raises ScenarioError: on a bad value.
     """
-    stair = _finite('psi_staircase.stair_rad', stair_rad)
-    period = _positive('psi_staircase.period_s', period_s)
+    stair = finite_number('psi_staircase.stair_rad', stair_rad)
+    period = positive_number('psi_staircase.period_s', period_s)
     if isinstance(n_stairs, bool) or not isinstance(n_stairs, int) or n_stairs < 1:
         raise ScenarioError(f'psi_staircase.n_stairs = {n_stairs!r}: must be an integer >= 1')
     duration = (
         (n_stairs + 1) * period
         if duration_s is None
-        else _positive('psi_staircase.duration_s', duration_s)
+        else positive_number('psi_staircase.duration_s', duration_s)
     )
     rows = tuple((k * period, 0.0, 0.0, k * stair) for k in range(n_stairs + 1))
     return Scenario(
@@ -265,15 +265,15 @@ def impulse(
     """
     if axis not in IMPULSE_AXES:
         raise ScenarioError(f'impulse.axis = {axis!r}: must be one of {", ".join(IMPULSE_AXES)}')
-    torque = _finite('impulse.torque_n_m', torque_n_m)
-    start = _finite('impulse.start_s', start_s)
+    torque = finite_number('impulse.torque_n_m', torque_n_m)
+    start = finite_number('impulse.start_s', start_s)
     if start < 0.0:
         raise ScenarioError(f'impulse.start_s = {start_s!r}: must be >= 0')
-    length = _positive('impulse.duration_s', duration_s)
-    thrust = _finite('impulse.thrust_n', thrust_n)
+    length = positive_number('impulse.duration_s', duration_s)
+    thrust = finite_number('impulse.thrust_n', thrust_n)
     if thrust < 0.0:
         raise ScenarioError(f'impulse.thrust_n = {thrust_n!r}: must be >= 0 (rotors only push)')
-    run = _positive('impulse.run_duration_s', run_duration_s)
+    run = positive_number('impulse.run_duration_s', run_duration_s)
     if run < start + length:
         raise ScenarioError(
             f'impulse.run_duration_s = {run_duration_s!r}: ends before the '
@@ -340,11 +340,11 @@ def prbs(
     """
     if axis not in IMPULSE_AXES:
         raise ScenarioError(f'prbs.axis = {axis!r}: must be one of {", ".join(IMPULSE_AXES)}')
-    amp = _finite('prbs.amplitude_n_m', amplitude_n_m)
-    bit = _positive('prbs.bit_s', bit_s)
-    start = _finite('prbs.start_s', start_s)
-    thrust = _finite('prbs.thrust_n', thrust_n)
-    tail = _finite('prbs.tail_s', tail_s)
+    amp = finite_number('prbs.amplitude_n_m', amplitude_n_m)
+    bit = positive_number('prbs.bit_s', bit_s)
+    start = finite_number('prbs.start_s', start_s)
+    thrust = finite_number('prbs.thrust_n', thrust_n)
+    tail = finite_number('prbs.tail_s', tail_s)
     if start < 0.0 or thrust < 0.0 or tail < 0.0:
         raise ScenarioError(
             f'prbs: start_s = {start_s!r}, thrust_n = {thrust_n!r}, '
@@ -379,13 +379,13 @@ def hold(
     """
     row = (
         0.0,
-        _finite('hold.x_m', x_m),
-        _finite('hold.y_m', y_m),
-        _finite('hold.psi_rad', psi_rad),
+        finite_number('hold.x_m', x_m),
+        finite_number('hold.y_m', y_m),
+        finite_number('hold.psi_rad', psi_rad),
     )
     return Scenario(
         name='hold',
-        duration_s=_positive('hold.duration_s', duration_s),
+        duration_s=positive_number('hold.duration_s', duration_s),
         kind='setpoint',
         breakpoints=(row,),
         description=f'hold ({row[1]}, {row[2]}, {row[3]})',

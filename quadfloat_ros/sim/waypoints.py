@@ -16,7 +16,7 @@ from pathlib import Path
 
 import yaml
 
-from quadfloat_ros.sim.scenario import Scenario, ScenarioError, _finite, _positive
+from quadfloat_ros.sim.scenario import Scenario, ScenarioError, finite_number, positive_number
 
 _WAYPOINT_FIELDS = ('t_s', 'x_m', 'y_m', 'psi_rad')
 
@@ -43,7 +43,8 @@ def waypoints(
             )
         rows.append(
             tuple(
-                _finite(f'{name}: waypoints[{i}].{f}', v) for f, v in zip(_WAYPOINT_FIELDS, point)
+                finite_number(f'{name}: waypoints[{i}].{f}', v)
+                for f, v in zip(_WAYPOINT_FIELDS, point)
             )
         )
     if not rows:
@@ -58,7 +59,7 @@ def waypoints(
         raise ScenarioError(
             f'{name}: waypoints[0].t_s = {rows[0][0]!r}: the first waypoint must be at 0 s'
         )
-    duration = _positive(f'{name}: duration_s', duration_s)
+    duration = positive_number(f'{name}: duration_s', duration_s)
     if duration < rows[-1][0]:
         raise ScenarioError(
             f'{name}: duration_s = {duration_s!r}: ends before the last '

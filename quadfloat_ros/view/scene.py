@@ -56,7 +56,7 @@ from quadfloat_ros.model.frames import (
     odom_to_base_from_state,
     static_transforms,
 )
-from quadfloat_ros.model.geometry import _quaternion_from_euler_flat
+from quadfloat_ros.model.geometry import quaternion_from_euler_flat
 from quadfloat_ros.model.sensors import LidarModel
 from quadfloat_ros.model.urdf import ELECTRONICS_BOX_M, PONTOON_BAR_WIDTH_M, hull_geometry
 from quadfloat_ros.params.schema import (
@@ -338,7 +338,7 @@ class Scene:
                 'cube',
                 Pose(
                     (0.0, 0.0, self.keel_z_m + 0.5 * height),
-                    _quaternion_from_euler_flat(0.0, 0.0, yaw),
+                    quaternion_from_euler_flat(0.0, 0.0, yaw),
                 ),
                 (g.bar_length_m, PONTOON_BAR_WIDTH_M, height),
                 HULL,
@@ -400,7 +400,7 @@ class Scene:
 
     def setpoint_entity(self, x_m: float, y_m: float, psi_rad: float) -> Entity:
         """A sphere at the setpoint on the water and an arrow along its heading."""
-        q = _quaternion_from_euler_flat(0.0, 0.0, psi_rad)
+        q = quaternion_from_euler_flat(0.0, 0.0, psi_rad)
         return Entity(
             'setpoint',
             self.odom_frame,
