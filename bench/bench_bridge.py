@@ -66,7 +66,7 @@ def run(duration_s: float, warmup_s: float, rt_priority: int = 0) -> dict[str, f
     from std_msgs.msg import Bool
 
     from quadfloat_ros.bridge.emulator import Emulator, build_firmware
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
     from quadfloat_ros.ros import messages, qos
     from quadfloat_ros.ros.domains import claim_domain
 

@@ -158,7 +158,7 @@ def _config() -> Any:
 
     Both sides use the same values, so a difference in results is the code's.
     """
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
 
     return load_config(ROOT / 'config' / 'quadfloat.yaml')
 

@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from quadfloat_ros.model.dynamics import PlantModel  # noqa: E402
-from quadfloat_ros.params.schema import load_config  # noqa: E402
+from quadfloat_ros.params import load_config  # noqa: E402
 
 COMMAND = '.venv/bin/python bench/bench_model.py'
 SECTION = '## Plant model'

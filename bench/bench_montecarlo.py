@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 from quadfloat_ros.analysis.montecarlo import run_montecarlo  # noqa: E402
 from quadfloat_ros.analysis.paper_sim import paper_sim_config  # noqa: E402
-from quadfloat_ros.params.schema import load_config  # noqa: E402
+from quadfloat_ros.params import load_config  # noqa: E402
 
 TARGET_S = 120.0
 

@@ -53,7 +53,7 @@ from mass_budget import RHO, G, MassProperties, mass_properties, print_mass_budg
 
 from quadfloat_ros.analysis import paper, paper_sim
 from quadfloat_ros.control import tuning
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.sim.closed_loop import simulate
 from quadfloat_ros.sim.scenario import build_scenario
 

@@ -44,7 +44,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from quadfloat_ros.analysis import paper
 from quadfloat_ros.analysis.metrics import StepMetrics
 from quadfloat_ros.control import tuning
-from quadfloat_ros.params.schema import Config, load_config
+from quadfloat_ros.params import Config, load_config
 from quadfloat_ros.sim.closed_loop import simulate
 from quadfloat_ros.sim.scenario import build_scenario
 

@@ -65,7 +65,7 @@ from quadfloat_ros.analysis.replay import read_series
 from quadfloat_ros.bag import open_bag
 from quadfloat_ros.control.identify import IdentificationResult, experiment_from_series, identify
 from quadfloat_ros.control.identify_result import yaml_double
-from quadfloat_ros.params.schema import Config, default_config_path, load_config
+from quadfloat_ros.params import Config, default_config_path, load_config
 
 CFG = load_config()
 #: name -> (factors on the defaults, runs): test_identify's parametrisation.

@@ -1,8 +1,8 @@
 # Quad-float configuration: one file for the whole stack.
 # It is a ROS 2 parameters file (every node reads the keys it declares through
-# `--ros-args --params-file`), and quadfloat_ros.params.schema.load_config reads and
+# `--ros-args --params-file`), and quadfloat_ros.params.load_config reads and
 # validates the same text for the pure-Python core. Units are in the key names; the
-# schema (units, ranges, one-line docs) is quadfloat_ros/params/ (schema.py, vehicle.py).
+# schema (units, ranges, one-line docs) is quadfloat_ros/params/ (spec.py, vehicle.py).
 # docs/model.md justifies each vehicle value.
 /**:
   ros__parameters:

@@ -24,7 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from quadfloat_ros.params.schema import default_config_path
+from quadfloat_ros.params import default_config_path
 
 
 class RosHarness:

@@ -16,7 +16,7 @@ import pytest
 from quadfloat_ros.model.actuator import ActuatorError, BatchMotorDynamics, MotorDynamics
 from quadfloat_ros.model.dynamics import IPSIDOT, PlantModel
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.params import ConfigError, load_config
 from quadfloat_ros.sim.schedule import NS_PER_S
 from quadfloat_ros.sim.simulator import Simulator
 
@@ -198,7 +198,7 @@ def test_bad_batch_shapes_are_named():
 
 
 def test_config_rejects_a_negative_motor_lag(config):
-    from quadfloat_ros.params.schema import Config
+    from quadfloat_ros.params import Config
 
     raw = {s: dataclasses.asdict(getattr(config, s)) for s in Config.sections()}
     raw['vehicle']['motor_time_constant_s'] = -0.01

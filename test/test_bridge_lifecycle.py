@@ -31,7 +31,7 @@ from std_msgs.msg import Bool, UInt8
 
 from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.emulator import Emulator, build_firmware, open_pty
-from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.params import default_config_path, load_config
 from quadfloat_ros.ros import qos
 
 CFG = load_config()

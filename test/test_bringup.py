@@ -23,7 +23,7 @@ import pytest
 from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.bringup import BringupError, motor_test_request
 from quadfloat_ros.bridge.emulator import Emulator, build_firmware
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 STOP = (1000, 1000, 1000, 1000)

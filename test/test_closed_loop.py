@@ -21,7 +21,7 @@ from quadfloat_ros.analysis import paper_sim
 from quadfloat_ros.control import tuning
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.params import ConfigError
 from quadfloat_ros.sim.closed_loop import ClosedLoopError, lidar_tick_indices, simulate
 from quadfloat_ros.sim.scenario import build_scenario
 from quadfloat_ros.sim.waypoints import waypoints

@@ -12,7 +12,7 @@ import math
 import pytest
 import yaml
 
-from quadfloat_ros.params.schema import (
+from quadfloat_ros.params import (
     Config,
     ConfigError,
     default_config_path,

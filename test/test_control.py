@@ -26,7 +26,7 @@ from quadfloat_ros.control.controllers import (
     tracking_errors,
     wrap_angle,
 )
-from quadfloat_ros.params.schema import ConfigError, ControllerParams, VehicleParams
+from quadfloat_ros.params import ConfigError, ControllerParams, VehicleParams
 
 VEHICLE = VehicleParams(
     mass_kg=0.95,

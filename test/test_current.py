@@ -13,7 +13,7 @@ import pytest
 from quadfloat_ros.model.current import GUST_STEP_S, CurrentError, WaterCurrent, water_current
 from quadfloat_ros.model.dynamics import IVX, IVY, PlantModel
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import ConfigError, default_config_path, load_config
+from quadfloat_ros.params import ConfigError, default_config_path, load_config
 from quadfloat_ros.sim.closed_loop import simulate
 from quadfloat_ros.sim.scenario import build_scenario
 from quadfloat_ros.sim.simulator import Simulator

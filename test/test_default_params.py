@@ -23,7 +23,7 @@ from sensor_msgs.msg import Imu, JointState
 import yaml
 
 from quadfloat_ros.graph.launcher import GRAPH_NODES
-from quadfloat_ros.params.schema import default_config_path, load_yaml_parameters
+from quadfloat_ros.params import default_config_path, load_yaml_parameters
 
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 DEFAULTS = load_yaml_parameters(default_config_path())

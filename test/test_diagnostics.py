@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 from quadfloat_ros.safety import diagnostics as dg
 from quadfloat_ros.safety.diagnostics import (
     ERROR,

@@ -35,7 +35,7 @@ from quadfloat_ros.model.dynamics import (
     euler_rate_matrix,
     rotation_matrix,
 )
-from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.params import ConfigError, load_config
 
 
 @pytest.fixture(scope='module')

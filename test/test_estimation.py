@@ -15,7 +15,7 @@ from quadfloat_ros.control.estimation import (
 )
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.sensors import LidarModel
-from quadfloat_ros.params.schema import EnvironmentParams, LidarParams, load_config
+from quadfloat_ros.params import EnvironmentParams, LidarParams, load_config
 
 RADIUS = 0.75
 POOL = EnvironmentParams()

@@ -33,7 +33,7 @@ from std_srvs.srv import SetBool, Trigger
 import yaml
 
 from quadfloat_ros.bag import open_bag
-from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.params import default_config_path, load_config
 from quadfloat_ros.ros import qos
 from quadfloat_ros.ros.diagnostics_pub import entry_from_msg
 from quadfloat_ros.safety.diagnostics import ERROR, OK, WARN

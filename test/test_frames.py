@@ -25,7 +25,7 @@ from quadfloat_ros.model.frames import (
 )
 from quadfloat_ros.model.geometry import rotation_matrix_from_quaternion
 from quadfloat_ros.model.sensors import ImuModel, lidar_rays
-from quadfloat_ros.params.schema import ImuParams, LidarParams, load_config
+from quadfloat_ros.params import ImuParams, LidarParams, load_config
 
 
 def _state(x=0.0, y=0.0, z=0.0, phi=0.0, theta=0.0, psi=0.0):

@@ -4,7 +4,7 @@
 
 import pytest
 
-from quadfloat_ros.params.schema import ConfigError, DiagnosticsParams, build_section
+from quadfloat_ros.params import ConfigError, DiagnosticsParams, build_section
 from quadfloat_ros.safety.diagnostics import ERROR, OK, WARN, DiagnosticsError, RateMeter
 from quadfloat_ros.safety.health import HealthThresholds, NodeHealth
 

@@ -36,7 +36,7 @@ from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.emulator import Emulator, build_firmware
 from quadfloat_ros.bridge.firmware_build import firmware_id
 from quadfloat_ros.bridge.relay import FaultRelay
-from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.params import default_config_path, load_config
 from quadfloat_ros.ros import messages, qos
 
 CFG = load_config()

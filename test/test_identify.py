@@ -41,7 +41,7 @@ from quadfloat_ros.model.geometry import (
     rotation_matrix,
 )
 from quadfloat_ros.model.imu import ImuModel
-from quadfloat_ros.params.schema import Config, load_config
+from quadfloat_ros.params import Config, load_config
 from quadfloat_ros.ros import messages
 from quadfloat_ros.sim import closed_loop
 from quadfloat_ros.sim import scenario as sc

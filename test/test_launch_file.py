@@ -33,7 +33,7 @@ from quadfloat_ros.graph.description import (
     launch_values,
 )
 from quadfloat_ros.nodes import NODES
-from quadfloat_ros.params.schema import ConfigError, default_config_path
+from quadfloat_ros.params import ConfigError, default_config_path
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / 'launch' / 'quadfloat.launch.py'
 Started = tuple[str, str, tuple[tuple[str, str], ...], tuple[str, ...], dict[str, Any]]

@@ -16,7 +16,7 @@ from quadfloat_ros.model.mixer import (
     MixerError,
     MixResult,
 )
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 
 @pytest.fixture(scope='module')

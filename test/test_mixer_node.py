@@ -18,7 +18,7 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from quadfloat_ros.model.mixer import POLICIES, Mixer
-from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.params import ConfigError, load_config
 from quadfloat_ros.ros import messages, qos
 
 CFG = load_config()

@@ -29,7 +29,7 @@ from quadfloat_ros.analysis.montecarlo_report import write_outputs
 from quadfloat_ros.analysis.paper import y_step_metrics
 from quadfloat_ros.cli.main import main
 from quadfloat_ros.model.dynamics import PlantModel
-from quadfloat_ros.params.schema import Config, VehicleParams, load_config
+from quadfloat_ros.params import Config, VehicleParams, load_config
 from quadfloat_ros.sim.batch import FleetPlant, check_fleet, simulate_batch
 from quadfloat_ros.sim.batch_sensors import BatchSensorError, BatchSensors
 from quadfloat_ros.sim.closed_loop import ClosedLoopError, simulate

@@ -15,7 +15,7 @@ from quadfloat_ros.control.estimation import estimate_planar_position
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler
 from quadfloat_ros.model.sensors import LidarModel, correct_imu
-from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.params import ConfigError, load_config
 from quadfloat_ros.ros import messages, qos
 
 CFG = load_config()

@@ -20,7 +20,7 @@ import pytest
 from quadfloat_ros.analysis import paper, paper_sim
 from quadfloat_ros.analysis.metrics import deviation_pct
 from quadfloat_ros.control import tuning
-from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.params import ConfigError, load_config
 from quadfloat_ros.sim.closed_loop import simulate
 from quadfloat_ros.sim.scenario import build_scenario
 

@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 import yaml
 
-from quadfloat_ros.params.schema import (
+from quadfloat_ros.params import (
     Config,
     ControllerParams,
     section_specs,
@@ -221,7 +221,7 @@ def test_yaml_integers_for_doubles_start_a_node(ros, ros_env, tmp_path):
 )
 def test_wrong_type_or_range_at_start_gives_the_schema_message(ros, name, value, message):
     from quadfloat_ros.nodes.mixer import MixerNode
-    from quadfloat_ros.params.schema import ConfigError
+    from quadfloat_ros.params import ConfigError
 
     with pytest.raises(ConfigError) as info:
         ros.node(MixerNode, {name: value})

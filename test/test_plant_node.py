@@ -28,7 +28,7 @@ from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.sensors import ImuModel, LidarModel
-from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.params import ConfigError, load_config
 from quadfloat_ros.ros import messages, qos
 
 

@@ -27,7 +27,7 @@ from quadfloat_ros.bag import make_qos_yaml
 from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.nodes.player import PlayerNode, playback_qos
-from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.params import ConfigError
 from quadfloat_ros.ros import messages
 
 N = 20

@@ -32,7 +32,7 @@ from quadfloat_ros.bag import BagWarning, open_bag, repair_bag
 from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.nodes import recorder as recorder_module
 from quadfloat_ros.nodes.recorder import RecorderNode
-from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.params import ConfigError
 from quadfloat_ros.ros import messages
 from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.types import MessageTypeImportError
@@ -709,7 +709,7 @@ def y_step_bag(tmp_path_factory) -> Path:
 
 
 def test_sim_bag_has_tf_at_the_ground_truths_rate_and_values(y_step_bag):
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
 
     cfg = load_config(None)
     with open_bag(y_step_bag) as bag:

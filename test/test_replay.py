@@ -45,7 +45,7 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.euler_rates import body_rates_from_euler_rates
 from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 from quadfloat_ros.ros import messages
 
 CFG = load_config()

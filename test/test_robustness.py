@@ -19,7 +19,7 @@ from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.control import robustness, tuning
 from quadfloat_ros.control.robustness import RobustTarget
 from quadfloat_ros.control.tuning import ActuatorModel, DesignError
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 # The 'configured gains' of these tests are the paper-sim ones (first calibration, no
 # motor model); the default file's are the second calibration, designed with the motors.

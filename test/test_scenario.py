@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from quadfloat_ros.params.schema import ConfigError, ScenarioParams, build_section, load_config
+from quadfloat_ros.params import ConfigError, ScenarioParams, build_section, load_config
 from quadfloat_ros.sim import scenario as sc
 from quadfloat_ros.sim import waypoints as wp
 

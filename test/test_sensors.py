@@ -23,7 +23,7 @@ from quadfloat_ros.model.sensors import (
     correct_imu,
     lidar_rays,
 )
-from quadfloat_ros.params.schema import ConfigError, EnvironmentParams, ImuParams, LidarParams
+from quadfloat_ros.params import ConfigError, EnvironmentParams, ImuParams, LidarParams
 
 G = 9.81
 RADIUS = 0.75  # paper: 1.5 m pool

@@ -24,7 +24,7 @@ from quadfloat_ros.control.estimation import estimate_planar_position
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.model.sensors import LidarModel
-from quadfloat_ros.params.schema import ConfigError, load_config
+from quadfloat_ros.params import ConfigError, load_config
 from quadfloat_ros.safety import supervisor as sv
 from quadfloat_ros.safety.supervisor import (
     ARMED,

@@ -374,7 +374,7 @@ def test_bno055_covariances_are_the_data_sheets_and_worse_uncalibrated():
 # ----------------------------------------------------------------------------- graph
 def test_graph_with_a_bridge_has_no_plant_and_runs_on_the_wall_clock():
     from quadfloat_ros.graph.description import GraphOptions, describe_graph
-    from quadfloat_ros.params.schema import ConfigError
+    from quadfloat_ros.params import ConfigError
 
     graph = describe_graph(GraphOptions(mode='realtime', bridge='/dev/ttyACM0'))
     names = [n.name for n in graph.nodes]

@@ -33,7 +33,7 @@ from quadfloat_ros.bridge.emulator import build_firmware, open_pty
 from quadfloat_ros.bridge.firmware_build import FIRMWARE_DIR
 from quadfloat_ros.bridge.link import Link, LinkParams
 from quadfloat_ros.bridge.thrust_curve import curve_message, sensor_config_message  # H2
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 pytestmark = pytest.mark.skipif(
     shutil.which('g++') is None,

@@ -28,7 +28,7 @@ from quadfloat_ros.bridge.thrust_curve import (
     sensor_config_message,
     write_curve,
 )
-from quadfloat_ros.params.schema import TeensyParams, default_config_path, load_config
+from quadfloat_ros.params import TeensyParams, default_config_path, load_config
 from quadfloat_ros.params.spec import ConfigError, build_section
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from quadfloat_ros.control import tuning
-from quadfloat_ros.params.schema import ControllerParams, VehicleParams, load_config
+from quadfloat_ros.params import ControllerParams, VehicleParams, load_config
 
 # A fixed vehicle (the default values of the skeleton) so that these tests do not move
 # when the configuration file is recalibrated.

@@ -46,7 +46,7 @@ import pytest
 
 from quadfloat_ros.cli.main import _graph, build_parser
 from quadfloat_ros.graph.launcher import die_with_parent, ros_args
-from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.params import default_config_path, load_config
 
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 PROBE = Path(__file__).with_name('two_hosts_probe.py')

@@ -12,7 +12,7 @@ from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.model.frames import static_transforms
 from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.model.urdf import PONTOON_BAR_WIDTH_M, robot_description_of
-from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.params import default_config_path, load_config
 
 ROOT = Path(__file__).resolve().parent.parent
 INSTALLED = ROOT / 'urdf' / 'quadfloat.urdf'

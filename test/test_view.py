@@ -19,7 +19,7 @@ import pytest
 from quadfloat_ros.model.frames import compose
 from quadfloat_ros.model.geometry import rotation_matrix_from_quaternion
 from quadfloat_ros.model.sensors import lidar_rays
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 from quadfloat_ros.view.scene import Scene, SceneState, beam_ranges
 
 CONFIG = load_config(None)

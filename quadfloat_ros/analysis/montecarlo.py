@@ -50,7 +50,7 @@ from quadfloat_ros.analysis.paper import (
     psi_stair_metrics,
     y_step_metrics,
 )
-from quadfloat_ros.params.schema import Config, VehicleParams, build_section
+from quadfloat_ros.params import Config, VehicleParams, build_section
 from quadfloat_ros.sim.batch import BatchRun, simulate_batch
 from quadfloat_ros.sim.scenario import build_scenario
 

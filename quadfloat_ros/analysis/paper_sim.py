@@ -21,7 +21,7 @@ from typing import Any
 
 import yaml
 
-from quadfloat_ros.params.schema import (
+from quadfloat_ros.params import (
     Config,
     ConfigError,
     default_config_path,

@@ -41,7 +41,7 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.euler_rates import euler_rates_from_body_rates
 from quadfloat_ros.model.geometry import rotation_matrix
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.safety.limits import MOTOR_NAMES, CommandRejected, check_thrust_command
 from quadfloat_ros.sim.schedule import NS_PER_S
 from quadfloat_ros.sim.simulator import Simulator

@@ -38,7 +38,7 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.sensors import ImuModel, LidarModel
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.sim.schedule import LidarSchedule
 from quadfloat_ros.sim.simulator import Simulator
 

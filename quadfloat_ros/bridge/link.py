@@ -78,7 +78,7 @@ class LinkState(enum.StrEnum):
 
 @dataclass(frozen=True)
 class LinkParams:
-    """Timing of the link (``teensy`` section of the YAML, see ``params/schema.py``)."""
+    """Timing of the link (``teensy`` section of the YAML, see ``params/interfaces.py``)."""
 
     hello_period_s: float = 1.0
     heartbeat_period_s: float = 0.1

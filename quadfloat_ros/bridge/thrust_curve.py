@@ -156,7 +156,7 @@ def write_curve(config_path: Path, fit: CurveFit) -> None:
     :raises CurveError: the file has no ``thrust_curve_pulse_us`` / ``_thrust_n`` line,
         or the result does not validate (the configuration's own message).
     """
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
     from quadfloat_ros.params.spec import ConfigError
 
     path = Path(config_path)

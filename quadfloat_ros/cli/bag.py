@@ -41,7 +41,7 @@ def _yaml(value: Any) -> str:
 # ----------------------------------------------------------------------------- record
 def _cmd_record(args: argparse.Namespace) -> int:
     from quadfloat_ros.nodes import recorder
-    from quadfloat_ros.params.schema import ConfigError
+    from quadfloat_ros.params import ConfigError
 
     if args.all and args.topics:
         raise ConfigError('-a/--all and --topics: give one of them')

@@ -53,7 +53,7 @@ def _outputs(
 # ----------------------------------------------------------------------------- validate
 def _cmd_validate(args: argparse.Namespace) -> int:
     from quadfloat_ros.analysis.replay import validate_bag
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
 
     config = load_config(args.config)
     result = validate_bag(args.bag, config, namespace=args.namespace)

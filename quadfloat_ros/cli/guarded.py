@@ -51,7 +51,7 @@ def guarded(
         from quadfloat_ros.analysis.metrics import StepMetricsError
         from quadfloat_ros.analysis.replay import ReplayError
         from quadfloat_ros.bag import BagError
-        from quadfloat_ros.params.schema import ConfigError
+        from quadfloat_ros.params import ConfigError
 
         try:
             with _reported(command):

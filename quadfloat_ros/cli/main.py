@@ -11,7 +11,7 @@ import sys
 
 
 def _cmd_check_config(args: argparse.Namespace) -> int:
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
 
     cfg = load_config(args.config)
     v = cfg.vehicle
@@ -68,7 +68,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
     from quadfloat_ros.model.urdf import robot_description_of
-    from quadfloat_ros.params.schema import ConfigError, load_config
+    from quadfloat_ros.params import ConfigError, load_config
 
     try:
         text = robot_description_of(load_config(args.config))
@@ -99,7 +99,7 @@ def _cmd_node(args: argparse.Namespace) -> int:
 
 def _cmd_identify(args: argparse.Namespace) -> int:
     from quadfloat_ros.control.identify import DEFAULT_PARAMETERS, identify_bags
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
 
     config = load_config(args.config)
     params = args.params or list(DEFAULT_PARAMETERS)
@@ -123,7 +123,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from quadfloat_ros.cli.tune import run_tune
     from quadfloat_ros.control.robustness import RobustTarget, paper_actuators
     from quadfloat_ros.control.tuning import DesignError
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
 
     try:
         target = RobustTarget(args.pm, args.ms)
@@ -475,7 +475,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the ``quadfloat`` command line; return the exit code."""
-    from quadfloat_ros.params.schema import ConfigError
+    from quadfloat_ros.params import ConfigError
     from quadfloat_ros.sim.scenario import ScenarioError
 
     parser = build_parser()

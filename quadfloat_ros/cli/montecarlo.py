@@ -66,7 +66,7 @@ def run_montecarlo_command(args: argparse.Namespace) -> int:
     from quadfloat_ros.analysis.montecarlo import MonteCarloError, run_montecarlo
     from quadfloat_ros.analysis.montecarlo_report import write_outputs
     from quadfloat_ros.analysis.paper_sim import paper_sim_config
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
     from quadfloat_ros.sim.batch_sensors import BatchSensorError
     from quadfloat_ros.sim.closed_loop import ClosedLoopError
 

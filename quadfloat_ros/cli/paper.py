@@ -37,7 +37,7 @@ from quadfloat_ros.analysis.replay import read_series
 from quadfloat_ros.bag import open_bag
 from quadfloat_ros.graph.description import GraphOptions, describe_graph
 from quadfloat_ros.graph.launcher import run_graph
-from quadfloat_ros.params.schema import Config, load_config
+from quadfloat_ros.params import Config, load_config
 from quadfloat_ros.sim.closed_loop import Trajectory
 
 CONTROL_RUNS = ('y-step', 'psi-staircase')

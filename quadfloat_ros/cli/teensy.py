@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 def _cmd_emulate(args: argparse.Namespace) -> int:
     from quadfloat_ros.bridge.emulator import Emulator, FirmwareBuildError, firmware_command
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
 
     config = load_config(args.config)
     try:
@@ -137,7 +137,7 @@ def _link_for(config_path: Path | None) -> tuple[Link, str]:
     """A Link with the configuration's handshake (thrust curve, fusion) and its port."""
     from quadfloat_ros.bridge.link import Link, LinkParams
     from quadfloat_ros.bridge.thrust_curve import curve_message, sensor_config_message
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
 
     t = load_config(config_path).teensy
     params = LinkParams(

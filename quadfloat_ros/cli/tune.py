@@ -19,7 +19,7 @@ from quadfloat_ros.analysis import paper, plotting
 from quadfloat_ros.control import robustness, tuning
 from quadfloat_ros.control.robustness import LoopMargins, RobustTarget
 from quadfloat_ros.control.tuning import ActuatorModel
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 
 __all__ = [
     'TuneResult',

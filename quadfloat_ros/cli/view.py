@@ -44,7 +44,7 @@ def view_argv(
     :param frame_prefix: the frame prefix of the scene and transforms.
     """
     from quadfloat_ros.graph.description import ros_args
-    from quadfloat_ros.params.schema import default_config_path
+    from quadfloat_ros.params import default_config_path
 
     overrides: dict[str, Any] = {}
     if port is not None:
@@ -68,7 +68,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
     from quadfloat_ros.view.render import render_bag
     from quadfloat_ros.view.scene import Scene
 

@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from quadfloat_ros.control.controllers import ACHIEVED_TOLERANCE_FRACTION, PIGains, pi_gains
-from quadfloat_ros.params.schema import ControllerParams
+from quadfloat_ros.params import ControllerParams
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 __all__ = ['BatchControlLoop', 'BatchPIState', 'batch_pi_step', 'wrap_angles']

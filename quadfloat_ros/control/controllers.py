@@ -57,7 +57,7 @@ from quadfloat_ros.control.pi import (
     pi_step,
 )
 from quadfloat_ros.model.geometry import wrap_angle
-from quadfloat_ros.params.schema import ControllerParams, build_section
+from quadfloat_ros.params import ControllerParams, build_section
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 __all__ = [
@@ -245,9 +245,9 @@ class PoseController:
 
         :param params: a full :class:`ControllerParams`, or a mapping of changed keys
             that is merged with the current values and validated by
-            :func:`quadfloat_ros.params.schema.build_section`.
+            :func:`quadfloat_ros.params.build_section`.
         :return: a new controller; this one is unchanged.
-        :raises quadfloat_ros.params.schema.ConfigError: on an invalid key or value.
+        :raises quadfloat_ros.params.ConfigError: on an invalid key or value.
         """
         if isinstance(params, ControllerParams):
             new_params = build_section(ControllerParams, dataclasses.asdict(params), 'controller')
@@ -338,7 +338,7 @@ class ControlLoop:
         """Change gains and limits bumplessly (:meth:`PoseController.with_params`).
 
         :param params: a full section or the changed keys.
-        :raises quadfloat_ros.params.schema.ConfigError: on an invalid key or value.
+        :raises quadfloat_ros.params.ConfigError: on an invalid key or value.
         """
         self._pi = self._pi.with_params(params)
 

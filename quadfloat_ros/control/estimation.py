@@ -72,7 +72,7 @@ from numpy.typing import NDArray
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import rotation_flat
 from quadfloat_ros.model.sensors import lidar_beams
-from quadfloat_ros.params.schema import LidarParams
+from quadfloat_ros.params import LidarParams
 
 __all__ = [
     'EstimationInputError',

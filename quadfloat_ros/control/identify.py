@@ -104,7 +104,7 @@ from quadfloat_ros.control.identify_result import (
 )
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
 from quadfloat_ros.sim.simulator import NonFiniteStateError
 

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from quadfloat_ros.analysis.replay import (
     ReplayError,
 )
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 
 FloatArray = NDArray[np.float64]
 PathLike = str | Path

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from quadfloat_ros.params.schema import VehicleParams
+from quadfloat_ros.params import VehicleParams
 
 #: Axes of the PoseController, in its order.
 LOOP_AXES = ('x', 'y', 'yaw')

@@ -63,7 +63,7 @@ from quadfloat_ros.control.margins import (
     python_control_margins,
 )
 from quadfloat_ros.control.tuning import ActuatorModel, DesignError, LinearPlant
-from quadfloat_ros.params.schema import ControllerParams, VehicleParams, build_section
+from quadfloat_ros.params import ControllerParams, VehicleParams, build_section
 
 __all__ = [
     'LoopMargins',

@@ -88,7 +88,7 @@ from quadfloat_ros.control.plants import (
     y_plant,
     yaw_plant,
 )
-from quadfloat_ros.params.schema import ControllerParams, VehicleParams, build_section
+from quadfloat_ros.params import ControllerParams, VehicleParams, build_section
 
 __all__ = [
     'DesignError',

@@ -31,7 +31,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from quadfloat_ros.params.schema import ConfigError, default_config_path, load_config
+from quadfloat_ros.params import ConfigError, default_config_path, load_config
 from quadfloat_ros.sim.scenario import Scenario, build_scenario
 from quadfloat_ros.sim.waypoints import load_waypoints_yaml
 

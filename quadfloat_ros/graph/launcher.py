@@ -386,7 +386,7 @@ def _run_in_process(
 
     from quadfloat_ros.nodes import NODES
     from quadfloat_ros.nodes.runner import make_executor, spin_until_finished, tear_down
-    from quadfloat_ros.params.schema import ConfigError
+    from quadfloat_ros.params import ConfigError
     from quadfloat_ros.ros.sim_clock import share_sim_clock
 
     executor = make_executor()

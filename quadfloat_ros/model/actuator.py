@@ -43,7 +43,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from quadfloat_ros.params.schema import VehicleParams
+from quadfloat_ros.params import VehicleParams
 
 __all__ = ['ActuatorError', 'MotorDynamics', 'BatchMotorDynamics', 'N_MOTORS']
 

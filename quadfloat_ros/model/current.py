@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from quadfloat_ros.params.schema import EnvironmentParams
+from quadfloat_ros.params import EnvironmentParams
 
 __all__ = ['GUST_STEP_S', 'CurrentError', 'WaterCurrent', 'water_current']
 

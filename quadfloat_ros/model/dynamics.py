@@ -104,7 +104,7 @@ from quadfloat_ros.model.plant_constants import (
     wall_constants,
 )
 from quadfloat_ros.model.scalar_kernel import scalar_kernels
-from quadfloat_ros.params.schema import EnvironmentParams, VehicleParams
+from quadfloat_ros.params import EnvironmentParams, VehicleParams
 
 __all__ = [
     'STATE_SIZE',

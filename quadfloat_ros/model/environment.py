@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quadfloat_ros.params.schema import EnvironmentParams
+from quadfloat_ros.params import EnvironmentParams
 
 __all__ = ['EnvironmentInputError', 'Environment', 'RayHit', 'StartPose', 'SURFACES']
 

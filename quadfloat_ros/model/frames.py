@@ -41,7 +41,7 @@ from quadfloat_ros.model.geometry import (
     quaternion_from_euler_flat,
     rotation_from_quaternion_flat,
 )
-from quadfloat_ros.params.schema import ImuParams, LidarParams
+from quadfloat_ros.params import ImuParams, LidarParams
 
 __all__ = [
     'FrameError',

@@ -39,7 +39,7 @@ from quadfloat_ros.model.sensor_noise import (
     noise_variance,
     quantise_all,
 )
-from quadfloat_ros.params.schema import ImuParams
+from quadfloat_ros.params import ImuParams
 
 # --------------------------------------------------------------------------------------
 # IMU

@@ -34,7 +34,7 @@ from quadfloat_ros.model.sensor_noise import (
     noise_variance,
     quantise_scalar,
 )
-from quadfloat_ros.params.schema import LidarParams
+from quadfloat_ros.params import LidarParams
 
 # --------------------------------------------------------------------------------------
 # LiDAR

@@ -56,7 +56,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from quadfloat_ros.params.schema import Config, VehicleParams
+from quadfloat_ros.params import Config, VehicleParams
 
 __all__ = [
     'MOTOR_NAMES',
@@ -189,7 +189,7 @@ class Mixer:
     def from_config(cls, config: Config) -> Mixer:
         """Build from a loaded configuration (vehicle and mixer sections).
 
-        :param config: result of :func:`quadfloat_ros.params.schema.load_config`.
+        :param config: result of :func:`quadfloat_ros.params.load_config`.
         :return: the mixer with ``config.mixer.saturation_policy``.
         """
         return cls(config.vehicle, config.mixer.saturation_policy)

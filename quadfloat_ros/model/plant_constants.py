@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from quadfloat_ros.params.schema import EnvironmentParams, VehicleParams
+from quadfloat_ros.params import EnvironmentParams, VehicleParams
 
 FloatArray = npt.NDArray[np.float64]
 #: A state or a wrench: a sequence of floats or a float64 array.

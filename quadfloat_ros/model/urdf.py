@@ -30,7 +30,7 @@ import xml.etree.ElementTree as ET
 from quadfloat_ros.model.frames import BASE_LINK, Transform, static_transforms
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import Config, ImuParams, LidarParams, VehicleParams
+from quadfloat_ros.params import Config, ImuParams, LidarParams, VehicleParams
 
 __all__ = [
     'ROBOT_NAME',

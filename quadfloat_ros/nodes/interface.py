@@ -31,8 +31,8 @@ import inspect
 import sys
 from typing import Any
 
+from quadfloat_ros.params import Config, ConfigError, default_parameters, section_specs
 from quadfloat_ros.params.doc import range_text
-from quadfloat_ros.params.schema import Config, ConfigError, default_parameters, section_specs
 
 __all__ = [
     'Topic',

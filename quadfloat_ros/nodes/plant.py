@@ -53,8 +53,8 @@ from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.plant_outputs import PlantOutputs, floats
 from quadfloat_ros.nodes.plant_wait import AnswerWait, OtherClocks
 from quadfloat_ros.nodes.runner import run_node
+from quadfloat_ros.params import ConfigError, check_wall_contact
 from quadfloat_ros.params.ros import declare_config
-from quadfloat_ros.params.schema import ConfigError, check_wall_contact
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos_events import WatchesQos

@@ -22,7 +22,7 @@ from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.frames import LIDAR_FRONT, LIDAR_LEFT
 from quadfloat_ros.model.geometry import quaternion_from_euler, rotation_matrix
 from quadfloat_ros.model.sensors import ImuModel, LidarModel
-from quadfloat_ros.params.schema import ImuParams, LidarParams
+from quadfloat_ros.params import ImuParams, LidarParams
 from quadfloat_ros.ros import messages
 from quadfloat_ros.sim.schedule import LidarSchedule
 

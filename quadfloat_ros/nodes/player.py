@@ -44,8 +44,8 @@ from rosgraph_msgs.msg import Clock
 
 from quadfloat_ros.bag import BagError, BagReader, TopicInfo, kilted_typestore, open_bag
 from quadfloat_ros.nodes.runner import check_numbers, run_node
+from quadfloat_ros.params import ConfigError
 from quadfloat_ros.params.ros import declare_config, declare_typed
-from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos import playback_qos

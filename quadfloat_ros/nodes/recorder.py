@@ -80,8 +80,8 @@ from quadfloat_ros.nodes.recording import (
     tf_mounts,
 )
 from quadfloat_ros.nodes.runner import EXIT_FAILED, EXIT_OK, check_numbers, run_node
+from quadfloat_ros.params import ConfigError
 from quadfloat_ros.params.ros import declare_config, declare_typed
-from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos import qos_profile_dict

@@ -26,7 +26,7 @@ from typing import Any
 
 from quadfloat_ros.bag import BagError, BagSummary, BagWriter, check_compression
 from quadfloat_ros.model.frames import FrameError, Transform, static_transforms
-from quadfloat_ros.params.schema import ConfigError, ImuParams, LidarParams
+from quadfloat_ros.params import ConfigError, ImuParams, LidarParams
 from quadfloat_ros.ros.cdr import CdrError, read_clock
 from quadfloat_ros.ros.tf import (
     TF_SOURCES,

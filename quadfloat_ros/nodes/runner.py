@@ -31,7 +31,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from quadfloat_ros.graph.launcher import die_with_parent_if_asked
-from quadfloat_ros.params.schema import ConfigError
+from quadfloat_ros.params import ConfigError
 from quadfloat_ros.ros.sim_clock import share_sim_clock
 
 EXIT_OK = 0

@@ -28,8 +28,8 @@ from sensor_msgs.msg import Imu
 
 from quadfloat_ros.model.frames import BASE_LINK, ODOM
 from quadfloat_ros.nodes.runner import run_node
+from quadfloat_ros.params import ConfigError
 from quadfloat_ros.params.ros import declare_config
-from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos_events import WatchesQos

@@ -48,8 +48,8 @@ from quadfloat_ros.bag.metadata import kilted_typestore
 from quadfloat_ros.model.frames import FrameError
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
+from quadfloat_ros.params import ConfigError
 from quadfloat_ros.params.ros import declare_config, declare_typed
-from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.cdr import CdrError, read_clock, read_joint_state, read_range
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics

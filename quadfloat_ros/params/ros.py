@@ -34,8 +34,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from quadfloat_ros.params.doc import range_text
-from quadfloat_ros.params.schema import (
+from quadfloat_ros.params import (
     Config,
     ConfigError,
     ParamSpec,
@@ -44,10 +43,11 @@ from quadfloat_ros.params.schema import (
     default_parameters,
     section_specs,
 )
+from quadfloat_ros.params.doc import range_text
 
 S = TypeVar('S')
 
-#: ROS type of each kind of schema field (the field annotations of params/schema.py).
+#: ROS type of each kind of schema field (the field annotations of the params sections).
 _ROS_TYPES = {
     'str': ParameterType.PARAMETER_STRING,
     'bool': ParameterType.PARAMETER_BOOL,

@@ -39,7 +39,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from quadfloat_ros.params.schema import DiagnosticsParams
+from quadfloat_ros.params import DiagnosticsParams
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.safety.diagnostics import DiagnosticEntry, Value
 from quadfloat_ros.safety.health import HealthThresholds, NodeHealth

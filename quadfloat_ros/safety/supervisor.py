@@ -33,7 +33,7 @@ from collections.abc import Sequence
 import math
 from types import MappingProxyType
 
-from quadfloat_ros.params.schema import Config, SupervisorParams
+from quadfloat_ros.params import Config, SupervisorParams
 from quadfloat_ros.safety import supervisor_types
 from quadfloat_ros.safety.limits import ZERO_THRUST
 from quadfloat_ros.safety.supervisor_inputs import SupervisorInputs

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from quadfloat_ros.params.schema import SupervisorParams
+from quadfloat_ros.params import SupervisorParams
 from quadfloat_ros.safety.supervisor_types import (
     LIDAR_SENSORS,
     TILT,

@@ -16,7 +16,7 @@ import math
 import numbers
 
 from quadfloat_ros.model.environment import Environment
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 __all__ = [

@@ -52,7 +52,7 @@ from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.plant_constants import plant_coefficients
-from quadfloat_ros.params.schema import Config, VehicleParams
+from quadfloat_ros.params import Config, VehicleParams
 from quadfloat_ros.safety.limits import check_wrench
 from quadfloat_ros.sim.batch_sensors import BatchSensors
 from quadfloat_ros.sim.closed_loop import (

@@ -59,7 +59,7 @@ from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler, wrap_angle
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.safety.limits import check_wrench
 from quadfloat_ros.sim.scenario import Scenario
 from quadfloat_ros.sim.schedule import NS_PER_S, LidarSchedule, lidar_tick_indices, period_ns

@@ -22,7 +22,7 @@ import math
 from types import MappingProxyType
 from typing import Any
 
-from quadfloat_ros.params.schema import ScenarioParams
+from quadfloat_ros.params import ScenarioParams
 
 __all__ = [
     'ScenarioError',

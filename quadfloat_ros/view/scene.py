@@ -59,7 +59,7 @@ from quadfloat_ros.model.frames import (
 from quadfloat_ros.model.geometry import quaternion_from_euler_flat
 from quadfloat_ros.model.sensors import LidarModel
 from quadfloat_ros.model.urdf import ELECTRONICS_BOX_M, PONTOON_BAR_WIDTH_M, hull_geometry
-from quadfloat_ros.params.schema import (
+from quadfloat_ros.params import (
     Config,
     EnvironmentParams,
     ImuParams,
