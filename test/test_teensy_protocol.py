@@ -348,7 +348,7 @@ def frames_of(items):
 
 
 def errors_of(items):
-    return [(i.kind, i.nbytes) for i in items if isinstance(i, p.FrameError)]
+    return [(i.kind, i.nbytes) for i in items if isinstance(i, p.DecodeFailure)]
 
 
 def stream(*msgs: p.Message, seq0: int = 0) -> list[bytes]:

@@ -63,6 +63,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import savgol_filter
 
+from quadfloat_ros.analysis.errors import StepMetricsError
+
 __all__ = [
     'StepMetricsError',
     'StepMetrics',
@@ -105,10 +107,6 @@ _UNIFORM_GRID_RTOL = 1e-3
 _MAD_TO_STD = 1.4826
 #: Variance of the third difference of unit white noise: 1 + 9 + 9 + 1.
 _THIRD_DIFF_VARIANCE = 20.0
-
-
-class StepMetricsError(ValueError):
-    """Input to the step-metric functions is invalid; the message names the argument."""
 
 
 # --------------------------------------------------------------------------- validation

@@ -40,6 +40,7 @@ import time
 import numpy as np
 import numpy.typing as npt
 
+from quadfloat_ros.analysis.errors import MonteCarloError
 from quadfloat_ros.analysis.metrics import StepMetrics
 from quadfloat_ros.analysis.paper import (
     METRICS,
@@ -94,10 +95,6 @@ COLUMNS = ('sim', 'exp')
 COLUMN_NAMES = {'sim': "paper's simulation", 'exp': "paper's experiment"}
 #: How many worst vehicles are written out.
 WORST_COUNT = 10
-
-
-class MonteCarloError(ValueError):
-    """An argument of the Monte-Carlo is invalid; the message names it."""
 
 
 def _perturbed(vehicle: VehicleParams) -> list[str]:

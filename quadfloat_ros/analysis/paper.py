@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from quadfloat_ros.analysis.errors import PaperError
 from quadfloat_ros.analysis.metrics import StepMetrics, deviation_pct, segment_steps, step_metrics
 from quadfloat_ros.control.tuning import PIDTUNE_DEFAULT_PHASE_MARGIN_DEG, DesignTargets
 from quadfloat_ros.sim.closed_loop import Trajectory
@@ -93,10 +94,6 @@ EXPERIMENT_DESIGN_TARGETS = DesignTargets(
     on_infeasible='lower_margin',
     definition='response_time',
 )
-
-
-class PaperError(ValueError):
-    """A trajectory or a request that Table 1 cannot be measured on."""
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ import warnings
 import numpy as np
 from numpy.typing import NDArray
 
+from quadfloat_ros.analysis.errors import ReplayError
 from quadfloat_ros.bag import (
     BagReader,
     CorruptBagError,
@@ -84,10 +85,6 @@ TOPICS: Mapping[str, str] = {
     'front': 'lidar/front/range',
     'left': 'lidar/left/range',
 }
-
-
-class ReplayError(ValueError):
-    """A bag cannot answer the question asked (too little data, wrong types...)."""
 
 
 class ReplayWarning(UserWarning):

@@ -12,12 +12,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from quadfloat_ros.errors import QuadfloatError
+
 
 def repair_hint(path: str | Path) -> str:
     return f'run `quadfloat bag repair {path}` to rebuild it in place'
 
 
-class BagError(ValueError):
+class BagError(QuadfloatError, ValueError):
     """Any failure of the bag layer; ``path`` is the bag concerned (or ``None``), keyword
     details (``topic``, ``msgtype``, ``topics``) become attributes."""
 

@@ -18,6 +18,7 @@ import math
 
 from quadfloat_ros.bridge import protocol as p
 from quadfloat_ros.bridge.clock import NS_PER_S
+from quadfloat_ros.bridge.errors import BringupError
 from quadfloat_ros.bridge.link import Link
 
 __all__ = [
@@ -35,10 +36,6 @@ MAX_DURATION_S = 5.0  # qf::fw::BringupLimits::motor_test_max_us
 REPEAT_S = 0.1  # the request's repeat (the firmware stops 0.3 s after the last)
 START_TIMEOUT_S = 3.0  # link up and the Teensy's answer, or give up
 ESC_READY_TIMEOUT_S = 10.0  # a motor test waits this long for ESC_NOT_READY to clear
-
-
-class BringupError(ValueError):
-    """A bring-up request that is not sent; the message names the value and the rule."""
 
 
 def motor_test_request(

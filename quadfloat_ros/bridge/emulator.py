@@ -33,6 +33,7 @@ from typing import IO, Any
 import numpy as np
 
 from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.errors import FirmwareBuildError
 from quadfloat_ros.bridge.firmware_build import FIRMWARE_DIR, firmware_id
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
@@ -67,10 +68,6 @@ HEADERS = (
 )
 # The calibration byte of a fully calibrated BNO055 (sys, gyr, acc, mag all 3).
 CALIBRATED = 0xFF
-
-
-class FirmwareBuildError(RuntimeError):
-    """The host firmware could not be built (no g++, or a compile error)."""
 
 
 def build_firmware(cache_dir: Path | None = None, compiler: str = 'g++') -> Path:

@@ -33,6 +33,8 @@ import shutil
 import subprocess
 import sys
 
+from quadfloat_ros.bridge.errors import CrossBuildError, CrossBuildUnavailable
+
 __all__ = [
     'FIRMWARE_DIR',
     'FLASH_BYTES',
@@ -53,14 +55,6 @@ FIRMWARE_DIR = REPO_DIR / 'firmware' / 'teensy'
 FLASH_BYTES = 1024 * 1024
 RAM_BYTES = 256 * 1024
 WARNING_FLAGS = '-Wextra -Werror'  # cross-build.sh adds -Wall to every file
-
-
-class CrossBuildUnavailable(RuntimeError):
-    """The cross build cannot run here (no toolchain, no vendored core): a skip."""
-
-
-class CrossBuildError(RuntimeError):
-    """The cross build ran and failed (a compile error, or a warning in our files)."""
 
 
 @dataclass(frozen=True)

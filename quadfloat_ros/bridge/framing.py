@@ -13,15 +13,9 @@ import binascii
 from dataclasses import dataclass
 import enum
 
+from quadfloat_ros.bridge.errors import ProtocolError
+
 SEQ_MODULO = 1 << 16
-
-
-class ProtocolError(ValueError):
-    """A frame that cannot be decoded; ``kind`` names the counter it increments."""
-
-    def __init__(self, kind: str, message: str) -> None:
-        super().__init__(message)
-        self.kind = kind
 
 
 # --- CRC and COBS ------------------------------------------------------------------------

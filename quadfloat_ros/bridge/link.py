@@ -270,7 +270,7 @@ class Link:
         own spacing, instead of each at the chunk's arrival.
         """
         for item in self.decoder.feed(chunk):
-            if isinstance(item, p.FrameError):
+            if isinstance(item, p.DecodeFailure):
                 self.counters['decoder_errors_seen'] += 1
                 self._event('warning', item.kind, f'frame dropped ({item.kind}): {item.message}')
                 continue

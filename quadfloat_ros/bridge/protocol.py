@@ -178,7 +178,7 @@ ERROR_KINDS = (
 
 
 @dataclass(frozen=True)
-class FrameError:
+class DecodeFailure:
     """Bytes that did not become a frame: the counter ``kind`` and how many bytes."""
 
     kind: str
@@ -191,7 +191,7 @@ class DecoderStats:
     """Counters of :class:`FrameDecoder`.
 
     ``resyncs`` counts the times bytes were discarded and the decoder restarted at the
-    next delimiter (one per :class:`FrameError`); ``bytes_discarded`` the bytes (between
+    next delimiter (one per :class:`DecodeFailure`); ``bytes_discarded`` the bytes (between
     delimiters, delimiters excluded) that did not become a frame.
     """
 
@@ -232,9 +232,9 @@ class FrameDecoder:
         """Bytes of an unfinished candidate held (at most :data:`MAX_ENCODED_FRAME`)."""
         return len(self._buf)
 
-    def feed(self, chunk: bytes) -> list[Frame | FrameError]:
+    def feed(self, chunk: bytes) -> list[Frame | DecodeFailure]:
         """Consume ``chunk``; return the frames and errors it completed, in order."""
-        out: list[Frame | FrameError] = []
+        out: list[Frame | DecodeFailure] = []
         self.stats.bytes_in += len(chunk)
         start = 0
         n = len(chunk)
@@ -274,8 +274,8 @@ class FrameDecoder:
                     out.append(frame)
         return out
 
-    def _error(self, kind: str, nbytes: int, message: str) -> FrameError:
+    def _error(self, kind: str, nbytes: int, message: str) -> DecodeFailure:
         setattr(self.stats, kind, getattr(self.stats, kind) + 1)
         self.stats.resyncs += 1
         self.stats.bytes_discarded += nbytes
-        return FrameError(kind, nbytes, message)
+        return DecodeFailure(kind, nbytes, message)

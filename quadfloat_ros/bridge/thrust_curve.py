@@ -30,6 +30,7 @@ import numpy as np
 from scipy.optimize import isotonic_regression
 
 from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.errors import CurveError
 
 __all__ = [
     'CurveError',
@@ -46,10 +47,6 @@ MAX_US = 2000  # qf::fw::kEscMaxUs
 MIN_STEP_N = 0.001  # 1 mN: the wire's thrust LSB
 GRAM_FORCE_N = 9.80665e-3  # a thrust stand's gram reading, in N
 FUSION = {'ndof': p.FusionMode.NDOF, 'imuplus': p.FusionMode.IMUPLUS}
-
-
-class CurveError(ValueError):
-    """Thrust-stand readings that cannot give a curve; the message says which and why."""
 
 
 @dataclass(frozen=True)

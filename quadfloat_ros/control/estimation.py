@@ -69,6 +69,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from quadfloat_ros.control.errors import EstimationInputError
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import rotation_flat
 from quadfloat_ros.model.sensors import lidar_beams
@@ -107,10 +108,6 @@ _AMBIGUOUS_SPREAD_M = 0.005
 _CLEARLY_NEARER = 0.5
 
 Ray = tuple[float, float, float]
-
-
-class EstimationInputError(ValueError):
-    """The attitude or the position prior given to the estimator is not finite."""
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ from quadfloat_ros.analysis.replay import (
     thrust_commands,
 )
 from quadfloat_ros.bag import BagReader, open_bag
-from quadfloat_ros.control.identify_result import FloatArray, IdentifyError, PathLike
+from quadfloat_ros.control.errors import IdentifyError
+from quadfloat_ros.control.identify_result import FloatArray, PathLike
 from quadfloat_ros.model.euler_rates import euler_rates_from_body_rates
 from quadfloat_ros.params import Config
 from quadfloat_ros.sim.schedule import NS_PER_S

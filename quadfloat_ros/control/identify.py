@@ -64,6 +64,7 @@ from quadfloat_ros.analysis.replay import (
     nrmse,
     simulate_commands,
 )
+from quadfloat_ros.control.errors import IdentifyError
 from quadfloat_ros.control.experiment import (
     SENSOR_MIN_RANGE,
     Experiment,
@@ -95,7 +96,6 @@ from quadfloat_ros.control.identify_result import (
     Z95,
     FloatArray,
     IdentificationResult,
-    IdentifyError,
     ParameterEstimate,
     PathLike,
     SignalResidual,

@@ -17,9 +17,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quadfloat_ros.analysis.replay import (
-    ReplayError,
-)
 from quadfloat_ros.params import Config
 
 FloatArray = NDArray[np.float64]
@@ -86,10 +83,6 @@ DEFAULT_PARAMETERS: tuple[str, ...] = (
     'I_yy',
     'I_zz',
 )
-
-
-class IdentifyError(ReplayError):
-    """The runs cannot identify what was asked (no commands, unknown parameter...)."""
 
 
 def parameter_value(config: Config, name: str) -> float:

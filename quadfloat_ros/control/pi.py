@@ -14,14 +14,12 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
+from quadfloat_ros.control.errors import ControlError
+
 #: An achieved output counts as "limited" when it differs from the request by more than
 #: this fraction of the loop's limit: far above float rounding in the mixer, far below
 #: any saturation that matters.
 ACHIEVED_TOLERANCE_FRACTION = 1e-6
-
-
-class ControlError(ValueError):
-    """A gain, an input or a time step the controller cannot use; the message names it."""
 
 
 def finite_float(name: str, value: Any) -> float:

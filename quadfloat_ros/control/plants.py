@@ -16,14 +16,11 @@ import math
 
 import numpy as np
 
+from quadfloat_ros.control.errors import DesignError
 from quadfloat_ros.params import VehicleParams
 
 #: Axes of the PoseController, in its order.
 LOOP_AXES = ('x', 'y', 'yaw')
-
-
-class DesignError(ValueError):
-    """A design target that cannot be met, or a plant that cannot be designed for."""
 
 
 # --------------------------------------------------------------------------------------

@@ -43,6 +43,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from quadfloat_ros.model.errors import ActuatorError
 from quadfloat_ros.params import VehicleParams
 
 __all__ = ['ActuatorError', 'MotorDynamics', 'BatchMotorDynamics', 'N_MOTORS']
@@ -52,10 +53,6 @@ IntArray = npt.NDArray[np.int64]
 
 N_MOTORS = 4
 _NS_PER_S = 1_000_000_000
-
-
-class ActuatorError(ValueError):
-    """An argument of the motor model is invalid; the message names it."""
 
 
 def _check_time(name: str, value: float) -> float:

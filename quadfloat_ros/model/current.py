@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from quadfloat_ros.model.errors import CurrentError
 from quadfloat_ros.params import EnvironmentParams
 
 __all__ = ['GUST_STEP_S', 'CurrentError', 'WaterCurrent', 'water_current']
@@ -40,10 +41,6 @@ __all__ = ['GUST_STEP_S', 'CurrentError', 'WaterCurrent', 'water_current']
 #: Grid of the slowly varying part, s (the paper's 100 Hz control tick; the schema's
 #: smallest time constant, 0.1 s, is ten of them).
 GUST_STEP_S = 0.01
-
-
-class CurrentError(ValueError):
-    """A query of the current field is invalid (time going backwards, non-finite)."""
 
 
 class WaterCurrent:

@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quadfloat_ros.model.errors import EnvironmentInputError
 from quadfloat_ros.params import EnvironmentParams
 
 __all__ = ['EnvironmentInputError', 'Environment', 'RayHit', 'StartPose', 'SURFACES']
@@ -49,10 +50,6 @@ PARALLEL_EPS = 1e-12
 
 #: Names of the surfaces a ray can hit ('none': nothing, distance is inf).
 SURFACES = ('wall', 'water', 'floor', 'none')
-
-
-class EnvironmentInputError(ValueError):
-    """Invalid environment input (a start pose outside the water, a bad ray)."""
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from quadfloat_ros.model.geometry import FloatArray, GeometryError, finite_components
+from quadfloat_ros.model.errors import GimbalLockError
+from quadfloat_ros.model.geometry import FloatArray, finite_components
 
 __all__ = [
     'GimbalLockError',
@@ -32,10 +33,6 @@ __all__ = [
 # |cos(theta)| below this makes W singular in practice (theta within ~1e-9 rad of
 # +-pi/2): the zyx Euler rates are then undefined, whatever the body rates.
 _GIMBAL_COS_EPS = 1e-9
-
-
-class GimbalLockError(GeometryError):
-    """Pitch is at +-pi/2: zyx Euler-angle rates are undefined."""
 
 
 def euler_rate_matrix(phi: float, theta: float) -> FloatArray:

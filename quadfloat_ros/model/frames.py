@@ -36,6 +36,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from quadfloat_ros.model.errors import FrameError
 from quadfloat_ros.model.geometry import (
     normalized_flat,
     quaternion_from_euler_flat,
@@ -79,10 +80,6 @@ _UNIT_TOLERANCE = 1e-12
 
 Vector3 = tuple[float, float, float]
 Quaternion = tuple[float, float, float, float]
-
-
-class FrameError(ValueError):
-    """A frame prefix, pose or state that no transform can be made from."""
 
 
 class Transform(NamedTuple):

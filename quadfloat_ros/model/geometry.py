@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quadfloat_ros.model.errors import GeometryError
+
 __all__ = [
     'GeometryError',
     'rot_x',
@@ -56,10 +58,6 @@ FloatArray = NDArray[np.float64]
 
 # A quaternion whose norm is below this cannot be normalised meaningfully.
 _QUAT_NORM_EPS = 1e-12
-
-
-class GeometryError(ValueError):
-    """An input to a rotation helper has the wrong shape or is not a rotation."""
 
 
 _F64 = np.dtype(np.float64)

@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from quadfloat_ros.model.errors import MixerError
 from quadfloat_ros.params import Config, VehicleParams
 
 __all__ = [
@@ -86,10 +87,6 @@ _SAT_TOL = 1e-9
 # _YAW[i] < _YAW[j] (tau_psi < 0): the only pairs whose yaw terms differ.
 _YAW_PAIRS_POS = tuple((i, j) for i in range(4) for j in range(4) if _YAW[i] > _YAW[j])
 _YAW_PAIRS_NEG = tuple((i, j) for i in range(4) for j in range(4) if _YAW[i] < _YAW[j])
-
-
-class MixerError(ValueError):
-    """An invalid wrench, thrust vector or policy was given to the mixer."""
 
 
 @dataclass(frozen=True)

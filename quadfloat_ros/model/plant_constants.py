@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from quadfloat_ros.model.errors import ModelInputError
 from quadfloat_ros.params import EnvironmentParams, VehicleParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -44,10 +45,6 @@ STATE_NAMES = (
     'psidot',
 )
 WRENCH_NAMES = ('T_tot', 'tau_phi', 'tau_theta', 'tau_psi')
-
-
-class ModelInputError(ValueError):
-    """A state, wrench or step size has the wrong shape or an invalid value."""
 
 
 _F64 = np.dtype(np.float64)

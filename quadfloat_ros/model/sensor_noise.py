@@ -15,6 +15,8 @@ import struct
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quadfloat_ros.model.errors import SensorInputError
+
 FloatArray = NDArray[np.float64]
 
 #: Length of the plant state vector.
@@ -29,10 +31,6 @@ LIDAR_STREAM = 2
 BODY_X = np.array([1.0, 0.0, 0.0])
 BODY_Y = np.array([0.0, 1.0, 0.0])
 BODY_Z = np.array([0.0, 0.0, 1.0])
-
-
-class SensorInputError(ValueError):
-    """A sensor model input (state, force, rate, seed) has a wrong shape or value."""
 
 
 def frozen_array(values: ArrayLike) -> FloatArray:

@@ -23,16 +23,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Any, TypeVar
 
-
-class ConfigError(ValueError):
-    """A configuration value is missing, unknown, or breaks a rule.
-
-    The message always names the key (``section.key``), the value and the rule.
-    """
-
-
-class MissingKeyError(ConfigError):
-    """A required key is absent (a file that is not a complete configuration)."""
+from quadfloat_ros.params.errors import ConfigError, MissingKeyError
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 import struct
 
+from quadfloat_ros.ros.errors import CdrError
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 __all__ = [
@@ -60,10 +61,6 @@ __all__ = [
 _ENCAPSULATION_LE = b'\x00\x01\x00\x00'
 _HEADER = 4  # encapsulation bytes; alignment counts from here
 _STAMP = struct.Struct('<iI')
-
-
-class CdrError(ValueError):
-    """The bytes are not a well-formed CDR message of the expected type."""
 
 
 class CdrUnsupported(CdrError):

@@ -30,15 +30,12 @@ from sensor_msgs.msg import Imu, JointState, Range
 
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler
 from quadfloat_ros.ros import cdr
+from quadfloat_ros.ros.errors import MessageError
 from quadfloat_ros.safety.limits import MOTOR_NAMES
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 # A variance that says 'this axis was not measured' to any consumer of a pose.
 UNOBSERVED_VARIANCE_M2 = 1e6
-
-
-class MessageError(ValueError):
-    """A message field holds a value the stack cannot use; the text names the field."""
 
 
 def ns_to_stamp(ns: int) -> Time:

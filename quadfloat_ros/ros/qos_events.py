@@ -47,6 +47,8 @@ from rclpy.qos import (
     qos_policy_name_from_kind,
 )
 
+from quadfloat_ros.ros.errors import IncompatibleQos
+
 __all__ = ['LOOKUP_S', 'IncompatibleQos', 'WatchesQos', 'describe_profile']
 
 #: How long the other side is looked for in the graph after the event (wall seconds).
@@ -56,10 +58,6 @@ _LOOKUP_PERIOD_S = 0.1
 _SYSTEM_TOPICS = ('/parameter_events', '/rosout')
 #: What the graph lists for an endpoint whose node discovery has not told yet.
 _UNKNOWN = '_NODE_NAME_UNKNOWN_'
-
-
-class IncompatibleQos(RuntimeError):
-    """A lockstep subscription that no publisher of its topic can ever reach."""
 
 
 def describe_profile(profile: QoSProfile) -> str:

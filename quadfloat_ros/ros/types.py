@@ -16,6 +16,7 @@ import importlib
 from rclpy.qos import QoSProfile
 
 from quadfloat_ros.ros import qos
+from quadfloat_ros.ros.errors import MessageTypeImportError
 
 __all__ = [
     'CLOCK_TOPIC',
@@ -68,10 +69,6 @@ def graph_topics(lockstep: bool) -> Mapping[str, tuple[str, QoSProfile]]:
             profile = qos.command_pub(False)
         out[topic] = (msgtype, profile)
     return out
-
-
-class MessageTypeImportError(ValueError):
-    """A topic's type cannot be imported in this Python (package not installed)."""
 
 
 def import_message_type(type_name: str) -> type:

@@ -31,6 +31,7 @@ import math
 import numbers
 from types import MappingProxyType
 
+from quadfloat_ros.safety.errors import DiagnosticsError
 from quadfloat_ros.safety.supervisor import (
     ARMED,
     DISARMED,
@@ -75,10 +76,6 @@ LEVEL_NAMES: Mapping[int, str] = MappingProxyType(
 )
 
 Value = str | bool | int | float | None
-
-
-class DiagnosticsError(ValueError):
-    """An invalid threshold, window or time; the message names it."""
 
 
 def format_value(value: Value) -> str:

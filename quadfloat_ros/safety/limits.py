@@ -15,12 +15,9 @@ from dataclasses import dataclass
 import math
 
 from quadfloat_ros.model.mixer import MOTOR_NAMES
+from quadfloat_ros.safety.errors import CommandRejected
 
 ZERO_THRUST: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-
-
-class CommandRejected(ValueError):
-    """A command that must not reach the motors; the message says why."""
 
 
 @dataclass(frozen=True)

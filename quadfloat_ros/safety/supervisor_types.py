@@ -17,6 +17,7 @@ import numbers
 
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.params import Config
+from quadfloat_ros.safety.errors import SupervisorError
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 __all__ = [
@@ -122,10 +123,6 @@ EVENT_KINDS = (
 #: Events kept when nobody takes them (:meth:`Supervisor.pop_events`); older ones are
 #: dropped and counted.
 MAX_EVENTS = 1000
-
-
-class SupervisorError(ValueError):
-    """An input the supervisor cannot take (a bad stamp, an unknown sensor name)."""
 
 
 def tilt_rad(roll_rad: float, pitch_rad: float) -> float:

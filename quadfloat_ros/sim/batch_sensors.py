@@ -47,6 +47,7 @@ from quadfloat_ros.model.environment import PARALLEL_EPS, T_MIN_M, Environment
 from quadfloat_ros.model.geometry import rotation_entries, rotation_flat
 from quadfloat_ros.model.sensors import IMU_STREAM, LIDAR_STREAM, lidar_beams, noise_rng
 from quadfloat_ros.params import Config
+from quadfloat_ros.sim.errors import BatchSensorError
 
 __all__ = ['BatchSensorError', 'BatchSensors', 'rotation_rows']
 
@@ -58,10 +59,6 @@ Rows = tuple[FloatArray, ...]
 _BLOCK_SAMPLES = 512
 # Below this |pitch| (rad) the Euler angles of a level-mounted IMU need no matrices.
 _FAST_PITCH_RAD = 1.5
-
-
-class BatchSensorError(ValueError):
-    """A configuration the batched sensors do not model; the message names the key."""
 
 
 def rotation_rows(phi: FloatArray, theta: FloatArray, psi: FloatArray) -> Rows:

@@ -61,6 +61,7 @@ from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu
 from quadfloat_ros.params import Config
 from quadfloat_ros.safety.limits import check_wrench
+from quadfloat_ros.sim.errors import ClosedLoopError
 from quadfloat_ros.sim.scenario import Scenario
 from quadfloat_ros.sim.schedule import NS_PER_S, LidarSchedule, lidar_tick_indices, period_ns
 from quadfloat_ros.sim.simulator import Simulator
@@ -80,10 +81,6 @@ FloatArray = npt.NDArray[np.float64]
 SENSOR_MODES = ('ideal', 'models')
 #: A linear ramp is sent by the scenario node as holds this far apart (its RAMP_SAMPLE_S).
 RAMP_SAMPLE_S = 0.05
-
-
-class ClosedLoopError(ValueError):
-    """An argument of the closed-loop simulation is invalid; the message names it."""
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ from types import MappingProxyType
 from typing import Any
 
 from quadfloat_ros.params import ScenarioParams
+from quadfloat_ros.sim.errors import ScenarioError
 
 __all__ = [
     'ScenarioError',
@@ -56,10 +57,6 @@ PRBS_BIT_S: Mapping[str, float] = MappingProxyType({'roll': 0.08, 'pitch': 0.08,
 
 #: Bits of the registered PRBS scenarios (half a PRBS7 period: 13 s roll / pitch, 53 s yaw).
 PRBS_BITS = 63
-
-
-class ScenarioError(ValueError):
-    """A scenario definition or query that is invalid; the message names the field."""
 
 
 def finite_number(name: str, value: Any) -> float:

@@ -47,19 +47,12 @@ from quadfloat_ros.model.current import WaterCurrent
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.safety.limits import ZERO_THRUST
+from quadfloat_ros.sim.errors import NonFiniteStateError, SimulatorError
 from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
 
 __all__ = ['Simulator', 'SimulatorError', 'NonFiniteStateError']
 
 FloatArray = npt.NDArray[np.float64]
-
-
-class SimulatorError(ValueError):
-    """An argument of the simulator is invalid; the message names it."""
-
-
-class NonFiniteStateError(RuntimeError):
-    """The plant state became non-finite: the run cannot go on."""
 
 
 class Simulator:
