@@ -1,14 +1,7 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Bag I/O of the stack: crash-safe rosbag2 writing, checked reading, repair.
+"""Bag I/O of the stack: crash-safe rosbag2 writing, checked reading, repair (no rclpy)."""
 
-Standard rosbag2 directories (metadata version 9, MCAP or SQLite) that ``ros2 bag``,
-``rosbags``, ``mcap``, Foxglove and PlotJuggler read: written by :class:`BagWriter`,
-read with :func:`open_bag`, repaired by :func:`repair_bag`.  Built on ``mcap`` and
-``rosbags``; what is ours and why is in each module's docstring.  No rclpy import.
-"""
-
-# ruff: noqa: F401 (the package's public names, re-exported)
 from .errors import (
     BagArgumentError,
     BagError,
@@ -30,3 +23,33 @@ from .metadata import check_compression, kilted_typestore, make_qos_yaml
 from .reader import BagMessage, BagReader, TopicInfo, open_bag
 from .repair import RepairReport, repair_bag
 from .writer import DEFAULT_MIN_FREE_BYTES, BagSummary, BagWriter
+
+__all__ = [
+    'BagWriter',
+    'BagSummary',
+    'DEFAULT_MIN_FREE_BYTES',
+    'open_bag',
+    'BagReader',
+    'BagMessage',
+    'TopicInfo',
+    'repair_bag',
+    'RepairReport',
+    'check_compression',
+    'kilted_typestore',
+    'make_qos_yaml',
+    'BagError',
+    'BagArgumentError',
+    'BagExistsError',
+    'BagNotFoundError',
+    'BagPathError',
+    'BagWriteError',
+    'CorruptBagError',
+    'ForeignBagError',
+    'InsufficientSpaceError',
+    'MissingTopicError',
+    'NotABagError',
+    'UnknownMessageTypeError',
+    'BagWarning',
+    'ForeignBagWarning',
+    'IncompleteBagWarning',
+]

@@ -1,8 +1,15 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The live Foxglove view: the 3D scene (pure), its Foxglove channels, its rendering.
+"""The live Foxglove view: the 3D scene, its channels, its rendering."""
 
-:mod:`.scene` (entities from the configuration and the newest state, no rclpy, no
-foxglove), :mod:`.channels` (foxglove-sdk channels and messages), :mod:`.render` (the
-same entities drawn with matplotlib); the ROS node is :mod:`quadfloat_ros.nodes.view`.
-"""
+from quadfloat_ros.lazy import lazy_face
+
+__all__, __getattr__, __dir__ = lazy_face(
+    __name__,
+    {
+        'scene': ['Scene', 'SceneState'],
+        'channels': ['ViewServer'],
+        'client': ['FoxgloveClient'],
+        'render': ['draw_scene', 'render_bag'],
+    },
+)
