@@ -484,3 +484,26 @@ def test_noise_streams_stay_aligned_over_many_blocks():
         z = ref.standard_normal(2)
         truth, got = exact.sample(state()), noisy.sample(state())
         np.testing.assert_allclose(np.subtract(got, truth), std * z, rtol=0, atol=1e-12)
+
+
+def test_params_cache_computes_once_per_frozen_section_and_never_for_a_stand_in():
+    from quadfloat_ros.model.sensor_noise import ParamsCache
+
+    calls = []
+    cache = ParamsCache(LidarParams, lambda p: calls.append(p) or p.cone_rays, max_entries=2)
+    a = LidarParams()
+    assert cache(a) == a.cone_rays and cache(a) == a.cone_rays
+    assert len(calls) == 1  # the same object: kept
+    b = dataclasses.replace(a, cone_rays=a.cone_rays + 1)
+    assert cache(b) == a.cone_rays + 1 and len(calls) == 2
+
+    class StandIn(LidarParams):  # not the frozen section itself: computed every time
+        pass
+
+    s = StandIn()
+    cache(s), cache(s)
+    assert len(calls) == 4
+    c = dataclasses.replace(a, cone_rays=a.cone_rays + 2)
+    cache(c)  # a third object: the two held are dropped, c is held
+    cache(a)
+    assert len(calls) == 6

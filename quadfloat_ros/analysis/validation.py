@@ -47,6 +47,7 @@ from quadfloat_ros.sim.schedule import NS_PER_S
 from quadfloat_ros.sim.simulator import Simulator
 
 __all__ = [
+    'POSE_SIGNALS',
     'SignalFit',
     'ValidationResult',
     'thrust_commands',
@@ -222,7 +223,8 @@ def simulate_commands(
     return out
 
 
-_SIGNALS = (
+#: The pose signals a run is compared on: ``(name, unit, state column)``.
+POSE_SIGNALS = (
     ('x', 'm', 0),
     ('y', 'm', 1),
     ('z', 'm', 2),
@@ -321,7 +323,8 @@ def validate_model(
             **kwargs,
         )
         fits = tuple(
-            _fit(name, unit, t[1:], rows[1:, col], states[:, col]) for name, unit, col in _SIGNALS
+            _fit(name, unit, t[1:], rows[1:, col], states[:, col])
+            for name, unit, col in POSE_SIGNALS
         )
         return ValidationResult(
             'ground_truth',

@@ -23,6 +23,7 @@ from quadfloat_ros.analysis.replay import (
     read_motion,
     thrust_commands,
 )
+from quadfloat_ros.analysis.validation import POSE_SIGNALS
 from quadfloat_ros.bag import BagReader, open_bag
 from quadfloat_ros.control.errors import IdentifyError
 from quadfloat_ros.control.identify_result import FloatArray, PathLike
@@ -36,15 +37,6 @@ from quadfloat_ros.sim.schedule import NS_PER_S
 #: (0.012 rad, 0.018 m) and would weigh as much as a moving one after the
 #: normalisation by its range.  Ground truth uses the MIN_RANGE floor.
 SENSOR_MIN_RANGE: Mapping[str, float] = {'m': 0.03, 'rad': 0.02}
-
-_TRUTH_SIGNALS = (
-    ('x', 'm', 0),
-    ('y', 'm', 1),
-    ('z', 'm', 2),
-    ('roll', 'rad', 3),
-    ('pitch', 'rad', 4),
-    ('yaw', 'rad', 5),
-)
 
 
 @dataclass(frozen=True)
@@ -141,7 +133,7 @@ def experiment_from_series(
         t, rows = truth.t_ns[keep], truth.values[keep]
         grid = t[1:]
         idx = np.arange(grid.size, dtype=np.int64)
-        signals = [_signal(n, u, c, idx, rows[1:, c], skipped) for n, u, c in _TRUTH_SIGNALS]
+        signals = [_signal(n, u, c, idx, rows[1:, c], skipped) for n, u, c in POSE_SIGNALS]
         x0, t0, source = initial_state_from_odometry(rows[0]), int(t[0]), 'ground_truth'
     else:
         if imu is None or len(imu) == 0:

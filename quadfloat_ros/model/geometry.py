@@ -66,13 +66,18 @@ _F64 = np.dtype(np.float64)
 _PLAIN_NUMBERS = (float, int, np.float64)
 
 
-def _vector(value: ArrayLike, length: int, name: str) -> FloatArray:
-    """Return ``value`` as a new float array of shape ``(length,)`` or raise."""
+def checked_vector(
+    value: ArrayLike, length: int, name: str, error: type[Exception] = GeometryError
+) -> FloatArray:
+    """Return ``value`` as a new finite float array of shape ``(length,)``.
+
+    :raises error: a wrong shape or a non-finite element, naming ``name``.
+    """
     arr = np.array(value, dtype=float)
     if arr.shape != (length,):
-        raise GeometryError(f'{name} must have shape ({length},), got {arr.shape}')
+        raise error(f'{name} must have shape ({length},), got {arr.shape}')
     if not np.all(np.isfinite(arr)):
-        raise GeometryError(f'{name} must be finite, got {arr.tolist()}')
+        raise error(f'{name} must be finite, got {arr.tolist()}')
     return arr
 
 
@@ -80,13 +85,13 @@ def finite_components(
     value: ArrayLike,
     length: int,
     name: str,
-    vector: Callable[[ArrayLike, int, str], FloatArray] = _vector,
+    vector: Callable[[ArrayLike, int, str], FloatArray] = checked_vector,
 ) -> Sequence[float]:
     """Return ``value`` as ``length`` finite Python floats, or raise as ``vector`` does.
 
     Fast path for what the hot loops pass (a float64 array of the right shape, or a
     tuple/list of Python floats): no array is built.  Everything else, and every error,
-    goes through ``vector`` (default :func:`_vector`; other modules pass their own, with
+    goes through ``vector`` (default :func:`checked_vector`; other modules pass their own, with
     their exception type) so messages and conversions stay the same.
     """
     kind = type(value)
@@ -346,7 +351,7 @@ def quaternion_from_euler_flat(
     z = cr * cp * sy - sr * sp * cy
     w = cr * cp * cy + sr * sp * sy
     if not math.isfinite(x + y + z + w):
-        _vector((x, y, z, w), 4, 'quaternion (x, y, z, w)')  # raises, naming the values
+        checked_vector((x, y, z, w), 4, 'quaternion (x, y, z, w)')  # raises, naming the values
     return normalized_flat(x, y, z, w)
 
 

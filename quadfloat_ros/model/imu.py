@@ -32,6 +32,7 @@ from quadfloat_ros.model.sensor_noise import (
     STATE_SIZE,
     BlockNormals,
     FloatArray,
+    ParamsCache,
     SensorInputError,
     finite_vector,
     frozen_array,
@@ -108,24 +109,8 @@ def _imu_constants_of(params: ImuParams) -> _ImuConstants:
     return _ImuConstants(r_bi, transpose_flat(r_bi), (gx, gy, gz), (ax, ay, az))
 
 
-# correct_imu gets the same (frozen) ImuParams every call: its constants are kept,
-# keyed by identity (the params object is held, so its id cannot be reused).
-_IMU_CONSTANTS: dict[int, tuple[ImuParams, _ImuConstants]] = {}
-_IMU_CONSTANTS_MAX = 16
-
-
-def _imu_constants(params: ImuParams) -> _ImuConstants:
-    """Constants of ``params``: cached for a frozen :class:`ImuParams`, else computed."""
-    if type(params) is not ImuParams:  # anything mutable: no cache
-        return _imu_constants_of(params)
-    hit = _IMU_CONSTANTS.get(id(params))
-    if hit is not None and hit[0] is params:
-        return hit[1]
-    constants = _imu_constants_of(params)
-    if len(_IMU_CONSTANTS) >= _IMU_CONSTANTS_MAX:
-        _IMU_CONSTANTS.clear()
-    _IMU_CONSTANTS[id(params)] = (params, constants)
-    return constants
+# correct_imu gets the same (frozen) ImuParams every call: its constants are kept.
+_imu_constants = ParamsCache(ImuParams, _imu_constants_of)
 
 
 class ImuModel:

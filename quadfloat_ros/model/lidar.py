@@ -29,6 +29,7 @@ from quadfloat_ros.model.sensor_noise import (
     RADIATION_TYPE_INFRARED,
     BlockNormals,
     FloatArray,
+    ParamsCache,
     frozen_array,
     noise_rng,
     noise_variance,
@@ -111,11 +112,6 @@ def _cone_directions(axis: FloatArray, half_angle_rad: float, count: int) -> Flo
 #: axis first, then the cone edge with ``cone_min``), as Python floats.
 BodyBeam = tuple[tuple[float, float, float], tuple[tuple[float, float, float], ...]]
 
-# lidar_beams gets the same (frozen) LidarParams every call: its rays are kept, keyed
-# by identity (the params object is held, so its id cannot be reused).
-_BEAMS: dict[int, tuple[LidarParams, tuple[BodyBeam, BodyBeam]]] = {}
-_BEAMS_MAX = 16
-
 
 def _lidar_beams_of(params: LidarParams) -> tuple[BodyBeam, BodyBeam]:
     out = []
@@ -142,16 +138,11 @@ def lidar_beams(params: LidarParams) -> tuple[BodyBeam, BodyBeam]:
     :param params: the ``lidar`` section.
     :return: ``((front origin, front rays), (left origin, left rays))``.
     """
-    if type(params) is not LidarParams:  # anything mutable: no cache
-        return _lidar_beams_of(params)
-    hit = _BEAMS.get(id(params))
-    if hit is not None and hit[0] is params:
-        return hit[1]
-    beams = _lidar_beams_of(params)
-    if len(_BEAMS) >= _BEAMS_MAX:
-        _BEAMS.clear()
-    _BEAMS[id(params)] = (params, beams)
-    return beams
+    return _beams(params)
+
+
+# lidar_beams gets the same (frozen) LidarParams every call: its rays are kept.
+_beams = ParamsCache(LidarParams, _lidar_beams_of)
 
 
 class LidarModel:

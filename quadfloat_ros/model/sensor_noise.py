@@ -8,14 +8,16 @@ module does not import rclpy.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 import math
 import struct
+from typing import Generic, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quadfloat_ros.model.errors import SensorInputError
+from quadfloat_ros.model.geometry import checked_vector
 
 FloatArray = NDArray[np.float64]
 
@@ -33,6 +35,38 @@ BODY_Y = np.array([0.0, 1.0, 0.0])
 BODY_Z = np.array([0.0, 0.0, 1.0])
 
 
+P = TypeVar('P')
+V = TypeVar('V')
+
+
+class ParamsCache(Generic[P, V]):
+    """``compute(params)``, kept for a frozen params section, keyed by identity.
+
+    A model gets the same (frozen) section every call; the section object is held, so
+    its id cannot be reused.  Anything but an instance of ``kind`` exactly (a mutable
+    stand-in) is computed every time.  At most ``max_entries`` are kept.
+    """
+
+    def __init__(self, kind: type[P], compute: Callable[[P], V], max_entries: int = 16) -> None:
+        self._kind = kind
+        self._compute = compute
+        self._max = max_entries
+        self._held: dict[int, tuple[P, V]] = {}
+
+    def __call__(self, params: P) -> V:
+        """Return ``compute(params)``, from the cache when it holds this very object."""
+        if type(params) is not self._kind:  # anything mutable: no cache
+            return self._compute(params)
+        hit = self._held.get(id(params))
+        if hit is not None and hit[0] is params:
+            return hit[1]
+        value = self._compute(params)
+        if len(self._held) >= self._max:
+            self._held.clear()
+        self._held[id(params)] = (params, value)
+        return value
+
+
 def frozen_array(values: ArrayLike) -> FloatArray:
     """Return a new read-only float array (so frozen dataclasses stay immutable)."""
     arr = np.array(values, dtype=float)
@@ -42,12 +76,7 @@ def frozen_array(values: ArrayLike) -> FloatArray:
 
 def finite_vector(value: ArrayLike, length: int, name: str) -> FloatArray:
     """Return ``value`` as a new finite float array of shape ``(length,)`` or raise."""
-    arr = np.array(value, dtype=float)
-    if arr.shape != (length,):
-        raise SensorInputError(f'{name} must have shape ({length},), got {arr.shape}')
-    if not np.all(np.isfinite(arr)):
-        raise SensorInputError(f'{name} must be finite, got {arr.tolist()}')
-    return arr
+    return checked_vector(value, length, name, SensorInputError)
 
 
 def noise_rng(seed: int, stream: int) -> np.random.Generator:
