@@ -61,7 +61,7 @@ from test_identify import (  # type: ignore[import-not-found]
     with_motors,
 )
 
-from quadfloat_ros.analysis.replay import read_series
+from quadfloat_ros.analysis.series import read_series
 from quadfloat_ros.bag import open_bag
 from quadfloat_ros.control.identify import IdentificationResult, experiment_from_series, identify
 from quadfloat_ros.control.identify_result import yaml_double

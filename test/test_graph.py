@@ -337,7 +337,7 @@ def test_current_from_the_command_line_matches_the_closed_loop(graph):
 
 def recorded_yaw(bag: Path) -> dict[int, float]:
     """Ground-truth yaw of a recorded run, by stamp."""
-    from quadfloat_ros.analysis.replay import read_series
+    from quadfloat_ros.analysis.series import read_series
     from quadfloat_ros.bag import open_bag
 
     with open_bag(bag) as reader:

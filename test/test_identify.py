@@ -23,7 +23,7 @@ from rclpy.serialization import serialize_message
 from rosprobe import thrust_cdr
 import yaml
 
-from quadfloat_ros.analysis.replay import Series
+from quadfloat_ros.analysis.series import Series
 from quadfloat_ros.bag import BagWriter
 from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.control.identify import (

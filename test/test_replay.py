@@ -26,19 +26,18 @@ import pytest
 from rclpy.serialization import serialize_message
 from rosprobe import record_sim, thrust_cdr
 
-from quadfloat_ros.analysis.replay import (
-    ReplayError,
+from quadfloat_ros.analysis.errors import ReplayError
+from quadfloat_ros.analysis.replay import analyze_bag
+from quadfloat_ros.analysis.series import (
     Series,
-    analyze_bag,
     find_namespace,
     fit_percent,
     match_by_stamp,
     nrmse,
     read_series,
-    simulate_commands,
-    validate_bag,
     zero_order_hold,
 )
+from quadfloat_ros.analysis.validation import simulate_commands, validate_bag
 from quadfloat_ros.bag import BagWriter, MissingTopicError, make_qos_yaml, open_bag
 from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.model.dynamics import PlantModel

@@ -44,64 +44,21 @@ import numpy as np
 
 from quadfloat_ros.analysis.metrics import StepMetrics, StepMetricsError, staircase_metrics
 from quadfloat_ros.analysis.series import (
-    EXTRACTORS,
-    MIN_RANGE,
     TOPICS,
     FloatArray,
     IntArray,
     PathLike,
     ReplayError,
-    ReplayWarning,
     Series,
-    StampMatch,
     find_namespace,
-    fit_percent,
-    match_by_stamp,
-    nrmse,
     open_reader,
-    read_motion,
     read_series,
     zero_order_hold,
-)
-from quadfloat_ros.analysis.validation import (
-    SignalFit,
-    ValidationResult,
-    initial_state_from_odometry,
-    simulate_commands,
-    thrust_commands,
-    validate_bag,
-    validate_model,
 )
 from quadfloat_ros.bag import BagReader, MissingTopicError
 from quadfloat_ros.sim.schedule import NS_PER_S
 
-__all__ = [
-    'ReplayError',
-    'ReplayWarning',
-    'Series',
-    'StampMatch',
-    'SignalFit',
-    'ValidationResult',
-    'StepRow',
-    'StepAnalysis',
-    'TOPICS',
-    'find_namespace',
-    'read_series',
-    'match_by_stamp',
-    'nrmse',
-    'fit_percent',
-    'thrust_commands',
-    'initial_state_from_odometry',
-    'simulate_commands',
-    'validate_model',
-    'validate_bag',
-    'analyze_steps',
-    'analyze_bag',
-    'zero_order_hold',
-    'MIN_RANGE',
-    'EXTRACTORS',
-    'read_motion',
-]
+__all__ = ['StepRow', 'StepAnalysis', 'analyze_steps', 'analyze_bag']
 
 
 # ----------------------------------------------------------------------------- steps

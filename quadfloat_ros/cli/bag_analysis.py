@@ -52,7 +52,7 @@ def _outputs(
 
 # ----------------------------------------------------------------------------- validate
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from quadfloat_ros.analysis.replay import validate_bag
+    from quadfloat_ros.analysis.validation import validate_bag
     from quadfloat_ros.params import load_config
 
     config = load_config(args.config)

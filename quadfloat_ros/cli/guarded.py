@@ -22,7 +22,7 @@ EXIT_BAD_INPUT = 2
 @contextlib.contextmanager
 def _reported(command: str) -> Iterator[None]:
     """Print the bag layer's warnings as one line each (``quadfloat X: warning: ...``)."""
-    from quadfloat_ros.analysis.replay import ReplayWarning
+    from quadfloat_ros.analysis.series import ReplayWarning
     from quadfloat_ros.bag import BagWarning
 
     ours = (BagWarning, ReplayWarning)
@@ -48,8 +48,8 @@ def guarded(
     """Wrap a subcommand: bad input becomes one line and exit code 2."""
 
     def run(args: argparse.Namespace) -> int:
+        from quadfloat_ros.analysis.errors import ReplayError
         from quadfloat_ros.analysis.metrics import StepMetricsError
-        from quadfloat_ros.analysis.replay import ReplayError
         from quadfloat_ros.bag import BagError
         from quadfloat_ros.params import ConfigError
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from quadfloat_ros.analysis import paper, paper_sim
 from quadfloat_ros.analysis.metrics import StepMetrics, StepMetricsError, segment_steps
-from quadfloat_ros.analysis.replay import read_series
+from quadfloat_ros.analysis.series import read_series
 from quadfloat_ros.bag import open_bag
 from quadfloat_ros.graph.description import GraphOptions, describe_graph
 from quadfloat_ros.graph.launcher import run_graph

@@ -15,15 +15,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from quadfloat_ros.analysis.replay import (
-    MIN_RANGE,
-    TOPICS,
-    Series,
+from quadfloat_ros.analysis.series import MIN_RANGE, TOPICS, Series, read_motion
+from quadfloat_ros.analysis.validation import (
+    POSE_SIGNALS,
     initial_state_from_odometry,
-    read_motion,
     thrust_commands,
 )
-from quadfloat_ros.analysis.validation import POSE_SIGNALS
 from quadfloat_ros.bag import BagReader, open_bag
 from quadfloat_ros.control.errors import IdentifyError
 from quadfloat_ros.control.identify_result import FloatArray, PathLike
@@ -61,7 +58,7 @@ class Experiment:
     :ivar t0_ns: start of the replay.
     :ivar grid_ns: times the state is simulated at.
     :ivar signals: the excited signals compared (a recorded range >= the floor:
-        :data:`~quadfloat_ros.analysis.replay.MIN_RANGE` for ground truth,
+        :data:`~quadfloat_ros.analysis.series.MIN_RANGE` for ground truth,
         :data:`SENSOR_MIN_RANGE` for sensors).
     :ivar skipped: signals left out (hardly moving), one sentence each.
     """
@@ -107,7 +104,7 @@ def experiment_from_series(
     pose: Series | None = None,
     name: str = 'run',
 ) -> Experiment:
-    """Prepare a run from its series (as :func:`~quadfloat_ros.analysis.replay.validate_model`).
+    """Prepare a run from its series, as ``analysis.validation.validate_model`` does.
 
     :param config: gives the motor limit the commands are checked against.
     :param thrust: ``motors/thrust_cmd``.

@@ -59,11 +59,8 @@ import math
 
 import numpy as np
 
-from quadfloat_ros.analysis.replay import (
-    fit_percent,
-    nrmse,
-    simulate_commands,
-)
+from quadfloat_ros.analysis.series import fit_percent, nrmse
+from quadfloat_ros.analysis.validation import simulate_commands
 from quadfloat_ros.control.errors import IdentifyError
 from quadfloat_ros.control.experiment import (
     SENSOR_MIN_RANGE,

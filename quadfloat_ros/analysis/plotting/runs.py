@@ -99,7 +99,7 @@ def _signal_order(name: str) -> tuple[int, int]:
 def draw_validation(result: Any, title: str, *, wall_m: float | None = None) -> Drawn:
     """Model validation: each recorded signal against the plant model's prediction.
 
-    :param result: a :class:`~quadfloat_ros.analysis.replay.ValidationResult`.
+    :param result: a :class:`~quadfloat_ros.analysis.validation.ValidationResult`.
     :param title: the figure title (the bag name).
     :param wall_m: :func:`wall_limit_m`, drawn on the x and y panels when the vehicle
         comes near it; ``None`` draws no wall.
