@@ -465,7 +465,7 @@ def test_noise_streams_stay_aligned_over_many_blocks():
     # The models draw their normals in blocks; call by call they must still be exactly
     # the draws of a generator taking 9 (IMU) or 2 (LiDAR) normals per sample, over
     # several blocks, or runs would differ from the documented stream.
-    from quadfloat_ros.model.sensors import IMU_STREAM, LIDAR_STREAM
+    from quadfloat_ros.model.sensor_noise import IMU_STREAM, LIDAR_STREAM
 
     std = 1e-3
     params = dataclasses.replace(EXACT_IMU, gyro_noise_std_rad_s=std, gyro_quantum_rad_s=0.0)

@@ -59,12 +59,9 @@ from __future__ import annotations
 from quadfloat_ros.model.imu import CorrectedImu, ImuModel, ImuSample, correct_imu
 from quadfloat_ros.model.lidar import LidarModel, LidarRay, LidarReading, lidar_beams, lidar_rays
 from quadfloat_ros.model.sensor_noise import (
-    IMU_STREAM,
-    LIDAR_STREAM,
     RADIATION_TYPE_INFRARED,
     STATE_SIZE,
     SensorInputError,
-    noise_rng,
     quantise,
 )
 
@@ -83,6 +80,3 @@ __all__ = [
     'RADIATION_TYPE_INFRARED',
     'STATE_SIZE',
 ]
-
-#: Private names other modules use (the batch sensors draw the same streams).
-_SHARED = (IMU_STREAM, LIDAR_STREAM, noise_rng)

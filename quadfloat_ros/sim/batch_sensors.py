@@ -45,7 +45,8 @@ from quadfloat_ros.control.estimation import (
 )
 from quadfloat_ros.model.environment import PARALLEL_EPS, T_MIN_M, Environment
 from quadfloat_ros.model.geometry import rotation_entries, rotation_flat
-from quadfloat_ros.model.sensors import IMU_STREAM, LIDAR_STREAM, lidar_beams, noise_rng
+from quadfloat_ros.model.lidar import lidar_beams
+from quadfloat_ros.model.sensor_noise import IMU_STREAM, LIDAR_STREAM, noise_rng
 from quadfloat_ros.params import Config
 from quadfloat_ros.sim.errors import BatchSensorError
 
