@@ -395,6 +395,7 @@ def zero_order_hold(
 
 
 def open_reader(path_or_reader: PathLike | BagReader) -> tuple[BagReader, bool]:
+    """Return a reader and whether the caller opened it (and must close it)."""
     if isinstance(path_or_reader, BagReader):
         return path_or_reader, False
     return open_bag(Path(path_or_reader)), True

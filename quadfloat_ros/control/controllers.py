@@ -143,6 +143,7 @@ def tracking_errors(
 
 
 def pi_gains(params: ControllerParams) -> tuple[PIGains, PIGains, PIGains]:
+    """The x, y and yaw PI gains (with their output limits) of the ``controller`` section."""
     tilt = params.torque_limit_roll_pitch_n_m
     return (
         PIGains(params.kp_x, params.ki_x, tilt),

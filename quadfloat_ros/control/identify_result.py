@@ -86,6 +86,7 @@ DEFAULT_PARAMETERS: tuple[str, ...] = (
 
 
 def parameter_value(config: Config, name: str) -> float:
+    """The configured value of an identified parameter (1.0 for the thrust gain)."""
     key, index, _ = PARAMETERS[name]
     if key is None:
         return 1.0

@@ -69,12 +69,14 @@ def float_list(values: Any, size: int, name: str) -> list[float]:
 
 
 def check_finite(values: Sequence[float], names: Sequence[str], what: str) -> None:
+    """Raise :class:`ModelInputError` naming the first non-finite value of ``what``."""
     for i, v in enumerate(values):
         if not math.isfinite(v):
             raise ModelInputError(f'{what}[{i}] ({names[i]}) = {v!r}: must be finite')
 
 
 def check_finite_array(arr: FloatArray, names: Sequence[str], what: str) -> None:
+    """Raise :class:`ModelInputError` naming the first non-finite entry of ``arr``."""
     bad = np.argwhere(~np.isfinite(arr))
     if bad.size:
         idx = tuple(int(i) for i in bad[0])
@@ -84,6 +86,7 @@ def check_finite_array(arr: FloatArray, names: Sequence[str], what: str) -> None
 
 
 def check_dt(dt_s: float) -> float:
+    """Return the step size as a float, or raise :class:`ModelInputError` unless > 0."""
     if not dt_s > 0.0 or not math.isfinite(dt_s):
         raise ModelInputError(f'dt_s = {dt_s!r}: must be a finite step > 0 s')
     return float(dt_s)
@@ -117,6 +120,7 @@ class PlantCoefficients:
 
 
 def plant_coefficients(v: VehicleParams) -> PlantCoefficients:
+    """Derive the constants of the equations from the ``vehicle`` section."""
     rho, g, m = v.water_density_kg_m3, v.gravity_m_s2, v.mass_kg
     # Rest draft of a wall-sided hull whose buoyancy at rest equals the weight
     # (eq. weight_buoyancy_balance): z = 0 is then exactly the rest waterline.
@@ -166,6 +170,7 @@ class WallConstants:
 
 
 def wall_constants(v: VehicleParams, e: EnvironmentParams | None) -> WallConstants | None:
+    """The wall contact's constants, or ``None`` when there is no wall contact."""
     if e is None or not e.wall_contact:
         return None
     inv_m = 1.0 / v.mass_kg

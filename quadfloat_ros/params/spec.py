@@ -184,6 +184,7 @@ def check_value(cls: type[Any], section: str, name: str, value: Any) -> Any:
 
 
 def require(ok: bool, key: str, value: Any, rule: str) -> None:
+    """Raise :class:`ConfigError` naming ``key``, ``value`` and ``rule`` unless ``ok``."""
     if not ok:
         raise ConfigError(f'{key} = {value!r}: {rule}')
 

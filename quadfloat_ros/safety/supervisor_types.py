@@ -320,6 +320,7 @@ class SupervisorStatus:
 
 
 def checked_stamp(name: str, value: object) -> int:
+    """Return ``value`` as integer ns, or raise :class:`SupervisorError` naming ``name``."""
     # On every input and command (several calls a tick): a plain int skips the ABC check.
     if type(value) is int:
         return value
@@ -329,10 +330,12 @@ def checked_stamp(name: str, value: object) -> int:
 
 
 def seconds_to_ns(seconds: float) -> int:
+    """A duration in seconds as integer nanoseconds (rounded)."""
     return int(round(seconds * NS_PER_S))
 
 
 def ns_to_seconds(ns: int) -> float:
+    """A duration in integer nanoseconds as seconds."""
     return ns / NS_PER_S
 
 

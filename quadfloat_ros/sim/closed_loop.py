@@ -213,6 +213,7 @@ class _Sensors:
 def check_run_args(
     config: Config, scenario: Scenario, duration_s: float | None, sensors: str
 ) -> tuple[float, int]:
+    """Check :func:`simulate`'s arguments; return the duration (s) and the tick count."""
     if not isinstance(config, Config):
         raise ClosedLoopError(f'config = {config!r}: must be a Config (load_config())')
     if not isinstance(scenario, Scenario):

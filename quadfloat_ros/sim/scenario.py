@@ -60,6 +60,7 @@ PRBS_BITS = 63
 
 
 def finite_number(name: str, value: Any) -> float:
+    """Return ``value`` as a finite float, or raise :class:`ScenarioError` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f'{name} = {value!r}: must be a number')
     v = float(value)
@@ -69,6 +70,7 @@ def finite_number(name: str, value: Any) -> float:
 
 
 def positive_number(name: str, value: Any) -> float:
+    """Return ``value`` as a float > 0, or raise :class:`ScenarioError` naming ``name``."""
     v = finite_number(name, value)
     if v <= 0.0:
         raise ScenarioError(f'{name} = {value!r}: must be > 0')
