@@ -9,15 +9,16 @@ names the parser gives each verb, and which heavy libraries building the parser 
 
 import argparse
 import importlib
+from pathlib import Path
 import subprocess
 import sys
 import warnings
 
 import pytest
 
+import quadfloat_ros
 from quadfloat_ros.cli import main as cli
 from quadfloat_ros.cli.errors import (
-    BAD_INPUT_ERRORS,
     ExitCode,
     JobError,
     UsageError,
@@ -36,12 +37,22 @@ def test_exit_codes_match_argparse_and_the_shell():
     assert done.value.code == ExitCode.USAGE
 
 
-@pytest.mark.parametrize('name', sorted(BAD_INPUT_ERRORS))
-def test_every_bad_input_error_named_exists(name):
-    module, _, cls = name.rpartition('.')
-    error = getattr(importlib.import_module(module), cls)
-    assert issubclass(error, Exception)
-    assert is_bad_input(error('x'))
+def test_every_error_of_the_package_is_bad_input():
+    """Every error class of every subpackage's errors.py derives from the one root,
+    so the one place that makes exit codes needs no list of them."""
+    found = []
+    for path in sorted(Path(quadfloat_ros.__file__).parent.glob('*/errors.py')):
+        module = importlib.import_module(f'quadfloat_ros.{path.parent.name}.errors')
+        for value in vars(module).values():
+            if (
+                isinstance(value, type)
+                and issubclass(value, Exception)
+                and not issubclass(value, Warning)
+            ):
+                if value.__module__ == module.__name__:
+                    found.append(value)
+                    assert issubclass(value, QuadfloatError), value
+    assert len(found) >= 30  # the package's own errors, all of them here
 
 
 def test_bad_input_is_ours_or_a_file_and_nothing_else():

@@ -32,7 +32,7 @@ import yaml
 from quadfloat_ros.graph.launcher import GRAPH_NODES, die_with_parent
 from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.nodes import NODES
-from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.params import default_config_path, load_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.domains import claim_domain
 from quadfloat_ros.sim.schedule import LidarSchedule
@@ -337,7 +337,7 @@ def test_current_from_the_command_line_matches_the_closed_loop(graph):
 
 def recorded_yaw(bag: Path) -> dict[int, float]:
     """Ground-truth yaw of a recorded run, by stamp."""
-    from quadfloat_ros.analysis.replay import read_series
+    from quadfloat_ros.analysis.series import read_series
     from quadfloat_ros.bag import open_bag
 
     with open_bag(bag) as reader:

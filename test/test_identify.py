@@ -23,7 +23,7 @@ from rclpy.serialization import serialize_message
 from rosprobe import thrust_cdr
 import yaml
 
-from quadfloat_ros.analysis.replay import Series
+from quadfloat_ros.analysis.series import Series
 from quadfloat_ros.bag import BagWriter
 from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.control.identify import (
@@ -41,7 +41,7 @@ from quadfloat_ros.model.geometry import (
     rotation_matrix,
 )
 from quadfloat_ros.model.imu import ImuModel
-from quadfloat_ros.params.schema import Config, load_config
+from quadfloat_ros.params import Config, load_config
 from quadfloat_ros.ros import messages
 from quadfloat_ros.sim import closed_loop
 from quadfloat_ros.sim import scenario as sc

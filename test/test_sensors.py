@@ -23,7 +23,7 @@ from quadfloat_ros.model.sensors import (
     correct_imu,
     lidar_rays,
 )
-from quadfloat_ros.params.schema import ConfigError, EnvironmentParams, ImuParams, LidarParams
+from quadfloat_ros.params import ConfigError, EnvironmentParams, ImuParams, LidarParams
 
 G = 9.81
 RADIUS = 0.75  # paper: 1.5 m pool
@@ -465,12 +465,12 @@ def test_noise_streams_stay_aligned_over_many_blocks():
     # The models draw their normals in blocks; call by call they must still be exactly
     # the draws of a generator taking 9 (IMU) or 2 (LiDAR) normals per sample, over
     # several blocks, or runs would differ from the documented stream.
-    from quadfloat_ros.model.sensors import _IMU_STREAM, _LIDAR_STREAM
+    from quadfloat_ros.model.sensor_noise import IMU_STREAM, LIDAR_STREAM
 
     std = 1e-3
     params = dataclasses.replace(EXACT_IMU, gyro_noise_std_rad_s=std, gyro_quantum_rad_s=0.0)
     imu = ImuModel(params, seed=5)
-    ref = np.random.default_rng(np.random.SeedSequence(5, spawn_key=(_IMU_STREAM,)))
+    ref = np.random.default_rng(np.random.SeedSequence(5, spawn_key=(IMU_STREAM,)))
     for _ in range(300):
         z = ref.standard_normal(9)
         sample = imu.sample(state(), (0.0, 0.0, G), (0.0, 0.0, 0.0))
@@ -479,8 +479,31 @@ def test_noise_streams_stay_aligned_over_many_blocks():
     env = Environment(EnvironmentParams())
     exact = LidarModel(dataclasses.replace(lidar_p, noise_std_m=0.0), env, seed=7)
     noisy = LidarModel(lidar_p, env, seed=7)
-    ref = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(_LIDAR_STREAM,)))
+    ref = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(LIDAR_STREAM,)))
     for _ in range(300):
         z = ref.standard_normal(2)
         truth, got = exact.sample(state()), noisy.sample(state())
         np.testing.assert_allclose(np.subtract(got, truth), std * z, rtol=0, atol=1e-12)
+
+
+def test_params_cache_computes_once_per_frozen_section_and_never_for_a_stand_in():
+    from quadfloat_ros.model.sensor_noise import ParamsCache
+
+    calls = []
+    cache = ParamsCache(LidarParams, lambda p: calls.append(p) or p.cone_rays, max_entries=2)
+    a = LidarParams()
+    assert cache(a) == a.cone_rays and cache(a) == a.cone_rays
+    assert len(calls) == 1  # the same object: kept
+    b = dataclasses.replace(a, cone_rays=a.cone_rays + 1)
+    assert cache(b) == a.cone_rays + 1 and len(calls) == 2
+
+    class StandIn(LidarParams):  # not the frozen section itself: computed every time
+        pass
+
+    s = StandIn()
+    cache(s), cache(s)
+    assert len(calls) == 4
+    c = dataclasses.replace(a, cone_rays=a.cone_rays + 2)
+    cache(c)  # a third object: the two held are dropped, c is held
+    cache(a)
+    assert len(calls) == 6

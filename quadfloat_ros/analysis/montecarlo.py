@@ -22,6 +22,7 @@ import time
 import numpy as np
 import numpy.typing as npt
 
+from quadfloat_ros.analysis.errors import MonteCarloError
 from quadfloat_ros.analysis.metrics import StepMetrics
 from quadfloat_ros.analysis.paper import (
     METRICS,
@@ -32,7 +33,7 @@ from quadfloat_ros.analysis.paper import (
     psi_stair_metrics,
     y_step_metrics,
 )
-from quadfloat_ros.params.schema import Config, VehicleParams, build_section
+from quadfloat_ros.params import Config, VehicleParams, build_section
 from quadfloat_ros.sim.batch import BatchRun, simulate_batch
 from quadfloat_ros.sim.scenario import build_scenario
 
@@ -76,10 +77,6 @@ COLUMNS = ('sim', 'exp')
 COLUMN_NAMES = {'sim': "paper's simulation", 'exp': "paper's experiment"}
 #: How many worst vehicles are written out.
 WORST_COUNT = 10
-
-
-class MonteCarloError(ValueError):
-    """An argument of the Monte-Carlo is invalid; the message names it."""
 
 
 def _perturbed(vehicle: VehicleParams) -> list[str]:

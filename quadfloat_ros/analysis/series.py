@@ -20,6 +20,7 @@ import warnings
 import numpy as np
 from numpy.typing import NDArray
 
+from quadfloat_ros.analysis.errors import ReplayError
 from quadfloat_ros.bag import (
     BagReader,
     CorruptBagError,
@@ -71,10 +72,6 @@ TOPICS: Mapping[str, str] = {
     'front': 'lidar/front/range',
     'left': 'lidar/left/range',
 }
-
-
-class ReplayError(ValueError):
-    """A bag cannot answer the question asked (too little data, wrong types...)."""
 
 
 class ReplayWarning(UserWarning):
@@ -384,7 +381,8 @@ def zero_order_hold(
     return np.asarray(values, dtype=np.float64)[np.clip(idx, 0, None)]
 
 
-def _open(path_or_reader: PathLike | BagReader) -> tuple[BagReader, bool]:
+def open_reader(path_or_reader: PathLike | BagReader) -> tuple[BagReader, bool]:
+    """Return a reader and whether the caller opened it (and must close it)."""
     if isinstance(path_or_reader, BagReader):
         return path_or_reader, False
     return open_bag(Path(path_or_reader)), True

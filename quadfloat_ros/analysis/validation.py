@@ -24,9 +24,9 @@ from quadfloat_ros.analysis.series import (
     PathLike,
     ReplayError,
     Series,
-    _open,
     fit_percent,
     nrmse,
+    open_reader,
     read_motion,
 )
 from quadfloat_ros.bag import BagReader
@@ -34,12 +34,13 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.euler_rates import euler_rates_from_body_rates
 from quadfloat_ros.model.geometry import rotation_matrix
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.safety.limits import MOTOR_NAMES, CommandRejected, check_thrust_command
 from quadfloat_ros.sim.schedule import NS_PER_S
 from quadfloat_ros.sim.simulator import Simulator
 
 __all__ = [
+    'POSE_SIGNALS',
     'SignalFit',
     'ValidationResult',
     'thrust_commands',
@@ -215,7 +216,8 @@ def simulate_commands(
     return out
 
 
-_SIGNALS = (
+#: The pose signals a run is compared on: ``(name, unit, state column)``.
+POSE_SIGNALS = (
     ('x', 'm', 0),
     ('y', 'm', 1),
     ('z', 'm', 2),
@@ -314,7 +316,8 @@ def validate_model(
             **kwargs,
         )
         fits = tuple(
-            _fit(name, unit, t[1:], rows[1:, col], states[:, col]) for name, unit, col in _SIGNALS
+            _fit(name, unit, t[1:], rows[1:, col], states[:, col])
+            for name, unit, col in POSE_SIGNALS
         )
         return ValidationResult(
             'ground_truth',
@@ -382,7 +385,7 @@ def validate_bag(
     :raises BagError: the bag cannot be read, or lacks ``motors/thrust_cmd``.
     :raises ReplayError: see :func:`validate_model`.
     """
-    reader, owned = _open(bag)
+    reader, owned = open_reader(bag)
     try:
         motion = read_motion(reader, namespace=namespace)
         return validate_model(

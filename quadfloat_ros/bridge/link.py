@@ -43,7 +43,7 @@ class LinkState(enum.StrEnum):
 
 @dataclass(frozen=True)
 class LinkParams:
-    """Timing of the link (``teensy`` section of the YAML, see ``params/schema.py``)."""
+    """Timing of the link (``teensy`` section of the YAML, see ``params/interfaces.py``)."""
 
     hello_period_s: float = 1.0
     heartbeat_period_s: float = 0.1
@@ -235,7 +235,7 @@ class Link:
         own spacing, instead of each at the chunk's arrival.
         """
         for item in self.decoder.feed(chunk):
-            if isinstance(item, p.FrameError):
+            if isinstance(item, p.DecodeFailure):
                 self.counters['decoder_errors_seen'] += 1
                 self._event('warning', item.kind, f'frame dropped ({item.kind}): {item.message}')
                 continue

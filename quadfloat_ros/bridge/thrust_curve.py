@@ -23,6 +23,7 @@ import numpy as np
 from scipy.optimize import isotonic_regression
 
 from quadfloat_ros.bridge import protocol as p
+from quadfloat_ros.bridge.errors import CurveError
 
 __all__ = [
     'CurveError',
@@ -39,10 +40,6 @@ MAX_US = 2000  # qf::fw::kEscMaxUs
 MIN_STEP_N = 0.001  # 1 mN: the wire's thrust LSB
 GRAM_FORCE_N = 9.80665e-3  # a thrust stand's gram reading, in N
 FUSION = {'ndof': p.FusionMode.NDOF, 'imuplus': p.FusionMode.IMUPLUS}
-
-
-class CurveError(ValueError):
-    """Thrust-stand readings that cannot give a curve; the message says which and why."""
 
 
 @dataclass(frozen=True)
@@ -149,7 +146,7 @@ def write_curve(config_path: Path, fit: CurveFit) -> None:
     :raises CurveError: the file has no ``thrust_curve_pulse_us`` / ``_thrust_n`` line,
         or the result does not validate (the configuration's own message).
     """
-    from quadfloat_ros.params.schema import load_config
+    from quadfloat_ros.params import load_config
     from quadfloat_ros.params.spec import ConfigError
 
     path = Path(config_path)

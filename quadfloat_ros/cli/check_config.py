@@ -9,7 +9,7 @@ import argparse
 from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 __all__ = ['VERB', 'add_arguments', 'main']
 

@@ -18,7 +18,6 @@ from quadfloat_ros.errors import QuadfloatError
 # The replay layer loads scipy: bag_warnings_as_lines imports it, so that --help does not.
 
 __all__ = [
-    'BAD_INPUT_ERRORS',
     'ExitCode',
     'JobError',
     'UsageError',
@@ -48,27 +47,6 @@ class JobError(QuadfloatError, RuntimeError):
     """A job could not be done (a scenario's graph failed, a recording is incomplete)."""
 
 
-#: The package's errors that mean bad input, besides :class:`QuadfloatError` and
-#: ``OSError``, by ``module.class`` of the class or one of its bases: named, not
-#: imported, because several are defined beside scipy, which ``--help`` must not load.
-BAD_INPUT_ERRORS = frozenset(
-    {
-        'quadfloat_ros.analysis.montecarlo.MonteCarloError',
-        'quadfloat_ros.analysis.series.ReplayError',
-        'quadfloat_ros.analysis.signals.StepMetricsError',
-        'quadfloat_ros.bag.errors.BagError',
-        'quadfloat_ros.bridge.bringup.BringupError',
-        'quadfloat_ros.bridge.emulator.FirmwareBuildError',
-        'quadfloat_ros.bridge.thrust_curve.CurveError',
-        'quadfloat_ros.control.plants.DesignError',
-        'quadfloat_ros.params.spec.ConfigError',
-        'quadfloat_ros.sim.batch_sensors.BatchSensorError',
-        'quadfloat_ros.sim.closed_loop.ClosedLoopError',
-        'quadfloat_ros.sim.scenario.ScenarioError',
-    }
-)
-
-
 def is_bad_input(exc: BaseException) -> bool:
     """Whether ``exc`` is the user's input (one line, :attr:`ExitCode.USAGE`), not a bug.
 
@@ -76,9 +54,7 @@ def is_bad_input(exc: BaseException) -> bool:
     :return: True for the package's own errors and for files that cannot be read or
         written (``OSError``, a serial port's too); False for anything else.
     """
-    if isinstance(exc, (QuadfloatError, OSError)):
-        return True
-    return any(f'{c.__module__}.{c.__qualname__}' in BAD_INPUT_ERRORS for c in type(exc).__mro__)
+    return isinstance(exc, (QuadfloatError, OSError))
 
 
 @contextlib.contextmanager
@@ -88,7 +64,7 @@ def bag_warnings_as_lines(command: str) -> Iterator[None]:
     Each distinct warning once, as ``quadfloat COMMAND: warning: TEXT`` on stderr, when
     the block ends; other warnings are shown as Python shows them.
     """
-    from quadfloat_ros.analysis.replay import ReplayWarning
+    from quadfloat_ros.analysis.series import ReplayWarning
     from quadfloat_ros.bag import BagWarning
 
     ours = (BagWarning, ReplayWarning)

@@ -13,7 +13,7 @@ from pathlib import Path
 from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 # The fit loads scipy: main imports it, so that --help does not.
 

@@ -17,7 +17,7 @@ from typing import Any
 from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 # The Monte Carlo modules load scipy: the functions import them, so that --help does not.
 

@@ -23,12 +23,12 @@ import numpy as np
 
 from quadfloat_ros.analysis import paper, paper_sim, plotting
 from quadfloat_ros.analysis.metrics import StepMetrics, StepMetricsError, segment_steps
-from quadfloat_ros.analysis.replay import read_series
+from quadfloat_ros.analysis.series import read_series
 from quadfloat_ros.bag import open_bag
 from quadfloat_ros.cli.errors import ExitCode, JobError
 from quadfloat_ros.graph.description import GraphOptions, describe_graph
 from quadfloat_ros.graph.launcher import run_graph
-from quadfloat_ros.params.schema import Config, load_config
+from quadfloat_ros.params import Config, load_config
 from quadfloat_ros.sim.closed_loop import Trajectory
 
 CONTROL_RUNS = ('y-step', 'psi-staircase')

@@ -34,7 +34,7 @@ from quadfloat_ros.bridge.link import ImuOut, LidarOut, Link, LinkParams
 from quadfloat_ros.cli.errors import ExitCode, UsageError
 from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb, add_verbs
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 if TYPE_CHECKING:
     from collections.abc import Callable

@@ -12,7 +12,7 @@ from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.model.urdf import robot_description_of
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 __all__ = ['VERB', 'add_arguments', 'main']
 

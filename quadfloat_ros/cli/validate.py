@@ -17,7 +17,7 @@ from quadfloat_ros.cli.bag_figures import add_figure_options, write_figures
 from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.cli.options import add_bag_argument, add_config_option
 from quadfloat_ros.cli.verb import Verb
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 # The replay layer loads scipy: main imports it, so that --help does not.
 
@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Print the fit per signal and save the figure; 1 if a fit is below ``--min-fit``."""
-    from quadfloat_ros.analysis.replay import validate_bag
+    from quadfloat_ros.analysis.validation import validate_bag
 
     config = load_config(args.config)
     result = validate_bag(args.bag, config, namespace=args.namespace)

@@ -21,7 +21,7 @@ from quadfloat_ros.cli.options import DEFAULT_VIEW_PORT, add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.graph.description import ros_args
 from quadfloat_ros.graph.launcher import child_env
-from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.params import default_config_path, load_config
 from quadfloat_ros.view.render import render_bag
 from quadfloat_ros.view.scene import Scene
 

@@ -25,13 +25,13 @@ from quadfloat_ros.control.pi import (
     ControlError,
     PIGains,
     PIState,
-    _finite,
+    finite_float,
     pi_reset,
     pi_retune,
     pi_step,
 )
 from quadfloat_ros.model.geometry import wrap_angle
-from quadfloat_ros.params.schema import ControllerParams, build_section
+from quadfloat_ros.params import ControllerParams, build_section
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 __all__ = [
@@ -92,9 +92,9 @@ def _triple(
     if len(values) != 3:
         raise ControlError(f'{name} = {values!r}: must have 3 elements ({", ".join(fields)})')
     return (
-        _finite(f'{name}.{fields[0]}', values[0]),
-        _finite(f'{name}.{fields[1]}', values[1]),
-        _finite(f'{name}.{fields[2]}', values[2]),
+        finite_float(f'{name}.{fields[0]}', values[0]),
+        finite_float(f'{name}.{fields[1]}', values[1]),
+        finite_float(f'{name}.{fields[2]}', values[2]),
     )
 
 
@@ -116,7 +116,8 @@ def tracking_errors(
     return c * ex_w + s * ey_w, -s * ex_w + c * ey_w, wrap_angle(psi_d - psi)
 
 
-def _gains(params: ControllerParams) -> tuple[PIGains, PIGains, PIGains]:
+def pi_gains(params: ControllerParams) -> tuple[PIGains, PIGains, PIGains]:
+    """The x, y and yaw PI gains (with their output limits) of the ``controller`` section."""
     tilt = params.torque_limit_roll_pitch_n_m
     return (
         PIGains(params.kp_x, params.ki_x, tilt),
@@ -139,7 +140,7 @@ class PoseController:
         if not isinstance(params, ControllerParams):
             raise ControlError(f'params = {params!r}: must be a ControllerParams')
         self._params = params
-        self._gains = _gains(params)
+        self._gains = pi_gains(params)
         self._state = state if state is not None else PoseControllerState()
 
     @property
@@ -179,7 +180,7 @@ class PoseController:
         got_x = got_y = got_yaw = None
         if achieved_wrench is not None:
             _, tau_phi, tau_theta, tau_psi = (
-                _finite('achieved_wrench.' + n, v)
+                finite_float('achieved_wrench.' + n, v)
                 for n, v in zip(
                     ('thrust_n', 'tau_phi_n_m', 'tau_theta_n_m', 'tau_psi_n_m'),
                     _four(achieved_wrench),
@@ -219,9 +220,9 @@ class PoseController:
 
         :param params: a full :class:`ControllerParams`, or a mapping of changed keys
             that is merged with the current values and validated by
-            :func:`quadfloat_ros.params.schema.build_section`.
+            :func:`quadfloat_ros.params.build_section`.
         :return: a new controller; this one is unchanged.
-        :raises quadfloat_ros.params.schema.ConfigError: on an invalid key or value.
+        :raises quadfloat_ros.params.ConfigError: on an invalid key or value.
         """
         if isinstance(params, ControllerParams):
             new_params = build_section(ControllerParams, dataclasses.asdict(params), 'controller')
@@ -229,7 +230,7 @@ class PoseController:
             merged = dataclasses.asdict(self._params)
             merged.update(params)
             new_params = build_section(ControllerParams, merged, 'controller')
-        new_gains = _gains(new_params)
+        new_gains = pi_gains(new_params)
         s = self._state
         ex, ey, epsi = s.last_error
         carried = PoseControllerState(
@@ -312,7 +313,7 @@ class ControlLoop:
         """Change gains and limits bumplessly (:meth:`PoseController.with_params`).
 
         :param params: a full section or the changed keys.
-        :raises quadfloat_ros.params.schema.ConfigError: on an invalid key or value.
+        :raises quadfloat_ros.params.ConfigError: on an invalid key or value.
         """
         self._pi = self._pi.with_params(params)
 

@@ -15,18 +15,17 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from quadfloat_ros.analysis.replay import (
-    MIN_RANGE,
-    TOPICS,
-    Series,
+from quadfloat_ros.analysis.series import MIN_RANGE, TOPICS, Series, read_motion
+from quadfloat_ros.analysis.validation import (
+    POSE_SIGNALS,
     initial_state_from_odometry,
-    read_motion,
     thrust_commands,
 )
 from quadfloat_ros.bag import BagReader, open_bag
-from quadfloat_ros.control.identify_result import FloatArray, IdentifyError, PathLike
+from quadfloat_ros.control.errors import IdentifyError
+from quadfloat_ros.control.identify_result import FloatArray, PathLike
 from quadfloat_ros.model.euler_rates import euler_rates_from_body_rates
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 #: Smallest recorded range of a *sensor* signal that is compared (IMU attitude, LiDAR
@@ -35,15 +34,6 @@ from quadfloat_ros.sim.schedule import NS_PER_S
 #: (0.012 rad, 0.018 m) and would weigh as much as a moving one after the
 #: normalisation by its range.  Ground truth uses the MIN_RANGE floor.
 SENSOR_MIN_RANGE: Mapping[str, float] = {'m': 0.03, 'rad': 0.02}
-
-_TRUTH_SIGNALS = (
-    ('x', 'm', 0),
-    ('y', 'm', 1),
-    ('z', 'm', 2),
-    ('roll', 'rad', 3),
-    ('pitch', 'rad', 4),
-    ('yaw', 'rad', 5),
-)
 
 
 @dataclass(frozen=True)
@@ -68,7 +58,7 @@ class Experiment:
     :ivar t0_ns: start of the replay.
     :ivar grid_ns: times the state is simulated at.
     :ivar signals: the excited signals compared (a recorded range >= the floor:
-        :data:`~quadfloat_ros.analysis.replay.MIN_RANGE` for ground truth,
+        :data:`~quadfloat_ros.analysis.series.MIN_RANGE` for ground truth,
         :data:`SENSOR_MIN_RANGE` for sensors).
     :ivar skipped: signals left out (hardly moving), one sentence each.
     """
@@ -114,7 +104,7 @@ def experiment_from_series(
     pose: Series | None = None,
     name: str = 'run',
 ) -> Experiment:
-    """Prepare a run from its series (as :func:`~quadfloat_ros.analysis.replay.validate_model`).
+    """Prepare a run from its series, as ``analysis.validation.validate_model`` does.
 
     :param config: gives the motor limit the commands are checked against.
     :param thrust: ``motors/thrust_cmd``.
@@ -140,7 +130,7 @@ def experiment_from_series(
         t, rows = truth.t_ns[keep], truth.values[keep]
         grid = t[1:]
         idx = np.arange(grid.size, dtype=np.int64)
-        signals = [_signal(n, u, c, idx, rows[1:, c], skipped) for n, u, c in _TRUTH_SIGNALS]
+        signals = [_signal(n, u, c, idx, rows[1:, c], skipped) for n, u, c in POSE_SIGNALS]
         x0, t0, source = initial_state_from_odometry(rows[0]), int(t[0]), 'ground_truth'
     else:
         if imu is None or len(imu) == 0:

@@ -17,10 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quadfloat_ros.analysis.replay import (
-    ReplayError,
-)
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 
 FloatArray = NDArray[np.float64]
 PathLike = str | Path
@@ -88,11 +85,8 @@ DEFAULT_PARAMETERS: tuple[str, ...] = (
 )
 
 
-class IdentifyError(ReplayError):
-    """The runs cannot identify what was asked (no commands, unknown parameter...)."""
-
-
-def _value(config: Config, name: str) -> float:
+def parameter_value(config: Config, name: str) -> float:
+    """The configured value of an identified parameter (1.0 for the thrust gain)."""
     key, index, _ = PARAMETERS[name]
     if key is None:
         return 1.0
@@ -100,7 +94,7 @@ def _value(config: Config, name: str) -> float:
     return float(v[index] if index is not None else v)
 
 
-def _apply(config: Config, values: Mapping[str, float]) -> tuple[Config, float]:
+def with_values(config: Config, values: Mapping[str, float]) -> tuple[Config, float]:
     """Return the configuration with ``values`` set, and the thrust gain."""
     changes: dict[str, Any] = {}
     damping = list(config.vehicle.damping_linear)
@@ -235,7 +229,7 @@ class IdentificationResult:
             for p in self.estimates
             if p.identifiable and PARAMETERS[p.name][0] is not None
         }
-        cfg, _ = _apply(self.base, values)
+        cfg, _ = with_values(self.base, values)
         out: dict[str, Any] = {}
         for name in values:
             key = PARAMETERS[name][0]

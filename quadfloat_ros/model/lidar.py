@@ -18,23 +18,24 @@ from numpy.typing import ArrayLike
 
 from quadfloat_ros.model.environment import Environment, RayHit
 from quadfloat_ros.model.geometry import (
-    _rotation_flat,
+    rotation_flat,
 )
-from quadfloat_ros.model.imu import _state
+from quadfloat_ros.model.imu import state_components
 from quadfloat_ros.model.sensor_noise import (
-    _BODY_X,
-    _BODY_Y,
-    _BODY_Z,
-    _LIDAR_STREAM,
+    BODY_X,
+    BODY_Y,
+    BODY_Z,
+    LIDAR_STREAM,
     RADIATION_TYPE_INFRARED,
+    BlockNormals,
     FloatArray,
-    _frozen,
-    _Normals,
-    _quantise_scalar,
-    _rng,
-    _variance,
+    ParamsCache,
+    frozen_array,
+    noise_rng,
+    noise_variance,
+    quantise_scalar,
 )
-from quadfloat_ros.params.schema import LidarParams
+from quadfloat_ros.params import LidarParams
 
 # --------------------------------------------------------------------------------------
 # LiDAR
@@ -61,8 +62,8 @@ def _sensor_axes(
 ) -> tuple[tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
     """((front offset, front axis), (left offset, left axis)) in ``base_link``."""
     return (
-        (np.array(params.front_offset_m, dtype=float), _BODY_X),
-        (np.array(params.left_offset_m, dtype=float), _BODY_Y),
+        (np.array(params.front_offset_m, dtype=float), BODY_X),
+        (np.array(params.left_offset_m, dtype=float), BODY_Y),
     )
 
 
@@ -83,15 +84,15 @@ def lidar_rays(state: ArrayLike, params: LidarParams) -> tuple[LidarRay, LidarRa
     :return: ``(front, left)`` rays.
     :raises SensorInputError: on a wrong state shape.
     """
-    s = _state(state)
-    r_wb = _rotation_flat(s[3], s[4], s[5])
+    s = state_components(state)
+    r_wb = rotation_flat(s[3], s[4], s[5])
     rays = []
     for offset, axis in _sensor_axes(params):
         ox, oy, oz = _rotate(r_wb, *offset.tolist())
         rays.append(
             LidarRay(
-                origin=_frozen([s[0] + ox, s[1] + oy, s[2] + oz]),
-                direction=_frozen(_rotate(r_wb, *axis.tolist())),
+                origin=frozen_array([s[0] + ox, s[1] + oy, s[2] + oz]),
+                direction=frozen_array(_rotate(r_wb, *axis.tolist())),
             )
         )
     return rays[0], rays[1]
@@ -100,7 +101,7 @@ def lidar_rays(state: ArrayLike, params: LidarParams) -> tuple[LidarRay, LidarRa
 def _cone_directions(axis: FloatArray, half_angle_rad: float, count: int) -> FloatArray:
     """``count`` unit vectors on a cone of ``half_angle_rad`` around body ``axis``."""
     # Two unit vectors perpendicular to the (body x or y) axis; body z is one of them.
-    perp1 = _BODY_Z
+    perp1 = BODY_Z
     perp2 = np.cross(axis, perp1)
     angles = 2.0 * math.pi * np.arange(count) / count
     ring = np.cos(angles)[:, None] * perp1 + np.sin(angles)[:, None] * perp2
@@ -110,11 +111,6 @@ def _cone_directions(axis: FloatArray, half_angle_rad: float, count: int) -> Flo
 #: One sensor's beam in ``base_link``: its origin and its rays' unit directions (the
 #: axis first, then the cone edge with ``cone_min``), as Python floats.
 BodyBeam = tuple[tuple[float, float, float], tuple[tuple[float, float, float], ...]]
-
-# lidar_beams gets the same (frozen) LidarParams every call: its rays are kept, keyed
-# by identity (the params object is held, so its id cannot be reused).
-_BEAMS: dict[int, tuple[LidarParams, tuple[BodyBeam, BodyBeam]]] = {}
-_BEAMS_MAX = 16
 
 
 def _lidar_beams_of(params: LidarParams) -> tuple[BodyBeam, BodyBeam]:
@@ -142,16 +138,11 @@ def lidar_beams(params: LidarParams) -> tuple[BodyBeam, BodyBeam]:
     :param params: the ``lidar`` section.
     :return: ``((front origin, front rays), (left origin, left rays))``.
     """
-    if type(params) is not LidarParams:  # anything mutable: no cache
-        return _lidar_beams_of(params)
-    hit = _BEAMS.get(id(params))
-    if hit is not None and hit[0] is params:
-        return hit[1]
-    beams = _lidar_beams_of(params)
-    if len(_BEAMS) >= _BEAMS_MAX:
-        _BEAMS.clear()
-    _BEAMS[id(params)] = (params, beams)
-    return beams
+    return _beams(params)
+
+
+# lidar_beams gets the same (frozen) LidarParams every call: its rays are kept.
+_beams = ParamsCache(LidarParams, _lidar_beams_of)
 
 
 class LidarModel:
@@ -171,12 +162,12 @@ class LidarModel:
         self._params = params
         self._environment = environment
         # Two normals every call, even for a missed ray, to keep the stream aligned.
-        self._normals = _Normals(_rng(seed, _LIDAR_STREAM), 2)
+        self._normals = BlockNormals(noise_rng(seed, LIDAR_STREAM), 2)
         self.radiation_type: int = RADIATION_TYPE_INFRARED
         self.field_of_view: float = params.field_of_view_rad
         self.min_range: float = params.min_range_m
         self.max_range: float = params.max_range_m
-        self.variance_m2: float = _variance(params.noise_std_m, params.quantum_m)
+        self.variance_m2: float = noise_variance(params.noise_std_m, params.quantum_m)
         # Per sensor: its offset and its rays' directions in base_link, as Python floats
         # (the axis first; with 'cone_min' also the cone's edge).
         self._sensors: list[BodyBeam] = list(_lidar_beams_of(params))
@@ -204,13 +195,13 @@ class LidarModel:
         :return: ``(front, left)`` hits with distance and surface name.
         :raises SensorInputError: on a wrong state shape.
         """
-        (front, front_surface), (left, left_surface) = self._true_hits(_state(state))
+        (front, front_surface), (left, left_surface) = self._true_hits(state_components(state))
         return RayHit(front, front_surface), RayHit(left, left_surface)
 
     def _true_hits(self, s: Sequence[float]) -> list[tuple[float, str]]:
         """``(distance_m, surface)`` of the front and left beams for a valid state."""
         x, y, z = s[0], s[1], s[2]
-        r = _rotation_flat(s[3], s[4], s[5])
+        r = rotation_flat(s[3], s[4], s[5])
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
         cast = self._environment._cast
         hits = []
@@ -240,7 +231,7 @@ class LidarModel:
         if not math.isfinite(distance_m):
             return math.inf
         std, lsb, lowest, highest = self._range_noise
-        measured = _quantise_scalar(distance_m + std * z, lsb)
+        measured = quantise_scalar(distance_m + std * z, lsb)
         if measured > highest:
             return math.inf
         if measured < lowest:
@@ -254,6 +245,6 @@ class LidarModel:
         :return: ``(front_range_m, left_range_m)``.
         :raises SensorInputError: on a wrong state shape.
         """
-        (front, _), (left, _) = self._true_hits(_state(state))
+        (front, _), (left, _) = self._true_hits(state_components(state))
         z_front, z_left = self._normals.take()
         return LidarReading(self._measure(front, z_front), self._measure(left, z_left))

@@ -13,12 +13,9 @@ from __future__ import annotations
 from quadfloat_ros.model.imu import CorrectedImu, ImuModel, ImuSample, correct_imu
 from quadfloat_ros.model.lidar import LidarModel, LidarRay, LidarReading, lidar_beams, lidar_rays
 from quadfloat_ros.model.sensor_noise import (
-    _IMU_STREAM,
-    _LIDAR_STREAM,
     RADIATION_TYPE_INFRARED,
     STATE_SIZE,
     SensorInputError,
-    _rng,
     quantise,
 )
 
@@ -37,6 +34,3 @@ __all__ = [
     'RADIATION_TYPE_INFRARED',
     'STATE_SIZE',
 ]
-
-#: Private names other modules use (the batch sensors draw the same streams).
-_SHARED = (_IMU_STREAM, _LIDAR_STREAM, _rng)

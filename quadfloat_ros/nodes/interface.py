@@ -11,7 +11,7 @@ Nothing is copied by hand, so the help cannot drift from the node:
   ``CLOCK_TOPIC``); a topic chosen at run time (the player's, the recorder's) is said to
   be so;
 * parameters come from the node's ``declare_config`` sections, described by the schema
-  of :mod:`quadfloat_ros.params.schema` (unit, default, range, meaning, run-time), and from
+  of :mod:`quadfloat_ros.params` (unit, default, range, meaning, run-time), and from
   its own ``declare_parameter`` calls with their ``ParameterDescriptor`` description
   (also through a helper method of the class that declares the parameter it is given).
 
@@ -31,8 +31,8 @@ import inspect
 import sys
 from typing import Any
 
+from quadfloat_ros.params import Config, ConfigError, default_parameters, section_specs
 from quadfloat_ros.params.doc import range_text
-from quadfloat_ros.params.schema import Config, ConfigError, default_parameters, section_specs
 
 __all__ = [
     'Topic',

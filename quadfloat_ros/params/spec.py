@@ -4,7 +4,7 @@
 
 A field is declared with its unit, one-line meaning and range; :func:`build_section`
 checks raw values against them and raises :class:`ConfigError` naming the key, value and
-rule.  The sections are in :mod:`~quadfloat_ros.params.schema` and its siblings.
+rule.  The sections are in the modules beside it; :mod:`quadfloat_ros.params` is the face.
 """
 
 from __future__ import annotations
@@ -15,16 +15,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Any, TypeVar
 
-
-class ConfigError(ValueError):
-    """A configuration value is missing, unknown, or breaks a rule.
-
-    The message always names the key (``section.key``), the value and the rule.
-    """
-
-
-class MissingKeyError(ConfigError):
-    """A required key is absent (a file that is not a complete configuration)."""
+from quadfloat_ros.params.errors import ConfigError, MissingKeyError
 
 
 @dataclass(frozen=True)
@@ -184,7 +175,8 @@ def check_value(cls: type[Any], section: str, name: str, value: Any) -> Any:
     return _coerce(f'{section}.{name}', value, f, spec)
 
 
-def _rule(ok: bool, key: str, value: Any, rule: str) -> None:
+def require(ok: bool, key: str, value: Any, rule: str) -> None:
+    """Raise :class:`ConfigError` naming ``key``, ``value`` and ``rule`` unless ``ok``."""
     if not ok:
         raise ConfigError(f'{key} = {value!r}: {rule}')
 

@@ -16,7 +16,8 @@ import math
 import numbers
 
 from quadfloat_ros.model.environment import Environment
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
+from quadfloat_ros.safety.errors import SupervisorError
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 __all__ = [
@@ -122,10 +123,6 @@ EVENT_KINDS = (
 #: Events kept when nobody takes them (:meth:`Supervisor.pop_events`); older ones are
 #: dropped and counted.
 MAX_EVENTS = 1000
-
-
-class SupervisorError(ValueError):
-    """An input the supervisor cannot take (a bad stamp, an unknown sensor name)."""
 
 
 def tilt_rad(roll_rad: float, pitch_rad: float) -> float:
@@ -322,7 +319,8 @@ class SupervisorStatus:
         return f'{self.state}({self.cause})' if self.state == FAILSAFE else self.state
 
 
-def _stamp(name: str, value: object) -> int:
+def checked_stamp(name: str, value: object) -> int:
+    """Return ``value`` as integer ns, or raise :class:`SupervisorError` naming ``name``."""
     # On every input and command (several calls a tick): a plain int skips the ABC check.
     if type(value) is int:
         return value
@@ -331,11 +329,13 @@ def _stamp(name: str, value: object) -> int:
     return int(value)
 
 
-def _ns(seconds: float) -> int:
+def seconds_to_ns(seconds: float) -> int:
+    """A duration in seconds as integer nanoseconds (rounded)."""
     return int(round(seconds * NS_PER_S))
 
 
-def _s(ns: int) -> float:
+def ns_to_seconds(ns: int) -> float:
+    """A duration in integer nanoseconds as seconds."""
     return ns / NS_PER_S
 
 
@@ -343,4 +343,4 @@ def age_text(what: str, age_ns: int | None, key: str, limit_s: float) -> str:
     """``<what> for 0.150 s (supervisor.<key> = 0.1 s)``; ``since arming`` without an age."""
     if age_ns is None:
         return f'{what} since arming (supervisor.{key} = {limit_s} s)'
-    return f'{what} for {_s(age_ns):.3f} s (supervisor.{key} = {limit_s} s)'
+    return f'{what} for {ns_to_seconds(age_ns):.3f} s (supervisor.{key} = {limit_s} s)'

@@ -26,8 +26,9 @@ from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler, wrap_angle
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu
-from quadfloat_ros.params.schema import Config
+from quadfloat_ros.params import Config
 from quadfloat_ros.safety.limits import check_wrench
+from quadfloat_ros.sim.errors import ClosedLoopError
 from quadfloat_ros.sim.scenario import Scenario
 from quadfloat_ros.sim.schedule import NS_PER_S, LidarSchedule, lidar_tick_indices, period_ns
 from quadfloat_ros.sim.simulator import Simulator
@@ -47,10 +48,6 @@ FloatArray = npt.NDArray[np.float64]
 SENSOR_MODES = ('ideal', 'models')
 #: A linear ramp is sent by the scenario node as holds this far apart (its RAMP_SAMPLE_S).
 RAMP_SAMPLE_S = 0.05
-
-
-class ClosedLoopError(ValueError):
-    """An argument of the closed-loop simulation is invalid; the message names it."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +102,7 @@ def _frozen(rows: Sequence[Sequence[float]] | Sequence[FloatArray], width: int) 
     return arr
 
 
-def _setpoint_schedule(
+def setpoint_schedule(
     scenario: Scenario, duration_s: float
 ) -> tuple[list[int], list[tuple[float, float, float]]]:
     """Stamps (ns) and setpoints the scenario node publishes, yaw via a quaternion."""
@@ -180,9 +177,10 @@ class _Sensors:
         return (x, y)
 
 
-def _check_args(
+def check_run_args(
     config: Config, scenario: Scenario, duration_s: float | None, sensors: str
 ) -> tuple[float, int]:
+    """Check :func:`simulate`'s arguments; return the duration (s) and the tick count."""
     if not isinstance(config, Config):
         raise ClosedLoopError(f'config = {config!r}: must be a Config (load_config())')
     if not isinstance(scenario, Scenario):
@@ -235,7 +233,7 @@ def simulate(
     :raises quadfloat_ros.sim.simulator.NonFiniteStateError: (a RuntimeError) if the
         state becomes non-finite (as in the plant node).
     """
-    duration, n_ticks = _check_args(config, scenario, duration_s, sensors)
+    duration, n_ticks = check_run_args(config, scenario, duration_s, sensors)
     p = config.plant
     model = PlantModel(config.vehicle, config.environment)
     mixer = Mixer(config.vehicle, config.mixer.saturation_policy)
@@ -264,7 +262,7 @@ def simulate(
     open_loop = scenario.is_open_loop
     control = ControlLoop(config.controller)
     if not open_loop:
-        for stamp, value in zip(*_setpoint_schedule(scenario, duration)):
+        for stamp, value in zip(*setpoint_schedule(scenario, duration)):
             control.add_setpoint(stamp, value)
 
     nan3 = (math.nan, math.nan, math.nan)

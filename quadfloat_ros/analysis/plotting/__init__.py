@@ -1,13 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The figures of ``quadfloat paper``, ``analyze``, ``validate`` and ``tune`` in one style.
-
-:mod:`~quadfloat_ros.analysis.plotting.style` is the style (:func:`styled`, :func:`save`:
-PNG plus an SVG twin), :mod:`~quadfloat_ros.analysis.plotting.table1` Table 1's figures,
-:mod:`~quadfloat_ros.analysis.plotting.runs` one run's time series; every name is
-importable from here, and each ``draw_*`` returns a :class:`Drawn`.  The style:
-docs/paper.md, Figures.  matplotlib on Agg; no rclpy.
-"""
+"""The figures of ``quadfloat paper``, ``analyze``, ``validate`` and ``tune``, in one style."""
 
 from quadfloat_ros.analysis.plotting.runs import (
     draw_impulse,
