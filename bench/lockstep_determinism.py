@@ -25,8 +25,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from quadfloat_ros.graph.launcher import die_with_parent  # noqa: E402
 from quadfloat_ros.ros.domains import claim_domain  # noqa: E402
+from quadfloat_ros.ros.process import die_with_parent  # noqa: E402
 
 
 def main() -> int:

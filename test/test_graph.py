@@ -29,12 +29,13 @@ from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import Bool
 import yaml
 
-from quadfloat_ros.graph.launcher import GRAPH_NODES, die_with_parent
+from quadfloat_ros.graph.launcher import GRAPH_NODES
 from quadfloat_ros.model.geometry import quaternion_from_euler
 from quadfloat_ros.nodes import NODES
 from quadfloat_ros.params.schema import default_config_path, load_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.domains import claim_domain
+from quadfloat_ros.ros.process import die_with_parent
 from quadfloat_ros.sim.schedule import LidarSchedule
 
 CFG = load_config()

@@ -45,8 +45,9 @@ from netns_link import LinkUnavailable, VethLink, missing_requirement
 import pytest
 
 from quadfloat_ros.cli.main import _graph, build_parser
-from quadfloat_ros.graph.launcher import die_with_parent, ros_args
+from quadfloat_ros.graph.launcher import ros_args
 from quadfloat_ros.params.schema import default_config_path, load_config
+from quadfloat_ros.ros.process import die_with_parent
 
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 PROBE = Path(__file__).with_name('two_hosts_probe.py')

@@ -1,30 +1,16 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Bring up the node graph, as ``ros2 launch`` would, and keep it honest.
+"""Bring up the node graph, as ``ros2 launch`` would: a process per node, or all in one.
 
-``quadfloat sim`` starts every node of the graph from one configuration file, each as
-its own process (default) or all in one process with one executor.  The supervisor:
-
-- passes the YAML through ``--ros-args --params-file`` and the namespace through
-  ``-r __ns:=``, so the processes see exactly what ``ros2 run`` would give them;
-- stops everything when the scenario node finishes (exit 0);
-- exits non-zero, naming the node, as soon as any node dies, and stops the others;
-- forwards Ctrl-C / SIGTERM to the nodes, escalating to SIGKILL after a grace period;
-- leaves no orphan: children run in their own session, are killed by the kernel if the
-  supervisor itself dies (PR_SET_PDEATHSIG), and are reaped before it returns;
-- with a recorder in the graph (``quadfloat sim --record``), starts it first and the
-  rest once its bag is open (:func:`run_recorded_processes`);
-- brings the managed (lifecycle) nodes up, the Teensy bridge's configure then activate
-  (:func:`drive_lifecycle`, :mod:`quadfloat_ros.graph.lifecycle`); a failed transition
-  stops the graph (exit 1).
-
-:func:`run_graph` is the API ``quadfloat sim`` and ``quadfloat paper`` call.
+:func:`run_graph` is what ``quadfloat sim`` and ``quadfloat paper`` call; a
+:class:`Supervisor` starts, watches and stops the processes.  Not the graph's description
+(:mod:`quadfloat_ros.graph.description`), nor how a process runs its nodes
+(:mod:`quadfloat_ros.ros.process`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-import ctypes
 import os
 from pathlib import Path
 import signal
@@ -32,14 +18,11 @@ import subprocess
 import sys
 import time
 from types import FrameType
-from typing import TYPE_CHECKING
 
 # The graph's one description (also the launch file's): which nodes, in which order, with
 # which parameters and remaps.
 from quadfloat_ros.graph.description import GRAPH_NODES, Graph, NodeLaunch, ros_args
-
-if TYPE_CHECKING:
-    from quadfloat_ros.nodes.runner import SignalStop
+from quadfloat_ros.ros.process import child_env
 
 __all__ = [
     'GRAPH_NODES',
@@ -66,55 +49,17 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-#: The environment variable that tells a node which process started it (see
-#: :func:`die_with_parent_if_asked`).
-PARENT_PID_ENV = 'QUADFLOAT_PARENT_PID'
-_PR_SET_PDEATHSIG = 1
-_prctl: Callable[..., int] | None
-try:
-    # Loaded once here, in the parent: a child between fork and exec must do no more
-    # than one foreign call.
-    _prctl = ctypes.CDLL('libc.so.6', use_errno=True).prctl
-except (OSError, AttributeError):
-    _prctl = None
-
-
-def die_with_parent() -> None:
-    """Ask the kernel for SIGKILL when the parent of this process dies.
-
-    Usable as ``preexec_fn`` only by a process without threads (Python's ``preexec_fn``
-    is unsafe with threads: a lock held by another thread at the fork stays held in the
-    child).  The launcher's children call it themselves instead, at their start
-    (:func:`die_with_parent_if_asked`).
-    """
-    if _prctl is not None:
-        _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-
-
-def child_env(env: dict[str, str] | None = None) -> dict[str, str]:
-    """The environment of a child that must die with this process (this pid in it)."""
-    out = dict(os.environ if env is None else env)
-    out[PARENT_PID_ENV] = str(os.getpid())
-    return out
-
-
-def die_with_parent_if_asked() -> None:
-    """In a child started with :func:`child_env`: die with that parent, even by SIGKILL.
-
-    Set at the child's start rather than between fork and exec (``quadfloat sim`` has a
-    progress reader thread when it starts the nodes); a parent that died before this
-    call is seen by the parent pid having changed, and the child exits at once.
-    """
-    parent = os.environ.get(PARENT_PID_ENV)
-    if not parent:
-        return
-    die_with_parent()
-    if os.getppid() != int(parent):
-        os._exit(1)
-
-
 class Supervisor:
-    """Start processes, watch them, stop them all."""
+    """Start processes, watch them, stop them all.
+
+    The nodes get the YAML through ``--ros-args --params-file`` and the namespace through
+    ``-r __ns:=``, exactly what ``ros2 run`` would give them.  The graph stops when the
+    scenario node finishes (exit 0) or, naming it, as soon as any node dies (non-zero);
+    Ctrl-C / SIGTERM go to the nodes, SIGKILL after a grace period.  No orphan is left:
+    the children run in their own session, are killed by the kernel if the supervisor
+    itself dies (PR_SET_PDEATHSIG, :func:`~quadfloat_ros.ros.process.child_env`), and are
+    reaped before it returns.
+    """
 
     def __init__(self, log: Log = print) -> None:
         self._procs: dict[str, subprocess.Popen] = {}
@@ -356,77 +301,38 @@ def run_graph_in_process(
     log: Log = print,
 ) -> int:
     """Run the graph with every node in this process on one executor."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    from quadfloat_ros.nodes.runner import SignalStop
-
-    with SignalStop() as stop:
-        # Our handlers, not rclpy's: the context stays up until every node is closed.
-        # One process: the graph's log level is the process's (rcl reads it at init).
-        level = next((n.log_level for n in nodes if n.log_level), None)
-        init_args = ['--ros-args', '--log-level', level] if level else []
-        rclpy.init(args=init_args, signal_handler_options=SignalHandlerOptions.NO)
-        return _run_in_process(nodes, config, namespace, timeout_s, log, stop)
-
-
-def _run_in_process(
-    nodes: Sequence[NodeLaunch],
-    config: Path,
-    namespace: str,
-    timeout_s: float | None,
-    log: Log,
-    stop: SignalStop,
-) -> int:
     import importlib
 
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+    # rclpy's package first: a thread of the caller (the progress line of quadfloat sim)
+    # may be importing it too, and two threads entering it by different submodules
+    # deadlock in the import system.
+    import rclpy  # noqa: F401
     from rclpy.lifecycle import TransitionCallbackReturn
+    from rclpy.node import Node
 
     from quadfloat_ros.nodes import NODES
-    from quadfloat_ros.nodes.runner import make_executor, spin_until_finished, tear_down
-    from quadfloat_ros.params.schema import ConfigError
-    from quadfloat_ros.ros.sim_clock import share_sim_clock
+    from quadfloat_ros.ros.process import run_nodes
 
-    executor = make_executor()
-    built = []
-    code = 0
-    try:
-        for spec in nodes:
-            module, cls = NODES[spec.name]
-            node_cls = getattr(importlib.import_module(module), cls)
-            node = node_cls(cli_args=ros_args(config, namespace, spec.overrides))
-            built.append(node)
-            executor.add_node(node)
-        # One /clock subscription for the process, not one per node (ros/sim_clock.py).
-        share_sim_clock(built)
+    def factory(spec: NodeLaunch) -> Callable[[], Node]:
+        module, cls = NODES[spec.name]
+        node_cls = getattr(importlib.import_module(module), cls)
+        return lambda: node_cls(cli_args=ros_args(config, namespace, spec.overrides))
+
+    def bring_up(built: Sequence[Node]) -> bool:
         for spec, node in zip(nodes, built):
             for label in spec.transitions:  # a managed node: bring it up
                 if getattr(node, f'trigger_{label}')() != TransitionCallbackReturn.SUCCESS:
                     log(f'{spec.name}: {label} failed (its log says why): stopping the graph')
-                    return 1
-        finisher = next((n for n in built if getattr(n, 'finished', None) is not None), None)
-        result = spin_until_finished(
-            executor,
-            finisher.finished if finisher else None,
-            context=rclpy.get_default_context(),
-            timeout_s=timeout_s,
-            stop=stop,
-        )
-        if result is None:
-            log(f'graph did not finish within {timeout_s} s')
-            code = 1
-        else:
-            code = result
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 130
-    except ConfigError as exc:
-        log(f'bad parameter: {exc}')
-        code = 2
-    except Exception as exc:
-        log(f'graph stopped by an error: {type(exc).__name__}: {exc}')
-        code = 1
-    finally:
-        tear_down(executor, built)
-    return code
+                    return False
+        return True
+
+    # One process: the graph's log level is the process's (rcl reads it at init).
+    level = next((n.log_level for n in nodes if n.log_level), None)
+    return run_nodes(
+        [(spec.name, factory(spec)) for spec in nodes],
+        init_args=['--ros-args', '--log-level', level] if level else [],
+        label='graph',
+        log=log,
+        bring_up=bring_up,
+        timeout_s=timeout_s,
+    )

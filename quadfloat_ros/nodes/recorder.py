@@ -79,11 +79,12 @@ from quadfloat_ros.nodes.recording import (
     report_text,
     tf_mounts,
 )
-from quadfloat_ros.nodes.runner import EXIT_FAILED, EXIT_OK, check_numbers, run_node
+from quadfloat_ros.nodes.runner import check_numbers, run_node
 from quadfloat_ros.params.ros import declare_config, declare_typed
 from quadfloat_ros.params.schema import ConfigError
 from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
+from quadfloat_ros.ros.process import EXIT_FAILED, EXIT_OK
 from quadfloat_ros.ros.qos import qos_profile_dict
 from quadfloat_ros.ros.taker import RawTaker
 from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, TfDeriver
