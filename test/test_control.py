@@ -16,6 +16,7 @@ from quadfloat_ros.control import tuning
 from quadfloat_ros.control.controllers import (
     PI,
     ControlError,
+    ControlLoop,
     PIGains,
     PIState,
     PoseController,
@@ -364,6 +365,15 @@ def test_achieved_wrench_freezes_only_the_limited_loop():
         w = ctrl.update((0.1, 0.1, 0.0), (0.0, 0.0, 0.0), 0.01, achieved)
     assert ctrl.state.y.integral == before.y.integral > 0.0
     assert ctrl.state.x.integral > before.x.integral
+
+
+def test_control_loop_counts_a_lidar_sample_taken_measured_or_not_and_newer_ones_too():
+    loop = ControlLoop(DESIGNED)
+    assert not loop.pose_taken(0)
+    loop.add_pose(40_000_000, 0.0, 0.0, measured=False)
+    assert loop.pose_taken(0) and loop.pose_taken(40_000_000)
+    assert not loop.pose_taken(40_000_001)
+    assert loop.pose_before(50_000_000) is None  # taken, but no position in it
 
 
 def test_reset_zero_and_hold():

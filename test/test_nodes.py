@@ -183,7 +183,7 @@ def test_controller_matches_core_and_waits_for_a_setpoint(ros):
     assert not ros.spin_until(lambda: len(out) > 0, timeout_s=0.5)
     sp.publish(messages.setpoint_msg(0, 0.0, 0.1, 0.2))
     pose.publish(messages.planar_pose_msg(5_000_000, 0.01, -0.02, list(q0), 1e-6, 1e-6))
-    assert ros.spin_until(lambda: node._setpoints and node._poses)
+    assert ros.spin_until(lambda: node._ctl.setpoints and node._ctl.poses)
     reference = PoseController(CFG.controller)
     expected = []
     for k in range(1, 4):
@@ -229,14 +229,14 @@ def test_controller_rejects_a_setpoint_in_another_frame_naming_it(ros):
     wrong.header.frame_id = 'base_link'
     sp.publish(wrong)
     assert ros.spin_until(lambda: node.rejected_setpoints == 1)
-    assert node._setpoints == []
+    assert node._ctl.setpoints == []
     # Nothing commanded on it: without a valid setpoint a sample is not answered.
     imu.publish(_imu(10_000_000, quaternion_from_euler(0.0, 0.0, 0.0), frame='base_link'))
     assert not ros.spin_until(lambda: len(out) > 0, timeout_s=0.3)
     with pytest.raises(messages.MessageError, match="frame_id = 'base_link': must be 'odom'"):
         messages.setpoint_from_msg(wrong)
     sp.publish(messages.setpoint_msg(0, 0.5, 0.5, 0.0))  # the same in odom: accepted
-    assert ros.spin_until(lambda: len(node._setpoints) == 1)
+    assert ros.spin_until(lambda: len(node._ctl.setpoints) == 1)
 
 
 def test_controller_zero_tilt_torque_without_pose(ros):

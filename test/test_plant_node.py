@@ -411,7 +411,7 @@ def test_a_second_clock_on_the_domain_stops_the_plant_naming_it(ros, monkeypatch
     # Two simulations on one ROS domain answer each other's samples (seen: a paper run
     # beside another engineer's sim stalled for 60 s with 'is the mixer running?').  A
     # plant of the same name counts: only this plant's own publisher is left out.
-    from quadfloat_ros.nodes import plant_wait
+    from quadfloat_ros.sim import plant_wait
 
     monkeypatch.setattr(plant_wait, 'OTHER_CLOCK_PERSIST_S', 1.5)
     io = PlantIO(ros)
@@ -429,7 +429,7 @@ def test_a_second_clock_on_the_domain_stops_the_plant_naming_it(ros, monkeypatch
 
 
 def test_other_clocks_stop_only_once_listed_past_a_dead_processs_lease():
-    from quadfloat_ros.nodes.plant_wait import OtherClocks
+    from quadfloat_ros.sim.plant_wait import OtherClocks
 
     watch = OtherClocks(persist_s=25.0)
     assert watch.hint() == ''
@@ -589,7 +589,7 @@ def test_fault_injection_stops_the_imu_or_the_lidar_at_its_time_and_ready_is_lat
 def test_a_plant_started_alone_says_whom_it_waits_for(ros, monkeypatch):
     # It sent its first sample to no one: it says so (and what would answer) instead of
     # waiting without a word, and fails at the start-up timeout naming them.
-    from quadfloat_ros.nodes import plant_wait
+    from quadfloat_ros.sim import plant_wait
     from quadfloat_ros.nodes.plant import PlantNode
 
     monkeypatch.setattr(plant_wait, 'STARTUP_TIMEOUT_S', 1.0)

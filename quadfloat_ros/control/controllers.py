@@ -385,6 +385,15 @@ class ControlLoop:
         """
         self.poses.append((stamp_ns, x_m, y_m, measured))
 
+    def pose_taken(self, stamp_ns: int) -> bool:
+        """Whether the LiDAR sample stamped ``stamp_ns``, or a newer one, is in.
+
+        Measured or not: a sample with no position also counts as taken.
+
+        :param stamp_ns: the LiDAR sample's stamp.
+        """
+        return any(entry[0] >= stamp_ns for entry in reversed(self.poses))
+
     def pose_before(self, t_ns: int) -> PoseEntry | None:
         """Return the newest measured position stamped strictly before ``t_ns``.
 

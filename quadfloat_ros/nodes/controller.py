@@ -42,10 +42,8 @@ from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 from quadfloat_ros.ros.qos_events import WatchesQos
+from quadfloat_ros.sim.lockstep import LockstepGate, Missing
 from quadfloat_ros.sim.schedule import LidarSchedule
-
-# Lockstep: log what an answer waits for after this long (wall).
-SYNC_LOG_S = 1.0
 
 
 class ControllerNode(WatchesQos, Node):
@@ -62,13 +60,13 @@ class ControllerNode(WatchesQos, Node):
         self._lidar_schedule = (
             LidarSchedule(cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz) if lockstep else None
         )
-        # The sample waiting for its inputs (lockstep): stamp, quaternion, since (wall).
-        self._deferred: tuple[int, tuple[float, ...], float] | None = None
+        # Lockstep: the samples waiting for their inputs (stamp: quaternion).
+        self._gate: LockstepGate[tuple[float, ...]] | None = (
+            LockstepGate(self._missing_inputs) if lockstep else None
+        )
         # Setpoints, poses, the PI loops and the last answer: the closed loop's step.
         self._ctl = ControlLoop(params)
         on_section_change(self, 'controller', lambda: self._ctl.params, self._retune)
-        self._setpoints = self._ctl.setpoints  # the loop's, read here
-        self._poses = self._ctl.poses
         self._achieved: dict[int, tuple[float, float, float, float]] = {}
         self.updates = 0
         self.rejected_setpoints = 0
@@ -108,7 +106,7 @@ class ControllerNode(WatchesQos, Node):
             raw=True,
         )
         self.create_subscription(Imu, 'imu/data', self._on_imu, qos.sensor_sub(lockstep), raw=True)
-        if self._lidar_schedule is not None:
+        if self._gate is not None:
             self.create_timer(
                 0.05, self._on_sync_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
             )
@@ -129,7 +127,7 @@ class ControllerNode(WatchesQos, Node):
         self._health.seen_in('setpoint', messages.stamp_to_ns(msg.header.stamp))
         if self._ctl.add_setpoint(messages.stamp_to_ns(msg.header.stamp), sp):
             self.get_logger().info('new setpoint sequence: loops reset')
-        self._retry_deferred()
+        self._release()
 
     def _on_pose(self, data: bytes) -> None:
         try:
@@ -142,42 +140,36 @@ class ControllerNode(WatchesQos, Node):
         valid = var_x < UNOBSERVED_VARIANCE_M2 or var_y < UNOBSERVED_VARIANCE_M2
         self._health.seen_in('lidar/pose', ns)
         self._ctl.add_pose(ns, x, y, valid)
-        self._retry_deferred()
+        self._release()
 
-    def _inputs_ready(self, t: int) -> bool:
-        """Lockstep: False while an input the answer to sample ``t`` depends on is missing."""
-        return self._lidar_schedule is None or not self._missing_inputs(t)
-
-    def _retry_deferred(self) -> None:
-        if self._deferred is not None and self._inputs_ready(self._deferred[0]):
-            (t, q, _), self._deferred = self._deferred, None
-            self._answer(t, q)
-
-    def _missing_inputs(self, t: int) -> list[str]:
+    def _missing_inputs(self, t: int) -> Missing:
         """Lockstep: the inputs the answer to sample ``t`` still waits for (none: ready).
 
         Those are a setpoint, the pose of the newest LiDAR sample before ``t`` and the
         mixer's achieved wrench for our previous command (the anti-windup's input).
         """
-        missing = []
+        missing: list[tuple[str, int | None]] = []
         if self._ctl.setpoint_at(t) is None:
-            missing.append('a setpoint')
+            missing.append(('a setpoint', None))
         last_t = self._ctl.last_t_ns
         if last_t is not None and last_t not in self._achieved:
-            missing.append(f'mixer/achieved_wrench stamped {last_t / 1e9:.3f} s')
+            missing.append(('mixer/achieved_wrench', last_t))
         expected = self._lidar_schedule.latest_before(t) if self._lidar_schedule else None
-        if expected is not None and not any(e[0] >= expected for e in reversed(self._poses)):
-            missing.append(f'lidar/pose stamped {expected / 1e9:.3f} s')
+        if expected is not None and not self._ctl.pose_taken(expected):
+            missing.append(('lidar/pose', expected))
         return missing
 
+    def _release(self) -> None:
+        """Lockstep: answer the samples whose inputs are all in now."""
+        if self._gate:
+            for t, q in self._gate.ready():
+                self._answer(t, q)
+
     def _on_sync_watchdog(self) -> None:
-        if self._deferred is not None and time.monotonic() - self._deferred[2] > SYNC_LOG_S:
-            t = self._deferred[0]
-            self.get_logger().warning(
-                f'lockstep: the answer to t = {t / 1e9:.3f} s waits for '
-                f'{" and ".join(self._missing_inputs(t))}',
-                throttle_duration_sec=1.0,
-            )
+        assert self._gate is not None
+        line = self._gate.waiting_line(time.monotonic())
+        if line is not None:
+            self.get_logger().warning(line, throttle_duration_sec=1.0)
 
     def _on_achieved(self, data: bytes) -> None:
         try:
@@ -188,7 +180,7 @@ class ControllerNode(WatchesQos, Node):
         self._health.seen_in('mixer/achieved_wrench', ns)
         if len(self._achieved) > 10:
             self._achieved.pop(min(self._achieved))
-        self._retry_deferred()
+        self._release()
 
     def _on_imu(self, data: bytes) -> None:
         try:
@@ -197,20 +189,18 @@ class ControllerNode(WatchesQos, Node):
             self.get_logger().warning(f'imu/data ignored: {exc}', throttle_duration_sec=1.0)
             return
         self._health.seen_in('imu/data', t)
-        self._answer(t, q)
-
-    def _answer(self, t: int, q: tuple[float, ...]) -> None:
-        """Answer IMU sample ``t`` (attitude ``q``) once its inputs are in."""
         last_t = self._ctl.last_t_ns
         if last_t is not None and t <= last_t:
             return  # answered already (or older than the last answer)
-        setpoint = self._ctl.setpoint_at(t)
-        if setpoint is None and self._lidar_schedule is None:
-            return  # real time: no reference yet, nothing to answer
-        if setpoint is None or not self._inputs_ready(t):
-            if self._deferred is None or self._deferred[0] != t:
-                self._deferred = (t, q, time.monotonic())
-            return
+        if self._gate is not None:
+            self._gate.hold(t, q, time.monotonic())
+            self._release()
+        elif self._ctl.setpoint_at(t) is not None:
+            self._answer(t, q)  # real time: answered once a reference is known
+
+    def _answer(self, t: int, q: tuple[float, ...]) -> None:
+        """Answer IMU sample ``t`` (attitude ``q``), its inputs in."""
+        last_t = self._ctl.last_t_ns
         _, _, yaw = euler_from_quaternion(q)
         achieved = self._achieved.get(last_t) if last_t is not None else None
         try:

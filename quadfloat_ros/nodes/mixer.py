@@ -64,10 +64,9 @@ from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.diagnostics import DiagnosticEntry, supervisor_status
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
 from quadfloat_ros.safety.supervisor import Bounds, Supervisor
+from quadfloat_ros.sim.lockstep import LockstepGate, Missing
 from quadfloat_ros.sim.schedule import LidarSchedule, period_ns
 
-# Lockstep: log what an answer waits for after this long (wall).
-SYNC_LOG_S = 1.0
 # Input stamps kept for the lockstep wait (per stream).
 _KEEP = 64
 
@@ -121,7 +120,7 @@ class MixerNode(WatchesQos, Node):
         }
         self._setpoint_ns: int | None = None
         self._boundary_known = False
-        self._pending: dict[int, tuple[bytes, float]] = {}
+        self._gate: LockstepGate[bytes] | None = LockstepGate(self._missing) if lockstep else None
         self._last_now = -1
         self._state_key: tuple[str, str | None, str | None] | None = None
         self._pub_state = self.create_publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
@@ -235,8 +234,8 @@ class MixerNode(WatchesQos, Node):
             # the sample's own work): the newest _KEEP stay.
             for old in sorted(seen)[:-_KEEP]:
                 seen.discard(old)
-        if self._pending:
-            self._retry_pending()
+        if self._gate:
+            self._release()
 
     def _on_imu(self, data: bytes) -> None:
         ns = messages.stamp_from_cdr(data)
@@ -276,7 +275,7 @@ class MixerNode(WatchesQos, Node):
         # the boundary takes commands: a pre-arm check.
         self._sup.set_boundary_ready(bool(msg.data))
         self._boundary_known = True
-        self._retry_pending()
+        self._release()
         self._log_events()
 
     def _on_battery(self, msg: BatteryState) -> None:
@@ -294,63 +293,45 @@ class MixerNode(WatchesQos, Node):
         ns = messages.stamp_to_ns(msg.header.stamp)
         self._health.seen_in('setpoint', ns)
         self._note_setpoint(ns)
-        self._retry_pending()
+        self._release()
 
     def _note_setpoint(self, ns: int) -> None:
         self._sup.setpoint_sample(ns)
         if self._setpoint_ns is None or ns < self._setpoint_ns:
             self._setpoint_ns = ns
 
-    def _missing(self, t: int) -> str:
+    def _missing(self, t: int) -> Missing:
         """Lockstep: what the answer to the request stamped ``t`` still waits for."""
-        if self._lidar_schedule is None:
-            return ''
-        missing = []
-        if t not in self._seen['imu']:
-            missing.append(f'imu/data stamped {t / 1e9:.3f} s')
+        seen = self._seen
+        missing: list[tuple[str, int | None]] = []
+        if t not in seen['imu']:
+            missing.append(('imu/data', t))
         if not self._wrench_is_setpoint and (self._setpoint_ns is None or self._setpoint_ns > t):
-            missing.append('a setpoint')
+            missing.append(('a setpoint', None))
         if not self._boundary_known:
-            missing.append('boundary/ready')
+            missing.append(('boundary/ready', None))
+        assert self._lidar_schedule is not None
         if self._lidar_schedule.is_sample(t):
             for stream, topic in (
                 ('pose', 'lidar/pose'),
                 ('front', 'lidar/front/range'),
                 ('left', 'lidar/left/range'),
             ):
-                if t not in self._seen[stream]:
-                    missing.append(f'{topic} stamped {t / 1e9:.3f} s')
-        return ' and '.join(missing)
+                if t not in seen[stream]:
+                    missing.append((topic, t))
+        return missing
 
-    def _ready(self, t: int) -> bool:
-        """Lockstep: whether the answer to the request stamped ``t`` has every input
-        (:meth:`_missing` says which are not, for the log)."""
-        seen = self._seen
-        if t not in seen['imu'] or not self._boundary_known:
-            return False
-        if not self._wrench_is_setpoint and (self._setpoint_ns is None or self._setpoint_ns > t):
-            return False
-        assert self._lidar_schedule is not None
-        if self._lidar_schedule.is_sample(t):
-            return t in seen['pose'] and t in seen['front'] and t in seen['left']
-        return True
-
-    def _retry_pending(self) -> None:
-        while self._pending:
-            t = min(self._pending)
-            if not self._ready(t):
-                return
-            data, _ = self._pending.pop(t)
-            self._answer(data)
+    def _release(self) -> None:
+        """Lockstep: answer the requests whose inputs are all in now."""
+        if self._gate:
+            for _, data in self._gate.ready():
+                self._answer(data)
 
     def _on_sync_watchdog(self) -> None:
-        if self._pending:
-            t = min(self._pending)
-            if time.monotonic() - self._pending[t][1] > SYNC_LOG_S:
-                self.get_logger().warning(
-                    f'lockstep: the answer to t = {t / 1e9:.3f} s waits for {self._missing(t)}',
-                    throttle_duration_sec=1.0,
-                )
+        assert self._gate is not None
+        line = self._gate.waiting_line(time.monotonic())
+        if line is not None:
+            self.get_logger().warning(line, throttle_duration_sec=1.0)
 
     def _now(self, t: int) -> int:
         """Sim time of the answer to ``t``: the tick itself in lockstep (the clock may
@@ -437,9 +418,9 @@ class MixerNode(WatchesQos, Node):
             self._health.seen_in('cmd_wrench', ns)
         if ns is not None and self._wrench_is_setpoint:
             self._note_setpoint(ns)
-        if ns is not None and self._lidar_schedule is not None:
-            self._pending.setdefault(ns, (data, time.monotonic()))
-            self._retry_pending()
+        if ns is not None and self._gate is not None:
+            self._gate.hold(ns, data, time.monotonic())
+            self._release()
             return
         self._answer(data)
 

@@ -12,7 +12,7 @@ Two modes (``plant.mode``):
 - ``lockstep``: publish the samples of tick t, wait for the command stamped t, then
   advance one control period.  The plant never advances without that command: while it
   waits it logs what it waits for, and after ``plant.lockstep_timeout_s`` of wall time
-  the run fails (exit 1) instead of diverging (:mod:`quadfloat_ros.nodes.plant_wait`).
+  the run fails (exit 1) instead of diverging (:mod:`quadfloat_ros.sim.plant_wait`).
   Every edge of the graph is reliable and transient local in this mode
   (``quadfloat_ros.ros.qos``), so same seed and configuration give bit-identical ground
   truth run after run, under any load.
@@ -24,7 +24,7 @@ the steady wall clock).  The samples of a tick (sensor models, fault injection, 
 messages as CDR bytes) are :class:`~quadfloat_ros.nodes.plant_outputs.PlantOutputs`'s.
 It stops with an error when another node keeps publishing ``/clock``: a second
 simulation (or a bag played with its clock) on the same ROS domain
-(:class:`~quadfloat_ros.nodes.plant_wait.OtherClocks`).
+(:class:`~quadfloat_ros.sim.plant_wait.OtherClocks`).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.plant_outputs import PlantOutputs, floats
-from quadfloat_ros.nodes.plant_wait import AnswerWait, OtherClocks
+from quadfloat_ros.sim.plant_wait import AnswerWait, OtherClocks
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError, check_wall_contact

@@ -1,14 +1,11 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The plant's wait for the answer to its samples: what it says while it waits, when it fails.
+"""The plant's wait for the answer to its samples, and its look for another ``/clock``.
 
-In lockstep (``plant.mode``) the plant node (:mod:`quadfloat_ros.nodes.plant`) publishes
-the samples of tick t and advances only with the command stamped t.  :class:`AnswerWait`
-keeps the wall time since the samples went out; :meth:`AnswerWait.check` gives a line to
-log every :data:`WAIT_LOG_PERIOD_S` and fails the run after ``plant.lockstep_timeout_s``
-(the first answer, while the processes start, after :data:`STARTUP_TIMEOUT_S`).
-:class:`OtherClocks` stops a plant that shares its domain with another ``/clock``.  Wall
-times are passed in (``time.monotonic()``).  No rclpy import.
+In lockstep the plant advances only with the command stamped t: :class:`AnswerWait` says
+what it waits for and fails the run when no answer comes.  Not the controller's and the
+mixer's gate (:mod:`quadfloat_ros.sim.lockstep`): the plant holds nothing back, it has
+one sample out and a deadline.  No rclpy; wall times are passed in.
 """
 
 from __future__ import annotations
@@ -28,6 +25,10 @@ OTHER_CLOCK_PERSIST_S = 25.0
 
 class AnswerWait:
     """Wall time since the plant's last output, and the lockstep's patience.
+
+    :meth:`check` gives a line to log every :data:`WAIT_LOG_PERIOD_S` and fails the run
+    after ``plant.lockstep_timeout_s`` (the first answer, while the processes start,
+    after :data:`STARTUP_TIMEOUT_S`).
 
     :param timeout_s: ``plant.lockstep_timeout_s``.
     :param now: the wall time at start.
