@@ -589,8 +589,8 @@ def test_fault_injection_stops_the_imu_or_the_lidar_at_its_time_and_ready_is_lat
 def test_a_plant_started_alone_says_whom_it_waits_for(ros, monkeypatch):
     # It sent its first sample to no one: it says so (and what would answer) instead of
     # waiting without a word, and fails at the start-up timeout naming them.
-    from quadfloat_ros.sim import plant_wait
     from quadfloat_ros.nodes.plant import PlantNode
+    from quadfloat_ros.sim import plant_wait
 
     monkeypatch.setattr(plant_wait, 'STARTUP_TIMEOUT_S', 1.0)
     ros.node(PlantNode)
