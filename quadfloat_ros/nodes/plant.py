@@ -51,7 +51,6 @@ from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.nodes.plant_outputs import PlantOutputs, floats
-from quadfloat_ros.sim.plant_wait import AnswerWait, OtherClocks
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params.ros import declare_config
 from quadfloat_ros.params.schema import ConfigError, check_wall_contact
@@ -59,6 +58,7 @@ from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_thrust_command
+from quadfloat_ros.sim.plant_wait import AnswerWait, OtherClocks
 from quadfloat_ros.sim.simulator import Simulator
 
 WATCHDOG_PERIOD_S = 0.01
