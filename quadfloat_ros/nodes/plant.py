@@ -34,6 +34,7 @@ import json
 import math
 from pathlib import Path
 import time
+from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -84,6 +85,22 @@ class PlantNode(WatchesQos, Node):
         cfg = declare_config(
             self, ['vehicle', 'environment', 'imu', 'lidar', 'plant', 'diagnostics', 'frames']
         )
+        self._p = cfg['plant']
+        self._lockstep = self._p.mode == 'lockstep'
+        fault_stop_ns = self._declare_run_parameters()
+        self._build_simulation(cfg, fault_stop_ns)
+        self._reset_counters()
+        self._create_publishers(cfg)
+        self._create_diagnostics(cfg)
+        self._create_inputs_and_timers()
+        self.get_logger().info(
+            f'plant up: {self._p.mode}, control {self._p.control_rate_hz} Hz, physics '
+            f'{self._p.physics_rate_hz} Hz, seed {self._p.seed}, geometry '
+            f'{cfg["environment"].geometry}'
+        )
+
+    def _declare_run_parameters(self) -> dict[str, int | None]:
+        """Declare the plant's own parameters; return the fault injection's stop times."""
         self._stats_path: str = self.declare_parameter(
             'stats_path',
             '',
@@ -122,8 +139,11 @@ class PlantNode(WatchesQos, Node):
             'lidar': self._declare_fault_stop('fault_lidar_stop_at_s'),
         }
         self._stop_at_ns = int(round(stop_at_s * 1e9)) if stop_at_s > 0 else None
+        return fault_stop_ns
+
+    def _build_simulation(self, cfg: dict[str, Any], fault_stop_ns: dict[str, int | None]) -> None:
+        """The model, the simulator's tick and the outputs of each tick (the core's)."""
         self._vehicle = cfg['vehicle']
-        self._p = cfg['plant']
         # The hull stops at the wall (environment.wall_contact); the rules spanning
         # sections are checked here as load_config does.
         check_wall_contact(self._vehicle, cfg['environment'], self._p)
@@ -132,7 +152,7 @@ class PlantNode(WatchesQos, Node):
         env = Environment(cfg['environment'])
         start = env.start_pose()
         # The water current (environment.current_*; None in still water).
-        current = water_current(cfg['environment'])
+        self._current = water_current(cfg['environment'])
         # The tick (held command, stale -> zero thrust, RK4 substeps) is the core's.
         self._sim = Simulator(
             self._model,
@@ -141,7 +161,7 @@ class PlantNode(WatchesQos, Node):
             control_rate_hz=self._p.control_rate_hz,
             physics_rate_hz=self._p.physics_rate_hz,
             command_timeout_s=self._p.command_timeout_s,
-            current=current,
+            current=self._current,
         )
         self._tick_ns = self._sim.tick_ns
         # Every output as CDR bytes built once; each tick writes stamps and values into
@@ -160,7 +180,8 @@ class PlantNode(WatchesQos, Node):
             frame_prefix=cfg['frames'].prefix,
         )
 
-        # Counters reported at the end (and in stats_path).
+    def _reset_counters(self) -> None:
+        """The counters reported at the end (and in ``stats_path``), and the run's clocks."""
         self.ticks = 0
         self.deadline_misses = 0
         self.rejected_commands = 0
@@ -170,10 +191,19 @@ class PlantNode(WatchesQos, Node):
         self._latencies_s: list[float] = []
         self._max_tilt = [0.0, 0.0]
         self._sent_wall: dict[int, float] = {}
-
-        lockstep = self._p.mode == 'lockstep'
-        self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.state_pub(lockstep))
+        self._first_sent = False
+        self._started = False
+        self._wall_start = time.monotonic()  # lockstep: reset at the first answer
+        self._cpu_start = time.process_time()
+        # Wall and process CPU time when the run reached stop_at_s (None until then).
+        self._stop_times: tuple[float, float] | None = None
+        self._wait = AnswerWait(self._p.lockstep_timeout_s, time.monotonic())
         self._other_clocks = OtherClocks()
+
+    def _create_publishers(self, cfg: dict[str, Any]) -> None:
+        """/clock, the hardware boundary's samples, the ground truth, boundary/ready."""
+        lockstep = self._lockstep
+        self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.state_pub(lockstep))
         # The hardware boundary: the Teensy bridge's profiles in real time; a user may
         # override them from a parameters file (qos.OVERRIDABLE).
         # (A profile per publisher: rclpy writes the overrides into the one it gets.)
@@ -198,7 +228,7 @@ class PlantNode(WatchesQos, Node):
         # The true water current, with a current only (docs/model.md, Water current).
         self._pub_current = (
             self.create_publisher(Vector3Stamped, 'sim/current', qos.state_pub(lockstep))
-            if current is not None
+            if self._current is not None
             else None
         )
         self._current_msg = Vector3Stamped()
@@ -207,28 +237,6 @@ class PlantNode(WatchesQos, Node):
         # bridge publishes the same while its link is up).
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
         self._pub_ready.publish(Bool(data=True))
-        self._diag = NodeDiagnostics(
-            self,
-            cfg['diagnostics'],
-            now_ns=lambda: self._t_ns,
-            values=lambda: [('mode', self._p.mode), ('ticks', self.ticks)],
-        )
-        health = self._diag.health
-        health.add_input('motors/thrust_cmd', self._p.control_rate_hz)
-        for topic, hz in self._outputs.rates_hz.items():
-            health.add_output(topic, hz)
-        for fault in ('deadline_misses', 'commands_rejected', 'commands_clamped', 'stale_holds'):
-            health.add_fault(fault)
-        self._health = health
-        self._lockstep = self._p.mode == 'lockstep'
-        # Raw: the command is read from its bytes (no message object per tick).
-        self.create_subscription(
-            JointState,
-            'motors/thrust_cmd',
-            self._on_thrust_cmd,
-            qos.command_sub(self._lockstep),
-            raw=True,
-        )
         by_topic = {
             'imu/raw': self._pub_imu,
             'lidar/front/range': self._pub_front,
@@ -246,14 +254,33 @@ class PlantNode(WatchesQos, Node):
         # side of the match: reliable delivery then brings it to them).  The rest of the
         # graph needs no such wait: its late readers get the sample from the history.
         self._awaited = [by_topic[t] for t in self._wait_for_topics if t]
-        self._first_sent = False
+
+    def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
+        self._diag = NodeDiagnostics(
+            self,
+            cfg['diagnostics'],
+            now_ns=lambda: self._t_ns,
+            values=lambda: [('mode', self._p.mode), ('ticks', self.ticks)],
+        )
+        health = self._diag.health
+        health.add_input('motors/thrust_cmd', self._p.control_rate_hz)
+        for topic, hz in self._outputs.rates_hz.items():
+            health.add_output(topic, hz)
+        for fault in ('deadline_misses', 'commands_rejected', 'commands_clamped', 'stale_holds'):
+            health.add_fault(fault)
+        self._health = health
+
+    def _create_inputs_and_timers(self) -> None:
+        """The command's subscription; the first sample; the lockstep or real-time timer."""
+        # Raw: the command is read from its bytes (no message object per tick).
+        self.create_subscription(
+            JointState,
+            'motors/thrust_cmd',
+            self._on_thrust_cmd,
+            qos.command_sub(self._lockstep),
+            raw=True,
+        )
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._started = False
-        self._wall_start = time.monotonic()  # lockstep: reset at the first answer
-        self._cpu_start = time.process_time()
-        # Wall and process CPU time when the run reached stop_at_s (None until then).
-        self._stop_times: tuple[float, float] | None = None
-        self._wait = AnswerWait(self._p.lockstep_timeout_s, time.monotonic())
         self._send_first_when_ready()
         self.create_timer(OTHER_CLOCK_CHECK_PERIOD_S, self._check_alone, clock=steady)
         if self._lockstep:
@@ -262,11 +289,6 @@ class PlantNode(WatchesQos, Node):
             self.create_timer(
                 self._tick_ns / messages.NS_PER_S, self._on_realtime_tick, clock=steady
             )
-        self.get_logger().info(
-            f'plant up: {self._p.mode}, control {self._p.control_rate_hz} Hz, physics '
-            f'{self._p.physics_rate_hz} Hz, seed {self._p.seed}, geometry '
-            f'{cfg["environment"].geometry}'
-        )
 
     def _declare_fault_stop(self, name: str) -> int | None:
         at_s: float = self.declare_parameter(
