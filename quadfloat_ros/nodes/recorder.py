@@ -51,6 +51,7 @@ How it records:
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 import json
 from pathlib import Path
 import threading
@@ -70,6 +71,7 @@ from quadfloat_ros.bag import (
     BagSummary,
     BagWriter,
 )
+from quadfloat_ros.model.frames import Transform
 from quadfloat_ros.nodes.recorder_subscriptions import RecorderSubscriptions, Subscribed
 from quadfloat_ros.nodes.recording import (
     Recording,
@@ -112,6 +114,23 @@ _HOLD_LOG_PERIOD_S = 5.0
 _TF_PROFILES = {TF_TOPIC: graph_qos.TF, TF_STATIC_TOPIC: graph_qos.TF_STATIC}
 
 
+@dataclass(frozen=True)
+class _Settings:
+    """The recorder's parameters read only at start (see ``recorder --help``)."""
+
+    topics: list[str]
+    exclude: list[str]
+    hold: list[str]
+    output: Any
+    storage: Any
+    compression: Any
+    depth: Any
+    discovery: Any
+    flush: Any
+    min_free_mb: Any
+    tf_source: Any
+
+
 class RecorderNode(Node):
     """Record topics into a bag from a thread of its own; see the module docstring."""
 
@@ -124,6 +143,28 @@ class RecorderNode(Node):
             little free space (the message names the parameter).
         """
         super().__init__(node_name, **kwargs)
+        settings = self._declare_parameters()
+        cfg = declare_config(self, ['imu', 'lidar', 'diagnostics', 'plant'])
+        # The graph's publishers offer their QoS by plant.mode: the pre-subscriptions
+        # ask for it (quadfloat sim gives the recorder the graph's mode).
+        self._graph_topics = graph_topics(cfg['plant'].mode == 'lockstep')
+        mounts = tf_mounts(settings.tf_source, self.frame_prefix, cfg['imu'], cfg['lidar'])
+        held = self._check_parameters(settings)
+        self._select_topics(settings)
+        self._open_bag(settings, mounts)
+        self.summary: BagSummary | None = None
+        self.error: str | None = None
+        self.done: Future = Future()
+        self._stop = threading.Event()
+        self._closed = False
+        # Its counters on /diagnostics at 1 Hz, like every node (made once the bag is
+        # open: a node that stopped at a bad parameter holds nothing that keeps it alive).
+        self._diag = NodeDiagnostics(self, cfg['diagnostics'], values=self._diagnostic_values)
+        self._start_recording(held)
+        self._log_start(settings)
+
+    def _declare_parameters(self) -> _Settings:
+        """Declare the recorder's own parameters; return those read only at start."""
         topics = self._string_list(
             'topics',
             [],
@@ -185,28 +226,36 @@ class RecorderNode(Node):
             'odom -> base_link in /tf from: auto (sim/ground_truth once one arrives, else '
             'lidar/pose + imu/data), ground_truth, estimate, or none (no /tf, no /tf_static)',
         )
-        cfg = declare_config(self, ['imu', 'lidar', 'diagnostics', 'plant'])
-        # The graph's publishers offer their QoS by plant.mode: the pre-subscriptions
-        # ask for it (quadfloat sim gives the recorder the graph's mode).
-        self._graph_topics = graph_topics(cfg['plant'].mode == 'lockstep')
-        mounts = tf_mounts(tf_source, self.frame_prefix, cfg['imu'], cfg['lidar'])
+        return _Settings(
+            topics, exclude, hold, output, storage, compression, depth, discovery, flush,
+            min_free_mb, tf_source,
+        )  # fmt: skip
+
+    def _check_parameters(self, settings: _Settings) -> set[str]:
+        """Check the values; return the held topics (full names).
+
+        :raises ConfigError: the first bad one, named.
+        """
         check_numbers(
-            ('queue_depth', depth, '>= 1'),
-            ('discovery_period_s', discovery, '> 0'),
-            ('flush_period_s', flush, '> 0'),
-            ('min_free_mb', min_free_mb, '>= 0'),
+            ('queue_depth', settings.depth, '>= 1'),
+            ('discovery_period_s', settings.discovery, '> 0'),
+            ('flush_period_s', settings.flush, '> 0'),
+            ('min_free_mb', settings.min_free_mb, '>= 0'),
             ('max_duration_s', self.max_duration_s, '>= 0'),
         )
-        check_storage(output, storage, compression)
-        held = {self.resolve_topic_name(t) for t in hold}
+        check_storage(settings.output, settings.storage, settings.compression)
+        held = {self.resolve_topic_name(t) for t in settings.hold}
         graph = {self.resolve_topic_name(t) for t in GRAPH_TOPICS}
         if unknown := sorted(held - graph):
             raise ConfigError(f'hold_topics: {unknown[0]!r} is not a topic of the graph')
-        output = output or time.strftime('quadfloat_%Y%m%d_%H%M%S')
-        self.depth, self.discovery_period_s = int(depth), float(discovery)
-        self._explicit = [self.resolve_topic_name(t) for t in topics]
+        return held
+
+    def _select_topics(self, settings: _Settings) -> None:
+        """Which topics are recorded, and which TF topics derived."""
+        self.depth, self.discovery_period_s = int(settings.depth), float(settings.discovery)
+        self._explicit = [self.resolve_topic_name(t) for t in settings.topics]
         self._namespace = self.get_namespace()
-        self.tf_source = str(tf_source)
+        self.tf_source = str(settings.tf_source)
         # What the recorder derives; a TF topic the graph carries and topics lists is
         # recorded as it is instead.
         self._derived = {
@@ -215,9 +264,19 @@ class RecorderNode(Node):
             if self.tf_source != 'none' and topic not in self._explicit
         }
         selection = TopicSelection(
-            self._explicit, set(exclude) - set(self._explicit), self._derived, self._namespace
+            self._explicit,
+            set(settings.exclude) - set(self._explicit),
+            self._derived,
+            self._namespace,
         )
         self._wanted = selection.wanted
+
+    def _open_bag(self, settings: _Settings, mounts: list[Transform]) -> None:
+        """Create the bag and the recording's bookkeeping.
+
+        :raises ConfigError: the output cannot be created, or too little free space.
+        """
+        output = settings.output or time.strftime('quadfloat_%Y%m%d_%H%M%S')
         tf = None
         if TF_TOPIC in self._derived:
             tf = TfDeriver(
@@ -230,10 +289,10 @@ class RecorderNode(Node):
         try:
             writer = BagWriter(
                 Path(output),
-                storage=storage,
-                compression=compression or None,
-                flush_period_s=float(flush),
-                min_free_bytes=int(min_free_mb * 2**20),
+                storage=settings.storage,
+                compression=settings.compression or None,
+                flush_period_s=float(settings.flush),
+                min_free_bytes=int(settings.min_free_mb * 2**20),
                 custom_data={'quadfloat.recorder': self.get_fully_qualified_name()},
             )
         except BagError as exc:
@@ -246,19 +305,14 @@ class RecorderNode(Node):
             mounts=mounts,
             derived=self._derived,
         )
-        self.summary: BagSummary | None = None
-        self.error: str | None = None
-        self.done: Future = Future()
-        self._stop = threading.Event()
-        self._closed = False
-        # Its counters on /diagnostics at 1 Hz, like every node (made once the bag is
-        # open: a node that stopped at a bad parameter holds nothing that keeps it alive).
-        self._diag = NodeDiagnostics(self, cfg['diagnostics'], values=self._diagnostic_values)
+
+    def _start_recording(self, held: set[str]) -> None:
+        """The private node's subscriptions (the graph's at once), the io thread, status."""
         self._taker = RawTaker(f'{self.get_name()}_io', self._namespace, self.context)
         self._io = self._taker.node
         self._subs = RecorderSubscriptions(
             self._taker,
-            writer,
+            self.writer,
             self.recording.stats,
             self._wanted,
             self.depth,
@@ -277,13 +331,17 @@ class RecorderNode(Node):
         self.create_timer(
             _STATUS_PERIOD_S, self._on_status, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
+
+    def _log_start(self, settings: _Settings) -> None:
+        """Say what is recorded where, and what TF the bag gets (and why not)."""
         what = (
             ', '.join(self._explicit)
             if self._explicit
             else f'every topic under {self._namespace} and {CLOCK_TOPIC}'
         )
+        compression = settings.compression
         self.get_logger().info(
-            f'recording {what} into {self.writer.path} ({storage}'
+            f'recording {what} into {self.writer.path} ({settings.storage}'
             f'{", " + compression if compression else ""}), log time '
             f'{"/clock (sim time)" if self.recording.sim_time else "wall clock"}'
         )
