@@ -39,7 +39,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import time
-from typing import cast
+from typing import Any, cast
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
@@ -91,22 +91,12 @@ class MixerNode(WatchesQos, Node):
         )
         self._mixer = Mixer(cfg['vehicle'], cfg['mixer'].saturation_policy)
         self.rejected = 0
+        self.saturated = 0
         self._sup = Supervisor(
             cfg['supervisor'],
             Bounds(Environment(cfg['environment']), cfg['vehicle'].hull_radius_m),
         )
-        self._wrench_is_setpoint = bool(
-            self.declare_parameter(
-                'setpoint_from_wrench',
-                False,
-                ParameterDescriptor(
-                    description='open loop (the scenario node sends cmd_wrench): each '
-                    "request counts as the setpoint for the supervisor's "
-                    'pre-arm check',
-                    read_only=True,
-                ),
-            ).value
-        )
+        self._wrench_is_setpoint = self._declare_setpoint_from_wrench()
         lockstep = cfg['plant'].mode == 'lockstep'
         self._lidar_schedule = (
             LidarSchedule(cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz) if lockstep else None
@@ -122,6 +112,28 @@ class MixerNode(WatchesQos, Node):
         self._boundary_known = False
         self._gate: LockstepGate[bytes] | None = LockstepGate(self._missing) if lockstep else None
         self._last_now = -1
+        self._create_supervisor_interface(cfg)
+        self._create_diagnostics(cfg)
+        self._create_outputs(cfg, lockstep)
+        self._create_inputs(lockstep)
+        self._create_timers(cfg, lockstep)
+
+    def _declare_setpoint_from_wrench(self) -> bool:
+        return bool(
+            self.declare_parameter(
+                'setpoint_from_wrench',
+                False,
+                ParameterDescriptor(
+                    description='open loop (the scenario node sends cmd_wrench): each '
+                    "request counts as the setpoint for the supervisor's "
+                    'pre-arm check',
+                    read_only=True,
+                ),
+            ).value
+        )
+
+    def _create_supervisor_interface(self, cfg: dict[str, Any]) -> None:
+        """The supervisor's state and arming topics and its services; say how it arms."""
         self._state_key: tuple[str, str | None, str | None] | None = None
         self._pub_state = self.create_publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
         # The arming request of the boundary (a bridge forwards it to the Teensy): its own
@@ -140,6 +152,8 @@ class MixerNode(WatchesQos, Node):
             self.get_logger().info(
                 'supervisor: auto-arm off: only the arm service (std_srvs/SetBool) arms'
             )
+
+    def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
         # /diagnostics: rates, faults and the supervisor's entry (1 Hz of wall time).
         self._diag = NodeDiagnostics(
             self,
@@ -163,7 +177,8 @@ class MixerNode(WatchesQos, Node):
         health.add_fault('wrenches_rejected')
         health.add_fault('commands_rejected')
         self._health = health
-        self.saturated = 0
+
+    def _create_outputs(self, cfg: dict[str, Any], lockstep: bool) -> None:
         # Outputs written in place as CDR bytes, the input read from its bytes (a raw
         # subscription): no message objects on the per-tick path.
         self._cmd_out = messages.thrust_cmd_writer()
@@ -177,6 +192,9 @@ class MixerNode(WatchesQos, Node):
         self._pub_achieved = self.create_publisher(
             WrenchStamped, 'mixer/achieved_wrench', qos.command_pub(lockstep)
         )
+
+    def _create_inputs(self, lockstep: bool) -> None:
+        """The request, and the supervisor's inputs."""
         self.create_subscription(
             WrenchStamped, 'cmd_wrench', self._on_cmd_wrench, qos.command_sub(lockstep), raw=True
         )
@@ -201,6 +219,8 @@ class MixerNode(WatchesQos, Node):
         # The vehicle's battery and IMU calibration (a bridge; a simulation has neither).
         self.create_subscription(BatteryState, 'battery', self._on_battery, qos.SENSOR_SUB)
         self.create_subscription(UInt8, 'imu/calibration', self._on_calibration, qos.LATCHED)
+
+    def _create_timers(self, cfg: dict[str, Any], lockstep: bool) -> None:
         if lockstep:
             self.create_timer(
                 0.05, self._on_sync_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
