@@ -91,6 +91,29 @@ class PlayerNode(WatchesQos, Node):
         :raises ConfigError: bad parameters or a bag that cannot be played (named).
         """
         super().__init__(node_name, **kwargs)
+        bag, topics, remap, offset = self._declare_parameters()
+        topics, remap = self._check_parameters(bag, topics, remap, offset)
+        self._remap = parse_remaps([r for r in remap if r])
+        self.counts: dict[str, int] = {}
+        diagnostics = declare_config(self, ['diagnostics'])['diagnostics']
+        #: Topics of the bag left out, with why (type not installed, other definition).
+        self.skipped: dict[str, str] = {}
+        self.passes = 0
+        self.error: str | None = None
+        self.finished: Future = Future()
+        self._stop = threading.Event()
+        self._closed = False
+        self._reader = self._open(str(bag))
+        try:
+            self._pubs = self._make_publishers([_absolute(t) for t in topics if t])
+        except BaseException:
+            self._reader.close()
+            raise
+        self._start_ns = self._reader.start_time_ns + int(round(offset * 1e9))
+        self._start_playing(diagnostics)
+
+    def _declare_parameters(self) -> tuple[Any, Any, Any, Any]:
+        """Declare the player's parameters; return bag, topics, remap, start_offset_s."""
         strings = ParameterType.PARAMETER_STRING_ARRAY
         bag = declare_typed(
             self,
@@ -162,6 +185,15 @@ class PlayerNode(WatchesQos, Node):
             0.0,
             ParameterDescriptor(description='skip the first s of the bag (>= 0)', read_only=True),
         )
+        return bag, topics, remap, offset
+
+    def _check_parameters(
+        self, bag: Any, topics: Any, remap: Any, offset: Any
+    ) -> tuple[list[str], list[str]]:
+        """Check the values; return topics and remap as lists.
+
+        :raises ConfigError: the first bad one, named.
+        """
         if not isinstance(bag, (str, int, float)) or bag in ('', None) or isinstance(bag, bool):
             raise ConfigError('bag: required, the bag directory to play')
         check_numbers(
@@ -177,23 +209,10 @@ class PlayerNode(WatchesQos, Node):
         for name, value in (('topics', topics), ('remap', remap)):
             if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
                 raise ConfigError(f'{name} = {value!r}: must be a list of strings')
-        self._remap = parse_remaps([r for r in remap if r])
-        self.counts: dict[str, int] = {}
-        diagnostics = declare_config(self, ['diagnostics'])['diagnostics']
-        #: Topics of the bag left out, with why (type not installed, other definition).
-        self.skipped: dict[str, str] = {}
-        self.passes = 0
-        self.error: str | None = None
-        self.finished: Future = Future()
-        self._stop = threading.Event()
-        self._closed = False
-        self._reader = self._open(str(bag))
-        try:
-            self._pubs = self._make_publishers([_absolute(t) for t in topics if t])
-        except BaseException:
-            self._reader.close()
-            raise
-        self._start_ns = self._reader.start_time_ns + int(round(offset * 1e9))
+        return list(topics), list(remap)
+
+    def _start_playing(self, diagnostics: Any) -> None:
+        """/clock (if asked), the playing thread, /diagnostics and the status timer."""
         self._clock_pub = (
             self.create_publisher(Clock, CLOCK_TOPIC, 10) if self.publish_clock else None
         )
