@@ -47,6 +47,7 @@ import select
 from termios import error as termios_error
 import threading
 import time
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -111,8 +112,29 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
             ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'supervisor', 'diagnostics', 'frames'],
         )
         self._cells = cfg['supervisor'].battery_cells
-        self._prefix = prefix = cfg['frames'].prefix
-        self._t = t = cfg['teensy']
+        self._prefix = cfg['frames'].prefix
+        self._t = cfg['teensy']
+        self._declare_parameters()
+        #: Done (exit code 1) when ``autostart`` could not bring the node up.
+        self.stopped: Future = Future()
+        self._create_link(cfg)
+        self._reset_state()
+        self._create_outputs(cfg)
+        self._create_inputs()
+        self._create_diagnostics(cfg)
+        # The reader thread's health events, applied on the executor's thread (the
+        # health's meters are not thread-safe; deque appends and pops are).
+        self._health_later: deque[tuple[str, str, int]] = deque(maxlen=10000)
+        self._stop = threading.Event()
+        self._reader: threading.Thread | None = None
+        self.get_logger().info(
+            f'teensy_bridge: unconfigured; configure opens teensy.port {self._t.port} at '
+            f'{self._t.baud} baud'
+        )
+        if self._autostart:
+            self._autostart_timer = self.create_timer(0.0, self._on_autostart)
+
+    def _declare_parameters(self) -> None:
         self._stats_path: str = self.declare_parameter(
             'stats_path',
             '',
@@ -133,10 +155,12 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
                 ),
             ).value
         )
-        #: Done (exit code 1) when ``autostart`` could not bring the node up.
-        self.stopped: Future = Future()
+
+    def _create_link(self, cfg: dict[str, Any]) -> None:
+        """The protocol's link to the Teensy (the port opens at configure)."""
         self._vehicle = cfg['vehicle']
         self._command_timeout_s = cfg['plant'].command_timeout_s
+        t = self._t
         self._link = Link(
             LinkParams(
                 hello_period_s=t.hello_period_s,
@@ -149,6 +173,9 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
                 sensor_config=sensor_config_message(t.imu_fusion),
             )
         )
+
+    def _reset_state(self) -> None:
+        """The port, the arming and activation state, the counters."""
         self._lock = threading.Lock()  # the link and the port: reader thread + callbacks
         self._port: serial.Serial | None = None
         self._next_open = 0.0
@@ -168,7 +195,8 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         self.latencies_ns: list[int] = []  # frame complete -> published (bench)
         self.command_latencies_ns: list[int] = []  # command received -> frame written
 
-        imu_p, lp = cfg['imu'], cfg['lidar']
+    def _create_outputs(self, cfg: dict[str, Any]) -> None:
+        imu_p, lp, prefix = cfg['imu'], cfg['lidar'], self._prefix
         # The real BNO055's covariances (data sheet and calibration status, bridge/
         # bno055.py), not the simulator's noise model: one writer per CALIB_STAT byte.
         self._imu_frame = prefix + imu_p.frame_id
@@ -198,31 +226,25 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         # Said in every state: false unless active with the link up.
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
         self._publish_ready()
+
+    def _create_inputs(self) -> None:
         self.create_subscription(
             JointState, 'motors/thrust_cmd', self._on_thrust_cmd, qos.COMMAND, raw=True
         )
         self.create_subscription(Bool, 'motors/armed', self._on_armed, qos.LATCHED)
+
+    def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
         self._diag = NodeDiagnostics(
             self, cfg['diagnostics'], values=self._link_values, suffix='teensy link'
         )
         health = self._diag.health
         health.add_input('motors/thrust_cmd', cfg['plant'].control_rate_hz)
-        health.add_output('imu/raw', imu_p.rate_hz)
-        health.add_output('lidar/front/range', lp.rate_hz)
-        health.add_output('lidar/left/range', lp.rate_hz)
+        health.add_output('imu/raw', cfg['imu'].rate_hz)
+        health.add_output('lidar/front/range', cfg['lidar'].rate_hz)
+        health.add_output('lidar/left/range', cfg['lidar'].rate_hz)
         for fault in ('frame_errors', 'commands_rejected', 'link_down'):
             health.add_fault(fault)
         self._health = health
-        # The reader thread's health events, applied on the executor's thread (the
-        # health's meters are not thread-safe; deque appends and pops are).
-        self._health_later: deque[tuple[str, str, int]] = deque(maxlen=10000)
-        self._stop = threading.Event()
-        self._reader: threading.Thread | None = None
-        self.get_logger().info(
-            f'teensy_bridge: unconfigured; configure opens teensy.port {t.port} at {t.baud} baud'
-        )
-        if self._autostart:
-            self._autostart_timer = self.create_timer(0.0, self._on_autostart)
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -307,23 +329,27 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         """From any state: the motors stopped if it was active, the port closed."""
-        if self._active:
-            self._active = False
-            self._stop_motors()
-            super().on_deactivate(state)
-        self._release()
-        self._publish_ready()
+        was_active = self._active
+        if was_active:
+            super().on_deactivate(state)  # the lifecycle publishers
+        self._stop_and_close(stop_motors=was_active)
         self.get_logger().info('finalized: port closed')
         return SUCCESS
 
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
         """A transition raised: stop the motors, close the port, back to unconfigured."""
-        self._active = False
-        self._stop_motors()
-        self._release()
-        self._publish_ready()
+        self._stop_and_close()
         self.get_logger().error('error in a transition: motors stopped, port closed')
         return SUCCESS
+
+    def _stop_and_close(self, stop_motors: bool = True) -> None:
+        """Inactive; the motors told to stop (zero thrust, disarmed), the port closed,
+        ``boundary/ready`` false: what shutdown and an error leave."""
+        self._active = False
+        if stop_motors:
+            self._stop_motors()
+        self._release()
+        self._publish_ready()
 
     def _stop_motors(self) -> None:
         with self._lock:
