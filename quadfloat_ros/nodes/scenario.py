@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
@@ -46,9 +47,21 @@ class ScenarioNode(WatchesQos, Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('scenario', **kwargs)
         cfg = declare_config(self, ['scenario', 'plant', 'diagnostics', 'frames'])
-        prefix = cfg['frames'].prefix
-        section = cfg['scenario']
-        lockstep = cfg['plant'].mode == 'lockstep'
+        self._declare_scenario(cfg['scenario'])
+        self.finished: Future = Future()
+        self._last_t: int | None = None
+        self._start_clock()
+        self._create_diagnostics_and_clock(cfg)
+        self._create_reference(cfg)
+        self.get_logger().info(
+            f'scenario {self.scenario.name!r} for {self.duration_s} s (sim time)'
+        )
+
+    def _declare_scenario(self, section: Any) -> None:
+        """Declare the scenario's parameters; build it (``self.scenario``, ``duration_s``).
+
+        :raises ConfigError: an unknown scenario, a bad waypoint file or duration.
+        """
         name: str = self.declare_parameter(
             'name',
             'y-step',
@@ -79,8 +92,9 @@ class ScenarioNode(WatchesQos, Node):
         if duration < 0:
             raise ConfigError(f'duration_s = {duration}: must be >= 0')
         self.duration_s = duration or self.scenario.duration_s
-        self.finished: Future = Future()
-        self._last_t: int | None = None
+
+    def _start_clock(self) -> None:
+        """The scenario's t = 0 and end; with ``wall_clock``, the timer that ends it."""
         wall: bool = self.declare_parameter(
             'wall_clock',
             False,
@@ -95,6 +109,8 @@ class ScenarioNode(WatchesQos, Node):
         self._end_ns = self._origin_ns + int(round(self.duration_s * 1e9))
         if wall:
             self.create_timer(0.05, lambda: self._at_time(self.get_clock().now().nanoseconds))
+
+    def _create_diagnostics_and_clock(self, cfg: dict[str, Any]) -> None:
         self._diag = NodeDiagnostics(
             self,
             cfg['diagnostics'],
@@ -110,6 +126,11 @@ class ScenarioNode(WatchesQos, Node):
         self._clock_sub: Subscription | None = self.create_subscription(
             Clock, '/clock', self._on_clock, qos.CLOCK, raw=True
         )
+
+    def _create_reference(self, cfg: dict[str, Any]) -> None:
+        """Open loop: a wrench per IMU sample; else the setpoints, published at once."""
+        prefix = cfg['frames'].prefix
+        lockstep = cfg['plant'].mode == 'lockstep'
         if self.scenario.is_open_loop:
             self._wrench_out = messages.wrench_writer(prefix + BASE_LINK)
             self._pub_wrench = self.create_publisher(
@@ -137,9 +158,6 @@ class ScenarioNode(WatchesQos, Node):
                         self._origin_ns + int(round(t_s * 1e9)), x_m, y_m, yaw_rad, prefix + ODOM
                     )
                 )
-        self.get_logger().info(
-            f'scenario {self.scenario.name!r} for {self.duration_s} s (sim time)'
-        )
 
     def _setpoint_schedule(self):
         s = self.scenario
