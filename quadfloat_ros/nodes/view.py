@@ -91,6 +91,23 @@ class ViewNode(Node):
         cfg = declare_config(
             self, ['vehicle', 'environment', 'imu', 'lidar', 'view', 'diagnostics']
         )
+        view = cfg['view']
+        self._build_scene(cfg)
+        self._serve(view)
+        self._reset_state(view)
+        self._advertise_graph()
+        self._create_timers_and_diagnostics(cfg)
+        self.get_logger().info(
+            f'Foxglove view on ws://{view.host}:{self.server.port} (protocol '
+            f'foxglove.sdk.v1): every topic under {self._namespace or "/"}, '
+            f'{self.server.scene_topic}, {self.server.transforms_topic}'
+        )
+
+    def _build_scene(self, cfg: dict[str, Any]) -> None:
+        """Declare ``frame_prefix``; build the scene of the vehicle and the pool.
+
+        :raises ConfigError: a bad prefix.
+        """
         prefix = declare_typed(
             self,
             'frame_prefix',
@@ -112,11 +129,20 @@ class ViewNode(Node):
             )
         except FrameError as exc:
             raise ConfigError(f'frame_prefix = {prefix!r}: {exc}') from None
+
+    def _serve(self, view: Any) -> None:
+        """Start the Foxglove server.
+
+        :raises ConfigError: the port cannot be served.
+        """
         self._namespace = self.get_namespace()
         try:
             self.server = ViewServer(view.host, view.port, self._namespace)
         except Exception as exc:  # foxglove raises its own error for a port in use
             raise ConfigError(f'view.port = {view.port}: cannot serve ({exc})') from None
+
+    def _reset_state(self, view: Any) -> None:
+        """What is read, held and forwarded (nothing yet)."""
         self._typestore = kilted_typestore()
         self._topic = {rel: self.resolve_topic_name(rel) for rel in GRAPH_TOPICS}
         self._subs: dict[str, Any] = {}
@@ -130,6 +156,9 @@ class ViewNode(Node):
         self.forwarded = 0
         self._min_period_s = 1.0 / view.max_rate_hz if view.max_rate_hz > 0 else 0.0
         self._last_sent: dict[str, float] = {}
+
+    def _advertise_graph(self) -> None:
+        """Advertise the graph's topics and /clock; subscribe what is always read."""
         # /clock as the graph remaps it (into the namespace, graph.description.remappings).
         self._clock_topic = self.resolve_topic_name(CLOCK_TOPIC)
         self._gt_data: bytes | None = None  # the newest ground truth not decoded yet
@@ -146,6 +175,9 @@ class ViewNode(Node):
             self._topic[rel] for rel in ('sim/ground_truth', 'motors/thrust_cmd')
         } | {self._topic[rel] for rel in ('lidar/front/range', 'lidar/left/range')}
         self._reconcile()
+
+    def _create_timers_and_diagnostics(self, cfg: dict[str, Any]) -> None:
+        view = cfg['view']
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / view.scene_rate_hz, self._on_scene_tick, clock=steady)
         self.create_timer(_DISCOVERY_S, self._discover, clock=steady)
@@ -155,11 +187,6 @@ class ViewNode(Node):
             self,
             cfg['diagnostics'],
             values=lambda: [('forwarded', self.forwarded), ('topics', len(self._types))],
-        )
-        self.get_logger().info(
-            f'Foxglove view on ws://{view.host}:{self.server.port} (protocol '
-            f'foxglove.sdk.v1): every topic under {self._namespace or "/"}, '
-            f'{self.server.scene_topic}, {self.server.transforms_topic}'
         )
 
     # ---------------------------------------------------------------- topics
