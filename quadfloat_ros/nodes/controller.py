@@ -2,31 +2,18 @@
 # SPDX-License-Identifier: Apache-2.0
 """``controller``: x, y and yaw PI loops (the paper's eq. control_eta) -> ``cmd_wrench``.
 
-Subscribes ``setpoint`` (geometry_msgs/PoseStamped in odom: x_d, y_d, psi_d, effective
-from its stamp), ``lidar/pose`` (PoseWithCovarianceStamped: x, y), ``imu/data``
-(sensor_msgs/Imu: yaw; each sample triggers one update) and ``mixer/achieved_wrench``
-(anti-windup); publishes ``cmd_wrench`` (geometry_msgs/WrenchStamped in base_link:
-force.z = T_tot, torque = tau_phi, tau_theta, tau_psi) with the stamp of the IMU sample
-it answers.
-
-- Setpoints are buffered by stamp; a setpoint stamped before the last one received
-  starts a new sequence (buffer cleared, loops reset bumplessly).
-- Nothing is published until a setpoint is known, so a lockstep plant waits for the
-  whole graph.  The position used at IMU sample t is the newest ``lidar/pose`` stamped
-  before t (the VL53L0X answer comes one tick late, as on the vehicle).  With no pose
-  for ``controller.sensor_timeout_s`` the roll and pitch torques are zero.
-- In lockstep (``plant.mode``) sample t is answered only once the ``lidar/pose`` of the
-  newest LiDAR sample before t (``sim/schedule.py``, the plant's schedule) and the
-  mixer's achieved wrench for the previous answer are in: the answer never depends on
-  arrival order.  It waits for them as long as it takes (saying so in the log); the
-  plant fails the run if the graph stops answering.
-- Gains and limits (``controller.*``) can be changed at run time; invalid values are
-  rejected with the reason, and accepted changes are bumpless.
+Each ``imu/data`` sample is answered by a ``cmd_wrench`` of its stamp, from the setpoint
+in force then and the newest ``lidar/pose`` before it (the closed loop's step,
+:class:`~quadfloat_ros.control.controllers.ControlLoop`); nothing is commanded before a
+setpoint is known.  In lockstep an answer also waits for its inputs
+(:meth:`ControllerNode._missing_inputs`, :mod:`quadfloat_ros.sim.lockstep`).  Gains
+change at run time, bumplessly.  Topics and parameters: ``controller --help``.
 """
 
 from __future__ import annotations
 
 import time
+from typing import Any
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
@@ -72,6 +59,10 @@ class ControllerNode(WatchesQos, Node):
         self.rejected_setpoints = 0
         self._out = messages.wrench_writer(self._prefix + BASE_LINK)
         self._pub = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.command_pub(lockstep))
+        self._create_diagnostics(cfg)
+        self._create_inputs(lockstep)
+
+    def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
         self._diag = NodeDiagnostics(
             self,
             cfg['diagnostics'],
@@ -89,6 +80,9 @@ class ControllerNode(WatchesQos, Node):
         health.add_output('cmd_wrench', control_hz)
         health.add_fault('pose_stale')
         self._health = health
+
+    def _create_inputs(self, lockstep: bool) -> None:
+        """The setpoint, the per-tick inputs and, in lockstep, the gate's watchdog."""
         self.create_subscription(PoseStamped, 'setpoint', self._on_setpoint, qos.SETPOINT)
         # The per-tick inputs are read from their bytes (raw subscriptions).
         self.create_subscription(

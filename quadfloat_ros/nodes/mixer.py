@@ -2,37 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """``mixer``: ``cmd_wrench`` -> ``motors/thrust_cmd``, with the motor limits.
 
-Subscribes ``cmd_wrench`` (geometry_msgs/WrenchStamped, base_link: force.z = T_tot,
-torque = tau_phi, tau_theta, tau_psi); publishes ``motors/thrust_cmd``
-(sensor_msgs/JointState, effort = N per motor) and ``mixer/achieved_wrench`` (the
-wrench the clamped thrusts really give, for the controller's anti-windup).  Both keep
-the stamp of the request, so the plant can match the command to its sample.  A
-non-finite or malformed request sends zero thrust (and is logged): a NaN never reaches
-a motor.
-
-The supervisor (``quadfloat_ros.safety.supervisor``, ``docs/supervisor.md``) sits in this
-node: the wrench is gated (position loop off while no valid position is fresh), the
-thrusts are filtered (zero unless armed) before ``motors/thrust_cmd``, and the achieved
-wrench is that of the filtered thrusts.  It is fed ``imu/data``, both ranges,
-``lidar/pose`` and ``setpoint`` (open loop, ``setpoint_from_wrench``: the request's
-stamp), ``boundary/ready`` (std_msgs/Bool, latched: the plant or a bridge says it
-takes commands; a pre-arm check), and from a bridge ``battery`` (sensor_msgs/
-BatteryState: the low-voltage pre-arm check and failsafe) and ``imu/calibration``
-(std_msgs/UInt8, latched: the BNO055's CALIB_STAT byte; a pre-arm check).  In lockstep
-(``plant.mode``) the request stamped t is answered only once ``boundary/ready``,
-``imu/data`` t, a setpoint stamped at or before t and, at a LiDAR tick (the plant's
-schedule), ``lidar/pose`` t and both ranges t are in: the answer never depends on
-arrival order.  Its rates, rejected wrenches and
-commands and the supervisor's entry go to ``/diagnostics`` (``ros/diagnostics_pub.py``).
-
-Services ``arm`` (std_srvs/SetBool: true arms if the pre-arm checks pass, false
-disarms), ``estop`` and ``reset_estop`` (std_srvs/Trigger); the supervisor's state is
-published latched on ``supervisor/state`` (diagnostic_msgs/DiagnosticStatus) at every
-change of state, trip or failing pre-arm check, and whether thrust may flow (the
-supervisor's ``motors_enabled``) latched on ``motors/armed`` (std_msgs/Bool) at every
-change of it: the arming request a bridge forwards to the vehicle.  With
-``supervisor.auto_arm`` false (the graph forces it with a bridge) only the ``arm``
-service arms, which the node says at its start.
+Each request is answered, with its stamp, by the clamped thrusts and the wrench they
+really give (``mixer/achieved_wrench``, the controller's anti-windup); a malformed one by
+zero thrust.  The supervisor sits here (:mod:`quadfloat_ros.safety.supervisor`,
+docs/supervisor.md): it gates the wrench and filters the thrusts, serves ``arm``,
+``estop`` and ``reset_estop``, and says its state on ``supervisor/state`` and
+``motors/armed``.  In lockstep a request waits for its inputs (:meth:`MixerNode._missing`,
+:mod:`quadfloat_ros.sim.lockstep`).  Topics and parameters: ``mixer --help``.
 """
 
 from __future__ import annotations
@@ -321,7 +297,12 @@ class MixerNode(WatchesQos, Node):
             self._setpoint_ns = ns
 
     def _missing(self, t: int) -> Missing:
-        """Lockstep: what the answer to the request stamped ``t`` still waits for."""
+        """Lockstep: what the answer to the request stamped ``t`` still waits for.
+
+        ``boundary/ready``, ``imu/data`` t, a setpoint stamped at or before t (unless
+        ``setpoint_from_wrench``) and, at a LiDAR tick of the plant's schedule,
+        ``lidar/pose`` t and both ranges t: the answer never depends on arrival order.
+        """
         seen = self._seen
         missing: list[tuple[str, int | None]] = []
         if t not in seen['imu']:
