@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The lockstep gate (sim/lockstep.py) alone: no rclpy, wall times passed in."""
 
-from quadfloat_ros.sim.lockstep import LOG_AFTER_S, LockstepGate
+from quadfloat_ros.sim.lockstep import LOG_AFTER_S, LockstepGate, StampsSeen
 
 MS = 1_000_000
 
@@ -86,3 +86,13 @@ def test_the_watchdog_says_what_the_oldest_waits_for_only_after_log_after_s():
     inputs.poses.update({10 * MS, 20 * MS})
     assert [t for t, _ in gate.ready()] == [20 * MS, 30 * MS]
     assert gate.waiting_line(now=50.0) is None
+
+
+def test_stamps_seen_are_exact_per_stream_and_the_newest_keep_survive_the_trim():
+    seen = StampsSeen(('imu', 'pose'), keep=4)
+    seen.add('imu', 10 * MS)
+    assert seen.has('imu', 10 * MS)
+    assert not seen.has('pose', 10 * MS) and not seen.has('imu', 10 * MS + 1)
+    for k in range(2, 10):  # 9 stamps in all: over 2 * keep, trimmed to the newest 4
+        seen.add('imu', k * 10 * MS)
+    assert [k for k in range(1, 10) if seen.has('imu', k * 10 * MS)] == [6, 7, 8, 9]

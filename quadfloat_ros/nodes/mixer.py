@@ -40,11 +40,8 @@ from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.diagnostics import DiagnosticEntry, supervisor_status
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
 from quadfloat_ros.safety.supervisor import Bounds, Supervisor
-from quadfloat_ros.sim.lockstep import LockstepGate, Missing
+from quadfloat_ros.sim.lockstep import LockstepGate, Missing, StampsSeen
 from quadfloat_ros.sim.schedule import LidarSchedule, period_ns
-
-# Input stamps kept for the lockstep wait (per stream).
-_KEEP = 64
 
 
 class MixerNode(WatchesQos, Node):
@@ -78,12 +75,7 @@ class MixerNode(WatchesQos, Node):
             LidarSchedule(cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz) if lockstep else None
         )
         # Lockstep: the stamps of the inputs in hand, and the requests waiting for theirs.
-        self._seen: dict[str, set[int]] = {
-            'imu': set(),
-            'pose': set(),
-            'front': set(),
-            'left': set(),
-        }
+        self._seen = StampsSeen(('imu', 'pose', 'front', 'left'))
         self._setpoint_ns: int | None = None
         self._boundary_known = False
         self._gate: LockstepGate[bytes] | None = LockstepGate(self._missing) if lockstep else None
@@ -220,16 +212,10 @@ class MixerNode(WatchesQos, Node):
     def received(self, stream: str, ns: int) -> bool:
         """Whether a sample stamped ``ns`` of ``stream`` ('imu', 'pose', 'front',
         'left') is in (among the newest kept)."""
-        return ns in self._seen[stream]
+        return self._seen.has(stream, ns)
 
     def _mark(self, stream: str, ns: int) -> None:
-        seen = self._seen[stream]
-        seen.add(ns)
-        if len(seen) > 2 * _KEEP:
-            # Trimmed in batches (a min() over the set at every sample cost more than
-            # the sample's own work): the newest _KEEP stay.
-            for old in sorted(seen)[:-_KEEP]:
-                seen.discard(old)
+        self._seen.add(stream, ns)
         if self._gate:
             self._release()
 
@@ -305,7 +291,7 @@ class MixerNode(WatchesQos, Node):
         """
         seen = self._seen
         missing: list[tuple[str, int | None]] = []
-        if t not in seen['imu']:
+        if not seen.has('imu', t):
             missing.append(('imu/data', t))
         if not self._wrench_is_setpoint and (self._setpoint_ns is None or self._setpoint_ns > t):
             missing.append(('a setpoint', None))
@@ -318,7 +304,7 @@ class MixerNode(WatchesQos, Node):
                 ('front', 'lidar/front/range'),
                 ('left', 'lidar/left/range'),
             ):
-                if t not in seen[stream]:
+                if not seen.has(stream, t):
                     missing.append((topic, t))
         return missing
 

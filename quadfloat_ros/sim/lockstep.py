@@ -10,13 +10,16 @@ a stamp needs is the node's rule, passed in.  No rclpy; wall times are passed in
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Generic, TypeVar
 
-__all__ = ['LOG_AFTER_S', 'LockstepGate', 'Missing']
+__all__ = ['KEEP_STAMPS', 'LOG_AFTER_S', 'LockstepGate', 'Missing', 'StampsSeen']
 
 #: Wall seconds a request may wait before the watchdog says what it waits for.
 LOG_AFTER_S = 1.0
+
+#: Stamps of each input stream :class:`StampsSeen` keeps at least (the newest).
+KEEP_STAMPS = 64
 
 #: What an answer still waits for: ``(topic or thing, its stamp in ns or None)``.
 Missing = Sequence[tuple[str, int | None]]
@@ -81,3 +84,29 @@ class LockstepGate(Generic[Item]):
             for name, ns in self._missing(t)
         ]
         return f'lockstep: the answer to t = {t / 1e9:.3f} s waits for {" and ".join(what)}'
+
+
+class StampsSeen:
+    """The stamps of the inputs in hand, per stream: what a rule of exact stamps reads.
+
+    :param streams: the names of the streams.
+    :param keep: how many of the newest stamps of each are kept at least.
+    """
+
+    def __init__(self, streams: Iterable[str], keep: int = KEEP_STAMPS) -> None:
+        self.keep = keep
+        self._stamps: dict[str, set[int]] = {stream: set() for stream in streams}
+
+    def add(self, stream: str, ns: int) -> None:
+        """The sample of ``stream`` stamped ``ns`` is in."""
+        stamps = self._stamps[stream]
+        stamps.add(ns)
+        if len(stamps) > 2 * self.keep:
+            # Trimmed in batches (a min() over the set at every sample cost more than
+            # the sample's own work): the newest ``keep`` stay.
+            for old in sorted(stamps)[: -self.keep]:
+                stamps.discard(old)
+
+    def has(self, stream: str, ns: int) -> bool:
+        """Whether the sample of ``stream`` stamped ``ns`` is in (among those kept)."""
+        return ns in self._stamps[stream]
