@@ -2,29 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """``plant``: the simulated Quad-float, owner of the hardware boundary topics.
 
-Subscribes ``motors/thrust_cmd`` (sensor_msgs/JointState); publishes ``imu/raw``
-(sensor_msgs/Imu), ``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range),
-``sim/ground_truth`` (nav_msgs/Odometry) and ``/clock``.  A Teensy bridge that owns the
-same topics replaces it with nothing else changed.
-
-Two modes (``plant.mode``):
-
-- ``lockstep``: publish the samples of tick t, wait for the command stamped t, then
-  advance one control period.  The plant never advances without that command: while it
-  waits it logs what it waits for, and after ``plant.lockstep_timeout_s`` of wall time
-  the run fails (exit 1) instead of diverging (:mod:`quadfloat_ros.sim.plant_wait`).
-  Every edge of the graph is reliable and transient local in this mode
-  (``quadfloat_ros.ros.qos``), so same seed and configuration give bit-identical ground
-  truth run after run, under any load.
-- ``realtime``: advance one control period per period of the wall clock, with a
-  zero-order hold of the latest command, as hardware would see it.
-
-The plant is the clock, so it ignores ``use_sim_time`` for its own timers (they run on
-the steady wall clock).  The samples of a tick (sensor models, fault injection, the
-messages as CDR bytes) are :class:`~quadfloat_ros.nodes.plant_outputs.PlantOutputs`'s.
-It stops with an error when another node keeps publishing ``/clock``: a second
-simulation (or a bag played with its clock) on the same ROS domain
-(:class:`~quadfloat_ros.sim.plant_wait.OtherClocks`).
+It owns what a Teensy bridge would publish, plus ``sim/ground_truth`` and ``/clock``,
+and advances on ``motors/thrust_cmd``: in lockstep one tick per command, failing the
+run when none comes (:mod:`quadfloat_ros.sim.plant_wait`).  The tick is
+:class:`~quadfloat_ros.sim.simulator.Simulator`'s, the samples
+:class:`~quadfloat_ros.nodes.plant_outputs.PlantOutputs`'.  Topics and parameters:
+``plant --help``.
 """
 
 from __future__ import annotations
@@ -77,7 +60,32 @@ BOUNDARY_READERS = {
 
 
 class PlantNode(WatchesQos, Node):
-    """Simulated plant: rigid-body model, IMU and LiDAR models, /clock."""
+    """Simulated plant: rigid-body model, IMU and LiDAR models, /clock.
+
+    Subscribes ``motors/thrust_cmd`` (sensor_msgs/JointState); publishes ``imu/raw``
+    (sensor_msgs/Imu), ``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range),
+    ``sim/ground_truth`` (nav_msgs/Odometry) and ``/clock``.  A Teensy bridge that owns the
+    same topics replaces it with nothing else changed.
+
+    Two modes (``plant.mode``):
+
+    - ``lockstep``: publish the samples of tick t, wait for the command stamped t, then
+      advance one control period.  The plant never advances without that command: while it
+      waits it logs what it waits for, and after ``plant.lockstep_timeout_s`` of wall time
+      the run fails (exit 1) instead of diverging (:mod:`quadfloat_ros.sim.plant_wait`).
+      Every edge of the graph is reliable and transient local in this mode
+      (``quadfloat_ros.ros.qos``), so same seed and configuration give bit-identical ground
+      truth run after run, under any load.
+    - ``realtime``: advance one control period per period of the wall clock, with a
+      zero-order hold of the latest command, as hardware would see it.
+
+    The plant is the clock, so it ignores ``use_sim_time`` for its own timers (they run on
+    the steady wall clock).  The samples of a tick (sensor models, fault injection, the
+    messages as CDR bytes) are :class:`~quadfloat_ros.nodes.plant_outputs.PlantOutputs`'s.
+    It stops with an error when another node keeps publishing ``/clock``: a second
+    simulation (or a bag played with its clock) on the same ROS domain
+    (:class:`~quadfloat_ros.sim.plant_wait.OtherClocks`).
+    """
 
     def __init__(self, **kwargs) -> None:
         super().__init__('plant', **kwargs)

@@ -2,28 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """``player``: publish a bag's messages with their original timing.
 
-Parameters: ``bag`` (the bag directory, required), ``rate`` (time factor, 1.0),
-``loop`` (start again at the end), ``topics`` (only these; default all), ``remap``
-(``['/from:=/to', ...]``), ``clock`` (publish ``/clock`` from the bag's time instead
-of replaying the recorded ``/clock``), ``delay_s`` (wall time between creating the
-publishers and the first message, so subscribers can match), ``start_offset_s`` (skip
-the first seconds of the bag).
-
-- Timing: message k is published at ``start + (t_k - t_0) / rate`` of the steady wall
-  clock, t being the bag's log (receive) time, from a thread of its own.  Published
-  bytes are the recorded CDR, untouched.
-- QoS per topic from the bag's offered QoS profiles: best effort only if every
-  recorded publisher was, transient local if any was (so a late subscriber still gets
-  the latched history, e.g. the setpoint sequence), depth the largest recorded (>= 10).
-- With ``clock``, ``/clock`` is published with the bag time before every message that
-  advances it, so nodes on ``use_sim_time`` follow the bag.
-- Bad input never ends in a traceback: a missing, corrupt or foreign bag, or a
-  ``topics`` entry the bag lacks, stops the node at start with one line naming it
-  (exit code 2); a damaged bag plays its intact part with a warning; a topic whose type
-  is not installed here, or whose definition differs from this distribution's, is
-  skipped with a warning naming the topic; damage found while playing stops playback
-  with an error (exit code 2).  The node exits 0 when the bag has been played
-  (never, with ``loop``).
+It publishes the recorded bytes at their recorded times (scaled by ``rate``), with QoS
+from the bag's offered profiles, and exits 0 once played.  Not a recorder
+(:mod:`quadfloat_ros.nodes.recorder`), nor a bag reader (:mod:`quadfloat_ros.bag`).
+Topics and parameters: ``player --help``.
 """
 
 from __future__ import annotations
@@ -81,7 +63,31 @@ def _absolute(topic: str) -> str:
 
 
 class PlayerNode(WatchesQos, Node):
-    """Publish a bag's topics with their recorded timing; see the module docstring."""
+    """Publish a bag's topics with their recorded timing.
+
+    Parameters: ``bag`` (the bag directory, required), ``rate`` (time factor, 1.0),
+    ``loop`` (start again at the end), ``topics`` (only these; default all), ``remap``
+    (``['/from:=/to', ...]``), ``clock`` (publish ``/clock`` from the bag's time instead
+    of replaying the recorded ``/clock``), ``delay_s`` (wall time between creating the
+    publishers and the first message, so subscribers can match), ``start_offset_s`` (skip
+    the first seconds of the bag).
+
+    - Timing: message k is published at ``start + (t_k - t_0) / rate`` of the steady wall
+      clock, t being the bag's log (receive) time, from a thread of its own.  Published
+      bytes are the recorded CDR, untouched.
+    - QoS per topic from the bag's offered QoS profiles: best effort only if every
+      recorded publisher was, transient local if any was (so a late subscriber still gets
+      the latched history, e.g. the setpoint sequence), depth the largest recorded (>= 10).
+    - With ``clock``, ``/clock`` is published with the bag time before every message that
+      advances it, so nodes on ``use_sim_time`` follow the bag.
+    - Bad input never ends in a traceback: a missing, corrupt or foreign bag, or a
+      ``topics`` entry the bag lacks, stops the node at start with one line naming it
+      (exit code 2); a damaged bag plays its intact part with a warning; a topic whose type
+      is not installed here, or whose definition differs from this distribution's, is
+      skipped with a warning naming the topic; damage found while playing stops playback
+      with an error (exit code 2).  The node exits 0 when the bag has been played
+      (never, with ``loop``).
+    """
 
     def __init__(self, node_name: str = 'player', **kwargs: Any) -> None:
         """Open the bag, choose topics and QoS, create the publishers, start playing.

@@ -2,50 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """``recorder``: the graph's topics into a crash-safe rosbag2 bag (MCAP or SQLite).
 
-Parameters: ``recorder --help`` (read from the declarations below).  By default every
-topic in the node's namespace and ``/clock`` is recorded, discovered at start and every
-``discovery_period_s``, into a new bag ``quadfloat_<date>_<time>``.
-
-How it records:
-
-- Each topic is subscribed with generic (``raw``) subscriptions
-  (:class:`~quadfloat_ros.nodes.recorder_subscriptions.RecorderSubscriptions`), so the
-  CDR bytes go to the bag untouched, with the reliability and durability of its
-  publishers (reliable only if every publisher is; transient local only if every
-  publisher is), and the publishers' offered QoS is stored in the bag's metadata.  The
-  topics of the Quad-float graph are subscribed at start with the graph's QoS
-  (``quadfloat_ros.ros.qos``) so that a run's first samples are not lost to discovery;
-  a publisher that turns out incompatible (e.g. a best-effort micro-ROS publisher) makes
-  the subscription be re-created with matching QoS.
-- The subscriptions belong to a private node (``<name>_io``) with an executor of its
-  own, spun by a thread of its own (:class:`~quadfloat_ros.ros.taker.RawTaker`), and
-  each batch of messages is written in arrival order.  This keeps the graph's executor
-  (and its lockstep loop) free of recording work, gives the middleware's per-publisher
-  sequence numbers (a gap is a dropped message, counted per topic) and keeps up with
-  ~10x the graph's rates.
-- The log time of a message is its receive time: the latest ``/clock`` received
-  before it when ``use_sim_time`` is set, else the middleware's receive time (wall);
-  it never goes backwards (until ``/clock`` does), except for a late sample of a
-  publisher's history, logged at its publication time among that publisher's messages
-  (:meth:`~quadfloat_ros.nodes.recording.Recording.stamp`).
-- :class:`~quadfloat_ros.bag.BagWriter` flushes every ``flush_period_s`` (0.5 s),
-  so a SIGKILL loses at most that much and ``quadfloat bag repair`` rebuilds the bag.
-  An output that cannot be created, or too little free space, stops the node at start
-  with a message naming the parameter (exit code 2).  A write error (disk full) while
-  recording is logged, the bag is closed properly and the node exits 1.
-- On SIGINT / SIGTERM (or ``max_duration_s``) the queues are drained, the bag is
-  closed and counts, drops and write rate are logged (and written to
-  ``summary_path``); exit code 0.
-- TF (``tf_source``, ``frame_prefix``; docs/bags.md): the bag also gets ``/tf_static``
-  (the sensor mounts, :func:`quadfloat_ros.model.frames.static_transforms`) once before
-  the first message, and ``/tf`` (``odom -> base_link``) per ``sim/ground_truth`` or,
-  without it, per ``lidar/pose`` with the ``imu/data`` attitude
-  (:class:`~quadfloat_ros.ros.tf.TfDeriver`, from the CDR bytes just recorded; the
-  bookkeeping is :class:`~quadfloat_ros.nodes.recording.Recording`).  An unrecorded
-  source gives no ``/tf`` (logged once); a TF topic listed in ``topics`` is recorded as
-  the graph publishes it, not derived.  The derived TF goes into the bag only: the
-  live ``/tf`` is the graph's own (the LiDAR driver broadcasts it), and a second
-  broadcaster of ``odom -> base_link`` would fight it.
+Every topic of its namespace and ``/clock`` by default, each as its CDR bytes, from a
+thread of its own; a SIGKILL loses at most ``flush_period_s``.  The bookkeeping is
+:class:`~quadfloat_ros.nodes.recording.Recording`'s, the bag
+:class:`~quadfloat_ros.bag.BagWriter`'s (docs/bags.md).  Topics and parameters:
+``recorder --help``.
 """
 
 from __future__ import annotations
@@ -132,7 +93,53 @@ class _Settings:
 
 
 class RecorderNode(Node):
-    """Record topics into a bag from a thread of its own; see the module docstring."""
+    """Record topics into a bag from a thread of its own.
+
+    Parameters: ``recorder --help`` (read from the declarations below).  By default every
+    topic in the node's namespace and ``/clock`` is recorded, discovered at start and every
+    ``discovery_period_s``, into a new bag ``quadfloat_<date>_<time>``.
+
+    How it records:
+
+    - Each topic is subscribed with generic (``raw``) subscriptions
+      (:class:`~quadfloat_ros.nodes.recorder_subscriptions.RecorderSubscriptions`), so the
+      CDR bytes go to the bag untouched, with the reliability and durability of its
+      publishers (reliable only if every publisher is; transient local only if every
+      publisher is), and the publishers' offered QoS is stored in the bag's metadata.  The
+      topics of the Quad-float graph are subscribed at start with the graph's QoS
+      (``quadfloat_ros.ros.qos``) so that a run's first samples are not lost to discovery;
+      a publisher that turns out incompatible (e.g. a best-effort micro-ROS publisher) makes
+      the subscription be re-created with matching QoS.
+    - The subscriptions belong to a private node (``<name>_io``) with an executor of its
+      own, spun by a thread of its own (:class:`~quadfloat_ros.ros.taker.RawTaker`), and
+      each batch of messages is written in arrival order.  This keeps the graph's executor
+      (and its lockstep loop) free of recording work, gives the middleware's per-publisher
+      sequence numbers (a gap is a dropped message, counted per topic) and keeps up with
+      ~10x the graph's rates.
+    - The log time of a message is its receive time: the latest ``/clock`` received
+      before it when ``use_sim_time`` is set, else the middleware's receive time (wall);
+      it never goes backwards (until ``/clock`` does), except for a late sample of a
+      publisher's history, logged at its publication time among that publisher's messages
+      (:meth:`~quadfloat_ros.nodes.recording.Recording.stamp`).
+    - :class:`~quadfloat_ros.bag.BagWriter` flushes every ``flush_period_s`` (0.5 s),
+      so a SIGKILL loses at most that much and ``quadfloat bag repair`` rebuilds the bag.
+      An output that cannot be created, or too little free space, stops the node at start
+      with a message naming the parameter (exit code 2).  A write error (disk full) while
+      recording is logged, the bag is closed properly and the node exits 1.
+    - On SIGINT / SIGTERM (or ``max_duration_s``) the queues are drained, the bag is
+      closed and counts, drops and write rate are logged (and written to
+      ``summary_path``); exit code 0.
+    - TF (``tf_source``, ``frame_prefix``; docs/bags.md): the bag also gets ``/tf_static``
+      (the sensor mounts, :func:`quadfloat_ros.model.frames.static_transforms`) once before
+      the first message, and ``/tf`` (``odom -> base_link``) per ``sim/ground_truth`` or,
+      without it, per ``lidar/pose`` with the ``imu/data`` attitude
+      (:class:`~quadfloat_ros.ros.tf.TfDeriver`, from the CDR bytes just recorded; the
+      bookkeeping is :class:`~quadfloat_ros.nodes.recording.Recording`).  An unrecorded
+      source gives no ``/tf`` (logged once); a TF topic listed in ``topics`` is recorded as
+      the graph publishes it, not derived.  The derived TF goes into the bag only: the
+      live ``/tf`` is the graph's own (the LiDAR driver broadcasts it), and a second
+      broadcaster of ``odom -> base_link`` would fight it.
+    """
 
     def __init__(self, node_name: str = 'recorder', **kwargs: Any) -> None:
         """Declare and check the parameters, open the bag, start recording.

@@ -2,15 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """``scenario``: the reference of a run, then the signal that the run is over.
 
-Closed-loop scenarios (``y-step``, ``psi-staircase``, ``hold``, a waypoint file) publish
-their whole setpoint sequence at start on ``setpoint`` (geometry_msgs/PoseStamped,
-odom, each stamped with the sim time from which it holds; transient local, so a late
-controller still gets it).  Open-loop scenarios (``roll-impulse``, ``pitch-impulse``,
-``yaw-impulse``: the paper's model validation) answer every ``imu/data`` sample with
-the scheduled ``cmd_wrench`` instead of a controller.  The node exits 0 when ``/clock``
-reaches the scenario's duration.  With ``wall_clock`` (the real vehicle: ``quadfloat sim
---bridge`` sets it, and ``use_sim_time`` false) the scenario's times count from the
-node's start on its clock, and a timer ends the run: there is no ``/clock``.
+A closed-loop scenario publishes its setpoints at start; an open-loop one answers each
+``imu/data`` sample with its wrench.  The scenarios are :mod:`quadfloat_ros.sim.scenario`'s.
+Topics and parameters: ``scenario --help``.
 """
 
 from __future__ import annotations
@@ -42,7 +36,18 @@ RAMP_SAMPLE_S = 0.05
 
 
 class ScenarioNode(WatchesQos, Node):
-    """Publishes a run's reference and ends the run."""
+    """Publishes a run's reference and ends the run.
+
+    Closed-loop scenarios (``y-step``, ``psi-staircase``, ``hold``, a waypoint file) publish
+    their whole setpoint sequence at start on ``setpoint`` (geometry_msgs/PoseStamped,
+    odom, each stamped with the sim time from which it holds; transient local, so a late
+    controller still gets it).  Open-loop scenarios (``roll-impulse``, ``pitch-impulse``,
+    ``yaw-impulse``: the paper's model validation) answer every ``imu/data`` sample with
+    the scheduled ``cmd_wrench`` instead of a controller.  The node exits 0 when ``/clock``
+    reaches the scenario's duration.  With ``wall_clock`` (the real vehicle: ``quadfloat sim
+    --bridge`` sets it, and ``use_sim_time`` false) the scenario's times count from the
+    node's start on its clock, and a timer ends the run: there is no ``/clock``.
+    """
 
     def __init__(self, **kwargs) -> None:
         super().__init__('scenario', **kwargs)

@@ -2,38 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """``teensy_bridge``: the real vehicle's Teensy 3.6 in place of the simulated plant.
 
-A managed (lifecycle) node, as ROS drivers are: built, it holds no port; **configure**
-opens ``teensy.port`` and waits for the handshake (the Teensy's HELLO within
-``teensy.handshake_timeout_s``; a missing device, a port that cannot be opened, no
-HELLO or another protocol version: FAILURE, the reason logged); **activate** starts
-publishing and forwarding commands; **deactivate** sends zero thrust disarmed and
-stops both; **cleanup** and **shutdown** close the port (shutdown from active stops the
-motors first); an error closes it too.  ``quadfloat sim --bridge`` and the launch file
-drive configure then activate; ``autostart`` does it in the node itself (a node run
-alone: the pip stack has no ``ros2 lifecycle``).
-
-Active, it owns exactly the plant's boundary topics: publishes ``imu/raw``
-(sensor_msgs/Imu), ``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range),
-same frames, QoS and units as ``plant`` (the IMU's covariances are the real BNO055's,
-from its data sheet and its calibration status: :mod:`quadfloat_ros.bridge.bno055`),
-each stamped with its sample time (the Teensy's ``micros()`` mapped by the link's
-clock estimate, not the arrival time), and ``imu/calibration`` (std_msgs/UInt8, latched:
-the BNO055's CALIB_STAT byte, at each change); subscribes ``motors/thrust_cmd``
-(sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame with the mixer's
-arming request (``motors/armed``, std_msgs/Bool, latched; activation never arms: a
-request already true when it activates is forwarded only after it went false and true
-again).  No ``/clock`` (real time:
-the nodes of the graph run on the wall clock) and no ground truth.  ``boundary/ready``
-(std_msgs/Bool, latched) is true while the node is active and the link is up.
-
-The serial port (pyserial; ``teensy.port``, ``teensy.baud``) is read by a thread of its
-own, which publishes as soon as a frame is complete; the protocol and every link rule
-are the pure :class:`quadfloat_ros.bridge.link.Link` (docs/teensy_protocol.md).  A port
-that disappears (unplugged) once configured is retried every
-``teensy.reconnect_period_s``; while the link is not up nothing is published and no
-command is sent.  Link statistics (frames, errors by kind, resyncs, lost frames,
-restarts, clock offset and drift, transport lag) and the lifecycle state are the node's
-``/diagnostics`` values, in every state.
+A managed (lifecycle) node that, active, owns exactly the plant's boundary topics, read
+from the serial link and stamped with the Teensy's sample time, and forwards
+``motors/thrust_cmd``.  The protocol and every link rule are the pure
+:class:`quadfloat_ros.bridge.link.Link` (docs/teensy_protocol.md).  Topics and
+parameters: ``teensy_bridge --help``.
 """
 
 from __future__ import annotations
@@ -101,7 +74,41 @@ FAILURE = TransitionCallbackReturn.FAILURE
 
 
 class TeensyBridgeNode(WatchesQos, LifecycleNode):
-    """The serial link to the Teensy, a managed node: boundary topics out, thrust in."""
+    """The serial link to the Teensy, a managed node: boundary topics out, thrust in.
+
+    A managed (lifecycle) node, as ROS drivers are: built, it holds no port; **configure**
+    opens ``teensy.port`` and waits for the handshake (the Teensy's HELLO within
+    ``teensy.handshake_timeout_s``; a missing device, a port that cannot be opened, no
+    HELLO or another protocol version: FAILURE, the reason logged); **activate** starts
+    publishing and forwarding commands; **deactivate** sends zero thrust disarmed and
+    stops both; **cleanup** and **shutdown** close the port (shutdown from active stops the
+    motors first); an error closes it too.  ``quadfloat sim --bridge`` and the launch file
+    drive configure then activate; ``autostart`` does it in the node itself (a node run
+    alone: the pip stack has no ``ros2 lifecycle``).
+
+    Active, it owns exactly the plant's boundary topics: publishes ``imu/raw``
+    (sensor_msgs/Imu), ``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range),
+    same frames, QoS and units as ``plant`` (the IMU's covariances are the real BNO055's,
+    from its data sheet and its calibration status: :mod:`quadfloat_ros.bridge.bno055`),
+    each stamped with its sample time (the Teensy's ``micros()`` mapped by the link's
+    clock estimate, not the arrival time), and ``imu/calibration`` (std_msgs/UInt8, latched:
+    the BNO055's CALIB_STAT byte, at each change); subscribes ``motors/thrust_cmd``
+    (sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame with the mixer's
+    arming request (``motors/armed``, std_msgs/Bool, latched; activation never arms: a
+    request already true when it activates is forwarded only after it went false and true
+    again).  No ``/clock`` (real time:
+    the nodes of the graph run on the wall clock) and no ground truth.  ``boundary/ready``
+    (std_msgs/Bool, latched) is true while the node is active and the link is up.
+
+    The serial port (pyserial; ``teensy.port``, ``teensy.baud``) is read by a thread of its
+    own, which publishes as soon as a frame is complete; the protocol and every link rule
+    are the pure :class:`quadfloat_ros.bridge.link.Link` (docs/teensy_protocol.md).  A port
+    that disappears (unplugged) once configured is retried every
+    ``teensy.reconnect_period_s``; while the link is not up nothing is published and no
+    command is sent.  Link statistics (frames, errors by kind, resyncs, lost frames,
+    restarts, clock offset and drift, transport lag) and the lifecycle state are the node's
+    ``/diagnostics`` values, in every state.
+    """
 
     def __init__(self, **kwargs) -> None:
         super().__init__('teensy_bridge', **kwargs)

@@ -2,32 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """``view``: the graph live in Foxglove (every topic, a 3D scene, the TF tree).
 
-A foxglove-sdk WebSocket server (:class:`~quadfloat_ros.view.channels.ViewServer`,
-``view.host``:``view.port``) that the Foxglove app opens as ``ws://HOST:PORT``:
-
-- every topic of the node's namespace and ``/clock`` (the graph's topics at start, the
-  others as discovery finds them, every ``_DISCOVERY_S``), forwarded as their CDR bytes
-  (generic ``raw`` subscriptions: nothing is deserialised to forward it), logged at the
-  latest ``/clock`` (sim time; wall time before the first), which is also broadcast as
-  the server's time; at most ``view.max_rate_hz`` messages a second (wall clock) of
-  each topic (a lockstep graph runs several times faster than real time; a recorder has
-  them all), and every setpoint;
-- ``view/transforms`` (``foxglove.FrameTransforms``): ``odom -> base_link`` from each
-  forwarded ``sim/ground_truth`` message, with its stamp, and the static sensor mounts at
-  ``view.scene_rate_hz`` (Foxglove channels keep no latched message);
-- ``view/scene`` (``foxglove.SceneUpdate``) at ``view.scene_rate_hz`` of wall time: the
-  entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
-  commands, ranges and the setpoint of the current sim time.
-
-It must not slow the graph, so it reads only what somebody looks at: every topic is
-advertised at once, but subscribed only while a client subscribes its channel (the
-scene's inputs, ground truth, motor commands and ranges, while the scene or the
-transforms are; ``/clock`` and the setpoints always), matched every ``_RECONCILE_S``.
-It reads like a light observer: best effort and volatile (compatible with every
-publisher, never asking for resends), keep last 10; only the setpoints (the scenario
-publishes the whole schedule at start) and ``supervisor/state`` (latched) are read
-reliable and transient local, as their publishers offer them.  Nothing is decoded or
-built while no client is connected.  Cost measured in ``bench/bench_view.py``.
+A foxglove-sdk WebSocket server (``ws://view.host:view.port``) forwarding every topic of
+the namespace as its CDR bytes, with a 3D scene and the TF tree, reading only what a
+client looks at.  The scene is :mod:`quadfloat_ros.view.scene`'s.  Topics and
+parameters: ``view --help``.
 """
 
 from __future__ import annotations
@@ -84,7 +62,35 @@ _NS = 1_000_000_000
 
 
 class ViewNode(Node):
-    """Serves the graph to Foxglove; see the module docstring."""
+    """Serves the graph to Foxglove.
+
+    A foxglove-sdk WebSocket server (:class:`~quadfloat_ros.view.channels.ViewServer`,
+    ``view.host``:``view.port``) that the Foxglove app opens as ``ws://HOST:PORT``:
+
+    - every topic of the node's namespace and ``/clock`` (the graph's topics at start, the
+      others as discovery finds them, every ``_DISCOVERY_S``), forwarded as their CDR bytes
+      (generic ``raw`` subscriptions: nothing is deserialised to forward it), logged at the
+      latest ``/clock`` (sim time; wall time before the first), which is also broadcast as
+      the server's time; at most ``view.max_rate_hz`` messages a second (wall clock) of
+      each topic (a lockstep graph runs several times faster than real time; a recorder has
+      them all), and every setpoint;
+    - ``view/transforms`` (``foxglove.FrameTransforms``): ``odom -> base_link`` from each
+      forwarded ``sim/ground_truth`` message, with its stamp, and the static sensor mounts at
+      ``view.scene_rate_hz`` (Foxglove channels keep no latched message);
+    - ``view/scene`` (``foxglove.SceneUpdate``) at ``view.scene_rate_hz`` of wall time: the
+      entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
+      commands, ranges and the setpoint of the current sim time.
+
+    It must not slow the graph, so it reads only what somebody looks at: every topic is
+    advertised at once, but subscribed only while a client subscribes its channel (the
+    scene's inputs, ground truth, motor commands and ranges, while the scene or the
+    transforms are; ``/clock`` and the setpoints always), matched every ``_RECONCILE_S``.
+    It reads like a light observer: best effort and volatile (compatible with every
+    publisher, never asking for resends), keep last 10; only the setpoints (the scenario
+    publishes the whole schedule at start) and ``supervisor/state`` (latched) are read
+    reliable and transient local, as their publishers offer them.  Nothing is decoded or
+    built while no client is connected.  Cost measured in ``bench/bench_view.py``.
+    """
 
     def __init__(self, node_name: str = 'view', **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
