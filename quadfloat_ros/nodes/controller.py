@@ -160,9 +160,7 @@ class ControllerNode(WatchesQos, Node):
                 self._answer(t, q)
 
     def _on_sync_watchdog(self) -> None:
-        assert self._gate is not None
-        line = self._gate.waiting_line(time.monotonic())
-        if line is not None:
+        if self._gate and (line := self._gate.waiting_line(time.monotonic())):
             self.get_logger().warning(line, throttle_duration_sec=1.0)
 
     def _on_achieved(self, data: bytes) -> None:

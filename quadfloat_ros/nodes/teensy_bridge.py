@@ -369,14 +369,7 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         if self._reader is not None:
             self._reader.join(READER_JOIN_S)
             self._reader = None
-        with self._lock:
-            port, self._port = self._port, None
-            self._link.close(time.time_ns())
-        if port is not None:
-            try:
-                port.close()
-            except (serial.SerialException, OSError):
-                pass
+        self._close_port()
         self._link.pop_events()  # 'port closed: link lost' is not news here
         self._handshake.clear()
 
@@ -420,15 +413,21 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         return None
 
     def _close(self, why: str) -> None:
+        if self._close_port():
+            self.get_logger().error(f'teensy.port {self._t.port}: {why}')
+
+    def _close_port(self) -> bool:
+        """Close the link and the port; return whether a port was open."""
         with self._lock:
             port, self._port = self._port, None
             self._link.close(time.time_ns())
-        if port is not None:
-            try:
-                port.close()
-            except (serial.SerialException, OSError):
-                pass
-            self.get_logger().error(f'teensy.port {self._t.port}: {why}')
+        if port is None:
+            return False
+        try:
+            port.close()
+        except (serial.SerialException, OSError):
+            pass
+        return True
 
     def _write_locked(self, data: bytes) -> None:
         """Write to the port (the lock is held); an error closes it (handled by the reader)."""
