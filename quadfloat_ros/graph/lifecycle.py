@@ -2,15 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Bring the graph's managed (lifecycle) nodes up: ``quadfloat sim``'s lifecycle manager.
 
-For each node with startup transitions (:data:`~quadfloat_ros.graph.description.
-LIFECYCLE_STARTUP`: the Teensy bridge's configure, then activate), call its
-``lifecycle_msgs/srv/ChangeState`` service (``<namespace>/<node>/change_state``, which
-rclpy's LifecycleNode offers) with each transition in turn, once the service is there.
-A transition that fails (the node logged why: a missing device, another protocol
-version) or a node that dies or never offers the service stops the bring-up, and
-``quadfloat sim`` stops the graph.  What nav2's lifecycle_manager does with
-``autostart``; ours because the pip stack has neither nav2 nor ``ros2 lifecycle``.  The
-launch file does the same with launch_ros' ChangeState events.
+Each managed node's startup transitions go through its ``change_state`` service;
+one that fails stops the bring-up.  Not the nodes' own transitions
+(:mod:`quadfloat_ros.nodes.teensy_bridge`).
 """
 
 from __future__ import annotations
@@ -43,6 +37,16 @@ def drive_transitions(
     transition_timeout_s: float = TRANSITION_TIMEOUT_S,
 ) -> bool:
     """Drive every node's :attr:`NodeLaunch.transitions` through its service.
+
+    For each node with startup transitions (:data:`~quadfloat_ros.graph.description.
+    LIFECYCLE_STARTUP`: the Teensy bridge's configure, then activate), call its
+    ``lifecycle_msgs/srv/ChangeState`` service (``<namespace>/<node>/change_state``, which
+    rclpy's LifecycleNode offers) with each transition in turn, once the service is there.
+    A transition that fails (the node logged why: a missing device, another protocol
+    version) or a node that dies or never offers the service stops the bring-up, and
+    ``quadfloat sim`` stops the graph.  What nav2's lifecycle_manager does with
+    ``autostart``; ours because the pip stack has neither nav2 nor ``ros2 lifecycle``.  The
+    launch file does the same with launch_ros' ChangeState events.
 
     :param nodes: the managed nodes (those with transitions; others are skipped).
     :param namespace: the graph's namespace (``''``: none).

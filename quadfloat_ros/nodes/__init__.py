@@ -2,6 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """ROS 2 nodes: thin shells that convert messages, call the core, publish.
 
+Beside them, what only they use: their ``--help`` (``interface``, ``node_help``), the
+plant's messages as bytes (``plant_outputs``), the recorder's subscriptions and
+bookkeeping (``recorder_subscriptions``, ``recording``), the one ``main()`` (``runner``).
+
 ``NODES`` maps each executable name (``ros2 run quadfloat_ros NAME``) to its module and
 node class; setup.py lists the same names (a test checks they agree).
 """

@@ -2,21 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """What a node offers, read from its code: topics, message types, parameters.
 
-The ``--help`` of every node executable prints it (:mod:`quadfloat_ros.nodes.node_help`).
-Nothing is copied by hand, so the help cannot drift from the node:
-
-* topics and message types come from the ``create_publisher`` (or
-  ``create_lifecycle_publisher``) / ``create_subscription`` calls in the node class's
-  source, their arguments evaluated against the module's own names (``Imu``,
-  ``CLOCK_TOPIC``); a topic chosen at run time (the player's, the recorder's) is said to
-  be so;
-* parameters come from the node's ``declare_config`` sections, described by the schema
-  of :mod:`quadfloat_ros.params.schema` (unit, default, range, meaning, run-time), and from
-  its own ``declare_parameter`` calls with their ``ParameterDescriptor`` description
-  (also through a helper method of the class that declares the parameter it is given).
-
-The source is read, never run: building a node would start DDS, and the recorder would
-create a bag.
+Read, never run, so that ``--help`` cannot drift from the node
+(:mod:`quadfloat_ros.nodes.node_help` prints it).  Not the parameters' schema
+(:mod:`quadfloat_ros.params.schema`).
 """
 
 from __future__ import annotations
@@ -330,6 +318,22 @@ def _schema_parameters(sections: Sequence[str]) -> list[NodeParameter]:
 
 def describe_node(name: str, node_class: type, summary: str = '') -> NodeInterface:
     """Read a node class's topics and parameters from its source.
+
+    The ``--help`` of every node executable prints it (:mod:`quadfloat_ros.nodes.node_help`).
+    Nothing is copied by hand, so the help cannot drift from the node:
+
+    * topics and message types come from the ``create_publisher`` (or
+      ``create_lifecycle_publisher``) / ``create_subscription`` calls in the node class's
+      source, their arguments evaluated against the module's own names (``Imu``,
+      ``CLOCK_TOPIC``); a topic chosen at run time (the player's, the recorder's) is said to
+      be so;
+    * parameters come from the node's ``declare_config`` sections, described by the schema
+      of :mod:`quadfloat_ros.params.schema` (unit, default, range, meaning, run-time), and from
+      its own ``declare_parameter`` calls with their ``ParameterDescriptor`` description
+      (also through a helper method of the class that declares the parameter it is given).
+
+    The source is read, never run: building a node would start DDS, and the recorder would
+    create a bag.
 
     :param name: the executable name.
     :param node_class: the ``rclpy`` node class the executable builds.

@@ -2,22 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """``lidar_driver``: two VL53L0X ranges + attitude -> planar position ``lidar/pose``.
 
-Subscribes ``lidar/front/range``, ``lidar/left/range`` (sensor_msgs/Range) and
-``imu/data`` (sensor_msgs/Imu, base_link); publishes ``lidar/pose``
-(geometry_msgs/PoseWithCovarianceStamped in odom: x, y from the ranges, orientation
-from the IMU, stamp of the ranges) and, as the graph's position estimator, the live TF:
-``odom -> base_link`` of every pose on ``/tf`` and the sensor mounts on ``/tf_static``
-(``quadfloat_ros.model.frames``, every frame id with ``frames.prefix``).
-
-Unlike the paper's prototype, whose readings were offset by yaw and never corrected for
-tilt, each range is a ray from the sensor's real position along its real axis (full
-roll, pitch and yaw from the IMU) to the known wall geometry, and the position is the
-one where both rays hit the wall at the measured distances
-(``quadfloat_ros.control.estimation``).  The front and left ranges are paired by equal
-stamp from bounded buffers, and a pair is matched with the IMU sample of the greatest
-stamp not after it, chosen once an IMU sample at or after that stamp has arrived
-(``quadfloat_ros.control.lidar_pairing``): any arrival order, a transient-local history
-delivered topic by topic included, gives every pose.
+The pose is where both measured rays, from the sensors' real mounts tilted by the IMU's
+attitude, hit the known wall (:mod:`quadfloat_ros.control.estimation`); it is also the
+graph's live TF.  Topics and parameters: ``lidar_driver --help``.
 """
 
 from __future__ import annotations
@@ -45,7 +32,25 @@ from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, encode_tf_message
 
 
 class LidarDriverNode(WatchesQos, Node):
-    """Tilt- and yaw-compensated planar position from two ToF rangers."""
+    """Tilt- and yaw-compensated planar position from two ToF rangers.
+
+    Subscribes ``lidar/front/range``, ``lidar/left/range`` (sensor_msgs/Range) and
+    ``imu/data`` (sensor_msgs/Imu, base_link); publishes ``lidar/pose``
+    (geometry_msgs/PoseWithCovarianceStamped in odom: x, y from the ranges, orientation
+    from the IMU, stamp of the ranges) and, as the graph's position estimator, the live TF:
+    ``odom -> base_link`` of every pose on ``/tf`` and the sensor mounts on ``/tf_static``
+    (``quadfloat_ros.model.frames``, every frame id with ``frames.prefix``).
+
+    Unlike the paper's prototype, whose readings were offset by yaw and never corrected for
+    tilt, each range is a ray from the sensor's real position along its real axis (full
+    roll, pitch and yaw from the IMU) to the known wall geometry, and the position is the
+    one where both rays hit the wall at the measured distances
+    (``quadfloat_ros.control.estimation``).  The front and left ranges are paired by equal
+    stamp from bounded buffers, and a pair is matched with the IMU sample of the greatest
+    stamp not after it, chosen once an IMU sample at or after that stamp has arrived
+    (``quadfloat_ros.control.lidar_pairing``): any arrival order, a transient-local history
+    delivered topic by topic included, gives every pose.
+    """
 
     def __init__(self, **kwargs) -> None:
         super().__init__('lidar_driver', **kwargs)

@@ -2,23 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The recorder's raw subscriptions: one per recorded topic, with its publishers' QoS.
 
-:class:`RecorderSubscriptions` keeps the table of what the recorder node
-(:mod:`quadfloat_ros.nodes.recorder`) subscribes, on its private node
-(:class:`~quadfloat_ros.ros.taker.RawTaker`).  Discovery (rclpy's graph API:
-``get_topic_names_and_types``, ``get_publishers_info_by_topic``) finds new topics and
-re-creates a subscription whose QoS does not match its publishers
-(:func:`~quadfloat_ros.ros.qos.adapted_qos`); a topic is added to the bag with its
-publishers' offered QoS once it has one; a topic that cannot be recorded (several types,
-a type that changed, a type the bag does not know) is skipped with one warning.  The
-subscriptions themselves are created by the node's ``create`` (so that its ``--help``
-reads them from its code).
-
-Held topics (:meth:`RecorderSubscriptions.hold`) are subscribed only once every node the
-recorder waits for is up and each of its publishers on a recorded topic is matched
-(:meth:`RecorderSubscriptions.release_when_matched`): the plant of a recorded graph sends
-its first sample only once the recorder reads its ground truth, so the recording then
-starts with every node's first message (a match completing late, on a loaded machine,
-would otherwise lose what the publishers' history no longer holds).
+Found and kept up by discovery, on the recorder's private node; the held topics wait
+until their publishers are matched.  Not the bookkeeping of what is written
+(:mod:`quadfloat_ros.nodes.recording`).
 """
 
 from __future__ import annotations
@@ -58,7 +44,25 @@ class Subscribed:
 
 
 class RecorderSubscriptions:
-    """What the recorder subscribes, found and kept up by discovery; see the module docstring.
+    """What the recorder subscribes, found and kept up by discovery.
+
+    :class:`RecorderSubscriptions` keeps the table of what the recorder node
+    (:mod:`quadfloat_ros.nodes.recorder`) subscribes, on its private node
+    (:class:`~quadfloat_ros.ros.taker.RawTaker`).  Discovery (rclpy's graph API:
+    ``get_topic_names_and_types``, ``get_publishers_info_by_topic``) finds new topics and
+    re-creates a subscription whose QoS does not match its publishers
+    (:func:`~quadfloat_ros.ros.qos.adapted_qos`); a topic is added to the bag with its
+    publishers' offered QoS once it has one; a topic that cannot be recorded (several types,
+    a type that changed, a type the bag does not know) is skipped with one warning.  The
+    subscriptions themselves are created by the node's ``create`` (so that its ``--help``
+    reads them from its code).
+
+    Held topics (:meth:`RecorderSubscriptions.hold`) are subscribed only once every node the
+    recorder waits for is up and each of its publishers on a recorded topic is matched
+    (:meth:`RecorderSubscriptions.release_when_matched`): the plant of a recorded graph sends
+    its first sample only once the recorder reads its ground truth, so the recording then
+    starts with every node's first message (a match completing late, on a loaded machine,
+    would otherwise lose what the publishers' history no longer holds).
 
     :param taker: the private node and its executor.
     :param writer: the open bag (topics are added to it).

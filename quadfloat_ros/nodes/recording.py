@@ -2,17 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The recorder's bookkeeping, without ROS: what goes into the bag, and the report.
 
-:class:`TopicSelection` says which topics are recorded; :func:`tf_mounts` and
-:func:`check_storage` check the recorder's TF and storage parameters.
-:class:`Recording` takes every message the recorder node receives (CDR bytes with the
-middleware's message info), gives it its log time (the latest ``/clock`` received with
-``use_sim_time``, else the receive time), counts it and the gaps in each publisher's
-sequence numbers (a gap is a dropped message), writes ``/tf_static`` before the first
-message and a derived ``/tf`` after each pose source (:class:`~quadfloat_ros.ros.tf.TfDeriver`),
-and builds the end-of-recording report.  The storage is :class:`~quadfloat_ros.bag.BagWriter`.
-The ROS side (parameters, the io thread, live ``/tf``) is
-:mod:`quadfloat_ros.nodes.recorder`, its subscriptions and their discovery
-:mod:`quadfloat_ros.nodes.recorder_subscriptions`.  No rclpy import.
+:class:`Recording` gives each message its log time, counts it and its publisher's gaps,
+and adds the derived TF; :class:`TopicSelection` says what is recorded.  Not the node
+(:mod:`quadfloat_ros.nodes.recorder`) nor its subscriptions.  No rclpy import.
 """
 
 from __future__ import annotations
