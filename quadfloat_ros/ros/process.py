@@ -262,16 +262,18 @@ def run_nodes(
     with SignalStop() as stop:
         rclpy.init(args=list(init_args), signal_handler_options=SignalHandlerOptions.NO)
         try:
-            executor = make_executor(executor_kind)
             for name, build in factories:
                 try:
                     built.append(build())
                 except ConfigError as exc:
                     log(f'{name}: bad parameter: {exc}')
                     return EXIT_BAD_PARAMETER
-                executor.add_node(built[-1])
-            # One raw /clock subscription for the process (quadfloat_ros.ros.sim_clock).
+            # One raw /clock subscription for the process (quadfloat_ros.ros.sim_clock),
+            # made before the executor sees the nodes: it never meets the ones it replaces.
             share_sim_clock(built)
+            executor = make_executor(executor_kind)
+            for node in built:
+                executor.add_node(node)
             if bring_up is not None and not bring_up(built):
                 return EXIT_FAILED
             finishers = [getattr(n, done_attr, None) for n in built]
