@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import collections
 import math
+from typing import Any
 
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.node import Node
@@ -82,6 +83,10 @@ class LidarDriverNode(WatchesQos, Node):
         self._pub_tf_static.publish(
             encode_tf_message(static_transforms(cfg['imu'], self._lidar, self._prefix), 0)
         )
+        self._create_diagnostics(cfg)
+        self._create_inputs(lockstep)
+
+    def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
         self._diag = NodeDiagnostics(
             self,
             cfg['diagnostics'],
@@ -98,6 +103,8 @@ class LidarDriverNode(WatchesQos, Node):
         health.add_output('lidar/pose', lidar_hz)
         health.add_fault('estimates_invalid')
         self._health = health
+
+    def _create_inputs(self, lockstep: bool) -> None:
         # Ranges are subscribed first: when a range and an IMU sample are ready together
         # the executor takes the range first.  Raw: inputs are read from their bytes.
         sub_qos = qos.sensor_sub(lockstep)
