@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """run_nodes (ros/process.py), the one way a process runs its nodes: exit codes, tear-down."""
 
+import pytest
 from rclpy.node import Node
 from rclpy.task import Future
 
@@ -44,7 +45,8 @@ def _run(factories, **kwargs):
     return code, lines
 
 
-def test_the_finishing_nodes_result_is_the_exit_code_and_every_node_is_closed():
+@pytest.mark.parametrize('add_as_built', [False, True])
+def test_the_finishing_nodes_result_is_the_exit_code_and_every_node_is_closed(add_as_built):
     built: list[Node] = []
 
     def keep(node: Node) -> Node:
@@ -52,7 +54,8 @@ def test_the_finishing_nodes_result_is_the_exit_code_and_every_node_is_closed():
         return node
 
     code, lines = _run(
-        [('plain', lambda: keep(Plain('plain'))), ('done', lambda: keep(Finishing('done', 7)))]
+        [('plain', lambda: keep(Plain('plain'))), ('done', lambda: keep(Finishing('done', 7)))],
+        add_as_built=add_as_built,
     )
     assert code == 7 and lines == []
     assert [n.closed for n in built] == [True, True]

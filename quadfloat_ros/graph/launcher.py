@@ -335,4 +335,5 @@ def run_graph_in_process(
         log=log,
         bring_up=bring_up,
         timeout_s=timeout_s,
+        add_as_built=True,
     )

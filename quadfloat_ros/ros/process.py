@@ -230,6 +230,7 @@ def run_nodes(
     done_attr: str = 'finished',
     signal_exit_code: int | None = None,
     executor_kind: str | None = None,
+    add_as_built: bool = False,
 ) -> int:
     """Build nodes, spin them on one executor until one is finished, tear down; the exit code.
 
@@ -245,6 +246,11 @@ def run_nodes(
         exit code; the first node that has one ends the run (without one: a signal).
     :param signal_exit_code: exit code after SIGINT / SIGTERM (default 128 + signal).
     :param executor_kind: see :func:`make_executor`.
+    :param add_as_built: give the executor each node as it is built, before the shared
+        ``/clock`` subscription replaces theirs; else the nodes once it has.  Each is the
+        order its caller had; measured against that revision (bench/bench_graph.py, A/B
+        on a loaded VM), the other order cost the lockstep graph: in one process True
+        1.13x, False 0.90-0.96x; a process per node False 1.00x, True 0.81x.
     :return: the finishing future's result; 1 on an error, the timeout, a failed bring
         up, or a node that reports an ``error`` after closing; 2 on a bad parameter.
     """
@@ -262,18 +268,21 @@ def run_nodes(
     with SignalStop() as stop:
         rclpy.init(args=list(init_args), signal_handler_options=SignalHandlerOptions.NO)
         try:
+            executor = make_executor(executor_kind) if add_as_built else None
             for name, build in factories:
                 try:
                     built.append(build())
                 except ConfigError as exc:
                     log(f'{name}: bad parameter: {exc}')
                     return EXIT_BAD_PARAMETER
-            # One raw /clock subscription for the process (quadfloat_ros.ros.sim_clock),
-            # made before the executor sees the nodes: it never meets the ones it replaces.
+                if executor is not None:
+                    executor.add_node(built[-1])
+            # One raw /clock subscription for the process (quadfloat_ros.ros.sim_clock).
             share_sim_clock(built)
-            executor = make_executor(executor_kind)
-            for node in built:
-                executor.add_node(node)
+            if executor is None:
+                executor = make_executor(executor_kind)
+                for node in built:
+                    executor.add_node(node)
             if bring_up is not None and not bring_up(built):
                 return EXIT_FAILED
             finishers = [getattr(n, done_attr, None) for n in built]
