@@ -14,7 +14,7 @@ import threading
 import time
 from typing import Any, TextIO
 
-# rclpy: the thread that listens imports it, so that --help does not.
+# rclpy: imported when a progress line starts, so that --help does not.
 
 __all__ = [
     'TTY_PERIOD_S',
@@ -133,15 +133,18 @@ def watch_clock(
     holds the graph back.
     """
 
+    # Imported here, in the caller's thread, before the thread starts: two threads that
+    # import rclpy at once by different submodules (this one and a graph in this
+    # process) can deadlock in Python's import system.
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
+    from rosgraph_msgs.msg import Clock
+
+    from quadfloat_ros.ros.cdr import CdrError, read_clock
+
     def run() -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rclpy.signals import SignalHandlerOptions
-        from rosgraph_msgs.msg import Clock
-
-        from quadfloat_ros.ros.cdr import CdrError, read_clock
-
         context = rclpy.Context()
         kwargs: dict[str, Any] = {} if domain_id is None else {'domain_id': domain_id}
         # No signal handlers of rclpy's: Ctrl-C stays the graph supervisor's.

@@ -2,28 +2,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """``lidar_driver``: two VL53L0X ranges + attitude -> planar position ``lidar/pose``.
 
-Subscribes ``lidar/front/range``, ``lidar/left/range`` (sensor_msgs/Range) and
-``imu/data`` (sensor_msgs/Imu, base_link); publishes ``lidar/pose``
-(geometry_msgs/PoseWithCovarianceStamped in odom: x, y from the ranges, orientation
-from the IMU, stamp of the ranges) and, as the graph's position estimator, the live TF:
-``odom -> base_link`` of every pose on ``/tf`` and the sensor mounts on ``/tf_static``
-(``quadfloat_ros.model.frames``, every frame id with ``frames.prefix``).
-
-Unlike the paper's prototype, whose readings were offset by yaw and never corrected for
-tilt, each range is a ray from the sensor's real position along its real axis (full
-roll, pitch and yaw from the IMU) to the known wall geometry, and the position is the
-one where both rays hit the wall at the measured distances
-(``quadfloat_ros.control.estimation``).  The front and left ranges are paired by equal
-stamp from bounded buffers, and a pair is matched with the IMU sample of the greatest
-stamp not after it, chosen once an IMU sample at or after that stamp has arrived
-(``quadfloat_ros.control.lidar_pairing``): any arrival order, a transient-local history
-delivered topic by topic included, gives every pose.
+The pose is where both measured rays, from the sensors' real mounts tilted by the IMU's
+attitude, hit the known wall (:mod:`quadfloat_ros.control.estimation`); it is also the
+graph's live TF.  Topics and parameters: ``lidar_driver --help``.
 """
 
 from __future__ import annotations
 
 import collections
 import math
+from typing import Any
 
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.node import Node
@@ -45,7 +33,25 @@ from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, encode_tf_message
 
 
 class LidarDriverNode(WatchesQos, Node):
-    """Tilt- and yaw-compensated planar position from two ToF rangers."""
+    """Tilt- and yaw-compensated planar position from two ToF rangers.
+
+    Subscribes ``lidar/front/range``, ``lidar/left/range`` (sensor_msgs/Range) and
+    ``imu/data`` (sensor_msgs/Imu, base_link); publishes ``lidar/pose``
+    (geometry_msgs/PoseWithCovarianceStamped in odom: x, y from the ranges, orientation
+    from the IMU, stamp of the ranges) and, as the graph's position estimator, the live TF:
+    ``odom -> base_link`` of every pose on ``/tf`` and the sensor mounts on ``/tf_static``
+    (``quadfloat_ros.model.frames``, every frame id with ``frames.prefix``).
+
+    Unlike the paper's prototype, whose readings were offset by yaw and never corrected for
+    tilt, each range is a ray from the sensor's real position along its real axis (full
+    roll, pitch and yaw from the IMU) to the known wall geometry, and the position is the
+    one where both rays hit the wall at the measured distances
+    (``quadfloat_ros.control.estimation``).  The front and left ranges are paired by equal
+    stamp from bounded buffers, and a pair is matched with the IMU sample of the greatest
+    stamp not after it, chosen once an IMU sample at or after that stamp has arrived
+    (``quadfloat_ros.control.lidar_pairing``): any arrival order, a transient-local history
+    delivered topic by topic included, gives every pose.
+    """
 
     def __init__(self, **kwargs) -> None:
         super().__init__('lidar_driver', **kwargs)
@@ -77,6 +83,10 @@ class LidarDriverNode(WatchesQos, Node):
         self._pub_tf_static.publish(
             encode_tf_message(static_transforms(cfg['imu'], self._lidar, self._prefix), 0)
         )
+        self._create_diagnostics(cfg)
+        self._create_inputs(lockstep)
+
+    def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
         self._diag = NodeDiagnostics(
             self,
             cfg['diagnostics'],
@@ -93,6 +103,8 @@ class LidarDriverNode(WatchesQos, Node):
         health.add_output('lidar/pose', lidar_hz)
         health.add_fault('estimates_invalid')
         self._health = health
+
+    def _create_inputs(self, lockstep: bool) -> None:
         # Ranges are subscribed first: when a range and an IMU sample are ready together
         # the executor takes the range first.  Raw: inputs are read from their bytes.
         sub_qos = qos.sensor_sub(lockstep)

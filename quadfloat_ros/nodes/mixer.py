@@ -2,44 +2,20 @@
 # SPDX-License-Identifier: Apache-2.0
 """``mixer``: ``cmd_wrench`` -> ``motors/thrust_cmd``, with the motor limits.
 
-Subscribes ``cmd_wrench`` (geometry_msgs/WrenchStamped, base_link: force.z = T_tot,
-torque = tau_phi, tau_theta, tau_psi); publishes ``motors/thrust_cmd``
-(sensor_msgs/JointState, effort = N per motor) and ``mixer/achieved_wrench`` (the
-wrench the clamped thrusts really give, for the controller's anti-windup).  Both keep
-the stamp of the request, so the plant can match the command to its sample.  A
-non-finite or malformed request sends zero thrust (and is logged): a NaN never reaches
-a motor.
-
-The supervisor (``quadfloat_ros.safety.supervisor``, ``docs/supervisor.md``) sits in this
-node: the wrench is gated (position loop off while no valid position is fresh), the
-thrusts are filtered (zero unless armed) before ``motors/thrust_cmd``, and the achieved
-wrench is that of the filtered thrusts.  It is fed ``imu/data``, both ranges,
-``lidar/pose`` and ``setpoint`` (open loop, ``setpoint_from_wrench``: the request's
-stamp), ``boundary/ready`` (std_msgs/Bool, latched: the plant or a bridge says it
-takes commands; a pre-arm check), and from a bridge ``battery`` (sensor_msgs/
-BatteryState: the low-voltage pre-arm check and failsafe) and ``imu/calibration``
-(std_msgs/UInt8, latched: the BNO055's CALIB_STAT byte; a pre-arm check).  In lockstep
-(``plant.mode``) the request stamped t is answered only once ``boundary/ready``,
-``imu/data`` t, a setpoint stamped at or before t and, at a LiDAR tick (the plant's
-schedule), ``lidar/pose`` t and both ranges t are in: the answer never depends on
-arrival order.  Its rates, rejected wrenches and
-commands and the supervisor's entry go to ``/diagnostics`` (``ros/diagnostics_pub.py``).
-
-Services ``arm`` (std_srvs/SetBool: true arms if the pre-arm checks pass, false
-disarms), ``estop`` and ``reset_estop`` (std_srvs/Trigger); the supervisor's state is
-published latched on ``supervisor/state`` (diagnostic_msgs/DiagnosticStatus) at every
-change of state, trip or failing pre-arm check, and whether thrust may flow (the
-supervisor's ``motors_enabled``) latched on ``motors/armed`` (std_msgs/Bool) at every
-change of it: the arming request a bridge forwards to the vehicle.  With
-``supervisor.auto_arm`` false (the graph forces it with a bridge) only the ``arm``
-service arms, which the node says at its start.
+Each request is answered, with its stamp, by the clamped thrusts and the wrench they
+really give (``mixer/achieved_wrench``, the controller's anti-windup); a malformed one by
+zero thrust.  The supervisor sits here (:mod:`quadfloat_ros.safety.supervisor`,
+docs/supervisor.md): it gates the wrench and filters the thrusts, serves ``arm``,
+``estop`` and ``reset_estop``, and says its state on ``supervisor/state`` and
+``motors/armed``.  In lockstep a request waits for its inputs (:meth:`MixerNode._missing`,
+:mod:`quadfloat_ros.sim.lockstep`).  Topics and parameters: ``mixer --help``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 import time
-from typing import cast
+from typing import Any, cast
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
@@ -64,12 +40,8 @@ from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.diagnostics import DiagnosticEntry, supervisor_status
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
 from quadfloat_ros.safety.supervisor import Bounds, Supervisor
+from quadfloat_ros.sim.lockstep import LockstepGate, Missing, StampsSeen
 from quadfloat_ros.sim.schedule import LidarSchedule, period_ns
-
-# Lockstep: log what an answer waits for after this long (wall).
-SYNC_LOG_S = 1.0
-# Input stamps kept for the lockstep wait (per stream).
-_KEEP = 64
 
 
 class MixerNode(WatchesQos, Node):
@@ -92,11 +64,30 @@ class MixerNode(WatchesQos, Node):
         )
         self._mixer = Mixer(cfg['vehicle'], cfg['mixer'].saturation_policy)
         self.rejected = 0
+        self.saturated = 0
         self._sup = Supervisor(
             cfg['supervisor'],
             Bounds(Environment(cfg['environment']), cfg['vehicle'].hull_radius_m),
         )
-        self._wrench_is_setpoint = bool(
+        self._wrench_is_setpoint = self._declare_setpoint_from_wrench()
+        lockstep = cfg['plant'].mode == 'lockstep'
+        self._lidar_schedule = (
+            LidarSchedule(cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz) if lockstep else None
+        )
+        # Lockstep: the stamps of the inputs in hand, and the requests waiting for theirs.
+        self._seen = StampsSeen(('imu', 'pose', 'front', 'left'))
+        self._setpoint_ns: int | None = None
+        self._boundary_known = False
+        self._gate: LockstepGate[bytes] | None = LockstepGate(self._missing) if lockstep else None
+        self._last_now = -1
+        self._create_supervisor_interface(cfg)
+        self._create_diagnostics(cfg)
+        self._create_outputs(cfg, lockstep)
+        self._create_inputs(lockstep)
+        self._create_timers(cfg, lockstep)
+
+    def _declare_setpoint_from_wrench(self) -> bool:
+        return bool(
             self.declare_parameter(
                 'setpoint_from_wrench',
                 False,
@@ -108,21 +99,9 @@ class MixerNode(WatchesQos, Node):
                 ),
             ).value
         )
-        lockstep = cfg['plant'].mode == 'lockstep'
-        self._lidar_schedule = (
-            LidarSchedule(cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz) if lockstep else None
-        )
-        # Lockstep: the stamps of the inputs in hand, and the requests waiting for theirs.
-        self._seen: dict[str, set[int]] = {
-            'imu': set(),
-            'pose': set(),
-            'front': set(),
-            'left': set(),
-        }
-        self._setpoint_ns: int | None = None
-        self._boundary_known = False
-        self._pending: dict[int, tuple[bytes, float]] = {}
-        self._last_now = -1
+
+    def _create_supervisor_interface(self, cfg: dict[str, Any]) -> None:
+        """The supervisor's state and arming topics and its services; say how it arms."""
         self._state_key: tuple[str, str | None, str | None] | None = None
         self._pub_state = self.create_publisher(DiagnosticStatus, 'supervisor/state', qos.LATCHED)
         # The arming request of the boundary (a bridge forwards it to the Teensy): its own
@@ -141,6 +120,8 @@ class MixerNode(WatchesQos, Node):
             self.get_logger().info(
                 'supervisor: auto-arm off: only the arm service (std_srvs/SetBool) arms'
             )
+
+    def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
         # /diagnostics: rates, faults and the supervisor's entry (1 Hz of wall time).
         self._diag = NodeDiagnostics(
             self,
@@ -164,7 +145,8 @@ class MixerNode(WatchesQos, Node):
         health.add_fault('wrenches_rejected')
         health.add_fault('commands_rejected')
         self._health = health
-        self.saturated = 0
+
+    def _create_outputs(self, cfg: dict[str, Any], lockstep: bool) -> None:
         # Outputs written in place as CDR bytes, the input read from its bytes (a raw
         # subscription): no message objects on the per-tick path.
         self._cmd_out = messages.thrust_cmd_writer()
@@ -178,6 +160,9 @@ class MixerNode(WatchesQos, Node):
         self._pub_achieved = self.create_publisher(
             WrenchStamped, 'mixer/achieved_wrench', qos.command_pub(lockstep)
         )
+
+    def _create_inputs(self, lockstep: bool) -> None:
+        """The request, and the supervisor's inputs."""
         self.create_subscription(
             WrenchStamped, 'cmd_wrench', self._on_cmd_wrench, qos.command_sub(lockstep), raw=True
         )
@@ -202,6 +187,8 @@ class MixerNode(WatchesQos, Node):
         # The vehicle's battery and IMU calibration (a bridge; a simulation has neither).
         self.create_subscription(BatteryState, 'battery', self._on_battery, qos.SENSOR_SUB)
         self.create_subscription(UInt8, 'imu/calibration', self._on_calibration, qos.LATCHED)
+
+    def _create_timers(self, cfg: dict[str, Any], lockstep: bool) -> None:
         if lockstep:
             self.create_timer(
                 0.05, self._on_sync_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
@@ -225,18 +212,12 @@ class MixerNode(WatchesQos, Node):
     def received(self, stream: str, ns: int) -> bool:
         """Whether a sample stamped ``ns`` of ``stream`` ('imu', 'pose', 'front',
         'left') is in (among the newest kept)."""
-        return ns in self._seen[stream]
+        return self._seen.has(stream, ns)
 
     def _mark(self, stream: str, ns: int) -> None:
-        seen = self._seen[stream]
-        seen.add(ns)
-        if len(seen) > 2 * _KEEP:
-            # Trimmed in batches (a min() over the set at every sample cost more than
-            # the sample's own work): the newest _KEEP stay.
-            for old in sorted(seen)[:-_KEEP]:
-                seen.discard(old)
-        if self._pending:
-            self._retry_pending()
+        self._seen.add(stream, ns)
+        if self._gate:
+            self._release()
 
     def _on_imu(self, data: bytes) -> None:
         ns = messages.stamp_from_cdr(data)
@@ -276,7 +257,7 @@ class MixerNode(WatchesQos, Node):
         # the boundary takes commands: a pre-arm check.
         self._sup.set_boundary_ready(bool(msg.data))
         self._boundary_known = True
-        self._retry_pending()
+        self._release()
         self._log_events()
 
     def _on_battery(self, msg: BatteryState) -> None:
@@ -294,63 +275,48 @@ class MixerNode(WatchesQos, Node):
         ns = messages.stamp_to_ns(msg.header.stamp)
         self._health.seen_in('setpoint', ns)
         self._note_setpoint(ns)
-        self._retry_pending()
+        self._release()
 
     def _note_setpoint(self, ns: int) -> None:
         self._sup.setpoint_sample(ns)
         if self._setpoint_ns is None or ns < self._setpoint_ns:
             self._setpoint_ns = ns
 
-    def _missing(self, t: int) -> str:
-        """Lockstep: what the answer to the request stamped ``t`` still waits for."""
-        if self._lidar_schedule is None:
-            return ''
-        missing = []
-        if t not in self._seen['imu']:
-            missing.append(f'imu/data stamped {t / 1e9:.3f} s')
+    def _missing(self, t: int) -> Missing:
+        """Lockstep: what the answer to the request stamped ``t`` still waits for.
+
+        ``boundary/ready``, ``imu/data`` t, a setpoint stamped at or before t (unless
+        ``setpoint_from_wrench``) and, at a LiDAR tick of the plant's schedule,
+        ``lidar/pose`` t and both ranges t: the answer never depends on arrival order.
+        """
+        seen = self._seen
+        missing: list[tuple[str, int | None]] = []
+        if not seen.has('imu', t):
+            missing.append(('imu/data', t))
         if not self._wrench_is_setpoint and (self._setpoint_ns is None or self._setpoint_ns > t):
-            missing.append('a setpoint')
+            missing.append(('a setpoint', None))
         if not self._boundary_known:
-            missing.append('boundary/ready')
+            missing.append(('boundary/ready', None))
+        assert self._lidar_schedule is not None
         if self._lidar_schedule.is_sample(t):
             for stream, topic in (
                 ('pose', 'lidar/pose'),
                 ('front', 'lidar/front/range'),
                 ('left', 'lidar/left/range'),
             ):
-                if t not in self._seen[stream]:
-                    missing.append(f'{topic} stamped {t / 1e9:.3f} s')
-        return ' and '.join(missing)
+                if not seen.has(stream, t):
+                    missing.append((topic, t))
+        return missing
 
-    def _ready(self, t: int) -> bool:
-        """Lockstep: whether the answer to the request stamped ``t`` has every input
-        (:meth:`_missing` says which are not, for the log)."""
-        seen = self._seen
-        if t not in seen['imu'] or not self._boundary_known:
-            return False
-        if not self._wrench_is_setpoint and (self._setpoint_ns is None or self._setpoint_ns > t):
-            return False
-        assert self._lidar_schedule is not None
-        if self._lidar_schedule.is_sample(t):
-            return t in seen['pose'] and t in seen['front'] and t in seen['left']
-        return True
-
-    def _retry_pending(self) -> None:
-        while self._pending:
-            t = min(self._pending)
-            if not self._ready(t):
-                return
-            data, _ = self._pending.pop(t)
-            self._answer(data)
+    def _release(self) -> None:
+        """Lockstep: answer the requests whose inputs are all in now."""
+        if self._gate:
+            for _, data in self._gate.ready():
+                self._answer(data)
 
     def _on_sync_watchdog(self) -> None:
-        if self._pending:
-            t = min(self._pending)
-            if time.monotonic() - self._pending[t][1] > SYNC_LOG_S:
-                self.get_logger().warning(
-                    f'lockstep: the answer to t = {t / 1e9:.3f} s waits for {self._missing(t)}',
-                    throttle_duration_sec=1.0,
-                )
+        if self._gate and (line := self._gate.waiting_line(time.monotonic())):
+            self.get_logger().warning(line, throttle_duration_sec=1.0)
 
     def _now(self, t: int) -> int:
         """Sim time of the answer to ``t``: the tick itself in lockstep (the clock may
@@ -437,9 +403,9 @@ class MixerNode(WatchesQos, Node):
             self._health.seen_in('cmd_wrench', ns)
         if ns is not None and self._wrench_is_setpoint:
             self._note_setpoint(ns)
-        if ns is not None and self._lidar_schedule is not None:
-            self._pending.setdefault(ns, (data, time.monotonic()))
-            self._retry_pending()
+        if ns is not None and self._gate is not None:
+            self._gate.hold(ns, data, time.monotonic())
+            self._release()
             return
         self._answer(data)
 

@@ -2,55 +2,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """``recorder``: the graph's topics into a crash-safe rosbag2 bag (MCAP or SQLite).
 
-Parameters: ``recorder --help`` (read from the declarations below).  By default every
-topic in the node's namespace and ``/clock`` is recorded, discovered at start and every
-``discovery_period_s``, into a new bag ``quadfloat_<date>_<time>``.
-
-How it records:
-
-- Each topic is subscribed with generic (``raw``) subscriptions
-  (:class:`~quadfloat_ros.nodes.recorder_subscriptions.RecorderSubscriptions`), so the
-  CDR bytes go to the bag untouched, with the reliability and durability of its
-  publishers (reliable only if every publisher is; transient local only if every
-  publisher is), and the publishers' offered QoS is stored in the bag's metadata.  The
-  topics of the Quad-float graph are subscribed at start with the graph's QoS
-  (``quadfloat_ros.ros.qos``) so that a run's first samples are not lost to discovery;
-  a publisher that turns out incompatible (e.g. a best-effort micro-ROS publisher) makes
-  the subscription be re-created with matching QoS.
-- The subscriptions belong to a private node (``<name>_io``) with an executor of its
-  own, spun by a thread of its own (:class:`~quadfloat_ros.ros.taker.RawTaker`), and
-  each batch of messages is written in arrival order.  This keeps the graph's executor
-  (and its lockstep loop) free of recording work, gives the middleware's per-publisher
-  sequence numbers (a gap is a dropped message, counted per topic) and keeps up with
-  ~10x the graph's rates.
-- The log time of a message is its receive time: the latest ``/clock`` received
-  before it when ``use_sim_time`` is set, else the middleware's receive time (wall);
-  it never goes backwards (until ``/clock`` does), except for a late sample of a
-  publisher's history, logged at its publication time among that publisher's messages
-  (:meth:`~quadfloat_ros.nodes.recording.Recording.stamp`).
-- :class:`~quadfloat_ros.bag.BagWriter` flushes every ``flush_period_s`` (0.5 s),
-  so a SIGKILL loses at most that much and ``quadfloat bag repair`` rebuilds the bag.
-  An output that cannot be created, or too little free space, stops the node at start
-  with a message naming the parameter (exit code 2).  A write error (disk full) while
-  recording is logged, the bag is closed properly and the node exits 1.
-- On SIGINT / SIGTERM (or ``max_duration_s``) the queues are drained, the bag is
-  closed and counts, drops and write rate are logged (and written to
-  ``summary_path``); exit code 0.
-- TF (``tf_source``, ``frame_prefix``; docs/bags.md): the bag also gets ``/tf_static``
-  (the sensor mounts, :func:`quadfloat_ros.model.frames.static_transforms`) once before
-  the first message, and ``/tf`` (``odom -> base_link``) per ``sim/ground_truth`` or,
-  without it, per ``lidar/pose`` with the ``imu/data`` attitude
-  (:class:`~quadfloat_ros.ros.tf.TfDeriver`, from the CDR bytes just recorded; the
-  bookkeeping is :class:`~quadfloat_ros.nodes.recording.Recording`).  An unrecorded
-  source gives no ``/tf`` (logged once); a TF topic listed in ``topics`` is recorded as
-  the graph publishes it, not derived.  The derived TF goes into the bag only: the
-  live ``/tf`` is the graph's own (the LiDAR driver broadcasts it), and a second
-  broadcaster of ``odom -> base_link`` would fight it.
+Every topic of its namespace and ``/clock`` by default, each as its CDR bytes, from a
+thread of its own; a SIGKILL loses at most ``flush_period_s``.  The bookkeeping is
+:class:`~quadfloat_ros.nodes.recording.Recording`'s, the bag
+:class:`~quadfloat_ros.bag.BagWriter`'s (docs/bags.md).  Topics and parameters:
+``recorder --help``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 import json
 from pathlib import Path
 import threading
@@ -70,6 +32,7 @@ from quadfloat_ros.bag import (
     BagSummary,
     BagWriter,
 )
+from quadfloat_ros.model.frames import Transform
 from quadfloat_ros.nodes.recorder_subscriptions import RecorderSubscriptions, Subscribed
 from quadfloat_ros.nodes.recording import (
     Recording,
@@ -79,11 +42,12 @@ from quadfloat_ros.nodes.recording import (
     report_text,
     tf_mounts,
 )
-from quadfloat_ros.nodes.runner import EXIT_FAILED, EXIT_OK, check_numbers, run_node
+from quadfloat_ros.nodes.runner import check_numbers, run_node
 from quadfloat_ros.params import ConfigError
 from quadfloat_ros.params.ros import declare_config, declare_typed
 from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
+from quadfloat_ros.ros.process import EXIT_FAILED, EXIT_OK
 from quadfloat_ros.ros.qos import qos_profile_dict
 from quadfloat_ros.ros.taker import RawTaker
 from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, TfDeriver
@@ -111,8 +75,71 @@ _HOLD_LOG_PERIOD_S = 5.0
 _TF_PROFILES = {TF_TOPIC: graph_qos.TF, TF_STATIC_TOPIC: graph_qos.TF_STATIC}
 
 
+@dataclass(frozen=True)
+class _Settings:
+    """The recorder's parameters read only at start (see ``recorder --help``)."""
+
+    topics: list[str]
+    exclude: list[str]
+    hold: list[str]
+    output: Any
+    storage: Any
+    compression: Any
+    depth: Any
+    discovery: Any
+    flush: Any
+    min_free_mb: Any
+    tf_source: Any
+
+
 class RecorderNode(Node):
-    """Record topics into a bag from a thread of its own; see the module docstring."""
+    """Record topics into a bag from a thread of its own.
+
+    Parameters: ``recorder --help`` (read from the declarations below).  By default every
+    topic in the node's namespace and ``/clock`` is recorded, discovered at start and every
+    ``discovery_period_s``, into a new bag ``quadfloat_<date>_<time>``.
+
+    How it records:
+
+    - Each topic is subscribed with generic (``raw``) subscriptions
+      (:class:`~quadfloat_ros.nodes.recorder_subscriptions.RecorderSubscriptions`), so the
+      CDR bytes go to the bag untouched, with the reliability and durability of its
+      publishers (reliable only if every publisher is; transient local only if every
+      publisher is), and the publishers' offered QoS is stored in the bag's metadata.  The
+      topics of the Quad-float graph are subscribed at start with the graph's QoS
+      (``quadfloat_ros.ros.qos``) so that a run's first samples are not lost to discovery;
+      a publisher that turns out incompatible (e.g. a best-effort micro-ROS publisher) makes
+      the subscription be re-created with matching QoS.
+    - The subscriptions belong to a private node (``<name>_io``) with an executor of its
+      own, spun by a thread of its own (:class:`~quadfloat_ros.ros.taker.RawTaker`), and
+      each batch of messages is written in arrival order.  This keeps the graph's executor
+      (and its lockstep loop) free of recording work, gives the middleware's per-publisher
+      sequence numbers (a gap is a dropped message, counted per topic) and keeps up with
+      ~10x the graph's rates.
+    - The log time of a message is its receive time: the latest ``/clock`` received
+      before it when ``use_sim_time`` is set, else the middleware's receive time (wall);
+      it never goes backwards (until ``/clock`` does), except for a late sample of a
+      publisher's history, logged at its publication time among that publisher's messages
+      (:meth:`~quadfloat_ros.nodes.recording.Recording.stamp`).
+    - :class:`~quadfloat_ros.bag.BagWriter` flushes every ``flush_period_s`` (0.5 s),
+      so a SIGKILL loses at most that much and ``quadfloat bag repair`` rebuilds the bag.
+      An output that cannot be created, or too little free space, stops the node at start
+      with a message naming the parameter (exit code 2).  A write error (disk full) while
+      recording is logged, the bag is closed properly and the node exits 1.
+    - On SIGINT / SIGTERM (or ``max_duration_s``) the queues are drained, the bag is
+      closed and counts, drops and write rate are logged (and written to
+      ``summary_path``); exit code 0.
+    - TF (``tf_source``, ``frame_prefix``; docs/bags.md): the bag also gets ``/tf_static``
+      (the sensor mounts, :func:`quadfloat_ros.model.frames.static_transforms`) once before
+      the first message, and ``/tf`` (``odom -> base_link``) per ``sim/ground_truth`` or,
+      without it, per ``lidar/pose`` with the ``imu/data`` attitude
+      (:class:`~quadfloat_ros.ros.tf.TfDeriver`, from the CDR bytes just recorded; the
+      bookkeeping is :class:`~quadfloat_ros.nodes.recording.Recording`).  An unrecorded
+      source gives no ``/tf`` (logged once); a TF topic listed in ``topics`` is recorded as
+      the graph publishes it, not derived.  The derived TF goes into the bag only: the
+      live ``/tf`` is the graph's own (the LiDAR driver broadcasts it), and a second
+      broadcaster of ``odom -> base_link`` would fight it.
+    """
 
     def __init__(self, node_name: str = 'recorder', **kwargs: Any) -> None:
         """Declare and check the parameters, open the bag, start recording.
@@ -123,6 +150,28 @@ class RecorderNode(Node):
             little free space (the message names the parameter).
         """
         super().__init__(node_name, **kwargs)
+        settings = self._declare_parameters()
+        cfg = declare_config(self, ['imu', 'lidar', 'diagnostics', 'plant'])
+        # The graph's publishers offer their QoS by plant.mode: the pre-subscriptions
+        # ask for it (quadfloat sim gives the recorder the graph's mode).
+        self._graph_topics = graph_topics(cfg['plant'].mode == 'lockstep')
+        mounts = tf_mounts(settings.tf_source, self.frame_prefix, cfg['imu'], cfg['lidar'])
+        held = self._check_parameters(settings)
+        self._select_topics(settings)
+        self._open_bag(settings, mounts)
+        self.summary: BagSummary | None = None
+        self.error: str | None = None
+        self.done: Future = Future()
+        self._stop = threading.Event()
+        self._closed = False
+        # Its counters on /diagnostics at 1 Hz, like every node (made once the bag is
+        # open: a node that stopped at a bad parameter holds nothing that keeps it alive).
+        self._diag = NodeDiagnostics(self, cfg['diagnostics'], values=self._diagnostic_values)
+        self._start_recording(held)
+        self._log_start(settings)
+
+    def _declare_parameters(self) -> _Settings:
+        """Declare the recorder's own parameters; return those read only at start."""
         topics = self._string_list(
             'topics',
             [],
@@ -184,28 +233,36 @@ class RecorderNode(Node):
             'odom -> base_link in /tf from: auto (sim/ground_truth once one arrives, else '
             'lidar/pose + imu/data), ground_truth, estimate, or none (no /tf, no /tf_static)',
         )
-        cfg = declare_config(self, ['imu', 'lidar', 'diagnostics', 'plant'])
-        # The graph's publishers offer their QoS by plant.mode: the pre-subscriptions
-        # ask for it (quadfloat sim gives the recorder the graph's mode).
-        self._graph_topics = graph_topics(cfg['plant'].mode == 'lockstep')
-        mounts = tf_mounts(tf_source, self.frame_prefix, cfg['imu'], cfg['lidar'])
+        return _Settings(
+            topics, exclude, hold, output, storage, compression, depth, discovery, flush,
+            min_free_mb, tf_source,
+        )  # fmt: skip
+
+    def _check_parameters(self, settings: _Settings) -> set[str]:
+        """Check the values; return the held topics (full names).
+
+        :raises ConfigError: the first bad one, named.
+        """
         check_numbers(
-            ('queue_depth', depth, '>= 1'),
-            ('discovery_period_s', discovery, '> 0'),
-            ('flush_period_s', flush, '> 0'),
-            ('min_free_mb', min_free_mb, '>= 0'),
+            ('queue_depth', settings.depth, '>= 1'),
+            ('discovery_period_s', settings.discovery, '> 0'),
+            ('flush_period_s', settings.flush, '> 0'),
+            ('min_free_mb', settings.min_free_mb, '>= 0'),
             ('max_duration_s', self.max_duration_s, '>= 0'),
         )
-        check_storage(output, storage, compression)
-        held = {self.resolve_topic_name(t) for t in hold}
+        check_storage(settings.output, settings.storage, settings.compression)
+        held = {self.resolve_topic_name(t) for t in settings.hold}
         graph = {self.resolve_topic_name(t) for t in GRAPH_TOPICS}
         if unknown := sorted(held - graph):
             raise ConfigError(f'hold_topics: {unknown[0]!r} is not a topic of the graph')
-        output = output or time.strftime('quadfloat_%Y%m%d_%H%M%S')
-        self.depth, self.discovery_period_s = int(depth), float(discovery)
-        self._explicit = [self.resolve_topic_name(t) for t in topics]
+        return held
+
+    def _select_topics(self, settings: _Settings) -> None:
+        """Which topics are recorded, and which TF topics derived."""
+        self.depth, self.discovery_period_s = int(settings.depth), float(settings.discovery)
+        self._explicit = [self.resolve_topic_name(t) for t in settings.topics]
         self._namespace = self.get_namespace()
-        self.tf_source = str(tf_source)
+        self.tf_source = str(settings.tf_source)
         # What the recorder derives; a TF topic the graph carries and topics lists is
         # recorded as it is instead.
         self._derived = {
@@ -214,9 +271,19 @@ class RecorderNode(Node):
             if self.tf_source != 'none' and topic not in self._explicit
         }
         selection = TopicSelection(
-            self._explicit, set(exclude) - set(self._explicit), self._derived, self._namespace
+            self._explicit,
+            set(settings.exclude) - set(self._explicit),
+            self._derived,
+            self._namespace,
         )
         self._wanted = selection.wanted
+
+    def _open_bag(self, settings: _Settings, mounts: list[Transform]) -> None:
+        """Create the bag and the recording's bookkeeping.
+
+        :raises ConfigError: the output cannot be created, or too little free space.
+        """
+        output = settings.output or time.strftime('quadfloat_%Y%m%d_%H%M%S')
         tf = None
         if TF_TOPIC in self._derived:
             tf = TfDeriver(
@@ -229,10 +296,10 @@ class RecorderNode(Node):
         try:
             writer = BagWriter(
                 Path(output),
-                storage=storage,
-                compression=compression or None,
-                flush_period_s=float(flush),
-                min_free_bytes=int(min_free_mb * 2**20),
+                storage=settings.storage,
+                compression=settings.compression or None,
+                flush_period_s=float(settings.flush),
+                min_free_bytes=int(settings.min_free_mb * 2**20),
                 custom_data={'quadfloat.recorder': self.get_fully_qualified_name()},
             )
         except BagError as exc:
@@ -245,19 +312,14 @@ class RecorderNode(Node):
             mounts=mounts,
             derived=self._derived,
         )
-        self.summary: BagSummary | None = None
-        self.error: str | None = None
-        self.done: Future = Future()
-        self._stop = threading.Event()
-        self._closed = False
-        # Its counters on /diagnostics at 1 Hz, like every node (made once the bag is
-        # open: a node that stopped at a bad parameter holds nothing that keeps it alive).
-        self._diag = NodeDiagnostics(self, cfg['diagnostics'], values=self._diagnostic_values)
+
+    def _start_recording(self, held: set[str]) -> None:
+        """The private node's subscriptions (the graph's at once), the io thread, status."""
         self._taker = RawTaker(f'{self.get_name()}_io', self._namespace, self.context)
         self._io = self._taker.node
         self._subs = RecorderSubscriptions(
             self._taker,
-            writer,
+            self.writer,
             self.recording.stats,
             self._wanted,
             self.depth,
@@ -276,13 +338,17 @@ class RecorderNode(Node):
         self.create_timer(
             _STATUS_PERIOD_S, self._on_status, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
+
+    def _log_start(self, settings: _Settings) -> None:
+        """Say what is recorded where, and what TF the bag gets (and why not)."""
         what = (
             ', '.join(self._explicit)
             if self._explicit
             else f'every topic under {self._namespace} and {CLOCK_TOPIC}'
         )
+        compression = settings.compression
         self.get_logger().info(
-            f'recording {what} into {self.writer.path} ({storage}'
+            f'recording {what} into {self.writer.path} ({settings.storage}'
             f'{", " + compression if compression else ""}), log time '
             f'{"/clock (sim time)" if self.recording.sim_time else "wall clock"}'
         )

@@ -2,21 +2,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """``scenario``: the reference of a run, then the signal that the run is over.
 
-Closed-loop scenarios (``y-step``, ``psi-staircase``, ``hold``, a waypoint file) publish
-their whole setpoint sequence at start on ``setpoint`` (geometry_msgs/PoseStamped,
-odom, each stamped with the sim time from which it holds; transient local, so a late
-controller still gets it).  Open-loop scenarios (``roll-impulse``, ``pitch-impulse``,
-``yaw-impulse``: the paper's model validation) answer every ``imu/data`` sample with
-the scheduled ``cmd_wrench`` instead of a controller.  The node exits 0 when ``/clock``
-reaches the scenario's duration.  With ``wall_clock`` (the real vehicle: ``quadfloat sim
---bridge`` sets it, and ``use_sim_time`` false) the scenario's times count from the
-node's start on its clock, and a timer ends the run: there is no ``/clock``.
+A closed-loop scenario publishes its setpoints at start; an open-loop one answers each
+``imu/data`` sample with its wrench.  The scenarios are :mod:`quadfloat_ros.sim.scenario`'s.
+Topics and parameters: ``scenario --help``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
@@ -41,14 +36,37 @@ RAMP_SAMPLE_S = 0.05
 
 
 class ScenarioNode(WatchesQos, Node):
-    """Publishes a run's reference and ends the run."""
+    """Publishes a run's reference and ends the run.
+
+    Closed-loop scenarios (``y-step``, ``psi-staircase``, ``hold``, a waypoint file) publish
+    their whole setpoint sequence at start on ``setpoint`` (geometry_msgs/PoseStamped,
+    odom, each stamped with the sim time from which it holds; transient local, so a late
+    controller still gets it).  Open-loop scenarios (``roll-impulse``, ``pitch-impulse``,
+    ``yaw-impulse``: the paper's model validation) answer every ``imu/data`` sample with
+    the scheduled ``cmd_wrench`` instead of a controller.  The node exits 0 when ``/clock``
+    reaches the scenario's duration.  With ``wall_clock`` (the real vehicle: ``quadfloat sim
+    --bridge`` sets it, and ``use_sim_time`` false) the scenario's times count from the
+    node's start on its clock, and a timer ends the run: there is no ``/clock``.
+    """
 
     def __init__(self, **kwargs) -> None:
         super().__init__('scenario', **kwargs)
         cfg = declare_config(self, ['scenario', 'plant', 'diagnostics', 'frames'])
-        prefix = cfg['frames'].prefix
-        section = cfg['scenario']
-        lockstep = cfg['plant'].mode == 'lockstep'
+        self._declare_scenario(cfg['scenario'])
+        self.finished: Future = Future()
+        self._last_t: int | None = None
+        self._start_clock()
+        self._create_diagnostics_and_clock(cfg)
+        self._create_reference(cfg)
+        self.get_logger().info(
+            f'scenario {self.scenario.name!r} for {self.duration_s} s (sim time)'
+        )
+
+    def _declare_scenario(self, section: Any) -> None:
+        """Declare the scenario's parameters; build it (``self.scenario``, ``duration_s``).
+
+        :raises ConfigError: an unknown scenario, a bad waypoint file or duration.
+        """
         name: str = self.declare_parameter(
             'name',
             'y-step',
@@ -79,8 +97,9 @@ class ScenarioNode(WatchesQos, Node):
         if duration < 0:
             raise ConfigError(f'duration_s = {duration}: must be >= 0')
         self.duration_s = duration or self.scenario.duration_s
-        self.finished: Future = Future()
-        self._last_t: int | None = None
+
+    def _start_clock(self) -> None:
+        """The scenario's t = 0 and end; with ``wall_clock``, the timer that ends it."""
         wall: bool = self.declare_parameter(
             'wall_clock',
             False,
@@ -95,6 +114,8 @@ class ScenarioNode(WatchesQos, Node):
         self._end_ns = self._origin_ns + int(round(self.duration_s * 1e9))
         if wall:
             self.create_timer(0.05, lambda: self._at_time(self.get_clock().now().nanoseconds))
+
+    def _create_diagnostics_and_clock(self, cfg: dict[str, Any]) -> None:
         self._diag = NodeDiagnostics(
             self,
             cfg['diagnostics'],
@@ -110,6 +131,11 @@ class ScenarioNode(WatchesQos, Node):
         self._clock_sub: Subscription | None = self.create_subscription(
             Clock, '/clock', self._on_clock, qos.CLOCK, raw=True
         )
+
+    def _create_reference(self, cfg: dict[str, Any]) -> None:
+        """Open loop: a wrench per IMU sample; else the setpoints, published at once."""
+        prefix = cfg['frames'].prefix
+        lockstep = cfg['plant'].mode == 'lockstep'
         if self.scenario.is_open_loop:
             self._wrench_out = messages.wrench_writer(prefix + BASE_LINK)
             self._pub_wrench = self.create_publisher(
@@ -137,9 +163,6 @@ class ScenarioNode(WatchesQos, Node):
                         self._origin_ns + int(round(t_s * 1e9)), x_m, y_m, yaw_rad, prefix + ODOM
                     )
                 )
-        self.get_logger().info(
-            f'scenario {self.scenario.name!r} for {self.duration_s} s (sim time)'
-        )
 
     def _setpoint_schedule(self):
         s = self.scenario

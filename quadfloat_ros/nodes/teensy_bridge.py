@@ -2,38 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """``teensy_bridge``: the real vehicle's Teensy 3.6 in place of the simulated plant.
 
-A managed (lifecycle) node, as ROS drivers are: built, it holds no port; **configure**
-opens ``teensy.port`` and waits for the handshake (the Teensy's HELLO within
-``teensy.handshake_timeout_s``; a missing device, a port that cannot be opened, no
-HELLO or another protocol version: FAILURE, the reason logged); **activate** starts
-publishing and forwarding commands; **deactivate** sends zero thrust disarmed and
-stops both; **cleanup** and **shutdown** close the port (shutdown from active stops the
-motors first); an error closes it too.  ``quadfloat sim --bridge`` and the launch file
-drive configure then activate; ``autostart`` does it in the node itself (a node run
-alone: the pip stack has no ``ros2 lifecycle``).
-
-Active, it owns exactly the plant's boundary topics: publishes ``imu/raw``
-(sensor_msgs/Imu), ``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range),
-same frames, QoS and units as ``plant`` (the IMU's covariances are the real BNO055's,
-from its data sheet and its calibration status: :mod:`quadfloat_ros.bridge.bno055`),
-each stamped with its sample time (the Teensy's ``micros()`` mapped by the link's
-clock estimate, not the arrival time), and ``imu/calibration`` (std_msgs/UInt8, latched:
-the BNO055's CALIB_STAT byte, at each change); subscribes ``motors/thrust_cmd``
-(sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame with the mixer's
-arming request (``motors/armed``, std_msgs/Bool, latched; activation never arms: a
-request already true when it activates is forwarded only after it went false and true
-again).  No ``/clock`` (real time:
-the nodes of the graph run on the wall clock) and no ground truth.  ``boundary/ready``
-(std_msgs/Bool, latched) is true while the node is active and the link is up.
-
-The serial port (pyserial; ``teensy.port``, ``teensy.baud``) is read by a thread of its
-own, which publishes as soon as a frame is complete; the protocol and every link rule
-are the pure :class:`quadfloat_ros.bridge.link.Link` (docs/teensy_protocol.md).  A port
-that disappears (unplugged) once configured is retried every
-``teensy.reconnect_period_s``; while the link is not up nothing is published and no
-command is sent.  Link statistics (frames, errors by kind, resyncs, lost frames,
-restarts, clock offset and drift, transport lag) and the lifecycle state are the node's
-``/diagnostics`` values, in every state.
+A managed (lifecycle) node that, active, owns exactly the plant's boundary topics, read
+from the serial link and stamped with the Teensy's sample time, and forwards
+``motors/thrust_cmd``.  The protocol and every link rule are the pure
+:class:`quadfloat_ros.bridge.link.Link` (docs/teensy_protocol.md).  Topics and
+parameters: ``teensy_bridge --help``.
 """
 
 from __future__ import annotations
@@ -47,6 +20,7 @@ import select
 from termios import error as termios_error
 import threading
 import time
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -100,7 +74,41 @@ FAILURE = TransitionCallbackReturn.FAILURE
 
 
 class TeensyBridgeNode(WatchesQos, LifecycleNode):
-    """The serial link to the Teensy, a managed node: boundary topics out, thrust in."""
+    """The serial link to the Teensy, a managed node: boundary topics out, thrust in.
+
+    A managed (lifecycle) node, as ROS drivers are: built, it holds no port; **configure**
+    opens ``teensy.port`` and waits for the handshake (the Teensy's HELLO within
+    ``teensy.handshake_timeout_s``; a missing device, a port that cannot be opened, no
+    HELLO or another protocol version: FAILURE, the reason logged); **activate** starts
+    publishing and forwarding commands; **deactivate** sends zero thrust disarmed and
+    stops both; **cleanup** and **shutdown** close the port (shutdown from active stops the
+    motors first); an error closes it too.  ``quadfloat sim --bridge`` and the launch file
+    drive configure then activate; ``autostart`` does it in the node itself (a node run
+    alone: the pip stack has no ``ros2 lifecycle``).
+
+    Active, it owns exactly the plant's boundary topics: publishes ``imu/raw``
+    (sensor_msgs/Imu), ``lidar/front/range`` and ``lidar/left/range`` (sensor_msgs/Range),
+    same frames, QoS and units as ``plant`` (the IMU's covariances are the real BNO055's,
+    from its data sheet and its calibration status: :mod:`quadfloat_ros.bridge.bno055`),
+    each stamped with its sample time (the Teensy's ``micros()`` mapped by the link's
+    clock estimate, not the arrival time), and ``imu/calibration`` (std_msgs/UInt8, latched:
+    the BNO055's CALIB_STAT byte, at each change); subscribes ``motors/thrust_cmd``
+    (sensor_msgs/JointState) and forwards it as a MOTOR_COMMAND frame with the mixer's
+    arming request (``motors/armed``, std_msgs/Bool, latched; activation never arms: a
+    request already true when it activates is forwarded only after it went false and true
+    again).  No ``/clock`` (real time:
+    the nodes of the graph run on the wall clock) and no ground truth.  ``boundary/ready``
+    (std_msgs/Bool, latched) is true while the node is active and the link is up.
+
+    The serial port (pyserial; ``teensy.port``, ``teensy.baud``) is read by a thread of its
+    own, which publishes as soon as a frame is complete; the protocol and every link rule
+    are the pure :class:`quadfloat_ros.bridge.link.Link` (docs/teensy_protocol.md).  A port
+    that disappears (unplugged) once configured is retried every
+    ``teensy.reconnect_period_s``; while the link is not up nothing is published and no
+    command is sent.  Link statistics (frames, errors by kind, resyncs, lost frames,
+    restarts, clock offset and drift, transport lag) and the lifecycle state are the node's
+    ``/diagnostics`` values, in every state.
+    """
 
     def __init__(self, **kwargs) -> None:
         super().__init__('teensy_bridge', **kwargs)
@@ -111,8 +119,29 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
             ['vehicle', 'imu', 'lidar', 'plant', 'teensy', 'supervisor', 'diagnostics', 'frames'],
         )
         self._cells = cfg['supervisor'].battery_cells
-        self._prefix = prefix = cfg['frames'].prefix
-        self._t = t = cfg['teensy']
+        self._prefix = cfg['frames'].prefix
+        self._t = cfg['teensy']
+        self._declare_parameters()
+        #: Done (exit code 1) when ``autostart`` could not bring the node up.
+        self.stopped: Future = Future()
+        self._create_link(cfg)
+        self._reset_state()
+        self._create_outputs(cfg)
+        self._create_inputs()
+        self._create_diagnostics(cfg)
+        # The reader thread's health events, applied on the executor's thread (the
+        # health's meters are not thread-safe; deque appends and pops are).
+        self._health_later: deque[tuple[str, str, int]] = deque(maxlen=10000)
+        self._stop = threading.Event()
+        self._reader: threading.Thread | None = None
+        self.get_logger().info(
+            f'teensy_bridge: unconfigured; configure opens teensy.port {self._t.port} at '
+            f'{self._t.baud} baud'
+        )
+        if self._autostart:
+            self._autostart_timer = self.create_timer(0.0, self._on_autostart)
+
+    def _declare_parameters(self) -> None:
         self._stats_path: str = self.declare_parameter(
             'stats_path',
             '',
@@ -133,10 +162,12 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
                 ),
             ).value
         )
-        #: Done (exit code 1) when ``autostart`` could not bring the node up.
-        self.stopped: Future = Future()
+
+    def _create_link(self, cfg: dict[str, Any]) -> None:
+        """The protocol's link to the Teensy (the port opens at configure)."""
         self._vehicle = cfg['vehicle']
         self._command_timeout_s = cfg['plant'].command_timeout_s
+        t = self._t
         self._link = Link(
             LinkParams(
                 hello_period_s=t.hello_period_s,
@@ -149,6 +180,9 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
                 sensor_config=sensor_config_message(t.imu_fusion),
             )
         )
+
+    def _reset_state(self) -> None:
+        """The port, the arming and activation state, the counters."""
         self._lock = threading.Lock()  # the link and the port: reader thread + callbacks
         self._port: serial.Serial | None = None
         self._next_open = 0.0
@@ -168,7 +202,8 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         self.latencies_ns: list[int] = []  # frame complete -> published (bench)
         self.command_latencies_ns: list[int] = []  # command received -> frame written
 
-        imu_p, lp = cfg['imu'], cfg['lidar']
+    def _create_outputs(self, cfg: dict[str, Any]) -> None:
+        imu_p, lp, prefix = cfg['imu'], cfg['lidar'], self._prefix
         # The real BNO055's covariances (data sheet and calibration status, bridge/
         # bno055.py), not the simulator's noise model: one writer per CALIB_STAT byte.
         self._imu_frame = prefix + imu_p.frame_id
@@ -198,31 +233,25 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         # Said in every state: false unless active with the link up.
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
         self._publish_ready()
+
+    def _create_inputs(self) -> None:
         self.create_subscription(
             JointState, 'motors/thrust_cmd', self._on_thrust_cmd, qos.COMMAND, raw=True
         )
         self.create_subscription(Bool, 'motors/armed', self._on_armed, qos.LATCHED)
+
+    def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
         self._diag = NodeDiagnostics(
             self, cfg['diagnostics'], values=self._link_values, suffix='teensy link'
         )
         health = self._diag.health
         health.add_input('motors/thrust_cmd', cfg['plant'].control_rate_hz)
-        health.add_output('imu/raw', imu_p.rate_hz)
-        health.add_output('lidar/front/range', lp.rate_hz)
-        health.add_output('lidar/left/range', lp.rate_hz)
+        health.add_output('imu/raw', cfg['imu'].rate_hz)
+        health.add_output('lidar/front/range', cfg['lidar'].rate_hz)
+        health.add_output('lidar/left/range', cfg['lidar'].rate_hz)
         for fault in ('frame_errors', 'commands_rejected', 'link_down'):
             health.add_fault(fault)
         self._health = health
-        # The reader thread's health events, applied on the executor's thread (the
-        # health's meters are not thread-safe; deque appends and pops are).
-        self._health_later: deque[tuple[str, str, int]] = deque(maxlen=10000)
-        self._stop = threading.Event()
-        self._reader: threading.Thread | None = None
-        self.get_logger().info(
-            f'teensy_bridge: unconfigured; configure opens teensy.port {t.port} at {t.baud} baud'
-        )
-        if self._autostart:
-            self._autostart_timer = self.create_timer(0.0, self._on_autostart)
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -307,23 +336,27 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         """From any state: the motors stopped if it was active, the port closed."""
-        if self._active:
-            self._active = False
-            self._stop_motors()
-            super().on_deactivate(state)
-        self._release()
-        self._publish_ready()
+        was_active = self._active
+        if was_active:
+            super().on_deactivate(state)  # the lifecycle publishers
+        self._stop_and_close(stop_motors=was_active)
         self.get_logger().info('finalized: port closed')
         return SUCCESS
 
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
         """A transition raised: stop the motors, close the port, back to unconfigured."""
-        self._active = False
-        self._stop_motors()
-        self._release()
-        self._publish_ready()
+        self._stop_and_close()
         self.get_logger().error('error in a transition: motors stopped, port closed')
         return SUCCESS
+
+    def _stop_and_close(self, stop_motors: bool = True) -> None:
+        """Inactive; the motors told to stop (zero thrust, disarmed), the port closed,
+        ``boundary/ready`` false: what shutdown and an error leave."""
+        self._active = False
+        if stop_motors:
+            self._stop_motors()
+        self._release()
+        self._publish_ready()
 
     def _stop_motors(self) -> None:
         with self._lock:
@@ -336,14 +369,7 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         if self._reader is not None:
             self._reader.join(READER_JOIN_S)
             self._reader = None
-        with self._lock:
-            port, self._port = self._port, None
-            self._link.close(time.time_ns())
-        if port is not None:
-            try:
-                port.close()
-            except (serial.SerialException, OSError):
-                pass
+        self._close_port()
         self._link.pop_events()  # 'port closed: link lost' is not news here
         self._handshake.clear()
 
@@ -387,15 +413,21 @@ class TeensyBridgeNode(WatchesQos, LifecycleNode):
         return None
 
     def _close(self, why: str) -> None:
+        if self._close_port():
+            self.get_logger().error(f'teensy.port {self._t.port}: {why}')
+
+    def _close_port(self) -> bool:
+        """Close the link and the port; return whether a port was open."""
         with self._lock:
             port, self._port = self._port, None
             self._link.close(time.time_ns())
-        if port is not None:
-            try:
-                port.close()
-            except (serial.SerialException, OSError):
-                pass
-            self.get_logger().error(f'teensy.port {self._t.port}: {why}')
+        if port is None:
+            return False
+        try:
+            port.close()
+        except (serial.SerialException, OSError):
+            pass
+        return True
 
     def _write_locked(self, data: bytes) -> None:
         """Write to the port (the lock is held); an error closes it (handled by the reader)."""

@@ -2,32 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """``view``: the graph live in Foxglove (every topic, a 3D scene, the TF tree).
 
-A foxglove-sdk WebSocket server (:class:`~quadfloat_ros.view.channels.ViewServer`,
-``view.host``:``view.port``) that the Foxglove app opens as ``ws://HOST:PORT``:
-
-- every topic of the node's namespace and ``/clock`` (the graph's topics at start, the
-  others as discovery finds them, every ``_DISCOVERY_S``), forwarded as their CDR bytes
-  (generic ``raw`` subscriptions: nothing is deserialised to forward it), logged at the
-  latest ``/clock`` (sim time; wall time before the first), which is also broadcast as
-  the server's time; at most ``view.max_rate_hz`` messages a second (wall clock) of
-  each topic (a lockstep graph runs several times faster than real time; a recorder has
-  them all), and every setpoint;
-- ``view/transforms`` (``foxglove.FrameTransforms``): ``odom -> base_link`` from each
-  forwarded ``sim/ground_truth`` message, with its stamp, and the static sensor mounts at
-  ``view.scene_rate_hz`` (Foxglove channels keep no latched message);
-- ``view/scene`` (``foxglove.SceneUpdate``) at ``view.scene_rate_hz`` of wall time: the
-  entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
-  commands, ranges and the setpoint of the current sim time.
-
-It must not slow the graph, so it reads only what somebody looks at: every topic is
-advertised at once, but subscribed only while a client subscribes its channel (the
-scene's inputs, ground truth, motor commands and ranges, while the scene or the
-transforms are; ``/clock`` and the setpoints always), matched every ``_RECONCILE_S``.
-It reads like a light observer: best effort and volatile (compatible with every
-publisher, never asking for resends), keep last 10; only the setpoints (the scenario
-publishes the whole schedule at start) and ``supervisor/state`` (latched) are read
-reliable and transient local, as their publishers offer them.  Nothing is decoded or
-built while no client is connected.  Cost measured in ``bench/bench_view.py``.
+A foxglove-sdk WebSocket server (``ws://view.host:view.port``) forwarding every topic of
+the namespace as its CDR bytes, with a 3D scene and the TF tree, reading only what a
+client looks at.  The scene is :mod:`quadfloat_ros.view.scene`'s.  Topics and
+parameters: ``view --help``.
 """
 
 from __future__ import annotations
@@ -84,13 +62,58 @@ _NS = 1_000_000_000
 
 
 class ViewNode(Node):
-    """Serves the graph to Foxglove; see the module docstring."""
+    """Serves the graph to Foxglove.
+
+    A foxglove-sdk WebSocket server (:class:`~quadfloat_ros.view.channels.ViewServer`,
+    ``view.host``:``view.port``) that the Foxglove app opens as ``ws://HOST:PORT``:
+
+    - every topic of the node's namespace and ``/clock`` (the graph's topics at start, the
+      others as discovery finds them, every ``_DISCOVERY_S``), forwarded as their CDR bytes
+      (generic ``raw`` subscriptions: nothing is deserialised to forward it), logged at the
+      latest ``/clock`` (sim time; wall time before the first), which is also broadcast as
+      the server's time; at most ``view.max_rate_hz`` messages a second (wall clock) of
+      each topic (a lockstep graph runs several times faster than real time; a recorder has
+      them all), and every setpoint;
+    - ``view/transforms`` (``foxglove.FrameTransforms``): ``odom -> base_link`` from each
+      forwarded ``sim/ground_truth`` message, with its stamp, and the static sensor mounts at
+      ``view.scene_rate_hz`` (Foxglove channels keep no latched message);
+    - ``view/scene`` (``foxglove.SceneUpdate``) at ``view.scene_rate_hz`` of wall time: the
+      entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
+      commands, ranges and the setpoint of the current sim time.
+
+    It must not slow the graph, so it reads only what somebody looks at: every topic is
+    advertised at once, but subscribed only while a client subscribes its channel (the
+    scene's inputs, ground truth, motor commands and ranges, while the scene or the
+    transforms are; ``/clock`` and the setpoints always), matched every ``_RECONCILE_S``.
+    It reads like a light observer: best effort and volatile (compatible with every
+    publisher, never asking for resends), keep last 10; only the setpoints (the scenario
+    publishes the whole schedule at start) and ``supervisor/state`` (latched) are read
+    reliable and transient local, as their publishers offer them.  Nothing is decoded or
+    built while no client is connected.  Cost measured in ``bench/bench_view.py``.
+    """
 
     def __init__(self, node_name: str = 'view', **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         cfg = declare_config(
             self, ['vehicle', 'environment', 'imu', 'lidar', 'view', 'diagnostics']
         )
+        view = cfg['view']
+        self._build_scene(cfg)
+        self._serve(view)
+        self._reset_state(view)
+        self._advertise_graph()
+        self._create_timers_and_diagnostics(cfg)
+        self.get_logger().info(
+            f'Foxglove view on ws://{view.host}:{self.server.port} (protocol '
+            f'foxglove.sdk.v1): every topic under {self._namespace or "/"}, '
+            f'{self.server.scene_topic}, {self.server.transforms_topic}'
+        )
+
+    def _build_scene(self, cfg: dict[str, Any]) -> None:
+        """Declare ``frame_prefix``; build the scene of the vehicle and the pool.
+
+        :raises ConfigError: a bad prefix.
+        """
         prefix = declare_typed(
             self,
             'frame_prefix',
@@ -112,11 +135,20 @@ class ViewNode(Node):
             )
         except FrameError as exc:
             raise ConfigError(f'frame_prefix = {prefix!r}: {exc}') from None
+
+    def _serve(self, view: Any) -> None:
+        """Start the Foxglove server.
+
+        :raises ConfigError: the port cannot be served.
+        """
         self._namespace = self.get_namespace()
         try:
             self.server = ViewServer(view.host, view.port, self._namespace)
         except Exception as exc:  # foxglove raises its own error for a port in use
             raise ConfigError(f'view.port = {view.port}: cannot serve ({exc})') from None
+
+    def _reset_state(self, view: Any) -> None:
+        """What is read, held and forwarded (nothing yet)."""
         self._typestore = kilted_typestore()
         self._topic = {rel: self.resolve_topic_name(rel) for rel in GRAPH_TOPICS}
         self._subs: dict[str, Any] = {}
@@ -130,6 +162,9 @@ class ViewNode(Node):
         self.forwarded = 0
         self._min_period_s = 1.0 / view.max_rate_hz if view.max_rate_hz > 0 else 0.0
         self._last_sent: dict[str, float] = {}
+
+    def _advertise_graph(self) -> None:
+        """Advertise the graph's topics and /clock; subscribe what is always read."""
         # /clock as the graph remaps it (into the namespace, graph.description.remappings).
         self._clock_topic = self.resolve_topic_name(CLOCK_TOPIC)
         self._gt_data: bytes | None = None  # the newest ground truth not decoded yet
@@ -146,6 +181,9 @@ class ViewNode(Node):
             self._topic[rel] for rel in ('sim/ground_truth', 'motors/thrust_cmd')
         } | {self._topic[rel] for rel in ('lidar/front/range', 'lidar/left/range')}
         self._reconcile()
+
+    def _create_timers_and_diagnostics(self, cfg: dict[str, Any]) -> None:
+        view = cfg['view']
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / view.scene_rate_hz, self._on_scene_tick, clock=steady)
         self.create_timer(_DISCOVERY_S, self._discover, clock=steady)
@@ -155,11 +193,6 @@ class ViewNode(Node):
             self,
             cfg['diagnostics'],
             values=lambda: [('forwarded', self.forwarded), ('topics', len(self._types))],
-        )
-        self.get_logger().info(
-            f'Foxglove view on ws://{view.host}:{self.server.port} (protocol '
-            f'foxglove.sdk.v1): every topic under {self._namespace or "/"}, '
-            f'{self.server.scene_topic}, {self.server.transforms_topic}'
         )
 
     # ---------------------------------------------------------------- topics
