@@ -20,8 +20,8 @@ from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.cli.options import DEFAULT_VIEW_PORT, add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.graph.description import ros_args
-from quadfloat_ros.ros.process import child_env
 from quadfloat_ros.params import default_config_path, load_config
+from quadfloat_ros.ros.process import child_env
 from quadfloat_ros.view.render import render_bag
 from quadfloat_ros.view.scene import Scene
 
