@@ -6,8 +6,9 @@ import pytest
 from rclpy.node import Node
 from rclpy.task import Future
 
+from quadfloat_ros.errors import ExitCode
 from quadfloat_ros.params import ConfigError
-from quadfloat_ros.ros.process import EXIT_BAD_PARAMETER, EXIT_FAILED, run_nodes
+from quadfloat_ros.ros.process import run_nodes
 
 
 class Finishing(Node):
@@ -70,21 +71,21 @@ def test_a_bad_parameter_names_the_node_exits_2_and_closes_the_ones_built():
     code, lines = _run(
         [('first', lambda: built.append(Finishing('first', None)) or built[-1]), ('plant', bad)]
     )
-    assert code == EXIT_BAD_PARAMETER
+    assert code == ExitCode.USAGE
     assert lines == ['plant: bad parameter: stop_at_s = -1: must be >= 0']
     assert built[0].closed
 
 
 def test_a_failed_bring_up_and_an_error_at_close_are_failures():
     code, _ = _run([('done', lambda: Finishing('done', 0))], bring_up=lambda nodes: False)
-    assert code == EXIT_FAILED
+    assert code == ExitCode.FAILURE
     code, _ = _run([('done', lambda: Finishing('done', 0, error='disk full'))])
-    assert code == EXIT_FAILED
+    assert code == ExitCode.FAILURE
 
 
 def test_nothing_finishing_within_the_timeout_is_a_failure_said_so():
     code, lines = _run([('waiting', lambda: Finishing('waiting', None))], timeout_s=0.2)
-    assert code == EXIT_FAILED
+    assert code == ExitCode.FAILURE
     assert lines == ['graph did not finish within 0.2 s']
 
 
@@ -93,5 +94,5 @@ def test_an_error_while_building_stops_the_run_with_its_label():
         raise RuntimeError('no such device')
 
     code, lines = _run([('bridge', broken)])
-    assert code == EXIT_FAILED
+    assert code == ExitCode.FAILURE
     assert lines == ['graph stopped by an error: RuntimeError: no such device']

@@ -9,11 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 import contextlib
-import enum
 import sys
 import warnings
 
-from quadfloat_ros.errors import QuadfloatError
+from quadfloat_ros.errors import ExitCode, QuadfloatError
 
 # The replay layer loads scipy: bag_warnings_as_lines imports it, so that --help does not.
 
@@ -24,19 +23,6 @@ __all__ = [
     'bag_warnings_as_lines',
     'is_bad_input',
 ]
-
-
-class ExitCode(enum.IntEnum):
-    """What ``quadfloat`` exits with."""
-
-    #: The verb did what was asked, and its outcome is good.
-    OK = 0
-    #: The verb ran, but its outcome failed (a metric out of tolerance, no link).
-    FAILURE = 1
-    #: Bad input: an option, a file, a bag (argparse's code for a bad option).
-    USAGE = 2
-    #: Ctrl-C (128 + SIGINT).
-    INTERRUPTED = 130
 
 
 class UsageError(QuadfloatError, ValueError):

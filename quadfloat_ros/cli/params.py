@@ -26,7 +26,7 @@ def main(args: argparse.Namespace) -> int:
 VERB = Verb(
     'params',
     help='print every parameter (markdown tables)',
-    description='Print the parameter tables of the README, generated '
+    description='Print the parameter tables of docs/parameters.md, generated '
     'from the schema and config/quadfloat.yaml.',
     add_arguments=add_arguments,
     main=main,

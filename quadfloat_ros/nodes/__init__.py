@@ -10,6 +10,8 @@ bookkeeping (``recorder_subscriptions``, ``recording``), the one ``main()`` (``r
 node class; setup.py lists the same names (a test checks they agree).
 """
 
+__all__ = ['NODES']
+
 NODES = {
     'plant': ('quadfloat_ros.nodes.plant', 'PlantNode'),
     'imu_driver': ('quadfloat_ros.nodes.imu_driver', 'ImuDriverNode'),

@@ -25,6 +25,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from quadfloat_ros.bag import BagError, BagReader, TopicInfo, kilted_typestore, open_bag
+from quadfloat_ros.errors import ExitCode
 from quadfloat_ros.nodes.runner import check_numbers, run_node
 from quadfloat_ros.params import ConfigError
 from quadfloat_ros.params.ros import declare_config, declare_typed
@@ -36,8 +37,6 @@ from quadfloat_ros.ros.types import CLOCK_TOPIC, MessageTypeImportError, import_
 
 __all__ = ['PlayerNode', 'parse_remaps', 'playback_qos', 'main']
 
-EXIT_OK = 0
-EXIT_BAD_INPUT = 2
 _STATUS_PERIOD_S = 0.05
 
 
@@ -356,13 +355,13 @@ class PlayerNode(WatchesQos, Node):
             return
         if self.error is not None:
             self.get_logger().error(f'playback stopped: {self.error}')
-            self.finished.set_result(EXIT_BAD_INPUT)
+            self.finished.set_result(ExitCode.USAGE)
             return
         self.get_logger().info(
             f'played {sum(self.counts.values())} messages on {len(self.counts)} topics'
             f'{f" ({self.passes} passes)" if self.passes > 1 else ""}'
         )
-        self.finished.set_result(EXIT_OK)
+        self.finished.set_result(ExitCode.OK)
 
     def destroy_node(self) -> None:
         """Close first: the node's own thread must stop before its handles go."""

@@ -32,6 +32,7 @@ from quadfloat_ros.bag import (
     BagSummary,
     BagWriter,
 )
+from quadfloat_ros.errors import ExitCode
 from quadfloat_ros.model.frames import Transform
 from quadfloat_ros.nodes.recorder_subscriptions import RecorderSubscriptions, Subscribed
 from quadfloat_ros.nodes.recording import (
@@ -47,7 +48,6 @@ from quadfloat_ros.params import ConfigError
 from quadfloat_ros.params.ros import declare_config, declare_typed
 from quadfloat_ros.ros import qos as graph_qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
-from quadfloat_ros.ros.process import EXIT_FAILED, EXIT_OK
 from quadfloat_ros.ros.qos import qos_profile_dict
 from quadfloat_ros.ros.taker import RawTaker
 from quadfloat_ros.ros.tf import TF_STATIC_TOPIC, TF_TOPIC, TfDeriver
@@ -463,11 +463,11 @@ class RecorderNode(Node):
             return
         if self.error is not None:
             self.get_logger().error(f'recording stopped: {self.error}')
-            self.done.set_result(EXIT_FAILED)
+            self.done.set_result(ExitCode.FAILURE)
         elif not self._thread.is_alive() and not self._stop.is_set():
-            self.done.set_result(EXIT_FAILED)
+            self.done.set_result(ExitCode.FAILURE)
         elif self.max_duration_s and time.monotonic() - self._t0 >= self.max_duration_s:
-            self.done.set_result(EXIT_OK)
+            self.done.set_result(ExitCode.OK)
 
     def destroy_node(self) -> None:
         """Close first: the node's own thread must stop before its handles go."""
@@ -543,7 +543,7 @@ def main(args: Sequence[str] | None = None) -> int:
         RecorderNode,
         args,
         done_attr='done',
-        signal_exit_code=EXIT_OK,
+        signal_exit_code=ExitCode.OK,
         executor_kind='single',
     )
 

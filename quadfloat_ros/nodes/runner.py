@@ -15,8 +15,9 @@ import sys
 
 from rclpy.node import Node
 
+from quadfloat_ros.errors import ExitCode
 from quadfloat_ros.params import ConfigError
-from quadfloat_ros.ros.process import EXIT_OK, die_with_parent_if_asked, run_nodes
+from quadfloat_ros.ros.process import die_with_parent_if_asked, run_nodes
 
 __all__ = ['check_numbers', 'run_node', 'usage']
 
@@ -78,7 +79,7 @@ def run_node(
     user_args = args[1 : args.index('--ros-args')] if '--ros-args' in args else args[1:]
     if '-h' in user_args or '--help' in user_args:
         print(usage(name, summary))
-        return EXIT_OK
+        return ExitCode.OK
     return run_nodes(
         [(name, factory)],
         init_args=args,

@@ -22,15 +22,13 @@ import time
 from types import FrameType
 from typing import TYPE_CHECKING, cast
 
+from quadfloat_ros.errors import ExitCode
+
 if TYPE_CHECKING:
     from rclpy.node import Node
     from rclpy.task import Future
 
 __all__ = [
-    'EXIT_BAD_PARAMETER',
-    'EXIT_FAILED',
-    'EXIT_INTERRUPTED',
-    'EXIT_OK',
     'PARENT_PID_ENV',
     'SPIN_SLICE_S',
     'SignalStop',
@@ -43,10 +41,6 @@ __all__ = [
     'tear_down',
 ]
 
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_BAD_PARAMETER = 2
-EXIT_INTERRUPTED = 130  # 128 + SIGINT; SIGTERM gives 143
 
 SPIN_SLICE_S = 0.5
 
@@ -216,7 +210,7 @@ def spin_until_finished(
         return int(cast(int, finished.result()))
     if stop is not None and stop.signum is not None:
         return stop.exit_code
-    return EXIT_INTERRUPTED
+    return ExitCode.INTERRUPTED
 
 
 def run_nodes(
@@ -263,7 +257,7 @@ def run_nodes(
 
     built: list[Node] = []
     executor = None
-    code = EXIT_OK
+    code: int = ExitCode.OK
     # Our signal handlers, not rclpy's: the context stays up until every node is closed.
     with SignalStop() as stop:
         rclpy.init(args=list(init_args), signal_handler_options=SignalHandlerOptions.NO)
@@ -274,7 +268,7 @@ def run_nodes(
                     built.append(build())
                 except ConfigError as exc:
                     log(f'{name}: bad parameter: {exc}')
-                    return EXIT_BAD_PARAMETER
+                    return ExitCode.USAGE
                 if executor is not None:
                     executor.add_node(built[-1])
             # One raw /clock subscription for the process (quadfloat_ros.ros.sim_clock).
@@ -284,7 +278,7 @@ def run_nodes(
                 for node in built:
                     executor.add_node(node)
             if bring_up is not None and not bring_up(built):
-                return EXIT_FAILED
+                return ExitCode.FAILURE
             finishers = [getattr(n, done_attr, None) for n in built]
             result = spin_until_finished(
                 executor,
@@ -295,19 +289,19 @@ def run_nodes(
             )
             if result is None:
                 log(f'{label} did not finish within {timeout_s} s')
-                code = EXIT_FAILED
+                code = ExitCode.FAILURE
             else:
                 code = result
             if stop.signum is not None and signal_exit_code is not None:
                 code = signal_exit_code
         except (KeyboardInterrupt, ExternalShutdownException):
-            code = EXIT_INTERRUPTED
+            code = ExitCode.INTERRUPTED
         except Exception as exc:
             log(f'{label} stopped by an error: {type(exc).__name__}: {exc}')
-            code = EXIT_FAILED
+            code = ExitCode.FAILURE
         finally:
             tear_down(executor, built)
     # close() may have met an error (a full disk under a recorder): not a success.
-    if code == EXIT_OK and any(getattr(n, 'error', None) is not None for n in built):
-        code = EXIT_FAILED
+    if code == ExitCode.OK and any(getattr(n, 'error', None) is not None for n in built):
+        code = ExitCode.FAILURE
     return code
