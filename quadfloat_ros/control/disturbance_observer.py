@@ -1,0 +1,228 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""Estimate the external force on x, y and the torque on psi: an augmented-state Kalman filter.
+
+Per axis the state ``[p, v, d]`` follows ``M v' = u - D v + d`` with ``u`` the achieved
+actuator force (after the motors' lag, from the mixer's model), ``d`` the unknown
+disturbance as a random walk, ``p`` measured.  Using the *achieved* wrench keeps the
+0.185 s actuator lag out of the estimator; see docs/disturbances.md for the choice
+against a disturbance observer and an extended state observer.  The steady-state gain
+comes from scipy's discrete Riccati solver; the filter is ours.  No rclpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from scipy.linalg import expm, solve_discrete_are
+
+from quadfloat_ros.errors import QuadfloatError
+from quadfloat_ros.model.geometry import rotation_matrix, wrap_angle
+
+__all__ = [
+    'AXES',
+    'AxisObserver',
+    'AxisTuning',
+    'DisturbanceEstimate',
+    'DisturbanceObserver',
+    'ObserverInputError',
+]
+
+#: The estimated axes: odom x and y (N), yaw (N m).
+AXES = ('x', 'y', 'psi')
+
+
+class ObserverInputError(QuadfloatError, ValueError):
+    """An observer input or tuning value is not usable (named in the message)."""
+
+
+def _finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ObserverInputError(f'{name} = {value!r}: must be finite')
+    return value
+
+
+def _positive(name: str, value: float) -> float:
+    if not _finite(name, value) > 0.0:
+        raise ObserverInputError(f'{name} = {value!r}: must be > 0')
+    return float(value)
+
+
+@dataclass(frozen=True)
+class AxisTuning:
+    """Noise levels that set one axis's filter (standard deviations).
+
+    :param measurement_std: of the measured position (m) or heading (rad).
+    :param acceleration_std: white process noise on the acceleration (m/s^2 or rad/s^2
+        per sqrt(Hz)): what the model leaves out.
+    :param disturbance_rate_std: how fast the disturbance may wander (N/s or N m/s per
+        sqrt(Hz)); larger converges faster and passes more noise.
+    """
+
+    measurement_std: float
+    acceleration_std: float
+    disturbance_rate_std: float
+
+
+class AxisObserver:
+    """A steady-state Kalman filter of ``[p, v, d]`` for one axis, at a fixed step.
+
+    :param inertia: mass (kg) or moment of inertia (kg m^2).
+    :param damping: linear damping (N s/m or N m s/rad).
+    :param dt_s: the step between updates.
+    :param tuning: the noise levels.
+    :param angular: the measurement is an angle: innovations are wrapped to [-pi, pi).
+    :raises ObserverInputError: on a value that is not finite and positive.
+    """
+
+    def __init__(
+        self,
+        inertia: float,
+        damping: float,
+        dt_s: float,
+        tuning: AxisTuning,
+        angular: bool = False,
+    ) -> None:
+        m = _positive('inertia', inertia)
+        dmp = _finite('damping', damping)
+        if dmp < 0.0:
+            raise ObserverInputError(f'damping = {damping!r}: must be >= 0')
+        dt = _positive('dt_s', dt_s)
+        r = _positive('measurement_std', tuning.measurement_std) ** 2
+        qa = _positive('acceleration_std', tuning.acceleration_std) ** 2
+        qd = _positive('disturbance_rate_std', tuning.disturbance_rate_std) ** 2
+        a = np.array([[0.0, 1.0, 0.0], [0.0, -dmp / m, 1.0 / m], [0.0, 0.0, 0.0]])
+        b = np.array([[0.0], [1.0 / m], [0.0]])
+        # Zero-order hold of u and Van Loan's discretisation of the process noise.
+        zoh = expm(np.block([[a, b], [np.zeros((1, 4))]]) * dt)
+        self.phi, self.gamma = zoh[:3, :3], zoh[:3, 3]
+        qc = np.diag([0.0, qa, qd])
+        van_loan = expm(np.block([[-a, qc], [np.zeros((3, 3)), a.T]]) * dt)
+        self.q = self.phi @ van_loan[:3, 3:]
+        self.q = 0.5 * (self.q + self.q.T)
+        h = np.array([[1.0, 0.0, 0.0]])
+        p_prior = solve_discrete_are(self.phi.T, h.T, self.q, np.array([[r]]))
+        self.gain = (p_prior @ h.T / (h @ p_prior @ h.T + r)).ravel()
+        self.covariance = p_prior - np.outer(self.gain, h @ p_prior)
+        self.angular = angular
+        self.state = np.zeros(3)
+        self._started = False
+
+    def reset(self, position: float) -> None:
+        """Start again at rest at ``position`` with no disturbance."""
+        self.state = np.array([_finite('position', position), 0.0, 0.0])
+        self._started = True
+
+    def update(self, position: float, force: float) -> np.ndarray:
+        """One step: predict with the force held over the last step, correct with the
+        new position.  The first call starts at that position.
+
+        :return: the state ``[p, v, d]`` (a copy).
+        """
+        z = _finite('position', position)
+        u = _finite('force', force)
+        if not self._started:
+            self.reset(z)
+            return self.state.copy()
+        pred = self.phi @ self.state + self.gamma * u
+        innovation = z - pred[0]
+        if self.angular:
+            innovation = wrap_angle(innovation)
+        self.state = pred + self.gain * innovation
+        if self.angular:
+            self.state[0] = wrap_angle(self.state[0])
+        return self.state.copy()
+
+    @property
+    def disturbance_std(self) -> float:
+        """The filter's steady-state standard deviation of ``d``."""
+        return float(math.sqrt(self.covariance[2, 2]))
+
+    def settling_time_s(self, dt_s: float, fraction: float = 0.02) -> float:
+        """Time for the slowest error mode to fall to ``fraction`` of its start."""
+        h = np.array([[1.0, 0.0, 0.0]])
+        closed = (np.eye(3) - np.outer(self.gain, h)) @ self.phi
+        rho = float(max(abs(np.linalg.eigvals(closed))))
+        return dt_s * math.log(fraction) / math.log(rho)
+
+
+@dataclass(frozen=True)
+class DisturbanceEstimate:
+    """External force in odom (N), yaw torque (N m), and their standard deviations."""
+
+    force_x_n: float
+    force_y_n: float
+    torque_z_n_m: float
+    std_force_n: tuple[float, float]
+    std_torque_n_m: float
+
+
+class DisturbanceObserver:
+    """The three axes together: turns the achieved wrench and the attitude into the
+    force on each axis, feeds each filter.
+
+    :param mass_kg, inertia_zz_kg_m2: rigid-body values.
+    :param damping_x, damping_y, damping_psi: linear damping of the planar axes.
+    :param dt_s: the control step.
+    :param translation, rotation: tunings of x/y and of psi.
+    """
+
+    def __init__(
+        self,
+        mass_kg: float,
+        inertia_zz_kg_m2: float,
+        damping_x: float,
+        damping_y: float,
+        damping_psi: float,
+        dt_s: float,
+        translation: AxisTuning,
+        rotation: AxisTuning,
+    ) -> None:
+        self.dt_s = dt_s
+        self.axes = {
+            'x': AxisObserver(mass_kg, damping_x, dt_s, translation),
+            'y': AxisObserver(mass_kg, damping_y, dt_s, translation),
+            'psi': AxisObserver(inertia_zz_kg_m2, damping_psi, dt_s, rotation, angular=True),
+        }
+
+    @staticmethod
+    def planar_force(thrust_n: float, phi: float, theta: float, psi: float) -> tuple[float, float]:
+        """The odom x, y components of the thrust ``R [0, 0, T]``."""
+        r = rotation_matrix(phi, theta, psi)
+        return float(r[0, 2] * thrust_n), float(r[1, 2] * thrust_n)
+
+    def update(
+        self,
+        x_m: float,
+        y_m: float,
+        psi_rad: float,
+        thrust_n: float,
+        torque_z_n_m: float,
+        phi_rad: float,
+        theta_rad: float,
+    ) -> DisturbanceEstimate:
+        """One control step: the measured pose, the achieved wrench held over the last
+        step, the attitude it was applied at.
+
+        :raises ObserverInputError: naming the first non-finite input.
+        """
+        for name, value in (
+            ('phi_rad', phi_rad),
+            ('theta_rad', theta_rad),
+            ('thrust_n', thrust_n),
+        ):
+            _finite(name, value)
+        fx, fy = self.planar_force(thrust_n, phi_rad, theta_rad, psi_rad)
+        dx = self.axes['x'].update(x_m, fx)[2]
+        dy = self.axes['y'].update(y_m, fy)[2]
+        dpsi = self.axes['psi'].update(psi_rad, torque_z_n_m)[2]
+        return DisturbanceEstimate(
+            float(dx),
+            float(dy),
+            float(dpsi),
+            (self.axes['x'].disturbance_std, self.axes['y'].disturbance_std),
+            self.axes['psi'].disturbance_std,
+        )
