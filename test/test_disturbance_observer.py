@@ -14,10 +14,10 @@ from quadfloat_ros.control.disturbance_observer import (
     AxisObserver,
     AxisTuning,
     DisturbanceObserver,
-    ObserverInputError,
 )
+from quadfloat_ros.control.errors import ObserverInputError
 from quadfloat_ros.model.dynamics import PlantModel
-from quadfloat_ros.params.schema import load_config
+from quadfloat_ros.params import load_config
 
 CFG = load_config()
 DT = 0.01

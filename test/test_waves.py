@@ -9,7 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from quadfloat_ros.model.waves import PoolWaves, WaveError, WaveSettings, sloshing_modes
+from quadfloat_ros.model.errors import WaveError
+from quadfloat_ros.model.waves import PoolWaves, WaveSettings, sloshing_modes
 
 # The paper's pool: 1.5 m across, 8 cm of water; the hull's 0.8319 kg.
 POOL = WaveSettings(radius_m=0.75, depth_m=0.08, hull_mass_kg=0.8319)

@@ -7,7 +7,19 @@ from quadfloat_ros.lazy import lazy_face
 __all__, __getattr__, __dir__ = lazy_face(
     __name__,
     {
-        'errors': ['ControlError', 'DesignError', 'EstimationInputError', 'IdentifyError'],
+        'errors': [
+            'ControlError',
+            'DesignError',
+            'EstimationInputError',
+            'IdentifyError',
+            'ObserverInputError',
+        ],
+        'disturbance_observer': [
+            'AxisObserver',
+            'AxisTuning',
+            'DisturbanceEstimate',
+            'DisturbanceObserver',
+        ],
         'controllers': [
             'PI',
             'PIGains',

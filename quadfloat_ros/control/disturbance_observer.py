@@ -18,7 +18,7 @@ import math
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
-from quadfloat_ros.errors import QuadfloatError
+from quadfloat_ros.control.errors import ObserverInputError
 from quadfloat_ros.model.geometry import rotation_matrix, wrap_angle
 
 __all__ = [
@@ -27,15 +27,10 @@ __all__ = [
     'AxisTuning',
     'DisturbanceEstimate',
     'DisturbanceObserver',
-    'ObserverInputError',
 ]
 
 #: The estimated axes: odom x and y (N), yaw (N m).
 AXES = ('x', 'y', 'psi')
-
-
-class ObserverInputError(QuadfloatError, ValueError):
-    """An observer input or tuning value is not usable (named in the message)."""
 
 
 def _finite(name: str, value: float) -> float:

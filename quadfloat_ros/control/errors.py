@@ -7,7 +7,13 @@ from __future__ import annotations
 from quadfloat_ros.analysis.errors import ReplayError
 from quadfloat_ros.errors import QuadfloatError
 
-__all__ = ['ControlError', 'DesignError', 'EstimationInputError', 'IdentifyError']
+__all__ = [
+    'ControlError',
+    'DesignError',
+    'EstimationInputError',
+    'IdentifyError',
+    'ObserverInputError',
+]
 
 
 class ControlError(QuadfloatError, ValueError):
@@ -24,3 +30,7 @@ class EstimationInputError(QuadfloatError, ValueError):
 
 class IdentifyError(ReplayError):
     """The runs cannot identify what was asked (no commands, unknown parameter...)."""
+
+
+class ObserverInputError(QuadfloatError, ValueError):
+    """A disturbance observer input or tuning value is not usable (named in the message)."""

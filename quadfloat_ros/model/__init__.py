@@ -17,6 +17,7 @@ __all__, __getattr__, __dir__ = lazy_face(
             'ActuatorError',
             'CurrentError',
             'MixerError',
+            'WaveError',
         ],
         'dynamics': ['PlantModel', 'STATE_SIZE', 'STATE_NAMES', 'WRENCH_SIZE', 'WRENCH_NAMES'],
         'mixer': ['Mixer', 'MixResult', 'MOTOR_NAMES', 'SPIN_DIRECTIONS', 'POLICIES'],
@@ -67,5 +68,6 @@ __all__, __getattr__, __dir__ = lazy_face(
             'euler_rates_from_body_rates',
         ],
         'urdf': ['HullGeometry', 'hull_geometry', 'robot_description'],
+        'waves': ['PoolWaves', 'SloshingMode', 'WaveSettings', 'sloshing_modes'],
     },
 )

@@ -16,6 +16,7 @@ __all__ = [
     'ActuatorError',
     'CurrentError',
     'MixerError',
+    'WaveError',
 ]
 
 
@@ -53,3 +54,7 @@ class CurrentError(QuadfloatError, ValueError):
 
 class MixerError(QuadfloatError, ValueError):
     """An invalid wrench, thrust vector or policy was given to the mixer."""
+
+
+class WaveError(QuadfloatError, ValueError):
+    """A wave setting or query is not usable (named in the message)."""

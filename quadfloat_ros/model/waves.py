@@ -20,13 +20,9 @@ import math
 import numpy as np
 from scipy.special import jn_zeros, jnp_zeros, jv, jvp
 
-from quadfloat_ros.errors import QuadfloatError
+from quadfloat_ros.model.errors import WaveError
 
-__all__ = ['PoolWaves', 'SloshingMode', 'WaveError', 'WaveSettings', 'sloshing_modes']
-
-
-class WaveError(QuadfloatError, ValueError):
-    """A wave setting or query is not usable (named in the message)."""
+__all__ = ['PoolWaves', 'SloshingMode', 'WaveSettings', 'sloshing_modes']
 
 
 @dataclass(frozen=True)
