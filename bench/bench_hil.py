@@ -18,8 +18,6 @@ from pathlib import Path
 import subprocess
 import sys
 import tempfile
-import time
-from typing import Any
 
 import numpy as np
 import yaml
@@ -28,13 +26,12 @@ from quadfloat_ros.bridge.emulator import Emulator
 from quadfloat_ros.params import default_config_path, load_config
 
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
+# The tests' harness (test/rosprobe.py): the bench arms as the HIL test does.
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'test'))
+from rosprobe import RosHarness  # type: ignore[import-not-found]  # noqa: E402
 
 
 def one_run(index: int, duration_s: float, domain: int, work: Path) -> dict:
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from std_srvs.srv import SetBool
-
     doc = yaml.safe_load(default_config_path().read_text())
     doc['/**']['ros__parameters']['scenario']['y_step_time_s'] = 1.0
     config = work / f'step{index}.yaml'
@@ -45,29 +42,14 @@ def one_run(index: int, duration_s: float, domain: int, work: Path) -> dict:
     link.symlink_to(emu.device)
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'ROS_LOG_DIR': str(work / f'log{index}')}
     log = work / f'sim{index}.log'
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = rclpy.create_node('bench_hil_arm', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    accepted = None
+    ros = RosHarness(domain)
     try:
         proc = subprocess.Popen(
             [str(QUADFLOAT), 'sim', '--scenario', 'y-step', '--bridge', str(link),
              '--duration', str(duration_s), '--config', str(config), '--timeout', '60'],
             env=env, stdout=log.open('w'), stderr=subprocess.STDOUT,
         )  # fmt: skip
-        client: Any = node.create_client(SetBool, 'arm')
-        deadline = time.monotonic() + 30.0
-        while accepted is None and time.monotonic() < deadline and proc.poll() is None:
-            if client.wait_for_service(timeout_sec=0.5):
-                future = client.call_async(SetBool.Request(data=True))
-                executor.spin_until_future_complete(future, timeout_sec=2.0)
-                reply = future.result() if future.done() else None
-                if reply is not None and reply.success:
-                    accepted = time.monotonic()
-                else:
-                    time.sleep(0.2)
+        accepted = ros.arm_when_ready(lambda: proc.poll() is None)
         try:
             proc.wait(timeout=duration_s + 60)
         finally:
@@ -76,9 +58,7 @@ def one_run(index: int, duration_s: float, domain: int, work: Path) -> dict:
                 proc.wait(10)
     finally:
         stats = emu.stop()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        ros.close()
     out = log.read_text()
     trips = [line for line in out.splitlines() if 'failsafe' in line or 'stale' in line]
     armed = [e[0] for e in emu.esc_events if e[3]]

@@ -94,6 +94,26 @@ class RosHarness:
             f'no subscriber on {topic} within {timeout_s} s'
         )
 
+    def arm_when_ready(self, alive: Callable[[], bool], timeout_s: float = 30.0) -> float | None:
+        """Call the mixer's ``arm`` service (``data: true``) until it accepts, as a user
+        would once the pre-arm checks pass (a bridge forces auto-arm off).
+
+        :param alive: false once there is no point asking (the graph's process ended).
+        :return: the ``time.monotonic()`` it accepted at; None if ``alive()`` turned
+            false or ``timeout_s`` passed first.
+        """
+        from std_srvs.srv import SetBool
+
+        client = self.probe.create_client(SetBool, 'arm')
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and alive():
+            if self.spin_until(client.service_is_ready, 0.5):
+                future = client.call_async(SetBool.Request(data=True))
+                if self.spin_until(future.done, 2.0) and future.result().success:
+                    return time.monotonic()
+                self.spin_until(lambda: False, 0.2)
+        return None
+
     def close(self) -> None:
         """Destroy every node and shut the context down."""
         self.executor.shutdown()

@@ -72,7 +72,7 @@ def test_finds_the_force_of_a_current_on_the_real_plant():
     obs = _observer()
     d = CFG.vehicle.damping_linear[0]
     cur = (0.1 * math.cos(math.pi / 6), 0.1 * math.sin(math.pi / 6))
-    settle = max(a.settling_time_s(DT) for a in (obs.axes['x'], obs.axes['y']))
+    settle = max(a.settling_time_s() for a in (obs.axes['x'], obs.axes['y']))
     assert 0.5 < settle < 5.0, settle
     s = model.initial_state()
     no_thrust = (0.0, 0.0, 0.0, 0.0)

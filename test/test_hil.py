@@ -508,8 +508,6 @@ def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant
     emu = Emulator(cfg, cpp_firmware, command_timeout_s=0.5, esc_arming_s=0.2).start()
     link = tmp_path / 'ttyTEENSY'
     link.symlink_to(emu.device)
-    from std_srvs.srv import SetBool
-
     log = tmp_path / 'sim.log'
     try:
         proc = subprocess.Popen(
@@ -522,15 +520,7 @@ def test_hil_y_step_through_bridge_and_emulator_settles_like_the_simulated_plant
         try:
             # With a bridge the host never arms by itself: arm as a user would, through
             # the mixer's service, once its pre-arm checks pass.
-            client = ros.probe.create_client(SetBool, 'arm')
-            accepted, deadline = None, time.monotonic() + 30.0
-            while accepted is None and time.monotonic() < deadline and proc.poll() is None:
-                if ros.spin_until(client.service_is_ready, 0.5):
-                    future = client.call_async(SetBool.Request(data=True))
-                    if ros.spin_until(future.done, 2.0) and future.result().success:
-                        accepted = time.monotonic()
-                    else:
-                        ros.spin_until(lambda: False, 0.2)
+            accepted = ros.arm_when_ready(lambda: proc.poll() is None)
             proc.wait(timeout=60)
         finally:
             if proc.poll() is None:

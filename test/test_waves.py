@@ -65,7 +65,7 @@ def test_waves_a_moving_hull_leaves_ring_on_and_decay_at_zeta_omega():
     moving = np.abs(waves.dynamic_amplitudes(0.0, 0.25)).max()
     assert moving > 1e-5  # tenths of a mm: a few mrad of slope near the hull
     slowest = waves.modes[0]
-    i = next(j for j, (mo, _) in enumerate(waves.shapes) if mo is slowest and _ == 1)
+    i = next(j for j, (mo, phase) in enumerate(waves.shapes) if mo is slowest and phase == 1)
 
     def energy():
         a = waves.dynamic_amplitudes(0.0, 0.25)[i]

@@ -85,7 +85,7 @@ class AxisObserver:
         dmp = _finite('damping', damping)
         if dmp < 0.0:
             raise ObserverInputError(f'damping = {damping!r}: must be >= 0')
-        dt = _positive('dt_s', dt_s)
+        dt = self.dt_s = _positive('dt_s', dt_s)
         r = _positive('measurement_std', tuning.measurement_std) ** 2
         qa = _positive('acceleration_std', tuning.acceleration_std) ** 2
         qd = _positive('disturbance_rate_std', tuning.disturbance_rate_std) ** 2
@@ -136,12 +136,12 @@ class AxisObserver:
         """The filter's steady-state standard deviation of ``d``."""
         return float(math.sqrt(self.covariance[2, 2]))
 
-    def settling_time_s(self, dt_s: float, fraction: float = 0.02) -> float:
+    def settling_time_s(self, fraction: float = 0.02) -> float:
         """Time for the slowest error mode to fall to ``fraction`` of its start."""
         h = np.array([[1.0, 0.0, 0.0]])
         closed = (np.eye(3) - np.outer(self.gain, h)) @ self.phi
         rho = float(max(abs(np.linalg.eigvals(closed))))
-        return dt_s * math.log(fraction) / math.log(rho)
+        return self.dt_s * math.log(fraction) / math.log(rho)
 
 
 @dataclass(frozen=True)
@@ -176,7 +176,6 @@ class DisturbanceObserver:
         translation: AxisTuning,
         rotation: AxisTuning,
     ) -> None:
-        self.dt_s = dt_s
         self.axes = {
             'x': AxisObserver(mass_kg, damping_x, dt_s, translation),
             'y': AxisObserver(mass_kg, damping_y, dt_s, translation),
