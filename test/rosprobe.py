@@ -87,6 +87,26 @@ class RosHarness:
             self.executor.spin_once(timeout_sec=0.01)
         return condition()
 
+    def call(self, send: Callable[[], Any], timeout_s: float = 30.0, resend_s: float = 2.0) -> Any:
+        """The answer of a service call made by ``send()`` (which returns its future),
+        sending it again every ``resend_s`` until one is answered or ``timeout_s`` passes.
+
+        For requests that may be repeated (a get, a describe, a set to one value).  A
+        client can see a server before the server has matched the client's answer
+        reader; rmw_fastrtps then waits 100 ms for it and drops the answer (ros2/rmw_fastrtps
+        pull requests 390 and 467), which a just-started node on a busy machine can meet.
+        """
+        futures = [send()]
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            done = next((f for f in futures if f.done()), None)
+            if done is not None:
+                return done.result()
+            if self.spin_until(lambda: any(f.done() for f in futures), resend_s):
+                continue
+            futures.append(send())
+        raise AssertionError(f'no answer to the service call within {timeout_s} s')
+
     def wait_for_subscribers(self, topic: str, count: int = 1, timeout_s: float = 10.0) -> None:
         """Spin until the probe publisher on ``topic`` sees ``count`` subscribers."""
         pub = self.publishers[topic]

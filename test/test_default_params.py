@@ -82,11 +82,10 @@ def _parameters(ros, node_name: str, names: list[str], timeout_s: float = 30.0):
     assert ros.spin_until(lambda: client.services_are_ready(), timeout_s), (
         f'{node_name}: parameter services not up within {timeout_s} s'
     )
-    future = client.get_parameters(names)
-    assert ros.spin_until(future.done, timeout_s), f'{node_name}: get_parameters timed out'
+    answer = ros.call(lambda: client.get_parameters(names), timeout_s)
     from rclpy.parameter import parameter_value_to_python
 
-    return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
+    return {n: parameter_value_to_python(v) for n, v in zip(names, answer.values)}
 
 
 def _same(value, default) -> bool:

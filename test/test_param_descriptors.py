@@ -45,13 +45,13 @@ def _client(ros, node_name: str, timeout_s: float = 30.0) -> AsyncParameterClien
     return client
 
 
-def _call(ros, future, timeout_s: float = 10.0):
-    assert ros.spin_until(future.done, timeout_s), 'parameter service call timed out'
-    return future.result()
+def _call(ros, send, timeout_s: float = 30.0):
+    """The answer of ``send()``, a parameter service call (sent again if unanswered)."""
+    return ros.call(send, timeout_s)
 
 
 def _describe(ros, client, names):
-    return dict(zip(names, _call(ros, client.describe_parameters(names)).descriptors))
+    return dict(zip(names, _call(ros, lambda: client.describe_parameters(names)).descriptors))
 
 
 @pytest.fixture
@@ -132,21 +132,23 @@ def test_every_schema_parameter_has_its_real_type(ros, controller):
 def test_run_time_changes_follow_the_descriptor(ros, controller):
     node, client = controller
     # YAML's 1 for 1.0, as `ros2 param set /controller controller.kp_y 1` sends it.
-    (result,) = _call(ros, client.set_parameters([Parameter('controller.kp_y', value=1)])).results
+    (result,) = _call(
+        ros, lambda: client.set_parameters([Parameter('controller.kp_y', value=1)])
+    ).results
     assert result.successful, result.reason
     assert node.get_parameter('controller.kp_y').type_ == Parameter.Type.DOUBLE
     assert node._ctl.params.kp_y == 1.0
     (result,) = _call(
-        ros, client.set_parameters([Parameter('controller.kp_y', value=-0.5)])
+        ros, lambda: client.set_parameters([Parameter('controller.kp_y', value=-0.5)])
     ).results
     assert not result.successful and 'controller.kp_y' in result.reason
     assert node._ctl.params.kp_y == 1.0
     (result,) = _call(
-        ros, client.set_parameters([Parameter('controller.rate_hz', value=50.0)])
+        ros, lambda: client.set_parameters([Parameter('controller.rate_hz', value=50.0)])
     ).results
     assert not result.successful and 'read-only' in result.reason
     (result,) = _call(
-        ros, client.set_parameters([Parameter('controller.kp_y', value='high')])
+        ros, lambda: client.set_parameters([Parameter('controller.kp_y', value='high')])
     ).results
     assert not result.successful and 'type' in result.reason.lower()
 
@@ -189,7 +191,7 @@ def test_yaml_integers_for_doubles_start_a_node(ros, ros_env, tmp_path):
         try:
             client = _client(ros, '/mixer')
             names = ['vehicle.mass_kg', 'vehicle.damping_linear', 'vehicle.arm_lx_m', 'plant.seed']
-            values = _call(ros, client.get_parameters(names)).values
+            values = _call(ros, lambda: client.get_parameters(names)).values
             d = _describe(ros, client, names)
         finally:
             proc.send_signal(signal.SIGINT)
