@@ -357,7 +357,15 @@ def test_sensor_faults_in_real_time_trip_show_in_diagnostics_and_latch(
         assert key in keys[node], (node, key, sorted(keys[node]))
     supervisor = live.entries('/mixer: supervisor')
     assert len(supervisor) >= 4
-    assert any(e.level == OK and e.value('state') == 'armed' for _, e in supervisor)
+    # Before the first trip an armed entry is OK; armed shows in one when the probe's
+    # /diagnostics (volatile, 1 Hz) matched a second or more before the LiDAR stopped
+    # (on a loaded machine discovery can take longer than the armed phase lasts).
+    before_trip = [e for _, e in supervisor if e.value('last_trip_cause') == 'none']
+    armed = [e for e in before_trip if e.value('state') == 'armed']
+    assert all(e.level == OK and e.message == 'armed' for e in armed), [e.message for e in armed]
+    first_seen_s = float(live.entries('/mixer: health')[0][1].value('sim_time_s'))
+    if first_seen_s < lidar_stop_s - 1.0:
+        assert armed, (first_seen_s, [e.message for e in before_trip])
     # The faults show as ERROR, naming the cause.
     errors = [e for _, e in supervisor if e.level == ERROR]
     assert any('failsafe(lidar_lost_motors_off)' in e.message for e in errors)
