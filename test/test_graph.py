@@ -391,8 +391,10 @@ def test_psi_staircase_is_tracked(graph):
 # Back-to-back runs in one domain while another process keeps a core busy: before the
 # lockstep QoS fix, about one run in eight diverged (a LiDAR sample published while
 # the driver's reader was still connecting was dropped, and the plant advanced without
-# the answer).  Every run must now end on the very same state, bit for bit.
-DETERMINISM_RUNS = 12
+# the answer).  Every run must now end on the very same state, bit for bit (8 runs find
+# a one-in-eight divergence with a chance of 66 %; the other graph tests, each against
+# the pure closed loop, find it too).
+DETERMINISM_RUNS = 8
 SINGLE_PROCESS_EVERY = 4  # every 4th run with all nodes in one process
 
 

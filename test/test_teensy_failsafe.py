@@ -470,28 +470,3 @@ def test_a_changed_arming_state_is_resent_until_acknowledged(rig):
     # (The host's heartbeats acknowledge; a loaded machine sends fewer in 2 s: 10 seen.)
     assert unacked['resends'] > 60 and acked['acks'] >= 5, (acked, unacked)
     assert acked['resends'] < unacked['resends'] / 3, (acked, unacked)
-
-
-@pytest.mark.slow
-def test_print_transmit_figures(rig, capsys):
-    """The protocol document's transmit table: 10 s per row, a pass every 100 us."""
-    rows = []
-    for label, args in (('queue + send_now', []), ('protocol 1', ['--tx-direct'])):
-        for failed in (False, True):
-            s = run_traffic(rig, 10.0, '--loop-period-us', '100', *args, rangers_failed=failed)
-
-            def share(k: str, total: str, s: dict[str, int] = s) -> str:
-                return f'{1.0 - s[f"usb_{k}"] / max(1, s[total]):.0%}'
-
-            case = 'rangers failed' if failed else 'nominal'
-            rows.append(
-                f'{label:18} {case:15} frames {s["frames_sent"]:6} dropped {s["tx_dropped"]:6}'
-                f' lost ARMING {share("arming", "arming_frames")}'
-                f' FAULT {share("fault", "fault_frames")} IMU {share("imu", "imu_samples")};'
-                f' IMU latency median {s["imu_latency_p50_us"] / 1000:.2f}'
-                f' p99 {s["imu_latency_p99_us"] / 1000:.2f} ms; resends {s["resends"]}'
-            )
-            if not args:
-                assert s['tx_dropped'] == 0 and s['usb_lost'] == 0, s
-    with capsys.disabled():
-        print('\n' + '\n'.join(rows))

@@ -585,8 +585,13 @@ def test_lockstep_y_step_across_two_hosts_equals_one_host(two_hosts, ros_env, tm
 
 # ----------------------------------------------------------------------------- faults
 # 0 %: the same run over the whole link, the baseline of the figures (misses there come
-# from the machine's load, not from the link).
-@pytest.mark.parametrize('percent', [0, 5, 30])
+# from the machine's load, not from the link).  The 5 % row of docs/two_hosts.md runs
+# when the figures are collected ($QUADFLOAT_TWO_HOSTS_FIGURES): it asserts what 30 %
+# asserts, less the misses that must show.
+LOSS_PERCENTS = [0, 5, 30] if os.environ.get(FIGURES_ENV) else [0, 30]
+
+
+@pytest.mark.parametrize('percent', LOSS_PERCENTS)
 def test_realtime_run_over_a_lossy_link_counts_every_missed_command(
     lossy_link, two_hosts, percent
 ):

@@ -25,6 +25,8 @@ from quadfloat_ros.control.tuning import ActuatorModel, LinearPlant
 FREQUENCY_GRID_RAD_S = np.logspace(-5.0, 3.0, 8001)
 
 Response = Callable[[np.ndarray], np.ndarray]
+#: The same response at one frequency (rad/s -> complex), for the root searches.
+ScalarResponse = Callable[[float], complex]
 
 
 @dataclass(frozen=True)
@@ -92,7 +94,10 @@ def _root(f: Callable[[float], float], lo: float, hi: float) -> float:
 
 
 def frequency_margins(
-    response: Response, w: np.ndarray | None = None, stable: bool = True
+    response: Response,
+    w: np.ndarray | None = None,
+    stable: bool = True,
+    response_at: ScalarResponse | None = None,
 ) -> LoopMargins:
     """Margins of a loop given by its frequency response ``L(j w)``.
 
@@ -101,6 +106,8 @@ def frequency_margins(
     :param w: increasing grid (rad/s) that brackets every crossing; default
         :data:`FREQUENCY_GRID_RAD_S`.
     :param stable: the closed-loop verdict (from poles; frequency data cannot tell).
+    :param response_at: the same response at one frequency (faster for the root and
+        peak searches); default: ``response`` of a one-element array.
     :return: the margins (delay margin nan when ``stable`` is False).
     """
     w = FREQUENCY_GRID_RAD_S if w is None else np.asarray(w, dtype=float)
@@ -108,6 +115,8 @@ def frequency_margins(
     values = response(w)
 
     def at(logw: float) -> complex:
+        if response_at is not None:
+            return response_at(math.exp(logw))
         return complex(response(np.array([math.exp(logw)]))[0])
 
     # 0 dB crossings: sign changes of log|L|.
@@ -166,6 +175,21 @@ def loop_response(
     return response
 
 
+def loop_response_at(
+    plant: LinearPlant, kp: float, ki: float, actuator: ActuatorModel | None = None
+) -> ScalarResponse:
+    """:func:`loop_response` at one frequency, in Python's complex arithmetic."""
+    lagged = actuator is not None and not actuator.is_ideal
+
+    def response_at(w: float) -> complex:
+        value = (kp + ki / (1j * w)) * plant.response_at(w)
+        if lagged:
+            value = value * actuator.response_at(w)
+        return value
+
+    return response_at
+
+
 def closed_loop_stable(
     plant: LinearPlant, kp: float, ki: float, actuator: ActuatorModel | None = None
 ) -> bool:
@@ -193,6 +217,7 @@ def loop_margins(
         loop_response(plant, kp, ki, actuator),
         w,
         stable=closed_loop_stable(plant, kp, ki, actuator),
+        response_at=loop_response_at(plant, kp, ki, actuator),
     )
 
 

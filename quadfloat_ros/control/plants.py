@@ -10,6 +10,7 @@ tests.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import cmath
 import math
 
 import numpy as np
@@ -68,6 +69,18 @@ class LinearPlant:
         """
         s = 1j * np.asarray(w, dtype=float)
         return np.polyval(self.num, s) / np.polyval(self.den, s)
+
+    def response_at(self, w: float) -> complex:
+        """G(j w) at one frequency, in Python's complex arithmetic (Horner, as
+        ``np.polyval``; the margins' root searches call it thousands of times).
+        """
+        s = 1j * w
+        num = den = 0j
+        for c in self.num:
+            num = num * s + c
+        for c in self.den:
+            den = den * s + c
+        return num / den
 
     def phase(self, w: float) -> float:
         """Unwrapped phase of G(j w) in rad, continuous in w (sum of root angles).
@@ -141,6 +154,10 @@ class ActuatorModel:
         """Exact frequency response ``exp(-j w delay) / (1 + j w lag)``."""
         w = np.asarray(w, dtype=float)
         return np.exp(-1j * w * self.delay_s) / (1.0 + 1j * w * self.lag_s)
+
+    def response_at(self, w: float) -> complex:
+        """:meth:`response` at one frequency, in Python's complex arithmetic."""
+        return cmath.exp(-1j * w * self.delay_s) / (1.0 + 1j * w * self.lag_s)
 
     def describe(self) -> str:
         """E.g. ``'delay 0.18 s'``, ``'lag 0.1 s + delay 0.18 s'`` or ``'none'``."""
