@@ -9,8 +9,8 @@ tests.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import cmath
+from dataclasses import dataclass
 import math
 
 import numpy as np
