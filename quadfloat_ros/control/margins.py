@@ -179,12 +179,12 @@ def loop_response_at(
     plant: LinearPlant, kp: float, ki: float, actuator: ActuatorModel | None = None
 ) -> ScalarResponse:
     """:func:`loop_response` at one frequency, in Python's complex arithmetic."""
-    lagged = actuator is not None and not actuator.is_ideal
+    motors = None if actuator is None or actuator.is_ideal else actuator
 
     def response_at(w: float) -> complex:
         value = (kp + ki / (1j * w)) * plant.response_at(w)
-        if lagged:
-            value = value * actuator.response_at(w)
+        if motors is not None:
+            value = value * motors.response_at(w)
         return value
 
     return response_at
