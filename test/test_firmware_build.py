@@ -10,6 +10,7 @@ files are compiled with ``-Wall -Wextra -Werror``.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 import shutil
 import subprocess
@@ -33,12 +34,30 @@ def test_the_build_id_is_a_hash_of_the_firmware_sources(tmp_path):
     assert {'protocol.cpp', 'firmware.hpp', 'quadfloat_teensy.ino'} <= names
 
 
+def test_a_build_is_reused_only_for_the_same_inputs(tmp_path):
+    build = fb.CrossBuild(tmp_path / 'a.elf', tmp_path / 'a.hex', 30000, 1600, 4000, 0x1234)
+    record = {'inputs': 'abc', 'elf': 'a.elf', 'hex': 'a.hex', 'text': 30000, 'data': 1600,
+              'bss': 4000, 'firmware_id': 0x1234}  # fmt: skip
+    (tmp_path / fb.BUILD_RECORD).write_text(json.dumps(record))
+    assert fb._reuse(tmp_path, 'abc') is None  # no ELF yet
+    build.elf.write_bytes(b'elf')
+    build.hex.write_bytes(b'hex')
+    assert fb._reuse(tmp_path, 'abc') == build
+    assert fb._reuse(tmp_path, 'abd') is None
+    (tmp_path / fb.BUILD_RECORD).write_text('{"inputs": "abc"')
+    assert fb._reuse(tmp_path, 'abc') is None
+
+
 @pytest.mark.slow
-def test_cross_build_produces_an_elf_that_fits_the_teensy_36(tmp_path):
+def test_cross_build_produces_an_elf_that_fits_the_teensy_36():
+    # Where `make firmware` builds (CI runs it first: then its build is reused).
+    out = fb.REPO_DIR / 'build' / 'firmware'
     try:
-        build = fb.cross_build(tmp_path / 'fw')
+        build = fb.cross_build(out)
     except fb.CrossBuildUnavailable as exc:
         pytest.skip(f'no cross build here: {exc}')
+    assert fb.cross_build(out) == build  # the same inputs: the same build, reused
+    assert json.loads((out / fb.BUILD_RECORD).read_text())['firmware_id'] == fb.firmware_id()
     assert build.elf.is_file() and build.hex.is_file()
     assert 10_000 < build.flash_bytes <= fb.FLASH_BYTES, build.summary()
     assert 0 < build.ram_bytes <= fb.RAM_BYTES, build.summary()

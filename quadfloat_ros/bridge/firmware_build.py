@@ -5,14 +5,16 @@
 :func:`firmware_id` hashes the firmware's sources (the id its HELLO reports);
 :func:`cross_build` runs the vendored ``cross-build.sh`` with Debian's
 ``gcc-arm-none-eabi`` and the pinned core (ours: the id, the warning policy, the size
-report; firmware/teensy/README.md).  Standard library only.
+report, the reuse of a build whose inputs are unchanged; firmware/teensy/README.md).
+Standard library only.
 """
 
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 import hashlib
+import json
 import os
 from pathlib import Path
 import re
@@ -42,6 +44,8 @@ FIRMWARE_DIR = REPO_DIR / 'firmware' / 'teensy'
 FLASH_BYTES = 1024 * 1024
 RAM_BYTES = 256 * 1024
 WARNING_FLAGS = '-Wextra -Werror'  # cross-build.sh adds -Wall to every file
+#: Beside the ELF: the inputs' hash and the sizes of the build that made it.
+BUILD_RECORD = 'build.json'
 
 
 @dataclass(frozen=True)
@@ -142,8 +146,14 @@ def cross_build(out_dir: Path, vendor: Path | None = None) -> CrossBuild:
     if why is not None:
         raise CrossBuildUnavailable(why)
     fw_id = firmware_id()
-    env = dict(os.environ, EXTRA_CXXFLAGS=f'{WARNING_FLAGS} -DQF_FIRMWARE_ID=0x{fw_id:08x}u')
+    flags = f'{WARNING_FLAGS} -DQF_FIRMWARE_ID=0x{fw_id:08x}u'
+    inputs = _inputs_hash(vendor, flags)
+    reused = _reuse(out_dir, inputs)
+    if reused is not None:
+        return reused
+    env = dict(os.environ, EXTRA_CXXFLAGS=flags)
     out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / BUILD_RECORD).unlink(missing_ok=True)
     result = subprocess.run(
         ['bash', str(script), str(FIRMWARE_DIR), str(out_dir)],
         capture_output=True,
@@ -162,9 +172,41 @@ def cross_build(out_dir: Path, vendor: Path | None = None) -> CrossBuild:
     )
     if m is None or not elf.is_file():
         raise CrossBuildError(f'no ELF or no size report from the cross build:\n{result.stdout}')
-    return CrossBuild(
+    build = CrossBuild(
         elf, out_dir / 'quadfloat_teensy.hex', int(m[1]), int(m[2]), int(m[3]), fw_id
     )
+    record = {'inputs': inputs, **asdict(build), 'elf': elf.name, 'hex': build.hex.name}
+    (out_dir / BUILD_RECORD).write_text(json.dumps(record, indent=1) + '\n')
+    return build
+
+
+def _inputs_hash(vendor: Path, flags: str) -> str:
+    """SHA-256 of what the build depends on: the vendored script and core, our sources
+    (through their id), the flags and the compiler's version."""
+    h = hashlib.sha256()
+    for f in (vendor / 'cross-build.sh', vendor / 'teensy-sdk.tar.gz'):
+        h.update(f.read_bytes())
+    version = subprocess.run(
+        ['arm-none-eabi-g++', '--version'], capture_output=True, text=True
+    ).stdout
+    h.update(f'{flags}\0{version}'.encode())
+    return h.hexdigest()
+
+
+def _reuse(out_dir: Path, inputs: str) -> CrossBuild | None:
+    """The build already in ``out_dir`` if it was made from ``inputs``, else None."""
+    try:
+        record = json.loads((out_dir / BUILD_RECORD).read_text())
+        if record['inputs'] != inputs:
+            return None
+        build = CrossBuild(
+            out_dir / record['elf'], out_dir / record['hex'],
+            int(record['text']), int(record['data']), int(record['bss']),
+            int(record['firmware_id']),
+        )  # fmt: skip
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return build if build.elf.is_file() and build.hex.is_file() else None
 
 
 def main(argv: list[str] | None = None) -> int:
