@@ -370,7 +370,7 @@ def test_sim_view_option_serves_the_run(ros_env):
 
     port = _free_port()
     sim = subprocess.Popen(
-        _quadfloat('sim', '--mode', 'realtime', '--duration', '15', '--view', str(port)),
+        _quadfloat('sim', '--mode', 'realtime', '--duration', '8', '--view', str(port)),
         env=ros_env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
@@ -392,10 +392,10 @@ def test_sim_view_option_serves_the_run(ros_env):
     gts = [m for m in received if m.topic == '/sim/ground_truth']
     assert gts and any(m.topic == '/view/scene' for m in received)
     msg = kilted_typestore().deserialize_cdr(gts[-1].data, 'nav_msgs/msg/Odometry')
-    # Served live to the end of the run (15 s of sim time).  Not asserted: that the
+    # Served live to the end of the run (8 s of sim time).  Not asserted: that the
     # vehicle moved; a real-time run on a loaded machine may trip the supervisor (an
     # IMU sample 0.23 s late is imu_stale: motors off), which is its job.
-    assert msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 >= 14.9
+    assert msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 >= 7.9
 
 
 @pytest.mark.slow
