@@ -8,6 +8,13 @@ Each run: the emulated Teensy (``Emulator``, the C++ firmware built with g++) on
 staleness limits (0.1 s), armed through the mixer's ``arm`` service as a user would.  A
 run closes the loop when it was armed, no failsafe or stale line was logged, the graph
 exited 0 and y at the end is within [0.03, 0.2] m.  Prints one line per run and a summary.
+
+``--fifo PRIORITY`` runs the emulator and the graph under SCHED_FIFO (as ``chrt -f``
+would: set on this process before the run, inherited by the emulator's threads and
+firmware and by every node process).  ``--ab fifo`` alternates that with default
+scheduling run by run, ``--ab gc`` the collector frozen after start-up (what every node
+process does) with ``QUADFLOAT_GC_FREEZE=0``, so both sides see the same machine; each
+node process that paused 10 ms or more for the collector says so (``gc:`` lines).
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ import yaml
 
 from quadfloat_ros.bridge.emulator import Emulator
 from quadfloat_ros.params import default_config_path, load_config
+from quadfloat_ros.ros.gc_pauses import GC_FREEZE_ENV
 
 QUADFLOAT = Path(sys.executable).with_name('quadfloat')
 # The tests' harness (test/rosprobe.py): the bench arms as the HIL test does.
@@ -31,7 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'test'))
 from rosprobe import RosHarness  # type: ignore[import-not-found]  # noqa: E402
 
 
-def one_run(index: int, duration_s: float, domain: int, work: Path) -> dict:
+def one_run(
+    index: int, duration_s: float, domain: int, work: Path, extra_env: dict[str, str]
+) -> dict:
     doc = yaml.safe_load(default_config_path().read_text())
     doc['/**']['ros__parameters']['scenario']['y_step_time_s'] = 1.0
     config = work / f'step{index}.yaml'
@@ -40,7 +50,12 @@ def one_run(index: int, duration_s: float, domain: int, work: Path) -> dict:
     emu = Emulator(cfg, esc_arming_s=0.2).start()
     link = work / f'tty{index}'
     link.symlink_to(emu.device)
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'ROS_LOG_DIR': str(work / f'log{index}')}
+    env = {
+        **os.environ,
+        **extra_env,
+        'ROS_DOMAIN_ID': str(domain),
+        'ROS_LOG_DIR': str(work / f'log{index}'),
+    }
     log = work / f'sim{index}.log'
     ros = RosHarness(domain)
     try:
@@ -61,6 +76,7 @@ def one_run(index: int, duration_s: float, domain: int, work: Path) -> dict:
         ros.close()
     out = log.read_text()
     trips = [line for line in out.splitlines() if 'failsafe' in line or 'stale' in line]
+    gc_lines = [line for line in out.splitlines() if ' gc: ' in line]
     armed = [e[0] for e in emu.esc_events if e[3]]
     y_end = float('nan')
     if armed:
@@ -73,10 +89,19 @@ def one_run(index: int, duration_s: float, domain: int, work: Path) -> dict:
         'armed': accepted is not None,
         'exit': proc.returncode,
         'trips': trips[:3],
+        'gc': gc_lines,
         'y_end_m': y_end,
         'late_ticks': stats.get('late_ticks'),
         'log_tail': '' if closed else out[-1500:],
     }
+
+
+def _scheduling(fifo_priority: int) -> None:
+    """Set this process's policy (0: default) for what it starts next."""
+    if fifo_priority:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
+    else:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 def main() -> int:
@@ -84,24 +109,55 @@ def main() -> int:
     ap.add_argument('--runs', type=int, default=10)
     ap.add_argument('--duration', type=float, default=12.0, help='seconds of each run')
     ap.add_argument('--domain', type=int, default=61, help='first ROS domain (one per run)')
-    args = ap.parse_args()
-    results = []
+    ap.add_argument(
+        '--fifo',
+        type=int,
+        default=0,
+        metavar='PRIORITY',
+        help='run under SCHED_FIFO at this priority (1-99; needs the right)',
+    )
+    ap.add_argument(
+        '--ab',
+        choices=('fifo', 'gc'),
+        default=None,
+        help='alternate run by run: fifo = --fifo against default scheduling; '
+        'gc = the collector frozen after start-up (the default) against '
+        f'{GC_FREEZE_ENV}=0',
+    )
+    args = ap.parse_args()  # fmt: skip
+    # (name, SCHED_FIFO priority or 0, environment) of each variant, run in turn.
+    if args.ab == 'fifo':
+        variants = [(f'fifo {args.fifo or 10}', args.fifo or 10, {}), ('default', 0, {})]
+    elif args.ab == 'gc':
+        variants = [('gc frozen', args.fifo, {}), ('gc unfrozen', args.fifo, {GC_FREEZE_ENV: '0'})]
+    else:
+        variants = [(f'fifo {args.fifo}' if args.fifo else 'default', args.fifo, {})]
+    results: dict[str, list[dict]] = {}
     with tempfile.TemporaryDirectory(prefix='bench_hil_') as tmp:
         for k in range(args.runs):
-            r = one_run(k, args.duration, args.domain + k % 10, Path(tmp))
-            results.append(r)
+            name, fifo, extra_env = variants[k % len(variants)]
+            _scheduling(fifo)
+            try:
+                r = one_run(k, args.duration, args.domain + k % 10, Path(tmp), extra_env)
+            finally:
+                _scheduling(0)
+            results.setdefault(name, []).append(r)
             print(
-                f'run {k + 1}: {"closed" if r["closed"] else "FAILED"}; armed {r["armed"]}, '
-                f'exit {r["exit"]}, y at the end {r["y_end_m"]:.3f} m, late emulator ticks '
-                f'{r["late_ticks"]}, trips {r["trips"] or "none"}',
+                f'run {k + 1} ({name}): {"closed" if r["closed"] else "FAILED"}; armed '
+                f'{r["armed"]}, exit {r["exit"]}, y at the end {r["y_end_m"]:.3f} m, late '
+                f'emulator ticks {r["late_ticks"]}, trips {r["trips"] or "none"}',
                 flush=True,
             )
+            for line in r['gc']:
+                print(f'  {line}', flush=True)
             if r['log_tail']:
                 print(r['log_tail'], flush=True)
-    closed = sum(r['closed'] for r in results)
     load = os.getloadavg()[0]
-    print(f'closed the loop in {closed} of {len(results)} runs (load average now {load:.1f})')
-    return 0 if closed == len(results) else 1
+    for name, runs in results.items():
+        closed = sum(r['closed'] for r in runs)
+        print(f'{name}: closed the loop in {closed} of {len(runs)} runs')
+    print(f'load average now {load:.1f}')
+    return 0 if all(r['closed'] for runs in results.values() for r in runs) else 1
 
 
 if __name__ == '__main__':

@@ -23,6 +23,7 @@ from types import FrameType
 from typing import TYPE_CHECKING, cast
 
 from quadfloat_ros.errors import ExitCode
+from quadfloat_ros.ros.gc_pauses import GcPauses, freeze_after_start_up
 
 if TYPE_CHECKING:
     from rclpy.node import Node
@@ -258,6 +259,7 @@ def run_nodes(
     built: list[Node] = []
     executor = None
     code: int = ExitCode.OK
+    pauses = GcPauses()
     # Our signal handlers, not rclpy's: the context stays up until every node is closed.
     with SignalStop() as stop:
         rclpy.init(args=list(init_args), signal_handler_options=SignalHandlerOptions.NO)
@@ -280,6 +282,9 @@ def run_nodes(
             if bring_up is not None and not bring_up(built):
                 return ExitCode.FAILURE
             finishers = [getattr(n, done_attr, None) for n in built]
+            # What start-up made stays: out of the collector's walks (ros/gc_pauses.py).
+            freeze_after_start_up()
+            pauses.start()
             result = spin_until_finished(
                 executor,
                 next((f for f in finishers if f is not None), None),
@@ -300,7 +305,10 @@ def run_nodes(
             log(f'{label} stopped by an error: {type(exc).__name__}: {exc}')
             code = ExitCode.FAILURE
         finally:
+            pauses.stop()
             tear_down(executor, built)
+    if pauses.long_pauses:
+        log(f'{label} {pauses.summary()}')
     # close() may have met an error (a full disk under a recorder): not a success.
     if code == ExitCode.OK and any(getattr(n, 'error', None) is not None for n in built):
         code = ExitCode.FAILURE
