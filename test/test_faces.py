@@ -22,6 +22,7 @@ FACES = [
     'bridge',
     'control',
     'graph',
+    'mission',
     'model',
     'params',
     'ros',
@@ -30,7 +31,18 @@ FACES = [
     'view',
 ]
 # Faces a pure user imports: none of them may pull in the ROS or plotting stacks.
-PURE = ['analysis', 'bag', 'bridge', 'control', 'model', 'params', 'safety', 'sim', 'view']
+PURE = [
+    'analysis',
+    'bag',
+    'bridge',
+    'control',
+    'mission',
+    'model',
+    'params',
+    'safety',
+    'sim',
+    'view',
+]
 HEAVY = ('rclpy', 'matplotlib', 'foxglove')
 
 

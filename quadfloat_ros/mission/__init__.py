@@ -1,0 +1,26 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The pipe inspection mission, pure: its file, positioning in a pipe, its logic, its report."""
+
+from quadfloat_ros.lazy import lazy_face
+
+__all__, __getattr__, __dir__ = lazy_face(
+    __name__,
+    {
+        'errors': [
+            'MissionFileError',
+            'PositioningInputError',
+            'MissionLogicError',
+            'MissionReportError',
+        ],
+        'file': [
+            'Mission',
+            'PipeParams',
+            'CurrentParams',
+            'StationParams',
+            'load_mission',
+            'mission_from_mapping',
+            'free_surface_half_width_m',
+        ],
+    },
+)
