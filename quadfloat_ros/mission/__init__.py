@@ -13,6 +13,18 @@ __all__, __getattr__, __dir__ = lazy_face(
             'MissionLogicError',
             'MissionReportError',
         ],
+        'pipe_positioning': [
+            'RANGERS',
+            'LateralFix',
+            'FaceFix',
+            'AlongPipeFilter',
+            'PipePose',
+            'PipeLocaliser',
+            'wall_half_width_m',
+            'lateral_fix',
+            'face_fix',
+            'face_distance_m',
+        ],
         'file': [
             'Mission',
             'PipeParams',
