@@ -25,6 +25,18 @@ __all__, __getattr__, __dir__ = lazy_face(
             'face_fix',
             'face_distance_m',
         ],
+        'logic': [
+            'PHASES',
+            'MISSION_CAUSES',
+            'MissionState',
+            'MissionOutput',
+            'FailsafeVerdict',
+            'MissionFailsafes',
+            'MissionLogic',
+            'mission_start',
+            'mission_step',
+            'active_causes',
+        ],
         'file': [
             'Mission',
             'PipeParams',
