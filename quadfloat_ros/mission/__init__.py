@@ -37,6 +37,7 @@ __all__, __getattr__, __dir__ = lazy_face(
             'mission_step',
             'active_causes',
         ],
+        'report': ['MissionSeries', 'mission_report', 'report_markdown'],
         'file': [
             'Mission',
             'PipeParams',
