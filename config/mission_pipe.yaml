@@ -6,6 +6,8 @@ mission:
   name: pipe-inspection
   start_distance_m: 0.5          # put in 0.5 m from the start end, on the centre line
   end_action: stop               # stop | return (sail back to the start)
+  calibrate_s: 20.0              # first face +90 deg: the left ranger sees the start end
+  calibrate_heading_deg: 90.0    # and the thrust that holds it there tells the current
 pipe:
   diameter_m: 0.6
   water_depth_m: 0.2             # free surface 2 sqrt(h (D - h)) = 0.566 m wide

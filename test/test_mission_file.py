@@ -112,6 +112,13 @@ def test_the_vehicle_must_fit_the_pipe_and_its_stations(raw):
     narrow = _broken(raw, ('pipe', 'water_depth_m'), 0.1)  # 0.458 m wide: 0.052 m room
     with pytest.raises(MissionFileError, match=r'tolerances.lateral_m = 0.05: the hull'):
         mission_from_mapping(narrow, source='m.yaml').apply_to(config)
+    far = _broken(
+        _broken(raw, ('mission', 'start_distance_m'), 2.2), ('stations', 0, 'distance_m'), 2.4
+    )
+    with pytest.raises(MissionFileError, match=r'mission.start_distance_m = 2.2: calibrating'):
+        mission_from_mapping(far, source='m.yaml').apply_to(config)
+    no_calibration = _broken(far, ('mission', 'calibrate_s'), 0.0)
+    mission_from_mapping(no_calibration, source='m.yaml').apply_to(config)
     near_end = _broken(raw, ('stations', 2, 'distance_m'), 9.9)
     with pytest.raises(MissionFileError, match=r'stations\[2\].distance_m = 9.9: the hull'):
         mission_from_mapping(near_end, source='m.yaml').apply_to(config)

@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The mission's state machine against its own timetable, and its failsafes."""
 
+import dataclasses
 import itertools
 import math
 from pathlib import Path
@@ -25,8 +26,16 @@ STEP = 0.05
 
 
 @pytest.fixture(scope='module')
-def mission():
+def example():
     return load_mission(EXAMPLE)
+
+
+@pytest.fixture(scope='module')
+def mission(example):
+    """The example without the calibration at the start (the timetable starts sailing)."""
+    return dataclasses.replace(
+        example, mission=dataclasses.replace(example.mission, calibrate_s=0.0)
+    )
 
 
 def _follow(mission, until_s, pose_of=None):
@@ -79,9 +88,22 @@ def test_a_perfect_follower_runs_the_timetable(mission):
     assert rows[-1][1].setpoint[0] == 7.5  # end_action stop: at the last station
 
 
+def test_the_calibration_faces_the_start_end_first(example):
+    _, rows = _follow(example, 60.0)
+    phases = [out.phase for _, out in rows]
+    order = [p for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]]
+    assert order[:4] == ['calibrate_turn', 'calibrate', 'calibrate_back', 'sail']
+    # 90 degrees at 20 deg/s, 20 s held at +90 (x where it was put in), 90 back.
+    held = [out.setpoint for _, out in rows if out.phase == 'calibrate']
+    assert held[0] == (0.5, 0.0, math.pi / 2) and held[-1] == held[0]
+    assert _first(rows, 'calibrate', 0) == pytest.approx(4.5, abs=2 * STEP)
+    assert _first(rows, 'sail', 0) == pytest.approx(4.5 + 20.0 + 4.5, abs=4 * STEP)
+
+
 def test_end_action_return_sails_back_to_the_start(mission):
     raw = yaml.safe_load(EXAMPLE.read_text())
     raw['mission']['end_action'] = 'return'
+    raw['mission']['calibrate_s'] = 0.0
     back = mission_from_mapping(raw)
     _, rows = _follow(back, 700.0)
     assert rows[-1][1].phase == 'done'
@@ -131,6 +153,16 @@ def test_a_hold_whose_cause_clears_resumes_the_phase(mission):
     assert (out.phase, out.cause) == ('hold', 'mission_along_uncertainty')
     assert logic.step(8.5, (0.6, 0.0, 0.0), along_std_m=0.4).phase == 'stopped'
     assert {trip.cause for trip in logic.trips} <= set(MISSION_CAUSES)
+
+
+def test_a_hold_at_a_station_goes_back_to_the_station(mission):
+    logic, rows = _follow(mission, 45.0)
+    assert rows[-1][1].phase in ('turn', 'align', 'dwell')
+    t = rows[-1][0]
+    out = logic.step(t + 0.1, (2.3, 0.0, 0.0), wall_clearance_m=-0.01)
+    assert out.phase == 'hold' and out.setpoint[0] == 2.3  # held where it is
+    out = logic.step(t + 0.2, (2.3, 0.0, 0.0))
+    assert out.phase != 'hold' and out.setpoint[0] == 2.5  # the station again
 
 
 def test_bad_input_is_refused(mission):

@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The mission report against series with known, injected errors."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -24,7 +25,11 @@ STEP = 0.05
 @pytest.fixture(scope='module')
 def run():
     """A perfect follower's run: every row's setpoint, phase and station."""
-    mission = load_mission(EXAMPLE)
+    example = load_mission(EXAMPLE)
+    # Without the calibration at the start: the run starts sailing.
+    mission = dataclasses.replace(
+        example, mission=dataclasses.replace(example.mission, calibrate_s=0.0)
+    )
     logic = MissionLogic(mission)
     pose = (0.5, 0.0, 0.0)
     t, sp, phases, stations = [], [], [], []
@@ -117,7 +122,7 @@ def test_a_dwell_half_out_of_tolerance_and_a_face_fix_are_counted(run):
     missed = {g['goal'] for g in report['goals'] if not g['met']}
     assert missed == {'lateral deviation (peak, whole run)', 'wall contacts'}
     text = report_markdown(report)
-    assert '| lateral deviation (peak, whole run) | 0.060 m | 0.050 | **missed** |' in text
+    assert '| lateral deviation (peak, whole run) | 0.060 m | 0.050 m | **missed** |' in text
     assert '| wall contacts | 2 (0.75 s) |' in text
 
 
@@ -148,3 +153,20 @@ def test_series_that_do_not_fit_are_named(run):
         mission_report(mission, _series(run, thrusts_n=np.zeros((3, 4))))
     with pytest.raises(MissionReportError, match='t_s: must be at least 2 increasing'):
         mission_report(mission, _series(run, t_s=t[::-1]))
+
+
+def test_the_figure_marks_every_station_and_a_stop(run):
+    from quadfloat_ros.analysis.plotting import draw_mission, pyplot
+
+    mission, t, *_ = run
+    phases = list(_series(run).phases)
+    phases[-1] = 'stopped'
+    drawn = draw_mission(mission, _series(run, phases=phases), 0.177, 'test')
+    try:
+        assert len(drawn.marks['station']) == 3
+        (stop,) = drawn.marks['stop']
+        x, y = stop.get_data()
+        assert (x[0], y[0]) == (7.5, 0.03)  # the last true position
+        assert len(drawn.figure.axes) == 3
+    finally:
+        pyplot().close(drawn.figure)

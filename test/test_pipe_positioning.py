@@ -193,10 +193,13 @@ def test_dead_reckoning_drifts_with_the_current_and_grows_its_uncertainty(world)
     f = _filter(config)
     for _ in range(6000):  # 60 s without thrust, nothing observed
         f.predict(0.0)
-    # Floating with the water it started in: x moves at the current's speed.
-    assert f.x_m == pytest.approx(0.5 - 0.1 * 60.0, abs=1e-9)
-    # A current known to 0.02 m/s: x known to sqrt(0.02^2 + (0.02 t)^2).
-    assert f.x_std_m == pytest.approx(math.hypot(0.02, 0.02 * 60.0), rel=1e-3)
+    # Let go at rest in a current v_c: M v' = -D (v - v_c), v = v_c (1 - exp(-t / tau)),
+    # x = x_0 + v_c (t - tau (1 - exp(-t / tau))), tau = M / D (6.9 s).
+    tau = config.vehicle.mass_kg / config.vehicle.damping_linear[0]
+    lag = 60.0 - tau * (1.0 - math.exp(-60.0 / tau))
+    assert f.x_m == pytest.approx(0.5 - 0.1 * lag, abs=1e-9)
+    # A current known to 0.02 m/s: x known to sqrt(0.02^2 + (0.02 lag)^2).
+    assert f.x_std_m == pytest.approx(math.hypot(0.02, 0.02 * lag), rel=1e-3)
 
 
 def test_steady_thrust_against_the_current_reaches_the_closed_form_speed(world):
@@ -205,11 +208,11 @@ def test_steady_thrust_against_the_current_reaches_the_closed_form_speed(world):
     d = config.vehicle.damping_linear[0]
     for _ in range(3000):
         f.predict(0.024)
-    # M v' = F - D (v - v_c): v = v_inf + (v_0 - v_inf) exp(-t D / M) from v_0 = v_c, with
+    # M v' = F - D (v - v_c): v = v_inf (1 - exp(-t D / M)) from rest, with
     # v_inf = v_c + F / D = -0.1 + 0.2 = 0.1 m/s; at 30 s, 4.3 time constants.
     v_inf = -0.1 + 0.024 / d
     tau = config.vehicle.mass_kg / d
-    assert f.state[1] == pytest.approx(v_inf + (-0.1 - v_inf) * math.exp(-30.0 / tau), rel=1e-9)
+    assert f.state[1] == pytest.approx(v_inf * (1.0 - math.exp(-30.0 / tau)), rel=1e-9)
 
 
 def test_a_fix_shrinks_the_uncertainty_and_an_outlier_is_refused(world):

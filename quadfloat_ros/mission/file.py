@@ -72,6 +72,20 @@ class MissionParams:
         choices=END_ACTIONS,
         doc='after the last station: stop there, or sail back to the start and stop',
     )
+    calibrate_s: float = param(
+        20.0,
+        unit='s',
+        min=0.0,
+        doc='at the start, hold this long facing calibrate_heading_deg: the left ranger '
+        'ranges to the start end, which observes the current (0: skip)',
+    )
+    calibrate_heading_deg: float = param(
+        90.0,
+        unit='deg',
+        min=-180.0,
+        max=180.0,
+        doc='heading held while calibrating (+90: the left ranger looks at the start end)',
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -275,6 +289,16 @@ class Mission:
         :raises MissionFileError: naming the key and by how much it misses.
         """
         hull = config.vehicle.hull_radius_m
+        if self.mission.calibrate_s > 0.0:
+            reach = self.mission.start_distance_m - config.lidar.left_offset_m[1]
+            _require(
+                self,
+                self.mission.calibrate_heading_deg != 90.0 or reach <= config.lidar.max_range_m,
+                'mission.start_distance_m',
+                self.mission.start_distance_m,
+                f'calibrating at +90 deg, the left ranger is {reach:.3f} m from the start '
+                f'end: beyond lidar.max_range_m = {config.lidar.max_range_m}',
+            )
         room = self.half_width_m - hull
         _require(
             self,

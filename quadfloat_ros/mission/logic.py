@@ -41,6 +41,9 @@ __all__ = [
 
 #: Phases, in the order a station goes through them.
 PHASES = (
+    'calibrate_turn',  # at the start: the heading setpoint ramps to calibrate_heading_deg
+    'calibrate',  # hold calibrate_s there (a ranger sees the start end: the current shows)
+    'calibrate_back',  # the heading setpoint ramps back to 0, then sail
     'sail',  # the setpoint moves along the centre line at the cruise speed
     'approach',  # ... at the approach speed, within slow_down_distance_m of its target
     'arrive',  # at the station: wait settle_s
@@ -86,6 +89,7 @@ class MissionState:
     :ivar t_phase_s: when the phase (or, in align, the setpoint's arrival) began.
     :ivar align_for: in align: 'turn' (then dwell) or 'turn_back' (then go on).
     :ivar resume_phase: the phase a hold came from (resumed when it clears).
+    :ivar resume_x_sp_m: the setpoint's x before the hold (back to it at a station).
     :ivar cause: the failsafe's cause during hold and stopped, else ''.
     """
 
@@ -98,6 +102,7 @@ class MissionState:
     t_phase_s: float
     align_for: str = ''
     resume_phase: str = ''
+    resume_x_sp_m: float = math.nan
     cause: str = ''
 
 
@@ -122,7 +127,8 @@ class MissionOutput:
 def mission_start(mission: Mission, t_s: float = 0.0) -> MissionState:
     """The state at the start: sailing from the start distance to the first station."""
     t = _finite('t_s', t_s)
-    return MissionState('sail', 0, 0, mission.mission.start_distance_m, 0.0, t, t)
+    phase = 'calibrate_turn' if mission.mission.calibrate_s > 0.0 else 'sail'
+    return MissionState(phase, 0, 0, mission.mission.start_distance_m, 0.0, t, t)
 
 
 def _toward(value: float, target: float, step: float) -> float:
@@ -173,7 +179,16 @@ def mission_step(
     turn_step = math.radians(speeds.turn_rate_deg_s) * dt
     heading_tol = math.radians(tol.heading_deg)
     phase = state.phase
-    if phase in ('sail', 'approach'):
+    if phase in ('calibrate_turn', 'calibrate_back'):
+        goal = math.radians(mission.mission.calibrate_heading_deg)
+        goal = goal if phase == 'calibrate_turn' else 0.0
+        state = replace(state, psi_sp_rad=_toward(state.psi_sp_rad, goal, turn_step))
+        if state.psi_sp_rad == goal:
+            state = _phase(state, 'calibrate' if phase == 'calibrate_turn' else 'sail', t)
+    elif phase == 'calibrate':
+        if t - state.t_phase_s >= mission.mission.calibrate_s:
+            state = _phase(state, 'calibrate_back', t)
+    elif phase in ('sail', 'approach'):
         target = stations[state.station].distance_m
         state = _sail(mission, state, dt, target)
         if state.x_sp_m == target and abs(x - target) <= tol.along_m:
@@ -381,7 +396,12 @@ class MissionLogic:
         s = self.state
         if verdict.action is None:
             if s.phase == 'hold':
-                s = replace(s, phase=s.resume_phase, resume_phase='', cause='', t_s=t_s)
+                # Sailing goes on from where it held; at a station, back to the station.
+                moving = s.resume_phase in ('sail', 'approach', 'return')
+                x_sp = s.x_sp_m if moving else s.resume_x_sp_m
+                s = replace(
+                    s, phase=s.resume_phase, resume_phase='', cause='', x_sp_m=x_sp, t_s=t_s
+                )
             self.state, out = mission_step(m, s, t_s, pose)
             return out
         t = _finite('t_s', t_s)
@@ -392,6 +412,7 @@ class MissionLogic:
                 s,
                 phase='hold',
                 resume_phase=s.phase,
+                resume_x_sp_m=s.x_sp_m,
                 cause=verdict.cause,
                 x_sp_m=pose[0],
                 t_s=t,

@@ -375,7 +375,9 @@ def _two_walls(
 
 
 def face_distance_m(
-    origin: Sequence[float], direction: Sequence[float], faces_x_m: Sequence[float]
+    origin: Sequence[float] | FloatArray,
+    direction: Sequence[float] | FloatArray,
+    faces_x_m: Sequence[float],
 ) -> float:
     """Distance along a ray to the first face across the pipe (a plane x = const).
 
@@ -473,15 +475,16 @@ class AlongPipeFilter:
     achieved thrust's component along the axis and ``d = D v_c`` the current's drag
     (relative-velocity damping, docs/model.md); ``d`` starts at the expected current
     and is known only as well as the mission file says, so without fixes the variance
-    of x grows (as ``(sigma_c t)^2`` once v has followed the current).
+    of x grows (as ``(sigma_c (t - tau (1 - exp(-t / tau))))^2``, ``tau = M / D``).
 
     :param mass_kg, damping_x: the vehicle's mass and linear surge damping.
     :param dt_s: the step of :meth:`predict`.
-    :param x0_m, x0_std_m: where it starts and how well that is known.
+    :param x0_m, x0_std_m: where it starts (at rest) and how well that is known.
     :param current_x_m_s, current_std_m_s: the expected current along x and its std.
-    :param acceleration_std: process noise on the acceleration, m/s^2/sqrt(Hz) (what
-        the model leaves out).
-    :param current_rate_std: how fast the current may wander, m/s/sqrt(s).
+    :param acceleration_std: process noise on the acceleration, m/s^2/sqrt(Hz): what
+        the model leaves out (the default says it is right to 0.5 mm/s^2 a second).
+    :param current_rate_std: how fast the current may wander, m/s/sqrt(s) (default: a
+        steady current, 1 mm/s in 100 s).
     :raises PositioningInputError: on a value that is not finite and positive.
     """
 
@@ -494,8 +497,8 @@ class AlongPipeFilter:
         x0_std_m: float,
         current_x_m_s: float,
         current_std_m_s: float,
-        acceleration_std: float = 0.01,
-        current_rate_std: float = 1e-3,
+        acceleration_std: float = 5e-4,
+        current_rate_std: float = 1e-4,
     ) -> None:
         d = _finite('damping_x', damping_x)
         for name, value in (
@@ -518,10 +521,9 @@ class AlongPipeFilter:
         self.damping_x = d
         self._phi, self._gamma, self._q = axis.phi, axis.gamma, axis.q
         vc = _finite('current_x_m_s', current_x_m_s)
-        # At rest relative to the water it floats in (the hull drifts with it at the start).
-        self.state = np.array([_finite('x0_m', x0_m), vc, d * vc])
-        self.covariance = np.diag([x0_std_m**2, current_std_m_s**2, (d * current_std_m_s) ** 2])
-        self.covariance[1, 2] = self.covariance[2, 1] = d * current_std_m_s**2
+        # At rest where it was put in (held there until it starts), the current unknown.
+        self.state = np.array([_finite('x0_m', x0_m), 0.0, d * vc])
+        self.covariance = np.diag([x0_std_m**2, 0.0, (d * current_std_m_s) ** 2])
 
     @property
     def x_m(self) -> float:

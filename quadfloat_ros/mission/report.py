@@ -96,15 +96,17 @@ def _peak(a: FloatArray) -> float:
     return float(np.max(np.abs(a))) if a.size else math.nan
 
 
-def _dwells(phases: NDArray[Any], stations: NDArray[np.int_], station: int) -> list[slice]:
-    """The row ranges of the station's dwells, in order."""
-    rows = np.flatnonzero((phases == 'dwell') & (stations == station))
-    if rows.size == 0:
-        return []
-    breaks = np.flatnonzero(np.diff(rows) > 1)
-    starts = np.concatenate([[rows[0]], rows[breaks + 1]])
-    ends = np.concatenate([rows[breaks], [rows[-1]]]) + 1
-    return [slice(int(a), int(b)) for a, b in zip(starts, ends)]
+def _dwell_rows(
+    phases: NDArray[Any],
+    stations: NDArray[np.int_],
+    heading_sp: FloatArray,
+    station: int,
+    heading: float,
+) -> NDArray[np.int_]:
+    """The rows of the station's dwell at one inspection heading (a hold between its
+    parts is not dwell: it is left out)."""
+    at = np.abs(_wrap(heading_sp - heading)) < 1e-9
+    return np.flatnonzero((phases == 'dwell') & (stations == station) & at)
 
 
 def mission_report(mission: Mission, series: MissionSeries) -> dict[str, Any]:
@@ -148,7 +150,10 @@ def mission_report(mission: Mission, series: MissionSeries) -> dict[str, Any]:
             along_error_fraction=abs(along_err) / since if since > 0.0 else math.nan,
         )
         dwells = []
-        for rows, heading in zip(_dwells(phases, stations, i), station.inspection_headings_rad):
+        for heading in station.inspection_headings_rad:
+            rows = _dwell_rows(phases, stations, a['sp'][:, 2], i, heading)
+            if rows.size == 0:
+                continue
             lat = lateral[rows]
             along = true[rows, 0] - station.distance_m
             head = _wrap(true[rows, 2] - heading)
@@ -201,25 +206,25 @@ def _goals(
     """Each goal: its limit, the value reached, met or not, and the margin."""
     tol = mission.tolerances
     dwells = [d for s in stations for d in s['dwells']]
-    reached = all(s['reached'] for s in stations)
+    missing = sum(1 for s in stations if not s['reached'])
     fractions = [s['along_error_fraction'] for s in stations if s['reached']]
 
     def goal(name: str, value: float, limit: float, unit: str) -> dict[str, Any]:
-        met = bool(value <= limit) if math.isfinite(value) else False
+        met = bool(value <= limit) if math.isfinite(float(value)) else False
         return {'goal': name, 'value': value, 'limit': limit, 'unit': unit, 'met': met}
 
     worst = max((d['heading_peak_deg'] for d in dwells), default=math.nan)
     return [
-        goal('every station reached', 0.0 if reached else 1.0, 0.0, '-'),
+        goal('stations not reached', missing, 0, ''),
         goal('lateral deviation (peak, whole run)', way['lateral_peak_all_m'], tol.lateral_m, 'm'),
         goal('heading error during each dwell (peak)', worst, tol.heading_deg, 'deg'),
         goal(
             'along-pipe error at each station / distance since the last face (worst)',
             max(fractions, default=math.nan),
             tol.along_error_fraction,
-            '-',
+            '',
         ),
-        goal('wall contacts', float(way['wall_contacts']), 0.0, '-'),
+        goal('wall contacts', way['wall_contacts'], 0, ''),
     ]
 
 
@@ -237,7 +242,7 @@ def report_markdown(report: dict[str, Any]) -> str:
     lines.append('|---|---|---|---|')
     for g in report['goals']:
         lines.append(
-            f'| {g["goal"]} | {_fmt(g["value"])} {g["unit"]} | {_fmt(g["limit"])} | '
+            f'| {g["goal"]} | {_fmt(g["value"])} {g["unit"]} | {_fmt(g["limit"])} {g["unit"]} | '
             f'{"met" if g["met"] else "**missed**"} |'
         )
     lines += [

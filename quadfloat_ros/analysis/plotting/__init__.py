@@ -1,7 +1,8 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The figures of ``quadfloat paper``, ``analyze``, ``validate`` and ``tune``, in one style."""
+"""The figures of the quadfloat verbs and of the pipe mission, in one style."""
 
+from quadfloat_ros.analysis.plotting.mission import draw_mission
 from quadfloat_ros.analysis.plotting.runs import (
     draw_impulse,
     draw_steps,
@@ -48,4 +49,5 @@ __all__ = [
     'draw_steps',
     'wall_limit_m',
     'draw_montecarlo',
+    'draw_mission',
 ]

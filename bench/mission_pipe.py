@@ -1,0 +1,73 @@
+# Copyright 2026 Quad-float developers
+# SPDX-License-Identifier: Apache-2.0
+"""The example pipe mission in the pure closed loop: its report and its figure.
+
+    .venv/bin/python bench/mission_pipe.py [--mission FILE] [--seed N] [--out DIR]
+        [--no-failsafes] [--xy-integral-off]
+
+Runs ``config/mission_pipe.yaml`` (or FILE) with ``config/quadfloat.yaml``'s vehicle,
+controller and sensors through :func:`quadfloat_ros.mission.closed_loop.simulate_mission`,
+prints the report as markdown (docs/mission.md quotes it) and writes
+``mission_pipe.png`` (and its SVG) to DIR.  ``--no-failsafes`` turns the lateral and
+wall failsafes off (the along-pipe one stays), to see the whole run past a trip;
+``--xy-integral-off`` sets ``controller.ki_x`` and ``ki_y`` to 0 (the experiment that
+shows what the body-frame integrators do at the inspection turns: docs/mission.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+import sys
+import time
+
+from quadfloat_ros.analysis.plotting import draw_mission, save
+from quadfloat_ros.mission import load_mission, mission_report, report_markdown
+from quadfloat_ros.mission.closed_loop import simulate_mission
+from quadfloat_ros.params import load_config
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--mission', type=Path, default=ROOT / 'config' / 'mission_pipe.yaml')
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--out', type=Path, default=Path('out/mission'))
+    parser.add_argument('--no-failsafes', action='store_true')
+    parser.add_argument('--xy-integral-off', action='store_true')
+    args = parser.parse_args(argv)
+    mission = load_mission(args.mission)
+    name = 'mission_pipe'
+    if args.no_failsafes:
+        mission = dataclasses.replace(
+            mission,
+            failsafe=dataclasses.replace(
+                mission.failsafe, lateral_time_s=1e9, wall_clearance_m=-1e9
+            ),
+        )
+        name += '_no_failsafes'
+    config = load_config()
+    variant = 'lateral and wall failsafes off' if args.no_failsafes else 'as shipped'
+    if args.xy_integral_off:
+        config = config.replace('controller', ki_x=0.0, ki_y=0.0)
+        name += '_xy_integral_off'
+        variant += ', x/y integrators off'
+    start = time.perf_counter()
+    run = simulate_mission(mission, config, seed=args.seed)
+    wall = time.perf_counter() - start
+    report = mission_report(mission, run.series)
+    print(report_markdown(report))
+    for trip in run.trips:
+        print(f'- trip at {trip.stamp_ns / 1e9:.2f} s: failsafe({trip.cause}): {trip.detail}')
+    print(f'\n({wall:.1f} s of wall time for {report["along_the_way"]["duration_s"]:.0f} s)')
+    title = f'{mission.mission.name} ({variant}), seed {args.seed}'
+    drawn = draw_mission(mission, run.series, config.vehicle.hull_radius_m, title)
+    for path in save(drawn, args.out / f'{name}.png'):
+        print(f'wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
