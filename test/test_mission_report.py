@@ -158,7 +158,7 @@ def test_series_that_do_not_fit_are_named(run):
 def test_the_figure_marks_every_station_and_a_stop(run):
     from quadfloat_ros.analysis.plotting import draw_mission, pyplot
 
-    mission, t, *_ = run
+    mission, *_ = run
     phases = list(_series(run).phases)
     phases[-1] = 'stopped'
     drawn = draw_mission(mission, _series(run, phases=phases), 0.177, 'test')
