@@ -10,6 +10,7 @@ import pytest
 
 from quadfloat_ros.mission import (
     AlongPipeFilter,
+    PipeLocaliser,
     PositioningInputError,
     face_distance_m,
     face_fix,
@@ -231,3 +232,35 @@ def test_a_fix_shrinks_the_uncertainty_and_an_outlier_is_refused(world):
         f.correct(1.0, 0.0)
     with pytest.raises(PositioningInputError, match='force_x_n = nan'):
         f.predict(math.nan)
+
+
+def _localiser(world, x0):
+    mission, config, env = world
+    f = _filter(config, x0_m=x0, x0_std_m=0.2)
+    return PipeLocaliser(env, config.lidar, f, mission.faces_x_m)
+
+
+def test_the_localiser_fuses_the_heading_and_takes_a_face(world):
+    mission, config, env = world
+    model = LidarModel(config.lidar, env, seed=1)
+    # At 45 degrees both rangers see the wall: the heading comes from them, fused with
+    # the IMU's (1 degree off here) by inverse variance: nearer the rangers' 0.3 degree.
+    loc = _localiser(world, 5.0)
+    state = _state(0.02, 45.0, x=5.0)
+    pose = loc.step((0.0, 0.0, math.radians(46.0)), 0.0, _ranges(model, state, 2.0))
+    assert pose.heading_observed and pose.y_valid and not pose.face_seen
+    assert abs(math.degrees(pose.psi_rad) - 45.0) < 0.2
+    assert pose.y_m == pytest.approx(0.02, abs=1e-6)
+    # Sailing at 8.5 m the front ranger sees the far end 1.4 m ahead: x is corrected
+    # from a 0.2 m prior to the range's millimetres.
+    loc = _localiser(world, 8.3)
+    state = _state(0.0, 0.0, x=8.5)
+    ray = lidar_rays(state, config.lidar)[0]
+    front = face_distance_m(ray.origin, ray.direction, mission.faces_x_m)
+    left = _ranges(model, state, 2.0)[1]
+    pose = loc.step((0.0, 0.0, 0.0), 0.0, (front, left))
+    assert pose.face_seen and not pose.heading_observed
+    assert pose.x_m == pytest.approx(8.5, abs=0.005) and pose.x_std_m < 0.004
+    # No LiDAR pair this tick: dead reckoning only, the uncertainty grows.
+    before = pose.x_std_m
+    assert loc.step((0.0, 0.0, 0.0), 0.0, None).x_std_m > before

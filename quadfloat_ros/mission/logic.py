@@ -125,7 +125,7 @@ class MissionOutput:
 
 
 def mission_start(mission: Mission, t_s: float = 0.0) -> MissionState:
-    """The state at the start: sailing from the start distance to the first station."""
+    """The state at the start: calibrating (unless calibrate_s is 0), then sailing."""
     t = _finite('t_s', t_s)
     phase = 'calibrate_turn' if mission.mission.calibrate_s > 0.0 else 'sail'
     return MissionState(phase, 0, 0, mission.mission.start_distance_m, 0.0, t, t)
