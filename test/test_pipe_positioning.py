@@ -264,3 +264,25 @@ def test_the_localiser_fuses_the_heading_and_takes_a_face(world):
     # No LiDAR pair this tick: dead reckoning only, the uncertainty grows.
     before = pose.x_std_m
     assert loc.step((0.0, 0.0, 0.0), 0.0, None).x_std_m > before
+
+
+@pytest.mark.parametrize(
+    ('x', 'psi_deg', 'wall_ranger'), [(8.5, 0.0, 'left'), (0.5, 90.0, 'front')]
+)
+def test_a_face_return_is_not_read_as_the_wall(world, x, psi_deg, wall_ranger):
+    # Sailing near the far end (the front ranger sees it), calibrating near the start
+    # end (the left ranger sees it): the other ranger alone gives y, the face gives x.
+    mission, config, env = world
+    model = LidarModel(config.lidar, env, seed=1)
+    state = _state(0.03, psi_deg, x=x)
+    ranges = list(_ranges(model, state, config.lidar.max_range_m))
+    face_index = 1 if wall_ranger == 'front' else 0
+    ray = lidar_rays(state, config.lidar)[face_index]
+    ranges[face_index] = face_distance_m(ray.origin, ray.direction, mission.faces_x_m)
+    assert all(math.isfinite(r) for r in ranges)
+    psi = math.radians(psi_deg)
+    fix = lateral_fix(ranges, 0.0, 0.0, psi, env, config.lidar, y_prior_m=0.0)
+    assert fix.rangers == (wall_ranger,) and not fix.heading_observed
+    assert fix.y_m == pytest.approx(0.03, abs=1e-9)
+    (face,) = face_fix(ranges, 0.0, 0.0, psi, 0.03, x, mission.faces_x_m, env, config.lidar)
+    assert face.ranger != wall_ranger and face.x_m == pytest.approx(x, abs=1e-9)
