@@ -3,7 +3,7 @@
 """The example pipe mission in the pure closed loop: its report and its figure.
 
     .venv/bin/python bench/mission_pipe.py [--mission FILE] [--seed N] [--out DIR]
-        [--no-failsafes] [--xy-integral-off]
+        [--no-failsafes] [--xy-integral-off] [--damping-scale K]
 
 Runs ``config/mission_pipe.yaml`` (or FILE) with ``config/quadfloat.yaml``'s vehicle,
 controller and sensors through :func:`quadfloat_ros.mission.closed_loop.simulate_mission`,
@@ -11,7 +11,9 @@ prints the report as markdown (docs/mission.md quotes it) and writes
 ``mission_pipe.png`` (and its SVG) to DIR.  ``--no-failsafes`` turns the lateral and
 wall failsafes off (the along-pipe one stays), to see the whole run past a trip;
 ``--xy-integral-off`` sets ``controller.ki_x`` and ``ki_y`` to 0 (the experiment that
-shows what the body-frame integrators do at the inspection turns: docs/mission.md).
+shows what the body-frame integrators do at the inspection turns: docs/mission.md);
+``--damping-scale K`` scales the plant's x and y damping by K while the positioning
+keeps believing the configured one (the Monte-Carlo's damping spread, one draw).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, default=Path('out/mission'))
     parser.add_argument('--no-failsafes', action='store_true')
     parser.add_argument('--xy-integral-off', action='store_true')
+    parser.add_argument('--damping-scale', type=float, default=1.0)
     args = parser.parse_args(argv)
     mission = load_mission(args.mission)
     name = 'mission_pipe'
@@ -54,8 +57,16 @@ def main(argv: list[str] | None = None) -> int:
         config = config.replace('controller', ki_x=0.0, ki_y=0.0)
         name += '_xy_integral_off'
         variant += ', x/y integrators off'
+    believed = config
+    if args.damping_scale != 1.0:
+        damping = list(config.vehicle.damping_linear)
+        damping[0] *= args.damping_scale
+        damping[1] *= args.damping_scale
+        config = config.replace('vehicle', damping_linear=tuple(damping))
+        name += f'_damping_{args.damping_scale:g}'
+        variant += f', plant damping x{args.damping_scale:g}'
     start = time.perf_counter()
-    run = simulate_mission(mission, config, seed=args.seed)
+    run = simulate_mission(mission, config, seed=args.seed, believed=believed)
     wall = time.perf_counter() - start
     report = mission_report(mission, run.series)
     print(report_markdown(report))

@@ -87,7 +87,12 @@ def _ranger(
 
 
 def simulate_mission(
-    mission: Mission, config: Config, *, seed: int = 1, max_duration_s: float = 600.0
+    mission: Mission,
+    config: Config,
+    *,
+    seed: int = 1,
+    max_duration_s: float = 600.0,
+    believed: Config | None = None,
 ) -> MissionRun:
     """Run the mission in its pipe from the start to done or stopped (or the limit).
 
@@ -95,6 +100,8 @@ def simulate_mission(
     :param config: the vehicle, controller, sensors and plant rates.
     :param seed: the sensor noise (IMU ``seed``, LiDAR ``seed + 1``, faces ``seed + 2``).
     :param max_duration_s: stop there if the mission has not ended.
+    :param believed: the configuration whose vehicle (mass, surge damping) the
+        dead reckoning assumes, when it is not the plant's (default: ``config``).
     :return: the run.
     """
     config = mission.apply_to(config)
@@ -120,9 +127,10 @@ def simulate_mission(
     logic = MissionLogic(mission)
     bounds = Bounds(env, config.vehicle.hull_radius_m)
     dt_s = 1.0 / p.control_rate_hz
+    model_vehicle = (believed or config).vehicle
     filt = AlongPipeFilter(
-        config.vehicle.mass_kg,
-        config.vehicle.damping_linear[0],
+        model_vehicle.mass_kg,
+        model_vehicle.damping_linear[0],
         dt_s,
         start.x_m,
         START_STD_M,
