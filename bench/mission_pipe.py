@@ -4,6 +4,7 @@
 
     .venv/bin/python bench/mission_pipe.py [--mission FILE] [--seed N] [--out DIR]
         [--no-failsafes] [--xy-integral-off] [--damping-scale K]
+        [--damping-std F]
 
 Runs ``config/mission_pipe.yaml`` (or FILE) with ``config/quadfloat.yaml``'s vehicle,
 controller and sensors through :func:`quadfloat_ros.mission.closed_loop.simulate_mission`,
@@ -13,7 +14,8 @@ wall failsafes off (the along-pipe one stays), to see the whole run past a trip;
 ``--xy-integral-off`` sets ``controller.ki_x`` and ``ki_y`` to 0 (the experiment that
 shows what the body-frame integrators do at the inspection turns: docs/mission.md);
 ``--damping-scale K`` scales the plant's x and y damping by K while the positioning
-keeps believing the configured one (the Monte-Carlo's damping spread, one draw).
+keeps believing the configured one (the Monte-Carlo's damping spread, one draw);
+``--damping-std F`` tells the positioning the damping is known to F (relative).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-failsafes', action='store_true')
     parser.add_argument('--xy-integral-off', action='store_true')
     parser.add_argument('--damping-scale', type=float, default=1.0)
+    parser.add_argument('--damping-std', type=float, default=0.0)
     args = parser.parse_args(argv)
     mission = load_mission(args.mission)
     name = 'mission_pipe'
@@ -65,8 +68,13 @@ def main(argv: list[str] | None = None) -> int:
         config = config.replace('vehicle', damping_linear=tuple(damping))
         name += f'_damping_{args.damping_scale:g}'
         variant += f', plant damping x{args.damping_scale:g}'
+    if args.damping_std:
+        name += f'_damping_std_{args.damping_std:g}'
+        variant += f', damping known to {args.damping_std:g}'
     start = time.perf_counter()
-    run = simulate_mission(mission, config, seed=args.seed, believed=believed)
+    run = simulate_mission(
+        mission, config, seed=args.seed, believed=believed, damping_std_fraction=args.damping_std
+    )
     wall = time.perf_counter() - start
     report = mission_report(mission, run.series)
     print(report_markdown(report))

@@ -286,3 +286,26 @@ def test_a_face_return_is_not_read_as_the_wall(world, x, psi_deg, wall_ranger):
     assert fix.y_m == pytest.approx(0.03, abs=1e-9)
     (face,) = face_fix(ranges, 0.0, 0.0, psi, 0.03, x, mission.faces_x_m, env, config.lidar)
     assert face.ranger != wall_ranger and face.x_m == pytest.approx(x, abs=1e-9)
+
+
+def test_an_uncertain_damping_grows_the_uncertainty_as_its_sensitivity(world):
+    _, config, _ = world
+    m, d = config.vehicle.mass_kg, config.vehicle.damping_linear[0]
+    f = _filter(config, x0_std_m=1e-9, current_std_m_s=1e-9, damping_std_fraction=0.1)
+    for _ in range(3000):  # 30 s of a steady 0.024 N against the -0.1 m/s current
+        f.predict(0.024)
+
+    def x_at(delta, t=30.0):
+        # From rest, M v' = F - D (1 + delta) (v - v_c): x(t) in closed form.
+        damping = d * (1.0 + delta)
+        tau = m / damping
+        v_inf = -0.1 + 0.024 / damping
+        return 0.5 + v_inf * (t - tau * (1.0 - math.exp(-t / tau)))
+
+    # To first order x's std is 0.1 |dx / d delta|; the mean is the exact model's.
+    sensitivity = (x_at(1e-6) - x_at(-1e-6)) / 2e-6
+    assert f.x_std_m == pytest.approx(0.1 * abs(sensitivity), rel=0.01)
+    assert f.x_m == pytest.approx(x_at(0.0), abs=1e-9)
+    assert f.damping_error == 0.0  # nothing observed it
+    with pytest.raises(PositioningInputError, match='damping_std_fraction = -0.1'):
+        _filter(config, damping_std_fraction=-0.1)

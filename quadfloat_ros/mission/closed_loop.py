@@ -93,6 +93,7 @@ def simulate_mission(
     seed: int = 1,
     max_duration_s: float = 600.0,
     believed: Config | None = None,
+    damping_std_fraction: float = 0.0,
 ) -> MissionRun:
     """Run the mission in its pipe from the start to done or stopped (or the limit).
 
@@ -102,6 +103,8 @@ def simulate_mission(
     :param max_duration_s: stop there if the mission has not ended.
     :param believed: the configuration whose vehicle (mass, surge damping) the
         dead reckoning assumes, when it is not the plant's (default: ``config``).
+    :param damping_std_fraction: how well the dead reckoning takes its surge damping to
+        be known (:class:`AlongPipeFilter`; 0: exact).
     :return: the run.
     """
     config = mission.apply_to(config)
@@ -136,6 +139,7 @@ def simulate_mission(
         START_STD_M,
         mission.current.velocity_x_m_s,
         mission.current.estimate_std_m_s,
+        damping_std_fraction=damping_std_fraction,
     )
     localiser = PipeLocaliser(
         env, config.lidar, filt, mission.faces_x_m, imu_yaw_std_rad=IMU_YAW_STD_RAD

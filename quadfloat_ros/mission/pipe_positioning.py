@@ -471,11 +471,17 @@ def face_fix(
 class AlongPipeFilter:
     """Dead reckoning of the distance along the pipe, corrected by face fixes.
 
-    The state ``[x, v, d]`` (m, m/s, N) follows ``M v' = F - D v + d`` with ``F`` the
-    achieved thrust's component along the axis and ``d = D v_c`` the current's drag
-    (relative-velocity damping, docs/model.md); ``d`` starts at the expected current
-    and is known only as well as the mission file says, so without fixes the variance
-    of x grows (as ``(sigma_c (t - tau (1 - exp(-t / tau))))^2``, ``tau = M / D``).
+    The state ``[x, v, d, delta]`` (m, m/s, N, -) follows
+    ``M v' = F - D (1 + delta) (v - v_c)`` with ``F`` the achieved thrust's component
+    along the axis, ``d = D v_c`` the current's drag (relative-velocity damping,
+    docs/model.md) and ``delta`` the damping's relative error (constant).  ``d`` starts
+    at the expected current and is known only as well as the mission file says, so
+    without fixes the variance of x grows (as ``(sigma_c (t - tau (1 - exp(-t /
+    tau))))^2``, ``tau = M / D``); ``delta`` starts at 0 with ``damping_std_fraction``
+    (0: the damping is taken as exact, and the filter is the linear one).  The
+    ``delta`` term ``-delta (D v - d)`` enters as a force held over the step through
+    the same zero-order hold; its Jacobian, at the prior state, propagates the
+    covariance (an extended Kalman filter).
 
     :param mass_kg, damping_x: the vehicle's mass and linear surge damping.
     :param dt_s: the step of :meth:`predict`.
@@ -485,6 +491,7 @@ class AlongPipeFilter:
         the model leaves out (the default says it is right to 0.5 mm/s^2 a second).
     :param current_rate_std: how fast the current may wander, m/s/sqrt(s) (default: a
         steady current, 1 mm/s in 100 s).
+    :param damping_std_fraction: how well ``damping_x`` is known, relative (0.3: +-30 %).
     :raises PositioningInputError: on a value that is not finite and positive.
     """
 
@@ -499,8 +506,13 @@ class AlongPipeFilter:
         current_std_m_s: float,
         acceleration_std: float = 5e-4,
         current_rate_std: float = 1e-4,
+        damping_std_fraction: float = 0.0,
     ) -> None:
         d = _finite('damping_x', damping_x)
+        if not _finite('damping_std_fraction', damping_std_fraction) >= 0.0:
+            raise PositioningInputError(
+                f'damping_std_fraction = {damping_std_fraction!r}: must be >= 0'
+            )
         for name, value in (
             ('mass_kg', mass_kg),
             ('dt_s', dt_s),
@@ -519,11 +531,15 @@ class AlongPipeFilter:
         )
         self.dt_s = float(dt_s)
         self.damping_x = d
-        self._phi, self._gamma, self._q = axis.phi, axis.gamma, axis.q
+        self._phi, self._gamma = axis.phi, axis.gamma
+        self._q = np.zeros((4, 4))
+        self._q[:3, :3] = axis.q
         vc = _finite('current_x_m_s', current_x_m_s)
         # At rest where it was put in (held there until it starts), the current unknown.
-        self.state = np.array([_finite('x0_m', x0_m), 0.0, d * vc])
-        self.covariance = np.diag([x0_std_m**2, 0.0, (d * current_std_m_s) ** 2])
+        self.state = np.array([_finite('x0_m', x0_m), 0.0, d * vc, 0.0])
+        self.covariance = np.diag(
+            [x0_std_m**2, 0.0, (d * current_std_m_s) ** 2, damping_std_fraction**2]
+        )
 
     @property
     def x_m(self) -> float:
@@ -540,14 +556,26 @@ class AlongPipeFilter:
         """The estimated current along x, m/s."""
         return float(self.state[2] / self.damping_x)
 
+    @property
+    def damping_error(self) -> float:
+        """The estimated relative error of ``damping_x`` (0 unless it is uncertain)."""
+        return float(self.state[3])
+
     def predict(self, force_x_n: float) -> None:
         """One step with the force along x held over it.
 
         :raises PositioningInputError: a non-finite force.
         """
         u = _finite('force_x_n', force_x_n)
-        self.state = self._phi @ self.state + self._gamma * u
-        self.covariance = self._phi @ self.covariance @ self._phi.T + self._q
+        _, v, d, delta = self.state
+        drag_error = self.damping_x * v - d  # the damping's error makes -delta times this
+        jacobian = np.eye(4)
+        jacobian[:3, :3] = self._phi
+        jacobian[:3, :3] += np.outer(self._gamma, [0.0, -delta * self.damping_x, delta])
+        jacobian[:3, 3] = -self._gamma * drag_error
+        step = self._phi @ self.state[:3] + self._gamma * (u - delta * drag_error)
+        self.state = np.array([step[0], step[1], step[2], delta])
+        self.covariance = jacobian @ self.covariance @ jacobian.T + self._q
 
     def correct(self, x_m: float, variance_m2: float) -> bool:
         """Correct with a measured x; refuse one beyond :data:`FIX_GATE_SIGMAS`.
@@ -566,7 +594,7 @@ class AlongPipeFilter:
         gain = self.covariance[:, 0] / s
         self.state = self.state + gain * innovation
         # Joseph form keeps the covariance symmetric and positive.
-        ikh = np.eye(3) - np.outer(gain, [1.0, 0.0, 0.0])
+        ikh = np.eye(4) - np.outer(gain, [1.0, 0.0, 0.0, 0.0])
         self.covariance = ikh @ self.covariance @ ikh.T + r * np.outer(gain, gain)
         return True
 
