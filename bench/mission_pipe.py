@@ -27,8 +27,7 @@ import sys
 import time
 
 from quadfloat_ros.analysis.plotting import draw_mission, save
-from quadfloat_ros.mission import load_mission, mission_report, report_markdown
-from quadfloat_ros.mission.closed_loop import simulate_mission
+from quadfloat_ros.mission import load_mission, mission_report, report_markdown, simulate_mission
 from quadfloat_ros.params import load_config
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -7,8 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from quadfloat_ros.mission import mission_from_mapping, mission_report
-from quadfloat_ros.mission.closed_loop import simulate_mission
+from quadfloat_ros.mission import mission_from_mapping, mission_report, simulate_mission
 from quadfloat_ros.params import load_config
 
 EXAMPLE = Path(__file__).resolve().parent.parent / 'config' / 'mission_pipe.yaml'

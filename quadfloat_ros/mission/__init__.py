@@ -37,6 +37,7 @@ __all__, __getattr__, __dir__ = lazy_face(
             'mission_step',
             'active_causes',
         ],
+        'closed_loop': ['MissionRun', 'simulate_mission'],
         'report': ['MissionSeries', 'mission_report', 'report_markdown'],
         'file': [
             'Mission',
