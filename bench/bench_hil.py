@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -124,8 +125,16 @@ def main() -> int:
         'gc = the collector frozen after start-up (the default) against '
         f'{GC_FREEZE_ENV}=0',
     )
+    ap.add_argument(
+        '--logs',
+        type=Path,
+        default=None,
+        metavar='DIR',
+        help="copy each failed run's graph log (simN.log) into DIR",
+    )
     args = ap.parse_args()  # fmt: skip
     # (name, SCHED_FIFO priority or 0, environment) of each variant, run in turn.
+    variants: list[tuple[str, int, dict[str, str]]]
     if args.ab == 'fifo':
         variants = [(f'fifo {args.fifo or 10}', args.fifo or 10, {}), ('default', 0, {})]
     elif args.ab == 'gc':
@@ -152,6 +161,9 @@ def main() -> int:
                 print(f'  {line}', flush=True)
             if r['log_tail']:
                 print(r['log_tail'], flush=True)
+                if args.logs is not None:
+                    args.logs.mkdir(parents=True, exist_ok=True)
+                    shutil.copy(Path(tmp) / f'sim{k}.log', args.logs / f'sim{k}.log')
     load = os.getloadavg()[0]
     for name, runs in results.items():
         closed = sum(r['closed'] for r in runs)
