@@ -237,3 +237,32 @@ def test_cli_runs_and_refuses_bad_input(
     assert main(['montecarlo', '--n', '0', '--out', str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ['quadfloat montecarlo: error: n = 0: must be an integer >= 1']
+
+
+def test_batch_in_currents_agrees_with_scalar_runs(
+    config: Config, fleet: list[VehicleParams]
+) -> None:
+    # Each vehicle its own current: speed, direction and gusts (own seed) differ.
+    envs = [
+        dataclasses.replace(
+            config.environment,
+            current_speed_m_s=0.03 * (i + 1),
+            current_direction_rad=0.7 * i,
+            current_gust_std_m_s=0.01,
+            current_seed=11 + i,
+        )
+        for i in range(len(fleet))
+    ]
+    run = simulate_batch(
+        config, fleet, build_scenario('y-step', config.scenario), duration_s=10.0,
+        sensors='models', seeds=SEEDS, currents=envs,
+    )  # fmt: skip
+    assert run.status == ('ok', 'ok', 'ok')
+    for i, (vehicle, seed, env) in enumerate(zip(fleet, SEEDS, envs)):
+        cfg = dataclasses.replace(config, environment=env)
+        ref = _scalar(cfg, vehicle, 'y-step', duration_s=10.0, sensors='models', seed=seed)
+        np.testing.assert_allclose(run.trajectory(i).states, ref, rtol=0.0, atol=TOL)
+    # The currents pushed the vehicles apart (x: the y step alone moves none of them).
+    assert np.ptp(run.states['x'][-1]) > 1e-3
+    with pytest.raises(ClosedLoopError, match='2 sections for 3 vehicles'):
+        simulate_batch(config, fleet, build_scenario('y-step', config.scenario), currents=envs[:2])

@@ -27,7 +27,7 @@ from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.plant_constants import plant_coefficients
-from quadfloat_ros.params import Config, VehicleParams
+from quadfloat_ros.params import Config, EnvironmentParams, VehicleParams
 from quadfloat_ros.safety.limits import check_wrench
 from quadfloat_ros.sim.batch_sensors import BatchSensors
 from quadfloat_ros.sim.closed_loop import (
@@ -129,15 +129,23 @@ class FleetPlant:
         """Number of vehicles."""
         return self._n
 
-    def step(self, states: FloatArray, wrenches: FloatArray, dt_s: float) -> FloatArray:
+    def step(
+        self,
+        states: FloatArray,
+        wrenches: FloatArray,
+        dt_s: float,
+        current: FloatArray | None = None,
+    ) -> FloatArray:
         """One RK4 step of every vehicle, the wrench held (no input checks: the loop's).
 
         :param states: (N, 12).
         :param wrenches: (N, 4).
         :param dt_s: step, s.
+        :param current: (N, 2) the water's odom velocity at each vehicle, held over the
+            step; None: still water.
         :return: new (N, 12) array.
         """
-        return self._kernel._step(self._ws, states, wrenches, dt_s)
+        return self._kernel._step(self._ws, states, wrenches, dt_s, current)
 
 
 @dataclass(frozen=True)
@@ -246,6 +254,7 @@ def simulate_batch(
     seeds: Sequence[int] | None = None,
     record: Sequence[str] = STATE_NAMES,
     tilt_from_s: float = 0.0,
+    currents: Sequence[EnvironmentParams] | None = None,
 ) -> BatchRun:
     """Run one scenario on N vehicles, as N runs of the scalar closed loop would.
 
@@ -258,17 +267,21 @@ def simulate_batch(
     :param seeds: each vehicle's sensor seed (default ``config.plant.seed`` for all).
     :param record: state variables kept for every tick.
     :param tilt_from_s: :attr:`BatchRun.max_tilt_rad` counts from this time.
+    :param currents: each vehicle's water current, as the ``current_*`` keys of an
+        ``environment`` section; default ``config.environment``'s
+        for every vehicle.  Each vehicle's field is its own (its gusts from its own
+        ``current_seed``), read at its position at each tick, as the scalar plant does.
     :return: the run.
     :raises ClosedLoopError: on an invalid argument.
     """
     duration, n_ticks = check_run_args(config, scenario, duration_s, sensors)
-    if water_current(config.environment) is not None:
-        # Not silently still water: the fleet's kernel takes a current, this loop not yet.
-        raise ClosedLoopError(
-            'environment.current_speed_m_s / current_gust_std_m_s: the batch runner does '
-            'not take a water current yet; set both to 0'
-        )
     n = len(vehicles)
+    if currents is not None and len(currents) != n:
+        raise ClosedLoopError(f'currents: {len(currents)} sections for {n} vehicles')
+    fields = [water_current(e) for e in (currents or [config.environment] * n)]
+    water = [f for f in fields if f is not None]
+    if water and len(water) != n:
+        raise ClosedLoopError('currents: some vehicles in still water, some not: run them apart')
     plant = FleetPlant(vehicles)
     if seeds is None:
         seeds = [config.plant.seed] * n
@@ -337,12 +350,19 @@ def simulate_batch(
         if k == n_ticks:
             break
         before = states
+        # Each vehicle's water at the span's start, held over it (the scalar plant's rule).
+        cur = None
+        if water:
+            t_s = t_ns / NS_PER_S
+            cur = np.array(
+                [w.velocity(t_s, x, y) for w, x, y in zip(water, states[:, 0], states[:, 1])]
+            )
         if motors is None:
             for _ in range(substeps):
-                states = plant.step(states, achieved, dt_s)
+                states = plant.step(states, achieved, dt_s, cur)
         else:
             for _ in range(substeps):
-                states = plant.step(states, _forward(mixer, motors.step(thrusts)), dt_s)
+                states = plant.step(states, _forward(mixer, motors.step(thrusts)), dt_s, cur)
         # Vehicles at the wall or no longer finite stop where they were.
         finite = np.isfinite(states.sum(axis=1))  # an overflowing sum is divergence too
         if pool:
