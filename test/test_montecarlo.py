@@ -266,3 +266,31 @@ def test_batch_in_currents_agrees_with_scalar_runs(
     assert np.ptp(run.states['x'][-1]) > 1e-3
     with pytest.raises(ClosedLoopError, match='2 sections for 3 vehicles'):
         simulate_batch(config, fleet, build_scenario('y-step', config.scenario), currents=envs[:2])
+
+
+def test_each_vehicle_draws_its_own_current(config: Config, tmp_path: Path) -> None:
+    wet = config.replace('environment', current_speed_m_s=0.08, current_direction_rad=1.2)
+    still = run_montecarlo(config, 3, 20.0, seed=4, duration_s=8.0)
+    res = run_montecarlo(wet, 3, 20.0, seed=4, duration_s=8.0, current_spread_pct=25.0)
+    # The vehicles are the still-water fleet's (the currents are drawn after them).
+    np.testing.assert_array_equal(res.factors, still.factors)
+    assert res.currents is not None and res.current_factors is not None
+    speeds = [e.current_speed_m_s for e in res.currents]
+    assert speeds == pytest.approx(0.08 * res.current_factors, rel=1e-12)
+    assert all(0.75 <= f <= 1.25 for f in res.current_factors) and len(set(speeds)) == 3
+    assert len({e.current_seed for e in res.currents}) == 3
+    assert all(e.current_direction_rad == 1.2 for e in res.currents)
+    # Each vehicle ran in its own current: the same as the batch given those currents.
+    scenario = build_scenario('y-step', wet.scenario)
+    batch = simulate_batch(
+        wet, list(res.vehicles), scenario, duration_s=8.0, sensors='models',
+        seeds=res.sensor_seeds, currents=res.currents, record=('y',),
+        tilt_from_s=scenario.change_times_s[0],
+    )  # fmt: skip
+    np.testing.assert_array_equal(res.max_tilt_rad, batch.max_tilt_rad)
+    assert not np.array_equal(res.max_tilt_rad, still.max_tilt_rad)
+    rows = write_outputs(res, tmp_path)
+    text = (tmp_path / 'vehicles.csv').read_text()
+    assert 'current_speed_m_s_factor' in text.splitlines()[0] and rows
+    with pytest.raises(MonteCarloError, match='current spread = 100'):
+        run_montecarlo(wet, 2, 5.0, duration_s=2.0, current_spread_pct=100.0)

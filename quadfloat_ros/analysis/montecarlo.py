@@ -33,7 +33,8 @@ from quadfloat_ros.analysis.paper import (
     psi_stair_metrics,
     y_step_metrics,
 )
-from quadfloat_ros.params import Config, VehicleParams, build_section
+from quadfloat_ros.model.current import water_current
+from quadfloat_ros.params import Config, EnvironmentParams, VehicleParams, build_section
 from quadfloat_ros.sim.batch import BatchRun, simulate_batch
 from quadfloat_ros.sim.scenario import build_scenario
 
@@ -133,6 +134,38 @@ def draw_vehicles(
     return out, factors
 
 
+def draw_currents(
+    environment: EnvironmentParams, n: int, spread_pct: float, rng: np.random.Generator
+) -> tuple[list[EnvironmentParams], FloatArray]:
+    """N environment sections whose current speed is scaled at random, each with gusts
+    of its own (``current_seed`` drawn); the direction and the rest as configured.
+
+    :param environment: the nominal section (with a current).
+    :param n: number of vehicles (>= 1).
+    :param spread_pct: half-width of the uniform factor on the speed, percent (0 <= PCT < 100).
+    :param rng: the generator.
+    :return: the validated sections and the (n,) speed factors.
+    :raises MonteCarloError: on a bad spread, or a drawn section the schema rejects.
+    """
+    if not (math.isfinite(spread_pct) and 0.0 <= spread_pct < 100.0):
+        raise MonteCarloError(f'current spread = {spread_pct!r} %: must be in [0, 100)')
+    factors = 1.0 + spread_pct / 100.0 * rng.uniform(-1.0, 1.0, size=n)
+    seeds = rng.integers(0, 2**31 - 2, size=n)
+    nominal = dataclasses.asdict(environment)
+    out = []
+    for i in range(n):
+        values = {
+            **nominal,
+            'current_speed_m_s': nominal['current_speed_m_s'] * float(factors[i]),
+            'current_seed': int(seeds[i]),
+        }
+        try:
+            out.append(build_section(EnvironmentParams, values, 'environment'))
+        except ValueError as exc:
+            raise MonteCarloError(f'current {i} of the draw: {exc}') from None
+    return out, factors
+
+
 @dataclass(frozen=True)
 class MonteCarloResult:
     """The fleet, its run and its Table 1 metrics.
@@ -156,6 +189,11 @@ class MonteCarloResult:
     :ivar run_time_s: wall time of the batch simulation (with several jobs: of the
         slowest chunk).
     :ivar metrics_time_s: wall time of measuring the runs (likewise).
+    :ivar currents: each vehicle's water current (its ``environment`` section), or
+        None in still water.
+    :ivar current_factors: (N,) the factor on each vehicle's current speed (None:
+        still water).
+    :ivar current_spread_pct: the half-width of the current speed's draw.
     """
 
     scenario: str
@@ -176,6 +214,9 @@ class MonteCarloResult:
     max_tilt_rad: FloatArray
     run_time_s: float
     metrics_time_s: float
+    currents: tuple[EnvironmentParams, ...] | None = None
+    current_factors: FloatArray | None = None
+    current_spread_pct: float = 0.0
 
     @property
     def n(self) -> int:
@@ -231,6 +272,7 @@ def _run_chunk(
     step_s: float,
     tolerance_pct: float,
     column: str,
+    currents: Sequence[EnvironmentParams] | None,
 ) -> _Part:
     """Run and measure one chunk of the fleet (in this process or a worker)."""
     signal = SCENARIO_SIGNALS[scenario]
@@ -245,6 +287,7 @@ def _run_chunk(
         seeds=seeds,
         record=(signal,),
         tilt_from_s=step_s,
+        currents=currents,
     )
     run_time = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -297,6 +340,7 @@ def run_montecarlo(
     tolerance_pct: float = TOLERANCE_PCT,
     jobs: int = 1,
     column: str = 'sim',
+    current_spread_pct: float | None = None,
 ) -> MonteCarloResult:
     """Draw N vehicles, run the scenario on all of them at once and measure each.
 
@@ -310,6 +354,10 @@ def run_montecarlo(
     :param column: 'sim' or 'exp': the column of Table 1 compared with (pass the
         configuration that goes with it, see :data:`COLUMNS`).
     :param jobs: processes the fleet is split over (the same result for any count).
+    :param current_spread_pct: with a current in ``config.environment``, each vehicle's
+        current speed is drawn within +-this % (default ``spread_pct``), its gusts seeded
+        apart (:func:`draw_currents`); drawn after everything else, so a fleet in still
+        water is the fleet it was.
     :return: the result.
     :raises MonteCarloError: on a bad argument.
     """
@@ -327,6 +375,11 @@ def run_montecarlo(
     rng = np.random.default_rng(seed)
     vehicles, factors = draw_vehicles(config.vehicle, n, spread_pct, rng)
     sensor_seeds = tuple(int(s) for s in rng.integers(0, 2**31 - 2, size=n))
+    current_spread = spread_pct if current_spread_pct is None else current_spread_pct
+    currents: list[EnvironmentParams] | None = None
+    current_factors = None
+    if water_current(config.environment) is not None:
+        currents, current_factors = draw_currents(config.environment, n, current_spread, rng)
     sc = build_scenario(scenario, config.scenario)
     step_s = sc.change_times_s[0] if sc.change_times_s else 0.0
     bounds = np.linspace(0, n, min(jobs, n) + 1).astype(int)
@@ -340,6 +393,7 @@ def run_montecarlo(
             step_s,
             tolerance_pct,
             column,
+            None if currents is None else currents[a:b],
         )
         for a, b in itertools.pairwise(bounds)
     ]
@@ -377,4 +431,7 @@ def run_montecarlo(
         max_tilt_rad=tilt,
         run_time_s=run_time,
         metrics_time_s=metrics_time,
+        currents=None if currents is None else tuple(currents),
+        current_factors=current_factors,
+        current_spread_pct=float(current_spread) if currents is not None else 0.0,
     )

@@ -37,6 +37,10 @@ def _vehicle_row(result: MonteCarloResult, i: int) -> dict[str, Any]:
             value = getattr(v, key)
             row[f'{name}_factor'] = round(float(result.factors[i, j]), 6)
             row[name] = float(value if index is None else value[index])
+    if result.currents is not None and result.current_factors is not None:
+        row['current_speed_m_s_factor'] = round(float(result.current_factors[i]), 6)
+        row['current_speed_m_s'] = result.currents[i].current_speed_m_s
+        row['current_seed'] = result.currents[i].current_seed
     for m in METRICS:
         row[m] = float(result.values[m][i])
         row[f'{m}_deviation_pct'] = float(result.deviation_pct[m][i])

@@ -38,6 +38,16 @@ def format_summary(result: Any) -> str:
         f'{result.scenario}: {result.n} vehicles, parameters within ±{result.spread_pct:g} % '
         f'(seed {result.seed}); simulated in {result.run_time_s:.1f} s, '
         f'measured in {result.metrics_time_s:.1f} s; {ok} ran to the end',
+    ]
+    if result.currents is not None:
+        env = result.currents[0]
+        lines.append(
+            f'water current towards {env.current_direction_rad:g} rad, speed within '
+            f'±{result.current_spread_pct:g} % of '
+            f'{env.current_speed_m_s / result.current_factors[0]:.4g} m/s (gusts '
+            f'{env.current_gust_std_m_s:g} m/s std), each vehicle its own'
+        )
+    lines += [
         f'{"metric":<22} {"paper " + result.column:>9} {"p5":>9} {"median":>9} {"p95":>9} '
         f'{"within ±" + format(result.tolerance_pct, "g") + " %":>12}',
     ]
@@ -71,9 +81,15 @@ def main(args: argparse.Namespace) -> int:
     from quadfloat_ros.analysis.montecarlo import run_montecarlo
     from quadfloat_ros.analysis.montecarlo_report import write_outputs
     from quadfloat_ros.analysis.paper_sim import paper_sim_config
+    from quadfloat_ros.graph.description import parse_current
 
     # The column's configuration: the paper-sim overlay for the simulation column.
     config = paper_sim_config(args.config) if args.column == 'sim' else load_config(args.config)
+    if args.current is not None:
+        speed, direction = parse_current(args.current)
+        config = config.replace(
+            'environment', current_speed_m_s=speed, current_direction_rad=direction
+        )
     result = run_montecarlo(
         config,
         args.n,
@@ -84,6 +100,7 @@ def main(args: argparse.Namespace) -> int:
         tolerance_pct=args.tolerance,
         jobs=args.jobs,
         column=args.column,
+        current_spread_pct=args.current_spread,
     )
     print(format_summary(result))
     for path in write_outputs(result, args.out):
@@ -137,6 +154,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=('sim', 'exp'),
         help="Table 1's column: sim (default; the paper-sim overlay applied to the "
         "configuration: motors off) or exp (the configuration as is: the vehicle's)",
+    )
+    p.add_argument(
+        '--current',
+        default=None,
+        metavar='SPEED,DIRECTION',
+        help='a steady water current in m/s towards DIRECTION rad from odom +x, as '
+        "quadfloat sim --current; unset: the file's",
+    )
+    p.add_argument(
+        '--current-spread',
+        type=float,
+        default=None,
+        metavar='PCT',
+        help="with a current: half-width of the uniform draw of each vehicle's current "
+        'speed, %% (default: --spread); each vehicle gets gusts of its own',
     )
     add_config_option(p)
     p.add_argument(
