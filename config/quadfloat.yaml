@@ -56,6 +56,15 @@
       current_time_constant_s: 10.0     # Gauss-Markov correlation time
       current_seed: 1
       current_profile_exponent: 7.0     # pipe: 1/7 power law across the surface
+      waves_enabled: false              # flat water (Assumption 4); docs/waves.md
+      waves_hull_coupling: 1.0          # the hull's weight as a moving pressure patch
+      waves_damping_ratio: 0.02         # per sloshing mode (a guess: no measured decay)
+      waves_ambient_amplitude_m: 0.0    # RMS elevation of the ambient waves: none
+      waves_ambient_period_s: 1.5
+      waves_ambient_direction_rad: 0.0  # travelling towards odom +x
+      waves_ambient_components: 4
+      waves_ambient_spread_rad: 0.3
+      waves_seed: 1
     imu:
       rate_hz: 100.0
       frame_id: imu_link

@@ -630,6 +630,9 @@ def test_boundary_qos_per_mode_and_overridable_from_parameters(ros, mode):
     for topic in ('/sim/ground_truth', '/clock'):
         assert offered(topic) == (reliable, latched)
     assert offered('/boundary/ready') == (reliable, latched)  # latched state: both modes
+    # Still, flat water (the default): no truth of the water is published.
+    assert ros.probe.count_publishers('/sim/current') == 0
+    assert ros.probe.count_publishers('/sim/disturbance') == 0
 
 
 def test_a_boundary_publisher_qos_is_changed_from_a_parameter(ros):
@@ -649,9 +652,10 @@ def test_a_boundary_publisher_qos_is_changed_from_a_parameter(ros):
 
 
 def test_a_current_moves_the_plant_and_is_published_as_the_truth(ros):
-    """With environment.current_*: sim/current carries the true current each tick, and the
-    ground truth drifts as the core's model in that current (relative-velocity damping)."""
-    from geometry_msgs.msg import Vector3Stamped
+    """With environment.current_*: sim/current carries the true current each tick, the
+    ground truth drifts as the core's model in that current (relative-velocity damping),
+    and sim/disturbance carries the water's push, D_X v_c (linear isotropic damping)."""
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 
     from quadfloat_ros.model.current import water_current
 
@@ -662,6 +666,7 @@ def test_a_current_moves_the_plant_and_is_published_as_the_truth(ros):
         durability=DurabilityPolicy.VOLATILE,
     )
     seen = ros.listen(Vector3Stamped, 'sim/current', truth_qos)
+    pushed = ros.listen(WrenchStamped, 'sim/disturbance', truth_qos)
     io = PlantIO(ros, params)
     n = 10
     for k in range(n):
@@ -684,4 +689,13 @@ def test_a_current_moves_the_plant_and_is_published_as_the_truth(ros):
     assert last.header.frame_id == 'odom'
     assert (last.vector.x, last.vector.y, last.vector.z) == pytest.approx(
         (0.1 * math.cos(0.5), 0.1 * math.sin(0.5), 0.0), abs=1e-15
+    )
+    assert ros.spin_until(
+        lambda: any(messages.stamp_to_ns(m.header.stamp) == n * TICK_NS for m in pushed)
+    )
+    push = next(m for m in pushed if messages.stamp_to_ns(m.header.stamp) == n * TICK_NS)
+    d_x = ref.model.vehicle.damping_linear[0]
+    assert push.header.frame_id == 'odom'
+    assert (push.wrench.force.x, push.wrench.force.y, push.wrench.torque.z) == pytest.approx(
+        (d_x * 0.1 * math.cos(0.5), d_x * 0.1 * math.sin(0.5), 0.0), rel=1e-9, abs=1e-15
     )

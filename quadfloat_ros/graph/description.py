@@ -39,6 +39,7 @@ __all__ = [
     'GRAPH_ARGUMENTS',
     'scenario_names',
     'parse_current',
+    'parse_waves',
     'RUN_OPTIONS',
     'LAUNCH_ARGUMENTS',
     'launch_options',
@@ -115,6 +116,9 @@ class GraphOptions:
     :ivar current: ``'SPEED,DIRECTION'``: a steady water current (m/s, rad towards),
         the plant's ``environment.current_speed_m_s`` and ``current_direction_rad``;
         ``None``: the parameters file's.
+    :ivar waves: ``'RMS[,PERIOD[,DIRECTION]]'``: waves on (``environment.waves_enabled``,
+        the pool's modes driven by the hull) with ambient waves of that RMS height (m;
+        0: none), central period (s) and direction (rad towards); ``None``: the file's.
     """
 
     scenario: str = 'y-step'
@@ -133,6 +137,7 @@ class GraphOptions:
     log_level: str | None = None
     frame_prefix: str | None = None
     current: str | None = None
+    waves: str | None = None
 
 
 def parse_current(text: str) -> tuple[float, float]:
@@ -150,6 +155,26 @@ def parse_current(text: str) -> tuple[float, float]:
             f'--current {text!r}: must be SPEED,DIRECTION (m/s, rad), e.g. 0.1,1.5708'
         ) from None
     return speed, direction
+
+
+def parse_waves(text: str) -> dict[str, float | bool]:
+    """Read ``--waves RMS[,PERIOD[,DIRECTION]]`` into ``environment.waves_*`` values.
+
+    :raises ConfigError: naming the option when it is not one to three numbers.
+    """
+    parts = [p.strip() for p in str(text).split(',')]
+    try:
+        if not 1 <= len(parts) <= 3:
+            raise ValueError
+        numbers = [float(p) for p in parts]
+    except ValueError:
+        raise ConfigError(
+            f'--waves {text!r}: must be RMS[,PERIOD[,DIRECTION]] (m, s, rad), e.g. 0.002,1.5,0'
+        ) from None
+    names = ('waves_ambient_amplitude_m', 'waves_ambient_period_s', 'waves_ambient_direction_rad')
+    values: dict[str, float | bool] = {'waves_enabled': True}
+    values.update(zip(names, numbers))
+    return values
 
 
 @dataclass(frozen=True)
@@ -211,7 +236,7 @@ def describe_graph(options: GraphOptions) -> Graph:
         )
     params_file = Path(options.params_file or default_config_path()).resolve()
     cfg = load_config(params_file)  # validate before anything starts
-    current_overrides: dict[str, float] = {}
+    current_overrides: dict[str, float | bool] = {}
     if options.current is not None:
         speed, direction = parse_current(options.current)
         # The schema's checks (ranges) on the values the plant gets.
@@ -220,6 +245,10 @@ def describe_graph(options: GraphOptions) -> Graph:
             'environment.current_speed_m_s': speed,
             'environment.current_direction_rad': direction,
         }
+    if options.waves is not None:
+        waves = parse_waves(options.waves)
+        cfg.replace('environment', **waves)  # the schema's checks, naming the key
+        current_overrides.update({f'environment.{k}': v for k, v in waves.items()})
     if options.waypoints is not None:
         scenario = load_waypoints_yaml(options.waypoints)
     else:
@@ -496,6 +525,15 @@ GRAPH_ARGUMENTS: tuple[GraphArgument, ...] = (
         'SPEED,DIRECTION: a steady water current in m/s towards DIRECTION rad from odom +x '
         "(the plant's environment.current_speed_m_s, current_direction_rad); unset: the "
         "file's",
+    ),
+    GraphArgument(
+        'waves',
+        '--waves',
+        'text',
+        '',
+        "RMS[,PERIOD[,DIRECTION]]: waves on (the pool's sloshing modes driven by the hull) "
+        'plus ambient waves of RMS m (0: none), PERIOD s, towards DIRECTION rad '
+        "(environment.waves_*); unset: the file's",
     ),
     GraphArgument(
         'log_level',

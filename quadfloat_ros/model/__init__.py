@@ -68,6 +68,15 @@ __all__, __getattr__, __dir__ = lazy_face(
             'euler_rates_from_body_rates',
         ],
         'urdf': ['HullGeometry', 'hull_geometry', 'robot_description'],
-        'waves': ['PoolWaves', 'SloshingMode', 'WaveSettings', 'sloshing_modes'],
+        'waves': [
+            'AmbientWaves',
+            'PoolWaves',
+            'SloshingMode',
+            'SurfaceWaves',
+            'WaveSettings',
+            'sloshing_modes',
+            'surface_waves',
+            'wavenumber',
+        ],
     },
 )

@@ -219,6 +219,7 @@ class PlantModel:
         wrench: Vector,
         dt_s: float,
         current: tuple[float, float] | None = None,
+        wave: tuple[float, float] | None = None,
     ) -> FloatArray:
         """Advance one vehicle by one fixed RK4 step, the wrench held constant.
 
@@ -227,6 +228,9 @@ class PlantModel:
         :param dt_s: step in s (> 0).
         :param current: the water's odom velocity ``(v_cx, v_cy)`` in m/s, held over the
             step (:mod:`~quadfloat_ros.model.current`); None: still water.
+        :param wave: the surface slope ``(d eta/dx, d eta/dy)`` at the hull (odom), held
+            over the step (:mod:`~quadfloat_ros.model.waves`; :meth:`wave_forcing`);
+            None: flat water.
         :return: the new state, a new array of shape (12,).
         :raises ModelInputError: on a wrong shape, a non-finite element or a bad step.
         """
@@ -237,6 +241,8 @@ class PlantModel:
             check_dt(dt_s)
             check_finite(s, STATE_NAMES, 'state')
             check_finite(w, WRENCH_NAMES, 'wrench')
+        if wave is not None:
+            return self._step_on_waves(s, w, dt_s, current, wave)
         if current is None:
             return np.array(self._rk4(*s, *w, dt_s))
         # The simulator passes a tuple of two floats each step (no numpy round trip).
@@ -249,6 +255,100 @@ class PlantModel:
         if not math.isfinite(cx + cy):
             check_finite((cx, cy), ('v_cx', 'v_cy'), 'current')
         return np.array(self._rk4(*s, *w, dt_s, cx, cy))
+
+    def wave_forcing(
+        self, state: Vector, wave: tuple[float, float]
+    ) -> tuple[float, float, float, float, float]:
+        """What the surface slope does to the hull now, held over a step.
+
+        The hydrostatic restoring acts on the angle between the hull and the local
+        surface normal, ``-k (phi - phi_s)``: beyond flat water that is the generalised
+        moment ``k phi_s`` (``phi_s = atan`` of the slope to the left, ``theta_s = -atan``
+        of the slope ahead; first order in the slope, like the waves), mapped to body
+        torques by ``W^-T`` at this attitude; the drift is the horizontal pressure force
+        ``-m g grad eta`` (Froude-Krylov for a hull short against the waves), both wetted.
+
+        :param state: shape (12,).
+        :param wave: the slope ``(d eta/dx, d eta/dy)`` at the hull, odom.
+        :return: ``(tau_x, tau_y, tau_z)`` body torques in N m and ``(a_x, a_y)`` the
+            drift's odom acceleration in m/s^2.
+        :raises ModelInputError: on a wrong shape or a non-finite slope.
+        """
+        gx, gy = float_list(wave, 2, 'wave')
+        if not math.isfinite(gx + gy):
+            check_finite((gx, gy), ('deta_dx', 'deta_dy'), 'wave')
+        s = float_list(state, STATE_SIZE, 'state')
+        phi, theta, psi = s[IPHI], s[ITHETA], s[IPSI]
+        wet = self.wetted_fraction(s[IZ])
+        spsi, cpsi = math.sin(psi), math.cos(psi)
+        ahead = cpsi * gx + spsi * gy
+        left = cpsi * gy - spsi * gx
+        q_phi = self._c.kt * wet * math.atan(left)
+        q_theta = -self._c.kl * wet * math.atan(ahead)
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        u = math.tan(theta) * q_phi
+        g = self._vehicle.gravity_m_s2 * wet
+        return (q_phi, sphi * u + cphi * q_theta, cphi * u - sphi * q_theta, -g * gx, -g * gy)
+
+    def _step_on_waves(
+        self,
+        s: list[float],
+        w: list[float],
+        dt_s: float,
+        current: tuple[float, float] | None,
+        wave: tuple[float, float],
+    ) -> FloatArray:
+        """:meth:`step` with the slope's torques added to the held wrench and its drift
+        as half a kick before the RK4 step and half after (Strang splitting: the drift's
+        coupling with the damping is off by ``(d_X dt)^2 / 12`` relative, ~1e-7)."""
+        tx, ty, tz, ax, ay = self.wave_forcing(s, wave)
+        cx, cy = (0.0, 0.0) if current is None else float_list(current, 2, 'current')
+        if not math.isfinite(cx + cy):
+            check_finite((cx, cy), ('v_cx', 'v_cy'), 'current')
+        kx, ky = 0.5 * dt_s * ax, 0.5 * dt_s * ay
+        s[IVX] += kx
+        s[IVY] += ky
+        out = list(self._rk4(*s, w[0], w[1] + tx, w[2] + ty, w[3] + tz, dt_s, cx, cy))
+        out[IVX] += kx
+        out[IVY] += ky
+        return np.array(out)
+
+    def water_wrench(
+        self,
+        state: Vector,
+        current: tuple[float, float] | None = None,
+        wave: tuple[float, float] | None = None,
+    ) -> tuple[float, float, float, float, float, float]:
+        """The wrench the moving water puts on the hull beyond still, flat water.
+
+        The current's part is the damping of the velocity relative to the water less
+        that of the velocity itself; the waves' the drift and the moments towards the
+        surface normal (:meth:`wave_forcing`).  The model's current makes no moment.
+
+        :param state: shape (12,).
+        :param current: the water's odom velocity, m/s (None: still).
+        :param wave: the surface slope at the hull (None: flat).
+        :return: ``(F_x, F_y, F_z, M_x, M_y, M_z)`` in odom, N and N m (``F_z = 0``: the
+            heave is the hydrostatics', flat or not).
+        """
+        s = float_list(state, STATE_SIZE, 'state')
+        m = self._vehicle.mass_kg
+        fx = fy = mx = my = mz = 0.0
+        if current is not None:
+            zero = self._scaled_wrench((0.0, 0.0, 0.0, 0.0))
+            still = self._accel(*s[IZ:], *zero)
+            rel = s[IZ:]
+            cx, cy = float_list(current, 2, 'current')
+            rel[IVX - IZ] -= cx
+            rel[IVY - IZ] -= cy
+            moving = self._accel(*rel, *zero)
+            fx, fy = m * (moving[0] - still[0]), m * (moving[1] - still[1])
+        if wave is not None:
+            tx, ty, tz, ax, ay = self.wave_forcing(s, wave)
+            fx, fy = fx + m * ax, fy + m * ay
+            rot = rotation_matrix(s[IPHI], s[ITHETA], s[IPSI])
+            mx, my, mz = (float(v) for v in rot @ np.array([tx, ty, tz]))
+        return (fx, fy, 0.0, mx, my, mz)
 
     def simulate(
         self, state: Vector, wrench: WrenchInput, dt_s: float, n_steps: int
@@ -314,13 +414,19 @@ class PlantModel:
         )
 
     def specific_force_body(
-        self, state: Vector, wrench: Vector, current: tuple[float, float] | None = None
+        self,
+        state: Vector,
+        wrench: Vector,
+        current: tuple[float, float] | None = None,
+        wave: tuple[float, float] | None = None,
     ) -> FloatArray:
         """Return what an accelerometer at base_link reads: R^T (p_ddot + g e_z).
 
         :param state: shape (12,).
         :param wrench: the wrench acting now.
         :param current: the water's odom velocity acting now, m/s (None: still water).
+        :param wave: the surface slope at the hull now (None: flat water): its drift
+            force is felt.
         :return: shape (3,) in m/s^2; ``(0, 0, g)`` at rest.
         """
         s = float_list(state, STATE_SIZE, 'state')
@@ -332,6 +438,9 @@ class PlantModel:
         ax, ay, az = self._accel(*rel, *self._scaled_wrench(wrench))[:3]
         if self._push is not None:  # the wall's push is felt too
             ax, ay = self._push(s[IX], s[IY], s[IVX], s[IVY], ax, ay)
+        if wave is not None:
+            drift = self.wave_forcing(s, wave)
+            ax, ay = ax + drift[3], ay + drift[4]
         rot = rotation_matrix(s[IPHI], s[ITHETA], s[IPSI])
         return rot.T @ np.array([ax, ay, az + self._vehicle.gravity_m_s2])
 
@@ -342,6 +451,7 @@ class PlantModel:
         wrenches: FloatArray,
         dt_s: float,
         current: FloatArray | None = None,
+        wave: FloatArray | None = None,
     ) -> FloatArray:
         """Advance N vehicles by one RK4 step each (same numbers as :meth:`step`).
 
@@ -350,6 +460,8 @@ class PlantModel:
         :param dt_s: step in s (> 0).
         :param current: the water's odom velocity, m/s: (N, 2), or (2,) for every
             vehicle; None: still water.
+        :param wave: the surface slope at each hull (odom), (N, 2) or (2,); None: flat
+            water (:meth:`wave_forcing`, row by row).
         :return: new array of shape (N, 12).
         :raises ModelInputError: on a wrong shape or step.
         """
@@ -377,4 +489,35 @@ class PlantModel:
             if cs.shape != (n, 2):
                 raise ModelInputError(f'current has shape {cs.shape}: must be ({n}, 2) or (2,)')
             check_finite_array(cs, ('v_cx', 'v_cy'), 'current')
-        return self._batch.step(xs, us, dt, cs)
+        if wave is None:
+            return self._batch.step(xs, us, dt, cs)
+        gs = np.asarray(wave, dtype=np.float64)
+        if gs.shape == (2,):
+            gs = np.broadcast_to(gs, (n, 2))
+        if gs.shape != (n, 2):
+            raise ModelInputError(f'wave has shape {gs.shape}: must be ({n}, 2) or (2,)')
+        check_finite_array(gs, ('deta_dx', 'deta_dy'), 'wave')
+        torques, drift = self._wave_forcing_batch(xs, gs)
+        us = us.copy()
+        us[:, 1:] += torques
+        kick = (0.5 * dt) * drift  # Strang splitting, as :meth:`step`
+        xs = xs.copy()
+        xs[:, IVX : IVY + 1] += kick
+        out = self._batch.step(xs, us, dt, cs)
+        out[:, IVX : IVY + 1] += kick
+        return out
+
+    def _wave_forcing_batch(self, xs: FloatArray, gs: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`wave_forcing` over rows: body torques (N, 3) and drift (N, 2)."""
+        c = self._c
+        wet = np.clip((c.draft - xs[:, IZ]) * c.inv_band, 0.0, 1.0)
+        phi, theta, psi = xs[:, IPHI], xs[:, ITHETA], xs[:, IPSI]
+        spsi, cpsi = np.sin(psi), np.cos(psi)
+        gx, gy = gs[:, 0], gs[:, 1]
+        q_phi = c.kt * wet * np.arctan(cpsi * gy - spsi * gx)
+        q_theta = -c.kl * wet * np.arctan(cpsi * gx + spsi * gy)
+        sphi, cphi = np.sin(phi), np.cos(phi)
+        u = np.tan(theta) * q_phi
+        torques = np.stack((q_phi, sphi * u + cphi * q_theta, cphi * u - sphi * q_theta), axis=1)
+        drift = (-self._vehicle.gravity_m_s2 * wet)[:, None] * gs
+        return torques, drift

@@ -1,15 +1,16 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""The pool's free surface: its sloshing modes, excited by the hull and by ambient motion.
+"""The water's surface: the pool's sloshing modes, excited by the hull, and ambient waves.
 
 Linear potential flow in a round pool of radius ``R`` and depth ``h``: the modes
 ``J_m(k r) cos/sin(m theta)`` with ``k = j'_mn / R`` (``j'_mn`` the zeros of ``J_m'``,
 no flow through the wall) and ``omega^2 = g k tanh(k h)``.  The floating hull is a
-pressure patch of total force ``m g`` at its position; docs/model.md ("Waves") derives
-the modal equations, the coupling and the limits.  What acts on the hull is the
-surface's slope at its position (the plant turns it into restoring moments about the
-surface normal and a drift force).  Bessel functions are scipy's; the rest is ours.
-No rclpy.
+pressure patch of total force ``m g`` at its position; docs/waves.md derives the modal
+equations, the coupling and the limits.  Ambient waves are seeded plane-wave components
+of linear theory.  What acts on the hull is the surface's slope at its position (the
+plant turns it into restoring moments about the surface normal and a drift force:
+:meth:`~quadfloat_ros.model.dynamics.PlantModel.wave_forcing`).  Bessel functions and
+the dispersion relation's root are scipy's; the rest is ours.  No rclpy.
 """
 
 from __future__ import annotations
@@ -18,11 +19,22 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+from scipy.optimize import brentq
 from scipy.special import jn_zeros, jnp_zeros, jv, jvp
 
 from quadfloat_ros.model.errors import WaveError
+from quadfloat_ros.params import EnvironmentParams, VehicleParams
 
-__all__ = ['PoolWaves', 'SloshingMode', 'WaveSettings', 'sloshing_modes']
+__all__ = [
+    'AmbientWaves',
+    'PoolWaves',
+    'SloshingMode',
+    'SurfaceWaves',
+    'WaveSettings',
+    'sloshing_modes',
+    'surface_waves',
+    'wavenumber',
+]
 
 
 @dataclass(frozen=True)
@@ -66,11 +78,11 @@ def sloshing_modes(
 
 @dataclass(frozen=True)
 class WaveSettings:
-    """What the wave field needs (SI units).
+    """What the pool's modes need (SI units).
 
+    :param hull_mass_kg: the pressure patch's mass: the hull's times the coupling
+        (``environment.waves_hull_coupling``; 1: the hull's weight).
     :param damping_ratio: of every mode (the pool's viscous and wall losses).
-    :param ambient_height_m: standard deviation of the surface elevation from ambient
-        motion at the pool centre when the hull is still (0: none).
     """
 
     radius_m: float
@@ -81,8 +93,6 @@ class WaveSettings:
     m_max: int = 3
     n_max: int = 3
     damping_ratio: float = 0.02
-    ambient_height_m: float = 0.0
-    seed: int = 0
 
 
 class PoolWaves:
@@ -102,8 +112,6 @@ class PoolWaves:
         s = settings
         if not 0.0 <= s.damping_ratio < 1.0:
             raise WaveError(f'damping_ratio = {s.damping_ratio!r}: must be in [0, 1)')
-        if not (math.isfinite(s.ambient_height_m) and s.ambient_height_m >= 0.0):
-            raise WaveError(f'ambient_height_m = {s.ambient_height_m!r}: must be >= 0')
         if not s.hull_mass_kg > 0.0:
             raise WaveError(f'hull_mass_kg = {s.hull_mass_kg!r}: must be > 0')
         self.settings = s
@@ -126,54 +134,47 @@ class PoolWaves:
                 for mo, _ in shapes
             ]
         )
+        # Per shape, as arrays (one scipy call per query, not one per shape).
+        self._m = np.array([mo.m for mo, _ in shapes])
+        self._k = np.array([mo.k_rad_m for mo, _ in shapes])
+        self._sin = np.array([phase == 1 for _, phase in shapes])
         self._omega = np.array([mo.omega_rad_s for mo, _ in shapes])
         self._coupling = s.hull_mass_kg / (s.water_density_kg_m3 * norms)
-        self._wall = np.array([jv(mo.m, mo.k_rad_m * r) for mo, _ in shapes])
+        self._wall = jv(self._m, self._k * r)
         self.time_s = 0.0
         psi0 = self.shape_values(x0_m, y0_m)
         self.amplitude = -self._coupling * psi0  # the hull's static depression: no waves
         self.rate = np.zeros(len(shapes))
-        if s.ambient_height_m > 0.0:
-            rng = np.random.default_rng(s.seed)
-            # Equal energy per shape; elevation variance at a point averages the
-            # shapes' squares over the pool: a_rms^2 sum(N_i)/(pi R^2) = height^2.
-            a_rms = s.ambient_height_m / math.sqrt(norms.sum() / (math.pi * r * r))
-            phase = rng.uniform(0.0, 2.0 * math.pi, len(shapes))
-            amp = a_rms * math.sqrt(2.0) * np.ones(len(shapes))
-            self.amplitude += amp * np.cos(phase)
-            self.rate += -amp * self._omega * np.sin(phase)
+        self._factors: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def shape_values(self, x_m: float, y_m: float) -> np.ndarray:
         """Every mode shape at a point (pool centre at the origin)."""
         rad = math.hypot(x_m, y_m)
         theta = math.atan2(y_m, x_m)
-        out = np.empty(len(self.shapes))
-        for i, (mo, phase) in enumerate(self.shapes):
-            ang = math.cos(mo.m * theta) if phase == 0 else math.sin(mo.m * theta)
-            out[i] = jv(mo.m, mo.k_rad_m * rad) / self._wall[i] * ang
-        return out
+        mt = self._m * theta
+        ang = np.where(self._sin, np.sin(mt), np.cos(mt))
+        return jv(self._m, self._k * rad) / self._wall * ang
 
     def shape_gradients(self, x_m: float, y_m: float) -> np.ndarray:
         """The gradient (d/dx, d/dy) of every mode shape at a point, shape (n, 2)."""
         rad = math.hypot(x_m, y_m)
         theta = math.atan2(y_m, x_m)
         ct, st = math.cos(theta), math.sin(theta)
-        out = np.empty((len(self.shapes), 2))
-        for i, (mo, phase) in enumerate(self.shapes):
-            kr = mo.k_rad_m * rad
-            radial = mo.k_rad_m * jvp(mo.m, kr) / self._wall[i]
-            if phase == 0:
-                ang, dang = math.cos(mo.m * theta), -mo.m * math.sin(mo.m * theta)
-            else:
-                ang, dang = math.sin(mo.m * theta), mo.m * math.cos(mo.m * theta)
-            # (1/r) J_m(kr) -> k/2 (J_{m-1} + J_{m+1}) ... at r = 0 only m = 1 survives.
-            tangential = (
-                jv(mo.m, kr) / rad if rad > 1e-12 else (0.5 * mo.k_rad_m if mo.m == 1 else 0.0)
-            )
-            tangential = tangential / self._wall[i] * dang
-            d_r = radial * ang
-            out[i] = (d_r * ct - tangential * st, d_r * st + tangential * ct)
-        return out
+        m, k = self._m, self._k
+        kr = k * rad
+        radial = k * jvp(m, kr) / self._wall
+        mt = m * theta
+        sin_mt, cos_mt = np.sin(mt), np.cos(mt)
+        ang = np.where(self._sin, sin_mt, cos_mt)
+        dang = np.where(self._sin, m * cos_mt, -m * sin_mt)
+        # (1/r) J_m(kr) -> k/2 (J_{m-1} + J_{m+1}) ... at r = 0 only m = 1 survives.
+        if rad > 1e-12:
+            over_r = jv(m, kr) / rad
+        else:
+            over_r = np.where(m == 1, 0.5 * k, 0.0)
+        tangential = over_r / self._wall * dang
+        d_r = radial * ang
+        return np.stack((d_r * ct - tangential * st, d_r * st + tangential * ct), axis=1)
 
     def step(self, dt_s: float, x_m: float, y_m: float) -> None:
         """Advance ``dt_s`` with the hull at ``(x_m, y_m)`` (held over the step: exact
@@ -186,8 +187,11 @@ class PoolWaves:
         w = self._omega
         target = -self._coupling * self.shape_values(x_m, y_m)  # equilibrium under the load
         wd = w * math.sqrt(1.0 - zeta * zeta)
-        e = np.exp(-zeta * w * dt_s)
-        c, s = np.cos(wd * dt_s), np.sin(wd * dt_s)
+        if self._factors is None or self._factors[0] != dt_s:
+            # The same step tick after tick: its decay and rotation once.
+            wdt = wd * dt_s
+            self._factors = (dt_s, np.exp(-zeta * w * dt_s), np.cos(wdt), np.sin(wdt))
+        _, e, c, s = self._factors
         a0 = self.amplitude - target
         v0 = self.rate
         self.amplitude = target + e * (a0 * c + (v0 + zeta * w * a0) / wd * s)
@@ -206,3 +210,168 @@ class PoolWaves:
         """The surface slope ``(d eta/dx, d eta/dy)`` the hull at ``(x, y)`` feels."""
         g = self.dynamic_amplitudes(x_m, y_m) @ self.shape_gradients(x_m, y_m)
         return float(g[0]), float(g[1])
+
+
+def wavenumber(omega_rad_s: float, depth_m: float, gravity_m_s2: float = 9.81) -> float:
+    """The ``k`` of ``omega^2 = g k tanh(k h)`` (scipy's ``brentq`` between the shallow-
+    and the deep-water values, which bracket it).
+
+    :raises WaveError: on a frequency or depth that is not > 0.
+    """
+    for name, value in (('omega_rad_s', omega_rad_s), ('depth_m', depth_m)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise WaveError(f'{name} = {value!r}: must be > 0')
+    deep = omega_rad_s * omega_rad_s / gravity_m_s2
+    shallow = omega_rad_s / math.sqrt(gravity_m_s2 * depth_m)
+    return float(
+        brentq(
+            lambda k: gravity_m_s2 * k * math.tanh(k * depth_m) - omega_rad_s**2,
+            0.5 * min(deep, shallow),
+            2.0 * max(deep, shallow),
+        )
+    )
+
+
+class AmbientWaves:
+    """Ambient waves: ``count`` seeded plane-wave components of linear theory.
+
+    ``eta = sum a cos(k . x - omega t + phase)``, each ``a = rms sqrt(2 / count)`` so the
+    elevation's RMS is ``rms_m``; periods evenly over ``period (1 +- 0.2)``, directions
+    (where they travel towards) uniform in ``direction +- spread``, phases uniform
+    (one component: exactly the period and direction); ``k`` from the dispersion
+    relation at the water's depth.  They do not see the walls (docs/waves.md, Limits).
+
+    :raises WaveError: on a setting out of range.
+    """
+
+    def __init__(
+        self,
+        rms_m: float,
+        period_s: float,
+        direction_rad: float,
+        count: int,
+        spread_rad: float,
+        depth_m: float,
+        seed: int,
+        gravity_m_s2: float = 9.81,
+    ) -> None:
+        if not (math.isfinite(rms_m) and rms_m >= 0.0):
+            raise WaveError(f'rms_m = {rms_m!r}: must be >= 0')
+        if count < 1:
+            raise WaveError(f'count = {count!r}: must be >= 1')
+        rng = np.random.default_rng(seed)
+        if count == 1:
+            periods = np.array([period_s])
+            heading = np.array([direction_rad])
+            phase = np.zeros(1)
+        else:
+            periods = period_s * np.linspace(0.8, 1.2, count)
+            heading = direction_rad + rng.uniform(-spread_rad, spread_rad, count)
+            phase = rng.uniform(0.0, 2.0 * math.pi, count)
+        self.omega = 2.0 * math.pi / periods
+        k = np.array([wavenumber(w, depth_m, gravity_m_s2) for w in self.omega])
+        self.kx, self.ky = k * np.cos(heading), k * np.sin(heading)
+        self.amplitude = rms_m * math.sqrt(2.0 / count) * np.ones(count)
+        self.phase = phase
+
+    def _angle(self, x_m: float, y_m: float, t_s: float) -> np.ndarray:
+        return self.kx * x_m + self.ky * y_m - self.omega * t_s + self.phase
+
+    def elevation(self, x_m: float, y_m: float, t_s: float) -> float:
+        """Elevation (m) at odom ``(x, y)`` and time ``t_s``."""
+        return float(self.amplitude @ np.cos(self._angle(x_m, y_m, t_s)))
+
+    def slope(self, x_m: float, y_m: float, t_s: float) -> tuple[float, float]:
+        """``(d eta/dx, d eta/dy)`` at odom ``(x, y)`` and time ``t_s``."""
+        s = -self.amplitude * np.sin(self._angle(x_m, y_m, t_s))
+        return float(s @ self.kx), float(s @ self.ky)
+
+
+class SurfaceWaves:
+    """The water surface the plant's hull rides: the pool's modes plus ambient waves.
+
+    Positions are odom; the modes are about the pool centre.  Queries are at
+    :attr:`time_s`; :meth:`step` moves it on with the hull where it was.
+    """
+
+    def __init__(
+        self,
+        pool: PoolWaves | None,
+        ambient: AmbientWaves | None,
+        pool_centre_m: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
+        self.pool = pool
+        self.ambient = ambient
+        self._cx, self._cy = pool_centre_m
+        self.time_s = 0.0
+
+    def slope(self, x_m: float, y_m: float) -> tuple[float, float]:
+        """The slope ``(d eta/dx, d eta/dy)`` the hull at odom ``(x, y)`` feels now."""
+        gx = gy = 0.0
+        if self.pool is not None:
+            gx, gy = self.pool.slope(x_m - self._cx, y_m - self._cy)
+        if self.ambient is not None:
+            ax, ay = self.ambient.slope(x_m, y_m, self.time_s)
+            gx, gy = gx + ax, gy + ay
+        return gx, gy
+
+    def elevation(self, x_m: float, y_m: float) -> float:
+        """The elevation (m) under the hull at odom ``(x, y)`` now (its own depression
+        left out)."""
+        eta = 0.0
+        if self.pool is not None:
+            px, py = x_m - self._cx, y_m - self._cy
+            eta = self.pool.elevation(px, py, px, py)
+        if self.ambient is not None:
+            eta += self.ambient.elevation(x_m, y_m, self.time_s)
+        return eta
+
+    def step(self, dt_s: float, x_m: float, y_m: float) -> None:
+        """Advance ``dt_s`` with the hull at odom ``(x, y)`` over the step.
+
+        :raises WaveError: on a bad step or position.
+        """
+        if self.pool is not None:
+            self.pool.step(dt_s, x_m - self._cx, y_m - self._cy)
+        elif not (math.isfinite(dt_s) and dt_s > 0.0):
+            raise WaveError(f'dt_s = {dt_s!r}: must be > 0')
+        self.time_s += dt_s
+
+
+def surface_waves(environment: EnvironmentParams, vehicle: VehicleParams) -> SurfaceWaves | None:
+    """The surface of ``environment`` (``waves_*``), or None with waves off (the default:
+    then the plant runs the arithmetic of flat water, bit for bit).
+
+    The pool's modes need the pool and a hull coupling > 0; the pipe has ambient waves
+    only (its channel's own waves are not modelled).
+    """
+    e = environment
+    if not e.waves_enabled:
+        return None
+    pool = None
+    if e.geometry == 'pool' and e.waves_hull_coupling > 0.0:
+        settings = WaveSettings(
+            radius_m=0.5 * e.pool_diameter_m,
+            depth_m=e.pool_water_depth_m,
+            hull_mass_kg=vehicle.mass_kg * e.waves_hull_coupling,
+            water_density_kg_m3=vehicle.water_density_kg_m3,
+            gravity_m_s2=vehicle.gravity_m_s2,
+            damping_ratio=e.waves_damping_ratio,
+        )
+        pool = PoolWaves(
+            settings, e.start_x_m - e.pool_centre_x_m, e.start_y_m - e.pool_centre_y_m
+        )
+    ambient = None
+    if e.waves_ambient_amplitude_m > 0.0:
+        depth = e.pool_water_depth_m if e.geometry == 'pool' else e.pipe_water_depth_m
+        ambient = AmbientWaves(
+            e.waves_ambient_amplitude_m,
+            e.waves_ambient_period_s,
+            e.waves_ambient_direction_rad,
+            e.waves_ambient_components,
+            e.waves_ambient_spread_rad,
+            depth,
+            e.waves_seed,
+            vehicle.gravity_m_s2,
+        )
+    return SurfaceWaves(pool, ambient, (e.pool_centre_x_m, e.pool_centre_y_m))

@@ -19,7 +19,7 @@ from pathlib import Path
 import time
 from typing import Any
 
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -34,6 +34,7 @@ from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.model.waves import surface_waves
 from quadfloat_ros.nodes.plant_outputs import PlantOutputs, floats
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params import ConfigError, check_wall_contact
@@ -161,6 +162,8 @@ class PlantNode(WatchesQos, Node):
         start = env.start_pose()
         # The water current (environment.current_*; None in still water).
         self._current = water_current(cfg['environment'])
+        # The moving surface (environment.waves_*; None on flat water).
+        self._waves = surface_waves(cfg['environment'], self._vehicle)
         # The tick (held command, stale -> zero thrust, RK4 substeps) is the core's.
         self._sim = Simulator(
             self._model,
@@ -170,6 +173,7 @@ class PlantNode(WatchesQos, Node):
             physics_rate_hz=self._p.physics_rate_hz,
             command_timeout_s=self._p.command_timeout_s,
             current=self._current,
+            waves=self._waves,
         )
         self._tick_ns = self._sim.tick_ns
         # Every output as CDR bytes built once; each tick writes stamps and values into
@@ -241,6 +245,15 @@ class PlantNode(WatchesQos, Node):
         )
         self._current_msg = Vector3Stamped()
         self._current_msg.header.frame_id = cfg['frames'].prefix + messages.ODOM_FRAME
+        # The true disturbance: the wrench the moving water puts on the hull beyond
+        # still, flat water, with a current or waves only (docs/waves.md).
+        self._pub_disturbance = (
+            self.create_publisher(WrenchStamped, 'sim/disturbance', qos.state_pub(lockstep))
+            if self._current is not None or self._waves is not None
+            else None
+        )
+        self._disturbance_msg = WrenchStamped()
+        self._disturbance_msg.header.frame_id = self._current_msg.header.frame_id
         # The boundary takes commands from now on (the supervisor's pre-arm check; a
         # bridge publishes the same while its link is up).
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
@@ -333,8 +346,9 @@ class PlantNode(WatchesQos, Node):
         controller needs this tick's pose only for the next tick's answer).
         """
         ns = self._t_ns
+        sim = self._sim
         out = self._outputs.tick(
-            ns, self._state, floats(self._sim.wrench), self._stopped(), self._sim.current_m_s
+            ns, self._state, floats(sim.wrench), self._stopped(), sim.current_m_s, sim.wave_slope
         )
         for topic, _ in out:
             if topic != '/clock':
@@ -347,7 +361,21 @@ class PlantNode(WatchesQos, Node):
             msg.header.stamp = messages.ns_to_stamp(ns)
             msg.vector.x, msg.vector.y = self._sim.current_m_s
             self._pub_current.publish(msg)
+        if self._pub_disturbance is not None:
+            self._publish_disturbance(self._pub_disturbance, ns)
         self._wait.sent(time.monotonic())
+
+    def _publish_disturbance(self, pub: Any, ns: int) -> None:
+        """``sim/disturbance``: the water's wrench of the tick before ``ns`` (odom)."""
+        sim = self._sim
+        current = sim.current_m_s if self._current is not None else None
+        fx, fy, fz, mx, my, mz = self._model.water_wrench(sim.state, current, sim.wave_slope)
+        msg = self._disturbance_msg
+        msg.header.stamp = messages.ns_to_stamp(ns)
+        w = msg.wrench
+        w.force.x, w.force.y, w.force.z = fx, fy, fz
+        w.torque.x, w.torque.y, w.torque.z = mx, my, mz
+        pub.publish(msg)
 
     def _send_first_when_ready(self) -> bool:
         """Publish the first sample once every awaited reader is there; True once sent."""

@@ -113,6 +113,7 @@ class PlantOutputs:
         wrench: Sequence[float],
         stopped: bool,
         current: tuple[float, float] | None = None,
+        wave: tuple[float, float] | None = None,
     ) -> list[tuple[str, bytes]]:
         """Return ``(topic, bytes)`` of every output due at ``ns``, in publishing order.
 
@@ -120,7 +121,8 @@ class PlantOutputs:
         the scenario ends the run on it): every node works on stamps, none needs a finer
         sim time.  Then the IMU sample, the LiDAR ranges when due, the ground truth.
         ``current``: the water's odom velocity acting now (the accelerometer feels its
-        damping; None: still water).
+        damping; None: still water); ``wave``: the surface slope at the hull (its drift
+        is felt; None: flat water).
         """
         out: list[tuple[str, bytes]] = []
         clock_bin = ns // self._clock_period_ns
@@ -129,7 +131,7 @@ class PlantOutputs:
             self.last_clock = self._clock.write(ns)
             out.append(('/clock', self.last_clock))
         omega_b = self._model.body_rates(state)
-        f_b = self._model.specific_force_body(state, wrench, current)
+        f_b = self._model.specific_force_body(state, wrench, current, wave)
         s = self._imu.sample(state, f_b, omega_b)
         if not self.faulted('imu', ns):
             imu = self._imu_out.write(

@@ -333,6 +333,63 @@ class EnvironmentParams:
         doc='pipe only: n of the 1/n power-law profile u = u_mid (wall distance / '
         'half-width)^(1/n) across the water surface (7: the classic 1/7 law)',
     )
+    waves_enabled: bool = param(
+        False,
+        unit='-',
+        doc="the water surface moves (docs/waves.md): the pool's sloshing modes driven "
+        'by the hull, plus ambient waves; the hull feels the slope; false = flat water '
+        "(the paper's Assumption 4)",
+    )
+    waves_hull_coupling: float = param(
+        1.0,
+        unit='-',
+        min=0.0,
+        max=10.0,
+        doc="pool only: the hull's pressure patch as a fraction of its weight exciting "
+        'the modes (1: the weight; 0: no body-induced waves)',
+    )
+    waves_damping_ratio: float = param(
+        0.02,
+        unit='-',
+        min=0.0,
+        max=0.99,
+        doc='damping ratio of every sloshing mode (viscous and wall losses; a guess until '
+        'a free decay is measured in the pool)',
+    )
+    waves_ambient_amplitude_m: float = param(
+        0.0,
+        unit='m',
+        min=0.0,
+        max=0.05,
+        doc='RMS surface elevation of the ambient waves (0: none)',
+    )
+    waves_ambient_period_s: float = param(
+        1.5,
+        unit='s',
+        min=0.1,
+        max=30.0,
+        doc='central period of the ambient components (spread over +-20 % when more than one)',
+    )
+    waves_ambient_direction_rad: float = param(
+        0.0,
+        unit='rad',
+        min=-2.0 * math.pi,
+        max=2.0 * math.pi,
+        doc='direction the ambient waves travel towards, from odom +x counter-clockwise',
+    )
+    waves_ambient_components: int = param(
+        4, unit='-', min=1, max=64, doc='number of ambient plane-wave components'
+    )
+    waves_ambient_spread_rad: float = param(
+        0.3,
+        unit='rad',
+        min=0.0,
+        max=math.pi,
+        doc="half-width of the uniform spread of the components' directions",
+    )
+    waves_seed: int = param(
+        1, unit='-', min=0, doc="seed of the ambient components' phases and directions"
+    )
 
     def __post_init__(self) -> None:
         require(

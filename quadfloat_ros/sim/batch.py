@@ -268,6 +268,11 @@ def simulate_batch(
             'environment.current_speed_m_s / current_gust_std_m_s: the batch runner does '
             'not take a water current yet; set both to 0'
         )
+    if config.environment.waves_enabled:
+        # Not silently flat water either: the fleet's kernel takes slopes, this loop not yet.
+        raise ClosedLoopError(
+            'environment.waves_enabled: the batch runner does not take waves yet; set it false'
+        )
     n = len(vehicles)
     plant = FleetPlant(vehicles)
     if seeds is None:

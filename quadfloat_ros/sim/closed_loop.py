@@ -26,6 +26,7 @@ from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler, wrap_angle
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu
+from quadfloat_ros.model.waves import surface_waves
 from quadfloat_ros.params import Config
 from quadfloat_ros.safety.limits import check_wrench
 from quadfloat_ros.sim.errors import ClosedLoopError
@@ -139,12 +140,13 @@ class _Sensors:
         state: FloatArray,
         wrench: Sequence[float] | FloatArray,
         current: tuple[float, float] | None = None,
+        wave: tuple[float, float] | None = None,
     ) -> tuple[float, float, float]:
         """(roll, pitch, yaw) of base_link from the IMU sample of this tick."""
         if self._mode == 'ideal':
             return (float(state[3]), float(state[4]), wrap_angle(float(state[5])))
         omega_b = self._model.body_rates(state)
-        f_b = self._model.specific_force_body(state, wrench, current)
+        f_b = self._model.specific_force_body(state, wrench, current, wave)
         raw = self._imu.sample(state, f_b, omega_b)
         return euler_from_quaternion(correct_imu(raw, self._imu_params).orientation)
 
@@ -257,6 +259,7 @@ def simulate(
         physics_rate_hz=p.physics_rate_hz,
         command_timeout_s=p.command_timeout_s,
         current=water_current(config.environment),
+        waves=surface_waves(config.environment, config.vehicle),
     )
     lidar = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
     open_loop = scenario.is_open_loop
@@ -277,7 +280,7 @@ def simulate(
 
     for k in range(n_ticks + 1):
         t_ns, state = sim.t_ns, sim.state
-        attitude = sense.imu(state, sim.wrench, sim.current_m_s)
+        attitude = sense.imu(state, sim.wrench, sim.current_m_s, sim.wave_slope)
         if lidar.is_sample(t_ns):
             lidar_ticks.append(k)
             xy = sense.lidar(state, attitude)

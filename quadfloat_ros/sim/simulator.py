@@ -4,7 +4,7 @@
 
 One :class:`Simulator` is what the ``plant`` node, the pure closed loop and the replay of
 recorded commands all drive, so the three cannot integrate differently; it holds the motor
-dynamics and the water current when the configuration has them.  Checking a command is
+dynamics, the water current and the waves when the configuration has them.  Checking a command is
 the caller's job (:mod:`~quadfloat_ros.safety.limits`).  No rclpy.
 """
 
@@ -20,6 +20,7 @@ from quadfloat_ros.model.actuator import MotorDynamics
 from quadfloat_ros.model.current import WaterCurrent
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
+from quadfloat_ros.model.waves import SurfaceWaves
 from quadfloat_ros.safety.limits import ZERO_THRUST
 from quadfloat_ros.sim.errors import NonFiniteStateError, SimulatorError
 from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
@@ -42,6 +43,9 @@ class Simulator:
         :meth:`advance` to a given time).
     :param t_ns: sim time of ``state``.
     :param current: the water current field (None: still water).
+    :param waves: the water surface (None: flat water); its slope at the hull is held
+        over each span like the current, and the surface is advanced by the span with
+        the hull where the span began.
     :raises SimulatorError: on a rate that is not > 0 or a negative timeout.
     """
 
@@ -56,6 +60,7 @@ class Simulator:
         control_rate_hz: float | None = None,
         t_ns: int = 0,
         current: WaterCurrent | None = None,
+        waves: SurfaceWaves | None = None,
     ) -> None:
         if not (physics_rate_hz > 0 and math.isfinite(physics_rate_hz)):
             raise SimulatorError(f'physics_rate_hz = {physics_rate_hz!r}: must be > 0')
@@ -80,6 +85,8 @@ class Simulator:
         self._motors: MotorDynamics | None = None if motors.is_ideal else motors
         self._current = current
         self._current_m_s: tuple[float, float] = (0.0, 0.0)
+        self._waves = waves
+        self._wave_slope: tuple[float, float] | None = None
 
     # ------------------------------------------------------------------ what it holds
     @property
@@ -103,6 +110,17 @@ class Simulator:
         """The water's odom velocity ``(v_cx, v_cy)`` that acted over the last span, m/s
         (the true current; ``(0, 0)`` in still water and before the first span)."""
         return self._current_m_s
+
+    @property
+    def waves(self) -> SurfaceWaves | None:
+        """The water surface (None: flat water)."""
+        return self._waves
+
+    @property
+    def wave_slope(self) -> tuple[float, float] | None:
+        """The surface slope ``(d eta/dx, d eta/dy)`` at the hull that acted over the last
+        span (None: flat water, or before the first span)."""
+        return self._wave_slope
 
     @property
     def thrusts_n(self) -> tuple[float, ...]:
@@ -199,16 +217,23 @@ class Simulator:
             cur = self._current_m_s = self._current.velocity(
                 self._t_ns / NS_PER_S, float(state[0]), float(state[1])
             )
+        slope: tuple[float, float] | None = None
+        if self._waves is not None:
+            x0, y0 = float(state[0]), float(state[1])
+            slope = self._wave_slope = self._waves.slope(x0, y0)
         if motors is None:
             wrench = self._wrench = self._mixer.forward(self._thrusts)
             for _ in range(n):
-                state = step(state, wrench, dt_s, cur)
+                state = step(state, wrench, dt_s, cur, slope)
         else:
             forward = self._mixer.forward
             t0, span_ns = self._t_ns, end_ns - self._t_ns
             for i in range(n):
-                state = step(state, forward(motors.step(t0 + i * span_ns // n, dt_s)), dt_s, cur)
+                thrusts = motors.step(t0 + i * span_ns // n, dt_s)
+                state = step(state, forward(thrusts), dt_s, cur, slope)
             self._wrench = forward(motors.thrusts_n)
+        if self._waves is not None:
+            self._waves.step(n * dt_s, x0, y0)
         # A finite sum means every component is finite (only an overflow, which the
         # full check settles, gives a false alarm): cheaper than isfinite on each.
         if not math.isfinite(state.sum()) and not np.all(np.isfinite(state)):
