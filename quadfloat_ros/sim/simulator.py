@@ -4,8 +4,8 @@
 
 One :class:`Simulator` is what the ``plant`` node, the pure closed loop and the replay of
 recorded commands all drive, so the three cannot integrate differently; it holds the motor
-dynamics, the water current and the waves when the configuration has them.  Checking a command is
-the caller's job (:mod:`~quadfloat_ros.safety.limits`).  No rclpy.
+dynamics, the water current and the waves when the configuration has them.  Checking a
+command is the caller's job (:mod:`~quadfloat_ros.safety.limits`).  No rclpy.
 """
 
 from __future__ import annotations
