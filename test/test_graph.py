@@ -304,9 +304,10 @@ def test_closed_loop_y_step_matches_the_reference_level(graph, mode, y_step_refe
     assert stats['mode'] == 'lockstep'
 
 
-def test_current_from_the_command_line_matches_the_closed_loop(graph):
-    """quadfloat sim --current reaches the plant: the graph ends on the closed loop's state
-    in the same current (IMU and LiDAR models), and not on the still-water one."""
+def test_current_and_waves_from_the_command_line_match_the_closed_loop(graph):
+    """quadfloat sim --current and --waves reach the plant: the graph ends on the closed
+    loop's state in the same current and waves (IMU and LiDAR models), and not on the
+    still-water one."""
     from quadfloat_ros.sim.closed_loop import simulate
     from quadfloat_ros.sim.scenario import build_scenario
 
@@ -318,11 +319,19 @@ def test_current_from_the_command_line_matches_the_closed_loop(graph):
             str(SHORT_S),
             '--current',
             '0.1,0.7854',
+            '--waves',
+            '0.001',
             '--single-process',
         )
     )
     cfg = load_config(graph.step_config)
-    moving = cfg.replace('environment', current_speed_m_s=0.1, current_direction_rad=0.7854)
+    moving = cfg.replace(
+        'environment',
+        current_speed_m_s=0.1,
+        current_direction_rad=0.7854,
+        waves_enabled=True,
+        waves_ambient_amplitude_m=0.001,
+    )
     runs = [
         simulate(c, build_scenario('hold', c.scenario), duration_s=SHORT_S, sensors='models')
         for c in (moving, cfg)
