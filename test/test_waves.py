@@ -290,3 +290,16 @@ def test_sim_waves_option_reaches_the_plant():
         describe_graph(GraphOptions(waves='a,b'))
     with pytest.raises(ConfigError, match='environment.waves_ambient_amplitude_m'):
         describe_graph(GraphOptions(waves='1.0'))
+
+
+def test_the_pipe_has_ambient_waves_only():
+    """No round pool in a pipe: no modes; the ambient components at the pipe's depth."""
+    pipe = CFG.replace(
+        'environment', geometry='pipe', waves_enabled=True, waves_ambient_amplitude_m=0.001
+    )
+    waves = surface_waves(pipe.environment, pipe.vehicle)
+    assert waves is not None and waves.pool is None and waves.ambient is not None
+    depth = pipe.environment.pipe_water_depth_m
+    periods = 1.5 * np.linspace(0.8, 1.2, 4)  # the default 1.5 s, +-20 %, 4 components
+    k = [wavenumber(2 * math.pi / period, depth) for period in periods]
+    np.testing.assert_allclose(np.hypot(waves.ambient.kx, waves.ambient.ky), k, rtol=1e-12)
