@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 from scipy.optimize import brentq
-from scipy.special import jn_zeros, jnp_zeros, jv, jvp
+from scipy.special import jn_zeros, jnp_zeros, jv
 
 from quadfloat_ros.model.errors import WaveError
 from quadfloat_ros.params import EnvironmentParams, VehicleParams
@@ -138,6 +138,14 @@ class PoolWaves:
         self._m = np.array([mo.m for mo, _ in shapes])
         self._k = np.array([mo.k_rad_m for mo, _ in shapes])
         self._sin = np.array([phase == 1 for _, phase in shapes])
+        # J_{m-1}, J_m, J_{m+1} of every mode (not shape) in one scipy call per radius:
+        # J_m' = (J_{m-1} - J_{m+1}) / 2 and J_m(x) / x = (J_{m-1} + J_{m+1}) / (2 m).
+        mode_index = {id(mo): i for i, mo in enumerate(self.modes)}
+        self._mode_of = np.array([mode_index[id(mo)] for mo, _ in shapes])
+        mm = np.array([mo.m for mo in self.modes])
+        self._orders = np.concatenate((mm - 1, mm, mm + 1)).astype(float)  # faster in jv
+        self._k3 = np.tile([mo.k_rad_m for mo in self.modes], 3)
+        self._bessel_at: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._omega = np.array([mo.omega_rad_s for mo, _ in shapes])
         self._coupling = s.hull_mass_kg / (s.water_density_kg_m3 * norms)
         self._wall = jv(self._m, self._k * r)
@@ -147,31 +155,39 @@ class PoolWaves:
         self.rate = np.zeros(len(shapes))
         self._factors: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
 
+    def _bessel(self, rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per shape at radius ``rad``: ``J_m(k r)``, ``J_m'(k r)`` and ``J_m(k r) / r``
+        (its limit at ``r = 0``); the last radius's are kept (the plant asks the slope
+        and then steps at the same place)."""
+        cached = self._bessel_at
+        if cached is not None and cached[0] == rad:
+            return cached[1], cached[2], cached[3]
+        lower, mid, upper = jv(self._orders, self._k3 * rad).reshape(3, -1)[:, self._mode_of]
+        derivative = 0.5 * (lower - upper)
+        # m = 0 never uses J_0 / r (its angular derivative is 0): any finite value.
+        over_r = self._k * (lower + upper) / (2.0 * np.maximum(self._m, 1))
+        self._bessel_at = (rad, mid, derivative, over_r)
+        return mid, derivative, over_r
+
     def shape_values(self, x_m: float, y_m: float) -> np.ndarray:
         """Every mode shape at a point (pool centre at the origin)."""
         rad = math.hypot(x_m, y_m)
-        theta = math.atan2(y_m, x_m)
-        mt = self._m * theta
+        mt = self._m * math.atan2(y_m, x_m)
         ang = np.where(self._sin, np.sin(mt), np.cos(mt))
-        return jv(self._m, self._k * rad) / self._wall * ang
+        return self._bessel(rad)[0] / self._wall * ang
 
     def shape_gradients(self, x_m: float, y_m: float) -> np.ndarray:
         """The gradient (d/dx, d/dy) of every mode shape at a point, shape (n, 2)."""
         rad = math.hypot(x_m, y_m)
         theta = math.atan2(y_m, x_m)
         ct, st = math.cos(theta), math.sin(theta)
-        m, k = self._m, self._k
-        kr = k * rad
-        radial = k * jvp(m, kr) / self._wall
+        m = self._m
+        _, derivative, over_r = self._bessel(rad)
+        radial = self._k * derivative / self._wall
         mt = m * theta
         sin_mt, cos_mt = np.sin(mt), np.cos(mt)
         ang = np.where(self._sin, sin_mt, cos_mt)
         dang = np.where(self._sin, m * cos_mt, -m * sin_mt)
-        # (1/r) J_m(kr) -> k/2 (J_{m-1} + J_{m+1}) ... at r = 0 only m = 1 survives.
-        if rad > 1e-12:
-            over_r = jv(m, kr) / rad
-        else:
-            over_r = np.where(m == 1, 0.5 * k, 0.0)
         tangential = over_r / self._wall * dang
         d_r = radial * ang
         return np.stack((d_r * ct - tangential * st, d_r * st + tangential * ct), axis=1)
