@@ -303,3 +303,31 @@ def test_the_pipe_has_ambient_waves_only():
     periods = 1.5 * np.linspace(0.8, 1.2, 4)  # the default 1.5 s, +-20 %, 4 components
     k = [wavenumber(2 * math.pi / period, depth) for period in periods]
     np.testing.assert_allclose(np.hypot(waves.ambient.kx, waves.ambient.ky), k, rtol=1e-12)
+
+
+def test_the_simulator_reports_the_water_wrench_it_applied():
+    """Simulator.water_wrench is the model's at its state with the slope it held."""
+    from quadfloat_ros.model.mixer import Mixer
+    from quadfloat_ros.sim.simulator import Simulator
+
+    cfg = CFG.replace('environment', waves_enabled=True, waves_ambient_amplitude_m=0.001)
+    model = PlantModel(cfg.vehicle, cfg.environment)
+    p = cfg.plant
+    sim = Simulator(
+        model,
+        Mixer(cfg.vehicle),
+        model.initial_state(),
+        physics_rate_hz=p.physics_rate_hz,
+        control_rate_hz=p.control_rate_hz,
+        command_timeout_s=1.0,
+        waves=surface_waves(cfg.environment, cfg.vehicle),
+    )
+    assert sim.water_wrench() == (0.0,) * 6  # before the first span: nothing held
+    for _ in range(30):
+        sim.advance()
+    slope = sim.wave_slope
+    assert slope is not None and math.hypot(*slope) > 1e-4
+    fx, fy, *_ = sim.water_wrench()
+    assert (fx, fy) == pytest.approx(
+        (-cfg.vehicle.mass_kg * G * slope[0], -cfg.vehicle.mass_kg * G * slope[1]), rel=1e-12
+    )

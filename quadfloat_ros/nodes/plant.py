@@ -367,9 +367,7 @@ class PlantNode(WatchesQos, Node):
 
     def _publish_disturbance(self, pub: Any, ns: int) -> None:
         """``sim/disturbance``: the water's wrench of the tick before ``ns`` (odom)."""
-        sim = self._sim
-        current = sim.current_m_s if self._current is not None else None
-        fx, fy, fz, mx, my, mz = self._model.water_wrench(sim.state, current, sim.wave_slope)
+        fx, fy, fz, mx, my, mz = self._sim.water_wrench()
         msg = self._disturbance_msg
         msg.header.stamp = messages.ns_to_stamp(ns)
         w = msg.wrench

@@ -122,6 +122,14 @@ class Simulator:
         span (None: flat water, or before the first span)."""
         return self._wave_slope
 
+    def water_wrench(self) -> tuple[float, float, float, float, float, float]:
+        """The true disturbance now: what the moving water put on the hull over the last
+        span beyond still, flat water (odom force N, moment N m;
+        :meth:`~quadfloat_ros.model.dynamics.PlantModel.water_wrench` at :attr:`state`);
+        zeros without a current and waves."""
+        current = self._current_m_s if self._current is not None else None
+        return self._model.water_wrench(self._state, current, self._wave_slope)
+
     @property
     def thrusts_n(self) -> tuple[float, ...]:
         """The thrusts held now (motor_1 .. motor_4)."""
