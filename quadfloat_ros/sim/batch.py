@@ -275,6 +275,11 @@ def simulate_batch(
     :raises ClosedLoopError: on an invalid argument.
     """
     duration, n_ticks = check_run_args(config, scenario, duration_s, sensors)
+    if config.environment.waves_enabled:
+        # Not silently flat water either: the fleet's kernel takes slopes, this loop not yet.
+        raise ClosedLoopError(
+            'environment.waves_enabled: the batch runner does not take waves yet; set it false'
+        )
     n = len(vehicles)
     if currents is not None and len(currents) != n:
         raise ClosedLoopError(f'currents: {len(currents)} sections for {n} vehicles')
