@@ -20,12 +20,15 @@ node process that paused 10 ms or more for the collector says so (``gc:`` lines)
 from __future__ import annotations
 
 import argparse
+import json
 import os
 from pathlib import Path
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 import yaml
@@ -40,17 +43,51 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'test'))
 from rosprobe import RosHarness  # type: ignore[import-not-found]  # noqa: E402
 
 
+class EmulatorProcess:
+    """``quadfloat teensy emulate`` in a process of its own (its plant thread then
+    shares no interpreter lock with this process's rclpy), read back from its stats."""
+
+    def __init__(self, config: Path, link: Path, stats: Path, duration_s: float) -> None:
+        self._stats = stats
+        self._proc = subprocess.Popen(
+            [str(QUADFLOAT), 'teensy', 'emulate', '--config', str(config), '--link', str(link),
+             '--stats', str(stats), '--esc-arming', '0.2', '--duration', str(duration_s)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        deadline = time.monotonic() + 60.0
+        while not link.exists():
+            if time.monotonic() > deadline or self._proc.poll() is not None:
+                raise RuntimeError(
+                    f'quadfloat teensy emulate: no {link} (exit {self._proc.poll()})'
+                )
+            time.sleep(0.05)
+
+    def stop(self) -> dict:
+        self._proc.send_signal(signal.SIGINT)
+        self._proc.wait(30)
+        return json.loads(self._stats.read_text())
+
+
 def one_run(
-    index: int, duration_s: float, domain: int, work: Path, extra_env: dict[str, str]
+    index: int,
+    duration_s: float,
+    domain: int,
+    work: Path,
+    extra_env: dict[str, str],
+    emulator: str = 'thread',
 ) -> dict:
     doc = yaml.safe_load(default_config_path().read_text())
     doc['/**']['ros__parameters']['scenario']['y_step_time_s'] = 1.0
     config = work / f'step{index}.yaml'
     config.write_text(yaml.safe_dump(doc))
     cfg = load_config(config)
-    emu = Emulator(cfg, esc_arming_s=0.2).start()
     link = work / f'tty{index}'
-    link.symlink_to(emu.device)
+    emu: Emulator | EmulatorProcess
+    if emulator == 'process':
+        emu = EmulatorProcess(config, link, work / f'emu{index}.json', duration_s + 120.0)
+    else:
+        emu = Emulator(cfg, esc_arming_s=0.2).start()
+        link.symlink_to(emu.device)
     env = {
         **os.environ,
         **extra_env,
@@ -78,11 +115,15 @@ def one_run(
     out = log.read_text()
     trips = [line for line in out.splitlines() if 'failsafe' in line or 'stale' in line]
     gc_lines = [line for line in out.splitlines() if ' gc: ' in line]
-    armed = [e[0] for e in emu.esc_events if e[3]]
     y_end = float('nan')
-    if armed:
-        traj = np.array(emu.trajectory)
-        y_end = float(np.interp(armed[-1], traj[:, 0], traj[:, 2]))
+    if isinstance(emu, EmulatorProcess):  # its state when it stopped, after the graph
+        if stats['max_thrust_n'] > 0.0:
+            y_end = float(stats['final_state'][1])
+    else:
+        armed = [e[0] for e in emu.esc_events if e[3]]
+        if armed:
+            traj = np.array(emu.trajectory)
+            y_end = float(np.interp(armed[-1], traj[:, 0], traj[:, 2]))
     closed = accepted is not None and proc.returncode == 0 and not trips and 0.03 < y_end < 0.2
     return {
         'run': index,
@@ -118,12 +159,19 @@ def main() -> int:
         help='run under SCHED_FIFO at this priority (1-99; needs the right)',
     )
     ap.add_argument(
+        '--emulator',
+        choices=('thread', 'process'),
+        default='thread',
+        help="the emulated Teensy's plant in this process's thread (as test_hil.py runs "
+        'it) or in a process of its own (quadfloat teensy emulate)',
+    )
+    ap.add_argument(
         '--ab',
-        choices=('fifo', 'gc'),
+        choices=('fifo', 'gc', 'emulator'),
         default=None,
         help='alternate run by run: fifo = --fifo against default scheduling; '
         'gc = the collector frozen after start-up (the default) against '
-        f'{GC_FREEZE_ENV}=0',
+        f'{GC_FREEZE_ENV}=0; emulator = its own process against a thread',
     )
     ap.add_argument(
         '--logs',
@@ -133,21 +181,30 @@ def main() -> int:
         help="copy each failed run's graph log (simN.log) into DIR",
     )
     args = ap.parse_args()  # fmt: skip
-    # (name, SCHED_FIFO priority or 0, environment) of each variant, run in turn.
-    variants: list[tuple[str, int, dict[str, str]]]
+    # (name, SCHED_FIFO priority or 0, environment, emulator) of each variant, in turn.
+    em = args.emulator
+    variants: list[tuple[str, int, dict[str, str], str]]
     if args.ab == 'fifo':
-        variants = [(f'fifo {args.fifo or 10}', args.fifo or 10, {}), ('default', 0, {})]
+        variants = [(f'fifo {args.fifo or 10}', args.fifo or 10, {}, em), ('default', 0, {}, em)]
     elif args.ab == 'gc':
-        variants = [('gc frozen', args.fifo, {}), ('gc unfrozen', args.fifo, {GC_FREEZE_ENV: '0'})]
+        variants = [
+            ('gc frozen', args.fifo, {}, em),
+            ('gc unfrozen', args.fifo, {GC_FREEZE_ENV: '0'}, em),
+        ]
+    elif args.ab == 'emulator':
+        variants = [
+            ('emulator process', args.fifo, {}, 'process'),
+            ('emulator thread', args.fifo, {}, 'thread'),
+        ]
     else:
-        variants = [(f'fifo {args.fifo}' if args.fifo else 'default', args.fifo, {})]
+        variants = [(f'fifo {args.fifo}' if args.fifo else 'default', args.fifo, {}, em)]
     results: dict[str, list[dict]] = {}
     with tempfile.TemporaryDirectory(prefix='bench_hil_') as tmp:
         for k in range(args.runs):
-            name, fifo, extra_env = variants[k % len(variants)]
+            name, fifo, extra_env, emulator = variants[k % len(variants)]
             _scheduling(fifo)
             try:
-                r = one_run(k, args.duration, args.domain + k % 10, Path(tmp), extra_env)
+                r = one_run(k, args.duration, args.domain + k % 10, Path(tmp), extra_env, emulator)
             finally:
                 _scheduling(0)
             results.setdefault(name, []).append(r)
