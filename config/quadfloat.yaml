@@ -105,6 +105,15 @@
       torque_limit_roll_pitch_n_m: 0.3
       torque_limit_yaw_n_m: 0.05
       sensor_timeout_s: 0.2
+      disturbance_feedforward: false    # the estimator's force as feed-forward (docs/disturbances.md)
+    disturbance_estimator:              # Kalman filter of the force on x, y, yaw (docs/disturbances.md)
+      enabled: false                    # the node starts when enabled or with the feed-forward
+      position_std_m: 0.002
+      acceleration_std_m_s2: 0.02
+      force_rate_std_n_s: 0.05
+      heading_std_rad: 0.002
+      angular_acceleration_std_rad_s2: 0.05
+      torque_rate_std_n_m_s: 0.002
     mixer:
       saturation_policy: prioritise_attitude
     scenario:                           # reference signals (docs/control.md)

@@ -31,7 +31,8 @@ from quadfloat_ros.control.pi import (
     pi_step,
 )
 from quadfloat_ros.model.geometry import wrap_angle
-from quadfloat_ros.params import ControllerParams, build_section
+from quadfloat_ros.model.plant_constants import plant_coefficients
+from quadfloat_ros.params import ControllerParams, VehicleParams, build_section
 from quadfloat_ros.sim.schedule import NS_PER_S
 
 __all__ = [
@@ -49,6 +50,8 @@ __all__ = [
     'tracking_errors',
     'ControlOutput',
     'ControlLoop',
+    'TiltStiffness',
+    'feedforward_outputs',
     'ACHIEVED_TOLERANCE_FRACTION',
     'POSE_HISTORY',
 ]
@@ -164,6 +167,7 @@ class PoseController:
         pose: Sequence[float],
         dt: float,
         achieved_wrench: Sequence[float] | None = None,
+        feedforward: Sequence[float] | None = None,
     ) -> Wrench:
         """Run the three loops once.
 
@@ -173,6 +177,8 @@ class PoseController:
         :param achieved_wrench: (T_tot, tau_phi, tau_theta, tau_psi) the mixer actually
             delivered for the previous command, or None.  T_tot is not used (it is not
             a loop output).
+        :param feedforward: (x, y, yaw) added to the loops' requests in loop units
+            (:func:`feedforward_outputs`), or None.
         :return: the commanded wrench.
         :raises ControlError: naming a non-finite setpoint/pose/achieved field or a bad dt.
         """
@@ -189,9 +195,10 @@ class PoseController:
             # Back into loop coordinates: the y loop's output is -tau_phi.
             got_x, got_y, got_yaw = tau_theta, -tau_phi, tau_psi
         gx, gy, gyaw = self._gains
-        ux, sx = pi_step(gx, self._state.x, ex, dt, got_x)
-        uy, sy = pi_step(gy, self._state.y, ey, dt, got_y)
-        upsi, spsi = pi_step(gyaw, self._state.yaw, epsi, dt, got_yaw)
+        fx, fy, fyaw = (None, None, None) if feedforward is None else feedforward
+        ux, sx = pi_step(gx, self._state.x, ex, dt, got_x, fx)
+        uy, sy = pi_step(gy, self._state.y, ey, dt, got_y, fy)
+        upsi, spsi = pi_step(gyaw, self._state.yaw, epsi, dt, got_yaw, fyaw)
         self._state = PoseControllerState(x=sx, y=sy, yaw=spsi, last_error=(ex, ey, epsi))
         # y error > 0 (target on the left) needs a negative roll: F_by = -T sin(phi).
         return Wrench(self._params.base_thrust_n, -uy, ux, upsi)
@@ -214,6 +221,18 @@ class PoseController:
             y=pi_reset(gy, s.y.last_output),
             yaw=pi_reset(gyaw, s.yaw.last_output),
         )
+
+    def shift_integrals(self, delta: Sequence[float]) -> None:
+        """Add ``delta`` (x, y, yaw, loop units) to the integrals, each clipped to its
+        limit: a feed-forward switched on or off is taken over by the integral so that
+        the output does not jump."""
+        s = self._state
+        loops = zip(self._gains, (s.x, s.y, s.yaw), delta)
+        x, y, yaw = (
+            PIState(min(max(st.integral + d, -g.limit), g.limit), st.last_output)
+            for g, st, d in loops
+        )
+        self._state = PoseControllerState(x=x, y=y, yaw=yaw, last_error=s.last_error)
 
     def with_params(self, params: ControllerParams | Mapping[str, Any]) -> PoseController:
         """Return a controller with new parameters and the state carried bumplessly.
@@ -252,6 +271,67 @@ def _four(values: Sequence[float]) -> Sequence[float]:
 
 
 # --------------------------------------------------------------------------------------
+# Feed-forward of an estimated disturbance
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TiltStiffness:
+    """The hull's roll and pitch restoring stiffness (N m/rad), rho g nabla GM.
+
+    A steady roll or pitch torque tau holds the tilt tau / K (eq. restoring_forces), and
+    the tilted thrust T gives the horizontal force T tau / K: what turns a force into
+    the x and y loops' torques.
+    """
+
+    roll_n_m_rad: float
+    pitch_n_m_rad: float
+
+    @classmethod
+    def of_vehicle(cls, vehicle: VehicleParams) -> TiltStiffness:
+        """The stiffness of the ``vehicle`` section (the plant's own coefficients)."""
+        c = plant_coefficients(vehicle)
+        return cls(float(c.kt), float(c.kl))
+
+
+def feedforward_outputs(
+    force_odom_n: tuple[float, float],
+    torque_z_n_m: float,
+    yaw_rad: float,
+    thrust_n: float,
+    stiffness: TiltStiffness,
+) -> tuple[float, float, float]:
+    """The loop outputs that cancel an external force and yaw torque at steady tilt.
+
+    The odom force is turned into the body frame by ``-yaw`` (as :func:`tracking_errors`
+    turns the position error); the x loop's torque ``tau_theta`` tilts the thrust into
+    body ``F_x = T tau_theta / K_theta``, the y loop's ``-tau_phi`` into
+    ``F_y = T (-tau_phi) / K_phi``; the yaw loop commands the torque itself.
+
+    :param force_odom_n: the estimated external force (x, y) in odom, N.
+    :param torque_z_n_m: the estimated external yaw torque, N m.
+    :param yaw_rad: the vehicle's heading.
+    :param thrust_n: the collective thrust held (> 0).
+    :param stiffness: the hull's tilt stiffness.
+    :return: (x, y, yaw) loop outputs, N m, to add to the loops' requests.
+    :raises ControlError: on a non-finite input or a thrust that is not > 0.
+    """
+    fx = finite_float('force_x_n', force_odom_n[0])
+    fy = finite_float('force_y_n', force_odom_n[1])
+    tz = finite_float('torque_z_n_m', torque_z_n_m)
+    thrust = finite_float('thrust_n', thrust_n)
+    if thrust <= 0.0:
+        raise ControlError(f'thrust_n = {thrust_n!r}: must be > 0 to tilt a force')
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    body_x, body_y = c * fx + s * fy, -s * fx + c * fy
+    return (
+        -stiffness.pitch_n_m_rad * body_x / thrust,
+        -stiffness.roll_n_m_rad * body_y / thrust,
+        -tz,
+    )
+
+
+# --------------------------------------------------------------------------------------
 # One answer of the controller
 # --------------------------------------------------------------------------------------
 
@@ -259,6 +339,8 @@ Setpoint = tuple[float, float, float]
 #: (stamp ns, x m, y m, measured): a LiDAR position; ``measured`` False marks a sample
 #: the driver could not turn into a position (it only says the sample was taken).
 PoseEntry = tuple[int, float, float, bool]
+#: (stamp ns, force x N, force y N, torque z N m): a disturbance estimate, odom.
+EstimateEntry = tuple[int, float, float, float]
 
 
 class ControlOutput(NamedTuple):
@@ -270,6 +352,7 @@ class ControlOutput(NamedTuple):
     :ivar pose_stamp_ns: stamp of the newest measured position before the sample (None
         if there is none).
     :ivar stale: no position for ``sensor_timeout_s``: roll and pitch torques are zero.
+    :ivar feedforward: the (x, y, yaw) feed-forward added to the loops, None when off.
     """
 
     command: tuple[float, float, float, float]
@@ -277,20 +360,38 @@ class ControlOutput(NamedTuple):
     position: tuple[float, float] | None
     pose_stamp_ns: int | None
     stale: bool
+    feedforward: tuple[float, float, float] | None = None
 
 
 class ControlLoop:
     """What the controller does with each IMU sample, in the node and the closed loop.
 
     Holds the setpoints by stamp (each holds from its stamp on), the recent LiDAR
-    positions, the PI loops (:class:`PoseController`) and the stamp of the last answer.
+    positions and disturbance estimates, the PI loops (:class:`PoseController`) and the
+    stamp of the last answer.  With ``disturbance_feedforward`` on, the newest estimate
+    stamped before the sample is fed forward (:func:`feedforward_outputs`); switching it
+    on or off hands the difference to the integrals (bumpless).
 
     :param params: validated controller section.
-    :param pose_history: LiDAR positions kept.
+    :param pose_history: LiDAR positions (and estimates) kept.
+    :param stiffness: the hull's tilt stiffness, needed for the feed-forward (None:
+        feed-forward unavailable; turning it on then raises).
+    :raises ControlError: feed-forward on without a stiffness.
     """
 
-    def __init__(self, params: ControllerParams, pose_history: int = POSE_HISTORY) -> None:
+    def __init__(
+        self,
+        params: ControllerParams,
+        pose_history: int = POSE_HISTORY,
+        stiffness: TiltStiffness | None = None,
+    ) -> None:
+        self._stiffness = stiffness
+        self._check_feedforward(params)
         self._pi = PoseController(params)
+        #: The newest disturbance estimates, in arrival order; read-only outside.
+        self.estimates: collections.deque[EstimateEntry] = collections.deque(maxlen=pose_history)
+        self._last_ff: tuple[float, float, float] | None = None
+        self._ff_switched = False
         self._stamps: list[int] = []
         #: (stamp ns, setpoint), by stamp; read-only outside (use :meth:`add_setpoint`).
         self.setpoints: list[tuple[int, Setpoint]] = []
@@ -309,13 +410,56 @@ class ControlLoop:
         """Stamp of the last sample answered (None before the first)."""
         return self._last_t_ns
 
+    def _check_feedforward(self, params: ControllerParams) -> None:
+        if params.disturbance_feedforward and self._stiffness is None:
+            raise ControlError(
+                'controller.disturbance_feedforward = true: this ControlLoop has no '
+                'tilt stiffness to turn a force into torques'
+            )
+
     def retune(self, params: ControllerParams | Mapping[str, Any]) -> None:
         """Change gains and limits bumplessly (:meth:`PoseController.with_params`).
 
+        A change of ``disturbance_feedforward`` is bumpless too: at the next step the
+        integrals take over the feed-forward that appears or goes.
+
         :param params: a full section or the changed keys.
         :raises quadfloat_ros.params.ConfigError: on an invalid key or value.
+        :raises ControlError: feed-forward on without a stiffness; nothing changes then.
         """
-        self._pi = self._pi.with_params(params)
+        new = self._pi.with_params(params)
+        self._check_feedforward(new.params)
+        if new.params.disturbance_feedforward != self._pi.params.disturbance_feedforward:
+            self._ff_switched = True
+        self._pi = new
+
+    def add_estimate(
+        self, stamp_ns: int, force_x_n: float, force_y_n: float, torque_z_n_m: float
+    ) -> None:
+        """Add a disturbance estimate (odom force, yaw torque) made at ``stamp_ns``."""
+        self.estimates.append((stamp_ns, force_x_n, force_y_n, torque_z_n_m))
+
+    def estimate_taken(self, stamp_ns: int) -> bool:
+        """Whether the estimate stamped ``stamp_ns``, or a newer one, is in."""
+        return any(entry[0] >= stamp_ns for entry in reversed(self.estimates))
+
+    def estimate_before(self, t_ns: int) -> EstimateEntry | None:
+        """Return the newest estimate stamped strictly before ``t_ns`` (as the pose)."""
+        for entry in reversed(self.estimates):
+            if entry[0] < t_ns:
+                return entry
+        return None
+
+    def _feedforward(self, t_ns: int, yaw_rad: float) -> tuple[float, float, float] | None:
+        params = self._pi.params
+        if not params.disturbance_feedforward or self._stiffness is None:
+            return None
+        est = self.estimate_before(t_ns)
+        if est is None or params.base_thrust_n <= 0.0:
+            return None
+        return feedforward_outputs(
+            (est[1], est[2]), est[3], yaw_rad, params.base_thrust_n, self._stiffness
+        )
 
     def add_setpoint(self, stamp_ns: int, setpoint: Setpoint) -> bool:
         """Add a setpoint holding from ``stamp_ns`` (replacing one of the same stamp).
@@ -332,6 +476,8 @@ class ControlLoop:
             self._stamps.clear()
             self.setpoints.clear()
             self._pi.reset(hold_output=True)
+            if self._last_ff is not None:  # the output held includes the feed-forward
+                self._pi.shift_integrals(tuple(-v for v in self._last_ff))
         self._last_added_ns = stamp_ns
         i = bisect.bisect_left(self._stamps, stamp_ns)
         if i < len(self._stamps) and self._stamps[i] == stamp_ns:
@@ -406,7 +552,14 @@ class ControlLoop:
         stale = pose is None or (t_ns - pose[0]) / NS_PER_S > params.sensor_timeout_s
         position = None if stale or pose is None else (pose[1], pose[2])
         xy = (setpoint[0], setpoint[1]) if position is None else position
-        w = self._pi.update(setpoint, (xy[0], xy[1], yaw_rad), dt_ns / NS_PER_S, achieved)
+        ff = self._feedforward(t_ns, yaw_rad)
+        if self._ff_switched:
+            # Bumpless: what the feed-forward gave (or will give) moves into the integrals.
+            old, new = self._last_ff or (0.0, 0.0, 0.0), ff or (0.0, 0.0, 0.0)
+            self._pi.shift_integrals(tuple(o - n for o, n in zip(old, new)))
+            self._ff_switched = False
+        w = self._pi.update(setpoint, (xy[0], xy[1], yaw_rad), dt_ns / NS_PER_S, achieved, ff)
+        self._last_ff = ff
         # No position: hold the attitude level rather than steer on a guess.
         command = (
             (w.thrust_n, 0.0, 0.0, w.tau_psi_n_m)
@@ -415,5 +568,5 @@ class ControlLoop:
         )
         self._last_t_ns = t_ns
         return ControlOutput(
-            command, setpoint, position, pose[0] if pose is not None else None, stale
+            command, setpoint, position, pose[0] if pose is not None else None, stale, ff
         )

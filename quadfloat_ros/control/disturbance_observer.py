@@ -7,7 +7,13 @@ actuator force (after the motors' lag, from the mixer's model), ``d`` the unknow
 disturbance as a random walk, ``p`` measured.  Using the *achieved* wrench keeps the
 0.185 s actuator lag out of the estimator; see docs/disturbances.md for the choice
 against a disturbance observer and an extended state observer.  The steady-state gain
-comes from scipy's discrete Riccati solver; the filter is ours.  No rclpy.
+comes from scipy's discrete Riccati solver; the filter is ours.
+
+:class:`DisturbanceEstimator` is the filter on the control tick, what the
+``disturbance_estimator`` node and the pure closed loop run: the mixer's achieved wrench
+goes through the motors' delay and lag (:class:`~quadfloat_ros.model.actuator.MotorDynamics`,
+the plant's own model), each tick predicts with it, each LiDAR pose corrects; the
+covariance is propagated (LiDAR poses come every 3 or 4 ticks).  No rclpy.
 """
 
 from __future__ import annotations
@@ -19,14 +25,20 @@ import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
 from quadfloat_ros.control.errors import ObserverInputError
+from quadfloat_ros.model.actuator import MotorDynamics
 from quadfloat_ros.model.geometry import rotation_matrix, wrap_angle
+from quadfloat_ros.params import Config, DisturbanceEstimatorParams
+from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
 
 __all__ = [
     'AXES',
     'AxisObserver',
     'AxisTuning',
     'DisturbanceEstimate',
+    'DisturbanceEstimator',
     'DisturbanceObserver',
+    'estimator_enabled',
+    'tunings',
 ]
 
 #: The estimated axes: odom x and y (N), yaw (N m).
@@ -104,6 +116,10 @@ class AxisObserver:
         self.covariance = p_prior - np.outer(self.gain, h @ p_prior)
         self.angular = angular
         self.state = np.zeros(3)
+        #: The covariance of :attr:`state` for :meth:`predict` and :meth:`correct`
+        #: (the steady-state one to start with).
+        self.p = self.covariance.copy()
+        self._r = r
         self._started = False
 
     def reset(self, position: float) -> None:
@@ -130,6 +146,36 @@ class AxisObserver:
         if self.angular:
             self.state[0] = wrap_angle(self.state[0])
         return self.state.copy()
+
+    @property
+    def started(self) -> bool:
+        """Whether a first position has set the state."""
+        return self._started
+
+    def predict(self, force: float) -> None:
+        """Advance one step with ``force`` held over it (state and covariance)."""
+        u = _finite('force', force)
+        self.state = self.phi @ self.state + self.gamma * u
+        if self.angular:
+            self.state[0] = wrap_angle(self.state[0])
+        self.p = self.phi @ self.p @ self.phi.T + self.q
+
+    def correct(self, position: float) -> None:
+        """Correct with a measured position (the Kalman update with the propagated
+        covariance); the first call starts at that position."""
+        z = _finite('position', position)
+        if not self._started:
+            self.reset(z)
+            return
+        innovation = z - self.state[0]
+        if self.angular:
+            innovation = wrap_angle(innovation)
+        p = self.p
+        gain = p[:, 0] / (p[0, 0] + self._r)
+        self.state = self.state + gain * innovation
+        if self.angular:
+            self.state[0] = wrap_angle(self.state[0])
+        self.p = p - np.outer(gain, p[0, :])
 
     @property
     def disturbance_std(self) -> float:
@@ -219,4 +265,126 @@ class DisturbanceObserver:
             float(dpsi),
             (self.axes['x'].disturbance_std, self.axes['y'].disturbance_std),
             self.axes['psi'].disturbance_std,
+        )
+
+
+def estimator_enabled(config: Config) -> bool:
+    """Whether the estimator runs: ``disturbance_estimator.enabled`` or the controller's
+    ``disturbance_feedforward`` (which needs it)."""
+    return bool(config.disturbance_estimator.enabled or config.controller.disturbance_feedforward)
+
+
+def tunings(params: DisturbanceEstimatorParams) -> tuple[AxisTuning, AxisTuning]:
+    """The x/y and the yaw tunings of the ``disturbance_estimator`` section."""
+    return (
+        AxisTuning(params.position_std_m, params.acceleration_std_m_s2, params.force_rate_std_n_s),
+        AxisTuning(
+            params.heading_std_rad,
+            params.angular_acceleration_std_rad_s2,
+            params.torque_rate_std_n_m_s,
+        ),
+    )
+
+
+class DisturbanceEstimator:
+    """The disturbance observer on the control tick, fed as the graph feeds it.
+
+    Call :meth:`predict` once per tick with the IMU attitude of the tick and the
+    mixer's achieved wrench commanded at it (it advances the filter to the next tick),
+    and :meth:`correct` with each LiDAR pose (stamped on a tick the filter has reached):
+    the estimate stamped with the pose is what the controller feeds forward from the
+    next tick on (docs/disturbances.md, "Timing").
+
+    :param config: vehicle (mass, inertia, damping, motors), plant rates, and the
+        ``disturbance_estimator`` noise levels.
+    """
+
+    def __init__(self, config: Config) -> None:
+        v, p = config.vehicle, config.plant
+        self.tick_ns = period_ns(p.control_rate_hz)
+        translation, rotation = tunings(config.disturbance_estimator)
+        self.observer = DisturbanceObserver(
+            v.mass_kg,
+            v.inertia_zz_kg_m2,
+            v.damping_linear[0],
+            v.damping_linear[1],
+            v.damping_linear[5],
+            self.tick_ns / NS_PER_S,
+            translation,
+            rotation,
+        )
+        motors = MotorDynamics(v.motor_time_constant_s, v.motor_delay_s, (0.0,) * 4)
+        # The wrench is linear in the thrusts, so the motors' delay and lag act on it
+        # as on each thrust; stepped as the plant steps them (its RK4 sub-steps).
+        self._motors = None if motors.is_ideal else motors
+        self._substeps = max(1, int(round(p.physics_rate_hz / p.control_rate_hz)))
+        self.t_ns: int | None = None
+
+    def predict(
+        self, t_ns: int, attitude: tuple[float, float, float], achieved: tuple[float, ...]
+    ) -> None:
+        """Advance over the tick ``[t_ns, t_ns + tick)`` with the wrench commanded at ``t_ns``.
+
+        Before the first :meth:`correct` nothing happens (the filter starts at a pose).
+
+        :param t_ns: the tick (the filter's time: the pose's, then each tick after).
+        :param attitude: (roll, pitch, yaw) of the IMU sample ``t_ns``.
+        :param achieved: (T_tot, tau_phi, tau_theta, tau_psi) of the mixer for ``t_ns``.
+        :raises ObserverInputError: on a tick other than the filter's or a non-finite input.
+        """
+        if self.t_ns is None:
+            return
+        if t_ns != self.t_ns:
+            raise ObserverInputError(
+                f't_ns = {t_ns}: the filter is at {self.t_ns} (one predict per tick, in order)'
+            )
+        phi, theta, psi = (_finite(n, a) for n, a in zip(('phi', 'theta', 'psi'), attitude))
+        wrench = [_finite('achieved', a) for a in achieved]
+        if self._motors is None:
+            thrust, tau_z = wrench[0], wrench[3]
+        else:
+            self._motors.command(wrench, t_ns)
+            n, h = self._substeps, self.tick_ns / NS_PER_S / self._substeps
+            acting = [self._motors.step(t_ns + i * self.tick_ns // n, h) for i in range(n)]
+            thrust = sum(a[0] for a in acting) / n
+            tau_z = sum(a[3] for a in acting) / n
+        fx, fy = self.observer.planar_force(thrust, phi, theta, psi)
+        axes = self.observer.axes
+        axes['x'].predict(fx)
+        axes['y'].predict(fy)
+        axes['psi'].predict(tau_z)
+        self.t_ns = t_ns + self.tick_ns
+
+    def correct(
+        self, t_ns: int, position: tuple[float, float] | None, yaw_rad: float
+    ) -> DisturbanceEstimate:
+        """Correct with the LiDAR pose stamped ``t_ns`` and the IMU yaw of that tick.
+
+        :param position: the driver's (x, y), None when it measured none (then x and y
+            only predict).
+        :return: the estimate at ``t_ns`` (zero before the first position).
+        :raises ObserverInputError: on a pose of a tick the filter is not at.
+        """
+        if self.t_ns is None:
+            if position is None:
+                return self.estimate()  # not started: nothing known yet (zero)
+            self.t_ns = t_ns
+        elif t_ns != self.t_ns:
+            raise ObserverInputError(f'pose stamped {t_ns}: the filter is at {self.t_ns}')
+        axes = self.observer.axes
+        if position is not None:
+            axes['x'].correct(position[0])
+            axes['y'].correct(position[1])
+        axes['psi'].correct(yaw_rad)
+        return self.estimate()
+
+    def estimate(self) -> DisturbanceEstimate:
+        """The current estimate and its standard deviations."""
+        ax = self.observer.axes
+        return DisturbanceEstimate(
+            float(ax['x'].state[2]),
+            float(ax['y'].state[2]),
+            float(ax['psi'].state[2]),
+            (float(math.sqrt(ax['x'].p[2, 2])), float(math.sqrt(ax['y'].p[2, 2]))),
+            float(math.sqrt(ax['psi'].p[2, 2])),
         )

@@ -85,16 +85,25 @@ class PIState:
 
 
 def pi_step(
-    gains: PIGains, state: PIState, error: float, dt: float, achieved: float | None = None
+    gains: PIGains,
+    state: PIState,
+    error: float,
+    dt: float,
+    achieved: float | None = None,
+    feedforward: float | None = None,
 ) -> tuple[float, PIState]:
     """Advance one PI loop by one sample.
 
-    ``output = clip(kp * error + integral, +-limit)``; then the integral integrates
-    ``ki * error * dt`` (forward Euler) unless the loop is limited in that direction:
+    ``output = clip(kp * error + integral + feedforward, +-limit)``; then the integral
+    integrates ``ki * error * dt`` (forward Euler) unless the loop is limited in that
+    direction:
 
-    * limited high: ``kp * error + integral > limit``, or ``achieved`` is below the
-      previous output (the mixer delivered less than asked);
+    * limited high: the request ``kp * error + integral + feedforward > limit``, or
+      ``achieved`` is below the previous output (the mixer delivered less than asked);
     * limited low: the mirror image.
+
+    The feed-forward is part of the request, so a saturation it causes stops the
+    integral too (it cannot wind up behind a feed-forward at the limit).
 
     :param gains: the loop's gains.
     :param state: state after the previous step (not modified).
@@ -103,14 +112,18 @@ def pi_step(
     :param achieved: what the mixer actually delivered for the previous output
         (``state.last_output``), or None when not known (then only the loop's own
         saturation drives the anti-windup).
+    :param feedforward: added to the request, in output units (None: none; the
+        arithmetic is then exactly that of a loop without one).
     :return: ``(output, new_state)``.
-    :raises ControlError: on a non-finite error/achieved or a non-positive dt.
+    :raises ControlError: on a non-finite error/achieved/feedforward or a non-positive dt.
     """
     e = finite_float('error', error)
     step = finite_float('dt', dt)
     if step <= 0.0:
         raise ControlError(f'dt = {dt!r}: must be > 0 s')
     request = gains.kp * e + state.integral
+    if feedforward is not None:
+        request += finite_float('feedforward', feedforward)
     output = _clip(request, gains.limit)
     limited_high = request > gains.limit
     limited_low = request < -gains.limit

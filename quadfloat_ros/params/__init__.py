@@ -11,6 +11,7 @@ from quadfloat_ros.params.config import (
 )
 from quadfloat_ros.params.control import (
     ControllerParams,
+    DisturbanceEstimatorParams,
     MixerParams,
     ScenarioParams,
     SupervisorParams,
@@ -52,6 +53,7 @@ __all__ = [
     'ImuParams',
     'LidarParams',
     'ControllerParams',
+    'DisturbanceEstimatorParams',
     'MixerParams',
     'ScenarioParams',
     'SupervisorParams',

@@ -19,6 +19,7 @@ import yaml
 
 from quadfloat_ros.params.control import (
     ControllerParams,
+    DisturbanceEstimatorParams,
     MixerParams,
     ScenarioParams,
     SupervisorParams,
@@ -53,6 +54,7 @@ _SECTIONS = {
     'lidar': LidarParams,
     'plant': PlantParams,
     'controller': ControllerParams,
+    'disturbance_estimator': DisturbanceEstimatorParams,
     'mixer': MixerParams,
     'scenario': ScenarioParams,
     'supervisor': SupervisorParams,
@@ -80,6 +82,9 @@ class Config:
     view: ViewParams = dataclasses.field(default_factory=ViewParams)
     teensy: TeensyParams = dataclasses.field(default_factory=TeensyParams)
     frames: FramesParams = dataclasses.field(default_factory=FramesParams)
+    disturbance_estimator: DisturbanceEstimatorParams = dataclasses.field(
+        default_factory=DisturbanceEstimatorParams
+    )
 
     def __post_init__(self) -> None:
         # Rules that span sections.

@@ -93,6 +93,72 @@ class ControllerParams:
         min_exclusive=True,
         doc='sim time without a pose before the output is zero torque',
     )
+    disturbance_feedforward: bool = param(
+        False,
+        unit='-',
+        read_only=False,
+        doc="subtract the disturbance_estimator's force and torque from the PI demand "
+        '(docs/disturbances.md); switching is bumpless',
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class DisturbanceEstimatorParams:
+    """The external force on x, y and yaw: noise levels of its Kalman filter.
+
+    ``quadfloat_ros.control.disturbance_observer`` runs it (docs/disturbances.md); the
+    ``disturbance_estimator`` node starts when ``enabled`` or when
+    ``controller.disturbance_feedforward`` is on.
+    """
+
+    enabled: bool = param(
+        False,
+        unit='-',
+        doc='start the disturbance_estimator node (also started by '
+        'controller.disturbance_feedforward)',
+    )
+    position_std_m: float = param(
+        0.002,
+        unit='m',
+        min=0.0,
+        min_exclusive=True,
+        doc='standard deviation of the LiDAR position the filter is corrected with',
+    )
+    acceleration_std_m_s2: float = param(
+        0.02,
+        unit='m/s^2/sqrt(Hz)',
+        min=0.0,
+        min_exclusive=True,
+        doc='white acceleration noise on x and y: what the model leaves out',
+    )
+    force_rate_std_n_s: float = param(
+        0.05,
+        unit='N/s/sqrt(Hz)',
+        min=0.0,
+        min_exclusive=True,
+        doc='how fast the force on x and y may wander (larger: faster, noisier)',
+    )
+    heading_std_rad: float = param(
+        0.002,
+        unit='rad',
+        min=0.0,
+        min_exclusive=True,
+        doc='standard deviation of the IMU heading the filter is corrected with',
+    )
+    angular_acceleration_std_rad_s2: float = param(
+        0.05,
+        unit='rad/s^2/sqrt(Hz)',
+        min=0.0,
+        min_exclusive=True,
+        doc='white angular acceleration noise on yaw',
+    )
+    torque_rate_std_n_m_s: float = param(
+        0.002,
+        unit='N m/s/sqrt(Hz)',
+        min=0.0,
+        min_exclusive=True,
+        doc='how fast the yaw torque may wander',
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -18,7 +18,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from quadfloat_ros.control.controllers import ControlLoop
+from quadfloat_ros.control.controllers import ControlLoop, TiltStiffness
+from quadfloat_ros.control.disturbance_observer import DisturbanceEstimator, estimator_enabled
 from quadfloat_ros.control.estimation import estimate_planar_position
 from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE, PlantModel
@@ -70,6 +71,8 @@ class Trajectory:
     :ivar scenario_name: name of the scenario run.
     :ivar sensors: 'ideal' or 'models'.
     :ivar physics_dt_s: RK4 step used.
+    :ivar disturbance: (N, 3) the newest disturbance estimate at each tick (force x, y
+        N in odom, torque z N m; NaN before the first), None without the estimator.
     """
 
     t_s: FloatArray
@@ -83,6 +86,7 @@ class Trajectory:
     scenario_name: str
     sensors: str
     physics_dt_s: float
+    disturbance: FloatArray | None = None
 
     def column(self, name: str) -> FloatArray:
         """Return one state variable over time by its name.
@@ -260,12 +264,17 @@ def simulate(
     )
     lidar = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
     open_loop = scenario.is_open_loop
-    control = ControlLoop(config.controller)
+    control = ControlLoop(config.controller, stiffness=TiltStiffness.of_vehicle(config.vehicle))
+    # The disturbance estimator as its node runs it (docs/disturbances.md, "Timing"):
+    # corrected by the LiDAR pose of tick k (the controller feeds it forward from k + 1),
+    # then advanced over tick k with the IMU attitude and the achieved wrench of k.
+    estimator = DisturbanceEstimator(config) if estimator_enabled(config) else None
+    rows_dist: list[tuple[float, float, float]] = []
+    newest = nan3 = (math.nan, math.nan, math.nan)
     if not open_loop:
         for stamp, value in zip(*setpoint_schedule(scenario, duration)):
             control.add_setpoint(stamp, value)
 
-    nan3 = (math.nan, math.nan, math.nan)
     rows_state: list[FloatArray] = []
     rows_sp: list[tuple[float, ...]] = []
     rows_meas: list[tuple[float, ...]] = []
@@ -284,6 +293,12 @@ def simulate(
             if xy is not None:
                 # Stamped t_k: the controller uses it from t_{k+1} on.
                 control.add_pose(t_ns, xy[0], xy[1])
+            if estimator is not None:
+                est = estimator.correct(t_ns, xy, attitude[2])
+                newest = (est.force_x_n, est.force_y_n, est.torque_z_n_m)
+                control.add_estimate(t_ns, *newest)
+        if estimator is not None:
+            rows_dist.append(newest)
         if open_loop:
             command = check_wrench(scenario.wrench_at(t_ns / NS_PER_S))
             rows_sp.append(nan3)
@@ -299,6 +314,8 @@ def simulate(
             )
         result = mixer.allocate(command)
         last_achieved = result.achieved
+        if estimator is not None:
+            estimator.predict(t_ns, attitude, result.achieved)
         rows_state.append(state)
         rows_cmd.append(command)
         rows_ach.append(result.achieved)
@@ -325,4 +342,5 @@ def simulate(
         scenario_name=scenario.name,
         sensors=sensors,
         physics_dt_s=sim.substeps(tick_ns)[1],
+        disturbance=None if estimator is None else _frozen(rows_dist, 3),
     )
