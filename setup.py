@@ -12,6 +12,7 @@ NODE_EXECUTABLES = {
     'imu_driver': 'quadfloat_ros.nodes.imu_driver:main',
     'lidar_driver': 'quadfloat_ros.nodes.lidar_driver:main',
     'controller': 'quadfloat_ros.nodes.controller:main',
+    'disturbance_estimator': 'quadfloat_ros.nodes.disturbance_estimator:main',
     'mixer': 'quadfloat_ros.nodes.mixer:main',
     'scenario': 'quadfloat_ros.nodes.scenario:main',
     'recorder': 'quadfloat_ros.nodes.recorder:main',

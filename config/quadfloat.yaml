@@ -108,12 +108,13 @@
       disturbance_feedforward: false    # the estimator's force as feed-forward (docs/disturbances.md)
     disturbance_estimator:              # Kalman filter of the force on x, y, yaw (docs/disturbances.md)
       enabled: false                    # the node starts when enabled or with the feed-forward
-      position_std_m: 0.002
-      acceleration_std_m_s2: 0.02
-      force_rate_std_n_s: 0.05
-      heading_std_rad: 0.002
+      tilt_source: model                # asin(tau / K) of the lagged torques; imu: noisier
+      position_std_m: 0.003             # = lidar.noise_std_m
+      acceleration_std_m_s2: 0.005      # tuned with bench/bench_disturbance.py (docs/disturbances.md)
+      force_rate_std_n_s: 0.02
+      heading_std_rad: 0.003            # IMU orientation noise and its 1/16 degree step
       angular_acceleration_std_rad_s2: 0.05
-      torque_rate_std_n_m_s: 0.002
+      torque_rate_std_n_m_s: 0.0002     # no yaw disturbance expected: a quiet heading
     mixer:
       saturation_policy: prioritise_attitude
     scenario:                           # reference signals (docs/control.md)

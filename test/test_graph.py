@@ -336,6 +336,41 @@ def test_current_from_the_command_line_matches_the_closed_loop(graph):
     assert np.hypot(*(runs[0].states[-1, :2] - runs[1].states[-1, :2])) > 0.01
 
 
+def test_disturbance_feedforward_from_the_command_line_matches_the_closed_loop(graph):
+    """--disturbance-feedforward true starts the disturbance_estimator, and the lockstep
+    graph, its estimate fed forward in a cross current, ends on the pure closed loop's
+    state bit for bit (IMU and LiDAR models), not on the PI-alone one."""
+    from quadfloat_ros.sim.closed_loop import simulate
+    from quadfloat_ros.sim.scenario import build_scenario
+
+    res = graph.run(
+        '--scenario',
+        'hold',
+        '--duration',
+        str(SHORT_S),
+        '--current',
+        '0.1,1.5708',
+        '--disturbance-feedforward',
+        'true',
+        '--single-process',
+    )
+    stats = _ok(res)
+    assert 'disturbance_estimator' in res.out + res.err
+    cfg = load_config(graph.step_config).replace(
+        'environment', current_speed_m_s=0.1, current_direction_rad=1.5708
+    )
+    runs = [
+        simulate(c, build_scenario('hold', c.scenario), duration_s=SHORT_S, sensors='models')
+        for c in (cfg.replace('controller', disturbance_feedforward=True), cfg)
+    ]
+    np.testing.assert_array_equal(stats['final_state'], runs[0].states[-1])
+    # The feed-forward acts within the 2 s: the PI alone drifts further downstream.
+    assert runs[1].states[-1, 1] - runs[0].states[-1, 1] > 0.003, (
+        runs[0].states[-1, :2],
+        runs[1].states[-1, :2],
+    )
+
+
 def recorded_yaw(bag: Path) -> dict[int, float]:
     """Ground-truth yaw of a recorded run, by stamp."""
     from quadfloat_ros.analysis.series import read_series

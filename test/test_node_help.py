@@ -75,6 +75,8 @@ def _help_parameters(out):
         ('imu_driver', {}),
         ('lidar_driver', {}),
         ('controller', {}),
+        ('controller', {'controller.disturbance_feedforward': True}),  # + the estimate
+        ('disturbance_estimator', {}),
         ('mixer', {}),
         ('scenario', {}),
         ('scenario', {'name': 'roll-impulse'}),

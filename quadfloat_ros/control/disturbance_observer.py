@@ -27,7 +27,14 @@ from scipy.linalg import expm, solve_discrete_are
 from quadfloat_ros.control.errors import ObserverInputError
 from quadfloat_ros.model.actuator import MotorDynamics
 from quadfloat_ros.model.geometry import rotation_matrix, wrap_angle
-from quadfloat_ros.params import Config, DisturbanceEstimatorParams
+from quadfloat_ros.model.plant_constants import plant_coefficients
+from quadfloat_ros.params import (
+    Config,
+    DisturbanceEstimatorParams,
+    PlantParams,
+    VehicleParams,
+    estimator_runs,
+)
 from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
 
 __all__ = [
@@ -271,7 +278,7 @@ class DisturbanceObserver:
 def estimator_enabled(config: Config) -> bool:
     """Whether the estimator runs: ``disturbance_estimator.enabled`` or the controller's
     ``disturbance_feedforward`` (which needs it)."""
-    return bool(config.disturbance_estimator.enabled or config.controller.disturbance_feedforward)
+    return estimator_runs(config.disturbance_estimator, config.controller)
 
 
 def tunings(params: DisturbanceEstimatorParams) -> tuple[AxisTuning, AxisTuning]:
@@ -290,19 +297,24 @@ class DisturbanceEstimator:
     """The disturbance observer on the control tick, fed as the graph feeds it.
 
     Call :meth:`predict` once per tick with the IMU attitude of the tick and the
-    mixer's achieved wrench commanded at it (it advances the filter to the next tick),
+    mixer's achieved wrench commanded at it (it advances the filter to the next tick;
+    the roll and pitch that tilt the thrust are the IMU's or, ``tilt_source`` model,
+    the steady tilt ``asin(tau / K)`` of the lagged torques),
     and :meth:`correct` with each LiDAR pose (stamped on a tick the filter has reached):
     the estimate stamped with the pose is what the controller feeds forward from the
     next tick on (docs/disturbances.md, "Timing").
 
-    :param config: vehicle (mass, inertia, damping, motors), plant rates, and the
-        ``disturbance_estimator`` noise levels.
+    :param vehicle: mass, inertia, damping, motors.
+    :param plant: the control and physics rates.
+    :param params: the noise levels.
     """
 
-    def __init__(self, config: Config) -> None:
-        v, p = config.vehicle, config.plant
+    def __init__(
+        self, vehicle: VehicleParams, plant: PlantParams, params: DisturbanceEstimatorParams
+    ) -> None:
+        v, p = vehicle, plant
         self.tick_ns = period_ns(p.control_rate_hz)
-        translation, rotation = tunings(config.disturbance_estimator)
+        translation, rotation = tunings(params)
         self.observer = DisturbanceObserver(
             v.mass_kg,
             v.inertia_zz_kg_m2,
@@ -318,7 +330,17 @@ class DisturbanceEstimator:
         # as on each thrust; stepped as the plant steps them (its RK4 sub-steps).
         self._motors = None if motors.is_ideal else motors
         self._substeps = max(1, int(round(p.physics_rate_hz / p.control_rate_hz)))
+        # The model's tilt: the hull's restoring stiffness rho g nabla GM (N m/rad).
+        c = plant_coefficients(v)
+        self._stiffness = (float(c.kt), float(c.kl)) if params.tilt_source == 'model' else None
+        #: The filter's time: None before the first position, then the next tick to
+        #: predict over (or the pose to correct with).
         self.t_ns: int | None = None
+
+    @classmethod
+    def from_config(cls, config: Config) -> DisturbanceEstimator:
+        """The estimator of a whole configuration."""
+        return cls(config.vehicle, config.plant, config.disturbance_estimator)
 
     def predict(
         self, t_ns: int, attitude: tuple[float, float, float], achieved: tuple[float, ...]
@@ -341,13 +363,17 @@ class DisturbanceEstimator:
         phi, theta, psi = (_finite(n, a) for n, a in zip(('phi', 'theta', 'psi'), attitude))
         wrench = [_finite('achieved', a) for a in achieved]
         if self._motors is None:
-            thrust, tau_z = wrench[0], wrench[3]
+            thrust, tau_phi, tau_theta, tau_z = wrench
         else:
             self._motors.command(wrench, t_ns)
             n, h = self._substeps, self.tick_ns / NS_PER_S / self._substeps
             acting = [self._motors.step(t_ns + i * self.tick_ns // n, h) for i in range(n)]
-            thrust = sum(a[0] for a in acting) / n
-            tau_z = sum(a[3] for a in acting) / n
+            thrust, tau_phi, tau_theta, tau_z = (sum(a[j] for a in acting) / n for j in range(4))
+        if self._stiffness is not None:
+            # The tilt at which the restoring moment K sin(tilt) holds the torque.
+            k_phi, k_theta = self._stiffness
+            phi = math.asin(min(max(tau_phi / k_phi, -1.0), 1.0))
+            theta = math.asin(min(max(tau_theta / k_theta, -1.0), 1.0))
         fx, fy = self.observer.planar_force(thrust, phi, theta, psi)
         axes = self.observer.axes
         axes['x'].predict(fx)

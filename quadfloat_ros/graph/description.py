@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from quadfloat_ros.params import ConfigError, default_config_path, load_config
+from quadfloat_ros.params import ConfigError, default_config_path, estimator_runs, load_config
 from quadfloat_ros.sim.scenario import SCENARIOS, Scenario, build_scenario
 from quadfloat_ros.sim.waypoints import load_waypoints_yaml
 
@@ -115,6 +115,8 @@ class GraphOptions:
     :ivar current: ``'SPEED,DIRECTION'``: a steady water current (m/s, rad towards),
         the plant's ``environment.current_speed_m_s`` and ``current_direction_rad``;
         ``None``: the parameters file's.
+    :ivar disturbance_feedforward: the controller's ``disturbance_feedforward`` (the
+        ``disturbance_estimator`` node starts with it); ``None``: the parameters file's.
     """
 
     scenario: str = 'y-step'
@@ -133,6 +135,7 @@ class GraphOptions:
     log_level: str | None = None
     frame_prefix: str | None = None
     current: str | None = None
+    disturbance_feedforward: bool | None = None
 
 
 def parse_current(text: str) -> tuple[float, float]:
@@ -220,6 +223,11 @@ def describe_graph(options: GraphOptions) -> Graph:
             'environment.current_speed_m_s': speed,
             'environment.current_direction_rad': direction,
         }
+    controller_overrides: dict[str, bool] = {}
+    if options.disturbance_feedforward is not None:
+        ff = bool(options.disturbance_feedforward)
+        cfg = cfg.replace('controller', disturbance_feedforward=ff)
+        controller_overrides = {'controller.disturbance_feedforward': ff}
     if options.waypoints is not None:
         scenario = load_waypoints_yaml(options.waypoints)
     else:
@@ -243,6 +251,11 @@ def describe_graph(options: GraphOptions) -> Graph:
         if not (n == 'plant' and (not options.use_plant or options.bridge is not None))
         and not (n == 'controller' and scenario.is_open_loop)
     ]
+    if 'controller' in names and estimator_runs(cfg.disturbance_estimator, cfg.controller):
+        # The estimator only when configured: with it off the graph is as before.
+        names.insert(names.index('controller') + 1, 'disturbance_estimator')
+        overrides['controller'] = dict(controller_overrides)
+        overrides['disturbance_estimator'] = dict(controller_overrides)
     if scenario.is_open_loop and 'mixer' in names:
         # No setpoint then: the scenario's wrench is the reference (supervisor pre-arm).
         overrides.setdefault('mixer', {})['setpoint_from_wrench'] = True
@@ -496,6 +509,14 @@ GRAPH_ARGUMENTS: tuple[GraphArgument, ...] = (
         'SPEED,DIRECTION: a steady water current in m/s towards DIRECTION rad from odom +x '
         "(the plant's environment.current_speed_m_s, current_direction_rad); unset: the "
         "file's",
+    ),
+    GraphArgument(
+        'disturbance_feedforward',
+        '--disturbance-feedforward',
+        'bool',
+        '',
+        "controller.disturbance_feedforward: the disturbance estimator's force fed "
+        "forward (its node starts with it); unset: the file's",
     ),
     GraphArgument(
         'log_level',

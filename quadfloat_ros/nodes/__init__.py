@@ -17,6 +17,10 @@ NODES = {
     'imu_driver': ('quadfloat_ros.nodes.imu_driver', 'ImuDriverNode'),
     'lidar_driver': ('quadfloat_ros.nodes.lidar_driver', 'LidarDriverNode'),
     'controller': ('quadfloat_ros.nodes.controller', 'ControllerNode'),
+    'disturbance_estimator': (
+        'quadfloat_ros.nodes.disturbance_estimator',
+        'DisturbanceEstimatorNode',
+    ),
     'mixer': ('quadfloat_ros.nodes.mixer', 'MixerNode'),
     'scenario': ('quadfloat_ros.nodes.scenario', 'ScenarioNode'),
     'recorder': ('quadfloat_ros.nodes.recorder', 'RecorderNode'),

@@ -7,7 +7,9 @@ in force then and the newest ``lidar/pose`` before it (the closed loop's step,
 :class:`~quadfloat_ros.control.controllers.ControlLoop`); nothing is commanded before a
 setpoint is known.  In lockstep an answer also waits for its inputs
 (:meth:`ControllerNode._missing_inputs`, :mod:`quadfloat_ros.sim.lockstep`).  Gains
-change at run time, bumplessly.  Topics and parameters: ``controller --help``.
+change at run time, bumplessly.  When the disturbance estimator runs, its
+``disturbance/estimate`` is fed forward while ``controller.disturbance_feedforward`` is on
+(and then, in lockstep, waited for).  Topics and parameters: ``controller --help``.
 """
 
 from __future__ import annotations
@@ -20,10 +22,11 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from quadfloat_ros.control.controllers import ControlError, ControlLoop
+from quadfloat_ros.control.controllers import ControlError, ControlLoop, TiltStiffness
 from quadfloat_ros.model.frames import BASE_LINK, ODOM
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
+from quadfloat_ros.params import estimator_runs
 from quadfloat_ros.params.ros import declare_config, on_section_change
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
@@ -38,7 +41,18 @@ class ControllerNode(WatchesQos, Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
-        cfg = declare_config(self, ['controller', 'lidar', 'plant', 'diagnostics', 'frames'])
+        cfg = declare_config(
+            self,
+            [
+                'controller',
+                'lidar',
+                'plant',
+                'diagnostics',
+                'frames',
+                'vehicle',
+                'disturbance_estimator',
+            ],
+        )
         self._prefix = cfg['frames'].prefix
         params = cfg['controller']
         lockstep = cfg['plant'].mode == 'lockstep'
@@ -52,7 +66,9 @@ class ControllerNode(WatchesQos, Node):
             LockstepGate(self._missing_inputs) if lockstep else None
         )
         # Setpoints, poses, the PI loops and the last answer: the closed loop's step.
-        self._ctl = ControlLoop(params)
+        self._ctl = ControlLoop(params, stiffness=TiltStiffness.of_vehicle(cfg['vehicle']))
+        # The estimator node runs (the graph starts it): its estimate may be fed forward.
+        self._estimates = estimator_runs(cfg['disturbance_estimator'], params)
         on_section_change(self, 'controller', lambda: self._ctl.params, self._retune)
         self._achieved: dict[int, tuple[float, float, float, float]] = {}
         self.updates = 0
@@ -77,6 +93,8 @@ class ControllerNode(WatchesQos, Node):
         health.add_input('lidar/pose', cfg['lidar'].rate_hz)
         health.add_input('mixer/achieved_wrench', control_hz)
         health.add_input('setpoint')
+        if self._estimates:
+            health.add_input('disturbance/estimate', cfg['lidar'].rate_hz)
         health.add_output('cmd_wrench', control_hz)
         health.add_fault('pose_stale')
         self._health = health
@@ -99,6 +117,14 @@ class ControllerNode(WatchesQos, Node):
             qos.command_sub(lockstep),
             raw=True,
         )
+        if self._estimates:
+            self.create_subscription(
+                WrenchStamped,
+                'disturbance/estimate',
+                self._on_estimate,
+                qos.sensor_sub(lockstep),
+                raw=True,
+            )
         self.create_subscription(Imu, 'imu/data', self._on_imu, qos.sensor_sub(lockstep), raw=True)
         if self._gate is not None:
             self.create_timer(
@@ -139,8 +165,9 @@ class ControllerNode(WatchesQos, Node):
     def _missing_inputs(self, t: int) -> Missing:
         """Lockstep: the inputs the answer to sample ``t`` still waits for (none: ready).
 
-        Those are a setpoint, the pose of the newest LiDAR sample before ``t`` and the
-        mixer's achieved wrench for our previous command (the anti-windup's input).
+        Those are a setpoint, the pose of the newest LiDAR sample before ``t``, the
+        mixer's achieved wrench for our previous command (the anti-windup's input) and,
+        with the feed-forward on, the disturbance estimate of that LiDAR sample.
         """
         missing: list[tuple[str, int | None]] = []
         if self._ctl.setpoint_at(t) is None:
@@ -151,6 +178,13 @@ class ControllerNode(WatchesQos, Node):
         expected = self._lidar_schedule.latest_before(t) if self._lidar_schedule else None
         if expected is not None and not self._ctl.pose_taken(expected):
             missing.append(('lidar/pose', expected))
+        if (
+            expected is not None
+            and self._estimates
+            and self._ctl.params.disturbance_feedforward
+            and not self._ctl.estimate_taken(expected)
+        ):
+            missing.append(('disturbance/estimate', expected))
         return missing
 
     def _release(self) -> None:
@@ -162,6 +196,18 @@ class ControllerNode(WatchesQos, Node):
     def _on_sync_watchdog(self) -> None:
         if self._gate and (line := self._gate.waiting_line(time.monotonic())):
             self.get_logger().warning(line, throttle_duration_sec=1.0)
+
+    def _on_estimate(self, data: bytes) -> None:
+        try:
+            ns, fx, fy, tz = messages.disturbance_from_cdr(data)
+        except messages.MessageError as exc:
+            self.get_logger().warning(
+                f'disturbance/estimate ignored: {exc}', throttle_duration_sec=1.0
+            )
+            return
+        self._health.seen_in('disturbance/estimate', ns)
+        self._ctl.add_estimate(ns, fx, fy, tz)
+        self._release()
 
     def _on_achieved(self, data: bytes) -> None:
         try:

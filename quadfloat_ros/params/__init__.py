@@ -15,6 +15,7 @@ from quadfloat_ros.params.control import (
     MixerParams,
     ScenarioParams,
     SupervisorParams,
+    estimator_runs,
 )
 from quadfloat_ros.params.interfaces import (
     DiagnosticsParams,
@@ -54,6 +55,7 @@ __all__ = [
     'LidarParams',
     'ControllerParams',
     'DisturbanceEstimatorParams',
+    'estimator_runs',
     'MixerParams',
     'ScenarioParams',
     'SupervisorParams',

@@ -117,29 +117,37 @@ class DisturbanceEstimatorParams:
         doc='start the disturbance_estimator node (also started by '
         'controller.disturbance_feedforward)',
     )
+    tilt_source: str = param(
+        'model',
+        unit='-',
+        choices=('model', 'imu'),
+        doc='the roll and pitch that tilt the thrust into the planar force: model (the '
+        'steady tilt asin(tau / K) of the lagged achieved torques) or imu (the measured '
+        'attitude, whose noise becomes force noise; docs/disturbances.md)',
+    )
     position_std_m: float = param(
-        0.002,
+        0.003,
         unit='m',
         min=0.0,
         min_exclusive=True,
         doc='standard deviation of the LiDAR position the filter is corrected with',
     )
     acceleration_std_m_s2: float = param(
-        0.02,
+        0.005,
         unit='m/s^2/sqrt(Hz)',
         min=0.0,
         min_exclusive=True,
         doc='white acceleration noise on x and y: what the model leaves out',
     )
     force_rate_std_n_s: float = param(
-        0.05,
+        0.02,
         unit='N/s/sqrt(Hz)',
         min=0.0,
         min_exclusive=True,
         doc='how fast the force on x and y may wander (larger: faster, noisier)',
     )
     heading_std_rad: float = param(
-        0.002,
+        0.003,
         unit='rad',
         min=0.0,
         min_exclusive=True,
@@ -153,7 +161,7 @@ class DisturbanceEstimatorParams:
         doc='white angular acceleration noise on yaw',
     )
     torque_rate_std_n_m_s: float = param(
-        0.002,
+        0.0002,
         unit='N m/s/sqrt(Hz)',
         min=0.0,
         min_exclusive=True,
@@ -397,3 +405,9 @@ class SupervisorParams:
             self.lidar_motors_off_timeout_s,
             f'must exceed supervisor.lidar_timeout_s = {self.lidar_timeout_s}',
         )
+
+
+def estimator_runs(params: DisturbanceEstimatorParams, controller: ControllerParams) -> bool:
+    """Whether the disturbance estimator runs: ``disturbance_estimator.enabled``, or the
+    controller's ``disturbance_feedforward`` (which needs it)."""
+    return bool(params.enabled or controller.disturbance_feedforward)

@@ -26,6 +26,7 @@ __all__ = [
     'OdometryWriter',
     'PoseWithCovarianceWriter',
     'WrenchWriter',
+    'ForceTorqueWriter',
     'JointStateWriter',
     'read_stamp',
     'read_clock',
@@ -260,6 +261,25 @@ class WrenchWriter(_Writer):
         buf = self._buf
         self._stamp(ns)
         _D4.pack_into(buf, self._force_z, *wrench)  # force.z and torque are contiguous
+        return bytes(buf)
+
+
+class ForceTorqueWriter(_Writer):
+    """geometry_msgs/WrenchStamped of a planar force (x, y) and a torque about z."""
+
+    def __init__(self, frame_id: str) -> None:
+        b = _Builder()
+        b.header(frame_id)
+        self._force = b.put('3d', 0.0, 0.0, 0.0)
+        self._torque_z = b.put('3d', 0.0, 0.0, 0.0) + 16
+        super().__init__(b)
+
+    def write(self, ns: int, force_x: float, force_y: float, torque_z: float) -> bytes:
+        """-> force.x, force.y, torque.z (the rest zero)."""
+        buf = self._buf
+        self._stamp(ns)
+        _D2.pack_into(buf, self._force, force_x, force_y)
+        _D1.pack_into(buf, self._torque_z, torque_z)
         return bytes(buf)
 
 

@@ -324,6 +324,29 @@ def wrench_writer(frame_id: str = 'base_link') -> cdr.WrenchWriter:
     return cdr.WrenchWriter(frame_id)
 
 
+def disturbance_writer(frame_id: str) -> cdr.ForceTorqueWriter:
+    """``disturbance/estimate``: the force x, y (N) and torque z (N m) on the hull in
+    ``frame_id`` (odom); ``write(ns, force_x, force_y, torque_z)``."""
+    return cdr.ForceTorqueWriter(frame_id)
+
+
+def disturbance_from_cdr(data: bytes) -> tuple[int, float, float, float]:
+    """``disturbance/estimate`` bytes -> (stamp ns, force x N, force y N, torque z N m).
+
+    :raises MessageError: a damaged payload, or naming a non-finite field.
+    """
+
+    def from_msg(m: WrenchStamped):
+        f, t = m.wrench.force, m.wrench.torque
+        return stamp_to_ns(m.header.stamp), (f.x, f.y, f.z, t.x, t.y, t.z)
+
+    ns, (fx, fy, _, _, _, tz) = _read_cdr(cdr.read_wrench, data, WrenchStamped, from_msg)
+    for name, v in (('force.x', fx), ('force.y', fy), ('torque.z', tz)):
+        if not math.isfinite(v):
+            raise MessageError(f'disturbance {name} = {v}: not finite')
+    return ns, fx, fy, tz
+
+
 def thrust_cmd_writer() -> cdr.JointStateWriter:
     """``motors/thrust_cmd`` (as :func:`thrust_cmd_msg`); ``write(ns, thrusts_n)``."""
     return cdr.JointStateWriter(MOTOR_NAMES)

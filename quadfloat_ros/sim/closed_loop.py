@@ -21,7 +21,7 @@ import numpy.typing as npt
 from quadfloat_ros.control.controllers import ControlLoop, TiltStiffness
 from quadfloat_ros.control.disturbance_observer import DisturbanceEstimator, estimator_enabled
 from quadfloat_ros.control.estimation import estimate_planar_position
-from quadfloat_ros.model.current import water_current
+from quadfloat_ros.model.current import WaterCurrent, water_current
 from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE, PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler, wrap_angle
@@ -219,6 +219,7 @@ def simulate(
     sensors: str = 'ideal',
     seed: int | None = None,
     initial_state: Sequence[float] | None = None,
+    current: WaterCurrent | None = None,
 ) -> Trajectory:
     """Run one scenario through plant, sensors, controller and mixer, tick by tick.
 
@@ -232,6 +233,8 @@ def simulate(
         ``seed + 1``, as the plant node does).
     :param initial_state: start state (12,); default floating at rest at the
         environment's start pose.
+    :param current: a water current field in place of the environment's (e.g. one that
+        changes at a time, for the disturbance bench); None: the environment's.
     :return: the trajectory.
     :raises ClosedLoopError: on an invalid argument.
     :raises quadfloat_ros.sim.simulator.NonFiniteStateError: (a RuntimeError) if the
@@ -260,7 +263,7 @@ def simulate(
         control_rate_hz=p.control_rate_hz,
         physics_rate_hz=p.physics_rate_hz,
         command_timeout_s=p.command_timeout_s,
-        current=water_current(config.environment),
+        current=water_current(config.environment) if current is None else current,
     )
     lidar = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
     open_loop = scenario.is_open_loop
@@ -268,7 +271,7 @@ def simulate(
     # The disturbance estimator as its node runs it (docs/disturbances.md, "Timing"):
     # corrected by the LiDAR pose of tick k (the controller feeds it forward from k + 1),
     # then advanced over tick k with the IMU attitude and the achieved wrench of k.
-    estimator = DisturbanceEstimator(config) if estimator_enabled(config) else None
+    estimator = DisturbanceEstimator.from_config(config) if estimator_enabled(config) else None
     rows_dist: list[tuple[float, float, float]] = []
     newest = nan3 = (math.nan, math.nan, math.nan)
     if not open_loop:
