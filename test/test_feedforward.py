@@ -106,16 +106,16 @@ def _hold_in_current(feedforward: bool, duration_s: float):
 
 
 def test_estimator_and_feedforward_remove_the_steady_error_of_a_current_faster():
-    """Hold in a 0.1 m/s current across the vehicle (the force D v_c = 12 mN): after 20 s
-    the PI alone is still 7 cm off (its integral is slow: ki_y = 6e-4); with the
-    estimate fed forward the vehicle is back within 5 mm, the estimate within 2 % of
-    D v_c."""
-    pi, e_pi = _hold_in_current(False, 20.0)
-    ff, e_ff = _hold_in_current(True, 20.0)
+    """Hold in a 0.1 m/s current across the vehicle (the force D v_c = 12 mN): after 10 s
+    the PI alone is still 18 cm off (its integral is slow: ki_y = 6e-4, kp / ki = 171 s);
+    with the estimate fed forward the vehicle is back within 1 cm, its worst error is a
+    seventh of the PI's, and the estimate is within 2 % of D v_c."""
+    pi, e_pi = _hold_in_current(False, 10.0)
+    ff, e_ff = _hold_in_current(True, 10.0)
     assert pi.disturbance is None and ff.disturbance is not None
-    assert e_pi[-1] > 0.06, e_pi[-1]
-    assert e_ff[-1] < 0.005, e_ff[-1]
-    assert e_ff.max() < 0.25 * e_pi.max(), (e_ff.max(), e_pi.max())
+    assert e_pi[-1] > 0.15, e_pi[-1]
+    assert e_ff[-1] < 0.01, e_ff[-1]
+    assert e_ff.max() < 0.2 * e_pi.max(), (e_ff.max(), e_pi.max())
     d = CFG.vehicle.damping_linear[1] * 0.1
     assert ff.disturbance[-1, 1] == pytest.approx(d, rel=0.02)
     assert np.all(np.isfinite(ff.states))

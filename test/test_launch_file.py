@@ -202,6 +202,10 @@ CASES = {
         ['--bridge', '/dev/ttyACM0'],
         {'bridge': '/dev/ttyACM0', 'mode': 'realtime'},
     ),
+    'current-feedforward': (
+        ['--current', '0.1,1.5708', '--disturbance-feedforward', 'true'],
+        {'current': '0.1,1.5708', 'disturbance_feedforward': 'true'},
+    ),
 }
 
 
@@ -229,6 +233,12 @@ def test_launch_file_starts_what_quadfloat_sim_starts(case, tmp_path, monkeypatc
     )
     assert ('controller' in names) == (case != 'open-loop-no-plant-params-file')
     assert ('recorder' in names) == (case == 'waypoints-record')
+    # The estimator only when the feed-forward (or the estimator) is configured.
+    assert ('disturbance_estimator' in names) == (case == 'current-feedforward')
+    if case == 'current-feedforward':
+        controller = next(s for s in started if s[0] == 'controller')
+        assert controller[4]['controller.disturbance_feedforward'] is True
+        assert names.index('disturbance_estimator') == names.index('controller') + 1
     if case == 'namespace-realtime':
         assert all(s[1] == '/qf1' and s[2] == (('/clock', '/qf1/clock'),) for s in started)
         assert all(s[4]['plant.mode'] == 'realtime' for s in started)
