@@ -10,7 +10,7 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 import numpy as np
 from sensor_msgs.msg import Imu
 
-from quadfloat_ros.model.geometry import quaternion_from_euler
+from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler
 from quadfloat_ros.params import load_config
 from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.sim.schedule import LidarSchedule
@@ -35,7 +35,10 @@ def test_the_node_finds_a_constant_injected_force_within_its_settling_time(ros):
     """No thrust tilted (level, no torque): the hull moves only under the injected force
     and yaw torque, on the damped-mass closed form; every LiDAR pose is answered by an
     estimate of its stamp in odom, within 2 % of the force after 2 s (the torque after
-    4.5 s), and not long before."""
+    4.5 s), and not long before.  Every other LiDAR tick its achieved wrench is sent
+    before its pose: the node must not predict past a pose it waits for, and its
+    estimates are the core's, fed in order, exactly."""
+    from quadfloat_ros.control.disturbance_observer import DisturbanceEstimator
     from quadfloat_ros.nodes.disturbance_estimator import DisturbanceEstimatorNode
 
     v = CFG.vehicle
@@ -49,12 +52,15 @@ def test_the_node_finds_a_constant_injected_force_within_its_settling_time(ros):
     tick_ns = int(1e9 / CFG.plant.control_rate_hz)
     schedule = LidarSchedule(CFG.plant.control_rate_hz, CFG.lidar.rate_hz)
     hold = (CFG.controller.base_thrust_n, 0.0, 0.0, 0.0)
+    core = DisturbanceEstimator.from_config(CFG)
+    reference = []
     for k in range(int(RUN_S * CFG.plant.control_rate_hz) + 1):
         t_ns = k * tick_ns
         t = t_ns / 1e9
         x, y = (_damped_mass(v.mass_kg, v.damping_linear[i], FORCE_N[i], t) for i in (0, 1))
         psi = _damped_mass(v.inertia_zz_kg_m2, v.damping_linear[5], TORQUE_N_M, t)
         q = quaternion_from_euler(0.0, 0.0, psi)
+        attitude = euler_from_quaternion(q)  # what the node reads from the message
         imu.publish(
             messages.imu_msg(
                 t_ns,
@@ -67,17 +73,26 @@ def test_the_node_finds_a_constant_injected_force_within_its_settling_time(ros):
                 (1e-4,) * 3,
             )
         )
-        if schedule.is_sample(t_ns):
+        lidar_tick = schedule.is_sample(t_ns)
+        early = lidar_tick and len(reference) % 2 == 1
+        if early:
+            achieved.publish(messages.wrench_msg(t_ns, hold))
+        if lidar_tick:
             pose.publish(messages.planar_pose_msg(t_ns, x, y, list(q), 1e-6, 1e-6))
             n = len(out)
             assert ros.spin_until(lambda n=n: len(out) == n + 1), f'no estimate at {t:.2f} s'
-        achieved.publish(messages.wrench_msg(t_ns, hold))
+            est = core.correct(t_ns, (x, y), attitude[2])
+            reference.append((est.force_x_n, est.force_y_n, est.torque_z_n_m))
+        if not early:
+            achieved.publish(messages.wrench_msg(t_ns, hold))
+        core.predict(t_ns, attitude, hold)
     stamps = [messages.stamp_to_ns(m.header.stamp) for m in out]
     expected = [t for t in range(0, int(RUN_S * 1e9) + 1, tick_ns) if schedule.is_sample(t)]
     assert stamps == expected  # one per pose, of its stamp
     assert {m.header.frame_id for m in out} == {'odom'}
     t_s = np.array(stamps) / 1e9
     est = np.array([(m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z) for m in out])
+    np.testing.assert_array_equal(est, np.array(reference))
     truth = np.array([*FORCE_N, TORQUE_N_M])
     rel = np.abs(est - truth) / np.abs(truth)
     for axis, after in enumerate(SETTLED_S):

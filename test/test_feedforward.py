@@ -91,6 +91,14 @@ def test_switching_the_feedforward_is_bumpless_and_it_acts_after_its_stamp():
     off, ref = switched.step(tick * 5, 0.0), steady.step(tick * 5, 0.0)
     assert off.feedforward is None
     np.testing.assert_allclose(off.command, ref.command, rtol=0, atol=1e-15)
+    # A bad input changes nothing, the pending hand-over included.
+    switched.retune({'disturbance_feedforward': True})
+    state = switched._pi.state
+    with pytest.raises(ControlError):
+        switched.step(tick * 6, math.nan)
+    assert switched._pi.state == state
+    on, ref = switched.step(tick * 6, 0.0), steady.step(tick * 6, 0.0)
+    np.testing.assert_allclose(on.command, ref.command, rtol=0, atol=1e-15)
     # An estimate is used only after its stamp (as a pose).
     assert switched.estimate_before(0) is None and switched.estimate_before(1) is not None
 

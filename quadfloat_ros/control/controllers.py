@@ -320,9 +320,10 @@ def feedforward_outputs(
     fy = finite_float('force_y_n', force_odom_n[1])
     tz = finite_float('torque_z_n_m', torque_z_n_m)
     thrust = finite_float('thrust_n', thrust_n)
+    yaw = finite_float('yaw_rad', yaw_rad)
     if thrust <= 0.0:
         raise ControlError(f'thrust_n = {thrust_n!r}: must be > 0 to tilt a force')
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    c, s = math.cos(yaw), math.sin(yaw)
     body_x, body_y = c * fx + s * fy, -s * fx + c * fy
     return (
         -stiffness.pitch_n_m_rad * body_x / thrust,
@@ -553,12 +554,17 @@ class ControlLoop:
         position = None if stale or pose is None else (pose[1], pose[2])
         xy = (setpoint[0], setpoint[1]) if position is None else position
         ff = self._feedforward(t_ns, yaw_rad)
+        before = self._pi.state
         if self._ff_switched:
             # Bumpless: what the feed-forward gave (or will give) moves into the integrals.
             old, new = self._last_ff or (0.0, 0.0, 0.0), ff or (0.0, 0.0, 0.0)
             self._pi.shift_integrals(tuple(o - n for o, n in zip(old, new)))
-            self._ff_switched = False
-        w = self._pi.update(setpoint, (xy[0], xy[1], yaw_rad), dt_ns / NS_PER_S, achieved, ff)
+        try:
+            w = self._pi.update(setpoint, (xy[0], xy[1], yaw_rad), dt_ns / NS_PER_S, achieved, ff)
+        except ControlError:
+            self._pi = PoseController(params, before)  # nothing changes on a bad input
+            raise
+        self._ff_switched = False
         self._last_ff = ff
         # No position: hold the attitude level rather than steer on a guess.
         command = (
