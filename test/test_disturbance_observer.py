@@ -120,3 +120,34 @@ def test_a_non_finite_input_is_refused_by_name(field, kwargs):
 def test_a_bad_tuning_is_refused_by_name():
     with pytest.raises(ObserverInputError, match='disturbance_rate_std'):
         AxisObserver(1.0, 0.1, DT, AxisTuning(0.01, 0.01, 0.0))
+
+
+def test_the_propagated_covariance_settles_on_the_steady_state_filter():
+    """Predicted and corrected every step, the time-varying filter's covariance and gain
+    reach the steady-state ones of the Riccati equation (what ``update`` runs)."""
+    obs = AxisObserver(0.8319, 0.12, DT, TRANSLATION)
+    obs.correct(0.0)
+    obs.p = np.diag([1e-2, 1e-2, 1.0])  # far from steady state
+    for _ in range(3000):
+        obs.predict(0.0)
+        obs.correct(0.0)
+    np.testing.assert_allclose(obs.p, obs.covariance, rtol=1e-6, atol=1e-15)
+
+
+def test_the_tick_estimator_finds_the_force_from_either_tilt():
+    """In the pure closed loop, the PI holding station in a 0.05 m/s current (ideal
+    sensors, nothing fed forward), the tick-level estimator (motors' lag, covariance
+    propagated, poses every 3 or 4 ticks) finds ``D v_c`` within 3 % after 4 s from the
+    IMU's tilt and from the model's asin(tau / K) alike."""
+    from quadfloat_ros.control.disturbance_observer import DisturbanceEstimator
+    from quadfloat_ros.sim.closed_loop import simulate
+    from quadfloat_ros.sim.scenario import hold
+
+    cfg = CFG.replace('environment', current_speed_m_s=0.05, current_direction_rad=2.0)
+    d = CFG.vehicle.damping_linear[0] * 0.05
+    for source in ('imu', 'model'):
+        c = cfg.replace('disturbance_estimator', enabled=True, tilt_source=source)
+        tr = simulate(c, hold(4.0))
+        est = tr.disturbance[-1]
+        assert est[:2] == pytest.approx((d * math.cos(2.0), d * math.sin(2.0)), abs=0.03 * d)
+    assert DisturbanceEstimator.from_config(cfg).t_ns is None
