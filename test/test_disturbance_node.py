@@ -100,3 +100,44 @@ def test_the_node_finds_a_constant_injected_force_within_its_settling_time(ros):
         assert settled.max() < TOLERANCE, (axis, settled.max())
     assert rel[t_s < 0.5, :2].max() > 0.2  # it takes time: the test can fail
     assert node.published == len(out) and node.skipped_poses == 0
+
+
+def test_in_real_time_a_lost_pose_or_wrench_is_given_up_not_waited_for(ros):
+    """Real time: the pose of 40 and 70 ms and the achieved wrench of 20 ms never come;
+    the filter goes on once IMU samples REALTIME_WAIT_TICKS later are in, counting the
+    poses skipped, and it waits at a pose still in that window."""
+    from quadfloat_ros.nodes.disturbance_estimator import (
+        REALTIME_WAIT_TICKS,
+        DisturbanceEstimatorNode,
+    )
+
+    node = ros.node(DisturbanceEstimatorNode, {'plant.mode': 'realtime'})
+    out = ros.listen(WrenchStamped, 'disturbance/estimate', qos.SENSOR_SUB)
+    imu = ros.publisher(Imu, 'imu/data', qos.SENSOR_PUB)
+    pose = ros.publisher(PoseWithCovarianceStamped, 'lidar/pose', qos.SENSOR_PUB)
+    achieved = ros.publisher(WrenchStamped, 'mixer/achieved_wrench', qos.COMMAND)
+    for topic in ('imu/data', 'lidar/pose', 'mixer/achieved_wrench'):
+        ros.wait_for_subscribers(topic)
+    tick = int(1e9 / CFG.plant.control_rate_hz)
+    q = quaternion_from_euler(0.0, 0.0, 0.0)
+    pose.publish(messages.planar_pose_msg(0, 0.0, 0.0, list(q), 1e-6, 1e-6))
+    last = 12  # the LiDAR samples at 0, 40, 70, 100 ms, ...: 100 ms is within the window
+    for k in range(last + 1):
+        imu.publish(
+            messages.imu_msg(
+                k * tick,
+                'base_link',
+                q,
+                (0, 0, 0),
+                (0, 0, 9.81),
+                (1e-6,) * 3,
+                (1e-6,) * 3,
+                (1e-4,) * 3,
+            )
+        )
+        if k != 2:
+            achieved.publish(messages.wrench_msg(k * tick, (2.0, 0.0, 0.0, 0.0)))
+        assert ros.spin_until(lambda k=k: node._newest_imu_ns == k * tick)
+    assert ros.spin_until(lambda: node._filter.t_ns == 10 * tick), node._filter.t_ns
+    assert len(out) == 1 and node.skipped_poses == 2
+    assert (last - 10) < REALTIME_WAIT_TICKS  # why it waits at 100 ms

@@ -32,6 +32,11 @@ from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.sim.schedule import LidarSchedule
 
+#: Real time: ticks a pose or an achieved wrench is waited for (by the IMU samples that
+#: have come since) before it counts as lost: the LiDAR driver's and the mixer's answers
+#: come after the next IMU sample on a loaded host.
+REALTIME_WAIT_TICKS = 5
+
 
 class DisturbanceEstimatorNode(WatchesQos, Node):
     """The force of the water (and anything else unmodelled) on the hull.
@@ -58,6 +63,7 @@ class DisturbanceEstimatorNode(WatchesQos, Node):
         self._poses: dict[int, tuple[float, float] | None] = {}
         self._last_achieved: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._corrected_ns: int | None = None
+        self._newest_imu_ns = -1
         self.published = 0
         self.skipped_poses = 0
         self._out = messages.disturbance_writer(cfg['frames'].prefix + ODOM)
@@ -102,6 +108,7 @@ class DisturbanceEstimatorNode(WatchesQos, Node):
             return  # the imu_driver already dropped and reported such samples
         self._health.seen_in('imu/data', ns)
         self._attitudes[ns] = euler_from_quaternion(q)
+        self._newest_imu_ns = max(self._newest_imu_ns, ns)
         self._process()
 
     def _on_pose(self, data: bytes) -> None:
@@ -152,10 +159,10 @@ class DisturbanceEstimatorNode(WatchesQos, Node):
             return True
         if t not in self._attitudes:
             return False
-        later = t + self._tick_ns in self._attitudes
+        later = self._newest_imu_ns >= t + REALTIME_WAIT_TICKS * self._tick_ns
         if self._schedule.is_sample(t) and self._corrected_ns != t:
             # Lockstep: the pose of this tick always comes; wait for it.  Real time: a
-            # pose lost in transit is given up once the next tick's sample is in.
+            # pose lost in transit is given up once a later sample is in.
             if self._lockstep or not later:
                 return False
             self.skipped_poses += 1
@@ -179,8 +186,7 @@ class DisturbanceEstimatorNode(WatchesQos, Node):
         """Drop what the filter has passed (a late pose in real time included)."""
         t = self._filter.t_ns
         if t is None:  # not started: a second of attitudes and wrenches is plenty
-            newest = max(self._attitudes, default=0)
-            t = newest - 100 * self._tick_ns
+            t = self._newest_imu_ns - 100 * self._tick_ns
         for held in (self._attitudes, self._achieved, self._poses):
             for old in [ns for ns in held if ns < t]:
                 del held[old]
