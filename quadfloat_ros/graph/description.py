@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from quadfloat_ros.params import ConfigError, default_config_path, load_config
+from quadfloat_ros.params import ConfigError, default_config_path, estimator_runs, load_config
 from quadfloat_ros.sim.scenario import SCENARIOS, Scenario, build_scenario
 from quadfloat_ros.sim.waypoints import load_waypoints_yaml
 
@@ -119,6 +119,8 @@ class GraphOptions:
     :ivar waves: ``'RMS[,PERIOD[,DIRECTION]]'``: waves on (``environment.waves_enabled``,
         the pool's modes driven by the hull) with ambient waves of that RMS height (m;
         0: none), central period (s) and direction (rad towards); ``None``: the file's.
+    :ivar disturbance_feedforward: the controller's ``disturbance_feedforward`` (the
+        ``disturbance_estimator`` node starts with it); ``None``: the parameters file's.
     """
 
     scenario: str = 'y-step'
@@ -138,6 +140,7 @@ class GraphOptions:
     frame_prefix: str | None = None
     current: str | None = None
     waves: str | None = None
+    disturbance_feedforward: bool | None = None
 
 
 def parse_current(text: str) -> tuple[float, float]:
@@ -249,6 +252,11 @@ def describe_graph(options: GraphOptions) -> Graph:
         waves = parse_waves(options.waves)
         cfg.replace('environment', **waves)  # the schema's checks, naming the key
         current_overrides.update({f'environment.{k}': v for k, v in waves.items()})
+    controller_overrides: dict[str, bool] = {}
+    if options.disturbance_feedforward is not None:
+        ff = bool(options.disturbance_feedforward)
+        cfg = cfg.replace('controller', disturbance_feedforward=ff)
+        controller_overrides = {'controller.disturbance_feedforward': ff}
     if options.waypoints is not None:
         scenario = load_waypoints_yaml(options.waypoints)
     else:
@@ -272,6 +280,11 @@ def describe_graph(options: GraphOptions) -> Graph:
         if not (n == 'plant' and (not options.use_plant or options.bridge is not None))
         and not (n == 'controller' and scenario.is_open_loop)
     ]
+    if 'controller' in names and estimator_runs(cfg.disturbance_estimator, cfg.controller):
+        # The estimator only when configured: with it off the graph is as before.
+        names.insert(names.index('controller') + 1, 'disturbance_estimator')
+        overrides['controller'] = dict(controller_overrides)
+        overrides['disturbance_estimator'] = dict(controller_overrides)
     if scenario.is_open_loop and 'mixer' in names:
         # No setpoint then: the scenario's wrench is the reference (supervisor pre-arm).
         overrides.setdefault('mixer', {})['setpoint_from_wrench'] = True
@@ -534,6 +547,14 @@ GRAPH_ARGUMENTS: tuple[GraphArgument, ...] = (
         "RMS[,PERIOD[,DIRECTION]]: waves on (the pool's sloshing modes driven by the hull) "
         'plus ambient waves of RMS m (0: none), PERIOD s, towards DIRECTION rad '
         "(environment.waves_*); unset: the file's",
+    ),
+    GraphArgument(
+        'disturbance_feedforward',
+        '--disturbance-feedforward',
+        'bool',
+        '',
+        "controller.disturbance_feedforward: the disturbance estimator's force fed "
+        "forward (its node starts with it); unset: the file's",
     ),
     GraphArgument(
         'log_level',

@@ -11,9 +11,11 @@ from quadfloat_ros.params.config import (
 )
 from quadfloat_ros.params.control import (
     ControllerParams,
+    DisturbanceEstimatorParams,
     MixerParams,
     ScenarioParams,
     SupervisorParams,
+    estimator_runs,
 )
 from quadfloat_ros.params.interfaces import (
     DiagnosticsParams,
@@ -52,6 +54,8 @@ __all__ = [
     'ImuParams',
     'LidarParams',
     'ControllerParams',
+    'DisturbanceEstimatorParams',
+    'estimator_runs',
     'MixerParams',
     'ScenarioParams',
     'SupervisorParams',
