@@ -294,3 +294,9 @@ def test_each_vehicle_draws_its_own_current(config: Config, tmp_path: Path) -> N
     assert 'current_speed_m_s_factor' in text.splitlines()[0] and rows
     with pytest.raises(MonteCarloError, match='current spread = 100'):
         run_montecarlo(wet, 2, 5.0, duration_s=2.0, current_spread_pct=100.0)
+
+
+def test_the_batch_refuses_a_feedforward_it_does_not_have(config: Config) -> None:
+    cfg = config.replace('controller', disturbance_feedforward=True)
+    with pytest.raises(ClosedLoopError, match='controller.disturbance_feedforward'):
+        simulate_batch(cfg, [cfg.vehicle], build_scenario('hold', cfg.scenario), duration_s=0.1)

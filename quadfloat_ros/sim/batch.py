@@ -280,6 +280,12 @@ def simulate_batch(
         raise ClosedLoopError(
             'environment.waves_enabled: the batch runner does not take waves yet; set it false'
         )
+    if config.controller.disturbance_feedforward:
+        # Nor silently without the estimator the configuration asks for.
+        raise ClosedLoopError(
+            'controller.disturbance_feedforward: the batch runner has no disturbance '
+            'estimator yet; set it false'
+        )
     n = len(vehicles)
     if currents is not None and len(currents) != n:
         raise ClosedLoopError(f'currents: {len(currents)} sections for {n} vehicles')
