@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -20,10 +21,12 @@ from quadfloat_ros.model.actuator import MotorDynamics
 from quadfloat_ros.model.current import WaterCurrent
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.model.waves import SurfaceWaves
 from quadfloat_ros.safety.limits import ZERO_THRUST
 from quadfloat_ros.sim.errors import NonFiniteStateError, SimulatorError
 from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
+
+if TYPE_CHECKING:  # scipy (the waves' Bessel functions) only where waves are made
+    from quadfloat_ros.model.waves import SurfaceWaves
 
 __all__ = ['Simulator', 'SimulatorError', 'NonFiniteStateError']
 
