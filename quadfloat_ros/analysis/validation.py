@@ -10,10 +10,10 @@ signal by signal with the recorded motion (docs/bags.md, Validate).  Part of
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 import math
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -174,6 +174,7 @@ def simulate_commands(
     *,
     physics_rate_hz: float,
     command_timeout_s: float,
+    resets: Mapping[int, FloatArray] | None = None,
 ) -> FloatArray:
     """Integrate the plant model with recorded thrust commands, as the plant node does.
 
@@ -192,6 +193,9 @@ def simulate_commands(
     :param grid_ns: increasing times > ``t0_ns`` at which the state is wanted.
     :param physics_rate_hz: integration rate.
     :param command_timeout_s: age after which a command counts as stale.
+    :param resets: grid index -> a recorded state (12,) the plant is set to once the
+        state at that index is out (a segment's start; NaN components keep the
+        simulated value); the commands and the motors carry on.
     :return: states ``(len(grid_ns), 12)``.
     :raises quadfloat_ros.sim.simulator.NonFiniteStateError: the model diverged.
     """
@@ -213,6 +217,9 @@ def simulate_commands(
             held = i
         sim.advance(int(t_next))
         out[k] = sim.state
+        if resets and k in resets:
+            recorded = resets[k]
+            sim.reset_state(np.where(np.isnan(recorded), sim.state, recorded))
     return out
 
 
@@ -292,7 +299,7 @@ def validate_model(
     model = PlantModel(config.vehicle, config.environment)
     mixer = Mixer(config.vehicle, config.mixer.saturation_policy)
     thrusts, rejected = thrust_commands(thrust, config.vehicle.motor_thrust_max_n)
-    kwargs = dict(
+    kwargs: dict[str, Any] = dict(
         physics_rate_hz=config.plant.physics_rate_hz,
         command_timeout_s=config.plant.command_timeout_s,
     )

@@ -9,7 +9,8 @@ identifiability rules).  This module does not import rclpy.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
+import math
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,15 @@ from quadfloat_ros.sim.schedule import NS_PER_S
 #: (0.012 rad, 0.018 m) and would weigh as much as a moving one after the
 #: normalisation by its range.  Ground truth uses the MIN_RANGE floor.
 SENSOR_MIN_RANGE: Mapping[str, float] = {'m': 0.03, 'rad': 0.02}
+
+
+#: The state columns a segment's start resets (:func:`segmented`): x, y, yaw and their
+#: rates, which nothing restores (the sway and surge only damped, m / D ~ 17 s), so a
+#: replay's error in them builds up into drift.  z, roll and pitch are restored by the
+#: buoyancy (roll, pitch periods 0.22 s): their error rings down, and a reset would put
+#: the recorded sample's noise into every segment instead (z from the 1e-5 m ground
+#: truth: a coloured residual; the IMU's 0.002 rad against a y step's 0.007 rad roll).
+RESET_COLUMNS = (0, 1, 5, 6, 7, 11)
 
 
 @dataclass(frozen=True)
@@ -61,6 +71,11 @@ class Experiment:
         :data:`~quadfloat_ros.analysis.series.MIN_RANGE` for ground truth,
         :data:`SENSOR_MIN_RANGE` for sensors).
     :ivar skipped: signals left out (hardly moving), one sentence each.
+    :ivar states: the recorded state at each grid time ``(len(grid_ns), 12)``, NaN
+        where not recorded (from sensors: attitude and its rates at the IMU's
+        times, x, y held from the last LiDAR pose; z and the velocities never).
+    :ivar segment_rows: grid indices after which the replay is reset to ``states``
+        there (:func:`segmented`; empty: one open-loop replay of the whole run).
     """
 
     name: str
@@ -72,6 +87,20 @@ class Experiment:
     grid_ns: NDArray[np.int64]
     signals: tuple[_Signal, ...]
     skipped: tuple[str, ...]
+    states: FloatArray | None = None
+    segment_rows: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def resets(self) -> dict[int, FloatArray]:
+        """The replay's resets: grid index -> the recorded :data:`RESET_COLUMNS` (NaN
+        elsewhere: the simulated values go on)."""
+        if self.states is None:
+            return {}
+        out = {}
+        for k in self.segment_rows:
+            row = np.full(self.states.shape[1], math.nan)
+            row[list(RESET_COLUMNS)] = self.states[k, list(RESET_COLUMNS)]
+            out[int(k)] = row
+        return out
 
 
 def _signal(
@@ -132,6 +161,7 @@ def experiment_from_series(
         idx = np.arange(grid.size, dtype=np.int64)
         signals = [_signal(n, u, c, idx, rows[1:, c], skipped) for n, u, c in POSE_SIGNALS]
         x0, t0, source = initial_state_from_odometry(rows[0]), int(t[0]), 'ground_truth'
+        states = np.array([initial_state_from_odometry(r) for r in rows[1:]])
     else:
         if imu is None or len(imu) == 0:
             raise IdentifyError(f'{name}: needs sim/ground_truth or imu/data to compare with')
@@ -161,6 +191,13 @@ def experiment_from_series(
         grid = np.union1d(t_imu[1:], t_pose)
         ii = np.searchsorted(grid, t_imu[1:]).astype(np.int64)
         ip = np.searchsorted(grid, t_pose).astype(np.int64)
+        states = np.full((grid.size, 12), math.nan)
+        states[ii, 3:6] = att[1:, 0:3]
+        states[ii, 9:12] = [euler_rates_from_body_rates(a[0:3], a[3:6]) for a in att[1:]]
+        if ip.size:  # x, y held from the last pose (the LiDAR's 33 Hz against 100)
+            last = np.searchsorted(ip, np.arange(grid.size), 'right') - 1
+            held = last >= 0
+            states[held, 0:2] = pos[last[held], 0:2]
         f = SENSOR_MIN_RANGE
         signals = [
             _signal('roll', 'rad', 3, ii, att[1:, 0], skipped, f),
@@ -183,7 +220,35 @@ def experiment_from_series(
         grid.astype(np.int64),
         kept,
         tuple(skipped),
+        states,
     )
+
+
+def segmented(e: Experiment, segment_s: float) -> Experiment:
+    """The run replayed in segments of ``segment_s``, each from the recorded state.
+
+    A prediction-error fit with state resets (docs/identification.md, Closed-loop and
+    long runs): at the first grid time at or after each multiple of ``segment_s``
+    after the start where the recorded attitude is known, the plant's x, y, yaw and
+    their rates (:data:`RESET_COLUMNS`, what was recorded of them) are set to the
+    recorded ones, so that an error of the model, an unmodelled force, or the first
+    sample's error cannot build up into a drift over a long run.
+
+    :param e: the run (from :func:`experiment_from_series`).
+    :param segment_s: segment length, s (> 0).
+    :return: the run with its :attr:`Experiment.segment_rows`.
+    :raises IdentifyError: a length that is not > 0, or a run without recorded states.
+    """
+    if not (segment_s > 0 and math.isfinite(segment_s)):
+        raise IdentifyError(f'segment length {segment_s!r} s: must be > 0')
+    if e.states is None:
+        raise IdentifyError(f'{e.name}: no recorded states to reset the replay to')
+    step = int(round(segment_s * NS_PER_S))
+    known = np.flatnonzero(np.all(np.isfinite(e.states[:, 3:6]), axis=1))
+    bounds = np.arange(e.t0_ns + step, int(e.grid_ns[-1]), step, dtype=np.int64)
+    at = np.searchsorted(e.grid_ns[known], bounds, 'left')
+    rows = np.unique(known[at[at < known.size]])
+    return replace(e, segment_rows=rows[rows < e.grid_ns.size - 1].astype(np.int64))
 
 
 def read_experiment(

@@ -15,6 +15,7 @@ import dataclasses
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from quadfloat_ros.analysis.series import fit_percent, nrmse
 from quadfloat_ros.analysis.validation import simulate_commands
@@ -24,11 +25,13 @@ from quadfloat_ros.control.experiment import (
     Experiment,
     experiment_from_series,
     read_experiment,
+    segmented,
     trajectory_series,
 )
 from quadfloat_ros.control.identify_gate import (
     LEAN_CORRELATION,
     REFUSED,
+    WHITE_FLOOR,
     SignalCheck,
     ljung_box,
     refusal,
@@ -57,6 +60,7 @@ from quadfloat_ros.control.identify_result import (
     with_values,
 )
 from quadfloat_ros.model.dynamics import PlantModel
+from quadfloat_ros.model.errors import ModelInputError
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.params import Config
 from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
@@ -72,6 +76,7 @@ __all__ = [
     'IdentificationResult',
     'experiment_from_series',
     'read_experiment',
+    'segmented',
     'identify',
     'identify_bags',
     'trajectory_series',
@@ -110,7 +115,19 @@ def _simulate(config: Config, gain: float, e: Experiment) -> FloatArray:
         e.grid_ns,
         physics_rate_hz=config.plant.physics_rate_hz,
         command_timeout_s=config.plant.command_timeout_s,
+        resets=e.resets(),
     )
+
+
+def _segment_of(e: Experiment, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The segment of each grid row (a reset row ends its segment: its state is the
+    prediction, the reset acts after it)."""
+    return np.searchsorted(e.segment_rows, rows, 'left').astype(np.int64)
+
+
+def _offset_fitted(e: Experiment, signal: str) -> bool:
+    """Whether the signal's offset is fitted, one per segment (see :func:`_predictions`)."""
+    return signal == 'yaw' or (signal in ('x', 'y') and e.segment_rows.size > 0)
 
 
 def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]:
@@ -126,7 +143,11 @@ def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]
     of recorded minus simulated (one degree of freedom per run, counted in
     :func:`identify`), whole turns included.  The yaw dynamics do not depend on the
     yaw (the hull's plan-view bound is a circle); only the world x, y turn with it, by
-    the offset times their span.
+    the offset times their span.  In a run replayed in segments (:func:`segmented`)
+    each segment starts from a recorded sample, and has its own offset of the yaw and
+    of x and y (the dynamics do not depend on the position either, away from the
+    walls): each reset's noise would otherwise offset its segment (D_Y -0.8 % with a
+    +-0.15 % interval on the 60 s y step's ground truth in 1 s segments).
     """
     states = _simulate(config, gain, e)
     out = []
@@ -134,14 +155,24 @@ def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]
         pred = states[s.rows, s.column]
         if s.name == 'yaw':
             pred = np.unwrap(pred)
-            pred = pred + float(np.mean(s.measured - pred))
+        if _offset_fitted(e, s.name):
+            seg = _segment_of(e, s.rows)
+            diff = s.measured - pred
+            pred = pred + (np.bincount(seg, diff) / np.maximum(np.bincount(seg), 1))[seg]
         out.append(pred)
     return out
 
 
-def _residuals(
+def residuals(
     config: Config, values: Mapping[str, float], experiments: Sequence[Experiment]
 ) -> FloatArray:
+    """Recorded minus simulated, each signal over its recorded range, run after run.
+
+    :param config: the fixed rest.
+    :param values: parameter name -> value (see :data:`PARAMETERS`).
+    :param experiments: the runs.
+    :return: the stacked residual (1e3 everywhere a value is refused or diverges).
+    """
     try:
         cfg, gain = with_values(config, values)
     except ValueError:  # ConfigError: a value the schema refuses
@@ -150,7 +181,7 @@ def _residuals(
     for e in experiments:
         try:
             preds = _predictions(cfg, gain, e)
-        except NonFiniteStateError:
+        except (NonFiniteStateError, ModelInputError):  # diverged (within an RK4 step)
             preds = [np.full_like(s.measured, 1e3 * s.scale) for s in e.signals]
         parts += [(s.measured - p) / s.scale for s, p in zip(e.signals, preds)]
     return np.concatenate(parts)
@@ -162,7 +193,7 @@ def _delay_step_s(config: Config) -> float:
     return period_ns(config.plant.physics_rate_hz) / NS_PER_S
 
 
-def _log_jacobian(
+def log_jacobian(
     config: Config,
     names: Sequence[str],
     values: Mapping[str, float],
@@ -180,17 +211,17 @@ def _log_jacobian(
             h, d = _delay_step_s(config), values[n]
             up, down = dict(values), dict(values)
             up[n] = d + h
-            r_up = _residuals(config, up, experiments)
+            r_up = residuals(config, up, experiments)
             if d >= h:
                 down[n] = d - h
-                col = (r_up - _residuals(config, down, experiments)) / (2.0 * h)
+                col = (r_up - residuals(config, down, experiments)) / (2.0 * h)
             else:
                 col = (r_up - r0) / h
             cols.append(col * max(d, h))
             continue
         v = dict(values)
         v[n] = values[n] * (1.0 + DIFF_STEP)
-        cols.append((_residuals(config, v, experiments) - r0) / math.log1p(DIFF_STEP))
+        cols.append((residuals(config, v, experiments) - r0) / math.log1p(DIFF_STEP))
     return np.column_stack(cols) if cols else np.zeros((r0.size, 0))
 
 
@@ -211,7 +242,7 @@ def _solve(
     def fun(factors: FloatArray) -> FloatArray:
         v = dict(values)
         v.update({n: start[n] * float(f) for n, f in zip(fitted, factors)})
-        return _residuals(config, v, experiments)
+        return residuals(config, v, experiments)
 
     x0 = np.clip([values[n] / start[n] for n in fitted], FACTOR_MIN, FACTOR_MAX)
     sol = least_squares(
@@ -254,7 +285,7 @@ def _profile_delay(
     nfev = 0
 
     def ssr(v: Mapping[str, float]) -> float:
-        r = _residuals(config, v, experiments)
+        r = residuals(config, v, experiments)
         return float(r @ r)
 
     def at(k: int, warm: Mapping[str, float]) -> None:
@@ -296,7 +327,14 @@ def _stage(
                     dataclasses.replace(s, rows=s.rows[keep], measured=s.measured[keep])
                 )
         if signals:
-            out.append(dataclasses.replace(e, grid_ns=e.grid_ns[:m], signals=tuple(signals)))
+            out.append(
+                dataclasses.replace(
+                    e,
+                    grid_ns=e.grid_ns[:m],
+                    signals=tuple(signals),
+                    segment_rows=e.segment_rows[e.segment_rows < m - 1],
+                )
+            )
     return out
 
 
@@ -368,6 +406,67 @@ def _fits(
     return tuple(out)
 
 
+def design_rules(
+    jf: FloatArray, fitted: Sequence[str]
+) -> tuple[float, FloatArray, dict[str, str]]:
+    """What rule 2 looks at in the Jacobian of the fitted parameters (columns: ln p).
+
+    :param jf: ``(N, p)``, rows the range-normalised residuals.
+    :param fitted: the ``p`` names.
+    :return: the condition number of the column-normalised ``jf`` (nan without
+        columns), the design's correlation ``(J^T J)^-1`` normalised, and each
+        parameter weighing more than :data:`NULL_WEIGHT` in a near-null direction
+        (singular value below 1 / :data:`MAX_CONDITION` of the largest) with the others
+        of it, ``'+'``-joined.
+    """
+    if not fitted:
+        return math.nan, np.eye(0), {}
+    norms = np.linalg.norm(jf, axis=0)
+    cond = float(np.linalg.cond(jf / np.where(norms > 0, norms, 1.0)))
+    # Near-null directions in ln p (relative changes, not normalised: an exact
+    # scaling ambiguity of k parameters is then (1, ..., 1) / sqrt(k)).
+    null_partners: dict[str, str] = {}
+    _, sv, vt = np.linalg.svd(jf, full_matrices=False)
+    for s_i, v in zip(sv, vt):
+        members = [fitted[int(j)] for j in np.flatnonzero(np.abs(v) > NULL_WEIGHT)]
+        if s_i < sv[0] / MAX_CONDITION and len(members) > 1:
+            for m in members:
+                null_partners[m] = '+'.join(x for x in members if x != m)
+    design = np.linalg.pinv(jf.T @ jf)
+    d = np.sqrt(np.clip(np.diag(design), 0.0, None))
+    d = np.where(d > 0, d, 1.0)
+    return cond, design / np.outer(d, d), null_partners
+
+
+def rule_status(
+    k: int,
+    fitted: Sequence[str],
+    corr: FloatArray,
+    null_partners: Mapping[str, str],
+    rel_ci95: float,
+) -> tuple[str, tuple[float, str]]:
+    """Rules 2 and 3 for the fitted parameter ``k``: its status and largest correlation.
+
+    :param k: index in ``fitted``.
+    :param fitted: the names.
+    :param corr: from :func:`design_rules`.
+    :param null_partners: from :func:`design_rules`.
+    :param rel_ci95: its 95 % half-width / value.
+    :return: ``'correlated'``, ``'uncertain'`` or ``'identified'``, and
+        ``(|correlation|, with which)``.
+    """
+    n = fitted[k]
+    others = [(abs(float(corr[k, j])), fitted[j]) for j in range(len(fitted)) if j != k]
+    worst = max(others) if others else (0.0, '')
+    if n in null_partners:
+        return 'correlated', (max(worst[0], MAX_CORRELATION), null_partners[n] or worst[1])
+    if worst[0] > MAX_CORRELATION:
+        return 'correlated', worst
+    if not rel_ci95 <= MAX_REL_CI:
+        return 'uncertain', worst
+    return 'identified', worst
+
+
 def _spread_refusals(
     estimates: list[ParameterEstimate], fitted: Sequence[str], corr: FloatArray
 ) -> list[ParameterEstimate]:
@@ -395,6 +494,7 @@ def identify(
     parameters: Sequence[str] = DEFAULT_PARAMETERS,
     *,
     max_nfev: int = 60,
+    segment_s: float | None = None,
 ) -> IdentificationResult:
     """Fit parameters of the plant model to recorded runs by least squares.
 
@@ -402,11 +502,17 @@ def identify(
     :param experiments: runs from :func:`read_experiment` / :func:`experiment_from_series`.
     :param parameters: names from :data:`PARAMETERS`.
     :param max_nfev: cap on the solver's model evaluations.
+    :param segment_s: replay every run in segments of this length, each from the
+        recorded state (:func:`segmented`: closed-loop and long runs); None: each run
+        from its first state only.
     :return: estimates with intervals and status, fit per signal.
-    :raises IdentifyError: no runs, or an unknown or repeated parameter.
+    :raises IdentifyError: no runs, an unknown or repeated parameter, a segment
+        length that is not > 0.
     """
     if not experiments:
         raise IdentifyError('no run to identify from')
+    if segment_s is not None:
+        experiments = [segmented(e, segment_s) for e in experiments]
     names = list(parameters)
     if unknown := [n for n in names if n not in PARAMETERS]:
         raise IdentifyError(f'unknown parameter {unknown[0]!r} (known: {", ".join(PARAMETERS)})')
@@ -418,57 +524,52 @@ def identify(
             f'{zero[0]} is configured as {start[zero[0]]}: a fit needs a '
             f'value > 0 to start from (its scale)'
         )
-    r0 = _residuals(config, start, experiments)
-    sens0 = np.sqrt(np.mean(_log_jacobian(config, names, start, experiments, r0) ** 2, axis=0))
+    r0 = residuals(config, start, experiments)
+    sens0 = np.sqrt(np.mean(log_jacobian(config, names, start, experiments, r0) ** 2, axis=0))
     fitted = [n for n, s in zip(names, sens0) if s >= MIN_SENSITIVITY]
     continuous = [n for n in fitted if n != DELAY]
     nfev = 1 + len(names)
-    warm, used = _staged_start(config, start, continuous, experiments, max_nfev)
+    warm, used = dict(start), 0
+    if segment_s is None:
+        warm, used = _staged_start(config, start, continuous, experiments, max_nfev)
     nfev += used
     if DELAY in fitted:
         values, used = _profile_delay(config, start, warm, continuous, experiments, max_nfev)
     else:
         values, used = _solve(config, start, warm, continuous, experiments, max_nfev)
     nfev += used
-    r = _residuals(config, values, experiments)
-    jac = _log_jacobian(config, names, values, experiments, r)
+    r = residuals(config, values, experiments)
+    jac = log_jacobian(config, names, values, experiments, r)
     sens = np.sqrt(np.mean(jac**2, axis=0))
     idx = [names.index(n) for n in fitted]
     jf = jac[:, idx]
     # One noise level per run and signal (identify_noise: the sandwich covariance); a
-    # run's yaw has one degree of freedom more, its fitted offset (_predictions).
+    # run's yaw (segmented: and x, y) has one degree of freedom more per segment, its
+    # fitted offset (_predictions).
     signals = [s for e in experiments for s in e.signals]
-    noise = per_signal_covariance(
-        jf, r, [s.measured.size for s in signals], [int(s.name == 'yaw') for s in signals]
-    )
-    cond = math.nan
-    sigma_log = np.full(len(fitted), math.nan)
-    corr = np.eye(len(fitted))
-    null_partners: dict[str, str] = {}
-    if fitted:
-        norms = np.linalg.norm(jf, axis=0)
-        cond = float(np.linalg.cond(jf / np.where(norms > 0, norms, 1.0)))
-        # Near-null directions in ln p (relative changes, not normalised: an exact
-        # scaling ambiguity of k parameters is then (1, ..., 1) / sqrt(k)).
-        _, sv, vt = np.linalg.svd(jf, full_matrices=False)
-        for s_i, v in zip(sv, vt):
-            members = [fitted[j] for j in np.flatnonzero(np.abs(v) > NULL_WEIGHT)]
-            if s_i < sv[0] / MAX_CONDITION and len(members) > 1:
-                for m in members:
-                    null_partners[m] = '+'.join(x for x in members if x != m)
-        # The interval: each signal's own noise.  The correlation (rule 2) is the
-        # design's, (J^T J)^-1 on the range-normalised signals, whatever their noise.
-        sigma_log = np.sqrt(np.clip(np.diag(noise.cov), 0.0, None))
-        design = np.linalg.pinv(jf.T @ jf)
-        d = np.sqrt(np.clip(np.diag(design), 0.0, None))
-        d = np.where(d > 0, d, 1.0)
-        corr = design / np.outer(d, d)
+    offsets = [
+        np.unique(_segment_of(e, s.rows)).size if _offset_fitted(e, s.name) else 0
+        for e in experiments
+        for s in e.signals
+    ]
+    noise = per_signal_covariance(jf, r, [s.measured.size for s in signals], offsets)
+    # The interval: each signal's own noise.  The correlation (rule 2) is the
+    # design's, (J^T J)^-1 on the range-normalised signals, whatever their noise.
+    sigma_log = np.sqrt(np.clip(np.diag(noise.cov), 0.0, None))
+    cond, corr, null_partners = design_rules(jf, fitted)
     fits = _fits(config, start, values, experiments, noise.sigma)
+    floors = [0.0 if e.segment_rows.size else WHITE_FLOOR for e in experiments for _ in e.signals]
     checks = [
         SignalCheck(
-            f'{f.experiment} {f.name}', f.fit_before_pct, f.fit_after_pct, f.rms, f.q, f.q_limit
+            f'{f.experiment} {f.name}',
+            f.fit_before_pct,
+            f.fit_after_pct,
+            f.rms,
+            f.q,
+            f.q_limit,
+            floor,
         )
-        for f in fits
+        for f, floor in zip(fits, floors)
     ]
     sizes = [s.measured.size for s in signals]
     estimates = []
@@ -486,17 +587,8 @@ def identify(
         ci = Z95 * float(sigma_log[k]) * values[n]
         if n == DELAY:
             ci = max(ci, 0.5 * _delay_step_s(config))
-        others = [(abs(float(corr[k, j])), fitted[j]) for j in range(len(fitted)) if j != k]
-        worst = max(others) if others else (0.0, '')
-        if n in null_partners:
-            status = 'correlated'
-            worst = (max(worst[0], MAX_CORRELATION), null_partners[n] or worst[1])
-        elif worst[0] > MAX_CORRELATION:
-            status = 'correlated'
-        elif not ci <= MAX_REL_CI * abs(values[n]):
-            status = 'uncertain'
-        else:
-            status = 'identified'
+        rel = ci / abs(values[n]) if values[n] else math.inf
+        status, worst = rule_status(k, fitted, corr, null_partners, rel)
         # The gate (identify_gate): did the fit find the data's minimum?
         factor = values[n] / start[n] if start[n] else 1.0
         cause = refusal(factor, jac[:, i], sizes, checks) if status == 'identified' else ''
@@ -517,6 +609,7 @@ def identify(
         noise.pooled_sigma,
         nfev,
         config,
+        segment_s,
     )
 
 
@@ -527,6 +620,7 @@ def identify_bags(
     *,
     namespace: str | None = None,
     sensors: bool = False,
+    segment_s: float | None = None,
 ) -> IdentificationResult:
     """Read each bag and :func:`identify` from all of them together.
 
@@ -535,6 +629,7 @@ def identify_bags(
     :param parameters: names from :data:`PARAMETERS`.
     :param namespace: the vehicle's namespace in every bag (default: the only one).
     :param sensors: use the IMU and LiDAR even where a bag has the ground truth.
+    :param segment_s: see :func:`identify`.
     :return: see :func:`identify`.
     :raises BagError: a bag cannot be read or lacks its thrust commands.
     :raises IdentifyError: see :func:`identify`.
@@ -543,4 +638,5 @@ def identify_bags(
         config,
         [read_experiment(b, config, namespace=namespace, sensors=sensors) for b in bags],
         parameters,
+        segment_s=segment_s,
     )

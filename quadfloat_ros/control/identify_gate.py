@@ -34,7 +34,10 @@ WHITE_ALPHA = 1e-3
 #: whatever its colour: the first sample's error, which nothing restores on x and y
 #: and which rings down on roll and pitch, leaves up to 1.2e-4 of coloured residual
 #: on the 1e-5-noise ground truth of a right model (the PRBS runs' roll and pitch:
-#: Q 78, 131 against 45).
+#: Q 78, 131 against 45).  Not for a run replayed in segments (its x, y offsets
+#: fitted, nothing left to ring but the roll and pitch of the first sample): there an
+#: unmodelled force leaves a drift of 0.09 % of the range within 2 s segments, under
+#: this floor, which biased D_Y by 4.6 % (a +-0.7 % interval).
 WHITE_FLOOR = 1e-3
 #: A driven signal may fit this many points worse after the fit than before (noise).
 FIT_TOLERANCE_PCT = 0.5
@@ -76,6 +79,8 @@ class SignalCheck:
     :ivar rms: residual RMS after the fit, as a fraction of the signal's range.
     :ivar q: its Ljung-Box statistic.
     :ivar q_limit: the chi-square limit of ``q``.
+    :ivar floor: an RMS at or below which the residual's colour is accepted
+        (:data:`WHITE_FLOOR`; 0 for a run replayed in segments).
     """
 
     label: str
@@ -84,6 +89,7 @@ class SignalCheck:
     rms: float
     q: float
     q_limit: float
+    floor: float = WHITE_FLOOR
 
     @property
     def worse(self) -> bool:
@@ -93,7 +99,7 @@ class SignalCheck:
     @property
     def coloured(self) -> bool:
         """Residual not white, and large enough to matter."""
-        return self.q > self.q_limit and self.rms > WHITE_FLOOR
+        return self.q > self.q_limit and self.rms > self.floor
 
     def describe(self) -> str:
         """E.g. ``roll-impulse roll fit 61.2 % -> 97.6 %, residual coloured (...)``."""
@@ -136,5 +142,6 @@ def refusal(
     if any(c.worse for c in bad):
         what = 'the fit made a signal it drives worse: ' + what
     return (
-        f'model mismatch: {what}; a parameter outside the fitted set differs, or a local minimum?'
+        f'model mismatch: {what}; a parameter outside the fitted set differs, a force the '
+        'model lacks acts (a current), or a local minimum?'
     )

@@ -198,6 +198,8 @@ class IdentificationResult:
         pooled over the signals (the intervals use each signal's own: ``fits``).
     :ivar evaluations: model evaluations of the fit.
     :ivar base: the configuration the fit started from.
+    :ivar segment_s: the runs were replayed in segments of this length from the
+        recorded states (None: each from its first state).
     """
 
     estimates: tuple[ParameterEstimate, ...]
@@ -207,6 +209,7 @@ class IdentificationResult:
     residual_std: float
     evaluations: int
     base: Config
+    segment_s: float | None = None
 
     def estimate(self, name: str) -> ParameterEstimate:
         """Return one parameter's estimate.
@@ -286,6 +289,11 @@ class IdentificationResult:
             f'condition number {self.condition_number:.3g}, residual std '
             f"{self.residual_std:.3g} pooled (fraction of each signal's range), "
             f'{self.evaluations} model evaluations'
+            + (
+                f', replayed in segments of {self.segment_s:g} s from the recorded states'
+                if self.segment_s is not None
+                else ''
+            )
         )
         lines.append(
             f'{"run":<30} {"signal":<6} {"samples":>7} {"fit % before":>12} '

@@ -149,6 +149,17 @@ class Simulator:
         """Return how old a stamp is at :attr:`t_ns`, s."""
         return (self._t_ns - stamp_ns) / NS_PER_S
 
+    def reset_state(self, state: Sequence[float] | FloatArray) -> None:
+        """Set the plant state at :attr:`t_ns`, keeping the held command and the motors.
+
+        A replay's reset to a recorded state (a prediction-error fit over segments):
+        the motors' delay line and lag are driven by the commands alone, so they carry
+        on across it.
+
+        :param state: the new state (12,).
+        """
+        self._state = np.array(state, dtype=np.float64)
+
     # ------------------------------------------------------------------ the tick
     def command(self, thrusts_n: Sequence[float], stamp_ns: int) -> None:
         """Hold checked thrusts from ``stamp_ns`` on (zero-order hold).
