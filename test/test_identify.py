@@ -250,7 +250,7 @@ def test_the_yaw_offset_is_fitted_across_plus_minus_pi_and_whole_turns():
         )
 
 
-def _imu_series(truth: Series, noise_rad: float, seed: int) -> Series:
+def imu_series(truth: Series, noise_rad: float, seed: int) -> Series:
     """The ground truth's attitude and rates as ``imu/data``, attitude noise added."""
     v = truth.values
     att = v[:, 3:6] + noise_rad * np.random.default_rng(seed).standard_normal((len(v), 3))
@@ -270,8 +270,8 @@ def test_each_signal_has_its_own_noise_level_in_the_intervals():
     true = perturbed({'D_K': 1.3, 'GM_T': 0.8, 'D_N': 1.5})
     thrust_r, truth_r = recorded(true, 'roll-impulse', seed=0)
     thrust_y, truth_y = recorded(true, 'yaw-impulse', seed=1)
-    roll = experiment_from_series(CFG, thrust_r, imu=_imu_series(truth_r, 0.0, 0), name='r')
-    yaw = experiment_from_series(CFG, thrust_y, imu=_imu_series(truth_y, 0.002, 2), name='y')
+    roll = experiment_from_series(CFG, thrust_r, imu=imu_series(truth_r, 0.0, 0), name='r')
+    yaw = experiment_from_series(CFG, thrust_y, imu=imu_series(truth_y, 0.002, 2), name='y')
     assert [s.name for s in roll.signals] == ['roll'] and [s.name for s in yaw.signals] == ['yaw']
     both = identify(CFG, [roll, yaw], ('D_K', 'GM_T', 'D_N'))
     roll_alone = identify(CFG, [roll], ('D_K', 'GM_T'))
@@ -307,7 +307,7 @@ def test_bad_parameter_requests_are_refused():
 
 
 # ----------------------------------------------------------------------------- bag + CLI
-def _bag(path: Path, true: Config, with_thrust: bool = True) -> Path:
+def roll_bag(path: Path, true: Config, with_thrust: bool = True) -> Path:
     """A roll-impulse run: ground truth, thrust commands and an ideal imu/data."""
     traj = closed_loop.simulate(
         true, sc.build_scenario('roll-impulse', true.scenario), duration_s=RUN_S
@@ -347,7 +347,7 @@ def _bag(path: Path, true: Config, with_thrust: bool = True) -> Path:
     return path
 
 
-def _cli(capsys: Any, *args: Any) -> tuple[int, str, list[str]]:
+def run_cli(capsys: Any, *args: Any) -> tuple[int, str, list[str]]:
     code = cli_main([str(a) for a in args])
     cap = capsys.readouterr()
     assert 'Traceback' not in cap.err
@@ -356,8 +356,8 @@ def _cli(capsys: Any, *args: Any) -> tuple[int, str, list[str]]:
 
 def test_cli_identifies_from_a_bag_and_writes_a_mergeable_vehicle_section(tmp_path, capsys):
     true = perturbed({'D_K': 1.4, 'GM_T': 0.7})
-    bag = _bag(tmp_path / 'roll', true)
-    code, out, err = _cli(
+    bag = roll_bag(tmp_path / 'roll', true)
+    code, out, err = run_cli(
         capsys, 'identify', bag, '--out', tmp_path / 'id', '--params', 'D_X', 'D_K', 'GM_T'
     )
     assert code == 0, err
@@ -374,7 +374,7 @@ def test_cli_identifies_from_a_bag_and_writes_a_mergeable_vehicle_section(tmp_pa
     merged = CFG.replace('vehicle', **vehicle)  # the config's own keys and units
     assert merged.vehicle.mass_kg == CFG.vehicle.mass_kg
     # The real vehicle's path: the IMU attitude, although the bag has the ground truth.
-    code, out, err = _cli(
+    code, out, err = run_cli(
         capsys, 'identify', bag, '--sensors', '--out', tmp_path / 'imu', '--params', 'D_K', 'GM_T'
     )
     assert code == 0 and 'imu/data' in out, err
@@ -385,13 +385,13 @@ def test_cli_identifies_from_a_bag_and_writes_a_mergeable_vehicle_section(tmp_pa
 
 
 def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
-    code, _, err = _cli(capsys, 'identify', tmp_path / 'none', '--out', tmp_path / 'o')
+    code, _, err = run_cli(capsys, 'identify', tmp_path / 'none', '--out', tmp_path / 'o')
     assert code == 2 and len(err) == 1 and 'identify: error' in err[0]
-    no_thrust = _bag(tmp_path / 'nothrust', CFG, with_thrust=False)
-    code, _, err = _cli(capsys, 'identify', no_thrust, '--out', tmp_path / 'o')
+    no_thrust = roll_bag(tmp_path / 'nothrust', CFG, with_thrust=False)
+    code, _, err = run_cli(capsys, 'identify', no_thrust, '--out', tmp_path / 'o')
     assert code == 2 and len(err) == 1 and 'motors/thrust_cmd' in err[0]
-    bag = _bag(tmp_path / 'roll', CFG)
-    code, _, err = _cli(capsys, 'identify', bag, '--params', 'D_Q', '--out', tmp_path / 'o')
+    bag = roll_bag(tmp_path / 'roll', CFG)
+    code, _, err = run_cli(capsys, 'identify', bag, '--params', 'D_Q', '--out', tmp_path / 'o')
     assert code == 2 and len(err) == 1 and 'unknown parameter' in err[0]
     assert not (tmp_path / 'o').exists()
 

@@ -38,7 +38,9 @@ FITTED = ('D_Y', 'D_K', 'GM_T', 'I_xx')
 SEGMENT_S = 2.0
 
 
-def y_step_run(true: Config, current_m_s: float = 0.0, duration_s: float = 8.0):
+def y_step_run(
+    true: Config, current_m_s: float = 0.0, duration_s: float = 8.0, step_time_s: float = 1.0
+):
     """(thrust commands, ground truth with 1e-5 noise) of the closed-loop y step on
     ``true``, in a current towards +y of that mean speed and gust std (unknown to the
     fit: a force the model lacks)."""
@@ -47,7 +49,7 @@ def y_step_run(true: Config, current_m_s: float = 0.0, duration_s: float = 8.0):
         current_speed_m_s=current_m_s,
         current_direction_rad=math.pi / 2,
         current_gust_std_m_s=current_m_s,
-    ).replace('scenario', y_step_time_s=1.0)
+    ).replace('scenario', y_step_time_s=step_time_s)
     traj = closed_loop.simulate(
         world, sc.build_scenario('y-step', world.scenario), duration_s=duration_s
     )
