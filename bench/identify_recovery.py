@@ -12,6 +12,7 @@ Run from the repository root::
     .venv/bin/python bench/identify_recovery.py --exact-start     # first sample noise-free
     .venv/bin/python bench/identify_recovery.py --starts [--duration 15] [--runs prbs]
     .venv/bin/python bench/identify_recovery.py --hull            # inertia, thrust scale
+    .venv/bin/python bench/identify_recovery.py --closed-loop     # the 60 s y step
 
 The synthetic cases are test/test_identify.py's: the pure closed loop runs the
 open-loop scenarios on a vehicle whose parameters are multiplied by the factors of
@@ -32,7 +33,10 @@ starts half and double it (:data:`START_PATTERNS`), staged and unstaged
 ``--hull`` is a hull far off its parts list (:data:`HULL`: damping, GM and I_xx off), fitted with
 the seven and with the default set (the inertias too), then with the thrust 20 %
 weaker than commanded (the recorded commands scaled by 1 / 0.8) and ``thrust_gain``
-fitted as well.
+fitted as well.  ``--closed-loop`` is the paper's 60 s closed-loop y step (step at
+5 s) on a hull 30-60 % off (test_identify_segments' ``HULL_Y``), the default set fitted
+from the defaults, replayed whole and in 2 s segments, in still water and in a
+3 mm/s current with 3 mm/s gusts that the model lacks.
 """
 
 from __future__ import annotations
@@ -60,6 +64,7 @@ from test_identify import (  # type: ignore[import-not-found]
     true_value,
     with_motors,
 )
+from test_identify_segments import HULL_Y, y_step_run  # type: ignore[import-not-found]
 
 from quadfloat_ros.analysis.series import read_series
 from quadfloat_ros.bag import open_bag
@@ -263,6 +268,33 @@ def hull() -> None:
         print(f'{label} ({dt:.1f} s): ' + ', '.join(rows))
 
 
+def closed_loop_y_step() -> None:
+    """The 60 s closed-loop y step, whole and in segments, still water and a current."""
+    from quadfloat_ros.control.identify import DEFAULT_PARAMETERS
+
+    true = perturbed(HULL_Y)
+    for current in (0.0, 0.003):
+        thrust, truth = y_step_run(true, current, duration_s=60.0, step_time_s=5.0)
+        run = experiment_from_series(CFG, thrust, truth=truth, name='y-step')
+        for segment in (None, 2.0):
+            t0 = time.perf_counter()
+            result = identify(CFG, [run], DEFAULT_PARAMETERS, segment_s=segment)
+            dt = time.perf_counter() - t0
+            how = 'whole' if segment is None else f'{segment:g} s segments'
+            print(
+                f'current {current:g} m/s, {how} ({dt:.1f} s, {result.evaluations} evaluations):'
+            )
+            for p in result.estimates:
+                t = true_value(true, p.name)
+                ci = f'+-{100 * p.rel_ci95:.2f} %' if p.ci95 == p.ci95 else ''
+                print(f'  {p.name} {100 * (p.value / t - 1):+.2f} % {ci} {p.status}')
+            for f in result.fits:
+                print(
+                    f'    {f.name} fit {f.fit_before_pct:.1f} -> {f.fit_after_pct:.1f} %, '
+                    f'Q {f.q:.3g} (limit {f.q_limit:.3g}), RMS {f.rms:.2g}'
+                )
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--write-config', type=Path, default=None)
@@ -276,7 +308,11 @@ def main(argv: list[str]) -> int:
     ap.add_argument(
         '--hull', action='store_true', help='a hull far off its parts list (damping, GM, I_xx)'
     )
+    ap.add_argument('--closed-loop', action='store_true', help='the 60 s closed-loop y step')
     args = ap.parse_args(argv)
+    if args.closed_loop:
+        closed_loop_y_step()
+        return 0
     if args.hull:
         hull()
         return 0

@@ -563,3 +563,23 @@ def test_from_a_noisy_imu_recovers_or_refuses_never_a_wrong_identified(
     assert {p.status for p in result.estimates} == {want}, result.table()
     if hidden:
         assert all('residual coloured' in p.cause for p in result.estimates), result.table()
+
+
+def test_a_thrust_curve_20_percent_off_refuses_the_yaw_that_cannot_show_it():
+    """The thrust 0.8 x commanded, the fit taking it as commanded: the yaw impulse gives
+    D_N and I_zz both 25 % off with a perfect yaw fit (one axis's I, D scaled with the
+    thrust give the same yaw); the roll, whose tilted thrust moves y and the heave,
+    is refused, and its signals ask for a thrust 18 % weaker.  Before, D_N and I_zz
+    were written as identified; now they are refused too, as known only relative to
+    the thrust curve."""
+    true = perturbed({'D_K': 1.3, 'I_zz': 1.3})
+    runs = experiments(true, (IMPULSES[0], IMPULSES[2]))
+    weak = [dataclasses.replace(e, thrusts=e.thrusts / 0.8) for e in runs]
+    result = identify(CFG, weak, ('D_K', 'GM_T', 'I_xx', 'D_N', 'I_zz'))
+    assert_truthful(result, true)
+    for name in ('D_N', 'I_zz'):
+        p = result.estimate(name)
+        assert abs(p.value / true_value(true, name) - 1.25) < 0.01, result.table()
+        assert p.status == 'refused' and 'relative to the thrust curve' in p.cause, p.cause
+    assert result.estimate('D_K').status == 'refused', result.table()
+    assert result.vehicle_section() == {}

@@ -43,5 +43,6 @@ __all__, __getattr__, __dir__ = lazy_face(
         ],
         'robustness': ['LoopMargins', 'RobustTarget', 'RobustDesign', 'robust_design'],
         'identify': ['Experiment', 'IdentificationResult', 'identify', 'identify_bags'],
+        'identify_plan': ['Plan', 'plan_runs', 'plan_scenarios'],
     },
 )

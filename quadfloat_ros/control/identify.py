@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -467,6 +468,73 @@ def rule_status(
     return 'identified', worst
 
 
+#: The thrust gain (actual / commanded thrust), the thrust curve's scale.
+THRUST_GAIN = 'thrust_gain'
+#: |ln thrust gain| the refused signals must ask for before the parameters known only
+#: relative to the thrust are refused too (:func:`_thrust_scale_refusals`): 10 %, the
+#: recovery target (a thrust that far off moves the yaw's D_N and I_zz by as much).
+#: Measured: a thrust 0.8 x commanded asks for -18 %; an unmodelled 3 mm/s current in
+#: a closed-loop y step for +5 %; an I_xx 1.5 x not fitted for -0.03 %.
+THRUST_SCALE_MIN = 0.1
+
+
+def _thrust_scale_refusals(
+    config: Config,
+    values: Mapping[str, float],
+    experiments: Sequence[Experiment],
+    estimates: list[ParameterEstimate],
+    jac: FloatArray,
+    names: Sequence[str],
+    r: FloatArray,
+) -> list[ParameterEstimate]:
+    """Refuse, too, an identified parameter that the signals it drives know only
+    relative to the thrust curve, once another parameter was refused.
+
+    The fit takes the commanded thrust as the thrust.  One axis's I, D and GM scaled
+    with the thrust give the same attitude (a yaw run: I_zz and D_N exactly), so a
+    thrust curve 20 % off returns D_N and I_zz 25 % off with a perfect yaw fit; only
+    the other axes, where the tilted thrust moves x, y and the heave, show it, as
+    refusals.  So when something was refused and one Gauss-Newton step from the
+    solution with the thrust gain freed asks for a thrust at least
+    :data:`THRUST_SCALE_MIN` off, a parameter whose driven signals' design (its rows of
+    the log-Jacobian, the thrust gain's column added) puts it in a near-null direction
+    with the thrust gain is refused as well.
+    """
+    gain = log_jacobian(config, [THRUST_GAIN], {**values, THRUST_GAIN: 1.0}, experiments, r)
+    sizes = [s.measured.size for e in experiments for s in e.signals]
+    edges = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    fitted = [p.name for p in estimates if p.status not in ('not excited',)]
+    cols = jac[:, [list(names).index(n) for n in fitted]]
+    # The thrust the data ask for: one Gauss-Newton step with the thrust gain freed.
+    step = -np.linalg.lstsq(np.column_stack([cols, gain]), r, rcond=None)[0]
+    asked = math.expm1(float(step[-1]))
+    if abs(step[-1]) < THRUST_SCALE_MIN:
+        return estimates
+    out = []
+    for p in estimates:
+        if p.status == 'identified':
+            k = fitted.index(p.name)
+            rows = np.zeros(r.size, dtype=bool)
+            for lo, hi in itertools.pairwise(edges):
+                if float(np.sqrt(np.mean(cols[lo:hi, k] ** 2))) >= MIN_SENSITIVITY:
+                    rows[lo:hi] = True
+            sub = np.column_stack([cols[rows], gain[rows]])
+            keep = [j for j in range(sub.shape[1]) if np.any(sub[:, j] != 0.0)]
+            labels = [(fitted + [THRUST_GAIN])[j] for j in keep]
+            _, corr, partners = design_rules(sub[:, keep], labels)
+            lean = abs(float(corr[labels.index(p.name), -1])) if THRUST_GAIN in labels else 0.0
+            if THRUST_GAIN in partners.get(p.name, '') or lean > MAX_CORRELATION:
+                cause = (
+                    'known only relative to the thrust curve (a near-null direction with '
+                    'thrust_gain in the signals it drives), and the refused signals ask '
+                    f'for a thrust {100 * asked:+.0f} % off the commanded: measure the '
+                    'thrust curve, or fit thrust_gain where the heave is recorded'
+                )
+                p = dataclasses.replace(p, status=REFUSED, cause=cause)
+        out.append(p)
+    return out
+
+
 def _spread_refusals(
     estimates: list[ParameterEstimate], fitted: Sequence[str], corr: FloatArray
 ) -> list[ParameterEstimate]:
@@ -600,6 +668,8 @@ def identify(
             )
         )
     estimates = _spread_refusals(estimates, fitted, corr)
+    if THRUST_GAIN not in names and any(p.status == REFUSED for p in estimates):
+        estimates = _thrust_scale_refusals(config, values, experiments, estimates, jac, names, r)
     skipped = tuple(f'{e.name}: {s}' for e in experiments for s in e.skipped)
     return IdentificationResult(
         tuple(estimates),
