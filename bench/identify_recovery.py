@@ -36,7 +36,8 @@ weaker than commanded (the recorded commands scaled by 1 / 0.8) and ``thrust_gai
 fitted as well.  ``--closed-loop`` is the paper's 60 s closed-loop y step (step at
 5 s) on a hull 30-60 % off (test_identify_segments' ``HULL_Y``), the default set fitted
 from the defaults, replayed whole and in 2 s segments, in still water and in a
-3 mm/s current with 3 mm/s gusts that the model lacks.
+3 mm/s current with 3 mm/s gusts that the model lacks; then in still water as the
+vehicle's IMU and LiDAR would record it (their noise on the truth), D_Y and GM_T.
 """
 
 from __future__ import annotations
@@ -295,6 +296,37 @@ def closed_loop_y_step() -> None:
                 )
 
 
+def closed_loop_from_sensors() -> None:
+    """The 60 s y step in still water as the vehicle records it: the ground truth's
+    attitude with 0.002 rad of noise (the IMU), x, y every third tick with 3 mm (the
+    LiDAR's 33 Hz); D_Y and GM_T fitted, in 2 s segments and whole."""
+    from test_identify import imu_series
+
+    from quadfloat_ros.analysis.series import Series
+
+    true = perturbed(HULL_Y)
+    thrust, truth = y_step_run(true, 0.0, duration_s=60.0, step_time_s=5.0)
+    noise = 0.003 * np.random.default_rng(2).standard_normal((len(truth.t_ns[::3]), 3))
+    pose = Series('lidar/pose', ('x', 'y', 'z'), truth.t_ns[::3], truth.values[::3, 0:3] + noise)
+    run = experiment_from_series(
+        CFG, thrust, imu=imu_series(truth, 0.002, 1), pose=pose, name='y-step'
+    )
+    for segment in (2.0, None):
+        t0 = time.perf_counter()
+        result = identify(CFG, [run], ('D_Y', 'GM_T'), segment_s=segment)
+        dt = time.perf_counter() - t0
+        how = 'whole' if segment is None else f'{segment:g} s segments'
+        cells = [
+            f'{p.name} {100 * (p.value / true_value(true, p.name) - 1):+.2f} % '
+            f'+-{100 * p.rel_ci95:.2f} % {p.status}'
+            for p in result.estimates
+        ]
+        fits = [
+            f'{f.name} fit {f.fit_before_pct:.1f} -> {f.fit_after_pct:.1f} %' for f in result.fits
+        ]
+        print(f'sensors, {how} ({dt:.1f} s): ' + ', '.join(cells) + '; ' + ', '.join(fits))
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--write-config', type=Path, default=None)
@@ -312,6 +344,7 @@ def main(argv: list[str]) -> int:
     args = ap.parse_args(argv)
     if args.closed_loop:
         closed_loop_y_step()
+        closed_loop_from_sensors()
         return 0
     if args.hull:
         hull()
