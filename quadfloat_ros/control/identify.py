@@ -12,9 +12,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 import dataclasses
+import itertools
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from quadfloat_ros.analysis.series import fit_percent, nrmse
 from quadfloat_ros.analysis.validation import simulate_commands
@@ -24,11 +26,13 @@ from quadfloat_ros.control.experiment import (
     Experiment,
     experiment_from_series,
     read_experiment,
+    segmented,
     trajectory_series,
 )
 from quadfloat_ros.control.identify_gate import (
     LEAN_CORRELATION,
     REFUSED,
+    WHITE_FLOOR,
     SignalCheck,
     ljung_box,
     refusal,
@@ -57,6 +61,7 @@ from quadfloat_ros.control.identify_result import (
     with_values,
 )
 from quadfloat_ros.model.dynamics import PlantModel
+from quadfloat_ros.model.errors import ModelInputError
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.params import Config
 from quadfloat_ros.sim.schedule import NS_PER_S, period_ns
@@ -72,8 +77,13 @@ __all__ = [
     'IdentificationResult',
     'experiment_from_series',
     'read_experiment',
+    'segmented',
     'identify',
     'identify_bags',
+    'residuals',
+    'log_jacobian',
+    'design_rules',
+    'rule_status',
     'trajectory_series',
     'MIN_SENSITIVITY',
     'MAX_CORRELATION',
@@ -110,7 +120,19 @@ def _simulate(config: Config, gain: float, e: Experiment) -> FloatArray:
         e.grid_ns,
         physics_rate_hz=config.plant.physics_rate_hz,
         command_timeout_s=config.plant.command_timeout_s,
+        resets=e.resets(),
     )
+
+
+def _segment_of(e: Experiment, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The segment of each grid row (a reset row ends its segment: its state is the
+    prediction, the reset acts after it)."""
+    return np.searchsorted(e.segment_rows, rows, 'left').astype(np.int64)
+
+
+def _offset_fitted(e: Experiment, signal: str) -> bool:
+    """Whether the signal's offset is fitted, one per segment (see :func:`_predictions`)."""
+    return signal == 'yaw' or (signal in ('x', 'y') and e.segment_rows.size > 0)
 
 
 def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]:
@@ -126,7 +148,11 @@ def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]
     of recorded minus simulated (one degree of freedom per run, counted in
     :func:`identify`), whole turns included.  The yaw dynamics do not depend on the
     yaw (the hull's plan-view bound is a circle); only the world x, y turn with it, by
-    the offset times their span.
+    the offset times their span.  In a run replayed in segments (:func:`segmented`)
+    each segment starts from a recorded sample, and has its own offset of the yaw and
+    of x and y (the dynamics do not depend on the position either, away from the
+    walls): each reset's noise would otherwise offset its segment (D_Y -0.8 % with a
+    +-0.15 % interval on the 60 s y step's ground truth in 1 s segments).
     """
     states = _simulate(config, gain, e)
     out = []
@@ -134,14 +160,24 @@ def _predictions(config: Config, gain: float, e: Experiment) -> list[FloatArray]
         pred = states[s.rows, s.column]
         if s.name == 'yaw':
             pred = np.unwrap(pred)
-            pred = pred + float(np.mean(s.measured - pred))
+        if _offset_fitted(e, s.name):
+            seg = _segment_of(e, s.rows)
+            diff = s.measured - pred
+            pred = pred + (np.bincount(seg, diff) / np.maximum(np.bincount(seg), 1))[seg]
         out.append(pred)
     return out
 
 
-def _residuals(
+def residuals(
     config: Config, values: Mapping[str, float], experiments: Sequence[Experiment]
 ) -> FloatArray:
+    """Recorded minus simulated, each signal over its recorded range, run after run.
+
+    :param config: the fixed rest.
+    :param values: parameter name -> value (see :data:`PARAMETERS`).
+    :param experiments: the runs.
+    :return: the stacked residual (1e3 everywhere a value is refused or diverges).
+    """
     try:
         cfg, gain = with_values(config, values)
     except ValueError:  # ConfigError: a value the schema refuses
@@ -150,7 +186,7 @@ def _residuals(
     for e in experiments:
         try:
             preds = _predictions(cfg, gain, e)
-        except NonFiniteStateError:
+        except (NonFiniteStateError, ModelInputError):  # diverged (within an RK4 step)
             preds = [np.full_like(s.measured, 1e3 * s.scale) for s in e.signals]
         parts += [(s.measured - p) / s.scale for s, p in zip(e.signals, preds)]
     return np.concatenate(parts)
@@ -162,7 +198,7 @@ def _delay_step_s(config: Config) -> float:
     return period_ns(config.plant.physics_rate_hz) / NS_PER_S
 
 
-def _log_jacobian(
+def log_jacobian(
     config: Config,
     names: Sequence[str],
     values: Mapping[str, float],
@@ -180,17 +216,17 @@ def _log_jacobian(
             h, d = _delay_step_s(config), values[n]
             up, down = dict(values), dict(values)
             up[n] = d + h
-            r_up = _residuals(config, up, experiments)
+            r_up = residuals(config, up, experiments)
             if d >= h:
                 down[n] = d - h
-                col = (r_up - _residuals(config, down, experiments)) / (2.0 * h)
+                col = (r_up - residuals(config, down, experiments)) / (2.0 * h)
             else:
                 col = (r_up - r0) / h
             cols.append(col * max(d, h))
             continue
         v = dict(values)
         v[n] = values[n] * (1.0 + DIFF_STEP)
-        cols.append((_residuals(config, v, experiments) - r0) / math.log1p(DIFF_STEP))
+        cols.append((residuals(config, v, experiments) - r0) / math.log1p(DIFF_STEP))
     return np.column_stack(cols) if cols else np.zeros((r0.size, 0))
 
 
@@ -211,7 +247,7 @@ def _solve(
     def fun(factors: FloatArray) -> FloatArray:
         v = dict(values)
         v.update({n: start[n] * float(f) for n, f in zip(fitted, factors)})
-        return _residuals(config, v, experiments)
+        return residuals(config, v, experiments)
 
     x0 = np.clip([values[n] / start[n] for n in fitted], FACTOR_MIN, FACTOR_MAX)
     sol = least_squares(
@@ -254,7 +290,7 @@ def _profile_delay(
     nfev = 0
 
     def ssr(v: Mapping[str, float]) -> float:
-        r = _residuals(config, v, experiments)
+        r = residuals(config, v, experiments)
         return float(r @ r)
 
     def at(k: int, warm: Mapping[str, float]) -> None:
@@ -296,7 +332,14 @@ def _stage(
                     dataclasses.replace(s, rows=s.rows[keep], measured=s.measured[keep])
                 )
         if signals:
-            out.append(dataclasses.replace(e, grid_ns=e.grid_ns[:m], signals=tuple(signals)))
+            out.append(
+                dataclasses.replace(
+                    e,
+                    grid_ns=e.grid_ns[:m],
+                    signals=tuple(signals),
+                    segment_rows=e.segment_rows[e.segment_rows < m - 1],
+                )
+            )
     return out
 
 
@@ -368,6 +411,134 @@ def _fits(
     return tuple(out)
 
 
+def design_rules(
+    jf: FloatArray, fitted: Sequence[str]
+) -> tuple[float, FloatArray, dict[str, str]]:
+    """What rule 2 looks at in the Jacobian of the fitted parameters (columns: ln p).
+
+    :param jf: ``(N, p)``, rows the range-normalised residuals.
+    :param fitted: the ``p`` names.
+    :return: the condition number of the column-normalised ``jf`` (nan without
+        columns), the design's correlation ``(J^T J)^-1`` normalised, and each
+        parameter weighing more than :data:`NULL_WEIGHT` in a near-null direction
+        (singular value below 1 / :data:`MAX_CONDITION` of the largest) with the others
+        of it, ``'+'``-joined.
+    """
+    if not fitted:
+        return math.nan, np.eye(0), {}
+    norms = np.linalg.norm(jf, axis=0)
+    cond = float(np.linalg.cond(jf / np.where(norms > 0, norms, 1.0)))
+    # Near-null directions in ln p (relative changes, not normalised: an exact
+    # scaling ambiguity of k parameters is then (1, ..., 1) / sqrt(k)).
+    null_partners: dict[str, str] = {}
+    _, sv, vt = np.linalg.svd(jf, full_matrices=False)
+    for s_i, v in zip(sv, vt):
+        members = [fitted[int(j)] for j in np.flatnonzero(np.abs(v) > NULL_WEIGHT)]
+        if s_i < sv[0] / MAX_CONDITION and len(members) > 1:
+            for m in members:
+                null_partners[m] = '+'.join(x for x in members if x != m)
+    design = np.linalg.pinv(jf.T @ jf)
+    d = np.sqrt(np.clip(np.diag(design), 0.0, None))
+    d = np.where(d > 0, d, 1.0)
+    return cond, design / np.outer(d, d), null_partners
+
+
+def rule_status(
+    k: int,
+    fitted: Sequence[str],
+    corr: FloatArray,
+    null_partners: Mapping[str, str],
+    rel_ci95: float,
+) -> tuple[str, tuple[float, str]]:
+    """Rules 2 and 3 for the fitted parameter ``k``: its status and largest correlation.
+
+    :param k: index in ``fitted``.
+    :param fitted: the names.
+    :param corr: from :func:`design_rules`.
+    :param null_partners: from :func:`design_rules`.
+    :param rel_ci95: its 95 % half-width / value.
+    :return: ``'correlated'``, ``'uncertain'`` or ``'identified'``, and
+        ``(|correlation|, with which)``.
+    """
+    n = fitted[k]
+    others = [(abs(float(corr[k, j])), fitted[j]) for j in range(len(fitted)) if j != k]
+    worst = max(others) if others else (0.0, '')
+    if n in null_partners:
+        return 'correlated', (max(worst[0], MAX_CORRELATION), null_partners[n] or worst[1])
+    if worst[0] > MAX_CORRELATION:
+        return 'correlated', worst
+    if not rel_ci95 <= MAX_REL_CI:
+        return 'uncertain', worst
+    return 'identified', worst
+
+
+#: The thrust gain (actual / commanded thrust), the thrust curve's scale.
+THRUST_GAIN = 'thrust_gain'
+#: |ln thrust gain| the refused signals must ask for before the parameters known only
+#: relative to the thrust are refused too (:func:`_thrust_scale_refusals`): 10 %, the
+#: recovery target (a thrust that far off moves the yaw's D_N and I_zz by as much).
+#: Measured: a thrust 0.8 x commanded asks for -18 %; an unmodelled 3 mm/s current in
+#: a closed-loop y step for +5 %; an I_xx 1.5 x not fitted for -0.03 %.
+THRUST_SCALE_MIN = 0.1
+
+
+def _thrust_scale_refusals(
+    config: Config,
+    values: Mapping[str, float],
+    experiments: Sequence[Experiment],
+    estimates: list[ParameterEstimate],
+    jac: FloatArray,
+    names: Sequence[str],
+    r: FloatArray,
+) -> list[ParameterEstimate]:
+    """Refuse, too, an identified parameter that the signals it drives know only
+    relative to the thrust curve, once another parameter was refused.
+
+    The fit takes the commanded thrust as the thrust.  One axis's I, D and GM scaled
+    with the thrust give the same attitude (a yaw run: I_zz and D_N exactly), so a
+    thrust curve 20 % off returns D_N and I_zz 25 % off with a perfect yaw fit; only
+    the other axes, where the tilted thrust moves x, y and the heave, show it, as
+    refusals.  So when something was refused and one Gauss-Newton step from the
+    solution with the thrust gain freed asks for a thrust at least
+    :data:`THRUST_SCALE_MIN` off, a parameter whose driven signals' design (its rows of
+    the log-Jacobian, the thrust gain's column added) puts it in a near-null direction
+    with the thrust gain is refused as well.
+    """
+    gain = log_jacobian(config, [THRUST_GAIN], {**values, THRUST_GAIN: 1.0}, experiments, r)
+    sizes = [s.measured.size for e in experiments for s in e.signals]
+    edges = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    fitted = [p.name for p in estimates if p.status not in ('not excited',)]
+    cols = jac[:, [list(names).index(n) for n in fitted]]
+    # The thrust the data ask for: one Gauss-Newton step with the thrust gain freed.
+    step = -np.linalg.lstsq(np.column_stack([cols, gain]), r, rcond=None)[0]
+    asked = math.expm1(float(step[-1]))
+    if abs(step[-1]) < THRUST_SCALE_MIN:
+        return estimates
+    out = []
+    for p in estimates:
+        if p.status == 'identified':
+            k = fitted.index(p.name)
+            rows = np.zeros(r.size, dtype=bool)
+            for lo, hi in itertools.pairwise(edges):
+                if float(np.sqrt(np.mean(cols[lo:hi, k] ** 2))) >= MIN_SENSITIVITY:
+                    rows[lo:hi] = True
+            sub = np.column_stack([cols[rows], gain[rows]])
+            keep = [j for j in range(sub.shape[1]) if np.any(sub[:, j] != 0.0)]
+            labels = [(fitted + [THRUST_GAIN])[j] for j in keep]
+            _, corr, partners = design_rules(sub[:, keep], labels)
+            lean = abs(float(corr[labels.index(p.name), -1])) if THRUST_GAIN in labels else 0.0
+            if THRUST_GAIN in partners.get(p.name, '') or lean > MAX_CORRELATION:
+                cause = (
+                    'known only relative to the thrust curve (a near-null direction with '
+                    'thrust_gain in the signals it drives), and the refused signals ask '
+                    f'for a thrust {100 * asked:+.0f} % off the commanded: measure the '
+                    'thrust curve, or fit thrust_gain where the heave is recorded'
+                )
+                p = dataclasses.replace(p, status=REFUSED, cause=cause)
+        out.append(p)
+    return out
+
+
 def _spread_refusals(
     estimates: list[ParameterEstimate], fitted: Sequence[str], corr: FloatArray
 ) -> list[ParameterEstimate]:
@@ -395,6 +566,7 @@ def identify(
     parameters: Sequence[str] = DEFAULT_PARAMETERS,
     *,
     max_nfev: int = 60,
+    segment_s: float | None = None,
 ) -> IdentificationResult:
     """Fit parameters of the plant model to recorded runs by least squares.
 
@@ -402,11 +574,17 @@ def identify(
     :param experiments: runs from :func:`read_experiment` / :func:`experiment_from_series`.
     :param parameters: names from :data:`PARAMETERS`.
     :param max_nfev: cap on the solver's model evaluations.
+    :param segment_s: replay every run in segments of this length, each from the
+        recorded state (:func:`segmented`: closed-loop and long runs); None: each run
+        from its first state only.
     :return: estimates with intervals and status, fit per signal.
-    :raises IdentifyError: no runs, or an unknown or repeated parameter.
+    :raises IdentifyError: no runs, an unknown or repeated parameter, a segment
+        length that is not > 0.
     """
     if not experiments:
         raise IdentifyError('no run to identify from')
+    if segment_s is not None:
+        experiments = [segmented(e, segment_s) for e in experiments]
     names = list(parameters)
     if unknown := [n for n in names if n not in PARAMETERS]:
         raise IdentifyError(f'unknown parameter {unknown[0]!r} (known: {", ".join(PARAMETERS)})')
@@ -418,57 +596,52 @@ def identify(
             f'{zero[0]} is configured as {start[zero[0]]}: a fit needs a '
             f'value > 0 to start from (its scale)'
         )
-    r0 = _residuals(config, start, experiments)
-    sens0 = np.sqrt(np.mean(_log_jacobian(config, names, start, experiments, r0) ** 2, axis=0))
+    r0 = residuals(config, start, experiments)
+    sens0 = np.sqrt(np.mean(log_jacobian(config, names, start, experiments, r0) ** 2, axis=0))
     fitted = [n for n, s in zip(names, sens0) if s >= MIN_SENSITIVITY]
     continuous = [n for n in fitted if n != DELAY]
     nfev = 1 + len(names)
-    warm, used = _staged_start(config, start, continuous, experiments, max_nfev)
+    warm, used = dict(start), 0
+    if segment_s is None:
+        warm, used = _staged_start(config, start, continuous, experiments, max_nfev)
     nfev += used
     if DELAY in fitted:
         values, used = _profile_delay(config, start, warm, continuous, experiments, max_nfev)
     else:
         values, used = _solve(config, start, warm, continuous, experiments, max_nfev)
     nfev += used
-    r = _residuals(config, values, experiments)
-    jac = _log_jacobian(config, names, values, experiments, r)
+    r = residuals(config, values, experiments)
+    jac = log_jacobian(config, names, values, experiments, r)
     sens = np.sqrt(np.mean(jac**2, axis=0))
     idx = [names.index(n) for n in fitted]
     jf = jac[:, idx]
     # One noise level per run and signal (identify_noise: the sandwich covariance); a
-    # run's yaw has one degree of freedom more, its fitted offset (_predictions).
+    # run's yaw (segmented: and x, y) has one degree of freedom more per segment, its
+    # fitted offset (_predictions).
     signals = [s for e in experiments for s in e.signals]
-    noise = per_signal_covariance(
-        jf, r, [s.measured.size for s in signals], [int(s.name == 'yaw') for s in signals]
-    )
-    cond = math.nan
-    sigma_log = np.full(len(fitted), math.nan)
-    corr = np.eye(len(fitted))
-    null_partners: dict[str, str] = {}
-    if fitted:
-        norms = np.linalg.norm(jf, axis=0)
-        cond = float(np.linalg.cond(jf / np.where(norms > 0, norms, 1.0)))
-        # Near-null directions in ln p (relative changes, not normalised: an exact
-        # scaling ambiguity of k parameters is then (1, ..., 1) / sqrt(k)).
-        _, sv, vt = np.linalg.svd(jf, full_matrices=False)
-        for s_i, v in zip(sv, vt):
-            members = [fitted[j] for j in np.flatnonzero(np.abs(v) > NULL_WEIGHT)]
-            if s_i < sv[0] / MAX_CONDITION and len(members) > 1:
-                for m in members:
-                    null_partners[m] = '+'.join(x for x in members if x != m)
-        # The interval: each signal's own noise.  The correlation (rule 2) is the
-        # design's, (J^T J)^-1 on the range-normalised signals, whatever their noise.
-        sigma_log = np.sqrt(np.clip(np.diag(noise.cov), 0.0, None))
-        design = np.linalg.pinv(jf.T @ jf)
-        d = np.sqrt(np.clip(np.diag(design), 0.0, None))
-        d = np.where(d > 0, d, 1.0)
-        corr = design / np.outer(d, d)
+    offsets = [
+        np.unique(_segment_of(e, s.rows)).size if _offset_fitted(e, s.name) else 0
+        for e in experiments
+        for s in e.signals
+    ]
+    noise = per_signal_covariance(jf, r, [s.measured.size for s in signals], offsets)
+    # The interval: each signal's own noise.  The correlation (rule 2) is the
+    # design's, (J^T J)^-1 on the range-normalised signals, whatever their noise.
+    sigma_log = np.sqrt(np.clip(np.diag(noise.cov), 0.0, None))
+    cond, corr, null_partners = design_rules(jf, fitted)
     fits = _fits(config, start, values, experiments, noise.sigma)
+    floors = [0.0 if e.segment_rows.size else WHITE_FLOOR for e in experiments for _ in e.signals]
     checks = [
         SignalCheck(
-            f'{f.experiment} {f.name}', f.fit_before_pct, f.fit_after_pct, f.rms, f.q, f.q_limit
+            f'{f.experiment} {f.name}',
+            f.fit_before_pct,
+            f.fit_after_pct,
+            f.rms,
+            f.q,
+            f.q_limit,
+            floor,
         )
-        for f in fits
+        for f, floor in zip(fits, floors)
     ]
     sizes = [s.measured.size for s in signals]
     estimates = []
@@ -486,17 +659,8 @@ def identify(
         ci = Z95 * float(sigma_log[k]) * values[n]
         if n == DELAY:
             ci = max(ci, 0.5 * _delay_step_s(config))
-        others = [(abs(float(corr[k, j])), fitted[j]) for j in range(len(fitted)) if j != k]
-        worst = max(others) if others else (0.0, '')
-        if n in null_partners:
-            status = 'correlated'
-            worst = (max(worst[0], MAX_CORRELATION), null_partners[n] or worst[1])
-        elif worst[0] > MAX_CORRELATION:
-            status = 'correlated'
-        elif not ci <= MAX_REL_CI * abs(values[n]):
-            status = 'uncertain'
-        else:
-            status = 'identified'
+        rel = ci / abs(values[n]) if values[n] else math.inf
+        status, worst = rule_status(k, fitted, corr, null_partners, rel)
         # The gate (identify_gate): did the fit find the data's minimum?
         factor = values[n] / start[n] if start[n] else 1.0
         cause = refusal(factor, jac[:, i], sizes, checks) if status == 'identified' else ''
@@ -508,6 +672,8 @@ def identify(
             )
         )
     estimates = _spread_refusals(estimates, fitted, corr)
+    if THRUST_GAIN not in names and any(p.status == REFUSED for p in estimates):
+        estimates = _thrust_scale_refusals(config, values, experiments, estimates, jac, names, r)
     skipped = tuple(f'{e.name}: {s}' for e in experiments for s in e.skipped)
     return IdentificationResult(
         tuple(estimates),
@@ -517,6 +683,7 @@ def identify(
         noise.pooled_sigma,
         nfev,
         config,
+        segment_s,
     )
 
 
@@ -527,6 +694,7 @@ def identify_bags(
     *,
     namespace: str | None = None,
     sensors: bool = False,
+    segment_s: float | None = None,
 ) -> IdentificationResult:
     """Read each bag and :func:`identify` from all of them together.
 
@@ -535,6 +703,7 @@ def identify_bags(
     :param parameters: names from :data:`PARAMETERS`.
     :param namespace: the vehicle's namespace in every bag (default: the only one).
     :param sensors: use the IMU and LiDAR even where a bag has the ground truth.
+    :param segment_s: see :func:`identify`.
     :return: see :func:`identify`.
     :raises BagError: a bag cannot be read or lacks its thrust commands.
     :raises IdentifyError: see :func:`identify`.
@@ -543,4 +712,5 @@ def identify_bags(
         config,
         [read_experiment(b, config, namespace=namespace, sensors=sensors) for b in bags],
         parameters,
+        segment_s=segment_s,
     )
