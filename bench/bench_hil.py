@@ -6,8 +6,9 @@
 Each run: the emulated Teensy (``Emulator``, the C++ firmware built with g++) on a pty,
 ``quadfloat sim --scenario y-step --bridge DEVICE`` against it with the package's default
 staleness limits (0.1 s), armed through the mixer's ``arm`` service as a user would.  A
-run closes the loop when it was armed, no failsafe or stale line was logged, the graph
-exited 0 and y at the end is within [0.03, 0.2] m.  Prints one line per run and a summary.
+run closes the loop when it was armed, no failsafe or stale line was logged after it was
+armed (the lines before, all zero thrust, are counted apart), the graph exited 0 and y at
+the end is within [0.03, 0.2] m.  Prints one line per run and a summary.
 
 ``--fifo PRIORITY`` runs the emulator and the graph under SCHED_FIFO (as ``chrt -f``
 would: set on this process before the run, inherited by the emulator's threads and
@@ -113,7 +114,13 @@ def one_run(
         stats = emu.stop()
         ros.close()
     out = log.read_text()
-    trips = [line for line in out.splitlines() if 'failsafe' in line or 'stale' in line]
+    # A stall counts once the vehicle is armed; before, every command is zero thrust
+    # anyway, and the first ones of a start-up can come late (counted apart).
+    lines = out.splitlines()
+    armed_at = next((i for i, line in enumerate(lines) if 'supervisor: armed' in line), len(lines))
+    stalls = [i for i, line in enumerate(lines) if 'failsafe' in line or 'stale' in line]
+    trips = [lines[i] for i in stalls if i > armed_at]
+    before_arming = sum(i < armed_at for i in stalls)
     gc_lines = [line for line in out.splitlines() if ' gc: ' in line]
     y_end = float('nan')
     if isinstance(emu, EmulatorProcess):  # its state when it stopped, after the graph
@@ -131,6 +138,7 @@ def one_run(
         'armed': accepted is not None,
         'exit': proc.returncode,
         'trips': trips[:3],
+        'stale_before_arming': before_arming,
         'gc': gc_lines,
         'y_end_m': y_end,
         'late_ticks': stats.get('late_ticks'),
@@ -211,7 +219,8 @@ def main() -> int:
             print(
                 f'run {k + 1} ({name}): {"closed" if r["closed"] else "FAILED"}; armed '
                 f'{r["armed"]}, exit {r["exit"]}, y at the end {r["y_end_m"]:.3f} m, late '
-                f'emulator ticks {r["late_ticks"]}, trips {r["trips"] or "none"}',
+                f'emulator ticks {r["late_ticks"]}, stale lines before arming '
+                f'{r["stale_before_arming"]}, trips {r["trips"] or "none"}',
                 flush=True,
             )
             for line in r['gc']:
