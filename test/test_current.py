@@ -220,13 +220,18 @@ def _default_path():
     return default_config_path()
 
 
-def test_batch_runner_refuses_a_current():
+def test_batch_runner_takes_the_configured_current():
+    """The fleet in the configuration's current is the scalar plant in it (the per-vehicle
+    draws are test_montecarlo's)."""
     from quadfloat_ros.sim.batch import simulate_batch
-    from quadfloat_ros.sim.closed_loop import ClosedLoopError
+    from quadfloat_ros.sim.closed_loop import simulate
 
     cfg = dataclasses.replace(CFG, environment=_env(current_speed_m_s=0.05))
-    with pytest.raises(ClosedLoopError, match='environment.current_speed_m_s'):
-        simulate_batch(cfg, [cfg.vehicle], build_scenario('hold', cfg.scenario), duration_s=0.1)
+    scenario = build_scenario('hold', cfg.scenario)
+    batch = simulate_batch(cfg, [cfg.vehicle], scenario, duration_s=2.0)
+    alone = simulate(cfg, scenario, duration_s=2.0)
+    np.testing.assert_allclose(batch.trajectory(0).states, alone.states, rtol=0.0, atol=1e-9)
+    assert abs(alone.states[-1][0] - alone.states[0][0]) > 1e-4  # the current moved it
 
 
 def test_accelerometer_feels_the_current():
