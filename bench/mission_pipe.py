@@ -3,7 +3,7 @@
 """The example pipe mission in the pure closed loop: its report and its figure.
 
     .venv/bin/python bench/mission_pipe.py [--mission FILE] [--seed N] [--out DIR]
-        [--no-failsafes] [--xy-integral-off] [--damping-scale K]
+        [--no-failsafes] [--xy-integral-off] [--feedforward] [--damping-scale K]
         [--damping-std F]
 
 Runs ``config/mission_pipe.yaml`` (or FILE) with ``config/quadfloat.yaml``'s vehicle,
@@ -13,6 +13,8 @@ prints the report as markdown (docs/mission.md quotes it) and writes
 wall failsafes off (the along-pipe one stays), to see the whole run past a trip;
 ``--xy-integral-off`` sets ``controller.ki_x`` and ``ki_y`` to 0 (the experiment that
 shows what the body-frame integrators do at the inspection turns: docs/mission.md);
+``--feedforward`` turns ``controller.disturbance_feedforward`` on (the disturbance
+estimator runs in the loop as in :mod:`quadfloat_ros.sim.closed_loop`);
 ``--damping-scale K`` scales the plant's x and y damping by K while the positioning
 keeps believing the configured one (the Monte-Carlo's damping spread, one draw);
 ``--damping-std F`` tells the positioning the damping is known to F (relative).
@@ -40,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, default=Path('out/mission'))
     parser.add_argument('--no-failsafes', action='store_true')
     parser.add_argument('--xy-integral-off', action='store_true')
+    parser.add_argument('--feedforward', action='store_true')
     parser.add_argument('--damping-scale', type=float, default=1.0)
     parser.add_argument('--damping-std', type=float, default=0.0)
     args = parser.parse_args(argv)
@@ -59,6 +62,10 @@ def main(argv: list[str] | None = None) -> int:
         config = config.replace('controller', ki_x=0.0, ki_y=0.0)
         name += '_xy_integral_off'
         variant += ', x/y integrators off'
+    if args.feedforward:
+        config = config.replace('controller', disturbance_feedforward=True)
+        name += '_feedforward'
+        variant += ', disturbance feed-forward'
     believed = config
     if args.damping_scale != 1.0:
         damping = list(config.vehicle.damping_linear)

@@ -6,7 +6,8 @@ The graph's pieces as :mod:`~quadfloat_ros.sim.closed_loop` uses them (the
 :class:`~quadfloat_ros.sim.simulator.Simulator` with the pipe's current, the IMU and
 LiDAR models, :class:`~quadfloat_ros.control.controllers.ControlLoop`, the
 :class:`~quadfloat_ros.model.mixer.Mixer`), with the mission's own positioning in place
-of the LiDAR driver's estimate and the mission logic in place of the scenario.  The
+of the LiDAR driver's estimate and the mission logic in place of the scenario (and,
+when it runs, the disturbance estimator fed as there: ``feed_estimate``).  The
 plant's pipe is endless: the faces across it (the mission's ends and junctions) are
 added to the rangers here (:func:`~quadfloat_ros.mission.pipe_positioning.face_distance_m`,
 with the LiDAR model's noise and 1 mm rounding).  No rclpy.
@@ -20,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from quadfloat_ros.control.controllers import ControlLoop
+from quadfloat_ros.control.controllers import ControlLoop, TiltStiffness
+from quadfloat_ros.control.disturbance_observer import DisturbanceEstimator, estimator_enabled
 from quadfloat_ros.mission.file import Mission
 from quadfloat_ros.mission.logic import MissionLogic
 from quadfloat_ros.mission.pipe_positioning import (
@@ -38,6 +40,7 @@ from quadfloat_ros.model.sensor_noise import quantise_scalar
 from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu, lidar_rays
 from quadfloat_ros.params import Config
 from quadfloat_ros.safety.supervisor_types import Bounds, Trip
+from quadfloat_ros.sim.closed_loop import feed_estimate
 from quadfloat_ros.sim.schedule import NS_PER_S, LidarSchedule
 from quadfloat_ros.sim.simulator import Simulator
 
@@ -58,6 +61,9 @@ class MissionRun:
     trips: tuple[Trip, ...]
     along_std_m: np.ndarray
     current_estimate_m_s: np.ndarray
+    #: (N, 3) the disturbance estimate at each tick (force x, y N in odom, torque z
+    #: N m; NaN before the first), None without the estimator.
+    disturbance: np.ndarray | None = None
 
 
 def _ranger(
@@ -126,7 +132,12 @@ def simulate_mission(
     lidar = LidarModel(config.lidar, env, seed=seed + 1)
     face_rng = np.random.default_rng(seed + 2)
     schedule = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
-    control = ControlLoop(config.controller)
+    control = ControlLoop(config.controller, stiffness=TiltStiffness.of_vehicle(config.vehicle))
+    # The disturbance estimator as the pure closed loop runs it (sim.closed_loop): each
+    # LiDAR tick corrects it with the mission's pose, each tick advances it.
+    estimator = DisturbanceEstimator.from_config(config) if estimator_enabled(config) else None
+    newest = (math.nan, math.nan, math.nan)
+    disturbance = []
     logic = MissionLogic(mission)
     bounds = Bounds(env, config.vehicle.hull_radius_m)
     dt_s = 1.0 / p.control_rate_hz
@@ -161,6 +172,8 @@ def simulate_mission(
             else None
         )
         pose = localiser.step(attitude, float(sim.wrench[0]), ranges)
+        if estimator is not None and ranges is not None:
+            newest = feed_estimate(estimator, control, t_ns, (pose.x_m, pose.y_m), attitude[2])
         t = t_ns / NS_PER_S
         clearance_est = bounds.clearance_m(pose.x_m, pose.y_m)
         out = logic.step(t, (pose.x_m, pose.y_m, pose.psi_rad), clearance_est, pose.x_std_m)
@@ -171,6 +184,9 @@ def simulate_mission(
             command = (0.0, 0.0, 0.0, 0.0)
         result = mixer.allocate(command)
         last_achieved = result.achieved
+        if estimator is not None:
+            estimator.predict(t_ns, attitude, result.achieved)
+            disturbance.append(newest)
         rows['t'].append(t)
         rows['true'].append((float(state[0]), float(state[1]), float(state[5])))
         rows['est'].append((pose.x_m, pose.y_m, pose.psi_rad))
@@ -197,4 +213,10 @@ def simulate_mission(
         wall_clearance_m=np.array(rows['clr']),
         face_seen=np.array(rows['face']),
     )
-    return MissionRun(series, tuple(logic.trips), np.array(stds), np.array(currents))
+    return MissionRun(
+        series,
+        tuple(logic.trips),
+        np.array(stds),
+        np.array(currents),
+        None if estimator is None else np.array(disturbance).reshape(-1, 3),
+    )

@@ -42,6 +42,7 @@ __all__ = [
     'lidar_tick_indices',
     'SENSOR_MODES',
     'RAMP_SAMPLE_S',
+    'feed_estimate',
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -183,6 +184,30 @@ class _Sensors:
         return (x, y)
 
 
+def feed_estimate(
+    estimator: DisturbanceEstimator,
+    control: ControlLoop,
+    t_ns: int,
+    xy: tuple[float, float] | None,
+    yaw_rad: float,
+) -> tuple[float, float, float]:
+    """Correct the estimator with the pose of a LiDAR tick and hand the estimate on.
+
+    What the ``disturbance_estimator`` node does with a pose (docs/disturbances.md,
+    "Timing"): the estimate is stamped with the pose, so the controller feeds it forward
+    from the next tick on; the caller then advances the estimator over the tick
+    (:meth:`DisturbanceEstimator.predict`) with the mixer's achieved wrench.
+
+    :param xy: the pose's (x, y), None when the tick measured none.
+    :param yaw_rad: the IMU yaw of the tick.
+    :return: the estimate (force x N, force y N in odom, torque z N m).
+    """
+    est = estimator.correct(t_ns, xy, yaw_rad)
+    newest = (est.force_x_n, est.force_y_n, est.torque_z_n_m)
+    control.add_estimate(t_ns, *newest)
+    return newest
+
+
 def check_run_args(
     config: Config, scenario: Scenario, duration_s: float | None, sensors: str
 ) -> tuple[float, int]:
@@ -300,9 +325,7 @@ def simulate(
                 # Stamped t_k: the controller uses it from t_{k+1} on.
                 control.add_pose(t_ns, xy[0], xy[1])
             if estimator is not None:
-                est = estimator.correct(t_ns, xy, attitude[2])
-                newest = (est.force_x_n, est.force_y_n, est.torque_z_n_m)
-                control.add_estimate(t_ns, *newest)
+                newest = feed_estimate(estimator, control, t_ns, xy, attitude[2])
         if estimator is not None:
             rows_dist.append(newest)
         if open_loop:
