@@ -3,7 +3,8 @@
 """The example pipe mission in the pure closed loop: its report and its figure.
 
     .venv/bin/python bench/mission_pipe.py [--mission FILE] [--seed N] [--out DIR]
-        [--no-failsafes] [--xy-integral-off] [--feedforward] [--damping-scale K]
+        [--no-failsafes] [--xy-integral-off] [--feedforward] [--integral-frame F]
+        [--damping-scale K]
         [--damping-std F]
 
 Runs ``config/mission_pipe.yaml`` (or FILE) with ``config/quadfloat.yaml``'s vehicle,
@@ -15,6 +16,7 @@ wall failsafes off (the along-pipe one stays), to see the whole run past a trip;
 shows what the body-frame integrators do at the inspection turns: docs/mission.md);
 ``--feedforward`` turns ``controller.disturbance_feedforward`` on (the disturbance
 estimator runs in the loop as in :mod:`quadfloat_ros.sim.closed_loop`);
+``--integral-frame odom`` holds the x and y integrals in odom (``controller.integral_frame``);
 ``--damping-scale K`` scales the plant's x and y damping by K while the positioning
 keeps believing the configured one (the Monte-Carlo's damping spread, one draw);
 ``--damping-std F`` tells the positioning the damping is known to F (relative).
@@ -43,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-failsafes', action='store_true')
     parser.add_argument('--xy-integral-off', action='store_true')
     parser.add_argument('--feedforward', action='store_true')
+    parser.add_argument('--integral-frame', choices=('body', 'odom'), default='body')
     parser.add_argument('--damping-scale', type=float, default=1.0)
     parser.add_argument('--damping-std', type=float, default=0.0)
     args = parser.parse_args(argv)
@@ -66,6 +69,10 @@ def main(argv: list[str] | None = None) -> int:
         config = config.replace('controller', disturbance_feedforward=True)
         name += '_feedforward'
         variant += ', disturbance feed-forward'
+    if args.integral_frame != 'body':
+        config = config.replace('controller', integral_frame=args.integral_frame)
+        name += f'_integral_{args.integral_frame}'
+        variant += f', x/y integrals in {args.integral_frame}'
     believed = config
     if args.damping_scale != 1.0:
         damping = list(config.vehicle.damping_linear)

@@ -115,6 +115,7 @@
       torque_limit_yaw_n_m: 0.05
       sensor_timeout_s: 0.2
       disturbance_feedforward: false    # the estimator's force as feed-forward (docs/disturbances.md)
+      integral_frame: body              # x/y integrals held in body (the paper) or odom (docs/control.md)
     disturbance_estimator:              # Kalman filter of the force on x, y, yaw (docs/disturbances.md)
       enabled: false                    # the node starts when enabled or with the feed-forward
       tilt_source: model                # asin(tau / K) of the lagged torques; imu: noisier

@@ -25,6 +25,7 @@ from quadfloat_ros.control.controllers import (
     pi_retune,
     pi_step,
     tracking_errors,
+    turn_integrals,
     wrap_angle,
 )
 from quadfloat_ros.params import ConfigError, ControllerParams, VehicleParams
@@ -387,6 +388,43 @@ def test_reset_zero_and_hold():
     assert ctrl.state == PoseControllerState()
     zero = ctrl.update((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01)
     assert zero == (DESIGNED.base_thrust_n, 0.0, 0.0, 0.0)
+
+
+def test_turn_integrals_rotates_the_body_vector_and_clips():
+    # Turned +90 deg: odom +x, where body +x pointed, is now body -y.
+    x, y = turn_integrals(PIState(0.2, 0.5), PIState(0.0, -0.1), math.pi / 2, 0.3)
+    assert (x.integral, y.integral) == pytest.approx((0.0, -0.2), abs=1e-15)
+    assert (x.last_output, y.last_output) == (0.5, -0.1)
+    # (0.3, 0.3) turned -45 deg has length 0.424 along body x: clipped to the limit.
+    x, y = turn_integrals(PIState(0.3), PIState(0.3), -math.pi / 4, 0.3)
+    assert (x.integral, y.integral) == pytest.approx((0.0, 0.3), abs=1e-15)
+    x, y = turn_integrals(PIState(0.3), PIState(0.3), math.pi / 4, 0.3)
+    assert (x.integral, y.integral) == pytest.approx((0.3, 0.0), abs=1e-15)
+
+
+@pytest.mark.parametrize('frame', ['body', 'odom'])
+def test_integral_frame_odom_holds_the_integral_still_across_a_turn(frame):
+    ctrl = PoseController(dataclasses.replace(DESIGNED, integral_frame=frame))
+    for _ in range(500):  # 5 s of a 0.1 m error ahead at heading 0: the x integral builds
+        ctrl.update((0.1, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01)
+    built = ctrl.state.x.integral
+    assert built == pytest.approx(DESIGNED.ki_x * 0.1 * 5.0, rel=0.02)
+    # At +90 deg on the setpoint: no error, only the integrals act.
+    w = ctrl.update((0.0, 0.0, math.pi / 2), (0.0, 0.0, math.pi / 2), 0.01)
+    if frame == 'body':  # the paper's loops: still a pitch, now pushing toward +y
+        assert (w.tau_theta_n_m, w.tau_phi_n_m) == (built, 0.0)
+    else:  # a roll that pushes toward odom +x (body -y: -tau_phi < 0), as before the turn
+        assert w.tau_theta_n_m == pytest.approx(0.0, abs=1e-15)
+        assert w.tau_phi_n_m == pytest.approx(built, rel=1e-12)
+
+
+def test_integral_frame_odom_without_a_turn_is_the_body_loop_bit_for_bit():
+    body = PoseController(DESIGNED)
+    odom = PoseController(dataclasses.replace(DESIGNED, integral_frame='odom'))
+    for k in range(300):
+        pose = (0.01 * math.sin(0.05 * k), 0.02, 0.3)
+        assert odom.update((0.1, 0.1, 0.3), pose, 0.01) == body.update((0.1, 0.1, 0.3), pose, 0.01)
+    assert odom.state == body.state
 
 
 def test_with_params_is_bumpless_and_leaves_the_old_controller():

@@ -296,7 +296,16 @@ def test_each_vehicle_draws_its_own_current(config: Config, tmp_path: Path) -> N
         run_montecarlo(wet, 2, 5.0, duration_s=2.0, current_spread_pct=100.0)
 
 
-def test_the_batch_refuses_a_feedforward_it_does_not_have(config: Config) -> None:
-    cfg = config.replace('controller', disturbance_feedforward=True)
-    with pytest.raises(ClosedLoopError, match='controller.disturbance_feedforward'):
+@pytest.mark.parametrize(
+    'changes, match',
+    [
+        ({'disturbance_feedforward': True}, 'controller.disturbance_feedforward'),
+        ({'integral_frame': 'odom'}, "controller.integral_frame = 'odom'"),
+    ],
+)
+def test_the_batch_refuses_a_controller_it_does_not_have(
+    config: Config, changes: dict[str, object], match: str
+) -> None:
+    cfg = config.replace('controller', **changes)
+    with pytest.raises(ClosedLoopError, match=match):
         simulate_batch(cfg, [cfg.vehicle], build_scenario('hold', cfg.scenario), duration_s=0.1)

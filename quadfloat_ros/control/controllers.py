@@ -52,6 +52,7 @@ __all__ = [
     'ControlLoop',
     'TiltStiffness',
     'feedforward_outputs',
+    'turn_integrals',
     'ACHIEVED_TOLERANCE_FRACTION',
     'POSE_HISTORY',
 ]
@@ -80,13 +81,16 @@ class PoseControllerState:
     """States of the x, y and yaw loops and the errors of the last step.
 
     ``last_error`` is (body x error m, body y error m, yaw error rad); it is what a gain
-    change is made bumpless against.
+    change is made bumpless against.  ``last_yaw_rad`` is the heading of the last step
+    (None before the first): the body frame the x and y integrals are in, which
+    ``integral_frame: odom`` turns them from at the next step.
     """
 
     x: PIState = PIState()  # noqa: RUF009 (frozen: one shared zero state is safe)
     y: PIState = PIState()  # noqa: RUF009
     yaw: PIState = PIState()  # noqa: RUF009
     last_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    last_yaw_rad: float | None = None
 
 
 def _triple(
@@ -117,6 +121,33 @@ def tracking_errors(
     c, s = math.cos(psi), math.sin(psi)
     # Rotation by -psi: world -> body (roll and pitch are small; the loops keep them so).
     return c * ex_w + s * ey_w, -s * ex_w + c * ey_w, wrap_angle(psi_d - psi)
+
+
+def turn_integrals(
+    x: PIState, y: PIState, dpsi_rad: float, limit: float
+) -> tuple[PIState, PIState]:
+    """The x and y integrals of a heading turned by ``dpsi_rad``: held still in odom.
+
+    The two integrals are a body-frame vector (the x loop's output tilts the thrust to
+    body +x, the y loop's to body +y), so the vector at the new heading is the old one
+    rotated by ``-dpsi``; each component is clipped to the loops' shared ``limit``.  It
+    turns torques, so it turns forces where the pitch and roll stiffness are equal (the
+    configured vehicle: equal metacentric heights); a difference is left to the
+    integrals to absorb.
+
+    :param x: the x loop's state at the old heading.
+    :param y: the y loop's state at the old heading.
+    :param dpsi_rad: new heading minus old.
+    :param limit: the x and y loops' output limit.
+    :return: the two states at the new heading (last outputs unchanged).
+    """
+    c, s = math.cos(dpsi_rad), math.sin(dpsi_rad)
+    ix = c * x.integral + s * y.integral
+    iy = -s * x.integral + c * y.integral
+    return (
+        PIState(min(max(ix, -limit), limit), x.last_output),
+        PIState(min(max(iy, -limit), limit), y.last_output),
+    )
 
 
 def pi_gains(params: ControllerParams) -> tuple[PIGains, PIGains, PIGains]:
@@ -196,10 +227,17 @@ class PoseController:
             got_x, got_y, got_yaw = tau_theta, -tau_phi, tau_psi
         gx, gy, gyaw = self._gains
         fx, fy, fyaw = (None, None, None) if feedforward is None else feedforward
-        ux, sx = pi_step(gx, self._state.x, ex, dt, got_x, fx)
-        uy, sy = pi_step(gy, self._state.y, ey, dt, got_y, fy)
+        state_x, state_y = self._state.x, self._state.y
+        psi = float(pose[2])  # finite: tracking_errors checked it
+        last_yaw = self._state.last_yaw_rad
+        if self._params.integral_frame == 'odom' and last_yaw is not None:
+            state_x, state_y = turn_integrals(state_x, state_y, psi - last_yaw, gx.limit)
+        ux, sx = pi_step(gx, state_x, ex, dt, got_x, fx)
+        uy, sy = pi_step(gy, state_y, ey, dt, got_y, fy)
         upsi, spsi = pi_step(gyaw, self._state.yaw, epsi, dt, got_yaw, fyaw)
-        self._state = PoseControllerState(x=sx, y=sy, yaw=spsi, last_error=(ex, ey, epsi))
+        self._state = PoseControllerState(
+            x=sx, y=sy, yaw=spsi, last_error=(ex, ey, epsi), last_yaw_rad=psi
+        )
         # y error > 0 (target on the left) needs a negative roll: F_by = -T sin(phi).
         return Wrench(self._params.base_thrust_n, -uy, ux, upsi)
 
@@ -220,6 +258,7 @@ class PoseController:
             x=pi_reset(gx, s.x.last_output),
             y=pi_reset(gy, s.y.last_output),
             yaw=pi_reset(gyaw, s.yaw.last_output),
+            last_yaw_rad=s.last_yaw_rad,
         )
 
     def shift_integrals(self, delta: Sequence[float]) -> None:
@@ -232,7 +271,9 @@ class PoseController:
             PIState(min(max(st.integral + d, -g.limit), g.limit), st.last_output)
             for g, st, d in loops
         )
-        self._state = PoseControllerState(x=x, y=y, yaw=yaw, last_error=s.last_error)
+        self._state = PoseControllerState(
+            x=x, y=y, yaw=yaw, last_error=s.last_error, last_yaw_rad=s.last_yaw_rad
+        )
 
     def with_params(self, params: ControllerParams | Mapping[str, Any]) -> PoseController:
         """Return a controller with new parameters and the state carried bumplessly.
@@ -257,6 +298,7 @@ class PoseController:
             y=pi_retune(self._gains[1], new_gains[1], s.y, ey),
             yaw=pi_retune(self._gains[2], new_gains[2], s.yaw, epsi),
             last_error=s.last_error,
+            last_yaw_rad=s.last_yaw_rad,
         )
         return PoseController(new_params, carried)
 

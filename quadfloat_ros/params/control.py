@@ -100,6 +100,14 @@ class ControllerParams:
         doc="subtract the disturbance_estimator's force and torque from the PI demand "
         '(docs/disturbances.md); switching is bumpless',
     )
+    integral_frame: str = param(
+        'body',
+        unit='-',
+        choices=('body', 'odom'),
+        doc="the frame the x and y integrals are held in: body (the paper's eq. "
+        'control_eta) or odom (turned with the heading, so a turn does not carry the '
+        'integral built against a current round with it; docs/control.md)',
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

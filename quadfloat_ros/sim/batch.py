@@ -286,6 +286,11 @@ def simulate_batch(
             'controller.disturbance_feedforward: the batch runner has no disturbance '
             'estimator yet; set it false'
         )
+    if config.controller.integral_frame != 'body':
+        raise ClosedLoopError(
+            f'controller.integral_frame = {config.controller.integral_frame!r}: the batch '
+            "runner's loops hold their integrals in the body frame only; set it body"
+        )
     n = len(vehicles)
     if currents is not None and len(currents) != n:
         raise ClosedLoopError(f'currents: {len(currents)} sections for {n} vehicles')
