@@ -227,17 +227,25 @@ def find_namespace(
     return found[0]
 
 
-def read_series(reader: BagReader, topics: Sequence[str]) -> dict[str, Series]:
+def read_series(
+    reader: BagReader,
+    topics: Sequence[str],
+    extractors: Mapping[str, _Extractor] | None = None,
+) -> dict[str, Series]:
     """Read several topics of an open bag in one pass.
 
     :param reader: an open bag (see :func:`quadfloat_ros.bag.open_bag`).
-    :param topics: bag topics to read; each must have a type in :data:`EXTRACTORS`.
+    :param topics: bag topics to read; each must have a type in :data:`EXTRACTORS`
+        or an extractor of its own in ``extractors``.
+    :param extractors: topic -> (column names, row of one message), in place of its
+        type's (e.g. the force x, y and torque z of a disturbance ``WrenchStamped``).
     :return: ``{topic: Series}`` (a topic with no decodable message has 0 samples).
     :raises MissingTopicError: a topic is not in the bag.
     :raises ReplayError: a topic has a type this module does not read.
     :raises BagError: the bag is damaged beyond its readable part.
     """
     info = reader.topics
+    own = dict(extractors or {})
     if missing := [t for t in topics if t not in info]:
         raise MissingTopicError(
             f'bag {reader.source} has no topic '
@@ -247,7 +255,7 @@ def read_series(reader: BagReader, topics: Sequence[str]) -> dict[str, Series]:
             topics=missing,
         )
     for t in topics:
-        if info[t].msgtype not in EXTRACTORS:
+        if t not in own and info[t].msgtype not in EXTRACTORS:
             raise ReplayError(
                 f'bag {reader.source}: topic {t} has type {info[t].msgtype}, '
                 f'which replay does not read (known: '
@@ -258,7 +266,7 @@ def read_series(reader: BagReader, topics: Sequence[str]) -> dict[str, Series]:
     for msg in reader.messages(list(topics)):
         try:
             decoded = reader.deserialize(msg.data, msg.msgtype)
-            row = EXTRACTORS[msg.msgtype][1](decoded)
+            row = (own[msg.topic] if msg.topic in own else EXTRACTORS[msg.msgtype])[1](decoded)
             stamp = _stamp(decoded)
         except (CorruptBagError, UnknownMessageTypeError, AttributeError, ValueError) as exc:
             bad.setdefault(msg.topic, str(exc))
@@ -275,7 +283,7 @@ def read_series(reader: BagReader, topics: Sequence[str]) -> dict[str, Series]:
     out = {}
     for topic, by_stamp in rows.items():
         stamps = sorted(by_stamp)
-        cols = EXTRACTORS[info[topic].msgtype][0]
+        cols = (own[topic] if topic in own else EXTRACTORS[info[topic].msgtype])[0]
         values = np.array([by_stamp[s] for s in stamps], dtype=np.float64).reshape(-1, len(cols))
         out[topic] = Series(topic, cols, np.array(stamps, dtype=np.int64), values)
     return out

@@ -1,9 +1,11 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""``quadfloat analyze``: the step metrics (Table 1's) of every setpoint step in a bag.
+"""``quadfloat analyze``: the step metrics (Table 1's) of every setpoint step in a bag,
+and the disturbance estimate against the truth when the bag has both.
 
-The metrics are :func:`quadfloat_ros.analysis.replay.analyze_bag`; this verb parses,
-prints and saves the figure.
+The metrics are :func:`quadfloat_ros.analysis.replay.analyze_bag`, the disturbance
+:func:`quadfloat_ros.analysis.disturbance.compare_disturbance`; this verb parses, prints
+and saves the figures.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import argparse
 from pathlib import Path
 
 from quadfloat_ros.analysis import plotting
-from quadfloat_ros.cli.bag_figures import add_figure_options, write_figures
+from quadfloat_ros.cli.bag_figures import add_figure_options, plots_dir, write_figures
 from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.cli.options import add_bag_argument
 from quadfloat_ros.cli.verb import Verb
@@ -39,16 +41,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar=('LO', 'HI'),
         help="rise-time levels as fractions of the step (default 0 1: the paper's 0-100 %%)",
     )
+    parser.add_argument(
+        '--disturbance-settle',
+        type=float,
+        default=None,
+        metavar='S',
+        help='seconds after the first disturbance estimate left out of its RMS error '
+        "(default: the estimator's slowest 2 %% settling time)",
+    )
     add_figure_options(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     """Print the table of step metrics and save the figure."""
-    from quadfloat_ros.analysis.replay import analyze_bag
+    from quadfloat_ros.analysis.disturbance import compare_disturbance, has_disturbance
+    from quadfloat_ros.analysis.replay import TOPICS, analyze_bag, find_namespace, open_reader
 
-    analysis = analyze_bag(
-        args.bag, namespace=args.namespace, settling_band=args.settling_band, rise=tuple(args.rise)
-    )
+    reader, _ = open_reader(args.bag)
+    with reader:
+        analysis = analyze_bag(
+            reader,
+            namespace=args.namespace,
+            settling_band=args.settling_band,
+            rise=tuple(args.rise),
+        )
+        ns = find_namespace(list(reader.topics), TOPICS['setpoint'], args.namespace)
+        disturbance = (
+            compare_disturbance(reader, namespace=ns, settle_s=args.disturbance_settle)
+            if has_disturbance(reader.topics, ns)
+            else None
+        )
     print(
         f'{args.bag}: {len(analysis.rows)} setpoint steps, response from '
         f'{analysis.source.replace("_", " ")}; rise {args.rise[0]:g}-{args.rise[1]:g}, '
@@ -56,6 +78,12 @@ def main(args: argparse.Namespace) -> int:
         f'time to the end of the step)'
     )
     print(analysis.table())
+    if disturbance is not None:
+        print(disturbance.table())
+        plots = plots_dir(args)
+        if plots is not None:
+            drawn = plotting.draw_disturbance(disturbance, Path(args.bag).name)
+            print(f'plot: {plotting.save(drawn, plots / "disturbance.png")[0]}')
     write_figures(
         args,
         'steps.png',
@@ -66,6 +94,7 @@ def main(args: argparse.Namespace) -> int:
             'steps': [
                 {'signal': r.signal, 'unit': r.unit, **r.metrics.as_dict()} for r in analysis.rows
             ],
+            **({'disturbance': disturbance.as_dict()} if disturbance is not None else {}),
         },
     )
     return ExitCode.OK

@@ -4,6 +4,7 @@
 
 from quadfloat_ros.analysis.plotting.mission import draw_mission
 from quadfloat_ros.analysis.plotting.runs import (
+    draw_disturbance,
     draw_impulse,
     draw_steps,
     draw_validation,
@@ -47,6 +48,7 @@ __all__ = [
     'draw_impulse',
     'draw_validation',
     'draw_steps',
+    'draw_disturbance',
     'wall_limit_m',
     'draw_montecarlo',
     'draw_mission',

@@ -4,7 +4,8 @@
 and step responses, with the pool wall where the vehicle comes near it.
 
 ``quadfloat paper`` draws :func:`draw_impulse`, ``quadfloat validate``
-:func:`draw_validation` and ``quadfloat analyze`` :func:`draw_steps`; all in the style of
+:func:`draw_validation` and ``quadfloat analyze`` :func:`draw_steps` and
+:func:`draw_disturbance` (the estimate against the truth); all in the style of
 :mod:`~quadfloat_ros.analysis.plotting.style`.
 """
 
@@ -28,7 +29,7 @@ from quadfloat_ros.analysis.plotting.style import (
     styled,
 )
 
-__all__ = ['wall_limit_m', 'draw_impulse', 'draw_validation', 'draw_steps']
+__all__ = ['wall_limit_m', 'draw_impulse', 'draw_validation', 'draw_steps', 'draw_disturbance']
 
 
 def wall_limit_m(pool_diameter_m: float, hull_radius_m: float) -> float:
@@ -183,4 +184,38 @@ def draw_steps(analysis: Any, title: str, *, wall_m: float | None = None) -> Dra
             ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         axes[-1][0].set_xlabel('time t (s)')
         fig.suptitle(f'Step responses: {title} ({analysis.source.replace("_", " ")})')
+    return drawn
+
+
+def draw_disturbance(comparison: Any, title: str) -> Drawn:
+    """The disturbance estimate against the plant's truth: force x, y and torque z.
+
+    :param comparison: a :class:`~quadfloat_ros.analysis.disturbance.DisturbanceComparison`.
+    :param title: the figure title (the bag name).
+    :return: the figure; marks ``'settled'`` holds the line where the RMS window starts.
+    """
+    from quadfloat_ros.analysis.disturbance import AXES
+
+    c = comparison
+    with styled() as plt:
+        fig, axes = plt.subplots(3, 1, figsize=(7.0, 8.0), sharex=True, squeeze=False)
+        drawn = Drawn(fig)
+        start = float(c.t_s[0] + c.settle_s)
+        for k, (ax, (_, unit, field), err) in enumerate(zip(axes[:, 0], AXES, c.rms_error)):
+            ax.plot(c.t_s, c.truth[:, k], **REFERENCE_STYLE, label=f'true {field}')
+            ax.plot(c.t_s, c.estimate[:, k], color=f'C{k}', label=f'estimated {field}')
+            drawn.mark(
+                'settled',
+                ax.axvline(
+                    start,
+                    color='0.6',
+                    lw=0.7,
+                    ls=':',
+                    label=f'settled: RMS error {err:.3g} {unit}',
+                ),
+            )
+            ax.set_ylabel(f'{field} ({unit})')
+            ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+        axes[-1][0].set_xlabel('time t (s)')
+        fig.suptitle(f'Disturbance estimate against the truth: {title}')
     return drawn
