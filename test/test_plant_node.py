@@ -633,6 +633,7 @@ def test_boundary_qos_per_mode_and_overridable_from_parameters(ros, mode):
     # Still, flat water (the default): no truth of the water is published.
     assert ros.probe.count_publishers('/sim/current') == 0
     assert ros.probe.count_publishers('/sim/disturbance') == 0
+    assert ros.probe.count_publishers('/sim/surface') == 0
 
 
 def test_a_boundary_publisher_qos_is_changed_from_a_parameter(ros):
@@ -649,6 +650,44 @@ def test_a_boundary_publisher_qos_is_changed_from_a_parameter(ros):
     assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
     (front,) = ros.probe.get_publishers_info_by_topic('/lidar/front/range')
     assert front.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+
+
+def test_the_surface_at_the_hull_is_published_with_waves(ros):
+    """With ambient waves alone (no hull coupling): sim/surface at a tick is the plane
+    waves' slope and elevation at the hull's ground-truth position and the tick's time."""
+    from geometry_msgs.msg import Vector3Stamped
+
+    from quadfloat_ros.model.waves import surface_waves
+
+    params = {
+        'environment.waves_enabled': True,
+        'environment.waves_hull_coupling': 0.0,
+        'environment.waves_ambient_amplitude_m': 0.003,
+        'environment.waves_ambient_period_s': 1.0,
+    }
+    truth_qos = QoSProfile(
+        depth=qos.HISTORY_DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+    seen = ros.listen(Vector3Stamped, 'sim/surface', truth_qos)
+    io = PlantIO(ros, params)
+    n = 10
+    for k in range(n):
+        io.answer(k * TICK_NS, ZERO)
+    x, y = io.state_at(n * TICK_NS)[:2]
+    assert ros.spin_until(
+        lambda: any(messages.stamp_to_ns(m.header.stamp) == n * TICK_NS for m in seen)
+    )
+    got = next(m for m in seen if messages.stamp_to_ns(m.header.stamp) == n * TICK_NS)
+    waves = surface_waves(io.ref.env_p, io.ref.vehicle)
+    assert waves is not None and waves.pool is None and waves.ambient is not None
+    t_s = n * TICK_NS / 1e9
+    slope = waves.ambient.slope(x, y, t_s)
+    eta = waves.ambient.elevation(x, y, t_s)
+    assert got.header.frame_id == 'odom'
+    assert (got.vector.x, got.vector.y, got.vector.z) == pytest.approx((*slope, eta), abs=1e-12)
+    assert abs(eta) > 1e-5  # a real wave, not a zero that matches anything
 
 
 def test_a_current_moves_the_plant_and_is_published_as_the_truth(ros):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pytest
@@ -149,6 +150,56 @@ def test_setpoint_on_the_water_along_its_heading():
     r = rotation_matrix_from_quaternion(arrow.pose.orientation)
     assert r @ [1.0, 0.0, 0.0] == pytest.approx([math.cos(0.7), math.sin(0.7), 0.0])
     assert 'setpoint' not in [e.id for e in scene.entities(SceneState())]
+
+
+def test_current_arrow_from_the_vehicle_along_the_water_scaled_by_its_speed():
+    from quadfloat_ros.view.scene import CURRENT_ARROW_M_PER_M_S
+
+    scene = _scene()
+    speed, towards = 0.1, 2.0  # m/s, rad
+    st = SceneState(
+        position=(0.3, -0.2, 0.01),
+        orientation=(0.0, 0.0, 0.0, 1.0),
+        current_m_s=(speed * math.cos(towards), speed * math.sin(towards)),
+    )
+    entity = _entity(scene.entities(st), 'current')
+    (arrow,) = entity.primitives
+    assert entity.frame_id == 'odom' and arrow.kind == 'arrow'
+    assert arrow.pose.position == pytest.approx((0.3, -0.2, 0.0))
+    r = rotation_matrix_from_quaternion(arrow.pose.orientation)
+    assert r @ [1.0, 0.0, 0.0] == pytest.approx([math.cos(towards), math.sin(towards), 0.0])
+    assert arrow.size[0] == pytest.approx(CURRENT_ARROW_M_PER_M_S * speed)
+    still = dataclasses.replace(st, current_m_s=(0.0, 0.0))
+    assert _entity(scene.entities(still), 'current').primitives == ()
+    assert 'current' not in [
+        e.id for e in scene.entities(dataclasses.replace(st, current_m_s=None))
+    ]
+
+
+def test_surface_disc_at_the_hull_raised_and_turned_to_the_normal():
+    from quadfloat_ros.view.scene import SURFACE_EXAGGERATION as K
+
+    scene = _scene()
+    slope, eta = (0.004, -0.002), 0.003
+    st = SceneState(
+        position=(0.1, 0.2, 0.0), orientation=(0.0, 0.0, 0.0, 1.0), surface=(*slope, eta)
+    )
+    (disc,) = _entity(scene.entities(st), 'surface').primitives
+    assert disc.kind == 'cylinder'
+    assert disc.pose.position == pytest.approx((0.1, 0.2, K * eta))
+    # Its axis is the exaggerated surface normal: every point of the disc lies on the
+    # plane z = K (slope_x x + slope_y y) about its centre.
+    n = np.array([-K * slope[0], -K * slope[1], 1.0])
+    r = rotation_matrix_from_quaternion(disc.pose.orientation)
+    assert r @ [0.0, 0.0, 1.0] == pytest.approx(n / np.linalg.norm(n))
+    for u, v in ((0.1, 0.0), (0.0, 0.1), (-0.07, 0.05)):
+        p = r @ [u, v, 0.0]
+        assert p[2] == pytest.approx(K * (slope[0] * p[0] + slope[1] * p[1]), abs=1e-15)
+    flat = dataclasses.replace(st, surface=(0.0, 0.0, 0.0))
+    (level,) = _entity(scene.entities(flat), 'surface').primitives
+    assert level.pose.orientation == pytest.approx((0.0, 0.0, 0.0, 1.0))
+    bad = dataclasses.replace(st, surface=(math.nan, 0.0, 0.0))
+    assert _entity(scene.entities(bad), 'surface').primitives == ()
 
 
 def test_frames_carry_the_prefix():
@@ -492,3 +543,54 @@ def test_the_rendering_draws_every_entity(tmp_path):
     assert sorted(set(drawn.marks['entity'])) == sorted(e.id for e in scene.entities(st))
     png, svg = save(drawn, tmp_path / 'scene.png')
     assert png.stat().st_size > 10_000 and svg.stat().st_size > 10_000
+
+
+def test_the_scene_draws_the_current_and_the_surface_it_reads(ros):
+    """The view node in-process: once a client looks at the scene, sim/current and
+    sim/surface (found by discovery) come out as the current's arrow and the surface
+    disc, with the values published."""
+    from geometry_msgs.msg import Vector3Stamped
+    from nav_msgs.msg import Odometry
+
+    from quadfloat_ros.nodes.view import ViewNode
+    from quadfloat_ros.ros import messages, qos
+    from quadfloat_ros.view.client import FoxgloveClient, protobuf_class
+    from quadfloat_ros.view.scene import CURRENT_ARROW_M_PER_M_S, SURFACE_EXAGGERATION
+
+    port = _free_port()
+    node = ros.node(ViewNode, {'view.port': port, 'view.host': '127.0.0.1'}, sim_time=False)
+    pubs = {
+        'gt': ros.publisher(Odometry, 'sim/ground_truth', qos.STATE),
+        'current': ros.publisher(Vector3Stamped, 'sim/current', qos.STATE),
+        'surface': ros.publisher(Vector3Stamped, 'sim/surface', qos.STATE),
+    }
+    state = [0.1, 0.2, 0.0] + [0.0] * 9
+    current, surface = Vector3Stamped(), Vector3Stamped()
+    current.vector.x, current.vector.y = 0.0, 0.1
+    surface.vector.x, surface.vector.y, surface.vector.z = 0.01, 0.0, 0.002
+    client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout_s=30)
+    try:
+        client.wait_for_topics(['/view/scene'], timeout_s=20)
+        client.subscribe(['/view/scene'])
+        scene = protobuf_class(client.topics()['/view/scene'])
+        seen: dict = {}
+        deadline = time.monotonic() + 20.0
+        while not {'current', 'surface'} <= set(seen) and time.monotonic() < deadline:
+            pubs['gt'].publish(messages.odometry_msg(0, state, [0.0] * 3, [0.0] * 3))
+            pubs['current'].publish(current)
+            pubs['surface'].publish(surface)
+            ros.spin_until(lambda: False, 0.05)
+            msg = client.poll(timeout_s=0.05)
+            if msg is not None and msg.topic == '/view/scene':
+                for e in scene.FromString(msg.data).entities:
+                    if e.id in ('current', 'surface') and (e.arrows or e.cylinders):
+                        seen[e.id] = e
+    finally:
+        client.close()
+        node.close()
+    assert {'current', 'surface'} <= set(seen), sorted(seen)
+    (arrow,) = seen['current'].arrows
+    assert arrow.shaft_length + arrow.head_length == pytest.approx(CURRENT_ARROW_M_PER_M_S * 0.1)
+    assert (arrow.pose.position.x, arrow.pose.position.y) == pytest.approx((0.1, 0.2))
+    (disc,) = seen['surface'].cylinders
+    assert disc.pose.position.z == pytest.approx(SURFACE_EXAGGERATION * 0.002)

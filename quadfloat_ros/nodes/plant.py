@@ -254,6 +254,14 @@ class PlantNode(WatchesQos, Node):
         )
         self._disturbance_msg = WrenchStamped()
         self._disturbance_msg.header.frame_id = self._current_msg.header.frame_id
+        # The water surface at the hull, with waves only: what the live view draws.
+        self._pub_surface = (
+            self.create_publisher(Vector3Stamped, 'sim/surface', qos.state_pub(lockstep))
+            if self._waves is not None
+            else None
+        )
+        self._surface_msg = Vector3Stamped()
+        self._surface_msg.header.frame_id = self._current_msg.header.frame_id
         # The boundary takes commands from now on (the supervisor's pre-arm check; a
         # bridge publishes the same while its link is up).
         self._pub_ready = self.create_publisher(Bool, 'boundary/ready', qos.LATCHED)
@@ -363,6 +371,8 @@ class PlantNode(WatchesQos, Node):
             self._pub_current.publish(msg)
         if self._pub_disturbance is not None:
             self._publish_disturbance(self._pub_disturbance, ns)
+        if self._pub_surface is not None:
+            self._publish_surface(self._pub_surface, ns)
         self._wait.sent(time.monotonic())
 
     def _publish_disturbance(self, pub: Any, ns: int) -> None:
@@ -373,6 +383,19 @@ class PlantNode(WatchesQos, Node):
         w = msg.wrench
         w.force.x, w.force.y, w.force.z = fx, fy, fz
         w.torque.x, w.torque.y, w.torque.z = mx, my, mz
+        pub.publish(msg)
+
+    def _publish_surface(self, pub: Any, ns: int) -> None:
+        """``sim/surface``: the slope (x, y) and the elevation (z, m) of the water at the
+        hull at ``ns`` (odom; pure queries of the surface: the run is unchanged)."""
+        waves = self._sim.waves
+        assert waves is not None
+        state = self._sim.state
+        x, y = float(state[0]), float(state[1])
+        msg = self._surface_msg
+        msg.header.stamp = messages.ns_to_stamp(ns)
+        msg.vector.x, msg.vector.y = waves.slope(x, y)
+        msg.vector.z = waves.elevation(x, y)
         pub.publish(msg)
 
     def _send_first_when_ready(self) -> bool:

@@ -59,6 +59,9 @@ OBSERVER = QoSProfile(
 #: Topics read as their publishers offer them (relative names).
 _AS_OFFERED = {'setpoint': graph_qos.SETPOINT, 'supervisor/state': graph_qos.LATCHED}
 _NS = 1_000_000_000
+#: The plant's truth of the water the scene draws (relative names; Vector3Stamped): the
+#: current (x, y, m/s) and the surface at the hull (slope x, y; elevation z, m).
+WATER_TOPICS = ('sim/current', 'sim/surface')
 
 
 class ViewNode(Node):
@@ -79,7 +82,8 @@ class ViewNode(Node):
       ``view.scene_rate_hz`` (Foxglove channels keep no latched message);
     - ``view/scene`` (``foxglove.SceneUpdate``) at ``view.scene_rate_hz`` of wall time: the
       entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
-      commands, ranges and the setpoint of the current sim time.
+      commands, ranges and the setpoint of the current sim time, and with a current or
+      waves the newest ``sim/current`` and ``sim/surface``.
 
     It must not slow the graph, so it reads only what somebody looks at: every topic is
     advertised at once, but subscribed only while a client subscribes its channel (the
@@ -177,9 +181,14 @@ class ViewNode(Node):
         # schedule sent once) always; the scene's inputs while the scene or the
         # transforms are subscribed; any other topic while a client subscribes it.
         self._always = {self._clock_topic, self._topic['setpoint']}
-        self._scene_inputs = {
-            self._topic[rel] for rel in ('sim/ground_truth', 'motors/thrust_cmd')
-        } | {self._topic[rel] for rel in ('lidar/front/range', 'lidar/left/range')}
+        # The water's truth (a current, waves): published only when the plant has them,
+        # so read once discovery finds them.
+        self._water = {rel: self.resolve_topic_name(rel) for rel in WATER_TOPICS}
+        self._scene_inputs = (
+            {self._topic[rel] for rel in ('sim/ground_truth', 'motors/thrust_cmd')}
+            | {self._topic[rel] for rel in ('lidar/front/range', 'lidar/left/range')}
+            | set(self._water.values())
+        )
         self._reconcile()
 
     def _create_timers_and_diagnostics(self, cfg: dict[str, Any]) -> None:
@@ -323,6 +332,17 @@ class ViewNode(Node):
         except CdrError:
             return None
 
+    def _vector(self, rel: str) -> tuple[float, float, float] | None:
+        """The newest ``Vector3Stamped`` of a water topic (None: none, or malformed)."""
+        data = self._latest.get(self._water[rel])
+        if data is None:
+            return None
+        try:
+            v = self._typestore.deserialize_cdr(data, 'geometry_msgs/msg/Vector3Stamped').vector
+        except Exception:  # a malformed sample is skipped, as the ground truth's
+            return None
+        return (float(v.x), float(v.y), float(v.z))
+
     def state(self) -> SceneState:
         """The newest values as the scene takes them."""
         thrusts = None
@@ -335,12 +355,15 @@ class ViewNode(Node):
         self._decode_pose()
         pose = self._pose
         now = self._clock_ns
+        current, surface = self._vector('sim/current'), self._vector('sim/surface')
         return SceneState(
             position=pose[0] if pose else None,
             orientation=pose[1] if pose else None,
             thrusts_n=tuple(thrusts) if thrusts else None,
             ranges_m=(self._range('lidar/front/range'), self._range('lidar/left/range')),
             setpoint=self._setpoint_at(now) if now is not None else None,
+            current_m_s=current[:2] if current is not None else None,
+            surface=surface,
         )
 
     def _on_scene_tick(self) -> None:

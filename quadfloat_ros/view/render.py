@@ -239,10 +239,12 @@ def bag_state(
         f'{ns}/lidar/front/range': 'front',
         f'{ns}/lidar/left/range': 'left',
         f'{ns}/setpoint': 'setpoint',
+        f'{ns}/sim/current': 'current',
+        f'{ns}/sim/surface': 'surface',
     }
     rows: dict[str, list[tuple[int, Any]]] = {k: [] for k in names.values()}
     with open_bag(bag) as reader:
-        for m in reader.messages(list(names)):
+        for m in reader.messages([t for t in names if t in reader.topics]):
             msg = reader.deserialize(m.data, m.msgtype)
             stamp = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
             rows[names[m.topic]].append((stamp, msg))
@@ -273,12 +275,17 @@ def bag_state(
     ranges = tuple(
         (float(r.range) if r is not None else None) for r in (latest('front'), latest('left'))
     )
+    current, surface = latest('current'), latest('surface')
     state = SceneState(
         position=(p.x, p.y, p.z),
         orientation=(q.x, q.y, q.z, q.w),
         thrusts_n=tuple(thrust.effort) if thrust is not None else None,
         ranges_m=(ranges[0], ranges[1]),
         setpoint=setpoint,
+        current_m_s=(current.vector.x, current.vector.y) if current is not None else None,
+        surface=(
+            (surface.vector.x, surface.vector.y, surface.vector.z) if surface is not None else None
+        ),
     )
     path = [(m.pose.pose.position.x, m.pose.pose.position.y) for s, m in rows['gt'] if s <= t]
     return state, path, (t - t0) / _NS

@@ -3,7 +3,8 @@
 """The 3D scene of the live view, as plain data: what is drawn, where, in which frame.
 
 :meth:`Scene.entities` turns a :class:`SceneState` into :class:`Entity` objects (water and
-wall or pipe, hull, thrust arrows, LiDAR beams, setpoint; docs/view.md, What is served),
+wall or pipe, hull, thrust arrows, LiDAR beams, setpoint, the water current's arrow and
+the moving surface at the hull; docs/view.md, What is served),
 which :mod:`~quadfloat_ros.view.channels` sends to Foxglove and
 :mod:`~quadfloat_ros.view.render` draws, so the two cannot differ.  Imports neither
 rclpy nor foxglove.
@@ -50,6 +51,8 @@ __all__ = [
     'SceneState',
     'Scene',
     'beam_ranges',
+    'CURRENT_ARROW_M_PER_M_S',
+    'SURFACE_EXAGGERATION',
 ]
 
 #: Length of pipe drawn around the vehicle (the pipe is endless), m.
@@ -58,6 +61,16 @@ PIPE_DRAWN_LENGTH_M = 4.0
 PIPE_RING_SPACING_M = 0.5
 #: Verticals drawn on the pool wall (and lines along the pipe).
 WALL_SEGMENTS = 24
+#: Length of the current's arrow per m/s of the water's speed, m (0.1 m/s: 0.2 m, the
+#: hull's span).
+CURRENT_ARROW_M_PER_M_S = 2.0
+#: The moving surface at the hull is drawn this many times higher and steeper than it
+#: is: the waves are millimetres high and at most a few hundredths steep (docs/waves.md;
+#: 3 mm RMS ambient waves of 1 s: 3 mm and 0.02 RMS at the hull, 8 mm and 0.06 at most),
+#: which a picture of a 1.5 m pool does not show; 5 keeps the steepest under 17 degrees.
+SURFACE_EXAGGERATION = 5.0
+#: The drawn surface patch's diameter per hull span (the pontoon's bar).
+_SURFACE_PATCH_SPANS = 1.25
 #: Points of a drawn circle.
 CIRCLE_POINTS = 72
 #: Thickness of the pontoon's arms and rotor discs, m (drawing only).
@@ -81,6 +94,8 @@ ROTOR_CCW: Color = (0.8, 0.2, 0.2, 0.8)
 THRUST: Color = (0.9, 0.1, 0.6, 1.0)
 BEAM: Color = (1.0, 0.1, 0.1, 1.0)
 SETPOINT: Color = (0.1, 0.8, 0.1, 0.9)
+CURRENT: Color = (0.0, 0.75, 0.85, 1.0)
+SURFACE: Color = (0.1, 0.4, 0.95, 0.55)
 
 
 @dataclass(frozen=True)
@@ -132,6 +147,9 @@ class SceneState:
     :ivar thrusts_n: the four motor commands (``motors/thrust_cmd`` efforts), N.
     :ivar ranges_m: (front, left) ranges (``lidar/front/range``, ``lidar/left/range``).
     :ivar setpoint: (x, y, psi) of ``setpoint``.
+    :ivar current_m_s: the water's (x, y) velocity in odom (``sim/current``), m/s.
+    :ivar surface: the water at the hull (``sim/surface``): slope ``d eta/dx``,
+        ``d eta/dy`` and elevation ``eta`` in m, odom.
     """
 
     position: Vector3 | None = None
@@ -139,6 +157,8 @@ class SceneState:
     thrusts_n: tuple[float, ...] | None = None
     ranges_m: tuple[float | None, float | None] = (None, None)
     setpoint: tuple[float, float, float] | None = None
+    current_m_s: tuple[float, float] | None = None
+    surface: tuple[float, float, float] | None = None
 
     @classmethod
     def from_plant_state(
@@ -246,6 +266,11 @@ class Scene:
         out += self.beam_entities(state.ranges_m)
         if state.setpoint is not None:
             out.append(self.setpoint_entity(*state.setpoint))
+        if state.position is not None:
+            if state.current_m_s is not None:
+                out.append(self.current_entity(state.position, state.current_m_s))
+            if state.surface is not None:
+                out.append(self.surface_entity(state.position, state.surface))
         return out
 
     def _environment_entity(self) -> Entity:
@@ -378,5 +403,52 @@ class Scene:
             (
                 Primitive('sphere', Pose((x_m, y_m, 0.0)), (_SPHERE_M,) * 3, SETPOINT),
                 Primitive('arrow', Pose((x_m, y_m, 0.0), q), (0.15, 0.006, 0.006), SETPOINT),
+            ),
+        )
+
+    def current_entity(self, position: Vector3, current_m_s: tuple[float, float]) -> Entity:
+        """An arrow on the water from the vehicle along the current, in odom,
+        :data:`CURRENT_ARROW_M_PER_M_S` long per m/s (none in still water)."""
+        vx, vy = (float(v) for v in current_m_s)
+        speed = math.hypot(vx, vy)
+        prims: tuple[Primitive, ...] = ()
+        if math.isfinite(speed) and speed > 0.0:
+            q = quaternion_from_euler_flat(0.0, 0.0, math.atan2(vy, vx))
+            prims = (
+                Primitive(
+                    'arrow',
+                    Pose((position[0], position[1], 0.0), q),
+                    (CURRENT_ARROW_M_PER_M_S * speed, 0.01, 0.01),
+                    CURRENT,
+                ),
+            )
+        return Entity('current', self.odom_frame, prims)
+
+    def surface_entity(self, position: Vector3, surface: tuple[float, float, float]) -> Entity:
+        """The water surface at the hull: a disc under the vehicle, raised by the
+        elevation and turned to the surface normal ``(-d eta/dx, -d eta/dy, 1)``, both
+        :data:`SURFACE_EXAGGERATION` times (none for a non-finite value)."""
+        slope_x, slope_y, eta = (float(v) for v in surface)
+        if not math.isfinite(slope_x + slope_y + eta):
+            return Entity('surface', self.odom_frame, ())
+        k = SURFACE_EXAGGERATION
+        nx, ny = -k * slope_x, -k * slope_y
+        # The shortest turn of +z onto the normal n: q ~ (z x n, 1 + n . z), |n| = 1.
+        norm = math.sqrt(nx * nx + ny * ny + 1.0)
+        nx, ny, nz = nx / norm, ny / norm, 1.0 / norm
+        w = 1.0 + nz
+        qn = math.sqrt(ny * ny + nx * nx + w * w)
+        q = (-ny / qn, nx / qn, 0.0, w / qn)
+        d = _SURFACE_PATCH_SPANS * self.hull.bar_length_m
+        return Entity(
+            'surface',
+            self.odom_frame,
+            (
+                Primitive(
+                    'cylinder',
+                    Pose((position[0], position[1], k * eta), q),
+                    (d, d, _DISC_M),
+                    SURFACE,
+                ),
             ),
         )
