@@ -254,7 +254,8 @@ class PlantNode(WatchesQos, Node):
         )
         self._disturbance_msg = WrenchStamped()
         self._disturbance_msg.header.frame_id = self._current_msg.header.frame_id
-        # The water surface at the hull, with waves only: what the live view draws.
+        # The water surface at the hull, with waves only, while somebody reads it: what
+        # the live view draws.
         self._pub_surface = (
             self.create_publisher(Vector3Stamped, 'sim/surface', qos.state_pub(lockstep))
             if self._waves is not None
@@ -371,7 +372,8 @@ class PlantNode(WatchesQos, Node):
             self._pub_current.publish(msg)
         if self._pub_disturbance is not None:
             self._publish_disturbance(self._pub_disturbance, ns)
-        if self._pub_surface is not None:
+        # Only while read (the view, a recorder): its queries cost ~55 us a tick.
+        if self._pub_surface is not None and self._pub_surface.get_subscription_count() > 0:
             self._publish_surface(self._pub_surface, ns)
         self._wait.sent(time.monotonic())
 
