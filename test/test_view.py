@@ -504,12 +504,14 @@ def test_the_layout_reads_topics_the_view_serves():
     from pathlib import Path
     import re
 
+    from quadfloat_ros.nodes.view import OPTIONAL_TOPICS
     from quadfloat_ros.ros.types import GRAPH_TOPICS
 
     layout = json.loads(
         (Path(__file__).resolve().parent.parent / 'foxglove' / 'quadfloat.json').read_text()
     )
-    served = {'/' + t for t in GRAPH_TOPICS} | set(SCENE_TOPICS) | {'/clock'}
+    served = {'/' + t for t in (*GRAPH_TOPICS, *OPTIONAL_TOPICS)} | set(SCENE_TOPICS)
+    served |= {'/clock'}
     panels = layout['configById']
     used = set()
     for config in panels.values():
@@ -571,6 +573,8 @@ def test_the_scene_draws_the_current_and_the_surface_it_reads(ros):
     client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout_s=30)
     try:
         client.wait_for_topics(['/view/scene'], timeout_s=20)
+        # Advertised at start, though nothing publishes the disturbance here.
+        assert {'/sim/disturbance', '/disturbance/estimate'} <= set(client.topics())
         client.subscribe(['/view/scene'])
         scene = protobuf_class(client.topics()['/view/scene'])
         seen: dict = {}

@@ -62,6 +62,14 @@ _NS = 1_000_000_000
 #: The plant's truth of the water the scene draws (relative names; Vector3Stamped): the
 #: current (x, y, m/s) and the surface at the hull (slope x, y; elevation z, m).
 WATER_TOPICS = ('sim/current', 'sim/surface')
+#: Topics only some runs have (a current, waves, the estimator), advertised at start
+#: like the graph's so that a layout's panels find them (relative name -> type).
+OPTIONAL_TOPICS = {
+    'sim/current': 'geometry_msgs/msg/Vector3Stamped',
+    'sim/surface': 'geometry_msgs/msg/Vector3Stamped',
+    'sim/disturbance': 'geometry_msgs/msg/WrenchStamped',
+    'disturbance/estimate': 'geometry_msgs/msg/WrenchStamped',
+}
 
 
 class ViewNode(Node):
@@ -70,8 +78,9 @@ class ViewNode(Node):
     A foxglove-sdk WebSocket server (:class:`~quadfloat_ros.view.channels.ViewServer`,
     ``view.host``:``view.port``) that the Foxglove app opens as ``ws://HOST:PORT``:
 
-    - every topic of the node's namespace and ``/clock`` (the graph's topics at start, the
-      others as discovery finds them, every ``_DISCOVERY_S``), forwarded as their CDR bytes
+    - every topic of the node's namespace and ``/clock`` (the graph's topics and
+      :data:`OPTIONAL_TOPICS` at start, the others as discovery finds them, every
+      ``_DISCOVERY_S``), forwarded as their CDR bytes
       (generic ``raw`` subscriptions: nothing is deserialised to forward it), logged at the
       latest ``/clock`` (sim time; wall time before the first), which is also broadcast as
       the server's time; at most ``view.max_rate_hz`` messages a second (wall clock) of
@@ -177,6 +186,8 @@ class ViewNode(Node):
         self._types: dict[str, str] = {}  # advertised ROS topic -> its type
         for topic, (msgtype, _offered) in known.items():
             self._advertise(topic, msgtype)
+        for rel, msgtype in OPTIONAL_TOPICS.items():
+            self._advertise(self.resolve_topic_name(rel), msgtype)
         # Read whoever looks: /clock (the time of everything) and the setpoints (a
         # schedule sent once) always; the scene's inputs while the scene or the
         # transforms are subscribed; any other topic while a client subscribes it.
