@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar='S',
         help='seconds after the first disturbance estimate left out of its RMS error '
-        "(default: the estimator's slowest 2 %% settling time)",
+        "(default: the estimator's slowest 2 %% settling time, default configuration: 3.9 s)",
     )
     add_figure_options(parser)
 
