@@ -122,3 +122,14 @@ def test_segments_reset_only_what_nothing_restores_and_change_nothing_on_the_tru
     assert np.max(np.abs(reset - run.states)) < 1e-9
     with pytest.raises(IdentifyError, match='segment length'):
         segmented(run, 0.0)
+
+
+def test_a_segmented_fit_to_rounding_is_not_refused_for_its_colour():
+    """Noise-free ground truth and a right model leave rounding (1e-16 to 3e-12 of the
+    range: the graph's bags of a perturbed hull), coloured; an unmodelled force leaves
+    about 1e-3, which stays refused."""
+    from quadfloat_ros.control.identify_gate import SEGMENT_FLOOR, SignalCheck
+
+    rounding = SignalCheck('y-step y', 97.4, 100.0, 3e-12, 7.0e4, 45.3, SEGMENT_FLOOR)
+    drift = SignalCheck('y-step y', 97.4, 99.9, 9e-4, 7.0e4, 45.3, SEGMENT_FLOOR)
+    assert not rounding.coloured and drift.coloured

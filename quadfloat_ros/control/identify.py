@@ -32,6 +32,7 @@ from quadfloat_ros.control.experiment import (
 from quadfloat_ros.control.identify_gate import (
     LEAN_CORRELATION,
     REFUSED,
+    SEGMENT_FLOOR,
     WHITE_FLOOR,
     SignalCheck,
     ljung_box,
@@ -630,7 +631,11 @@ def identify(
     sigma_log = np.sqrt(np.clip(np.diag(noise.cov), 0.0, None))
     cond, corr, null_partners = design_rules(jf, fitted)
     fits = _fits(config, start, values, experiments, noise.sigma)
-    floors = [0.0 if e.segment_rows.size else WHITE_FLOOR for e in experiments for _ in e.signals]
+    floors = [
+        SEGMENT_FLOOR if e.segment_rows.size else WHITE_FLOOR
+        for e in experiments
+        for _ in e.signals
+    ]
     checks = [
         SignalCheck(
             f'{f.experiment} {f.name}',

@@ -39,6 +39,11 @@ WHITE_ALPHA = 1e-3
 #: unmodelled force leaves a drift of 0.09 % of the range within 2 s segments, under
 #: this floor, which biased D_Y by 4.6 % (a +-0.7 % interval).
 WHITE_FLOOR = 1e-3
+#: The floor of a run replayed in segments: rounding.  A right model fitted to
+#: noise-free ground truth leaves 1e-16 to 3e-12 of its range (the graph's bags of a
+#: perturbed hull, every signal 100 % fit), coloured as rounding is; an unmodelled
+#: force leaves 9e-4 (above).
+SEGMENT_FLOOR = 1e-9
 #: A driven signal may fit this many points worse after the fit than before (noise).
 FIT_TOLERANCE_PCT = 0.5
 #: An identified parameter correlated above this with a refused one is refused too.
@@ -80,7 +85,7 @@ class SignalCheck:
     :ivar q: its Ljung-Box statistic.
     :ivar q_limit: the chi-square limit of ``q``.
     :ivar floor: an RMS at or below which the residual's colour is accepted
-        (:data:`WHITE_FLOOR`; 0 for a run replayed in segments).
+        (:data:`WHITE_FLOOR`; :data:`SEGMENT_FLOOR` for a run replayed in segments).
     """
 
     label: str
