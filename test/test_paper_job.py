@@ -48,6 +48,8 @@ def short_run(tmp_path_factory):
                 '--psi-duration',
                 '12',
                 '--single-process',
+                '--jobs',
+                '2',
             ],
             env=env,
             capture_output=True,
@@ -139,3 +141,13 @@ def test_time_limits_are_consistent(request):
     assert limit >= PAPER_RUN_TIMEOUT_S + 30, (
         f"pytest-timeout {limit} s leaves the job's {PAPER_RUN_TIMEOUT_S} s no time to fire"
     )
+
+
+def test_runs_at_once_need_a_domain_each(tmp_path, capsys):
+    from quadfloat_ros.cli.main import main
+
+    assert main(['paper', '--out', str(tmp_path), '--jobs', '2', '--domain-id', '5']) == 2
+    err = capsys.readouterr().err
+    assert '--jobs 2 with --domain-id: runs at once need a domain each' in err
+    assert main(['paper', '--out', str(tmp_path), '--jobs', '0']) == 2
+    assert '--jobs 0: must be at least 1' in capsys.readouterr().err

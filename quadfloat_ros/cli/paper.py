@@ -45,6 +45,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--single-process', action='store_true', help='run each graph in one process (faster)'
     )
     parser.add_argument(
+        '--jobs',
+        type=int,
+        default=1,
+        metavar='J',
+        help='graphs run at once, each a process of its own on a ROS domain of its own '
+        '(claimed; the results are the same); default 1',
+    )
+    parser.add_argument(
         '--domain-id',
         type=int,
         default=None,
@@ -68,22 +76,42 @@ def main(args: argparse.Namespace) -> int:
     """
     from quadfloat_ros.cli.paper_job import run_paper
 
-    lock = None
+    if args.jobs < 1:
+        raise UsageError(f'--jobs {args.jobs}: must be at least 1')
+    if args.jobs > 1 and args.domain_id is not None:
+        raise UsageError(
+            f'--jobs {args.jobs} with --domain-id: runs at once need a domain each; '
+            'leave --domain-id unset (free ones are claimed) or use --jobs 1'
+        )
+    locks = []
+    domains: list[int] = []
     if args.domain_id is None:
         try:
-            domain, lock = claim_domain()
+            for _ in range(args.jobs):
+                domain, lock = claim_domain()
+                domains.append(domain)
+                locks.append(lock)
         except RuntimeError as exc:  # every domain is taken: this machine's state, not a bug
+            for lock in locks:
+                lock.close()
             raise JobError(str(exc)) from None
         how = 'a free one, claimed for this job'
     elif not 0 <= args.domain_id <= MAX_DOMAIN_ID:
         raise UsageError(f'--domain-id {args.domain_id}: must be 0..{MAX_DOMAIN_ID}')
     else:
-        domain, how = args.domain_id, '--domain-id'
+        domains, how = [args.domain_id], '--domain-id'
     try:
+        domain = domains[0]
         os.environ['ROS_DOMAIN_ID'] = str(domain)
-        print(
-            f'ROS_DOMAIN_ID={domain} ({how}; watch with ROS_DOMAIN_ID={domain} quadfloat status)'
-        )
+        if len(domains) == 1:
+            print(
+                f'ROS_DOMAIN_ID={domain} ({how}; watch with ROS_DOMAIN_ID={domain} '
+                'quadfloat status)'
+            )
+        else:
+            print(
+                f'ROS_DOMAIN_ID {", ".join(map(str, domains))} (free ones, claimed for this job)'
+            )
         return run_paper(
             args.out,
             config=args.config,
@@ -92,9 +120,10 @@ def main(args: argparse.Namespace) -> int:
             validation=not args.no_validation,
             single_process=args.single_process,
             tolerance_pct=args.tolerance,
+            domains=domains,
         )
     finally:
-        if lock is not None:
+        for lock in locks:
             lock.close()
 
 

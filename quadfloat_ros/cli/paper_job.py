@@ -10,12 +10,15 @@ Not the verb's options (:mod:`quadfloat_ros.cli.paper`), nor the metrics' defini
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+import concurrent.futures
 import contextlib
 import csv
 from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
+import queue
+import subprocess
 import sys
 import time
 
@@ -229,6 +232,46 @@ def _plots(
     return [plotting.save(drawn, out / f'{name}.png')[0] for name, drawn in figures]
 
 
+def run_scenario_process(
+    scenario: str,
+    bag: Path,
+    *,
+    duration_s: float | None,
+    config: Path | None,
+    single_process: bool,
+    timeout_s: float,
+    domain: int,
+) -> RunResult:
+    """:func:`run_scenario` as ``quadfloat sim --scenario S --record BAG`` in a process of
+    its own on ``domain`` (so that runs can go at once); its output goes to ``BAG.log``."""
+    command = [sys.executable, '-m', 'quadfloat_ros.cli.main', 'sim', '--scenario', scenario]
+    command += ['--mode', 'lockstep', '--record', str(bag), '--timeout', f'{timeout_s:g}']
+    if duration_s is not None:
+        command += ['--duration', f'{duration_s:g}']
+    if config is not None:
+        command += ['--config', str(config)]
+    if single_process:
+        command.append('--single-process')
+    log = bag.with_suffix('.log')
+    t0 = time.monotonic()
+    with open(log, 'w') as out:
+        code = subprocess.run(
+            command,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env={**os.environ, 'ROS_DOMAIN_ID': str(domain)},
+            check=False,
+        ).returncode
+    if code != 0:
+        tail = log.read_text().splitlines()[-15:]
+        raise JobError(
+            f'scenario {scenario} failed (exit {code}); log {log}:\n  ' + '\n  '.join(tail)
+        )
+    check_complete(bag)
+    return RunResult(scenario, bag, time.monotonic() - t0)
+
+
 def _run_all(
     runs: Sequence[str],
     bags: Path,
@@ -237,9 +280,19 @@ def _run_all(
     config: Path,
     single_process: bool,
     timeout_s: float,
+    domains: Sequence[int] = (),
 ) -> dict[str, Trajectory]:
     """Run each scenario of ``runs`` into ``bags/NAME`` (an ``exp-`` run on the default
-    file), saying how each went; return each run's trajectory, read from its bag."""
+    file), saying how each went; return each run's trajectory, read from its bag.
+
+    With two or more ``domains``, as many runs go at once, each a process of its own on
+    one of them, the longest first; with fewer, one after the other in this process.
+    """
+    if len(domains) > 1:
+        return _run_at_once(
+            runs, bags, durations, config=config, single_process=single_process,
+            timeout_s=timeout_s, domains=domains,
+        )  # fmt: skip
     trajs: dict[str, Trajectory] = {}
     for i, name in enumerate(runs, 1):
         _progress(f'[{i}/{len(runs)}] {name}: running the node graph (lockstep) ...')
@@ -258,6 +311,58 @@ def _run_all(
             f'      {sim_s:.0f} s simulated in {res.wall_s:.1f} s wall '
             f'({sim_s / res.wall_s:.1f}x real time); bag {res.bag}'
         )
+    return trajs
+
+
+def _run_at_once(
+    runs: Sequence[str],
+    bags: Path,
+    durations: dict[str, float | None],
+    *,
+    config: Path,
+    single_process: bool,
+    timeout_s: float,
+    domains: Sequence[int],
+) -> dict[str, Trajectory]:
+    """:func:`_run_all` with ``len(domains)`` runs at once (see there)."""
+    free: queue.Queue[int] = queue.Queue()
+    for d in domains:
+        free.put(d)
+
+    def one(name: str) -> tuple[str, RunResult]:
+        scenario = name.removeprefix(EXP_PREFIX)
+        domain = free.get()
+        try:
+            return name, run_scenario_process(
+                scenario,
+                bags / name,
+                duration_s=durations.get(scenario),
+                config=None if name.startswith(EXP_PREFIX) else config,
+                single_process=single_process,
+                timeout_s=timeout_s,
+                domain=domain,
+            )
+        finally:
+            free.put(domain)
+
+    # The long y steps first, so that the short runs fill in beside them.
+    order = sorted(runs, key=lambda name: not name.endswith('y-step'))
+    _progress(
+        f'{len(runs)} runs of the node graph (lockstep), {len(domains)} at once, each on '
+        f'ROS_DOMAIN_ID {", ".join(map(str, domains))} as it frees ...'
+    )
+    trajs: dict[str, Trajectory] = {}
+    with concurrent.futures.ThreadPoolExecutor(len(domains)) as pool:
+        futures = [pool.submit(one, name) for name in order]
+        for i, future in enumerate(concurrent.futures.as_completed(futures), 1):
+            name, res = future.result()  # a failed run raises its JobError here
+            scenario = name.removeprefix(EXP_PREFIX)
+            trajs[name] = trajectory_from_bag(res.bag, scenario)
+            sim_s = trajs[name].t_s[-1]
+            _progress(
+                f'[{i}/{len(runs)}] {name}: {sim_s:.0f} s simulated in {res.wall_s:.1f} s '
+                f'wall ({sim_s / res.wall_s:.1f}x real time); bag {res.bag}'
+            )
     return trajs
 
 
@@ -284,6 +389,7 @@ def run_paper(
     single_process: bool = False,
     tolerance_pct: float = paper.TOLERANCE_PCT,
     timeout_s: float = 900.0,
+    domains: Sequence[int] = (),
 ) -> int:
     """The whole job; return the exit code (0: every metric within tolerance).
 
@@ -301,6 +407,9 @@ def run_paper(
        no motor dynamics) and the two control runs are repeated on the default file
        (motors on) for the experimental column.
     4. Returns 1 when a metric is out of tolerance (naming it on stderr), 0 otherwise.
+
+    ``domains``: two or more run that many graphs at once, each in a process of its own
+    on one of these ROS domains (the results are the same: each run is lockstep).
 
     :raises FileExistsError: ``DIR/bags`` holds bags of an earlier run.
     :raises JobError: a run failed or its recording is incomplete.
@@ -327,6 +436,7 @@ def run_paper(
         config=config,
         single_process=single_process,
         timeout_s=timeout_s,
+        domains=domains,
     )
     metrics = paper.table1_metrics(trajs['y-step'], trajs['psi-staircase'])
     exp_metrics = None
