@@ -112,6 +112,12 @@ def run_scenario(
     t0 = time.monotonic()
     with _output_to(log):
         code = run_graph(graph, single_process=single_process, timeout_s=timeout_s)
+    return _finished(scenario, bag, code, t0)
+
+
+def _finished(scenario: str, bag: Path, code: int, t0: float) -> RunResult:
+    """The run that exited with ``code``: its result, or its log's tail as a JobError."""
+    log = bag.with_suffix('.log')
     if code != 0:
         tail = log.read_text().splitlines()[-15:]
         raise JobError(
@@ -252,9 +258,8 @@ def run_scenario_process(
         command += ['--config', str(config)]
     if single_process:
         command.append('--single-process')
-    log = bag.with_suffix('.log')
     t0 = time.monotonic()
-    with open(log, 'w') as out:
+    with open(bag.with_suffix('.log'), 'w') as out:
         code = subprocess.run(
             command,
             stdout=out,
@@ -263,13 +268,7 @@ def run_scenario_process(
             env={**os.environ, 'ROS_DOMAIN_ID': str(domain)},
             check=False,
         ).returncode
-    if code != 0:
-        tail = log.read_text().splitlines()[-15:]
-        raise JobError(
-            f'scenario {scenario} failed (exit {code}); log {log}:\n  ' + '\n  '.join(tail)
-        )
-    check_complete(bag)
-    return RunResult(scenario, bag, time.monotonic() - t0)
+    return _finished(scenario, bag, code, t0)
 
 
 def _run_all(
