@@ -85,6 +85,18 @@ def _perturbed(vehicle: VehicleParams) -> list[str]:
     return [name for name, (key, _) in PERTURBED.items() if hasattr(vehicle, key)]
 
 
+def _uniform_factors(
+    name: str, spread_pct: float, rng: np.random.Generator, size: int | tuple[int, int]
+) -> FloatArray:
+    """Factors drawn uniformly within 1 +- spread_pct / 100 (the draws' one rule).
+
+    :raises MonteCarloError: naming ``name`` when the spread is not in [0, 100).
+    """
+    if not (math.isfinite(spread_pct) and 0.0 <= spread_pct < 100.0):
+        raise MonteCarloError(f'{name} = {spread_pct!r} %: must be in [0, 100)')
+    return 1.0 + spread_pct / 100.0 * rng.uniform(-1.0, 1.0, size=size)
+
+
 def draw_vehicles(
     vehicle: VehicleParams, n: int, spread_pct: float, rng: np.random.Generator
 ) -> tuple[list[VehicleParams], FloatArray]:
@@ -101,11 +113,9 @@ def draw_vehicles(
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise MonteCarloError(f'n = {n!r}: must be an integer >= 1')
-    if not (math.isfinite(spread_pct) and 0.0 <= spread_pct < 100.0):
-        raise MonteCarloError(f'spread = {spread_pct!r} %: must be in [0, 100)')
     names = list(PERTURBED)
+    factors = _uniform_factors('spread', spread_pct, rng, (n, len(names)))
     present = set(_perturbed(vehicle))
-    factors = 1.0 + spread_pct / 100.0 * rng.uniform(-1.0, 1.0, size=(n, len(names)))
     nominal = dataclasses.asdict(vehicle)
     out = []
     for i in range(n):
@@ -147,9 +157,7 @@ def draw_currents(
     :return: the validated sections and the (n,) speed factors.
     :raises MonteCarloError: on a bad spread, or a drawn section the schema rejects.
     """
-    if not (math.isfinite(spread_pct) and 0.0 <= spread_pct < 100.0):
-        raise MonteCarloError(f'current spread = {spread_pct!r} %: must be in [0, 100)')
-    factors = 1.0 + spread_pct / 100.0 * rng.uniform(-1.0, 1.0, size=n)
+    factors = _uniform_factors('current spread', spread_pct, rng, n)
     seeds = rng.integers(0, 2**31 - 2, size=n)
     nominal = dataclasses.asdict(environment)
     out = []
