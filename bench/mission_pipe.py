@@ -16,7 +16,9 @@ wall failsafes off (the along-pipe one stays), to see the whole run past a trip;
 shows what the body-frame integrators do at the inspection turns: docs/mission.md);
 ``--feedforward`` turns ``controller.disturbance_feedforward`` on (the disturbance
 estimator runs in the loop as in :mod:`quadfloat_ros.sim.closed_loop`);
-``--integral-frame odom`` holds the x and y integrals in odom (``controller.integral_frame``);
+``--integral-frame body`` holds the x and y integrals in the body frame, the paper's loops
+(the mission file's ``mission.integral_frame``, default odom, is what the mission sets
+``controller.integral_frame`` to);
 ``--damping-scale K`` scales the plant's x and y damping by K while the positioning
 keeps believing the configured one (the Monte-Carlo's damping spread, one draw);
 ``--damping-std F`` tells the positioning the damping is known to F (relative).
@@ -45,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-failsafes', action='store_true')
     parser.add_argument('--xy-integral-off', action='store_true')
     parser.add_argument('--feedforward', action='store_true')
-    parser.add_argument('--integral-frame', choices=('body', 'odom'), default='body')
+    parser.add_argument('--integral-frame', choices=('body', 'odom'), default='odom')
     parser.add_argument('--damping-scale', type=float, default=1.0)
     parser.add_argument('--damping-std', type=float, default=0.0)
     args = parser.parse_args(argv)
@@ -69,8 +71,11 @@ def main(argv: list[str] | None = None) -> int:
         config = config.replace('controller', disturbance_feedforward=True)
         name += '_feedforward'
         variant += ', disturbance feed-forward'
-    if args.integral_frame != 'body':
-        config = config.replace('controller', integral_frame=args.integral_frame)
+    if args.integral_frame != mission.mission.integral_frame:
+        mission = dataclasses.replace(
+            mission,
+            mission=dataclasses.replace(mission.mission, integral_frame=args.integral_frame),
+        )
         name += f'_integral_{args.integral_frame}'
         variant += f', x/y integrals in {args.integral_frame}'
     believed = config

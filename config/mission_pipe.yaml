@@ -24,10 +24,12 @@ speeds:
   slow_down_distance_m: 0.5
   turn_rate_deg_s: 20.0
   settle_s: 3.0
+  align_hold_s: 1.0              # a dwell begins once the heading stays within 1 deg this long
 tolerances:
   lateral_m: 0.05
   heading_deg: 3.0
   along_m: 0.05
+  align_heading_deg: 1.0         # (speeds.align_hold_s); the dwell is judged against heading_deg
   along_error_fraction: 0.05     # of the distance sailed since the last face seen
 failsafe:
   lateral_time_s: 2.0

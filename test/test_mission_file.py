@@ -60,6 +60,9 @@ def test_the_mission_puts_its_pipe_into_the_configuration():
     assert env.geometry == 'pipe'
     assert (env.pipe_diameter_m, env.pipe_water_depth_m, env.start_x_m) == (0.6, 0.2, 0.5)
     assert env.current_speed_m_s == 0.1 and env.current_direction_rad == math.pi
+    # The mission's integral frame (odom by default), over the configuration's (body).
+    assert load_config().controller.integral_frame == 'body'
+    assert config.controller.integral_frame == 'odom'
 
 
 def _broken(raw, path, value):
@@ -89,6 +92,12 @@ def _broken(raw, path, value):
             r'stations\[0\].inspection_headings_deg\[0\] = 270.0: must be <= 180',
         ),
         (('speeds', 'approach_m_s'), 0.5, r'speeds.approach_m_s = 0.5: must not exceed'),
+        (('speeds', 'align_hold_s'), 4.0, r'speeds.align_hold_s = 4.0: must not exceed spe'),
+        (
+            ('tolerances', 'align_heading_deg'),
+            5.0,
+            r'tolerances.align_heading_deg = 5.0: must not exceed tolerances.heading_deg',
+        ),
         (('stations',), [], r'stations = \[\]: at least one station'),
         (('weather',), {}, r"unknown section 'weather'"),
     ],

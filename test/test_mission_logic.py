@@ -62,14 +62,16 @@ def test_a_perfect_follower_runs_the_timetable(mission):
     # 0.5 -> 2.5 m: 1.5 m at 0.1 m/s, the last 0.5 m at 0.03 m/s.
     arrive0 = 1.5 / 0.1 + 0.5 / 0.03
     assert _first(rows, 'arrive', 0) == pytest.approx(arrive0, abs=2 * STEP)
-    # Then settle 3 s, turn 90 deg at 20 deg/s (4.5 s), align at once, dwell 10 s.
-    assert _first(rows, 'dwell', 0) == pytest.approx(arrive0 + 3.0 + 4.5, abs=3 * STEP)
-    # -90: turn 180 deg (9 s), dwell 10 s, turn back 90 deg (4.5 s): 41 s at a station.
+    # Then settle 3 s, turn 90 deg at 20 deg/s (4.5 s), align (on the mark: held within
+    # 1 deg for align_hold_s = 1 s), dwell 10 s.
+    assert _first(rows, 'dwell', 0) == pytest.approx(arrive0 + 3.0 + 4.5 + 1.0, abs=3 * STEP)
+    # -90: turn 180 deg (9 s), align 1 s, dwell 10 s, turn back 90 deg (4.5 s), then sail
+    # on at once (within tolerances.heading_deg is enough to sail): 43 s at a station.
     # Each change of phase lands on the next step: up to a step lost per change (8 here).
-    assert _first(rows, 'sail', 1) == pytest.approx(arrive0 + 41.0, abs=8 * STEP)
+    assert _first(rows, 'sail', 1) == pytest.approx(arrive0 + 43.0, abs=8 * STEP)
     leg = 2.0 / 0.1 + 0.5 / 0.03
     done = next(t for t, out in rows if out.phase == 'done')
-    assert done == pytest.approx(arrive0 + 2 * leg + 3 * 41.0, abs=30 * STEP)
+    assert done == pytest.approx(arrive0 + 2 * leg + 3 * 43.0, abs=30 * STEP)
     # The phases of a station, in order, each once (turn and dwell once per heading).
     station1 = [out.phase for _, out in rows if out.station == 1]
     order = [p for i, p in enumerate(station1) if i == 0 or p != station1[i - 1]]
@@ -121,6 +123,25 @@ def test_the_heading_must_be_within_tolerance_before_the_dwell(mission):
     _, rows = _follow(mission, 60.0, lagging)
     t_align = _first(rows, 'align', 0)
     assert _first(rows, 'dwell', 0) - t_align == pytest.approx(3.0, abs=2 * STEP)
+
+
+def test_a_heading_that_overshoots_must_settle_before_the_dwell(mission):
+    # The heading swings through the setpoint after the turn: within 1 deg for 0.5 s, out
+    # again (1.5 deg) for 0.5 s, then on the mark: the dwell begins 1 s after it settles,
+    # not when it first came within (the overshoot would count against the dwell).
+    t_turned = []
+
+    def overshooting(t, pose):
+        if pose[2] == 0.0 or (not t_turned and abs(pose[2] - math.pi / 2) > 1e-9):
+            return pose
+        if not t_turned:
+            t_turned.append(t)
+        off = math.radians(1.5) if 0.5 <= t - t_turned[0] < 1.0 else 0.0
+        return (pose[0], pose[1], pose[2] + off)
+
+    _, rows = _follow(mission, 60.0, overshooting)
+    t_align = _first(rows, 'align', 0)
+    assert _first(rows, 'dwell', 0) - t_align == pytest.approx(2.0, abs=3 * STEP)
 
 
 def test_a_lateral_deviation_for_too_long_holds_then_stops(mission):

@@ -43,6 +43,8 @@ __all__ = [
 
 #: What the vehicle does after the last station.
 END_ACTIONS = ('stop', 'return')
+#: The controller's ``integral_frame`` choices.
+INTEGRAL_FRAMES = ('body', 'odom')
 
 
 def free_surface_half_width_m(diameter_m: float, water_depth_m: float) -> float:
@@ -85,6 +87,14 @@ class MissionParams:
         min=-180.0,
         max=180.0,
         doc='heading held while calibrating (+90: the left ranger looks at the start end)',
+    )
+    integral_frame: str = param(
+        'odom',
+        unit='-',
+        choices=INTEGRAL_FRAMES,
+        doc="the controller's integral_frame for this mission: odom (the integral built "
+        'against the current keeps pointing against it through the +-90 degree turns) '
+        "or body (the paper's loops, which carry it into the faced wall; docs/mission.md)",
     )
 
 
@@ -155,6 +165,12 @@ class SpeedParams:
     settle_s: float = param(
         3.0, unit='s', min=0.0, doc='wait at a station or a heading before the next step'
     )
+    align_hold_s: float = param(
+        1.0,
+        unit='s',
+        min=0.0,
+        doc='a dwell begins once the heading has stayed within align_heading_deg this long',
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -169,6 +185,13 @@ class ToleranceParams:
     )
     along_m: float = param(
         0.05, unit='m', min=0.0, min_exclusive=True, doc='from the station, estimated'
+    )
+    align_heading_deg: float = param(
+        1.0,
+        unit='deg',
+        min=0.0,
+        min_exclusive=True,
+        doc='a dwell begins once the estimated heading stays this close (at most settle_s)',
     )
     along_error_fraction: float = param(
         0.05,
@@ -270,10 +293,15 @@ class Mission:
     def apply_to(self, config: Config) -> Config:
         """Return ``config`` in this mission's pipe, checked with :meth:`check_fits`.
 
+        The pipe, the start and the current go into ``environment``
+        (:meth:`environment_changes`), ``mission.integral_frame`` into
+        ``controller.integral_frame``.
+
         :raises MissionFileError: the vehicle of ``config`` does not fit (named).
         """
         try:
             out = config.replace('environment', **self.environment_changes())
+            out = out.replace('controller', integral_frame=self.mission.integral_frame)
         except ConfigError as exc:
             raise MissionFileError(f'{self.source}: {exc}') from None
         self.check_fits(out)
@@ -382,7 +410,23 @@ def _check(mission: Mission) -> None:
             'at least one heading is needed',
         )
         previous, previous_key = station.distance_m, f'{key}.distance_m'
+    tol = mission.tolerances
+    _require(
+        src,
+        tol.align_heading_deg <= tol.heading_deg,
+        'tolerances.align_heading_deg',
+        tol.align_heading_deg,
+        f'must not exceed tolerances.heading_deg = {tol.heading_deg} (a dwell would begin '
+        'outside the tolerance it is judged by)',
+    )
     speeds = mission.speeds
+    _require(
+        src,
+        speeds.align_hold_s <= speeds.settle_s,
+        'speeds.align_hold_s',
+        speeds.align_hold_s,
+        f'must not exceed speeds.settle_s = {speeds.settle_s} (the longest an align waits)',
+    )
     _require(
         src,
         speeds.approach_m_s <= speeds.cruise_m_s,

@@ -48,7 +48,8 @@ PHASES = (
     'approach',  # ... at the approach speed, within slow_down_distance_m of its target
     'arrive',  # at the station: wait settle_s
     'turn',  # the heading setpoint ramps to the inspection heading
-    'align',  # at the heading setpoint: until within the tolerance (at most settle_s)
+    'align',  # at the heading setpoint: until it stays within align_heading_deg (<= settle_s)
+    # (after turn_back: until within heading_deg)
     'dwell',  # inspect: hold the heading dwell_s
     'turn_back',  # the heading setpoint ramps back to 0 (along the pipe), then aligns
     'return',  # after the last station, end_action return: back to the start
@@ -88,6 +89,8 @@ class MissionState:
     :ivar t_s: time of the last step.
     :ivar t_phase_s: when the phase (or, in align, the setpoint's arrival) began.
     :ivar align_for: in align: 'turn' (then dwell) or 'turn_back' (then go on).
+    :ivar t_within_s: in align: since when the heading has been within
+        ``tolerances.align_heading_deg`` without a break (NaN: it is not).
     :ivar resume_phase: the phase a hold came from (resumed when it clears).
     :ivar resume_x_sp_m: the setpoint's x before the hold (back to it at a station).
     :ivar cause: the failsafe's cause during hold and stopped, else ''.
@@ -101,6 +104,7 @@ class MissionState:
     t_s: float
     t_phase_s: float
     align_for: str = ''
+    t_within_s: float = math.nan
     resume_phase: str = ''
     resume_x_sp_m: float = math.nan
     cause: str = ''
@@ -177,6 +181,9 @@ def mission_step(
     speeds = mission.speeds
     stations = mission.stations
     turn_step = math.radians(speeds.turn_rate_deg_s) * dt
+    # A dwell begins well inside the heading tolerance, not at its edge: the heading is
+    # still coming in when it first crosses it, and the dwell is judged from its start.
+    align_tol = math.radians(tol.align_heading_deg)
     heading_tol = math.radians(tol.heading_deg)
     phase = state.phase
     if phase in ('calibrate_turn', 'calibrate_back'):
@@ -204,8 +211,24 @@ def mission_step(
             state = _phase(state, 'align', t, align_for=phase)
     elif phase == 'align':
         goal = state.psi_sp_rad
-        within = abs(math.remainder(psi - goal, 2.0 * math.pi)) <= heading_tol
-        if within or t - state.t_phase_s >= speeds.settle_s:
+        error = abs(math.remainder(psi - goal, 2.0 * math.pi))
+        # Before a dwell the heading must settle (the dwell is judged from its start);
+        # turned back along the pipe, within the tolerance is enough to sail on.
+        if state.align_for != 'turn':
+            within, hold_s = error <= heading_tol, 0.0
+        else:
+            within, hold_s = error <= align_tol, speeds.align_hold_s
+        if not within:
+            since = math.nan
+        elif math.isnan(state.t_within_s):
+            since = t
+        else:
+            since = state.t_within_s
+        state = replace(state, t_within_s=since)
+        # The heading overshoots after a turn: it must stay within, not just come within.
+        settled = within and t - since >= hold_s
+        if settled or t - state.t_phase_s >= speeds.settle_s:
+            state = replace(state, t_within_s=math.nan)
             if state.align_for == 'turn':
                 state = _phase(state, 'dwell', t, align_for='')
             else:
