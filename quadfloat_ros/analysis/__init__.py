@@ -24,5 +24,11 @@ __all__, __getattr__, __dir__ = lazy_face(
         'montecarlo': ['MonteCarloResult', 'run_montecarlo', 'draw_vehicles'],
         'paper': ['Table1Metrics', 'table1_metrics', 'compare', 'format_table'],
         'paper_sim': ['paper_sim_config'],
+        'mission_bag': [
+            'MissionBag',
+            'read_mission_bag',
+            'mission_series_from_bag',
+            'write_mission_report',
+        ],
     },
 )

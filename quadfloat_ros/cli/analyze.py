@@ -1,10 +1,12 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
 """``quadfloat analyze``: the step metrics (Table 1's) of every setpoint step in a bag,
-and the disturbance estimate against the truth when the bag has both.
+and the disturbance estimate against the truth when the bag has both; a mission's bag
+(one with ``mission/file``) gets the mission report instead.
 
 The metrics are :func:`quadfloat_ros.analysis.replay.analyze_bag`, the disturbance
-:func:`quadfloat_ros.analysis.disturbance.compare_disturbance`; this verb parses, prints
+:func:`quadfloat_ros.analysis.disturbance.compare_disturbance`, the mission report
+:func:`quadfloat_ros.analysis.mission_bag.write_mission_report`; this verb parses, prints
 and saves the figures.
 """
 
@@ -12,11 +14,17 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from quadfloat_ros.analysis import plotting
-from quadfloat_ros.cli.bag_figures import add_figure_options, plots_dir, write_figures
+from quadfloat_ros.cli.bag_figures import (
+    add_figure_options,
+    output_dir,
+    plots_dir,
+    write_figures,
+)
 from quadfloat_ros.cli.errors import ExitCode
-from quadfloat_ros.cli.options import add_bag_argument
+from quadfloat_ros.cli.options import add_bag_argument, add_config_option
 from quadfloat_ros.cli.verb import Verb
 
 # The replay layer loads scipy: main imports it, so that --help does not.
@@ -49,16 +57,50 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='seconds after the first disturbance estimate left out of its RMS error '
         "(default: the estimator's slowest 2 %% settling time, default configuration: 3.9 s)",
     )
+    add_config_option(
+        parser, "the vehicle's configuration of a mission bag's report (its hull radius)"
+    )
     add_figure_options(parser)
 
 
+def mission_main(args: argparse.Namespace, reader: Any) -> int:
+    """Write a mission bag's report (beside the bag, or in ``--out``; ``--no-plots``:
+    without the figure) and say where."""
+    from quadfloat_ros.analysis.mission_bag import write_mission_report
+    from quadfloat_ros.mission import report_markdown
+    from quadfloat_ros.params import load_config
+
+    report = write_mission_report(
+        reader,
+        output_dir(args),
+        config=load_config(args.config),
+        namespace=args.namespace,
+        figure=not args.no_plots,
+    )
+    print(f'{args.bag}: a mission bag ({report["mission"]}): the mission report')
+    print(report_markdown(report))
+    print(report['ending'])
+    md, js, *figures = report['files']
+    print(f'report: {md} (and {js})')
+    if figures:
+        print(f'plot: {figures[0]}')
+    if args.json is not None:
+        args.json.write_text(Path(js).read_text())
+    return ExitCode.OK
+
+
 def main(args: argparse.Namespace) -> int:
-    """Print the table of step metrics and save the figure."""
-    from quadfloat_ros.analysis.disturbance import compare_disturbance, has_disturbance
-    from quadfloat_ros.analysis.replay import TOPICS, analyze_bag, find_namespace, open_reader
+    """Print the table of step metrics and save the figure (a mission bag: its report)."""
+    from quadfloat_ros.analysis.mission_bag import is_mission_bag
+    from quadfloat_ros.analysis.series import open_reader
 
     reader, _ = open_reader(args.bag)
     with reader:
+        if is_mission_bag(list(reader.topics)):
+            return mission_main(args, reader)
+        from quadfloat_ros.analysis.disturbance import compare_disturbance, has_disturbance
+        from quadfloat_ros.analysis.replay import TOPICS, analyze_bag, find_namespace
+
         analysis = analyze_bag(
             reader,
             namespace=args.namespace,
@@ -106,7 +148,9 @@ VERB = Verb(
     description="Rise time, peak and settling time (the paper's Table 1) of every "
     'setpoint step (x, y, yaw) against the recorded response '
     '(sim/ground_truth, or lidar/pose and imu/data yaw on the real '
-    'vehicle); prints a table and saves the figure.',
+    'vehicle); prints a table and saves the figure. A mission bag (mission/file) '
+    'gets the mission report instead: mission_report.md, .json and the figure '
+    'beside the bag (or in --out).',
     add_arguments=add_arguments,
     main=main,
     reads_bags=True,

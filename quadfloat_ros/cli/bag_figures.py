@@ -13,7 +13,7 @@ from typing import Any
 
 from quadfloat_ros.analysis import plotting
 
-__all__ = ['add_figure_options', 'plots_dir', 'write_figures']
+__all__ = ['add_figure_options', 'output_dir', 'plots_dir', 'write_figures']
 
 
 def add_figure_options(parser: argparse.ArgumentParser) -> None:
@@ -41,9 +41,13 @@ def add_figure_options(parser: argparse.ArgumentParser) -> None:
 
 
 def plots_dir(args: argparse.Namespace) -> Path | None:
-    """``--out DIR``, else ``<bag>_plots`` beside the bag (never the current directory)."""
-    if args.no_plots:
-        return None
+    """``--out DIR``, else ``<bag>_plots`` beside the bag (never the current directory);
+    None with ``--no-plots``."""
+    return None if args.no_plots else output_dir(args)
+
+
+def output_dir(args: argparse.Namespace) -> Path:
+    """``--out DIR``, else ``<bag>_plots`` beside the bag, whether plots are drawn or not."""
     if args.plots is not None:
         return Path(args.plots)
     bag = Path(args.bag)
