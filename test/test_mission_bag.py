@@ -253,3 +253,20 @@ def test_analyze_writes_the_mission_report_of_a_mission_bag(done_run, tmp_path, 
     assert f'report: {where / "mission_report.md"}' in out
     assert 'The mission completed (`done`)' in (where / 'mission_report.md').read_text()
     assert not (where / 'mission_report.png').exists()  # --no-plots: the tables only
+
+
+def test_the_view_draws_a_mission_bag_in_its_pipe_with_the_track(done_run):
+    from quadfloat_ros.view.render import bag_mission, bag_state, draw_scene
+    from quadfloat_ros.view.scene import Scene
+
+    _, mission, run, bag = done_run
+    found = bag_mission(bag)
+    assert found is not None and found.stations == mission.stations and found.pipe == mission.pipe
+    state, path, t_s = bag_state(bag, at_s=12.0)
+    assert t_s == pytest.approx(12.0)
+    # The truth's path every tick up to then; the estimate's at the LiDAR's 33 Hz.
+    assert state.track == tuple(path) and len(path) == 1201
+    assert len(state.estimate_track) == pytest.approx(12.0 * CONFIG.lidar.rate_hz, abs=1)
+    assert state.track[-1] == pytest.approx(tuple(run.series.true_pose[1200, :2]))
+    drawn = draw_scene(Scene.from_config(CONFIG).with_mission(mission), state)
+    assert {'pipe', 'stations', 'track'} <= set(drawn.marks['entity'])

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 import time
 
 import numpy as np
@@ -24,6 +25,7 @@ from quadfloat_ros.params import load_config
 from quadfloat_ros.view.scene import Scene, SceneState, beam_ranges
 
 CONFIG = load_config(None)
+MISSION_EXAMPLE = Path(__file__).resolve().parent.parent / 'config' / 'mission_pipe.yaml'
 
 
 def _scene(**environment: object) -> Scene:
@@ -139,6 +141,46 @@ def test_pipe_rings_have_the_pipe_radius_about_its_axis():
     for ring in rings:
         radii = [math.hypot(y - env.centre_y_m, z - env.axis_z_m) for _, y, z in ring.points]
         assert radii == pytest.approx([env.radius_m] * len(radii))
+
+
+def test_a_mission_draws_its_pipe_its_stations_and_the_track():
+    """The example mission's numbers: the waterline walls at +-sqrt(h (D - h)) from end
+    to end, the end faces the wetted section at x = 0 and 10 m, a station at 2.5, 5 and
+    7.5 m with its +-90 degree headings; a pool scene has none of it."""
+    from quadfloat_ros.mission import load_mission
+    from quadfloat_ros.view.scene import STATION_ARROW_M
+
+    mission = load_mission(MISSION_EXAMPLE)
+    scene = Scene.from_config(CONFIG).with_mission(mission)
+    track, estimate = ((0.5, 0.0), (1.0, 0.01), (1.5, -0.01)), ((0.5, 0.0), (1.5, 0.0))
+    entities = scene.entities(SceneState(track=track, estimate_track=estimate))
+    b, length = math.sqrt(0.2 * (0.6 - 0.2)), 10.0  # 0.283 m
+    pipe = _entity(entities, 'pipe').of_kind('line')
+    walls = sorted(line.points for line in pipe if len(line.points) == 2)
+    expected = [((0, -b, 0), (length, -b, 0)), ((0, b, 0), (length, b, 0))]
+    np.testing.assert_allclose(walls, expected, atol=1e-12)
+    faces = [line.points for line in pipe if len(line.points) > 2]
+    assert [f[0][0] for f in faces] == [0.0, length]  # the two ends, no junction
+    for face in faces:
+        x, y, z = np.array(face).T
+        assert np.all(x == face[0][0]) and (y.min(), y.max()) == pytest.approx((-b, b))
+        assert (z.min(), z.max()) == pytest.approx((-0.2, 0.0))  # the invert to the surface
+        radii = np.hypot(y, z - (0.3 - 0.2))
+        assert radii[:-1] == pytest.approx(0.3)  # the arc on the wall (then the chord)
+    stations = _entity(entities, 'stations')
+    spheres = stations.of_kind('sphere')
+    assert [p.pose.position for p in spheres] == [(2.5, 0, 0), (5.0, 0, 0), (7.5, 0, 0)]
+    for arrow, heading in zip(stations.of_kind('arrow'), [90.0, -90.0] * 3):
+        r = rotation_matrix_from_quaternion(arrow.pose.orientation)
+        assert r @ [1.0, 0.0, 0.0] == pytest.approx([0.0, math.copysign(1.0, heading), 0.0])
+        assert arrow.size[0] == STATION_ARROW_M
+    lines = _entity(entities, 'track').of_kind('line')
+    assert [len(line.points) for line in lines] == [3, 2]  # the truth, the estimate
+    assert lines[0].points[1] == (1.0, 0.01, 0.0)
+    (water,) = _entity(entities, 'environment').of_kind('cube')
+    assert (water.pose.position[0], water.size[0]) == (5.0, length)  # the whole pipe
+    pool = [e.id for e in Scene.from_config(CONFIG).entities(SceneState(track=track))]
+    assert not {'pipe', 'stations', 'track'} & set(pool)
 
 
 def test_setpoint_on_the_water_along_its_heading():
@@ -598,3 +640,55 @@ def test_the_scene_draws_the_current_and_the_surface_it_reads(ros):
     assert (arrow.pose.position.x, arrow.pose.position.y) == pytest.approx((0.1, 0.2))
     (disc,) = seen['surface'].cylinders
     assert disc.pose.position.z == pytest.approx(SURFACE_EXAGGERATION * 0.002)
+
+
+def test_the_scene_is_in_the_pipe_of_the_mission_file_with_the_track(ros):
+    """The view node in-process: a latched mission/file puts the scene in its pipe, with
+    its stations, and the ground truth and mission/pose it reads become the tracks."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import String
+
+    from quadfloat_ros.nodes.view import ViewNode
+    from quadfloat_ros.ros import messages, qos
+    from quadfloat_ros.view.client import FoxgloveClient, protobuf_class
+
+    port = _free_port()
+    # View as fast as it is fed: every ground truth decoded (view.max_rate_hz 0: no limit).
+    params = {'view.port': port, 'view.host': '127.0.0.1', 'view.max_rate_hz': 0.0}
+    node = ros.node(ViewNode, params, sim_time=False)
+    mission_pub = ros.publisher(String, 'mission/file', qos.LATCHED)
+    mission_pub.publish(String(data=MISSION_EXAMPLE.read_text()))
+    gt = ros.publisher(Odometry, 'sim/ground_truth', qos.STATE)
+    estimate = ros.publisher(PoseWithCovarianceStamped, 'mission/pose', qos.STATE)
+    client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout_s=30)
+    seen: dict = {}
+    try:
+        client.wait_for_topics(['/view/scene'], timeout_s=20)
+        client.subscribe(['/view/scene'])
+        scene = protobuf_class(client.topics()['/view/scene'])
+        deadline, k = time.monotonic() + 20.0, 0
+        while time.monotonic() < deadline:
+            x = 0.5 + 0.01 * k  # sailing: 1 cm a step
+            state = [x, 0.0, 0.0] + [0.0] * 9
+            gt.publish(messages.odometry_msg(k * 10_000_000, state, [0.0] * 3, [0.0] * 3))
+            estimate.publish(
+                messages.planar_pose_msg(k * 10_000_000, x + 0.02, 0.0, (0, 0, 0, 1), 1e-4, 1e-4)
+            )
+            k += 1
+            ros.spin_until(lambda: False, 0.02)
+            msg = client.poll(timeout_s=0.02)
+            if msg is not None and msg.topic == '/view/scene':
+                seen.update({e.id: e for e in scene.FromString(msg.data).entities})
+                lines = seen['track'].lines if 'track' in seen else []
+                if len(lines) == 2 and min(len(line.points) for line in lines) > 3:
+                    break
+    finally:
+        client.close()
+        node.close()
+    assert {'pipe', 'stations', 'track'} <= set(seen), sorted(seen)
+    assert [s.pose.position.x for s in seen['stations'].spheres] == [2.5, 5.0, 7.5]
+    truth, est = seen['track'].lines
+    xs = [p.x for p in truth.points]
+    assert xs == sorted(xs) and xs[0] >= 0.5 and all(p.y == 0.0 for p in truth.points)
+    assert est.points[0].x >= 0.52  # the estimate runs 2 cm ahead of the truth

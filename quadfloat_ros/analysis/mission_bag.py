@@ -63,6 +63,7 @@ __all__ = [
     'STATUS_KEYS',
     'MissionBag',
     'is_mission_bag',
+    'read_mission',
     'status_row',
     'read_mission_bag',
     'mission_series_from_bag',
@@ -173,10 +174,11 @@ def status_row(values: dict[str, str]) -> list[float]:
     ]
 
 
-def _read_mission(reader: BagReader, topic: str) -> Mission:
-    """The mission of the first ``mission/file`` message.
+def read_mission(reader: BagReader, topic: str) -> Mission:
+    """The mission of a bag's first ``mission/file`` message (``topic``, namespaced).
 
     :raises ReplayError: no message, or a text that is not a mission file.
+    :raises MissionFileError: a mission file that breaks a rule (named).
     """
     for msg in reader.messages([topic]):
         text = reader.deserialize(msg.data, msg.msgtype).data
@@ -258,7 +260,7 @@ def read_mission_bag(
         ns = find_namespace(names, MISSION_TOPICS['file'], namespace)
         topic = {k: f'{ns}/{v}' for k, v in MISSION_TOPICS.items()}
         topic.update(truth=f'{ns}/{TOPICS["truth"]}', thrust=f'{ns}/{TOPICS["thrust"]}')
-        mission = _read_mission(reader, topic['file'])
+        mission = read_mission(reader, topic['file'])
         text: dict[int, tuple[str, str, str]] = {}
 
         def status(msg: Any) -> list[float]:

@@ -4,8 +4,8 @@
 
 A foxglove-sdk WebSocket server (``ws://view.host:view.port``) forwarding every topic of
 the namespace as its CDR bytes, with a 3D scene and the TF tree, reading only what a
-client looks at.  The scene is :mod:`quadfloat_ros.view.scene`'s.  Topics and
-parameters: ``view --help``.
+client looks at.  The scene is :mod:`quadfloat_ros.view.scene`'s (in a mission's pipe
+once ``mission/file`` arrives).  Topics and parameters: ``view --help``.
 """
 
 from __future__ import annotations
@@ -20,16 +20,25 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+import yaml
 
 from quadfloat_ros.bag.errors import UnknownMessageTypeError
 from quadfloat_ros.bag.metadata import kilted_typestore
+from quadfloat_ros.errors import QuadfloatError
+from quadfloat_ros.mission.file import mission_from_mapping
 from quadfloat_ros.model.frames import FrameError
 from quadfloat_ros.model.geometry import euler_from_quaternion
 from quadfloat_ros.nodes.runner import run_node
 from quadfloat_ros.params import ConfigError
 from quadfloat_ros.params.ros import declare_config, declare_typed
 from quadfloat_ros.ros import qos as graph_qos
-from quadfloat_ros.ros.cdr import CdrError, read_clock, read_joint_state, read_range
+from quadfloat_ros.ros.cdr import (
+    CdrError,
+    read_clock,
+    read_joint_state,
+    read_pose_with_covariance,
+    read_range,
+)
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.types import (
     CLOCK_TOPIC,
@@ -39,7 +48,7 @@ from quadfloat_ros.ros.types import (
     import_message_type,
 )
 from quadfloat_ros.view.channels import ViewServer
-from quadfloat_ros.view.scene import Scene, SceneState
+from quadfloat_ros.view.scene import Scene, SceneState, Track
 
 _DISCOVERY_S = 1.0
 #: Wall seconds between matching the subscriptions to what the clients subscribe.
@@ -57,7 +66,11 @@ OBSERVER = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 #: Topics read as their publishers offer them (relative names).
-_AS_OFFERED = {'setpoint': graph_qos.SETPOINT, 'supervisor/state': graph_qos.LATCHED}
+_AS_OFFERED = {
+    'setpoint': graph_qos.SETPOINT,
+    'supervisor/state': graph_qos.LATCHED,
+    'mission/file': graph_qos.LATCHED,
+}
 _NS = 1_000_000_000
 #: The plant's truth of the water the scene draws (relative names; Vector3Stamped): the
 #: current (x, y, m/s) and the surface at the hull (slope x, y; elevation z, m).
@@ -69,6 +82,9 @@ OPTIONAL_TOPICS = {
     'sim/surface': 'geometry_msgs/msg/Vector3Stamped',
     'sim/disturbance': 'geometry_msgs/msg/WrenchStamped',
     'disturbance/estimate': 'geometry_msgs/msg/WrenchStamped',
+    'mission/file': 'std_msgs/msg/String',
+    'mission/status': 'diagnostic_msgs/msg/DiagnosticArray',
+    'mission/pose': 'geometry_msgs/msg/PoseWithCovarianceStamped',
 }
 
 
@@ -92,7 +108,10 @@ class ViewNode(Node):
     - ``view/scene`` (``foxglove.SceneUpdate``) at ``view.scene_rate_hz`` of wall time: the
       entities of :mod:`quadfloat_ros.view.scene` from the newest ground truth, motor
       commands, ranges and the setpoint of the current sim time, and with a current or
-      waves the newest ``sim/current`` and ``sim/surface``.
+      waves the newest ``sim/current`` and ``sim/surface``; once a ``mission/file``
+      arrives (latched: read always), the scene is in that mission's pipe, with its
+      stations and the vehicle's recent track (the ground truth as it is drawn or sent,
+      the newest ``mission/pose`` at each scene tick).
 
     It must not slow the graph, so it reads only what somebody looks at: every topic is
     advertised at once, but subscribed only while a client subscribes its channel (the
@@ -102,7 +121,8 @@ class ViewNode(Node):
     publisher, never asking for resends), keep last 10; only the setpoints (the scenario
     publishes the whole schedule at start) and ``supervisor/state`` (latched) are read
     reliable and transient local, as their publishers offer them.  Nothing is decoded or
-    built while no client is connected.  Cost measured in ``bench/bench_view.py``.
+    built while no client is connected (but the one mission file).  Cost measured in
+    ``bench/bench_view.py``.
     """
 
     def __init__(self, node_name: str = 'view', **kwargs: Any) -> None:
@@ -163,7 +183,9 @@ class ViewNode(Node):
     def _reset_state(self, view: Any) -> None:
         """What is read, held and forwarded (nothing yet)."""
         self._typestore = kilted_typestore()
-        self._topic = {rel: self.resolve_topic_name(rel) for rel in GRAPH_TOPICS}
+        self._topic = {
+            rel: self.resolve_topic_name(rel) for rel in (*GRAPH_TOPICS, *OPTIONAL_TOPICS)
+        }
         self._subs: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self._clock_ns: int | None = None
@@ -171,6 +193,10 @@ class ViewNode(Node):
         self._setpoints: list[tuple[int, tuple[float, float, float]]] = []
         self._pose: tuple[tuple[float, float, float], tuple[float, float, float, float]] | None
         self._pose = None
+        # A mission's: the vehicle's recent path (truth, estimate); none without one.
+        self._mission_text: str | None = None
+        self._track, self._estimate_track = Track(), Track()
+        self._estimate_stamp: int | None = None
         #: Messages forwarded to the clients (at most view.max_rate_hz per topic).
         self.forwarded = 0
         self._min_period_s = 1.0 / view.max_rate_hz if view.max_rate_hz > 0 else 0.0
@@ -191,12 +217,12 @@ class ViewNode(Node):
         # Read whoever looks: /clock (the time of everything) and the setpoints (a
         # schedule sent once) always; the scene's inputs while the scene or the
         # transforms are subscribed; any other topic while a client subscribes it.
-        self._always = {self._clock_topic, self._topic['setpoint']}
+        self._always = {self._clock_topic, self._topic['setpoint'], self._topic['mission/file']}
         # The water's truth (a current, waves): published only when the plant has them,
         # so read once discovery finds them.
         self._water = {rel: self.resolve_topic_name(rel) for rel in WATER_TOPICS}
         self._scene_inputs = (
-            {self._topic[rel] for rel in ('sim/ground_truth', 'motors/thrust_cmd')}
+            {self._topic[rel] for rel in ('sim/ground_truth', 'motors/thrust_cmd', 'mission/pose')}
             | {self._topic[rel] for rel in ('lidar/front/range', 'lidar/left/range')}
             | set(self._water.values())
         )
@@ -291,6 +317,8 @@ class ViewNode(Node):
             self._on_ground_truth(data, due)
         elif topic == self._topic['setpoint']:
             self._on_setpoint(data)
+        elif topic == self._topic['mission/file']:
+            self._on_mission_file(data)
         else:
             self._latest[topic] = data
 
@@ -318,7 +346,46 @@ class ViewNode(Node):
             return None
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         self._pose = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+        if self.scene.mission is not None:
+            self._track.add(p.x, p.y)
         return int(msg.header.stamp.sec * _NS + msg.header.stamp.nanosec)
+
+    def _on_mission_file(self, data: bytes) -> None:
+        """A mission file: the scene in its pipe, the tracks afresh (a text that is not
+        a mission is logged and leaves the scene as it is)."""
+        try:
+            text = self._typestore.deserialize_cdr(data, 'std_msgs/msg/String').data
+        except Exception:  # a malformed sample is skipped, as the ground truth's
+            return
+        if text == self._mission_text:
+            return
+        self._mission_text = text
+        topic = self._topic['mission/file']
+        try:
+            raw = yaml.safe_load(text)
+            if not isinstance(raw, dict):
+                raise ValueError('not a mapping')
+            mission = mission_from_mapping(raw, source=topic)
+            self.scene = self.scene.with_mission(mission)
+        except (QuadfloatError, ValueError, yaml.YAMLError) as exc:
+            self.get_logger().warning(f'{topic}: not drawn, not a mission file ({exc})')
+            return
+        self._track.clear()
+        self._estimate_track.clear()
+        self.get_logger().info(f'{topic}: the scene is in the pipe of {mission.mission.name}')
+
+    def _add_estimate(self) -> None:
+        """The newest ``mission/pose`` onto the estimate's track (a mission's only)."""
+        data = self._latest.get(self._topic['mission/pose'])
+        if data is None or self.scene.mission is None:
+            return
+        try:
+            stamp, values = read_pose_with_covariance(data)
+        except CdrError:
+            return
+        if stamp != self._estimate_stamp:
+            self._estimate_stamp = stamp
+            self._estimate_track.add(values[0], values[1])
 
     def _on_setpoint(self, data: bytes) -> None:
         try:
@@ -367,6 +434,7 @@ class ViewNode(Node):
         pose = self._pose
         now = self._clock_ns
         current, surface = self._vector('sim/current'), self._vector('sim/surface')
+        self._add_estimate()
         return SceneState(
             position=pose[0] if pose else None,
             orientation=pose[1] if pose else None,
@@ -375,6 +443,8 @@ class ViewNode(Node):
             setpoint=self._setpoint_at(now) if now is not None else None,
             current_m_s=current[:2] if current is not None else None,
             surface=surface,
+            track=self._track.points,
+            estimate_track=self._estimate_track.points,
         )
 
     def _on_scene_tick(self) -> None:

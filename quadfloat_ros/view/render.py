@@ -4,12 +4,14 @@
 
 The entities of :class:`~quadfloat_ros.view.scene.Scene` (the very ones the live view
 sends) in the figure style of :mod:`~quadfloat_ros.analysis.plotting`; :func:`bag_state`
-reads a recorded run at a time.
+reads a recorded run at a time (a mission's bag: in its pipe, with its stations and
+the track).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+import dataclasses
 import itertools
 import math
 from pathlib import Path
@@ -18,13 +20,17 @@ from typing import Any
 import numpy as np
 
 from quadfloat_ros.analysis.plotting import Drawn, save, styled
+from quadfloat_ros.mission.file import Mission
 from quadfloat_ros.model.frames import Transform, compose
 from quadfloat_ros.model.geometry import rotation_matrix_from_quaternion
 from quadfloat_ros.view.scene import Entity, Primitive, Scene, SceneState
 
-__all__ = ['draw_scene', 'bag_state', 'render_bag']
+__all__ = ['MISSION_STRETCH', 'draw_scene', 'bag_state', 'bag_mission', 'render_bag']
 
 _NS = 1_000_000_000
+#: A mission's whole pipe is drawn with its cross-section this many times its size (a
+#: 10 m pipe of 0.6 m would be a line).
+MISSION_STRETCH = 5.0
 # Facets of a drawn disc or cylinder.
 _FACETS = 48
 
@@ -63,8 +69,9 @@ def _inside(pt: Any, box: Box) -> bool:
     return bool(box[0] <= pt[0] <= box[1] and box[2] <= pt[1] <= box[3])
 
 
-def _draw(ax: Any, p: Primitive, tf: Transform, box: Box) -> None:
-    """Draw one primitive; lines are cut at the panel's box (matplotlib 3D clips nothing)."""
+def _draw(ax: Any, p: Primitive, tf: Transform, box: Box, z_top_m: float = math.inf) -> None:
+    """Draw one primitive; lines are cut at the panel's box and top (matplotlib 3D clips
+    nothing)."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
     place = _placer(tf, p.pose)
@@ -77,7 +84,7 @@ def _draw(ax: Any, p: Primitive, tf: Transform, box: Box) -> None:
         pts = np.concatenate(
             [np.linspace(a, b, 40) for a, b in itertools.pairwise(corners)] or [corners]
         )
-        outside = ~np.array([_inside(q, box) for q in pts])
+        outside = ~np.array([_inside(q, box) and q[2] <= z_top_m for q in pts])
         pts[outside] = np.nan
         ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=color[:3], alpha=color[3], lw=0.8, zorder=3)
     elif p.kind == 'sphere':
@@ -137,16 +144,17 @@ def _panel(
     entities: Sequence[Entity],
     frames: dict[str, Transform],
     path_xy: Sequence[tuple[float, float]],
-    centre: tuple[float, float],
-    half_m: float,
+    box: Box,
     z_top_m: float,
     whole: bool,
+    stretch: float = 1.0,
 ) -> None:
+    """One 3D panel over ``box``; ``stretch``: y and z drawn that many times their
+    length against x (a long pipe)."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     # Draw order is z order (matplotlib's own depth sort hides the small parts).
     ax.computed_zorder = False
-    box = (centre[0] - half_m, centre[0] + half_m, centre[1] - half_m, centre[1] + half_m)
     for e in entities:
         tf = frames.get(e.frame_id)
         if tf is None:
@@ -154,7 +162,7 @@ def _panel(
         for p in e.primitives:
             if not whole and e.id == 'environment' and p.kind != 'line':
                 continue  # the water volume is wider than a close-up
-            _draw(ax, p, tf, box)
+            _draw(ax, p, tf, box, z_top_m)
     if not whole:
         x0, x1, y0, y1 = box
         surface = [[(x0, y0, 0.0), (x1, y0, 0.0), (x1, y1, 0.0), (x0, y1, 0.0)]]
@@ -166,11 +174,11 @@ def _panel(
         xy[~np.array([_inside(q, box) for q in xy])] = np.nan
         ax.plot(xy[:, 0], xy[:, 1], np.zeros(len(xy)), color='k', lw=0.9, ls='--', zorder=4)
     floor = scene.environment.floor_z_m
-    ax.set_xlim(centre[0] - half_m, centre[0] + half_m)
-    ax.set_ylim(centre[1] - half_m, centre[1] + half_m)
+    ax.set_xlim(box[0], box[1])
+    ax.set_ylim(box[2], box[3])
     ax.set_zlim(floor, z_top_m)
-    # True proportions: the water is shallow, the wall low.
-    ax.set_box_aspect((1.0, 1.0, (z_top_m - floor) / (2.0 * half_m)))
+    # True proportions (the water is shallow, the wall low), but for the stretch.
+    ax.set_box_aspect((box[1] - box[0], stretch * (box[3] - box[2]), stretch * (z_top_m - floor)))
     ax.set_xlabel('x (m)')
     ax.set_ylabel('y (m)')
     ax.set_zlabel('z (m)')
@@ -203,15 +211,42 @@ def draw_scene(
     else:
         r = 0.5 * env.params.pipe_diameter_m
         centre = (env.params.start_x_m, env.centre_y_m)
+    whole_box = (centre[0] - r, centre[0] + r, centre[1] - r, centre[1] + r)
+    stretch, panel_title, size, grid = 1.0, f'(a) {env.geometry}', (7.0, 3.9), (1, 2)
+    if scene.mission is not None:
+        # The whole pipe, its cross-section drawn MISSION_STRETCH times its size.
+        length = scene.mission.pipe.length_m
+        whole_box = (-0.2, length + 0.2, centre[1] - r - 0.05, centre[1] + r + 0.05)
+        stretch, panel_title = (
+            MISSION_STRETCH,
+            f'(a) {scene.mission.mission.name} (y, z x{MISSION_STRETCH:g})',
+        )
+        size, grid = (7.0, 6.4), (2, 1)
     here = state.position[:2] if state.position is not None else centre
+    near_box = (
+        here[0] - close_up_m,
+        here[0] + close_up_m,
+        here[1] - close_up_m,
+        here[1] + close_up_m,
+    )
     with styled() as plt:
-        fig = plt.figure(figsize=(7.0, 3.9))
+        fig = plt.figure(figsize=size)
         drawn = Drawn(fig)
-        whole = fig.add_subplot(1, 2, 1, projection='3d')
-        _panel(whole, scene, entities, frames, path_xy, centre, r, env.wall_top_z_m + 0.05, True)
-        whole.set_title(f'(a) {env.geometry}', fontsize=9.5)
-        near = fig.add_subplot(1, 2, 2, projection='3d')
-        _panel(near, scene, entities, frames, path_xy, (here[0], here[1]), close_up_m, 0.2, False)
+        whole = fig.add_subplot(*grid, 1, projection='3d')
+        _panel(
+            whole,
+            scene,
+            entities,
+            frames,
+            path_xy,
+            whole_box,
+            env.wall_top_z_m + 0.05,
+            True,
+            stretch,
+        )
+        whole.set_title(panel_title, fontsize=9.5)
+        near = fig.add_subplot(*grid, 2, projection='3d')
+        _panel(near, scene, entities, frames, path_xy, near_box, 0.2, False)
         near.set_title('(b) the vehicle', fontsize=9.5)
         for e in entities:
             if e.primitives and e.frame_id in frames:
@@ -226,6 +261,9 @@ def bag_state(
 ) -> tuple[SceneState, list[tuple[float, float]], float]:
     """The scene's state at ``at_s`` (sim s since the first ground truth; None: the end).
 
+    With a mission (``mission/pose`` recorded), the state's tracks are the truth's and
+    the mission's estimate's paths up to then.
+
     :return: ``(state, path (x, y) up to then, the time drawn in s)``.
     :raises ValueError: the bag has no ground truth.
     """
@@ -234,6 +272,7 @@ def bag_state(
 
     ns = namespace.rstrip('/')
     names = {
+        f'{ns}/mission/pose': 'estimate',
         f'{ns}/sim/ground_truth': 'gt',
         f'{ns}/motors/thrust_cmd': 'thrust',
         f'{ns}/lidar/front/range': 'front',
@@ -288,13 +327,35 @@ def bag_state(
         ),
     )
     path = [(m.pose.pose.position.x, m.pose.pose.position.y) for s, m in rows['gt'] if s <= t]
+    if rows['estimate']:
+        estimate = [
+            (m.pose.pose.position.x, m.pose.pose.position.y) for s, m in rows['estimate'] if s <= t
+        ]
+        state = dataclasses.replace(state, track=tuple(path), estimate_track=tuple(estimate))
     return state, path, (t - t0) / _NS
+
+
+def bag_mission(bag: Path, namespace: str = '') -> Mission | None:
+    """The mission of a bag's ``mission/file`` (None: not a mission's bag)."""
+    from quadfloat_ros.analysis.mission_bag import read_mission
+    from quadfloat_ros.bag.reader import open_bag
+
+    topic = f'{namespace.rstrip("/")}/mission/file'
+    with open_bag(bag) as reader:
+        return read_mission(reader, topic) if topic in reader.topics else None
 
 
 def render_bag(
     bag: Path, out: Path, scene: Scene, at_s: float | None = None, namespace: str = ''
 ) -> list[Path]:
-    """Draw a bag at ``at_s`` into ``out`` (PNG, and its SVG twin); return the files."""
+    """Draw a bag at ``at_s`` into ``out`` (PNG, and its SVG twin); return the files.
+
+    A mission's bag is drawn in its mission's pipe (:meth:`Scene.with_mission`), the
+    path as the scene's track."""
+    mission = bag_mission(bag, namespace)
+    if mission is not None:
+        scene = scene.with_mission(mission)
     state, path, t = bag_state(bag, at_s, namespace)
     title = f'{bag.name}: t = {t:.1f} s'
-    return save(draw_scene(scene, state, path_xy=path, title=title), out)
+    path_xy = () if mission is not None else path
+    return save(draw_scene(scene, state, path_xy=path_xy, title=title), out)

@@ -4,7 +4,9 @@
 
 :meth:`Scene.entities` turns a :class:`SceneState` into :class:`Entity` objects (water and
 wall or pipe, hull, thrust arrows, LiDAR beams, setpoint, the water current's arrow and
-the moving surface at the hull; docs/view.md, What is served),
+the moving surface at the hull; with a mission, the whole pipe with its walls at the
+waterline, end and junction faces, the stations and the vehicle's track; docs/view.md,
+What is served),
 which :mod:`~quadfloat_ros.view.channels` sends to Foxglove and
 :mod:`~quadfloat_ros.view.render` draws, so the two cannot differ.  Imports neither
 rclpy nor foxglove.
@@ -12,10 +14,13 @@ rclpy nor foxglove.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
+import dataclasses
 from dataclasses import dataclass
 import math
 
+from quadfloat_ros.mission.file import Mission
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.frames import (
     BASE_LINK,
@@ -53,6 +58,10 @@ __all__ = [
     'beam_ranges',
     'CURRENT_ARROW_M_PER_M_S',
     'SURFACE_EXAGGERATION',
+    'STATION_ARROW_M',
+    'TRACK_POINTS',
+    'TRACK_STEP_M',
+    'Track',
 ]
 
 #: Length of pipe drawn around the vehicle (the pipe is endless), m.
@@ -69,6 +78,12 @@ CURRENT_ARROW_M_PER_M_S = 2.0
 #: 3 mm RMS ambient waves of 1 s: 3 mm and 0.02 RMS at the hull, 8 mm and 0.06 at most),
 #: which a picture of a 1.5 m pool does not show; 5 keeps the steepest under 17 degrees.
 SURFACE_EXAGGERATION = 5.0
+#: Length of a station's inspection-heading arrows, m (about the hull's span).
+STATION_ARROW_M = 0.2
+#: A drawn track's newest points at most, and their least spacing, m: at least the
+#: last 10 m of the path, however long the vehicle holds still.
+TRACK_POINTS = 2000
+TRACK_STEP_M = 0.005
 #: The drawn surface patch's diameter per hull span (the pontoon's bar).
 _SURFACE_PATCH_SPANS = 1.25
 #: Points of a drawn circle.
@@ -96,6 +111,12 @@ BEAM: Color = (1.0, 0.1, 0.1, 1.0)
 SETPOINT: Color = (0.1, 0.8, 0.1, 0.9)
 CURRENT: Color = (0.0, 0.75, 0.85, 1.0)
 SURFACE: Color = (0.1, 0.4, 0.95, 0.55)
+WATERLINE: Color = (0.15, 0.15, 0.2, 1.0)
+END_FACE: Color = (0.3, 0.3, 0.35, 0.9)
+JUNCTION_FACE: Color = (0.55, 0.35, 0.1, 0.9)
+STATION: Color = (0.0, 0.62, 0.45, 1.0)
+TRACK: Color = (0.0, 0.45, 0.7, 1.0)
+ESTIMATE_TRACK: Color = (0.9, 0.62, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -150,6 +171,9 @@ class SceneState:
     :ivar current_m_s: the water's (x, y) velocity in odom (``sim/current``), m/s.
     :ivar surface: the water at the hull (``sim/surface``): slope ``d eta/dx``,
         ``d eta/dy`` and elevation ``eta`` in m, odom.
+    :ivar track: the recent (x, y) of ``base_link`` (the ground truth), oldest first;
+        drawn with a mission only.
+    :ivar estimate_track: the recent (x, y) of the mission's estimate (``mission/pose``).
     """
 
     position: Vector3 | None = None
@@ -159,6 +183,8 @@ class SceneState:
     setpoint: tuple[float, float, float] | None = None
     current_m_s: tuple[float, float] | None = None
     surface: tuple[float, float, float] | None = None
+    track: tuple[tuple[float, float], ...] = ()
+    estimate_track: tuple[tuple[float, float], ...] = ()
 
     @classmethod
     def from_plant_state(
@@ -179,10 +205,53 @@ class SceneState:
         )
 
 
+class Track:
+    """A recent path on the water: points at least ``step_m`` apart, the newest
+    ``max_points`` of them (the scene's ``track``)."""
+
+    def __init__(self, max_points: int = TRACK_POINTS, step_m: float = TRACK_STEP_M) -> None:
+        self.step_m = float(step_m)
+        self._points: deque[tuple[float, float]] = deque(maxlen=max_points)
+
+    def add(self, x_m: float, y_m: float) -> None:
+        """Add a position unless it is within ``step_m`` of the last (or not finite)."""
+        if not math.isfinite(x_m + y_m):
+            return
+        if self._points:
+            last = self._points[-1]
+            if math.hypot(x_m - last[0], y_m - last[1]) < self.step_m:
+                return
+        self._points.append((float(x_m), float(y_m)))
+
+    def clear(self) -> None:
+        """Forget the path."""
+        self._points.clear()
+
+    @property
+    def points(self) -> tuple[tuple[float, float], ...]:
+        """The points, oldest first."""
+        return tuple(self._points)
+
+
 def beam_ranges(state: Sequence[float], lidar: LidarModel) -> tuple[float, float]:
     """Noise-free (front, left) ranges of a plant state: the beams' first hits, m."""
     front, left = lidar.true_hits(state)
     return front.distance_m, left.distance_m
+
+
+def _wetted_section(
+    x_m: float, centre_y_m: float, axis_z_m: float, radius_m: float
+) -> tuple[Vector3, ...]:
+    """The pipe's wetted cross-section at ``x_m``, closed: the circle's arc under the
+    water (z < 0) from one waterline wall to the other, and the surface chord back."""
+    # The waterline walls are at angle +-a0 below the horizontal through the axis.
+    a0 = math.asin(max(-1.0, min(1.0, axis_z_m / radius_m)))
+    start, stop = math.pi + a0, 2.0 * math.pi - a0
+    pts = []
+    for k in range(CIRCLE_POINTS // 2 + 1):
+        a = start + (stop - start) * k / (CIRCLE_POINTS // 2)
+        pts.append((x_m, centre_y_m + radius_m * math.cos(a), axis_z_m + radius_m * math.sin(a)))
+    return (*pts, pts[0])
 
 
 def _circle(
@@ -207,6 +276,8 @@ class Scene:
     :param lidar: the ``lidar`` section (sensor offsets).
     :param prefix: frame prefix of every frame id (``frame_prefix``, e.g. ``qf1/``).
     :param arrow_m_per_n: length of a thrust arrow per N (``view.thrust_arrow_m_per_n``).
+    :param mission: a pipe mission: its pipe in place of ``environment``'s, drawn over
+        its whole length with its faces, stations and the track (:meth:`with_mission`).
     :raises FrameError: a bad prefix.
     """
 
@@ -219,7 +290,12 @@ class Scene:
         *,
         prefix: str = '',
         arrow_m_per_n: float = ViewParams().thrust_arrow_m_per_n,
+        mission: Mission | None = None,
     ) -> None:
+        self._sections = (vehicle, environment, imu, lidar)
+        self.mission = mission
+        if mission is not None:
+            environment = dataclasses.replace(environment, **mission.environment_changes())
         self.vehicle = vehicle
         self.prefix = prefix
         self.arrow_m_per_n = float(arrow_m_per_n)
@@ -239,6 +315,7 @@ class Scene:
         self.base_frame = frame_id(BASE_LINK, prefix)
         self._environment = self._environment_entity()
         self._hull = self._hull_entity()
+        self._mission = self._mission_entities() if mission is not None else []
 
     @classmethod
     def from_config(cls, config: Config, prefix: str = '') -> Scene:
@@ -250,6 +327,15 @@ class Scene:
             config.lidar,
             prefix=prefix,
             arrow_m_per_n=config.view.thrust_arrow_m_per_n,
+        )
+
+    def with_mission(self, mission: Mission | None) -> Scene:
+        """This scene in ``mission``'s pipe (None: as configured)."""
+        return Scene(
+            *self._sections,
+            prefix=self.prefix,
+            arrow_m_per_n=self.arrow_m_per_n,
+            mission=mission,
         )
 
     # ------------------------------------------------------------ transforms
@@ -264,6 +350,9 @@ class Scene:
         """Every entity of the scene for ``state`` (the static ones included)."""
         out = [self._environment, self._hull, self.thrust_entity(state.thrusts_n)]
         out += self.beam_entities(state.ranges_m)
+        if self.mission is not None:
+            out += self._mission
+            out.append(self.track_entity(state.track, state.estimate_track))
         if state.setpoint is not None:
             out.append(self.setpoint_entity(*state.setpoint))
         if state.position is not None:
@@ -294,18 +383,15 @@ class Scene:
                 )
         else:
             cy, r, zc = env.centre_y_m, env.radius_m, env.axis_z_m
-            half = 0.5 * PIPE_DRAWN_LENGTH_M
-            start = p.start_x_m
+            # A mission's pipe from end to end; else 4 m about the start (it is endless).
+            length = PIPE_DRAWN_LENGTH_M if self.mission is None else self.mission.pipe.length_m
+            half = 0.5 * length
+            start = p.start_x_m if self.mission is None else half
             width = 2.0 * env.water_half_width_m
             prims.append(
-                Primitive(
-                    'cube',
-                    Pose((start, cy, 0.5 * floor)),
-                    (PIPE_DRAWN_LENGTH_M, width, -floor),
-                    WATER,
-                )
+                Primitive('cube', Pose((start, cy, 0.5 * floor)), (length, width, -floor), WATER)
             )
-            rings = int(round(PIPE_DRAWN_LENGTH_M / PIPE_RING_SPACING_M))
+            rings = int(round(length / PIPE_RING_SPACING_M))
             for k in range(rings + 1):
                 x = start - half + k * PIPE_RING_SPACING_M
                 prims.append(
@@ -324,6 +410,55 @@ class Scene:
                     )
                 )
         return Entity('environment', self.odom_frame, tuple(prims))
+
+    def _mission_entities(self) -> list[Entity]:
+        """The mission's pipe (``pipe``: the free surface's two walls at the waterline
+        from end to end, the end faces and the junction faces as the wetted section)
+        and its stations (``stations``: a sphere on the centre line at each distance,
+        a line across the water, an arrow per inspection heading)."""
+        m, env = self.mission, self.environment
+        assert m is not None
+        axis, b, length = m.pipe.axis_y_m, m.half_width_m, m.pipe.length_m
+        pipe: list[Primitive] = []
+        for y in (axis + b, axis - b):
+            wall = ((0.0, y, 0.0), (length, y, 0.0))
+            pipe.append(Primitive('line', Pose(), (0.008, 0, 0), WATERLINE, wall))
+        for x in m.faces_x_m:
+            color = END_FACE if x in (0.0, length) else JUNCTION_FACE
+            section = _wetted_section(x, axis, env.axis_z_m, env.radius_m)
+            pipe.append(Primitive('line', Pose(), (0.008, 0, 0), color, section))
+        stations: list[Primitive] = []
+        for st in m.stations:
+            x = st.distance_m
+            stations.append(Primitive('sphere', Pose((x, axis, 0.0)), (_SPHERE_M,) * 3, STATION))
+            across = ((x, axis - b, 0.0), (x, axis + b, 0.0))
+            stations.append(Primitive('line', Pose(), (0.004, 0, 0), STATION, across))
+            for heading in st.inspection_headings_rad:
+                q = quaternion_from_euler_flat(0.0, 0.0, heading)
+                stations.append(
+                    Primitive(
+                        'arrow', Pose((x, axis, 0.0), q), (STATION_ARROW_M, 0.006, 0.006), STATION
+                    )
+                )
+        return [
+            Entity('pipe', self.odom_frame, tuple(pipe)),
+            Entity('stations', self.odom_frame, tuple(stations)),
+        ]
+
+    def track_entity(
+        self,
+        track: Sequence[tuple[float, float]],
+        estimate_track: Sequence[tuple[float, float]] = (),
+    ) -> Entity:
+        """The vehicle's recent path on the water (the truth; the estimate dashed in
+        its own colour), a line each with at least two points."""
+        paths = ((track, TRACK, 0.006), (estimate_track, ESTIMATE_TRACK, 0.004))
+        prims = tuple(
+            Primitive('line', Pose(), (width, 0, 0), color, tuple((x, y, 0.0) for x, y in path))
+            for path, color, width in paths
+            if len(path) > 1
+        )
+        return Entity('track', self.odom_frame, prims)
 
     def _hull_entity(self) -> Entity:
         g = self.hull
