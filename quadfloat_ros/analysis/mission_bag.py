@@ -87,6 +87,15 @@ STATUS_KEYS = (
     'cause',
     'detail',
 )
+#: The values the report cannot do without; the others, missing, are NaN or empty.
+REQUIRED_KEYS = (
+    'phase',
+    'station',
+    'heading_setpoint_deg',
+    'setpoint_x_m',
+    'setpoint_y_m',
+    'face_fix',
+)
 #: The columns of a decoded status row (:func:`status_row`).
 STATUS_COLUMNS = (
     'phase',
@@ -144,8 +153,12 @@ def _values(msg: Any) -> dict[str, str]:
     for status in msg.status:
         if status.name == STATUS_NAME:
             values = {kv.key: kv.value for kv in status.values}
-            if missing := [k for k in STATUS_KEYS if k not in values]:
+            if missing := [k for k in REQUIRED_KEYS if k not in values]:
                 raise ValueError(f'status {STATUS_NAME!r} has no value {", ".join(missing)}')
+            for key in ('along_std_m', 'current_estimate_m_s'):
+                values.setdefault(key, 'nan')
+            for key in ('cause', 'detail'):
+                values.setdefault(key, '')
             level = status.level  # an int from rosbags, bytes from rclpy
             values['level'] = str(level if isinstance(level, int) else ord(level))
             return values
