@@ -270,3 +270,25 @@ def test_the_view_draws_a_mission_bag_in_its_pipe_with_the_track(done_run):
     assert state.track[-1] == pytest.approx(tuple(run.series.true_pose[1200, :2]))
     drawn = draw_scene(Scene.from_config(CONFIG).with_mission(mission), state)
     assert {'pipe', 'stations', 'track'} <= set(drawn.marks['entity'])
+
+
+def test_a_status_row_is_the_interface_values_as_numbers():
+    from quadfloat_ros.analysis.mission_bag import status_row
+    from quadfloat_ros.mission import PHASES
+
+    values = {
+        'phase': 'dwell',
+        'station': '1',
+        'heading_setpoint_deg': '-90.0',
+        'setpoint_x_m': '5.0',
+        'setpoint_y_m': '0.0',
+        'along_std_m': '0.03',
+        'current_estimate_m_s': '-0.1',
+        'face_fix': '1',
+        'level': '0',
+    }
+    expected = [PHASES.index('dwell'), 1, -math.pi / 2, 5.0, 0.0, 0.03, -0.1, 1.0, 0.0]
+    assert status_row(values) == pytest.approx(expected)
+    assert status_row({**values, 'face_fix': '0'})[7] == 0.0
+    with pytest.raises(ValueError, match="phase 'sailing' is not one of calibrate_turn"):
+        status_row({**values, 'phase': 'sailing'})

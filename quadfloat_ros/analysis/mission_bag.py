@@ -176,13 +176,13 @@ def status_row(values: dict[str, str]) -> list[float]:
         raise ValueError(f'phase {phase!r} is not one of {", ".join(PHASES)}')
     return [
         float(PHASES.index(phase)),
-        float(int(values['station'])),
+        float(int(float(values['station']))),
         math.radians(float(values['heading_setpoint_deg'])),
         float(values['setpoint_x_m']),
         float(values['setpoint_y_m']),
         float(values['along_std_m']),
         float(values['current_estimate_m_s']),
-        float(int(values['face_fix'])),
+        1.0 if values['face_fix'].strip().lower() in ('1', 'true') else 0.0,
         float(values['level']),
     ]
 
