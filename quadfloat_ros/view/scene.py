@@ -66,8 +66,10 @@ __all__ = [
 
 #: Length of pipe drawn around the vehicle (the pipe is endless), m.
 PIPE_DRAWN_LENGTH_M = 4.0
-#: Distance between the pipe's drawn rings, m.
+#: Distance between the pipe's drawn rings, m (a mission's long pipe: at most
+#: ``PIPE_MAX_RINGS`` of them, farther apart).
 PIPE_RING_SPACING_M = 0.5
+PIPE_MAX_RINGS = 40
 #: Verticals drawn on the pool wall (and lines along the pipe).
 WALL_SEGMENTS = 24
 #: Length of the current's arrow per m/s of the water's speed, m (0.1 m/s: 0.2 m, the
@@ -391,9 +393,10 @@ class Scene:
             prims.append(
                 Primitive('cube', Pose((start, cy, 0.5 * floor)), (length, width, -floor), WATER)
             )
-            rings = int(round(length / PIPE_RING_SPACING_M))
+            # A long mission pipe's rings farther apart: at most PIPE_MAX_RINGS a scene.
+            rings = min(int(round(length / PIPE_RING_SPACING_M)), PIPE_MAX_RINGS)
             for k in range(rings + 1):
-                x = start - half + k * PIPE_RING_SPACING_M
+                x = start - half + k * length / rings
                 prims.append(
                     Primitive('line', Pose(), (0.004, 0, 0), WALL, _circle((x, cy, zc), r, 'x'))
                 )
