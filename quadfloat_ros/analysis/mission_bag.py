@@ -38,7 +38,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-import yaml
 
 from quadfloat_ros.analysis.errors import ReplayError
 from quadfloat_ros.analysis.series import (
@@ -49,7 +48,7 @@ from quadfloat_ros.analysis.series import (
     zero_order_hold,
 )
 from quadfloat_ros.bag import BagReader, MissingTopicError
-from quadfloat_ros.mission.file import Mission, mission_from_mapping
+from quadfloat_ros.mission.file import Mission, mission_from_text
 from quadfloat_ros.mission.logic import PHASES
 from quadfloat_ros.mission.report import MissionSeries, mission_report, report_markdown
 from quadfloat_ros.model.environment import Environment
@@ -190,18 +189,13 @@ def status_row(values: dict[str, str]) -> list[float]:
 def read_mission(reader: BagReader, topic: str) -> Mission:
     """The mission of a bag's first ``mission/file`` message (``topic``, namespaced).
 
-    :raises ReplayError: no message, or a text that is not a mission file.
-    :raises MissionFileError: a mission file that breaks a rule (named).
+    :raises ReplayError: no message.
+    :raises MissionFileError: a text that is not YAML, or a mission file that breaks a
+        rule (naming the bag, the topic and the key).
     """
     for msg in reader.messages([topic]):
         text = reader.deserialize(msg.data, msg.msgtype).data
-        try:
-            raw = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ReplayError(f'bag {reader.source}: {topic} is not YAML ({exc})') from None
-        if not isinstance(raw, dict):
-            raise ReplayError(f'bag {reader.source}: {topic} is not a mission file (a mapping)')
-        return mission_from_mapping(raw, source=f'{reader.source}: {topic}')
+        return mission_from_text(text, source=f'bag {reader.source}: {topic}')
     raise ReplayError(f'bag {reader.source}: {topic} has no message (the mission file)')
 
 

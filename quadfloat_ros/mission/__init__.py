@@ -46,6 +46,7 @@ __all__, __getattr__, __dir__ = lazy_face(
             'StationParams',
             'load_mission',
             'mission_from_mapping',
+            'mission_from_text',
             'free_surface_half_width_m',
         ],
     },

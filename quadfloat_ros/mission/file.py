@@ -39,6 +39,7 @@ __all__ = [
     'free_surface_half_width_m',
     'load_mission',
     'mission_from_mapping',
+    'mission_from_text',
 ]
 
 #: What the vehicle does after the last station.
@@ -482,8 +483,17 @@ def load_mission(path: Path | str) -> Mission:
         text = path.read_text()
     except OSError as exc:
         raise MissionFileError(f'{path}: cannot read the mission file ({exc.strerror})') from None
+    return mission_from_text(text, source=str(path))
+
+
+def mission_from_text(text: str, source: str = '<text>') -> Mission:
+    """Validate a mission file's YAML text (a file, a parameter, a bag's ``mission/file``).
+
+    :param source: what the text came from, for the messages.
+    :raises MissionFileError: not YAML, or it breaks a rule (naming ``source`` and the key).
+    """
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise MissionFileError(f'{path}: not valid YAML ({exc})') from None
-    return mission_from_mapping(raw, source=str(path))
+        raise MissionFileError(f'{source}: not valid YAML ({exc})') from None
+    return mission_from_mapping(raw, source=source)
