@@ -163,6 +163,7 @@
       arm_min_gyro_calibration: 3
       arm_min_accel_calibration: 3      # roll and pitch come from it
       arm_min_mag_calibration: 0        # a magnetometer next to ESC currents is not trusted
+      mission_timeout_s: 0.2            # once a mission/status came: = lidar_timeout_s -> motors off
     diagnostics:                        # /diagnostics of every node (docs/supervisor.md)
       period_s: 1.0                     # wall time: 1 Hz for a person, whatever the sim speed
       window_s: 1.0                     # sim time over which rates are measured

@@ -8,7 +8,8 @@ hidden); :class:`MissionLogic` keeps the state for a caller that ticks.  The set
 ``pipe.axis_y_m``).  The failsafe checks (:class:`MissionFailsafes`) name their causes
 as the supervisor names its own and report the supervisor's
 :class:`~quadfloat_ros.safety.supervisor_types.Trip`, so the supervisor can take them as
-failsafe causes (not wired yet).  Ours; no rclpy.
+failsafe causes (the mixer's supervisor takes them from ``mission/status``).  Ours; no
+rclpy.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import math
 
 from quadfloat_ros.mission.errors import MissionLogicError
 from quadfloat_ros.mission.file import Mission
+from quadfloat_ros.safety import supervisor_types
 from quadfloat_ros.safety.supervisor_types import Trip, seconds_to_ns
 
 __all__ = [
@@ -57,11 +59,11 @@ PHASES = (
     'stopped',  # a failsafe that lasted hold_time_s: the mission gives up (motors off)
 )
 
-#: Failsafe causes, named like the supervisor's (``failsafe(<cause>)``).
-LATERAL_DEVIATION = 'mission_lateral_deviation'
-WALL_CONTACT = 'mission_wall_contact'
-ALONG_UNCERTAINTY = 'mission_along_uncertainty'
-MISSION_CAUSES = (LATERAL_DEVIATION, WALL_CONTACT, ALONG_UNCERTAINTY)
+#: Failsafe causes: the supervisor's names (``failsafe(<cause>)``), spelled once there.
+LATERAL_DEVIATION = supervisor_types.MISSION_LATERAL_DEVIATION
+WALL_CONTACT = supervisor_types.MISSION_WALL_CONTACT
+ALONG_UNCERTAINTY = supervisor_types.MISSION_ALONG_UNCERTAINTY
+MISSION_CAUSES = supervisor_types.MISSION_CAUSES
 #: What a failsafe verdict asks for (besides None: carry on).
 HOLD = 'hold'
 STOP = 'stop'

@@ -393,6 +393,14 @@ class SupervisorParams:
         doc='pre-arm: lowest BNO055 magnetometer calibration level (0: a magnetometer next '
         'to ESC currents in a steel pipe is not trusted)',
     )
+    mission_timeout_s: float = param(
+        0.0,
+        unit='s',
+        min=0.0,
+        doc='once a mission/status came: none for longer than this, motors off (failsafe '
+        'mission_stale: the mission node is gone, and with it the pipe pose and the '
+        "mission's own failsafes); also the pre-arm freshness of the mission; 0: not checked",
+    )
 
     def __post_init__(self) -> None:
         require(

@@ -24,6 +24,7 @@ from quadfloat_ros.safety.supervisor import (
     ESTOP,
     FAILSAFE,
     LIDAR_LOST,
+    MISSION_HOLD,
     NS_PER_S,
     REJECTIONS,
     TRIP_CAUSES,
@@ -366,20 +367,22 @@ SUPERVISOR_KEYS: Mapping[str, str] = MappingProxyType(
     {
         'state': 'disarmed / armed / failsafe(<cause>) / estop',
         'cause': 'the failsafe cause (tilt, imu_stale, lidar_lost, lidar_lost_motors_off, '
-        'out_of_bounds, battery_low), else none',
+        'out_of_bounds, battery_low, mission_lateral_deviation, mission_wall_contact, '
+        'mission_along_uncertainty, mission_stale), else none',
         'motors_enabled': 'true when thrust may reach the motors',
         'position_loop_enabled': 'true when a valid LiDAR position is fresh (roll and pitch '
         'torque may be sent)',
         'prearm': 'ok, or the reason of the first failing pre-arm check',
         'prearm_check': 'none, or the name of that check (clock, estop, failsafe, imu, '
         'imu_calibration, attitude, lidar_front, lidar_left, position, bounds, setpoint, '
-        'boundary, battery)',
+        'boundary, battery, mission)',
         'armed_since_s': 'sim time of the current arming, else none',
         'last_trip': '<cause> at <t> s: <detail> of the newest trip, else none',
         'last_trip_cause': 'cause of the newest trip, else none',
         'last_trip_time_s': 'sim time of the newest trip, else none',
         'trips.<cause>': 'trips of each cause since the start (tilt, imu_stale, lidar_lost, '
-        'lidar_lost_motors_off, out_of_bounds, battery_low, estop)',
+        'lidar_lost_motors_off, out_of_bounds, battery_low, mission_lateral_deviation, '
+        'mission_wall_contact, mission_along_uncertainty, mission_stale, estop)',
         'commands_passed': 'thrust commands sent on unchanged',
         'commands_rejected.<reason>': 'commands zeroed as command_invalid (non-finite, wrong '
         'length) or command_stale',
@@ -390,6 +393,9 @@ SUPERVISOR_KEYS: Mapping[str, str] = MappingProxyType(
         'battery_cell_voltage_v': 'the newest battery reading per cell (V), else none',
         'imu_calibration': 'the BNO055 calibration levels (sys, gyro, accel, mag: 0..3), '
         'else none',
+        'mission': 'the newest mission/status: ok (running or done), hold(<cause>) or '
+        'stopped(<cause>), else none (no mission)',
+        'mission_detail': "the mission's hold or stop detail, else none",
     }
 )
 
@@ -408,11 +414,13 @@ def supervisor_status(
     per cause and reason, zeros included, so the key set never changes).
 
     Levels: ERROR in ``estop`` and in a motors-off ``failsafe``; WARN in
-    ``failsafe(lidar_lost)`` (position loop off) and when disarmed with a pre-arm check
-    failing; OK when armed, or disarmed and ready to arm.
+    ``failsafe(lidar_lost)`` (position loop off), when armed with the mission in a hold
+    (``armed: hold(<cause>): <detail>``, the motors on) and when disarmed with a pre-arm
+    check failing; OK when armed, or disarmed and ready to arm.
     """
     state = status.state
     trip = status.state_trip
+    mission = status.mission
     if state == ESTOP:
         level, message = ERROR, 'estop: motors off, latched until reset_estop'
     elif state == FAILSAFE and status.cause == LIDAR_LOST:
@@ -425,6 +433,11 @@ def supervisor_status(
         level, message = WARN, f'disarmed: pre-arm: {status.prearm.reason}'
     elif state == DISARMED:
         level, message = OK, 'disarmed: ready to arm'
+    elif mission is not None and mission.level == MISSION_HOLD:
+        assert state == ARMED, state
+        level, message = WARN, f'armed: {mission.label}: motors on'
+        if mission.detail:
+            message += f': {mission.detail}'
     else:
         assert state == ARMED, state
         level, message = OK, 'armed'
@@ -464,6 +477,8 @@ def supervisor_status(
             if status.imu_calibration is None
             else 'sys {}, gyro {}, accel {}, mag {}'.format(*status.imu_calibration),
         ),
+        ('mission', None if mission is None else mission.label),
+        ('mission_detail', None if mission is None else mission.detail or None),
     ]
     return DiagnosticEntry(
         name=name,

@@ -32,6 +32,12 @@ from quadfloat_ros.safety.supervisor_types import (
     LIDAR_LOST_MOTORS_OFF,
     LIDAR_SENSORS,
     MAX_EVENTS,
+    MISSION_CAUSES,
+    MISSION_HOLD,
+    MISSION_LEVELS,
+    MISSION_RUNNING,
+    MISSION_STALE,
+    MISSION_STOPPED,
     MOTORS_OFF_CAUSES,
     OUT_OF_BOUNDS,
     REJECTIONS,
@@ -39,6 +45,7 @@ from quadfloat_ros.safety.supervisor_types import (
     TRIP_CAUSES,
     ArmResult,
     Bounds,
+    MissionReading,
     PrearmFailure,
     SupervisorError,
     SupervisorEvent,
@@ -86,6 +93,8 @@ class SupervisorInputs:
         self._battery: tuple[int, float, bool] | None = None  # stamp, V per cell, present
         self._battery_low_since: int | None = None
         self._calibration: tuple[int, int, int, int] | None = None
+        self._mission_timeout = seconds_to_ns(params.mission_timeout_s)  # 0: not checked
+        self._mission: MissionReading | None = None
 
     def _is_armed(self) -> bool:
         raise NotImplementedError  # the state machine's
@@ -212,6 +221,71 @@ class SupervisorInputs:
                 raise SupervisorError(f'{name} calibration = {level!r}: must be 0..3')
         self._calibration = (int(system), int(gyro), int(accel), int(mag))
 
+    def mission_status(
+        self, stamp_ns: int, level: int, phase: str, cause: str = '', detail: str = ''
+    ) -> None:
+        """One status of the mission (``mission/status``, each control tick).
+
+        ``MISSION_HOLD`` with its cause is shown (:meth:`status`, the ``/diagnostics``
+        entry's ``hold(<cause>)``) and the motors stay on; ``MISSION_STOPPED`` trips
+        ``failsafe(<cause>)`` while armed (motors off, latched) and refuses arming while
+        it is the newest status; ``MISSION_RUNNING`` (running or done) is neither.  From
+        the first status on, ``supervisor.mission_timeout_s`` applies (``mission_stale``).
+        A hold's start and end are events (``mission_hold``, ``mission_resumed``).  An
+        older status than the newest one arriving late changes nothing.
+
+        :param stamp_ns: the status's stamp (the mission's tick); a stop trips at it.
+        :param level: one of :data:`MISSION_LEVELS`.
+        :param phase: the mission's phase.
+        :param cause: in a hold or stopped, one of :data:`MISSION_CAUSES`.
+        :param detail: the trip's detail text (the mission sends it on its trip's tick;
+            the newest non-empty one of a hold or stop is kept).
+        :raises SupervisorError: a level not in :data:`MISSION_LEVELS`, or a hold or
+            stop without a known cause.
+        """
+        stamp = checked_stamp('stamp_ns', stamp_ns)
+        if isinstance(level, bool) or level not in MISSION_LEVELS:
+            raise SupervisorError(
+                f'mission level = {level!r}: must be one of {MISSION_LEVELS} '
+                '(running or done, hold, stopped)'
+            )
+        if level != MISSION_RUNNING and cause not in MISSION_CAUSES:
+            raise SupervisorError(
+                f'mission cause = {cause!r} in {phase!r}: a hold or stop must name one of '
+                f'{", ".join(MISSION_CAUSES)}'
+            )
+        held = self._mission
+        if held is not None and stamp < held.stamp_ns:
+            return  # an older status arriving late says nothing new
+        if level == MISSION_RUNNING:
+            cause, detail = '', ''
+        elif not detail and held is not None and (held.level, held.cause) == (level, cause):
+            detail = held.detail
+        reading = MissionReading(stamp, int(level), str(phase), cause, str(detail))
+        self._mission = reading
+        if level == MISSION_STOPPED:
+            if self._is_armed():
+                self._trip(cause, stamp, detail or f'the mission stopped ({phase})')
+            return
+        was_held = held if held is not None and held.level == MISSION_HOLD else None
+        if level == MISSION_HOLD and (was_held is None or was_held.cause != cause):
+            self._event(
+                stamp,
+                'mission_hold',
+                cause,
+                f'mission {reading.label}: motors on' + (f': {detail}' if detail else ''),
+            )
+        elif level == MISSION_RUNNING and was_held is not None:
+            self._event(
+                stamp,
+                'mission_resumed',
+                was_held.cause,
+                f'mission {phase} again after hold({was_held.cause})',
+            )
+
+    def _event(self, stamp: int, kind: str, cause: str, message: str) -> None:
+        raise NotImplementedError  # the state machine's
+
     def set_boundary_ready(self, ready: bool) -> None:
         """Whether the plant or the bridge reports it takes commands (pre-arm only)."""
         self._boundary_ready = bool(ready)
@@ -292,7 +366,29 @@ class SupervisorInputs:
             return PrearmFailure(
                 'boundary', 'boundary: the plant or bridge has not reported ready'
             )
-        return self._battery_failure(now)
+        return self._battery_failure(now) or self._mission_failure(now)
+
+    def _mission_failure(self, now: int) -> PrearmFailure | None:
+        mission = self._mission
+        if mission is None:
+            return None
+        if mission.level == MISSION_STOPPED:
+            return PrearmFailure(
+                'mission',
+                f'mission: {mission.label}: {mission.detail or "stopped"}: '
+                'start the mission again',
+            )
+        if self._mission_timeout and now - mission.stamp_ns > self._mission_timeout:
+            return PrearmFailure(
+                'mission',
+                age_text(
+                    'mission: no status',
+                    now - mission.stamp_ns,
+                    'mission_timeout_s',
+                    self.params.mission_timeout_s,
+                ),
+            )
+        return None
 
     def _calibration_failure(self) -> PrearmFailure | None:
         p = self.params
@@ -547,6 +643,22 @@ class Supervisor(SupervisorInputs):
                         f'(supervisor.battery_low_hold_s = {p.battery_low_hold_s} s)'
                     ),
                 )
+            mission = self._mission
+            if (
+                mission is not None
+                and self._mission_timeout
+                and now - mission.stamp_ns > self._mission_timeout
+            ):
+                self._trip(
+                    MISSION_STALE,
+                    now,
+                    age_text(
+                        'no mission/status',
+                        now - mission.stamp_ns,
+                        'mission_timeout_s',
+                        p.mission_timeout_s,
+                    ),
+                )
         elif self._state == DISARMED and self._auto_arm_pending:
             if self._battery is not None or self._calibration is not None:
                 # A real vehicle reports its battery or its IMU's calibration (a bridge
@@ -702,6 +814,7 @@ class Supervisor(SupervisorInputs):
             time_regressions=self._time_regressions,
             battery_cell_voltage_v=None if self._battery is None else self._battery[1],
             imu_calibration=self._calibration,
+            mission=self._mission,
         )
 
     def pop_events(self) -> tuple[SupervisorEvent, ...]:

@@ -42,6 +42,16 @@ __all__ = [
     'LIDAR_LOST_MOTORS_OFF',
     'OUT_OF_BOUNDS',
     'BATTERY_LOW',
+    'MISSION_LATERAL_DEVIATION',
+    'MISSION_WALL_CONTACT',
+    'MISSION_ALONG_UNCERTAINTY',
+    'MISSION_CAUSES',
+    'MISSION_STALE',
+    'MISSION_RUNNING',
+    'MISSION_HOLD',
+    'MISSION_STOPPED',
+    'MISSION_LEVELS',
+    'MissionReading',
     'ESTOP_CAUSE',
     'FAILSAFE_CAUSES',
     'MOTORS_OFF_CAUSES',
@@ -69,6 +79,20 @@ LIDAR_LOST = 'lidar_lost'
 LIDAR_LOST_MOTORS_OFF = 'lidar_lost_motors_off'
 OUT_OF_BOUNDS = 'out_of_bounds'
 BATTERY_LOW = 'battery_low'
+#: The mission's failsafes (``mission/status``, :mod:`quadfloat_ros.mission.logic`):
+#: named here, the supervisor's vocabulary, so both sides spell them once.
+MISSION_LATERAL_DEVIATION = 'mission_lateral_deviation'
+MISSION_WALL_CONTACT = 'mission_wall_contact'
+MISSION_ALONG_UNCERTAINTY = 'mission_along_uncertainty'
+MISSION_CAUSES = (MISSION_LATERAL_DEVIATION, MISSION_WALL_CONTACT, MISSION_ALONG_UNCERTAINTY)
+#: No ``mission/status`` for ``supervisor.mission_timeout_s`` once one came.
+MISSION_STALE = 'mission_stale'
+#: A mission status's level (its ``DiagnosticStatus`` level): running or done, in
+#: ``hold``, ``stopped``.
+MISSION_RUNNING = 0
+MISSION_HOLD = 1
+MISSION_STOPPED = 2
+MISSION_LEVELS = (MISSION_RUNNING, MISSION_HOLD, MISSION_STOPPED)
 #: The e-stop, as the cause of a trip (counted and reported with the failsafes).
 ESTOP_CAUSE = 'estop'
 #: Causes of ``failsafe(cause)``.
@@ -79,9 +103,19 @@ FAILSAFE_CAUSES = (
     LIDAR_LOST_MOTORS_OFF,
     OUT_OF_BOUNDS,
     BATTERY_LOW,
+    *MISSION_CAUSES,
+    MISSION_STALE,
 )
 #: Failsafe causes that turn the motors off (all but ``lidar_lost``); they latch.
-MOTORS_OFF_CAUSES = (TILT, IMU_STALE, LIDAR_LOST_MOTORS_OFF, OUT_OF_BOUNDS, BATTERY_LOW)
+MOTORS_OFF_CAUSES = (
+    TILT,
+    IMU_STALE,
+    LIDAR_LOST_MOTORS_OFF,
+    OUT_OF_BOUNDS,
+    BATTERY_LOW,
+    *MISSION_CAUSES,
+    MISSION_STALE,
+)
 #: Keys of the trip counters.
 TRIP_CAUSES = FAILSAFE_CAUSES + (ESTOP_CAUSE,)
 
@@ -108,6 +142,7 @@ PREARM_CHECKS = (
     'setpoint',
     'boundary',
     'battery',
+    'mission',
 )
 #: Kinds of :class:`SupervisorEvent`.
 EVENT_KINDS = (
@@ -119,6 +154,8 @@ EVENT_KINDS = (
     'estop_reset',
     'command_rejected',
     'auto_arm_off',
+    'mission_hold',
+    'mission_resumed',
 )
 #: Events kept when nobody takes them (:meth:`Supervisor.pop_events`); older ones are
 #: dropped and counted.
@@ -238,6 +275,34 @@ class Trip:
 
 
 @dataclass(frozen=True)
+class MissionReading:
+    """The newest ``mission/status`` (:meth:`Supervisor.mission_status`).
+
+    :ivar stamp_ns: its stamp (the mission's tick).
+    :ivar level: :data:`MISSION_RUNNING`, :data:`MISSION_HOLD` or :data:`MISSION_STOPPED`.
+    :ivar phase: the mission's phase (``mission.logic.PHASES``).
+    :ivar cause: in a hold or stopped, one of :data:`MISSION_CAUSES`; else ``''``.
+    :ivar detail: the trip's detail text: the newest non-empty one of this hold or stop
+        (the mission sends it on the tick of its trip), else ``''``.
+    """
+
+    stamp_ns: int
+    level: int
+    phase: str
+    cause: str
+    detail: str
+
+    @property
+    def label(self) -> str:
+        """``ok`` (running or done), ``hold(<cause>)`` or ``stopped(<cause>)``."""
+        if self.level == MISSION_HOLD:
+            return f'hold({self.cause})'
+        if self.level == MISSION_STOPPED:
+            return f'stopped({self.cause})'
+        return 'ok'
+
+
+@dataclass(frozen=True)
 class SupervisorEvent:
     """Something to log once: kind (:data:`EVENT_KINDS`), cause (or ``''``), message."""
 
@@ -292,6 +357,7 @@ class SupervisorStatus:
     :ivar battery_cell_voltage_v: the newest battery reading per cell, else ``None``.
     :ivar imu_calibration: the newest BNO055 calibration levels (system, gyro, accel,
         mag), else ``None``.
+    :ivar mission: the newest mission status, else ``None`` (no mission seen).
     """
 
     stamp_ns: int | None
@@ -312,6 +378,7 @@ class SupervisorStatus:
     time_regressions: int
     battery_cell_voltage_v: float | None = None
     imu_calibration: tuple[int, int, int, int] | None = None
+    mission: MissionReading | None = None
 
     @property
     def label(self) -> str:
