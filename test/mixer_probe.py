@@ -1,7 +1,8 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
 """Probe publishers of the mixer node's supervisor inputs (imu/data, both ranges,
-lidar/pose, setpoint), for tests that drive the mixer alone."""
+lidar/pose, setpoint; a mission's ``mission/status``), for tests that drive the mixer
+alone."""
 
 import math
 
@@ -15,6 +16,23 @@ LEVEL = (0.0, 0.0, 0.0, 1.0)
 # Ranges both rangers read at the pool centre (finite: the pre-arm check passes).
 RANGE_M = 1.0
 MEASURED_VARIANCE_M2 = 1e-4
+
+
+def mission_status_msg(ns, frame, level, message, values, hardware_id='example_pipe'):
+    """A ``mission/status`` array as the mission node sends it: one status named
+    ``mission`` (level OK running or done, WARN hold, ERROR stopped; the phase as the
+    message; string values)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    msg = DiagnosticArray()
+    msg.header.stamp = messages.ns_to_stamp(ns)
+    msg.header.frame_id = frame
+    status = DiagnosticStatus(
+        level=bytes([level]), name='mission', message=message, hardware_id=hardware_id
+    )
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    msg.status = [status]
+    return msg
 
 
 def roll_quaternion(roll_rad):

@@ -11,6 +11,7 @@ import math
 import struct
 
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
+from mixer_probe import mission_status_msg
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -263,3 +264,46 @@ def test_message_readers_name_what_is_wrong():
     lateral.wrench.force.y = 0.5
     with pytest.raises(messages.MessageError, match='force.x/y'):
         messages.wrench_from_cdr(serialize_message(lateral))
+
+
+MISSION_VALUES = {
+    'phase': 'hold',
+    'station': '1',
+    'heading_setpoint_deg': '90.0',
+    'setpoint_x_m': '5.0',
+    'setpoint_y_m': '0.0',
+    'along_std_m': '0.114',
+    'current_estimate_m_s': '-0.1001',
+    'face_fix': '0',
+    'cause': 'mission_lateral_deviation',
+    'detail': 'lateral deviation beyond 0.05 m for 2.01 s > failsafe.lateral_time_s = 2.0',
+}
+
+
+@pytest.mark.parametrize('frame', FRAMES[:5])
+@pytest.mark.parametrize('hardware_id', ['', 'p', 'example_pipe'])
+@pytest.mark.parametrize('values', [MISSION_VALUES, {}, {'cause': '', 'detail': 'é'}])
+def test_the_first_diagnostic_status_is_read_as_rclpy_serialised_it(frame, hardware_id, values):
+    data = serialize_message(mission_status_msg(10_000_000, frame, 1, 'hold', values, hardware_id))
+    assert cdr.read_first_diagnostic_status(data) == (10_000_000, 1, 'mission', 'hold', values)
+    assert messages.diagnostic_status_from_cdr(data) == (10_000_000, 1, 'hold', values)
+
+
+def test_diagnostic_status_reader_falls_back_to_rclpy_and_refuses_damage(monkeypatch):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    data = serialize_message(mission_status_msg(7, 'odom', 2, 'stopped', MISSION_VALUES))
+    for cut in (20, 40, 80, len(data) - 10):
+        with pytest.raises(cdr.CdrError):
+            cdr.read_first_diagnostic_status(data[:cut])
+    with pytest.raises(messages.MessageError, match='DiagnosticArray: no status'):
+        messages.diagnostic_status_from_cdr(serialize_message(DiagnosticArray()))
+    direct = messages.diagnostic_status_from_cdr(data)
+
+    def unsupported(_data):
+        raise cdr.CdrUnsupported('test')
+
+    monkeypatch.setattr(cdr, 'read_first_diagnostic_status', unsupported)
+    assert messages.diagnostic_status_from_cdr(data) == direct == (7, 2, 'stopped', MISSION_VALUES)
+    with pytest.raises(messages.MessageError, match='DiagnosticArray: no status'):
+        messages.diagnostic_status_from_cdr(serialize_message(DiagnosticArray()))

@@ -6,8 +6,9 @@ Each request is answered, with its stamp, by the clamped thrusts and the wrench 
 really give (``mixer/achieved_wrench``, the controller's anti-windup); a malformed one by
 zero thrust.  The supervisor sits here (:mod:`quadfloat_ros.safety.supervisor`,
 docs/supervisor.md): it gates the wrench and filters the thrusts, serves ``arm``,
-``estop`` and ``reset_estop``, and says its state on ``supervisor/state`` and
-``motors/armed``.  In lockstep a request waits for its inputs (:meth:`MixerNode._missing`,
+``estop`` and ``reset_estop``, takes a mission's holds and stops from ``mission/status``,
+and says its state on ``supervisor/state`` and ``motors/armed``.  In lockstep a request
+waits for its inputs (:meth:`MixerNode._missing`,
 :mod:`quadfloat_ros.sim.lockstep`).  Topics and parameters: ``mixer --help``.
 """
 
@@ -17,7 +18,7 @@ from collections.abc import Sequence
 import time
 from typing import Any, cast
 
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -39,7 +40,7 @@ from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.diagnostics import DiagnosticEntry, supervisor_status
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
-from quadfloat_ros.safety.supervisor import Bounds, Supervisor
+from quadfloat_ros.safety.supervisor import Bounds, Supervisor, SupervisorError
 from quadfloat_ros.sim.lockstep import LockstepGate, Missing, StampsSeen
 from quadfloat_ros.sim.schedule import LidarSchedule, period_ns
 
@@ -77,6 +78,8 @@ class MixerNode(WatchesQos, Node):
         # Lockstep: the stamps of the inputs in hand, and the requests waiting for theirs.
         self._seen = StampsSeen(('imu', 'pose', 'front', 'left'))
         self._setpoint_ns: int | None = None
+        # The newest mission/status stamp (None: no mission; lockstep waits for it after).
+        self._mission_ns: int | None = None
         self._boundary_known = False
         self._gate: LockstepGate[bytes] | None = LockstepGate(self._missing) if lockstep else None
         self._last_now = -1
@@ -138,6 +141,7 @@ class MixerNode(WatchesQos, Node):
             ('lidar/left/range', lidar_hz),
             ('lidar/pose', lidar_hz),
             ('setpoint', None),
+            ('mission/status', None),
         ):
             health.add_input(topic, hz)
         health.add_output('motors/thrust_cmd', control_hz)
@@ -183,6 +187,14 @@ class MixerNode(WatchesQos, Node):
             PoseWithCovarianceStamped, 'lidar/pose', self._on_pose, sensor, raw=True
         )
         self.create_subscription(PoseStamped, 'setpoint', self._on_setpoint, qos.SETPOINT)
+        # A mission's holds and stops (a mission graph; none elsewhere: no cost a tick).
+        self.create_subscription(
+            DiagnosticArray,
+            'mission/status',
+            self._on_mission_status,
+            qos.command_sub(lockstep),
+            raw=True,
+        )
         self.create_subscription(Bool, 'boundary/ready', self._on_boundary_ready, qos.LATCHED)
         # The vehicle's battery and IMU calibration (a bridge; a simulation has neither).
         self.create_subscription(BatteryState, 'battery', self._on_battery, qos.SENSOR_SUB)
@@ -208,6 +220,11 @@ class MixerNode(WatchesQos, Node):
     def boundary_known(self) -> bool:
         """Whether a ``boundary/ready`` message came in."""
         return self._boundary_known
+
+    @property
+    def requests_held(self) -> int:
+        """Lockstep: the requests waiting for their inputs (0 in real time)."""
+        return len(self._gate) if self._gate else 0
 
     def received(self, stream: str, ns: int) -> bool:
         """Whether a sample stamped ``ns`` of ``stream`` ('imu', 'pose', 'front',
@@ -271,6 +288,25 @@ class MixerNode(WatchesQos, Node):
         self._sup.imu_calibration(c.system, c.gyro, c.accel, c.mag)
         self._log_events()
 
+    def _on_mission_status(self, data: bytes) -> None:
+        try:
+            ns, level, message, values = messages.diagnostic_status_from_cdr(data)
+            self._sup.mission_status(
+                ns,
+                level,
+                values.get('phase', message),
+                values.get('cause', ''),
+                values.get('detail', ''),
+            )
+        except (messages.MessageError, SupervisorError) as exc:
+            self.get_logger().error(f'mission/status ignored: {exc}', throttle_duration_sec=1.0)
+            return
+        self._health.seen_in('mission/status', ns)
+        if self._mission_ns is None or ns > self._mission_ns:
+            self._mission_ns = ns
+        self._release()
+        self._log_events()
+
     def _on_setpoint(self, msg: PoseStamped) -> None:
         ns = messages.stamp_to_ns(msg.header.stamp)
         self._health.seen_in('setpoint', ns)
@@ -286,8 +322,10 @@ class MixerNode(WatchesQos, Node):
         """Lockstep: what the answer to the request stamped ``t`` still waits for.
 
         ``boundary/ready``, ``imu/data`` t, a setpoint stamped at or before t (unless
-        ``setpoint_from_wrench``) and, at a LiDAR tick of the plant's schedule,
-        ``lidar/pose`` t and both ranges t: the answer never depends on arrival order.
+        ``setpoint_from_wrench``), once a mission's status came a status stamped t or
+        later (its stop zeroes the answer to its own tick) and, at a LiDAR tick of the
+        plant's schedule, ``lidar/pose`` t and both ranges t: the answer never depends on
+        arrival order.
         """
         seen = self._seen
         missing: list[tuple[str, int | None]] = []
@@ -297,6 +335,8 @@ class MixerNode(WatchesQos, Node):
             missing.append(('a setpoint', None))
         if not self._boundary_known:
             missing.append(('boundary/ready', None))
+        if self._mission_ns is not None and self._mission_ns < t:
+            missing.append(('mission/status', t))
         assert self._lidar_schedule is not None
         if self._lidar_schedule.is_sample(t):
             for stream, topic in (
@@ -390,7 +430,7 @@ class MixerNode(WatchesQos, Node):
         for event in events:
             if event.kind in ('trip', 'command_rejected'):
                 log.error(f'supervisor: {event.message}')
-            elif event.kind in ('arm_refused', 'auto_arm_off'):
+            elif event.kind in ('arm_refused', 'auto_arm_off', 'mission_hold'):
                 log.warning(f'supervisor: {event.message}')
             else:
                 log.info(f'supervisor: {event.message}')

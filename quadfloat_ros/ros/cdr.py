@@ -35,6 +35,7 @@ __all__ = [
     'read_wrench',
     'read_pose_with_covariance',
     'read_joint_state',
+    'read_first_diagnostic_status',
 ]
 
 _ENCAPSULATION_LE = b'\x00\x01\x00\x00'
@@ -413,13 +414,8 @@ def read_joint_state(
             raise CdrError(f'JointState: {count} names in {len(data)} bytes')
         names = []
         for _ in range(count):
-            pos = _aligned(pos, 4)
-            (length,) = u32.unpack_from(data, pos)
-            end = pos + 4 + length
-            if length == 0 or end > len(data):
-                raise CdrError(f'JointState: name length {length} in {len(data)} bytes')
-            names.append(bytes(data[pos + 4 : end - 1]).decode())
-            pos = end
+            name, pos = _string('JointState: name', data, u32, pos)
+            names.append(name)
         arrays = []
         for _ in range(3):
             pos = _aligned(pos, 4)
@@ -438,3 +434,54 @@ def read_joint_state(
     except UnicodeDecodeError as exc:
         raise CdrError(f'JointState: a name is not UTF-8 ({exc})') from None
     return ns, names, arrays[0], arrays[1], arrays[2]
+
+
+def _string(what: str, data: bytes, u32: struct.Struct, pos: int) -> tuple[str, int]:
+    """The CDR string at ``pos`` (aligned to 4 first) and the offset after it.
+
+    :raises CdrError: a length that does not fit (every string carries its NUL).
+    :raises UnicodeDecodeError: bytes that are not UTF-8.
+    """
+    pos = _aligned(pos, 4)
+    (length,) = u32.unpack_from(data, pos)
+    end = pos + 4 + length
+    if length == 0 or end > len(data):
+        raise CdrError(f'{what} length {length} in {len(data)} bytes')
+    return bytes(data[pos + 4 : end - 1]).decode(), end
+
+
+def read_first_diagnostic_status(
+    data: bytes,
+) -> tuple[int, int, str, str, dict[str, str]]:
+    """diagnostic_msgs/DiagnosticArray -> (stamp ns, level, name, message, values) of its
+    first status (``mission/status`` carries one); the hardware id is skipped.
+
+    :raises CdrError: malformed, a text that is not UTF-8, or no status at all.
+    """
+    order = _order(data)
+    u32 = _struct(order, 'I')
+    what = 'DiagnosticArray'
+    try:
+        ns, pos = _after_header(data, order)
+        pos = _aligned(pos, 4)
+        (count,) = u32.unpack_from(data, pos)
+        if count == 0:
+            raise CdrError(f'{what}: no status')
+        level = data[pos + 4]
+        name, pos = _string(f'{what}: name', data, u32, pos + 5)
+        message, pos = _string(f'{what}: message', data, u32, pos)
+        _, pos = _string(f'{what}: hardware_id', data, u32, pos)
+        pos = _aligned(pos, 4)
+        (count,) = u32.unpack_from(data, pos)
+        pos += 4
+        if count > len(data):
+            raise CdrError(f'{what}: {count} values in {len(data)} bytes')
+        values = {}
+        for _ in range(count):
+            key, pos = _string(f'{what}: key', data, u32, pos)
+            values[key], pos = _string(f'{what}: value', data, u32, pos)
+    except (struct.error, IndexError) as exc:
+        raise CdrError(f'{what}: {exc} ({len(data)} bytes)') from None
+    except UnicodeDecodeError as exc:
+        raise CdrError(f'{what}: a text is not UTF-8 ({exc})') from None
+    return ns, level, name, message, values

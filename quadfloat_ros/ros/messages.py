@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import math
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
@@ -463,6 +464,27 @@ def thrust_cmd_from_cdr(data: bytes) -> tuple[int, list, list]:
 
     ns, names, _, _, effort = _read_cdr(cdr.read_joint_state, data, JointState, from_msg)
     return ns, names, list(effort)
+
+
+def diagnostic_status_from_cdr(data: bytes) -> tuple[int, int, str, dict[str, str]]:
+    """DiagnosticArray bytes -> (stamp ns, level, message, values) of its first status
+    (``mission/status``).
+
+    :raises MessageError: a damaged payload, or an array without a status.
+    """
+
+    def from_msg(m: DiagnosticArray):
+        if not m.status:
+            raise MessageError('DiagnosticArray: no status')
+        first = m.status[0]
+        level = first.level[0] if isinstance(first.level, bytes) else int(first.level)
+        values = {kv.key: kv.value for kv in first.values}
+        return stamp_to_ns(m.header.stamp), level, first.name, first.message, values
+
+    ns, level, _, message, values = _read_cdr(
+        cdr.read_first_diagnostic_status, data, DiagnosticArray, from_msg
+    )
+    return ns, level, message, values
 
 
 def clock_from_cdr(data: bytes) -> int:
