@@ -63,15 +63,20 @@ def test_a_mission_hold_is_named_and_its_stop_zeroes_the_motors_from_its_tick(ro
         ]
         return find()
 
-    def tick(k, status):
-        """The request of tick k first, held until the mission's status of k comes."""
+    def tick(k, status, held=True):
+        """The request of tick k first, held until the mission's status of k comes
+        (from the first status on, until a stop: nothing comes after a final one)."""
         ns = k * TICK_NS
         n = len(io.cmd)
         io.inputs.tick(ns)
         io.pub.publish(messages.wrench_msg(ns, (8.0, 0.0, 0.0, 0.0)))
-        if k > 0:  # from the first status on, the answer waits for the mission's
+        if held:
             assert ros.spin_until(lambda: io.node.requests_held == 1)
             assert len(io.cmd) == n
+        else:
+            assert ros.spin_until(lambda: len(io.cmd) > n), f'no answer at tick {k}'
+            if status is None:
+                return list(io.cmd[-1].effort)
         mission.publish(status)
         assert ros.spin_until(lambda: len(io.cmd) > n), f'no answer at tick {k}'
         assert messages.stamp_to_ns(io.cmd[-1].header.stamp) == ns
@@ -81,7 +86,7 @@ def test_a_mission_hold_is_named_and_its_stop_zeroes_the_motors_from_its_tick(ro
 
     sent = []
     for k in range(HOLD_K):
-        sent.append(tick(k, _status(k * TICK_NS, OK, 'sail')))
+        sent.append(tick(k, _status(k * TICK_NS, OK, 'sail'), held=k > 0))
     for k in range(HOLD_K, STOP_K):
         detail = hold_detail if k == HOLD_K else ''
         sent.append(tick(k, _status(k * TICK_NS, WARN, 'hold', cause, detail)))
@@ -91,9 +96,9 @@ def test_a_mission_hold_is_named_and_its_stop_zeroes_the_motors_from_its_tick(ro
     assert _values(state)['mission'] == f'hold({cause})'
     entry = diagnostics_entry(lambda s: _values(s)['mission'] == f'hold({cause})')
     assert (_level(entry), entry.message) == (WARN, hold)
-    for k in range(STOP_K, LAST_K + 1):
-        detail = stop_detail if k == STOP_K else ''
-        sent.append(tick(k, _status(k * TICK_NS, ERROR, 'stopped', cause, detail)))
+    sent.append(tick(STOP_K, _status(STOP_K * TICK_NS, ERROR, 'stopped', cause, stop_detail)))
+    for k in range(STOP_K + 1, LAST_K + 1):  # the stop is final: no status after it
+        sent.append(tick(k, None, held=False))
     # Thrust until the stop, zero from the answer to its very tick on.
     assert sent == [HOVER] * STOP_K + [ZERO] * (LAST_K + 1 - STOP_K)
     state = io.latest_state(lambda s: _values(s)['state'] == f'failsafe({cause})')

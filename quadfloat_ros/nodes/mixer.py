@@ -40,7 +40,7 @@ from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 from quadfloat_ros.ros.qos_events import WatchesQos
 from quadfloat_ros.safety.diagnostics import DiagnosticEntry, supervisor_status
 from quadfloat_ros.safety.limits import ZERO_THRUST, CommandRejected, check_wrench
-from quadfloat_ros.safety.supervisor import Bounds, Supervisor, SupervisorError
+from quadfloat_ros.safety.supervisor import MISSION_STOPPED, Bounds, Supervisor, SupervisorError
 from quadfloat_ros.sim.lockstep import LockstepGate, Missing, StampsSeen
 from quadfloat_ros.sim.schedule import LidarSchedule, period_ns
 
@@ -80,6 +80,7 @@ class MixerNode(WatchesQos, Node):
         self._setpoint_ns: int | None = None
         # The newest mission/status stamp (None: no mission; lockstep waits for it after).
         self._mission_ns: int | None = None
+        self._mission_stopped = False
         self._boundary_known = False
         self._gate: LockstepGate[bytes] | None = LockstepGate(self._missing) if lockstep else None
         self._last_now = -1
@@ -289,6 +290,7 @@ class MixerNode(WatchesQos, Node):
         self._log_events()
 
     def _on_mission_status(self, data: bytes) -> None:
+        stamp = messages.stamp_from_cdr(data)
         try:
             ns, level, message, values = messages.diagnostic_status_from_cdr(data)
             self._sup.mission_status(
@@ -300,10 +302,16 @@ class MixerNode(WatchesQos, Node):
             )
         except (messages.MessageError, SupervisorError) as exc:
             self.get_logger().error(f'mission/status ignored: {exc}', throttle_duration_sec=1.0)
+        else:
+            # A stop is final: lockstep has no later status to wait for.
+            self._mission_stopped = self._mission_stopped or level == MISSION_STOPPED
+        if stamp is None:
             return
-        self._health.seen_in('mission/status', ns)
-        if self._mission_ns is None or ns > self._mission_ns:
-            self._mission_ns = ns
+        # A refused status still ends the wait for its tick: the error is logged, the
+        # graph goes on.
+        self._health.seen_in('mission/status', stamp)
+        if self._mission_ns is None or stamp > self._mission_ns:
+            self._mission_ns = stamp
         self._release()
         self._log_events()
 
@@ -323,9 +331,9 @@ class MixerNode(WatchesQos, Node):
 
         ``boundary/ready``, ``imu/data`` t, a setpoint stamped at or before t (unless
         ``setpoint_from_wrench``), once a mission's status came a status stamped t or
-        later (its stop zeroes the answer to its own tick) and, at a LiDAR tick of the
-        plant's schedule, ``lidar/pose`` t and both ranges t: the answer never depends on
-        arrival order.
+        later until one says ``stopped`` (a stop zeroes the answer to its own tick) and,
+        at a LiDAR tick of the plant's schedule, ``lidar/pose`` t and both ranges t: the
+        answer never depends on arrival order.
         """
         seen = self._seen
         missing: list[tuple[str, int | None]] = []
@@ -335,7 +343,7 @@ class MixerNode(WatchesQos, Node):
             missing.append(('a setpoint', None))
         if not self._boundary_known:
             missing.append(('boundary/ready', None))
-        if self._mission_ns is not None and self._mission_ns < t:
+        if self._mission_ns is not None and self._mission_ns < t and not self._mission_stopped:
             missing.append(('mission/status', t))
         assert self._lidar_schedule is not None
         if self._lidar_schedule.is_sample(t):
