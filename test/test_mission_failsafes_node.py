@@ -7,7 +7,9 @@ inputs and ``mission/status`` as the mission node will (one ``DiagnosticStatus``
 interface's QoS), first a hold and then a stop with one cause, and records
 ``motors/thrust_cmd``, ``supervisor/state`` and ``/diagnostics``.  Once a status came,
 the mixer answers a request only once it holds the status of its tick, so the stop
-zeroes exactly the answer to its own tick.  Every wait is a spin until a condition.
+zeroes exactly the answer to its own tick.  In real time (the probe drives ``/clock``),
+a mission that goes silent trips ``mission_stale`` on the tick past the timeout.  Every
+wait is a spin until a condition.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -81,7 +83,9 @@ def test_a_mission_hold_is_named_and_its_stop_zeroes_the_motors_from_its_tick(ro
         assert ros.spin_until(lambda: len(io.cmd) > n), f'no answer at tick {k}'
         assert messages.stamp_to_ns(io.cmd[-1].header.stamp) == ns
         reading = io.node.supervisor.status
-        assert ros.spin_until(lambda: reading().mission and reading().mission.stamp_ns == ns)
+        assert ros.spin_until(
+            lambda: reading().mission is not None and reading().mission.stamp_ns == ns
+        )
         return list(io.cmd[-1].effort)
 
     sent = []
@@ -117,3 +121,41 @@ def test_a_mission_hold_is_named_and_its_stop_zeroes_the_motors_from_its_tick(ro
     response = io.call('arm', True)
     assert not response.success
     assert response.message.startswith(f'arming refused: mission: stopped({cause})')
+
+
+def test_in_real_time_a_mission_that_goes_silent_trips_mission_stale_after_its_timeout(ros):
+    """Real time (the mixer's clock is sim time, the probe publishes ``/clock``): the
+    mission's statuses stop after tick ``last``; the first command evaluated more than
+    ``supervisor.mission_timeout_s`` (0.2 s) after the last status is zero."""
+    from rosgraph_msgs.msg import Clock
+
+    io = SupervisedMixer(ros, params={'plant.mode': 'realtime'})
+    assert io.node.supervisor.params.mission_timeout_s == 0.2
+    clock = ros.publisher(Clock, '/clock', qos.PUBLISHER)
+    mission = ros.publisher(DiagnosticArray, 'mission/status', qos.state_pub(False))
+    ros.wait_for_subscribers('/clock')
+    ros.wait_for_subscribers('mission/status')
+    io.inputs.setpoint(0)
+    last = 5
+    trip_k = last + 21  # the first tick with t - t_last > 0.2 s
+    status = io.node.supervisor.status
+
+    def clock_at(ns):
+        return io.node.get_clock().now().nanoseconds == ns
+
+    def mission_at(ns):
+        return status().mission is not None and status().mission.stamp_ns == ns
+
+    sent = []
+    for k in range(trip_k + 2):
+        ns = k * TICK_NS
+        clock.publish(Clock(clock=messages.ns_to_stamp(ns)))
+        assert ros.spin_until(lambda t=ns: clock_at(t))
+        if k <= last:
+            mission.publish(_status(ns, OK, 'sail'))
+            assert ros.spin_until(lambda t=ns: mission_at(t))
+        sent.append(list(io.tick(k).effort))
+    assert sent == [HOVER] * trip_k + [ZERO] * 2
+    state = io.latest_state(lambda s: _values(s)['state'] == 'failsafe(mission_stale)')
+    assert _level(state) == ERROR
+    assert 'no mission/status for 0.210 s (supervisor.mission_timeout_s = 0.2 s)' in state.message
