@@ -227,3 +227,38 @@ def test_no_mission_keeps_the_entry_as_before_with_the_mission_keys_none():
     assert (level, message) == (OK, 'armed')
     assert values['mission'] == 'none' and values['mission_detail'] == 'none'
     assert all(values[f'trips.{c}'] == '0' for c in (*MISSION_CAUSES, MISSION_STALE))
+
+
+def test_the_example_missions_lateral_failsafe_reaches_the_motors_on_the_closed_form_tick():
+    """The shipped example's ``MissionLogic`` (its failsafes: 0.05 m for 2 s, then a 5 s
+    hold) turned into statuses as the interface says, into the supervisor: 6 cm off the
+    centre line from 3.00 s, the hold from 5.01 s (the first tick past 2 s) with the
+    motors on, the stop 5 s later with the mission's own detail, zero from that tick."""
+    from quadfloat_ros.mission.file import load_mission
+    from quadfloat_ros.mission.logic import MissionLogic
+    from quadfloat_ros.params import default_config_path
+
+    mission = load_mission(default_config_path().parent / 'mission_pipe.yaml')
+    logic = MissionLogic(mission)
+    sup = armed()
+    levels = {'hold': MISSION_HOLD, 'stopped': MISSION_STOPPED}
+    x, shown, sent = logic.state.x_sp_m, [], []
+    for k in range(1200):
+        t = k * TICK
+        feed(sup, t)
+        trips = len(logic.trips)
+        out = logic.step(t / 1e9, (x, 0.06 if k >= 300 else 0.0, 0.0))
+        x = out.setpoint[0]
+        detail = logic.trips[-1].detail if len(logic.trips) > trips else ''
+        sup.mission_status(t, levels.get(out.phase, MISSION_RUNNING), out.phase, out.cause, detail)
+        shown.append(sup.status().mission.label)
+        sent.append(sup.filter_thrust(t, t, HOVER).thrusts_n)
+    hold_k, stop_k = shown.index(f'hold({LATERAL})'), shown.index(f'stopped({LATERAL})')
+    assert (hold_k, stop_k) == (501, 1001)
+    assert sent[:stop_k] == [HOVER] * stop_k and set(sent[stop_k:]) == {ZERO}
+    (trip,) = [e for e in sup.pop_events() if e.kind == 'trip']
+    assert (trip.cause, trip.stamp_ns) == (LATERAL, stop_k * TICK)
+    assert trip.message.endswith(
+        'lateral deviation beyond 0.05 m for 7.01 s > failsafe.lateral_time_s = 2.0; '
+        'held 5.00 s: stop'
+    )
