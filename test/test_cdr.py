@@ -299,11 +299,15 @@ def test_diagnostic_status_reader_falls_back_to_rclpy_and_refuses_damage(monkeyp
     with pytest.raises(messages.MessageError, match='DiagnosticArray: no status'):
         messages.diagnostic_status_from_cdr(serialize_message(DiagnosticArray()))
     direct = messages.diagnostic_status_from_cdr(data)
+    keys = ('phase', 'cause', 'detail', 'not_sent')
+    some = messages.diagnostic_status_from_cdr(data, keys)
+    assert some == (7, 2, 'stopped', {k: MISSION_VALUES[k] for k in keys[:3]})
 
-    def unsupported(_data):
+    def unsupported(*_args):
         raise cdr.CdrUnsupported('test')
 
     monkeypatch.setattr(cdr, 'read_first_diagnostic_status', unsupported)
     assert messages.diagnostic_status_from_cdr(data) == direct == (7, 2, 'stopped', MISSION_VALUES)
+    assert messages.diagnostic_status_from_cdr(data, keys) == some
     with pytest.raises(messages.MessageError, match='DiagnosticArray: no status'):
         messages.diagnostic_status_from_cdr(serialize_message(DiagnosticArray()))

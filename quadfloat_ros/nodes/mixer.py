@@ -44,6 +44,9 @@ from quadfloat_ros.safety.supervisor import MISSION_STOPPED, Bounds, Supervisor,
 from quadfloat_ros.sim.lockstep import LockstepGate, Missing, StampsSeen
 from quadfloat_ros.sim.schedule import LidarSchedule, period_ns
 
+#: What the supervisor reads of a ``mission/status`` besides its stamp and level.
+MISSION_KEYS = frozenset(('phase', 'cause', 'detail'))
+
 
 class MixerNode(WatchesQos, Node):
     """Allocation of the controller's wrench to the four motors."""
@@ -292,7 +295,7 @@ class MixerNode(WatchesQos, Node):
     def _on_mission_status(self, data: bytes) -> None:
         stamp = messages.stamp_from_cdr(data)
         try:
-            ns, level, message, values = messages.diagnostic_status_from_cdr(data)
+            ns, level, message, values = messages.diagnostic_status_from_cdr(data, MISSION_KEYS)
             self._sup.mission_status(
                 ns,
                 level,

@@ -10,7 +10,7 @@ payload.  Ours; ``test/test_cdr.py`` checks each against rclpy's serialiser.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 import struct
 
 from quadfloat_ros.ros.errors import CdrError
@@ -436,52 +436,72 @@ def read_joint_state(
     return ns, names, arrays[0], arrays[1], arrays[2]
 
 
-def _string(what: str, data: bytes, u32: struct.Struct, pos: int) -> tuple[str, int]:
-    """The CDR string at ``pos`` (aligned to 4 first) and the offset after it.
+def _skip_string(what: str, data: bytes, u32: struct.Struct, pos: int) -> int:
+    """The offset after the CDR string at ``pos`` (aligned to 4 first), undecoded.
 
     :raises CdrError: a length that does not fit (every string carries its NUL).
-    :raises UnicodeDecodeError: bytes that are not UTF-8.
     """
     pos = _aligned(pos, 4)
     (length,) = u32.unpack_from(data, pos)
     end = pos + 4 + length
     if length == 0 or end > len(data):
         raise CdrError(f'{what} length {length} in {len(data)} bytes')
-    return bytes(data[pos + 4 : end - 1]).decode(), end
+    return end
+
+
+def _string(what: str, data: bytes, u32: struct.Struct, pos: int) -> tuple[str, int]:
+    """The CDR string at ``pos`` (aligned to 4 first) and the offset after it.
+
+    :raises CdrError: a length that does not fit (every string carries its NUL).
+    :raises UnicodeDecodeError: bytes that are not UTF-8.
+    """
+    end = _skip_string(what, data, u32, pos)
+    return bytes(data[_aligned(pos, 4) + 4 : end - 1]).decode(), end
 
 
 def read_first_diagnostic_status(
-    data: bytes,
+    data: bytes, keys: Collection[str] | None = None
 ) -> tuple[int, int, str, str, dict[str, str]]:
     """diagnostic_msgs/DiagnosticArray -> (stamp ns, level, name, message, values) of its
     first status (``mission/status`` carries one); the hardware id is skipped.
 
+    :param keys: the values to return (the others are skipped undecoded); None: all.
     :raises CdrError: malformed, a text that is not UTF-8, or no status at all.
     """
     order = _order(data)
     u32 = _struct(order, 'I')
-    what = 'DiagnosticArray'
+    wanted = None if keys is None else {k.encode() for k in keys}
     try:
         ns, pos = _after_header(data, order)
         pos = _aligned(pos, 4)
         (count,) = u32.unpack_from(data, pos)
         if count == 0:
-            raise CdrError(f'{what}: no status')
+            raise CdrError('DiagnosticArray: no status')
         level = data[pos + 4]
-        name, pos = _string(f'{what}: name', data, u32, pos + 5)
-        message, pos = _string(f'{what}: message', data, u32, pos)
-        _, pos = _string(f'{what}: hardware_id', data, u32, pos)
+        name, pos = _string('DiagnosticArray: name', data, u32, pos + 5)
+        message, pos = _string('DiagnosticArray: message', data, u32, pos)
+        pos = _skip_string('DiagnosticArray: hardware_id', data, u32, pos)
         pos = _aligned(pos, 4)
         (count,) = u32.unpack_from(data, pos)
         pos += 4
         if count > len(data):
-            raise CdrError(f'{what}: {count} values in {len(data)} bytes')
+            raise CdrError(f'DiagnosticArray: {count} values in {len(data)} bytes')
         values = {}
-        for _ in range(count):
-            key, pos = _string(f'{what}: key', data, u32, pos)
-            values[key], pos = _string(f'{what}: value', data, u32, pos)
+        size, unpack = len(data), u32.unpack_from
+        for _ in range(count):  # inline: a status a tick, ~20 strings (~4x the calls' time)
+            pos += -(pos - _HEADER) % 4
+            (length,) = unpack(data, pos)
+            key_at, pos = pos + 4, pos + 4 + length
+            pos += -(pos - _HEADER) % 4
+            (value_length,) = unpack(data, pos)
+            value_at, pos = pos + 4, pos + 4 + value_length
+            if length == 0 or value_length == 0 or pos > size:
+                raise CdrError(f'DiagnosticArray: a key or value does not fit {size} bytes')
+            key = data[key_at : key_at + length - 1]
+            if wanted is None or key in wanted:
+                values[key.decode()] = data[value_at : pos - 1].decode()
     except (struct.error, IndexError) as exc:
-        raise CdrError(f'{what}: {exc} ({len(data)} bytes)') from None
+        raise CdrError(f'DiagnosticArray: {exc} ({len(data)} bytes)') from None
     except UnicodeDecodeError as exc:
-        raise CdrError(f'{what}: a text is not UTF-8 ({exc})') from None
+        raise CdrError(f'DiagnosticArray: a text is not UTF-8 ({exc})') from None
     return ns, level, name, message, values

@@ -10,7 +10,7 @@ written down once; stamps are integer nanoseconds.  Message objects (``*_msg``,
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 import math
 
 from builtin_interfaces.msg import Time
@@ -466,10 +466,13 @@ def thrust_cmd_from_cdr(data: bytes) -> tuple[int, list, list]:
     return ns, names, list(effort)
 
 
-def diagnostic_status_from_cdr(data: bytes) -> tuple[int, int, str, dict[str, str]]:
+def diagnostic_status_from_cdr(
+    data: bytes, keys: Collection[str] | None = None
+) -> tuple[int, int, str, dict[str, str]]:
     """DiagnosticArray bytes -> (stamp ns, level, message, values) of its first status
     (``mission/status``).
 
+    :param keys: the values to return (the others are not decoded); None: all.
     :raises MessageError: a damaged payload, or an array without a status.
     """
 
@@ -478,11 +481,11 @@ def diagnostic_status_from_cdr(data: bytes) -> tuple[int, int, str, dict[str, st
             raise MessageError('DiagnosticArray: no status')
         first = m.status[0]
         level = first.level[0] if isinstance(first.level, bytes) else int(first.level)
-        values = {kv.key: kv.value for kv in first.values}
+        values = {kv.key: kv.value for kv in first.values if keys is None or kv.key in keys}
         return stamp_to_ns(m.header.stamp), level, first.name, first.message, values
 
     ns, level, _, message, values = _read_cdr(
-        cdr.read_first_diagnostic_status, data, DiagnosticArray, from_msg
+        lambda raw: cdr.read_first_diagnostic_status(raw, keys), data, DiagnosticArray, from_msg
     )
     return ns, level, message, values
 
