@@ -52,6 +52,20 @@ def test_render_worst_first_with_the_supervisor_block():
     assert '  state                  failsafe(tilt)' in block
     assert '  last_trip              tilt at 1.110 s: tilt 0.4500 rad' in block
     assert block[-1] == '  trips                  tilt 1'
+    assert not any(line.startswith('  mission') for line in block)  # no mission, not shown
+    held = _entry(
+        '/qf1/mixer: supervisor',
+        WARN,
+        'armed: hold(mission_wall_contact): motors on',
+        values=(
+            ('state', 'armed'),
+            ('mission', 'hold(mission_wall_contact)'),
+            ('mission_detail', 'hull clearance 0.000 m'),
+        ),
+    )
+    block = render([held])
+    assert '  mission                hold(mission_wall_contact)' in block
+    assert '  mission_detail         hull clearance 0.000 m' in block
     assert all(len(line) <= 99 for line in lines)
     assert exit_code(entries) == 1
     assert exit_code(entries[:2]) == 0  # WARN is not a failure

@@ -54,7 +54,11 @@ SUPERVISOR_SHOWN = (
     'prearm',
     'last_trip',
     'armed_since_s',
+    'mission',
+    'mission_detail',
 )
+#: Shown only when a mission is (``none``: no mission/status has come).
+SHOWN_WHEN_SET = ('mission', 'mission_detail')
 _CLEAR = '\x1b[H\x1b[2J'
 
 
@@ -141,7 +145,7 @@ def render(
         values = sup.as_dict()
         lines += ['', f'{sup.name} [{sup.level_name}]']
         for key in SUPERVISOR_SHOWN:
-            if key in values:
+            if key in values and not (key in SHOWN_WHEN_SET and values[key] == 'none'):
                 line = f'  {key:<22} {values[key]}'
                 lines.append(line if len(line) <= width else line[: width - 3] + '...')
         trips = [
