@@ -12,7 +12,6 @@ from quadfloat_ros.mission import (
     AlongPipeFilter,
     PipeLocaliser,
     PositioningInputError,
-    face_distance_m,
     face_fix,
     free_surface_half_width_m,
     lateral_fix,
@@ -38,6 +37,13 @@ def _state(y, psi_deg, roll=0.0, pitch=0.0, x=0.0, z=0.0):
     s = np.zeros(12)
     s[0], s[1], s[2], s[3], s[4], s[5] = x, y, z, roll, pitch, math.radians(psi_deg)
     return s
+
+
+def _face(env, ray):
+    """The distance to the face a ray meets (the mission's faces are the environment's)."""
+    hit = env.ray_hit(ray.origin, ray.direction)
+    assert hit.surface == 'face'
+    return hit.distance_m
 
 
 def _ranges(model, state, max_range):
@@ -144,7 +150,7 @@ def test_a_face_across_the_pipe_gives_the_distance_along_it(world, x, psi_deg, r
     state = _state(0.02, psi_deg, roll=0.02, pitch=0.03, x=x)
     index = 0 if ranger == 'front' else 1
     ray = lidar_rays(state, config.lidar)[index]
-    true = face_distance_m(ray.origin, ray.direction, mission.faces_x_m)
+    true = _face(env, ray)
     assert true < config.lidar.max_range_m
     ranges = [math.inf, math.inf]
     ranges[index] = true
@@ -241,7 +247,7 @@ def _localiser(world, x0):
 
 
 def test_the_localiser_fuses_the_heading_and_takes_a_face(world):
-    mission, config, env = world
+    _, config, env = world
     model = LidarModel(config.lidar, env, seed=1)
     # At 45 degrees both rangers see the wall: the heading comes from them, fused with
     # the IMU's (1 degree off here) by inverse variance: nearer the rangers' 0.3 degree.
@@ -256,7 +262,7 @@ def test_the_localiser_fuses_the_heading_and_takes_a_face(world):
     loc = _localiser(world, 8.3)
     state = _state(0.0, 0.0, x=8.5)
     ray = lidar_rays(state, config.lidar)[0]
-    front = face_distance_m(ray.origin, ray.direction, mission.faces_x_m)
+    front = _face(env, ray)
     left = _ranges(model, state, 2.0)[1]
     pose = loc.step((0.0, 0.0, 0.0), 0.0, (front, left))
     assert pose.face_seen and not pose.heading_observed
@@ -278,7 +284,7 @@ def test_a_face_return_is_not_read_as_the_wall(world, x, psi_deg, wall_ranger):
     ranges = list(_ranges(model, state, config.lidar.max_range_m))
     face_index = 1 if wall_ranger == 'front' else 0
     ray = lidar_rays(state, config.lidar)[face_index]
-    ranges[face_index] = face_distance_m(ray.origin, ray.direction, mission.faces_x_m)
+    ranges[face_index] = _face(env, ray)
     assert all(math.isfinite(r) for r in ranges)
     psi = math.radians(psi_deg)
     fix = lateral_fix(ranges, 0.0, 0.0, psi, env, config.lidar, y_prior_m=0.0)

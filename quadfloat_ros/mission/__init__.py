@@ -23,7 +23,6 @@ __all__, __getattr__, __dir__ = lazy_face(
             'wall_half_width_m',
             'lateral_fix',
             'face_fix',
-            'face_distance_m',
         ],
         'logic': [
             'PHASES',

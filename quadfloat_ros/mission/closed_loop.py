@@ -7,14 +7,19 @@ The graph's pieces as :mod:`~quadfloat_ros.sim.closed_loop` uses them (the
 LiDAR models, :class:`~quadfloat_ros.control.controllers.ControlLoop`, the
 :class:`~quadfloat_ros.model.mixer.Mixer`), with the mission's own positioning in place
 of the LiDAR driver's estimate and the mission logic in place of the scenario (and,
-when it runs, the disturbance estimator fed as there: ``feed_estimate``).  The
-plant's pipe is endless: the faces across it (the mission's ends and junctions) are
-added to the rangers here (:func:`~quadfloat_ros.mission.pipe_positioning.face_distance_m`,
-with the LiDAR model's noise and 1 mm rounding).  No rclpy.
+when it runs, the disturbance estimator fed as there: ``feed_estimate``).  The faces
+across the pipe (the mission's ends and junctions) are the environment's
+(``environment.pipe_faces_x_m``, which :meth:`Mission.apply_to` writes), so the LiDAR
+model ranges to them as the plant node's does.  :class:`MissionCore` is the ``mission``
+node's work, tick by tick (the node is its shell), so :func:`simulate_mission` does what
+the lockstep mission graph does, tick for tick: the controller gets the IMU's yaw, the
+pose of each LiDAR tick (from the next tick on) and the setpoint through a quaternion;
+the dead reckoning the mixer's achieved thrust of the tick before.  No rclpy.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 from typing import Any
@@ -24,27 +29,22 @@ import numpy as np
 from quadfloat_ros.control.controllers import ControlLoop, TiltStiffness
 from quadfloat_ros.control.disturbance_observer import DisturbanceEstimator, estimator_enabled
 from quadfloat_ros.mission.file import Mission
-from quadfloat_ros.mission.logic import MissionLogic
-from quadfloat_ros.mission.pipe_positioning import (
-    AlongPipeFilter,
-    PipeLocaliser,
-    face_distance_m,
-)
+from quadfloat_ros.mission.logic import MissionLogic, MissionOutput
+from quadfloat_ros.mission.pipe_positioning import AlongPipeFilter, PipeLocaliser, PipePose
 from quadfloat_ros.mission.report import MissionSeries
 from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
-from quadfloat_ros.model.geometry import euler_from_quaternion
+from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler
 from quadfloat_ros.model.mixer import Mixer
-from quadfloat_ros.model.sensor_noise import quantise_scalar
-from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu, lidar_rays
+from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu
 from quadfloat_ros.params import Config
 from quadfloat_ros.safety.supervisor_types import Bounds, Trip
 from quadfloat_ros.sim.closed_loop import feed_estimate
 from quadfloat_ros.sim.schedule import NS_PER_S, LidarSchedule
 from quadfloat_ros.sim.simulator import Simulator
 
-__all__ = ['MissionRun', 'simulate_mission']
+__all__ = ['MissionCore', 'MissionRun', 'MissionTick', 'simulate_mission', 'wire_yaw']
 
 #: The IMU yaw's standard deviation the positioning assumes (the BNO055 fusion's
 #: heading, no magnetometer drift in the model).
@@ -66,30 +66,82 @@ class MissionRun:
     disturbance: np.ndarray | None = None
 
 
-def _ranger(
-    lidar: LidarModel,
-    state: np.ndarray,
-    config: Config,
-    faces: tuple[float, ...],
-    rng: np.random.Generator,
-) -> tuple[float, float]:
-    """The two ranges with the faces across the pipe (float32, as the driver has them)."""
-    walls = lidar.sample(state)
-    true = lidar.true_hits(state)
-    out = []
-    p = config.lidar
-    for wall, hit, ray in zip(walls, true, lidar_rays(state, p)):
-        face = face_distance_m(ray.origin, ray.direction, faces)
-        noise = float(rng.standard_normal())
-        if face < hit.distance_m:
-            measured = quantise_scalar(face + p.noise_std_m * noise, p.quantum_m)
-            if measured > p.max_range_m:
-                measured = math.inf
-            elif measured < p.min_range_m:
-                measured = -math.inf
-            wall = measured
-        out.append(float(np.float32(wall)))
-    return out[0], out[1]
+@dataclass(frozen=True)
+class MissionTick:
+    """What one tick of :class:`MissionCore` gives: the pose and the logic's output."""
+
+    pose: PipePose
+    output: MissionOutput
+    #: Whether this tick sampled the LiDAR (the pose is then published).
+    lidar_tick: bool
+
+
+def wire_yaw(psi_rad: float) -> float:
+    """A heading as it comes back from a quaternion (a setpoint or pose message's)."""
+    return euler_from_quaternion(quaternion_from_euler(0.0, 0.0, float(psi_rad)))[2]
+
+
+class MissionCore:
+    """The ``mission`` node's work, tick by tick: positioning, then the mission logic.
+
+    :param mission: the mission.
+    :param config: the configuration in the mission's pipe (:meth:`Mission.apply_to`).
+    :param believed: the configuration whose vehicle (mass, surge damping) the dead
+        reckoning assumes, when it is not ``config`` (default: ``config``).
+    :param damping_std_fraction: how well the dead reckoning takes its surge damping
+        to be known (:class:`AlongPipeFilter`; 0: exact).
+    """
+
+    def __init__(
+        self,
+        mission: Mission,
+        config: Config,
+        *,
+        believed: Config | None = None,
+        damping_std_fraction: float = 0.0,
+    ) -> None:
+        p = config.plant
+        env = Environment(config.environment)
+        self.mission = mission
+        self.schedule = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
+        self.bounds = Bounds(env, config.vehicle.hull_radius_m)
+        start = env.start_pose()
+        vehicle = (believed or config).vehicle
+        self.filter = AlongPipeFilter(
+            vehicle.mass_kg,
+            vehicle.damping_linear[0],
+            1.0 / p.control_rate_hz,
+            start.x_m,
+            START_STD_M,
+            mission.current.velocity_x_m_s,
+            mission.current.estimate_std_m_s,
+            damping_std_fraction=damping_std_fraction,
+        )
+        self.localiser = PipeLocaliser(
+            env, config.lidar, self.filter, env.faces_x_m, imu_yaw_std_rad=IMU_YAW_STD_RAD
+        )
+        self.logic = MissionLogic(mission)
+
+    def step(
+        self,
+        t_ns: int,
+        attitude: tuple[float, float, float],
+        thrust_n: float,
+        ranges_m: Sequence[float] | None,
+    ) -> MissionTick:
+        """One control tick.
+
+        :param t_ns: the tick's stamp.
+        :param attitude: the IMU's (roll, pitch, yaw) of the tick.
+        :param thrust_n: the achieved collective thrust of the tick before (0 at the first).
+        :param ranges_m: ``(front, left)`` when the tick sampled the LiDAR, else None.
+        """
+        pose = self.localiser.step(attitude, thrust_n, ranges_m)
+        clearance = self.bounds.clearance_m(pose.x_m, pose.y_m)
+        out = self.logic.step(
+            t_ns / NS_PER_S, (pose.x_m, pose.y_m, pose.psi_rad), clearance, pose.x_std_m
+        )
+        return MissionTick(pose, out, ranges_m is not None)
 
 
 def simulate_mission(
@@ -105,7 +157,7 @@ def simulate_mission(
 
     :param mission: the mission (its pipe and current go into ``config``).
     :param config: the vehicle, controller, sensors and plant rates.
-    :param seed: the sensor noise (IMU ``seed``, LiDAR ``seed + 1``, faces ``seed + 2``).
+    :param seed: the sensor noise (IMU ``seed``, LiDAR ``seed + 1``, as the plant node).
     :param max_duration_s: stop there if the mission has not ended.
     :param believed: the configuration whose vehicle (mass, surge damping) the
         dead reckoning assumes, when it is not the plant's (default: ``config``).
@@ -130,56 +182,43 @@ def simulate_mission(
     )
     imu = ImuModel(config.imu, seed=seed)
     lidar = LidarModel(config.lidar, env, seed=seed + 1)
-    face_rng = np.random.default_rng(seed + 2)
-    schedule = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
+    core = MissionCore(
+        mission, config, believed=believed, damping_std_fraction=damping_std_fraction
+    )
     control = ControlLoop(config.controller, stiffness=TiltStiffness.of_vehicle(config.vehicle))
     # The disturbance estimator as the pure closed loop runs it (sim.closed_loop): each
     # LiDAR tick corrects it with the mission's pose, each tick advances it.
     estimator = DisturbanceEstimator.from_config(config) if estimator_enabled(config) else None
     newest = (math.nan, math.nan, math.nan)
     disturbance = []
-    logic = MissionLogic(mission)
-    bounds = Bounds(env, config.vehicle.hull_radius_m)
-    dt_s = 1.0 / p.control_rate_hz
-    model_vehicle = (believed or config).vehicle
-    filt = AlongPipeFilter(
-        model_vehicle.mass_kg,
-        model_vehicle.damping_linear[0],
-        dt_s,
-        start.x_m,
-        START_STD_M,
-        mission.current.velocity_x_m_s,
-        mission.current.estimate_std_m_s,
-        damping_std_fraction=damping_std_fraction,
-    )
-    localiser = PipeLocaliser(
-        env, config.lidar, filt, mission.faces_x_m, imu_yaw_std_rad=IMU_YAW_STD_RAD
-    )
     rows: dict[str, list[Any]] = {
         k: [] for k in ('t', 'true', 'est', 'sp', 'phase', 'station', 'thr', 'clr', 'face')
     }
     stds, currents = [], []
-    last_achieved = None
+    last_achieved: tuple[float, float, float, float] | None = None
     n_max = int(round(max_duration_s * p.control_rate_hz))
     for _ in range(n_max + 1):
         t_ns, state = sim.t_ns, sim.state
         f_b = model.specific_force_body(state, sim.wrench, sim.current_m_s)
         raw = imu.sample(state, f_b, model.body_rates(state))
         attitude = euler_from_quaternion(correct_imu(raw, config.imu).orientation)
-        ranges = (
-            _ranger(lidar, state, config, mission.faces_x_m, face_rng)
-            if schedule.is_sample(t_ns)
-            else None
-        )
-        pose = localiser.step(attitude, float(sim.wrench[0]), ranges)
+        ranges = None
+        if core.schedule.is_sample(t_ns):
+            # sensor_msgs/Range carries the range as float32.
+            ranges = tuple(float(np.float32(r)) for r in lidar.sample(state))
+        # The mixer's achieved thrust of the tick before: what the node has of it.
+        thrust = 0.0 if last_achieved is None else float(last_achieved[0])
+        tick = core.step(t_ns, attitude, thrust, ranges)
+        pose, out = tick.pose, tick.output
         if estimator is not None and ranges is not None:
             newest = feed_estimate(estimator, control, t_ns, (pose.x_m, pose.y_m), attitude[2])
         t = t_ns / NS_PER_S
-        clearance_est = bounds.clearance_m(pose.x_m, pose.y_m)
-        out = logic.step(t, (pose.x_m, pose.y_m, pose.psi_rad), clearance_est, pose.x_std_m)
-        control.add_setpoint(t_ns, out.setpoint)
-        command = control.step(t_ns, pose.psi_rad, last_achieved).command
-        control.add_pose(t_ns, pose.x_m, pose.y_m)
+        sp = out.setpoint
+        control.add_setpoint(t_ns, (sp[0], sp[1], wire_yaw(sp[2])))
+        command = control.step(t_ns, attitude[2], last_achieved).command
+        if ranges is not None:
+            # Published at the LiDAR tick: the controller uses it from the next tick on.
+            control.add_pose(t_ns, pose.x_m, pose.y_m)
         if out.phase == 'stopped':
             command = (0.0, 0.0, 0.0, 0.0)
         result = mixer.allocate(command)
@@ -194,10 +233,10 @@ def simulate_mission(
         rows['phase'].append(out.phase)
         rows['station'].append(out.station)
         rows['thr'].append(result.thrusts_n)
-        rows['clr'].append(bounds.clearance_m(float(state[0]), float(state[1])))
+        rows['clr'].append(core.bounds.clearance_m(float(state[0]), float(state[1])))
         rows['face'].append(pose.face_seen)
         stds.append(pose.x_std_m)
-        currents.append(filt.current_x_m_s)
+        currents.append(core.filter.current_x_m_s)
         if out.phase in ('done', 'stopped'):
             break
         sim.command(result.thrusts_n, t_ns)
@@ -215,7 +254,7 @@ def simulate_mission(
     )
     return MissionRun(
         series,
-        tuple(logic.trips),
+        tuple(core.logic.trips),
         np.array(stds),
         np.array(currents),
         None if estimator is None else np.array(disturbance).reshape(-1, 3),

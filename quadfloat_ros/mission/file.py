@@ -254,12 +254,13 @@ class Mission:
         return (0.0, *self.pipe.junctions_m, self.pipe.length_m)
 
     def environment_changes(self) -> dict[str, Any]:
-        """The ``environment`` keys this mission sets: the pipe, the start, the current."""
+        """The ``environment`` keys a mission sets: the pipe, its faces, the start, the current."""
         return {
             'geometry': 'pipe',
             'pipe_diameter_m': self.pipe.diameter_m,
             'pipe_water_depth_m': self.pipe.water_depth_m,
             'pipe_centre_y_m': self.pipe.axis_y_m,
+            'pipe_faces_x_m': self.faces_x_m,
             'start_x_m': self.mission.start_distance_m,
             'start_y_m': self.pipe.axis_y_m,
             'start_yaw_rad': 0.0,

@@ -55,7 +55,6 @@ __all__ = [
     'wall_half_width_m',
     'lateral_fix',
     'face_fix',
-    'face_distance_m',
 ]
 
 FloatArray = NDArray[np.float64]
@@ -208,7 +207,8 @@ def _recasts(
         origin = (c * ret.ax - s * ret.ay, y + s * ret.ax + c * ret.ay, z + ret.az)
         direction = (c * ret.ex - s * ret.ey, s * ret.ex + c * ret.ey, ret.ez)
         norm = math.sqrt(sum(d * d for d in direction))
-        hit = environment.ray_hit(origin, tuple(d / norm for d in direction))
+        # Cast at x = 0: against the walls alone, whatever faces the pipe has.
+        hit = environment.walls.ray_hit(origin, tuple(d / norm for d in direction))
         if hit.surface != 'wall' or abs(hit.distance_m - ret.range_m) > RECAST_TOL_M:
             return False
     return True
@@ -374,31 +374,6 @@ def _two_walls(
     return LateralFix(y, psi, _matrix(cov.tolist()), True, True, (one.name, two.name), reason)
 
 
-def face_distance_m(
-    origin: Sequence[float] | FloatArray,
-    direction: Sequence[float] | FloatArray,
-    faces_x_m: Sequence[float],
-) -> float:
-    """Distance along a ray to the first face across the pipe (a plane x = const).
-
-    The plant's pipe is endless; a closed loop adds the faces with this.
-
-    :param origin: ray origin (3,) in odom.
-    :param direction: unit direction (3,).
-    :param faces_x_m: the faces' odom x.
-    :return: the nearest forward distance, ``math.inf`` if the ray meets none.
-    """
-    dx = float(direction[0])
-    if abs(dx) < 1e-12:
-        return math.inf
-    best = math.inf
-    for xf in faces_x_m:
-        t = (xf - float(origin[0])) / dx
-        if 1e-9 < t < best:
-            best = t
-    return best
-
-
 @dataclass(frozen=True)
 class FaceFix:
     """The distance along the pipe from a return off a face across it.
@@ -452,7 +427,7 @@ def face_fix(
         origin = (c * ret.ax - s * ret.ay, y + s * ret.ax + c * ret.ay, z + ret.az)
         direction = (c * ret.ex - s * ret.ey, s * ret.ex + c * ret.ey, ret.ez)
         norm = math.sqrt(sum(d * d for d in direction))
-        wall = environment.ray_hit(origin, tuple(d / norm for d in direction)).distance_m
+        wall = environment.walls.ray_hit(origin, tuple(d / norm for d in direction)).distance_m
         if wall <= ret.range_m + FACE_GATE_M:
             continue  # the wall can explain it
         along = c * ret.ux - s * ret.uy  # (Rz u)_x: from base_link to the hit point

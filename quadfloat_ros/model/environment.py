@@ -9,6 +9,7 @@ Pool, pipe and rays.  Scalar :mod:`math` on floats (numpy costs more on 3-vector
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -30,8 +31,9 @@ T_MIN_M = 1e-9
 # length) runs parallel to the wall and never meets it.
 PARALLEL_EPS = 1e-12
 
-#: Names of the surfaces a ray can hit ('none': nothing, distance is inf).
-SURFACES = ('wall', 'water', 'floor', 'none')
+#: Names of the surfaces a ray can hit ('face': a face across the pipe,
+#: ``environment.pipe_faces_x_m``; 'none': nothing, distance is inf).
+SURFACES = ('wall', 'water', 'floor', 'face', 'none')
 
 
 @dataclass(frozen=True)
@@ -151,6 +153,10 @@ class Environment:
             self.wall_top_z_m = self.axis_z_m + self.radius_m
             # The water surface z = 0 meets the pipe circle at y = yc +- this.
             self.water_half_width_m = math.sqrt(self.radius_m**2 - self.axis_z_m**2)
+        #: Odom x of the faces across the pipe (its ends, junctions): planes x = const
+        #: the rays meet within the pipe's circle; () in the pool and an endless pipe.
+        self.faces_x_m: tuple[float, ...] = tuple(float(f) for f in params.pipe_faces_x_m)
+        self._walls: Environment | None = None if self.faces_x_m else self
         self.water_surface_reflects: bool = params.water_surface_reflects
         start = self.start_pose()
         if not self.contains(start.x_m, start.y_m):
@@ -163,6 +169,16 @@ class Environment:
     def params(self) -> EnvironmentParams:
         """The configuration this environment was built from."""
         return self._params
+
+    @property
+    def walls(self) -> Environment:
+        """The same pool or pipe without the faces across the pipe (itself when it has none).
+
+        What a positioning that tells a face from the wall casts against.
+        """
+        if self._walls is None:
+            self._walls = Environment(dataclasses.replace(self._params, pipe_faces_x_m=()))
+        return self._walls
 
     def start_pose(self) -> StartPose:
         """Return the configured start pose (``start_x_m``, ``start_y_m``, ``start_yaw_rad``).
@@ -240,6 +256,13 @@ class Environment:
             t_floor = self._plane_distance(ox, oy, oz, dx, dy, dz, self.floor_z_m)
             if t_floor < best_t:
                 best_t, best = t_floor, 'floor'
+        if self.faces_x_m and (dx > PARALLEL_EPS or dx < -PARALLEL_EPS):
+            # The nearest face ahead.  A face beyond the wall's hit is outside the
+            # pipe's circle (the ray has left the pipe): only a nearer one counts.
+            for xf in self.faces_x_m:
+                t = (xf - ox) / dx
+                if T_MIN_M < t < best_t:
+                    best_t, best = t, 'face'
         if not math.isfinite(best_t):
             return math.inf, 'none'
         return best_t, best

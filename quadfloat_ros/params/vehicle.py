@@ -228,6 +228,13 @@ class EnvironmentParams:
     pipe_centre_y_m: float = param(
         0.0, unit='m', doc='pipe axis y in odom (axis runs along odom x)'
     )
+    pipe_faces_x_m: tuple[float, ...] = param(
+        [],
+        unit='m',
+        doc='pipe only: odom x of the faces across the pipe that the rangers see (its '
+        'ends, junction chambers; a mission writes them); none: an endless pipe. '
+        'Sensors only: the hull does not touch them',
+    )
     start_x_m: float = param(0.0, unit='m', doc='start position in odom')
     start_y_m: float = param(0.0, unit='m', doc='start position in odom')
     start_yaw_rad: float = param(0.0, unit='rad', doc='start heading in odom')
@@ -405,6 +412,12 @@ class EnvironmentParams:
             f'must be below environment.pool_wall_height_m = {self.pool_wall_height_m}',
         )
         if self.geometry == 'pool':
+            require(
+                not self.pipe_faces_x_m,
+                'environment.pipe_faces_x_m',
+                list(self.pipe_faces_x_m),
+                'faces across a pipe need environment.geometry pipe',
+            )
             r = math.hypot(
                 self.start_x_m - self.pool_centre_x_m, self.start_y_m - self.pool_centre_y_m
             )
@@ -424,6 +437,13 @@ class EnvironmentParams:
                 'environment.start_y_m',
                 self.start_y_m,
                 f'outside the {2 * half:.3f} m wide water surface of the pipe',
+            )
+            require(
+                all(math.isfinite(f) for f in self.pipe_faces_x_m)
+                and all(b > a for a, b in zip(self.pipe_faces_x_m, self.pipe_faces_x_m[1:])),
+                'environment.pipe_faces_x_m',
+                list(self.pipe_faces_x_m),
+                'must be finite and ascending',
             )
             # A pipe's water flows along its axis (odom x): downstream or upstream.
             require(
