@@ -15,6 +15,7 @@ NODE_EXECUTABLES = {
     'disturbance_estimator': 'quadfloat_ros.nodes.disturbance_estimator:main',
     'mixer': 'quadfloat_ros.nodes.mixer:main',
     'scenario': 'quadfloat_ros.nodes.scenario:main',
+    'mission': 'quadfloat_ros.nodes.mission:main',
     'recorder': 'quadfloat_ros.nodes.recorder:main',
     'player': 'quadfloat_ros.nodes.player:main',
     'teensy_bridge': 'quadfloat_ros.nodes.teensy_bridge:main',

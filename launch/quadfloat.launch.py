@@ -83,7 +83,7 @@ def _graph_nodes(context, *args, **kwargs):
             package=PACKAGE,
             executable=node.name,
             parameters=[str(graph.params_file), dict(COMMON_PARAMETERS), dict(node.overrides)],
-            remappings=remappings(graph.namespace),
+            remappings=remappings(graph.namespace) + list(node.remaps),
             ros_arguments=['--log-level', node.log_level] if node.log_level else None,
             output='screen',
             on_exit=[EmitEvent(event=Shutdown(reason=f'{node.name} exited'))],

@@ -8,12 +8,15 @@ from the code, so a new topic or parameter cannot be forgotten there).
 """
 
 import importlib
+from pathlib import Path
 import re
 
 import pytest
 
 from quadfloat_ros.cli.main import main as cli_main
 from quadfloat_ros.nodes import NODES
+
+MISSION_EXAMPLE = Path(__file__).resolve().parent.parent / 'config' / 'mission_pipe.yaml'
 
 # Topics and parameters every rclpy node has; not the node's own.
 ROS_OWN_TOPICS = {'/rosout', '/parameter_events'}
@@ -80,6 +83,7 @@ def _help_parameters(out):
         ('mixer', {}),
         ('scenario', {}),
         ('scenario', {'name': 'roll-impulse'}),
+        ('mission', {'mission_file': str(MISSION_EXAMPLE)}),
         ('teensy_bridge', {}),  # its lifecycle publishers too
     ],
 )

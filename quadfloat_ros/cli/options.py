@@ -9,6 +9,7 @@ stands in its help.  Options of one verb only stay in that verb's module.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from pathlib import Path
 
 from quadfloat_ros.graph.description import GRAPH_ARGUMENTS
@@ -19,6 +20,7 @@ __all__ = [
     'add_bag_argument',
     'add_config_option',
     'add_graph_options',
+    'add_run_options',
     'add_view_option',
 ]
 
@@ -29,19 +31,39 @@ DEFAULT_VIEW_PORT = 8765
 
 
 def add_config_option(
-    parser: argparse.ArgumentParser, help: str = DEFAULT_CONFIG_HELP, metavar: str | None = None
+    parser: argparse.ArgumentParser,
+    help: str = DEFAULT_CONFIG_HELP,
+    metavar: str | None = None,
+    aliases: Sequence[str] = (),
 ) -> None:
     """Add ``--config FILE``: the parameters file (``None``: the package's default).
 
     :param help: what the file is for in this verb.
     :param metavar: its name in the usage line (default ``CONFIG``).
+    :param aliases: other spellings of the option (the value is ``args.config``).
     """
-    parser.add_argument('--config', type=Path, default=None, metavar=metavar, help=help)
+    parser.add_argument(
+        '--config', *aliases, dest='config', type=Path, default=None, metavar=metavar, help=help
+    )
 
 
 def add_bag_argument(parser: argparse.ArgumentParser) -> None:
     """Add the positional ``bag``: the bag directory the verb reads."""
     parser.add_argument('bag', type=Path, help='the bag directory')
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """Add how a verb runs its graph (``RUN_OPTIONS``, no launch argument):
+    ``--single-process`` and ``--timeout``."""
+    parser.add_argument(
+        '--single-process', action='store_true', help='all nodes in one process on one executor'
+    )
+    parser.add_argument(
+        '--timeout',
+        type=float,
+        default=None,
+        help='wall seconds after which the run is stopped as failed',
+    )
 
 
 def add_view_option(parser: argparse.ArgumentParser, what: str) -> None:
@@ -58,11 +80,21 @@ def add_view_option(parser: argparse.ArgumentParser, what: str) -> None:
     )
 
 
-def add_graph_options(parser: argparse.ArgumentParser) -> None:
-    """Add every option of the graph (:data:`~quadfloat_ros.graph.description.GRAPH_ARGUMENTS`,
-    the table the launch file's arguments come from too), in its order."""
+def add_graph_options(
+    parser: argparse.ArgumentParser,
+    names: Sequence[str] | None = None,
+    config_aliases: Sequence[str] = (),
+) -> None:
+    """Add the options of the graph (:data:`~quadfloat_ros.graph.description.GRAPH_ARGUMENTS`,
+    the table the launch file's arguments come from too), in its order.
+
+    :param names: only these arguments (by ``GraphArgument.name``); ``None``: every one.
+    :param config_aliases: other spellings of ``--config`` (``quadfloat mission --params``).
+    """
     types = {'float': float, 'int': int, 'path': Path}
     for arg in GRAPH_ARGUMENTS:
+        if names is not None and arg.name not in names:
+            continue
         default = arg.default or None
         if arg.kind == 'port':
             add_view_option(parser, 'the run')
@@ -73,7 +105,7 @@ def add_graph_options(parser: argparse.ArgumentParser) -> None:
                 arg.flag, choices=('true', 'false'), default=None, type=str.lower, help=arg.help
             )
         elif arg.flag == '--config':
-            add_config_option(parser, arg.help)
+            add_config_option(parser, arg.help, aliases=config_aliases)
         else:
             parser.add_argument(
                 arg.flag,

@@ -22,6 +22,7 @@ __all__ = [
     'PLAIN_STEP',
     'progress_line',
     'Progress',
+    'watch_topic',
     'watch_clock',
     'start_sim_progress',
 ]
@@ -119,18 +120,27 @@ class Progress:
             self.out.flush()
 
 
-def watch_clock(
+def watch_topic(
     topic: str,
-    on_time: Callable[[float], None],
+    msg_type_name: str,
+    on_message: Callable[[Any], None],
     stop: threading.Event,
+    *,
+    reliable: bool = False,
+    raw: bool = True,
+    node_name: str = 'quadfloat_sim_progress',
     domain_id: int | None = None,
 ) -> threading.Thread:
-    """Call ``on_time(sim s)`` on each ``/clock`` of ``topic`` until ``stop`` is set.
+    """Call ``on_message`` with the newest message of ``topic`` a few times a second.
 
     Runs in a daemon thread with its own rclpy context (so it neither needs nor
     disturbs the caller's, and works the same whether the graph runs in this process or
-    in one process per node); the subscription is best effort, keep last 1: it never
-    holds the graph back.
+    in one process per node); the subscription is keep last 1 (best effort, or
+    ``reliable``): it never holds the graph back.  Once ``stop`` is set, the newest
+    message still in is taken (a last one a publisher saw acknowledged is not lost).
+
+    :param msg_type_name: e.g. ``rosgraph_msgs/msg/Clock``.
+    :param raw: ``on_message`` gets the bytes, else the message.
     """
 
     # Imported here, in the caller's thread, before the thread starts: two threads that
@@ -140,9 +150,10 @@ def watch_clock(
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
-    from rosgraph_msgs.msg import Clock
 
-    from quadfloat_ros.ros.cdr import CdrError, read_clock
+    from quadfloat_ros.ros.types import import_message_type
+
+    msg_type = import_message_type(msg_type_name)
 
     def run() -> None:
         context = rclpy.Context()
@@ -151,35 +162,54 @@ def watch_clock(
         rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO, **kwargs)
         try:
             node = rclpy.create_node(
-                'quadfloat_sim_progress',
+                node_name,
                 context=context,
                 start_parameter_services=False,
                 enable_rosout=False,
             )
-            qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-
-            def on_clock(data: bytes) -> None:
-                try:
-                    on_time(read_clock(data) / 1e9)
-                except CdrError:
-                    pass
-
-            node.create_subscription(Clock, topic, on_clock, qos, raw=True)
+            qos = QoSProfile(
+                depth=1,
+                reliability=ReliabilityPolicy.RELIABLE
+                if reliable
+                else ReliabilityPolicy.BEST_EFFORT,
+            )
+            node.create_subscription(msg_type, topic, on_message, qos, raw=raw)
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
-            # Polled (the newest /clock, keep last 1) a few times a second, not called
-            # back on each: with /clock at every tick of a lockstep run that was
-            # thousands of callbacks a second in the graph's own process.
+            # Polled (the newest, keep last 1) a few times a second, not called back on
+            # each: with /clock at every tick of a lockstep run that was thousands of
+            # callbacks a second in the graph's own process.
             while not stop.wait(POLL_S) and context.ok():
                 executor.spin_once(timeout_sec=0)
+            if context.ok():
+                executor.spin_once(timeout_sec=POLL_S)
             executor.shutdown()
             node.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)
 
-    thread = threading.Thread(target=run, name='sim progress', daemon=True)
+    thread = threading.Thread(target=run, name=f'watch {topic}', daemon=True)
     thread.start()
     return thread
+
+
+def watch_clock(
+    topic: str,
+    on_time: Callable[[float], None],
+    stop: threading.Event,
+    domain_id: int | None = None,
+) -> threading.Thread:
+    """Call ``on_time(sim s)`` with the newest ``/clock`` of ``topic`` until ``stop`` is set
+    (:func:`watch_topic`, best effort)."""
+    from quadfloat_ros.ros.cdr import CdrError, read_clock
+
+    def on_clock(data: bytes) -> None:
+        try:
+            on_time(read_clock(data) / 1e9)
+        except CdrError:
+            pass
+
+    return watch_topic(topic, 'rosgraph_msgs/msg/Clock', on_clock, stop, domain_id=domain_id)
 
 
 def start_sim_progress(total_s: float, namespace: str, out: TextIO) -> Callable[[], None]:

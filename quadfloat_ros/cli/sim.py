@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from quadfloat_ros.cli.options import add_graph_options
+from quadfloat_ros.cli.options import add_graph_options, add_run_options
 from quadfloat_ros.cli.progress import start_sim_progress
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.graph.description import Graph, describe_graph, launch_options, launch_values
@@ -23,15 +23,7 @@ __all__ = ['VERB', 'add_arguments', 'graph_of', 'main']
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The graph's options, then how this command runs it (``RUN_OPTIONS``: no launch argument)."""
     add_graph_options(parser)
-    parser.add_argument(
-        '--single-process', action='store_true', help='all nodes in one process on one executor'
-    )
-    parser.add_argument(
-        '--timeout',
-        type=float,
-        default=None,
-        help='wall seconds after which the run is stopped as failed',
-    )
+    add_run_options(parser)
 
 
 def graph_of(args: argparse.Namespace) -> Graph:

@@ -10,12 +10,13 @@ started (:mod:`quadfloat_ros.graph.launcher`); this module imports neither rclpy
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 import json
 from pathlib import Path
 from typing import Any
 
+from quadfloat_ros.mission.file import Mission, load_mission
 from quadfloat_ros.params import ConfigError, default_config_path, estimator_runs, load_config
 from quadfloat_ros.sim.scenario import SCENARIOS, Scenario, build_scenario
 from quadfloat_ros.sim.waypoints import load_waypoints_yaml
@@ -76,6 +77,8 @@ class NodeLaunch:
     transitions: tuple[str, ...] = ()
     #: ``--log-level`` of the node (``None``: rcl's default).
     log_level: str | None = None
+    #: ``(from, to)`` topic remaps of this node, after the namespace's.
+    remaps: tuple[tuple[str, str], ...] = ()
 
 
 #: The managed (lifecycle) nodes of the graph and the transitions that bring each up:
@@ -121,6 +124,9 @@ class GraphOptions:
         0: none), central period (s) and direction (rad towards); ``None``: the file's.
     :ivar disturbance_feedforward: the controller's ``disturbance_feedforward`` (the
         ``disturbance_estimator`` node starts with it); ``None``: the parameters file's.
+    :ivar mission: a mission file (docs/mission.md): the ``mission`` node in place of
+        the scenario and the LiDAR driver, the mission's pipe and current in every
+        node's ``environment``, the run ends with the mission (or ``duration_s``).
     """
 
     scenario: str = 'y-step'
@@ -141,6 +147,12 @@ class GraphOptions:
     current: str | None = None
     waves: str | None = None
     disturbance_feedforward: bool | None = None
+    mission: Path | None = None
+
+
+#: The topic the mission's pose replaces in a mission graph, for these nodes.
+MISSION_POSE_REMAP = ('lidar/pose', 'mission/pose')
+MISSION_POSE_READERS = ('controller', 'mixer', 'disturbance_estimator')
 
 
 def parse_current(text: str) -> tuple[float, float]:
@@ -189,6 +201,8 @@ class Graph:
     namespace: str
     scenario: Scenario
     duration_s: float
+    #: The mission a mission graph runs (``GraphOptions.mission``), else None.
+    mission: Mission | None = None
 
     def node(self, name: str) -> NodeLaunch:
         """The node named ``name``.
@@ -261,11 +275,18 @@ def describe_graph(options: GraphOptions) -> Graph:
         scenario = load_waypoints_yaml(options.waypoints)
     else:
         scenario = build_scenario(options.scenario, cfg.scenario)
+    mission = None
+    if options.mission is not None:
+        mission = load_mission(options.mission)
+        mission.apply_to(cfg)  # the vehicle must fit the pipe (named key otherwise)
     duration = float(options.duration_s or 0.0)
     overrides: dict[str, dict[str, Any]] = {
         'scenario': {'name': options.scenario, 'duration_s': duration},
-        # The plant stops at the scenario's end, so the run ends on exactly that state.
-        'plant': {'stop_at_s': float(options.duration_s or scenario.duration_s)},
+        # The plant stops at the scenario's end, so the run ends on exactly that state
+        # (a mission's at its cap, if any: the mission ends the run).
+        'plant': {
+            'stop_at_s': duration if mission is not None else duration or scenario.duration_s
+        },
     }
     if options.waypoints is not None:
         overrides['scenario']['waypoints_file'] = str(Path(options.waypoints).resolve())
@@ -285,7 +306,9 @@ def describe_graph(options: GraphOptions) -> Graph:
         names.insert(names.index('controller') + 1, 'disturbance_estimator')
         overrides['controller'] = dict(controller_overrides)
         overrides['disturbance_estimator'] = dict(controller_overrides)
-    if scenario.is_open_loop and 'mixer' in names:
+    if mission is not None:
+        _mission_graph(mission, Path(options.mission or ''), duration, names, overrides)
+    elif scenario.is_open_loop and 'mixer' in names:
         # No setpoint then: the scenario's wrench is the reference (supervisor pre-arm).
         overrides.setdefault('mixer', {})['setpoint_from_wrench'] = True
     # Every node reads plant.mode: it sets the lockstep rules and the QoS of each edge.
@@ -304,6 +327,8 @@ def describe_graph(options: GraphOptions) -> Graph:
         overrides['mixer']['supervisor.battery_required'] = True
         overrides['mixer']['supervisor.imu_calibration_required'] = True
         overrides['scenario']['wall_clock'] = True
+        if 'mission' in names:
+            overrides['mission']['wall_clock'] = True
         for name in names:
             overrides.setdefault(name, {})['use_sim_time'] = False
     if options.view is not None:
@@ -351,14 +376,43 @@ def describe_graph(options: GraphOptions) -> Graph:
                 overrides.get(n, {}),
                 transitions=LIFECYCLE_STARTUP.get(n, ()),
                 log_level=options.log_level,
+                remaps=(MISSION_POSE_REMAP,)
+                if mission is not None and n in MISSION_POSE_READERS
+                else (),
             )
             for n in names
         ),
         params_file=params_file,
         namespace=options.namespace,
         scenario=scenario,
-        duration_s=float(options.duration_s or scenario.duration_s),
+        duration_s=duration if mission is not None else duration or scenario.duration_s,
+        mission=mission,
     )
+
+
+def _mission_graph(
+    mission: Mission,
+    path: Path,
+    duration_s: float,
+    names: list[str],
+    overrides: dict[str, dict[str, Any]],
+) -> None:
+    """Make ``names`` a mission graph: ``mission`` in place of ``scenario`` and
+    ``lidar_driver``, the mission's environment in every node, the controller waiting
+    for the setpoint of each tick."""
+    names[names.index('scenario')] = 'mission'
+    if 'lidar_driver' in names:
+        names.remove('lidar_driver')
+    overrides['mission'] = {'mission_file': str(path.resolve()), 'duration_s': duration_s}
+    overrides.setdefault('controller', {})['setpoint_every_tick'] = True
+    # Every node reads the one environment: the mission's pipe, faces, start and current
+    # after the parameters file (Mission.apply_to's changes, as -p overrides).
+    environment = {
+        f'environment.{key}': list(value) if isinstance(value, tuple) else value
+        for key, value in mission.environment_changes().items()
+    }
+    for name in names:
+        overrides.setdefault(name, {}).update(environment)
 
 
 def frame_prefix_of(options: GraphOptions) -> str:
@@ -398,8 +452,12 @@ def ros_args(
     namespace: str,
     overrides: Mapping[str, Any],
     log_level: str | None = None,
+    remaps: Sequence[tuple[str, str]] = (),
 ) -> list[str]:
-    """Return the ``--ros-args`` part of a node's command line in the graph."""
+    """Return the ``--ros-args`` part of a node's command line in the graph.
+
+    :param remaps: the node's own topic remaps (:attr:`NodeLaunch.remaps`).
+    """
     args = ['--ros-args', '--params-file', str(params_file)]
     if log_level is not None:
         args += ['--log-level', log_level]
@@ -407,7 +465,7 @@ def ros_args(
         args += ['-p', f'{key}:={parameter_text(value)}']
     if namespace:
         args += ['-r', f'__ns:={namespace}']
-    for source, target in remappings(namespace):
+    for source, target in [*remappings(namespace), *remaps]:
         args += ['-r', f'{source}:={target}']
     for key, value in overrides.items():
         args += ['-p', f'{key}:={parameter_text(value)}']
@@ -491,6 +549,14 @@ GRAPH_ARGUMENTS: tuple[GraphArgument, ...] = (
     ),
     GraphArgument(
         'waypoints', '--waypoints', 'path', '', 'YAML waypoint file instead of a scenario'
+    ),
+    GraphArgument(
+        'mission',
+        '--mission',
+        'path',
+        '',
+        'a pipe mission file (docs/mission.md): the mission node in place of the scenario '
+        'and the LiDAR driver, run until the mission ends (quadfloat mission FILE)',
     ),
     GraphArgument('seed', '--seed', 'int', '', "overrides plant.seed; unset: the file's"),
     GraphArgument('stats', '--stats', 'path', '', 'the plant writes its counters (JSON) here'),

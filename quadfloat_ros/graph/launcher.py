@@ -37,6 +37,8 @@ __all__ = [
     'drive_lifecycle',
 ]
 
+#: The nodes whose exit 0 ends a graph's run (a graph has one of them at most).
+FINISHERS = ('scenario', 'mission')
 GRACE_S = 5.0
 POLL_S = 0.05
 #: Where the supervisor's own lines go.
@@ -169,7 +171,7 @@ def run_graph_processes(
             sup.start(
                 node.name,
                 node_command(node.name)
-                + ros_args(config, namespace, node.overrides, node.log_level),
+                + ros_args(config, namespace, node.overrides, node.log_level, node.remaps),
                 env=env,
             )
     except BaseException:
@@ -187,7 +189,8 @@ def run_graph_processes(
         if not up:
             sup.stop_all()
             return 1
-    finisher = 'scenario' if any(n.name == 'scenario' for n in nodes) else None
+    # The node whose end is the run's: the scenario, or a mission graph's mission.
+    finisher = next((n.name for n in nodes if n.name in FINISHERS), None)
     return sup.wait(finisher, timeout_s)
 
 
@@ -312,7 +315,9 @@ def run_graph_in_process(
     def factory(spec: NodeLaunch) -> Callable[[], Node]:
         module, cls = NODES[spec.name]
         node_cls = getattr(importlib.import_module(module), cls)
-        return lambda: node_cls(cli_args=ros_args(config, namespace, spec.overrides))
+        return lambda: node_cls(
+            cli_args=ros_args(config, namespace, spec.overrides, remaps=spec.remaps)
+        )
 
     def bring_up(built: Sequence[Node]) -> bool:
         for spec, node in zip(nodes, built):

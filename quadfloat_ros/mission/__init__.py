@@ -36,7 +36,16 @@ __all__, __getattr__, __dir__ = lazy_face(
             'mission_step',
             'active_causes',
         ],
-        'closed_loop': ['MissionRun', 'simulate_mission'],
+        'closed_loop': ['MissionCore', 'MissionTick', 'MissionRun', 'simulate_mission'],
+        'status': [
+            'STATUS_NAME',
+            'STATUS_KEYS',
+            'FINAL_PHASES',
+            'MissionStatus',
+            'status_level',
+            'status_entry',
+            'status_from_entry',
+        ],
         'report': ['MissionSeries', 'mission_report', 'report_markdown'],
         'file': [
             'Mission',

@@ -32,13 +32,20 @@ from quadfloat_ros.mission.file import Mission
 from quadfloat_ros.mission.logic import MissionLogic, MissionOutput
 from quadfloat_ros.mission.pipe_positioning import AlongPipeFilter, PipeLocaliser, PipePose
 from quadfloat_ros.mission.report import MissionSeries
+from quadfloat_ros.mission.status import MissionStatus
 from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import PlantModel
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.sensors import ImuModel, LidarModel, correct_imu
-from quadfloat_ros.params import Config
+from quadfloat_ros.params import (
+    Config,
+    EnvironmentParams,
+    LidarParams,
+    PlantParams,
+    VehicleParams,
+)
 from quadfloat_ros.safety.supervisor_types import Bounds, Trip
 from quadfloat_ros.sim.closed_loop import feed_estimate
 from quadfloat_ros.sim.schedule import NS_PER_S, LidarSchedule
@@ -85,9 +92,11 @@ class MissionCore:
     """The ``mission`` node's work, tick by tick: positioning, then the mission logic.
 
     :param mission: the mission.
-    :param config: the configuration in the mission's pipe (:meth:`Mission.apply_to`).
-    :param believed: the configuration whose vehicle (mass, surge damping) the dead
-        reckoning assumes, when it is not ``config`` (default: ``config``).
+    :param environment: the ``environment`` section in the mission's pipe
+        (:meth:`Mission.apply_to`; its faces are the ones the positioning knows).
+    :param lidar: the rangers.
+    :param vehicle: the vehicle (mass, surge damping) the dead reckoning assumes.
+    :param plant: the control and LiDAR ticks' rates.
     :param damping_std_fraction: how well the dead reckoning takes its surge damping
         to be known (:class:`AlongPipeFilter`; 0: exact).
     """
@@ -95,22 +104,22 @@ class MissionCore:
     def __init__(
         self,
         mission: Mission,
-        config: Config,
+        environment: EnvironmentParams,
+        lidar: LidarParams,
+        vehicle: VehicleParams,
+        plant: PlantParams,
         *,
-        believed: Config | None = None,
         damping_std_fraction: float = 0.0,
     ) -> None:
-        p = config.plant
-        env = Environment(config.environment)
+        env = Environment(environment)
         self.mission = mission
-        self.schedule = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
-        self.bounds = Bounds(env, config.vehicle.hull_radius_m)
+        self.schedule = LidarSchedule(plant.control_rate_hz, lidar.rate_hz)
+        self.bounds = Bounds(env, vehicle.hull_radius_m)
         start = env.start_pose()
-        vehicle = (believed or config).vehicle
         self.filter = AlongPipeFilter(
             vehicle.mass_kg,
             vehicle.damping_linear[0],
-            1.0 / p.control_rate_hz,
+            1.0 / plant.control_rate_hz,
             start.x_m,
             START_STD_M,
             mission.current.velocity_x_m_s,
@@ -118,7 +127,7 @@ class MissionCore:
             damping_std_fraction=damping_std_fraction,
         )
         self.localiser = PipeLocaliser(
-            env, config.lidar, self.filter, env.faces_x_m, imu_yaw_std_rad=IMU_YAW_STD_RAD
+            env, lidar, self.filter, env.faces_x_m, imu_yaw_std_rad=IMU_YAW_STD_RAD
         )
         self.logic = MissionLogic(mission)
 
@@ -142,6 +151,24 @@ class MissionCore:
             t_ns / NS_PER_S, (pose.x_m, pose.y_m, pose.psi_rad), clearance, pose.x_std_m
         )
         return MissionTick(pose, out, ranges_m is not None)
+
+    def status(self, tick: MissionTick) -> MissionStatus:
+        """The tick's ``mission/status`` (the trip's detail while a cause holds or stops)."""
+        out, trips = tick.output, self.logic.trips
+        detail = trips[-1].detail if out.cause and trips and trips[-1].cause == out.cause else ''
+        return MissionStatus(
+            mission=self.mission.mission.name,
+            phase=out.phase,
+            station=out.station if 0 <= out.station < len(self.mission.stations) else -1,
+            heading_setpoint_deg=math.degrees(out.setpoint[2]),
+            setpoint_x_m=out.setpoint[0],
+            setpoint_y_m=out.setpoint[1],
+            along_std_m=tick.pose.x_std_m,
+            current_estimate_m_s=self.filter.current_x_m_s,
+            face_fix=tick.pose.face_seen,
+            cause=out.cause,
+            detail=detail,
+        )
 
 
 def simulate_mission(
@@ -183,7 +210,12 @@ def simulate_mission(
     imu = ImuModel(config.imu, seed=seed)
     lidar = LidarModel(config.lidar, env, seed=seed + 1)
     core = MissionCore(
-        mission, config, believed=believed, damping_std_fraction=damping_std_fraction
+        mission,
+        config.environment,
+        config.lidar,
+        (believed or config).vehicle,
+        p,
+        damping_std_fraction=damping_std_fraction,
     )
     control = ControlLoop(config.controller, stiffness=TiltStiffness.of_vehicle(config.vehicle))
     # The disturbance estimator as the pure closed loop runs it (sim.closed_loop): each

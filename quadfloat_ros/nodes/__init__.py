@@ -23,6 +23,7 @@ NODES = {
     ),
     'mixer': ('quadfloat_ros.nodes.mixer', 'MixerNode'),
     'scenario': ('quadfloat_ros.nodes.scenario', 'ScenarioNode'),
+    'mission': ('quadfloat_ros.nodes.mission', 'MissionNode'),
     'recorder': ('quadfloat_ros.nodes.recorder', 'RecorderNode'),
     'player': ('quadfloat_ros.nodes.player', 'PlayerNode'),
     'teensy_bridge': ('quadfloat_ros.nodes.teensy_bridge', 'TeensyBridgeNode'),

@@ -9,7 +9,9 @@ setpoint is known.  In lockstep an answer also waits for its inputs
 (:meth:`ControllerNode._missing_inputs`, :mod:`quadfloat_ros.sim.lockstep`).  Gains
 change at run time, bumplessly.  When the disturbance estimator runs, its
 ``disturbance/estimate`` is fed forward while ``controller.disturbance_feedforward`` is on
-(and then, in lockstep, waited for).  Topics and parameters: ``controller --help``.
+(and then, in lockstep, waited for).  With ``setpoint_every_tick`` (a mission graph: its
+node sends the setpoint of each tick) a lockstep answer waits for the setpoint of its own
+stamp.  Topics and parameters: ``controller --help``.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import time
 from typing import Any
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
@@ -32,7 +35,7 @@ from quadfloat_ros.ros import messages, qos
 from quadfloat_ros.ros.diagnostics_pub import NodeDiagnostics
 from quadfloat_ros.ros.messages import UNOBSERVED_VARIANCE_M2
 from quadfloat_ros.ros.qos_events import WatchesQos
-from quadfloat_ros.sim.lockstep import LockstepGate, Missing
+from quadfloat_ros.sim.lockstep import LockstepGate, Missing, StampsSeen
 from quadfloat_ros.sim.schedule import LidarSchedule
 
 
@@ -61,6 +64,10 @@ class ControllerNode(WatchesQos, Node):
         self._lidar_schedule = (
             LidarSchedule(cfg['plant'].control_rate_hz, cfg['lidar'].rate_hz) if lockstep else None
         )
+        # A mission sends the setpoint of every tick: in lockstep, each answer waits
+        # for the one of its stamp (a scenario sends its whole sequence at the start).
+        every_tick = self._declare_every_tick()
+        self._setpoint_stamps = StampsSeen(['setpoint']) if lockstep and every_tick else None
         # Lockstep: the samples waiting for their inputs (stamp: quaternion).
         self._gate: LockstepGate[tuple[float, ...]] | None = (
             LockstepGate(self._missing_inputs) if lockstep else None
@@ -77,6 +84,19 @@ class ControllerNode(WatchesQos, Node):
         self._pub = self.create_publisher(WrenchStamped, 'cmd_wrench', qos.command_pub(lockstep))
         self._create_diagnostics(cfg)
         self._create_inputs(lockstep)
+
+    def _declare_every_tick(self) -> bool:
+        return bool(
+            self.declare_parameter(
+                'setpoint_every_tick',
+                False,
+                ParameterDescriptor(
+                    description='a setpoint comes stamped with every tick (the mission '
+                    'node): in lockstep an answer waits for the one of its stamp',
+                    read_only=True,
+                ),
+            ).value
+        )
 
     def _create_diagnostics(self, cfg: dict[str, Any]) -> None:
         self._diag = NodeDiagnostics(
@@ -145,6 +165,8 @@ class ControllerNode(WatchesQos, Node):
             )
             return
         self._health.seen_in('setpoint', messages.stamp_to_ns(msg.header.stamp))
+        if self._setpoint_stamps is not None:
+            self._setpoint_stamps.add('setpoint', messages.stamp_to_ns(msg.header.stamp))
         if self._ctl.add_setpoint(messages.stamp_to_ns(msg.header.stamp), sp):
             self.get_logger().info('new setpoint sequence: loops reset')
         self._release()
@@ -172,6 +194,8 @@ class ControllerNode(WatchesQos, Node):
         missing: list[tuple[str, int | None]] = []
         if self._ctl.setpoint_at(t) is None:
             missing.append(('a setpoint', None))
+        elif self._setpoint_stamps is not None and not self._setpoint_stamps.has('setpoint', t):
+            missing.append(('setpoint', t))
         last_t = self._ctl.last_t_ns
         if last_t is not None and last_t not in self._achieved:
             missing.append(('mixer/achieved_wrench', last_t))
