@@ -50,6 +50,10 @@ GRAPH_TOPICS: Mapping[str, tuple[str, QoSProfile]] = {
     # were lost (a 2.5 s recorded roll impulse had no boundary/ready).
     'boundary/ready': ('std_msgs/msg/Bool', qos.LATCHED),
     'motors/armed': ('std_msgs/msg/Bool', qos.LATCHED),
+    # A mission graph's (the mission node; docs/mission.md, The mission on the graph).
+    'mission/pose': ('geometry_msgs/msg/PoseWithCovarianceStamped', qos.SENSOR_PUB),
+    'mission/status': ('diagnostic_msgs/msg/DiagnosticArray', qos.STATE),
+    'mission/file': ('std_msgs/msg/String', qos.LATCHED),
 }
 
 
@@ -59,7 +63,14 @@ def graph_topics(lockstep: bool) -> Mapping[str, tuple[str, QoSProfile]]:
     ``quadfloat_ros.ros.qos.sensor_pub``, ``command_pub``)."""
     if lockstep:
         return GRAPH_TOPICS
-    sensors = ('imu/raw', 'imu/data', 'lidar/front/range', 'lidar/left/range', 'lidar/pose')
+    sensors = (
+        'imu/raw',
+        'imu/data',
+        'lidar/front/range',
+        'lidar/left/range',
+        'lidar/pose',
+        'mission/pose',
+    )
     commands = ('cmd_wrench', 'mixer/achieved_wrench', 'motors/thrust_cmd')
     out: dict[str, tuple[str, QoSProfile]] = {}
     for topic, (msgtype, profile) in GRAPH_TOPICS.items():
