@@ -48,7 +48,15 @@ REPORT_MODULE = 'quadfloat_ros.analysis.mission_bag'
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The mission file, the graph's options it takes, how the graph runs."""
     parser.add_argument('file', type=Path, help='the mission file (YAML, docs/mission.md)')
-    add_graph_options(parser, MISSION_GRAPH_OPTIONS, config_aliases=('--params',))
+    add_graph_options(
+        parser,
+        MISSION_GRAPH_OPTIONS,
+        config_aliases=('--params',),
+        helps={
+            'duration': 'sim seconds after which the run ends if the mission has not '
+            '(exit code 1); unset: until the mission is done or stopped'
+        },
+    )
     add_run_options(parser)
 
 

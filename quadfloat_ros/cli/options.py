@@ -9,7 +9,8 @@ stands in its help.  Options of one verb only stay in that verb's module.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+import dataclasses
 from pathlib import Path
 
 from quadfloat_ros.graph.description import GRAPH_ARGUMENTS
@@ -84,18 +85,22 @@ def add_graph_options(
     parser: argparse.ArgumentParser,
     names: Sequence[str] | None = None,
     config_aliases: Sequence[str] = (),
+    helps: Mapping[str, str] | None = None,
 ) -> None:
     """Add the options of the graph (:data:`~quadfloat_ros.graph.description.GRAPH_ARGUMENTS`,
     the table the launch file's arguments come from too), in its order.
 
     :param names: only these arguments (by ``GraphArgument.name``); ``None``: every one.
     :param config_aliases: other spellings of ``--config`` (``quadfloat mission --params``).
+    :param helps: ``{name: help}`` where the verb's meaning differs from the table's.
     """
     types = {'float': float, 'int': int, 'path': Path}
     for arg in GRAPH_ARGUMENTS:
         if names is not None and arg.name not in names:
             continue
         default = arg.default or None
+        if helps and arg.name in helps:
+            arg = dataclasses.replace(arg, help=helps[arg.name])
         if arg.kind == 'port':
             add_view_option(parser, 'the run')
         elif arg.kind == 'negated':
