@@ -34,6 +34,7 @@ def short_mission() -> dict:
         slow_down_distance_m=0.2,
         turn_rate_deg_s=45.0,
         settle_s=1.0,
+        align_hold_s=0.3,
     )
     raw['stations'] = [{'distance_m': 1.5, 'inspection_headings_deg': [90.0], 'dwell_s': 1.0}]
     return raw
@@ -54,7 +55,7 @@ def test_a_short_mission_on_the_graph_is_done_where_the_pure_loop_is(ros_env, tm
     assert abs(s.estimated_pose[arrive[0]][0] - s.true_pose[arrive[0]][0]) < 0.002
     assert min(abs(s.true_pose[i][0] - 1.5) for i in arrive) < 0.01
     dwell = [i for i, p in enumerate(s.phases) if p == 'dwell']
-    assert all(abs(s.true_pose[i][1]) < 0.02 for i in dwell)
+    assert all(abs(s.true_pose[i][1]) < raw['tolerances']['lateral_m'] for i in dwell)
     assert all(abs(math.degrees(s.true_pose[i][2]) - 90.0) < 5.0 for i in dwell)
     path = tmp_path / 'short.yaml'
     path.write_text(yaml.safe_dump(raw))

@@ -289,6 +289,20 @@ def test_each_failed_prearm_check_refuses_arming_with_its_reason(name, spoil, no
     assert sup.filter_thrust(now, now, HOVER).thrusts_n == ZERO
 
 
+def test_in_a_pipe_a_ranger_seeing_nothing_within_range_may_arm():
+    # Looking along a pipe the front ranger sees nothing within its range: +inf (REP
+    # 117) is a live reading there, not a fault; -inf (something on the lens) and NaN
+    # still refuse, and in the pool (every beam meets the wall) +inf refuses as above.
+    pipe = CFG.replace('environment', geometry='pipe')
+    for value, accepted in ((math.inf, True), (-math.inf, False), (math.nan, False)):
+        sup = ready(make(config=pipe))
+        sup.lidar_range('front', 0, value)
+        result = sup.request_arm(0)
+        assert result.accepted == accepted, (value, result)
+        if not accepted:
+            assert result.check == 'lidar_front'
+
+
 @pytest.mark.parametrize('sensor', ['front', 'left'])
 def test_a_stale_lidar_refuses_arming(sensor):
     sup = ready(make())

@@ -405,14 +405,15 @@ def _mission_graph(
         names.remove('lidar_driver')
     overrides['mission'] = {'mission_file': str(path.resolve()), 'duration_s': duration_s}
     overrides.setdefault('controller', {})['setpoint_every_tick'] = True
-    # Every node reads the one environment: the mission's pipe, faces, start and current
-    # after the parameters file (Mission.apply_to's changes, as -p overrides).
-    environment = {
-        f'environment.{key}': list(value) if isinstance(value, tuple) else value
-        for key, value in mission.environment_changes().items()
+    # Every node reads the one configuration: the mission's pipe, faces, start, current
+    # and integral frame after the parameters file (Mission.apply_to's, as -p overrides).
+    changes = {
+        f'{section}.{key}': list(value) if isinstance(value, tuple) else value
+        for section, keys in mission.config_changes().items()
+        for key, value in keys.items()
     }
     for name in names:
-        overrides.setdefault(name, {}).update(environment)
+        overrides.setdefault(name, {}).update(changes)
 
 
 def frame_prefix_of(options: GraphOptions) -> str:

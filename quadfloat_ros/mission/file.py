@@ -292,18 +292,25 @@ class Mission:
             'current_direction_rad': math.pi if self.current.direction == 'against' else 0.0,
         }
 
-    def apply_to(self, config: Config) -> Config:
-        """Return ``config`` in this mission's pipe, checked with :meth:`check_fits`.
+    def config_changes(self) -> dict[str, dict[str, Any]]:
+        """Every configuration key a mission sets, by section: the pipe, its faces, the
+        start and the current in ``environment`` (:meth:`environment_changes`),
+        ``mission.integral_frame`` as ``controller.integral_frame``.  What
+        :meth:`apply_to` writes and a mission graph gives every node."""
+        return {
+            'environment': self.environment_changes(),
+            'controller': {'integral_frame': self.mission.integral_frame},
+        }
 
-        The pipe, the start and the current go into ``environment``
-        (:meth:`environment_changes`), ``mission.integral_frame`` into
-        ``controller.integral_frame``.
+    def apply_to(self, config: Config) -> Config:
+        """Return ``config`` with :meth:`config_changes`, checked with :meth:`check_fits`.
 
         :raises MissionFileError: the vehicle of ``config`` does not fit (named).
         """
+        out = config
         try:
-            out = config.replace('environment', **self.environment_changes())
-            out = out.replace('controller', integral_frame=self.mission.integral_frame)
+            for section, changes in self.config_changes().items():
+                out = out.replace(section, **changes)
         except ConfigError as exc:
             raise MissionFileError(f'{self.source}: {exc}') from None
         self.check_fits(out)

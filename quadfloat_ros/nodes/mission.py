@@ -26,11 +26,10 @@ from rclpy.task import Future
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
-import yaml
 
 from quadfloat_ros.mission.closed_loop import MissionCore, MissionTick
 from quadfloat_ros.mission.errors import MissionFileError
-from quadfloat_ros.mission.file import Mission, mission_from_mapping
+from quadfloat_ros.mission.file import Mission, mission_from_text
 from quadfloat_ros.mission.status import status_entry
 from quadfloat_ros.model.frames import ODOM, odom_to_base, static_transforms
 from quadfloat_ros.model.geometry import euler_from_quaternion, quaternion_from_euler_flat
@@ -67,12 +66,7 @@ def read_mission(path: str, text: str) -> tuple[Mission, str]:
                 ) from None
         elif not text:
             raise ConfigError('mission_file or mission_text: one of them is needed')
-        source = path or 'mission_text'
-        try:
-            raw = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise MissionFileError(f'{source}: not valid YAML ({exc})') from None
-        return mission_from_mapping(raw, source=source), text
+        return mission_from_text(text, source=path or 'mission_text'), text
     except MissionFileError as exc:
         raise ConfigError(str(exc)) from None
 

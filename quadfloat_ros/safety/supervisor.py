@@ -136,7 +136,8 @@ class SupervisorInputs:
         """One range of a LiDAR (``lidar/front/range`` or ``lidar/left/range``).
 
         Used by the pre-arm check only (fresh and finite); ``+inf``/``-inf`` (REP 117:
-        beyond the maximum / below the minimum range) count as not finite.
+        beyond the maximum / below the minimum range) count as not finite, but for
+        ``+inf`` in a pipe (a ranger looking along it).
 
         :param sensor: ``'front'`` or ``'left'``.
         :raises SupervisorError: an unknown sensor name.
@@ -331,7 +332,11 @@ class SupervisorInputs:
                         f'{name}: no range', now - held[0], 'lidar_timeout_s', p.lidar_timeout_s
                     ),
                 )
-            if not math.isfinite(held[1]):
+            # In a pipe a ranger looking along it sees nothing within range (+inf, REP
+            # 117): a live reading; in the pool every beam meets the wall, so +inf there
+            # (and -inf or NaN anywhere) is a sensor that cannot be trusted yet.
+            along_a_pipe = held[1] == math.inf and self.bounds.geometry == 'pipe'
+            if not math.isfinite(held[1]) and not along_a_pipe:
                 return PrearmFailure(
                     check,
                     f'{name}: range {held[1]} is not finite (REP 117:'
