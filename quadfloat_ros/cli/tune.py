@@ -59,6 +59,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='Pade order of the delay for poles and steps (even, default 6)',
     )
     parser.add_argument(
+        '--disturbance-feedforward',
+        choices=('true', 'false'),
+        default=None,
+        help='controller.disturbance_feedforward: true adds the margins with the '
+        "disturbance estimator's feed-forward in the loop (default: the file's)",
+    )
+    parser.add_argument(
         '--out',
         type=Path,
         default=Path('out/tune'),
@@ -74,6 +81,10 @@ def main(args: argparse.Namespace) -> int:
 
     target = RobustTarget(args.pm, args.ms)
     config = load_config(args.config)
+    if args.disturbance_feedforward is not None:
+        config = config.replace(
+            'controller', disturbance_feedforward=args.disturbance_feedforward == 'true'
+        )
     actuators = paper_actuators(args.lag, args.delay, args.pade_order, config.vehicle)
     return run_tune(
         config, actuators, target, args.out, str(args.config or 'config/quadfloat.yaml')

@@ -18,7 +18,8 @@ import numpy as np
 
 from quadfloat_ros.analysis import paper, plotting
 from quadfloat_ros.cli.errors import ExitCode
-from quadfloat_ros.control import robustness, tuning
+from quadfloat_ros.control import estimator_loop, robustness, tuning
+from quadfloat_ros.control.margins import gain_margin_interval
 from quadfloat_ros.control.robustness import LoopMargins, RobustTarget
 from quadfloat_ros.control.tuning import ActuatorModel
 from quadfloat_ros.params import Config
@@ -27,6 +28,7 @@ __all__ = [
     'TuneResult',
     'compute',
     'margins_table',
+    'feedforward_table',
     'gains_table',
     'table1_table',
     'write_plots',
@@ -66,6 +68,41 @@ class TuneResult:
             config.vehicle, config.controller, self.actuators, target
         )
         self.robust_gains = {a: (d.kp, d.ki) for a, d in self.designs.items()}
+        #: With the feed-forward on: ``{(which, axis, with_actuator): (PI alone, with the
+        #: estimator)}``, each as (margins, the gain factors' stable range).
+        self.feedforward: dict[tuple[str, str, bool], tuple[Any, Any]] = {}
+        if config.controller.disturbance_feedforward:
+            order = next(iter(self.actuators.values())).pade_order
+            self.paths = {
+                axis: estimator_loop.estimator_path(config, axis, order)
+                for axis in tuning.LOOP_AXES
+            }
+            for which in ('configured', 'robust'):
+                for axis in tuning.LOOP_AXES:
+                    for with_act in (False, True):
+                        self.feedforward[(which, axis, with_act)] = self._feedforward(
+                            which, axis, with_act
+                        )
+
+    def loop_gain(
+        self, which: str, axis: str, with_actuator: bool, estimator: bool
+    ) -> estimator_loop.ComplexResponse:
+        """``L(j w)`` of one loop, PI alone or with the estimator's feed-forward."""
+        kp, ki = self.gains(which)[axis]
+        act = self.actuators[axis] if with_actuator else None
+        if estimator:
+            return estimator_loop.loop_gain(self.plants[axis], kp, ki, act, self.paths[axis])
+        return robustness.loop_response(self.plants[axis], kp, ki, act)
+
+    def _feedforward(self, which: str, axis: str, with_act: bool) -> tuple[Any, Any]:
+        kp, ki = self.gains(which)[axis]
+        act = self.actuators[axis] if with_act else None
+        pi = self.margins(which, axis, with_act)
+        est = estimator_loop.feedforward_margins(self.plants[axis], kp, ki, act, self.paths[axis])
+        return (
+            (pi, gain_margin_interval(self.loop_gain(which, axis, with_act, False))),
+            (est, gain_margin_interval(self.loop_gain(which, axis, with_act, True))),
+        )
 
     def margins(self, which: str, axis: str, with_actuator: bool) -> LoopMargins:
         """Margins of the 'configured' or 'robust' gains of one loop."""
@@ -168,6 +205,80 @@ def margins_table(result: TuneResult) -> str:
     return '\n'.join(lines)
 
 
+#: The figures the feed-forward table compares, and whether larger is better.
+_FEEDFORWARD_FIGURES = (
+    ('GM', True),
+    ('PM', True),
+    ('DM', True),
+    ('disk', True),
+    ('Ms', False),
+)
+
+
+def _figures(m: LoopMargins, interval: tuple[float, float]) -> dict[str, float]:
+    lower, upper = interval
+    # The gain factor's distance from 1 to the nearer end of its stable range.
+    gm = min(upper, 1.0 / lower if lower > 0.0 else math.inf)
+    return {
+        'GM': gm,
+        'PM': m.phase_margin_deg,
+        'DM': m.delay_margin_s,
+        'disk': m.disk_margin,
+        'Ms': m.max_sensitivity,
+    }
+
+
+def feedforward_table(result: TuneResult) -> str:
+    """Markdown table: each loop's margins, PI alone / with the estimator's feed-forward
+    (the loop broken at the plant input), and the figures the estimator worsens."""
+    lines = [
+        '| gains | loop | actuator | closed loop | gain range | PM deg | wc rad/s | DM s '
+        '| disk alpha | Ms | worse with the estimator |',
+        '|---|---|---|---|---|---|---|---|---|---|---|',
+    ]
+    for (which, axis, with_act), pair in result.feedforward.items():
+        act = result.actuators[axis].describe() if with_act else 'none'
+        (pi, pi_range), (est, est_range) = pair
+
+        def cell(
+            get: Any,
+            digits: int = 3,
+            pi: LoopMargins = pi,
+            est: LoopMargins = est,
+        ) -> str:
+            return ' / '.join(
+                _f(get(m), digits) if m.stable or get is _pm else '-' for m in (pi, est)
+            )
+
+        ranges = ' / '.join(
+            f'{_f(lo)}-{_f(hi)}' if m.stable else '-'
+            for m, (lo, hi) in ((pi, pi_range), (est, est_range))
+        )
+        if pi.stable and est.stable:
+            a, b = _figures(pi, pi_range), _figures(est, est_range)
+            worse = [
+                name
+                for name, larger in _FEEDFORWARD_FIGURES
+                if (b[name] < a[name] if larger else b[name] > a[name])
+            ]
+            verdict = ', '.join(worse) or 'none'
+        else:
+            verdict = 'unstable' if not est.stable else '-'
+        lines.append(
+            f'| {which} | {AXIS_LABELS[axis]} | {act} | '
+            f'{"stable" if pi.stable else "UNSTABLE"} / '
+            f'{"stable" if est.stable else "UNSTABLE"} | {ranges} | '
+            f'{cell(_pm, 3)} | {cell(lambda m: m.gain_crossover_rad_s)} | '
+            f'{cell(lambda m: m.delay_margin_s)} | {cell(lambda m: m.disk_margin)} | '
+            f'{cell(lambda m: m.max_sensitivity)} | {verdict} |'
+        )
+    return '\n'.join(lines)
+
+
+def _pm(m: LoopMargins) -> float:
+    return m.phase_margin_deg
+
+
 def gains_table(result: TuneResult) -> str:
     """Markdown table: configured and robust gains per loop."""
     lines = [
@@ -230,12 +341,64 @@ def write_plots(result: TuneResult, out: Path) -> list[Path]:
     """
 
     out.mkdir(parents=True, exist_ok=True)
+    names = ['sensitivity.png', 'tradeoff.png']
     with plotting.styled() as plt:
-        figs = (_draw_sensitivity(result, plt), _draw_tradeoff(result, plt))
-    return [
-        plotting.save(fig, out / name)[0]
-        for fig, name in zip(figs, ('sensitivity.png', 'tradeoff.png'))
-    ]
+        figs = [_draw_sensitivity(result, plt), _draw_tradeoff(result, plt)]
+        if result.feedforward:
+            figs.append(_draw_feedforward_sensitivity(result, plt))
+            names.append('sensitivity_feedforward.png')
+    return [plotting.save(fig, out / name)[0] for fig, name in zip(figs, names)]
+
+
+def _draw_feedforward_sensitivity(result: TuneResult, plt: Any) -> Any:
+    """|S| of each loop with the motor model, PI alone and with the estimator."""
+    w = np.logspace(-3.0, 2.0, 3000)
+    ms_db = 20.0 * math.log10(result.target.max_sensitivity)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 6.0))
+    for ax, axis in zip(axes, tuning.LOOP_AXES):
+        curves = [
+            ('configured', False, 'configured gains, PI alone', 'tab:red', '--'),
+            ('configured', True, 'configured gains, with the estimator', 'tab:red', '-'),
+            ('robust', False, 'robust gains, PI alone', 'tab:blue', '--'),
+            ('robust', True, 'robust gains, with the estimator', 'tab:blue', '-'),
+        ]
+        for which, estimator, label, colour, style in curves:
+            pair = result.feedforward[(which, axis, True)]
+            m = pair[1 if estimator else 0][0]
+            tag = (
+                f'PM {m.phase_margin_deg:.1f} deg, Ms {m.max_sensitivity:.2f}'
+                if m.stable
+                else 'unstable, |S| for reference'
+            )
+            loop = result.loop_gain(which, axis, True, estimator)
+            ax.semilogx(
+                w,
+                20.0 * np.log10(np.abs(1.0 / (1.0 + loop(w)))),
+                style if m.stable else ':',
+                color=colour,
+                lw=1.6,
+                label=f'{label} ({tag})',
+            )
+        ax.axhline(
+            ms_db,
+            color='k',
+            ls=':',
+            lw=1.0,
+            label=f'target Ms = {result.target.max_sensitivity:g} ({ms_db:.1f} dB)',
+        )
+        ax.set_title(
+            f'{plotting.SYMBOLS[axis]} loop, motor model {result.actuators[axis].describe()}'
+        )
+        ax.set_xlabel('frequency ω (rad/s)')
+        ax.set_ylabel('|S(jω)| (dB)')
+        ax.set_ylim(-40.0, 25.0)
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.16))
+    fig.suptitle(
+        "Sensitivity with the disturbance estimator's feed-forward in the loop "
+        '(broken at the plant input), linear loop models'
+    )
+    return fig
 
 
 def _draw_sensitivity(result: TuneResult, plt: Any) -> Any:
@@ -431,6 +594,15 @@ def run_tune(
     )
     print(margins_table(result))
     print()
+    if result.feedforward:
+        print(
+            "With the disturbance estimator's feed-forward (controller.disturbance_feedforward; "
+            'the loop broken at the plant input, PI alone / with the estimator; gain range: '
+            'the factors on the plant that keep it stable; worse: of GM (nearer end of the '
+            'range), PM, DM, disk alpha, Ms)'
+        )
+        print(feedforward_table(result))
+        print()
     print('Robust gains: the fastest 0-100 % rise on the PI grid that meets the target')
     print(gains_table(result))
     print()

@@ -235,6 +235,24 @@ class DisturbanceObserver:
             'psi': AxisObserver(inertia_zz_kg_m2, damping_psi, dt_s, rotation, angular=True),
         }
 
+    @classmethod
+    def of_vehicle(
+        cls, vehicle: VehicleParams, params: DisturbanceEstimatorParams, dt_s: float
+    ) -> DisturbanceObserver:
+        """The three filters of a vehicle (mass, yaw inertia, linear damping) with the
+        ``disturbance_estimator`` tunings, at the step ``dt_s``."""
+        translation, rotation = tunings(params)
+        return cls(
+            vehicle.mass_kg,
+            vehicle.inertia_zz_kg_m2,
+            vehicle.damping_linear[0],
+            vehicle.damping_linear[1],
+            vehicle.damping_linear[5],
+            dt_s,
+            translation,
+            rotation,
+        )
+
     @staticmethod
     def planar_force(thrust_n: float, phi: float, theta: float, psi: float) -> tuple[float, float]:
         """The odom x, y components of the thrust ``R [0, 0, T]``."""
@@ -314,17 +332,7 @@ class DisturbanceEstimator:
     ) -> None:
         v, p = vehicle, plant
         self.tick_ns = period_ns(p.control_rate_hz)
-        translation, rotation = tunings(params)
-        self.observer = DisturbanceObserver(
-            v.mass_kg,
-            v.inertia_zz_kg_m2,
-            v.damping_linear[0],
-            v.damping_linear[1],
-            v.damping_linear[5],
-            self.tick_ns / NS_PER_S,
-            translation,
-            rotation,
-        )
+        self.observer = DisturbanceObserver.of_vehicle(v, params, self.tick_ns / NS_PER_S)
         motors = MotorDynamics(v.motor_time_constant_s, v.motor_delay_s, (0.0,) * 4)
         # The wrench is linear in the thrusts, so the motors' delay and lag act on it
         # as on each thrust; stepped as the plant steps them (its RK4 sub-steps).

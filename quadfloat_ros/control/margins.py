@@ -93,6 +93,36 @@ def _root(f: Callable[[float], float], lo: float, hi: float) -> float:
     return math.exp(optimize.brentq(f, lo, hi, xtol=1e-13))
 
 
+def _phase_crossovers(
+    values: np.ndarray, lw: np.ndarray, at: Callable[[float], complex]
+) -> list[float]:
+    """The -180 deg crossings (rad/s): Im L changes sign where Re L < 0."""
+    return [
+        _root(lambda g: at(g).imag, lw[i], lw[i + 1])
+        for i in _sign_changes(values.imag)
+        if values[i].real < 0.0 and values[i + 1].real < 0.0
+    ]
+
+
+def gain_margin_interval(response: Response, w: np.ndarray | None = None) -> tuple[float, float]:
+    """The gain factors at the -180 deg crossings that bound a stable loop's gain:
+    ``(lower, upper)``, the largest below 1 (0: none) and the smallest above 1 (inf:
+    none).  :func:`frequency_margins`' GM is the smallest of all, which is the lower
+    one of a conditionally stable loop (one whose phase is below -180 deg at low
+    frequency, as a double integral's).
+    """
+    w = FREQUENCY_GRID_RAD_S if w is None else np.asarray(w, dtype=float)
+
+    def at(logw: float) -> complex:
+        return complex(response(np.array([math.exp(logw)]))[0])
+
+    gains = [1.0 / abs(at(math.log(wp))) for wp in _phase_crossovers(response(w), np.log(w), at)]
+    return (
+        max((g for g in gains if g < 1.0), default=0.0),
+        min((g for g in gains if g > 1.0), default=math.inf),
+    )
+
+
 def frequency_margins(
     response: Response,
     w: np.ndarray | None = None,
@@ -122,12 +152,7 @@ def frequency_margins(
     # 0 dB crossings: sign changes of log|L|.
     mag = np.log(np.abs(values))
     gains = [_root(lambda g: math.log(abs(at(g))), lw[i], lw[i + 1]) for i in _sign_changes(mag)]
-    # -180 deg crossings: Im L changes sign where Re L < 0.
-    phases = [
-        _root(lambda g: at(g).imag, lw[i], lw[i + 1])
-        for i in _sign_changes(values.imag)
-        if values[i].real < 0.0 and values[i + 1].real < 0.0
-    ]
+    phases = _phase_crossovers(values, lw, at)
     pm, wgc, dm = math.inf, math.nan, math.inf
     for wc in gains:
         margin = float(np.remainder(math.degrees(np.angle(at(math.log(wc)))), 360.0)) - 180.0
