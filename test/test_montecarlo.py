@@ -268,6 +268,24 @@ def test_batch_in_currents_agrees_with_scalar_runs(
         simulate_batch(config, fleet, build_scenario('y-step', config.scenario), currents=envs[:2])
 
 
+def test_batch_with_the_feedforward_agrees_with_scalar_runs(
+    config: Config, fleet: list[VehicleParams]
+) -> None:
+    """Each vehicle's disturbance estimator fed forward, in a cross current: each
+    vehicle follows its scalar run (the estimator as the pure closed loop runs it)."""
+    cfg = config.replace(
+        'environment', current_speed_m_s=0.1, current_direction_rad=1.5708
+    ).replace('controller', disturbance_feedforward=True)
+    scenario = build_scenario('y-step', cfg.scenario)
+    run = simulate_batch(cfg, fleet, scenario, duration_s=5.0, sensors='models', seeds=SEEDS)
+    for i, (vehicle, seed) in enumerate(zip(fleet, SEEDS)):
+        ref = _scalar(cfg, vehicle, 'y-step', duration_s=5.0, sensors='models', seed=seed)
+        np.testing.assert_allclose(run.trajectory(i).states, ref, rtol=0.0, atol=TOL)
+    off = cfg.replace('controller', disturbance_feedforward=False)
+    pi = simulate_batch(off, fleet, scenario, duration_s=5.0, sensors='models', seeds=SEEDS)
+    assert np.max(np.abs(pi.states['y'][-1] - run.states['y'][-1])) > 1e-2
+
+
 def test_each_vehicle_draws_its_own_current(config: Config, tmp_path: Path) -> None:
     wet = config.replace('environment', current_speed_m_s=0.08, current_direction_rad=1.2)
     still = run_montecarlo(config, 3, 20.0, seed=4, duration_s=8.0)
@@ -299,7 +317,6 @@ def test_each_vehicle_draws_its_own_current(config: Config, tmp_path: Path) -> N
 @pytest.mark.parametrize(
     'changes, match',
     [
-        ({'disturbance_feedforward': True}, 'controller.disturbance_feedforward'),
         ({'integral_frame': 'odom'}, "controller.integral_frame = 'odom'"),
     ],
 )

@@ -269,13 +269,26 @@ def test_a_bad_slope_is_rejected_naming_it():
         model.step_batch(s[None, :], np.zeros(4), 0.01, None, np.zeros((2, 2)))
 
 
-def test_batch_runner_refuses_waves():
-    from quadfloat_ros.sim.batch import simulate_batch
-    from quadfloat_ros.sim.closed_loop import ClosedLoopError
+def test_the_batch_runner_on_waves_is_the_scalar_closed_loop():
+    """Two vehicles 30 % apart, each its own pool driven by its own hull plus the ambient
+    waves: each follows its scalar run to 1e-9 (measured 3e-15), and the waves moved
+    it."""
+    import dataclasses
 
-    cfg = CFG.replace('environment', waves_enabled=True)
-    with pytest.raises(ClosedLoopError, match='environment.waves_enabled'):
-        simulate_batch(cfg, [cfg.vehicle], build_scenario('hold', cfg.scenario), duration_s=0.1)
+    from quadfloat_ros.analysis.montecarlo import draw_vehicles
+    from quadfloat_ros.sim.batch import simulate_batch
+    from quadfloat_ros.sim.closed_loop import simulate
+
+    cfg = CFG.replace('environment', waves_enabled=True, waves_ambient_amplitude_m=0.003)
+    fleet, _ = draw_vehicles(cfg.vehicle, 2, 30.0, np.random.default_rng(3))
+    scenario = build_scenario('y-step', cfg.scenario)
+    run = simulate_batch(cfg, fleet, scenario, duration_s=6.0)
+    flat = CFG.replace('environment', waves_enabled=False)
+    for i, vehicle in enumerate(fleet):
+        ref = simulate(dataclasses.replace(cfg, vehicle=vehicle), scenario, duration_s=6.0)
+        np.testing.assert_allclose(run.trajectory(i).states, ref.states, rtol=0, atol=1e-9)
+    still = simulate(dataclasses.replace(flat, vehicle=fleet[0]), scenario, duration_s=6.0)
+    assert np.max(np.abs(still.states[:, 3] - run.trajectory(0).states[:, 3])) > 1e-3
 
 
 def test_sim_waves_option_reaches_the_plant():

@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from quadfloat_ros.control.controllers import ACHIEVED_TOLERANCE_FRACTION, PIGains, pi_gains
+from quadfloat_ros.control.errors import ControlError
 from quadfloat_ros.params import ControllerParams
 from quadfloat_ros.sim.schedule import NS_PER_S
 
@@ -55,6 +56,7 @@ def batch_pi_step(
     error: FloatArray,
     dt: float,
     achieved: FloatArray | None,
+    feedforward: FloatArray | None = None,
 ) -> FloatArray:
     """:func:`~quadfloat_ros.control.controllers.pi_step` for N vehicles; updates ``state``.
 
@@ -63,10 +65,14 @@ def batch_pi_step(
     :param error: setpoint minus measurement, (N,).
     :param dt: time since the previous step, s (> 0).
     :param achieved: what the mixer delivered for the previous outputs (N,), or None.
+    :param feedforward: added to the requests (N,), or None (the arithmetic of a loop
+        without one).
     :return: the saturated outputs (N,).
     """
     limit = gains.limit
     request = gains.kp * error + state.integral
+    if feedforward is not None:
+        request = request + feedforward
     output = np.minimum(np.maximum(request, -limit), limit)
     limited_high = request > limit
     limited_low = request < -limit
@@ -87,10 +93,29 @@ class BatchControlLoop:
 
     :param params: validated controller section (gains shared by the fleet).
     :param n: number of vehicles.
+    :param stiffness: each vehicle's roll and pitch tilt stiffness (N m/rad, (N,) each),
+        which turns a force estimate into the x and y loops' feed-forward; needed with
+        ``disturbance_feedforward`` on.
+    :raises ControlError: with the feed-forward on and no stiffness.
     """
 
-    def __init__(self, params: ControllerParams, n: int) -> None:
+    def __init__(
+        self,
+        params: ControllerParams,
+        n: int,
+        stiffness: tuple[FloatArray, FloatArray] | None = None,
+    ) -> None:
+        if params.disturbance_feedforward and stiffness is None:
+            raise ControlError(
+                'controller.disturbance_feedforward = true: this BatchControlLoop has no '
+                'tilt stiffness to turn a force into a torque'
+            )
         self._params = params
+        self._stiffness = stiffness
+        # The newest disturbance estimates (odom force x, y, yaw torque) and their stamp,
+        # and the ones before them (the loop feeds forward the newest stamped before
+        # the sample, as ControlLoop.estimate_before).
+        self._estimates: list[tuple[int, FloatArray, FloatArray, FloatArray]] = []
         self._gains = pi_gains(params)
         self._x, self._y, self._yaw = BatchPIState(n), BatchPIState(n), BatchPIState(n)
         self._last_t_ns: int | None = None
@@ -112,6 +137,30 @@ class BatchControlLoop:
         self._pose_y = np.where(valid, y_m, self._pose_y)
         self._pose_ns = np.where(valid, stamp_ns, self._pose_ns)
         self._has_pose |= valid
+
+    def add_estimates(
+        self, stamp_ns: int, force_x_n: FloatArray, force_y_n: FloatArray, torque_z_n_m: FloatArray
+    ) -> None:
+        """Add every vehicle's disturbance estimate made at ``stamp_ns`` (odom)."""
+        self._estimates = [*self._estimates[-1:], (stamp_ns, force_x_n, force_y_n, torque_z_n_m)]
+
+    def _feedforward(
+        self, t_ns: int, yaw_rad: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """:func:`~quadfloat_ros.control.controllers.feedforward_outputs` of the newest
+        estimates stamped before ``t_ns``, row by row (None: off or none yet)."""
+        params = self._params
+        if not params.disturbance_feedforward or self._stiffness is None:
+            return None
+        before = [e for e in self._estimates if e[0] < t_ns]
+        if not before or params.base_thrust_n <= 0.0:
+            return None
+        _, fx, fy, tz = before[-1]
+        thrust = params.base_thrust_n
+        c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+        body_x, body_y = c * fx + s * fy, -s * fx + c * fy
+        roll, pitch = self._stiffness
+        return -pitch * body_x / thrust, -roll * body_y / thrust, -tz
 
     def step(
         self,
@@ -150,9 +199,11 @@ class BatchControlLoop:
         if achieved is not None:
             got_x, got_y, got_yaw = achieved[:, 2], -achieved[:, 1], achieved[:, 3]
         gx, gy, gyaw = self._gains
-        ux = batch_pi_step(gx, self._x, ex, dt, got_x)
-        uy = batch_pi_step(gy, self._y, ey, dt, got_y)
-        upsi = batch_pi_step(gyaw, self._yaw, epsi, dt, got_yaw)
+        ff = self._feedforward(t_ns, yaw_rad)
+        fx, fy, fyaw = (None, None, None) if ff is None else ff
+        ux = batch_pi_step(gx, self._x, ex, dt, got_x, fx)
+        uy = batch_pi_step(gy, self._y, ey, dt, got_y, fy)
+        upsi = batch_pi_step(gyaw, self._yaw, epsi, dt, got_yaw, fyaw)
         n = yaw_rad.shape[0]
         command = np.empty((n, 4))
         command[:, 0] = params.base_thrust_n

@@ -10,6 +10,7 @@ from the paper are in docs/model.md.  Constants and checks:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 from typing import Any
 
@@ -74,6 +75,8 @@ __all__ = [
     'PlantModel',
     'rotation_matrix',
     'euler_rate_matrix',
+    'step_rows_on_waves',
+    'wave_forcing_rows',
 ]
 
 
@@ -497,27 +500,59 @@ class PlantModel:
         if gs.shape != (n, 2):
             raise ModelInputError(f'wave has shape {gs.shape}: must be ({n}, 2) or (2,)')
         check_finite_array(gs, ('deta_dx', 'deta_dy'), 'wave')
-        torques, drift = self._wave_forcing_batch(xs, gs)
-        us = us.copy()
-        us[:, 1:] += torques
-        kick = (0.5 * dt) * drift  # Strang splitting, as :meth:`step`
-        xs = xs.copy()
-        xs[:, IVX : IVY + 1] += kick
-        out = self._batch.step(xs, us, dt, cs)
-        out[:, IVX : IVY + 1] += kick
-        return out
-
-    def _wave_forcing_batch(self, xs: FloatArray, gs: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """:meth:`wave_forcing` over rows: body torques (N, 3) and drift (N, 2)."""
         c = self._c
-        wet = np.clip((c.draft - xs[:, IZ]) * c.inv_band, 0.0, 1.0)
-        phi, theta, psi = xs[:, IPHI], xs[:, ITHETA], xs[:, IPSI]
-        spsi, cpsi = np.sin(psi), np.cos(psi)
-        gx, gy = gs[:, 0], gs[:, 1]
-        q_phi = c.kt * wet * np.arctan(cpsi * gy - spsi * gx)
-        q_theta = -c.kl * wet * np.arctan(cpsi * gx + spsi * gy)
-        sphi, cphi = np.sin(phi), np.cos(phi)
-        u = np.tan(theta) * q_phi
-        torques = np.stack((q_phi, sphi * u + cphi * q_theta, cphi * u - sphi * q_theta), axis=1)
-        drift = (-self._vehicle.gravity_m_s2 * wet)[:, None] * gs
-        return torques, drift
+        forcing = wave_forcing_rows(
+            xs, gs, c.kt, c.kl, c.draft, c.inv_band, self._vehicle.gravity_m_s2
+        )
+        return step_rows_on_waves(self._batch.step, xs, us, dt, cs, forcing)
+
+
+def wave_forcing_rows(
+    xs: FloatArray,
+    gs: FloatArray,
+    kt: float | FloatArray,
+    kl: float | FloatArray,
+    draft: float,
+    inv_band: float,
+    gravity: float | FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """:meth:`PlantModel.wave_forcing` over rows: body torques (N, 3) and drift (N, 2).
+
+    :param xs: states (N, 12); :param gs: slopes (N, 2).
+    :param kt, kl: roll and pitch restoring stiffness, one or (N,) (a fleet's own).
+    :param draft, inv_band: the shared draft and inverse fade band of the wetted fraction.
+    :param gravity: one or (N,).
+    """
+    wet = np.clip((draft - xs[:, IZ]) * inv_band, 0.0, 1.0)
+    phi, theta, psi = xs[:, IPHI], xs[:, ITHETA], xs[:, IPSI]
+    spsi, cpsi = np.sin(psi), np.cos(psi)
+    gx, gy = gs[:, 0], gs[:, 1]
+    q_phi = kt * wet * np.arctan(cpsi * gy - spsi * gx)
+    q_theta = -kl * wet * np.arctan(cpsi * gx + spsi * gy)
+    sphi, cphi = np.sin(phi), np.cos(phi)
+    u = np.tan(theta) * q_phi
+    torques = np.stack((q_phi, sphi * u + cphi * q_theta, cphi * u - sphi * q_theta), axis=1)
+    drift = (-gravity * wet)[:, None] * gs
+    return torques, drift
+
+
+def step_rows_on_waves(
+    step: Callable[[FloatArray, FloatArray, float, FloatArray | None], FloatArray],
+    xs: FloatArray,
+    us: FloatArray,
+    dt: float,
+    cs: FloatArray | None,
+    forcing: tuple[FloatArray, FloatArray],
+) -> FloatArray:
+    """One batch RK4 ``step`` with the waves' torques added to the held wrenches and
+    their drift as half a kick before and half after (:meth:`PlantModel.step`'s Strang
+    splitting, over rows)."""
+    torques, drift = forcing
+    us = us.copy()
+    us[:, 1:] += torques
+    kick = (0.5 * dt) * drift
+    xs = xs.copy()
+    xs[:, IVX : IVY + 1] += kick
+    out = step(xs, us, dt, cs)
+    out[:, IVX : IVY + 1] += kick
+    return out

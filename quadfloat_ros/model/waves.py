@@ -15,6 +15,7 @@ the dispersion relation's root are scipy's; the rest is ours.  No rclpy.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
@@ -27,6 +28,7 @@ from quadfloat_ros.params import EnvironmentParams, VehicleParams
 
 __all__ = [
     'AmbientWaves',
+    'BatchSurfaceWaves',
     'PoolWaves',
     'SloshingMode',
     'SurfaceWaves',
@@ -352,6 +354,114 @@ class SurfaceWaves:
         elif not (math.isfinite(dt_s) and dt_s > 0.0):
             raise WaveError(f'dt_s = {dt_s!r}: must be > 0')
         self.time_s += dt_s
+
+
+class BatchSurfaceWaves:
+    """The surfaces of N runs at once, each driven by its own hull: :class:`SurfaceWaves`'
+    arithmetic over rows (each vehicle's constants a row of an (N, shapes) array).
+
+    :param surfaces: one per vehicle, as built for its scalar run (:func:`surface_waves`):
+        the same parts (pool modes, ambient waves) on each, the same pool centre.
+    :raises WaveError: when they differ in what they have.
+    """
+
+    def __init__(self, surfaces: Sequence[SurfaceWaves]) -> None:
+        first = surfaces[0]
+        for i, w in enumerate(surfaces):
+            if (w.pool is None) != (first.pool is None) or (w.ambient is None) != (
+                first.ambient is None
+            ):
+                raise WaveError(f'surfaces[{i}]: pool modes or ambient waves on some only')
+            if (w._cx, w._cy) != (first._cx, first._cy):
+                raise WaveError(f'surfaces[{i}]: another pool centre')
+            if w.pool is not None and first.pool is not None:
+                if not np.array_equal(w.pool._m, first.pool._m):
+                    raise WaveError(f'surfaces[{i}]: other sloshing modes')
+        self._cx, self._cy = first._cx, first._cy
+        self.time_s = first.time_s
+        pools = [w.pool for w in surfaces if w.pool is not None]
+        self._pool = bool(pools)
+        if pools:
+            p0 = pools[0]
+            self._m, self._sin, self._orders = p0._m, p0._sin, p0._orders
+            self._mode_of, self._mmax = p0._mode_of, np.maximum(p0._m, 1)
+
+            def rows(name: str) -> np.ndarray:
+                return np.array([getattr(p, name) for p in pools])
+
+            self._k, self._k3, self._omega = rows('_k'), rows('_k3'), rows('_omega')
+            self._coupling, self._wall = rows('_coupling'), rows('_wall')
+            self._zeta = np.array([[p.settings.damping_ratio] for p in pools])
+            self.amplitude, self.rate = rows('amplitude'), rows('rate')
+            self._factors: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+        ambients = [w.ambient for w in surfaces if w.ambient is not None]
+        self._ambient = bool(ambients)
+        if ambients:
+            self._a_kx = np.array([a.kx for a in ambients])
+            self._a_ky = np.array([a.ky for a in ambients])
+            self._a_omega = np.array([a.omega for a in ambients])
+            self._a_amp = np.array([a.amplitude for a in ambients])
+            self._a_phase = np.array([a.phase for a in ambients])
+
+    def _shapes(
+        self, x_m: np.ndarray, y_m: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every mode shape and its gradient at each hull: (N, S) values, d/dx, d/dy."""
+        px, py = x_m - self._cx, y_m - self._cy
+        rad = np.hypot(px, py)
+        theta = np.arctan2(py, px)
+        n = rad.shape[0]
+        lower, mid, upper = (
+            jv(self._orders, self._k3 * rad[:, None]).reshape(n, 3, -1)[:, :, self._mode_of]
+        ).transpose(1, 0, 2)
+        derivative = 0.5 * (lower - upper)
+        over_r = self._k * (lower + upper) / (2.0 * self._mmax)
+        mt = self._m * theta[:, None]
+        sin_mt, cos_mt = np.sin(mt), np.cos(mt)
+        ang = np.where(self._sin, sin_mt, cos_mt)
+        values = mid / self._wall * ang
+        ct, st = np.cos(theta)[:, None], np.sin(theta)[:, None]
+        radial = self._k * derivative / self._wall
+        dang = np.where(self._sin, self._m * cos_mt, -self._m * sin_mt)
+        tangential = over_r / self._wall * dang
+        d_r = radial * ang
+        return values, d_r * ct - tangential * st, d_r * st + tangential * ct
+
+    def advance(self, dt_s: float, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+        """The slope (N, 2) each hull at ``(x, y)`` feels now, then ``dt_s`` on with the
+        hulls there (:meth:`SurfaceWaves.slope`, then :meth:`SurfaceWaves.step`)."""
+        n = x_m.shape[0]
+        gx, gy = np.zeros(n), np.zeros(n)
+        values = None
+        if self._pool:
+            values, ddx, ddy = self._shapes(x_m, y_m)
+            dynamic = self.amplitude + self._coupling * values
+            gx = np.einsum('ij,ij->i', dynamic, ddx)
+            gy = np.einsum('ij,ij->i', dynamic, ddy)
+        if self._ambient:
+            angle = (
+                self._a_kx * x_m[:, None]
+                + self._a_ky * y_m[:, None]
+                - self._a_omega * self.time_s
+                + self._a_phase
+            )
+            s = -self._a_amp * np.sin(angle)
+            gx = gx + np.einsum('ij,ij->i', s, self._a_kx)
+            gy = gy + np.einsum('ij,ij->i', s, self._a_ky)
+        if values is not None:
+            zeta, w = self._zeta, self._omega
+            target = -self._coupling * values
+            wd = w * np.sqrt(1.0 - zeta * zeta)
+            if self._factors is None or self._factors[0] != dt_s:
+                wdt = wd * dt_s
+                self._factors = (dt_s, np.exp(-zeta * w * dt_s), np.cos(wdt), np.sin(wdt))
+            _, e, c, s_ = self._factors
+            a0 = self.amplitude - target
+            v0 = self.rate
+            self.amplitude = target + e * (a0 * c + (v0 + zeta * w * a0) / wd * s_)
+            self.rate = e * (v0 * c - (w * w * a0 + zeta * w * v0) / wd * s_)
+        self.time_s += dt_s
+        return np.column_stack((gx, gy))
 
 
 def surface_waves(environment: EnvironmentParams, vehicle: VehicleParams) -> SurfaceWaves | None:

@@ -21,9 +21,16 @@ import numpy as np
 import numpy.typing as npt
 
 from quadfloat_ros.control.batch import BatchControlLoop
+from quadfloat_ros.control.controllers import TiltStiffness
+from quadfloat_ros.control.disturbance_observer import DisturbanceEstimator, estimator_enabled
 from quadfloat_ros.model.batch_kernel import BatchKernel, BatchWorkspace
 from quadfloat_ros.model.current import water_current
-from quadfloat_ros.model.dynamics import STATE_NAMES, STATE_SIZE
+from quadfloat_ros.model.dynamics import (
+    STATE_NAMES,
+    STATE_SIZE,
+    step_rows_on_waves,
+    wave_forcing_rows,
+)
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.model.mixer import Mixer
 from quadfloat_ros.model.plant_constants import plant_coefficients
@@ -123,6 +130,11 @@ class FleetPlant:
         ws.inv[...] = rows(lambda c: c.inv_inertia)
         ws.gyro_coef[...] = rows(lambda c: c.gyro_i)
         self._ws = ws
+        # The waves' forcing: each vehicle's restoring stiffness and gravity, the
+        # shared draft and fade band (check_fleet).
+        self._kt, self._kl = column([c.kt for c in cs]), column([c.kl for c in cs])
+        self._gravity = column([v.gravity_m_s2 for v in vehicles])
+        self._draft, self._inv_band = c0.draft, c0.inv_band
 
     @property
     def n(self) -> int:
@@ -135,6 +147,7 @@ class FleetPlant:
         wrenches: FloatArray,
         dt_s: float,
         current: FloatArray | None = None,
+        wave: FloatArray | None = None,
     ) -> FloatArray:
         """One RK4 step of every vehicle, the wrench held (no input checks: the loop's).
 
@@ -143,8 +156,20 @@ class FleetPlant:
         :param dt_s: step, s.
         :param current: (N, 2) the water's odom velocity at each vehicle, held over the
             step; None: still water.
+        :param wave: (N, 2) the surface slope at each hull, held over the step
+            (:meth:`PlantModel.step`'s forcing and splitting); None: flat water.
         :return: new (N, 12) array.
         """
+        if wave is None:
+            return self._kernel._step(self._ws, states, wrenches, dt_s, current)
+        forcing = wave_forcing_rows(
+            states, wave, self._kt, self._kl, self._draft, self._inv_band, self._gravity
+        )
+        return step_rows_on_waves(self._step_flat, states, wrenches, dt_s, current, forcing)
+
+    def _step_flat(
+        self, states: FloatArray, wrenches: FloatArray, dt_s: float, current: FloatArray | None
+    ) -> FloatArray:
         return self._kernel._step(self._ws, states, wrenches, dt_s, current)
 
 
@@ -244,6 +269,23 @@ def _motors(vehicles: Sequence[VehicleParams], n: int, dt_s: float) -> Any:
     return BatchMotorDynamics(n, dt_s, np.array(taus), np.array(steps, dtype=np.float64) * dt_s)
 
 
+def _correct(
+    estimators: Sequence[DisturbanceEstimator],
+    t_ns: int,
+    xy: tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]],
+    yaw: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Correct each vehicle's estimator with its pose of the tick (None where its
+    driver gave none) and its IMU yaw; the estimates (odom force x, y, torque z)."""
+    x, y, valid = xy
+    out = np.empty((3, len(estimators)))
+    for i, est in enumerate(estimators):
+        pose = (float(x[i]), float(y[i])) if valid[i] else None
+        e = est.correct(t_ns, pose, float(yaw[i]))
+        out[:, i] = e.force_x_n, e.force_y_n, e.torque_z_n_m
+    return out[0], out[1], out[2]
+
+
 def simulate_batch(
     config: Config,
     vehicles: Sequence[VehicleParams],
@@ -275,17 +317,6 @@ def simulate_batch(
     :raises ClosedLoopError: on an invalid argument.
     """
     duration, n_ticks = check_run_args(config, scenario, duration_s, sensors)
-    if config.environment.waves_enabled:
-        # Not silently flat water either: the fleet's kernel takes slopes, this loop not yet.
-        raise ClosedLoopError(
-            'environment.waves_enabled: the batch runner does not take waves yet; set it false'
-        )
-    if config.controller.disturbance_feedforward:
-        # Nor silently without the estimator the configuration asks for.
-        raise ClosedLoopError(
-            'controller.disturbance_feedforward: the batch runner has no disturbance '
-            'estimator yet; set it false'
-        )
     if config.controller.integral_frame != 'body':
         raise ClosedLoopError(
             f'controller.integral_frame = {config.controller.integral_frame!r}: the batch '
@@ -299,6 +330,14 @@ def simulate_batch(
     if water and len(water) != n:
         raise ClosedLoopError('currents: some vehicles in still water, some not: run them apart')
     plant = FleetPlant(vehicles)
+    # Each vehicle's own surface, driven by its own hull (the scalar plant's waves).
+    waves = None
+    if config.environment.waves_enabled:
+        from quadfloat_ros.model.waves import BatchSurfaceWaves, surface_waves
+
+        surfaces = [surface_waves(config.environment, v) for v in vehicles]
+        if all(w is not None for w in surfaces):
+            waves = BatchSurfaceWaves([w for w in surfaces if w is not None])
     if seeds is None:
         seeds = [config.plant.seed] * n
     if len(seeds) != n or any(int(s) < 0 for s in seeds):
@@ -320,7 +359,23 @@ def simulate_batch(
     motors = _motors(vehicles, n, dt_s)
     lidar = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
     open_loop = scenario.is_open_loop
-    control = BatchControlLoop(config.controller, n)
+    stiffness = [TiltStiffness.of_vehicle(v) for v in vehicles]
+    control = BatchControlLoop(
+        config.controller,
+        n,
+        (
+            np.array([k.roll_n_m_rad for k in stiffness]),
+            np.array([k.pitch_n_m_rad for k in stiffness]),
+        ),
+    )
+    # Each vehicle's disturbance estimator as its node runs it (sim/closed_loop.py):
+    # corrected by the pose of tick k, its estimate fed forward from k + 1, then advanced
+    # over tick k with the attitude and the achieved wrench of k.
+    estimators = (
+        [DisturbanceEstimator(v, p, config.disturbance_estimator) for v in vehicles]
+        if estimator_enabled(config)
+        else None
+    )
     sp_stamps: list[int] = []
     sp_values: list[tuple[float, float, float]] = []
     if not open_loop:
@@ -359,7 +414,16 @@ def simulate_batch(
             command, _ = control.step(t_ns, sp_values[i_sp], attitude[2], achieved)
         if xy is not None:  # stamped t_k: the controller uses it from t_{k+1} on
             control.add_poses(t_ns, *xy)
+        if estimators is not None and xy is not None:
+            control.add_estimates(t_ns, *_correct(estimators, t_ns, xy, attitude[2]))
         thrusts, achieved, _ = mixer.allocate_batch(command)
+        if estimators is not None:
+            for i, est in enumerate(estimators):
+                est.predict(
+                    t_ns,
+                    (float(attitude[0][i]), float(attitude[1][i]), float(attitude[2][i])),
+                    tuple(float(a) for a in achieved[i]),
+                )
         rec[k] = states[:, columns]
         if t_ns / NS_PER_S >= tilt_from_s:
             np.maximum(tilt, np.abs(states[:, 3:5]).max(axis=1), out=tilt)
@@ -373,12 +437,19 @@ def simulate_batch(
             cur = np.array(
                 [w.velocity(t_s, x, y) for w, x, y in zip(water, states[:, 0], states[:, 1])]
             )
+        # The slope at the hulls at the span's start, held over it; the surface then
+        # moves on with the hulls there (the scalar plant's rule).
+        slope = None
+        if waves is not None:
+            slope = waves.advance(substeps * dt_s, states[:, 0], states[:, 1])
         if motors is None:
             for _ in range(substeps):
-                states = plant.step(states, achieved, dt_s, cur)
+                states = plant.step(states, achieved, dt_s, cur, slope)
         else:
             for _ in range(substeps):
-                states = plant.step(states, _forward(mixer, motors.step(thrusts)), dt_s, cur)
+                states = plant.step(
+                    states, _forward(mixer, motors.step(thrusts)), dt_s, cur, slope
+                )
         # Vehicles at the wall or no longer finite stop where they were.
         finite = np.isfinite(states.sum(axis=1))  # an overflowing sum is divergence too
         if pool:
