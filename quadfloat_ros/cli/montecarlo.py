@@ -81,7 +81,7 @@ def main(args: argparse.Namespace) -> int:
     from quadfloat_ros.analysis.montecarlo import run_montecarlo
     from quadfloat_ros.analysis.montecarlo_report import write_outputs
     from quadfloat_ros.analysis.paper_sim import paper_sim_config
-    from quadfloat_ros.graph.description import parse_current
+    from quadfloat_ros.graph.description import parse_current, parse_waves
 
     # The column's configuration: the paper-sim overlay for the simulation column.
     config = paper_sim_config(args.config) if args.column == 'sim' else load_config(args.config)
@@ -89,6 +89,12 @@ def main(args: argparse.Namespace) -> int:
         speed, direction = parse_current(args.current)
         config = config.replace(
             'environment', current_speed_m_s=speed, current_direction_rad=direction
+        )
+    if args.waves is not None:
+        config = config.replace('environment', **parse_waves(args.waves))
+    if args.disturbance_feedforward is not None:
+        config = config.replace(
+            'controller', disturbance_feedforward=args.disturbance_feedforward == 'true'
         )
     result = run_montecarlo(
         config,
@@ -169,6 +175,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar='PCT',
         help="with a current: half-width of the uniform draw of each vehicle's current "
         'speed, %% (default: --spread); each vehicle gets gusts of its own',
+    )
+    p.add_argument(
+        '--waves',
+        default=None,
+        metavar='RMS[,PERIOD[,DIRECTION]]',
+        help="waves on, as quadfloat sim --waves: each vehicle's pool's sloshing modes, "
+        "driven by its own hull, plus ambient waves of RMS m (0: none); unset: the file's",
+    )
+    p.add_argument(
+        '--disturbance-feedforward',
+        choices=('true', 'false'),
+        default=None,
+        help="controller.disturbance_feedforward: each vehicle's disturbance estimator "
+        "fed forward; unset: the file's",
     )
     add_config_option(p)
     p.add_argument(

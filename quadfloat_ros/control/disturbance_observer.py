@@ -185,6 +185,11 @@ class AxisObserver:
         self.p = p - np.outer(gain, p[0, :])
 
     @property
+    def measurement_variance(self) -> float:
+        """The measurement's variance (m^2 or rad^2) the corrections weigh."""
+        return self._r
+
+    @property
     def disturbance_std(self) -> float:
         """The filter's steady-state standard deviation of ``d``."""
         return float(math.sqrt(self.covariance[2, 2]))

@@ -21,8 +21,9 @@ import numpy as np
 import numpy.typing as npt
 
 from quadfloat_ros.control.batch import BatchControlLoop
+from quadfloat_ros.control.batch_disturbance import BatchDisturbanceEstimator
 from quadfloat_ros.control.controllers import TiltStiffness
-from quadfloat_ros.control.disturbance_observer import DisturbanceEstimator, estimator_enabled
+from quadfloat_ros.control.disturbance_observer import estimator_enabled
 from quadfloat_ros.model.batch_kernel import BatchKernel, BatchWorkspace
 from quadfloat_ros.model.current import water_current
 from quadfloat_ros.model.dynamics import (
@@ -269,23 +270,6 @@ def _motors(vehicles: Sequence[VehicleParams], n: int, dt_s: float) -> Any:
     return BatchMotorDynamics(n, dt_s, np.array(taus), np.array(steps, dtype=np.float64) * dt_s)
 
 
-def _correct(
-    estimators: Sequence[DisturbanceEstimator],
-    t_ns: int,
-    xy: tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]],
-    yaw: FloatArray,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Correct each vehicle's estimator with its pose of the tick (None where its
-    driver gave none) and its IMU yaw; the estimates (odom force x, y, torque z)."""
-    x, y, valid = xy
-    out = np.empty((3, len(estimators)))
-    for i, est in enumerate(estimators):
-        pose = (float(x[i]), float(y[i])) if valid[i] else None
-        e = est.correct(t_ns, pose, float(yaw[i]))
-        out[:, i] = e.force_x_n, e.force_y_n, e.torque_z_n_m
-    return out[0], out[1], out[2]
-
-
 def simulate_batch(
     config: Config,
     vehicles: Sequence[VehicleParams],
@@ -371,8 +355,8 @@ def simulate_batch(
     # Each vehicle's disturbance estimator as its node runs it (sim/closed_loop.py):
     # corrected by the pose of tick k, its estimate fed forward from k + 1, then advanced
     # over tick k with the attitude and the achieved wrench of k.
-    estimators = (
-        [DisturbanceEstimator(v, p, config.disturbance_estimator) for v in vehicles]
+    estimator = (
+        BatchDisturbanceEstimator(vehicles, p, config.disturbance_estimator)
         if estimator_enabled(config)
         else None
     )
@@ -414,16 +398,11 @@ def simulate_batch(
             command, _ = control.step(t_ns, sp_values[i_sp], attitude[2], achieved)
         if xy is not None:  # stamped t_k: the controller uses it from t_{k+1} on
             control.add_poses(t_ns, *xy)
-        if estimators is not None and xy is not None:
-            control.add_estimates(t_ns, *_correct(estimators, t_ns, xy, attitude[2]))
+        if estimator is not None and xy is not None:
+            control.add_estimates(t_ns, *estimator.correct(*xy, attitude[2]))
         thrusts, achieved, _ = mixer.allocate_batch(command)
-        if estimators is not None:
-            for i, est in enumerate(estimators):
-                est.predict(
-                    t_ns,
-                    (float(attitude[0][i]), float(attitude[1][i]), float(attitude[2][i])),
-                    tuple(float(a) for a in achieved[i]),
-                )
+        if estimator is not None:
+            estimator.predict(attitude, achieved)
         rec[k] = states[:, columns]
         if t_ns / NS_PER_S >= tilt_from_s:
             np.maximum(tilt, np.abs(states[:, 3:5]).max(axis=1), out=tilt)
