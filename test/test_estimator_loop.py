@@ -168,3 +168,31 @@ def test_the_loop_gain_at_the_crossover_is_the_simulated_loop(axis, w):
     simulated = _simulated_loop_gain(axis, w, 40.0)
     assert abs(simulated) == pytest.approx(abs(model), rel=0.03)
     assert math.degrees(np.angle(simulated / model)) == pytest.approx(0.0, abs=2.0)
+
+
+def test_the_tune_table_puts_the_two_side_by_side_and_names_what_got_worse():
+    """One row of ``quadfloat tune``'s feed-forward table from the loop's margins: the
+    default y loop with its motors keeps stable, gains phase margin and loses delay
+    margin and gain margin (docs/disturbances.md)."""
+    from types import SimpleNamespace
+
+    from quadfloat_ros.cli.tune_report import feedforward_table
+    from quadfloat_ros.control.margins import gain_margin_interval
+
+    plant, kp, ki = _loop(CFG, 'y')
+    path = estimator_loop.estimator_path(CFG, 'y')
+    act = ACTUATORS['y']
+    pi = robustness.loop_margins(plant, kp, ki, act)
+    ff = estimator_loop.feedforward_margins(plant, kp, ki, act, path)
+    pi_range = gain_margin_interval(robustness.loop_response(plant, kp, ki, act))
+    ff_range = gain_margin_interval(estimator_loop.loop_gain(plant, kp, ki, act, path))
+    assert pi_range[0] == 0.0 and pi_range[1] == pytest.approx(pi.gain_margin, rel=1e-9)
+    assert 0.0 < ff_range[0] < 1.0 < ff_range[1] < pi_range[1]
+    result = SimpleNamespace(
+        feedforward={('configured', 'y', True): ((pi, pi_range), (ff, ff_range))},
+        actuators=ACTUATORS,
+    )
+    row = feedforward_table(result).splitlines()[-1]  # type: ignore[arg-type]
+    assert row.startswith('| configured | y | lag 0.05 s + delay 0.135 s | stable / stable |')
+    assert f'| {pi.phase_margin_deg:.3g} / {ff.phase_margin_deg:.3g} |' in row
+    assert row.endswith('| GM, DM |')
