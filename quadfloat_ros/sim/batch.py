@@ -343,15 +343,14 @@ def simulate_batch(
     motors = _motors(vehicles, n, dt_s)
     lidar = LidarSchedule(p.control_rate_hz, config.lidar.rate_hz)
     open_loop = scenario.is_open_loop
-    stiffness = [TiltStiffness.of_vehicle(v) for v in vehicles]
-    control = BatchControlLoop(
-        config.controller,
-        n,
-        (
+    tilt_stiffness = None  # each vehicle's tilt stiffness: the feed-forward's force to torque
+    if config.controller.disturbance_feedforward:
+        stiffness = [TiltStiffness.of_vehicle(v) for v in vehicles]
+        tilt_stiffness = (
             np.array([k.roll_n_m_rad for k in stiffness]),
             np.array([k.pitch_n_m_rad for k in stiffness]),
-        ),
-    )
+        )
+    control = BatchControlLoop(config.controller, n, tilt_stiffness)
     # Each vehicle's disturbance estimator as its node runs it (sim/closed_loop.py):
     # corrected by the pose of tick k, its estimate fed forward from k + 1, then advanced
     # over tick k with the attitude and the achieved wrench of k.
