@@ -237,6 +237,9 @@ def test_cli_runs_and_refuses_bad_input(
     assert main(['montecarlo', '--n', '0', '--out', str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ['quadfloat montecarlo: error: n = 0: must be an integer >= 1']
+    assert main(['montecarlo', '--n', '2', '--waves', 'a,b', '--out', str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--waves 'a,b'" in err[0]
 
 
 def test_batch_in_currents_agrees_with_scalar_runs(
