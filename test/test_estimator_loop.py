@@ -196,3 +196,17 @@ def test_the_tune_table_puts_the_two_side_by_side_and_names_what_got_worse():
     assert row.startswith('| configured | y | lag 0.05 s + delay 0.135 s | stable / stable |')
     assert f'| {pi.phase_margin_deg:.3g} / {ff.phase_margin_deg:.3g} |' in row
     assert row.endswith('| GM, DM |')
+
+
+def test_the_plant_set_keeps_the_worst_of_each_figure_over_the_stable_loops():
+    from quadfloat_ros.cli.tune_report import worst_figures
+
+    plant, kp, ki = _loop(CFG, 'yaw')
+    loops = [robustness.loop_margins(plant, kp * f, ki, ACTUATORS['yaw']) for f in (0.5, 1.0)]
+    unstable = robustness.loop_margins(plant, kp * 3.0, ki, ACTUATORS['yaw'])  # GM 1.84
+    assert not unstable.stable and all(m.stable for m in loops)
+    worst = worst_figures([(m, (0.0, m.gain_margin)) for m in [*loops, unstable]])
+    assert (worst['stable'], worst['of']) == (2, 3)
+    assert worst['PM'] == min(m.phase_margin_deg for m in loops)
+    assert worst['Ms'] == max(m.max_sensitivity for m in loops)
+    assert worst['GM'] == min(m.gain_margin for m in loops)

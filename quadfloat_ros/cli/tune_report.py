@@ -17,6 +17,7 @@ import control
 import numpy as np
 
 from quadfloat_ros.analysis import paper, plotting
+from quadfloat_ros.analysis.montecarlo import draw_vehicles
 from quadfloat_ros.cli.errors import ExitCode
 from quadfloat_ros.control import estimator_loop, robustness, tuning
 from quadfloat_ros.control.margins import gain_margin_interval
@@ -29,6 +30,8 @@ __all__ = [
     'compute',
     'margins_table',
     'feedforward_table',
+    'plant_set_table',
+    'worst_figures',
     'gains_table',
     'table1_table',
     'write_plots',
@@ -37,6 +40,10 @@ __all__ = [
 ]
 
 AXIS_LABELS = {'x': 'x', 'y': 'y', 'yaw': 'psi'}
+#: The plant set of the margins with the estimator: vehicles drawn as the Monte-Carlo
+#: draws them (every perturbed parameter within the spread), seed 0.
+PLANT_SET_SIZE = 8
+PLANT_SET_SPREAD_PCT = 10.0
 _METRIC_LABELS = {
     'rise_time_0_100_s': 'rise time 0-100 %',
     'peak_time_s': 'peak time',
@@ -72,7 +79,7 @@ class TuneResult:
         #: estimator)}``, each as (margins, the gain factors' stable range).
         self.feedforward: dict[tuple[str, str, bool], tuple[Any, Any]] = {}
         if config.controller.disturbance_feedforward:
-            order = next(iter(self.actuators.values())).pade_order
+            order = self._order = next(iter(self.actuators.values())).pade_order
             self.paths = {
                 axis: estimator_loop.estimator_path(config, axis, order)
                 for axis in tuning.LOOP_AXES
@@ -83,6 +90,43 @@ class TuneResult:
                         self.feedforward[(which, axis, with_act)] = self._feedforward(
                             which, axis, with_act
                         )
+            self.plant_set = self._plant_set()
+
+    def _plant_set(self) -> dict[tuple[str, str], tuple[dict[str, Any], dict[str, Any]]]:
+        """The worst figures over the drawn plant set, PI alone and with the estimator
+        (which keeps the configured vehicle's model): ``{(which, axis): (pi, est)}``."""
+        vehicles, _ = draw_vehicles(
+            self.config.vehicle, PLANT_SET_SIZE, PLANT_SET_SPREAD_PCT, np.random.default_rng(0)
+        )
+        nominal = tuning.vehicle_actuator(self.config.vehicle, self._order)
+        out = {}
+        for which in ('configured', 'robust'):
+            for axis in tuning.LOOP_AXES:
+                kp, ki = self.gains(which)[axis]
+                pis, ests = [], []
+                for v in vehicles:
+                    plant = tuning.loop_plant(axis, v, self.config.controller.base_thrust_n)
+                    # Each vehicle's own motors where the report has the vehicle's.
+                    act = self.actuators[axis]
+                    if act == nominal:
+                        act = tuning.vehicle_actuator(v, self._order)
+                    pis.append(
+                        (
+                            robustness.loop_margins(plant, kp, ki, act),
+                            gain_margin_interval(robustness.loop_response(plant, kp, ki, act)),
+                        )
+                    )
+                    path = self.paths[axis]
+                    ests.append(
+                        (
+                            estimator_loop.feedforward_margins(plant, kp, ki, act, path),
+                            gain_margin_interval(
+                                estimator_loop.loop_gain(plant, kp, ki, act, path)
+                            ),
+                        )
+                    )
+                out[(which, axis)] = (worst_figures(pis), worst_figures(ests))
+        return out
 
     def loop_gain(
         self, which: str, axis: str, with_actuator: bool, estimator: bool
@@ -277,6 +321,38 @@ def feedforward_table(result: TuneResult) -> str:
 
 def _pm(m: LoopMargins) -> float:
     return m.phase_margin_deg
+
+
+def worst_figures(pairs: list[tuple[LoopMargins, tuple[float, float]]]) -> dict[str, Any]:
+    """The worst of each figure over stable loops, and how many were stable."""
+    stable = [_figures(m, r) for m, r in pairs if m.stable]
+    worst: dict[str, Any] = {'stable': len(stable), 'of': len(pairs)}
+    for name, larger in _FEEDFORWARD_FIGURES:
+        values = [f[name] for f in stable]
+        worst[name] = (min if larger else max)(values) if values else math.nan
+    return worst
+
+
+def plant_set_table(result: TuneResult) -> str:
+    """Markdown table: the worst of each figure over the drawn plant set (the motor
+    model in the loop), PI alone / with the estimator."""
+    lines = [
+        '| gains | loop | stable | GM | PM deg | DM s | disk alpha | Ms '
+        '| worse with the estimator |',
+        '|---|---|---|---|---|---|---|---|---|',
+    ]
+    for (which, axis), (pi, est) in result.plant_set.items():
+        cells = [' / '.join(_f(w[name], 3) for w in (pi, est)) for name, _ in _FEEDFORWARD_FIGURES]
+        worse = [
+            name
+            for name, larger in _FEEDFORWARD_FIGURES
+            if (est[name] < pi[name] if larger else est[name] > pi[name])
+        ]
+        lines.append(
+            f'| {which} | {AXIS_LABELS[axis]} | {pi["stable"]} / {est["stable"]} of '
+            f'{pi["of"]} | ' + ' | '.join(cells) + f' | {", ".join(worse) or "none"} |'
+        )
+    return '\n'.join(lines)
 
 
 def gains_table(result: TuneResult) -> str:
@@ -602,6 +678,14 @@ def run_tune(
             'range), PM, DM, disk alpha, Ms)'
         )
         print(feedforward_table(result))
+        print()
+        print(
+            f'Over the plant set: {PLANT_SET_SIZE} vehicles drawn within ±'
+            f"{PLANT_SET_SPREAD_PCT:g} % (quadfloat montecarlo's draw, seed 0; each its own "
+            "motors), the estimator keeping the configured vehicle's model; the worst of "
+            'each figure, PI alone / with the estimator'
+        )
+        print(plant_set_table(result))
         print()
     print('Robust gains: the fastest 0-100 % rise on the PI grid that meets the target')
     print(gains_table(result))
