@@ -210,3 +210,19 @@ def test_the_plant_set_keeps_the_worst_of_each_figure_over_the_stable_loops():
     assert worst['PM'] == min(m.phase_margin_deg for m in loops)
     assert worst['Ms'] == max(m.max_sensitivity for m in loops)
     assert worst['GM'] == min(m.gain_margin for m in loops)
+
+
+@pytest.mark.parametrize('source', ['model', 'imu'])
+def test_both_tilt_sources_tell_the_estimator_the_steady_force(source):
+    """At DC the force the estimator is told of per unit loop output is ``T / K`` from
+    the model's tilt and from the hull's (its static roll ``tau / K``), and the loop
+    stays stable with either."""
+    cfg = CFG.replace('disturbance_estimator', tilt_source=source)
+    path = estimator_loop.estimator_path(cfg, 'y')
+    s0 = np.array([1e-9j])
+    assert path.force_per_output(s0, ACTUATORS['y'])[0] == pytest.approx(path.output_gain)
+    assert path.output_gain == pytest.approx(
+        cfg.controller.base_thrust_n / TiltStiffness.of_vehicle(cfg.vehicle).roll_n_m_rad
+    )
+    plant, kp, ki = _loop(cfg, 'y')
+    assert estimator_loop.feedforward_margins(plant, kp, ki, ACTUATORS['y'], path).stable

@@ -99,7 +99,10 @@ VERB = Verb(
     "configured gains, without and with the motor model (the paper's "
     'measured 0.18-0.19 s delay, linear loop models only); then the PI '
     'gains with the fastest rise time that meet the target with the motor '
-    'model, their Table 1 predictions, and plots in DIR.',
+    'model, their Table 1 predictions, and plots in DIR. With the disturbance '
+    "feed-forward on (--disturbance-feedforward true, or the file's), each loop's "
+    "margins with the disturbance estimator in it beside the PI's, on the nominal plant "
+    'and over a drawn plant set (docs/disturbances.md).',
     add_arguments=add_arguments,
     main=main,
 )
