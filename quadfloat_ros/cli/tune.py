@@ -59,6 +59,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='Pade order of the delay for poles and steps (even, default 6)',
     )
     parser.add_argument(
+        '--disturbance-feedforward',
+        choices=('true', 'false'),
+        default=None,
+        help='controller.disturbance_feedforward: true adds the margins with the '
+        "disturbance estimator's feed-forward in the loop (default: the file's)",
+    )
+    parser.add_argument(
         '--out',
         type=Path,
         default=Path('out/tune'),
@@ -74,6 +81,10 @@ def main(args: argparse.Namespace) -> int:
 
     target = RobustTarget(args.pm, args.ms)
     config = load_config(args.config)
+    if args.disturbance_feedforward is not None:
+        config = config.replace(
+            'controller', disturbance_feedforward=args.disturbance_feedforward == 'true'
+        )
     actuators = paper_actuators(args.lag, args.delay, args.pade_order, config.vehicle)
     return run_tune(
         config, actuators, target, args.out, str(args.config or 'config/quadfloat.yaml')
@@ -88,7 +99,10 @@ VERB = Verb(
     "configured gains, without and with the motor model (the paper's "
     'measured 0.18-0.19 s delay, linear loop models only); then the PI '
     'gains with the fastest rise time that meet the target with the motor '
-    'model, their Table 1 predictions, and plots in DIR.',
+    'model, their Table 1 predictions, and plots in DIR. With the disturbance '
+    "feed-forward on (--disturbance-feedforward true, or the file's), each loop's "
+    "margins with the disturbance estimator in it beside the PI's, on the nominal plant "
+    'and over a drawn plant set (docs/disturbances.md).',
     add_arguments=add_arguments,
     main=main,
 )
