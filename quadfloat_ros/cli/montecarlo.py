@@ -1,10 +1,12 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""``quadfloat montecarlo``: Table 1's metrics over N vehicles drawn within +-PCT.
+"""``quadfloat montecarlo``: Table 1's metrics over N vehicles drawn within +-PCT, or
+(``--mission FILE``) the pipe mission's odds.
 
 The verb parses and prints; the computation is
 :func:`quadfloat_ros.analysis.montecarlo.run_montecarlo`, the files
-:func:`quadfloat_ros.analysis.montecarlo_report.write_outputs` (``docs/montecarlo.md``).
+:func:`quadfloat_ros.analysis.montecarlo_report.write_outputs` (``docs/montecarlo.md``);
+the mission mode is :mod:`quadfloat_ros.cli.montecarlo_mission` (``docs/mission.md``).
 """
 
 from __future__ import annotations
@@ -14,14 +16,24 @@ import math
 from pathlib import Path
 from typing import Any
 
-from quadfloat_ros.cli.errors import ExitCode
+from quadfloat_ros.cli.errors import ExitCode, UsageError
 from quadfloat_ros.cli.options import add_config_option
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.params import load_config
 
 # The Monte Carlo modules load scipy: the functions import them, so that --help does not.
 
-__all__ = ['VERB', 'add_arguments', 'format_summary', 'main']
+__all__ = ['TABLE1_DEFAULTS', 'VERB', 'add_arguments', 'format_summary', 'main']
+
+#: The Table 1 mode's defaults (None in the parser, so that the mission mode can refuse
+#: them and give the shared ones its own).
+TABLE1_DEFAULTS: dict[str, Any] = {
+    'n': 1000,
+    'spread': 10.0,
+    'scenario': 'y-step',
+    'tolerance': 20.0,
+    'column': 'sim',
+}
 
 
 def format_summary(result: Any) -> str:
@@ -77,7 +89,17 @@ def format_summary(result: Any) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run the fleet, print the summary and write the files."""
+    """Run the fleet (or the mission's runs), print the summary and write the files."""
+    from quadfloat_ros.cli import montecarlo_mission
+
+    if args.mission is not None:
+        return montecarlo_mission.main(args)
+    for attr, option in montecarlo_mission.MISSION_ONLY:
+        if getattr(args, attr) not in (None, False):
+            raise UsageError(f'{option}: a mission option, needs --mission FILE')
+    for attr, value in TABLE1_DEFAULTS.items():
+        if getattr(args, attr) is None:
+            setattr(args, attr, value)
     from quadfloat_ros.analysis.montecarlo import run_montecarlo
     from quadfloat_ros.analysis.montecarlo_report import write_outputs
     from quadfloat_ros.analysis.paper_sim import paper_sim_config
@@ -85,6 +107,7 @@ def main(args: argparse.Namespace) -> int:
 
     # The column's configuration: the paper-sim overlay for the simulation column.
     config = paper_sim_config(args.config) if args.column == 'sim' else load_config(args.config)
+    config = montecarlo_mission.apply_sets(config, args.set)
     if args.current is not None:
         speed, direction = parse_current(args.current)
         config = config.replace(
@@ -109,12 +132,21 @@ def main(args: argparse.Namespace) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The fleet (size, spread, seed), the experiment, the tolerance and the outputs."""
-    p.add_argument('--n', type=int, default=1000, metavar='N', help='vehicles (default 1000)')
+    """The fleet (size, spread, seed), the experiment, the tolerance and the outputs; the
+    mission mode's options."""
+    p.add_argument(
+        '--n',
+        '--runs',
+        type=int,
+        default=None,
+        metavar='N',
+        help='vehicles (default 1000); with --mission: runs (default 200; '
+        'with --strongest-current: runs at each speed, default 4)',
+    )
     p.add_argument(
         '--spread',
         type=float,
-        default=10.0,
+        default=None,
         metavar='PCT',
         help='half-width of the uniform draw of each parameter, %% (default 10)',
     )
@@ -123,7 +155,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         '--scenario',
-        default='y-step',
+        default=None,
         choices=('y-step', 'psi-staircase'),
         help='the Table 1 experiment (default y-step)',
     )
@@ -137,7 +169,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         '--tolerance',
         type=float,
-        default=20.0,
+        default=None,
         metavar='PCT',
         help="pass band around the paper's simulation column, %% (default 20)",
     )
@@ -150,7 +182,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         '--column',
-        default='sim',
+        default=None,
         choices=('sim', 'exp'),
         help="Table 1's column: sim (default; the paper-sim overlay applied to the "
         "configuration: motors off) or exp (the configuration as is: the vehicle's)",
@@ -168,7 +200,56 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar='PCT',
         help="with a current: half-width of the uniform draw of each vehicle's current "
-        'speed, %% (default: --spread); each vehicle gets gusts of its own',
+        'speed, %% (default: --spread); each vehicle gets gusts of its own. With --mission: '
+        "of each run's current speed around the mission file's (default 30)",
+    )
+    p.add_argument(
+        '--set',
+        action='append',
+        default=[],
+        metavar='SECTION.KEY=VALUE',
+        help='change one key of the configuration (VALUE read as YAML, validated), e.g. '
+        'controller.integral_frame=odom; repeatable',
+    )
+    m = p.add_argument_group('the pipe mission (docs/mission.md)')
+    m.add_argument(
+        '--mission',
+        type=Path,
+        default=None,
+        metavar='FILE',
+        help="run the mission file's mission N times in its pure closed loop instead, "
+        'each run with its own sensor seed, current speed and plant x/y damping, and '
+        'report the success rate with its 95 %% interval',
+    )
+    m.add_argument(
+        '--damping-spread',
+        type=float,
+        default=None,
+        metavar='PCT',
+        help="half-width of the uniform draw of each run's plant x and y damping, each "
+        'its own factor, %% (default 30); the positioning keeps the configured damping',
+    )
+    m.add_argument(
+        '--damping-std-fraction',
+        type=float,
+        default=None,
+        metavar='F',
+        help='tell the positioning its damping is known to F (relative 1-sigma; '
+        'default 0: taken as exact)',
+    )
+    m.add_argument(
+        '--only-run',
+        type=int,
+        default=None,
+        metavar='I',
+        help='rerun run I of the seed alone and write its report and figure',
+    )
+    m.add_argument(
+        '--strongest-current',
+        action='store_true',
+        help="bisect on the current's speed for the largest the mission succeeds "
+        'against (every run at a speed succeeds), with the nominal damping and with '
+        'the spreads',
     )
     add_config_option(p)
     p.add_argument(
@@ -178,14 +259,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 VERB = Verb(
     'montecarlo',
-    help="Table 1's metrics over N vehicles with parameters drawn within ±PCT",
+    help="Table 1's metrics over N vehicles with parameters drawn within ±PCT, or a "
+    "mission's odds",
     description='Draw N vehicles around the configured one (mass, inertias, damping, '
     'restoring, motor lag and delay, each within ±PCT), give each its own sensor '
     'noise seed, run the scenario on all of them at once (the batched closed loop), '
     "and write the distribution of Table 1's metrics (DIR/vehicles.csv, "
     'summary.csv, histograms.png), the fraction within the tolerance of the '
     "paper's simulation column, and the worst vehicles with their parameters "
-    '(worst.csv, worst.json). docs/montecarlo.md.',
+    '(worst.csv, worst.json). docs/montecarlo.md. With --mission FILE: N runs of '
+    "the pipe mission with drawn currents and damping, the success rate and each goal's "
+    '(DIR/runs.csv, summary.csv, worst.csv, worst.json, mission_montecarlo.png); '
+    'docs/mission.md.',
     add_arguments=add_arguments,
     main=main,
 )

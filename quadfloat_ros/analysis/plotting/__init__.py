@@ -3,6 +3,10 @@
 """The figures of the quadfloat verbs and of the pipe mission, in one style."""
 
 from quadfloat_ros.analysis.plotting.mission import draw_mission
+from quadfloat_ros.analysis.plotting.mission_montecarlo import (
+    draw_mission_montecarlo,
+    draw_strongest_current,
+)
 from quadfloat_ros.analysis.plotting.runs import (
     draw_disturbance,
     draw_impulse,
@@ -52,4 +56,6 @@ __all__ = [
     'wall_limit_m',
     'draw_montecarlo',
     'draw_mission',
+    'draw_mission_montecarlo',
+    'draw_strongest_current',
 ]
