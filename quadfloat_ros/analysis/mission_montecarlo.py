@@ -132,7 +132,11 @@ class MissionOutcome:
     @property
     def success(self) -> bool:
         """Completed, and every goal met."""
-        return self.completed and all(self.met.values())
+        return self.succeeds(GOAL_NAMES)
+
+    def succeeds(self, goals: Sequence[str]) -> bool:
+        """Completed, and each of ``goals`` met."""
+        return self.completed and all(self.met[g] for g in goals)
 
     def worst_ratio(self, limits: dict[str, float]) -> float:
         """The largest value / limit over the goals with a limit above 0 (inf: a goal
@@ -298,6 +302,15 @@ def _check_common(seed: int, jobs: int, damping_std_fraction: float) -> None:
         )
 
 
+def _check_goals(goals: Sequence[str]) -> tuple[str, ...]:
+    unknown = [g for g in goals if g not in GOAL_NAMES]
+    if unknown or isinstance(goals, str):
+        raise MonteCarloError(
+            f'goals = {list(goals)!r}: each must be one of {", ".join(GOAL_NAMES)}'
+        )
+    return tuple(goals)
+
+
 def _check_runs(name: str, n: int) -> None:
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise MonteCarloError(f'{name} = {n!r}: must be an integer >= 1')
@@ -315,6 +328,7 @@ class MissionMonteCarloResult:
     :ivar draws: each run's draws.
     :ivar outcomes: each run's outcome.
     :ivar wall_time_s: the whole Monte-Carlo's wall time.
+    :ivar goals: the goals a run must meet to succeed (besides completing).
     """
 
     mission: Mission
@@ -325,6 +339,7 @@ class MissionMonteCarloResult:
     draws: tuple[MissionDraw, ...]
     outcomes: tuple[MissionOutcome, ...]
     wall_time_s: float
+    goals: tuple[str, ...] = GOAL_NAMES
 
     @property
     def n(self) -> int:
@@ -332,9 +347,19 @@ class MissionMonteCarloResult:
         return len(self.outcomes)
 
     @property
+    def success(self) -> list[bool]:
+        """Per run: completed, and each of :attr:`goals` met."""
+        return [o.succeeds(self.goals) for o in self.outcomes]
+
+    @property
     def successes(self) -> int:
         """Runs that succeeded."""
-        return sum(o.success for o in self.outcomes)
+        return sum(self.success)
+
+    def rate_without(self, goal: str) -> float:
+        """The success rate were one goal dropped from :attr:`goals`."""
+        goals = [g for g in self.goals if g != goal]
+        return float(np.mean([o.succeeds(goals) for o in self.outcomes]))
 
     @property
     def success_rate(self) -> float:
@@ -371,8 +396,8 @@ class MissionMonteCarloResult:
         among them, then by the largest value / limit over the goals."""
         limits = self.limits
         keys = [
-            (o.success, o.completed, -o.worst_ratio(limits), i)
-            for i, o in enumerate(self.outcomes)
+            (ok, o.completed, -o.worst_ratio(limits), i)
+            for i, (ok, o) in enumerate(zip(self.success, self.outcomes))
         ]
         return [k[-1] for k in sorted(keys)[:count]]
 
@@ -380,13 +405,13 @@ class MissionMonteCarloResult:
         """Why runs failed: per failed run its first reason (a trip's cause when it was
         stopped, else the first goal missed), counted."""
         counts: dict[str, int] = {}
-        for o in self.outcomes:
-            if o.success:
+        for ok, o in zip(self.success, self.outcomes):
+            if ok:
                 continue
             if not o.completed:
                 why = f'stopped: {o.trips[0]}' if o.trips else f'ended in {o.final_phase}'
             else:
-                why = 'missed: ' + ', '.join(g for g in GOAL_NAMES if not o.met[g])
+                why = 'missed: ' + ', '.join(g for g in self.goals if not o.met[g])
             counts[why] = counts.get(why, 0) + 1
         return dict(sorted(counts.items(), key=lambda kv: -kv[1]))
 
@@ -402,6 +427,7 @@ def run_mission_montecarlo(
     damping_std_fraction: float = 0.0,
     jobs: int = 1,
     first_run: int = 0,
+    goals: Sequence[str] = GOAL_NAMES,
 ) -> MissionMonteCarloResult:
     """N runs of the mission, each with its own seed, current speed and x/y damping.
 
@@ -417,11 +443,14 @@ def run_mission_montecarlo(
     :param damping_std_fraction: the positioning's damping uncertainty (0: taken as exact).
     :param jobs: processes (the same result for any count).
     :param first_run: the index of the first run (to rerun run I alone: I and 1 run).
+    :param goals: the goals a run must meet to succeed (default: all of
+        :data:`GOAL_NAMES`); each goal's pass rate is reported whatever they are.
     :return: the result.
     :raises MonteCarloError: on a bad argument, naming it.
     """
     _check_runs('runs', runs)
     _check_common(seed, jobs, damping_std_fraction)
+    goals = _check_goals(goals)
     if isinstance(first_run, bool) or not isinstance(first_run, int) or first_run < 0:
         raise MonteCarloError(f'first_run = {first_run!r}: must be an integer >= 0')
     draws = [
@@ -439,6 +468,7 @@ def run_mission_montecarlo(
         draws=tuple(draws),
         outcomes=tuple(outcomes),
         wall_time_s=time.perf_counter() - t0,
+        goals=goals,
     )
 
 
@@ -447,16 +477,20 @@ class StrongestCurrent:
     """The bisection on the current's speed.
 
     :ivar runs_per_speed: the runs at each speed tried (draws 0..K-1 of the seed).
+    :ivar min_share: a speed succeeds when at least this share of its runs do.
+    :ivar goals: the goals a run must meet to succeed (besides completing).
     :ivar current_spread_pct: the current's spread around each speed tried.
     :ivar damping_spread_pct: the damping's spread.
     :ivar tried: (speed m/s, successes) in the order tried.
-    :ivar succeeds_m_s: the largest speed tried at which every run succeeded (NaN: none).
-    :ivar fails_m_s: the smallest speed tried above it at which one did not (NaN: none
-        up to :data:`MAX_CURRENT_M_S`).
+    :ivar succeeds_m_s: the largest speed tried that succeeded (NaN: none).
+    :ivar fails_m_s: the smallest speed tried above it that did not (NaN: none up to
+        :data:`MAX_CURRENT_M_S`).
     :ivar causes: speed -> the failed runs' causes there (:meth:`failure_causes`).
     """
 
     runs_per_speed: int
+    min_share: float
+    goals: tuple[str, ...]
     current_spread_pct: float
     damping_spread_pct: float
     tried: tuple[tuple[float, int], ...]
@@ -476,11 +510,14 @@ def strongest_current(
     damping_std_fraction: float = 0.0,
     jobs: int = 1,
     resolution_m_s: float = 0.01,
+    min_share: float = 1.0,
+    goals: Sequence[str] = GOAL_NAMES,
     progress: Callable[[float, int, int], None] | None = None,
 ) -> StrongestCurrent:
     """The largest current speed (the mission file's direction) the mission still
-    succeeds against: bisection on the speed, a speed succeeding when all of its
-    ``runs_per_speed`` runs succeed.
+    succeeds against: bisection on the speed, a speed succeeding when at least
+    ``min_share`` of its ``runs_per_speed`` runs succeed (default 1: all of them; a run
+    succeeds when it completes and meets ``goals``).
 
     At each speed the mission is planned for that speed (its file's current set to it)
     and run with draws 0..K-1 of ``seed`` around it (the same sensor seeds and factors
@@ -496,6 +533,10 @@ def strongest_current(
     _check_common(seed, jobs, damping_std_fraction)
     _check_spread('current spread', current_spread_pct)
     _check_spread('damping spread', damping_spread_pct)
+    goals = _check_goals(goals)
+    if not (math.isfinite(min_share) and 0.0 < min_share <= 1.0):
+        raise MonteCarloError(f'min_share = {min_share!r}: must be in (0, 1]')
+    needed = math.ceil(min_share * runs_per_speed - 1e-9)
     if not (math.isfinite(resolution_m_s) and resolution_m_s > 0.0):
         raise MonteCarloError(f'resolution_m_s = {resolution_m_s!r}: must be > 0')
     tried: list[tuple[float, int]] = []
@@ -514,12 +555,13 @@ def strongest_current(
             seed=seed,
             damping_std_fraction=damping_std_fraction,
             jobs=jobs,
+            goals=goals,
         )
         tried.append((speed, result.successes))
         causes[speed] = result.failure_causes()
         if progress is not None:
             progress(speed, result.successes, runs_per_speed)
-        return result.successes == runs_per_speed
+        return result.successes >= needed
 
     lo, hi = math.nan, math.nan
     top = mission.current.speed_m_s if mission.current.speed_m_s > 0.0 else 0.1
@@ -545,6 +587,8 @@ def strongest_current(
             hi = mid
     return StrongestCurrent(
         runs_per_speed,
+        float(min_share),
+        goals,
         float(current_spread_pct),
         float(damping_spread_pct),
         tuple(tried),

@@ -50,7 +50,7 @@ PRINTED_WORST = 5
 def run_rows(result: MissionMonteCarloResult) -> list[dict[str, Any]]:
     """One row per run: its draws, how it ended, each goal's value and whether met."""
     rows = []
-    for d, o in zip(result.draws, result.outcomes):
+    for d, o, ok in zip(result.draws, result.outcomes, result.success):
         row: dict[str, Any] = {
             'run': d.run,
             'sensor_seed': d.sensor_seed,
@@ -67,7 +67,7 @@ def run_rows(result: MissionMonteCarloResult) -> list[dict[str, Any]]:
             row[f'{g}_met'] = o.met[g]
         row.update(
             completed=o.completed,
-            success=o.success,
+            success=ok,
             duration_s=round(o.duration_s, 3),
             current_estimate_m_s=o.current_estimate_m_s,
             wall_time_s=round(o.wall_time_s, 2),
@@ -113,7 +113,7 @@ def summary_rows(result: MissionMonteCarloResult) -> list[dict[str, Any]]:
         {
             **blank,
             'goal': 'success',
-            'title': 'success (completed, every goal met)',
+            'title': 'success (completed, ' + ', '.join(result.goals) + ' met)',
             'unit': '',
             'measured': result.n,
             'pass_rate': result.success_rate,
@@ -150,8 +150,11 @@ def format_summary(
         f'configured damping, known to {result.damping_std_fraction:g}), seed {result.seed}; '
         f'{result.wall_time_s:.0f} s',
         f'success {result.successes}/{result.n} = {result.success_rate:.1%}, '
-        f'{CONFIDENCE:.0%} interval {low:.1%} to {high:.1%} (Wilson); completed '
+        f'{CONFIDENCE:.0%} interval {low:.1%} to {high:.1%} (Wilson; a success completes '
+        f'and meets {", ".join(result.goals) or "no goal"}); completed '
         f'{result.pass_rate("completed"):.1%}',
+        'success were one goal dropped: '
+        + ', '.join(f'{g} {result.rate_without(g):.1%}' for g in result.goals),
         f'{"goal":<42} {"limit":>7} {"p5":>8} {"median":>8} {"p95":>8} {"met":>7}',
     ]
     for row in summary_rows(result)[: len(GOAL_NAMES)]:
@@ -218,6 +221,7 @@ def write_outputs(
         'current_spread_pct': result.current_spread_pct,
         'damping_spread_pct': result.damping_spread_pct,
         'damping_std_fraction': result.damping_std_fraction,
+        'goals': list(result.goals),
         **(settings or {}),
         'successes': result.successes,
         'success_rate': result.success_rate,
@@ -242,7 +246,8 @@ def format_strongest(search: StrongestCurrent, direction: str) -> str:
     lines = [
         f'strongest current ({direction}): {search.runs_per_speed} runs a speed, current '
         f'±{search.current_spread_pct:g} %, damping ±{search.damping_spread_pct:g} %; a speed '
-        'succeeds when every run there does'
+        f'succeeds when at least {search.min_share:.0%} of its runs complete and meet '
+        f'{", ".join(search.goals) or "no goal"}'
     ]
     for speed, k in search.tried:
         causes = '; '.join(f'{why} {n}' for why, n in search.causes[speed].items())
@@ -264,6 +269,8 @@ def write_strongest(searches: dict[str, StrongestCurrent], out: Path, title: str
     data = {
         label: {
             'runs_per_speed': s.runs_per_speed,
+            'min_share': s.min_share,
+            'goals': list(s.goals),
             'current_spread_pct': s.current_spread_pct,
             'damping_spread_pct': s.damping_spread_pct,
             'tried': [list(t) for t in s.tried],

@@ -245,11 +245,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help='rerun run I of the seed alone and write its report and figure',
     )
     m.add_argument(
+        '--goals',
+        default=None,
+        metavar='NAME,...',
+        help='the goals a run must meet to succeed, besides completing (default all: '
+        'stations,lateral,heading,along,wall); each pass rate is reported anyway',
+    )
+    m.add_argument(
         '--strongest-current',
-        action='store_true',
+        type=float,
+        nargs='?',
+        const=1.0,
+        default=None,
+        metavar='SHARE',
         help="bisect on the current's speed for the largest the mission succeeds "
-        'against (every run at a speed succeeds), with the nominal damping and with '
-        'the spreads',
+        'against, a speed succeeding when at least SHARE of its runs do (default 1: '
+        'every one), with the nominal damping and with the spreads',
     )
     add_config_option(p)
     p.add_argument(

@@ -15,6 +15,7 @@ import argparse
 import shlex
 from typing import Any
 
+from quadfloat_ros.analysis.mission_montecarlo import GOAL_NAMES
 from quadfloat_ros.cli.errors import ExitCode, UsageError
 from quadfloat_ros.params import Config
 
@@ -39,6 +40,7 @@ MISSION_ONLY = (
     ('damping_std_fraction', '--damping-std-fraction'),
     ('only_run', '--only-run'),
     ('strongest_current', '--strongest-current'),
+    ('goals', '--goals'),
 )
 
 
@@ -87,6 +89,8 @@ def rerun_command(args: argparse.Namespace, run: int) -> str:
         words += ['--damping-std-fraction', f'{args.damping_std_fraction:g}']
     for item in args.set:
         words += ['--set', item]
+    if tuple(args.goals) != GOAL_NAMES:
+        words += ['--goals', ','.join(args.goals)]
     if args.config is not None:
         words += ['--config', str(args.config)]
     words += ['--only-run', str(run), '--out', str(args.out / f'run_{run}')]
@@ -105,8 +109,17 @@ def _check_options(args: argparse.Namespace) -> None:
         args.damping_spread = 30.0
     if args.damping_std_fraction is None:
         args.damping_std_fraction = 0.0
-    if args.only_run is not None and args.strongest_current:
+    if args.only_run is not None and args.strongest_current is not None:
         raise UsageError('--only-run and --strongest-current: one or the other')
+    if args.goals is None:
+        args.goals = GOAL_NAMES
+    else:
+        args.goals = tuple(g for g in args.goals.split(',') if g)
+        unknown = [g for g in args.goals if g not in GOAL_NAMES]
+        if unknown:
+            raise UsageError(
+                f'--goals {unknown[0]!r}: not a goal (goals: {", ".join(GOAL_NAMES)})'
+            )
 
 
 def _only_run(args: argparse.Namespace, mission: Any, config: Config) -> int:
@@ -127,7 +140,8 @@ def _only_run(args: argparse.Namespace, mission: Any, config: Config) -> int:
     print(
         f'run {draw.run}: {outcome.final_phase}'
         + (f' [{" ".join(outcome.trips)}]' if outcome.trips else '')
-        + f', {"success" if outcome.success else "failure"}; sensor seed {draw.sensor_seed}, '
+        + f', {"success" if outcome.succeeds(args.goals) else "failure"}; sensor seed '
+        f'{draw.sensor_seed}, '
         f'current {draw.current_speed_m_s:.4g} m/s (x{draw.current_factor:.3f}), damping x '
         f'x{draw.damping_x_factor:.3f}, y x{draw.damping_y_factor:.3f}'
     )
@@ -172,6 +186,8 @@ def _strongest(args: argparse.Namespace, mission: Any, config: Config) -> int:
             seed=args.seed,
             damping_std_fraction=args.damping_std_fraction,
             jobs=args.jobs,
+            min_share=args.strongest_current,
+            goals=args.goals,
             progress=lambda v, k, n: print(f'  {v:.4g} m/s: {k}/{n}', flush=True),
         )
         print(format_strongest(search, mission.current.direction))
@@ -196,7 +212,7 @@ def main(args: argparse.Namespace) -> int:
     config = apply_sets(load_config(args.config), args.set)
     if args.only_run is not None:
         return _only_run(args, mission, config)
-    if args.strongest_current:
+    if args.strongest_current is not None:
         return _strongest(args, mission, config)
     from quadfloat_ros.analysis.mission_montecarlo import run_mission_montecarlo
     from quadfloat_ros.analysis.mission_montecarlo_report import format_summary, write_outputs
@@ -210,6 +226,7 @@ def main(args: argparse.Namespace) -> int:
         seed=args.seed,
         damping_std_fraction=args.damping_std_fraction,
         jobs=args.jobs,
+        goals=args.goals,
     )
     print(format_summary(result, lambda i: rerun_command(args, i)))
     settings = {'set': list(args.set), 'config': None if args.config is None else str(args.config)}

@@ -44,7 +44,7 @@ def draw_mission_montecarlo(result: Any, title: str) -> Drawn:
         'x': np.array([d.damping_x_factor for d in result.draws]),
         'y': np.array([d.damping_y_factor for d in result.draws]),
     }
-    success = np.array([o.success for o in result.outcomes])
+    success = np.array(result.success)
     completed = np.array([o.completed for o in result.outcomes])
     groups = (
         ('success', success, SUCCESS_COLOUR, 'o', 'succeeded'),
