@@ -15,12 +15,14 @@ to ``DOCS/mission_montecarlo_VARIANT.png``, and prints the summary and markdown 
 docs/mission.md.  ``--strongest K`` runs the bisection on the current's speed instead (K runs
 a speed; with the nominal damping and with the spreads) into
 ``DOCS/mission_strongest_current_VARIANT.png``.  Each run is 3-10 s of CPU (a stopped
-run is shorter).
+run is shorter); the runs go in chunks of ``--chunk`` (20), the files written after each
+(``OUT/VARIANT/summary.md`` the tables), so a run cut short keeps what it did.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 import shutil
 import sys
@@ -79,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--jobs', type=int, default=2)
     parser.add_argument('--strongest', type=int, default=0, metavar='K')
     parser.add_argument('--share', type=float, default=1.0)
+    parser.add_argument('--chunk', type=int, default=20)
     parser.add_argument('--goals', default=','.join(GOAL_NAMES))
     parser.add_argument('--out', type=Path, default=Path('out/mission_odds'))
     parser.add_argument('--docs', type=Path, default=ROOT / 'docs')
@@ -119,32 +122,53 @@ def main(argv: list[str] | None = None) -> int:
         figure = f'mission_strongest_current_{args.variant}.png'
         shutil.copyfile(out / 'strongest_current.png', args.docs / figure)
     else:
-        result = run_mission_montecarlo(
-            mission,
-            config,
-            args.runs,
-            current_spread_pct=args.spread,
-            damping_spread_pct=args.spread,
-            seed=args.seed,
-            jobs=args.jobs,
-            goals=goals,
-        )
         sets = [f'controller.{k}={v}' for k, v in changes.items()]
         rerun = ' '.join(f'--set {s}' for s in sets)
 
+        where = args.mission.resolve()
+        where = where.relative_to(ROOT) if where.is_relative_to(ROOT) else where
+
         def command(i: int) -> str:
             return (
-                f'quadfloat montecarlo --mission {args.mission.relative_to(ROOT)} --seed '
+                f'quadfloat montecarlo --mission {where} --seed '
                 f'{args.seed} --current-spread {args.spread:g} --damping-spread '
                 f'{args.spread:g} {rerun} --only-run {i} --out out/run_{i}'.replace('  ', ' ')
             )
 
+        # In chunks, each written when done: run i's draws are its own, so the first k
+        # runs of a cut-short Monte-Carlo are those of the whole one.
+        result = None
+        for first in range(0, args.runs, args.chunk):
+            part = run_mission_montecarlo(
+                mission,
+                config,
+                min(args.chunk, args.runs - first),
+                current_spread_pct=args.spread,
+                damping_spread_pct=args.spread,
+                seed=args.seed,
+                jobs=args.jobs,
+                goals=goals,
+                first_run=first,
+            )
+            result = part if result is None else dataclasses.replace(
+                result,
+                draws=result.draws + part.draws,
+                outcomes=result.outcomes + part.outcomes,
+                wall_time_s=time.perf_counter() - start,
+            )  # fmt: skip
+            files = write_outputs(result, out, settings={'set': sets}, rerun=command)
+            (out / 'summary.md').write_text(_markdown(result) + '\n')
+            figure = f'mission_montecarlo_{args.variant}.png'
+            shutil.copyfile(out / 'mission_montecarlo.png', args.docs / figure)
+            print(
+                f'  {result.n} runs, {result.successes} succeeded '
+                f'({time.perf_counter() - start:.0f} s)',
+                flush=True,
+            )
+        assert result is not None
         print(format_summary(result, command))
         print()
         print(_markdown(result))
-        files = write_outputs(result, out, settings={'set': sets}, rerun=command)
-        figure = f'mission_montecarlo_{args.variant}.png'
-        shutil.copyfile(out / 'mission_montecarlo.png', args.docs / figure)
     for path in [*files, args.docs / figure]:
         print(f'wrote {path}')
     print(f'({time.perf_counter() - start:.0f} s of wall time)')
