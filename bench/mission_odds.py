@@ -38,6 +38,7 @@ from quadfloat_ros.analysis.mission_montecarlo_report import (
     GOAL_TITLES,
     format_strongest,
     format_summary,
+    read_strongest,
     summary_rows,
     write_outputs,
     write_strongest,
@@ -82,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--strongest', type=int, default=0, metavar='K')
     parser.add_argument('--share', type=float, default=1.0)
     parser.add_argument('--chunk', type=int, default=20)
+    parser.add_argument('--replot', action='store_true', help='draw OUT/VARIANT again')
     parser.add_argument('--goals', default=','.join(GOAL_NAMES))
     parser.add_argument('--out', type=Path, default=Path('out/mission_odds'))
     parser.add_argument('--docs', type=Path, default=ROOT / 'docs')
@@ -94,7 +96,17 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out / args.variant
     goals = tuple(g for g in args.goals.split(',') if g)
     start = time.perf_counter()
-    if args.strongest:
+    if args.replot:
+        searches = read_strongest(out / 'strongest_current.json')
+        title = (
+            f'{mission.mission.name} ({args.variant}): the strongest current '
+            f'({mission.current.direction}), {next(iter(searches.values())).runs_per_speed} '
+            'runs a speed'
+        )
+        files = write_strongest(searches, out, title)
+        figure = f'mission_strongest_current_{args.variant}.png'
+        shutil.copyfile(out / 'strongest_current.png', args.docs / figure)
+    elif args.strongest:
         searches = {}
         for label, spread in (
             ('nominal damping and current', 0.0),

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 import shlex
 
@@ -138,3 +139,48 @@ def test_the_cli_writes_the_files_and_reruns_a_run(tmp_path: Path, capsys):
     assert f'run {run}: {first["final_phase"]}' in text
     assert (out / f'run_{run}' / f'run_{run}.png').is_file()
     assert f'{first["lateral"]:.3f} m' in (out / f'run_{run}' / f'run_{run}.md').read_text()
+
+
+class _Counted:
+    """A stand-in Monte-Carlo whose runs succeed below a known speed."""
+
+    def __init__(self, threshold_m_s: float) -> None:
+        self.threshold_m_s = threshold_m_s
+
+    def __call__(self, mission: Mission, config: Config, runs: int, **kw: object):
+        speed = mission.current.speed_m_s
+        ok = runs if speed <= self.threshold_m_s else runs // 2 - 1  # below the share
+        return type('R', (), {'successes': ok, 'failure_causes': lambda self: {}})()
+
+
+@pytest.mark.parametrize('threshold', [0.173, 0.05, 1.5])
+def test_the_bisection_finds_a_known_crossing(
+    short: Mission, config: Config, monkeypatch, threshold
+):
+    from quadfloat_ros.analysis import mission_montecarlo
+
+    monkeypatch.setattr(mission_montecarlo, 'run_mission_montecarlo', _Counted(threshold))
+    search = mission_montecarlo.strongest_current(short, config, 4, min_share=0.5)
+    assert search.succeeds_m_s <= threshold < search.fails_m_s
+    assert search.fails_m_s - search.succeeds_m_s <= 0.01
+    assert search.tried[0][0] == short.current.speed_m_s  # the file's speed first
+    if threshold < 0.1:
+        assert search.tried[1][0] == 0.0  # then still water
+    else:
+        assert search.tried[1][0] == 0.2  # then doubled
+
+
+def test_no_speed_succeeds_and_the_record_reads_back(
+    short: Mission, config: Config, monkeypatch, tmp_path: Path
+):
+    from quadfloat_ros.analysis import mission_montecarlo
+    from quadfloat_ros.analysis.mission_montecarlo_report import read_strongest, strongest_record
+
+    monkeypatch.setattr(mission_montecarlo, 'run_mission_montecarlo', _Counted(-1.0))
+    search = mission_montecarlo.strongest_current(short, config, 4)
+    assert [v for v, _ in search.tried] == [0.1, 0.0]
+    assert math.isnan(search.succeeds_m_s) and search.fails_m_s == 0.0
+    (tmp_path / 'strongest_current.json').write_text(json.dumps(strongest_record({'n': search})))
+    (back,) = read_strongest(tmp_path / 'strongest_current.json').values()
+    assert back.tried == search.tried and back.goals == search.goals
+    assert math.isnan(back.succeeds_m_s) and back.fails_m_s == 0.0

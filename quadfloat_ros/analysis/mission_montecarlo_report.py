@@ -28,7 +28,9 @@ __all__ = [
     'GOAL_TITLES',
     'format_strongest',
     'format_summary',
+    'read_strongest',
     'run_rows',
+    'strongest_record',
     'summary_rows',
     'write_outputs',
     'write_strongest',
@@ -260,13 +262,9 @@ def format_strongest(search: StrongestCurrent, direction: str) -> str:
     return '\n'.join(lines)
 
 
-def write_strongest(searches: dict[str, StrongestCurrent], out: Path, title: str) -> list[Path]:
-    """Write ``strongest_current.json`` and its figure (``strongest_current.png``)."""
-    from quadfloat_ros.analysis.plotting import draw_strongest_current, save
-
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / 'strongest_current.json'
-    data = {
+def strongest_record(searches: dict[str, StrongestCurrent]) -> dict[str, Any]:
+    """The searches as plain data (what ``strongest_current.json`` holds)."""
+    return {
         label: {
             'runs_per_speed': s.runs_per_speed,
             'min_share': s.min_share,
@@ -280,5 +278,41 @@ def write_strongest(searches: dict[str, StrongestCurrent], out: Path, title: str
         }
         for label, s in searches.items()
     }
-    path.write_text(json.dumps(data, indent=2, allow_nan=True) + '\n')
+
+
+def write_strongest(searches: dict[str, StrongestCurrent], out: Path, title: str) -> list[Path]:
+    """Write ``strongest_current.json`` and its figure (``strongest_current.png``)."""
+    from quadfloat_ros.analysis.plotting import draw_strongest_current, save
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / 'strongest_current.json'
+    path.write_text(json.dumps(strongest_record(searches), indent=2, allow_nan=True) + '\n')
     return [path, *save(draw_strongest_current(searches, title), out / 'strongest_current.png')]
+
+
+def read_strongest(path: Path) -> dict[str, StrongestCurrent]:
+    """The searches :func:`write_strongest` wrote (:func:`strongest_record`; to draw
+    them again).
+
+    :raises MonteCarloError: a file that is not such a record (naming what is missing).
+    """
+    from quadfloat_ros.analysis.errors import MonteCarloError
+
+    try:
+        data = json.loads(Path(path).read_text())
+        return {
+            label: StrongestCurrent(
+                runs_per_speed=int(s['runs_per_speed']),
+                min_share=float(s['min_share']),
+                goals=tuple(s['goals']),
+                current_spread_pct=float(s['current_spread_pct']),
+                damping_spread_pct=float(s['damping_spread_pct']),
+                tried=tuple((float(v), int(k)) for v, k in s['tried']),
+                succeeds_m_s=float(s['succeeds_m_s']),
+                fails_m_s=float(s['fails_m_s']),
+                causes={float(v): dict(c) for v, c in s['causes'].items()},
+            )
+            for label, s in data.items()
+        }
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise MonteCarloError(f'{path}: not a strongest-current record ({exc!r})') from None

@@ -86,12 +86,24 @@ def draw_strongest_current(searches: Mapping[str, Any], title: str) -> Drawn:
 
     :param searches: label -> a :class:`StrongestCurrent`.
     :param title: the figure's title.
-    :return: the figure; marks ``'tried'`` (one line per search), ``'strongest'``.
+    :return: the figure; marks ``'tried'`` (one line per search), ``'strongest'``,
+        ``'criterion'`` (the share a speed needs, one line per distinct share).
     """
     colours = (SUCCESS_COLOUR, '#0072B2', STOPPED_COLOUR, '#CC79A7')
     with styled() as plt:
         fig, ax = plt.subplots(figsize=(7.0, 3.6))
         drawn = Drawn(fig)
+        for share in sorted({s.min_share for s in searches.values()}):
+            drawn.mark(
+                'criterion',
+                ax.axhline(
+                    share,
+                    color='k',
+                    ls=':',
+                    lw=1.0,
+                    label=f'a speed succeeds: {share:.0%} of runs',
+                ),
+            )
         for (label, search), colour in zip(searches.items(), colours):
             tried = sorted(search.tried)
             speeds = [s for s, _ in tried]
