@@ -21,8 +21,14 @@ from quadfloat_ros.params import Config
 
 __all__ = ['MISSION_DEFAULTS', 'TABLE1_ONLY', 'apply_sets', 'main', 'rerun_command']
 
-#: The mission mode's defaults of the options the two modes share.
-MISSION_DEFAULTS = {'n': 200, 'current_spread': 30.0}
+#: The mission mode's defaults (the example mission's goal: +-30 % on the current and the
+#: damping; the positioning takes the configured damping as exact).
+MISSION_DEFAULTS = {
+    'n': 200,
+    'current_spread': 30.0,
+    'damping_spread': 30.0,
+    'damping_std_fraction': 0.0,
+}
 #: Runs per speed of ``--strongest-current`` unless ``--runs`` says.
 STRONGEST_RUNS = 4
 #: Options of the Table 1 mode alone: (attribute, option).
@@ -105,10 +111,6 @@ def _check_options(args: argparse.Namespace) -> None:
     for attr, value in MISSION_DEFAULTS.items():
         if getattr(args, attr) is None:
             setattr(args, attr, value)
-    if args.damping_spread is None:
-        args.damping_spread = 30.0
-    if args.damping_std_fraction is None:
-        args.damping_std_fraction = 0.0
     if args.only_run is not None and args.strongest_current is not None:
         raise UsageError('--only-run and --strongest-current: one or the other')
     if args.goals is None:
