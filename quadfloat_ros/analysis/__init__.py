@@ -1,6 +1,6 @@
 # Copyright 2026 Quad-float developers
 # SPDX-License-Identifier: Apache-2.0
-"""Analysis of runs: step metrics, bag replay and model validation, the Monte-Carlo, Table 1."""
+"""Analysis of runs: step metrics, bag replay and validation, the Monte-Carlos, Table 1."""
 
 from quadfloat_ros.lazy import lazy_face
 
@@ -22,6 +22,11 @@ __all__, __getattr__, __dir__ = lazy_face(
         'validation': ['ValidationResult', 'simulate_commands', 'validate_model', 'validate_bag'],
         'replay': ['StepAnalysis', 'analyze_steps', 'analyze_bag'],
         'montecarlo': ['MonteCarloResult', 'run_montecarlo', 'draw_vehicles'],
+        'mission_montecarlo': [
+            'MissionMonteCarloResult',
+            'run_mission_montecarlo',
+            'strongest_current',
+        ],
         'paper': ['Table1Metrics', 'table1_metrics', 'compare', 'format_table'],
         'paper_sim': ['paper_sim_config'],
     },

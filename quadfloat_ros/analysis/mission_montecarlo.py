@@ -12,7 +12,7 @@ known), and judges each with the mission report's goals
 bisects on the current's speed for the largest one the mission still succeeds against.
 
 Ours: the draws' bookkeeping (the factors are :mod:`~quadfloat_ros.analysis.montecarlo`'s
-rule, ``_uniform_factors``), the success rule, the bisection.  The success rate's
+rule, ``uniform_factors``), the success rule, the bisection.  The success rate's
 confidence interval is scipy's (``binomtest(...).proportion_ci``, Wilson's score
 interval).  Each run draws from a generator of its own, seeded ``(seed, run)``, so a
 run's draws do not depend on how many runs there are nor on how many processes run
@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from quadfloat_ros.analysis.errors import MonteCarloError
-from quadfloat_ros.analysis.montecarlo import _uniform_factors
+from quadfloat_ros.analysis.montecarlo import uniform_factors
 from quadfloat_ros.mission.closed_loop import simulate_mission
 from quadfloat_ros.mission.file import Mission
 from quadfloat_ros.mission.report import mission_report
@@ -152,7 +152,7 @@ class MissionOutcome:
 
 
 def _check_spread(name: str, spread_pct: float) -> None:
-    _uniform_factors(name, spread_pct, np.random.default_rng(0), 1)
+    uniform_factors(name, spread_pct, np.random.default_rng(0), 1)
 
 
 def draw_run(
@@ -164,8 +164,8 @@ def draw_run(
     """
     rng = np.random.default_rng([seed, run])
     sensor_seed = int(rng.integers(0, 2**31 - 4))
-    current = float(_uniform_factors('current spread', current_spread_pct, rng, 1)[0])
-    damping = _uniform_factors('damping spread', damping_spread_pct, rng, 2)
+    current = float(uniform_factors('current spread', current_spread_pct, rng, 1)[0])
+    damping = uniform_factors('damping spread', damping_spread_pct, rng, 2)
     return MissionDraw(
         run=run,
         sensor_seed=sensor_seed,

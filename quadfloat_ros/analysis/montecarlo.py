@@ -45,6 +45,7 @@ __all__ = [
     'SCENARIO_SIGNALS',
     'draw_vehicles',
     'run_montecarlo',
+    'uniform_factors',
     'COLUMNS',
     'COLUMN_NAMES',
     'WORST_COUNT',
@@ -85,7 +86,7 @@ def _perturbed(vehicle: VehicleParams) -> list[str]:
     return [name for name, (key, _) in PERTURBED.items() if hasattr(vehicle, key)]
 
 
-def _uniform_factors(
+def uniform_factors(
     name: str, spread_pct: float, rng: np.random.Generator, size: int | tuple[int, int]
 ) -> FloatArray:
     """Factors drawn uniformly within 1 +- spread_pct / 100 (the draws' one rule).
@@ -114,7 +115,7 @@ def draw_vehicles(
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise MonteCarloError(f'n = {n!r}: must be an integer >= 1')
     names = list(PERTURBED)
-    factors = _uniform_factors('spread', spread_pct, rng, (n, len(names)))
+    factors = uniform_factors('spread', spread_pct, rng, (n, len(names)))
     present = set(_perturbed(vehicle))
     nominal = dataclasses.asdict(vehicle)
     out = []
@@ -157,7 +158,7 @@ def draw_currents(
     :return: the validated sections and the (n,) speed factors.
     :raises MonteCarloError: on a bad spread, or a drawn section the schema rejects.
     """
-    factors = _uniform_factors('current spread', spread_pct, rng, n)
+    factors = uniform_factors('current spread', spread_pct, rng, n)
     seeds = rng.integers(0, 2**31 - 2, size=n)
     nominal = dataclasses.asdict(environment)
     out = []
