@@ -75,7 +75,7 @@ def test_each_run_draws_its_own_within_the_spread(short: Mission):
         draw_run(short, 7, 0, 30.0, 100.0)
 
 
-@pytest.mark.slow  # about 8 s: six runs of the short mission, two of them in two processes
+@pytest.mark.slow  # about 6 s: four runs of the short mission, two of them in two processes
 def test_runs_are_simulate_missions_own_and_the_split_changes_nothing(
     short: Mission, config: Config
 ):
@@ -116,7 +116,7 @@ def test_the_cli_refuses_options_of_the_other_mode(tmp_path: Path, capsys):
     assert not list(tmp_path.iterdir())
 
 
-@pytest.mark.slow  # about 3 s: two runs of the short mission through the verb, one rerun
+@pytest.mark.slow  # about 6 s: two runs of the short mission through the verb, one rerun, figures
 def test_the_cli_writes_the_files_and_reruns_a_run(tmp_path: Path, capsys):
     mission = tmp_path / 'short.yaml'
     mission.write_text(yaml.safe_dump(_short_raw()))
