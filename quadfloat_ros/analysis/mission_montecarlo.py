@@ -46,6 +46,7 @@ __all__ = [
     'MissionOutcome',
     'StrongestCurrent',
     'draw_run',
+    'goal_limits',
     'run_mission_montecarlo',
     'run_one',
     'strongest_current',

@@ -19,7 +19,14 @@ from quadfloat_ros.analysis.mission_montecarlo import GOAL_NAMES
 from quadfloat_ros.cli.errors import ExitCode, UsageError
 from quadfloat_ros.params import Config
 
-__all__ = ['MISSION_DEFAULTS', 'TABLE1_ONLY', 'apply_sets', 'main', 'rerun_command']
+__all__ = [
+    'MISSION_DEFAULTS',
+    'MISSION_ONLY',
+    'TABLE1_ONLY',
+    'apply_sets',
+    'main',
+    'rerun_command',
+]
 
 #: The mission mode's defaults (the example mission's goal: +-30 % on the current and the
 #: damping; the positioning takes the configured damping as exact).
