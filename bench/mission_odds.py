@@ -3,11 +3,12 @@
 """The example pipe mission's odds: the long Monte-Carlo runs of docs/mission.md (The odds).
 
     nice -n 10 .venv/bin/python bench/mission_odds.py --variant shipped --runs 200 --jobs 2
-    nice -n 10 .venv/bin/python bench/mission_odds.py --variant odom --runs 200 --jobs 2
-    nice -n 10 .venv/bin/python bench/mission_odds.py --variant odom --strongest 4 --jobs 2
+    nice -n 10 .venv/bin/python bench/mission_odds.py --variant body --runs 200 --jobs 2
+    nice -n 10 .venv/bin/python bench/mission_odds.py --variant shipped --strongest 4 --jobs 2
 
-Runs ``config/mission_pipe.yaml`` with ``config/quadfloat.yaml`` as shipped (``shipped``)
-or with the x/y integrals held in odom (``odom``: ``controller.integral_frame: odom``),
+Runs ``config/mission_pipe.yaml`` with ``config/quadfloat.yaml`` as shipped (``shipped``:
+the mission's x/y integrals in odom) or with the paper's body-frame integrals (``body``:
+``--set mission.integral_frame=body``),
 current and x/y damping each within +-30 % (``--spread``), through
 :func:`quadfloat_ros.analysis.mission_montecarlo.run_mission_montecarlo` (what
 ``quadfloat montecarlo --mission`` runs), writes its files to ``OUT/VARIANT`` and the figure
@@ -43,12 +44,13 @@ from quadfloat_ros.analysis.mission_montecarlo_report import (
     write_outputs,
     write_strongest,
 )
-from quadfloat_ros.mission import load_mission
+from quadfloat_ros.cli.montecarlo_mission import apply_mission_sets, apply_sets
 from quadfloat_ros.params import load_config
 
 ROOT = Path(__file__).resolve().parent.parent
-#: The variants: name -> the controller's changes.
-VARIANTS = {'shipped': {}, 'odom': {'integral_frame': 'odom'}}
+#: The variants: name -> the ``--set`` items (the mission file's own integral frame is
+#: odom; ``body`` is the paper's loops).
+VARIANTS = {'shipped': [], 'body': ['mission.integral_frame=body']}
 
 
 def _markdown(result: MissionMonteCarloResult) -> str:
@@ -88,11 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, default=Path('out/mission_odds'))
     parser.add_argument('--docs', type=Path, default=ROOT / 'docs')
     args = parser.parse_args(argv)
-    mission = load_mission(args.mission)
-    config = load_config()
-    changes = VARIANTS[args.variant]
-    if changes:
-        config = config.replace('controller', **changes)
+    sets = VARIANTS[args.variant]
+    mission = apply_mission_sets(args.mission, sets)
+    config = apply_sets(load_config(), sets)
     out = args.out / args.variant
     goals = tuple(g for g in args.goals.split(',') if g)
     start = time.perf_counter()
@@ -134,7 +134,6 @@ def main(argv: list[str] | None = None) -> int:
         figure = f'mission_strongest_current_{args.variant}.png'
         shutil.copyfile(out / 'strongest_current.png', args.docs / figure)
     else:
-        sets = [f'controller.{k}={v}' for k, v in changes.items()]
         rerun = ' '.join(f'--set {s}' for s in sets)
 
         where = args.mission.resolve()

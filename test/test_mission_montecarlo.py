@@ -184,3 +184,22 @@ def test_no_speed_succeeds_and_the_record_reads_back(
     (back,) = read_strongest(tmp_path / 'strongest_current.json').values()
     assert back.tried == search.tried and back.goals == search.goals
     assert math.isnan(back.succeeds_m_s) and back.fails_m_s == 0.0
+
+
+def test_set_changes_the_mission_file_or_the_configuration_each_where_it_lives():
+    from quadfloat_ros.cli.errors import UsageError
+    from quadfloat_ros.cli.montecarlo_mission import apply_mission_sets, apply_sets
+    from quadfloat_ros.mission.errors import MissionFileError
+
+    example = Path(__file__).resolve().parent.parent / 'config' / 'mission_pipe.yaml'
+    sets = ['mission.integral_frame=body', 'controller.kp_x=0.5']
+    mission = apply_mission_sets(example, sets)
+    config = apply_sets(load_config(), sets)
+    assert mission.mission.integral_frame == 'body' and config.controller.kp_x == 0.5
+    # The mission sets the controller's integral frame: its own --set is what counts.
+    assert mission.apply_to(config).controller.integral_frame == 'body'
+    assert apply_mission_sets(example, []).apply_to(config).controller.integral_frame == 'odom'
+    with pytest.raises(MissionFileError, match='mission.integral_frame'):
+        apply_mission_sets(example, ['mission.integral_frame=sideways'])
+    with pytest.raises(UsageError, match="no section 'weather'"):
+        apply_sets(load_config(), ['weather.rain=1'])

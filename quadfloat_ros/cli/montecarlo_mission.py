@@ -12,6 +12,7 @@ speed.  The computation is :mod:`quadfloat_ros.analysis.mission_montecarlo`.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import shlex
 from typing import Any
 
@@ -57,31 +58,65 @@ MISSION_ONLY = (
 )
 
 
+def _parse_set(item: str, sections: tuple[str, ...]) -> tuple[str, str, Any]:
+    import yaml
+
+    name, sep, text = item.partition('=')
+    section, dot, key = name.partition('.')
+    if not sep or not dot or not section or not key:
+        raise UsageError(f'--set {item!r}: must be SECTION.KEY=VALUE')
+    if section not in sections:
+        raise UsageError(
+            f'--set {item!r}: no section {section!r} (sections: {", ".join(sections)})'
+        )
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise UsageError(f'--set {item!r}: the value is not YAML ({exc})') from None
+    return section, key, value
+
+
 def apply_sets(config: Config, sets: list[str]) -> Config:
     """The configuration with each ``SECTION.KEY=VALUE`` applied (VALUE read as YAML),
-    validated again.
+    validated again; items naming a mission file's section are left to
+    :func:`apply_mission_sets`.
 
     :raises UsageError: an item not of that form, or a section that does not exist.
     :raises ConfigError: a key or value the section refuses (naming it).
     """
-    import yaml
+    from quadfloat_ros.mission.file import SECTIONS as MISSION_SECTIONS
 
     for item in sets:
-        name, sep, text = item.partition('=')
-        section, dot, key = name.partition('.')
-        if not sep or not dot or not section or not key:
-            raise UsageError(f'--set {item!r}: must be SECTION.KEY=VALUE')
-        if section not in Config.sections():
-            raise UsageError(
-                f'--set {item!r}: no section {section!r} (sections: '
-                f'{", ".join(Config.sections())})'
-            )
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise UsageError(f'--set {item!r}: the value is not YAML ({exc})') from None
-        config = config.replace(section, **{key: value})
+        section, key, value = _parse_set(item, (*Config.sections(), *MISSION_SECTIONS))
+        if section not in MISSION_SECTIONS:
+            config = config.replace(section, **{key: value})
     return config
+
+
+def apply_mission_sets(path: Path, sets: list[str]) -> Any:
+    """The mission of ``path`` with each ``SECTION.KEY=VALUE`` of a mission file's
+    section applied (e.g. ``mission.integral_frame=body``, which a configuration's
+    ``controller.integral_frame`` cannot change: the mission sets it), validated again.
+
+    :raises UsageError: an item not of that form.
+    :raises MissionFileError: a key or value the mission file refuses (naming it).
+    """
+    import yaml
+
+    from quadfloat_ros.mission.file import SECTIONS as MISSION_SECTIONS
+    from quadfloat_ros.mission.file import load_mission, mission_from_mapping
+
+    mine = [
+        parsed
+        for parsed in (_parse_set(item, (*Config.sections(), *MISSION_SECTIONS)) for item in sets)
+        if parsed[0] in MISSION_SECTIONS
+    ]
+    if not mine:
+        return load_mission(path)
+    raw = yaml.safe_load(Path(path).read_text())
+    for section, key, value in mine:
+        raw.setdefault(section, {})[key] = value
+    return mission_from_mapping(raw, source=f'{path} (with --set)')
 
 
 def rerun_command(args: argparse.Namespace, run: int) -> str:
@@ -217,7 +252,8 @@ def main(args: argparse.Namespace) -> int:
 
     args.n_given = args.n is not None
     _check_options(args)
-    mission = load_mission(args.mission)
+    load_mission(args.mission)  # the file as written must be valid, then the --set items
+    mission = apply_mission_sets(args.mission, args.set)
     config = apply_sets(load_config(args.config), args.set)
     if args.only_run is not None:
         return _only_run(args, mission, config)
