@@ -51,6 +51,7 @@ from quadfloat_ros.bag import BagReader, MissingTopicError
 from quadfloat_ros.mission.file import Mission, mission_from_text
 from quadfloat_ros.mission.logic import PHASES
 from quadfloat_ros.mission.report import MissionSeries, mission_report, report_markdown
+from quadfloat_ros.mission.status import STATUS_KEYS, STATUS_NAME
 from quadfloat_ros.model.environment import Environment
 from quadfloat_ros.params import Config, load_config
 from quadfloat_ros.safety.supervisor_types import Bounds
@@ -71,21 +72,6 @@ __all__ = [
 
 #: The mission graph's topics the report reads (relative names).
 MISSION_TOPICS = {'file': 'mission/file', 'status': 'mission/status', 'pose': 'mission/pose'}
-#: The ``DiagnosticStatus.name`` of the mission's status.
-STATUS_NAME = 'mission'
-#: The status's values (``KeyValue`` strings), in the interface's order.
-STATUS_KEYS = (
-    'phase',
-    'station',
-    'heading_setpoint_deg',
-    'setpoint_x_m',
-    'setpoint_y_m',
-    'along_std_m',
-    'current_estimate_m_s',
-    'face_fix',
-    'cause',
-    'detail',
-)
 #: The values the report cannot do without; the others, missing, are NaN or empty.
 REQUIRED_KEYS = (
     'phase',

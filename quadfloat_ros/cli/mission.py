@@ -19,7 +19,7 @@ import threading
 from typing import Any, TextIO
 
 from quadfloat_ros.cli.errors import ExitCode
-from quadfloat_ros.cli.options import add_graph_options, add_run_options
+from quadfloat_ros.cli.options import add_graph_options, add_run_options, say_real_vehicle
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.graph.description import Graph, describe_graph, launch_options, launch_values
 from quadfloat_ros.graph.launcher import run_graph
@@ -180,13 +180,7 @@ def main(args: argparse.Namespace) -> int:
         flush=True,
     )
     if args.bridge:
-        ns = graph.namespace.rstrip('/')
-        print(
-            'quadfloat mission: a real vehicle: supervisor.auto_arm is off, and the battery '
-            'and IMU calibration pre-arm checks are required; arm with the '
-            f'{ns}/arm service (std_srvs/SetBool, data: true)',
-            flush=True,
-        )
+        say_real_vehicle('mission', graph.namespace)
     progress = MissionProgress(sys.stdout)
     stop = threading.Event()
     watcher = _watch_status(graph.namespace, progress, stop)

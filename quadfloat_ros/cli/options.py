@@ -23,6 +23,7 @@ __all__ = [
     'add_graph_options',
     'add_run_options',
     'add_view_option',
+    'say_real_vehicle',
 ]
 
 #: The help of ``--config`` where the verb says no more than this.
@@ -120,3 +121,15 @@ def add_graph_options(
                 metavar='DIR' if arg.name == 'record' else None,
                 help=arg.help + (f' (default: {default})' if default else ''),
             )
+
+
+def say_real_vehicle(verb: str, namespace: str) -> None:
+    """Say, before a graph on a real vehicle (``--bridge``) starts, that the host does not
+    arm it and how a user does."""
+    ns = namespace.rstrip('/')
+    print(
+        f'quadfloat {verb}: a real vehicle: supervisor.auto_arm is off, and the battery and '
+        'IMU calibration pre-arm checks are required; arm with the '
+        f'{ns}/arm service (std_srvs/SetBool, data: true)',
+        flush=True,
+    )

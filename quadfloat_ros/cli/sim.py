@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from quadfloat_ros.cli.options import add_graph_options, add_run_options
+from quadfloat_ros.cli.options import add_graph_options, add_run_options, say_real_vehicle
 from quadfloat_ros.cli.progress import start_sim_progress
 from quadfloat_ros.cli.verb import Verb
 from quadfloat_ros.graph.description import Graph, describe_graph, launch_options, launch_values
@@ -51,13 +51,7 @@ def main(args: argparse.Namespace) -> int:
         flush=True,
     )
     if args.bridge:
-        ns = graph.namespace.rstrip('/')
-        print(
-            'quadfloat sim: a real vehicle: supervisor.auto_arm is off, and the battery and '
-            'IMU calibration pre-arm checks are required; arm with the '
-            f'{ns}/arm service (std_srvs/SetBool, data: true)',
-            flush=True,
-        )
+        say_real_vehicle('sim', graph.namespace)
     # Sim time, real-time factor and ETA from the graph's /clock, on stderr.
     stop_progress = start_sim_progress(graph.duration_s, graph.namespace, sys.stderr)
     try:
