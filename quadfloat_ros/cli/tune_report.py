@@ -455,26 +455,29 @@ def _draw_feedforward_sensitivity(result: TuneResult, plt: Any) -> Any:
                 lw=1.6,
                 label=f'{label} ({tag})',
             )
-        ax.axhline(
-            ms_db,
-            color='k',
-            ls=':',
-            lw=1.0,
-            label=f'target Ms = {result.target.max_sensitivity:g} ({ms_db:.1f} dB)',
-        )
-        ax.set_title(
-            f'{plotting.SYMBOLS[axis]} loop, motor model {result.actuators[axis].describe()}'
-        )
-        ax.set_xlabel('frequency ω (rad/s)')
-        ax.set_ylabel('|S(jω)| (dB)')
-        ax.set_ylim(-40.0, 25.0)
-        ax.grid(True, which='both', alpha=0.3)
-        ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.16))
+        _finish_sensitivity_panel(ax, result, axis, ms_db)
     fig.suptitle(
         "Sensitivity with the disturbance estimator's feed-forward in the loop "
         '(broken at the plant input), linear loop models'
     )
     return fig
+
+
+def _finish_sensitivity_panel(ax: Any, result: TuneResult, axis: str, ms_db: float) -> None:
+    """One sensitivity panel's target line, title, axes and legend (under the panel)."""
+    ax.axhline(
+        ms_db,
+        color='k',
+        ls=':',
+        lw=1.0,
+        label=f'target Ms = {result.target.max_sensitivity:g} ({ms_db:.1f} dB)',
+    )
+    ax.set_title(f'{plotting.SYMBOLS[axis]} loop, motor model {result.actuators[axis].describe()}')
+    ax.set_xlabel('frequency ω (rad/s)')
+    ax.set_ylabel('|S(jω)| (dB)')
+    ax.set_ylim(-40.0, 25.0)
+    ax.grid(True, which='both', alpha=0.3)
+    ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.16))
 
 
 def _draw_sensitivity(result: TuneResult, plt: Any) -> Any:
@@ -504,21 +507,7 @@ def _draw_sensitivity(result: TuneResult, plt: Any) -> Any:
                 lw=1.6,
                 label=f'{label} ({tag})',
             )
-        ax.axhline(
-            ms_db,
-            color='k',
-            ls=':',
-            lw=1.0,
-            label=f'target Ms = {result.target.max_sensitivity:g} ({ms_db:.1f} dB)',
-        )
-        ax.set_title(
-            f'{plotting.SYMBOLS[axis]} loop, motor model {result.actuators[axis].describe()}'
-        )
-        ax.set_xlabel('frequency ω (rad/s)')
-        ax.set_ylabel('|S(jω)| (dB)')
-        ax.set_ylim(-40.0, 25.0)
-        ax.grid(True, which='both', alpha=0.3)
-        ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.16))  # under the panel
+        _finish_sensitivity_panel(ax, result, axis, ms_db)
     fig.suptitle(
         'Sensitivity S = 1 / (1 + L) of each PI loop before (configured) and '
         'after (robust design), linear loop models'
