@@ -201,19 +201,16 @@ class PoolWaves:
             raise WaveError(f'dt_s = {dt_s!r}: must be > 0')
         if not math.isfinite(x_m + y_m):
             raise WaveError(f'hull position ({x_m!r}, {y_m!r}): must be finite')
-        zeta = self.settings.damping_ratio
-        w = self._omega
         target = -self._coupling * self.shape_values(x_m, y_m)  # equilibrium under the load
-        wd = w * math.sqrt(1.0 - zeta * zeta)
-        if self._factors is None or self._factors[0] != dt_s:
-            # The same step tick after tick: its decay and rotation once.
-            wdt = wd * dt_s
-            self._factors = (dt_s, np.exp(-zeta * w * dt_s), np.cos(wdt), np.sin(wdt))
-        _, e, c, s = self._factors
-        a0 = self.amplitude - target
-        v0 = self.rate
-        self.amplitude = target + e * (a0 * c + (v0 + zeta * w * a0) / wd * s)
-        self.rate = e * (v0 * c - (w * w * a0 + zeta * w * v0) / wd * s)
+        self.amplitude, self.rate, self._factors = damped_modes_step(
+            self.amplitude,
+            self.rate,
+            target,
+            dt_s,
+            self.settings.damping_ratio,
+            self._omega,
+            self._factors,
+        )
         self.time_s += dt_s
 
     def dynamic_amplitudes(self, x_m: float, y_m: float) -> np.ndarray:
@@ -303,6 +300,41 @@ class AmbientWaves:
         """``(d eta/dx, d eta/dy)`` at odom ``(x, y)`` and time ``t_s``."""
         s = -self.amplitude * np.sin(self._angle(x_m, y_m, t_s))
         return float(s @ self.kx), float(s @ self.ky)
+
+
+#: A step's decay and rotation, kept while the step stays the same: ``(dt_s, exp(-zeta w
+#: dt), cos(wd dt), sin(wd dt))``.
+StepFactors = tuple[float, np.ndarray, np.ndarray, np.ndarray]
+
+
+def damped_modes_step(
+    amplitude: np.ndarray,
+    rate: np.ndarray,
+    target: np.ndarray,
+    dt_s: float,
+    zeta: float | np.ndarray,
+    omega: np.ndarray,
+    factors: StepFactors | None,
+) -> tuple[np.ndarray, np.ndarray, StepFactors]:
+    """Damped oscillators (the sloshing modes: one pool, or a pool a vehicle) advanced
+    ``dt_s`` under a forcing held over the step, whose equilibrium is ``target``: the
+    exact solution.  ``factors`` of the same ``dt_s`` are reused (the same step tick
+    after tick: its decay and rotation once).
+
+    :return: the new amplitudes and rates, and the factors used.
+    """
+    wd = omega * np.sqrt(1.0 - zeta * zeta)
+    if factors is None or factors[0] != dt_s:
+        wdt = wd * dt_s
+        factors = (dt_s, np.exp(-zeta * omega * dt_s), np.cos(wdt), np.sin(wdt))
+    _, e, c, s = factors
+    a0 = amplitude - target
+    v0 = rate
+    return (
+        target + e * (a0 * c + (v0 + zeta * omega * a0) / wd * s),
+        e * (v0 * c - (omega * omega * a0 + zeta * omega * v0) / wd * s),
+        factors,
+    )
 
 
 class SurfaceWaves:
@@ -449,17 +481,15 @@ class BatchSurfaceWaves:
             gx = gx + np.einsum('ij,ij->i', s, self._a_kx)
             gy = gy + np.einsum('ij,ij->i', s, self._a_ky)
         if values is not None:
-            zeta, w = self._zeta, self._omega
-            target = -self._coupling * values
-            wd = w * np.sqrt(1.0 - zeta * zeta)
-            if self._factors is None or self._factors[0] != dt_s:
-                wdt = wd * dt_s
-                self._factors = (dt_s, np.exp(-zeta * w * dt_s), np.cos(wdt), np.sin(wdt))
-            _, e, c, s_ = self._factors
-            a0 = self.amplitude - target
-            v0 = self.rate
-            self.amplitude = target + e * (a0 * c + (v0 + zeta * w * a0) / wd * s_)
-            self.rate = e * (v0 * c - (w * w * a0 + zeta * w * v0) / wd * s_)
+            self.amplitude, self.rate, self._factors = damped_modes_step(
+                self.amplitude,
+                self.rate,
+                -self._coupling * values,
+                dt_s,
+                self._zeta,
+                self._omega,
+                self._factors,
+            )
         self.time_s += dt_s
         return np.column_stack((gx, gy))
 
