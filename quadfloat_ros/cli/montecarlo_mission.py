@@ -111,8 +111,9 @@ def apply_mission_sets(path: Path, sets: list[str]) -> Any:
         for parsed in (_parse_set(item, (*Config.sections(), *MISSION_SECTIONS)) for item in sets)
         if parsed[0] in MISSION_SECTIONS
     ]
+    mission = load_mission(path)  # the file as written must be valid (errors name it)
     if not mine:
-        return load_mission(path)
+        return mission
     raw = yaml.safe_load(Path(path).read_text())
     for section, key, value in mine:
         raw.setdefault(section, {})[key] = value
@@ -247,12 +248,10 @@ def _strongest(args: argparse.Namespace, mission: Any, config: Config) -> int:
 
 def main(args: argparse.Namespace) -> int:
     """The mission mode: the Monte-Carlo, one run of it, or the strongest current."""
-    from quadfloat_ros.mission import load_mission
     from quadfloat_ros.params import load_config
 
     args.n_given = args.n is not None
     _check_options(args)
-    load_mission(args.mission)  # the file as written must be valid, then the --set items
     mission = apply_mission_sets(args.mission, args.set)
     config = apply_sets(load_config(args.config), args.set)
     if args.only_run is not None:
