@@ -215,7 +215,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=[],
         metavar='SECTION.KEY=VALUE',
         help='change one key of the configuration (VALUE read as YAML, validated), e.g. '
-        'controller.integral_frame=odom; repeatable',
+        'controller.kp_x=0.5, or with --mission one of the mission file, e.g. '
+        "mission.integral_frame=body (the mission sets the controller's); repeatable",
     )
     m = p.add_argument_group('the pipe mission (docs/mission.md)')
     m.add_argument(
